@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.25)
+project(canary VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+option(CANARY_WERROR "Treat warnings as errors (CI)" OFF)
+
+include(CTest)
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake /usr/share/cmake/geographiclib)
+include(CanaryWarnings)
+include(CanaryTesting)
+
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS system)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(SQLite3 REQUIRED)
+find_package(GeographicLib REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(GTest REQUIRED)
+
+# GeographicLib's find module has no imported target.
+add_library(canary_geographiclib INTERFACE)
+target_include_directories(canary_geographiclib SYSTEM INTERFACE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(canary_geographiclib INTERFACE ${GeographicLib_LIBRARIES})
+
+# Compiled in so --version and /api/health agree with the build.
+set(CANARY_VERSION ${PROJECT_VERSION})
+
+add_subdirectory(common)
+add_subdirectory(mapping)
+add_subdirectory(robot-link)
+add_subdirectory(storage)
+add_subdirectory(server)
+add_subdirectory(sim)
+add_subdirectory(tests)

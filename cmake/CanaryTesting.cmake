@@ -1,0 +1,12 @@
+include(GoogleTest)
+# canary_add_test(NAME name SOURCES a_test.cc ... LIBS target ...)
+# One GoogleTest executable, registered test by test with CTest.
+function(canary_add_test)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${ARG_NAME} ${ARG_SOURCES})
+  set_target_properties(${ARG_NAME} PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock canary_warnings)
+  gtest_discover_tests(${ARG_NAME} DISCOVERY_TIMEOUT 30
+    PROPERTIES ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+endfunction()

@@ -1,0 +1,9 @@
+# Warnings as an INTERFACE target, linked PRIVATE by every project target.
+add_library(canary_warnings INTERFACE)
+target_compile_options(canary_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
+  -Werror=return-type -Werror=reorder -Werror=switch -Werror=uninitialized
+  -Werror=format-security)
+if(CANARY_WERROR)
+  target_compile_options(canary_warnings INTERFACE -Werror)
+endif()

@@ -1,0 +1,11 @@
+add_library(canary_common
+  geo/local_frame.cc
+  logging.cc
+  time.cc)
+add_library(canary::common ALIAS canary_common)
+target_include_directories(canary_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_common PRIVATE canary_geographiclib canary_warnings)
+
+canary_add_test(NAME common_test
+  SOURCES geo/local_frame_test.cc time_test.cc
+  LIBS canary_common)

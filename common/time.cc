@@ -1,0 +1,56 @@
+#include "common/time.h"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+
+namespace canary {
+
+Time FromUnixSeconds(double unix_s) {
+  // Whole and fractional seconds apart: a double holds ~16 digits, not the 19
+  // of epoch nanoseconds.
+  const double whole = std::floor(unix_s);
+  const int64_t ns = static_cast<int64_t>(whole) * 1'000'000'000 +
+                     static_cast<int64_t>(std::llround((unix_s - whole) * 1e9));
+  return Time(std::chrono::nanoseconds(ns));
+}
+
+double ToUnixSeconds(Time t) {
+  return static_cast<double>(t.time_since_epoch().count()) * 1e-9;
+}
+
+std::string FormatIso8601(Time t) {
+  using namespace std::chrono;
+  const auto secs = floor<seconds>(t);
+  const auto ms = duration_cast<milliseconds>(t - secs).count();
+  const std::time_t tt = static_cast<std::time_t>(secs.time_since_epoch().count());
+  std::tm tm{};
+  gmtime_r(&tt, &tm);
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return buf;
+}
+
+std::optional<Time> ParseIso8601(std::string_view text) {
+  std::string s(text);
+  int y, mo, d, h, mi;
+  double sec;
+  char z = 0;
+  if (std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%c", &y, &mo, &d, &h, &mi, &sec, &z) != 7 ||
+      z != 'Z' || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec < 0 ||
+      sec >= 61) {
+    return std::nullopt;
+  }
+  std::tm tm{};
+  tm.tm_year = y - 1900;
+  tm.tm_mon = mo - 1;
+  tm.tm_mday = d;
+  tm.tm_hour = h;
+  tm.tm_min = mi;
+  const std::time_t whole = timegm(&tm);
+  return Time(std::chrono::seconds(whole)) +
+         std::chrono::nanoseconds(static_cast<int64_t>(std::llround(sec * 1e9)));
+}
+
+}  // namespace canary

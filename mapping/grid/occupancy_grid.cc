@@ -1,0 +1,123 @@
+#include "mapping/grid/occupancy_grid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+namespace canary::mapping {
+namespace {
+
+float LogOdds(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }
+
+int64_t FloorDiv(int64_t a, int64_t b) {
+  int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+}  // namespace
+
+OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& options)
+    : options_(options),
+      hit_log_odds_(LogOdds(options.hit_probability)),
+      miss_log_odds_(LogOdds(options.miss_probability)),
+      min_log_odds_(LogOdds(options.min_probability)),
+      max_log_odds_(LogOdds(options.max_probability)) {}
+
+CellIndex OccupancyGrid::CellOf(double x_m, double y_m) const {
+  return {static_cast<int64_t>(std::floor(x_m / options_.resolution_m)),
+          static_cast<int64_t>(std::floor(y_m / options_.resolution_m))};
+}
+
+TileIndex OccupancyGrid::TileOf(const CellIndex& cell) const {
+  return {FloorDiv(cell.x, options_.tile_cells), FloorDiv(cell.y, options_.tile_cells)};
+}
+
+OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
+  auto it = tiles_.find(index);
+  if (it != tiles_.end()) return &it->second;
+  if (static_cast<int>(tiles_.size()) >= options_.max_tiles) return nullptr;
+  const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+  Tile tile{std::vector<float>(n, 0.0f), std::vector<uint8_t>(n, 0)};
+  return &tiles_.emplace(index, std::move(tile)).first->second;
+}
+
+bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
+  const TileIndex ti = TileOf(cell);
+  Tile* tile = MutableTile(ti);
+  if (tile == nullptr) return false;
+  const int64_t lx = cell.x - ti.x * options_.tile_cells;
+  const int64_t ly = cell.y - ti.y * options_.tile_cells;
+  const std::size_t i = static_cast<std::size_t>(ly * options_.tile_cells + lx);
+  tile->log_odds[i] = std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
+  tile->observed[i] = 1;
+  dirty_.insert(ti);
+  return true;
+}
+
+int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map, const LaserScan& scan) {
+  int64_t dropped = 0;
+  const CellIndex origin = CellOf(sensor_pose_in_map.x_m, sensor_pose_in_map.y_m);
+  for (std::size_t b = 0; b < scan.ranges_m.size(); ++b) {
+    const float r = scan.ranges_m[b];
+    if (!scan.IsValidReturn(r) || r > options_.max_insert_range_m) continue;
+    const double a = scan.AngleOf(b);
+    double ex, ey;
+    sensor_pose_in_map.Transform(r * std::cos(a), r * std::sin(a), &ex, &ey);
+    const CellIndex end = CellOf(ex, ey);
+    // Bresenham from the sensor cell to the end cell; the end cell is a hit.
+    int64_t x = origin.x, y = origin.y;
+    const int64_t dx = std::llabs(end.x - x), dy = -std::llabs(end.y - y);
+    const int64_t sx = x < end.x ? 1 : -1, sy = y < end.y ? 1 : -1;
+    int64_t err = dx + dy;
+    while (!(x == end.x && y == end.y)) {
+      if (!UpdateCell({x, y}, miss_log_odds_)) ++dropped;
+      const int64_t e2 = 2 * err;
+      if (e2 >= dy) { err += dy; x += sx; }
+      if (e2 <= dx) { err += dx; y += sy; }
+    }
+    if (!UpdateCell(end, hit_log_odds_)) ++dropped;
+  }
+  return dropped;
+}
+
+std::optional<double> OccupancyGrid::ProbabilityAt(double x_m, double y_m) const {
+  const CellIndex cell = CellOf(x_m, y_m);
+  const TileIndex ti = TileOf(cell);
+  auto it = tiles_.find(ti);
+  if (it == tiles_.end()) return std::nullopt;
+  const std::size_t i = static_cast<std::size_t>((cell.y - ti.y * options_.tile_cells) *
+                                                     options_.tile_cells +
+                                                 (cell.x - ti.x * options_.tile_cells));
+  if (!it->second.observed[i]) return std::nullopt;
+  return 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+}
+
+std::vector<uint8_t> OccupancyGrid::TileBytes(const TileIndex& tile) const {
+  const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+  std::vector<uint8_t> out(n, kUnknownByte);
+  auto it = tiles_.find(tile);
+  if (it == tiles_.end()) return out;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!it->second.observed[i]) continue;
+    const double p = 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+    out[i] = static_cast<uint8_t>(std::lround(p * 100.0));
+  }
+  return out;
+}
+
+std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
+  std::vector<TileIndex> out(dirty_.begin(), dirty_.end());
+  dirty_.clear();
+  return out;
+}
+
+std::vector<TileIndex> OccupancyGrid::AllTiles() const {
+  std::vector<TileIndex> out;
+  out.reserve(tiles_.size());
+  for (const auto& [k, v] : tiles_) out.push_back(k);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace canary::mapping

@@ -1,0 +1,111 @@
+#include "mapping/grid/occupancy_grid.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace canary::mapping {
+namespace {
+
+// A scan of a wall parallel to the sensor's y axis at 'distance_m' ahead.
+LaserScan WallAhead(double distance_m, int beams = 61) {
+  LaserScan scan;
+  scan.angle_min_rad = -M_PI / 6;
+  scan.angle_max_rad = M_PI / 6;
+  scan.angle_increment_rad =
+      beams > 1 ? (scan.angle_max_rad - scan.angle_min_rad) / (beams - 1) : 0.0;
+  if (beams == 1) scan.angle_min_rad = scan.angle_max_rad = 0;
+  scan.range_min_m = 0.1;
+  scan.range_max_m = 30;
+  for (int i = 0; i < beams; ++i) {
+    scan.ranges_m.push_back(static_cast<float>(distance_m / std::cos(scan.AngleOf(i))));
+  }
+  return scan;
+}
+
+TEST(OccupancyGridTest, UnobservedCellsAreUnknown) {
+  OccupancyGrid grid({});
+  EXPECT_FALSE(grid.ProbabilityAt(1.0, 1.0).has_value());
+  EXPECT_EQ(grid.tile_count(), 0u);
+}
+
+TEST(OccupancyGridTest, WallBecomesOccupiedAndRayFree) {
+  OccupancyGrid grid({});
+  const LaserScan scan = WallAhead(4.0);
+  for (int i = 0; i < 5; ++i) grid.InsertScan({0, 0, 0}, scan);
+  const auto wall = grid.ProbabilityAt(4.01, 0.0);
+  const auto free_space = grid.ProbabilityAt(2.0, 0.0);
+  ASSERT_TRUE(wall.has_value());
+  ASSERT_TRUE(free_space.has_value());
+  EXPECT_GT(*wall, 0.9);
+  EXPECT_LT(*free_space, 0.2);
+  EXPECT_FALSE(grid.ProbabilityAt(6.0, 0.0).has_value());  // Behind the wall.
+}
+
+TEST(OccupancyGridTest, PoseRotatesTheScan) {
+  OccupancyGrid grid({});
+  // Sensor at (1, 1) looking along +y: the wall is at y = 4.
+  for (int i = 0; i < 5; ++i) grid.InsertScan({1, 1, M_PI / 2}, WallAhead(3.0));
+  ASSERT_TRUE(grid.ProbabilityAt(1.0, 4.01).has_value());
+  EXPECT_GT(*grid.ProbabilityAt(1.0, 4.01), 0.9);
+  EXPECT_LT(*grid.ProbabilityAt(1.0, 2.5), 0.2);
+}
+
+TEST(OccupancyGridTest, InvalidReturnsAreSkipped) {
+  OccupancyGrid grid({});
+  LaserScan scan = WallAhead(4.0, 3);
+  scan.ranges_m = {std::numeric_limits<float>::infinity(), std::nanf(""), 0.01f};
+  grid.InsertScan({0, 0, 0}, scan);
+  EXPECT_EQ(grid.tile_count(), 0u);
+}
+
+TEST(OccupancyGridTest, NegativeCoordinatesUseFloorTiles) {
+  OccupancyGrid grid({});
+  const CellIndex c = grid.CellOf(-0.01, -3.2);
+  EXPECT_EQ(c.x, -1);
+  EXPECT_EQ(c.y, -64);
+  const TileIndex t = grid.TileOf(c);
+  EXPECT_EQ(t.x, -1);
+  EXPECT_EQ(t.y, -1);
+  EXPECT_EQ(grid.TileOf({-65, 63}).x, -2);
+  EXPECT_EQ(grid.TileOf({-65, 63}).y, 0);
+}
+
+TEST(OccupancyGridTest, DirtyTilesAreReportedOnce) {
+  OccupancyGrid grid({});
+  grid.InsertScan({0, 0, 0}, WallAhead(4.0));
+  const auto dirty = grid.TakeDirtyTiles();
+  EXPECT_FALSE(dirty.empty());
+  EXPECT_EQ(dirty.size(), grid.tile_count());
+  EXPECT_TRUE(grid.TakeDirtyTiles().empty());
+}
+
+TEST(OccupancyGridTest, TileBytesAreRowMajorFromLowestY) {
+  OccupancyGridOptions options;
+  options.resolution_m = 1.0;
+  options.tile_cells = 8;
+  OccupancyGrid grid(options);
+  // Sensor at (0.5, 0.5) looking +y at a wall 5 m away: hit cell (0, 5).
+  LaserScan scan = WallAhead(5.0, 1);
+  scan.angle_min_rad = scan.angle_max_rad = scan.angle_increment_rad = 0;
+  for (int i = 0; i < 5; ++i) grid.InsertScan({0.5, 0.5, M_PI / 2}, scan);
+  const auto bytes = grid.TileBytes({0, 0});
+  ASSERT_EQ(bytes.size(), 64u);
+  EXPECT_GT(bytes[5 * 8 + 0], 90);  // Row 5, column 0: the wall.
+  EXPECT_LT(bytes[2 * 8 + 0], 20);  // Row 2: free.
+  EXPECT_EQ(bytes[7 * 8 + 0], OccupancyGrid::kUnknownByte);
+  EXPECT_EQ(bytes[0 * 8 + 3], OccupancyGrid::kUnknownByte);
+}
+
+TEST(OccupancyGridTest, TileBudgetBoundsMemory) {
+  OccupancyGridOptions options;
+  options.max_tiles = 1;
+  OccupancyGrid grid(options);
+  const int64_t dropped = grid.InsertScan({0, 0, 0}, WallAhead(10.0));
+  EXPECT_EQ(grid.tile_count(), 1u);
+  EXPECT_GT(dropped, 0);
+}
+
+}  // namespace
+}  // namespace canary::mapping
