@@ -1,0 +1,283 @@
+#include "robot-link/client/robot_link_client.h"
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <deque>
+#include <mutex>
+
+#include "common/logging.h"
+#include "robot-link/protocol/codec.h"
+
+namespace canary::robot_link {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+Result<WsUrl> ParseWsUrl(std::string_view url) {
+  constexpr std::string_view kScheme = "ws://";
+  if (url.substr(0, kScheme.size()) != kScheme) {
+    return MakeError("bad_url", "station URL must start with ws://");
+  }
+  std::string_view rest = url.substr(kScheme.size());
+  WsUrl out{"", "80", "/robot"};
+  const auto slash = rest.find('/');
+  std::string_view authority = rest.substr(0, slash);
+  if (slash != std::string_view::npos && slash + 1 < rest.size()) {
+    out.path = std::string(rest.substr(slash));
+  }
+  const auto colon = authority.rfind(':');
+  if (colon != std::string_view::npos) {
+    out.port = std::string(authority.substr(colon + 1));
+    authority = authority.substr(0, colon);
+    if (out.port.empty() || out.port.find_first_not_of("0123456789") != std::string::npos) {
+      return MakeError("bad_url", "bad port in station URL");
+    }
+  }
+  if (authority.empty()) return MakeError("bad_url", "no host in station URL");
+  out.host = std::string(authority);
+  return out;
+}
+
+class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
+ public:
+  explicit Impl(RobotLinkClientOptions options)
+      : options_(std::move(options)), resolver_(ioc_), timer_(ioc_), guard_(ioc_.get_executor()) {}
+
+  net::io_context& ioc() { return ioc_; }
+
+  void Begin() { net::post(ioc_, [self = shared_from_this()] { self->DoResolve(); }); }
+
+  void Enqueue(Payload payload, Time stamp) {
+    net::post(ioc_, [self = shared_from_this(), p = std::move(payload), stamp]() mutable {
+      RobotMessage m{{kProtocolVersion, std::string(TypeName(p)), self->options_.robot_id,
+                      self->next_seq_++, stamp},
+                     std::move(p)};
+      if (self->queue_.size() >= self->options_.max_queued_messages) {
+        self->queue_.pop_front();
+        self->dropped_++;
+      }
+      self->queue_.push_back(Encode(m));
+      self->pending_ = self->queue_.size() + (self->writing_ ? 1 : 0);
+      self->MaybeWrite();
+    });
+  }
+
+  void Shutdown() {
+    net::post(ioc_, [self = shared_from_this()] {
+      self->stopping_ = true;
+      self->timer_.cancel();
+      self->resolver_.cancel();
+      if (self->ws_ && self->connected_) {
+        self->ws_->async_close(websocket::close_code::normal,
+                               [self](beast::error_code) { self->ws_.reset(); });
+      } else if (self->ws_) {
+        beast::error_code ec;
+        beast::get_lowest_layer(*self->ws_).socket().close(ec);
+      }
+      self->guard_.reset();
+    });
+  }
+
+  RobotLinkClientStats Stats() const {
+    RobotLinkClientStats s;
+    s.sent = sent_;
+    s.dropped = dropped_;
+    s.errors_received = errors_received_;
+    s.connects = connects_;
+    s.connected = connected_;
+    return s;
+  }
+  bool Idle() const { return connected_ && pending_ == 0; }
+
+  void set_on_frame(std::function<void(const std::string&)> cb) {
+    std::lock_guard<std::mutex> lock(callback_mutex_);
+    on_frame_ = std::move(cb);
+  }
+
+ private:
+  void DoResolve() {
+    if (stopping_) return;
+    resolver_.async_resolve(options_.station.host, options_.station.port,
+                            beast::bind_front_handler(&Impl::OnResolve, shared_from_this()));
+  }
+
+  void OnResolve(beast::error_code ec, tcp::resolver::results_type results) {
+    if (ec) return Retry("resolve", ec);
+    ws_ = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc_);
+    beast::get_lowest_layer(*ws_).expires_after(
+        std::chrono::milliseconds(static_cast<int64_t>(options_.connect_timeout_s * 1000)));
+    beast::get_lowest_layer(*ws_).async_connect(
+        results, beast::bind_front_handler(&Impl::OnConnect, shared_from_this()));
+  }
+
+  void OnConnect(beast::error_code ec, tcp::resolver::results_type::endpoint_type) {
+    if (ec) return Retry("connect", ec);
+    beast::get_lowest_layer(*ws_).expires_never();
+    ws_->set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
+    ws_->async_handshake(options_.station.host + ":" + options_.station.port,
+                         options_.station.path,
+                         beast::bind_front_handler(&Impl::OnHandshake, shared_from_this()));
+  }
+
+  void OnHandshake(beast::error_code ec) {
+    if (ec) return Retry("handshake", ec);
+    connected_ = true;
+    connects_++;
+    CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
+                     << options_.station.host << ":" << options_.station.port
+                     << options_.station.path;
+    // Hello goes first on every connection, ahead of anything queued.
+    RobotMessage hello{{kProtocolVersion, "hello", options_.robot_id, next_seq_++, hello_stamp()},
+                       options_.hello};
+    queue_.push_front(Encode(hello));
+    DoRead();
+    MaybeWrite();
+  }
+
+  Time hello_stamp() const {
+    return std::chrono::time_point_cast<std::chrono::nanoseconds>(
+        std::chrono::system_clock::now());
+  }
+
+  void DoRead() {
+    ws_->async_read(read_buffer_, beast::bind_front_handler(&Impl::OnRead, shared_from_this()));
+  }
+
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec) return Retry("read", ec);
+    const std::string frame = beast::buffers_to_string(read_buffer_.data());
+    read_buffer_.consume(read_buffer_.size());
+    if (frame.find("\"type\":\"error\"") != std::string::npos) {
+      errors_received_++;
+      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": station error " << frame;
+    }
+    {
+      std::lock_guard<std::mutex> lock(callback_mutex_);
+      if (on_frame_) on_frame_(frame);
+    }
+    DoRead();
+  }
+
+  void MaybeWrite() {
+    if (!connected_ || writing_ || queue_.empty()) return;
+    writing_ = true;
+    in_flight_ = std::move(queue_.front());
+    queue_.pop_front();
+    ws_->text(true);
+    ws_->async_write(net::buffer(in_flight_),
+                     beast::bind_front_handler(&Impl::OnWrite, shared_from_this()));
+  }
+
+  void OnWrite(beast::error_code ec, std::size_t) {
+    writing_ = false;
+    if (ec) {
+      // The frame may not have arrived; v0 resends it after reconnecting.
+      queue_.push_front(std::move(in_flight_));
+      return Retry("write", ec);
+    }
+    sent_++;
+    pending_ = queue_.size();
+    MaybeWrite();
+  }
+
+  void Retry(const char* what, beast::error_code ec) {
+    const bool was_connected = connected_;
+    connected_ = false;
+    if (stopping_ || ec == net::error::operation_aborted) {
+      if (!stopping_ && was_connected) ScheduleReconnect();
+      return;
+    }
+    if (writing_) return;  // The write handler will come back here.
+    CANARY_LOG(Warning) << "robot " << options_.robot_id << ": " << what << " failed ("
+                        << ec.message() << "); retrying in " << options_.reconnect_delay_s << " s";
+    ScheduleReconnect();
+  }
+
+  void ScheduleReconnect() {
+    if (reconnect_scheduled_) return;
+    reconnect_scheduled_ = true;
+    if (ws_) {
+      beast::error_code ignored;
+      beast::get_lowest_layer(*ws_).socket().close(ignored);
+    }
+    timer_.expires_after(
+        std::chrono::milliseconds(static_cast<int64_t>(options_.reconnect_delay_s * 1000)));
+    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      self->reconnect_scheduled_ = false;
+      if (ec || self->stopping_) return;
+      self->ws_.reset();
+      self->read_buffer_.consume(self->read_buffer_.size());
+      self->DoResolve();
+    });
+  }
+
+  RobotLinkClientOptions options_;
+  net::io_context ioc_;
+  tcp::resolver resolver_;
+  net::steady_timer timer_;
+  net::executor_work_guard<net::io_context::executor_type> guard_;
+  std::unique_ptr<websocket::stream<beast::tcp_stream>> ws_;
+  beast::flat_buffer read_buffer_;
+  std::deque<std::string> queue_;
+  std::string in_flight_;
+  uint64_t next_seq_ = 1;
+  bool writing_ = false;
+  bool stopping_ = false;
+  bool reconnect_scheduled_ = false;
+  std::atomic<bool> connected_{false};
+  std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0}, connects_{0};
+  std::atomic<std::size_t> pending_{0};
+  std::mutex callback_mutex_;
+  std::function<void(const std::string&)> on_frame_;
+};
+
+RobotLinkClient::RobotLinkClient(RobotLinkClientOptions options)
+    : impl_(std::make_shared<Impl>(std::move(options))) {}
+
+RobotLinkClient::~RobotLinkClient() { Stop(); }
+
+void RobotLinkClient::Start() {
+  if (thread_.joinable()) return;
+  impl_->Begin();
+  thread_ = std::thread([impl = impl_] {
+    try {
+      impl->ioc().run();
+    } catch (const std::exception& e) {
+      CANARY_LOG(Error) << "robot link client stopped: " << e.what();
+    }
+  });
+}
+
+void RobotLinkClient::Send(Payload payload, Time stamp) { impl_->Enqueue(std::move(payload), stamp); }
+
+bool RobotLinkClient::Flush(double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  // A short grace so messages posted just before are counted.
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (impl_->Idle()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return impl_->Idle();
+}
+
+void RobotLinkClient::Stop() {
+  if (!thread_.joinable()) return;
+  impl_->Shutdown();
+  thread_.join();
+}
+
+RobotLinkClientStats RobotLinkClient::stats() const { return impl_->Stats(); }
+
+void RobotLinkClient::set_on_station_frame(std::function<void(const std::string&)> callback) {
+  impl_->set_on_frame(std::move(callback));
+}
+
+}  // namespace canary::robot_link
