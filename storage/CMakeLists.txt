@@ -1,1 +1,12 @@
-# filled in below
+add_library(canary_storage
+  sqlite/database.cc
+  station_store.cc)
+add_library(canary::storage ALIAS canary_storage)
+target_include_directories(canary_storage PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_storage
+  PUBLIC canary_common canary_mapping
+  PRIVATE SQLite::SQLite3 canary_warnings)
+
+canary_add_test(NAME storage_test
+  SOURCES station_store_test.cc
+  LIBS canary_storage SQLite::SQLite3)

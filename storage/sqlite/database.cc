@@ -1,0 +1,168 @@
+#include "storage/sqlite/database.h"
+
+#include <sqlite3.h>
+
+#include <utility>
+
+namespace canary::storage {
+namespace {
+
+Unexpected SqlError(sqlite3* db, std::string_view what) {
+  return MakeError("sqlite_error", std::string(what) + ": " + (db ? sqlite3_errmsg(db) : "?"));
+}
+
+}  // namespace
+
+Statement::Statement(Statement&& o) noexcept
+    : db_(std::exchange(o.db_, nullptr)),
+      stmt_(std::exchange(o.stmt_, nullptr)),
+      bind_error_(std::move(o.bind_error_)) {}
+Statement& Statement::operator=(Statement&& o) noexcept {
+  if (this != &o) {
+    if (stmt_) sqlite3_finalize(stmt_);
+    db_ = std::exchange(o.db_, nullptr);
+    stmt_ = std::exchange(o.stmt_, nullptr);
+    bind_error_ = std::move(o.bind_error_);
+  }
+  return *this;
+}
+Statement::~Statement() {
+  if (stmt_) sqlite3_finalize(stmt_);
+}
+
+Statement& Statement::Bind(int index, int64_t value) {
+  if (sqlite3_bind_int64(stmt_, index, value) != SQLITE_OK && bind_error_.empty()) {
+    bind_error_ = sqlite3_errmsg(db_);
+  }
+  return *this;
+}
+Statement& Statement::Bind(int index, double value) {
+  if (sqlite3_bind_double(stmt_, index, value) != SQLITE_OK && bind_error_.empty()) {
+    bind_error_ = sqlite3_errmsg(db_);
+  }
+  return *this;
+}
+Statement& Statement::Bind(int index, std::string_view value) {
+  if (sqlite3_bind_text(stmt_, index, value.data(), static_cast<int>(value.size()),
+                        SQLITE_TRANSIENT) != SQLITE_OK &&
+      bind_error_.empty()) {
+    bind_error_ = sqlite3_errmsg(db_);
+  }
+  return *this;
+}
+
+Result<bool> Statement::Step() {
+  if (!bind_error_.empty()) return MakeError("sqlite_error", "bind: " + bind_error_);
+  const int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  return SqlError(db_, "step");
+}
+
+Status Statement::Run() {
+  while (true) {
+    auto r = Step();
+    if (!r) return Unexpected{r.error()};
+    if (!*r) return OkStatus();
+  }
+}
+
+void Statement::Reset() {
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+  bind_error_.clear();
+}
+
+int64_t Statement::ColumnInt(int index) const { return sqlite3_column_int64(stmt_, index); }
+double Statement::ColumnDouble(int index) const { return sqlite3_column_double(stmt_, index); }
+std::string Statement::ColumnText(int index) const {
+  const auto* p = sqlite3_column_text(stmt_, index);
+  return p ? std::string(reinterpret_cast<const char*>(p),
+                         static_cast<std::size_t>(sqlite3_column_bytes(stmt_, index)))
+           : std::string();
+}
+
+Result<Database> Database::Open(const std::string& path) {
+  sqlite3* raw = nullptr;
+  const int rc = sqlite3_open_v2(path.c_str(), &raw,
+                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                                 nullptr);
+  Database db(raw, path);
+  if (rc != SQLITE_OK) return SqlError(raw, "open " + path);
+  sqlite3_busy_timeout(raw, 5000);
+  for (const char* pragma : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
+                             "PRAGMA foreign_keys=ON"}) {
+    // journal_mode returns a row, so step rather than exec-and-ignore.
+    auto stmt = db.Prepare(pragma);
+    if (!stmt) return Unexpected{stmt.error()};
+    if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+  }
+  return db;
+}
+
+Database::Database(Database&& o) noexcept
+    : db_(std::exchange(o.db_, nullptr)), path_(std::move(o.path_)) {}
+Database& Database::operator=(Database&& o) noexcept {
+  if (this != &o) {
+    if (db_) sqlite3_close(db_);
+    db_ = std::exchange(o.db_, nullptr);
+    path_ = std::move(o.path_);
+  }
+  return *this;
+}
+Database::~Database() {
+  if (db_) {
+    sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+    sqlite3_close(db_);
+  }
+}
+
+Status Database::Exec(std::string_view sql) {
+  char* err = nullptr;
+  const std::string text(sql);
+  if (sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string message = err ? err : "unknown error";
+    sqlite3_free(err);
+    return MakeError("sqlite_error", message);
+  }
+  return OkStatus();
+}
+
+Result<Statement> Database::Prepare(std::string_view sql) {
+  sqlite3_stmt* stmt = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr) !=
+      SQLITE_OK) {
+    return SqlError(db_, "prepare");
+  }
+  return Statement(db_, stmt);
+}
+
+Result<int64_t> Database::UserVersion() {
+  auto stmt = Prepare("PRAGMA user_version");
+  if (!stmt) return Unexpected{stmt.error()};
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  return *row ? stmt->ColumnInt(0) : 0;
+}
+
+int64_t Database::LastInsertRowId() const { return sqlite3_last_insert_rowid(db_); }
+
+Status Database::Checkpoint() {
+  if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr) !=
+      SQLITE_OK) {
+    return SqlError(db_, "checkpoint");
+  }
+  return OkStatus();
+}
+
+Transaction::Transaction(Database& db) : db_(db), begin_(db.Exec("BEGIN IMMEDIATE")) {}
+Transaction::~Transaction() {
+  if (!done_ && begin_) (void)db_.Exec("ROLLBACK");
+}
+Status Transaction::Commit() {
+  if (!begin_) return begin_;
+  done_ = true;
+  return db_.Exec("COMMIT");
+}
+
+}  // namespace canary::storage

@@ -1,0 +1,90 @@
+// A thin RAII layer over SQLite: prepared statements only, errors as values.
+// One Database per thread (SQLite connections are not shared across threads
+// here); WAL mode lets readers in other connections run alongside the writer.
+#ifndef CANARY_STORAGE_SQLITE_DATABASE_H_
+#define CANARY_STORAGE_SQLITE_DATABASE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "common/result.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace canary::storage {
+
+class Statement {
+ public:
+  Statement(Statement&&) noexcept;
+  Statement& operator=(Statement&&) noexcept;
+  ~Statement();
+
+  // Parameters are 1-based, as in SQLite.
+  Statement& Bind(int index, int64_t value);
+  Statement& Bind(int index, double value);
+  Statement& Bind(int index, std::string_view value);
+  // Advances; true when a row is available, false when done.
+  Result<bool> Step();
+  // Step() until done (for statements without rows).
+  Status Run();
+  void Reset();
+
+  int64_t ColumnInt(int index) const;
+  double ColumnDouble(int index) const;
+  std::string ColumnText(int index) const;
+
+ private:
+  friend class Database;
+  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* stmt_ = nullptr;
+  std::string bind_error_;
+};
+
+class Database {
+ public:
+  // Opens (creating if needed) the database file at 'path' (":memory:" for a
+  // private in-memory one), in WAL mode with synchronous=FULL: an alarm the
+  // station has accepted survives a power cut.
+  static Result<Database> Open(const std::string& path);
+
+  Database(Database&&) noexcept;
+  Database& operator=(Database&&) noexcept;
+  ~Database();  // Checkpoints the WAL and closes.
+
+  Status Exec(std::string_view sql);  // For schema statements without parameters.
+  Result<Statement> Prepare(std::string_view sql);
+  Result<int64_t> UserVersion();
+  int64_t LastInsertRowId() const;
+  // Copies the WAL into the main file (for a clean shutdown or a backup).
+  Status Checkpoint();
+  const std::string& path() const { return path_; }
+
+ private:
+  Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+// Begins in the constructor, rolls back in the destructor unless committed.
+class Transaction {
+ public:
+  explicit Transaction(Database& db);
+  ~Transaction();
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  const Status& begin_status() const { return begin_; }
+  Status Commit();
+
+ private:
+  Database& db_;
+  Status begin_;
+  bool done_ = false;
+};
+
+}  // namespace canary::storage
+
+#endif  // CANARY_STORAGE_SQLITE_DATABASE_H_

@@ -1,0 +1,142 @@
+#include "storage/station_store.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <random>
+
+namespace canary::storage {
+namespace {
+
+class StationStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::random_device rd;
+    dir_ = std::filesystem::temp_directory_path() / ("canary-store-" + std::to_string(rd()));
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "station.db").string();
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  static AlarmRecord Alarm(double t_s, const std::string& gas, const std::string& level) {
+    AlarmRecord a;
+    a.time = FromUnixSeconds(t_s);
+    a.received = FromUnixSeconds(t_s + 0.2);
+    a.robot = "ugv1";
+    a.sensor_id = "gas-" + gas;
+    a.seq = static_cast<uint64_t>(t_s);
+    a.gas = gas;
+    a.value = 12.5;
+    a.unit = "ppm";
+    a.level = level;
+    a.threshold = 10;
+    a.x_m = 20.5;
+    a.y_m = 15.25;
+    a.lat_deg = 50.93;
+    a.lon_deg = 13.34;
+    a.alt_m = 400;
+    return a;
+  }
+
+  std::filesystem::path dir_;
+  std::string path_;
+};
+
+TEST_F(StationStoreTest, MigratesAFreshFileToTheCurrentSchema) {
+  ASSERT_TRUE(StationStore::Open(path_).has_value());
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &stmt, nullptr);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int64(stmt, 0), kSchemaVersion);
+  sqlite3_finalize(stmt);
+  sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &stmt, nullptr);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)), "wal");
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+}
+
+TEST_F(StationStoreTest, ListsAlarmsNewestFirstWithPaging) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store.has_value());
+  for (int i = 0; i < 5; ++i) {
+    auto id = store->InsertAlarm(Alarm(1797052000.0 + i, i % 2 ? "CH4" : "H2S", "A1"));
+    ASSERT_TRUE(id.has_value()) << id.error().message;
+  }
+  EXPECT_EQ(*store->CountAlarms(), 5);
+  auto page = store->ListAlarms(2, 0);
+  ASSERT_TRUE(page.has_value());
+  ASSERT_EQ(page->size(), 2u);
+  EXPECT_NEAR(ToUnixSeconds((*page)[0].time), 1797052004.0, 1e-6);
+  EXPECT_NEAR(ToUnixSeconds((*page)[1].time), 1797052003.0, 1e-6);
+  auto next = store->ListAlarms(2, 2);
+  ASSERT_EQ(next->size(), 2u);
+  EXPECT_NEAR(ToUnixSeconds((*next)[0].time), 1797052002.0, 1e-6);
+  EXPECT_EQ(store->ListAlarms(10, 4)->size(), 1u);
+  EXPECT_TRUE(store->ListAlarms(10, 50)->empty());
+}
+
+TEST_F(StationStoreTest, AlarmsSurviveReopening) {
+  {
+    auto store = StationStore::Open(path_);
+    ASSERT_TRUE(store->InsertAlarm(Alarm(1797052000.5, "H2S", "A2")).has_value());
+  }
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store.has_value());
+  auto all = store->ListAlarms(10, 0);
+  ASSERT_EQ(all->size(), 1u);
+  const AlarmRecord& a = (*all)[0];
+  EXPECT_EQ(a.gas, "H2S");
+  EXPECT_EQ(a.level, "A2");
+  EXPECT_EQ(a.robot, "ugv1");
+  EXPECT_DOUBLE_EQ(a.x_m, 20.5);
+  EXPECT_DOUBLE_EQ(a.lat_deg, 50.93);
+  EXPECT_NEAR(ToUnixSeconds(a.received), 1797052000.7, 1e-6);
+}
+
+TEST_F(StationStoreTest, ConstraintViolationIsAnErrorNotACrash) {
+  auto store = StationStore::Open(path_);
+  auto bad = store->InsertAlarm(Alarm(1797052000, "H2S", "A9"));
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_EQ(bad.error().code, "sqlite_error");
+  AlarmRecord bad_lat = Alarm(1797052000, "H2S", "A1");
+  bad_lat.lat_deg = 123;
+  EXPECT_FALSE(store->InsertAlarm(bad_lat).has_value());
+  EXPECT_EQ(*store->CountAlarms(), 0);
+}
+
+TEST_F(StationStoreTest, RefusesANewerSchema) {
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    sqlite3_exec(db, "PRAGMA user_version = 99", nullptr, nullptr, nullptr);
+    sqlite3_close(db);
+  }
+  auto store = StationStore::Open(path_);
+  ASSERT_FALSE(store.has_value());
+  EXPECT_EQ(store.error().code, "schema_too_new");
+}
+
+TEST_F(StationStoreTest, UnwritablePathIsAnError) {
+  auto store = StationStore::Open((dir_ / "no" / "such" / "dir" / "x.db").string());
+  ASSERT_FALSE(store.has_value());
+  EXPECT_EQ(store.error().code, "sqlite_error");
+}
+
+TEST_F(StationStoreTest, UpsertRobotKeepsFirstSeen) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store->UpsertRobot({"ugv1", "ugv", FromUnixSeconds(100), FromUnixSeconds(100)}));
+  ASSERT_TRUE(store->UpsertRobot({"ugv1", "ugv", FromUnixSeconds(500), FromUnixSeconds(500)}));
+  ASSERT_TRUE(store->UpsertRobot({"uav1", "uav", FromUnixSeconds(200), FromUnixSeconds(200)}));
+  auto robots = store->ListRobots();
+  ASSERT_EQ(robots->size(), 2u);
+  EXPECT_EQ((*robots)[1].id, "ugv1");
+  EXPECT_NEAR(ToUnixSeconds((*robots)[1].first_seen), 100, 1e-9);
+  EXPECT_NEAR(ToUnixSeconds((*robots)[1].last_seen), 500, 1e-9);
+}
+
+}  // namespace
+}  // namespace canary::storage
