@@ -1,1 +1,20 @@
-# filled in below
+# Simulated world for canary-sim: scenario geometry, gas plumes and a
+# simulated P3-AT robot. Pure and deterministic (no sockets, clocks, threads
+# or files).
+add_library(canary_sim_world
+  geometry.cc
+  gas_field.cc
+  robot_model.cc
+  scenario.cc)
+target_include_directories(canary_sim_world PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_sim_world
+  PUBLIC canary_common canary_mapping
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME sim_world_test
+  SOURCES scenario_test.cc gas_field_test.cc robot_model_test.cc
+  LIBS canary_sim_world)
+
+# canary-sim executable: see below
+add_executable(canary-sim main.cc)
+target_link_libraries(canary-sim PRIVATE canary_sim_world canary_robot_link_client canary_warnings)

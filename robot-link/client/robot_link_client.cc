@@ -133,8 +133,9 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
                      << options_.station.host << ":" << options_.station.port
                      << options_.station.path;
     // Hello goes first on every connection, ahead of anything queued.
-    RobotMessage hello{{kProtocolVersion, "hello", options_.robot_id, next_seq_++, hello_stamp()},
+    RobotMessage hello{{kProtocolVersion, "hello", options_.robot_id, 0, hello_stamp()},
                        options_.hello};
+    std::get<Hello>(hello.payload).boot_id = boot_id_;
     queue_.push_front(Encode(hello));
     DoRead();
     MaybeWrite();
@@ -227,6 +228,10 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::deque<std::string> queue_;
   std::string in_flight_;
   uint64_t next_seq_ = 1;
+  // Identifies this client instance, so the station can tell a reconnect
+  // (sequence continues) from a restart (sequence starts over).
+  const std::string boot_id_ = std::to_string(
+      std::chrono::system_clock::now().time_since_epoch().count());
   bool writing_ = false;
   bool stopping_ = false;
   bool reconnect_scheduled_ = false;

@@ -111,6 +111,7 @@ Result<Payload> DecodeHello(FieldReader& r, const Json& data) {
     }
   }
   (void)data;
+  hello.boot_id = r.String("boot_id", 64, false);
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(hello)};
 }
@@ -243,6 +244,7 @@ Json EncodePayload(const Payload& payload) {
         using T = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<T, Hello>) {
           d["kind"] = p.kind == RobotKind::kUav ? "uav" : "ugv";
+          if (!p.boot_id.empty()) d["boot_id"] = p.boot_id;
           d["sensors"] = Json::array();
           for (const auto& s : p.sensors) {
             Json js = {{"id", s.id}, {"type", s.type}};

@@ -29,7 +29,7 @@ std::string ErrorCode(const Json& j) {
 
 TEST(CodecTest, RoundTripsEveryMessageType) {
   RobotMessage hello{{0, "hello", "ugv1", 1, FromUnixSeconds(1797052180)},
-                     Hello{RobotKind::kUgv, {{"gas0", "gas", "CH4", "%vol"}, {"laser0", "laser", "", ""}}}};
+                     Hello{RobotKind::kUgv, {{"gas0", "gas", "CH4", "%vol"}, {"laser0", "laser", "", ""}}, "boot-1"}};
   LaserScanMessage scan_msg;
   scan_msg.sensor_id = "laser0";
   scan_msg.scan.angle_min_rad = -1;

@@ -35,9 +35,13 @@ struct SensorInfo {
   std::string unit;  // For gas sensors.
 };
 
+// Opens a session. Its own seq is not part of the sequence (send 0).
 struct Hello {
   RobotKind kind = RobotKind::kUgv;
   std::vector<SensorInfo> sensors;
+  // Changes each time the robot's software starts; a new boot_id restarts
+  // the sequence numbers, the same one continues them after a reconnect.
+  std::string boot_id;
 };
 
 // Pose of the robot base in its odometry frame. In v0 the odometry frame is

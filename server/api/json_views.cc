@@ -1,0 +1,118 @@
+#include "server/api/json_views.h"
+
+#include <cmath>
+
+namespace canary::server {
+
+using Json = nlohmann::json;
+
+namespace {
+// Positions to millimetres, angles to milliradians: enough for operators,
+// and it keeps frames small.
+double Round(double v, double scale) { return std::round(v * scale) / scale; }
+}  // namespace
+
+std::string Dump(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
+
+Json RobotJson(const RobotView& r) {
+  Json j = {{"id", r.id},
+            {"kind", r.kind == robot_link::RobotKind::kUav ? "uav" : "ugv"},
+            {"connected", r.connected},
+            {"last_seen", FormatIso8601(r.last_seen)}};
+  if (r.pose) {
+    j["pose"] = {{"x_m", Round(r.pose->x_m, 1000)},
+                 {"y_m", Round(r.pose->y_m, 1000)},
+                 {"z_m", Round(r.pose->z_m, 1000)},
+                 {"yaw_rad", Round(r.pose->yaw_rad, 1000)}};
+  } else {
+    j["pose"] = nullptr;
+  }
+  Json gas = Json::object();
+  for (const auto& [name, g] : r.gas) {
+    gas[name] = {{"value", g.value}, {"unit", g.unit}, {"stamp", FormatIso8601(g.stamp)}};
+  }
+  j["gas"] = std::move(gas);
+  if (r.gps && r.gps->status != robot_link::GpsStatus::kNoFix) {
+    j["gps"] = {{"lat_deg", r.gps->lat_deg},
+                {"lon_deg", r.gps->lon_deg},
+                {"alt_m", r.gps->alt_m},
+                {"status", "fix"}};
+  } else {
+    j["gps"] = nullptr;
+  }
+  j["heading_rad"] = r.heading_rad ? Json(Round(*r.heading_rad, 1000)) : Json(nullptr);
+  return j;
+}
+
+Json AlarmJson(const storage::AlarmRecord& a) {
+  Json j = {{"id", a.id},
+            {"time", FormatIso8601(a.time)},
+            {"received", FormatIso8601(a.received)},
+            {"robot", a.robot},
+            {"sensor_id", a.sensor_id},
+            {"gas", a.gas},
+            {"value", a.value},
+            {"unit", a.unit},
+            {"level", a.level},
+            {"threshold", a.threshold},
+            {"x_m", Round(a.x_m, 1000)},
+            {"y_m", Round(a.y_m, 1000)},
+            {"z_m", Round(a.z_m, 1000)},
+            {"lat_deg", Round(a.lat_deg, 1e8)},
+            {"lon_deg", Round(a.lon_deg, 1e8)},
+            {"alt_m", Round(a.alt_m, 1000)}};
+  return j;
+}
+
+Json SiteJson(const geo::SiteOrigin& site) {
+  return {{"lat_deg", site.origin.lat_deg},
+          {"lon_deg", site.origin.lon_deg},
+          {"alt_m", site.origin.alt_m},
+          {"x_axis_from_east_rad", site.x_axis_from_east_rad}};
+}
+
+std::string Base64Encode(const std::vector<uint8_t>& in) {
+  static constexpr char kTable[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const uint32_t v = (in[i] << 16) | (in[i + 1] << 8) | in[i + 2];
+    out += kTable[(v >> 18) & 63];
+    out += kTable[(v >> 12) & 63];
+    out += kTable[(v >> 6) & 63];
+    out += kTable[v & 63];
+  }
+  if (i + 1 == in.size()) {
+    const uint32_t v = in[i] << 16;
+    out += kTable[(v >> 18) & 63];
+    out += kTable[(v >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == in.size()) {
+    const uint32_t v = (in[i] << 16) | (in[i + 1] << 8);
+    out += kTable[(v >> 18) & 63];
+    out += kTable[(v >> 12) & 63];
+    out += kTable[(v >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+std::vector<std::string> TileFrames(const mapping::OccupancyGrid& grid,
+                                    const std::vector<mapping::TileIndex>& tiles,
+                                    std::size_t tiles_per_frame) {
+  std::vector<std::string> frames;
+  for (std::size_t start = 0; start < tiles.size(); start += tiles_per_frame) {
+    Json list = Json::array();
+    for (std::size_t i = start; i < std::min(tiles.size(), start + tiles_per_frame); ++i) {
+      list.push_back({{"tx", tiles[i].x},
+                      {"ty", tiles[i].y},
+                      {"data", Base64Encode(grid.TileBytes(tiles[i]))}});
+    }
+    frames.push_back(Dump({{"type", "tiles"}, {"tiles", std::move(list)}}));
+  }
+  return frames;
+}
+
+}  // namespace canary::server

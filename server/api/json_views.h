@@ -1,0 +1,59 @@
+// JSON renderings of station state for the HTTP API and the /live feed
+// (docs/live-protocol.md). The only place the server's domain types meet JSON.
+#ifndef CANARY_SERVER_API_JSON_VIEWS_H_
+#define CANARY_SERVER_API_JSON_VIEWS_H_
+
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/geo/local_frame.h"
+#include "common/time.h"
+#include "mapping/grid/occupancy_grid.h"
+#include "robot-link/protocol/messages.h"
+#include "storage/station_store.h"
+
+namespace canary::server {
+
+struct GasLatest {
+  double value = 0;
+  std::string unit;
+  Time stamp{};
+};
+
+struct Pose3 {
+  double x_m = 0, y_m = 0, z_m = 0, yaw_rad = 0;
+};
+
+// What the station knows about one robot, as shown to operators.
+struct RobotView {
+  std::string id;
+  robot_link::RobotKind kind = robot_link::RobotKind::kUgv;
+  bool connected = false;
+  std::optional<Pose3> pose;
+  Time last_seen{};  // Station clock.
+  std::map<std::string, GasLatest> gas;
+  std::optional<robot_link::GpsFix> gps;
+  std::optional<double> heading_rad;
+};
+
+nlohmann::json RobotJson(const RobotView& robot);
+nlohmann::json AlarmJson(const storage::AlarmRecord& alarm);
+nlohmann::json SiteJson(const geo::SiteOrigin& site);
+
+std::string Base64Encode(const std::vector<uint8_t>& bytes);
+
+// 'tiles' frames for the given tiles, at most 'tiles_per_frame' in each.
+std::vector<std::string> TileFrames(const mapping::OccupancyGrid& grid,
+                                    const std::vector<mapping::TileIndex>& tiles,
+                                    std::size_t tiles_per_frame);
+
+// Dumps with invalid UTF-8 replaced, so rendering never throws.
+std::string Dump(const nlohmann::json& j);
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_API_JSON_VIEWS_H_

@@ -1,0 +1,243 @@
+#include "server/app/config.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace canary::server {
+namespace {
+
+using Json = nlohmann::json;
+
+Status ParseListen(const std::string& text, StationConfig* config) {
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0) {
+    return MakeError("bad_config", "--listen wants HOST:PORT, got '" + text + "'");
+  }
+  const std::string port = text.substr(colon + 1);
+  if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoi(port) > 65535) {
+    return MakeError("bad_config", "bad port in --listen '" + text + "'");
+  }
+  config->listen_host = text.substr(0, colon);
+  config->listen_port = static_cast<uint16_t>(std::stoi(port));
+  return OkStatus();
+}
+
+Result<double> NumberField(const Json& obj, const char* key, const std::string& where) {
+  auto it = obj.find(key);
+  if (it == obj.end() || !it->is_number() || !std::isfinite(it->get<double>())) {
+    return MakeError("bad_config", where + "." + key + " must be a finite number");
+  }
+  return it->get<double>();
+}
+
+Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
+                 const std::string& where) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    bool ok = false;
+    for (const char* a : allowed) ok = ok || it.key() == a;
+    if (!ok) return MakeError("bad_config", "unknown key '" + where + it.key() + "'");
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+Status ApplyConfigJson(const std::string& text, StationConfig* config) {
+  const Json root = Json::parse(text, nullptr, false);
+  if (root.is_discarded() || !root.is_object()) {
+    return MakeError("bad_config", "config file is not a JSON object");
+  }
+  if (auto s = CheckKeys(root, {"listen", "db", "web", "site", "grid", "thresholds"}, ""); !s) {
+    return s;
+  }
+  if (root.contains("listen")) {
+    if (!root["listen"].is_string()) return MakeError("bad_config", "listen must be a string");
+    if (auto s = ParseListen(root["listen"].get<std::string>(), config); !s) return s;
+  }
+  for (const auto& [key, field] : {std::pair{"db", &config->db_path}, {"web", &config->web_dir}}) {
+    if (!root.contains(key)) continue;
+    if (!root[key].is_string()) return MakeError("bad_config", std::string(key) + " must be a string");
+    *field = root[key].get<std::string>();
+  }
+  if (root.contains("site")) {
+    const Json& site = root["site"];
+    if (!site.is_object()) return MakeError("bad_config", "site must be an object");
+    if (auto s = CheckKeys(site, {"lat_deg", "lon_deg", "alt_m", "x_axis_from_east_deg"}, "site.");
+        !s) {
+      return s;
+    }
+    auto lat = NumberField(site, "lat_deg", "site");
+    auto lon = NumberField(site, "lon_deg", "site");
+    if (!lat) return Unexpected{lat.error()};
+    if (!lon) return Unexpected{lon.error()};
+    config->site.origin.lat_deg = *lat;
+    config->site.origin.lon_deg = *lon;
+    if (site.contains("alt_m")) {
+      auto alt = NumberField(site, "alt_m", "site");
+      if (!alt) return Unexpected{alt.error()};
+      config->site.origin.alt_m = *alt;
+    }
+    if (site.contains("x_axis_from_east_deg")) {
+      auto h = NumberField(site, "x_axis_from_east_deg", "site");
+      if (!h) return Unexpected{h.error()};
+      config->site.x_axis_from_east_rad = *h * M_PI / 180.0;
+    }
+    if (auto frame = geo::LocalFrame::Create(config->site); !frame) {
+      return MakeError("bad_config", frame.error().message);
+    }
+  }
+  if (root.contains("grid")) {
+    const Json& grid = root["grid"];
+    if (!grid.is_object()) return MakeError("bad_config", "grid must be an object");
+    if (auto s = CheckKeys(grid, {"resolution_m", "max_tiles"}, "grid."); !s) return s;
+    if (grid.contains("resolution_m")) {
+      auto r = NumberField(grid, "resolution_m", "grid");
+      if (!r) return Unexpected{r.error()};
+      if (*r < 0.01 || *r > 1.0) return MakeError("bad_config", "grid.resolution_m must be 0.01..1");
+      config->grid.resolution_m = *r;
+    }
+    if (grid.contains("max_tiles")) {
+      auto t = NumberField(grid, "max_tiles", "grid");
+      if (!t) return Unexpected{t.error()};
+      if (*t < 1 || *t > 1e6) return MakeError("bad_config", "grid.max_tiles must be 1..1e6");
+      config->grid.max_tiles = static_cast<int>(*t);
+    }
+  }
+  if (root.contains("thresholds")) {
+    const Json& th = root["thresholds"];
+    if (!th.is_object()) return MakeError("bad_config", "thresholds must be an object");
+    for (auto it = th.begin(); it != th.end(); ++it) {
+      const std::string where = "thresholds." + it.key();
+      if (!it->is_object()) return MakeError("bad_config", where + " must be an object");
+      if (auto s = CheckKeys(*it, {"unit", "a1", "a2", "idlh", "hysteresis_fraction"}, where + ".");
+          !s) {
+        return s;
+      }
+      mapping::GasThresholds t;
+      t.gas = it.key();
+      t.oxygen = it.key() == "O2";
+      for (const auto& d : config->thresholds) {
+        if (d.gas == t.gas) t = d;
+      }
+      if (it->contains("unit")) {
+        if (!(*it)["unit"].is_string()) return MakeError("bad_config", where + ".unit must be a string");
+        t.unit = (*it)["unit"].get<std::string>();
+      }
+      if (!mapping::ConvertConcentration(1.0, t.unit, "ppm")) {
+        return MakeError("bad_config", where + ".unit must be ppm, ppb or %vol");
+      }
+      for (const char* key : {"a1", "a2"}) {
+        if (!it->contains(key)) {
+          if (t.unit.empty() || (t.a1 == 0 && t.a2 == 0)) {
+            return MakeError("bad_config", where + "." + key + " is required for a new gas");
+          }
+          continue;
+        }
+        auto v = NumberField(*it, key, where);
+        if (!v) return Unexpected{v.error()};
+        (std::string(key) == "a1" ? t.a1 : t.a2) = *v;
+      }
+      if (it->contains("idlh")) {
+        auto v = NumberField(*it, "idlh", where);
+        if (!v) return Unexpected{v.error()};
+        t.idlh = *v;
+      }
+      if (it->contains("hysteresis_fraction")) {
+        auto v = NumberField(*it, "hysteresis_fraction", where);
+        if (!v) return Unexpected{v.error()};
+        if (*v < 0 || *v > 0.5) return MakeError("bad_config", where + ".hysteresis_fraction must be 0..0.5");
+        t.hysteresis_fraction = *v;
+      }
+      if (!t.oxygen && !(t.a1 < t.a2)) return MakeError("bad_config", where + ": a1 must be below a2");
+      if (t.idlh && *t.idlh <= t.a2) return MakeError("bad_config", where + ": idlh must be above a2");
+      bool replaced = false;
+      for (auto& d : config->thresholds) {
+        if (d.gas == t.gas) {
+          d = t;
+          replaced = true;
+        }
+      }
+      if (!replaced) config->thresholds.push_back(t);
+    }
+  }
+  return OkStatus();
+}
+
+std::string UsageText() {
+  return R"(canary-station: operator control station for gas-mapping rescue robots
+
+Usage: canary-station [options]
+  --listen HOST:PORT   HTTP and WebSocket endpoint (default 127.0.0.1:8080; port 0 = any free)
+  --db PATH            SQLite database file (default var/canary.db; created if missing)
+  --web DIR            dashboard files (default: the web/ folder of the source tree)
+  --config FILE        JSON configuration (site origin, thresholds, grid); flags override it
+  --port-file PATH     write the bound port to PATH once listening
+  --threads N          network threads (default 1)
+  --verbose            debug logging
+  --version            print the version
+  --help               this text
+
+Endpoints: GET /api/health, /api/robots, /api/alarms?limit=&offset=;
+           WebSocket /robot (robot link), /live (dashboard feed); dashboard at /.
+)";
+}
+
+Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
+  ParsedCommandLine out;
+  std::vector<std::string> args(argv + 1, argv + argc);
+  // The config file first, so flags override it wherever they appear.
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] != "--config") continue;
+    if (i + 1 >= args.size()) return MakeError("bad_config", "--config needs a file");
+    std::ifstream in(args[i + 1]);
+    if (!in) return MakeError("bad_config", "cannot read config file " + args[i + 1]);
+    std::stringstream text;
+    text << in.rdbuf();
+    if (auto s = ApplyConfigJson(text.str(), &out.config); !s) {
+      return MakeError("bad_config", args[i + 1] + ": " + s.error().message);
+    }
+  }
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> Result<std::string> {
+      if (i + 1 >= args.size()) return MakeError("bad_config", a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      out.action = CliAction::kHelp;
+    } else if (a == "--version") {
+      out.action = CliAction::kVersion;
+    } else if (a == "--verbose") {
+      out.config.verbose = true;
+    } else if (a == "--config") {
+      ++i;
+    } else if (a == "--listen" || a == "--db" || a == "--web" || a == "--port-file" ||
+               a == "--threads") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      if (a == "--listen") {
+        if (auto s = ParseListen(*v, &out.config); !s) return Unexpected{s.error()};
+      } else if (a == "--db") {
+        out.config.db_path = *v;
+      } else if (a == "--web") {
+        out.config.web_dir = *v;
+      } else if (a == "--port-file") {
+        out.config.port_file = *v;
+      } else {
+        if (v->empty() || v->find_first_not_of("0123456789") != std::string::npos ||
+            v->size() > 2 || std::stoi(*v) < 1) {
+          return MakeError("bad_config", "--threads wants 1..99");
+        }
+        out.config.network_threads = std::stoi(*v);
+      }
+    } else {
+      return MakeError("bad_config", "unknown option '" + a + "' (see --help)");
+    }
+  }
+  return out;
+}
+
+}  // namespace canary::server

@@ -1,0 +1,52 @@
+// canary-station's configuration: defaults, then the --config JSON file, then
+// command-line flags. Parsed once at start-up (exceptions are fine there, but
+// these return errors so main can print them plainly).
+#ifndef CANARY_SERVER_APP_CONFIG_H_
+#define CANARY_SERVER_APP_CONFIG_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/geo/local_frame.h"
+#include "common/result.h"
+#include "mapping/gas/gas_alarm_rules.h"
+#include "mapping/grid/occupancy_grid.h"
+
+namespace canary::server {
+
+struct StationConfig {
+  std::string listen_host = "127.0.0.1";
+  uint16_t listen_port = 8080;  // 0 picks a free port (see port_file).
+  std::string db_path = "var/canary.db";
+  std::string web_dir;          // Empty: the web/ folder of the source tree.
+  std::string port_file;        // If set, the bound port is written here.
+  // Default site: the portal of the Reiche Zeche research mine, Freiberg.
+  geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
+  std::vector<mapping::GasThresholds> thresholds = mapping::DefaultGasThresholds();
+  mapping::OccupancyGridOptions grid;
+  int network_threads = 1;
+  bool verbose = false;
+};
+
+// What the command line asked for besides running.
+enum class CliAction { kRun, kHelp, kVersion };
+
+struct ParsedCommandLine {
+  CliAction action = CliAction::kRun;
+  StationConfig config;
+};
+
+// Parses argv (argv[0] is skipped). Reads --config FILE when given, and lets
+// flags override it.
+Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv);
+
+// Applies a JSON config document to 'config' (unknown keys are errors, so a
+// typo does not silently leave a default in force).
+Status ApplyConfigJson(const std::string& text, StationConfig* config);
+
+std::string UsageText();
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_APP_CONFIG_H_

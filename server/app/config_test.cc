@@ -1,0 +1,83 @@
+#include "server/app/config.h"
+
+#include <gtest/gtest.h>
+
+namespace canary::server {
+namespace {
+
+Result<ParsedCommandLine> Parse(std::vector<const char*> args) {
+  args.insert(args.begin(), "canary-station");
+  return ParseCommandLine(static_cast<int>(args.size()), args.data());
+}
+
+TEST(ConfigTest, DefaultsAreLoopbackAndVarDb) {
+  auto p = Parse({});
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->config.listen_host, "127.0.0.1");
+  EXPECT_EQ(p->config.listen_port, 8080);
+  EXPECT_EQ(p->config.db_path, "var/canary.db");
+  EXPECT_EQ(p->action, CliAction::kRun);
+}
+
+TEST(ConfigTest, FlagsOverride) {
+  auto p = Parse({"--listen", "127.0.0.1:0", "--db", "/tmp/x.db", "--web", "/srv/web", "--threads", "2"});
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->config.listen_port, 0);
+  EXPECT_EQ(p->config.db_path, "/tmp/x.db");
+  EXPECT_EQ(p->config.web_dir, "/srv/web");
+  EXPECT_EQ(p->config.network_threads, 2);
+}
+
+TEST(ConfigTest, RejectsBadFlags) {
+  EXPECT_FALSE(Parse({"--listen", "8080"}).has_value());
+  EXPECT_FALSE(Parse({"--listen", "127.0.0.1:99999"}).has_value());
+  EXPECT_FALSE(Parse({"--bogus"}).has_value());
+  EXPECT_FALSE(Parse({"--db"}).has_value());
+  EXPECT_FALSE(Parse({"--config", "/no/such/file.json"}).has_value());
+}
+
+TEST(ConfigTest, HelpAndVersion) {
+  EXPECT_EQ(Parse({"--help"})->action, CliAction::kHelp);
+  EXPECT_EQ(Parse({"--version"})->action, CliAction::kVersion);
+}
+
+TEST(ConfigTest, JsonSetsSiteAndThresholds) {
+  StationConfig c;
+  auto s = ApplyConfigJson(R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90},
+      "thresholds":{"H2S":{"a1":5,"a2":10},"NH3":{"unit":"ppm","a1":25,"a2":35,"idlh":300}},
+      "grid":{"resolution_m":0.1}})",
+                           &c);
+  ASSERT_TRUE(s.has_value()) << s.error().message;
+  EXPECT_DOUBLE_EQ(c.site.origin.lat_deg, -23.5);
+  EXPECT_NEAR(c.site.x_axis_from_east_rad, M_PI / 2, 1e-12);
+  EXPECT_DOUBLE_EQ(c.grid.resolution_m, 0.1);
+  bool saw_h2s = false, saw_nh3 = false;
+  for (const auto& t : c.thresholds) {
+    if (t.gas == "H2S") {
+      saw_h2s = true;
+      EXPECT_DOUBLE_EQ(t.a1, 5);
+      EXPECT_DOUBLE_EQ(*t.idlh, 100);  // Kept from the default.
+    }
+    if (t.gas == "NH3") {
+      saw_nh3 = true;
+      EXPECT_DOUBLE_EQ(*t.idlh, 300);
+    }
+  }
+  EXPECT_TRUE(saw_h2s);
+  EXPECT_TRUE(saw_nh3);
+}
+
+TEST(ConfigTest, JsonErrorsAreSpecific) {
+  StationConfig c;
+  auto typo = ApplyConfigJson(R"({"sight":{}})", &c);
+  ASSERT_FALSE(typo.has_value());
+  EXPECT_NE(typo.error().message.find("sight"), std::string::npos);
+  EXPECT_FALSE(ApplyConfigJson(R"({"site":{"lat_deg":95,"lon_deg":0}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"a1":30,"a2":20}}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"XX":{"unit":"ppm","a1":1}}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"unit":"bogus"}}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson("not json", &c).has_value());
+}
+
+}  // namespace
+}  // namespace canary::server

@@ -1,0 +1,707 @@
+#include "server/app/station.h"
+
+#include <boost/asio/post.hpp>
+#include <boost/beast/http.hpp>
+#include <cmath>
+
+#include "common/logging.h"
+#include "robot-link/protocol/codec.h"
+
+namespace canary::server {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using Json = nlohmann::json;
+using robot_link::RobotKind;
+
+namespace {
+
+constexpr std::size_t kMaxRobots = 64;
+constexpr std::size_t kRecentAlarms = 200;
+constexpr std::size_t kMaxTrajectoryPoints = 50'000;
+constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
+constexpr double kTrajectoryStepM = 0.05;
+constexpr auto kOdometryHistory = std::chrono::seconds(10);
+constexpr std::size_t kTilesPerFrame = 32;
+
+Time Now() {
+  return std::chrono::time_point_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now());
+}
+
+std::string KindName(RobotKind k) { return k == RobotKind::kUav ? "uav" : "ugv"; }
+
+// Every n-th point, so a long trajectory still goes out in one frame.
+std::vector<std::array<double, 2>> Decimate(const std::vector<std::array<double, 2>>& in,
+                                            std::size_t max_points) {
+  if (in.size() <= max_points) return in;
+  std::vector<std::array<double, 2>> out;
+  const double step = static_cast<double>(in.size()) / static_cast<double>(max_points);
+  for (std::size_t i = 0; i < max_points; ++i) {
+    out.push_back(in[static_cast<std::size_t>(i * step)]);
+  }
+  out.push_back(in.back());
+  return out;
+}
+
+Json PointsJson(const std::vector<std::array<double, 2>>& points) {
+  Json arr = Json::array();
+  for (const auto& p : points) {
+    arr.push_back({std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
+  }
+  return arr;
+}
+
+std::optional<int64_t> QueryInt(std::string_view query, std::string_view key, bool* bad) {
+  std::size_t pos = 0;
+  while (pos <= query.size()) {
+    const auto amp = query.find('&', pos);
+    const std::string_view part =
+        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos : amp - pos);
+    const auto eq = part.find('=');
+    if (part.substr(0, eq) == key) {
+      const std::string_view v = eq == std::string_view::npos ? "" : part.substr(eq + 1);
+      if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string_view::npos) {
+        *bad = true;
+        return std::nullopt;
+      }
+      return std::stoll(std::string(v));
+    }
+    if (amp == std::string_view::npos) break;
+    pos = amp + 1;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Station::Station(StationConfig config, storage::StationStore store, geo::LocalFrame frame)
+    : config_(std::move(config)),
+      frame_(std::move(frame)),
+      pipeline_guard_(pipeline_.get_executor()),
+      robots_timer_(pipeline_),
+      tiles_timer_(pipeline_),
+      stats_timer_(pipeline_),
+      store_(std::move(store)),
+      grid_(config_.grid) {}
+
+Station::~Station() { Stop(); }
+
+void Station::Start() {
+  ScheduleTimers();
+  pipeline_thread_ = std::thread([this] {
+    // A handler that throws must not take the station down: log and go on.
+    while (true) {
+      try {
+        pipeline_.run();
+        break;
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "pipeline handler failed: " << e.what();
+      }
+    }
+  });
+}
+
+void Station::ScheduleTimers() {
+  RobotsTick();
+  tiles_timer_.expires_after(std::chrono::milliseconds(500));
+  tiles_timer_.async_wait([this](beast::error_code ec) {
+    if (!ec && !shutting_down_) FlushTiles();
+  });
+  stats_timer_.expires_after(std::chrono::seconds(2));
+  stats_timer_.async_wait([this](beast::error_code ec) {
+    if (!ec && !shutting_down_) BroadcastStats();
+  });
+}
+
+void Station::RobotsTick() {
+  // Robot frames at most 10 Hz per robot, however fast odometry comes.
+  robots_timer_.expires_after(std::chrono::milliseconds(100));
+  robots_timer_.async_wait([this](beast::error_code ec) {
+    if (ec || shutting_down_) return;
+    FlushRobots();
+    RobotsTick();
+  });
+}
+
+void Station::BeginShutdown() {
+  if (shutting_down_.exchange(true)) return;
+  net::post(pipeline_, [this] {
+    robots_timer_.cancel();
+    tiles_timer_.cancel();
+    stats_timer_.cancel();
+    FlushTiles();  // Last map state to dashboards before they go.
+  });
+  std::vector<std::shared_ptr<WebSocketSession>> open;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    for (auto& [id, weak] : sessions_) {
+      if (auto s = weak.lock()) open.push_back(std::move(s));
+    }
+  }
+  for (auto& s : open) s->Close(websocket::close_code::going_away, "station shutting down");
+  CANARY_LOG(Info) << "shutting down: closing " << open.size() << " websocket(s)";
+}
+
+std::size_t Station::open_websockets() const {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  std::size_t n = 0;
+  for (const auto& [id, weak] : sessions_) n += weak.expired() ? 0 : 1;
+  return n;
+}
+
+void Station::Stop() {
+  if (!pipeline_thread_.joinable()) return;
+  net::post(pipeline_, [this] {
+    if (auto s = store_.Checkpoint(); !s) {
+      CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
+    } else {
+      CANARY_LOG(Info) << "database flushed";
+    }
+  });
+  pipeline_guard_.reset();
+  robots_timer_.cancel();
+  pipeline_thread_.join();
+}
+
+// ---------------------------------------------------------------- sessions
+
+void Station::HandleUpgrade(net::ip::tcp::socket&& socket, HttpRequest request) {
+  std::string target(request.target());
+  if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
+  WebSocketLimits limits;
+  ChannelKind kind;
+  if (target == "/robot") {
+    kind = ChannelKind::kRobot;
+    // Frames up to 1 MiB are read and answered; the codec refuses those over
+    // its own limit with an error frame. Larger ones close the link (1009).
+    limits.max_message_bytes = 1 << 20;
+    limits.max_queued_frames = 256;
+    limits.max_queued_bytes = 1 << 20;
+  } else if (target == "/live") {
+    kind = ChannelKind::kLive;
+    limits.max_message_bytes = 4096;
+  } else {
+    auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
+    auto res = std::make_shared<HttpResponse>(ErrorResponse(
+        http::status::not_found, "not_found", "no WebSocket at " + target, request.version(), false));
+    http::async_write(*stream, *res, [stream, res](beast::error_code, std::size_t) {
+      beast::error_code ec;
+      stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+    });
+    return;
+  }
+  if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
+  auto session = std::make_shared<WebSocketSession>(std::move(socket), kind, shared_from_this(), limits);
+  session->Run(std::move(request));
+}
+
+void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    sessions_[session->id()] = session;
+  }
+  CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link" : "dashboard")
+                   << " connected from " << session->remote() << " (session " << session->id()
+                   << ")";
+  if (session->kind() == ChannelKind::kLive) {
+    net::post(pipeline_, [this, session] {
+      live_[session->id()] = session;
+      SendLiveSnapshot(session);
+    });
+  }
+}
+
+void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    sessions_.erase(session_id);
+  }
+  net::post(pipeline_, [this, session_id, kind] {
+    if (kind == ChannelKind::kLive) {
+      live_.erase(session_id);
+      CANARY_LOG(Info) << "dashboard disconnected (session " << session_id << ")";
+      return;
+    }
+    auto it = robot_of_session_.find(session_id);
+    if (it == robot_of_session_.end()) {
+      CANARY_LOG(Info) << "robot link closed before hello (session " << session_id << ")";
+      return;
+    }
+    auto robot = robots_.find(it->second);
+    if (robot != robots_.end() && robot->second.session_id == session_id) {
+      robot->second.session_id = 0;
+      robot->second.view.connected = false;
+      robot->second.dirty = true;
+      CANARY_LOG(Info) << "robot " << it->second << " disconnected";
+    }
+    robot_of_session_.erase(it);
+  });
+}
+
+void Station::OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) {
+  const Time received = Now();
+  if (session->kind() == ChannelKind::kLive) return;  // v0 dashboards only listen.
+  // Decoding is pure and cheap next to the network work; do it here, keep the
+  // pipeline for state.
+  auto decoded = robot_link::Decode(text);
+  net::post(pipeline_, [this, session, decoded = std::move(decoded), received]() mutable {
+    if (!decoded) {
+      Reject(session, decoded.error(), std::nullopt);
+      return;
+    }
+    HandleRobotMessage(session, std::move(decoded.value()), received);
+  });
+}
+
+void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) {
+  if (session->kind() == ChannelKind::kLive) return;
+  net::post(pipeline_, [this, session, bytes] {
+    Reject(session,
+           {"binary_not_supported",
+            "robot link v0 takes JSON text frames only (got " + std::to_string(bytes) + " bytes)"},
+           std::nullopt);
+  });
+}
+
+void Station::Reject(const std::shared_ptr<WebSocketSession>& session, const Error& error,
+                     std::optional<uint64_t> seq) {
+  counters_.messages_rejected++;
+  rejected_by_code_[error.code]++;
+  CANARY_LOG(Warning) << "rejected message from " << session->remote() << ": " << error.code
+                      << ": " << error.message;
+  session->Send(std::make_shared<const std::string>(robot_link::EncodeError(error, seq)));
+}
+
+// ---------------------------------------------------------------- pipeline
+
+void Station::HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
+                                 robot_link::RobotMessage message, Time received) {
+  const auto& env = message.envelope;
+  if (std::holds_alternative<robot_link::Hello>(message.payload)) {
+    HandleHello(session, message, received);
+    return;
+  }
+  auto bound = robot_of_session_.find(session->id());
+  if (bound == robot_of_session_.end()) {
+    return Reject(session, {"hello_required", "send hello before " + env.type}, env.seq);
+  }
+  if (bound->second != env.robot) {
+    return Reject(session,
+                  {"robot_mismatch", "this link belongs to robot '" + bound->second +
+                                         "', not '" + env.robot + "'"},
+                  env.seq);
+  }
+  RobotState& robot = robots_.at(env.robot);
+  if (env.seq <= robot.last_seq) {
+    return Reject(session,
+                  {"stale_seq", "seq " + std::to_string(env.seq) + " is not after " +
+                                    std::to_string(robot.last_seq) + " (duplicate or reordered)"},
+                  env.seq);
+  }
+  robot.last_seq = env.seq;
+  robot.view.last_seen = received;
+  counters_.messages_accepted++;
+  std::visit(
+      [&](const auto& p) {
+        using T = std::decay_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, robot_link::Odometry>) {
+          HandleOdometry(robot, env, p);
+        } else if constexpr (std::is_same_v<T, robot_link::LaserScanMessage>) {
+          HandleScan(robot, p);
+        } else if constexpr (std::is_same_v<T, robot_link::GasReading>) {
+          HandleGas(robot, env, p, received);
+        } else if constexpr (std::is_same_v<T, robot_link::GpsFix>) {
+          robot.view.gps = p;
+          robot.dirty = true;
+        } else if constexpr (std::is_same_v<T, robot_link::Heading>) {
+          robot.view.heading_rad = p.yaw_rad;
+        }
+      },
+      message.payload);
+}
+
+void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
+                          const robot_link::RobotMessage& message, Time received) {
+  const auto& env = message.envelope;
+  const auto& hello = std::get<robot_link::Hello>(message.payload);
+  auto existing = robot_of_session_.find(session->id());
+  if (existing != robot_of_session_.end() && existing->second != env.robot) {
+    return Reject(session,
+                  {"robot_mismatch", "this link already belongs to robot '" + existing->second + "'"},
+                  env.seq);
+  }
+  auto it = robots_.find(env.robot);
+  if (it == robots_.end()) {
+    if (robots_.size() >= kMaxRobots) {
+      return Reject(session, {"too_many_robots", "the station tracks at most 64 robots"}, env.seq);
+    }
+    it = robots_.emplace(env.robot, RobotState{}).first;
+    it->second.view.id = env.robot;
+  }
+  RobotState& robot = it->second;
+  if (robot.session_id != 0 && robot.session_id != session->id()) {
+    // One live session per robot: the newer link wins (a robot that lost its
+    // link reconnects before the old TCP connection times out).
+    if (auto old = robot.session.lock()) {
+      old->Close(websocket::close_code::policy_error, "replaced by a newer connection");
+    }
+    robot_of_session_.erase(robot.session_id);
+    CANARY_LOG(Info) << "robot " << env.robot << ": new connection replaces session "
+                     << robot.session_id;
+  }
+  robot.session_id = session->id();
+  robot.session = session;
+  if (hello.boot_id.empty() || hello.boot_id != robot.boot_id) {
+    robot.last_seq = 0;  // A new boot numbers its messages from the start.
+    robot.odometry.clear();
+  }
+  robot.boot_id = hello.boot_id;
+  robot.view.kind = hello.kind;
+  robot.view.connected = true;
+  robot.view.last_seen = received;
+  robot.dirty = true;
+  robot_of_session_[session->id()] = env.robot;
+  counters_.messages_accepted++;
+  if (auto s = store_.UpsertRobot({env.robot, KindName(hello.kind), received, received}); !s) {
+    counters_.storage_errors++;
+    CANARY_LOG(Error) << "storing robot " << env.robot << " failed: " << s.error().message;
+  }
+  CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind) << ", "
+                   << hello.sensors.size() << " sensors) said hello from " << session->remote();
+  session->Send(std::make_shared<const std::string>(robot_link::EncodeWelcome(CANARY_VERSION)));
+}
+
+void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
+                             const robot_link::Odometry& odom) {
+  const Pose3 pose{odom.x_m, odom.y_m, odom.z_m, mapping::NormalizeAngle(odom.yaw_rad)};
+  robot.view.pose = pose;
+  robot.dirty = true;
+  if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {
+    robot.odometry.clear();  // The robot's clock jumped back: start over.
+  }
+  robot.odometry.push_back({env.stamp, pose});
+  while (robot.odometry.size() > 2 && robot.odometry.back().stamp - robot.odometry.front().stamp >
+                                          kOdometryHistory) {
+    robot.odometry.pop_front();
+  }
+  const bool moved =
+      robot.trajectory.empty() ||
+      std::hypot(pose.x_m - robot.trajectory.back()[0], pose.y_m - robot.trajectory.back()[1]) >=
+          kTrajectoryStepM;
+  if (moved) {
+    robot.trajectory.push_back({pose.x_m, pose.y_m});
+    robot.trail_pending.push_back({pose.x_m, pose.y_m});
+    if (robot.trajectory.size() > kMaxTrajectoryPoints) {
+      robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
+    }
+  }
+}
+
+std::optional<Pose3> Station::PoseAt(const RobotState& robot, Time stamp) const {
+  const auto& h = robot.odometry;
+  if (h.empty()) return robot.view.pose;
+  if (stamp <= h.front().stamp) return h.front().pose;
+  if (stamp >= h.back().stamp) return h.back().pose;
+  for (std::size_t i = 1; i < h.size(); ++i) {
+    if (h[i].stamp < stamp) continue;
+    const auto& a = h[i - 1];
+    const auto& b = h[i];
+    const double span = std::chrono::duration<double>(b.stamp - a.stamp).count();
+    const double f = span > 0 ? std::chrono::duration<double>(stamp - a.stamp).count() / span : 0;
+    Pose3 p;
+    p.x_m = a.pose.x_m + f * (b.pose.x_m - a.pose.x_m);
+    p.y_m = a.pose.y_m + f * (b.pose.y_m - a.pose.y_m);
+    p.z_m = a.pose.z_m + f * (b.pose.z_m - a.pose.z_m);
+    p.yaw_rad = mapping::NormalizeAngle(
+        a.pose.yaw_rad + f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad));
+    return p;
+  }
+  return h.back().pose;
+}
+
+void Station::HandleScan(RobotState& robot, const robot_link::LaserScanMessage& msg) {
+  const auto pose = PoseAt(robot, msg.scan.stamp);
+  if (!pose) {
+    counters_.scans_without_pose++;  // Nothing to place it with yet.
+    return;
+  }
+  counters_.grid_cells_dropped +=
+      static_cast<uint64_t>(grid_.InsertScan({pose->x_m, pose->y_m, pose->yaw_rad}, msg.scan));
+  counters_.scans_inserted++;
+}
+
+void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
+                        const robot_link::GasReading& reading, Time received) {
+  robot.view.gas[reading.gas] = GasLatest{reading.value, reading.unit, env.stamp};
+  robot.dirty = true;
+  // Where was it taken: odometry pose, else the GPS fix, else (logged) the
+  // site origin, so an alarm is never lost for want of a position.
+  Pose3 where;
+  if (auto pose = PoseAt(robot, env.stamp)) {
+    where = *pose;
+  } else if (robot.view.gps && robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
+    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg, robot.view.gps->alt_m},
+                   &where.x_m, &where.y_m, &where.z_m);
+  } else {
+    CANARY_LOG(Warning) << "robot " << robot.view.id << ": gas reading before any pose";
+  }
+  Json frame = {{"type", "gas"},
+                {"robot", robot.view.id},
+                {"gas", reading.gas},
+                {"value", reading.value},
+                {"unit", reading.unit},
+                {"stamp", FormatIso8601(env.stamp)},
+                {"x_m", std::round(where.x_m * 1000) / 1000},
+                {"y_m", std::round(where.y_m * 1000) / 1000}};
+  Broadcast(Dump(frame), false);
+
+  const mapping::GasThresholds* thresholds = nullptr;
+  for (const auto& t : config_.thresholds) {
+    if (t.gas == reading.gas) thresholds = &t;
+  }
+  if (thresholds == nullptr) return;  // No alarm rule for this gas.
+  auto value = mapping::ConvertConcentration(reading.value, reading.unit, thresholds->unit);
+  if (!value) {
+    if (auto s = robot.session.lock()) {
+      Reject(s, {"unit_mismatch", reading.gas + " in " + reading.unit +
+                                      " cannot be checked against thresholds in " +
+                                      thresholds->unit},
+             env.seq);
+    }
+    return;
+  }
+  const std::string key = reading.sensor_id + "/" + reading.gas;
+  auto tracker = robot.trackers.find(key);
+  if (tracker == robot.trackers.end()) {
+    tracker = robot.trackers.emplace(key, mapping::GasAlarmTracker(*thresholds)).first;
+  }
+  const auto transition = tracker->second.Update(*value);
+  if (transition && transition->raised()) {
+    RaiseAlarm(robot, env, reading, *transition, where, received);
+  } else if (transition) {
+    CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas << " back to "
+                     << mapping::AlarmLevelName(transition->to) << " (" << reading.value << " "
+                     << reading.unit << ")";
+  }
+}
+
+void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
+                         const robot_link::GasReading& reading, const mapping::AlarmTransition& tr,
+                         const Pose3& where, Time received) {
+  storage::AlarmRecord a;
+  a.time = env.stamp;
+  a.received = received;
+  a.robot = robot.view.id;
+  a.sensor_id = reading.sensor_id;
+  a.seq = env.seq;
+  a.gas = reading.gas;
+  a.value = reading.value;
+  a.unit = reading.unit;
+  a.level = std::string(mapping::AlarmLevelName(tr.to));
+  // The threshold in the reading's own unit, so value and threshold compare.
+  for (const auto& t : config_.thresholds) {
+    if (t.gas == reading.gas) {
+      a.threshold = mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit).has_value()
+                        ? *mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit)
+                        : tr.threshold;
+    }
+  }
+  a.x_m = where.x_m;
+  a.y_m = where.y_m;
+  a.z_m = where.z_m;
+  const auto geo = frame_.ToGeodetic(where.x_m, where.y_m, where.z_m);
+  a.lat_deg = geo.lat_deg;
+  a.lon_deg = geo.lon_deg;
+  a.alt_m = geo.alt_m;
+  auto id = store_.InsertAlarm(a);
+  Json j;
+  if (id) {
+    a.id = *id;
+    j = AlarmJson(a);
+    j["stored"] = true;
+  } else {
+    // Never silent: the operator still sees it, flagged, and the log says why.
+    counters_.storage_errors++;
+    CANARY_LOG(Error) << "ALARM NOT STORED (" << id.error().message << ")";
+    j = AlarmJson(a);
+    j["id"] = nullptr;
+    j["stored"] = false;
+  }
+  counters_.alarms_raised++;
+  recent_alarms_.push_front(a);
+  if (recent_alarms_.size() > kRecentAlarms) recent_alarms_.pop_back();
+  CANARY_LOG(Warning) << "ALARM " << a.level << " " << a.gas << " " << a.value << " " << a.unit
+                      << " robot " << a.robot << " at (" << a.x_m << ", " << a.y_m << ") lat "
+                      << a.lat_deg << " lon " << a.lon_deg;
+  Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
+}
+
+// ---------------------------------------------------------------- live feed
+
+void Station::Broadcast(const std::string& frame, bool must_deliver) {
+  if (live_.empty()) return;
+  auto shared = std::make_shared<const std::string>(frame);
+  for (auto it = live_.begin(); it != live_.end();) {
+    if (auto s = it->second.lock()) {
+      s->Send(shared, must_deliver);
+      ++it;
+    } else {
+      it = live_.erase(it);
+    }
+  }
+}
+
+void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session) {
+  auto send = [&](std::string frame) {
+    session->Send(std::make_shared<const std::string>(std::move(frame)), true);
+  };
+  send(Dump({{"type", "hello"},
+             {"version", CANARY_VERSION},
+             {"grid",
+              {{"resolution_m", config_.grid.resolution_m}, {"tile_cells", config_.grid.tile_cells}}},
+             {"site", SiteJson(config_.site)}}));
+  Json robots = Json::array();
+  Json trajectories = Json::object();
+  for (const auto& [id, r] : robots_) {
+    robots.push_back(RobotJson(r.view));
+    trajectories[id] = PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
+  }
+  Json alarms = Json::array();
+  for (const auto& a : recent_alarms_) alarms.push_back(AlarmJson(a));
+  send(Dump({{"type", "snapshot"},
+             {"robots", std::move(robots)},
+             {"alarms", std::move(alarms)},
+             {"trajectories", std::move(trajectories)}}));
+  for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame)) send(std::move(f));
+}
+
+void Station::FlushRobots() {
+  for (auto& [id, r] : robots_) {
+    if (!r.dirty) continue;
+    r.dirty = false;
+    Json frame = {{"type", "robot"}, {"robot", RobotJson(r.view)}, {"trail", PointsJson(r.trail_pending)}};
+    r.trail_pending.clear();
+    Broadcast(Dump(frame), false);
+  }
+}
+
+void Station::FlushTiles() {
+  const auto dirty = grid_.TakeDirtyTiles();
+  for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame)) Broadcast(f, false);
+  if (shutting_down_) return;
+  tiles_timer_.expires_after(std::chrono::milliseconds(500));
+  tiles_timer_.async_wait([this](beast::error_code ec) {
+    if (!ec && !shutting_down_) FlushTiles();
+  });
+}
+
+void Station::BroadcastStats() {
+  uint64_t dropped = 0;
+  for (const auto& [id, weak] : live_) {
+    if (auto s = weak.lock()) dropped += s->dropped_frames();
+  }
+  counters_.live_frames_dropped = dropped;
+  Json frame = HealthJson();
+  frame["type"] = "stats";
+  Broadcast(Dump(frame), false);
+  stats_timer_.expires_after(std::chrono::seconds(2));
+  stats_timer_.async_wait([this](beast::error_code ec) {
+    if (!ec && !shutting_down_) BroadcastStats();
+  });
+}
+
+// ---------------------------------------------------------------- HTTP API
+
+Json Station::HealthJson() const {
+  std::size_t connected = 0;
+  Json connected_ids = Json::array();
+  for (const auto& [id, r] : robots_) {
+    if (r.view.connected) {
+      connected++;
+      connected_ids.push_back(id);
+    }
+  }
+  Json rejected = Json::object();
+  for (const auto& [code, n] : rejected_by_code_) rejected[code] = n;
+  const double uptime_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  return {{"status", counters_.storage_errors > 0 ? "degraded" : "ok"},
+          {"version", CANARY_VERSION},
+          {"uptime_s", std::round(uptime_s * 10) / 10},
+          {"robots_connected", connected},
+          {"connected_robots", std::move(connected_ids)},
+          {"live_clients", live_.size()},
+          {"messages_accepted", counters_.messages_accepted.load()},
+          {"messages_rejected", counters_.messages_rejected.load()},
+          {"rejected_by_code", std::move(rejected)},
+          {"alarms_total", counters_.alarms_raised.load()},
+          {"storage_errors", counters_.storage_errors.load()},
+          {"scans_inserted", counters_.scans_inserted.load()},
+          {"scans_without_pose", counters_.scans_without_pose.load()},
+          {"grid_tiles", grid_.tile_count()},
+          {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
+          {"dropped_frames", counters_.live_frames_dropped.load()}};
+}
+
+void Station::HandleApi(const HttpRequest& request, std::function<void(HttpResponse)> respond) {
+  // The database and state live on the pipeline thread; answer from there.
+  net::post(pipeline_, [this, request, respond = std::move(respond)] {
+    HttpResponse res;
+    try {
+      res = ApiResponse(request);
+    } catch (const std::exception& e) {
+      CANARY_LOG(Error) << "API handler failed: " << e.what();
+      res = ErrorResponse(http::status::internal_server_error, "internal", "internal error",
+                          request.version(), false);
+    }
+    respond(std::move(res));
+  });
+}
+
+HttpResponse Station::ApiResponse(const HttpRequest& request) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string target(request.target());
+  const auto q = target.find('?');
+  const std::string path = target.substr(0, q);
+  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  if (request.method() != http::verb::get) {
+    return ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
+                         "the v0 API is read-only (GET)", v, ka);
+  }
+  if (path == "/api/health") return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
+  if (path == "/api/robots") {
+    Json arr = Json::array();
+    for (const auto& [id, r] : robots_) arr.push_back(RobotJson(r.view));
+    return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v, ka);
+  }
+  if (path == "/api/alarms") {
+    bool bad = false;
+    const int64_t limit = QueryInt(query, "limit", &bad).value_or(50);
+    const int64_t offset = QueryInt(query, "offset", &bad).value_or(0);
+    if (bad || limit < 1 || limit > 1000) {
+      return ErrorResponse(http::status::bad_request, "bad_parameter",
+                           "limit must be 1..1000 and offset a non-negative integer", v, ka);
+    }
+    auto alarms = store_.ListAlarms(limit, offset);
+    auto total = store_.CountAlarms();
+    if (!alarms || !total) {
+      counters_.storage_errors++;
+      return ErrorResponse(http::status::service_unavailable, "storage_error",
+                           alarms ? total.error().message : alarms.error().message, v, ka);
+    }
+    Json arr = Json::array();
+    for (const auto& a : *alarms) arr.push_back(AlarmJson(a));
+    return JsonResponse(http::status::ok,
+                        Dump({{"alarms", std::move(arr)},
+                              {"total", *total},
+                              {"limit", limit},
+                              {"offset", offset}}),
+                        v, ka);
+  }
+  return ErrorResponse(http::status::not_found, "not_found", "no API endpoint " + path, v, ka);
+}
+
+}  // namespace canary::server

@@ -1,0 +1,143 @@
+// The station core: robot sessions in, maps and alarms out. Network threads
+// decode robot frames and hand them to one pipeline thread, which owns all
+// mutable state (robots, the occupancy grid, alarm trackers, the database
+// connection) so none of it needs a lock. The pipeline pushes updates to the
+// dashboards through their bounded session queues.
+#ifndef CANARY_SERVER_APP_STATION_H_
+#define CANARY_SERVER_APP_STATION_H_
+
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <chrono>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <unordered_map>
+
+#include "common/geo/local_frame.h"
+#include "mapping/gas/gas_alarm_rules.h"
+#include "mapping/grid/occupancy_grid.h"
+#include "robot-link/protocol/messages.h"
+#include "server/api/json_views.h"
+#include "server/app/config.h"
+#include "server/net/http_session.h"
+#include "server/net/websocket_session.h"
+#include "storage/station_store.h"
+
+namespace canary::server {
+
+// Counters shown on /api/health and the dashboard; read from any thread.
+struct StationCounters {
+  std::atomic<uint64_t> messages_accepted{0};
+  std::atomic<uint64_t> messages_rejected{0};
+  std::atomic<uint64_t> alarms_raised{0};
+  std::atomic<uint64_t> storage_errors{0};
+  std::atomic<uint64_t> scans_inserted{0};
+  std::atomic<uint64_t> scans_without_pose{0};
+  std::atomic<uint64_t> grid_cells_dropped{0};
+  std::atomic<uint64_t> live_frames_dropped{0};
+};
+
+class Station : public WebSocketHandler,
+                public HttpApplication,
+                public std::enable_shared_from_this<Station> {
+ public:
+  Station(StationConfig config, storage::StationStore store, geo::LocalFrame frame);
+  ~Station() override;
+
+  // Starts the pipeline thread and its timers.
+  void Start();
+  // Thread-safe. Closes every WebSocket with "going away" and stops timers.
+  void BeginShutdown();
+  // WebSockets still open (for the shutdown grace period).
+  std::size_t open_websockets() const;
+  // Joins the pipeline thread and checkpoints the database. Call after the
+  // network threads have stopped.
+  void Stop();
+
+  // WebSocketHandler (network threads).
+  void OnOpen(const std::shared_ptr<WebSocketSession>& session) override;
+  void OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) override;
+  void OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) override;
+  void OnClosed(uint64_t session_id, ChannelKind kind) override;
+
+  // HttpApplication (network threads).
+  void HandleApi(const HttpRequest& request, std::function<void(HttpResponse)> respond) override;
+  void HandleUpgrade(boost::asio::ip::tcp::socket&& socket, HttpRequest request) override;
+
+ private:
+  struct PoseSample {
+    Time stamp;
+    Pose3 pose;
+  };
+  struct RobotState {
+    RobotView view;
+    uint64_t session_id = 0;  // 0 when disconnected.
+    std::weak_ptr<WebSocketSession> session;
+    uint64_t last_seq = 0;
+    std::string boot_id;
+    std::deque<PoseSample> odometry;  // Recent poses, for stamping scans and readings.
+    std::vector<std::array<double, 2>> trajectory;
+    std::vector<std::array<double, 2>> trail_pending;
+    std::map<std::string, mapping::GasAlarmTracker> trackers;  // Key "sensor/gas".
+    bool dirty = false;
+  };
+
+  // Pipeline thread.
+  void HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
+                          robot_link::RobotMessage message, Time received);
+  void HandleHello(const std::shared_ptr<WebSocketSession>& session,
+                   const robot_link::RobotMessage& message, Time received);
+  void HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
+                      const robot_link::Odometry& odom);
+  void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
+  void HandleGas(RobotState& robot, const robot_link::Envelope& env,
+                 const robot_link::GasReading& reading, Time received);
+  std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
+  void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
+                  const robot_link::GasReading& reading, const mapping::AlarmTransition& tr,
+                  const Pose3& where, Time received);
+  void Reject(const std::shared_ptr<WebSocketSession>& session, const Error& error,
+              std::optional<uint64_t> seq);
+  void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
+  void Broadcast(const std::string& frame, bool must_deliver);
+  void FlushRobots();
+  void FlushTiles();
+  void BroadcastStats();
+  void ScheduleTimers();
+  void RobotsTick();
+  HttpResponse ApiResponse(const HttpRequest& request);
+  nlohmann::json HealthJson() const;
+
+  const StationConfig config_;
+  const geo::LocalFrame frame_;
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+
+  boost::asio::io_context pipeline_;
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> pipeline_guard_;
+  std::thread pipeline_thread_;
+  boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
+  std::atomic<bool> shutting_down_{false};
+
+  // Open WebSockets of both kinds (guarded: touched by network threads).
+  mutable std::mutex sessions_mutex_;
+  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+
+  // Pipeline-thread state.
+  storage::StationStore store_;
+  mapping::OccupancyGrid grid_;
+  std::map<std::string, RobotState> robots_;
+  std::unordered_map<uint64_t, std::string> robot_of_session_;
+  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> live_;
+  std::deque<storage::AlarmRecord> recent_alarms_;
+  std::map<std::string, uint64_t> rejected_by_code_;
+  StationCounters counters_;
+};
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_APP_STATION_H_

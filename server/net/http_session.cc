@@ -1,0 +1,173 @@
+#include "server/net/http_session.h"
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "common/logging.h"
+
+namespace canary::server {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+
+namespace {
+
+beast::string_view MimeType(std::string_view path) {
+  const auto dot = path.rfind('.');
+  const std::string_view ext = dot == std::string_view::npos ? "" : path.substr(dot);
+  if (ext == ".html") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json") return "application/json";
+  if (ext == ".png") return "image/png";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".ico") return "image/x-icon";
+  if (ext == ".woff2") return "font/woff2";
+  return "application/octet-stream";
+}
+
+bool IsSafeTarget(std::string_view target) {
+  return !target.empty() && target[0] == '/' && target.find("..") == std::string_view::npos &&
+         target.find('\\') == std::string_view::npos && target.find('\0') == std::string_view::npos;
+}
+
+}  // namespace
+
+HttpResponse JsonResponse(http::status status, std::string body, unsigned version,
+                          bool keep_alive) {
+  HttpResponse res{status, version};
+  res.set(http::field::server, "canary-station");
+  res.set(http::field::content_type, "application/json; charset=utf-8");
+  res.set(http::field::cache_control, "no-store");
+  res.keep_alive(keep_alive);
+  res.body() = std::move(body);
+  res.prepare_payload();
+  return res;
+}
+
+HttpResponse ErrorResponse(http::status status, const std::string& code,
+                           const std::string& message, unsigned version, bool keep_alive) {
+  nlohmann::json j = {{"error", code}, {"message", message}};
+  return JsonResponse(status, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                      version, keep_alive);
+}
+
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, std::shared_ptr<const HttpContext> context)
+    : stream_(std::move(socket)), context_(std::move(context)) {}
+
+void HttpSession::Run() {
+  net::dispatch(stream_.get_executor(),
+                beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
+}
+
+void HttpSession::DoRead() {
+  parser_.emplace();
+  parser_->header_limit(static_cast<std::uint32_t>(context_->limits.max_header_bytes));
+  parser_->body_limit(context_->limits.max_body_bytes);
+  stream_.expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
+  http::async_read(stream_, buffer_, *parser_,
+                   beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
+}
+
+void HttpSession::OnRead(beast::error_code ec, std::size_t) {
+  if (ec == http::error::end_of_stream || ec == net::error::operation_aborted) return DoClose();
+  if (ec == beast::error::timeout) return;  // tcp_stream closed the socket.
+  if (ec) {
+    // Over-long headers or bodies and garbage: answer once, then close.
+    const bool too_large = ec == http::error::header_limit || ec == http::error::body_limit ||
+                           ec == http::error::buffer_overflow;
+    request_version_ = 11;
+    request_keep_alive_ = false;
+    Respond(ErrorResponse(too_large ? http::status::payload_too_large : http::status::bad_request,
+                          too_large ? "too_large" : "bad_request", ec.message(), 11, false));
+    return;
+  }
+  HttpRequest request = parser_->release();
+  request_version_ = request.version();
+  request_keep_alive_ = request.keep_alive();
+
+  if (beast::websocket::is_upgrade(request)) {
+    stream_.expires_never();
+    context_->app->HandleUpgrade(stream_.release_socket(), std::move(request));
+    return;
+  }
+  const std::string_view target(request.target().data(), request.target().size());
+  if (target.substr(0, 5) == "/api/" || target == "/api") {
+    auto self = shared_from_this();
+    context_->app->HandleApi(request, [self](HttpResponse response) {
+      net::post(self->stream_.get_executor(),
+                [self, r = std::move(response)]() mutable { self->Respond(std::move(r)); });
+    });
+    return;
+  }
+  ServeFile(request);
+}
+
+void HttpSession::ServeFile(const HttpRequest& request) {
+  if (request.method() != http::verb::get && request.method() != http::verb::head) {
+    return Respond(ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
+                                 "only GET and HEAD", request_version_, request_keep_alive_));
+  }
+  std::string target(request.target());
+  if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
+  if (!IsSafeTarget(target)) {
+    return Respond(ErrorResponse(http::status::bad_request, "bad_path", "illegal request target",
+                                 request_version_, request_keep_alive_));
+  }
+  if (target.back() == '/') target += "index.html";
+  const std::string path = context_->web_root + target;
+  beast::error_code ec;
+  http::file_body::value_type body;
+  body.open(path.c_str(), beast::file_mode::scan, ec);
+  if (ec) {
+    return Respond(ErrorResponse(http::status::not_found, "not_found", target + " not found",
+                                 request_version_, request_keep_alive_));
+  }
+  const auto size = body.size();
+  auto res = std::make_shared<http::response<http::file_body>>(
+      std::piecewise_construct, std::make_tuple(std::move(body)),
+      std::make_tuple(http::status::ok, request_version_));
+  res->set(http::field::server, "canary-station");
+  res->set(http::field::content_type, MimeType(path));
+  // The dashboard changes with the station; never serve a stale module.
+  res->set(http::field::cache_control, "no-cache");
+  res->content_length(size);
+  res->keep_alive(request_keep_alive_);
+  if (request.method() == http::verb::head) {
+    HttpResponse head{http::status::ok, request_version_};
+    head.set(http::field::content_type, MimeType(path));
+    head.content_length(size);
+    head.keep_alive(request_keep_alive_);
+    return Respond(std::move(head));
+  }
+  response_holder_ = res;
+  http::async_write(stream_, *res,
+                    beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                              res->need_eof()));
+}
+
+void HttpSession::Respond(HttpResponse response) {
+  auto res = std::make_shared<HttpResponse>(std::move(response));
+  response_holder_ = res;
+  http::async_write(stream_, *res,
+                    beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                              res->need_eof()));
+}
+
+void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {
+  response_holder_.reset();
+  if (ec) return;
+  if (close) return DoClose();
+  DoRead();
+}
+
+void HttpSession::DoClose() {
+  beast::error_code ec;
+  stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+}
+
+}  // namespace canary::server

@@ -1,0 +1,63 @@
+#include "server/net/listener.h"
+
+#include <boost/asio/post.hpp>
+#include <boost/asio/strand.hpp>
+
+#include "common/logging.h"
+
+namespace canary::server {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+using tcp = net::ip::tcp;
+
+Listener::Listener(net::io_context& ioc, std::shared_ptr<const HttpContext> context)
+    : ioc_(ioc), acceptor_(net::make_strand(ioc)), context_(std::move(context)) {}
+
+Result<std::shared_ptr<Listener>> Listener::Create(net::io_context& ioc,
+                                                   const tcp::endpoint& endpoint,
+                                                   std::shared_ptr<const HttpContext> context) {
+  std::shared_ptr<Listener> l(new Listener(ioc, std::move(context)));
+  beast::error_code ec;
+  auto fail = [&](const char* what) {
+    return MakeError("listen_failed", std::string(what) + " " + endpoint.address().to_string() +
+                                          ":" + std::to_string(endpoint.port()) + ": " +
+                                          ec.message());
+  };
+  l->acceptor_.open(endpoint.protocol(), ec);
+  if (ec) return fail("open");
+  l->acceptor_.set_option(net::socket_base::reuse_address(true), ec);
+  if (ec) return fail("set_option");
+  l->acceptor_.bind(endpoint, ec);
+  if (ec) return fail("bind");
+  l->acceptor_.listen(net::socket_base::max_listen_connections, ec);
+  if (ec) return fail("listen");
+  l->port_ = l->acceptor_.local_endpoint(ec).port();
+  return l;
+}
+
+void Listener::Run() { DoAccept(); }
+
+void Listener::Stop() {
+  net::post(acceptor_.get_executor(), [self = shared_from_this()] {
+    beast::error_code ec;
+    self->acceptor_.close(ec);
+  });
+}
+
+void Listener::DoAccept() {
+  acceptor_.async_accept(net::make_strand(ioc_),
+                         beast::bind_front_handler(&Listener::OnAccept, shared_from_this()));
+}
+
+void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
+  if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;
+  if (ec) {
+    CANARY_LOG(Warning) << "accept failed: " << ec.message();
+  } else {
+    std::make_shared<HttpSession>(std::move(socket), context_)->Run();
+  }
+  DoAccept();
+}
+
+}  // namespace canary::server

@@ -1,0 +1,95 @@
+// One WebSocket connection (robot link or dashboard feed). Follows Beast's
+// chat-multi example: the session owns its stream, runs on its own strand and
+// keeps one write in flight. Unlike the example its queue is bounded: when a
+// slow client falls behind, the oldest droppable frames go first and frames
+// marked must-deliver (alarms) are kept.
+#ifndef CANARY_SERVER_NET_WEBSOCKET_SESSION_H_
+#define CANARY_SERVER_NET_WEBSOCKET_SESSION_H_
+
+#include <atomic>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+
+namespace canary::server {
+
+enum class ChannelKind { kRobot, kLive };
+
+class WebSocketSession;
+
+// Receives session events on the session's strand (a network thread).
+// Implementations must not block.
+class WebSocketHandler {
+ public:
+  virtual ~WebSocketHandler() = default;
+  virtual void OnOpen(const std::shared_ptr<WebSocketSession>& session) = 0;
+  virtual void OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) = 0;
+  virtual void OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) = 0;
+  virtual void OnClosed(uint64_t session_id, ChannelKind kind) = 0;
+};
+
+struct WebSocketLimits {
+  std::size_t max_message_bytes = 1 << 20;  // Larger frames close the connection (1009).
+  std::size_t max_queued_frames = 512;
+  std::size_t max_queued_bytes = 16 << 20;
+};
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(boost::asio::ip::tcp::socket&& socket, ChannelKind kind,
+                   std::shared_ptr<WebSocketHandler> handler, WebSocketLimits limits);
+  ~WebSocketSession();
+
+  // Completes the upgrade 'request' already read by the HTTP session.
+  void Run(boost::beast::http::request<boost::beast::http::string_body> request);
+
+  // Thread-safe. Queues a text frame. 'must_deliver' frames are never dropped
+  // for a slow client; if they alone overflow the queue the client is closed.
+  void Send(std::shared_ptr<const std::string> frame, bool must_deliver = false);
+  // Thread-safe. Sends a close frame after what is queued.
+  void Close(boost::beast::websocket::close_code code, std::string reason);
+
+  uint64_t id() const { return id_; }
+  ChannelKind kind() const { return kind_; }
+  const std::string& remote() const { return remote_; }
+  uint64_t dropped_frames() const { return dropped_frames_; }
+
+ private:
+  struct Frame {
+    std::shared_ptr<const std::string> data;
+    bool must_deliver;
+  };
+  void OnAccept(boost::beast::error_code ec);
+  void DoRead();
+  void OnRead(boost::beast::error_code ec, std::size_t bytes);
+  void Enqueue(Frame frame);
+  void DoWrite();
+  void OnWrite(boost::beast::error_code ec, std::size_t bytes);
+  void DoClose();
+  void OnClose(boost::beast::error_code ec);
+
+  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::flat_buffer buffer_;
+  ChannelKind kind_;
+  std::shared_ptr<WebSocketHandler> handler_;
+  WebSocketLimits limits_;
+  uint64_t id_;
+  std::string remote_;
+  std::deque<Frame> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool writing_ = false;
+  bool open_ = false;
+  bool close_requested_ = false;
+  bool closed_notified_ = false;
+  boost::beast::websocket::close_reason close_reason_;
+  std::atomic<uint64_t> dropped_frames_{0};
+};
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_NET_WEBSOCKET_SESSION_H_

@@ -1,0 +1,275 @@
+// canary-sim: drives simulated robots through a scenario and streams their
+// telemetry to a station over the real robot link. Simulated time runs
+// --speed times faster than the wall clock; messages carry simulated stamps.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <csignal>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/geo/local_frame.h"
+#include "common/logging.h"
+#include "robot-link/client/robot_link_client.h"
+#include "robot-link/protocol/codec.h"
+#include "sim/robot_model.h"
+#include "sim/scenario.h"
+
+using namespace canary;
+
+namespace {
+
+volatile std::sig_atomic_t stop_requested = 0;
+
+struct SimArgs {
+  std::string station = "ws://127.0.0.1:8080";
+  std::string scenario = "mine";
+  std::vector<std::string> robots = {"ugv1"};
+  double duration_s = 0;  // 0: until interrupted.
+  double speed = 1;
+  uint64_t seed = 1;
+  geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
+};
+
+const char* kUsage = R"(canary-sim: simulated robots streaming to a Canary station
+
+Usage: canary-sim [options]
+  --station URL     station robot link (default ws://127.0.0.1:8080; path /robot)
+  --scenario NAME   scenario (default mine)
+  --robots LIST     comma-separated robot ids, ground robots (default ugv1)
+  --duration S      simulated seconds to run (default 0: until Ctrl-C)
+  --speed X         simulated seconds per wall-clock second (default 1)
+  --seed N          random seed; the same seed gives the same telemetry (default 1)
+  --site LAT,LON,ALT  WGS84 of the site origin, for GPS fixes (default 50.9296,13.34,400)
+)";
+
+std::vector<std::string> Split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const auto p = s.find(sep, start);
+    out.push_back(s.substr(start, p == std::string::npos ? std::string::npos : p - start));
+    if (p == std::string::npos) break;
+    start = p + 1;
+  }
+  return out;
+}
+
+bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::cout << kUsage << "Scenarios:";
+      for (const auto& n : sim::ScenarioNames()) std::cout << " " << n;
+      std::cout << "\n";
+      *exit_code = 0;
+      return false;
+    }
+    if (i + 1 >= argc) {
+      std::cerr << "canary-sim: " << k << " needs a value (see --help)\n";
+      return false;
+    }
+    const std::string v = argv[++i];
+    try {
+      std::size_t used = 0;
+      if (k == "--station") {
+        a->station = v;
+      } else if (k == "--scenario") {
+        a->scenario = v;
+      } else if (k == "--robots") {
+        a->robots = Split(v, ',');
+      } else if (k == "--duration") {
+        a->duration_s = std::stod(v, &used);
+      } else if (k == "--speed") {
+        a->speed = std::stod(v, &used);
+      } else if (k == "--seed") {
+        a->seed = std::stoull(v, &used);
+      } else if (k == "--site") {
+        const auto parts = Split(v, ',');
+        if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
+        a->site.origin = {std::stod(parts[0]), std::stod(parts[1]), std::stod(parts[2])};
+      } else {
+        std::cerr << "canary-sim: unknown option " << k << " (see --help)\n";
+        return false;
+      }
+      if (used != 0 && used != v.size()) throw std::invalid_argument(v);
+    } catch (const std::exception&) {
+      std::cerr << "canary-sim: bad value for " << k << ": '" << v << "'\n";
+      return false;
+    }
+  }
+  if (!(a->speed > 0) || !std::isfinite(a->speed) || a->speed > 1000) {
+    std::cerr << "canary-sim: --speed must be in (0, 1000]\n";
+    return false;
+  }
+  if (!(a->duration_s >= 0) || !std::isfinite(a->duration_s)) {
+    std::cerr << "canary-sim: --duration must be >= 0\n";
+    return false;
+  }
+  for (const auto& id : a->robots) {
+    if (!robot_link::IsValidRobotId(id)) {
+      std::cerr << "canary-sim: bad robot id '" << id << "' (1..32 of A-Z a-z 0-9 _ -)\n";
+      return false;
+    }
+  }
+  return true;
+}
+
+struct SimRobot {
+  std::string id;
+  std::unique_ptr<sim::SimulatedRobot> model;
+  std::unique_ptr<robot_link::RobotLinkClient> link;
+  double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0;
+};
+
+robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
+  robot_link::Hello h;
+  h.kind = robot_link::RobotKind::kUgv;
+  h.sensors.push_back({"odom", "odometry", "", ""});
+  h.sensors.push_back({"laser0", "laser", "", ""});
+  h.sensors.push_back({"compass0", "compass", "", ""});
+  h.sensors.push_back({"gps0", "gps", "", ""});
+  for (const auto& s : model.gas_sensors()) {
+    h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas, s.spec().unit});
+  }
+  return h;
+}
+
+std::string LowerCase(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SimArgs args;
+  int exit_code = 2;
+  if (!ParseArgs(argc, argv, &args, &exit_code)) return exit_code;
+  auto scenario = sim::ScenarioByName(args.scenario);
+  if (!scenario) {
+    std::cerr << "canary-sim: unknown scenario '" << args.scenario << "'\n";
+    return 2;
+  }
+  auto url = robot_link::ParseWsUrl(args.station);
+  if (!url) {
+    std::cerr << "canary-sim: " << url.error().message << "\n";
+    return 2;
+  }
+  auto frame = geo::LocalFrame::Create(args.site);
+  if (!frame) {
+    std::cerr << "canary-sim: " << frame.error().message << "\n";
+    return 2;
+  }
+  std::signal(SIGINT, [](int) { stop_requested = 1; });
+  std::signal(SIGTERM, [](int) { stop_requested = 1; });
+
+  const Time start_time =
+      std::chrono::time_point_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now());
+  std::vector<SimRobot> robots;
+  for (std::size_t i = 0; i < args.robots.size(); ++i) {
+    sim::Scenario sc = *scenario;
+    // Every second robot drives the loop the other way round, so a team
+    // spreads out instead of queueing (the route starts and ends at the portal).
+    if (i % 2 == 1) std::reverse(sc.route.begin(), sc.route.end());
+    sim::RobotOptions options;
+    options.seed = args.seed * 1000 + i;
+    options.start_time = start_time;
+    SimRobot r;
+    r.id = args.robots[i];
+    r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
+    robot_link::RobotLinkClientOptions link;
+    link.station = *url;
+    link.robot_id = r.id;
+    link.hello = HelloFor(*r.model);
+    r.link = std::make_unique<robot_link::RobotLinkClient>(std::move(link));
+    r.link->Start();
+    robots.push_back(std::move(r));
+  }
+  CANARY_LOG(Info) << "canary-sim: scenario " << scenario->name << ", " << robots.size()
+                   << " robot(s), seed " << args.seed << ", speed x" << args.speed
+                   << ", duration " << (args.duration_s > 0 ? std::to_string(args.duration_s) + " s" : "until Ctrl-C")
+                   << ", station " << args.station;
+
+  constexpr double kStepS = 0.05;
+  constexpr double kOdomPeriodS = 0.1, kScanPeriodS = 0.2, kGasPeriodS = 0.5, kGpsPeriodS = 1.0;
+  const auto wall_start = std::chrono::steady_clock::now();
+  double sim_t = 0;
+  double next_progress_s = 0;
+  while (!stop_requested && (args.duration_s == 0 || sim_t < args.duration_s)) {
+    sim_t += kStepS;
+    for (auto& r : robots) {
+      r.model->Step(kStepS);
+      const Time now = r.model->Now();
+      if (sim_t >= r.next_odom_s) {
+        r.next_odom_s += kOdomPeriodS;
+        const auto& p = r.model->odometry_pose();
+        r.link->Send(robot_link::Odometry{p.x_m, p.y_m, 0.0, p.yaw_rad,
+                                          r.model->odometry_linear_velocity_mps(),
+                                          r.model->odometry_angular_velocity_radps()},
+                     now);
+        r.link->Send(robot_link::Heading{r.model->ReadCompassYaw()}, now);
+      }
+      if (sim_t >= r.next_scan_s) {
+        r.next_scan_s += kScanPeriodS;
+        r.link->Send(robot_link::LaserScanMessage{"laser0", r.model->ScanLaser()}, now);
+      }
+      if (sim_t >= r.next_gas_s) {
+        r.next_gas_s += kGasPeriodS;
+        const auto readings = r.model->ReadGasSensors();
+        for (std::size_t k = 0; k < readings.size(); ++k) {
+          const auto& spec = r.model->gas_sensors()[k].spec();
+          r.link->Send(robot_link::GasReading{"gas-" + readings[k].gas, readings[k].gas,
+                                              readings[k].value, readings[k].unit,
+                                              LowerCase(spec.technology)},
+                       now);
+        }
+      }
+      if (sim_t >= r.next_gps_s) {
+        r.next_gps_s += kGpsPeriodS;
+        if (auto fix = r.model->ReadGps()) {
+          const auto g = frame->ToGeodetic(fix->x_m, fix->y_m, 0.0);
+          const double var = fix->sigma_m * fix->sigma_m;
+          r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix, g.lat_deg, g.lon_deg,
+                                          g.alt_m, {var, 0, 0, 0, var, 0, 0, 0, 4 * var}, 2},
+                       now);
+        }
+      }
+    }
+    if (sim_t >= next_progress_s) {
+      next_progress_s += 10;
+      for (const auto& r : robots) {
+        const auto s = r.link->stats();
+        const auto& p = r.model->true_pose();
+        std::fprintf(stderr, "sim t=%6.1f s  %s at (%6.2f, %6.2f)  %s  sent %llu  dropped %llu  errors %llu%s\n",
+                     sim_t, r.id.c_str(), p.x_m, p.y_m, s.connected ? "linked " : "no link",
+                     static_cast<unsigned long long>(s.sent),
+                     static_cast<unsigned long long>(s.dropped),
+                     static_cast<unsigned long long>(s.errors_received),
+                     r.model->route_done() ? "  (route done)" : "");
+      }
+    }
+    // Pace simulated time against the wall clock.
+    const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      std::chrono::duration<double>(sim_t / args.speed));
+    std::this_thread::sleep_until(due);
+  }
+
+  bool all_delivered = true;
+  for (auto& r : robots) {
+    if (!r.link->Flush(10.0)) {
+      all_delivered = false;
+      CANARY_LOG(Error) << r.id << ": not everything was delivered before the deadline";
+    }
+    r.link->Stop();
+    const auto s = r.link->stats();
+    CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped " << s.dropped
+                     << ", station errors " << s.errors_received << ", drove "
+                     << r.model->distance_travelled_m() << " m";
+  }
+  return all_delivered ? 0 : 1;
+}

@@ -1,0 +1,136 @@
+#include "sim/scenario.h"
+
+#include <utility>
+
+namespace canary::sim {
+namespace {
+
+Polygon Box(double min_x_m, double min_y_m, double max_x_m, double max_y_m) {
+  return {{min_x_m, min_y_m},
+          {max_x_m, min_y_m},
+          {max_x_m, max_y_m},
+          {min_x_m, max_y_m}};
+}
+
+}  // namespace
+
+std::vector<Segment> WallSegments(const Scenario& scenario) {
+  std::vector<Segment> segments;
+  for (const Polyline& wall : scenario.walls) {
+    AppendPolylineSegments(wall, &segments);
+  }
+  for (const Polygon& obstacle : scenario.obstacles) {
+    AppendPolygonEdges(obstacle, &segments);
+  }
+  return segments;
+}
+
+bool InsideObstacle(const Scenario& scenario, Point2 p) {
+  for (const Polygon& obstacle : scenario.obstacles) {
+    if (PointInPolygon(obstacle, p)) return true;
+  }
+  return false;
+}
+
+bool UnderSky(const Scenario& scenario, Point2 p) {
+  for (const Rect& sky : scenario.sky_regions) {
+    if (sky.Contains(p)) return true;
+  }
+  return false;
+}
+
+double RouteLength(const Scenario& scenario) {
+  Polyline path;
+  path.push_back({scenario.start_pose.x_m, scenario.start_pose.y_m});
+  path.insert(path.end(), scenario.route.begin(), scenario.route.end());
+  return PolylineLength(path);
+}
+
+Scenario MineScenario() {
+  Scenario s;
+  s.name = "mine";
+  s.description =
+      "Room-and-pillar coal mine section 45 m x 31 m, 3 x 2 pillars, portal "
+      "to an outdoor yard in the west; CH4 feeder at an east-end roof fall, "
+      "H2S from a sump in a crosscut";
+
+  // Ribs and highwall. The portal is the gap y 13..18 in the west wall.
+  s.walls = {
+      // Highwall north of the portal, continuing as the west rib.
+      {{0, 38}, {0, 18}},
+      // West rib and highwall south of the portal.
+      {{0, 13}, {0, -7}},
+      // North, east and south ribs.
+      {{0, 31}, {45, 31}, {45, 0}, {0, 0}},
+  };
+
+  // Pillars: 3 columns (x) by 2 rows (y), 8 m square, 5 m roadways.
+  for (double x0 : {5.0, 18.0, 31.0}) {
+    for (double y0 : {5.0, 18.0}) {
+      s.obstacles.push_back(Box(x0, y0, x0 + 8, y0 + 8));
+    }
+  }
+  // Roof-fall rubble heaped against the east rib.
+  s.obstacles.push_back({{45, 19}, {43.6, 20.0}, {43.4, 22.5}, {45, 24}});
+  // Yard: a parked mantrip and a coal stockpile.
+  s.obstacles.push_back(Box(-12, 19.5, -7, 21.5));
+  s.obstacles.push_back({{-13, 6}, {-9, 5}, {-7, 8}, {-10, 10.5}, {-13.5, 9}});
+
+  s.sky_regions = {Rect{-15, -7, 0, 38}};
+  s.bounds = Rect{-15, -7, 45, 38};
+
+  s.background = {
+      {"O2", "%vol", 20.9},
+      {"CH4", "%vol", 0.05},
+      {"H2S", "ppm", 0.0},
+  };
+
+  GasSource ch4;
+  ch4.label = "roof-fall feeder";
+  ch4.gas = "CH4";
+  ch4.unit = "%vol";
+  ch4.x_m = 42.9;
+  ch4.y_m = 21.5;
+  ch4.peak_concentration = 3.0;
+  ch4.plume.meander_phase_rad = 0.0;
+  s.gas_sources.push_back(ch4);
+
+  GasSource h2s;
+  h2s.label = "sump";
+  h2s.gas = "H2S";
+  h2s.unit = "ppm";
+  h2s.x_m = 27.2;
+  h2s.y_m = 9.0;
+  h2s.peak_concentration = 40.0;
+  h2s.plume.downwind_decay_m = 6.0;  // Heavy gas from a puddle: short plume.
+  h2s.plume.meander_phase_rad = 2.0;
+  s.gas_sources.push_back(h2s);
+
+  s.ventilation = Ventilation{.direction_rad = 0.0, .speed_mps = 1.0};
+
+  s.start_pose = mapping::Pose2D{.x_m = -10, .y_m = 15.5, .yaw_rad = 0};
+  s.route = {
+      {-3.0, 15.5},  // Approach the portal.
+      {2.5, 15.5},   // Inside: west crosscut.
+      {2.5, 28.5},   // North-west corner.
+      {42.0, 28.5},  // Along the north entry to the east end.
+      {42.0, 2.5},   // South along the east end, past the CH4 feeder.
+      {28.5, 2.5},   // West along the south entry.
+      {28.5, 15.5},  // North up crosscut 3, past the H2S sump.
+      {15.5, 15.5},  // West along the middle entry.
+      {15.5, 2.5},   // South down crosscut 2.
+      {2.5, 2.5},    // West along the south entry.
+      {2.5, 15.5},   // North to the portal.
+      {-3.0, 15.5},  // Out into the yard.
+  };
+  return s;
+}
+
+std::vector<std::string> ScenarioNames() { return {"mine"}; }
+
+std::optional<Scenario> ScenarioByName(std::string_view name) {
+  if (name == "mine") return MineScenario();
+  return std::nullopt;
+}
+
+}  // namespace canary::sim

@@ -1,0 +1,212 @@
+#include "sim/scenario.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+
+#include "sim/geometry.h"
+
+namespace canary::sim {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+TEST(GeometryTest, CastRayFindsNearestSegment) {
+  const std::vector<Segment> walls = {
+      {{2, -3}, {2, 3}},  // Near.
+      {{5, -1}, {5, 1}},  // Behind the first.
+  };
+  const RayHit hit = CastRay(walls, {0, 0}, 0.0);
+  ASSERT_TRUE(hit.hit());
+  EXPECT_NEAR(hit.range_m, 2.0, 1e-12);
+  EXPECT_EQ(hit.segment, 0u);
+  EXPECT_NEAR(hit.cos_incidence, 1.0, 1e-12);
+  // Oblique: 45 degrees to the wall's normal.
+  const RayHit oblique = CastRay(walls, {0, 0}, kPi / 4);
+  ASSERT_TRUE(oblique.hit());
+  EXPECT_NEAR(oblique.range_m, 2.0 * std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(oblique.cos_incidence, std::sqrt(0.5), 1e-12);
+}
+
+TEST(GeometryTest, CastRayMissesBehindBesideAndBeyondMaxRange) {
+  const std::vector<Segment> walls = {{{2, -1}, {2, 1}}};
+  EXPECT_FALSE(CastRay(walls, {0, 0}, kPi).hit());       // Behind.
+  EXPECT_FALSE(CastRay(walls, {0, 0}, kPi / 2).hit());   // Beside.
+  EXPECT_FALSE(CastRay(walls, {0, 5}, 0.0).hit());       // Passes the end.
+  EXPECT_FALSE(CastRay(walls, {0, 0}, 0.0, 1.5).hit());  // Too far.
+  EXPECT_TRUE(CastRay(walls, {0, 0}, 0.0, 2.5).hit());
+  EXPECT_EQ(CastRay({}, {0, 0}, 0.0).range_m, kNoHit);
+}
+
+TEST(GeometryTest, PointInPolygonHandlesConcaveShapes) {
+  // An L shape: the square 0..4 minus its upper-right quarter.
+  const Polygon l = {{0, 0}, {4, 0}, {4, 2}, {2, 2}, {2, 4}, {0, 4}};
+  EXPECT_TRUE(PointInPolygon(l, {1, 1}));
+  EXPECT_TRUE(PointInPolygon(l, {3, 1}));
+  EXPECT_TRUE(PointInPolygon(l, {1, 3}));
+  EXPECT_FALSE(PointInPolygon(l, {3, 3}));  // The notch.
+  EXPECT_FALSE(PointInPolygon(l, {-1, 1}));
+  EXPECT_FALSE(PointInPolygon(l, {5, 5}));
+  EXPECT_FALSE(PointInPolygon({}, {0, 0}));
+}
+
+TEST(GeometryTest, DistancesToSegmentsAndWalls) {
+  const Segment s{{0, 0}, {4, 0}};
+  EXPECT_NEAR(DistanceToSegment({2, 3}, s), 3.0, 1e-12);  // Interior.
+  EXPECT_NEAR(DistanceToSegment({7, 4}, s), 5.0, 1e-12);  // Past the end.
+  EXPECT_NEAR(DistanceToSegment({1, 1}, Segment{{1, 0}, {1, 0}}), 1.0,
+              1e-12);  // Degenerate.
+  std::vector<Segment> box;
+  AppendPolygonEdges({{0, 0}, {10, 0}, {10, 6}, {0, 6}}, &box);
+  EXPECT_EQ(box.size(), 4u);
+  EXPECT_NEAR(DistanceToNearestWall(box, {3, 2}), 2.0, 1e-12);
+  EXPECT_EQ(DistanceToNearestWall({}, {3, 2}), kNoHit);
+  std::vector<Segment> chain;
+  AppendPolylineSegments({{0, 0}, {3, 0}, {3, 4}}, &chain);
+  EXPECT_EQ(chain.size(), 2u);
+  EXPECT_NEAR(PolylineLength({{0, 0}, {3, 0}, {3, 4}}), 7.0, 1e-12);
+}
+
+TEST(ScenarioTest, MineIsListedAndFoundByName) {
+  const std::vector<std::string> names = ScenarioNames();
+  EXPECT_NE(std::find(names.begin(), names.end(), "mine"), names.end());
+  for (const std::string& name : names) {
+    const std::optional<Scenario> s = ScenarioByName(name);
+    ASSERT_TRUE(s.has_value()) << name;
+    EXPECT_EQ(s->name, name);
+  }
+  EXPECT_FALSE(ScenarioByName("atlantis").has_value());
+}
+
+TEST(ScenarioTest, RayHitsKnownWallsAtKnownDistances) {
+  const Scenario mine = MineScenario();
+  const std::vector<Segment> walls = WallSegments(mine);
+  struct Case {
+    Point2 from;
+    double angle_rad;
+    double range_m;
+  };
+  const Case cases[] = {
+      {{2.5, 2.5}, -kPi / 2, 2.5},    // South rib.
+      {{2.5, 9.0}, 0.0, 2.5},         // West face of the south-west pillar.
+      {{2.5, 9.0}, kPi, 2.5},         // West rib south of the portal.
+      {{2.5, 15.5}, 0.0, 42.5},       // Along the middle entry to the east rib.
+      {{15.5, 2.5}, kPi / 2, 28.5},   // Along crosscut 2 to the north rib.
+      {{42.0, 28.5}, 0.0, 3.0},       // East rib at the north-east corner.
+      {{42.0, 10.0}, kPi / 2, 21.0},  // Past the rubble to the north rib.
+      // Rubble face (45, 19)-(43.6, 20), hit at x 44.5.
+      {{44.5, 10.0}, kPi / 2, 9.0 + 0.5 / 1.4},
+  };
+  for (const Case& c : cases) {
+    const RayHit hit = CastRay(walls, c.from, c.angle_rad);
+    ASSERT_TRUE(hit.hit()) << c.from.x_m << "," << c.from.y_m;
+    EXPECT_NEAR(hit.range_m, c.range_m, 1e-9)
+        << c.from.x_m << "," << c.from.y_m << " @ " << c.angle_rad;
+  }
+}
+
+TEST(ScenarioTest, PortalIsOpenToTheYard) {
+  const Scenario mine = MineScenario();
+  const std::vector<Segment> walls = WallSegments(mine);
+  // Westwards out of the portal from inside the mine: nothing within 30 m
+  // (the yard is open).
+  for (double y : {13.5, 15.5, 17.5}) {
+    const RayHit hit = CastRay(walls, {2.5, y}, kPi);
+    EXPECT_TRUE(!hit.hit() || hit.range_m > 30.0) << y;
+  }
+  // Just north and south of the portal the wall is there.
+  EXPECT_NEAR(CastRay(walls, {2.5, 12.5}, kPi).range_m, 2.5, 1e-9);
+  EXPECT_NEAR(CastRay(walls, {2.5, 18.5}, kPi).range_m, 2.5, 1e-9);
+  // From the yard the laser sees into the mine, to the east rib.
+  EXPECT_NEAR(CastRay(walls, {-10, 15.5}, 0.0).range_m, 55.0, 1e-9);
+}
+
+TEST(ScenarioTest, PillarsFormAThreeByTwoGrid) {
+  const Scenario mine = MineScenario();
+  for (double x : {9.0, 22.0, 35.0}) {
+    for (double y : {9.0, 22.0}) {
+      EXPECT_TRUE(InsideObstacle(mine, {x, y})) << x << "," << y;
+    }
+  }
+  // Roadway centres: entries and crosscuts are free.
+  for (double x : {2.5, 15.5, 28.5, 42.0}) {
+    for (double y : {2.5, 15.5, 28.5}) {
+      EXPECT_FALSE(InsideObstacle(mine, {x, y})) << x << "," << y;
+    }
+  }
+  // Roadway width: 5 m between neighbouring pillars.
+  const std::vector<Segment> walls = WallSegments(mine);
+  EXPECT_NEAR(CastRay(walls, {13.0 + 1e-6, 9.0}, 0.0).range_m, 5.0, 1e-5);
+  EXPECT_NEAR(CastRay(walls, {9.0, 13.0 + 1e-6}, kPi / 2).range_m, 5.0, 1e-5);
+}
+
+TEST(ScenarioTest, RouteKeepsOneMetreClearance) {
+  const Scenario mine = MineScenario();
+  const std::vector<Segment> walls = WallSegments(mine);
+  Polyline path = {{mine.start_pose.x_m, mine.start_pose.y_m}};
+  path.insert(path.end(), mine.route.begin(), mine.route.end());
+  ASSERT_GE(path.size(), 3u);
+  double min_clearance = kNoHit;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+    const double length = Distance(path[i], path[i + 1]);
+    const int n = static_cast<int>(std::ceil(length / 0.05));
+    for (int k = 0; k <= n; ++k) {
+      const double f = static_cast<double>(k) / n;
+      const Point2 p{path[i].x_m + f * (path[i + 1].x_m - path[i].x_m),
+                     path[i].y_m + f * (path[i + 1].y_m - path[i].y_m)};
+      ASSERT_FALSE(InsideObstacle(mine, p)) << p.x_m << "," << p.y_m;
+      min_clearance = std::min(min_clearance, DistanceToNearestWall(walls, p));
+    }
+  }
+  EXPECT_GE(min_clearance, 1.0);
+  for (const Point2& w : mine.route) {
+    EXPECT_GE(DistanceToNearestWall(walls, w), 1.0) << w.x_m << "," << w.y_m;
+  }
+}
+
+TEST(ScenarioTest, RouteStartsAndEndsInTheYardAndPassesEverySource) {
+  const Scenario mine = MineScenario();
+  const Point2 start{mine.start_pose.x_m, mine.start_pose.y_m};
+  EXPECT_TRUE(UnderSky(mine, start));
+  EXPECT_TRUE(UnderSky(mine, mine.route.back()));
+  EXPECT_LT(Distance(mine.route.back(), Point2{0, 15.5}), 5.0);  // Portal.
+  EXPECT_NEAR(RouteLength(mine), 175.0, 1e-9);
+
+  std::vector<Segment> path;
+  Polyline line = {start};
+  line.insert(line.end(), mine.route.begin(), mine.route.end());
+  AppendPolylineSegments(line, &path);
+  std::set<std::string> gases;
+  ASSERT_GE(mine.gas_sources.size(), 2u);
+  for (const GasSource& source : mine.gas_sources) {
+    gases.insert(source.gas);
+    const Point2 at{source.x_m, source.y_m};
+    EXPECT_LE(DistanceToNearestWall(path, at), 2.0) << source.label;
+    // Inside the mine, under the roof, not inside rock.
+    EXPECT_FALSE(UnderSky(mine, at)) << source.label;
+    EXPECT_FALSE(InsideObstacle(mine, at)) << source.label;
+    EXPECT_GT(source.x_m, 0);
+    EXPECT_LT(source.x_m, 45);
+  }
+  EXPECT_TRUE(gases.count("CH4"));
+  EXPECT_TRUE(gases.count("H2S"));
+  // Sources far apart, so their alarms are distinct.
+  EXPECT_GT(Distance({mine.gas_sources[0].x_m, mine.gas_sources[0].y_m},
+                     {mine.gas_sources[1].x_m, mine.gas_sources[1].y_m}),
+            15.0);
+}
+
+TEST(ScenarioTest, SkyOnlyOutsideTheMine) {
+  const Scenario mine = MineScenario();
+  EXPECT_TRUE(UnderSky(mine, {-10, 15.5}));
+  EXPECT_TRUE(UnderSky(mine, {-0.5, 15.5}));
+  EXPECT_FALSE(UnderSky(mine, {0.5, 15.5}));  // Under the portal roof.
+  EXPECT_FALSE(UnderSky(mine, {22.5, 15.5}));
+  EXPECT_FALSE(UnderSky(mine, {-20, 15.5}));  // Off the site.
+}
+
+}  // namespace
+}  // namespace canary::sim
