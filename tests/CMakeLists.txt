@@ -1,1 +1,22 @@
-# filled in below
+add_library(canary_test_support STATIC support/station_process.cc)
+target_include_directories(canary_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_test_support
+  PUBLIC Boost::headers Boost::system Threads::Threads
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME integration_test
+  SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
+  LIBS canary_test_support canary_sim_world canary_common SQLite::SQLite3
+       nlohmann_json::nlohmann_json)
+# The end-to-end tests run the binaries.
+add_dependencies(integration_test canary-station canary-sim)
+
+# Dashboard in real Chromium, driven by playwright-core (see tests/browser).
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME browser.dashboard
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/browser/dashboard.test.mjs)
+  set_tests_properties(browser.dashboard PROPERTIES
+    ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 300)
+endif()

@@ -50,7 +50,7 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   if (root.is_discarded() || !root.is_object()) {
     return MakeError("bad_config", "config file is not a JSON object");
   }
-  if (auto s = CheckKeys(root, {"listen", "db", "web", "site", "grid", "thresholds"}, ""); !s) {
+  if (auto s = CheckKeys(root, {"listen", "db", "web", "site", "grid", "thresholds", "compass_gain"}, ""); !s) {
     return s;
   }
   if (root.contains("listen")) {
@@ -88,6 +88,12 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
     if (auto frame = geo::LocalFrame::Create(config->site); !frame) {
       return MakeError("bad_config", frame.error().message);
     }
+  }
+  if (root.contains("compass_gain")) {
+    auto g = NumberField(root, "compass_gain", "");
+    if (!g) return Unexpected{g.error()};
+    if (*g < 0 || *g > 1) return MakeError("bad_config", "compass_gain must be 0..1");
+    config->pose_fusion.compass_gain = *g;
   }
   if (root.contains("grid")) {
     const Json& grid = root["grid"];

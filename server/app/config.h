@@ -12,6 +12,7 @@
 #include "common/result.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
+#include "mapping/pose/odometry_compass_fusion.h"
 
 namespace canary::server {
 
@@ -25,6 +26,7 @@ struct StationConfig {
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
   std::vector<mapping::GasThresholds> thresholds = mapping::DefaultGasThresholds();
   mapping::OccupancyGridOptions grid;
+  mapping::OdometryCompassFusionOptions pose_fusion;
   int network_threads = 1;
   bool verbose = false;
 };

@@ -317,6 +317,7 @@ void Station::HandleRobotMessage(const std::shared_ptr<WebSocketSession>& sessio
           robot.dirty = true;
         } else if constexpr (std::is_same_v<T, robot_link::Heading>) {
           robot.view.heading_rad = p.yaw_rad;
+          if (robot.fusion) robot.fusion->AddCompass(p.yaw_rad);
         }
       },
       message.payload);
@@ -356,6 +357,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   if (hello.boot_id.empty() || hello.boot_id != robot.boot_id) {
     robot.last_seq = 0;  // A new boot numbers its messages from the start.
     robot.odometry.clear();
+    robot.fusion.reset();
   }
   robot.boot_id = hello.boot_id;
   robot.view.kind = hello.kind;
@@ -375,7 +377,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
 
 void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                              const robot_link::Odometry& odom) {
-  const Pose3 pose{odom.x_m, odom.y_m, odom.z_m, mapping::NormalizeAngle(odom.yaw_rad)};
+  if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
+  const mapping::Pose2D fused = robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
+  const Pose3 pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
   robot.view.pose = pose;
   robot.dirty = true;
   if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {

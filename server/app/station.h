@@ -21,6 +21,7 @@
 #include "common/geo/local_frame.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
+#include "mapping/pose/odometry_compass_fusion.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/json_views.h"
 #include "server/app/config.h"
@@ -80,7 +81,9 @@ class Station : public WebSocketHandler,
     std::weak_ptr<WebSocketSession> session;
     uint64_t last_seq = 0;
     std::string boot_id;
-    std::deque<PoseSample> odometry;  // Recent poses, for stamping scans and readings.
+    // Recent fused poses, for stamping scans and readings.
+    std::deque<PoseSample> odometry;
+    std::optional<mapping::OdometryCompassFusion> fusion;
     std::vector<std::array<double, 2>> trajectory;
     std::vector<std::array<double, 2>> trail_pending;
     std::map<std::string, mapping::GasAlarmTracker> trackers;  // Key "sensor/gas".

@@ -1,0 +1,202 @@
+// Bad input against the real station: every malformed robot message gets an
+// error frame and a counter, the link lives on, and the station keeps serving.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/station_process.h"
+
+namespace canary {
+namespace {
+
+using Json = nlohmann::json;
+using testing::HttpGet;
+using testing::StationProcess;
+using testing::WsClient;
+
+Json Msg(const std::string& type, uint64_t seq, Json data) {
+  return {{"v", 0}, {"type", type}, {"robot", "ugv9"}, {"seq", seq}, {"stamp", 1797052180.0},
+          {"data", std::move(data)}};
+}
+
+Json Hello() { return Msg("hello", 0, {{"kind", "ugv"}, {"boot_id", "test-boot"}}); }
+
+Json ExpectError(WsClient& ws, const std::string& code) {
+  auto frame = ws.Read(5);
+  EXPECT_TRUE(frame.has_value()) << "no reply, expected " << code;
+  if (!frame) return {};
+  const Json j = Json::parse(*frame);
+  EXPECT_EQ(j["type"], "error") << *frame;
+  EXPECT_EQ(j["code"], code) << *frame;
+  EXPECT_FALSE(j["message"].get<std::string>().empty());
+  return j;
+}
+
+Json Scan(int beams, double value) {
+  return {{"sensor_id", "laser0"}, {"angle_min_rad", -1.5707963},
+          {"angle_max_rad", 1.5707963}, {"angle_increment_rad", 3.1415926 / (beams - 1)},
+          {"range_min_m", 0.1}, {"range_max_m", 30.0},
+          {"ranges_m", Json(std::vector<double>(static_cast<std::size_t>(beams), value))}};
+}
+
+TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+
+  // Before hello, even a valid message is refused.
+  ws.SendText(Msg("heading", 1, {{"yaw_rad", 0.1}}).dump());
+  ExpectError(ws, "hello_required");
+
+  ws.SendText(Hello().dump());
+  auto welcome = ws.Read(5);
+  ASSERT_TRUE(welcome.has_value());
+  EXPECT_EQ(Json::parse(*welcome)["type"], "welcome");
+
+  ws.SendText("{this is not json");
+  ExpectError(ws, "bad_json");
+  ws.SendText(R"({"v":0,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
+  ExpectError(ws, "bad_json");  // NaN is not JSON.
+  ws.SendText(Msg("odometry", 3, {{"x_m", "ten"}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
+  ExpectError(ws, "bad_field");
+  ws.SendText(Msg("odometry", 4, {{"x_m", 1e300}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
+  ExpectError(ws, "bad_field");
+  ws.SendText(Msg("laser_scan", 5, Scan(181, -1.0)).dump());
+  ExpectError(ws, "bad_field");  // Negative ranges.
+  ws.SendText(Msg("laser_scan", 6, Scan(20000, 1.0)).dump());
+  ExpectError(ws, "bad_field");  // Too many beams.
+  ws.SendText(Msg("gas", 7, {{"sensor_id", "g"}, {"gas", "H2S"}, {"value", -3}, {"unit", "ppm"}}).dump());
+  ExpectError(ws, "bad_field");
+  ws.SendText(Msg("teleport", 8, Json::object()).dump());
+  ExpectError(ws, "unknown_type");
+  Json wrong_robot = Msg("heading", 9, {{"yaw_rad", 0.1}});
+  wrong_robot["robot"] = "ugv8";
+  ws.SendText(wrong_robot.dump());
+  ExpectError(ws, "robot_mismatch");
+  ws.SendBinary(std::string(100, '\x01'));
+  ExpectError(ws, "binary_not_supported");
+  ws.SendText(std::string(300 * 1024, ' '));
+  ExpectError(ws, "too_large");
+
+  // The link still works: a valid message is accepted (no error for seq 10),
+  // then a replay of seq 10 is refused as stale.
+  ws.SendText(Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
+  ws.SendText(Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
+  const Json stale = ExpectError(ws, "stale_seq");
+  EXPECT_EQ(stale["seq"], 10);
+
+  const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
+  EXPECT_EQ(health["status"], "ok");
+  EXPECT_EQ(health["messages_rejected"], 13) << health.dump();
+  EXPECT_EQ(health["rejected_by_code"]["bad_field"], 5);
+  EXPECT_EQ(health["rejected_by_code"]["bad_json"], 2);
+  EXPECT_EQ(health["robots_connected"], 1);
+  const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
+  ASSERT_EQ(robots["robots"].size(), 1u);
+  EXPECT_DOUBLE_EQ(robots["robots"][0]["pose"]["x_m"].get<double>(), 1.0);
+}
+
+TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
+  StationProcess station;
+  WsClient bad(station.port(), "/robot");
+  bad.SendText(std::string(2 << 20, 'x'));  // Over the 1 MiB frame limit.
+  EXPECT_FALSE(bad.Read(5).has_value());
+  EXPECT_EQ(bad.close_code(), 1009) << bad.last_error();  // "Message too big".
+  WsClient good(station.port(), "/robot");
+  good.SendText(Hello().dump());
+  ASSERT_TRUE(good.Read(5).has_value());
+  EXPECT_EQ(HttpGet(station.port(), "/api/health").status, 200);
+}
+
+TEST(StationRobustnessTest, ANewConnectionReplacesTheOldOneForTheSameRobot) {
+  StationProcess station;
+  WsClient first(station.port(), "/robot");
+  first.SendText(Hello().dump());
+  ASSERT_TRUE(first.Read(5).has_value());
+  WsClient second(station.port(), "/robot");
+  second.SendText(Hello().dump());
+  ASSERT_TRUE(second.Read(5).has_value());
+  EXPECT_FALSE(first.Read(5).has_value());
+  EXPECT_EQ(first.close_code(), 1008);  // Policy: replaced.
+  const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
+  EXPECT_EQ(health["robots_connected"], 1);
+}
+
+TEST(StationRobustnessTest, HttpErrorsAreJsonAndSpecific) {
+  StationProcess station;
+  auto r = HttpGet(station.port(), "/api/alarms?limit=abc");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(Json::parse(r.body)["error"], "bad_parameter");
+  EXPECT_EQ(HttpGet(station.port(), "/api/alarms?limit=5000").status, 400);
+  EXPECT_EQ(HttpGet(station.port(), "/api/alarms?offset=-1").status, 400);
+  r = HttpGet(station.port(), "/api/alarms?limit=10&offset=0");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(Json::parse(r.body)["total"], 0);
+  r = HttpGet(station.port(), "/api/nothing");
+  EXPECT_EQ(r.status, 404);
+  EXPECT_EQ(Json::parse(r.body)["error"], "not_found");
+  EXPECT_EQ(HttpGet(station.port(), "/../../etc/passwd").status, 400);
+  EXPECT_EQ(HttpGet(station.port(), "/no-such-file.js").status, 404);
+  r = HttpGet(station.port(), "/");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_NE(r.content_type.find("text/html"), std::string::npos);
+  EXPECT_NE(r.body.find("Canary"), std::string::npos);
+  r = HttpGet(station.port(), "/vendor/uPlot.esm.js");
+  EXPECT_EQ(r.status, 200) << "scripts/setup vendors uPlot into web/vendor";
+  EXPECT_NE(r.content_type.find("javascript"), std::string::npos);
+}
+
+TEST(StationRobustnessTest, SigtermClosesSocketsWithGoingAwayAndFlushesTheDatabase) {
+  StationProcess station;
+  WsClient robot(station.port(), "/robot");
+  robot.SendText(Hello().dump());
+  ASSERT_TRUE(robot.Read(5).has_value());
+  WsClient live(station.port(), "/live");
+  ASSERT_TRUE(live.Read(5).has_value());  // hello
+  station.process().Signal(SIGTERM);
+  // Both links get a close frame with 1001 "going away".
+  while (robot.Read(5)) {
+  }
+  EXPECT_EQ(robot.close_code(), 1001);
+  while (live.Read(5)) {
+  }
+  EXPECT_EQ(live.close_code(), 1001);
+  EXPECT_EQ(station.process().Wait(10), 0) << station.log();
+  // The WAL was checkpointed into the main file and the file is sound.
+  const auto wal = station.db_path() + "-wal";
+  EXPECT_TRUE(!std::filesystem::exists(wal) || std::filesystem::file_size(wal) == 0);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(station.db_path().c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &stmt, nullptr);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)), "ok");
+  sqlite3_finalize(stmt);
+  sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM robots WHERE id = 'ugv9'", -1, &stmt, nullptr);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(stmt, 0), 1);
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  const std::string log = station.log();
+  EXPECT_NE(log.find("database flushed"), std::string::npos) << log;
+}
+
+TEST(StationRobustnessTest, RefusesToStartOnABusyPortWithAClearError) {
+  StationProcess first;
+  testing::ChildProcess second(testing::BinDir() + "/canary-station",
+                               {"--listen", "127.0.0.1:" + std::to_string(first.port()), "--db",
+                                (first.dir() / "other.db").string()},
+                               (first.dir() / "second.log").string());
+  EXPECT_EQ(second.Wait(10), 2);
+  std::ifstream in(first.dir() / "second.log");
+  std::stringstream s;
+  s << in.rdbuf();
+  EXPECT_NE(s.str().find("bind"), std::string::npos) << s.str();
+}
+
+}  // namespace
+}  // namespace canary

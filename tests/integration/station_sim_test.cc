@@ -1,0 +1,254 @@
+// End to end: the real station binary, the real simulator over the real robot
+// link, a real SQLite file, and real HTTP/WebSocket clients on loopback.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "common/geo/local_frame.h"
+#include "sim/geometry.h"
+#include "sim/scenario.h"
+#include "tests/support/station_process.h"
+
+namespace canary {
+namespace {
+
+using Json = nlohmann::json;
+using testing::HttpGet;
+using testing::StationProcess;
+using testing::WsClient;
+
+// Decodes base64 (the tiles' encoding) for checking the map.
+std::vector<uint8_t> Base64Decode(const std::string& in) {
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::vector<uint8_t> out;
+  uint32_t acc = 0;
+  int bits = 0;
+  for (char c : in) {
+    const int v = value(c);
+    if (v < 0) continue;
+    acc = (acc << 6) | static_cast<uint32_t>(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<uint8_t>((acc >> bits) & 0xff));
+    }
+  }
+  return out;
+}
+
+// The occupancy grid as a dashboard receives it over /live.
+struct LiveMap {
+  double resolution_m = 0;
+  int tile_cells = 0;
+  std::map<std::pair<int64_t, int64_t>, std::vector<uint8_t>> tiles;
+  Json snapshot;
+
+  // Occupancy percent at (x, y), or 255 when unknown.
+  int At(double x, double y) const {
+    const auto cx = static_cast<int64_t>(std::floor(x / resolution_m));
+    const auto cy = static_cast<int64_t>(std::floor(y / resolution_m));
+    auto fdiv = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+    const int64_t tx = fdiv(cx, tile_cells), ty = fdiv(cy, tile_cells);
+    auto it = tiles.find({tx, ty});
+    if (it == tiles.end()) return 255;
+    return it->second[static_cast<std::size_t>((cy - ty * tile_cells) * tile_cells +
+                                               (cx - tx * tile_cells))];
+  }
+};
+
+LiveMap ReadLiveMap(unsigned short port) {
+  WsClient live(port, "/live");
+  LiveMap map;
+  auto hello = live.Read(5);
+  EXPECT_TRUE(hello.has_value());
+  const Json h = Json::parse(*hello);
+  EXPECT_EQ(h["type"], "hello");
+  map.resolution_m = h["grid"]["resolution_m"];
+  map.tile_cells = h["grid"]["tile_cells"];
+  auto snap = live.Read(5);
+  EXPECT_TRUE(snap.has_value());
+  map.snapshot = Json::parse(*snap);
+  EXPECT_EQ(map.snapshot["type"], "snapshot");
+  // The snapshot's tiles follow at once; stop at the first quiet second.
+  while (auto frame = live.Read(1.0)) {
+    const Json j = Json::parse(*frame);
+    if (j["type"] != "tiles") continue;
+    for (const auto& t : j["tiles"]) {
+      map.tiles[{t["tx"].get<int64_t>(), t["ty"].get<int64_t>()}] =
+          Base64Decode(t["data"].get<std::string>());
+    }
+  }
+  return map;
+}
+
+class MissionTest : public ::testing::Test {
+ protected:
+  // One simulated mission for all checks in this suite: the whole route of
+  // the mine scenario (about 365 simulated seconds) at 50 times real time.
+  static void SetUpTestSuite() {
+    station_ = new StationProcess();
+    sim_status_ = station_->RunSim(
+        {"--scenario", "mine", "--robots", "ugv1", "--duration", "380", "--speed", "50", "--seed", "7"},
+        120);
+  }
+  static void TearDownTestSuite() {
+    delete station_;
+    station_ = nullptr;
+  }
+  static StationProcess* station_;
+  static int sim_status_;
+};
+StationProcess* MissionTest::station_ = nullptr;
+int MissionTest::sim_status_ = -1;
+
+TEST_F(MissionTest, SimulatorDeliversEverything) { EXPECT_EQ(sim_status_, 0) << station_->log(); }
+
+TEST_F(MissionTest, AlarmsAreRaisedNearTheSourcesOfTheirGas) {
+  const auto res = HttpGet(station_->port(), "/api/alarms?limit=1000");
+  ASSERT_EQ(res.status, 200);
+  EXPECT_NE(res.content_type.find("application/json"), std::string::npos);
+  const Json body = Json::parse(res.body);
+  const auto& alarms = body["alarms"];
+  ASSERT_GE(alarms.size(), 2u) << res.body;
+  EXPECT_EQ(body["total"], alarms.size());
+  const sim::Scenario scenario = sim::MineScenario();
+  std::map<std::string, int> per_gas;
+  for (const auto& a : alarms) {
+    per_gas[a["gas"]]++;
+    double nearest = 1e9;
+    for (const auto& s : scenario.gas_sources) {
+      if (s.gas != a["gas"]) continue;
+      nearest = std::min(nearest, std::hypot(a["x_m"].get<double>() - s.x_m,
+                                             a["y_m"].get<double>() - s.y_m));
+    }
+    // The sensor lags (tau 3-5 s) and odometry drifts, so allow a few metres;
+    // the sources are 20 m apart, so this still tells them apart.
+    EXPECT_LT(nearest, 8.0) << a.dump();
+    EXPECT_TRUE(a["level"] == "A1" || a["level"] == "A2" || a["level"] == "IDLH") << a.dump();
+  }
+  EXPECT_GE(per_gas["CH4"], 1);
+  EXPECT_GE(per_gas["H2S"], 1);
+  EXPECT_EQ(per_gas["O2"], 0);  // O2 stays above 19.5 %vol in this scenario.
+  // Newest first.
+  for (std::size_t i = 1; i < alarms.size(); ++i) {
+    EXPECT_GE(alarms[i - 1]["time"].get<std::string>(), alarms[i]["time"].get<std::string>());
+  }
+}
+
+TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(station_->db_path().c_str(), &db, SQLITE_OPEN_READONLY, nullptr),
+            SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT x_m, y_m, z_m, lat_deg, lon_deg, alt_m, gas FROM alarms",
+                               -1, &stmt, nullptr),
+            SQLITE_OK);
+  auto frame = geo::LocalFrame::Create({{50.9296, 13.3400, 400.0}, 0.0});  // Station default.
+  ASSERT_TRUE(frame.has_value());
+  int rows = 0;
+  while (sqlite3_step(stmt) == SQLITE_ROW) {
+    ++rows;
+    const double x = sqlite3_column_double(stmt, 0), y = sqlite3_column_double(stmt, 1),
+                 z = sqlite3_column_double(stmt, 2);
+    const double lat = sqlite3_column_double(stmt, 3), lon = sqlite3_column_double(stmt, 4);
+    // Within a kilometre of the site, and exactly where the site frame puts it.
+    EXPECT_NEAR(lat, 50.9296, 0.01);
+    EXPECT_NEAR(lon, 13.34, 0.015);
+    const auto expected = frame->ToGeodetic(x, y, z);
+    EXPECT_NEAR(lat, expected.lat_deg, 1e-7);
+    EXPECT_NEAR(lon, expected.lon_deg, 1e-7);
+    EXPECT_NEAR(sqlite3_column_double(stmt, 5), expected.alt_m, 1e-3);
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  const Json api = Json::parse(HttpGet(station_->port(), "/api/alarms?limit=1").body);
+  EXPECT_EQ(api["total"].get<int>(), rows);
+  EXPECT_GE(rows, 2);
+}
+
+TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
+  const LiveMap map = ReadLiveMap(station_->port());
+  ASSERT_GT(map.tiles.size(), 20u);
+  const sim::Scenario scenario = sim::MineScenario();
+  const auto walls = sim::WallSegments(scenario);
+  // Of all cells the station believes occupied, nearly all must lie on a real
+  // wall. Dead reckoning (odometry + compass; no SLAM yet) shifts later walls
+  // by some decimetres: most are within 0.5 m, and all within 1.5 m.
+  int occupied = 0, near_wall = 0, within_1_5 = 0;
+  for (const auto& [key, bytes] : map.tiles) {
+    for (int cy = 0; cy < map.tile_cells; ++cy) {
+      for (int cx = 0; cx < map.tile_cells; ++cx) {
+        const uint8_t v = bytes[static_cast<std::size_t>(cy * map.tile_cells + cx)];
+        if (v == 255 || v < 65) continue;
+        ++occupied;
+        const double x = (key.first * map.tile_cells + cx + 0.5) * map.resolution_m;
+        const double y = (key.second * map.tile_cells + cy + 0.5) * map.resolution_m;
+        const double d = sim::DistanceToNearestWall(walls, {x, y});
+        if (d < 0.5) ++near_wall;
+        if (d < 1.5) ++within_1_5;
+      }
+    }
+  }
+  ASSERT_GT(occupied, 500);
+  std::printf("map check: %d of %d occupied cells within 0.5 m of a wall\n", near_wall, occupied);
+  EXPECT_GT(static_cast<double>(within_1_5) / occupied, 0.99);
+  EXPECT_GT(static_cast<double>(near_wall) / occupied, 0.8)
+      << near_wall << " of " << occupied << " occupied cells near a wall";
+  // Walls the robot saw early (little drift yet) are where the mine has them:
+  // the west rib beside the portal and the first pillar's west face.
+  auto occupied_near = [&](double x, double y, double r) {
+    for (double dx = -r; dx <= r; dx += map.resolution_m) {
+      for (double dy = -r; dy <= r; dy += map.resolution_m) {
+        const int v = map.At(x + dx, y + dy);
+        if (v != 255 && v >= 65) return true;
+      }
+    }
+    return false;
+  };
+  EXPECT_TRUE(occupied_near(0.0, 22.0, 0.5));  // West rib north of the portal.
+  EXPECT_TRUE(occupied_near(5.0, 9.0, 0.5));   // Pillar (5..13, 5..13), west face.
+  // Open roadway is free, and the inside of a pillar was never seen.
+  const int roadway = map.At(2.5, 15.5);
+  EXPECT_TRUE(roadway != 255 && roadway < 35) << roadway;
+  EXPECT_EQ(map.At(9.0, 9.0), 255);
+  EXPECT_EQ(map.At(22.0, 22.0), 255);
+}
+
+TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
+  const LiveMap map = ReadLiveMap(station_->port());
+  const Json& robots = map.snapshot["robots"];
+  ASSERT_EQ(robots.size(), 1u);
+  EXPECT_EQ(robots[0]["id"], "ugv1");
+  EXPECT_EQ(robots[0]["connected"], false);  // The mission is over.
+  ASSERT_FALSE(robots[0]["pose"].is_null());
+  // Back near the portal where the route ends.
+  EXPECT_LT(std::hypot(robots[0]["pose"]["x_m"].get<double>() + 3.0,
+                       robots[0]["pose"]["y_m"].get<double>() - 15.5),
+            4.0);
+  const Json& trajectory = map.snapshot["trajectories"]["ugv1"];
+  ASSERT_GT(trajectory.size(), 1000u);  // 173 m at one point per 5 cm, decimated to 5000.
+  EXPECT_FALSE(map.snapshot["alarms"].empty());
+  const Json robots_api = Json::parse(HttpGet(station_->port(), "/api/robots").body);
+  ASSERT_EQ(robots_api["robots"].size(), 1u);
+  EXPECT_EQ(robots_api["robots"][0]["kind"], "ugv");
+  EXPECT_FALSE(robots_api["robots"][0]["last_seen"].get<std::string>().empty());
+  const Json health = Json::parse(HttpGet(station_->port(), "/api/health").body);
+  EXPECT_EQ(health["status"], "ok");
+  EXPECT_EQ(health["messages_rejected"], 0) << health.dump();
+  EXPECT_GT(health["messages_accepted"].get<int>(), 10000);
+  EXPECT_EQ(health["version"], "0.1.0");
+}
+
+}  // namespace
+}  // namespace canary

@@ -1,0 +1,184 @@
+#include "tests/support/station_process.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace canary::testing {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = net::ip::tcp;
+
+std::string BinDir() {
+  const char* dir = std::getenv("CANARY_BIN_DIR");
+  if (dir == nullptr) throw std::runtime_error("CANARY_BIN_DIR is not set (run through ctest)");
+  return dir;
+}
+
+ChildProcess::ChildProcess(const std::string& program, const std::vector<std::string>& args,
+                           const std::string& log_path) {
+  std::vector<std::string> argv_storage = {program};
+  argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  pid_ = fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      dup2(fd, 1);
+      dup2(fd, 2);
+    }
+    std::vector<char*> argv;
+    for (auto& a : argv_storage) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(program.c_str(), argv.data());
+    _exit(127);
+  }
+}
+
+ChildProcess::~ChildProcess() {
+  if (pid_ > 0 && !reaped_) {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+}
+
+void ChildProcess::Signal(int signal) {
+  if (pid_ > 0 && !reaped_) kill(pid_, signal);
+}
+
+std::optional<int> ChildProcess::Wait(double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  while (true) {
+    int status = 0;
+    const pid_t r = waitpid(pid_, &status, WNOHANG);
+    if (r == pid_) {
+      reaped_ = true;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    if (std::chrono::steady_clock::now() > deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
+  std::random_device rd;
+  dir_ = std::filesystem::temp_directory_path() /
+         ("canary-it-" + std::to_string(getpid()) + "-" + std::to_string(rd()));
+  std::filesystem::create_directories(dir_);
+  const auto port_file = dir_ / "port";
+  std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--port-file", port_file.string(),
+                                   "--db", db_path()};
+  args.insert(args.end(), extra_args.begin(), extra_args.end());
+  process_ = std::make_unique<ChildProcess>(BinDir() + "/canary-station", args,
+                                            (dir_ / "station.log").string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream in(port_file);
+    int port = 0;
+    if (in >> port && port > 0) {
+      port_ = static_cast<unsigned short>(port);
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  throw std::runtime_error("canary-station did not start; log:\n" + log());
+}
+
+StationProcess::~StationProcess() {
+  process_.reset();
+  std::error_code ec;
+  if (std::getenv("CANARY_KEEP_TEST_DIRS") == nullptr) std::filesystem::remove_all(dir_, ec);
+}
+
+std::string StationProcess::log() const {
+  std::ifstream in(dir_ / "station.log");
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int StationProcess::RunSim(const std::vector<std::string>& args, double timeout_s) {
+  std::vector<std::string> all = {"--station", "ws://127.0.0.1:" + std::to_string(port_)};
+  all.insert(all.end(), args.begin(), args.end());
+  ChildProcess sim(BinDir() + "/canary-sim", all, (dir_ / "sim.log").string());
+  auto status = sim.Wait(timeout_s);
+  return status.value_or(-1);
+}
+
+HttpResult HttpGet(unsigned short port, const std::string& target) {
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(std::chrono::seconds(10));
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{http::verb::get, target, 11};
+  req.set(http::field::host, "127.0.0.1");
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> res;
+  http::read(stream, buffer, res);
+  beast::error_code ec;
+  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+  return {static_cast<int>(res.result_int()), std::string(res[http::field::content_type]),
+          res.body()};
+}
+
+WsClient::WsClient(unsigned short port, const std::string& path) : ws_(ioc_) {
+  beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
+  beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  ws_.handshake("127.0.0.1:" + std::to_string(port), path);
+  beast::get_lowest_layer(ws_).expires_never();
+  ws_.read_message_max(64 << 20);
+}
+
+void WsClient::SendText(const std::string& text) {
+  ws_.text(true);
+  ws_.write(net::buffer(text));
+}
+
+void WsClient::SendBinary(const std::string& bytes) {
+  ws_.binary(true);
+  ws_.write(net::buffer(bytes));
+}
+
+std::optional<std::string> WsClient::Read(double timeout_s) {
+  std::optional<std::string> out;
+  bool done = false;
+  buffer_.consume(buffer_.size());
+  ws_.async_read(buffer_, [&](beast::error_code ec, std::size_t) {
+    done = true;
+    if (!ec) {
+      out = beast::buffers_to_string(buffer_.data());
+    } else {
+      last_error_ = ec.message();
+      // The peer's close frame may have arrived even when echoing it failed.
+      if (ec == websocket::error::closed || ws_.reason().code != websocket::close_code::none) {
+        close_code_ = static_cast<int>(ws_.reason().code);
+      }
+    }
+  });
+  ioc_.restart();
+  ioc_.run_for(std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  if (!done) {
+    // Abandon the read: close the socket so the handler runs, then drain.
+    beast::get_lowest_layer(ws_).socket().cancel();
+    ioc_.restart();
+    ioc_.run();
+  }
+  return out;
+}
+
+}  // namespace canary::testing

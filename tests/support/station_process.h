@@ -1,0 +1,91 @@
+// Test support: runs the real canary-station (and canary-sim) binaries as
+// child processes on a free loopback port with a private temporary folder,
+// plus small synchronous HTTP and WebSocket clients built on Beast.
+#ifndef CANARY_TESTS_SUPPORT_STATION_PROCESS_H_
+#define CANARY_TESTS_SUPPORT_STATION_PROCESS_H_
+
+#include <sys/types.h>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace canary::testing {
+
+std::string BinDir();  // From CANARY_BIN_DIR (set by CTest).
+
+// A child process; killed (SIGKILL) on destruction if still running.
+class ChildProcess {
+ public:
+  ChildProcess(const std::string& program, const std::vector<std::string>& args,
+               const std::string& log_path);
+  ~ChildProcess();
+  ChildProcess(const ChildProcess&) = delete;
+  ChildProcess& operator=(const ChildProcess&) = delete;
+  void Signal(int signal);
+  // Waits up to 'timeout_s'; the exit status (WEXITSTATUS, or 128+signal), or
+  // nullopt on timeout.
+  std::optional<int> Wait(double timeout_s);
+  pid_t pid() const { return pid_; }
+
+ private:
+  pid_t pid_ = -1;
+  bool reaped_ = false;
+};
+
+class StationProcess {
+ public:
+  // Starts canary-station on 127.0.0.1:0 with a fresh database; waits until
+  // it listens.
+  explicit StationProcess(const std::vector<std::string>& extra_args = {});
+  ~StationProcess();
+  unsigned short port() const { return port_; }
+  const std::filesystem::path& dir() const { return dir_; }
+  std::string db_path() const { return (dir_ / "canary.db").string(); }
+  std::string log() const;  // The station's log so far.
+  ChildProcess& process() { return *process_; }
+  // Runs canary-sim against this station to completion; its exit status.
+  int RunSim(const std::vector<std::string>& args, double timeout_s);
+
+ private:
+  std::filesystem::path dir_;
+  std::unique_ptr<ChildProcess> process_;
+  unsigned short port_ = 0;
+};
+
+struct HttpResult {
+  int status = 0;
+  std::string content_type;
+  std::string body;
+};
+HttpResult HttpGet(unsigned short port, const std::string& target);
+
+// A blocking WebSocket client with a read timeout.
+class WsClient {
+ public:
+  WsClient(unsigned short port, const std::string& path);
+  void SendText(const std::string& text);
+  void SendBinary(const std::string& bytes);
+  // The next text frame, or nullopt on timeout or close.
+  std::optional<std::string> Read(double timeout_s);
+  // After Read() returned nullopt: the close code the peer sent, if any.
+  std::optional<int> close_code() const { return close_code_; }
+  bool is_open() const { return ws_.is_open(); }
+  const std::string& last_error() const { return last_error_; }
+
+ private:
+  boost::asio::io_context ioc_;
+  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::flat_buffer buffer_;
+  std::optional<int> close_code_;
+  std::string last_error_;
+};
+
+}  // namespace canary::testing
+
+#endif  // CANARY_TESTS_SUPPORT_STATION_PROCESS_H_

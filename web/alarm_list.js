@@ -1,0 +1,98 @@
+// Alarm table, newest first. New alarms are queued and inserted in one batch per refresh; the
+// DOM never holds more than `max` rows however long the mission runs.
+
+import { DASH, fmtClock, fmtGas, fmtLatLon, fmtMetres } from './format.js';
+import { LEVELS } from './theme.js';
+
+function td(cls, text) {
+  const e = document.createElement('td');
+  if (cls) e.className = cls;
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+export class AlarmList {
+  constructor(tbody, emptyEl, { onSelect, max = 200 }) {
+    this.tbody = tbody;
+    this.emptyEl = emptyEl;
+    this.max = max;
+    this.onSelect = onSelect;
+    this._pending = [];   // newest last
+    this._resetTo = null; // full list (newest first) to rebuild from, after a snapshot
+
+    tbody.addEventListener('click', (e) => {
+      const tr = e.target.closest('tr[data-alarm-id]');
+      if (tr) this.onSelect(tr.dataset.alarmId);
+    });
+  }
+
+  // Replace everything (snapshot / reconnect). Applied on the next flush.
+  reset(alarmsNewestFirst) {
+    this._resetTo = alarmsNewestFirst.slice(0, this.max);
+    this._pending = [];
+  }
+
+  push(alarm) {
+    this._pending.push(alarm);
+    // A burst larger than the table only needs its newest rows.
+    if (this._pending.length > this.max) this._pending.splice(0, this._pending.length - this.max);
+  }
+
+  get dirty() {
+    return this._resetTo !== null || this._pending.length > 0;
+  }
+
+  flush() {
+    if (this._resetTo) {
+      const frag = document.createDocumentFragment();
+      for (const a of this._resetTo) frag.append(this._row(a, false));
+      this.tbody.replaceChildren(frag);
+      this._resetTo = null;
+    }
+    if (this._pending.length) {
+      const frag = document.createDocumentFragment();
+      for (let i = this._pending.length - 1; i >= 0; i--) frag.append(this._row(this._pending[i], true));
+      this._pending = [];
+      this.tbody.prepend(frag);
+      while (this.tbody.rows.length > this.max) this.tbody.lastElementChild.remove();
+    }
+    this.emptyEl.hidden = this.tbody.rows.length > 0;
+  }
+
+  setHighlight(id) {
+    for (const tr of this.tbody.querySelectorAll('tr.highlight')) tr.classList.remove('highlight');
+    if (id === null) return;
+    const tr = this.tbody.querySelector(`tr[data-alarm-id="${CSS.escape(id)}"]`);
+    if (tr) tr.classList.add('highlight');
+  }
+
+  _row(a, fresh) {
+    const tr = document.createElement('tr');
+    tr.dataset.alarmId = a.id;
+    tr.dataset.level = a.level;
+    tr.dataset.gas = a.gas;
+    tr.className = `level-${LEVELS.includes(a.level) ? a.level.toLowerCase() : 'unknown'}${fresh ? ' fresh' : ''}`;
+
+    const time = td('num', Number.isFinite(a.timeMs) ? fmtClock(a.timeMs) : DASH);
+    if (a.time) time.title = a.time;
+    const level = td('level');
+    const badge = document.createElement('span');
+    badge.className = 'lvl';
+    badge.textContent = a.level || '?';
+    level.append(badge);
+
+    const value = td('num value', fmtGas(a.value, a.unit));
+    if (a.threshold !== null) value.title = `threshold ${fmtGas(a.threshold, a.unit)}`;
+
+    const pos = td('num pos');
+    const xy = document.createElement('div');
+    xy.textContent = a.x !== null && a.y !== null ? `${fmtMetres(a.x)}, ${fmtMetres(a.y)} m` : DASH;
+    const ll = document.createElement('div');
+    ll.className = 'sub';
+    ll.textContent = fmtLatLon(a.lat, a.lon);
+    pos.append(xy, ll);
+
+    tr.append(time, td('robot', a.robot || DASH), td('gas', a.gas || DASH), value, level, pos);
+    return tr;
+  }
+}

@@ -1,0 +1,340 @@
+// Canary dashboard entry point: wires the /live feed to the state store and the views.
+// The map repaints on requestAnimationFrame when dirty; the DOM (header, lists, chart) is
+// refreshed at most 4 Hz, because a 10 Hz-per-robot feed would otherwise thrash layout.
+
+import { LiveConnection, liveUrl } from './connection.js';
+import { Store } from './store.js';
+import { TileLayer } from './tile_layer.js';
+import { MapView } from './map_view.js';
+import { RobotList } from './robot_list.js';
+import { AlarmList } from './alarm_list.js';
+import { GasChart } from './gas_chart.js';
+import { fmtCount, fmtUptime } from './format.js';
+
+const DOM_INTERVAL_MS = 250;
+const ALARM_ROWS = 200;
+
+const $ = (id) => document.getElementById(id);
+
+const store = new Store();
+const tiles = new TileLayer();
+const counters = { frames: 0, ignored: 0, bad: 0 };
+const dirty = { robots: true, alarms: true, stats: true, chart: true };
+
+let selected = null;        // robot whose gas is charted and whose marker is ringed
+let userSelected = false;   // until the operator picks one, follow the first robot
+let highlightAlarm = null;
+let hadData = false;        // once true, a lost connection shows "last known data"
+let status = { state: 'connecting', retryAt: 0, stale: false, silentMs: 0 };
+
+const mapCanvas = $('map');
+const map = new MapView(mapCanvas, {
+  tiles,
+  store,
+  cursorEl: $('cursor-pos'),
+  onSelectRobot: (id) => selectRobot(id),
+  onViewModeChange: (autoFit) => $('map-fit').setAttribute('aria-pressed', String(autoFit)),
+});
+const robotList = new RobotList($('robot-list'), $('robot-empty'), { onSelect: (id) => selectRobot(id) });
+const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
+  max: ALARM_ROWS,
+  onSelect: (id) => toggleAlarm(id),
+});
+const chart = new GasChart($('gas-chart'), $('gas-legend'), $('gas-empty'));
+
+// ---- frames ------------------------------------------------------------------------------
+
+function onFrame(m) {
+  counters.frames++;
+  hadData = true;
+  switch (m.type) {
+    case 'hello':
+      store.applyHello(m);
+      tiles.reset(store.grid && store.grid.resolution, store.grid && store.grid.cells);
+      alarmList.reset([]);
+      highlightAlarm = null;
+      map.setHighlightAlarm(null);
+      $('conn-status').title = store.version ? `station protocol ${store.version}` : '';
+      if (store.version && !store.version.startsWith('0.')) {
+        console.warn(`live: station speaks protocol ${store.version}, this dashboard knows 0.x`);
+      }
+      if (!store.grid) console.warn('live: hello without a usable grid; tiles will be ignored');
+      tilesChanged();
+      markAllDirty();
+      break;
+    case 'snapshot':
+      store.applySnapshot(m);
+      alarmList.reset(store.alarms);
+      ensureSelection();
+      markAllDirty();
+      break;
+    case 'tiles': {
+      if (!Array.isArray(m.tiles)) {
+        counters.ignored++;
+        return;
+      }
+      let changed = false;
+      for (const t of m.tiles) if (tiles.apply(t)) changed = true;
+      if (changed) tilesChanged();
+      return; // no DOM list depends on tiles
+    }
+    case 'robot':
+      if (!store.applyRobot(m)) {
+        counters.ignored++;
+        return;
+      }
+      ensureSelection();
+      dirty.robots = true;
+      map.markDirty();
+      break;
+    case 'gas':
+      if (!store.applyGas(m, Date.now() / 1000)) {
+        counters.ignored++;
+        return;
+      }
+      dirty.robots = true;
+      if (!userSelected && m.robot !== selected) ensureSelection();
+      if (m.robot === selected) dirty.chart = true;
+      break;
+    case 'alarm': {
+      const a = store.applyAlarm(m);
+      if (!a) {
+        counters.ignored++;
+        return;
+      }
+      alarmList.push(a);
+      dirty.alarms = true;
+      map.markDirty();
+      break;
+    }
+    case 'stats':
+      store.applyStats(m);
+      dirty.stats = true;
+      break;
+    default:
+      // Newer stations may add frame types; ignoring them keeps this dashboard usable.
+      counters.ignored++;
+      return;
+  }
+  scheduleDom();
+}
+
+function tilesChanged() {
+  mapCanvas.dataset.tiles = String(tiles.count);
+  mapCanvas.dataset.tileUpdates = String(tiles.updates);
+  map.markDirty();
+}
+
+function markAllDirty() {
+  dirty.robots = dirty.alarms = dirty.stats = dirty.chart = true;
+  map.markDirty();
+}
+
+// ---- selection ---------------------------------------------------------------------------
+
+// Until the operator picks a robot, chart the most useful one: connected and reporting gas.
+function ensureSelection() {
+  if (userSelected && selected) return; // keep the operator's choice, even across a reconnect
+  const robots = store.sortedRobots();
+  const best = robots.find((r) => r.connected && Object.keys(r.gas).length > 0)
+    || robots.find((r) => r.connected) || robots[0];
+  setSelected(best ? best.id : null);
+}
+
+function selectRobot(id) {
+  userSelected = true;
+  setSelected(id);
+  scheduleDom();
+}
+
+function setSelected(id) {
+  if (id === selected) return;
+  selected = id;
+  map.setSelectedRobot(id);
+  dirty.robots = dirty.chart = true;
+}
+
+function toggleAlarm(id) {
+  highlightAlarm = highlightAlarm === id ? null : id;
+  const a = highlightAlarm ? store.alarms.find((x) => x.id === highlightAlarm) : null;
+  if (a) map.centreOn(a.x, a.y);
+  map.setHighlightAlarm(highlightAlarm);
+  alarmList.setHighlight(highlightAlarm);
+}
+
+// ---- DOM refresh (≤ 4 Hz) ----------------------------------------------------------------
+
+let flushTimer = 0;
+let lastFlush = -Infinity;
+
+function scheduleDom() {
+  if (flushTimer) return;
+  const wait = Math.max(0, lastFlush + DOM_INTERVAL_MS - performance.now());
+  flushTimer = setTimeout(flushDom, wait);
+}
+
+function flushDom() {
+  flushTimer = 0;
+  lastFlush = performance.now();
+  const now = Date.now();
+  try {
+    if (dirty.stats) {
+      dirty.stats = false;
+      renderStats();
+    }
+    if (dirty.robots) {
+      dirty.robots = false;
+      robotList.render(store.sortedRobots(), selected, now, document.body.classList.contains('offline'));
+    }
+    if (dirty.alarms) {
+      dirty.alarms = false;
+      alarmList.flush();
+      if (highlightAlarm) alarmList.setHighlight(highlightAlarm);
+      $('alarm-count').textContent = store.alarms.length ? `(${store.alarms.length})` : '';
+    }
+    if (dirty.chart) {
+      dirty.chart = false;
+      $('chart-robot').textContent = selected || 'no robot selected';
+      chart.show(selected, selected ? store.gas.get(selected) : undefined, now / 1000);
+    }
+  } catch (err) {
+    console.error('dashboard refresh failed', err);
+  }
+}
+
+function renderStats() {
+  const s = store.stats;
+  setText($('stat-uptime'), s ? fmtUptime(s.uptime) : '—');
+  setText($('stat-robots'), s ? fmtCount(s.robotsConnected) : '—');
+  setText($('stat-rejected'), s ? fmtCount(s.rejected) : '—');
+  setText($('stat-alarms'), s ? fmtCount(s.alarmsTotal) : '—');
+}
+
+function setText(e, t) {
+  if (e.textContent !== t) e.textContent = t;
+}
+
+// Ages ("3 s ago") and the chart's time window move even when no frame arrives.
+setInterval(() => {
+  dirty.robots = dirty.chart = true;
+  scheduleDom();
+}, 1000);
+
+// ---- connection status -------------------------------------------------------------------
+
+function renderStatus(st) {
+  status = st;
+  const pill = $('conn-status');
+  pill.dataset.state = st.state;
+  pill.dataset.stale = st.stale ? 'true' : 'false';
+  let text;
+  if (st.state === 'live') {
+    text = st.stale ? `Live — no data for ${Math.floor(st.silentMs / 1000)} s` : 'Live';
+  } else if (st.state === 'connecting') {
+    text = 'Connecting…';
+  } else {
+    const s = Math.max(0, Math.ceil((st.retryAt - Date.now()) / 1000));
+    text = `Disconnected — reconnecting in ${s} s`;
+  }
+  setText(pill, text);
+  const offline = hadData && (st.state !== 'live' || st.stale);
+  if (offline !== document.body.classList.contains('offline')) {
+    document.body.classList.toggle('offline', offline);
+    dirty.robots = true;
+    scheduleDom();
+  }
+  const banner = $('map-offline');
+  banner.hidden = !offline;
+  if (offline) {
+    setText(banner, st.state === 'live'
+      ? `No data from station for ${Math.floor(st.silentMs / 1000)} s — showing last known state`
+      : 'Connection lost — showing last known state');
+  }
+}
+
+const conn = new LiveConnection(liveUrl(), {
+  onFrame,
+  onStatus: renderStatus,
+  onBadFrame: (reason) => {
+    counters.bad++;
+    if (counters.bad <= 10) console.warn(`live: ignored frame (${reason})`);
+  },
+});
+
+// ---- controls ----------------------------------------------------------------------------
+
+$('map-fit').addEventListener('click', () => map.fit());
+$('map-zoom-in').addEventListener('click', () => map.zoomBy(1.5));
+$('map-zoom-out').addEventListener('click', () => map.zoomBy(1 / 1.5));
+document.addEventListener('keydown', (e) => {
+  if (e.ctrlKey || e.metaKey || e.altKey) return;
+  const t = e.target;
+  if (t && (t.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName))) return;
+  if (e.key === 'f' || e.key === 'F') map.fit();
+  else if (e.key === '+' || e.key === '=') map.zoomBy(1.5);
+  else if (e.key === '-' || e.key === '_') map.zoomBy(1 / 1.5);
+});
+
+// ---- debugging view ----------------------------------------------------------------------
+
+// Read-only: getters return copies, so poking at it from the console cannot corrupt the UI.
+const canaryState = Object.freeze({
+  get connection() {
+    return status.state;
+  },
+  get stale() {
+    return status.stale;
+  },
+  get version() {
+    return store.version;
+  },
+  get grid() {
+    return store.grid ? { ...store.grid } : null;
+  },
+  get robots() {
+    return store.sortedRobots().map((r) => ({
+      id: r.id,
+      kind: r.kind,
+      connected: r.connected,
+      pose: r.pose ? { x_m: r.pose.x, y_m: r.pose.y, z_m: r.pose.z, yaw_rad: r.pose.yaw } : null,
+      last_seen: r.lastSeen,
+      gas: JSON.parse(JSON.stringify(r.gas)),
+      gps: r.gps ? { ...r.gps } : null,
+      trailPoints: r.trail.length / 2,
+    }));
+  },
+  get alarmCount() {
+    return store.alarms.length;
+  },
+  get alarms() {
+    return store.alarms.map((a) => ({ ...a }));
+  },
+  get tileCount() {
+    return tiles.count;
+  },
+  get tileUpdates() {
+    return tiles.updates;
+  },
+  get tilesRejected() {
+    return tiles.rejected;
+  },
+  get stats() {
+    return store.stats ? { ...store.stats } : null;
+  },
+  get selectedRobot() {
+    return selected;
+  },
+  get autoFit() {
+    return map.autoFit;
+  },
+  get view() {
+    return { ...map.view };
+  },
+  get frames() {
+    return { ...counters };
+  },
+});
+Object.defineProperty(window, 'canaryState', { value: canaryState, enumerable: true });
+
+renderStats();
+conn.start();

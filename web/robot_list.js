@@ -1,0 +1,151 @@
+// Robot table. Rows are created once per robot and then only their changed texts are written,
+// so a 4 Hz refresh does not rebuild the DOM or lose hover/focus.
+
+import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum } from './format.js';
+
+function el(tag, cls, text) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function setText(e, s) {
+  if (e.textContent !== s) e.textContent = s;
+}
+
+function setAttr(e, name, value) {
+  if (value === null) {
+    if (e.hasAttribute(name)) e.removeAttribute(name);
+  } else if (e.getAttribute(name) !== value) {
+    e.setAttribute(name, value);
+  }
+}
+
+export class RobotList {
+  constructor(tbody, emptyEl, { onSelect }) {
+    this.tbody = tbody;
+    this.emptyEl = emptyEl;
+    this.onSelect = onSelect;
+    this.rows = new Map(); // id → { tr, cells… }
+
+    // One delegated listener: rows come and go with reconnects.
+    const pick = (e) => {
+      const tr = e.target.closest('tr[data-robot]');
+      if (tr) this.onSelect(tr.dataset.robot);
+    };
+    tbody.addEventListener('click', pick);
+    tbody.addEventListener('keydown', (e) => {
+      if (e.key === 'Enter' || e.key === ' ') {
+        e.preventDefault();
+        pick(e);
+      }
+    });
+  }
+
+  // robots: sorted array of store entries. offline: the station is unreachable, so the
+  // connected flags are last known values and must not be shown as current.
+  render(robots, selectedId, nowMs, offline = false) {
+    const seen = new Set();
+    let prev = null;
+    for (const r of robots) {
+      seen.add(r.id);
+      let row = this.rows.get(r.id);
+      if (!row) {
+        row = this._createRow(r);
+        this.rows.set(r.id, row);
+      }
+      // Keep DOM order equal to the sorted order without re-appending unchanged rows.
+      const want = prev ? prev.nextSibling : this.tbody.firstChild;
+      if (want !== row.tr) this.tbody.insertBefore(row.tr, want);
+      prev = row.tr;
+      this._updateRow(row, r, r.id === selectedId, nowMs, offline);
+    }
+    for (const [id, row] of this.rows) {
+      if (!seen.has(id)) {
+        row.tr.remove();
+        this.rows.delete(id);
+      }
+    }
+    this.emptyEl.hidden = robots.length > 0;
+  }
+
+  _createRow(r) {
+    const tr = el('tr');
+    tr.dataset.robot = r.id;
+    tr.tabIndex = 0;
+
+    const tdId = el('td', 'robot-id');
+    const swatch = el('span', 'swatch');
+    swatch.style.background = r.colour;
+    const name = el('span', 'name', r.id);
+    const kind = el('div', 'sub');
+    tdId.append(swatch, name, kind);
+
+    const tdLink = el('td', 'link');
+    const badge = el('span', 'badge');
+    const age = el('div', 'sub');
+    tdLink.append(badge, age);
+
+    const tdPose = el('td', 'pose num');
+    const x = el('span');
+    const y = el('span');
+    const yaw = el('div', 'sub');
+    tdPose.append(el('span', 'lbl', 'x '), x, el('span', 'lbl', '  y '), y, yaw);
+
+    const tdGas = el('td', 'gas');
+
+    tr.append(tdId, tdLink, tdPose, tdGas);
+    return { tr, swatch, kind, badge, age, x, y, yaw, tdGas, gasKey: null, gasCells: new Map() };
+  }
+
+  _updateRow(row, r, selected, nowMs, offline) {
+    const tr = row.tr;
+    tr.classList.toggle('selected', selected);
+    tr.classList.toggle('lost', !r.connected);
+    setAttr(tr, 'aria-selected', selected ? 'true' : 'false');
+    setAttr(tr, 'data-connected', r.connected ? 'true' : 'false');
+    // Raw numbers for tests and tooling; the cells show rounded values.
+    setAttr(tr, 'data-x', r.pose ? String(r.pose.x) : null);
+    setAttr(tr, 'data-y', r.pose ? String(r.pose.y) : null);
+    setAttr(tr, 'data-yaw', r.pose && isNum(r.pose.yaw) ? String(r.pose.yaw) : null);
+    row.swatch.style.background = r.colour;
+
+    setText(row.kind, r.kind || DASH);
+    if (offline) {
+      setText(row.badge, 'STALE');
+      row.badge.className = 'badge unknown';
+    } else {
+      setText(row.badge, r.connected ? 'LINK' : 'LOST');
+      row.badge.className = r.connected ? 'badge ok' : 'badge bad';
+    }
+    const ageS = isNum(r.lastSeenMs) ? (nowMs - r.lastSeenMs) / 1000 : NaN;
+    setText(row.age, fmtAge(ageS));
+    setAttr(row.age, 'title', r.lastSeen ? `last seen ${r.lastSeen}` : null);
+
+    setText(row.x, r.pose ? fmtMetres(r.pose.x) : DASH);
+    setText(row.y, r.pose ? fmtMetres(r.pose.y) : DASH);
+    setText(row.yaw, r.pose ? `yaw ${fmtYawDeg(r.pose.yaw)}` : 'no odometry');
+
+    const names = Object.keys(r.gas).sort();
+    const key = names.join('\u0000');
+    if (key !== row.gasKey) {
+      row.gasKey = key;
+      row.gasCells.clear();
+      row.tdGas.replaceChildren();
+      if (names.length === 0) row.tdGas.append(el('span', 'sub', 'no readings'));
+      for (const n of names) {
+        const line = el('div', 'gas-line');
+        const v = el('span', 'num');
+        line.append(el('span', 'gas-name', n), v);
+        line.dataset.gas = n;
+        row.tdGas.append(line);
+        row.gasCells.set(n, v);
+      }
+    }
+    for (const n of names) {
+      const g = r.gas[n];
+      setText(row.gasCells.get(n), fmtGas(g.value, g.unit));
+    }
+  }
+}
