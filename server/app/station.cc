@@ -561,11 +561,22 @@ void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session)
   auto send = [&](std::string frame) {
     session->Send(std::make_shared<const std::string>(std::move(frame)), true);
   };
+  Json thresholds = Json::array();
+  for (const auto& t : config_.thresholds) {
+    thresholds.push_back({{"gas", t.gas},
+                          {"unit", t.unit},
+                          {"direction", t.oxygen ? "o2" : "rising"},
+                          {"a1", t.a1},
+                          {"a2", t.a2},
+                          {"idlh", t.idlh ? Json(*t.idlh) : Json(nullptr)}});
+  }
   send(Dump({{"type", "hello"},
              {"version", CANARY_VERSION},
              {"grid",
               {{"resolution_m", config_.grid.resolution_m}, {"tile_cells", config_.grid.tile_cells}}},
-             {"site", SiteJson(config_.site)}}));
+             {"site", SiteJson(config_.site)},
+             {"thresholds", thresholds},
+             {"server_time", FormatIso8601(Now())}}));
   Json robots = Json::array();
   Json trajectories = Json::object();
   for (const auto& [id, r] : robots_) {
@@ -609,6 +620,7 @@ void Station::BroadcastStats() {
   counters_.live_frames_dropped = dropped;
   Json frame = HealthJson();
   frame["type"] = "stats";
+  frame["server_time"] = FormatIso8601(Now());
   Broadcast(Dump(frame), false);
   stats_timer_.expires_after(std::chrono::seconds(2));
   stats_timer_.async_wait([this](beast::error_code ec) {
