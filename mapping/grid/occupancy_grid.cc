@@ -24,6 +24,23 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& options)
       min_log_odds_(LogOdds(options.min_probability)),
       max_log_odds_(LogOdds(options.max_probability)) {}
 
+OccupancyGrid::OccupancyGrid(const OccupancyGrid& other)
+    : options_(other.options_),
+      hit_log_odds_(other.hit_log_odds_),
+      miss_log_odds_(other.miss_log_odds_),
+      min_log_odds_(other.min_log_odds_),
+      max_log_odds_(other.max_log_odds_),
+      tiles_(other.tiles_),
+      dirty_(other.dirty_) {}
+
+OccupancyGrid& OccupancyGrid::operator=(const OccupancyGrid& other) {
+  if (this != &other) {
+    OccupancyGrid copy(other);
+    *this = std::move(copy);
+  }
+  return *this;
+}
+
 CellIndex OccupancyGrid::CellOf(double x_m, double y_m) const {
   return {static_cast<int64_t>(std::floor(x_m / options_.resolution_m)),
           static_cast<int64_t>(std::floor(y_m / options_.resolution_m))};
@@ -34,12 +51,21 @@ TileIndex OccupancyGrid::TileOf(const CellIndex& cell) const {
 }
 
 OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
+  if (cached_tile_ != nullptr && index == cached_index_) return cached_tile_;
   auto it = tiles_.find(index);
-  if (it != tiles_.end()) return &it->second;
-  if (static_cast<int>(tiles_.size()) >= options_.max_tiles) return nullptr;
-  const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
-  Tile tile{std::vector<float>(n, 0.0f), std::vector<uint8_t>(n, 0)};
-  return &tiles_.emplace(index, std::move(tile)).first->second;
+  Tile* tile = nullptr;
+  if (it != tiles_.end()) {
+    tile = &it->second;
+  } else {
+    if (static_cast<int>(tiles_.size()) >= options_.max_tiles) return nullptr;
+    const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+    // unordered_map nodes are stable, so the cached pointer survives rehashing.
+    tile = &tiles_.emplace(index, Tile{std::vector<float>(n, 0.0f), std::vector<uint8_t>(n, 0)})
+                .first->second;
+  }
+  cached_index_ = index;
+  cached_tile_ = tile;
+  return tile;
 }
 
 bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
@@ -51,7 +77,10 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   const std::size_t i = static_cast<std::size_t>(ly * options_.tile_cells + lx);
   tile->log_odds[i] = std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
   tile->observed[i] = 1;
-  dirty_.insert(ti);
+  if (!tile->dirty) {
+    tile->dirty = true;
+    dirty_.push_back(ti);
+  }
   return true;
 }
 
@@ -107,8 +136,10 @@ std::vector<uint8_t> OccupancyGrid::TileBytes(const TileIndex& tile) const {
 }
 
 std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
-  std::vector<TileIndex> out(dirty_.begin(), dirty_.end());
-  dirty_.clear();
+  std::vector<TileIndex> out;
+  out.swap(dirty_);
+  for (const auto& t : out) tiles_.at(t).dirty = false;
+  std::sort(out.begin(), out.end());
   return out;
 }
 

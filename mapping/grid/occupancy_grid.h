@@ -4,10 +4,10 @@
 #ifndef CANARY_MAPPING_GRID_OCCUPANCY_GRID_H_
 #define CANARY_MAPPING_GRID_OCCUPANCY_GRID_H_
 
+#include <climits>
 #include <cstdint>
 #include <functional>
 #include <optional>
-#include <set>
 #include <unordered_map>
 #include <vector>
 
@@ -52,6 +52,11 @@ class OccupancyGrid {
   static constexpr uint8_t kUnknownByte = 255;
 
   explicit OccupancyGrid(const OccupancyGridOptions& options);
+  // Copies drop the tile cache (it points into the source's tiles).
+  OccupancyGrid(const OccupancyGrid& other);
+  OccupancyGrid& operator=(const OccupancyGrid& other);
+  OccupancyGrid(OccupancyGrid&&) noexcept = default;
+  OccupancyGrid& operator=(OccupancyGrid&&) noexcept = default;
 
   // Integrates 'scan' taken from 'sensor_pose_in_map' (site frame): cells along
   // each valid beam become more likely free, the end cell more likely occupied.
@@ -81,6 +86,7 @@ class OccupancyGrid {
   struct Tile {
     std::vector<float> log_odds;
     std::vector<uint8_t> observed;
+    bool dirty = false;
   };
   // Returns nullptr when the tile budget is spent.
   Tile* MutableTile(const TileIndex& index);
@@ -89,7 +95,10 @@ class OccupancyGrid {
   OccupancyGridOptions options_;
   float hit_log_odds_, miss_log_odds_, min_log_odds_, max_log_odds_;
   std::unordered_map<TileIndex, Tile, TileIndexHash> tiles_;
-  std::set<TileIndex> dirty_;
+  std::vector<TileIndex> dirty_;
+  // Consecutive cells of a ray mostly share a tile: skip the hash lookup.
+  TileIndex cached_index_{INT64_MIN, INT64_MIN};
+  Tile* cached_tile_ = nullptr;
 };
 
 }  // namespace canary::mapping

@@ -98,6 +98,17 @@ TEST(OccupancyGridTest, TileBytesAreRowMajorFromLowestY) {
   EXPECT_EQ(bytes[0 * 8 + 3], OccupancyGrid::kUnknownByte);
 }
 
+TEST(OccupancyGridTest, CopiesAreIndependent) {
+  OccupancyGrid a({});
+  a.InsertScan({0, 0, 0}, WallAhead(4.0));
+  OccupancyGrid b = a;
+  for (int i = 0; i < 10; ++i) b.InsertScan({0, 0, M_PI}, WallAhead(2.0));
+  EXPECT_FALSE(a.ProbabilityAt(-2.01, 0.0).has_value());
+  EXPECT_GT(*b.ProbabilityAt(-2.01, 0.0), 0.9);
+  a.InsertScan({0, 0, 0}, WallAhead(4.0));  // Must not write through b's cache.
+  EXPECT_FALSE(a.ProbabilityAt(-2.01, 0.0).has_value());
+}
+
 TEST(OccupancyGridTest, TileBudgetBoundsMemory) {
   OccupancyGridOptions options;
   options.max_tiles = 1;
