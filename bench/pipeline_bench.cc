@@ -37,26 +37,30 @@ void BM_InsertScan(benchmark::State& state) {
     if (x > 20) x = 0;
   }
   state.SetItemsProcessed(state.iterations());
-  state.SetLabel("181 beams, 2-15 m, " + std::to_string(state.range(0)) + " cm cells");
+  state.SetLabel("181 beams, 2-15 m, " + std::to_string(state.range(0)) +
+                 " cm cells");
 }
 BENCHMARK(BM_InsertScan)->Arg(5)->Arg(10);
 
 void BM_DecodeLaserScan(benchmark::State& state) {
-  robot_link::RobotMessage m{{0, "laser_scan", "ugv1", 7, FromUnixSeconds(1797052180.5)},
-                             robot_link::LaserScanMessage{"laser0", MineScan(2)}};
+  robot_link::RobotMessage m{
+      {0, "laser_scan", "ugv1", 7, FromUnixSeconds(1797052180.5)},
+      robot_link::LaserScanMessage{"laser0", MineScan(2)}};
   const std::string text = robot_link::Encode(m);
   for (auto _ : state) {
     auto r = robot_link::Decode(text);
     benchmark::DoNotOptimize(r);
   }
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * text.size()));
+  state.SetBytesProcessed(
+      static_cast<int64_t>(state.iterations() * text.size()));
   state.SetLabel(std::to_string(text.size()) + " B frame");
 }
 BENCHMARK(BM_DecodeLaserScan);
 
 void BM_DecodeGas(benchmark::State& state) {
-  robot_link::RobotMessage m{{0, "gas", "ugv1", 7, FromUnixSeconds(1797052180.5)},
-                             robot_link::GasReading{"gas-H2S", "H2S", 12.5, "ppm", "electrochemical"}};
+  robot_link::RobotMessage m{
+      {0, "gas", "ugv1", 7, FromUnixSeconds(1797052180.5)},
+      robot_link::GasReading{"gas-H2S", "H2S", 12.5, "ppm", "electrochemical"}};
   const std::string text = robot_link::Encode(m);
   for (auto _ : state) {
     auto r = robot_link::Decode(text);

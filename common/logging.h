@@ -30,6 +30,7 @@ class LogMessage {
 
 }  // namespace canary
 
-#define CANARY_LOG(level) ::canary::internal::LogMessage(::canary::LogLevel::k##level).stream()
+#define CANARY_LOG(level) \
+  ::canary::internal::LogMessage(::canary::LogLevel::k##level).stream()
 
 #endif  // CANARY_COMMON_LOGGING_H_

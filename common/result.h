@@ -10,7 +10,8 @@
 namespace canary {
 
 struct Error {
-  std::string code;     // Stable, snake_case, e.g. "bad_json"; counted and sent to peers.
+  std::string
+      code;  // Stable, snake_case, e.g. "bad_json"; counted and sent to peers.
   std::string message;  // For humans; may change between versions.
 };
 
@@ -25,7 +26,8 @@ inline Unexpected MakeError(std::string code, std::string message) {
 template <typename T>
 class Result {
  public:
-  Result(T value) : state_(std::move(value)) {}  // NOLINT: implicit like expected.
+  Result(T value)
+      : state_(std::move(value)) {}  // NOLINT: implicit like expected.
   Result(Unexpected e) : state_(std::move(e.error)) {}  // NOLINT
 
   bool has_value() const { return state_.index() == 0; }

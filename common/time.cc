@@ -23,12 +23,14 @@ std::string FormatIso8601(Time t) {
   using namespace std::chrono;
   const auto secs = floor<seconds>(t);
   const auto ms = duration_cast<milliseconds>(t - secs).count();
-  const std::time_t tt = static_cast<std::time_t>(secs.time_since_epoch().count());
+  const std::time_t tt =
+      static_cast<std::time_t>(secs.time_since_epoch().count());
   std::tm tm{};
   gmtime_r(&tt, &tm);
   char buf[64];
-  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
-                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  std::snprintf(buf, sizeof(buf), "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ",
+                tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday, tm.tm_hour,
+                tm.tm_min, tm.tm_sec, static_cast<int>(ms));
   return buf;
 }
 
@@ -37,9 +39,10 @@ std::optional<Time> ParseIso8601(std::string_view text) {
   int y, mo, d, h, mi;
   double sec;
   char z = 0;
-  if (std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%c", &y, &mo, &d, &h, &mi, &sec, &z) != 7 ||
-      z != 'Z' || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec < 0 ||
-      sec >= 61) {
+  if (std::sscanf(s.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%c", &y, &mo, &d, &h, &mi,
+                  &sec, &z) != 7 ||
+      z != 'Z' || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 ||
+      sec < 0 || sec >= 61) {
     return std::nullopt;
   }
   std::tm tm{};
@@ -50,7 +53,8 @@ std::optional<Time> ParseIso8601(std::string_view text) {
   tm.tm_min = mi;
   const std::time_t whole = timegm(&tm);
   return Time(std::chrono::seconds(whole)) +
-         std::chrono::nanoseconds(static_cast<int64_t>(std::llround(sec * 1e9)));
+         std::chrono::nanoseconds(
+             static_cast<int64_t>(std::llround(sec * 1e9)));
 }
 
 }  // namespace canary

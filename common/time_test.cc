@@ -7,7 +7,8 @@ namespace {
 
 TEST(TimeTest, FormatsUtcWithMilliseconds) {
   EXPECT_EQ(FormatIso8601(FromUnixSeconds(0)), "1970-01-01T00:00:00.000Z");
-  EXPECT_EQ(FormatIso8601(FromUnixSeconds(1797052180.25)), "2026-12-12T05:09:40.250Z");
+  EXPECT_EQ(FormatIso8601(FromUnixSeconds(1797052180.25)),
+            "2026-12-12T05:09:40.250Z");
 }
 
 TEST(TimeTest, ParseInvertsFormat) {

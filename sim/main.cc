@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -35,7 +35,8 @@ struct SimArgs {
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
 };
 
-const char* kUsage = R"(canary-sim: simulated robots streaming to a Canary station
+const char* kUsage =
+    R"(canary-sim: simulated robots streaming to a Canary station
 
 Usage: canary-sim [options]
   --station URL     station robot link (default ws://127.0.0.1:8080; path /robot)
@@ -52,7 +53,8 @@ std::vector<std::string> Split(const std::string& s, char sep) {
   std::size_t start = 0;
   while (true) {
     const auto p = s.find(sep, start);
-    out.push_back(s.substr(start, p == std::string::npos ? std::string::npos : p - start));
+    out.push_back(s.substr(
+        start, p == std::string::npos ? std::string::npos : p - start));
     if (p == std::string::npos) break;
     start = p + 1;
   }
@@ -91,7 +93,8 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
-        a->site.origin = {std::stod(parts[0]), std::stod(parts[1]), std::stod(parts[2])};
+        a->site.origin = {std::stod(parts[0]), std::stod(parts[1]),
+                          std::stod(parts[2])};
       } else {
         std::cerr << "canary-sim: unknown option " << k << " (see --help)\n";
         return false;
@@ -112,7 +115,8 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
   }
   for (const auto& id : a->robots) {
     if (!robot_link::IsValidRobotId(id)) {
-      std::cerr << "canary-sim: bad robot id '" << id << "' (1..32 of A-Z a-z 0-9 _ -)\n";
+      std::cerr << "canary-sim: bad robot id '" << id
+                << "' (1..32 of A-Z a-z 0-9 _ -)\n";
       return false;
     }
   }
@@ -134,13 +138,15 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
   h.sensors.push_back({"compass0", "compass", "", ""});
   h.sensors.push_back({"gps0", "gps", "", ""});
   for (const auto& s : model.gas_sensors()) {
-    h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas, s.spec().unit});
+    h.sensors.push_back(
+        {"gas-" + s.spec().gas, "gas", s.spec().gas, s.spec().unit});
   }
   return h;
 }
 
 std::string LowerCase(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return s;
 }
 
@@ -169,12 +175,14 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, [](int) { stop_requested = 1; });
 
   const Time start_time =
-      std::chrono::time_point_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now());
+      std::chrono::time_point_cast<std::chrono::nanoseconds>(
+          std::chrono::system_clock::now());
   std::vector<SimRobot> robots;
   for (std::size_t i = 0; i < args.robots.size(); ++i) {
     sim::Scenario sc = *scenario;
     // Every second robot drives the loop the other way round, so a team
-    // spreads out instead of queueing (the route starts and ends at the portal).
+    // spreads out instead of queueing (the route starts and ends at the
+    // portal).
     if (i % 2 == 1) std::reverse(sc.route.begin(), sc.route.end());
     sim::RobotOptions options;
     options.seed = args.seed * 1000 + i;
@@ -190,16 +198,20 @@ int main(int argc, char** argv) {
     r.link->Start();
     robots.push_back(std::move(r));
   }
-  CANARY_LOG(Info) << "canary-sim: scenario " << scenario->name << ", " << robots.size()
-                   << " robot(s), seed " << args.seed << ", speed x" << args.speed
-                   << ", duration " << (args.duration_s > 0 ? std::to_string(args.duration_s) + " s" : "until Ctrl-C")
+  CANARY_LOG(Info) << "canary-sim: scenario " << scenario->name << ", "
+                   << robots.size() << " robot(s), seed " << args.seed
+                   << ", speed x" << args.speed << ", duration "
+                   << (args.duration_s > 0
+                           ? std::to_string(args.duration_s) + " s"
+                           : "until Ctrl-C")
                    << ", station " << args.station;
 
   constexpr double kStepS = 0.05;
-  constexpr double kOdomPeriodS = 0.1, kScanPeriodS = 0.2, kGasPeriodS = 0.5, kGpsPeriodS = 1.0;
+  constexpr double kOdomPeriodS = 0.1, kScanPeriodS = 0.2, kGasPeriodS = 0.5,
+                   kGpsPeriodS = 1.0;
   const auto wall_start = std::chrono::steady_clock::now();
   double sim_t = 0;
-  double next_progress_s = 0;
+  auto next_progress = wall_start;
   while (!stop_requested && (args.duration_s == 0 || sim_t < args.duration_s)) {
     sim_t += kStepS;
     for (auto& r : robots) {
@@ -208,25 +220,28 @@ int main(int argc, char** argv) {
       if (sim_t >= r.next_odom_s) {
         r.next_odom_s += kOdomPeriodS;
         const auto& p = r.model->odometry_pose();
-        r.link->Send(robot_link::Odometry{p.x_m, p.y_m, 0.0, p.yaw_rad,
-                                          r.model->odometry_linear_velocity_mps(),
-                                          r.model->odometry_angular_velocity_radps()},
-                     now);
+        r.link->Send(
+            robot_link::Odometry{p.x_m, p.y_m, 0.0, p.yaw_rad,
+                                 r.model->odometry_linear_velocity_mps(),
+                                 r.model->odometry_angular_velocity_radps()},
+            now);
         r.link->Send(robot_link::Heading{r.model->ReadCompassYaw()}, now);
       }
       if (sim_t >= r.next_scan_s) {
         r.next_scan_s += kScanPeriodS;
-        r.link->Send(robot_link::LaserScanMessage{"laser0", r.model->ScanLaser()}, now);
+        r.link->Send(
+            robot_link::LaserScanMessage{"laser0", r.model->ScanLaser()}, now);
       }
       if (sim_t >= r.next_gas_s) {
         r.next_gas_s += kGasPeriodS;
         const auto readings = r.model->ReadGasSensors();
         for (std::size_t k = 0; k < readings.size(); ++k) {
           const auto& spec = r.model->gas_sensors()[k].spec();
-          r.link->Send(robot_link::GasReading{"gas-" + readings[k].gas, readings[k].gas,
-                                              readings[k].value, readings[k].unit,
-                                              LowerCase(spec.technology)},
-                       now);
+          r.link->Send(
+              robot_link::GasReading{"gas-" + readings[k].gas, readings[k].gas,
+                                     readings[k].value, readings[k].unit,
+                                     LowerCase(spec.technology)},
+              now);
         }
       }
       if (sim_t >= r.next_gps_s) {
@@ -234,19 +249,27 @@ int main(int argc, char** argv) {
         if (auto fix = r.model->ReadGps()) {
           const auto g = frame->ToGeodetic(fix->x_m, fix->y_m, 0.0);
           const double var = fix->sigma_m * fix->sigma_m;
-          r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix, g.lat_deg, g.lon_deg,
-                                          g.alt_m, {var, 0, 0, 0, var, 0, 0, 0, 4 * var}, 2},
+          r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix,
+                                          g.lat_deg,
+                                          g.lon_deg,
+                                          g.alt_m,
+                                          {var, 0, 0, 0, var, 0, 0, 0, 4 * var},
+                                          2},
                        now);
         }
       }
     }
-    if (sim_t >= next_progress_s) {
-      next_progress_s += 10;
+    // Progress every 10 s of wall time, whatever the speed.
+    if (std::chrono::steady_clock::now() >= next_progress) {
+      next_progress += std::chrono::seconds(10);
       for (const auto& r : robots) {
         const auto s = r.link->stats();
         const auto& p = r.model->true_pose();
-        std::fprintf(stderr, "sim t=%6.1f s  %s at (%6.2f, %6.2f)  %s  sent %llu  dropped %llu  errors %llu%s\n",
-                     sim_t, r.id.c_str(), p.x_m, p.y_m, s.connected ? "linked " : "no link",
+        std::fprintf(stderr,
+                     "sim t=%6.1f s  %s at (%6.2f, %6.2f)  %s  sent %llu  "
+                     "dropped %llu  errors %llu%s\n",
+                     sim_t, r.id.c_str(), p.x_m, p.y_m,
+                     s.connected ? "linked " : "no link",
                      static_cast<unsigned long long>(s.sent),
                      static_cast<unsigned long long>(s.dropped),
                      static_cast<unsigned long long>(s.errors_received),
@@ -254,22 +277,27 @@ int main(int argc, char** argv) {
       }
     }
     // Pace simulated time against the wall clock.
-    const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                      std::chrono::duration<double>(sim_t / args.speed));
+    const auto due =
+        wall_start +
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(sim_t / args.speed));
     std::this_thread::sleep_until(due);
   }
 
+  // Interrupted: the station may be going down too, so do not linger.
+  const double flush_timeout_s = stop_requested ? 2.0 : 10.0;
   bool all_delivered = true;
   for (auto& r : robots) {
-    if (!r.link->Flush(10.0)) {
+    if (!r.link->Flush(flush_timeout_s)) {
       all_delivered = false;
-      CANARY_LOG(Error) << r.id << ": not everything was delivered before the deadline";
+      CANARY_LOG(Error) << r.id
+                        << ": not everything was delivered before the deadline";
     }
     r.link->Stop();
     const auto s = r.link->stats();
-    CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped " << s.dropped
-                     << ", station errors " << s.errors_received << ", drove "
-                     << r.model->distance_travelled_m() << " m";
+    CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped "
+                     << s.dropped << ", station errors " << s.errors_received
+                     << ", drove " << r.model->distance_travelled_m() << " m";
   }
   return all_delivered ? 0 : 1;
 }

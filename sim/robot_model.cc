@@ -127,7 +127,14 @@ double GasSensor::Read() {
   double value = response_ + noise_.Gaussian(spec_.noise_sigma);
   value = std::clamp(value, spec_.min_value, spec_.max_value);
   if (spec_.resolution > 0) {
-    value = std::round(value / spec_.resolution) * spec_.resolution;
+    // Divide by the step count where it is whole (0.1, 0.01): 202 / 10 is
+    // the double nearest 20.2, 202 * 0.1 is not, and readings print as such.
+    const double steps = std::round(1.0 / spec_.resolution);
+    if (steps >= 1 && std::abs(steps * spec_.resolution - 1.0) < 1e-9) {
+      value = std::round(value * steps) / steps;
+    } else {
+      value = std::round(value / spec_.resolution) * spec_.resolution;
+    }
   }
   return value;
 }

@@ -40,11 +40,13 @@ CREATE TABLE robots (
 );
 )sql",
 };
-constexpr int64_t kMigrationCount = sizeof(kMigrations) / sizeof(kMigrations[0]);
+constexpr int64_t kMigrationCount =
+    sizeof(kMigrations) / sizeof(kMigrations[0]);
 static_assert(kMigrationCount == kSchemaVersion);
 
 constexpr const char* kAlarmColumns =
-    "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, threshold, "
+    "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
+    "threshold, "
     "x_m, y_m, z_m, lat_deg, lon_deg, alt_m";
 
 AlarmRecord ReadAlarm(const Statement& s) {
@@ -83,15 +85,17 @@ Status StationStore::Migrate() {
   auto version = db_.UserVersion();
   if (!version) return Unexpected{version.error()};
   if (*version > kSchemaVersion) {
-    return MakeError("schema_too_new", "database schema version " + std::to_string(*version) +
-                                           " is newer than this station (" +
-                                           std::to_string(kSchemaVersion) + ")");
+    return MakeError("schema_too_new",
+                     "database schema version " + std::to_string(*version) +
+                         " is newer than this station (" +
+                         std::to_string(kSchemaVersion) + ")");
   }
   for (int64_t v = *version; v < kSchemaVersion; ++v) {
     Transaction tx(db_);
     if (!tx.begin_status()) return tx.begin_status();
     if (auto s = db_.Exec(kMigrations[v]); !s) return s;
-    if (auto s = db_.Exec("PRAGMA user_version = " + std::to_string(v + 1)); !s) return s;
+    if (auto s = db_.Exec("PRAGMA user_version = " + std::to_string(v + 1)); !s)
+      return s;
     if (auto s = tx.Commit(); !s) return s;
   }
   return OkStatus();
@@ -99,7 +103,8 @@ Status StationStore::Migrate() {
 
 Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
   auto stmt = db_.Prepare(
-      "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
+      "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, "
+      "value, unit, level, "
       "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
@@ -123,11 +128,13 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
   return db_.LastInsertRowId();
 }
 
-Result<std::vector<AlarmRecord>> StationStore::ListAlarms(int64_t limit, int64_t offset) {
+Result<std::vector<AlarmRecord>> StationStore::ListAlarms(int64_t limit,
+                                                          int64_t offset) {
   limit = std::clamp<int64_t>(limit, 1, 1000);
   offset = std::max<int64_t>(offset, 0);
-  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
-                          " FROM alarms ORDER BY time_ns DESC, id DESC LIMIT ? OFFSET ?");
+  auto stmt = db_.Prepare(
+      std::string("SELECT ") + kAlarmColumns +
+      " FROM alarms ORDER BY time_ns DESC, id DESC LIMIT ? OFFSET ?");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, limit).Bind(2, offset);
   std::vector<AlarmRecord> out;
@@ -150,23 +157,29 @@ Result<int64_t> StationStore::CountAlarms() {
 
 Status StationStore::UpsertRobot(const RobotRecord& r) {
   auto stmt = db_.Prepare(
-      "INSERT INTO robots (id, kind, first_seen_ns, last_seen_ns) VALUES (?, ?, ?, ?) "
-      "ON CONFLICT (id) DO UPDATE SET kind = excluded.kind, last_seen_ns = excluded.last_seen_ns");
+      "INSERT INTO robots (id, kind, first_seen_ns, last_seen_ns) VALUES (?, "
+      "?, ?, ?) "
+      "ON CONFLICT (id) DO UPDATE SET kind = excluded.kind, last_seen_ns = "
+      "excluded.last_seen_ns");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, r.id).Bind(2, r.kind).Bind(3, ToNs(r.first_seen)).Bind(4, ToNs(r.last_seen));
+  stmt->Bind(1, r.id)
+      .Bind(2, r.kind)
+      .Bind(3, ToNs(r.first_seen))
+      .Bind(4, ToNs(r.last_seen));
   return stmt->Run();
 }
 
 Result<std::vector<RobotRecord>> StationStore::ListRobots() {
-  auto stmt = db_.Prepare("SELECT id, kind, first_seen_ns, last_seen_ns FROM robots ORDER BY id");
+  auto stmt = db_.Prepare(
+      "SELECT id, kind, first_seen_ns, last_seen_ns FROM robots ORDER BY id");
   if (!stmt) return Unexpected{stmt.error()};
   std::vector<RobotRecord> out;
   while (true) {
     auto row = stmt->Step();
     if (!row) return Unexpected{row.error()};
     if (!*row) break;
-    out.push_back({stmt->ColumnText(0), stmt->ColumnText(1), FromNs(stmt->ColumnInt(2)),
-                   FromNs(stmt->ColumnInt(3))});
+    out.push_back({stmt->ColumnText(0), stmt->ColumnText(1),
+                   FromNs(stmt->ColumnInt(2)), FromNs(stmt->ColumnInt(3))});
   }
   return out;
 }

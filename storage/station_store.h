@@ -18,18 +18,18 @@ namespace canary::storage {
 inline constexpr int64_t kSchemaVersion = 1;
 
 struct AlarmRecord {
-  int64_t id = 0;     // Assigned on insert.
-  Time time{};        // When the reading was taken (robot clock).
-  Time received{};    // When the station accepted it (station clock).
+  int64_t id = 0;   // Assigned on insert.
+  Time time{};      // When the reading was taken (robot clock).
+  Time received{};  // When the station accepted it (station clock).
   std::string robot;
   std::string sensor_id;
-  uint64_t seq = 0;   // The reading's message sequence number.
+  uint64_t seq = 0;  // The reading's message sequence number.
   std::string gas;
   double value = 0;
   std::string unit;
   std::string level;  // "A1", "A2" or "IDLH".
   double threshold = 0;
-  double x_m = 0, y_m = 0, z_m = 0;  // Site frame.
+  double x_m = 0, y_m = 0, z_m = 0;            // Site frame.
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  // WGS84.
 };
 

@@ -13,13 +13,15 @@ class StationStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
     std::random_device rd;
-    dir_ = std::filesystem::temp_directory_path() / ("canary-store-" + std::to_string(rd()));
+    dir_ = std::filesystem::temp_directory_path() /
+           ("canary-store-" + std::to_string(rd()));
     std::filesystem::create_directories(dir_);
     path_ = (dir_ / "station.db").string();
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  static AlarmRecord Alarm(double t_s, const std::string& gas, const std::string& level) {
+  static AlarmRecord Alarm(double t_s, const std::string& gas,
+                           const std::string& level) {
     AlarmRecord a;
     a.time = FromUnixSeconds(t_s);
     a.received = FromUnixSeconds(t_s + 0.2);
@@ -54,7 +56,8 @@ TEST_F(StationStoreTest, MigratesAFreshFileToTheCurrentSchema) {
   sqlite3_finalize(stmt);
   sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &stmt, nullptr);
   ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
-  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)), "wal");
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)),
+               "wal");
   sqlite3_finalize(stmt);
   sqlite3_close(db);
 }
@@ -63,7 +66,8 @@ TEST_F(StationStoreTest, ListsAlarmsNewestFirstWithPaging) {
   auto store = StationStore::Open(path_);
   ASSERT_TRUE(store.has_value());
   for (int i = 0; i < 5; ++i) {
-    auto id = store->InsertAlarm(Alarm(1797052000.0 + i, i % 2 ? "CH4" : "H2S", "A1"));
+    auto id = store->InsertAlarm(
+        Alarm(1797052000.0 + i, i % 2 ? "CH4" : "H2S", "A1"));
     ASSERT_TRUE(id.has_value()) << id.error().message;
   }
   EXPECT_EQ(*store->CountAlarms(), 5);
@@ -82,7 +86,8 @@ TEST_F(StationStoreTest, ListsAlarmsNewestFirstWithPaging) {
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   {
     auto store = StationStore::Open(path_);
-    ASSERT_TRUE(store->InsertAlarm(Alarm(1797052000.5, "H2S", "A2")).has_value());
+    ASSERT_TRUE(
+        store->InsertAlarm(Alarm(1797052000.5, "H2S", "A2")).has_value());
   }
   auto store = StationStore::Open(path_);
   ASSERT_TRUE(store.has_value());
@@ -121,16 +126,20 @@ TEST_F(StationStoreTest, RefusesANewerSchema) {
 }
 
 TEST_F(StationStoreTest, UnwritablePathIsAnError) {
-  auto store = StationStore::Open((dir_ / "no" / "such" / "dir" / "x.db").string());
+  auto store =
+      StationStore::Open((dir_ / "no" / "such" / "dir" / "x.db").string());
   ASSERT_FALSE(store.has_value());
   EXPECT_EQ(store.error().code, "sqlite_error");
 }
 
 TEST_F(StationStoreTest, UpsertRobotKeepsFirstSeen) {
   auto store = StationStore::Open(path_);
-  ASSERT_TRUE(store->UpsertRobot({"ugv1", "ugv", FromUnixSeconds(100), FromUnixSeconds(100)}));
-  ASSERT_TRUE(store->UpsertRobot({"ugv1", "ugv", FromUnixSeconds(500), FromUnixSeconds(500)}));
-  ASSERT_TRUE(store->UpsertRobot({"uav1", "uav", FromUnixSeconds(200), FromUnixSeconds(200)}));
+  ASSERT_TRUE(store->UpsertRobot(
+      {"ugv1", "ugv", FromUnixSeconds(100), FromUnixSeconds(100)}));
+  ASSERT_TRUE(store->UpsertRobot(
+      {"ugv1", "ugv", FromUnixSeconds(500), FromUnixSeconds(500)}));
+  ASSERT_TRUE(store->UpsertRobot(
+      {"uav1", "uav", FromUnixSeconds(200), FromUnixSeconds(200)}));
   auto robots = store->ListRobots();
   ASSERT_EQ(robots->size(), 2u);
   EXPECT_EQ((*robots)[1].id, "ugv1");

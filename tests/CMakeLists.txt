@@ -6,6 +6,7 @@ target_link_libraries(canary_test_support
 
 canary_add_test(NAME integration_test
   SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
+          integration/station_link_test.cc
   LIBS canary_test_support canary_sim_world canary_common SQLite::SQLite3
        nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.

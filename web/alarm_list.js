@@ -1,7 +1,7 @@
 // Alarm table, newest first. New alarms are queued and inserted in one batch per refresh; the
 // DOM never holds more than `max` rows however long the mission runs.
 
-import { DASH, fmtClock, fmtGas, fmtLatLon, fmtMetres } from './format.js';
+import { DASH, fmtClock, fmtGas, fmtLatLon, fmtLimit, fmtMetres } from './format.js';
 import { LEVELS } from './theme.js';
 
 function td(cls, text) {
@@ -12,8 +12,10 @@ function td(cls, text) {
 }
 
 export class AlarmList {
-  constructor(tbody, emptyEl, { onSelect, max = 200 }) {
+  // isBelow(alarm): true when the alarm is for a value under its limit (O2 deficiency).
+  constructor(tbody, emptyEl, { onSelect, isBelow, max = 200 }) {
     this.tbody = tbody;
+    this.isBelow = isBelow || (() => false);
     this.emptyEl = emptyEl;
     this.max = max;
     this.onSelect = onSelect;
@@ -71,18 +73,41 @@ export class AlarmList {
     tr.dataset.alarmId = a.id;
     tr.dataset.level = a.level;
     tr.dataset.gas = a.gas;
+    tr.dataset.stored = a.stored ? 'true' : 'false';
     tr.className = `level-${LEVELS.includes(a.level) ? a.level.toLowerCase() : 'unknown'}${fresh ? ' fresh' : ''}`;
 
+    // `time` is the robot's clock (like the gas chart); `received` the station's.
     const time = td('num', Number.isFinite(a.timeMs) ? fmtClock(a.timeMs) : DASH);
-    if (a.time) time.title = a.time;
+    time.title = [a.time && `robot time ${a.time}`, a.received && `received by station ${a.received}`]
+      .filter(Boolean).join('\n');
+
+    // The level is spelled out, never colour alone; the limit says which way it was crossed.
     const level = td('level');
     const badge = document.createElement('span');
     badge.className = 'lvl';
     badge.textContent = a.level || '?';
     level.append(badge);
+    if (!a.stored) {
+      const ns = document.createElement('span');
+      ns.className = 'not-stored';
+      ns.textContent = 'NOT STORED';
+      ns.title = 'The station could not write this alarm to its database. The alarm is real, '
+        + 'but it will be missing from the stored alarm history: record it by hand.';
+      level.append(ns);
+    }
 
-    const value = td('num value', fmtGas(a.value, a.unit));
-    if (a.threshold !== null) value.title = `threshold ${fmtGas(a.threshold, a.unit)}`;
+    const value = td('num value');
+    const v = document.createElement('div');
+    v.textContent = fmtGas(a.value, a.unit);
+    value.append(v);
+    if (a.threshold !== null) {
+      const below = this.isBelow(a);
+      const lim = document.createElement('div');
+      lim.className = 'sub';
+      lim.textContent = `limit ${below ? '≤' : '≥'} ${fmtLimit(a.threshold)}`;
+      lim.title = `alarm threshold ${fmtGas(a.threshold, a.unit)}`;
+      value.append(lim);
+    }
 
     const pos = td('num pos');
     const xy = document.createElement('div');

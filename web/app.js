@@ -39,8 +39,14 @@ const robotList = new RobotList($('robot-list'), $('robot-empty'), { onSelect: (
 const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
   max: ALARM_ROWS,
   onSelect: (id) => toggleAlarm(id),
+  // O2 deficiency is the one alarm raised below its limit.
+  isBelow: (a) => {
+    const th = store.thresholds.get(a.gas);
+    if (th) return th.oxygen && a.level === 'A1';
+    return a.value !== null && a.threshold !== null && a.value < a.threshold;
+  },
 });
-const chart = new GasChart($('gas-chart'), $('gas-legend'), $('gas-empty'));
+const chart = new GasChart($('gas-chart'), $('gas-empty'));
 
 // ---- frames ------------------------------------------------------------------------------
 
@@ -88,7 +94,7 @@ function onFrame(m) {
       map.markDirty();
       break;
     case 'gas':
-      if (!store.applyGas(m, Date.now() / 1000)) {
+      if (!store.applyGas(m)) {
         counters.ignored++;
         return;
       }
@@ -104,6 +110,7 @@ function onFrame(m) {
       }
       alarmList.push(a);
       dirty.alarms = true;
+      dirty.stats = true; // "alarms total" must not wait for the next stats frame
       map.markDirty();
       break;
     }
@@ -177,6 +184,7 @@ function flushDom() {
   flushTimer = 0;
   lastFlush = performance.now();
   const now = Date.now();
+  const offline = document.body.classList.contains('offline');
   try {
     if (dirty.stats) {
       dirty.stats = false;
@@ -184,18 +192,23 @@ function flushDom() {
     }
     if (dirty.robots) {
       dirty.robots = false;
-      robotList.render(store.sortedRobots(), selected, now, document.body.classList.contains('offline'));
+      robotList.render(store.sortedRobots(), selected,
+        { nowMs: store.stationNow(now), offline, thresholds: store.thresholds });
     }
     if (dirty.alarms) {
       dirty.alarms = false;
       alarmList.flush();
       if (highlightAlarm) alarmList.setHighlight(highlightAlarm);
-      $('alarm-count').textContent = store.alarms.length ? `(${store.alarms.length})` : '';
+      const n = store.alarms.length;
+      const rows = Math.min(n, ALARM_ROWS);
+      $('alarm-count').textContent = n === 0 ? '' : rows < n ? `(newest ${rows} of ${n})` : `(${n})`;
     }
     if (dirty.chart) {
       dirty.chart = false;
-      $('chart-robot').textContent = selected || 'no robot selected';
-      chart.show(selected, selected ? store.gas.get(selected) : undefined, now / 1000);
+      const r = selected ? store.robots.get(selected) : null;
+      setText($('chart-robot'), !selected ? 'no robot selected'
+        : r && !r.connected ? `${selected} (link lost)` : selected);
+      chart.show(selected, selected ? store.gas.get(selected) : undefined, store.thresholds, now);
     }
   } catch (err) {
     console.error('dashboard refresh failed', err);
@@ -207,7 +220,17 @@ function renderStats() {
   setText($('stat-uptime'), s ? fmtUptime(s.uptime) : '—');
   setText($('stat-robots'), s ? fmtCount(s.robotsConnected) : '—');
   setText($('stat-rejected'), s ? fmtCount(s.rejected) : '—');
-  setText($('stat-alarms'), s ? fmtCount(s.alarmsTotal) : '—');
+  setText($('stat-alarms'), fmtCount(store.alarmsTotal()));
+  // A storage error means alarms may be missing from the history: the crew must know.
+  const health = $('station-health');
+  const degraded = !!(s && s.status && s.status !== 'ok');
+  health.hidden = !degraded;
+  if (degraded) {
+    const n = s.storageErrors;
+    setText(health, `Station ${s.status}${n ? ` — ${fmtCount(n)} storage error${n === 1 ? '' : 's'}` : ''}`);
+    health.title = 'The station reported a problem (GET /api/health). After a storage error, new '
+      + 'alarms may not be saved to the database; they are still shown here.';
+  }
 }
 
 function setText(e, t) {
@@ -308,6 +331,15 @@ const canaryState = Object.freeze({
   },
   get alarms() {
     return store.alarms.map((a) => ({ ...a }));
+  },
+  get alarmsTotal() {
+    return store.alarmsTotal();
+  },
+  get clockOffsetMs() {
+    return store.clockOffsetMs;
+  },
+  get thresholds() {
+    return [...store.thresholds.values()].map((t) => ({ ...t }));
   },
   get tileCount() {
     return tiles.count;

@@ -18,10 +18,11 @@ export function fmtMetres(v) {
 // Yaw in degrees, wrapped to (-180, 180] so the operator never sees 370°.
 export function fmtYawDeg(rad) {
   if (!isNum(rad)) return DASH;
-  let d = (rad * 180) / Math.PI;
+  // Round before wrapping, so -179.8° reads 180°, not -180°.
+  let d = Math.round((rad * 180) / Math.PI);
   d = ((((d + 180) % 360) + 360) % 360) - 180;
   if (d === -180) d = 180;
-  return `${Math.round(d)}°`;
+  return `${d}°`;
 }
 
 // Gas readings span 0.05 %vol CH4 to several hundred ppm CO; keep about three significant
@@ -32,6 +33,11 @@ export function fmtGasValue(v) {
   if (a >= 100) return v.toFixed(0);
   if (a >= 1) return v.toFixed(1);
   return v.toFixed(2);
+}
+
+// Configured limits are round numbers: show them as written (1, 1.5, 19.5, 1200), no padding.
+export function fmtLimit(v) {
+  return isNum(v) ? String(+v.toPrecision(4)) : DASH;
 }
 
 export function fmtGas(v, unit) {

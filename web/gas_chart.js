@@ -1,37 +1,20 @@
-// Gas time series of the selected robot (last GAS_WINDOW_S seconds), one uPlot series per gas and
-// one y scale per unit, since %vol CH4 and ppm H2S differ by orders of magnitude.
+// Gas time series of the selected robot as small multiples: one compact uPlot per gas, stacked,
+// each with its own y scale in that gas's unit (CH4 in %vol next to O2 at 20.9 %vol on one axis
+// hid the methane entirely) and the alarm thresholds from `hello.thresholds` as dashed lines.
+// Time is the robot's clock: the window is the last GAS_WINDOW_S seconds ending at the robot's
+// newest reading (see Store.applyGas).
 
 import uPlot from './vendor/uPlot.esm.js';
 import { GAS_WINDOW_S } from './store.js';
-import { DASH, fmtGas } from './format.js';
-import { gasColour } from './theme.js';
+import { DASH, fmtGas, fmtLimit } from './format.js';
+import { gasColour, levelColour } from './theme.js';
+import { levelOf, thresholdLines } from './gas_levels.js';
 
-const AXIS_FONT = '13px system-ui, "Segoe UI", Roboto, "DejaVu Sans", sans-serif';
+const AXIS_FONT = '12px system-ui, "Segoe UI", Roboto, "DejaVu Sans", sans-serif';
 const AXIS_STROKE = '#c4ccd4';
 const GRID_STROKE = 'rgba(255, 255, 255, 0.08)';
-
-// uPlot wants one shared x array; readings of different gases arrive at different times, so
-// merge their timestamps and leave nulls where a gas has no sample (spanGaps joins them).
-function align(names, perGas) {
-  const xs = [];
-  for (const n of names) for (const t of perGas.get(n).t) xs.push(t);
-  xs.sort((a, b) => a - b);
-  let w = 0;
-  for (let i = 0; i < xs.length; i++) if (i === 0 || xs[i] !== xs[w - 1]) xs[w++] = xs[i];
-  xs.length = w;
-  const data = [xs];
-  for (const n of names) {
-    const s = perGas.get(n);
-    const ys = new Array(xs.length).fill(null);
-    let j = 0;
-    for (let i = 0; i < s.t.length; i++) {
-      while (xs[j] < s.t[i]) j++;
-      ys[j] = s.v[i];
-    }
-    data.push(ys);
-  }
-  return data;
-}
+const STALE_S = 10;      // a gas with no new reading for this long is marked in its heading
+const NEAR_FRACTION = 0.5; // a higher threshold joins the y range once the data is half way to it
 
 // One-line local time ticks; uPlot's default adds a date line that a small chart cannot fit.
 function clockLabel(sec) {
@@ -41,117 +24,218 @@ function clockLabel(sec) {
   return d.getSeconds() === 0 ? hm : `${hm}:${p(d.getSeconds())}`;
 }
 
+function el(tag, cls, text) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function setText(e, t) {
+  if (e.textContent !== t) e.textContent = t;
+}
+
+// "A1 ≤ 19.5 · A2 ≥ 23.5 %vol": the limits in words, for lines that are off the plot and for
+// anyone who cannot tell the line colours apart.
+function limitsText(lines, unit) {
+  if (!lines) return '';
+  const parts = lines.map((l) => `${l.level} ${l.below ? '≤' : '≥'} ${fmtLimit(l.value)}`);
+  return `${parts.join(' · ')}${unit ? ` ${unit}` : ''}`;
+}
+
+// y range: the data, the first alarm line (how far from alarm are we), any higher line the data
+// is approaching, and for O2 both the deficiency and the enrichment line.
+function yRange(lines, oxygen) {
+  return (u, dmin, dmax) => {
+    let lo = dmin;
+    let hi = dmax;
+    const take = (v) => {
+      if (lo === null || v < lo) lo = v;
+      if (hi === null || v > hi) hi = v;
+    };
+    if (lines) {
+      lines.forEach((l, i) => {
+        if (oxygen || i === 0 || (dmax !== null && dmax >= l.value * NEAR_FRACTION)) take(l.value);
+      });
+    }
+    if (lo === null || hi === null) return [0, 1];
+    if (!oxygen && lo > 0) lo = 0; // concentrations: keep zero in view
+    const span = hi - lo || Math.max(Math.abs(hi), 1) * 0.1;
+    return [lo === 0 ? 0 : lo - span * 0.08, hi + span * 0.1];
+  };
+}
+
+const LABEL_GUTTER = 50; // CSS px right of the plot for the threshold labels
+
+// Dashed threshold lines (under the data) and their level labels, in a gutter right of the plot so
+// they never hide the newest readings; labels of close lines are pushed apart vertically.
+function drawLines(u, lines, withLabels) {
+  if (!lines) return;
+  const ctx = u.ctx;
+  const { left, top, width, height } = u.bbox;
+  const dpr = uPlot.pxRatio;
+  const sc = u.scales.y;
+  const visible = [];
+  for (const l of lines) {
+    if (sc.min === null || l.value < sc.min || l.value > sc.max) continue;
+    const y = Math.round(u.valToPos(l.value, 'y', true)) + 0.5;
+    if (y >= top - 1 && y <= top + height + 1) visible.push({ l, y });
+  }
+  ctx.save();
+  if (!withLabels) {
+    ctx.lineWidth = 1.5 * dpr;
+    ctx.setLineDash([6 * dpr, 4 * dpr]);
+    for (const { l, y } of visible) {
+      ctx.strokeStyle = levelColour(l.level);
+      ctx.beginPath();
+      ctx.moveTo(left, y);
+      ctx.lineTo(left + width, y);
+      ctx.stroke();
+    }
+    ctx.restore();
+    return;
+  }
+  const h = 13 * dpr;
+  ctx.font = `700 ${Math.round(11.5 * dpr)}px system-ui, "Segoe UI", Roboto, "DejaVu Sans", sans-serif`;
+  ctx.textAlign = 'left';
+  ctx.textBaseline = 'middle';
+  // Bottom-up (higher values are higher up, smaller y); each label at least h above the last.
+  visible.sort((p, q) => q.y - p.y);
+  let floor = u.ctx.canvas.height - h / 2;
+  for (const { l, y } of visible) {
+    const ly = Math.max(h / 2, Math.min(y, floor));
+    floor = ly - h;
+    ctx.fillStyle = levelColour(l.level);
+    ctx.fillText(l.below ? `${l.level} low` : l.level, left + width + 4 * dpr, ly);
+  }
+  ctx.restore();
+}
+
 export class GasChart {
-  constructor(container, legendEl, placeholderEl) {
+  constructor(container, placeholderEl) {
     this.container = container;
-    this.legendEl = legendEl;
     this.placeholderEl = placeholderEl;
-    this.plot = null;
     this.key = null;
-    this.nowS = Date.now() / 1000;
-    this._legend = new Map(); // gas → value span
-    new ResizeObserver(() => {
-      if (this.plot) this.plot.setSize(this._size());
-    }).observe(container);
+    this.multiples = []; // { name, root, plotBox, plot, value, tag, stale, limits, lines }
+    this.range = [0, GAS_WINDOW_S];
+    this._ro = new ResizeObserver((entries) => {
+      for (const e of entries) {
+        const m = this.multiples.find((x) => x.plotBox === e.target);
+        if (m && m.plot) m.plot.setSize(this._size(m.plotBox));
+      }
+    });
   }
 
-  // perGas: Map(gas → { unit, t, v }) or undefined; nowS: browser time in seconds.
-  show(robotId, perGas, nowS) {
-    this.nowS = nowS;
-    const names = perGas ? [...perGas.keys()].sort() : [];
-    const key = `${robotId}\u0000${names.map((n) => `${n}|${perGas.get(n).unit}`).join('\u0000')}`;
-    if (key !== this.key) this._rebuild(key, names, perGas);
+  // gas: the store's { newest, series } for the robot, or undefined; thresholds: Map(gas → …);
+  // nowMs: browser time, only compared with the series' browser receive times.
+  show(robotId, gas, thresholds, nowMs) {
+    const series = gas ? gas.series : new Map();
+    const names = [...series.keys()].sort();
+    const key = `${robotId}\u0000${names.map((n) => `${n}|${series.get(n).unit}`).join('\u0000')}`;
+    if (key !== this.key) this._rebuild(key, names, series, thresholds);
 
     const empty = names.length === 0;
     this.placeholderEl.hidden = !empty;
     this.placeholderEl.textContent = robotId ? `No gas readings from ${robotId} yet` : 'Select a robot';
-    this.plot.setData(empty ? [[]] : align(names, perGas));
 
-    for (const n of names) {
-      const s = perGas.get(n);
-      const span = this._legend.get(n);
-      const text = s.v.length ? fmtGas(s.v[s.v.length - 1], s.unit) : DASH;
-      if (span.textContent !== text) span.textContent = text;
+    const end = gas && Number.isFinite(gas.newest) ? gas.newest : nowMs / 1000;
+    this.range = [end - GAS_WINDOW_S, end];
+    for (const m of this.multiples) {
+      const s = series.get(m.name);
+      m.plot.setData([s.t, s.v]);
+      const latest = Number.isFinite(s.latest) ? s.latest : null;
+      setText(m.value, latest === null ? DASH : fmtGas(latest, s.unit));
+      const level = levelOf(thresholds.get(m.name), latest, s.unit);
+      m.tag.hidden = level === null;
+      if (level !== null) {
+        setText(m.tag, level);
+        m.tag.dataset.level = level;
+      }
+      m.root.dataset.level = level || '';
+      // Stalled sensor: judged by arrival time when known, else by lag behind the robot's other
+      // gases (a snapshot-seeded value has no arrival time).
+      let staleS = 0;
+      if (s.recvMs > 0) staleS = (nowMs - s.recvMs) / 1000;
+      else if (s.t.length && Number.isFinite(gas.newest)) staleS = gas.newest - s.t[s.t.length - 1];
+      const stale = staleS > STALE_S;
+      m.stale.hidden = !stale;
+      if (stale) setText(m.stale, `no new reading for ${Math.floor(staleS)} s`);
     }
   }
 
-  _size() {
-    const r = this.container.getBoundingClientRect();
-    return { width: Math.max(100, Math.floor(r.width)), height: Math.max(60, Math.floor(r.height)) };
+  _size(box) {
+    const r = box.getBoundingClientRect();
+    return { width: Math.max(100, Math.floor(r.width)), height: Math.max(50, Math.floor(r.height)) };
   }
 
-  _rebuild(key, names, perGas) {
+  _rebuild(key, names, series, thresholds) {
     this.key = key;
-    if (this.plot) this.plot.destroy();
-
-    const units = [];
-    for (const n of names) {
-      const u = perGas.get(n).unit || '';
-      if (!units.includes(u)) units.push(u);
+    for (const m of this.multiples) {
+      this._ro.unobserve(m.plotBox);
+      m.plot.destroy();
     }
-    const scales = {
-      // Wall-clock window ending now: the line visibly stops if readings stop.
-      x: { time: true, range: () => [this.nowS - GAS_WINDOW_S, this.nowS] },
-    };
-    const axes = [{
-      stroke: AXIS_STROKE, font: AXIS_FONT, size: 30, space: 70,
-      values: (u, splits) => splits.map(clockLabel),
-      grid: { stroke: GRID_STROKE, width: 1 }, ticks: { stroke: GRID_STROKE, width: 1 },
-    }];
-    units.forEach((u, i) => {
-      scales[`u:${u}`] = { auto: true };
-      axes.push({
-        scale: `u:${u}`,
-        side: i % 2 === 0 ? 3 : 1, // alternate left/right
-        label: u || 'value',
-        labelFont: AXIS_FONT,
-        labelSize: 18,
-        stroke: AXIS_STROKE,
-        font: AXIS_FONT,
-        size: 52,
-        grid: { show: i === 0, stroke: GRID_STROKE, width: 1 },
-        ticks: { stroke: GRID_STROKE, width: 1 },
-      });
-    });
-    const series = [{}];
-    names.forEach((n, i) => {
-      series.push({
-        label: n,
-        scale: `u:${perGas.get(n).unit || ''}`,
-        stroke: gasColour(n, i),
-        width: 2,
-        spanGaps: true,
-        points: { show: false },
-      });
-    });
+    this.multiples = [];
+    this.container.replaceChildren();
 
-    this.plot = new uPlot({
-      ...this._size(),
-      scales,
-      axes,
-      series,
-      legend: { show: false }, // own legend below: fixed height, shows the latest value
-      cursor: { show: false },
-      padding: [8, 8, 0, 0],
-    }, [[]], this.container);
+    names.forEach((name, i) => {
+      const unit = series.get(name).unit || '';
+      const th = thresholds.get(name);
+      const lines = thresholdLines(th, unit);
+      const last = i === names.length - 1;
 
-    this._legend.clear();
-    this.legendEl.replaceChildren();
-    names.forEach((n, i) => {
-      const item = document.createElement('span');
-      item.className = 'legend-item';
-      item.dataset.gas = n;
-      const sw = document.createElement('span');
-      sw.className = 'swatch';
-      sw.style.background = gasColour(n, i);
-      const name = document.createElement('span');
-      name.className = 'gas-name';
-      name.textContent = n;
-      const val = document.createElement('span');
-      val.className = 'num';
-      item.append(sw, name, val);
-      this.legendEl.append(item);
-      this._legend.set(n, val);
+      const root = el('div', 'gas-multiple');
+      root.dataset.gas = name;
+      const head = el('div', 'gm-head');
+      const sw = el('span', 'swatch');
+      sw.style.background = gasColour(name, i);
+      const value = el('span', 'gm-value num');
+      const tag = el('span', 'tag');
+      tag.hidden = true;
+      const stale = el('span', 'gm-stale');
+      stale.hidden = true;
+      const limits = el('span', 'gm-limits num', lines ? limitsText(lines, unit)
+        : th ? limitsText(thresholdLines(th, th.unit), th.unit) : 'no alarm thresholds');
+      head.append(sw, el('span', 'gas-name', name), value, tag, stale, limits);
+      const plotBox = el('div', 'gm-plot');
+      root.append(head, plotBox);
+      this.container.append(root);
+
+      const xAxis = {
+        stroke: AXIS_STROKE, font: AXIS_FONT, space: 70, gap: 3,
+        size: last ? 24 : 2,
+        values: last ? (u, splits) => splits.map(clockLabel) : (u, splits) => splits.map(() => ''),
+        grid: { stroke: GRID_STROKE, width: 1 },
+        ticks: { show: last, stroke: GRID_STROKE, width: 1, size: 4 },
+      };
+      const plot = new uPlot({
+        ...this._size(plotBox),
+        scales: {
+          x: { time: true, range: () => this.range },
+          y: { range: yRange(lines, th ? th.oxygen : false) },
+        },
+        axes: [xAxis, {
+          stroke: AXIS_STROKE, font: AXIS_FONT, size: 46, space: 18, gap: 3,
+          grid: { stroke: GRID_STROKE, width: 1 },
+          ticks: { stroke: GRID_STROKE, width: 1, size: 4 },
+        }],
+        series: [{}, {
+          label: name,
+          stroke: gasColour(name, i),
+          width: 2,
+          spanGaps: true,
+          points: { show: false },
+        }],
+        legend: { show: false },
+        cursor: { show: false },
+        padding: [6, LABEL_GUTTER, last ? 0 : 2, 0],
+        hooks: {
+          // Lines under the data, labels over it.
+          drawAxes: [(u) => drawLines(u, lines, false)],
+          draw: [(u) => drawLines(u, lines, true)],
+        },
+      }, [[], []], plotBox);
+      this._ro.observe(plotBox);
+      this.multiples.push({ name, root, plotBox, plot, value, tag, stale, limits, lines });
     });
   }
 }

@@ -2,7 +2,8 @@
 // site frame (metres, y up). Renders on requestAnimationFrame only when something marked it dirty.
 
 import { LEVELS, MAP_BG, ROBOT_LOST, levelColour } from './theme.js';
-import { fmtDistance, isNum } from './format.js';
+import { DASH, fmtDistance, isNum } from './format.js';
+import { siteToWgs84 } from './geo.js';
 
 const MIN_SCALE = 0.05;   // px per metre: a 20 km view, far beyond any mine
 const MAX_SCALE = 4000;   // px per metre: one 5 cm cell is 200 px
@@ -155,14 +156,28 @@ export class MapView {
     }, { passive: false });
   }
 
+  // Site x/y and WGS84 latitude/longitude under the pointer (at the origin's altitude).
   _showCursor(sx, sy) {
     if (!this.cursorEl) return;
     if (sx === null) {
-      this.cursorEl.textContent = 'x — m   y — m';
+      this.cursorEl.textContent = `x ${DASH} m   y ${DASH} m   lat ${DASH}   lon ${DASH}`;
       return;
     }
     const [x, y] = this.screenToWorld(sx, sy);
-    this.cursorEl.textContent = `x ${x.toFixed(2)} m   y ${y.toFixed(2)} m`;
+    const toGeo = this._geo();
+    const g = toGeo ? toGeo(x, y) : null;
+    const ll = g ? `lat ${g.lat.toFixed(6)}   lon ${g.lon.toFixed(6)}` : `lat ${DASH}   lon ${DASH}`;
+    this.cursorEl.textContent = `x ${x.toFixed(2)} m   y ${y.toFixed(2)} m   ${ll}`;
+  }
+
+  // The converter for the current hello's site, rebuilt when a new hello replaces it.
+  _geo() {
+    const site = this.store.site;
+    if (site !== this._geoSite) {
+      this._geoSite = site;
+      this._geoFn = siteToWgs84(site);
+    }
+    return this._geoFn;
   }
 
   _robotAt(sx, sy) {
@@ -267,6 +282,7 @@ export class MapView {
     const sel = this.store.robots.get(this.selectedRobot);
     if (sel && this._drawRobot(ctx, sel)) drawn++;
     this._drawScaleBar(ctx);
+    this._drawNorth(ctx);
 
     if (drawn !== this._robotsDrawn) {
       this._robotsDrawn = drawn;
@@ -421,6 +437,42 @@ export class MapView {
     ctx.fillStyle = r.connected ? '#ffffff' : '#c4ccd4';
     ctx.fillText(label, lx, y - MARKER_PX);
     return true;
+  }
+
+  // North arrow: the site x axis need not point east (hello.site.x_axis_from_east_rad), and a
+  // crew reading the map against a mine plan needs to know where north is.
+  _drawNorth(ctx) {
+    const site = this.store.site;
+    if (!site || !isNum(site.lat)) return;
+    const th = isNum(site.xAxisFromEast) ? site.xAxisFromEast : 0;
+    // North in site coordinates is (sin θ, cos θ); on screen y points down.
+    const ux = Math.sin(th);
+    const uy = -Math.cos(th);
+    const cx = 38;
+    const cy = 38;
+    ctx.fillStyle = 'rgba(10, 13, 18, 0.8)';
+    ctx.strokeStyle = '#263140';
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.arc(cx, cy, 28, 0, Math.PI * 2);
+    ctx.fill();
+    ctx.stroke();
+    // Arrow from 10 px behind the centre to 12 px ahead, then "N" beyond the tip, kept upright.
+    const px = -uy;
+    const py = ux;
+    ctx.beginPath();
+    ctx.moveTo(cx + ux * 12, cy + uy * 12);
+    ctx.lineTo(cx - ux * 10 + px * 7, cy - uy * 10 + py * 7);
+    ctx.lineTo(cx - ux * 5, cy - uy * 5);
+    ctx.lineTo(cx - ux * 10 - px * 7, cy - uy * 10 - py * 7);
+    ctx.closePath();
+    ctx.fillStyle = '#e6edf3';
+    ctx.fill();
+    ctx.font = '700 13px system-ui, "Segoe UI", Roboto, "DejaVu Sans", sans-serif';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    ctx.fillText('N', cx + ux * 20, cy + uy * 20);
+    ctx.textAlign = 'start';
   }
 
   _drawScaleBar(ctx) {

@@ -2,6 +2,9 @@
 // so a 4 Hz refresh does not rebuild the DOM or lose hover/focus.
 
 import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum } from './format.js';
+import { levelOf } from './gas_levels.js';
+
+const SILENT_S = 10; // a connected robot not heard from for this long gets its age highlighted
 
 function el(tag, cls, text) {
   const e = document.createElement(tag);
@@ -43,9 +46,10 @@ export class RobotList {
     });
   }
 
-  // robots: sorted array of store entries. offline: the station is unreachable, so the
-  // connected flags are last known values and must not be shown as current.
-  render(robots, selectedId, nowMs, offline = false) {
+  // robots: sorted array of store entries. nowMs: the station's clock (last_seen is a station
+  // time). offline: the station is unreachable, so the connected flags are last known values and
+  // must not be shown as current. thresholds: Map(gas → …) from hello, for the level tags.
+  render(robots, selectedId, { nowMs, offline = false, thresholds = new Map() }) {
     const seen = new Set();
     let prev = null;
     for (const r of robots) {
@@ -59,7 +63,7 @@ export class RobotList {
       const want = prev ? prev.nextSibling : this.tbody.firstChild;
       if (want !== row.tr) this.tbody.insertBefore(row.tr, want);
       prev = row.tr;
-      this._updateRow(row, r, r.id === selectedId, nowMs, offline);
+      this._updateRow(row, r, r.id === selectedId, nowMs, offline, thresholds);
     }
     for (const [id, row] of this.rows) {
       if (!seen.has(id)) {
@@ -99,7 +103,7 @@ export class RobotList {
     return { tr, swatch, kind, badge, age, x, y, yaw, tdGas, gasKey: null, gasCells: new Map() };
   }
 
-  _updateRow(row, r, selected, nowMs, offline) {
+  _updateRow(row, r, selected, nowMs, offline, thresholds) {
     const tr = row.tr;
     tr.classList.toggle('selected', selected);
     tr.classList.toggle('lost', !r.connected);
@@ -121,6 +125,7 @@ export class RobotList {
     }
     const ageS = isNum(r.lastSeenMs) ? (nowMs - r.lastSeenMs) / 1000 : NaN;
     setText(row.age, fmtAge(ageS));
+    row.age.classList.toggle('silent', r.connected && !offline && ageS > SILENT_S);
     setAttr(row.age, 'title', r.lastSeen ? `last seen ${r.lastSeen}` : null);
 
     setText(row.x, r.pose ? fmtMetres(r.pose.x) : DASH);
@@ -137,15 +142,25 @@ export class RobotList {
       for (const n of names) {
         const line = el('div', 'gas-line');
         const v = el('span', 'num');
-        line.append(el('span', 'gas-name', n), v);
+        const tag = el('span', 'tag');
+        tag.hidden = true;
+        line.append(el('span', 'gas-name', n), v, tag);
         line.dataset.gas = n;
         row.tdGas.append(line);
-        row.gasCells.set(n, v);
+        row.gasCells.set(n, { v, tag });
       }
     }
     for (const n of names) {
       const g = r.gas[n];
-      setText(row.gasCells.get(n), fmtGas(g.value, g.unit));
+      const cell = row.gasCells.get(n);
+      setText(cell.v, fmtGas(g.value, g.unit));
+      // The level in text next to the value: the alarm list only says when a level was entered.
+      const level = levelOf(thresholds.get(n), g.value, g.unit);
+      cell.tag.hidden = level === null;
+      if (level !== null) {
+        setText(cell.tag, level);
+        setAttr(cell.tag, 'data-level', level);
+      }
     }
   }
 }

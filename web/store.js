@@ -3,11 +3,13 @@
 
 import { isNum, parseTime } from './format.js';
 import { ROBOT_COLOURS } from './theme.js';
+import { cleanThresholds } from './gas_levels.js';
 
 export const TRAIL_CAP = 20000;      // trajectory points kept per robot
 export const ALARM_CAP = 1000;       // alarms kept for the map markers (the DOM list shows fewer)
-export const GAS_WINDOW_S = 300;     // chart history per gas
+export const GAS_WINDOW_S = 300;     // chart history per gas, in robot-clock seconds
 const GAS_SERIES_CAP = 6000;         // 5 min at 20 Hz; a guard against a chatty sensor
+const CLOCK_SAMPLES = 8;             // server_time samples kept for the clock offset (~16 s)
 
 function str(v, fallback = '') {
   return typeof v === 'string' ? v : fallback;
@@ -60,6 +62,9 @@ function cleanAlarm(a) {
     lat: num(a.lat_deg),
     lon: num(a.lon_deg),
     alt: num(a.alt_m),
+    received: str(a.received),
+    // The doc says `stored` is always sent; only an explicit false means the write failed.
+    stored: a.stored !== false,
   };
 }
 
@@ -111,14 +116,39 @@ export class Store {
   }
 
   reset() {
+    this.hello = false; // a hello arrived on this connection
     this.version = null;
     this.grid = null;   // { resolution, cells }
     this.site = null;
+    this.thresholds = new Map(); // gas → { gas, unit, oxygen, a1, a2, idlh } (gas_levels.js)
     this.robots = new Map();
     this.alarms = [];   // newest first
     this._alarmIds = new Set();
+    this.alarmsKnown = 0; // distinct alarms received since hello (not reduced by ALARM_CAP)
     this.stats = null;
-    this.gas = new Map(); // robot id → Map(gas name → { unit, t: [s], v: [] })
+    // robot id → { newest: robot-clock s of its newest reading, series: Map(gas → SERIES) }
+    // SERIES: { unit, t: [robot-clock s, ascending], v: [], latest, recvMs: browser ms of the last
+    // reading, only ever compared with the browser's own clock }
+    this.gas = new Map();
+    this._clockSamples = [];
+    this.clockOffsetMs = 0; // station clock − browser clock
+  }
+
+  // The station's clock now, in epoch ms. `last_seen` and `received` are station times and the
+  // operator's laptop need not be synchronised with the station, so ages are computed with this.
+  stationNow(browserMs = Date.now()) {
+    return browserMs + this.clockOffsetMs;
+  }
+
+  // A frame that was queued behind others carries an older server_time, which can only make the
+  // offset look too small, so the largest of the last few samples is the best estimate; keeping
+  // only a few lets a stepped browser clock recover within seconds.
+  _clockSample(serverTime, browserMs) {
+    const t = parseTime(serverTime);
+    if (!isNum(t)) return;
+    this._clockSamples.push(t - browserMs);
+    if (this._clockSamples.length > CLOCK_SAMPLES) this._clockSamples.shift();
+    this.clockOffsetMs = Math.max(...this._clockSamples);
   }
 
   colourOf(id) {
@@ -131,9 +161,12 @@ export class Store {
   }
 
   // The protocol says a fresh hello means "discard your state".
-  applyHello(m) {
+  applyHello(m, browserMs = Date.now()) {
     this.reset();
+    this.hello = true;
+    this._clockSample(m.server_time, browserMs);
     this.version = str(m.version, null);
+    this.thresholds = cleanThresholds(m.thresholds);
     const g = m.grid || {};
     if (isNum(g.resolution_m) && g.resolution_m > 0 && Number.isInteger(g.tile_cells) && g.tile_cells > 0) {
       this.grid = { resolution: g.resolution_m, cells: g.tile_cells };
@@ -151,13 +184,23 @@ export class Store {
     this.robots = new Map();
     this.alarms = [];
     this._alarmIds = new Set();
-    if (Array.isArray(m.robots)) for (const r of m.robots) this._upsertRobot(r);
+    this.alarmsKnown = 0;
+    this.gas = new Map();
+    if (Array.isArray(m.robots)) {
+      for (const src of m.robots) {
+        const r = this._upsertRobot(src);
+        // Seed each chart with the latest reading, so values show before the next gas frame.
+        if (!r) continue;
+        for (const [name, g] of Object.entries(r.gas)) this._addReading(r.id, name, g.value, g.unit, g.stamp, 0);
+      }
+    }
     if (Array.isArray(m.alarms)) {
       // Snapshot alarms are newest first; keep that order.
       for (const a of m.alarms) {
         const c = cleanAlarm(a);
         if (c && !this._alarmIds.has(c.id)) {
           this._alarmIds.add(c.id);
+          this.alarmsKnown++;
           this.alarms.push(c);
         }
       }
@@ -181,28 +224,53 @@ export class Store {
     return r;
   }
 
-  // Gas frames keep the robot's latest values fresh between pose frames (a parked robot sends
-  // no `robot` frames) and feed the chart. Chart time is browser receive time: robot clocks may
-  // be simulated or unsynchronised underground, and wall-clock time makes a stalled sensor visible
-  // as a line that stops short of "now".
-  applyGas(m, nowS) {
+  // Gas frames keep the robot's latest values fresh between pose frames and feed the chart.
+  // Chart time is the reading's robot `stamp`: the simulator's clock runs ahead of the wall clock
+  // (and a robot's clock need not match the station's), so the chart window ends at the robot's
+  // newest stamp rather than at "now". Stalled readings are shown by their receive age instead.
+  applyGas(m) {
     const id = str(m.robot);
     const name = str(m.gas);
     if (!id || !name || !isNum(m.value)) return false;
     const unit = str(m.unit);
+    const stamp = str(m.stamp);
     const r = this.robots.get(id);
-    if (r) r.gas[name] = { value: m.value, unit, stamp: str(m.stamp) };
+    if (r) r.gas[name] = { value: m.value, unit, stamp };
+    this._addReading(id, name, m.value, unit, stamp, Date.now());
+    return true;
+  }
 
-    let perRobot = this.gas.get(id);
-    if (!perRobot) this.gas.set(id, (perRobot = new Map()));
-    let s = perRobot.get(name);
-    if (!s) perRobot.set(name, (s = { unit, t: [], v: [] }));
+  // recvMs: browser time the reading arrived, for "no reading for N s"; 0 when unknown (snapshot).
+  _addReading(id, name, value, unit, stamp, recvMs) {
+    const ms = parseTime(stamp);
+    let g = this.gas.get(id);
+    if (!g) this.gas.set(id, (g = { newest: -Infinity, series: new Map() }));
+    let s = g.series.get(name);
+    if (!s) g.series.set(name, (s = { unit, t: [], v: [], recvMs: 0 }));
     s.unit = unit || s.unit;
-    // uPlot needs ascending x; a wall-clock step backwards must not break the series.
-    const last = s.t.length ? s.t[s.t.length - 1] : -Infinity;
-    s.t.push(nowS < last ? last : nowS);
-    s.v.push(m.value);
-    const cutoff = nowS - GAS_WINDOW_S - 5;
+    s.recvMs = recvMs;
+    s.latest = value; // shown even when the stamp is unusable
+    if (!isNum(ms)) return;
+    const t = ms / 1000;
+    if (t < g.newest - GAS_WINDOW_S || t > g.newest + 2 * GAS_WINDOW_S) {
+      // The robot's clock jumped (a reboot, or a clock set while running): the old history cannot
+      // share a time axis with the new one, so start over rather than squash one of them.
+      if (g.newest !== -Infinity) for (const other of g.series.values()) other.t.length = other.v.length = 0;
+      g.newest = t;
+    }
+    if (t > g.newest) g.newest = t;
+    // Readings of one gas arrive in stamp order; a rare late one is inserted in place, since
+    // uPlot needs ascending x.
+    let i = s.t.length;
+    while (i > 0 && s.t[i - 1] > t) i--;
+    if (i === s.t.length) {
+      s.t.push(t);
+      s.v.push(value);
+    } else {
+      s.t.splice(i, 0, t);
+      s.v.splice(i, 0, value);
+    }
+    const cutoff = g.newest - GAS_WINDOW_S - 5;
     let drop = 0;
     while (drop < s.t.length && s.t[drop] < cutoff) drop++;
     if (s.t.length - drop > GAS_SERIES_CAP) drop = s.t.length - GAS_SERIES_CAP;
@@ -210,23 +278,24 @@ export class Store {
       s.t.splice(0, drop);
       s.v.splice(0, drop);
     }
-    return true;
   }
 
   // Returns the new alarm, or null for a duplicate / malformed one.
   applyAlarm(m) {
-    // The doc shows the ALARM object for this frame; accept it flat or wrapped in `alarm`.
-    const src = m.alarm && typeof m.alarm === 'object' ? m.alarm : m;
-    const a = cleanAlarm(src);
+    const a = cleanAlarm(m.alarm); // {"type":"alarm","alarm":ALARM}
     if (!a || this._alarmIds.has(a.id)) return null;
     this._alarmIds.add(a.id);
+    this.alarmsKnown++;
     this.alarms.unshift(a);
     this._trimAlarms();
     return a;
   }
 
-  applyStats(m) {
+  applyStats(m, browserMs = Date.now()) {
+    this._clockSample(m.server_time, browserMs);
     this.stats = {
+      status: str(m.status),
+      storageErrors: num(m.storage_errors),
       uptime: num(m.uptime_s),
       robotsConnected: num(m.robots_connected),
       accepted: num(m.messages_accepted),
@@ -235,6 +304,14 @@ export class Store {
       liveClients: num(m.live_clients),
       droppedFrames: num(m.dropped_frames),
     };
+  }
+
+  // For the header: the station's count, but never behind the alarms this page has already shown
+  // (stats come every 2 s, an alarm frame at once).
+  alarmsTotal() {
+    const s = this.stats && isNum(this.stats.alarmsTotal) ? this.stats.alarmsTotal : null;
+    if (s === null) return this.hello || this.alarmsKnown > 0 ? this.alarmsKnown : null;
+    return Math.max(s, this.alarmsKnown);
   }
 
   sortedRobots() {

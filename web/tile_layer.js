@@ -3,8 +3,8 @@
 
 import { MAP_FREE, MAP_OCCUPIED } from './theme.js';
 
-// Byte → RGBA. 0…100 is occupancy in percent, blended from free to occupied; 255 (unknown) and
-// the undefined 101…254 stay transparent so the background shows through.
+// Byte → RGBA. 0…100 is occupancy in percent, blended from free to occupied; 255 (unknown) stays
+// transparent so the background shows through, as would 101…254, which the station never sends.
 function buildLut() {
   const lut = new Uint8ClampedArray(256 * 4);
   for (let p = 0; p <= 100; p++) {

@@ -11,12 +11,14 @@ struct LocalFrame::Impl {
 
 Result<LocalFrame> LocalFrame::Create(const SiteOrigin& site) {
   const auto& o = site.origin;
-  if (!std::isfinite(o.lat_deg) || !std::isfinite(o.lon_deg) || !std::isfinite(o.alt_m) ||
-      !std::isfinite(site.x_axis_from_east_rad)) {
+  if (!std::isfinite(o.lat_deg) || !std::isfinite(o.lon_deg) ||
+      !std::isfinite(o.alt_m) || !std::isfinite(site.x_axis_from_east_rad)) {
     return MakeError("bad_site_origin", "site origin has a non-finite value");
   }
-  if (o.lat_deg < -90 || o.lat_deg > 90 || o.lon_deg < -180 || o.lon_deg > 180) {
-    return MakeError("bad_site_origin", "site origin latitude/longitude out of range");
+  if (o.lat_deg < -90 || o.lat_deg > 90 || o.lon_deg < -180 ||
+      o.lon_deg > 180) {
+    return MakeError("bad_site_origin",
+                     "site origin latitude/longitude out of range");
   }
   return LocalFrame(site);
 }
@@ -37,7 +39,8 @@ LocalFrame::LocalFrame(LocalFrame&&) noexcept = default;
 LocalFrame& LocalFrame::operator=(LocalFrame&&) noexcept = default;
 LocalFrame::~LocalFrame() = default;
 
-GeodeticPosition LocalFrame::ToGeodetic(double x_m, double y_m, double z_m) const {
+GeodeticPosition LocalFrame::ToGeodetic(double x_m, double y_m,
+                                        double z_m) const {
   const double c = std::cos(site_.x_axis_from_east_rad);
   const double s = std::sin(site_.x_axis_from_east_rad);
   const double east = c * x_m - s * y_m;

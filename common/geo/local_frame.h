@@ -32,7 +32,8 @@ class LocalFrame {
   // Site frame (metres) to WGS84. Cost: a few trigonometric calls.
   GeodeticPosition ToGeodetic(double x_m, double y_m, double z_m) const;
   // WGS84 to site frame; returns {x, y, z} in metres.
-  void ToLocal(const GeodeticPosition& p, double* x_m, double* y_m, double* z_m) const;
+  void ToLocal(const GeodeticPosition& p, double* x_m, double* y_m,
+               double* z_m) const;
 
   const SiteOrigin& site() const { return site_; }
 

@@ -30,7 +30,9 @@ TEST(LocalFrameTest, NorthAndEastOffsetsHaveTheRightLength) {
   EXPECT_NEAR(north.lon_deg, 13.34, 1e-9);
   // 1 km east: 1/(111.3 cos(lat)) degrees of longitude.
   const auto east = frame->ToGeodetic(1000, 0, 0);
-  EXPECT_NEAR((east.lon_deg - 13.34) * 111'320.0 * std::cos(50.9296 * M_PI / 180), 1000.0, 5.0);
+  EXPECT_NEAR(
+      (east.lon_deg - 13.34) * 111'320.0 * std::cos(50.9296 * M_PI / 180),
+      1000.0, 5.0);
 }
 
 TEST(LocalFrameTest, RoundTripIsExactToMillimetres) {
@@ -64,8 +66,10 @@ TEST(LocalFrameTest, RejectsBadOrigins) {
   EXPECT_FALSE(LocalFrame::Create({{91, 0, 0}, 0}).has_value());
   EXPECT_FALSE(LocalFrame::Create({{0, 181, 0}, 0}).has_value());
   EXPECT_FALSE(
-      LocalFrame::Create({{std::numeric_limits<double>::quiet_NaN(), 0, 0}, 0}).has_value());
-  EXPECT_EQ(LocalFrame::Create({{91, 0, 0}, 0}).error().code, "bad_site_origin");
+      LocalFrame::Create({{std::numeric_limits<double>::quiet_NaN(), 0, 0}, 0})
+          .has_value());
+  EXPECT_EQ(LocalFrame::Create({{91, 0, 0}, 0}).error().code,
+            "bad_site_origin");
 }
 
 }  // namespace

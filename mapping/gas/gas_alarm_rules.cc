@@ -6,10 +6,14 @@ namespace canary::mapping {
 
 std::string_view AlarmLevelName(AlarmLevel level) {
   switch (level) {
-    case AlarmLevel::kNone: return "none";
-    case AlarmLevel::kA1: return "A1";
-    case AlarmLevel::kA2: return "A2";
-    case AlarmLevel::kIdlh: return "IDLH";
+    case AlarmLevel::kNone:
+      return "none";
+    case AlarmLevel::kA1:
+      return "A1";
+    case AlarmLevel::kA2:
+      return "A2";
+    case AlarmLevel::kIdlh:
+      return "IDLH";
   }
   return "none";
 }
@@ -34,7 +38,8 @@ std::vector<GasThresholds> DefaultGasThresholds() {
   };
 }
 
-Result<double> ConvertConcentration(double value, std::string_view from, std::string_view to) {
+Result<double> ConvertConcentration(double value, std::string_view from,
+                                    std::string_view to) {
   auto to_ppm = [](std::string_view unit) -> std::optional<double> {
     if (unit == "ppm") return 1.0;
     if (unit == "ppb") return 1e-3;
@@ -42,12 +47,17 @@ Result<double> ConvertConcentration(double value, std::string_view from, std::st
     return std::nullopt;
   };
   const auto f = to_ppm(from), t = to_ppm(to);
-  if (!f) return MakeError("unknown_unit", "unknown concentration unit '" + std::string(from) + "'");
-  if (!t) return MakeError("unknown_unit", "unknown concentration unit '" + std::string(to) + "'");
+  if (!f)
+    return MakeError("unknown_unit",
+                     "unknown concentration unit '" + std::string(from) + "'");
+  if (!t)
+    return MakeError("unknown_unit",
+                     "unknown concentration unit '" + std::string(to) + "'");
   return value * *f / *t;
 }
 
-GasAlarmTracker::GasAlarmTracker(GasThresholds thresholds) : thresholds_(std::move(thresholds)) {}
+GasAlarmTracker::GasAlarmTracker(GasThresholds thresholds)
+    : thresholds_(std::move(thresholds)) {}
 
 AlarmLevel GasAlarmTracker::LevelFor(double value, AlarmLevel current) const {
   const auto& t = thresholds_;
@@ -59,7 +69,8 @@ AlarmLevel GasAlarmTracker::LevelFor(double value, AlarmLevel current) const {
     return held ? value > threshold * (1.0 - h) : value >= threshold;
   };
   if (t.oxygen) {
-    // Enrichment (A2) and deficiency (A1) are different hazards; enrichment wins.
+    // Enrichment (A2) and deficiency (A1) are different hazards; enrichment
+    // wins.
     if (above(t.a2, AlarmLevel::kA2)) return AlarmLevel::kA2;
     const bool held_low = current == AlarmLevel::kA1;
     const bool low = held_low ? value < t.a1 * (1.0 + h) : value <= t.a1;
@@ -77,10 +88,18 @@ std::optional<AlarmTransition> GasAlarmTracker::Update(double value) {
   if (next == level_) return std::nullopt;
   AlarmTransition tr{level_, next, 0};
   switch (next) {
-    case AlarmLevel::kIdlh: tr.threshold = thresholds_.idlh.value_or(0); break;
-    case AlarmLevel::kA2: tr.threshold = thresholds_.a2; break;
-    case AlarmLevel::kA1: tr.threshold = thresholds_.a1; break;
-    case AlarmLevel::kNone: tr.threshold = 0; break;
+    case AlarmLevel::kIdlh:
+      tr.threshold = thresholds_.idlh.value_or(0);
+      break;
+    case AlarmLevel::kA2:
+      tr.threshold = thresholds_.a2;
+      break;
+    case AlarmLevel::kA1:
+      tr.threshold = thresholds_.a1;
+      break;
+    case AlarmLevel::kNone:
+      tr.threshold = 0;
+      break;
   }
   level_ = next;
   return tr;

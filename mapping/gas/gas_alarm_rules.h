@@ -19,7 +19,8 @@
 namespace canary::mapping {
 
 enum class AlarmLevel { kNone = 0, kA1 = 1, kA2 = 2, kIdlh = 3 };
-std::string_view AlarmLevelName(AlarmLevel level);  // "none", "A1", "A2", "IDLH".
+std::string_view AlarmLevelName(
+    AlarmLevel level);  // "none", "A1", "A2", "IDLH".
 std::optional<AlarmLevel> ParseAlarmLevel(std::string_view name);
 
 struct GasThresholds {
@@ -30,8 +31,9 @@ struct GasThresholds {
   bool oxygen = false;
   double a1 = 0;
   double a2 = 0;
-  std::optional<double> idlh;     // Immediately dangerous to life or health.
-  double hysteresis_fraction = 0.05;  // Fall back this far below a threshold to clear.
+  std::optional<double> idlh;  // Immediately dangerous to life or health.
+  double hysteresis_fraction =
+      0.05;  // Fall back this far below a threshold to clear.
 };
 
 // Defaults per gas (site configuration may override them): CH4 1.0/1.5 %vol
@@ -41,7 +43,8 @@ std::vector<GasThresholds> DefaultGasThresholds();
 
 // Converts 'value' between concentration units ("ppm", "ppb", "%vol").
 // Fails for unknown units or units of different kinds.
-Result<double> ConvertConcentration(double value, std::string_view from, std::string_view to);
+Result<double> ConvertConcentration(double value, std::string_view from,
+                                    std::string_view to);
 
 struct AlarmTransition {
   AlarmLevel from = AlarmLevel::kNone;

@@ -55,7 +55,8 @@ TEST(GasAlarmRulesTest, HysteresisStopsChatter) {
   GasAlarmTracker t(ThresholdsFor("H2S"));  // A1 at 10 ppm, 5 % hysteresis.
   ASSERT_TRUE(t.Update(10.1).has_value());
   int transitions = 0;
-  for (double v : {9.9, 10.05, 9.8, 10.2, 9.6, 10.0}) transitions += t.Update(v).has_value();
+  for (double v : {9.9, 10.05, 9.8, 10.2, 9.6, 10.0})
+    transitions += t.Update(v).has_value();
   EXPECT_EQ(transitions, 0);
   EXPECT_EQ(t.level(), AlarmLevel::kA1);
   auto cleared = t.Update(9.4);  // Below 9.5: clears.
@@ -89,11 +90,13 @@ TEST(GasAlarmRulesTest, ConvertsConcentrationUnits) {
   EXPECT_DOUBLE_EQ(*ConvertConcentration(500, "ppm", "%vol"), 0.05);
   EXPECT_DOUBLE_EQ(*ConvertConcentration(2500, "ppb", "ppm"), 2.5);
   EXPECT_FALSE(ConvertConcentration(1, "furlong", "ppm").has_value());
-  EXPECT_EQ(ConvertConcentration(1, "ppm", "%LEL").error().code, "unknown_unit");
+  EXPECT_EQ(ConvertConcentration(1, "ppm", "%LEL").error().code,
+            "unknown_unit");
 }
 
 TEST(GasAlarmRulesTest, LevelNamesRoundTrip) {
-  for (auto l : {AlarmLevel::kNone, AlarmLevel::kA1, AlarmLevel::kA2, AlarmLevel::kIdlh}) {
+  for (auto l : {AlarmLevel::kNone, AlarmLevel::kA1, AlarmLevel::kA2,
+                 AlarmLevel::kIdlh}) {
     EXPECT_EQ(ParseAlarmLevel(AlarmLevelName(l)), l);
   }
   EXPECT_FALSE(ParseAlarmLevel("A3").has_value());

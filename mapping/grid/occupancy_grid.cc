@@ -47,7 +47,8 @@ CellIndex OccupancyGrid::CellOf(double x_m, double y_m) const {
 }
 
 TileIndex OccupancyGrid::TileOf(const CellIndex& cell) const {
-  return {FloorDiv(cell.x, options_.tile_cells), FloorDiv(cell.y, options_.tile_cells)};
+  return {FloorDiv(cell.x, options_.tile_cells),
+          FloorDiv(cell.y, options_.tile_cells)};
 }
 
 OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
@@ -58,9 +59,12 @@ OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
     tile = &it->second;
   } else {
     if (static_cast<int>(tiles_.size()) >= options_.max_tiles) return nullptr;
-    const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+    const std::size_t n =
+        static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
     // unordered_map nodes are stable, so the cached pointer survives rehashing.
-    tile = &tiles_.emplace(index, Tile{std::vector<float>(n, 0.0f), std::vector<uint8_t>(n, 0)})
+    tile = &tiles_
+                .emplace(index, Tile{std::vector<float>(n, 0.0f),
+                                     std::vector<uint8_t>(n, 0)})
                 .first->second;
   }
   cached_index_ = index;
@@ -75,7 +79,8 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   const int64_t lx = cell.x - ti.x * options_.tile_cells;
   const int64_t ly = cell.y - ti.y * options_.tile_cells;
   const std::size_t i = static_cast<std::size_t>(ly * options_.tile_cells + lx);
-  tile->log_odds[i] = std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
+  tile->log_odds[i] =
+      std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
   tile->observed[i] = 1;
   if (!tile->dirty) {
     tile->dirty = true;
@@ -84,9 +89,11 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   return true;
 }
 
-int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map, const LaserScan& scan) {
+int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map,
+                                  const LaserScan& scan) {
   int64_t dropped = 0;
-  const CellIndex origin = CellOf(sensor_pose_in_map.x_m, sensor_pose_in_map.y_m);
+  const CellIndex origin =
+      CellOf(sensor_pose_in_map.x_m, sensor_pose_in_map.y_m);
   for (std::size_t b = 0; b < scan.ranges_m.size(); ++b) {
     const float r = scan.ranges_m[b];
     if (!scan.IsValidReturn(r) || r > options_.max_insert_range_m) continue;
@@ -102,34 +109,45 @@ int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map, const LaserS
     while (!(x == end.x && y == end.y)) {
       if (!UpdateCell({x, y}, miss_log_odds_)) ++dropped;
       const int64_t e2 = 2 * err;
-      if (e2 >= dy) { err += dy; x += sx; }
-      if (e2 <= dx) { err += dx; y += sy; }
+      if (e2 >= dy) {
+        err += dy;
+        x += sx;
+      }
+      if (e2 <= dx) {
+        err += dx;
+        y += sy;
+      }
     }
     if (!UpdateCell(end, hit_log_odds_)) ++dropped;
   }
   return dropped;
 }
 
-std::optional<double> OccupancyGrid::ProbabilityAt(double x_m, double y_m) const {
+std::optional<double> OccupancyGrid::ProbabilityAt(double x_m,
+                                                   double y_m) const {
   const CellIndex cell = CellOf(x_m, y_m);
   const TileIndex ti = TileOf(cell);
   auto it = tiles_.find(ti);
   if (it == tiles_.end()) return std::nullopt;
-  const std::size_t i = static_cast<std::size_t>((cell.y - ti.y * options_.tile_cells) *
-                                                     options_.tile_cells +
-                                                 (cell.x - ti.x * options_.tile_cells));
+  const std::size_t i = static_cast<std::size_t>(
+      (cell.y - ti.y * options_.tile_cells) * options_.tile_cells +
+      (cell.x - ti.x * options_.tile_cells));
   if (!it->second.observed[i]) return std::nullopt;
-  return 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+  return 1.0 -
+         1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
 }
 
 std::vector<uint8_t> OccupancyGrid::TileBytes(const TileIndex& tile) const {
-  const std::size_t n = static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+  const std::size_t n =
+      static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
   std::vector<uint8_t> out(n, kUnknownByte);
   auto it = tiles_.find(tile);
   if (it == tiles_.end()) return out;
   for (std::size_t i = 0; i < n; ++i) {
     if (!it->second.observed[i]) continue;
-    const double p = 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+    const double p =
+        1.0 -
+        1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
     out[i] = static_cast<uint8_t>(std::lround(p * 100.0));
   }
   return out;

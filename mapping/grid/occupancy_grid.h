@@ -17,14 +17,16 @@
 namespace canary::mapping {
 
 struct OccupancyGridOptions {
-  double resolution_m = 0.05;   // Cell edge length.
-  int tile_cells = 64;          // Tile edge in cells (tiles are what dashboards receive).
+  double resolution_m = 0.05;  // Cell edge length.
+  int tile_cells =
+      64;  // Tile edge in cells (tiles are what dashboards receive).
   double hit_probability = 0.70;   // Inverse sensor model at a beam end point.
   double miss_probability = 0.40;  // Inverse sensor model along a beam.
   double min_probability = 0.12;   // Clamp, so a cell can change its mind.
   double max_probability = 0.97;
   double max_insert_range_m = 30.0;  // Returns beyond this are ignored.
-  int max_tiles = 4096;  // Memory bound (4096 tiles × 4096 cells × 5 B ≈ 84 MB).
+  int max_tiles =
+      4096;  // Memory bound (4096 tiles × 4096 cells × 5 B ≈ 84 MB).
 };
 
 struct CellIndex {
@@ -37,12 +39,15 @@ struct TileIndex {
   int64_t x = 0;
   int64_t y = 0;
   bool operator==(const TileIndex&) const = default;
-  bool operator<(const TileIndex& o) const { return x != o.x ? x < o.x : y < o.y; }
+  bool operator<(const TileIndex& o) const {
+    return x != o.x ? x < o.x : y < o.y;
+  }
 };
 
 struct TileIndexHash {
   std::size_t operator()(const TileIndex& t) const {
-    return std::hash<int64_t>()(t.x * 73856093) ^ std::hash<int64_t>()(t.y * 19349663);
+    return std::hash<int64_t>()(t.x * 73856093) ^
+           std::hash<int64_t>()(t.y * 19349663);
   }
 };
 

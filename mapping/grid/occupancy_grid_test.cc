@@ -19,7 +19,8 @@ LaserScan WallAhead(double distance_m, int beams = 61) {
   scan.range_min_m = 0.1;
   scan.range_max_m = 30;
   for (int i = 0; i < beams; ++i) {
-    scan.ranges_m.push_back(static_cast<float>(distance_m / std::cos(scan.AngleOf(i))));
+    scan.ranges_m.push_back(
+        static_cast<float>(distance_m / std::cos(scan.AngleOf(i))));
   }
   return scan;
 }
@@ -55,7 +56,8 @@ TEST(OccupancyGridTest, PoseRotatesTheScan) {
 TEST(OccupancyGridTest, InvalidReturnsAreSkipped) {
   OccupancyGrid grid({});
   LaserScan scan = WallAhead(4.0, 3);
-  scan.ranges_m = {std::numeric_limits<float>::infinity(), std::nanf(""), 0.01f};
+  scan.ranges_m = {std::numeric_limits<float>::infinity(), std::nanf(""),
+                   0.01f};
   grid.InsertScan({0, 0, 0}, scan);
   EXPECT_EQ(grid.tile_count(), 0u);
 }

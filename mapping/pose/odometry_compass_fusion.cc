@@ -5,7 +5,8 @@
 
 namespace canary::mapping {
 
-OdometryCompassFusion::OdometryCompassFusion(const OdometryCompassFusionOptions& options)
+OdometryCompassFusion::OdometryCompassFusion(
+    const OdometryCompassFusionOptions& options)
     : options_(options) {
   options_.compass_gain = std::clamp(options_.compass_gain, 0.0, 1.0);
 }
@@ -38,8 +39,9 @@ Pose2D OdometryCompassFusion::AddOdometry(const Pose2D& odom) {
 
 void OdometryCompassFusion::AddCompass(double yaw_rad) {
   if (!fused_ || !std::isfinite(yaw_rad)) return;
-  fused_->yaw_rad = NormalizeAngle(fused_->yaw_rad +
-                                   options_.compass_gain * NormalizeAngle(yaw_rad - fused_->yaw_rad));
+  fused_->yaw_rad = NormalizeAngle(
+      fused_->yaw_rad +
+      options_.compass_gain * NormalizeAngle(yaw_rad - fused_->yaw_rad));
 }
 
 }  // namespace canary::mapping

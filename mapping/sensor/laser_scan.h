@@ -1,6 +1,7 @@
 // A planar laser scan with the conventions of ROS sensor_msgs/LaserScan:
 // angles counter-clockwise about +z of the sensor frame, 0 along +x, radians;
-// ranges in metres; a range outside [range_min_m, range_max_m] means "no return".
+// ranges in metres; a range outside [range_min_m, range_max_m] means "no
+// return".
 #ifndef CANARY_MAPPING_SENSOR_LASER_SCAN_H_
 #define CANARY_MAPPING_SENSOR_LASER_SCAN_H_
 
@@ -13,7 +14,7 @@
 namespace canary::mapping {
 
 struct LaserScan {
-  Time stamp{};                 // Time of the first ray.
+  Time stamp{};  // Time of the first ray.
   double angle_min_rad = 0;
   double angle_max_rad = 0;
   double angle_increment_rad = 0;

@@ -35,7 +35,8 @@ Result<WsUrl> ParseWsUrl(std::string_view url) {
   if (colon != std::string_view::npos) {
     out.port = std::string(authority.substr(colon + 1));
     authority = authority.substr(0, colon);
-    if (out.port.empty() || out.port.find_first_not_of("0123456789") != std::string::npos) {
+    if (out.port.empty() ||
+        out.port.find_first_not_of("0123456789") != std::string::npos) {
       return MakeError("bad_url", "bad port in station URL");
     }
   }
@@ -47,23 +48,29 @@ Result<WsUrl> ParseWsUrl(std::string_view url) {
 class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
  public:
   explicit Impl(RobotLinkClientOptions options)
-      : options_(std::move(options)), resolver_(ioc_), timer_(ioc_), guard_(ioc_.get_executor()) {}
+      : options_(std::move(options)),
+        resolver_(ioc_),
+        timer_(ioc_),
+        guard_(ioc_.get_executor()) {}
 
   net::io_context& ioc() { return ioc_; }
 
-  void Begin() { net::post(ioc_, [self = shared_from_this()] { self->DoResolve(); }); }
+  void Begin() {
+    net::post(ioc_, [self = shared_from_this()] { self->DoResolve(); });
+  }
 
   void Enqueue(Payload payload, Time stamp) {
-    net::post(ioc_, [self = shared_from_this(), p = std::move(payload), stamp]() mutable {
-      RobotMessage m{{kProtocolVersion, std::string(TypeName(p)), self->options_.robot_id,
-                      self->next_seq_++, stamp},
+    net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
+                     stamp]() mutable {
+      RobotMessage m{{kProtocolVersion, std::string(TypeName(p)),
+                      self->options_.robot_id, self->next_seq_++, stamp},
                      std::move(p)};
       if (self->queue_.size() >= self->options_.max_queued_messages) {
         self->queue_.pop_front();
         self->dropped_++;
       }
       self->queue_.push_back(Encode(m));
-      self->pending_ = self->queue_.size() + (self->writing_ ? 1 : 0);
+      self->UpdatePending();
       self->MaybeWrite();
     });
   }
@@ -73,13 +80,18 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       self->stopping_ = true;
       self->timer_.cancel();
       self->resolver_.cancel();
-      if (self->ws_ && self->connected_) {
-        self->ws_->async_close(websocket::close_code::normal,
-                               [self](beast::error_code) { self->ws_.reset(); });
-      } else if (self->ws_) {
-        beast::error_code ec;
-        beast::get_lowest_layer(*self->ws_).socket().close(ec);
+      auto conn = self->conn_;
+      if (conn && self->connected_) {
+        conn->ws.async_close(
+            websocket::close_code::normal, [self, conn](beast::error_code) {
+              beast::error_code ignored;
+              beast::get_lowest_layer(conn->ws).socket().close(ignored);
+            });
+      } else if (conn) {
+        beast::error_code ignored;
+        beast::get_lowest_layer(conn->ws).socket().close(ignored);
       }
+      self->connected_ = false;
       self->guard_.reset();
     });
   }
@@ -101,43 +113,81 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
  private:
+  // One TCP/WebSocket connection. Handlers hold it alive and compare it with
+  // conn_ to know whether they belong to the current connection; a stale
+  // handler only tidies up.
+  struct Connection {
+    explicit Connection(net::io_context& ioc) : ws(ioc) {}
+    websocket::stream<beast::tcp_stream> ws;
+    beast::flat_buffer read_buffer;
+    std::shared_ptr<const std::string> in_flight;
+    bool writing = false;
+  };
+  using ConnPtr = std::shared_ptr<Connection>;
+
+  void UpdatePending() {
+    pending_ = queue_.size() + (conn_ && conn_->writing ? 1 : 0);
+  }
+
   void DoResolve() {
     if (stopping_) return;
-    resolver_.async_resolve(options_.station.host, options_.station.port,
-                            beast::bind_front_handler(&Impl::OnResolve, shared_from_this()));
+    resolver_.async_resolve(
+        options_.station.host, options_.station.port,
+        [self = shared_from_this()](beast::error_code ec,
+                                    tcp::resolver::results_type results) {
+          self->OnResolve(ec, std::move(results));
+        });
   }
 
   void OnResolve(beast::error_code ec, tcp::resolver::results_type results) {
-    if (ec) return Retry("resolve", ec);
-    ws_ = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc_);
-    beast::get_lowest_layer(*ws_).expires_after(
-        std::chrono::milliseconds(static_cast<int64_t>(options_.connect_timeout_s * 1000)));
-    beast::get_lowest_layer(*ws_).async_connect(
-        results, beast::bind_front_handler(&Impl::OnConnect, shared_from_this()));
+    if (stopping_) return;
+    if (ec) return Fail(nullptr, "resolve", ec);
+    auto conn = std::make_shared<Connection>(ioc_);
+    conn_ = conn;
+    beast::get_lowest_layer(conn->ws).expires_after(std::chrono::milliseconds(
+        static_cast<int64_t>(options_.connect_timeout_s * 1000)));
+    beast::get_lowest_layer(conn->ws).async_connect(
+        results,
+        [self = shared_from_this(), conn](
+            beast::error_code e, tcp::resolver::results_type::endpoint_type) {
+          self->OnConnect(conn, e);
+        });
   }
 
-  void OnConnect(beast::error_code ec, tcp::resolver::results_type::endpoint_type) {
-    if (ec) return Retry("connect", ec);
-    beast::get_lowest_layer(*ws_).expires_never();
-    ws_->set_option(websocket::stream_base::timeout::suggested(beast::role_type::client));
-    ws_->async_handshake(options_.station.host + ":" + options_.station.port,
-                         options_.station.path,
-                         beast::bind_front_handler(&Impl::OnHandshake, shared_from_this()));
+  void OnConnect(const ConnPtr& conn, beast::error_code ec) {
+    if (conn != conn_) return;
+    if (ec) return Fail(conn, "connect", ec);
+    beast::get_lowest_layer(conn->ws).expires_never();
+    auto timeouts =
+        websocket::stream_base::timeout::suggested(beast::role_type::client);
+    // Pings keep NATs and the station's idle timer happy, and reveal a dead
+    // link.
+    timeouts.idle_timeout = std::chrono::seconds(10);
+    timeouts.keep_alive_pings = true;
+    conn->ws.set_option(timeouts);
+    conn->ws.async_handshake(
+        options_.station.host + ":" + options_.station.port,
+        options_.station.path,
+        [self = shared_from_this(), conn](beast::error_code e) {
+          self->OnHandshake(conn, e);
+        });
   }
 
-  void OnHandshake(beast::error_code ec) {
-    if (ec) return Retry("handshake", ec);
+  void OnHandshake(const ConnPtr& conn, beast::error_code ec) {
+    if (conn != conn_) return;
+    if (ec) return Fail(conn, "handshake", ec);
     connected_ = true;
     connects_++;
     CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
                      << options_.station.host << ":" << options_.station.port
                      << options_.station.path;
     // Hello goes first on every connection, ahead of anything queued.
-    RobotMessage hello{{kProtocolVersion, "hello", options_.robot_id, 0, hello_stamp()},
-                       options_.hello};
+    RobotMessage hello{
+        {kProtocolVersion, "hello", options_.robot_id, 0, hello_stamp()},
+        options_.hello};
     std::get<Hello>(hello.payload).boot_id = boot_id_;
     queue_.push_front(Encode(hello));
-    DoRead();
+    DoRead(conn);
     MaybeWrite();
   }
 
@@ -146,74 +196,83 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
         std::chrono::system_clock::now());
   }
 
-  void DoRead() {
-    ws_->async_read(read_buffer_, beast::bind_front_handler(&Impl::OnRead, shared_from_this()));
+  void DoRead(const ConnPtr& conn) {
+    conn->ws.async_read(
+        conn->read_buffer,
+        [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
+          self->OnRead(conn, ec);
+        });
   }
 
-  void OnRead(beast::error_code ec, std::size_t) {
-    if (ec) return Retry("read", ec);
-    const std::string frame = beast::buffers_to_string(read_buffer_.data());
-    read_buffer_.consume(read_buffer_.size());
+  void OnRead(const ConnPtr& conn, beast::error_code ec) {
+    if (conn != conn_) return;
+    if (ec) return Fail(conn, "read", ec);
+    const std::string frame =
+        beast::buffers_to_string(conn->read_buffer.data());
+    conn->read_buffer.consume(conn->read_buffer.size());
     if (frame.find("\"type\":\"error\"") != std::string::npos) {
       errors_received_++;
-      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": station error " << frame;
+      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": station error "
+                          << frame;
     }
     {
       std::lock_guard<std::mutex> lock(callback_mutex_);
       if (on_frame_) on_frame_(frame);
     }
-    DoRead();
+    DoRead(conn);
   }
 
   void MaybeWrite() {
-    if (!connected_ || writing_ || queue_.empty()) return;
-    writing_ = true;
-    in_flight_ = std::move(queue_.front());
+    auto conn = conn_;
+    if (!connected_ || !conn || conn->writing || queue_.empty()) return;
+    conn->writing = true;
+    conn->in_flight =
+        std::make_shared<const std::string>(std::move(queue_.front()));
     queue_.pop_front();
-    ws_->text(true);
-    ws_->async_write(net::buffer(in_flight_),
-                     beast::bind_front_handler(&Impl::OnWrite, shared_from_this()));
+    conn->ws.text(true);
+    conn->ws.async_write(
+        net::buffer(*conn->in_flight),
+        [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
+          self->OnWrite(conn, ec);
+        });
   }
 
-  void OnWrite(beast::error_code ec, std::size_t) {
-    writing_ = false;
-    if (ec) {
-      // The frame may not have arrived; v0 resends it after reconnecting.
-      queue_.push_front(std::move(in_flight_));
-      return Retry("write", ec);
+  void OnWrite(const ConnPtr& conn, beast::error_code ec) {
+    conn->writing = false;
+    auto frame = std::move(conn->in_flight);
+    if (ec || conn != conn_) {
+      // It may not have arrived: send it again on the next connection. The
+      // station drops it by sequence number if it had.
+      if (frame && !stopping_) queue_.push_front(std::string(*frame));
+      UpdatePending();
+      if (conn == conn_) Fail(conn, "write", ec);
+      return;
     }
     sent_++;
-    pending_ = queue_.size();
+    UpdatePending();
     MaybeWrite();
   }
 
-  void Retry(const char* what, beast::error_code ec) {
-    const bool was_connected = connected_;
+  // The current connection failed: close it (outstanding handlers of it then
+  // complete and see they are stale) and try again after a pause.
+  void Fail(const ConnPtr& conn, const char* what, beast::error_code ec) {
     connected_ = false;
-    if (stopping_ || ec == net::error::operation_aborted) {
-      if (!stopping_ && was_connected) ScheduleReconnect();
-      return;
+    if (stopping_) return;
+    if (ec != net::error::operation_aborted) {
+      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": " << what
+                          << " failed (" << ec.message() << "); retrying in "
+                          << options_.reconnect_delay_s << " s";
     }
-    if (writing_) return;  // The write handler will come back here.
-    CANARY_LOG(Warning) << "robot " << options_.robot_id << ": " << what << " failed ("
-                        << ec.message() << "); retrying in " << options_.reconnect_delay_s << " s";
-    ScheduleReconnect();
-  }
-
-  void ScheduleReconnect() {
-    if (reconnect_scheduled_) return;
-    reconnect_scheduled_ = true;
-    if (ws_) {
+    if (conn) {
       beast::error_code ignored;
-      beast::get_lowest_layer(*ws_).socket().close(ignored);
+      beast::get_lowest_layer(conn->ws).socket().close(ignored);
     }
-    timer_.expires_after(
-        std::chrono::milliseconds(static_cast<int64_t>(options_.reconnect_delay_s * 1000)));
-    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      self->reconnect_scheduled_ = false;
-      if (ec || self->stopping_) return;
-      self->ws_.reset();
-      self->read_buffer_.consume(self->read_buffer_.size());
+    conn_.reset();
+    UpdatePending();
+    timer_.expires_after(std::chrono::milliseconds(
+        static_cast<int64_t>(options_.reconnect_delay_s * 1000)));
+    timer_.async_wait([self = shared_from_this()](beast::error_code e) {
+      if (e || self->stopping_) return;
       self->DoResolve();
     });
   }
@@ -223,20 +282,17 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   tcp::resolver resolver_;
   net::steady_timer timer_;
   net::executor_work_guard<net::io_context::executor_type> guard_;
-  std::unique_ptr<websocket::stream<beast::tcp_stream>> ws_;
-  beast::flat_buffer read_buffer_;
+  ConnPtr conn_;
   std::deque<std::string> queue_;
-  std::string in_flight_;
   uint64_t next_seq_ = 1;
   // Identifies this client instance, so the station can tell a reconnect
   // (sequence continues) from a restart (sequence starts over).
   const std::string boot_id_ = std::to_string(
       std::chrono::system_clock::now().time_since_epoch().count());
-  bool writing_ = false;
   bool stopping_ = false;
-  bool reconnect_scheduled_ = false;
   std::atomic<bool> connected_{false};
-  std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0}, connects_{0};
+  std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
+      connects_{0};
   std::atomic<std::size_t> pending_{0};
   std::mutex callback_mutex_;
   std::function<void(const std::string&)> on_frame_;
@@ -259,11 +315,14 @@ void RobotLinkClient::Start() {
   });
 }
 
-void RobotLinkClient::Send(Payload payload, Time stamp) { impl_->Enqueue(std::move(payload), stamp); }
+void RobotLinkClient::Send(Payload payload, Time stamp) {
+  impl_->Enqueue(std::move(payload), stamp);
+}
 
 bool RobotLinkClient::Flush(double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
   // A short grace so messages posted just before are counted.
   std::this_thread::sleep_for(std::chrono::milliseconds(5));
   while (std::chrono::steady_clock::now() < deadline) {
@@ -281,7 +340,8 @@ void RobotLinkClient::Stop() {
 
 RobotLinkClientStats RobotLinkClient::stats() const { return impl_->Stats(); }
 
-void RobotLinkClient::set_on_station_frame(std::function<void(const std::string&)> callback) {
+void RobotLinkClient::set_on_station_frame(
+    std::function<void(const std::string&)> callback) {
   impl_->set_on_frame(std::move(callback));
 }
 

@@ -13,12 +13,14 @@ using Json = nlohmann::json;
 // become no-ops, so decoders read top to bottom and check once.
 class FieldReader {
  public:
-  FieldReader(const Json& object, std::string prefix) : object_(object), prefix_(std::move(prefix)) {}
+  FieldReader(const Json& object, std::string prefix)
+      : object_(object), prefix_(std::move(prefix)) {}
 
   bool ok() const { return !error_; }
   const Error& error() const { return *error_; }
   void Fail(const std::string& field, const std::string& what) {
-    if (!error_) error_ = Error{"bad_field", "field '" + prefix_ + field + "' " + what};
+    if (!error_)
+      error_ = Error{"bad_field", "field '" + prefix_ + field + "' " + what};
   }
 
   const Json* Find(const std::string& name, bool required) {
@@ -31,7 +33,8 @@ class FieldReader {
     return &*it;
   }
 
-  double Number(const std::string& name, double min, double max, std::optional<double> fallback = {}) {
+  double Number(const std::string& name, double min, double max,
+                std::optional<double> fallback = {}) {
     const Json* j = Find(name, !fallback.has_value());
     if (j == nullptr) return fallback.value_or(0);
     if (!j->is_number()) {
@@ -47,7 +50,8 @@ class FieldReader {
     return v;
   }
 
-  std::string String(const std::string& name, std::size_t max_len, bool required = true) {
+  std::string String(const std::string& name, std::size_t max_len,
+                     bool required = true) {
     const Json* j = Find(name, required);
     if (j == nullptr) return {};
     if (!j->is_string()) {
@@ -55,7 +59,8 @@ class FieldReader {
       return {};
     }
     std::string s = j->get<std::string>();
-    if (s.size() > max_len) Fail(name, "longer than " + std::to_string(max_len));
+    if (s.size() > max_len)
+      Fail(name, "longer than " + std::to_string(max_len));
     if (required && s.empty()) Fail(name, "is empty");
     return s;
   }
@@ -73,8 +78,8 @@ class FieldReader {
 bool IsToken(std::string_view s, std::size_t max_len) {
   if (s.empty() || s.size() > max_len) return false;
   for (char c : s) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-' || c == '.';
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                    (c >= '0' && c <= '9') || c == '_' || c == '-' || c == '.';
     if (!ok) return false;
   }
   return true;
@@ -94,7 +99,8 @@ Result<Payload> DecodeHello(FieldReader& r, const Json& data) {
     if (!sensors->is_array()) {
       r.Fail("sensors", "must be an array");
     } else if (sensors->size() > kMaxSensors) {
-      r.Fail("sensors", "has more than " + std::to_string(kMaxSensors) + " entries");
+      r.Fail("sensors",
+             "has more than " + std::to_string(kMaxSensors) + " entries");
     } else {
       for (std::size_t i = 0; i < sensors->size() && r.ok(); ++i) {
         const Json& s = (*sensors)[i];
@@ -103,7 +109,8 @@ Result<Payload> DecodeHello(FieldReader& r, const Json& data) {
           break;
         }
         FieldReader sr(s, "data.sensors[" + std::to_string(i) + "].");
-        SensorInfo info{sr.String("id", 32), sr.String("type", 16), sr.String("gas", 16, false),
+        SensorInfo info{sr.String("id", 32), sr.String("type", 16),
+                        sr.String("gas", 16, false),
                         sr.String("unit", 8, false)};
         if (!sr.ok()) return Unexpected{sr.error()};
         hello.sensors.push_back(std::move(info));
@@ -140,17 +147,21 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
   s.scan_time_s = r.Number("scan_time_s", 0, 60, 0.0);
   s.range_min_m = r.Number("range_min_m", 0, 1000);
   s.range_max_m = r.Number("range_max_m", 0, 1000);
-  if (r.ok() && s.range_max_m <= s.range_min_m) r.Fail("range_max_m", "must exceed range_min_m");
-  if (r.ok() && s.angle_increment_rad == 0) r.Fail("angle_increment_rad", "must not be 0");
+  if (r.ok() && s.range_max_m <= s.range_min_m)
+    r.Fail("range_max_m", "must exceed range_min_m");
+  if (r.ok() && s.angle_increment_rad == 0)
+    r.Fail("angle_increment_rad", "must not be 0");
   const Json* ranges = r.Find("ranges_m", true);
   if (ranges != nullptr) {
     if (!ranges->is_array()) {
       r.Fail("ranges_m", "must be an array");
     } else if (ranges->empty() || ranges->size() > kMaxLaserBeams) {
-      r.Fail("ranges_m", "must have 1.." + std::to_string(kMaxLaserBeams) + " entries");
+      r.Fail("ranges_m",
+             "must have 1.." + std::to_string(kMaxLaserBeams) + " entries");
     } else {
-      const double expected =
-          std::round((s.angle_max_rad - s.angle_min_rad) / s.angle_increment_rad) + 1;
+      const double expected = std::round((s.angle_max_rad - s.angle_min_rad) /
+                                         s.angle_increment_rad) +
+                              1;
       if (std::abs(expected - static_cast<double>(ranges->size())) > 1) {
         r.Fail("ranges_m", "has " + std::to_string(ranges->size()) +
                                " entries but the angles imply " +
@@ -160,7 +171,8 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
       for (const Json& v : *ranges) {
         if (v.is_null()) {
           s.ranges_m.push_back(std::numeric_limits<float>::infinity());
-        } else if (v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() >= 0) {
+        } else if (v.is_number() && std::isfinite(v.get<double>()) &&
+                   v.get<double>() >= 0) {
           s.ranges_m.push_back(static_cast<float>(v.get<double>()));
         } else {
           r.Fail("ranges_m", "entries must be non-negative numbers or null");
@@ -193,12 +205,16 @@ Result<Payload> DecodeGas(FieldReader& r) {
   g.value = r.Number("value", 0, 1e6);
   g.unit = r.String("unit", 8);
   g.sensor_kind = r.String("sensor_kind", 24, false);
-  if (r.ok() && !IsToken(g.gas, 16)) r.Fail("gas", "must be a chemical formula like \"CH4\"");
-  if (r.ok() && g.unit != "ppm" && g.unit != "ppb" && g.unit != "%vol" && g.unit != "%LEL") {
+  if (r.ok() && !IsToken(g.gas, 16))
+    r.Fail("gas", "must be a chemical formula like \"CH4\"");
+  if (r.ok() && g.unit != "ppm" && g.unit != "ppb" && g.unit != "%vol" &&
+      g.unit != "%LEL") {
     r.Fail("unit", "must be one of ppm, ppb, %vol, %LEL");
   }
-  if (r.ok() && g.unit == "%vol" && g.value > 100) r.Fail("value", "exceeds 100 %vol");
-  if (r.ok() && g.unit == "%LEL" && g.value > 100) r.Fail("value", "exceeds 100 %LEL");
+  if (r.ok() && g.unit == "%vol" && g.value > 100)
+    r.Fail("value", "exceeds 100 %vol");
+  if (r.ok() && g.unit == "%LEL" && g.value > 100)
+    r.Fail("value", "exceeds 100 %LEL");
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(g)};
 }
@@ -206,7 +222,8 @@ Result<Payload> DecodeGas(FieldReader& r) {
 Result<Payload> DecodeGps(FieldReader& r) {
   GpsFix f;
   const double status = r.Number("status", -1, 2);
-  if (r.ok() && status != std::floor(status)) r.Fail("status", "must be an integer");
+  if (r.ok() && status != std::floor(status))
+    r.Fail("status", "must be an integer");
   f.status = static_cast<GpsStatus>(static_cast<int>(status));
   f.lat_deg = r.Number("lat_deg", -90, 90);
   f.lon_deg = r.Number("lon_deg", -180, 180);
@@ -253,9 +270,12 @@ Json EncodePayload(const Payload& payload) {
             d["sensors"].push_back(js);
           }
         } else if constexpr (std::is_same_v<T, Odometry>) {
-          d = {{"x_m", p.x_m},       {"y_m", p.y_m},
-               {"z_m", p.z_m},       {"yaw_rad", p.yaw_rad},
-               {"linear_mps", p.linear_mps}, {"angular_radps", p.angular_radps}};
+          d = {{"x_m", p.x_m},
+               {"y_m", p.y_m},
+               {"z_m", p.z_m},
+               {"yaw_rad", p.yaw_rad},
+               {"linear_mps", p.linear_mps},
+               {"angular_radps", p.angular_radps}};
         } else if constexpr (std::is_same_v<T, LaserScanMessage>) {
           const auto& s = p.scan;
           d = {{"sensor_id", p.sensor_id},
@@ -269,8 +289,10 @@ Json EncodePayload(const Payload& payload) {
           Json ranges = Json::array();
           for (float r : s.ranges_m) {
             if (std::isfinite(r)) {
-              // Millimetres are the sensors' resolution; fewer digits, smaller frames.
-              ranges.push_back(std::round(static_cast<double>(r) * 1000.0) / 1000.0);
+              // Millimetres are the sensors' resolution; fewer digits, smaller
+              // frames.
+              ranges.push_back(std::round(static_cast<double>(r) * 1000.0) /
+                               1000.0);
             } else {
               ranges.push_back(nullptr);
             }
@@ -278,7 +300,10 @@ Json EncodePayload(const Payload& payload) {
           d["ranges_m"] = std::move(ranges);
           if (!s.intensities.empty()) d["intensities"] = s.intensities;
         } else if constexpr (std::is_same_v<T, GasReading>) {
-          d = {{"sensor_id", p.sensor_id}, {"gas", p.gas}, {"value", p.value}, {"unit", p.unit}};
+          d = {{"sensor_id", p.sensor_id},
+               {"gas", p.gas},
+               {"value", p.value},
+               {"unit", p.unit}};
           if (!p.sensor_kind.empty()) d["sensor_kind"] = p.sensor_kind;
         } else if constexpr (std::is_same_v<T, GpsFix>) {
           d = {{"status", static_cast<int>(p.status)},
@@ -300,27 +325,30 @@ Json EncodePayload(const Payload& payload) {
 bool IsValidRobotId(std::string_view id) {
   if (id.empty() || id.size() > 32) return false;
   for (char c : id) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-';
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                    (c >= '0' && c <= '9') || c == '_' || c == '-';
     if (!ok) return false;
   }
   return true;
 }
 
 std::string_view TypeName(const Payload& payload) {
-  static constexpr std::string_view kNames[] = {"hello", "odometry", "laser_scan",
-                                                "gas",   "gps",      "heading"};
+  static constexpr std::string_view kNames[] = {
+      "hello", "odometry", "laser_scan", "gas", "gps", "heading"};
   return kNames[payload.index()];
 }
 
 Result<RobotMessage> Decode(std::string_view text) {
   if (text.size() > kMaxMessageBytes) {
     return MakeError("too_large", "message of " + std::to_string(text.size()) +
-                                      " bytes exceeds " + std::to_string(kMaxMessageBytes));
+                                      " bytes exceeds " +
+                                      std::to_string(kMaxMessageBytes));
   }
   const Json root = Json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded()) return MakeError("bad_json", "message is not valid JSON");
-  if (!root.is_object()) return MakeError("bad_json", "message must be a JSON object");
+  if (root.is_discarded())
+    return MakeError("bad_json", "message is not valid JSON");
+  if (!root.is_object())
+    return MakeError("bad_json", "message must be a JSON object");
 
   FieldReader env_reader(root, "");
   RobotMessage m;
@@ -328,19 +356,25 @@ Result<RobotMessage> Decode(std::string_view text) {
   const double version = env_reader.Number("v", 0, 1000);
   e.type = env_reader.String("type", 32);
   e.robot = env_reader.String("robot", 32);
-  const double seq = env_reader.Number("seq", 0, 9007199254740991.0);  // 2^53 - 1.
-  const double stamp = env_reader.Number("stamp", 0, 32503680000.0);  // Before year 3000.
-  if (!env_reader.ok()) return MakeError("bad_envelope", env_reader.error().message);
+  const double seq =
+      env_reader.Number("seq", 0, 9007199254740991.0);  // 2^53 - 1.
+  const double stamp =
+      env_reader.Number("stamp", 0, 32503680000.0);  // Before year 3000.
+  if (!env_reader.ok())
+    return MakeError("bad_envelope", env_reader.error().message);
   if (version != kProtocolVersion) {
     return MakeError("unsupported_version",
-                     "protocol version " + std::to_string(static_cast<long>(version)) +
+                     "protocol version " +
+                         std::to_string(static_cast<long>(version)) +
                          " is not supported; this station speaks " +
                          std::to_string(kProtocolVersion));
   }
   if (!IsValidRobotId(e.robot)) {
-    return MakeError("bad_envelope", "field 'robot' must be 1..32 of [A-Za-z0-9_-]");
+    return MakeError("bad_envelope",
+                     "field 'robot' must be 1..32 of [A-Za-z0-9_-]");
   }
-  if (seq != std::floor(seq)) return MakeError("bad_envelope", "field 'seq' must be an integer");
+  if (seq != std::floor(seq))
+    return MakeError("bad_envelope", "field 'seq' must be an integer");
   e.version = static_cast<int>(version);
   e.seq = static_cast<uint64_t>(seq);
   e.stamp = FromUnixSeconds(stamp);
@@ -351,7 +385,8 @@ Result<RobotMessage> Decode(std::string_view text) {
   }
   const Json& data = *data_it;
   FieldReader r(data, "data.");
-  Result<Payload> payload = MakeError("unknown_type", "unknown message type '" + e.type + "'");
+  Result<Payload> payload =
+      MakeError("unknown_type", "unknown message type '" + e.type + "'");
   if (e.type == "hello") {
     payload = DecodeHello(r, data);
   } else if (e.type == "odometry") {
@@ -367,7 +402,8 @@ Result<RobotMessage> Decode(std::string_view text) {
   }
   if (!payload) return Unexpected{payload.error()};
   m.payload = std::move(payload.value());
-  if (auto* scan = std::get_if<LaserScanMessage>(&m.payload)) scan->scan.stamp = e.stamp;
+  if (auto* scan = std::get_if<LaserScanMessage>(&m.payload))
+    scan->scan.stamp = e.stamp;
   return m;
 }
 
@@ -383,7 +419,9 @@ std::string Encode(const RobotMessage& message) {
 }
 
 std::string EncodeWelcome(std::string_view station_version) {
-  return Json{{"v", kProtocolVersion}, {"type", "welcome"}, {"station", "canary"},
+  return Json{{"v", kProtocolVersion},
+              {"type", "welcome"},
+              {"station", "canary"},
               {"version", std::string(station_version)}}
       .dump();
 }

@@ -12,13 +12,17 @@ namespace {
 using Json = nlohmann::json;
 
 Json Envelope(const std::string& type, Json data) {
-  return {{"v", 0}, {"type", type}, {"robot", "ugv1"}, {"seq", 7}, {"stamp", 1797052180.5},
-          {"data", std::move(data)}};
+  return {{"v", 0},   {"type", type},          {"robot", "ugv1"},
+          {"seq", 7}, {"stamp", 1797052180.5}, {"data", std::move(data)}};
 }
 
 Json GoodScan() {
-  return {{"sensor_id", "laser0"},   {"angle_min_rad", -M_PI / 2}, {"angle_max_rad", M_PI / 2},
-          {"angle_increment_rad", M_PI / 180}, {"range_min_m", 0.1}, {"range_max_m", 30.0},
+  return {{"sensor_id", "laser0"},
+          {"angle_min_rad", -M_PI / 2},
+          {"angle_max_rad", M_PI / 2},
+          {"angle_increment_rad", M_PI / 180},
+          {"range_min_m", 0.1},
+          {"range_max_m", 30.0},
           {"ranges_m", Json(std::vector<double>(181, 4.5))}};
 }
 
@@ -28,8 +32,11 @@ std::string ErrorCode(const Json& j) {
 }
 
 TEST(CodecTest, RoundTripsEveryMessageType) {
-  RobotMessage hello{{0, "hello", "ugv1", 1, FromUnixSeconds(1797052180)},
-                     Hello{RobotKind::kUgv, {{"gas0", "gas", "CH4", "%vol"}, {"laser0", "laser", "", ""}}, "boot-1"}};
+  RobotMessage hello{
+      {0, "hello", "ugv1", 1, FromUnixSeconds(1797052180)},
+      Hello{RobotKind::kUgv,
+            {{"gas0", "gas", "CH4", "%vol"}, {"laser0", "laser", "", ""}},
+            "boot-1"}};
   LaserScanMessage scan_msg;
   scan_msg.sensor_id = "laser0";
   scan_msg.scan.angle_min_rad = -1;
@@ -37,17 +44,21 @@ TEST(CodecTest, RoundTripsEveryMessageType) {
   scan_msg.scan.angle_increment_rad = 1;
   scan_msg.scan.range_min_m = 0.1;
   scan_msg.scan.range_max_m = 30;
-  scan_msg.scan.ranges_m = {1.5f, std::numeric_limits<float>::infinity(), 2.25f};
+  scan_msg.scan.ranges_m = {1.5f, std::numeric_limits<float>::infinity(),
+                            2.25f};
   const std::vector<Payload> payloads = {
       hello.payload,
       Odometry{1.5, -2.0, 0, 0.3, 0.4, 0.05},
       scan_msg,
       GasReading{"gas0", "H2S", 12.5, "ppm", "electrochemical"},
-      GpsFix{GpsStatus::kFix, 50.93, 13.34, 401.5, {4, 0, 0, 0, 4, 0, 0, 0, 9}, 2},
+      GpsFix{
+          GpsStatus::kFix, 50.93, 13.34, 401.5, {4, 0, 0, 0, 4, 0, 0, 0, 9}, 2},
       Heading{1.25}};
   uint64_t seq = 1;
   for (const auto& p : payloads) {
-    RobotMessage m{{0, std::string(TypeName(p)), "ugv1", seq++, FromUnixSeconds(1797052180.25)}, p};
+    RobotMessage m{{0, std::string(TypeName(p)), "ugv1", seq++,
+                    FromUnixSeconds(1797052180.25)},
+                   p};
     auto back = Decode(Encode(m));
     ASSERT_TRUE(back.has_value()) << Encode(m) << ": " << back.error().message;
     EXPECT_EQ(back->envelope.type, TypeName(p));
@@ -66,13 +77,16 @@ TEST(CodecTest, RoundTripsEveryMessageType) {
   EXPECT_DOUBLE_EQ(std::get<GasReading>(gas->payload).value, 12.5);
 }
 
-TEST(CodecTest, AcceptsAWellFormedScan) { EXPECT_EQ(ErrorCode(Envelope("laser_scan", GoodScan())), "ok"); }
+TEST(CodecTest, AcceptsAWellFormedScan) {
+  EXPECT_EQ(ErrorCode(Envelope("laser_scan", GoodScan())), "ok");
+}
 
 TEST(CodecTest, RejectsMalformedJson) {
   EXPECT_EQ(Decode("{\"v\":0,").error().code, "bad_json");
   EXPECT_EQ(Decode("[1,2,3]").error().code, "bad_json");
   EXPECT_EQ(Decode("").error().code, "bad_json");
-  EXPECT_EQ(Decode("{\"v\":NaN}").error().code, "bad_json");  // JSON has no NaN.
+  EXPECT_EQ(Decode("{\"v\":NaN}").error().code,
+            "bad_json");  // JSON has no NaN.
 }
 
 TEST(CodecTest, RejectsBadEnvelopes) {
@@ -97,23 +111,40 @@ TEST(CodecTest, RejectsBadEnvelopes) {
 }
 
 TEST(CodecTest, RejectsUnknownTypes) {
-  EXPECT_EQ(ErrorCode(Envelope("self_destruct", Json::object())), "unknown_type");
+  EXPECT_EQ(ErrorCode(Envelope("self_destruct", Json::object())),
+            "unknown_type");
 }
 
 TEST(CodecTest, RejectsWrongTypesAndRanges) {
-  EXPECT_EQ(ErrorCode(Envelope("heading", {{"yaw_rad", "north"}})), "bad_field");
+  EXPECT_EQ(ErrorCode(Envelope("heading", {{"yaw_rad", "north"}})),
+            "bad_field");
   EXPECT_EQ(ErrorCode(Envelope("heading", {{"yaw_rad", 1e300}})), "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("odometry", {{"x_m", 1}, {"y_m", 2}})), "bad_field");  // No yaw.
-  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"}, {"gas", "CH4"}, {"value", -1}, {"unit", "%vol"}})),
+  EXPECT_EQ(ErrorCode(Envelope("odometry", {{"x_m", 1}, {"y_m", 2}})),
+            "bad_field");  // No yaw.
+  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"},
+                                       {"gas", "CH4"},
+                                       {"value", -1},
+                                       {"unit", "%vol"}})),
             "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"}, {"gas", "CH4"}, {"value", 150}, {"unit", "%vol"}})),
+  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"},
+                                       {"gas", "CH4"},
+                                       {"value", 150},
+                                       {"unit", "%vol"}})),
             "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"}, {"gas", "CH4"}, {"value", 1}, {"unit", "bananas"}})),
+  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"},
+                                       {"gas", "CH4"},
+                                       {"value", 1},
+                                       {"unit", "bananas"}})),
             "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("gps", {{"status", 5}, {"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 0}})),
+  EXPECT_EQ(ErrorCode(Envelope(
+                "gps",
+                {{"status", 5}, {"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 0}})),
             "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("gps", {{"status", 0}, {"lat_deg", 95}, {"lon_deg", 0}, {"alt_m", 0}})),
-            "bad_field");
+  EXPECT_EQ(
+      ErrorCode(Envelope(
+          "gps",
+          {{"status", 0}, {"lat_deg", 95}, {"lon_deg", 0}, {"alt_m", 0}})),
+      "bad_field");
   EXPECT_EQ(ErrorCode(Envelope("hello", {{"kind", "tank"}})), "bad_field");
 }
 
@@ -142,22 +173,30 @@ TEST(CodecTest, RejectsBadScans) {
 }
 
 TEST(CodecTest, ErrorMessagesNameTheField) {
-  auto r = Decode(Envelope("gas", {{"sensor_id", "g"}, {"gas", "CH4"}, {"value", "lots"}, {"unit", "ppm"}}).dump());
+  auto r = Decode(Envelope("gas", {{"sensor_id", "g"},
+                                   {"gas", "CH4"},
+                                   {"value", "lots"},
+                                   {"unit", "ppm"}})
+                      .dump());
   ASSERT_FALSE(r.has_value());
-  EXPECT_NE(r.error().message.find("data.value"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("data.value"), std::string::npos)
+      << r.error().message;
 }
 
 TEST(CodecTest, RejectsOversizedMessages) {
-  EXPECT_EQ(Decode(std::string(kMaxMessageBytes + 1, ' ')).error().code, "too_large");
+  EXPECT_EQ(Decode(std::string(kMaxMessageBytes + 1, ' ')).error().code,
+            "too_large");
 }
 
 TEST(CodecTest, ErrorFrameIsValidJsonEvenWithBinaryGarbage) {
-  const std::string frame = EncodeError({"unknown_type", std::string("type '\xff\xfe'")}, 3);
+  const std::string frame =
+      EncodeError({"unknown_type", std::string("type '\xff\xfe'")}, 3);
   const Json j = Json::parse(frame);
   EXPECT_EQ(j["type"], "error");
   EXPECT_EQ(j["code"], "unknown_type");
   EXPECT_EQ(j["seq"], 3);
-  EXPECT_TRUE(Json::parse(EncodeError({"bad_json", "x"}, std::nullopt))["seq"].is_null());
+  EXPECT_TRUE(Json::parse(EncodeError({"bad_json", "x"}, std::nullopt))["seq"]
+                  .is_null());
 }
 
 }  // namespace

@@ -30,7 +30,8 @@ struct Envelope {
 
 struct SensorInfo {
   std::string id;
-  std::string type;  // "laser", "gas", "gps", "compass", "odometry", "imu", "camera".
+  std::string
+      type;  // "laser", "gas", "gps", "compass", "odometry", "imu", "camera".
   std::string gas;   // For gas sensors.
   std::string unit;  // For gas sensors.
 };
@@ -53,15 +54,17 @@ struct Odometry {
 
 struct LaserScanMessage {
   std::string sensor_id;
-  mapping::LaserScan scan;  // ranges: +inf where the wire said null (no return).
+  mapping::LaserScan
+      scan;  // ranges: +inf where the wire said null (no return).
 };
 
 struct GasReading {
   std::string sensor_id;
-  std::string gas;   // Chemical formula: "CH4", "H2S", "O2", "CO", ...
+  std::string gas;  // Chemical formula: "CH4", "H2S", "O2", "CO", ...
   double value = 0;
   std::string unit;  // "ppm", "ppb", "%vol" or "%LEL".
-  std::string sensor_kind;  // Optional: "electrochemical", "mox", "ndir", "pid", ...
+  std::string
+      sensor_kind;  // Optional: "electrochemical", "mox", "ndir", "pid", ...
 };
 
 // sensor_msgs/NavSatFix conventions.
@@ -70,7 +73,8 @@ struct GpsFix {
   GpsStatus status = GpsStatus::kNoFix;
   double lat_deg = 0, lon_deg = 0, alt_m = 0;
   std::array<double, 9> position_covariance_m2{};  // ENU, row-major.
-  int covariance_type = 0;  // 0 unknown, 1 approximated, 2 diagonal known, 3 known.
+  int covariance_type =
+      0;  // 0 unknown, 1 approximated, 2 diagonal known, 3 known.
 };
 
 // Heading of the robot base in the site frame (from the compass, already
@@ -79,7 +83,8 @@ struct Heading {
   double yaw_rad = 0;
 };
 
-using Payload = std::variant<Hello, Odometry, LaserScanMessage, GasReading, GpsFix, Heading>;
+using Payload = std::variant<Hello, Odometry, LaserScanMessage, GasReading,
+                             GpsFix, Heading>;
 
 struct RobotMessage {
   Envelope envelope;

@@ -12,7 +12,9 @@ namespace {
 double Round(double v, double scale) { return std::round(v * scale) / scale; }
 }  // namespace
 
-std::string Dump(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
+std::string Dump(const Json& j) {
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
 
 Json RobotJson(const RobotView& r) {
   Json j = {{"id", r.id},
@@ -29,7 +31,9 @@ Json RobotJson(const RobotView& r) {
   }
   Json gas = Json::object();
   for (const auto& [name, g] : r.gas) {
-    gas[name] = {{"value", g.value}, {"unit", g.unit}, {"stamp", FormatIso8601(g.stamp)}};
+    gas[name] = {{"value", g.value},
+                 {"unit", g.unit},
+                 {"stamp", FormatIso8601(g.stamp)}};
   }
   j["gas"] = std::move(gas);
   if (r.gps && r.gps->status != robot_link::GpsStatus::kNoFix) {
@@ -40,7 +44,8 @@ Json RobotJson(const RobotView& r) {
   } else {
     j["gps"] = nullptr;
   }
-  j["heading_rad"] = r.heading_rad ? Json(Round(*r.heading_rad, 1000)) : Json(nullptr);
+  j["heading_rad"] =
+      r.heading_rad ? Json(Round(*r.heading_rad, 1000)) : Json(nullptr);
   return j;
 }
 
@@ -99,13 +104,14 @@ std::string Base64Encode(const std::vector<uint8_t>& in) {
   return out;
 }
 
-std::vector<std::string> TileFrames(const mapping::OccupancyGrid& grid,
-                                    const std::vector<mapping::TileIndex>& tiles,
-                                    std::size_t tiles_per_frame) {
+std::vector<std::string> TileFrames(
+    const mapping::OccupancyGrid& grid,
+    const std::vector<mapping::TileIndex>& tiles, std::size_t tiles_per_frame) {
   std::vector<std::string> frames;
   for (std::size_t start = 0; start < tiles.size(); start += tiles_per_frame) {
     Json list = Json::array();
-    for (std::size_t i = start; i < std::min(tiles.size(), start + tiles_per_frame); ++i) {
+    for (std::size_t i = start;
+         i < std::min(tiles.size(), start + tiles_per_frame); ++i) {
       list.push_back({{"tx", tiles[i].x},
                       {"ty", tiles[i].y},
                       {"data", Base64Encode(grid.TileBytes(tiles[i]))}});

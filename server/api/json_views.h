@@ -47,9 +47,9 @@ nlohmann::json SiteJson(const geo::SiteOrigin& site);
 std::string Base64Encode(const std::vector<uint8_t>& bytes);
 
 // 'tiles' frames for the given tiles, at most 'tiles_per_frame' in each.
-std::vector<std::string> TileFrames(const mapping::OccupancyGrid& grid,
-                                    const std::vector<mapping::TileIndex>& tiles,
-                                    std::size_t tiles_per_frame);
+std::vector<std::string> TileFrames(
+    const mapping::OccupancyGrid& grid,
+    const std::vector<mapping::TileIndex>& tiles, std::size_t tiles_per_frame);
 
 // Dumps with invalid UTF-8 replaced, so rendering never throws.
 std::string Dump(const nlohmann::json& j);

@@ -6,7 +6,9 @@ namespace canary::server {
 namespace {
 
 TEST(JsonViewsTest, Base64MatchesRfc4648Vectors) {
-  auto b = [](const std::string& s) { return Base64Encode(std::vector<uint8_t>(s.begin(), s.end())); };
+  auto b = [](const std::string& s) {
+    return Base64Encode(std::vector<uint8_t>(s.begin(), s.end()));
+  };
   EXPECT_EQ(b(""), "");
   EXPECT_EQ(b("f"), "Zg==");
   EXPECT_EQ(b("fo"), "Zm8=");

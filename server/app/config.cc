@@ -13,10 +13,12 @@ using Json = nlohmann::json;
 Status ParseListen(const std::string& text, StationConfig* config) {
   const auto colon = text.rfind(':');
   if (colon == std::string::npos || colon == 0) {
-    return MakeError("bad_config", "--listen wants HOST:PORT, got '" + text + "'");
+    return MakeError("bad_config",
+                     "--listen wants HOST:PORT, got '" + text + "'");
   }
   const std::string port = text.substr(colon + 1);
-  if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
+  if (port.empty() || port.size() > 5 ||
+      port.find_first_not_of("0123456789") != std::string::npos ||
       std::stoi(port) > 65535) {
     return MakeError("bad_config", "bad port in --listen '" + text + "'");
   }
@@ -25,10 +27,13 @@ Status ParseListen(const std::string& text, StationConfig* config) {
   return OkStatus();
 }
 
-Result<double> NumberField(const Json& obj, const char* key, const std::string& where) {
+Result<double> NumberField(const Json& obj, const char* key,
+                           const std::string& where) {
   auto it = obj.find(key);
-  if (it == obj.end() || !it->is_number() || !std::isfinite(it->get<double>())) {
-    return MakeError("bad_config", where + "." + key + " must be a finite number");
+  if (it == obj.end() || !it->is_number() ||
+      !std::isfinite(it->get<double>())) {
+    return MakeError("bad_config",
+                     where + "." + key + " must be a finite number");
   }
   return it->get<double>();
 }
@@ -38,7 +43,8 @@ Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
   for (auto it = obj.begin(); it != obj.end(); ++it) {
     bool ok = false;
     for (const char* a : allowed) ok = ok || it.key() == a;
-    if (!ok) return MakeError("bad_config", "unknown key '" + where + it.key() + "'");
+    if (!ok)
+      return MakeError("bad_config", "unknown key '" + where + it.key() + "'");
   }
   return OkStatus();
 }
@@ -50,22 +56,33 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   if (root.is_discarded() || !root.is_object()) {
     return MakeError("bad_config", "config file is not a JSON object");
   }
-  if (auto s = CheckKeys(root, {"listen", "db", "web", "site", "grid", "thresholds", "compass_gain"}, ""); !s) {
+  if (auto s = CheckKeys(
+          root,
+          {"listen", "db", "web", "site", "grid", "thresholds", "compass_gain"},
+          "");
+      !s) {
     return s;
   }
   if (root.contains("listen")) {
-    if (!root["listen"].is_string()) return MakeError("bad_config", "listen must be a string");
-    if (auto s = ParseListen(root["listen"].get<std::string>(), config); !s) return s;
+    if (!root["listen"].is_string())
+      return MakeError("bad_config", "listen must be a string");
+    if (auto s = ParseListen(root["listen"].get<std::string>(), config); !s)
+      return s;
   }
-  for (const auto& [key, field] : {std::pair{"db", &config->db_path}, {"web", &config->web_dir}}) {
+  for (const auto& [key, field] :
+       {std::pair{"db", &config->db_path}, {"web", &config->web_dir}}) {
     if (!root.contains(key)) continue;
-    if (!root[key].is_string()) return MakeError("bad_config", std::string(key) + " must be a string");
+    if (!root[key].is_string())
+      return MakeError("bad_config", std::string(key) + " must be a string");
     *field = root[key].get<std::string>();
   }
   if (root.contains("site")) {
     const Json& site = root["site"];
-    if (!site.is_object()) return MakeError("bad_config", "site must be an object");
-    if (auto s = CheckKeys(site, {"lat_deg", "lon_deg", "alt_m", "x_axis_from_east_deg"}, "site.");
+    if (!site.is_object())
+      return MakeError("bad_config", "site must be an object");
+    if (auto s = CheckKeys(
+            site, {"lat_deg", "lon_deg", "alt_m", "x_axis_from_east_deg"},
+            "site.");
         !s) {
       return s;
     }
@@ -92,33 +109,42 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   if (root.contains("compass_gain")) {
     auto g = NumberField(root, "compass_gain", "");
     if (!g) return Unexpected{g.error()};
-    if (*g < 0 || *g > 1) return MakeError("bad_config", "compass_gain must be 0..1");
+    if (*g < 0 || *g > 1)
+      return MakeError("bad_config", "compass_gain must be 0..1");
     config->pose_fusion.compass_gain = *g;
   }
   if (root.contains("grid")) {
     const Json& grid = root["grid"];
-    if (!grid.is_object()) return MakeError("bad_config", "grid must be an object");
-    if (auto s = CheckKeys(grid, {"resolution_m", "max_tiles"}, "grid."); !s) return s;
+    if (!grid.is_object())
+      return MakeError("bad_config", "grid must be an object");
+    if (auto s = CheckKeys(grid, {"resolution_m", "max_tiles"}, "grid."); !s)
+      return s;
     if (grid.contains("resolution_m")) {
       auto r = NumberField(grid, "resolution_m", "grid");
       if (!r) return Unexpected{r.error()};
-      if (*r < 0.01 || *r > 1.0) return MakeError("bad_config", "grid.resolution_m must be 0.01..1");
+      if (*r < 0.01 || *r > 1.0)
+        return MakeError("bad_config", "grid.resolution_m must be 0.01..1");
       config->grid.resolution_m = *r;
     }
     if (grid.contains("max_tiles")) {
       auto t = NumberField(grid, "max_tiles", "grid");
       if (!t) return Unexpected{t.error()};
-      if (*t < 1 || *t > 1e6) return MakeError("bad_config", "grid.max_tiles must be 1..1e6");
+      if (*t < 1 || *t > 1e6)
+        return MakeError("bad_config", "grid.max_tiles must be 1..1e6");
       config->grid.max_tiles = static_cast<int>(*t);
     }
   }
   if (root.contains("thresholds")) {
     const Json& th = root["thresholds"];
-    if (!th.is_object()) return MakeError("bad_config", "thresholds must be an object");
+    if (!th.is_object())
+      return MakeError("bad_config", "thresholds must be an object");
     for (auto it = th.begin(); it != th.end(); ++it) {
       const std::string where = "thresholds." + it.key();
-      if (!it->is_object()) return MakeError("bad_config", where + " must be an object");
-      if (auto s = CheckKeys(*it, {"unit", "a1", "a2", "idlh", "hysteresis_fraction"}, where + ".");
+      if (!it->is_object())
+        return MakeError("bad_config", where + " must be an object");
+      if (auto s = CheckKeys(
+              *it, {"unit", "a1", "a2", "idlh", "hysteresis_fraction"},
+              where + ".");
           !s) {
         return s;
       }
@@ -129,16 +155,19 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
         if (d.gas == t.gas) t = d;
       }
       if (it->contains("unit")) {
-        if (!(*it)["unit"].is_string()) return MakeError("bad_config", where + ".unit must be a string");
+        if (!(*it)["unit"].is_string())
+          return MakeError("bad_config", where + ".unit must be a string");
         t.unit = (*it)["unit"].get<std::string>();
       }
       if (!mapping::ConvertConcentration(1.0, t.unit, "ppm")) {
-        return MakeError("bad_config", where + ".unit must be ppm, ppb or %vol");
+        return MakeError("bad_config",
+                         where + ".unit must be ppm, ppb or %vol");
       }
       for (const char* key : {"a1", "a2"}) {
         if (!it->contains(key)) {
           if (t.unit.empty() || (t.a1 == 0 && t.a2 == 0)) {
-            return MakeError("bad_config", where + "." + key + " is required for a new gas");
+            return MakeError("bad_config",
+                             where + "." + key + " is required for a new gas");
           }
           continue;
         }
@@ -154,11 +183,15 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       if (it->contains("hysteresis_fraction")) {
         auto v = NumberField(*it, "hysteresis_fraction", where);
         if (!v) return Unexpected{v.error()};
-        if (*v < 0 || *v > 0.5) return MakeError("bad_config", where + ".hysteresis_fraction must be 0..0.5");
+        if (*v < 0 || *v > 0.5)
+          return MakeError("bad_config",
+                           where + ".hysteresis_fraction must be 0..0.5");
         t.hysteresis_fraction = *v;
       }
-      if (!t.oxygen && !(t.a1 < t.a2)) return MakeError("bad_config", where + ": a1 must be below a2");
-      if (t.idlh && *t.idlh <= t.a2) return MakeError("bad_config", where + ": idlh must be above a2");
+      if (!t.oxygen && !(t.a1 < t.a2))
+        return MakeError("bad_config", where + ": a1 must be below a2");
+      if (t.idlh && *t.idlh <= t.a2)
+        return MakeError("bad_config", where + ": idlh must be above a2");
       bool replaced = false;
       for (auto& d : config->thresholds) {
         if (d.gas == t.gas) {
@@ -197,9 +230,11 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
   // The config file first, so flags override it wherever they appear.
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] != "--config") continue;
-    if (i + 1 >= args.size()) return MakeError("bad_config", "--config needs a file");
+    if (i + 1 >= args.size())
+      return MakeError("bad_config", "--config needs a file");
     std::ifstream in(args[i + 1]);
-    if (!in) return MakeError("bad_config", "cannot read config file " + args[i + 1]);
+    if (!in)
+      return MakeError("bad_config", "cannot read config file " + args[i + 1]);
     std::stringstream text;
     text << in.rdbuf();
     if (auto s = ApplyConfigJson(text.str(), &out.config); !s) {
@@ -209,7 +244,8 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> Result<std::string> {
-      if (i + 1 >= args.size()) return MakeError("bad_config", a + " needs a value");
+      if (i + 1 >= args.size())
+        return MakeError("bad_config", a + " needs a value");
       return args[++i];
     };
     if (a == "--help" || a == "-h") {
@@ -220,12 +256,13 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       out.config.verbose = true;
     } else if (a == "--config") {
       ++i;
-    } else if (a == "--listen" || a == "--db" || a == "--web" || a == "--port-file" ||
-               a == "--threads") {
+    } else if (a == "--listen" || a == "--db" || a == "--web" ||
+               a == "--port-file" || a == "--threads") {
       auto v = value();
       if (!v) return Unexpected{v.error()};
       if (a == "--listen") {
-        if (auto s = ParseListen(*v, &out.config); !s) return Unexpected{s.error()};
+        if (auto s = ParseListen(*v, &out.config); !s)
+          return Unexpected{s.error()};
       } else if (a == "--db") {
         out.config.db_path = *v;
       } else if (a == "--web") {
@@ -233,7 +270,8 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       } else if (a == "--port-file") {
         out.config.port_file = *v;
       } else {
-        if (v->empty() || v->find_first_not_of("0123456789") != std::string::npos ||
+        if (v->empty() ||
+            v->find_first_not_of("0123456789") != std::string::npos ||
             v->size() > 2 || std::stoi(*v) < 1) {
           return MakeError("bad_config", "--threads wants 1..99");
         }

@@ -20,11 +20,12 @@ struct StationConfig {
   std::string listen_host = "127.0.0.1";
   uint16_t listen_port = 8080;  // 0 picks a free port (see port_file).
   std::string db_path = "var/canary.db";
-  std::string web_dir;          // Empty: the web/ folder of the source tree.
-  std::string port_file;        // If set, the bound port is written here.
+  std::string web_dir;    // Empty: the web/ folder of the source tree.
+  std::string port_file;  // If set, the bound port is written here.
   // Default site: the portal of the Reiche Zeche research mine, Freiberg.
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
-  std::vector<mapping::GasThresholds> thresholds = mapping::DefaultGasThresholds();
+  std::vector<mapping::GasThresholds> thresholds =
+      mapping::DefaultGasThresholds();
   mapping::OccupancyGridOptions grid;
   mapping::OdometryCompassFusionOptions pose_fusion;
   int network_threads = 1;

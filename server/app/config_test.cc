@@ -20,7 +20,8 @@ TEST(ConfigTest, DefaultsAreLoopbackAndVarDb) {
 }
 
 TEST(ConfigTest, FlagsOverride) {
-  auto p = Parse({"--listen", "127.0.0.1:0", "--db", "/tmp/x.db", "--web", "/srv/web", "--threads", "2"});
+  auto p = Parse({"--listen", "127.0.0.1:0", "--db", "/tmp/x.db", "--web",
+                  "/srv/web", "--threads", "2"});
   ASSERT_TRUE(p.has_value()) << p.error().message;
   EXPECT_EQ(p->config.listen_port, 0);
   EXPECT_EQ(p->config.db_path, "/tmp/x.db");
@@ -43,10 +44,11 @@ TEST(ConfigTest, HelpAndVersion) {
 
 TEST(ConfigTest, JsonSetsSiteAndThresholds) {
   StationConfig c;
-  auto s = ApplyConfigJson(R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90},
+  auto s = ApplyConfigJson(
+      R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90},
       "thresholds":{"H2S":{"a1":5,"a2":10},"NH3":{"unit":"ppm","a1":25,"a2":35,"idlh":300}},
       "grid":{"resolution_m":0.1}})",
-                           &c);
+      &c);
   ASSERT_TRUE(s.has_value()) << s.error().message;
   EXPECT_DOUBLE_EQ(c.site.origin.lat_deg, -23.5);
   EXPECT_NEAR(c.site.x_axis_from_east_rad, M_PI / 2, 1e-12);
@@ -72,10 +74,16 @@ TEST(ConfigTest, JsonErrorsAreSpecific) {
   auto typo = ApplyConfigJson(R"({"sight":{}})", &c);
   ASSERT_FALSE(typo.has_value());
   EXPECT_NE(typo.error().message.find("sight"), std::string::npos);
-  EXPECT_FALSE(ApplyConfigJson(R"({"site":{"lat_deg":95,"lon_deg":0}})", &c).has_value());
-  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"a1":30,"a2":20}}})", &c).has_value());
-  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"XX":{"unit":"ppm","a1":1}}})", &c).has_value());
-  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"unit":"bogus"}}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"site":{"lat_deg":95,"lon_deg":0}})", &c)
+                   .has_value());
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"thresholds":{"H2S":{"a1":30,"a2":20}}})", &c)
+          .has_value());
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"thresholds":{"XX":{"unit":"ppm","a1":1}}})", &c)
+          .has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"unit":"bogus"}}})", &c)
+                   .has_value());
   EXPECT_FALSE(ApplyConfigJson("not json", &c).has_value());
 }
 

@@ -42,31 +42,36 @@ int Run(const server::StationConfig& config) {
                       << store.error().message;
     return 2;
   }
-  CANARY_LOG(Info) << "database " << config.db_path << " (schema v" << storage::kSchemaVersion
-                   << ")";
-  const std::string web_dir = config.web_dir.empty() ? CANARY_DEFAULT_WEB_DIR : config.web_dir;
+  CANARY_LOG(Info) << "database " << config.db_path << " (schema v"
+                   << storage::kSchemaVersion << ")";
+  const std::string web_dir =
+      config.web_dir.empty() ? CANARY_DEFAULT_WEB_DIR : config.web_dir;
   if (!std::filesystem::exists(std::filesystem::path(web_dir) / "index.html")) {
-    CANARY_LOG(Warning) << "no index.html in " << web_dir << ": the dashboard will 404";
+    CANARY_LOG(Warning) << "no index.html in " << web_dir
+                        << ": the dashboard will 404";
   }
 
   boost::system::error_code ec;
   const auto address = net::ip::make_address(config.listen_host, ec);
   if (ec) {
-    CANARY_LOG(Error) << "bad listen address '" << config.listen_host << "': " << ec.message();
+    CANARY_LOG(Error) << "bad listen address '" << config.listen_host
+                      << "': " << ec.message();
     return 2;
   }
   if (!address.is_loopback()) {
     CANARY_LOG(Warning) << "listening on " << config.listen_host
-                        << " without TLS or accounts: anyone on that network can see the station";
+                        << " without TLS or accounts: anyone on that network "
+                           "can see the station";
   }
 
   net::io_context ioc(config.network_threads);
-  auto station = std::make_shared<server::Station>(config, std::move(store.value()),
-                                                   std::move(frame.value()));
+  auto station = std::make_shared<server::Station>(
+      config, std::move(store.value()), std::move(frame.value()));
   auto context = std::make_shared<server::HttpContext>();
   context->web_root = web_dir;
   context->app = station;
-  auto listener = server::Listener::Create(ioc, {address, config.listen_port}, context);
+  auto listener =
+      server::Listener::Create(ioc, {address, config.listen_port}, context);
   if (!listener) {
     CANARY_LOG(Error) << listener.error().message;
     return 2;
@@ -74,23 +79,28 @@ int Run(const server::StationConfig& config) {
   const unsigned short port = listener.value()->port();
   station->Start();
   listener.value()->Run();
-  CANARY_LOG(Info) << "canary-station " << CANARY_VERSION << " listening on http://"
-                   << config.listen_host << ":" << port << "/ (robots: ws://" << config.listen_host
-                   << ":" << port << "/robot)";
+  CANARY_LOG(Info) << "canary-station " << CANARY_VERSION
+                   << " listening on http://" << config.listen_host << ":"
+                   << port << "/ (robots: ws://" << config.listen_host << ":"
+                   << port << "/robot)";
   if (!config.port_file.empty()) {
     // Written to a temporary name and renamed, so a reader never sees half.
     const std::string tmp = config.port_file + ".tmp";
     std::ofstream(tmp) << port << "\n";
     std::error_code fs_ec;
     std::filesystem::rename(tmp, config.port_file, fs_ec);
-    if (fs_ec) CANARY_LOG(Error) << "cannot write " << config.port_file << ": " << fs_ec.message();
+    if (fs_ec)
+      CANARY_LOG(Error) << "cannot write " << config.port_file << ": "
+                        << fs_ec.message();
   }
 
   net::signal_set signals(ioc, SIGINT, SIGTERM);
   net::steady_timer grace(ioc);
-  const auto deadline = std::make_shared<std::chrono::steady_clock::time_point>();
+  const auto deadline =
+      std::make_shared<std::chrono::steady_clock::time_point>();
   std::function<void()> wait_for_close = [&] {
-    if (station->open_websockets() == 0 || std::chrono::steady_clock::now() > *deadline) {
+    if (station->open_websockets() == 0 ||
+        std::chrono::steady_clock::now() > *deadline) {
       ioc.stop();
       return;
     }
@@ -107,7 +117,8 @@ int Run(const server::StationConfig& config) {
   });
 
   std::vector<std::thread> threads;
-  for (int i = 1; i < config.network_threads; ++i) threads.emplace_back([&] { ioc.run(); });
+  for (int i = 1; i < config.network_threads; ++i)
+    threads.emplace_back([&] { ioc.run(); });
   ioc.run();
   for (auto& t : threads) t.join();
   station->Stop();

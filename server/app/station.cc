@@ -27,17 +27,21 @@ constexpr auto kOdometryHistory = std::chrono::seconds(10);
 constexpr std::size_t kTilesPerFrame = 32;
 
 Time Now() {
-  return std::chrono::time_point_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now());
+  return std::chrono::time_point_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now());
 }
 
-std::string KindName(RobotKind k) { return k == RobotKind::kUav ? "uav" : "ugv"; }
+std::string KindName(RobotKind k) {
+  return k == RobotKind::kUav ? "uav" : "ugv";
+}
 
 // Every n-th point, so a long trajectory still goes out in one frame.
-std::vector<std::array<double, 2>> Decimate(const std::vector<std::array<double, 2>>& in,
-                                            std::size_t max_points) {
+std::vector<std::array<double, 2>> Decimate(
+    const std::vector<std::array<double, 2>>& in, std::size_t max_points) {
   if (in.size() <= max_points) return in;
   std::vector<std::array<double, 2>> out;
-  const double step = static_cast<double>(in.size()) / static_cast<double>(max_points);
+  const double step =
+      static_cast<double>(in.size()) / static_cast<double>(max_points);
   for (std::size_t i = 0; i < max_points; ++i) {
     out.push_back(in[static_cast<std::size_t>(i * step)]);
   }
@@ -48,21 +52,26 @@ std::vector<std::array<double, 2>> Decimate(const std::vector<std::array<double,
 Json PointsJson(const std::vector<std::array<double, 2>>& points) {
   Json arr = Json::array();
   for (const auto& p : points) {
-    arr.push_back({std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
+    arr.push_back(
+        {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
   }
   return arr;
 }
 
-std::optional<int64_t> QueryInt(std::string_view query, std::string_view key, bool* bad) {
+std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
+                                bool* bad) {
   std::size_t pos = 0;
   while (pos <= query.size()) {
     const auto amp = query.find('&', pos);
     const std::string_view part =
-        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos : amp - pos);
+        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos
+                                                        : amp - pos);
     const auto eq = part.find('=');
     if (part.substr(0, eq) == key) {
-      const std::string_view v = eq == std::string_view::npos ? "" : part.substr(eq + 1);
-      if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string_view::npos) {
+      const std::string_view v =
+          eq == std::string_view::npos ? "" : part.substr(eq + 1);
+      if (v.empty() || v.size() > 12 ||
+          v.find_first_not_of("0123456789") != std::string_view::npos) {
         *bad = true;
         return std::nullopt;
       }
@@ -76,7 +85,8 @@ std::optional<int64_t> QueryInt(std::string_view query, std::string_view key, bo
 
 }  // namespace
 
-Station::Station(StationConfig config, storage::StationStore store, geo::LocalFrame frame)
+Station::Station(StationConfig config, storage::StationStore store,
+                 geo::LocalFrame frame)
     : config_(std::move(config)),
       frame_(std::move(frame)),
       pipeline_guard_(pipeline_.get_executor()),
@@ -140,8 +150,10 @@ void Station::BeginShutdown() {
       if (auto s = weak.lock()) open.push_back(std::move(s));
     }
   }
-  for (auto& s : open) s->Close(websocket::close_code::going_away, "station shutting down");
-  CANARY_LOG(Info) << "shutting down: closing " << open.size() << " websocket(s)";
+  for (auto& s : open)
+    s->Close(websocket::close_code::going_away, "station shutting down");
+  CANARY_LOG(Info) << "shutting down: closing " << open.size()
+                   << " websocket(s)";
 }
 
 std::size_t Station::open_websockets() const {
@@ -167,7 +179,8 @@ void Station::Stop() {
 
 // ---------------------------------------------------------------- sessions
 
-void Station::HandleUpgrade(net::ip::tcp::socket&& socket, HttpRequest request) {
+void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
+                            HttpRequest request) {
   std::string target(request.target());
   if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
   WebSocketLimits limits;
@@ -179,21 +192,25 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket, HttpRequest request) 
     limits.max_message_bytes = 1 << 20;
     limits.max_queued_frames = 256;
     limits.max_queued_bytes = 1 << 20;
+    limits.idle_timeout_s = 10;  // Operators must see a lost robot quickly.
   } else if (target == "/live") {
     kind = ChannelKind::kLive;
     limits.max_message_bytes = 4096;
   } else {
     auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
-    auto res = std::make_shared<HttpResponse>(ErrorResponse(
-        http::status::not_found, "not_found", "no WebSocket at " + target, request.version(), false));
-    http::async_write(*stream, *res, [stream, res](beast::error_code, std::size_t) {
-      beast::error_code ec;
-      stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
-    });
+    auto res = std::make_shared<HttpResponse>(
+        ErrorResponse(http::status::not_found, "not_found",
+                      "no WebSocket at " + target, request.version(), false));
+    http::async_write(
+        *stream, *res, [stream, res](beast::error_code, std::size_t) {
+          beast::error_code ec;
+          stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+        });
     return;
   }
   if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
-  auto session = std::make_shared<WebSocketSession>(std::move(socket), kind, shared_from_this(), limits);
+  auto session = std::make_shared<WebSocketSession>(std::move(socket), kind,
+                                                    shared_from_this(), limits);
   session->Run(std::move(request));
 }
 
@@ -202,9 +219,10 @@ void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
     std::lock_guard<std::mutex> lock(sessions_mutex_);
     sessions_[session->id()] = session;
   }
-  CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link" : "dashboard")
-                   << " connected from " << session->remote() << " (session " << session->id()
-                   << ")";
+  CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link"
+                                                              : "dashboard")
+                   << " connected from " << session->remote() << " (session "
+                   << session->id() << ")";
   if (session->kind() == ChannelKind::kLive) {
     net::post(pipeline_, [this, session] {
       live_[session->id()] = session;
@@ -221,12 +239,14 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
   net::post(pipeline_, [this, session_id, kind] {
     if (kind == ChannelKind::kLive) {
       live_.erase(session_id);
-      CANARY_LOG(Info) << "dashboard disconnected (session " << session_id << ")";
+      CANARY_LOG(Info) << "dashboard disconnected (session " << session_id
+                       << ")";
       return;
     }
     auto it = robot_of_session_.find(session_id);
     if (it == robot_of_session_.end()) {
-      CANARY_LOG(Info) << "robot link closed before hello (session " << session_id << ")";
+      CANARY_LOG(Info) << "robot link closed before hello (session "
+                       << session_id << ")";
       return;
     }
     auto robot = robots_.find(it->second);
@@ -240,44 +260,57 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
   });
 }
 
-void Station::OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) {
+void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
+                     std::string text) {
   const Time received = Now();
-  if (session->kind() == ChannelKind::kLive) return;  // v0 dashboards only listen.
+  if (session->kind() == ChannelKind::kLive)
+    return;  // v0 dashboards only listen.
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
   auto decoded = robot_link::Decode(text);
-  net::post(pipeline_, [this, session, decoded = std::move(decoded), received]() mutable {
-    if (!decoded) {
-      Reject(session, decoded.error(), std::nullopt);
-      return;
-    }
-    HandleRobotMessage(session, std::move(decoded.value()), received);
-  });
+  net::post(pipeline_,
+            [this, session, decoded = std::move(decoded), received]() mutable {
+              if (!decoded) {
+                Reject(session, decoded.error(), std::nullopt);
+                return;
+              }
+              HandleRobotMessage(session, std::move(decoded.value()), received);
+            });
 }
 
-void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) {
+void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
+                       std::size_t bytes) {
   if (session->kind() == ChannelKind::kLive) return;
   net::post(pipeline_, [this, session, bytes] {
     Reject(session,
            {"binary_not_supported",
-            "robot link v0 takes JSON text frames only (got " + std::to_string(bytes) + " bytes)"},
+            "robot link v0 takes JSON text frames only (got " +
+                std::to_string(bytes) + " bytes)"},
            std::nullopt);
   });
 }
 
-void Station::Reject(const std::shared_ptr<WebSocketSession>& session, const Error& error,
-                     std::optional<uint64_t> seq) {
+void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
+                     const Error& error, std::optional<uint64_t> seq) {
   counters_.messages_rejected++;
-  rejected_by_code_[error.code]++;
-  CANARY_LOG(Warning) << "rejected message from " << session->remote() << ": " << error.code
-                      << ": " << error.message;
-  session->Send(std::make_shared<const std::string>(robot_link::EncodeError(error, seq)));
+  const uint64_t n = ++rejected_by_code_[error.code];
+  // A robot stuck sending garbage must not flood the log: the first ten of
+  // each kind, then every thousandth (the counters have them all).
+  if (n <= 10 || n % 1000 == 0) {
+    CANARY_LOG(Warning) << "rejected message from " << session->remote() << ": "
+                        << error.code << ": " << error.message
+                        << (n > 10 ? " (" + std::to_string(n) + " so far)"
+                                   : "");
+  }
+  session->Send(
+      std::make_shared<const std::string>(robot_link::EncodeError(error, seq)));
 }
 
 // ---------------------------------------------------------------- pipeline
 
-void Station::HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
-                                 robot_link::RobotMessage message, Time received) {
+void Station::HandleRobotMessage(
+    const std::shared_ptr<WebSocketSession>& session,
+    robot_link::RobotMessage message, Time received) {
   const auto& env = message.envelope;
   if (std::holds_alternative<robot_link::Hello>(message.payload)) {
     HandleHello(session, message, received);
@@ -285,20 +318,24 @@ void Station::HandleRobotMessage(const std::shared_ptr<WebSocketSession>& sessio
   }
   auto bound = robot_of_session_.find(session->id());
   if (bound == robot_of_session_.end()) {
-    return Reject(session, {"hello_required", "send hello before " + env.type}, env.seq);
+    return Reject(session, {"hello_required", "send hello before " + env.type},
+                  env.seq);
   }
   if (bound->second != env.robot) {
-    return Reject(session,
-                  {"robot_mismatch", "this link belongs to robot '" + bound->second +
-                                         "', not '" + env.robot + "'"},
-                  env.seq);
+    return Reject(
+        session,
+        {"robot_mismatch", "this link belongs to robot '" + bound->second +
+                               "', not '" + env.robot + "'"},
+        env.seq);
   }
   RobotState& robot = robots_.at(env.robot);
   if (env.seq <= robot.last_seq) {
-    return Reject(session,
-                  {"stale_seq", "seq " + std::to_string(env.seq) + " is not after " +
-                                    std::to_string(robot.last_seq) + " (duplicate or reordered)"},
-                  env.seq);
+    return Reject(
+        session,
+        {"stale_seq", "seq " + std::to_string(env.seq) + " is not after " +
+                          std::to_string(robot.last_seq) +
+                          " (duplicate or reordered)"},
+        env.seq);
   }
   robot.last_seq = env.seq;
   robot.view.last_seen = received;
@@ -324,19 +361,23 @@ void Station::HandleRobotMessage(const std::shared_ptr<WebSocketSession>& sessio
 }
 
 void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
-                          const robot_link::RobotMessage& message, Time received) {
+                          const robot_link::RobotMessage& message,
+                          Time received) {
   const auto& env = message.envelope;
   const auto& hello = std::get<robot_link::Hello>(message.payload);
   auto existing = robot_of_session_.find(session->id());
   if (existing != robot_of_session_.end() && existing->second != env.robot) {
     return Reject(session,
-                  {"robot_mismatch", "this link already belongs to robot '" + existing->second + "'"},
+                  {"robot_mismatch", "this link already belongs to robot '" +
+                                         existing->second + "'"},
                   env.seq);
   }
   auto it = robots_.find(env.robot);
   if (it == robots_.end()) {
     if (robots_.size() >= kMaxRobots) {
-      return Reject(session, {"too_many_robots", "the station tracks at most 64 robots"}, env.seq);
+      return Reject(session,
+                    {"too_many_robots", "the station tracks at most 64 robots"},
+                    env.seq);
     }
     it = robots_.emplace(env.robot, RobotState{}).first;
     it->second.view.id = env.robot;
@@ -346,10 +387,12 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // One live session per robot: the newer link wins (a robot that lost its
     // link reconnects before the old TCP connection times out).
     if (auto old = robot.session.lock()) {
-      old->Close(websocket::close_code::policy_error, "replaced by a newer connection");
+      old->Close(websocket::close_code::policy_error,
+                 "replaced by a newer connection");
     }
     robot_of_session_.erase(robot.session_id);
-    CANARY_LOG(Info) << "robot " << env.robot << ": new connection replaces session "
+    CANARY_LOG(Info) << "robot " << env.robot
+                     << ": new connection replaces session "
                      << robot.session_id;
   }
   robot.session_id = session->id();
@@ -366,19 +409,25 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.dirty = true;
   robot_of_session_[session->id()] = env.robot;
   counters_.messages_accepted++;
-  if (auto s = store_.UpsertRobot({env.robot, KindName(hello.kind), received, received}); !s) {
+  if (auto s = store_.UpsertRobot(
+          {env.robot, KindName(hello.kind), received, received});
+      !s) {
     counters_.storage_errors++;
-    CANARY_LOG(Error) << "storing robot " << env.robot << " failed: " << s.error().message;
+    CANARY_LOG(Error) << "storing robot " << env.robot
+                      << " failed: " << s.error().message;
   }
-  CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind) << ", "
-                   << hello.sensors.size() << " sensors) said hello from " << session->remote();
-  session->Send(std::make_shared<const std::string>(robot_link::EncodeWelcome(CANARY_VERSION)));
+  CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind)
+                   << ", " << hello.sensors.size()
+                   << " sensors) said hello from " << session->remote();
+  session->Send(std::make_shared<const std::string>(
+      robot_link::EncodeWelcome(CANARY_VERSION)));
 }
 
 void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                              const robot_link::Odometry& odom) {
   if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
-  const mapping::Pose2D fused = robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
+  const mapping::Pose2D fused =
+      robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
   const Pose3 pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
   robot.view.pose = pose;
   robot.dirty = true;
@@ -386,14 +435,15 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
     robot.odometry.clear();  // The robot's clock jumped back: start over.
   }
   robot.odometry.push_back({env.stamp, pose});
-  while (robot.odometry.size() > 2 && robot.odometry.back().stamp - robot.odometry.front().stamp >
-                                          kOdometryHistory) {
+  while (robot.odometry.size() > 2 &&
+         robot.odometry.back().stamp - robot.odometry.front().stamp >
+             kOdometryHistory) {
     robot.odometry.pop_front();
   }
   const bool moved =
       robot.trajectory.empty() ||
-      std::hypot(pose.x_m - robot.trajectory.back()[0], pose.y_m - robot.trajectory.back()[1]) >=
-          kTrajectoryStepM;
+      std::hypot(pose.x_m - robot.trajectory.back()[0],
+                 pose.y_m - robot.trajectory.back()[1]) >= kTrajectoryStepM;
   if (moved) {
     robot.trajectory.push_back({pose.x_m, pose.y_m});
     robot.trail_pending.push_back({pose.x_m, pose.y_m});
@@ -403,7 +453,8 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   }
 }
 
-std::optional<Pose3> Station::PoseAt(const RobotState& robot, Time stamp) const {
+std::optional<Pose3> Station::PoseAt(const RobotState& robot,
+                                     Time stamp) const {
   const auto& h = robot.odometry;
   if (h.empty()) return robot.view.pose;
   if (stamp <= h.front().stamp) return h.front().pose;
@@ -412,44 +463,53 @@ std::optional<Pose3> Station::PoseAt(const RobotState& robot, Time stamp) const 
     if (h[i].stamp < stamp) continue;
     const auto& a = h[i - 1];
     const auto& b = h[i];
-    const double span = std::chrono::duration<double>(b.stamp - a.stamp).count();
-    const double f = span > 0 ? std::chrono::duration<double>(stamp - a.stamp).count() / span : 0;
+    const double span =
+        std::chrono::duration<double>(b.stamp - a.stamp).count();
+    const double f =
+        span > 0 ? std::chrono::duration<double>(stamp - a.stamp).count() / span
+                 : 0;
     Pose3 p;
     p.x_m = a.pose.x_m + f * (b.pose.x_m - a.pose.x_m);
     p.y_m = a.pose.y_m + f * (b.pose.y_m - a.pose.y_m);
     p.z_m = a.pose.z_m + f * (b.pose.z_m - a.pose.z_m);
     p.yaw_rad = mapping::NormalizeAngle(
-        a.pose.yaw_rad + f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad));
+        a.pose.yaw_rad +
+        f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad));
     return p;
   }
   return h.back().pose;
 }
 
-void Station::HandleScan(RobotState& robot, const robot_link::LaserScanMessage& msg) {
+void Station::HandleScan(RobotState& robot,
+                         const robot_link::LaserScanMessage& msg) {
   const auto pose = PoseAt(robot, msg.scan.stamp);
   if (!pose) {
     counters_.scans_without_pose++;  // Nothing to place it with yet.
     return;
   }
-  counters_.grid_cells_dropped +=
-      static_cast<uint64_t>(grid_.InsertScan({pose->x_m, pose->y_m, pose->yaw_rad}, msg.scan));
+  counters_.grid_cells_dropped += static_cast<uint64_t>(
+      grid_.InsertScan({pose->x_m, pose->y_m, pose->yaw_rad}, msg.scan));
   counters_.scans_inserted++;
 }
 
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                         const robot_link::GasReading& reading, Time received) {
-  robot.view.gas[reading.gas] = GasLatest{reading.value, reading.unit, env.stamp};
+  robot.view.gas[reading.gas] =
+      GasLatest{reading.value, reading.unit, env.stamp};
   robot.dirty = true;
   // Where was it taken: odometry pose, else the GPS fix, else (logged) the
   // site origin, so an alarm is never lost for want of a position.
   Pose3 where;
   if (auto pose = PoseAt(robot, env.stamp)) {
     where = *pose;
-  } else if (robot.view.gps && robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
-    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg, robot.view.gps->alt_m},
+  } else if (robot.view.gps &&
+             robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
+    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
+                    robot.view.gps->alt_m},
                    &where.x_m, &where.y_m, &where.z_m);
   } else {
-    CANARY_LOG(Warning) << "robot " << robot.view.id << ": gas reading before any pose";
+    CANARY_LOG(Warning) << "robot " << robot.view.id
+                        << ": gas reading before any pose";
   }
   Json frame = {{"type", "gas"},
                 {"robot", robot.view.id},
@@ -466,12 +526,14 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     if (t.gas == reading.gas) thresholds = &t;
   }
   if (thresholds == nullptr) return;  // No alarm rule for this gas.
-  auto value = mapping::ConvertConcentration(reading.value, reading.unit, thresholds->unit);
+  auto value = mapping::ConvertConcentration(reading.value, reading.unit,
+                                             thresholds->unit);
   if (!value) {
     if (auto s = robot.session.lock()) {
-      Reject(s, {"unit_mismatch", reading.gas + " in " + reading.unit +
-                                      " cannot be checked against thresholds in " +
-                                      thresholds->unit},
+      Reject(s,
+             {"unit_mismatch", reading.gas + " in " + reading.unit +
+                                   " cannot be checked against thresholds in " +
+                                   thresholds->unit},
              env.seq);
     }
     return;
@@ -479,21 +541,23 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   const std::string key = reading.sensor_id + "/" + reading.gas;
   auto tracker = robot.trackers.find(key);
   if (tracker == robot.trackers.end()) {
-    tracker = robot.trackers.emplace(key, mapping::GasAlarmTracker(*thresholds)).first;
+    tracker = robot.trackers.emplace(key, mapping::GasAlarmTracker(*thresholds))
+                  .first;
   }
   const auto transition = tracker->second.Update(*value);
   if (transition && transition->raised()) {
     RaiseAlarm(robot, env, reading, *transition, where, received);
   } else if (transition) {
-    CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas << " back to "
-                     << mapping::AlarmLevelName(transition->to) << " (" << reading.value << " "
-                     << reading.unit << ")";
+    CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas
+                     << " back to " << mapping::AlarmLevelName(transition->to)
+                     << " (" << reading.value << " " << reading.unit << ")";
   }
 }
 
 void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
-                         const robot_link::GasReading& reading, const mapping::AlarmTransition& tr,
-                         const Pose3& where, Time received) {
+                         const robot_link::GasReading& reading,
+                         const mapping::AlarmTransition& tr, const Pose3& where,
+                         Time received) {
   storage::AlarmRecord a;
   a.time = env.stamp;
   a.received = received;
@@ -507,9 +571,12 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   // The threshold in the reading's own unit, so value and threshold compare.
   for (const auto& t : config_.thresholds) {
     if (t.gas == reading.gas) {
-      a.threshold = mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit).has_value()
-                        ? *mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit)
-                        : tr.threshold;
+      a.threshold =
+          mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit)
+                  .has_value()
+              ? *mapping::ConvertConcentration(tr.threshold, t.unit,
+                                               reading.unit)
+              : tr.threshold;
     }
   }
   a.x_m = where.x_m;
@@ -536,9 +603,10 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   counters_.alarms_raised++;
   recent_alarms_.push_front(a);
   if (recent_alarms_.size() > kRecentAlarms) recent_alarms_.pop_back();
-  CANARY_LOG(Warning) << "ALARM " << a.level << " " << a.gas << " " << a.value << " " << a.unit
-                      << " robot " << a.robot << " at (" << a.x_m << ", " << a.y_m << ") lat "
-                      << a.lat_deg << " lon " << a.lon_deg;
+  CANARY_LOG(Warning) << "ALARM " << a.level << " " << a.gas << " " << a.value
+                      << " " << a.unit << " robot " << a.robot << " at ("
+                      << a.x_m << ", " << a.y_m << ") lat " << a.lat_deg
+                      << " lon " << a.lon_deg;
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
 }
 
@@ -557,7 +625,8 @@ void Station::Broadcast(const std::string& frame, bool must_deliver) {
   }
 }
 
-void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session) {
+void Station::SendLiveSnapshot(
+    const std::shared_ptr<WebSocketSession>& session) {
   auto send = [&](std::string frame) {
     session->Send(std::make_shared<const std::string>(std::move(frame)), true);
   };
@@ -573,7 +642,8 @@ void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session)
   send(Dump({{"type", "hello"},
              {"version", CANARY_VERSION},
              {"grid",
-              {{"resolution_m", config_.grid.resolution_m}, {"tile_cells", config_.grid.tile_cells}}},
+              {{"resolution_m", config_.grid.resolution_m},
+               {"tile_cells", config_.grid.tile_cells}}},
              {"site", SiteJson(config_.site)},
              {"thresholds", thresholds},
              {"server_time", FormatIso8601(Now())}}));
@@ -581,7 +651,8 @@ void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session)
   Json trajectories = Json::object();
   for (const auto& [id, r] : robots_) {
     robots.push_back(RobotJson(r.view));
-    trajectories[id] = PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
+    trajectories[id] =
+        PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
   }
   Json alarms = Json::array();
   for (const auto& a : recent_alarms_) alarms.push_back(AlarmJson(a));
@@ -589,14 +660,17 @@ void Station::SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session)
              {"robots", std::move(robots)},
              {"alarms", std::move(alarms)},
              {"trajectories", std::move(trajectories)}}));
-  for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame)) send(std::move(f));
+  for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame))
+    send(std::move(f));
 }
 
 void Station::FlushRobots() {
   for (auto& [id, r] : robots_) {
     if (!r.dirty) continue;
     r.dirty = false;
-    Json frame = {{"type", "robot"}, {"robot", RobotJson(r.view)}, {"trail", PointsJson(r.trail_pending)}};
+    Json frame = {{"type", "robot"},
+                  {"robot", RobotJson(r.view)},
+                  {"trail", PointsJson(r.trail_pending)}};
     r.trail_pending.clear();
     Broadcast(Dump(frame), false);
   }
@@ -642,7 +716,8 @@ Json Station::HealthJson() const {
   Json rejected = Json::object();
   for (const auto& [code, n] : rejected_by_code_) rejected[code] = n;
   const double uptime_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_)
+          .count();
   return {{"status", counters_.storage_errors > 0 ? "degraded" : "ok"},
           {"version", CANARY_VERSION},
           {"uptime_s", std::round(uptime_s * 10) / 10},
@@ -661,7 +736,8 @@ Json Station::HealthJson() const {
           {"dropped_frames", counters_.live_frames_dropped.load()}};
 }
 
-void Station::HandleApi(const HttpRequest& request, std::function<void(HttpResponse)> respond) {
+void Station::HandleApi(const HttpRequest& request,
+                        std::function<void(HttpResponse)> respond) {
   // The database and state live on the pipeline thread; answer from there.
   net::post(pipeline_, [this, request, respond = std::move(respond)] {
     HttpResponse res;
@@ -669,8 +745,8 @@ void Station::HandleApi(const HttpRequest& request, std::function<void(HttpRespo
       res = ApiResponse(request);
     } catch (const std::exception& e) {
       CANARY_LOG(Error) << "API handler failed: " << e.what();
-      res = ErrorResponse(http::status::internal_server_error, "internal", "internal error",
-                          request.version(), false);
+      res = ErrorResponse(http::status::internal_server_error, "internal",
+                          "internal error", request.version(), false);
     }
     respond(std::move(res));
   });
@@ -687,26 +763,30 @@ HttpResponse Station::ApiResponse(const HttpRequest& request) {
     return ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
                          "the v0 API is read-only (GET)", v, ka);
   }
-  if (path == "/api/health") return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
+  if (path == "/api/health")
+    return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
   if (path == "/api/robots") {
     Json arr = Json::array();
     for (const auto& [id, r] : robots_) arr.push_back(RobotJson(r.view));
-    return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v, ka);
+    return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v,
+                        ka);
   }
   if (path == "/api/alarms") {
     bool bad = false;
     const int64_t limit = QueryInt(query, "limit", &bad).value_or(50);
     const int64_t offset = QueryInt(query, "offset", &bad).value_or(0);
     if (bad || limit < 1 || limit > 1000) {
-      return ErrorResponse(http::status::bad_request, "bad_parameter",
-                           "limit must be 1..1000 and offset a non-negative integer", v, ka);
+      return ErrorResponse(
+          http::status::bad_request, "bad_parameter",
+          "limit must be 1..1000 and offset a non-negative integer", v, ka);
     }
     auto alarms = store_.ListAlarms(limit, offset);
     auto total = store_.CountAlarms();
     if (!alarms || !total) {
       counters_.storage_errors++;
-      return ErrorResponse(http::status::service_unavailable, "storage_error",
-                           alarms ? total.error().message : alarms.error().message, v, ka);
+      return ErrorResponse(
+          http::status::service_unavailable, "storage_error",
+          alarms ? total.error().message : alarms.error().message, v, ka);
     }
     Json arr = Json::array();
     for (const auto& a : *alarms) arr.push_back(AlarmJson(a));
@@ -717,7 +797,8 @@ HttpResponse Station::ApiResponse(const HttpRequest& request) {
                               {"offset", offset}}),
                         v, ka);
   }
-  return ErrorResponse(http::status::not_found, "not_found", "no API endpoint " + path, v, ka);
+  return ErrorResponse(http::status::not_found, "not_found",
+                       "no API endpoint " + path, v, ka);
 }
 
 }  // namespace canary::server

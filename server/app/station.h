@@ -47,7 +47,8 @@ class Station : public WebSocketHandler,
                 public HttpApplication,
                 public std::enable_shared_from_this<Station> {
  public:
-  Station(StationConfig config, storage::StationStore store, geo::LocalFrame frame);
+  Station(StationConfig config, storage::StationStore store,
+          geo::LocalFrame frame);
   ~Station() override;
 
   // Starts the pipeline thread and its timers.
@@ -62,13 +63,17 @@ class Station : public WebSocketHandler,
 
   // WebSocketHandler (network threads).
   void OnOpen(const std::shared_ptr<WebSocketSession>& session) override;
-  void OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) override;
-  void OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) override;
+  void OnText(const std::shared_ptr<WebSocketSession>& session,
+              std::string text) override;
+  void OnBinary(const std::shared_ptr<WebSocketSession>& session,
+                std::size_t bytes) override;
   void OnClosed(uint64_t session_id, ChannelKind kind) override;
 
   // HttpApplication (network threads).
-  void HandleApi(const HttpRequest& request, std::function<void(HttpResponse)> respond) override;
-  void HandleUpgrade(boost::asio::ip::tcp::socket&& socket, HttpRequest request) override;
+  void HandleApi(const HttpRequest& request,
+                 std::function<void(HttpResponse)> respond) override;
+  void HandleUpgrade(boost::asio::ip::tcp::socket&& socket,
+                     HttpRequest request) override;
 
  private:
   struct PoseSample {
@@ -86,7 +91,8 @@ class Station : public WebSocketHandler,
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::vector<std::array<double, 2>> trajectory;
     std::vector<std::array<double, 2>> trail_pending;
-    std::map<std::string, mapping::GasAlarmTracker> trackers;  // Key "sensor/gas".
+    std::map<std::string, mapping::GasAlarmTracker>
+        trackers;  // Key "sensor/gas".
     bool dirty = false;
   };
 
@@ -102,10 +108,11 @@ class Station : public WebSocketHandler,
                  const robot_link::GasReading& reading, Time received);
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
   void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
-                  const robot_link::GasReading& reading, const mapping::AlarmTransition& tr,
-                  const Pose3& where, Time received);
-  void Reject(const std::shared_ptr<WebSocketSession>& session, const Error& error,
-              std::optional<uint64_t> seq);
+                  const robot_link::GasReading& reading,
+                  const mapping::AlarmTransition& tr, const Pose3& where,
+                  Time received);
+  void Reject(const std::shared_ptr<WebSocketSession>& session,
+              const Error& error, std::optional<uint64_t> seq);
   void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
   void Broadcast(const std::string& frame, bool must_deliver);
   void FlushRobots();
@@ -118,10 +125,12 @@ class Station : public WebSocketHandler,
 
   const StationConfig config_;
   const geo::LocalFrame frame_;
-  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  const std::chrono::steady_clock::time_point started_ =
+      std::chrono::steady_clock::now();
 
   boost::asio::io_context pipeline_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> pipeline_guard_;
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
+      pipeline_guard_;
   std::thread pipeline_thread_;
   boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};

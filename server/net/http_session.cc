@@ -18,7 +18,8 @@ namespace {
 
 beast::string_view MimeType(std::string_view path) {
   const auto dot = path.rfind('.');
-  const std::string_view ext = dot == std::string_view::npos ? "" : path.substr(dot);
+  const std::string_view ext =
+      dot == std::string_view::npos ? "" : path.substr(dot);
   if (ext == ".html") return "text/html; charset=utf-8";
   if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
   if (ext == ".css") return "text/css; charset=utf-8";
@@ -31,14 +32,16 @@ beast::string_view MimeType(std::string_view path) {
 }
 
 bool IsSafeTarget(std::string_view target) {
-  return !target.empty() && target[0] == '/' && target.find("..") == std::string_view::npos &&
-         target.find('\\') == std::string_view::npos && target.find('\0') == std::string_view::npos;
+  return !target.empty() && target[0] == '/' &&
+         target.find("..") == std::string_view::npos &&
+         target.find('\\') == std::string_view::npos &&
+         target.find('\0') == std::string_view::npos;
 }
 
 }  // namespace
 
-HttpResponse JsonResponse(http::status status, std::string body, unsigned version,
-                          bool keep_alive) {
+HttpResponse JsonResponse(http::status status, std::string body,
+                          unsigned version, bool keep_alive) {
   HttpResponse res{status, version};
   res.set(http::field::server, "canary-station");
   res.set(http::field::content_type, "application/json; charset=utf-8");
@@ -50,40 +53,49 @@ HttpResponse JsonResponse(http::status status, std::string body, unsigned versio
 }
 
 HttpResponse ErrorResponse(http::status status, const std::string& code,
-                           const std::string& message, unsigned version, bool keep_alive) {
+                           const std::string& message, unsigned version,
+                           bool keep_alive) {
   nlohmann::json j = {{"error", code}, {"message", message}};
-  return JsonResponse(status, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                      version, keep_alive);
+  return JsonResponse(
+      status, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+      version, keep_alive);
 }
 
-HttpSession::HttpSession(net::ip::tcp::socket&& socket, std::shared_ptr<const HttpContext> context)
+HttpSession::HttpSession(net::ip::tcp::socket&& socket,
+                         std::shared_ptr<const HttpContext> context)
     : stream_(std::move(socket)), context_(std::move(context)) {}
 
 void HttpSession::Run() {
-  net::dispatch(stream_.get_executor(),
-                beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
+  net::dispatch(
+      stream_.get_executor(),
+      beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
 }
 
 void HttpSession::DoRead() {
   parser_.emplace();
-  parser_->header_limit(static_cast<std::uint32_t>(context_->limits.max_header_bytes));
+  parser_->header_limit(
+      static_cast<std::uint32_t>(context_->limits.max_header_bytes));
   parser_->body_limit(context_->limits.max_body_bytes);
   stream_.expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
-  http::async_read(stream_, buffer_, *parser_,
-                   beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
+  http::async_read(
+      stream_, buffer_, *parser_,
+      beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
 }
 
 void HttpSession::OnRead(beast::error_code ec, std::size_t) {
-  if (ec == http::error::end_of_stream || ec == net::error::operation_aborted) return DoClose();
+  if (ec == http::error::end_of_stream || ec == net::error::operation_aborted)
+    return DoClose();
   if (ec == beast::error::timeout) return;  // tcp_stream closed the socket.
   if (ec) {
     // Over-long headers or bodies and garbage: answer once, then close.
-    const bool too_large = ec == http::error::header_limit || ec == http::error::body_limit ||
+    const bool too_large = ec == http::error::header_limit ||
+                           ec == http::error::body_limit ||
                            ec == http::error::buffer_overflow;
     request_version_ = 11;
     request_keep_alive_ = false;
-    Respond(ErrorResponse(too_large ? http::status::payload_too_large : http::status::bad_request,
-                          too_large ? "too_large" : "bad_request", ec.message(), 11, false));
+    Respond(ErrorResponse(
+        too_large ? http::status::payload_too_large : http::status::bad_request,
+        too_large ? "too_large" : "bad_request", ec.message(), 11, false));
     return;
   }
   HttpRequest request = parser_->release();
@@ -95,12 +107,15 @@ void HttpSession::OnRead(beast::error_code ec, std::size_t) {
     context_->app->HandleUpgrade(stream_.release_socket(), std::move(request));
     return;
   }
-  const std::string_view target(request.target().data(), request.target().size());
+  const std::string_view target(request.target().data(),
+                                request.target().size());
   if (target.substr(0, 5) == "/api/" || target == "/api") {
     auto self = shared_from_this();
     context_->app->HandleApi(request, [self](HttpResponse response) {
       net::post(self->stream_.get_executor(),
-                [self, r = std::move(response)]() mutable { self->Respond(std::move(r)); });
+                [self, r = std::move(response)]() mutable {
+                  self->Respond(std::move(r));
+                });
     });
     return;
   }
@@ -108,15 +123,18 @@ void HttpSession::OnRead(beast::error_code ec, std::size_t) {
 }
 
 void HttpSession::ServeFile(const HttpRequest& request) {
-  if (request.method() != http::verb::get && request.method() != http::verb::head) {
-    return Respond(ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
-                                 "only GET and HEAD", request_version_, request_keep_alive_));
+  if (request.method() != http::verb::get &&
+      request.method() != http::verb::head) {
+    return Respond(ErrorResponse(http::status::method_not_allowed,
+                                 "method_not_allowed", "only GET and HEAD",
+                                 request_version_, request_keep_alive_));
   }
   std::string target(request.target());
   if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
   if (!IsSafeTarget(target)) {
-    return Respond(ErrorResponse(http::status::bad_request, "bad_path", "illegal request target",
-                                 request_version_, request_keep_alive_));
+    return Respond(ErrorResponse(http::status::bad_request, "bad_path",
+                                 "illegal request target", request_version_,
+                                 request_keep_alive_));
   }
   if (target.back() == '/') target += "index.html";
   const std::string path = context_->web_root + target;
@@ -124,8 +142,9 @@ void HttpSession::ServeFile(const HttpRequest& request) {
   http::file_body::value_type body;
   body.open(path.c_str(), beast::file_mode::scan, ec);
   if (ec) {
-    return Respond(ErrorResponse(http::status::not_found, "not_found", target + " not found",
-                                 request_version_, request_keep_alive_));
+    return Respond(ErrorResponse(http::status::not_found, "not_found",
+                                 target + " not found", request_version_,
+                                 request_keep_alive_));
   }
   const auto size = body.size();
   auto res = std::make_shared<http::response<http::file_body>>(
@@ -145,17 +164,19 @@ void HttpSession::ServeFile(const HttpRequest& request) {
     return Respond(std::move(head));
   }
   response_holder_ = res;
-  http::async_write(stream_, *res,
-                    beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                              res->need_eof()));
+  http::async_write(
+      stream_, *res,
+      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                res->need_eof()));
 }
 
 void HttpSession::Respond(HttpResponse response) {
   auto res = std::make_shared<HttpResponse>(std::move(response));
   response_holder_ = res;
-  http::async_write(stream_, *res,
-                    beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                              res->need_eof()));
+  http::async_write(
+      stream_, *res,
+      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                res->need_eof()));
 }
 
 void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {

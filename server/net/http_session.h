@@ -14,8 +14,10 @@
 
 namespace canary::server {
 
-using HttpRequest = boost::beast::http::request<boost::beast::http::string_body>;
-using HttpResponse = boost::beast::http::response<boost::beast::http::string_body>;
+using HttpRequest =
+    boost::beast::http::request<boost::beast::http::string_body>;
+using HttpResponse =
+    boost::beast::http::response<boost::beast::http::string_body>;
 
 class HttpApplication {
  public:
@@ -25,7 +27,8 @@ class HttpApplication {
   virtual void HandleApi(const HttpRequest& request,
                          std::function<void(HttpResponse)> respond) = 0;
   // For WebSocket upgrades. Takes the socket (or drops it to refuse).
-  virtual void HandleUpgrade(boost::asio::ip::tcp::socket&& socket, HttpRequest request) = 0;
+  virtual void HandleUpgrade(boost::asio::ip::tcp::socket&& socket,
+                             HttpRequest request) = 0;
 };
 
 struct HttpLimits {
@@ -42,7 +45,8 @@ struct HttpContext {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<const HttpContext> context);
+  HttpSession(boost::asio::ip::tcp::socket&& socket,
+              std::shared_ptr<const HttpContext> context);
   void Run();
 
  private:
@@ -56,18 +60,22 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   boost::beast::tcp_stream stream_;
   boost::beast::flat_buffer buffer_;
   std::shared_ptr<const HttpContext> context_;
-  std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
-  std::shared_ptr<void> response_holder_;  // Keeps the response alive during the write.
+  std::optional<
+      boost::beast::http::request_parser<boost::beast::http::string_body>>
+      parser_;
+  std::shared_ptr<void>
+      response_holder_;  // Keeps the response alive during the write.
   unsigned request_version_ = 11;
   bool request_keep_alive_ = true;
 };
 
 // Builds a JSON response ("application/json; charset=utf-8", no caching).
-HttpResponse JsonResponse(boost::beast::http::status status, std::string body, unsigned version,
-                          bool keep_alive);
+HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
+                          unsigned version, bool keep_alive);
 // {"error": code, "message": message} with the given status.
-HttpResponse ErrorResponse(boost::beast::http::status status, const std::string& code,
-                           const std::string& message, unsigned version, bool keep_alive);
+HttpResponse ErrorResponse(boost::beast::http::status status,
+                           const std::string& code, const std::string& message,
+                           unsigned version, bool keep_alive);
 
 }  // namespace canary::server
 

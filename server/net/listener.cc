@@ -11,18 +11,22 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 using tcp = net::ip::tcp;
 
-Listener::Listener(net::io_context& ioc, std::shared_ptr<const HttpContext> context)
-    : ioc_(ioc), acceptor_(net::make_strand(ioc)), context_(std::move(context)) {}
+Listener::Listener(net::io_context& ioc,
+                   std::shared_ptr<const HttpContext> context)
+    : ioc_(ioc),
+      acceptor_(net::make_strand(ioc)),
+      context_(std::move(context)) {}
 
-Result<std::shared_ptr<Listener>> Listener::Create(net::io_context& ioc,
-                                                   const tcp::endpoint& endpoint,
-                                                   std::shared_ptr<const HttpContext> context) {
+Result<std::shared_ptr<Listener>> Listener::Create(
+    net::io_context& ioc, const tcp::endpoint& endpoint,
+    std::shared_ptr<const HttpContext> context) {
   std::shared_ptr<Listener> l(new Listener(ioc, std::move(context)));
   beast::error_code ec;
   auto fail = [&](const char* what) {
-    return MakeError("listen_failed", std::string(what) + " " + endpoint.address().to_string() +
-                                          ":" + std::to_string(endpoint.port()) + ": " +
-                                          ec.message());
+    return MakeError("listen_failed", std::string(what) + " " +
+                                          endpoint.address().to_string() + ":" +
+                                          std::to_string(endpoint.port()) +
+                                          ": " + ec.message());
   };
   l->acceptor_.open(endpoint.protocol(), ec);
   if (ec) return fail("open");
@@ -46,8 +50,9 @@ void Listener::Stop() {
 }
 
 void Listener::DoAccept() {
-  acceptor_.async_accept(net::make_strand(ioc_),
-                         beast::bind_front_handler(&Listener::OnAccept, shared_from_this()));
+  acceptor_.async_accept(
+      net::make_strand(ioc_),
+      beast::bind_front_handler(&Listener::OnAccept, shared_from_this()));
 }
 
 void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {

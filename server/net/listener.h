@@ -15,9 +15,10 @@ namespace canary::server {
 class Listener : public std::enable_shared_from_this<Listener> {
  public:
   // Opens, binds and listens; fails with a clear message (e.g. port in use).
-  static Result<std::shared_ptr<Listener>> Create(boost::asio::io_context& ioc,
-                                                  const boost::asio::ip::tcp::endpoint& endpoint,
-                                                  std::shared_ptr<const HttpContext> context);
+  static Result<std::shared_ptr<Listener>> Create(
+      boost::asio::io_context& ioc,
+      const boost::asio::ip::tcp::endpoint& endpoint,
+      std::shared_ptr<const HttpContext> context);
   void Run();
   // Thread-safe: stops accepting new connections.
   void Stop();
@@ -25,9 +26,11 @@ class Listener : public std::enable_shared_from_this<Listener> {
   unsigned short port() const { return port_; }
 
  private:
-  Listener(boost::asio::io_context& ioc, std::shared_ptr<const HttpContext> context);
+  Listener(boost::asio::io_context& ioc,
+           std::shared_ptr<const HttpContext> context);
   void DoAccept();
-  void OnAccept(boost::beast::error_code ec, boost::asio::ip::tcp::socket socket);
+  void OnAccept(boost::beast::error_code ec,
+                boost::asio::ip::tcp::socket socket);
 
   boost::asio::io_context& ioc_;
   boost::asio::ip::tcp::acceptor acceptor_;

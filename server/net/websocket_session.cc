@@ -16,7 +16,8 @@ namespace {
 std::atomic<uint64_t> next_session_id{1};
 }
 
-WebSocketSession::WebSocketSession(net::ip::tcp::socket&& socket, ChannelKind kind,
+WebSocketSession::WebSocketSession(net::ip::tcp::socket&& socket,
+                                   ChannelKind kind,
                                    std::shared_ptr<WebSocketHandler> handler,
                                    WebSocketLimits limits)
     : ws_(std::move(socket)),
@@ -26,7 +27,8 @@ WebSocketSession::WebSocketSession(net::ip::tcp::socket&& socket, ChannelKind ki
       id_(next_session_id++) {
   beast::error_code ec;
   const auto ep = beast::get_lowest_layer(ws_).socket().remote_endpoint(ec);
-  remote_ = ec ? "?" : ep.address().to_string() + ":" + std::to_string(ep.port());
+  remote_ =
+      ec ? "?" : ep.address().to_string() + ":" + std::to_string(ep.port());
 }
 
 WebSocketSession::~WebSocketSession() {
@@ -34,18 +36,25 @@ WebSocketSession::~WebSocketSession() {
 }
 
 void WebSocketSession::Run(http::request<http::string_body> request) {
-  ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-  ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
-    res.set(http::field::server, "canary-station");
-  }));
+  auto timeouts =
+      websocket::stream_base::timeout::suggested(beast::role_type::server);
+  timeouts.idle_timeout = std::chrono::seconds(limits_.idle_timeout_s);
+  timeouts.keep_alive_pings = true;
+  ws_.set_option(timeouts);
+  ws_.set_option(
+      websocket::stream_base::decorator([](websocket::response_type& res) {
+        res.set(http::field::server, "canary-station");
+      }));
   ws_.read_message_max(limits_.max_message_bytes);
   ws_.async_accept(request,
-                   beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+                   beast::bind_front_handler(&WebSocketSession::OnAccept,
+                                             shared_from_this()));
 }
 
 void WebSocketSession::OnAccept(beast::error_code ec) {
   if (ec) {
-    CANARY_LOG(Warning) << "websocket accept from " << remote_ << " failed: " << ec.message();
+    CANARY_LOG(Warning) << "websocket accept from " << remote_
+                        << " failed: " << ec.message();
     return;
   }
   open_ = true;
@@ -54,7 +63,8 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
 }
 
 void WebSocketSession::DoRead() {
-  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead,
+                                                    shared_from_this()));
 }
 
 void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
@@ -62,9 +72,11 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
     if (ec == websocket::error::message_too_big) {
       CANARY_LOG(Warning) << "closing " << remote_ << ": message over "
                           << limits_.max_message_bytes << " bytes";
-    } else if (ec != websocket::error::closed && ec != net::error::operation_aborted &&
-               ec != net::error::eof && ec != net::error::connection_reset) {
-      CANARY_LOG(Info) << "websocket " << remote_ << " read ended: " << ec.message();
+    } else if (ec != websocket::error::closed &&
+               ec != net::error::operation_aborted && ec != net::error::eof &&
+               ec != net::error::connection_reset) {
+      CANARY_LOG(Info) << "websocket " << remote_
+                       << " read ended: " << ec.message();
     }
     if (open_ && !closed_notified_) {
       closed_notified_ = true;
@@ -73,7 +85,8 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
     return;
   }
   if (ws_.got_text()) {
-    handler_->OnText(shared_from_this(), beast::buffers_to_string(buffer_.data()));
+    handler_->OnText(shared_from_this(),
+                     beast::buffers_to_string(buffer_.data()));
   } else {
     handler_->OnBinary(shared_from_this(), bytes);
   }
@@ -81,10 +94,13 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
   DoRead();
 }
 
-void WebSocketSession::Send(std::shared_ptr<const std::string> frame, bool must_deliver) {
-  net::post(ws_.get_executor(), [self = shared_from_this(), f = Frame{std::move(frame), must_deliver}]() mutable {
-    self->Enqueue(std::move(f));
-  });
+void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
+                            bool must_deliver) {
+  net::post(ws_.get_executor(),
+            [self = shared_from_this(),
+             f = Frame{std::move(frame), must_deliver}]() mutable {
+              self->Enqueue(std::move(f));
+            });
 }
 
 void WebSocketSession::Enqueue(Frame frame) {
@@ -94,7 +110,8 @@ void WebSocketSession::Enqueue(Frame frame) {
   // Make room by dropping the oldest droppable frames, never the one on the
   // wire (the front while writing).
   auto it = queue_.begin() + (writing_ ? 1 : 0);
-  while ((queue_.size() > limits_.max_queued_frames || queued_bytes_ > limits_.max_queued_bytes) &&
+  while ((queue_.size() > limits_.max_queued_frames ||
+          queued_bytes_ > limits_.max_queued_bytes) &&
          it != queue_.end()) {
     if (!it->must_deliver) {
       queued_bytes_ -= it->data->size();
@@ -104,8 +121,10 @@ void WebSocketSession::Enqueue(Frame frame) {
       ++it;
     }
   }
-  if (queue_.size() > limits_.max_queued_frames || queued_bytes_ > limits_.max_queued_bytes) {
-    CANARY_LOG(Warning) << "closing " << remote_ << ": client too slow for must-deliver frames";
+  if (queue_.size() > limits_.max_queued_frames ||
+      queued_bytes_ > limits_.max_queued_bytes) {
+    CANARY_LOG(Warning) << "closing " << remote_
+                        << ": client too slow for must-deliver frames";
     beast::error_code ignored;
     beast::get_lowest_layer(ws_).socket().close(ignored);
     return;
@@ -121,7 +140,8 @@ void WebSocketSession::DoWrite() {
   writing_ = true;
   ws_.text(true);
   ws_.async_write(net::buffer(*queue_.front().data),
-                  beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+                  beast::bind_front_handler(&WebSocketSession::OnWrite,
+                                            shared_from_this()));
 }
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
@@ -137,17 +157,19 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
 }
 
 void WebSocketSession::Close(websocket::close_code code, std::string reason) {
-  net::post(ws_.get_executor(), [self = shared_from_this(), code, reason = std::move(reason)] {
-    if (!self->open_ || self->close_requested_) return;
-    self->close_requested_ = true;
-    self->close_reason_ = websocket::close_reason(code, reason);
-    if (!self->writing_) self->DoClose();
-  });
+  net::post(ws_.get_executor(),
+            [self = shared_from_this(), code, reason = std::move(reason)] {
+              if (!self->open_ || self->close_requested_) return;
+              self->close_requested_ = true;
+              self->close_reason_ = websocket::close_reason(code, reason);
+              if (!self->writing_) self->DoClose();
+            });
 }
 
 void WebSocketSession::DoClose() {
   ws_.async_close(close_reason_,
-                  beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
+                  beast::bind_front_handler(&WebSocketSession::OnClose,
+                                            shared_from_this()));
 }
 
 void WebSocketSession::OnClose(beast::error_code) {

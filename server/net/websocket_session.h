@@ -28,29 +28,39 @@ class WebSocketHandler {
  public:
   virtual ~WebSocketHandler() = default;
   virtual void OnOpen(const std::shared_ptr<WebSocketSession>& session) = 0;
-  virtual void OnText(const std::shared_ptr<WebSocketSession>& session, std::string text) = 0;
-  virtual void OnBinary(const std::shared_ptr<WebSocketSession>& session, std::size_t bytes) = 0;
+  virtual void OnText(const std::shared_ptr<WebSocketSession>& session,
+                      std::string text) = 0;
+  virtual void OnBinary(const std::shared_ptr<WebSocketSession>& session,
+                        std::size_t bytes) = 0;
   virtual void OnClosed(uint64_t session_id, ChannelKind kind) = 0;
 };
 
 struct WebSocketLimits {
-  std::size_t max_message_bytes = 1 << 20;  // Larger frames close the connection (1009).
+  std::size_t max_message_bytes =
+      1 << 20;  // Larger frames close the connection (1009).
   std::size_t max_queued_frames = 512;
   std::size_t max_queued_bytes = 16 << 20;
+  // A link with no traffic for this long is closed; the station pings half
+  // way through, so only a dead peer (robot out of radio range, no FIN) hits
+  // it.
+  int idle_timeout_s = 20;
 };
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
   WebSocketSession(boost::asio::ip::tcp::socket&& socket, ChannelKind kind,
-                   std::shared_ptr<WebSocketHandler> handler, WebSocketLimits limits);
+                   std::shared_ptr<WebSocketHandler> handler,
+                   WebSocketLimits limits);
   ~WebSocketSession();
 
   // Completes the upgrade 'request' already read by the HTTP session.
-  void Run(boost::beast::http::request<boost::beast::http::string_body> request);
+  void Run(
+      boost::beast::http::request<boost::beast::http::string_body> request);
 
   // Thread-safe. Queues a text frame. 'must_deliver' frames are never dropped
   // for a slow client; if they alone overflow the queue the client is closed.
-  void Send(std::shared_ptr<const std::string> frame, bool must_deliver = false);
+  void Send(std::shared_ptr<const std::string> frame,
+            bool must_deliver = false);
   // Thread-safe. Sends a close frame after what is queued.
   void Close(boost::beast::websocket::close_code code, std::string reason);
 

@@ -8,7 +8,8 @@ namespace canary::storage {
 namespace {
 
 Unexpected SqlError(sqlite3* db, std::string_view what) {
-  return MakeError("sqlite_error", std::string(what) + ": " + (db ? sqlite3_errmsg(db) : "?"));
+  return MakeError("sqlite_error",
+                   std::string(what) + ": " + (db ? sqlite3_errmsg(db) : "?"));
 }
 
 }  // namespace
@@ -31,19 +32,22 @@ Statement::~Statement() {
 }
 
 Statement& Statement::Bind(int index, int64_t value) {
-  if (sqlite3_bind_int64(stmt_, index, value) != SQLITE_OK && bind_error_.empty()) {
+  if (sqlite3_bind_int64(stmt_, index, value) != SQLITE_OK &&
+      bind_error_.empty()) {
     bind_error_ = sqlite3_errmsg(db_);
   }
   return *this;
 }
 Statement& Statement::Bind(int index, double value) {
-  if (sqlite3_bind_double(stmt_, index, value) != SQLITE_OK && bind_error_.empty()) {
+  if (sqlite3_bind_double(stmt_, index, value) != SQLITE_OK &&
+      bind_error_.empty()) {
     bind_error_ = sqlite3_errmsg(db_);
   }
   return *this;
 }
 Statement& Statement::Bind(int index, std::string_view value) {
-  if (sqlite3_bind_text(stmt_, index, value.data(), static_cast<int>(value.size()),
+  if (sqlite3_bind_text(stmt_, index, value.data(),
+                        static_cast<int>(value.size()),
                         SQLITE_TRANSIENT) != SQLITE_OK &&
       bind_error_.empty()) {
     bind_error_ = sqlite3_errmsg(db_);
@@ -52,7 +56,8 @@ Statement& Statement::Bind(int index, std::string_view value) {
 }
 
 Result<bool> Statement::Step() {
-  if (!bind_error_.empty()) return MakeError("sqlite_error", "bind: " + bind_error_);
+  if (!bind_error_.empty())
+    return MakeError("sqlite_error", "bind: " + bind_error_);
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
@@ -73,25 +78,32 @@ void Statement::Reset() {
   bind_error_.clear();
 }
 
-int64_t Statement::ColumnInt(int index) const { return sqlite3_column_int64(stmt_, index); }
-double Statement::ColumnDouble(int index) const { return sqlite3_column_double(stmt_, index); }
+int64_t Statement::ColumnInt(int index) const {
+  return sqlite3_column_int64(stmt_, index);
+}
+double Statement::ColumnDouble(int index) const {
+  return sqlite3_column_double(stmt_, index);
+}
 std::string Statement::ColumnText(int index) const {
   const auto* p = sqlite3_column_text(stmt_, index);
-  return p ? std::string(reinterpret_cast<const char*>(p),
-                         static_cast<std::size_t>(sqlite3_column_bytes(stmt_, index)))
+  return p ? std::string(
+                 reinterpret_cast<const char*>(p),
+                 static_cast<std::size_t>(sqlite3_column_bytes(stmt_, index)))
            : std::string();
 }
 
 Result<Database> Database::Open(const std::string& path) {
   sqlite3* raw = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &raw,
-                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                                 nullptr);
+  const int rc = sqlite3_open_v2(
+      path.c_str(), &raw,
+      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+      nullptr);
   Database db(raw, path);
   if (rc != SQLITE_OK) return SqlError(raw, "open " + path);
   sqlite3_busy_timeout(raw, 5000);
-  for (const char* pragma : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
-                             "PRAGMA foreign_keys=ON"}) {
+  for (const char* pragma :
+       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
+        "PRAGMA foreign_keys=ON"}) {
     // journal_mode returns a row, so step rather than exec-and-ignore.
     auto stmt = db.Prepare(pragma);
     if (!stmt) return Unexpected{stmt.error()};
@@ -112,7 +124,8 @@ Database& Database::operator=(Database&& o) noexcept {
 }
 Database::~Database() {
   if (db_) {
-    sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+    sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr,
+                              nullptr);
     sqlite3_close(db_);
   }
 }
@@ -130,8 +143,8 @@ Status Database::Exec(std::string_view sql) {
 
 Result<Statement> Database::Prepare(std::string_view sql) {
   sqlite3_stmt* stmt = nullptr;
-  if (sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt, nullptr) !=
-      SQLITE_OK) {
+  if (sqlite3_prepare_v2(db_, sql.data(), static_cast<int>(sql.size()), &stmt,
+                         nullptr) != SQLITE_OK) {
     return SqlError(db_, "prepare");
   }
   return Statement(db_, stmt);
@@ -145,17 +158,20 @@ Result<int64_t> Database::UserVersion() {
   return *row ? stmt->ColumnInt(0) : 0;
 }
 
-int64_t Database::LastInsertRowId() const { return sqlite3_last_insert_rowid(db_); }
+int64_t Database::LastInsertRowId() const {
+  return sqlite3_last_insert_rowid(db_);
+}
 
 Status Database::Checkpoint() {
-  if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr) !=
-      SQLITE_OK) {
+  if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE,
+                                nullptr, nullptr) != SQLITE_OK) {
     return SqlError(db_, "checkpoint");
   }
   return OkStatus();
 }
 
-Transaction::Transaction(Database& db) : db_(db), begin_(db.Exec("BEGIN IMMEDIATE")) {}
+Transaction::Transaction(Database& db)
+    : db_(db), begin_(db.Exec("BEGIN IMMEDIATE")) {}
 Transaction::~Transaction() {
   if (!done_ && begin_) (void)db_.Exec("ROLLBACK");
 }

@@ -55,7 +55,8 @@ class Database {
   Database& operator=(Database&&) noexcept;
   ~Database();  // Checkpoints the WAL and closes.
 
-  Status Exec(std::string_view sql);  // For schema statements without parameters.
+  Status Exec(
+      std::string_view sql);  // For schema statements without parameters.
   Result<Statement> Prepare(std::string_view sql);
   Result<int64_t> UserVersion();
   int64_t LastInsertRowId() const;

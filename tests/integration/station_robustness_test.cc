@@ -6,8 +6,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "tests/support/station_process.h"
 
@@ -20,11 +20,13 @@ using testing::StationProcess;
 using testing::WsClient;
 
 Json Msg(const std::string& type, uint64_t seq, Json data) {
-  return {{"v", 0}, {"type", type}, {"robot", "ugv9"}, {"seq", seq}, {"stamp", 1797052180.0},
-          {"data", std::move(data)}};
+  return {{"v", 0},     {"type", type},          {"robot", "ugv9"},
+          {"seq", seq}, {"stamp", 1797052180.0}, {"data", std::move(data)}};
 }
 
-Json Hello() { return Msg("hello", 0, {{"kind", "ugv"}, {"boot_id", "test-boot"}}); }
+Json Hello() {
+  return Msg("hello", 0, {{"kind", "ugv"}, {"boot_id", "test-boot"}});
+}
 
 Json ExpectError(WsClient& ws, const std::string& code) {
   auto frame = ws.Read(5);
@@ -38,10 +40,14 @@ Json ExpectError(WsClient& ws, const std::string& code) {
 }
 
 Json Scan(int beams, double value) {
-  return {{"sensor_id", "laser0"}, {"angle_min_rad", -1.5707963},
-          {"angle_max_rad", 1.5707963}, {"angle_increment_rad", 3.1415926 / (beams - 1)},
-          {"range_min_m", 0.1}, {"range_max_m", 30.0},
-          {"ranges_m", Json(std::vector<double>(static_cast<std::size_t>(beams), value))}};
+  return {{"sensor_id", "laser0"},
+          {"angle_min_rad", -1.5707963},
+          {"angle_max_rad", 1.5707963},
+          {"angle_increment_rad", 3.1415926 / (beams - 1)},
+          {"range_min_m", 0.1},
+          {"range_max_m", 30.0},
+          {"ranges_m",
+           Json(std::vector<double>(static_cast<std::size_t>(beams), value))}};
 }
 
 TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
@@ -59,17 +65,23 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
 
   ws.SendText("{this is not json");
   ExpectError(ws, "bad_json");
-  ws.SendText(R"({"v":0,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
+  ws.SendText(
+      R"({"v":0,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
   ExpectError(ws, "bad_json");  // NaN is not JSON.
-  ws.SendText(Msg("odometry", 3, {{"x_m", "ten"}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
+  ws.SendText(
+      Msg("odometry", 3, {{"x_m", "ten"}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
   ExpectError(ws, "bad_field");
-  ws.SendText(Msg("odometry", 4, {{"x_m", 1e300}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
+  ws.SendText(
+      Msg("odometry", 4, {{"x_m", 1e300}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
   ExpectError(ws, "bad_field");
   ws.SendText(Msg("laser_scan", 5, Scan(181, -1.0)).dump());
   ExpectError(ws, "bad_field");  // Negative ranges.
   ws.SendText(Msg("laser_scan", 6, Scan(20000, 1.0)).dump());
   ExpectError(ws, "bad_field");  // Too many beams.
-  ws.SendText(Msg("gas", 7, {{"sensor_id", "g"}, {"gas", "H2S"}, {"value", -3}, {"unit", "ppm"}}).dump());
+  ws.SendText(
+      Msg("gas", 7,
+          {{"sensor_id", "g"}, {"gas", "H2S"}, {"value", -3}, {"unit", "ppm"}})
+          .dump());
   ExpectError(ws, "bad_field");
   ws.SendText(Msg("teleport", 8, Json::object()).dump());
   ExpectError(ws, "unknown_type");
@@ -84,8 +96,10 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
 
   // The link still works: a valid message is accepted (no error for seq 10),
   // then a replay of seq 10 is refused as stale.
-  ws.SendText(Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
-  ws.SendText(Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
+  ws.SendText(
+      Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
+  ws.SendText(
+      Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
   const Json stale = ExpectError(ws, "stale_seq");
   EXPECT_EQ(stale["seq"], 10);
 
@@ -150,7 +164,8 @@ TEST(StationRobustnessTest, HttpErrorsAreJsonAndSpecific) {
   EXPECT_NE(r.content_type.find("javascript"), std::string::npos);
 }
 
-TEST(StationRobustnessTest, SigtermClosesSocketsWithGoingAwayAndFlushesTheDatabase) {
+TEST(StationRobustnessTest,
+     SigtermClosesSocketsWithGoingAwayAndFlushesTheDatabase) {
   StationProcess station;
   WsClient robot(station.port(), "/robot");
   robot.SendText(Hello().dump());
@@ -168,15 +183,20 @@ TEST(StationRobustnessTest, SigtermClosesSocketsWithGoingAwayAndFlushesTheDataba
   EXPECT_EQ(station.process().Wait(10), 0) << station.log();
   // The WAL was checkpointed into the main file and the file is sound.
   const auto wal = station.db_path() + "-wal";
-  EXPECT_TRUE(!std::filesystem::exists(wal) || std::filesystem::file_size(wal) == 0);
+  EXPECT_TRUE(!std::filesystem::exists(wal) ||
+              std::filesystem::file_size(wal) == 0);
   sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open_v2(station.db_path().c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_open_v2(station.db_path().c_str(), &db,
+                            SQLITE_OPEN_READONLY, nullptr),
+            SQLITE_OK);
   sqlite3_stmt* stmt = nullptr;
   sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &stmt, nullptr);
   ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
-  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)), "ok");
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)),
+               "ok");
   sqlite3_finalize(stmt);
-  sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM robots WHERE id = 'ugv9'", -1, &stmt, nullptr);
+  sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM robots WHERE id = 'ugv9'", -1,
+                     &stmt, nullptr);
   ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
   EXPECT_EQ(sqlite3_column_int(stmt, 0), 1);
   sqlite3_finalize(stmt);
@@ -187,10 +207,11 @@ TEST(StationRobustnessTest, SigtermClosesSocketsWithGoingAwayAndFlushesTheDataba
 
 TEST(StationRobustnessTest, RefusesToStartOnABusyPortWithAClearError) {
   StationProcess first;
-  testing::ChildProcess second(testing::BinDir() + "/canary-station",
-                               {"--listen", "127.0.0.1:" + std::to_string(first.port()), "--db",
-                                (first.dir() / "other.db").string()},
-                               (first.dir() / "second.log").string());
+  testing::ChildProcess second(
+      testing::BinDir() + "/canary-station",
+      {"--listen", "127.0.0.1:" + std::to_string(first.port()), "--db",
+       (first.dir() / "other.db").string()},
+      (first.dir() / "second.log").string());
   EXPECT_EQ(second.Wait(10), 2);
   std::ifstream in(first.dir() / "second.log");
   std::stringstream s;

@@ -58,12 +58,14 @@ struct LiveMap {
   int At(double x, double y) const {
     const auto cx = static_cast<int64_t>(std::floor(x / resolution_m));
     const auto cy = static_cast<int64_t>(std::floor(y / resolution_m));
-    auto fdiv = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+    auto fdiv = [](int64_t a, int64_t b) {
+      return a >= 0 ? a / b : -((-a + b - 1) / b);
+    };
     const int64_t tx = fdiv(cx, tile_cells), ty = fdiv(cy, tile_cells);
     auto it = tiles.find({tx, ty});
     if (it == tiles.end()) return 255;
-    return it->second[static_cast<std::size_t>((cy - ty * tile_cells) * tile_cells +
-                                               (cx - tx * tile_cells))];
+    return it->second[static_cast<std::size_t>(
+        (cy - ty * tile_cells) * tile_cells + (cx - tx * tile_cells))];
   }
 };
 
@@ -98,9 +100,10 @@ class MissionTest : public ::testing::Test {
   // the mine scenario (about 365 simulated seconds) at 50 times real time.
   static void SetUpTestSuite() {
     station_ = new StationProcess();
-    sim_status_ = station_->RunSim(
-        {"--scenario", "mine", "--robots", "ugv1", "--duration", "380", "--speed", "50", "--seed", "7"},
-        120);
+    sim_status_ =
+        station_->RunSim({"--scenario", "mine", "--robots", "ugv1",
+                          "--duration", "380", "--speed", "50", "--seed", "7"},
+                         120);
   }
   static void TearDownTestSuite() {
     delete station_;
@@ -112,7 +115,9 @@ class MissionTest : public ::testing::Test {
 StationProcess* MissionTest::station_ = nullptr;
 int MissionTest::sim_status_ = -1;
 
-TEST_F(MissionTest, SimulatorDeliversEverything) { EXPECT_EQ(sim_status_, 0) << station_->log(); }
+TEST_F(MissionTest, SimulatorDeliversEverything) {
+  EXPECT_EQ(sim_status_, 0) << station_->log();
+}
 
 TEST_F(MissionTest, AlarmsAreRaisedNearTheSourcesOfTheirGas) {
   const auto res = HttpGet(station_->port(), "/api/alarms?limit=1000");
@@ -135,33 +140,42 @@ TEST_F(MissionTest, AlarmsAreRaisedNearTheSourcesOfTheirGas) {
     // The sensor lags (tau 3-5 s) and odometry drifts, so allow a few metres;
     // the sources are 20 m apart, so this still tells them apart.
     EXPECT_LT(nearest, 8.0) << a.dump();
-    EXPECT_TRUE(a["level"] == "A1" || a["level"] == "A2" || a["level"] == "IDLH") << a.dump();
+    EXPECT_TRUE(a["level"] == "A1" || a["level"] == "A2" ||
+                a["level"] == "IDLH")
+        << a.dump();
   }
   EXPECT_GE(per_gas["CH4"], 1);
   EXPECT_GE(per_gas["H2S"], 1);
   EXPECT_EQ(per_gas["O2"], 0);  // O2 stays above 19.5 %vol in this scenario.
   // Newest first.
   for (std::size_t i = 1; i < alarms.size(); ++i) {
-    EXPECT_GE(alarms[i - 1]["time"].get<std::string>(), alarms[i]["time"].get<std::string>());
+    EXPECT_GE(alarms[i - 1]["time"].get<std::string>(),
+              alarms[i]["time"].get<std::string>());
   }
 }
 
 TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
   sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open_v2(station_->db_path().c_str(), &db, SQLITE_OPEN_READONLY, nullptr),
+  ASSERT_EQ(sqlite3_open_v2(station_->db_path().c_str(), &db,
+                            SQLITE_OPEN_READONLY, nullptr),
             SQLITE_OK);
   sqlite3_stmt* stmt = nullptr;
-  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT x_m, y_m, z_m, lat_deg, lon_deg, alt_m, gas FROM alarms",
-                               -1, &stmt, nullptr),
-            SQLITE_OK);
-  auto frame = geo::LocalFrame::Create({{50.9296, 13.3400, 400.0}, 0.0});  // Station default.
+  ASSERT_EQ(
+      sqlite3_prepare_v2(
+          db, "SELECT x_m, y_m, z_m, lat_deg, lon_deg, alt_m, gas FROM alarms",
+          -1, &stmt, nullptr),
+      SQLITE_OK);
+  auto frame = geo::LocalFrame::Create(
+      {{50.9296, 13.3400, 400.0}, 0.0});  // Station default.
   ASSERT_TRUE(frame.has_value());
   int rows = 0;
   while (sqlite3_step(stmt) == SQLITE_ROW) {
     ++rows;
-    const double x = sqlite3_column_double(stmt, 0), y = sqlite3_column_double(stmt, 1),
+    const double x = sqlite3_column_double(stmt, 0),
+                 y = sqlite3_column_double(stmt, 1),
                  z = sqlite3_column_double(stmt, 2);
-    const double lat = sqlite3_column_double(stmt, 3), lon = sqlite3_column_double(stmt, 4);
+    const double lat = sqlite3_column_double(stmt, 3),
+                 lon = sqlite3_column_double(stmt, 4);
     // Within a kilometre of the site, and exactly where the site frame puts it.
     EXPECT_NEAR(lat, 50.9296, 0.01);
     EXPECT_NEAR(lon, 13.34, 0.015);
@@ -172,7 +186,8 @@ TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
   }
   sqlite3_finalize(stmt);
   sqlite3_close(db);
-  const Json api = Json::parse(HttpGet(station_->port(), "/api/alarms?limit=1").body);
+  const Json api =
+      Json::parse(HttpGet(station_->port(), "/api/alarms?limit=1").body);
   EXPECT_EQ(api["total"].get<int>(), rows);
   EXPECT_GE(rows, 2);
 }
@@ -189,11 +204,14 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
   for (const auto& [key, bytes] : map.tiles) {
     for (int cy = 0; cy < map.tile_cells; ++cy) {
       for (int cx = 0; cx < map.tile_cells; ++cx) {
-        const uint8_t v = bytes[static_cast<std::size_t>(cy * map.tile_cells + cx)];
+        const uint8_t v =
+            bytes[static_cast<std::size_t>(cy * map.tile_cells + cx)];
         if (v == 255 || v < 65) continue;
         ++occupied;
-        const double x = (key.first * map.tile_cells + cx + 0.5) * map.resolution_m;
-        const double y = (key.second * map.tile_cells + cy + 0.5) * map.resolution_m;
+        const double x =
+            (key.first * map.tile_cells + cx + 0.5) * map.resolution_m;
+        const double y =
+            (key.second * map.tile_cells + cy + 0.5) * map.resolution_m;
         const double d = sim::DistanceToNearestWall(walls, {x, y});
         if (d < 0.5) ++near_wall;
         if (d < 1.5) ++within_1_5;
@@ -201,7 +219,8 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
     }
   }
   ASSERT_GT(occupied, 500);
-  std::printf("map check: %d of %d occupied cells within 0.5 m of a wall\n", near_wall, occupied);
+  std::printf("map check: %d of %d occupied cells within 0.5 m of a wall\n",
+              near_wall, occupied);
   EXPECT_GT(static_cast<double>(within_1_5) / occupied, 0.99);
   EXPECT_GT(static_cast<double>(near_wall) / occupied, 0.8)
       << near_wall << " of " << occupied << " occupied cells near a wall";
@@ -217,7 +236,8 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
     return false;
   };
   EXPECT_TRUE(occupied_near(0.0, 22.0, 0.5));  // West rib north of the portal.
-  EXPECT_TRUE(occupied_near(5.0, 9.0, 0.5));   // Pillar (5..13, 5..13), west face.
+  EXPECT_TRUE(
+      occupied_near(5.0, 9.0, 0.5));  // Pillar (5..13, 5..13), west face.
   // Open roadway is free, and the inside of a pillar was never seen.
   const int roadway = map.At(2.5, 15.5);
   EXPECT_TRUE(roadway != 255 && roadway < 35) << roadway;
@@ -237,13 +257,16 @@ TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
                        robots[0]["pose"]["y_m"].get<double>() - 15.5),
             4.0);
   const Json& trajectory = map.snapshot["trajectories"]["ugv1"];
-  ASSERT_GT(trajectory.size(), 1000u);  // 173 m at one point per 5 cm, decimated to 5000.
+  ASSERT_GT(trajectory.size(),
+            1000u);  // 173 m at one point per 5 cm, decimated to 5000.
   EXPECT_FALSE(map.snapshot["alarms"].empty());
-  const Json robots_api = Json::parse(HttpGet(station_->port(), "/api/robots").body);
+  const Json robots_api =
+      Json::parse(HttpGet(station_->port(), "/api/robots").body);
   ASSERT_EQ(robots_api["robots"].size(), 1u);
   EXPECT_EQ(robots_api["robots"][0]["kind"], "ugv");
   EXPECT_FALSE(robots_api["robots"][0]["last_seen"].get<std::string>().empty());
-  const Json health = Json::parse(HttpGet(station_->port(), "/api/health").body);
+  const Json health =
+      Json::parse(HttpGet(station_->port(), "/api/health").body);
   EXPECT_EQ(health["status"], "ok");
   EXPECT_EQ(health["messages_rejected"], 0) << health.dump();
   EXPECT_GT(health["messages_accepted"].get<int>(), 10000);

@@ -24,11 +24,13 @@ using tcp = net::ip::tcp;
 
 std::string BinDir() {
   const char* dir = std::getenv("CANARY_BIN_DIR");
-  if (dir == nullptr) throw std::runtime_error("CANARY_BIN_DIR is not set (run through ctest)");
+  if (dir == nullptr)
+    throw std::runtime_error("CANARY_BIN_DIR is not set (run through ctest)");
   return dir;
 }
 
-ChildProcess::ChildProcess(const std::string& program, const std::vector<std::string>& args,
+ChildProcess::ChildProcess(const std::string& program,
+                           const std::vector<std::string>& args,
                            const std::string& log_path) {
   std::vector<std::string> argv_storage = {program};
   argv_storage.insert(argv_storage.end(), args.begin(), args.end());
@@ -60,8 +62,9 @@ void ChildProcess::Signal(int signal) {
 }
 
 std::optional<int> ChildProcess::Wait(double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
   while (true) {
     int status = 0;
     const pid_t r = waitpid(pid_, &status, WNOHANG);
@@ -80,12 +83,14 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
          ("canary-it-" + std::to_string(getpid()) + "-" + std::to_string(rd()));
   std::filesystem::create_directories(dir_);
   const auto port_file = dir_ / "port";
-  std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--port-file", port_file.string(),
-                                   "--db", db_path()};
+  std::vector<std::string> args = {"--listen",    "127.0.0.1:0",
+                                   "--port-file", port_file.string(),
+                                   "--db",        db_path()};
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   process_ = std::make_unique<ChildProcess>(BinDir() + "/canary-station", args,
                                             (dir_ / "station.log").string());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (std::chrono::steady_clock::now() < deadline) {
     std::ifstream in(port_file);
     int port = 0;
@@ -101,7 +106,8 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
 StationProcess::~StationProcess() {
   process_.reset();
   std::error_code ec;
-  if (std::getenv("CANARY_KEEP_TEST_DIRS") == nullptr) std::filesystem::remove_all(dir_, ec);
+  if (std::getenv("CANARY_KEEP_TEST_DIRS") == nullptr)
+    std::filesystem::remove_all(dir_, ec);
 }
 
 std::string StationProcess::log() const {
@@ -111,12 +117,19 @@ std::string StationProcess::log() const {
   return s.str();
 }
 
-int StationProcess::RunSim(const std::vector<std::string>& args, double timeout_s) {
-  std::vector<std::string> all = {"--station", "ws://127.0.0.1:" + std::to_string(port_)};
+int StationProcess::RunSim(const std::vector<std::string>& args,
+                           double timeout_s) {
+  auto sim = StartSim(args);
+  return sim->Wait(timeout_s).value_or(-1);
+}
+
+std::unique_ptr<ChildProcess> StationProcess::StartSim(
+    const std::vector<std::string>& args) {
+  std::vector<std::string> all = {"--station",
+                                  "ws://127.0.0.1:" + std::to_string(port_)};
   all.insert(all.end(), args.begin(), args.end());
-  ChildProcess sim(BinDir() + "/canary-sim", all, (dir_ / "sim.log").string());
-  auto status = sim.Wait(timeout_s);
-  return status.value_or(-1);
+  return std::make_unique<ChildProcess>(BinDir() + "/canary-sim", all,
+                                        (dir_ / "sim.log").string());
 }
 
 HttpResult HttpGet(unsigned short port, const std::string& target) {
@@ -132,13 +145,14 @@ HttpResult HttpGet(unsigned short port, const std::string& target) {
   http::read(stream, buffer, res);
   beast::error_code ec;
   stream.socket().shutdown(tcp::socket::shutdown_both, ec);
-  return {static_cast<int>(res.result_int()), std::string(res[http::field::content_type]),
-          res.body()};
+  return {static_cast<int>(res.result_int()),
+          std::string(res[http::field::content_type]), res.body()};
 }
 
 WsClient::WsClient(unsigned short port, const std::string& path) : ws_(ioc_) {
   beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
-  beast::get_lowest_layer(ws_).connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  beast::get_lowest_layer(ws_).connect(
+      tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   ws_.handshake("127.0.0.1:" + std::to_string(port), path);
   beast::get_lowest_layer(ws_).expires_never();
   ws_.read_message_max(64 << 20);
@@ -165,13 +179,15 @@ std::optional<std::string> WsClient::Read(double timeout_s) {
     } else {
       last_error_ = ec.message();
       // The peer's close frame may have arrived even when echoing it failed.
-      if (ec == websocket::error::closed || ws_.reason().code != websocket::close_code::none) {
+      if (ec == websocket::error::closed ||
+          ws_.reason().code != websocket::close_code::none) {
         close_code_ = static_cast<int>(ws_.reason().code);
       }
     }
   });
   ioc_.restart();
-  ioc_.run_for(std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  ioc_.run_for(
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
   if (!done) {
     // Abandon the read: close the socket so the handler runs, then drain.
     beast::get_lowest_layer(ws_).socket().cancel();

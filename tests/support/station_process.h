@@ -51,6 +51,8 @@ class StationProcess {
   ChildProcess& process() { return *process_; }
   // Runs canary-sim against this station to completion; its exit status.
   int RunSim(const std::vector<std::string>& args, double timeout_s);
+  // Starts canary-sim against this station and returns at once.
+  std::unique_ptr<ChildProcess> StartSim(const std::vector<std::string>& args);
 
  private:
   std::filesystem::path dir_;

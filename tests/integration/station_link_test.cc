@@ -1,0 +1,113 @@
+// The link as it fails in a mine: a robot that goes silent without closing
+// (out of radio range) and a station that restarts under a running robot.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "tests/support/station_process.h"
+
+namespace canary {
+namespace {
+
+using Json = nlohmann::json;
+using testing::HttpGet;
+using testing::StationProcess;
+
+// Polls 'predicate' every 100 ms; returns the seconds it took, or -1.
+double WaitUntil(const std::function<bool()>& predicate, double timeout_s) {
+  const auto start = std::chrono::steady_clock::now();
+  while (true) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    if (predicate()) return elapsed;
+    if (elapsed > timeout_s) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+Json Health(const StationProcess& s) {
+  return Json::parse(HttpGet(s.port(), "/api/health").body);
+}
+
+bool RobotConnected(const StationProcess& s, const std::string& id) {
+  const Json body = Json::parse(HttpGet(s.port(), "/api/robots").body);
+  for (const auto& r : body["robots"]) {
+    if (r["id"] == id) return r["connected"].get<bool>();
+  }
+  return false;
+}
+
+TEST(StationLinkTest, ASilentRobotIsMarkedDisconnectedAndComesBack) {
+  StationProcess station;
+  auto sim =
+      station.StartSim({"--robots", "ugv1", "--speed", "1", "--duration", "0"});
+  ASSERT_GE(WaitUntil([&] { return RobotConnected(station, "ugv1"); }, 10), 0);
+  // Frozen robot: its TCP connection stays open but nothing moves on it,
+  // not even pong replies. The station's idle timeout (10 s) must notice.
+  sim->Signal(SIGSTOP);
+  const double lost_after =
+      WaitUntil([&] { return !RobotConnected(station, "ugv1"); }, 25);
+  EXPECT_GE(lost_after, 5.0);  // Not before the timeout ...
+  EXPECT_GT(lost_after, 0) << "the station never noticed the silent robot";
+  EXPECT_LE(lost_after, 25.0);  // ... and not much after it.
+  // The robot wakes up, finds its link dead, reconnects and says hello again.
+  const uint64_t before = Health(station)["messages_accepted"];
+  sim->Signal(SIGCONT);
+  EXPECT_GE(WaitUntil([&] { return RobotConnected(station, "ugv1"); }, 20), 0);
+  EXPECT_GE(WaitUntil(
+                [&] {
+                  return Health(station)["messages_accepted"].get<uint64_t>() >
+                         before + 20;
+                },
+                10),
+            0);
+  sim->Signal(SIGTERM);
+  EXPECT_EQ(sim->Wait(10), 0);
+}
+
+TEST(StationLinkTest, RobotsReconnectToARestartedStationAndHistoryStays) {
+  StationProcess first;
+  auto sim = first.StartSim(
+      {"--robots", "ugv1", "--speed", "20", "--duration", "0", "--seed", "5"});
+  // 20 x real time: the methane feeder (about 150 simulated seconds in) is
+  // reached within 10 s.
+  ASSERT_GE(
+      WaitUntil([&] { return Health(first)["alarms_total"].get<int>() > 0; },
+                30),
+      0)
+      << first.log();
+  const int alarms_before =
+      Json::parse(HttpGet(first.port(), "/api/alarms?limit=1").body)["total"]
+          .get<int>();
+  first.process().Signal(SIGTERM);
+  ASSERT_EQ(first.process().Wait(10), 0);
+
+  // A new station on the same port and the same database file.
+  StationProcess second({"--listen",
+                         "127.0.0.1:" + std::to_string(first.port()), "--db",
+                         first.db_path()});
+  ASSERT_EQ(second.port(), first.port());
+  EXPECT_GE(WaitUntil([&] { return RobotConnected(second, "ugv1"); }, 15), 0)
+      << "the robot did not reconnect";
+  const Json alarms =
+      Json::parse(HttpGet(second.port(), "/api/alarms?limit=1000").body);
+  EXPECT_GE(alarms["total"].get<int>(), alarms_before);
+  // Robot messages flow into the new station; none is refused as a duplicate
+  // of what the old station took (the sequence continues, same boot).
+  EXPECT_GE(
+      WaitUntil(
+          [&] { return Health(second)["messages_accepted"].get<int>() > 100; },
+          10),
+      0);
+  EXPECT_EQ(Health(second)["messages_rejected"], 0) << Health(second).dump();
+  sim->Signal(SIGTERM);
+  EXPECT_EQ(sim->Wait(10), 0);
+}
+
+}  // namespace
+}  // namespace canary
