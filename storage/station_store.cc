@@ -31,7 +31,7 @@ CREATE TABLE alarms (
   lon_deg REAL NOT NULL CHECK (lon_deg BETWEEN -180 AND 180),
   alt_m REAL NOT NULL
 );
-CREATE INDEX alarms_by_time ON alarms (time_ns DESC, id DESC);
+CREATE INDEX alarms_by_time ON alarms (time_ns);
 CREATE TABLE robots (
   id TEXT PRIMARY KEY,
   kind TEXT NOT NULL CHECK (kind IN ('ugv', 'uav')),
@@ -132,9 +132,8 @@ Result<std::vector<AlarmRecord>> StationStore::ListAlarms(int64_t limit,
                                                           int64_t offset) {
   limit = std::clamp<int64_t>(limit, 1, 1000);
   offset = std::max<int64_t>(offset, 0);
-  auto stmt = db_.Prepare(
-      std::string("SELECT ") + kAlarmColumns +
-      " FROM alarms ORDER BY time_ns DESC, id DESC LIMIT ? OFFSET ?");
+  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
+                          " FROM alarms ORDER BY id DESC LIMIT ? OFFSET ?");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, limit).Bind(2, offset);
   std::vector<AlarmRecord> out;

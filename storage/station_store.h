@@ -48,7 +48,8 @@ class StationStore {
 
   // Stores 'alarm' in its own committed transaction; returns its id.
   Result<int64_t> InsertAlarm(const AlarmRecord& alarm);
-  // Newest first (by reading time, then id). 'limit' 1..1000.
+  // Newest first in the order the station accepted them (so a robot with a
+  // wrong clock cannot bury an alarm). 'limit' 1..1000.
   Result<std::vector<AlarmRecord>> ListAlarms(int64_t limit, int64_t offset);
   Result<int64_t> CountAlarms();
 

@@ -56,6 +56,32 @@ Result<double> ConvertConcentration(double value, std::string_view from,
   return value * *f / *t;
 }
 
+std::optional<double> LowerExplosiveLimitPercentVol(std::string_view gas) {
+  if (gas == "CH4") return 5.0;
+  if (gas == "H2") return 4.0;
+  if (gas == "C3H8") return 2.1;
+  if (gas == "CO") return 12.5;
+  return std::nullopt;
+}
+
+Result<double> ConvertGasConcentration(std::string_view gas, double value,
+                                       std::string_view from,
+                                       std::string_view to) {
+  if (from != "%LEL" && to != "%LEL")
+    return ConvertConcentration(value, from, to);
+  const auto lel = LowerExplosiveLimitPercentVol(gas);
+  if (!lel) {
+    return MakeError("unknown_unit", "no lower explosive limit known for '" +
+                                         std::string(gas) + "'");
+  }
+  if (from == "%LEL" && to == "%LEL") return value;
+  if (from == "%LEL")
+    return ConvertConcentration(value / 100.0 * *lel, "%vol", to);
+  auto vol = ConvertConcentration(value, from, "%vol");
+  if (!vol) return vol;
+  return *vol / *lel * 100.0;
+}
+
 GasAlarmTracker::GasAlarmTracker(GasThresholds thresholds)
     : thresholds_(std::move(thresholds)) {}
 
@@ -86,7 +112,10 @@ std::optional<AlarmTransition> GasAlarmTracker::Update(double value) {
   if (!std::isfinite(value)) return std::nullopt;
   const AlarmLevel next = LevelFor(value, level_);
   if (next == level_) return std::nullopt;
-  AlarmTransition tr{level_, next, 0};
+  AlarmTransition tr{level_, next, 0, false};
+  tr.raised = thresholds_.oxygen
+                  ? next != AlarmLevel::kNone
+                  : static_cast<int>(next) > static_cast<int>(level_);
   switch (next) {
     case AlarmLevel::kIdlh:
       tr.threshold = thresholds_.idlh.value_or(0);

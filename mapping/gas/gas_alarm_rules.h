@@ -46,11 +46,24 @@ std::vector<GasThresholds> DefaultGasThresholds();
 Result<double> ConvertConcentration(double value, std::string_view from,
                                     std::string_view to);
 
+// Lower explosive limit of 'gas' in %vol, where known: CH4 5.0 (the mine
+// practice the CH4 defaults follow; IEC 60079-20-1 gives 4.4), H2 4.0,
+// C3H8 2.1, CO 12.5.
+std::optional<double> LowerExplosiveLimitPercentVol(std::string_view gas);
+
+// As ConvertConcentration, and also to and from "%LEL" for gases with a
+// known lower explosive limit.
+Result<double> ConvertGasConcentration(std::string_view gas, double value,
+                                       std::string_view from,
+                                       std::string_view to);
+
 struct AlarmTransition {
   AlarmLevel from = AlarmLevel::kNone;
   AlarmLevel to = AlarmLevel::kNone;
   double threshold = 0;  // The threshold crossed, in the rules' unit.
-  bool raised() const { return static_cast<int>(to) > static_cast<int>(from); }
+  // A new hazard: a higher level, or for oxygen any move into A1 or A2
+  // (deficiency and enrichment are different hazards, not one scale).
+  bool raised = false;
 };
 
 // Level state for one gas on one sensor stream. Not thread-safe.

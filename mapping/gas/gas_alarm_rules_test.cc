@@ -32,7 +32,7 @@ TEST(GasAlarmRulesTest, RisingGasClimbsLevelsAndRaisesEach) {
   EXPECT_FALSE(t.Update(5).has_value());
   auto a1 = t.Update(12);
   ASSERT_TRUE(a1.has_value());
-  EXPECT_TRUE(a1->raised());
+  EXPECT_TRUE(a1->raised);
   EXPECT_EQ(a1->to, AlarmLevel::kA1);
   EXPECT_DOUBLE_EQ(a1->threshold, 10);
   auto a2 = t.Update(25);
@@ -61,7 +61,7 @@ TEST(GasAlarmRulesTest, HysteresisStopsChatter) {
   EXPECT_EQ(t.level(), AlarmLevel::kA1);
   auto cleared = t.Update(9.4);  // Below 9.5: clears.
   ASSERT_TRUE(cleared.has_value());
-  EXPECT_FALSE(cleared->raised());
+  EXPECT_FALSE(cleared->raised);
   EXPECT_EQ(t.level(), AlarmLevel::kNone);
 }
 
@@ -76,6 +76,28 @@ TEST(GasAlarmRulesTest, OxygenDeficiencyAlarmsWhenFalling) {
   auto high = t.Update(24.0);
   ASSERT_TRUE(high.has_value());
   EXPECT_EQ(high->to, AlarmLevel::kA2);
+}
+
+TEST(GasAlarmRulesTest, OxygenFromEnrichedToDeficientIsANewAlarm) {
+  GasAlarmTracker t(ThresholdsFor("O2"));
+  auto high = t.Update(24.0);
+  ASSERT_TRUE(high.has_value());
+  EXPECT_TRUE(high->raised);
+  auto low = t.Update(18.0);  // Straight from A2 (enriched) to A1 (deficient).
+  ASSERT_TRUE(low.has_value());
+  EXPECT_EQ(low->to, AlarmLevel::kA1);
+  EXPECT_TRUE(low->raised);
+  auto ok = t.Update(20.9);
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_FALSE(ok->raised);
+}
+
+TEST(GasAlarmRulesTest, ConvertsLowerExplosiveLimitForFlammables) {
+  EXPECT_DOUBLE_EQ(*ConvertGasConcentration("CH4", 20, "%LEL", "%vol"), 1.0);
+  EXPECT_DOUBLE_EQ(*ConvertGasConcentration("CH4", 1.5, "%vol", "%LEL"), 30.0);
+  EXPECT_DOUBLE_EQ(*ConvertGasConcentration("CH4", 10, "%LEL", "ppm"), 5000.0);
+  EXPECT_DOUBLE_EQ(*ConvertGasConcentration("H2S", 10, "ppm", "ppm"), 10.0);
+  EXPECT_FALSE(ConvertGasConcentration("H2S", 10, "%LEL", "ppm").has_value());
 }
 
 TEST(GasAlarmRulesTest, NonFiniteValuesAreIgnored) {

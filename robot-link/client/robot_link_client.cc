@@ -60,6 +60,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void Enqueue(Payload payload, Time stamp) {
+    // After Stop() nobody runs the io_context: posting would only pile up.
+    if (stopped_) return;
     net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
                      stamp]() mutable {
       RobotMessage m{{kProtocolVersion, std::string(TypeName(p)),
@@ -76,6 +78,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void Shutdown() {
+    stopped_ = true;
     net::post(ioc_, [self = shared_from_this()] {
       self->stopping_ = true;
       self->timer_.cancel();
@@ -240,7 +243,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void OnWrite(const ConnPtr& conn, beast::error_code ec) {
     conn->writing = false;
     auto frame = std::move(conn->in_flight);
-    if (ec || conn != conn_) {
+    if (ec) {
       // It may not have arrived: send it again on the next connection. The
       // station drops it by sequence number if it had.
       if (frame && !stopping_) queue_.push_front(std::string(*frame));
@@ -248,6 +251,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       if (conn == conn_) Fail(conn, "write", ec);
       return;
     }
+    if (conn != conn_) return;  // Written before that link died.
     sent_++;
     UpdatePending();
     MaybeWrite();
@@ -291,6 +295,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       std::chrono::system_clock::now().time_since_epoch().count());
   bool stopping_ = false;
   std::atomic<bool> connected_{false};
+  std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
       connects_{0};
   std::atomic<std::size_t> pending_{0};
@@ -308,7 +313,14 @@ void RobotLinkClient::Start() {
   impl_->Begin();
   thread_ = std::thread([impl = impl_] {
     try {
-      impl->ioc().run();
+      while (true) {
+        try {
+          impl->ioc().run();
+          break;
+        } catch (const std::exception& e) {
+          CANARY_LOG(Error) << "robot link client handler failed: " << e.what();
+        }
+      }
     } catch (const std::exception& e) {
       CANARY_LOG(Error) << "robot link client stopped: " << e.what();
     }

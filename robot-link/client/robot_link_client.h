@@ -54,7 +54,7 @@ class RobotLinkClient {
   // Starts the I/O thread and the first connection attempt.
   void Start();
   // Queues 'payload' stamped 'stamp' with the next sequence number.
-  // Thread-safe.
+  // Thread-safe; ignored after Stop().
   void Send(Payload payload, Time stamp);
   // Waits until everything queued is written and the link is up, at most
   // 'timeout_s'. Returns whether it got there.

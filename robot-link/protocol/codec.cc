@@ -165,7 +165,8 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
       if (std::abs(expected - static_cast<double>(ranges->size())) > 1) {
         r.Fail("ranges_m", "has " + std::to_string(ranges->size()) +
                                " entries but the angles imply " +
-                               std::to_string(static_cast<long>(expected)));
+                               std::to_string(static_cast<long long>(
+                                   std::min(expected, 1e12))));
       }
       s.ranges_m.reserve(ranges->size());
       for (const Json& v : *ranges) {
@@ -173,7 +174,8 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
           s.ranges_m.push_back(std::numeric_limits<float>::infinity());
         } else if (v.is_number() && std::isfinite(v.get<double>()) &&
                    v.get<double>() >= 0) {
-          s.ranges_m.push_back(static_cast<float>(v.get<double>()));
+          s.ranges_m.push_back(
+              static_cast<float>(std::min(v.get<double>(), 1e30)));
         } else {
           r.Fail("ranges_m", "entries must be non-negative numbers or null");
           break;
@@ -190,7 +192,8 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
           r.Fail("intensities", "entries must be finite numbers");
           break;
         }
-        s.intensities.push_back(static_cast<float>(v.get<double>()));
+        s.intensities.push_back(
+            static_cast<float>(std::clamp(v.get<double>(), -1e30, 1e30)));
       }
     }
   }
@@ -358,8 +361,8 @@ Result<RobotMessage> Decode(std::string_view text) {
   e.robot = env_reader.String("robot", 32);
   const double seq =
       env_reader.Number("seq", 0, 9007199254740991.0);  // 2^53 - 1.
-  const double stamp =
-      env_reader.Number("stamp", 0, 32503680000.0);  // Before year 3000.
+  const double stamp = env_reader.Number(
+      "stamp", 0, 4102444800.0);  // Before 2100 (fits int64 ns).
   if (!env_reader.ok())
     return MakeError("bad_envelope", env_reader.error().message);
   if (version != kProtocolVersion) {
@@ -415,7 +418,8 @@ std::string Encode(const RobotMessage& message) {
                {"seq", e.seq},
                {"stamp", ToUnixSeconds(e.stamp)},
                {"data", EncodePayload(message.payload)}};
-  return root.dump();
+  // Robot software may hand us non-UTF-8 ids; never throw over it.
+  return root.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
 std::string EncodeWelcome(std::string_view station_version) {

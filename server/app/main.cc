@@ -21,6 +21,19 @@ using namespace canary;
 
 namespace {
 
+// Handlers report errors as values; should one throw anyway (out of memory),
+// log it and keep serving rather than unwind through the io_context.
+void RunLoop(net::io_context& ioc) {
+  while (true) {
+    try {
+      ioc.run();
+      return;
+    } catch (const std::exception& e) {
+      CANARY_LOG(Error) << "network handler failed: " << e.what();
+    }
+  }
+}
+
 int Run(const server::StationConfig& config) {
   auto frame = geo::LocalFrame::Create(config.site);
   if (!frame) {
@@ -118,8 +131,8 @@ int Run(const server::StationConfig& config) {
 
   std::vector<std::thread> threads;
   for (int i = 1; i < config.network_threads; ++i)
-    threads.emplace_back([&] { ioc.run(); });
-  ioc.run();
+    threads.emplace_back([&] { RunLoop(ioc); });
+  RunLoop(ioc);
   for (auto& t : threads) t.join();
   station->Stop();
   CANARY_LOG(Info) << "stopped";

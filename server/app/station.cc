@@ -25,6 +25,13 @@ constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
 constexpr double kTrajectoryStepM = 0.05;
 constexpr auto kOdometryHistory = std::chrono::seconds(10);
 constexpr std::size_t kTilesPerFrame = 32;
+constexpr auto kHelloTimeout = std::chrono::seconds(10);
+constexpr auto kRealarmHoldoff = std::chrono::seconds(30);
+constexpr std::size_t kMaxGasesPerRobot = 16;
+constexpr std::size_t kMaxGasSensorsPerRobot = 32;
+constexpr std::size_t kMaxOdometryHistory = 1000;
+// Faster than any ground robot or small UAV: odometry implying it is corrupt.
+constexpr double kMaxPlausibleSpeedMps = 50.0;
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -115,23 +122,38 @@ void Station::Start() {
 
 void Station::ScheduleTimers() {
   RobotsTick();
-  tiles_timer_.expires_after(std::chrono::milliseconds(500));
-  tiles_timer_.async_wait([this](beast::error_code ec) {
-    if (!ec && !shutting_down_) FlushTiles();
-  });
-  stats_timer_.expires_after(std::chrono::seconds(2));
-  stats_timer_.async_wait([this](beast::error_code ec) {
-    if (!ec && !shutting_down_) BroadcastStats();
-  });
+  TilesTick();
+  StatsTick();
 }
 
 void Station::RobotsTick() {
-  // Robot frames at most 10 Hz per robot, however fast odometry comes.
+  // Robot frames at most 10 Hz per robot, however fast odometry comes. The
+  // timer is re-armed before the work, so a failing flush cannot stop it.
   robots_timer_.expires_after(std::chrono::milliseconds(100));
   robots_timer_.async_wait([this](beast::error_code ec) {
     if (ec || shutting_down_) return;
-    FlushRobots();
     RobotsTick();
+    FlushRobots();
+  });
+}
+
+void Station::TilesTick() {
+  tiles_timer_.expires_after(std::chrono::milliseconds(500));
+  tiles_timer_.async_wait([this](beast::error_code ec) {
+    if (ec || shutting_down_) return;
+    TilesTick();
+    FlushTiles();
+  });
+}
+
+void Station::StatsTick() {
+  stats_timer_.expires_after(std::chrono::seconds(2));
+  stats_timer_.async_wait([this](beast::error_code ec) {
+    if (ec || shutting_down_) return;
+    StatsTick();
+    CloseSilentLinks();
+    ResyncLaggingDashboards();
+    BroadcastStats();
   });
 }
 
@@ -141,7 +163,8 @@ void Station::BeginShutdown() {
     robots_timer_.cancel();
     tiles_timer_.cancel();
     stats_timer_.cancel();
-    FlushTiles();  // Last map state to dashboards before they go.
+    FlushRobots();  // Last robot and map state to dashboards.
+    FlushTiles();   // Last map state to dashboards before they go.
   });
   std::vector<std::shared_ptr<WebSocketSession>> open;
   {
@@ -165,7 +188,12 @@ std::size_t Station::open_websockets() const {
 
 void Station::Stop() {
   if (!pipeline_thread_.joinable()) return;
+  shutting_down_ = true;
+  // Timers are not thread-safe: cancel them on the pipeline thread.
   net::post(pipeline_, [this] {
+    robots_timer_.cancel();
+    tiles_timer_.cancel();
+    stats_timer_.cancel();
     if (auto s = store_.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
     } else {
@@ -173,7 +201,6 @@ void Station::Stop() {
     }
   });
   pipeline_guard_.reset();
-  robots_timer_.cancel();
   pipeline_thread_.join();
 }
 
@@ -196,11 +223,32 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
   } else if (target == "/live") {
     kind = ChannelKind::kLive;
     limits.max_message_bytes = 4096;
-  } else {
+    // The snapshot of a large site is must-deliver and must fit.
+    limits.max_queued_bytes = 64 << 20;
+  }
+  // Browsers send Origin and let any page open a WebSocket anywhere, so a
+  // page in the operator's browser could pose as a robot or read the feed.
+  // Robots send no Origin; dashboards must come from this station.
+  std::string refusal;
+  if (target != "/robot" && target != "/live") {
+    refusal = "no WebSocket at " + target;
+  } else if (const auto origin = request[http::field::origin];
+             !origin.empty()) {
+    const std::string host(request[http::field::host]);
+    const bool same_origin =
+        origin == "http://" + host || origin == "https://" + host;
+    if (target == "/robot" || !same_origin) {
+      refusal = "WebSocket from origin '" + std::string(origin) + "' refused";
+      CANARY_LOG(Warning) << refusal;
+    }
+  }
+  if (!refusal.empty()) {
     auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
-    auto res = std::make_shared<HttpResponse>(
-        ErrorResponse(http::status::not_found, "not_found",
-                      "no WebSocket at " + target, request.version(), false));
+    auto res = std::make_shared<HttpResponse>(ErrorResponse(
+        target == "/robot" || target == "/live" ? http::status::forbidden
+                                                : http::status::not_found,
+        target == "/robot" || target == "/live" ? "forbidden" : "not_found",
+        refusal, request.version(), false));
     http::async_write(
         *stream, *res, [stream, res](beast::error_code, std::size_t) {
           beast::error_code ec;
@@ -223,10 +271,20 @@ void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
                                                               : "dashboard")
                    << " connected from " << session->remote() << " (session "
                    << session->id() << ")";
+  if (shutting_down_) {
+    // Finished its handshake after the goodbyes went out.
+    session->Close(websocket::close_code::going_away, "station shutting down");
+    return;
+  }
   if (session->kind() == ChannelKind::kLive) {
     net::post(pipeline_, [this, session] {
       live_[session->id()] = session;
       SendLiveSnapshot(session);
+    });
+  } else {
+    net::post(pipeline_, [this, session] {
+      awaiting_hello_[session->id()] = {session,
+                                        std::chrono::steady_clock::now()};
     });
   }
 }
@@ -237,6 +295,7 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
     sessions_.erase(session_id);
   }
   net::post(pipeline_, [this, session_id, kind] {
+    awaiting_hello_.erase(session_id);
     if (kind == ChannelKind::kLive) {
       live_.erase(session_id);
       CANARY_LOG(Info) << "dashboard disconnected (session " << session_id
@@ -263,30 +322,37 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
 void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
                      std::string text) {
   const Time received = Now();
-  if (session->kind() == ChannelKind::kLive)
-    return;  // v0 dashboards only listen.
+  if (session->kind() == ChannelKind::kLive) {
+    session->MessageDone();  // v0 dashboards only listen.
+    return;
+  }
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
   auto decoded = robot_link::Decode(text);
-  net::post(pipeline_,
-            [this, session, decoded = std::move(decoded), received]() mutable {
-              if (!decoded) {
-                Reject(session, decoded.error(), std::nullopt);
-                return;
-              }
-              HandleRobotMessage(session, std::move(decoded.value()), received);
-            });
+  net::post(pipeline_, [this, session, decoded = std::move(decoded),
+                        received]() mutable {
+    if (!decoded) {
+      Reject(session, decoded.error(), std::nullopt);
+    } else {
+      HandleRobotMessage(session, std::move(decoded.value()), received);
+    }
+    session->MessageDone();
+  });
 }
 
 void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
                        std::size_t bytes) {
-  if (session->kind() == ChannelKind::kLive) return;
+  if (session->kind() == ChannelKind::kLive) {
+    session->MessageDone();
+    return;
+  }
   net::post(pipeline_, [this, session, bytes] {
     Reject(session,
            {"binary_not_supported",
             "robot link v0 takes JSON text frames only (got " +
                 std::to_string(bytes) + " bytes)"},
            std::nullopt);
+    session->MessageDone();
   });
 }
 
@@ -337,6 +403,9 @@ void Station::HandleRobotMessage(
                           " (duplicate or reordered)"},
         env.seq);
   }
+  if (auto problem = Implausible(robot, message)) {
+    return Reject(session, *problem, env.seq);
+  }
   robot.last_seq = env.seq;
   robot.view.last_seen = received;
   counters_.messages_accepted++;
@@ -358,6 +427,36 @@ void Station::HandleRobotMessage(
         }
       },
       message.payload);
+}
+
+std::optional<Error> Station::Implausible(
+    const RobotState& robot, const robot_link::RobotMessage& message) const {
+  const auto& env = message.envelope;
+  if (const auto* odom = std::get_if<robot_link::Odometry>(&message.payload)) {
+    if (robot.last_raw_odometry) {
+      const auto& last = *robot.last_raw_odometry;
+      const double dt_s =
+          std::chrono::duration<double>(env.stamp - last.stamp).count();
+      const double d_m = std::hypot(odom->x_m - last.x_m, odom->y_m - last.y_m);
+      if (dt_s >= 0 && d_m > kMaxPlausibleSpeedMps * std::max(dt_s, 0.02)) {
+        return Error{"implausible_motion", "odometry moved " +
+                                               std::to_string(d_m) + " m in " +
+                                               std::to_string(dt_s) + " s"};
+      }
+    }
+  }
+  if (const auto* gas = std::get_if<robot_link::GasReading>(&message.payload)) {
+    if (!robot.view.gas.contains(gas->gas) &&
+        robot.view.gas.size() >= kMaxGasesPerRobot) {
+      return Error{"too_many_gases", "a robot may report at most 16 gases"};
+    }
+    if (!robot.trackers.contains(gas->sensor_id + "/" + gas->gas) &&
+        robot.trackers.size() >= kMaxGasSensorsPerRobot) {
+      return Error{"too_many_sensors",
+                   "a robot may report at most 32 gas sensor channels"};
+    }
+  }
+  return std::nullopt;
 }
 
 void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
@@ -401,6 +500,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     robot.last_seq = 0;  // A new boot numbers its messages from the start.
     robot.odometry.clear();
     robot.fusion.reset();
+    robot.last_raw_odometry.reset();
   }
   robot.boot_id = hello.boot_id;
   robot.view.kind = hello.kind;
@@ -408,6 +508,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.view.last_seen = received;
   robot.dirty = true;
   robot_of_session_[session->id()] = env.robot;
+  awaiting_hello_.erase(session->id());
   counters_.messages_accepted++;
   if (auto s = store_.UpsertRobot(
           {env.robot, KindName(hello.kind), received, received});
@@ -425,6 +526,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
 
 void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                              const robot_link::Odometry& odom) {
+  robot.last_raw_odometry = RawOdometry{env.stamp, odom.x_m, odom.y_m};
   if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
   const mapping::Pose2D fused =
       robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
@@ -434,7 +536,12 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {
     robot.odometry.clear();  // The robot's clock jumped back: start over.
   }
-  robot.odometry.push_back({env.stamp, pose});
+  if (!robot.odometry.empty() && robot.odometry.back().stamp == env.stamp) {
+    robot.odometry.back().pose = pose;
+  } else {
+    robot.odometry.push_back({env.stamp, pose});
+  }
+  if (robot.odometry.size() > kMaxOdometryHistory) robot.odometry.pop_front();
   while (robot.odometry.size() > 2 &&
          robot.odometry.back().stamp - robot.odometry.front().stamp >
              kOdometryHistory) {
@@ -507,9 +614,11 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
                     robot.view.gps->alt_m},
                    &where.x_m, &where.y_m, &where.z_m);
-  } else {
+  } else if (!robot.warned_no_pose) {
+    robot.warned_no_pose = true;
     CANARY_LOG(Warning) << "robot " << robot.view.id
-                        << ": gas reading before any pose";
+                        << ": gas readings before any pose are placed at the "
+                           "site origin";
   }
   Json frame = {{"type", "gas"},
                 {"robot", robot.view.id},
@@ -526,8 +635,8 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     if (t.gas == reading.gas) thresholds = &t;
   }
   if (thresholds == nullptr) return;  // No alarm rule for this gas.
-  auto value = mapping::ConvertConcentration(reading.value, reading.unit,
-                                             thresholds->unit);
+  auto value = mapping::ConvertGasConcentration(reading.gas, reading.value,
+                                                reading.unit, thresholds->unit);
   if (!value) {
     if (auto s = robot.session.lock()) {
       Reject(s,
@@ -545,7 +654,18 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                   .first;
   }
   const auto transition = tracker->second.Update(*value);
-  if (transition && transition->raised()) {
+  if (transition && transition->raised) {
+    // A value flapping across a threshold is one hazard, not a storm of
+    // alarms: the same level on the same sensor re-raises only after a pause.
+    auto& last =
+        robot.last_raise[key + "/" +
+                         std::string(mapping::AlarmLevelName(transition->to))];
+    if (last != Time{} && env.stamp >= last &&
+        env.stamp - last < kRealarmHoldoff) {
+      counters_.alarms_suppressed++;
+      return;
+    }
+    last = env.stamp;
     RaiseAlarm(robot, env, reading, *transition, where, received);
   } else if (transition) {
     CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas
@@ -571,12 +691,9 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   // The threshold in the reading's own unit, so value and threshold compare.
   for (const auto& t : config_.thresholds) {
     if (t.gas == reading.gas) {
-      a.threshold =
-          mapping::ConvertConcentration(tr.threshold, t.unit, reading.unit)
-                  .has_value()
-              ? *mapping::ConvertConcentration(tr.threshold, t.unit,
-                                               reading.unit)
-              : tr.threshold;
+      const auto converted = mapping::ConvertGasConcentration(
+          reading.gas, tr.threshold, t.unit, reading.unit);
+      a.threshold = converted ? *converted : tr.threshold;
     }
   }
   a.x_m = where.x_m;
@@ -679,11 +796,39 @@ void Station::FlushRobots() {
 void Station::FlushTiles() {
   const auto dirty = grid_.TakeDirtyTiles();
   for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame)) Broadcast(f, false);
-  if (shutting_down_) return;
-  tiles_timer_.expires_after(std::chrono::milliseconds(500));
-  tiles_timer_.async_wait([this](beast::error_code ec) {
-    if (!ec && !shutting_down_) FlushTiles();
-  });
+}
+
+void Station::CloseSilentLinks() {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto it = awaiting_hello_.begin(); it != awaiting_hello_.end();) {
+    if (now - it->second.opened < kHelloTimeout) {
+      ++it;
+      continue;
+    }
+    if (auto s = it->second.session.lock()) {
+      CANARY_LOG(Warning) << "closing robot link from " << s->remote()
+                          << ": no hello within "
+                          << std::chrono::duration_cast<std::chrono::seconds>(
+                                 kHelloTimeout)
+                                 .count()
+                          << " s";
+      s->Close(websocket::close_code::policy_error, "hello required");
+    }
+    it = awaiting_hello_.erase(it);
+  }
+}
+
+void Station::ResyncLaggingDashboards() {
+  // A dashboard that lost frames (slow link) has holes in its map and
+  // trails; send it the whole state again, which it takes as a reset.
+  for (const auto& [id, weak] : live_) {
+    auto s = weak.lock();
+    if (s && s->TakeResyncNeeded()) {
+      CANARY_LOG(Info) << "dashboard " << s->remote()
+                       << " fell behind: sending the full state again";
+      SendLiveSnapshot(s);
+    }
+  }
 }
 
 void Station::BroadcastStats() {
@@ -696,10 +841,6 @@ void Station::BroadcastStats() {
   frame["type"] = "stats";
   frame["server_time"] = FormatIso8601(Now());
   Broadcast(Dump(frame), false);
-  stats_timer_.expires_after(std::chrono::seconds(2));
-  stats_timer_.async_wait([this](beast::error_code ec) {
-    if (!ec && !shutting_down_) BroadcastStats();
-  });
 }
 
 // ---------------------------------------------------------------- HTTP API
@@ -728,6 +869,7 @@ Json Station::HealthJson() const {
           {"messages_rejected", counters_.messages_rejected.load()},
           {"rejected_by_code", std::move(rejected)},
           {"alarms_total", counters_.alarms_raised.load()},
+          {"alarms_suppressed", counters_.alarms_suppressed.load()},
           {"storage_errors", counters_.storage_errors.load()},
           {"scans_inserted", counters_.scans_inserted.load()},
           {"scans_without_pose", counters_.scans_without_pose.load()},

@@ -36,6 +36,7 @@ struct StationCounters {
   std::atomic<uint64_t> messages_accepted{0};
   std::atomic<uint64_t> messages_rejected{0};
   std::atomic<uint64_t> alarms_raised{0};
+  std::atomic<uint64_t> alarms_suppressed{0};
   std::atomic<uint64_t> storage_errors{0};
   std::atomic<uint64_t> scans_inserted{0};
   std::atomic<uint64_t> scans_without_pose{0};
@@ -80,6 +81,10 @@ class Station : public WebSocketHandler,
     Time stamp;
     Pose3 pose;
   };
+  struct RawOdometry {
+    Time stamp;
+    double x_m, y_m;
+  };
   struct RobotState {
     RobotView view;
     uint64_t session_id = 0;  // 0 when disconnected.
@@ -89,6 +94,9 @@ class Station : public WebSocketHandler,
     // Recent fused poses, for stamping scans and readings.
     std::deque<PoseSample> odometry;
     std::optional<mapping::OdometryCompassFusion> fusion;
+    std::optional<RawOdometry> last_raw_odometry;
+    std::map<std::string, Time> last_raise;  // Key "sensor/gas/level".
+    bool warned_no_pose = false;
     std::vector<std::array<double, 2>> trajectory;
     std::vector<std::array<double, 2>> trail_pending;
     std::map<std::string, mapping::GasAlarmTracker>
@@ -99,6 +107,8 @@ class Station : public WebSocketHandler,
   // Pipeline thread.
   void HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
                           robot_link::RobotMessage message, Time received);
+  std::optional<Error> Implausible(
+      const RobotState& robot, const robot_link::RobotMessage& message) const;
   void HandleHello(const std::shared_ptr<WebSocketSession>& session,
                    const robot_link::RobotMessage& message, Time received);
   void HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
@@ -120,6 +130,10 @@ class Station : public WebSocketHandler,
   void BroadcastStats();
   void ScheduleTimers();
   void RobotsTick();
+  void TilesTick();
+  void StatsTick();
+  void CloseSilentLinks();
+  void ResyncLaggingDashboards();
   HttpResponse ApiResponse(const HttpRequest& request);
   nlohmann::json HealthJson() const;
 
@@ -145,6 +159,12 @@ class Station : public WebSocketHandler,
   std::map<std::string, RobotState> robots_;
   std::unordered_map<uint64_t, std::string> robot_of_session_;
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> live_;
+  struct PendingLink {
+    std::weak_ptr<WebSocketSession> session;
+    std::chrono::steady_clock::time_point opened;
+  };
+  // Robot links that have not said hello yet; closed after kHelloTimeout.
+  std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
   std::deque<storage::AlarmRecord> recent_alarms_;
   std::map<std::string, uint64_t> rejected_by_code_;
   StationCounters counters_;

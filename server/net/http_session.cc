@@ -31,6 +31,8 @@ beast::string_view MimeType(std::string_view path) {
   return "application/octet-stream";
 }
 
+constexpr int kWriteTimeoutS = 60;
+
 bool IsSafeTarget(std::string_view target) {
   return !target.empty() && target[0] == '/' &&
          target.find("..") == std::string_view::npos &&
@@ -164,6 +166,8 @@ void HttpSession::ServeFile(const HttpRequest& request) {
     return Respond(std::move(head));
   }
   response_holder_ = res;
+  // A fresh deadline for the write: the read's may be spent (Beast shares it).
+  stream_.expires_after(std::chrono::seconds(kWriteTimeoutS));
   http::async_write(
       stream_, *res,
       beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
@@ -173,6 +177,8 @@ void HttpSession::ServeFile(const HttpRequest& request) {
 void HttpSession::Respond(HttpResponse response) {
   auto res = std::make_shared<HttpResponse>(std::move(response));
   response_holder_ = res;
+  // A fresh deadline for the write: the read's may be spent (Beast shares it).
+  stream_.expires_after(std::chrono::seconds(kWriteTimeoutS));
   http::async_write(
       stream_, *res,
       beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),

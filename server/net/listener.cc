@@ -15,6 +15,7 @@ Listener::Listener(net::io_context& ioc,
                    std::shared_ptr<const HttpContext> context)
     : ioc_(ioc),
       acceptor_(net::make_strand(ioc)),
+      retry_timer_(acceptor_.get_executor()),
       context_(std::move(context)) {}
 
 Result<std::shared_ptr<Listener>> Listener::Create(
@@ -46,6 +47,7 @@ void Listener::Stop() {
   net::post(acceptor_.get_executor(), [self = shared_from_this()] {
     beast::error_code ec;
     self->acceptor_.close(ec);
+    self->retry_timer_.cancel();
   });
 }
 
@@ -58,10 +60,17 @@ void Listener::DoAccept() {
 void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
   if (ec == net::error::operation_aborted || !acceptor_.is_open()) return;
   if (ec) {
-    CANARY_LOG(Warning) << "accept failed: " << ec.message();
-  } else {
-    std::make_shared<HttpSession>(std::move(socket), context_)->Run();
+    // Out of file descriptors and the like: the listening socket stays
+    // readable, so pause instead of spinning.
+    CANARY_LOG(Warning) << "accept failed: " << ec.message()
+                        << "; retrying in 0.5 s";
+    retry_timer_.expires_after(std::chrono::milliseconds(500));
+    retry_timer_.async_wait([self = shared_from_this()](beast::error_code e) {
+      if (!e) self->DoAccept();
+    });
+    return;
   }
+  std::make_shared<HttpSession>(std::move(socket), context_)->Run();
   DoAccept();
 }
 

@@ -84,6 +84,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
     }
     return;
   }
+  ++messages_in_flight_;
   if (ws_.got_text()) {
     handler_->OnText(shared_from_this(),
                      beast::buffers_to_string(buffer_.data()));
@@ -91,7 +92,22 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
     handler_->OnBinary(shared_from_this(), bytes);
   }
   buffer_.consume(buffer_.size());
+  if (messages_in_flight_ >= limits_.max_messages_in_flight) {
+    read_paused_ = true;  // MessageDone() resumes.
+    return;
+  }
   DoRead();
+}
+
+void WebSocketSession::MessageDone() {
+  net::post(ws_.get_executor(), [self = shared_from_this()] {
+    --self->messages_in_flight_;
+    if (self->read_paused_ &&
+        self->messages_in_flight_ < self->limits_.max_messages_in_flight) {
+      self->read_paused_ = false;
+      self->DoRead();
+    }
+  });
 }
 
 void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
@@ -117,6 +133,7 @@ void WebSocketSession::Enqueue(Frame frame) {
       queued_bytes_ -= it->data->size();
       it = queue_.erase(it);
       dropped_frames_++;
+      resync_needed_ = true;
     } else {
       ++it;
     }
@@ -157,13 +174,23 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
 }
 
 void WebSocketSession::Close(websocket::close_code code, std::string reason) {
-  net::post(ws_.get_executor(),
-            [self = shared_from_this(), code, reason = std::move(reason)] {
-              if (!self->open_ || self->close_requested_) return;
-              self->close_requested_ = true;
-              self->close_reason_ = websocket::close_reason(code, reason);
-              if (!self->writing_) self->DoClose();
-            });
+  net::post(ws_.get_executor(), [self = shared_from_this(), code,
+                                 reason = std::move(reason)] {
+    if (!self->open_ || self->close_requested_) return;
+    self->close_requested_ = true;
+    self->close_reason_ = websocket::close_reason(code, reason);
+    // Say goodbye promptly: state frames can go, alarms cannot.
+    auto& q = self->queue_;
+    for (auto it = q.begin() + (self->writing_ ? 1 : 0); it != q.end();) {
+      if (!it->must_deliver) {
+        self->queued_bytes_ -= it->data->size();
+        it = q.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    if (!self->writing_) self->DoClose();
+  });
 }
 
 void WebSocketSession::DoClose() {

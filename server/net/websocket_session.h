@@ -23,7 +23,10 @@ enum class ChannelKind { kRobot, kLive };
 class WebSocketSession;
 
 // Receives session events on the session's strand (a network thread).
-// Implementations must not block.
+// Implementations must not block. Each OnText/OnBinary must be answered by
+// exactly one MessageDone() on the session, from any thread, once the message
+// is processed: that is the backpressure that keeps a fast sender from
+// queueing unbounded work behind the pipeline.
 class WebSocketHandler {
  public:
   virtual ~WebSocketHandler() = default;
@@ -44,6 +47,8 @@ struct WebSocketLimits {
   // way through, so only a dead peer (robot out of radio range, no FIN) hits
   // it.
   int idle_timeout_s = 20;
+  // Messages read but not yet processed; reading pauses at this many.
+  int max_messages_in_flight = 32;
 };
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
@@ -61,8 +66,14 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // for a slow client; if they alone overflow the queue the client is closed.
   void Send(std::shared_ptr<const std::string> frame,
             bool must_deliver = false);
-  // Thread-safe. Sends a close frame after what is queued.
+  // Thread-safe. Drops queued droppable frames and sends a close frame after
+  // the must-deliver ones.
   void Close(boost::beast::websocket::close_code code, std::string reason);
+  // Thread-safe. See WebSocketHandler.
+  void MessageDone();
+  // True once droppable frames were dropped since the last call: the client's
+  // picture has holes and should be sent the full state again.
+  bool TakeResyncNeeded() { return resync_needed_.exchange(false); }
 
   uint64_t id() const { return id_; }
   ChannelKind kind() const { return kind_; }
@@ -98,6 +109,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool closed_notified_ = false;
   boost::beast::websocket::close_reason close_reason_;
   std::atomic<uint64_t> dropped_frames_{0};
+  std::atomic<bool> resync_needed_{false};
+  int messages_in_flight_ = 0;
+  bool read_paused_ = false;
 };
 
 }  // namespace canary::server

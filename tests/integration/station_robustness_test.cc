@@ -140,6 +140,94 @@ TEST(StationRobustnessTest, ANewConnectionReplacesTheOldOneForTheSameRobot) {
   EXPECT_EQ(health["robots_connected"], 1);
 }
 
+TEST(StationRobustnessTest, ImplausibleAndUnboundedRobotInputIsRefused) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello().dump());
+  ASSERT_TRUE(ws.Read(5).has_value());
+  // 10 km in 0.1 s: corrupt odometry must not smear the map.
+  Json a = Msg("odometry", 1, {{"x_m", 0}, {"y_m", 0}, {"yaw_rad", 0}});
+  Json b = Msg("odometry", 2, {{"x_m", 10000}, {"y_m", 0}, {"yaw_rad", 0}});
+  b["stamp"] = 1797052180.1;
+  ws.SendText(a.dump());
+  ws.SendText(b.dump());
+  EXPECT_EQ(ExpectError(ws, "implausible_motion")["seq"], 2);
+  // At most 16 gases per robot.
+  for (int i = 0; i < 17; ++i) {
+    ws.SendText(Msg("gas", 10 + i,
+                    {{"sensor_id", "g"},
+                     {"gas", "GAS" + std::to_string(i)},
+                     {"value", 1},
+                     {"unit", "ppm"}})
+                    .dump());
+  }
+  EXPECT_EQ(ExpectError(ws, "too_many_gases")["seq"], 26);
+}
+
+TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello().dump());
+  ASSERT_TRUE(ws.Read(5).has_value());
+  ws.SendText(
+      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+  // H2S hovering around A1 (10 ppm) with more noise than the hysteresis,
+  // twice a second for 10 s.
+  for (int i = 0; i < 20; ++i) {
+    Json m = Msg("gas", 2 + i,
+                 {{"sensor_id", "h2s"},
+                  {"gas", "H2S"},
+                  {"value", i % 2 ? 8.0 : 12.0},
+                  {"unit", "ppm"}});
+    m["stamp"] = 1797052180.0 + 0.5 * i;
+    ws.SendText(m.dump());
+  }
+  // A methane reading in %LEL (catalytic sensors): 30 %LEL is 1.5 %vol, A2.
+  Json lel = Msg("gas", 40,
+                 {{"sensor_id", "lel"},
+                  {"gas", "CH4"},
+                  {"value", 30.0},
+                  {"unit", "%LEL"}});
+  ws.SendText(lel.dump());
+  ws.SendText(Msg("heading", 41, {{"yaw_rad", 0}}).dump());
+  ws.SendText(
+      Msg("heading", 41, {{"yaw_rad", 0}}).dump());  // Stale: marks the end.
+  ExpectError(ws, "stale_seq");
+  const Json alarms = Json::parse(HttpGet(station.port(), "/api/alarms").body);
+  ASSERT_EQ(alarms["total"], 2) << alarms.dump();
+  const Json& ch4 = alarms["alarms"][0];  // Newest first.
+  EXPECT_EQ(ch4["gas"], "CH4");
+  EXPECT_EQ(ch4["level"], "A2");
+  EXPECT_EQ(ch4["unit"], "%LEL");
+  EXPECT_DOUBLE_EQ(ch4["threshold"].get<double>(), 30.0);
+  const Json& h2s = alarms["alarms"][1];
+  EXPECT_EQ(h2s["gas"], "H2S");
+  EXPECT_EQ(h2s["level"], "A1");
+  EXPECT_DOUBLE_EQ(h2s["x_m"].get<double>(), 3.0);
+  const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
+  EXPECT_EQ(health["alarms_suppressed"], 9) << health.dump();
+}
+
+TEST(StationRobustnessTest, BrowsersCannotPoseAsRobotsOrReadFromElsewhere) {
+  StationProcess station;
+  const std::string self = "http://127.0.0.1:" + std::to_string(station.port());
+  EXPECT_ANY_THROW(WsClient(station.port(), "/robot", "http://evil.example"));
+  EXPECT_ANY_THROW(
+      WsClient(station.port(), "/robot", self));  // Robots send no Origin.
+  EXPECT_ANY_THROW(WsClient(station.port(), "/live", "http://evil.example"));
+  WsClient dashboard(station.port(), "/live", self);
+  auto hello = dashboard.Read(5);
+  ASSERT_TRUE(hello.has_value());
+  EXPECT_EQ(Json::parse(*hello)["type"], "hello");
+}
+
+TEST(StationRobustnessTest, ALinkThatNeverSaysHelloIsClosed) {
+  StationProcess station;
+  WsClient idle(station.port(), "/robot");
+  EXPECT_FALSE(idle.Read(20).has_value());
+  EXPECT_EQ(idle.close_code(), 1008);
+}
+
 TEST(StationRobustnessTest, HttpErrorsAreJsonAndSpecific) {
   StationProcess station;
   auto r = HttpGet(station.port(), "/api/alarms?limit=abc");

@@ -149,7 +149,15 @@ HttpResult HttpGet(unsigned short port, const std::string& target) {
           std::string(res[http::field::content_type]), res.body()};
 }
 
-WsClient::WsClient(unsigned short port, const std::string& path) : ws_(ioc_) {
+WsClient::WsClient(unsigned short port, const std::string& path,
+                   const std::string& origin)
+    : ws_(ioc_) {
+  if (!origin.empty()) {
+    ws_.set_option(websocket::stream_base::decorator(
+        [origin](websocket::request_type& req) {
+          req.set(http::field::origin, origin);
+        }));
+  }
   beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
   beast::get_lowest_layer(ws_).connect(
       tcp::endpoint(net::ip::make_address("127.0.0.1"), port));

@@ -70,7 +70,10 @@ HttpResult HttpGet(unsigned short port, const std::string& target);
 // A blocking WebSocket client with a read timeout.
 class WsClient {
  public:
-  WsClient(unsigned short port, const std::string& path);
+  // Throws if the handshake is refused. 'origin' is sent as the Origin
+  // header when not empty (as a browser would).
+  WsClient(unsigned short port, const std::string& path,
+           const std::string& origin = "");
   void SendText(const std::string& text);
   void SendBinary(const std::string& bytes);
   // The next text frame, or nullopt on timeout or close.
