@@ -19,5 +19,7 @@ if(NODE_EXECUTABLE)
     COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/browser/dashboard.test.mjs)
   set_tests_properties(browser.dashboard PROPERTIES
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
-    TIMEOUT 300)
+    TIMEOUT 300
+    # Longest test: start it first so it overlaps the others.
+    COST 1000)
 endif()
