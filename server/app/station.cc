@@ -304,8 +304,8 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
     }
     auto it = robot_of_session_.find(session_id);
     if (it == robot_of_session_.end()) {
-      CANARY_LOG(Info) << "robot link closed before hello (session "
-                       << session_id << ")";
+      CANARY_LOG(Info) << "robot link closed (session " << session_id
+                       << "; it had not said hello or had been replaced)";
       return;
     }
     auto robot = robots_.find(it->second);

@@ -165,17 +165,15 @@ void HttpSession::ServeFile(const HttpRequest& request) {
     head.keep_alive(request_keep_alive_);
     return Respond(std::move(head));
   }
-  response_holder_ = res;
-  // A fresh deadline for the write: the read's may be spent (Beast shares it).
-  stream_.expires_after(std::chrono::seconds(kWriteTimeoutS));
-  http::async_write(
-      stream_, *res,
-      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                res->need_eof()));
+  Write(std::move(res));
 }
 
 void HttpSession::Respond(HttpResponse response) {
-  auto res = std::make_shared<HttpResponse>(std::move(response));
+  Write(std::make_shared<HttpResponse>(std::move(response)));
+}
+
+template <class Body>
+void HttpSession::Write(std::shared_ptr<http::response<Body>> res) {
   response_holder_ = res;
   // A fresh deadline for the write: the read's may be spent (Beast shares it).
   stream_.expires_after(std::chrono::seconds(kWriteTimeoutS));

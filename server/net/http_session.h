@@ -53,6 +53,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void DoRead();
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
   void Respond(HttpResponse response);
+  template <class Body>
+  void Write(std::shared_ptr<boost::beast::http::response<Body>> response);
   void ServeFile(const HttpRequest& request);
   void OnWrite(bool close, boost::beast::error_code ec, std::size_t bytes);
   void DoClose();
