@@ -7,6 +7,10 @@ function(canary_add_test)
   set_target_properties(${ARG_NAME} PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock canary_warnings)
-  gtest_discover_tests(${ARG_NAME} DISCOVERY_TIMEOUT 30
-    PROPERTIES ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  # Where the binaries and the source tree (and ../shared beside it) are; the
+  # environment may override both.
+  target_compile_definitions(${ARG_NAME} PRIVATE
+    CANARY_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
+    CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${ARG_NAME} DISCOVERY_TIMEOUT 30)
 endfunction()

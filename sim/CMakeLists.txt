@@ -18,3 +18,6 @@ canary_add_test(NAME sim_world_test
 # canary-sim executable: see below
 add_executable(canary-sim main.cc)
 target_link_libraries(canary-sim PRIVATE canary_sim_world canary_robot_link_client canary_warnings)
+
+add_executable(canary-replay replay_main.cc)
+target_link_libraries(canary-replay PRIVATE canary_mapping canary_robot_link_client canary_warnings)

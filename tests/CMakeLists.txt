@@ -3,14 +3,17 @@ target_include_directories(canary_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_test_support
   PUBLIC Boost::headers Boost::system Threads::Threads
   PRIVATE canary_warnings)
+target_compile_definitions(canary_test_support PRIVATE
+  CANARY_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
+  CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 canary_add_test(NAME integration_test
   SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
-          integration/station_link_test.cc
+          integration/station_link_test.cc integration/replay_test.cc
   LIBS canary_test_support canary_sim_world canary_common SQLite::SQLite3
        nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
-add_dependencies(integration_test canary-station canary-sim)
+add_dependencies(integration_test canary-station canary-sim canary-replay)
 
 # Dashboard in real Chromium, driven by playwright-core (see tests/browser).
 find_program(NODE_EXECUTABLE node)

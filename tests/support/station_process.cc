@@ -24,9 +24,13 @@ using tcp = net::ip::tcp;
 
 std::string BinDir() {
   const char* dir = std::getenv("CANARY_BIN_DIR");
-  if (dir == nullptr)
-    throw std::runtime_error("CANARY_BIN_DIR is not set (run through ctest)");
-  return dir;
+  return dir != nullptr ? dir : CANARY_TEST_BIN_DIR;
+}
+
+std::string DatasetPath(const std::string& relative) {
+  const char* src = std::getenv("CANARY_SOURCE_DIR");
+  return std::string(src != nullptr ? src : CANARY_TEST_SOURCE_DIR) +
+         "/../shared/datasets/" + relative;
 }
 
 ChildProcess::ChildProcess(const std::string& program,

@@ -17,7 +17,9 @@
 
 namespace canary::testing {
 
-std::string BinDir();  // From CANARY_BIN_DIR (set by CTest).
+std::string BinDir();  // $CANARY_BIN_DIR, else the build's bin/.
+// A file under ../shared/datasets beside the source tree.
+std::string DatasetPath(const std::string& relative);
 
 // A child process; killed (SIGKILL) on destruction if still running.
 class ChildProcess {
