@@ -33,6 +33,9 @@ struct SimArgs {
   double speed = 1;
   uint64_t seed = 1;
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
+  double link_drop = 0;        // Probability a message is lost.
+  double outage_start_s = -1;  // Simulated time the link is cut, or -1.
+  double outage_duration_s = 0;
 };
 
 const char* kUsage =
@@ -46,6 +49,8 @@ Usage: canary-sim [options]
   --speed X         simulated seconds per wall-clock second (default 1)
   --seed N          random seed; the same seed gives the same telemetry (default 1)
   --site LAT,LON,ALT  WGS84 of the site origin, for GPS fixes (default 50.9296,13.34,400)
+  --link-drop P     fault injection: lose each message with probability P (0..1)
+  --link-outage S,D fault injection: cut every robot's link at simulated second S for D seconds
 )";
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -90,6 +95,17 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->speed = std::stod(v, &used);
       } else if (k == "--seed") {
         a->seed = std::stoull(v, &used);
+      } else if (k == "--link-drop") {
+        a->link_drop = std::stod(v, &used);
+        if (!(a->link_drop >= 0 && a->link_drop <= 1))
+          throw std::invalid_argument(v);
+      } else if (k == "--link-outage") {
+        const auto parts = Split(v, ',');
+        if (parts.size() != 2) throw std::invalid_argument("S,D");
+        a->outage_start_s = std::stod(parts[0]);
+        a->outage_duration_s = std::stod(parts[1]);
+        if (!(a->outage_start_s >= 0 && a->outage_duration_s > 0))
+          throw std::invalid_argument(v);
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
@@ -194,6 +210,8 @@ int main(int argc, char** argv) {
     link.station = *url;
     link.robot_id = r.id;
     link.hello = HelloFor(*r.model);
+    link.drop_probability = args.link_drop;
+    link.fault_seed = args.seed * 7919 + i;
     r.link = std::make_unique<robot_link::RobotLinkClient>(std::move(link));
     r.link->Start();
     robots.push_back(std::move(r));
@@ -212,8 +230,17 @@ int main(int argc, char** argv) {
   const auto wall_start = std::chrono::steady_clock::now();
   double sim_t = 0;
   auto next_progress = wall_start;
+  bool link_cut = false;
   while (!stop_requested && (args.duration_s == 0 || sim_t < args.duration_s)) {
     sim_t += kStepS;
+    if (args.outage_start_s >= 0) {
+      const bool cut = sim_t >= args.outage_start_s &&
+                       sim_t < args.outage_start_s + args.outage_duration_s;
+      if (cut != link_cut) {
+        link_cut = cut;
+        for (auto& r : robots) r.link->SetLinkDown(cut);
+      }
+    }
     for (auto& r : robots) {
       r.model->Step(kStepS);
       const Time now = r.model->Now();

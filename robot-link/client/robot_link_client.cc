@@ -8,6 +8,7 @@
 #include <chrono>
 #include <deque>
 #include <mutex>
+#include <random>
 
 #include "common/logging.h"
 #include "robot-link/protocol/codec.h"
@@ -106,6 +107,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     s.errors_received = errors_received_;
     s.connects = connects_;
     s.connected = connected_;
+    s.fault_dropped = fault_dropped_;
     return s;
   }
   bool Idle() const { return connected_ && pending_ == 0; }
@@ -132,8 +134,34 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     pending_ = queue_.size() + (conn_ && conn_->writing ? 1 : 0);
   }
 
+  // (Public: the client's fault injection.)
+ public:
+  void SetLinkDown(bool down) {
+    net::post(ioc_, [self = shared_from_this(), down] {
+      if (self->link_down_ == down) return;
+      self->link_down_ = down;
+      if (down) {
+        CANARY_LOG(Info) << "robot " << self->options_.robot_id
+                         << ": link cut (fault injection)";
+        self->connected_ = false;
+        self->timer_.cancel();
+        if (auto conn = self->conn_) {
+          beast::error_code ignored;
+          beast::get_lowest_layer(conn->ws).socket().close(ignored);
+        }
+        self->conn_.reset();
+        self->UpdatePending();
+      } else {
+        CANARY_LOG(Info) << "robot " << self->options_.robot_id
+                         << ": link restored (fault injection)";
+        self->DoResolve();
+      }
+    });
+  }
+
+ private:
   void DoResolve() {
-    if (stopping_) return;
+    if (stopping_ || link_down_) return;
     resolver_.async_resolve(
         options_.station.host, options_.station.port,
         [self = shared_from_this()](beast::error_code ec,
@@ -227,6 +255,15 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
 
   void MaybeWrite() {
     auto conn = conn_;
+    // A lossy radio: some messages never make it (never the hello, which
+    // opens every connection).
+    while (options_.drop_probability > 0 && queue_.size() > 1 && connected_ &&
+           conn && !conn->writing &&
+           queue_.front().find("\"type\":\"hello\"") == std::string::npos &&
+           fault_uniform_(fault_rng_) < options_.drop_probability) {
+      queue_.pop_front();
+      fault_dropped_++;
+    }
     if (!connected_ || !conn || conn->writing || queue_.empty()) return;
     conn->writing = true;
     conn->in_flight =
@@ -294,10 +331,13 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   const std::string boot_id_ = std::to_string(
       std::chrono::system_clock::now().time_since_epoch().count());
   bool stopping_ = false;
+  bool link_down_ = false;
+  std::mt19937_64 fault_rng_{options_.fault_seed};
+  std::uniform_real_distribution<double> fault_uniform_{0.0, 1.0};
   std::atomic<bool> connected_{false};
   std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
-      connects_{0};
+      connects_{0}, fault_dropped_{0};
   std::atomic<std::size_t> pending_{0};
   std::mutex callback_mutex_;
   std::function<void(const std::string&)> on_frame_;
@@ -326,6 +366,8 @@ void RobotLinkClient::Start() {
     }
   });
 }
+
+void RobotLinkClient::SetLinkDown(bool down) { impl_->SetLinkDown(down); }
 
 void RobotLinkClient::Send(Payload payload, Time stamp) {
   impl_->Enqueue(std::move(payload), stamp);

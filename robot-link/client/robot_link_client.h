@@ -34,6 +34,10 @@ struct RobotLinkClientOptions {
   std::size_t max_queued_messages = 4096;  // Oldest dropped beyond this.
   double reconnect_delay_s = 1.0;
   double connect_timeout_s = 5.0;
+  // Fault injection for tests and the simulator: the probability that a
+  // queued message is thrown away instead of sent (a lossy radio), seeded.
+  double drop_probability = 0;
+  uint64_t fault_seed = 1;
 };
 
 struct RobotLinkClientStats {
@@ -41,6 +45,7 @@ struct RobotLinkClientStats {
   uint64_t dropped = 0;          // Dropped because the queue was full.
   uint64_t errors_received = 0;  // Error frames from the station.
   uint64_t connects = 0;
+  uint64_t fault_dropped = 0;  // Thrown away by drop_probability.
   bool connected = false;
 };
 
@@ -59,6 +64,10 @@ class RobotLinkClient {
   // Waits until everything queued is written and the link is up, at most
   // 'timeout_s'. Returns whether it got there.
   bool Flush(double timeout_s);
+  // Fault injection: 'down' cuts the link at once (no close frame, as a radio
+  // dropping out) and keeps it down; messages queue meanwhile. 'false'
+  // reconnects. Thread-safe.
+  void SetLinkDown(bool down);
   // Sends a close frame if connected and joins the I/O thread. Idempotent.
   void Stop();
 

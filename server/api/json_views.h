@@ -38,6 +38,8 @@ struct RobotView {
   std::map<std::string, GasLatest> gas;
   std::optional<robot_link::GpsFix> gps;
   std::optional<double> heading_rad;
+  uint64_t messages_accepted = 0;
+  std::map<std::string, uint64_t> rejected_by_code;  // Error code -> count.
 };
 
 nlohmann::json RobotJson(const RobotView& robot);

@@ -360,6 +360,14 @@ void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
                      const Error& error, std::optional<uint64_t> seq) {
   counters_.messages_rejected++;
   const uint64_t n = ++rejected_by_code_[error.code];
+  // Per robot too, once the link has said who it is (robot_mismatch
+  // excepted: it is not that robot's message).
+  if (auto bound = robot_of_session_.find(session->id());
+      bound != robot_of_session_.end()) {
+    if (auto robot = robots_.find(bound->second); robot != robots_.end()) {
+      robot->second.view.rejected_by_code[error.code]++;
+    }
+  }
   // A robot stuck sending garbage must not flood the log: the first ten of
   // each kind, then every thousandth (the counters have them all).
   if (n <= 10 || n % 1000 == 0) {
@@ -408,6 +416,7 @@ void Station::HandleRobotMessage(
   }
   robot.last_seq = env.seq;
   robot.view.last_seen = received;
+  robot.view.messages_accepted++;
   counters_.messages_accepted++;
   std::visit(
       [&](const auto& p) {

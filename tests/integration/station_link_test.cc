@@ -4,8 +4,10 @@
 #include <signal.h>
 
 #include <chrono>
+#include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "tests/support/station_process.h"
@@ -107,6 +109,36 @@ TEST(StationLinkTest, RobotsReconnectToARestartedStationAndHistoryStays) {
   EXPECT_EQ(Health(second)["messages_rejected"], 0) << Health(second).dump();
   sim->Signal(SIGTERM);
   EXPECT_EQ(sim->Wait(10), 0);
+}
+
+TEST(StationLinkTest, AGasAlarmRaisedDuringAnOutageArrivesAfterIt) {
+  StationProcess station;
+  // 20 x real time. The robot reaches the methane feeder about 150 simulated
+  // seconds in; the link is down from 120 s to 170 s (2.5 s of wall time).
+  auto sim =
+      station.StartSim({"--robots", "ugv1", "--speed", "20", "--duration",
+                        "220", "--seed", "7", "--link-outage", "120,50"});
+  ASSERT_GE(WaitUntil([&] { return RobotConnected(station, "ugv1"); }, 10), 0);
+  // The station sees the robot go (the cut sends no close frame: the idle
+  // timeout finds it) ...
+  EXPECT_GE(WaitUntil([&] { return !RobotConnected(station, "ugv1"); }, 30), 0);
+  const int alarms_during_outage = Health(station)["alarms_total"].get<int>();
+  // ... and come back, with what it measured meanwhile.
+  ASSERT_EQ(sim->Wait(60), 0) << station.log();
+  const Json body =
+      Json::parse(HttpGet(station.port(), "/api/alarms?limit=100").body);
+  ASSERT_GT(body["total"].get<int>(), alarms_during_outage) << body.dump();
+  bool methane = false;
+  for (const auto& a : body["alarms"]) methane = methane || a["gas"] == "CH4";
+  EXPECT_TRUE(methane) << body.dump();
+  // Nothing lost or refused: every message the robot sent was accepted.
+  const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
+  ASSERT_EQ(robots["robots"].size(), 1u);
+  EXPECT_EQ(robots["robots"][0]["messages_rejected"], 0) << robots.dump();
+  std::ifstream sim_log(station.dir() / "sim.log");
+  std::stringstream text;
+  text << sim_log.rdbuf();
+  EXPECT_NE(text.str().find("dropped 0,"), std::string::npos) << text.str();
 }
 
 }  // namespace

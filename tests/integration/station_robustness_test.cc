@@ -111,7 +111,14 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   EXPECT_EQ(health["robots_connected"], 1);
   const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
   ASSERT_EQ(robots["robots"].size(), 1u);
-  EXPECT_DOUBLE_EQ(robots["robots"][0]["pose"]["x_m"].get<double>(), 1.0);
+  const Json& robot = robots["robots"][0];
+  EXPECT_DOUBLE_EQ(robot["pose"]["x_m"].get<double>(), 1.0);
+  // The robot's own counters: everything after its hello (the message sent
+  // before it could not be attributed).
+  EXPECT_EQ(robot["messages_rejected"], 12) << robot.dump();
+  EXPECT_EQ(robot["rejected_by_code"]["bad_json"], 2);
+  EXPECT_EQ(robot["rejected_by_code"]["stale_seq"], 1);
+  EXPECT_EQ(robot["messages_accepted"], 1);
 }
 
 TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
