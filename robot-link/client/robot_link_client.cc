@@ -65,14 +65,32 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     if (stopped_) return;
     net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
                      stamp]() mutable {
+      const bool reliable = IsReliable(p);
       RobotMessage m{{kProtocolVersion, std::string(TypeName(p)),
                       self->options_.robot_id, self->next_seq_++, stamp},
                      std::move(p)};
-      if (self->queue_.size() >= self->options_.max_queued_messages) {
-        self->queue_.pop_front();
-        self->dropped_++;
+      Outgoing out{m.envelope.seq, reliable,
+                   std::make_shared<const std::string>(Encode(m))};
+      if (reliable) {
+        // Kept until the station acknowledges it, across reconnects.
+        if (self->outbox_.size() >= kMaxOutbox) {
+          self->outbox_.pop_front();
+          self->outbox_dropped_++;
+        }
+        self->outbox_.push_back(out);
       }
-      self->queue_.push_back(Encode(m));
+      self->queue_.push_back(std::move(out));
+      // Full: bulk data goes, oldest first; reliable messages stay (the
+      // outbox bounds them).
+      if (self->queue_.size() > self->options_.max_queued_messages) {
+        for (auto it = self->queue_.begin(); it != self->queue_.end(); ++it) {
+          if (!it->reliable) {
+            self->queue_.erase(it);
+            self->dropped_++;
+            break;
+          }
+        }
+      }
       self->UpdatePending();
       self->MaybeWrite();
     });
@@ -108,6 +126,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     s.connects = connects_;
     s.connected = connected_;
     s.fault_dropped = fault_dropped_;
+    s.unacked = unacked_;
+    s.outbox_dropped = outbox_dropped_;
     return s;
   }
   bool Idle() const { return connected_ && pending_ == 0; }
@@ -121,17 +141,32 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   // One TCP/WebSocket connection. Handlers hold it alive and compare it with
   // conn_ to know whether they belong to the current connection; a stale
   // handler only tidies up.
+  struct Outgoing {
+    uint64_t seq = 0;  // 0 for hello.
+    bool reliable = false;
+    std::shared_ptr<const std::string> text;
+  };
+  static constexpr std::size_t kMaxOutbox = 65536;
+
   struct Connection {
     explicit Connection(net::io_context& ioc) : ws(ioc) {}
     websocket::stream<beast::tcp_stream> ws;
     beast::flat_buffer read_buffer;
-    std::shared_ptr<const std::string> in_flight;
+    std::optional<Outgoing> in_flight;
     bool writing = false;
   };
   using ConnPtr = std::shared_ptr<Connection>;
 
   void UpdatePending() {
-    pending_ = queue_.size() + (conn_ && conn_->writing ? 1 : 0);
+    // Written but unacknowledged reliable messages count: Flush() waits for
+    // the station to have them.
+    std::size_t unacked_written = 0;
+    const uint64_t first_queued = FirstQueuedSeq();
+    for (const auto& o : outbox_)
+      unacked_written += o.seq < first_queued ? 1 : 0;
+    pending_ =
+        queue_.size() + (conn_ && conn_->writing ? 1 : 0) + unacked_written;
+    unacked_ = outbox_.size();
   }
 
   // (Public: the client's fault injection.)
@@ -217,7 +252,14 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
         {kProtocolVersion, "hello", options_.robot_id, 0, hello_stamp()},
         options_.hello};
     std::get<Hello>(hello.payload).boot_id = boot_id_;
-    queue_.push_front(Encode(hello));
+    // Reliable messages written on an earlier link but not acknowledged go
+    // again, in order, before anything newer; the station drops those it has.
+    const uint64_t first_queued = FirstQueuedSeq();
+    for (auto it = outbox_.rbegin(); it != outbox_.rend(); ++it) {
+      if (it->seq < first_queued) queue_.push_front(*it);
+    }
+    queue_.push_front(
+        Outgoing{0, false, std::make_shared<const std::string>(Encode(hello))});
     DoRead(conn);
     MaybeWrite();
   }
@@ -241,7 +283,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     const std::string frame =
         beast::buffers_to_string(conn->read_buffer.data());
     conn->read_buffer.consume(conn->read_buffer.size());
-    if (frame.find("\"type\":\"error\"") != std::string::npos) {
+    if (auto ack = DecodeAck(frame)) {
+      while (!outbox_.empty() && outbox_.front().seq <= *ack)
+        outbox_.pop_front();
+      UpdatePending();
+    } else if (frame.find("\"type\":\"error\"") != std::string::npos) {
       errors_received_++;
       CANARY_LOG(Warning) << "robot " << options_.robot_id << ": station error "
                           << frame;
@@ -257,21 +303,22 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     auto conn = conn_;
     // A lossy radio: some messages never make it (never the hello, which
     // opens every connection).
+    // Over one WebSocket a lost frame means a lost link, so only bulk data is
+    // thrown away here; reliable messages meet loss as link cuts.
     while (options_.drop_probability > 0 && queue_.size() > 1 && connected_ &&
-           conn && !conn->writing &&
-           queue_.front().find("\"type\":\"hello\"") == std::string::npos &&
+           conn && !conn->writing && !queue_.front().reliable &&
+           queue_.front().seq != 0 &&
            fault_uniform_(fault_rng_) < options_.drop_probability) {
       queue_.pop_front();
       fault_dropped_++;
     }
     if (!connected_ || !conn || conn->writing || queue_.empty()) return;
     conn->writing = true;
-    conn->in_flight =
-        std::make_shared<const std::string>(std::move(queue_.front()));
+    conn->in_flight = std::move(queue_.front());
     queue_.pop_front();
     conn->ws.text(true);
     conn->ws.async_write(
-        net::buffer(*conn->in_flight),
+        net::buffer(*conn->in_flight->text),
         [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
           self->OnWrite(conn, ec);
         });
@@ -280,10 +327,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void OnWrite(const ConnPtr& conn, beast::error_code ec) {
     conn->writing = false;
     auto frame = std::move(conn->in_flight);
+    conn->in_flight.reset();
     if (ec) {
       // It may not have arrived: send it again on the next connection. The
-      // station drops it by sequence number if it had.
-      if (frame && !stopping_) queue_.push_front(std::string(*frame));
+      // station drops it by sequence number if it had. (A hello is made anew.)
+      if (frame && frame->seq != 0 && !stopping_) queue_.push_front(*frame);
       UpdatePending();
       if (conn == conn_) Fail(conn, "write", ec);
       return;
@@ -324,7 +372,19 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   net::steady_timer timer_;
   net::executor_work_guard<net::io_context::executor_type> guard_;
   ConnPtr conn_;
-  std::deque<std::string> queue_;
+  uint64_t FirstQueuedSeq() const {
+    uint64_t first = UINT64_MAX;
+    for (const auto& o : queue_) {
+      if (o.seq != 0) first = std::min(first, o.seq);
+    }
+    if (conn_ && conn_->in_flight && conn_->in_flight->seq != 0) {
+      first = std::min(first, conn_->in_flight->seq);
+    }
+    return first;
+  }
+
+  std::deque<Outgoing> queue_;
+  std::deque<Outgoing> outbox_;  // Reliable, unacknowledged, in seq order.
   uint64_t next_seq_ = 1;
   // Identifies this client instance, so the station can tell a reconnect
   // (sequence continues) from a restart (sequence starts over).
@@ -337,7 +397,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::atomic<bool> connected_{false};
   std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
-      connects_{0}, fault_dropped_{0};
+      connects_{0}, fault_dropped_{0}, outbox_dropped_{0};
+  std::atomic<std::size_t> unacked_{0};
   std::atomic<std::size_t> pending_{0};
   std::mutex callback_mutex_;
   std::function<void(const std::string&)> on_frame_;

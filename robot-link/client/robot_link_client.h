@@ -46,6 +46,8 @@ struct RobotLinkClientStats {
   uint64_t errors_received = 0;  // Error frames from the station.
   uint64_t connects = 0;
   uint64_t fault_dropped = 0;  // Thrown away by drop_probability.
+  uint64_t unacked = 0;  // Reliable messages the station has not acknowledged.
+  uint64_t outbox_dropped = 0;  // Reliable messages lost to a full outbox.
   bool connected = false;
 };
 
@@ -61,8 +63,9 @@ class RobotLinkClient {
   // Queues 'payload' stamped 'stamp' with the next sequence number.
   // Thread-safe; ignored after Stop().
   void Send(Payload payload, Time stamp);
-  // Waits until everything queued is written and the link is up, at most
-  // 'timeout_s'. Returns whether it got there.
+  // Waits until everything queued is written, every reliable message (gas
+  // readings) is acknowledged and the link is up, at most 'timeout_s'.
+  // Returns whether it got there.
   bool Flush(double timeout_s);
   // Fault injection: 'down' cuts the link at once (no close frame, as a radio
   // dropping out) and keeps it down; messages queue meanwhile. 'false'

@@ -341,7 +341,7 @@ std::string_view TypeName(const Payload& payload) {
   return kNames[payload.index()];
 }
 
-Result<RobotMessage> Decode(std::string_view text) {
+Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
   if (text.size() > kMaxMessageBytes) {
     return MakeError("too_large", "message of " + std::to_string(text.size()) +
                                       " bytes exceeds " +
@@ -381,6 +381,7 @@ Result<RobotMessage> Decode(std::string_view text) {
   e.version = static_cast<int>(version);
   e.seq = static_cast<uint64_t>(seq);
   e.stamp = FromUnixSeconds(stamp);
+  if (envelope_out != nullptr) *envelope_out = e;
 
   auto data_it = root.find("data");
   if (data_it == root.end() || !data_it->is_object()) {
@@ -420,6 +421,25 @@ std::string Encode(const RobotMessage& message) {
                {"data", EncodePayload(message.payload)}};
   // Robot software may hand us non-UTF-8 ids; never throw over it.
   return root.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
+std::string EncodeAck(uint64_t seq) {
+  return Json{{"v", kProtocolVersion}, {"type", "ack"}, {"seq", seq}}.dump();
+}
+
+std::optional<uint64_t> DecodeAck(std::string_view frame) {
+  if (frame.find("\"ack\"") == std::string_view::npos) return std::nullopt;
+  const Json j = Json::parse(frame, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.value("type", "") != "ack") {
+    return std::nullopt;
+  }
+  auto seq = j.find("seq");
+  if (seq == j.end() || !seq->is_number_unsigned()) return std::nullopt;
+  return seq->get<uint64_t>();
+}
+
+bool IsReliable(const Payload& payload) {
+  return std::holds_alternative<GasReading>(payload);
 }
 
 std::string EncodeWelcome(std::string_view station_version) {

@@ -18,7 +18,10 @@ inline constexpr std::size_t kMaxSensors = 64;
 
 // Error codes Decode returns (Error::code): "too_large", "bad_json",
 // "bad_envelope", "unsupported_version", "unknown_type", "bad_field".
-Result<RobotMessage> Decode(std::string_view text);
+// When the envelope is valid but the payload is not, '*envelope_out' (if
+// given) receives the envelope, so the error can name the message's seq.
+Result<RobotMessage> Decode(std::string_view text,
+                            Envelope* envelope_out = nullptr);
 
 // Encodes 'message' (used by robot-side clients and tests). Non-finite laser
 // ranges become null.
@@ -28,6 +31,14 @@ std::string Encode(const RobotMessage& message);
 std::string EncodeWelcome(std::string_view station_version);
 // 'seq' is the offending message's sequence number when it could be read.
 std::string EncodeError(const Error& error, std::optional<uint64_t> seq);
+
+// "Everything up to and including 'seq' is processed", cumulative.
+std::string EncodeAck(uint64_t seq);
+// The seq of an ack frame, or nullopt for any other frame.
+std::optional<uint64_t> DecodeAck(std::string_view frame);
+// Messages the client keeps until acknowledged and sends again after a
+// reconnect (gas readings); bulk data (scans, poses) is not kept.
+bool IsReliable(const Payload& payload);
 
 std::string_view TypeName(const Payload& payload);
 bool IsValidRobotId(std::string_view id);

@@ -47,6 +47,7 @@ Json RobotJson(const RobotView& r) {
   j["heading_rad"] =
       r.heading_rad ? Json(Round(*r.heading_rad, 1000)) : Json(nullptr);
   j["messages_accepted"] = r.messages_accepted;
+  j["duplicates"] = r.duplicates;
   uint64_t rejected = 0;
   Json by_code = Json::object();
   for (const auto& [code, n] : r.rejected_by_code) {

@@ -39,6 +39,7 @@ struct RobotView {
   std::optional<robot_link::GpsFix> gps;
   std::optional<double> heading_rad;
   uint64_t messages_accepted = 0;
+  uint64_t duplicates = 0;  // Resent messages the station already had.
   std::map<std::string, uint64_t> rejected_by_code;  // Error code -> count.
 };
 

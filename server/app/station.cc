@@ -328,11 +328,24 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
   }
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
-  auto decoded = robot_link::Decode(text);
-  net::post(pipeline_, [this, session, decoded = std::move(decoded),
+  robot_link::Envelope envelope;
+  auto decoded = robot_link::Decode(text, &envelope);
+  net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
                         received]() mutable {
     if (!decoded) {
-      Reject(session, decoded.error(), std::nullopt);
+      std::optional<uint64_t> seq;
+      if (!envelope.robot.empty()) {
+        seq = envelope.seq;
+        // A well-addressed message with a bad payload is decided too: the
+        // ack covers it, so the robot does not resend it forever.
+        auto bound = robot_of_session_.find(session->id());
+        if (bound != robot_of_session_.end() &&
+            bound->second == envelope.robot) {
+          auto& robot = robots_.at(bound->second);
+          robot.last_seq = std::max(robot.last_seq, envelope.seq);
+        }
+      }
+      Reject(session, decoded.error(), seq);
     } else {
       HandleRobotMessage(session, std::move(decoded.value()), received);
     }
@@ -404,17 +417,19 @@ void Station::HandleRobotMessage(
   }
   RobotState& robot = robots_.at(env.robot);
   if (env.seq <= robot.last_seq) {
-    return Reject(
-        session,
-        {"stale_seq", "seq " + std::to_string(env.seq) + " is not after " +
-                          std::to_string(robot.last_seq) +
-                          " (duplicate or reordered)"},
-        env.seq);
+    // Already had it: a resend after a reconnect. Dropped quietly and
+    // acknowledged again, so the robot can let it go.
+    robot.view.duplicates++;
+    counters_.duplicates_dropped++;
+    robot.acked_seq = 0;
+    return;
   }
+  // Decided, whether accepted or refused: the ack covers it either way, so a
+  // robot does not resend a message the station refuses.
+  robot.last_seq = env.seq;
   if (auto problem = Implausible(robot, message)) {
     return Reject(session, *problem, env.seq);
   }
-  robot.last_seq = env.seq;
   robot.view.last_seen = received;
   robot.view.messages_accepted++;
   counters_.messages_accepted++;
@@ -512,6 +527,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     robot.last_raw_odometry.reset();
   }
   robot.boot_id = hello.boot_id;
+  robot.acked_seq = 0;  // Tell the new link where we are, at the next tick.
   robot.view.kind = hello.kind;
   robot.view.connected = true;
   robot.view.last_seen = received;
@@ -792,6 +808,14 @@ void Station::SendLiveSnapshot(
 
 void Station::FlushRobots() {
   for (auto& [id, r] : robots_) {
+    // Cumulative acknowledgement of everything processed (alarms committed).
+    if (r.session_id != 0 && r.last_seq > r.acked_seq) {
+      if (auto s = r.session.lock()) {
+        s->Send(std::make_shared<const std::string>(
+            robot_link::EncodeAck(r.last_seq)));
+        r.acked_seq = r.last_seq;
+      }
+    }
     if (!r.dirty) continue;
     r.dirty = false;
     Json frame = {{"type", "robot"},
@@ -879,6 +903,7 @@ Json Station::HealthJson() const {
           {"rejected_by_code", std::move(rejected)},
           {"alarms_total", counters_.alarms_raised.load()},
           {"alarms_suppressed", counters_.alarms_suppressed.load()},
+          {"duplicates_dropped", counters_.duplicates_dropped.load()},
           {"storage_errors", counters_.storage_errors.load()},
           {"scans_inserted", counters_.scans_inserted.load()},
           {"scans_without_pose", counters_.scans_without_pose.load()},

@@ -37,6 +37,7 @@ struct StationCounters {
   std::atomic<uint64_t> messages_rejected{0};
   std::atomic<uint64_t> alarms_raised{0};
   std::atomic<uint64_t> alarms_suppressed{0};
+  std::atomic<uint64_t> duplicates_dropped{0};
   std::atomic<uint64_t> storage_errors{0};
   std::atomic<uint64_t> scans_inserted{0};
   std::atomic<uint64_t> scans_without_pose{0};
@@ -89,7 +90,8 @@ class Station : public WebSocketHandler,
     RobotView view;
     uint64_t session_id = 0;  // 0 when disconnected.
     std::weak_ptr<WebSocketSession> session;
-    uint64_t last_seq = 0;
+    uint64_t last_seq = 0;   // Highest seq decided (accepted or refused).
+    uint64_t acked_seq = 0;  // Highest seq acknowledged on the current link.
     std::string boot_id;
     // Recent fused poses, for stamping scans and readings.
     std::deque<PoseSample> odometry;

@@ -29,14 +29,18 @@ Json Hello() {
 }
 
 Json ExpectError(WsClient& ws, const std::string& code) {
-  auto frame = ws.Read(5);
-  EXPECT_TRUE(frame.has_value()) << "no reply, expected " << code;
-  if (!frame) return {};
-  const Json j = Json::parse(*frame);
-  EXPECT_EQ(j["type"], "error") << *frame;
-  EXPECT_EQ(j["code"], code) << *frame;
-  EXPECT_FALSE(j["message"].get<std::string>().empty());
-  return j;
+  // Acknowledgements may come in between; the next other frame must be it.
+  while (true) {
+    auto frame = ws.Read(5);
+    EXPECT_TRUE(frame.has_value()) << "no reply, expected " << code;
+    if (!frame) return {};
+    const Json j = Json::parse(*frame);
+    if (j["type"] == "ack") continue;
+    EXPECT_EQ(j["type"], "error") << *frame;
+    EXPECT_EQ(j["code"], code) << *frame;
+    EXPECT_FALSE(j["message"].get<std::string>().empty());
+    return j;
+  }
 }
 
 Json Scan(int beams, double value) {
@@ -94,14 +98,24 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   ws.SendText(std::string(300 * 1024, ' '));
   ExpectError(ws, "too_large");
 
-  // The link still works: a valid message is accepted (no error for seq 10),
-  // then a replay of seq 10 is refused as stale.
+  // The link still works: a valid message is accepted (no error for seq 10);
+  // a resend of seq 10 is dropped quietly as a duplicate (no error either),
+  // so the next error is for seq 11.
   ws.SendText(
       Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
   ws.SendText(
       Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
-  const Json stale = ExpectError(ws, "stale_seq");
-  EXPECT_EQ(stale["seq"], 10);
+  ws.SendText(Msg("teleport", 11, Json::object()).dump());
+  EXPECT_EQ(ExpectError(ws, "unknown_type")["seq"], 11);
+  // Everything decided is acknowledged, refused messages included.
+  std::optional<uint64_t> acked;
+  for (int i = 0; i < 20 && acked.value_or(0) < 11; ++i) {
+    if (auto frame = ws.Read(2)) {
+      const Json j = Json::parse(*frame);
+      if (j["type"] == "ack") acked = j["seq"].get<uint64_t>();
+    }
+  }
+  EXPECT_EQ(acked, 11u);
 
   const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(health["status"], "ok");
@@ -117,7 +131,8 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   // before it could not be attributed).
   EXPECT_EQ(robot["messages_rejected"], 12) << robot.dump();
   EXPECT_EQ(robot["rejected_by_code"]["bad_json"], 2);
-  EXPECT_EQ(robot["rejected_by_code"]["stale_seq"], 1);
+  EXPECT_EQ(robot["rejected_by_code"]["unknown_type"], 2);
+  EXPECT_EQ(robot["duplicates"], 1);
   EXPECT_EQ(robot["messages_accepted"], 1);
 }
 
@@ -197,9 +212,8 @@ TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
                   {"unit", "%LEL"}});
   ws.SendText(lel.dump());
   ws.SendText(Msg("heading", 41, {{"yaw_rad", 0}}).dump());
-  ws.SendText(
-      Msg("heading", 41, {{"yaw_rad", 0}}).dump());  // Stale: marks the end.
-  ExpectError(ws, "stale_seq");
+  ws.SendText(Msg("teleport", 42, Json::object()).dump());  // Marks the end.
+  ExpectError(ws, "unknown_type");
   const Json alarms = Json::parse(HttpGet(station.port(), "/api/alarms").body);
   ASSERT_EQ(alarms["total"], 2) << alarms.dump();
   const Json& ch4 = alarms["alarms"][0];  // Newest first.
