@@ -39,6 +39,12 @@ CREATE TABLE robots (
   last_seen_ns INTEGER NOT NULL
 );
 )sql",
+    // v2: which boot of the robot sent the reading, so a reading resent
+    // after a station restart cannot raise its alarm twice.
+    R"sql(
+ALTER TABLE alarms ADD COLUMN boot_id TEXT NOT NULL DEFAULT '';
+CREATE UNIQUE INDEX alarms_once ON alarms (robot, boot_id, seq) WHERE boot_id != '';
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -105,8 +111,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
   auto stmt = db_.Prepare(
       "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, "
       "value, unit, level, "
-      "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -123,8 +129,16 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(13, a.z_m)
       .Bind(14, a.lat_deg)
       .Bind(15, a.lon_deg)
-      .Bind(16, a.alt_m);
-  if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+      .Bind(16, a.alt_m)
+      .Bind(17, a.boot_id);
+  if (auto s = stmt->Run(); !s) {
+    if (db_.LastErrorWasUniqueViolation()) {
+      return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +
+                                        std::to_string(a.seq) +
+                                        " is already stored");
+    }
+    return Unexpected{s.error()};
+  }
   return db_.LastInsertRowId();
 }
 

@@ -15,7 +15,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 1;
+inline constexpr int64_t kSchemaVersion = 2;
 
 struct AlarmRecord {
   int64_t id = 0;   // Assigned on insert.
@@ -23,7 +23,8 @@ struct AlarmRecord {
   Time received{};  // When the station accepted it (station clock).
   std::string robot;
   std::string sensor_id;
-  uint64_t seq = 0;  // The reading's message sequence number.
+  uint64_t seq = 0;     // The reading's message sequence number.
+  std::string boot_id;  // The robot boot that sent it (with seq: unique).
   std::string gas;
   double value = 0;
   std::string unit;
@@ -46,7 +47,8 @@ class StationStore {
   // whose schema is newer than this build knows.
   static Result<StationStore> Open(const std::string& path);
 
-  // Stores 'alarm' in its own committed transaction; returns its id.
+  // Stores 'alarm' in its own committed transaction; returns its id, or the
+  // error "duplicate" when (robot, boot_id, seq) is already stored.
   Result<int64_t> InsertAlarm(const AlarmRecord& alarm);
   // Newest first in the order the station accepted them (so a robot with a
   // wrong clock cannot bury an alarm). 'limit' 1..1000.

@@ -102,6 +102,58 @@ TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   EXPECT_NEAR(ToUnixSeconds(a.received), 1797052000.7, 1e-6);
 }
 
+TEST_F(StationStoreTest, AnAlarmFromTheSameReadingIsStoredOnce) {
+  auto store = StationStore::Open(path_);
+  AlarmRecord a = Alarm(1797052000, "H2S", "A1");
+  a.boot_id = "boot-7";
+  ASSERT_TRUE(store->InsertAlarm(a).has_value());
+  auto again = store->InsertAlarm(a);
+  ASSERT_FALSE(again.has_value());
+  EXPECT_EQ(again.error().code, "duplicate");
+  a.boot_id = "boot-8";  // The robot restarted: same seq, another reading.
+  EXPECT_TRUE(store->InsertAlarm(a).has_value());
+  a.boot_id = "";  // Unknown boot: no uniqueness can be claimed.
+  EXPECT_TRUE(store->InsertAlarm(a).has_value());
+  EXPECT_TRUE(store->InsertAlarm(a).has_value());
+  EXPECT_EQ(*store->CountAlarms(), 4);
+}
+
+TEST_F(StationStoreTest, MigratesAVersionOneFile) {
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    // A version 1 database (its columns as shipped), with one alarm in it.
+    ASSERT_EQ(
+        sqlite3_exec(
+            db,
+            "CREATE TABLE alarms (id INTEGER PRIMARY KEY, time_ns INTEGER NOT "
+            "NULL, "
+            "received_ns INTEGER NOT NULL, robot TEXT NOT NULL, sensor_id TEXT "
+            "NOT "
+            "NULL, seq INTEGER NOT NULL, gas TEXT NOT NULL, value REAL NOT "
+            "NULL, "
+            "unit TEXT NOT NULL, level TEXT NOT NULL, threshold REAL NOT NULL, "
+            "x_m "
+            "REAL NOT NULL, y_m REAL NOT NULL, z_m REAL NOT NULL, lat_deg REAL "
+            "NOT "
+            "NULL, lon_deg REAL NOT NULL, alt_m REAL NOT NULL);"
+            "CREATE TABLE robots (id TEXT PRIMARY KEY, kind TEXT NOT NULL, "
+            "first_seen_ns INTEGER NOT NULL, last_seen_ns INTEGER NOT NULL);"
+            "INSERT INTO alarms VALUES (1, 1, 2, 'ugv1', 'g', 5, 'CO', 40, "
+            "'ppm', "
+            "'A1', 35, 1, 2, 0, 50.9, 13.3, 400);"
+            "PRAGMA user_version = 1;",
+            nullptr, nullptr, nullptr),
+        SQLITE_OK);
+    sqlite3_close(db);
+  }
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store.has_value()) << store.error().message;
+  auto all = store->ListAlarms(10, 0);
+  ASSERT_EQ(all->size(), 1u);
+  EXPECT_EQ((*all)[0].gas, "CO");
+}
+
 TEST_F(StationStoreTest, ConstraintViolationIsAnErrorNotACrash) {
   auto store = StationStore::Open(path_);
   auto bad = store->InsertAlarm(Alarm(1797052000, "H2S", "A9"));

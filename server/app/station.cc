@@ -709,6 +709,7 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   a.robot = robot.view.id;
   a.sensor_id = reading.sensor_id;
   a.seq = env.seq;
+  a.boot_id = robot.boot_id;
   a.gas = reading.gas;
   a.value = reading.value;
   a.unit = reading.unit;
@@ -729,6 +730,14 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   a.lon_deg = geo.lon_deg;
   a.alt_m = geo.alt_m;
   auto id = store_.InsertAlarm(a);
+  if (!id && id.error().code == "duplicate") {
+    // A reading resent after a station restart: its alarm is already in the
+    // history (and was shown then). Exactly once.
+    counters_.duplicates_dropped++;
+    CANARY_LOG(Info) << "alarm for " << a.robot << " seq " << a.seq
+                     << " already stored (resent after a restart)";
+    return;
+  }
   Json j;
   if (id) {
     a.id = *id;

@@ -158,6 +158,11 @@ Result<int64_t> Database::UserVersion() {
   return *row ? stmt->ColumnInt(0) : 0;
 }
 
+bool Database::LastErrorWasUniqueViolation() const {
+  const int rc = sqlite3_extended_errcode(db_);
+  return rc == SQLITE_CONSTRAINT_UNIQUE || rc == SQLITE_CONSTRAINT_PRIMARYKEY;
+}
+
 int64_t Database::LastInsertRowId() const {
   return sqlite3_last_insert_rowid(db_);
 }

@@ -141,5 +141,54 @@ TEST(StationLinkTest, AGasAlarmRaisedDuringAnOutageArrivesAfterIt) {
   EXPECT_NE(text.str().find("dropped 0,"), std::string::npos) << text.str();
 }
 
+TEST(StationLinkTest, AReadingResentToARestartedStationRaisesItsAlarmOnce) {
+  auto hello = Json{{"v", 0},
+                    {"type", "hello"},
+                    {"robot", "ugv5"},
+                    {"seq", 0},
+                    {"stamp", 1797052180.0},
+                    {"data", {{"kind", "ugv"}, {"boot_id", "boot-42"}}}};
+  auto gas = Json{{"v", 0},
+                  {"type", "gas"},
+                  {"robot", "ugv5"},
+                  {"seq", 5},
+                  {"stamp", 1797052181.0},
+                  {"data",
+                   {{"sensor_id", "h2s"},
+                    {"gas", "H2S"},
+                    {"value", 25.0},
+                    {"unit", "ppm"}}}};
+  auto until_ack = [](testing::WsClient& ws, uint64_t seq) {
+    for (int i = 0; i < 30; ++i) {
+      auto frame = ws.Read(1);
+      if (!frame) continue;
+      const Json j = Json::parse(*frame);
+      if (j["type"] == "ack" && j["seq"].get<uint64_t>() >= seq) return true;
+    }
+    return false;
+  };
+  StationProcess first;
+  {
+    testing::WsClient ws(first.port(), "/robot");
+    ws.SendText(hello.dump());
+    ws.SendText(gas.dump());
+    ASSERT_TRUE(until_ack(ws, 5));
+  }
+  ASSERT_EQ(Health(first)["alarms_total"], 1);
+  first.process().Signal(SIGTERM);
+  ASSERT_EQ(first.process().Wait(10), 0);
+  // The robot never saw that ack (say), so it sends the reading again to the
+  // restarted station, which has forgotten the sequence but not the alarm.
+  StationProcess second({"--db", first.db_path()});
+  testing::WsClient ws(second.port(), "/robot");
+  ws.SendText(hello.dump());
+  ws.SendText(gas.dump());
+  ASSERT_TRUE(until_ack(ws, 5));
+  const Json alarms = Json::parse(HttpGet(second.port(), "/api/alarms").body);
+  EXPECT_EQ(alarms["total"], 1) << alarms.dump();
+  EXPECT_EQ(Health(second)["duplicates_dropped"], 1);
+  EXPECT_EQ(Health(second)["storage_errors"], 0);
+}
+
 }  // namespace
 }  // namespace canary
