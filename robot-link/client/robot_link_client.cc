@@ -6,6 +6,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <mutex>
 #include <random>
@@ -244,6 +245,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     if (ec) return Fail(conn, "handshake", ec);
     connected_ = true;
     connects_++;
+    failures_in_a_row_ = 0;
     CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
                      << options_.station.host << ":" << options_.station.port
                      << options_.station.path;
@@ -347,10 +349,17 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void Fail(const ConnPtr& conn, const char* what, beast::error_code ec) {
     connected_ = false;
     if (stopping_) return;
+    // Exponential backoff with jitter, so a fleet that lost the station at
+    // the same moment does not come back in lockstep.
+    const double base_s = std::min(
+        options_.max_reconnect_delay_s,
+        options_.reconnect_delay_s * std::pow(2.0, failures_in_a_row_));
+    failures_in_a_row_ = std::min(failures_in_a_row_ + 1, 20);
+    const double delay_s = base_s * (0.8 + 0.4 * fault_uniform_(jitter_rng_));
     if (ec != net::error::operation_aborted) {
       CANARY_LOG(Warning) << "robot " << options_.robot_id << ": " << what
                           << " failed (" << ec.message() << "); retrying in "
-                          << options_.reconnect_delay_s << " s";
+                          << std::round(delay_s * 10) / 10 << " s";
     }
     if (conn) {
       beast::error_code ignored;
@@ -358,8 +367,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     }
     conn_.reset();
     UpdatePending();
-    timer_.expires_after(std::chrono::milliseconds(
-        static_cast<int64_t>(options_.reconnect_delay_s * 1000)));
+    timer_.expires_after(
+        std::chrono::milliseconds(static_cast<int64_t>(delay_s * 1000)));
     timer_.async_wait([self = shared_from_this()](beast::error_code e) {
       if (e || self->stopping_) return;
       self->DoResolve();
@@ -392,6 +401,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       std::chrono::system_clock::now().time_since_epoch().count());
   bool stopping_ = false;
   bool link_down_ = false;
+  int failures_in_a_row_ = 0;
+  std::mt19937_64 jitter_rng_{
+      std::hash<std::string>()(options_.robot_id) ^
+      static_cast<uint64_t>(
+          std::chrono::steady_clock::now().time_since_epoch().count())};
   std::mt19937_64 fault_rng_{options_.fault_seed};
   std::uniform_real_distribution<double> fault_uniform_{0.0, 1.0};
   std::atomic<bool> connected_{false};

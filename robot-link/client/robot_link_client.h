@@ -32,7 +32,8 @@ struct RobotLinkClientOptions {
   std::string robot_id;
   Hello hello;
   std::size_t max_queued_messages = 4096;  // Oldest dropped beyond this.
-  double reconnect_delay_s = 1.0;
+  double reconnect_delay_s = 1.0;  // First retry; doubles per failure, +-20 %.
+  double max_reconnect_delay_s = 8.0;
   double connect_timeout_s = 5.0;
   // Fault injection for tests and the simulator: the probability that a
   // queued message is thrown away instead of sent (a lossy radio), seeded.
