@@ -1,5 +1,6 @@
 #include "robot-link/client/robot_link_client.h"
 
+#include <algorithm>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -161,10 +162,14 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void UpdatePending() {
     // Written but unacknowledged reliable messages count: Flush() waits for
     // the station to have them.
-    std::size_t unacked_written = 0;
+    // The outbox is in seq order: count the written ones by bisection, not
+    // a scan (this runs for every message, and an outage fills the outbox).
     const uint64_t first_queued = FirstQueuedSeq();
-    for (const auto& o : outbox_)
-      unacked_written += o.seq < first_queued ? 1 : 0;
+    const auto written_end = std::lower_bound(
+        outbox_.begin(), outbox_.end(), first_queued,
+        [](const Outgoing& o, uint64_t seq) { return o.seq < seq; });
+    const auto unacked_written =
+        static_cast<std::size_t>(written_end - outbox_.begin());
     pending_ =
         queue_.size() + (conn_ && conn_->writing ? 1 : 0) + unacked_written;
     unacked_ = outbox_.size();
@@ -256,6 +261,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     std::get<Hello>(hello.payload).boot_id = boot_id_;
     // Reliable messages written on an earlier link but not acknowledged go
     // again, in order, before anything newer; the station drops those it has.
+    // A hello left from a link that died before sending it is stale.
+    std::erase_if(queue_, [](const Outgoing& o) { return o.seq == 0; });
     const uint64_t first_queued = FirstQueuedSeq();
     for (auto it = outbox_.rbegin(); it != outbox_.rend(); ++it) {
       if (it->seq < first_queued) queue_.push_front(*it);
@@ -381,15 +388,16 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   net::steady_timer timer_;
   net::executor_work_guard<net::io_context::executor_type> guard_;
   ConnPtr conn_;
+  // The lowest seq not yet written. The queue is in seq order behind at most
+  // one hello (seq 0) at its front, and the frame on the wire precedes it.
   uint64_t FirstQueuedSeq() const {
-    uint64_t first = UINT64_MAX;
-    for (const auto& o : queue_) {
-      if (o.seq != 0) first = std::min(first, o.seq);
-    }
     if (conn_ && conn_->in_flight && conn_->in_flight->seq != 0) {
-      first = std::min(first, conn_->in_flight->seq);
+      return conn_->in_flight->seq;
     }
-    return first;
+    for (const auto& o : queue_) {
+      if (o.seq != 0) return o.seq;
+    }
+    return UINT64_MAX;
   }
 
   std::deque<Outgoing> queue_;

@@ -85,7 +85,7 @@ bool IsToken(std::string_view s, std::size_t max_len) {
   return true;
 }
 
-Result<Payload> DecodeHello(FieldReader& r, const Json& data) {
+Result<Payload> DecodeHello(FieldReader& r) {
   const std::string kind = r.String("kind", 8);
   Hello hello;
   if (kind == "ugv") {
@@ -117,7 +117,6 @@ Result<Payload> DecodeHello(FieldReader& r, const Json& data) {
       }
     }
   }
-  (void)data;
   hello.boot_id = r.String("boot_id", 64, false);
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(hello)};
@@ -392,7 +391,7 @@ Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
   Result<Payload> payload =
       MakeError("unknown_type", "unknown message type '" + e.type + "'");
   if (e.type == "hello") {
-    payload = DecodeHello(r, data);
+    payload = DecodeHello(r);
   } else if (e.type == "odometry") {
     payload = DecodeOdometry(r);
   } else if (e.type == "laser_scan") {

@@ -691,7 +691,8 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
       return;
     }
     last = env.stamp;
-    RaiseAlarm(robot, env, reading, *transition, where, received);
+    RaiseAlarm(robot, env, reading, tracker->second.thresholds(), *transition,
+               where, received);
   } else if (transition) {
     CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas
                      << " back to " << mapping::AlarmLevelName(transition->to)
@@ -701,6 +702,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
 
 void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
                          const robot_link::GasReading& reading,
+                         const mapping::GasThresholds& thresholds,
                          const mapping::AlarmTransition& tr, const Pose3& where,
                          Time received) {
   storage::AlarmRecord a;
@@ -715,13 +717,9 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   a.unit = reading.unit;
   a.level = std::string(mapping::AlarmLevelName(tr.to));
   // The threshold in the reading's own unit, so value and threshold compare.
-  for (const auto& t : config_.thresholds) {
-    if (t.gas == reading.gas) {
-      const auto converted = mapping::ConvertGasConcentration(
-          reading.gas, tr.threshold, t.unit, reading.unit);
-      a.threshold = converted ? *converted : tr.threshold;
-    }
-  }
+  const auto converted = mapping::ConvertGasConcentration(
+      reading.gas, tr.threshold, thresholds.unit, reading.unit);
+  a.threshold = converted ? *converted : tr.threshold;
   a.x_m = where.x_m;
   a.y_m = where.y_m;
   a.z_m = where.z_m;

@@ -121,6 +121,7 @@ class Station : public WebSocketHandler,
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
   void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
                   const robot_link::GasReading& reading,
+                  const mapping::GasThresholds& thresholds,
                   const mapping::AlarmTransition& tr, const Pose3& where,
                   Time received);
   void Reject(const std::shared_ptr<WebSocketSession>& session,
