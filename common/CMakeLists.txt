@@ -1,11 +1,13 @@
 add_library(canary_common
   geo/local_frame.cc
   logging.cc
+  security/token.cc
   time.cc)
 add_library(canary::common ALIAS canary_common)
 target_include_directories(canary_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(canary_common PRIVATE canary_geographiclib canary_warnings)
+target_link_libraries(canary_common
+  PRIVATE canary_geographiclib OpenSSL::Crypto canary_warnings)
 
 canary_add_test(NAME common_test
-  SOURCES geo/local_frame_test.cc time_test.cc
+  SOURCES geo/local_frame_test.cc security/token_test.cc time_test.cc
   LIBS canary_common)

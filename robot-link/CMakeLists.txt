@@ -1,5 +1,6 @@
 # Wire format: pure, no networking (the station and robots share it).
 add_library(canary_robot_link_protocol
+  protocol/clock_offset.cc
   protocol/codec.cc)
 add_library(canary::robot_link_protocol ALIAS canary_robot_link_protocol)
 target_include_directories(canary_robot_link_protocol PUBLIC ${PROJECT_SOURCE_DIR})
@@ -9,6 +10,7 @@ target_link_libraries(canary_robot_link_protocol
 
 # Robot-side client (Beast WebSocket), used by canary-sim.
 add_library(canary_robot_link_client
+  client/outbox_store.cc
   client/robot_link_client.cc)
 add_library(canary::robot_link_client ALIAS canary_robot_link_client)
 target_include_directories(canary_robot_link_client PUBLIC ${PROJECT_SOURCE_DIR})
@@ -17,5 +19,7 @@ target_link_libraries(canary_robot_link_client
   PRIVATE Boost::headers Boost::system Threads::Threads canary_warnings)
 
 canary_add_test(NAME robot_link_test
-  SOURCES protocol/codec_test.cc client/robot_link_client_test.cc
+  SOURCES protocol/clock_offset_test.cc protocol/codec_test.cc
+          client/robot_link_client_test.cc
+          client/outbox_store_test.cc
   LIBS canary_robot_link_protocol canary_robot_link_client nlohmann_json::nlohmann_json)

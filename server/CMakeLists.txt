@@ -2,6 +2,7 @@ add_library(canary_server
   api/json_views.cc
   app/config.cc
   app/station.cc
+  app/traffic_capture.cc
   net/http_session.cc
   net/listener.cc
   net/websocket_session.cc)

@@ -5,6 +5,7 @@ add_library(canary_sim_world
   geometry.cc
   gas_field.cc
   robot_model.cc
+  robot_warnings.cc
   scenario.cc)
 target_include_directories(canary_sim_world PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_sim_world
@@ -13,11 +14,13 @@ target_link_libraries(canary_sim_world
 
 canary_add_test(NAME sim_world_test
   SOURCES scenario_test.cc gas_field_test.cc robot_model_test.cc
+          robot_commands_test.cc robot_warnings_test.cc
   LIBS canary_sim_world)
 
 # canary-sim executable: see below
 add_executable(canary-sim main.cc)
 target_link_libraries(canary-sim PRIVATE canary_sim_world canary_robot_link_client canary_warnings)
+target_compile_definitions(canary-sim PRIVATE CANARY_SIM_VERSION="${CANARY_VERSION}")
 
 add_executable(canary-replay replay_main.cc)
 target_link_libraries(canary-replay PRIVATE canary_mapping canary_robot_link_client canary_warnings)

@@ -10,6 +10,19 @@ double Cross(double ax, double ay, double bx, double by) {
   return ax * by - ay * bx;
 }
 
+// > 0 if c lies left of a->b, < 0 right, 0 on the line.
+double Orientation(Point2 a, Point2 b, Point2 c) {
+  return Cross(b.x_m - a.x_m, b.y_m - a.y_m, c.x_m - a.x_m, c.y_m - a.y_m);
+}
+
+// For c collinear with a and b: true if c lies within their bounding box.
+bool WithinBox(Point2 a, Point2 b, Point2 c) {
+  return c.x_m >= std::min(a.x_m, b.x_m) && c.x_m <= std::max(a.x_m, b.x_m) &&
+         c.y_m >= std::min(a.y_m, b.y_m) && c.y_m <= std::max(a.y_m, b.y_m);
+}
+
+int Sign(double v) { return (v > 0) - (v < 0); }
+
 }  // namespace
 
 void AppendPolygonEdges(const Polygon& polygon, std::vector<Segment>* out) {
@@ -82,6 +95,41 @@ double DistanceToNearestWall(std::span<const Segment> segments, Point2 p) {
   for (const Segment& s : segments)
     best = std::min(best, DistanceToSegment(p, s));
   return best;
+}
+
+bool SegmentsIntersect(const Segment& a, const Segment& b) {
+  const int o1 = Sign(Orientation(a.a, a.b, b.a));
+  const int o2 = Sign(Orientation(a.a, a.b, b.b));
+  const int o3 = Sign(Orientation(b.a, b.b, a.a));
+  const int o4 = Sign(Orientation(b.a, b.b, a.b));
+  if (o1 != o2 && o3 != o4) return true;
+  // Collinear cases: an end point of one lies on the other.
+  if (o1 == 0 && WithinBox(a.a, a.b, b.a)) return true;
+  if (o2 == 0 && WithinBox(a.a, a.b, b.b)) return true;
+  if (o3 == 0 && WithinBox(b.a, b.b, a.a)) return true;
+  if (o4 == 0 && WithinBox(b.a, b.b, a.b)) return true;
+  return false;
+}
+
+double SegmentDistance(const Segment& a, const Segment& b) {
+  if (SegmentsIntersect(a, b)) return 0;
+  // Disjoint segments: the closest pair always includes an end point.
+  return std::min({DistanceToSegment(a.a, b), DistanceToSegment(a.b, b),
+                   DistanceToSegment(b.a, a), DistanceToSegment(b.b, a)});
+}
+
+double SegmentClearance(std::span<const Segment> segments,
+                        const Segment& path) {
+  double best = kNoHit;
+  for (const Segment& s : segments)
+    best = std::min(best, SegmentDistance(path, s));
+  return best;
+}
+
+int CountIntersections(std::span<const Segment> segments, const Segment& path) {
+  int n = 0;
+  for (const Segment& s : segments) n += SegmentsIntersect(path, s) ? 1 : 0;
+  return n;
 }
 
 double PolylineLength(const Polyline& polyline) {

@@ -80,6 +80,23 @@ double DistanceToSegment(Point2 p, const Segment& segment);
 // Distance from `p` to the nearest segment, metres; kNoHit if there are none.
 double DistanceToNearestWall(std::span<const Segment> segments, Point2 p);
 
+// True if the closed segments `a` and `b` share a point (touching, crossing
+// or overlapping).
+bool SegmentsIntersect(const Segment& a, const Segment& b);
+
+// Shortest distance between any point of `a` and any point of `b`, metres:
+// 0 if they intersect. Degenerate segments (a == b) act as points.
+double SegmentDistance(const Segment& a, const Segment& b);
+
+// Shortest distance from any point of `path` to the nearest of `segments`,
+// metres: how close a robot driving straight along `path` comes to a wall.
+// kNoHit if there are no segments.
+double SegmentClearance(std::span<const Segment> segments, const Segment& path);
+
+// Number of `segments` that `path` intersects (a segment touched at an end
+// point counts once, as any other).
+int CountIntersections(std::span<const Segment> segments, const Segment& path);
+
 // Sum of the segment lengths of an open polyline, metres.
 double PolylineLength(const Polyline& polyline);
 

@@ -1,13 +1,18 @@
 // canary-sim: drives simulated robots through a scenario and streams their
-// telemetry to a station over the real robot link. Simulated time runs
+// telemetry to a station over the real robot link: odometry, laser, compass,
+// IMU, GPS, gas readings, status and the robot's own gas warnings; it obeys
+// the station's commands and reports their states. Simulated time runs
 // --speed times faster than the wall clock; messages carry simulated stamps.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <mutex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -17,6 +22,7 @@
 #include "robot-link/client/robot_link_client.h"
 #include "robot-link/protocol/codec.h"
 #include "sim/robot_model.h"
+#include "sim/robot_warnings.h"
 #include "sim/scenario.h"
 
 using namespace canary;
@@ -36,6 +42,9 @@ struct SimArgs {
   double link_drop = 0;        // Probability a message is lost.
   double outage_start_s = -1;  // Simulated time the link is cut, or -1.
   double outage_duration_s = 0;
+  std::string token_dir;     // Holds ID.token per robot.
+  std::string state_dir;     // Per-robot outbox and sequence; "" = memory.
+  std::string warnings_log;  // JSON Lines of every warning produced.
 };
 
 const char* kUsage =
@@ -51,6 +60,9 @@ Usage: canary-sim [options]
   --site LAT,LON,ALT  WGS84 of the site origin, for GPS fixes (default 50.9296,13.34,400)
   --link-drop P     fault injection: lose each message with probability P (0..1)
   --link-outage S,D fault injection: cut every robot's link at simulated second S for D seconds
+  --token-dir DIR   robot tokens: DIR/ID.token (from canary-station robots add ID ...)
+  --state-dir DIR   keep each robot's outbox and sequence in DIR/ID (survives restarts)
+  --warnings-log F  append each gas warning the robots raise to F (JSON Lines)
 )";
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -106,6 +118,12 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->outage_duration_s = std::stod(parts[1]);
         if (!(a->outage_start_s >= 0 && a->outage_duration_s > 0))
           throw std::invalid_argument(v);
+      } else if (k == "--token-dir") {
+        a->token_dir = v;
+      } else if (k == "--state-dir") {
+        a->state_dir = v;
+      } else if (k == "--warnings-log") {
+        a->warnings_log = v;
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
@@ -143,27 +161,83 @@ struct SimRobot {
   std::string id;
   std::unique_ptr<sim::SimulatedRobot> model;
   std::unique_ptr<robot_link::RobotLinkClient> link;
-  double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0;
+  sim::RobotWarnings warnings;
+  double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0,
+         next_status_s = 0;
+  // Commands arrive on the link's I/O thread; the model steps on this one.
+  std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
+  std::shared_ptr<std::vector<robot_link::Command>> inbox =
+      std::make_shared<std::vector<robot_link::Command>>();
 };
 
-robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
-  robot_link::Hello h;
-  h.kind = robot_link::RobotKind::kUgv;
-  h.sensors.push_back({"odom", "odometry", "", ""});
-  h.sensors.push_back({"laser0", "laser", "", ""});
-  h.sensors.push_back({"compass0", "compass", "", ""});
-  h.sensors.push_back({"gps0", "gps", "", ""});
-  for (const auto& s : model.gas_sensors()) {
-    h.sensors.push_back(
-        {"gas-" + s.spec().gas, "gas", s.spec().gas, s.spec().unit});
-  }
-  return h;
+std::optional<std::string> ReadToken(const std::string& dir,
+                                     const std::string& id) {
+  std::ifstream in(dir + "/" + id + ".token");
+  if (!in) return std::nullopt;
+  std::string token;
+  in >> token;  // Trims whitespace and the newline.
+  if (token.empty()) return std::nullopt;
+  return token;
+}
+
+// Runs one station command on the model. The model queues the resulting
+// states (accepted, running, ...) for TakeCommandEvents().
+void Execute(SimRobot& r, const robot_link::Command& c) {
+  std::visit(
+      [&](const auto& a) {
+        using T = std::decay_t<decltype(a)>;
+        if constexpr (std::is_same_v<T, robot_link::GoToPose>) {
+          r.model->GoToPose(c.command_id, {a.x_m, a.y_m}, a.yaw_rad);
+        } else if constexpr (std::is_same_v<T, robot_link::FollowPath>) {
+          std::vector<sim::Point2> path;
+          for (const auto& p : a.path_m) path.push_back({p[0], p[1]});
+          r.model->FollowPath(c.command_id, std::move(path));
+        } else if constexpr (std::is_same_v<T, robot_link::Stop>) {
+          r.model->Stop(c.command_id);
+        } else if constexpr (std::is_same_v<T, robot_link::ReturnHome>) {
+          r.model->ReturnHome(c.command_id);
+        } else if constexpr (std::is_same_v<T, robot_link::Explore>) {
+          r.model->Explore(c.command_id);
+        } else if constexpr (std::is_same_v<T, robot_link::SetThresholds>) {
+          // Not a motion: answered here, at once.
+          std::vector<sim::WarningThresholds> list;
+          for (const auto& t : a.thresholds) {
+            list.push_back(
+                sim::MakeWarningThresholds(t.gas, t.unit, t.a1, t.a2, t.idlh));
+          }
+          const auto st = r.warnings.SetThresholds(list);
+          r.link->Send(
+              robot_link::CommandStateReport{
+                  c.command_id,
+                  st ? robot_link::CommandState::kDone
+                     : robot_link::CommandState::kRejected,
+                  st ? "" : st.error().message, std::nullopt},
+              r.model->Now());
+        }
+      },
+      c.args);
 }
 
 std::string LowerCase(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
                  [](unsigned char c) { return std::tolower(c); });
   return s;
+}
+
+robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
+  robot_link::Hello h;
+  h.kind = robot_link::RobotKind::kUgv;
+  h.software = "canary-sim " CANARY_SIM_VERSION;
+  h.sensors.push_back({"odom", "odometry", "", "", ""});
+  h.sensors.push_back({"laser0", "laser", "", "", ""});
+  h.sensors.push_back({"compass0", "compass", "", "", ""});
+  h.sensors.push_back({"imu0", "imu", "", "", ""});
+  h.sensors.push_back({"gps0", "gps", "", "", ""});
+  for (const auto& s : model.gas_sensors()) {
+    h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
+                         s.spec().unit, LowerCase(s.spec().technology)});
+  }
+  return h;
 }
 
 }  // namespace
@@ -193,6 +267,26 @@ int main(int argc, char** argv) {
   const Time start_time =
       std::chrono::time_point_cast<std::chrono::nanoseconds>(
           std::chrono::system_clock::now());
+  const auto wall_start = std::chrono::steady_clock::now();
+  // The robots' clock for time replies and heartbeats: simulated time, read
+  // from any thread (the model's own clock is the main thread's).
+  const double speed = args.speed;
+  auto sim_clock = [start_time, wall_start, speed] {
+    const double elapsed_s = std::chrono::duration<double>(
+                                 std::chrono::steady_clock::now() - wall_start)
+                                 .count();
+    return start_time + std::chrono::nanoseconds(
+                            static_cast<int64_t>(elapsed_s * speed * 1e9));
+  };
+  std::unique_ptr<std::ofstream> warnings_log;
+  if (!args.warnings_log.empty()) {
+    warnings_log =
+        std::make_unique<std::ofstream>(args.warnings_log, std::ios::app);
+    if (!*warnings_log) {
+      std::cerr << "canary-sim: cannot write " << args.warnings_log << "\n";
+      return 2;
+    }
+  }
   std::vector<SimRobot> robots;
   for (std::size_t i = 0; i < args.robots.size(); ++i) {
     sim::Scenario sc = *scenario;
@@ -212,8 +306,30 @@ int main(int argc, char** argv) {
     link.hello = HelloFor(*r.model);
     link.drop_probability = args.link_drop;
     link.fault_seed = args.seed * 7919 + i;
+    link.clock = sim_clock;
+    if (!args.state_dir.empty()) link.state_dir = args.state_dir + "/" + r.id;
+    if (args.token_dir.empty()) {
+      std::cerr << "canary-sim: --token-dir is required (provision robots with "
+                   "canary-station robots add ID --kind ugv)\n";
+      return 2;
+    }
+    auto token = ReadToken(args.token_dir, r.id);
+    if (!token) {
+      std::cerr << "canary-sim: no token for " << r.id << " in "
+                << args.token_dir << "/" << r.id << ".token\n";
+      return 2;
+    }
+    link.hello.token = *token;
     r.link = std::make_unique<robot_link::RobotLinkClient>(std::move(link));
-    r.link->Start();
+    r.link->set_on_command(
+        [inbox = r.inbox, mutex = r.inbox_mutex](const robot_link::Command& c) {
+          std::lock_guard<std::mutex> lock(*mutex);
+          inbox->push_back(c);
+        });
+    if (auto st = r.link->Start(); !st) {
+      std::cerr << "canary-sim: " << r.id << ": " << st.error().message << "\n";
+      return 2;
+    }
     robots.push_back(std::move(r));
   }
   CANARY_LOG(Info) << "canary-sim: scenario " << scenario->name << ", "
@@ -226,8 +342,7 @@ int main(int argc, char** argv) {
 
   constexpr double kStepS = 0.05;
   constexpr double kOdomPeriodS = 0.1, kScanPeriodS = 0.2, kGasPeriodS = 0.5,
-                   kGpsPeriodS = 1.0;
-  const auto wall_start = std::chrono::steady_clock::now();
+                   kGpsPeriodS = 1.0, kStatusPeriodS = 1.0;
   double sim_t = 0;
   auto next_progress = wall_start;
   bool link_cut = false;
@@ -242,8 +357,36 @@ int main(int argc, char** argv) {
       }
     }
     for (auto& r : robots) {
+      std::vector<robot_link::Command> commands;
+      {
+        std::lock_guard<std::mutex> lock(*r.inbox_mutex);
+        commands.swap(*r.inbox);
+      }
+      for (const auto& c : commands) Execute(r, c);
       r.model->Step(kStepS);
       const Time now = r.model->Now();
+      for (const auto& e : r.model->TakeCommandEvents()) {
+        r.link->Send(
+            robot_link::CommandStateReport{
+                e.command_id,
+                robot_link::ParseCommandState(sim::CommandStateName(e.state))
+                    .value_or(robot_link::CommandState::kFailed),
+                e.message, std::nullopt},
+            now);
+      }
+      if (sim_t >= r.next_status_s) {
+        r.next_status_s += kStatusPeriodS;
+        robot_link::RobotStatus st;
+        st.battery_pct = r.model->battery_pct();
+        st.battery_v = r.model->battery_voltage_v();
+        st.link_quality_pct = r.model->link_quality_pct();
+        const std::string_view mode = r.model->StatusMode();
+        st.mode = mode == "autonomous"  ? robot_link::RobotMode::kAutonomous
+                  : mode == "returning" ? robot_link::RobotMode::kReturning
+                  : mode == "stopped"   ? robot_link::RobotMode::kStopped
+                                        : robot_link::RobotMode::kIdle;
+        r.link->Send(st, now);
+      }
       if (sim_t >= r.next_odom_s) {
         r.next_odom_s += kOdomPeriodS;
         const auto& p = r.model->odometry_pose();
@@ -252,7 +395,15 @@ int main(int argc, char** argv) {
                                  r.model->odometry_linear_velocity_mps(),
                                  r.model->odometry_angular_velocity_radps()},
             now);
-        r.link->Send(robot_link::Heading{r.model->ReadCompassYaw()}, now);
+        const double compass_yaw = r.model->ReadCompassYaw();
+        r.link->Send(robot_link::Heading{compass_yaw}, now);
+        robot_link::Imu imu;
+        const double yaw = r.model->true_pose().yaw_rad;
+        imu.orientation_xyzw =
+            std::array<double, 4>{0, 0, std::sin(yaw / 2), std::cos(yaw / 2)};
+        imu.angular_velocity_radps = {0, 0, r.model->angular_velocity_radps()};
+        imu.linear_acceleration_mps2 = {0, 0, 9.81};
+        r.link->Send(imu, now);
       }
       if (sim_t >= r.next_scan_s) {
         r.next_scan_s += kScanPeriodS;
@@ -264,11 +415,31 @@ int main(int argc, char** argv) {
         const auto readings = r.model->ReadGasSensors();
         for (std::size_t k = 0; k < readings.size(); ++k) {
           const auto& spec = r.model->gas_sensors()[k].spec();
+          const std::string sensor_id = "gas-" + readings[k].gas;
           r.link->Send(
-              robot_link::GasReading{"gas-" + readings[k].gas, readings[k].gas,
+              robot_link::GasReading{sensor_id, readings[k].gas,
                                      readings[k].value, readings[k].unit,
                                      LowerCase(spec.technology)},
               now);
+          // The robot's own warning: where it believes it is, and how much.
+          const auto& pose = r.model->odometry_pose();
+          if (auto w = r.warnings.Feed({sensor_id, readings[k].gas,
+                                        readings[k].unit, readings[k].value,
+                                        pose.x_m, pose.y_m, 0.0})) {
+            r.link->Send(
+                robot_link::Warning{w->sensor_id, w->gas, w->value, w->unit,
+                                    w->level, w->threshold, w->x_m, w->y_m,
+                                    w->z_m.value_or(0.0), std::nullopt,
+                                    std::nullopt},
+                now);
+            if (warnings_log) {
+              *warnings_log
+                  << "{\"robot\":\"" << r.id
+                  << "\",\"stamp\":" << std::to_string(ToUnixSeconds(now))
+                  << ",\"gas\":\"" << w->gas << "\",\"level\":\"" << w->level
+                  << "\",\"value\":" << w->value << "}" << std::endl;
+            }
+          }
         }
       }
       if (sim_t >= r.next_gps_s) {
@@ -322,9 +493,16 @@ int main(int argc, char** argv) {
     }
     r.link->Stop();
     const auto s = r.link->stats();
+    if (s.auth_failures > 0) {
+      all_delivered = false;
+      CANARY_LOG(Error) << r.id << ": the station refused its token "
+                        << s.auth_failures << " time(s)";
+    }
     CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped "
-                     << s.dropped << ", station errors " << s.errors_received
-                     << ", drove " << r.model->distance_travelled_m() << " m";
+                     << s.dropped << " (bulk), outbox dropped "
+                     << s.outbox_dropped << ", station errors "
+                     << s.errors_received << ", drove "
+                     << r.model->distance_travelled_m() << " m";
   }
   return all_delivered ? 0 : 1;
 }

@@ -27,6 +27,7 @@ const char* kUsage =
 Usage: canary-replay LOG.clf [options]
   --station URL     station robot link (default ws://127.0.0.1:8080)
   --robot ID        robot id (default replay1)
+  --token-file F    the robot's token (from canary-station robots add ID --kind ugv)
   --speed X         X times faster than the log's own time; 0 = as fast as the link takes it
                     (default 1)
   --max-range M     readings at or beyond M metres are "no return" (default 50; CARMEN writes
@@ -37,7 +38,8 @@ Messages are stamped with the current time plus the log's time offset.
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string log_path, station = "ws://127.0.0.1:8080", robot = "replay1";
+  std::string log_path, station = "ws://127.0.0.1:8080", robot = "replay1",
+                        token_file;
   double speed = 1, max_range_m = 50;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -58,6 +60,8 @@ int main(int argc, char** argv) {
           robot = v;
         } else if (a == "--speed") {
           speed = std::stod(v);
+        } else if (a == "--token-file") {
+          token_file = v;
         } else if (a == "--max-range") {
           max_range_m = std::stod(v);
         } else {
@@ -102,10 +106,23 @@ int main(int argc, char** argv) {
   options.station = *url;
   options.robot_id = robot;
   options.hello.kind = robot_link::RobotKind::kUgv;
-  options.hello.sensors = {{"odom", "odometry", "", ""},
-                           {"laser0", "laser", "", ""}};
+  options.hello.sensors = {{"odom", "odometry", "", "", ""},
+                           {"laser0", "laser", "", "", ""}};
+  options.hello.software = "canary-replay";
+  {
+    std::ifstream token_in(token_file);
+    token_in >> options.hello.token;
+    if (token_file.empty() || options.hello.token.empty()) {
+      std::cerr << "canary-replay: --token-file with the robot's token is "
+                   "required\n";
+      return 2;
+    }
+  }
   robot_link::RobotLinkClient link(options);
-  link.Start();
+  if (auto st = link.Start(); !st) {
+    std::cerr << "canary-replay: " << st.error().message << "\n";
+    return 2;
+  }
 
   const auto wall_start = std::chrono::steady_clock::now();
   const Time stamp_base =

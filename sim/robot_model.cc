@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -48,7 +49,84 @@ double MoveToward(double value, double target, double max_change) {
   return value + std::clamp(target - value, -max_change, max_change);
 }
 
+// Breadcrumbs for return_home: one per this much driving.
+constexpr double kBreadcrumbSpacingM = 0.5;
+// Return-home short cuts look this many breadcrumbs ahead at most, which
+// bounds the work for a very long trail (the trail is thinned as it is
+// recorded, so it rarely has this many points per loop).
+constexpr std::size_t kShortcutLookahead = 256;
+// follow_path takes at most this many points (docs/robot-link.md 7.1).
+constexpr std::size_t kMaxPathPoints = 1000;
+// Command ids remembered to recognise resends.
+constexpr std::size_t kSeenCommands = 1024;
+constexpr double kJoulesPerWh = 3600;
+
+bool IsFinite(Point2 p) { return std::isfinite(p.x_m) && std::isfinite(p.y_m); }
+
+std::string FormatPoint(Point2 p) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "(%.2f, %.2f)", p.x_m, p.y_m);
+  return buffer;
+}
+
+std::string FormatMetres(double m) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.2f m", m);
+  return buffer;
+}
+
+bool HasArea(const Rect& r) {
+  return r.max_x_m > r.min_x_m && r.max_y_m > r.min_y_m;
+}
+
 }  // namespace
+
+double LinkQualityPct(const Scenario& scenario, std::span<const Segment> walls,
+                      Point2 p, const LinkOptions& options) {
+  if (UnderSky(scenario, p)) return 100;
+  const Point2 portal = scenario.radio_portal.value_or(
+      Point2{scenario.start_pose.x_m, scenario.start_pose.y_m});
+  const int walls_crossed = CountIntersections(walls, Segment{p, portal});
+  const double pct = 100 - options.loss_pct_per_m * Distance(p, portal) -
+                     options.loss_pct_per_wall * walls_crossed;
+  return std::clamp(pct, 0.0, 100.0);
+}
+
+std::string_view MotionStateName(MotionState state) {
+  switch (state) {
+    case MotionState::kIdle:
+      return "idle";
+    case MotionState::kFollowingRoute:
+      return "following_route";
+    case MotionState::kGoingToPose:
+      return "going_to_pose";
+    case MotionState::kFollowingPath:
+      return "following_path";
+    case MotionState::kReturningHome:
+      return "returning_home";
+    case MotionState::kStopped:
+      return "stopped";
+  }
+  return "idle";
+}
+
+std::string_view CommandStateName(CommandState state) {
+  switch (state) {
+    case CommandState::kAccepted:
+      return "accepted";
+    case CommandState::kRejected:
+      return "rejected";
+    case CommandState::kRunning:
+      return "running";
+    case CommandState::kDone:
+      return "done";
+    case CommandState::kFailed:
+      return "failed";
+    case CommandState::kCancelled:
+      return "cancelled";
+  }
+  return "rejected";
+}
 
 NoiseSource::NoiseSource(std::uint64_t seed) : engine_(seed) {}
 
@@ -162,6 +240,11 @@ SimulatedRobot::SimulatedRobot(Scenario scenario, RobotOptions options)
   gps_error_x_m_ = gps_noise_.Gaussian(options_.gps_noise_sigma_m);
   gps_error_y_m_ = gps_noise_.Gaussian(options_.gps_noise_sigma_m);
   route_done_ = scenario_.route.empty();
+  if (options_.drive_route_at_start && !route_done_) {
+    motion_state_ = MotionState::kFollowingRoute;
+    route_started_ = true;
+  }
+  breadcrumbs_.push_back(Here());
 }
 
 Time SimulatedRobot::Now() const {
@@ -180,17 +263,61 @@ void SimulatedRobot::ComputeCommand(double* v_cmd_mps, double* w_cmd_radps) {
   *v_cmd_mps = 0;
   *w_cmd_radps = 0;
   const DriveOptions& d = options_.drive;
-  const std::vector<Point2>& route = scenario_.route;
+  if (battery_pct() <= 0 && motion_state_ != MotionState::kIdle &&
+      motion_state_ != MotionState::kStopped) {
+    Finish(CommandState::kFailed, "battery flat");
+    motion_state_ = MotionState::kIdle;
+  }
+  switch (motion_state_) {
+    case MotionState::kIdle:
+      return;
+    case MotionState::kStopped:
+      // The stop command is done once the robot is at rest.
+      if (v_mps_ == 0 && w_radps_ == 0) Finish(CommandState::kDone);
+      return;
+    case MotionState::kFollowingRoute:
+      if (!DriveAlong(scenario_.route, &next_waypoint_, v_cmd_mps,
+                      w_cmd_radps)) {
+        route_done_ = true;
+        motion_state_ = MotionState::kIdle;
+        Finish(CommandState::kDone);
+      }
+      return;
+    case MotionState::kGoingToPose:
+    case MotionState::kFollowingPath:
+    case MotionState::kReturningHome:
+      if (DriveAlong(path_, &path_index_, v_cmd_mps, w_cmd_radps)) return;
+      if (goal_yaw_rad_) {
+        const double error =
+            NormalizeAngle(*goal_yaw_rad_ - true_pose_.yaw_rad);
+        if (std::abs(error) > d.yaw_tolerance_rad) {
+          *w_cmd_radps =
+              std::clamp(d.heading_gain_per_s * error, -d.max_turn_rate_radps,
+                         d.max_turn_rate_radps);
+          return;
+        }
+      }
+      motion_state_ = MotionState::kIdle;
+      path_.clear();
+      Finish(CommandState::kDone);
+      return;
+  }
+}
+
+bool SimulatedRobot::DriveAlong(const std::vector<Point2>& path,
+                                std::size_t* index, double* v_cmd_mps,
+                                double* w_cmd_radps) {
+  *v_cmd_mps = 0;
+  *w_cmd_radps = 0;
+  const DriveOptions& d = options_.drive;
+  std::size_t& next = *index;
   const Point2 here{true_pose_.x_m, true_pose_.y_m};
-  while (next_waypoint_ < route.size() &&
-         Distance(here, route[next_waypoint_]) < d.waypoint_tolerance_m) {
-    ++next_waypoint_;
+  while (next < path.size() &&
+         Distance(here, path[next]) < d.waypoint_tolerance_m) {
+    ++next;
   }
-  if (next_waypoint_ >= route.size()) {
-    route_done_ = true;
-    return;
-  }
-  const Point2 target = route[next_waypoint_];
+  if (next >= path.size()) return false;
+  const Point2 target = path[next];
   const double dist = Distance(here, target);
   const double bearing =
       std::atan2(target.y_m - here.y_m, target.x_m - here.x_m);
@@ -198,11 +325,11 @@ void SimulatedRobot::ComputeCommand(double* v_cmd_mps, double* w_cmd_radps) {
   *w_cmd_radps = std::clamp(d.heading_gain_per_s * error,
                             -d.max_turn_rate_radps, d.max_turn_rate_radps);
 
-  // Speed through the waypoint: full if the route goes straight on, 0 if it
+  // Speed through the waypoint: full if the path goes straight on, 0 if it
   // turns by turn_in_place_rad or more, or if it is the last one.
   double corner_speed = 0;
-  if (next_waypoint_ + 1 < route.size()) {
-    const Point2 after = route[next_waypoint_ + 1];
+  if (next + 1 < path.size()) {
+    const Point2 after = path[next + 1];
     const double turn = NormalizeAngle(
         std::atan2(after.y_m - target.y_m, after.x_m - target.x_m) - bearing);
     corner_speed = d.max_speed_mps * SpeedTaper(turn, d.turn_in_place_rad);
@@ -214,6 +341,7 @@ void SimulatedRobot::ComputeCommand(double* v_cmd_mps, double* w_cmd_radps) {
                 2 * brake * std::max(0.0, dist - 0.5 * d.waypoint_tolerance_m));
   *v_cmd_mps = std::min(d.max_speed_mps, approach) *
                SpeedTaper(error, d.turn_in_place_rad);
+  return true;
 }
 
 bool SimulatedRobot::Blocked(Point2 p) const {
@@ -241,16 +369,25 @@ void SimulatedRobot::StepOnce(double h_s) {
     dy = -r * (std::cos(yaw0 + dyaw) - std::cos(yaw0));
   }
   const Point2 next{true_pose_.x_m + dx, true_pose_.y_m + dy};
-  if ((dx != 0 || dy != 0) && Blocked(next)) {
+  const bool bumped = (dx != 0 || dy != 0) && Blocked(next);
+  double moved_m = 0;
+  if (bumped) {
     v_mps_ = 0;  // Bumper: the turn still happens, the move does not.
     ++collision_steps_;
   } else {
     true_pose_.x_m = next.x_m;
     true_pose_.y_m = next.y_m;
-    distance_m_ += std::hypot(dx, dy);
+    moved_m = std::hypot(dx, dy);
+    distance_m_ += moved_m;
   }
   true_pose_.yaw_rad = NormalizeAngle(yaw0 + dyaw);
   elapsed_s_ += h_s;
+
+  const BatteryOptions& b = options_.battery;
+  battery_used_j_ += b.idle_power_w * h_s + b.drive_energy_j_per_m * moved_m +
+                     b.turn_energy_j_per_rad * std::abs(dyaw);
+  RecordBreadcrumb();
+  WatchForBlockage(bumped, h_s);
 
   since_odometry_s_ += h_s;
   if (since_odometry_s_ >= options_.odometry.period_s - 1e-9) {
@@ -269,6 +406,323 @@ void SimulatedRobot::StepOnce(double h_s) {
       options_.gps_noise_sigma_m * std::sqrt(std::max(0.0, 1 - phi * phi));
   gps_error_x_m_ = phi * gps_error_x_m_ + gps_noise_.Gaussian(kick);
   gps_error_y_m_ = phi * gps_error_y_m_ + gps_noise_.Gaussian(kick);
+}
+
+void SimulatedRobot::RecordBreadcrumb() {
+  const Point2 here = Here();
+  if (Distance(here, breadcrumbs_.back()) < kBreadcrumbSpacingM) return;
+  // Online thinning: the last crumb is redundant if its predecessor sees
+  // the new one. Every pair of neighbours is then either a free leg or
+  // 0.5 m of the robot's own track, so the trail stays drivable.
+  const std::size_t n = breadcrumbs_.size();
+  if (n >= 2 &&
+      LegFree(breadcrumbs_[n - 2], here, options_.drive.path_clearance_m)) {
+    breadcrumbs_.back() = here;
+  } else {
+    breadcrumbs_.push_back(here);
+  }
+}
+
+void SimulatedRobot::WatchForBlockage(bool bumped, double h_s) {
+  const DriveOptions& d = options_.drive;
+  if (current_command_.empty() || motion_state_ == MotionState::kStopped) {
+    blocked_at_.reset();
+    return;
+  }
+  if (bumped && !blocked_at_) {
+    blocked_at_ = Here();
+    blocked_for_s_ = 0;
+  }
+  if (!blocked_at_) return;
+  if (Distance(Here(), *blocked_at_) > d.blocked_progress_m) {
+    blocked_at_.reset();  // Got past it.
+    return;
+  }
+  blocked_for_s_ += h_s;
+  if (blocked_for_s_ > d.blocked_timeout_s) {
+    const std::string where = FormatPoint(*blocked_at_);
+    blocked_at_.reset();
+    motion_state_ = MotionState::kIdle;
+    path_.clear();
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%.0f s", d.blocked_timeout_s);
+    Finish(CommandState::kFailed, "blocked by the bumper for " +
+                                      std::string(seconds) + " at " + where);
+  }
+}
+
+double SimulatedRobot::battery_pct() const {
+  const BatteryOptions& b = options_.battery;
+  if (!(b.capacity_wh > 0)) return 0;
+  const double used_pct =
+      100 * battery_used_j_ / (b.capacity_wh * kJoulesPerWh);
+  return std::clamp(b.start_pct - used_pct, 0.0, 100.0);
+}
+
+double SimulatedRobot::battery_voltage_v() const {
+  const BatteryOptions& b = options_.battery;
+  return b.empty_voltage_v +
+         (b.full_voltage_v - b.empty_voltage_v) * battery_pct() / 100;
+}
+
+double SimulatedRobot::link_quality_pct() const {
+  return LinkQualityPct(scenario_, segments_, Here(), options_.link);
+}
+
+std::string_view SimulatedRobot::StatusMode() const {
+  switch (motion_state_) {
+    case MotionState::kIdle:
+      return "idle";
+    case MotionState::kFollowingRoute:
+    case MotionState::kGoingToPose:
+    case MotionState::kFollowingPath:
+      return "autonomous";
+    case MotionState::kReturningHome:
+      return "returning";
+    case MotionState::kStopped:
+      return "stopped";
+  }
+  return "idle";
+}
+
+// --- Commands ---
+
+bool SimulatedRobot::LegFree(Point2 a, Point2 b, double clearance_m) const {
+  return SegmentClearance(segments_, Segment{a, b}) >= clearance_m &&
+         !InsideObstacle(scenario_, a) && !InsideObstacle(scenario_, b);
+}
+
+double SimulatedRobot::FirstLegClearance() const {
+  // The robot may stand closer to a wall than a path may pass (it was
+  // pushed there, or bumped): it may leave along any leg that gets no
+  // closer than it already is.
+  const double here_m = DistanceToNearestWall(segments_, Here());
+  return std::min(options_.drive.path_clearance_m, here_m - 1e-9);
+}
+
+std::string SimulatedRobot::CheckTarget(Point2 p,
+                                        const std::string& what) const {
+  if (!IsFinite(p)) return what + " is not a finite position";
+  const Rect& b = scenario_.bounds;
+  if (HasArea(b) && !b.Contains(p)) {
+    char bounds[96];
+    std::snprintf(bounds, sizeof bounds, "x %.1f..%.1f, y %.1f..%.1f",
+                  b.min_x_m, b.max_x_m, b.min_y_m, b.max_y_m);
+    return what + " " + FormatPoint(p) + " is outside the map (" + bounds + ")";
+  }
+  if (InsideObstacle(scenario_, p)) {
+    return what + " " + FormatPoint(p) + " is inside an obstacle";
+  }
+  const double clearance_m = DistanceToNearestWall(segments_, p);
+  if (clearance_m < options_.drive.path_clearance_m) {
+    return what + " " + FormatPoint(p) + " is " + FormatMetres(clearance_m) +
+           " from a wall (at least " +
+           FormatMetres(options_.drive.path_clearance_m) + " needed)";
+  }
+  return {};
+}
+
+void SimulatedRobot::Emit(const std::string& id, CommandState state,
+                          std::string message) {
+  CommandEvent event{id, state, std::move(message)};
+  auto it = std::find_if(seen_.begin(), seen_.end(),
+                         [&](const auto& s) { return s.first == id; });
+  if (it != seen_.end()) {
+    it->second = event;
+  } else {
+    if (seen_.size() >= kSeenCommands) seen_.erase(seen_.begin());
+    seen_.emplace_back(id, event);
+  }
+  events_.push_back(std::move(event));
+}
+
+bool SimulatedRobot::IsResend(const std::string& id, CommandResult* result) {
+  auto it = std::find_if(seen_.begin(), seen_.end(),
+                         [&](const auto& s) { return s.first == id; });
+  if (it == seen_.end()) return false;
+  const CommandEvent& latest = it->second;
+  events_.push_back(latest);
+  result->accepted = latest.state != CommandState::kRejected;
+  result->message =
+      latest.state == CommandState::kRejected ? latest.message : "";
+  return true;
+}
+
+CommandResult SimulatedRobot::Reject(const std::string& id,
+                                     std::string reason) {
+  Emit(id, CommandState::kRejected, reason);
+  return CommandResult{false, std::move(reason)};
+}
+
+void SimulatedRobot::Finish(CommandState state, std::string message) {
+  if (current_command_.empty()) return;
+  const std::string id = std::move(current_command_);
+  current_command_.clear();
+  Emit(id, state, std::move(message));
+}
+
+CommandResult SimulatedRobot::Start(const std::string& id, MotionState state) {
+  if (!current_command_.empty()) {
+    Finish(CommandState::kCancelled,
+           (state == MotionState::kStopped ? "stopped by command "
+                                           : "superseded by command ") +
+               id);
+  }
+  motion_state_ = state;
+  blocked_at_.reset();
+  current_command_ = id;
+  Emit(id, CommandState::kAccepted, "");
+  Emit(id, CommandState::kRunning, "");
+  return CommandResult{true, ""};
+}
+
+CommandResult SimulatedRobot::GoToPose(std::string command_id, Point2 target,
+                                       std::optional<double> yaw_rad) {
+  CommandResult result;
+  if (IsResend(command_id, &result)) return result;
+  if (command_id.empty()) return Reject(command_id, "empty command_id");
+  if (battery_pct() <= 0) return Reject(command_id, "battery flat");
+  if (std::string why = CheckTarget(target, "target"); !why.empty()) {
+    return Reject(command_id, std::move(why));
+  }
+  if (yaw_rad && !std::isfinite(*yaw_rad)) {
+    return Reject(command_id, "yaw_rad is not finite");
+  }
+  if (!LegFree(Here(), target, FirstLegClearance())) {
+    return Reject(command_id, "no line-of-sight path to " +
+                                  FormatPoint(target) +
+                                  "; planning comes with the planner");
+  }
+  path_ = {target};
+  path_index_ = 0;
+  goal_yaw_rad_.reset();
+  if (yaw_rad) goal_yaw_rad_ = NormalizeAngle(*yaw_rad);
+  return Start(command_id, MotionState::kGoingToPose);
+}
+
+CommandResult SimulatedRobot::FollowPath(std::string command_id,
+                                         std::vector<Point2> path) {
+  CommandResult result;
+  if (IsResend(command_id, &result)) return result;
+  if (command_id.empty()) return Reject(command_id, "empty command_id");
+  if (battery_pct() <= 0) return Reject(command_id, "battery flat");
+  if (path.empty()) return Reject(command_id, "empty path");
+  if (path.size() > kMaxPathPoints) {
+    return Reject(command_id, "path has " + std::to_string(path.size()) +
+                                  " points (at most " +
+                                  std::to_string(kMaxPathPoints) + ")");
+  }
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const std::string name = "path[" + std::to_string(i) + "]";
+    if (std::string why = CheckTarget(path[i], name); !why.empty()) {
+      return Reject(command_id, std::move(why));
+    }
+    const bool first = i == 0;
+    if (!LegFree(
+            first ? Here() : path[i - 1], path[i],
+            first ? FirstLegClearance() : options_.drive.path_clearance_m)) {
+      return Reject(command_id,
+                    "no line-of-sight path from " +
+                        (first ? std::string("the robot's position")
+                               : "path[" + std::to_string(i - 1) + "]") +
+                        " to " + name + "; planning comes with the planner");
+    }
+  }
+  path_ = std::move(path);
+  path_index_ = 0;
+  goal_yaw_rad_.reset();
+  return Start(command_id, MotionState::kFollowingPath);
+}
+
+CommandResult SimulatedRobot::Stop(std::string command_id) {
+  CommandResult result;
+  if (IsResend(command_id, &result)) return result;
+  if (command_id.empty()) return Reject(command_id, "empty command_id");
+  path_.clear();
+  goal_yaw_rad_.reset();
+  return Start(command_id, MotionState::kStopped);
+}
+
+CommandResult SimulatedRobot::ReturnHome(std::string command_id) {
+  CommandResult result;
+  if (IsResend(command_id, &result)) return result;
+  if (command_id.empty()) return Reject(command_id, "empty command_id");
+  if (battery_pct() <= 0) return Reject(command_id, "battery flat");
+  // The trail backwards, from here to the start; then greedy short cuts:
+  // from each point on to the farthest later one in line of sight, or else
+  // to the next crumb (the robot's own track, always drivable).
+  std::vector<Point2> trail = {Here()};
+  trail.insert(trail.end(), breadcrumbs_.rbegin(), breadcrumbs_.rend());
+  std::vector<Point2> path;
+  std::size_t i = 0;
+  while (i + 1 < trail.size()) {
+    const double clearance_m =
+        i == 0 ? FirstLegClearance() : options_.drive.path_clearance_m;
+    std::size_t next = i + 1;
+    const std::size_t last = std::min(trail.size() - 1, i + kShortcutLookahead);
+    for (std::size_t j = last; j > i + 1; --j) {
+      if (LegFree(trail[i], trail[j], clearance_m)) {
+        next = j;
+        break;
+      }
+    }
+    path.push_back(trail[next]);
+    i = next;
+  }
+  path_ = std::move(path);
+  path_index_ = 0;
+  goal_yaw_rad_ = NormalizeAngle(scenario_.start_pose.yaw_rad);
+  return Start(command_id, MotionState::kReturningHome);
+}
+
+CommandResult SimulatedRobot::Explore(std::string command_id) {
+  CommandResult result;
+  if (IsResend(command_id, &result)) return result;
+  if (command_id.empty()) return Reject(command_id, "empty command_id");
+  if (battery_pct() <= 0) return Reject(command_id, "battery flat");
+  const std::vector<Point2>& route = scenario_.route;
+  if (route.empty()) return Reject(command_id, "the scenario has no route");
+  const Point2 here = Here();
+  const double clearance_m = FirstLegClearance();
+  std::optional<std::size_t> from;
+  if (route_started_ && !route_done_ && next_waypoint_ < route.size() &&
+      LegFree(here, route[next_waypoint_], clearance_m)) {
+    from = next_waypoint_;  // Resume the interrupted route.
+  } else {
+    double best_m = kNoHit;
+    for (std::size_t k = 0; k < route.size(); ++k) {
+      const double d = Distance(here, route[k]);
+      if (d < best_m && LegFree(here, route[k], clearance_m)) {
+        best_m = d;
+        from = k;
+      }
+    }
+  }
+  if (!from) {
+    return Reject(command_id,
+                  "no route waypoint in line of sight; planning comes with "
+                  "the planner");
+  }
+  next_waypoint_ = *from;
+  route_done_ = false;
+  route_started_ = true;
+  path_.clear();
+  goal_yaw_rad_.reset();
+  return Start(command_id, MotionState::kFollowingRoute);
+}
+
+std::vector<CommandEvent> SimulatedRobot::TakeCommandEvents() {
+  std::vector<CommandEvent> out;
+  out.swap(events_);
+  return out;
+}
+
+std::optional<CommandState> SimulatedRobot::CommandStateOf(
+    std::string_view command_id) const {
+  for (const auto& [id, event] : seen_) {
+    if (id == command_id) return event.state;
+  }
+  return std::nullopt;
 }
 
 void SimulatedRobot::SampleOdometry() {

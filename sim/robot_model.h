@@ -1,7 +1,9 @@
 // A simulated Pioneer P3-AT class skid-steer (differential-drive) ground
 // robot that drives a scenario's route and produces the data a real one
 // would: drifting wheel odometry, a 180-degree laser scan, gas readings with
-// sensor lag, a compass heading and, under open sky, GPS.
+// sensor lag, a compass heading and, under open sky, GPS; plus a battery, a
+// radio link quality and a mission layer that executes the station's motion
+// commands (docs/robot-link.md 7.1).
 //
 // Frames: the true pose, compass and GPS are in the site frame (x east,
 // y north, metres; yaw counter-clockwise from +x, radians). The odometry pose
@@ -24,7 +26,10 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <span>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "common/time.h"
@@ -130,6 +135,94 @@ struct DriveOptions {
   // The robot refuses a move that brings its centre closer than this to a
   // wall or into an obstacle (a bumper stop; counted in collision_steps()).
   double collision_radius_m = 0.3;
+  // Commanded targets, path points and the straight legs between them must
+  // keep this far from every wall: the collision radius plus room for the
+  // corners the waypoint controller cuts. (The leg from where the robot
+  // stands may come as close as the robot already is.)
+  double path_clearance_m = 0.5;
+  // A commanded yaw (go_to_pose, return_home) counts as reached within this.
+  double yaw_tolerance_rad = 0.05;
+  // A command fails once the bumper has kept the robot within
+  // blocked_progress_m of one spot for longer than this, simulated time.
+  double blocked_timeout_s = 5.0;
+  double blocked_progress_m = 0.2;
+};
+
+// A P3-AT with three 12 V 7.2 Ah sealed lead-acid batteries in parallel
+// (259 Wh). Pioneer quotes about 3 h of driving on them: at 0.5 m/s the
+// robot draws idle + 0.5 * 100 = 86 W, 259 Wh / 86 W = 3.0 h; standing
+// still with the laser and computer on it lasts 259 / 36 = 7.2 h. Skid
+// steering scrubs the tyres when turning, so turns cost energy too.
+struct BatteryOptions {
+  double start_pct = 100;
+  double capacity_wh = 259.2;
+  // Computer, SICK laser (about 20 W), sensors, motor controller.
+  double idle_power_w = 36;
+  // Motors, per metre driven (50 W at 0.5 m/s).
+  double drive_energy_j_per_m = 100;
+  // Motors, per radian turned (24 W turning in place at 0.8 rad/s).
+  double turn_energy_j_per_rad = 30;
+  // Resting pack voltage, linear in the charge: a rough lead-acid curve.
+  double full_voltage_v = 12.8;
+  double empty_voltage_v = 11.6;
+};
+
+// Radio link quality, the robot's view of it (status link_quality_pct): the
+// station stands outside, so it is 100 % under open sky (the yard); inside
+// the workings it falls linearly with the straight-line distance from
+// Scenario::radio_portal and by a fixed amount per wall segment the line to
+// the portal crosses (a pillar in the way is two faces, 2 x 10 %: radio
+// does not go through coal, it goes around corners at a loss). Clamped to
+// 0..100. In the mine: 97.5 % at (2.5, 15.5) just inside the portal,
+// 71.5 % at (28.5, 15.5) down the middle entry, 64 % at (9, 2.5) behind one
+// pillar, 0 % at the east end behind three.
+struct LinkOptions {
+  double loss_pct_per_m = 1.0;
+  double loss_pct_per_wall = 10.0;
+};
+
+// The link quality at `p`, in percent; see LinkOptions. `walls` are the
+// scenario's WallSegments().
+double LinkQualityPct(const Scenario& scenario, std::span<const Segment> walls,
+                      Point2 p, const LinkOptions& options = {});
+
+// What the robot's motion is doing.
+enum class MotionState {
+  kIdle,            // Nothing to do: at rest, or done.
+  kFollowingRoute,  // Driving Scenario::route (at start, or explore).
+  kGoingToPose,     // go_to_pose.
+  kFollowingPath,   // follow_path.
+  kReturningHome,   // return_home.
+  kStopped,         // stop: braking, then holding position.
+};
+// "idle", "following_route", "going_to_pose", "following_path",
+// "returning_home", "stopped".
+std::string_view MotionStateName(MotionState state);
+
+// The states of docs/robot-link.md 5.12.
+enum class CommandState {
+  kAccepted,
+  kRejected,
+  kRunning,
+  kDone,
+  kFailed,
+  kCancelled,
+};
+// The protocol names: "accepted", "rejected", "running", "done", "failed",
+// "cancelled".
+std::string_view CommandStateName(CommandState state);
+
+// The immediate answer to a command.
+struct CommandResult {
+  bool accepted = false;
+  std::string message;  // Why it was rejected; empty when accepted.
+};
+
+// A command's state change, to send as command_state.
+struct CommandEvent {
+  std::string command_id;
+  CommandState state = CommandState::kAccepted;
+  std::string message;  // Why it was rejected, failed or cancelled.
 };
 
 // Odometry error, after Thrun, Burgard & Fox, Probabilistic Robotics,
@@ -193,19 +286,86 @@ struct RobotOptions {
   // correlation time.
   double gps_noise_sigma_m = 2.0;
   double gps_correlation_time_s = 20.0;
+  BatteryOptions battery;
+  LinkOptions link;
+  // true: the robot drives scenario.route once from t = 0, as if told to
+  // explore (without a command id); false: it waits for commands.
+  bool drive_route_at_start = true;
 };
 
+// Commands (docs/robot-link.md 7.1). Each motion command (GoToPose,
+// FollowPath, ReturnHome, Explore, Stop) is answered at once with accepted
+// or rejected; an accepted one cancels the running one (which reports
+// cancelled), reports running, and later done or failed. A rejected command
+// changes nothing. All of these state changes, with the command's id, queue
+// up for TakeCommandEvents(), in order, so the caller can send each as a
+// command_state. A command id seen before (among the last 1024) is a
+// resend: the command is not executed again, its latest state is queued
+// again and returned. Commands never throw; non-finite numbers are rejected.
+//
+// Paths are straight legs between points; without a planner every leg must
+// be free (DriveOptions::path_clearance_m from every wall), checked when the
+// command arrives. A command fails when the bumper has blocked the robot
+// for DriveOptions::blocked_timeout_s, or when the battery is flat.
 class SimulatedRobot {
  public:
   // Starts at scenario.start_pose at rest, with the gas sensors settled to
   // the concentrations there.
   explicit SimulatedRobot(Scenario scenario, RobotOptions options = {});
 
-  // Advances the simulation by dt_s seconds: the waypoint controller (on
-  // the true pose), accelerations, exact arc integration of the unicycle
-  // kinematics, the bumper check, odometry, gas sensor lag and GPS error.
-  // Steps longer than 50 ms are split into equal sub-steps. dt_s <= 0 does
-  // nothing. Use a fixed step (e.g. 0.05 s) for reproducible runs.
+  // --- Commands ---
+  // Drives straight to `target` (site frame) and then, if given, turns in
+  // place to `yaw_rad`. Done within DriveOptions::waypoint_tolerance_m (and
+  // yaw_tolerance_rad). Rejected if the target is outside scenario.bounds,
+  // inside an obstacle, too close to a wall, or not in line of sight.
+  CommandResult GoToPose(std::string command_id, Point2 target,
+                         std::optional<double> yaw_rad = std::nullopt);
+  // Drives through 1 to 1000 points in order; done at the last one.
+  // Rejected if any point or leg (the first from the robot's position) is
+  // not free, as for GoToPose.
+  CommandResult FollowPath(std::string command_id, std::vector<Point2> path);
+  // Halts now (as fast as the deceleration limits allow) and holds
+  // position until the next motion command; done once at rest. Accepted
+  // whenever the command id is not empty.
+  CommandResult Stop(std::string command_id);
+  // Drives back to scenario.start_pose along its own breadcrumb trail
+  // (true positions every 0.5 m, reversed, with the legs that have line of
+  // sight short-cut), then turns to the start yaw. Accepted unless the
+  // battery is flat.
+  CommandResult ReturnHome(std::string command_id);
+  // Drives scenario.route from the waypoint it was heading for when the
+  // route was interrupted, if that is in line of sight, else from the
+  // nearest route waypoint in line of sight (the first of equally near
+  // ones, so after the route is done it starts over). Done at the route's
+  // end. Exploration bounds (7.1) are not modelled: the route is the only
+  // exploration the simulator knows.
+  CommandResult Explore(std::string command_id);
+  // The command state changes since the last call, oldest first.
+  std::vector<CommandEvent> TakeCommandEvents();
+  // The latest state of a command seen recently, or nullopt.
+  std::optional<CommandState> CommandStateOf(std::string_view command_id) const;
+  // Id of the motion command that is running (accepted, not yet done,
+  // failed or cancelled); empty if none (also for the route driven at
+  // start).
+  const std::string& current_command_id() const { return current_command_; }
+  MotionState motion_state() const { return motion_state_; }
+  // The status message's mode: "idle", "autonomous" (route, go to pose,
+  // follow path), "returning" or "stopped".
+  std::string_view StatusMode() const;
+  // The points the current go_to_pose, follow_path or return_home drives
+  // through (empty otherwise).
+  const std::vector<Point2>& active_path() const { return path_; }
+  // The breadcrumb trail return_home retraces: the start position, then
+  // true positions at least 0.5 m apart, each dropped again when the next
+  // one is in line of sight of its predecessor.
+  const std::vector<Point2>& breadcrumbs() const { return breadcrumbs_; }
+
+  // Advances the simulation by dt_s seconds: the mission and waypoint
+  // controller (on the true pose; queues command events), accelerations, exact
+  // arc integration of the unicycle kinematics, the bumper check, odometry, gas
+  // sensor lag and GPS error. Steps longer than 50 ms are split into equal
+  // sub-steps. dt_s <= 0 does nothing. Use a fixed step (e.g. 0.05 s) for
+  // reproducible runs.
   void Step(double dt_s);
 
   // --- State ---
@@ -220,12 +380,19 @@ class SimulatedRobot {
   double elapsed_s() const { return elapsed_s_; }
   Time Now() const;
   double distance_travelled_m() const { return distance_m_; }
-  // True once the last waypoint has been reached; the robot then stops.
+  // True once the last route waypoint has been reached (the robot then
+  // stops) and until explore drives the route again.
   bool route_done() const { return route_done_; }
   // Index into scenario().route of the waypoint being driven to.
   std::size_t next_waypoint() const { return next_waypoint_; }
   // Sub-steps in which the bumper stopped a move (0 on a good route).
   int collision_steps() const { return collision_steps_; }
+  // State of charge, 0..100; see BatteryOptions. At 0 the robot halts.
+  double battery_pct() const;
+  // Resting pack voltage for battery_pct().
+  double battery_voltage_v() const;
+  // LinkQualityPct at the true position.
+  double link_quality_pct() const;
 
   // --- Sensors (each call draws fresh noise from its own stream) ---
   // A scan from the current true pose, stamped Now(); robot frame.
@@ -245,8 +412,30 @@ class SimulatedRobot {
  private:
   void StepOnce(double h_s);
   void ComputeCommand(double* v_cmd_mps, double* w_cmd_radps);
+  // Steers along path[*index...]; false (and a zero command) once the last
+  // point is reached.
+  bool DriveAlong(const std::vector<Point2>& path, std::size_t* index,
+                  double* v_cmd_mps, double* w_cmd_radps);
   bool Blocked(Point2 p) const;
   void SampleOdometry();
+  void RecordBreadcrumb();
+  void WatchForBlockage(bool bumped, double h_s);
+
+  Point2 Here() const { return {true_pose_.x_m, true_pose_.y_m}; }
+  // Empty if `p` may be driven to, else why not; `what` names it.
+  std::string CheckTarget(Point2 p, const std::string& what) const;
+  // True if the straight leg a-b keeps `clearance_m` from every wall.
+  bool LegFree(Point2 a, Point2 b, double clearance_m) const;
+  // The clearance a leg starting at the robot's position must keep.
+  double FirstLegClearance() const;
+  // Resend handling: true (and *result set) if `id` was seen before.
+  bool IsResend(const std::string& id, CommandResult* result);
+  CommandResult Reject(const std::string& id, std::string reason);
+  // Cancels the running command and starts `id` in `state`.
+  CommandResult Start(const std::string& id, MotionState state);
+  // Ends the running command (if any) in `state`.
+  void Finish(CommandState state, std::string message = {});
+  void Emit(const std::string& id, CommandState state, std::string message);
 
   Scenario scenario_;
   RobotOptions options_;
@@ -271,9 +460,27 @@ class SimulatedRobot {
   double distance_m_ = 0;
   std::size_t next_waypoint_ = 0;
   bool route_done_ = false;
+  // The route has been driven (from t = 0 or by explore) and, unless
+  // route_done_, was interrupted at next_waypoint_.
+  bool route_started_ = false;
   int collision_steps_ = 0;
   double gps_error_x_m_ = 0;
   double gps_error_y_m_ = 0;
+
+  // Mission.
+  MotionState motion_state_ = MotionState::kIdle;
+  std::string current_command_;
+  std::vector<Point2> path_;
+  std::size_t path_index_ = 0;
+  std::optional<double> goal_yaw_rad_;
+  std::vector<Point2> breadcrumbs_;
+  std::optional<Point2> blocked_at_;
+  double blocked_for_s_ = 0;
+  std::vector<CommandEvent> events_;
+  // Latest event per recently seen command id; ids in arrival order.
+  std::vector<std::pair<std::string, CommandEvent>> seen_;
+
+  double battery_used_j_ = 0;
 };
 
 }  // namespace canary::sim

@@ -123,6 +123,7 @@ Scenario MineScenario() {
       {2.5, 15.5},   // North to the portal.
       {-3.0, 15.5},  // Out into the yard.
   };
+  s.radio_portal = Point2{0.0, 15.5};
   return s;
 }
 

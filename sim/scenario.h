@@ -83,6 +83,11 @@ struct Scenario {
   mapping::Pose2D start_pose;
   // Waypoints to visit in order, site frame, starting after start_pose.
   std::vector<Point2> route;
+  // Where the station's radio reaches into the workings (the station stands
+  // outside): the robot's link quality falls with the distance from here
+  // and with the walls in between (see LinkQualityPct in robot_model.h).
+  // nullopt: the start position.
+  std::optional<Point2> radio_portal;
 };
 
 // All wall polylines and obstacle edges as segments, for ray casting.
@@ -111,6 +116,7 @@ double RouteLength(const Scenario& scenario);
 //     the outer entries and the southern crosscuts and leaves by the portal
 //     to (-3, 15.5): 175 m; at 0.5 m/s with the turns the robot takes
 //     about 364 s (6 min) of simulated time.
+//   - The station's radio reaches the mine through the portal, (0, 15.5).
 Scenario MineScenario();
 
 // Names of the built-in scenarios, for --help and validation.

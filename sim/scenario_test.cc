@@ -70,6 +70,35 @@ TEST(GeometryTest, DistancesToSegmentsAndWalls) {
   EXPECT_NEAR(PolylineLength({{0, 0}, {3, 0}, {3, 4}}), 7.0, 1e-12);
 }
 
+TEST(GeometryTest, SegmentsIntersectCrossingTouchingAndCollinear) {
+  const Segment s{{0, 0}, {4, 0}};
+  EXPECT_TRUE(SegmentsIntersect(s, {{2, -1}, {2, 1}}));    // Crossing.
+  EXPECT_TRUE(SegmentsIntersect(s, {{4, 0}, {5, 3}}));     // End to end.
+  EXPECT_TRUE(SegmentsIntersect(s, {{2, 0}, {2, 3}}));     // T.
+  EXPECT_TRUE(SegmentsIntersect(s, {{3, 0}, {6, 0}}));     // Overlapping.
+  EXPECT_FALSE(SegmentsIntersect(s, {{5, 0}, {6, 0}}));    // Collinear, apart.
+  EXPECT_FALSE(SegmentsIntersect(s, {{0, 1}, {4, 1}}));    // Parallel.
+  EXPECT_FALSE(SegmentsIntersect(s, {{2, 0.1}, {2, 3}}));  // Short of it.
+  EXPECT_TRUE(SegmentsIntersect(s, {{1, 0}, {1, 0}}));     // A point on it.
+}
+
+TEST(GeometryTest, SegmentDistanceClearanceAndCrossings) {
+  const Segment s{{0, 0}, {4, 0}};
+  EXPECT_EQ(SegmentDistance(s, {{2, -1}, {2, 1}}), 0.0);
+  EXPECT_NEAR(SegmentDistance(s, {{0, 2}, {4, 3}}), 2.0, 1e-12);
+  EXPECT_NEAR(SegmentDistance(s, {{6, 1}, {9, 5}}), std::sqrt(5.0), 1e-12);
+  EXPECT_NEAR(SegmentDistance(s, {{2, 1.5}, {2, 1.5}}), 1.5, 1e-12);
+  std::vector<Segment> box;
+  AppendPolygonEdges({{0, 0}, {10, 0}, {10, 6}, {0, 6}}, &box);
+  EXPECT_NEAR(SegmentClearance(box, {{2, 3}, {8, 3}}), 2.0, 1e-12);
+  EXPECT_NEAR(SegmentClearance(box, {{2, 1}, {8, 5}}), 1.0, 1e-12);
+  EXPECT_EQ(SegmentClearance(box, {{5, 3}, {12, 3}}), 0.0);
+  EXPECT_EQ(SegmentClearance({}, s), kNoHit);
+  EXPECT_EQ(CountIntersections(box, {{5, 3}, {12, 3}}), 1);
+  EXPECT_EQ(CountIntersections(box, {{-1, 3}, {12, 3}}), 2);
+  EXPECT_EQ(CountIntersections(box, {{2, 3}, {8, 3}}), 0);
+}
+
 TEST(ScenarioTest, MineIsListedAndFoundByName) {
   const std::vector<std::string> names = ScenarioNames();
   EXPECT_NE(std::find(names.begin(), names.end(), "mine"), names.end());

@@ -45,6 +45,31 @@ CREATE TABLE robots (
 ALTER TABLE alarms ADD COLUMN boot_id TEXT NOT NULL DEFAULT '';
 CREATE UNIQUE INDEX alarms_once ON alarms (robot, boot_id, seq) WHERE boot_id != '';
 )sql",
+    // v3 (robot link 1): robot-side warnings beside the station's alarms,
+    // the robot's own clock beside the corrected time, provisioned robots
+    // with the hash of their token, the last decided seq per robot (so a
+    // restarted station drops resends), and operator commands.
+    R"sql(
+ALTER TABLE alarms ADD COLUMN source TEXT NOT NULL DEFAULT 'station'
+  CHECK (source IN ('station', 'robot'));
+ALTER TABLE alarms ADD COLUMN robot_time_ns INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE robots ADD COLUMN token_sha256 TEXT NOT NULL DEFAULT '';
+ALTER TABLE robots ADD COLUMN provisioned_ns INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE robots ADD COLUMN boot_id TEXT NOT NULL DEFAULT '';
+ALTER TABLE robots ADD COLUMN last_seq INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE commands (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  robot TEXT NOT NULL,
+  command TEXT NOT NULL,
+  args TEXT NOT NULL,
+  state TEXT NOT NULL,
+  message TEXT NOT NULL DEFAULT '',
+  progress_pct REAL,
+  created_ns INTEGER NOT NULL,
+  updated_ns INTEGER NOT NULL
+);
+CREATE INDEX commands_by_robot ON commands (robot, id);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -53,7 +78,7 @@ static_assert(kMigrationCount == kSchemaVersion);
 constexpr const char* kAlarmColumns =
     "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
     "threshold, "
-    "x_m, y_m, z_m, lat_deg, lon_deg, alt_m";
+    "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -74,6 +99,9 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.lat_deg = s.ColumnDouble(14);
   a.lon_deg = s.ColumnDouble(15);
   a.alt_m = s.ColumnDouble(16);
+  a.boot_id = s.ColumnText(17);
+  a.source = s.ColumnText(18);
+  a.robot_time = FromNs(s.ColumnInt(19));
   return a;
 }
 
@@ -111,8 +139,9 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
   auto stmt = db_.Prepare(
       "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, "
       "value, unit, level, "
-      "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, "
+      "robot_time_ns) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -130,7 +159,9 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(14, a.lat_deg)
       .Bind(15, a.lon_deg)
       .Bind(16, a.alt_m)
-      .Bind(17, a.boot_id);
+      .Bind(17, a.boot_id)
+      .Bind(18, a.source)
+      .Bind(19, ToNs(a.robot_time));
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation()) {
       return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +
@@ -173,7 +204,9 @@ Status StationStore::UpsertRobot(const RobotRecord& r) {
       "INSERT INTO robots (id, kind, first_seen_ns, last_seen_ns) VALUES (?, "
       "?, ?, ?) "
       "ON CONFLICT (id) DO UPDATE SET kind = excluded.kind, last_seen_ns = "
-      "excluded.last_seen_ns");
+      "excluded.last_seen_ns, first_seen_ns = CASE WHEN "
+      "robots.first_seen_ns = 0 THEN excluded.first_seen_ns ELSE "
+      "robots.first_seen_ns END");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, r.id)
       .Bind(2, r.kind)
@@ -184,15 +217,124 @@ Status StationStore::UpsertRobot(const RobotRecord& r) {
 
 Result<std::vector<RobotRecord>> StationStore::ListRobots() {
   auto stmt = db_.Prepare(
-      "SELECT id, kind, first_seen_ns, last_seen_ns FROM robots ORDER BY id");
+      "SELECT id, kind, first_seen_ns, last_seen_ns, token_sha256, "
+      "provisioned_ns, boot_id, last_seq FROM robots ORDER BY id");
   if (!stmt) return Unexpected{stmt.error()};
   std::vector<RobotRecord> out;
   while (true) {
     auto row = stmt->Step();
     if (!row) return Unexpected{row.error()};
     if (!*row) break;
-    out.push_back({stmt->ColumnText(0), stmt->ColumnText(1),
-                   FromNs(stmt->ColumnInt(2)), FromNs(stmt->ColumnInt(3))});
+    RobotRecord r;
+    r.id = stmt->ColumnText(0);
+    r.kind = stmt->ColumnText(1);
+    r.first_seen = FromNs(stmt->ColumnInt(2));
+    r.last_seen = FromNs(stmt->ColumnInt(3));
+    r.token_sha256 = stmt->ColumnText(4);
+    r.provisioned = FromNs(stmt->ColumnInt(5));
+    r.boot_id = stmt->ColumnText(6);
+    r.last_seq = static_cast<uint64_t>(stmt->ColumnInt(7));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+Result<std::optional<RobotRecord>> StationStore::FindRobot(
+    std::string_view id) {
+  auto all = ListRobots();  // At most a few dozen robots.
+  if (!all) return Unexpected{all.error()};
+  for (auto& r : *all) {
+    if (r.id == id) return std::optional<RobotRecord>(std::move(r));
+  }
+  return std::optional<RobotRecord>();
+}
+
+Status StationStore::ProvisionRobot(std::string_view id, std::string_view kind,
+                                    std::string_view token_sha256, Time now,
+                                    bool replace) {
+  auto existing = FindRobot(id);
+  if (!existing) return Unexpected{existing.error()};
+  if (existing->has_value() && !(*existing)->token_sha256.empty() && !replace) {
+    return MakeError("exists", "robot '" + std::string(id) +
+                                   "' is already provisioned (use rotate)");
+  }
+  if (replace && !existing->has_value())
+    return MakeError("not_found", "robot '" + std::string(id) + "' is unknown");
+  auto stmt = db_.Prepare(
+      "INSERT INTO robots (id, kind, first_seen_ns, last_seen_ns, "
+      "token_sha256, provisioned_ns) VALUES (?, ?, 0, 0, ?, ?) "
+      "ON CONFLICT (id) DO UPDATE SET kind = excluded.kind, token_sha256 = "
+      "excluded.token_sha256, provisioned_ns = excluded.provisioned_ns");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, id).Bind(2, kind).Bind(3, token_sha256).Bind(4, ToNs(now));
+  return stmt->Run();
+}
+
+Status StationStore::SaveLastSeq(std::string_view id, std::string_view boot_id,
+                                 uint64_t last_seq) {
+  auto stmt =
+      db_.Prepare("UPDATE robots SET boot_id = ?, last_seq = ? WHERE id = ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, boot_id).Bind(2, static_cast<int64_t>(last_seq)).Bind(3, id);
+  return stmt->Run();
+}
+
+Result<int64_t> StationStore::InsertCommand(const CommandRecord& c) {
+  auto stmt = db_.Prepare(
+      "INSERT INTO commands (robot, command, args, state, message, "
+      "created_ns, updated_ns) VALUES (?, ?, ?, ?, ?, ?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, c.robot)
+      .Bind(2, c.command)
+      .Bind(3, c.args_json)
+      .Bind(4, c.state)
+      .Bind(5, c.message)
+      .Bind(6, ToNs(c.created))
+      .Bind(7, ToNs(c.updated));
+  if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+  return db_.LastInsertRowId();
+}
+
+Status StationStore::UpdateCommand(const CommandRecord& c) {
+  auto stmt = db_.Prepare(
+      "UPDATE commands SET state = ?, message = ?, progress_pct = ?, "
+      "updated_ns = ? WHERE id = ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, c.state)
+      .Bind(2, c.message)
+      .Bind(3, c.progress_pct.value_or(-1))
+      .Bind(4, ToNs(c.updated))
+      .Bind(5, c.id);
+  return stmt->Run();
+}
+
+Result<std::vector<CommandRecord>> StationStore::ListCommands(
+    std::string_view robot, int64_t limit) {
+  limit = std::clamp<int64_t>(limit, 1, 1000);
+  auto stmt = db_.Prepare(
+      "SELECT id, robot, command, args, state, message, progress_pct, "
+      "created_ns, updated_ns FROM commands WHERE (? = '' OR robot = ?) "
+      "ORDER BY id DESC LIMIT ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot).Bind(2, robot).Bind(3, limit);
+  std::vector<CommandRecord> out;
+  while (true) {
+    auto row = stmt->Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    CommandRecord c;
+    c.id = stmt->ColumnInt(0);
+    c.robot = stmt->ColumnText(1);
+    c.command = stmt->ColumnText(2);
+    c.args_json = stmt->ColumnText(3);
+    c.state = stmt->ColumnText(4);
+    c.message = stmt->ColumnText(5);
+    const double progress = stmt->ColumnDouble(6);  // NULL reads as 0.
+    if (progress >= 0 && !stmt->ColumnText(6).empty())
+      c.progress_pct = progress;
+    c.created = FromNs(stmt->ColumnInt(7));
+    c.updated = FromNs(stmt->ColumnInt(8));
+    out.push_back(std::move(c));
   }
   return out;
 }

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/result.h"
@@ -15,11 +16,14 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 2;
+inline constexpr int64_t kSchemaVersion = 3;
 
 struct AlarmRecord {
-  int64_t id = 0;   // Assigned on insert.
-  Time time{};      // When the reading was taken (robot clock).
+  int64_t id = 0;     // Assigned on insert.
+  Time time{};        // When measured: the robot's stamp corrected to the
+                      // station clock by the estimated offset.
+  Time robot_time{};  // The robot's own stamp.
+  std::string source = "station";  // "station" (from a reading) or "robot".
   Time received{};  // When the station accepted it (station clock).
   std::string robot;
   std::string sensor_id;
@@ -37,8 +41,25 @@ struct AlarmRecord {
 struct RobotRecord {
   std::string id;
   std::string kind;
-  Time first_seen{};
+  Time first_seen{};  // Epoch when provisioned but never connected.
   Time last_seen{};
+  std::string token_sha256;  // Empty: not provisioned (may not connect).
+  Time provisioned{};
+  std::string boot_id;    // The boot whose messages were decided last...
+  uint64_t last_seq = 0;  // ...up to this seq.
+};
+
+// An operator's command to a robot and its latest state.
+struct CommandRecord {
+  int64_t id = 0;  // Assigned on insert; the wire's command_id.
+  std::string robot;
+  std::string command;    // "go_to_pose", ...
+  std::string args_json;  // As robot_link::EncodeCommandArgs writes it.
+  std::string state;      // "sent", "accepted", ... (robot_link names).
+  std::string message;
+  std::optional<double> progress_pct;
+  Time created{};
+  Time updated{};
 };
 
 class StationStore {
@@ -55,8 +76,23 @@ class StationStore {
   Result<std::vector<AlarmRecord>> ListAlarms(int64_t limit, int64_t offset);
   Result<int64_t> CountAlarms();
 
+  // Records a connection (kind, first and last seen); keeps the token.
   Status UpsertRobot(const RobotRecord& robot);
   Result<std::vector<RobotRecord>> ListRobots();
+  Result<std::optional<RobotRecord>> FindRobot(std::string_view id);
+  // Stores the hash of a new token for 'id'. Error "exists" if it already
+  // has one and !replace; "not_found" if replace and it is unknown.
+  Status ProvisionRobot(std::string_view id, std::string_view kind,
+                        std::string_view token_sha256, Time now, bool replace);
+  Status SaveLastSeq(std::string_view id, std::string_view boot_id,
+                     uint64_t last_seq);
+
+  Result<int64_t> InsertCommand(const CommandRecord& command);
+  // Updates state, message, progress and updated of command 'command.id'.
+  Status UpdateCommand(const CommandRecord& command);
+  // Newest first; all robots when 'robot' is empty. 'limit' 1..1000.
+  Result<std::vector<CommandRecord>> ListCommands(std::string_view robot,
+                                                  int64_t limit);
 
   Status Checkpoint() { return db_.Checkpoint(); }
 

@@ -184,19 +184,82 @@ TEST_F(StationStoreTest, UnwritablePathIsAnError) {
   EXPECT_EQ(store.error().code, "sqlite_error");
 }
 
+RobotRecord Seen(const std::string& id, const std::string& kind, double t_s) {
+  RobotRecord r;
+  r.id = id;
+  r.kind = kind;
+  r.first_seen = r.last_seen = FromUnixSeconds(t_s);
+  return r;
+}
+
 TEST_F(StationStoreTest, UpsertRobotKeepsFirstSeen) {
   auto store = StationStore::Open(path_);
-  ASSERT_TRUE(store->UpsertRobot(
-      {"ugv1", "ugv", FromUnixSeconds(100), FromUnixSeconds(100)}));
-  ASSERT_TRUE(store->UpsertRobot(
-      {"ugv1", "ugv", FromUnixSeconds(500), FromUnixSeconds(500)}));
-  ASSERT_TRUE(store->UpsertRobot(
-      {"uav1", "uav", FromUnixSeconds(200), FromUnixSeconds(200)}));
+  ASSERT_TRUE(store->UpsertRobot(Seen("ugv1", "ugv", 100)));
+  ASSERT_TRUE(store->UpsertRobot(Seen("ugv1", "ugv", 500)));
+  ASSERT_TRUE(store->UpsertRobot(Seen("uav1", "uav", 200)));
   auto robots = store->ListRobots();
   ASSERT_EQ(robots->size(), 2u);
   EXPECT_EQ((*robots)[1].id, "ugv1");
   EXPECT_NEAR(ToUnixSeconds((*robots)[1].first_seen), 100, 1e-9);
   EXPECT_NEAR(ToUnixSeconds((*robots)[1].last_seen), 500, 1e-9);
+}
+
+TEST_F(StationStoreTest, ProvisioningKeepsTheHashAcrossConnections) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store->ProvisionRobot("ugv1", "ugv", "hash-1",
+                                    FromUnixSeconds(10), false));
+  // Adding again is refused; rotating replaces the hash; rotating an unknown
+  // robot is refused.
+  auto again = store->ProvisionRobot("ugv1", "ugv", "hash-2",
+                                     FromUnixSeconds(11), false);
+  ASSERT_FALSE(again.has_value());
+  EXPECT_EQ(again.error().code, "exists");
+  EXPECT_EQ(store->ProvisionRobot("ugv9", "ugv", "h", FromUnixSeconds(11), true)
+                .error()
+                .code,
+            "not_found");
+  ASSERT_TRUE(store->ProvisionRobot("ugv1", "ugv", "hash-3",
+                                    FromUnixSeconds(12), true));
+  // A connection records when it was seen and must not touch the token.
+  ASSERT_TRUE(store->UpsertRobot(Seen("ugv1", "ugv", 100)));
+  ASSERT_TRUE(store->SaveLastSeq("ugv1", "boot-a", 4711));
+  auto r = store->FindRobot("ugv1");
+  ASSERT_TRUE(r.has_value());
+  ASSERT_TRUE(r->has_value());
+  EXPECT_EQ((*r)->token_sha256, "hash-3");
+  EXPECT_NEAR(ToUnixSeconds((*r)->first_seen), 100, 1e-9);
+  EXPECT_EQ((*r)->boot_id, "boot-a");
+  EXPECT_EQ((*r)->last_seq, 4711u);
+  EXPECT_FALSE(store->FindRobot("nobody")->has_value());
+}
+
+TEST_F(StationStoreTest, CommandsKeepTheirLatestState) {
+  auto store = StationStore::Open(path_);
+  CommandRecord c;
+  c.robot = "ugv1";
+  c.command = "go_to_pose";
+  c.args_json = R"({"x_m":1,"y_m":2})";
+  c.state = "sent";
+  c.created = c.updated = FromUnixSeconds(50);
+  auto id = store->InsertCommand(c);
+  ASSERT_TRUE(id.has_value());
+  c.id = *id;
+  c.robot = "ugv2";
+  ASSERT_TRUE(store->InsertCommand(c).has_value());
+  c.robot = "ugv1";
+  c.state = "running";
+  c.progress_pct = 40;
+  c.updated = FromUnixSeconds(55);
+  ASSERT_TRUE(store->UpdateCommand(c));
+  auto list = store->ListCommands("ugv1", 10);
+  ASSERT_TRUE(list.has_value());
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].state, "running");
+  EXPECT_EQ((*list)[0].args_json, R"({"x_m":1,"y_m":2})");
+  ASSERT_TRUE((*list)[0].progress_pct.has_value());
+  EXPECT_DOUBLE_EQ(*(*list)[0].progress_pct, 40);
+  EXPECT_EQ(store->ListCommands("", 10)->size(), 2u);
+  EXPECT_FALSE((*store->ListCommands("", 10))[0].progress_pct.has_value());
 }
 
 }  // namespace

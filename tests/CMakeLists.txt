@@ -10,10 +10,13 @@ target_compile_definitions(canary_test_support PRIVATE
 canary_add_test(NAME integration_test
   SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
           integration/station_link_test.cc integration/replay_test.cc
+          integration/robot_link_v1_test.cc
   LIBS canary_test_support canary_sim_world canary_common SQLite::SQLite3
        nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay)
+target_compile_definitions(integration_test PRIVATE
+  CANARY_EXPECTED_VERSION="${CANARY_VERSION}")
 
 # Dashboard in real Chromium, driven by playwright-core (see tests/browser).
 find_program(NODE_EXECUTABLE node)
@@ -25,4 +28,13 @@ if(NODE_EXECUTABLE)
     TIMEOUT 300
     # Longest test: start it first so it overlaps the others.
     COST 1000)
+  # Robot link schemas: hand-written samples, then real captured traffic.
+  add_test(NAME schema.samples
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/schema/schema_samples.test.mjs)
+  add_test(NAME schema.robot_link
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/schema/robot_link_schema.test.mjs)
+  set_tests_properties(schema.samples schema.robot_link PROPERTIES
+    ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  set_tests_properties(schema.samples PROPERTIES TIMEOUT 60)
+  set_tests_properties(schema.robot_link PROPERTIES TIMEOUT 180 COST 500)
 endif()

@@ -8,11 +8,13 @@
 #include <boost/beast/websocket.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <deque>
 #include <mutex>
 #include <random>
 
 #include "common/logging.h"
+#include "robot-link/client/outbox_store.h"
 #include "robot-link/protocol/codec.h"
 
 namespace canary::robot_link {
@@ -54,48 +56,58 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       : options_(std::move(options)),
         resolver_(ioc_),
         timer_(ioc_),
-        guard_(ioc_.get_executor()) {}
+        heartbeat_timer_(ioc_),
+        guard_(ioc_.get_executor()) {
+    if (!options_.clock) {
+      options_.clock = [] {
+        return std::chrono::time_point_cast<std::chrono::nanoseconds>(
+            std::chrono::system_clock::now());
+      };
+    }
+  }
 
   net::io_context& ioc() { return ioc_; }
 
+  Status Open() {
+    if (options_.state_dir.empty()) {
+      boot_id_ = NewBootId();
+      return OkStatus();
+    }
+    auto store = OutboxStore::Open(options_.state_dir, options_.robot_id,
+                                   options_.fsync_outbox);
+    if (!store) return Unexpected{store.error()};
+    store_.emplace(std::move(store.value()));
+    boot_id_ = store_->boot_id();
+    next_seq_ = store_->first_free_seq();
+    reserved_seq_ = next_seq_ - 1;
+    for (auto& e : store_->TakeLoaded()) {
+      outbox_bytes_ += e.frame.size();
+      outbox_.push_back(std::move(e));
+    }
+    outbox_loaded_ = outbox_.size();
+    if (outbox_loaded_ > 0 || store_->skipped_on_load() > 0) {
+      CANARY_LOG(Info) << "robot " << options_.robot_id << ": "
+                       << outbox_loaded_
+                       << " unacknowledged messages from the last run in "
+                       << options_.state_dir << " ("
+                       << store_->skipped_on_load() << " unreadable)";
+    }
+    UpdatePending();
+    return OkStatus();
+  }
+
   void Begin() {
-    net::post(ioc_, [self = shared_from_this()] { self->DoResolve(); });
+    net::post(ioc_, [self = shared_from_this()] {
+      self->DoResolve();
+      self->HeartbeatTick();
+    });
   }
 
   void Enqueue(Payload payload, Time stamp) {
     // After Stop() nobody runs the io_context: posting would only pile up.
     if (stopped_) return;
     net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
-                     stamp]() mutable {
-      const bool reliable = IsReliable(p);
-      RobotMessage m{{kProtocolVersion, std::string(TypeName(p)),
-                      self->options_.robot_id, self->next_seq_++, stamp},
-                     std::move(p)};
-      Outgoing out{m.envelope.seq, reliable,
-                   std::make_shared<const std::string>(Encode(m))};
-      if (reliable) {
-        // Kept until the station acknowledges it, across reconnects.
-        if (self->outbox_.size() >= kMaxOutbox) {
-          self->outbox_.pop_front();
-          self->outbox_dropped_++;
-        }
-        self->outbox_.push_back(out);
-      }
-      self->queue_.push_back(std::move(out));
-      // Full: bulk data goes, oldest first; reliable messages stay (the
-      // outbox bounds them).
-      if (self->queue_.size() > self->options_.max_queued_messages) {
-        for (auto it = self->queue_.begin(); it != self->queue_.end(); ++it) {
-          if (!it->reliable) {
-            self->queue_.erase(it);
-            self->dropped_++;
-            break;
-          }
-        }
-      }
-      self->UpdatePending();
-      self->MaybeWrite();
-    });
+                     stamp]() mutable { self->Add(std::move(p), stamp); });
   }
 
   void Shutdown() {
@@ -103,6 +115,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     net::post(ioc_, [self = shared_from_this()] {
       self->stopping_ = true;
       self->timer_.cancel();
+      self->heartbeat_timer_.cancel();
       self->resolver_.cancel();
       auto conn = self->conn_;
       if (conn && self->connected_) {
@@ -130,6 +143,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     s.fault_dropped = fault_dropped_;
     s.unacked = unacked_;
     s.outbox_dropped = outbox_dropped_;
+    s.outbox_loaded = outbox_loaded_;
+    s.auth_failures = auth_failures_;
+    s.commands_received = commands_received_;
+    s.storage_errors = storage_errors_;
+    s.boot_id = boot_id_;
     return s;
   }
   bool Idle() const { return connected_ && pending_ == 0; }
@@ -138,45 +156,12 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     std::lock_guard<std::mutex> lock(callback_mutex_);
     on_frame_ = std::move(cb);
   }
-
- private:
-  // One TCP/WebSocket connection. Handlers hold it alive and compare it with
-  // conn_ to know whether they belong to the current connection; a stale
-  // handler only tidies up.
-  struct Outgoing {
-    uint64_t seq = 0;  // 0 for hello.
-    bool reliable = false;
-    std::shared_ptr<const std::string> text;
-  };
-  static constexpr std::size_t kMaxOutbox = 65536;
-
-  struct Connection {
-    explicit Connection(net::io_context& ioc) : ws(ioc) {}
-    websocket::stream<beast::tcp_stream> ws;
-    beast::flat_buffer read_buffer;
-    std::optional<Outgoing> in_flight;
-    bool writing = false;
-  };
-  using ConnPtr = std::shared_ptr<Connection>;
-
-  void UpdatePending() {
-    // Written but unacknowledged reliable messages count: Flush() waits for
-    // the station to have them.
-    // The outbox is in seq order: count the written ones by bisection, not
-    // a scan (this runs for every message, and an outage fills the outbox).
-    const uint64_t first_queued = FirstQueuedSeq();
-    const auto written_end = std::lower_bound(
-        outbox_.begin(), outbox_.end(), first_queued,
-        [](const Outgoing& o, uint64_t seq) { return o.seq < seq; });
-    const auto unacked_written =
-        static_cast<std::size_t>(written_end - outbox_.begin());
-    pending_ =
-        queue_.size() + (conn_ && conn_->writing ? 1 : 0) + unacked_written;
-    unacked_ = outbox_.size();
+  void set_on_command(std::function<void(const Command&)> cb) {
+    std::lock_guard<std::mutex> lock(callback_mutex_);
+    on_command_ = std::move(cb);
   }
 
-  // (Public: the client's fault injection.)
- public:
+  // Fault injection: see RobotLinkClient::SetLinkDown.
   void SetLinkDown(bool down) {
     net::post(ioc_, [self = shared_from_this(), down] {
       if (self->link_down_ == down) return;
@@ -201,6 +186,180 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
  private:
+  enum class Lane { kControl, kReliable, kBulk };
+  // A control or bulk message waiting to be written; encoded (and, for bulk,
+  // numbered) only when written.
+  struct Queued {
+    RobotMessage message;
+    std::string key;
+    std::size_t bytes = 0;  // Estimate, for the bulk bound.
+    std::chrono::steady_clock::time_point queued;
+  };
+  struct InFlight {
+    Lane lane = Lane::kBulk;
+    std::shared_ptr<const std::string> bytes;
+  };
+
+  // One TCP/WebSocket connection. Handlers hold it alive and compare it with
+  // conn_ to know whether they belong to the current connection; a stale
+  // handler only tidies up.
+  struct Connection {
+    explicit Connection(net::io_context& ioc) : ws(ioc) {}
+    websocket::stream<beast::tcp_stream> ws;
+    beast::flat_buffer read_buffer;
+    std::optional<InFlight> in_flight;
+    bool writing = false;
+  };
+  using ConnPtr = std::shared_ptr<Connection>;
+
+  static std::size_t EstimateBytes(const Payload& p) {
+    if (const auto* s = std::get_if<LaserScanMessage>(&p))
+      return 300 + 10 * s->scan.ranges_m.size();
+    if (const auto* f = std::get_if<StereoFrame>(&p))
+      return 300 + f->left.size() + f->right.size();
+    if (const auto* c = std::get_if<PointCloud>(&p))
+      return 300 + c->values.size() * sizeof(float);
+    return 300;
+  }
+
+  uint64_t TakeSeq() {
+    if (store_ && next_seq_ > reserved_seq_) {
+      // Reserve a block so a restart never reuses a number.
+      reserved_seq_ = next_seq_ + kSeqBlock - 1;
+      if (auto st = store_->Reserve(reserved_seq_); !st) StorageError(st);
+    }
+    return next_seq_++;
+  }
+
+  void StorageError(const Status& st) {
+    storage_errors_++;
+    CANARY_LOG(Error) << "robot " << options_.robot_id
+                      << ": state directory: " << st.error().message;
+  }
+
+  Time Now() const { return options_.clock(); }
+
+  void Add(Payload p, Time stamp) {
+    RobotMessage m{{kProtocolVersion, std::string(TypeName(p)),
+                    options_.robot_id, 0, stamp},
+                   std::move(p)};
+    if (IsReliable(m.payload)) {
+      m.envelope.seq = TakeSeq();
+      OutboxEntry e{m.envelope.seq,
+                    std::holds_alternative<GasReading>(m.payload), Encode(m)};
+      if (store_) {
+        if (auto st = store_->Append(e); !st) StorageError(st);
+      }
+      outbox_bytes_ += e.frame.size();
+      outbox_.push_back(std::move(e));
+      TrimOutbox();
+    } else if (!IsSequenced(m.payload)) {
+      control_.push_back(
+          {std::move(m), "", 0, std::chrono::steady_clock::now()});
+    } else {
+      Queued q{std::move(m), "", 0, std::chrono::steady_clock::now()};
+      q.key = BulkKey(q.message.payload);
+      q.bytes = EstimateBytes(q.message.payload);
+      AddBulk(std::move(q));
+    }
+    UpdatePending();
+    MaybeWrite();
+  }
+
+  // Newest replaces oldest: a full queue first loses an older message of the
+  // same type and sensor, else its oldest message.
+  void AddBulk(Queued q) {
+    bulk_bytes_ += q.bytes;
+    bulk_.push_back(std::move(q));
+    while (bulk_.size() > options_.max_bulk_messages ||
+           (bulk_bytes_ > options_.max_bulk_bytes && bulk_.size() > 1)) {
+      auto victim = bulk_.begin();
+      for (auto it = bulk_.begin(); it + 1 != bulk_.end(); ++it) {
+        if (it->key == bulk_.back().key) {
+          victim = it;
+          break;
+        }
+      }
+      bulk_bytes_ -= victim->bytes;
+      bulk_.erase(victim);
+      dropped_++;
+    }
+  }
+
+  void TrimOutbox() {
+    bool dropped_any = false;
+    while (outbox_.size() > options_.max_outbox_messages ||
+           (outbox_bytes_ > options_.max_outbox_bytes && outbox_.size() > 1)) {
+      // The oldest gas reading goes; warnings and command states only when
+      // nothing else is left. Never one that is on the wire.
+      std::size_t victim = outbox_written_;
+      for (std::size_t i = outbox_written_; i < outbox_.size(); ++i) {
+        if (outbox_[i].droppable) {
+          victim = i;
+          break;
+        }
+      }
+      if (victim >= outbox_.size()) break;
+      outbox_bytes_ -= outbox_[victim].frame.size();
+      outbox_.erase(outbox_.begin() + static_cast<std::ptrdiff_t>(victim));
+      outbox_dropped_++;
+      dropped_any = true;
+    }
+    if (dropped_any && store_ &&
+        store_->lines_in_log() > 2 * outbox_.size() + 1024) {
+      if (auto st = store_->Rewrite(outbox_); !st) StorageError(st);
+    }
+  }
+
+  void UpdatePending() {
+    pending_ = control_.size() + outbox_.size() + bulk_.size() +
+               (conn_ && conn_->writing ? 1 : 0);
+    unacked_ = outbox_.size();
+  }
+
+  void OnAck(uint64_t seq) {
+    std::size_t popped = 0;
+    while (!outbox_.empty() && outbox_.front().seq <= seq) {
+      outbox_bytes_ -= outbox_.front().frame.size();
+      outbox_.pop_front();
+      popped++;
+    }
+    outbox_written_ -= std::min(outbox_written_, popped);
+    if (popped > 0 && store_) {
+      if (auto st = store_->Acked(seq, outbox_); !st) StorageError(st);
+    }
+    UpdatePending();
+  }
+
+  void HeartbeatTick() {
+    heartbeat_timer_.expires_after(std::chrono::milliseconds(500));
+    heartbeat_timer_.async_wait(
+        [self = shared_from_this()](beast::error_code ec) {
+          if (ec || self->stopping_) return;
+          const double quiet_s =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                            self->last_write_)
+                  .count();
+          const double since_heartbeat_s =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                            self->last_heartbeat_)
+                  .count();
+          // After a quiet spell, and at least every 5 s however busy the link:
+          // the station sees the robot's uptime (a reboot) either way.
+          if (self->connected_ && self->control_.empty() &&
+              (quiet_s >= self->options_.heartbeat_after_s ||
+               since_heartbeat_s >= kHeartbeatPeriodS)) {
+            self->last_heartbeat_ = std::chrono::steady_clock::now();
+            const double uptime_s =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                              self->started_)
+                    .count();
+            self->Add(Heartbeat{uptime_s}, self->Now());
+          }
+          self->HeartbeatTick();
+        });
+  }
+
   void DoResolve() {
     if (stopping_ || link_down_) return;
     resolver_.async_resolve(
@@ -237,6 +396,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     timeouts.idle_timeout = std::chrono::seconds(10);
     timeouts.keep_alive_pings = true;
     conn->ws.set_option(timeouts);
+    conn->ws.read_message_max(1 << 20);
     conn->ws.async_handshake(
         options_.station.host + ":" + options_.station.port,
         options_.station.path,
@@ -254,28 +414,21 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
                      << options_.station.host << ":" << options_.station.port
                      << options_.station.path;
-    // Hello goes first on every connection, ahead of anything queued.
-    RobotMessage hello{
-        {kProtocolVersion, "hello", options_.robot_id, 0, hello_stamp()},
-        options_.hello};
-    std::get<Hello>(hello.payload).boot_id = boot_id_;
-    // Reliable messages written on an earlier link but not acknowledged go
-    // again, in order, before anything newer; the station drops those it has.
-    // A hello left from a link that died before sending it is stale.
-    std::erase_if(queue_, [](const Outgoing& o) { return o.seq == 0; });
-    const uint64_t first_queued = FirstQueuedSeq();
-    for (auto it = outbox_.rbegin(); it != outbox_.rend(); ++it) {
-      if (it->seq < first_queued) queue_.push_front(*it);
-    }
-    queue_.push_front(
-        Outgoing{0, false, std::make_shared<const std::string>(Encode(hello))});
+    // Hello goes first on every connection. Control messages of a dead link
+    // are stale; reliable ones not acknowledged go again, in order (the
+    // station drops those it has).
+    control_.clear();
+    Hello hello = options_.hello;
+    hello.boot_id = boot_id_;
+    control_.push_back(
+        {{{kProtocolVersion, "hello", options_.robot_id, 0, Now()},
+          std::move(hello)},
+         "",
+         0,
+         std::chrono::steady_clock::now()});
+    outbox_written_ = 0;
     DoRead(conn);
     MaybeWrite();
-  }
-
-  Time hello_stamp() const {
-    return std::chrono::time_point_cast<std::chrono::nanoseconds>(
-        std::chrono::system_clock::now());
   }
 
   void DoRead(const ConnPtr& conn) {
@@ -289,45 +442,107 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void OnRead(const ConnPtr& conn, beast::error_code ec) {
     if (conn != conn_) return;
     if (ec) return Fail(conn, "read", ec);
-    const std::string frame =
-        beast::buffers_to_string(conn->read_buffer.data());
+    const Time received = Now();
+    const std::string text = beast::buffers_to_string(conn->read_buffer.data());
     conn->read_buffer.consume(conn->read_buffer.size());
-    if (auto ack = DecodeAck(frame)) {
-      while (!outbox_.empty() && outbox_.front().seq <= *ack)
-        outbox_.pop_front();
-      UpdatePending();
-    } else if (frame.find("\"type\":\"error\"") != std::string::npos) {
+    auto frame = DecodeStationFrame(text);
+    if (!frame) {
+      CANARY_LOG(Warning) << "robot " << options_.robot_id
+                          << ": unreadable station frame ("
+                          << frame.error().message << ")";
+    } else if (const auto* ack = std::get_if<Ack>(&*frame)) {
+      OnAck(ack->seq);
+    } else if (const auto* welcome = std::get_if<Welcome>(&*frame)) {
+      OnAck(welcome->last_seq);
+    } else if (const auto* sync = std::get_if<TimeSync>(&*frame)) {
+      // t3 is filled in when the reply is written.
+      control_.push_back(
+          {{{kProtocolVersion, "time_reply", options_.robot_id, 0, received},
+            TimeReply{sync->t1_s, ToUnixSeconds(received), 0}},
+           "",
+           0,
+           std::chrono::steady_clock::now()});
+    } else if (const auto* error = std::get_if<ErrorFrame>(&*frame)) {
       errors_received_++;
-      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": station error "
-                          << frame;
+      if (error->error.code == "auth_failed") {
+        auth_failures_++;
+        CANARY_LOG(Error) << "robot " << options_.robot_id
+                          << ": the station refused our token ("
+                          << error->error.message << ")";
+      } else {
+        CANARY_LOG(Warning)
+            << "robot " << options_.robot_id << ": station error "
+            << error->error.code << ": " << error->error.message;
+      }
+    } else if (const auto* command = std::get_if<Command>(&*frame)) {
+      commands_received_++;
+      std::lock_guard<std::mutex> lock(callback_mutex_);
+      if (on_command_) on_command_(*command);
     }
     {
       std::lock_guard<std::mutex> lock(callback_mutex_);
-      if (on_frame_) on_frame_(frame);
+      if (on_frame_) on_frame_(text);
     }
     DoRead(conn);
+    MaybeWrite();
+  }
+
+  // The next frame to write, by lane priority, or nullopt.
+  std::optional<InFlight> Next() {
+    if (!control_.empty()) {
+      RobotMessage m = std::move(control_.front().message);
+      control_.pop_front();
+      if (auto* reply = std::get_if<TimeReply>(&m.payload))
+        reply->t3_s = std::max(reply->t2_s, ToUnixSeconds(Now()));
+      return InFlight{Lane::kControl,
+                      std::make_shared<const std::string>(Encode(m))};
+    }
+    if (outbox_written_ < outbox_.size()) {
+      return InFlight{Lane::kReliable, std::make_shared<const std::string>(
+                                           outbox_[outbox_written_++].frame)};
+    }
+    const auto now = std::chrono::steady_clock::now();
+    while (!bulk_.empty()) {
+      Queued q = std::move(bulk_.front());
+      bulk_.pop_front();
+      bulk_bytes_ -= q.bytes;
+      if (std::chrono::duration<double>(now - q.queued).count() >
+          options_.max_bulk_age_s) {
+        dropped_++;  // Stale: the robot has moved on.
+        continue;
+      }
+      // A lossy radio: some bulk messages never make it. (Over one WebSocket
+      // a lost frame means a lost link, so reliable messages meet loss as
+      // link cuts.)
+      if (options_.drop_probability > 0 &&
+          fault_uniform_(fault_rng_) < options_.drop_probability) {
+        fault_dropped_++;
+        continue;
+      }
+      q.message.envelope.seq = TakeSeq();
+      return InFlight{Lane::kBulk,
+                      std::make_shared<const std::string>(Encode(q.message))};
+    }
+    return std::nullopt;
   }
 
   void MaybeWrite() {
     auto conn = conn_;
-    // A lossy radio: some messages never make it (never the hello, which
-    // opens every connection).
-    // Over one WebSocket a lost frame means a lost link, so only bulk data is
-    // thrown away here; reliable messages meet loss as link cuts.
-    while (options_.drop_probability > 0 && queue_.size() > 1 && connected_ &&
-           conn && !conn->writing && !queue_.front().reliable &&
-           queue_.front().seq != 0 &&
-           fault_uniform_(fault_rng_) < options_.drop_probability) {
-      queue_.pop_front();
-      fault_dropped_++;
+    if (!connected_ || !conn || conn->writing) return;
+    auto next = Next();
+    if (!next) {
+      UpdatePending();
+      return;
     }
-    if (!connected_ || !conn || conn->writing || queue_.empty()) return;
     conn->writing = true;
-    conn->in_flight = std::move(queue_.front());
-    queue_.pop_front();
-    conn->ws.text(true);
+    conn->in_flight = std::move(next);
+    const auto& bytes = *conn->in_flight->bytes;
+    conn->ws.text(bytes.size() < 4 ||
+                  std::memcmp(bytes.data(), kBinaryMagic, 4) != 0);
+    last_write_ = std::chrono::steady_clock::now();
+    UpdatePending();
     conn->ws.async_write(
-        net::buffer(*conn->in_flight->text),
+        net::buffer(bytes),
         [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
           self->OnWrite(conn, ec);
         });
@@ -335,12 +550,10 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
 
   void OnWrite(const ConnPtr& conn, beast::error_code ec) {
     conn->writing = false;
-    auto frame = std::move(conn->in_flight);
     conn->in_flight.reset();
     if (ec) {
-      // It may not have arrived: send it again on the next connection. The
-      // station drops it by sequence number if it had. (A hello is made anew.)
-      if (frame && frame->seq != 0 && !stopping_) queue_.push_front(*frame);
+      // A reliable frame goes again on the next connection (all unacked ones
+      // do); control and bulk frames are not worth resending.
       UpdatePending();
       if (conn == conn_) Fail(conn, "write", ec);
       return;
@@ -382,31 +595,31 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     });
   }
 
+  static constexpr uint64_t kSeqBlock = 4096;
+  static constexpr double kHeartbeatPeriodS = 5.0;
+
   RobotLinkClientOptions options_;
   net::io_context ioc_;
   tcp::resolver resolver_;
   net::steady_timer timer_;
+  net::steady_timer heartbeat_timer_;
   net::executor_work_guard<net::io_context::executor_type> guard_;
   ConnPtr conn_;
-  // The lowest seq not yet written. The queue is in seq order behind at most
-  // one hello (seq 0) at its front, and the frame on the wire precedes it.
-  uint64_t FirstQueuedSeq() const {
-    if (conn_ && conn_->in_flight && conn_->in_flight->seq != 0) {
-      return conn_->in_flight->seq;
-    }
-    for (const auto& o : queue_) {
-      if (o.seq != 0) return o.seq;
-    }
-    return UINT64_MAX;
-  }
+  std::optional<OutboxStore> store_;
 
-  std::deque<Outgoing> queue_;
-  std::deque<Outgoing> outbox_;  // Reliable, unacknowledged, in seq order.
+  std::deque<Queued> control_;
+  std::deque<OutboxEntry> outbox_;  // Reliable, unacknowledged, seq order.
+  std::size_t outbox_written_ = 0;  // Its prefix written on this connection.
+  std::size_t outbox_bytes_ = 0;
+  std::deque<Queued> bulk_;
+  std::size_t bulk_bytes_ = 0;
   uint64_t next_seq_ = 1;
-  // Identifies this client instance, so the station can tell a reconnect
-  // (sequence continues) from a restart (sequence starts over).
-  const std::string boot_id_ = std::to_string(
-      std::chrono::system_clock::now().time_since_epoch().count());
+  uint64_t reserved_seq_ = 0;
+  std::string boot_id_;
+  const std::chrono::steady_clock::time_point started_ =
+      std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_write_ = started_;
+  std::chrono::steady_clock::time_point last_heartbeat_ = started_;
   bool stopping_ = false;
   bool link_down_ = false;
   int failures_in_a_row_ = 0;
@@ -419,11 +632,13 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::atomic<bool> connected_{false};
   std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
-      connects_{0}, fault_dropped_{0}, outbox_dropped_{0};
+      connects_{0}, fault_dropped_{0}, outbox_dropped_{0}, outbox_loaded_{0},
+      auth_failures_{0}, commands_received_{0}, storage_errors_{0};
   std::atomic<std::size_t> unacked_{0};
   std::atomic<std::size_t> pending_{0};
   std::mutex callback_mutex_;
   std::function<void(const std::string&)> on_frame_;
+  std::function<void(const Command&)> on_command_;
 };
 
 RobotLinkClient::RobotLinkClient(RobotLinkClientOptions options)
@@ -431,8 +646,9 @@ RobotLinkClient::RobotLinkClient(RobotLinkClientOptions options)
 
 RobotLinkClient::~RobotLinkClient() { Stop(); }
 
-void RobotLinkClient::Start() {
-  if (thread_.joinable()) return;
+Status RobotLinkClient::Start() {
+  if (thread_.joinable()) return OkStatus();
+  if (auto st = impl_->Open(); !st) return st;
   impl_->Begin();
   thread_ = std::thread([impl = impl_] {
     try {
@@ -448,6 +664,7 @@ void RobotLinkClient::Start() {
       CANARY_LOG(Error) << "robot link client stopped: " << e.what();
     }
   });
+  return OkStatus();
 }
 
 void RobotLinkClient::SetLinkDown(bool down) { impl_->SetLinkDown(down); }
@@ -480,6 +697,11 @@ RobotLinkClientStats RobotLinkClient::stats() const { return impl_->Stats(); }
 void RobotLinkClient::set_on_station_frame(
     std::function<void(const std::string&)> callback) {
   impl_->set_on_frame(std::move(callback));
+}
+
+void RobotLinkClient::set_on_command(
+    std::function<void(const Command&)> callback) {
+  impl_->set_on_command(std::move(callback));
 }
 
 }  // namespace canary::robot_link

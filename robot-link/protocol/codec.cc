@@ -1,8 +1,12 @@
 #include "robot-link/protocol/codec.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <span>
 
 namespace canary::robot_link {
 namespace {
@@ -65,6 +69,66 @@ class FieldReader {
     return s;
   }
 
+  // A string that must be one of 'allowed'; "" when absent and optional.
+  std::string Enum(const std::string& name,
+                   std::initializer_list<std::string_view> allowed,
+                   bool required = true) {
+    return Enum(name, std::span(allowed.begin(), allowed.size()), required);
+  }
+  std::string Enum(const std::string& name,
+                   std::span<const std::string_view> allowed,
+                   bool required = true) {
+    const std::string s = String(name, 32, required);
+    if (!ok() || (s.empty() && !required)) return s;
+    if (std::find(allowed.begin(), allowed.end(), s) == allowed.end()) {
+      std::string list;
+      for (auto a : allowed)
+        list += (list.empty() ? "" : ", ") + std::string(a);
+      Fail(name, "must be one of " + list);
+    }
+    return s;
+  }
+
+  // An integral number in [min, max].
+  int64_t Integer(const std::string& name, int64_t min, int64_t max,
+                  std::optional<int64_t> fallback = {}) {
+    const double v =
+        Number(name, static_cast<double>(min), static_cast<double>(max),
+               fallback ? std::optional<double>(static_cast<double>(*fallback))
+                        : std::nullopt);
+    if (ok() && v != std::floor(v)) Fail(name, "must be an integer");
+    return ok() ? static_cast<int64_t>(v) : 0;
+  }
+
+  // An array of exactly N finite numbers, each within [-limit, limit].
+  template <std::size_t N>
+  std::optional<std::array<double, N>> Numbers(const std::string& name,
+                                               double limit, bool required) {
+    const Json* j = Find(name, required);
+    if (j == nullptr) return std::nullopt;
+    if (!j->is_array() || j->size() != N) {
+      Fail(name, "must be an array of " + std::to_string(N) + " numbers");
+      return std::nullopt;
+    }
+    std::array<double, N> out{};
+    for (std::size_t i = 0; i < N; ++i) {
+      const Json& v = (*j)[i];
+      if (!v.is_number() || !std::isfinite(v.get<double>()) ||
+          std::abs(v.get<double>()) > limit) {
+        Fail(name, "entries must be finite numbers within +-" + Num(limit));
+        return std::nullopt;
+      }
+      out[i] = v.get<double>();
+    }
+    return out;
+  }
+
+  std::optional<double> OptionalNumber(const std::string& name, double min,
+                                       double max) {
+    if (Find(name, false) == nullptr) return std::nullopt;
+    return Number(name, min, max);
+  }
+
  private:
   static std::string Num(double v) {
     Json j = v;
@@ -85,16 +149,19 @@ bool IsToken(std::string_view s, std::size_t max_len) {
   return true;
 }
 
+constexpr double kMaxExtentM = 1e5;  // 100 km: beyond any site.
+
+constexpr std::string_view kSensorKinds[] = {
+    "electrochemical", "catalytic", "mox", "ndir", "pid",
+    "paramagnetic",    "other"};
+
 Result<Payload> DecodeHello(FieldReader& r) {
-  const std::string kind = r.String("kind", 8);
+  const std::string kind = r.Enum("kind", {"ugv", "uav"});
   Hello hello;
-  if (kind == "ugv") {
-    hello.kind = RobotKind::kUgv;
-  } else if (kind == "uav") {
-    hello.kind = RobotKind::kUav;
-  } else if (r.ok()) {
-    r.Fail("kind", "must be \"ugv\" or \"uav\"");
-  }
+  hello.kind = kind == "uav" ? RobotKind::kUav : RobotKind::kUgv;
+  hello.token = r.String("token", 128);
+  if (r.ok() && hello.token.size() < 16)
+    r.Fail("token", "is shorter than 16 characters");
   if (const Json* sensors = r.Find("sensors", false)) {
     if (!sensors->is_array()) {
       r.Fail("sensors", "must be an array");
@@ -109,21 +176,92 @@ Result<Payload> DecodeHello(FieldReader& r) {
           break;
         }
         FieldReader sr(s, "data.sensors[" + std::to_string(i) + "].");
-        SensorInfo info{sr.String("id", 32), sr.String("type", 16),
-                        sr.String("gas", 16, false),
-                        sr.String("unit", 8, false)};
+        SensorInfo info;
+        info.id = sr.String("id", 32);
+        info.type = sr.Enum("type", {"laser", "gas", "gps", "compass",
+                                     "odometry", "imu", "camera", "depth"});
+        info.gas = sr.String("gas", 16, false);
+        info.unit = sr.String("unit", 8, false);
+        info.sensor_kind = sr.Enum("sensor_kind", kSensorKinds, false);
         if (!sr.ok()) return Unexpected{sr.error()};
         hello.sensors.push_back(std::move(info));
       }
     }
   }
-  hello.boot_id = r.String("boot_id", 64, false);
+  hello.boot_id = r.String("boot_id", 64);
+  if (r.ok() && !IsToken(hello.boot_id, 64))
+    r.Fail("boot_id", "must be 1..64 of [A-Za-z0-9_.-]");
+  hello.software = r.String("software", 64, false);
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(hello)};
 }
 
+Result<Payload> DecodeHeartbeat(FieldReader& r) {
+  Heartbeat h;
+  h.uptime_s = r.OptionalNumber("uptime_s", 0, 1e10);
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{h};
+}
+
+Result<Payload> DecodeTimeReply(FieldReader& r) {
+  constexpr double kMaxStamp = 4102444800.0;
+  TimeReply t;
+  t.t1_s = r.Number("t1", 0, kMaxStamp);
+  t.t2_s = r.Number("t2", 0, kMaxStamp);
+  t.t3_s = r.Number("t3", 0, kMaxStamp);
+  if (r.ok() && t.t3_s < t.t2_s) r.Fail("t3", "must not be before t2");
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{t};
+}
+
+Result<Payload> DecodeStatus(FieldReader& r) {
+  RobotStatus st;
+  st.battery_pct = r.Number("battery_pct", 0, 100);
+  st.battery_v = r.OptionalNumber("battery_v", 0, 100);
+  st.link_quality_pct = r.OptionalNumber("link_quality_pct", 0, 100);
+  const std::string mode =
+      r.Enum("mode", {"idle", "manual", "autonomous", "returning", "stopped",
+                      "emergency_stop", "fault"});
+  for (int m = 0; m <= static_cast<int>(RobotMode::kFault); ++m) {
+    if (RobotModeName(static_cast<RobotMode>(m)) == mode)
+      st.mode = static_cast<RobotMode>(m);
+  }
+  if (const Json* faults = r.Find("faults", false)) {
+    if (!faults->is_array() || faults->size() > 16) {
+      r.Fail("faults", "must be an array of at most 16 strings");
+    } else {
+      for (const Json& f : *faults) {
+        if (!f.is_string() || f.get<std::string>().empty() ||
+            f.get<std::string>().size() > 64) {
+          r.Fail("faults", "entries must be strings of 1..64 characters");
+          break;
+        }
+        st.faults.push_back(f.get<std::string>());
+      }
+    }
+  }
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{std::move(st)};
+}
+
+Result<Payload> DecodeImu(FieldReader& r) {
+  Imu imu;
+  imu.orientation_xyzw = r.Numbers<4>("orientation_xyzw", 1.01, false);
+  if (r.ok() && imu.orientation_xyzw) {
+    const auto& q = *imu.orientation_xyzw;
+    const double norm =
+        std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (std::abs(norm - 1) > 0.01)
+      r.Fail("orientation_xyzw", "must be a unit quaternion (norm within 1 %)");
+  }
+  if (auto w = r.Numbers<3>("angular_velocity_radps", 100, true))
+    imu.angular_velocity_radps = *w;
+  if (auto a = r.Numbers<3>("linear_acceleration_mps2", 1000, true))
+    imu.linear_acceleration_mps2 = *a;
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{imu};
+}
 Result<Payload> DecodeOdometry(FieldReader& r) {
-  constexpr double kMaxExtentM = 1e5;  // 100 km: beyond any site.
   Odometry o;
   o.x_m = r.Number("x_m", -kMaxExtentM, kMaxExtentM);
   o.y_m = r.Number("y_m", -kMaxExtentM, kMaxExtentM);
@@ -200,25 +338,53 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
   return Payload{std::move(m)};
 }
 
+// The fields a gas reading and a warning share.
+void ReadGasFields(FieldReader& r, std::string* sensor_id, std::string* gas,
+                   double* value, std::string* unit) {
+  *sensor_id = r.String("sensor_id", 32);
+  *gas = r.String("gas", 16);
+  *value = r.Number("value", 0, 1e6);
+  *unit = r.Enum("unit", {"ppm", "ppb", "%vol", "%LEL"});
+  if (r.ok() && !IsToken(*gas, 16))
+    r.Fail("gas", "must be a chemical formula like \"CH4\"");
+  if (r.ok() && (*unit == "%vol" || *unit == "%LEL") && *value > 100)
+    r.Fail("value", "exceeds 100 " + *unit);
+}
+
 Result<Payload> DecodeGas(FieldReader& r) {
   GasReading g;
-  g.sensor_id = r.String("sensor_id", 32);
-  g.gas = r.String("gas", 16);
-  g.value = r.Number("value", 0, 1e6);
-  g.unit = r.String("unit", 8);
-  g.sensor_kind = r.String("sensor_kind", 24, false);
-  if (r.ok() && !IsToken(g.gas, 16))
-    r.Fail("gas", "must be a chemical formula like \"CH4\"");
-  if (r.ok() && g.unit != "ppm" && g.unit != "ppb" && g.unit != "%vol" &&
-      g.unit != "%LEL") {
-    r.Fail("unit", "must be one of ppm, ppb, %vol, %LEL");
-  }
-  if (r.ok() && g.unit == "%vol" && g.value > 100)
-    r.Fail("value", "exceeds 100 %vol");
-  if (r.ok() && g.unit == "%LEL" && g.value > 100)
-    r.Fail("value", "exceeds 100 %LEL");
+  ReadGasFields(r, &g.sensor_id, &g.gas, &g.value, &g.unit);
+  g.sensor_kind = r.Enum("sensor_kind", kSensorKinds, false);
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(g)};
+}
+
+Result<Payload> DecodeWarning(FieldReader& r) {
+  Warning w;
+  ReadGasFields(r, &w.sensor_id, &w.gas, &w.value, &w.unit);
+  w.level = r.Enum("level", {"A1", "A2", "IDLH"});
+  w.threshold = r.Number("threshold", 0, 1e6);
+  w.x_m = r.Number("x_m", -kMaxExtentM, kMaxExtentM);
+  w.y_m = r.Number("y_m", -kMaxExtentM, kMaxExtentM);
+  w.z_m = r.Number("z_m", -1e4, 1e4, 0.0);
+  w.lat_deg = r.OptionalNumber("lat_deg", -90, 90);
+  w.lon_deg = r.OptionalNumber("lon_deg", -180, 180);
+  if (r.ok() && w.lat_deg.has_value() != w.lon_deg.has_value())
+    r.Fail("lon_deg", "and lat_deg must come together");
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{std::move(w)};
+}
+
+Result<Payload> DecodeCommandState(FieldReader& r) {
+  CommandStateReport c;
+  c.command_id = r.String("command_id", 64);
+  const std::string state = r.Enum("state", {"accepted", "rejected", "running",
+                                             "done", "failed", "cancelled"});
+  if (r.ok()) c.state = *ParseCommandState(state);
+  c.message = r.String("message", 256, false);
+  c.progress_pct = r.OptionalNumber("progress_pct", 0, 100);
+  if (!r.ok()) return Unexpected{r.error()};
+  return Payload{std::move(c)};
 }
 
 Result<Payload> DecodeGps(FieldReader& r) {
@@ -256,21 +422,117 @@ Result<Payload> DecodeHeading(FieldReader& r) {
   return Payload{h};
 }
 
-Json EncodePayload(const Payload& payload) {
+// Binary payloads: the header's data describes the blob that follows it.
+Result<Payload> DecodeStereoFrame(FieldReader& r, std::string_view blob) {
+  StereoFrame f;
+  f.camera_id = r.String("camera_id", 32);
+  f.calibration = r.String("calibration", 128);
+  const std::string encoding = r.Enum("encoding", {"mono8", "png", "jpeg"});
+  f.encoding = encoding == "png"    ? ImageEncoding::kPng
+               : encoding == "jpeg" ? ImageEncoding::kJpeg
+                                    : ImageEncoding::kMono8;
+  f.width = static_cast<int>(r.Integer("width", 1, 4096));
+  f.height = static_cast<int>(r.Integer("height", 1, 4096));
+  const int64_t max_bytes = static_cast<int64_t>(kMaxBinaryFrameBytes);
+  const int64_t left = r.Integer("left_bytes", 1, max_bytes);
+  const int64_t right = r.Integer("right_bytes", 1, max_bytes);
+  if (!r.ok()) return Unexpected{r.error()};
+  if (f.encoding == ImageEncoding::kMono8) {
+    const int64_t pixels = int64_t{f.width} * f.height;
+    if (left != pixels || right != pixels) {
+      return MakeError("bad_field",
+                       "field 'data.left_bytes' and 'data.right_bytes' must "
+                       "be width x height for mono8");
+    }
+  }
+  if (static_cast<int64_t>(blob.size()) != left + right) {
+    return MakeError("bad_binary", "blob has " + std::to_string(blob.size()) +
+                                       " bytes, the header says " +
+                                       std::to_string(left + right));
+  }
+  f.left.assign(blob.begin(), blob.begin() + left);
+  f.right.assign(blob.begin() + left, blob.end());
+  return Payload{std::move(f)};
+}
+
+Result<Payload> DecodePointCloud(FieldReader& r, std::string_view blob) {
+  PointCloud c;
+  c.sensor_id = r.String("sensor_id", 32);
+  c.in_site_frame = r.Enum("frame", {"base", "site"}) == "site";
+  c.has_intensity = r.Enum("fields", {"xyz", "xyzi"}) == "xyzi";
+  const int64_t points =
+      r.Integer("points", 1, static_cast<int64_t>(kMaxCloudPoints));
+  c.width = static_cast<uint32_t>(r.Integer("width", 0, 1 << 20, 0));
+  c.height = static_cast<uint32_t>(r.Integer("height", 0, 1 << 20, 0));
+  if (!r.ok()) return Unexpected{r.error()};
+  if ((c.width != 0 || c.height != 0) &&
+      int64_t{c.width} * c.height != points) {
+    return MakeError("bad_field",
+                     "field 'data.width' x 'data.height' must equal points");
+  }
+  const std::size_t per_point = c.has_intensity ? 4 : 3;
+  const std::size_t expected =
+      static_cast<std::size_t>(points) * per_point * sizeof(float);
+  if (blob.size() != expected) {
+    return MakeError("bad_binary", "blob has " + std::to_string(blob.size()) +
+                                       " bytes, " + std::to_string(points) +
+                                       " points need " +
+                                       std::to_string(expected));
+  }
+  c.values.resize(static_cast<std::size_t>(points) * per_point);
+  std::memcpy(c.values.data(), blob.data(), expected);  // Little-endian host.
+  for (std::size_t i = 0; i < c.values.size(); ++i) {
+    const float v = c.values[i];
+    if (std::isnan(v) && i % per_point == 0) {
+      i += per_point - 1;  // An invalid point: the rest does not matter.
+      continue;
+    }
+    if (!std::isfinite(v) || (i % per_point < 3 && std::abs(v) > 1000.0f)) {
+      return MakeError("bad_field",
+                       "point " + std::to_string(i / per_point) +
+                           " has a coordinate that is not finite or beyond "
+                           "1000 m");
+    }
+  }
+  return Payload{std::move(c)};
+}
+
+Json EncodeGasFields(const std::string& sensor_id, const std::string& gas,
+                     double value, const std::string& unit) {
+  return {
+      {"sensor_id", sensor_id}, {"gas", gas}, {"value", value}, {"unit", unit}};
+}
+
+// JSON of a payload; for binary payloads the header's data, with the blob
+// appended to '*blob'.
+Json EncodePayload(const Payload& payload, std::string* blob) {
   Json d = Json::object();
   std::visit(
       [&](const auto& p) {
         using T = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<T, Hello>) {
           d["kind"] = p.kind == RobotKind::kUav ? "uav" : "ugv";
-          if (!p.boot_id.empty()) d["boot_id"] = p.boot_id;
+          d["token"] = p.token;
+          d["boot_id"] = p.boot_id;
+          if (!p.software.empty()) d["software"] = p.software;
           d["sensors"] = Json::array();
           for (const auto& s : p.sensors) {
             Json js = {{"id", s.id}, {"type", s.type}};
             if (!s.gas.empty()) js["gas"] = s.gas;
             if (!s.unit.empty()) js["unit"] = s.unit;
+            if (!s.sensor_kind.empty()) js["sensor_kind"] = s.sensor_kind;
             d["sensors"].push_back(js);
           }
+        } else if constexpr (std::is_same_v<T, Heartbeat>) {
+          if (p.uptime_s) d["uptime_s"] = *p.uptime_s;
+        } else if constexpr (std::is_same_v<T, TimeReply>) {
+          d = {{"t1", p.t1_s}, {"t2", p.t2_s}, {"t3", p.t3_s}};
+        } else if constexpr (std::is_same_v<T, RobotStatus>) {
+          d = {{"battery_pct", p.battery_pct},
+               {"mode", std::string(RobotModeName(p.mode))}};
+          if (p.battery_v) d["battery_v"] = *p.battery_v;
+          if (p.link_quality_pct) d["link_quality_pct"] = *p.link_quality_pct;
+          if (!p.faults.empty()) d["faults"] = p.faults;
         } else if constexpr (std::is_same_v<T, Odometry>) {
           d = {{"x_m", p.x_m},
                {"y_m", p.y_m},
@@ -290,7 +552,7 @@ Json EncodePayload(const Payload& payload) {
                {"range_max_m", s.range_max_m}};
           Json ranges = Json::array();
           for (float r : s.ranges_m) {
-            if (std::isfinite(r)) {
+            if (std::isfinite(r) && r >= 0) {
               // Millimetres are the sensors' resolution; fewer digits, smaller
               // frames.
               ranges.push_back(std::round(static_cast<double>(r) * 1000.0) /
@@ -301,12 +563,12 @@ Json EncodePayload(const Payload& payload) {
           }
           d["ranges_m"] = std::move(ranges);
           if (!s.intensities.empty()) d["intensities"] = s.intensities;
-        } else if constexpr (std::is_same_v<T, GasReading>) {
-          d = {{"sensor_id", p.sensor_id},
-               {"gas", p.gas},
-               {"value", p.value},
-               {"unit", p.unit}};
-          if (!p.sensor_kind.empty()) d["sensor_kind"] = p.sensor_kind;
+        } else if constexpr (std::is_same_v<T, Imu>) {
+          d = {{"angular_velocity_radps", p.angular_velocity_radps},
+               {"linear_acceleration_mps2", p.linear_acceleration_mps2}};
+          if (p.orientation_xyzw) d["orientation_xyzw"] = *p.orientation_xyzw;
+        } else if constexpr (std::is_same_v<T, Heading>) {
+          d = {{"yaw_rad", p.yaw_rad}};
         } else if constexpr (std::is_same_v<T, GpsFix>) {
           d = {{"status", static_cast<int>(p.status)},
                {"lat_deg", p.lat_deg},
@@ -314,46 +576,60 @@ Json EncodePayload(const Payload& payload) {
                {"alt_m", p.alt_m},
                {"position_covariance_m2", p.position_covariance_m2},
                {"covariance_type", p.covariance_type}};
-        } else if constexpr (std::is_same_v<T, Heading>) {
-          d = {{"yaw_rad", p.yaw_rad}};
+        } else if constexpr (std::is_same_v<T, GasReading>) {
+          d = EncodeGasFields(p.sensor_id, p.gas, p.value, p.unit);
+          if (!p.sensor_kind.empty()) d["sensor_kind"] = p.sensor_kind;
+        } else if constexpr (std::is_same_v<T, Warning>) {
+          d = EncodeGasFields(p.sensor_id, p.gas, p.value, p.unit);
+          d["level"] = p.level;
+          d["threshold"] = p.threshold;
+          d["x_m"] = p.x_m;
+          d["y_m"] = p.y_m;
+          d["z_m"] = p.z_m;
+          if (p.lat_deg && p.lon_deg) {
+            d["lat_deg"] = *p.lat_deg;
+            d["lon_deg"] = *p.lon_deg;
+          }
+        } else if constexpr (std::is_same_v<T, CommandStateReport>) {
+          d = {{"command_id", p.command_id},
+               {"state", std::string(CommandStateName(p.state))}};
+          if (!p.message.empty()) d["message"] = p.message;
+          if (p.progress_pct) d["progress_pct"] = *p.progress_pct;
+        } else if constexpr (std::is_same_v<T, StereoFrame>) {
+          static constexpr const char* kEncodings[] = {"mono8", "png", "jpeg"};
+          d = {{"camera_id", p.camera_id},
+               {"calibration", p.calibration},
+               {"encoding", kEncodings[static_cast<int>(p.encoding)]},
+               {"width", p.width},
+               {"height", p.height},
+               {"left_bytes", p.left.size()},
+               {"right_bytes", p.right.size()}};
+          blob->append(p.left.begin(), p.left.end());
+          blob->append(p.right.begin(), p.right.end());
+        } else if constexpr (std::is_same_v<T, PointCloud>) {
+          d = {{"sensor_id", p.sensor_id},
+               {"frame", p.in_site_frame ? "site" : "base"},
+               {"fields", p.has_intensity ? "xyzi" : "xyz"},
+               {"points", p.points()}};
+          if (p.width != 0 || p.height != 0) {
+            d["width"] = p.width;
+            d["height"] = p.height;
+          }
+          blob->append(reinterpret_cast<const char*>(p.values.data()),
+                       p.values.size() * sizeof(float));
         }
       },
       payload);
   return d;
 }
 
-}  // namespace
-
-bool IsValidRobotId(std::string_view id) {
-  if (id.empty() || id.size() > 32) return false;
-  for (char c : id) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
-                    (c >= '0' && c <= '9') || c == '_' || c == '-';
-    if (!ok) return false;
-  }
-  return true;
-}
-
-std::string_view TypeName(const Payload& payload) {
-  static constexpr std::string_view kNames[] = {
-      "hello", "odometry", "laser_scan", "gas", "gps", "heading"};
-  return kNames[payload.index()];
-}
-
-Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
-  if (text.size() > kMaxMessageBytes) {
-    return MakeError("too_large", "message of " + std::to_string(text.size()) +
-                                      " bytes exceeds " +
-                                      std::to_string(kMaxMessageBytes));
-  }
-  const Json root = Json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded())
-    return MakeError("bad_json", "message is not valid JSON");
+// Reads and checks the envelope of 'root' into 'm.envelope' and returns the
+// data object.
+Result<const Json*> DecodeEnvelope(const Json& root, RobotMessage& m,
+                                   Envelope* envelope_out) {
   if (!root.is_object())
     return MakeError("bad_json", "message must be a JSON object");
-
   FieldReader env_reader(root, "");
-  RobotMessage m;
   auto& e = m.envelope;
   const double version = env_reader.Number("v", 0, 1000);
   e.type = env_reader.String("type", 32);
@@ -377,76 +653,360 @@ Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
   }
   if (seq != std::floor(seq))
     return MakeError("bad_envelope", "field 'seq' must be an integer");
+  if (stamp <= 0) return MakeError("bad_envelope", "field 'stamp' must be > 0");
   e.version = static_cast<int>(version);
   e.seq = static_cast<uint64_t>(seq);
   e.stamp = FromUnixSeconds(stamp);
   if (envelope_out != nullptr) *envelope_out = e;
-
   auto data_it = root.find("data");
   if (data_it == root.end() || !data_it->is_object()) {
     return MakeError("bad_envelope", "field 'data' must be an object");
   }
-  const Json& data = *data_it;
-  FieldReader r(data, "data.");
-  Result<Payload> payload =
-      MakeError("unknown_type", "unknown message type '" + e.type + "'");
-  if (e.type == "hello") {
-    payload = DecodeHello(r);
-  } else if (e.type == "odometry") {
-    payload = DecodeOdometry(r);
-  } else if (e.type == "laser_scan") {
-    payload = DecodeLaserScan(r);
-  } else if (e.type == "gas") {
-    payload = DecodeGas(r);
-  } else if (e.type == "gps") {
-    payload = DecodeGps(r);
-  } else if (e.type == "heading") {
-    payload = DecodeHeading(r);
+  return &*data_it;
+}
+
+Result<Payload> DecodeTextPayload(const std::string& type, FieldReader& r) {
+  if (type == "hello") return DecodeHello(r);
+  if (type == "heartbeat") return DecodeHeartbeat(r);
+  if (type == "time_reply") return DecodeTimeReply(r);
+  if (type == "status") return DecodeStatus(r);
+  if (type == "odometry") return DecodeOdometry(r);
+  if (type == "laser_scan") return DecodeLaserScan(r);
+  if (type == "imu") return DecodeImu(r);
+  if (type == "heading") return DecodeHeading(r);
+  if (type == "gps") return DecodeGps(r);
+  if (type == "gas") return DecodeGas(r);
+  if (type == "warning") return DecodeWarning(r);
+  if (type == "command_state") return DecodeCommandState(r);
+  if (type == "stereo_frame" || type == "point_cloud") {
+    return MakeError("unknown_type",
+                     "'" + type + "' travels in a binary frame");
   }
+  return MakeError("unknown_type", "unknown message type '" + type + "'");
+}
+
+Result<RobotMessage> Finish(RobotMessage m, Result<Payload> payload) {
   if (!payload) return Unexpected{payload.error()};
   m.payload = std::move(payload.value());
+  if (!IsSequenced(m.payload) && m.envelope.seq != 0) {
+    return MakeError("bad_envelope", "field 'seq' must be 0 for " +
+                                         m.envelope.type +
+                                         " (it is not sequenced)");
+  }
+  if (IsSequenced(m.payload) && m.envelope.seq == 0)
+    return MakeError("bad_envelope", "field 'seq' must be at least 1");
   if (auto* scan = std::get_if<LaserScanMessage>(&m.payload))
-    scan->scan.stamp = e.stamp;
+    scan->scan.stamp = m.envelope.stamp;
   return m;
+}
+
+// --- Commands ---
+
+Result<CommandArgs> DecodeArgs(const std::string& command, const Json& args) {
+  if (!args.is_object())
+    return MakeError("bad_field", "field 'args' must be an object");
+  FieldReader r(args, "args.");
+  if (command == "go_to_pose") {
+    GoToPose g;
+    g.x_m = r.Number("x_m", -kMaxExtentM, kMaxExtentM);
+    g.y_m = r.Number("y_m", -kMaxExtentM, kMaxExtentM);
+    g.yaw_rad = r.OptionalNumber("yaw_rad", -4 * M_PI, 4 * M_PI);
+    if (!r.ok()) return Unexpected{r.error()};
+    return CommandArgs{g};
+  }
+  if (command == "follow_path") {
+    FollowPath f;
+    const Json* path = r.Find("path", true);
+    if (path != nullptr) {
+      if (!path->is_array() || path->empty() || path->size() > kMaxPathPoints) {
+        r.Fail("path", "must be an array of 1.." +
+                           std::to_string(kMaxPathPoints) + " points");
+      } else {
+        for (const Json& p : *path) {
+          if (!p.is_array() || p.size() != 2 || !p[0].is_number() ||
+              !p[1].is_number() || !std::isfinite(p[0].get<double>()) ||
+              !std::isfinite(p[1].get<double>()) ||
+              std::abs(p[0].get<double>()) > kMaxExtentM ||
+              std::abs(p[1].get<double>()) > kMaxExtentM) {
+            r.Fail("path", "points must be [x_m, y_m] within 100 km");
+            break;
+          }
+          f.path_m.push_back({p[0].get<double>(), p[1].get<double>()});
+        }
+      }
+    }
+    if (!r.ok()) return Unexpected{r.error()};
+    return CommandArgs{std::move(f)};
+  }
+  if (command == "stop") return CommandArgs{Stop{}};
+  if (command == "return_home") return CommandArgs{ReturnHome{}};
+  if (command == "explore") {
+    Explore e;
+    if (const Json* b = r.Find("bounds", false)) {
+      if (!b->is_object()) {
+        r.Fail("bounds", "must be an object");
+      } else {
+        FieldReader br(*b, "args.bounds.");
+        Bounds bounds{br.Number("min_x_m", -kMaxExtentM, kMaxExtentM),
+                      br.Number("min_y_m", -kMaxExtentM, kMaxExtentM),
+                      br.Number("max_x_m", -kMaxExtentM, kMaxExtentM),
+                      br.Number("max_y_m", -kMaxExtentM, kMaxExtentM)};
+        if (br.ok() && (bounds.max_x_m <= bounds.min_x_m ||
+                        bounds.max_y_m <= bounds.min_y_m)) {
+          br.Fail("max_x_m", "and max_y_m must exceed the minimums");
+        }
+        if (!br.ok()) return Unexpected{br.error()};
+        e.bounds = bounds;
+      }
+    }
+    if (!r.ok()) return Unexpected{r.error()};
+    return CommandArgs{e};
+  }
+  if (command == "set_thresholds") {
+    SetThresholds s;
+    const Json* list = r.Find("thresholds", true);
+    if (list != nullptr &&
+        (!list->is_array() || list->empty() || list->size() > 16)) {
+      r.Fail("thresholds", "must be an array of 1..16 entries");
+    } else if (list != nullptr) {
+      for (std::size_t i = 0; i < list->size(); ++i) {
+        const Json& t = (*list)[i];
+        if (!t.is_object()) {
+          r.Fail("thresholds", "entries must be objects");
+          break;
+        }
+        FieldReader tr(t, "args.thresholds[" + std::to_string(i) + "].");
+        ThresholdSetting ts;
+        ts.gas = tr.String("gas", 16);
+        ts.unit = tr.Enum("unit", {"ppm", "ppb", "%vol", "%LEL"});
+        ts.a1 = tr.Number("a1", 0, 1e6);
+        ts.a2 = tr.Number("a2", 0, 1e6);
+        ts.idlh = tr.OptionalNumber("idlh", 0, 1e6);
+        if (tr.ok() && !IsToken(ts.gas, 16))
+          tr.Fail("gas", "must be a chemical formula like \"CH4\"");
+        if (!tr.ok()) return Unexpected{tr.error()};
+        s.thresholds.push_back(std::move(ts));
+      }
+    }
+    if (!r.ok()) return Unexpected{r.error()};
+    return CommandArgs{std::move(s)};
+  }
+  return MakeError("bad_command", "unknown command '" + command + "'");
+}
+
+Json ArgsJson(const CommandArgs& args) {
+  Json j = Json::object();
+  std::visit(
+      [&](const auto& a) {
+        using T = std::decay_t<decltype(a)>;
+        if constexpr (std::is_same_v<T, GoToPose>) {
+          j = {{"x_m", a.x_m}, {"y_m", a.y_m}};
+          if (a.yaw_rad) j["yaw_rad"] = *a.yaw_rad;
+        } else if constexpr (std::is_same_v<T, FollowPath>) {
+          j["path"] = a.path_m;
+        } else if constexpr (std::is_same_v<T, Explore>) {
+          if (a.bounds) {
+            j["bounds"] = {{"min_x_m", a.bounds->min_x_m},
+                           {"min_y_m", a.bounds->min_y_m},
+                           {"max_x_m", a.bounds->max_x_m},
+                           {"max_y_m", a.bounds->max_y_m}};
+          }
+        } else if constexpr (std::is_same_v<T, SetThresholds>) {
+          j["thresholds"] = Json::array();
+          for (const auto& t : a.thresholds) {
+            Json jt = {
+                {"gas", t.gas}, {"unit", t.unit}, {"a1", t.a1}, {"a2", t.a2}};
+            if (t.idlh) jt["idlh"] = *t.idlh;
+            j["thresholds"].push_back(jt);
+          }
+        }
+      },
+      args);
+  return j;
+}
+
+std::string Dump(const Json& j) {
+  // Robot software may hand us non-UTF-8 text; never throw over it.
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
+}  // namespace
+
+bool IsValidRobotId(std::string_view id) {
+  if (id.empty() || id.size() > 32) return false;
+  for (char c : id) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+                    (c >= '0' && c <= '9') || c == '_' || c == '-';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+std::string_view TypeName(const Payload& payload) {
+  static constexpr std::string_view kNames[] = {
+      "hello",      "heartbeat",     "time_reply",   "status",     "odometry",
+      "laser_scan", "imu",           "heading",      "gps",        "gas",
+      "warning",    "command_state", "stereo_frame", "point_cloud"};
+  static_assert(std::size(kNames) == std::variant_size_v<Payload>);
+  return kNames[payload.index()];
+}
+
+std::string_view RobotModeName(RobotMode mode) {
+  static constexpr std::string_view kNames[] = {
+      "idle",    "manual",         "autonomous", "returning",
+      "stopped", "emergency_stop", "fault"};
+  return kNames[static_cast<int>(mode)];
+}
+
+std::string_view CommandStateName(CommandState state) {
+  static constexpr std::string_view kNames[] = {
+      "accepted", "rejected",  "running", "done",
+      "failed",   "cancelled", "timeout", "sent"};
+  return kNames[static_cast<int>(state)];
+}
+
+std::optional<CommandState> ParseCommandState(std::string_view name) {
+  for (int s = 0; s <= static_cast<int>(CommandState::kSent); ++s) {
+    if (CommandStateName(static_cast<CommandState>(s)) == name)
+      return static_cast<CommandState>(s);
+  }
+  return std::nullopt;
+}
+
+bool IsFinal(CommandState state) {
+  switch (state) {
+    case CommandState::kRejected:
+    case CommandState::kDone:
+    case CommandState::kFailed:
+    case CommandState::kCancelled:
+    case CommandState::kTimeout:
+      return true;
+    default:
+      return false;
+  }
+}
+
+std::string_view CommandName(const CommandArgs& args) {
+  static constexpr std::string_view kNames[] = {"go_to_pose", "follow_path",
+                                                "stop",       "return_home",
+                                                "explore",    "set_thresholds"};
+  static_assert(std::size(kNames) == std::variant_size_v<CommandArgs>);
+  return kNames[args.index()];
+}
+
+bool IsBinary(const Payload& payload) {
+  return std::holds_alternative<StereoFrame>(payload) ||
+         std::holds_alternative<PointCloud>(payload);
+}
+
+bool IsReliable(const Payload& payload) {
+  return std::holds_alternative<GasReading>(payload) ||
+         std::holds_alternative<Warning>(payload) ||
+         std::holds_alternative<CommandStateReport>(payload);
+}
+
+bool IsSequenced(const Payload& payload) {
+  return !std::holds_alternative<Hello>(payload) &&
+         !std::holds_alternative<Heartbeat>(payload) &&
+         !std::holds_alternative<TimeReply>(payload);
+}
+
+std::string BulkKey(const Payload& payload) {
+  std::string key(TypeName(payload));
+  if (const auto* s = std::get_if<LaserScanMessage>(&payload)) {
+    key += "/" + s->sensor_id;
+  } else if (const auto* f = std::get_if<StereoFrame>(&payload)) {
+    key += "/" + f->camera_id;
+  } else if (const auto* c = std::get_if<PointCloud>(&payload)) {
+    key += "/" + c->sensor_id;
+  }
+  return key;
+}
+
+Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
+  if (text.size() > kMaxMessageBytes) {
+    return MakeError("too_large", "message of " + std::to_string(text.size()) +
+                                      " bytes exceeds " +
+                                      std::to_string(kMaxMessageBytes));
+  }
+  const Json root = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (root.is_discarded())
+    return MakeError("bad_json", "message is not valid JSON");
+  RobotMessage m;
+  auto data = DecodeEnvelope(root, m, envelope_out);
+  if (!data) return Unexpected{data.error()};
+  FieldReader r(**data, "data.");
+  Result<Payload> payload = DecodeTextPayload(m.envelope.type, r);
+  return Finish(std::move(m), std::move(payload));
+}
+
+Result<RobotMessage> DecodeBinary(std::string_view bytes,
+                                  Envelope* envelope_out) {
+  if (bytes.size() > kMaxBinaryFrameBytes) {
+    return MakeError("too_large", "binary frame of " +
+                                      std::to_string(bytes.size()) +
+                                      " bytes exceeds " +
+                                      std::to_string(kMaxBinaryFrameBytes));
+  }
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), kBinaryMagic, 4) != 0)
+    return MakeError("bad_binary", "binary frame must start with \"CNRY\"");
+  const auto* u = reinterpret_cast<const unsigned char*>(bytes.data());
+  const std::size_t header_len = std::size_t{u[4]} | (std::size_t{u[5]} << 8) |
+                                 (std::size_t{u[6]} << 16) |
+                                 (std::size_t{u[7]} << 24);
+  if (header_len < 2 || header_len > kMaxBinaryHeaderBytes ||
+      header_len > bytes.size() - 8) {
+    return MakeError("bad_binary",
+                     "header length " + std::to_string(header_len) +
+                         " is outside 2..65536 or beyond the frame");
+  }
+  const Json root = Json::parse(bytes.substr(8, header_len), nullptr, false);
+  if (root.is_discarded())
+    return MakeError("bad_binary", "binary frame header is not valid JSON");
+  RobotMessage m;
+  auto data = DecodeEnvelope(root, m, envelope_out);
+  if (!data) return Unexpected{data.error()};
+  FieldReader r(**data, "data.");
+  const std::string_view blob = bytes.substr(8 + header_len);
+  const std::string& type = m.envelope.type;
+  Result<Payload> payload =
+      type == "stereo_frame" ? DecodeStereoFrame(r, blob)
+      : type == "point_cloud"
+          ? DecodePointCloud(r, blob)
+          : Result<Payload>(MakeError(
+                "unknown_type", "'" + type + "' is not a binary message type"));
+  return Finish(std::move(m), std::move(payload));
 }
 
 std::string Encode(const RobotMessage& message) {
   const auto& e = message.envelope;
+  std::string blob;
   Json root = {{"v", e.version},
                {"type", std::string(TypeName(message.payload))},
                {"robot", e.robot},
                {"seq", e.seq},
                {"stamp", ToUnixSeconds(e.stamp)},
-               {"data", EncodePayload(message.payload)}};
-  // Robot software may hand us non-UTF-8 ids; never throw over it.
-  return root.dump(-1, ' ', false, Json::error_handler_t::replace);
+               {"data", EncodePayload(message.payload, &blob)}};
+  if (!IsBinary(message.payload)) return Dump(root);
+  const std::string header = Dump(root);
+  std::string out(kBinaryMagic, 4);
+  const auto n = static_cast<uint32_t>(header.size());
+  for (int i = 0; i < 4; ++i)
+    out.push_back(static_cast<char>((n >> (8 * i)) & 0xff));
+  out += header;
+  out += blob;
+  return out;
 }
 
-std::string EncodeAck(uint64_t seq) {
-  return Json{{"v", kProtocolVersion}, {"type", "ack"}, {"seq", seq}}.dump();
-}
-
-std::optional<uint64_t> DecodeAck(std::string_view frame) {
-  if (frame.find("\"ack\"") == std::string_view::npos) return std::nullopt;
-  const Json j = Json::parse(frame, nullptr, false);
-  if (j.is_discarded() || !j.is_object() || j.value("type", "") != "ack") {
-    return std::nullopt;
-  }
-  auto seq = j.find("seq");
-  if (seq == j.end() || !seq->is_number_unsigned()) return std::nullopt;
-  return seq->get<uint64_t>();
-}
-
-bool IsReliable(const Payload& payload) {
-  return std::holds_alternative<GasReading>(payload);
-}
-
-std::string EncodeWelcome(std::string_view station_version) {
-  return Json{{"v", kProtocolVersion},
-              {"type", "welcome"},
-              {"station", "canary"},
-              {"version", std::string(station_version)}}
-      .dump();
+std::string EncodeWelcome(const Welcome& w) {
+  return Dump({{"v", kProtocolVersion},
+               {"type", "welcome"},
+               {"station", "canary"},
+               {"version", w.version},
+               {"protocol", kProtocolVersion},
+               {"robot", w.robot},
+               {"last_seq", w.last_seq},
+               {"server_time", ToUnixSeconds(w.server_time)}});
 }
 
 std::string EncodeError(const Error& error, std::optional<uint64_t> seq) {
@@ -455,7 +1015,95 @@ std::string EncodeError(const Error& error, std::optional<uint64_t> seq) {
             {"code", error.code},
             {"message", error.message}};
   j["seq"] = seq ? Json(*seq) : Json(nullptr);
-  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+  return Dump(j);
+}
+
+std::string EncodeAck(uint64_t seq) {
+  return Dump({{"v", kProtocolVersion}, {"type", "ack"}, {"seq", seq}});
+}
+
+std::string EncodeTimeSync(double t1_s) {
+  return Dump({{"v", kProtocolVersion}, {"type", "time_sync"}, {"t1", t1_s}});
+}
+
+std::string EncodeCommand(const Command& c) {
+  return Dump({{"v", kProtocolVersion},
+               {"type", "command"},
+               {"command_id", c.command_id},
+               {"command", std::string(CommandName(c.args))},
+               {"args", ArgsJson(c.args)},
+               {"issued", ToUnixSeconds(c.issued)}});
+}
+
+std::string EncodeCommandArgs(const CommandArgs& args) {
+  return Dump(ArgsJson(args));
+}
+
+Result<CommandArgs> DecodeCommandArgs(std::string_view command,
+                                      std::string_view args_json) {
+  const Json args = Json::parse(args_json, nullptr, false);
+  if (args.is_discarded())
+    return MakeError("bad_json", "args are not valid JSON");
+  return DecodeArgs(std::string(command), args);
+}
+
+Result<StationFrame> DecodeStationFrame(std::string_view text) {
+  const Json j = Json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    return MakeError("bad_json", "station frame is not a JSON object");
+  FieldReader r(j, "");
+  const int64_t version = r.Integer("v", 0, 1000);
+  const std::string type = r.String("type", 32);
+  if (!r.ok()) return MakeError("bad_envelope", r.error().message);
+  if (version != kProtocolVersion) {
+    return MakeError("unsupported_version",
+                     "station speaks protocol " + std::to_string(version));
+  }
+  constexpr double kMaxSeq = 9007199254740991.0;
+  if (type == "ack") {
+    const int64_t seq = r.Integer("seq", 0, static_cast<int64_t>(kMaxSeq));
+    if (!r.ok()) return Unexpected{r.error()};
+    return StationFrame{Ack{static_cast<uint64_t>(seq)}};
+  }
+  if (type == "welcome") {
+    Welcome w;
+    w.version = r.String("version", 64);
+    w.robot = r.String("robot", 32);
+    w.last_seq = static_cast<uint64_t>(
+        r.Integer("last_seq", 0, static_cast<int64_t>(kMaxSeq)));
+    w.server_time = FromUnixSeconds(r.Number("server_time", 0, 4102444800.0));
+    if (!r.ok()) return Unexpected{r.error()};
+    return StationFrame{std::move(w)};
+  }
+  if (type == "error") {
+    ErrorFrame e;
+    e.error.code = r.String("code", 64);
+    e.error.message = r.String("message", 4096, false);
+    if (r.Find("seq", false) != nullptr) {
+      e.seq = static_cast<uint64_t>(
+          r.Integer("seq", 0, static_cast<int64_t>(kMaxSeq)));
+    }
+    if (!r.ok()) return Unexpected{r.error()};
+    return StationFrame{std::move(e)};
+  }
+  if (type == "time_sync") {
+    TimeSync t{r.Number("t1", 0, 4102444800.0)};
+    if (!r.ok()) return Unexpected{r.error()};
+    return StationFrame{t};
+  }
+  if (type == "command") {
+    Command c;
+    c.command_id = r.String("command_id", 64);
+    const std::string command = r.String("command", 32);
+    c.issued = FromUnixSeconds(r.Number("issued", 0, 4102444800.0, 0.0));
+    const Json* args = r.Find("args", false);
+    if (!r.ok()) return Unexpected{r.error()};
+    auto decoded = DecodeArgs(command, args ? *args : Json::object());
+    if (!decoded) return Unexpected{decoded.error()};
+    c.args = std::move(decoded.value());
+    return StationFrame{std::move(c)};
+  }
+  return MakeError("unknown_type", "unknown station frame '" + type + "'");
 }
 
 }  // namespace canary::robot_link

@@ -1,47 +1,103 @@
-// JSON wire format of robot link v0. Decoding trusts nothing: every field is
-// type- and range-checked, and a failure names the field. Never throws.
+// Wire format of robot link protocol 1 (docs/robot-link.md). Decoding trusts
+// nothing: every field is type- and range-checked, a failure names the field,
+// and nothing is returned half-decoded. Never throws.
 #ifndef CANARY_ROBOT_LINK_PROTOCOL_CODEC_H_
 #define CANARY_ROBOT_LINK_PROTOCOL_CODEC_H_
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <variant>
 
 #include "common/result.h"
 #include "robot-link/protocol/messages.h"
 
 namespace canary::robot_link {
 
-inline constexpr std::size_t kMaxMessageBytes = 256 * 1024;
+inline constexpr std::size_t kMaxMessageBytes = 256 * 1024;  // Text frames.
+inline constexpr std::size_t kMaxBinaryFrameBytes = 4 * 1024 * 1024;
+inline constexpr std::size_t kMaxBinaryHeaderBytes = 64 * 1024;
 inline constexpr std::size_t kMaxLaserBeams = 8192;
 inline constexpr std::size_t kMaxSensors = 64;
+inline constexpr std::size_t kMaxPathPoints = 1000;
+inline constexpr std::size_t kMaxCloudPoints =
+    kMaxBinaryFrameBytes / (3 * sizeof(float));
+inline constexpr char kBinaryMagic[4] = {'C', 'N', 'R', 'Y'};
 
 // Error codes Decode returns (Error::code): "too_large", "bad_json",
 // "bad_envelope", "unsupported_version", "unknown_type", "bad_field".
 // When the envelope is valid but the payload is not, '*envelope_out' (if
 // given) receives the envelope, so the error can name the message's seq.
+// Binary-only types (stereo_frame, point_cloud) are unknown in a text frame.
 Result<RobotMessage> Decode(std::string_view text,
                             Envelope* envelope_out = nullptr);
+// Decodes a binary frame (magic, header length, header envelope, blob).
+// Adds the code "bad_binary" for a malformed frame.
+Result<RobotMessage> DecodeBinary(std::string_view bytes,
+                                  Envelope* envelope_out = nullptr);
 
-// Encodes 'message' (used by robot-side clients and tests). Non-finite laser
-// ranges become null.
+// Encodes 'message': JSON text for text types, the binary layout for
+// stereo_frame and point_cloud (IsBinary). Non-finite laser ranges become
+// null. Used by robot-side clients and tests.
 std::string Encode(const RobotMessage& message);
+bool IsBinary(const Payload& payload);
 
-// Station-to-robot frames.
-std::string EncodeWelcome(std::string_view station_version);
-// 'seq' is the offending message's sequence number when it could be read.
-std::string EncodeError(const Error& error, std::optional<uint64_t> seq);
-
-// "Everything up to and including 'seq' is processed", cumulative.
-std::string EncodeAck(uint64_t seq);
-// The seq of an ack frame, or nullopt for any other frame.
-std::optional<uint64_t> DecodeAck(std::string_view frame);
-// Messages the client keeps until acknowledged and sends again after a
-// reconnect (gas readings); bulk data (scans, poses) is not kept.
+// Kept in the client's outbox until acknowledged, resent after reconnects
+// (gas, warning, command_state).
 bool IsReliable(const Payload& payload);
+// Outside the sequence (seq 0, never acknowledged): hello, heartbeat,
+// time_reply.
+bool IsSequenced(const Payload& payload);
+// For bulk messages: messages with the same key replace each other under
+// backpressure (type and sensor).
+std::string BulkKey(const Payload& payload);
 
 std::string_view TypeName(const Payload& payload);
 bool IsValidRobotId(std::string_view id);
+std::string_view RobotModeName(RobotMode mode);
+std::string_view CommandStateName(CommandState state);
+std::optional<CommandState> ParseCommandState(std::string_view name);
+// Whether a command in this state can still change.
+bool IsFinal(CommandState state);
+std::string_view CommandName(const CommandArgs& args);
+
+// --- Station -> robot ---
+struct Welcome {
+  std::string version;
+  std::string robot;
+  uint64_t last_seq = 0;
+  Time server_time{};
+};
+struct Ack {
+  uint64_t seq = 0;
+};
+struct ErrorFrame {
+  Error error;
+  std::optional<uint64_t> seq;
+};
+struct TimeSync {
+  double t1_s = 0;
+};
+using StationFrame = std::variant<Welcome, Ack, ErrorFrame, TimeSync, Command>;
+
+std::string EncodeWelcome(const Welcome& welcome);
+// 'seq' is the offending message's sequence number when it could be read.
+std::string EncodeError(const Error& error, std::optional<uint64_t> seq);
+// "Everything up to and including 'seq' is decided", cumulative.
+std::string EncodeAck(uint64_t seq);
+std::string EncodeTimeSync(double t1_s);
+std::string EncodeCommand(const Command& command);
+// Decodes any station frame (for robot-side clients); validates commands as
+// strictly as the station validates robot messages.
+Result<StationFrame> DecodeStationFrame(std::string_view text);
+
+// The args of 'command' ("go_to_pose", ...) from JSON text (an object), as
+// an operator's request carries them. Code "bad_command" or "bad_field".
+Result<CommandArgs> DecodeCommandArgs(std::string_view command,
+                                      std::string_view args_json);
+// The args as JSON text, the form DecodeCommandArgs reads.
+std::string EncodeCommandArgs(const CommandArgs& args);
 
 }  // namespace canary::robot_link
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
 
@@ -12,7 +13,7 @@ namespace {
 using Json = nlohmann::json;
 
 Json Envelope(const std::string& type, Json data) {
-  return {{"v", 0},   {"type", type},          {"robot", "ugv1"},
+  return {{"v", 1},   {"type", type},          {"robot", "ugv1"},
           {"seq", 7}, {"stamp", 1797052180.5}, {"data", std::move(data)}};
 }
 
@@ -31,12 +32,9 @@ std::string ErrorCode(const Json& j) {
   return r ? "ok" : r.error().code;
 }
 
-TEST(CodecTest, RoundTripsEveryMessageType) {
-  RobotMessage hello{
-      {0, "hello", "ugv1", 1, FromUnixSeconds(1797052180)},
-      Hello{RobotKind::kUgv,
-            {{"gas0", "gas", "CH4", "%vol"}, {"laser0", "laser", "", ""}},
-            "boot-1"}};
+constexpr char kToken[] = "0123456789abcdef0123456789abcdef";
+
+LaserScanMessage SmallScan() {
   LaserScanMessage scan_msg;
   scan_msg.sensor_id = "laser0";
   scan_msg.scan.angle_min_rad = -1;
@@ -46,35 +44,281 @@ TEST(CodecTest, RoundTripsEveryMessageType) {
   scan_msg.scan.range_max_m = 30;
   scan_msg.scan.ranges_m = {1.5f, std::numeric_limits<float>::infinity(),
                             2.25f};
-  const std::vector<Payload> payloads = {
-      hello.payload,
+  return scan_msg;
+}
+
+std::vector<Payload> OneOfEach() {
+  Hello hello;
+  hello.token = kToken;
+  hello.boot_id = "boot-1";
+  hello.sensors = {{"gas0", "gas", "CH4", "%vol", "ndir"},
+                   {"laser0", "laser", "", "", ""}};
+  RobotStatus status;
+  status.battery_pct = 87.5;
+  status.link_quality_pct = 40;
+  status.mode = RobotMode::kReturning;
+  status.faults = {"laser_timeout"};
+  Imu imu;
+  imu.orientation_xyzw = std::array<double, 4>{0, 0, 0.6, 0.8};
+  imu.angular_velocity_radps = {0.01, -0.02, 0.3};
+  imu.linear_acceleration_mps2 = {0.1, 0, 9.81};
+  Warning warning{"gas0", "CH4", 1.2, "%vol",       "A1",        1.0,
+                  12.5,   -3.0,  0.0, std::nullopt, std::nullopt};
+  StereoFrame stereo;
+  stereo.camera_id = "stereo0";
+  stereo.calibration = "euroc_v1_01";
+  stereo.width = 4;
+  stereo.height = 2;
+  stereo.left = {1, 2, 3, 4, 5, 6, 7, 8};
+  stereo.right = {8, 7, 6, 5, 4, 3, 2, 1};
+  PointCloud cloud;
+  cloud.sensor_id = "kinect";
+  cloud.values = {1.0f, 2.0f, 0.5f, std::nanf(""), 0.0f, 0.0f};
+  return {
+      hello,
+      Heartbeat{12.5},
+      TimeReply{1797052180.0, 1797052180.1, 1797052180.2},
+      status,
       Odometry{1.5, -2.0, 0, 0.3, 0.4, 0.05},
-      scan_msg,
-      GasReading{"gas0", "H2S", 12.5, "ppm", "electrochemical"},
+      SmallScan(),
+      imu,
+      Heading{1.25},
       GpsFix{
           GpsStatus::kFix, 50.93, 13.34, 401.5, {4, 0, 0, 0, 4, 0, 0, 0, 9}, 2},
-      Heading{1.25}};
+      GasReading{"gas0", "H2S", 12.5, "ppm", "electrochemical"},
+      warning,
+      CommandStateReport{"17", CommandState::kRunning, "", 40.0},
+      stereo,
+      cloud};
+}
+
+TEST(CodecTest, RoundTripsEveryMessageType) {
+  const std::vector<Payload> payloads = OneOfEach();
+  ASSERT_EQ(payloads.size(), std::variant_size_v<Payload>);
   uint64_t seq = 1;
   for (const auto& p : payloads) {
-    RobotMessage m{{0, std::string(TypeName(p)), "ugv1", seq++,
-                    FromUnixSeconds(1797052180.25)},
+    RobotMessage m{{kProtocolVersion, std::string(TypeName(p)), "ugv1",
+                    IsSequenced(p) ? seq++ : 0, FromUnixSeconds(1797052180.25)},
                    p};
-    auto back = Decode(Encode(m));
-    ASSERT_TRUE(back.has_value()) << Encode(m) << ": " << back.error().message;
+    const std::string bytes = Encode(m);
+    auto back = IsBinary(p) ? DecodeBinary(bytes) : Decode(bytes);
+    ASSERT_TRUE(back.has_value())
+        << TypeName(p) << ": " << back.error().message;
     EXPECT_EQ(back->envelope.type, TypeName(p));
     EXPECT_EQ(back->envelope.seq, m.envelope.seq);
     EXPECT_EQ(back->payload.index(), p.index());
     EXPECT_NEAR(ToUnixSeconds(back->envelope.stamp), 1797052180.25, 1e-6);
+    // Encoding what was decoded gives the same bytes: nothing is lost.
+    EXPECT_EQ(Encode(*back), bytes) << TypeName(p);
   }
-  auto scan_back = Decode(Encode({{0, "laser_scan", "ugv1", 1, {}}, scan_msg}));
+  auto scan_back = Decode(
+      Encode({{kProtocolVersion, "laser_scan", "ugv1", 1, FromUnixSeconds(1)},
+              SmallScan()}));
   ASSERT_TRUE(scan_back.has_value());
   const auto& s = std::get<LaserScanMessage>(scan_back->payload).scan;
   ASSERT_EQ(s.ranges_m.size(), 3u);
   EXPECT_FLOAT_EQ(s.ranges_m[0], 1.5f);
   EXPECT_TRUE(std::isinf(s.ranges_m[1]));
-  auto gas = Decode(Encode({{0, "gas", "ugv1", 1, {}}, payloads[3]}));
-  EXPECT_EQ(std::get<GasReading>(gas->payload).gas, "H2S");
-  EXPECT_DOUBLE_EQ(std::get<GasReading>(gas->payload).value, 12.5);
+  const auto& cloud = std::get<PointCloud>(payloads.back());
+  auto cloud_back = DecodeBinary(
+      Encode({{kProtocolVersion, "point_cloud", "ugv1", 3, FromUnixSeconds(1)},
+              cloud}));
+  ASSERT_TRUE(cloud_back.has_value());
+  const auto& c = std::get<PointCloud>(cloud_back->payload);
+  ASSERT_EQ(c.points(), 2u);
+  EXPECT_FLOAT_EQ(c.values[1], 2.0f);
+  EXPECT_TRUE(std::isnan(c.values[3]));  // The invalid point stays invalid.
+}
+
+TEST(CodecTest, UnsequencedMessagesCarrySeqZeroAndOthersDoNot) {
+  Json hello = {{"kind", "ugv"}, {"token", kToken}, {"boot_id", "b1"}};
+  Json j = {{"v", 1},   {"type", "hello"}, {"robot", "ugv1"},
+            {"seq", 0}, {"stamp", 1.0e9},  {"data", hello}};
+  EXPECT_TRUE(Decode(j.dump()).has_value());
+  j["seq"] = 4;
+  EXPECT_EQ(Decode(j.dump()).error().code, "bad_envelope");
+  j = {{"v", 1},   {"type", "heading"}, {"robot", "ugv1"},
+       {"seq", 0}, {"stamp", 1.0e9},    {"data", {{"yaw_rad", 0}}}};
+  EXPECT_EQ(Decode(j.dump()).error().code, "bad_envelope");
+}
+
+TEST(CodecTest, HelloNeedsTokenAndBootId) {
+  Json hello = {{"kind", "ugv"}, {"token", kToken}, {"boot_id", "b1"}};
+  auto decode = [](Json data) {
+    Json j = {{"v", 1},   {"type", "hello"}, {"robot", "ugv1"},
+              {"seq", 0}, {"stamp", 1.0e9},  {"data", std::move(data)}};
+    auto r = Decode(j.dump());
+    return r ? std::string("ok") : r.error().message;
+  };
+  EXPECT_EQ(decode(hello), "ok");
+  Json h = hello;
+  h.erase("token");
+  EXPECT_NE(decode(h).find("data.token"), std::string::npos);
+  h = hello;
+  h["token"] = "short";
+  EXPECT_NE(decode(h).find("data.token"), std::string::npos);
+  h = hello;
+  h["boot_id"] = "has space";
+  EXPECT_NE(decode(h).find("data.boot_id"), std::string::npos);
+  h = hello;
+  h["sensors"] = Json::array({{{"id", "g"}, {"type", "nose"}}});
+  EXPECT_NE(decode(h).find("sensors[0].type"), std::string::npos);
+}
+
+TEST(CodecTest, RejectsBadNewMessages) {
+  EXPECT_EQ(
+      ErrorCode(Envelope("status", {{"battery_pct", 120}, {"mode", "idle"}})),
+      "bad_field");
+  EXPECT_EQ(
+      ErrorCode(Envelope("status", {{"battery_pct", 50}, {"mode", "dancing"}})),
+      "bad_field");
+  EXPECT_EQ(
+      ErrorCode(Envelope("imu", {{"orientation_xyzw", {0, 0, 0, 2}},
+                                 {"angular_velocity_radps", {0, 0, 0}},
+                                 {"linear_acceleration_mps2", {0, 0, 9.8}}})),
+      "bad_field");  // Not a unit quaternion.
+  EXPECT_EQ(
+      ErrorCode(Envelope("imu", {{"angular_velocity_radps", {0, 0}},
+                                 {"linear_acceleration_mps2", {0, 0, 9.8}}})),
+      "bad_field");
+  Json warning = {{"sensor_id", "g"}, {"gas", "CH4"},  {"value", 1.2},
+                  {"unit", "%vol"},   {"level", "A1"}, {"threshold", 1.0},
+                  {"x_m", 3},         {"y_m", 4}};
+  EXPECT_EQ(ErrorCode(Envelope("warning", warning)), "ok");
+  warning["level"] = "A9";
+  EXPECT_EQ(ErrorCode(Envelope("warning", warning)), "bad_field");
+  EXPECT_EQ(ErrorCode(Envelope("command_state",
+                               {{"command_id", "1"}, {"state", "timeout"}})),
+            "bad_field");  // Station-side states are not the robot's to say.
+  EXPECT_EQ(ErrorCode(Envelope("gas", {{"sensor_id", "g"},
+                                       {"gas", "CO"},
+                                       {"value", 3},
+                                       {"unit", "ppm"},
+                                       {"sensor_kind", "magic"}})),
+            "bad_field");
+  EXPECT_EQ(ErrorCode(Envelope("stereo_frame", Json::object())),
+            "unknown_type");  // Binary-only.
+}
+
+std::string BinaryFrame(const Json& header, const std::string& blob,
+                        int64_t claimed_header_len = -1) {
+  const std::string h = header.dump();
+  const uint32_t n = claimed_header_len >= 0
+                         ? static_cast<uint32_t>(claimed_header_len)
+                         : static_cast<uint32_t>(h.size());
+  std::string out = "CNRY";
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>(n >> (8 * i)));
+  return out + h + blob;
+}
+
+TEST(CodecTest, RejectsMalformedBinaryFrames) {
+  const Json stereo = Envelope("stereo_frame", {{"camera_id", "cam"},
+                                                {"calibration", "rig"},
+                                                {"encoding", "mono8"},
+                                                {"width", 2},
+                                                {"height", 2},
+                                                {"left_bytes", 4},
+                                                {"right_bytes", 4}});
+  EXPECT_TRUE(DecodeBinary(BinaryFrame(stereo, std::string(8, 'x'))));
+  // Truncated blob, extra bytes, wrong magic, short frame, lying header
+  // length, header that is not JSON.
+  EXPECT_EQ(DecodeBinary(BinaryFrame(stereo, std::string(7, 'x'))).error().code,
+            "bad_binary");
+  EXPECT_EQ(DecodeBinary(BinaryFrame(stereo, std::string(9, 'x'))).error().code,
+            "bad_binary");
+  std::string wrong = BinaryFrame(stereo, std::string(8, 'x'));
+  wrong[0] = 'X';
+  EXPECT_EQ(DecodeBinary(wrong).error().code, "bad_binary");
+  EXPECT_EQ(DecodeBinary("CNR").error().code, "bad_binary");
+  EXPECT_EQ(DecodeBinary(BinaryFrame(stereo, "", 1u << 30)).error().code,
+            "bad_binary");
+  EXPECT_EQ(
+      DecodeBinary("CNRY\x05\0\0\0{{{{{" + std::string(3, 'x')).error().code,
+      "bad_binary");
+  // mono8 sizes must match the image size.
+  Json bad = stereo;
+  bad["data"]["left_bytes"] = 3;
+  EXPECT_EQ(DecodeBinary(BinaryFrame(bad, std::string(7, 'x'))).error().code,
+            "bad_field");
+  // A billion-point claim is refused before anything is allocated.
+  const Json cloud = Envelope("point_cloud", {{"sensor_id", "k"},
+                                              {"frame", "base"},
+                                              {"fields", "xyz"},
+                                              {"points", 1000000000}});
+  EXPECT_EQ(DecodeBinary(BinaryFrame(cloud, "")).error().code, "bad_field");
+  // Infinite coordinates are refused.
+  Json small = cloud;
+  small["data"]["points"] = 1;
+  const float inf[3] = {std::numeric_limits<float>::infinity(), 0, 0};
+  EXPECT_EQ(
+      DecodeBinary(
+          BinaryFrame(small, std::string(reinterpret_cast<const char*>(inf),
+                                         sizeof(inf))))
+          .error()
+          .code,
+      "bad_field");
+}
+
+TEST(CodecTest, StationFramesRoundTrip) {
+  auto welcome = DecodeStationFrame(
+      EncodeWelcome({"0.2.0", "ugv1", 41, FromUnixSeconds(1797052180)}));
+  ASSERT_TRUE(welcome.has_value());
+  EXPECT_EQ(std::get<Welcome>(*welcome).last_seq, 41u);
+  auto ack = DecodeStationFrame(EncodeAck(99));
+  ASSERT_TRUE(ack.has_value());
+  EXPECT_EQ(std::get<Ack>(*ack).seq, 99u);
+  auto sync = DecodeStationFrame(EncodeTimeSync(1797052180.5));
+  ASSERT_TRUE(sync.has_value());
+  EXPECT_DOUBLE_EQ(std::get<TimeSync>(*sync).t1_s, 1797052180.5);
+  auto err = DecodeStationFrame(EncodeError({"bad_field", "x"}, 5));
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(std::get<ErrorFrame>(*err).error.code, "bad_field");
+  EXPECT_EQ(std::get<ErrorFrame>(*err).seq, 5u);
+
+  const std::vector<CommandArgs> commands = {
+      GoToPose{1, 2, 0.5},
+      FollowPath{{{0, 0}, {1, 1}, {2, 0}}},
+      Stop{},
+      ReturnHome{},
+      Explore{Bounds{0, 0, 10, 5}},
+      SetThresholds{{{"CH4", "%vol", 0.5, 1.0, std::nullopt}}}};
+  for (const auto& args : commands) {
+    Command c{"17", args, FromUnixSeconds(1797052180)};
+    auto back = DecodeStationFrame(EncodeCommand(c));
+    ASSERT_TRUE(back.has_value())
+        << CommandName(args) << ": " << back.error().message;
+    const auto& cb = std::get<Command>(*back);
+    EXPECT_EQ(cb.command_id, "17");
+    EXPECT_EQ(cb.args.index(), args.index());
+    EXPECT_EQ(EncodeCommand(cb), EncodeCommand(c));
+    auto again = DecodeCommandArgs(CommandName(args), EncodeCommandArgs(args));
+    ASSERT_TRUE(again.has_value());
+    EXPECT_EQ(EncodeCommandArgs(*again), EncodeCommandArgs(args));
+  }
+}
+
+TEST(CodecTest, RejectsBadCommandArgs) {
+  EXPECT_EQ(DecodeCommandArgs("self_destruct", "{}").error().code,
+            "bad_command");
+  EXPECT_EQ(DecodeCommandArgs("go_to_pose", R"({"x_m":1})").error().code,
+            "bad_field");
+  EXPECT_EQ(
+      DecodeCommandArgs("go_to_pose", R"({"x_m":"a","y_m":1})").error().code,
+      "bad_field");
+  EXPECT_EQ(DecodeCommandArgs("follow_path", R"({"path":[]})").error().code,
+            "bad_field");
+  EXPECT_EQ(DecodeCommandArgs("follow_path", R"({"path":[[1]]})").error().code,
+            "bad_field");
+  EXPECT_EQ(
+      DecodeCommandArgs("explore", R"({"bounds":{"min_x_m":5,"min_y_m":0,)"
+                                   R"("max_x_m":1,"max_y_m":3}})")
+          .error()
+          .code,
+      "bad_field");
+  EXPECT_EQ(
+      DecodeCommandArgs("set_thresholds", R"({"thresholds":[]})").error().code,
+      "bad_field");
+  EXPECT_EQ(DecodeCommandArgs("stop", "[").error().code, "bad_json");
 }
 
 TEST(CodecTest, AcceptsAWellFormedScan) {
@@ -82,7 +326,7 @@ TEST(CodecTest, AcceptsAWellFormedScan) {
 }
 
 TEST(CodecTest, RejectsMalformedJson) {
-  EXPECT_EQ(Decode("{\"v\":0,").error().code, "bad_json");
+  EXPECT_EQ(Decode("{\"v\":1,").error().code, "bad_json");
   EXPECT_EQ(Decode("[1,2,3]").error().code, "bad_json");
   EXPECT_EQ(Decode("").error().code, "bad_json");
   EXPECT_EQ(Decode("{\"v\":NaN}").error().code,

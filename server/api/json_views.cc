@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "robot-link/protocol/codec.h"
+
 namespace canary::server {
 
 using Json = nlohmann::json;
@@ -46,6 +48,33 @@ Json RobotJson(const RobotView& r) {
   }
   j["heading_rad"] =
       r.heading_rad ? Json(Round(*r.heading_rad, 1000)) : Json(nullptr);
+  if (r.status) {
+    Json st = {{"battery_pct", Round(r.status->battery_pct, 10)},
+               {"mode", std::string(robot_link::RobotModeName(r.status->mode))},
+               {"faults", r.status->faults}};
+    st["battery_v"] =
+        r.status->battery_v ? Json(*r.status->battery_v) : Json(nullptr);
+    st["link_quality_pct"] = r.status->link_quality_pct
+                                 ? Json(Round(*r.status->link_quality_pct, 10))
+                                 : Json(nullptr);
+    j["status"] = std::move(st);
+  } else {
+    j["status"] = nullptr;
+  }
+  if (r.imu) {
+    j["imu"] = {{"angular_velocity_radps", r.imu->angular_velocity_radps},
+                {"linear_acceleration_mps2", r.imu->linear_acceleration_mps2}};
+  } else {
+    j["imu"] = nullptr;
+  }
+  j["clock_offset_s"] =
+      r.clock_offset_s ? Json(Round(*r.clock_offset_s, 1e4)) : Json(nullptr);
+  j["rtt_s"] = r.rtt_s ? Json(Round(*r.rtt_s, 1e4)) : Json(nullptr);
+  j["clock_rate"] = Round(r.clock_rate, 1e6);
+  j["stereo_frames"] = r.stereo_frames;
+  j["point_clouds"] = r.point_clouds;
+  j["bulk_bytes"] = r.bulk_bytes;
+  j["warnings"] = r.warnings;
   j["messages_accepted"] = r.messages_accepted;
   j["duplicates"] = r.duplicates;
   uint64_t rejected = 0;
@@ -75,8 +104,25 @@ Json AlarmJson(const storage::AlarmRecord& a) {
             {"z_m", Round(a.z_m, 1000)},
             {"lat_deg", Round(a.lat_deg, 1e8)},
             {"lon_deg", Round(a.lon_deg, 1e8)},
-            {"alt_m", Round(a.alt_m, 1000)}};
+            {"alt_m", Round(a.alt_m, 1000)},
+            {"source", a.source},
+            {"robot_time", FormatIso8601(a.robot_time)}};
   return j;
+}
+
+Json CommandJson(const storage::CommandRecord& c) {
+  Json args = Json::parse(c.args_json, nullptr, false);
+  if (args.is_discarded()) args = Json::object();
+  return {
+      {"id", c.id},
+      {"robot", c.robot},
+      {"command", c.command},
+      {"args", std::move(args)},
+      {"state", c.state},
+      {"message", c.message},
+      {"progress_pct", c.progress_pct ? Json(*c.progress_pct) : Json(nullptr)},
+      {"created", FormatIso8601(c.created)},
+      {"updated", FormatIso8601(c.updated)}};
 }
 
 Json SiteJson(const geo::SiteOrigin& site) {

@@ -38,6 +38,15 @@ struct RobotView {
   std::map<std::string, GasLatest> gas;
   std::optional<robot_link::GpsFix> gps;
   std::optional<double> heading_rad;
+  std::optional<robot_link::RobotStatus> status;
+  std::optional<robot_link::Imu> imu;
+  // Station clock minus robot clock, and the round trip of the sample it
+  // came from; unset until the first time reply.
+  std::optional<double> clock_offset_s, rtt_s;
+  double clock_rate = 0;  // d(offset)/dt: 0 for a clock keeping pace.
+  uint64_t stereo_frames = 0, point_clouds = 0;
+  uint64_t bulk_bytes = 0;  // Bytes of binary frames accepted.
+  uint64_t warnings = 0;    // Robot-side warnings stored.
   uint64_t messages_accepted = 0;
   uint64_t duplicates = 0;  // Resent messages the station already had.
   std::map<std::string, uint64_t> rejected_by_code;  // Error code -> count.
@@ -45,6 +54,7 @@ struct RobotView {
 
 nlohmann::json RobotJson(const RobotView& robot);
 nlohmann::json AlarmJson(const storage::AlarmRecord& alarm);
+nlohmann::json CommandJson(const storage::CommandRecord& command);
 nlohmann::json SiteJson(const geo::SiteOrigin& site);
 
 std::string Base64Encode(const std::vector<uint8_t>& bytes);

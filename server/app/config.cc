@@ -209,17 +209,22 @@ std::string UsageText() {
   return R"(canary-station: operator control station for gas-mapping rescue robots
 
 Usage: canary-station [options]
+       canary-station robots add ID --kind ugv|uav [--db PATH]   provision a robot; prints its token once
+       canary-station robots rotate ID [--db PATH]               give a robot a new token
+       canary-station robots list [--db PATH]
   --listen HOST:PORT   HTTP and WebSocket endpoint (default 127.0.0.1:8080; port 0 = any free)
   --db PATH            SQLite database file (default var/canary.db; created if missing)
   --web DIR            dashboard files (default: the web/ folder of the source tree)
   --config FILE        JSON configuration (site origin, thresholds, grid); flags override it
   --port-file PATH     write the bound port to PATH once listening
+  --capture PATH       append every robot-link frame (in and out) to PATH as JSON Lines
   --threads N          network threads (default 1)
   --verbose            debug logging
   --version            print the version
   --help               this text
 
-Endpoints: GET /api/health, /api/robots, /api/alarms?limit=&offset=;
+Endpoints: GET /api/health, /api/robots, /api/alarms?limit=&offset=, /api/commands?robot=&limit=;
+           POST /api/robots/ID/commands;
            WebSocket /robot (robot link), /live (dashboard feed); dashboard at /.
 )";
 }
@@ -257,7 +262,7 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
     } else if (a == "--config") {
       ++i;
     } else if (a == "--listen" || a == "--db" || a == "--web" ||
-               a == "--port-file" || a == "--threads") {
+               a == "--port-file" || a == "--threads" || a == "--capture") {
       auto v = value();
       if (!v) return Unexpected{v.error()};
       if (a == "--listen") {
@@ -269,6 +274,8 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
         out.config.web_dir = *v;
       } else if (a == "--port-file") {
         out.config.port_file = *v;
+      } else if (a == "--capture") {
+        out.config.capture_path = *v;
       } else {
         if (v->empty() ||
             v->find_first_not_of("0123456789") != std::string::npos ||

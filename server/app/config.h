@@ -22,6 +22,9 @@ struct StationConfig {
   std::string db_path = "var/canary.db";
   std::string web_dir;    // Empty: the web/ folder of the source tree.
   std::string port_file;  // If set, the bound port is written here.
+  // If set, every robot-link frame in and out is appended here as JSON
+  // Lines (for schema validation and debugging; see docs/robot-link.md).
+  std::string capture_path;
   // Default site: the portal of the Reiche Zeche research mine, Freiberg.
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
   std::vector<mapping::GasThresholds> thresholds =

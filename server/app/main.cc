@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "common/logging.h"
+#include "common/security/token.h"
+#include "robot-link/protocol/codec.h"
 #include "server/app/config.h"
 #include "server/app/station.h"
 #include "server/net/listener.h"
@@ -34,22 +36,110 @@ void RunLoop(net::io_context& ioc) {
   }
 }
 
+// Creates the database's folder if needed and opens it.
+Result<storage::StationStore> OpenStore(const std::string& db_path) {
+  if (db_path != ":memory:") {
+    const auto parent = std::filesystem::path(db_path).parent_path();
+    std::error_code ec;
+    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+    if (ec) {
+      return MakeError(
+          "io_error", "cannot create " + parent.string() + ": " + ec.message());
+    }
+  }
+  return storage::StationStore::Open(db_path);
+}
+
+// canary-station robots add|rotate|list ...: the robot registry. The token
+// goes to stdout alone (so scripts can capture it), everything else to
+// stderr.
+int RobotsCommand(const std::vector<std::string>& args) {
+  std::string action, id, kind, db_path = server::StationConfig{}.db_path;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if ((a == "--kind" || a == "--db") && i + 1 < args.size()) {
+      (a == "--kind" ? kind : db_path) = args[++i];
+    } else if (action.empty()) {
+      action = a;
+    } else if (id.empty()) {
+      id = a;
+    } else {
+      std::cerr << "canary-station robots: unexpected '" << a << "'\n";
+      return 2;
+    }
+  }
+  const bool needs_id = action == "add" || action == "rotate";
+  if ((action != "add" && action != "rotate" && action != "list") ||
+      (needs_id && !robot_link::IsValidRobotId(id)) ||
+      (action == "add" && kind != "ugv" && kind != "uav")) {
+    std::cerr << "usage: canary-station robots add ID --kind ugv|uav [--db "
+                 "PATH]\n       canary-station robots rotate ID [--db PATH]\n"
+                 "       canary-station robots list [--db PATH]\n"
+                 "ID: 1..32 of [A-Za-z0-9_-]\n";
+    return 2;
+  }
+  auto store = OpenStore(db_path);
+  if (!store) {
+    std::cerr << "canary-station: cannot open database " << db_path << ": "
+              << store.error().message << "\n";
+    return 2;
+  }
+  if (action == "list") {
+    auto robots = store->ListRobots();
+    if (!robots) {
+      std::cerr << "canary-station: " << robots.error().message << "\n";
+      return 1;
+    }
+    for (const auto& r : *robots) {
+      std::cout << r.id << "\t" << r.kind << "\t"
+                << (r.token_sha256.empty()
+                        ? "not provisioned"
+                        : "provisioned " + FormatIso8601(r.provisioned))
+                << "\t"
+                << (r.last_seen == Time{}
+                        ? "never connected"
+                        : "last seen " + FormatIso8601(r.last_seen))
+                << "\n";
+    }
+    return 0;
+  }
+  if (action == "rotate") {
+    auto existing = store->FindRobot(id);
+    if (!existing || !existing->has_value()) {
+      std::cerr << "canary-station: robot '" << id << "' is unknown\n";
+      return 1;
+    }
+    kind = (*existing)->kind;
+  }
+  auto token = security::GenerateToken();
+  if (!token) {
+    std::cerr << "canary-station: " << token.error().message << "\n";
+    return 1;
+  }
+  const Time now = std::chrono::time_point_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now());
+  if (auto s = store->ProvisionRobot(id, kind, security::Sha256Hex(*token), now,
+                                     action == "rotate");
+      !s) {
+    std::cerr << "canary-station: " << s.error().message << "\n";
+    return 1;
+  }
+  std::cerr << "robot " << id << " (" << kind << ") "
+            << (action == "add" ? "provisioned" : "has a new token") << " in "
+            << db_path
+            << ". Its token follows; it is shown only this once (the "
+               "station keeps only its hash):\n";
+  std::cout << *token << "\n";
+  return 0;
+}
+
 int Run(const server::StationConfig& config) {
   auto frame = geo::LocalFrame::Create(config.site);
   if (!frame) {
     CANARY_LOG(Error) << frame.error().message;
     return 2;
   }
-  if (config.db_path != ":memory:") {
-    const auto parent = std::filesystem::path(config.db_path).parent_path();
-    std::error_code ec;
-    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-    if (ec) {
-      CANARY_LOG(Error) << "cannot create " << parent << ": " << ec.message();
-      return 2;
-    }
-  }
-  auto store = storage::StationStore::Open(config.db_path);
+  auto store = OpenStore(config.db_path);
   if (!store) {
     CANARY_LOG(Error) << "cannot open database " << config.db_path << ": "
                       << store.error().message;
@@ -143,6 +233,8 @@ int Run(const server::StationConfig& config) {
 
 int main(int argc, char** argv) {
   try {
+    if (argc >= 2 && std::string(argv[1]) == "robots")
+      return RobotsCommand(std::vector<std::string>(argv + 2, argv + argc));
     auto parsed = server::ParseCommandLine(argc, argv);
     if (!parsed) {
       std::cerr << "canary-station: " << parsed.error().message << "\n";

@@ -5,7 +5,9 @@
 #include <cmath>
 
 #include "common/logging.h"
+#include "common/security/token.h"
 #include "robot-link/protocol/codec.h"
+#include "server/app/traffic_capture.h"
 
 namespace canary::server {
 
@@ -20,6 +22,7 @@ namespace {
 
 constexpr std::size_t kMaxRobots = 64;
 constexpr std::size_t kRecentAlarms = 200;
+constexpr int64_t kSnapshotCommands = 100;
 constexpr std::size_t kMaxTrajectoryPoints = 50'000;
 constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
 constexpr double kTrajectoryStepM = 0.05;
@@ -32,6 +35,12 @@ constexpr std::size_t kMaxGasSensorsPerRobot = 32;
 constexpr std::size_t kMaxOdometryHistory = 1000;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
+constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
+constexpr std::size_t kClockSamples = 8;
+// A command with no answer from a connected robot after this is "timeout";
+// one still unanswered at a reconnect is resent if younger than the second.
+constexpr auto kCommandAnswerTimeout = std::chrono::seconds(10);
+constexpr auto kCommandResendWindow = std::chrono::seconds(60);
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -63,6 +72,24 @@ Json PointsJson(const std::vector<std::array<double, 2>>& points) {
         {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
   }
   return arr;
+}
+
+// The raw value of 'key' in a query string ("" when absent). Not
+// percent-decoded: only ids of [A-Za-z0-9_-] are looked up this way.
+std::string QueryString(std::string_view query, std::string_view key) {
+  std::size_t pos = 0;
+  while (pos <= query.size()) {
+    const auto amp = query.find('&', pos);
+    const std::string_view part =
+        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos
+                                                        : amp - pos);
+    const auto eq = part.find('=');
+    if (part.substr(0, eq) == key && eq != std::string_view::npos)
+      return std::string(part.substr(eq + 1));
+    if (amp == std::string_view::npos) break;
+    pos = amp + 1;
+  }
+  return {};
 }
 
 std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
@@ -101,7 +128,15 @@ Station::Station(StationConfig config, storage::StationStore store,
       tiles_timer_(pipeline_),
       stats_timer_(pipeline_),
       store_(std::move(store)),
-      grid_(config_.grid) {}
+      grid_(config_.grid) {
+  if (!config_.capture_path.empty()) {
+    auto capture = TrafficCapture::Open(config_.capture_path);
+    if (!capture) throw std::runtime_error(capture.error().message);
+    capture_ = std::move(capture.value());
+    CANARY_LOG(Info) << "capturing robot-link traffic to "
+                     << config_.capture_path;
+  }
+}
 
 Station::~Station() { Stop(); }
 
@@ -134,6 +169,7 @@ void Station::RobotsTick() {
     if (ec || shutting_down_) return;
     RobotsTick();
     FlushRobots();
+    SendTimeSyncs();
   });
 }
 
@@ -152,6 +188,7 @@ void Station::StatsTick() {
     if (ec || shutting_down_) return;
     StatsTick();
     CloseSilentLinks();
+    ExpireCommands();
     ResyncLaggingDashboards();
     BroadcastStats();
   });
@@ -214,9 +251,10 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
   ChannelKind kind;
   if (target == "/robot") {
     kind = ChannelKind::kRobot;
-    // Frames up to 1 MiB are read and answered; the codec refuses those over
-    // its own limit with an error frame. Larger ones close the link (1009).
-    limits.max_message_bytes = 1 << 20;
+    // Frames up to 4 MiB (binary sensor data) are read and answered; the
+    // codec refuses text over its own limit with an error frame. Larger
+    // frames close the link (1009).
+    limits.max_message_bytes = robot_link::kMaxBinaryFrameBytes;
     limits.max_queued_frames = 256;
     limits.max_queued_bytes = 1 << 20;
     limits.idle_timeout_s = 10;  // Operators must see a lost robot quickly.
@@ -326,6 +364,7 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
     session->MessageDone();  // v0 dashboards only listen.
     return;
   }
+  if (capture_) capture_->RecordText(true, session->id(), text);
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
   robot_link::Envelope envelope;
@@ -354,17 +393,24 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
 }
 
 void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
-                       std::size_t bytes) {
+                       std::string bytes) {
+  const Time received = Now();
   if (session->kind() == ChannelKind::kLive) {
     session->MessageDone();
     return;
   }
-  net::post(pipeline_, [this, session, bytes] {
-    Reject(session,
-           {"binary_not_supported",
-            "robot link v0 takes JSON text frames only (got " +
-                std::to_string(bytes) + " bytes)"},
-           std::nullopt);
+  if (capture_) capture_->RecordBinary(session->id(), bytes);
+  robot_link::Envelope envelope;
+  auto decoded = robot_link::DecodeBinary(bytes, &envelope);
+  net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
+                        received]() mutable {
+    if (!decoded) {
+      Reject(session, decoded.error(),
+             envelope.robot.empty() ? std::nullopt
+                                    : std::optional<uint64_t>(envelope.seq));
+    } else {
+      HandleRobotMessage(session, std::move(decoded.value()), received);
+    }
     session->MessageDone();
   });
 }
@@ -389,8 +435,15 @@ void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
                         << (n > 10 ? " (" + std::to_string(n) + " so far)"
                                    : "");
   }
-  session->Send(
-      std::make_shared<const std::string>(robot_link::EncodeError(error, seq)));
+  SendToRobot(session, robot_link::EncodeError(error, seq),
+              /*must_deliver=*/error.code == "auth_failed");
+}
+
+void Station::SendToRobot(const std::shared_ptr<WebSocketSession>& session,
+                          std::string frame, bool must_deliver) {
+  if (capture_) capture_->RecordText(false, session->id(), frame);
+  session->Send(std::make_shared<const std::string>(std::move(frame)),
+                must_deliver);
 }
 
 // ---------------------------------------------------------------- pipeline
@@ -416,6 +469,14 @@ void Station::HandleRobotMessage(
         env.seq);
   }
   RobotState& robot = robots_.at(env.robot);
+  if (!robot_link::IsSequenced(message.payload)) {
+    robot.view.last_seen = received;
+    if (const auto* reply =
+            std::get_if<robot_link::TimeReply>(&message.payload)) {
+      HandleTimeReply(robot, *reply, received);
+    }
+    return;  // Heartbeats only keep the link alive.
+  }
   if (env.seq <= robot.last_seq) {
     // Already had it: a resend after a reconnect. Dropped quietly and
     // acknowledged again, so the robot can let it go.
@@ -448,6 +509,23 @@ void Station::HandleRobotMessage(
         } else if constexpr (std::is_same_v<T, robot_link::Heading>) {
           robot.view.heading_rad = p.yaw_rad;
           if (robot.fusion) robot.fusion->AddCompass(p.yaw_rad);
+        } else if constexpr (std::is_same_v<T, robot_link::RobotStatus>) {
+          robot.view.status = p;
+          robot.dirty = true;
+        } else if constexpr (std::is_same_v<T, robot_link::Imu>) {
+          robot.view.imu = p;
+        } else if constexpr (std::is_same_v<T, robot_link::Warning>) {
+          HandleWarning(robot, env, p, received);
+        } else if constexpr (std::is_same_v<T,
+                                            robot_link::CommandStateReport>) {
+          HandleCommandState(session, robot, env, p);
+        } else if constexpr (std::is_same_v<T, robot_link::StereoFrame>) {
+          // Counted and checked; the visual map (SURF) will consume them.
+          robot.view.stereo_frames++;
+          robot.view.bulk_bytes += p.left.size() + p.right.size();
+        } else if constexpr (std::is_same_v<T, robot_link::PointCloud>) {
+          robot.view.point_clouds++;
+          robot.view.bulk_bytes += p.values.size() * sizeof(float);
         }
       },
       message.payload);
@@ -495,6 +573,36 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                                          existing->second + "'"},
                   env.seq);
   }
+  // Authentication: the token's hash must match the provisioned one.
+  auto record = store_.FindRobot(env.robot);
+  std::string why;
+  if (!record) {
+    counters_.storage_errors++;
+    why = "the station cannot read its robot registry (" +
+          record.error().message + ")";
+  } else if (!record->has_value() || (*record)->token_sha256.empty()) {
+    why = "robot is not provisioned (canary-station robots add " + env.robot +
+          ")";
+  } else if (!security::ConstantTimeEquals(security::Sha256Hex(hello.token),
+                                           (*record)->token_sha256)) {
+    why = "wrong token";
+  } else if ((*record)->kind != KindName(hello.kind)) {
+    why = "provisioned as " + (*record)->kind + ", hello says " +
+          KindName(hello.kind);
+  }
+  if (!why.empty()) {
+    counters_.auth_failures++;
+    CANARY_LOG(Warning) << "robot link from " << session->remote()
+                        << " refused: robot '" << env.robot << "': " << why;
+    // The robot learns only that it failed, not which part was wrong.
+    Reject(session,
+           {"auth_failed", "unknown robot id, wrong token or wrong kind"},
+           std::nullopt);
+    session->Close(websocket::close_code::policy_error,
+                   "authentication failed");
+    awaiting_hello_.erase(session->id());
+    return;
+  }
   auto it = robots_.find(env.robot);
   if (it == robots_.end()) {
     if (robots_.size() >= kMaxRobots) {
@@ -520,14 +628,19 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   }
   robot.session_id = session->id();
   robot.session = session;
-  if (hello.boot_id.empty() || hello.boot_id != robot.boot_id) {
-    robot.last_seq = 0;  // A new boot numbers its messages from the start.
+  if (hello.boot_id != robot.boot_id) {
+    // A boot this station has not seen in this run: continue from what the
+    // database remembers of it (a station restart), else from the start.
+    const auto& stored = **record;
+    robot.last_seq = stored.boot_id == hello.boot_id ? stored.last_seq : 0;
+    robot.saved_seq = robot.last_seq;
     robot.odometry.clear();
     robot.fusion.reset();
     robot.last_raw_odometry.reset();
+    robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
   }
   robot.boot_id = hello.boot_id;
-  robot.acked_seq = 0;  // Tell the new link where we are, at the next tick.
+  robot.acked_seq = robot.last_seq;  // The welcome tells it.
   robot.view.kind = hello.kind;
   robot.view.connected = true;
   robot.view.last_seen = received;
@@ -535,18 +648,69 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot_of_session_[session->id()] = env.robot;
   awaiting_hello_.erase(session->id());
   counters_.messages_accepted++;
-  if (auto s = store_.UpsertRobot(
-          {env.robot, KindName(hello.kind), received, received});
-      !s) {
+  storage::RobotRecord seen;
+  seen.id = env.robot;
+  seen.kind = KindName(hello.kind);
+  seen.first_seen = seen.last_seen = received;
+  if (auto s = store_.UpsertRobot(seen); !s) {
     counters_.storage_errors++;
     CANARY_LOG(Error) << "storing robot " << env.robot
                       << " failed: " << s.error().message;
   }
+  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.last_seq);
+      !s) {
+    counters_.storage_errors++;
+  }
   CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind)
-                   << ", " << hello.sensors.size()
-                   << " sensors) said hello from " << session->remote();
-  session->Send(std::make_shared<const std::string>(
-      robot_link::EncodeWelcome(CANARY_VERSION)));
+                   << ", " << hello.sensors.size() << " sensors"
+                   << (hello.software.empty() ? "" : ", " + hello.software)
+                   << ") authenticated from " << session->remote() << "; boot "
+                   << hello.boot_id << " continues after seq "
+                   << robot.last_seq;
+  SendToRobot(session, robot_link::EncodeWelcome(
+                           {CANARY_VERSION, env.robot, robot.last_seq, Now()}));
+  robot.last_time_sync = std::chrono::steady_clock::now();
+  SendToRobot(session, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
+  ResendOrExpireCommands(robot);
+}
+
+void Station::HandleTimeReply(RobotState& robot,
+                              const robot_link::TimeReply& reply,
+                              Time received) {
+  const double t4 = ToUnixSeconds(received);
+  // Only answers to our own recent requests count.
+  if (reply.t1_s > t4 || t4 - reply.t1_s > 30) return;
+  const bool first = !robot.clock.has_estimate();
+  robot.clock.AddExchange(reply.t1_s, reply.t2_s, reply.t3_s, t4);
+  robot.view.clock_offset_s = robot.clock.OffsetAt(t4);
+  robot.view.clock_rate = robot.clock.rate();
+  robot.view.rtt_s = robot.clock.rtt_s();
+  if (first && robot.view.clock_offset_s &&
+      std::abs(*robot.view.clock_offset_s) > 1.0) {
+    CANARY_LOG(Warning) << "robot " << robot.view.id << ": clock differs by "
+                        << *robot.view.clock_offset_s
+                        << " s from the station's; stamps are corrected";
+  }
+}
+
+Time Station::StationTime(const RobotState& robot, Time robot_stamp) const {
+  const auto station_s = robot.clock.ToStation(ToUnixSeconds(robot_stamp));
+  if (!station_s || !std::isfinite(*station_s) || *station_s <= 0 ||
+      *station_s > 4102444800.0) {
+    return robot_stamp;
+  }
+  return FromUnixSeconds(*station_s);
+}
+
+void Station::SendTimeSyncs() {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [id, r] : robots_) {
+    if (r.session_id == 0 || now - r.last_time_sync < kTimeSyncPeriod) continue;
+    if (auto s = r.session.lock()) {
+      r.last_time_sync = now;
+      SendToRobot(s, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
+    }
+  }
 }
 
 void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
@@ -651,6 +815,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"value", reading.value},
                 {"unit", reading.unit},
                 {"stamp", FormatIso8601(env.stamp)},
+                {"seq", env.seq},
                 {"x_m", std::round(where.x_m * 1000) / 1000},
                 {"y_m", std::round(where.y_m * 1000) / 1000}};
   Broadcast(Dump(frame), false);
@@ -706,7 +871,8 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
                          const mapping::AlarmTransition& tr, const Pose3& where,
                          Time received) {
   storage::AlarmRecord a;
-  a.time = env.stamp;
+  a.time = StationTime(robot, env.stamp);
+  a.robot_time = env.stamp;
   a.received = received;
   a.robot = robot.view.id;
   a.sensor_id = reading.sensor_id;
@@ -727,6 +893,39 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   a.lat_deg = geo.lat_deg;
   a.lon_deg = geo.lon_deg;
   a.alt_m = geo.alt_m;
+  CommitAlarm(std::move(a));
+}
+
+void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
+                            const robot_link::Warning& w, Time received) {
+  storage::AlarmRecord a;
+  a.source = "robot";
+  a.time = StationTime(robot, env.stamp);
+  a.robot_time = env.stamp;
+  a.received = received;
+  a.robot = robot.view.id;
+  a.sensor_id = w.sensor_id;
+  a.seq = env.seq;
+  a.boot_id = robot.boot_id;
+  a.gas = w.gas;
+  a.value = w.value;
+  a.unit = w.unit;
+  a.level = w.level;
+  a.threshold = w.threshold;
+  // Where the robot says it was: the papers' warning carries its position.
+  a.x_m = w.x_m;
+  a.y_m = w.y_m;
+  a.z_m = w.z_m;
+  const auto geo = frame_.ToGeodetic(w.x_m, w.y_m, w.z_m);
+  a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
+  a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
+  a.alt_m = geo.alt_m;
+  robot.view.warnings++;
+  counters_.warnings_stored++;
+  CommitAlarm(std::move(a));
+}
+
+void Station::CommitAlarm(storage::AlarmRecord a) {
   auto id = store_.InsertAlarm(a);
   if (!id && id.error().code == "duplicate") {
     // A reading resent after a station restart: its alarm is already in the
@@ -752,11 +951,198 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   counters_.alarms_raised++;
   recent_alarms_.push_front(a);
   if (recent_alarms_.size() > kRecentAlarms) recent_alarms_.pop_back();
-  CANARY_LOG(Warning) << "ALARM " << a.level << " " << a.gas << " " << a.value
-                      << " " << a.unit << " robot " << a.robot << " at ("
-                      << a.x_m << ", " << a.y_m << ") lat " << a.lat_deg
-                      << " lon " << a.lon_deg;
+  CANARY_LOG(Warning) << (a.source == "robot" ? "ROBOT WARNING " : "ALARM ")
+                      << a.level << " " << a.gas << " " << a.value << " "
+                      << a.unit << " robot " << a.robot << " at (" << a.x_m
+                      << ", " << a.y_m << ") lat " << a.lat_deg << " lon "
+                      << a.lon_deg;
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
+}
+
+// ---------------------------------------------------------------- commands
+
+HttpResponse Station::PostCommand(const std::string& robot_id,
+                                  const HttpRequest& request) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  // A page on another site must not drive robots through the operator's
+  // browser (until sessions and CSRF tokens arrive with access control).
+  if (const auto origin = request[http::field::origin]; !origin.empty()) {
+    const std::string host(request[http::field::host]);
+    if (origin != "http://" + host && origin != "https://" + host) {
+      return ErrorResponse(http::status::forbidden, "forbidden",
+                           "cross-origin command refused", v, ka);
+    }
+  }
+  auto it = robots_.find(robot_id);
+  if (!robot_link::IsValidRobotId(robot_id) || it == robots_.end()) {
+    return ErrorResponse(http::status::not_found, "unknown_robot",
+                         "no robot '" + robot_id + "' has connected", v, ka);
+  }
+  const Json body = Json::parse(request.body(), nullptr, false);
+  if (body.is_discarded() || !body.is_object() || !body.contains("command") ||
+      !body["command"].is_string()) {
+    return ErrorResponse(http::status::bad_request, "bad_command",
+                         "body must be {\"command\": NAME, \"args\": {...}}", v,
+                         ka);
+  }
+  const std::string name = body["command"].get<std::string>();
+  const Json args = body.contains("args") && !body["args"].is_null()
+                        ? body["args"]
+                        : Json::object();
+  auto decoded = robot_link::DecodeCommandArgs(name, Dump(args));
+  if (!decoded) {
+    return ErrorResponse(http::status::bad_request, decoded.error().code,
+                         decoded.error().message, v, ka);
+  }
+  RobotState& robot = it->second;
+  if (robot.session_id == 0 || robot.session.expired()) {
+    return ErrorResponse(
+        http::status::conflict, "robot_not_connected",
+        "robot '" + robot_id + "' is not connected; the command was not sent",
+        v, ka);
+  }
+  storage::CommandRecord c;
+  c.robot = robot_id;
+  c.command = std::string(robot_link::CommandName(*decoded));
+  c.args_json = robot_link::EncodeCommandArgs(*decoded);
+  c.state = std::string(CommandStateName(robot_link::CommandState::kSent));
+  c.created = c.updated = Now();
+  auto id = store_.InsertCommand(c);
+  if (!id) {
+    // Never move a robot without a record of who asked.
+    counters_.storage_errors++;
+    return ErrorResponse(
+        http::status::service_unavailable, "storage_error",
+        "command not recorded, not sent: " + id.error().message, v, ka);
+  }
+  c.id = *id;
+  CANARY_LOG(Info) << "command " << c.id << " " << c.command << " "
+                   << c.args_json << " to robot " << robot_id;
+  auto& active = active_commands_[c.id];
+  active.record = c;
+  SendCommand(robot, active.record);
+  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+  return JsonResponse(http::status::accepted,
+                      Dump({{"command", CommandJson(c)}}), v, ka);
+}
+
+void Station::SendCommand(RobotState& robot, storage::CommandRecord& c) {
+  auto session = robot.session.lock();
+  if (!session) return;
+  auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
+  if (!args) return;  // Stored by us from decoded args: cannot happen.
+  SendToRobot(
+      session,
+      robot_link::EncodeCommand({std::to_string(c.id), *args, c.created}),
+      /*must_deliver=*/true);
+  active_commands_[c.id].sent = std::chrono::steady_clock::now();
+  counters_.commands_sent++;
+}
+
+void Station::SetCommandState(storage::CommandRecord& c,
+                              robot_link::CommandState state,
+                              const std::string& message,
+                              std::optional<double> progress_pct) {
+  const std::string name(CommandStateName(state));
+  if (c.state == name && c.message == message &&
+      c.progress_pct == progress_pct) {
+    return;  // A resent report.
+  }
+  c.state = name;
+  c.message = message;
+  c.progress_pct = progress_pct;
+  c.updated = Now();
+  if (auto st = store_.UpdateCommand(c); !st) {
+    counters_.storage_errors++;
+    CANARY_LOG(Error) << "storing command " << c.id
+                      << " state failed: " << st.error().message;
+  }
+  CANARY_LOG(Info) << "command " << c.id << " (" << c.command << ", robot "
+                   << c.robot << "): " << name
+                   << (message.empty() ? "" : ": " + message);
+  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+}
+
+void Station::HandleCommandState(
+    const std::shared_ptr<WebSocketSession>& session, RobotState& robot,
+    const robot_link::Envelope& env,
+    const robot_link::CommandStateReport& report) {
+  int64_t id = 0;
+  const bool numeric =
+      !report.command_id.empty() && report.command_id.size() <= 18 &&
+      report.command_id.find_first_not_of("0123456789") == std::string::npos;
+  if (numeric) id = std::stoll(report.command_id);
+  auto it = active_commands_.find(id);
+  if (it == active_commands_.end()) {
+    // A final state we already have (a resend), or a command from before a
+    // station restart: the database has it.
+    auto list = numeric ? store_.ListCommands(robot.view.id, 1000)
+                        : Result<std::vector<storage::CommandRecord>>(
+                              std::vector<storage::CommandRecord>{});
+    std::optional<storage::CommandRecord> stored;
+    if (list) {
+      for (auto& c : *list) {
+        if (c.id == id) stored = std::move(c);
+      }
+    }
+    if (!stored) {
+      return Reject(session,
+                    {"unknown_command", "no command '" + report.command_id +
+                                            "' was sent to this robot"},
+                    env.seq);
+    }
+    it = active_commands_.emplace(id, ActiveCommand{*stored, {}}).first;
+  }
+  auto& c = it->second.record;
+  if (c.robot != robot.view.id) {
+    return Reject(session,
+                  {"unknown_command", "command '" + report.command_id +
+                                          "' belongs to another robot"},
+                  env.seq);
+  }
+  SetCommandState(c, report.state, report.message, report.progress_pct);
+  if (robot_link::IsFinal(report.state)) active_commands_.erase(it);
+}
+
+void Station::ResendOrExpireCommands(RobotState& robot) {
+  const auto now = Now();
+  for (auto it = active_commands_.begin(); it != active_commands_.end();) {
+    auto& c = it->second.record;
+    if (c.robot != robot.view.id || c.state != "sent") {
+      ++it;
+      continue;
+    }
+    if (now - c.created < kCommandResendWindow) {
+      SendCommand(robot, c);
+      ++it;
+    } else {
+      SetCommandState(c, robot_link::CommandState::kTimeout,
+                      "no answer before the link dropped", std::nullopt);
+      it = active_commands_.erase(it);
+    }
+  }
+}
+
+void Station::ExpireCommands() {
+  const auto steady_now = std::chrono::steady_clock::now();
+  const auto now = Now();
+  for (auto it = active_commands_.begin(); it != active_commands_.end();) {
+    auto& c = it->second.record;
+    const auto robot = robots_.find(c.robot);
+    const bool connected =
+        robot != robots_.end() && robot->second.session_id != 0;
+    const bool unanswered = c.state == "sent";
+    if (unanswered &&
+        ((connected && steady_now - it->second.sent > kCommandAnswerTimeout) ||
+         now - c.created > kCommandResendWindow)) {
+      SetCommandState(c, robot_link::CommandState::kTimeout,
+                      "the robot did not answer", std::nullopt);
+      it = active_commands_.erase(it);
+    } else {
+      ++it;
+    }
+  }
 }
 
 // ---------------------------------------------------------------- live feed
@@ -804,10 +1190,22 @@ void Station::SendLiveSnapshot(
         PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
   }
   Json alarms = Json::array();
-  for (const auto& a : recent_alarms_) alarms.push_back(AlarmJson(a));
+  for (const auto& a : recent_alarms_) {
+    Json j = AlarmJson(a);
+    j["stored"] = a.id != 0;  // Refused by the database: shown, flagged.
+    if (a.id == 0) j["id"] = nullptr;
+    alarms.push_back(std::move(j));
+  }
+  Json commands = Json::array();
+  if (auto list = store_.ListCommands("", kSnapshotCommands)) {
+    for (const auto& c : *list) commands.push_back(CommandJson(c));
+  } else {
+    counters_.storage_errors++;
+  }
   send(Dump({{"type", "snapshot"},
              {"robots", std::move(robots)},
              {"alarms", std::move(alarms)},
+             {"commands", std::move(commands)},
              {"trajectories", std::move(trajectories)}}));
   for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame))
     send(std::move(f));
@@ -818,8 +1216,18 @@ void Station::FlushRobots() {
     // Cumulative acknowledgement of everything processed (alarms committed).
     if (r.session_id != 0 && r.last_seq > r.acked_seq) {
       if (auto s = r.session.lock()) {
-        s->Send(std::make_shared<const std::string>(
-            robot_link::EncodeAck(r.last_seq)));
+        // Persisted first: what is acknowledged is never taken again after a
+        // station restart.
+        if (r.last_seq > r.saved_seq) {
+          if (auto st = store_.SaveLastSeq(id, r.boot_id, r.last_seq); !st) {
+            counters_.storage_errors++;
+            CANARY_LOG(Error) << "saving robot " << id
+                              << "'s sequence failed: " << st.error().message;
+          } else {
+            r.saved_seq = r.last_seq;
+          }
+        }
+        SendToRobot(s, robot_link::EncodeAck(r.last_seq));
         r.acked_seq = r.last_seq;
       }
     }
@@ -916,7 +1324,10 @@ Json Station::HealthJson() const {
           {"scans_without_pose", counters_.scans_without_pose.load()},
           {"grid_tiles", grid_.tile_count()},
           {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
-          {"dropped_frames", counters_.live_frames_dropped.load()}};
+          {"dropped_frames", counters_.live_frames_dropped.load()},
+          {"auth_failures", counters_.auth_failures.load()},
+          {"commands_sent", counters_.commands_sent.load()},
+          {"warnings_stored", counters_.warnings_stored.load()}};
 }
 
 void Station::HandleApi(const HttpRequest& request,
@@ -942,9 +1353,44 @@ HttpResponse Station::ApiResponse(const HttpRequest& request) {
   const auto q = target.find('?');
   const std::string path = target.substr(0, q);
   const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  constexpr std::string_view kRobotsPrefix = "/api/robots/";
+  constexpr std::string_view kCommandsSuffix = "/commands";
+  if (path.size() > kRobotsPrefix.size() + kCommandsSuffix.size() &&
+      path.starts_with(kRobotsPrefix) && path.ends_with(kCommandsSuffix)) {
+    if (request.method() != http::verb::post) {
+      return ErrorResponse(http::status::method_not_allowed,
+                           "method_not_allowed", "POST a command here", v, ka);
+    }
+    return PostCommand(
+        path.substr(kRobotsPrefix.size(), path.size() - kRobotsPrefix.size() -
+                                              kCommandsSuffix.size()),
+        request);
+  }
   if (request.method() != http::verb::get) {
     return ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
-                         "the v0 API is read-only (GET)", v, ka);
+                         "only GET here (commands: POST "
+                         "/api/robots/ID/commands)",
+                         v, ka);
+  }
+  if (path == "/api/commands") {
+    bool bad = false;
+    const int64_t limit = QueryInt(query, "limit", &bad).value_or(100);
+    const std::string robot = QueryString(query, "robot");
+    if (bad || limit < 1 || limit > 1000 ||
+        (!robot.empty() && !robot_link::IsValidRobotId(robot))) {
+      return ErrorResponse(http::status::bad_request, "bad_parameter",
+                           "limit must be 1..1000 and robot a robot id", v, ka);
+    }
+    auto list = store_.ListCommands(robot, limit);
+    if (!list) {
+      counters_.storage_errors++;
+      return ErrorResponse(http::status::service_unavailable, "storage_error",
+                           list.error().message, v, ka);
+    }
+    Json arr = Json::array();
+    for (const auto& c : *list) arr.push_back(CommandJson(c));
+    return JsonResponse(http::status::ok, Dump({{"commands", std::move(arr)}}),
+                        v, ka);
   }
   if (path == "/api/health")
     return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);

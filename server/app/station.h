@@ -22,6 +22,7 @@
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
+#include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/json_views.h"
 #include "server/app/config.h"
@@ -43,6 +44,9 @@ struct StationCounters {
   std::atomic<uint64_t> scans_without_pose{0};
   std::atomic<uint64_t> grid_cells_dropped{0};
   std::atomic<uint64_t> live_frames_dropped{0};
+  std::atomic<uint64_t> auth_failures{0};
+  std::atomic<uint64_t> commands_sent{0};
+  std::atomic<uint64_t> warnings_stored{0};
 };
 
 class Station : public WebSocketHandler,
@@ -68,7 +72,7 @@ class Station : public WebSocketHandler,
   void OnText(const std::shared_ptr<WebSocketSession>& session,
               std::string text) override;
   void OnBinary(const std::shared_ptr<WebSocketSession>& session,
-                std::size_t bytes) override;
+                std::string bytes) override;
   void OnClosed(uint64_t session_id, ChannelKind kind) override;
 
   // HttpApplication (network threads).
@@ -92,7 +96,10 @@ class Station : public WebSocketHandler,
     std::weak_ptr<WebSocketSession> session;
     uint64_t last_seq = 0;   // Highest seq decided (accepted or refused).
     uint64_t acked_seq = 0;  // Highest seq acknowledged on the current link.
+    uint64_t saved_seq = 0;  // Highest seq persisted in the database.
     std::string boot_id;
+    robot_link::ClockOffsetEstimator clock;
+    std::chrono::steady_clock::time_point last_time_sync{};
     // Recent fused poses, for stamping scans and readings.
     std::deque<PoseSample> odometry;
     std::optional<mapping::OdometryCompassFusion> fusion;
@@ -119,6 +126,17 @@ class Station : public WebSocketHandler,
   void HandleGas(RobotState& robot, const robot_link::Envelope& env,
                  const robot_link::GasReading& reading, Time received);
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
+  void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
+                       Time received);
+  void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
+                     const robot_link::Warning& warning, Time received);
+  void HandleCommandState(const std::shared_ptr<WebSocketSession>& session,
+                          RobotState& robot, const robot_link::Envelope& env,
+                          const robot_link::CommandStateReport& report);
+  // Robot stamp to station clock, by the robot's estimated offset.
+  Time StationTime(const RobotState& robot, Time robot_stamp) const;
+  // Stores 'alarm' (exactly once per robot, boot and seq) and shows it.
+  void CommitAlarm(storage::AlarmRecord alarm);
   void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
                   const robot_link::GasReading& reading,
                   const mapping::GasThresholds& thresholds,
@@ -126,6 +144,20 @@ class Station : public WebSocketHandler,
                   Time received);
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
+  // Every frame to a robot goes through here (for the traffic capture).
+  void SendToRobot(const std::shared_ptr<WebSocketSession>& session,
+                   std::string frame, bool must_deliver = false);
+  void SendTimeSyncs();
+  // Commands: the API creates them, robots report on them.
+  HttpResponse PostCommand(const std::string& robot_id,
+                           const HttpRequest& request);
+  void SendCommand(RobotState& robot, storage::CommandRecord& command);
+  void SetCommandState(storage::CommandRecord& command,
+                       robot_link::CommandState state,
+                       const std::string& message,
+                       std::optional<double> progress_pct);
+  void ResendOrExpireCommands(RobotState& robot);
+  void ExpireCommands();
   void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
   void Broadcast(const std::string& frame, bool must_deliver);
   void FlushRobots();
@@ -169,6 +201,12 @@ class Station : public WebSocketHandler,
   // Robot links that have not said hello yet; closed after kHelloTimeout.
   std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
   std::deque<storage::AlarmRecord> recent_alarms_;
+  struct ActiveCommand {
+    storage::CommandRecord record;
+    std::chrono::steady_clock::time_point sent;
+  };
+  std::map<int64_t, ActiveCommand> active_commands_;  // Not final yet.
+  std::unique_ptr<class TrafficCapture> capture_;
   std::map<std::string, uint64_t> rejected_by_code_;
   StationCounters counters_;
 };

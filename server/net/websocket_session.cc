@@ -67,7 +67,7 @@ void WebSocketSession::DoRead() {
                                                     shared_from_this()));
 }
 
-void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
+void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
   if (ec) {
     if (ec == websocket::error::message_too_big) {
       CANARY_LOG(Warning) << "closing " << remote_ << ": message over "
@@ -89,7 +89,8 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t bytes) {
     handler_->OnText(shared_from_this(),
                      beast::buffers_to_string(buffer_.data()));
   } else {
-    handler_->OnBinary(shared_from_this(), bytes);
+    handler_->OnBinary(shared_from_this(),
+                       beast::buffers_to_string(buffer_.data()));
   }
   buffer_.consume(buffer_.size());
   if (messages_in_flight_ >= limits_.max_messages_in_flight) {

@@ -34,7 +34,7 @@ class WebSocketHandler {
   virtual void OnText(const std::shared_ptr<WebSocketSession>& session,
                       std::string text) = 0;
   virtual void OnBinary(const std::shared_ptr<WebSocketSession>& session,
-                        std::size_t bytes) = 0;
+                        std::string bytes) = 0;
   virtual void OnClosed(uint64_t session_id, ChannelKind kind) = 0;
 };
 

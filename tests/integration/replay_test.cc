@@ -21,10 +21,12 @@ TEST(ReplayTest, MitCsailLogBecomesAMap) {
       testing::DatasetPath("slam/mit-csail/mit-csail.flaser.clf");
   if (!std::filesystem::exists(log)) GTEST_SKIP() << "no dataset at " << log;
   StationProcess station;
+  station.Provision("csail");
   testing::ChildProcess replay(
       testing::BinDir() + "/canary-replay",
       {log, "--station", "ws://127.0.0.1:" + std::to_string(station.port()),
-       "--robot", "csail", "--speed", "0"},
+       "--robot", "csail", "--speed", "0", "--token-file",
+       (station.token_dir() / "csail.token").string()},
       (station.dir() / "replay.log").string());
   ASSERT_EQ(replay.Wait(120), 0) << station.log();
 

@@ -131,24 +131,31 @@ TEST(StationLinkTest, AGasAlarmRaisedDuringAnOutageArrivesAfterIt) {
   bool methane = false;
   for (const auto& a : body["alarms"]) methane = methane || a["gas"] == "CH4";
   EXPECT_TRUE(methane) << body.dump();
-  // Nothing lost or refused: every message the robot sent was accepted.
+  // Nothing refused, no reliable message lost (the sim exits 0 only when
+  // every one is acknowledged). Bulk data of the outage is stale and gone
+  // by design.
   const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
   ASSERT_EQ(robots["robots"].size(), 1u);
   EXPECT_EQ(robots["robots"][0]["messages_rejected"], 0) << robots.dump();
   std::ifstream sim_log(station.dir() / "sim.log");
   std::stringstream text;
   text << sim_log.rdbuf();
-  EXPECT_NE(text.str().find("dropped 0,"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("outbox dropped 0,"), std::string::npos)
+      << text.str();
 }
 
 TEST(StationLinkTest, AReadingResentToARestartedStationRaisesItsAlarmOnce) {
-  auto hello = Json{{"v", 0},
+  StationProcess first;
+  auto hello = Json{{"v", 1},
                     {"type", "hello"},
                     {"robot", "ugv5"},
                     {"seq", 0},
                     {"stamp", 1797052180.0},
-                    {"data", {{"kind", "ugv"}, {"boot_id", "boot-42"}}}};
-  auto gas = Json{{"v", 0},
+                    {"data",
+                     {{"kind", "ugv"},
+                      {"boot_id", "boot-42"},
+                      {"token", first.Provision("ugv5")}}}};
+  auto gas = Json{{"v", 1},
                   {"type", "gas"},
                   {"robot", "ugv5"},
                   {"seq", 5},
@@ -167,7 +174,6 @@ TEST(StationLinkTest, AReadingResentToARestartedStationRaisesItsAlarmOnce) {
     }
     return false;
   };
-  StationProcess first;
   {
     testing::WsClient ws(first.port(), "/robot");
     ws.SendText(hello.dump());

@@ -20,12 +20,15 @@ using testing::StationProcess;
 using testing::WsClient;
 
 Json Msg(const std::string& type, uint64_t seq, Json data) {
-  return {{"v", 0},     {"type", type},          {"robot", "ugv9"},
+  return {{"v", 1},     {"type", type},          {"robot", "ugv9"},
           {"seq", seq}, {"stamp", 1797052180.0}, {"data", std::move(data)}};
 }
 
-Json Hello() {
-  return Msg("hello", 0, {{"kind", "ugv"}, {"boot_id", "test-boot"}});
+Json Hello(StationProcess& station) {
+  return Msg("hello", 0,
+             {{"kind", "ugv"},
+              {"boot_id", "test-boot"},
+              {"token", station.Provision("ugv9")}});
 }
 
 Json ExpectError(WsClient& ws, const std::string& code) {
@@ -35,7 +38,7 @@ Json ExpectError(WsClient& ws, const std::string& code) {
     EXPECT_TRUE(frame.has_value()) << "no reply, expected " << code;
     if (!frame) return {};
     const Json j = Json::parse(*frame);
-    if (j["type"] == "ack") continue;
+    if (j["type"] == "ack" || j["type"] == "time_sync") continue;
     EXPECT_EQ(j["type"], "error") << *frame;
     EXPECT_EQ(j["code"], code) << *frame;
     EXPECT_FALSE(j["message"].get<std::string>().empty());
@@ -62,7 +65,7 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   ws.SendText(Msg("heading", 1, {{"yaw_rad", 0.1}}).dump());
   ExpectError(ws, "hello_required");
 
-  ws.SendText(Hello().dump());
+  ws.SendText(Hello(station).dump());
   auto welcome = ws.Read(5);
   ASSERT_TRUE(welcome.has_value());
   EXPECT_EQ(Json::parse(*welcome)["type"], "welcome");
@@ -70,7 +73,7 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   ws.SendText("{this is not json");
   ExpectError(ws, "bad_json");
   ws.SendText(
-      R"({"v":0,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
+      R"({"v":1,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
   ExpectError(ws, "bad_json");  // NaN is not JSON.
   ws.SendText(
       Msg("odometry", 3, {{"x_m", "ten"}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
@@ -94,7 +97,7 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   ws.SendText(wrong_robot.dump());
   ExpectError(ws, "robot_mismatch");
   ws.SendBinary(std::string(100, '\x01'));
-  ExpectError(ws, "binary_not_supported");
+  ExpectError(ws, "bad_binary");  // Not a CNRY frame.
   ws.SendText(std::string(300 * 1024, ' '));
   ExpectError(ws, "too_large");
 
@@ -139,11 +142,11 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
 TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
   StationProcess station;
   WsClient bad(station.port(), "/robot");
-  bad.SendText(std::string(2 << 20, 'x'));  // Over the 1 MiB frame limit.
+  bad.SendText(std::string(5 << 20, 'x'));  // Over the 4 MiB frame limit.
   EXPECT_FALSE(bad.Read(5).has_value());
   EXPECT_EQ(bad.close_code(), 1009) << bad.last_error();  // "Message too big".
   WsClient good(station.port(), "/robot");
-  good.SendText(Hello().dump());
+  good.SendText(Hello(station).dump());
   ASSERT_TRUE(good.Read(5).has_value());
   EXPECT_EQ(HttpGet(station.port(), "/api/health").status, 200);
 }
@@ -151,12 +154,13 @@ TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
 TEST(StationRobustnessTest, ANewConnectionReplacesTheOldOneForTheSameRobot) {
   StationProcess station;
   WsClient first(station.port(), "/robot");
-  first.SendText(Hello().dump());
+  first.SendText(Hello(station).dump());
   ASSERT_TRUE(first.Read(5).has_value());
   WsClient second(station.port(), "/robot");
-  second.SendText(Hello().dump());
+  second.SendText(Hello(station).dump());
   ASSERT_TRUE(second.Read(5).has_value());
-  EXPECT_FALSE(first.Read(5).has_value());
+  while (first.Read(5)) {  // Its time_sync may still come first.
+  }
   EXPECT_EQ(first.close_code(), 1008);  // Policy: replaced.
   const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(health["robots_connected"], 1);
@@ -165,7 +169,7 @@ TEST(StationRobustnessTest, ANewConnectionReplacesTheOldOneForTheSameRobot) {
 TEST(StationRobustnessTest, ImplausibleAndUnboundedRobotInputIsRefused) {
   StationProcess station;
   WsClient ws(station.port(), "/robot");
-  ws.SendText(Hello().dump());
+  ws.SendText(Hello(station).dump());
   ASSERT_TRUE(ws.Read(5).has_value());
   // 10 km in 0.1 s: corrupt odometry must not smear the map.
   Json a = Msg("odometry", 1, {{"x_m", 0}, {"y_m", 0}, {"yaw_rad", 0}});
@@ -189,7 +193,7 @@ TEST(StationRobustnessTest, ImplausibleAndUnboundedRobotInputIsRefused) {
 TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
   StationProcess station;
   WsClient ws(station.port(), "/robot");
-  ws.SendText(Hello().dump());
+  ws.SendText(Hello(station).dump());
   ASSERT_TRUE(ws.Read(5).has_value());
   ws.SendText(
       Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
@@ -277,7 +281,7 @@ TEST(StationRobustnessTest,
      SigtermClosesSocketsWithGoingAwayAndFlushesTheDatabase) {
   StationProcess station;
   WsClient robot(station.port(), "/robot");
-  robot.SendText(Hello().dump());
+  robot.SendText(Hello(station).dump());
   ASSERT_TRUE(robot.Read(5).has_value());
   WsClient live(station.port(), "/live");
   ASSERT_TRUE(live.Read(5).has_value());  // hello

@@ -270,7 +270,7 @@ TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
   EXPECT_EQ(health["status"], "ok");
   EXPECT_EQ(health["messages_rejected"], 0) << health.dump();
   EXPECT_GT(health["messages_accepted"].get<int>(), 10000);
-  EXPECT_EQ(health["version"], "0.1.0");
+  EXPECT_EQ(health["version"], CANARY_EXPECTED_VERSION);
 }
 
 }  // namespace

@@ -7,7 +7,9 @@
 
 #include <boost/asio/connect.hpp>
 #include <boost/beast/http.hpp>
+#include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -127,13 +129,81 @@ int StationProcess::RunSim(const std::vector<std::string>& args,
   return sim->Wait(timeout_s).value_or(-1);
 }
 
+std::string StationProcess::Provision(const std::string& id,
+                                      const std::string& kind) {
+  if (auto it = tokens_.find(id); it != tokens_.end()) return it->second;
+  std::filesystem::create_directories(token_dir());
+  // Paths are our own temporary folders and ids are [A-Za-z0-9_-]: safe to
+  // hand to the shell.
+  std::string token;
+  for (const char* action : {"add", "rotate"}) {
+    const std::string cmd = BinDir() + "/canary-station robots " + action +
+                            " " + id + " --kind " + kind + " --db " +
+                            db_path() + " 2>>" +
+                            (dir_ / "provision.log").string();
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    if (pipe == nullptr) throw std::runtime_error("popen failed");
+    char buf[256];
+    std::string out;
+    while (std::fgets(buf, sizeof(buf), pipe) != nullptr) out += buf;
+    const int status = ::pclose(pipe);
+    while (!out.empty() && std::isspace(static_cast<unsigned char>(out.back())))
+      out.pop_back();
+    if (status == 0 && !out.empty()) {
+      token = out;
+      break;
+    }
+  }
+  if (token.empty())
+    throw std::runtime_error("cannot provision robot " + id + " (see " +
+                             (dir_ / "provision.log").string() + ")");
+  std::ofstream(token_dir() / (id + ".token")) << token << "\n";
+  tokens_[id] = token;
+  return token;
+}
+
 std::unique_ptr<ChildProcess> StationProcess::StartSim(
     const std::vector<std::string>& args) {
   std::vector<std::string> all = {"--station",
                                   "ws://127.0.0.1:" + std::to_string(port_)};
   all.insert(all.end(), args.begin(), args.end());
+  std::string robots = "ugv1";
+  for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+    if (args[i] == "--robots") robots = args[i + 1];
+  }
+  for (std::size_t start = 0; start <= robots.size();) {
+    const auto comma = robots.find(',', start);
+    Provision(robots.substr(
+        start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  all.push_back("--token-dir");
+  all.push_back(token_dir().string());
   return std::make_unique<ChildProcess>(BinDir() + "/canary-sim", all,
                                         (dir_ / "sim.log").string());
+}
+
+HttpResult HttpPost(unsigned short port, const std::string& target,
+                    const std::string& body, const std::string& origin) {
+  net::io_context ioc;
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(std::chrono::seconds(10));
+  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{http::verb::post, target, 11};
+  req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
+  req.set(http::field::content_type, "application/json");
+  if (!origin.empty()) req.set(http::field::origin, origin);
+  req.body() = body;
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> res;
+  http::read(stream, buffer, res);
+  beast::error_code ec;
+  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
+  return {static_cast<int>(res.result_int()),
+          std::string(res[http::field::content_type]), res.body()};
 }
 
 HttpResult HttpGet(unsigned short port, const std::string& target) {

@@ -10,6 +10,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -51,12 +52,20 @@ class StationProcess {
   std::string db_path() const { return (dir_ / "canary.db").string(); }
   std::string log() const;  // The station's log so far.
   ChildProcess& process() { return *process_; }
+  // Provisions robot 'id' in this station's database (canary-station robots
+  // add, or rotate if the database already has it) and writes the token to
+  // token_dir()/ID.token. Returns the token; the same one on later calls.
+  std::string Provision(const std::string& id, const std::string& kind = "ugv");
+  std::filesystem::path token_dir() const { return dir_ / "tokens"; }
   // Runs canary-sim against this station to completion; its exit status.
+  // The robots named by --robots (default ugv1) are provisioned first and
+  // --token-dir is added.
   int RunSim(const std::vector<std::string>& args, double timeout_s);
   // Starts canary-sim against this station and returns at once.
   std::unique_ptr<ChildProcess> StartSim(const std::vector<std::string>& args);
 
  private:
+  std::map<std::string, std::string> tokens_;
   std::filesystem::path dir_;
   std::unique_ptr<ChildProcess> process_;
   unsigned short port_ = 0;
@@ -68,6 +77,9 @@ struct HttpResult {
   std::string body;
 };
 HttpResult HttpGet(unsigned short port, const std::string& target);
+// POSTs 'body' as application/json; 'origin' is sent when not empty.
+HttpResult HttpPost(unsigned short port, const std::string& target,
+                    const std::string& body, const std::string& origin = "");
 
 // A blocking WebSocket client with a read timeout.
 class WsClient {

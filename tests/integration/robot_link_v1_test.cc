@@ -1,0 +1,432 @@
+// Robot link protocol 1 against the real station: authentication, clock
+// offset, binary frames, commands with their states, and warnings stored
+// exactly once through link cuts, station restarts and robot restarts.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "common/time.h"
+#include "tests/support/station_process.h"
+
+namespace canary {
+namespace {
+
+using Json = nlohmann::json;
+using testing::HttpGet;
+using testing::HttpPost;
+using testing::StationProcess;
+using testing::WsClient;
+
+double WaitUntil(const std::function<bool()>& predicate, double timeout_s) {
+  const auto start = std::chrono::steady_clock::now();
+  while (true) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
+    if (predicate()) return elapsed;
+    if (elapsed > timeout_s) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+Json Get(const StationProcess& s, const std::string& target) {
+  return Json::parse(HttpGet(s.port(), target).body);
+}
+
+Json Msg(const std::string& robot, const std::string& type, uint64_t seq,
+         Json data, double stamp = 1797052180.0) {
+  return {{"v", 1},     {"type", type},   {"robot", robot},
+          {"seq", seq}, {"stamp", stamp}, {"data", std::move(data)}};
+}
+
+Json Hello(const std::string& robot, const std::string& token,
+           const std::string& kind = "ugv") {
+  return Msg(robot, "hello", 0,
+             {{"kind", kind}, {"boot_id", "b1"}, {"token", token}});
+}
+
+// The next frame of 'type', skipping others; null on timeout.
+Json ReadType(WsClient& ws, const std::string& type, double timeout_s = 5) {
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto frame = ws.Read(0.5);
+    if (!frame) {
+      if (!ws.is_open()) return nullptr;
+      continue;
+    }
+    Json j = Json::parse(*frame);
+    if (j["type"] == type) return j;
+  }
+  return nullptr;
+}
+
+Json RobotJson(const StationProcess& s, const std::string& id) {
+  const Json all = Get(s, "/api/robots");  // (A temporary would dangle.)
+  for (const auto& r : all["robots"]) {
+    if (r["id"] == id) return r;
+  }
+  return nullptr;
+}
+
+TEST(RobotLinkV1Test, RobotsWithoutAValidTokenAreRefusedAndCounted) {
+  StationProcess station;
+  const std::string token = station.Provision("ugv1");
+  auto refused = [&](const Json& hello) {
+    WsClient ws(station.port(), "/robot");
+    ws.SendText(hello.dump());
+    const Json err = ReadType(ws, "error");
+    EXPECT_EQ(err["code"], "auth_failed") << err.dump();
+    while (ws.Read(5)) {
+    }
+    EXPECT_EQ(ws.close_code(), 1008);  // Policy: the link is closed.
+  };
+  refused(Hello("ugv2", token));                 // Not provisioned.
+  refused(Hello("ugv1", std::string(64, '0')));  // Wrong token.
+  refused(Hello("ugv1", token, "uav"));          // Wrong kind.
+  EXPECT_EQ(Get(station, "/api/health")["auth_failures"], 3);
+  EXPECT_NE(station.log().find("wrong token"), std::string::npos);
+  EXPECT_NE(station.log().find("not provisioned"), std::string::npos);
+  // The right token gets in; no robot appears for the refused attempts.
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", token).dump());
+  const Json welcome = ReadType(ws, "welcome");
+  EXPECT_EQ(welcome["protocol"], 1);
+  EXPECT_EQ(welcome["last_seq"], 0);
+  EXPECT_EQ(Get(station, "/api/robots")["robots"].size(), 1u);
+}
+
+TEST(RobotLinkV1Test, ClockOffsetIsEstimatedAndAppliedToAlarmTimes) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  const Json sync = ReadType(ws, "time_sync");
+  ASSERT_FALSE(sync.is_null());
+  // This robot's clock is 100 s behind the station's.
+  const double t1 = sync["t1"].get<double>();
+  ws.SendText(
+      Msg("ugv1", "time_reply", 0,
+          {{"t1", t1}, {"t2", t1 - 100 + 0.001}, {"t3", t1 - 100 + 0.002}})
+          .dump());
+  const double robot_stamp = t1 - 100;
+  ws.SendText(Msg("ugv1", "warning", 1,
+                  {{"sensor_id", "gas-H2S"},
+                   {"gas", "H2S"},
+                   {"value", 23.5},
+                   {"unit", "ppm"},
+                   {"level", "A2"},
+                   {"threshold", 20.0},
+                   {"x_m", 12.0},
+                   {"y_m", -4.0}},
+                  robot_stamp)
+                  .dump());
+  ASSERT_FALSE(ReadType(ws, "ack").is_null());
+  const Json robot = RobotJson(station, "ugv1");
+  EXPECT_NEAR(robot["clock_offset_s"].get<double>(), 100, 0.5) << robot.dump();
+  EXPECT_GE(robot["rtt_s"].get<double>(), 0);
+  EXPECT_EQ(robot["warnings"], 1);
+  const Json alarm = Get(station, "/api/alarms")["alarms"][0];
+  EXPECT_EQ(alarm["source"], "robot");
+  EXPECT_EQ(alarm["level"], "A2");
+  EXPECT_DOUBLE_EQ(alarm["x_m"].get<double>(), 12.0);
+  const double time_s =
+      ToUnixSeconds(*ParseIso8601(alarm["time"].get<std::string>()));
+  const double robot_time_s =
+      ToUnixSeconds(*ParseIso8601(alarm["robot_time"].get<std::string>()));
+  EXPECT_NEAR(robot_time_s, robot_stamp, 0.002);
+  EXPECT_NEAR(time_s - robot_time_s, 100, 0.5);
+}
+
+std::string BinaryFrame(const Json& header, const std::string& blob) {
+  const std::string h = header.dump();
+  std::string out = "CNRY";
+  for (int i = 0; i < 4; ++i)
+    out.push_back(static_cast<char>((h.size() >> (8 * i)) & 0xff));
+  return out + h + blob;
+}
+
+TEST(RobotLinkV1Test, BinaryFramesAreCheckedAndCounted) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  const Json stereo = Msg("ugv1", "stereo_frame", 1,
+                          {{"camera_id", "stereo0"},
+                           {"calibration", "euroc_v1_01"},
+                           {"encoding", "mono8"},
+                           {"width", 752},
+                           {"height", 480},
+                           {"left_bytes", 752 * 480},
+                           {"right_bytes", 752 * 480}});
+  ws.SendBinary(BinaryFrame(stereo, std::string(2 * 752 * 480, '\x40')));
+  Json cloud = Msg("ugv1", "point_cloud", 2,
+                   {{"sensor_id", "kinect"},
+                    {"frame", "base"},
+                    {"fields", "xyz"},
+                    {"points", 1000}});
+  std::vector<float> xyz(3000, 1.5f);
+  ws.SendBinary(
+      BinaryFrame(cloud, std::string(reinterpret_cast<const char*>(xyz.data()),
+                                     xyz.size() * sizeof(float))));
+  // A truncated frame is refused whole.
+  cloud["seq"] = 3;
+  ws.SendBinary(BinaryFrame(cloud, std::string(100, '\0')));
+  const Json err = ReadType(ws, "error");
+  EXPECT_EQ(err["code"], "bad_binary") << err.dump();
+  EXPECT_EQ(err["seq"], 3);
+  const Json robot = RobotJson(station, "ugv1");
+  EXPECT_EQ(robot["stereo_frames"], 1);
+  EXPECT_EQ(robot["point_clouds"], 1);
+  EXPECT_EQ(robot["bulk_bytes"], 2 * 752 * 480 + 12000);
+  EXPECT_EQ(robot["rejected_by_code"]["bad_binary"], 1);
+}
+
+TEST(RobotLinkV1Test, OperatorCommandsReachTheRobotAndTheirStatesAreShown) {
+  StationProcess station;
+  const std::string token = station.Provision("ugv1");
+  const std::string url = "/api/robots/ugv1/commands";
+  // Unknown robot, before it ever connected.
+  EXPECT_EQ(HttpPost(station.port(), url, R"({"command":"stop"})").status, 404);
+  WsClient live(station.port(), "/live");
+  {
+    WsClient ws(station.port(), "/robot");
+    ws.SendText(Hello("ugv1", token).dump());
+    ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+    // Bad commands never reach the robot.
+    auto r = HttpPost(station.port(), url, R"({"command":"self_destruct"})");
+    EXPECT_EQ(r.status, 400);
+    EXPECT_EQ(Json::parse(r.body)["error"], "bad_command");
+    r = HttpPost(station.port(), url,
+                 R"({"command":"go_to_pose","args":{"x_m":"far"}})");
+    EXPECT_EQ(r.status, 400);
+    EXPECT_NE(Json::parse(r.body)["message"].get<std::string>().find("x_m"),
+              std::string::npos);
+    EXPECT_EQ(HttpPost(station.port(), url, R"({"command":"stop"})",
+                       "http://evil.example")
+                  .status,
+              403);
+    r = HttpPost(station.port(), url,
+                 R"({"command":"go_to_pose","args":{"x_m":12.5,"y_m":4}})");
+    ASSERT_EQ(r.status, 202) << r.body;
+    const Json created = Json::parse(r.body)["command"];
+    EXPECT_EQ(created["state"], "sent");
+    const Json command = ReadType(ws, "command");
+    ASSERT_FALSE(command.is_null());
+    EXPECT_EQ(command["command"], "go_to_pose");
+    EXPECT_DOUBLE_EQ(command["args"]["x_m"].get<double>(), 12.5);
+    const std::string id = command["command_id"];
+    EXPECT_EQ(id, std::to_string(created["id"].get<int64_t>()));
+    uint64_t seq = 1;
+    for (const char* state : {"accepted", "running", "done"}) {
+      ws.SendText(Msg("ugv1", "command_state", seq++,
+                      {{"command_id", id}, {"state", state}})
+                      .dump());
+    }
+    ws.SendText(Msg("ugv1", "command_state", seq++,
+                    {{"command_id", "999"}, {"state", "done"}})
+                    .dump());
+    EXPECT_EQ(ReadType(ws, "error")["code"], "unknown_command");
+    const Json list = Get(station, "/api/commands?robot=ugv1");
+    ASSERT_EQ(list["commands"].size(), 1u);
+    EXPECT_EQ(list["commands"][0]["state"], "done");
+  }
+  // The dashboard saw every state change.
+  std::vector<std::string> states;
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (states.size() < 4 && std::chrono::steady_clock::now() < deadline) {
+    auto frame = live.Read(1);
+    if (!frame) continue;
+    const Json j = Json::parse(*frame);
+    if (j["type"] == "command") states.push_back(j["command"]["state"]);
+  }
+  EXPECT_EQ(states,
+            (std::vector<std::string>{"sent", "accepted", "running", "done"}));
+  // Disconnected: refused, not queued for a robot that may be anywhere.
+  EXPECT_GE(
+      WaitUntil(
+          [&] { return !RobotJson(station, "ugv1")["connected"].get<bool>(); },
+          5),
+      0);
+  EXPECT_EQ(HttpPost(station.port(), url, R"({"command":"stop"})").status, 409);
+}
+
+TEST(RobotLinkV1Test, TheSimulatorObeysCommandsAndReportsStatus) {
+  StationProcess station;
+  auto sim = station.StartSim(
+      {"--robots", "ugv1", "--speed", "10", "--duration", "0", "--seed", "3"});
+  ASSERT_GE(WaitUntil(
+                [&] {
+                  const Json r = RobotJson(station, "ugv1");
+                  return !r.is_null() && !r["status"].is_null();
+                },
+                15),
+            0);
+  const Json status = RobotJson(station, "ugv1")["status"];
+  EXPECT_EQ(status["mode"], "autonomous") << status.dump();
+  EXPECT_GT(status["battery_pct"].get<double>(), 90);
+  auto post = [&](const std::string& body) {
+    auto r = HttpPost(station.port(), "/api/robots/ugv1/commands", body);
+    EXPECT_EQ(r.status, 202) << r.body;
+    return Json::parse(r.body)["command"]["id"].get<int64_t>();
+  };
+  auto state_of = [&](int64_t id) {
+    const Json all = Get(station, "/api/commands?robot=ugv1");
+    for (const auto& c : all["commands"])
+      if (c["id"] == id) return c["state"].get<std::string>();
+    return std::string();
+  };
+  const int64_t stop = post(R"({"command":"stop"})");
+  EXPECT_GE(WaitUntil([&] { return state_of(stop) == "done"; }, 10), 0)
+      << state_of(stop);
+  EXPECT_GE(WaitUntil(
+                [&] {
+                  return RobotJson(station, "ugv1")["status"]["mode"] ==
+                         "stopped";
+                },
+                10),
+            0);
+  // Straight through a pillar: the robot refuses, and says why.
+  const int64_t blocked =
+      post(R"({"command":"go_to_pose","args":{"x_m":60,"y_m":15.5}})");
+  EXPECT_GE(WaitUntil([&] { return state_of(blocked) == "rejected"; }, 10), 0)
+      << state_of(blocked);
+  const int64_t home = post(R"({"command":"return_home"})");
+  EXPECT_GE(WaitUntil(
+                [&] {
+                  const auto s = state_of(home);
+                  return s == "running" || s == "done";
+                },
+                10),
+            0)
+      << state_of(home);
+  const int64_t thresholds = post(
+      R"({"command":"set_thresholds","args":{"thresholds":[{"gas":"CH4","unit":"%vol","a1":0.5,"a2":1.0}]}})");
+  EXPECT_GE(WaitUntil([&] { return state_of(thresholds) == "done"; }, 10), 0);
+  sim->Signal(SIGTERM);
+  EXPECT_EQ(sim->Wait(10), 0);
+}
+
+// The warnings a simulator run logged (--warnings-log), as
+// "robot|robot_time|gas|level" keys with their counts.
+std::map<std::string, int> LoggedWarnings(const std::filesystem::path& log) {
+  std::map<std::string, int> out;
+  std::ifstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    const Json j = Json::parse(line);
+    out[j["robot"].get<std::string>() + "|" +
+        FormatIso8601(FromUnixSeconds(j["stamp"].get<double>())) + "|" +
+        j["gas"].get<std::string>() + "|" + j["level"].get<std::string>()]++;
+  }
+  return out;
+}
+
+std::map<std::string, int> StoredWarnings(const StationProcess& s) {
+  std::map<std::string, int> out;
+  const Json all = Get(s, "/api/alarms?limit=1000");
+  for (const auto& a : all["alarms"]) {
+    if (a["source"] != "robot") continue;
+    out[a["robot"].get<std::string>() + "|" +
+        a["robot_time"].get<std::string>() + "|" + a["gas"].get<std::string>() +
+        "|" + a["level"].get<std::string>()]++;
+  }
+  return out;
+}
+
+std::size_t LineCount(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::size_t n = 0;
+  std::string line;
+  while (std::getline(in, line)) ++n;
+  return n;
+}
+
+TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCutAndARestart) {
+  StationProcess first;
+  const auto warnings = first.dir() / "warnings.jsonl";
+  // 20 x real time, two robots driving the loop in opposite directions
+  // past both gas sources. The link is down from 100 s to 160 s of
+  // simulated time, while warnings fire; the station is killed (no goodbye,
+  // no checkpoint) once some warnings are in, and a new one takes over.
+  auto sim = first.StartSim(
+      {"--robots", "ugv1,ugv2", "--speed", "20", "--duration", "300", "--seed",
+       "11", "--link-outage", "100,60", "--warnings-log", warnings.string()});
+  ASSERT_GE(WaitUntil([&] { return LineCount(warnings) >= 2; }, 30), 0)
+      << first.log();
+  ASSERT_GE(
+      WaitUntil(
+          [&] {
+            return Get(first, "/api/health")["warnings_stored"].get<int>() >= 1;
+          },
+          20),
+      0);
+  first.process().Signal(SIGKILL);
+  ASSERT_EQ(first.process().Wait(10), 128 + SIGKILL);
+  StationProcess second({"--listen",
+                         "127.0.0.1:" + std::to_string(first.port()), "--db",
+                         first.db_path()});
+  ASSERT_EQ(sim->Wait(90), 0) << "not every warning was acknowledged";
+  const auto logged = LoggedWarnings(warnings);
+  const auto stored = StoredWarnings(second);
+  std::size_t total = 0;
+  for (const auto& [key, n] : logged) {
+    total += static_cast<std::size_t>(n);
+    EXPECT_EQ(stored.count(key) ? stored.at(key) : 0, n) << key;
+  }
+  EXPECT_EQ(stored.size(), logged.size());  // Nothing the robots did not say.
+  EXPECT_GE(total, 4u);
+  for (const auto& [key, n] : stored) EXPECT_EQ(n, 1) << key;
+}
+
+TEST(RobotLinkV1Test, ARobotRestartDeliversItsOutboxFromDisk) {
+  StationProcess station;
+  const auto warnings = station.dir() / "warnings.jsonl";
+  const auto state = station.dir() / "robot-state";
+  // The link dies at 100 s and stays dead; warnings pile up in the outbox;
+  // then the robot's software is killed.
+  auto sim = station.StartSim(
+      {"--robots", "ugv1", "--speed", "20", "--duration", "0", "--seed", "7",
+       "--link-outage", "100,10000", "--state-dir", state.string(),
+       "--warnings-log", warnings.string()});
+  const std::size_t before_cut = [&] {
+    // Warnings produced before the cut reach the station at once.
+    std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // 80 s.
+    return LineCount(warnings);
+  }();
+  ASSERT_GE(WaitUntil([&] { return LineCount(warnings) > before_cut; }, 30), 0)
+      << "no warning fired during the outage";
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  sim->Signal(SIGKILL);
+  sim->Wait(10);
+  const std::size_t produced = LineCount(warnings);
+  EXPECT_LT(StoredWarnings(station).size(), produced);  // Some are pending.
+  // The robot comes back (same state directory) with a working link.
+  auto again =
+      station.StartSim({"--robots", "ugv1", "--speed", "20", "--duration", "5",
+                        "--seed", "7", "--state-dir", state.string()});
+  ASSERT_EQ(again->Wait(60), 0);
+  const auto logged = LoggedWarnings(warnings);
+  const auto stored = StoredWarnings(station);
+  for (const auto& [key, n] : logged)
+    EXPECT_EQ(stored.count(key) ? stored.at(key) : 0, n) << key;
+  EXPECT_EQ(Get(station, "/api/health")["messages_rejected"], 0);
+  std::ifstream sim_log(station.dir() / "sim.log");
+  std::stringstream text;
+  text << sim_log.rdbuf();
+  EXPECT_NE(text.str().find("unacknowledged messages from the last run"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace canary
