@@ -74,12 +74,13 @@ export class AlarmList {
     tr.dataset.level = a.level;
     tr.dataset.gas = a.gas;
     tr.dataset.stored = a.stored ? 'true' : 'false';
+    tr.dataset.source = a.source;
     tr.className = `level-${LEVELS.includes(a.level) ? a.level.toLowerCase() : 'unknown'}${fresh ? ' fresh' : ''}`;
 
-    // `time` is the robot's clock (like the gas chart); `received` the station's.
+    // `time` is the robot's stamp corrected to the station clock; `robot_time` the stamp itself.
     const time = td('num', Number.isFinite(a.timeMs) ? fmtClock(a.timeMs) : DASH);
-    time.title = [a.time && `robot time ${a.time}`, a.received && `received by station ${a.received}`]
-      .filter(Boolean).join('\n');
+    time.title = [a.time && `measured ${a.time} (station clock)`, a.robotTime && `robot clock ${a.robotTime}`,
+      a.received && `received by station ${a.received}`].filter(Boolean).join('\n');
 
     // The level is spelled out, never colour alone; the limit says which way it was crossed.
     const level = td('level');
@@ -87,6 +88,15 @@ export class AlarmList {
     badge.className = 'lvl';
     badge.textContent = a.level || '?';
     level.append(badge);
+    if (a.source === 'robot') {
+      // The robot judged this itself (its own thresholds, its own position estimate).
+      const src = document.createElement('span');
+      src.className = 'src-robot';
+      src.textContent = 'robot';
+      src.title = "The robot's own warning: the level it judged crossed, where it believes it was "
+        + 'and how much it measured. Station alarms carry no tag.';
+      level.append(src);
+    }
     if (!a.stored) {
       const ns = document.createElement('span');
       ns.className = 'not-stored';

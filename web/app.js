@@ -9,17 +9,20 @@ import { MapView } from './map_view.js';
 import { RobotList } from './robot_list.js';
 import { AlarmList } from './alarm_list.js';
 import { GasChart } from './gas_chart.js';
+import { CommandPanel } from './command_panel.js';
+import { CommandList } from './command_list.js';
 import { fmtCount, fmtUptime } from './format.js';
 
 const DOM_INTERVAL_MS = 250;
 const ALARM_ROWS = 200;
+const COMMAND_ROWS = 20;
 
 const $ = (id) => document.getElementById(id);
 
 const store = new Store();
 const tiles = new TileLayer();
 const counters = { frames: 0, ignored: 0, bad: 0 };
-const dirty = { robots: true, alarms: true, stats: true, chart: true };
+const dirty = { robots: true, alarms: true, stats: true, chart: true, commands: true };
 
 let selected = null;        // robot whose gas is charted and whose marker is ringed
 let userSelected = false;   // until the operator picks one, follow the first robot
@@ -34,6 +37,12 @@ const map = new MapView(mapCanvas, {
   cursorEl: $('cursor-pos'),
   onSelectRobot: (id) => selectRobot(id),
   onViewModeChange: (autoFit) => $('map-fit').setAttribute('aria-pressed', String(autoFit)),
+  // While "Go to…" is armed, a click on the map is the target, not a selection.
+  onClick: (x, y) => {
+    if (!commandPanel.armed) return false;
+    commandPanel.sendGoTo(x, y);
+    return true;
+  },
 });
 const robotList = new RobotList($('robot-list'), $('robot-empty'), { onSelect: (id) => selectRobot(id) });
 const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
@@ -47,6 +56,25 @@ const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
   },
 });
 const chart = new GasChart($('gas-chart'), $('gas-empty'));
+const commandPanel = new CommandPanel($('command-panel'), {
+  onArmChange: (armed, robotId) => {
+    mapCanvas.classList.toggle('armed', armed);
+    const banner = $('map-armed');
+    banner.hidden = !armed;
+    if (armed) setText(banner, `Go to: click the target for ${robotId} — Esc cancels`);
+    dirty.commands = true;
+    scheduleDom();
+  },
+  // Our own 202 answer: the list shows the command even if its frame is still on the way.
+  onPosted: (c) => {
+    if (store.addPostedCommand(c)) {
+      dirty.commands = true;
+      map.markDirty();
+      scheduleDom();
+    }
+  },
+});
+const commandList = new CommandList($('command-list'), $('command-empty'), { max: COMMAND_ROWS });
 
 // ---- frames ------------------------------------------------------------------------------
 
@@ -56,6 +84,7 @@ function onFrame(m) {
   switch (m.type) {
     case 'hello':
       store.applyHello(m);
+      commandPanel.disarm();
       tiles.reset(store.grid && store.grid.resolution, store.grid && store.grid.cells);
       alarmList.reset([]);
       highlightAlarm = null;
@@ -114,6 +143,14 @@ function onFrame(m) {
       map.markDirty();
       break;
     }
+    case 'command':
+      if (!store.applyCommand(m)) {
+        counters.ignored++;
+        return;
+      }
+      dirty.commands = true;
+      map.markDirty(); // go-to targets
+      break;
     case 'stats':
       store.applyStats(m);
       dirty.stats = true;
@@ -133,7 +170,7 @@ function tilesChanged() {
 }
 
 function markAllDirty() {
-  dirty.robots = dirty.alarms = dirty.stats = dirty.chart = true;
+  dirty.robots = dirty.alarms = dirty.stats = dirty.chart = dirty.commands = true;
   map.markDirty();
 }
 
@@ -157,8 +194,9 @@ function selectRobot(id) {
 function setSelected(id) {
   if (id === selected) return;
   selected = id;
+  commandPanel.disarm(); // the armed target was meant for the previous robot
   map.setSelectedRobot(id);
-  dirty.robots = dirty.chart = true;
+  dirty.robots = dirty.chart = dirty.commands = true;
 }
 
 function toggleAlarm(id) {
@@ -190,10 +228,19 @@ function flushDom() {
       dirty.stats = false;
       renderStats();
     }
+    const panelDirty = dirty.robots || dirty.commands;
     if (dirty.robots) {
       dirty.robots = false;
       robotList.render(store.sortedRobots(), selected,
         { nowMs: store.stationNow(now), offline, thresholds: store.thresholds });
+    }
+    if (panelDirty) {
+      // The panel follows the selected robot's link state and its last command's state.
+      commandPanel.render(selected ? store.robots.get(selected) || null : null, (id) => store.command(id));
+    }
+    if (dirty.commands) {
+      dirty.commands = false;
+      commandList.render(store.commands);
     }
     if (dirty.alarms) {
       dirty.alarms = false;
@@ -220,6 +267,8 @@ function renderStats() {
   setText($('stat-uptime'), s ? fmtUptime(s.uptime) : '—');
   setText($('stat-robots'), s ? fmtCount(s.robotsConnected) : '—');
   setText($('stat-rejected'), s ? fmtCount(s.rejected) : '—');
+  $('stat-rejected').title = s && s.authFailures !== null
+    ? `robot messages refused; ${fmtCount(s.authFailures)} failed robot logins` : '';
   setText($('stat-alarms'), fmtCount(store.alarmsTotal()));
   // A storage error means alarms may be missing from the history: the crew must know.
   const health = $('station-health');
@@ -293,6 +342,11 @@ document.addEventListener('keydown', (e) => {
   if (e.ctrlKey || e.metaKey || e.altKey) return;
   const t = e.target;
   if (t && (t.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName))) return;
+  if (e.key === 'Escape' && commandPanel.armed) {
+    e.preventDefault();
+    commandPanel.disarm();
+    return;
+  }
   if (e.key === 'f' || e.key === 'F') map.fit();
   else if (e.key === '+' || e.key === '=') map.zoomBy(1.5);
   else if (e.key === '-' || e.key === '_') map.zoomBy(1 / 1.5);
@@ -323,6 +377,9 @@ const canaryState = Object.freeze({
       last_seen: r.lastSeen,
       gas: JSON.parse(JSON.stringify(r.gas)),
       gps: r.gps ? { ...r.gps } : null,
+      status: r.status ? { ...r.status, faults: [...r.status.faults] } : null,
+      clockOffsetS: r.clockOffsetS,
+      rttS: r.rttS,
       trailPoints: r.trail.length / 2,
     }));
   },
@@ -331,6 +388,12 @@ const canaryState = Object.freeze({
   },
   get alarms() {
     return store.alarms.map((a) => ({ ...a }));
+  },
+  get commands() {
+    return store.commands.map((c) => ({ ...c, args: JSON.parse(JSON.stringify(c.args)) }));
+  },
+  get goToArmed() {
+    return commandPanel.armed;
   },
   get alarmsTotal() {
     return store.alarmsTotal();

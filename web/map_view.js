@@ -1,9 +1,11 @@
-// Canvas map: occupancy tiles, trajectories, alarm markers, robot markers and a scale bar, in the
-// site frame (metres, y up). Renders on requestAnimationFrame only when something marked it dirty.
+// Canvas map: occupancy tiles, trajectories, alarm markers, go-to targets, robot markers and a
+// scale bar, in the site frame (metres, y up). Renders on requestAnimationFrame only when something
+// marked it dirty.
 
 import { LEVELS, MAP_BG, ROBOT_LOST, levelColour } from './theme.js';
 import { DASH, fmtDistance, isNum } from './format.js';
 import { siteToWgs84 } from './geo.js';
+import { isActive } from './commands.js';
 
 const MIN_SCALE = 0.05;   // px per metre: a 20 km view, far beyond any mine
 const MAX_SCALE = 4000;   // px per metre: one 5 cm cell is 200 px
@@ -13,16 +15,19 @@ const DRAG_START_PX = 4;   // below this a press is a click (robot selection), n
 const ROBOT_HIT_PX = 20;
 const MARKER_PX = 14;      // robot triangle length, constant on screen
 const ALARM_R_PX = 7;
+const TARGET_R_PX = 9;
 
 export class MapView {
-  // tiles: TileLayer; store: Store; onSelectRobot(id); onViewModeChange(autoFit)
-  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, cursorEl }) {
+  // tiles: TileLayer; store: Store; onSelectRobot(id); onViewModeChange(autoFit);
+  // onClick(x, y): a click (not a pan) at site x, y; returning true consumes it (no selection).
+  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, onClick, cursorEl }) {
     this.canvas = canvas;
     this.ctx = canvas.getContext('2d', { alpha: false });
     this.tiles = tiles;
     this.store = store;
     this.onSelectRobot = onSelectRobot || (() => {});
     this.onViewModeChange = onViewModeChange || (() => {});
+    this.onClick = onClick || (() => false);
     this.cursorEl = cursorEl;
 
     this.view = { cx: 0, cy: 0, scale: 20, width: 0, height: 0 };
@@ -138,6 +143,8 @@ export class MapView {
       this._drag = null;
       c.classList.remove('panning');
       if (click && !d.moved) {
+        const [wx, wy] = this.screenToWorld(d.x, d.y);
+        if (this.onClick(wx, wy)) return;
         const id = this._robotAt(d.x, d.y);
         if (id) this.onSelectRobot(id);
       }
@@ -274,6 +281,7 @@ export class MapView {
     const robots = this.store.sortedRobots();
     for (const r of robots) this._drawTrail(ctx, r);
     this._drawAlarms(ctx);
+    this._drawTargets(ctx);
     let drawn = 0;
     for (const r of robots) {
       if (r.id !== this.selectedRobot && this._drawRobot(ctx, r)) drawn++;
@@ -386,6 +394,48 @@ export class MapView {
       ctx.setLineDash([4, 3]);
       ctx.stroke();
       ctx.setLineDash([]);
+    }
+  }
+
+  // The target of each robot's newest go_to_pose still in progress: a ring and cross in the
+  // robot's colour, joined to the robot by a dashed line.
+  _drawTargets(ctx) {
+    const done = new Set(); // robots whose newest motion command was seen
+    for (const c of this.store.commands) {
+      if (done.has(c.robot) || !['go_to_pose', 'follow_path', 'return_home', 'explore', 'stop'].includes(c.command)) {
+        continue;
+      }
+      done.add(c.robot); // an older go-to was superseded by this motion command
+      if (c.command !== 'go_to_pose' || !isActive(c.state)) continue;
+      const tx = c.args.x_m;
+      const ty = c.args.y_m;
+      if (!isNum(tx) || !isNum(ty)) continue;
+      const r = this.store.robots.get(c.robot);
+      const colour = r && r.connected ? r.colour : ROBOT_LOST;
+      const [x, y] = this.worldToScreen(tx, ty);
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = colour;
+      if (r && r.pose) {
+        const [rx, ry] = this.worldToScreen(r.pose.x, r.pose.y);
+        ctx.setLineDash([5, 5]);
+        ctx.beginPath();
+        ctx.moveTo(rx, ry);
+        ctx.lineTo(x, y);
+        ctx.stroke();
+        ctx.setLineDash([]);
+      }
+      ctx.beginPath();
+      ctx.arc(x, y, TARGET_R_PX, 0, Math.PI * 2);
+      ctx.moveTo(x - TARGET_R_PX - 4, y);
+      ctx.lineTo(x + TARGET_R_PX + 4, y);
+      ctx.moveTo(x, y - TARGET_R_PX - 4);
+      ctx.lineTo(x, y + TARGET_R_PX + 4);
+      ctx.strokeStyle = 'rgba(0, 0, 0, 0.6)';
+      ctx.lineWidth = 4.5;
+      ctx.stroke();
+      ctx.strokeStyle = colour;
+      ctx.lineWidth = 2;
+      ctx.stroke();
     }
   }
 

@@ -5,6 +5,25 @@ import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum } from './format.js';
 import { levelOf } from './gas_levels.js';
 
 const SILENT_S = 10; // a connected robot not heard from for this long gets its age highlighted
+const BATTERY_LOW_PCT = 20;
+const LINK_WEAK_PCT = 30;
+const CLOCK_HINT_S = 1; // show the robot's clock offset beyond this
+
+// Modes the operator must notice at a glance get a filled badge (style.css, .mode[data-mode]).
+const MODE_LABELS = {
+  idle: 'IDLE',
+  manual: 'MANUAL',
+  autonomous: 'AUTO',
+  returning: 'RETURNING',
+  stopped: 'STOPPED',
+  emergency_stop: 'E-STOP',
+  fault: 'FAULT',
+};
+
+function fmtOffset(s) {
+  const a = Math.abs(s);
+  return a >= 100 ? `${Math.round(a)} s` : `${a.toFixed(1)} s`;
+}
 
 function el(tag, cls, text) {
   const e = document.createElement(tag);
@@ -89,7 +108,22 @@ export class RobotList {
     const tdLink = el('td', 'link');
     const badge = el('span', 'badge');
     const age = el('div', 'sub');
-    tdLink.append(badge, age);
+    const radio = el('div', 'sub radio');
+    const clock = el('div', 'sub clock-hint');
+    clock.hidden = true;
+    tdLink.append(badge, age, radio, clock);
+
+    const tdStatus = el('td', 'status');
+    const batt = el('div', 'batt');
+    const bar = el('span', 'batt-bar');
+    const fill = el('i');
+    bar.append(fill);
+    const pct = el('span', 'batt-pct num');
+    batt.append(bar, pct);
+    const mode = el('span', 'badge mode');
+    const faults = el('div', 'faults');
+    faults.hidden = true;
+    tdStatus.append(batt, mode, faults);
 
     const tdPose = el('td', 'pose num');
     const x = el('span');
@@ -99,8 +133,11 @@ export class RobotList {
 
     const tdGas = el('td', 'gas');
 
-    tr.append(tdId, tdLink, tdPose, tdGas);
-    return { tr, swatch, kind, badge, age, x, y, yaw, tdGas, gasKey: null, gasCells: new Map() };
+    tr.append(tdId, tdLink, tdStatus, tdPose, tdGas);
+    return {
+      tr, swatch, kind, badge, age, radio, clock, batt, fill, pct, mode, faults, x, y, yaw, tdGas,
+      gasKey: null, gasCells: new Map(),
+    };
   }
 
   _updateRow(row, r, selected, nowMs, offline, thresholds) {
@@ -127,6 +164,9 @@ export class RobotList {
     setText(row.age, fmtAge(ageS));
     row.age.classList.toggle('silent', r.connected && !offline && ageS > SILENT_S);
     setAttr(row.age, 'title', r.lastSeen ? `last seen ${r.lastSeen}` : null);
+
+    this._updateLinkExtras(row, r);
+    this._updateStatus(row, r);
 
     setText(row.x, r.pose ? fmtMetres(r.pose.x) : DASH);
     setText(row.y, r.pose ? fmtMetres(r.pose.y) : DASH);
@@ -162,5 +202,59 @@ export class RobotList {
         setAttr(cell.tag, 'data-level', level);
       }
     }
+  }
+
+  // Radio quality as the robot sees it, and its clock when it disagrees with the station's.
+  _updateLinkExtras(row, r) {
+    const st = r.status;
+    const q = st ? st.linkPct : null;
+    setText(row.radio, isNum(q) ? `radio ${Math.round(q)} %` : '');
+    row.radio.classList.toggle('silent', isNum(q) && q < LINK_WEAK_PCT);
+    setAttr(row.radio, 'title', isNum(q) ? 'link quality reported by the robot' : null);
+
+    const off = r.clockOffsetS;
+    const show = isNum(off) && Math.abs(off) > CLOCK_HINT_S;
+    row.clock.hidden = !show;
+    setAttr(row.tr, 'data-clock-offset', isNum(off) ? String(off) : null);
+    if (show) {
+      setText(row.clock, `clock off by ${fmtOffset(off)}`);
+      setAttr(row.clock, 'title', `The robot's clock is ${fmtOffset(off)} ${off > 0 ? 'behind' : 'ahead of'} `
+        + `the station's${isNum(r.rttS) ? ` (round trip ${Math.round(r.rttS * 1000)} ms)` : ''}. `
+        + 'Alarm times are corrected to the station clock.');
+    }
+  }
+
+  _updateStatus(row, r) {
+    const st = r.status;
+    setAttr(row.tr, 'data-battery', st && isNum(st.batteryPct) ? String(st.batteryPct) : null);
+    setAttr(row.tr, 'data-mode', st && st.mode ? st.mode : null);
+    if (!st) {
+      row.batt.hidden = true;
+      setText(row.mode, 'NO STATUS');
+      row.mode.className = 'badge mode';
+      setAttr(row.mode, 'data-mode', null);
+      setAttr(row.mode, 'title', 'no status message from this robot yet');
+      row.faults.hidden = true;
+      return;
+    }
+    const b = st.batteryPct;
+    row.batt.hidden = !isNum(b);
+    if (isNum(b)) {
+      const low = b < BATTERY_LOW_PCT;
+      row.batt.classList.toggle('low', low);
+      const w = `${Math.max(0, Math.min(100, b))}%`;
+      if (row.fill.style.width !== w) row.fill.style.width = w;
+      setText(row.pct, `${Math.round(b)} %`);
+      setAttr(row.batt, 'title', `battery ${b.toFixed(1)} %${isNum(st.batteryV) ? `, ${st.batteryV.toFixed(1)} V` : ''}`
+        + (low ? ' (low)' : ''));
+    }
+    setText(row.mode, MODE_LABELS[st.mode] || (st.mode ? st.mode.toUpperCase() : '?'));
+    row.mode.className = 'badge mode';
+    setAttr(row.mode, 'data-mode', st.mode || null);
+    setAttr(row.mode, 'title', st.mode ? `mode: ${st.mode.replace('_', ' ')}` : null);
+    row.faults.hidden = st.faults.length === 0;
+    const ft = st.faults.join(', ');
+    setText(row.faults, ft);
+    setAttr(row.faults, 'title', st.faults.length ? `active faults: ${ft}` : null);
   }
 }

@@ -8,6 +8,7 @@ import { cleanThresholds } from './gas_levels.js';
 export const TRAIL_CAP = 20000;      // trajectory points kept per robot
 export const ALARM_CAP = 1000;       // alarms kept for the map markers (the DOM list shows fewer)
 export const GAS_WINDOW_S = 300;     // chart history per gas, in robot-clock seconds
+export const COMMAND_CAP = 200;      // commands kept (the snapshot brings at most 100)
 const GAS_SERIES_CAP = 6000;         // 5 min at 20 Hz; a guard against a chatty sensor
 const CLOCK_SAMPLES = 8;             // server_time samples kept for the clock offset (~16 s)
 
@@ -40,12 +41,43 @@ function cleanGps(g) {
   return { lat: g.lat_deg, lon: g.lon_deg, alt: num(g.alt_m), status: str(g.status) };
 }
 
+// status: null until the robot's first status message.
+function cleanStatus(s) {
+  if (!s || typeof s !== 'object') return null;
+  return {
+    batteryPct: num(s.battery_pct),
+    batteryV: num(s.battery_v),
+    linkPct: num(s.link_quality_pct),
+    mode: str(s.mode),
+    faults: Array.isArray(s.faults) ? s.faults.filter((f) => typeof f === 'string' && f !== '') : [],
+  };
+}
+
+function cleanCommand(c) {
+  if (!c || typeof c !== 'object' || !isNum(c.id)) return null; // the station numbers every command
+  return {
+    id: String(c.id),
+    n: c.id, // numeric, for ordering: ids grow with time
+    robot: str(c.robot),
+    command: str(c.command),
+    args: c.args && typeof c.args === 'object' && !Array.isArray(c.args) ? c.args : {},
+    state: str(c.state),
+    message: str(c.message),
+    progress: num(c.progress_pct),
+    created: str(c.created),
+    updated: str(c.updated),
+    updatedMs: parseTime(c.updated),
+  };
+}
+
 let localAlarmSeq = 0;
 
 function cleanAlarm(a) {
   if (!a || typeof a !== 'object') return null;
-  // Alarm ids come from the station; a missing one still gets a unique key so the row shows.
-  const id = a.id !== undefined && a.id !== null ? String(a.id) : `local-${++localAlarmSeq}`;
+  // Alarm ids come from the station (database ids, from 1); a missing one still gets a unique key
+  // so the row shows. Snapshot alarms carry no `stored` flag: one the database refused has id 0.
+  const unstored = a.stored === false || a.id === 0;
+  const id = a.id !== undefined && a.id !== null && !unstored ? String(a.id) : `local-${++localAlarmSeq}`;
   return {
     id,
     time: str(a.time),
@@ -63,8 +95,11 @@ function cleanAlarm(a) {
     lon: num(a.lon_deg),
     alt: num(a.alt_m),
     received: str(a.received),
-    // The doc says `stored` is always sent; only an explicit false means the write failed.
-    stored: a.stored !== false,
+    // "station": raised by the station from a reading; "robot": the robot's own warning.
+    source: str(a.source, 'station'),
+    robotTime: str(a.robot_time),
+    // Only an explicit false (alarm frames) or id 0 (snapshot) means the write failed.
+    stored: !unstored,
   };
 }
 
@@ -126,6 +161,8 @@ export class Store {
     this._alarmIds = new Set();
     this.alarmsKnown = 0; // distinct alarms received since hello (not reduced by ALARM_CAP)
     this.stats = null;
+    this.commands = [];  // newest first
+    this._commandById = new Map();
     // robot id → { newest: robot-clock s of its newest reading, series: Map(gas → SERIES) }
     // SERIES: { unit, t: [robot-clock s, ascending], v: [], latest, recvMs: browser ms of the last
     // reading, only ever compared with the browser's own clock }
@@ -206,6 +243,9 @@ export class Store {
       }
       this._trimAlarms();
     }
+    this.commands = [];
+    this._commandById = new Map();
+    if (Array.isArray(m.commands)) for (const c of m.commands) this._putCommand(cleanCommand(c));
     if (m.trajectories && typeof m.trajectories === 'object') {
       for (const [id, pts] of Object.entries(m.trajectories)) {
         const r = this.robots.get(id) || this._upsertRobot({ id });
@@ -291,6 +331,40 @@ export class Store {
     return a;
   }
 
+  // {"type":"command","command":COMMAND}: a new command or a state change. Frames on the socket
+  // are in order, so the frame's version always replaces ours. Returns the entry, or null.
+  applyCommand(m) {
+    return this._putCommand(cleanCommand(m.command));
+  }
+
+  // The 202 answer to our own POST. It races the `command` frames on the socket, which may
+  // already carry a later state, so it only adds a command not yet known.
+  addPostedCommand(c) {
+    const cmd = cleanCommand(c);
+    if (!cmd) return null;
+    return this._commandById.get(cmd.id) || this._putCommand(cmd);
+  }
+
+  _putCommand(cmd) {
+    if (!cmd) return null;
+    const old = this._commandById.get(cmd.id);
+    if (old) {
+      Object.assign(old, cmd);
+      return old;
+    }
+    this._commandById.set(cmd.id, cmd);
+    // Usually the newest: insert from the front.
+    let i = 0;
+    while (i < this.commands.length && this.commands[i].n > cmd.n) i++;
+    this.commands.splice(i, 0, cmd);
+    while (this.commands.length > COMMAND_CAP) this._commandById.delete(this.commands.pop().id);
+    return cmd;
+  }
+
+  command(id) {
+    return this._commandById.get(String(id)) || null;
+  }
+
   applyStats(m, browserMs = Date.now()) {
     this._clockSample(m.server_time, browserMs);
     this.stats = {
@@ -303,6 +377,9 @@ export class Store {
       alarmsTotal: num(m.alarms_total),
       liveClients: num(m.live_clients),
       droppedFrames: num(m.dropped_frames),
+      authFailures: num(m.auth_failures),
+      commandsSent: num(m.commands_sent),
+      warningsStored: num(m.warnings_stored),
     };
   }
 
@@ -337,6 +414,10 @@ export class Store {
         lastSeenMs: NaN,
         gas: {},
         gps: null,
+        status: null,
+        clockOffsetS: null, // station clock − robot clock
+        rttS: null,
+        warnings: null,     // robot-side warnings stored
         trail: [],
         box: emptyBox(),
         colour: this.colourOf(id),
@@ -357,6 +438,10 @@ export class Store {
     // any earlier gas frame on this ordered socket, so it replaces the map.
     if ('gas' in src) r.gas = cleanGasMap(src.gas);
     if ('gps' in src) r.gps = cleanGps(src.gps);
+    if ('status' in src) r.status = cleanStatus(src.status);
+    if ('clock_offset_s' in src) r.clockOffsetS = num(src.clock_offset_s);
+    if ('rtt_s' in src) r.rttS = num(src.rtt_s);
+    if ('warnings' in src) r.warnings = num(src.warnings);
     return r;
   }
 }

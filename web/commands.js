@@ -1,0 +1,126 @@
+// Robot commands: names, states and the POST that issues one (docs/live-protocol.md, "Commands").
+// Shared by the command panel, the command list and the map. No DOM.
+
+import { isNum } from './format.js';
+
+export const COMMAND_LABELS = {
+  stop: 'Stop',
+  return_home: 'Return home',
+  explore: 'Explore',
+  go_to_pose: 'Go to',
+  follow_path: 'Follow path',
+  set_thresholds: 'Set thresholds',
+};
+
+export function commandLabel(name) {
+  return COMMAND_LABELS[name] || name || '?';
+}
+
+// What a state means for the operator: still in progress, succeeded, failed, or withdrawn.
+const STATE_KIND = {
+  sent: 'pending',
+  accepted: 'pending',
+  running: 'pending',
+  done: 'ok',
+  rejected: 'bad',
+  failed: 'bad',
+  timeout: 'bad',
+  cancelled: 'off',
+};
+
+export function stateKind(state) {
+  return STATE_KIND[state] || 'off';
+}
+
+export function isActive(state) {
+  return stateKind(state) === 'pending';
+}
+
+const f2 = (v) => (isNum(v) ? v.toFixed(2) : '?');
+
+// One short line: enough to tell two commands apart in the list.
+export function argsSummary(name, args) {
+  const a = args && typeof args === 'object' ? args : {};
+  switch (name) {
+    case 'go_to_pose': {
+      const yaw = isNum(a.yaw_rad) ? `, yaw ${Math.round((a.yaw_rad * 180) / Math.PI)}°` : '';
+      return `x ${f2(a.x_m)}, y ${f2(a.y_m)} m${yaw}`;
+    }
+    case 'follow_path': {
+      const p = Array.isArray(a.path) ? a.path : [];
+      const last = p[p.length - 1];
+      const end = Array.isArray(last) ? ` to ${f2(last[0])}, ${f2(last[1])}` : '';
+      return `${p.length} point${p.length === 1 ? '' : 's'}${end}`;
+    }
+    case 'explore': {
+      const b = a.bounds;
+      return b && typeof b === 'object'
+        ? `x ${f2(b.min_x_m)}…${f2(b.max_x_m)}, y ${f2(b.min_y_m)}…${f2(b.max_y_m)}` : '';
+    }
+    case 'set_thresholds': {
+      const t = Array.isArray(a.thresholds) ? a.thresholds : [];
+      return t.map((x) => (x && typeof x.gas === 'string' ? x.gas : '?')).join(', ');
+    }
+    case 'stop':
+    case 'return_home':
+      return '';
+    default: {
+      const s = JSON.stringify(a);
+      return s === '{}' ? '' : s.length > 60 ? `${s.slice(0, 59)}…` : s;
+    }
+  }
+}
+
+const POST_TIMEOUT_MS = 8000;
+
+// POST /api/robots/ID/commands. Resolves (never rejects) to
+// { ok: true, command } or { ok: false, status, error, message, text } where `text` is what the
+// operator should read. status 0: no HTTP answer at all.
+export async function postCommand(robotId, command, args = {}, { timeoutMs = POST_TIMEOUT_MS } = {}) {
+  const ctrl = new AbortController();
+  const timer = setTimeout(() => ctrl.abort(), timeoutMs);
+  let res;
+  try {
+    res = await fetch(`/api/robots/${encodeURIComponent(robotId)}/commands`, {
+      method: 'POST',
+      headers: { 'content-type': 'application/json' },
+      body: JSON.stringify({ command, args }),
+      cache: 'no-store',
+      signal: ctrl.signal,
+    });
+  } catch (err) {
+    const timedOut = err && err.name === 'AbortError';
+    return failure(0, timedOut ? 'timeout' : 'network', String((err && err.message) || err));
+  } finally {
+    clearTimeout(timer);
+  }
+  let body = null;
+  try {
+    body = await res.json();
+  } catch {
+    /* not JSON: described by the status alone */
+  }
+  if (res.status === 202 && body && body.command && typeof body.command === 'object') {
+    return { ok: true, status: 202, command: body.command };
+  }
+  const error = body && typeof body.error === 'string' ? body.error : '';
+  const message = body && typeof body.message === 'string' ? body.message : '';
+  return failure(res.status, error, message);
+}
+
+function failure(status, error, message) {
+  return { ok: false, status, error, message, text: failureText(status, error, message) };
+}
+
+function failureText(status, error, message) {
+  if (status === 0 && error === 'timeout') {
+    // The station may have sent it: the list below will say.
+    return 'No answer from the station in time: check the command list before sending again';
+  }
+  if (status === 0) return 'Station unreachable: command not sent';
+  if (status === 409) return 'Robot not connected: command not sent';
+  if (status === 404) return 'The station does not know this robot: command not sent';
+  if (status === 403) return 'Refused by the station (request from another site)';
+  if (status === 400) return `Refused: ${message || error || 'bad command'}`;
+  return `Station error ${status}${message ? `: ${message}` : error ? `: ${error}` : ''}`;
+}
