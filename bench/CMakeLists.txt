@@ -7,3 +7,9 @@ if(benchmark_FOUND)
 else()
   message(STATUS "Google Benchmark not found: benchmarks are not built")
 endif()
+
+# Robot -> station -> dashboard latency over the real link (bench/link_latency.sh).
+add_executable(canary-link-bench link_latency.cc)
+target_link_libraries(canary-link-bench PRIVATE
+  canary_robot_link_client Boost::headers Boost::system Threads::Threads
+  nlohmann_json::nlohmann_json canary_warnings)

@@ -13,8 +13,12 @@ station=$!
 for _ in $(seq 100); do [ -s "$dir/port" ] && break; sleep 0.1; done
 port=$(cat "$dir/port")
 ids=$(seq -s, -f "ugv%g" 1 "$robots")
+mkdir -p "$dir/tokens"
+for id in ${ids//,/ }; do
+  build/bin/canary-station robots add "$id" --kind ugv --db "$dir/c.db" >"$dir/tokens/$id.token" 2>/dev/null
+done
 start=$(date +%s.%N)
-build/bin/canary-sim --station "ws://127.0.0.1:$port" --robots "$ids" --speed "$speed" \
+build/bin/canary-sim --station "ws://127.0.0.1:$port" --robots "$ids" --token-dir "$dir/tokens" --speed "$speed" \
   --duration "$duration" --seed 1 2>"$dir/sim.log"
 end=$(date +%s.%N)
 health=$(curl -s "http://127.0.0.1:$port/api/health")
@@ -26,6 +30,6 @@ robots, speed, duration, cpu = int(sys.argv[4]), float(sys.argv[5]), float(sys.a
 wall = end - start
 print(f"robots={robots} speed=x{speed:g} sim={duration:g}s wall={wall:.1f}s "
       f"accepted={h['messages_accepted']} rejected={h['messages_rejected']} "
-      f"rate={h['messages_accepted']/wall:.0f} msg/s scans={h['scans_inserted']} "
+      f"rate={h['messages_accepted']/wall:.0f} msg/s scans={h['scans_inserted']} shed={h['scans_shed']} "
       f"station_cpu={cpu:.1f}s ({100*cpu/wall:.0f}% of one core) alarms={h['alarms_total']}")
 PY

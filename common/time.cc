@@ -1,5 +1,6 @@
 #include "common/time.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -7,6 +8,10 @@
 namespace canary {
 
 Time FromUnixSeconds(double unix_s) {
+  // Beyond +-292 years from 1970 int64 nanoseconds overflow; NaN has no
+  // time. Callers validate ranges; this only keeps the conversion defined.
+  if (!std::isfinite(unix_s)) unix_s = 0;
+  unix_s = std::clamp(unix_s, -9.0e9, 9.0e9);
   // Whole and fractional seconds apart: a double holds ~16 digits, not the 19
   // of epoch nanoseconds.
   const double whole = std::floor(unix_s);
@@ -16,7 +21,18 @@ Time FromUnixSeconds(double unix_s) {
 }
 
 double ToUnixSeconds(Time t) {
-  return static_cast<double>(t.time_since_epoch().count()) * 1e-9;
+  // Whole seconds plus the fraction, each exact before the one rounding:
+  // ns * 1e-9 would round twice (1e-9 is not a double), so a stamp would
+  // drift by a unit in the last place each time it is decoded and
+  // re-encoded.
+  const int64_t ns = t.time_since_epoch().count();
+  int64_t whole = ns / 1'000'000'000;
+  int64_t frac = ns % 1'000'000'000;
+  if (frac < 0) {
+    frac += 1'000'000'000;
+    whole -= 1;
+  }
+  return static_cast<double>(whole) + static_cast<double>(frac) / 1e9;
 }
 
 std::string FormatIso8601(Time t) {

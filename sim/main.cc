@@ -164,6 +164,7 @@ struct SimRobot {
   sim::RobotWarnings warnings;
   double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0,
          next_status_s = 0;
+  uint64_t scans_sent = 0;
   // Commands arrive on the link's I/O thread; the model steps on this one.
   std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
   std::shared_ptr<std::vector<robot_link::Command>> inbox =
@@ -232,6 +233,7 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
   h.sensors.push_back({"laser0", "laser", "", "", ""});
   h.sensors.push_back({"compass0", "compass", "", "", ""});
   h.sensors.push_back({"imu0", "imu", "", "", ""});
+  h.sensors.push_back({"depth0", "depth", "", "", ""});
   h.sensors.push_back({"gps0", "gps", "", "", ""});
   for (const auto& s : model.gas_sensors()) {
     h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
@@ -407,8 +409,28 @@ int main(int argc, char** argv) {
       }
       if (sim_t >= r.next_scan_s) {
         r.next_scan_s += kScanPeriodS;
-        r.link->Send(
-            robot_link::LaserScanMessage{"laser0", r.model->ScanLaser()}, now);
+        mapping::LaserScan scan = r.model->ScanLaser();
+        // Once a second a depth camera's cloud of the walls ahead: the mine's
+        // walls are vertical, so the laser's hits stacked at four heights
+        // (base frame, float32 binary frame).
+        if (++r.scans_sent % 5 == 0) {
+          robot_link::PointCloud cloud;
+          cloud.sensor_id = "depth0";
+          for (std::size_t b = 0; b < scan.ranges_m.size(); b += 2) {
+            const float range = scan.ranges_m[b];
+            if (!std::isfinite(range) || range > 8.0f) continue;
+            const double a = scan.angle_min_rad +
+                             static_cast<double>(b) * scan.angle_increment_rad;
+            for (float z : {0.3f, 0.8f, 1.3f, 1.8f}) {
+              cloud.values.push_back(range * static_cast<float>(std::cos(a)));
+              cloud.values.push_back(range * static_cast<float>(std::sin(a)));
+              cloud.values.push_back(z);
+            }
+          }
+          if (!cloud.values.empty()) r.link->Send(std::move(cloud), now);
+        }
+        r.link->Send(robot_link::LaserScanMessage{"laser0", std::move(scan)},
+                     now);
       }
       if (sim_t >= r.next_gas_s) {
         r.next_gas_s += kGasPeriodS;

@@ -173,9 +173,9 @@ int main(int argc, char** argv) {
                 stamp);
       ++odoms;
     }
-    // As fast as the link takes it: let the queue drain now and then so
-    // nothing is dropped for want of room.
-    if (speed == 0 && (scans + odoms) % 64 == 0 && !link.Flush(30.0)) {
+    // As fast as the station takes it: now and then wait until it has
+    // decided everything sent (its ack), so nothing is dropped or shed.
+    if (speed == 0 && (scans + odoms) % 128 == 0 && !link.Flush(30.0)) {
       CANARY_LOG(Error) << "the station is not taking messages; giving up";
       break;
     }

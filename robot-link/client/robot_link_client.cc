@@ -198,6 +198,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   struct InFlight {
     Lane lane = Lane::kBulk;
     std::shared_ptr<const std::string> bytes;
+    uint64_t seq = 0;  // 0 for control messages.
   };
 
   // One TCP/WebSocket connection. Handlers hold it alive and compare it with
@@ -312,12 +313,16 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void UpdatePending() {
+    // Written but not yet acknowledged counts too: Flush() means "the
+    // station has decided everything" (canary-replay --speed 0 relies on it).
     pending_ = control_.size() + outbox_.size() + bulk_.size() +
-               (conn_ && conn_->writing ? 1 : 0);
+               (conn_ && conn_->writing ? 1 : 0) +
+               (acked_seq_ < last_written_seq_ ? 1 : 0);
     unacked_ = outbox_.size();
   }
 
   void OnAck(uint64_t seq) {
+    acked_seq_ = std::max(acked_seq_, seq);
     std::size_t popped = 0;
     while (!outbox_.empty() && outbox_.front().seq <= seq) {
       outbox_bytes_ -= outbox_.front().frame.size();
@@ -389,6 +394,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     if (conn != conn_) return;
     if (ec) return Fail(conn, "connect", ec);
     beast::get_lowest_layer(conn->ws).expires_never();
+    // A warning must not sit out Nagle's algorithm (up to 40 ms) behind
+    // the station's delayed ACK.
+    beast::error_code nodelay_ec;
+    beast::get_lowest_layer(conn->ws).socket().set_option(tcp::no_delay(true),
+                                                          nodelay_ec);
     auto timeouts =
         websocket::stream_base::timeout::suggested(beast::role_type::client);
     // Pings keep NATs and the station's idle timer happy, and reveal a dead
@@ -427,6 +437,10 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
          0,
          std::chrono::steady_clock::now()});
     outbox_written_ = 0;
+    // Bulk written on the dead link is gone either way; only what this link
+    // carries needs the station's ack.
+    last_written_seq_ = 0;
+    acked_seq_ = 0;
     DoRead(conn);
     MaybeWrite();
   }
@@ -495,11 +509,12 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       if (auto* reply = std::get_if<TimeReply>(&m.payload))
         reply->t3_s = std::max(reply->t2_s, ToUnixSeconds(Now()));
       return InFlight{Lane::kControl,
-                      std::make_shared<const std::string>(Encode(m))};
+                      std::make_shared<const std::string>(Encode(m)), 0};
     }
     if (outbox_written_ < outbox_.size()) {
-      return InFlight{Lane::kReliable, std::make_shared<const std::string>(
-                                           outbox_[outbox_written_++].frame)};
+      const auto& e = outbox_[outbox_written_++];
+      return InFlight{Lane::kReliable,
+                      std::make_shared<const std::string>(e.frame), e.seq};
     }
     const auto now = std::chrono::steady_clock::now();
     while (!bulk_.empty()) {
@@ -521,7 +536,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       }
       q.message.envelope.seq = TakeSeq();
       return InFlight{Lane::kBulk,
-                      std::make_shared<const std::string>(Encode(q.message))};
+                      std::make_shared<const std::string>(Encode(q.message)),
+                      q.message.envelope.seq};
     }
     return std::nullopt;
   }
@@ -535,6 +551,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       return;
     }
     conn->writing = true;
+    last_written_seq_ = std::max(last_written_seq_, next->seq);
     conn->in_flight = std::move(next);
     const auto& bytes = *conn->in_flight->bytes;
     conn->ws.text(bytes.size() < 4 ||
@@ -615,6 +632,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::size_t bulk_bytes_ = 0;
   uint64_t next_seq_ = 1;
   uint64_t reserved_seq_ = 0;
+  uint64_t last_written_seq_ = 0;  // On this connection.
+  uint64_t acked_seq_ = 0;         // Highest ack on this connection.
   std::string boot_id_;
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();

@@ -46,10 +46,14 @@ class FieldReader {
       return 0;
     }
     const double v = j->get<double>();
+    // A refused value is never handed back: callers may cast it.
     if (!std::isfinite(v)) {
       Fail(name, "must be finite");
-    } else if (v < min || v > max) {
+      return min;
+    }
+    if (v < min || v > max) {
       Fail(name, "out of range [" + Num(min) + ", " + Num(max) + "]");
+      return std::clamp(v, min, max);
     }
     return v;
   }
@@ -303,7 +307,7 @@ Result<Payload> DecodeLaserScan(FieldReader& r) {
         r.Fail("ranges_m", "has " + std::to_string(ranges->size()) +
                                " entries but the angles imply " +
                                std::to_string(static_cast<long long>(
-                                   std::min(expected, 1e12))));
+                                   std::clamp(expected, -1e12, 1e12))));
       }
       s.ranges_m.reserve(ranges->size());
       for (const Json& v : *ranges) {
@@ -653,10 +657,11 @@ Result<const Json*> DecodeEnvelope(const Json& root, RobotMessage& m,
   }
   if (seq != std::floor(seq))
     return MakeError("bad_envelope", "field 'seq' must be an integer");
-  if (stamp <= 0) return MakeError("bad_envelope", "field 'stamp' must be > 0");
   e.version = static_cast<int>(version);
   e.seq = static_cast<uint64_t>(seq);
   e.stamp = FromUnixSeconds(stamp);
+  if (e.stamp.time_since_epoch().count() <= 0)
+    return MakeError("bad_envelope", "field 'stamp' must be > 0");
   if (envelope_out != nullptr) *envelope_out = e;
   auto data_it = root.find("data");
   if (data_it == root.end() || !data_it->is_object()) {

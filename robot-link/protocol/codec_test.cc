@@ -443,5 +443,51 @@ TEST(CodecTest, ErrorFrameIsValidJsonEvenWithBinaryGarbage) {
                   .is_null());
 }
 
+// Found by the fuzzer: stamps drifted by an ulp per re-encode, and refused
+// values reached integer casts.
+TEST(CodecTest, ReencodingIsStableForAnyStamp) {
+  for (double stamp : {1797052180.6, 1797052180.123456789, 4102444800.0, 0.001,
+                       1234567890.987654}) {
+    Json j = Envelope("heading", {{"yaw_rad", 0.5}});
+    j["stamp"] = stamp;
+    auto first = Decode(j.dump());
+    ASSERT_TRUE(first.has_value()) << stamp;
+    const std::string once = Encode(*first);
+    auto second = Decode(once);
+    ASSERT_TRUE(second.has_value()) << once;
+    EXPECT_EQ(Encode(*second), once) << stamp;
+  }
+  Json tiny = Envelope("heading", {{"yaw_rad", 0.5}});
+  tiny["stamp"] = 1e-10;  // Rounds to 0 ns: no time at all.
+  EXPECT_EQ(ErrorCode(tiny), "bad_envelope");
+}
+
+TEST(CodecTest, RefusedNumbersNeverReachCasts) {
+  EXPECT_EQ(
+      ErrorCode(Envelope(
+          "gps",
+          {{"status", 1e10}, {"lat_deg", 0}, {"lon_deg", 0}, {"alt_m", 0}})),
+      "bad_field");
+  EXPECT_EQ(ErrorCode(Envelope("gps", {{"status", 0},
+                                       {"lat_deg", 0},
+                                       {"lon_deg", 0},
+                                       {"alt_m", 0},
+                                       {"covariance_type", -1e300}})),
+            "bad_field");
+  Json scan = GoodScan();
+  scan["angle_min_rad"] = 1;
+  scan["angle_max_rad"] = -1;
+  scan["angle_increment_rad"] = 1e-20;  // Implies -2e20 beams.
+  EXPECT_EQ(ErrorCode(Envelope("laser_scan", scan)), "bad_field");
+  auto frame = DecodeStationFrame(
+      R"({"v":1,"type":"command","command_id":"1","command":"stop","args":{},"issued":179705218440.2})");
+  ASSERT_FALSE(frame.has_value());
+  EXPECT_EQ(frame.error().code, "bad_field");
+  EXPECT_FALSE(
+      DecodeStationFrame(
+          R"({"v":1,"type":"welcome","version":"x","robot":"r","last_seq":0,"server_time":1e300})")
+          .has_value());
+}
+
 }  // namespace
 }  // namespace canary::robot_link

@@ -41,6 +41,9 @@ constexpr std::size_t kClockSamples = 8;
 // one still unanswered at a reconnect is resent if younger than the second.
 constexpr auto kCommandAnswerTimeout = std::chrono::seconds(10);
 constexpr auto kCommandResendWindow = std::chrono::seconds(60);
+// Scans queued for the pipeline beyond which older ones are shed (~20 ms of
+// mapping work at 300 us a scan).
+constexpr int kMaxQueuedScans = 64;
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -369,8 +372,16 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
   // pipeline for state.
   robot_link::Envelope envelope;
   auto decoded = robot_link::Decode(text, &envelope);
+  const bool is_scan =
+      decoded &&
+      std::holds_alternative<robot_link::LaserScanMessage>(decoded->payload);
+  if (is_scan) queued_scans_++;
   net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
-                        received]() mutable {
+                        received, is_scan]() mutable {
+    // Scans are the pipeline's costly work. With many queued behind this one
+    // it is stale before it is mapped: shed it, so the newer scans and
+    // every gas reading behind them do not wait (newest replaces oldest).
+    shed_this_scan_ = is_scan && --queued_scans_ >= kMaxQueuedScans;
     if (!decoded) {
       std::optional<uint64_t> seq;
       if (!envelope.robot.empty()) {
@@ -404,6 +415,7 @@ void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
   auto decoded = robot_link::DecodeBinary(bytes, &envelope);
   net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
                         received]() mutable {
+    shed_this_scan_ = false;
     if (!decoded) {
       Reject(session, decoded.error(),
              envelope.robot.empty() ? std::nullopt
@@ -640,6 +652,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
   }
   robot.boot_id = hello.boot_id;
+  // A robot whose software restarted with saved state keeps its boot (and
+  // sequence) but its odometry may start afresh: no speed check across it.
+  robot.last_raw_odometry.reset();
   robot.acked_seq = robot.last_seq;  // The welcome tells it.
   robot.view.kind = hello.kind;
   robot.view.connected = true;
@@ -778,6 +793,10 @@ std::optional<Pose3> Station::PoseAt(const RobotState& robot,
 
 void Station::HandleScan(RobotState& robot,
                          const robot_link::LaserScanMessage& msg) {
+  if (shed_this_scan_) {
+    counters_.scans_shed++;
+    return;
+  }
   const auto pose = PoseAt(robot, msg.scan.stamp);
   if (!pose) {
     counters_.scans_without_pose++;  // Nothing to place it with yet.
@@ -1322,6 +1341,7 @@ Json Station::HealthJson() const {
           {"storage_errors", counters_.storage_errors.load()},
           {"scans_inserted", counters_.scans_inserted.load()},
           {"scans_without_pose", counters_.scans_without_pose.load()},
+          {"scans_shed", counters_.scans_shed.load()},
           {"grid_tiles", grid_.tile_count()},
           {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
           {"dropped_frames", counters_.live_frames_dropped.load()},

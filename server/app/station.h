@@ -42,6 +42,7 @@ struct StationCounters {
   std::atomic<uint64_t> storage_errors{0};
   std::atomic<uint64_t> scans_inserted{0};
   std::atomic<uint64_t> scans_without_pose{0};
+  std::atomic<uint64_t> scans_shed{0};  // Skipped under overload.
   std::atomic<uint64_t> grid_cells_dropped{0};
   std::atomic<uint64_t> live_frames_dropped{0};
   std::atomic<uint64_t> auth_failures{0};
@@ -207,6 +208,8 @@ class Station : public WebSocketHandler,
   };
   std::map<int64_t, ActiveCommand> active_commands_;  // Not final yet.
   std::unique_ptr<class TrafficCapture> capture_;
+  std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
+  bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
   std::map<std::string, uint64_t> rejected_by_code_;
   StationCounters counters_;
 };

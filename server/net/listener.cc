@@ -70,6 +70,10 @@ void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
     });
     return;
   }
+  // Small frames (acks, alarms, gas readings) must not wait for Nagle's
+  // algorithm to meet the peer's delayed ACK: that is 40 ms per frame.
+  beast::error_code nodelay_ec;
+  socket.set_option(tcp::no_delay(true), nodelay_ec);
   std::make_shared<HttpSession>(std::move(socket), context_)->Run();
   DoAccept();
 }

@@ -1,23 +1,59 @@
-// Fuzzes the robot-link decoder: any bytes must give a message or an error,
-// never a crash, a hang or undefined behaviour; a decoded message must encode
-// and decode again to the same type.
+// Fuzzes the station's robot-link decoders, for text frames (Decode) and
+// binary frames (DecodeBinary, "CNRY" + header length + JSON header + blob).
+// Every input goes to both: a stray byte string must be refused by either,
+// and the magic and the JSON syntax decide which one gets far. Invariants:
+// no crash, hang or undefined behaviour; a refusal carries a code; a decoded
+// message re-encodes (Encode) to bytes that decode again and encode to the
+// same bytes (round-trip stability).
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
+#include <string>
 #include <string_view>
 
 #include "robot-link/protocol/codec.h"
+#include "tests/fuzz/fuzz_check.h"
+
+namespace {
+
+using namespace canary::robot_link;
+using canary::fuzz::Fail;
+
+void Check(std::string_view bytes, bool binary) {
+  Envelope envelope;
+  envelope.seq = 0;
+  auto decoded =
+      binary ? DecodeBinary(bytes, &envelope) : Decode(bytes, &envelope);
+  if (!decoded) {
+    if (decoded.error().code.empty()) Fail("error without a code", bytes);
+    // The error frame for it must be encodable whatever the message says.
+    (void)EncodeError(decoded.error(), envelope.seq);
+    return;
+  }
+  const RobotMessage& m = *decoded;
+  if (IsBinary(m.payload) != binary)
+    Fail(binary ? "DecodeBinary returned a text type"
+                : "Decode returned a binary type",
+         bytes);
+  if (envelope.seq != m.envelope.seq || envelope.type != m.envelope.type)
+    Fail("envelope_out differs from the decoded envelope", bytes);
+  const std::string once = Encode(m);
+  auto again = binary ? DecodeBinary(once) : Decode(once);
+  if (!again) {
+    const std::string why = again.error().code + ": " + again.error().message;
+    Fail("the re-encoded message does not decode", once, why);
+  }
+  if (again->payload.index() != m.payload.index())
+    Fail("the re-encoded message decodes to another type", once);
+  const std::string twice = Encode(*again);
+  if (twice != once)
+    Fail("encode(decode(encode(x))) != encode(x)", once, twice);
+}
+
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string_view text(reinterpret_cast<const char*>(data), size);
-  auto decoded = canary::robot_link::Decode(text);
-  if (!decoded) {
-    if (decoded.error().code.empty()) std::abort();
-    // The error frame for it must be encodable whatever the message says.
-    (void)canary::robot_link::EncodeError(decoded.error(), std::nullopt);
-    return 0;
-  }
-  auto again = canary::robot_link::Decode(canary::robot_link::Encode(*decoded));
-  if (!again || again->payload.index() != decoded->payload.index()) std::abort();
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  Check(bytes, /*binary=*/false);
+  Check(bytes, /*binary=*/true);
   return 0;
 }

@@ -274,6 +274,14 @@ TEST(RobotLinkV1Test, TheSimulatorObeysCommandsAndReportsStatus) {
             0);
   const Json status = RobotJson(station, "ugv1")["status"];
   EXPECT_EQ(status["mode"], "autonomous") << status.dump();
+  // Its depth camera's clouds arrive as binary frames once a second.
+  EXPECT_GE(WaitUntil(
+                [&] {
+                  return RobotJson(station, "ugv1")["point_clouds"].get<int>() >
+                         0;
+                },
+                10),
+            0);
   EXPECT_GT(status["battery_pct"].get<double>(), 90);
   auto post = [&](const std::string& body) {
     auto r = HttpPost(station.port(), "/api/robots/ugv1/commands", body);

@@ -1,0 +1,263 @@
+// canary-link-bench: robot -> station -> dashboard latency and throughput
+// over the real robot link. N robots (RobotLinkClient, as a real robot would
+// link it) send at realistic rates: odometry, laser scans and gas readings;
+// one dashboard client on /live receives the station's `gas` frames. Each
+// probe reading carries a unique value, so its latency is the time from
+// Send() on the robot side to the frame arriving at the dashboard.
+// Usage: see kUsage; bench/link_latency.sh runs a station and this.
+#include <algorithm>
+#include <atomic>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "robot-link/client/robot_link_client.h"
+
+namespace {
+
+using namespace canary;
+using Clock = std::chrono::steady_clock;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = boost::asio::ip::tcp;
+
+const char* kUsage = R"(canary-link-bench: robot -> station -> dashboard latency
+
+Usage: canary-link-bench --station ws://HOST:PORT --token-dir DIR [options]
+  --robots N      robots ugv1..ugvN, each provisioned with DIR/ugvK.token (default 4)
+  --duration S    seconds of sending (default 20)
+  --laser-hz F    laser scans per second per robot (default 20)
+  --beams B       beams per scan (default 361)
+  --odom-hz F     odometry per second per robot (default 50)
+  --gas-hz F      gas readings per second per robot (default 5)
+)";
+
+struct Args {
+  std::string station;
+  std::string token_dir;
+  int robots = 4;
+  double duration_s = 20, laser_hz = 20, odom_hz = 50, gas_hz = 5;
+  int beams = 361;
+};
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(
+      v.size() - 1, static_cast<std::size_t>(std::ceil(p * v.size()) - 1));
+  return v[i];
+}
+
+Time WallNow() {
+  return std::chrono::time_point_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--station")
+      a.station = v;
+    else if (k == "--token-dir")
+      a.token_dir = v;
+    else if (k == "--robots")
+      a.robots = std::stoi(v);
+    else if (k == "--duration")
+      a.duration_s = std::stod(v);
+    else if (k == "--laser-hz")
+      a.laser_hz = std::stod(v);
+    else if (k == "--beams")
+      a.beams = std::stoi(v);
+    else if (k == "--odom-hz")
+      a.odom_hz = std::stod(v);
+    else if (k == "--gas-hz")
+      a.gas_hz = std::stod(v);
+    else {
+      std::cerr << kUsage;
+      return 2;
+    }
+  }
+  auto url = robot_link::ParseWsUrl(a.station);
+  if (!url || a.token_dir.empty() || a.robots < 1 || a.beams < 2) {
+    std::cerr << kUsage;
+    return 2;
+  }
+
+  // Probe send times: [robot][k], steady clock; received latencies.
+  std::mutex mutex;
+  std::vector<std::vector<Clock::time_point>> sent(a.robots);
+  std::vector<double> latencies_ms;
+  std::atomic<bool> stop_live{false};
+  std::atomic<uint64_t> live_frames{0};
+
+  // The dashboard.
+  boost::asio::io_context ioc;
+  websocket::stream<beast::tcp_stream> live(ioc);
+  tcp::resolver resolver(ioc);
+  live.next_layer().connect(*resolver.resolve(url->host, url->port).begin());
+  live.handshake(url->host + ":" + url->port, "/live");
+  live.read_message_max(128 << 20);
+  std::thread live_thread([&] {
+    beast::flat_buffer buffer;
+    while (!stop_live) {
+      beast::error_code ec;
+      live.read(buffer, ec);
+      if (ec) break;
+      const auto now = Clock::now();
+      live_frames++;
+      const std::string text = beast::buffers_to_string(buffer.data());
+      buffer.consume(buffer.size());
+      if (text.find("\"type\":\"gas\"") == std::string::npos) continue;
+      const auto j = nlohmann::json::parse(text, nullptr, false);
+      if (j.is_discarded() || j.value("gas", "") != "Ar") continue;
+      const std::string robot = j.value("robot", "");
+      const int r = std::atoi(robot.c_str() + 3) - 1;
+      const auto k = static_cast<std::size_t>(j.value("value", -1.0));
+      std::lock_guard<std::mutex> lock(mutex);
+      if (r >= 0 && r < a.robots && k < sent[r].size()) {
+        latencies_ms.push_back(
+            std::chrono::duration<double, std::milli>(now - sent[r][k])
+                .count());
+      }
+    }
+  });
+
+  std::vector<std::unique_ptr<robot_link::RobotLinkClient>> clients;
+  for (int r = 0; r < a.robots; ++r) {
+    const std::string id = "ugv" + std::to_string(r + 1);
+    std::ifstream in(a.token_dir + "/" + id + ".token");
+    robot_link::RobotLinkClientOptions o;
+    o.station = *url;
+    o.robot_id = id;
+    in >> o.hello.token;
+    o.hello.sensors = {{"odom", "odometry", "", "", ""},
+                       {"laser0", "laser", "", "", ""},
+                       {"probe", "gas", "Ar", "ppm", "other"}};
+    o.hello.software = "canary-link-bench";
+    clients.push_back(std::make_unique<robot_link::RobotLinkClient>(o));
+    if (auto st = clients.back()->Start(); !st) {
+      std::cerr << st.error().message << "\n";
+      return 2;
+    }
+  }
+  // Wait for every robot to be linked.
+  for (int i = 0; i < 100; ++i) {
+    bool all = true;
+    for (auto& c : clients) all = all && c->stats().connected;
+    if (all) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+
+  mapping::LaserScan scan;
+  scan.angle_min_rad = -std::numbers::pi;
+  scan.angle_max_rad = std::numbers::pi;
+  scan.angle_increment_rad = 2 * std::numbers::pi / (a.beams - 1);
+  scan.range_min_m = 0.1;
+  scan.range_max_m = 30;
+  scan.scan_time_s = 1 / a.laser_hz;
+  for (int i = 0; i < a.beams; ++i)
+    scan.ranges_m.push_back(3.0f +
+                            2.0f * std::sin(0.1f * static_cast<float>(i)));
+
+  struct Next {
+    Clock::time_point odom, laser, gas;
+  };
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::milliseconds(
+                               static_cast<int64_t>(a.duration_s * 1000));
+  std::vector<Next> next(a.robots);
+  for (int r = 0; r < a.robots; ++r) {
+    // Robots out of phase, as a real fleet is.
+    const auto phase = std::chrono::microseconds(r * 7919 % 20000);
+    next[r] = {start + phase, start + phase, start + phase};
+  }
+  auto period = [](double hz) {
+    return std::chrono::nanoseconds(static_cast<int64_t>(1e9 / hz));
+  };
+  uint64_t messages = 0;
+  double t_s = 0;
+  while (true) {
+    const auto now = Clock::now();
+    if (now >= end) break;
+    Clock::time_point soonest = end;
+    for (int r = 0; r < a.robots; ++r) {
+      auto& n = next[r];
+      auto& c = *clients[r];
+      if (now >= n.odom) {
+        t_s += 0.001;
+        c.Send(robot_link::Odometry{std::fmod(t_s, 50.0), 1.0, 0, 0.1, 0.5, 0},
+               WallNow());
+        n.odom += period(a.odom_hz);
+        messages++;
+      }
+      if (now >= n.laser) {
+        c.Send(robot_link::LaserScanMessage{"laser0", scan}, WallNow());
+        n.laser += period(a.laser_hz);
+        messages++;
+      }
+      if (now >= n.gas) {
+        double k;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          k = static_cast<double>(sent[r].size());
+          sent[r].push_back(Clock::now());
+        }
+        c.Send(robot_link::GasReading{"probe", "Ar", k, "ppm", "other"},
+               WallNow());
+        n.gas += period(a.gas_hz);
+        messages++;
+      }
+      soonest = std::min({soonest, n.odom, n.laser, n.gas});
+    }
+    std::this_thread::sleep_until(soonest);
+  }
+  const double send_s =
+      std::chrono::duration<double>(Clock::now() - start).count();
+  bool delivered = true;
+  uint64_t bulk_dropped = 0, wire_sent = 0;
+  for (auto& c : clients) {
+    delivered = c->Flush(10) && delivered;
+    const auto s = c->stats();
+    bulk_dropped += s.dropped;
+    wire_sent += s.sent;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // Last frames.
+  for (auto& c : clients) c->Stop();
+  stop_live = true;
+  beast::error_code ec;
+  live.next_layer().socket().shutdown(tcp::socket::shutdown_both, ec);
+  live_thread.join();
+
+  std::size_t probes = 0;
+  for (const auto& v : sent) probes += v.size();
+  std::lock_guard<std::mutex> lock(mutex);
+  std::printf(
+      "robots=%d laser=%gHz x %d beams odom=%gHz gas=%gHz duration=%.1fs\n"
+      "  offered %llu msgs (%.0f msg/s), written %llu, bulk dropped %llu\n"
+      "  gas probes %zu, seen on the dashboard %zu; latency ms p50 %.2f p90 "
+      "%.2f p99 %.2f max %.2f; all reliable acknowledged: %s\n",
+      a.robots, a.laser_hz, a.beams, a.odom_hz, a.gas_hz, send_s,
+      static_cast<unsigned long long>(messages), messages / send_s,
+      static_cast<unsigned long long>(wire_sent),
+      static_cast<unsigned long long>(bulk_dropped), probes,
+      latencies_ms.size(), Percentile(latencies_ms, 0.5),
+      Percentile(latencies_ms, 0.9), Percentile(latencies_ms, 0.99),
+      Percentile(latencies_ms, 1.0), delivered ? "yes" : "NO");
+  return delivered && latencies_ms.size() == probes ? 0 : 1;
+}
