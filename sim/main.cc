@@ -458,7 +458,8 @@ int main(int argc, char** argv) {
               *warnings_log
                   << "{\"robot\":\"" << r.id
                   << "\",\"stamp\":" << std::to_string(ToUnixSeconds(now))
-                  << ",\"gas\":\"" << w->gas << "\",\"level\":\"" << w->level
+                  << ",\"sim_s\":" << sim_t << ",\"gas\":\"" << w->gas
+                  << "\",\"level\":\"" << w->level
                   << "\",\"value\":" << w->value << "}" << std::endl;
             }
           }

@@ -360,6 +360,36 @@ std::size_t LineCount(const std::filesystem::path& file) {
   return n;
 }
 
+TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCut) {
+  StationProcess station;
+  const auto warnings = station.dir() / "warnings.jsonl";
+  // The links of two robots are down from 120 s to 200 s of simulated time
+  // (20 x real time), while both gas sources set off warnings.
+  auto sim = station.StartSim(
+      {"--robots", "ugv1,ugv2", "--speed", "20", "--duration", "300", "--seed",
+       "5", "--link-outage", "120,80", "--warnings-log", warnings.string()});
+  ASSERT_EQ(sim->Wait(90), 0) << "not every warning was acknowledged";
+  const auto logged = LoggedWarnings(warnings);
+  const auto stored = StoredWarnings(station);
+  std::size_t total = 0;
+  for (const auto& [key, n] : logged) {
+    total += static_cast<std::size_t>(n);
+    EXPECT_EQ(stored.count(key) ? stored.at(key) : 0, n) << key;
+  }
+  EXPECT_EQ(stored.size(), logged.size());
+  EXPECT_GE(total, 4u);
+  for (const auto& [key, n] : stored) EXPECT_EQ(n, 1) << key;
+  // Some of them were raised while the link was down and came afterwards.
+  int during_outage = 0;
+  std::ifstream in(warnings);
+  std::string line;
+  while (std::getline(in, line)) {
+    const double sim_s = Json::parse(line)["sim_s"].get<double>();
+    if (sim_s >= 120 && sim_s < 200) during_outage++;
+  }
+  EXPECT_GT(during_outage, 0);
+}
+
 TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCutAndARestart) {
   StationProcess first;
   const auto warnings = first.dir() / "warnings.jsonl";
