@@ -98,6 +98,38 @@ TEST(ReplayTest, MitCsailLogBecomesAMap) {
   EXPECT_GT(free_cells, 10 * occupied);  // Mostly floor, walls as thin lines.
 }
 
+TEST(ReplayTest, EurocStereoPairsTravelAsBinaryFrames) {
+  const std::string mav0 =
+      testing::DatasetPath("vision/euroc_v1_01/micro_static/mav0");
+  if (!std::filesystem::exists(mav0)) GTEST_SKIP() << "no dataset at " << mav0;
+  std::uintmax_t bytes = 0;
+  int files = 0;
+  for (const char* cam : {"cam0", "cam1"}) {
+    for (const auto& f :
+         std::filesystem::directory_iterator(mav0 + "/" + cam + "/data")) {
+      bytes += f.file_size();
+      files++;
+    }
+  }
+  StationProcess station;
+  station.Provision("mav1", "uav");
+  testing::ChildProcess replay(
+      testing::BinDir() + "/canary-replay",
+      {"--stereo", mav0, "--station",
+       "ws://127.0.0.1:" + std::to_string(station.port()), "--robot", "mav1",
+       "--kind", "uav", "--speed", "0", "--token-file",
+       (station.token_dir() / "mav1.token").string()},
+      (station.dir() / "replay.log").string());
+  ASSERT_EQ(replay.Wait(60), 0) << station.log();
+  const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
+  ASSERT_EQ(robots["robots"].size(), 1u);
+  const Json& r = robots["robots"][0];
+  EXPECT_EQ(r["kind"], "uav");
+  EXPECT_EQ(r["stereo_frames"], files / 2);  // Every pair, whole.
+  EXPECT_EQ(r["bulk_bytes"], bytes);
+  EXPECT_EQ(r["messages_rejected"], 0);
+}
+
 TEST(ReplayTest, RefusesAMissingLogAndBadArguments) {
   StationProcess station;
   const std::string url = "ws://127.0.0.1:" + std::to_string(station.port());

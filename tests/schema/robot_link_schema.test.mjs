@@ -94,6 +94,10 @@ before(() => {
     const token = add.stdout.trim();
     assert.match(token, /^\S{16,128}$/, `robots add printed the token alone: ${JSON.stringify(add.stdout)}`);
     writeFileSync(join(dir, 'tokens', 'ugv1.token'), token);
+    const uav = spawnSync(join(binDir, 'canary-station'), ['robots', 'add', 'mav1', '--kind', 'uav', '--db', db],
+      { encoding: 'utf8', timeout: 15000 });
+    assert.equal(uav.status, 0, `robots add mav1 failed: ${uav.stderr}`);
+    writeFileSync(join(dir, 'tokens', 'mav1.token'), uav.stdout.trim());
   } catch (e) {
     failed = true;
     throw e;
@@ -130,6 +134,17 @@ test('every frame between the station and the simulator matches the schemas', as
     const simExit = await within(sim.exit, 120000, 'the simulator to finish');
     assert.deepEqual(simExit, { code: 0, signal: null }, `simulator exit\n${logTail('sim.log')}`);
 
+    // Real stereo pairs (EuRoC, ../shared/datasets) as binary stereo_frame messages.
+    const mav0 = join(process.env.CANARY_SOURCE_DIR || '', '..', 'shared', 'datasets', 'vision',
+      'euroc_v1_01', 'micro_static', 'mav0');
+    if (existsSync(mav0)) {
+      const replay = start('canary-replay', ['--stereo', mav0, '--station', `ws://127.0.0.1:${port}`,
+        '--robot', 'mav1', '--kind', 'uav', '--speed', '0', '--token-file',
+        join(dir, 'tokens', 'mav1.token')], 'replay.log');
+      const replayExit = await within(replay.exit, 60000, 'the stereo replay to finish');
+      assert.deepEqual(replayExit, { code: 0, signal: null }, `replay exit\n${logTail('replay.log')}`);
+    }
+
     station.kill('SIGTERM');
     const exit = await within(stationExit, 15000, 'the station to stop after SIGTERM');
     assert.deepEqual(exit, { code: 0, signal: null }, `station exit\n${logTail('station.log')}`);
@@ -142,7 +157,7 @@ test('every frame between the station and the simulator matches the schemas', as
     assert.deepEqual(result.badLines, [], 'every capture line is a JSON record');
     assert.deepEqual(result.badRecords, [], 'every capture record has dir, t, session and a frame');
     const expected = {
-      rx: ['hello', 'heartbeat', 'time_reply', 'status', 'odometry', 'laser_scan', 'heading', 'gas', 'command_state', 'imu', 'gps', 'point_cloud'],
+      rx: ['hello', 'heartbeat', 'time_reply', 'status', 'odometry', 'laser_scan', 'heading', 'gas', 'command_state', 'imu', 'gps', 'point_cloud', 'stereo_frame'],
       tx: ['welcome', 'ack', 'time_sync', 'command'],
     };
     const missing = [];
