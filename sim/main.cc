@@ -207,6 +207,13 @@ void Execute(SimRobot& r, const robot_link::Command& c) {
                 sim::MakeWarningThresholds(t.gas, t.unit, t.a1, t.a2, t.idlh));
           }
           const auto st = r.warnings.SetThresholds(list);
+          if (st) {
+            r.link->Send(
+                robot_link::CommandStateReport{
+                    c.command_id, robot_link::CommandState::kAccepted, "",
+                    std::nullopt},
+                r.model->Now());
+          }
           r.link->Send(
               robot_link::CommandStateReport{
                   c.command_id,

@@ -308,6 +308,17 @@ Status StationStore::UpdateCommand(const CommandRecord& c) {
   return stmt->Run();
 }
 
+Result<int64_t> StationStore::ExpireUnansweredCommands(
+    Time now, std::string_view message) {
+  auto stmt = db_.Prepare(
+      "UPDATE commands SET state = 'timeout', message = ?, updated_ns = ? "
+      "WHERE state = 'sent'");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, message).Bind(2, ToNs(now));
+  if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+  return db_.Changes();
+}
+
 Result<std::vector<CommandRecord>> StationStore::ListCommands(
     std::string_view robot, int64_t limit) {
   limit = std::clamp<int64_t>(limit, 1, 1000);

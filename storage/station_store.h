@@ -90,6 +90,9 @@ class StationStore {
   Result<int64_t> InsertCommand(const CommandRecord& command);
   // Updates state, message, progress and updated of command 'command.id'.
   Status UpdateCommand(const CommandRecord& command);
+  // Commands still "sent" (never answered) become "timeout" with 'message';
+  // the number changed. For a station that starts after a stop.
+  Result<int64_t> ExpireUnansweredCommands(Time now, std::string_view message);
   // Newest first; all robots when 'robot' is empty. 'limit' 1..1000.
   Result<std::vector<CommandRecord>> ListCommands(std::string_view robot,
                                                   int64_t limit);

@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -46,6 +47,16 @@ Status WriteAtomically(const std::string& path, const std::string& text,
   ::close(fd);
   if (::rename(tmp.c_str(), path.c_str()) != 0)
     return IoError("cannot rename", tmp);
+  if (sync) {
+    // The rename itself is only durable once the directory is.
+    const std::string dir = std::filesystem::path(path).parent_path().string();
+    const int dfd = ::open(dir.empty() ? "." : dir.c_str(),
+                           O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dfd < 0) return IoError("cannot open", dir);
+    const int rc = ::fsync(dfd);
+    ::close(dfd);
+    if (rc != 0) return IoError("cannot sync", dir);
+  }
   return OkStatus();
 }
 
@@ -107,11 +118,13 @@ Result<OutboxStore> OutboxStore::Open(const std::string& dir,
       s.lines_in_log_++;
       // A torn last line (power cut mid-append) fails to decode: skipped.
       auto m = Decode(line);
-      if (!m || m->envelope.robot != robot_id ||
-          m->envelope.seq > s.reserved_) {
+      if (!m || m->envelope.robot != robot_id) {
         s.skipped_++;
         continue;
       }
+      // An entry beyond the reservation means the state file went back
+      // (restored, or its last write lost): trust the log.
+      s.reserved_ = std::max(s.reserved_, m->envelope.seq);
       if (m->envelope.seq <= s.acked_) continue;
       if (!s.loaded_.empty() && m->envelope.seq <= s.loaded_.back().seq) {
         s.skipped_++;
@@ -149,6 +162,7 @@ Status OutboxStore::Append(const OutboxEntry& entry) {
   const int fd =
       ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
   if (fd < 0) return IoError("cannot open", path);
+  const off_t old_size = ::lseek(fd, 0, SEEK_END);
   std::string line = entry.frame;
   line.push_back('\n');
   std::size_t done = 0;
@@ -156,7 +170,14 @@ Status OutboxStore::Append(const OutboxEntry& entry) {
     const ssize_t n = ::write(fd, line.data() + done, line.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
+      // Take back a partial line, or the next append would share it and
+      // both would be unreadable after a restart.
+      const int saved_errno = errno;
+      if (old_size >= 0 && ::ftruncate(fd, old_size) != 0) {
+        // Nothing more to do: the error below is the one that matters.
+      }
       ::close(fd);
+      errno = saved_errno;
       return IoError("cannot append to", path);
     }
     done += static_cast<std::size_t>(n);

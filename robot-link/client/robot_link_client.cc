@@ -80,6 +80,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     boot_id_ = store_->boot_id();
     next_seq_ = store_->first_free_seq();
     reserved_seq_ = next_seq_ - 1;
+    run_first_seq_ = next_seq_;
     for (auto& e : store_->TakeLoaded()) {
       outbox_bytes_ += e.frame.size();
       outbox_.push_back(std::move(e));
@@ -106,8 +107,12 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void Enqueue(Payload payload, Time stamp) {
     // After Stop() nobody runs the io_context: posting would only pile up.
     if (stopped_) return;
+    posted_++;  // Counted until Add() has it, so Flush() cannot miss it.
     net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
-                     stamp]() mutable { self->Add(std::move(p), stamp); });
+                     stamp]() mutable {
+      self->Add(std::move(p), stamp);
+      self->posted_--;
+    });
   }
 
   void Shutdown() {
@@ -150,7 +155,9 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     s.boot_id = boot_id_;
     return s;
   }
-  bool Idle() const { return connected_ && pending_ == 0; }
+  // Linked (welcomed, not just connected), nothing posted, queued, on the
+  // wire or unacknowledged.
+  bool Idle() const { return welcomed_ && posted_ == 0 && pending_ == 0; }
 
   void set_on_frame(std::function<void(const std::string&)> cb) {
     std::lock_guard<std::mutex> lock(callback_mutex_);
@@ -176,6 +183,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
           beast::get_lowest_layer(conn->ws).socket().close(ignored);
         }
         self->conn_.reset();
+        self->outbox_written_ = 0;
+        self->welcomed_ = false;
         self->UpdatePending();
       } else {
         CANARY_LOG(Info) << "robot " << self->options_.robot_id
@@ -293,13 +302,15 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
            (outbox_bytes_ > options_.max_outbox_bytes && outbox_.size() > 1)) {
       // The oldest gas reading goes; warnings and command states only when
       // nothing else is left. Never one that is on the wire.
-      std::size_t victim = outbox_written_;
+      std::size_t victim = outbox_.size();
       for (std::size_t i = outbox_written_; i < outbox_.size(); ++i) {
         if (outbox_[i].droppable) {
           victim = i;
           break;
         }
       }
+      // No gas reading left to give up: the outbox grows past its bound
+      // rather than lose a warning or a command state.
       if (victim >= outbox_.size()) break;
       outbox_bytes_ -= outbox_[victim].frame.size();
       outbox_.erase(outbox_.begin() + static_cast<std::ptrdiff_t>(victim));
@@ -333,6 +344,44 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     if (popped > 0 && store_) {
       if (auto st = store_->Acked(seq, outbox_); !st) StorageError(st);
     }
+    UpdatePending();
+  }
+
+  // The station's last decided seq for our boot. Normally at most what we
+  // have sent; at or above our counter means our sequence went back (a state
+  // directory restored from an old copy, a reservation lost to a full disk):
+  // jump past it and renumber what this run numbered and has not had
+  // acknowledged, or the station would take it for resends.
+  void OnWelcome(uint64_t last_seq) {
+    if (last_seq < next_seq_) return OnAck(last_seq);
+    CANARY_LOG(Error) << "robot " << options_.robot_id
+                      << ": the station has decided up to seq " << last_seq
+                      << ", beyond our counter " << next_seq_
+                      << "; renumbering what this run has pending";
+    next_seq_ = last_seq + 1;
+    bool renumbered = false;
+    for (auto& e : outbox_) {
+      if (e.seq < run_first_seq_) continue;  // From an earlier run: kept.
+      auto m = Decode(e.frame);
+      if (!m) continue;
+      m->envelope.seq = TakeSeq();
+      e.seq = m->envelope.seq;
+      e.frame = Encode(*m);
+      renumbered = true;
+    }
+    if (renumbered && store_) {
+      if (auto st = store_->Rewrite(outbox_); !st) StorageError(st);
+    }
+    // Entries of earlier runs up to last_seq were decided.
+    std::size_t popped = 0;
+    while (!outbox_.empty() && outbox_.front().seq <= last_seq &&
+           outbox_.front().seq < run_first_seq_) {
+      outbox_bytes_ -= outbox_.front().frame.size();
+      outbox_.pop_front();
+      popped++;
+    }
+    outbox_written_ -= std::min(outbox_written_, popped);
+    acked_seq_ = std::max(acked_seq_, last_seq);
     UpdatePending();
   }
 
@@ -419,8 +468,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     if (conn != conn_) return;
     if (ec) return Fail(conn, "handshake", ec);
     connected_ = true;
+    welcomed_ = false;
     connects_++;
-    failures_in_a_row_ = 0;
     CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
                      << options_.station.host << ":" << options_.station.port
                      << options_.station.path;
@@ -467,7 +516,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     } else if (const auto* ack = std::get_if<Ack>(&*frame)) {
       OnAck(ack->seq);
     } else if (const auto* welcome = std::get_if<Welcome>(&*frame)) {
-      OnAck(welcome->last_seq);
+      // Backoff restarts only once the station took us (a refused token
+      // keeps backing off).
+      failures_in_a_row_ = 0;
+      OnWelcome(welcome->last_seq);
+      welcomed_ = true;
     } else if (const auto* sync = std::get_if<TimeSync>(&*frame)) {
       // t3 is filled in when the reply is written.
       control_.push_back(
@@ -585,6 +638,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   // complete and see they are stale) and try again after a pause.
   void Fail(const ConnPtr& conn, const char* what, beast::error_code ec) {
     connected_ = false;
+    welcomed_ = false;
+    if (conn == conn_) outbox_written_ = 0;  // All of it goes again.
     if (stopping_) return;
     // Exponential backoff with jitter, so a fleet that lost the station at
     // the same moment does not come back in lockstep.
@@ -633,6 +688,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   uint64_t next_seq_ = 1;
   uint64_t reserved_seq_ = 0;
   uint64_t last_written_seq_ = 0;  // On this connection.
+  uint64_t run_first_seq_ = 1;     // The first seq this process numbered.
   uint64_t acked_seq_ = 0;         // Highest ack on this connection.
   std::string boot_id_;
   const std::chrono::steady_clock::time_point started_ =
@@ -649,6 +705,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::mt19937_64 fault_rng_{options_.fault_seed};
   std::uniform_real_distribution<double> fault_uniform_{0.0, 1.0};
   std::atomic<bool> connected_{false};
+  std::atomic<bool> welcomed_{false};  // On the current connection.
+  std::atomic<std::size_t> posted_{0};
   std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
       connects_{0}, fault_dropped_{0}, outbox_dropped_{0}, outbox_loaded_{0},

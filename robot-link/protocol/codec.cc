@@ -400,7 +400,7 @@ Result<Payload> DecodeGps(FieldReader& r) {
   f.lat_deg = r.Number("lat_deg", -90, 90);
   f.lon_deg = r.Number("lon_deg", -180, 180);
   f.alt_m = r.Number("alt_m", -1e4, 1e5);
-  f.covariance_type = static_cast<int>(r.Number("covariance_type", 0, 3, 0.0));
+  f.covariance_type = static_cast<int>(r.Integer("covariance_type", 0, 3, 0));
   if (const Json* cov = r.Find("position_covariance_m2", false)) {
     if (!cov->is_array() || cov->size() != 9) {
       r.Fail("position_covariance_m2", "must be an array of 9 numbers");

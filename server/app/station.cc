@@ -44,6 +44,7 @@ constexpr auto kCommandResendWindow = std::chrono::seconds(60);
 // Scans queued for the pipeline beyond which older ones are shed (~20 ms of
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;
+constexpr std::size_t kMaxUnstoredAlarms = 65536;
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -144,6 +145,13 @@ Station::Station(StationConfig config, storage::StationStore store,
 Station::~Station() { Stop(); }
 
 void Station::Start() {
+  if (auto n = store_.ExpireUnansweredCommands(
+          Now(), "the station stopped before the robot answered");
+      n && *n > 0) {
+    CANARY_LOG(Warning) << *n
+                        << " command(s) sent by the last run were never "
+                           "answered: marked timeout";
+  }
   ScheduleTimers();
   pipeline_thread_ = std::thread([this] {
     // A handler that throws must not take the station down: log and go on.
@@ -367,7 +375,7 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
     session->MessageDone();  // v0 dashboards only listen.
     return;
   }
-  if (capture_) capture_->RecordText(true, session->id(), text);
+  if (capture_) capture_->RecordText(true, session->id(), text);  // Redacts.
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
   robot_link::Envelope envelope;
@@ -382,24 +390,12 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
     // it is stale before it is mapped: shed it, so the newer scans and
     // every gas reading behind them do not wait (newest replaces oldest).
     shed_this_scan_ = is_scan && --queued_scans_ >= kMaxQueuedScans;
+    MessageDoneGuard done{session};
     if (!decoded) {
-      std::optional<uint64_t> seq;
-      if (!envelope.robot.empty()) {
-        seq = envelope.seq;
-        // A well-addressed message with a bad payload is decided too: the
-        // ack covers it, so the robot does not resend it forever.
-        auto bound = robot_of_session_.find(session->id());
-        if (bound != robot_of_session_.end() &&
-            bound->second == envelope.robot) {
-          auto& robot = robots_.at(bound->second);
-          robot.last_seq = std::max(robot.last_seq, envelope.seq);
-        }
-      }
-      Reject(session, decoded.error(), seq);
+      RejectUndecodable(session, decoded.error(), envelope);
     } else {
       HandleRobotMessage(session, std::move(decoded.value()), received);
     }
-    session->MessageDone();
   });
 }
 
@@ -416,15 +412,30 @@ void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
   net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
                         received]() mutable {
     shed_this_scan_ = false;
+    MessageDoneGuard done{session};
     if (!decoded) {
-      Reject(session, decoded.error(),
-             envelope.robot.empty() ? std::nullopt
-                                    : std::optional<uint64_t>(envelope.seq));
+      RejectUndecodable(session, decoded.error(), envelope);
     } else {
       HandleRobotMessage(session, std::move(decoded.value()), received);
     }
-    session->MessageDone();
   });
+}
+
+void Station::RejectUndecodable(
+    const std::shared_ptr<WebSocketSession>& session, const Error& error,
+    const robot_link::Envelope& envelope) {
+  std::optional<uint64_t> seq;
+  if (!envelope.robot.empty()) {
+    seq = envelope.seq;
+    // A well-addressed message with a bad payload is decided too: the ack
+    // covers it, so the robot does not resend it forever.
+    auto bound = robot_of_session_.find(session->id());
+    if (bound != robot_of_session_.end() && bound->second == envelope.robot) {
+      auto& robot = robots_.at(bound->second);
+      robot.last_seq = std::max(robot.last_seq, envelope.seq);
+    }
+  }
+  Reject(session, error, seq);
 }
 
 void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
@@ -655,7 +666,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   // A robot whose software restarted with saved state keeps its boot (and
   // sequence) but its odometry may start afresh: no speed check across it.
   robot.last_raw_odometry.reset();
-  robot.acked_seq = robot.last_seq;  // The welcome tells it.
+  robot.acked_seq = AckLimit(robot);  // The welcome tells it.
   robot.view.kind = hello.kind;
   robot.view.connected = true;
   robot.view.last_seen = received;
@@ -672,9 +683,11 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     CANARY_LOG(Error) << "storing robot " << env.robot
                       << " failed: " << s.error().message;
   }
-  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.last_seq);
+  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.acked_seq);
       !s) {
     counters_.storage_errors++;
+  } else {
+    robot.saved_seq = robot.acked_seq;
   }
   CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind)
                    << ", " << hello.sensors.size() << " sensors"
@@ -682,8 +695,8 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                    << ") authenticated from " << session->remote() << "; boot "
                    << hello.boot_id << " continues after seq "
                    << robot.last_seq;
-  SendToRobot(session, robot_link::EncodeWelcome(
-                           {CANARY_VERSION, env.robot, robot.last_seq, Now()}));
+  SendToRobot(session, robot_link::EncodeWelcome({CANARY_VERSION, env.robot,
+                                                  robot.acked_seq, Now()}));
   robot.last_time_sync = std::chrono::steady_clock::now();
   SendToRobot(session, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
   ResendOrExpireCommands(robot);
@@ -961,11 +974,20 @@ void Station::CommitAlarm(storage::AlarmRecord a) {
     j["stored"] = true;
   } else {
     // Never silent: the operator still sees it, flagged, and the log says why.
+    // It is retried on every tick, and the robot's ack stops short of it
+    // until it is stored, so a station restart cannot lose it either.
     counters_.storage_errors++;
-    CANARY_LOG(Error) << "ALARM NOT STORED (" << id.error().message << ")";
+    CANARY_LOG(Error) << "ALARM NOT STORED (" << id.error().message
+                      << "); retrying, and holding the robot's ack";
     j = AlarmJson(a);
     j["id"] = nullptr;
     j["stored"] = false;
+    if (unstored_alarms_.size() >= kMaxUnstoredAlarms) {
+      CANARY_LOG(Error) << "more than " << kMaxUnstoredAlarms
+                        << " alarms not stored: the oldest is given up";
+      unstored_alarms_.pop_front();
+    }
+    unstored_alarms_.push_back(a);
   }
   counters_.alarms_raised++;
   recent_alarms_.push_front(a);
@@ -976,6 +998,37 @@ void Station::CommitAlarm(storage::AlarmRecord a) {
                       << ", " << a.y_m << ") lat " << a.lat_deg << " lon "
                       << a.lon_deg;
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
+}
+
+void Station::RetryUnstoredAlarms() {
+  while (!unstored_alarms_.empty()) {
+    storage::AlarmRecord a = unstored_alarms_.front();
+    auto id = store_.InsertAlarm(a);
+    if (!id && id.error().code != "duplicate") return;  // Still failing.
+    unstored_alarms_.pop_front();
+    if (!id) continue;
+    a.id = *id;
+    CANARY_LOG(Info) << "alarm of robot " << a.robot << " seq " << a.seq
+                     << " stored after a retry (id " << a.id << ")";
+    for (auto& r : recent_alarms_) {
+      if (r.robot == a.robot && r.boot_id == a.boot_id && r.seq == a.seq &&
+          r.id == 0) {
+        r.id = a.id;
+      }
+    }
+    Json j = AlarmJson(a);
+    j["stored"] = true;
+    Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
+  }
+}
+
+uint64_t Station::AckLimit(const RobotState& robot) const {
+  uint64_t limit = robot.last_seq;
+  for (const auto& a : unstored_alarms_) {
+    if (a.robot == robot.view.id && a.boot_id == robot.boot_id && a.seq > 0)
+      limit = std::min(limit, a.seq - 1);
+  }
+  return limit;
 }
 
 // ---------------------------------------------------------------- commands
@@ -1120,6 +1173,15 @@ void Station::HandleCommandState(
                                           "' belongs to another robot"},
                   env.seq);
   }
+  const auto current = robot_link::ParseCommandState(c.state);
+  // A final state stays final; only the robot's own final word may replace
+  // the station's "timeout" (it did answer, late).
+  if (current && robot_link::IsFinal(*current) &&
+      (!robot_link::IsFinal(report.state) ||
+       *current != robot_link::CommandState::kTimeout)) {
+    active_commands_.erase(it);
+    return;
+  }
   SetCommandState(c, report.state, report.message, report.progress_pct);
   if (robot_link::IsFinal(report.state)) active_commands_.erase(it);
 }
@@ -1231,23 +1293,29 @@ void Station::SendLiveSnapshot(
 }
 
 void Station::FlushRobots() {
+  RetryUnstoredAlarms();
   for (auto& [id, r] : robots_) {
     // Cumulative acknowledgement of everything processed (alarms committed).
-    if (r.session_id != 0 && r.last_seq > r.acked_seq) {
+    const uint64_t ackable = AckLimit(r);
+    if (r.session_id != 0 && ackable > r.acked_seq) {
       if (auto s = r.session.lock()) {
         // Persisted first: what is acknowledged is never taken again after a
-        // station restart.
-        if (r.last_seq > r.saved_seq) {
-          if (auto st = store_.SaveLastSeq(id, r.boot_id, r.last_seq); !st) {
+        // station restart. If that fails, no ack this time (retried).
+        bool saved = ackable <= r.saved_seq;
+        if (!saved) {
+          if (auto st = store_.SaveLastSeq(id, r.boot_id, ackable); !st) {
             counters_.storage_errors++;
             CANARY_LOG(Error) << "saving robot " << id
                               << "'s sequence failed: " << st.error().message;
           } else {
-            r.saved_seq = r.last_seq;
+            r.saved_seq = ackable;
+            saved = true;
           }
         }
-        SendToRobot(s, robot_link::EncodeAck(r.last_seq));
-        r.acked_seq = r.last_seq;
+        if (saved) {
+          SendToRobot(s, robot_link::EncodeAck(ackable));
+          r.acked_seq = ackable;
+        }
       }
     }
     if (!r.dirty) continue;

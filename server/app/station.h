@@ -138,6 +138,10 @@ class Station : public WebSocketHandler,
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
   // Stores 'alarm' (exactly once per robot, boot and seq) and shows it.
   void CommitAlarm(storage::AlarmRecord alarm);
+  void RetryUnstoredAlarms();
+  // The highest seq of 'robot' that may be acknowledged: everything decided,
+  // short of its oldest alarm the database has not taken yet.
+  uint64_t AckLimit(const RobotState& robot) const;
   void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
                   const robot_link::GasReading& reading,
                   const mapping::GasThresholds& thresholds,
@@ -145,6 +149,16 @@ class Station : public WebSocketHandler,
                   Time received);
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
+  // A frame that failed to decode; decided if its envelope was readable.
+  void RejectUndecodable(const std::shared_ptr<WebSocketSession>& session,
+                         const Error& error,
+                         const robot_link::Envelope& envelope);
+  // Answers each robot frame's MessageDone() even if its handler throws, so
+  // the link's read backpressure cannot stall for good.
+  struct MessageDoneGuard {
+    std::shared_ptr<WebSocketSession> session;
+    ~MessageDoneGuard() { session->MessageDone(); }
+  };
   // Every frame to a robot goes through here (for the traffic capture).
   void SendToRobot(const std::shared_ptr<WebSocketSession>& session,
                    std::string frame, bool must_deliver = false);
@@ -202,6 +216,7 @@ class Station : public WebSocketHandler,
   // Robot links that have not said hello yet; closed after kHelloTimeout.
   std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
   std::deque<storage::AlarmRecord> recent_alarms_;
+  std::deque<storage::AlarmRecord> unstored_alarms_;  // Retried each tick.
   struct ActiveCommand {
     storage::CommandRecord record;
     std::chrono::steady_clock::time_point sent;

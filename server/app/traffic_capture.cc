@@ -22,12 +22,22 @@ Result<std::unique_ptr<TrafficCapture>> TrafficCapture::Open(
 
 void TrafficCapture::RecordText(bool from_robot, uint64_t session,
                                 std::string_view text) {
+  std::string recorded(text);
+  // A capture file must not hand out robot tokens.
+  if (from_robot && text.find("\"token\"") != std::string_view::npos) {
+    Json frame = Json::parse(text, nullptr, false);
+    if (frame.is_object() && frame.contains("data") &&
+        frame["data"].is_object() && frame["data"].contains("token")) {
+      frame["data"]["token"] = "<redacted, 64 characters>";
+      recorded = Dump(frame);
+    }
+  }
   Json j = {{"t", ToUnixSeconds(
                       std::chrono::time_point_cast<std::chrono::nanoseconds>(
                           std::chrono::system_clock::now()))},
             {"dir", from_robot ? "rx" : "tx"},
             {"session", session},
-            {"text", std::string(text)}};
+            {"text", recorded}};
   Write(Dump(j));
 }
 

@@ -167,6 +167,8 @@ int64_t Database::LastInsertRowId() const {
   return sqlite3_last_insert_rowid(db_);
 }
 
+int64_t Database::Changes() const { return sqlite3_changes64(db_); }
+
 Status Database::Checkpoint() {
   if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE,
                                 nullptr, nullptr) != SQLITE_OK) {

@@ -60,6 +60,8 @@ class Database {
   Result<Statement> Prepare(std::string_view sql);
   Result<int64_t> UserVersion();
   int64_t LastInsertRowId() const;
+  // Rows changed by the last INSERT, UPDATE or DELETE.
+  int64_t Changes() const;
   // Whether the last failed statement broke a UNIQUE or PRIMARY KEY constraint.
   bool LastErrorWasUniqueViolation() const;
   // Copies the WAL into the main file (for a clean shutdown or a backup).

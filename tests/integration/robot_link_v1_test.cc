@@ -103,6 +103,12 @@ TEST(RobotLinkV1Test, RobotsWithoutAValidTokenAreRefusedAndCounted) {
   EXPECT_EQ(welcome["protocol"], 1);
   EXPECT_EQ(welcome["last_seq"], 0);
   EXPECT_EQ(Get(station, "/api/robots")["robots"].size(), 1u);
+  // An impostor with a wrong token cannot push the real robot off its link.
+  refused(Hello("ugv1", std::string(64, 'f')));
+  ws.SendText(Msg("ugv1", "heading", 1, {{"yaw_rad", 0.2}}).dump());
+  const Json ack = ReadType(ws, "ack");
+  EXPECT_EQ(ack["seq"], 1) << "the real robot's link was closed";
+  EXPECT_TRUE(RobotJson(station, "ugv1")["connected"].get<bool>());
 }
 
 TEST(RobotLinkV1Test, ClockOffsetIsEstimatedAndAppliedToAlarmTimes) {
@@ -184,6 +190,13 @@ TEST(RobotLinkV1Test, BinaryFramesAreCheckedAndCounted) {
   const Json err = ReadType(ws, "error");
   EXPECT_EQ(err["code"], "bad_binary") << err.dump();
   EXPECT_EQ(err["seq"], 3);
+  // Refused, and decided all the same: the ack covers it.
+  Json ack;
+  do {
+    ack = ReadType(ws, "ack");
+  } while (!ack.is_null() && ack["seq"].get<uint64_t>() < 3);
+  ASSERT_FALSE(ack.is_null());
+  EXPECT_EQ(ack["seq"], 3);
   const Json robot = RobotJson(station, "ugv1");
   EXPECT_EQ(robot["stereo_frames"], 1);
   EXPECT_EQ(robot["point_clouds"], 1);
@@ -409,6 +422,7 @@ TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCutAndARestart) {
           },
           20),
       0);
+  const std::size_t stored_by_first = StoredWarnings(first).size();
   first.process().Signal(SIGKILL);
   ASSERT_EQ(first.process().Wait(10), 128 + SIGKILL);
   StationProcess second({"--listen",
@@ -424,6 +438,8 @@ TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCutAndARestart) {
   }
   EXPECT_EQ(stored.size(), logged.size());  // Nothing the robots did not say.
   EXPECT_GE(total, 4u);
+  // The kill came mid-mission: the second station got the rest.
+  EXPECT_LT(stored_by_first, stored.size());
   for (const auto& [key, n] : stored) EXPECT_EQ(n, 1) << key;
 }
 
@@ -437,12 +453,16 @@ TEST(RobotLinkV1Test, ARobotRestartDeliversItsOutboxFromDisk) {
       {"--robots", "ugv1", "--speed", "20", "--duration", "0", "--seed", "7",
        "--link-outage", "100,10000", "--state-dir", state.string(),
        "--warnings-log", warnings.string()});
-  const std::size_t before_cut = [&] {
-    // Warnings produced before the cut reach the station at once.
-    std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // 80 s.
-    return LineCount(warnings);
-  }();
-  ASSERT_GE(WaitUntil([&] { return LineCount(warnings) > before_cut; }, 30), 0)
+  // Until a warning has fired during the outage (simulated second >= 100).
+  auto during_outage = [&] {
+    std::ifstream in(warnings);
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line))
+      n += Json::parse(line)["sim_s"].get<double>() >= 100 ? 1 : 0;
+    return n;
+  };
+  ASSERT_GE(WaitUntil([&] { return during_outage() > 0; }, 30), 0)
       << "no warning fired during the outage";
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   sim->Signal(SIGKILL);
@@ -450,9 +470,9 @@ TEST(RobotLinkV1Test, ARobotRestartDeliversItsOutboxFromDisk) {
   const std::size_t produced = LineCount(warnings);
   EXPECT_LT(StoredWarnings(station).size(), produced);  // Some are pending.
   // The robot comes back (same state directory) with a working link.
-  auto again =
-      station.StartSim({"--robots", "ugv1", "--speed", "20", "--duration", "5",
-                        "--seed", "7", "--state-dir", state.string()});
+  auto again = station.StartSim(
+      {"--robots", "ugv1", "--speed", "20", "--duration", "5", "--seed", "7",
+       "--state-dir", state.string(), "--warnings-log", warnings.string()});
   ASSERT_EQ(again->Wait(60), 0);
   const auto logged = LoggedWarnings(warnings);
   const auto stored = StoredWarnings(station);

@@ -183,11 +183,22 @@ TEST(StationLinkTest, AReadingResentToARestartedStationRaisesItsAlarmOnce) {
   ASSERT_EQ(Health(first)["alarms_total"], 1);
   first.process().Signal(SIGTERM);
   ASSERT_EQ(first.process().Wait(10), 0);
-  // The robot never saw that ack (say), so it sends the reading again to the
-  // restarted station, which has forgotten the sequence but not the alarm.
+  // The restarted station remembers the last seq of a boot, and would drop
+  // the resend at once. To reach the alarms' own (robot, boot, seq) index, a
+  // second boot says hello in between, so the station's remembered seq is
+  // that boot's; then the robot, back on boot-42, sends the reading again.
   StationProcess second({"--db", first.db_path()});
+  {
+    Json other = hello;
+    other["data"]["boot_id"] = "boot-43";
+    testing::WsClient ws(second.port(), "/robot");
+    ws.SendText(other.dump());
+    ASSERT_TRUE(ws.Read(5).has_value());  // welcome
+  }
   testing::WsClient ws(second.port(), "/robot");
   ws.SendText(hello.dump());
+  const Json welcome = Json::parse(*ws.Read(5));
+  ASSERT_EQ(welcome["last_seq"], 0) << welcome.dump();  // Boot-42 forgotten.
   ws.SendText(gas.dump());
   ASSERT_TRUE(until_ack(ws, 5));
   const Json alarms = Json::parse(HttpGet(second.port(), "/api/alarms").body);
