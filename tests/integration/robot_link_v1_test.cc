@@ -3,6 +3,7 @@
 // exactly once through link cuts, station restarts and robot restarts.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sqlite3.h>
 
 #include <chrono>
 #include <cmath>
@@ -336,6 +337,60 @@ TEST(RobotLinkV1Test, TheSimulatorObeysCommandsAndReportsStatus) {
   EXPECT_GE(WaitUntil([&] { return state_of(thresholds) == "done"; }, 10), 0);
   sim->Signal(SIGTERM);
   EXPECT_EQ(sim->Wait(10), 0);
+}
+
+TEST(RobotLinkV1Test, AWarningTheDatabaseRefusedIsNotAcknowledgedUntilStored) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  ws.SendText(Msg("ugv1", "heading", 1, {{"yaw_rad", 0.1}}).dump());
+  ASSERT_EQ(ReadType(ws, "ack")["seq"], 1);
+  // Another process holds the database's write lock (longer than the
+  // station's 5 s busy timeout): the warning cannot be stored.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(station.db_path().c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  ws.SendText(Msg("ugv1", "warning", 2,
+                  {{"sensor_id", "gas-CH4"},
+                   {"gas", "CH4"},
+                   {"value", 1.6},
+                   {"unit", "%vol"},
+                   {"level", "A2"},
+                   {"threshold", 1.5},
+                   {"x_m", 40.0},
+                   {"y_m", 20.0}})
+                  .dump());
+  ws.SendText(Msg("ugv1", "heading", 3, {{"yaw_rad", 0.2}}).dump());
+  // No ack may cover seq 2 while it is not stored (the station is busy
+  // retrying for a while; give it 8 s).
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(8);
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto frame = ws.Read(0.5);
+    if (!frame) continue;
+    const Json j = Json::parse(*frame);
+    if (j["type"] == "ack") {
+      EXPECT_LT(j["seq"].get<uint64_t>(), 2u) << "acked an unstored warning";
+    }
+  }
+  ASSERT_EQ(sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  // The lock is gone: the retry stores it, and now the ack covers it.
+  const Json ack = [&] {
+    Json a;
+    do {
+      a = ReadType(ws, "ack", 15);
+    } while (!a.is_null() && a["seq"].get<uint64_t>() < 3);
+    return a;
+  }();
+  ASSERT_FALSE(ack.is_null());
+  EXPECT_EQ(ack["seq"], 3);
+  const Json alarms = Get(station, "/api/alarms");
+  ASSERT_EQ(alarms["total"], 1) << alarms.dump();
+  EXPECT_EQ(alarms["alarms"][0]["source"], "robot");
+  EXPECT_GE(Get(station, "/api/health")["storage_errors"].get<int>(), 1);
 }
 
 // The warnings a simulator run logged (--warnings-log), as

@@ -251,32 +251,33 @@ void WsClient::SendBinary(const std::string& bytes) {
 }
 
 std::optional<std::string> WsClient::Read(double timeout_s) {
-  std::optional<std::string> out;
-  bool done = false;
-  buffer_.consume(buffer_.size());
-  ws_.async_read(buffer_, [&](beast::error_code ec, std::size_t) {
-    done = true;
-    if (!ec) {
-      out = beast::buffers_to_string(buffer_.data());
-    } else {
-      last_error_ = ec.message();
-      // The peer's close frame may have arrived even when echoing it failed.
-      if (ec == websocket::error::closed ||
-          ws_.reason().code != websocket::close_code::none) {
-        close_code_ = static_cast<int>(ws_.reason().code);
+  // A read that timed out stays pending and is picked up by the next call:
+  // cancelling a WebSocket read would leave the stream unusable.
+  if (!read_pending_) {
+    read_pending_ = true;
+    read_done_ = false;
+    read_result_.reset();
+    buffer_.consume(buffer_.size());
+    ws_.async_read(buffer_, [this](beast::error_code ec, std::size_t) {
+      read_done_ = true;
+      if (!ec) {
+        read_result_ = beast::buffers_to_string(buffer_.data());
+      } else {
+        last_error_ = ec.message();
+        // The peer's close frame may have arrived even when echoing it failed.
+        if (ec == websocket::error::closed ||
+            ws_.reason().code != websocket::close_code::none) {
+          close_code_ = static_cast<int>(ws_.reason().code);
+        }
       }
-    }
-  });
+    });
+  }
   ioc_.restart();
   ioc_.run_for(
       std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
-  if (!done) {
-    // Abandon the read: close the socket so the handler runs, then drain.
-    beast::get_lowest_layer(ws_).socket().cancel();
-    ioc_.restart();
-    ioc_.run();
-  }
-  return out;
+  if (!read_done_) return std::nullopt;
+  read_pending_ = false;
+  return std::move(read_result_);
 }
 
 }  // namespace canary::testing

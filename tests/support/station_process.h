@@ -101,6 +101,9 @@ class WsClient {
   boost::asio::io_context ioc_;
   boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
   boost::beast::flat_buffer buffer_;
+  bool read_pending_ = false;  // A read outlived its Read() call.
+  bool read_done_ = false;
+  std::optional<std::string> read_result_;
   std::optional<int> close_code_;
   std::string last_error_;
 };
