@@ -520,7 +520,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       // keeps backing off).
       failures_in_a_row_ = 0;
       OnWelcome(welcome->last_seq);
-      welcomed_ = true;
+      welcomed_ = true;  // MaybeWrite below sends what waited for this.
     } else if (const auto* sync = std::get_if<TimeSync>(&*frame)) {
       // t3 is filled in when the reply is written.
       control_.push_back(
@@ -564,6 +564,9 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       return InFlight{Lane::kControl,
                       std::make_shared<const std::string>(Encode(m)), 0};
     }
+    // Nothing but control frames before the station's welcome: until then
+    // the link is unauthenticated and takes only small frames.
+    if (!welcomed_) return std::nullopt;
     if (outbox_written_ < outbox_.size()) {
       const auto& e = outbox_[outbox_written_++];
       return InFlight{Lane::kReliable,

@@ -45,6 +45,12 @@ constexpr auto kCommandResendWindow = std::chrono::seconds(60);
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;
 constexpr std::size_t kMaxUnstoredAlarms = 65536;
+// Robot links before their hello is accepted: a hello fits 64 KiB.
+constexpr std::size_t kPreAuthMaxMessageBytes = 64 * 1024;
+constexpr int kPreAuthMessagesInFlight = 2;
+constexpr std::size_t kMaxUnauthenticatedLinks = 32;
+// WebSockets from one address (a NAT gateway may front a whole fleet).
+constexpr std::size_t kMaxWebSocketsPerAddress = 64;
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -262,10 +268,13 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
   ChannelKind kind;
   if (target == "/robot") {
     kind = ChannelKind::kRobot;
-    // Frames up to 4 MiB (binary sensor data) are read and answered; the
-    // codec refuses text over its own limit with an error frame. Larger
-    // frames close the link (1009).
-    limits.max_message_bytes = robot_link::kMaxBinaryFrameBytes;
+    // Until it has authenticated, a link gets small frames and little work
+    // in flight: nobody can make the station hold 32 x 4 MiB for a link that
+    // will be refused. After the welcome, frames up to 4 MiB (binary sensor
+    // data) are read and answered (Grant); the codec refuses text over its
+    // own limit with an error frame. Larger frames close the link (1009).
+    limits.max_message_bytes = kPreAuthMaxMessageBytes;
+    limits.max_messages_in_flight = kPreAuthMessagesInFlight;
     limits.max_queued_frames = 256;
     limits.max_queued_bytes = 1 << 20;
     limits.idle_timeout_s = 10;  // Operators must see a lost robot quickly.
@@ -305,16 +314,56 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
         });
     return;
   }
+  refusal = ConnectionLimitRefusal(socket, kind);
+  if (!refusal.empty()) {
+    CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
+    auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
+    auto res = std::make_shared<HttpResponse>(
+        ErrorResponse(http::status::service_unavailable, "too_many_connections",
+                      refusal, request.version(), false));
+    http::async_write(
+        *stream, *res, [stream, res](beast::error_code, std::size_t) {
+          beast::error_code ec;
+          stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+        });
+    return;
+  }
   if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
   auto session = std::make_shared<WebSocketSession>(std::move(socket), kind,
                                                     shared_from_this(), limits);
   session->Run(std::move(request));
 }
 
+std::string Station::ConnectionLimitRefusal(const net::ip::tcp::socket& socket,
+                                            ChannelKind kind) const {
+  beast::error_code ec;
+  const std::string ip = socket.remote_endpoint(ec).address().to_string();
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  if (kind == ChannelKind::kRobot &&
+      unauthenticated_.size() >= kMaxUnauthenticatedLinks) {
+    return "too many robot links waiting for their hello (" +
+           std::to_string(kMaxUnauthenticatedLinks) + ")";
+  }
+  std::size_t from_ip = 0;
+  for (const auto& [id, weak] : sessions_) {
+    auto s = weak.lock();
+    if (!s) continue;
+    const std::string& remote = s->remote();
+    if (remote.compare(0, remote.rfind(':'), ip) == 0) from_ip++;
+  }
+  if (!ec && from_ip >= kMaxWebSocketsPerAddress) {
+    return "too many WebSockets from " + ip + " (" +
+           std::to_string(kMaxWebSocketsPerAddress) + ")";
+  }
+  return {};
+}
+
 void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
   {
     std::lock_guard<std::mutex> lock(sessions_mutex_);
     sessions_[session->id()] = session;
+    if (session->kind() == ChannelKind::kRobot)
+      unauthenticated_.insert(session->id());
   }
   CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link"
                                                               : "dashboard")
@@ -342,6 +391,7 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
   {
     std::lock_guard<std::mutex> lock(sessions_mutex_);
     sessions_.erase(session_id);
+    unauthenticated_.erase(session_id);
   }
   net::post(pipeline_, [this, session_id, kind] {
     awaiting_hello_.erase(session_id);
@@ -651,6 +701,12 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   }
   robot.session_id = session->id();
   robot.session = session;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    unauthenticated_.erase(session->id());
+  }
+  session->Grant(robot_link::kMaxBinaryFrameBytes,
+                 WebSocketLimits{}.max_messages_in_flight);
   if (hello.boot_id != robot.boot_id) {
     // A boot this station has not seen in this run: continue from what the
     // database remembers of it (a station restart), else from the start.

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "common/geo/local_frame.h"
 #include "mapping/gas/gas_alarm_rules.h"
@@ -185,6 +186,10 @@ class Station : public WebSocketHandler,
   void CloseSilentLinks();
   void ResyncLaggingDashboards();
   HttpResponse ApiResponse(const HttpRequest& request);
+  // Network threads: why an upgrade from 'socket' must be refused now
+  // (too many links waiting for hello, or from its address), or "".
+  std::string ConnectionLimitRefusal(const boost::asio::ip::tcp::socket& socket,
+                                     ChannelKind kind) const;
   nlohmann::json HealthJson() const;
 
   const StationConfig config_;
@@ -202,6 +207,7 @@ class Station : public WebSocketHandler,
   // Open WebSockets of both kinds (guarded: touched by network threads).
   mutable std::mutex sessions_mutex_;
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+  std::unordered_set<uint64_t> unauthenticated_;  // Robot links before hello.
 
   // Pipeline-thread state.
   storage::StationStore store_;

@@ -111,6 +111,21 @@ void WebSocketSession::MessageDone() {
   });
 }
 
+void WebSocketSession::Grant(std::size_t max_message_bytes,
+                             int max_messages_in_flight) {
+  net::post(ws_.get_executor(), [self = shared_from_this(), max_message_bytes,
+                                 max_messages_in_flight] {
+    self->limits_.max_message_bytes = max_message_bytes;
+    self->limits_.max_messages_in_flight = max_messages_in_flight;
+    self->ws_.read_message_max(max_message_bytes);
+    if (self->read_paused_ &&
+        self->messages_in_flight_ < self->limits_.max_messages_in_flight) {
+      self->read_paused_ = false;
+      self->DoRead();
+    }
+  });
+}
+
 void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
                             bool must_deliver) {
   net::post(ws_.get_executor(),

@@ -71,6 +71,9 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void Close(boost::beast::websocket::close_code code, std::string reason);
   // Thread-safe. See WebSocketHandler.
   void MessageDone();
+  // Thread-safe. Raises the message size and in-flight limits (a robot link
+  // gets its full limits only once it has authenticated).
+  void Grant(std::size_t max_message_bytes, int max_messages_in_flight);
   // True once droppable frames were dropped since the last call: the client's
   // picture has holes and should be sent the full state again.
   bool TakeResyncNeeded() { return resync_needed_.exchange(false); }

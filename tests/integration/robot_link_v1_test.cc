@@ -112,6 +112,36 @@ TEST(RobotLinkV1Test, RobotsWithoutAValidTokenAreRefusedAndCounted) {
   EXPECT_TRUE(RobotJson(station, "ugv1")["connected"].get<bool>());
 }
 
+TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
+  StationProcess station;
+  // Before its hello is accepted a link may not send big frames ...
+  WsClient big(station.port(), "/robot");
+  big.SendText(std::string(100 * 1024, ' '));
+  while (big.Read(5)) {
+  }
+  EXPECT_EQ(big.close_code(), 1009) << big.last_error();
+  // ... and at most 32 links may wait for their hello at once.
+  std::vector<std::unique_ptr<WsClient>> idle;
+  for (int i = 0; i < 32; ++i)
+    idle.push_back(std::make_unique<WsClient>(station.port(), "/robot"));
+  EXPECT_ANY_THROW(WsClient(station.port(), "/robot"));  // 503.
+  // Authenticated, a link takes 4 MiB frames (a stereo pair).
+  idle.pop_back();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  Json scan = {{"sensor_id", "laser0"},
+               {"angle_min_rad", -3.14},
+               {"angle_max_rad", 3.14},
+               {"angle_increment_rad", 6.28 / 8191},
+               {"range_min_m", 0.1},
+               {"range_max_m", 30.0},
+               {"ranges_m", Json(std::vector<double>(8192, 12.345678))}};
+  ws.SendText(Msg("ugv1", "laser_scan", 1, scan).dump());  // ~90 KiB.
+  EXPECT_EQ(ReadType(ws, "ack")["seq"], 1);
+}
+
 TEST(RobotLinkV1Test, ClockOffsetIsEstimatedAndAppliedToAlarmTimes) {
   StationProcess station;
   WsClient ws(station.port(), "/robot");

@@ -142,7 +142,9 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
 TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
   StationProcess station;
   WsClient bad(station.port(), "/robot");
-  bad.SendText(std::string(5 << 20, 'x'));  // Over the 4 MiB frame limit.
+  // Over the 64 KiB a link may send before its hello (small enough for the
+  // socket buffers, so the write completes before the station hangs up).
+  bad.SendText(std::string(200 << 10, 'x'));
   EXPECT_FALSE(bad.Read(5).has_value());
   EXPECT_EQ(bad.close_code(), 1009) << bad.last_error();  // "Message too big".
   WsClient good(station.port(), "/robot");
