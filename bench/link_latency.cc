@@ -42,6 +42,7 @@ Usage: canary-link-bench --station ws://HOST:PORT --token-dir DIR [options]
   --beams B       beams per scan (default 361)
   --odom-hz F     odometry per second per robot (default 50)
   --gas-hz F      gas readings per second per robot (default 5)
+  --dashboards M  dashboard clients on /live, each timing every probe (default 1)
 )";
 
 struct Args {
@@ -50,6 +51,7 @@ struct Args {
   int robots = 4;
   double duration_s = 20, laser_hz = 20, odom_hz = 50, gas_hz = 5;
   int beams = 361;
+  int dashboards = 1;
 };
 
 double Percentile(std::vector<double> v, double p) {
@@ -87,13 +89,16 @@ int main(int argc, char** argv) {
       a.odom_hz = std::stod(v);
     else if (k == "--gas-hz")
       a.gas_hz = std::stod(v);
+    else if (k == "--dashboards")
+      a.dashboards = std::stoi(v);
     else {
       std::cerr << kUsage;
       return 2;
     }
   }
   auto url = robot_link::ParseWsUrl(a.station);
-  if (!url || a.token_dir.empty() || a.robots < 1 || a.beams < 2) {
+  if (!url || a.token_dir.empty() || a.robots < 1 || a.beams < 2 ||
+      a.dashboards < 1) {
     std::cerr << kUsage;
     return 2;
   }
@@ -105,37 +110,48 @@ int main(int argc, char** argv) {
   std::atomic<bool> stop_live{false};
   std::atomic<uint64_t> live_frames{0};
 
-  // The dashboard.
+  // The dashboards: each one times every probe it receives.
   boost::asio::io_context ioc;
-  websocket::stream<beast::tcp_stream> live(ioc);
   tcp::resolver resolver(ioc);
-  live.next_layer().connect(*resolver.resolve(url->host, url->port).begin());
-  live.handshake(url->host + ":" + url->port, "/live");
-  live.read_message_max(128 << 20);
-  std::thread live_thread([&] {
-    beast::flat_buffer buffer;
-    while (!stop_live) {
-      beast::error_code ec;
-      live.read(buffer, ec);
-      if (ec) break;
-      const auto now = Clock::now();
-      live_frames++;
-      const std::string text = beast::buffers_to_string(buffer.data());
-      buffer.consume(buffer.size());
-      if (text.find("\"type\":\"gas\"") == std::string::npos) continue;
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      if (j.is_discarded() || j.value("gas", "") != "Ar") continue;
-      const std::string robot = j.value("robot", "");
-      const int r = std::atoi(robot.c_str() + 3) - 1;
-      const auto k = static_cast<std::size_t>(j.value("value", -1.0));
-      std::lock_guard<std::mutex> lock(mutex);
-      if (r >= 0 && r < a.robots && k < sent[r].size()) {
-        latencies_ms.push_back(
-            std::chrono::duration<double, std::milli>(now - sent[r][k])
-                .count());
+  const auto endpoint = *resolver.resolve(url->host, url->port).begin();
+  std::vector<std::unique_ptr<websocket::stream<beast::tcp_stream>>> lives;
+  for (int d = 0; d < a.dashboards; ++d) {
+    auto live = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc);
+    live->next_layer().connect(endpoint);
+    live->handshake(url->host + ":" + url->port, "/live");
+    live->read_message_max(128 << 20);
+    lives.push_back(std::move(live));
+  }
+  std::vector<std::size_t> seen_per_dashboard(a.dashboards, 0);
+  std::vector<std::thread> live_threads;
+  for (int d = 0; d < a.dashboards; ++d) {
+    live_threads.emplace_back([&, d] {
+      auto& live = *lives[d];
+      beast::flat_buffer buffer;
+      while (!stop_live) {
+        beast::error_code ec;
+        live.read(buffer, ec);
+        if (ec) break;
+        const auto now = Clock::now();
+        live_frames++;
+        const std::string text = beast::buffers_to_string(buffer.data());
+        buffer.consume(buffer.size());
+        if (text.find("\"type\":\"gas\"") == std::string::npos) continue;
+        const auto j = nlohmann::json::parse(text, nullptr, false);
+        if (j.is_discarded() || j.value("gas", "") != "Ar") continue;
+        const std::string robot = j.value("robot", "");
+        const int r = std::atoi(robot.c_str() + 3) - 1;
+        const auto k = static_cast<std::size_t>(j.value("value", -1.0));
+        std::lock_guard<std::mutex> lock(mutex);
+        if (r >= 0 && r < a.robots && k < sent[r].size()) {
+          latencies_ms.push_back(
+              std::chrono::duration<double, std::milli>(now - sent[r][k])
+                  .count());
+          seen_per_dashboard[d]++;
+        }
       }
-    }
-  });
+    });
+  }
 
   std::vector<std::unique_ptr<robot_link::RobotLinkClient>> clients;
   for (int r = 0; r < a.robots; ++r) {
@@ -240,24 +256,30 @@ int main(int argc, char** argv) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));  // Last frames.
   for (auto& c : clients) c->Stop();
   stop_live = true;
-  beast::error_code ec;
-  live.next_layer().socket().shutdown(tcp::socket::shutdown_both, ec);
-  live_thread.join();
+  for (auto& live : lives) {
+    beast::error_code ec;
+    live->next_layer().socket().shutdown(tcp::socket::shutdown_both, ec);
+  }
+  for (auto& t : live_threads) t.join();
 
   std::size_t probes = 0;
   for (const auto& v : sent) probes += v.size();
   std::lock_guard<std::mutex> lock(mutex);
+  std::size_t least_seen = probes;
+  for (std::size_t n : seen_per_dashboard) least_seen = std::min(least_seen, n);
   std::printf(
-      "robots=%d laser=%gHz x %d beams odom=%gHz gas=%gHz duration=%.1fs\n"
+      "robots=%d laser=%gHz x %d beams odom=%gHz gas=%gHz dashboards=%d "
+      "duration=%.1fs\n"
       "  offered %llu msgs (%.0f msg/s), written %llu, bulk dropped %llu\n"
-      "  gas probes %zu, seen on the dashboard %zu; latency ms p50 %.2f p90 "
-      "%.2f p99 %.2f max %.2f; all reliable acknowledged: %s\n",
-      a.robots, a.laser_hz, a.beams, a.odom_hz, a.gas_hz, send_s,
+      "  gas probes %zu, timings %zu (every dashboard saw at least %zu); "
+      "latency ms p50 %.2f p90 %.2f p99 %.2f max %.2f; all reliable "
+      "acknowledged: %s\n",
+      a.robots, a.laser_hz, a.beams, a.odom_hz, a.gas_hz, a.dashboards, send_s,
       static_cast<unsigned long long>(messages), messages / send_s,
       static_cast<unsigned long long>(wire_sent),
       static_cast<unsigned long long>(bulk_dropped), probes,
-      latencies_ms.size(), Percentile(latencies_ms, 0.5),
+      latencies_ms.size(), least_seen, Percentile(latencies_ms, 0.5),
       Percentile(latencies_ms, 0.9), Percentile(latencies_ms, 0.99),
       Percentile(latencies_ms, 1.0), delivered ? "yes" : "NO");
-  return delivered && latencies_ms.size() == probes ? 0 : 1;
+  return delivered && least_seen == probes ? 0 : 1;
 }

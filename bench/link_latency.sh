@@ -3,10 +3,11 @@
 # link: starts a station on loopback, provisions N robots and runs
 # canary-link-bench (laser, odometry and gas at realistic rates; latency of
 # each gas reading from Send() on the robot to its frame on /live).
-# Usage: bench/link_latency.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5]
+# Usage: bench/link_latency.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 robots=${1:-4} duration=${2:-20} laser_hz=${3:-20} beams=${4:-361} odom_hz=${5:-50} gas_hz=${6:-5}
+dashboards=${7:-1}
 dir=$(mktemp -d)
 trap 'kill $station 2>/dev/null || true; rm -rf "$dir"' EXIT
 build/bin/canary-station --listen 127.0.0.1:0 --port-file "$dir/port" --db "$dir/c.db" 2>"$dir/station.log" &
@@ -19,13 +20,14 @@ for i in $(seq "$robots"); do
 done
 build/bin/canary-link-bench --station "ws://127.0.0.1:$port" --token-dir "$dir/tokens" \
   --robots "$robots" --duration "$duration" --laser-hz "$laser_hz" --beams "$beams" \
-  --odom-hz "$odom_hz" --gas-hz "$gas_hz" 2>"$dir/bench.log"
+  --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" 2>"$dir/bench.log"
 cpu=$(awk -v hz="$(getconf CLK_TCK)" '{print ($14 + $15) / hz}' "/proc/$station/stat")
+peak_kib=$(awk '/VmHWM/ {print $2}' "/proc/$station/status")
 health=$(curl -s "http://127.0.0.1:$port/api/health")
-python3 - "$health" "$cpu" "$duration" <<'PY'
+python3 - "$health" "$cpu" "$duration" "$peak_kib" <<'PY'
 import json, sys
-h = json.loads(sys.argv[1]); cpu = float(sys.argv[2]); d = float(sys.argv[3])
+h = json.loads(sys.argv[1]); cpu = float(sys.argv[2]); d = float(sys.argv[3]); peak = int(sys.argv[4])
 print(f"  station: accepted {h['messages_accepted']} rejected {h['messages_rejected']} "
       f"scans {h['scans_inserted']} shed {h['scans_shed']} dashboard frames dropped {h['dropped_frames']} "
-      f"cpu {cpu:.1f} s (~{100*cpu/d:.0f}% of one core over the run)")
+      f"cpu {cpu:.1f} s (~{100*cpu/d:.0f}% of one core over the run) peak RSS {peak/1024:.0f} MiB")
 PY
