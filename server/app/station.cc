@@ -84,9 +84,10 @@ Json PointsJson(const std::vector<std::array<double, 2>>& points) {
   return arr;
 }
 
-// The raw value of 'key' in a query string ("" when absent). Not
-// percent-decoded: only ids of [A-Za-z0-9_-] are looked up this way.
-std::string QueryString(std::string_view query, std::string_view key) {
+// The raw value of 'key' in a query string: nullopt when absent, "" for
+// "key" or "key=". Not percent-decoded: only ids and numbers are read.
+std::optional<std::string_view> QueryValue(std::string_view query,
+                                           std::string_view key) {
   std::size_t pos = 0;
   while (pos <= query.size()) {
     const auto amp = query.find('&', pos);
@@ -94,37 +95,28 @@ std::string QueryString(std::string_view query, std::string_view key) {
         query.substr(pos, amp == std::string_view::npos ? std::string_view::npos
                                                         : amp - pos);
     const auto eq = part.find('=');
-    if (part.substr(0, eq) == key && eq != std::string_view::npos)
-      return std::string(part.substr(eq + 1));
-    if (amp == std::string_view::npos) break;
-    pos = amp + 1;
-  }
-  return {};
-}
-
-std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
-                                bool* bad) {
-  std::size_t pos = 0;
-  while (pos <= query.size()) {
-    const auto amp = query.find('&', pos);
-    const std::string_view part =
-        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos
-                                                        : amp - pos);
-    const auto eq = part.find('=');
-    if (part.substr(0, eq) == key) {
-      const std::string_view v =
-          eq == std::string_view::npos ? "" : part.substr(eq + 1);
-      if (v.empty() || v.size() > 12 ||
-          v.find_first_not_of("0123456789") != std::string_view::npos) {
-        *bad = true;
-        return std::nullopt;
-      }
-      return std::stoll(std::string(v));
-    }
+    if (part.substr(0, eq) == key)
+      return eq == std::string_view::npos ? "" : part.substr(eq + 1);
     if (amp == std::string_view::npos) break;
     pos = amp + 1;
   }
   return std::nullopt;
+}
+
+std::string QueryString(std::string_view query, std::string_view key) {
+  return std::string(QueryValue(query, key).value_or(""));
+}
+
+std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
+                                bool* bad) {
+  const auto v = QueryValue(query, key);
+  if (!v) return std::nullopt;
+  if (v->empty() || v->size() > 12 ||
+      v->find_first_not_of("0123456789") != std::string_view::npos) {
+    *bad = true;
+    return std::nullopt;
+  }
+  return std::stoll(std::string(*v));
 }
 
 }  // namespace
