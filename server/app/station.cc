@@ -86,6 +86,24 @@ Json PointsJson(const std::vector<std::array<double, 2>>& points) {
 
 // The raw value of 'key' in a query string: nullopt when absent, "" for
 // "key" or "key=". Not percent-decoded: only ids and numbers are read.
+// Whether the request's Origin is this station (as the browser reached it).
+bool SameOrigin(const HttpRequest& request) {
+  const auto origin = request[http::field::origin];
+  const std::string host(request[http::field::host]);
+  return origin == "http://" + host || origin == "https://" + host;
+}
+
+// Answers an upgrade request with 'response' instead, then closes.
+void RefuseUpgrade(net::ip::tcp::socket&& socket, HttpResponse response) {
+  auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
+  auto res = std::make_shared<HttpResponse>(std::move(response));
+  http::async_write(
+      *stream, *res, [stream, res](beast::error_code, std::size_t) {
+        beast::error_code ec;
+        stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+      });
+}
+
 std::optional<std::string_view> QueryValue(std::string_view query,
                                            std::string_view key) {
   std::size_t pos = 0;
@@ -284,41 +302,26 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
     refusal = "no WebSocket at " + target;
   } else if (const auto origin = request[http::field::origin];
              !origin.empty()) {
-    const std::string host(request[http::field::host]);
-    const bool same_origin =
-        origin == "http://" + host || origin == "https://" + host;
-    if (target == "/robot" || !same_origin) {
+    if (target == "/robot" || !SameOrigin(request)) {
       refusal = "WebSocket from origin '" + std::string(origin) + "' refused";
       CANARY_LOG(Warning) << refusal;
     }
   }
   if (!refusal.empty()) {
-    auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
-    auto res = std::make_shared<HttpResponse>(ErrorResponse(
-        target == "/robot" || target == "/live" ? http::status::forbidden
-                                                : http::status::not_found,
-        target == "/robot" || target == "/live" ? "forbidden" : "not_found",
-        refusal, request.version(), false));
-    http::async_write(
-        *stream, *res, [stream, res](beast::error_code, std::size_t) {
-          beast::error_code ec;
-          stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
-        });
-    return;
+    const bool known = target == "/robot" || target == "/live";
+    return RefuseUpgrade(
+        std::move(socket),
+        ErrorResponse(known ? http::status::forbidden : http::status::not_found,
+                      known ? "forbidden" : "not_found", refusal,
+                      request.version(), false));
   }
   refusal = ConnectionLimitRefusal(socket, kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
-    auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
-    auto res = std::make_shared<HttpResponse>(
+    return RefuseUpgrade(
+        std::move(socket),
         ErrorResponse(http::status::service_unavailable, "too_many_connections",
                       refusal, request.version(), false));
-    http::async_write(
-        *stream, *res, [stream, res](beast::error_code, std::size_t) {
-          beast::error_code ec;
-          stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
-        });
-    return;
   }
   if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
   auto session = std::make_shared<WebSocketSession>(std::move(socket), kind,
@@ -1087,12 +1090,9 @@ HttpResponse Station::PostCommand(const std::string& robot_id,
   const bool ka = request.keep_alive();
   // A page on another site must not drive robots through the operator's
   // browser (until sessions and CSRF tokens arrive with access control).
-  if (const auto origin = request[http::field::origin]; !origin.empty()) {
-    const std::string host(request[http::field::host]);
-    if (origin != "http://" + host && origin != "https://" + host) {
-      return ErrorResponse(http::status::forbidden, "forbidden",
-                           "cross-origin command refused", v, ka);
-    }
+  if (!request[http::field::origin].empty() && !SameOrigin(request)) {
+    return ErrorResponse(http::status::forbidden, "forbidden",
+                         "cross-origin command refused", v, ka);
   }
   auto it = robots_.find(robot_id);
   if (!robot_link::IsValidRobotId(robot_id) || it == robots_.end()) {
