@@ -1,4 +1,5 @@
 add_library(canary_storage
+  account_store.cc
   sqlite/database.cc
   station_store.cc)
 add_library(canary::storage ALIAS canary_storage)
@@ -8,5 +9,5 @@ target_link_libraries(canary_storage
   PRIVATE SQLite::SQLite3 canary_warnings)
 
 canary_add_test(NAME storage_test
-  SOURCES station_store_test.cc
+  SOURCES account_store_test.cc station_store_test.cc
   LIBS canary_storage SQLite::SQLite3)

@@ -70,6 +70,44 @@ CREATE TABLE commands (
 );
 CREATE INDEX commands_by_robot ON commands (robot, id);
 )sql",
+    // v4 (accounts): operators with Argon2id password hashes and a role,
+    // their sessions (only the hash of the cookie is kept), the audit log,
+    // who acknowledged an alarm and who issued a command.
+    R"sql(
+CREATE TABLE users (
+  name TEXT PRIMARY KEY,
+  role TEXT NOT NULL CHECK (role IN ('viewer', 'operator', 'admin')),
+  password_hash TEXT NOT NULL,
+  created_ns INTEGER NOT NULL,
+  updated_ns INTEGER NOT NULL,
+  disabled INTEGER NOT NULL DEFAULT 0,
+  failed_logins INTEGER NOT NULL DEFAULT 0,
+  locked_until_ns INTEGER NOT NULL DEFAULT 0,
+  last_login_ns INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE sessions (
+  token_sha256 TEXT PRIMARY KEY,
+  user TEXT NOT NULL REFERENCES users (name) ON DELETE CASCADE,
+  csrf_token TEXT NOT NULL,
+  created_ns INTEGER NOT NULL,
+  expires_ns INTEGER NOT NULL,
+  remote TEXT NOT NULL DEFAULT ''
+);
+CREATE TABLE audit (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  time_ns INTEGER NOT NULL,
+  actor TEXT NOT NULL,
+  action TEXT NOT NULL,
+  target TEXT NOT NULL DEFAULT '',
+  outcome TEXT NOT NULL CHECK (outcome IN ('ok', 'denied', 'failed')),
+  detail TEXT NOT NULL DEFAULT '',
+  remote TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX audit_by_action ON audit (action, id);
+ALTER TABLE alarms ADD COLUMN acked_by TEXT NOT NULL DEFAULT '';
+ALTER TABLE alarms ADD COLUMN acked_ns INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE commands ADD COLUMN issued_by TEXT NOT NULL DEFAULT '';
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -78,7 +116,8 @@ static_assert(kMigrationCount == kSchemaVersion);
 constexpr const char* kAlarmColumns =
     "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
     "threshold, "
-    "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns";
+    "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns, "
+    "acked_by, acked_ns";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -102,6 +141,8 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.boot_id = s.ColumnText(17);
   a.source = s.ColumnText(18);
   a.robot_time = FromNs(s.ColumnInt(19));
+  a.acked_by = s.ColumnText(20);
+  a.acked = FromNs(s.ColumnInt(21));
   return a;
 }
 
@@ -111,12 +152,13 @@ Result<StationStore> StationStore::Open(const std::string& path) {
   auto db = Database::Open(path);
   if (!db) return Unexpected{db.error()};
   StationStore store(std::move(db.value()));
-  if (auto s = store.Migrate(); !s) return Unexpected{s.error()};
+  if (auto s = MigrateStationSchema(store.db_); !s)
+    return Unexpected{s.error()};
   return store;
 }
 
-Status StationStore::Migrate() {
-  auto version = db_.UserVersion();
+Status MigrateStationSchema(Database& db) {
+  auto version = db.UserVersion();
   if (!version) return Unexpected{version.error()};
   if (*version > kSchemaVersion) {
     return MakeError("schema_too_new",
@@ -125,10 +167,10 @@ Status StationStore::Migrate() {
                          std::to_string(kSchemaVersion) + ")");
   }
   for (int64_t v = *version; v < kSchemaVersion; ++v) {
-    Transaction tx(db_);
+    Transaction tx(db);
     if (!tx.begin_status()) return tx.begin_status();
-    if (auto s = db_.Exec(kMigrations[v]); !s) return s;
-    if (auto s = db_.Exec("PRAGMA user_version = " + std::to_string(v + 1)); !s)
+    if (auto s = db.Exec(kMigrations[v]); !s) return s;
+    if (auto s = db.Exec("PRAGMA user_version = " + std::to_string(v + 1)); !s)
       return s;
     if (auto s = tx.Commit(); !s) return s;
   }
@@ -189,6 +231,35 @@ Result<std::vector<AlarmRecord>> StationStore::ListAlarms(int64_t limit,
     out.push_back(ReadAlarm(*stmt));
   }
   return out;
+}
+
+Result<std::optional<AlarmRecord>> StationStore::FindAlarm(int64_t id) {
+  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
+                          " FROM alarms WHERE id = ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, id);
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  if (!*row) return std::optional<AlarmRecord>();
+  return std::optional<AlarmRecord>(ReadAlarm(*stmt));
+}
+
+Status StationStore::AcknowledgeAlarm(int64_t id, std::string_view user,
+                                      Time now) {
+  auto stmt = db_.Prepare(
+      "UPDATE alarms SET acked_by = ?, acked_ns = ? WHERE id = ? AND "
+      "acked_by = ''");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, user).Bind(2, ToNs(now)).Bind(3, id);
+  if (auto s = stmt->Run(); !s) return s;
+  if (db_.Changes() == 1) return OkStatus();
+  auto existing = FindAlarm(id);
+  if (!existing) return Unexpected{existing.error()};
+  if (!existing->has_value())
+    return MakeError("not_found", "no alarm " + std::to_string(id));
+  return MakeError("already_acknowledged", "alarm " + std::to_string(id) +
+                                               " was acknowledged by " +
+                                               (*existing)->acked_by);
 }
 
 Result<int64_t> StationStore::CountAlarms() {
@@ -282,7 +353,7 @@ Status StationStore::SaveLastSeq(std::string_view id, std::string_view boot_id,
 Result<int64_t> StationStore::InsertCommand(const CommandRecord& c) {
   auto stmt = db_.Prepare(
       "INSERT INTO commands (robot, command, args, state, message, "
-      "created_ns, updated_ns) VALUES (?, ?, ?, ?, ?, ?, ?)");
+      "created_ns, updated_ns, issued_by) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, c.robot)
       .Bind(2, c.command)
@@ -290,7 +361,8 @@ Result<int64_t> StationStore::InsertCommand(const CommandRecord& c) {
       .Bind(4, c.state)
       .Bind(5, c.message)
       .Bind(6, ToNs(c.created))
-      .Bind(7, ToNs(c.updated));
+      .Bind(7, ToNs(c.updated))
+      .Bind(8, c.issued_by);
   if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   return db_.LastInsertRowId();
 }
@@ -324,7 +396,8 @@ Result<std::vector<CommandRecord>> StationStore::ListCommands(
   limit = std::clamp<int64_t>(limit, 1, 1000);
   auto stmt = db_.Prepare(
       "SELECT id, robot, command, args, state, message, progress_pct, "
-      "created_ns, updated_ns FROM commands WHERE (? = '' OR robot = ?) "
+      "created_ns, updated_ns, issued_by FROM commands WHERE (? = '' OR robot "
+      "= ?) "
       "ORDER BY id DESC LIMIT ?");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, robot).Bind(2, robot).Bind(3, limit);
@@ -345,6 +418,7 @@ Result<std::vector<CommandRecord>> StationStore::ListCommands(
       c.progress_pct = progress;
     c.created = FromNs(stmt->ColumnInt(7));
     c.updated = FromNs(stmt->ColumnInt(8));
+    c.issued_by = stmt->ColumnText(9);
     out.push_back(std::move(c));
   }
   return out;

@@ -16,7 +16,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 3;
+inline constexpr int64_t kSchemaVersion = 4;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -36,6 +36,8 @@ struct AlarmRecord {
   double threshold = 0;
   double x_m = 0, y_m = 0, z_m = 0;            // Site frame.
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  // WGS84.
+  std::string acked_by;  // The operator who acknowledged it; "" if nobody.
+  Time acked{};
 };
 
 struct RobotRecord {
@@ -60,6 +62,7 @@ struct CommandRecord {
   std::optional<double> progress_pct;
   Time created{};
   Time updated{};
+  std::string issued_by;  // The operator's account name.
 };
 
 class StationStore {
@@ -75,6 +78,10 @@ class StationStore {
   // wrong clock cannot bury an alarm). 'limit' 1..1000.
   Result<std::vector<AlarmRecord>> ListAlarms(int64_t limit, int64_t offset);
   Result<int64_t> CountAlarms();
+  Result<std::optional<AlarmRecord>> FindAlarm(int64_t id);
+  // Marks alarm 'id' acknowledged by 'user'. Errors "not_found" and
+  // "already_acknowledged" (the first acknowledgement stands).
+  Status AcknowledgeAlarm(int64_t id, std::string_view user, Time now);
 
   // Records a connection (kind, first and last seen); keeps the token.
   Status UpsertRobot(const RobotRecord& robot);
@@ -101,9 +108,12 @@ class StationStore {
 
  private:
   explicit StationStore(Database db) : db_(std::move(db)) {}
-  Status Migrate();
   Database db_;
 };
+
+// Migrates 'db' to kSchemaVersion (every store opening the station's file
+// calls it; it is a no-op when the schema is current).
+Status MigrateStationSchema(Database& db);
 
 }  // namespace canary::storage
 
