@@ -8,7 +8,7 @@ target_link_libraries(canary_robot_link_protocol
   PUBLIC canary_common canary_mapping
   PRIVATE nlohmann_json::nlohmann_json canary_warnings)
 
-# Robot-side client (Beast WebSocket), used by canary-sim.
+# Robot-side client (Beast WebSocket, TLS through OpenSSL), used by canary-sim.
 add_library(canary_robot_link_client
   client/outbox_store.cc
   client/robot_link_client.cc)
@@ -16,7 +16,7 @@ add_library(canary::robot_link_client ALIAS canary_robot_link_client)
 target_include_directories(canary_robot_link_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_robot_link_client
   PUBLIC canary_robot_link_protocol
-  PRIVATE Boost::headers Boost::system Threads::Threads canary_warnings)
+  PRIVATE Boost::headers Boost::system OpenSSL::SSL Threads::Threads canary_warnings)
 
 canary_add_test(NAME robot_link_test
   SOURCES protocol/clock_offset_test.cc protocol/codec_test.cc

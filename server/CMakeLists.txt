@@ -1,23 +1,30 @@
 add_library(canary_server
   api/json_views.cc
+  api/routes.cc
   app/config.cc
   app/station.cc
   app/traffic_capture.cc
+  auth/auth_service.cc
+  auth/password.cc
+  auth/roles.cc
   net/http_session.cc
   net/listener.cc
+  net/tls.cc
   net/websocket_session.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")
 target_link_libraries(canary_server
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         Boost::headers Boost::system Threads::Threads nlohmann_json::nlohmann_json
-  PRIVATE canary_warnings)
+         Boost::headers Boost::system OpenSSL::SSL Threads::Threads
+         nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::sodium canary_warnings)
 
 add_executable(canary-station app/main.cc)
 target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
-  SOURCES app/config_test.cc api/json_views_test.cc
+  SOURCES app/config_test.cc api/json_views_test.cc api/routes_test.cc
+          auth/auth_service_test.cc
   LIBS canary_server)

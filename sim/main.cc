@@ -12,6 +12,7 @@
 #include <iostream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -45,13 +46,26 @@ struct SimArgs {
   std::string token_dir;     // Holds ID.token per robot.
   std::string state_dir;     // Per-robot outbox and sequence; "" = memory.
   std::string warnings_log;  // JSON Lines of every warning produced.
+  std::string ca_file;       // wss://: certificates to trust; "" = system's.
+  // Load test: extra robot-side warnings per robot per simulated second from
+  // the storm channel (kStormSensorId); 0 = off.
+  double warning_storm_hz = 0;
 };
+
+// The storm channel (--warning-storm): a CH4 sensor whose reading swings
+// across the robot's CH4 thresholds and back, one swing per storm event.
+constexpr const char* kStormSensorId = "gas-storm";
+constexpr double kMaxWarningStormHz = 1000;
 
 const char* kUsage =
     R"(canary-sim: simulated robots streaming to a Canary station
 
 Usage: canary-sim [options]
-  --station URL     station robot link (default ws://127.0.0.1:8080; path /robot)
+  --station URL     station robot link: ws://HOST[:PORT][/PATH], or wss://... for TLS (default
+                    ws://127.0.0.1:8080; port 80, 443 for wss; path /robot)
+  --ca-file PEM     wss: trust the station certificates in PEM (its CA, or for a self-signed
+                    station its certificate file, which pins it); default: the system's CAs.
+                    The station's certificate is always verified against the URL's host
   --scenario NAME   scenario (default mine)
   --robots LIST     comma-separated robot ids, ground robots (default ugv1)
   --duration S      simulated seconds to run (default 0: until Ctrl-C)
@@ -62,7 +76,12 @@ Usage: canary-sim [options]
   --link-outage S,D fault injection: cut every robot's link at simulated second S for D seconds
   --token-dir DIR   robot tokens: DIR/ID.token (from canary-station robots add ID ...)
   --state-dir DIR   keep each robot's outbox and sequence in DIR/ID (survives restarts)
-  --warnings-log F  append each gas warning the robots raise to F (JSON Lines)
+  --warnings-log F  append each gas warning the robots raise to F (JSON Lines: robot, boot_id,
+                    stamp (the envelope's, round-trip precision), sim_s, sensor, gas, level, value)
+  --warning-storm HZ  load test: each robot also raises HZ warnings per simulated second from a
+                    test CH4 channel (sensor gas-storm) whose reading swings across its A1/A2
+                    thresholds and back; they are judged by the robot's warning rules and go
+                    through its outbox and link like any other warning (default 0: off)
 )";
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -124,6 +143,13 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->state_dir = v;
       } else if (k == "--warnings-log") {
         a->warnings_log = v;
+      } else if (k == "--ca-file") {
+        a->ca_file = v;
+      } else if (k == "--warning-storm") {
+        a->warning_storm_hz = std::stod(v, &used);
+        if (!(a->warning_storm_hz >= 0 &&
+              a->warning_storm_hz <= kMaxWarningStormHz))
+          throw std::invalid_argument(v);
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
@@ -164,6 +190,8 @@ struct SimRobot {
   sim::RobotWarnings warnings;
   double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0,
          next_status_s = 0;
+  uint64_t storm_events = 0;  // --warning-storm events so far.
+  std::string boot_id;        // The link's, for the warnings log.
   uint64_t scans_sent = 0;
   // Commands arrive on the link's I/O thread; the model steps on this one.
   std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
@@ -232,7 +260,69 @@ std::string LowerCase(std::string s) {
   return s;
 }
 
-robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
+// Sends robot-side warning 'w' stamped 'stamp' and appends it to the
+// warnings log (if any).
+void SendWarning(SimRobot& r, const sim::RobotWarning& w, Time stamp,
+                 double sim_s, std::ofstream* log) {
+  r.link->Send(
+      robot_link::Warning{w.sensor_id, w.gas, w.value, w.unit, w.level,
+                          w.threshold, w.x_m, w.y_m, w.z_m.value_or(0.0),
+                          std::nullopt, std::nullopt},
+      stamp);
+  if (log == nullptr) return;
+  // The stamp as the envelope carries it (a double of Unix seconds), with
+  // round-trip precision: the station's robot_time is exactly this value.
+  char stamp_text[40];
+  std::snprintf(stamp_text, sizeof stamp_text, "%.17g", ToUnixSeconds(stamp));
+  *log << "{\"robot\":\"" << r.id << "\",\"boot_id\":\"" << r.boot_id
+       << "\",\"stamp\":" << stamp_text << ",\"sim_s\":" << sim_s
+       << ",\"sensor\":\"" << w.sensor_id << "\",\"gas\":\"" << w.gas
+       << "\",\"level\":\"" << w.level << "\",\"value\":" << w.value << "}"
+       << std::endl;
+}
+
+// --warning-storm: the storm events of 'r' due by simulated time 'sim_t'
+// (the robot's clock reads 'now' then), each stamped at its own simulated
+// time within the step just taken. Every event feeds the storm channel one
+// reading above a CH4 threshold (A1 and A2 in turn), which the robot's own
+// rules turn into a warning, and then one clear reading (half of A1), which
+// resets them for the next event.
+void RunWarningStorm(SimRobot& r, double storm_hz, double sim_t, Time now,
+                     std::ofstream* log) {
+  std::optional<sim::WarningThresholds> ch4;
+  for (auto& t : r.warnings.thresholds())
+    if (t.gas == "CH4") ch4 = std::move(t);
+  // The storm sensor reads %vol, whatever unit the rules are in.
+  auto percent_vol = [&](double v) {
+    const Result<double> pv =
+        mapping::ConvertGasConcentration("CH4", v, ch4->unit, "%vol");
+    return pv ? std::min(*pv, 100.0) : -1.0;
+  };
+  while (true) {
+    const double event_s = static_cast<double>(r.storm_events) / storm_hz;
+    if (event_s > sim_t) break;
+    r.storm_events++;
+    if (!ch4) continue;  // No CH4 rules: nothing would warn.
+    const double top = ch4->idlh.value_or(2 * ch4->a2);
+    const double high = percent_vol(r.storm_events % 2 == 1
+                                        ? ch4->a1 + 0.25 * (ch4->a2 - ch4->a1)
+                                        : ch4->a2 + 0.5 * (top - ch4->a2));
+    const double clear = percent_vol(0.5 * ch4->a1);
+    if (high < 0 || clear < 0) continue;
+    const Time stamp =
+        now - std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::duration<double>(sim_t - event_s));
+    const auto& pose = r.model->odometry_pose();
+    if (auto w = r.warnings.Feed(
+            {kStormSensorId, "CH4", "%vol", high, pose.x_m, pose.y_m, 0.0})) {
+      SendWarning(r, *w, stamp, event_s, log);
+    }
+    r.warnings.Feed(
+        {kStormSensorId, "CH4", "%vol", clear, pose.x_m, pose.y_m, 0.0});
+  }
+}
+
+robot_link::Hello HelloFor(const sim::SimulatedRobot& model, bool storm) {
   robot_link::Hello h;
   h.kind = robot_link::RobotKind::kUgv;
   h.software = "canary-sim " CANARY_SIM_VERSION;
@@ -246,6 +336,8 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model) {
     h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
                          s.spec().unit, LowerCase(s.spec().technology)});
   }
+  if (storm)
+    h.sensors.push_back({kStormSensorId, "gas", "CH4", "%vol", "ndir"});
   return h;
 }
 
@@ -263,6 +355,11 @@ int main(int argc, char** argv) {
   auto url = robot_link::ParseWsUrl(args.station);
   if (!url) {
     std::cerr << "canary-sim: " << url.error().message << "\n";
+    return 2;
+  }
+  if (!args.ca_file.empty() && !url->tls) {
+    std::cerr << "canary-sim: --ca-file needs a wss:// station (got "
+              << args.station << ")\n";
     return 2;
   }
   auto frame = geo::LocalFrame::Create(args.site);
@@ -311,8 +408,9 @@ int main(int argc, char** argv) {
     r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
     robot_link::RobotLinkClientOptions link;
     link.station = *url;
+    link.ca_file = args.ca_file;
     link.robot_id = r.id;
-    link.hello = HelloFor(*r.model);
+    link.hello = HelloFor(*r.model, args.warning_storm_hz > 0);
     link.drop_probability = args.link_drop;
     link.fault_seed = args.seed * 7919 + i;
     link.clock = sim_clock;
@@ -339,6 +437,7 @@ int main(int argc, char** argv) {
       std::cerr << "canary-sim: " << r.id << ": " << st.error().message << "\n";
       return 2;
     }
+    r.boot_id = r.link->stats().boot_id;
     robots.push_back(std::move(r));
   }
   CANARY_LOG(Info) << "canary-sim: scenario " << scenario->name << ", "
@@ -374,6 +473,12 @@ int main(int argc, char** argv) {
       for (const auto& c : commands) Execute(r, c);
       r.model->Step(kStepS);
       const Time now = r.model->Now();
+      // First, so its stamps (within the step just taken) follow the
+      // previous step's messages.
+      if (args.warning_storm_hz > 0) {
+        RunWarningStorm(r, args.warning_storm_hz, sim_t, now,
+                        warnings_log.get());
+      }
       for (const auto& e : r.model->TakeCommandEvents()) {
         r.link->Send(
             robot_link::CommandStateReport{
@@ -455,20 +560,7 @@ int main(int argc, char** argv) {
           if (auto w = r.warnings.Feed({sensor_id, readings[k].gas,
                                         readings[k].unit, readings[k].value,
                                         pose.x_m, pose.y_m, 0.0})) {
-            r.link->Send(
-                robot_link::Warning{w->sensor_id, w->gas, w->value, w->unit,
-                                    w->level, w->threshold, w->x_m, w->y_m,
-                                    w->z_m.value_or(0.0), std::nullopt,
-                                    std::nullopt},
-                now);
-            if (warnings_log) {
-              *warnings_log
-                  << "{\"robot\":\"" << r.id
-                  << "\",\"stamp\":" << std::to_string(ToUnixSeconds(now))
-                  << ",\"sim_s\":" << sim_t << ",\"gas\":\"" << w->gas
-                  << "\",\"level\":\"" << w->level
-                  << "\",\"value\":" << w->value << "}" << std::endl;
-            }
+            SendWarning(r, *w, now, sim_t, warnings_log.get());
           }
         }
       }
@@ -527,6 +619,12 @@ int main(int argc, char** argv) {
       all_delivered = false;
       CANARY_LOG(Error) << r.id << ": the station refused its token "
                         << s.auth_failures << " time(s)";
+    }
+    if (s.tls_verify_failures > 0) {
+      CANARY_LOG(Error) << r.id << ": the station's TLS certificate did not "
+                        << "verify " << s.tls_verify_failures << " time(s)"
+                        << (args.ca_file.empty() ? " (no --ca-file given)"
+                                                 : "");
     }
     CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped "
                      << s.dropped << " (bulk), outbox dropped "

@@ -29,7 +29,10 @@ const char* kUsage =
 
 Usage: canary-replay LOG.clf [options]
        canary-replay --stereo MAV0_DIR [options]
-  --station URL     station robot link (default ws://127.0.0.1:8080)
+  --station URL     station robot link: ws://HOST[:PORT][/PATH], or wss://... for TLS (default
+                    ws://127.0.0.1:8080; port 80, 443 for wss; path /robot)
+  --ca-file PEM     wss: trust the station certificates in PEM (its CA, or for a self-signed
+                    station its certificate file, which pins it); default: the system's CAs
   --robot ID        robot id (default replay1)
   --token-file F    the robot's token (from canary-station robots add ID --kind K)
   --kind K          ugv (default) or uav, as provisioned
@@ -125,7 +128,7 @@ long ReplayStereo(const std::string& dir, robot_link::RobotLinkClient& link,
 
 int main(int argc, char** argv) {
   std::string log_path, station = "ws://127.0.0.1:8080", robot = "replay1",
-                        token_file, stereo_dir, kind = "ugv";
+                        token_file, stereo_dir, kind = "ugv", ca_file;
   double speed = 1, max_range_m = 50;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -153,6 +156,8 @@ int main(int argc, char** argv) {
           stereo_dir = v;
         } else if (a == "--token-file") {
           token_file = v;
+        } else if (a == "--ca-file") {
+          ca_file = v;
         } else if (a == "--max-range") {
           max_range_m = std::stod(v);
         } else {
@@ -185,6 +190,11 @@ int main(int argc, char** argv) {
     std::cerr << "canary-replay: " << url.error().message << "\n";
     return 2;
   }
+  if (!ca_file.empty() && !url->tls) {
+    std::cerr << "canary-replay: --ca-file needs a wss:// station (got "
+              << station << ")\n";
+    return 2;
+  }
   std::ifstream in(log_path);
   if (stereo_dir.empty() && !in) {
     std::cerr << "canary-replay: cannot read " << log_path << "\n";
@@ -195,6 +205,7 @@ int main(int argc, char** argv) {
 
   robot_link::RobotLinkClientOptions options;
   options.station = *url;
+  options.ca_file = ca_file;
   options.robot_id = robot;
   options.hello.kind =
       kind == "uav" ? robot_link::RobotKind::kUav : robot_link::RobotKind::kUgv;

@@ -10,8 +10,11 @@ target_compile_definitions(canary_test_support PRIVATE
 canary_add_test(NAME integration_test
   SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
           integration/station_link_test.cc integration/replay_test.cc
-          integration/robot_link_v1_test.cc
-  LIBS canary_test_support canary_sim_world canary_common SQLite::SQLite3
+          integration/robot_link_v1_test.cc integration/http_robustness_test.cc
+          integration/crash_test.cc integration/access_control_test.cc
+          integration/tls_test.cc
+  LIBS canary_test_support canary_sim_world canary_common canary_server
+       SQLite::SQLite3
        nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay)

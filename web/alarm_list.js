@@ -1,5 +1,6 @@
 // Alarm table, newest first. New alarms are queued and inserted in one batch per refresh; the
-// DOM never holds more than `max` rows however long the mission runs.
+// DOM never holds more than `max` rows however long the mission runs. Each row says whether the
+// alarm was acknowledged, by whom and when; operators get an Acknowledge button on the others.
 
 import { DASH, fmtClock, fmtGas, fmtLatLon, fmtLimit, fmtMetres } from './format.js';
 import { LEVELS } from './theme.js';
@@ -13,19 +14,65 @@ function td(cls, text) {
 
 export class AlarmList {
   // isBelow(alarm): true when the alarm is for a value under its limit (O2 deficiency).
-  constructor(tbody, emptyEl, { onSelect, isBelow, max = 200 }) {
+  // canAck(): whether this operator may acknowledge. onAck(alarm): POST the acknowledgement;
+  // resolves to { ok, text } (text: why not). lookup(id): the store's alarm.
+  constructor(tbody, emptyEl, { onSelect, isBelow, max = 200, canAck, onAck, lookup }) {
     this.tbody = tbody;
     this.isBelow = isBelow || (() => false);
     this.emptyEl = emptyEl;
     this.max = max;
     this.onSelect = onSelect;
+    this.canAck = canAck || (() => false);
+    this.onAck = onAck || (async () => ({ ok: false, text: 'not available' }));
+    this.lookup = lookup || (() => null);
     this._pending = [];   // newest last
     this._resetTo = null; // full list (newest first) to rebuild from, after a snapshot
+    this._acking = new Map(); // alarm id → { busy, error } while or after an acknowledgement fails
 
     tbody.addEventListener('click', (e) => {
+      const btn = e.target.closest('button[data-ack]');
+      if (btn) {
+        if (!btn.disabled) this._ack(btn.dataset.ack);
+        return; // acknowledging must not also select the alarm on the map
+      }
       const tr = e.target.closest('tr[data-alarm-id]');
       if (tr) this.onSelect(tr.dataset.alarmId);
     });
+  }
+
+  // The alarm's acknowledgement changed (an alarm_ack frame or our own POST): redraw its cell.
+  update(alarm) {
+    if (alarm.ackedBy) this._acking.delete(alarm.id);
+    const tr = this.tbody.querySelector(`tr[data-alarm-id="${CSS.escape(alarm.id)}"]`);
+    if (!tr) return; // not shown (yet): a later flush builds the row from the same object
+    const hadFocus = tr.contains(document.activeElement);
+    tr.dataset.acked = alarm.ackedBy ? 'true' : 'false';
+    const cell = tr.querySelector('td.ack');
+    const fresh = this._ackCell(alarm);
+    if (cell) cell.replaceWith(fresh);
+    else tr.append(fresh);
+    if (hadFocus) {
+      const b = fresh.querySelector('button');
+      (b || tr).focus({ preventScroll: true });
+    }
+  }
+
+  async _ack(id) {
+    const a = this.lookup(id);
+    if (!a || a.ackedBy || !this.canAck()) return;
+    const st = this._acking.get(id);
+    if (st && st.busy) return;
+    this._acking.set(id, { busy: true, error: '' });
+    this.update(a);
+    let r;
+    try {
+      r = await this.onAck(a);
+    } catch (err) {
+      r = { ok: false, text: String((err && err.message) || err) };
+    }
+    if (r.ok || a.ackedBy) this._acking.delete(id);
+    else this._acking.set(id, { busy: false, error: r.text || 'not acknowledged' });
+    this.update(a);
   }
 
   // Replace everything (snapshot / reconnect). Applied on the next flush.
@@ -127,7 +174,65 @@ export class AlarmList {
     ll.textContent = fmtLatLon(a.lat, a.lon);
     pos.append(xy, ll);
 
-    tr.append(time, td('robot', a.robot || DASH), td('gas', a.gas || DASH), value, level, pos);
+    tr.dataset.acked = a.ackedBy ? 'true' : 'false';
+    tr.append(time, td('robot', a.robot || DASH), td('gas', a.gas || DASH), value, level, pos,
+      this._ackCell(a));
     return tr;
+  }
+
+  // Narrow on purpose (the side panel must not squeeze the map): "✓ by NAME / at HH:MM:SS" under
+  // the "Ack" heading, which reads as "acknowledged by NAME at HH:MM:SS" (also the title and, for
+  // screen readers, the text); an "Ack" button while open.
+  _ackCell(a) {
+    const cell = td('ack');
+    if (a.ackedBy) {
+      const full = `Acknowledged by ${a.ackedBy} at ${Number.isFinite(a.ackedAtMs) ? fmtClock(a.ackedAtMs) : DASH}`;
+      const by = document.createElement('span');
+      by.className = 'ack-by';
+      const sr = document.createElement('span');
+      sr.className = 'sr-only';
+      sr.textContent = 'Acknowledged ';
+      by.append(sr, `by ${a.ackedBy}`);
+      const at = document.createElement('span');
+      at.className = 'ack-at num';
+      at.textContent = ` at ${Number.isFinite(a.ackedAtMs) ? fmtClock(a.ackedAtMs) : DASH}`;
+      cell.append(by, at);
+      cell.title = `${full}${a.ackedAt ? ` (${a.ackedAt}, station clock)` : ''}`;
+      cell.dataset.ackedBy = a.ackedBy;
+      return cell;
+    }
+    if (!a.stored) {
+      // No database id: the station cannot record an acknowledgement for it.
+      cell.textContent = DASH;
+      cell.title = 'Not stored by the station, so it cannot be acknowledged here';
+      return cell;
+    }
+    if (!this.canAck()) {
+      const s = document.createElement('span');
+      s.className = 'ack-open';
+      s.textContent = 'not yet';
+      s.title = 'Not acknowledged yet. Acknowledging needs the operator role.';
+      cell.append(s);
+      return cell;
+    }
+    const st = this._acking.get(a.id) || { busy: false, error: '' };
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'ack-btn';
+    b.dataset.ack = a.id;
+    b.disabled = st.busy;
+    b.textContent = st.busy ? '…' : 'Ack';
+    const what = `${a.level || ''} ${a.gas || ''} alarm of ${a.robot || '?'}`.replace(/\s+/g, ' ').trim();
+    b.setAttribute('aria-label', `Acknowledge ${what}`);
+    b.title = `Acknowledge this ${what}: it is seen and being dealt with`;
+    cell.append(b);
+    if (st.error) {
+      const e = document.createElement('div');
+      e.className = 'ack-error';
+      e.setAttribute('role', 'alert');
+      e.textContent = st.error;
+      cell.append(e);
+    }
+    return cell;
   }
 }

@@ -1,4 +1,6 @@
 // Canary dashboard entry point: wires the /live feed to the state store and the views.
+// It starts with the operator's session (GET /api/session; without one, the login page): the
+// role decides what is offered (viewers: no commands, no acknowledging; admins: the Admin tab).
 // The map repaints on requestAnimationFrame when dirty; the DOM (header, lists, chart) is
 // refreshed at most 4 Hz, because a 10 Hz-per-robot feed would otherwise thrash layout.
 
@@ -12,6 +14,8 @@ import { GasChart } from './gas_chart.js';
 import { CommandPanel } from './command_panel.js';
 import { CommandList } from './command_list.js';
 import { fmtCount, fmtUptime } from './format.js';
+import { api, apiPost, describeFailure, goToLogin, hasRole, isLeaving, loadSession, onLeave, session } from './api.js';
+import { AdminPanel } from './admin_panel.js';
 
 const DOM_INTERVAL_MS = 250;
 const ALARM_ROWS = 200;
@@ -44,6 +48,7 @@ const map = new MapView(mapCanvas, {
     return true;
   },
 });
+const alarmIndex = (id) => store.alarms.find((x) => x.id === id) || null;
 const robotList = new RobotList($('robot-list'), $('robot-empty'), { onSelect: (id) => selectRobot(id) });
 const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
   max: ALARM_ROWS,
@@ -54,6 +59,9 @@ const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
     if (th) return th.oxygen && a.level === 'A1';
     return a.value !== null && a.threshold !== null && a.value < a.threshold;
   },
+  canAck: () => hasRole('operator'),
+  lookup: alarmIndex,
+  onAck: (a) => acknowledgeAlarm(a),
 });
 const chart = new GasChart($('gas-chart'), $('gas-empty'));
 const commandPanel = new CommandPanel($('command-panel'), {
@@ -140,6 +148,17 @@ function onFrame(m) {
       alarmList.push(a);
       dirty.alarms = true;
       dirty.stats = true; // "alarms total" must not wait for the next stats frame
+      map.markDirty();
+      break;
+    }
+    case 'alarm_ack': {
+      const a = store.applyAlarmAck(m);
+      if (!a) {
+        counters.ignored++;
+        return;
+      }
+      alarmList.update(a);
+      dirty.alarms = true; // the unacknowledged count
       map.markDirty();
       break;
     }
@@ -249,6 +268,10 @@ function flushDom() {
       const n = store.alarms.length;
       const rows = Math.min(n, ALARM_ROWS);
       $('alarm-count').textContent = n === 0 ? '' : rows < n ? `(newest ${rows} of ${n})` : `(${n})`;
+      const open = store.unackedCount();
+      const unacked = $('alarm-unacked');
+      unacked.hidden = open === 0;
+      setText(unacked, `${open} not acknowledged`);
     }
     if (dirty.chart) {
       dirty.chart = false;
@@ -295,6 +318,9 @@ setInterval(() => {
 // ---- connection status -------------------------------------------------------------------
 
 function renderStatus(st) {
+  // A feed that will not come back may mean the login session is gone (the station refuses the
+  // upgrade with 401, which the browser does not show us): ask, and a 401 leads to the login page.
+  if (st.state === 'disconnected' && status.state !== 'disconnected') checkSession();
   status = st;
   const pill = $('conn-status');
   pill.dataset.state = st.state;
@@ -304,6 +330,8 @@ function renderStatus(st) {
     text = st.stale ? `Live — no data for ${Math.floor(st.silentMs / 1000)} s` : 'Live';
   } else if (st.state === 'connecting') {
     text = 'Connecting…';
+  } else if (st.state === 'ended') {
+    text = 'Session ended';
   } else {
     const s = Math.max(0, Math.ceil((st.retryAt - Date.now()) / 1000));
     text = `Disconnected — reconnecting in ${s} s`;
@@ -327,11 +355,145 @@ function renderStatus(st) {
 const conn = new LiveConnection(liveUrl(), {
   onFrame,
   onStatus: renderStatus,
+  // The station closed the feed (1008): logged out, expired, disabled or role changed.
+  onSessionEnded: () => goToLogin(loggingOut ? 'logout' : 'ended'),
   onBadFrame: (reason) => {
     counters.bad++;
     if (counters.bad <= 10) console.warn(`live: ignored frame (${reason})`);
   },
 });
+
+onLeave(() => conn.stop());
+
+// ---- session -----------------------------------------------------------------------------
+
+let loggingOut = false; // our own logout closes the feed too: that is not news
+let sessionCheck = null;
+function checkSession() {
+  if (sessionCheck || isLeaving()) return;
+  sessionCheck = api('/api/session').finally(() => {
+    sessionCheck = null;
+  });
+}
+
+async function acknowledgeAlarm(a) {
+  const r = await apiPost(`/api/alarms/${encodeURIComponent(a.id)}/ack`, {});
+  if (r.ok && r.body && r.body.alarm) {
+    const got = store.applyAlarmAck(r.body);
+    if (got) {
+      dirty.alarms = true;
+      scheduleDom();
+    }
+    return { ok: true };
+  }
+  if (r.status === 409) return { ok: false, text: 'Already acknowledged' };
+  if (r.status === 404) return { ok: false, text: 'The station does not know this alarm' };
+  return { ok: false, text: describeFailure(r, 'Not acknowledged') };
+}
+
+function renderSession() {
+  setText($('user-name'), session.user || '?');
+  const role = $('user-role');
+  setText(role, session.role || '?');
+  role.dataset.role = session.role || '';
+  $('user-box').title = Number.isFinite(session.expiresMs)
+    ? `logged in as ${session.user} (${session.role}) until ${new Date(session.expiresMs).toLocaleString()}` : '';
+  $('user-box').hidden = false;
+  $('password-user').value = session.user || '';
+  commandPanel.setAllowed(hasRole('operator'),
+    `View only: sending commands needs the operator role (you are ${session.role}).`);
+  $('view-tabs').hidden = !hasRole('admin');
+  document.body.dataset.role = session.role || '';
+}
+
+$('logout').addEventListener('click', async () => {
+  const b = $('logout');
+  b.disabled = true;
+  setText(b, 'Logging out…');
+  loggingOut = true;
+  const r = await apiPost('/api/logout', {}, { reason: 'logout' });
+  if (r.ok || r.status === 401) {
+    goToLogin('logout');
+    return;
+  }
+  // Still logged in on the station: on a shared tablet the next person must not inherit it.
+  loggingOut = false;
+  b.disabled = false;
+  setText(b, 'Log out');
+  const err = $('logout-error');
+  err.textContent = `${describeFailure(r, 'Not logged out')}. Try again.`;
+  err.hidden = false;
+});
+
+// ---- own password ------------------------------------------------------------------------
+
+const pwForm = $('password-form');
+function showPasswordForm(open) {
+  pwForm.hidden = !open;
+  $('password-open').setAttribute('aria-expanded', String(open));
+  const msg = $('pw-msg');
+  msg.hidden = true;
+  pwForm.reset();
+  $('password-user').value = session.user || '';
+  if (open) $('pw-current').focus();
+}
+$('password-open').addEventListener('click', () => showPasswordForm(pwForm.hidden));
+$('password-cancel').addEventListener('click', () => showPasswordForm(false));
+pwForm.addEventListener('submit', async (e) => {
+  e.preventDefault();
+  const msg = $('pw-msg');
+  const say = (text, kind) => {
+    msg.textContent = text;
+    msg.dataset.kind = kind;
+    msg.hidden = false;
+  };
+  const f = pwForm.elements;
+  if (f.new.value.length < 10) return say('The new password needs at least 10 characters', 'error');
+  if (f.new.value !== f.confirm.value) return say('The two new passwords differ', 'error');
+  const submit = pwForm.querySelector('button[type="submit"]');
+  submit.disabled = true;
+  say('Changing…', '');
+  const r = await apiPost('/api/session/password', { current: f.current.value, new: f.new.value }, { timeoutMs: 15000 });
+  submit.disabled = false;
+  if (r.ok) {
+    pwForm.reset();
+    $('password-user').value = session.user || '';
+    return say('Password changed. Your other sessions have ended.', 'ok');
+  }
+  if (r.error === 'invalid') {
+    f.current.value = '';
+    f.current.focus();
+    return say('The current password is wrong', 'error');
+  }
+  return say(describeFailure(r, 'Password not changed'), 'error');
+});
+
+// ---- views: Live and (for admins) Admin --------------------------------------------------
+
+let admin = null;
+function showView() {
+  const wantAdmin = hasRole('admin') && window.location.hash === '#admin';
+  $('admin').hidden = !wantAdmin;
+  $('tab-live').setAttribute('aria-selected', String(!wantAdmin));
+  $('tab-admin').setAttribute('aria-selected', String(wantAdmin));
+  document.body.dataset.view = wantAdmin ? 'admin' : 'live';
+  if (wantAdmin) {
+    commandPanel.disarm();
+    if (!admin) admin = new AdminPanel($('admin'));
+    admin.show();
+  } else {
+    map.markDirty();
+  }
+}
+$('tab-live').addEventListener('click', () => {
+  if (window.location.hash) history.replaceState(null, '', window.location.pathname + window.location.search);
+  showView();
+});
+$('tab-admin').addEventListener('click', () => {
+  if (window.location.hash !== '#admin') window.location.hash = '#admin';
+  else showView();
+});
+window.addEventListener('hashchange', showView);
 
 // ---- controls ----------------------------------------------------------------------------
 
@@ -340,8 +502,15 @@ $('map-zoom-in').addEventListener('click', () => map.zoomBy(1.5));
 $('map-zoom-out').addEventListener('click', () => map.zoomBy(1 / 1.5));
 document.addEventListener('keydown', (e) => {
   if (e.ctrlKey || e.metaKey || e.altKey) return;
+  if (e.key === 'Escape' && !pwForm.hidden) {
+    e.preventDefault();
+    showPasswordForm(false);
+    $('password-open').focus();
+    return;
+  }
   const t = e.target;
   if (t && (t.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName))) return;
+  if (document.body.dataset.view === 'admin') return; // the map is not on show
   if (e.key === 'Escape' && commandPanel.armed) {
     e.preventDefault();
     commandPanel.disarm();
@@ -356,6 +525,12 @@ document.addEventListener('keydown', (e) => {
 
 // Read-only: getters return copies, so poking at it from the console cannot corrupt the UI.
 const canaryState = Object.freeze({
+  get user() {
+    return session.user;
+  },
+  get role() {
+    return session.role;
+  },
   get connection() {
     return status.state;
   },
@@ -432,4 +607,20 @@ const canaryState = Object.freeze({
 Object.defineProperty(window, 'canaryState', { value: canaryState, enumerable: true });
 
 renderStats();
-conn.start();
+
+// The session first: without one the station would refuse the feed anyway.
+async function boot() {
+  for (let attempt = 0; ; attempt++) {
+    const r = await loadSession();
+    if (r.ok && session.user) break;
+    if (r.status === 401 || isLeaving()) return; // on the way to the login page
+    // Station unreachable or failing: say so and try again (the feed would fail the same way).
+    const wait = Math.min(10000, 1000 * 2 ** Math.min(attempt, 4));
+    renderStatus({ state: 'disconnected', retryAt: Date.now() + wait, stale: false, silentMs: 0 });
+    await new Promise((res) => setTimeout(res, wait));
+  }
+  renderSession();
+  showView();
+  conn.start();
+}
+boot();

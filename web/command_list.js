@@ -55,6 +55,9 @@ export class CommandList {
     tr.dataset.commandId = c.id;
     const time = el('td', 'num');
     const robot = el('td', 'robot');
+    const robotName = el('div');
+    const by = el('div', 'sub by');
+    robot.append(robotName, by);
     const what = el('td', 'what');
     const name = el('div', 'cmd-name');
     const args = el('div', 'sub num');
@@ -64,11 +67,11 @@ export class CommandList {
     const msg = el('div', 'sub msg');
     st.append(badge, msg);
     tr.append(time, robot, what, st);
-    return { tr, time, robot, name, args, badge, msg, key: '' };
+    return { tr, time, robotName, by, name, args, badge, msg, key: '' };
   }
 
   _updateRow(row, c) {
-    const key = [c.state, c.message, c.progress, c.updated, c.robot, c.command].join('\u0000');
+    const key = [c.state, c.message, c.progress, c.updated, c.robot, c.command, c.issuedBy].join('\u0000');
     if (key === row.key) return;
     row.key = key;
     const tr = row.tr;
@@ -81,7 +84,11 @@ export class CommandList {
     setText(row.time, Number.isFinite(c.updatedMs) ? fmtClock(c.updatedMs) : DASH);
     row.time.title = [c.created && `created ${c.created}`, c.updated && `updated ${c.updated}`]
       .filter(Boolean).join('\n');
-    setText(row.robot, c.robot || DASH);
+    setText(row.robotName, c.robot || DASH);
+    // Who sent it: the operator account (commands carry issued_by).
+    setText(row.by, c.issuedBy ? `by ${c.issuedBy}` : '');
+    row.by.hidden = !c.issuedBy;
+    if (c.issuedBy) tr.dataset.issuedBy = c.issuedBy;
     setText(row.name, `${commandLabel(c.command)} #${c.id}`);
     const a = argsSummary(c.command, c.args);
     setText(row.args, a);

@@ -27,6 +27,10 @@ export class CommandPanel {
     this.onPosted = onPosted || (() => {});
     this.post = post;
 
+    this.buttonBox = root.querySelector('.cmd-buttons');
+    this.permEl = root.querySelector('.cmd-perm');
+    this.allowed = true; // the session's role may send commands
+
     this.robotId = null;
     this.connected = false;
     this._hasRobot = false;
@@ -51,7 +55,20 @@ export class CommandPanel {
   }
 
   get canSend() {
-    return this.robotId !== null && this.connected;
+    return this.allowed && this.robotId !== null && this.connected;
+  }
+
+  // Viewers see no command controls, only why. note: the text to show instead.
+  setAllowed(allowed, note = '') {
+    this.allowed = !!allowed;
+    if (!this.allowed) this.disarm();
+    this.root.dataset.allowed = String(this.allowed);
+    if (this.buttonBox) this.buttonBox.hidden = !this.allowed;
+    if (this.permEl) {
+      setText(this.permEl, this.allowed ? '' : note);
+      this.permEl.hidden = this.allowed;
+    }
+    this._renderArmed();
   }
 
   // robot: the selected store entry or null. lookup(id): the store's command, for live state.
@@ -91,7 +108,8 @@ export class CommandPanel {
     setText(this.gotoBtn, this.armed ? 'Click the map…' : 'Go to…');
     this.root.classList.toggle('armed', this.armed);
     let note = '';
-    if (this.armed) note = `Click the target for ${this.robotId} on the map. Esc cancels.`;
+    if (!this.allowed) note = '';
+    else if (this.armed) note = `Click the target for ${this.robotId} on the map. Esc cancels.`;
     else if (!this._hasRobot) note = 'Select a robot in the list or on the map.';
     else if (!this.connected) note = 'Link lost: commands disabled.';
     setText(this.noteEl, note);

@@ -2,6 +2,7 @@
 // Shared by the command panel, the command list and the map. No DOM.
 
 import { isNum } from './format.js';
+import { apiPost } from './api.js';
 
 export const COMMAND_LABELS = {
   stop: 'Stop',
@@ -73,39 +74,16 @@ export function argsSummary(name, args) {
 
 const POST_TIMEOUT_MS = 8000;
 
-// POST /api/robots/ID/commands. Resolves (never rejects) to
-// { ok: true, command } or { ok: false, status, error, message, text } where `text` is what the
-// operator should read. status 0: no HTTP answer at all.
+// POST /api/robots/ID/commands (with the session's CSRF token, api.js). Resolves (never rejects)
+// to { ok: true, command } or { ok: false, status, error, message, text } where `text` is what
+// the operator should read. status 0: no HTTP answer at all.
 export async function postCommand(robotId, command, args = {}, { timeoutMs = POST_TIMEOUT_MS } = {}) {
-  const ctrl = new AbortController();
-  const timer = setTimeout(() => ctrl.abort(), timeoutMs);
-  let res;
-  try {
-    res = await fetch(`/api/robots/${encodeURIComponent(robotId)}/commands`, {
-      method: 'POST',
-      headers: { 'content-type': 'application/json' },
-      body: JSON.stringify({ command, args }),
-      cache: 'no-store',
-      signal: ctrl.signal,
-    });
-  } catch (err) {
-    const timedOut = err && err.name === 'AbortError';
-    return failure(0, timedOut ? 'timeout' : 'network', String((err && err.message) || err));
-  } finally {
-    clearTimeout(timer);
+  const r = await apiPost(`/api/robots/${encodeURIComponent(robotId)}/commands`, { command, args },
+    { timeoutMs });
+  if (r.status === 202 && r.body && r.body.command && typeof r.body.command === 'object') {
+    return { ok: true, status: 202, command: r.body.command };
   }
-  let body = null;
-  try {
-    body = await res.json();
-  } catch {
-    /* not JSON: described by the status alone */
-  }
-  if (res.status === 202 && body && body.command && typeof body.command === 'object') {
-    return { ok: true, status: 202, command: body.command };
-  }
-  const error = body && typeof body.error === 'string' ? body.error : '';
-  const message = body && typeof body.message === 'string' ? body.message : '';
-  return failure(res.status, error, message);
+  return failure(r.status, r.error, r.message);
 }
 
 function failure(status, error, message) {
@@ -120,6 +98,9 @@ function failureText(status, error, message) {
   if (status === 0) return 'Station unreachable: command not sent';
   if (status === 409) return 'Robot not connected: command not sent';
   if (status === 404) return 'The station does not know this robot: command not sent';
+  if (status === 401) return 'Not logged in: command not sent';
+  if (status === 403 && error === 'forbidden') return `Not allowed: ${message || 'needs the operator role'}`;
+  if (status === 403 && error === 'csrf') return 'Refused (session token mismatch): reload the page';
   if (status === 403) return 'Refused by the station (request from another site)';
   if (status === 400) return `Refused: ${message || error || 'bad command'}`;
   return `Station error ${status}${message ? `: ${message}` : error ? `: ${error}` : ''}`;

@@ -1,12 +1,15 @@
 // The /live WebSocket: connect, parse frames, reconnect with capped exponential backoff, and
 // treat a silent socket as dead (stats arrive every 2 s, and a pulled cable can leave a TCP
-// connection "open" for minutes).
+// connection "open" for minutes). The station closes the socket with 1008 "session ended" when
+// the operator's login session ends (logout, expiry, account disabled or changed): that is final,
+// so there is no reconnect, only onSessionEnded.
 
 const BACKOFF_MIN_MS = 1000;
 const BACKOFF_MAX_MS = 10000;
 const STALE_AFTER_MS = 5000;   // no frame for this long: warn the operator
 const DEAD_AFTER_MS = 15000;   // no frame for this long: drop and reconnect
 const CONNECT_TIMEOUT_MS = 10000; // handshake plus hello; an unreachable host can hang far longer
+const CLOSE_POLICY = 1008;        // the station: "session ended"
 
 export function liveUrl(loc = window.location) {
   const u = new URL('/live', loc.href);
@@ -17,11 +20,14 @@ export function liveUrl(loc = window.location) {
 export class LiveConnection {
   // onFrame(obj): one parsed frame. onStatus({ state, retryAt, stale, silentMs }).
   // onBadFrame(reason): a frame that was not a JSON object with a string `type`.
-  constructor(url, { onFrame, onStatus, onBadFrame }) {
+  // onSessionEnded(reason): the station closed the feed because the login session ended.
+  // States: connecting, live, disconnected (a retry is scheduled), ended (no more retries).
+  constructor(url, { onFrame, onStatus, onBadFrame, onSessionEnded }) {
     this.url = url;
     this.onFrame = onFrame;
     this.onStatus = onStatus;
     this.onBadFrame = onBadFrame || (() => {});
+    this.onSessionEnded = onSessionEnded || (() => {});
     this.ws = null;
     this.state = 'connecting';
     this.retryAt = 0;
@@ -38,7 +44,25 @@ export class LiveConnection {
   }
 
   start() {
+    if (this.state === 'ended') return;
     this._connect();
+  }
+
+  // For good: logging out, or leaving for the login page.
+  stop() {
+    if (this.state === 'ended') return;
+    clearTimeout(this._timer);
+    const ws = this.ws;
+    this.ws = null;
+    if (ws) {
+      ws.onmessage = ws.onclose = ws.onerror = null;
+      try {
+        ws.close(1000, 'logout');
+      } catch {
+        /* already closed */
+      }
+    }
+    this._setStatus('ended');
   }
 
   _setStatus(state) {
@@ -101,8 +125,14 @@ export class LiveConnection {
         console.error('live: frame handler failed', msg.type, err);
       }
     };
-    ws.onclose = () => {
-      if (this.ws === ws) this._dropped();
+    ws.onclose = (ev) => {
+      if (this.ws !== ws) return;
+      if (ev.code === CLOSE_POLICY) {
+        this.stop();
+        this.onSessionEnded(ev.reason || 'session ended');
+        return;
+      }
+      this._dropped();
     };
     ws.onerror = () => {
       // onclose follows; nothing to do here.
@@ -124,6 +154,7 @@ export class LiveConnection {
   }
 
   _scheduleReconnect() {
+    if (this.state === 'ended') return;
     const base = Math.min(BACKOFF_MAX_MS, BACKOFF_MIN_MS * 2 ** this.attempt);
     this.attempt = Math.min(this.attempt + 1, 10);
     // Jitter so several dashboards do not hammer a restarting station in lockstep.
@@ -135,11 +166,13 @@ export class LiveConnection {
   }
 
   _connectNow() {
+    if (this.state === 'ended') return;
     clearTimeout(this._timer);
     this._connect();
   }
 
   _watchdog() {
+    if (this.state === 'ended') return;
     if (this.state === 'disconnected') {
       this._setStatus('disconnected'); // refreshes the countdown
       return;

@@ -67,6 +67,7 @@ function cleanCommand(c) {
     created: str(c.created),
     updated: str(c.updated),
     updatedMs: parseTime(c.updated),
+    issuedBy: str(c.issued_by), // the operator account that sent it ('' from older stations)
   };
 }
 
@@ -100,7 +101,15 @@ function cleanAlarm(a) {
     robotTime: str(a.robot_time),
     // Only an explicit false (alarm frames) or id 0 (snapshot) means the write failed.
     stored: !unstored,
+    ...cleanAck(a),
   };
+}
+
+// Who acknowledged an alarm and when; ackedBy null while nobody has.
+function cleanAck(a) {
+  const by = typeof a.acked_by === 'string' && a.acked_by !== '' ? a.acked_by : null;
+  const at = by ? str(a.acked_at) : '';
+  return { ackedBy: by, ackedAt: at, ackedAtMs: parseTime(at) };
 }
 
 // Flat [x0, y0, x1, y1, …] arrays: half the memory of [[x, y]] and fast to stroke.
@@ -329,6 +338,26 @@ export class Store {
     this.alarms.unshift(a);
     this._trimAlarms();
     return a;
+  }
+
+  // {"type":"alarm_ack","alarm":ALARM}, or the 200 answer to our own POST …/ack ({"alarm":ALARM}):
+  // the alarm is updated in place. Returns the store's alarm, or null when it is not held here
+  // (malformed, or older than ALARM_CAP).
+  applyAlarmAck(m) {
+    const src = m && m.alarm;
+    if (!src || typeof src !== 'object' || src.id === undefined || src.id === null) return null;
+    const a = this.alarms.find((x) => x.id === String(src.id));
+    if (!a) return null;
+    const ack = cleanAck(src);
+    if (!ack.ackedBy) return null; // acknowledgements are never withdrawn
+    Object.assign(a, ack);
+    return a;
+  }
+
+  unackedCount() {
+    let n = 0;
+    for (const a of this.alarms) if (a.stored && !a.ackedBy) n++;
+    return n;
   }
 
   // {"type":"command","command":COMMAND}: a new command or a state change. Frames on the socket

@@ -1,17 +1,30 @@
 #include "robot-link/client/robot_link_client.h"
 
+#include <openssl/err.h>
+#include <openssl/ssl.h>
+#include <openssl/x509_vfy.h>
+#include <openssl/x509v3.h>
+
 #include <algorithm>
+#include <boost/asio/ip/address.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <mutex>
 #include <random>
+#include <sstream>
+#include <variant>
 
 #include "common/logging.h"
 #include "robot-link/client/outbox_store.h"
@@ -22,32 +35,104 @@ namespace canary::robot_link {
 namespace net = boost::asio;
 namespace beast = boost::beast;
 namespace websocket = beast::websocket;
+namespace ssl = net::ssl;
 using tcp = net::ip::tcp;
 
+namespace {
+
+// "HOST:PORT" as the Host header wants it (an IPv6 address in brackets).
+std::string HostAndPort(const WsUrl& url) {
+  const bool v6 = url.host.find(':') != std::string::npos;
+  return (v6 ? "[" + url.host + "]" : url.host) + ":" + url.port;
+}
+
+bool IsIpAddress(const std::string& host) {
+  beast::error_code ec;
+  net::ip::make_address(host, ec);
+  return !ec;
+}
+
+// OpenSSL's reason for the most recent failure, or "".
+std::string OpenSslReason() {
+  const unsigned long e = ERR_get_error();
+  ERR_clear_error();
+  if (e == 0) return "";
+  char buf[256];
+  ERR_error_string_n(e, buf, sizeof(buf));
+  return buf;
+}
+
+}  // namespace
+
 Result<WsUrl> ParseWsUrl(std::string_view url) {
-  constexpr std::string_view kScheme = "ws://";
-  if (url.substr(0, kScheme.size()) != kScheme) {
-    return MakeError("bad_url", "station URL must start with ws://");
+  WsUrl out{"", "80", "/robot", false};
+  // Schemes are case-insensitive (RFC 3986 § 3.1).
+  std::string scheme(url.substr(0, std::min<std::size_t>(url.size(), 6)));
+  for (auto& c : scheme)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::string_view rest;
+  if (scheme.rfind("ws://", 0) == 0) {
+    rest = url.substr(5);
+  } else if (scheme == "wss://") {
+    rest = url.substr(6);
+    out.port = "443";
+    out.tls = true;
+  } else {
+    return MakeError("bad_url",
+                     "station URL must start with ws:// or wss:// (TLS)");
   }
-  std::string_view rest = url.substr(kScheme.size());
-  WsUrl out{"", "80", "/robot"};
   const auto slash = rest.find('/');
   std::string_view authority = rest.substr(0, slash);
   if (slash != std::string_view::npos && slash + 1 < rest.size()) {
     out.path = std::string(rest.substr(slash));
   }
-  const auto colon = authority.rfind(':');
-  if (colon != std::string_view::npos) {
-    out.port = std::string(authority.substr(colon + 1));
-    authority = authority.substr(0, colon);
-    if (out.port.empty() ||
-        out.port.find_first_not_of("0123456789") != std::string::npos) {
+  if (authority.find_first_of("@?#") != std::string_view::npos) {
+    return MakeError("bad_url",
+                     "station URL: only HOST[:PORT] before the path");
+  }
+  std::string_view host = authority, port;
+  bool has_port = false;
+  if (!authority.empty() && authority.front() == '[') {
+    const auto close = authority.find(']');
+    if (close == std::string_view::npos)
+      return MakeError("bad_url", "station URL: '[' without ']'");
+    host = authority.substr(1, close - 1);
+    const std::string_view after = authority.substr(close + 1);
+    if (!after.empty()) {
+      if (after.front() != ':')
+        return MakeError("bad_url", "station URL: junk after ']'");
+      port = after.substr(1);
+      has_port = true;
+    }
+    beast::error_code ec;
+    net::ip::make_address_v6(std::string(host), ec);
+    if (ec) return MakeError("bad_url", "station URL: bad IPv6 address");
+  } else if (const auto colon = authority.rfind(':');
+             colon != std::string_view::npos) {
+    if (authority.find(':') != colon) {
+      return MakeError("bad_url",
+                       "station URL: an IPv6 address goes in brackets");
+    }
+    host = authority.substr(0, colon);
+    port = authority.substr(colon + 1);
+    has_port = true;
+  }
+  if (has_port) {
+    if (port.empty() || port.size() > 5 ||
+        port.find_first_not_of("0123456789") != std::string_view::npos ||
+        std::stoi(std::string(port)) == 0 ||
+        std::stoi(std::string(port)) > 65535) {
       return MakeError("bad_url", "bad port in station URL");
     }
+    out.port = std::string(port);
   }
-  if (authority.empty()) return MakeError("bad_url", "no host in station URL");
-  out.host = std::string(authority);
+  if (host.empty()) return MakeError("bad_url", "no host in station URL");
+  out.host = std::string(host);
   return out;
+}
+
+std::string FormatWsUrl(const WsUrl& url) {
+  return (url.tls ? "wss://" : "ws://") + HostAndPort(url) + url.path;
 }
 
 class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
@@ -69,6 +154,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   net::io_context& ioc() { return ioc_; }
 
   Status Open() {
+    if (auto st = OpenTls(); !st) return st;
     if (options_.state_dir.empty()) {
       boot_id_ = NewBootId();
       return OkStatus();
@@ -94,6 +180,46 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
                        << store_->skipped_on_load() << " unreadable)";
     }
     UpdatePending();
+    return OkStatus();
+  }
+
+  // The TLS client context for a wss:// station: TLS 1.2 or later, and the
+  // station's certificate verified against the CA file or the system's CAs
+  // (never without verification).
+  Status OpenTls() {
+    if (!options_.station.tls) {
+      if (options_.ca_file.empty()) return OkStatus();
+      return MakeError("bad_config", "a CA file (" + options_.ca_file +
+                                         ") is given but the station " +
+                                         FormatWsUrl(options_.station) +
+                                         " is not wss://");
+    }
+    auto ctx = std::make_unique<ssl::context>(ssl::context::tls_client);
+    if (SSL_CTX_set_min_proto_version(ctx->native_handle(), TLS1_2_VERSION) !=
+        1) {
+      return MakeError("tls", "cannot require TLS 1.2: " + OpenSslReason());
+    }
+    beast::error_code ec;
+    ctx->set_verify_mode(ssl::verify_peer, ec);
+    if (ec) return MakeError("tls", "cannot verify peers: " + ec.message());
+    if (!options_.ca_file.empty()) {
+      std::error_code fs_ec;
+      if (!std::filesystem::is_regular_file(options_.ca_file, fs_ec)) {
+        return MakeError("tls", "cannot read the CA file " + options_.ca_file);
+      }
+      ctx->load_verify_file(options_.ca_file, ec);
+      if (ec) {
+        return MakeError("tls", "cannot load the CA file " + options_.ca_file +
+                                    ": " + ec.message());
+      }
+    } else {
+      ctx->set_default_verify_paths(ec);
+      if (ec) {
+        return MakeError(
+            "tls", "cannot load the system's CA certificates: " + ec.message());
+      }
+    }
+    tls_ = std::move(ctx);
     return OkStatus();
   }
 
@@ -124,14 +250,18 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       self->resolver_.cancel();
       auto conn = self->conn_;
       if (conn && self->connected_) {
-        conn->ws.async_close(
-            websocket::close_code::normal, [self, conn](beast::error_code) {
-              beast::error_code ignored;
-              beast::get_lowest_layer(conn->ws).socket().close(ignored);
-            });
+        std::visit(
+            [&](auto& ws) {
+              ws.async_close(websocket::close_code::normal,
+                             [self, conn](beast::error_code) {
+                               beast::error_code ignored;
+                               conn->tcp().socket().close(ignored);
+                             });
+            },
+            conn->ws);
       } else if (conn) {
         beast::error_code ignored;
-        beast::get_lowest_layer(conn->ws).socket().close(ignored);
+        conn->tcp().socket().close(ignored);
       }
       self->connected_ = false;
       self->guard_.reset();
@@ -152,6 +282,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     s.auth_failures = auth_failures_;
     s.commands_received = commands_received_;
     s.storage_errors = storage_errors_;
+    s.tls_verify_failures = tls_verify_failures_;
     s.boot_id = boot_id_;
     return s;
   }
@@ -180,7 +311,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
         self->timer_.cancel();
         if (auto conn = self->conn_) {
           beast::error_code ignored;
-          beast::get_lowest_layer(conn->ws).socket().close(ignored);
+          conn->tcp().socket().close(ignored);
         }
         self->conn_.reset();
         self->outbox_written_ = 0;
@@ -210,12 +341,32 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     uint64_t seq = 0;  // 0 for control messages.
   };
 
-  // One TCP/WebSocket connection. Handlers hold it alive and compare it with
-  // conn_ to know whether they belong to the current connection; a stale
-  // handler only tidies up.
+  // One TCP (or TLS over TCP) WebSocket connection. Handlers hold it alive
+  // and compare it with conn_ to know whether they belong to the current
+  // connection; a stale handler only tidies up.
+  using PlainWs = websocket::stream<beast::tcp_stream>;
+  using TlsWs = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
   struct Connection {
-    explicit Connection(net::io_context& ioc) : ws(ioc) {}
-    websocket::stream<beast::tcp_stream> ws;
+    // TLS when 'tls' is given (a wss:// station).
+    Connection(net::io_context& ioc, ssl::context* tls)
+        : ws(MakeWs(ioc, tls)) {}
+    static std::variant<PlainWs, TlsWs> MakeWs(net::io_context& ioc,
+                                               ssl::context* tls) {
+      if (tls != nullptr) {
+        return std::variant<PlainWs, TlsWs>(std::in_place_type<TlsWs>, ioc,
+                                            *tls);
+      }
+      return std::variant<PlainWs, TlsWs>(std::in_place_type<PlainWs>, ioc);
+    }
+    beast::tcp_stream& tcp() {
+      return std::visit(
+          [](auto& w) -> beast::tcp_stream& {
+            return beast::get_lowest_layer(w);
+          },
+          ws);
+    }
+    TlsWs* tls() { return std::get_if<TlsWs>(&ws); }
+    std::variant<PlainWs, TlsWs> ws;
     beast::flat_buffer read_buffer;
     std::optional<InFlight> in_flight;
     bool writing = false;
@@ -427,11 +578,10 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void OnResolve(beast::error_code ec, tcp::resolver::results_type results) {
     if (stopping_) return;
     if (ec) return Fail(nullptr, "resolve", ec);
-    auto conn = std::make_shared<Connection>(ioc_);
+    auto conn = std::make_shared<Connection>(ioc_, tls_.get());
     conn_ = conn;
-    beast::get_lowest_layer(conn->ws).expires_after(std::chrono::milliseconds(
-        static_cast<int64_t>(options_.connect_timeout_s * 1000)));
-    beast::get_lowest_layer(conn->ws).async_connect(
+    conn->tcp().expires_after(ConnectTimeout());
+    conn->tcp().async_connect(
         results,
         [self = shared_from_this(), conn](
             beast::error_code e, tcp::resolver::results_type::endpoint_type) {
@@ -439,29 +589,101 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
         });
   }
 
+  std::chrono::milliseconds ConnectTimeout() const {
+    return std::chrono::milliseconds(
+        static_cast<int64_t>(options_.connect_timeout_s * 1000));
+  }
+
   void OnConnect(const ConnPtr& conn, beast::error_code ec) {
     if (conn != conn_) return;
     if (ec) return Fail(conn, "connect", ec);
-    beast::get_lowest_layer(conn->ws).expires_never();
     // A warning must not sit out Nagle's algorithm (up to 40 ms) behind
     // the station's delayed ACK.
     beast::error_code nodelay_ec;
-    beast::get_lowest_layer(conn->ws).socket().set_option(tcp::no_delay(true),
-                                                          nodelay_ec);
+    conn->tcp().socket().set_option(tcp::no_delay(true), nodelay_ec);
+    auto* tls = conn->tls();
+    if (tls == nullptr) {
+      conn->tcp().expires_never();
+      return DoWsHandshake(conn);
+    }
+    // The station's certificate must name the host we asked for: a DNS name
+    // (also sent as SNI) or an IP address (RFC 6066: never sent as SNI).
+    SSL* ssl_handle = tls->next_layer().native_handle();
+    const std::string& host = options_.station.host;
+    bool ok = false;
+    if (IsIpAddress(host)) {
+      ok = X509_VERIFY_PARAM_set1_ip_asc(SSL_get0_param(ssl_handle),
+                                         host.c_str()) == 1;
+    } else {
+      SSL_set_hostflags(ssl_handle, X509_CHECK_FLAG_NO_PARTIAL_WILDCARDS);
+      ok = SSL_set1_host(ssl_handle, host.c_str()) == 1 &&
+           SSL_set_tlsext_host_name(ssl_handle, host.c_str()) == 1;
+    }
+    if (!ok) {
+      return Fail(
+          conn, "TLS setup", make_error_code(net::error::invalid_argument),
+          "cannot check the certificate for '" + host + "': " + OpenSslReason(),
+          LogLevel::kError);
+    }
+    // The connect timeout covers the TLS handshake too.
+    conn->tcp().expires_after(ConnectTimeout());
+    tls->next_layer().async_handshake(
+        ssl::stream_base::client,
+        [self = shared_from_this(), conn](beast::error_code e) {
+          self->OnTlsHandshake(conn, e);
+        });
+  }
+
+  void OnTlsHandshake(const ConnPtr& conn, beast::error_code ec) {
+    if (conn != conn_) return;
+    if (ec) {
+      const long verify =
+          SSL_get_verify_result(conn->tls()->next_layer().native_handle());
+      if (verify != X509_V_OK) {
+        // Not a flaky radio: this station cannot be trusted as configured.
+        // Keep trying (the certificate may be fixed on the station), loudly.
+        tls_verify_failures_++;
+        return Fail(conn, "TLS handshake", ec,
+                    ec.message() + ": " +
+                        X509_verify_cert_error_string(verify) +
+                        "; the station's certificate did not verify for " +
+                        options_.station.host + " against " +
+                        (options_.ca_file.empty()
+                             ? std::string("the system's CAs (give the "
+                                           "station's certificate or its CA "
+                                           "as the CA file, --ca-file)")
+                             : options_.ca_file),
+                    LogLevel::kError);
+      }
+      if (ec.category() == net::error::get_ssl_category()) {
+        return Fail(conn, "TLS handshake", ec,
+                    ec.message() + " (does the station serve TLS on " +
+                        HostAndPort(options_.station) + "?)");
+      }
+      return Fail(conn, "TLS handshake", ec);
+    }
+    conn->tcp().expires_never();
+    DoWsHandshake(conn);
+  }
+
+  void DoWsHandshake(const ConnPtr& conn) {
     auto timeouts =
         websocket::stream_base::timeout::suggested(beast::role_type::client);
     // Pings keep NATs and the station's idle timer happy, and reveal a dead
     // link.
     timeouts.idle_timeout = std::chrono::seconds(10);
     timeouts.keep_alive_pings = true;
-    conn->ws.set_option(timeouts);
-    conn->ws.read_message_max(1 << 20);
-    conn->ws.async_handshake(
-        options_.station.host + ":" + options_.station.port,
-        options_.station.path,
-        [self = shared_from_this(), conn](beast::error_code e) {
-          self->OnHandshake(conn, e);
-        });
+    std::visit(
+        [&](auto& ws) {
+          ws.set_option(timeouts);
+          ws.read_message_max(1 << 20);
+          ws.async_handshake(
+              HostAndPort(options_.station), options_.station.path,
+              [self = shared_from_this(), conn](beast::error_code e) {
+                self->OnHandshake(conn, e);
+              });
+        },
+        conn->ws);
   }
 
   void OnHandshake(const ConnPtr& conn, beast::error_code ec) {
@@ -470,9 +692,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     connected_ = true;
     welcomed_ = false;
     connects_++;
-    CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to ws://"
-                     << options_.station.host << ":" << options_.station.port
-                     << options_.station.path;
+    CANARY_LOG(Info) << "robot " << options_.robot_id << ": connected to "
+                     << FormatWsUrl(options_.station);
     // Hello goes first on every connection. Control messages of a dead link
     // are stale; reliable ones not acknowledged go again, in order (the
     // station drops those it has).
@@ -495,11 +716,15 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void DoRead(const ConnPtr& conn) {
-    conn->ws.async_read(
-        conn->read_buffer,
-        [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
-          self->OnRead(conn, ec);
-        });
+    std::visit(
+        [&](auto& ws) {
+          ws.async_read(conn->read_buffer,
+                        [self = shared_from_this(), conn](beast::error_code ec,
+                                                          std::size_t) {
+                          self->OnRead(conn, ec);
+                        });
+        },
+        conn->ws);
   }
 
   void OnRead(const ConnPtr& conn, beast::error_code ec) {
@@ -610,15 +835,20 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     last_written_seq_ = std::max(last_written_seq_, next->seq);
     conn->in_flight = std::move(next);
     const auto& bytes = *conn->in_flight->bytes;
-    conn->ws.text(bytes.size() < 4 ||
-                  std::memcmp(bytes.data(), kBinaryMagic, 4) != 0);
+    const bool text =
+        bytes.size() < 4 || std::memcmp(bytes.data(), kBinaryMagic, 4) != 0;
     last_write_ = std::chrono::steady_clock::now();
     UpdatePending();
-    conn->ws.async_write(
-        net::buffer(bytes),
-        [self = shared_from_this(), conn](beast::error_code ec, std::size_t) {
-          self->OnWrite(conn, ec);
-        });
+    std::visit(
+        [&](auto& ws) {
+          ws.text(text);
+          ws.async_write(net::buffer(bytes),
+                         [self = shared_from_this(), conn](beast::error_code ec,
+                                                           std::size_t) {
+                           self->OnWrite(conn, ec);
+                         });
+        },
+        conn->ws);
   }
 
   void OnWrite(const ConnPtr& conn, beast::error_code ec) {
@@ -639,7 +869,10 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
 
   // The current connection failed: close it (outstanding handlers of it then
   // complete and see they are stale) and try again after a pause.
-  void Fail(const ConnPtr& conn, const char* what, beast::error_code ec) {
+  // 'reason' replaces the error's own message in the log when given.
+  void Fail(const ConnPtr& conn, const char* what, beast::error_code ec,
+            const std::string& reason = "",
+            LogLevel level = LogLevel::kWarning) {
     connected_ = false;
     welcomed_ = false;
     if (conn == conn_) outbox_written_ = 0;  // All of it goes again.
@@ -652,13 +885,16 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     failures_in_a_row_ = std::min(failures_in_a_row_ + 1, 20);
     const double delay_s = base_s * (0.8 + 0.4 * fault_uniform_(jitter_rng_));
     if (ec != net::error::operation_aborted) {
-      CANARY_LOG(Warning) << "robot " << options_.robot_id << ": " << what
-                          << " failed (" << ec.message() << "); retrying in "
-                          << std::round(delay_s * 10) / 10 << " s";
+      std::ostringstream line;
+      line << "robot " << options_.robot_id << ": " << what << " with "
+           << FormatWsUrl(options_.station) << " failed ("
+           << (reason.empty() ? ec.message() : reason) << "); retrying in "
+           << std::round(delay_s * 10) / 10 << " s";
+      LogLine(level, line.str());
     }
     if (conn) {
       beast::error_code ignored;
-      beast::get_lowest_layer(conn->ws).socket().close(ignored);
+      conn->tcp().socket().close(ignored);
     }
     conn_.reset();
     UpdatePending();
@@ -674,6 +910,9 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   static constexpr double kHeartbeatPeriodS = 5.0;
 
   RobotLinkClientOptions options_;
+  // For a wss:// station (else null); outlives the I/O context and every
+  // connection in it.
+  std::unique_ptr<ssl::context> tls_;
   net::io_context ioc_;
   tcp::resolver resolver_;
   net::steady_timer timer_;
@@ -713,7 +952,8 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::atomic<bool> stopped_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
       connects_{0}, fault_dropped_{0}, outbox_dropped_{0}, outbox_loaded_{0},
-      auth_failures_{0}, commands_received_{0}, storage_errors_{0};
+      auth_failures_{0}, commands_received_{0}, storage_errors_{0},
+      tls_verify_failures_{0};
   std::atomic<std::size_t> unacked_{0};
   std::atomic<std::size_t> pending_{0};
   std::mutex callback_mutex_;

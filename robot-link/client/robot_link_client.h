@@ -30,15 +30,28 @@
 namespace canary::robot_link {
 
 struct WsUrl {
-  std::string host;
+  std::string host;  // A name or an IP address (IPv6 without brackets).
   std::string port;
   std::string path;
+  bool tls = false;  // wss://
 };
-// Parses "ws://HOST[:PORT][/PATH]"; the path defaults to "/robot", port 80.
+// Parses "ws://HOST[:PORT][/PATH]" (port 80) and "wss://HOST[:PORT][/PATH]"
+// (TLS, port 443); the path defaults to "/robot". An IPv6 address goes in
+// brackets: "wss://[fd00::1]:8443".
 Result<WsUrl> ParseWsUrl(std::string_view url);
+// "ws://HOST:PORT/PATH" or "wss://..." again, for logs.
+std::string FormatWsUrl(const WsUrl& url);
 
 struct RobotLinkClientOptions {
-  WsUrl station{"127.0.0.1", "8080", "/robot"};
+  WsUrl station{"127.0.0.1", "8080", "/robot", false};
+  // wss:// only: the PEM file of the certificates to trust for the station
+  // (its CA's, or for a station with a self-signed certificate that
+  // certificate itself, which pins it); empty trusts the system's default
+  // CAs. The station's certificate is always verified, and must name the
+  // URL's host (DNS name or IP address); a link that fails verification is
+  // never used, it is retried with the usual backoff. Given for a ws://
+  // station, Start() refuses (a pinned certificate expects TLS).
+  std::string ca_file;
   std::string robot_id;
   // Sent on every connection. Its boot_id is filled in by the client (from
   // the state directory, or fresh per process without one).
@@ -80,6 +93,9 @@ struct RobotLinkClientStats {
   uint64_t auth_failures = 0;   // auth_failed errors from the station.
   uint64_t commands_received = 0;
   uint64_t storage_errors = 0;  // State directory writes that failed.
+  // TLS handshakes that failed because the station's certificate did not
+  // verify (untrusted, expired, another host's).
+  uint64_t tls_verify_failures = 0;
   bool connected = false;
   std::string boot_id;
 };
@@ -93,7 +109,8 @@ class RobotLinkClient {
 
   // Loads the state directory (outbox, sequence counter, boot id), starts the
   // I/O thread and the first connection attempt. A state directory that
-  // cannot be used is an error (nothing is started).
+  // cannot be used, or a ca_file that cannot be loaded, is an error (nothing
+  // is started).
   Status Start();
   // Queues 'payload' stamped 'stamp' (robot clock). Thread-safe; ignored
   // after Stop(). Reliable payloads get their sequence number now, bulk ones

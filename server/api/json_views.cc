@@ -106,7 +106,10 @@ Json AlarmJson(const storage::AlarmRecord& a) {
             {"lon_deg", Round(a.lon_deg, 1e8)},
             {"alt_m", Round(a.alt_m, 1000)},
             {"source", a.source},
-            {"robot_time", FormatIso8601(a.robot_time)}};
+            {"robot_time", FormatIso8601(a.robot_time)},
+            {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
+            {"acked_at", a.acked_by.empty() ? Json(nullptr)
+                                            : Json(FormatIso8601(a.acked))}};
   return j;
 }
 
@@ -122,7 +125,30 @@ Json CommandJson(const storage::CommandRecord& c) {
       {"message", c.message},
       {"progress_pct", c.progress_pct ? Json(*c.progress_pct) : Json(nullptr)},
       {"created", FormatIso8601(c.created)},
-      {"updated", FormatIso8601(c.updated)}};
+      {"updated", FormatIso8601(c.updated)},
+      {"issued_by", c.issued_by}};
+}
+
+Json UserJson(const storage::UserRecord& u, Time now) {
+  return {{"name", u.name},
+          {"role", u.role},
+          {"disabled", u.disabled},
+          {"locked", u.locked_until > now},
+          {"locked_until", u.locked_until > now
+                               ? Json(FormatIso8601(u.locked_until))
+                               : Json(nullptr)},
+          {"failed_logins", u.failed_logins},
+          {"created", FormatIso8601(u.created)},
+          {"last_login", u.last_login == Time{}
+                             ? Json(nullptr)
+                             : Json(FormatIso8601(u.last_login))}};
+}
+
+Json AuditJson(const storage::AuditRecord& a) {
+  return {{"id", a.id},         {"time", FormatIso8601(a.time)},
+          {"actor", a.actor},   {"action", a.action},
+          {"target", a.target}, {"outcome", a.outcome},
+          {"detail", a.detail}, {"remote", a.remote}};
 }
 
 Json SiteJson(const geo::SiteOrigin& site) {

@@ -14,6 +14,7 @@
 #include "common/time.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/messages.h"
+#include "storage/account_store.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
@@ -55,6 +56,8 @@ struct RobotView {
 nlohmann::json RobotJson(const RobotView& robot);
 nlohmann::json AlarmJson(const storage::AlarmRecord& alarm);
 nlohmann::json CommandJson(const storage::CommandRecord& command);
+nlohmann::json UserJson(const storage::UserRecord& user, Time now);
+nlohmann::json AuditJson(const storage::AuditRecord& entry);
 nlohmann::json SiteJson(const geo::SiteOrigin& site);
 
 std::string Base64Encode(const std::vector<uint8_t>& bytes);

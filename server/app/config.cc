@@ -212,6 +212,11 @@ Usage: canary-station [options]
        canary-station robots add ID --kind ugv|uav [--db PATH]   provision a robot; prints its token once
        canary-station robots rotate ID [--db PATH]               give a robot a new token
        canary-station robots list [--db PATH]
+       canary-station users add NAME --role viewer|operator|admin [--generate] [--db PATH]
+                                         create an account; the password is read from stdin
+                                         (or generated and printed with --generate)
+       canary-station users set NAME [--role R] [--disable|--enable] [--unlock] [--password]
+       canary-station users list [--db PATH]
   --listen HOST:PORT   HTTP and WebSocket endpoint (default 127.0.0.1:8080; port 0 = any free)
   --db PATH            SQLite database file (default var/canary.db; created if missing)
   --web DIR            dashboard files (default: the web/ folder of the source tree)
@@ -219,13 +224,17 @@ Usage: canary-station [options]
   --port-file PATH     write the bound port to PATH once listening
   --capture PATH       append every robot-link frame (in and out) to PATH as JSON Lines
   --threads N          network threads (default 1)
+  --tls-cert PEM --tls-key PEM   serve HTTPS and WSS (dashboard and robot link)
+  --tls-self-signed    create a self-signed certificate at those paths if missing
+  --allow-plain-remote allow plain HTTP on a non-loopback address (not recommended)
+  --session-hours H    login sessions last H hours (default 12)
   --verbose            debug logging
   --version            print the version
   --help               this text
 
-Endpoints: GET /api/health, /api/robots, /api/alarms?limit=&offset=, /api/commands?robot=&limit=;
-           POST /api/robots/ID/commands;
-           WebSocket /robot (robot link), /live (dashboard feed); dashboard at /.
+Endpoints: see docs/api.md; every one but POST /api/login needs a session
+           (log in at /login.html). WebSocket /robot (robot link, token in
+           the hello), /live (dashboard feed, session); dashboard at /.
 )";
 }
 
@@ -261,6 +270,25 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       out.config.verbose = true;
     } else if (a == "--config") {
       ++i;
+    } else if (a == "--tls-self-signed") {
+      out.config.tls_self_signed = true;
+    } else if (a == "--allow-plain-remote") {
+      out.config.allow_plain_remote = true;
+    } else if (a == "--tls-cert" || a == "--tls-key") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      (a == "--tls-cert" ? out.config.tls_cert_path : out.config.tls_key_path) =
+          *v;
+    } else if (a == "--session-hours") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      char* end = nullptr;
+      const double h = std::strtod(v->c_str(), &end);
+      if (v->empty() || *end != '\0' || !std::isfinite(h) || h <= 0 ||
+          h > 24 * 30) {
+        return MakeError("bad_config", "--session-hours wants (0, 720]");
+      }
+      out.config.session_hours = h;
     } else if (a == "--listen" || a == "--db" || a == "--web" ||
                a == "--port-file" || a == "--threads" || a == "--capture") {
       auto v = value();
@@ -287,6 +315,14 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
     } else {
       return MakeError("bad_config", "unknown option '" + a + "' (see --help)");
     }
+  }
+  if (out.config.tls_cert_path.empty() != out.config.tls_key_path.empty()) {
+    return MakeError("bad_config", "--tls-cert and --tls-key go together");
+  }
+  if (out.config.tls_self_signed && out.config.tls_cert_path.empty()) {
+    return MakeError("bad_config",
+                     "--tls-self-signed needs --tls-cert and --tls-key (where "
+                     "to keep the certificate)");
   }
   return out;
 }

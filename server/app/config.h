@@ -33,6 +33,16 @@ struct StationConfig {
   mapping::OdometryCompassFusionOptions pose_fusion;
   int network_threads = 1;
   bool verbose = false;
+  // Login sessions end this long after the login (one shift).
+  double session_hours = 12;
+  // TLS for the dashboard and the robot link (PEM files). With
+  // tls_self_signed and no files yet, a certificate is created at these
+  // paths on first start.
+  std::string tls_cert_path;
+  std::string tls_key_path;
+  bool tls_self_signed = false;
+  // Plain HTTP is refused on anything but loopback unless this is set.
+  bool allow_plain_remote = false;
 };
 
 // What the command line asked for besides running.

@@ -1,6 +1,10 @@
 // canary-station: the operator control station. Parses the configuration,
 // opens the database, starts the pipeline and the HTTP/WebSocket listener,
 // and shuts down gracefully on SIGINT/SIGTERM.
+#include <pwd.h>
+#include <termios.h>
+#include <unistd.h>
+
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -16,7 +20,10 @@
 #include "robot-link/protocol/codec.h"
 #include "server/app/config.h"
 #include "server/app/station.h"
+#include "server/auth/auth_service.h"
+#include "server/auth/password.h"
 #include "server/net/listener.h"
+#include "server/net/tls.h"
 
 namespace net = boost::asio;
 using namespace canary;
@@ -48,6 +55,17 @@ Result<storage::StationStore> OpenStore(const std::string& db_path) {
     }
   }
   return storage::StationStore::Open(db_path);
+}
+
+// Who runs this command, for the audit log.
+server::Actor CliActor() {
+  const passwd* pw = getpwuid(geteuid());
+  return {std::string("cli:") + (pw != nullptr ? pw->pw_name : "?"), ""};
+}
+
+Time WallNow() {
+  return std::chrono::time_point_cast<std::chrono::nanoseconds>(
+      std::chrono::system_clock::now());
 }
 
 // canary-station robots add|rotate|list ...: the robot registry. The token
@@ -124,12 +142,174 @@ int RobotsCommand(const std::vector<std::string>& args) {
     std::cerr << "canary-station: " << s.error().message << "\n";
     return 1;
   }
+  if (auto auth = server::AuthService::Open(db_path, {}, now); auth) {
+    (*auth)->Audit(CliActor(), action == "add" ? "robot_add" : "robot_rotate",
+                   id, "ok", kind, now);
+  }
   std::cerr << "robot " << id << " (" << kind << ") "
             << (action == "add" ? "provisioned" : "has a new token") << " in "
             << db_path
             << ". Its token follows; it is shown only this once (the "
                "station keeps only its hash):\n";
   std::cout << *token << "\n";
+  return 0;
+}
+
+// Reads a password from stdin: twice without echo on a terminal, one line
+// otherwise (so scripts can pipe it). Never from the command line, where
+// every user on the machine could read it in the process list.
+std::optional<std::string> ReadPassword() {
+  const bool tty = isatty(STDIN_FILENO) != 0;
+  termios old_mode{};
+  const auto read_line = [&](const char* prompt) -> std::optional<std::string> {
+    if (tty) {
+      std::cerr << prompt << std::flush;
+      tcgetattr(STDIN_FILENO, &old_mode);
+      termios silent = old_mode;
+      silent.c_lflag &= ~static_cast<tcflag_t>(ECHO);
+      tcsetattr(STDIN_FILENO, TCSANOW, &silent);
+    }
+    std::string line;
+    const bool ok = static_cast<bool>(std::getline(std::cin, line));
+    if (tty) {
+      tcsetattr(STDIN_FILENO, TCSANOW, &old_mode);
+      std::cerr << "\n";
+    }
+    if (!ok) return std::nullopt;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    return line;
+  };
+  auto first = read_line("password: ");
+  if (!first || !tty) return first;
+  auto second = read_line("again: ");
+  if (!second || *second != *first) {
+    std::cerr << "canary-station: the passwords differ\n";
+    return std::nullopt;
+  }
+  return first;
+}
+
+// 20 characters from a 32-letter alphabet without look-alikes: 100 bits.
+std::optional<std::string> GeneratePassword() {
+  auto token = security::GenerateToken();
+  if (!token) return std::nullopt;
+  static constexpr char kAlphabet[] = "abcdefghjkmnpqrstuvwxyz23456789AB";
+  std::string out;
+  for (std::size_t i = 0; i + 1 < token->size() && out.size() < 20; i += 2) {
+    const int byte = std::stoi(token->substr(i, 2), nullptr, 16);
+    out += kAlphabet[byte % 32];
+  }
+  return out;
+}
+
+// canary-station users add|set|list ...: operator accounts, for the first
+// admin and for recovery when nobody can log in.
+int UsersCommand(const std::vector<std::string>& args) {
+  std::string action, name, role_name,
+      db_path = server::StationConfig{}.db_path;
+  bool generate = false, disable = false, enable = false, unlock = false,
+       set_password = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if ((a == "--role" || a == "--db") && i + 1 < args.size()) {
+      (a == "--role" ? role_name : db_path) = args[++i];
+    } else if (a == "--generate") {
+      generate = true;
+    } else if (a == "--disable") {
+      disable = true;
+    } else if (a == "--enable") {
+      enable = true;
+    } else if (a == "--unlock") {
+      unlock = true;
+    } else if (a == "--password") {
+      set_password = true;
+    } else if (action.empty()) {
+      action = a;
+    } else if (name.empty()) {
+      name = a;
+    } else {
+      std::cerr << "canary-station users: unexpected '" << a << "'\n";
+      return 2;
+    }
+  }
+  const auto role = server::ParseRole(role_name);
+  const bool ok_usage =
+      (action == "list" && name.empty()) ||
+      (action == "add" && server::IsValidUserName(name) && role) ||
+      (action == "set" && server::IsValidUserName(name) &&
+       (role_name.empty() || role) && !(disable && enable));
+  if (!ok_usage) {
+    std::cerr << "usage: canary-station users add NAME --role "
+                 "viewer|operator|admin [--generate] [--db PATH]\n"
+                 "       canary-station users set NAME [--role R] "
+                 "[--disable|--enable] [--unlock] [--password [--generate]] "
+                 "[--db PATH]\n"
+                 "       canary-station users list [--db PATH]\n"
+                 "NAME: 1..32 of [A-Za-z0-9_.-]; passwords are read from "
+                 "stdin\n";
+    return 2;
+  }
+  if (auto store = OpenStore(db_path); !store) {
+    std::cerr << "canary-station: cannot open database " << db_path << ": "
+              << store.error().message << "\n";
+    return 2;
+  }
+  auto auth = server::AuthService::Open(db_path, {}, WallNow());
+  if (!auth) {
+    std::cerr << "canary-station: " << auth.error().message << "\n";
+    return 2;
+  }
+  const server::Actor actor = CliActor();
+  if (action == "list") {
+    auto users = (*auth)->ListUsers();
+    if (!users) {
+      std::cerr << "canary-station: " << users.error().message << "\n";
+      return 1;
+    }
+    const Time now = WallNow();
+    for (const auto& u : *users) {
+      std::cout << u.name << "\t" << u.role << "\t"
+                << (u.disabled ? "disabled" : "enabled")
+                << (u.locked_until > now
+                        ? "\tlocked until " + FormatIso8601(u.locked_until)
+                        : "")
+                << "\t"
+                << (u.last_login == Time{}
+                        ? "never logged in"
+                        : "last login " + FormatIso8601(u.last_login))
+                << "\n";
+    }
+    return 0;
+  }
+  std::optional<std::string> password;
+  if (action == "add" || set_password) {
+    password = generate ? GeneratePassword() : ReadPassword();
+    if (!password) {
+      std::cerr << "canary-station: no password given\n";
+      return 2;
+    }
+  }
+  Status status = OkStatus();
+  if (action == "add") {
+    status = (*auth)->CreateUser(name, *role, *password, actor, WallNow());
+  } else {
+    server::UserChange change;
+    change.role = role;
+    if (disable || enable) change.disabled = disable;
+    change.unlock = unlock;
+    change.password = password;
+    status = (*auth)->ChangeUser(name, change, actor, WallNow());
+  }
+  if (!status) {
+    std::cerr << "canary-station: " << status.error().message << "\n";
+    return 1;
+  }
+  std::cerr << "account " << name << (action == "add" ? " created" : " changed")
+            << " in " << db_path << "\n";
+  if (generate && password) {
+    std::cerr << "Its password follows; it is shown only this once:\n";
+    std::cout << *password << "\n";
+  }
   return 0;
 }
 
@@ -161,18 +341,77 @@ int Run(const server::StationConfig& config) {
                       << "': " << ec.message();
     return 2;
   }
-  if (!address.is_loopback()) {
-    CANARY_LOG(Warning) << "listening on " << config.listen_host
-                        << " without TLS or accounts: anyone on that network "
-                           "can see the station";
+  const bool tls = !config.tls_cert_path.empty();
+  if (!address.is_loopback() && !tls) {
+    if (!config.allow_plain_remote) {
+      CANARY_LOG(Error) << "refusing plain HTTP on " << config.listen_host
+                        << ": passwords and robot tokens would cross the "
+                           "network in clear. Give --tls-cert/--tls-key (or "
+                           "--tls-self-signed), or --allow-plain-remote on a "
+                           "network you trust";
+      return 2;
+    }
+    CANARY_LOG(Warning) << "plain HTTP on " << config.listen_host
+                        << " (--allow-plain-remote): passwords and tokens "
+                           "cross the network in clear";
+  }
+  server::AuthOptions auth_options;
+  auth_options.session_ttl_s = config.session_hours * 3600;
+  auth_options.secure_cookies = tls;
+  auto auth =
+      server::AuthService::Open(config.db_path, auth_options, WallNow());
+  if (!auth) {
+    CANARY_LOG(Error) << "cannot open the accounts in " << config.db_path
+                      << ": " << auth.error().message;
+    return 2;
+  }
+  if (auto users = (*auth)->ListUsers(); users && users->empty()) {
+    CANARY_LOG(Warning) << "no operator accounts yet: nobody can log in. "
+                           "Create the first admin with: canary-station "
+                           "users add NAME --role admin --db "
+                        << config.db_path;
   }
 
   net::io_context ioc(config.network_threads);
   auto station = std::make_shared<server::Station>(
-      config, std::move(store.value()), std::move(frame.value()));
+      config, std::move(store.value()), std::move(frame.value()),
+      std::move(auth.value()));
   auto context = std::make_shared<server::HttpContext>();
   context->web_root = web_dir;
   context->app = station;
+  if (tls) {
+    if (config.tls_self_signed &&
+        !std::filesystem::exists(config.tls_cert_path)) {
+      std::vector<std::string> hosts = {"localhost", "127.0.0.1"};
+      if (config.listen_host != "0.0.0.0" && config.listen_host != "::" &&
+          config.listen_host != "127.0.0.1")
+        hosts.push_back(config.listen_host);
+      char hostname[256] = {};
+      if (gethostname(hostname, sizeof(hostname) - 1) == 0 && hostname[0])
+        hosts.insert(hosts.begin(), hostname);
+      if (auto s = server::CreateSelfSignedCertificate(
+              config.tls_cert_path, config.tls_key_path, hosts);
+          !s) {
+        CANARY_LOG(Error) << "cannot create a self-signed certificate: "
+                          << s.error().message;
+        return 2;
+      }
+      CANARY_LOG(Info) << "created a self-signed certificate "
+                       << config.tls_cert_path << " (key "
+                       << config.tls_key_path << ")";
+    }
+    auto tls_context =
+        server::MakeTlsContext(config.tls_cert_path, config.tls_key_path);
+    if (!tls_context) {
+      CANARY_LOG(Error) << tls_context.error().message;
+      return 2;
+    }
+    context->tls = std::move(tls_context.value());
+    if (auto fp = server::CertificateFingerprint(config.tls_cert_path)) {
+      CANARY_LOG(Info) << "TLS certificate SHA-256 fingerprint " << *fp
+                       << " (compare it with what browsers and robots see)";
+    }
+  }
   auto listener =
       server::Listener::Create(ioc, {address, config.listen_port}, context);
   if (!listener) {
@@ -182,10 +421,10 @@ int Run(const server::StationConfig& config) {
   const unsigned short port = listener.value()->port();
   station->Start();
   listener.value()->Run();
-  CANARY_LOG(Info) << "canary-station " << CANARY_VERSION
-                   << " listening on http://" << config.listen_host << ":"
-                   << port << "/ (robots: ws://" << config.listen_host << ":"
-                   << port << "/robot)";
+  CANARY_LOG(Info) << "canary-station " << CANARY_VERSION << " listening on "
+                   << (tls ? "https://" : "http://") << config.listen_host
+                   << ":" << port << "/ (robots: " << (tls ? "wss://" : "ws://")
+                   << config.listen_host << ":" << port << "/robot)";
   if (!config.port_file.empty()) {
     // Written to a temporary name and renamed, so a reader never sees half.
     const std::string tmp = config.port_file + ".tmp";
@@ -235,6 +474,8 @@ int main(int argc, char** argv) {
   try {
     if (argc >= 2 && std::string(argv[1]) == "robots")
       return RobotsCommand(std::vector<std::string>(argv + 2, argv + argc));
+    if (argc >= 2 && std::string(argv[1]) == "users")
+      return UsersCommand(std::vector<std::string>(argv + 2, argv + argc));
     auto parsed = server::ParseCommandLine(argc, argv);
     if (!parsed) {
       std::cerr << "canary-station: " << parsed.error().message << "\n";

@@ -52,6 +52,9 @@ constexpr std::size_t kMaxUnauthenticatedLinks = 32;
 // WebSockets from one address (a NAT gateway may front a whole fleet).
 constexpr std::size_t kMaxWebSocketsPerAddress = 64;
 
+// Beast 1.74 has its own string_view.
+std::string_view Sv(beast::string_view s) { return {s.data(), s.size()}; }
+
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
       std::chrono::system_clock::now());
@@ -84,26 +87,37 @@ Json PointsJson(const std::vector<std::array<double, 2>>& points) {
   return arr;
 }
 
-// The raw value of 'key' in a query string: nullopt when absent, "" for
-// "key" or "key=". Not percent-decoded: only ids and numbers are read.
-// Whether the request's Origin is this station (as the browser reached it).
-bool SameOrigin(const HttpRequest& request) {
+// Whether the request's Origin is this station (as the browser reached it),
+// with only the scheme this station serves: on a TLS port an http:// origin
+// is somebody else's.
+bool SameOrigin(const HttpRequest& request, bool tls) {
   const auto origin = request[http::field::origin];
   const std::string host(request[http::field::host]);
-  return origin == "http://" + host || origin == "https://" + host;
+  return origin == (tls ? "https://" : "http://") + host;
 }
 
 // Answers an upgrade request with 'response' instead, then closes.
-void RefuseUpgrade(net::ip::tcp::socket&& socket, HttpResponse response) {
-  auto stream = std::make_shared<beast::tcp_stream>(std::move(socket));
+void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
+  SetSecurityHeaders(response);
   auto res = std::make_shared<HttpResponse>(std::move(response));
-  http::async_write(
-      *stream, *res, [stream, res](beast::error_code, std::size_t) {
-        beast::error_code ec;
-        stream->socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
-      });
+  std::visit(
+      [&](auto& s) {
+        using Stream = std::decay_t<decltype(s)>;
+        auto stream = std::make_shared<Stream>(std::move(s));
+        beast::get_lowest_layer(*stream).expires_after(
+            std::chrono::seconds(10));
+        http::async_write(*stream, *res,
+                          [stream, res](beast::error_code, std::size_t) {
+                            beast::error_code ec;
+                            beast::get_lowest_layer(*stream).socket().shutdown(
+                                net::ip::tcp::socket::shutdown_send, ec);
+                          });
+      },
+      any);
 }
 
+// The raw value of 'key' in a query string: nullopt when absent, "" for
+// "key" or "key=". Not percent-decoded: only ids and numbers are read.
 std::optional<std::string_view> QueryValue(std::string_view query,
                                            std::string_view key) {
   std::size_t pos = 0;
@@ -140,10 +154,12 @@ std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
 }  // namespace
 
 Station::Station(StationConfig config, storage::StationStore store,
-                 geo::LocalFrame frame)
+                 geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
     : config_(std::move(config)),
       frame_(std::move(frame)),
+      auth_(std::move(auth)),
       pipeline_guard_(pipeline_.get_executor()),
+      auth_worker_guard_(auth_worker_.get_executor()),
       robots_timer_(pipeline_),
       tiles_timer_(pipeline_),
       stats_timer_(pipeline_),
@@ -169,6 +185,16 @@ void Station::Start() {
                            "answered: marked timeout";
   }
   ScheduleTimers();
+  auth_thread_ = std::thread([this] {
+    while (true) {
+      try {
+        auth_worker_.run();
+        break;
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "account handler failed: " << e.what();
+      }
+    }
+  });
   pipeline_thread_ = std::thread([this] {
     // A handler that throws must not take the station down: log and go on.
     while (true) {
@@ -215,6 +241,7 @@ void Station::StatsTick() {
     if (ec || shutting_down_) return;
     StatsTick();
     CloseSilentLinks();
+    CloseEndedDashboardSessions();
     ExpireCommands();
     ResyncLaggingDashboards();
     BroadcastStats();
@@ -251,6 +278,10 @@ std::size_t Station::open_websockets() const {
 }
 
 void Station::Stop() {
+  if (auth_thread_.joinable()) {
+    auth_worker_guard_.reset();
+    auth_thread_.join();
+  }
   if (!pipeline_thread_.joinable()) return;
   shutting_down_ = true;
   // Timers are not thread-safe: cancel them on the pipeline thread.
@@ -270,8 +301,7 @@ void Station::Stop() {
 
 // ---------------------------------------------------------------- sessions
 
-void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
-                            HttpRequest request) {
+void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
   std::string target(request.target());
   if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
   WebSocketLimits limits;
@@ -302,9 +332,20 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
     refusal = "no WebSocket at " + target;
   } else if (const auto origin = request[http::field::origin];
              !origin.empty()) {
-    if (target == "/robot" || !SameOrigin(request)) {
+    if (target == "/robot" || !SameOrigin(request, tls_)) {
       refusal = "WebSocket from origin '" + std::string(origin) + "' refused";
       CANARY_LOG(Warning) << refusal;
+    }
+  }
+  std::optional<Identity> viewer;
+  if (refusal.empty() && kind == ChannelKind::kLive) {
+    viewer = auth_->Authenticate(Sv(request[http::field::cookie]), Now());
+    if (!viewer) {
+      return RefuseUpgrade(
+          std::move(socket),
+          ErrorResponse(http::status::unauthorized, "unauthenticated",
+                        "log in first (POST /api/login)", request.version(),
+                        false));
     }
   }
   if (!refusal.empty()) {
@@ -315,7 +356,7 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
                       known ? "forbidden" : "not_found", refusal,
                       request.version(), false));
   }
-  refusal = ConnectionLimitRefusal(socket, kind);
+  refusal = ConnectionLimitRefusal(RemoteAddressOf(socket), kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(
@@ -326,13 +367,12 @@ void Station::HandleUpgrade(net::ip::tcp::socket&& socket,
   if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
   auto session = std::make_shared<WebSocketSession>(std::move(socket), kind,
                                                     shared_from_this(), limits);
+  if (viewer) session->set_principal(viewer->session_sha256);
   session->Run(std::move(request));
 }
 
-std::string Station::ConnectionLimitRefusal(const net::ip::tcp::socket& socket,
+std::string Station::ConnectionLimitRefusal(const std::string& ip,
                                             ChannelKind kind) const {
-  beast::error_code ec;
-  const std::string ip = socket.remote_endpoint(ec).address().to_string();
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   if (kind == ChannelKind::kRobot &&
       unauthenticated_.size() >= kMaxUnauthenticatedLinks) {
@@ -346,7 +386,7 @@ std::string Station::ConnectionLimitRefusal(const net::ip::tcp::socket& socket,
     const std::string& remote = s->remote();
     if (remote.compare(0, remote.rfind(':'), ip) == 0) from_ip++;
   }
-  if (!ec && from_ip >= kMaxWebSocketsPerAddress) {
+  if (!ip.empty() && from_ip >= kMaxWebSocketsPerAddress) {
     return "too many WebSockets from " + ip + " (" +
            std::to_string(kMaxWebSocketsPerAddress) + ")";
   }
@@ -1003,12 +1043,11 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
   a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
   a.alt_m = geo.alt_m;
-  robot.view.warnings++;
-  counters_.warnings_stored++;
-  CommitAlarm(std::move(a));
+  // Counted once: a warning resent after a station restart is a duplicate.
+  if (CommitAlarm(std::move(a))) robot.view.warnings++;
 }
 
-void Station::CommitAlarm(storage::AlarmRecord a) {
+bool Station::CommitAlarm(storage::AlarmRecord a) {
   auto id = store_.InsertAlarm(a);
   if (!id && id.error().code == "duplicate") {
     // A reading resent after a station restart: its alarm is already in the
@@ -1016,11 +1055,12 @@ void Station::CommitAlarm(storage::AlarmRecord a) {
     counters_.duplicates_dropped++;
     CANARY_LOG(Info) << "alarm for " << a.robot << " seq " << a.seq
                      << " already stored (resent after a restart)";
-    return;
+    return false;
   }
   Json j;
   if (id) {
     a.id = *id;
+    if (a.source == "robot") counters_.warnings_stored++;
     j = AlarmJson(a);
     j["stored"] = true;
   } else {
@@ -1049,6 +1089,7 @@ void Station::CommitAlarm(storage::AlarmRecord a) {
                       << ", " << a.y_m << ") lat " << a.lat_deg << " lon "
                       << a.lon_deg;
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
+  return true;
 }
 
 void Station::RetryUnstoredAlarms() {
@@ -1059,6 +1100,7 @@ void Station::RetryUnstoredAlarms() {
     unstored_alarms_.pop_front();
     if (!id) continue;
     a.id = *id;
+    if (a.source == "robot") counters_.warnings_stored++;
     CANARY_LOG(Info) << "alarm of robot " << a.robot << " seq " << a.seq
                      << " stored after a retry (id " << a.id << ")";
     for (auto& r : recent_alarms_) {
@@ -1084,16 +1126,11 @@ uint64_t Station::AckLimit(const RobotState& robot) const {
 
 // ---------------------------------------------------------------- commands
 
-HttpResponse Station::PostCommand(const std::string& robot_id,
-                                  const HttpRequest& request) {
+HttpResponse Station::PostCommand(const HttpRequest& request,
+                                  const ApiCall& call) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
-  // A page on another site must not drive robots through the operator's
-  // browser (until sessions and CSRF tokens arrive with access control).
-  if (!request[http::field::origin].empty() && !SameOrigin(request)) {
-    return ErrorResponse(http::status::forbidden, "forbidden",
-                         "cross-origin command refused", v, ka);
-  }
+  const std::string& robot_id = call.params.at(0);
   auto it = robots_.find(robot_id);
   if (!robot_link::IsValidRobotId(robot_id) || it == robots_.end()) {
     return ErrorResponse(http::status::not_found, "unknown_robot",
@@ -1128,17 +1165,24 @@ HttpResponse Station::PostCommand(const std::string& robot_id,
   c.args_json = robot_link::EncodeCommandArgs(*decoded);
   c.state = std::string(CommandStateName(robot_link::CommandState::kSent));
   c.created = c.updated = Now();
+  c.issued_by = call.actor().name;
   auto id = store_.InsertCommand(c);
   if (!id) {
     // Never move a robot without a record of who asked.
     counters_.storage_errors++;
+    auth_->Audit(call.actor(), "command", robot_id, "failed",
+                 c.command + ": " + id.error().message, c.created);
     return ErrorResponse(
         http::status::service_unavailable, "storage_error",
         "command not recorded, not sent: " + id.error().message, v, ka);
   }
   c.id = *id;
   CANARY_LOG(Info) << "command " << c.id << " " << c.command << " "
-                   << c.args_json << " to robot " << robot_id;
+                   << c.args_json << " to robot " << robot_id << " by "
+                   << c.issued_by;
+  auth_->Audit(call.actor(), "command", robot_id, "ok",
+               "#" + std::to_string(c.id) + " " + c.command + " " + c.args_json,
+               c.created);
   auto& active = active_commands_[c.id];
   active.record = c;
   SendCommand(robot, active.record);
@@ -1462,17 +1506,157 @@ Json Station::HealthJson() const {
           {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
           {"dropped_frames", counters_.live_frames_dropped.load()},
           {"auth_failures", counters_.auth_failures.load()},
+          {"login_failures", auth_->login_failures()},
+          {"logins_refused", auth_->logins_refused()},
           {"commands_sent", counters_.commands_sent.load()},
           {"warnings_stored", counters_.warnings_stored.load()}};
 }
 
-void Station::HandleApi(const HttpRequest& request,
+namespace {
+
+// Files the login page needs before anybody has logged in.
+bool IsPublicFile(std::string_view path) {
+  return path == "/login.html" || path == "/login.js" || path == "/style.css" ||
+         path == "/theme.js" || path == "/favicon.ico";
+}
+
+std::string_view PathOf(std::string_view target) {
+  return target.substr(0, target.find('?'));
+}
+
+// For the audit log: what a refused request tried.
+std::string RequestLine(const HttpRequest& request) {
+  return std::string(request.method_string()) + " " +
+         std::string(PathOf(Sv(request.target()))).substr(0, 200);
+}
+
+bool IsAccountRoute(RouteId id) {
+  switch (id) {
+    case RouteId::kLogin:
+    case RouteId::kLogout:
+    case RouteId::kSession:
+    case RouteId::kChangeOwnPassword:
+    case RouteId::kUsers:
+    case RouteId::kCreateUser:
+    case RouteId::kChangeUser:
+    case RouteId::kAudit:
+      return true;
+    default:
+      return false;
+  }
+}
+
+constexpr int kMaxPendingAccountCalls = 16;
+
+}  // namespace
+
+std::optional<HttpResponse> Station::CheckFileAccess(
+    const HttpRequest& request) {
+  const std::string_view path = PathOf(Sv(request.target()));
+  if (IsPublicFile(path)) return std::nullopt;
+  if (auth_->Authenticate(Sv(request[http::field::cookie]), Now()))
+    return std::nullopt;
+  // Pages send the browser to the login page; anything else is refused.
+  if (path == "/" || path.ends_with(".html")) {
+    HttpResponse res{http::status::see_other, request.version()};
+    res.set(http::field::location, "/login.html");
+    res.set(http::field::cache_control, "no-store");
+    res.keep_alive(request.keep_alive());
+    res.prepare_payload();
+    return res;
+  }
+  return ErrorResponse(http::status::unauthorized, "unauthenticated",
+                       "log in first", request.version(), request.keep_alive());
+}
+
+void Station::HandleApi(const HttpRequest& request, const std::string& remote,
                         std::function<void(HttpResponse)> respond) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  ApiCall call;
+  call.remote = remote;
+  call.identity = auth_->Authenticate(Sv(request[http::field::cookie]), Now());
+  const RouteMatch match =
+      MatchRoute(request.method(), PathOf(Sv(request.target())));
+  const bool is_public = match.route && match.route->access == Access::kPublic;
+  // Without a session every path answers 401, known or not: nobody learns
+  // which endpoints exist before logging in.
+  if (!call.identity && !is_public) {
+    return respond(ErrorResponse(http::status::unauthorized, "unauthenticated",
+                                 "log in first (POST /api/login)", v, ka));
+  }
+  if (!match.route) {
+    return respond(
+        match.path_known
+            ? ErrorResponse(
+                  http::status::method_not_allowed, "method_not_allowed",
+                  "not with " + std::string(request.method_string()), v, ka)
+            : ErrorResponse(http::status::not_found, "not_found",
+                            "no API endpoint " +
+                                std::string(PathOf(Sv(request.target()))),
+                            v, ka));
+  }
+  call.route = match.route;
+  call.params = match.params;
+  if (call.identity && !Allows(call.identity->role, call.route->access)) {
+    if (IsStateChanging(request.method())) {
+      auth_->Audit(call.actor(), "denied", RequestLine(request), "denied",
+                   "role " + std::string(RoleName(call.identity->role)) +
+                       ", needs " + std::string(AccessName(call.route->access)),
+                   Now());
+    }
+    return respond(ErrorResponse(
+        http::status::forbidden, "forbidden",
+        "this needs the " + std::string(AccessName(call.route->access)) +
+            " role; you are " + std::string(RoleName(call.identity->role)),
+        v, ka));
+  }
+  if (IsStateChanging(request.method())) {
+    // A page on another site must not act through the operator's browser:
+    // SameSite=Strict keeps the cookie from cross-site requests, the origin
+    // check and the per-session CSRF token stop the rest.
+    if (!request[http::field::origin].empty() && !SameOrigin(request, tls_)) {
+      return respond(ErrorResponse(http::status::forbidden, "cross_origin",
+                                   "cross-origin request refused", v, ka));
+    }
+    if (!is_public && !security::ConstantTimeEquals(
+                          Sv(request[beast::string_view(kCsrfHeader.data(),
+                                                        kCsrfHeader.size())]),
+                          call.identity->csrf_token)) {
+      return respond(ErrorResponse(
+          http::status::forbidden, "csrf",
+          "missing or wrong " + std::string(kCsrfHeader) + " header", v, ka));
+    }
+  }
+  if (IsAccountRoute(call.route->id)) {
+    if (pending_account_calls_.fetch_add(1) >= kMaxPendingAccountCalls) {
+      pending_account_calls_--;
+      auto res = ErrorResponse(http::status::service_unavailable, "busy",
+                               "too many logins at once; try again", v, ka);
+      res.set(http::field::retry_after, "1");
+      return respond(std::move(res));
+    }
+    net::post(auth_worker_, [this, request, call = std::move(call),
+                             respond = std::move(respond)] {
+      HttpResponse res;
+      try {
+        res = AccountApi(request, call);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "account handler failed: " << e.what();
+        res = ErrorResponse(http::status::internal_server_error, "internal",
+                            "internal error", request.version(), false);
+      }
+      pending_account_calls_--;
+      respond(std::move(res));
+    });
+    return;
+  }
   // The database and state live on the pipeline thread; answer from there.
-  net::post(pipeline_, [this, request, respond = std::move(respond)] {
+  net::post(pipeline_, [this, request, call = std::move(call),
+                        respond = std::move(respond)] {
     HttpResponse res;
     try {
-      res = ApiResponse(request);
+      res = PipelineApi(request, call);
     } catch (const std::exception& e) {
       CANARY_LOG(Error) << "API handler failed: " << e.what();
       res = ErrorResponse(http::status::internal_server_error, "internal",
@@ -1482,33 +1666,311 @@ void Station::HandleApi(const HttpRequest& request,
   });
 }
 
-HttpResponse Station::ApiResponse(const HttpRequest& request) {
+HttpResponse Station::AccountApi(const HttpRequest& request,
+                                 const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const Time now = Now();
+  const std::string target(request.target());
+  const auto q = target.find('?');
+  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  // No body is an empty object (logout needs none).
+  const Json body = IsStateChanging(request.method()) && !request.body().empty()
+                        ? Json::parse(request.body(), nullptr, false)
+                        : Json::object();
+  if (body.is_discarded() || !body.is_object()) {
+    return ErrorResponse(http::status::bad_request, "bad_json",
+                         "the body must be a JSON object", v, ka);
+  }
+  const auto text = [&](const char* key) -> std::optional<std::string> {
+    const auto it = body.find(key);
+    if (it == body.end() || !it->is_string()) return std::nullopt;
+    return it->get<std::string>();
+  };
+  const auto session_json = [&](const Identity& id) {
+    return Json{{"user", id.user},
+                {"role", RoleName(id.role)},
+                {"csrf_token", id.csrf_token},
+                {"expires", FormatIso8601(id.expires)}};
+  };
+  const auto status_error = [&](const Error& e) {
+    http::status st = http::status::bad_request;
+    if (e.code == "exists" || e.code == "last_admin")
+      st = http::status::conflict;
+    if (e.code == "not_found") st = http::status::not_found;
+    if (e.code == "invalid") st = http::status::forbidden;
+    if (e.code == "io_error" || e.code == "sqlite" || e.code == "crypto")
+      st = http::status::service_unavailable;
+    return ErrorResponse(st, e.code, e.message, v, ka);
+  };
+  switch (call.route->id) {
+    case RouteId::kLogin: {
+      const auto name = text("name");
+      const auto password = text("password");
+      if (!name || !password) {
+        return ErrorResponse(http::status::bad_request, "bad_login",
+                             "body must be {\"name\": ..., \"password\": ...}",
+                             v, ka);
+      }
+      const LoginResult r = auth_->Login(*name, *password, call.remote, now);
+      switch (r.code) {
+        case LoginResult::Code::kOk: {
+          auto res = JsonResponse(http::status::ok,
+                                  Dump(session_json(r.identity)), v, ka);
+          res.set(http::field::set_cookie, auth_->SessionCookieHeader(r.token));
+          return res;
+        }
+        case LoginResult::Code::kInvalid:
+          return ErrorResponse(http::status::unauthorized, "invalid_login",
+                               r.message, v, ka);
+        case LoginResult::Code::kLocked:
+        case LoginResult::Code::kRateLimited: {
+          auto res = ErrorResponse(
+              http::status::too_many_requests,
+              r.code == LoginResult::Code::kLocked ? "locked" : "rate_limited",
+              r.message, v, ka);
+          res.set(http::field::retry_after,
+                  std::to_string(static_cast<int64_t>(r.retry_after_s)));
+          return res;
+        }
+        case LoginResult::Code::kError:
+          break;
+      }
+      return ErrorResponse(http::status::service_unavailable, "login_failed",
+                           r.message, v, ka);
+    }
+    case RouteId::kLogout: {
+      auth_->Logout(*call.identity, call.remote, now);
+      auto res = JsonResponse(http::status::ok, "{\"ok\":true}", v, ka);
+      res.set(http::field::set_cookie, auth_->ClearCookieHeader());
+      return res;
+    }
+    case RouteId::kSession:
+      return JsonResponse(http::status::ok, Dump(session_json(*call.identity)),
+                          v, ka);
+    case RouteId::kChangeOwnPassword: {
+      const auto current = text("current");
+      const auto replacement = text("new");
+      if (!current || !replacement) {
+        return ErrorResponse(http::status::bad_request, "bad_request",
+                             "body must be {\"current\": ..., \"new\": ...}", v,
+                             ka);
+      }
+      auto s = auth_->ChangeOwnPassword(*call.identity, *current, *replacement,
+                                        call.remote, now);
+      if (!s) return status_error(s.error());
+      return JsonResponse(http::status::ok, "{\"ok\":true}", v, ka);
+    }
+    case RouteId::kUsers: {
+      auto users = auth_->ListUsers();
+      if (!users) return status_error(users.error());
+      Json arr = Json::array();
+      for (const auto& u : *users) arr.push_back(UserJson(u, now));
+      return JsonResponse(http::status::ok, Dump({{"users", std::move(arr)}}),
+                          v, ka);
+    }
+    case RouteId::kCreateUser: {
+      const auto name = text("name");
+      const auto password = text("password");
+      const auto role = ParseRole(text("role").value_or(""));
+      if (!name || !password || !role) {
+        return ErrorResponse(http::status::bad_request, "bad_request",
+                             "body must be {\"name\": ..., \"role\": "
+                             "viewer|operator|admin, \"password\": ...}",
+                             v, ka);
+      }
+      auto s = auth_->CreateUser(*name, *role, *password, call.actor(), now);
+      if (!s) return status_error(s.error());
+      return JsonResponse(http::status::created,
+                          Dump({{"name", *name}, {"role", RoleName(*role)}}), v,
+                          ka);
+    }
+    case RouteId::kChangeUser: {
+      UserChange change;
+      if (body.contains("role")) {
+        change.role = ParseRole(text("role").value_or(""));
+        if (!change.role) {
+          return ErrorResponse(http::status::bad_request, "bad_role",
+                               "role must be viewer, operator or admin", v, ka);
+        }
+      }
+      if (body.contains("disabled")) {
+        if (!body["disabled"].is_boolean()) {
+          return ErrorResponse(http::status::bad_request, "bad_request",
+                               "disabled must be true or false", v, ka);
+        }
+        change.disabled = body["disabled"].get<bool>();
+      }
+      if (body.contains("password")) {
+        change.password = text("password");
+        if (!change.password) {
+          return ErrorResponse(http::status::bad_request, "bad_request",
+                               "password must be a string", v, ka);
+        }
+      }
+      change.unlock = body.value("unlock", false) == true;
+      auto s = auth_->ChangeUser(call.params.at(0), change, call.actor(), now);
+      if (!s) return status_error(s.error());
+      return JsonResponse(http::status::ok, "{\"ok\":true}", v, ka);
+    }
+    case RouteId::kAudit: {
+      bool bad = false;
+      const int64_t limit = QueryInt(query, "limit", &bad).value_or(100);
+      const int64_t offset = QueryInt(query, "offset", &bad).value_or(0);
+      const std::string action = QueryString(query, "action");
+      if (bad || limit < 1 || limit > 1000 || action.size() > 32 ||
+          action.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") !=
+              std::string::npos) {
+        return ErrorResponse(http::status::bad_request, "bad_parameter",
+                             "limit must be 1..1000, offset >= 0, action a "
+                             "lower-case name",
+                             v, ka);
+      }
+      auto entries = auth_->ListAudit(action, limit, offset);
+      auto total = auth_->CountAudit(action);
+      if (!entries) return status_error(entries.error());
+      if (!total) return status_error(total.error());
+      Json arr = Json::array();
+      for (const auto& a : *entries) arr.push_back(AuditJson(a));
+      return JsonResponse(http::status::ok,
+                          Dump({{"entries", std::move(arr)},
+                                {"total", *total},
+                                {"limit", limit},
+                                {"offset", offset}}),
+                          v, ka);
+    }
+    default:
+      break;
+  }
+  return ErrorResponse(http::status::internal_server_error, "internal",
+                       "no account handler for this route", v, ka);
+}
+
+HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
+                                       const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string& id_text = call.params.at(0);
+  if (id_text.size() > 18 ||
+      id_text.find_first_not_of("0123456789") != std::string::npos) {
+    return ErrorResponse(http::status::bad_request, "bad_parameter",
+                         "the alarm id is a number", v, ka);
+  }
+  const int64_t id = std::stoll(id_text);
+  const Time now = Now();
+  if (auto s = store_.AcknowledgeAlarm(id, call.actor().name, now); !s) {
+    const auto& e = s.error();
+    if (e.code != "not_found" && e.code != "already_acknowledged")
+      counters_.storage_errors++;
+    auth_->Audit(call.actor(), "alarm_ack", id_text, "failed", e.message, now);
+    return ErrorResponse(e.code == "not_found" ? http::status::not_found
+                         : e.code == "already_acknowledged"
+                             ? http::status::conflict
+                             : http::status::service_unavailable,
+                         e.code, e.message, v, ka);
+  }
+  auto alarm = store_.FindAlarm(id);
+  if (!alarm || !alarm->has_value()) {
+    counters_.storage_errors++;
+    return ErrorResponse(http::status::service_unavailable, "storage_error",
+                         "acknowledged, but cannot read the alarm back", v, ka);
+  }
+  const storage::AlarmRecord& a = **alarm;
+  for (auto& recent : recent_alarms_) {
+    if (recent.id == id) recent = a;
+  }
+  CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level
+                   << ", robot " << a.robot << ") acknowledged by "
+                   << a.acked_by;
+  auth_->Audit(call.actor(), "alarm_ack", id_text, "ok",
+               a.gas + " " + a.level + " robot " + a.robot, now);
+  const Json j = AlarmJson(a);
+  Broadcast(Dump({{"type", "alarm_ack"}, {"alarm", j}}), true);
+  return JsonResponse(http::status::ok, Dump({{"alarm", j}}), v, ka);
+}
+
+HttpResponse Station::ProvisionRobotApi(const HttpRequest& request,
+                                        const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const Json body = Json::parse(request.body(), nullptr, false);
+  if (body.is_discarded() || !body.is_object() || !body.contains("id") ||
+      !body["id"].is_string()) {
+    return ErrorResponse(http::status::bad_request, "bad_request",
+                         "body must be {\"id\": ID, \"kind\": ugv|uav} or "
+                         "{\"id\": ID, \"rotate\": true}",
+                         v, ka);
+  }
+  const std::string id = body["id"].get<std::string>();
+  const bool rotate = body.value("rotate", false) == true;
+  std::string kind = body.value("kind", std::string());
+  if (!robot_link::IsValidRobotId(id)) {
+    return ErrorResponse(http::status::bad_request, "bad_robot_id",
+                         "robot ids are 1..32 of [A-Za-z0-9_-]", v, ka);
+  }
+  if (rotate) {
+    auto existing = store_.FindRobot(id);
+    if (!existing || !existing->has_value()) {
+      return ErrorResponse(http::status::not_found, "not_found",
+                           "robot '" + id + "' is unknown", v, ka);
+    }
+    kind = (*existing)->kind;
+  } else if (kind != "ugv" && kind != "uav") {
+    return ErrorResponse(http::status::bad_request, "bad_kind",
+                         "kind must be ugv or uav", v, ka);
+  }
+  auto token = security::GenerateToken();
+  if (!token) {
+    return ErrorResponse(http::status::service_unavailable, "crypto",
+                         token.error().message, v, ka);
+  }
+  const Time now = Now();
+  if (auto s = store_.ProvisionRobot(id, kind, security::Sha256Hex(*token), now,
+                                     rotate);
+      !s) {
+    auth_->Audit(call.actor(), rotate ? "robot_rotate" : "robot_add", id,
+                 "failed", s.error().message, now);
+    return ErrorResponse(s.error().code == "exists" ? http::status::conflict
+                                                    : http::status::bad_request,
+                         s.error().code, s.error().message, v, ka);
+  }
+  auth_->Audit(call.actor(), rotate ? "robot_rotate" : "robot_add", id, "ok",
+               kind, now);
+  CANARY_LOG(Info) << "robot " << id << " (" << kind << ") "
+                   << (rotate ? "has a new token" : "provisioned") << " by "
+                   << call.actor().name;
+  // The token is shown this once; the station keeps only its hash.
+  return JsonResponse(rotate ? http::status::ok : http::status::created,
+                      Dump({{"id", id}, {"kind", kind}, {"token", *token}}), v,
+                      ka);
+}
+
+void Station::CloseEndedDashboardSessions() {
+  const Time now = Now();
+  for (const auto& [id, weak] : live_) {
+    auto s = weak.lock();
+    if (s && !auth_->SessionValid(s->principal(), now)) {
+      CANARY_LOG(Info) << "dashboard " << s->remote()
+                       << ": its login session ended; closing";
+      s->Close(websocket::close_code::policy_error, "session ended");
+    }
+  }
+}
+
+HttpResponse Station::PipelineApi(const HttpRequest& request,
+                                  const ApiCall& call) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
   const std::string target(request.target());
   const auto q = target.find('?');
-  const std::string path = target.substr(0, q);
   const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
-  constexpr std::string_view kRobotsPrefix = "/api/robots/";
-  constexpr std::string_view kCommandsSuffix = "/commands";
-  if (path.size() > kRobotsPrefix.size() + kCommandsSuffix.size() &&
-      path.starts_with(kRobotsPrefix) && path.ends_with(kCommandsSuffix)) {
-    if (request.method() != http::verb::post) {
-      return ErrorResponse(http::status::method_not_allowed,
-                           "method_not_allowed", "POST a command here", v, ka);
-    }
-    return PostCommand(
-        path.substr(kRobotsPrefix.size(), path.size() - kRobotsPrefix.size() -
-                                              kCommandsSuffix.size()),
-        request);
-  }
-  if (request.method() != http::verb::get) {
-    return ErrorResponse(http::status::method_not_allowed, "method_not_allowed",
-                         "only GET here (commands: POST "
-                         "/api/robots/ID/commands)",
-                         v, ka);
-  }
-  if (path == "/api/commands") {
+  const RouteId route = call.route->id;
+  if (route == RouteId::kPostCommand) return PostCommand(request, call);
+  if (route == RouteId::kAcknowledgeAlarm)
+    return AcknowledgeAlarm(request, call);
+  if (route == RouteId::kProvisionRobot)
+    return ProvisionRobotApi(request, call);
+  if (route == RouteId::kCommands) {
     bool bad = false;
     const int64_t limit = QueryInt(query, "limit", &bad).value_or(100);
     const std::string robot = QueryString(query, "robot");
@@ -1528,15 +1990,15 @@ HttpResponse Station::ApiResponse(const HttpRequest& request) {
     return JsonResponse(http::status::ok, Dump({{"commands", std::move(arr)}}),
                         v, ka);
   }
-  if (path == "/api/health")
+  if (route == RouteId::kHealth)
     return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
-  if (path == "/api/robots") {
+  if (route == RouteId::kRobots) {
     Json arr = Json::array();
     for (const auto& [id, r] : robots_) arr.push_back(RobotJson(r.view));
     return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v,
                         ka);
   }
-  if (path == "/api/alarms") {
+  if (route == RouteId::kAlarms) {
     bool bad = false;
     const int64_t limit = QueryInt(query, "limit", &bad).value_or(50);
     const int64_t offset = QueryInt(query, "offset", &bad).value_or(0);
@@ -1562,8 +2024,9 @@ HttpResponse Station::ApiResponse(const HttpRequest& request) {
                               {"offset", offset}}),
                         v, ka);
   }
-  return ErrorResponse(http::status::not_found, "not_found",
-                       "no API endpoint " + path, v, ka);
+  return ErrorResponse(http::status::internal_server_error, "internal",
+                       "no handler for " + std::string(call.route->pattern), v,
+                       ka);
 }
 
 }  // namespace canary::server

@@ -26,7 +26,9 @@
 #include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/json_views.h"
+#include "server/api/routes.h"
 #include "server/app/config.h"
+#include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "storage/station_store.h"
@@ -56,7 +58,7 @@ class Station : public WebSocketHandler,
                 public std::enable_shared_from_this<Station> {
  public:
   Station(StationConfig config, storage::StationStore store,
-          geo::LocalFrame frame);
+          geo::LocalFrame frame, std::shared_ptr<AuthService> auth);
   ~Station() override;
 
   // Starts the pipeline thread and its timers.
@@ -77,11 +79,14 @@ class Station : public WebSocketHandler,
                 std::string bytes) override;
   void OnClosed(uint64_t session_id, ChannelKind kind) override;
 
-  // HttpApplication (network threads).
-  void HandleApi(const HttpRequest& request,
+  // HttpApplication (network threads). Every /api/ request is matched
+  // against ApiRoutes() and its access checked (session, role, CSRF token,
+  // origin) here, before any handler runs.
+  void HandleApi(const HttpRequest& request, const std::string& remote,
                  std::function<void(HttpResponse)> respond) override;
-  void HandleUpgrade(boost::asio::ip::tcp::socket&& socket,
-                     HttpRequest request) override;
+  std::optional<HttpResponse> CheckFileAccess(
+      const HttpRequest& request) override;
+  void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
   struct PoseSample {
@@ -137,8 +142,9 @@ class Station : public WebSocketHandler,
                           const robot_link::CommandStateReport& report);
   // Robot stamp to station clock, by the robot's estimated offset.
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
-  // Stores 'alarm' (exactly once per robot, boot and seq) and shows it.
-  void CommitAlarm(storage::AlarmRecord alarm);
+  // Stores 'alarm' (exactly once per robot, boot and seq) and shows it;
+  // false if it was stored before (a resend).
+  bool CommitAlarm(storage::AlarmRecord alarm);
   void RetryUnstoredAlarms();
   // The highest seq of 'robot' that may be acknowledged: everything decided,
   // short of its oldest alarm the database has not taken yet.
@@ -164,9 +170,27 @@ class Station : public WebSocketHandler,
   void SendToRobot(const std::shared_ptr<WebSocketSession>& session,
                    std::string frame, bool must_deliver = false);
   void SendTimeSyncs();
+  // An API request that passed its access check.
+  struct ApiCall {
+    const ApiRoute* route = nullptr;
+    std::vector<std::string> params;   // The route's {} segments.
+    std::optional<Identity> identity;  // Empty only for public routes.
+    std::string remote;
+    Actor actor() const { return {identity ? identity->user : "-", remote}; }
+  };
+  // Pipeline thread: routes that read or change station state.
+  HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
+  // Auth worker thread: logins and accounts (slow password hashes).
+  HttpResponse AccountApi(const HttpRequest& request, const ApiCall& call);
+  HttpResponse AcknowledgeAlarm(const HttpRequest& request,
+                                const ApiCall& call);
+  HttpResponse ProvisionRobotApi(const HttpRequest& request,
+                                 const ApiCall& call);
+  // Closes dashboards whose login session ended (logout, expiry, account
+  // disabled or changed).
+  void CloseEndedDashboardSessions();
   // Commands: the API creates them, robots report on them.
-  HttpResponse PostCommand(const std::string& robot_id,
-                           const HttpRequest& request);
+  HttpResponse PostCommand(const HttpRequest& request, const ApiCall& call);
   void SendCommand(RobotState& robot, storage::CommandRecord& command);
   void SetCommandState(storage::CommandRecord& command,
                        robot_link::CommandState state,
@@ -185,15 +209,16 @@ class Station : public WebSocketHandler,
   void StatsTick();
   void CloseSilentLinks();
   void ResyncLaggingDashboards();
-  HttpResponse ApiResponse(const HttpRequest& request);
-  // Network threads: why an upgrade from 'socket' must be refused now
+  // Network threads: why an upgrade from address 'ip' must be refused now
   // (too many links waiting for hello, or from its address), or "".
-  std::string ConnectionLimitRefusal(const boost::asio::ip::tcp::socket& socket,
+  std::string ConnectionLimitRefusal(const std::string& ip,
                                      ChannelKind kind) const;
   nlohmann::json HealthJson() const;
 
   const StationConfig config_;
   const geo::LocalFrame frame_;
+  const std::shared_ptr<AuthService> auth_;
+  const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
 
@@ -201,6 +226,14 @@ class Station : public WebSocketHandler,
   boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
       pipeline_guard_;
   std::thread pipeline_thread_;
+  // One worker for logins and account changes: Argon2id takes ~0.1 s and
+  // 64 MiB, so they run one at a time, off the network and pipeline
+  // threads, with a bounded queue.
+  boost::asio::io_context auth_worker_;
+  boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
+      auth_worker_guard_;
+  std::thread auth_thread_;
+  std::atomic<int> pending_account_calls_{0};
   boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};
 

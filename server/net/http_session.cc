@@ -63,14 +63,52 @@ HttpResponse ErrorResponse(http::status status, const std::string& code,
       version, keep_alive);
 }
 
+namespace {
+
+AnyStream MakeStream(net::ip::tcp::socket&& socket,
+                     const std::shared_ptr<net::ssl::context>& tls) {
+  if (tls) {
+    return AnyStream(std::in_place_type<TlsStream>, std::move(socket), *tls);
+  }
+  return AnyStream(std::in_place_type<PlainStream>, std::move(socket));
+}
+
+constexpr int kHandshakeTimeoutS = 10;
+
+}  // namespace
+
 HttpSession::HttpSession(net::ip::tcp::socket&& socket,
                          std::shared_ptr<const HttpContext> context)
-    : stream_(std::move(socket)), context_(std::move(context)) {}
+    : stream_(MakeStream(std::move(socket), context->tls)),
+      context_(std::move(context)) {
+  remote_ = RemoteAddressOf(stream_);
+}
+
+PlainStream& HttpSession::lowest() {
+  return std::visit(
+      [](auto& s) -> PlainStream& { return beast::get_lowest_layer(s); },
+      stream_);
+}
 
 void HttpSession::Run() {
-  net::dispatch(
-      stream_.get_executor(),
-      beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
+  net::dispatch(lowest().get_executor(), [self = shared_from_this()] {
+    auto* tls = std::get_if<TlsStream>(&self->stream_);
+    if (tls == nullptr) return self->DoRead();
+    self->lowest().expires_after(std::chrono::seconds(kHandshakeTimeoutS));
+    tls->async_handshake(
+        net::ssl::stream_base::server,
+        beast::bind_front_handler(&HttpSession::OnHandshake, self));
+  });
+}
+
+void HttpSession::OnHandshake(beast::error_code ec) {
+  if (ec) {
+    // Plain HTTP to a TLS port, a scanner, an old client: nothing to answer.
+    CANARY_LOG(Debug) << "TLS handshake from " << remote_
+                      << " failed: " << ec.message();
+    return;
+  }
+  DoRead();
 }
 
 void HttpSession::DoRead() {
@@ -78,16 +116,21 @@ void HttpSession::DoRead() {
   parser_->header_limit(
       static_cast<std::uint32_t>(context_->limits.max_header_bytes));
   parser_->body_limit(context_->limits.max_body_bytes);
-  stream_.expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
-  http::async_read(
-      stream_, buffer_, *parser_,
-      beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
+  lowest().expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
+  std::visit(
+      [&](auto& s) {
+        http::async_read(s, buffer_, *parser_,
+                         beast::bind_front_handler(&HttpSession::OnRead,
+                                                   shared_from_this()));
+      },
+      stream_);
 }
 
 void HttpSession::OnRead(beast::error_code ec, std::size_t) {
   if (ec == http::error::end_of_stream || ec == net::error::operation_aborted)
     return DoClose();
   if (ec == beast::error::timeout) return;  // tcp_stream closed the socket.
+  if (ec == net::ssl::error::stream_truncated) return;  // Peer vanished.
   if (ec) {
     // Over-long headers or bodies and garbage: answer once, then close.
     const bool too_large = ec == http::error::header_limit ||
@@ -103,24 +146,27 @@ void HttpSession::OnRead(beast::error_code ec, std::size_t) {
   HttpRequest request = parser_->release();
   request_version_ = request.version();
   request_keep_alive_ = request.keep_alive();
+  request_is_head_ = request.method() == http::verb::head;
 
   if (beast::websocket::is_upgrade(request)) {
-    stream_.expires_never();
-    context_->app->HandleUpgrade(stream_.release_socket(), std::move(request));
+    lowest().expires_never();
+    context_->app->HandleUpgrade(std::move(stream_), std::move(request));
     return;
   }
   const std::string_view target(request.target().data(),
                                 request.target().size());
   if (target.substr(0, 5) == "/api/" || target == "/api") {
     auto self = shared_from_this();
-    context_->app->HandleApi(request, [self](HttpResponse response) {
-      net::post(self->stream_.get_executor(),
+    context_->app->HandleApi(request, remote_, [self](HttpResponse response) {
+      net::post(self->lowest().get_executor(),
                 [self, r = std::move(response)]() mutable {
                   self->Respond(std::move(r));
                 });
     });
     return;
   }
+  if (auto refusal = context_->app->CheckFileAccess(request))
+    return Respond(std::move(*refusal));
   ServeFile(request);
 }
 
@@ -169,18 +215,30 @@ void HttpSession::ServeFile(const HttpRequest& request) {
 }
 
 void HttpSession::Respond(HttpResponse response) {
+  if (request_is_head_ && !response.body().empty()) {
+    // An answer to HEAD has the headers of the answer to GET and no body
+    // (RFC 9110 9.3.2), errors included, or the next response is garbled.
+    const auto length = response.body().size();
+    response.body().clear();
+    response.content_length(length);
+  }
   Write(std::make_shared<HttpResponse>(std::move(response)));
 }
 
 template <class Body>
 void HttpSession::Write(std::shared_ptr<http::response<Body>> res) {
+  SetSecurityHeaders(*res);
   response_holder_ = res;
   // A fresh deadline for the write: the read's may be spent (Beast shares it).
-  stream_.expires_after(std::chrono::seconds(kWriteTimeoutS));
-  http::async_write(
-      stream_, *res,
-      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                res->need_eof()));
+  lowest().expires_after(std::chrono::seconds(kWriteTimeoutS));
+  std::visit(
+      [&](auto& s) {
+        http::async_write(
+            s, *res,
+            beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                      res->need_eof()));
+      },
+      stream_);
 }
 
 void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {
@@ -191,8 +249,19 @@ void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {
 }
 
 void HttpSession::DoClose() {
+  if (auto* tls = std::get_if<TlsStream>(&stream_)) {
+    lowest().expires_after(std::chrono::seconds(kHandshakeTimeoutS));
+    tls->async_shutdown(beast::bind_front_handler(&HttpSession::OnShutdown,
+                                                  shared_from_this()));
+    return;
+  }
   beast::error_code ec;
-  stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+  lowest().socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+}
+
+void HttpSession::OnShutdown(beast::error_code) {
+  beast::error_code ec;
+  lowest().socket().close(ec);
 }
 
 }  // namespace canary::server

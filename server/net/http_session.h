@@ -12,6 +12,8 @@
 #include <optional>
 #include <string>
 
+#include "server/net/stream.h"
+
 namespace canary::server {
 
 using HttpRequest =
@@ -23,12 +25,16 @@ class HttpApplication {
  public:
   virtual ~HttpApplication() = default;
   // For targets under /api/. Called on the session's strand; 'respond' must be
-  // called exactly once, from any thread.
-  virtual void HandleApi(const HttpRequest& request,
+  // called exactly once, from any thread. 'remote' is the peer's address.
+  virtual void HandleApi(const HttpRequest& request, const std::string& remote,
                          std::function<void(HttpResponse)> respond) = 0;
-  // For WebSocket upgrades. Takes the socket (or drops it to refuse).
-  virtual void HandleUpgrade(boost::asio::ip::tcp::socket&& socket,
-                             HttpRequest request) = 0;
+  // For every other target before the file is served: a response instead
+  // (a redirect to the login page, 401), or nullopt to serve it. Called on
+  // the session's strand; must not block.
+  virtual std::optional<HttpResponse> CheckFileAccess(
+      const HttpRequest& request) = 0;
+  // For WebSocket upgrades. Takes the stream (or drops it to refuse).
+  virtual void HandleUpgrade(AnyStream&& stream, HttpRequest request) = 0;
 };
 
 struct HttpLimits {
@@ -41,6 +47,8 @@ struct HttpContext {
   std::string web_root;  // Directory with the dashboard's files.
   std::shared_ptr<HttpApplication> app;
   HttpLimits limits;
+  // Set: every connection is TLS (no plain HTTP on the same port).
+  std::shared_ptr<boost::asio::ssl::context> tls;
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
@@ -50,6 +58,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void Run();
 
  private:
+  void OnHandshake(boost::beast::error_code ec);
   void DoRead();
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
   void Respond(HttpResponse response);
@@ -58,22 +67,40 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void ServeFile(const HttpRequest& request);
   void OnWrite(bool close, boost::beast::error_code ec, std::size_t bytes);
   void DoClose();
+  void OnShutdown(boost::beast::error_code ec);
 
-  boost::beast::tcp_stream stream_;
+  PlainStream& lowest();  // The TCP layer under either kind.
+
+  AnyStream stream_;
   boost::beast::flat_buffer buffer_;
   std::shared_ptr<const HttpContext> context_;
   std::optional<
       boost::beast::http::request_parser<boost::beast::http::string_body>>
       parser_;
+  std::string remote_;  // Peer address, for the application's logs.
   std::shared_ptr<void>
       response_holder_;  // Keeps the response alive during the write.
   unsigned request_version_ = 11;
   bool request_keep_alive_ = true;
+  bool request_is_head_ = false;
 };
 
 // Builds a JSON response ("application/json; charset=utf-8", no caching).
 HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
                           unsigned version, bool keep_alive);
+// Headers every response carries: no sniffing, no framing, no referrer, and
+// a content security policy that allows only this station's own files.
+template <class Response>
+void SetSecurityHeaders(Response& response) {
+  response.set("X-Content-Type-Options", "nosniff");
+  response.set("X-Frame-Options", "DENY");
+  response.set("Referrer-Policy", "no-referrer");
+  response.set("Content-Security-Policy",
+               "default-src 'self'; img-src 'self' data: blob:; style-src "
+               "'self' 'unsafe-inline'; connect-src 'self'; "
+               "frame-ancestors 'none'; base-uri 'none'; form-action 'self'");
+}
+
 // {"error": code, "message": message} with the given status.
 HttpResponse ErrorResponse(boost::beast::http::status status,
                            const std::string& code, const std::string& message,

@@ -16,19 +16,29 @@ namespace {
 std::atomic<uint64_t> next_session_id{1};
 }
 
-WebSocketSession::WebSocketSession(net::ip::tcp::socket&& socket,
-                                   ChannelKind kind,
+std::variant<WebSocketSession::PlainWs, WebSocketSession::TlsWs>
+WebSocketSession::MakeWs(AnyStream&& stream) {
+  if (auto* plain = std::get_if<PlainStream>(&stream)) {
+    return std::variant<PlainWs, TlsWs>(std::in_place_type<PlainWs>,
+                                        std::move(*plain));
+  }
+  return std::variant<PlainWs, TlsWs>(std::in_place_type<TlsWs>,
+                                      std::move(std::get<TlsStream>(stream)));
+}
+
+WebSocketSession::WebSocketSession(AnyStream&& stream, ChannelKind kind,
                                    std::shared_ptr<WebSocketHandler> handler,
                                    WebSocketLimits limits)
-    : ws_(std::move(socket)),
+    : remote_(RemoteOf(stream)),
+      ws_(MakeWs(std::move(stream))),
       kind_(kind),
       handler_(std::move(handler)),
       limits_(limits),
-      id_(next_session_id++) {
-  beast::error_code ec;
-  const auto ep = beast::get_lowest_layer(ws_).socket().remote_endpoint(ec);
-  remote_ =
-      ec ? "?" : ep.address().to_string() + ":" + std::to_string(ep.port());
+      id_(next_session_id++) {}
+
+net::any_io_executor WebSocketSession::executor() {
+  return std::visit(
+      [](auto& ws) -> net::any_io_executor { return ws.get_executor(); }, ws_);
 }
 
 WebSocketSession::~WebSocketSession() {
@@ -40,15 +50,19 @@ void WebSocketSession::Run(http::request<http::string_body> request) {
       websocket::stream_base::timeout::suggested(beast::role_type::server);
   timeouts.idle_timeout = std::chrono::seconds(limits_.idle_timeout_s);
   timeouts.keep_alive_pings = true;
-  ws_.set_option(timeouts);
-  ws_.set_option(
-      websocket::stream_base::decorator([](websocket::response_type& res) {
-        res.set(http::field::server, "canary-station");
-      }));
-  ws_.read_message_max(limits_.max_message_bytes);
-  ws_.async_accept(request,
-                   beast::bind_front_handler(&WebSocketSession::OnAccept,
-                                             shared_from_this()));
+  std::visit(
+      [&](auto& ws) {
+        ws.set_option(timeouts);
+        ws.set_option(websocket::stream_base::decorator(
+            [](websocket::response_type& res) {
+              res.set(http::field::server, "canary-station");
+            }));
+        ws.read_message_max(limits_.max_message_bytes);
+        ws.async_accept(request,
+                        beast::bind_front_handler(&WebSocketSession::OnAccept,
+                                                  shared_from_this()));
+      },
+      ws_);
 }
 
 void WebSocketSession::OnAccept(beast::error_code ec) {
@@ -63,8 +77,13 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
 }
 
 void WebSocketSession::DoRead() {
-  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead,
-                                                    shared_from_this()));
+  std::visit(
+      [&](auto& ws) {
+        ws.async_read(buffer_,
+                      beast::bind_front_handler(&WebSocketSession::OnRead,
+                                                shared_from_this()));
+      },
+      ws_);
 }
 
 void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
@@ -85,7 +104,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     return;
   }
   ++messages_in_flight_;
-  if (ws_.got_text()) {
+  if (std::visit([](auto& ws) { return ws.got_text(); }, ws_)) {
     handler_->OnText(shared_from_this(),
                      beast::buffers_to_string(buffer_.data()));
   } else {
@@ -101,7 +120,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
 }
 
 void WebSocketSession::MessageDone() {
-  net::post(ws_.get_executor(), [self = shared_from_this()] {
+  net::post(executor(), [self = shared_from_this()] {
     --self->messages_in_flight_;
     if (self->read_paused_ &&
         self->messages_in_flight_ < self->limits_.max_messages_in_flight) {
@@ -113,11 +132,12 @@ void WebSocketSession::MessageDone() {
 
 void WebSocketSession::Grant(std::size_t max_message_bytes,
                              int max_messages_in_flight) {
-  net::post(ws_.get_executor(), [self = shared_from_this(), max_message_bytes,
-                                 max_messages_in_flight] {
+  net::post(executor(), [self = shared_from_this(), max_message_bytes,
+                         max_messages_in_flight] {
     self->limits_.max_message_bytes = max_message_bytes;
     self->limits_.max_messages_in_flight = max_messages_in_flight;
-    self->ws_.read_message_max(max_message_bytes);
+    std::visit([&](auto& ws) { ws.read_message_max(max_message_bytes); },
+               self->ws_);
     if (self->read_paused_ &&
         self->messages_in_flight_ < self->limits_.max_messages_in_flight) {
       self->read_paused_ = false;
@@ -128,11 +148,10 @@ void WebSocketSession::Grant(std::size_t max_message_bytes,
 
 void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
                             bool must_deliver) {
-  net::post(ws_.get_executor(),
-            [self = shared_from_this(),
-             f = Frame{std::move(frame), must_deliver}]() mutable {
-              self->Enqueue(std::move(f));
-            });
+  net::post(executor(), [self = shared_from_this(),
+                         f = Frame{std::move(frame), must_deliver}]() mutable {
+    self->Enqueue(std::move(f));
+  });
 }
 
 void WebSocketSession::Enqueue(Frame frame) {
@@ -158,8 +177,12 @@ void WebSocketSession::Enqueue(Frame frame) {
       queued_bytes_ > limits_.max_queued_bytes) {
     CANARY_LOG(Warning) << "closing " << remote_
                         << ": client too slow for must-deliver frames";
-    beast::error_code ignored;
-    beast::get_lowest_layer(ws_).socket().close(ignored);
+    std::visit(
+        [](auto& ws) {
+          beast::error_code ignored;
+          beast::get_lowest_layer(ws).socket().close(ignored);
+        },
+        ws_);
     return;
   }
   if (!writing_) DoWrite();
@@ -171,10 +194,14 @@ void WebSocketSession::DoWrite() {
     return;
   }
   writing_ = true;
-  ws_.text(true);
-  ws_.async_write(net::buffer(*queue_.front().data),
-                  beast::bind_front_handler(&WebSocketSession::OnWrite,
-                                            shared_from_this()));
+  std::visit(
+      [&](auto& ws) {
+        ws.text(true);
+        ws.async_write(net::buffer(*queue_.front().data),
+                       beast::bind_front_handler(&WebSocketSession::OnWrite,
+                                                 shared_from_this()));
+      },
+      ws_);
 }
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
@@ -190,8 +217,8 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
 }
 
 void WebSocketSession::Close(websocket::close_code code, std::string reason) {
-  net::post(ws_.get_executor(), [self = shared_from_this(), code,
-                                 reason = std::move(reason)] {
+  net::post(executor(), [self = shared_from_this(), code,
+                         reason = std::move(reason)] {
     if (!self->open_ || self->close_requested_) return;
     self->close_requested_ = true;
     self->close_reason_ = websocket::close_reason(code, reason);
@@ -210,9 +237,13 @@ void WebSocketSession::Close(websocket::close_code code, std::string reason) {
 }
 
 void WebSocketSession::DoClose() {
-  ws_.async_close(close_reason_,
-                  beast::bind_front_handler(&WebSocketSession::OnClose,
-                                            shared_from_this()));
+  std::visit(
+      [&](auto& ws) {
+        ws.async_close(close_reason_,
+                       beast::bind_front_handler(&WebSocketSession::OnClose,
+                                                 shared_from_this()));
+      },
+      ws_);
 }
 
 void WebSocketSession::OnClose(beast::error_code) {

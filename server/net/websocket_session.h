@@ -15,6 +15,9 @@
 #include <deque>
 #include <memory>
 #include <string>
+#include <variant>
+
+#include "server/net/stream.h"
 
 namespace canary::server {
 
@@ -53,7 +56,7 @@ struct WebSocketLimits {
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
  public:
-  WebSocketSession(boost::asio::ip::tcp::socket&& socket, ChannelKind kind,
+  WebSocketSession(AnyStream&& stream, ChannelKind kind,
                    std::shared_ptr<WebSocketHandler> handler,
                    WebSocketLimits limits);
   ~WebSocketSession();
@@ -78,6 +81,13 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   // picture has holes and should be sent the full state again.
   bool TakeResyncNeeded() { return resync_needed_.exchange(false); }
 
+  // Set before Run(): who opened it (for a dashboard, its login session),
+  // so the handler can close it when that session ends. Read-only after.
+  void set_principal(std::string principal) {
+    principal_ = std::move(principal);
+  }
+  const std::string& principal() const { return principal_; }
+
   uint64_t id() const { return id_; }
   ChannelKind kind() const { return kind_; }
   const std::string& remote() const { return remote_; }
@@ -97,13 +107,19 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void DoClose();
   void OnClose(boost::beast::error_code ec);
 
-  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  using PlainWs = boost::beast::websocket::stream<PlainStream>;
+  using TlsWs = boost::beast::websocket::stream<TlsStream>;
+  static std::variant<PlainWs, TlsWs> MakeWs(AnyStream&& stream);
+  boost::asio::any_io_executor executor();
+
+  std::string remote_;  // Before ws_: read from the stream ws_ takes.
+  std::variant<PlainWs, TlsWs> ws_;
   boost::beast::flat_buffer buffer_;
   ChannelKind kind_;
   std::shared_ptr<WebSocketHandler> handler_;
   WebSocketLimits limits_;
   uint64_t id_;
-  std::string remote_;
+  std::string principal_;
   std::deque<Frame> queue_;
   std::size_t queued_bytes_ = 0;
   bool writing_ = false;

@@ -56,8 +56,21 @@ function logTail(name, lines = 40) {
   return `--- ${name} ---\n${readFileSync(path, 'utf8').split('\n').slice(-lines).join('\n')}`;
 }
 
+// Logs the test operator in; the session cookie and CSRF token for postCommand.
+let session = null;
+async function login() {
+  const res = await fetch(`http://127.0.0.1:${port}/api/login`, {
+    method: 'POST', headers: { 'content-type': 'application/json' },
+    body: JSON.stringify({ name: 'schema-op', password: 'schema operator password' }),
+  });
+  const body = await res.json();
+  assert.equal(res.status, 200, `login: ${JSON.stringify(body)}`);
+  session = { cookie: res.headers.get('set-cookie').split(';')[0], csrf: body.csrf_token };
+}
+
 // POSTs an operator command, retrying while the robot is not connected yet
-// (409); returns the 202 response's body.
+// (404 before its first hello, 409 while its link is down); returns the 202
+// response's body.
 async function postCommand(command, args) {
   const url = `http://127.0.0.1:${port}/api/robots/ugv1/commands`;
   const deadline = Date.now() + 20000;
@@ -66,7 +79,8 @@ async function postCommand(command, args) {
     let res;
     try {
       res = await fetch(url, {
-        method: 'POST', headers: { 'content-type': 'application/json' },
+        method: 'POST',
+        headers: { 'content-type': 'application/json', cookie: session.cookie, 'x-csrf-token': session.csrf },
         body: JSON.stringify({ command, args }),
       });
     } catch (e) {
@@ -77,7 +91,7 @@ async function postCommand(command, args) {
     const body = await res.text();
     if (res.status === 202) return JSON.parse(body);
     last = `${res.status} ${body}`;
-    if (res.status !== 409) throw new Error(`POST ${command}: ${last}`);
+    if (res.status !== 409 && res.status !== 404) throw new Error(`POST ${command}: ${last}`);
     await new Promise((r) => setTimeout(r, 100));
   }
   throw new Error(`timed out waiting for the station to take ${command} (last answer: ${last})`);
@@ -98,6 +112,9 @@ before(() => {
       { encoding: 'utf8', timeout: 15000 });
     assert.equal(uav.status, 0, `robots add mav1 failed: ${uav.stderr}`);
     writeFileSync(join(dir, 'tokens', 'mav1.token'), uav.stdout.trim());
+    const op = spawnSync(join(binDir, 'canary-station'), ['users', 'add', 'schema-op', '--role', 'operator', '--db', db],
+      { encoding: 'utf8', timeout: 15000, input: 'schema operator password\n' });
+    assert.equal(op.status, 0, `users add failed: ${op.stderr}`);
   } catch (e) {
     failed = true;
     throw e;
@@ -121,6 +138,7 @@ test('every frame between the station and the simulator matches the schemas', as
       '--port-file', portFile, '--db', db, '--capture', capturePath], 'station.log'));
     port = await waitFor(() => existsSync(portFile) && Number(readFileSync(portFile, 'utf8')), 15000,
       'the station to listen');
+    await login();
 
     // 60 s of the mine at ten times real time.
     const sim = start('canary-sim', ['--station', `ws://127.0.0.1:${port}`, '--scenario', 'mine',

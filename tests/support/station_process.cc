@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -23,6 +24,39 @@ namespace beast = boost::beast;
 namespace http = beast::http;
 namespace websocket = beast::websocket;
 using tcp = net::ip::tcp;
+
+namespace {
+
+std::mutex credentials_mutex;
+std::map<unsigned short, Credentials>& CredentialsByPort() {
+  static std::map<unsigned short, Credentials> m;
+  return m;
+}
+
+std::optional<Credentials> Resolve(unsigned short port, const As& as) {
+  if (as.anonymous) return std::nullopt;
+  if (as.credentials) return as.credentials;
+  return DefaultCredentials(port);
+}
+
+}  // namespace
+
+void SetDefaultCredentials(unsigned short port,
+                           std::optional<Credentials> credentials) {
+  std::lock_guard<std::mutex> lock(credentials_mutex);
+  if (credentials) {
+    CredentialsByPort()[port] = *credentials;
+  } else {
+    CredentialsByPort().erase(port);
+  }
+}
+
+std::optional<Credentials> DefaultCredentials(unsigned short port) {
+  std::lock_guard<std::mutex> lock(credentials_mutex);
+  const auto it = CredentialsByPort().find(port);
+  if (it == CredentialsByPort().end()) return std::nullopt;
+  return it->second;
+}
 
 std::string BinDir() {
   const char* dir = std::getenv("CANARY_BIN_DIR");
@@ -102,6 +136,12 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
     int port = 0;
     if (in >> port && port > 0) {
       port_ = static_cast<unsigned short>(port);
+      AddUser(kAdminName, "admin", kAdminPassword);
+      auto admin = Login(kAdminName, kAdminPassword);
+      if (!admin)
+        throw std::runtime_error("cannot log in the test admin; log:\n" +
+                                 log());
+      SetDefaultCredentials(port_, admin);
       return;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -110,6 +150,7 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
 }
 
 StationProcess::~StationProcess() {
+  if (port_ != 0) SetDefaultCredentials(port_, std::nullopt);
   process_.reset();
   std::error_code ec;
   if (std::getenv("CANARY_KEEP_TEST_DIRS") == nullptr)
@@ -162,6 +203,40 @@ std::string StationProcess::Provision(const std::string& id,
   return token;
 }
 
+void StationProcess::AddUser(const std::string& name, const std::string& role,
+                             const std::string& password) {
+  // Names and roles are the tests' own [A-Za-z0-9_.-]: safe for the shell.
+  const std::string cmd = BinDir() + "/canary-station users add " + name +
+                          " --role " + role + " --db " + db_path() + " 2>>" +
+                          (dir_ / "provision.log").string();
+  FILE* pipe = ::popen(cmd.c_str(), "w");
+  if (pipe == nullptr) throw std::runtime_error("popen failed");
+  std::fputs((password + "\n").c_str(), pipe);
+  if (::pclose(pipe) != 0) {
+    throw std::runtime_error("cannot add user " + name + " (see " +
+                             (dir_ / "provision.log").string() + ")");
+  }
+}
+
+std::optional<Credentials> StationProcess::Login(const std::string& name,
+                                                 const std::string& password) {
+  const std::string body =
+      R"({"name":")" + name + R"(","password":")" + password + R"("})";
+  const HttpResult r =
+      HttpCall(port_, "POST", "/api/login", body, As::Nobody());
+  if (r.status != 200) return std::nullopt;
+  const auto cookie = r.headers.find("set-cookie");
+  const auto csrf_at = r.body.find("\"csrf_token\":\"");
+  if (cookie == r.headers.end() || csrf_at == std::string::npos)
+    return std::nullopt;
+  const std::size_t start = csrf_at + 14;
+  const std::size_t end = r.body.find('"', start);
+  Credentials c;
+  c.cookie = cookie->second.substr(0, cookie->second.find(';'));
+  c.csrf_token = r.body.substr(start, end - start);
+  return c;
+}
+
 std::unique_ptr<ChildProcess> StationProcess::StartSim(
     const std::vector<std::string>& args) {
   std::vector<std::string> all = {"--station",
@@ -184,16 +259,26 @@ std::unique_ptr<ChildProcess> StationProcess::StartSim(
                                         (dir_ / "sim.log").string());
 }
 
-HttpResult HttpPost(unsigned short port, const std::string& target,
-                    const std::string& body, const std::string& origin) {
+HttpResult HttpCall(unsigned short port, const std::string& method,
+                    const std::string& target, const std::string& body,
+                    const As& as,
+                    const std::map<std::string, std::string>& headers) {
   net::io_context ioc;
   beast::tcp_stream stream(ioc);
   stream.expires_after(std::chrono::seconds(10));
   stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req{http::verb::post, target, 11};
+  http::request<http::string_body> req;
+  req.method_string(method);
+  req.target(target);
+  req.version(11);
   req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
-  req.set(http::field::content_type, "application/json");
-  if (!origin.empty()) req.set(http::field::origin, origin);
+  if (const auto c = Resolve(port, as)) {
+    req.set(http::field::cookie, c->cookie);
+    if (as.send_csrf && method != "GET" && method != "HEAD")
+      req.set("X-CSRF-Token", c->csrf_token);
+  }
+  if (!body.empty()) req.set(http::field::content_type, "application/json");
+  for (const auto& [k, v] : headers) req.set(k, v);
   req.body() = body;
   req.prepare_payload();
   http::write(stream, req);
@@ -202,36 +287,42 @@ HttpResult HttpPost(unsigned short port, const std::string& target,
   http::read(stream, buffer, res);
   beast::error_code ec;
   stream.socket().shutdown(tcp::socket::shutdown_both, ec);
-  return {static_cast<int>(res.result_int()),
-          std::string(res[http::field::content_type]), res.body()};
+  HttpResult out{static_cast<int>(res.result_int()),
+                 std::string(res[http::field::content_type]),
+                 res.body(),
+                 {}};
+  for (const auto& field : res) {
+    std::string name(field.name_string());
+    for (auto& ch : name)
+      ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    out.headers[name] = std::string(field.value());
+  }
+  return out;
 }
 
-HttpResult HttpGet(unsigned short port, const std::string& target) {
-  net::io_context ioc;
-  beast::tcp_stream stream(ioc);
-  stream.expires_after(std::chrono::seconds(10));
-  stream.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-  http::request<http::string_body> req{http::verb::get, target, 11};
-  req.set(http::field::host, "127.0.0.1");
-  http::write(stream, req);
-  beast::flat_buffer buffer;
-  http::response<http::string_body> res;
-  http::read(stream, buffer, res);
-  beast::error_code ec;
-  stream.socket().shutdown(tcp::socket::shutdown_both, ec);
-  return {static_cast<int>(res.result_int()),
-          std::string(res[http::field::content_type]), res.body()};
+HttpResult HttpPost(unsigned short port, const std::string& target,
+                    const std::string& body, const std::string& origin,
+                    const As& as) {
+  std::map<std::string, std::string> headers;
+  if (!origin.empty()) headers["Origin"] = origin;
+  return HttpCall(port, "POST", target, body, as, headers);
+}
+
+HttpResult HttpGet(unsigned short port, const std::string& target,
+                   const As& as) {
+  return HttpCall(port, "GET", target, "", as);
 }
 
 WsClient::WsClient(unsigned short port, const std::string& path,
-                   const std::string& origin)
+                   const std::string& origin, const As& as)
     : ws_(ioc_) {
-  if (!origin.empty()) {
-    ws_.set_option(websocket::stream_base::decorator(
-        [origin](websocket::request_type& req) {
-          req.set(http::field::origin, origin);
-        }));
-  }
+  std::optional<Credentials> c;
+  if (path.rfind("/robot", 0) != 0) c = Resolve(port, as);
+  ws_.set_option(websocket::stream_base::decorator(
+      [origin, c](websocket::request_type& req) {
+        if (!origin.empty()) req.set(http::field::origin, origin);
+        if (c) req.set(http::field::cookie, c->cookie);
+      }));
   beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
   beast::get_lowest_layer(ws_).connect(
       tcp::endpoint(net::ip::make_address("127.0.0.1"), port));

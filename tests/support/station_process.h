@@ -18,6 +18,17 @@
 
 namespace canary::testing {
 
+// A logged-in operator: the session cookie and the CSRF token.
+struct Credentials {
+  std::string cookie;  // "canary_session=..."
+  std::string csrf_token;
+};
+// The credentials HttpGet, HttpPost and WsClient use for the station on
+// 'port' unless told otherwise (StationProcess registers its admin's).
+void SetDefaultCredentials(unsigned short port,
+                           std::optional<Credentials> credentials);
+std::optional<Credentials> DefaultCredentials(unsigned short port);
+
 std::string BinDir();  // $CANARY_BIN_DIR, else the build's bin/.
 // A file under ../shared/datasets beside the source tree.
 std::string DatasetPath(const std::string& relative);
@@ -45,7 +56,11 @@ class StationProcess {
  public:
   // Starts canary-station on 127.0.0.1:0 with a fresh database; waits until
   // it listens.
+  // Creates the admin account kAdminName and logs it in; HttpGet, HttpPost
+  // and WsClient then use that session for this station.
   explicit StationProcess(const std::vector<std::string>& extra_args = {});
+  static constexpr const char* kAdminName = "it-admin";
+  static constexpr const char* kAdminPassword = "it-admin password";
   ~StationProcess();
   unsigned short port() const { return port_; }
   const std::filesystem::path& dir() const { return dir_; }
@@ -57,6 +72,12 @@ class StationProcess {
   // token_dir()/ID.token. Returns the token; the same one on later calls.
   std::string Provision(const std::string& id, const std::string& kind = "ugv");
   std::filesystem::path token_dir() const { return dir_ / "tokens"; }
+  // Creates an account with canary-station users add (throws on failure).
+  void AddUser(const std::string& name, const std::string& role,
+               const std::string& password);
+  // Logs in through POST /api/login; nullopt if refused.
+  std::optional<Credentials> Login(const std::string& name,
+                                   const std::string& password);
   // Runs canary-sim against this station to completion; its exit status.
   // The robots named by --robots (default ugv1) are provisioned first and
   // --token-dir is added.
@@ -75,19 +96,48 @@ struct HttpResult {
   int status = 0;
   std::string content_type;
   std::string body;
+  std::map<std::string, std::string> headers;  // Lower-case names.
 };
-HttpResult HttpGet(unsigned short port, const std::string& target);
-// POSTs 'body' as application/json; 'origin' is sent when not empty.
+// Who a request is sent as: the port's default credentials, nobody, or
+// given ones.
+struct As {
+  static As Default() { return {}; }
+  static As Nobody() {
+    As a;
+    a.anonymous = true;
+    return a;
+  }
+  static As User(Credentials c) {
+    As a;
+    a.credentials = std::move(c);
+    return a;
+  }
+  bool anonymous = false;
+  std::optional<Credentials> credentials;
+  bool send_csrf = true;
+};
+HttpResult HttpGet(unsigned short port, const std::string& target,
+                   const As& as = As::Default());
+// POSTs 'body' as application/json with the CSRF token; 'origin' is sent
+// when not empty.
 HttpResult HttpPost(unsigned short port, const std::string& target,
-                    const std::string& body, const std::string& origin = "");
+                    const std::string& body, const std::string& origin = "",
+                    const As& as = As::Default());
+// Any method; 'headers' are added as given.
+HttpResult HttpCall(unsigned short port, const std::string& method,
+                    const std::string& target, const std::string& body,
+                    const As& as,
+                    const std::map<std::string, std::string>& headers = {});
 
 // A blocking WebSocket client with a read timeout.
 class WsClient {
  public:
   // Throws if the handshake is refused. 'origin' is sent as the Origin
   // header when not empty (as a browser would).
+  // Dashboard paths (not /robot) send the port's default session cookie
+  // unless 'as' says otherwise.
   WsClient(unsigned short port, const std::string& path,
-           const std::string& origin = "");
+           const std::string& origin = "", const As& as = As::Default());
   void SendText(const std::string& text);
   void SendBinary(const std::string& bytes);
   // The next text frame, or nullopt on timeout or close.

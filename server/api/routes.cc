@@ -1,0 +1,103 @@
+#include "server/api/routes.h"
+
+namespace canary::server {
+namespace {
+
+using boost::beast::http::verb;
+
+constexpr ApiRoute kApiRoutes[] = {
+    {RouteId::kLogin, verb::post, "/api/login", Access::kPublic,
+     "log in with name and password; sets the session cookie"},
+    {RouteId::kLogout, verb::post, "/api/logout", Access::kViewer,
+     "end this session"},
+    {RouteId::kSession, verb::get, "/api/session", Access::kViewer,
+     "who is logged in, the role and the CSRF token"},
+    {RouteId::kChangeOwnPassword, verb::post, "/api/session/password",
+     Access::kViewer, "change one's own password"},
+    {RouteId::kHealth, verb::get, "/api/health", Access::kViewer,
+     "station counters"},
+    {RouteId::kRobots, verb::get, "/api/robots", Access::kViewer,
+     "robots and their state"},
+    {RouteId::kProvisionRobot, verb::post, "/api/robots", Access::kAdmin,
+     "provision a robot or rotate its token"},
+    {RouteId::kAlarms, verb::get, "/api/alarms", Access::kViewer,
+     "alarm history"},
+    {RouteId::kAcknowledgeAlarm, verb::post, "/api/alarms/{}/ack",
+     Access::kOperator, "acknowledge an alarm"},
+    {RouteId::kCommands, verb::get, "/api/commands", Access::kViewer,
+     "commands and their states"},
+    {RouteId::kPostCommand, verb::post, "/api/robots/{}/commands",
+     Access::kOperator, "dispatch a command to a robot"},
+    {RouteId::kUsers, verb::get, "/api/users", Access::kAdmin,
+     "operator accounts"},
+    {RouteId::kCreateUser, verb::post, "/api/users", Access::kAdmin,
+     "create an account"},
+    {RouteId::kChangeUser, verb::post, "/api/users/{}", Access::kAdmin,
+     "change role, password, disable or unlock an account"},
+    {RouteId::kAudit, verb::get, "/api/audit", Access::kAdmin, "the audit log"},
+};
+
+constexpr WebSocketRoute kWebSocketRoutes[] = {
+    {"/live", Access::kViewer, "the dashboard's live feed"},
+    {"/robot", Access::kPublic, "robot link (token in the hello)"},
+};
+
+// Splits "/a/b/c" into its segments; empty segments are kept so "/a//b"
+// cannot match "/a/{}/b" with an empty id.
+std::vector<std::string_view> Segments(std::string_view path) {
+  std::vector<std::string_view> out;
+  if (path.empty() || path[0] != '/') return out;
+  std::size_t pos = 1;
+  while (true) {
+    const auto slash = path.find('/', pos);
+    out.push_back(path.substr(pos, slash == std::string_view::npos
+                                       ? std::string_view::npos
+                                       : slash - pos));
+    if (slash == std::string_view::npos) break;
+    pos = slash + 1;
+  }
+  return out;
+}
+
+bool Matches(std::string_view pattern, std::string_view path,
+             std::vector<std::string>* params) {
+  const auto want = Segments(pattern);
+  const auto got = Segments(path);
+  if (want.size() != got.size() || got.empty()) return false;
+  params->clear();
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    if (want[i] == "{}") {
+      if (got[i].empty()) return false;
+      params->emplace_back(got[i]);
+    } else if (want[i] != got[i]) {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+std::span<const ApiRoute> ApiRoutes() { return kApiRoutes; }
+std::span<const WebSocketRoute> WebSocketRoutes() { return kWebSocketRoutes; }
+
+RouteMatch MatchRoute(verb method, std::string_view path) {
+  RouteMatch match;
+  std::vector<std::string> params;
+  for (const auto& route : kApiRoutes) {
+    if (!Matches(route.pattern, path, &params)) continue;
+    match.path_known = true;
+    if (route.method == method) {
+      match.route = &route;
+      match.params = std::move(params);
+      return match;
+    }
+  }
+  return match;
+}
+
+bool IsStateChanging(verb method) {
+  return method != verb::get && method != verb::head && method != verb::options;
+}
+
+}  // namespace canary::server

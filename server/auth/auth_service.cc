@@ -1,0 +1,490 @@
+#include "server/auth/auth_service.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/logging.h"
+#include "common/security/token.h"
+#include "server/auth/password.h"
+
+namespace canary::server {
+namespace {
+
+Time After(Time t, double seconds) {
+  return t + std::chrono::duration_cast<std::chrono::nanoseconds>(
+                 std::chrono::duration<double>(seconds));
+}
+
+double SecondsBetween(Time from, Time to) {
+  return std::chrono::duration<double>(to - from).count();
+}
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
+    s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t'))
+    s.remove_suffix(1);
+  return s;
+}
+
+constexpr std::string_view kInvalidLogin = "invalid name or password";
+constexpr std::size_t kMaxTrackedNames = 10000;
+constexpr std::size_t kMaxTrackedAddresses = 10000;
+
+}  // namespace
+
+std::optional<std::string_view> CookieValue(std::string_view header,
+                                            std::string_view name) {
+  std::size_t pos = 0;
+  while (pos <= header.size()) {
+    const auto semi = header.find(';', pos);
+    const std::string_view part = Trim(header.substr(
+        pos,
+        semi == std::string_view::npos ? std::string_view::npos : semi - pos));
+    const auto eq = part.find('=');
+    if (eq != std::string_view::npos && Trim(part.substr(0, eq)) == name)
+      return Trim(part.substr(eq + 1));
+    if (semi == std::string_view::npos) break;
+    pos = semi + 1;
+  }
+  return std::nullopt;
+}
+
+bool IsValidUserName(std::string_view name) {
+  if (name.empty() || name.size() > 32) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+           (c >= '0' && c <= '9') || c == '_' || c == '-' || c == '.';
+  });
+}
+
+AuthService::AuthService(storage::AccountStore store, AuthOptions options)
+    : options_(options), store_(std::move(store)) {}
+
+Result<std::shared_ptr<AuthService>> AuthService::Open(
+    const std::string& db_path, AuthOptions options, Time now) {
+  auto store = storage::AccountStore::Open(db_path);
+  if (!store) return Unexpected{store.error()};
+  std::shared_ptr<AuthService> service(
+      new AuthService(std::move(store.value()), options));
+  auto sessions = service->store_.LoadSessions(now);
+  if (!sessions) return Unexpected{sessions.error()};
+  auto users = service->store_.ListUsers();
+  if (!users) return Unexpected{users.error()};
+  for (const auto& s : *sessions) {
+    const auto user = std::find_if(
+        users->begin(), users->end(),
+        [&](const storage::UserRecord& u) { return u.name == s.user; });
+    if (user == users->end() || user->disabled) continue;
+    const auto role = ParseRole(user->role);
+    if (!role) continue;
+    service->sessions_[s.token_sha256] =
+        Identity{s.user, *role, s.token_sha256, s.csrf_token, s.expires};
+  }
+  return service;
+}
+
+std::optional<Identity> AuthService::Authenticate(
+    std::string_view cookie_header, Time now) const {
+  const auto token = CookieValue(cookie_header, kSessionCookie);
+  if (!token || token->size() != 64) return std::nullopt;
+  const std::string sha = security::Sha256Hex(*token);
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  const auto it = sessions_.find(sha);
+  if (it == sessions_.end() || it->second.expires <= now) return std::nullopt;
+  return it->second;
+}
+
+bool AuthService::SessionValid(std::string_view session_sha256,
+                               Time now) const {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  const auto it = sessions_.find(std::string(session_sha256));
+  return it != sessions_.end() && it->second.expires > now;
+}
+
+double AuthService::AddressRetryAfterLocked(const std::string& remote,
+                                            Time now) {
+  auto it = address_failures_.find(remote);
+  if (it == address_failures_.end()) return 0;
+  auto& times = it->second;
+  while (!times.empty() &&
+         SecondsBetween(times.front(), now) > options_.address_window_s) {
+    times.pop_front();
+  }
+  if (times.empty()) {
+    address_failures_.erase(it);
+    return 0;
+  }
+  if (static_cast<int>(times.size()) < options_.max_failures_per_address)
+    return 0;
+  return std::max(
+      1.0, options_.address_window_s - SecondsBetween(times.front(), now));
+}
+
+void AuthService::RecordAddressFailureLocked(const std::string& remote,
+                                             Time now) {
+  if (address_failures_.size() >= kMaxTrackedAddresses &&
+      !address_failures_.contains(remote)) {
+    // A flood from many addresses: forget the tracking rather than grow.
+    address_failures_.clear();
+  }
+  auto& times = address_failures_[remote];
+  times.push_back(now);
+  while (static_cast<int>(times.size()) > options_.max_failures_per_address)
+    times.pop_front();
+}
+
+LoginResult AuthService::Login(std::string_view name, std::string_view password,
+                               const std::string& remote, Time now) {
+  LoginResult result;
+  const std::string user_name(name);
+  const Actor actor{IsValidUserName(name) ? user_name : "-", remote};
+  std::string hash;
+  bool known = false, disabled = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (const double wait = AddressRetryAfterLocked(remote, now); wait > 0) {
+      logins_refused_++;
+      AuditLocked(actor, "login", user_name, "denied",
+                  "too many failed logins from this address", now);
+      result.code = LoginResult::Code::kRateLimited;
+      result.retry_after_s = std::ceil(wait);
+      result.message =
+          "too many failed logins from this address; try again "
+          "in " +
+          std::to_string(static_cast<int>(result.retry_after_s)) + " s";
+      return result;
+    }
+    std::optional<storage::UserRecord> user;
+    if (IsValidUserName(name)) {
+      auto found = store_.FindUser(name);
+      if (!found) {
+        result.message = "cannot read accounts: " + found.error().message;
+        return result;
+      }
+      user = std::move(*found);
+    }
+    Time locked_until{};
+    if (user) {
+      known = true;
+      disabled = user->disabled;
+      hash = user->password_hash;
+      locked_until = user->locked_until;
+    } else if (const auto it = unknown_name_failures_.find(user_name);
+               it != unknown_name_failures_.end()) {
+      locked_until = it->second.second;
+    }
+    if (locked_until > now) {
+      logins_refused_++;
+      AuditLocked(actor, "login", user_name, "denied", "account locked", now);
+      result.code = LoginResult::Code::kLocked;
+      result.retry_after_s = std::ceil(SecondsBetween(now, locked_until));
+      result.message =
+          "too many failed logins for this account; try again in " +
+          std::to_string(static_cast<int>(result.retry_after_s)) + " s";
+      return result;
+    }
+  }
+  // The slow part, outside the lock. Unknown names verify against a dummy
+  // hash so they take as long as real ones.
+  const bool password_ok =
+      VerifyPassword(known ? hash : DummyPasswordHash(), password);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!password_ok || !known || disabled) {
+    login_failures_++;
+    RecordAddressFailureLocked(remote, now);
+    std::string detail = !known         ? "unknown user"
+                         : !password_ok ? "wrong password"
+                                        : "account disabled";
+    if (known && !password_ok) {
+      auto user = store_.FindUser(name);
+      if (user && user->has_value()) {
+        storage::UserRecord u = **user;
+        u.failed_logins++;
+        if (u.failed_logins >= options_.max_failures_per_account) {
+          u.locked_until = After(now, options_.lockout_s);
+          u.failed_logins = 0;
+          detail += "; account locked";
+          CANARY_LOG(Warning) << "account '" << u.name << "' locked after "
+                              << options_.max_failures_per_account
+                              << " failed logins (last from " << remote << ")";
+        }
+        if (auto s = store_.UpdateUser(u); !s)
+          CANARY_LOG(Error)
+              << "cannot record a failed login: " << s.error().message;
+      }
+    } else if (!known) {
+      if (unknown_name_failures_.size() >= kMaxTrackedNames)
+        unknown_name_failures_.clear();
+      auto& [count, until] = unknown_name_failures_[user_name];
+      if (++count >= options_.max_failures_per_account) {
+        until = After(now, options_.lockout_s);
+        count = 0;
+      }
+    }
+    AuditLocked(actor, "login", user_name, "failed", detail, now);
+    result.code = LoginResult::Code::kInvalid;
+    result.message = std::string(kInvalidLogin);
+    return result;
+  }
+  auto user = store_.FindUser(name);
+  auto token = security::GenerateToken();
+  auto csrf = security::GenerateToken();
+  if (!user || !user->has_value() || !token || !csrf) {
+    result.message = "cannot open a session";
+    return result;
+  }
+  const auto role = ParseRole((*user)->role).value_or(Role::kViewer);
+  storage::UserRecord u = **user;
+  u.failed_logins = 0;
+  u.last_login = now;
+  storage::SessionRecord session{
+      security::Sha256Hex(*token),        u.name, *csrf, now,
+      After(now, options_.session_ttl_s), remote};
+  if (auto s = store_.InsertSession(session); !s) {
+    result.message = "cannot store the session: " + s.error().message;
+    return result;
+  }
+  if (auto s = store_.UpdateUser(u); !s)
+    CANARY_LOG(Error) << "cannot record a login: " << s.error().message;
+  Identity identity{u.name, role, session.token_sha256, *csrf, session.expires};
+  {
+    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    sessions_[session.token_sha256] = identity;
+  }
+  AuditLocked(actor, "login", u.name, "ok",
+              "role " + std::string(RoleName(role)), now);
+  result.code = LoginResult::Code::kOk;
+  result.token = *token;
+  result.identity = std::move(identity);
+  return result;
+}
+
+void AuthService::Logout(const Identity& identity, const std::string& remote,
+                         Time now) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  {
+    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    sessions_.erase(identity.session_sha256);
+  }
+  if (auto s = store_.DeleteSession(identity.session_sha256); !s)
+    CANARY_LOG(Error) << "cannot delete a session: " << s.error().message;
+  AuditLocked({identity.user, remote}, "logout", identity.user, "ok", "", now);
+}
+
+Status AuthService::ChangeOwnPassword(const Identity& identity,
+                                      std::string_view current,
+                                      std::string_view replacement,
+                                      const std::string& remote, Time now) {
+  if (auto s = CheckPasswordPolicy(replacement); !s) return s;
+  std::string hash;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto user = store_.FindUser(identity.user);
+    if (!user) return Unexpected{user.error()};
+    if (!user->has_value()) return MakeError("not_found", "no such account");
+    hash = (*user)->password_hash;
+  }
+  if (!VerifyPassword(hash, current)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    AuditLocked({identity.user, remote}, "password", identity.user, "failed",
+                "wrong current password", now);
+    return MakeError("invalid", "the current password is wrong");
+  }
+  auto new_hash = HashPassword(replacement);
+  if (!new_hash) return Unexpected{new_hash.error()};
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto user = store_.FindUser(identity.user);
+  if (!user) return Unexpected{user.error()};
+  if (!user->has_value()) return MakeError("not_found", "no such account");
+  storage::UserRecord u = **user;
+  u.password_hash = *new_hash;
+  u.updated = now;
+  if (auto s = store_.UpdateUser(u); !s) return s;
+  // Other sessions of this account end; this one stays.
+  const Identity keep = identity;
+  DropSessionsOfLocked(identity.user);
+  storage::SessionRecord session{keep.session_sha256, keep.user,
+                                 keep.csrf_token,     now,
+                                 keep.expires,        remote};
+  if (auto s = store_.InsertSession(session); s) {
+    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    sessions_[keep.session_sha256] = keep;
+  }
+  AuditLocked({identity.user, remote}, "password", identity.user, "ok", "",
+              now);
+  return OkStatus();
+}
+
+std::string AuthService::SessionCookieHeader(std::string_view token) const {
+  std::string v = std::string(kSessionCookie) + "=" + std::string(token) +
+                  "; Path=/; HttpOnly; SameSite=Strict; Max-Age=" +
+                  std::to_string(static_cast<int64_t>(options_.session_ttl_s));
+  if (options_.secure_cookies) v += "; Secure";
+  return v;
+}
+
+std::string AuthService::ClearCookieHeader() const {
+  std::string v = std::string(kSessionCookie) +
+                  "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0";
+  if (options_.secure_cookies) v += "; Secure";
+  return v;
+}
+
+Result<int64_t> AuthService::EnabledAdminsLocked() {
+  auto users = store_.ListUsers();
+  if (!users) return Unexpected{users.error()};
+  return std::count_if(users->begin(), users->end(),
+                       [](const storage::UserRecord& u) {
+                         return u.role == "admin" && !u.disabled;
+                       });
+}
+
+Status AuthService::CreateUser(std::string_view name, Role role,
+                               std::string_view password, const Actor& actor,
+                               Time now) {
+  const std::string target(name);
+  if (!IsValidUserName(name)) {
+    return MakeError("bad_name", "account names are 1..32 of [A-Za-z0-9_.-]");
+  }
+  if (auto s = CheckPasswordPolicy(password); !s) return s;
+  auto hash = HashPassword(password);
+  if (!hash) return Unexpected{hash.error()};
+  storage::UserRecord u;
+  u.name = target;
+  u.role = std::string(RoleName(role));
+  u.password_hash = *hash;
+  u.created = u.updated = now;
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto s = store_.InsertUser(u);
+  AuditLocked(actor, "user_create", target, s ? "ok" : "failed",
+              s ? "role " + u.role : s.error().message, now);
+  return s;
+}
+
+Status AuthService::ChangeUser(std::string_view name, const UserChange& change,
+                               const Actor& actor, Time now) {
+  const std::string target(name);
+  std::optional<std::string> new_hash;
+  if (change.password) {
+    if (auto s = CheckPasswordPolicy(*change.password); !s) return s;
+    auto hash = HashPassword(*change.password);
+    if (!hash) return Unexpected{hash.error()};
+    new_hash = *hash;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto found = store_.FindUser(name);
+  if (!found) return Unexpected{found.error()};
+  if (!found->has_value())
+    return MakeError("not_found", "no account '" + target + "'");
+  storage::UserRecord u = **found;
+  const bool was_admin = u.role == "admin" && !u.disabled;
+  std::vector<std::string> what;
+  bool ends_sessions = new_hash.has_value();
+  if (change.role && RoleName(*change.role) != u.role) {
+    ends_sessions = true;
+    what.push_back("role " + u.role + " -> " +
+                   std::string(RoleName(*change.role)));
+    u.role = std::string(RoleName(*change.role));
+  }
+  if (change.disabled && *change.disabled != u.disabled) {
+    ends_sessions = true;
+    u.disabled = *change.disabled;
+    what.push_back(u.disabled ? "disabled" : "enabled");
+  }
+  if (new_hash) {
+    u.password_hash = *new_hash;
+    what.push_back("password set");
+  }
+  if (change.unlock) {
+    u.locked_until = Time{};
+    u.failed_logins = 0;
+    what.push_back("unlocked");
+  }
+  const bool is_admin = u.role == "admin" && !u.disabled;
+  if (was_admin && !is_admin) {
+    auto admins = EnabledAdminsLocked();
+    if (!admins) return Unexpected{admins.error()};
+    if (*admins <= 1) {
+      AuditLocked(actor, "user_change", target, "denied",
+                  "would leave no enabled admin", now);
+      return MakeError("last_admin",
+                       "'" + target + "' is the last enabled admin");
+    }
+  }
+  u.updated = now;
+  std::string detail;
+  for (const auto& w : what) detail += (detail.empty() ? "" : ", ") + w;
+  if (detail.empty()) detail = "no change";
+  auto s = store_.UpdateUser(u);
+  if (s && ends_sessions) {
+    // A new role, a disabled account or a new password ends its sessions
+    // (and closes its dashboards): nobody keeps rights they lost.
+    DropSessionsOfLocked(target);
+  }
+  AuditLocked(actor, "user_change", target, s ? "ok" : "failed",
+              s ? detail : s.error().message, now);
+  return s;
+}
+
+void AuthService::DropSessionsOfLocked(std::string_view user) {
+  std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    it = it->second.user == user ? sessions_.erase(it) : std::next(it);
+  }
+  if (auto s = store_.DeleteSessionsOf(user); !s)
+    CANARY_LOG(Error) << "cannot end sessions: " << s.error().message;
+}
+
+Result<std::vector<storage::UserRecord>> AuthService::ListUsers() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return store_.ListUsers();
+}
+
+void AuthService::Audit(const Actor& actor, std::string_view action,
+                        std::string_view target, std::string_view outcome,
+                        std::string_view detail, Time now) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  AuditLocked(actor, action, target, outcome, detail, now);
+}
+
+void AuthService::AuditLocked(const Actor& actor, std::string_view action,
+                              std::string_view target, std::string_view outcome,
+                              std::string_view detail, Time now) {
+  storage::AuditRecord a;
+  a.time = now;
+  a.actor = actor.name.empty() ? "-" : actor.name;
+  a.action = std::string(action);
+  a.target = std::string(target.substr(0, 128));
+  a.outcome = std::string(outcome);
+  a.detail = std::string(detail.substr(0, 512));
+  a.remote = actor.remote;
+  if (auto s = store_.InsertAudit(a); !s) {
+    CANARY_LOG(Error) << "audit log write failed (" << a.actor << " "
+                      << a.action << " " << a.target
+                      << "): " << s.error().message;
+  }
+}
+
+Result<std::vector<storage::AuditRecord>> AuthService::ListAudit(
+    std::string_view action, int64_t limit, int64_t offset) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return store_.ListAudit(action, limit, offset);
+}
+
+Result<int64_t> AuthService::CountAudit(std::string_view action) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return store_.CountAudit(action);
+}
+
+uint64_t AuthService::login_failures() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return login_failures_;
+}
+
+uint64_t AuthService::logins_refused() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return logins_refused_;
+}
+
+}  // namespace canary::server
