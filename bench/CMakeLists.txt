@@ -8,8 +8,8 @@ else()
   message(STATUS "Google Benchmark not found: benchmarks are not built")
 endif()
 
-# Robot -> station -> dashboard latency over the real link (bench/link_latency.sh).
-add_executable(canary-link-bench link_latency.cc)
-target_link_libraries(canary-link-bench PRIVATE
+# N robots and M dashboards against one station (bench/load.sh).
+add_executable(canary-load load.cc)
+target_link_libraries(canary-load PRIVATE
   canary_robot_link_client Boost::headers Boost::system Threads::Threads
   nlohmann_json::nlohmann_json canary_warnings)

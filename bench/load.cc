@@ -1,10 +1,11 @@
-// canary-link-bench: robot -> station -> dashboard latency and throughput
+// canary-load: robot -> station -> dashboard latency and throughput
 // over the real robot link. N robots (RobotLinkClient, as a real robot would
-// link it) send at realistic rates: odometry, laser scans and gas readings;
-// one dashboard client on /live receives the station's `gas` frames. Each
-// probe reading carries a unique value, so its latency is the time from
-// Send() on the robot side to the frame arriving at the dashboard.
-// Usage: see kUsage; bench/link_latency.sh runs a station and this.
+// link it) send at realistic rates: odometry, laser scans, gas readings and
+// robot-side warnings; M dashboard clients on /live receive the station's
+// `gas` and `alarm` frames. Each probe reading carries a unique value, so
+// its latency is the time from Send() on the robot side to the frame
+// arriving at a dashboard. Every warning must reach every dashboard.
+// Usage: see kUsage; bench/load.sh runs a station and this.
 #include <algorithm>
 #include <atomic>
 #include <boost/asio/ip/tcp.hpp>
@@ -33,9 +34,12 @@ namespace beast = boost::beast;
 namespace websocket = beast::websocket;
 using tcp = boost::asio::ip::tcp;
 
-const char* kUsage = R"(canary-link-bench: robot -> station -> dashboard latency
+const char* kUsage =
+    R"(canary-load: N robots and M dashboards against one station
 
-Usage: canary-link-bench --station ws://HOST:PORT --token-dir DIR [options]
+Usage: canary-load --station ws://HOST:PORT --token-dir DIR --cookie C [options]
+  --cookie C      the dashboards' session cookie ("canary_session=..."; log in
+                  first, see bench/load.sh)
   --robots N      robots ugv1..ugvN, each provisioned with DIR/ugvK.token (default 4)
   --duration S    seconds of sending (default 20)
   --laser-hz F    laser scans per second per robot (default 20)
@@ -43,6 +47,8 @@ Usage: canary-link-bench --station ws://HOST:PORT --token-dir DIR [options]
   --odom-hz F     odometry per second per robot (default 50)
   --gas-hz F      gas readings per second per robot (default 5)
   --dashboards M  dashboard clients on /live, each timing every probe (default 1)
+  --warning-hz F  robot-side gas warnings per second per robot (default 1);
+                  every dashboard must receive every one
 )";
 
 struct Args {
@@ -52,6 +58,8 @@ struct Args {
   double duration_s = 20, laser_hz = 20, odom_hz = 50, gas_hz = 5;
   int beams = 361;
   int dashboards = 1;
+  double warning_hz = 1;
+  std::string cookie;
 };
 
 double Percentile(std::vector<double> v, double p) {
@@ -91,6 +99,10 @@ int main(int argc, char** argv) {
       a.gas_hz = std::stod(v);
     else if (k == "--dashboards")
       a.dashboards = std::stoi(v);
+    else if (k == "--warning-hz")
+      a.warning_hz = std::stod(v);
+    else if (k == "--cookie")
+      a.cookie = v;
     else {
       std::cerr << kUsage;
       return 2;
@@ -98,7 +110,7 @@ int main(int argc, char** argv) {
   }
   auto url = robot_link::ParseWsUrl(a.station);
   if (!url || a.token_dir.empty() || a.robots < 1 || a.beams < 2 ||
-      a.dashboards < 1) {
+      a.dashboards < 1 || a.cookie.empty() || !(a.warning_hz > 0)) {
     std::cerr << kUsage;
     return 2;
   }
@@ -118,11 +130,16 @@ int main(int argc, char** argv) {
   for (int d = 0; d < a.dashboards; ++d) {
     auto live = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc);
     live->next_layer().connect(endpoint);
+    live->set_option(websocket::stream_base::decorator(
+        [cookie = a.cookie](websocket::request_type& req) {
+          req.set(beast::http::field::cookie, cookie);
+        }));
     live->handshake(url->host + ":" + url->port, "/live");
     live->read_message_max(128 << 20);
     lives.push_back(std::move(live));
   }
   std::vector<std::size_t> seen_per_dashboard(a.dashboards, 0);
+  std::vector<std::size_t> alarms_per_dashboard(a.dashboards, 0);
   std::vector<std::thread> live_threads;
   for (int d = 0; d < a.dashboards; ++d) {
     live_threads.emplace_back([&, d] {
@@ -136,6 +153,12 @@ int main(int argc, char** argv) {
         live_frames++;
         const std::string text = beast::buffers_to_string(buffer.data());
         buffer.consume(buffer.size());
+        if (text.find("\"type\":\"alarm\"") != std::string::npos &&
+            text.find("\"load-warning\"") != std::string::npos) {
+          std::lock_guard<std::mutex> lock(mutex);
+          alarms_per_dashboard[d]++;
+          continue;
+        }
         if (text.find("\"type\":\"gas\"") == std::string::npos) continue;
         const auto j = nlohmann::json::parse(text, nullptr, false);
         if (j.is_discarded() || j.value("gas", "") != "Ar") continue;
@@ -163,8 +186,9 @@ int main(int argc, char** argv) {
     in >> o.hello.token;
     o.hello.sensors = {{"odom", "odometry", "", "", ""},
                        {"laser0", "laser", "", "", ""},
-                       {"probe", "gas", "Ar", "ppm", "other"}};
-    o.hello.software = "canary-link-bench";
+                       {"probe", "gas", "Ar", "ppm", "other"},
+                       {"load-warning", "gas", "CO", "ppm", "other"}};
+    o.hello.software = "canary-load";
     clients.push_back(std::make_unique<robot_link::RobotLinkClient>(o));
     if (auto st = clients.back()->Start(); !st) {
       std::cerr << st.error().message << "\n";
@@ -192,7 +216,7 @@ int main(int argc, char** argv) {
                             2.0f * std::sin(0.1f * static_cast<float>(i)));
 
   struct Next {
-    Clock::time_point odom, laser, gas;
+    Clock::time_point odom, laser, gas, warning;
   };
   const auto start = Clock::now();
   const auto end = start + std::chrono::milliseconds(
@@ -201,12 +225,12 @@ int main(int argc, char** argv) {
   for (int r = 0; r < a.robots; ++r) {
     // Robots out of phase, as a real fleet is.
     const auto phase = std::chrono::microseconds(r * 7919 % 20000);
-    next[r] = {start + phase, start + phase, start + phase};
+    next[r] = {start + phase, start + phase, start + phase, start + phase};
   }
   auto period = [](double hz) {
     return std::chrono::nanoseconds(static_cast<int64_t>(1e9 / hz));
   };
-  uint64_t messages = 0;
+  uint64_t messages = 0, warnings = 0;
   double t_s = 0;
   while (true) {
     const auto now = Clock::now();
@@ -239,7 +263,16 @@ int main(int argc, char** argv) {
         n.gas += period(a.gas_hz);
         messages++;
       }
-      soonest = std::min({soonest, n.odom, n.laser, n.gas});
+      if (now >= n.warning) {
+        c.Send(
+            robot_link::Warning{"load-warning", "CO", 80.0, "ppm", "A2", 70.0,
+                                1.0 + r, 2.0, 0.0, std::nullopt, std::nullopt},
+            WallNow());
+        n.warning += period(a.warning_hz);
+        messages++;
+        warnings++;
+      }
+      soonest = std::min({soonest, n.odom, n.laser, n.gas, n.warning});
     }
     std::this_thread::sleep_until(soonest);
   }
@@ -267,19 +300,26 @@ int main(int argc, char** argv) {
   std::lock_guard<std::mutex> lock(mutex);
   std::size_t least_seen = probes;
   for (std::size_t n : seen_per_dashboard) least_seen = std::min(least_seen, n);
+  std::size_t least_alarms = warnings;
+  for (std::size_t n : alarms_per_dashboard)
+    least_alarms = std::min(least_alarms, n);
   std::printf(
       "robots=%d laser=%gHz x %d beams odom=%gHz gas=%gHz dashboards=%d "
       "duration=%.1fs\n"
       "  offered %llu msgs (%.0f msg/s), written %llu, bulk dropped %llu\n"
       "  gas probes %zu, timings %zu (every dashboard saw at least %zu); "
       "latency ms p50 %.2f p90 %.2f p99 %.2f max %.2f; all reliable "
-      "acknowledged: %s\n",
+      "acknowledged: %s\n"
+      "  warnings %llu, alarms dropped %llu (the dashboard that saw fewest "
+      "saw %zu)\n",
       a.robots, a.laser_hz, a.beams, a.odom_hz, a.gas_hz, a.dashboards, send_s,
       static_cast<unsigned long long>(messages), messages / send_s,
       static_cast<unsigned long long>(wire_sent),
       static_cast<unsigned long long>(bulk_dropped), probes,
       latencies_ms.size(), least_seen, Percentile(latencies_ms, 0.5),
       Percentile(latencies_ms, 0.9), Percentile(latencies_ms, 0.99),
-      Percentile(latencies_ms, 1.0), delivered ? "yes" : "NO");
-  return delivered && least_seen == probes ? 0 : 1;
+      Percentile(latencies_ms, 1.0), delivered ? "yes" : "NO",
+      static_cast<unsigned long long>(warnings),
+      static_cast<unsigned long long>(warnings - least_alarms), least_alarms);
+  return delivered && least_seen == probes && least_alarms == warnings ? 0 : 1;
 }

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Robot -> station -> dashboard latency and throughput over the real robot
-# link: starts a station on loopback, provisions N robots and runs
-# canary-link-bench (laser, odometry and gas at realistic rates; latency of
-# each gas reading from Send() on the robot to its frame on /live).
-# Usage: bench/link_latency.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1]
+# Load: N robots and M dashboards against one station on loopback. Starts
+# the station, provisions the robots, logs a viewer in for the dashboards and
+# runs canary-load (laser, odometry and gas at realistic rates plus one
+# robot-side warning a second per robot; latency of each gas reading from
+# Send() on the robot to its frame on every dashboard; every warning must
+# reach every dashboard). Reports the station's CPU and peak memory.
+# Usage: bench/load.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 robots=${1:-4} duration=${2:-20} laser_hz=${3:-20} beams=${4:-361} odom_hz=${5:-50} gas_hz=${6:-5}
@@ -18,12 +20,16 @@ mkdir -p "$dir/tokens"
 for i in $(seq "$robots"); do
   build/bin/canary-station robots add "ugv$i" --kind ugv --db "$dir/c.db" >"$dir/tokens/ugv$i.token" 2>/dev/null
 done
-build/bin/canary-link-bench --station "ws://127.0.0.1:$port" --token-dir "$dir/tokens" \
+printf 'load viewer password\n' | build/bin/canary-station users add load --role viewer --db "$dir/c.db" 2>/dev/null
+curl -s -c "$dir/jar" -H 'Content-Type: application/json' \
+  -d '{"name":"load","password":"load viewer password"}' "http://127.0.0.1:$port/api/login" >/dev/null
+cookie="canary_session=$(awk '$6 == "canary_session" {print $7}' "$dir/jar")"
+build/bin/canary-load --station "ws://127.0.0.1:$port" --token-dir "$dir/tokens" --cookie "$cookie" \
   --robots "$robots" --duration "$duration" --laser-hz "$laser_hz" --beams "$beams" \
   --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" 2>"$dir/bench.log"
 cpu=$(awk -v hz="$(getconf CLK_TCK)" '{print ($14 + $15) / hz}' "/proc/$station/stat")
 peak_kib=$(awk '/VmHWM/ {print $2}' "/proc/$station/status")
-health=$(curl -s "http://127.0.0.1:$port/api/health")
+health=$(curl -s -b "$dir/jar" "http://127.0.0.1:$port/api/health")
 python3 - "$health" "$cpu" "$duration" "$peak_kib" <<'PY'
 import json, sys
 h = json.loads(sys.argv[1]); cpu = float(sys.argv[2]); d = float(sys.argv[3]); peak = int(sys.argv[4])

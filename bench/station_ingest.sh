@@ -17,11 +17,14 @@ mkdir -p "$dir/tokens"
 for id in ${ids//,/ }; do
   build/bin/canary-station robots add "$id" --kind ugv --db "$dir/c.db" >"$dir/tokens/$id.token" 2>/dev/null
 done
+printf 'ingest viewer password\n' | build/bin/canary-station users add ingest --role viewer --db "$dir/c.db" 2>/dev/null
+curl -s -c "$dir/jar" -H 'Content-Type: application/json' \
+  -d '{"name":"ingest","password":"ingest viewer password"}' "http://127.0.0.1:$port/api/login" >/dev/null
 start=$(date +%s.%N)
 build/bin/canary-sim --station "ws://127.0.0.1:$port" --robots "$ids" --token-dir "$dir/tokens" --speed "$speed" \
   --duration "$duration" --seed 1 2>"$dir/sim.log"
 end=$(date +%s.%N)
-health=$(curl -s "http://127.0.0.1:$port/api/health")
+health=$(curl -s -b "$dir/jar" "http://127.0.0.1:$port/api/health")
 cpu=$(awk -v hz="$(getconf CLK_TCK)" '{print ($14 + $15) / hz}' "/proc/$station/stat")
 python3 - "$health" "$start" "$end" "$robots" "$speed" "$duration" "$cpu" <<'PY'
 import json, sys
