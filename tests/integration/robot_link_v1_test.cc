@@ -116,10 +116,20 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
   StationProcess station;
   // Before its hello is accepted a link may not send big frames ...
   WsClient big(station.port(), "/robot");
-  big.SendText(std::string(100 * 1024, ' '));
-  while (big.Read(5)) {
+  bool write_broke = false;
+  try {
+    big.SendText(std::string(100 * 1024, ' '));
+  } catch (const std::exception&) {
+    write_broke = true;  // The station closed it before the frame was out.
   }
-  EXPECT_EQ(big.close_code(), 1009) << big.last_error();
+  while (!write_broke && big.Read(5)) {
+  }
+  if (write_broke) {
+    EXPECT_NE(station.log().find("message over 65536 bytes"), std::string::npos)
+        << station.log();
+  } else {
+    EXPECT_EQ(big.close_code(), 1009) << big.last_error();
+  }
   // ... and at most 32 links may wait for their hello at once.
   std::vector<std::unique_ptr<WsClient>> idle;
   for (int i = 0; i < 32; ++i)
