@@ -8,6 +8,7 @@ add_library(canary_server
   auth/password.cc
   auth/roles.cc
   net/http_session.cc
+  net/connection_limit.cc
   net/listener.cc
   net/tls.cc
   net/websocket_session.cc)

@@ -1,8 +1,11 @@
-add_library(canary_test_support STATIC support/station_process.cc)
+add_library(canary_test_support STATIC
+  support/durability.cc
+  support/station_process.cc)
 target_include_directories(canary_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_test_support
   PUBLIC Boost::headers Boost::system Threads::Threads
-  PRIVATE canary_warnings)
+  PRIVATE canary_common SQLite::SQLite3 nlohmann_json::nlohmann_json
+          canary_warnings)
 target_compile_definitions(canary_test_support PRIVATE
   CANARY_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -12,7 +15,7 @@ canary_add_test(NAME integration_test
           integration/station_link_test.cc integration/replay_test.cc
           integration/robot_link_v1_test.cc integration/http_robustness_test.cc
           integration/crash_test.cc integration/access_control_test.cc
-          integration/tls_test.cc
+          integration/tls_test.cc integration/storage_failure_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
        SQLite::SQLite3
        nlohmann_json::nlohmann_json)

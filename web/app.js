@@ -297,11 +297,26 @@ function renderStats() {
   const health = $('station-health');
   const degraded = !!(s && s.status && s.status !== 'ok');
   health.hidden = !degraded;
+  health.classList.toggle('failing', !!(s && s.storageFailing));
   if (degraded) {
     const n = s.storageErrors;
-    setText(health, `Station ${s.status}${n ? ` — ${fmtCount(n)} storage error${n === 1 ? '' : 's'}` : ''}`);
-    health.title = 'The station reported a problem (GET /api/health). After a storage error, new '
-      + 'alarms may not be saved to the database; they are still shown here.';
+    const held = s.alarmsUnstored;
+    let text;
+    if (s.storageFailing) {
+      // Now, not in the past: say what fails and what is held.
+      text = `DATABASE FAILING: ${s.storageLastError || 'unknown error'}`;
+      if (held) text += ` — ${fmtCount(held)} alarm${held === 1 ? '' : 's'} not yet stored`;
+    } else {
+      text = `Station ${s.status}${n ? ` — ${fmtCount(n)} storage error${n === 1 ? '' : 's'}` : ''}`;
+      if (s.storageLastError) text += ` (last: ${s.storageLastError})`;
+    }
+    setText(health, text);
+    health.title = s.storageFailing
+      ? 'The station cannot write its database (disk full, read-only, failing disk). Alarms are '
+        + 'still shown here and retried; robots keep them in their outboxes until they are stored. '
+        + 'Free space or fix the disk; nothing else is needed.'
+      : 'The station reported a problem (GET /api/health). Alarms from the time of the storage '
+        + 'errors may be missing from the history; they were shown here.';
   }
 }
 

@@ -399,6 +399,9 @@ export class Store {
     this.stats = {
       status: str(m.status),
       storageErrors: num(m.storage_errors),
+      storageFailing: !!(m.storage && m.storage.failing === true),
+      storageLastError: m.storage ? str(m.storage.last_error) : null,
+      alarmsUnstored: m.storage ? num(m.storage.alarms_unstored) : null,
       uptime: num(m.uptime_s),
       robotsConnected: num(m.robots_connected),
       accepted: num(m.messages_accepted),

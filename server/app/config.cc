@@ -228,6 +228,8 @@ Usage: canary-station [options]
   --tls-self-signed    create a self-signed certificate at those paths if missing
   --allow-plain-remote allow plain HTTP on a non-loopback address (not recommended)
   --session-hours H    login sessions last H hours (default 12)
+  --http-read-timeout S  a request must arrive within S seconds (default 30)
+  --max-connections-per-address N  open HTTP connections per client address (default 128)
   --verbose            debug logging
   --version            print the version
   --help               this text
@@ -289,6 +291,19 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
         return MakeError("bad_config", "--session-hours wants (0, 720]");
       }
       out.config.session_hours = h;
+    } else if (a == "--http-read-timeout" ||
+               a == "--max-connections-per-address") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      const bool timeout = a == "--http-read-timeout";
+      const int max = timeout ? 3600 : 100000;
+      if (v->empty() || v->size() > 6 ||
+          v->find_first_not_of("0123456789") != std::string::npos ||
+          std::stoi(*v) < 1 || std::stoi(*v) > max) {
+        return MakeError("bad_config", a + " wants 1.." + std::to_string(max));
+      }
+      (timeout ? out.config.http_read_timeout_s
+               : out.config.max_connections_per_address) = std::stoi(*v);
     } else if (a == "--listen" || a == "--db" || a == "--web" ||
                a == "--port-file" || a == "--threads" || a == "--capture") {
       auto v = value();

@@ -43,6 +43,11 @@ struct StationConfig {
   bool tls_self_signed = false;
   // Plain HTTP is refused on anything but loopback unless this is set.
   bool allow_plain_remote = false;
+  // A request (header and body) must arrive within this; slow senders are
+  // cut off.
+  int http_read_timeout_s = 30;
+  // Open HTTP connections one address may hold (browsers use about 6).
+  int max_connections_per_address = 128;
 };
 
 // What the command line asked for besides running.

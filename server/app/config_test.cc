@@ -37,6 +37,22 @@ TEST(ConfigTest, RejectsBadFlags) {
   EXPECT_FALSE(Parse({"--config", "/no/such/file.json"}).has_value());
 }
 
+TEST(ConfigTest, ConnectionLimitsAreBounded) {
+  auto p = Parse(
+      {"--http-read-timeout", "3", "--max-connections-per-address", "16"});
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->config.http_read_timeout_s, 3);
+  EXPECT_EQ(p->config.max_connections_per_address, 16);
+  EXPECT_EQ(Parse({})->config.http_read_timeout_s, 30);
+  EXPECT_EQ(Parse({})->config.max_connections_per_address, 128);
+  for (const char* bad : {"0", "-1", "", "3.5", "99999999", "x"}) {
+    SCOPED_TRACE(bad);
+    EXPECT_FALSE(Parse({"--http-read-timeout", bad}).has_value());
+    EXPECT_FALSE(Parse({"--max-connections-per-address", bad}).has_value());
+  }
+  EXPECT_FALSE(Parse({"--http-read-timeout", "3601"}).has_value());
+}
+
 TEST(ConfigTest, HelpAndVersion) {
   EXPECT_EQ(Parse({"--help"})->action, CliAction::kHelp);
   EXPECT_EQ(Parse({"--version"})->action, CliAction::kVersion);

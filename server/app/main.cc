@@ -9,6 +9,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -314,6 +315,10 @@ int UsersCommand(const std::vector<std::string>& args) {
 }
 
 int Run(const server::StationConfig& config) {
+  // A file-size limit or quota would kill the station with SIGXFSZ in the
+  // middle of a write; ignored, the write fails and the database reports it
+  // (shown as storage failing, alarms held), like a full disk.
+  std::signal(SIGXFSZ, SIG_IGN);
   auto frame = geo::LocalFrame::Create(config.site);
   if (!frame) {
     CANARY_LOG(Error) << frame.error().message;
@@ -379,6 +384,10 @@ int Run(const server::StationConfig& config) {
   auto context = std::make_shared<server::HttpContext>();
   context->web_root = web_dir;
   context->app = station;
+  context->limits.read_timeout_s = config.http_read_timeout_s;
+  context->connections = std::make_shared<server::ConnectionLimit>(
+      config.max_connections_per_address);
+  station->ShowConnectionLimit(context->connections);
   if (tls) {
     if (config.tls_self_signed &&
         !std::filesystem::exists(config.tls_cert_path)) {

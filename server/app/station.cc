@@ -685,7 +685,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   auto record = store_.FindRobot(env.robot);
   std::string why;
   if (!record) {
-    counters_.storage_errors++;
+    StorageFailed(record.error().message);
     why = "the station cannot read its robot registry (" +
           record.error().message + ")";
   } else if (!record->has_value() || (*record)->token_sha256.empty()) {
@@ -770,13 +770,13 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   seen.kind = KindName(hello.kind);
   seen.first_seen = seen.last_seen = received;
   if (auto s = store_.UpsertRobot(seen); !s) {
-    counters_.storage_errors++;
+    StorageFailed(s.error().message);
     CANARY_LOG(Error) << "storing robot " << env.robot
                       << " failed: " << s.error().message;
   }
   if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.acked_seq);
       !s) {
-    counters_.storage_errors++;
+    StorageFailed(s.error().message);
   } else {
     robot.saved_seq = robot.acked_seq;
   }
@@ -1059,6 +1059,7 @@ bool Station::CommitAlarm(storage::AlarmRecord a) {
   }
   Json j;
   if (id) {
+    StorageWorked();
     a.id = *id;
     if (a.source == "robot") counters_.warnings_stored++;
     j = AlarmJson(a);
@@ -1067,7 +1068,7 @@ bool Station::CommitAlarm(storage::AlarmRecord a) {
     // Never silent: the operator still sees it, flagged, and the log says why.
     // It is retried on every tick, and the robot's ack stops short of it
     // until it is stored, so a station restart cannot lose it either.
-    counters_.storage_errors++;
+    StorageFailed(id.error().message);
     CANARY_LOG(Error) << "ALARM NOT STORED (" << id.error().message
                       << "); retrying, and holding the robot's ack";
     j = AlarmJson(a);
@@ -1092,12 +1093,36 @@ bool Station::CommitAlarm(storage::AlarmRecord a) {
   return true;
 }
 
+void Station::StorageFailed(const std::string& message) {
+  counters_.storage_errors++;
+  storage_.errors_since_ok++;
+  storage_.last_error = message;
+  storage_.last_error_at = Now();
+  if (!storage_.failing) {
+    storage_.failing = true;
+    CANARY_LOG(Error) << "DATABASE FAILING (" << config_.db_path
+                      << "): " << message
+                      << "; alarms are held and retried, the robots keep "
+                         "theirs until they are stored";
+  }
+}
+
+void Station::StorageWorked() {
+  if (!storage_.failing) return;
+  storage_.failing = false;
+  CANARY_LOG(Warning) << "database writes work again after "
+                      << storage_.errors_since_ok
+                      << " failures (last: " << storage_.last_error << ")";
+  storage_.errors_since_ok = 0;
+}
+
 void Station::RetryUnstoredAlarms() {
   while (!unstored_alarms_.empty()) {
     storage::AlarmRecord a = unstored_alarms_.front();
     auto id = store_.InsertAlarm(a);
     if (!id && id.error().code != "duplicate") return;  // Still failing.
     unstored_alarms_.pop_front();
+    StorageWorked();
     if (!id) continue;
     a.id = *id;
     if (a.source == "robot") counters_.warnings_stored++;
@@ -1169,7 +1194,7 @@ HttpResponse Station::PostCommand(const HttpRequest& request,
   auto id = store_.InsertCommand(c);
   if (!id) {
     // Never move a robot without a record of who asked.
-    counters_.storage_errors++;
+    StorageFailed(id.error().message);
     auth_->Audit(call.actor(), "command", robot_id, "failed",
                  c.command + ": " + id.error().message, c.created);
     return ErrorResponse(
@@ -1218,7 +1243,7 @@ void Station::SetCommandState(storage::CommandRecord& c,
   c.progress_pct = progress_pct;
   c.updated = Now();
   if (auto st = store_.UpdateCommand(c); !st) {
-    counters_.storage_errors++;
+    StorageFailed(st.error().message);
     CANARY_LOG(Error) << "storing command " << c.id
                       << " state failed: " << st.error().message;
   }
@@ -1373,7 +1398,7 @@ void Station::SendLiveSnapshot(
   if (auto list = store_.ListCommands("", kSnapshotCommands)) {
     for (const auto& c : *list) commands.push_back(CommandJson(c));
   } else {
-    counters_.storage_errors++;
+    StorageFailed(list.error().message);
   }
   send(Dump({{"type", "snapshot"},
              {"robots", std::move(robots)},
@@ -1396,10 +1421,11 @@ void Station::FlushRobots() {
         bool saved = ackable <= r.saved_seq;
         if (!saved) {
           if (auto st = store_.SaveLastSeq(id, r.boot_id, ackable); !st) {
-            counters_.storage_errors++;
-            CANARY_LOG(Error) << "saving robot " << id
-                              << "'s sequence failed: " << st.error().message;
+            // Every tick while the disk fails: logged once, when it starts.
+            StorageFailed("saving robot " + id +
+                          "'s sequence: " + st.error().message);
           } else {
+            StorageWorked();
             r.saved_seq = ackable;
             saved = true;
           }
@@ -1486,30 +1512,45 @@ Json Station::HealthJson() const {
   const double uptime_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started_)
           .count();
-  return {{"status", counters_.storage_errors > 0 ? "degraded" : "ok"},
-          {"version", CANARY_VERSION},
-          {"uptime_s", std::round(uptime_s * 10) / 10},
-          {"robots_connected", connected},
-          {"connected_robots", std::move(connected_ids)},
-          {"live_clients", live_.size()},
-          {"messages_accepted", counters_.messages_accepted.load()},
-          {"messages_rejected", counters_.messages_rejected.load()},
-          {"rejected_by_code", std::move(rejected)},
-          {"alarms_total", counters_.alarms_raised.load()},
-          {"alarms_suppressed", counters_.alarms_suppressed.load()},
-          {"duplicates_dropped", counters_.duplicates_dropped.load()},
-          {"storage_errors", counters_.storage_errors.load()},
-          {"scans_inserted", counters_.scans_inserted.load()},
-          {"scans_without_pose", counters_.scans_without_pose.load()},
-          {"scans_shed", counters_.scans_shed.load()},
-          {"grid_tiles", grid_.tile_count()},
-          {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
-          {"dropped_frames", counters_.live_frames_dropped.load()},
-          {"auth_failures", counters_.auth_failures.load()},
-          {"login_failures", auth_->login_failures()},
-          {"logins_refused", auth_->logins_refused()},
-          {"commands_sent", counters_.commands_sent.load()},
-          {"warnings_stored", counters_.warnings_stored.load()}};
+  // Degraded stays after a failure: the history may have a gap the crew
+  // must know about, even when writes work again.
+  Json storage = {
+      {"failing", storage_.failing},
+      {"alarms_unstored", unstored_alarms_.size()},
+      {"last_error",
+       storage_.last_error.empty() ? Json(nullptr) : Json(storage_.last_error)},
+      {"last_error_at", storage_.last_error.empty()
+                            ? Json(nullptr)
+                            : Json(FormatIso8601(storage_.last_error_at))}};
+  return {
+      {"status", counters_.storage_errors > 0 ? "degraded" : "ok"},
+      {"storage", std::move(storage)},
+      {"version", CANARY_VERSION},
+      {"uptime_s", std::round(uptime_s * 10) / 10},
+      {"robots_connected", connected},
+      {"connected_robots", std::move(connected_ids)},
+      {"live_clients", live_.size()},
+      {"messages_accepted", counters_.messages_accepted.load()},
+      {"messages_rejected", counters_.messages_rejected.load()},
+      {"rejected_by_code", std::move(rejected)},
+      {"alarms_total", counters_.alarms_raised.load()},
+      {"alarms_suppressed", counters_.alarms_suppressed.load()},
+      {"duplicates_dropped", counters_.duplicates_dropped.load()},
+      {"storage_errors", counters_.storage_errors.load()},
+      {"scans_inserted", counters_.scans_inserted.load()},
+      {"scans_without_pose", counters_.scans_without_pose.load()},
+      {"scans_shed", counters_.scans_shed.load()},
+      {"grid_tiles", grid_.tile_count()},
+      {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
+      {"dropped_frames", counters_.live_frames_dropped.load()},
+      {"auth_failures", counters_.auth_failures.load()},
+      {"login_failures", auth_->login_failures()},
+      {"logins_refused", auth_->logins_refused()},
+      {"commands_sent", counters_.commands_sent.load()},
+      {"warnings_stored", counters_.warnings_stored.load()},
+      {"http_connections", connection_limit_ ? connection_limit_->open() : 0},
+      {"http_connections_refused",
+       connection_limit_ ? connection_limit_->refused() : 0}};
 }
 
 namespace {
@@ -1861,7 +1902,7 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   if (auto s = store_.AcknowledgeAlarm(id, call.actor().name, now); !s) {
     const auto& e = s.error();
     if (e.code != "not_found" && e.code != "already_acknowledged")
-      counters_.storage_errors++;
+      StorageFailed(e.message);
     auth_->Audit(call.actor(), "alarm_ack", id_text, "failed", e.message, now);
     return ErrorResponse(e.code == "not_found" ? http::status::not_found
                          : e.code == "already_acknowledged"
@@ -1871,7 +1912,8 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   }
   auto alarm = store_.FindAlarm(id);
   if (!alarm || !alarm->has_value()) {
-    counters_.storage_errors++;
+    StorageFailed(alarm ? "the acknowledged alarm is gone"
+                        : alarm.error().message);
     return ErrorResponse(http::status::service_unavailable, "storage_error",
                          "acknowledged, but cannot read the alarm back", v, ka);
   }
@@ -1981,7 +2023,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
     }
     auto list = store_.ListCommands(robot, limit);
     if (!list) {
-      counters_.storage_errors++;
+      StorageFailed(list.error().message);
       return ErrorResponse(http::status::service_unavailable, "storage_error",
                            list.error().message, v, ka);
     }
@@ -2010,7 +2052,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
     auto alarms = store_.ListAlarms(limit, offset);
     auto total = store_.CountAlarms();
     if (!alarms || !total) {
-      counters_.storage_errors++;
+      StorageFailed(alarms ? total.error().message : alarms.error().message);
       return ErrorResponse(
           http::status::service_unavailable, "storage_error",
           alarms ? total.error().message : alarms.error().message, v, ka);

@@ -61,6 +61,11 @@ class Station : public WebSocketHandler,
           geo::LocalFrame frame, std::shared_ptr<AuthService> auth);
   ~Station() override;
 
+  // Its open and refused HTTP connections appear on /api/health. Call before
+  // Start.
+  void ShowConnectionLimit(std::shared_ptr<const ConnectionLimit> limit) {
+    connection_limit_ = std::move(limit);
+  }
   // Starts the pipeline thread and its timers.
   void Start();
   // Thread-safe. Closes every WebSocket with "going away" and stops timers.
@@ -146,6 +151,10 @@ class Station : public WebSocketHandler,
   // false if it was stored before (a resend).
   bool CommitAlarm(storage::AlarmRecord alarm);
   void RetryUnstoredAlarms();
+  // A database call failed (counted, logged when writes start failing, shown
+  // on /api/health and the dashboard) or a write worked again.
+  void StorageFailed(const std::string& message);
+  void StorageWorked();
   // The highest seq of 'robot' that may be acknowledged: everything decided,
   // short of its oldest alarm the database has not taken yet.
   uint64_t AckLimit(const RobotState& robot) const;
@@ -218,6 +227,7 @@ class Station : public WebSocketHandler,
   const StationConfig config_;
   const geo::LocalFrame frame_;
   const std::shared_ptr<AuthService> auth_;
+  std::shared_ptr<const ConnectionLimit> connection_limit_;
   const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
@@ -256,6 +266,13 @@ class Station : public WebSocketHandler,
   std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
   std::deque<storage::AlarmRecord> recent_alarms_;
   std::deque<storage::AlarmRecord> unstored_alarms_;  // Retried each tick.
+  // The latest database failure; 'failing' until a write works again.
+  struct StorageState {
+    bool failing = false;
+    std::string last_error;
+    Time last_error_at{};
+    uint64_t errors_since_ok = 0;
+  } storage_;
   struct ActiveCommand {
     storage::CommandRecord record;
     std::chrono::steady_clock::time_point sent;

@@ -63,7 +63,43 @@ HttpResponse ErrorResponse(http::status status, const std::string& code,
       version, keep_alive);
 }
 
+HttpResponse ReadErrorResponse(beast::error_code ec) {
+  if (ec == http::error::header_limit) {
+    return ErrorResponse(http::status::request_header_fields_too_large,
+                         "header_too_large", ec.message(), 11, false);
+  }
+  if (ec == http::error::body_limit || ec == http::error::buffer_overflow) {
+    return ErrorResponse(http::status::payload_too_large, "too_large",
+                         ec.message(), 11, false);
+  }
+  return ErrorResponse(http::status::bad_request, "bad_request", ec.message(),
+                       11, false);
+}
+
+beast::error_code ParseHeaderBounded(
+    http::request_parser<http::string_body>& parser, beast::flat_buffer& buffer,
+    std::size_t max_header_bytes, std::size_t& header_bytes) {
+  while (!parser.is_header_done()) {
+    beast::error_code ec;
+    const std::size_t used =
+        buffer.size() == 0 ? 0 : parser.put(buffer.data(), ec);
+    buffer.consume(used);
+    header_bytes += used;
+    if (header_bytes > max_header_bytes) return http::error::header_limit;
+    if (ec && ec != http::error::need_more) return ec;
+    if (parser.is_header_done()) break;
+    if (ec || used == 0) {  // Needs more than the buffer holds.
+      if (header_bytes + buffer.size() > max_header_bytes)
+        return http::error::header_limit;
+      return http::error::need_more;
+    }
+  }
+  return {};
+}
+
 namespace {
+
+constexpr std::size_t kReadChunkBytes = 4096;
 
 AnyStream MakeStream(net::ip::tcp::socket&& socket,
                      const std::shared_ptr<net::ssl::context>& tls) {
@@ -78,9 +114,11 @@ constexpr int kHandshakeTimeoutS = 10;
 }  // namespace
 
 HttpSession::HttpSession(net::ip::tcp::socket&& socket,
-                         std::shared_ptr<const HttpContext> context)
+                         std::shared_ptr<const HttpContext> context,
+                         ConnectionLimit::Slot slot)
     : stream_(MakeStream(std::move(socket), context->tls)),
-      context_(std::move(context)) {
+      context_(std::move(context)),
+      slot_(std::move(slot)) {
   remote_ = RemoteAddressOf(stream_);
 }
 
@@ -116,7 +154,28 @@ void HttpSession::DoRead() {
   parser_->header_limit(
       static_cast<std::uint32_t>(context_->limits.max_header_bytes));
   parser_->body_limit(context_->limits.max_body_bytes);
+  header_bytes_ = 0;
+  // One deadline for the whole request, header and body: a trickle of bytes
+  // does not renew it.
   lowest().expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
+  ContinueHeader();
+}
+
+void HttpSession::ContinueHeader() {
+  const beast::error_code ec = ParseHeaderBounded(
+      *parser_, buffer_, context_->limits.max_header_bytes, header_bytes_);
+  if (ec == http::error::need_more) {
+    std::visit(
+        [&](auto& s) {
+          s.async_read_some(buffer_.prepare(kReadChunkBytes),
+                            beast::bind_front_handler(&HttpSession::OnReadSome,
+                                                      shared_from_this()));
+        },
+        stream_);
+    return;
+  }
+  if (ec || parser_->is_done()) return OnRead(ec, 0);
+  // The body: Beast's body_limit bounds it as a whole.
   std::visit(
       [&](auto& s) {
         http::async_read(s, buffer_, *parser_,
@@ -126,6 +185,18 @@ void HttpSession::DoRead() {
       stream_);
 }
 
+void HttpSession::OnReadSome(beast::error_code ec, std::size_t bytes) {
+  buffer_.commit(bytes);
+  if (ec == net::error::eof) {
+    // Between requests that is a clean close; inside one, a cut-off request.
+    const bool nothing = header_bytes_ + buffer_.size() == 0;
+    return OnRead(
+        nothing ? http::error::end_of_stream : http::error::partial_message, 0);
+  }
+  if (ec) return OnRead(ec, 0);
+  ContinueHeader();
+}
+
 void HttpSession::OnRead(beast::error_code ec, std::size_t) {
   if (ec == http::error::end_of_stream || ec == net::error::operation_aborted)
     return DoClose();
@@ -133,14 +204,9 @@ void HttpSession::OnRead(beast::error_code ec, std::size_t) {
   if (ec == net::ssl::error::stream_truncated) return;  // Peer vanished.
   if (ec) {
     // Over-long headers or bodies and garbage: answer once, then close.
-    const bool too_large = ec == http::error::header_limit ||
-                           ec == http::error::body_limit ||
-                           ec == http::error::buffer_overflow;
     request_version_ = 11;
     request_keep_alive_ = false;
-    Respond(ErrorResponse(
-        too_large ? http::status::payload_too_large : http::status::bad_request,
-        too_large ? "too_large" : "bad_request", ec.message(), 11, false));
+    Respond(ReadErrorResponse(ec));
     return;
   }
   HttpRequest request = parser_->release();
@@ -150,6 +216,7 @@ void HttpSession::OnRead(beast::error_code ec, std::size_t) {
 
   if (beast::websocket::is_upgrade(request)) {
     lowest().expires_never();
+    slot_.reset();
     context_->app->HandleUpgrade(std::move(stream_), std::move(request));
     return;
   }

@@ -12,6 +12,7 @@
 #include <optional>
 #include <string>
 
+#include "server/net/connection_limit.h"
 #include "server/net/stream.h"
 
 namespace canary::server {
@@ -38,7 +39,10 @@ class HttpApplication {
 };
 
 struct HttpLimits {
-  std::size_t max_header_bytes = 8 * 1024;
+  // Request line and fields together, CRLFs included. Browsers send every
+  // cookie of the host, and cookies ignore ports: other services on the same
+  // machine add theirs, so this is larger than a bare request needs.
+  std::size_t max_header_bytes = 16 * 1024;
   std::size_t max_body_bytes = 64 * 1024;
   int read_timeout_s = 30;
 };
@@ -49,17 +53,26 @@ struct HttpContext {
   HttpLimits limits;
   // Set: every connection is TLS (no plain HTTP on the same port).
   std::shared_ptr<boost::asio::ssl::context> tls;
+  // Open HTTP connections per peer address (a WebSocket leaves it when it
+  // upgrades; the application bounds those itself).
+  std::shared_ptr<ConnectionLimit> connections =
+      std::make_shared<ConnectionLimit>(128);
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
+  // 'slot' counts this connection against its address until it closes or
+  // upgrades.
   HttpSession(boost::asio::ip::tcp::socket&& socket,
-              std::shared_ptr<const HttpContext> context);
+              std::shared_ptr<const HttpContext> context,
+              ConnectionLimit::Slot slot);
   void Run();
 
  private:
   void OnHandshake(boost::beast::error_code ec);
   void DoRead();
+  void ContinueHeader();
+  void OnReadSome(boost::beast::error_code ec, std::size_t bytes);
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
   void Respond(HttpResponse response);
   template <class Body>
@@ -74,16 +87,31 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   AnyStream stream_;
   boost::beast::flat_buffer buffer_;
   std::shared_ptr<const HttpContext> context_;
+  ConnectionLimit::Slot slot_;
   std::optional<
       boost::beast::http::request_parser<boost::beast::http::string_body>>
       parser_;
-  std::string remote_;  // Peer address, for the application's logs.
+  std::size_t header_bytes_ = 0;  // Of the request being read.
+  std::string remote_;            // Peer address, for the application's logs.
   std::shared_ptr<void>
       response_holder_;  // Keeps the response alive during the write.
   unsigned request_version_ = 11;
   bool request_keep_alive_ = true;
   bool request_is_head_ = false;
 };
+
+// Parses the header of the request in 'buffer' into 'parser' (whose header
+// is not done yet), consuming what it parsed and adding it to 'header_bytes'.
+// Beast 1.74 bounds only the unparsed rest of the buffer by header_limit, so
+// a stream of tiny complete fields ("X:\r\n") would never be refused; this
+// counts every byte of the header. Returns http::error::need_more (read more
+// into 'buffer' and call again), http::error::header_limit once the header
+// passes 'max_header_bytes', another parse error, or success: the header is
+// done and the body, if any, is still to be read. Cost: linear in the bytes.
+boost::beast::error_code ParseHeaderBounded(
+    boost::beast::http::request_parser<boost::beast::http::string_body>& parser,
+    boost::beast::flat_buffer& buffer, std::size_t max_header_bytes,
+    std::size_t& header_bytes);
 
 // Builds a JSON response ("application/json; charset=utf-8", no caching).
 HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
@@ -105,6 +133,11 @@ void SetSecurityHeaders(Response& response) {
 HttpResponse ErrorResponse(boost::beast::http::status status,
                            const std::string& code, const std::string& message,
                            unsigned version, bool keep_alive);
+
+// The answer to a request that could not be read ('ec' from the parser):
+// 431 for an oversized header, 413 for an oversized body, else 400. Always
+// "Connection: close": the rest of the stream cannot be trusted.
+HttpResponse ReadErrorResponse(boost::beast::error_code ec);
 
 }  // namespace canary::server
 

@@ -1,5 +1,6 @@
 #include "server/net/listener.h"
 
+#include <array>
 #include <boost/asio/post.hpp>
 #include <boost/asio/strand.hpp>
 
@@ -70,12 +71,50 @@ void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
     });
     return;
   }
+  beast::error_code remote_ec;
+  const auto remote = socket.remote_endpoint(remote_ec);
+  const std::string address =
+      remote_ec ? std::string() : remote.address().to_string();
+  auto slot = context_->connections->TryAcquire(address);
+  if (!slot) {
+    Refuse(std::move(socket), address);
+    return DoAccept();
+  }
   // Small frames (acks, alarms, gas readings) must not wait for Nagle's
   // algorithm to meet the peer's delayed ACK: that is 40 ms per frame.
   beast::error_code nodelay_ec;
   socket.set_option(tcp::no_delay(true), nodelay_ec);
-  std::make_shared<HttpSession>(std::move(socket), context_)->Run();
+  std::make_shared<HttpSession>(std::move(socket), context_, std::move(slot))
+      ->Run();
   DoAccept();
+}
+
+void Listener::Refuse(tcp::socket socket, const std::string& address) {
+  // One non-blocking write of a fixed answer: a refused peer gets no session,
+  // no buffer and no timer. Over TLS it cannot read this; it sees a close.
+  static constexpr std::string_view kBusy =
+      "HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\n"
+      "Retry-After: 10\r\nConnection: close\r\nContent-Length: 40\r\n\r\n"
+      "too many connections from your address\r\n";
+  beast::error_code ec;
+  socket.non_blocking(true, ec);
+  // Closing with unread bytes resets the connection, and the peer may lose
+  // the answer: take what has arrived (a request line, usually) first.
+  std::array<char, 16384> scratch;
+  socket.receive(net::buffer(scratch), 0, ec);
+  if (!context_->tls)
+    socket.send(net::buffer(kBusy.data(), kBusy.size()), 0, ec);
+  socket.shutdown(tcp::socket::shutdown_both, ec);
+  socket.close(ec);
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_refusal_log_ >= std::chrono::seconds(10)) {
+    last_refusal_log_ = now;
+    CANARY_LOG(Warning) << "refusing connections from " << address << ": "
+                        << context_->connections->max_per_address()
+                        << " open (the limit per address); "
+                        << context_->connections->refused()
+                        << " refused so far";
+  }
 }
 
 }  // namespace canary::server

@@ -16,6 +16,7 @@ assert.ok(binDir, 'CANARY_BIN_DIR must point at build/bin (run through ctest)');
 const dir = mkdtempSync(join(tmpdir(), 'canary-browser-'));
 const db = join(dir, 'canary.db');
 const children = [];
+let station = null; // the station's process
 let port = 0;
 let browser;
 let origin = '';
@@ -71,7 +72,7 @@ before(async () => {
   provision('ugv1', 'ugv', db);
   for (const u of Object.values(USERS)) addUser(u);
   const portFile = join(dir, 'port');
-  start('canary-station', ['--listen', '127.0.0.1:0', '--port-file', portFile,
+  station = start('canary-station', ['--listen', '127.0.0.1:0', '--port-file', portFile,
     '--db', db], 'station.log');
   port = await waitFor(() => existsSync(portFile) && Number(readFileSync(portFile, 'utf8')), 15000,
     'the station to listen');
@@ -545,8 +546,9 @@ async function openAdmin(page) {
   await login(page, USERS.admin);
   assert.ok(await page.locator('#view-tabs').isVisible(), 'the Admin tab');
   await page.click('#tab-admin');
-  assert.equal(await page.getAttribute('#tab-admin', 'aria-selected'), 'true');
-  assert.ok(await page.locator('#admin').isVisible());
+  await waitFor(async () => (await page.getAttribute('#tab-admin', 'aria-selected')) === 'true',
+    5000, 'the Admin tab to be selected');
+  await page.locator('#admin').waitFor({ state: 'visible', timeout: 5000 });
   await waitFor(async () => (await page.locator('#user-list tr').count()) > 0, 10000, 'the accounts');
   await waitFor(async () => (await page.locator('#audit-list tr').count()) > 0, 10000, 'the audit log');
 }
@@ -852,5 +854,50 @@ test('an account disabled by an admin: its open dashboard goes to the login page
   await waitFor(async () => /Wrong name or password/.test(await page.innerText('#login-error')), 10000, 'refused');
   assert.deepEqual(problems.filter(refused('401')), []);
   await admin.close();
+  await page.close();
+});
+
+// ---- storage -------------------------------------------------------------------------------
+
+// Last: the station stays "degraded" afterwards. The disk fills under the running station
+// (RLIMIT_FSIZE 0 on its process: every file write fails, as on a full disk).
+test('a failing database shows a red banner with the reason on every dashboard; it says so after', async () => {
+  const page = await newPage();
+  const problems = watchPage(page);
+  await login(page, USERS.viewer);
+  assert.equal(await page.isHidden('#station-health'), true, 'no banner while the disk is fine');
+  // A robot of its own (the first one may have finished its run by now): its messages are
+  // acknowledged every 100 ms, and each acknowledgement is a database write.
+  provision('ugv5', 'ugv', db);
+  start('canary-sim', ['--station', origin.replace('http:', 'ws:'), '--scenario', 'mine',
+    '--robots', 'ugv5', '--token-dir', join(dir, 'tokens'), '--duration', '600', '--speed', '4',
+    '--seed', '5'], 'sim-ugv5.log');
+  const cookie = await apiLogin(USERS.viewer);
+  await waitFor(async () => {
+    const h = JSON.parse((await rawRequest('/api/health', { cookie })).body);
+    return (h.connected_robots || []).includes('ugv5');
+  }, 15000, 'ugv5 to connect');
+  const limit = (bytes) => {
+    const r = spawnSync('prlimit', ['--pid', String(station.pid), `--fsize=${bytes}:unlimited`],
+      { encoding: 'utf8' });
+    assert.equal(r.status, 0, `prlimit: ${r.stderr}`);
+  };
+  limit(0);
+  try {
+    // The failure shows within a stats tick (2 s).
+    await waitFor(async () => (await page.getAttribute('#station-health', 'class')).includes('failing'),
+      15000, 'the failing banner');
+    const text = await page.innerText('#station-health');
+    assert.match(text, /DATABASE FAILING: .*disk I\/O error/, text);
+    assert.equal(await page.isVisible('#station-health'), true);
+    assert.equal(await page.getAttribute('#station-health', 'role'), 'alert');
+  } finally {
+    limit('unlimited');
+  }
+  await waitFor(async () => !(await page.getAttribute('#station-health', 'class')).includes('failing'),
+    15000, 'the banner to stop saying failing');
+  const after = await page.innerText('#station-health');
+  assert.match(after, /^Station degraded — [\d,]+ storage errors? \(last: .*disk I\/O error/, after);
+  assert.deepEqual(problems, []);
   await page.close();
 });

@@ -14,8 +14,8 @@
 // once a request line arrives incomplete, Beast waits for the end of the
 // header before it looks again, so "GET /x\r\n" then EOF is a "bad target"
 // in one piece and a "partial message" in pieces, and garbage may run into
-// the header limit, 413, instead of a syntax error, 400); a parsed request
-// respects the limits; a target the
+// the header limit, 431, instead of a syntax error, 400); a parsed request
+// respects the limits, its header counted by ParseHeaderBounded; a target the
 // station would open stays inside the web root; every response the station
 // would send serializes to HTTP that parses back to the same status and body
 // (the raw target in an error message cannot split the response).
@@ -149,36 +149,43 @@ std::vector<Outcome> Connection(std::string_view input, std::size_t piece) {
     http::request_parser<http::string_body> parser;
     parser.header_limit(static_cast<std::uint32_t>(limits.max_header_bytes));
     parser.body_limit(limits.max_body_bytes);
+    // HttpSession::ContinueHeader and OnReadSome, synchronously.
+    std::size_t header_bytes = 0;
     beast::error_code ec;
-    http::read(stream, buffer, parser, ec);
+    while ((ec = canary::server::ParseHeaderBounded(
+                parser, buffer, limits.max_header_bytes, header_bytes)) ==
+           http::error::need_more) {
+      beast::error_code read_ec;
+      buffer.commit(stream.read_some(buffer.prepare(4096), read_ec));
+      if (read_ec == net::error::eof) {
+        ec = header_bytes + buffer.size() == 0 ? http::error::end_of_stream
+                                               : http::error::partial_message;
+        break;
+      }
+      if (read_ec) Fail("the test stream failed", read_ec.message(), input);
+    }
+    if (!ec && !parser.is_done()) http::read(stream, buffer, parser, ec);
     if (ec == http::error::end_of_stream) break;  // A clean close.
     if (ec) {
-      const bool too_large = ec == http::error::header_limit ||
-                             ec == http::error::body_limit ||
-                             ec == http::error::buffer_overflow;
-      outcomes.push_back(
-          {"error: " + ec.message(),
-           Error(too_large ? http::status::payload_too_large
-                           : http::status::bad_request,
-                 too_large ? "too_large" : "bad_request", ec.message(), input),
-           true});
+      const HttpResponse refusal = canary::server::ReadErrorResponse(ec);
+      CheckSerializes(refusal, input);
+      outcomes.push_back({"error: " + ec.message(),
+                          static_cast<int>(refusal.result_int()), true});
       break;
     }
     if (!parser.is_done()) Fail("read returned an unfinished request", input);
     HttpRequest request = parser.release();
     if (request.body().size() > limits.max_body_bytes)
       Fail("a body beyond the limit", request.body(), input);
-    // Without chunks, what the parser took is the header and the body. Beast
-    // bounds the request line and the fields each by header_limit, so a
-    // header may reach twice the limit, never more. (Known bug, Beast 1.74:
-    // fields it has consumed are not counted, so many tiny ones, "X:\r\n",
-    // arriving in small reads pass this bound; see the disabled test
-    // DISABLED_ManyEmptyHeadersAreBoundedByTheHeaderLimit.)
+    // Without chunks, what the parser took is the header and the body, and
+    // the header is within the limit, however it arrived.
     const std::size_t took = stream.nread_bytes() - buffer.size() - consumed;
     consumed += took;
-    if (!request.chunked() &&
-        took - request.body().size() > 2 * limits.max_header_bytes)
+    if (header_bytes > limits.max_header_bytes)
       Fail("a header beyond the limit", input);
+    if (!request.chunked() &&
+        took - request.body().size() > limits.max_header_bytes)
+      Fail("a header beyond the limit on the wire", input);
     if (beast::websocket::is_upgrade(request)) {
       outcomes.push_back({"upgrade", 0});
       break;  // The socket goes to the application.

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "common/time.h"
+#include "tests/support/durability.h"
 #include "tests/support/station_process.h"
 
 namespace canary {
@@ -41,7 +42,23 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using testing::BinDir;
 using testing::ChildProcess;
+using testing::CountOccurrences;
+using testing::Db;
+using testing::DuplicateAlarms;
+using testing::IntegrityCheck;
+using testing::LineCount;
+using testing::LoggedWarnings;
+using testing::ReadRobotSide;
+using testing::ReadText;
+using testing::RobotSide;
+using testing::SecondsSince;
 using testing::StationProcess;
+using testing::StoredWarning;
+using testing::StoredWarnings;
+using testing::Tail;
+using testing::ToString;
+using testing::WaitUntil;
+using testing::WarningKey;
 
 const std::vector<std::string> kRobots = {"ugv1", "ugv2", "ugv3"};
 // Simulated time runs 4 x the wall clock for 64 s (16 s of wall time); each
@@ -57,188 +74,10 @@ constexpr std::size_t kAckedPerRobotBeforeKill = 100;
 
 using Clock = std::chrono::steady_clock;
 
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-// Polls 'predicate' every 'poll_ms'; the seconds it took, or -1 on timeout.
-double WaitUntil(const std::function<bool()>& predicate, double timeout_s,
-                 int poll_ms = 50) {
-  const auto start = Clock::now();
-  while (true) {
-    if (predicate()) return SecondsSince(start);
-    if (SecondsSince(start) > timeout_s) return -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
-  }
-}
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// The last 'bytes' of a log file, for failure messages.
-std::string Tail(const fs::path& path, std::size_t bytes = 3000) {
-  const std::string text = ReadText(path);
-  return "--- " + path.string() + " (end) ---\n" +
-         (text.size() > bytes ? text.substr(text.size() - bytes) : text);
-}
-
-std::size_t CountOccurrences(const std::string& text, const std::string& what) {
-  std::size_t n = 0;
-  for (auto p = text.find(what); p != std::string::npos;
-       p = text.find(what, p + what.size())) {
-    ++n;
-  }
-  return n;
-}
-
-// What a robot's state directory says (robot-link/client/outbox_store.h):
-// the boot id from 'state' and the highest seq the station acknowledged,
-// from 'acked' (0 before the first ack).
-struct RobotSide {
-  std::string boot_id;
-  uint64_t acked = 0;
-  bool operator==(const RobotSide&) const = default;
-};
-
-RobotSide ReadRobotSide(const fs::path& dir) {
-  RobotSide out;
-  std::istringstream state(ReadText(dir / "state"));
-  std::string key, value;
-  while (state >> key >> value) {
-    if (key == "boot_id") out.boot_id = value;
-  }
-  const std::string acked = ReadText(dir / "acked");
-  if (!acked.empty()) out.acked = std::stoull(acked);
-  return out;
-}
-
 std::map<std::string, RobotSide> ReadRobotSides(const fs::path& state_dir) {
   std::map<std::string, RobotSide> out;
   for (const auto& id : kRobots) out[id] = ReadRobotSide(state_dir / id);
   return out;
-}
-
-// A connection to an existing database file. It never checkpoints on close,
-// so looking at a crashed station's database does not tidy it up for the
-// next station.
-class Db {
- public:
-  explicit Db(const fs::path& path) {
-    if (sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE, nullptr) !=
-        SQLITE_OK) {
-      error_ = db_ != nullptr ? sqlite3_errmsg(db_) : "out of memory";
-      return;
-    }
-    sqlite3_busy_timeout(db_, 10000);
-    sqlite3_db_config(db_, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
-  }
-  ~Db() { sqlite3_close(db_); }
-  Db(const Db&) = delete;
-  Db& operator=(const Db&) = delete;
-
-  // The rows of 'sql', every column as text (NULL as ""); empty and error()
-  // set on failure.
-  std::vector<std::vector<std::string>> Query(const std::string& sql) {
-    std::vector<std::vector<std::string>> rows;
-    if (!error_.empty()) return rows;
-    sqlite3_stmt* stmt = nullptr;
-    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr) != SQLITE_OK) {
-      error_ = sqlite3_errmsg(db_);
-      return rows;
-    }
-    int rc = SQLITE_ROW;
-    while ((rc = sqlite3_step(stmt)) == SQLITE_ROW) {
-      std::vector<std::string> row;
-      for (int c = 0; c < sqlite3_column_count(stmt); ++c) {
-        const auto* text = sqlite3_column_text(stmt, c);
-        row.emplace_back(text != nullptr ? reinterpret_cast<const char*>(text)
-                                         : "");
-      }
-      rows.push_back(std::move(row));
-    }
-    if (rc != SQLITE_DONE) {
-      error_ = sqlite3_errmsg(db_);
-      rows.clear();
-    }
-    sqlite3_finalize(stmt);
-    return rows;
-  }
-  const std::string& error() const { return error_; }
-
- private:
-  sqlite3* db_ = nullptr;
-  std::string error_;
-};
-
-// A warning, identified as both sides know it: the robot, its boot, the
-// envelope's stamp (the robot's clock, to the nanosecond the station stores),
-// the sensor, the gas and the level.
-using WarningKey = std::tuple<std::string, std::string, int64_t, std::string,
-                              std::string, std::string>;
-
-std::string ToString(const WarningKey& k) {
-  return std::get<0>(k) + " boot " + std::get<1>(k) + " robot_time_ns " +
-         std::to_string(std::get<2>(k)) + " " + std::get<3>(k) + " " +
-         std::get<4>(k) + " " + std::get<5>(k);
-}
-
-// The robots' warnings log (canary-sim --warnings-log), in order.
-std::vector<WarningKey> LoggedWarnings(const fs::path& log) {
-  std::vector<WarningKey> out;
-  std::istringstream in(ReadText(log));
-  std::string line;
-  while (std::getline(in, line)) {
-    const Json j = Json::parse(line);
-    out.emplace_back(
-        j.at("robot").get<std::string>(), j.at("boot_id").get<std::string>(),
-        FromUnixSeconds(j.at("stamp").get<double>()).time_since_epoch().count(),
-        j.at("sensor").get<std::string>(), j.at("gas").get<std::string>(),
-        j.at("level").get<std::string>());
-  }
-  return out;
-}
-
-struct StoredWarning {
-  WarningKey key;
-  uint64_t seq = 0;
-};
-
-// The robots' own warnings in the alarms table (source 'robot').
-std::vector<StoredWarning> StoredWarnings(Db& db) {
-  std::vector<StoredWarning> out;
-  for (const auto& r : db.Query(
-           "SELECT robot, boot_id, robot_time_ns, sensor_id, gas, level, seq "
-           "FROM alarms WHERE source = 'robot' ORDER BY id")) {
-    out.push_back(
-        {{r[0], r[1], std::stoll(r[2]), r[3], r[4], r[5]}, std::stoull(r[6])});
-  }
-  return out;
-}
-
-std::string IntegrityCheck(Db& db) {
-  std::string out;
-  for (const auto& r : db.Query("PRAGMA integrity_check")) out += r[0] + "\n";
-  return db.error().empty() ? out : "error: " + db.error();
-}
-
-// (robot, boot_id, seq) held by more than one alarm, station alarms too.
-std::vector<std::string> DuplicateAlarms(Db& db) {
-  std::vector<std::string> out;
-  for (const auto& r :
-       db.Query("SELECT robot, boot_id, seq, COUNT(*) FROM alarms GROUP BY "
-                "robot, boot_id, seq HAVING COUNT(*) > 1")) {
-    out.push_back(r[0] + " " + r[1] + " seq " + r[2] + ": " + r[3] + " times");
-  }
-  return out;
-}
-
-std::size_t LineCount(const fs::path& file) {
-  const std::string text = ReadText(file);
-  return CountOccurrences(text, "\n");
 }
 
 // Starts canary-station on 127.0.0.1:'port' with the database 'db' (an

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <set>
@@ -35,10 +36,10 @@ using tcp = net::ip::tcp;
 using testing::StationProcess;
 using Clock = std::chrono::steady_clock;
 
-// The station's HTTP read deadline (HttpLimits::read_timeout_s in
-// server/net/http_session.h): a request must be complete within it. The
-// command line has no flag to shorten it, so the trickle test takes this long.
-constexpr int kReadTimeoutS = 30;
+// The HTTP read deadline the trickle test gives the station
+// (--http-read-timeout; 30 s by default): a request must be complete within
+// it.
+constexpr int kReadTimeoutS = 6;
 
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -52,10 +53,12 @@ struct Reply {
   std::string end;      // How the connection ended ("eof", "reset", ...).
 };
 
-// The first HTTP response in 'raw', if complete.
-void ParseResponse(Reply* reply) {
+// The first HTTP response in 'raw', if complete. An answer to HEAD has a
+// Content-Length but no body.
+void ParseResponse(Reply* reply, bool to_head) {
   http::response_parser<http::string_body> parser;
   parser.eager(true);
+  parser.skip(to_head);
   parser.body_limit(64 << 20);
   std::size_t offset = 0;
   while (!parser.is_done() && offset < reply->raw.size()) {
@@ -75,13 +78,20 @@ void ParseResponse(Reply* reply) {
 // One raw TCP connection to the station.
 class RawClient {
  public:
-  explicit RawClient(unsigned short port) : socket_(ioc_) {
+  // 'from' is the source address: any of 127.0.0.0/8 reaches the station on
+  // 127.0.0.1, so one machine can play several clients.
+  explicit RawClient(unsigned short port, const char* from = "127.0.0.1")
+      : socket_(ioc_) {
+    socket_.open(tcp::v4());
+    socket_.bind(tcp::endpoint(net::ip::make_address(from), 0));
     socket_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   }
 
   // Writes all of 'bytes'; false (and write_error()) if the station closed
   // or reset the connection first.
   bool Send(std::string_view bytes) {
+    if (!sent_) head_ = bytes.substr(0, 5) == "HEAD ";
+    sent_ = true;
     beast::error_code ec;
     net::write(socket_, net::buffer(bytes.data(), bytes.size()), ec);
     if (ec) write_error_ = ec.message();
@@ -119,14 +129,14 @@ class RawClient {
         break;
       }
       if (!answered) {
-        ParseResponse(&reply);
+        ParseResponse(&reply, head_);
         if (reply.status != 0) {
           if (wait_close_s <= 0) return reply;
           answered = Clock::now();
         }
       }
     }
-    if (reply.status == 0) ParseResponse(&reply);
+    if (reply.status == 0) ParseResponse(&reply, head_);
     return reply;
   }
 
@@ -146,6 +156,8 @@ class RawClient {
   net::io_context ioc_;
   tcp::socket socket_;
   std::string write_error_;
+  bool sent_ = false;
+  bool head_ = false;  // The first request sent was a HEAD.
 };
 
 // Sends 'request' on a fresh connection; the response, waiting up to
@@ -317,9 +329,8 @@ TEST(HttpRobustnessTest, PathTraversalNeverLeavesTheWebRoot) {
 
 TEST(HttpRobustnessTest, OversizedHeadersAreRefusedAndTheConnectionClosed) {
   StationProcess station;
-  // HttpLimits::max_header_bytes is 8 KiB; the station answers 413
-  // ("too_large") and closes.
-  const std::set<int> too_large = {400, 413, 431};
+  // HttpLimits::max_header_bytes is 16 KiB for the request line and fields
+  // together; the station answers 431 ("header_too_large") and closes.
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"one 16 KiB header",
        Get("/style.css", "X-Big: " + std::string(16 << 10, 'a') + "\r\n")},
@@ -346,10 +357,8 @@ TEST(HttpRobustnessTest, OversizedHeadersAreRefusedAndTheConnectionClosed) {
     // everything; the write then fails, but the answer is still readable.
     client.Send(request);
     const Reply r = client.Read(5, 5);
-    EXPECT_TRUE(too_large.count(r.status))
-        << "status " << r.status << ": " << r.raw.substr(0, 300) << " ("
-        << r.end << ", write: " << client.write_error() << ")";
-    EXPECT_EQ(r.status, 413) << "the station's answer today";
+    EXPECT_EQ(r.status, 431) << r.raw.substr(0, 300) << " (" << r.end
+                             << ", write: " << client.write_error() << ")";
     EXPECT_TRUE(r.closed) << "the connection was left open";
     ExpectServing(station, name);
   }
@@ -360,25 +369,33 @@ TEST(HttpRobustnessTest, OversizedHeadersAreRefusedAndTheConnectionClosed) {
   ASSERT_LT(headers.size(), 8u << 10);
   const Reply r = Exchange(station.port(), Get("/style.css", headers));
   EXPECT_EQ(r.status, 200) << r.raw.substr(0, 300);
+  // A big cookie jar (other services on the same host share it) still fits,
+  // and the limit is exact: the header one byte over is refused.
+  const std::string base = Get("/style.css", "Cookie: ");
+  const std::size_t room = (16u << 10) - base.size() - 2;  // 2: its CRLF.
+  const Reply fits =
+      Exchange(station.port(),
+               Get("/style.css", "Cookie: " + std::string(room, 'c') + "\r\n"));
+  EXPECT_EQ(fits.status, 200) << fits.raw.substr(0, 300);
+  const Reply over = Exchange(
+      station.port(),
+      Get("/style.css", "Cookie: " + std::string(room + 1, 'c') + "\r\n"));
+  EXPECT_EQ(over.status, 431) << over.raw.substr(0, 300);
   ExpectServing(station, "200 headers");
 }
 
-// KNOWN BUG, disabled until the station counts header bytes itself: Beast
-// 1.74's request_parser applies header_limit to the unparsed rest of the
-// buffer only, not to the header as a whole. Fields it has parsed are
-// consumed, and when what is left is under 3 bytes it does not wait for the
-// end of the header, so a stream of short complete fields ("X:\r\n", empty
-// values) is never refused: 40 KB of them get a 200 today, and a client can
-// grow one request's header without bound (in memory, about 20 times its
-// size on the wire) until the read deadline.
-TEST(HttpRobustnessTest, DISABLED_ManyEmptyHeadersAreBoundedByTheHeaderLimit) {
+// Beast 1.74's request_parser bounds only the unparsed rest of its buffer by
+// header_limit: fields it has parsed are consumed and forgotten, so a stream
+// of short complete fields ("X:\r\n") would grow one request's header
+// without bound. The station counts the header itself (ParseHeaderBounded).
+TEST(HttpRobustnessTest, ManyEmptyHeadersAreBoundedByTheHeaderLimit) {
   StationProcess station;
   std::string headers;
   for (int i = 0; i < 10000; ++i) headers += "X:\r\n";
   RawClient client(station.port());
   client.Send(Get("/style.css", headers));
   const Reply r = client.Read(5, 5);
-  EXPECT_EQ(r.status, 413) << r.raw.substr(0, 300) << " (" << r.end << ")";
+  EXPECT_EQ(r.status, 431) << r.raw.substr(0, 300) << " (" << r.end << ")";
   EXPECT_TRUE(r.closed);
   ExpectServing(station, "40 KB of empty headers");
 }
@@ -463,7 +480,8 @@ TEST(HttpRobustnessTest, HugeOrBrokenBodyLengthsAreRefused) {
 }
 
 TEST(HttpRobustnessTest, ASlowlorisTrickleIsCutOffAndOthersAreServed) {
-  StationProcess station;
+  StationProcess station(
+      {"--http-read-timeout", std::to_string(kReadTimeoutS)});
   // Three connections each send a header one byte every 200 ms, never
   // finishing it. The station's read deadline covers the whole request, so
   // it closes them kReadTimeoutS after they started; meanwhile everyone
@@ -496,7 +514,7 @@ TEST(HttpRobustnessTest, ASlowlorisTrickleIsCutOffAndOthersAreServed) {
       EXPECT_EQ(r.status, 200) << "at " << SecondsSince(start) << " s";
       slowest_probe_s = std::max(slowest_probe_s, SecondsSince(t));
       ++probes;
-      next_probe = t + std::chrono::seconds(2);
+      next_probe = t + std::chrono::milliseconds(500);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
@@ -512,23 +530,64 @@ TEST(HttpRobustnessTest, ASlowlorisTrickleIsCutOffAndOthersAreServed) {
   ExpectServing(station, "the trickle");
 }
 
-TEST(HttpRobustnessTest, TwoHundredIdleConnectionsDoNotStarveOthers) {
+// Connections per address are capped (--max-connections-per-address, 128 by
+// default): past it one address is refused with a 503 and a close, while
+// other addresses, and the capped one once it lets go, are served.
+TEST(HttpRobustnessTest, ConnectionsPerAddressAreCappedAndOthersServed) {
   StationProcess station;
-  constexpr int kIdle = 200;
+  constexpr int kLimit = 128;
   std::vector<std::unique_ptr<RawClient>> idle;
-  for (int i = 0; i < kIdle; ++i)
-    idle.push_back(std::make_unique<RawClient>(station.port()));
-  ExpectServing(station, "opening 200 idle connections");
+  for (int i = 0; i < kLimit; ++i)
+    idle.push_back(std::make_unique<RawClient>(station.port(), "127.0.0.2"));
+  ExpectServing(station, "opening 128 idle connections");
   // Each of them is a real connection that can still make a request.
-  for (int i = 0; i < kIdle; i += 20) {
+  for (int i = 0; i < kLimit; i += 16) {
     SCOPED_TRACE("idle connection " + std::to_string(i));
     ASSERT_TRUE(idle[i]->Send(Get("/style.css")));
     const Reply r = idle[i]->Read(5);
     EXPECT_EQ(r.status, 200) << r.raw.substr(0, 300);
   }
-  // Half of them start a request and drop it; the rest just go away.
-  for (int i = 0; i < kIdle; i += 2) idle[i]->Send("GET /sty");
+  // One more from the same address: refused, whether or not it has spoken.
+  for (int i = 0; i < 5; ++i) {
+    SCOPED_TRACE("connection " + std::to_string(kLimit + i));
+    RawClient extra(station.port(), "127.0.0.2");
+    extra.Send(Get("/style.css"));
+    const Reply r = extra.Read(5, 5);
+    EXPECT_TRUE(r.closed);
+    // The 503 arrives unless the close overtook it (a reset).
+    if (r.status != 0) {
+      EXPECT_EQ(r.status, 503) << r.raw.substr(0, 300);
+    } else {
+      EXPECT_EQ(r.end, "Connection reset by peer") << r.raw;
+    }
+  }
+  // Other addresses are not affected: 72 more idle ones, 200 in all.
+  std::vector<std::unique_ptr<RawClient>> others;
+  for (int i = 0; i < 72; ++i)
+    others.push_back(std::make_unique<RawClient>(station.port(), "127.0.0.3"));
+  ExpectServing(station, "200 idle connections from two addresses");
+  {
+    const auto health = testing::HttpGet(station.port(), "/api/health");
+    ASSERT_EQ(health.status, 200);
+    const auto j = nlohmann::json::parse(health.body);
+    EXPECT_GE(j.value("http_connections_refused", 0), 5) << health.body;
+    EXPECT_GE(j.value("http_connections", 0), 200) << health.body;
+  }
+  // Half of them start a request and drop it; the rest just go away. Then
+  // the capped address gets in again.
+  for (int i = 0; i < kLimit; i += 2) idle[i]->Send("GET /sty");
   idle.clear();
+  others.clear();
+  std::optional<Reply> again;
+  for (int attempt = 0; attempt < 50 && (!again || again->status != 200);
+       ++attempt) {
+    if (attempt > 0)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    RawClient client(station.port(), "127.0.0.2");
+    client.Send(Get("/style.css"));
+    again = client.Read(5);
+  }
+  EXPECT_EQ(again->status, 200) << again->raw.substr(0, 300);
   ExpectServing(station, "dropping 200 connections");
 }
 

@@ -116,19 +116,9 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
   StationProcess station;
   // Before its hello is accepted a link may not send big frames ...
   WsClient big(station.port(), "/robot");
-  bool write_broke = false;
-  try {
-    big.SendText(std::string(100 * 1024, ' '));
-  } catch (const std::exception&) {
-    write_broke = true;  // The station closed it before the frame was out.
-  }
-  while (!write_broke && big.Read(5)) {
-  }
-  if (write_broke) {
+  if (!big.SendExpectingTooBig(std::string(100 * 1024, ' '))) {
     EXPECT_NE(station.log().find("message over 65536 bytes"), std::string::npos)
-        << station.log();
-  } else {
-    EXPECT_EQ(big.close_code(), 1009) << big.last_error();
+        << "close code " << big.close_code().value_or(0) << "; " << station.log();
   }
   // ... and at most 32 links may wait for their hello at once.
   std::vector<std::unique_ptr<WsClient>> idle;

@@ -144,9 +144,12 @@ TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
   WsClient bad(station.port(), "/robot");
   // Over the 64 KiB a link may send before its hello (small enough for the
   // socket buffers, so the write completes before the station hangs up).
-  bad.SendText(std::string(200 << 10, 'x'));
-  EXPECT_FALSE(bad.Read(5).has_value());
-  EXPECT_EQ(bad.close_code(), 1009) << bad.last_error();  // "Message too big".
+  // Refused with 1009, "message too big" (or, if the station hung up before
+  // the frame was out, its log says so).
+  if (!bad.SendExpectingTooBig(std::string(200 << 10, 'x'))) {
+    EXPECT_NE(station.log().find("message over 65536 bytes"), std::string::npos)
+        << "close code " << bad.close_code().value_or(0) << "; " << station.log();
+  }
   WsClient good(station.port(), "/robot");
   good.SendText(Hello(station).dump());
   ASSERT_TRUE(good.Read(5).has_value());

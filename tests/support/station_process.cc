@@ -8,6 +8,7 @@
 #include <boost/asio/connect.hpp>
 #include <boost/beast/http.hpp>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -71,13 +72,18 @@ std::string DatasetPath(const std::string& relative) {
 
 ChildProcess::ChildProcess(const std::string& program,
                            const std::vector<std::string>& args,
-                           const std::string& log_path) {
+                           const std::string& log_path, bool relay_log) {
   std::vector<std::string> argv_storage = {program};
   argv_storage.insert(argv_storage.end(), args.begin(), args.end());
+  int pipe_fds[2] = {-1, -1};
+  if (relay_log && pipe2(pipe_fds, O_CLOEXEC) != 0)
+    throw std::runtime_error("pipe failed");
   pid_ = fork();
   if (pid_ < 0) throw std::runtime_error("fork failed");
   if (pid_ == 0) {
-    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    const int fd =
+        relay_log ? pipe_fds[1]
+                  : open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (fd >= 0) {
       dup2(fd, 1);
       dup2(fd, 2);
@@ -88,6 +94,20 @@ ChildProcess::ChildProcess(const std::string& program,
     execv(program.c_str(), argv.data());
     _exit(127);
   }
+  if (relay_log) {
+    close(pipe_fds[1]);
+    // Ends when every writer (the child) has gone.
+    relay_ = std::thread([in = pipe_fds[0], log_path] {
+      const int out =
+          open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      char buf[4096];
+      ssize_t n;
+      while ((n = read(in, buf, sizeof buf)) > 0 || (n < 0 && errno == EINTR))
+        if (n > 0 && out >= 0 && write(out, buf, n) < 0) break;
+      if (out >= 0) close(out);
+      close(in);
+    });
+  }
 }
 
 ChildProcess::~ChildProcess() {
@@ -95,6 +115,7 @@ ChildProcess::~ChildProcess() {
     kill(pid_, SIGKILL);
     waitpid(pid_, nullptr, 0);
   }
+  if (relay_.joinable()) relay_.join();
 }
 
 void ChildProcess::Signal(int signal) {
@@ -117,7 +138,8 @@ std::optional<int> ChildProcess::Wait(double timeout_s) {
   }
 }
 
-StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
+StationProcess::StationProcess(const std::vector<std::string>& extra_args,
+                               bool relay_log) {
   std::random_device rd;
   dir_ = std::filesystem::temp_directory_path() /
          ("canary-it-" + std::to_string(getpid()) + "-" + std::to_string(rd()));
@@ -128,7 +150,8 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args) {
                                    "--db",        db_path()};
   args.insert(args.end(), extra_args.begin(), extra_args.end());
   process_ = std::make_unique<ChildProcess>(BinDir() + "/canary-station", args,
-                                            (dir_ / "station.log").string());
+                                            (dir_ / "station.log").string(),
+                                            relay_log);
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -334,6 +357,16 @@ WsClient::WsClient(unsigned short port, const std::string& path,
 void WsClient::SendText(const std::string& text) {
   ws_.text(true);
   ws_.write(net::buffer(text));
+}
+
+bool WsClient::SendExpectingTooBig(const std::string& text) {
+  ws_.text(true);
+  beast::error_code ec;
+  ws_.write(net::buffer(text), ec);
+  if (ec) return false;
+  while (Read(5)) {
+  }
+  return close_code() == 1009;
 }
 
 void WsClient::SendBinary(const std::string& bytes) {

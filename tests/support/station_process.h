@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace canary::testing {
@@ -36,8 +37,11 @@ std::string DatasetPath(const std::string& relative);
 // A child process; killed (SIGKILL) on destruction if still running.
 class ChildProcess {
  public:
+  // Output (stdout and stderr) goes to 'log_path'. With 'relay_log' it goes
+  // through a pipe that this process copies to the file, so the child's own
+  // file limits (RLIMIT_FSIZE, see storage_failure_test.cc) never cut its log.
   ChildProcess(const std::string& program, const std::vector<std::string>& args,
-               const std::string& log_path);
+               const std::string& log_path, bool relay_log = false);
   ~ChildProcess();
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
@@ -50,6 +54,7 @@ class ChildProcess {
  private:
   pid_t pid_ = -1;
   bool reaped_ = false;
+  std::thread relay_;  // Copies the child's output to the log file.
 };
 
 class StationProcess {
@@ -58,7 +63,8 @@ class StationProcess {
   // it listens.
   // Creates the admin account kAdminName and logs it in; HttpGet, HttpPost
   // and WsClient then use that session for this station.
-  explicit StationProcess(const std::vector<std::string>& extra_args = {});
+  explicit StationProcess(const std::vector<std::string>& extra_args = {},
+                          bool relay_log = false);
   static constexpr const char* kAdminName = "it-admin";
   static constexpr const char* kAdminPassword = "it-admin password";
   ~StationProcess();
@@ -139,6 +145,11 @@ class WsClient {
   WsClient(unsigned short port, const std::string& path,
            const std::string& origin = "", const As& as = As::Default());
   void SendText(const std::string& text);
+  // Sends a frame the station is expected to refuse as too big (1009): true
+  // when the station's close frame was read, false when the station hung up
+  // before the frame was out (the write broke; a race the test cannot
+  // avoid), so the caller looks for the refusal in the station's log.
+  bool SendExpectingTooBig(const std::string& text);
   void SendBinary(const std::string& bytes);
   // The next text frame, or nullopt on timeout or close.
   std::optional<std::string> Read(double timeout_s);

@@ -1,0 +1,45 @@
+// Open connections per peer address, so one host (a scanner, a runaway
+// script, a broken robot reconnecting in a loop) cannot take every socket
+// and thread of the station from the others.
+#ifndef CANARY_SERVER_NET_CONNECTION_LIMIT_H_
+#define CANARY_SERVER_NET_CONNECTION_LIMIT_H_
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+
+namespace canary::server {
+
+class ConnectionLimit : public std::enable_shared_from_this<ConnectionLimit> {
+ public:
+  // A slot: the connection counts against its address until it is released.
+  using Slot = std::shared_ptr<void>;
+
+  explicit ConnectionLimit(int max_per_address)
+      : max_per_address_(max_per_address) {}
+
+  // A slot for one more connection from 'address', or null when that address
+  // already holds max_per_address (counted as refused). Thread-safe, O(1).
+  Slot TryAcquire(const std::string& address);
+
+  int max_per_address() const { return max_per_address_; }
+  uint64_t refused() const { return refused_.load(); }
+  // Connections open now, from all addresses.
+  int open() const;
+
+ private:
+  void Release(const std::string& address);
+
+  const int max_per_address_;
+  mutable std::mutex mutex_;
+  std::unordered_map<std::string, int> open_by_address_;
+  int open_ = 0;
+  std::atomic<uint64_t> refused_{0};
+};
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_NET_CONNECTION_LIMIT_H_
