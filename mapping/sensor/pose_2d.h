@@ -22,6 +22,21 @@ struct Pose2D {
 
 inline double NormalizeAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
 
+// a ∘ b: the pose b, given in the frame of a, in a's parent frame.
+inline Pose2D Compose(const Pose2D& a, const Pose2D& b) {
+  Pose2D out;
+  a.Transform(b.x_m, b.y_m, &out.x_m, &out.y_m);
+  out.yaw_rad = NormalizeAngle(a.yaw_rad + b.yaw_rad);
+  return out;
+}
+
+// The inverse: Compose(p, Inverse(p)) is the identity.
+inline Pose2D Inverse(const Pose2D& p) {
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  return {-c * p.x_m - s * p.y_m, s * p.x_m - c * p.y_m,
+          NormalizeAngle(-p.yaw_rad)};
+}
+
 }  // namespace canary::mapping
 
 #endif  // CANARY_MAPPING_SENSOR_POSE_2D_H_
