@@ -1,17 +1,31 @@
 add_library(canary_mapping
+  evaluation/relation_metric.cc
   gas/gas_alarm_rules.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
   scan_matching/icp_2d.cc
   scan_matching/kd_tree_2d.cc
   scan_matching/point_2d.cc
-  sensor/carmen_log.cc)
+  sensor/carmen_log.cc
+  slam/likelihood_field.cc
+  slam/motion_model.cc
+  slam/rbpf_slam.cc)
 add_library(canary::mapping ALIAS canary_mapping)
 target_include_directories(canary_mapping PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_mapping PUBLIC canary_common Eigen3::Eigen PRIVATE canary_warnings)
 
 canary_add_test(NAME mapping_test
-  SOURCES gas/gas_alarm_rules_test.cc grid/occupancy_grid_test.cc
+  SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc
+          grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc scan_matching/icp_2d_test.cc
-          sensor/carmen_log_test.cc
+          sensor/carmen_log_test.cc slam/motion_model_test.cc
+          slam/rbpf_slam_test.cc testing/synthetic_world.cc
   LIBS canary_mapping)
+
+# canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,
+# images), so it is not part of the library.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
+add_executable(canary-slam tools/slam_main.cc)
+target_link_libraries(canary-slam PRIVATE
+  canary_mapping opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
+  canary_warnings)

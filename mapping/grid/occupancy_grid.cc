@@ -31,7 +31,12 @@ OccupancyGrid::OccupancyGrid(const OccupancyGrid& other)
       min_log_odds_(other.min_log_odds_),
       max_log_odds_(other.max_log_odds_),
       tiles_(other.tiles_),
-      dirty_(other.dirty_) {}
+      dirty_(other.dirty_) {
+  // Its cached tile is shared now: a write through the cache would reach
+  // this copy too.
+  other.cached_tile_ = nullptr;
+  other.cached_index_ = {INT64_MIN, INT64_MIN};
+}
 
 OccupancyGrid& OccupancyGrid::operator=(const OccupancyGrid& other) {
   if (this != &other) {
@@ -54,22 +59,38 @@ TileIndex OccupancyGrid::TileOf(const CellIndex& cell) const {
 OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
   if (cached_tile_ != nullptr && index == cached_index_) return cached_tile_;
   auto it = tiles_.find(index);
-  Tile* tile = nullptr;
   if (it != tiles_.end()) {
-    tile = &it->second;
+    if (it->second.use_count() > 1)
+      it->second = std::make_shared<Tile>(*it->second);  // Copy on write.
   } else {
     if (static_cast<int>(tiles_.size()) >= options_.max_tiles) return nullptr;
     const std::size_t n =
         static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
-    // unordered_map nodes are stable, so the cached pointer survives rehashing.
-    tile = &tiles_
-                .emplace(index, Tile{std::vector<float>(n, 0.0f),
-                                     std::vector<uint8_t>(n, 0)})
-                .first->second;
+    it = tiles_
+             .emplace(index,
+                      std::make_shared<Tile>(Tile{std::vector<float>(n, 0.0f),
+                                                  std::vector<uint8_t>(n, 0)}))
+             .first;
   }
   cached_index_ = index;
-  cached_tile_ = tile;
-  return tile;
+  cached_tile_ = it->second.get();
+  return cached_tile_;
+}
+
+const OccupancyGrid::Tile* OccupancyGrid::FindTile(
+    const TileIndex& index) const {
+  auto it = tiles_.find(index);
+  return it == tiles_.end() ? nullptr : it->second.get();
+}
+
+void OccupancyGrid::CollectTiles(std::unordered_set<const void*>* out) const {
+  for (const auto& [index, tile] : tiles_) out->insert(tile.get());
+}
+
+std::size_t OccupancyGrid::shared_tile_count() const {
+  std::size_t n = 0;
+  for (const auto& [index, tile] : tiles_) n += tile.use_count() > 1;
+  return n;
 }
 
 bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
@@ -82,10 +103,7 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   tile->log_odds[i] =
       std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
   tile->observed[i] = 1;
-  if (!tile->dirty) {
-    tile->dirty = true;
-    dirty_.push_back(ti);
-  }
+  dirty_.insert(ti);
   return true;
 }
 
@@ -127,36 +145,33 @@ std::optional<double> OccupancyGrid::ProbabilityAt(double x_m,
                                                    double y_m) const {
   const CellIndex cell = CellOf(x_m, y_m);
   const TileIndex ti = TileOf(cell);
-  auto it = tiles_.find(ti);
-  if (it == tiles_.end()) return std::nullopt;
+  const Tile* tile = FindTile(ti);
+  if (tile == nullptr) return std::nullopt;
   const std::size_t i = static_cast<std::size_t>(
       (cell.y - ti.y * options_.tile_cells) * options_.tile_cells +
       (cell.x - ti.x * options_.tile_cells));
-  if (!it->second.observed[i]) return std::nullopt;
-  return 1.0 -
-         1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+  if (!tile->observed[i]) return std::nullopt;
+  return 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(tile->log_odds[i])));
 }
 
 std::vector<uint8_t> OccupancyGrid::TileBytes(const TileIndex& tile) const {
   const std::size_t n =
       static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
   std::vector<uint8_t> out(n, kUnknownByte);
-  auto it = tiles_.find(tile);
-  if (it == tiles_.end()) return out;
+  const Tile* t = FindTile(tile);
+  if (t == nullptr) return out;
   for (std::size_t i = 0; i < n; ++i) {
-    if (!it->second.observed[i]) continue;
+    if (!t->observed[i]) continue;
     const double p =
-        1.0 -
-        1.0 / (1.0 + std::exp(static_cast<double>(it->second.log_odds[i])));
+        1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(t->log_odds[i])));
     out[i] = static_cast<uint8_t>(std::lround(p * 100.0));
   }
   return out;
 }
 
 std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
-  std::vector<TileIndex> out;
-  out.swap(dirty_);
-  for (const auto& t : out) tiles_.at(t).dirty = false;
+  std::vector<TileIndex> out(dirty_.begin(), dirty_.end());
+  dirty_.clear();
   std::sort(out.begin(), out.end());
   return out;
 }

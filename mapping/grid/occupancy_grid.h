@@ -1,14 +1,20 @@
 // A 2D occupancy grid in the site frame, stored as log-odds in square tiles
 // that are allocated on first touch, so the map grows with the explored area.
-// Tiles also carry a dirty flag so a dashboard receives only what changed.
+// Changed tiles are remembered so a dashboard receives only what changed.
+// Copies share their tiles until one side writes (copy on write): a particle
+// filter's particles each hold a grid, and most of their tiles are the same.
 #ifndef CANARY_MAPPING_GRID_OCCUPANCY_GRID_H_
 #define CANARY_MAPPING_GRID_OCCUPANCY_GRID_H_
 
+#include <algorithm>
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "mapping/sensor/laser_scan.h"
@@ -57,7 +63,8 @@ class OccupancyGrid {
   static constexpr uint8_t kUnknownByte = 255;
 
   explicit OccupancyGrid(const OccupancyGridOptions& options);
-  // Copies drop the tile cache (it points into the source's tiles).
+  // O(tiles): the tiles are shared, not copied. Not thread-safe against
+  // writes to 'other' (it drops other's tile cache).
   OccupancyGrid(const OccupancyGrid& other);
   OccupancyGrid& operator=(const OccupancyGrid& other);
   OccupancyGrid(OccupancyGrid&&) noexcept = default;
@@ -80,31 +87,71 @@ class OccupancyGrid {
   // kUnknownByte. An unallocated tile gives all kUnknownByte.
   std::vector<uint8_t> TileBytes(const TileIndex& tile) const;
 
+  // Calls f(cell) for every observed cell with min <= cell <= max (both
+  // coordinates) whose occupancy probability is above 'probability'.
+  // Cost: O(allocated cells in the box); unallocated tiles are skipped.
+  template <class F>
+  void ForEachOccupied(const CellIndex& min, const CellIndex& max,
+                       double probability, F&& f) const;
+
   // Tiles changed since the last call, then forgets them.
   std::vector<TileIndex> TakeDirtyTiles();
   std::vector<TileIndex> AllTiles() const;
 
   const OccupancyGridOptions& options() const { return options_; }
   std::size_t tile_count() const { return tiles_.size(); }
+  // Tiles this grid shares with a copy (or a copy's copy).
+  std::size_t shared_tile_count() const;
+  // Adds the identity of each of its tiles to 'out' (to count the distinct
+  // tiles of many grids that share some).
+  void CollectTiles(std::unordered_set<const void*>* out) const;
 
  private:
   struct Tile {
     std::vector<float> log_odds;
     std::vector<uint8_t> observed;
-    bool dirty = false;
   };
-  // Returns nullptr when the tile budget is spent.
+  // A tile this grid alone owns (copied first if shared), or nullptr when
+  // the tile budget is spent.
   Tile* MutableTile(const TileIndex& index);
+  const Tile* FindTile(const TileIndex& index) const;
   bool UpdateCell(const CellIndex& cell, float delta);
 
   OccupancyGridOptions options_;
   float hit_log_odds_, miss_log_odds_, min_log_odds_, max_log_odds_;
-  std::unordered_map<TileIndex, Tile, TileIndexHash> tiles_;
-  std::vector<TileIndex> dirty_;
+  std::unordered_map<TileIndex, std::shared_ptr<Tile>, TileIndexHash> tiles_;
+  std::unordered_set<TileIndex, TileIndexHash> dirty_;
   // Consecutive cells of a ray mostly share a tile: skip the hash lookup.
-  TileIndex cached_index_{INT64_MIN, INT64_MIN};
-  Tile* cached_tile_ = nullptr;
+  // Only ever a tile this grid owns alone; a copy resets it on both sides.
+  mutable TileIndex cached_index_{INT64_MIN, INT64_MIN};
+  mutable Tile* cached_tile_ = nullptr;
 };
+
+template <class F>
+void OccupancyGrid::ForEachOccupied(const CellIndex& min, const CellIndex& max,
+                                    double probability, F&& f) const {
+  const float threshold =
+      static_cast<float>(std::log(probability / (1.0 - probability)));
+  const int64_t n = options_.tile_cells;
+  const TileIndex t0 = TileOf(min), t1 = TileOf(max);
+  for (int64_t ty = t0.y; ty <= t1.y; ++ty) {
+    for (int64_t tx = t0.x; tx <= t1.x; ++tx) {
+      const Tile* tile = FindTile({tx, ty});
+      if (tile == nullptr) continue;
+      const int64_t x0 = std::max(min.x - tx * n, int64_t{0});
+      const int64_t x1 = std::min(max.x - tx * n, n - 1);
+      const int64_t y0 = std::max(min.y - ty * n, int64_t{0});
+      const int64_t y1 = std::min(max.y - ty * n, n - 1);
+      for (int64_t ly = y0; ly <= y1; ++ly) {
+        for (int64_t lx = x0; lx <= x1; ++lx) {
+          const std::size_t i = static_cast<std::size_t>(ly * n + lx);
+          if (tile->observed[i] && tile->log_odds[i] > threshold)
+            f(CellIndex{tx * n + lx, ty * n + ly});
+        }
+      }
+    }
+  }
+}
 
 }  // namespace canary::mapping
 

@@ -111,6 +111,36 @@ TEST(OccupancyGridTest, CopiesAreIndependent) {
   EXPECT_FALSE(a.ProbabilityAt(-2.01, 0.0).has_value());
 }
 
+// Particles copy their map every resampling: copies share tiles until one
+// side writes, and a write on either side never shows on the other.
+TEST(OccupancyGridTest, CopiesShareTilesUntilEitherSideWrites) {
+  OccupancyGrid a({});
+  a.InsertScan({0, 0, 0}, WallAhead(4.0));
+  const std::size_t tiles = a.tile_count();
+  ASSERT_GE(tiles, 2u);
+  EXPECT_EQ(a.shared_tile_count(), 0u);
+  OccupancyGrid b = a;
+  EXPECT_EQ(a.shared_tile_count(), tiles);
+  EXPECT_EQ(b.shared_tile_count(), tiles);
+  const double before = *a.ProbabilityAt(4.01, 0.0);
+  // a writes the tile of the wall (through the tile cache it had before the
+  // copy, which must have been dropped): b keeps the old value.
+  for (int i = 0; i < 5; ++i) a.InsertScan({0, 0, 0}, WallAhead(4.0));
+  EXPECT_GT(*a.ProbabilityAt(4.01, 0.0), before);
+  EXPECT_DOUBLE_EQ(*b.ProbabilityAt(4.01, 0.0), before);
+  EXPECT_LT(a.shared_tile_count(), tiles);
+  // b writes elsewhere: a does not see it, and tiles neither wrote stay
+  // shared.
+  OccupancyGrid c = b;
+  c.InsertScan({0, 0, M_PI}, WallAhead(2.0));
+  EXPECT_FALSE(b.ProbabilityAt(-2.01, 0.0).has_value());
+  EXPECT_TRUE(c.ProbabilityAt(-2.01, 0.0).has_value());
+  EXPECT_DOUBLE_EQ(*c.ProbabilityAt(4.01, 0.0), before);
+  EXPECT_GT(c.shared_tile_count(), 0u);
+  // The copy's changes are its own to report.
+  EXPECT_FALSE(c.TakeDirtyTiles().empty());
+}
+
 TEST(OccupancyGridTest, TileBudgetBoundsMemory) {
   OccupancyGridOptions options;
   options.max_tiles = 1;

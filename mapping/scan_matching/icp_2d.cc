@@ -48,6 +48,12 @@ IcpReference::IcpReference(std::vector<Point2D> points,
 
 namespace {
 
+// Eigen directions of the point-to-line normal equations with less than
+// this share of the largest eigenvalue are treated as unconstrained. A real
+// corridor with a few cross features sits near 1e-3; float rounding on
+// perfectly straight walls near 1e-11.
+constexpr double kRelativeInformationFloor = 1e-7;
+
 // Huber weight for a residual of size |r|.
 double HuberWeight(double abs_r, double scale) {
   return scale <= 0 || abs_r <= scale ? 1.0 : scale / abs_r;
@@ -203,13 +209,21 @@ Result<IcpResult> MatchScans(const IcpReference& reference,
       Eigen::Vector3d g;
       double unused;
       Linearize(matches, estimate, options, &h, &g, &unused);
-      // Levenberg damping keeps a direction the lines do not constrain (along
-      // a corridor) where it is instead of sending it anywhere.
-      Eigen::Matrix3d damped = h;
-      damped.diagonal() +=
-          1e-6 * h.diagonal() + Eigen::Vector3d::Constant(1e-9);
-      const Eigen::Vector3d step = damped.ldlt().solve(-g);
-      if (!step.allFinite())
+      // A direction the lines do not constrain (along a corridor) stays
+      // where the guess put it: the step is solved only in the eigen
+      // directions of H that carry information. Float ranges tilt a
+      // corridor's normals by about 1e-5, enough to send an undamped or
+      // lightly damped solve metres along the free axis.
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(h);
+      const Eigen::Vector3d lambda = eig.eigenvalues();
+      const double floor = kRelativeInformationFloor * lambda.maxCoeff();
+      Eigen::Vector3d step = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        if (!(lambda(k) > floor)) continue;
+        const Eigen::Vector3d v = eig.eigenvectors().col(k);
+        step -= v * (v.dot(g) / lambda(k));
+      }
+      if (!step.allFinite() || !(lambda.maxCoeff() > 0))
         return MakeError("too_few_matches",
                          "the normal equations are singular");
       next = {estimate.x_m + step.x(), estimate.y_m + step.y(),

@@ -8,13 +8,12 @@
 #include <random>
 
 #include "mapping/scan_matching/kd_tree_2d.h"
+#include "mapping/testing/synthetic_world.h"
 
 namespace canary::mapping {
 namespace {
 
-struct Segment {
-  double x0, y0, x1, y1;
-};
+using testing::Segment;
 
 // A 10 x 8 m room with a pillar and a box: enough structure in every
 // direction.
@@ -30,32 +29,12 @@ std::vector<Segment> Corridor() {
 }
 
 // A 360-beam, 360-degree scan from 'pose' (laser frame = pose), 30 m range,
-// with Gaussian range noise of 'noise_m'.
+// with Gaussian range noise of 'noise_m', as points.
 std::vector<Point2D> Scan(const std::vector<Segment>& world, const Pose2D& pose,
                           double noise_m = 0, uint32_t seed = 1) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0, noise_m > 0 ? noise_m : 1);
-  std::vector<Point2D> points;
-  for (int i = 0; i < 360; ++i) {
-    const double a = pose.yaw_rad + i * M_PI / 180.0;
-    const double dx = std::cos(a), dy = std::sin(a);
-    double best = 30;
-    for (const Segment& s : world) {
-      // Solve pose + t d = s0 + u (s1 - s0).
-      const double ex = s.x1 - s.x0, ey = s.y1 - s.y0;
-      const double det = dx * (-ey) - dy * (-ex);
-      if (std::abs(det) < 1e-12) continue;
-      const double rx = s.x0 - pose.x_m, ry = s.y0 - pose.y_m;
-      const double t = (rx * (-ey) - ry * (-ex)) / det;
-      const double u = (dx * ry - dy * rx) / det;
-      if (t > 0.05 && u >= 0 && u <= 1 && t < best) best = t;
-    }
-    if (best >= 30) continue;
-    const double r = best + (noise_m > 0 ? noise(rng) : 0);
-    points.push_back(
-        {r * std::cos(i * M_PI / 180.0), r * std::sin(i * M_PI / 180.0)});
-  }
-  return points;
+  testing::ScanSpec spec;
+  spec.noise_m = noise_m;
+  return ScanToPoints(testing::CastScan(world, pose, spec, seed));
 }
 
 IcpOptions Options(IcpMethod method) {

@@ -94,8 +94,8 @@ Result<std::optional<CarmenRecord>> ParseCarmenLine(std::string_view line,
         !r.Next(&m.odometry_pose.y_m) || !r.Next(&m.odometry_pose.yaw_rad)) {
       return MakeError("bad_carmen_line", r.error());
     }
-    double ipc;
-    if (!r.Next(&ipc) || !r.Skip(1) || !r.Next(&m.logger_timestamp_s)) {
+    if (!r.Next(&m.ipc_timestamp_s) || !r.Skip(1) ||
+        !r.Next(&m.logger_timestamp_s)) {
       return MakeError("bad_carmen_line", r.error());
     }
     const auto beams = m.scan.ranges_m.size();
@@ -125,12 +125,12 @@ Result<std::optional<CarmenRecord>> ParseCarmenLine(std::string_view line,
       return MakeError("bad_carmen_line",
                        "ROBOTLASER1 line has bad remissions");
     }
-    double tv, rv, fsd, ssd, turn, ipc;
+    double tv, rv, fsd, ssd, turn;
     if (!r.Next(&m.laser_pose.x_m) || !r.Next(&m.laser_pose.y_m) ||
         !r.Next(&m.laser_pose.yaw_rad) || !r.Next(&m.odometry_pose.x_m) ||
         !r.Next(&m.odometry_pose.y_m) || !r.Next(&m.odometry_pose.yaw_rad) ||
         !r.Next(&tv) || !r.Next(&rv) || !r.Next(&fsd) || !r.Next(&ssd) ||
-        !r.Next(&turn) || !r.Next(&ipc) || !r.Skip(1) ||
+        !r.Next(&turn) || !r.Next(&m.ipc_timestamp_s) || !r.Skip(1) ||
         !r.Next(&m.logger_timestamp_s)) {
       return MakeError("bad_carmen_line", r.error());
     }

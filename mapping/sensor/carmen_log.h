@@ -19,6 +19,8 @@ struct CarmenLaser {
   Pose2D laser_pose;     // Laser pose in the odometry frame.
   Pose2D odometry_pose;  // Robot base pose in the odometry frame.
   double logger_timestamp_s = 0;
+  // The sender's clock; relation files (Kümmerle et al. 2009) key on it.
+  double ipc_timestamp_s = 0;
 };
 
 struct CarmenOdometry {

@@ -1,0 +1,37 @@
+// Test support for mapping/: worlds made of wall segments and exact laser
+// scans of them, so scan matching and SLAM can be checked against a known
+// truth.
+#ifndef CANARY_MAPPING_TESTING_SYNTHETIC_WORLD_H_
+#define CANARY_MAPPING_TESTING_SYNTHETIC_WORLD_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "mapping/scan_matching/point_2d.h"
+#include "mapping/sensor/laser_scan.h"
+#include "mapping/sensor/pose_2d.h"
+
+namespace canary::mapping::testing {
+
+struct Segment {
+  double x0, y0, x1, y1;
+};
+
+struct ScanSpec {
+  int beams = 360;
+  double fov_rad = 2 * M_PI;  // Centred on the sensor's +x axis.
+  double max_range_m = 30;
+  double noise_m = 0;  // Gaussian range noise.
+};
+
+// A scan of 'world' from 'sensor_pose'; beams without a hit within range get
+// max_range_m + 1 (no return). Deterministic for 'seed'.
+LaserScan CastScan(const std::vector<Segment>& world, const Pose2D& sensor_pose,
+                   const ScanSpec& spec, uint32_t seed = 1);
+
+// The distance from (x, y) to the nearest wall.
+double DistanceToWalls(const std::vector<Segment>& world, double x, double y);
+
+}  // namespace canary::mapping::testing
+
+#endif  // CANARY_MAPPING_TESTING_SYNTHETIC_WORLD_H_
