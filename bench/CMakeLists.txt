@@ -13,3 +13,19 @@ add_executable(canary-load load.cc)
 target_link_libraries(canary-load PRIVATE
   canary_robot_link_client Boost::headers Boost::system Threads::Threads
   nlohmann_json::nlohmann_json canary_warnings)
+
+# Scan registration on real logs, with PCL's ICP as the reference
+# (bench/icp_eval.cc is the only file that includes PCL).
+find_package(PCL 1.13 QUIET COMPONENTS common kdtree registration)
+if(PCL_FOUND)
+  add_executable(canary-icp-eval icp_eval.cc)
+  target_include_directories(canary-icp-eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(canary-icp-eval PRIVATE ${PCL_DEFINITIONS})
+  # GCC 12 reports Eigen's SSE loads inside PCL's SVD estimator as out of
+  # bounds once inlined (a known false positive); it is not our code.
+  target_compile_options(canary-icp-eval PRIVATE -Wno-array-bounds)
+  target_link_libraries(canary-icp-eval PRIVATE
+    canary_mapping pcl_common pcl_registration pcl_kdtree pcl_search canary_warnings)
+else()
+  message(STATUS "PCL not found: canary-icp-eval is not built")
+endif()

@@ -1,0 +1,83 @@
+// The likelihood-field sensor model (Thrun et al., Probabilistic Robotics,
+// 6.4) on a window of an occupancy grid, and a scan matcher on it: a beam
+// end point near an occupied cell is likely, one in open space is not. The
+// field is a dense window built around where a scan will be matched, so
+// scoring a pose is one interpolated lookup per beam; the window is built
+// once per particle and update and scored many times by the matcher.
+#ifndef CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
+#define CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "mapping/grid/occupancy_grid.h"
+#include "mapping/scan_matching/point_2d.h"
+#include "mapping/sensor/pose_2d.h"
+
+namespace canary::mapping {
+
+struct LikelihoodFieldOptions {
+  // Spread of the end point around the wall it hit.
+  double sigma_m = 0.05;
+  // A cell counts as a wall above this occupancy probability.
+  double occupied_probability = 0.6;
+  // Beam model mixture: z_hit * field + z_rand; z_rand keeps one beam
+  // through a new opening from vetoing a pose.
+  double z_hit = 0.95;
+  double z_rand = 0.05;
+};
+
+class LikelihoodField {
+ public:
+  // The field of 'grid' over the box [min_x_m, max_x_m] x [min_y_m, max_y_m]
+  // (map frame). Cost: O(cells in the box + walls x (3 sigma / resolution)^2).
+  LikelihoodField(const OccupancyGrid& grid, double min_x_m, double min_y_m,
+                  double max_x_m, double max_y_m,
+                  const LikelihoodFieldOptions& options);
+
+  // exp(-d^2 / 2 sigma^2) for the distance d to the nearest wall (0 beyond
+  // 3 sigma or outside the window), bilinearly interpolated.
+  double At(double x_m, double y_m) const;
+
+  // Log likelihood of the scan 'points' (sensor frame) seen from
+  // 'sensor_pose' (map frame): sum over points of log(z_hit f + z_rand).
+  double LogLikelihood(const Pose2D& sensor_pose,
+                       const std::vector<Point2D>& points) const;
+
+  // Whether the window holds any wall at all (an empty map matches nothing).
+  bool empty() const { return walls_ == 0; }
+
+ private:
+  double Cell(int64_t x, int64_t y) const;
+
+  LikelihoodFieldOptions options_;
+  double resolution_m_;
+  int64_t origin_x_ = 0, origin_y_ = 0;  // Cell index of window cell (0, 0).
+  int64_t width_ = 0, height_ = 0;
+  std::vector<float> field_;
+  std::size_t walls_ = 0;
+};
+
+struct HillClimbOptions {
+  double linear_step_m = 0.05;
+  double angular_step_rad = 0.02;
+  int halvings = 5;  // Steps halve this often when nothing improves.
+  int max_evaluations = 400;
+};
+
+struct HillClimbResult {
+  Pose2D pose;
+  double log_likelihood = 0;
+  int evaluations = 0;
+};
+
+// GMapping's matcher: from 'start', move in x, y or yaw by the step while the
+// likelihood improves, then halve the steps. Deterministic. Cost: up to
+// max_evaluations x points lookups.
+HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
+                          const std::vector<Point2D>& points,
+                          const HillClimbOptions& options);
+
+}  // namespace canary::mapping
+
+#endif  // CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_

@@ -1,0 +1,187 @@
+#include "mapping/slam/rbpf_slam.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unordered_set>
+
+namespace canary::mapping {
+
+namespace {
+
+bool IsFinite(const Pose2D& p) {
+  return std::isfinite(p.x_m) && std::isfinite(p.y_m) &&
+         std::isfinite(p.yaw_rad);
+}
+
+// Every n-th point: matching does not need every beam of a dense scan.
+std::vector<Point2D> Thin(const std::vector<Point2D>& points, int step) {
+  if (step <= 1) return points;
+  std::vector<Point2D> out;
+  out.reserve(points.size() / static_cast<std::size_t>(step) + 1);
+  for (std::size_t i = 0; i < points.size();
+       i += static_cast<std::size_t>(step))
+    out.push_back(points[i]);
+  return out;
+}
+
+}  // namespace
+
+RbpfSlam::RbpfSlam(const RbpfOptions& options)
+    : options_(options), rng_(options.seed) {
+  options_.particles = std::max(1, options_.particles);
+  options_.grid.max_insert_range_m =
+      std::min(options_.grid.max_insert_range_m, options_.max_range_m);
+}
+
+Pose2D RbpfSlam::MotionSinceLastProcessed(const std::vector<Point2D>& points,
+                                          const Pose2D& odometry_step) {
+  if (!options_.icp_odometry) return odometry_step;
+  const IcpReference reference(last_points_, options_.icp);
+  auto match = MatchScans(reference, points, odometry_step, options_.icp);
+  if (!match || match->inlier_fraction < 0.5) {
+    stats_.icp_failures++;
+    return odometry_step;
+  }
+  Pose2D step = match->reference_from_current;
+  if (match->degenerate) {
+    // Along the weak direction the walls say nothing: take odometry's word.
+    stats_.icp_degenerate++;
+    const double wx = match->weak_direction.x_m, wy = match->weak_direction.y_m;
+    const double along = (odometry_step.x_m - step.x_m) * wx +
+                         (odometry_step.y_m - step.y_m) * wy;
+    step.x_m += along * wx;
+    step.y_m += along * wy;
+  }
+  return step;
+}
+
+Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
+                                 const Pose2D& odometry_pose, double t_s) {
+  if (!IsFinite(odometry_pose) || !std::isfinite(t_s))
+    return MakeError("bad_input", "odometry pose or time is not finite");
+  std::vector<Point2D> points = ScanToPoints(scan, options_.max_range_m);
+  if (points.size() < options_.icp.min_correspondences)
+    return MakeError("bad_input", "the scan has too few returns (" +
+                                      std::to_string(points.size()) + ")");
+  stats_.scans++;
+  if (!initialized_) {
+    OccupancyGrid map(options_.grid);
+    map.InsertScan(odometry_pose, scan);
+    // One map, shared by every particle until they write.
+    particles_.assign(
+        static_cast<std::size_t>(options_.particles),
+        Particle{odometry_pose, 0.0, map, {{t_s, odometry_pose}}});
+    initialized_ = true;
+    last_odometry_ = odometry_pose;
+    last_points_ = std::move(points);
+    stats_.processed++;
+    return odometry_pose;
+  }
+  const Pose2D odometry_step = Compose(Inverse(last_odometry_), odometry_pose);
+  if (std::hypot(odometry_step.x_m, odometry_step.y_m) <
+          options_.linear_update_m &&
+      std::abs(odometry_step.yaw_rad) < options_.angular_update_rad) {
+    return Compose(particles_[best_].pose, odometry_step);
+  }
+  const Pose2D step = MotionSinceLastProcessed(points, odometry_step);
+  const std::vector<Point2D> match_points = Thin(points, options_.beam_step);
+  for (Particle& particle : particles_) {
+    const Pose2D predicted =
+        SampleOdometryMotion(particle.pose, step, options_.motion, rng_);
+    // The field is needed where the scan lands, plus what the hill climb
+    // can move it (well under the margin).
+    constexpr double kMarginM = 0.5;
+    double min_x = std::numeric_limits<double>::max(), min_y = min_x;
+    double max_x = -min_x, max_y = -min_x;
+    for (const Point2D& p : TransformPoints(predicted, match_points)) {
+      min_x = std::min(min_x, p.x_m);
+      min_y = std::min(min_y, p.y_m);
+      max_x = std::max(max_x, p.x_m);
+      max_y = std::max(max_y, p.y_m);
+    }
+    const LikelihoodField field(particle.map, min_x - kMarginM,
+                                min_y - kMarginM, max_x + kMarginM,
+                                max_y + kMarginM, options_.likelihood);
+    Pose2D pose = predicted;
+    if (!field.empty()) {
+      const HillClimbResult best =
+          HillClimb(field, predicted, match_points, options_.climb);
+      pose = best.pose;
+      particle.log_weight += best.log_likelihood;
+    }
+    particle.pose = pose;
+    particle.trajectory.push_back({t_s, pose});
+    particle.map.InsertScan(pose, scan);
+  }
+  best_ = 0;
+  for (std::size_t i = 1; i < particles_.size(); ++i) {
+    if (particles_[i].log_weight > particles_[best_].log_weight) best_ = i;
+  }
+  Resample();
+  last_odometry_ = odometry_pose;
+  last_points_ = std::move(points);
+  stats_.processed++;
+  return particles_[best_].pose;
+}
+
+void RbpfSlam::Resample() {
+  const std::size_t n = particles_.size();
+  double max_lw = -std::numeric_limits<double>::infinity();
+  for (const auto& p : particles_) max_lw = std::max(max_lw, p.log_weight);
+  const double gain =
+      1.0 / (options_.observation_gain * static_cast<double>(n));
+  std::vector<double> w(n);
+  double sum = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    w[i] = std::exp(gain * (particles_[i].log_weight - max_lw));
+    sum += w[i];
+  }
+  double sum_sq = 0;
+  for (double& x : w) {
+    x /= sum;
+    sum_sq += x * x;
+  }
+  stats_.last_neff = 1.0 / sum_sq;
+  if (stats_.last_neff >= options_.resample_threshold * static_cast<double>(n))
+    return;
+  // Systematic resampling: one random offset, n evenly spaced pointers.
+  std::uniform_real_distribution<double> u(0.0, 1.0 / static_cast<double>(n));
+  const double start = u(rng_);
+  std::vector<Particle> next;
+  next.reserve(n);
+  std::size_t new_best = n;
+  double cumulative = w[0];
+  std::size_t i = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double target =
+        start + static_cast<double>(k) / static_cast<double>(n);
+    while (target > cumulative && i + 1 < n) cumulative += w[++i];
+    // The weights start again from zero, so the best particle is followed
+    // through its first copy (a weight of at least 1/n is always drawn).
+    if (i == best_ && new_best == n) new_best = next.size();
+    next.push_back(particles_[i]);  // The map's tiles are shared, not copied.
+    next.back().log_weight = 0;
+  }
+  particles_ = std::move(next);
+  best_ = new_best < n ? new_best : 0;
+  stats_.resamplings++;
+}
+
+const OccupancyGrid& RbpfSlam::BestMap() const {
+  static const OccupancyGrid kEmpty{OccupancyGridOptions{}};
+  return particles_.empty() ? kEmpty : particles_[best_].map;
+}
+
+const std::vector<StampedPose>& RbpfSlam::BestTrajectory() const {
+  static const std::vector<StampedPose> kNone;
+  return particles_.empty() ? kNone : particles_[best_].trajectory;
+}
+
+std::size_t RbpfSlam::UniqueTiles() const {
+  std::unordered_set<const void*> tiles;
+  for (const auto& p : particles_) p.map.CollectTiles(&tiles);
+  return tiles.size();
+}
+
+}  // namespace canary::mapping

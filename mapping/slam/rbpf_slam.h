@@ -1,0 +1,115 @@
+// 2D SLAM with a Rao-Blackwellized particle filter (Murphy 1999; Grisetti,
+// Stachniss & Burgard 2007, "GMapping"): each particle is a trajectory
+// hypothesis with its own occupancy map. Per processed scan:
+//  1. the motion since the last processed scan comes from scan-to-scan ICP
+//     (point to line), with odometry along any direction ICP cannot see
+//     (a corridor) and wherever ICP fails;
+//  2. each particle samples from the odometry motion model around that
+//     motion, then climbs its own map's likelihood field to the mode (the
+//     improved proposal: the scan decides, the motion model spreads);
+//  3. each particle's weight gains the scan's likelihood at its pose;
+//  4. the scan goes into each particle's map at its pose;
+//  5. when the effective sample size N_eff falls below a threshold the
+//     particles are resampled (systematic); copies share map tiles until
+//     they write (OccupancyGrid is copy on write), so 30-100 fit in memory.
+// Loops close by selection: particles whose maps agree with the revisited
+// place outweigh the rest. Deterministic for a seed.
+//
+// Frames: scans in the robot (= laser) frame; odometry and results in the
+// map frame, which starts at the first odometry pose.
+#ifndef CANARY_MAPPING_SLAM_RBPF_SLAM_H_
+#define CANARY_MAPPING_SLAM_RBPF_SLAM_H_
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "common/result.h"
+#include "mapping/evaluation/relation_metric.h"
+#include "mapping/grid/occupancy_grid.h"
+#include "mapping/scan_matching/icp_2d.h"
+#include "mapping/sensor/laser_scan.h"
+#include "mapping/sensor/pose_2d.h"
+#include "mapping/slam/likelihood_field.h"
+#include "mapping/slam/motion_model.h"
+
+namespace canary::mapping {
+
+struct RbpfOptions {
+  int particles = 30;
+  uint64_t seed = 1;
+  OccupancyGridOptions grid;  // 5 cm cells.
+  // A scan is processed after the robot has moved this far or turned this
+  // much since the last processed one (GMapping: 1 m / 0.5 rad).
+  double linear_update_m = 0.5;
+  double angular_update_rad = 0.25;
+  // Beams beyond this are not used for matching or for the map.
+  double max_range_m = 20.0;
+  // Matching uses every beam_step-th beam (the map gets them all).
+  int beam_step = 2;
+  // Resample when N_eff < resample_threshold x particles.
+  double resample_threshold = 0.5;
+  // Log weights are scaled by 1 / (observation_gain x particles) before they
+  // are compared, because neighbouring beams are not independent
+  // (GMapping's obsSigmaGain, 3).
+  double observation_gain = 3.0;
+  bool icp_odometry = true;
+  IcpOptions icp;
+  OdometryMotionOptions motion{0.02, 0.005, 0.02, 0.005};
+  LikelihoodFieldOptions likelihood;
+  HillClimbOptions climb;
+};
+
+struct RbpfStats {
+  std::size_t scans = 0;      // Given to AddScan.
+  std::size_t processed = 0;  // Processed (moved far enough).
+  std::size_t resamplings = 0;
+  std::size_t icp_failures = 0;    // Fell back to odometry.
+  std::size_t icp_degenerate = 0;  // Odometry along the weak direction.
+  double last_neff = 0;            // N_eff after the last update.
+};
+
+class RbpfSlam {
+ public:
+  explicit RbpfSlam(const RbpfOptions& options);
+
+  // Adds a scan taken at 'odometry_pose' (the robot's odometry, any frame) at
+  // time 't_s'. Returns the best particle's pose now (map frame). Errors:
+  // "bad_input" for a non-finite pose or a scan without returns (nothing is
+  // changed then). Cost per processed scan: particles x (likelihood window +
+  // hill climb + scan insertion); skipped scans cost O(1).
+  Result<Pose2D> AddScan(const LaserScan& scan, const Pose2D& odometry_pose,
+                         double t_s);
+
+  // The most likely particle's map and trajectory (one pose per processed
+  // scan, map frame).
+  const OccupancyGrid& BestMap() const;
+  const std::vector<StampedPose>& BestTrajectory() const;
+  const RbpfStats& stats() const { return stats_; }
+  // Distinct map tiles over all particles (what the maps take in memory).
+  std::size_t UniqueTiles() const;
+
+ private:
+  struct Particle {
+    Pose2D pose;
+    double log_weight = 0;
+    OccupancyGrid map;
+    std::vector<StampedPose> trajectory;
+  };
+  Pose2D MotionSinceLastProcessed(const std::vector<Point2D>& points,
+                                  const Pose2D& odometry_step);
+  void Resample();
+
+  RbpfOptions options_;
+  std::mt19937_64 rng_;
+  std::vector<Particle> particles_;
+  std::size_t best_ = 0;  // The particle with the highest weight.
+  bool initialized_ = false;
+  Pose2D last_odometry_;              // At the last processed scan.
+  std::vector<Point2D> last_points_;  // Of the last processed scan.
+  RbpfStats stats_;
+};
+
+}  // namespace canary::mapping
+
+#endif  // CANARY_MAPPING_SLAM_RBPF_SLAM_H_

@@ -1,0 +1,184 @@
+#include "mapping/slam/rbpf_slam.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "mapping/testing/synthetic_world.h"
+
+namespace canary::mapping {
+namespace {
+
+using testing::Segment;
+
+// A ring corridor 3 m wide around a 20 x 8 m block, with alcoves and
+// pillars so that no stretch is a featureless tube: the loop a robot must
+// close after 66 m.
+std::vector<Segment> Ring() {
+  std::vector<Segment> w = {
+      // Outer wall, 26 x 14 m.
+      {0, 0, 26, 0},
+      {26, 0, 26, 14},
+      {26, 14, 0, 14},
+      {0, 14, 0, 0},
+      // Inner block.
+      {3, 3, 23, 3},
+      {23, 3, 23, 11},
+      {23, 11, 3, 11},
+      {3, 11, 3, 3},
+  };
+  // Pillars along the corridors (0.4 m boxes).
+  auto box = [&w](double x, double y) {
+    w.push_back({x, y, x + 0.4, y});
+    w.push_back({x + 0.4, y, x + 0.4, y + 0.4});
+    w.push_back({x + 0.4, y + 0.4, x, y + 0.4});
+    w.push_back({x, y + 0.4, x, y});
+  };
+  for (double x : {6.0, 11.0, 17.0, 21.0}) box(x, 0.4);
+  for (double x : {5.0, 9.5, 15.0, 20.0}) box(x, 13.2);
+  box(0.4, 7.0);
+  box(25.2, 5.0);
+  box(25.2, 9.0);
+  return w;
+}
+
+struct Drive {
+  std::vector<Pose2D> truth;
+  std::vector<Pose2D> odometry;
+};
+
+// Once around the ring's centre line, counter-clockwise, and 6 m beyond the
+// start: 0.1 m steps. The odometry over-reads distance by 2 % and drifts in
+// heading by 1 degree per metre, plus noise.
+Drive DriveTheRing(uint32_t seed) {
+  const std::vector<std::pair<double, double>> corners = {
+      {1.5, 1.5},  {24.5, 1.5}, {24.5, 12.5},
+      {1.5, 12.5}, {1.5, 1.5},  {7.5, 1.5}};
+  Drive d;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  Pose2D odom{1.5, 1.5, 0};
+  Pose2D prev{1.5, 1.5, 0};
+  d.truth.push_back(prev);
+  d.odometry.push_back(odom);
+  for (std::size_t c = 1; c < corners.size(); ++c) {
+    const double x0 = corners[c - 1].first, y0 = corners[c - 1].second;
+    const double x1 = corners[c].first, y1 = corners[c].second;
+    const double heading = std::atan2(y1 - y0, x1 - x0);
+    const int steps = static_cast<int>(std::hypot(x1 - x0, y1 - y0) / 0.1);
+    for (int i = 1; i <= steps; ++i) {
+      const double t = static_cast<double>(i) / steps;
+      // Turn at the corner over the first metre.
+      const double turn = NormalizeAngle(heading - prev.yaw_rad);
+      const Pose2D now{
+          x0 + t * (x1 - x0), y0 + t * (y1 - y0),
+          NormalizeAngle(prev.yaw_rad + std::clamp(turn, -0.16, 0.16))};
+      const Pose2D step = Compose(Inverse(prev), now);
+      const double dist = std::hypot(step.x_m, step.y_m);
+      const Pose2D noisy{step.x_m * 1.02 + 0.002 * n(rng),
+                         step.y_m + 0.002 * n(rng),
+                         step.yaw_rad + dist * (M_PI / 180) + 0.002 * n(rng)};
+      odom = Compose(odom, noisy);
+      d.truth.push_back(now);
+      d.odometry.push_back(odom);
+      prev = now;
+    }
+  }
+  return d;
+}
+
+struct SlamRun {
+  double max_error_m = 0;
+  double final_error_m = 0;
+  double odometry_final_error_m = 0;
+  std::vector<StampedPose> trajectory;
+  double walls_on_walls = 0;  // Occupied cells within 0.15 m of a wall.
+  RbpfStats stats;
+};
+
+SlamRun RunSlam(uint64_t seed, int particles) {
+  const auto world = Ring();
+  const Drive drive = DriveTheRing(7);
+  RbpfOptions options;
+  options.particles = particles;
+  options.seed = seed;
+  testing::ScanSpec spec;
+  spec.beams = 181;
+  spec.fov_rad = M_PI;  // A SICK LMS: 180 degrees ahead.
+  spec.max_range_m = 20;
+  spec.noise_m = 0.01;
+  RbpfSlam slam(options);
+  SlamRun run;
+  for (std::size_t i = 0; i < drive.truth.size(); ++i) {
+    const LaserScan scan =
+        CastScan(world, drive.truth[i], spec, static_cast<uint32_t>(i + 1));
+    auto pose = slam.AddScan(scan, drive.odometry[i], static_cast<double>(i));
+    EXPECT_TRUE(pose.has_value()) << pose.error().message;
+  }
+  run.trajectory = slam.BestTrajectory();
+  for (const StampedPose& p : run.trajectory) {
+    const Pose2D& t = drive.truth[static_cast<std::size_t>(p.t_s)];
+    run.max_error_m = std::max(
+        run.max_error_m, std::hypot(p.pose.x_m - t.x_m, p.pose.y_m - t.y_m));
+  }
+  const StampedPose& last = run.trajectory.back();
+  const Pose2D& t = drive.truth[static_cast<std::size_t>(last.t_s)];
+  run.final_error_m = std::hypot(last.pose.x_m - t.x_m, last.pose.y_m - t.y_m);
+  run.odometry_final_error_m =
+      std::hypot(drive.odometry.back().x_m - drive.truth.back().x_m,
+                 drive.odometry.back().y_m - drive.truth.back().y_m);
+  std::size_t occupied = 0, on_walls = 0;
+  const OccupancyGrid& map = slam.BestMap();
+  map.ForEachOccupied(
+      map.CellOf(-2, -2), map.CellOf(28, 16), 0.6, [&](const CellIndex& c) {
+        const double x = (c.x + 0.5) * 0.05, y = (c.y + 0.5) * 0.05;
+        occupied++;
+        on_walls += testing::DistanceToWalls(world, x, y) < 0.15;
+      });
+  run.walls_on_walls =
+      occupied ? static_cast<double>(on_walls) / static_cast<double>(occupied)
+               : 0;
+  run.stats = slam.stats();
+  return run;
+}
+
+TEST(RbpfSlamTest, ClosesTheLoopThatOdometryCannot) {
+  const SlamRun run = RunSlam(1, 15);
+  // The test is only worth something if odometry alone is far off.
+  EXPECT_GT(run.odometry_final_error_m, 2.0);
+  EXPECT_LT(run.max_error_m, 0.3) << "final " << run.final_error_m;
+  EXPECT_LT(run.final_error_m, 0.15);
+  EXPECT_GT(run.walls_on_walls, 0.95);
+  EXPECT_GT(run.stats.processed, 100u);
+  EXPECT_EQ(run.stats.icp_failures, 0u);
+}
+
+TEST(RbpfSlamTest, DeterministicForASeed) {
+  const SlamRun a = RunSlam(3, 5);
+  const SlamRun b = RunSlam(3, 5);
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (std::size_t i = 0; i < a.trajectory.size(); ++i) {
+    ASSERT_EQ(a.trajectory[i].pose.x_m, b.trajectory[i].pose.x_m) << i;
+    ASSERT_EQ(a.trajectory[i].pose.yaw_rad, b.trajectory[i].pose.yaw_rad) << i;
+  }
+}
+
+TEST(RbpfSlamTest, BadInputChangesNothing) {
+  RbpfSlam slam({});
+  LaserScan empty;
+  EXPECT_FALSE(slam.AddScan(empty, {0, 0, 0}, 0).has_value());
+  testing::ScanSpec spec;
+  const LaserScan scan = CastScan(Ring(), {1.5, 1.5, 0}, spec);
+  EXPECT_FALSE(slam.AddScan(scan, {NAN, 0, 0}, 0).has_value());
+  EXPECT_FALSE(slam.AddScan(scan, {0, 0, 0}, NAN).has_value());
+  EXPECT_EQ(slam.stats().scans, 0u);
+  EXPECT_TRUE(slam.BestTrajectory().empty());
+  ASSERT_TRUE(slam.AddScan(scan, {0, 0, 0}, 0).has_value());
+  EXPECT_EQ(slam.BestTrajectory().size(), 1u);
+  // One map shared by all particles at the start.
+  EXPECT_EQ(slam.UniqueTiles(), slam.BestMap().tile_count());
+}
+
+}  // namespace
+}  // namespace canary::mapping

@@ -1,0 +1,329 @@
+// canary-slam: the station's SLAM (mapping/slam/rbpf_slam.h) run offline on
+// a CARMEN log. Writes to --out DIR:
+//   map.pgm, map.yaml  the best particle's map in the ROS map_server format
+//   map.png            the same map, to look at
+//   trajectory.txt     "timestamp x y theta" per processed scan (map frame)
+//   summary.json       scans, wall time, real-time factor, peak memory, and
+//                      the relation errors when --relations or
+//                      --ground-truth is given
+// A malformed line stops the run with its line number (exit 1).
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mapping/evaluation/relation_metric.h"
+#include "mapping/sensor/carmen_log.h"
+#include "mapping/slam/rbpf_slam.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace canary::mapping;  // NOLINT(build/namespaces): a tool.
+using canary::MakeError;
+using canary::Result;
+using canary::Unexpected;
+using Json = nlohmann::json;
+
+constexpr const char* kUsage =
+    "usage: canary-slam LOG.clf --out DIR [--particles N] [--seed S]\n"
+    "                   [--resolution M] [--max-range M] [--relations FILE]\n"
+    "                   [--ground-truth FILE] [--log-duration S] [--quiet]\n"
+    "  --relations FILE     score with Kuemmerle et al. 2009 relations\n"
+    "                       (t1 t2 x y z roll pitch yaw; IPC timestamps)\n"
+    "  --ground-truth FILE  score against a trajectory (t x y theta per line)\n"
+    "                       through relations between its consecutive poses\n"
+    "                       and poses 10 apart\n"
+    "  --log-duration S     the log's real duration, when its timestamps are\n"
+    "                       not times (the x1smsm logs carry scan indices)\n";
+
+struct Args {
+  std::string log, out, relations, ground_truth;
+  RbpfOptions slam;
+  double log_duration_s = 0;
+  bool quiet = false;
+};
+
+bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
+  if (argc < 2) return false;
+  a->log = argv[1];
+  for (int i = 2; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--quiet") {
+      a->quiet = true;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      *why = k + " needs a value";
+      return false;
+    }
+    const std::string v = argv[++i];
+    char* end = nullptr;
+    const double num = std::strtod(v.c_str(), &end);
+    const bool is_num = !v.empty() && *end == '\0' && std::isfinite(num);
+    if (k == "--out") {
+      a->out = v;
+    } else if (k == "--relations") {
+      a->relations = v;
+    } else if (k == "--ground-truth") {
+      a->ground_truth = v;
+    } else if (k == "--particles" && is_num && num >= 1 && num <= 1000) {
+      a->slam.particles = static_cast<int>(num);
+    } else if (k == "--seed" && is_num && num >= 0) {
+      a->slam.seed = static_cast<uint64_t>(num);
+    } else if (k == "--resolution" && is_num && num >= 0.01 && num <= 1) {
+      a->slam.grid.resolution_m = num;
+    } else if (k == "--max-range" && is_num && num > 0) {
+      a->slam.max_range_m = num;
+    } else if (k == "--log-duration" && is_num && num > 0) {
+      a->log_duration_s = num;
+    } else {
+      *why = "bad option or value: " + k + " " + v;
+      return false;
+    }
+  }
+  if (a->out.empty()) *why = "--out DIR is required";
+  return why->empty();
+}
+
+Result<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError("io", "cannot read " + path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Relations between consecutive poses of a ground-truth trajectory and poses
+// 10 apart.
+Result<std::vector<Relation>> GroundTruthRelations(const std::string& text) {
+  std::vector<StampedPose> truth;
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    StampedPose p;
+    if (!(f >> p.t_s >> p.pose.x_m >> p.pose.y_m >> p.pose.yaw_rad))
+      return MakeError("bad_ground_truth", "line " + std::to_string(line_no) +
+                                               ": want 't x y theta'");
+    truth.push_back(p);
+  }
+  std::vector<Relation> out;
+  for (std::size_t k : {std::size_t{1}, std::size_t{10}}) {
+    for (std::size_t i = 0; i + k < truth.size(); ++i) {
+      out.push_back({truth[i].t_s, truth[i + k].t_s,
+                     Compose(Inverse(truth[i].pose), truth[i + k].pose)});
+    }
+  }
+  return out;
+}
+
+Json ScoreJson(const RelationScore& s) {
+  auto stats = [](const ErrorStats& e) {
+    return Json{{"mean", e.mean}, {"std", e.stddev}, {"max", e.max}};
+  };
+  return {{"relations", s.relations},
+          {"unmatched", s.unmatched},
+          {"translation_m", stats(s.translation_m)},
+          {"rotation_deg", stats(s.rotation_deg)},
+          {"translation_sq_m2", stats(s.translation_sq_m2)},
+          {"rotation_sq_deg2", stats(s.rotation_sq_deg2)}};
+}
+
+// The map as an image, row 0 at the top (highest y), ROS map_server values:
+// 0 occupied, 254 free, 205 unknown. 'origin' gets the map frame position
+// of the lower-left pixel.
+cv::Mat MapImage(const OccupancyGrid& map, double* origin_x, double* origin_y) {
+  const auto tiles = map.AllTiles();
+  if (tiles.empty()) return {};
+  const int64_t n = map.options().tile_cells;
+  int64_t tx0 = tiles[0].x, tx1 = tx0, ty0 = tiles[0].y, ty1 = ty0;
+  for (const auto& t : tiles) {
+    tx0 = std::min(tx0, t.x);
+    tx1 = std::max(tx1, t.x);
+    ty0 = std::min(ty0, t.y);
+    ty1 = std::max(ty1, t.y);
+  }
+  const int width = static_cast<int>((tx1 - tx0 + 1) * n);
+  const int height = static_cast<int>((ty1 - ty0 + 1) * n);
+  cv::Mat image(height, width, CV_8UC1, cv::Scalar(205));
+  for (const auto& t : tiles) {
+    const auto bytes = map.TileBytes(t);  // Percent, row 0 = lowest y.
+    for (int64_t ly = 0; ly < n; ++ly) {
+      const int row = height - 1 - static_cast<int>((t.y - ty0) * n + ly);
+      for (int64_t lx = 0; lx < n; ++lx) {
+        const uint8_t b = bytes[static_cast<std::size_t>(ly * n + lx)];
+        if (b == OccupancyGrid::kUnknownByte) continue;
+        const int col = static_cast<int>((t.x - tx0) * n + lx);
+        image.at<uint8_t>(row, col) = b >= 65 ? 0 : b <= 20 ? 254 : 205;
+      }
+    }
+  }
+  *origin_x = static_cast<double>(tx0 * n) * map.options().resolution_m;
+  *origin_y = static_cast<double>(ty0 * n) * map.options().resolution_m;
+  return image;
+}
+
+double PeakRssMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux.
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  std::string why;
+  if (!ParseArgs(argc, argv, &args, &why)) {
+    std::cerr << (why.empty() ? "" : "canary-slam: " + why + "\n") << kUsage;
+    return 2;
+  }
+  std::ifstream in(args.log, std::ios::binary);
+  if (!in) {
+    std::cerr << "canary-slam: cannot read " << args.log << "\n";
+    return 1;
+  }
+  std::error_code ec;
+  fs::create_directories(args.out, ec);
+  if (ec) {
+    std::cerr << "canary-slam: cannot create " << args.out << ": "
+              << ec.message() << "\n";
+    return 1;
+  }
+  std::vector<Relation> relations;
+  for (const auto& [path, ground_truth] :
+       {std::pair{args.relations, false}, std::pair{args.ground_truth, true}}) {
+    if (path.empty()) continue;
+    auto text = ReadFile(path);
+    auto parsed = !text
+                      ? Result<std::vector<Relation>>(Unexpected{text.error()})
+                  : ground_truth ? GroundTruthRelations(*text)
+                                 : ParseRelations(*text);
+    if (!parsed) {
+      std::cerr << "canary-slam: " << path << ": " << parsed.error().message
+                << "\n";
+      return 1;
+    }
+    relations.insert(relations.end(), parsed->begin(), parsed->end());
+  }
+  const auto file_bytes = fs::file_size(args.log, ec);
+
+  RbpfSlam slam(args.slam);
+  const auto start = std::chrono::steady_clock::now();
+  std::string line;
+  std::size_t line_no = 0, lasers = 0;
+  double first_t = NAN, last_t = NAN;
+  bool index_stamps = true;
+  std::uint64_t bytes_read = 0;
+  int shown_pct = -1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    bytes_read += line.size() + 1;
+    auto record = ParseCarmenLine(line);
+    if (!record) {
+      std::cerr << "\ncanary-slam: " << args.log << ":" << line_no << ": "
+                << record.error().message << "\n";
+      return 1;
+    }
+    if (!record->has_value()) continue;
+    const auto* laser = std::get_if<CarmenLaser>(&**record);
+    if (laser == nullptr) continue;
+    // The rebuilt Radish logs carry the scan index where a time should be.
+    if (laser->logger_timestamp_s != static_cast<double>(lasers))
+      index_stamps = false;
+    lasers++;
+    if (std::isnan(first_t)) first_t = laser->logger_timestamp_s;
+    last_t = laser->logger_timestamp_s;
+    auto pose =
+        slam.AddScan(laser->scan, laser->laser_pose, laser->ipc_timestamp_s);
+    if (!pose && pose.error().code == "bad_input" &&
+        pose.error().message.find("too few returns") == std::string::npos) {
+      std::cerr << "\ncanary-slam: " << args.log << ":" << line_no << ": "
+                << pose.error().message << "\n";
+      return 1;
+    }
+    const int pct =
+        file_bytes > 0 ? static_cast<int>(100 * bytes_read / file_bytes) : 0;
+    if (!args.quiet && pct != shown_pct) {
+      shown_pct = pct;
+      const double s = std::chrono::duration<double>(
+                           std::chrono::steady_clock::now() - start)
+                           .count();
+      std::fprintf(stderr, "\r[%-50s] %3d %%  %zu scans  %.0f s",
+                   std::string(static_cast<std::size_t>(pct / 2), '#').c_str(),
+                   pct, lasers, s);
+    }
+  }
+  if (!args.quiet) std::fprintf(stderr, "\n");
+  if (lasers == 0) {
+    std::cerr << "canary-slam: " << args.log
+              << ": no laser lines (FLASER or ROBOTLASER1)\n";
+    return 1;
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  // Unknown (0) when the stamps are indices and no duration was given.
+  const double log_s = args.log_duration_s > 0 ? args.log_duration_s
+                       : index_stamps          ? 0
+                                               : last_t - first_t;
+  if (log_s == 0)
+    std::cerr << "canary-slam: the log's timestamps are scan indices; give "
+                 "--log-duration for a real-time factor\n";
+
+  // Outputs.
+  const fs::path out(args.out);
+  {
+    std::ofstream traj(out / "trajectory.txt");
+    traj.precision(17);
+    for (const auto& p : slam.BestTrajectory())
+      traj << p.t_s << " " << p.pose.x_m << " " << p.pose.y_m << " "
+           << p.pose.yaw_rad << "\n";
+  }
+  double origin_x = 0, origin_y = 0;
+  const cv::Mat image = MapImage(slam.BestMap(), &origin_x, &origin_y);
+  if (!image.empty()) {
+    cv::imwrite((out / "map.pgm").string(), image);
+    cv::imwrite((out / "map.png").string(), image);
+    std::ofstream yaml(out / "map.yaml");
+    yaml << "image: map.pgm\nresolution: " << args.slam.grid.resolution_m
+         << "\norigin: [" << origin_x << ", " << origin_y
+         << ", 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+  }
+  const RbpfStats& st = slam.stats();
+  Json summary = {
+      {"log", args.log},
+      {"laser_scans", lasers},
+      {"processed_scans", st.processed},
+      {"particles", args.slam.particles},
+      {"seed", args.slam.seed},
+      {"resamplings", st.resamplings},
+      {"icp_failures", st.icp_failures},
+      {"icp_degenerate", st.icp_degenerate},
+      {"wall_time_s", wall_s},
+      {"log_duration_s", log_s > 0 ? Json(log_s) : Json(nullptr)},
+      {"real_time_factor",
+       wall_s > 0 && log_s > 0 ? Json(log_s / wall_s) : Json(nullptr)},
+      {"peak_rss_mb", PeakRssMb()},
+      {"unique_map_tiles", slam.UniqueTiles()},
+  };
+  if (!relations.empty())
+    summary["relations"] =
+        ScoreJson(ScoreRelations(slam.BestTrajectory(), relations));
+  std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
+  std::cout << summary.dump(2) << "\n";
+  return 0;
+}
