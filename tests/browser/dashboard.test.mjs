@@ -77,10 +77,11 @@ before(async () => {
   port = await waitFor(() => existsSync(portFile) && Number(readFileSync(portFile, 'utf8')), 15000,
     'the station to listen');
   origin = `http://127.0.0.1:${port}`;
-  // Ten times real time: the robot reaches the first gas source in ~15 s. The duration outlasts
-  // the tests (which need the robot connected for commands); `after` stops the simulator.
+  // Ten times real time: the robot reaches the first gas source in ~15 s. The duration (5 min of
+  // wall time) outlasts the tests, which need the robot connected for commands, also on a loaded
+  // CI machine where they took more than the 90 s once given; `after` stops the simulator.
   start('canary-sim', ['--station', `ws://127.0.0.1:${port}`, '--scenario', 'mine',
-    '--robots', 'ugv1', '--token-dir', join(dir, 'tokens'), '--duration', '900', '--speed', '10',
+    '--robots', 'ugv1', '--token-dir', join(dir, 'tokens'), '--duration', '3000', '--speed', '10',
     '--seed', '3'], 'sim.log');
   browser = await chromium.launch({
     executablePath: '/usr/bin/chromium',
