@@ -19,7 +19,8 @@ canary_add_test(NAME mapping_test
           grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc
-          slam/rbpf_slam_test.cc testing/synthetic_world.cc
+          slam/likelihood_field_test.cc slam/rbpf_slam_test.cc
+          testing/synthetic_world.cc
   LIBS canary_mapping)
 
 # canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,

@@ -72,6 +72,9 @@ OccupancyGrid::Tile* OccupancyGrid::MutableTile(const TileIndex& index) {
                                                   std::vector<uint8_t>(n, 0)}))
              .first;
   }
+  // Marked dirty here, once per switch of tile, not per cell written: the
+  // hash insert per cell cost more than the cell update itself.
+  dirty_.insert(index);
   cached_index_ = index;
   cached_tile_ = it->second.get();
   return cached_tile_;
@@ -103,7 +106,6 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   tile->log_odds[i] =
       std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
   tile->observed[i] = 1;
-  dirty_.insert(ti);
   return true;
 }
 
@@ -172,6 +174,9 @@ std::vector<uint8_t> OccupancyGrid::TileBytes(const TileIndex& tile) const {
 std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
   std::vector<TileIndex> out(dirty_.begin(), dirty_.end());
   dirty_.clear();
+  // The next write to the cached tile must mark it again.
+  cached_tile_ = nullptr;
+  cached_index_ = {INT64_MIN, INT64_MIN};
   std::sort(out.begin(), out.end());
   return out;
 }

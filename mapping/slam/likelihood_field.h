@@ -7,6 +7,7 @@
 #ifndef CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 #define CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -34,13 +35,23 @@ class LikelihoodField {
   LikelihoodField(const OccupancyGrid& grid, double min_x_m, double min_y_m,
                   double max_x_m, double max_y_m,
                   const LikelihoodFieldOptions& options);
+  // The field where a scan is about to be matched: within 'margin_m' of the
+  // scan's end points 'points_in_map' (map frame), 0 elsewhere. The margin
+  // must cover how far the matcher may move the scan. Cost: proportional to
+  // the cells near the points, not to their bounding box.
+  LikelihoodField(const OccupancyGrid& grid,
+                  const std::vector<Point2D>& points_in_map, double margin_m,
+                  const LikelihoodFieldOptions& options);
 
   // exp(-d^2 / 2 sigma^2) for the distance d to the nearest wall (0 beyond
-  // 3 sigma or outside the window), bilinearly interpolated.
+  // 3 sigma or outside the window), bilinearly interpolated between cell
+  // centres. Map frame, metres.
   double At(double x_m, double y_m) const;
+  // log(z_hit At + z_rand): one beam end point's log likelihood.
+  double LogAt(double x_m, double y_m) const;
 
   // Log likelihood of the scan 'points' (sensor frame) seen from
-  // 'sensor_pose' (map frame): sum over points of log(z_hit f + z_rand).
+  // 'sensor_pose' (map frame): the sum of LogAt over the points.
   double LogLikelihood(const Pose2D& sensor_pose,
                        const std::vector<Point2D>& points) const;
 
@@ -48,10 +59,25 @@ class LikelihoodField {
   bool empty() const { return walls_ == 0; }
 
  private:
+  LikelihoodField(const OccupancyGrid& grid,
+                  const LikelihoodFieldOptions& options);
+  // Sizes the (zeroed) field to cells lo..hi; false if that is empty.
+  bool SetWindow(const CellIndex& lo, const CellIndex& hi);
+  // Splats the walls near window cells x0..x1, y0..y1 into them.
+  void Fill(const OccupancyGrid& grid, int64_t x0, int64_t y0, int64_t x1,
+            int64_t y1);
   double Cell(int64_t x, int64_t y) const;
+
+  static constexpr int64_t kBlockCells = 16;
+  static constexpr int64_t kMaxWindowCells = int64_t{4000} * 4000;
 
   LikelihoodFieldOptions options_;
   double resolution_m_;
+  double inv_resolution_;
+  int64_t reach_;              // Kernel radius, cells (3 sigma).
+  std::vector<float> kernel_;  // (2 reach + 1)^2 field values.
+  static constexpr int kLogTableSize = 1024;
+  std::array<float, kLogTableSize + 1> log_table_;
   int64_t origin_x_ = 0, origin_y_ = 0;  // Cell index of window cell (0, 0).
   int64_t width_ = 0, height_ = 0;
   std::vector<float> field_;

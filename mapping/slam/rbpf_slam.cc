@@ -92,17 +92,9 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
     // The field is needed where the scan lands, plus what the hill climb
     // can move it (well under the margin).
     constexpr double kMarginM = 0.5;
-    double min_x = std::numeric_limits<double>::max(), min_y = min_x;
-    double max_x = -min_x, max_y = -min_x;
-    for (const Point2D& p : TransformPoints(predicted, match_points)) {
-      min_x = std::min(min_x, p.x_m);
-      min_y = std::min(min_y, p.y_m);
-      max_x = std::max(max_x, p.x_m);
-      max_y = std::max(max_y, p.y_m);
-    }
-    const LikelihoodField field(particle.map, min_x - kMarginM,
-                                min_y - kMarginM, max_x + kMarginM,
-                                max_y + kMarginM, options_.likelihood);
+    const LikelihoodField field(particle.map,
+                                TransformPoints(predicted, match_points),
+                                kMarginM, options_.likelihood);
     Pose2D pose = predicted;
     if (!field.empty()) {
       const HillClimbResult best =

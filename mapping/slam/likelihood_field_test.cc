@@ -1,0 +1,115 @@
+#include "mapping/slam/likelihood_field.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mapping/testing/synthetic_world.h"
+
+namespace canary::mapping {
+namespace {
+
+using testing::Segment;
+
+// A 10 x 8 m room with a box in it. The east wall, x = 10.01, runs through
+// the middle of a column of 5 cm cells, [10.00, 10.05).
+std::vector<Segment> Room() {
+  return {{0, 0, 10.01, 0}, {10.01, 0, 10.01, 8}, {10.01, 8, 0, 8},
+          {0, 8, 0, 0},     {6, 3, 7, 3},         {7, 3, 7, 4},
+          {7, 4, 6, 4},     {6, 4, 6, 3}};
+}
+
+// The room's map as the filter would have it after a few scans from 'at'.
+OccupancyGrid RoomMap(const Pose2D& at) {
+  OccupancyGrid map{OccupancyGridOptions{}};
+  testing::ScanSpec spec;
+  spec.beams = 3600;  // Every 5 cm cell of the walls gets hits.
+  for (int i = 0; i < 3; ++i)
+    map.InsertScan(at, testing::CastScan(Room(), at, spec));
+  return map;
+}
+
+TEST(LikelihoodFieldTest, PeaksOnWallsAndFadesWithinThreeSigma) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  LikelihoodFieldOptions options;
+  const LikelihoodField field(map, -1, -1, 11, 9, options);
+  ASSERT_FALSE(field.empty());
+  // On the wall cell's centre, and one cell (one sigma) off it (y = 6: the
+  // box hides the wall at y 3..4 from the sensor).
+  EXPECT_NEAR(field.At(10.025, 6.0), 1.0, 1e-3);
+  EXPECT_NEAR(field.At(10.025 - options.sigma_m, 6.0), std::exp(-0.5), 1e-3);
+  // Open floor and the far side of the window: nothing.
+  EXPECT_NEAR(field.At(5.0, 6.0), 0.0, 1e-6);
+  EXPECT_NEAR(field.LogAt(50.0, 4.0), std::log(options.z_rand), 1e-6);
+  EXPECT_NEAR(field.LogAt(NAN, 4.0), std::log(options.z_rand), 1e-6);
+  // Monotonic away from the wall.
+  double previous = 2;
+  for (double d = 0.0; d <= 0.2; d += 0.02) {
+    const double f = field.At(10.025 - d, 6.0);
+    EXPECT_LE(f, previous + 1e-9) << d;
+    previous = f;
+  }
+}
+
+TEST(LikelihoodFieldTest, AnEmptyWindowIsEmpty) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  const LikelihoodField far_away(map, 100, 100, 110, 110, {});
+  EXPECT_TRUE(far_away.empty());
+  const LikelihoodField inverted(map, 5, 5, 1, 1, {});
+  EXPECT_TRUE(inverted.empty());
+  EXPECT_NEAR(inverted.LogAt(3, 3), std::log(LikelihoodFieldOptions{}.z_rand),
+              1e-6);
+}
+
+// Built around a scan's end points, the field is the whole-box field there
+// and nothing far from them.
+TEST(LikelihoodFieldTest, AroundPointsItIsTheBoxFieldNearThem) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  const LikelihoodField box(map, -1, -1, 11, 9, {});
+  const std::vector<Point2D> points = {{10.0, 6.0}, {10.0, 6.5}, {5.0, 0.0}};
+  const LikelihoodField near(map, points, 0.5, {});
+  ASSERT_FALSE(near.empty());
+  // (Within a cell of the margin: interpolation reaches one cell out.)
+  for (double dx = -0.45; dx <= 0.45; dx += 0.05) {
+    for (double dy = -0.45; dy <= 0.45; dy += 0.05) {
+      EXPECT_NEAR(near.At(10.0 + dx, 6.0 + dy), box.At(10.0 + dx, 6.0 + dy),
+                  1e-6);
+      EXPECT_NEAR(near.At(5.0 + dx, 0.0 + dy), box.At(5.0 + dx, 0.0 + dy),
+                  1e-6);
+    }
+  }
+  // The west wall is far from every point: not computed.
+  EXPECT_GT(box.At(0.025, 4.0), 0.5);
+  EXPECT_EQ(near.At(0.025, 4.0), 0.0);
+  // No finite point: an empty field.
+  const LikelihoodField none(map, {{NAN, 1.0}}, 0.5, {});
+  EXPECT_TRUE(none.empty());
+}
+
+// The scan seen from the true pose scores best, and the hill climb gets
+// there from a guess 12 cm and 2 degrees off.
+TEST(LikelihoodFieldTest, HillClimbFindsThePoseTheScanWasTakenFrom) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  const Pose2D truth{4.2, 3.1, 0.3};
+  testing::ScanSpec spec;
+  spec.noise_m = 0.01;
+  const auto points = ScanToPoints(testing::CastScan(Room(), truth, spec, 7));
+  const LikelihoodField field(map, -1, -1, 11, 9, {});
+  const double at_truth = field.LogLikelihood(truth, points);
+  for (const Pose2D& off :
+       {Pose2D{0.1, 0, 0}, Pose2D{0, -0.1, 0}, Pose2D{0, 0, 0.05}}) {
+    const Pose2D p{truth.x_m + off.x_m, truth.y_m + off.y_m,
+                   truth.yaw_rad + off.yaw_rad};
+    EXPECT_LT(field.LogLikelihood(p, points), at_truth);
+  }
+  const Pose2D guess{truth.x_m + 0.08, truth.y_m - 0.09, truth.yaw_rad - 0.035};
+  const HillClimbResult r = HillClimb(field, guess, points, {});
+  EXPECT_NEAR(r.pose.x_m, truth.x_m, 0.015);
+  EXPECT_NEAR(r.pose.y_m, truth.y_m, 0.015);
+  EXPECT_NEAR(r.pose.yaw_rad, truth.yaw_rad, 0.005);
+  EXPECT_GE(r.log_likelihood, field.LogLikelihood(guess, points));
+  EXPECT_LE(r.evaluations, HillClimbOptions{}.max_evaluations + 6);
+}
+
+}  // namespace
+}  // namespace canary::mapping
