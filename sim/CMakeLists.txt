@@ -4,6 +4,7 @@
 add_library(canary_sim_world
   geometry.cc
   gas_field.cc
+  mission_recorder.cc
   robot_model.cc
   robot_warnings.cc
   scenario.cc)
@@ -13,7 +14,8 @@ target_link_libraries(canary_sim_world
   PRIVATE canary_warnings)
 
 canary_add_test(NAME sim_world_test
-  SOURCES scenario_test.cc gas_field_test.cc robot_model_test.cc
+  SOURCES scenario_test.cc gas_field_test.cc mission_recorder_test.cc
+          robot_model_test.cc
           robot_commands_test.cc robot_warnings_test.cc
   LIBS canary_sim_world)
 

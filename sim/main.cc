@@ -22,6 +22,7 @@
 #include "common/logging.h"
 #include "robot-link/client/robot_link_client.h"
 #include "robot-link/protocol/codec.h"
+#include "sim/mission_recorder.h"
 #include "sim/robot_model.h"
 #include "sim/robot_warnings.h"
 #include "sim/scenario.h"
@@ -50,6 +51,9 @@ struct SimArgs {
   // Load test: extra robot-side warnings per robot per simulated second from
   // the storm channel (kStormSensorId); 0 = off.
   double warning_storm_hz = 0;
+  // --record: no station; the first robot's mission goes to this CARMEN log
+  // (and its truth and relations beside it).
+  std::string record;
 };
 
 // The storm channel (--warning-storm): a CH4 sensor whose reading swings
@@ -82,6 +86,12 @@ Usage: canary-sim [options]
                     test CH4 channel (sensor gas-storm) whose reading swings across its A1/A2
                     thresholds and back; they are judged by the robot's warning rules and go
                     through its outbox and link like any other warning (default 0: off)
+  --record LOG.clf  no station: drive the first robot's route once, as fast as the machine
+                    goes, and write a CARMEN log (raw odometry in the pose fields, as a real
+                    log) with its ground truth beside it: LOG.truth.txt (t x y theta per scan),
+                    LOG.local.relations and LOG.loops.relations (Kuemmerle et al. 2009
+                    relations between true poses: along the path, and at loop closures).
+                    --duration caps the simulated time (default: until the route is done)
 )";
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -150,6 +160,8 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         if (!(a->warning_storm_hz >= 0 &&
               a->warning_storm_hz <= kMaxWarningStormHz))
           throw std::invalid_argument(v);
+      } else if (k == "--record") {
+        a->record = v;
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
@@ -343,6 +355,57 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model, bool storm) {
 
 }  // namespace
 
+// --record: the mission of args.robots[0] to a CARMEN log and its truth.
+static int RecordToFiles(const SimArgs& args, const sim::Scenario& scenario) {
+  std::string stem = args.record;
+  if (stem.size() > 4 && stem.compare(stem.size() - 4, 4, ".clf") == 0)
+    stem.resize(stem.size() - 4);
+  const std::string paths[4] = {args.record, stem + ".truth.txt",
+                                stem + ".local.relations",
+                                stem + ".loops.relations"};
+  std::ofstream files[4];
+  for (int i = 0; i < 4; ++i) {
+    files[i].open(paths[i], std::ios::binary | std::ios::trunc);
+    if (!files[i]) {
+      std::cerr << "canary-sim: cannot write " << paths[i] << "\n";
+      return 1;
+    }
+  }
+  sim::RobotOptions options;
+  options.seed = args.seed * 1000;  // As the first robot of a live run.
+  sim::SimulatedRobot robot(scenario, options);
+  sim::RecordOptions record;
+  if (args.duration_s > 0) record.max_duration_s = args.duration_s;
+  const double expected_s = sim::RouteLength(scenario) / 0.5;
+  const sim::RecordStats stats = sim::RecordMission(
+      &robot, record, &files[0], &files[1], &files[2], &files[3],
+      [expected_s](double t_s) {
+        if (static_cast<int>(t_s) % 10 != 0) return;
+        std::fprintf(
+            stderr,
+            "\rcanary-sim: recording, %.0f s simulated (route about %.0f s)",
+            t_s, expected_s);
+      });
+  std::fprintf(stderr, "\n");
+  for (std::ofstream& f : files) {
+    f.close();
+    if (!f) {
+      std::cerr << "canary-sim: writing the recording failed\n";
+      return 1;
+    }
+  }
+  std::printf(
+      "recorded %s: %zu scans, %.1f s simulated, %.1f m driven%s; "
+      "%zu local and %zu loop-closure relations\n",
+      args.record.c_str(), stats.scans, stats.duration_s, stats.distance_m,
+      stats.route_done ? "" : " (route not finished)", stats.local_relations,
+      stats.loop_relations);
+  if (stats.collision_steps > 0)
+    std::printf("the bumper stopped the robot %d times\n",
+                stats.collision_steps);
+  return 0;
+}
+
 int main(int argc, char** argv) {
   SimArgs args;
   int exit_code = 2;
@@ -352,6 +415,7 @@ int main(int argc, char** argv) {
     std::cerr << "canary-sim: unknown scenario '" << args.scenario << "'\n";
     return 2;
   }
+  if (!args.record.empty()) return RecordToFiles(args, *scenario);
   auto url = robot_link::ParseWsUrl(args.station);
   if (!url) {
     std::cerr << "canary-sim: " << url.error().message << "\n";

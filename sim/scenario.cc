@@ -1,5 +1,6 @@
 #include "sim/scenario.h"
 
+#include <numbers>
 #include <utility>
 
 namespace canary::sim {
@@ -127,10 +128,62 @@ Scenario MineScenario() {
   return s;
 }
 
-std::vector<std::string> ScenarioNames() { return {"mine"}; }
+Scenario DriftScenario() {
+  Scenario s;
+  s.name = "drift";
+  s.description =
+      "Haulage drift loop 150 m x 40 m, 4 m wide, with 142 m straights "
+      "that a 30 m laser sees no end of; one refuge chamber, one dead-end "
+      "heading; CH4 from a seam at the far end";
+  // The outer rib as one polyline: south rib with a dead-end heading at
+  // x 100..104 (8 m deep), east rib, north rib with a 6 x 3 m refuge
+  // chamber at x 70..76, west rib.
+  s.walls = {{{0, 0},
+              {100, 0},
+              {100, -8},
+              {104, -8},
+              {104, 0},
+              {150, 0},
+              {150, 40},
+              {76, 40},
+              {76, 43},
+              {70, 43},
+              {70, 40},
+              {0, 40},
+              {0, 0}}};
+  // The block of coal the loop runs around.
+  s.obstacles.push_back(Box(4, 4, 146, 36));
+  s.bounds = Rect{-1, -9, 151, 44};
+  s.background = {
+      {"O2", "%vol", 20.9},
+      {"CH4", "%vol", 0.05},
+      {"H2S", "ppm", 0.0},
+  };
+  GasSource ch4;
+  ch4.label = "seam feeder";
+  ch4.gas = "CH4";
+  ch4.unit = "%vol";
+  ch4.x_m = 148.5;
+  ch4.y_m = 20.0;
+  ch4.peak_concentration = 2.5;
+  s.gas_sources.push_back(ch4);
+  s.ventilation = Ventilation{.direction_rad = 0.0, .speed_mps = 1.5};
+  // Once round counter-clockwise from the west side, and 30 m on past the
+  // start, so the loop closes with overlap.
+  s.start_pose =
+      mapping::Pose2D{.x_m = 2, .y_m = 8, .yaw_rad = -std::numbers::pi / 2};
+  s.route = {
+      {2, 2}, {148, 2}, {148, 38}, {2, 38}, {2, 2}, {32, 2},
+  };
+  s.radio_portal = Point2{2, 8};
+  return s;
+}
+
+std::vector<std::string> ScenarioNames() { return {"mine", "drift"}; }
 
 std::optional<Scenario> ScenarioByName(std::string_view name) {
   if (name == "mine") return MineScenario();
+  if (name == "drift") return DriftScenario();
   return std::nullopt;
 }
 

@@ -119,6 +119,17 @@ double RouteLength(const Scenario& scenario);
 //   - The station's radio reaches the mine through the portal, (0, 15.5).
 Scenario MineScenario();
 
+// "drift": a haulage drift loop for SLAM, 150 m x 40 m around a block of
+// coal (x 4..146, y 4..36), 4 m wide. The straights are 142 m long and
+// featureless: a 30 m laser sees two parallel ribs and no end, so scan
+// matching cannot tell how far the robot went and only closing the loop
+// can. One refuge chamber (north rib, x 70..76), one dead-end heading
+// (south rib, x 100..104, 8 m deep). CH4 2.5 %vol from a seam at the east
+// end (148.5, 20). No GPS. Start (2, 8) facing south; the route goes once
+// round counter-clockwise and 30 m past the start:
+// 400 m, about 14 min at 0.5 m/s.
+Scenario DriftScenario();
+
 // Names of the built-in scenarios, for --help and validation.
 std::vector<std::string> ScenarioNames();
 // The built-in scenario called `name`, or nullopt.

@@ -16,11 +16,13 @@ canary_add_test(NAME integration_test
           integration/robot_link_v1_test.cc integration/http_robustness_test.cc
           integration/crash_test.cc integration/access_control_test.cc
           integration/tls_test.cc integration/storage_failure_test.cc
+          integration/slam_tool_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
        SQLite::SQLite3
        nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
-add_dependencies(integration_test canary-station canary-sim canary-replay)
+add_dependencies(integration_test canary-station canary-sim canary-replay
+  canary-slam)
 target_compile_definitions(integration_test PRIVATE
   CANARY_EXPECTED_VERSION="${CANARY_VERSION}")
 

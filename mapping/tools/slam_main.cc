@@ -2,7 +2,7 @@
 // a CARMEN log. Writes to --out DIR:
 //   map.pgm, map.yaml  the best particle's map in the ROS map_server format
 //   map.png            the same map, to look at
-//   trajectory.txt     "timestamp x y theta" per processed scan (map frame)
+//   trajectory.txt     "timestamp x y theta" per scan (map frame)
 //   summary.json       scans, wall time, real-time factor, peak memory, and
 //                      the relation errors when --relations or
 //                      --ground-truth is given
@@ -31,23 +31,30 @@ namespace fs = std::filesystem;
 using namespace canary::mapping;  // NOLINT(build/namespaces): a tool.
 using canary::MakeError;
 using canary::Result;
-using canary::Unexpected;
 using Json = nlohmann::json;
 
 constexpr const char* kUsage =
     "usage: canary-slam LOG.clf --out DIR [--particles N] [--seed S]\n"
     "                   [--resolution M] [--max-range M] [--relations FILE]\n"
-    "                   [--ground-truth FILE] [--log-duration S] [--quiet]\n"
+    "                   [--ground-truth FILE] [--log-duration S]\n"
+    "                   [--linear-update M] [--angular-update RAD] [--no-icp]\n"
+    "                   [--quiet]\n"
+    "  --no-icp             odometry alone as the motion between processed\n"
+    "                       scans (default: scan-to-scan ICP, odometry where\n"
+    "                       it fails or along a corridor)\n"
     "  --relations FILE     score with Kuemmerle et al. 2009 relations\n"
-    "                       (t1 t2 x y z roll pitch yaw; IPC timestamps)\n"
+    "                       (t1 t2 x y z roll pitch yaw; IPC timestamps);\n"
+    "                       repeat it to score several files apart\n"
     "  --ground-truth FILE  score against a trajectory (t x y theta per line)\n"
     "                       through relations between its consecutive poses\n"
-    "                       and poses 10 apart\n"
+    "                       (NAME:k1) and poses 10 apart (NAME:k10)\n"
     "  --log-duration S     the log's real duration, when its timestamps are\n"
     "                       not times (the x1smsm logs carry scan indices)\n";
 
 struct Args {
-  std::string log, out, relations, ground_truth;
+  std::string log, out;
+  // Each file is scored on its own (local and loop-closure pairs apart).
+  std::vector<std::string> relations, ground_truths;
   RbpfOptions slam;
   double log_duration_s = 0;
   bool quiet = false;
@@ -62,6 +69,10 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       a->quiet = true;
       continue;
     }
+    if (k == "--no-icp") {
+      a->slam.icp_odometry = false;
+      continue;
+    }
     if (i + 1 >= argc) {
       *why = k + " needs a value";
       return false;
@@ -73,9 +84,13 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     if (k == "--out") {
       a->out = v;
     } else if (k == "--relations") {
-      a->relations = v;
+      a->relations.push_back(v);
     } else if (k == "--ground-truth") {
-      a->ground_truth = v;
+      a->ground_truths.push_back(v);
+    } else if (k == "--linear-update" && is_num && num >= 0) {
+      a->slam.linear_update_m = num;
+    } else if (k == "--angular-update" && is_num && num >= 0) {
+      a->slam.angular_update_rad = num;
     } else if (k == "--particles" && is_num && num >= 1 && num <= 1000) {
       a->slam.particles = static_cast<int>(num);
     } else if (k == "--seed" && is_num && num >= 0) {
@@ -103,9 +118,9 @@ Result<std::string> ReadFile(const std::string& path) {
   return s.str();
 }
 
-// Relations between consecutive poses of a ground-truth trajectory and poses
-// 10 apart.
-Result<std::vector<Relation>> GroundTruthRelations(const std::string& text) {
+// Relations between the poses of a ground-truth trajectory 'k' apart.
+Result<std::vector<Relation>> GroundTruthRelations(const std::string& text,
+                                                   std::size_t k) {
   std::vector<StampedPose> truth;
   std::istringstream in(text);
   std::string line;
@@ -121,11 +136,9 @@ Result<std::vector<Relation>> GroundTruthRelations(const std::string& text) {
     truth.push_back(p);
   }
   std::vector<Relation> out;
-  for (std::size_t k : {std::size_t{1}, std::size_t{10}}) {
-    for (std::size_t i = 0; i + k < truth.size(); ++i) {
-      out.push_back({truth[i].t_s, truth[i + k].t_s,
-                     Compose(Inverse(truth[i].pose), truth[i + k].pose)});
-    }
+  for (std::size_t i = 0; i + k < truth.size(); ++i) {
+    out.push_back({truth[i].t_s, truth[i + k].t_s,
+                   Compose(Inverse(truth[i].pose), truth[i + k].pose)});
   }
   return out;
 }
@@ -176,6 +189,32 @@ cv::Mat MapImage(const OccupancyGrid& map, double* origin_x, double* origin_y) {
   return image;
 }
 
+// One pose per scan: the best particle's pose at each processed scan, and
+// between processed scans that pose moved on by the odometry since (what the
+// filter itself assumes there). 'odometry' holds every scan given to the
+// filter, in order; the processed ones are a subsequence of it.
+std::vector<StampedPose> PerScanTrajectory(
+    const std::vector<StampedPose>& processed,
+    const std::vector<StampedPose>& odometry) {
+  std::vector<StampedPose> out;
+  out.reserve(odometry.size());
+  std::size_t j = 0;
+  Pose2D anchor_map, anchor_odometry;
+  bool anchored = false;
+  for (const StampedPose& o : odometry) {
+    if (j < processed.size() && processed[j].t_s == o.t_s) {
+      anchor_map = processed[j].pose;
+      anchor_odometry = o.pose;
+      anchored = true;
+      ++j;
+    }
+    if (!anchored) continue;
+    out.push_back({o.t_s, Compose(anchor_map,
+                                  Compose(Inverse(anchor_odometry), o.pose))});
+  }
+  return out;
+}
+
 double PeakRssMb() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
@@ -203,21 +242,33 @@ int main(int argc, char** argv) {
               << ec.message() << "\n";
     return 1;
   }
-  std::vector<Relation> relations;
-  for (const auto& [path, ground_truth] :
-       {std::pair{args.relations, false}, std::pair{args.ground_truth, true}}) {
-    if (path.empty()) continue;
+  // Named relation sets, scored apart: the file name, and for a
+  // ground-truth trajectory its name with ":k1" and ":k10".
+  std::vector<std::pair<std::string, std::vector<Relation>>> relation_sets;
+  std::vector<std::pair<std::string, bool>> sources;
+  for (const auto& p : args.relations) sources.push_back({p, false});
+  for (const auto& p : args.ground_truths) sources.push_back({p, true});
+  for (const auto& [path, ground_truth] : sources) {
     auto text = ReadFile(path);
-    auto parsed = !text
-                      ? Result<std::vector<Relation>>(Unexpected{text.error()})
-                  : ground_truth ? GroundTruthRelations(*text)
-                                 : ParseRelations(*text);
-    if (!parsed) {
-      std::cerr << "canary-slam: " << path << ": " << parsed.error().message
-                << "\n";
+    if (!text) {
+      std::cerr << "canary-slam: " << text.error().message << "\n";
       return 1;
     }
-    relations.insert(relations.end(), parsed->begin(), parsed->end());
+    const std::string name = fs::path(path).filename().string();
+    // A trajectory gives two sets: neighbouring poses, and poses 10 apart.
+    for (std::size_t k : ground_truth ? std::vector<std::size_t>{1, 10}
+                                      : std::vector<std::size_t>{0}) {
+      auto parsed =
+          ground_truth ? GroundTruthRelations(*text, k) : ParseRelations(*text);
+      if (!parsed) {
+        std::cerr << "canary-slam: " << path << ": " << parsed.error().message
+                  << "\n";
+        return 1;
+      }
+      relation_sets.push_back(
+          {ground_truth ? name + ":k" + std::to_string(k) : name,
+           std::move(*parsed)});
+    }
   }
   const auto file_bytes = fs::file_size(args.log, ec);
 
@@ -229,6 +280,7 @@ int main(int argc, char** argv) {
   bool index_stamps = true;
   std::uint64_t bytes_read = 0;
   int shown_pct = -1;
+  std::vector<StampedPose> scan_odometry;  // Of every scan the filter took.
   while (std::getline(in, line)) {
     ++line_no;
     bytes_read += line.size() + 1;
@@ -249,6 +301,8 @@ int main(int argc, char** argv) {
     last_t = laser->logger_timestamp_s;
     auto pose =
         slam.AddScan(laser->scan, laser->laser_pose, laser->ipc_timestamp_s);
+    if (pose)
+      scan_odometry.push_back({laser->ipc_timestamp_s, laser->laser_pose});
     if (!pose && pose.error().code == "bad_input" &&
         pose.error().message.find("too few returns") == std::string::npos) {
       std::cerr << "\ncanary-slam: " << args.log << ":" << line_no << ": "
@@ -286,10 +340,12 @@ int main(int argc, char** argv) {
 
   // Outputs.
   const fs::path out(args.out);
+  const std::vector<StampedPose> trajectory =
+      PerScanTrajectory(slam.BestTrajectory(), scan_odometry);
   {
     std::ofstream traj(out / "trajectory.txt");
     traj.precision(17);
-    for (const auto& p : slam.BestTrajectory())
+    for (const auto& p : trajectory)
       traj << p.t_s << " " << p.pose.x_m << " " << p.pose.y_m << " "
            << p.pose.yaw_rad << "\n";
   }
@@ -320,9 +376,9 @@ int main(int argc, char** argv) {
       {"peak_rss_mb", PeakRssMb()},
       {"unique_map_tiles", slam.UniqueTiles()},
   };
-  if (!relations.empty())
-    summary["relations"] =
-        ScoreJson(ScoreRelations(slam.BestTrajectory(), relations));
+  for (const auto& [name, relations] : relation_sets)
+    summary["relations"][name] =
+        ScoreJson(ScoreRelations(trajectory, relations));
   std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
   std::cout << summary.dump(2) << "\n";
   return 0;
