@@ -38,7 +38,7 @@ constexpr const char* kUsage =
     "                   [--resolution M] [--max-range M] [--relations FILE]\n"
     "                   [--ground-truth FILE] [--log-duration S]\n"
     "                   [--linear-update M] [--angular-update RAD] [--no-icp]\n"
-    "                   [--quiet]\n"
+    "                   [--motion-noise A1,A2,A3,A4] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
@@ -87,6 +87,17 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       a->relations.push_back(v);
     } else if (k == "--ground-truth") {
       a->ground_truths.push_back(v);
+    } else if (k == "--motion-noise") {
+      // alpha1,alpha2,alpha3,alpha4 (Thrun's odometry motion model).
+      double al[4];
+      char sep[3];
+      if (std::sscanf(v.c_str(), "%lf%c%lf%c%lf%c%lf", &al[0], &sep[0], &al[1],
+                      &sep[1], &al[2], &sep[2], &al[3]) != 7 ||
+          !(al[0] >= 0 && al[1] >= 0 && al[2] >= 0 && al[3] >= 0)) {
+        *why = "--motion-noise wants four alphas >= 0: a1,a2,a3,a4";
+        return false;
+      }
+      a->slam.motion = {al[0], al[1], al[2], al[3]};
     } else if (k == "--linear-update" && is_num && num >= 0) {
       a->slam.linear_update_m = num;
     } else if (k == "--angular-update" && is_num && num >= 0) {
