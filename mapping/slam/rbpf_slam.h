@@ -55,7 +55,9 @@ struct RbpfOptions {
   double observation_gain = 3.0;
   bool icp_odometry = true;
   IcpOptions icp;
-  OdometryMotionOptions motion{0.02, 0.005, 0.02, 0.005};
+  // Measured best of the tried sets (docs/BENCHMARKS.md): on Intel, FR079
+  // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.
+  OdometryMotionOptions motion{0.01, 0.0025, 0.0025, 0.0025};
   LikelihoodFieldOptions likelihood;
   HillClimbOptions climb;
 };
