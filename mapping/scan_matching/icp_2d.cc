@@ -174,11 +174,6 @@ Pose2D AlignPoints(const std::vector<Match>& matches, const Pose2D& estimate,
           mean_ref.y() - (sy * mean_cur.x() + cy * mean_cur.y()), yaw};
 }
 
-bool IsFinite(const Pose2D& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) &&
-         std::isfinite(p.yaw_rad);
-}
-
 }  // namespace
 
 Result<IcpResult> MatchScans(const IcpReference& reference,

@@ -23,6 +23,11 @@ struct Pose2D {
 inline double NormalizeAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
 
 // a ∘ b: the pose b, given in the frame of a, in a's parent frame.
+inline bool IsFinite(const Pose2D& p) {
+  return std::isfinite(p.x_m) && std::isfinite(p.y_m) &&
+         std::isfinite(p.yaw_rad);
+}
+
 inline Pose2D Compose(const Pose2D& a, const Pose2D& b) {
   Pose2D out;
   a.Transform(b.x_m, b.y_m, &out.x_m, &out.y_m);

@@ -9,11 +9,6 @@ namespace canary::mapping {
 
 namespace {
 
-bool IsFinite(const Pose2D& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) &&
-         std::isfinite(p.yaw_rad);
-}
-
 // Every n-th point: matching does not need every beam of a dense scan.
 std::vector<Point2D> Thin(const std::vector<Point2D>& points, int step) {
   if (step <= 1) return points;
