@@ -9,6 +9,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
+# -O2 as Debian builds packages: -O3 added a fifth to the compile time of the
+# Beast-heavy files for nothing measurable; mapping/ keeps -O3 (its
+# benchmarks were measured so).
+string(REPLACE "-O3" "-O2" CMAKE_CXX_FLAGS_RELEASE "${CMAKE_CXX_FLAGS_RELEASE}")
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(CANARY_WERROR "Treat warnings as errors (CI)" OFF)
@@ -50,3 +54,4 @@ add_subdirectory(tests)
 if(CANARY_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+canary_tune_sanitizer_tree()

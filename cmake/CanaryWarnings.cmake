@@ -1,11 +1,12 @@
 # Warnings as an INTERFACE target, linked PRIVATE by every project target.
 add_library(canary_warnings INTERFACE)
 target_compile_options(canary_warnings INTERFACE
-  -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
+  -Wall -Wextra -Wpedantic -Wnon-virtual-dtor
   -Werror=return-type -Werror=reorder -Werror=switch -Werror=uninitialized
   -Werror=format-security
-  # GCC 12 reports false maybe-uninitialized positives inside std::variant at -O2.
-  -Wno-error=maybe-uninitialized -Wno-maybe-uninitialized)
+  # GCC only (the sanitizer tree is clang): GCC 12 reports false
+  # maybe-uninitialized positives inside std::variant at -O2.
+  "$<$<CXX_COMPILER_ID:GNU>:-Wshadow=local;-Wno-error=maybe-uninitialized;-Wno-maybe-uninitialized>")
 if(CANARY_WERROR)
   target_compile_options(canary_warnings INTERFACE -Werror)
 endif()

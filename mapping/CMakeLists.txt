@@ -13,6 +13,8 @@ add_library(canary_mapping
 add_library(canary::mapping ALIAS canary_mapping)
 target_include_directories(canary_mapping PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_mapping PUBLIC canary_common Eigen3::Eigen PRIVATE canary_warnings)
+# The rest of a Release build is -O2 (top CMakeLists.txt).
+target_compile_options(canary_mapping PRIVATE $<$<CONFIG:Release>:-O3>)
 
 canary_add_test(NAME mapping_test
   SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc

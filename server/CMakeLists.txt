@@ -7,6 +7,7 @@ add_library(canary_server
   auth/auth_service.cc
   auth/password.cc
   auth/roles.cc
+  net/http_message.cc
   net/http_session.cc
   net/connection_limit.cc
   net/listener.cc
@@ -17,6 +18,7 @@ target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")
 target_link_libraries(canary_server
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
+         canary_transport
          Boost::headers Boost::system OpenSSL::SSL Threads::Threads
          nlohmann_json::nlohmann_json
   PRIVATE PkgConfig::sodium canary_warnings)

@@ -10,21 +10,35 @@ target_compile_definitions(canary_test_support PRIVATE
   CANARY_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# End-to-end tests of the real programs over loopback: security, input
+# handling, protocol, storage failures, the SLAM tool. Both trees run them.
 canary_add_test(NAME integration_test
-  SOURCES integration/station_sim_test.cc integration/station_robustness_test.cc
-          integration/station_link_test.cc integration/replay_test.cc
-          integration/robot_link_v1_test.cc integration/http_robustness_test.cc
-          integration/crash_test.cc integration/access_control_test.cc
-          integration/tls_test.cc integration/storage_failure_test.cc
-          integration/slam_tool_test.cc
+  SOURCES integration/robot_link_v1_test.cc integration/http_robustness_test.cc
+          integration/station_robustness_test.cc
+          integration/access_control_test.cc integration/tls_test.cc
+          integration/storage_failure_test.cc integration/slam_tool_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
-       SQLite::SQLite3
-       nlohmann_json::nlohmann_json)
+       SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay
   canary-slam)
-target_compile_definitions(integration_test PRIVATE
-  CANARY_EXPECTED_VERSION="${CANARY_VERSION}")
+
+# Missions in real time: simulated robot teams, link outages and station
+# restarts, a real log replayed at speed, SIGKILL in a warning storm. They
+# judge what the station achieves in time (maps from poses interpolated as
+# scans arrive, every reading delivered before a deadline), so they run in
+# the Release tree only: under the sanitizers the programs run several times
+# slower and these tests failed for that alone.
+if(NOT CANARY_SANITIZE)
+  canary_add_test(NAME mission_test
+    SOURCES integration/station_sim_test.cc integration/station_link_test.cc
+            integration/replay_test.cc integration/crash_test.cc
+    LIBS canary_test_support canary_sim_world canary_common canary_server
+         SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  add_dependencies(mission_test canary-station canary-sim canary-replay)
+  target_compile_definitions(mission_test PRIVATE
+    CANARY_EXPECTED_VERSION="${CANARY_VERSION}")
+endif()
 
 # Dashboard in real Chromium, driven by playwright-core (see tests/browser).
 find_program(NODE_EXECUTABLE node)
@@ -45,4 +59,8 @@ if(NODE_EXECUTABLE)
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   set_tests_properties(schema.samples PROPERTIES TIMEOUT 60)
   set_tests_properties(schema.robot_link PROPERTIES TIMEOUT 180 COST 500)
+endif()
+
+if(CANARY_FUZZ)
+  add_subdirectory(fuzz)
 endif()

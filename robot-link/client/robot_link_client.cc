@@ -29,6 +29,7 @@
 #include "common/logging.h"
 #include "robot-link/client/outbox_store.h"
 #include "robot-link/protocol/codec.h"
+#include "robot-link/transport/byte_stream.h"
 
 namespace canary::robot_link {
 
@@ -250,15 +251,12 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
       self->resolver_.cancel();
       auto conn = self->conn_;
       if (conn && self->connected_) {
-        std::visit(
-            [&](auto& ws) {
-              ws.async_close(websocket::close_code::normal,
-                             [self, conn](beast::error_code) {
-                               beast::error_code ignored;
-                               conn->tcp().socket().close(ignored);
-                             });
-            },
-            conn->ws);
+        auto& ws = conn->ws;
+        ws.async_close(websocket::close_code::normal,
+                       [self, conn](beast::error_code) {
+                         beast::error_code ignored;
+                         conn->tcp().socket().close(ignored);
+                       });
       } else if (conn) {
         beast::error_code ignored;
         conn->tcp().socket().close(ignored);
@@ -344,29 +342,15 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   // One TCP (or TLS over TCP) WebSocket connection. Handlers hold it alive
   // and compare it with conn_ to know whether they belong to the current
   // connection; a stale handler only tidies up.
-  using PlainWs = websocket::stream<beast::tcp_stream>;
-  using TlsWs = websocket::stream<beast::ssl_stream<beast::tcp_stream>>;
   struct Connection {
     // TLS when 'tls' is given (a wss:// station).
     Connection(net::io_context& ioc, ssl::context* tls)
-        : ws(MakeWs(ioc, tls)) {}
-    static std::variant<PlainWs, TlsWs> MakeWs(net::io_context& ioc,
-                                               ssl::context* tls) {
-      if (tls != nullptr) {
-        return std::variant<PlainWs, TlsWs>(std::in_place_type<TlsWs>, ioc,
-                                            *tls);
-      }
-      return std::variant<PlainWs, TlsWs>(std::in_place_type<PlainWs>, ioc);
-    }
-    beast::tcp_stream& tcp() {
-      return std::visit(
-          [](auto& w) -> beast::tcp_stream& {
-            return beast::get_lowest_layer(w);
-          },
-          ws);
-    }
-    TlsWs* tls() { return std::get_if<TlsWs>(&ws); }
-    std::variant<PlainWs, TlsWs> ws;
+        : ws(tls != nullptr
+                 ? transport::ByteStream(transport::TlsStream(ioc, *tls))
+                 : transport::ByteStream(transport::TcpStream(ioc))) {}
+    beast::tcp_stream& tcp() { return ws.next_layer().next_layer(); }
+    transport::TlsStream* tls() { return ws.next_layer().tls(); }
+    websocket::stream<transport::ByteStream> ws;
     beast::flat_buffer read_buffer;
     std::optional<InFlight> in_flight;
     bool writing = false;
@@ -608,7 +592,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     }
     // The station's certificate must name the host we asked for: a DNS name
     // (also sent as SNI) or an IP address (RFC 6066: never sent as SNI).
-    SSL* ssl_handle = tls->next_layer().native_handle();
+    SSL* ssl_handle = tls->native_handle();
     const std::string& host = options_.station.host;
     bool ok = false;
     if (IsIpAddress(host)) {
@@ -627,18 +611,16 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     }
     // The connect timeout covers the TLS handshake too.
     conn->tcp().expires_after(ConnectTimeout());
-    tls->next_layer().async_handshake(
-        ssl::stream_base::client,
-        [self = shared_from_this(), conn](beast::error_code e) {
-          self->OnTlsHandshake(conn, e);
-        });
+    tls->async_handshake(ssl::stream_base::client, [self = shared_from_this(),
+                                                    conn](beast::error_code e) {
+      self->OnTlsHandshake(conn, e);
+    });
   }
 
   void OnTlsHandshake(const ConnPtr& conn, beast::error_code ec) {
     if (conn != conn_) return;
     if (ec) {
-      const long verify =
-          SSL_get_verify_result(conn->tls()->next_layer().native_handle());
+      const long verify = SSL_get_verify_result(conn->tls()->native_handle());
       if (verify != X509_V_OK) {
         // Not a flaky radio: this station cannot be trusted as configured.
         // Keep trying (the certificate may be fixed on the station), loudly.
@@ -673,17 +655,13 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     // link.
     timeouts.idle_timeout = std::chrono::seconds(10);
     timeouts.keep_alive_pings = true;
-    std::visit(
-        [&](auto& ws) {
-          ws.set_option(timeouts);
-          ws.read_message_max(1 << 20);
-          ws.async_handshake(
-              HostAndPort(options_.station), options_.station.path,
-              [self = shared_from_this(), conn](beast::error_code e) {
-                self->OnHandshake(conn, e);
-              });
-        },
-        conn->ws);
+    auto& ws = conn->ws;
+    ws.set_option(timeouts);
+    ws.read_message_max(1 << 20);
+    ws.async_handshake(HostAndPort(options_.station), options_.station.path,
+                       [self = shared_from_this(), conn](beast::error_code e) {
+                         self->OnHandshake(conn, e);
+                       });
   }
 
   void OnHandshake(const ConnPtr& conn, beast::error_code ec) {
@@ -716,15 +694,11 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void DoRead(const ConnPtr& conn) {
-    std::visit(
-        [&](auto& ws) {
-          ws.async_read(conn->read_buffer,
-                        [self = shared_from_this(), conn](beast::error_code ec,
-                                                          std::size_t) {
-                          self->OnRead(conn, ec);
-                        });
-        },
-        conn->ws);
+    auto& ws = conn->ws;
+    ws.async_read(conn->read_buffer, [self = shared_from_this(), conn](
+                                         beast::error_code ec, std::size_t) {
+      self->OnRead(conn, ec);
+    });
   }
 
   void OnRead(const ConnPtr& conn, beast::error_code ec) {
@@ -839,16 +813,12 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
         bytes.size() < 4 || std::memcmp(bytes.data(), kBinaryMagic, 4) != 0;
     last_write_ = std::chrono::steady_clock::now();
     UpdatePending();
-    std::visit(
-        [&](auto& ws) {
-          ws.text(text);
-          ws.async_write(net::buffer(bytes),
-                         [self = shared_from_this(), conn](beast::error_code ec,
-                                                           std::size_t) {
-                           self->OnWrite(conn, ec);
-                         });
-        },
-        conn->ws);
+    auto& ws = conn->ws;
+    ws.text(text);
+    ws.async_write(net::buffer(bytes), [self = shared_from_this(), conn](
+                                           beast::error_code ec, std::size_t) {
+      self->OnWrite(conn, ec);
+    });
   }
 
   void OnWrite(const ConnPtr& conn, beast::error_code ec) {

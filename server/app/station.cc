@@ -36,7 +36,6 @@ constexpr std::size_t kMaxOdometryHistory = 1000;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
-constexpr std::size_t kClockSamples = 8;
 // A command with no answer from a connected robot after this is "timeout";
 // one still unanswered at a reconnect is resent if younger than the second.
 constexpr auto kCommandAnswerTimeout = std::chrono::seconds(10);
@@ -100,20 +99,14 @@ bool SameOrigin(const HttpRequest& request, bool tls) {
 void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
   SetSecurityHeaders(response);
   auto res = std::make_shared<HttpResponse>(std::move(response));
-  std::visit(
-      [&](auto& s) {
-        using Stream = std::decay_t<decltype(s)>;
-        auto stream = std::make_shared<Stream>(std::move(s));
-        beast::get_lowest_layer(*stream).expires_after(
-            std::chrono::seconds(10));
-        http::async_write(*stream, *res,
-                          [stream, res](beast::error_code, std::size_t) {
-                            beast::error_code ec;
-                            beast::get_lowest_layer(*stream).socket().shutdown(
-                                net::ip::tcp::socket::shutdown_send, ec);
-                          });
-      },
-      any);
+  auto stream = std::make_shared<AnyStream>(std::move(any));
+  stream->next_layer().expires_after(std::chrono::seconds(10));
+  http::async_write(*stream, *res,
+                    [stream, res](beast::error_code, std::size_t) {
+                      beast::error_code ec;
+                      stream->next_layer().socket().shutdown(
+                          net::ip::tcp::socket::shutdown_send, ec);
+                    });
 }
 
 // The raw value of 'key' in a query string: nullopt when absent, "" for
@@ -356,7 +349,7 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
                       known ? "forbidden" : "not_found", refusal,
                       request.version(), false));
   }
-  refusal = ConnectionLimitRefusal(RemoteAddressOf(socket), kind);
+  refusal = ConnectionLimitRefusal(socket.RemoteAddress(), kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(

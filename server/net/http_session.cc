@@ -4,7 +4,6 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
-#include <nlohmann/json.hpp>
 
 #include "common/logging.h"
 
@@ -16,97 +15,14 @@ namespace http = beast::http;
 
 namespace {
 
-beast::string_view MimeType(std::string_view path) {
-  const auto dot = path.rfind('.');
-  const std::string_view ext =
-      dot == std::string_view::npos ? "" : path.substr(dot);
-  if (ext == ".html") return "text/html; charset=utf-8";
-  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
-  if (ext == ".css") return "text/css; charset=utf-8";
-  if (ext == ".json") return "application/json";
-  if (ext == ".png") return "image/png";
-  if (ext == ".svg") return "image/svg+xml";
-  if (ext == ".ico") return "image/x-icon";
-  if (ext == ".woff2") return "font/woff2";
-  return "application/octet-stream";
-}
-
 constexpr int kWriteTimeoutS = 60;
-
-bool IsSafeTarget(std::string_view target) {
-  return !target.empty() && target[0] == '/' &&
-         target.find("..") == std::string_view::npos &&
-         target.find('\\') == std::string_view::npos &&
-         target.find('\0') == std::string_view::npos;
-}
-
-}  // namespace
-
-HttpResponse JsonResponse(http::status status, std::string body,
-                          unsigned version, bool keep_alive) {
-  HttpResponse res{status, version};
-  res.set(http::field::server, "canary-station");
-  res.set(http::field::content_type, "application/json; charset=utf-8");
-  res.set(http::field::cache_control, "no-store");
-  res.keep_alive(keep_alive);
-  res.body() = std::move(body);
-  res.prepare_payload();
-  return res;
-}
-
-HttpResponse ErrorResponse(http::status status, const std::string& code,
-                           const std::string& message, unsigned version,
-                           bool keep_alive) {
-  nlohmann::json j = {{"error", code}, {"message", message}};
-  return JsonResponse(
-      status, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-      version, keep_alive);
-}
-
-HttpResponse ReadErrorResponse(beast::error_code ec) {
-  if (ec == http::error::header_limit) {
-    return ErrorResponse(http::status::request_header_fields_too_large,
-                         "header_too_large", ec.message(), 11, false);
-  }
-  if (ec == http::error::body_limit || ec == http::error::buffer_overflow) {
-    return ErrorResponse(http::status::payload_too_large, "too_large",
-                         ec.message(), 11, false);
-  }
-  return ErrorResponse(http::status::bad_request, "bad_request", ec.message(),
-                       11, false);
-}
-
-beast::error_code ParseHeaderBounded(
-    http::request_parser<http::string_body>& parser, beast::flat_buffer& buffer,
-    std::size_t max_header_bytes, std::size_t& header_bytes) {
-  while (!parser.is_header_done()) {
-    beast::error_code ec;
-    const std::size_t used =
-        buffer.size() == 0 ? 0 : parser.put(buffer.data(), ec);
-    buffer.consume(used);
-    header_bytes += used;
-    if (header_bytes > max_header_bytes) return http::error::header_limit;
-    if (ec && ec != http::error::need_more) return ec;
-    if (parser.is_header_done()) break;
-    if (ec || used == 0) {  // Needs more than the buffer holds.
-      if (header_bytes + buffer.size() > max_header_bytes)
-        return http::error::header_limit;
-      return http::error::need_more;
-    }
-  }
-  return {};
-}
-
-namespace {
 
 constexpr std::size_t kReadChunkBytes = 4096;
 
 AnyStream MakeStream(net::ip::tcp::socket&& socket,
                      const std::shared_ptr<net::ssl::context>& tls) {
-  if (tls) {
-    return AnyStream(std::in_place_type<TlsStream>, std::move(socket), *tls);
-  }
-  return AnyStream(std::in_place_type<PlainStream>, std::move(socket));
+  return tls ? AnyStream(std::move(socket), *tls)
+             : AnyStream(std::move(socket));
 }
 
 constexpr int kHandshakeTimeoutS = 10;
@@ -119,18 +35,14 @@ HttpSession::HttpSession(net::ip::tcp::socket&& socket,
     : stream_(MakeStream(std::move(socket), context->tls)),
       context_(std::move(context)),
       slot_(std::move(slot)) {
-  remote_ = RemoteAddressOf(stream_);
+  remote_ = stream_.RemoteAddress();
 }
 
-PlainStream& HttpSession::lowest() {
-  return std::visit(
-      [](auto& s) -> PlainStream& { return beast::get_lowest_layer(s); },
-      stream_);
-}
+transport::TcpStream& HttpSession::lowest() { return stream_.next_layer(); }
 
 void HttpSession::Run() {
   net::dispatch(lowest().get_executor(), [self = shared_from_this()] {
-    auto* tls = std::get_if<TlsStream>(&self->stream_);
+    auto* tls = self->stream_.tls();
     if (tls == nullptr) return self->DoRead();
     self->lowest().expires_after(std::chrono::seconds(kHandshakeTimeoutS));
     tls->async_handshake(
@@ -165,24 +77,16 @@ void HttpSession::ContinueHeader() {
   const beast::error_code ec = ParseHeaderBounded(
       *parser_, buffer_, context_->limits.max_header_bytes, header_bytes_);
   if (ec == http::error::need_more) {
-    std::visit(
-        [&](auto& s) {
-          s.async_read_some(buffer_.prepare(kReadChunkBytes),
+    stream_.async_read_some(buffer_.prepare(kReadChunkBytes),
                             beast::bind_front_handler(&HttpSession::OnReadSome,
                                                       shared_from_this()));
-        },
-        stream_);
     return;
   }
   if (ec || parser_->is_done()) return OnRead(ec, 0);
   // The body: Beast's body_limit bounds it as a whole.
-  std::visit(
-      [&](auto& s) {
-        http::async_read(s, buffer_, *parser_,
-                         beast::bind_front_handler(&HttpSession::OnRead,
-                                                   shared_from_this()));
-      },
-      stream_);
+  http::async_read(
+      stream_, buffer_, *parser_,
+      beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
 }
 
 void HttpSession::OnReadSome(beast::error_code ec, std::size_t bytes) {
@@ -298,14 +202,10 @@ void HttpSession::Write(std::shared_ptr<http::response<Body>> res) {
   response_holder_ = res;
   // A fresh deadline for the write: the read's may be spent (Beast shares it).
   lowest().expires_after(std::chrono::seconds(kWriteTimeoutS));
-  std::visit(
-      [&](auto& s) {
-        http::async_write(
-            s, *res,
-            beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                      res->need_eof()));
-      },
-      stream_);
+  http::async_write(
+      stream_, *res,
+      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                res->need_eof()));
 }
 
 void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {
@@ -316,7 +216,7 @@ void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t) {
 }
 
 void HttpSession::DoClose() {
-  if (auto* tls = std::get_if<TlsStream>(&stream_)) {
+  if (auto* tls = stream_.tls()) {
     lowest().expires_after(std::chrono::seconds(kHandshakeTimeoutS));
     tls->async_shutdown(beast::bind_front_handler(&HttpSession::OnShutdown,
                                                   shared_from_this()));

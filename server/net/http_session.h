@@ -13,14 +13,10 @@
 #include <string>
 
 #include "server/net/connection_limit.h"
+#include "server/net/http_message.h"
 #include "server/net/stream.h"
 
 namespace canary::server {
-
-using HttpRequest =
-    boost::beast::http::request<boost::beast::http::string_body>;
-using HttpResponse =
-    boost::beast::http::response<boost::beast::http::string_body>;
 
 class HttpApplication {
  public:
@@ -36,15 +32,6 @@ class HttpApplication {
       const HttpRequest& request) = 0;
   // For WebSocket upgrades. Takes the stream (or drops it to refuse).
   virtual void HandleUpgrade(AnyStream&& stream, HttpRequest request) = 0;
-};
-
-struct HttpLimits {
-  // Request line and fields together, CRLFs included. Browsers send every
-  // cookie of the host, and cookies ignore ports: other services on the same
-  // machine add theirs, so this is larger than a bare request needs.
-  std::size_t max_header_bytes = 16 * 1024;
-  std::size_t max_body_bytes = 64 * 1024;
-  int read_timeout_s = 30;
 };
 
 struct HttpContext {
@@ -82,7 +69,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void DoClose();
   void OnShutdown(boost::beast::error_code ec);
 
-  PlainStream& lowest();  // The TCP layer under either kind.
+  transport::TcpStream& lowest();  // The TCP layer under either kind.
 
   AnyStream stream_;
   boost::beast::flat_buffer buffer_;
@@ -99,45 +86,6 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   bool request_keep_alive_ = true;
   bool request_is_head_ = false;
 };
-
-// Parses the header of the request in 'buffer' into 'parser' (whose header
-// is not done yet), consuming what it parsed and adding it to 'header_bytes'.
-// Beast 1.74 bounds only the unparsed rest of the buffer by header_limit, so
-// a stream of tiny complete fields ("X:\r\n") would never be refused; this
-// counts every byte of the header. Returns http::error::need_more (read more
-// into 'buffer' and call again), http::error::header_limit once the header
-// passes 'max_header_bytes', another parse error, or success: the header is
-// done and the body, if any, is still to be read. Cost: linear in the bytes.
-boost::beast::error_code ParseHeaderBounded(
-    boost::beast::http::request_parser<boost::beast::http::string_body>& parser,
-    boost::beast::flat_buffer& buffer, std::size_t max_header_bytes,
-    std::size_t& header_bytes);
-
-// Builds a JSON response ("application/json; charset=utf-8", no caching).
-HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
-                          unsigned version, bool keep_alive);
-// Headers every response carries: no sniffing, no framing, no referrer, and
-// a content security policy that allows only this station's own files.
-template <class Response>
-void SetSecurityHeaders(Response& response) {
-  response.set("X-Content-Type-Options", "nosniff");
-  response.set("X-Frame-Options", "DENY");
-  response.set("Referrer-Policy", "no-referrer");
-  response.set("Content-Security-Policy",
-               "default-src 'self'; img-src 'self' data: blob:; style-src "
-               "'self' 'unsafe-inline'; connect-src 'self'; "
-               "frame-ancestors 'none'; base-uri 'none'; form-action 'self'");
-}
-
-// {"error": code, "message": message} with the given status.
-HttpResponse ErrorResponse(boost::beast::http::status status,
-                           const std::string& code, const std::string& message,
-                           unsigned version, bool keep_alive);
-
-// The answer to a request that could not be read ('ec' from the parser):
-// 431 for an oversized header, 413 for an oversized body, else 400. Always
-// "Connection: close": the rest of the stream cannot be trusted.
-HttpResponse ReadErrorResponse(boost::beast::error_code ec);
 
 }  // namespace canary::server
 

@@ -16,30 +16,17 @@ namespace {
 std::atomic<uint64_t> next_session_id{1};
 }
 
-std::variant<WebSocketSession::PlainWs, WebSocketSession::TlsWs>
-WebSocketSession::MakeWs(AnyStream&& stream) {
-  if (auto* plain = std::get_if<PlainStream>(&stream)) {
-    return std::variant<PlainWs, TlsWs>(std::in_place_type<PlainWs>,
-                                        std::move(*plain));
-  }
-  return std::variant<PlainWs, TlsWs>(std::in_place_type<TlsWs>,
-                                      std::move(std::get<TlsStream>(stream)));
-}
-
 WebSocketSession::WebSocketSession(AnyStream&& stream, ChannelKind kind,
                                    std::shared_ptr<WebSocketHandler> handler,
                                    WebSocketLimits limits)
-    : remote_(RemoteOf(stream)),
-      ws_(MakeWs(std::move(stream))),
+    : remote_(stream.Remote()),
+      ws_(std::move(stream)),
       kind_(kind),
       handler_(std::move(handler)),
       limits_(limits),
       id_(next_session_id++) {}
 
-net::any_io_executor WebSocketSession::executor() {
-  return std::visit(
-      [](auto& ws) -> net::any_io_executor { return ws.get_executor(); }, ws_);
-}
+net::any_io_executor WebSocketSession::executor() { return ws_.get_executor(); }
 
 WebSocketSession::~WebSocketSession() {
   if (open_ && !closed_notified_) handler_->OnClosed(id_, kind_);
@@ -50,19 +37,15 @@ void WebSocketSession::Run(http::request<http::string_body> request) {
       websocket::stream_base::timeout::suggested(beast::role_type::server);
   timeouts.idle_timeout = std::chrono::seconds(limits_.idle_timeout_s);
   timeouts.keep_alive_pings = true;
-  std::visit(
-      [&](auto& ws) {
-        ws.set_option(timeouts);
-        ws.set_option(websocket::stream_base::decorator(
-            [](websocket::response_type& res) {
-              res.set(http::field::server, "canary-station");
-            }));
-        ws.read_message_max(limits_.max_message_bytes);
-        ws.async_accept(request,
-                        beast::bind_front_handler(&WebSocketSession::OnAccept,
-                                                  shared_from_this()));
-      },
-      ws_);
+  ws_.set_option(timeouts);
+  ws_.set_option(
+      websocket::stream_base::decorator([](websocket::response_type& res) {
+        res.set(http::field::server, "canary-station");
+      }));
+  ws_.read_message_max(limits_.max_message_bytes);
+  ws_.async_accept(request,
+                   beast::bind_front_handler(&WebSocketSession::OnAccept,
+                                             shared_from_this()));
 }
 
 void WebSocketSession::OnAccept(beast::error_code ec) {
@@ -77,13 +60,8 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
 }
 
 void WebSocketSession::DoRead() {
-  std::visit(
-      [&](auto& ws) {
-        ws.async_read(buffer_,
-                      beast::bind_front_handler(&WebSocketSession::OnRead,
-                                                shared_from_this()));
-      },
-      ws_);
+  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead,
+                                                    shared_from_this()));
 }
 
 void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
@@ -104,7 +82,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     return;
   }
   ++messages_in_flight_;
-  if (std::visit([](auto& ws) { return ws.got_text(); }, ws_)) {
+  if (ws_.got_text()) {
     handler_->OnText(shared_from_this(),
                      beast::buffers_to_string(buffer_.data()));
   } else {
@@ -136,8 +114,7 @@ void WebSocketSession::Grant(std::size_t max_message_bytes,
                          max_messages_in_flight] {
     self->limits_.max_message_bytes = max_message_bytes;
     self->limits_.max_messages_in_flight = max_messages_in_flight;
-    std::visit([&](auto& ws) { ws.read_message_max(max_message_bytes); },
-               self->ws_);
+    self->ws_.read_message_max(max_message_bytes);
     if (self->read_paused_ &&
         self->messages_in_flight_ < self->limits_.max_messages_in_flight) {
       self->read_paused_ = false;
@@ -177,12 +154,8 @@ void WebSocketSession::Enqueue(Frame frame) {
       queued_bytes_ > limits_.max_queued_bytes) {
     CANARY_LOG(Warning) << "closing " << remote_
                         << ": client too slow for must-deliver frames";
-    std::visit(
-        [](auto& ws) {
-          beast::error_code ignored;
-          beast::get_lowest_layer(ws).socket().close(ignored);
-        },
-        ws_);
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
     return;
   }
   if (!writing_) DoWrite();
@@ -194,14 +167,10 @@ void WebSocketSession::DoWrite() {
     return;
   }
   writing_ = true;
-  std::visit(
-      [&](auto& ws) {
-        ws.text(true);
-        ws.async_write(net::buffer(*queue_.front().data),
-                       beast::bind_front_handler(&WebSocketSession::OnWrite,
-                                                 shared_from_this()));
-      },
-      ws_);
+  ws_.text(true);
+  ws_.async_write(net::buffer(*queue_.front().data),
+                  beast::bind_front_handler(&WebSocketSession::OnWrite,
+                                            shared_from_this()));
 }
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
@@ -237,13 +206,9 @@ void WebSocketSession::Close(websocket::close_code code, std::string reason) {
 }
 
 void WebSocketSession::DoClose() {
-  std::visit(
-      [&](auto& ws) {
-        ws.async_close(close_reason_,
-                       beast::bind_front_handler(&WebSocketSession::OnClose,
-                                                 shared_from_this()));
-      },
-      ws_);
+  ws_.async_close(close_reason_,
+                  beast::bind_front_handler(&WebSocketSession::OnClose,
+                                            shared_from_this()));
 }
 
 void WebSocketSession::OnClose(beast::error_code) {

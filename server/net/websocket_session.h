@@ -15,7 +15,6 @@
 #include <deque>
 #include <memory>
 #include <string>
-#include <variant>
 
 #include "server/net/stream.h"
 
@@ -107,13 +106,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   void DoClose();
   void OnClose(boost::beast::error_code ec);
 
-  using PlainWs = boost::beast::websocket::stream<PlainStream>;
-  using TlsWs = boost::beast::websocket::stream<TlsStream>;
-  static std::variant<PlainWs, TlsWs> MakeWs(AnyStream&& stream);
   boost::asio::any_io_executor executor();
 
   std::string remote_;  // Before ws_: read from the stream ws_ takes.
-  std::variant<PlainWs, TlsWs> ws_;
+  boost::beast::websocket::stream<AnyStream> ws_;
   boost::beast::flat_buffer buffer_;
   ChannelKind kind_;
   std::shared_ptr<WebSocketHandler> handler_;

@@ -1,53 +1,39 @@
-# Fuzz targets, built with clang's libFuzzer apart from the main (GCC) build:
-#   scripts/fuzz [SECONDS]
-# seed_tool checks that the seed corpora decode as their names say (and
-# writes the encoder-built seeds: seed_tool write corpus).
-cmake_minimum_required(VERSION 3.25)
-project(canary_fuzz LANGUAGES CXX)
-set(CMAKE_CXX_STANDARD 20)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
-find_package(nlohmann_json 3 REQUIRED)
-find_package(Boost 1.74 REQUIRED)
-find_package(OpenSSL 3 REQUIRED)
-find_package(Threads REQUIRED)
+# libFuzzer targets, built in the sanitizer tree (clang, CANARY_FUZZ=ON:
+# scripts/build-sanitized) beside the tests. Run with scripts/fuzz [SECONDS].
+# The station files each target feeds are compiled once more here with
+# libFuzzer's coverage instrumentation (-fsanitize=fuzzer-no-link): on every
+# file of the tree it made the build 40 % longer for coverage no target
+# reaches. seed_tool checks that the seed corpora decode as their names say
+# (and writes the encoder-built seeds: seed_tool write corpus); it links
+# without libFuzzer, whose coverage hooks the sanitizer runtime then provides.
+set(fuzz_dir ${PROJECT_BINARY_DIR}/fuzz)
+function(canary_add_fuzz_objects name)
+  add_library(${name} OBJECT ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json
+    Boost::headers Eigen3::Eigen canary_warnings)
+  # -O1: the rest of the tree is -O0, at which the targets ran 9x slower.
+  target_compile_options(${name} PRIVATE -O1 -fsanitize=fuzzer-no-link)
+endfunction()
+canary_add_fuzz_objects(fuzz_codec ${PROJECT_SOURCE_DIR}/robot-link/protocol/codec.cc)
+canary_add_fuzz_objects(fuzz_carmen ${PROJECT_SOURCE_DIR}/mapping/sensor/carmen_log.cc)
+canary_add_fuzz_objects(fuzz_http ${PROJECT_SOURCE_DIR}/server/net/http_message.cc)
 
-set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
-set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined)
-# Line tables only (-g1): reports keep file:line, and the build (Beast in
-# http_request_fuzz) takes markedly less time than with full debug info.
-set(fuzz_flags -g1 -O1 -fsanitize=fuzzer ${sanitizers})
-# The robot-link codec, compiled once for the two decoder targets and the
-# seed tool (instrumented for coverage; the seed tool links without
-# libFuzzer, whose coverage hooks the sanitizer runtime then provides).
-add_library(fuzz_codec OBJECT ${root}/robot-link/protocol/codec.cc
-  ${root}/common/time.cc)
-target_include_directories(fuzz_codec PRIVATE ${root})
-target_link_libraries(fuzz_codec PRIVATE nlohmann_json::nlohmann_json)
-target_compile_options(fuzz_codec PRIVATE -g1 -O1 -fsanitize=fuzzer-no-link
-  ${sanitizers})
-
-add_executable(robot_link_decode_fuzz robot_link_decode_fuzz.cc
-  $<TARGET_OBJECTS:fuzz_codec>)
-add_executable(station_frame_fuzz station_frame_fuzz.cc
-  $<TARGET_OBJECTS:fuzz_codec>)
-add_executable(carmen_line_fuzz carmen_line_fuzz.cc
-  ${root}/mapping/sensor/carmen_log.cc ${root}/common/time.cc)
-# Beast's request parser with the station's limits, and the static-file path
-# of HttpSession (the file compiles server/net/http_session.cc into itself).
-add_executable(http_request_fuzz http_request_fuzz.cc
-  ${root}/common/logging.cc ${root}/common/time.cc)
-target_link_libraries(http_request_fuzz PRIVATE
-  Boost::headers OpenSSL::SSL OpenSSL::Crypto Threads::Threads)
-add_executable(seed_tool seed_tool.cc $<TARGET_OBJECTS:fuzz_codec>)
-foreach(t robot_link_decode_fuzz station_frame_fuzz carmen_line_fuzz
-          http_request_fuzz seed_tool)
-  target_include_directories(${t} PRIVATE ${root})
-  target_link_libraries(${t} PRIVATE nlohmann_json::nlohmann_json)
-  if(t STREQUAL seed_tool)
-    set(flags -g1 -O1 ${sanitizers})
-  else()
-    set(flags ${fuzz_flags})
+function(canary_add_fuzz_target name source objects)
+  add_executable(${name} ${source} $<TARGET_OBJECTS:${objects}>)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${fuzz_dir})
+  target_link_libraries(${name} PRIVATE canary_common nlohmann_json::nlohmann_json
+    Boost::headers Eigen3::Eigen canary_warnings)
+  if(NOT name STREQUAL seed_tool)
+    target_compile_options(${name} PRIVATE -O1 -fsanitize=fuzzer-no-link)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   endif()
-  target_compile_options(${t} PRIVATE ${flags})
-  target_link_options(${t} PRIVATE ${flags})
-endforeach()
+endfunction()
+canary_add_fuzz_target(robot_link_decode_fuzz robot_link_decode_fuzz.cc fuzz_codec)
+canary_add_fuzz_target(station_frame_fuzz station_frame_fuzz.cc fuzz_codec)
+canary_add_fuzz_target(carmen_line_fuzz carmen_line_fuzz.cc fuzz_carmen)
+# Beast's request parser with the station's limits and its static-file rules.
+canary_add_fuzz_target(http_request_fuzz http_request_fuzz.cc fuzz_http)
+canary_add_fuzz_target(seed_tool seed_tool.cc fuzz_codec)
+add_custom_target(canary_fuzz_targets DEPENDS robot_link_decode_fuzz
+  station_frame_fuzz carmen_line_fuzz http_request_fuzz seed_tool)

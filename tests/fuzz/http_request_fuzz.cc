@@ -20,10 +20,11 @@
 // would send serializes to HTTP that parses back to the same status and body
 // (the raw target in an error message cannot split the response).
 //
-// server/net/http_session.cc is compiled into this file because IsSafeTarget
-// and MimeType are in its anonymous namespace: a rename there breaks this
-// build, on purpose.
+// Everything it calls is the station's own code (server/net/http_message.h,
+// linked from canary_server), so the fuzzer checks what the station runs.
 #include <boost/beast/_experimental/test/stream.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket/rfc6455.hpp>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -33,7 +34,7 @@
 #include <string_view>
 #include <vector>
 
-#include "server/net/http_session.cc"  // NOLINT(bugprone-suspicious-include)
+#include "server/net/http_message.h"
 #include "tests/fuzz/fuzz_check.h"
 
 namespace {

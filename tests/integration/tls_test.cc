@@ -532,7 +532,9 @@ TEST(TlsTest, DashboardLiveFeedOverWss) {
 TEST(TlsTest, PinnedRobotLinksAndUnpinnedOnesDoNot) {
   TlsStation station;
   station.Start();
-  const auto [cookie, csrf] = station.LogInAdmin();
+  // Not a structured binding: clang 14 (the sanitizer tree) cannot capture
+  // one in a lambda.
+  const std::string cookie = station.LogInAdmin().first;
   station.Provision("ugv1");
   station.Provision("ugv2");
   station.Provision("ugv3");

@@ -1,0 +1,87 @@
+#include "server/net/http_message.h"
+
+#include <nlohmann/json.hpp>
+
+namespace canary::server {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+
+beast::string_view MimeType(std::string_view path) {
+  const auto dot = path.rfind('.');
+  const std::string_view ext =
+      dot == std::string_view::npos ? "" : path.substr(dot);
+  if (ext == ".html") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json") return "application/json";
+  if (ext == ".png") return "image/png";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".ico") return "image/x-icon";
+  if (ext == ".woff2") return "font/woff2";
+  return "application/octet-stream";
+}
+
+bool IsSafeTarget(std::string_view target) {
+  return !target.empty() && target[0] == '/' &&
+         target.find("..") == std::string_view::npos &&
+         target.find('\\') == std::string_view::npos &&
+         target.find('\0') == std::string_view::npos;
+}
+
+HttpResponse JsonResponse(http::status status, std::string body,
+                          unsigned version, bool keep_alive) {
+  HttpResponse res{status, version};
+  res.set(http::field::server, "canary-station");
+  res.set(http::field::content_type, "application/json; charset=utf-8");
+  res.set(http::field::cache_control, "no-store");
+  res.keep_alive(keep_alive);
+  res.body() = std::move(body);
+  res.prepare_payload();
+  return res;
+}
+
+HttpResponse ErrorResponse(http::status status, const std::string& code,
+                           const std::string& message, unsigned version,
+                           bool keep_alive) {
+  nlohmann::json j = {{"error", code}, {"message", message}};
+  return JsonResponse(
+      status, j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+      version, keep_alive);
+}
+
+HttpResponse ReadErrorResponse(beast::error_code ec) {
+  if (ec == http::error::header_limit) {
+    return ErrorResponse(http::status::request_header_fields_too_large,
+                         "header_too_large", ec.message(), 11, false);
+  }
+  if (ec == http::error::body_limit || ec == http::error::buffer_overflow) {
+    return ErrorResponse(http::status::payload_too_large, "too_large",
+                         ec.message(), 11, false);
+  }
+  return ErrorResponse(http::status::bad_request, "bad_request", ec.message(),
+                       11, false);
+}
+
+beast::error_code ParseHeaderBounded(
+    http::request_parser<http::string_body>& parser, beast::flat_buffer& buffer,
+    std::size_t max_header_bytes, std::size_t& header_bytes) {
+  while (!parser.is_header_done()) {
+    beast::error_code ec;
+    const std::size_t used =
+        buffer.size() == 0 ? 0 : parser.put(buffer.data(), ec);
+    buffer.consume(used);
+    header_bytes += used;
+    if (header_bytes > max_header_bytes) return http::error::header_limit;
+    if (ec && ec != http::error::need_more) return ec;
+    if (parser.is_header_done()) break;
+    if (ec || used == 0) {  // Needs more than the buffer holds.
+      if (header_bytes + buffer.size() > max_header_bytes)
+        return http::error::header_limit;
+      return http::error::need_more;
+    }
+  }
+  return {};
+}
+
+}  // namespace canary::server

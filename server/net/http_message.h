@@ -1,0 +1,84 @@
+// HTTP messages without a connection: the station's request limits, the
+// bounded header parse, the responses every session sends (JSON, errors,
+// security headers) and the static-file rules (which targets may be opened,
+// which MIME type a file gets). Apart from the session so that the fuzz
+// target and tests use exactly these functions.
+#ifndef CANARY_SERVER_NET_HTTP_MESSAGE_H_
+#define CANARY_SERVER_NET_HTTP_MESSAGE_H_
+
+#include <boost/beast/core/error.hpp>
+#include <boost/beast/core/flat_buffer.hpp>
+#include <boost/beast/core/string.hpp>
+#include <boost/beast/http/message.hpp>
+#include <boost/beast/http/parser.hpp>
+#include <boost/beast/http/string_body.hpp>
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+namespace canary::server {
+
+using HttpRequest =
+    boost::beast::http::request<boost::beast::http::string_body>;
+using HttpResponse =
+    boost::beast::http::response<boost::beast::http::string_body>;
+
+struct HttpLimits {
+  // Request line and fields together, CRLFs included. Browsers send every
+  // cookie of the host, and cookies ignore ports: other services on the same
+  // machine add theirs, so this is larger than a bare request needs.
+  std::size_t max_header_bytes = 16 * 1024;
+  std::size_t max_body_bytes = 64 * 1024;
+  int read_timeout_s = 30;
+};
+
+// Parses the header of the request in 'buffer' into 'parser' (whose header
+// is not done yet), consuming what it parsed and adding it to 'header_bytes'.
+// Beast 1.74 bounds only the unparsed rest of the buffer by header_limit, so
+// a stream of tiny complete fields ("X:\r\n") would never be refused; this
+// counts every byte of the header. Returns http::error::need_more (read more
+// into 'buffer' and call again), http::error::header_limit once the header
+// passes 'max_header_bytes', another parse error, or success: the header is
+// done and the body, if any, is still to be read. Cost: linear in the bytes.
+boost::beast::error_code ParseHeaderBounded(
+    boost::beast::http::request_parser<boost::beast::http::string_body>& parser,
+    boost::beast::flat_buffer& buffer, std::size_t max_header_bytes,
+    std::size_t& header_bytes);
+
+// Builds a JSON response ("application/json; charset=utf-8", no caching).
+HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
+                          unsigned version, bool keep_alive);
+// Headers every response carries: no sniffing, no framing, no referrer, and
+// a content security policy that allows only this station's own files.
+template <class Response>
+void SetSecurityHeaders(Response& response) {
+  response.set("X-Content-Type-Options", "nosniff");
+  response.set("X-Frame-Options", "DENY");
+  response.set("Referrer-Policy", "no-referrer");
+  response.set("Content-Security-Policy",
+               "default-src 'self'; img-src 'self' data: blob:; style-src "
+               "'self' 'unsafe-inline'; connect-src 'self'; "
+               "frame-ancestors 'none'; base-uri 'none'; form-action 'self'");
+}
+
+// {"error": code, "message": message} with the given status.
+HttpResponse ErrorResponse(boost::beast::http::status status,
+                           const std::string& code, const std::string& message,
+                           unsigned version, bool keep_alive);
+
+// The answer to a request that could not be read ('ec' from the parser):
+// 431 for an oversized header, 413 for an oversized body, else 400. Always
+// "Connection: close": the rest of the stream cannot be trusted.
+HttpResponse ReadErrorResponse(boost::beast::error_code ec);
+
+// The Content-Type for a file of the dashboard, from its extension
+// ("application/octet-stream" for unknown ones).
+boost::beast::string_view MimeType(std::string_view path);
+
+// True if 'target' (the request target without its query) may be opened
+// under the web root: absolute, no "..", no backslash, no NUL.
+bool IsSafeTarget(std::string_view target);
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_NET_HTTP_MESSAGE_H_
