@@ -388,6 +388,7 @@ int Run(const server::StationConfig& config) {
   context->connections = std::make_shared<server::ConnectionLimit>(
       config.max_connections_per_address);
   station->ShowConnectionLimit(context->connections);
+  station->ShowHttpCounters(context->counters);
   if (tls) {
     if (config.tls_self_signed &&
         !std::filesystem::exists(config.tls_cert_path)) {

@@ -1543,7 +1543,13 @@ Json Station::HealthJson() const {
       {"warnings_stored", counters_.warnings_stored.load()},
       {"http_connections", connection_limit_ ? connection_limit_->open() : 0},
       {"http_connections_refused",
-       connection_limit_ ? connection_limit_->refused() : 0}};
+       connection_limit_ ? connection_limit_->refused() : 0},
+      {"http_requests_refused",
+       http_counters_ ? http_counters_->requests_refused.load() : 0},
+      {"http_read_timeouts",
+       http_counters_ ? http_counters_->read_timeouts.load() : 0},
+      {"tls_handshakes_failed",
+       http_counters_ ? http_counters_->tls_handshakes_failed.load() : 0}};
 }
 
 namespace {

@@ -66,6 +66,11 @@ class Station : public WebSocketHandler,
   void ShowConnectionLimit(std::shared_ptr<const ConnectionLimit> limit) {
     connection_limit_ = std::move(limit);
   }
+  // The HTTP sessions' refusals (TLS handshakes, malformed requests, read
+  // timeouts) appear on /api/health. Call before Start.
+  void ShowHttpCounters(std::shared_ptr<const HttpCounters> counters) {
+    http_counters_ = std::move(counters);
+  }
   // Starts the pipeline thread and its timers.
   void Start();
   // Thread-safe. Closes every WebSocket with "going away" and stops timers.
@@ -228,6 +233,7 @@ class Station : public WebSocketHandler,
   const geo::LocalFrame frame_;
   const std::shared_ptr<AuthService> auth_;
   std::shared_ptr<const ConnectionLimit> connection_limit_;
+  std::shared_ptr<const HttpCounters> http_counters_;
   const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();

@@ -6,6 +6,7 @@
 #ifndef CANARY_SERVER_NET_HTTP_MESSAGE_H_
 #define CANARY_SERVER_NET_HTTP_MESSAGE_H_
 
+#include <atomic>
 #include <boost/beast/core/error.hpp>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/core/string.hpp>
@@ -13,6 +14,7 @@
 #include <boost/beast/http/parser.hpp>
 #include <boost/beast/http/string_body.hpp>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -30,6 +32,19 @@ struct HttpLimits {
   std::size_t max_header_bytes = 16 * 1024;
   std::size_t max_body_bytes = 64 * 1024;
   int read_timeout_s = 30;
+};
+
+// What the HTTP sessions refused, for /api/health: each is a client the
+// station did not serve, and a rising count is an operator's first hint of a
+// scanner, a misconfigured robot (plain HTTP to a TLS port) or an attack.
+struct HttpCounters {
+  // TLS handshakes that failed: plain HTTP to the TLS port, an untrusted
+  // client, a scanner, a handshake over its 10 s deadline.
+  std::atomic<uint64_t> tls_handshakes_failed{0};
+  // Requests answered 400, 413 or 431 and closed: malformed, oversized.
+  std::atomic<uint64_t> requests_refused{0};
+  // Requests not complete within the read timeout (slow or stalled peers).
+  std::atomic<uint64_t> read_timeouts{0};
 };
 
 // Parses the header of the request in 'buffer' into 'parser' (whose header

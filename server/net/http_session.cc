@@ -54,6 +54,7 @@ void HttpSession::Run() {
 void HttpSession::OnHandshake(beast::error_code ec) {
   if (ec) {
     // Plain HTTP to a TLS port, a scanner, an old client: nothing to answer.
+    context_->counters->tls_handshakes_failed++;
     CANARY_LOG(Debug) << "TLS handshake from " << remote_
                       << " failed: " << ec.message();
     return;
@@ -104,12 +105,16 @@ void HttpSession::OnReadSome(beast::error_code ec, std::size_t bytes) {
 void HttpSession::OnRead(beast::error_code ec, std::size_t) {
   if (ec == http::error::end_of_stream || ec == net::error::operation_aborted)
     return DoClose();
-  if (ec == beast::error::timeout) return;  // tcp_stream closed the socket.
+  if (ec == beast::error::timeout) {  // tcp_stream closed the socket.
+    context_->counters->read_timeouts++;
+    return;
+  }
   if (ec == net::ssl::error::stream_truncated) return;  // Peer vanished.
   if (ec) {
     // Over-long headers or bodies and garbage: answer once, then close.
     request_version_ = 11;
     request_keep_alive_ = false;
+    context_->counters->requests_refused++;
     Respond(ReadErrorResponse(ec));
     return;
   }

@@ -44,6 +44,7 @@ struct HttpContext {
   // upgrades; the application bounds those itself).
   std::shared_ptr<ConnectionLimit> connections =
       std::make_shared<ConnectionLimit>(128);
+  std::shared_ptr<HttpCounters> counters = std::make_shared<HttpCounters>();
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {

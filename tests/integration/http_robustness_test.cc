@@ -239,6 +239,15 @@ TEST(HttpRobustnessTest, MalformedRequestLinesAreRefused) {
     EXPECT_TRUE(r.closed) << "the connection was left open";
   }
   ExpectServing(station, "malformed request lines");
+  {
+    // Every refusal is counted where the operator looks.
+    const auto health = testing::HttpGet(station.port(), "/api/health");
+    ASSERT_EQ(health.status, 200);
+    const auto j = nlohmann::json::parse(health.body);
+    EXPECT_EQ(j.value("http_requests_refused", -1),
+              static_cast<int>(bad.size()))
+        << health.body;
+  }
 
   // An unknown method parses; the static files allow GET and HEAD only.
   for (const char* method : {"FOO", "POST", "PUT", "DELETE", "OPTIONS"}) {

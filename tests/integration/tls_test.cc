@@ -510,6 +510,13 @@ TEST(TlsTest, PlainHttpToTheTlsPortGetsNoHttpResponse) {
   ioc.run_for(std::chrono::seconds(12));  // The handshake timeout is 10 s.
   EXPECT_EQ(received.find("HTTP/"), std::string::npos) << received;
   EXPECT_TRUE(closed) << "the station kept a plain connection open";
+  // Counted for the operator, and the station still serves TLS.
+  const std::string cookie = station.LogInAdmin().first;
+  const auto health = HttpsCall(station.port(), station.cert(), http::verb::get,
+                                "/api/health", "", cookie);
+  ASSERT_EQ(health.status, 200) << health.body;
+  EXPECT_EQ(Json::parse(health.body).value("tls_handshakes_failed", -1), 1)
+      << health.body;
 }
 
 TEST(TlsTest, DashboardLiveFeedOverWss) {
