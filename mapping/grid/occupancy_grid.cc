@@ -109,6 +109,40 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   return true;
 }
 
+double OccupancyGrid::GrazingTailM(const LaserScan& scan, std::size_t b) const {
+  if (!options_.keep_grazing_walls) return 0;
+  // The surface at beam b from its neighbours' end points (sensor frame).
+  const auto end_point = [&](std::size_t i, double* x, double* y) {
+    const float r = scan.ranges_m[i];
+    if (!scan.IsValidReturn(r)) return false;
+    const double a = scan.AngleOf(i);
+    *x = r * std::cos(a);
+    *y = r * std::sin(a);
+    return true;
+  };
+  double x0, y0, x1, y1, xb, yb;
+  if (!end_point(b, &xb, &yb)) return 0;
+  const bool before = b > 0 && end_point(b - 1, &x0, &y0);
+  const bool after = b + 1 < scan.ranges_m.size() && end_point(b + 1, &x1, &y1);
+  if (!before) x0 = xb, y0 = yb;
+  if (!after) x1 = xb, y1 = yb;
+  const double tx = x1 - x0, ty = y1 - y0;
+  const double t = std::hypot(tx, ty);
+  const double r = std::hypot(xb, yb);
+  if (t == 0) return 0;  // No neighbour to tell the surface by.
+  // sin of the angle between the beam and the surface.
+  const double sin_incidence = std::abs(xb * ty - yb * tx) / (r * t);
+  const double cos_incidence =
+      std::sqrt(std::max(0.0, 1 - sin_incidence * sin_incidence));
+  // A ray meeting a wall at angle q runs within one cell of it for the last
+  // resolution / tan(q) of its length.
+  // At a depth jump the "surface" joins two and runs along the beam; the cap
+  // keeps such a beam clearing all but its end.
+  return std::min(
+      {r, kMaxGrazingTailM,
+       options_.resolution_m * cos_incidence / std::max(sin_incidence, 1e-3)});
+}
+
 int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map,
                                   const LaserScan& scan) {
   int64_t dropped = 0;
@@ -126,8 +160,17 @@ int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map,
     const int64_t dx = std::llabs(end.x - x), dy = -std::llabs(end.y - y);
     const int64_t sx = x < end.x ? 1 : -1, sy = y < end.y ? 1 : -1;
     int64_t err = dx + dy;
-    while (!(x == end.x && y == end.y)) {
-      if (!UpdateCell({x, y}, miss_log_odds_)) ++dropped;
+    // A grazing ray crosses the cells beside the wall it hits just before
+    // its end: marking them free would erase the wall that other beams saw
+    // there, and the far walls of a corridor would come out as dashes.
+    const int64_t steps = std::max(dx, -dy);
+    const double tail_m = GrazingTailM(scan, b);
+    const int64_t free_steps =
+        tail_m <= 0 ? steps
+                    : static_cast<int64_t>(static_cast<double>(steps) *
+                                           std::max(0.0, 1.0 - tail_m / r));
+    for (int64_t step = 0; !(x == end.x && y == end.y); ++step) {
+      if (step < free_steps && !UpdateCell({x, y}, miss_log_odds_)) ++dropped;
       const int64_t e2 = 2 * err;
       if (e2 >= dy) {
         err += dy;

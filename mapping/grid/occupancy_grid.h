@@ -31,6 +31,10 @@ struct OccupancyGridOptions {
   double min_probability = 0.12;   // Clamp, so a cell can change its mind.
   double max_probability = 0.97;
   double max_insert_range_m = 30.0;  // Returns beyond this are ignored.
+  // A ray that meets a wall at a grazing angle marks nothing free in its
+  // last resolution / tan(angle) (where it runs beside the wall), the angle
+  // estimated from the neighbouring beams' end points.
+  bool keep_grazing_walls = true;
   int max_tiles =
       4096;  // Memory bound (4096 tiles × 4096 cells × 5 B ≈ 84 MB).
 };
@@ -116,6 +120,11 @@ class OccupancyGrid {
   Tile* MutableTile(const TileIndex& index);
   const Tile* FindTile(const TileIndex& index) const;
   bool UpdateCell(const CellIndex& cell, float delta);
+  // How much of beam b's end runs beside the surface it hits (metres; 0
+  // when not estimated): see keep_grazing_walls.
+  double GrazingTailM(const LaserScan& scan, std::size_t b) const;
+  // The most of a beam's end left unmarked (a 3 degree graze on 5 cm cells).
+  static constexpr double kMaxGrazingTailM = 1.0;
 
   OccupancyGridOptions options_;
   float hit_log_odds_, miss_log_odds_, min_log_odds_, max_log_odds_;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "mapping/testing/synthetic_world.h"
+
 namespace canary::mapping {
 namespace {
 
@@ -148,6 +150,46 @@ TEST(OccupancyGridTest, TileBudgetBoundsMemory) {
   const int64_t dropped = grid.InsertScan({0, 0, 0}, WallAhead(10.0));
   EXPECT_EQ(grid.tile_count(), 1u);
   EXPECT_GT(dropped, 0);
+}
+
+// A 4 m corridor scanned every 0.5 m along its axis with a 1 degree laser,
+// as a robot drives it: the far parts of its walls are only ever seen at
+// grazing angles, by rays that run beside the wall for their last metre. With
+// keep_grazing_walls those rays leave the wall others hit there alone; without
+// it they erase much of it.
+double CorridorWallOccupiedFraction(bool keep_grazing_walls) {
+  OccupancyGridOptions options;
+  options.keep_grazing_walls = keep_grazing_walls;
+  OccupancyGrid grid(options);
+  const std::vector<testing::Segment> corridor = {{-5, 0, 60, 0},
+                                                  {-5, 4, 60, 4}};
+  testing::ScanSpec spec;
+  spec.beams = 181;
+  spec.fov_rad = M_PI;
+  spec.max_range_m = 20;
+  spec.noise_m = 0.01;
+  for (int i = 0; i < 40; ++i) {
+    const Pose2D at{0.5 * i, 2.0, 0};
+    grid.InsertScan(at, testing::CastScan(corridor, at, spec, i + 1));
+  }
+  // The wall y = 4 lies on a cell boundary; its hits fall in the rows either
+  // side. A 5 cm stretch of it counts when one of the two is occupied.
+  int occupied = 0, stretches = 0;
+  for (double x = 22.025; x < 36; x += 0.05, ++stretches) {
+    const auto below = grid.ProbabilityAt(x, 3.975);
+    const auto above = grid.ProbabilityAt(x, 4.025);
+    if ((below && *below > 0.6) || (above && *above > 0.6)) ++occupied;
+  }
+  return static_cast<double>(occupied) / stretches;
+}
+
+TEST(OccupancyGridTest, GrazingRaysDoNotEraseTheWallTheyRunBeside) {
+  const double kept = CorridorWallOccupiedFraction(true);
+  const double cleared = CorridorWallOccupiedFraction(false);
+  EXPECT_GT(kept, cleared + 0.1) << kept << " vs " << cleared;
+  // (Measured: 0.54 against 0.34; hits 0.5 to 3 m apart out there leave
+  // gaps either way.)
+  EXPECT_GT(kept, 0.45) << kept;
 }
 
 }  // namespace

@@ -6,29 +6,24 @@
 
 namespace canary::mapping {
 
-LikelihoodField::LikelihoodField(const OccupancyGrid& grid,
+LikelihoodModel::LikelihoodModel(double resolution_m,
                                  const LikelihoodFieldOptions& options)
     : options_(options),
-      resolution_m_(grid.options().resolution_m),
-      inv_resolution_(1.0 / resolution_m_),
-      reach_(static_cast<int64_t>(
-          std::ceil(3 * options.sigma_m / grid.options().resolution_m))) {
-  // log(z_hit f + z_rand) for f in [0, 1], linearly interpolated: scoring
-  // then needs no log per beam (the matcher's hot path), and the error is
-  // under 1e-6.
+      resolution_m_(resolution_m),
+      reach_(
+          static_cast<int64_t>(std::ceil(3 * options.sigma_m / resolution_m))) {
   for (int i = 0; i <= kLogTableSize; ++i) {
     log_table_[static_cast<std::size_t>(i)] = static_cast<float>(
         std::log(options.z_hit * i / static_cast<double>(kLogTableSize) +
                  options.z_rand));
   }
-  // The kernel: the field value at each offset from a wall cell.
   const int64_t k = 2 * reach_ + 1;
   kernel_.resize(static_cast<std::size_t>(k * k));
   const double inv = 1.0 / (2 * options.sigma_m * options.sigma_m);
   for (int64_t dy = -reach_; dy <= reach_; ++dy) {
     for (int64_t dx = -reach_; dx <= reach_; ++dx) {
-      const double d2 = static_cast<double>(dx * dx + dy * dy) * resolution_m_ *
-                        resolution_m_;
+      const double d2 =
+          static_cast<double>(dx * dx + dy * dy) * resolution_m * resolution_m;
       kernel_[static_cast<std::size_t>((dy + reach_) * k + dx + reach_)] =
           d2 > 9 * options.sigma_m * options.sigma_m
               ? 0.0f
@@ -37,10 +32,17 @@ LikelihoodField::LikelihoodField(const OccupancyGrid& grid,
   }
 }
 
+LikelihoodField::LikelihoodField(const OccupancyGrid& grid,
+                                 std::shared_ptr<const LikelihoodModel> model)
+    : model_(std::move(model)),
+      inv_resolution_(1.0 / grid.options().resolution_m),
+      reach_(model_->reach()) {}
+
 LikelihoodField::LikelihoodField(const OccupancyGrid& grid, double min_x_m,
                                  double min_y_m, double max_x_m, double max_y_m,
                                  const LikelihoodFieldOptions& options)
-    : LikelihoodField(grid, options) {
+    : LikelihoodField(grid, std::make_shared<const LikelihoodModel>(
+                                grid.options().resolution_m, options)) {
   const CellIndex lo = grid.CellOf(min_x_m, min_y_m);
   const CellIndex hi = grid.CellOf(max_x_m, max_y_m);
   if (!SetWindow(lo, hi)) return;
@@ -51,7 +53,21 @@ LikelihoodField::LikelihoodField(const OccupancyGrid& grid,
                                  const std::vector<Point2D>& points_in_map,
                                  double margin_m,
                                  const LikelihoodFieldOptions& options)
-    : LikelihoodField(grid, options) {
+    : LikelihoodField(grid, points_in_map, margin_m,
+                      std::make_shared<const LikelihoodModel>(
+                          grid.options().resolution_m, options)) {}
+
+LikelihoodField::LikelihoodField(const OccupancyGrid& grid,
+                                 const std::vector<Point2D>& points_in_map,
+                                 double margin_m,
+                                 std::shared_ptr<const LikelihoodModel> model)
+    : LikelihoodField(grid, std::move(model)) {
+  FillNear(grid, points_in_map, margin_m);
+}
+
+void LikelihoodField::FillNear(const OccupancyGrid& grid,
+                               const std::vector<Point2D>& points_in_map,
+                               double margin_m) {
   double min_x = std::numeric_limits<double>::infinity(), min_y = min_x;
   double max_x = -min_x, max_y = -min_x;
   for (const Point2D& p : points_in_map) {
@@ -107,18 +123,16 @@ bool LikelihoodField::SetWindow(const CellIndex& lo, const CellIndex& hi) {
 
 void LikelihoodField::Fill(const OccupancyGrid& grid, int64_t x0, int64_t y0,
                            int64_t x1, int64_t y1) {
-  const int64_t k = 2 * reach_ + 1;
   // Walls just outside the part still shape the field inside it.
   grid.ForEachOccupied(
       {origin_x_ + x0 - reach_, origin_y_ + y0 - reach_},
       {origin_x_ + x1 + reach_, origin_y_ + y1 + reach_},
-      options_.occupied_probability, [&](const CellIndex& c) {
+      model_->options().occupied_probability, [&](const CellIndex& c) {
         walls_++;
         const int64_t cx = c.x - origin_x_, cy = c.y - origin_y_;
         for (int64_t y = std::max(y0, cy - reach_);
              y <= std::min(y1, cy + reach_); ++y) {
-          const float* krow = &kernel_[static_cast<std::size_t>(
-              (y - cy + reach_) * k + reach_)];
+          const float* krow = model_->KernelRow(y - cy);
           float* row = &field_[static_cast<std::size_t>(y * width_)];
           for (int64_t x = std::max(x0, cx - reach_);
                x <= std::min(x1, cx + reach_); ++x) {
@@ -157,11 +171,7 @@ double LikelihoodField::At(double x_m, double y_m) const {
 }
 
 double LikelihoodField::LogAt(double x_m, double y_m) const {
-  const double t = std::clamp(At(x_m, y_m), 0.0, 1.0) * kLogTableSize;
-  const int i = std::min(static_cast<int>(t), kLogTableSize - 1);
-  const double a = t - i;
-  return (1 - a) * log_table_[static_cast<std::size_t>(i)] +
-         a * log_table_[static_cast<std::size_t>(i + 1)];
+  return model_->LogOf(At(x_m, y_m));
 }
 
 double LikelihoodField::LogLikelihood(

@@ -7,8 +7,10 @@
 #ifndef CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 #define CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "mapping/grid/occupancy_grid.h"
@@ -28,10 +30,49 @@ struct LikelihoodFieldOptions {
   double z_rand = 0.05;
 };
 
+// What every field of one map resolution and one set of options shares: the
+// kernel splatted around each wall cell and the table of log(z_hit f +
+// z_rand). Immutable; build it once (RbpfSlam does, per filter) rather than
+// once per particle and scan. Cost: (6 sigma / resolution)^2 exp and 1025
+// log.
+class LikelihoodModel {
+ public:
+  LikelihoodModel(double resolution_m, const LikelihoodFieldOptions& options);
+
+  const LikelihoodFieldOptions& options() const { return options_; }
+  double resolution_m() const { return resolution_m_; }
+  // Kernel radius in cells (3 sigma).
+  int64_t reach() const { return reach_; }
+  // The field value at offset (dx, dy) cells from a wall cell, |d| <= reach.
+  const float* KernelRow(int64_t dy) const {
+    return &kernel_[static_cast<std::size_t>((dy + reach_) * (2 * reach_ + 1) +
+                                             reach_)];
+  }
+  // log(z_hit f + z_rand) for f in [0, 1], linearly interpolated from the
+  // table: scoring then needs no log per beam (the matcher's hot path), and
+  // the error is under 1e-6.
+  double LogOf(double f) const {
+    const double t = std::clamp(f, 0.0, 1.0) * kLogTableSize;
+    const int i = std::min(static_cast<int>(t), kLogTableSize - 1);
+    const double a = t - i;
+    return (1 - a) * log_table_[static_cast<std::size_t>(i)] +
+           a * log_table_[static_cast<std::size_t>(i + 1)];
+  }
+
+ private:
+  static constexpr int kLogTableSize = 1024;
+  LikelihoodFieldOptions options_;
+  double resolution_m_;
+  int64_t reach_;
+  std::vector<float> kernel_;  // (2 reach + 1)^2 field values.
+  std::array<float, kLogTableSize + 1> log_table_;
+};
+
 class LikelihoodField {
  public:
   // The field of 'grid' over the box [min_x_m, max_x_m] x [min_y_m, max_y_m]
-  // (map frame). Cost: O(cells in the box + walls x (3 sigma / resolution)^2).
+  // (map frame). Cost: O(cells in the box + walls x (3 sigma / resolution)^2)
+  // plus building a LikelihoodModel.
   LikelihoodField(const OccupancyGrid& grid, double min_x_m, double min_y_m,
                   double max_x_m, double max_y_m,
                   const LikelihoodFieldOptions& options);
@@ -42,6 +83,10 @@ class LikelihoodField {
   LikelihoodField(const OccupancyGrid& grid,
                   const std::vector<Point2D>& points_in_map, double margin_m,
                   const LikelihoodFieldOptions& options);
+  // The same with a shared model, which must be of the grid's resolution.
+  LikelihoodField(const OccupancyGrid& grid,
+                  const std::vector<Point2D>& points_in_map, double margin_m,
+                  std::shared_ptr<const LikelihoodModel> model);
 
   // exp(-d^2 / 2 sigma^2) for the distance d to the nearest wall (0 beyond
   // 3 sigma or outside the window), bilinearly interpolated between cell
@@ -60,7 +105,9 @@ class LikelihoodField {
 
  private:
   LikelihoodField(const OccupancyGrid& grid,
-                  const LikelihoodFieldOptions& options);
+                  std::shared_ptr<const LikelihoodModel> model);
+  void FillNear(const OccupancyGrid& grid,
+                const std::vector<Point2D>& points_in_map, double margin_m);
   // Sizes the (zeroed) field to cells lo..hi; false if that is empty.
   bool SetWindow(const CellIndex& lo, const CellIndex& hi);
   // Splats the walls near window cells x0..x1, y0..y1 into them.
@@ -71,13 +118,9 @@ class LikelihoodField {
   static constexpr int64_t kBlockCells = 16;
   static constexpr int64_t kMaxWindowCells = int64_t{4000} * 4000;
 
-  LikelihoodFieldOptions options_;
-  double resolution_m_;
+  std::shared_ptr<const LikelihoodModel> model_;
   double inv_resolution_;
-  int64_t reach_;              // Kernel radius, cells (3 sigma).
-  std::vector<float> kernel_;  // (2 reach + 1)^2 field values.
-  static constexpr int kLogTableSize = 1024;
-  std::array<float, kLogTableSize + 1> log_table_;
+  int64_t reach_;                        // Kernel radius, cells (3 sigma).
   int64_t origin_x_ = 0, origin_y_ = 0;  // Cell index of window cell (0, 0).
   int64_t width_ = 0, height_ = 0;
   std::vector<float> field_;

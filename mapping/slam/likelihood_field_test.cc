@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "mapping/testing/synthetic_world.h"
 
@@ -67,7 +68,7 @@ TEST(LikelihoodFieldTest, AroundPointsItIsTheBoxFieldNearThem) {
   const OccupancyGrid map = RoomMap({3, 4, 0});
   const LikelihoodField box(map, -1, -1, 11, 9, {});
   const std::vector<Point2D> points = {{10.0, 6.0}, {10.0, 6.5}, {5.0, 0.0}};
-  const LikelihoodField near(map, points, 0.5, {});
+  const LikelihoodField near(map, points, 0.5, LikelihoodFieldOptions{});
   ASSERT_FALSE(near.empty());
   // (Within a cell of the margin: interpolation reaches one cell out.)
   for (double dx = -0.45; dx <= 0.45; dx += 0.05) {
@@ -82,8 +83,39 @@ TEST(LikelihoodFieldTest, AroundPointsItIsTheBoxFieldNearThem) {
   EXPECT_GT(box.At(0.025, 4.0), 0.5);
   EXPECT_EQ(near.At(0.025, 4.0), 0.0);
   // No finite point: an empty field.
-  const LikelihoodField none(map, {{NAN, 1.0}}, 0.5, {});
+  const LikelihoodField none(map, {{NAN, 1.0}}, 0.5, LikelihoodFieldOptions{});
   EXPECT_TRUE(none.empty());
+}
+
+// A model shared between fields (as the filter shares one between its
+// particles) gives what a field's own model gives, and its table of logs
+// matches log(z_hit f + z_rand).
+TEST(LikelihoodFieldTest, ASharedModelGivesTheSameField) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  LikelihoodFieldOptions options;
+  options.sigma_m = 0.08;
+  options.z_rand = 0.1;
+  options.z_hit = 0.9;
+  const auto model = std::make_shared<const LikelihoodModel>(
+      map.options().resolution_m, options);
+  const std::vector<Point2D> points = {{10.0, 6.0}, {6.5, 3.0}, {0.0, 2.0}};
+  const LikelihoodField own(map, points, 0.5, options);
+  const LikelihoodField first(map, points, 0.5, model);
+  const LikelihoodField second(map, {{10.0, 6.0}}, 0.5, model);
+  for (double x = 9.5; x <= 10.5; x += 0.07) {
+    for (double y = 5.5; y <= 6.5; y += 0.07) {
+      EXPECT_EQ(first.At(x, y), own.At(x, y));
+      EXPECT_EQ(second.At(x, y), own.At(x, y));
+      EXPECT_EQ(first.LogAt(x, y), own.LogAt(x, y));
+    }
+  }
+  for (double f = 0; f <= 1.0; f += 0.013) {
+    EXPECT_NEAR(model->LogOf(f), std::log(0.9 * f + 0.1), 1e-5) << f;
+  }
+  // 8 cm sigma on 5 cm cells: the kernel reaches ceil(0.24 / 0.05) cells.
+  EXPECT_EQ(model->reach(), 5);
+  EXPECT_FLOAT_EQ(model->KernelRow(0)[0], 1.0f);
+  EXPECT_NEAR(model->KernelRow(0)[2], std::exp(-0.01 / (2 * 0.0064)), 1e-6);
 }
 
 // The scan seen from the true pose scores best, and the hill climb gets

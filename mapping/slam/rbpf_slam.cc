@@ -27,6 +27,8 @@ RbpfSlam::RbpfSlam(const RbpfOptions& options)
   options_.particles = std::max(1, options_.particles);
   options_.grid.max_insert_range_m =
       std::min(options_.grid.max_insert_range_m, options_.max_range_m);
+  likelihood_model_ = std::make_shared<const LikelihoodModel>(
+      options_.grid.resolution_m, options_.likelihood);
 }
 
 Pose2D RbpfSlam::MotionSinceLastProcessed(const std::vector<Point2D>& points,
@@ -89,7 +91,7 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
     constexpr double kMarginM = 0.5;
     const LikelihoodField field(particle.map,
                                 TransformPoints(predicted, match_points),
-                                kMarginM, options_.likelihood);
+                                kMarginM, likelihood_model_);
     Pose2D pose = predicted;
     if (!field.empty()) {
       const HillClimbResult best =

@@ -21,6 +21,7 @@
 #define CANARY_MAPPING_SLAM_RBPF_SLAM_H_
 
 #include <cstdint>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -103,6 +104,8 @@ class RbpfSlam {
   void Resample();
 
   RbpfOptions options_;
+  // Shared by every particle's field (kernel and log table).
+  std::shared_ptr<const LikelihoodModel> likelihood_model_;
   std::mt19937_64 rng_;
   std::vector<Particle> particles_;
   std::size_t best_ = 0;  // The particle with the highest weight.

@@ -38,10 +38,13 @@ constexpr const char* kUsage =
     "                   [--resolution M] [--max-range M] [--relations FILE]\n"
     "                   [--ground-truth FILE] [--log-duration S]\n"
     "                   [--linear-update M] [--angular-update RAD] [--no-icp]\n"
-    "                   [--motion-noise A1,A2,A3,A4] [--quiet]\n"
+    "                   [--clear-grazing] [--motion-noise A1,A2,A3,A4]\n"
+    "                   [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
+    "  --clear-grazing      rays that graze a wall clear free space to their\n"
+    "                       end (default: not beside the wall; comparison)\n"
     "  --relations FILE     score with Kuemmerle et al. 2009 relations\n"
     "                       (t1 t2 x y z roll pitch yaw; IPC timestamps);\n"
     "                       repeat it to score several files apart\n"
@@ -71,6 +74,10 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     }
     if (k == "--no-icp") {
       a->slam.icp_odometry = false;
+      continue;
+    }
+    if (k == "--clear-grazing") {
+      a->slam.grid.keep_grazing_walls = false;
       continue;
     }
     if (i + 1 >= argc) {
