@@ -1,6 +1,7 @@
 add_library(canary_mapping
   evaluation/relation_metric.cc
   gas/gas_alarm_rules.cc
+  grid/map_export.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
   scan_matching/icp_2d.cc
@@ -16,14 +17,17 @@ target_link_libraries(canary_mapping PUBLIC canary_common Eigen3::Eigen PRIVATE 
 # The rest of a Release build is -O2 (top CMakeLists.txt).
 target_compile_options(canary_mapping PRIVATE $<$<CONFIG:Release>:-O3>)
 
+# Synthetic worlds and scans for tests (here and in server/).
+add_library(canary_mapping_testing STATIC testing/synthetic_world.cc)
+target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canary_warnings)
+
 canary_add_test(NAME mapping_test
   SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc
-          grid/occupancy_grid_test.cc
+          grid/map_export_test.cc grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc
           slam/likelihood_field_test.cc slam/rbpf_slam_test.cc
-          testing/synthetic_world.cc
-  LIBS canary_mapping)
+  LIBS canary_mapping canary_mapping_testing)
 
 # canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,
 # images), so it is not part of the library.

@@ -224,6 +224,82 @@ std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
   return out;
 }
 
+std::vector<TileIndex> OccupancyGrid::TilesChangedSince(
+    const OccupancyGrid& earlier) const {
+  std::vector<TileIndex> out;
+  for (const auto& [index, tile] : tiles_) {
+    auto it = earlier.tiles_.find(index);
+    if (it == earlier.tiles_.end() || it->second != tile) out.push_back(index);
+  }
+  for (const auto& [index, tile] : earlier.tiles_) {
+    if (!tiles_.contains(index)) out.push_back(index);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+OccupancyGrid OccupancyGrid::CopyOfTiles(
+    const std::vector<TileIndex>& tiles) const {
+  OccupancyGrid out(options_);
+  for (const TileIndex& index : tiles) {
+    if (const Tile* t = FindTile(index))
+      out.tiles_.emplace(index, std::make_shared<Tile>(*t));
+  }
+  return out;
+}
+
+bool OccupancyGrid::ApplyPatch(OccupancyGrid&& patch,
+                               const std::vector<TileIndex>& removed) {
+  if (patch.options_.tile_cells != options_.tile_cells) return false;
+  cached_tile_ = nullptr;  // It may be one of those replaced or dropped.
+  cached_index_ = {INT64_MIN, INT64_MIN};
+  for (const TileIndex& index : removed) {
+    tiles_.erase(index);
+    dirty_.insert(index);
+  }
+  for (auto& [index, tile] : patch.tiles_) {
+    tiles_[index] = std::move(tile);
+    dirty_.insert(index);
+  }
+  patch.tiles_.clear();
+  return true;
+}
+
+bool OccupancyGrid::SetTileToSum(
+    const TileIndex& index, const std::vector<const OccupancyGrid*>& sources) {
+  std::vector<const Tile*> parts;
+  for (const OccupancyGrid* g : sources) {
+    if (g->options_.tile_cells != options_.tile_cells) return false;
+    if (const Tile* t = g->FindTile(index)) parts.push_back(t);
+  }
+  cached_tile_ = nullptr;
+  cached_index_ = {INT64_MIN, INT64_MIN};
+  if (parts.empty()) {
+    tiles_.erase(index);
+    dirty_.insert(index);
+    return true;
+  }
+  if (!tiles_.contains(index) &&
+      static_cast<int>(tiles_.size()) >= options_.max_tiles) {
+    return false;
+  }
+  const std::size_t n =
+      static_cast<std::size_t>(options_.tile_cells) * options_.tile_cells;
+  auto sum = std::make_shared<Tile>(
+      Tile{std::vector<float>(n, 0.0f), std::vector<uint8_t>(n, 0)});
+  for (const Tile* t : parts) {
+    for (std::size_t i = 0; i < n; ++i) {
+      sum->log_odds[i] += t->log_odds[i];
+      sum->observed[i] |= t->observed[i];
+    }
+  }
+  for (float& l : sum->log_odds)
+    l = std::clamp(l, min_log_odds_, max_log_odds_);
+  tiles_[index] = std::move(sum);
+  dirty_.insert(index);
+  return true;
+}
+
 std::vector<TileIndex> OccupancyGrid::AllTiles() const {
   std::vector<TileIndex> out;
   out.reserve(tiles_.size());

@@ -102,6 +102,28 @@ class OccupancyGrid {
   std::vector<TileIndex> TakeDirtyTiles();
   std::vector<TileIndex> AllTiles() const;
 
+  // Handing a map to another thread in pieces (the station's SLAM worker to
+  // its pipeline). Tiles of this grid or of 'earlier' that may differ
+  // between the two: in one only, or not the same shared tile. 'earlier' is
+  // a copy of this grid taken before, so unchanged tiles are still shared
+  // and a written one was copied on write. Same thread only. O(tiles).
+  std::vector<TileIndex> TilesChangedSince(const OccupancyGrid& earlier) const;
+  // A grid with deep copies of those of 'tiles' this grid has (the rest are
+  // left out). It shares nothing with this one, so it may be moved to
+  // another thread. Cost: O(tiles x cells).
+  OccupancyGrid CopyOfTiles(const std::vector<TileIndex>& tiles) const;
+  // Takes each tile of 'patch' in place of its own and drops the tiles in
+  // 'removed'; both become dirty (a dropped tile reads unknown). False, and
+  // nothing changed, when the tile sizes differ.
+  bool ApplyPatch(OccupancyGrid&& patch, const std::vector<TileIndex>& removed);
+  // Tile 'index' becomes the sum of that tile's log-odds in 'sources'
+  // (clamped to this grid's limits; observed where any source observed), or
+  // is dropped when no source has it. Marks it dirty. Merges robots' maps of
+  // one site. False when the tile budget is spent or a source's tile size
+  // differs. Cost: O(sources x cells).
+  bool SetTileToSum(const TileIndex& index,
+                    const std::vector<const OccupancyGrid*>& sources);
+
   const OccupancyGridOptions& options() const { return options_; }
   std::size_t tile_count() const { return tiles_.size(); }
   // Tiles this grid shares with a copy (or a copy's copy).

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -141,6 +142,87 @@ TEST(OccupancyGridTest, CopiesShareTilesUntilEitherSideWrites) {
   EXPECT_GT(c.shared_tile_count(), 0u);
   // The copy's changes are its own to report.
   EXPECT_FALSE(c.TakeDirtyTiles().empty());
+}
+
+// What the station's SLAM worker does each time it publishes: the tiles
+// changed since its last copy go over as deep copies, and the receiving map
+// then equals the sender's, tile for tile.
+TEST(OccupancyGridTest, PatchesCarryExactlyTheChangedTiles) {
+  OccupancyGrid sender({});
+  OccupancyGrid receiver({});
+  OccupancyGrid published = sender;  // Empty: everything is new.
+  sender.InsertScan({0, 0, 0}, WallAhead(4.0));
+  auto changed = sender.TilesChangedSince(published);
+  EXPECT_EQ(changed, sender.AllTiles());
+  ASSERT_TRUE(receiver.ApplyPatch(sender.CopyOfTiles(changed), {}));
+  published = sender;
+  EXPECT_TRUE(sender.TilesChangedSince(published).empty());
+  EXPECT_EQ(receiver.AllTiles(), sender.AllTiles());
+  // A patch is a deep copy: writing the sender does not reach the receiver.
+  const double before = *receiver.ProbabilityAt(4.01, 0.0);
+  for (int i = 0; i < 5; ++i) sender.InsertScan({0, 0, 0}, WallAhead(4.0));
+  EXPECT_DOUBLE_EQ(*receiver.ProbabilityAt(4.01, 0.0), before);
+  // Only the tiles the new scans touched, which include the wall's.
+  changed = sender.TilesChangedSince(published);
+  const TileIndex wall = sender.TileOf(sender.CellOf(4.01, 0.0));
+  EXPECT_NE(std::find(changed.begin(), changed.end(), wall), changed.end());
+  receiver.TakeDirtyTiles();
+  ASSERT_TRUE(receiver.ApplyPatch(sender.CopyOfTiles(changed), {}));
+  EXPECT_EQ(receiver.TakeDirtyTiles(), changed);
+  for (const TileIndex& t : sender.AllTiles())
+    EXPECT_EQ(receiver.TileBytes(t), sender.TileBytes(t));
+  // A tile the sender no longer has (another particle became the best) is
+  // listed too, and the receiver drops it.
+  OccupancyGrid other({});
+  other.InsertScan({0, 0, 0}, WallAhead(2.0));
+  const auto gone = other.TilesChangedSince(sender);
+  EXPECT_FALSE(gone.empty());
+  std::vector<TileIndex> removed;
+  for (const TileIndex& t : gone)
+    if (other.TileBytes(t) == OccupancyGrid({}).TileBytes(t))
+      removed.push_back(t);
+  ASSERT_FALSE(removed.empty());
+  ASSERT_TRUE(receiver.ApplyPatch(other.CopyOfTiles(gone), removed));
+  for (const TileIndex& t : removed)
+    EXPECT_EQ(receiver.TileBytes(t), OccupancyGrid({}).TileBytes(t));
+  // Tile sizes must agree.
+  OccupancyGridOptions coarse;
+  coarse.tile_cells = 32;
+  EXPECT_FALSE(receiver.ApplyPatch(OccupancyGrid(coarse), {}));
+}
+
+// Two robots' maps of one site add up in log-odds: a wall both saw is more
+// certain than in either, a cell only one saw keeps its value.
+TEST(OccupancyGridTest, SummedTilesMergeTwoMaps) {
+  OccupancyGrid a({}), b({}), site({});
+  a.InsertScan({0, 0, 0}, WallAhead(4.0));
+  b.InsertScan({0, 0, 0}, WallAhead(4.0));
+  b.InsertScan({0, 0, M_PI}, WallAhead(2.0));
+  std::vector<TileIndex> tiles = b.AllTiles();
+  for (const TileIndex& t : a.AllTiles()) tiles.push_back(t);
+  for (const TileIndex& t : tiles) ASSERT_TRUE(site.SetTileToSum(t, {&a, &b}));
+  EXPECT_GT(*site.ProbabilityAt(4.01, 0.0), *a.ProbabilityAt(4.01, 0.0));
+  EXPECT_DOUBLE_EQ(*site.ProbabilityAt(-2.01, 0.0),
+                   *b.ProbabilityAt(-2.01, 0.0));
+  EXPECT_LT(*site.ProbabilityAt(2.0, 0.0), *a.ProbabilityAt(2.0, 0.0));
+  // Clamped like any cell.
+  OccupancyGridOptions options;
+  for (int i = 0; i < 20; ++i) a.InsertScan({0, 0, 0}, WallAhead(4.0));
+  const TileIndex wall = a.TileOf(a.CellOf(4.01, 0.0));
+  ASSERT_TRUE(site.SetTileToSum(wall, {&a, &a, &a}));
+  EXPECT_NEAR(*site.ProbabilityAt(4.01, 0.0), options.max_probability, 1e-6);
+  // No source has it: the tile goes.
+  OccupancyGrid empty({});
+  ASSERT_TRUE(site.SetTileToSum(wall, {&empty}));
+  EXPECT_FALSE(site.ProbabilityAt(4.01, 0.0).has_value());
+  // The budget holds.
+  options.max_tiles = 1;
+  OccupancyGrid small(options);
+  const auto b_tiles = b.AllTiles();
+  ASSERT_GE(b_tiles.size(), 2u);
+  EXPECT_TRUE(small.SetTileToSum(b_tiles[0], {&b}));
+  EXPECT_FALSE(small.SetTileToSum(b_tiles[1], {&b}));
+  EXPECT_EQ(small.tile_count(), 1u);
 }
 
 TEST(OccupancyGridTest, TileBudgetBoundsMemory) {

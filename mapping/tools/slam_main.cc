@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "mapping/evaluation/relation_metric.h"
+#include "mapping/grid/map_export.h"
 #include "mapping/sensor/carmen_log.h"
 #include "mapping/slam/rbpf_slam.h"
 
@@ -171,40 +172,6 @@ Json ScoreJson(const RelationScore& s) {
           {"rotation_deg", stats(s.rotation_deg)},
           {"translation_sq_m2", stats(s.translation_sq_m2)},
           {"rotation_sq_deg2", stats(s.rotation_sq_deg2)}};
-}
-
-// The map as an image, row 0 at the top (highest y), ROS map_server values:
-// 0 occupied, 254 free, 205 unknown. 'origin' gets the map frame position
-// of the lower-left pixel.
-cv::Mat MapImage(const OccupancyGrid& map, double* origin_x, double* origin_y) {
-  const auto tiles = map.AllTiles();
-  if (tiles.empty()) return {};
-  const int64_t n = map.options().tile_cells;
-  int64_t tx0 = tiles[0].x, tx1 = tx0, ty0 = tiles[0].y, ty1 = ty0;
-  for (const auto& t : tiles) {
-    tx0 = std::min(tx0, t.x);
-    tx1 = std::max(tx1, t.x);
-    ty0 = std::min(ty0, t.y);
-    ty1 = std::max(ty1, t.y);
-  }
-  const int width = static_cast<int>((tx1 - tx0 + 1) * n);
-  const int height = static_cast<int>((ty1 - ty0 + 1) * n);
-  cv::Mat image(height, width, CV_8UC1, cv::Scalar(205));
-  for (const auto& t : tiles) {
-    const auto bytes = map.TileBytes(t);  // Percent, row 0 = lowest y.
-    for (int64_t ly = 0; ly < n; ++ly) {
-      const int row = height - 1 - static_cast<int>((t.y - ty0) * n + ly);
-      for (int64_t lx = 0; lx < n; ++lx) {
-        const uint8_t b = bytes[static_cast<std::size_t>(ly * n + lx)];
-        if (b == OccupancyGrid::kUnknownByte) continue;
-        const int col = static_cast<int>((t.x - tx0) * n + lx);
-        image.at<uint8_t>(row, col) = b >= 65 ? 0 : b <= 20 ? 254 : 205;
-      }
-    }
-  }
-  *origin_x = static_cast<double>(tx0 * n) * map.options().resolution_m;
-  *origin_y = static_cast<double>(ty0 * n) * map.options().resolution_m;
-  return image;
 }
 
 // One pose per scan: the best particle's pose at each processed scan, and
@@ -367,15 +334,17 @@ int main(int argc, char** argv) {
       traj << p.t_s << " " << p.pose.x_m << " " << p.pose.y_m << " "
            << p.pose.yaw_rad << "\n";
   }
-  double origin_x = 0, origin_y = 0;
-  const cv::Mat image = MapImage(slam.BestMap(), &origin_x, &origin_y);
-  if (!image.empty()) {
-    cv::imwrite((out / "map.pgm").string(), image);
-    cv::imwrite((out / "map.png").string(), image);
+  if (auto image = RenderMapServerImage(slam.BestMap())) {
+    std::ofstream pgm(out / "map.pgm", std::ios::binary);
+    WritePgm(*image, pgm);
     std::ofstream yaml(out / "map.yaml");
-    yaml << "image: map.pgm\nresolution: " << args.slam.grid.resolution_m
-         << "\norigin: [" << origin_x << ", " << origin_y
-         << ", 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
+    WriteMapServerYaml(*image, "map.pgm", yaml);
+    cv::imwrite(
+        (out / "map.png").string(),
+        cv::Mat(image->height, image->width, CV_8UC1, image->pixels.data()));
+  } else {
+    std::cerr << "canary-slam: no map written: " << image.error().message
+              << "\n";
   }
   const RbpfStats& st = slam.stats();
   Json summary = {
