@@ -2,6 +2,7 @@ add_library(canary_server
   api/json_views.cc
   api/routes.cc
   app/config.cc
+  app/slam_worker.cc
   app/station.cc
   app/traffic_capture.cc
   auth/auth_service.cc
@@ -28,6 +29,6 @@ target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJ
 target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
-  SOURCES app/config_test.cc api/json_views_test.cc api/routes_test.cc
-          auth/auth_service_test.cc
-  LIBS canary_server)
+  SOURCES app/config_test.cc app/slam_worker_test.cc api/json_views_test.cc
+          api/routes_test.cc auth/auth_service_test.cc
+  LIBS canary_server canary_mapping_testing)

@@ -129,13 +129,19 @@ export class RobotList {
     const x = el('span');
     const y = el('span');
     const yaw = el('div', 'sub');
-    tdPose.append(el('span', 'lbl', 'x '), x, el('span', 'lbl', '  y '), y, yaw);
+    const source = el('span', 'badge source');
+    source.hidden = true;
+    const tum = el('a', 'tum', 'TUM');
+    tum.hidden = true;
+    tum.setAttribute('download', '');
+    tum.title = 'download the SLAM trajectory (TUM format: t x y z qx qy qz qw)';
+    tdPose.append(el('span', 'lbl', 'x '), x, el('span', 'lbl', '  y '), y, yaw, source, tum);
 
     const tdGas = el('td', 'gas');
 
     tr.append(tdId, tdLink, tdStatus, tdPose, tdGas);
     return {
-      tr, swatch, kind, badge, age, radio, clock, batt, fill, pct, mode, faults, x, y, yaw, tdGas,
+      tr, swatch, kind, badge, age, radio, clock, batt, fill, pct, mode, faults, x, y, yaw, source, tum, tdGas,
       gasKey: null, gasCells: new Map(),
     };
   }
@@ -171,6 +177,18 @@ export class RobotList {
     setText(row.x, r.pose ? fmtMetres(r.pose.x) : DASH);
     setText(row.y, r.pose ? fmtMetres(r.pose.y) : DASH);
     setText(row.yaw, r.pose ? `yaw ${fmtYawDeg(r.pose.yaw)}` : 'no odometry');
+    // Where the pose comes from: laser SLAM (and how far it corrected the odometry) or odometry.
+    const sl = r.slam;
+    setText(row.source, sl ? 'SLAM' : r.pose ? 'odometry' : '');
+    row.source.className = sl ? 'badge ok source' : 'badge unknown source';
+    row.source.hidden = !r.pose;
+    setAttr(tr, 'data-pose-source', sl ? 'slam' : r.pose ? 'odometry' : null);
+    setAttr(row.source, 'title', sl
+      ? `laser SLAM, ${sl.particles} particles, ${sl.processedScans} scans processed, N_eff ${isNum(sl.neff) ? sl.neff.toFixed(1) : '?'}; ` +
+        `odometry corrected by ${isNum(sl.correctionM) ? sl.correctionM.toFixed(2) : '?'} m, ${isNum(sl.correctionRad) ? fmtYawDeg(sl.correctionRad) : '?'}`
+      : 'dead reckoning (odometry and compass): no SLAM update yet');
+    row.tum.hidden = !sl;
+    setAttr(row.tum, 'href', sl ? `/api/robots/${encodeURIComponent(r.id)}/trajectory.tum` : null);
 
     const names = Object.keys(r.gas).sort();
     const key = names.join('\u0000');

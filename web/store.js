@@ -113,6 +113,17 @@ function cleanAck(a) {
 }
 
 // Flat [x0, y0, x1, y1, …] arrays: half the memory of [[x, y]] and fast to stroke.
+function cleanSlam(s) {
+  if (!s || typeof s !== 'object') return null;
+  return {
+    particles: num(s.particles),
+    processedScans: num(s.processed_scans),
+    neff: num(s.neff),
+    correctionM: num(s.correction_m),
+    correctionRad: num(s.correction_rad),
+  };
+}
+
 function appendPoints(robot, pts) {
   if (!Array.isArray(pts)) return 0;
   let added = 0;
@@ -269,7 +280,10 @@ export class Store {
   // Returns the robot entry, or null when the frame has no usable robot.
   applyRobot(m) {
     const r = this._upsertRobot(m.robot);
-    if (r) appendPoints(r, m.trail);
+    if (!r) return r;
+    // SLAM moved the past (a loop closed): the frame carries the whole trail.
+    if (m.trail_reset === true) r.trail.length = 0;
+    appendPoints(r, m.trail);
     return r;
   }
 
@@ -450,6 +464,7 @@ export class Store {
         clockOffsetS: null, // station clock − robot clock
         rttS: null,
         warnings: null,     // robot-side warnings stored
+        slam: null,         // its laser SLAM's state, once running
         trail: [],
         box: emptyBox(),
         colour: this.colourOf(id),
@@ -474,6 +489,7 @@ export class Store {
     if ('clock_offset_s' in src) r.clockOffsetS = num(src.clock_offset_s);
     if ('rtt_s' in src) r.rttS = num(src.rtt_s);
     if ('warnings' in src) r.warnings = num(src.warnings);
+    if ('slam' in src) r.slam = cleanSlam(src.slam);
     return r;
   }
 }

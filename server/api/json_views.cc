@@ -61,6 +61,16 @@ Json RobotJson(const RobotView& r) {
   } else {
     j["status"] = nullptr;
   }
+  if (r.slam) {
+    j["slam"] = {{"particles", r.slam->particles},
+                 {"processed_scans", r.slam->processed_scans},
+                 {"resamplings", r.slam->resamplings},
+                 {"neff", Round(r.slam->neff, 10)},
+                 {"correction_m", Round(r.slam->correction_m, 1000)},
+                 {"correction_rad", Round(r.slam->correction_rad, 1000)}};
+  } else {
+    j["slam"] = nullptr;
+  }
   if (r.imu) {
     j["imu"] = {{"angular_velocity_radps", r.imu->angular_velocity_radps},
                 {"linear_acceleration_mps2", r.imu->linear_acceleration_mps2}};

@@ -51,6 +51,17 @@ struct RobotView {
   uint64_t messages_accepted = 0;
   uint64_t duplicates = 0;  // Resent messages the station already had.
   std::map<std::string, uint64_t> rejected_by_code;  // Error code -> count.
+  // Its laser SLAM, once the filter has processed a scan.
+  struct Slam {
+    int particles = 0;
+    uint64_t processed_scans = 0;
+    uint64_t resamplings = 0;
+    double neff = 0;  // Effective sample size after the last update.
+    // How far the map pose is from the odometry's now.
+    double correction_m = 0;
+    double correction_rad = 0;
+  };
+  std::optional<Slam> slam;
 };
 
 nlohmann::json RobotJson(const RobotView& robot);

@@ -35,6 +35,12 @@ constexpr ApiRoute kApiRoutes[] = {
     {RouteId::kChangeUser, verb::post, "/api/users/{}", Access::kAdmin,
      "change role, password, disable or unlock an account"},
     {RouteId::kAudit, verb::get, "/api/audit", Access::kAdmin, "the audit log"},
+    {RouteId::kOccupancyPgm, verb::get, "/api/maps/occupancy.pgm",
+     Access::kViewer, "the site map as a ROS map_server image"},
+    {RouteId::kOccupancyYaml, verb::get, "/api/maps/occupancy.yaml",
+     Access::kViewer, "the map_server YAML for occupancy.pgm"},
+    {RouteId::kTrajectoryTum, verb::get, "/api/robots/{}/trajectory.tum",
+     Access::kViewer, "a robot's SLAM trajectory in the TUM text format"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

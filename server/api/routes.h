@@ -34,6 +34,9 @@ enum class RouteId {
   kCreateUser,
   kChangeUser,
   kAudit,
+  kOccupancyPgm,
+  kOccupancyYaml,
+  kTrajectoryTum,
 };
 
 struct ApiRoute {

@@ -56,10 +56,10 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   if (root.is_discarded() || !root.is_object()) {
     return MakeError("bad_config", "config file is not a JSON object");
   }
-  if (auto s = CheckKeys(
-          root,
-          {"listen", "db", "web", "site", "grid", "thresholds", "compass_gain"},
-          "");
+  if (auto s = CheckKeys(root,
+                         {"listen", "db", "web", "site", "grid", "slam",
+                          "thresholds", "compass_gain"},
+                         "");
       !s) {
     return s;
   }
@@ -132,6 +132,46 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       if (*t < 1 || *t > 1e6)
         return MakeError("bad_config", "grid.max_tiles must be 1..1e6");
       config->grid.max_tiles = static_cast<int>(*t);
+    }
+  }
+  if (root.contains("slam")) {
+    const Json& slam = root["slam"];
+    if (!slam.is_object())
+      return MakeError("bad_config", "slam must be an object");
+    if (auto s = CheckKeys(slam,
+                           {"enabled", "particles", "seed", "linear_update_m",
+                            "angular_update_rad"},
+                           "slam.");
+        !s) {
+      return s;
+    }
+    if (slam.contains("enabled")) {
+      if (!slam["enabled"].is_boolean())
+        return MakeError("bad_config", "slam.enabled must be true or false");
+      config->slam_enabled = slam["enabled"].get<bool>();
+    }
+    struct Range {
+      const char* key;
+      double min, max;
+    };
+    for (const Range& r : {Range{"particles", 1, 500}, Range{"seed", 0, 1e15},
+                           Range{"linear_update_m", 0.01, 10},
+                           Range{"angular_update_rad", 0.01, 3.2}}) {
+      if (!slam.contains(r.key)) continue;
+      auto v = NumberField(slam, r.key, "slam");
+      if (!v) return Unexpected{v.error()};
+      if (*v < r.min || *v > r.max) {
+        std::ostringstream m;
+        m << "slam." << r.key << " must be " << r.min << ".." << r.max;
+        return MakeError("bad_config", m.str());
+      }
+      const std::string key = r.key;
+      if (key == "particles")
+        config->slam.slam.particles = static_cast<int>(*v);
+      if (key == "seed") config->slam.slam.seed = static_cast<uint64_t>(*v);
+      if (key == "linear_update_m") config->slam.slam.linear_update_m = *v;
+      if (key == "angular_update_rad")
+        config->slam.slam.angular_update_rad = *v;
     }
   }
   if (root.contains("thresholds")) {

@@ -13,6 +13,7 @@
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
+#include "server/app/slam_worker.h"
 
 namespace canary::server {
 
@@ -30,6 +31,10 @@ struct StationConfig {
   std::vector<mapping::GasThresholds> thresholds =
       mapping::DefaultGasThresholds();
   mapping::OccupancyGridOptions grid;
+  // Laser SLAM per ground robot (its grid options are 'grid'); off, scans
+  // go into the map at their odometry poses.
+  bool slam_enabled = true;
+  SlamWorkerOptions slam;
   mapping::OdometryCompassFusionOptions pose_fusion;
   int network_threads = 1;
   bool verbose = false;

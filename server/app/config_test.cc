@@ -103,5 +103,26 @@ TEST(ConfigTest, JsonErrorsAreSpecific) {
   EXPECT_FALSE(ApplyConfigJson("not json", &c).has_value());
 }
 
+TEST(ConfigTest, SlamIsOnByDefaultAndConfigurable) {
+  StationConfig c;
+  EXPECT_TRUE(c.slam_enabled);
+  EXPECT_EQ(c.slam.slam.particles, 30);
+  ASSERT_TRUE(
+      ApplyConfigJson(
+          R"({"slam":{"particles":50,"seed":7,"linear_update_m":1}})", &c)
+          .has_value());
+  EXPECT_EQ(c.slam.slam.particles, 50);
+  EXPECT_EQ(c.slam.slam.seed, 7u);
+  EXPECT_DOUBLE_EQ(c.slam.slam.linear_update_m, 1.0);
+  ASSERT_TRUE(ApplyConfigJson(R"({"slam":{"enabled":false}})", &c).has_value());
+  EXPECT_FALSE(c.slam_enabled);
+  auto zero = ApplyConfigJson(R"({"slam":{"particles":0}})", &c);
+  ASSERT_FALSE(zero.has_value());
+  EXPECT_NE(zero.error().message.find("slam.particles must be 1..500"),
+            std::string::npos);
+  EXPECT_FALSE(ApplyConfigJson(R"({"slam":{"enabled":1}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"slam":{"partcles":5}})", &c).has_value());
+}
+
 }  // namespace
 }  // namespace canary::server

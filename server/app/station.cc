@@ -3,9 +3,12 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 #include "common/logging.h"
 #include "common/security/token.h"
+#include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/traffic_capture.h"
 
@@ -26,6 +29,8 @@ constexpr int64_t kSnapshotCommands = 100;
 constexpr std::size_t kMaxTrajectoryPoints = 50'000;
 constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
 constexpr double kTrajectoryStepM = 0.05;
+// A SLAM update that moves a past trail point this far redraws the trail.
+constexpr double kTrailRedrawM = 0.05;
 constexpr auto kOdometryHistory = std::chrono::seconds(10);
 constexpr std::size_t kTilesPerFrame = 32;
 constexpr auto kHelloTimeout = std::chrono::seconds(10);
@@ -144,6 +149,24 @@ std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
   return std::stoll(std::string(*v));
 }
 
+// TUM RGB-D benchmark format: "timestamp tx ty tz qx qy qz qw" per line,
+// Unix seconds of the robot's clock (as in its own logs, so it lines up with
+// them and with any ground truth it records), metres, the yaw as a
+// quaternion about z.
+std::string TumTrajectory(const std::vector<mapping::StampedPose>& poses) {
+  std::ostringstream out;
+  out << "# canary SLAM trajectory: site frame, metres; timestamps from the "
+         "robot's clock\n# timestamp tx ty tz qx qy qz qw\n";
+  out << std::fixed;
+  for (const auto& p : poses) {
+    out << std::setprecision(6) << p.t_s << " " << std::setprecision(4)
+        << p.pose.x_m << " " << p.pose.y_m << " 0 0 0 " << std::setprecision(6)
+        << std::sin(p.pose.yaw_rad / 2) << " " << std::cos(p.pose.yaw_rad / 2)
+        << "\n";
+  }
+  return std::move(out).str();
+}
+
 }  // namespace
 
 Station::Station(StationConfig config, storage::StationStore store,
@@ -157,7 +180,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       tiles_timer_(pipeline_),
       stats_timer_(pipeline_),
       store_(std::move(store)),
-      grid_(config_.grid) {
+      grid_(config_.grid),
+      odometry_map_(config_.grid) {
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -176,6 +200,16 @@ void Station::Start() {
     CANARY_LOG(Warning) << *n
                         << " command(s) sent by the last run were never "
                            "answered: marked timeout";
+  }
+  if (config_.slam_enabled) {
+    SlamWorkerOptions options = config_.slam;
+    options.slam.grid = config_.grid;
+    slam_ = std::make_unique<SlamWorker>(options, [this](SlamUpdate update) {
+      net::post(pipeline_, [this, u = std::make_shared<SlamUpdate>(
+                                      std::move(update))]() mutable {
+        ApplySlamUpdate(std::move(*u));
+      });
+    });
   }
   ScheduleTimers();
   auth_thread_ = std::thread([this] {
@@ -271,6 +305,7 @@ std::size_t Station::open_websockets() const {
 }
 
 void Station::Stop() {
+  if (slam_) slam_->Stop();  // Its updates post to the pipeline.
   if (auth_thread_.joinable()) {
     auth_worker_guard_.reset();
     auth_thread_.join();
@@ -745,6 +780,10 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     robot.fusion.reset();
     robot.last_raw_odometry.reset();
     robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
+    // Its odometry starts afresh, so does its filter. The map it made
+    // stays: the new filter's tiles replace the old ones where they meet.
+    if (slam_) slam_->Reset(env.robot);
+    robot.map_from_odometry = {};
   }
   robot.boot_id = hello.boot_id;
   // A robot whose software restarted with saved state keeps its boot (and
@@ -831,16 +870,17 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
   const mapping::Pose2D fused =
       robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
-  const Pose3 pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
+  const Pose3 odometry_pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
+  const Pose3 pose = Corrected(robot, odometry_pose);
   robot.view.pose = pose;
   robot.dirty = true;
   if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {
     robot.odometry.clear();  // The robot's clock jumped back: start over.
   }
   if (!robot.odometry.empty() && robot.odometry.back().stamp == env.stamp) {
-    robot.odometry.back().pose = pose;
+    robot.odometry.back().pose = odometry_pose;
   } else {
-    robot.odometry.push_back({env.stamp, pose});
+    robot.odometry.push_back({env.stamp, odometry_pose});
   }
   if (robot.odometry.size() > kMaxOdometryHistory) robot.odometry.pop_front();
   while (robot.odometry.size() > 2 &&
@@ -848,6 +888,7 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
              kOdometryHistory) {
     robot.odometry.pop_front();
   }
+  if (robot.view.slam) return;  // The trajectory comes from the filter.
   const bool moved =
       robot.trajectory.empty() ||
       std::hypot(pose.x_m - robot.trajectory.back()[0],
@@ -861,8 +902,22 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   }
 }
 
+Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
+  const mapping::Pose2D p = mapping::Compose(
+      robot.map_from_odometry,
+      mapping::Pose2D{odometry.x_m, odometry.y_m, odometry.yaw_rad});
+  return {p.x_m, p.y_m, odometry.z_m, p.yaw_rad};
+}
+
 std::optional<Pose3> Station::PoseAt(const RobotState& robot,
                                      Time stamp) const {
+  const auto odometry = OdometryPoseAt(robot, stamp);
+  if (!odometry || robot.odometry.empty()) return odometry;
+  return Corrected(robot, *odometry);
+}
+
+std::optional<Pose3> Station::OdometryPoseAt(const RobotState& robot,
+                                             Time stamp) const {
   const auto& h = robot.odometry;
   if (h.empty()) return robot.view.pose;
   if (stamp <= h.front().stamp) return h.front().pose;
@@ -894,14 +949,101 @@ void Station::HandleScan(RobotState& robot,
     counters_.scans_shed++;
     return;
   }
+  // Ground robots map through SLAM; a flying robot's 2D scans go in at its
+  // odometry pose (no 2D SLAM for 3D motion).
+  if (slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
+    if (robot.odometry.empty()) {
+      counters_.scans_without_pose++;  // The filter needs odometry.
+      return;
+    }
+    // The filter wants raw motion: odometry, uncorrected.
+    const auto odometry = OdometryPoseAt(robot, msg.scan.stamp);
+    slam_->Submit(robot.view.id, msg.scan,
+                  {odometry->x_m, odometry->y_m, odometry->yaw_rad},
+                  ToUnixSeconds(msg.scan.stamp));
+    counters_.scans_inserted++;
+    return;
+  }
   const auto pose = PoseAt(robot, msg.scan.stamp);
   if (!pose) {
     counters_.scans_without_pose++;  // Nothing to place it with yet.
     return;
   }
-  counters_.grid_cells_dropped += static_cast<uint64_t>(
-      grid_.InsertScan({pose->x_m, pose->y_m, pose->yaw_rad}, msg.scan));
+  const mapping::Pose2D at{pose->x_m, pose->y_m, pose->yaw_rad};
+  if (!slam_) {
+    counters_.grid_cells_dropped +=
+        static_cast<uint64_t>(grid_.InsertScan(at, msg.scan));
+  } else {
+    counters_.grid_cells_dropped +=
+        static_cast<uint64_t>(odometry_map_.InsertScan(at, msg.scan));
+    ComposeSiteTiles(odometry_map_.TakeDirtyTiles());
+  }
   counters_.scans_inserted++;
+}
+
+void Station::ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles) {
+  std::vector<const mapping::OccupancyGrid*> maps = {&odometry_map_};
+  for (const auto& [id, r] : robots_)
+    if (r.slam_map) maps.push_back(&*r.slam_map);
+  const auto tile_cells = static_cast<uint64_t>(config_.grid.tile_cells);
+  for (const auto& tile : tiles) {
+    if (!grid_.SetTileToSum(tile, maps))
+      counters_.grid_cells_dropped += tile_cells * tile_cells;
+  }
+}
+
+void Station::ApplySlamUpdate(SlamUpdate update) {
+  auto it = robots_.find(update.robot);
+  if (it == robots_.end()) return;
+  RobotState& robot = it->second;
+  robot.map_from_odometry = update.map_from_odometry;
+  if (!robot.odometry.empty())
+    robot.view.pose = Corrected(robot, robot.odometry.back().pose);
+  const mapping::Pose2D odometry = mapping::Compose(
+      mapping::Inverse(update.map_from_odometry), update.pose_in_map);
+  robot.view.slam = RobotView::Slam{
+      update.particles,
+      update.stats.processed,
+      update.stats.resamplings,
+      update.stats.last_neff,
+      std::hypot(update.pose_in_map.x_m - odometry.x_m,
+                 update.pose_in_map.y_m - odometry.y_m),
+      mapping::NormalizeAngle(update.pose_in_map.yaw_rad - odometry.yaw_rad)};
+  robot.dirty = true;
+
+  // The trail: extended while the past stays put; redrawn when the filter
+  // moved it (a loop closed, another particle became the best).
+  const auto& before = robot.slam_trajectory;
+  const auto& after = update.trajectory;
+  bool redraw = robot.slam_trajectory.empty() || after.size() < before.size();
+  for (std::size_t i = 0; !redraw && i < before.size(); ++i) {
+    redraw = std::hypot(after[i].pose.x_m - before[i].pose.x_m,
+                        after[i].pose.y_m - before[i].pose.y_m) > kTrailRedrawM;
+  }
+  if (redraw) {
+    robot.trajectory.clear();
+    for (const auto& p : after)
+      robot.trajectory.push_back({p.pose.x_m, p.pose.y_m});
+    robot.trail_pending = Decimate(robot.trajectory, kSnapshotTrajectoryPoints);
+    robot.trail_reset = true;
+  } else {
+    for (std::size_t i = before.size(); i < after.size(); ++i) {
+      robot.trajectory.push_back({after[i].pose.x_m, after[i].pose.y_m});
+      robot.trail_pending.push_back(robot.trajectory.back());
+    }
+  }
+  if (robot.trajectory.size() > kMaxTrajectoryPoints)
+    robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
+  robot.slam_trajectory = std::move(update.trajectory);
+
+  if (!update.map_patch) return;
+  if (!robot.slam_map) robot.slam_map.emplace(config_.grid);
+  std::vector<mapping::TileIndex> touched = update.map_patch->AllTiles();
+  touched.insert(touched.end(), update.map_removed.begin(),
+                 update.map_removed.end());
+  robot.slam_map->ApplyPatch(std::move(*update.map_patch), update.map_removed);
+  robot.slam_map->TakeDirtyTiles();  // Only the site map's are sent.
+  ComposeSiteTiles(touched);
 }
 
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
@@ -1434,7 +1576,9 @@ void Station::FlushRobots() {
     Json frame = {{"type", "robot"},
                   {"robot", RobotJson(r.view)},
                   {"trail", PointsJson(r.trail_pending)}};
+    if (r.trail_reset) frame["trail_reset"] = true;
     r.trail_pending.clear();
+    r.trail_reset = false;
     Broadcast(Dump(frame), false);
   }
 }
@@ -1534,6 +1678,15 @@ Json Station::HealthJson() const {
       {"scans_without_pose", counters_.scans_without_pose.load()},
       {"scans_shed", counters_.scans_shed.load()},
       {"grid_tiles", grid_.tile_count()},
+      {"slam",
+       slam_
+           ? Json{{"scans_submitted", slam_->counters().scans_submitted.load()},
+                  {"scans_skipped", slam_->counters().scans_skipped.load()},
+                  {"scans_dropped", slam_->counters().scans_dropped.load()},
+                  {"scans_rejected", slam_->counters().scans_rejected.load()},
+                  {"updates", slam_->counters().updates.load()},
+                  {"queued", slam_->queued()}}
+           : Json(nullptr)},
       {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
       {"dropped_frames", counters_.live_frames_dropped.load()},
       {"auth_failures", counters_.auth_failures.load()},
@@ -2033,6 +2186,39 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   }
   if (route == RouteId::kHealth)
     return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
+  if (route == RouteId::kOccupancyPgm || route == RouteId::kOccupancyYaml) {
+    auto image = mapping::RenderMapServerImage(grid_);
+    if (!image) {
+      return ErrorResponse(image.error().code == "empty_map"
+                               ? http::status::not_found
+                               : http::status::unprocessable_entity,
+                           image.error().code, image.error().message, v, ka);
+    }
+    std::ostringstream out;
+    if (route == RouteId::kOccupancyPgm) {
+      mapping::WritePgm(*image, out);
+      return DownloadResponse("image/x-portable-graymap", std::move(out).str(),
+                              "occupancy.pgm", v, ka);
+    }
+    mapping::WriteMapServerYaml(*image, "occupancy.pgm", out);
+    return DownloadResponse("application/yaml", std::move(out).str(),
+                            "occupancy.yaml", v, ka);
+  }
+  if (route == RouteId::kTrajectoryTum) {
+    const auto it = robots_.find(call.params[0]);
+    if (it == robots_.end()) {
+      return ErrorResponse(http::status::not_found, "unknown_robot",
+                           "no robot " + call.params[0], v, ka);
+    }
+    if (it->second.slam_trajectory.empty()) {
+      return ErrorResponse(
+          http::status::not_found, "no_trajectory",
+          "robot " + call.params[0] + " has no SLAM trajectory yet", v, ka);
+    }
+    return DownloadResponse("text/plain; charset=utf-8",
+                            TumTrajectory(it->second.slam_trajectory),
+                            call.params[0] + "-trajectory.tum", v, ka);
+  }
   if (route == RouteId::kRobots) {
     Json arr = Json::array();
     for (const auto& [id, r] : robots_) arr.push_back(RobotJson(r.view));

@@ -28,6 +28,7 @@
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
 #include "server/app/config.h"
+#include "server/app/slam_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
@@ -123,8 +124,17 @@ class Station : public WebSocketHandler,
     std::optional<RawOdometry> last_raw_odometry;
     std::map<std::string, Time> last_raise;  // Key "sensor/gas/level".
     bool warned_no_pose = false;
+    // What the dashboards draw: SLAM poses once its filter runs, else the
+    // (corrected) odometry. trail_reset: the next robot frame replaces the
+    // dashboards' trail with trail_pending (a loop closure moved it).
     std::vector<std::array<double, 2>> trajectory;
     std::vector<std::array<double, 2>> trail_pending;
+    bool trail_reset = false;
+    // Laser SLAM: the map pose is map_from_odometry ∘ the fused odometry
+    // pose (the identity until the first update).
+    mapping::Pose2D map_from_odometry;
+    std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
+    std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
     std::map<std::string, mapping::GasAlarmTracker>
         trackers;  // Key "sensor/gas".
     bool dirty = false;
@@ -142,7 +152,15 @@ class Station : public WebSocketHandler,
   void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
   void HandleGas(RobotState& robot, const robot_link::Envelope& env,
                  const robot_link::GasReading& reading, Time received);
+  // The fused odometry pose at 'stamp' (robot clock), interpolated.
+  std::optional<Pose3> OdometryPoseAt(const RobotState& robot,
+                                      Time stamp) const;
+  // The site-frame pose at 'stamp': odometry with the SLAM correction.
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
+  Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
+  void ApplySlamUpdate(SlamUpdate update);
+  // Site-map tiles become the sum of the maps that make it up.
+  void ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles);
   void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
@@ -260,7 +278,15 @@ class Station : public WebSocketHandler,
 
   // Pipeline-thread state.
   storage::StationStore store_;
+  // The site map: the sum of the robots' SLAM maps and odometry_map_ (or,
+  // with SLAM off, every scan at its odometry pose).
   mapping::OccupancyGrid grid_;
+  // With SLAM on: the scans of robots without SLAM (UAVs), at their
+  // odometry poses.
+  mapping::OccupancyGrid odometry_map_;
+  // Null when config_.slam_enabled is false. Declared after the state its
+  // updates touch, so it stops (in Stop) before that goes.
+  std::unique_ptr<SlamWorker> slam_;
   std::map<std::string, RobotState> robots_;
   std::unordered_map<uint64_t, std::string> robot_of_session_;
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> live_;

@@ -41,6 +41,22 @@ HttpResponse JsonResponse(http::status status, std::string body,
   return res;
 }
 
+HttpResponse DownloadResponse(std::string_view content_type, std::string body,
+                              std::string_view filename, unsigned version,
+                              bool keep_alive) {
+  HttpResponse res{http::status::ok, version};
+  res.set(http::field::server, "canary-station");
+  res.set(http::field::content_type,
+          boost::beast::string_view(content_type.data(), content_type.size()));
+  res.set(http::field::cache_control, "no-store");
+  res.set(http::field::content_disposition,
+          "attachment; filename=\"" + std::string(filename) + "\"");
+  res.keep_alive(keep_alive);
+  res.body() = std::move(body);
+  res.prepare_payload();
+  return res;
+}
+
 HttpResponse ErrorResponse(http::status status, const std::string& code,
                            const std::string& message, unsigned version,
                            bool keep_alive) {

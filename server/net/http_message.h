@@ -63,6 +63,10 @@ boost::beast::error_code ParseHeaderBounded(
 // Builds a JSON response ("application/json; charset=utf-8", no caching).
 HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
                           unsigned version, bool keep_alive);
+// A file to save ("Content-Disposition: attachment"), not cached.
+HttpResponse DownloadResponse(std::string_view content_type, std::string body,
+                              std::string_view filename, unsigned version,
+                              bool keep_alive);
 // Headers every response carries: no sniffing, no framing, no referrer, and
 // a content security policy that allows only this station's own files.
 template <class Response>

@@ -284,6 +284,34 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   await waitFor(async () => Number(await page.getAttribute('#map', 'data-tiles')) > tiles0, 20000,
     'the map to grow');
   assert.equal(await page.getAttribute('#map', 'data-robots-drawn'), '1');
+
+  // The pose and trail come from the station's laser SLAM, and the robot row says so; the map
+  // and the trajectory download as files (map_server PGM + YAML, TUM text).
+  await waitFor(async () => (await row.getAttribute('data-pose-source')) === 'slam', 20000,
+    'the pose to come from SLAM');
+  assert.equal(await row.locator('.badge.source').textContent(), 'SLAM');
+  assert.match(await row.locator('.badge.source').getAttribute('title'), /particles.*N_eff/);
+  const tum = row.locator('a.tum');
+  assert.ok(await tum.isVisible());
+  assert.equal(await tum.getAttribute('href'), '/api/robots/ugv1/trajectory.tum');
+  const files = await page.evaluate(async () => {
+    const get = async (u) => {
+      const r = await fetch(u);
+      return { status: r.status, type: r.headers.get('content-type'), text: await r.text() };
+    };
+    return {
+      pgm: await get(document.querySelector('#map-download-pgm').getAttribute('href')),
+      yaml: await get(document.querySelector('#map-download-yaml').getAttribute('href')),
+      tum: await get(document.querySelector('#robot-list a.tum').getAttribute('href')),
+    };
+  });
+  assert.equal(files.pgm.status, 200);
+  assert.equal(files.pgm.type, 'image/x-portable-graymap');
+  assert.ok(files.pgm.text.startsWith('P5\n'));
+  assert.match(files.yaml.text, /^image: occupancy.pgm\nresolution: 0.05\norigin: \[/);
+  assert.equal(files.tum.status, 200);
+  assert.ok(files.tum.text.split('\n').filter((l) => /^\d+\.\d+ /.test(l)).length >= 1);
+
   const litPixels = await page.evaluate(() => {
     const c = document.querySelector('#map');
     const ctx = c.getContext('2d');

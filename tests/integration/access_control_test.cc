@@ -47,6 +47,10 @@ const std::map<std::string, Access>& ExpectedAccess() {
       {"POST /api/users", Access::kAdmin},
       {"POST /api/users/{}", Access::kAdmin},
       {"GET /api/audit", Access::kAdmin},
+      // What the dashboard shows anyway, as files: anyone logged in.
+      {"GET /api/maps/occupancy.pgm", Access::kViewer},
+      {"GET /api/maps/occupancy.yaml", Access::kViewer},
+      {"GET /api/robots/{}/trajectory.tum", Access::kViewer},
   };
   return m;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,14 @@ TEST(ReplayTest, MitCsailLogBecomesAMap) {
   const std::string log =
       testing::DatasetPath("slam/mit-csail/mit-csail.flaser.clf");
   if (!std::filesystem::exists(log)) GTEST_SKIP() << "no dataset at " << log;
-  StationProcess station;
+  // As fast as the machine goes (--speed 0) the SLAM filter could take only
+  // a few of the scans (it drops what it cannot keep up with, as it would
+  // for a robot). This test is about the replay and the map every scan
+  // makes, so the station maps at the log's odometry; the station's SLAM is
+  // tested on the simulated mission (MissionTest).
+  const std::string config = ::testing::TempDir() + "/replay_without_slam.json";
+  std::ofstream(config) << R"({"slam": {"enabled": false}})";
+  StationProcess station({"--config", config});
   station.Provision("csail");
   testing::ChildProcess replay(
       testing::BinDir() + "/canary-replay",

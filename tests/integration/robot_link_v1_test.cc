@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -118,7 +119,8 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
   WsClient big(station.port(), "/robot");
   if (!big.SendExpectingTooBig(std::string(100 * 1024, ' '))) {
     EXPECT_NE(station.log().find("message over 65536 bytes"), std::string::npos)
-        << "close code " << big.close_code().value_or(0) << "; " << station.log();
+        << "close code " << big.close_code().value_or(0) << "; "
+        << station.log();
   }
   // ... and at most 32 links may wait for their hello at once.
   std::vector<std::unique_ptr<WsClient>> idle;
@@ -140,6 +142,86 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
                {"ranges_m", Json(std::vector<double>(8192, 12.345678))}};
   ws.SendText(Msg("ugv1", "laser_scan", 1, scan).dump());  // ~90 KiB.
   EXPECT_EQ(ReadType(ws, "ack")["seq"], 1);
+}
+
+// A ground robot's scans go to its SLAM filter, whose map reaches the site
+// map and whose state shows on the robot; a UAV's go into the map at its
+// odometry pose, without a filter.
+TEST(RobotLinkV1Test, GroundRobotScansGoThroughSlamAndUavScansStraightIn) {
+  StationProcess station;
+  // A round room around each robot, its wall 3.025 m away (inside a cell).
+  const Json scan = {{"sensor_id", "laser0"},
+                     {"angle_min_rad", -3.14},
+                     {"angle_max_rad", 3.14},
+                     {"angle_increment_rad", 6.28 / 359},
+                     {"range_min_m", 0.1},
+                     {"range_max_m", 30.0},
+                     {"ranges_m", Json(std::vector<double>(360, 3.025))}};
+  auto drive = [&](const std::string& id, const std::string& kind, double x) {
+    auto ws = std::make_unique<WsClient>(station.port(), "/robot");
+    ws->SendText(Hello(id, station.Provision(id, kind), kind).dump());
+    EXPECT_FALSE(ReadType(*ws, "welcome").is_null());
+    ws->SendText(
+        Msg(id, "odometry", 1, {{"x_m", x}, {"y_m", 0}, {"yaw_rad", 0}})
+            .dump());
+    ws->SendText(Msg(id, "laser_scan", 2, scan).dump());
+    Json ack;  // Cumulative: the one for the odometry may come first.
+    do {
+      ack = ReadType(*ws, "ack");
+    } while (!ack.is_null() && ack["seq"] != 2);
+    EXPECT_FALSE(ack.is_null());
+    return ws;
+  };
+  const auto ugv = drive("ugv1", "ugv", 0.0);
+  const auto uav = drive("uav1", "uav", 20.0);
+  Json robot;
+  for (int i = 0; i < 50; ++i) {
+    robot = RobotJson(station, "ugv1");
+    if (!robot["slam"].is_null()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(robot["slam"].is_object()) << robot.dump();
+  EXPECT_EQ(robot["slam"]["processed_scans"], 1);
+  EXPECT_EQ(robot["slam"]["particles"], 30);
+  EXPECT_TRUE(RobotJson(station, "uav1")["slam"].is_null());
+  const Json health = Get(station, "/api/health");
+  EXPECT_EQ(health["slam"]["scans_submitted"], 1) << health.dump();
+  EXPECT_EQ(health["slam"]["updates"], 1);
+  EXPECT_EQ(health["scans_inserted"], 2);
+  // Both rooms are in the site map: a wall east of each robot.
+  const auto yaml = HttpGet(station.port(), "/api/maps/occupancy.yaml");
+  ASSERT_EQ(yaml.status, 200) << yaml.body;
+  double origin_x = 0, origin_y = 0;
+  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("origin:"),
+                        "origin: [%lf, %lf", &origin_x, &origin_y),
+            2);
+  const auto pgm = HttpGet(station.port(), "/api/maps/occupancy.pgm");
+  ASSERT_EQ(pgm.status, 200);
+  int width = 0, height = 0, header = 0;
+  ASSERT_EQ(
+      std::sscanf(pgm.body.c_str(), "P5 %d %d 255%n", &width, &height, &header),
+      2);
+  ++header;
+  auto pixel = [&](double x, double y) {
+    const int col = static_cast<int>(std::floor((x - origin_x) / 0.05));
+    const int row =
+        height - 1 - static_cast<int>(std::floor((y - origin_y) / 0.05));
+    return static_cast<int>(static_cast<uint8_t>(
+        pgm.body[static_cast<std::size_t>(header + row * width + col)]));
+  };
+  EXPECT_EQ(pixel(3.01, 0.01), 0);   // The ground robot's wall (via SLAM).
+  EXPECT_EQ(pixel(23.01, 0.01), 0);  // The UAV's.
+  // One scan makes the floor only 40 % likely occupied: not a wall, not yet
+  // free (map_server's free is at most 20 %).
+  EXPECT_EQ(pixel(1.0, 0.0), 205);
+  EXPECT_EQ(pixel(21.0, 0.0), 205);
+  EXPECT_EQ(pixel(10.0, 0.0), 205);  // Between: never seen.
+  // No SLAM, no trajectory to download.
+  const auto tum = HttpGet(station.port(), "/api/robots/uav1/trajectory.tum");
+  EXPECT_EQ(tum.status, 404);
+  EXPECT_NE(tum.body.find("no_trajectory"), std::string::npos);
+  EXPECT_EQ(HttpGet(station.port(), "/api/robots/ugv1/trajectory.tum").status,
+            200);
 }
 
 TEST(RobotLinkV1Test, ClockOffsetIsEstimatedAndAppliedToAlarmTimes) {

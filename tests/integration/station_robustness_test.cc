@@ -148,7 +148,8 @@ TEST(StationRobustnessTest, OversizedFrameClosesOnlyThatLink) {
   // the frame was out, its log says so).
   if (!bad.SendExpectingTooBig(std::string(200 << 10, 'x'))) {
     EXPECT_NE(station.log().find("message over 65536 bytes"), std::string::npos)
-        << "close code " << bad.close_code().value_or(0) << "; " << station.log();
+        << "close code " << bad.close_code().value_or(0) << "; "
+        << station.log();
   }
   WsClient good(station.port(), "/robot");
   good.SendText(Hello(station).dump());

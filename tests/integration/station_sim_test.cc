@@ -5,8 +5,11 @@
 #include <sqlite3.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "common/geo/local_frame.h"
 #include "sim/geometry.h"
@@ -97,12 +100,19 @@ LiveMap ReadLiveMap(unsigned short port) {
 class MissionTest : public ::testing::Test {
  protected:
   // One simulated mission for all checks in this suite: the whole route of
-  // the mine scenario (about 365 simulated seconds) at 50 times real time.
+  // the mine scenario (about 365 simulated seconds) at 10 times real time.
+  // The station maps it with laser SLAM. With 15 particles the filter keeps
+  // up with 10 times real time on two cores shared with the simulator and
+  // other tests; when it cannot, it drops scans (as it must for a live
+  // robot), and the map gets worse: at 20x under load, a third of the
+  // occupied cells ended up over 0.5 m off the walls.
   static void SetUpTestSuite() {
-    station_ = new StationProcess();
+    const std::string config = ::testing::TempDir() + "/mission_slam.json";
+    std::ofstream(config) << R"({"slam": {"particles": 15}})";
+    station_ = new StationProcess({"--config", config});
     sim_status_ =
         station_->RunSim({"--scenario", "mine", "--robots", "ugv1",
-                          "--duration", "380", "--speed", "50", "--seed", "7"},
+                          "--duration", "380", "--speed", "10", "--seed", "7"},
                          120);
   }
   static void TearDownTestSuite() {
@@ -147,11 +157,12 @@ TEST_F(MissionTest, AlarmsAreRaisedNearTheSourcesOfTheirGas) {
   EXPECT_GE(per_gas["CH4"], 1);
   EXPECT_GE(per_gas["H2S"], 1);
   EXPECT_EQ(per_gas["O2"], 0);  // O2 stays above 19.5 %vol in this scenario.
-  // Newest first.
-  for (std::size_t i = 1; i < alarms.size(); ++i) {
-    EXPECT_GE(alarms[i - 1]["time"].get<std::string>(),
-              alarms[i]["time"].get<std::string>());
-  }
+  // Newest first, in the order they were raised. (Not by "time": the
+  // simulator's clock runs 10 times fast, and alarms raised before the first
+  // clock exchange keep the robot's own stamp.)
+  for (std::size_t i = 1; i < alarms.size(); ++i)
+    EXPECT_GT(alarms[i - 1]["id"].get<int64_t>(),
+              alarms[i]["id"].get<int64_t>());
 }
 
 TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
@@ -198,8 +209,10 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
   const sim::Scenario scenario = sim::MineScenario();
   const auto walls = sim::WallSegments(scenario);
   // Of all cells the station believes occupied, nearly all must lie on a real
-  // wall. Dead reckoning (odometry + compass; no SLAM yet) shifts later walls
-  // by some decimetres: most are within 0.5 m, and all within 1.5 m.
+  // wall: most within 0.5 m, and all within 1.5 m. Measured (seed 7): 87 %
+  // within 0.5 m and 33 % within 0.15 m with SLAM; 90 % and 54 % by dead
+  // reckoning, which in this simulation (compass-fused, nearly drift free)
+  // is sharper than the filter on the simulated laser (see BENCHMARKS.md).
   int occupied = 0, near_wall = 0, within_1_5 = 0;
   for (const auto& [key, bytes] : map.tiles) {
     for (int cy = 0; cy < map.tile_cells; ++cy) {
@@ -245,6 +258,88 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
   EXPECT_EQ(map.At(22.0, 22.0), 255);
 }
 
+// GET /api/maps/occupancy.pgm and .yaml: what ROS map_server loads, and the
+// walls in it are where the mine has them.
+TEST_F(MissionTest, MapDownloadsInTheMapServerFormat) {
+  const auto pgm = HttpGet(station_->port(), "/api/maps/occupancy.pgm");
+  ASSERT_EQ(pgm.status, 200) << pgm.body;
+  EXPECT_EQ(pgm.content_type, "image/x-portable-graymap");
+  EXPECT_NE(pgm.headers.at("content-disposition").find("occupancy.pgm"),
+            std::string::npos);
+  const auto yaml = HttpGet(station_->port(), "/api/maps/occupancy.yaml");
+  ASSERT_EQ(yaml.status, 200) << yaml.body;
+  EXPECT_NE(yaml.body.find("image: occupancy.pgm\n"), std::string::npos);
+  EXPECT_NE(yaml.body.find("negate: 0\n"), std::string::npos);
+  double resolution = 0, origin_x = 0, origin_y = 0;
+  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("resolution:"),
+                        "resolution: %lf", &resolution),
+            1);
+  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("origin:"),
+                        "origin: [%lf, %lf", &origin_x, &origin_y),
+            2);
+  EXPECT_DOUBLE_EQ(resolution, 0.05);
+  int width = 0, height = 0, maxval = 0, header = 0;
+  ASSERT_EQ(std::sscanf(pgm.body.c_str(), "P5 %d %d %d%n", &width, &height,
+                        &maxval, &header),
+            3);
+  ASSERT_EQ(maxval, 255);
+  ++header;  // The one whitespace byte after maxval.
+  ASSERT_EQ(pgm.body.size(), static_cast<std::size_t>(header + width * height));
+  auto pixel = [&](double x, double y) {
+    const int col = static_cast<int>(std::floor((x - origin_x) / resolution));
+    const int row =
+        height - 1 - static_cast<int>(std::floor((y - origin_y) / resolution));
+    if (col < 0 || col >= width || row < 0 || row >= height) return 205;
+    return static_cast<int>(static_cast<uint8_t>(
+        pgm.body[static_cast<std::size_t>(header + row * width + col)]));
+  };
+  auto wall_near = [&](double x, double y, double r) {
+    for (double dx = -r; dx <= r; dx += resolution)
+      for (double dy = -r; dy <= r; dy += resolution)
+        if (pixel(x + dx, y + dy) == 0) return true;
+    return false;
+  };
+  EXPECT_TRUE(wall_near(0.0, 22.0, 0.3));  // West rib north of the portal.
+  EXPECT_TRUE(wall_near(5.0, 9.0, 0.3));   // A pillar's west face.
+  EXPECT_EQ(pixel(2.5, 15.5), 254);        // Open roadway.
+  EXPECT_EQ(pixel(9.0, 9.0), 205);         // Inside the pillar: never seen.
+}
+
+// GET /api/robots/ugv1/trajectory.tum: the SLAM trajectory, one line per
+// processed scan, every pose in open roadway (never inside a wall or pillar).
+TEST_F(MissionTest, TrajectoryDownloadsInTheTumFormat) {
+  const auto res = HttpGet(station_->port(), "/api/robots/ugv1/trajectory.tum");
+  ASSERT_EQ(res.status, 200) << res.body;
+  EXPECT_NE(res.content_type.find("text/plain"), std::string::npos);
+  const auto walls = sim::WallSegments(sim::MineScenario());
+  std::istringstream in(res.body);
+  std::string line;
+  int poses = 0, in_wall = 0;
+  double last_t = 0, x = 0, y = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    double t, z, qx, qy, qz, qw;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf %lf %lf %lf %lf %lf %lf %lf", &t,
+                          &x, &y, &z, &qx, &qy, &qz, &qw),
+              8)
+        << line;
+    EXPECT_GT(t, last_t) << line;
+    last_t = t;
+    EXPECT_NEAR(qz * qz + qw * qw, 1.0, 1e-4) << line;
+    EXPECT_EQ(qx, 0);
+    EXPECT_EQ(qy, 0);
+    ++poses;
+    // The robot is 0.5 m wide: its centre stays 0.25 m off any wall.
+    if (sim::DistanceToNearestWall(walls, {x, y}) < 0.2) ++in_wall;
+  }
+  EXPECT_GT(poses, 300);
+  EXPECT_EQ(in_wall, 0);
+  EXPECT_LT(std::hypot(x + 3.0, y - 15.5), 1.0);  // Back at the portal.
+  EXPECT_EQ(
+      HttpGet(station_->port(), "/api/robots/nobody/trajectory.tum").status,
+      404);
+}
+
 TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
   const LiveMap map = ReadLiveMap(station_->port());
   const Json& robots = map.snapshot["robots"];
@@ -252,13 +347,20 @@ TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
   EXPECT_EQ(robots[0]["id"], "ugv1");
   EXPECT_EQ(robots[0]["connected"], false);  // The mission is over.
   ASSERT_FALSE(robots[0]["pose"].is_null());
-  // Back near the portal where the route ends.
+  // Back at the portal where the route ends (dead reckoning alone ended up
+  // to 4 m away).
   EXPECT_LT(std::hypot(robots[0]["pose"]["x_m"].get<double>() + 3.0,
                        robots[0]["pose"]["y_m"].get<double>() - 15.5),
-            4.0);
+            1.0);
+  // The trajectory is the SLAM filter's: one pose per processed scan, each
+  // 0.5 m of the 173 m route.
   const Json& trajectory = map.snapshot["trajectories"]["ugv1"];
-  ASSERT_GT(trajectory.size(),
-            1000u);  // 173 m at one point per 5 cm, decimated to 5000.
+  EXPECT_GT(trajectory.size(), 300u);
+  EXPECT_LT(trajectory.size(), 400u);
+  const Json& slam = robots[0]["slam"];
+  ASSERT_TRUE(slam.is_object()) << robots[0].dump();
+  EXPECT_EQ(slam["particles"], 15);
+  EXPECT_EQ(slam["processed_scans"].get<std::size_t>(), trajectory.size());
   EXPECT_FALSE(map.snapshot["alarms"].empty());
   const Json robots_api =
       Json::parse(HttpGet(station_->port(), "/api/robots").body);
@@ -271,6 +373,13 @@ TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
   EXPECT_EQ(health["messages_rejected"], 0) << health.dump();
   EXPECT_GT(health["messages_accepted"].get<int>(), 10000);
   EXPECT_EQ(health["version"], CANARY_EXPECTED_VERSION);
+  const Json& slam_health = health["slam"];
+  ASSERT_TRUE(slam_health.is_object()) << health.dump();
+  std::printf("slam: %s\n", slam_health.dump().c_str());
+  EXPECT_EQ(slam_health["scans_rejected"], 0);
+  EXPECT_EQ(slam_health["scans_submitted"], health["scans_inserted"]);
+  EXPECT_EQ(slam_health["updates"].get<std::size_t>(),
+            slam["processed_scans"].get<std::size_t>());
 }
 
 }  // namespace

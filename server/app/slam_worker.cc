@@ -1,0 +1,185 @@
+#include "server/app/slam_worker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <iterator>
+#include <utility>
+
+#include "common/logging.h"
+
+namespace canary::server {
+
+using Clock = std::chrono::steady_clock;
+
+SlamWorker::SlamWorker(const SlamWorkerOptions& options,
+                       UpdateHandler on_update)
+    : options_(options), on_update_(std::move(on_update)) {
+  thread_ = std::thread([this] { Run(); });
+}
+
+SlamWorker::~SlamWorker() { Stop(); }
+
+void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
+                        const mapping::Pose2D& odometry_pose, double t_s) {
+  counters_.scans_submitted++;
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return;
+    // The filter would skip it (it moves on by odometry alone there).
+    auto last = last_queued_odometry_.find(robot);
+    if (last != last_queued_odometry_.end()) {
+      const mapping::Pose2D step =
+          mapping::Compose(mapping::Inverse(last->second), odometry_pose);
+      if (std::hypot(step.x_m, step.y_m) < options_.slam.linear_update_m &&
+          std::abs(step.yaw_rad) < options_.slam.angular_update_rad) {
+        counters_.scans_skipped++;
+        return;
+      }
+    }
+    last_queued_odometry_[robot] = odometry_pose;
+    auto& queue = queues_[robot];
+    while (static_cast<int>(queue.size()) >=
+           std::max(1, options_.max_queued_scans)) {
+      queue.pop_front();
+      counters_.scans_dropped++;
+    }
+    queue.push_back({std::move(scan), odometry_pose, t_s});
+  }
+  wake_.notify_one();
+}
+
+void SlamWorker::Reset(const std::string& robot) {
+  std::lock_guard lock(mutex_);
+  queues_.erase(robot);
+  last_queued_odometry_.erase(robot);
+  resets_[robot]++;
+}
+
+void SlamWorker::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    queues_.clear();
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+std::size_t SlamWorker::queued() const {
+  std::lock_guard lock(mutex_);
+  std::size_t n = 0;
+  for (const auto& [robot, queue] : queues_) n += queue.size();
+  return n;
+}
+
+void SlamWorker::Run() {
+  const auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(std::max(0.01, options_.map_period_s)));
+  while (true) {
+    std::string robot;
+    Job job;
+    uint64_t generation = 0;
+    bool have_job = false;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait_for(lock, period,
+                     [this] { return stopping_ || !queues_.empty(); });
+      if (stopping_) return;
+      if (!queues_.empty()) {
+        // Round robin, so one fast robot cannot starve the others.
+        auto it = queues_.upper_bound(last_served_);
+        if (it == queues_.end()) it = queues_.begin();
+        robot = it->first;
+        job = std::move(it->second.front());
+        it->second.pop_front();
+        if (it->second.empty()) queues_.erase(it);
+        generation = resets_[robot];
+        have_job = true;
+      }
+    }
+    try {
+      if (have_job) {
+        last_served_ = robot;
+        uint64_t& current = filter_generation_[robot];
+        if (current != generation) {
+          filters_.erase(robot);
+          current = generation;
+        }
+        Process(robot, std::move(job));
+      }
+      PublishOverdueMaps();
+    } catch (const std::exception& e) {
+      // Out of memory, most likely: this robot's filter starts over rather
+      // than the station going down.
+      CANARY_LOG(Error) << "SLAM for robot " << robot
+                        << " failed and restarts: " << e.what();
+      filters_.erase(robot);
+    }
+  }
+}
+
+void SlamWorker::Process(const std::string& robot, Job job) {
+  Filter& filter = filters_[robot];
+  if (!filter.slam) {
+    filter.slam = std::make_unique<mapping::RbpfSlam>(options_.slam);
+    filter.published = mapping::OccupancyGrid(options_.slam.grid);
+  }
+  const std::size_t processed_before = filter.slam->stats().processed;
+  const auto pose = filter.slam->AddScan(job.scan, job.odometry_pose, job.t_s);
+  if (!pose) {
+    counters_.scans_rejected++;
+    return;
+  }
+  if (filter.slam->stats().processed == processed_before) return;
+  filter.last_t_s = job.t_s;
+  filter.last_pose = *pose;
+  filter.last_map_from_odometry =
+      mapping::Compose(*pose, mapping::Inverse(job.odometry_pose));
+  filter.map_pending = true;
+  const bool map_due = !filter.any_map_sent ||
+                       Clock::now() - filter.last_map >=
+                           std::chrono::duration<double>(options_.map_period_s);
+  counters_.updates++;
+  Publish(robot, filter, map_due);
+}
+
+void SlamWorker::Publish(const std::string& robot, Filter& filter,
+                         bool with_map) {
+  SlamUpdate update;
+  update.robot = robot;
+  update.t_s = filter.last_t_s;
+  update.pose_in_map = filter.last_pose;
+  update.map_from_odometry = filter.last_map_from_odometry;
+  update.trajectory = filter.slam->BestTrajectory();
+  update.stats = filter.slam->stats();
+  update.particles = options_.slam.particles;
+  if (with_map) {
+    const mapping::OccupancyGrid& best = filter.slam->BestMap();
+    const auto changed = best.TilesChangedSince(filter.published);
+    update.map_patch = best.CopyOfTiles(changed);
+    const auto kept = update.map_patch->AllTiles();  // Sorted, as 'changed'.
+    std::set_difference(changed.begin(), changed.end(), kept.begin(),
+                        kept.end(), std::back_inserter(update.map_removed));
+    // Keeping a copy makes the filter's next write to any of these tiles
+    // copy it first, which is how the next patch finds what changed.
+    filter.published = best;
+    filter.last_map = Clock::now();
+    filter.any_map_sent = true;
+    filter.map_pending = false;
+  }
+  on_update_(std::move(update));
+}
+
+void SlamWorker::PublishOverdueMaps() {
+  const auto now = Clock::now();
+  for (auto& [robot, filter] : filters_) {
+    if (!filter.slam || !filter.map_pending) continue;
+    if (now - filter.last_map <
+        std::chrono::duration<double>(options_.map_period_s))
+      continue;
+    Publish(robot, filter, true);
+  }
+}
+
+}  // namespace canary::server
