@@ -109,35 +109,38 @@ bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   return true;
 }
 
-double OccupancyGrid::GrazingTailM(const LaserScan& scan, std::size_t b) const {
-  if (!options_.keep_grazing_walls) return 0;
-  // The surface at beam b from its neighbours' end points (sensor frame).
-  const auto end_point = [&](std::size_t i, double* x, double* y) {
+std::vector<OccupancyGrid::SensorPoint> OccupancyGrid::SensorEndPoints(
+    const LaserScan& scan) {
+  std::vector<SensorPoint> points(scan.ranges_m.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
     const float r = scan.ranges_m[i];
-    if (!scan.IsValidReturn(r)) return false;
+    if (!scan.IsValidReturn(r)) continue;
     const double a = scan.AngleOf(i);
-    *x = r * std::cos(a);
-    *y = r * std::sin(a);
-    return true;
-  };
-  double x0, y0, x1, y1, xb, yb;
-  if (!end_point(b, &xb, &yb)) return 0;
-  const bool before = b > 0 && end_point(b - 1, &x0, &y0);
-  const bool after = b + 1 < scan.ranges_m.size() && end_point(b + 1, &x1, &y1);
-  if (!before) x0 = xb, y0 = yb;
-  if (!after) x1 = xb, y1 = yb;
-  const double tx = x1 - x0, ty = y1 - y0;
+    points[i] = {r * std::cos(a), r * std::sin(a), r, true};
+  }
+  return points;
+}
+
+double OccupancyGrid::GrazingTailM(const std::vector<SensorPoint>& points,
+                                   std::size_t b) const {
+  if (!options_.keep_grazing_walls || !points[b].valid) return 0;
+  // The surface at beam b from its neighbours' end points.
+  const SensorPoint& at = points[b];
+  const SensorPoint& p0 = b > 0 && points[b - 1].valid ? points[b - 1] : at;
+  const SensorPoint& p1 =
+      b + 1 < points.size() && points[b + 1].valid ? points[b + 1] : at;
+  const double tx = p1.x - p0.x, ty = p1.y - p0.y;
   const double t = std::hypot(tx, ty);
-  const double r = std::hypot(xb, yb);
+  const double r = std::hypot(at.x, at.y);
   if (t == 0) return 0;  // No neighbour to tell the surface by.
   // sin of the angle between the beam and the surface.
-  const double sin_incidence = std::abs(xb * ty - yb * tx) / (r * t);
+  const double sin_incidence = std::abs(at.x * ty - at.y * tx) / (r * t);
   const double cos_incidence =
       std::sqrt(std::max(0.0, 1 - sin_incidence * sin_incidence));
   // A ray meeting a wall at angle q runs within one cell of it for the last
-  // resolution / tan(q) of its length.
-  // At a depth jump the "surface" joins two and runs along the beam; the cap
-  // keeps such a beam clearing all but its end.
+  // resolution / tan(q) of its length. At a depth jump the "surface" joins
+  // two and runs along the beam; the cap keeps such a beam clearing all but
+  // its end.
   return std::min(
       {r, kMaxGrazingTailM,
        options_.resolution_m * cos_incidence / std::max(sin_incidence, 1e-3)});
@@ -148,12 +151,14 @@ int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map,
   int64_t dropped = 0;
   const CellIndex origin =
       CellOf(sensor_pose_in_map.x_m, sensor_pose_in_map.y_m);
-  for (std::size_t b = 0; b < scan.ranges_m.size(); ++b) {
-    const float r = scan.ranges_m[b];
-    if (!scan.IsValidReturn(r) || r > options_.max_insert_range_m) continue;
-    const double a = scan.AngleOf(b);
+  // Each beam's end point once: the grazing test reads its neighbours' too.
+  const std::vector<SensorPoint> points = SensorEndPoints(scan);
+  for (std::size_t b = 0; b < points.size(); ++b) {
+    if (!points[b].valid || points[b].range_m > options_.max_insert_range_m)
+      continue;
+    const double r = points[b].range_m;
     double ex, ey;
-    sensor_pose_in_map.Transform(r * std::cos(a), r * std::sin(a), &ex, &ey);
+    sensor_pose_in_map.Transform(points[b].x, points[b].y, &ex, &ey);
     const CellIndex end = CellOf(ex, ey);
     // Bresenham from the sensor cell to the end cell; the end cell is a hit.
     int64_t x = origin.x, y = origin.y;
@@ -164,7 +169,7 @@ int64_t OccupancyGrid::InsertScan(const Pose2D& sensor_pose_in_map,
     // its end: marking them free would erase the wall that other beams saw
     // there, and the far walls of a corridor would come out as dashes.
     const int64_t steps = std::max(dx, -dy);
-    const double tail_m = GrazingTailM(scan, b);
+    const double tail_m = GrazingTailM(points, b);
     const int64_t free_steps =
         tail_m <= 0 ? steps
                     : static_cast<int64_t>(static_cast<double>(steps) *

@@ -142,9 +142,16 @@ class OccupancyGrid {
   Tile* MutableTile(const TileIndex& index);
   const Tile* FindTile(const TileIndex& index) const;
   bool UpdateCell(const CellIndex& cell, float delta);
+  // A beam's end point in the sensor frame; valid when it has a return.
+  struct SensorPoint {
+    double x = 0, y = 0, range_m = 0;
+    bool valid = false;
+  };
+  static std::vector<SensorPoint> SensorEndPoints(const LaserScan& scan);
   // How much of beam b's end runs beside the surface it hits (metres; 0
   // when not estimated): see keep_grazing_walls.
-  double GrazingTailM(const LaserScan& scan, std::size_t b) const;
+  double GrazingTailM(const std::vector<SensorPoint>& points,
+                      std::size_t b) const;
   // The most of a beam's end left unmarked (a 3 degree graze on 5 cm cells).
   static constexpr double kMaxGrazingTailM = 1.0;
 

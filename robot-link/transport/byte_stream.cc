@@ -37,16 +37,22 @@ TcpStream& ByteStream::next_layer() noexcept {
 
 TlsStream* ByteStream::tls() noexcept { return tls_.get(); }
 
-std::string ByteStream::Remote() {
+std::optional<net::ip::tcp::endpoint> ByteStream::RemoteEndpoint() {
   beast::error_code ec;
   const auto ep = next_layer().socket().remote_endpoint(ec);
-  return ec ? "?" : ep.address().to_string() + ":" + std::to_string(ep.port());
+  if (ec) return std::nullopt;
+  return ep;
+}
+
+std::string ByteStream::Remote() {
+  const auto ep = RemoteEndpoint();
+  return ep ? ep->address().to_string() + ":" + std::to_string(ep->port())
+            : "?";
 }
 
 std::string ByteStream::RemoteAddress() {
-  beast::error_code ec;
-  const auto ep = next_layer().socket().remote_endpoint(ec);
-  return ec ? "" : ep.address().to_string();
+  const auto ep = RemoteEndpoint();
+  return ep ? ep->address().to_string() : "";
 }
 
 // The only instantiations of the TCP and TLS operations: one handler type

@@ -26,6 +26,7 @@
 #include <boost/beast/ssl/ssl_stream.hpp>
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -147,6 +148,8 @@ class ByteStream {
   void Teardown(boost::beast::role_type role, boost::beast::error_code& ec);
 
  private:
+  // The peer's endpoint, or nullopt once the socket has no peer.
+  std::optional<boost::asio::ip::tcp::endpoint> RemoteEndpoint();
   template <class MutableBufferSequence>
   static boost::asio::mutable_buffer FirstBuffer(
       const MutableBufferSequence& buffers) {
