@@ -98,24 +98,29 @@ void SlamWorker::Run() {
         have_job = true;
       }
     }
-    try {
-      if (have_job) {
-        last_served_ = robot;
-        uint64_t& current = filter_generation_[robot];
-        if (current != generation) {
-          filters_.erase(robot);
-          current = generation;
-        }
-        Process(robot, std::move(job));
+    if (have_job) {
+      last_served_ = robot;
+      uint64_t& current = filter_generation_[robot];
+      if (current != generation) {
+        filters_.erase(robot);
+        current = generation;
       }
-      PublishOverdueMaps();
-    } catch (const std::exception& e) {
-      // Out of memory, most likely: this robot's filter starts over rather
-      // than the station going down.
-      CANARY_LOG(Error) << "SLAM for robot " << robot
-                        << " failed and restarts: " << e.what();
-      filters_.erase(robot);
+      RunOrRestart(robot, [&] { Process(robot, std::move(job)); });
     }
+    PublishOverdueMaps();
+  }
+}
+
+void SlamWorker::RunOrRestart(const std::string& robot,
+                              const std::function<void()>& work) {
+  try {
+    work();
+  } catch (const std::exception& e) {
+    // Out of memory, most likely: this robot's filter starts over rather
+    // than the station going down.
+    CANARY_LOG(Error) << "SLAM for robot " << robot
+                      << " failed and restarts: " << e.what();
+    filters_.erase(robot);
   }
 }
 
@@ -173,12 +178,16 @@ void SlamWorker::Publish(const std::string& robot, Filter& filter,
 
 void SlamWorker::PublishOverdueMaps() {
   const auto now = Clock::now();
-  for (auto& [robot, filter] : filters_) {
-    if (!filter.slam || !filter.map_pending) continue;
-    if (now - filter.last_map <
-        std::chrono::duration<double>(options_.map_period_s))
-      continue;
-    Publish(robot, filter, true);
+  std::vector<std::string> due;
+  for (const auto& [robot, filter] : filters_) {
+    if (filter.slam && filter.map_pending &&
+        now - filter.last_map >=
+            std::chrono::duration<double>(options_.map_period_s))
+      due.push_back(robot);
+  }
+  // RunOrRestart may erase a filter: look each up again.
+  for (const std::string& robot : due) {
+    RunOrRestart(robot, [&] { Publish(robot, filters_.at(robot), true); });
   }
 }
 

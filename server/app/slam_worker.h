@@ -117,6 +117,9 @@ class SlamWorker {
   void Publish(const std::string& robot, Filter& filter, bool with_map);
   // Patches whose period has passed while their robot stood still.
   void PublishOverdueMaps();
+  // Runs 'work' for 'robot'; if it throws, that robot's filter starts over.
+  void RunOrRestart(const std::string& robot,
+                    const std::function<void()>& work);
 
   const SlamWorkerOptions options_;
   const UpdateHandler on_update_;
