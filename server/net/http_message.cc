@@ -29,11 +29,15 @@ bool IsSafeTarget(std::string_view target) {
          target.find('\0') == std::string_view::npos;
 }
 
-HttpResponse JsonResponse(http::status status, std::string body,
-                          unsigned version, bool keep_alive) {
+namespace {
+
+// An uncached response of the API with this body.
+HttpResponse BodyResponse(http::status status, std::string_view content_type,
+                          std::string body, unsigned version, bool keep_alive) {
   HttpResponse res{status, version};
   res.set(http::field::server, "canary-station");
-  res.set(http::field::content_type, "application/json; charset=utf-8");
+  res.set(http::field::content_type,
+          boost::beast::string_view(content_type.data(), content_type.size()));
   res.set(http::field::cache_control, "no-store");
   res.keep_alive(keep_alive);
   res.body() = std::move(body);
@@ -41,19 +45,21 @@ HttpResponse JsonResponse(http::status status, std::string body,
   return res;
 }
 
+}  // namespace
+
+HttpResponse JsonResponse(http::status status, std::string body,
+                          unsigned version, bool keep_alive) {
+  return BodyResponse(status, "application/json; charset=utf-8",
+                      std::move(body), version, keep_alive);
+}
+
 HttpResponse DownloadResponse(std::string_view content_type, std::string body,
                               std::string_view filename, unsigned version,
                               bool keep_alive) {
-  HttpResponse res{http::status::ok, version};
-  res.set(http::field::server, "canary-station");
-  res.set(http::field::content_type,
-          boost::beast::string_view(content_type.data(), content_type.size()));
-  res.set(http::field::cache_control, "no-store");
+  HttpResponse res = BodyResponse(http::status::ok, content_type,
+                                  std::move(body), version, keep_alive);
   res.set(http::field::content_disposition,
           "attachment; filename=\"" + std::string(filename) + "\"");
-  res.keep_alive(keep_alive);
-  res.body() = std::move(body);
-  res.prepare_payload();
   return res;
 }
 

@@ -7,7 +7,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -189,26 +188,11 @@ TEST(RobotLinkV1Test, GroundRobotScansGoThroughSlamAndUavScansStraightIn) {
   EXPECT_EQ(health["slam"]["updates"], 1);
   EXPECT_EQ(health["scans_inserted"], 2);
   // Both rooms are in the site map: a wall east of each robot.
-  const auto yaml = HttpGet(station.port(), "/api/maps/occupancy.yaml");
-  ASSERT_EQ(yaml.status, 200) << yaml.body;
-  double origin_x = 0, origin_y = 0;
-  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("origin:"),
-                        "origin: [%lf, %lf", &origin_x, &origin_y),
-            2);
-  const auto pgm = HttpGet(station.port(), "/api/maps/occupancy.pgm");
-  ASSERT_EQ(pgm.status, 200);
-  int width = 0, height = 0, header = 0;
-  ASSERT_EQ(
-      std::sscanf(pgm.body.c_str(), "P5 %d %d 255%n", &width, &height, &header),
-      2);
-  ++header;
-  auto pixel = [&](double x, double y) {
-    const int col = static_cast<int>(std::floor((x - origin_x) / 0.05));
-    const int row =
-        height - 1 - static_cast<int>(std::floor((y - origin_y) / 0.05));
-    return static_cast<int>(static_cast<uint8_t>(
-        pgm.body[static_cast<std::size_t>(header + row * width + col)]));
-  };
+  const auto map = testing::GetMapServerMap(station.port());
+  ASSERT_EQ(map.yaml.status, 200) << map.yaml.body;
+  ASSERT_EQ(map.pgm.status, 200);
+  ASSERT_TRUE(map.parsed);
+  auto pixel = [&](double x, double y) { return map.Pixel(x, y); };
   EXPECT_EQ(pixel(3.01, 0.01), 0);   // The ground robot's wall (via SLAM).
   EXPECT_EQ(pixel(23.01, 0.01), 0);  // The UAV's.
   // One scan makes the floor only 40 % likely occupied: not a wall, not yet

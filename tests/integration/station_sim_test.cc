@@ -261,38 +261,24 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
 // GET /api/maps/occupancy.pgm and .yaml: what ROS map_server loads, and the
 // walls in it are where the mine has them.
 TEST_F(MissionTest, MapDownloadsInTheMapServerFormat) {
-  const auto pgm = HttpGet(station_->port(), "/api/maps/occupancy.pgm");
+  const auto map = testing::GetMapServerMap(station_->port());
+  const auto& pgm = map.pgm;
+  const auto& yaml = map.yaml;
   ASSERT_EQ(pgm.status, 200) << pgm.body;
   EXPECT_EQ(pgm.content_type, "image/x-portable-graymap");
   EXPECT_NE(pgm.headers.at("content-disposition").find("occupancy.pgm"),
             std::string::npos);
-  const auto yaml = HttpGet(station_->port(), "/api/maps/occupancy.yaml");
   ASSERT_EQ(yaml.status, 200) << yaml.body;
   EXPECT_NE(yaml.body.find("image: occupancy.pgm\n"), std::string::npos);
   EXPECT_NE(yaml.body.find("negate: 0\n"), std::string::npos);
-  double resolution = 0, origin_x = 0, origin_y = 0;
-  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("resolution:"),
-                        "resolution: %lf", &resolution),
-            1);
-  ASSERT_EQ(std::sscanf(yaml.body.c_str() + yaml.body.find("origin:"),
-                        "origin: [%lf, %lf", &origin_x, &origin_y),
-            2);
+  ASSERT_TRUE(map.parsed) << yaml.body;
+  const double resolution = map.resolution_m;
   EXPECT_DOUBLE_EQ(resolution, 0.05);
-  int width = 0, height = 0, maxval = 0, header = 0;
-  ASSERT_EQ(std::sscanf(pgm.body.c_str(), "P5 %d %d %d%n", &width, &height,
-                        &maxval, &header),
-            3);
-  ASSERT_EQ(maxval, 255);
-  ++header;  // The one whitespace byte after maxval.
-  ASSERT_EQ(pgm.body.size(), static_cast<std::size_t>(header + width * height));
-  auto pixel = [&](double x, double y) {
-    const int col = static_cast<int>(std::floor((x - origin_x) / resolution));
-    const int row =
-        height - 1 - static_cast<int>(std::floor((y - origin_y) / resolution));
-    if (col < 0 || col >= width || row < 0 || row >= height) return 205;
-    return static_cast<int>(static_cast<uint8_t>(
-        pgm.body[static_cast<std::size_t>(header + row * width + col)]));
-  };
+  ASSERT_EQ(map.maxval, 255);
+  ASSERT_EQ(
+      pgm.body.size(),
+      map.header_bytes + static_cast<std::size_t>(map.width) * map.height);
+  auto pixel = [&](double x, double y) { return map.Pixel(x, y); };
   auto wall_near = [&](double x, double y, double r) {
     for (double dx = -r; dx <= r; dx += resolution)
       for (double dy = -r; dy <= r; dy += resolution)

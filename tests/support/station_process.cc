@@ -10,6 +10,7 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -334,6 +335,40 @@ HttpResult HttpPost(unsigned short port, const std::string& target,
 HttpResult HttpGet(unsigned short port, const std::string& target,
                    const As& as) {
   return HttpCall(port, "GET", target, "", as);
+}
+
+MapServerMap GetMapServerMap(unsigned short port) {
+  MapServerMap map;
+  map.pgm = HttpGet(port, "/api/maps/occupancy.pgm");
+  map.yaml = HttpGet(port, "/api/maps/occupancy.yaml");
+  if (map.pgm.status != 200 || map.yaml.status != 200) return map;
+  const std::string& y = map.yaml.body;
+  const auto resolution = y.find("resolution:");
+  const auto origin = y.find("origin:");
+  int header = 0;
+  map.parsed = resolution != std::string::npos && origin != std::string::npos &&
+               std::sscanf(y.c_str() + resolution, "resolution: %lf",
+                           &map.resolution_m) == 1 &&
+               std::sscanf(y.c_str() + origin, "origin: [%lf, %lf",
+                           &map.origin_x_m, &map.origin_y_m) == 2 &&
+               std::sscanf(map.pgm.body.c_str(), "P5 %d %d %d%n", &map.width,
+                           &map.height, &map.maxval, &header) == 3;
+  map.header_bytes = static_cast<std::size_t>(header) + 1;  // One blank.
+  return map;
+}
+
+int MapServerMap::Pixel(double x_m, double y_m) const {
+  const int col =
+      static_cast<int>(std::floor((x_m - origin_x_m) / resolution_m));
+  const int row =
+      height - 1 -
+      static_cast<int>(std::floor((y_m - origin_y_m) / resolution_m));
+  const std::size_t i =
+      header_bytes + static_cast<std::size_t>(row) * width + col;
+  if (!parsed || col < 0 || col >= width || row < 0 || row >= height ||
+      i >= pgm.body.size())
+    return 205;
+  return static_cast<uint8_t>(pgm.body[i]);
 }
 
 WsClient::WsClient(unsigned short port, const std::string& path,

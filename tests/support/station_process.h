@@ -124,6 +124,19 @@ struct As {
 };
 HttpResult HttpGet(unsigned short port, const std::string& target,
                    const As& as = As::Default());
+// The site map from GET /api/maps/occupancy.pgm and .yaml, read as ROS
+// map_server reads it.
+struct MapServerMap {
+  HttpResult pgm, yaml;
+  bool parsed = false;  // Both answered 200 and their headers parsed.
+  double resolution_m = 0, origin_x_m = 0, origin_y_m = 0;
+  int width = 0, height = 0, maxval = 0;
+  std::size_t header_bytes = 0;  // Of the PGM, before its pixels.
+  // The pixel at site (x, y): 0 occupied, 254 free, 205 unknown (also
+  // outside the image).
+  int Pixel(double x_m, double y_m) const;
+};
+MapServerMap GetMapServerMap(unsigned short port);
 // POSTs 'body' as application/json with the CSRF token; 'origin' is sent
 // when not empty.
 HttpResult HttpPost(unsigned short port, const std::string& target,
