@@ -175,7 +175,9 @@ test('every frame between the station and the simulator matches the schemas', as
     assert.deepEqual(result.badLines, [], 'every capture line is a JSON record');
     assert.deepEqual(result.badRecords, [], 'every capture record has dir, t, session and a frame');
     const expected = {
-      rx: ['hello', 'heartbeat', 'time_reply', 'status', 'odometry', 'laser_scan', 'heading', 'gas', 'command_state', 'imu', 'gps', 'point_cloud', 'stereo_frame'],
+      rx: ['hello', 'heartbeat', 'time_reply', 'status', 'odometry', 'laser_scan', 'heading', 'gas', 'command_state', 'imu', 'gps', 'point_cloud',
+        // Stereo pairs come only from the EuRoC dataset, absent from a checkout without ../shared.
+        ...(existsSync(mav0) ? ['stereo_frame'] : [])],
       tx: ['welcome', 'ack', 'time_sync', 'command'],
     };
     const missing = [];
