@@ -21,6 +21,7 @@
 #include <cstring>
 #include <deque>
 #include <filesystem>
+#include <future>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -225,6 +226,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   }
 
   void Begin() {
+    running_ = true;
     net::post(ioc_, [self = shared_from_this()] {
       self->DoResolve();
       self->HeartbeatTick();
@@ -234,12 +236,27 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   void Enqueue(Payload payload, Time stamp) {
     // After Stop() nobody runs the io_context: posting would only pile up.
     if (stopped_) return;
+    // A reliable message is in the outbox (on disk, with a state directory)
+    // before Send() returns: a robot killed right after raising a warning
+    // still delivers it when it comes back. From the I/O thread itself (a
+    // command callback answering) waiting would deadlock, and the post runs
+    // before anything else that thread does anyway.
+    std::shared_ptr<std::promise<void>> added;
+    if (running_ && IsReliable(payload) &&
+        !ioc_.get_executor().running_in_this_thread()) {
+      added = std::make_shared<std::promise<void>>();
+    }
+    std::future<void> done;
+    if (added) done = added->get_future();
     posted_++;  // Counted until Add() has it, so Flush() cannot miss it.
-    net::post(ioc_, [self = shared_from_this(), p = std::move(payload),
-                     stamp]() mutable {
+    net::post(ioc_, [self = shared_from_this(), p = std::move(payload), stamp,
+                     added]() mutable {
       self->Add(std::move(p), stamp);
       self->posted_--;
+      if (added) added->set_value();
     });
+    // Bounded: a Stop() racing this call leaves the post unrun.
+    if (added) done.wait_for(std::chrono::seconds(5));
   }
 
   void Shutdown() {
@@ -920,6 +937,7 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
   std::atomic<bool> welcomed_{false};  // On the current connection.
   std::atomic<std::size_t> posted_{0};
   std::atomic<bool> stopped_{false};
+  std::atomic<bool> running_{false};  // The I/O thread was started.
   std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_received_{0},
       connects_{0}, fault_dropped_{0}, outbox_dropped_{0}, outbox_loaded_{0},
       auth_failures_{0}, commands_received_{0}, storage_errors_{0},

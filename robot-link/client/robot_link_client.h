@@ -113,8 +113,10 @@ class RobotLinkClient {
   // is started).
   Status Start();
   // Queues 'payload' stamped 'stamp' (robot clock). Thread-safe; ignored
-  // after Stop(). Reliable payloads get their sequence number now, bulk ones
-  // when written.
+  // after Stop(). Reliable payloads get their sequence number now and are in
+  // the outbox (appended to the state directory, fsynced if so configured)
+  // when this returns, which costs that disk write; bulk ones get theirs when
+  // written.
   void Send(Payload payload, Time stamp);
   // Waits until everything queued is written, every reliable message is
   // acknowledged and the link is up, at most 'timeout_s'. Returns whether it

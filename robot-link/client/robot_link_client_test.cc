@@ -1,6 +1,11 @@
 #include "robot-link/client/robot_link_client.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
 
 namespace canary::robot_link {
 namespace {
@@ -113,6 +118,35 @@ TEST(RobotLinkClientTest, RefusesUnreadableCaFile) {
   ASSERT_FALSE(st.has_value());
   EXPECT_NE(st.error().message.find("/nonexistent/ca.pem"), std::string::npos)
       << st.error().message;
+}
+
+// What the robot was told is sent survives a kill right after Send(): the
+// warning is on disk when Send() returns, not when the I/O thread gets to it.
+TEST(RobotLinkClientTest, AReliableMessageIsOnDiskWhenSendReturns) {
+  char tmpl[] = "/tmp/canary-client-XXXXXX";
+  ASSERT_NE(::mkdtemp(tmpl), nullptr);
+  const std::filesystem::path root(tmpl);
+  RobotLinkClientOptions options;
+  options.station = *ParseWsUrl("ws://127.0.0.1:9");  // Nobody listens.
+  options.robot_id = "r1";
+  options.state_dir = (root / "state").string();
+  RobotLinkClient client(options);
+  ASSERT_TRUE(client.Start().has_value());
+  auto lines_on_disk = [&] {
+    std::ifstream in(root / "state" / "outbox.log");
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) n += line.empty() ? 0 : 1;
+    return n;
+  };
+  for (int i = 1; i <= 20; ++i) {
+    client.Send(Warning{"g0", "CH4", 1.2, "%vol", "A1", 1.0, 1.0 * i, 2.0, 0.0,
+                        std::nullopt, std::nullopt},
+                FromUnixSeconds(1e9 + i));
+    ASSERT_EQ(lines_on_disk(), i);
+  }
+  client.Stop();
+  std::filesystem::remove_all(root);
 }
 
 }  // namespace
