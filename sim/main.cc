@@ -41,7 +41,9 @@ struct SimArgs {
   double speed = 1;
   uint64_t seed = 1;
   geo::SiteOrigin site{{50.9296, 13.3400, 400.0}, 0.0};
-  double link_drop = 0;        // Probability a message is lost.
+  double link_drop = 0;  // Probability a message is lost.
+  // How long the end of a run waits for everything to be acknowledged.
+  double flush_timeout_s = 10;
   double outage_start_s = -1;  // Simulated time the link is cut, or -1.
   double outage_duration_s = 0;
   std::string token_dir;     // Holds ID.token per robot.
@@ -76,6 +78,8 @@ Usage: canary-sim [options]
   --speed X         simulated seconds per wall-clock second (default 1)
   --seed N          random seed; the same seed gives the same telemetry (default 1)
   --site LAT,LON,ALT  WGS84 of the site origin, for GPS fixes (default 50.9296,13.34,400)
+  --flush-timeout S at the end of the run, wait up to S seconds for the station to acknowledge
+                    everything (default 10; exit status 1 if it did not)
   --link-drop P     fault injection: lose each message with probability P (0..1)
   --link-outage S,D fault injection: cut every robot's link at simulated second S for D seconds
   --token-dir DIR   robot tokens: DIR/ID.token (from canary-station robots add ID ...)
@@ -136,6 +140,10 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->speed = std::stod(v, &used);
       } else if (k == "--seed") {
         a->seed = std::stoull(v, &used);
+      } else if (k == "--flush-timeout") {
+        a->flush_timeout_s = std::stod(v, &used);
+        if (!(a->flush_timeout_s >= 0 && a->flush_timeout_s <= 3600))
+          throw std::invalid_argument(v);
       } else if (k == "--link-drop") {
         a->link_drop = std::stod(v, &used);
         if (!(a->link_drop >= 0 && a->link_drop <= 1))
@@ -669,7 +677,9 @@ int main(int argc, char** argv) {
   }
 
   // Interrupted: the station may be going down too, so do not linger.
-  const double flush_timeout_s = stop_requested ? 2.0 : 10.0;
+  const double flush_timeout_s = stop_requested
+                                     ? std::min(2.0, args.flush_timeout_s)
+                                     : args.flush_timeout_s;
   bool all_delivered = true;
   for (auto& r : robots) {
     if (!r.link->Flush(flush_timeout_s)) {

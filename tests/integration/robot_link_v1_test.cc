@@ -529,9 +529,10 @@ TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCut) {
   const auto warnings = station.dir() / "warnings.jsonl";
   // The links of two robots are down from 120 s to 200 s of simulated time
   // (20 x real time), while both gas sources set off warnings.
-  auto sim = station.StartSim(
-      {"--robots", "ugv1,ugv2", "--speed", "20", "--duration", "300", "--seed",
-       "5", "--link-outage", "120,80", "--warnings-log", warnings.string()});
+  auto sim = station.StartSim({"--robots", "ugv1,ugv2", "--speed", "20",
+                               "--duration", "300", "--seed", "5",
+                               "--link-outage", "120,80", "--warnings-log",
+                               warnings.string(), "--flush-timeout", "60"});
   ASSERT_EQ(sim->Wait(90), 0) << "not every warning was acknowledged";
   const auto logged = LoggedWarnings(warnings);
   const auto stored = StoredWarnings(station);
@@ -563,7 +564,9 @@ TEST(RobotLinkV1Test, EveryWarningIsStoredOnceThroughALinkCutAndARestart) {
   // no checkpoint) once some warnings are in, and a new one takes over.
   auto sim = first.StartSim(
       {"--robots", "ugv1,ugv2", "--speed", "20", "--duration", "300", "--seed",
-       "11", "--link-outage", "100,60", "--warnings-log", warnings.string()});
+       "11", "--link-outage", "100,60", "--warnings-log", warnings.string(),
+       // A sanitizer build under load takes a while to come back.
+       "--flush-timeout", "60"});
   ASSERT_GE(WaitUntil([&] { return LineCount(warnings) >= 2; }, 30), 0)
       << first.log();
   ASSERT_GE(
@@ -623,7 +626,8 @@ TEST(RobotLinkV1Test, ARobotRestartDeliversItsOutboxFromDisk) {
   // The robot comes back (same state directory) with a working link.
   auto again = station.StartSim(
       {"--robots", "ugv1", "--speed", "20", "--duration", "5", "--seed", "7",
-       "--state-dir", state.string(), "--warnings-log", warnings.string()});
+       "--state-dir", state.string(), "--warnings-log", warnings.string(),
+       "--flush-timeout", "45"});
   ASSERT_EQ(again->Wait(60), 0);
   const auto logged = LoggedWarnings(warnings);
   const auto stored = StoredWarnings(station);

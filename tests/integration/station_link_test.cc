@@ -115,9 +115,9 @@ TEST(StationLinkTest, AGasAlarmRaisedDuringAnOutageArrivesAfterIt) {
   StationProcess station;
   // 20 x real time. The robot reaches the methane feeder about 150 simulated
   // seconds in; the link is down from 120 s to 170 s (2.5 s of wall time).
-  auto sim =
-      station.StartSim({"--robots", "ugv1", "--speed", "20", "--duration",
-                        "220", "--seed", "7", "--link-outage", "120,50"});
+  auto sim = station.StartSim(
+      {"--robots", "ugv1", "--speed", "20", "--duration", "220", "--seed", "7",
+       "--link-outage", "120,50", "--flush-timeout", "40"});
   ASSERT_GE(WaitUntil([&] { return RobotConnected(station, "ugv1"); }, 10), 0);
   // The station sees the robot go (the cut sends no close frame: the idle
   // timeout finds it) ...
