@@ -189,7 +189,22 @@ double LikelihoodField::LogLikelihood(
 HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
                           const std::vector<Point2D>& points,
                           const HillClimbOptions& options) {
-  HillClimbResult best{start, field.LogLikelihood(start, points), 1};
+  const double kx = options.prior_sigma_m > 0
+                        ? 0.5 * options.prior_weight /
+                              (options.prior_sigma_m * options.prior_sigma_m)
+                        : 0.0;
+  const double kyaw =
+      options.prior_sigma_rad > 0
+          ? 0.5 * options.prior_weight /
+                (options.prior_sigma_rad * options.prior_sigma_rad)
+          : 0.0;
+  auto penalty = [&](const Pose2D& p) {
+    const double dx = p.x_m - start.x_m, dy = p.y_m - start.y_m;
+    const double dyaw = NormalizeAngle(p.yaw_rad - start.yaw_rad);
+    return kx * (dx * dx + dy * dy) + kyaw * dyaw * dyaw;
+  };
+  const double start_ll = field.LogLikelihood(start, points);
+  HillClimbResult best{start, start_ll, start_ll, 1};
   double step_m = options.linear_step_m;
   double step_rad = options.angular_step_rad;
   int halvings = 0;
@@ -202,11 +217,13 @@ HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
     for (const Pose2D& m : moves) {
       const Pose2D candidate{best.pose.x_m + m.x_m, best.pose.y_m + m.y_m,
                              NormalizeAngle(best.pose.yaw_rad + m.yaw_rad)};
-      const double score = field.LogLikelihood(candidate, points);
+      const double ll = field.LogLikelihood(candidate, points);
+      const double objective = ll - penalty(candidate);
       best.evaluations++;
-      if (score > best.log_likelihood) {
+      if (objective > best.objective) {
         best.pose = candidate;
-        best.log_likelihood = score;
+        best.log_likelihood = ll;
+        best.objective = objective;
         improved = true;
       }
     }

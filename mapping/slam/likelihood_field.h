@@ -132,17 +132,30 @@ struct HillClimbOptions {
   double angular_step_rad = 0.02;
   int halvings = 5;  // Steps halve this often when nothing improves.
   int max_evaluations = 400;
+  // A Gaussian prior around the start pose (the motion model's sample): the
+  // climb maximises log likelihood - prior_weight x 0.5 x ((d / sigma_m)^2 +
+  // (dyaw / sigma_rad)^2). Where the scan cannot tell (along a featureless
+  // corridor) the pose then stays where the motion put it instead of sliding
+  // down the slope of the noise. prior_weight is in log-likelihood units:
+  // neighbouring beams are not independent, so the scan's log likelihood
+  // counts its evidence several times (GMapping's obsSigmaGain, 3).
+  // A sigma of 0 leaves that axis free.
+  double prior_sigma_m = 0;
+  double prior_sigma_rad = 0;
+  double prior_weight = 3.0;
 };
 
 struct HillClimbResult {
   Pose2D pose;
-  double log_likelihood = 0;
+  double log_likelihood = 0;  // Of the scan at 'pose', without the prior.
+  double objective = 0;       // What was maximised: with the prior.
   int evaluations = 0;
 };
 
 // GMapping's matcher: from 'start', move in x, y or yaw by the step while the
-// likelihood improves, then halve the steps. Deterministic. Cost: up to
-// max_evaluations x points lookups.
+// objective (the likelihood, plus the prior if one is set) improves, then
+// halve the steps. Deterministic. Cost: up to max_evaluations x points
+// lookups.
 HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
                           const std::vector<Point2D>& points,
                           const HillClimbOptions& options);

@@ -143,5 +143,35 @@ TEST(LikelihoodFieldTest, HillClimbFindsThePoseTheScanWasTakenFrom) {
   EXPECT_LE(r.evaluations, HillClimbOptions{}.max_evaluations + 6);
 }
 
+// The prior pulls towards the start pose: a scan that clearly says
+// otherwise still wins at the default strength, and a prior much tighter
+// than the error holds the pose near its start.
+TEST(LikelihoodFieldTest, ThePriorYieldsToTheScanOnlyAsMuchAsItsSigmas) {
+  const OccupancyGrid map = RoomMap({3, 4, 0});
+  const Pose2D truth{4.2, 3.1, 0.3};
+  testing::ScanSpec spec;
+  spec.noise_m = 0.01;
+  const auto points = ScanToPoints(testing::CastScan(Room(), truth, spec, 7));
+  const LikelihoodField field(map, -1, -1, 11, 9, {});
+  const Pose2D guess{truth.x_m + 0.08, truth.y_m - 0.09, truth.yaw_rad - 0.035};
+  HillClimbOptions moderate;
+  moderate.prior_sigma_m = 0.05;
+  moderate.prior_sigma_rad = 0.05;
+  const HillClimbResult r = HillClimb(field, guess, points, moderate);
+  EXPECT_NEAR(r.pose.x_m, truth.x_m, 0.02);
+  EXPECT_NEAR(r.pose.y_m, truth.y_m, 0.02);
+  EXPECT_NEAR(r.pose.yaw_rad, truth.yaw_rad, 0.01);
+  EXPECT_LT(r.objective, r.log_likelihood);  // Away from the start: a cost.
+  EXPECT_NEAR(r.log_likelihood, field.LogLikelihood(r.pose, points), 1e-9);
+  HillClimbOptions tight = moderate;
+  tight.prior_sigma_m = 0.002;
+  tight.prior_sigma_rad = 0.0005;
+  const HillClimbResult held = HillClimb(field, guess, points, tight);
+  EXPECT_LT(std::hypot(held.pose.x_m - guess.x_m, held.pose.y_m - guess.y_m),
+            0.03);
+  EXPECT_NEAR(held.pose.yaw_rad, guess.yaw_rad, 0.005);
+  EXPECT_GE(held.objective, field.LogLikelihood(guess, points));
+}
+
 }  // namespace
 }  // namespace canary::mapping

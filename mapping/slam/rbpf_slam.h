@@ -5,8 +5,9 @@
 //     (point to line), with odometry along any direction ICP cannot see
 //     (a corridor) and wherever ICP fails;
 //  2. each particle samples from the odometry motion model around that
-//     motion, then climbs its own map's likelihood field to the mode (the
-//     improved proposal: the scan decides, the motion model spreads);
+//     motion, then climbs its own map's likelihood field times a Gaussian
+//     around the sample to the mode (the improved proposal: the scan
+//     decides, the motion model spreads and holds what the scan cannot see);
 //  3. each particle's weight gains the scan's likelihood at its pose;
 //  4. the scan goes into each particle's map at its pose;
 //  5. when the effective sample size N_eff falls below a threshold the
@@ -60,7 +61,16 @@ struct RbpfOptions {
   // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.
   OdometryMotionOptions motion{0.01, 0.0025, 0.0025, 0.0025};
   LikelihoodFieldOptions likelihood;
-  HillClimbOptions climb;
+  // The matcher pulled back to each particle's motion sample with 5 cm and
+  // 0.05 rad: the scan corrects the motion where it can tell, and does not
+  // wander where it cannot (down the drift scenario's straights that took
+  // the loop error from 16.5 m to 0.5 m; docs/BENCHMARKS.md).
+  HillClimbOptions climb = [] {
+    HillClimbOptions o;
+    o.prior_sigma_m = 0.05;
+    o.prior_sigma_rad = 0.05;
+    return o;
+  }();
 };
 
 struct RbpfStats {

@@ -40,12 +40,14 @@ constexpr const char* kUsage =
     "                   [--ground-truth FILE] [--log-duration S]\n"
     "                   [--linear-update M] [--angular-update RAD] [--no-icp]\n"
     "                   [--clear-grazing] [--motion-noise A1,A2,A3,A4]\n"
-    "                   [--quiet]\n"
+    "                   [--climb-prior SIGMA_M,SIGMA_RAD] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
     "  --clear-grazing      rays that graze a wall clear free space to their\n"
     "                       end (default: not beside the wall; comparison)\n"
+    "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
+    "                       model's sample, as standard deviations (0 = none)\n"
     "  --relations FILE     score with Kuemmerle et al. 2009 relations\n"
     "                       (t1 t2 x y z roll pitch yaw; IPC timestamps);\n"
     "                       repeat it to score several files apart\n"
@@ -106,6 +108,17 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
         return false;
       }
       a->slam.motion = {al[0], al[1], al[2], al[3]};
+    } else if (k == "--climb-prior") {
+      // sigma_m,sigma_rad of the matcher's pull to the motion sample.
+      double sm = 0, sr = 0;
+      char sep = 0;
+      if (std::sscanf(v.c_str(), "%lf%c%lf", &sm, &sep, &sr) != 3 ||
+          !(sm >= 0 && sr >= 0)) {
+        *why = "--climb-prior wants two sigmas >= 0: metres,radians";
+        return false;
+      }
+      a->slam.climb.prior_sigma_m = sm;
+      a->slam.climb.prior_sigma_rad = sr;
     } else if (k == "--linear-update" && is_num && num >= 0) {
       a->slam.linear_update_m = num;
     } else if (k == "--angular-update" && is_num && num >= 0) {
