@@ -41,6 +41,22 @@ Pose2D RbpfSlam::MotionSinceLastProcessed(const std::vector<Point2D>& points,
     return odometry_step;
   }
   Pose2D step = match->reference_from_current;
+  const double turn_gate_rad =
+      options_.icp_max_turn_disagreement_rad +
+      options_.icp_disagreement_fraction * std::abs(odometry_step.yaw_rad);
+  const double shift_gate_m =
+      options_.icp_max_shift_disagreement_m +
+      options_.icp_disagreement_fraction *
+          std::hypot(odometry_step.x_m, odometry_step.y_m);
+  if ((options_.icp_max_turn_disagreement_rad > 0 &&
+       std::abs(NormalizeAngle(step.yaw_rad - odometry_step.yaw_rad)) >
+           turn_gate_rad) ||
+      (options_.icp_max_shift_disagreement_m > 0 &&
+       std::hypot(step.x_m - odometry_step.x_m, step.y_m - odometry_step.y_m) >
+           shift_gate_m)) {
+    stats_.icp_refused++;
+    return odometry_step;
+  }
   if (match->degenerate) {
     // Along the weak direction the walls say nothing: take odometry's word.
     stats_.icp_degenerate++;

@@ -56,6 +56,14 @@ struct RbpfOptions {
   // (GMapping's obsSigmaGain, 3).
   double observation_gain = 3.0;
   bool icp_odometry = true;
+  // An ICP step that turns or shifts this much more or less than odometry
+  // (plus a share of odometry's own turn or distance) is taken for a false
+  // match and odometry is used instead: wheels do not lose 30 degrees or
+  // 40 cm in half a metre, a matcher on a corridor's end or on passers-by
+  // can. 0 = no gate on that part.
+  double icp_max_turn_disagreement_rad = 0.1;
+  double icp_max_shift_disagreement_m = 0.1;
+  double icp_disagreement_fraction = 0.2;
   IcpOptions icp;
   // Measured best of the tried sets (docs/BENCHMARKS.md): on Intel, FR079
   // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.
@@ -78,6 +86,7 @@ struct RbpfStats {
   std::size_t processed = 0;  // Processed (moved far enough).
   std::size_t resamplings = 0;
   std::size_t icp_failures = 0;    // Fell back to odometry.
+  std::size_t icp_refused = 0;     // Disagreed with odometry; not used.
   std::size_t icp_degenerate = 0;  // Odometry along the weak direction.
   double last_neff = 0;            // N_eff after the last update.
 };

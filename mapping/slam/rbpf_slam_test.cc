@@ -152,6 +152,40 @@ TEST(RbpfSlamTest, ClosesTheLoopThatOdometryCannot) {
   EXPECT_GT(run.walls_on_walls, 0.95);
   EXPECT_GT(run.stats.processed, 100u);
   EXPECT_EQ(run.stats.icp_failures, 0u);
+  EXPECT_EQ(run.stats.icp_refused, 0u);  // Odometry drifts, but not so far.
+}
+
+// ICP steps that contradict odometry by far more than wheels err are not
+// used, and are counted; with the gates off the same step is used.
+TEST(RbpfSlamTest, AnIcpStepFarFromOdometryIsRefused) {
+  const auto world = Ring();
+  testing::ScanSpec spec;
+  spec.beams = 181;
+  spec.fov_rad = M_PI;
+  spec.max_range_m = 20;
+  auto run = [&](bool gates) {
+    RbpfOptions options;
+    options.particles = 3;
+    if (!gates) {
+      options.icp_max_turn_disagreement_rad = 0;
+      options.icp_max_shift_disagreement_m = 0;
+    }
+    RbpfSlam slam(options);
+    // The robot drives 0.6 m along the south corridor, twice. The first
+    // time the odometry claims a 0.25 rad turn the scans do not show; the
+    // second time it claims 0.35 m more than the scans show.
+    const Pose2D start{1.5, 1.5, 0}, one{2.1, 1.5, 0}, two{2.7, 1.5, 0};
+    EXPECT_TRUE(slam.AddScan(CastScan(world, start, spec), start, 0));
+    EXPECT_TRUE(slam.AddScan(CastScan(world, one, spec), {2.1, 1.5, 0.25}, 1));
+    EXPECT_TRUE(slam.AddScan(CastScan(world, two, spec), {3.05, 1.5, 0.25}, 2));
+    return slam.stats();
+  };
+  const RbpfStats gated = run(true);
+  EXPECT_EQ(gated.processed, 3u);
+  EXPECT_EQ(gated.icp_refused, 2u);
+  const RbpfStats open = run(false);
+  EXPECT_EQ(open.icp_refused, 0u);
+  EXPECT_EQ(open.icp_failures, 0u);
 }
 
 TEST(RbpfSlamTest, DeterministicForASeed) {

@@ -40,12 +40,18 @@ constexpr const char* kUsage =
     "                   [--ground-truth FILE] [--log-duration S]\n"
     "                   [--linear-update M] [--angular-update RAD] [--no-icp]\n"
     "                   [--clear-grazing] [--motion-noise A1,A2,A3,A4]\n"
-    "                   [--climb-prior SIGMA_M,SIGMA_RAD] [--quiet]\n"
+    "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
+    "                   [--icp-turn-gate RAD] [--icp-shift-gate M] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
     "  --clear-grazing      rays that graze a wall clear free space to their\n"
     "                       end (default: not beside the wall; comparison)\n"
+    "  --icp-turn-gate RAD  odometry instead of an ICP step turning more than\n"
+    "                       RAD + 20 % of odometry's turn away from it\n"
+    "                       (default 0.1; 0 = trust every ICP step)\n"
+    "  --icp-shift-gate M   the same for its shift: M + 20 % of odometry's\n"
+    "                       distance (default 0.1; 0 = no gate)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
     "                       model's sample, as standard deviations (0 = none)\n"
     "  --relations FILE     score with Kuemmerle et al. 2009 relations\n"
@@ -108,6 +114,12 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
         return false;
       }
       a->slam.motion = {al[0], al[1], al[2], al[3]};
+    } else if (k == "--icp-turn-gate" && is_num && num >= 0) {
+      a->slam.icp_max_turn_disagreement_rad = num;
+    } else if (k == "--observation-gain" && is_num && num > 0) {
+      a->slam.observation_gain = num;
+    } else if (k == "--icp-shift-gate" && is_num && num >= 0) {
+      a->slam.icp_max_shift_disagreement_m = num;
     } else if (k == "--climb-prior") {
       // sigma_m,sigma_rad of the matcher's pull to the motion sample.
       double sm = 0, sr = 0;
@@ -368,6 +380,7 @@ int main(int argc, char** argv) {
       {"seed", args.slam.seed},
       {"resamplings", st.resamplings},
       {"icp_failures", st.icp_failures},
+      {"icp_refused", st.icp_refused},
       {"icp_degenerate", st.icp_degenerate},
       {"wall_time_s", wall_s},
       {"log_duration_s", log_s > 0 ? Json(log_s) : Json(nullptr)},
