@@ -209,11 +209,12 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
   const sim::Scenario scenario = sim::MineScenario();
   const auto walls = sim::WallSegments(scenario);
   // Of all cells the station believes occupied, nearly all must lie on a real
-  // wall: most within 0.5 m, and all within 1.5 m. Measured (seed 7): 87 %
-  // within 0.5 m and 33 % within 0.15 m with SLAM; 90 % and 54 % by dead
-  // reckoning, which in this simulation (compass-fused, nearly drift free)
-  // is sharper than the filter on the simulated laser (see BENCHMARKS.md).
-  int occupied = 0, near_wall = 0, within_1_5 = 0;
+  // wall: most within 0.5 m, and all within 1.5 m. Measured (seed 7): 97 %
+  // within 0.5 m and 41 % within 0.15 m with SLAM (87 % and 33 % before the
+  // matcher's prior); 90 % and 54 % by dead reckoning, which in this
+  // simulation (compass-fused, nearly drift free) is still sharper close to
+  // the walls (see BENCHMARKS.md).
+  int occupied = 0, sharp = 0, near_wall = 0, within_1_5 = 0;
   for (const auto& [key, bytes] : map.tiles) {
     for (int cy = 0; cy < map.tile_cells; ++cy) {
       for (int cx = 0; cx < map.tile_cells; ++cx) {
@@ -226,14 +227,17 @@ TEST_F(MissionTest, MapShowsWallsWhereTheMineHasWalls) {
         const double y =
             (key.second * map.tile_cells + cy + 0.5) * map.resolution_m;
         const double d = sim::DistanceToNearestWall(walls, {x, y});
+        if (d < 0.15) ++sharp;
         if (d < 0.5) ++near_wall;
         if (d < 1.5) ++within_1_5;
       }
     }
   }
   ASSERT_GT(occupied, 500);
-  std::printf("map check: %d of %d occupied cells within 0.5 m of a wall\n",
-              near_wall, occupied);
+  std::printf(
+      "map check: %d of %d occupied cells within 0.5 m of a wall, %d within "
+      "0.15 m\n",
+      near_wall, occupied, sharp);
   EXPECT_GT(static_cast<double>(within_1_5) / occupied, 0.99);
   EXPECT_GT(static_cast<double>(near_wall) / occupied, 0.8)
       << near_wall << " of " << occupied << " occupied cells near a wall";
