@@ -128,7 +128,15 @@ TEST(StorageFailureTest, AFullDiskHoldsAlarmsVisiblyAndLosesNone) {
                 15),
             0)
       << recovered.dump() << Tail(station_log);
-  EXPECT_GT(ReadRobotSide(state / "ugv1").acked, acked_while_failing);
+  // The station's acks reach the robot a moment after it has stored.
+  EXPECT_GE(WaitUntil(
+                [&] {
+                  return ReadRobotSide(state / "ugv1").acked >
+                         acked_while_failing;
+                },
+                10),
+            0)
+      << "the robot's ack did not move on";
   const auto sim_status = sim->Wait(60);
   ASSERT_TRUE(sim_status.has_value()) << Tail(sim_log);
   EXPECT_EQ(*sim_status, 0) << "not every warning was acknowledged\n"
