@@ -189,15 +189,12 @@ double LikelihoodField::LogLikelihood(
 HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
                           const std::vector<Point2D>& points,
                           const HillClimbOptions& options) {
-  const double kx = options.prior_sigma_m > 0
-                        ? 0.5 * options.prior_weight /
-                              (options.prior_sigma_m * options.prior_sigma_m)
-                        : 0.0;
-  const double kyaw =
-      options.prior_sigma_rad > 0
-          ? 0.5 * options.prior_weight /
-                (options.prior_sigma_rad * options.prior_sigma_rad)
-          : 0.0;
+  // The prior's cost per squared unit of displacement; 0 leaves it free.
+  const auto cost_of = [&](double sigma) {
+    return sigma > 0 ? 0.5 * options.prior_weight / (sigma * sigma) : 0.0;
+  };
+  const double kx = cost_of(options.prior_sigma_m);
+  const double kyaw = cost_of(options.prior_sigma_rad);
   auto penalty = [&](const Pose2D& p) {
     const double dx = p.x_m - start.x_m, dy = p.y_m - start.y_m;
     const double dyaw = NormalizeAngle(p.yaw_rad - start.yaw_rad);
