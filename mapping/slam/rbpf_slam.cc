@@ -31,16 +31,30 @@ RbpfSlam::RbpfSlam(const RbpfOptions& options)
       options_.grid.resolution_m, options_.likelihood);
 }
 
-Pose2D RbpfSlam::MotionSinceLastProcessed(const std::vector<Point2D>& points,
-                                          const Pose2D& odometry_step) {
-  if (!options_.icp_odometry) return odometry_step;
-  const IcpReference reference(last_points_, options_.icp);
+std::optional<IcpResult> RbpfSlam::Icp(
+    const std::vector<Point2D>& reference_points,
+    const std::vector<Point2D>& points, const Pose2D& odometry_step) const {
+  const IcpReference reference(reference_points, options_.icp);
   auto match = MatchScans(reference, points, odometry_step, options_.icp);
-  if (!match || match->inlier_fraction < 0.5) {
-    stats_.icp_failures++;
-    return odometry_step;
-  }
-  Pose2D step = match->reference_from_current;
+  if (!match || match->inlier_fraction < 0.5) return std::nullopt;
+  return *std::move(match);
+}
+
+Pose2D RbpfSlam::WithOdometryAlongWeakDirection(const IcpResult& match,
+                                                const Pose2D& odometry_step) {
+  // Along the weak direction the walls say nothing: take odometry's word.
+  Pose2D step = match.reference_from_current;
+  if (!match.degenerate) return step;
+  const double wx = match.weak_direction.x_m, wy = match.weak_direction.y_m;
+  const double along =
+      (odometry_step.x_m - step.x_m) * wx + (odometry_step.y_m - step.y_m) * wy;
+  step.x_m += along * wx;
+  step.y_m += along * wy;
+  return step;
+}
+
+bool RbpfSlam::DisagreesWithOdometry(const Pose2D& icp_step,
+                                     const Pose2D& odometry_step) const {
   const double turn_gate_rad =
       options_.icp_max_turn_disagreement_rad +
       options_.icp_disagreement_fraction * std::abs(odometry_step.yaw_rad);
@@ -48,25 +62,75 @@ Pose2D RbpfSlam::MotionSinceLastProcessed(const std::vector<Point2D>& points,
       options_.icp_max_shift_disagreement_m +
       options_.icp_disagreement_fraction *
           std::hypot(odometry_step.x_m, odometry_step.y_m);
-  if ((options_.icp_max_turn_disagreement_rad > 0 &&
-       std::abs(NormalizeAngle(step.yaw_rad - odometry_step.yaw_rad)) >
-           turn_gate_rad) ||
-      (options_.icp_max_shift_disagreement_m > 0 &&
-       std::hypot(step.x_m - odometry_step.x_m, step.y_m - odometry_step.y_m) >
-           shift_gate_m)) {
+  return (options_.icp_max_turn_disagreement_rad > 0 &&
+          std::abs(NormalizeAngle(icp_step.yaw_rad - odometry_step.yaw_rad)) >
+              turn_gate_rad) ||
+         (options_.icp_max_shift_disagreement_m > 0 &&
+          std::hypot(icp_step.x_m - odometry_step.x_m,
+                     icp_step.y_m - odometry_step.y_m) > shift_gate_m);
+}
+
+Pose2D RbpfSlam::ChainThroughSkipped(const std::vector<Point2D>& points,
+                                     const Pose2D& odometry_pose) {
+  // Scan by scan through the gap; a link ICP cannot match takes odometry.
+  Pose2D chain;
+  const std::vector<Point2D>* from_points = &last_points_;
+  Pose2D from_odometry = last_odometry_;
+  auto link = [&](const Pose2D& to_odometry,
+                  const std::vector<Point2D>& to_points) {
+    const Pose2D odometry_link = Compose(Inverse(from_odometry), to_odometry);
+    const auto match = Icp(*from_points, to_points, odometry_link);
+    chain = Compose(
+        chain, match ? WithOdometryAlongWeakDirection(*match, odometry_link)
+                     : odometry_link);
+    from_points = &to_points;
+    from_odometry = to_odometry;
+  };
+  for (const SkippedScan& skipped : skipped_)
+    link(skipped.odometry, skipped.points);
+  link(odometry_pose, points);
+  return chain;
+}
+
+RbpfSlam::Motion RbpfSlam::MotionSinceLastProcessed(
+    const std::vector<Point2D>& points, const Pose2D& odometry_pose) {
+  const Pose2D odometry_step = Compose(Inverse(last_odometry_), odometry_pose);
+  if (!options_.icp_odometry) return {odometry_step, std::nullopt};
+  if (options_.icp_scan_by_scan) {
+    const Pose2D chain = ChainThroughSkipped(points, odometry_pose);
+    if (!DisagreesWithOdometry(chain, odometry_step))
+      return {chain, std::nullopt};
     stats_.icp_refused++;
-    return odometry_step;
+    if (options_.icp_dispute_split) {
+      stats_.icp_split++;
+      return {chain, odometry_step};
+    }
+    return {odometry_step, std::nullopt};
   }
-  if (match->degenerate) {
-    // Along the weak direction the walls say nothing: take odometry's word.
-    stats_.icp_degenerate++;
-    const double wx = match->weak_direction.x_m, wy = match->weak_direction.y_m;
-    const double along = (odometry_step.x_m - step.x_m) * wx +
-                         (odometry_step.y_m - step.y_m) * wy;
-    step.x_m += along * wx;
-    step.y_m += along * wy;
+  const std::optional<IcpResult> match =
+      Icp(last_points_, points, odometry_step);
+  if (!match) {
+    stats_.icp_failures++;
+    return {odometry_step, std::nullopt};
   }
-  return step;
+  // The gate looks at ICP's own answer: one that slid along a corridor is
+  // as suspect as one that turned the wrong way.
+  if (!DisagreesWithOdometry(match->reference_from_current, odometry_step)) {
+    if (match->degenerate) stats_.icp_degenerate++;
+    return {WithOdometryAlongWeakDirection(*match, odometry_step),
+            std::nullopt};
+  }
+  stats_.icp_refused++;
+  if (!options_.icp_rechain_disputed || skipped_.empty())
+    return {odometry_step, std::nullopt};
+  stats_.icp_rechained++;
+  const Pose2D chain = ChainThroughSkipped(points, odometry_pose);
+  if (options_.icp_dispute_split &&
+      DisagreesWithOdometry(chain, odometry_step)) {
+    stats_.icp_split++;
+    return {chain, odometry_step};
+  }
+  return {chain, std::nullopt};
 }
 
 Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
@@ -95,11 +159,28 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   if (std::hypot(odometry_step.x_m, odometry_step.y_m) <
           options_.linear_update_m &&
       std::abs(odometry_step.yaw_rad) < options_.angular_update_rad) {
+    if (options_.icp_odometry &&
+        (options_.icp_rechain_disputed || options_.icp_scan_by_scan)) {
+      if (skipped_.size() >= kMaxSkippedScans) {
+        // Keep every second one (a robot standing still for minutes).
+        std::size_t kept = 0;
+        for (std::size_t i = 1; i < skipped_.size(); i += 2)
+          skipped_[kept++] = std::move(skipped_[i]);
+        skipped_.resize(kept);
+      }
+      skipped_.push_back({odometry_pose, std::move(points)});
+    }
     return Compose(particles_[best_].pose, odometry_step);
   }
-  const Pose2D step = MotionSinceLastProcessed(points, odometry_step);
+  const Motion motion = MotionSinceLastProcessed(points, odometry_pose);
+  skipped_.clear();
   const std::vector<Point2D> match_points = Thin(points, options_.beam_step);
-  for (Particle& particle : particles_) {
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    Particle& particle = particles_[i];
+    // Copies of one particle sit side by side after resampling, so every
+    // lineage tries both motions of a split.
+    const Pose2D& step =
+        motion.alternative && i % 2 == 1 ? *motion.alternative : motion.step;
     const Pose2D predicted =
         SampleOdometryMotion(particle.pose, step, options_.motion, rng_);
     // The field is needed where the scan lands, plus what the hill climb

@@ -23,6 +23,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -64,6 +65,21 @@ struct RbpfOptions {
   double icp_max_turn_disagreement_rad = 0.1;
   double icp_max_shift_disagreement_m = 0.1;
   double icp_disagreement_fraction = 0.2;
+  // A disputed step registered again scan by scan through the scans
+  // skipped since the last processed one: small steps with most of the
+  // scan in common, which ICP gets right where one match across the whole
+  // gap does not (wheels that spun on a threshold, a turn on the spot the
+  // encoders half missed). Off: odometry is used for a disputed step.
+  // Off by default: on FR079, ACES and CSAIL it helps, on the simulated
+  // drift loop (odometry better than ICP there) it hurts (BENCHMARKS).
+  bool icp_rechain_disputed = false;
+  // Where the chain disagrees with odometry too, half the particles follow
+  // each and the map decides.
+  bool icp_dispute_split = false;
+  // Every step registered scan by scan, not only disputed ones (with the
+  // gates at 0: the only setting that maps FR079 cleanly; worse on Intel,
+  // ACES, CSAIL and the drift loop). Costs one ICP per scan.
+  bool icp_scan_by_scan = false;
   IcpOptions icp;
   // Measured best of the tried sets (docs/BENCHMARKS.md): on Intel, FR079
   // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.
@@ -86,7 +102,9 @@ struct RbpfStats {
   std::size_t processed = 0;  // Processed (moved far enough).
   std::size_t resamplings = 0;
   std::size_t icp_failures = 0;    // Fell back to odometry.
-  std::size_t icp_refused = 0;     // Disagreed with odometry; not used.
+  std::size_t icp_refused = 0;     // Disagreed with odometry (disputed).
+  std::size_t icp_rechained = 0;   // Disputed steps registered scan by scan.
+  std::size_t icp_split = 0;       // Particles split between both motions.
   std::size_t icp_degenerate = 0;  // Odometry along the weak direction.
   double last_neff = 0;            // N_eff after the last update.
 };
@@ -118,8 +136,23 @@ class RbpfSlam {
     OccupancyGrid map;
     std::vector<StampedPose> trajectory;
   };
-  Pose2D MotionSinceLastProcessed(const std::vector<Point2D>& points,
-                                  const Pose2D& odometry_step);
+  struct Motion {
+    Pose2D step;
+    std::optional<Pose2D> alternative;  // For every second particle.
+  };
+  Motion MotionSinceLastProcessed(const std::vector<Point2D>& points,
+                                  const Pose2D& odometry_pose);
+  // ICP of 'points' onto 'reference_points' from 'odometry_step'; nullopt
+  // where it fails or matches under half of the points.
+  std::optional<IcpResult> Icp(const std::vector<Point2D>& reference_points,
+                               const std::vector<Point2D>& points,
+                               const Pose2D& odometry_step) const;
+  static Pose2D WithOdometryAlongWeakDirection(const IcpResult& match,
+                                               const Pose2D& odometry_step);
+  Pose2D ChainThroughSkipped(const std::vector<Point2D>& points,
+                             const Pose2D& odometry_pose);
+  bool DisagreesWithOdometry(const Pose2D& icp_step,
+                             const Pose2D& odometry_step) const;
   void Resample();
 
   RbpfOptions options_;
@@ -131,6 +164,13 @@ class RbpfSlam {
   bool initialized_ = false;
   Pose2D last_odometry_;              // At the last processed scan.
   std::vector<Point2D> last_points_;  // Of the last processed scan.
+  struct SkippedScan {
+    Pose2D odometry;
+    std::vector<Point2D> points;
+  };
+  // Since the last processed scan, at most kMaxSkippedScans (thinned).
+  std::vector<SkippedScan> skipped_;
+  static constexpr std::size_t kMaxSkippedScans = 64;
   RbpfStats stats_;
 };
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "mapping/testing/synthetic_world.h"
@@ -97,16 +98,22 @@ struct SlamRun {
   RbpfStats stats;
 };
 
+// A SICK LMS: 181 beams over 180 degrees ahead, 20 m used.
+testing::ScanSpec SickSpec() {
+  testing::ScanSpec spec;
+  spec.beams = 181;
+  spec.fov_rad = M_PI;
+  spec.max_range_m = 20;
+  return spec;
+}
+
 SlamRun RunSlam(uint64_t seed, int particles) {
   const auto world = Ring();
   const Drive drive = DriveTheRing(7);
   RbpfOptions options;
   options.particles = particles;
   options.seed = seed;
-  testing::ScanSpec spec;
-  spec.beams = 181;
-  spec.fov_rad = M_PI;  // A SICK LMS: 180 degrees ahead.
-  spec.max_range_m = 20;
+  testing::ScanSpec spec = SickSpec();
   spec.noise_m = 0.01;
   RbpfSlam slam(options);
   SlamRun run;
@@ -159,10 +166,7 @@ TEST(RbpfSlamTest, ClosesTheLoopThatOdometryCannot) {
 // used, and are counted; with the gates off the same step is used.
 TEST(RbpfSlamTest, AnIcpStepFarFromOdometryIsRefused) {
   const auto world = Ring();
-  testing::ScanSpec spec;
-  spec.beams = 181;
-  spec.fov_rad = M_PI;
-  spec.max_range_m = 20;
+  const testing::ScanSpec spec = SickSpec();
   auto run = [&](bool gates) {
     RbpfOptions options;
     options.particles = 3;
@@ -186,6 +190,62 @@ TEST(RbpfSlamTest, AnIcpStepFarFromOdometryIsRefused) {
   const RbpfStats open = run(false);
   EXPECT_EQ(open.icp_refused, 0u);
   EXPECT_EQ(open.icp_failures, 0u);
+}
+
+// The wheels slip through a turn on the spot: odometry reads half of it.
+// One ICP across the whole turn starts too far off to find it; registered
+// again scan by scan, the disputed step comes out right.
+TEST(RbpfSlamTest, ADisputedStepIsRegisteredAgainScanByScan) {
+  const auto world = Ring();
+  const testing::ScanSpec spec = SickSpec();
+  struct Outcome {
+    RbpfStats stats;
+    double yaw_rad = 0;
+  };
+  auto run = [&](bool rechain, bool split = false, int particles = 1,
+                 int still_scans = 0) {
+    RbpfOptions options;
+    options.particles = particles;
+    options.motion = {0, 0, 0, 0};
+    options.icp_rechain_disputed = rechain;
+    options.icp_dispute_split = split;
+    // No correction from the map: the pose is the motion estimate.
+    options.climb.max_evaluations = 0;
+    RbpfSlam slam(options);
+    Outcome out;
+    // Standing still first fills (and thins) the store of skipped scans.
+    const Pose2D start{1.5, 1.5, 0};
+    for (int k = 0; k < still_scans; ++k)
+      EXPECT_TRUE(slam.AddScan(CastScan(world, start, spec), start, -1));
+    for (int k = 0; k <= 5; ++k) {
+      const Pose2D truth{1.5, 1.5, 0.1 * k}, odometry{1.5, 1.5, 0.05 * k};
+      auto pose = slam.AddScan(CastScan(world, truth, spec), odometry, k);
+      EXPECT_TRUE(pose.has_value());
+      if (pose) out.yaw_rad = pose->yaw_rad;
+    }
+    out.stats = slam.stats();
+    return out;
+  };
+  const Outcome rechained = run(true);
+  EXPECT_EQ(rechained.stats.processed, 2u);
+  EXPECT_EQ(rechained.stats.icp_rechained, 1u);
+  EXPECT_NEAR(rechained.yaw_rad, 0.5, 0.02);
+  const Outcome gap = run(false);
+  EXPECT_EQ(gap.stats.icp_rechained, 0u);
+  EXPECT_NEAR(gap.yaw_rad, 0.25, 0.02);  // Disputed, so odometry's.
+  // After 200 scans standing still the chain still holds the turn.
+  const Outcome waited = run(true, false, 1, 200);
+  EXPECT_EQ(waited.stats.icp_rechained, 1u);
+  EXPECT_NEAR(waited.yaw_rad, 0.5, 0.02);
+  // The chain disagrees with odometry too: with a split, two particles
+  // follow one each.
+  const Outcome split = run(true, true, 2);
+  EXPECT_EQ(split.stats.icp_split, 1u);
+  std::printf(
+      "yaw after the slipping turn (true 0.5 rad): scan by scan %.3f, "
+      "across the gap %.3f; disputed %zu / %zu\n",
+      rechained.yaw_rad, gap.yaw_rad, rechained.stats.icp_refused,
+      gap.stats.icp_refused + gap.stats.icp_failures);
 }
 
 TEST(RbpfSlamTest, DeterministicForASeed) {

@@ -42,7 +42,8 @@ constexpr const char* kUsage =
     "                   [--clear-grazing] [--motion-noise A1,A2,A3,A4]\n"
     "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
     "                   [--icp-turn-gate RAD] [--icp-shift-gate M]\n"
-    "                   [--observation-gain G] [--quiet]\n"
+    "                   [--observation-gain G] [--rechain-disputed]\n"
+    "                   [--split-disputed] [--scan-by-scan] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
@@ -53,6 +54,13 @@ constexpr const char* kUsage =
     "                       (default 0.1; 0 = trust every ICP step)\n"
     "  --icp-shift-gate M   the same for its shift: M + 20 % of odometry's\n"
     "                       distance (default 0.1; 0 = no gate)\n"
+    "  --rechain-disputed   a step that fails a gate is registered again\n"
+    "                       scan by scan through the scans in between\n"
+    "                       (default: odometry is used for it)\n"
+    "  --split-disputed     where that chain fails the gate too, half the\n"
+    "                       particles follow it and half odometry\n"
+    "  --scan-by-scan       every step registered scan by scan (one ICP per\n"
+    "                       scan; with the gates at 0, FR079's clean map)\n"
     "  --observation-gain G scan log likelihoods are divided by G x particles\n"
     "                       before weighting (default 3, GMapping's)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
@@ -86,6 +94,18 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     }
     if (k == "--no-icp") {
       a->slam.icp_odometry = false;
+      continue;
+    }
+    if (k == "--rechain-disputed") {
+      a->slam.icp_rechain_disputed = true;
+      continue;
+    }
+    if (k == "--scan-by-scan") {
+      a->slam.icp_scan_by_scan = true;
+      continue;
+    }
+    if (k == "--split-disputed") {
+      a->slam.icp_dispute_split = true;
       continue;
     }
     if (k == "--clear-grazing") {
@@ -384,6 +404,8 @@ int main(int argc, char** argv) {
       {"resamplings", st.resamplings},
       {"icp_failures", st.icp_failures},
       {"icp_refused", st.icp_refused},
+      {"icp_rechained", st.icp_rechained},
+      {"icp_split", st.icp_split},
       {"icp_degenerate", st.icp_degenerate},
       {"wall_time_s", wall_s},
       {"log_duration_s", log_s > 0 ? Json(log_s) : Json(nullptr)},
