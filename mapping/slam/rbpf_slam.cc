@@ -40,17 +40,22 @@ std::optional<IcpResult> RbpfSlam::Icp(
   return *std::move(match);
 }
 
+Pose2D RbpfSlam::WithOdometryAlong(const Pose2D& step, const Point2D& direction,
+                                   const Pose2D& odometry_step) {
+  Pose2D out = step;
+  const double along = (odometry_step.x_m - step.x_m) * direction.x_m +
+                       (odometry_step.y_m - step.y_m) * direction.y_m;
+  out.x_m += along * direction.x_m;
+  out.y_m += along * direction.y_m;
+  return out;
+}
+
 Pose2D RbpfSlam::WithOdometryAlongWeakDirection(const IcpResult& match,
                                                 const Pose2D& odometry_step) {
   // Along the weak direction the walls say nothing: take odometry's word.
-  Pose2D step = match.reference_from_current;
-  if (!match.degenerate) return step;
-  const double wx = match.weak_direction.x_m, wy = match.weak_direction.y_m;
-  const double along =
-      (odometry_step.x_m - step.x_m) * wx + (odometry_step.y_m - step.y_m) * wy;
-  step.x_m += along * wx;
-  step.y_m += along * wy;
-  return step;
+  if (!match.degenerate) return match.reference_from_current;
+  return WithOdometryAlong(match.reference_from_current, match.weak_direction,
+                           odometry_step);
 }
 
 bool RbpfSlam::DisagreesWithOdometry(const Pose2D& icp_step,
@@ -96,35 +101,28 @@ RbpfSlam::Motion RbpfSlam::MotionSinceLastProcessed(
     const std::vector<Point2D>& points, const Pose2D& odometry_pose) {
   const Pose2D odometry_step = Compose(Inverse(last_odometry_), odometry_pose);
   if (!options_.icp_odometry) return {odometry_step, std::nullopt};
-  if (options_.icp_scan_by_scan) {
-    const Pose2D chain = ChainThroughSkipped(points, odometry_pose);
-    if (!DisagreesWithOdometry(chain, odometry_step))
-      return {chain, std::nullopt};
-    stats_.icp_refused++;
-    if (options_.icp_dispute_split) {
-      stats_.icp_split++;
-      return {chain, odometry_step};
-    }
-    return {odometry_step, std::nullopt};
-  }
   const std::optional<IcpResult> match =
       Icp(last_points_, points, odometry_step);
-  if (!match) {
-    stats_.icp_failures++;
-    return {odometry_step, std::nullopt};
-  }
+  if (!match) stats_.icp_failures++;
   // The gate looks at ICP's own answer: one that slid along a corridor is
   // as suspect as one that turned the wrong way.
-  if (!DisagreesWithOdometry(match->reference_from_current, odometry_step)) {
+  if (match &&
+      !DisagreesWithOdometry(match->reference_from_current, odometry_step)) {
     if (match->degenerate) stats_.icp_degenerate++;
     return {WithOdometryAlongWeakDirection(*match, odometry_step),
             std::nullopt};
   }
-  stats_.icp_refused++;
+  if (match) stats_.icp_refused++;
   if (!options_.icp_rechain_disputed || skipped_.empty())
     return {odometry_step, std::nullopt};
   stats_.icp_rechained++;
-  const Pose2D chain = ChainThroughSkipped(points, odometry_pose);
+  Pose2D chain = ChainThroughSkipped(points, odometry_pose);
+  // Where the whole gap is a corridor its links are too, even when one of
+  // them happened to see a little along it.
+  if (match && match->degenerate)
+    chain = WithOdometryAlong(chain, match->weak_direction, odometry_step);
+  // A chain that disagrees with odometry too is a slip or a second false
+  // match: the particles try both.
   if (options_.icp_dispute_split &&
       DisagreesWithOdometry(chain, odometry_step)) {
     stats_.icp_split++;
@@ -159,8 +157,7 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   if (std::hypot(odometry_step.x_m, odometry_step.y_m) <
           options_.linear_update_m &&
       std::abs(odometry_step.yaw_rad) < options_.angular_update_rad) {
-    if (options_.icp_odometry &&
-        (options_.icp_rechain_disputed || options_.icp_scan_by_scan)) {
+    if (options_.icp_odometry && options_.icp_rechain_disputed) {
       if (skipped_.size() >= kMaxSkippedScans) {
         // Keep every second one (a robot standing still for minutes).
         std::size_t kept = 0;

@@ -3,7 +3,9 @@
 // hypothesis with its own occupancy map. Per processed scan:
 //  1. the motion since the last processed scan comes from scan-to-scan ICP
 //     (point to line), with odometry along any direction ICP cannot see
-//     (a corridor) and wherever ICP fails;
+//     (a corridor); where that match fails or contradicts odometry, from
+//     ICP chained scan by scan through the scans in between, and where the
+//     chain contradicts odometry too, half the particles take each;
 //  2. each particle samples from the odometry motion model around that
 //     motion, then climbs its own map's likelihood field times a Gaussian
 //     around the sample to the mode (the improved proposal: the scan
@@ -65,21 +67,16 @@ struct RbpfOptions {
   double icp_max_turn_disagreement_rad = 0.1;
   double icp_max_shift_disagreement_m = 0.1;
   double icp_disagreement_fraction = 0.2;
-  // A disputed step registered again scan by scan through the scans
-  // skipped since the last processed one: small steps with most of the
-  // scan in common, which ICP gets right where one match across the whole
-  // gap does not (wheels that spun on a threshold, a turn on the spot the
-  // encoders half missed). Off: odometry is used for a disputed step.
-  // Off by default: on FR079, ACES and CSAIL it helps, on the simulated
-  // drift loop (odometry better than ICP there) it hurts (BENCHMARKS).
-  bool icp_rechain_disputed = false;
-  // Where the chain disagrees with odometry too, half the particles follow
-  // each and the map decides.
-  bool icp_dispute_split = false;
-  // Every step registered scan by scan, not only disputed ones (with the
-  // gates at 0: the only setting that maps FR079 cleanly; worse on Intel,
-  // ACES, CSAIL and the drift loop). Costs one ICP per scan.
-  bool icp_scan_by_scan = false;
+  // A step whose ICP fails or is disputed is registered again scan by scan
+  // through the scans skipped since the last processed one: small steps
+  // with most of the scan in common, which ICP gets right where one match
+  // across the whole gap does not (wheels that spun on a threshold, a turn
+  // on the spot the encoders half missed: FR079 is full of both). Where
+  // the chain fails the gate too, half the particles follow it and half
+  // odometry when icp_dispute_split is set (the map decides), all of them
+  // otherwise. Off: odometry is used for such a step.
+  bool icp_rechain_disputed = true;
+  bool icp_dispute_split = true;
   IcpOptions icp;
   // Measured best of the tried sets (docs/BENCHMARKS.md): on Intel, FR079
   // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.
@@ -147,6 +144,9 @@ class RbpfSlam {
   std::optional<IcpResult> Icp(const std::vector<Point2D>& reference_points,
                                const std::vector<Point2D>& points,
                                const Pose2D& odometry_step) const;
+  // 'step' with odometry's component along the unit vector 'direction'.
+  static Pose2D WithOdometryAlong(const Pose2D& step, const Point2D& direction,
+                                  const Pose2D& odometry_step);
   static Pose2D WithOdometryAlongWeakDirection(const IcpResult& match,
                                                const Pose2D& odometry_step);
   Pose2D ChainThroughSkipped(const std::vector<Point2D>& points,

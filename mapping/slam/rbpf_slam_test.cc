@@ -162,8 +162,9 @@ TEST(RbpfSlamTest, ClosesTheLoopThatOdometryCannot) {
   EXPECT_EQ(run.stats.icp_refused, 0u);  // Odometry drifts, but not so far.
 }
 
-// ICP steps that contradict odometry by far more than wheels err are not
-// used, and are counted; with the gates off the same step is used.
+// ICP steps that contradict odometry by far more than wheels err are
+// disputed and counted (with no scans in between to chain through,
+// odometry is used); with the gates off the same step is used.
 TEST(RbpfSlamTest, AnIcpStepFarFromOdometryIsRefused) {
   const auto world = Ring();
   const testing::ScanSpec spec = SickSpec();

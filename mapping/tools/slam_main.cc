@@ -42,8 +42,8 @@ constexpr const char* kUsage =
     "                   [--clear-grazing] [--motion-noise A1,A2,A3,A4]\n"
     "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
     "                   [--icp-turn-gate RAD] [--icp-shift-gate M]\n"
-    "                   [--observation-gain G] [--rechain-disputed]\n"
-    "                   [--split-disputed] [--scan-by-scan] [--quiet]\n"
+    "                   [--observation-gain G] [--no-rechain] [--no-split]\n"
+    "                   [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry where\n"
     "                       it fails or along a corridor)\n"
@@ -54,13 +54,12 @@ constexpr const char* kUsage =
     "                       (default 0.1; 0 = trust every ICP step)\n"
     "  --icp-shift-gate M   the same for its shift: M + 20 % of odometry's\n"
     "                       distance (default 0.1; 0 = no gate)\n"
-    "  --rechain-disputed   a step that fails a gate is registered again\n"
-    "                       scan by scan through the scans in between\n"
-    "                       (default: odometry is used for it)\n"
-    "  --split-disputed     where that chain fails the gate too, half the\n"
-    "                       particles follow it and half odometry\n"
-    "  --scan-by-scan       every step registered scan by scan (one ICP per\n"
-    "                       scan; with the gates at 0, FR079's clean map)\n"
+    "  --no-rechain         a step whose ICP fails or fails a gate takes\n"
+    "                       odometry (default: registered again scan by\n"
+    "                       scan through the skipped scans)\n"
+    "  --no-split           where that chain fails the gate too, follow it\n"
+    "                       with every particle (default: half of them,\n"
+    "                       the other half follow odometry)\n"
     "  --observation-gain G scan log likelihoods are divided by G x particles\n"
     "                       before weighting (default 3, GMapping's)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
@@ -96,16 +95,12 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       a->slam.icp_odometry = false;
       continue;
     }
-    if (k == "--rechain-disputed") {
-      a->slam.icp_rechain_disputed = true;
+    if (k == "--no-rechain") {
+      a->slam.icp_rechain_disputed = false;
       continue;
     }
-    if (k == "--scan-by-scan") {
-      a->slam.icp_scan_by_scan = true;
-      continue;
-    }
-    if (k == "--split-disputed") {
-      a->slam.icp_dispute_split = true;
+    if (k == "--no-split") {
+      a->slam.icp_dispute_split = false;
       continue;
     }
     if (k == "--clear-grazing") {
