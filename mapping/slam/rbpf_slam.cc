@@ -37,7 +37,7 @@ std::optional<IcpResult> RbpfSlam::Icp(
   const IcpReference reference(reference_points, options_.icp);
   auto match = MatchScans(reference, points, odometry_step, options_.icp);
   if (!match || match->inlier_fraction < 0.5) return std::nullopt;
-  return *std::move(match);
+  return std::move(match).value();
 }
 
 Pose2D RbpfSlam::WithOdometryAlong(const Pose2D& step, const Point2D& direction,
@@ -75,26 +75,39 @@ bool RbpfSlam::DisagreesWithOdometry(const Pose2D& icp_step,
                      icp_step.y_m - odometry_step.y_m) > shift_gate_m);
 }
 
-Pose2D RbpfSlam::ChainThroughSkipped(const std::vector<Point2D>& points,
-                                     const Pose2D& odometry_pose) {
-  // Scan by scan through the gap; a link ICP cannot match takes odometry.
-  Pose2D chain;
-  const std::vector<Point2D>* from_points = &last_points_;
-  Pose2D from_odometry = last_odometry_;
-  auto link = [&](const Pose2D& to_odometry,
-                  const std::vector<Point2D>& to_points) {
-    const Pose2D odometry_link = Compose(Inverse(from_odometry), to_odometry);
-    const auto match = Icp(*from_points, to_points, odometry_link);
-    chain = Compose(
-        chain, match ? WithOdometryAlongWeakDirection(*match, odometry_link)
-                     : odometry_link);
-    from_points = &to_points;
-    from_odometry = to_odometry;
-  };
-  for (const SkippedScan& skipped : skipped_)
-    link(skipped.odometry, skipped.points);
-  link(odometry_pose, points);
+Pose2D RbpfSlam::Link(const std::vector<Point2D>& from_points,
+                      const Pose2D& from_odometry,
+                      const std::vector<Point2D>& to_points,
+                      const Pose2D& to_odometry) const {
+  // A link ICP cannot match takes odometry. Links are not gated: a slip
+  // within one scan period (FR079: 8 degrees) is what the chain is for; the
+  // chain as a whole is checked against odometry.
+  const Pose2D odometry_link = Compose(Inverse(from_odometry), to_odometry);
+  const auto match = Icp(from_points, to_points, odometry_link);
+  return match ? WithOdometryAlongWeakDirection(*match, odometry_link)
+               : odometry_link;
+}
+
+Pose2D RbpfSlam::ChainTo(std::size_t last) const {
+  // With a collapsed chain, skipped_[0] is the scan it ends at.
+  Pose2D chain = collapsed_ ? collapsed_chain_
+                            : Link(last_points_, last_odometry_,
+                                   skipped_[0].points, skipped_[0].odometry);
+  for (std::size_t i = 1; i <= last; ++i) {
+    chain =
+        Compose(chain, Link(skipped_[i - 1].points, skipped_[i - 1].odometry,
+                            skipped_[i].points, skipped_[i].odometry));
+  }
   return chain;
+}
+
+Pose2D RbpfSlam::ChainThroughSkipped(const std::vector<Point2D>& points,
+                                     const Pose2D& odometry_pose) const {
+  if (skipped_.empty())
+    return Link(last_points_, last_odometry_, points, odometry_pose);
+  return Compose(ChainTo(skipped_.size() - 1),
+                 Link(skipped_.back().points, skipped_.back().odometry, points,
+                      odometry_pose));
 }
 
 RbpfSlam::Motion RbpfSlam::MotionSinceLastProcessed(
@@ -114,7 +127,7 @@ RbpfSlam::Motion RbpfSlam::MotionSinceLastProcessed(
   }
   if (match) stats_.icp_refused++;
   if (!options_.icp_rechain_disputed || skipped_.empty())
-    return {odometry_step, std::nullopt};
+    return {odometry_step, std::nullopt};  // Nothing to chain through.
   stats_.icp_rechained++;
   Pose2D chain = ChainThroughSkipped(points, odometry_pose);
   // Where the whole gap is a corridor its links are too, even when one of
@@ -123,7 +136,7 @@ RbpfSlam::Motion RbpfSlam::MotionSinceLastProcessed(
     chain = WithOdometryAlong(chain, match->weak_direction, odometry_step);
   // A chain that disagrees with odometry too is a slip or a second false
   // match: the particles try both.
-  if (options_.icp_dispute_split &&
+  if (options_.icp_dispute_split && particles_.size() > 1 &&
       DisagreesWithOdometry(chain, odometry_step)) {
     stats_.icp_split++;
     return {chain, odometry_step};
@@ -159,11 +172,14 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
       std::abs(odometry_step.yaw_rad) < options_.angular_update_rad) {
     if (options_.icp_odometry && options_.icp_rechain_disputed) {
       if (skipped_.size() >= kMaxSkippedScans) {
-        // Keep every second one (a robot standing still for minutes).
-        std::size_t kept = 0;
-        for (std::size_t i = 1; i < skipped_.size(); i += 2)
-          skipped_[kept++] = std::move(skipped_[i]);
-        skipped_.resize(kept);
+        // The older half is registered now and kept as one motion (a robot
+        // standing still for minutes, or creeping below the update rule).
+        const std::size_t keep_from = skipped_.size() / 2;
+        collapsed_chain_ = ChainTo(keep_from);
+        collapsed_ = true;
+        skipped_.erase(
+            skipped_.begin(),
+            skipped_.begin() + static_cast<std::ptrdiff_t>(keep_from));
       }
       skipped_.push_back({odometry_pose, std::move(points)});
     }
@@ -171,11 +187,12 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   }
   const Motion motion = MotionSinceLastProcessed(points, odometry_pose);
   skipped_.clear();
+  collapsed_ = false;
   const std::vector<Point2D> match_points = Thin(points, options_.beam_step);
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     Particle& particle = particles_[i];
-    // Copies of one particle sit side by side after resampling, so every
-    // lineage tries both motions of a split.
+    // Copies of one particle sit side by side after a resampling, so a
+    // lineage with two copies or more tries both motions of a split.
     const Pose2D& step =
         motion.alternative && i % 2 == 1 ? *motion.alternative : motion.step;
     const Pose2D predicted =

@@ -98,12 +98,15 @@ struct RbpfStats {
   std::size_t scans = 0;      // Given to AddScan.
   std::size_t processed = 0;  // Processed (moved far enough).
   std::size_t resamplings = 0;
-  std::size_t icp_failures = 0;    // Fell back to odometry.
-  std::size_t icp_refused = 0;     // Disagreed with odometry (disputed).
-  std::size_t icp_rechained = 0;   // Disputed steps registered scan by scan.
-  std::size_t icp_split = 0;       // Particles split between both motions.
-  std::size_t icp_degenerate = 0;  // Odometry along the weak direction.
-  double last_neff = 0;            // N_eff after the last update.
+  // Per processed step, of the one match across the gap:
+  std::size_t icp_failures = 0;    // It failed.
+  std::size_t icp_refused = 0;     // It disagreed with odometry (disputed).
+  std::size_t icp_degenerate = 0;  // Used, with odometry along a corridor.
+  // Failed or disputed steps registered again scan by scan, and those of
+  // them whose chain disagreed too (particles split between both motions).
+  std::size_t icp_rechained = 0;
+  std::size_t icp_split = 0;
+  double last_neff = 0;  // N_eff after the last update.
 };
 
 class RbpfSlam {
@@ -114,7 +117,9 @@ class RbpfSlam {
   // time 't_s'. Returns the best particle's pose now (map frame). Errors:
   // "bad_input" for a non-finite pose or a scan without returns (nothing is
   // changed then). Cost per processed scan: particles x (likelihood window +
-  // hill climb + scan insertion); skipped scans cost O(1).
+  // hill climb + scan insertion), plus one ICP per scan in between when the
+  // step is disputed; a skipped scan costs storing its points (at most 64
+  // are kept; a robot standing still costs one ICP per skipped scan).
   Result<Pose2D> AddScan(const LaserScan& scan, const Pose2D& odometry_pose,
                          double t_s);
 
@@ -149,8 +154,16 @@ class RbpfSlam {
                                   const Pose2D& odometry_step);
   static Pose2D WithOdometryAlongWeakDirection(const IcpResult& match,
                                                const Pose2D& odometry_step);
+  // The ICP motion from one scan to the next (odometry where it fails).
+  Pose2D Link(const std::vector<Point2D>& from_points,
+              const Pose2D& from_odometry,
+              const std::vector<Point2D>& to_points,
+              const Pose2D& to_odometry) const;
+  // The chained motion from the last processed scan to skipped_[last].
+  Pose2D ChainTo(std::size_t last) const;
+  // ... and on to the scan 'points' at 'odometry_pose'.
   Pose2D ChainThroughSkipped(const std::vector<Point2D>& points,
-                             const Pose2D& odometry_pose);
+                             const Pose2D& odometry_pose) const;
   bool DisagreesWithOdometry(const Pose2D& icp_step,
                              const Pose2D& odometry_step) const;
   void Resample();
@@ -168,8 +181,12 @@ class RbpfSlam {
     Pose2D odometry;
     std::vector<Point2D> points;
   };
-  // Since the last processed scan, at most kMaxSkippedScans (thinned).
+  // Since the last processed scan, at most kMaxSkippedScans: when full, the
+  // older half is chained into collapsed_chain_ (the motion from the last
+  // processed scan to skipped_[0]).
   std::vector<SkippedScan> skipped_;
+  bool collapsed_ = false;
+  Pose2D collapsed_chain_;
   static constexpr std::size_t kMaxSkippedScans = 64;
   RbpfStats stats_;
 };

@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdio>
 #include <random>
 
 #include "mapping/testing/synthetic_world.h"
@@ -203,8 +202,11 @@ TEST(RbpfSlamTest, ADisputedStepIsRegisteredAgainScanByScan) {
     RbpfStats stats;
     double yaw_rad = 0;
   };
+  // The robot turns 0.72 rad on the spot in nine scans; odometry reads
+  // 0.27. 'pause_scans' scans standing still before the last one overflow
+  // the store of skipped scans.
   auto run = [&](bool rechain, bool split = false, int particles = 1,
-                 int still_scans = 0) {
+                 int pause_scans = 0) {
     RbpfOptions options;
     options.particles = particles;
     options.motion = {0, 0, 0, 0};
@@ -212,41 +214,41 @@ TEST(RbpfSlamTest, ADisputedStepIsRegisteredAgainScanByScan) {
     options.icp_dispute_split = split;
     // No correction from the map: the pose is the motion estimate.
     options.climb.max_evaluations = 0;
+    // ICP finds a 0.05 rad error of its guess, not a 0.1 rad one.
+    options.icp.max_correspondence_m = 0.1;
     RbpfSlam slam(options);
     Outcome out;
-    // Standing still first fills (and thins) the store of skipped scans.
-    const Pose2D start{1.5, 1.5, 0};
-    for (int k = 0; k < still_scans; ++k)
-      EXPECT_TRUE(slam.AddScan(CastScan(world, start, spec), start, -1));
-    for (int k = 0; k <= 5; ++k) {
-      const Pose2D truth{1.5, 1.5, 0.1 * k}, odometry{1.5, 1.5, 0.05 * k};
-      auto pose = slam.AddScan(CastScan(world, truth, spec), odometry, k);
+    auto add = [&](int k, double t) {
+      const Pose2D truth{1.5, 1.5, 0.08 * k}, odometry{1.5, 1.5, 0.03 * k};
+      auto pose = slam.AddScan(CastScan(world, truth, spec), odometry, t);
       EXPECT_TRUE(pose.has_value());
       if (pose) out.yaw_rad = pose->yaw_rad;
-    }
+    };
+    for (int k = 0; k <= 8; ++k) add(k, k);
+    for (int i = 0; i < pause_scans; ++i) add(8, 9 + i);
+    add(9, 9 + pause_scans);
     out.stats = slam.stats();
     return out;
   };
   const Outcome rechained = run(true);
   EXPECT_EQ(rechained.stats.processed, 2u);
+  EXPECT_EQ(rechained.stats.icp_refused + rechained.stats.icp_failures, 1u);
   EXPECT_EQ(rechained.stats.icp_rechained, 1u);
-  EXPECT_NEAR(rechained.yaw_rad, 0.5, 0.02);
+  EXPECT_NEAR(rechained.yaw_rad, 0.72, 0.02);
   const Outcome gap = run(false);
+  EXPECT_EQ(gap.stats.icp_refused + gap.stats.icp_failures, 1u);
   EXPECT_EQ(gap.stats.icp_rechained, 0u);
-  EXPECT_NEAR(gap.yaw_rad, 0.25, 0.02);  // Disputed, so odometry's.
-  // After 200 scans standing still the chain still holds the turn.
-  const Outcome waited = run(true, false, 1, 200);
-  EXPECT_EQ(waited.stats.icp_rechained, 1u);
-  EXPECT_NEAR(waited.yaw_rad, 0.5, 0.02);
-  // The chain disagrees with odometry too: with a split, two particles
-  // follow one each.
-  const Outcome split = run(true, true, 2);
-  EXPECT_EQ(split.stats.icp_split, 1u);
-  std::printf(
-      "yaw after the slipping turn (true 0.5 rad): scan by scan %.3f, "
-      "across the gap %.3f; disputed %zu / %zu\n",
-      rechained.yaw_rad, gap.yaw_rad, rechained.stats.icp_refused,
-      gap.stats.icp_refused + gap.stats.icp_failures);
+  EXPECT_NEAR(gap.yaw_rad, 0.27, 0.02);  // Odometry's.
+  // 200 scans of standing still in the middle: the turn before them is
+  // still in the chain.
+  const Outcome paused = run(true, false, 1, 200);
+  EXPECT_EQ(paused.stats.processed, 2u);
+  EXPECT_EQ(paused.stats.icp_rechained, 1u);
+  EXPECT_NEAR(paused.yaw_rad, 0.72, 0.02);
+  // The chain disagrees with odometry too: two particles follow one each;
+  // a single particle cannot split.
+  EXPECT_EQ(run(true, true, 2).stats.icp_split, 1u);
+  EXPECT_EQ(run(true, true, 1).stats.icp_split, 0u);
 }
 
 TEST(RbpfSlamTest, DeterministicForASeed) {
