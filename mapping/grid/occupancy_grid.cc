@@ -9,6 +9,13 @@ namespace {
 
 float LogOdds(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }
 
+int TileShift(int tile_cells) {
+  if (tile_cells <= 0 || (tile_cells & (tile_cells - 1)) != 0) return -1;
+  int shift = 0;
+  while ((1 << shift) < tile_cells) ++shift;
+  return shift;
+}
+
 int64_t FloorDiv(int64_t a, int64_t b) {
   int64_t q = a / b;
   if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
@@ -19,6 +26,7 @@ int64_t FloorDiv(int64_t a, int64_t b) {
 
 OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& options)
     : options_(options),
+      tile_shift_(TileShift(options.tile_cells)),
       hit_log_odds_(LogOdds(options.hit_probability)),
       miss_log_odds_(LogOdds(options.miss_probability)),
       min_log_odds_(LogOdds(options.min_probability)),
@@ -26,6 +34,7 @@ OccupancyGrid::OccupancyGrid(const OccupancyGridOptions& options)
 
 OccupancyGrid::OccupancyGrid(const OccupancyGrid& other)
     : options_(other.options_),
+      tile_shift_(other.tile_shift_),
       hit_log_odds_(other.hit_log_odds_),
       miss_log_odds_(other.miss_log_odds_),
       min_log_odds_(other.min_log_odds_),
@@ -52,6 +61,8 @@ CellIndex OccupancyGrid::CellOf(double x_m, double y_m) const {
 }
 
 TileIndex OccupancyGrid::TileOf(const CellIndex& cell) const {
+  // Shifting a negative value right rounds down (C++20), as FloorDiv does.
+  if (tile_shift_ >= 0) return {cell.x >> tile_shift_, cell.y >> tile_shift_};
   return {FloorDiv(cell.x, options_.tile_cells),
           FloorDiv(cell.y, options_.tile_cells)};
 }
@@ -98,11 +109,15 @@ std::size_t OccupancyGrid::shared_tile_count() const {
 
 bool OccupancyGrid::UpdateCell(const CellIndex& cell, float delta) {
   const TileIndex ti = TileOf(cell);
-  Tile* tile = MutableTile(ti);
+  // The cached tile inline: a ray's cells mostly share one.
+  Tile* tile = cached_tile_ != nullptr && ti == cached_index_ ? cached_tile_
+                                                              : MutableTile(ti);
   if (tile == nullptr) return false;
-  const int64_t lx = cell.x - ti.x * options_.tile_cells;
-  const int64_t ly = cell.y - ti.y * options_.tile_cells;
-  const std::size_t i = static_cast<std::size_t>(ly * options_.tile_cells + lx);
+  const int64_t n = options_.tile_cells;
+  const std::size_t i = static_cast<std::size_t>(
+      tile_shift_ >= 0
+          ? ((cell.y & (n - 1)) << tile_shift_) + (cell.x & (n - 1))
+          : (cell.y - ti.y * n) * n + (cell.x - ti.x * n));
   tile->log_odds[i] =
       std::clamp(tile->log_odds[i] + delta, min_log_odds_, max_log_odds_);
   tile->observed[i] = 1;

@@ -156,6 +156,9 @@ class OccupancyGrid {
   static constexpr double kMaxGrazingTailM = 1.0;
 
   OccupancyGridOptions options_;
+  // log2(tile_cells) when that is a power of two (the default 64), else -1:
+  // a ray's cells then find their tile by shifts, not four divisions.
+  int tile_shift_ = -1;
   float hit_log_odds_, miss_log_odds_, min_log_odds_, max_log_odds_;
   std::unordered_map<TileIndex, std::shared_ptr<Tile>, TileIndexHash> tiles_;
   std::unordered_set<TileIndex, TileIndexHash> dirty_;
@@ -183,7 +186,9 @@ void OccupancyGrid::ForEachOccupied(const CellIndex& min, const CellIndex& max,
       for (int64_t ly = y0; ly <= y1; ++ly) {
         for (int64_t lx = x0; lx <= x1; ++lx) {
           const std::size_t i = static_cast<std::size_t>(ly * n + lx);
-          if (tile->observed[i] && tile->log_odds[i] > threshold)
+          // An unobserved cell holds 0, under any threshold above even.
+          if (tile->log_odds[i] > threshold &&
+              (threshold > 0 || tile->observed[i]))
             f(CellIndex{tx * n + lx, ty * n + ly});
         }
       }

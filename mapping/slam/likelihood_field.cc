@@ -11,23 +11,23 @@ LikelihoodModel::LikelihoodModel(double resolution_m,
     : options_(options),
       resolution_m_(resolution_m),
       reach_(
-          static_cast<int64_t>(std::ceil(3 * options.sigma_m / resolution_m))) {
-  for (int i = 0; i <= kLogTableSize; ++i) {
-    log_table_[static_cast<std::size_t>(i)] = static_cast<float>(
-        std::log(options.z_hit * i / static_cast<double>(kLogTableSize) +
-                 options.z_rand));
-  }
+          static_cast<int64_t>(std::ceil(3 * options.sigma_m / resolution_m))),
+      log_floor_(static_cast<float>(std::log(std::max(options.z_rand, 1e-6)))) {
   const int64_t k = 2 * reach_ + 1;
   kernel_.resize(static_cast<std::size_t>(k * k));
+  log_kernel_.resize(kernel_.size());
   const double inv = 1.0 / (2 * options.sigma_m * options.sigma_m);
   for (int64_t dy = -reach_; dy <= reach_; ++dy) {
     for (int64_t dx = -reach_; dx <= reach_; ++dx) {
       const double d2 =
           static_cast<double>(dx * dx + dy * dy) * resolution_m * resolution_m;
-      kernel_[static_cast<std::size_t>((dy + reach_) * k + dx + reach_)] =
-          d2 > 9 * options.sigma_m * options.sigma_m
-              ? 0.0f
-              : static_cast<float>(std::exp(-d2 * inv));
+      const double f = d2 > 9 * options.sigma_m * options.sigma_m
+                           ? 0.0
+                           : std::exp(-d2 * inv);
+      const auto i = static_cast<std::size_t>((dy + reach_) * k + dx + reach_);
+      kernel_[i] = static_cast<float>(f);
+      log_kernel_[i] = static_cast<float>(
+          std::log(options.z_hit * f + std::max(options.z_rand, 1e-6)));
     }
   }
 }
@@ -99,12 +99,18 @@ void LikelihoodField::FillNear(const OccupancyGrid& grid,
       for (int64_t bx = bx0; bx <= bx1; ++bx)
         marked[static_cast<std::size_t>(by * bw + bx)] = 1;
   }
+  // A run of marked blocks in a row is filled at once: the walls around
+  // each block's edge are then read once, not once per block.
   for (int64_t by = 0; by < bh; ++by) {
+    const uint8_t* row = &marked[static_cast<std::size_t>(by * bw)];
     for (int64_t bx = 0; bx < bw; ++bx) {
-      if (!marked[static_cast<std::size_t>(by * bw + bx)]) continue;
+      if (!row[bx]) continue;
+      int64_t end = bx;
+      while (end + 1 < bw && row[end + 1]) ++end;
       Fill(grid, bx * kBlockCells, by * kBlockCells,
-           std::min(width_, (bx + 1) * kBlockCells) - 1,
+           std::min(width_, (end + 1) * kBlockCells) - 1,
            std::min(height_, (by + 1) * kBlockCells) - 1);
+      bx = end;
     }
   }
 }
@@ -117,37 +123,49 @@ bool LikelihoodField::SetWindow(const CellIndex& lo, const CellIndex& hi) {
   // A window of more than 200 x 200 m of 5 cm cells (64 MB) is a bad pose,
   // not a scan.
   if (width_ * height_ > kMaxWindowCells) width_ = height_ = 0;
-  field_.assign(static_cast<std::size_t>(width_ * height_), 0.0f);
+  field_.assign(static_cast<std::size_t>(width_ * height_),
+                model_->log_floor());
   return width_ > 0 && height_ > 0;
 }
 
 void LikelihoodField::Fill(const OccupancyGrid& grid, int64_t x0, int64_t y0,
                            int64_t x1, int64_t y1) {
+  // Locals, not members, in the splat loop: the compiler keeps them in
+  // registers instead of reloading them around every store to the field.
+  const int64_t reach = reach_, width = width_;
+  const int64_t origin_x = origin_x_, origin_y = origin_y_;
+  float* const field = field_.data();
+  const LikelihoodModel& model = *model_;
+  std::size_t walls = 0;
   // Walls just outside the part still shape the field inside it.
-  grid.ForEachOccupied(
-      {origin_x_ + x0 - reach_, origin_y_ + y0 - reach_},
-      {origin_x_ + x1 + reach_, origin_y_ + y1 + reach_},
-      model_->options().occupied_probability, [&](const CellIndex& c) {
-        walls_++;
-        const int64_t cx = c.x - origin_x_, cy = c.y - origin_y_;
-        for (int64_t y = std::max(y0, cy - reach_);
-             y <= std::min(y1, cy + reach_); ++y) {
-          const float* krow = model_->KernelRow(y - cy);
-          float* row = &field_[static_cast<std::size_t>(y * width_)];
-          for (int64_t x = std::max(x0, cx - reach_);
-               x <= std::min(x1, cx + reach_); ++x) {
-            row[x] = std::max(row[x], krow[x - cx]);
-          }
-        }
-      });
+  grid.ForEachOccupied({origin_x + x0 - reach, origin_y + y0 - reach},
+                       {origin_x + x1 + reach, origin_y + y1 + reach},
+                       model.options().occupied_probability,
+                       [&](const CellIndex& c) {
+                         walls++;
+                         const int64_t cx = c.x - origin_x, cy = c.y - origin_y;
+                         const int64_t xa = std::max(x0, cx - reach);
+                         const int64_t xb = std::min(x1, cx + reach);
+                         const int64_t ya = std::max(y0, cy - reach);
+                         const int64_t yb = std::min(y1, cy + reach);
+                         for (int64_t y = ya; y <= yb; ++y) {
+                           // The larger log likelihood is the larger field
+                           // value.
+                           const float* krow = model.LogKernelRow(y - cy) - cx;
+                           float* row = field + y * width;
+                           for (int64_t x = xa; x <= xb; ++x)
+                             row[x] = std::max(row[x], krow[x]);
+                         }
+                       });
+  walls_ += walls;
 }
 
 double LikelihoodField::Cell(int64_t x, int64_t y) const {
-  if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0;
+  if (x < 0 || y < 0 || x >= width_ || y >= height_) return model_->log_floor();
   return field_[static_cast<std::size_t>(y * width_ + x)];
 }
 
-double LikelihoodField::At(double x_m, double y_m) const {
+double LikelihoodField::LogAt(double x_m, double y_m) const {
   // Cell centres are at (i + 0.5) * resolution.
   const double gx =
       x_m * inv_resolution_ - 0.5 - static_cast<double>(origin_x_);
@@ -155,7 +173,7 @@ double LikelihoodField::At(double x_m, double y_m) const {
       y_m * inv_resolution_ - 0.5 - static_cast<double>(origin_y_);
   if (!(gx > -2 && gy > -2 && gx < static_cast<double>(width_) + 1 &&
         gy < static_cast<double>(height_) + 1))
-    return 0;  // Also NaN.
+    return model_->log_floor();  // Also NaN.
   const double fx = std::floor(gx), fy = std::floor(gy);
   const int64_t x = static_cast<int64_t>(fx), y = static_cast<int64_t>(fy);
   const double ax = gx - fx, ay = gy - fy;
@@ -170,8 +188,11 @@ double LikelihoodField::At(double x_m, double y_m) const {
          ay * ((1 - ax) * Cell(x, y + 1) + ax * Cell(x + 1, y + 1));
 }
 
-double LikelihoodField::LogAt(double x_m, double y_m) const {
-  return model_->LogOf(At(x_m, y_m));
+double LikelihoodField::At(double x_m, double y_m) const {
+  const double log_likelihood = LogAt(x_m, y_m);
+  if (log_likelihood <= model_->log_floor()) return 0;
+  const LikelihoodFieldOptions& o = model_->options();
+  return std::clamp((std::exp(log_likelihood) - o.z_rand) / o.z_hit, 0.0, 1.0);
 }
 
 double LikelihoodField::LogLikelihood(
@@ -205,13 +226,19 @@ HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
   double step_m = options.linear_step_m;
   double step_rad = options.angular_step_rad;
   int halvings = 0;
+  // The move taken last: its reverse leads back to a pose known to be worse,
+  // so it is not scored again (a tenth of the evaluations).
+  int last_move = -1;
   while (halvings <= options.halvings &&
          best.evaluations < options.max_evaluations) {
     bool improved = false;
+    // Reverse pairs side by side: move i undoes move i ^ 1.
     const Pose2D moves[6] = {{step_m, 0, 0},   {-step_m, 0, 0},
                              {0, step_m, 0},   {0, -step_m, 0},
                              {0, 0, step_rad}, {0, 0, -step_rad}};
-    for (const Pose2D& m : moves) {
+    for (int i = 0; i < 6; ++i) {
+      if (i == (last_move ^ 1)) continue;
+      const Pose2D& m = moves[i];
       const Pose2D candidate{best.pose.x_m + m.x_m, best.pose.y_m + m.y_m,
                              NormalizeAngle(best.pose.yaw_rad + m.yaw_rad)};
       const double ll = field.LogLikelihood(candidate, points);
@@ -222,9 +249,11 @@ HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
         best.log_likelihood = ll;
         best.objective = objective;
         improved = true;
+        last_move = i;
       }
     }
     if (!improved) {
+      last_move = -1;  // The steps change: no pose of the new size was seen.
       step_m /= 2;
       step_rad /= 2;
       halvings++;

@@ -26,15 +26,16 @@ struct LikelihoodFieldOptions {
   double occupied_probability = 0.6;
   // Beam model mixture: z_hit * field + z_rand; z_rand keeps one beam
   // through a new opening from vetoing a pose.
+  // (A z_rand under 1e-6 counts as 1e-6: no beam makes a log infinite.)
   double z_hit = 0.95;
   double z_rand = 0.05;
 };
 
 // What every field of one map resolution and one set of options shares: the
-// kernel splatted around each wall cell and the table of log(z_hit f +
-// z_rand). Immutable; build it once (RbpfSlam does, per filter) rather than
-// once per particle and scan. Cost: (6 sigma / resolution)^2 exp and 1025
-// log.
+// kernel splatted around each wall cell, as field values and as beam log
+// likelihoods log(z_hit f + z_rand). Immutable; build it once (RbpfSlam
+// does, per filter) rather than once per particle and scan. Cost:
+// (6 sigma / resolution)^2 exp and log.
 class LikelihoodModel {
  public:
   LikelihoodModel(double resolution_m, const LikelihoodFieldOptions& options);
@@ -43,29 +44,26 @@ class LikelihoodModel {
   double resolution_m() const { return resolution_m_; }
   // Kernel radius in cells (3 sigma).
   int64_t reach() const { return reach_; }
-  // The field value at offset (dx, dy) cells from a wall cell, |d| <= reach.
-  const float* KernelRow(int64_t dy) const {
-    return &kernel_[static_cast<std::size_t>((dy + reach_) * (2 * reach_ + 1) +
-                                             reach_)];
+  // The field value at offset (dx, dy) cells from a wall cell, |d| <= reach:
+  // KernelRow(dy)[dx].
+  const float* KernelRow(int64_t dy) const { return &kernel_[Offset(dy)]; }
+  // log(z_hit KernelRow(dy)[dx] + z_rand).
+  const float* LogKernelRow(int64_t dy) const {
+    return &log_kernel_[Offset(dy)];
   }
-  // log(z_hit f + z_rand) for f in [0, 1], linearly interpolated from the
-  // table: scoring then needs no log per beam (the matcher's hot path), and
-  // the error is under 1e-6.
-  double LogOf(double f) const {
-    const double t = std::clamp(f, 0.0, 1.0) * kLogTableSize;
-    const int i = std::min(static_cast<int>(t), kLogTableSize - 1);
-    const double a = t - i;
-    return (1 - a) * log_table_[static_cast<std::size_t>(i)] +
-           a * log_table_[static_cast<std::size_t>(i + 1)];
-  }
+  // log(z_rand): a beam far from every wall.
+  float log_floor() const { return log_floor_; }
 
  private:
-  static constexpr int kLogTableSize = 1024;
+  std::size_t Offset(int64_t dy) const {
+    return static_cast<std::size_t>((dy + reach_) * (2 * reach_ + 1) + reach_);
+  }
   LikelihoodFieldOptions options_;
   double resolution_m_;
   int64_t reach_;
-  std::vector<float> kernel_;  // (2 reach + 1)^2 field values.
-  std::array<float, kLogTableSize + 1> log_table_;
+  std::vector<float> kernel_;      // (2 reach + 1)^2 field values.
+  std::vector<float> log_kernel_;  // The same as log likelihoods.
+  float log_floor_;
 };
 
 class LikelihoodField {
@@ -88,12 +86,14 @@ class LikelihoodField {
                   const std::vector<Point2D>& points_in_map, double margin_m,
                   std::shared_ptr<const LikelihoodModel> model);
 
+  // One beam end point's log likelihood log(z_hit f + z_rand), with f =
   // exp(-d^2 / 2 sigma^2) for the distance d to the nearest wall (0 beyond
-  // 3 sigma or outside the window), bilinearly interpolated between cell
-  // centres. Map frame, metres.
-  double At(double x_m, double y_m) const;
-  // log(z_hit At + z_rand): one beam end point's log likelihood.
+  // 3 sigma or outside the window): exact at cell centres, bilinearly
+  // interpolated between them. The field holds logs, so scoring a beam is
+  // one interpolation and no log (the matcher's hot path). Map frame, metres.
   double LogAt(double x_m, double y_m) const;
+  // f itself, from LogAt (in [0, 1]; exactly 0 where LogAt is log(z_rand)).
+  double At(double x_m, double y_m) const;
 
   // Log likelihood of the scan 'points' (sensor frame) seen from
   // 'sensor_pose' (map frame): the sum of LogAt over the points.
@@ -113,7 +113,7 @@ class LikelihoodField {
   // Splats the walls near window cells x0..x1, y0..y1 into them.
   void Fill(const OccupancyGrid& grid, int64_t x0, int64_t y0, int64_t x1,
             int64_t y1);
-  double Cell(int64_t x, int64_t y) const;
+  double Cell(int64_t x, int64_t y) const;  // log(z_rand) off the window.
 
   static constexpr int64_t kBlockCells = 16;
   static constexpr int64_t kMaxWindowCells = int64_t{4000} * 4000;
@@ -123,7 +123,7 @@ class LikelihoodField {
   int64_t reach_;                        // Kernel radius, cells (3 sigma).
   int64_t origin_x_ = 0, origin_y_ = 0;  // Cell index of window cell (0, 0).
   int64_t width_ = 0, height_ = 0;
-  std::vector<float> field_;
+  std::vector<float> field_;  // log(z_hit f + z_rand) per cell.
   std::size_t walls_ = 0;
 };
 

@@ -88,8 +88,8 @@ TEST(LikelihoodFieldTest, AroundPointsItIsTheBoxFieldNearThem) {
 }
 
 // A model shared between fields (as the filter shares one between its
-// particles) gives what a field's own model gives, and its table of logs
-// matches log(z_hit f + z_rand).
+// particles) gives what a field's own model gives, and its kernel of logs
+// is log(z_hit f + z_rand).
 TEST(LikelihoodFieldTest, ASharedModelGivesTheSameField) {
   const OccupancyGrid map = RoomMap({3, 4, 0});
   LikelihoodFieldOptions options;
@@ -109,9 +109,13 @@ TEST(LikelihoodFieldTest, ASharedModelGivesTheSameField) {
       EXPECT_EQ(first.LogAt(x, y), own.LogAt(x, y));
     }
   }
-  for (double f = 0; f <= 1.0; f += 0.013) {
-    EXPECT_NEAR(model->LogOf(f), std::log(0.9 * f + 0.1), 1e-5) << f;
+  for (int64_t dy = -model->reach(); dy <= model->reach(); ++dy) {
+    for (int64_t dx = -model->reach(); dx <= model->reach(); ++dx) {
+      EXPECT_NEAR(model->LogKernelRow(dy)[dx],
+                  std::log(0.9 * model->KernelRow(dy)[dx] + 0.1), 1e-6);
+    }
   }
+  EXPECT_FLOAT_EQ(model->log_floor(), std::log(0.1f));
   // 8 cm sigma on 5 cm cells: the kernel reaches ceil(0.24 / 0.05) cells.
   EXPECT_EQ(model->reach(), 5);
   EXPECT_FLOAT_EQ(model->KernelRow(0)[0], 1.0f);
