@@ -3,6 +3,7 @@
 # ground truth; one row per run, as in docs/BENCHMARKS.md. Each run's map,
 # trajectory and summary stay in OUT/<name>/ (map.png is the map to look at).
 # Usage: bench/slam.sh [OUT=/tmp/canary-slam-bench] [PARTICLES=30] [extra canary-slam args...]
+# (KILLIAN_PARTICLES=80 for MIT Killian.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/canary-slam-bench}
@@ -27,7 +28,10 @@ extra=("$@")
 run intel "$data/intel/intel.x1smsm.clf" 2691 --ground-truth "$data/intel/intel.corrected_ref.txt"
 run aces "$data/aces/aces.x1smsm.clf" 1366 --ground-truth "$data/aces/aces.corrected_ref.txt"
 run fr079 "$data/fr079/fr079.x1smsm.clf" 1061 --ground-truth "$data/fr079/fr079.corrected_ref.txt"
-run mit-killian "$data/mit-killian/mit-killian.x1smsm.clf" 7678
+# Killian's loops run 300 m and more before they close; 30 particles do not
+# keep enough headings to close them, 80 do (docs/BENCHMARKS.md).
+run mit-killian "$data/mit-killian/mit-killian.x1smsm.clf" 7678 \
+  --particles "${KILLIAN_PARTICLES:-80}"
 # Real timestamps; its reference keys on scan indices, so it is scored
 # through the proxy relations (built from the same reference, IPC stamps).
 run mit-csail "$data/mit-csail/mit-csail.flaser.clf" 424 \
@@ -48,8 +52,8 @@ done
 python3 - "$out" <<'PY'
 import json, os, sys
 out = sys.argv[1]
-print("| log | scans → processed | wall s | × real time | peak RSS MB | relations: translation m (mean ± std) / rotation ° |")
-print("|---|---|---|---|---|---|")
+print("| log | particles | scans → processed | wall s | × real time | peak RSS MB | relations: translation m (mean ± std) / rotation ° |")
+print("|---|---|---|---|---|---|---|")
 for name in ["intel", "aces", "fr079", "mit-killian", "mit-csail", "sim-mine", "sim-drift"]:
     p = os.path.join(out, name, "summary.json")
     if not os.path.exists(p):
@@ -61,6 +65,6 @@ for name in ["intel", "aces", "fr079", "mit-killian", "mit-csail", "sim-mine", "
         rel.append(f"{key} ({r['relations']}, {r['unmatched']} unmatched): "
                    f"{t['mean']:.3f} ± {t['std']:.3f} / {a['mean']:.2f} ± {a['std']:.2f}")
     rtf = s["real_time_factor"]
-    print(f"| {name} | {s['laser_scans']} → {s['processed_scans']} | {s['wall_time_s']:.1f} | "
+    print(f"| {name} | {s['particles']} | {s['laser_scans']} → {s['processed_scans']} | {s['wall_time_s']:.1f} | "
           f"{rtf:.1f} | {s['peak_rss_mb']:.0f} | {'; '.join(rel) or '-'} |")
 PY
