@@ -1,5 +1,6 @@
 #include "mapping/slam/likelihood_field.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -207,20 +208,42 @@ double LikelihoodField::LogLikelihood(
   return sum;
 }
 
+namespace {
+
+// The climb's prior penalty at 'p' for a climb from 'start'.
+class ClimbPenalty {
+ public:
+  ClimbPenalty(const Pose2D& start, const HillClimbOptions& options)
+      : start_(start),
+        kx_(CostOf(options.prior_sigma_m, options)),
+        kyaw_(CostOf(options.prior_sigma_rad, options)) {}
+  double operator()(const Pose2D& p) const {
+    const double dx = p.x_m - start_.x_m, dy = p.y_m - start_.y_m;
+    const double dyaw = NormalizeAngle(p.yaw_rad - start_.yaw_rad);
+    return kx_ * (dx * dx + dy * dy) + kyaw_ * dyaw * dyaw;
+  }
+
+ private:
+  // The cost per squared unit of displacement; a sigma of 0 leaves it free.
+  static double CostOf(double sigma, const HillClimbOptions& options) {
+    return sigma > 0 ? 0.5 * options.prior_weight / (sigma * sigma) : 0.0;
+  }
+  Pose2D start_;
+  double kx_, kyaw_;
+};
+
+}  // namespace
+
+double ClimbObjective(const LikelihoodField& field, const Pose2D& start,
+                      const Pose2D& pose, const std::vector<Point2D>& points,
+                      const HillClimbOptions& options) {
+  return field.LogLikelihood(pose, points) - ClimbPenalty(start, options)(pose);
+}
+
 HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
                           const std::vector<Point2D>& points,
                           const HillClimbOptions& options) {
-  // The prior's cost per squared unit of displacement; 0 leaves it free.
-  const auto cost_of = [&](double sigma) {
-    return sigma > 0 ? 0.5 * options.prior_weight / (sigma * sigma) : 0.0;
-  };
-  const double kx = cost_of(options.prior_sigma_m);
-  const double kyaw = cost_of(options.prior_sigma_rad);
-  auto penalty = [&](const Pose2D& p) {
-    const double dx = p.x_m - start.x_m, dy = p.y_m - start.y_m;
-    const double dyaw = NormalizeAngle(p.yaw_rad - start.yaw_rad);
-    return kx * (dx * dx + dy * dy) + kyaw * dyaw * dyaw;
-  };
+  const ClimbPenalty penalty(start, options);
   const double start_ll = field.LogLikelihood(start, points);
   HillClimbResult best{start, start_ll, start_ll, 1};
   double step_m = options.linear_step_m;
@@ -260,6 +283,37 @@ HillClimbResult HillClimb(const LikelihoodField& field, const Pose2D& start,
     }
   }
   return best;
+}
+
+std::optional<Eigen::Matrix3d> ClimbCovariance(
+    const LikelihoodField& field, const Pose2D& start,
+    const HillClimbResult& mode, const std::vector<Point2D>& points,
+    const HillClimbOptions& options, double gain) {
+  if (!(gain > 0)) return std::nullopt;
+  const Eigen::Vector3d h(0.025, 0.025, 0.01);
+  const auto f = [&](const Eigen::Vector3d& d) {
+    return ClimbObjective(field, start,
+                          {mode.pose.x_m + d.x(), mode.pose.y_m + d.y(),
+                           NormalizeAngle(mode.pose.yaw_rad + d.z())},
+                          points, options);
+  };
+  const double f0 = mode.objective;
+  Eigen::Matrix3d hessian;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d ei = h[i] * Eigen::Vector3d::Unit(i);
+    hessian(i, i) = (f(ei) + f(-ei) - 2 * f0) / (h[i] * h[i]);
+    for (int j = 0; j < i; ++j) {
+      const Eigen::Vector3d ej = h[j] * Eigen::Vector3d::Unit(j);
+      hessian(i, j) = hessian(j, i) =
+          (f(ei + ej) - f(ei - ej) - f(ej - ei) + f(-ei - ej)) /
+          (4 * h[i] * h[j]);
+    }
+  }
+  const Eigen::LLT<Eigen::Matrix3d> precision(-hessian / gain);
+  if (precision.info() != Eigen::Success) return std::nullopt;
+  Eigen::Matrix3d covariance = precision.solve(Eigen::Matrix3d::Identity());
+  if (!covariance.allFinite()) return std::nullopt;
+  return covariance;
 }
 
 }  // namespace canary::mapping

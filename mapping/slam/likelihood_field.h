@@ -7,10 +7,12 @@
 #ifndef CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 #define CANARY_MAPPING_SLAM_LIKELIHOOD_FIELD_H_
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "mapping/grid/occupancy_grid.h"
@@ -151,6 +153,25 @@ struct HillClimbResult {
   double objective = 0;       // What was maximised: with the prior.
   int evaluations = 0;
 };
+
+// What HillClimb maximises at 'pose' when it started from 'start': the scan's
+// log likelihood minus the prior's penalty. Cost: points lookups.
+double ClimbObjective(const LikelihoodField& field, const Pose2D& start,
+                      const Pose2D& pose, const std::vector<Point2D>& points,
+                      const HillClimbOptions& options);
+
+// The spread of the improved proposal around a climb's 'mode' (Grisetti et
+// al. 2007): the Gaussian that fits exp(objective / gain) there, covariance
+// gain x (-H)^-1 over (x_m, y_m, yaw_rad) in the map frame, H the
+// objective's Hessian by central differences of 2.5 cm and 0.01 rad (wide
+// enough not to read the bilinear field's kinks as curvature). With the
+// climb's prior and gain = prior_weight it is never wider than the prior.
+// nullopt where -H is not positive definite (a flat or saddle-shaped
+// objective tells no spread). Cost: 18 scorings.
+std::optional<Eigen::Matrix3d> ClimbCovariance(
+    const LikelihoodField& field, const Pose2D& start,
+    const HillClimbResult& mode, const std::vector<Point2D>& points,
+    const HillClimbOptions& options, double gain);
 
 // GMapping's matcher: from 'start', move in x, y or yaw by the step while the
 // objective (the likelihood, plus the prior if one is set) improves, then

@@ -177,5 +177,71 @@ TEST(LikelihoodFieldTest, ThePriorYieldsToTheScanOnlyAsMuchAsItsSigmas) {
   EXPECT_GE(held.objective, field.LogLikelihood(guess, points));
 }
 
+// The proposal's spread fits what the scan can tell: in a room every axis
+// is pinned to a centimetre or so; down a featureless corridor the along
+// axis is left to the prior (never wider than it), the across axis and the
+// heading are not; with no prior and no walls there is no spread to tell.
+TEST(LikelihoodFieldTest, TheClimbCovarianceIsWideOnlyWhereTheScanIsBlind) {
+  HillClimbOptions climb;
+  climb.prior_sigma_m = 0.05;
+  climb.prior_sigma_rad = 0.05;
+  testing::ScanSpec spec;
+  spec.noise_m = 0.005;
+  const auto sigma = [](const Eigen::Matrix3d& c, int i) {
+    return std::sqrt(c(i, i));
+  };
+
+  const Pose2D in_room{4.2, 3.1, 0.3};
+  const auto room_points =
+      ScanToPoints(testing::CastScan(Room(), in_room, spec, 7));
+  const OccupancyGrid room = RoomMap({3, 4, 0});
+  const LikelihoodField room_field(room, -1, -1, 11, 9, {});
+  const HillClimbResult room_mode =
+      HillClimb(room_field, in_room, room_points, climb);
+  const auto room_cov =
+      ClimbCovariance(room_field, in_room, room_mode, room_points, climb, 3.0);
+  ASSERT_TRUE(room_cov.has_value());
+  EXPECT_LT(sigma(*room_cov, 0), 0.02);
+  EXPECT_LT(sigma(*room_cov, 1), 0.02);
+  EXPECT_LT(sigma(*room_cov, 2), 0.01);
+  EXPECT_GT(sigma(*room_cov, 0), 0.0);
+
+  // 60 m of corridor, 2 m wide, along x; the scan reaches 10 m each way.
+  const std::vector<Segment> corridor = {{-30, 0, 30, 0}, {-30, 2, 30, 2}};
+  const Pose2D in_corridor{0, 1, 0};
+  spec.max_range_m = 10;
+  // Mapped from all along it, so its walls run on past the scan's reach
+  // (where the map ends, moving along would show).
+  OccupancyGrid corridor_map{OccupancyGridOptions{}};
+  for (double x = -10; x <= 10; x += 1) {
+    corridor_map.InsertScan({x, 1, 0},
+                            testing::CastScan(corridor, {x, 1, 0}, spec));
+  }
+  const auto corridor_points =
+      ScanToPoints(testing::CastScan(corridor, in_corridor, spec, 9), 10.0);
+  const LikelihoodField corridor_field(corridor_map, -12, -2, 12, 4, {});
+  const HillClimbResult corridor_mode =
+      HillClimb(corridor_field, in_corridor, corridor_points, climb);
+  const auto corridor_cov = ClimbCovariance(
+      corridor_field, in_corridor, corridor_mode, corridor_points, climb, 3.0);
+  ASSERT_TRUE(corridor_cov.has_value());
+  EXPECT_GT(sigma(*corridor_cov, 0), 0.04);  // Along: the prior's 5 cm.
+  EXPECT_LT(sigma(*corridor_cov, 0), 0.0501);
+  EXPECT_LT(sigma(*corridor_cov, 1), 0.02);
+  EXPECT_LT(sigma(*corridor_cov, 2), 0.01);
+  EXPECT_GT(sigma(*corridor_cov, 0), 3 * sigma(*corridor_cov, 1));
+
+  const LikelihoodField empty(room, 100, 100, 110, 110, {});
+  HillClimbResult nowhere{{105, 105, 0}, 0, 0, 1};
+  nowhere.objective = ClimbObjective(empty, nowhere.pose, nowhere.pose,
+                                     room_points, HillClimbOptions{});
+  EXPECT_FALSE(ClimbCovariance(empty, nowhere.pose, nowhere, room_points,
+                               HillClimbOptions{}, 3.0)
+                   .has_value());
+  EXPECT_FALSE(
+      ClimbCovariance(room_field, in_room, room_mode, room_points, climb, 0.0)
+          .has_value());
+}
+
 }  // namespace
 }  // namespace canary::mapping

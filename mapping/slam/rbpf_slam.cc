@@ -1,5 +1,6 @@
 #include "mapping/slam/rbpf_slam.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -18,6 +19,27 @@ std::vector<Point2D> Thin(const std::vector<Point2D>& points, int step) {
        i += static_cast<std::size_t>(step))
     out.push_back(points[i]);
   return out;
+}
+
+// A draw from N(mode, ClimbCovariance); the mode itself where there is no
+// covariance or the draw lands beyond any plausible spread.
+Pose2D SampleAroundMode(const LikelihoodField& field, const Pose2D& start,
+                        const HillClimbResult& mode,
+                        const std::vector<Point2D>& points,
+                        const HillClimbOptions& climb, double gain,
+                        std::mt19937_64& rng) {
+  const std::optional<Eigen::Matrix3d> covariance =
+      ClimbCovariance(field, start, mode, points, climb, gain);
+  if (!covariance) return mode.pose;
+  const Eigen::LLT<Eigen::Matrix3d> llt(*covariance);
+  if (llt.info() != Eigen::Success) return mode.pose;
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Vector3d z(normal(rng), normal(rng), normal(rng));
+  const Eigen::Vector3d d = llt.matrixL() * z;
+  if (!d.allFinite() || std::hypot(d.x(), d.y()) > 0.2 || std::abs(d.z()) > 0.2)
+    return mode.pose;
+  return {mode.pose.x_m + d.x(), mode.pose.y_m + d.y(),
+          NormalizeAngle(mode.pose.yaw_rad + d.z())};
 }
 
 }  // namespace
@@ -207,7 +229,11 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
     if (!field.empty()) {
       const HillClimbResult best =
           HillClimb(field, predicted, match_points, options_.climb);
-      pose = best.pose;
+      pose = options_.sample_around_mode
+                 ? SampleAroundMode(field, predicted, best, match_points,
+                                    options_.climb, options_.observation_gain,
+                                    rng_)
+                 : best.pose;
       particle.log_weight += best.log_likelihood;
     }
     particle.pose = pose;

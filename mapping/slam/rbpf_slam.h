@@ -9,7 +9,8 @@
 //  2. each particle samples from the odometry motion model around that
 //     motion, then climbs its own map's likelihood field times a Gaussian
 //     around the sample to the mode (the improved proposal: the scan
-//     decides, the motion model spreads and holds what the scan cannot see);
+//     decides, the motion model spreads and holds what the scan cannot see;
+//     sample_around_mode then draws the pose from the Gaussian fitted there);
 //  3. each particle's weight gains the scan's likelihood at its pose;
 //  4. the scan goes into each particle's map at its pose;
 //  5. when the effective sample size N_eff falls below a threshold the
@@ -77,6 +78,13 @@ struct RbpfOptions {
   // otherwise. Off: odometry is used for such a step.
   bool icp_rechain_disputed = true;
   bool icp_dispute_split = true;
+  // The improved proposal as Grisetti et al. 2007 describe it: each
+  // particle's pose is drawn from the Gaussian fitted to the climb's
+  // objective at its mode (covariance observation_gain x (-Hessian)^-1, by
+  // central differences: 18 more scorings per particle), not set to the mode
+  // as GMapping's code does. The spread keeps the particles' headings apart
+  // over a long loop, so one of them can still meet the old map.
+  bool sample_around_mode = false;
   IcpOptions icp;
   // Measured best of the tried sets (docs/BENCHMARKS.md): on Intel, FR079
   // and both simulated missions better than {0.02, 0.005, 0.02, 0.005}.

@@ -106,12 +106,13 @@ testing::ScanSpec SickSpec() {
   return spec;
 }
 
-SlamRun RunSlam(uint64_t seed, int particles) {
+SlamRun RunSlam(uint64_t seed, int particles, bool sample_around_mode = false) {
   const auto world = Ring();
   const Drive drive = DriveTheRing(7);
   RbpfOptions options;
   options.particles = particles;
   options.seed = seed;
+  options.sample_around_mode = sample_around_mode;
   testing::ScanSpec spec = SickSpec();
   spec.noise_m = 0.01;
   RbpfSlam slam(options);
@@ -259,6 +260,32 @@ TEST(RbpfSlamTest, DeterministicForASeed) {
     ASSERT_EQ(a.trajectory[i].pose.x_m, b.trajectory[i].pose.x_m) << i;
     ASSERT_EQ(a.trajectory[i].pose.yaw_rad, b.trajectory[i].pose.yaw_rad) << i;
   }
+}
+
+// Drawing each pose around its match's mode spreads the particles by what
+// the scans cannot tell; on the ring that is millimetres, so the loop still
+// closes as tightly, the poses are not the modes' any more, and a seed
+// still fixes the run.
+TEST(RbpfSlamTest, SamplingAroundTheModeStillClosesTheLoop) {
+  const SlamRun modes = RunSlam(1, 15);
+  const SlamRun sampled = RunSlam(1, 15, true);
+  EXPECT_LT(sampled.max_error_m, 0.3) << "final " << sampled.final_error_m;
+  EXPECT_LT(sampled.final_error_m, 0.15);
+  EXPECT_GT(sampled.walls_on_walls, 0.95);
+  ASSERT_EQ(modes.trajectory.size(), sampled.trajectory.size());
+  double largest_difference_m = 0;
+  for (std::size_t i = 0; i < modes.trajectory.size(); ++i) {
+    largest_difference_m = std::max(
+        largest_difference_m,
+        std::hypot(
+            modes.trajectory[i].pose.x_m - sampled.trajectory[i].pose.x_m,
+            modes.trajectory[i].pose.y_m - sampled.trajectory[i].pose.y_m));
+  }
+  EXPECT_GT(largest_difference_m, 0.001);
+  const SlamRun again = RunSlam(1, 15, true);
+  ASSERT_EQ(again.trajectory.size(), sampled.trajectory.size());
+  for (std::size_t i = 0; i < again.trajectory.size(); ++i)
+    ASSERT_EQ(again.trajectory[i].pose.x_m, sampled.trajectory[i].pose.x_m);
 }
 
 TEST(RbpfSlamTest, BadInputChangesNothing) {

@@ -43,7 +43,7 @@ constexpr const char* kUsage =
     "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
     "                   [--icp-turn-gate RAD] [--icp-shift-gate M]\n"
     "                   [--observation-gain G] [--no-rechain] [--no-split]\n"
-    "                   [--quiet]\n"
+    "                   [--sample-around-mode] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry along\n"
     "                       a corridor; see --no-rechain for the rest)\n"
@@ -60,6 +60,9 @@ constexpr const char* kUsage =
     "  --no-split           where that chain fails the gate too, follow it\n"
     "                       with every particle (default: half of them,\n"
     "                       the other half follow odometry)\n"
+    "  --sample-around-mode draw each particle's pose from the Gaussian\n"
+    "                       fitted at its scan match's mode (default: the\n"
+    "                       mode itself, as GMapping's code does)\n"
     "  --observation-gain G scan log likelihoods are divided by G x particles\n"
     "                       before weighting (default 3, GMapping's)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
@@ -101,6 +104,10 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     }
     if (k == "--no-split") {
       a->slam.icp_dispute_split = false;
+      continue;
+    }
+    if (k == "--sample-around-mode") {
+      a->slam.sample_around_mode = true;
       continue;
     }
     if (k == "--clear-grazing") {
