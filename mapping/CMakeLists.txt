@@ -4,6 +4,7 @@ add_library(canary_mapping
   grid/map_export.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
+  scan_matching/correlative_matcher_2d.cc
   scan_matching/icp_2d.cc
   scan_matching/kd_tree_2d.cc
   scan_matching/point_2d.cc
@@ -24,7 +25,9 @@ target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canar
 canary_add_test(NAME mapping_test
   SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
-          pose/odometry_compass_fusion_test.cc scan_matching/icp_2d_test.cc
+          pose/odometry_compass_fusion_test.cc
+          scan_matching/correlative_matcher_2d_test.cc
+          scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc
           slam/likelihood_field_test.cc slam/rbpf_slam_test.cc
   LIBS canary_mapping canary_mapping_testing)

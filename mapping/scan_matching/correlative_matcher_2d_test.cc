@@ -1,0 +1,107 @@
+#include "mapping/scan_matching/correlative_matcher_2d.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mapping/testing/synthetic_world.h"
+
+namespace canary::mapping {
+namespace {
+
+using testing::Segment;
+
+// An L-shaped hall with rooms off it: nothing repeats, so the right pose
+// is the only good one.
+std::vector<Segment> Hall() {
+  return {{0, 0, 20, 0},    {20, 0, 20, 6}, {20, 6, 8, 6},  {8, 6, 8, 14},
+          {8, 14, 0, 14},   {0, 14, 0, 0},  {3, 3, 5, 3},   {5, 3, 5, 4.5},
+          {5, 4.5, 3, 4.5}, {3, 4.5, 3, 3}, {14, 2, 14, 4}, {2, 9, 4, 11},
+          {16, 0, 16, 1.5}, {0, 7, 1.2, 7}};
+}
+
+testing::ScanSpec Spec() {
+  testing::ScanSpec spec;
+  spec.beams = 361;
+  spec.noise_m = 0.01;
+  spec.max_range_m = 20;
+  return spec;
+}
+
+OccupancyGrid HallMap() {
+  OccupancyGrid map{OccupancyGridOptions{}};
+  for (const Pose2D& at : {Pose2D{4, 7, 0}, Pose2D{12, 3, 0}, Pose2D{4, 2, 1}})
+    map.InsertScan(at, testing::CastScan(Hall(), at, Spec(), 3));
+  return map;
+}
+
+// Metres and tens of degrees off, where a local matcher has no chance: the
+// search lands on the true pose to within a cell and a yaw step or two.
+TEST(CorrelativeMatcherTest, FindsThePoseFarFromTheGuess) {
+  const OccupancyGrid map = HallMap();
+  const Pose2D truth{6.3, 4.1, 0.35};
+  const auto points =
+      ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 11), 20.0);
+  const Pose2D guess{truth.x_m - 2.6, truth.y_m + 1.9, truth.yaw_rad - 0.4};
+  CorrelativeMatcherOptions options;
+  options.linear_window_m = 3.5;
+  options.angular_window_rad = 0.5;
+  const auto match = MatchCorrelative(map, points, guess, options);
+  ASSERT_TRUE(match.has_value());
+  EXPECT_NEAR(match->pose_in_map.x_m, truth.x_m, 0.06);
+  EXPECT_NEAR(match->pose_in_map.y_m, truth.y_m, 0.06);
+  EXPECT_NEAR(match->pose_in_map.yaw_rad, truth.yaw_rad, 0.01);
+  EXPECT_GT(match->score, 0.6);
+  // Branch and bound scored under 1 % of the poses the window holds
+  // (141 x 141 offsets x some 400 yaws).
+  EXPECT_LT(match->scored, 141 * 141 * 400 / 100);
+}
+
+// The bound is exact: the search returns the best pose of its grid, the
+// one an exhaustive scoring of every grid pose finds (a small window).
+TEST(CorrelativeMatcherTest, AgreesWithExhaustiveSearch) {
+  const OccupancyGrid map = HallMap();
+  const Pose2D truth{10.2, 2.7, -0.2};
+  const auto points =
+      ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 5), 20.0);
+  const Pose2D guess{10.0, 2.9, -0.15};
+  CorrelativeMatcherOptions deep;
+  deep.linear_window_m = 0.6;
+  deep.angular_window_rad = 0.08;
+  deep.min_score = 0.1;
+  CorrelativeMatcherOptions flat = deep;
+  flat.depth = 0;  // Every pose scored.
+  const auto a = MatchCorrelative(map, points, guess, deep);
+  const auto b = MatchCorrelative(map, points, guess, flat);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_TRUE(b.has_value());
+  EXPECT_DOUBLE_EQ(a->score, b->score);
+  EXPECT_LT(a->scored, b->scored);
+}
+
+// No good pose in the window, nothing usable, or cancelled: no match.
+TEST(CorrelativeMatcherTest, NoMatchIsNoMatch) {
+  const OccupancyGrid map = HallMap();
+  const Pose2D truth{6.3, 4.1, 0.35};
+  const auto points =
+      ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 11), 20.0);
+  CorrelativeMatcherOptions options;
+  options.linear_window_m = 2;
+  // Far away from the hall.
+  EXPECT_FALSE(MatchCorrelative(map, points, {60, 60, 0}, options));
+  // An empty map.
+  EXPECT_FALSE(MatchCorrelative(OccupancyGrid{OccupancyGridOptions{}}, points,
+                                truth, options));
+  // Too few points, a NaN guess, a NaN point among good ones.
+  EXPECT_FALSE(MatchCorrelative(map, {{1, 0}, {0, 1}}, truth, options));
+  EXPECT_FALSE(MatchCorrelative(map, points, {NAN, 4, 0}, options));
+  auto with_nan = points;
+  with_nan.push_back({NAN, 1});
+  EXPECT_TRUE(MatchCorrelative(map, with_nan, truth, options));
+  // Cancelled before the first branch.
+  EXPECT_FALSE(
+      MatchCorrelative(map, points, truth, options, [] { return true; }));
+}
+
+}  // namespace
+}  // namespace canary::mapping
