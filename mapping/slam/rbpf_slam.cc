@@ -176,17 +176,18 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
                                       std::to_string(points.size()) + ")");
   stats_.scans++;
   if (!initialized_) {
-    OccupancyGrid map(options_.grid);
-    map.InsertScan(odometry_pose, scan);
+    OccupancyGrid map = start_map_ ? *start_map_ : OccupancyGrid(options_.grid);
+    const Pose2D first = start_map_ ? start_pose_ : odometry_pose;
+    start_map_.reset();
+    map.InsertScan(first, scan);
     // One map, shared by every particle until they write.
-    particles_.assign(
-        static_cast<std::size_t>(options_.particles),
-        Particle{odometry_pose, 0.0, map, {{t_s, odometry_pose}}});
+    particles_.assign(static_cast<std::size_t>(options_.particles),
+                      Particle{first, 0.0, map, {{t_s, first}}});
     initialized_ = true;
     last_odometry_ = odometry_pose;
     last_points_ = std::move(points);
     stats_.processed++;
-    return odometry_pose;
+    return first;
   }
   const Pose2D odometry_step = Compose(Inverse(last_odometry_), odometry_pose);
   if (std::hypot(odometry_step.x_m, odometry_step.y_m) <
@@ -249,6 +250,17 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   last_points_ = std::move(points);
   stats_.processed++;
   return particles_[best_].pose;
+}
+
+bool RbpfSlam::StartIn(const OccupancyGrid& map,
+                       const Pose2D& first_pose_in_map) {
+  if (initialized_ || !IsFinite(first_pose_in_map) ||
+      map.options().resolution_m != options_.grid.resolution_m ||
+      map.options().tile_cells != options_.grid.tile_cells)
+    return false;
+  start_map_ = map;
+  start_pose_ = first_pose_in_map;
+  return true;
 }
 
 void RbpfSlam::Resample() {

@@ -131,6 +131,14 @@ class RbpfSlam {
   Result<Pose2D> AddScan(const LaserScan& scan, const Pose2D& odometry_pose,
                          double t_s);
 
+  // Before the first scan: the filter continues 'map' (a map frame of an
+  // earlier filter, e.g. this robot's before its odometry restarted) with
+  // the first scan taken at 'first_pose_in_map' there, instead of starting
+  // an empty map at the first odometry pose. False, and nothing changed,
+  // after the first scan, for a non-finite pose, or for a map of other
+  // cells or tiles. O(tiles): the map's tiles are shared until written.
+  bool StartIn(const OccupancyGrid& map, const Pose2D& first_pose_in_map);
+
   // The most likely particle's map and trajectory (one pose per processed
   // scan, map frame).
   const OccupancyGrid& BestMap() const;
@@ -183,6 +191,8 @@ class RbpfSlam {
   std::vector<Particle> particles_;
   std::size_t best_ = 0;  // The particle with the highest weight.
   bool initialized_ = false;
+  std::optional<OccupancyGrid> start_map_;  // From StartIn.
+  Pose2D start_pose_;
   Pose2D last_odometry_;              // At the last processed scan.
   std::vector<Point2D> last_points_;  // Of the last processed scan.
   struct SkippedScan {

@@ -288,6 +288,46 @@ TEST(RbpfSlamTest, SamplingAroundTheModeStillClosesTheLoop) {
     ASSERT_EQ(again.trajectory[i].pose.x_m, sampled.trajectory[i].pose.x_m);
 }
 
+// A filter started in another filter's map goes on in that map's frame
+// from the pose it is given, whatever its own odometry's origin; StartIn
+// refuses once scans came, a NaN pose and a map of other cells.
+TEST(RbpfSlamTest, StartInContinuesAnotherFiltersMap) {
+  const auto world = Ring();
+  const Drive drive = DriveTheRing(7);
+  testing::ScanSpec spec = SickSpec();
+  spec.noise_m = 0.01;
+  RbpfOptions options;
+  options.particles = 5;
+  const std::size_t half = drive.truth.size() / 2;
+  RbpfSlam first(options);
+  for (std::size_t i = 0; i < half; ++i) {
+    ASSERT_TRUE(first.AddScan(
+        CastScan(world, drive.truth[i], spec, static_cast<uint32_t>(i + 1)),
+        drive.odometry[i], static_cast<double>(i)));
+  }
+  RbpfSlam second(options);
+  OccupancyGridOptions coarse = options.grid;
+  coarse.resolution_m = 0.1;
+  EXPECT_FALSE(second.StartIn(OccupancyGrid(coarse), drive.truth[half]));
+  EXPECT_FALSE(second.StartIn(first.BestMap(), {NAN, 0, 0}));
+  // The filter's map frame is the truth's here (odometry starts there).
+  ASSERT_TRUE(second.StartIn(first.BestMap(), drive.truth[half]));
+  const Pose2D origin = drive.odometry[half];
+  Pose2D last;
+  for (std::size_t i = half; i < drive.truth.size(); ++i) {
+    const auto pose = second.AddScan(
+        CastScan(world, drive.truth[i], spec, static_cast<uint32_t>(i + 1)),
+        Compose(Inverse(origin), drive.odometry[i]), static_cast<double>(i));
+    ASSERT_TRUE(pose.has_value());
+    last = *pose;
+  }
+  EXPECT_FALSE(second.StartIn(first.BestMap(), drive.truth[half]));
+  EXPECT_LT(std::hypot(last.x_m - drive.truth.back().x_m,
+                       last.y_m - drive.truth.back().y_m),
+            0.3);
+  EXPECT_EQ(second.BestTrajectory().front().pose.x_m, drive.truth[half].x_m);
+}
+
 TEST(RbpfSlamTest, BadInputChangesNothing) {
   RbpfSlam slam({});
   LaserScan empty;

@@ -102,6 +102,14 @@ void SlamWorker::Run() {
       last_served_ = robot;
       uint64_t& current = filter_generation_[robot];
       if (current != generation) {
+        auto old = filters_.find(robot);
+        if (options_.relocalize_after_reset && old != filters_.end() &&
+            old->second.slam && old->second.slam->stats().processed > 0) {
+          relocalize_.insert_or_assign(
+              robot,
+              Relocalization{old->second.slam->BestMap(), old->second.published,
+                             old->second.last_pose});
+        }
         filters_.erase(robot);
         current = generation;
       }
@@ -129,6 +137,12 @@ void SlamWorker::Process(const std::string& robot, Job job) {
   if (!filter.slam) {
     filter.slam = std::make_unique<mapping::RbpfSlam>(options_.slam);
     filter.published = mapping::OccupancyGrid(options_.slam.grid);
+    auto from = relocalize_.find(robot);
+    if (from != relocalize_.end()) {
+      Relocalization r = std::move(from->second);
+      relocalize_.erase(from);
+      Relocalize(robot, filter, std::move(r), job.scan);
+    }
   }
   const std::size_t processed_before = filter.slam->stats().processed;
   const auto pose = filter.slam->AddScan(job.scan, job.odometry_pose, job.t_s);
@@ -147,6 +161,27 @@ void SlamWorker::Process(const std::string& robot, Job job) {
                            std::chrono::duration<double>(options_.map_period_s);
   counters_.updates++;
   Publish(robot, filter, map_due);
+}
+
+void SlamWorker::Relocalize(const std::string& robot, Filter& filter,
+                            Relocalization from,
+                            const mapping::LaserScan& scan) {
+  const auto match = mapping::MatchCorrelative(
+      from.map, mapping::ScanToPoints(scan, options_.slam.max_range_m),
+      from.last_pose, options_.relocalization);
+  if (!match || !filter.slam->StartIn(from.map, match->pose_in_map)) {
+    counters_.relocalization_failed++;
+    CANARY_LOG(Warning) << "SLAM for robot " << robot
+                        << ": not found in its old map after a reset; "
+                           "its map starts a new frame";
+    return;
+  }
+  // Patches go on from what the dashboards already have.
+  filter.published = std::move(from.published);
+  counters_.relocalized++;
+  CANARY_LOG(Info) << "SLAM for robot " << robot
+                   << ": found in its old map after a reset (score "
+                   << match->score << ")";
 }
 
 void SlamWorker::Publish(const std::string& robot, Filter& filter,

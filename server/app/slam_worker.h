@@ -10,6 +10,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -24,6 +25,7 @@
 
 #include "mapping/evaluation/relation_metric.h"
 #include "mapping/grid/occupancy_grid.h"
+#include "mapping/scan_matching/correlative_matcher_2d.h"
 #include "mapping/sensor/laser_scan.h"
 #include "mapping/sensor/pose_2d.h"
 #include "mapping/slam/rbpf_slam.h"
@@ -41,6 +43,22 @@ struct SlamWorkerOptions {
   // Map tiles go back at most this often per robot; the correction and the
   // trajectory after every processed scan.
   double map_period_s = 1.0;
+  // After a reset (the robot's odometry restarted: a reboot), the first
+  // scan of its new filter is searched for in the old filter's map around
+  // the old filter's last pose (any heading: new odometry knows nothing of
+  // the old one's); found, the new filter continues that map and frame,
+  // so the robot keeps one map. Not found, or off, the new filter starts
+  // a new frame at its odometry, as the very first filter does.
+  bool relocalize_after_reset = true;
+  mapping::CorrelativeMatcherOptions relocalization = [] {
+    mapping::CorrelativeMatcherOptions o;
+    o.linear_window_m = 5.0;
+    o.angular_window_rad = M_PI;
+    // A wrong match would draw the robot's next scans over the wrong walls:
+    // better a new frame than that.
+    o.min_score = 0.6;
+    return o;
+  }();
 };
 
 struct SlamUpdate {
@@ -66,6 +84,9 @@ struct SlamWorkerCounters {
   std::atomic<uint64_t> scans_dropped{0};   // The queue was full.
   std::atomic<uint64_t> scans_rejected{0};  // The filter refused them.
   std::atomic<uint64_t> updates{0};         // Processed scans handed back.
+  // New filters after a reset found in the old map, or not.
+  std::atomic<uint64_t> relocalized{0};
+  std::atomic<uint64_t> relocalization_failed{0};
 };
 
 class SlamWorker {
@@ -86,7 +107,8 @@ class SlamWorker {
   void Submit(const std::string& robot, mapping::LaserScan scan,
               const mapping::Pose2D& odometry_pose, double t_s);
   // Drops the robot's filter and its waiting scans (its odometry frame
-  // restarted, or it was removed). The next scan starts a new filter.
+  // restarted, or it was removed). The next scan starts a new filter (in
+  // the old map, with relocalize_after_reset).
   void Reset(const std::string& robot);
   // Waiting scans are dropped; the scan being processed finishes. Joins.
   void Stop();
@@ -111,8 +133,17 @@ class SlamWorker {
     double last_t_s = 0;
     mapping::Pose2D last_pose, last_map_from_odometry;
   };
+  // What a reset filter leaves for its successor to be found in.
+  struct Relocalization {
+    mapping::OccupancyGrid map;
+    mapping::OccupancyGrid published;
+    mapping::Pose2D last_pose;
+  };
   void Run();
   void Process(const std::string& robot, Job job);
+  // Starts 'filter' in 'from''s map where 'scan' fits it, if it does.
+  void Relocalize(const std::string& robot, Filter& filter, Relocalization from,
+                  const mapping::LaserScan& scan);
   // Sends the filter's state, with the map patch when 'with_map'.
   void Publish(const std::string& robot, Filter& filter, bool with_map);
   // Patches whose period has passed while their robot stood still.
@@ -133,6 +164,7 @@ class SlamWorker {
   // Worker thread only.
   std::map<std::string, Filter> filters_;
   std::map<std::string, uint64_t> filter_generation_;
+  std::map<std::string, Relocalization> relocalize_;
   std::string last_served_;  // Round robin over robots.
   SlamWorkerCounters counters_;
   std::thread thread_;

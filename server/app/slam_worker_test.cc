@@ -156,5 +156,68 @@ TEST(SlamWorkerTest, CloseScansAreSkippedAndAFullQueueDropsTheOldest) {
   EXPECT_EQ(worker.queued(), 0u);
 }
 
+// A robot that reboots: its odometry starts again at zero where it stands.
+// The new filter finds it in the old map and goes on in the old frame, so
+// the map stays one map; a robot that is nowhere in its old map (or a
+// worker told not to look) starts a new frame at its odometry.
+TEST(SlamWorkerTest, AfterAResetTheNewFilterIsFoundInTheOldMap) {
+  const Drive drive;
+  Updates updates;
+  SlamWorker worker(SmallFilter(),
+                    [&](SlamUpdate u) { updates.Add(std::move(u)); });
+  std::size_t expected = 0;
+  for (std::size_t i = 0; i < 40; i += 3) {
+    worker.Submit("ugv1", drive.Scan(i), drive.poses[i],
+                  static_cast<double>(i));
+    ASSERT_TRUE(updates.WaitFor(++expected));
+  }
+  worker.Reset("ugv1");
+  const Pose2D odometry_origin = drive.poses[40];
+  for (std::size_t i = 40; i < 60; i += 2) {
+    const Pose2D odometry =
+        mapping::Compose(mapping::Inverse(odometry_origin), drive.poses[i]);
+    worker.Submit("ugv1", drive.Scan(i), odometry, static_cast<double>(i));
+    ASSERT_TRUE(updates.WaitFor(++expected));
+  }
+  EXPECT_EQ(worker.counters().relocalized, 1u);
+  EXPECT_EQ(worker.counters().relocalization_failed, 0u);
+  const SlamUpdate& last = updates.got.back();
+  EXPECT_EQ(last.trajectory.size(), 10u);  // The new filter's.
+  EXPECT_NEAR(last.pose_in_map.x_m, drive.poses[58].x_m, 0.1);
+  EXPECT_NEAR(last.pose_in_map.y_m, drive.poses[58].y_m, 0.1);
+  EXPECT_NEAR(mapping::NormalizeAngle(last.pose_in_map.yaw_rad -
+                                      drive.poses[58].yaw_rad),
+              0.0, 0.05);
+  // The correction carries the new odometry into the old frame.
+  const Pose2D odometry_58 =
+      mapping::Compose(mapping::Inverse(odometry_origin), drive.poses[58]);
+  const Pose2D corrected =
+      mapping::Compose(last.map_from_odometry, odometry_58);
+  EXPECT_NEAR(corrected.x_m, drive.poses[58].x_m, 0.1);
+  EXPECT_NEAR(corrected.y_m, drive.poses[58].y_m, 0.1);
+
+  // Reset again, now in a round hall 12 m across: no straight wall of the
+  // room's map follows its curve for more than a few beams. (A corridor
+  // would not do: beside the pillar the room has two walls 3 m apart too.)
+  std::vector<mapping::testing::Segment> elsewhere;
+  for (int k = 0; k < 72; ++k) {
+    const double a = k * M_PI / 36, b = (k + 1) * M_PI / 36;
+    elsewhere.push_back(
+        {6 * std::cos(a), 6 * std::sin(a), 6 * std::cos(b), 6 * std::sin(b)});
+  }
+  mapping::testing::ScanSpec spec;
+  spec.beams = 181;
+  spec.fov_rad = M_PI;
+  spec.max_range_m = 20;
+  worker.Reset("ugv1");
+  worker.Submit("ugv1", mapping::testing::CastScan(elsewhere, {0, 0, 0}, spec),
+                {0, 0, 0}, 100.0);
+  ASSERT_TRUE(updates.WaitFor(++expected));
+  EXPECT_EQ(worker.counters().relocalization_failed, 1u);
+  EXPECT_EQ(updates.got.back().trajectory.size(), 1u);
+  EXPECT_DOUBLE_EQ(updates.got.back().pose_in_map.x_m, 0.0);  // A new frame.
+  worker.Stop();
+}
+
 }  // namespace
 }  // namespace canary::server

@@ -780,8 +780,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     robot.fusion.reset();
     robot.last_raw_odometry.reset();
     robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
-    // Its odometry starts afresh, so does its filter. The map it made
-    // stays: the new filter's tiles replace the old ones where they meet.
+    // Its odometry starts afresh, so does its filter: found in the map it
+    // made (around its last pose), it continues that map; else it starts a
+    // new frame, whose tiles replace the old ones where they meet.
     if (slam_) slam_->Reset(env.robot);
     robot.map_from_odometry = {};
   }
@@ -1685,6 +1686,9 @@ Json Station::HealthJson() const {
                   {"scans_dropped", slam_->counters().scans_dropped.load()},
                   {"scans_rejected", slam_->counters().scans_rejected.load()},
                   {"updates", slam_->counters().updates.load()},
+                  {"relocalized", slam_->counters().relocalized.load()},
+                  {"relocalization_failed",
+                   slam_->counters().relocalization_failed.load()},
                   {"queued", slam_->queued()}}
            : Json(nullptr)},
       {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
