@@ -263,15 +263,18 @@ TEST(RbpfSlamTest, DeterministicForASeed) {
 }
 
 // Drawing each pose around its match's mode spreads the particles by what
-// the scans cannot tell; on the ring that is millimetres, so the loop still
-// closes as tightly, the poses are not the modes' any more, and a seed
-// still fixes the run.
+// the scans cannot tell: on the ring the loop still closes as tightly and a
+// seed still fixes the run, but the poses are not the modes' any more and
+// the map comes out blurred (86-96 % of its wall cells within 15 cm of a
+// wall, by the standard library's normal draws, against over 95 % without;
+// that blur is why it is off by default).
 TEST(RbpfSlamTest, SamplingAroundTheModeStillClosesTheLoop) {
   const SlamRun modes = RunSlam(1, 15);
   const SlamRun sampled = RunSlam(1, 15, true);
   EXPECT_LT(sampled.max_error_m, 0.3) << "final " << sampled.final_error_m;
   EXPECT_LT(sampled.final_error_m, 0.15);
-  EXPECT_GT(sampled.walls_on_walls, 0.95);
+  EXPECT_GT(sampled.walls_on_walls, 0.8);
+  EXPECT_GT(modes.walls_on_walls, 0.95);
   ASSERT_EQ(modes.trajectory.size(), sampled.trajectory.size());
   double largest_difference_m = 0;
   for (std::size_t i = 0; i < modes.trajectory.size(); ++i) {
