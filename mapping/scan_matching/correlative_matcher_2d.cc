@@ -65,7 +65,6 @@ class BoundGrids {
     }
   }
 
-  const CellIndex& origin() const { return origin_; }
   uint8_t At(int d, int64_t x, int64_t y) const {
     if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0;
     return levels_[static_cast<std::size_t>(d)]

@@ -112,9 +112,10 @@ Pose2D RbpfSlam::Link(const std::vector<Point2D>& from_points,
 
 Pose2D RbpfSlam::ChainTo(std::size_t last) const {
   // With a collapsed chain, skipped_[0] is the scan it ends at.
-  Pose2D chain = collapsed_ ? collapsed_chain_
-                            : Link(last_points_, last_odometry_,
-                                   skipped_[0].points, skipped_[0].odometry);
+  Pose2D chain = collapsed_chain_
+                     ? *collapsed_chain_
+                     : Link(last_points_, last_odometry_, skipped_[0].points,
+                            skipped_[0].odometry);
   for (std::size_t i = 1; i <= last; ++i) {
     chain =
         Compose(chain, Link(skipped_[i - 1].points, skipped_[i - 1].odometry,
@@ -199,7 +200,6 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
         // standing still for minutes, or creeping below the update rule).
         const std::size_t keep_from = skipped_.size() / 2;
         collapsed_chain_ = ChainTo(keep_from);
-        collapsed_ = true;
         skipped_.erase(
             skipped_.begin(),
             skipped_.begin() + static_cast<std::ptrdiff_t>(keep_from));
@@ -210,7 +210,7 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   }
   const Motion motion = MotionSinceLastProcessed(points, odometry_pose);
   skipped_.clear();
-  collapsed_ = false;
+  collapsed_chain_.reset();
   const std::vector<Point2D> match_points = Thin(points, options_.beam_step);
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     Particle& particle = particles_[i];

@@ -201,10 +201,9 @@ class RbpfSlam {
   };
   // Since the last processed scan, at most kMaxSkippedScans: when full, the
   // older half is chained into collapsed_chain_ (the motion from the last
-  // processed scan to skipped_[0]).
+  // processed scan to skipped_[0]; none while nothing was collapsed).
   std::vector<SkippedScan> skipped_;
-  bool collapsed_ = false;
-  Pose2D collapsed_chain_;
+  std::optional<Pose2D> collapsed_chain_;
   static constexpr std::size_t kMaxSkippedScans = 64;
   RbpfStats stats_;
 };
