@@ -10,7 +10,9 @@ add_library(canary_mapping
   scan_matching/point_2d.cc
   sensor/carmen_log.cc
   slam/likelihood_field.cc
+  slam/loop_closer.cc
   slam/motion_model.cc
+  slam/pose_graph_2d.cc
   slam/rbpf_slam.cc)
 add_library(canary::mapping ALIAS canary_mapping)
 target_include_directories(canary_mapping PUBLIC ${PROJECT_SOURCE_DIR})
@@ -29,7 +31,8 @@ canary_add_test(NAME mapping_test
           scan_matching/correlative_matcher_2d_test.cc
           scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc
-          slam/likelihood_field_test.cc slam/rbpf_slam_test.cc
+          slam/likelihood_field_test.cc slam/loop_closer_test.cc
+          slam/pose_graph_2d_test.cc slam/rbpf_slam_test.cc
   LIBS canary_mapping canary_mapping_testing)
 
 # canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,

@@ -65,8 +65,25 @@ class BoundGrids {
     }
   }
 
+  const CellIndex& origin() const { return origin_; }
+  int depth() const { return static_cast<int>(levels_.size()) - 1; }
+  std::size_t bytes() const {
+    return levels_.size() * static_cast<std::size_t>(width_ * height_);
+  }
+
   uint8_t At(int d, int64_t x, int64_t y) const {
-    if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0;
+    // A block that starts below the grid but reaches into it is bounded by
+    // the block at the grid's edge, which covers all of its part inside.
+    const int64_t size = int64_t{1} << d;
+    if (x < 0) {
+      if (x + size <= 0) return 0;
+      x = 0;
+    }
+    if (y < 0) {
+      if (y + size <= 0) return 0;
+      y = 0;
+    }
+    if (x >= width_ || y >= height_) return 0;
     return levels_[static_cast<std::size_t>(d)]
                   [static_cast<std::size_t>(y * width_ + x)];
   }
@@ -168,23 +185,30 @@ class Search {
   int64_t scored_ = 0;
 };
 
-}  // namespace
-
-std::optional<CorrelativeMatch> MatchCorrelative(
-    const OccupancyGrid& map, const std::vector<Point2D>& points_in_sensor,
-    const Pose2D& guess_in_map, const CorrelativeMatcherOptions& options,
-    const std::function<bool()>& cancel) {
-  if (!IsFinite(guess_in_map) || !(options.linear_window_m >= 0) ||
-      !(options.angular_window_rad >= 0) || !(options.max_range_m > 0) ||
-      options.depth < 0 || options.depth > 12 || options.max_points < 1)
-    return std::nullopt;
+// The points within range, evenly thinned to at most max_points, and the
+// farthest one's range; nullopt when fewer than three are left.
+struct UsablePoints {
   std::vector<Point2D> points;
   double farthest_m = 0;
+};
+
+bool UsableOptions(const Pose2D& guess_in_map,
+                   const CorrelativeMatcherOptions& options) {
+  return IsFinite(guess_in_map) && options.linear_window_m >= 0 &&
+         options.angular_window_rad >= 0 && options.max_range_m > 0 &&
+         options.depth >= 0 && options.depth <= 12 && options.max_points >= 1;
+}
+
+std::optional<UsablePoints> SelectPoints(
+    const std::vector<Point2D>& points_in_sensor,
+    const CorrelativeMatcherOptions& options) {
+  UsablePoints usable;
+  std::vector<Point2D>& points = usable.points;
   for (const Point2D& p : points_in_sensor) {
     const double r = std::hypot(p.x_m, p.y_m);
     if (!std::isfinite(r) || r > options.max_range_m) continue;
     points.push_back(p);
-    farthest_m = std::max(farthest_m, r);
+    usable.farthest_m = std::max(usable.farthest_m, r);
   }
   const std::size_t step =
       points.size() / static_cast<std::size_t>(options.max_points) + 1;
@@ -194,8 +218,20 @@ std::optional<CorrelativeMatch> MatchCorrelative(
       thinned.push_back(points[i]);
     points = std::move(thinned);
   }
-  if (points.size() < 3 || farthest_m <= 0) return std::nullopt;
+  if (points.size() < 3 || usable.farthest_m <= 0) return std::nullopt;
+  return usable;
+}
 
+// The search proper over 'grids' (built with options.depth levels).
+std::optional<CorrelativeMatch> Match(const OccupancyGrid& map,
+                                      const BoundGrids& grids,
+                                      const UsablePoints& usable,
+                                      const Pose2D& guess_in_map,
+                                      const CorrelativeMatcherOptions& options,
+                                      const std::function<bool()>& cancel) {
+  const std::vector<Point2D>& points = usable.points;
+  const double farthest_m = usable.farthest_m;
+  const CellIndex lo = grids.origin();
   const double res = map.options().resolution_m;
   // The yaw step moves the farthest point by about one cell.
   const double yaw_step_rad =
@@ -207,17 +243,6 @@ std::optional<CorrelativeMatch> MatchCorrelative(
   const auto window_cells =
       static_cast<int64_t>(std::ceil(options.linear_window_m / res));
   const int64_t block = int64_t{1} << options.depth;
-  const double reach_m = options.linear_window_m + farthest_m + 2 * res;
-  const CellIndex lo =
-      map.CellOf(guess_in_map.x_m - reach_m, guess_in_map.y_m - reach_m);
-  CellIndex hi =
-      map.CellOf(guess_in_map.x_m + reach_m, guess_in_map.y_m + reach_m);
-  hi.x += block;  // The coarsest blocks reach this far past the window.
-  hi.y += block;
-  // More than 8,000 x 8,000 cells (64 MB a level) is not a window.
-  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > int64_t{8000} * 8000)
-    return std::nullopt;
-  const BoundGrids grids(map, lo, hi, options.depth);
 
   std::vector<std::vector<CellIndex>> cells_per_yaw;
   std::vector<double> yaws;
@@ -270,6 +295,74 @@ std::optional<CorrelativeMatch> MatchCorrelative(
       static_cast<double>(best.score) / (100.0 * static_cast<double>(n));
   match.scored = search.scored();
   return match;
+}
+
+}  // namespace
+
+std::optional<CorrelativeMatch> MatchCorrelative(
+    const OccupancyGrid& map, const std::vector<Point2D>& points_in_sensor,
+    const Pose2D& guess_in_map, const CorrelativeMatcherOptions& options,
+    const std::function<bool()>& cancel) {
+  if (!UsableOptions(guess_in_map, options)) return std::nullopt;
+  const std::optional<UsablePoints> usable =
+      SelectPoints(points_in_sensor, options);
+  if (!usable) return std::nullopt;
+  const double res = map.options().resolution_m;
+  const int64_t block = int64_t{1} << options.depth;
+  const double reach_m = options.linear_window_m + usable->farthest_m + 2 * res;
+  const CellIndex lo =
+      map.CellOf(guess_in_map.x_m - reach_m, guess_in_map.y_m - reach_m);
+  CellIndex hi =
+      map.CellOf(guess_in_map.x_m + reach_m, guess_in_map.y_m + reach_m);
+  hi.x += block;  // The coarsest blocks reach this far past the window.
+  hi.y += block;
+  // More than 8,000 x 8,000 cells (64 MB a level) is not a window.
+  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > int64_t{8000} * 8000)
+    return std::nullopt;
+  const BoundGrids grids(map, lo, hi, options.depth);
+  return Match(map, grids, *usable, guess_in_map, options, cancel);
+}
+
+struct CorrelativeMatcher2D::Grids {
+  BoundGrids bounds;
+};
+
+CorrelativeMatcher2D::CorrelativeMatcher2D(const OccupancyGrid& map, int depth)
+    : map_(map), depth_(std::clamp(depth, 0, 12)) {
+  const std::vector<TileIndex> tiles = map_.AllTiles();
+  if (tiles.empty()) return;
+  TileIndex t0 = tiles.front(), t1 = tiles.front();
+  for (const TileIndex& t : tiles) {
+    t0 = {std::min(t0.x, t.x), std::min(t0.y, t.y)};
+    t1 = {std::max(t1.x, t.x), std::max(t1.y, t.y)};
+  }
+  const int64_t n = map_.options().tile_cells;
+  // One cell of dilation beyond the known cells, and the coarsest blocks
+  // reach 2^depth past them.
+  const CellIndex lo{t0.x * n - 1, t0.y * n - 1};
+  const CellIndex hi{(t1.x + 1) * n + (int64_t{1} << depth_),
+                     (t1.y + 1) * n + (int64_t{1} << depth_)};
+  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > int64_t{8000} * 8000) return;
+  grids_ =
+      std::make_shared<const Grids>(Grids{BoundGrids(map_, lo, hi, depth_)});
+}
+
+std::optional<CorrelativeMatch> CorrelativeMatcher2D::Match(
+    const std::vector<Point2D>& points_in_sensor, const Pose2D& guess_in_map,
+    CorrelativeMatcherOptions options,
+    const std::function<bool()>& cancel) const {
+  options.depth = depth_;
+  if (grids_ == nullptr || !UsableOptions(guess_in_map, options))
+    return std::nullopt;
+  const std::optional<UsablePoints> usable =
+      SelectPoints(points_in_sensor, options);
+  if (!usable) return std::nullopt;
+  return mapping::Match(map_, grids_->bounds, *usable, guess_in_map, options,
+                        cancel);
+}
+
+std::size_t CorrelativeMatcher2D::bytes() const {
+  return grids_ == nullptr ? 0 : grids_->bounds.bytes();
 }
 
 }  // namespace canary::mapping

@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -58,6 +59,32 @@ std::optional<CorrelativeMatch> MatchCorrelative(
     const OccupancyGrid& map, const std::vector<Point2D>& points_in_sensor,
     const Pose2D& guess_in_map, const CorrelativeMatcherOptions& options,
     const std::function<bool()>& cancel = {});
+
+// The same search with the bound grids built once for the whole map, for
+// matching many scans against one map (loop closures against a submap):
+// each match then costs only its candidates. The grids take about
+// (depth + 1) x the map's cells in bytes.
+class CorrelativeMatcher2D {
+ public:
+  // 'map' is copied (its tiles are shared, copy on write). Cost: O(depth x
+  // cells of the map's bounding box); nothing for a map without cells or
+  // one over 8,000 x 8,000 cells (it then matches nothing).
+  CorrelativeMatcher2D(const OccupancyGrid& map, int depth);
+
+  // As MatchCorrelative, with options.depth taken as the constructor's.
+  std::optional<CorrelativeMatch> Match(
+      const std::vector<Point2D>& points_in_sensor, const Pose2D& guess_in_map,
+      CorrelativeMatcherOptions options,
+      const std::function<bool()>& cancel = {}) const;
+
+  std::size_t bytes() const;
+
+ private:
+  struct Grids;
+  OccupancyGrid map_;
+  int depth_;
+  std::shared_ptr<const Grids> grids_;
+};
 
 }  // namespace canary::mapping
 

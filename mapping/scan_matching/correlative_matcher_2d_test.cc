@@ -103,5 +103,40 @@ TEST(CorrelativeMatcherTest, NoMatchIsNoMatch) {
       MatchCorrelative(map, points, truth, options, [] { return true; }));
 }
 
+// Grids built once for the whole map give the same matches as grids built
+// per window, for many scans, and nothing for an empty map.
+TEST(CorrelativeMatcherTest, PrecomputedGridsMatchAsPerWindowOnes) {
+  const OccupancyGrid map = HallMap();
+  const CorrelativeMatcher2D matcher(map, 6);
+  EXPECT_GT(matcher.bytes(), 0u);
+  CorrelativeMatcherOptions options;
+  options.linear_window_m = 3;
+  options.angular_window_rad = 0.4;
+  int matched = 0;
+  for (const Pose2D& truth : {Pose2D{6.3, 4.1, 0.35}, Pose2D{15, 3, -2.5},
+                              Pose2D{10.2, 2.7, -0.2}, Pose2D{4, 9, -1.2}}) {
+    const auto points =
+        ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 7), 20.0);
+    const Pose2D guess{truth.x_m + 1.4, truth.y_m - 0.9, truth.yaw_rad + 0.3};
+    const auto a = MatchCorrelative(map, points, guess, options);
+    const auto b = matcher.Match(points, guess, options);
+    ASSERT_EQ(a.has_value(), b.has_value());
+    if (!a) continue;
+    ++matched;
+    EXPECT_DOUBLE_EQ(a->score, b->score);
+    EXPECT_DOUBLE_EQ(a->pose_in_map.x_m, b->pose_in_map.x_m);
+    EXPECT_DOUBLE_EQ(a->pose_in_map.y_m, b->pose_in_map.y_m);
+    EXPECT_DOUBLE_EQ(a->pose_in_map.yaw_rad, b->pose_in_map.yaw_rad);
+    EXPECT_NEAR(b->pose_in_map.x_m, truth.x_m, 0.06);
+    EXPECT_NEAR(b->pose_in_map.y_m, truth.y_m, 0.06);
+  }
+  EXPECT_GE(matched, 3);
+  const CorrelativeMatcher2D empty(OccupancyGrid{OccupancyGridOptions{}}, 6);
+  EXPECT_EQ(empty.bytes(), 0u);
+  EXPECT_FALSE(empty.Match(
+      ScanToPoints(testing::CastScan(Hall(), {6, 4, 0}, Spec(), 7), 20.0),
+      {6, 4, 0}, options));
+}
+
 }  // namespace
 }  // namespace canary::mapping

@@ -17,6 +17,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "mapping/evaluation/relation_metric.h"
 #include "mapping/grid/map_export.h"
 #include "mapping/sensor/carmen_log.h"
+#include "mapping/slam/loop_closer.h"
 #include "mapping/slam/rbpf_slam.h"
 
 namespace {
@@ -43,7 +45,7 @@ constexpr const char* kUsage =
     "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
     "                   [--icp-turn-gate RAD] [--icp-shift-gate M]\n"
     "                   [--observation-gain G] [--no-rechain] [--no-split]\n"
-    "                   [--sample-around-mode] [--quiet]\n"
+    "                   [--sample-around-mode] [--no-loop-closer] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry along\n"
     "                       a corridor; see --no-rechain for the rest)\n"
@@ -63,6 +65,10 @@ constexpr const char* kUsage =
     "  --sample-around-mode draw each particle's pose from the Gaussian\n"
     "                       fitted at its scan match's mode (default: the\n"
     "                       mode itself, as GMapping's code does)\n"
+    "  --no-loop-closer     the filter's best particle as the result\n"
+    "                       (default: a pose graph over its scans closes the\n"
+    "                       loops its particles could not reach, and the map\n"
+    "                       is drawn from the graph's poses)\n"
     "  --observation-gain G scan log likelihoods are divided by G x particles\n"
     "                       before weighting (default 3, GMapping's)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
@@ -83,6 +89,7 @@ struct Args {
   RbpfOptions slam;
   double log_duration_s = 0;
   bool quiet = false;
+  bool loop_closer = true;
 };
 
 bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
@@ -104,6 +111,10 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     }
     if (k == "--no-split") {
       a->slam.icp_dispute_split = false;
+      continue;
+    }
+    if (k == "--no-loop-closer") {
+      a->loop_closer = false;
       continue;
     }
     if (k == "--sample-around-mode") {
@@ -308,6 +319,12 @@ int main(int argc, char** argv) {
   const auto file_bytes = fs::file_size(args.log, ec);
 
   RbpfSlam slam(args.slam);
+  LoopCloserOptions closer_options;
+  closer_options.grid = args.slam.grid;
+  closer_options.max_range_m = args.slam.max_range_m;
+  std::optional<LoopCloser> closer;
+  if (args.loop_closer) closer.emplace(closer_options);
+  double closer_s = 0;  // Wall time in the loop closer.
   const auto start = std::chrono::steady_clock::now();
   std::string line;
   std::size_t line_no = 0, lasers = 0;
@@ -338,6 +355,20 @@ int main(int argc, char** argv) {
         slam.AddScan(laser->scan, laser->laser_pose, laser->ipc_timestamp_s);
     if (pose)
       scan_odometry.push_back({laser->ipc_timestamp_s, laser->laser_pose});
+    if (pose && closer &&
+        slam.BestTrajectory().size() == closer->stats().nodes + 1) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const canary::Status added =
+          closer->AddNode(laser->scan, slam.BestTrajectory());
+      closer_s +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+              .count();
+      if (!added) {
+        std::cerr << "\ncanary-slam: loop closer: " << added.error().message
+                  << "\n";
+        return 1;
+      }
+    }
     if (!pose && pose.error().code == "bad_input" &&
         pose.error().message.find("too few returns") == std::string::npos) {
       std::cerr << "\ncanary-slam: " << args.log << ":" << line_no << ": "
@@ -362,9 +393,6 @@ int main(int argc, char** argv) {
               << ": no laser lines (FLASER or ROBOTLASER1)\n";
     return 1;
   }
-  const double wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
   // Unknown (0) when the stamps are indices and no duration was given.
   const double log_s = args.log_duration_s > 0 ? args.log_duration_s
                        : index_stamps          ? 0
@@ -373,10 +401,25 @@ int main(int argc, char** argv) {
     std::cerr << "canary-slam: the log's timestamps are scan indices; give "
                  "--log-duration for a real-time factor\n";
 
+  if (closer) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (const canary::Status done = closer->Finish(slam.BestTrajectory());
+        !done) {
+      std::cerr << "canary-slam: loop closer: " << done.error().message << "\n";
+      return 1;
+    }
+    closer_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+
   // Outputs.
   const fs::path out(args.out);
-  const std::vector<StampedPose> trajectory =
-      PerScanTrajectory(slam.BestTrajectory(), scan_odometry);
+  const std::vector<StampedPose> trajectory = PerScanTrajectory(
+      closer ? closer->Trajectory() : slam.BestTrajectory(), scan_odometry);
   {
     std::ofstream traj(out / "trajectory.txt");
     traj.precision(17);
@@ -384,7 +427,8 @@ int main(int argc, char** argv) {
       traj << p.t_s << " " << p.pose.x_m << " " << p.pose.y_m << " "
            << p.pose.yaw_rad << "\n";
   }
-  if (auto image = RenderMapServerImage(slam.BestMap())) {
+  const OccupancyGrid map = closer ? closer->RenderMap() : slam.BestMap();
+  if (auto image = RenderMapServerImage(map)) {
     std::ofstream pgm(out / "map.pgm", std::ios::binary);
     WritePgm(*image, pgm);
     std::ofstream yaml(out / "map.yaml");
@@ -416,6 +460,25 @@ int main(int argc, char** argv) {
       {"peak_rss_mb", PeakRssMb()},
       {"unique_map_tiles", slam.UniqueTiles()},
   };
+  if (closer) {
+    const LoopCloserStats& lc = closer->stats();
+    summary["loop_closer"] = {
+        {"wall_time_s", closer_s},
+        {"submaps", lc.submaps},
+        {"searches", lc.searches},
+        {"tracking_searches", lc.tracking_searches},
+        {"matches", lc.matches},
+        {"refused_by_icp", lc.refused},
+        {"unverified", lc.unverified},
+        {"contradicting", lc.contradicting},
+        {"loop_edges", lc.closures},
+        {"dropped", lc.dropped},
+        {"optimisations", lc.optimisations},
+        {"largest_correction_m", lc.largest_correction_m},
+    };
+  } else {
+    summary["loop_closer"] = nullptr;
+  }
   for (const auto& [name, relations] : relation_sets)
     summary["relations"][name] =
         ScoreJson(ScoreRelations(trajectory, relations));

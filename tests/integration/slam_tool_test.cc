@@ -90,6 +90,12 @@ TEST_F(SlamToolTest, MapsARecordedMissionAgainstItsGroundTruth) {
   const Json& loops = summary["relations"]["mine.loops.relations"];
   EXPECT_EQ(loops["unmatched"], 0);
   EXPECT_LT(loops["translation_m"]["mean"].get<double>(), 0.3) << summary;
+  // The loop closer ran behind the filter (on by default): the mine's
+  // 173 m make several submaps.
+  const Json& closer = summary["loop_closer"];
+  ASSERT_TRUE(closer.is_object()) << summary;
+  EXPECT_GT(closer["submaps"].get<int>(), 5);
+  EXPECT_GE(closer["searches"].get<int>(), closer["matches"].get<int>());
   // The outputs a user opens.
   for (const char* f : {"map.pgm", "map.yaml", "map.png", "trajectory.txt"})
     EXPECT_GT(fs::file_size(dir_ / "out" / f), 100u) << f;
