@@ -91,7 +91,13 @@ Status LoopCloser::Finish(const std::vector<StampedPose>& front_end) {
     return MakeError("bad_input",
                      "the front end's trajectory does not have one pose per "
                      "node");
-  if (loops_.empty()) return OkStatus();
+  if (loops_.empty()) {
+    // Nothing to bend: the filter's final trajectory is the answer (its
+    // best particle may have changed since the nodes were added).
+    for (std::size_t k = 0; k < nodes_.size(); ++k)
+      nodes_[k].pose = front_end[k].pose;
+    return OkStatus();
+  }
   return Optimise(front_end);  // Also takes the edges not optimised yet.
 }
 
@@ -264,9 +270,24 @@ Status LoopCloser::Optimise(const std::vector<StampedPose>& front_end) {
   edges.reserve(nodes_.size() + loops_.size());
   for (std::size_t k = 1; k < nodes_.size(); ++k)
     edges.push_back(LocalEdge(k, front_end));
-  // From the current estimates, which hold the earlier closures.
+  // From the current estimates, which hold the earlier closures, or from
+  // the filter's trajectory where that fits all edges better (its best
+  // particle closed a loop itself since).
   std::vector<Pose2D> poses(nodes_.size());
   for (std::size_t k = 0; k < nodes_.size(); ++k) poses[k] = nodes_[k].pose;
+  {
+    std::vector<PoseGraphEdge> all = edges;
+    all.insert(all.end(), loops_.begin(), loops_.end());
+    std::vector<Pose2D> filter(nodes_.size());
+    for (std::size_t k = 0; k < nodes_.size(); ++k)
+      filter[k] = front_end[k].pose;
+    double cost_now = 0, cost_filter = 0;
+    for (const PoseGraphEdge& e : all) {
+      cost_now += EdgeSquaredError(e, poses);
+      cost_filter += EdgeSquaredError(e, filter);
+    }
+    if (cost_filter < cost_now) poses = std::move(filter);
+  }
   for (int round = 0; round < 2; ++round) {
     std::vector<PoseGraphEdge> all = edges;
     all.insert(all.end(), loops_.begin(), loops_.end());
