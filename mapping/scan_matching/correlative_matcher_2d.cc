@@ -6,6 +6,9 @@
 namespace canary::mapping {
 namespace {
 
+// More than 8,000 x 8,000 cells (64 MB a level) is not a window.
+constexpr int64_t kMaxGridCells = int64_t{8000} * 8000;
+
 // The map around the window as occupancy percent per cell (unknown 0; the
 // largest of each cell's 3 x 3 neighbourhood), and its max-pooled levels: level
 // d at (x, y) is the largest level-0 value in the 2^d x 2^d block whose lowest
@@ -210,14 +213,8 @@ std::optional<UsablePoints> SelectPoints(
     points.push_back(p);
     usable.farthest_m = std::max(usable.farthest_m, r);
   }
-  const std::size_t step =
-      points.size() / static_cast<std::size_t>(options.max_points) + 1;
-  if (step > 1) {
-    std::vector<Point2D> thinned;
-    for (std::size_t i = 0; i < points.size(); i += step)
-      thinned.push_back(points[i]);
-    points = std::move(thinned);
-  }
+  points = ThinPoints(
+      points, points.size() / static_cast<std::size_t>(options.max_points) + 1);
   if (points.size() < 3 || usable.farthest_m <= 0) return std::nullopt;
   return usable;
 }
@@ -316,8 +313,7 @@ std::optional<CorrelativeMatch> MatchCorrelative(
       map.CellOf(guess_in_map.x_m + reach_m, guess_in_map.y_m + reach_m);
   hi.x += block;  // The coarsest blocks reach this far past the window.
   hi.y += block;
-  // More than 8,000 x 8,000 cells (64 MB a level) is not a window.
-  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > int64_t{8000} * 8000)
+  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > kMaxGridCells)
     return std::nullopt;
   const BoundGrids grids(map, lo, hi, options.depth);
   return Match(map, grids, *usable, guess_in_map, options, cancel);
@@ -342,7 +338,7 @@ CorrelativeMatcher2D::CorrelativeMatcher2D(const OccupancyGrid& map, int depth)
   const CellIndex lo{t0.x * n - 1, t0.y * n - 1};
   const CellIndex hi{(t1.x + 1) * n + (int64_t{1} << depth_),
                      (t1.y + 1) * n + (int64_t{1} << depth_)};
-  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > int64_t{8000} * 8000) return;
+  if ((hi.x - lo.x + 1) * (hi.y - lo.y + 1) > kMaxGridCells) return;
   grids_ =
       std::make_shared<const Grids>(Grids{BoundGrids(map_, lo, hi, depth_)});
 }

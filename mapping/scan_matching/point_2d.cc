@@ -18,6 +18,16 @@ std::vector<Point2D> ScanToPoints(const LaserScan& scan, double max_range_m) {
   return points;
 }
 
+std::vector<Point2D> ThinPoints(const std::vector<Point2D>& points,
+                                std::size_t step) {
+  if (step <= 1) return points;
+  std::vector<Point2D> out;
+  out.reserve(points.size() / step + 1);
+  for (std::size_t i = 0; i < points.size(); i += step)
+    out.push_back(points[i]);
+  return out;
+}
+
 std::vector<Point2D> TransformPoints(const Pose2D& pose,
                                      const std::vector<Point2D>& points) {
   std::vector<Point2D> out(points.size());

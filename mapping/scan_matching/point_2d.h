@@ -2,6 +2,7 @@
 #ifndef CANARY_MAPPING_SCAN_MATCHING_POINT_2D_H_
 #define CANARY_MAPPING_SCAN_MATCHING_POINT_2D_H_
 
+#include <cstddef>
 #include <vector>
 
 #include "mapping/sensor/laser_scan.h"
@@ -21,6 +22,10 @@ std::vector<Point2D> ScanToPoints(const LaserScan& scan,
                                   double max_range_m = 0);
 
 // 'pose' applied to every point (child frame to parent frame).
+// Every step-th point, from the first (all of them for step <= 1).
+std::vector<Point2D> ThinPoints(const std::vector<Point2D>& points,
+                                std::size_t step);
+
 std::vector<Point2D> TransformPoints(const Pose2D& pose,
                                      const std::vector<Point2D>& points);
 

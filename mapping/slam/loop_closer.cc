@@ -1,6 +1,6 @@
 #include "mapping/slam/loop_closer.h"
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <utility>
@@ -10,15 +10,6 @@ namespace {
 
 double Distance(const Pose2D& a, const Pose2D& b) {
   return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
-}
-
-// Every 'step'-th point; submaps keep about one point per 5 cm of wall.
-std::vector<Point2D> Thinned(const std::vector<Point2D>& points,
-                             std::size_t step) {
-  std::vector<Point2D> out;
-  for (std::size_t i = 0; i < points.size(); i += step)
-    out.push_back(points[i]);
-  return out;
 }
 
 }  // namespace
@@ -113,7 +104,7 @@ void LoopCloser::BuildSubmap(std::size_t first, std::size_t last) {
   }
   // The scans overlap almost entirely; a few of each keep ICP's k-d tree
   // small without losing walls.
-  s.points = Thinned(points, std::max<std::size_t>(1, (last - first + 1) / 4));
+  s.points = ThinPoints(points, (last - first + 1) / 4);
   submaps_.push_back(std::move(s));
   stats_.submaps = submaps_.size();
 }
@@ -205,7 +196,6 @@ Result<bool> LoopCloser::Search(std::size_t i,
       submaps_[s].last_closed = i;
     }
   }
-  stats_.closures = loops_.size();
   return added;
 }
 
@@ -270,29 +260,29 @@ Status LoopCloser::Optimise(const std::vector<StampedPose>& front_end) {
   edges.reserve(nodes_.size() + loops_.size());
   for (std::size_t k = 1; k < nodes_.size(); ++k)
     edges.push_back(LocalEdge(k, front_end));
+  const std::size_t local_edges = edges.size();
+  edges.insert(edges.end(), loops_.begin(), loops_.end());
   // From the current estimates, which hold the earlier closures, or from
   // the filter's trajectory where that fits all edges better (its best
   // particle closed a loop itself since).
-  std::vector<Pose2D> poses(nodes_.size());
-  for (std::size_t k = 0; k < nodes_.size(); ++k) poses[k] = nodes_[k].pose;
-  {
-    std::vector<PoseGraphEdge> all = edges;
-    all.insert(all.end(), loops_.begin(), loops_.end());
-    std::vector<Pose2D> filter(nodes_.size());
-    for (std::size_t k = 0; k < nodes_.size(); ++k)
-      filter[k] = front_end[k].pose;
-    double cost_now = 0, cost_filter = 0;
-    for (const PoseGraphEdge& e : all) {
-      cost_now += EdgeSquaredError(e, poses);
-      cost_filter += EdgeSquaredError(e, filter);
-    }
-    if (cost_filter < cost_now) poses = std::move(filter);
+  std::vector<Pose2D> poses(nodes_.size()), filter(nodes_.size());
+  for (std::size_t k = 0; k < nodes_.size(); ++k) {
+    poses[k] = nodes_[k].pose;
+    filter[k] = front_end[k].pose;
   }
+  double cost_now = 0, cost_filter = 0;
+  for (const PoseGraphEdge& e : edges) {
+    cost_now += EdgeSquaredError(e, poses);
+    cost_filter += EdgeSquaredError(e, filter);
+  }
+  if (cost_filter < cost_now) poses = std::move(filter);
   for (int round = 0; round < 2; ++round) {
-    std::vector<PoseGraphEdge> all = edges;
-    all.insert(all.end(), loops_.begin(), loops_.end());
+    if (round > 0) {
+      edges.resize(local_edges);
+      edges.insert(edges.end(), loops_.begin(), loops_.end());
+    }
     const Result<PoseGraphSummary> summary =
-        OptimizePoseGraph(all, options_.graph, &poses);
+        OptimizePoseGraph(edges, options_.graph, &poses);
     if (!summary) return Unexpected{summary.error()};
     stats_.optimisations++;
     stats_.last_cost = summary->final_cost;

@@ -155,7 +155,6 @@ class LoopCloser {
   std::vector<StampedPose> Trajectory() const;
   // Every node's scan inserted at its optimised pose. Cost: all scans.
   OccupancyGrid RenderMap() const;
-  const std::vector<PoseGraphEdge>& loop_edges() const { return loops_; }
   const LoopCloserStats& stats() const { return stats_; }
 
  private:

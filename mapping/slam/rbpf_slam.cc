@@ -10,17 +10,6 @@ namespace canary::mapping {
 
 namespace {
 
-// Every n-th point: matching does not need every beam of a dense scan.
-std::vector<Point2D> Thin(const std::vector<Point2D>& points, int step) {
-  if (step <= 1) return points;
-  std::vector<Point2D> out;
-  out.reserve(points.size() / static_cast<std::size_t>(step) + 1);
-  for (std::size_t i = 0; i < points.size();
-       i += static_cast<std::size_t>(step))
-    out.push_back(points[i]);
-  return out;
-}
-
 // A draw from N(mode, ClimbCovariance); the mode itself where there is no
 // covariance or the draw lands beyond any plausible spread.
 Pose2D SampleAroundMode(const LikelihoodField& field, const Pose2D& start,
@@ -211,7 +200,9 @@ Result<Pose2D> RbpfSlam::AddScan(const LaserScan& scan,
   const Motion motion = MotionSinceLastProcessed(points, odometry_pose);
   skipped_.clear();
   collapsed_chain_.reset();
-  const std::vector<Point2D> match_points = Thin(points, options_.beam_step);
+  // Matching does not need every beam of a dense scan.
+  const std::vector<Point2D> match_points = ThinPoints(
+      points, static_cast<std::size_t>(std::max(options_.beam_step, 1)));
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     Particle& particle = particles_[i];
     // Copies of one particle sit side by side after a resampling, so a
