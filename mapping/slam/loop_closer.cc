@@ -93,7 +93,7 @@ Status LoopCloser::Finish(const std::vector<StampedPose>& front_end) {
 }
 
 void LoopCloser::BuildSubmap(std::size_t first, std::size_t last) {
-  Submap s{first, last, OccupancyGrid(options_.grid), {}, std::nullopt};
+  Submap s{first, last, OccupancyGrid(options_.grid), {}};
   const Pose2D anchor_inverse = Inverse(nodes_[first].pose);
   std::vector<Point2D> points;
   for (std::size_t k = first; k <= last; ++k) {
@@ -147,6 +147,14 @@ Result<bool> LoopCloser::Search(std::size_t i,
   if (near.size() > static_cast<std::size_t>(options_.max_submaps_per_search))
     near.resize(static_cast<std::size_t>(options_.max_submaps_per_search));
 
+  // Where loop edges already hold the graph, only a match that agrees with
+  // it is taken (Accept): the small window is all the search needs.
+  const bool held = HeldNear(i);
+  CorrelativeMatcherOptions window = options_.matcher;
+  if (held) {
+    window.linear_window_m = options_.tracking_window_m;
+    window.angular_window_rad = options_.tracking_window_rad;
+  }
   bool added = false;
   for (const auto& [distance_m, s] : near) {
     if (cancel && cancel()) return MakeError("cancelled", "cancelled");
@@ -154,14 +162,7 @@ Result<bool> LoopCloser::Search(std::size_t i,
     const Pose2D guess = Compose(Inverse(nodes_[submap.first].pose), node.pose);
     const Matcher& matcher = MatcherFor(s);
     stats_.searches++;
-    CorrelativeMatcherOptions window = options_.matcher;
-    if (submap.last_closed &&
-        i - *submap.last_closed <=
-            static_cast<std::size_t>(options_.verify_within_nodes)) {
-      window.linear_window_m = options_.tracking_window_m;
-      window.angular_window_rad = options_.tracking_window_rad;
-      stats_.tracking_searches++;
-    }
+    if (held) stats_.tracking_searches++;
     const std::optional<CorrelativeMatch> match =
         matcher.correlative->Match(node.points, guess, window, cancel);
     if (!match) continue;
@@ -180,6 +181,14 @@ Result<bool> LoopCloser::Search(std::size_t i,
     // ICP's covariance, with a floor: it knows which directions the scan
     // pins down, not how far to trust the submap the scan was matched to.
     Eigen::Matrix3d cov = refined->covariance;
+    if (refined->degenerate) {
+      // Along a corridor the scan fits anywhere: the edge says nothing
+      // there, however small ICP's covariance came out.
+      const Eigen::Vector3d w(refined->weak_direction.x_m,
+                              refined->weak_direction.y_m, 0);
+      cov += options_.degenerate_sigma_m * options_.degenerate_sigma_m * w *
+             w.transpose();
+    }
     cov(0, 0) += options_.loop_min_sigma_m * options_.loop_min_sigma_m;
     cov(1, 1) += options_.loop_min_sigma_m * options_.loop_min_sigma_m;
     cov(2, 2) += options_.loop_min_sigma_rad * options_.loop_min_sigma_rad;
@@ -191,12 +200,16 @@ Result<bool> LoopCloser::Search(std::size_t i,
     e.information = cov.inverse();
     e.information = 0.5 * (e.information + e.information.transpose());
     if (!e.information.allFinite()) continue;
-    if (Accept(e)) {
-      added = true;
-      submaps_[s].last_closed = i;
-    }
+    if (Accept(e)) added = true;
   }
   return added;
+}
+
+bool LoopCloser::HeldNear(std::size_t node) const {
+  const auto near = static_cast<std::size_t>(options_.verify_within_nodes);
+  return std::any_of(loops_.begin(), loops_.end(), [&](const PoseGraphEdge& l) {
+    return (l.to > node ? l.to - node : node - l.to) <= near;
+  });
 }
 
 bool LoopCloser::Accept(const PoseGraphEdge& e) {
@@ -216,11 +229,7 @@ bool LoopCloser::Accept(const PoseGraphEdge& e) {
   bool accepted = agree(implied, nodes_[e.to].pose);
   // One that disagrees where loop edges already hold the graph is a scan
   // fitting a second place (a corridor's next door, a pillar's twin).
-  const auto near = static_cast<std::size_t>(options_.verify_within_nodes);
-  if (!accepted &&
-      std::any_of(loops_.begin(), loops_.end(), [&](const PoseGraphEdge& l) {
-        return (l.to > e.to ? l.to - e.to : e.to - l.to) <= near;
-      })) {
+  if (!accepted && HeldNear(e.to)) {
     stats_.contradicting++;
     return false;
   }
@@ -276,10 +285,14 @@ Status LoopCloser::Optimise(const std::vector<StampedPose>& front_end) {
     cost_filter += EdgeSquaredError(e, filter);
   }
   if (cost_filter < cost_now) poses = std::move(filter);
+  const std::vector<Pose2D> start = poses;
   for (int round = 0; round < 2; ++round) {
     if (round > 0) {
+      // Without the false edges, from where the graph was before they
+      // bent it.
       edges.resize(local_edges);
       edges.insert(edges.end(), loops_.begin(), loops_.end());
+      poses = start;
     }
     const Result<PoseGraphSummary> summary =
         OptimizePoseGraph(edges, options_.graph, &poses);

@@ -67,9 +67,9 @@ struct LoopCloserOptions {
     o.depth = 7;
     return o;
   }();
-  // Where a loop edge from the same submap reaches a node at most
-  // verify_within_nodes before, the graph already holds there: the search
-  // only needs this window (most searches, once a loop has closed).
+  // Where a loop edge reaches a node at most verify_within_nodes away, the
+  // graph already holds there and only an agreeing match is taken: the
+  // search only needs this window (most searches, once a loop has closed).
   double tracking_window_m = 1.0;
   double tracking_window_rad = 0.15;
   // The refinement: ICP of the node's scan onto the submap's points from
@@ -94,6 +94,8 @@ struct LoopCloserOptions {
   // of the turn (a filter's heading drifts mostly as it drives).
   double loop_min_sigma_m = 0.05;
   double loop_min_sigma_rad = 0.01;
+  // ... and this along the corridor where ICP reports the match degenerate.
+  double degenerate_sigma_m = 10.0;
   double local_sigma_m = 0.01;
   double local_sigma_m_per_m = 0.02;
   double local_sigma_rad = 0.002;
@@ -169,8 +171,6 @@ class LoopCloser {
     std::size_t first = 0, last = 0;  // Nodes (inclusive); first = anchor.
     OccupancyGrid grid;               // Anchor frame.
     std::vector<Point2D> points;      // Anchor frame, thinned.
-    // The latest node a loop edge from this submap's anchor reaches.
-    std::optional<std::size_t> last_closed;
   };
   struct Matcher {
     std::size_t submap = 0;
@@ -185,6 +185,8 @@ class LoopCloser {
   // Takes a refined match into the graph if verified (see agreement_m),
   // with the earlier matches that vouch for it; holds it back otherwise.
   bool Accept(const PoseGraphEdge& edge);
+  // A loop edge reaches a node at most verify_within_nodes from 'node'.
+  bool HeldNear(std::size_t node) const;
   Status Optimise(const std::vector<StampedPose>& front_end);
   PoseGraphEdge LocalEdge(std::size_t to,
                           const std::vector<StampedPose>& front_end) const;

@@ -45,7 +45,7 @@ constexpr const char* kUsage =
     "                   [--climb-prior SIGMA_M,SIGMA_RAD]\n"
     "                   [--icp-turn-gate RAD] [--icp-shift-gate M]\n"
     "                   [--observation-gain G] [--no-rechain] [--no-split]\n"
-    "                   [--sample-around-mode] [--no-loop-closer] [--quiet]\n"
+    "                   [--sample-around-mode] [--loop-closer] [--quiet]\n"
     "  --no-icp             odometry alone as the motion between processed\n"
     "                       scans (default: scan-to-scan ICP, odometry along\n"
     "                       a corridor; see --no-rechain for the rest)\n"
@@ -65,10 +65,11 @@ constexpr const char* kUsage =
     "  --sample-around-mode draw each particle's pose from the Gaussian\n"
     "                       fitted at its scan match's mode (default: the\n"
     "                       mode itself, as GMapping's code does)\n"
-    "  --no-loop-closer     the filter's best particle as the result\n"
-    "                       (default: a pose graph over its scans closes the\n"
+    "  --loop-closer        a pose graph over the filter's scans closes the\n"
     "                       loops its particles could not reach, and the map\n"
-    "                       is drawn from the graph's poses)\n"
+    "                       is drawn from the graph's poses (default: the\n"
+    "                       best particle; the graph still closes false\n"
+    "                       loops on long featureless straights)\n"
     "  --observation-gain G scan log likelihoods are divided by G x particles\n"
     "                       before weighting (default 3, GMapping's)\n"
     "  --climb-prior M,RAD  the scan matcher's pull back to the motion\n"
@@ -89,7 +90,7 @@ struct Args {
   RbpfOptions slam;
   double log_duration_s = 0;
   bool quiet = false;
-  bool loop_closer = true;
+  bool loop_closer = false;
 };
 
 bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
@@ -113,8 +114,8 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       a->slam.icp_dispute_split = false;
       continue;
     }
-    if (k == "--no-loop-closer") {
-      a->loop_closer = false;
+    if (k == "--loop-closer") {
+      a->loop_closer = true;
       continue;
     }
     if (k == "--sample-around-mode") {

@@ -73,7 +73,7 @@ TEST_F(SlamToolTest, MapsARecordedMissionAgainstItsGroundTruth) {
   ASSERT_EQ(RunSlam({log, "--out", (dir_ / "out").string(), "--particles", "10",
                      "--relations", (dir_ / "mine.local.relations").string(),
                      "--relations", (dir_ / "mine.loops.relations").string(),
-                     "--quiet"},
+                     "--loop-closer", "--quiet"},
                     &output),
             0)
       << output;
@@ -90,7 +90,7 @@ TEST_F(SlamToolTest, MapsARecordedMissionAgainstItsGroundTruth) {
   const Json& loops = summary["relations"]["mine.loops.relations"];
   EXPECT_EQ(loops["unmatched"], 0);
   EXPECT_LT(loops["translation_m"]["mean"].get<double>(), 0.3) << summary;
-  // The loop closer ran behind the filter (on by default): the mine's
+  // The loop closer ran behind the filter (--loop-closer): the mine's
   // 173 m make several submaps.
   const Json& closer = summary["loop_closer"];
   ASSERT_TRUE(closer.is_object()) << summary;
