@@ -85,7 +85,7 @@ HttpResponse ReadErrorResponse(beast::error_code ec) {
                        11, false);
 }
 
-beast::error_code ParseHeaderBounded(
+beast::error_code ParseRequestBounded(
     http::request_parser<http::string_body>& parser, beast::flat_buffer& buffer,
     std::size_t max_header_bytes, std::size_t& header_bytes) {
   while (!parser.is_header_done()) {
@@ -102,6 +102,24 @@ beast::error_code ParseHeaderBounded(
         return http::error::header_limit;
       return http::error::need_more;
     }
+  }
+  // Beast 1.74 asserts (debug builds abort; boostorg/beast#2861, fixed in
+  // 1.86) when it is handed a last chunk that came as "0\r\n" again with one
+  // more byte. What is left of a chunked body is never under five bytes
+  // ("0\r\n\r\n"), so a short buffer that starts with a '0' waits for five.
+  const auto starts_short_last_chunk = [&buffer] {
+    return buffer.size() < 5 &&
+           static_cast<const char*>(buffer.data().data())[0] == '0';
+  };
+  while (!parser.is_done()) {
+    if (buffer.size() == 0 || (parser.chunked() && starts_short_last_chunk()))
+      return http::error::need_more;
+    beast::error_code ec;
+    const std::size_t used = parser.put(buffer.data(), ec);
+    buffer.consume(used);
+    if (ec && ec != http::error::need_more) return ec;
+    if (parser.is_done()) break;
+    if (ec || used == 0) return http::error::need_more;
   }
   return {};
 }

@@ -47,15 +47,16 @@ struct HttpCounters {
   std::atomic<uint64_t> read_timeouts{0};
 };
 
-// Parses the header of the request in 'buffer' into 'parser' (whose header
-// is not done yet), consuming what it parsed and adding it to 'header_bytes'.
-// Beast 1.74 bounds only the unparsed rest of the buffer by header_limit, so
-// a stream of tiny complete fields ("X:\r\n") would never be refused; this
-// counts every byte of the header. Returns http::error::need_more (read more
-// into 'buffer' and call again), http::error::header_limit once the header
-// passes 'max_header_bytes', another parse error, or success: the header is
-// done and the body, if any, is still to be read. Cost: linear in the bytes.
-boost::beast::error_code ParseHeaderBounded(
+// Parses the request in 'buffer' into 'parser' (a fresh parser, or one this
+// returned need_more for), consuming what it parsed; 'header_bytes' counts
+// the header so far. Beast 1.74 bounds only the unparsed rest of the buffer
+// by header_limit, so a stream of tiny complete fields ("X:\r\n") would never
+// be refused; this counts every byte of the header. The body is bounded by
+// the parser's body_limit. Returns http::error::need_more (read more into
+// 'buffer' and call again), http::error::header_limit once the header passes
+// 'max_header_bytes', another parse error, or success: the request is done.
+// Cost: linear in the bytes.
+boost::beast::error_code ParseRequestBounded(
     boost::beast::http::request_parser<boost::beast::http::string_body>& parser,
     boost::beast::flat_buffer& buffer, std::size_t max_header_bytes,
     std::size_t& header_bytes);

@@ -17,7 +17,8 @@ namespace {
 
 constexpr int kWriteTimeoutS = 60;
 
-constexpr std::size_t kReadChunkBytes = 4096;
+constexpr std::size_t kReadHeaderBytes = 4096;
+constexpr std::size_t kReadBodyBytes = 65536;
 
 AnyStream MakeStream(net::ip::tcp::socket&& socket,
                      const std::shared_ptr<net::ssl::context>& tls) {
@@ -71,23 +72,22 @@ void HttpSession::DoRead() {
   // One deadline for the whole request, header and body: a trickle of bytes
   // does not renew it.
   lowest().expires_after(std::chrono::seconds(context_->limits.read_timeout_s));
-  ContinueHeader();
+  ContinueRequest();
 }
 
-void HttpSession::ContinueHeader() {
-  const beast::error_code ec = ParseHeaderBounded(
+void HttpSession::ContinueRequest() {
+  const beast::error_code ec = ParseRequestBounded(
       *parser_, buffer_, context_->limits.max_header_bytes, header_bytes_);
   if (ec == http::error::need_more) {
-    stream_.async_read_some(buffer_.prepare(kReadChunkBytes),
+    // The body (bounded by body_limit) comes in larger reads than the header.
+    const std::size_t bytes =
+        parser_->is_header_done() ? kReadBodyBytes : kReadHeaderBytes;
+    stream_.async_read_some(buffer_.prepare(bytes),
                             beast::bind_front_handler(&HttpSession::OnReadSome,
                                                       shared_from_this()));
     return;
   }
-  if (ec || parser_->is_done()) return OnRead(ec, 0);
-  // The body: Beast's body_limit bounds it as a whole.
-  http::async_read(
-      stream_, buffer_, *parser_,
-      beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
+  OnRead(ec, 0);
 }
 
 void HttpSession::OnReadSome(beast::error_code ec, std::size_t bytes) {
@@ -99,7 +99,7 @@ void HttpSession::OnReadSome(beast::error_code ec, std::size_t bytes) {
         nothing ? http::error::end_of_stream : http::error::partial_message, 0);
   }
   if (ec) return OnRead(ec, 0);
-  ContinueHeader();
+  ContinueRequest();
 }
 
 void HttpSession::OnRead(beast::error_code ec, std::size_t) {

@@ -59,7 +59,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
  private:
   void OnHandshake(boost::beast::error_code ec);
   void DoRead();
-  void ContinueHeader();
+  void ContinueRequest();
   void OnReadSome(boost::beast::error_code ec, std::size_t bytes);
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
   void Respond(HttpResponse response);

@@ -1,6 +1,6 @@
 // Fuzzes what the station does with the bytes of one HTTP connection before
 // any application code runs: Beast's request_parser with the station's
-// HttpLimits, fed the way HttpSession does it (http::read from one
+// HttpLimits, fed the way HttpSession does it (ParseRequestBounded over one
 // flat_buffer kept across the requests of a keep-alive connection, a fresh
 // parser for each), then the static-file path of HttpSession::OnRead and
 // ServeFile: the /api/ and upgrade routing, the method check, the query cut,
@@ -15,7 +15,7 @@
 // header before it looks again, so "GET /x\r\n" then EOF is a "bad target"
 // in one piece and a "partial message" in pieces, and garbage may run into
 // the header limit, 431, instead of a syntax error, 400); a parsed request
-// respects the limits, its header counted by ParseHeaderBounded; a target the
+// respects the limits, its header counted by ParseRequestBounded; a target the
 // station would open stays inside the web root; every response the station
 // would send serializes to HTTP that parses back to the same status and body
 // (the raw target in an error message cannot split the response).
@@ -150,10 +150,10 @@ std::vector<Outcome> Connection(std::string_view input, std::size_t piece) {
     http::request_parser<http::string_body> parser;
     parser.header_limit(static_cast<std::uint32_t>(limits.max_header_bytes));
     parser.body_limit(limits.max_body_bytes);
-    // HttpSession::ContinueHeader and OnReadSome, synchronously.
+    // HttpSession::ContinueRequest and OnReadSome, synchronously.
     std::size_t header_bytes = 0;
     beast::error_code ec;
-    while ((ec = canary::server::ParseHeaderBounded(
+    while ((ec = canary::server::ParseRequestBounded(
                 parser, buffer, limits.max_header_bytes, header_bytes)) ==
            http::error::need_more) {
       beast::error_code read_ec;
@@ -165,7 +165,6 @@ std::vector<Outcome> Connection(std::string_view input, std::size_t piece) {
       }
       if (read_ec) Fail("the test stream failed", read_ec.message(), input);
     }
-    if (!ec && !parser.is_done()) http::read(stream, buffer, parser, ec);
     if (ec == http::error::end_of_stream) break;  // A clean close.
     if (ec) {
       const HttpResponse refusal = canary::server::ReadErrorResponse(ec);

@@ -98,6 +98,9 @@ class RawClient {
     return !ec;
   }
 
+  // Each Send leaves at once (no Nagle), so pieces arrive apart.
+  void NoDelay() { socket_.set_option(tcp::no_delay(true)); }
+
   void ShutdownSend() {
     beast::error_code ec;
     socket_.shutdown(tcp::socket::shutdown_send, ec);
@@ -486,6 +489,43 @@ TEST(HttpRobustnessTest, HugeOrBrokenBodyLengthsAreRefused) {
     EXPECT_TRUE(r.closed) << "the connection was left open";
     ExpectServing(station, name);
   }
+}
+
+TEST(HttpRobustnessTest, AChunkedBodyIsReadInWhateverPiecesItArrives) {
+  StationProcess station;
+  // Beast 1.74 asserts (and a debug build aborts) when the last chunk comes
+  // as "0\r\n", then "\r", then "\n" (boostorg/beast#2861). Every delivery
+  // must give the same answer, with the connection kept for the next request.
+  const std::vector<std::vector<std::string>> deliveries = {
+      {"0\r\n", "\r", "\n"},
+      {"0\r\n\r", "\n"},
+      {"0", "\r", "\n", "\r", "\n"},
+      {"3\r\nabc\r\n", "0\r\n", "\r", "\n"},
+      {"3\r\nab", "c\r", "\n0", "\r\n", "\r\n"},
+      {"1\r\na\r\n0\r\nX-Trailer: 1\r", "\n", "\r", "\n"},
+  };
+  for (const auto& pieces : deliveries) {
+    std::string name;
+    for (const auto& p : pieces) name += "[" + Printable(p) + "]";
+    SCOPED_TRACE(name);
+    RawClient client(station.port());
+    client.NoDelay();
+    ASSERT_TRUE(
+        client.Send("POST /style.css HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: "
+                    "chunked\r\n\r\n"));
+    for (const auto& piece : pieces) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(40));
+      ASSERT_TRUE(client.Send(piece)) << client.write_error();
+    }
+    const Reply r = client.Read(5);
+    // A static file takes only GET and HEAD: 405, once the body is read.
+    EXPECT_EQ(r.status, 405) << r.raw.substr(0, 300) << " (" << r.end << ")";
+    EXPECT_FALSE(r.closed) << r.end;
+    ASSERT_TRUE(client.Send(Get("/style.css"))) << client.write_error();
+    const Reply next = client.Read(5);
+    EXPECT_EQ(next.status, 200) << next.raw.substr(0, 300);
+  }
+  ExpectServing(station, "chunked bodies in pieces");
 }
 
 TEST(HttpRobustnessTest, ASlowlorisTrickleIsCutOffAndOthersAreServed) {
