@@ -137,6 +137,26 @@ class Search {
         window_cells_(window_cells),
         best_{0, 0, 0, threshold} {}
 
+  // From now on only offsets further than radius_cells from (dx, dy) count.
+  void Exclude(int64_t dx, int64_t dy, double radius_cells) {
+    exclude_ = true;
+    exclude_dx_ = dx;
+    exclude_dy_ = dy;
+    exclude_r2_ = radius_cells * radius_cells;
+  }
+
+  // Every offset of the 2^d block at 'c' is excluded.
+  bool Excluded(int d, const Candidate& c) const {
+    if (!exclude_) return false;
+    const int64_t last = (int64_t{1} << d) - 1;
+    const auto far = [last](int64_t lo, int64_t centre) {
+      return static_cast<double>(
+          std::max(std::abs(lo - centre), std::abs(lo + last - centre)));
+    };
+    const double fx = far(c.dx, exclude_dx_), fy = far(c.dy, exclude_dy_);
+    return fx * fx + fy * fy <= exclude_r2_;
+  }
+
   int64_t Score(int d, const Candidate& c) {
     scored_++;
     int64_t sum = 0;
@@ -149,7 +169,7 @@ class Search {
   // best leaf so far cannot hold a better one.
   void Descend(const Candidate& c, int d) {
     if (d == 0) {
-      if (c.score > best_.score) {
+      if (c.score > best_.score && !Excluded(0, c)) {
         best_ = c;
         found_ = true;
       }
@@ -162,6 +182,7 @@ class Search {
       for (int64_t b = 0; b < 2; ++b) {
         Candidate child{c.yaw_index, c.dx + a * s, c.dy + b * s, 0};
         if (child.dx > window_cells_ || child.dy > window_cells_) continue;
+        if (Excluded(d - 1, child)) continue;
         child.score = Score(d - 1, child);
         children[n++] = child;
       }
@@ -186,6 +207,9 @@ class Search {
   Candidate best_;
   bool found_ = false;
   int64_t scored_ = 0;
+  bool exclude_ = false;
+  int64_t exclude_dx_ = 0, exclude_dy_ = 0;
+  double exclude_r2_ = 0;
 };
 
 // The points within range, evenly thinned to at most max_points, and the
@@ -199,7 +223,9 @@ bool UsableOptions(const Pose2D& guess_in_map,
                    const CorrelativeMatcherOptions& options) {
   return IsFinite(guess_in_map) && options.linear_window_m >= 0 &&
          options.angular_window_rad >= 0 && options.max_range_m > 0 &&
-         options.depth >= 0 && options.depth <= 12 && options.max_points >= 1;
+         options.depth >= 0 && options.depth <= 12 && options.max_points >= 1 &&
+         !std::isnan(options.ambiguity_radius_m) &&
+         std::isfinite(options.ambiguity_fraction);
 }
 
 std::optional<UsablePoints> SelectPoints(
@@ -284,13 +310,38 @@ std::optional<CorrelativeMatch> Match(const OccupancyGrid& map,
   }
   if (!search.found()) return std::nullopt;
   const Candidate& best = search.best();
+  const auto pose_of = [&](const Candidate& c) {
+    return Pose2D{guess_in_map.x_m + static_cast<double>(c.dx) * res,
+                  guess_in_map.y_m + static_cast<double>(c.dy) * res,
+                  NormalizeAngle(yaws[c.yaw_index])};
+  };
+  const auto score_of = [n](const Candidate& c) {
+    return static_cast<double>(c.score) / (100.0 * static_cast<double>(n));
+  };
   CorrelativeMatch match;
-  match.pose_in_map = {guess_in_map.x_m + static_cast<double>(best.dx) * res,
-                       guess_in_map.y_m + static_cast<double>(best.dy) * res,
-                       NormalizeAngle(yaws[best.yaw_index])};
-  match.score =
-      static_cast<double>(best.score) / (100.0 * static_cast<double>(n));
+  match.pose_in_map = pose_of(best);
+  match.score = score_of(best);
   match.scored = search.scored();
+  if (options.ambiguity_radius_m > 0) {
+    // The same search again, away from the best and above the bar.
+    // No pose outscores the best: a fraction above 1 finds none.
+    const double fraction = std::clamp(options.ambiguity_fraction, 0.0, 1.0);
+    const auto bar = std::max(
+        threshold, static_cast<int64_t>(
+                       std::floor(fraction * static_cast<double>(best.score))));
+    Search second(grids, cells_per_yaw, window_cells, bar);
+    second.Exclude(best.dx, best.dy, options.ambiguity_radius_m / res);
+    for (const Candidate& c : top) {
+      if (c.score <= second.best().score) break;
+      if (cancel && cancel()) return std::nullopt;
+      if (!second.Excluded(options.depth, c)) second.Descend(c, options.depth);
+    }
+    match.scored += second.scored();
+    if (second.found()) {
+      match.runner_up_in_map = pose_of(second.best());
+      match.runner_up_score = score_of(second.best());
+    }
+  }
   return match;
 }
 

@@ -41,12 +41,23 @@ struct CorrelativeMatcherOptions {
   double min_score = 0.5;
   // At most this many points are scored (evenly thinned).
   int max_points = 180;
+  // Ambiguity: with ambiguity_radius_m > 0 the search also looks for the
+  // best pose at least that far (in x and y, any yaw) from the best one
+  // that scores above ambiguity_fraction of its score: a corridor, or a
+  // place with a twin in the window, has one. Costs a second search,
+  // pruned by that high bar.
+  double ambiguity_radius_m = 0;
+  double ambiguity_fraction = 0.9;
 };
 
 struct CorrelativeMatch {
   Pose2D pose_in_map;  // Of the sensor; on the search grid.
   double score = 0;    // Mean occupancy probability at the points.
   int64_t scored = 0;  // Candidates scored, all levels (the cost).
+  // With ambiguity_radius_m > 0: the best pose that far from pose_in_map
+  // scoring above ambiguity_fraction x score, if any.
+  std::optional<Pose2D> runner_up_in_map;
+  double runner_up_score = 0;  // 0 without one.
 };
 
 // The best grid pose for 'points_in_sensor' (sensor frame) in 'map' within

@@ -138,5 +138,83 @@ TEST(CorrelativeMatcherTest, PrecomputedGridsMatchAsPerWindowOnes) {
       {6, 4, 0}, options));
 }
 
+// A corridor fits a scan all along itself: the runner-up a metre or more
+// from the best scores almost as well. The hall has one place that fits;
+// asking about ambiguity changes nothing about the best match.
+TEST(CorrelativeMatcherTest, ACorridorIsAmbiguousAndTheHallIsNot) {
+  const std::vector<Segment> corridor = {{0, 0, 60, 0}, {0, 3, 60, 3}};
+  OccupancyGrid tube{OccupancyGridOptions{}};
+  for (double x = 10; x <= 50; x += 5)
+    tube.InsertScan({x, 1.5, 0},
+                    testing::CastScan(corridor, {x, 1.5, 0}, Spec(), 2));
+  CorrelativeMatcherOptions options;
+  options.linear_window_m = 3;
+  options.angular_window_rad = 0.2;
+  options.ambiguity_radius_m = 1.0;
+  options.ambiguity_fraction = 0.9;
+  const Pose2D truth{30, 1.4, 0.05};
+  const auto in_tube = MatchCorrelative(
+      tube, ScanToPoints(testing::CastScan(corridor, truth, Spec(), 4), 20.0),
+      {31, 1.5, 0}, options);
+  ASSERT_TRUE(in_tube.has_value());
+  ASSERT_TRUE(in_tube->runner_up_in_map.has_value());
+  const Pose2D& other = *in_tube->runner_up_in_map;
+  EXPECT_GE(std::hypot(other.x_m - in_tube->pose_in_map.x_m,
+                       other.y_m - in_tube->pose_in_map.y_m),
+            1.0 - 1e-9);
+  EXPECT_NEAR(other.y_m, in_tube->pose_in_map.y_m, 0.1);  // Along it.
+  EXPECT_GT(in_tube->runner_up_score, 0.9 * in_tube->score);
+  EXPECT_LE(in_tube->runner_up_score, in_tube->score);
+
+  const OccupancyGrid map = HallMap();
+  const Pose2D at{6.3, 4.1, 0.35};
+  const auto points =
+      ScanToPoints(testing::CastScan(Hall(), at, Spec(), 11), 20.0);
+  const Pose2D guess{at.x_m - 1.2, at.y_m + 0.9, at.yaw_rad - 0.2};
+  CorrelativeMatcherOptions without = options;
+  without.ambiguity_radius_m = 0;
+  const auto plain = MatchCorrelative(map, points, guess, without);
+  const auto asked = MatchCorrelative(map, points, guess, options);
+  ASSERT_TRUE(plain.has_value());
+  ASSERT_TRUE(asked.has_value());
+  EXPECT_FALSE(asked->runner_up_in_map.has_value());
+  EXPECT_EQ(asked->runner_up_score, 0);
+  EXPECT_DOUBLE_EQ(asked->score, plain->score);
+  EXPECT_DOUBLE_EQ(asked->pose_in_map.x_m, plain->pose_in_map.x_m);
+  EXPECT_DOUBLE_EQ(asked->pose_in_map.y_m, plain->pose_in_map.y_m);
+}
+
+// The runner-up is exact too: branch and bound with the exclusion finds
+// what scoring every pose finds, and it lies outside the radius.
+TEST(CorrelativeMatcherTest, TheRunnerUpAgreesWithExhaustiveSearch) {
+  const OccupancyGrid map = HallMap();
+  const Pose2D truth{10.2, 2.7, -0.2};
+  const auto points =
+      ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 5), 20.0);
+  const Pose2D guess{10.0, 2.9, -0.15};
+  CorrelativeMatcherOptions deep;
+  deep.linear_window_m = 0.6;
+  deep.angular_window_rad = 0.08;
+  deep.min_score = 0.1;
+  deep.ambiguity_radius_m = 0.25;
+  deep.ambiguity_fraction = 0.3;
+  CorrelativeMatcherOptions flat = deep;
+  flat.depth = 0;
+  const auto a = MatchCorrelative(map, points, guess, deep);
+  const auto b = MatchCorrelative(map, points, guess, flat);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_TRUE(b.has_value());
+  ASSERT_TRUE(a->runner_up_in_map.has_value());
+  ASSERT_TRUE(b->runner_up_in_map.has_value());
+  EXPECT_DOUBLE_EQ(a->runner_up_score, b->runner_up_score);
+  EXPECT_LT(a->runner_up_score, a->score);
+  EXPECT_GE(std::hypot(a->runner_up_in_map->x_m - a->pose_in_map.x_m,
+                       a->runner_up_in_map->y_m - a->pose_in_map.y_m),
+            0.25 - 1e-9);
+  // NaN options are refused, not searched.
+  deep.ambiguity_fraction = NAN;
+  EXPECT_FALSE(MatchCorrelative(map, points, guess, deep).has_value());
+}
+
 }  // namespace
 }  // namespace canary::mapping

@@ -33,8 +33,15 @@ PoseGraphEdge LoopCloser::LocalEdge(
   const double sr =
       options_.local_sigma_rad + options_.local_sigma_rad_per_m * d +
       options_.local_sigma_rad_per_rad * std::abs(e.to_in_from.yaw_rad);
-  e.information =
-      Eigen::Vector3d(1 / (sm * sm), 1 / (sm * sm), 1 / (sr * sr)).asDiagonal();
+  Eigen::Matrix3d cov = Eigen::Vector3d(sm * sm, sm * sm, sr * sr).asDiagonal();
+  // (AddNode asks for the new node's edge before adding it.)
+  if (to < nodes_.size() && nodes_[to].weak_direction) {
+    const Point2D& w = *nodes_[to].weak_direction;
+    const double along = options_.local_degenerate_sigma_m_per_m * d;
+    const Eigen::Vector3d u(w.x_m, w.y_m, 0);
+    cov += along * along * u * u.transpose();
+  }
+  e.information = cov.inverse();
   return e;
 }
 
@@ -59,6 +66,12 @@ Status LoopCloser::AddNode(const LaserScan& scan,
     node.pose = Compose(nodes_.back().pose, local.to_in_from);
     node.travelled_m = nodes_.back().travelled_m +
                        std::hypot(local.to_in_from.x_m, local.to_in_from.y_m);
+    // Whether the step is along a corridor (LocalEdge): ICP of this scan
+    // onto the previous one from the filter's step.
+    const IcpReference previous(nodes_.back().points, options_.icp);
+    const Result<IcpResult> step =
+        MatchScans(previous, node.points, local.to_in_from, options_.icp);
+    if (step && step->degenerate) node.weak_direction = step->weak_direction;
   }
   nodes_.push_back(std::move(node));
   stats_.nodes = nodes_.size();
@@ -167,6 +180,10 @@ Result<bool> LoopCloser::Search(std::size_t i,
         matcher.correlative->Match(node.points, guess, window, cancel);
     if (!match) continue;
     stats_.matches++;
+    if (match->runner_up_in_map) {
+      stats_.ambiguous++;
+      continue;
+    }
     const Result<IcpResult> refined = MatchScans(
         *matcher.icp, node.points, match->pose_in_map, options_.icp, cancel);
     if (!refined || refined->inlier_fraction < options_.min_icp_inliers ||

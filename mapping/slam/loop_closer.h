@@ -11,7 +11,9 @@
 //    grid in the frame of its first node, its anchor);
 //  - nodes are searched for in submaps the robot left long ago and is near
 //    again, by the branch-and-bound correlative matcher over metres and
-//    tens of degrees, then refined by ICP against the submap's points;
+//    tens of degrees (refused where a place a metre away fits nearly as
+//    well: along a bare corridor), then refined by ICP against the
+//    submap's points;
 //  - a match becomes an edge from the submap's anchor to the node, with the
 //    ICP covariance as its uncertainty (a corridor constrains little along
 //    itself), once verified: it agrees with the graph as it is, or with the
@@ -58,13 +60,18 @@ struct LoopCloserOptions {
   int search_every_nodes = 3;
   int max_submaps_per_search = 3;
   // Cartographer's constraint builder searches 7 m and 30 degrees with a
-  // minimum score of 0.55 (its scores are probabilities, as ours).
+  // minimum score of 0.55 (its scores are probabilities, as ours). A match
+  // is refused as ambiguous when a pose a metre or more away scores within
+  // 10 % of it: along a featureless corridor every place fits, and two
+  // scans of one corridor fit the same wrong place as readily as one.
   CorrelativeMatcherOptions matcher = [] {
     CorrelativeMatcherOptions o;
     o.linear_window_m = 7.0;
     o.angular_window_rad = 0.52;
     o.min_score = 0.6;
     o.depth = 7;
+    o.ambiguity_radius_m = 1.0;
+    o.ambiguity_fraction = 0.9;
     return o;
   }();
   // Where a loop edge reaches a node at most verify_within_nodes away, the
@@ -93,7 +100,7 @@ struct LoopCloserOptions {
   // local edges per processed step a floor plus shares of the distance and
   // of the turn (a filter's heading drifts mostly as it drives).
   double loop_min_sigma_m = 0.05;
-  double loop_min_sigma_rad = 0.01;
+  double loop_min_sigma_rad = 0.03;
   // ... and this along the corridor where ICP reports the match degenerate.
   double degenerate_sigma_m = 10.0;
   double local_sigma_m = 0.01;
@@ -101,6 +108,11 @@ struct LoopCloserOptions {
   double local_sigma_rad = 0.002;
   double local_sigma_rad_per_m = 0.01;
   double local_sigma_rad_per_rad = 0.01;
+  // ... plus this share of the step along a corridor (where ICP between the
+  // two nodes' scans is degenerate): the filter's step rests on odometry
+  // there. On the simulated drift mission the best trajectory's error per
+  // 0.5 m step is 0.043 m rms along the corridor and 0.006 m across.
+  double local_degenerate_sigma_m_per_m = 0.1;
   // After optimising, a loop edge whose Mahalanobis error is still above
   // this is dropped as false, and the graph optimised again.
   double max_loop_error = 5.0;
@@ -120,6 +132,7 @@ struct LoopCloserStats {
   std::size_t searches = 0;           // Node x submap correlative searches.
   std::size_t tracking_searches = 0;  // Of them, in the small window.
   std::size_t matches = 0;            // Above min_score.
+  std::size_t ambiguous = 0;          // Of them, refused (see matcher).
   std::size_t refused = 0;            // Matches the ICP refinement refused.
   std::size_t unverified = 0;  // Matches held back for lack of a witness.
   // Matches that disagreed with the graph where loop edges near them held
@@ -166,6 +179,9 @@ class LoopCloser {
     LaserScan scan;
     std::vector<Point2D> points;  // Within range, robot frame.
     double travelled_m = 0;       // Along the front end, from node 0.
+    // Where the step from the previous node is along a corridor: the unit
+    // vector along it, in the previous node's frame.
+    std::optional<Point2D> weak_direction;
   };
   struct Submap {
     std::size_t first = 0, last = 0;  // Nodes (inclusive); first = anchor.

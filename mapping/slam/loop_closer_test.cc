@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "mapping/testing/synthetic_world.h"
 
@@ -28,14 +29,11 @@ std::vector<Segment> Ring() {
   return w;
 }
 
-// The ring's centre line, counter-clockwise, once round and 8 m on, in
-// 0.5 m steps, turning on the spot at the corners in 0.25 rad steps (the
-// filter's processed scans).
-std::vector<Pose2D> Truth() {
-  const std::vector<std::pair<double, double>> corners = {
-      {1.5, 1.5},  {34.5, 1.5}, {34.5, 14.5},
-      {1.5, 14.5}, {1.5, 1.5},  {9.5, 1.5}};
-  std::vector<Pose2D> out = {{1.5, 1.5, 0}};
+// Through 'corners' in 0.5 m steps, turning on the spot at each in
+// 0.25 rad steps (the filter's processed scans).
+std::vector<Pose2D> Path(
+    const std::vector<std::pair<double, double>>& corners) {
+  std::vector<Pose2D> out = {{corners[0].first, corners[0].second, 0}};
   for (std::size_t c = 1; c < corners.size(); ++c) {
     const auto [x0, y0] = corners[c - 1];
     const auto [x1, y1] = corners[c];
@@ -52,6 +50,16 @@ std::vector<Pose2D> Truth() {
     }
   }
   return out;
+}
+
+// The ring's centre line, counter-clockwise, once round and 8 m on.
+std::vector<Pose2D> Truth() {
+  return Path({{1.5, 1.5},
+               {34.5, 1.5},
+               {34.5, 14.5},
+               {1.5, 14.5},
+               {1.5, 1.5},
+               {9.5, 1.5}});
 }
 
 // A front end whose heading drifts by 0.2 degrees per metre driven: 18
@@ -154,6 +162,60 @@ TEST(LoopCloserTest, NoLoopNoSearch) {
   const std::vector<StampedPose> out = closer.Trajectory();
   for (std::size_t i = 0; i < out.size(); ++i)
     EXPECT_NEAR(out[i].pose.x_m, front_end[i].pose.x_m, 1e-9);
+}
+
+// A ring of bare corridors, 60 x 14 m: along its straights every place
+// looks the same. The robot starts in the middle of the south one, goes
+// round and back along it; its odometry over-counted the first straight by
+// 5 %, so it comes back 1.7 m off along the corridor. Nothing it sees on the
+// way back tells the old places apart, so the closer must not close: any
+// edge would be a guess. Without the ambiguity test it does.
+TEST(LoopCloserTest, ABareCorridorIsNotClosedOnAGuess) {
+  const std::vector<Segment> world = {
+      {0, 0, 60, 0}, {60, 0, 60, 14}, {60, 14, 0, 14}, {0, 14, 0, 0},
+      {3, 3, 57, 3}, {57, 3, 57, 11}, {57, 11, 3, 11}, {3, 11, 3, 3}};
+  // Back no further than where the scans of the start saw no corner.
+  const std::vector<Pose2D> truth = Path({{25, 1.5},
+                                          {58.5, 1.5},
+                                          {58.5, 12.5},
+                                          {1.5, 12.5},
+                                          {1.5, 1.5},
+                                          {35, 1.5}});
+  std::vector<StampedPose> front_end = {{0, truth[0]}};
+  bool first_straight = true;
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    Pose2D step = Compose(Inverse(truth[i - 1]), truth[i]);
+    if (std::abs(step.yaw_rad) > 1e-9) first_straight = false;
+    if (first_straight) step.x_m *= 1.05;
+    front_end.push_back(
+        {static_cast<double>(i), Compose(front_end.back().pose, step)});
+  }
+  const auto run = [&](const LoopCloserOptions& options) {
+    auto closer = std::make_unique<LoopCloser>(options);
+    std::vector<StampedPose> so_far;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      so_far.push_back(front_end[i]);
+      EXPECT_TRUE(closer->AddNode(
+          testing::CastScan(world, truth[i], Sick(), static_cast<uint32_t>(i)),
+          so_far));
+    }
+    EXPECT_TRUE(closer->Finish(front_end));
+    return closer;
+  };
+  const auto careful = run(LoopCloserOptions{});
+  const LoopCloserStats& st = careful->stats();
+  EXPECT_GT(st.ambiguous, 10u) << st.matches << " matches";
+  EXPECT_EQ(st.closures, 0u);
+  const std::vector<StampedPose> out = careful->Trajectory();
+  for (std::size_t i = 0; i < out.size(); ++i)
+    ASSERT_NEAR(std::hypot(out[i].pose.x_m - front_end[i].pose.x_m,
+                           out[i].pose.y_m - front_end[i].pose.y_m),
+                0, 1e-9)
+        << i;
+
+  LoopCloserOptions guessing;
+  guessing.matcher.ambiguity_radius_m = 0;
+  EXPECT_GT(run(guessing)->stats().closures, 0u);
 }
 
 TEST(LoopCloserTest, BadInputIsRefused) {

@@ -469,6 +469,7 @@ int main(int argc, char** argv) {
         {"searches", lc.searches},
         {"tracking_searches", lc.tracking_searches},
         {"matches", lc.matches},
+        {"ambiguous", lc.ambiguous},
         {"refused_by_icp", lc.refused},
         {"unverified", lc.unverified},
         {"contradicting", lc.contradicting},
