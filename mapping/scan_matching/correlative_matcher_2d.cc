@@ -322,6 +322,11 @@ std::optional<CorrelativeMatch> Match(const OccupancyGrid& map,
   match.pose_in_map = pose_of(best);
   match.score = score_of(best);
   match.scored = search.scored();
+  const auto last_yaw = static_cast<std::size_t>(2 * yaw_steps);
+  match.on_window_edge =
+      std::abs(best.dx) >= window_cells - 1 ||
+      std::abs(best.dy) >= window_cells - 1 ||
+      (yaw_steps > 0 && (best.yaw_index == 0 || best.yaw_index == last_yaw));
   if (options.ambiguity_radius_m > 0) {
     // The same search again, away from the best and above the bar.
     // No pose outscores the best: a fraction above 1 finds none.

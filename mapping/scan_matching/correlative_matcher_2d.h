@@ -54,6 +54,10 @@ struct CorrelativeMatch {
   Pose2D pose_in_map;  // Of the sensor; on the search grid.
   double score = 0;    // Mean occupancy probability at the points.
   int64_t scored = 0;  // Candidates scored, all levels (the cost).
+  // The best pose lies within a cell (or a yaw step) of the window's edge:
+  // the score may go on rising beyond it, so it can be a slope the window
+  // cut off (a scan reaching past the map's known part) rather than a peak.
+  bool on_window_edge = false;
   // With ambiguity_radius_m > 0: the best pose that far from pose_in_map
   // scoring above ambiguity_fraction x score, if any.
   std::optional<Pose2D> runner_up_in_map;

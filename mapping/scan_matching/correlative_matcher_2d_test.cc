@@ -216,5 +216,41 @@ TEST(CorrelativeMatcherTest, TheRunnerUpAgreesWithExhaustiveSearch) {
   EXPECT_FALSE(MatchCorrelative(map, points, guess, deep).has_value());
 }
 
+// A scan that reaches past the map's known part fits best where the window
+// ends (the score keeps rising towards the map): that is flagged, and a
+// peak inside the window is not.
+TEST(CorrelativeMatcherTest, ABestPoseOnTheWindowsEdgeIsFlagged) {
+  const std::vector<Segment> corridor = {{0, 0, 60, 0}, {0, 3, 60, 3}};
+  testing::ScanSpec forward = Spec();
+  forward.fov_rad = M_PI;  // Ahead only, as a SICK.
+  OccupancyGrid ahead{OccupancyGridOptions{}};
+  // Known from x = 30 on.
+  for (double x = 30; x <= 40; x += 5)
+    ahead.InsertScan({x, 1.5, 0},
+                     testing::CastScan(corridor, {x, 1.5, 0}, forward, 2));
+  CorrelativeMatcherOptions options;
+  options.linear_window_m = 1.5;
+  options.angular_window_rad = 0.1;
+  options.min_score = 0.2;
+  // From x = 28 its nearest points, most of them, fall before the known
+  // part: the best is as far east as the window allows.
+  const Pose2D at{28, 1.5, 0};
+  const auto points =
+      ScanToPoints(testing::CastScan(corridor, at, forward, 4), 20.0);
+  const auto cut = MatchCorrelative(ahead, points, at, options);
+  ASSERT_TRUE(cut.has_value());
+  EXPECT_TRUE(cut->on_window_edge);
+  EXPECT_NEAR(cut->pose_in_map.x_m, at.x_m + 1.5, 0.06);
+
+  const OccupancyGrid map = HallMap();
+  const Pose2D truth{6.3, 4.1, 0.35};
+  const auto inside = MatchCorrelative(
+      map, ScanToPoints(testing::CastScan(Hall(), truth, Spec(), 11), 20.0),
+      {truth.x_m - 1, truth.y_m + 1, truth.yaw_rad - 0.05}, options);
+  ASSERT_TRUE(inside.has_value());
+  EXPECT_FALSE(inside->on_window_edge);
+  EXPECT_NEAR(inside->pose_in_map.x_m, truth.x_m, 0.06);
+}
+
 }  // namespace
 }  // namespace canary::mapping

@@ -184,6 +184,10 @@ Result<bool> LoopCloser::Search(std::size_t i,
       stats_.ambiguous++;
       continue;
     }
+    if (match->on_window_edge) {
+      stats_.on_window_edge++;
+      continue;
+    }
     const Result<IcpResult> refined = MatchScans(
         *matcher.icp, node.points, match->pose_in_map, options_.icp, cancel);
     if (!refined || refined->inlier_fraction < options_.min_icp_inliers ||

@@ -12,8 +12,8 @@
 //  - nodes are searched for in submaps the robot left long ago and is near
 //    again, by the branch-and-bound correlative matcher over metres and
 //    tens of degrees (refused where a place a metre away fits nearly as
-//    well: along a bare corridor), then refined by ICP against the
-//    submap's points;
+//    well, along a bare corridor, or where the best pose is on the
+//    window's edge), then refined by ICP against the submap's points;
 //  - a match becomes an edge from the submap's anchor to the node, with the
 //    ICP covariance as its uncertainty (a corridor constrains little along
 //    itself), once verified: it agrees with the graph as it is, or with the
@@ -133,7 +133,10 @@ struct LoopCloserStats {
   std::size_t tracking_searches = 0;  // Of them, in the small window.
   std::size_t matches = 0;            // Above min_score.
   std::size_t ambiguous = 0;          // Of them, refused (see matcher).
-  std::size_t refused = 0;            // Matches the ICP refinement refused.
+  // Refused: the best pose was on the search window's edge, a slope the
+  // window cut off (a scan reaching past the submap's known part).
+  std::size_t on_window_edge = 0;
+  std::size_t refused = 0;     // Matches the ICP refinement refused.
   std::size_t unverified = 0;  // Matches held back for lack of a witness.
   // Matches that disagreed with the graph where loop edges near them held
   // it (refused).

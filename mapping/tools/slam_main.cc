@@ -470,6 +470,7 @@ int main(int argc, char** argv) {
         {"tracking_searches", lc.tracking_searches},
         {"matches", lc.matches},
         {"ambiguous", lc.ambiguous},
+        {"on_window_edge", lc.on_window_edge},
         {"refused_by_icp", lc.refused},
         {"unverified", lc.unverified},
         {"contradicting", lc.contradicting},
