@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "mapping/gas/kernel_dmv.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/codec.h"
 
@@ -69,6 +70,45 @@ void BM_DecodeGas(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_DecodeGas);
+
+// One gas reading into a Kernel DM+V map: sigma = range(0) cm on 20 cm
+// cells, the readings walking a 40 m line.
+void BM_GasMapAdd(benchmark::State& state) {
+  mapping::KernelDmvOptions options;
+  options.kernel_width_m = static_cast<double>(state.range(0)) / 100.0;
+  options.cell_size_m = 0.2;
+  auto map = mapping::KernelDmvMap::Create(options);
+  double x = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(map->Add({x, 0.3 * std::sin(x), 1.0 + x, 0}));
+    x += 0.25;
+    if (x > 40) x = 0;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_GasMapAdd)->Arg(50)->Arg(100)->Arg(200);
+
+// Drawing mean, variance and confidence of a 50 x 50 m site (250 x 250
+// cells of 20 cm, sigma 1 m) after range(0) readings along a lawnmower
+// path: what a dashboard refresh costs.
+void BM_GasMapRender(benchmark::State& state) {
+  mapping::KernelDmvOptions options;
+  options.kernel_width_m = 1.0;
+  options.cell_size_m = 0.2;
+  auto map = mapping::KernelDmvMap::Create(options);
+  const int n = static_cast<int>(state.range(0));
+  for (int i = 0; i < n; ++i) {
+    const double along = std::fmod(i * 0.25, 50.0);
+    const double lane = std::floor(i * 0.25 / 50.0) * 2.0;
+    (void)map->Add({along, std::fmod(lane, 50.0), 1.0 + 0.01 * (i % 97), 0});
+  }
+  for (auto _ : state) {
+    auto raster = map->Render(0, 0, 49.99, 49.99);
+    benchmark::DoNotOptimize(raster);
+  }
+  state.SetLabel(std::to_string(n) + " readings");
+}
+BENCHMARK(BM_GasMapRender)->Arg(1000)->Arg(10000)->Arg(100000);
 
 }  // namespace
 }  // namespace canary

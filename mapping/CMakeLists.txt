@@ -1,6 +1,8 @@
 add_library(canary_mapping
   evaluation/relation_metric.cc
   gas/gas_alarm_rules.cc
+  gas/gas_reading_file.cc
+  gas/kernel_dmv.cc
   grid/map_export.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
@@ -26,6 +28,7 @@ target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canar
 
 canary_add_test(NAME mapping_test
   SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc
+          gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc
           scan_matching/correlative_matcher_2d_test.cc
@@ -42,3 +45,11 @@ add_executable(canary-slam tools/slam_main.cc)
 target_link_libraries(canary-slam PRIVATE
   canary_mapping opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
   canary_warnings)
+
+# canary-gasmap: a Kernel DM+V gas map from a file of readings, with its
+# held-out NLPD and suspected sources.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
+add_executable(canary-gasmap tools/gasmap_main.cc)
+target_link_libraries(canary-gasmap PRIVATE
+  canary_mapping opencv_core opencv_imgcodecs opencv_imgproc
+  nlohmann_json::nlohmann_json canary_warnings)

@@ -21,7 +21,8 @@ canary_add_test(NAME sim_world_test
 
 # canary-sim executable: see below
 add_executable(canary-sim main.cc)
-target_link_libraries(canary-sim PRIVATE canary_sim_world canary_robot_link_client canary_warnings)
+target_link_libraries(canary-sim PRIVATE canary_sim_world canary_robot_link_client
+  nlohmann_json::nlohmann_json canary_warnings)
 target_compile_definitions(canary-sim PRIVATE CANARY_SIM_VERSION="${CANARY_VERSION}")
 
 add_executable(canary-replay replay_main.cc)

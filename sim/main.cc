@@ -10,8 +10,10 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -94,7 +96,9 @@ Usage: canary-sim [options]
                     goes, and write a CARMEN log (raw odometry in the pose fields, as a real
                     log) with its ground truth beside it: LOG.truth.txt (t x y theta per scan),
                     LOG.local.relations and LOG.loops.relations (Kuemmerle et al. 2009
-                    relations between true poses: along the path, and at loop closures).
+                    relations between true poses: along the path, and at loop closures),
+                    and per gas LOG.GAS.gas.txt (x y value t at the true positions, for
+                    canary-gasmap) with the true sources in LOG.gas_sources.json.
                     --duration caps the simulated time (default: until the route is done)
 )";
 
@@ -363,6 +367,12 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model, bool storm) {
 
 }  // namespace
 
+// The last path component of 'path'.
+static std::string fs_basename(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
 // --record: the mission of args.robots[0] to a CARMEN log and its truth.
 static int RecordToFiles(const SimArgs& args, const sim::Scenario& scenario) {
   std::string stem = args.record;
@@ -382,6 +392,45 @@ static int RecordToFiles(const SimArgs& args, const sim::Scenario& scenario) {
   sim::RobotOptions options;
   options.seed = args.seed * 1000;  // As the first robot of a live run.
   sim::SimulatedRobot robot(scenario, options);
+  // Gas: one "x y value t" file per gas at the true positions, for
+  // canary-gasmap, and the true sources beside them.
+  std::map<std::string, std::ofstream> gas_files;
+  bool gas_failed = false;
+  auto record_gas = [&](const sim::GasReading& g, const mapping::Pose2D& p,
+                        double t_s) {
+    auto it = gas_files.find(g.gas);
+    if (it == gas_files.end()) {
+      const std::string path = stem + "." + g.gas + ".gas.txt";
+      it = gas_files.emplace(g.gas, std::ofstream(path, std::ios::trunc)).first;
+      if (!it->second) gas_failed = true;
+      it->second << "# x_m y_m value t_s: " << g.gas << " in " << g.unit
+                 << " at the robot's true position, canary-sim --record "
+                    "(scenario "
+                 << scenario.name << "); true sources in " << fs_basename(stem)
+                 << ".gas_sources.json\n";
+    }
+    char line[160];
+    std::snprintf(line, sizeof line, "%.3f %.3f %.6g %.2f\n", p.x_m, p.y_m,
+                  g.value, t_s);
+    it->second << line;
+  };
+  {
+    nlohmann::json sources = nlohmann::json::array();
+    for (const sim::GasSource& src : scenario.gas_sources) {
+      sources.push_back({{"type", src.gas},
+                         {"label", src.label},
+                         {"x", src.x_m},
+                         {"y", src.y_m},
+                         {"peak_excess", src.peak_concentration},
+                         {"unit", src.unit}});
+    }
+    std::ofstream out(stem + ".gas_sources.json", std::ios::trunc);
+    out << nlohmann::json{{"artifacts", sources}}.dump(2) << "\n";
+    if (!out) {
+      std::cerr << "canary-sim: cannot write " << stem << ".gas_sources.json\n";
+      return 1;
+    }
+  }
   sim::RecordOptions record;
   if (args.duration_s > 0) record.max_duration_s = args.duration_s;
   const double expected_s = sim::RouteLength(scenario) / 0.5;
@@ -393,8 +442,17 @@ static int RecordToFiles(const SimArgs& args, const sim::Scenario& scenario) {
             stderr,
             "\rcanary-sim: recording, %.0f s simulated (route about %.0f s)",
             t_s, expected_s);
-      });
+      },
+      record_gas);
   std::fprintf(stderr, "\n");
+  for (auto& [gas, f] : gas_files) {
+    f.close();
+    if (!f) gas_failed = true;
+  }
+  if (gas_failed) {
+    std::cerr << "canary-sim: writing the gas readings failed\n";
+    return 1;
+  }
   for (std::ofstream& f : files) {
     f.close();
     if (!f) {

@@ -40,7 +40,8 @@ RecordStats RecordMission(SimulatedRobot* robot, const RecordOptions& options,
                           std::ostream* log, std::ostream* truth,
                           std::ostream* local_relations,
                           std::ostream* loop_relations,
-                          const RecordProgressFn& progress) {
+                          const RecordProgressFn& progress,
+                          const RecordGasFn& gas) {
   RecordStats stats;
   *log << "# CARMEN log recorded by canary-sim --record: scenario "
        << robot->scenario().name
@@ -50,6 +51,7 @@ RecordStats RecordMission(SimulatedRobot* robot, const RecordOptions& options,
   std::vector<TruePose> poses;
   const double start_s = robot->elapsed_s();
   double next_laser_s = start_s, next_odom_s = start_s, next_progress_s = 0;
+  double next_gas_s = start_s;
   double travelled_m = 0;
   Pose2D previous = robot->true_pose();
   // The robot samples its odometry every 0.1 s at the end of a step; scans
@@ -90,6 +92,12 @@ RecordStats RecordMission(SimulatedRobot* robot, const RecordOptions& options,
              << " " << Fixed(p.yaw_rad, 6) << "\n";
       poses.push_back({t, p, travelled_m});
       stats.scans++;
+    }
+    if (gas && t >= next_gas_s - kSlackS) {
+      next_gas_s += options.gas_period_s;
+      for (const GasReading& g : robot->ReadGasSensors()) {
+        gas(g, robot->true_pose(), t);
+      }
     }
     if (progress && t >= next_progress_s) {
       next_progress_s = t + 1;

@@ -21,6 +21,7 @@ struct RecordOptions {
   double step_s = 0.05;         // Simulation step.
   double laser_period_s = 0.2;  // 5 Hz, as the Radish logs' SICKs.
   double odometry_period_s = 0.1;
+  double gas_period_s = 0.5;  // As a live robot reports (canary-sim).
   // The recording stops when the route is done or at this simulated time.
   double max_duration_s = 3600;
   // Local relations: each pose with the first one this far on along the
@@ -49,6 +50,10 @@ struct RecordStats {
 
 // Called about once per simulated second with the simulated time so far.
 using RecordProgressFn = std::function<void(double elapsed_s)>;
+// Called with each gas sensor's reading, the robot's true pose when it was
+// taken and the simulated time, every gas_period_s.
+using RecordGasFn = std::function<void(
+    const GasReading& reading, const mapping::Pose2D& true_pose, double t_s)>;
 
 // Drives 'robot' along its route from where it stands and writes:
 //  - 'log': a CARMEN log, FLASER (181 beams over 180 degrees, no return as
@@ -56,14 +61,16 @@ using RecordProgressFn = std::function<void(double elapsed_s)>;
 //    and simulated seconds as both timestamps;
 //  - 'truth': "t x y theta" of the true pose per scan (site frame);
 //  - 'local_relations', 'loop_relations': "t1 t2 x y 0 0 0 yaw" between
-//    true poses, the second pose in the frame of the first (metres, rad).
+//    true poses, the second pose in the frame of the first (metres, rad);
+//  - to 'gas', when given, every gas sensor's readings.
 // Deterministic for the robot's seed. Cost: the simulation plus
 // O(scans^2) for the loop search (a few million pose pairs at most).
 RecordStats RecordMission(SimulatedRobot* robot, const RecordOptions& options,
                           std::ostream* log, std::ostream* truth,
                           std::ostream* local_relations,
                           std::ostream* loop_relations,
-                          const RecordProgressFn& progress = {});
+                          const RecordProgressFn& progress = {},
+                          const RecordGasFn& gas = {});
 
 }  // namespace canary::sim
 

@@ -112,6 +112,38 @@ TEST(MissionRecorderTest, TheSameSeedRecordsTheSameBytes) {
   EXPECT_GT(logs[0].size(), 10000u);
 }
 
+// Gas readings go to the callback every gas_period_s, one per sensor, with
+// the robot's true pose; recording them leaves the log as it was.
+TEST(MissionRecorderTest, GasReadingsComeWithTheTruePose) {
+  RecordOptions short_run;
+  short_run.max_duration_s = 20;
+  std::string logs[2];
+  int calls = 0;
+  double last_t = -1;
+  for (int with_gas = 0; with_gas < 2; ++with_gas) {
+    RobotOptions options;
+    options.seed = 9;
+    SimulatedRobot robot(MineScenario(), options);
+    std::ostringstream log, truth, local, loops;
+    RecordGasFn gas;
+    if (with_gas == 1) {
+      gas = [&](const GasReading& g, const mapping::Pose2D& p, double t_s) {
+        ++calls;
+        EXPECT_GE(t_s, last_t);
+        last_t = t_s;
+        EXPECT_FALSE(g.gas.empty());
+        EXPECT_TRUE(std::isfinite(g.value));
+        EXPECT_EQ(p.x_m, robot.true_pose().x_m);
+      };
+    }
+    RecordMission(&robot, short_run, &log, &truth, &local, &loops, {}, gas);
+    logs[with_gas] = log.str();
+  }
+  // 0 to 19.5 s at 2 Hz, three sensors (CH4, H2S, O2).
+  EXPECT_EQ(calls, 40 * 3);
+  EXPECT_EQ(logs[0], logs[1]);
+}
+
 // The drift's straights are longer than the laser's reach, and the route
 // runs 30 m past its start: loop-closure pairs there.
 TEST(MissionRecorderTest, TheDriftClosesALoopAfterStraightsBeyondTheLaser) {

@@ -11,17 +11,18 @@ target_compile_definitions(canary_test_support PRIVATE
   CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # End-to-end tests of the real programs over loopback: security, input
-# handling, protocol, storage failures, the SLAM tool. Both trees run them.
+# handling, protocol, storage failures, the SLAM and gas-map tools. Both trees run them.
 canary_add_test(NAME integration_test
   SOURCES integration/robot_link_v1_test.cc integration/http_robustness_test.cc
           integration/station_robustness_test.cc
           integration/access_control_test.cc integration/tls_test.cc
           integration/storage_failure_test.cc integration/slam_tool_test.cc
+          integration/gasmap_tool_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
        SQLite::SQLite3 nlohmann_json::nlohmann_json)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay
-  canary-slam)
+  canary-slam canary-gasmap)
 
 # Missions in real time: simulated robot teams, link outages and station
 # restarts, a real log replayed at speed, SIGKILL in a warning storm. They

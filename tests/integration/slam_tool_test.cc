@@ -10,6 +10,7 @@
 #include <string>
 
 #include "tests/support/station_process.h"
+#include "tests/support/tool_test.h"
 
 namespace canary {
 namespace {
@@ -17,35 +18,11 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-class SlamToolTest : public ::testing::Test {
+class SlamToolTest : public testing::ToolTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("canary-slam-tool-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  // Runs canary-slam; its exit status, and its output in 'output'.
   int RunSlam(const std::vector<std::string>& args, std::string* output) {
-    const std::string log = (dir_ / "slam.out").string();
-    testing::ChildProcess slam(testing::BinDir() + "/canary-slam", args, log);
-    const auto status = slam.Wait(300);
-    std::ifstream in(log);
-    std::stringstream s;
-    s << in.rdbuf();
-    *output = s.str();
-    return status.value_or(-1);
+    return RunTool("canary-slam", args, output);
   }
-  std::string Write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p.string();
-  }
-  fs::path dir_;
 };
 
 std::string Flaser(int beams, const std::string& range, double x, double t) {

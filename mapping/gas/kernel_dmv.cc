@@ -1,0 +1,556 @@
+#include "mapping/gas/kernel_dmv.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+namespace canary::mapping {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// Readings' stored scale exp(beta (t - origin)) is kept below exp(this);
+// beyond it the sums are rebased to the newest time.
+constexpr double kMaxStoredExponent = 200;
+// Values beyond this could overflow the sums of a long mission.
+constexpr double kMaxAbsValue = 1e15;
+
+bool Finite(double v) { return std::isfinite(v); }
+
+int64_t FloorToCell(double v_m, double cell_m) {
+  return static_cast<int64_t>(std::floor(v_m / cell_m));
+}
+
+// Tile (ix >> bits, iy >> bits) packed in 64 bits; the shifts floor, so
+// negative cells land in negative tiles.
+int64_t TileKey(int64_t ix, int64_t iy, int bits) {
+  const auto tx = static_cast<uint64_t>(ix >> bits);
+  const auto ty = static_cast<uint64_t>(iy >> bits);
+  return static_cast<int64_t>((tx << 32) ^ (ty & 0xffffffffULL));
+}
+
+}  // namespace
+
+int64_t GasMapRaster::CellIndex(double x_m, double y_m) const {
+  if (!Finite(x_m) || !Finite(y_m) || cell_size_m <= 0) return -1;
+  const double col = std::floor((x_m - origin_x_m) / cell_size_m);
+  const double row = std::floor((y_m - origin_y_m) / cell_size_m);
+  if (col < 0 || row < 0 || col >= width || row >= height) return -1;
+  return static_cast<int64_t>(row) * width + static_cast<int64_t>(col);
+}
+
+KernelDmvMap::KernelDmvMap(const KernelDmvOptions& options)
+    : options_(options) {
+  const double peak = 1.0 / (std::sqrt(2 * kPi) * options.kernel_width_m);
+  confidence_scale_ =
+      options.confidence_scale > 0 ? options.confidence_scale : peak;
+  cutoff_m_ = options.cutoff_widths * options.kernel_width_m;
+}
+
+Result<KernelDmvMap> KernelDmvMap::Create(const KernelDmvOptions& options) {
+  auto positive = [](double v) { return Finite(v) && v > 0; };
+  if (!positive(options.kernel_width_m) || !positive(options.cell_size_m) ||
+      !positive(options.cutoff_widths)) {
+    return MakeError("bad_gas_map_options",
+                     "kernel width, cell size and cutoff must be positive");
+  }
+  if (!Finite(options.confidence_scale) || options.confidence_scale < 0 ||
+      !Finite(options.recency_decay_per_s) || options.recency_decay_per_s < 0) {
+    return MakeError("bad_gas_map_options",
+                     "confidence scale and recency decay must be >= 0");
+  }
+  if (!positive(options.max_abs_coordinate_m)) {
+    return MakeError("bad_gas_map_options",
+                     "max_abs_coordinate_m must be positive");
+  }
+  // Tile indices must fit 32 bits each.
+  if (options.max_abs_coordinate_m / options.cell_size_m > 1e10) {
+    return MakeError("bad_gas_map_options",
+                     "cells too small for max_abs_coordinate_m");
+  }
+  const double cells_across =
+      2 * options.cutoff_widths * options.kernel_width_m / options.cell_size_m;
+  if (cells_across * cells_across > 1e6) {
+    return MakeError("bad_gas_map_options",
+                     "kernel of " + std::to_string(options.kernel_width_m) +
+                         " m on " + std::to_string(options.cell_size_m) +
+                         " m cells would touch more than a million cells "
+                         "per reading");
+  }
+  return KernelDmvMap(options);
+}
+
+void KernelDmvMap::AxisFactors(double centre_m, int64_t first, int64_t count,
+                               std::vector<double>* d2,
+                               std::vector<double>* factor) const {
+  const double c = options_.cell_size_m;
+  const double s = options_.kernel_width_m;
+  d2->resize(static_cast<std::size_t>(count));
+  factor->resize(static_cast<std::size_t>(count));
+  for (int64_t i = 0; i < count; ++i) {
+    const double d = (first + i + 0.5) * c - centre_m;
+    (*d2)[static_cast<std::size_t>(i)] = d * d;
+    (*factor)[static_cast<std::size_t>(i)] = std::exp(-d * d / (2 * s * s));
+  }
+}
+
+double KernelDmvMap::StoredScale(double time_s) const {
+  if (options_.recency_decay_per_s <= 0) return 1;
+  return std::exp(options_.recency_decay_per_s * (time_s - time_origin_s_));
+}
+
+void KernelDmvMap::Rebase(double new_origin_s) {
+  const double f =
+      std::exp(-options_.recency_decay_per_s * (new_origin_s - time_origin_s_));
+  for (auto& [key, tile] : tiles_) {
+    for (double& w : tile.weight) w *= f;
+    for (double& w : tile.weighted) w *= f;
+  }
+  total_scale_ *= f;
+  total_scaled_value_ *= f;
+  time_origin_s_ = new_origin_s;
+}
+
+Status KernelDmvMap::Add(const GasReading& reading) {
+  if (!Finite(reading.x_m) || !Finite(reading.y_m) || !Finite(reading.value) ||
+      !Finite(reading.time_s)) {
+    return MakeError("bad_gas_reading", "non-finite position, value or time");
+  }
+  if (std::abs(reading.x_m) > options_.max_abs_coordinate_m ||
+      std::abs(reading.y_m) > options_.max_abs_coordinate_m) {
+    return MakeError("position_outside_map",
+                     "reading at (" + std::to_string(reading.x_m) + ", " +
+                         std::to_string(reading.y_m) +
+                         ") m is beyond the map's " +
+                         std::to_string(options_.max_abs_coordinate_m) +
+                         " m from the site origin");
+  }
+  if (std::abs(reading.value) > kMaxAbsValue) {
+    return MakeError("bad_gas_reading", "value out of range");
+  }
+
+  const double beta = options_.recency_decay_per_s;
+  if (beta > 0) {
+    if (readings_.empty()) {
+      time_origin_s_ = reading.time_s;
+      newest_time_s_ = reading.time_s;
+    }
+    newest_time_s_ = std::max(newest_time_s_, reading.time_s);
+    if (beta * (newest_time_s_ - time_origin_s_) > kMaxStoredExponent) {
+      Rebase(newest_time_s_);
+    }
+  }
+  const double scale = StoredScale(reading.time_s);
+
+  const double c = options_.cell_size_m;
+  const int64_t ix0 = FloorToCell(reading.x_m - cutoff_m_, c);
+  const int64_t ix1 = FloorToCell(reading.x_m + cutoff_m_, c);
+  const int64_t iy0 = FloorToCell(reading.y_m - cutoff_m_, c);
+  const int64_t iy1 = FloorToCell(reading.y_m + cutoff_m_, c);
+  const double cutoff2 = cutoff_m_ * cutoff_m_;
+  AxisFactors(reading.x_m, ix0, ix1 - ix0 + 1, &dx2_, &fx_);
+  AxisFactors(reading.y_m, iy0, iy1 - iy0 + 1, &dy2_, &fy_);
+  const double peak = scale / (std::sqrt(2 * kPi) * options_.kernel_width_m);
+  for (int64_t iy = iy0; iy <= iy1; ++iy) {
+    const std::size_t j = static_cast<std::size_t>(iy - iy0);
+    const double wy = peak * fy_[j];
+    Tile* tile = nullptr;
+    int64_t tile_x = 0;
+    for (int64_t ix = ix0; ix <= ix1; ++ix) {
+      const std::size_t i = static_cast<std::size_t>(ix - ix0);
+      if (dx2_[i] + dy2_[j] > cutoff2) continue;
+      if (tile == nullptr || (ix >> kTileBits) != tile_x) {
+        tile = &tiles_[TileKey(ix, iy, kTileBits)];
+        tile_x = ix >> kTileBits;
+      }
+      const int cell = static_cast<int>((iy & (kTileCells - 1)) * kTileCells +
+                                        (ix & (kTileCells - 1)));
+      const double w = wy * fx_[i];
+      tile->weight[cell] += w;
+      tile->weighted[cell] += w * reading.value;
+    }
+  }
+  total_scale_ += scale;
+  total_scaled_value_ += scale * reading.value;
+  readings_.push_back(reading);
+  return OkStatus();
+}
+
+void KernelDmvMap::CellSums(int64_t ix, int64_t iy, double* weight,
+                            double* weighted) const {
+  const auto it = tiles_.find(TileKey(ix, iy, kTileBits));
+  if (it == tiles_.end()) {
+    *weight = 0;
+    *weighted = 0;
+    return;
+  }
+  const int cell = static_cast<int>((iy & (kTileCells - 1)) * kTileCells +
+                                    (ix & (kTileCells - 1)));
+  const double s = options_.recency_decay_per_s > 0
+                       ? 1.0 / StoredScale(newest_time_s_)
+                       : 1.0;
+  *weight = it->second.weight[cell] * s;
+  *weighted = it->second.weighted[cell] * s;
+}
+
+double KernelDmvMap::MeanFromSums(double weight, double weighted,
+                                  double r0) const {
+  if (weight <= 0) return r0;
+  const double a = weight / confidence_scale_;
+  const double alpha = 1 - std::exp(-a * a);
+  return alpha * weighted / weight + (1 - alpha) * r0;
+}
+
+double KernelDmvMap::BackgroundMean() const {
+  return total_scale_ > 0 ? total_scaled_value_ / total_scale_ : 0;
+}
+
+Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
+                                          double max_x_m, double max_y_m,
+                                          std::size_t max_cells) const {
+  if (!Finite(min_x_m) || !Finite(min_y_m) || !Finite(max_x_m) ||
+      !Finite(max_y_m) || max_x_m < min_x_m || max_y_m < min_y_m) {
+    return MakeError("bad_gas_map_window", "empty or non-finite rectangle");
+  }
+  const double c = options_.cell_size_m;
+  const int64_t ix0 = FloorToCell(min_x_m, c);
+  const int64_t iy0 = FloorToCell(min_y_m, c);
+  const int64_t width = FloorToCell(max_x_m, c) - ix0 + 1;
+  const int64_t height = FloorToCell(max_y_m, c) - iy0 + 1;
+  if (width <= 0 || height <= 0 ||
+      static_cast<double>(width) * static_cast<double>(height) >
+          static_cast<double>(max_cells)) {
+    return MakeError("gas_map_window_too_large",
+                     std::to_string(width) + " x " + std::to_string(height) +
+                         " cells is more than the limit of " +
+                         std::to_string(max_cells));
+  }
+
+  GasMapRaster out;
+  out.origin_x_m = ix0 * c;
+  out.origin_y_m = iy0 * c;
+  out.cell_size_m = c;
+  out.width = static_cast<int>(width);
+  out.height = static_cast<int>(height);
+  const std::size_t cells = static_cast<std::size_t>(width * height);
+  out.mean.assign(cells, 0);
+  out.variance.assign(cells, 0);
+  out.confidence.assign(cells, 0);
+  out.weight.assign(cells, 0);
+  const double r0 = BackgroundMean();
+  out.background_mean = r0;
+
+  std::vector<double> weighted(cells, 0);
+  for (int64_t row = 0; row < height; ++row) {
+    for (int64_t col = 0; col < width; ++col) {
+      const std::size_t k = static_cast<std::size_t>(row * width + col);
+      CellSums(ix0 + col, iy0 + row, &out.weight[k], &weighted[k]);
+      const double a = out.weight[k] / confidence_scale_;
+      out.confidence[k] = 1 - std::exp(-a * a);
+      out.mean[k] = MeanFromSums(out.weight[k], weighted[k], r0);
+    }
+  }
+
+  // Second pass: every reading's residual against the mean of its own cell
+  // (which may lie outside the rectangle), for v0 and the variance sums.
+  const double beta = options_.recency_decay_per_s;
+  const double lo_x = out.origin_x_m - cutoff_m_;
+  const double hi_x = out.origin_x_m + width * c + cutoff_m_;
+  const double lo_y = out.origin_y_m - cutoff_m_;
+  const double hi_y = out.origin_y_m + height * c + cutoff_m_;
+  const double cutoff2 = cutoff_m_ * cutoff_m_;
+  std::vector<double> spread(cells, 0);
+  std::vector<double> dx2, dy2, fx, fy;
+  const double peak = 1.0 / (std::sqrt(2 * kPi) * options_.kernel_width_m);
+  double phi_sum = 0;
+  double phi_residual2_sum = 0;
+  for (const GasReading& r : readings_) {
+    const double phi =
+        beta > 0 ? std::exp(-beta * (newest_time_s_ - r.time_s)) : 1.0;
+    double w = 0;
+    double wr = 0;
+    CellSums(FloorToCell(r.x_m, c), FloorToCell(r.y_m, c), &w, &wr);
+    const double e = r.value - MeanFromSums(w, wr, r0);
+    const double e2 = e * e;
+    phi_sum += phi;
+    phi_residual2_sum += phi * e2;
+    if (r.x_m < lo_x || r.x_m > hi_x || r.y_m < lo_y || r.y_m > hi_y) {
+      continue;
+    }
+    const int64_t c0 =
+        std::max<int64_t>(0, FloorToCell(r.x_m - cutoff_m_, c) - ix0);
+    const int64_t c1 =
+        std::min<int64_t>(width - 1, FloorToCell(r.x_m + cutoff_m_, c) - ix0);
+    const int64_t w0 =
+        std::max<int64_t>(0, FloorToCell(r.y_m - cutoff_m_, c) - iy0);
+    const int64_t w1 =
+        std::min<int64_t>(height - 1, FloorToCell(r.y_m + cutoff_m_, c) - iy0);
+    AxisFactors(r.x_m, ix0 + c0, c1 - c0 + 1, &dx2, &fx);
+    AxisFactors(r.y_m, iy0 + w0, w1 - w0 + 1, &dy2, &fy);
+    const double amount = peak * phi * e2;
+    for (int64_t row = w0; row <= w1; ++row) {
+      const std::size_t j = static_cast<std::size_t>(row - w0);
+      const double wy = amount * fy[j];
+      double* out_row = &spread[static_cast<std::size_t>(row * width)];
+      for (int64_t col = c0; col <= c1; ++col) {
+        const std::size_t i = static_cast<std::size_t>(col - c0);
+        if (dx2[i] + dy2[j] > cutoff2) continue;
+        out_row[col] += wy * fx[i];
+      }
+    }
+  }
+  const double v0 = phi_sum > 0 ? phi_residual2_sum / phi_sum : 0;
+  out.background_variance = v0;
+  for (std::size_t k = 0; k < cells; ++k) {
+    const double alpha = out.confidence[k];
+    out.variance[k] = out.weight[k] > 0
+                          ? alpha * spread[k] / out.weight[k] + (1 - alpha) * v0
+                          : v0;
+  }
+  return out;
+}
+
+Result<GasMapRaster> KernelDmvMap::RenderAll(double margin_m,
+                                             std::size_t max_cells) const {
+  if (readings_.empty()) {
+    return MakeError("empty_gas_map", "the map has no readings");
+  }
+  if (!Finite(margin_m) || margin_m < 0) {
+    return MakeError("bad_gas_map_window", "margin must be >= 0");
+  }
+  double min_x = readings_[0].x_m, max_x = min_x;
+  double min_y = readings_[0].y_m, max_y = min_y;
+  for (const GasReading& r : readings_) {
+    min_x = std::min(min_x, r.x_m);
+    max_x = std::max(max_x, r.x_m);
+    min_y = std::min(min_y, r.y_m);
+    max_y = std::max(max_y, r.y_m);
+  }
+  return Render(min_x - margin_m, min_y - margin_m, max_x + margin_m,
+                max_y + margin_m, max_cells);
+}
+
+Result<double> PredictiveNlpd(const KernelDmvMap& map,
+                              const std::vector<GasReading>& test,
+                              double variance_floor) {
+  if (test.empty() || map.empty()) {
+    return MakeError("empty_gas_data", "NLPD needs a map and test readings");
+  }
+  if (!Finite(variance_floor) || variance_floor <= 0) {
+    return MakeError("bad_argument", "variance floor must be positive");
+  }
+  double min_x = test[0].x_m, max_x = min_x;
+  double min_y = test[0].y_m, max_y = min_y;
+  for (const GasReading& r : test) {
+    if (!Finite(r.x_m) || !Finite(r.y_m) || !Finite(r.value)) {
+      return MakeError("bad_gas_reading", "non-finite test reading");
+    }
+    min_x = std::min(min_x, r.x_m);
+    max_x = std::max(max_x, r.x_m);
+    min_y = std::min(min_y, r.y_m);
+    max_y = std::max(max_y, r.y_m);
+  }
+  auto raster = map.Render(min_x, min_y, max_x, max_y);
+  if (!raster) return Unexpected{raster.error()};
+  double sum = 0;
+  for (const GasReading& r : test) {
+    const int64_t k = raster->CellIndex(r.x_m, r.y_m);
+    if (k < 0) continue;  // Cannot happen: the raster covers every point.
+    const double v =
+        std::max(variance_floor, raster->variance[static_cast<std::size_t>(k)]);
+    const double e = r.value - raster->mean[static_cast<std::size_t>(k)];
+    sum += std::log(v) + e * e / v;
+  }
+  return sum / (2.0 * static_cast<double>(test.size())) +
+         0.5 * std::log(2 * kPi);
+}
+
+Result<std::vector<CrossValidationScore>> CrossValidate(
+    const std::vector<GasReading>& readings, const std::vector<int>& fold_of,
+    int folds, bool train_on_fold, const KernelDmvOptions& base,
+    const std::vector<std::pair<double, double>>& width_and_cell_m,
+    const std::function<bool()>& cancel,
+    const std::function<void(int, int)>& progress) {
+  if (readings.size() != fold_of.size()) {
+    return MakeError("bad_argument", "one fold per reading");
+  }
+  if (folds < 2) return MakeError("bad_argument", "at least two folds");
+  std::vector<std::size_t> fold_size(static_cast<std::size_t>(folds), 0);
+  for (int f : fold_of) {
+    if (f < 0 || f >= folds) {
+      return MakeError("bad_argument", "fold out of range");
+    }
+    ++fold_size[static_cast<std::size_t>(f)];
+  }
+  for (std::size_t n : fold_size) {
+    if (n == 0) return MakeError("bad_argument", "a fold is empty");
+  }
+
+  std::vector<CrossValidationScore> scores;
+  const int total = folds * static_cast<int>(width_and_cell_m.size());
+  int done = 0;
+  for (const auto& [width_m, cell_m] : width_and_cell_m) {
+    KernelDmvOptions options = base;
+    options.kernel_width_m = width_m;
+    options.cell_size_m = cell_m;
+    CrossValidationScore score;
+    score.kernel_width_m = width_m;
+    score.cell_size_m = cell_m;
+    score.worst_nlpd = -std::numeric_limits<double>::infinity();
+    double sum = 0;
+    for (int f = 0; f < folds; ++f) {
+      if (cancel && cancel()) return MakeError("cancelled", "cancelled");
+      auto map = KernelDmvMap::Create(options);
+      if (!map) return Unexpected{map.error()};
+      std::vector<GasReading> test;
+      for (std::size_t i = 0; i < readings.size(); ++i) {
+        const bool in_fold = fold_of[i] == f;
+        if (in_fold == train_on_fold) {
+          auto added = map->Add(readings[i]);
+          if (!added) return Unexpected{added.error()};
+        } else {
+          test.push_back(readings[i]);
+        }
+      }
+      auto nlpd = PredictiveNlpd(*map, test);
+      if (!nlpd) return Unexpected{nlpd.error()};
+      sum += *nlpd;
+      score.worst_nlpd = std::max(score.worst_nlpd, *nlpd);
+      if (progress) progress(++done, total);
+    }
+    score.mean_nlpd = sum / folds;
+    scores.push_back(score);
+  }
+  return scores;
+}
+
+ValueRange RangeOf(const std::vector<GasReading>& readings) {
+  ValueRange range;
+  if (readings.empty()) return range;
+  range.min = range.max = readings[0].value;
+  for (const GasReading& r : readings) {
+    range.min = std::min(range.min, r.value);
+    range.max = std::max(range.max, r.value);
+  }
+  return range;
+}
+
+std::vector<GasReading> Normalised(const std::vector<GasReading>& readings,
+                                   const ValueRange& range) {
+  const double span = range.max - range.min;
+  std::vector<GasReading> out = readings;
+  for (GasReading& r : out) {
+    r.value = span > 0 ? (r.value - range.min) / span : 0;
+  }
+  return out;
+}
+
+std::vector<GasHotSpot> FindHotSpots(const GasMapRaster& raster,
+                                     const HotSpotOptions& options,
+                                     const std::vector<GasReading>* support) {
+  const GasField field = options.field;
+  const double min_confidence = options.min_confidence;
+  const double max_support_distance_m = options.max_support_distance_m;
+  const std::vector<double>& v =
+      field == GasField::kMean ? raster.mean : raster.variance;
+  const double background = field == GasField::kMean
+                                ? raster.background_mean
+                                : raster.background_variance;
+  std::vector<GasHotSpot> peaks;
+  const int w = raster.width;
+  const int h = raster.height;
+  if (v.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h)) {
+    return peaks;
+  }
+  // With a support set, only cells within reach of a reading take part,
+  // as candidates and as neighbours: the field is cut to where it was
+  // measured, so the end of a rising track is a peak.
+  std::vector<char> inside;
+  if (support != nullptr) {
+    inside.assign(v.size(), 0);
+    const double c = raster.cell_size_m;
+    const double reach2 = max_support_distance_m * max_support_distance_m;
+    for (const GasReading& r : *support) {
+      const int c0 = std::max(
+          0, static_cast<int>(std::floor(
+                 (r.x_m - max_support_distance_m - raster.origin_x_m) / c)));
+      const int c1 = std::min(
+          w - 1,
+          static_cast<int>(std::floor(
+              (r.x_m + max_support_distance_m - raster.origin_x_m) / c)));
+      const int r0 = std::max(
+          0, static_cast<int>(std::floor(
+                 (r.y_m - max_support_distance_m - raster.origin_y_m) / c)));
+      const int r1 = std::min(
+          h - 1,
+          static_cast<int>(std::floor(
+              (r.y_m + max_support_distance_m - raster.origin_y_m) / c)));
+      for (int row = r0; row <= r1; ++row) {
+        const double dy = raster.CellCentreY(row) - r.y_m;
+        for (int col = c0; col <= c1; ++col) {
+          const double dx = raster.CellCentreX(col) - r.x_m;
+          if (dx * dx + dy * dy <= reach2) {
+            inside[static_cast<std::size_t>(row) * w + col] = 1;
+          }
+        }
+      }
+    }
+  }
+  auto usable = [&](std::size_t k) { return inside.empty() || inside[k]; };
+  for (int row = 0; row < h; ++row) {
+    for (int col = 0; col < w; ++col) {
+      const std::size_t k = static_cast<std::size_t>(row) * w + col;
+      if (!usable(k) || raster.confidence[k] < min_confidence ||
+          !(v[k] > background)) {
+        continue;
+      }
+      bool peak = true;
+      for (int dr = -1; dr <= 1 && peak; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int r2 = row + dr;
+          const int c2 = col + dc;
+          if ((dr == 0 && dc == 0) || r2 < 0 || c2 < 0 || r2 >= h || c2 >= w) {
+            continue;
+          }
+          const std::size_t k2 = static_cast<std::size_t>(r2) * w + c2;
+          if (usable(k2) && v[k2] > v[k]) {
+            peak = false;
+            break;
+          }
+        }
+      }
+      if (peak) {
+        peaks.push_back({raster.CellCentreX(col), raster.CellCentreY(row), v[k],
+                         raster.confidence[k]});
+      }
+    }
+  }
+  std::stable_sort(peaks.begin(), peaks.end(),
+                   [](const GasHotSpot& a, const GasHotSpot& b) {
+                     return a.value > b.value;
+                   });
+  std::vector<GasHotSpot> kept;
+  const double sep2 = options.min_separation_m * options.min_separation_m;
+  for (const GasHotSpot& p : peaks) {
+    if (static_cast<int>(kept.size()) >= options.max_count) break;
+    if (!kept.empty() &&
+        p.value - background <
+            options.min_relative_excess * (kept[0].value - background)) {
+      break;  // Sorted: every later peak is lower still.
+    }
+    bool near = false;
+    for (const GasHotSpot& q : kept) {
+      const double dx = p.x_m - q.x_m;
+      const double dy = p.y_m - q.y_m;
+      if (dx * dx + dy * dy < sep2) {
+        near = true;
+        break;
+      }
+    }
+    if (!near) kept.push_back(p);
+  }
+  return kept;
+}
+
+}  // namespace canary::mapping

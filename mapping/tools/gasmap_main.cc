@@ -1,0 +1,677 @@
+// canary-gasmap: a Kernel DM+V gas distribution map (mapping/gas/
+// kernel_dmv.h) from a file of localized readings, with the kernel width
+// chosen by cross-validated NLPD, the held-out NLPD under three protocols,
+// and the suspected sources. Writes to --out DIR:
+//   mean.png, variance.png, confidence.png   the map at the chosen kernel
+//                        width: heatmaps with a legend, the readings' track
+//                        and the true sources (crosses)
+//   source_mean.png, source_variance.png     the map at --source-sigma with
+//                        the suspected sources (numbered circles)
+//   grid.json            the three fields on the grid, and the hot spots
+//   summary.json         data, parameters, NLPD, cross-validation, sources
+// A malformed line stops the run with its line number (exit 1).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mapping/gas/gas_reading_file.h"
+#include "mapping/gas/kernel_dmv.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace canary::mapping;  // NOLINT(build/namespaces): a tool.
+using Json = nlohmann::json;
+
+constexpr const char* kUsage =
+    "usage: canary-gasmap READINGS --out DIR [--columns xyv|xyvt|xyzv|xyzvt]\n"
+    "                     [--sigma M|auto] [--sigmas M,M,...] [--cell M]\n"
+    "                     [--decay BETA] [--folds K] [--block N] [--seed S]\n"
+    "                     [--source-sigma M]\n"
+    "                     [--truth X,Y]... [--truth-json FILE [--truth-type "
+    "T]]\n"
+    "                     [--unit U] [--quiet]\n"
+    "  READINGS        one reading per line: x y [z] value [t] (metres, the\n"
+    "                  unit's value, seconds); '#' starts a comment line\n"
+    "  --sigma auto    choose the kernel width by cross-validated NLPD over\n"
+    "                  --sigmas (default 0.5,1,2,4,6,8,12,16) (default);\n"
+    "                  candidates are scored on cells of max(cell, sigma/8)\n"
+    "  --cell M        cell size (default 0.2)\n"
+    "  --source-sigma M  kernel width of the map the suspected sources come\n"
+    "                  from (default 1): the NLPD-best width predicts\n"
+    "                  unvisited places and may smooth a source away; peaks\n"
+    "                  further than M from every reading are not sources\n"
+    "  --decay BETA    TD Kernel DM+V: weights fall as exp(-BETA (t* - t))\n"
+    "                  (1/s; default 0, time-independent)\n"
+    "  --folds K       cross-validation folds (default 5) of interleaved\n"
+    "  --block N       blocks of N consecutive readings (default 20), so a\n"
+    "                  test reading's neighbours on the track are held out\n"
+    "  --seed S        the random 5 %/95 % splits of the paper's protocol\n"
+    "  --truth X,Y     a true source (repeatable); --truth-json reads them\n"
+    "                  from a DARPA SubT artifact file ({\"artifacts\": [{\n"
+    "                  \"type\", \"x\", \"y\"}]}) where type is --truth-type\n"
+    "                  (default gas)\n";
+
+struct Args {
+  std::string readings, out, truth_json, truth_type = "gas", unit = "ppm";
+  std::string columns;
+  bool auto_sigma = true;
+  double sigma_m = 1.0;
+  std::vector<double> sigmas = {0.5, 1, 2, 4, 6, 8, 12, 16};
+  double source_sigma_m = 1.0;
+  double cell_m = 0.2;
+  double decay_per_s = 0;
+  int folds = 5;
+  int block = 20;
+  unsigned seed = 1;
+  std::vector<std::pair<double, double>> truth;
+  bool quiet = false;
+};
+
+bool ParseNumber(const std::string& s, double* v) {
+  char* end = nullptr;
+  *v = std::strtod(s.c_str(), &end);
+  return end != s.c_str() && *end == '\0' && std::isfinite(*v);
+}
+
+bool ParseList(const std::string& s, std::vector<double>* out) {
+  out->clear();
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    double v = 0;
+    if (!ParseNumber(item, &v)) return false;
+    out->push_back(v);
+  }
+  return !out->empty();
+}
+
+bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
+  if (argc < 2 || argv[1][0] == '-') return false;
+  a->readings = argv[1];
+  for (int i = 2; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--quiet") {
+      a->quiet = true;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      *why = k + " needs a value";
+      return false;
+    }
+    const std::string v = argv[++i];
+    double num = 0;
+    std::vector<double> list;
+    if (k == "--out") {
+      a->out = v;
+    } else if (k == "--columns") {
+      a->columns = v;
+    } else if (k == "--unit") {
+      a->unit = v;
+    } else if (k == "--truth-json") {
+      a->truth_json = v;
+    } else if (k == "--truth-type") {
+      a->truth_type = v;
+    } else if (k == "--sigma") {
+      if (v == "auto") {
+        a->auto_sigma = true;
+      } else if (ParseNumber(v, &num) && num > 0) {
+        a->auto_sigma = false;
+        a->sigma_m = num;
+      } else {
+        *why = "--sigma must be a positive number or auto";
+      }
+    } else if (k == "--sigmas") {
+      if (!ParseList(v, &a->sigmas) ||
+          *std::min_element(a->sigmas.begin(), a->sigmas.end()) <= 0) {
+        *why = "--sigmas must be positive numbers separated by commas";
+      }
+    } else if (k == "--source-sigma") {
+      if (!ParseNumber(v, &a->source_sigma_m) || a->source_sigma_m <= 0) {
+        *why = "--source-sigma must be positive";
+      }
+    } else if (k == "--cell") {
+      if (!ParseNumber(v, &a->cell_m) || a->cell_m <= 0) {
+        *why = "--cell must be positive";
+      }
+    } else if (k == "--decay") {
+      if (!ParseNumber(v, &a->decay_per_s) || a->decay_per_s < 0) {
+        *why = "--decay must be >= 0";
+      }
+    } else if (k == "--folds" || k == "--block" || k == "--seed") {
+      if (!ParseNumber(v, &num) || num < 1 || num != std::floor(num) ||
+          num > 1e6) {
+        *why = k + " must be a positive integer";
+      } else if (k == "--folds") {
+        a->folds = static_cast<int>(num);
+      } else if (k == "--block") {
+        a->block = static_cast<int>(num);
+      } else {
+        a->seed = static_cast<unsigned>(num);
+      }
+    } else if (k == "--truth") {
+      if (!ParseList(v, &list) || list.size() != 2) {
+        *why = "--truth must be X,Y";
+      } else {
+        a->truth.push_back({list[0], list[1]});
+      }
+    } else {
+      *why = "unknown option " + k;
+    }
+    if (!why->empty()) return false;
+  }
+  if (a->folds < 2) *why = "--folds must be at least 2";
+  if (a->out.empty()) *why = "--out DIR is required";
+  return why->empty();
+}
+
+bool ReadTruthJson(const std::string& path, const std::string& type,
+                   std::vector<std::pair<double, double>>* truth,
+                   std::string* why) {
+  std::ifstream in(path);
+  if (!in) {
+    *why = "cannot read " + path;
+    return false;
+  }
+  Json j = Json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("artifacts") ||
+      !j["artifacts"].is_array()) {
+    *why = path + ": not an artifact file ({\"artifacts\": [...]})";
+    return false;
+  }
+  for (const Json& a : j["artifacts"]) {
+    if (!a.is_object() || !a.contains("type") || !a["type"].is_string() ||
+        !a.contains("x") || !a["x"].is_number() || !a.contains("y") ||
+        !a["y"].is_number()) {
+      *why = path + ": an artifact without type, x and y";
+      return false;
+    }
+    if (a["type"].get<std::string>() == type) {
+      truth->push_back({a["x"].get<double>(), a["y"].get<double>()});
+    }
+  }
+  return true;
+}
+
+// Fold of reading i: interleaved blocks of 'block' consecutive readings.
+std::vector<int> BlockFolds(std::size_t n, int block, int folds) {
+  std::vector<int> fold_of(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fold_of[i] = static_cast<int>((i / static_cast<std::size_t>(block)) %
+                                  static_cast<std::size_t>(folds));
+  }
+  return fold_of;
+}
+
+struct Protocol {
+  std::string name, description;
+  double mean = 0, std = 0;
+  int repeats = 0;
+  bool ok = false;
+};
+
+Json HotSpotsJson(const std::vector<GasHotSpot>& spots,
+                  const std::vector<std::pair<double, double>>& truth) {
+  Json out = Json::array();
+  for (const GasHotSpot& s : spots) {
+    Json j = {{"x_m", s.x_m},
+              {"y_m", s.y_m},
+              {"value", s.value},
+              {"confidence", s.confidence}};
+    if (!truth.empty()) {
+      double best = INFINITY;
+      for (const auto& [tx, ty] : truth) {
+        best = std::min(best, std::hypot(s.x_m - tx, s.y_m - ty));
+      }
+      j["distance_to_nearest_true_source_m"] = best;
+    }
+    out.push_back(j);
+  }
+  return out;
+}
+
+// A heatmap of 'field' (row 0 at the bottom), blended towards grey where
+// confidence is low when 'fade' is set, with the readings, hot spots,
+// truth and a legend.
+cv::Mat Heatmap(const GasMapRaster& r, const std::vector<double>& field,
+                double lo, double hi, bool fade, const std::string& title,
+                const std::vector<GasReading>& readings,
+                const std::vector<GasHotSpot>& spots,
+                const std::vector<std::pair<double, double>>& truth) {
+  const int scale = std::max(1, std::min(8, 900 / std::max(r.width, r.height)));
+  cv::Mat grey(r.height, r.width, CV_8UC1);
+  const double span = hi > lo ? hi - lo : 1;
+  for (int row = 0; row < r.height; ++row) {
+    for (int col = 0; col < r.width; ++col) {
+      const double v = field[static_cast<std::size_t>(row) * r.width + col];
+      const double t = std::clamp((v - lo) / span, 0.0, 1.0);
+      grey.at<uint8_t>(r.height - 1 - row, col) =
+          static_cast<uint8_t>(std::lround(255 * t));
+    }
+  }
+  cv::Mat colour;
+  cv::applyColorMap(grey, colour, cv::COLORMAP_VIRIDIS);
+  if (fade) {
+    for (int row = 0; row < r.height; ++row) {
+      for (int col = 0; col < r.width; ++col) {
+        const double a =
+            r.confidence[static_cast<std::size_t>(row) * r.width + col];
+        auto& px = colour.at<cv::Vec3b>(r.height - 1 - row, col);
+        for (int ch = 0; ch < 3; ++ch) {
+          px[ch] = static_cast<uint8_t>(a * px[ch] + (1 - a) * 200);
+        }
+      }
+    }
+  }
+  cv::Mat big;
+  cv::resize(colour, big, cv::Size(r.width * scale, r.height * scale), 0, 0,
+             cv::INTER_NEAREST);
+  auto to_px = [&](double x, double y) {
+    return cv::Point(
+        static_cast<int>((x - r.origin_x_m) / r.cell_size_m * scale),
+        static_cast<int>((r.height - (y - r.origin_y_m) / r.cell_size_m) *
+                         scale));
+  };
+  for (const GasReading& g : readings) {
+    cv::circle(big, to_px(g.x_m, g.y_m), 1, cv::Scalar(255, 255, 255),
+               cv::FILLED);
+  }
+  for (const auto& [tx, ty] : truth) {
+    const cv::Point p = to_px(tx, ty);
+    cv::drawMarker(big, p, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 18, 3);
+  }
+  for (std::size_t i = 0; i < spots.size(); ++i) {
+    const cv::Point p = to_px(spots[i].x_m, spots[i].y_m);
+    cv::circle(big, p, 9, cv::Scalar(255, 0, 255), 2);
+    cv::putText(big, std::to_string(i + 1), p + cv::Point(10, -8),
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 0, 255), 1,
+                cv::LINE_AA);
+  }
+  // Legend: a colour bar below the map with its ends labelled.
+  const int bar_h = 54;
+  cv::Mat out(big.rows + bar_h, std::max(big.cols, 420), CV_8UC3,
+              cv::Scalar(255, 255, 255));
+  big.copyTo(out(cv::Rect(0, 0, big.cols, big.rows)));
+  const int bar_w = std::min(out.cols - 20, 400);
+  for (int x = 0; x < bar_w; ++x) {
+    cv::Mat one(
+        1, 1, CV_8UC1,
+        cv::Scalar(static_cast<double>(255 * x / std::max(1, bar_w - 1))));
+    cv::Mat c;
+    cv::applyColorMap(one, c, cv::COLORMAP_VIRIDIS);
+    cv::line(out, cv::Point(10 + x, big.rows + 6),
+             cv::Point(10 + x, big.rows + 20), c.at<cv::Vec3b>(0, 0));
+  }
+  char lo_s[64], hi_s[64];
+  std::snprintf(lo_s, sizeof lo_s, "%.4g", lo);
+  std::snprintf(hi_s, sizeof hi_s, "%.4g", hi);
+  const cv::Scalar ink(0, 0, 0);
+  cv::putText(out, lo_s, cv::Point(10, big.rows + 36), cv::FONT_HERSHEY_SIMPLEX,
+              0.45, ink, 1, cv::LINE_AA);
+  cv::putText(out, hi_s, cv::Point(10 + bar_w - 50, big.rows + 36),
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
+  cv::putText(out, title, cv::Point(10, big.rows + 50),
+              cv::FONT_HERSHEY_SIMPLEX, 0.45, ink, 1, cv::LINE_AA);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const auto started = std::chrono::steady_clock::now();
+  Args args;
+  std::string why;
+  if (!ParseArgs(argc, argv, &args, &why)) {
+    std::cerr << (why.empty() ? "" : "canary-gasmap: " + why + "\n") << kUsage;
+    return 2;
+  }
+  if (!args.truth_json.empty() &&
+      !ReadTruthJson(args.truth_json, args.truth_type, &args.truth, &why)) {
+    std::cerr << "canary-gasmap: " << why << "\n";
+    return 1;
+  }
+  std::ifstream in(args.readings);
+  if (!in) {
+    std::cerr << "canary-gasmap: cannot read " << args.readings << "\n";
+    return 1;
+  }
+  std::optional<GasReadingColumns> columns;
+  if (!args.columns.empty()) {
+    auto c = ParseGasReadingColumns(args.columns);
+    if (!c) {
+      std::cerr << "canary-gasmap: " << c.error().message << "\n";
+      return 2;
+    }
+    columns = *c;
+  }
+  auto file = ReadGasReadings(in, columns ? &*columns : nullptr);
+  if (!file) {
+    std::cerr << "canary-gasmap: " << args.readings << ": "
+              << file.error().message << "\n";
+    return 1;
+  }
+  std::vector<GasReading>& readings = file->readings;
+  std::error_code ec;
+  fs::create_directories(args.out, ec);
+  if (ec) {
+    std::cerr << "canary-gasmap: cannot create " << args.out << ": "
+              << ec.message() << "\n";
+    return 1;
+  }
+  if (!file->z_m.empty() && !args.quiet) {
+    std::cerr << "canary-gasmap: z is read but the map is 2-D; it is "
+                 "ignored\n";
+  }
+
+  // NLPD on readings normalised to [0, 1] (the paper's Eq. 2), so it
+  // compares with the published figures; the maps keep the unit.
+  const ValueRange range = RangeOf(readings);
+  const std::vector<GasReading> normalised = Normalised(readings, range);
+  const double log_span =
+      range.max > range.min ? std::log(range.max - range.min) : 0;
+
+  KernelDmvOptions options;
+  options.kernel_width_m = args.sigma_m;
+  options.cell_size_m = args.cell_m;
+  options.recency_decay_per_s = args.decay_per_s;
+
+  const std::vector<int> fold_of =
+      BlockFolds(normalised.size(), args.block, args.folds);
+  std::vector<std::pair<double, double>> candidates;
+  if (args.auto_sigma) {
+    // The paper's advice: search on coarse cells (the cell size matters
+    // little), then draw the chosen width on the fine grid.
+    for (double s : args.sigmas) {
+      candidates.push_back({s, std::max(args.cell_m, s / 8)});
+    }
+  } else {
+    candidates.push_back({args.sigma_m, args.cell_m});
+  }
+  auto progress = [&](int done, int total) {
+    if (args.quiet) return;
+    std::fprintf(
+        stderr, "\rcross-validation [%-40s] %d/%d maps",
+        std::string(static_cast<std::size_t>(40 * done / total), '#').c_str(),
+        done, total);
+    if (done == total) std::fputc('\n', stderr);
+  };
+  auto cv_scores = CrossValidate(normalised, fold_of, args.folds, false,
+                                 options, candidates, {}, progress);
+  if (!cv_scores) {
+    std::cerr << "canary-gasmap: " << cv_scores.error().message << "\n";
+    return 1;
+  }
+  const auto best = std::min_element(
+      cv_scores->begin(), cv_scores->end(),
+      [](const CrossValidationScore& a, const CrossValidationScore& b) {
+        return a.mean_nlpd < b.mean_nlpd;
+      });
+  options.kernel_width_m = best->kernel_width_m;
+
+  // Held-out NLPD at the chosen width, three ways.
+  std::vector<Protocol> protocols;
+  {
+    Protocol p{"blocks", std::to_string(args.folds) +
+                             "-fold cross-validation over "
+                             "interleaved blocks of " +
+                             std::to_string(args.block) + " readings"};
+    p.mean = best->mean_nlpd;
+    p.repeats = args.folds;
+    p.ok = true;
+    protocols.push_back(p);
+  }
+  {
+    // The paper's parameter-search protocol: 5 % of the readings, drawn at
+    // random, train; the other 95 % test. Repeated over 20 draws.
+    Protocol p{"random_5_95",
+               "5 % of the readings at random train, 95 % test (the "
+               "paper's parameter search), 20 draws"};
+    std::mt19937 rng(args.seed);
+    std::vector<double> values;
+    for (int rep = 0; rep < 20; ++rep) {
+      auto map = KernelDmvMap::Create(options);
+      std::vector<GasReading> test;
+      std::bernoulli_distribution pick(0.05);
+      for (const GasReading& r : normalised) {
+        if (pick(rng)) {
+          (void)map->Add(r);
+        } else {
+          test.push_back(r);
+        }
+      }
+      if (map->empty()) continue;
+      auto nlpd = PredictiveNlpd(*map, test);
+      if (nlpd) values.push_back(*nlpd);
+    }
+    if (!values.empty()) {
+      p.ok = true;
+      p.repeats = static_cast<int>(values.size());
+      p.mean =
+          std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+      double ss = 0;
+      for (double v : values) ss += (v - p.mean) * (v - p.mean);
+      p.std = std::sqrt(ss / values.size());
+    }
+    protocols.push_back(p);
+  }
+  {
+    // The time-dependent papers' protocol: the first 80 % train, the last
+    // 20 % test.
+    Protocol p{"first_80_last_20",
+               "the first 80 % of the readings train, the last 20 % test"};
+    auto map = KernelDmvMap::Create(options);
+    std::vector<GasReading> test;
+    const std::size_t cut = normalised.size() * 8 / 10;
+    for (std::size_t i = 0; i < normalised.size(); ++i) {
+      if (i < cut) {
+        (void)map->Add(normalised[i]);
+      } else {
+        test.push_back(normalised[i]);
+      }
+    }
+    if (!map->empty() && !test.empty()) {
+      auto nlpd = PredictiveNlpd(*map, test);
+      if (nlpd) {
+        p.ok = true;
+        p.mean = *nlpd;
+        p.repeats = 1;
+      }
+    }
+    protocols.push_back(p);
+  }
+
+  // The map of every reading, in the file's unit.
+  auto map = KernelDmvMap::Create(options);
+  if (!map) {
+    std::cerr << "canary-gasmap: " << map.error().message << "\n";
+    return 1;
+  }
+  for (std::size_t i = 0; i < readings.size(); ++i) {
+    auto added = map->Add(readings[i]);
+    if (!added) {
+      std::cerr << "canary-gasmap: reading " << i + 1 << ": "
+                << added.error().message << "\n";
+      return 1;
+    }
+  }
+  auto raster = map->RenderAll(2 * options.kernel_width_m);
+  if (!raster) {
+    std::cerr << "canary-gasmap: " << raster.error().message << "\n";
+    return 1;
+  }
+  // Suspected sources from the map at the source width.
+  KernelDmvOptions source_options = options;
+  source_options.kernel_width_m = args.source_sigma_m;
+  auto source_map = KernelDmvMap::Create(source_options);
+  if (!source_map) {
+    std::cerr << "canary-gasmap: " << source_map.error().message << "\n";
+    return 1;
+  }
+  for (const GasReading& r : readings) (void)source_map->Add(r);
+  auto source_raster = source_map->RenderAll(2 * args.source_sigma_m);
+  if (!source_raster) {
+    std::cerr << "canary-gasmap: " << source_raster.error().message << "\n";
+    return 1;
+  }
+  const double separation_m = std::max(3.0, 3 * args.source_sigma_m);
+  HotSpotOptions spot_options;
+  spot_options.min_separation_m = separation_m;
+  spot_options.max_support_distance_m = args.source_sigma_m;
+  const auto mean_spots = FindHotSpots(*source_raster, spot_options, &readings);
+  spot_options.field = GasField::kVariance;
+  const auto variance_spots =
+      FindHotSpots(*source_raster, spot_options, &readings);
+
+  auto max_of = [](const std::vector<double>& v) {
+    return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+  };
+  const std::string unit = args.unit;
+  char width_s[64];
+  std::snprintf(width_s, sizeof width_s, "sigma %.3g m",
+                options.kernel_width_m);
+  char source_s[64];
+  std::snprintf(source_s, sizeof source_s, "sigma %.3g m", args.source_sigma_m);
+  const cv::Mat mean_png =
+      Heatmap(*raster, raster->mean, range.min, range.max, true,
+              "mean, " + unit + ", " + width_s + " (faded: low confidence)",
+              readings, {}, args.truth);
+  const cv::Mat var_png =
+      Heatmap(*raster, raster->variance, 0, max_of(raster->variance), true,
+              "variance, " + unit + "^2, " + width_s, readings, {}, args.truth);
+  const cv::Mat conf_png = Heatmap(
+      *raster, raster->confidence, 0, 1, false,
+      std::string("confidence (alpha), ") + width_s, readings, {}, args.truth);
+  const cv::Mat source_mean_png = Heatmap(
+      *source_raster, source_raster->mean, range.min, range.max, true,
+      "mean, " + unit + ", " + source_s + "; suspected sources numbered",
+      readings, mean_spots, args.truth);
+  const cv::Mat source_var_png =
+      Heatmap(*source_raster, source_raster->variance, 0,
+              max_of(source_raster->variance), true,
+              "variance, " + unit + "^2, " + source_s + "; suspected sources",
+              readings, variance_spots, args.truth);
+  for (const auto& [name, img] :
+       {std::pair<std::string, const cv::Mat*>{"mean.png", &mean_png},
+        {"variance.png", &var_png},
+        {"confidence.png", &conf_png},
+        {"source_mean.png", &source_mean_png},
+        {"source_variance.png", &source_var_png}}) {
+    if (!cv::imwrite((fs::path(args.out) / name).string(), *img)) {
+      std::cerr << "canary-gasmap: cannot write " << name << "\n";
+      return 1;
+    }
+  }
+
+  Json truth = Json::array();
+  for (const auto& [x, y] : args.truth)
+    truth.push_back({{"x_m", x}, {"y_m", y}});
+  Json grid = {
+      {"origin_x_m", raster->origin_x_m},
+      {"origin_y_m", raster->origin_y_m},
+      {"cell_size_m", raster->cell_size_m},
+      {"width", raster->width},
+      {"height", raster->height},
+      {"row_order", "row 0 at the lowest y, x fastest"},
+      {"unit", unit},
+      {"background_mean", raster->background_mean},
+      {"background_variance", raster->background_variance},
+      {"mean", raster->mean},
+      {"variance", raster->variance},
+      {"confidence", raster->confidence},
+      {"suspected_sources_mean", HotSpotsJson(mean_spots, args.truth)},
+      {"suspected_sources_variance", HotSpotsJson(variance_spots, args.truth)}};
+  std::ofstream(fs::path(args.out) / "grid.json") << grid.dump() << "\n";
+
+  Json cv_json = Json::array();
+  for (const auto& s : *cv_scores) {
+    cv_json.push_back({{"kernel_width_m", s.kernel_width_m},
+                       {"cell_size_m", s.cell_size_m},
+                       {"mean_nlpd", s.mean_nlpd},
+                       {"worst_nlpd", s.worst_nlpd}});
+  }
+  Json nlpd = Json::object();
+  for (const Protocol& p : protocols) {
+    if (!p.ok) continue;
+    nlpd[p.name] = {{"description", p.description},
+                    {"nlpd_normalised", p.mean},
+                    {"std", p.std},
+                    {"repeats", p.repeats},
+                    {"nlpd_in_unit", p.mean + log_span}};
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started)
+          .count();
+  Json summary = {
+      {"readings", readings.size()},
+      {"unit", unit},
+      {"value_min", range.min},
+      {"value_max", range.max},
+      {"has_time", file->has_time},
+      {"kernel_width_m", options.kernel_width_m},
+      {"kernel_width_chosen_by", args.auto_sigma ? "cross-validation" : "user"},
+      {"cell_size_m", options.cell_size_m},
+      {"source_kernel_width_m", args.source_sigma_m},
+      {"confidence_scale", map->confidence_scale()},
+      {"recency_decay_per_s", options.recency_decay_per_s},
+      {"cross_validation", cv_json},
+      {"nlpd", nlpd},
+      {"nlpd_note",
+       "on readings normalised to [0, 1] by the file's min and max (the "
+       "paper's Eq. 2); nlpd_in_unit adds log(max - min)"},
+      {"true_sources", truth},
+      {"suspected_sources_mean", HotSpotsJson(mean_spots, args.truth)},
+      {"suspected_sources_variance", HotSpotsJson(variance_spots, args.truth)},
+      {"grid", {{"width", raster->width}, {"height", raster->height}}},
+      {"wall_time_s", wall_s}};
+  std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
+
+  if (!args.quiet) {
+    std::printf("%zu readings, %s %.4g..%.4g; sigma %.3g m%s, cells %.3g m\n",
+                readings.size(), unit.c_str(), range.min, range.max,
+                options.kernel_width_m,
+                args.auto_sigma ? " (cross-validated)" : "",
+                options.cell_size_m);
+    for (const Protocol& p : protocols) {
+      if (!p.ok) continue;
+      std::printf("NLPD %-17s %7.3f", p.name.c_str(), p.mean);
+      if (p.repeats > 1 && p.std > 0) std::printf(" +- %.3f", p.std);
+      std::printf("  (normalised; %.3f in %s)\n", p.mean + log_span,
+                  unit.c_str());
+    }
+    auto print_spots = [&](const char* what,
+                           const std::vector<GasHotSpot>& spots) {
+      for (std::size_t i = 0; i < spots.size(); ++i) {
+        std::printf("suspected source (%s max %zu): (%.2f, %.2f) m, %.4g", what,
+                    i + 1, spots[i].x_m, spots[i].y_m, spots[i].value);
+        if (!args.truth.empty()) {
+          double d = INFINITY;
+          for (const auto& [tx, ty] : args.truth) {
+            d = std::min(d, std::hypot(spots[i].x_m - tx, spots[i].y_m - ty));
+          }
+          std::printf(", %.2f m from the nearest true source", d);
+        }
+        std::printf("\n");
+      }
+    };
+    print_spots("mean", mean_spots);
+    print_spots("variance", variance_spots);
+    std::printf(
+        "wrote %s/{mean,variance,confidence}.png, grid.json, "
+        "summary.json in %.2f s\n",
+        args.out.c_str(), wall_s);
+  }
+  return 0;
+}

@@ -1,0 +1,131 @@
+// canary-gasmap, the offline gas-mapping tool, as a user runs it: on the gas
+// readings canary-sim --record writes with the mission's true sources, and
+// on broken files, which must give a clear error with the line number.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "tests/support/tool_test.h"
+
+namespace canary {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+using GasmapToolTest = testing::ToolTest;
+
+// The mine mission's CH4 and H2S readings (the sensors' lag and noise
+// included) mapped with the kernel width chosen by cross-validation: the
+// suspected sources land within a few metres of the feeder and the sump.
+TEST_F(GasmapToolTest, FindsTheSimulatedMinesSources) {
+  std::string output;
+  const std::string log = (dir_ / "mine.clf").string();
+  ASSERT_EQ(
+      RunTool("canary-sim",
+              {"--record", log, "--scenario", "mine", "--seed", "2"}, &output),
+      0)
+      << output;
+  const std::string truth = (dir_ / "mine.gas_sources.json").string();
+  struct Case {
+    const char* gas;
+    const char* unit;
+    double max_distance_m;  // Measured 1.0 and 3.0 m (docs/BENCHMARKS.md).
+  };
+  for (const Case& c : {Case{"CH4", "%vol", 2.0}, Case{"H2S", "ppm", 4.0}}) {
+    SCOPED_TRACE(c.gas);
+    const fs::path out = dir_ / c.gas;
+    ASSERT_EQ(
+        RunTool("canary-gasmap",
+                {(dir_ / (std::string("mine.") + c.gas + ".gas.txt")).string(),
+                 "--columns", "xyvt", "--unit", c.unit, "--out", out.string(),
+                 "--truth-json", truth, "--truth-type", c.gas, "--sigmas",
+                 "0.5,1,2,4", "--quiet"},
+                &output),
+        0)
+        << output;
+    std::ifstream summary_file(out / "summary.json");
+    const Json summary = Json::parse(summary_file);
+    EXPECT_GT(summary["readings"].get<int>(), 500);
+    EXPECT_EQ(summary["true_sources"].size(), 1u) << summary;
+    const Json& mean_spots = summary["suspected_sources_mean"];
+    ASSERT_GE(mean_spots.size(), 1u) << summary;
+    EXPECT_LT(mean_spots[0]["distance_to_nearest_true_source_m"].get<double>(),
+              c.max_distance_m)
+        << summary;
+    // The map predicts held-out stretches of the mission far better than
+    // chance: normalised NLPD well below zero.
+    EXPECT_LT(summary["nlpd"]["blocks"]["nlpd_normalised"].get<double>(), -1.0)
+        << summary;
+    const Json& cv = summary["cross_validation"];
+    EXPECT_EQ(cv.size(), 4u);
+    for (const char* f :
+         {"mean.png", "variance.png", "confidence.png", "source_mean.png",
+          "source_variance.png", "grid.json"}) {
+      EXPECT_GT(fs::file_size(out / f), 1000u) << f;
+    }
+    std::ifstream grid_file(out / "grid.json");
+    const Json grid = Json::parse(grid_file);
+    EXPECT_EQ(grid["mean"].size(), grid["width"].get<std::size_t>() *
+                                       grid["height"].get<std::size_t>());
+  }
+}
+
+TEST_F(GasmapToolTest, ABadLineIsAnErrorWithItsNumber) {
+  std::string output;
+  const std::string out = (dir_ / "o").string();
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {Write("neg.txt", "0 0 1\n1 0 2\n2 0 -3\n"), "--out", out},
+                    &output),
+            1);
+  EXPECT_NE(output.find("neg.txt: line 3: negative concentration"),
+            std::string::npos)
+      << output;
+  EXPECT_EQ(
+      RunTool("canary-gasmap",
+              {Write("nan.txt", "0 0 1\n1 nan 2\n"), "--out", out}, &output),
+      1);
+  EXPECT_NE(output.find("line 2: field 2 is not finite"), std::string::npos)
+      << output;
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {Write("four.txt", "0 0 1 5\n"), "--out", out}, &output),
+            1);
+  EXPECT_NE(output.find("line 1: 4 fields could be"), std::string::npos)
+      << output;
+  EXPECT_FALSE(fs::exists(dir_ / "o" / "summary.json"));
+}
+
+TEST_F(GasmapToolTest, BadArgumentsAndMissingFilesAreRefused) {
+  std::string output;
+  const std::string readings = Write("ok.txt", "0 0 1\n1 0 2\n");
+  EXPECT_EQ(RunTool("canary-gasmap", {readings}, &output), 2);
+  EXPECT_NE(output.find("--out DIR is required"), std::string::npos) << output;
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {readings, "--out", (dir_ / "o").string(), "--sigma", "-1"},
+                    &output),
+            2);
+  EXPECT_NE(output.find("usage"), std::string::npos) << output;
+  EXPECT_EQ(
+      RunTool("canary-gasmap",
+              {readings, "--out", (dir_ / "o").string(), "--columns", "xy"},
+              &output),
+      2);
+  EXPECT_EQ(
+      RunTool("canary-gasmap",
+              {"/nonexistent/r.txt", "--out", (dir_ / "o").string()}, &output),
+      1);
+  EXPECT_NE(output.find("cannot read"), std::string::npos) << output;
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {readings, "--out", (dir_ / "o").string(), "--truth-json",
+                     Write("gt.json", "{\"artifacts\": 3}")},
+                    &output),
+            1);
+  EXPECT_NE(output.find("not an artifact file"), std::string::npos) << output;
+}
+
+}  // namespace
+}  // namespace canary
