@@ -1,5 +1,6 @@
 add_library(canary_mapping
   evaluation/relation_metric.cc
+  gas/alarm_engine.cc
   gas/gas_alarm_rules.cc
   gas/gas_reading_file.cc
   gas/kernel_dmv.cc
@@ -27,7 +28,8 @@ add_library(canary_mapping_testing STATIC testing/synthetic_world.cc)
 target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canary_warnings)
 
 canary_add_test(NAME mapping_test
-  SOURCES evaluation/relation_metric_test.cc gas/gas_alarm_rules_test.cc
+  SOURCES evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
+          gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc

@@ -76,13 +76,15 @@ std::string Check(const WarningThresholds& t) {
 }
 
 mapping::GasThresholds ToRules(const WarningThresholds& t) {
-  return mapping::GasThresholds{.gas = t.gas,
-                                .unit = t.unit,
-                                .oxygen = t.oxygen,
-                                .a1 = t.a1,
-                                .a2 = t.a2,
-                                .idlh = t.idlh,
-                                .hysteresis_fraction = t.hysteresis_fraction};
+  mapping::GasThresholds rules;
+  rules.gas = t.gas;
+  rules.unit = t.unit;
+  rules.oxygen = t.oxygen;
+  rules.a1 = t.a1;
+  rules.a2 = t.a2;
+  rules.idlh = t.idlh;
+  rules.hysteresis_fraction = t.hysteresis_fraction;
+  return rules;
 }
 
 }  // namespace

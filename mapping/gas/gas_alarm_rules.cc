@@ -28,13 +28,16 @@ std::optional<AlarmLevel> ParseAlarmLevel(std::string_view name) {
 
 std::vector<GasThresholds> DefaultGasThresholds() {
   return {
-      {"CH4", "%vol", false, 1.0, 1.5, std::nullopt, 0.05},
-      {"O2", "%vol", true, 19.5, 23.5, std::nullopt, 0.01},
-      {"CO", "ppm", false, 35, 70, 1200, 0.05},
-      {"H2S", "ppm", false, 10, 20, 100, 0.05},
-      {"SO2", "ppm", false, 2, 4, 100, 0.05},
-      {"NO2", "ppm", false, 3, 6, 20, 0.05},
-      {"CO2", "%vol", false, 0.5, 1.0, std::nullopt, 0.05},
+      {"CH4", "%vol", false, 1.0, 1.5, std::nullopt, 0.05, std::nullopt,
+       std::nullopt},
+      {"O2", "%vol", true, 19.5, 23.5, std::nullopt, 0.01, std::nullopt,
+       std::nullopt},
+      {"CO", "ppm", false, 35, 70, 1200, 0.05, 35, 200},
+      {"H2S", "ppm", false, 10, 20, 100, 0.05, 10, 15},
+      {"SO2", "ppm", false, 2, 4, 100, 0.05, 2, 5},
+      {"NO2", "ppm", false, 3, 6, 20, 0.05, std::nullopt, std::nullopt},
+      {"CO2", "%vol", false, 0.5, 1.0, std::nullopt, 0.05, std::nullopt,
+       std::nullopt},
   };
 }
 

@@ -3,8 +3,8 @@
 // flammable gases, falling for oxygen deficiency. Hysteresis keeps a value that
 // hovers at a threshold from raising alarm after alarm.
 //
-// v0 raises an alarm on every upward level change; latching, acknowledgement
-// and TWA/STEL come with the alarm-engine issue.
+// GasAlarmTracker keeps the level; GasAlarmStream (alarm_engine.h) turns it
+// into alarms with a lifecycle, latching, acknowledgement, TWA and STEL.
 #ifndef CANARY_MAPPING_GAS_GAS_ALARM_RULES_H_
 #define CANARY_MAPPING_GAS_GAS_ALARM_RULES_H_
 
@@ -34,11 +34,16 @@ struct GasThresholds {
   std::optional<double> idlh;  // Immediately dangerous to life or health.
   double hysteresis_fraction =
       0.05;  // Fall back this far below a threshold to clear.
+  // Exposure limits, in 'unit': the 8 h time-weighted average and the
+  // 15 min short-term exposure limit (GasAlarmStream).
+  std::optional<double> twa;
+  std::optional<double> stel;
 };
 
 // Defaults per gas (site configuration may override them): CH4 1.0/1.5 %vol
-// (mine practice), O2 19.5/23.5 %vol, CO 35/70 ppm (IDLH 1200), H2S 10/20 ppm
-// (IDLH 100), SO2 2/4 ppm (IDLH 100), NO2 3/6 ppm (IDLH 20), CO2 0.5/1.0 %vol.
+// (mine practice), O2 19.5/23.5 %vol, CO 35/70 ppm (IDLH 1200, TWA 35,
+// STEL 200), H2S 10/20 ppm (IDLH 100, TWA 10, STEL 15), SO2 2/4 ppm (IDLH
+// 100, TWA 2, STEL 5), NO2 3/6 ppm (IDLH 20), CO2 0.5/1.0 %vol.
 std::vector<GasThresholds> DefaultGasThresholds();
 
 // Converts 'value' between concentration units ("ppm", "ppb", "%vol").

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 namespace canary::server {
@@ -182,9 +183,10 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       const std::string where = "thresholds." + it.key();
       if (!it->is_object())
         return MakeError("bad_config", where + " must be an object");
-      if (auto s = CheckKeys(
-              *it, {"unit", "a1", "a2", "idlh", "hysteresis_fraction"},
-              where + ".");
+      if (auto s = CheckKeys(*it,
+                             {"unit", "a1", "a2", "idlh", "twa", "stel",
+                              "hysteresis_fraction"},
+                             where + ".");
           !s) {
         return s;
       }
@@ -219,6 +221,22 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
         auto v = NumberField(*it, "idlh", where);
         if (!v) return Unexpected{v.error()};
         t.idlh = *v;
+      }
+      // Exposure limits (8 h TWA, 15 min STEL); null removes a default.
+      for (const char* key : {"twa", "stel"}) {
+        if (!it->contains(key)) continue;
+        std::optional<double>& limit =
+            std::string(key) == "twa" ? t.twa : t.stel;
+        if ((*it)[key].is_null()) {
+          limit.reset();
+          continue;
+        }
+        auto v = NumberField(*it, key, where);
+        if (!v) return Unexpected{v.error()};
+        if (!(*v > 0))
+          return MakeError("bad_config",
+                           where + "." + key + " must be above 0");
+        limit = *v;
       }
       if (it->contains("hysteresis_fraction")) {
         auto v = NumberField(*it, "hysteresis_fraction", where);

@@ -62,7 +62,8 @@ TEST(ConfigTest, JsonSetsSiteAndThresholds) {
   StationConfig c;
   auto s = ApplyConfigJson(
       R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90},
-      "thresholds":{"H2S":{"a1":5,"a2":10},"NH3":{"unit":"ppm","a1":25,"a2":35,"idlh":300}},
+      "thresholds":{"H2S":{"a1":5,"a2":10,"stel":12},"NH3":{"unit":"ppm","a1":25,"a2":35,"idlh":300,"twa":25},
+                    "CO":{"twa":null}},
       "grid":{"resolution_m":0.1}})",
       &c);
   ASSERT_TRUE(s.has_value()) << s.error().message;
@@ -74,11 +75,19 @@ TEST(ConfigTest, JsonSetsSiteAndThresholds) {
     if (t.gas == "H2S") {
       saw_h2s = true;
       EXPECT_DOUBLE_EQ(t.a1, 5);
-      EXPECT_DOUBLE_EQ(*t.idlh, 100);  // Kept from the default.
+      EXPECT_DOUBLE_EQ(*t.idlh, 100);           // Kept from the default.
+      EXPECT_DOUBLE_EQ(t.twa.value_or(0), 10);  // Kept.
+      EXPECT_DOUBLE_EQ(t.stel.value_or(0), 12);
+    }
+    if (t.gas == "CO") {
+      EXPECT_FALSE(t.twa.has_value());  // Removed by null.
+      EXPECT_DOUBLE_EQ(t.stel.value_or(0), 200);
     }
     if (t.gas == "NH3") {
       saw_nh3 = true;
       EXPECT_DOUBLE_EQ(*t.idlh, 300);
+      EXPECT_DOUBLE_EQ(t.twa.value_or(0), 25);
+      EXPECT_FALSE(t.stel.has_value());
     }
   }
   EXPECT_TRUE(saw_h2s);
@@ -99,6 +108,10 @@ TEST(ConfigTest, JsonErrorsAreSpecific) {
       ApplyConfigJson(R"({"thresholds":{"XX":{"unit":"ppm","a1":1}}})", &c)
           .has_value());
   EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"unit":"bogus"}}})", &c)
+                   .has_value());
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"thresholds":{"H2S":{"twa":-1}}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"thresholds":{"H2S":{"stel":"x"}}})", &c)
                    .has_value());
   EXPECT_FALSE(ApplyConfigJson("not json", &c).has_value());
 }
