@@ -29,3 +29,8 @@ if(PCL_FOUND)
 else()
   message(STATUS "PCL not found: canary-icp-eval is not built")
 endif()
+
+# The alarm history's filters on a million rows (docs/BENCHMARKS.md).
+add_executable(canary-alarm-history-bench alarm_history_bench.cc)
+target_link_libraries(canary-alarm-history-bench PRIVATE
+  canary_storage canary_common SQLite::SQLite3 canary_warnings)

@@ -1,5 +1,6 @@
 add_library(canary_common
   geo/local_frame.cc
+  geo/mgrs.cc
   logging.cc
   security/token.cc
   time.cc)
@@ -9,5 +10,6 @@ target_link_libraries(canary_common
   PRIVATE canary_geographiclib OpenSSL::Crypto canary_warnings)
 
 canary_add_test(NAME common_test
-  SOURCES geo/local_frame_test.cc security/token_test.cc time_test.cc
+  SOURCES geo/local_frame_test.cc geo/mgrs_test.cc security/token_test.cc
+          time_test.cc
   LIBS canary_common)

@@ -1,6 +1,10 @@
 #include "storage/station_store.h"
 
 #include <algorithm>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
 
 namespace canary::storage {
 namespace {
@@ -108,6 +112,26 @@ ALTER TABLE alarms ADD COLUMN acked_by TEXT NOT NULL DEFAULT '';
 ALTER TABLE alarms ADD COLUMN acked_ns INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE commands ADD COLUMN issued_by TEXT NOT NULL DEFAULT '';
 )sql",
+    // v5 (alarm history): the MGRS grid reference of each alarm, and
+    // indices for the history's filters (time has one since v1).
+    R"sql(
+ALTER TABLE alarms ADD COLUMN mgrs TEXT NOT NULL DEFAULT '';
+CREATE INDEX alarms_by_gas ON alarms (gas, id);
+CREATE INDEX alarms_by_robot ON alarms (robot, gas, id);
+CREATE INDEX alarms_by_level ON alarms (level, id);
+CREATE INDEX alarms_unacknowledged ON alarms (id) WHERE acked_ns = 0;
+-- Where: an R*Tree of the alarms' site positions for the bounding-box
+-- filter. It keeps 32-bit floats rounded outwards, so it finds a superset
+-- and the exact test on x_m, y_m follows.
+CREATE VIRTUAL TABLE alarms_where USING rtree(id, min_x, max_x, min_y, max_y);
+INSERT INTO alarms_where SELECT id, x_m, x_m, y_m, y_m FROM alarms;
+CREATE TRIGGER alarms_where_insert AFTER INSERT ON alarms BEGIN
+  INSERT INTO alarms_where VALUES (new.id, new.x_m, new.x_m, new.y_m, new.y_m);
+END;
+CREATE TRIGGER alarms_where_delete AFTER DELETE ON alarms BEGIN
+  DELETE FROM alarms_where WHERE id = old.id;
+END;
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -117,7 +141,7 @@ constexpr const char* kAlarmColumns =
     "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
     "threshold, "
     "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns, "
-    "acked_by, acked_ns";
+    "acked_by, acked_ns, mgrs";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -143,7 +167,63 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.robot_time = FromNs(s.ColumnInt(19));
   a.acked_by = s.ColumnText(20);
   a.acked = FromNs(s.ColumnInt(21));
+  a.mgrs = s.ColumnText(22);
   return a;
+}
+
+// The WHERE clause of 'q' (with a leading " WHERE " when it has filters)
+// and a binder for its parameters, from index 1.
+struct AlarmFilterSql {
+  std::string where;
+  std::vector<std::variant<int64_t, double, std::string>> params;
+};
+AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
+  AlarmFilterSql f;
+  std::vector<std::string> terms;
+  if (q.from) {
+    terms.push_back("time_ns >= ?");
+    f.params.push_back(ToNs(*q.from));
+  }
+  if (q.to) {
+    terms.push_back("time_ns < ?");
+    f.params.push_back(ToNs(*q.to));
+  }
+  for (const auto& [column, value] :
+       {std::pair<const char*, const std::string*>{"gas", &q.gas},
+        {"level", &q.level},
+        {"robot", &q.robot},
+        {"source", &q.source}}) {
+    if (value->empty()) continue;
+    terms.push_back(std::string(column) + " = ?");
+    f.params.push_back(*value);
+  }
+  if (q.acknowledged) {
+    terms.push_back(*q.acknowledged ? "acked_ns != 0" : "acked_ns = 0");
+  }
+  if (q.box) {
+    terms.push_back(
+        "id IN (SELECT id FROM alarms_where WHERE max_x >= ? AND min_x <= ? "
+        "AND max_y >= ? AND min_y <= ?) AND x_m BETWEEN ? AND ? AND y_m "
+        "BETWEEN ? AND ?");
+    for (int exact = 0; exact < 2; ++exact) {
+      f.params.push_back(q.box->min_x_m);
+      f.params.push_back(q.box->max_x_m);
+      f.params.push_back(q.box->min_y_m);
+      f.params.push_back(q.box->max_y_m);
+    }
+  }
+  for (std::size_t i = 0; i < terms.size(); ++i) {
+    f.where += (i == 0 ? " WHERE " : " AND ") + terms[i];
+  }
+  return f;
+}
+
+void BindFilter(Statement& stmt, const AlarmFilterSql& f) {
+  int index = 1;
+  for (const auto& p : f.params) {
+    std::visit([&](const auto& v) { stmt.Bind(index, v); }, p);
+    ++index;
+  }
 }
 
 }  // namespace
@@ -182,8 +262,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, "
       "value, unit, level, "
       "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, "
-      "robot_time_ns) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "robot_time_ns, mgrs) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -203,7 +283,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(16, a.alt_m)
       .Bind(17, a.boot_id)
       .Bind(18, a.source)
-      .Bind(19, ToNs(a.robot_time));
+      .Bind(19, ToNs(a.robot_time))
+      .Bind(20, a.mgrs);
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation()) {
       return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +
@@ -215,14 +296,18 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
   return db_.LastInsertRowId();
 }
 
-Result<std::vector<AlarmRecord>> StationStore::ListAlarms(int64_t limit,
-                                                          int64_t offset) {
-  limit = std::clamp<int64_t>(limit, 1, 1000);
-  offset = std::max<int64_t>(offset, 0);
-  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
-                          " FROM alarms ORDER BY id DESC LIMIT ? OFFSET ?");
+Result<std::vector<AlarmRecord>> StationStore::ListAlarms(
+    const AlarmQuery& query) {
+  const int64_t limit = std::clamp<int64_t>(query.limit, 1, 1000);
+  const int64_t offset = std::max<int64_t>(query.offset, 0);
+  const AlarmFilterSql filter = AlarmFilter(query);
+  auto stmt =
+      db_.Prepare(std::string("SELECT ") + kAlarmColumns + " FROM alarms" +
+                  filter.where + " ORDER BY id DESC LIMIT ? OFFSET ?");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, limit).Bind(2, offset);
+  BindFilter(*stmt, filter);
+  const int next = static_cast<int>(filter.params.size()) + 1;
+  stmt->Bind(next, limit).Bind(next + 1, offset);
   std::vector<AlarmRecord> out;
   while (true) {
     auto row = stmt->Step();
@@ -262,9 +347,11 @@ Status StationStore::AcknowledgeAlarm(int64_t id, std::string_view user,
                                                (*existing)->acked_by);
 }
 
-Result<int64_t> StationStore::CountAlarms() {
-  auto stmt = db_.Prepare("SELECT COUNT(*) FROM alarms");
+Result<int64_t> StationStore::CountAlarms(const AlarmQuery& query) {
+  const AlarmFilterSql filter = AlarmFilter(query);
+  auto stmt = db_.Prepare("SELECT COUNT(*) FROM alarms" + filter.where);
   if (!stmt) return Unexpected{stmt.error()};
+  BindFilter(*stmt, filter);
   auto row = stmt->Step();
   if (!row) return Unexpected{row.error()};
   return stmt->ColumnInt(0);

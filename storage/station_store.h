@@ -16,7 +16,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 4;
+inline constexpr int64_t kSchemaVersion = 5;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -36,8 +36,24 @@ struct AlarmRecord {
   double threshold = 0;
   double x_m = 0, y_m = 0, z_m = 0;            // Site frame.
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  // WGS84.
+  std::string mgrs;  // Grid reference at 1 m; "" for alarms stored before v5.
   std::string acked_by;  // The operator who acknowledged it; "" if nobody.
   Time acked{};
+};
+
+// Which alarms ListAlarms and CountAlarms return; every field left empty
+// matches everything.
+struct AlarmQuery {
+  int64_t limit = 50;  // 1..1000.
+  int64_t offset = 0;
+  std::optional<Time> from;  // time >= from.
+  std::optional<Time> to;    // time < to.
+  std::string gas, level, robot, source;
+  std::optional<bool> acknowledged;
+  struct Box {
+    double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Site frame.
+  };
+  std::optional<Box> box;  // x, y inside, edges included.
 };
 
 struct RobotRecord {
@@ -74,10 +90,20 @@ class StationStore {
   // Stores 'alarm' in its own committed transaction; returns its id, or the
   // error "duplicate" when (robot, boot_id, seq) is already stored.
   Result<int64_t> InsertAlarm(const AlarmRecord& alarm);
-  // Newest first in the order the station accepted them (so a robot with a
-  // wrong clock cannot bury an alarm). 'limit' 1..1000.
-  Result<std::vector<AlarmRecord>> ListAlarms(int64_t limit, int64_t offset);
-  Result<int64_t> CountAlarms();
+  // The alarms 'query' matches, newest first in the order the station
+  // accepted them (so a robot with a wrong clock cannot bury an alarm), a
+  // page of query.limit (clamped to 1..1000) from query.offset. Each filter
+  // is served by an index (schema v5); see docs/BENCHMARKS.md for the cost
+  // on a million rows.
+  Result<std::vector<AlarmRecord>> ListAlarms(const AlarmQuery& query);
+  Result<std::vector<AlarmRecord>> ListAlarms(int64_t limit, int64_t offset) {
+    AlarmQuery q;
+    q.limit = limit;
+    q.offset = offset;
+    return ListAlarms(q);
+  }
+  // How many alarms the query's filters match (limit and offset ignored).
+  Result<int64_t> CountAlarms(const AlarmQuery& query = {});
   Result<std::optional<AlarmRecord>> FindAlarm(int64_t id);
   // Marks alarm 'id' acknowledged by 'user'. Errors "not_found" and
   // "already_acknowledged" (the first acknowledgement stands).

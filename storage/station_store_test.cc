@@ -83,6 +83,80 @@ TEST_F(StationStoreTest, ListsAlarmsNewestFirstWithPaging) {
   EXPECT_TRUE(store->ListAlarms(10, 50)->empty());
 }
 
+// Every filter of the history, alone and together, against the same rows
+// counted by hand; the total ignores the page.
+TEST_F(StationStoreTest, FiltersTheHistoryByTimeGasLevelRobotStateAndBox) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store.has_value());
+  // 12 alarms, one per second: gas alternates H2S/CH4, level A1/A2/IDLH in
+  // turn, robots ugv1 (even) and ugv2 (odd), x = 2 i, the first four
+  // acknowledged.
+  for (int i = 0; i < 12; ++i) {
+    AlarmRecord a = Alarm(1797052000.0 + i, i % 2 ? "CH4" : "H2S",
+                          i % 3 == 0 ? "A1" : (i % 3 == 1 ? "A2" : "IDLH"));
+    a.robot = i % 2 ? "ugv2" : "ugv1";
+    a.x_m = 2.0 * i;
+    a.y_m = i < 6 ? 0 : 10;
+    a.mgrs = "33UUS6860237" + std::to_string(100 + i);
+    auto id = store->InsertAlarm(a);
+    ASSERT_TRUE(id.has_value());
+    if (i < 4) {
+      ASSERT_TRUE(store->AcknowledgeAlarm(*id, "op", a.time).has_value());
+    }
+  }
+  auto count = [&](const AlarmQuery& q) {
+    auto n = store->CountAlarms(q);
+    EXPECT_TRUE(n.has_value());
+    auto rows = store->ListAlarms(q);
+    EXPECT_TRUE(rows.has_value());
+    // With the default page of 50 every match is listed.
+    const int64_t matched = n ? *n : -1;
+    EXPECT_EQ(rows ? static_cast<int64_t>(rows->size()) : -2, matched);
+    return matched;
+  };
+  AlarmQuery q;
+  EXPECT_EQ(count(q), 12);
+  q.gas = "CH4";
+  EXPECT_EQ(count(q), 6);
+  q.robot = "ugv2";  // CH4 is always ugv2 here.
+  EXPECT_EQ(count(q), 6);
+  q.level = "A2";  // i = 1, 7 (odd and i % 3 == 1).
+  EXPECT_EQ(count(q), 2);
+  q = {};
+  q.from = FromUnixSeconds(1797052003);
+  q.to = FromUnixSeconds(1797052007);  // i = 3..6.
+  EXPECT_EQ(count(q), 4);
+  q.acknowledged = true;  // Of those, i = 3.
+  EXPECT_EQ(count(q), 1);
+  q = {};
+  q.acknowledged = false;
+  EXPECT_EQ(count(q), 8);
+  q = {};
+  q.box = AlarmQuery::Box{3.0, -1.0, 12.0, 5.0};  // x 4..12, y 0: i = 2..5.
+  EXPECT_EQ(count(q), 4);
+  q.source = "robot";
+  EXPECT_EQ(count(q), 0);
+  // Edges count, exactly: the R*Tree's rounding does not widen the box.
+  q = {};
+  q.box = AlarmQuery::Box{4.0, 0.0, 4.0, 0.0};
+  EXPECT_EQ(count(q), 1);
+  q.box = AlarmQuery::Box{4.000001, 0.0, 5.999999, 0.0};
+  EXPECT_EQ(count(q), 0);
+
+  // Paging over a filter: newest first, the total stays.
+  q = {};
+  q.gas = "H2S";
+  q.limit = 4;
+  q.offset = 4;
+  auto page = store->ListAlarms(q);
+  ASSERT_TRUE(page.has_value());
+  ASSERT_EQ(page->size(), 2u);  // H2S: i = 10, 8, 6, 4 | 2, 0.
+  EXPECT_DOUBLE_EQ((*page)[0].x_m, 4.0);
+  EXPECT_DOUBLE_EQ((*page)[1].x_m, 0.0);
+  EXPECT_EQ((*page)[1].mgrs, "33UUS6860237100");
+  EXPECT_EQ(*store->CountAlarms(q), 6);
+}
+
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   {
     auto store = StationStore::Open(path_);
@@ -152,6 +226,13 @@ TEST_F(StationStoreTest, MigratesAVersionOneFile) {
   auto all = store->ListAlarms(10, 0);
   ASSERT_EQ(all->size(), 1u);
   EXPECT_EQ((*all)[0].gas, "CO");
+  EXPECT_EQ((*all)[0].mgrs, "");  // v5 column; the API computes it.
+  // v5 indexes the old alarm's position (1, 2) for the box filter too.
+  AlarmQuery q;
+  q.box = AlarmQuery::Box{0.5, 1.5, 1.5, 2.5};
+  EXPECT_EQ(*store->CountAlarms(q), 1);
+  q.box = AlarmQuery::Box{1.5, 1.5, 2.5, 2.5};
+  EXPECT_EQ(*store->CountAlarms(q), 0);
 }
 
 TEST_F(StationStoreTest, ConstraintViolationIsAnErrorNotACrash) {

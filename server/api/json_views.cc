@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "common/geo/mgrs.h"
 #include "robot-link/protocol/codec.h"
 
 namespace canary::server {
@@ -99,27 +100,31 @@ Json RobotJson(const RobotView& r) {
 }
 
 Json AlarmJson(const storage::AlarmRecord& a) {
-  Json j = {{"id", a.id},
-            {"time", FormatIso8601(a.time)},
-            {"received", FormatIso8601(a.received)},
-            {"robot", a.robot},
-            {"sensor_id", a.sensor_id},
-            {"gas", a.gas},
-            {"value", a.value},
-            {"unit", a.unit},
-            {"level", a.level},
-            {"threshold", a.threshold},
-            {"x_m", Round(a.x_m, 1000)},
-            {"y_m", Round(a.y_m, 1000)},
-            {"z_m", Round(a.z_m, 1000)},
-            {"lat_deg", Round(a.lat_deg, 1e8)},
-            {"lon_deg", Round(a.lon_deg, 1e8)},
-            {"alt_m", Round(a.alt_m, 1000)},
-            {"source", a.source},
-            {"robot_time", FormatIso8601(a.robot_time)},
-            {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
-            {"acked_at", a.acked_by.empty() ? Json(nullptr)
-                                            : Json(FormatIso8601(a.acked))}};
+  Json j = {
+      {"id", a.id},
+      {"time", FormatIso8601(a.time)},
+      {"received", FormatIso8601(a.received)},
+      {"robot", a.robot},
+      {"sensor_id", a.sensor_id},
+      {"gas", a.gas},
+      {"value", a.value},
+      {"unit", a.unit},
+      {"level", a.level},
+      {"threshold", a.threshold},
+      {"x_m", Round(a.x_m, 1000)},
+      {"y_m", Round(a.y_m, 1000)},
+      {"z_m", Round(a.z_m, 1000)},
+      {"lat_deg", Round(a.lat_deg, 1e8)},
+      {"lon_deg", Round(a.lon_deg, 1e8)},
+      {"alt_m", Round(a.alt_m, 1000)},
+      // Stored since schema v5; older alarms get theirs computed.
+      {"mgrs", a.mgrs.empty() ? geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("")
+                              : a.mgrs},
+      {"source", a.source},
+      {"robot_time", FormatIso8601(a.robot_time)},
+      {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
+      {"acked_at",
+       a.acked_by.empty() ? Json(nullptr) : Json(FormatIso8601(a.acked))}};
   return j;
 }
 

@@ -6,10 +6,12 @@
 #include <iomanip>
 #include <sstream>
 
+#include "common/geo/mgrs.h"
 #include "common/logging.h"
 #include "common/security/token.h"
 #include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
+#include "server/api/alarm_query.h"
 #include "server/app/traffic_capture.h"
 
 namespace canary::server {
@@ -1152,6 +1154,7 @@ void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
   a.lat_deg = geo.lat_deg;
   a.lon_deg = geo.lon_deg;
   a.alt_m = geo.alt_m;
+  a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   CommitAlarm(std::move(a));
 }
 
@@ -1179,6 +1182,7 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
   a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
   a.alt_m = geo.alt_m;
+  a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   // Counted once: a warning resent after a station restart is a duplicate.
   if (CommitAlarm(std::move(a))) robot.view.warnings++;
 }
@@ -1673,6 +1677,7 @@ Json Station::HealthJson() const {
       {"rejected_by_code", std::move(rejected)},
       {"alarms_total", counters_.alarms_raised.load()},
       {"alarms_suppressed", counters_.alarms_suppressed.load()},
+      {"api_bad_parameters", counters_.api_bad_parameters.load()},
       {"duplicates_dropped", counters_.duplicates_dropped.load()},
       {"storage_errors", counters_.storage_errors.load()},
       {"scans_inserted", counters_.scans_inserted.load()},
@@ -2230,16 +2235,16 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
                         ka);
   }
   if (route == RouteId::kAlarms) {
-    bool bad = false;
-    const int64_t limit = QueryInt(query, "limit", &bad).value_or(50);
-    const int64_t offset = QueryInt(query, "offset", &bad).value_or(0);
-    if (bad || limit < 1 || limit > 1000) {
-      return ErrorResponse(
-          http::status::bad_request, "bad_parameter",
-          "limit must be 1..1000 and offset a non-negative integer", v, ka);
+    auto filter = ParseAlarmQuery(query);
+    if (!filter) {
+      counters_.api_bad_parameters++;
+      return ErrorResponse(http::status::bad_request, filter.error().code,
+                           filter.error().message, v, ka);
     }
-    auto alarms = store_.ListAlarms(limit, offset);
-    auto total = store_.CountAlarms();
+    const int64_t limit = filter->limit;
+    const int64_t offset = filter->offset;
+    auto alarms = store_.ListAlarms(*filter);
+    auto total = store_.CountAlarms(*filter);
     if (!alarms || !total) {
       StorageFailed(alarms ? total.error().message : alarms.error().message);
       return ErrorResponse(

@@ -52,6 +52,8 @@ struct StationCounters {
   std::atomic<uint64_t> auth_failures{0};
   std::atomic<uint64_t> commands_sent{0};
   std::atomic<uint64_t> warnings_stored{0};
+  // API requests refused for a malformed or unknown query parameter.
+  std::atomic<uint64_t> api_bad_parameters{0};
 };
 
 class Station : public WebSocketHandler,

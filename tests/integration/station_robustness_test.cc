@@ -237,6 +237,34 @@ TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
   EXPECT_DOUBLE_EQ(h2s["x_m"].get<double>(), 3.0);
   const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(health["alarms_suppressed"], 9) << health.dump();
+
+  // Every alarm has its MGRS grid reference (1 m: two letters of square and
+  // five digits each way after the zone), and the history filters.
+  for (const Json& a : alarms["alarms"]) {
+    const std::string mgrs = a["mgrs"].get<std::string>();
+    EXPECT_GE(mgrs.size(), 15u) << a.dump();
+  }
+  auto get = [&](const std::string& query) {
+    return HttpGet(station.port(), "/api/alarms?" + query);
+  };
+  const Json only_ch4 = Json::parse(get("gas=CH4").body);
+  EXPECT_EQ(only_ch4["total"], 1) << only_ch4.dump();
+  EXPECT_EQ(only_ch4["alarms"][0]["gas"], "CH4");
+  EXPECT_EQ(Json::parse(get("level=A1&robot=ugv9").body)["total"], 1);
+  EXPECT_EQ(Json::parse(get("state=acknowledged").body)["total"], 0);
+  // Both were read where the robot stood, (3, 4).
+  EXPECT_EQ(Json::parse(get("bbox=2.5,3.5,3.5,4.5").body)["total"], 2);
+  EXPECT_EQ(Json::parse(get("bbox=3.5,3.5,9,9").body)["total"], 0);
+  EXPECT_EQ(Json::parse(get("from=2099-01-01T00:00:00Z").body)["total"], 0);
+  // A malformed or unknown filter is refused, named and counted.
+  const auto typo = get("lvl=A1");
+  EXPECT_EQ(typo.status, 400);
+  EXPECT_EQ(Json::parse(typo.body)["error"], "unknown_parameter") << typo.body;
+  const auto bad_box = get("bbox=1,2,x,4");
+  EXPECT_EQ(bad_box.status, 400);
+  EXPECT_NE(bad_box.body.find("bbox"), std::string::npos) << bad_box.body;
+  const Json after = Json::parse(HttpGet(station.port(), "/api/health").body);
+  EXPECT_EQ(after["api_bad_parameters"], 2) << after.dump();
 }
 
 TEST(StationRobustnessTest, BrowsersCannotPoseAsRobotsOrReadFromElsewhere) {
