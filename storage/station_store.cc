@@ -212,6 +212,10 @@ AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
       f.params.push_back(q.box->max_y_m);
     }
   }
+  if (q.before_id) {
+    terms.push_back("id < ?");
+    f.params.push_back(*q.before_id);
+  }
   for (std::size_t i = 0; i < terms.size(); ++i) {
     f.where += (i == 0 ? " WHERE " : " AND ") + terms[i];
   }

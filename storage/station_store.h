@@ -54,6 +54,8 @@ struct AlarmQuery {
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Site frame.
   };
   std::optional<Box> box;  // x, y inside, edges included.
+  // Keyset paging for long walks (exports): only ids below this one.
+  std::optional<int64_t> before_id;
 };
 
 struct RobotRecord {

@@ -2,7 +2,7 @@
 // DOM never holds more than `max` rows however long the mission runs. Each row says whether the
 // alarm was acknowledged, by whom and when; operators get an Acknowledge button on the others.
 
-import { DASH, fmtClock, fmtGas, fmtLatLon, fmtLimit, fmtMetres } from './format.js';
+import { DASH, fmtClock, fmtGas, fmtLatLon, fmtLimit, fmtMetres, fmtMgrs } from './format.js';
 import { LEVELS } from './theme.js';
 
 function td(cls, text) {
@@ -172,7 +172,10 @@ export class AlarmList {
     const ll = document.createElement('div');
     ll.className = 'sub';
     ll.textContent = fmtLatLon(a.lat, a.lon);
-    pos.append(xy, ll);
+    const grid = document.createElement('div');
+    grid.className = 'sub mgrs';
+    grid.textContent = a.mgrs ? `MGRS ${fmtMgrs(a.mgrs)}` : '';
+    pos.append(xy, ll, grid);
 
     tr.dataset.acked = a.ackedBy ? 'true' : 'false';
     tr.append(time, td('robot', a.robot || DASH), td('gas', a.gas || DASH), value, level, pos,

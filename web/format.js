@@ -50,6 +50,15 @@ export function fmtLatLon(lat, lon) {
   return `${lat.toFixed(6)}, ${lon.toFixed(6)}`;
 }
 
+// "33UUS6860237012" as printed on maps: "33U US 68602 37012".
+export function fmtMgrs(mgrs) {
+  if (typeof mgrs !== 'string' || mgrs === '') return DASH;
+  const m = /^(\d{0,2}[A-Z])([A-Z]{2})(\d*)$/.exec(mgrs);
+  if (!m) return mgrs;
+  const half = m[3].length / 2;
+  return [m[1], m[2], m[3].slice(0, half), m[3].slice(half)].filter(Boolean).join(' ');
+}
+
 function pad2(n) {
   return n < 10 ? `0${n}` : `${n}`;
 }

@@ -95,6 +95,7 @@ function cleanAlarm(a) {
     lat: num(a.lat_deg),
     lon: num(a.lon_deg),
     alt: num(a.alt_m),
+    mgrs: str(a.mgrs),
     received: str(a.received),
     // "station": raised by the station from a reading; "robot": the robot's own warning.
     source: str(a.source, 'station'),

@@ -62,7 +62,8 @@ std::optional<int64_t> Integer(const std::string& s, int64_t min, int64_t max) {
 
 }  // namespace
 
-Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query) {
+Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query,
+                                            const AlarmQueryOptions& options) {
   storage::AlarmQuery q;
   std::size_t pos = 0;
   std::vector<std::string> seen;
@@ -86,6 +87,13 @@ Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query) {
       if (k == key) return Bad(key, "is given twice");
     }
     seen.push_back(key);
+    bool other = false;
+    for (std::string_view k : options.other_keys) other = other || k == key;
+    if (other) continue;
+    if (!options.paging && (key == "limit" || key == "offset")) {
+      return MakeError("unknown_parameter",
+                       key + " does not apply here: an export has every match");
+    }
     if (key == "limit") {
       const auto n = Integer(v, 1, 1000);
       if (!n) return Bad(key, "must be 1..1000");

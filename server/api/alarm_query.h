@@ -12,15 +12,23 @@
 #define CANARY_SERVER_API_ALARM_QUERY_H_
 
 #include <string_view>
+#include <vector>
 
 #include "common/result.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
 
+struct AlarmQueryOptions {
+  bool paging = true;  // limit and offset allowed (not for exports).
+  // Parameters the caller reads itself ("format"), skipped here.
+  std::vector<std::string_view> other_keys;
+};
+
 // Errors: "bad_parameter" (a value out of range or malformed) and
 // "unknown_parameter", each naming the parameter.
-Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query);
+Result<storage::AlarmQuery> ParseAlarmQuery(
+    std::string_view query, const AlarmQueryOptions& options = {});
 
 }  // namespace canary::server
 

@@ -27,6 +27,8 @@ enum class RouteId {
   kRobots,
   kProvisionRobot,
   kAlarms,
+  kAlarmsExport,
+  kAlarmCap,
   kAcknowledgeAlarm,
   kCommands,
   kPostCommand,

@@ -1,8 +1,13 @@
 #include "server/app/station.h"
 
+#include <unistd.h>
+
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -11,6 +16,7 @@
 #include "common/security/token.h"
 #include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
+#include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
 #include "server/app/traffic_capture.h"
 
@@ -133,6 +139,15 @@ std::optional<std::string_view> QueryValue(std::string_view query,
     pos = amp + 1;
   }
   return std::nullopt;
+}
+
+// An alarm id from a path segment: decimal digits only.
+std::optional<int64_t> ParseAlarmId(const std::string& text) {
+  if (text.empty() || text.size() > 18 ||
+      text.find_first_not_of("0123456789") != std::string::npos) {
+    return std::nullopt;
+  }
+  return std::stoll(text);
 }
 
 std::string QueryString(std::string_view query, std::string_view key) {
@@ -1678,6 +1693,8 @@ Json Station::HealthJson() const {
       {"alarms_total", counters_.alarms_raised.load()},
       {"alarms_suppressed", counters_.alarms_suppressed.load()},
       {"api_bad_parameters", counters_.api_bad_parameters.load()},
+      {"alarm_exports", counters_.alarm_exports.load()},
+      {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
       {"duplicates_dropped", counters_.duplicates_dropped.load()},
       {"storage_errors", counters_.storage_errors.load()},
       {"scans_inserted", counters_.scans_inserted.load()},
@@ -1850,6 +1867,18 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
       }
       pending_account_calls_--;
       respond(std::move(res));
+    });
+    return;
+  }
+  if (call.route->id == RouteId::kAlarmsExport) {
+    net::post(pipeline_, [this, request, respond = std::move(respond)] {
+      try {
+        StartAlarmExport(request, respond);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "alarm export failed: " << e.what();
+        respond(ErrorResponse(http::status::internal_server_error, "internal",
+                              "internal error", request.version(), false));
+      }
     });
     return;
   }
@@ -2048,17 +2077,174 @@ HttpResponse Station::AccountApi(const HttpRequest& request,
                        "no account handler for this route", v, ka);
 }
 
+struct Station::AlarmExportJob {
+  storage::AlarmQuery query;
+  ExportFormat format = ExportFormat::kCsv;
+  std::string path;
+  std::ofstream out;
+  std::unique_ptr<AlarmExportWriter> writer;
+  unsigned version = 11;
+  bool keep_alive = false;
+  std::function<void(HttpResponse)> respond;
+  std::string filename;
+  int64_t rows = 0;
+};
+
+void Station::StartAlarmExport(const HttpRequest& request,
+                               std::function<void(HttpResponse)> respond) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string_view target = Sv(request.target());
+  const auto q = target.find('?');
+  const std::string_view query =
+      q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
+  auto refuse = [&](const Error& e) {
+    counters_.api_bad_parameters++;
+    respond(ErrorResponse(http::status::bad_request, e.code, e.message, v, ka));
+  };
+  const auto format_name = QueryValue(query, "format");
+  if (!format_name) {
+    return refuse(
+        {"bad_parameter", "format is required: csv, geojson, kml or cap"});
+  }
+  auto format = ParseExportFormat(*format_name);
+  if (!format) return refuse(format.error());
+  AlarmQueryOptions options;
+  options.paging = false;
+  options.other_keys = {"format"};
+  auto filter = ParseAlarmQuery(query, options);
+  if (!filter) return refuse(filter.error());
+
+  auto job = std::make_shared<AlarmExportJob>();
+  job->query = *filter;
+  job->format = *format;
+  job->version = v;
+  job->keep_alive = ka;
+  job->respond = std::move(respond);
+  const Time now = Now();
+  std::string name_time = FormatIso8601(now).substr(0, 19);
+  for (char& c : name_time) {
+    if (c == ':') c = '-';
+  }
+  job->filename = "canary-alarms-" + name_time + "." +
+                  std::string(ExportFileExtension(*format));
+  std::string path =
+      (std::filesystem::temp_directory_path() / "canary-export-XXXXXX")
+          .string();
+  const int fd = ::mkstemp(path.data());
+  if (fd < 0) {
+    counters_.alarm_exports_failed++;
+    return job->respond(
+        ErrorResponse(http::status::service_unavailable, "export_failed",
+                      "cannot create the export file in " +
+                          std::filesystem::temp_directory_path().string(),
+                      v, ka));
+  }
+  ::close(fd);
+  job->path = path;
+  job->out.open(path, std::ios::binary | std::ios::trunc);
+  ExportContext context;
+  context.now = now;
+  job->writer = MakeAlarmExportWriter(*format, context, &job->out);
+  job->writer->Begin();
+  ContinueAlarmExport(std::move(job));
+}
+
+void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
+  constexpr int64_t kPage = 1000;
+  auto fail = [&](http::status status, const std::string& message) {
+    counters_.alarm_exports_failed++;
+    job->out.close();
+    std::error_code ec;
+    std::filesystem::remove(job->path, ec);
+    CANARY_LOG(Error) << "alarm export failed: " << message;
+    job->respond(ErrorResponse(status, "export_failed", message, job->version,
+                               job->keep_alive));
+  };
+  job->query.limit = kPage;
+  auto page = store_.ListAlarms(job->query);
+  if (!page) {
+    StorageFailed(page.error().message);
+    return fail(http::status::service_unavailable, page.error().message);
+  }
+  for (const auto& a : *page) job->writer->Write(a);
+  job->rows += static_cast<int64_t>(page->size());
+  if (!job->out) {
+    return fail(http::status::insufficient_storage,
+                "cannot write the export file (is the disk full?)");
+  }
+  if (static_cast<int64_t>(page->size()) == kPage) {
+    job->query.before_id = page->back().id;
+    net::post(pipeline_, [this, job] {
+      try {
+        ContinueAlarmExport(job);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "alarm export failed: " << e.what();
+        job->respond(ErrorResponse(http::status::internal_server_error,
+                                   "internal", "internal error", job->version,
+                                   false));
+      }
+    });
+    return;
+  }
+  job->writer->End();
+  job->out.close();
+  if (!job->out) {
+    return fail(http::status::insufficient_storage,
+                "cannot write the export file (is the disk full?)");
+  }
+  counters_.alarm_exports++;
+  CANARY_LOG(Info) << "alarm export: " << job->rows << " alarms as "
+                   << ExportFileExtension(job->format);
+  job->respond(SpoolFileResponse(ExportContentType(job->format), job->path,
+                                 job->filename, job->version, job->keep_alive));
+}
+
+HttpResponse Station::AlarmCap(const HttpRequest& request,
+                               const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string& id_text = call.params.at(0);
+  const auto id = ParseAlarmId(id_text);
+  if (!id) {
+    counters_.api_bad_parameters++;
+    return ErrorResponse(http::status::bad_request, "bad_parameter",
+                         "the alarm id is a number", v, ka);
+  }
+  auto alarm = store_.FindAlarm(*id);
+  if (!alarm) {
+    StorageFailed(alarm.error().message);
+    return ErrorResponse(http::status::service_unavailable, "storage_error",
+                         alarm.error().message, v, ka);
+  }
+  if (!alarm->has_value()) {
+    return ErrorResponse(http::status::not_found, "not_found",
+                         "no alarm " + id_text, v, ka);
+  }
+  std::ostringstream out;
+  ExportContext context;
+  context.now = Now();
+  context.identifier = context.sender + "-alarm-" + id_text;
+  auto writer = MakeAlarmExportWriter(ExportFormat::kCap, context, &out);
+  writer->Begin();
+  writer->Write(**alarm);
+  writer->End();
+  return DownloadResponse(ExportContentType(ExportFormat::kCap), out.str(),
+                          "canary-alarm-" + id_text + ".cap.xml", v, ka);
+}
+
 HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
                                        const ApiCall& call) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
   const std::string& id_text = call.params.at(0);
-  if (id_text.size() > 18 ||
-      id_text.find_first_not_of("0123456789") != std::string::npos) {
+  const auto parsed_id = ParseAlarmId(id_text);
+  if (!parsed_id) {
+    counters_.api_bad_parameters++;
     return ErrorResponse(http::status::bad_request, "bad_parameter",
                          "the alarm id is a number", v, ka);
   }
-  const int64_t id = std::stoll(id_text);
+  const int64_t id = *parsed_id;
   const Time now = Now();
   if (auto s = store_.AcknowledgeAlarm(id, call.actor().name, now); !s) {
     const auto& e = s.error();
@@ -2171,6 +2357,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kPostCommand) return PostCommand(request, call);
   if (route == RouteId::kAcknowledgeAlarm)
     return AcknowledgeAlarm(request, call);
+  if (route == RouteId::kAlarmCap) return AlarmCap(request, call);
   if (route == RouteId::kProvisionRobot)
     return ProvisionRobotApi(request, call);
   if (route == RouteId::kCommands) {

@@ -54,6 +54,8 @@ struct StationCounters {
   std::atomic<uint64_t> warnings_stored{0};
   // API requests refused for a malformed or unknown query parameter.
   std::atomic<uint64_t> api_bad_parameters{0};
+  std::atomic<uint64_t> alarm_exports{0};         // Served.
+  std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
 };
 
 class Station : public WebSocketHandler,
@@ -214,6 +216,14 @@ class Station : public WebSocketHandler,
   };
   // Pipeline thread: routes that read or change station state.
   HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
+  // GET /api/alarms/export: the history spooled to a file a page at a
+  // time, each page its own turn on the pipeline so robots are not held
+  // up, then streamed from the file.
+  struct AlarmExportJob;
+  void StartAlarmExport(const HttpRequest& request,
+                        std::function<void(HttpResponse)> respond);
+  void ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job);
+  HttpResponse AlarmCap(const HttpRequest& request, const ApiCall& call);
   // Auth worker thread: logins and accounts (slow password hashes).
   HttpResponse AccountApi(const HttpRequest& request, const ApiCall& call);
   HttpResponse AcknowledgeAlarm(const HttpRequest& request,

@@ -63,6 +63,17 @@ HttpResponse DownloadResponse(std::string_view content_type, std::string body,
   return res;
 }
 
+HttpResponse SpoolFileResponse(std::string_view content_type,
+                               const std::string& path,
+                               std::string_view filename, unsigned version,
+                               bool keep_alive) {
+  HttpResponse res =
+      DownloadResponse(content_type, "", filename, version, keep_alive);
+  res.set(beast::string_view(kSpoolFileField.data(), kSpoolFileField.size()),
+          path);
+  return res;
+}
+
 HttpResponse ErrorResponse(http::status status, const std::string& code,
                            const std::string& message, unsigned version,
                            bool keep_alive) {

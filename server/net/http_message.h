@@ -61,6 +61,17 @@ boost::beast::error_code ParseRequestBounded(
     boost::beast::flat_buffer& buffer, std::size_t max_header_bytes,
     std::size_t& header_bytes);
 
+// A download whose body is the file at 'path' (a spool the application
+// wrote, too large to hold in memory): the session opens the file, removes
+// its name, streams it and closes it. The path travels in the internal
+// field kSpoolFileField, which the session strips; it never reaches the
+// client. An empty file is an empty body.
+inline constexpr std::string_view kSpoolFileField = "X-Canary-Spool-File";
+HttpResponse SpoolFileResponse(std::string_view content_type,
+                               const std::string& path,
+                               std::string_view filename, unsigned version,
+                               bool keep_alive);
+
 // Builds a JSON response ("application/json; charset=utf-8", no caching).
 HttpResponse JsonResponse(boost::beast::http::status status, std::string body,
                           unsigned version, bool keep_alive);

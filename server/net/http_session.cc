@@ -4,6 +4,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
+#include <filesystem>
 
 #include "common/logging.h"
 
@@ -191,6 +192,13 @@ void HttpSession::ServeFile(const HttpRequest& request) {
 }
 
 void HttpSession::Respond(HttpResponse response) {
+  const beast::string_view spool_field(kSpoolFileField.data(),
+                                       kSpoolFileField.size());
+  if (auto spool = response.find(spool_field); spool != response.end()) {
+    const std::string path(spool->value());
+    response.erase(spool_field);
+    return RespondWithFile(std::move(response), path);
+  }
   if (request_is_head_ && !response.body().empty()) {
     // An answer to HEAD has the headers of the answer to GET and no body
     // (RFC 9110 9.3.2), errors included, or the next response is garbled.
@@ -199,6 +207,33 @@ void HttpSession::Respond(HttpResponse response) {
     response.content_length(length);
   }
   Write(std::make_shared<HttpResponse>(std::move(response)));
+}
+
+void HttpSession::RespondWithFile(HttpResponse head, const std::string& path) {
+  beast::error_code ec;
+  http::file_body::value_type body;
+  body.open(path.c_str(), beast::file_mode::scan, ec);
+  // The name goes now: the open file stays readable, and nothing is left
+  // behind however the connection ends.
+  std::error_code remove_ec;
+  std::filesystem::remove(path, remove_ec);
+  if (ec) {
+    return Respond(ErrorResponse(http::status::internal_server_error,
+                                 "export_failed", "the export file is gone",
+                                 request_version_, request_keep_alive_));
+  }
+  const auto size = body.size();
+  if (request_is_head_) {
+    head.content_length(size);
+    return Respond(std::move(head));
+  }
+  auto res = std::make_shared<http::response<http::file_body>>(
+      std::piecewise_construct, std::make_tuple(std::move(body)),
+      std::make_tuple(head.result(), head.version()));
+  for (const auto& field : head) res->set(field.name_string(), field.value());
+  res->content_length(size);
+  res->keep_alive(head.keep_alive());
+  Write(std::move(res));
 }
 
 template <class Body>

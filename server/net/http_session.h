@@ -63,6 +63,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void OnReadSome(boost::beast::error_code ec, std::size_t bytes);
   void OnRead(boost::beast::error_code ec, std::size_t bytes);
   void Respond(HttpResponse response);
+  // 'head' with the file at 'path' as its body (see SpoolFileResponse).
+  void RespondWithFile(HttpResponse head, const std::string& path);
   template <class Body>
   void Write(std::shared_ptr<boost::beast::http::response<Body>> response);
   void ServeFile(const HttpRequest& request);

@@ -330,6 +330,23 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   assert.ok(['CH4', 'H2S'].includes(await alarmRow.getAttribute('data-gas')));
   const text = await alarmRow.innerText();
   assert.match(text, /ugv1/);
+  // Its MGRS grid reference at 1 m, grouped as on a map.
+  assert.match(text, /MGRS \d{1,2}[C-X] [A-Z]{2} \d{5} \d{5}/);
+  // The export buttons download the history the panel shows.
+  const exported = await page.evaluate(async () => {
+    const get = async (id) => {
+      const r = await fetch(document.querySelector(`#${id}`).getAttribute('href'));
+      return { status: r.status, type: r.headers.get('content-type'), text: await r.text() };
+    };
+    return { csv: await get('export-csv'), geojson: await get('export-geojson'),
+      kml: await get('export-kml'), cap: await get('export-cap') };
+  });
+  assert.equal(exported.csv.status, 200);
+  assert.ok(exported.csv.text.startsWith('alarm_id,time_utc,'));
+  assert.ok(exported.csv.text.trim().split('\r\n').length >= 2, 'a CSV row per alarm');
+  assert.equal(JSON.parse(exported.geojson.text).type, 'FeatureCollection');
+  assert.match(exported.kml.text, /<kml xmlns="http:\/\/www.opengis.net\/kml\/2.2">/);
+  assert.match(exported.cap.text, /<alert xmlns="urn:oasis:names:tc:emergency:cap:1.2">/);
   // Robot-side warnings (source "robot": the simulator raises its own at the feeder) carry a
   // "robot" tag; the station's own alarms do not.
   const alarmRows = () => page.locator('#alarm-list tr[data-alarm-id]').evaluateAll((trs) =>

@@ -40,6 +40,9 @@ const std::map<std::string, Access>& ExpectedAccess() {
       {"GET /api/robots", Access::kViewer},
       {"POST /api/robots", Access::kAdmin},
       {"GET /api/alarms", Access::kViewer},
+      // Rescue teams (viewers) take the history with them.
+      {"GET /api/alarms/export", Access::kViewer},
+      {"GET /api/alarms/{}/cap", Access::kViewer},
       {"POST /api/alarms/{}/ack", Access::kOperator},
       {"GET /api/commands", Access::kViewer},
       {"POST /api/robots/{}/commands", Access::kOperator},

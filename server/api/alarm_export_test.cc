@@ -1,0 +1,248 @@
+#include "server/api/alarm_export.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/shell.h"
+
+namespace canary::server {
+namespace {
+
+using testing::RunShell;
+
+using Json = nlohmann::json;
+
+storage::AlarmRecord Alarm(int64_t id, const std::string& gas,
+                           const std::string& level, double value) {
+  storage::AlarmRecord a;
+  a.id = id;
+  a.time = FromUnixSeconds(1797052000.25 + id);
+  a.received = FromUnixSeconds(1797052000.5 + id);
+  a.robot = "ugv1";
+  a.sensor_id = "gas-" + gas;
+  a.gas = gas;
+  a.value = value;
+  a.unit = gas == "CH4" ? "%vol" : "ppm";
+  a.level = level;
+  a.threshold = gas == "CH4" ? 1.5 : 20;
+  a.x_m = 12.5 + id;
+  a.y_m = -3.25;
+  a.z_m = 0;
+  a.lat_deg = 50.9296123 + 1e-5 * id;
+  a.lon_deg = 13.3400456;
+  a.alt_m = 400.5;
+  a.mgrs = "33UUS6860237012";
+  return a;
+}
+
+std::vector<storage::AlarmRecord> Sample() {
+  std::vector<storage::AlarmRecord> alarms = {Alarm(1, "H2S", "A2", 25.5),
+                                              Alarm(2, "CH4", "A1", 1.1),
+                                              Alarm(3, "CO", "IDLH", 1300)};
+  // Text that needs quoting and escaping, and a formula for a spreadsheet.
+  alarms[1].robot = "ugv, \"north\" <b>&";
+  alarms[2].acked_by = "=HYPERLINK(\"x\")";
+  alarms[2].acked = FromUnixSeconds(1797052100);
+  return alarms;
+}
+
+std::string Export(ExportFormat format,
+                   const std::vector<storage::AlarmRecord>& alarms) {
+  std::ostringstream out;
+  ExportContext context;
+  context.sender = "canary-test";
+  context.now = FromUnixSeconds(1797052200.75);
+  auto writer = MakeAlarmExportWriter(format, context, &out);
+  writer->Begin();
+  for (const auto& a : alarms) writer->Write(a);
+  writer->End();
+  return out.str();
+}
+
+// An RFC 4180 reader written for this test, not shared with the writer.
+std::vector<std::vector<std::string>> ReadCsv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows(1);
+  std::string field;
+  bool quoted = false, in_field = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
+        field += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        field += c;
+      }
+    } else if (c == '"' && !in_field) {
+      quoted = in_field = true;
+    } else if (c == ',') {
+      rows.back().push_back(field);
+      field.clear();
+      in_field = false;
+    } else if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') {
+      rows.back().push_back(field);
+      field.clear();
+      in_field = false;
+      rows.emplace_back();
+      ++i;
+    } else {
+      field += c;
+      in_field = true;
+    }
+  }
+  if (rows.back().empty()) rows.pop_back();
+  return rows;
+}
+
+TEST(AlarmExportTest, CsvReadsBackRowByRow) {
+  const auto rows = ReadCsv(Export(ExportFormat::kCsv, Sample()));
+  ASSERT_EQ(rows.size(), 4u);
+  const auto& header = rows[0];
+  ASSERT_EQ(header.size(), 20u);
+  EXPECT_EQ(header[0], "alarm_id");
+  EXPECT_EQ(header[1], "time_utc");
+  for (const auto& row : rows) EXPECT_EQ(row.size(), header.size());
+  auto column = [&](const std::string& name) {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == name) return i;
+    }
+    ADD_FAILURE() << name;
+    return std::size_t{0};
+  };
+  EXPECT_EQ(rows[1][column("time_utc")], "2026-12-12T05:06:41.250Z");
+  EXPECT_EQ(rows[1][column("gas")], "H2S");
+  EXPECT_EQ(rows[1][column("value")], "25.5");
+  EXPECT_EQ(rows[1][column("lat_deg")], "50.9296223");
+  EXPECT_EQ(rows[1][column("mgrs")], "33UUS6860237012");
+  EXPECT_EQ(rows[2][column("robot")], "ugv, \"north\" <b>&");
+  EXPECT_EQ(rows[2][column("acknowledged_by")], "");
+  // A formula is defused with a leading quote mark.
+  EXPECT_EQ(rows[3][column("acknowledged_by")], "'=HYPERLINK(\"x\")");
+  EXPECT_EQ(rows[3][column("acknowledged_utc")], "2026-12-12T05:08:20.000Z");
+}
+
+TEST(AlarmExportTest, GeoJsonIsAFeatureCollectionOfLonLatPoints) {
+  const Json doc = Json::parse(Export(ExportFormat::kGeoJson, Sample()));
+  EXPECT_EQ(doc["type"], "FeatureCollection");
+  ASSERT_EQ(doc["features"].size(), 3u);
+  const Json& f = doc["features"][0];
+  EXPECT_EQ(f["type"], "Feature");
+  EXPECT_EQ(f["geometry"]["type"], "Point");
+  const Json& c = f["geometry"]["coordinates"];
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_DOUBLE_EQ(c[0].get<double>(), 13.3400456);  // Longitude first.
+  EXPECT_DOUBLE_EQ(c[1].get<double>(), 50.9296223);
+  EXPECT_DOUBLE_EQ(c[2].get<double>(), 400.5);
+  EXPECT_EQ(f["properties"]["level"], "A2");
+  EXPECT_EQ(f["properties"]["time"], "2026-12-12T05:06:41.250Z");
+  EXPECT_EQ(doc["features"][1]["properties"]["robot"], "ugv, \"north\" <b>&");
+  // An empty history is still a valid collection.
+  const Json empty = Json::parse(Export(ExportFormat::kGeoJson, {}));
+  EXPECT_TRUE(empty["features"].empty());
+}
+
+class XmlExportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("canary-xml-test-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string Save(const std::string& name, const std::string& text) {
+    const auto p = dir_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  std::filesystem::path dir_;
+};
+
+// KML read back with xmllint (libxml2), an independent parser.
+TEST_F(XmlExportTest, KmlReadsBackWithItsCoordinatesTimesAndData) {
+  const std::string path = Save("a.kml", Export(ExportFormat::kKml, Sample()));
+  std::string out;
+  ASSERT_EQ(RunShell("xmllint --noout " + path, &out), 0) << out;
+  auto xpath = [&](const std::string& expr) {
+    EXPECT_EQ(RunShell("xmllint --xpath \"" + expr + "\" " + path, &out), 0)
+        << out;
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+    return out;
+  };
+  const std::string pm = "//*[local-name()='Placemark']";
+  EXPECT_EQ(xpath("count(" + pm + ")"), "3");
+  EXPECT_EQ(xpath("string(" + pm +
+                  "[1]/*[local-name()='Point']/"
+                  "*[local-name()='coordinates'])"),
+            "13.3400456,50.9296223,400.5");
+  EXPECT_EQ(xpath("string(" + pm +
+                  "[1]/*[local-name()='TimeStamp']/"
+                  "*[local-name()='when'])"),
+            "2026-12-12T05:06:41.250Z");
+  EXPECT_EQ(xpath("string(" + pm + "[3]/*[local-name()='styleUrl'])"),
+            "#level-IDLH");
+  EXPECT_EQ(xpath("string(" + pm +
+                  "[2]//*[local-name()='Data'][@name='robot']"
+                  "/*[local-name()='value'])"),
+            "ugv, \"north\" <b>&");
+  EXPECT_EQ(xpath("string(//*[local-name()='kml']/namespace::*[.='http://"
+                  "www.opengis.net/kml/2.2'])"),
+            "http://www.opengis.net/kml/2.2");
+}
+
+std::string CapSchema() {
+  return std::string(CANARY_TEST_SOURCE_DIR) +
+         "/../shared/standards/cap-1.2/cap12.xsd";
+}
+
+// CAP validated against the OASIS CAP 1.2 XML schema.
+TEST_F(XmlExportTest, CapIsValidAgainstTheCap12Schema) {
+  if (!std::filesystem::exists(CapSchema())) {
+    GTEST_SKIP() << "../shared/standards is not next to the checkout";
+  }
+  const std::string text = Export(ExportFormat::kCap, Sample());
+  const std::string path = Save("a.cap.xml", text);
+  std::string out;
+  EXPECT_EQ(
+      RunShell("xmllint --noout --schema " + CapSchema() + " " + path, &out), 0)
+      << out << text;
+  EXPECT_NE(text.find("<sent>2026-12-12T05:10:00-00:00</sent>"),
+            std::string::npos);
+  EXPECT_NE(text.find("<severity>Extreme</severity>"), std::string::npos);
+  EXPECT_NE(text.find("<circle>50.9296223,13.3400456 0.01</circle>"),
+            std::string::npos);
+  // The schema check can fail: without <scope> the same alert is refused.
+  std::string broken = text;
+  broken.erase(broken.find("  <scope>"),
+               std::string("  <scope>Restricted</scope>\n").size());
+  const std::string bad = Save("bad.cap.xml", broken);
+  EXPECT_NE(
+      RunShell("xmllint --noout --schema " + CapSchema() + " " + bad, &out), 0);
+  // No alarms: an alert without info blocks, still valid.
+  const std::string empty =
+      Save("empty.cap.xml", Export(ExportFormat::kCap, {}));
+  EXPECT_EQ(
+      RunShell("xmllint --noout --schema " + CapSchema() + " " + empty, &out),
+      0)
+      << out;
+}
+
+TEST(AlarmExportTest, FormatsAreNamedAndUnknownOnesRefused) {
+  EXPECT_EQ(*ParseExportFormat("kml"), ExportFormat::kKml);
+  EXPECT_EQ(ParseExportFormat("xlsx").error().code, "bad_parameter");
+  EXPECT_EQ(ExportContentType(ExportFormat::kGeoJson), "application/geo+json");
+  EXPECT_EQ(CapTime(FromUnixSeconds(1797052200.75)),
+            "2026-12-12T05:10:00-00:00");
+}
+
+}  // namespace
+}  // namespace canary::server
