@@ -132,6 +132,43 @@ CREATE TRIGGER alarms_where_delete AFTER DELETE ON alarms BEGIN
   DELETE FROM alarms_where WHERE id = old.id;
 END;
 )sql",
+    // v6 (alarm lifecycle): one alarm per episode with its condition, state
+    // and peak, and the history of its steps. An alarm acknowledged before
+    // v6 counts as over; one raised by the same reading is now one per
+    // condition (a reading can raise a level and a TWA alarm at once).
+    R"sql(
+ALTER TABLE alarms ADD COLUMN condition TEXT NOT NULL DEFAULT 'level';
+ALTER TABLE alarms ADD COLUMN state TEXT NOT NULL DEFAULT 'active'
+  CHECK (state IN ('active', 'cleared'));
+ALTER TABLE alarms ADD COLUMN peak_value REAL NOT NULL DEFAULT 0;
+ALTER TABLE alarms ADD COLUMN peak_x_m REAL NOT NULL DEFAULT 0;
+ALTER TABLE alarms ADD COLUMN peak_y_m REAL NOT NULL DEFAULT 0;
+ALTER TABLE alarms ADD COLUMN peak_z_m REAL NOT NULL DEFAULT 0;
+ALTER TABLE alarms ADD COLUMN peak_time_ns INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE alarms ADD COLUMN cleared_ns INTEGER NOT NULL DEFAULT 0;
+UPDATE alarms SET peak_value = value, peak_x_m = x_m, peak_y_m = y_m,
+  peak_z_m = z_m, peak_time_ns = time_ns,
+  state = CASE WHEN acked_ns != 0 THEN 'cleared' ELSE 'active' END,
+  cleared_ns = acked_ns;
+DROP INDEX alarms_once;
+CREATE UNIQUE INDEX alarms_once ON alarms (robot, boot_id, seq, condition)
+  WHERE boot_id != '';
+CREATE INDEX alarms_active ON alarms (robot, sensor_id, gas, condition)
+  WHERE state = 'active';
+CREATE TABLE alarm_events (
+  id INTEGER PRIMARY KEY,
+  alarm_id INTEGER NOT NULL REFERENCES alarms (id),
+  type TEXT NOT NULL
+    CHECK (type IN ('raised', 'escalated', 'acknowledged', 'cleared')),
+  time_ns INTEGER NOT NULL,
+  level TEXT NOT NULL,
+  value REAL NOT NULL,
+  x_m REAL NOT NULL,
+  y_m REAL NOT NULL,
+  user TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX alarm_events_by_alarm ON alarm_events (alarm_id, id);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -141,7 +178,8 @@ constexpr const char* kAlarmColumns =
     "id, time_ns, received_ns, robot, sensor_id, seq, gas, value, unit, level, "
     "threshold, "
     "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns, "
-    "acked_by, acked_ns, mgrs";
+    "acked_by, acked_ns, mgrs, condition, state, peak_value, peak_x_m, "
+    "peak_y_m, peak_z_m, peak_time_ns, cleared_ns";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -168,6 +206,14 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.acked_by = s.ColumnText(20);
   a.acked = FromNs(s.ColumnInt(21));
   a.mgrs = s.ColumnText(22);
+  a.condition = s.ColumnText(23);
+  a.state = s.ColumnText(24);
+  a.peak_value = s.ColumnDouble(25);
+  a.peak_x_m = s.ColumnDouble(26);
+  a.peak_y_m = s.ColumnDouble(27);
+  a.peak_z_m = s.ColumnDouble(28);
+  a.peak_time = FromNs(s.ColumnInt(29));
+  a.cleared = FromNs(s.ColumnInt(30));
   return a;
 }
 
@@ -199,6 +245,10 @@ AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
   }
   if (q.acknowledged) {
     terms.push_back(*q.acknowledged ? "acked_ns != 0" : "acked_ns = 0");
+  }
+  if (!q.state.empty()) {
+    terms.push_back("state = ?");
+    f.params.push_back(q.state);
   }
   if (q.box) {
     terms.push_back(
@@ -266,8 +316,10 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, gas, "
       "value, unit, level, "
       "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, "
-      "robot_time_ns, mgrs) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "robot_time_ns, mgrs, condition, state, peak_value, peak_x_m, "
+      "peak_y_m, peak_z_m, peak_time_ns, cleared_ns) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -288,7 +340,15 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(17, a.boot_id)
       .Bind(18, a.source)
       .Bind(19, ToNs(a.robot_time))
-      .Bind(20, a.mgrs);
+      .Bind(20, a.mgrs)
+      .Bind(21, a.condition)
+      .Bind(22, a.state)
+      .Bind(23, a.peak_value)
+      .Bind(24, a.peak_x_m)
+      .Bind(25, a.peak_y_m)
+      .Bind(26, a.peak_z_m)
+      .Bind(27, ToNs(a.peak_time))
+      .Bind(28, ToNs(a.cleared));
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation()) {
       return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +
@@ -349,6 +409,107 @@ Status StationStore::AcknowledgeAlarm(int64_t id, std::string_view user,
   return MakeError("already_acknowledged", "alarm " + std::to_string(id) +
                                                " was acknowledged by " +
                                                (*existing)->acked_by);
+}
+
+Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
+  auto stmt = db_.Prepare(
+      "UPDATE alarms SET level = ?, threshold = ?, state = ?, peak_value = ?, "
+      "peak_x_m = ?, peak_y_m = ?, peak_z_m = ?, peak_time_ns = ?, "
+      "cleared_ns = ?, acked_by = ?, acked_ns = ? WHERE id = ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, a.level)
+      .Bind(2, a.threshold)
+      .Bind(3, a.state)
+      .Bind(4, a.peak_value)
+      .Bind(5, a.peak_x_m)
+      .Bind(6, a.peak_y_m)
+      .Bind(7, a.peak_z_m)
+      .Bind(8, ToNs(a.peak_time))
+      .Bind(9, ToNs(a.cleared))
+      .Bind(10, a.acked_by)
+      .Bind(11, a.acked_by.empty() ? int64_t{0} : ToNs(a.acked))
+      .Bind(12, a.id);
+  if (auto s = stmt->Run(); !s) return s;
+  if (db_.Changes() != 1) {
+    return MakeError("not_found", "no alarm " + std::to_string(a.id));
+  }
+  return OkStatus();
+}
+
+Result<std::optional<AlarmRecord>> StationStore::FindActiveAlarm(
+    std::string_view robot, std::string_view sensor_id, std::string_view gas,
+    std::string_view condition) {
+  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
+                          " FROM alarms WHERE robot = ? AND sensor_id = ? AND "
+                          "gas = ? AND condition = ? AND state = 'active' "
+                          "ORDER BY id DESC LIMIT 1");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot).Bind(2, sensor_id).Bind(3, gas).Bind(4, condition);
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  if (!*row) return std::optional<AlarmRecord>();
+  return std::optional<AlarmRecord>(ReadAlarm(*stmt));
+}
+
+Result<std::optional<AlarmRecord>> StationStore::FindAlarmOfReading(
+    std::string_view robot, std::string_view boot_id, uint64_t seq,
+    std::string_view condition) {
+  auto stmt = db_.Prepare(std::string("SELECT ") + kAlarmColumns +
+                          " FROM alarms WHERE robot = ? AND boot_id = ? AND "
+                          "seq = ? AND condition = ? LIMIT 1");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot)
+      .Bind(2, boot_id)
+      .Bind(3, static_cast<int64_t>(seq))
+      .Bind(4, condition);
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  if (!*row) return std::optional<AlarmRecord>();
+  return std::optional<AlarmRecord>(ReadAlarm(*stmt));
+}
+
+Result<int64_t> StationStore::InsertAlarmEvent(const AlarmEventRecord& e) {
+  auto stmt = db_.Prepare(
+      "INSERT INTO alarm_events (alarm_id, type, time_ns, level, value, x_m, "
+      "y_m, user) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, e.alarm_id)
+      .Bind(2, e.type)
+      .Bind(3, ToNs(e.time))
+      .Bind(4, e.level)
+      .Bind(5, e.value)
+      .Bind(6, e.x_m)
+      .Bind(7, e.y_m)
+      .Bind(8, e.user);
+  if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+  return db_.LastInsertRowId();
+}
+
+Result<std::vector<AlarmEventRecord>> StationStore::ListAlarmEvents(
+    int64_t alarm_id) {
+  auto stmt = db_.Prepare(
+      "SELECT id, alarm_id, type, time_ns, level, value, x_m, y_m, user FROM "
+      "alarm_events WHERE alarm_id = ? ORDER BY id");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, alarm_id);
+  std::vector<AlarmEventRecord> out;
+  while (true) {
+    auto row = stmt->Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    AlarmEventRecord e;
+    e.id = stmt->ColumnInt(0);
+    e.alarm_id = stmt->ColumnInt(1);
+    e.type = stmt->ColumnText(2);
+    e.time = FromNs(stmt->ColumnInt(3));
+    e.level = stmt->ColumnText(4);
+    e.value = stmt->ColumnDouble(5);
+    e.x_m = stmt->ColumnDouble(6);
+    e.y_m = stmt->ColumnDouble(7);
+    e.user = stmt->ColumnText(8);
+    out.push_back(std::move(e));
+  }
+  return out;
 }
 
 Result<int64_t> StationStore::CountAlarms(const AlarmQuery& query) {

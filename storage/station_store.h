@@ -16,7 +16,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 5;
+inline constexpr int64_t kSchemaVersion = 6;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -39,6 +39,26 @@ struct AlarmRecord {
   std::string mgrs;  // Grid reference at 1 m; "" for alarms stored before v5.
   std::string acked_by;  // The operator who acknowledged it; "" if nobody.
   Time acked{};
+  // Lifecycle (schema v6; mapping/gas/alarm_engine.h). 'level' is the
+  // highest reached; 'value' and x/y/z are the raising reading's.
+  std::string condition = "level";  // "level", "o2_low", "o2_high", ...
+  std::string state = "active";     // "active" or "cleared".
+  double peak_value = 0;            // The most hazardous reading so far.
+  double peak_x_m = 0, peak_y_m = 0, peak_z_m = 0;
+  Time peak_time{};
+  Time cleared{};  // Epoch while active.
+};
+
+// One step of an alarm's life, for the history.
+struct AlarmEventRecord {
+  int64_t id = 0;  // Assigned on insert.
+  int64_t alarm_id = 0;
+  std::string type;  // "raised", "escalated", "acknowledged", "cleared".
+  Time time{};
+  std::string level;
+  double value = 0;
+  double x_m = 0, y_m = 0;
+  std::string user;  // For "acknowledged".
 };
 
 // Which alarms ListAlarms and CountAlarms return; every field left empty
@@ -50,6 +70,7 @@ struct AlarmQuery {
   std::optional<Time> to;    // time < to.
   std::string gas, level, robot, source;
   std::optional<bool> acknowledged;
+  std::string state;  // "active" or "cleared"; "" for both.
   struct Box {
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Site frame.
   };
@@ -110,6 +131,22 @@ class StationStore {
   // Marks alarm 'id' acknowledged by 'user'. Errors "not_found" and
   // "already_acknowledged" (the first acknowledgement stands).
   Status AcknowledgeAlarm(int64_t id, std::string_view user, Time now);
+  // Writes alarm 'a.id's level, threshold, state, peak, cleared time and
+  // acknowledgement (an escalation takes the acknowledgement back).
+  // Error "not_found".
+  Status UpdateAlarmLifecycle(const AlarmRecord& a);
+  // The newest active alarm of this robot's sensor, gas and condition (a
+  // station restarted while it was open), if any.
+  Result<std::optional<AlarmRecord>> FindActiveAlarm(
+      std::string_view robot, std::string_view sensor_id, std::string_view gas,
+      std::string_view condition);
+  // The alarm a reading (robot, boot, seq) raised for 'condition'.
+  Result<std::optional<AlarmRecord>> FindAlarmOfReading(
+      std::string_view robot, std::string_view boot_id, uint64_t seq,
+      std::string_view condition);
+  Result<int64_t> InsertAlarmEvent(const AlarmEventRecord& event);
+  // Oldest first.
+  Result<std::vector<AlarmEventRecord>> ListAlarmEvents(int64_t alarm_id);
 
   // Records a connection (kind, first and last seen); keeps the token.
   Status UpsertRobot(const RobotRecord& robot);

@@ -157,6 +157,78 @@ TEST_F(StationStoreTest, FiltersTheHistoryByTimeGasLevelRobotStateAndBox) {
   EXPECT_EQ(*store->CountAlarms(q), 6);
 }
 
+// An alarm's life in the store: raised, escalated (the acknowledgement
+// taken back), acknowledged, cleared, each step in its history; one
+// reading may raise alarms of two conditions.
+TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store.has_value());
+  AlarmRecord a = Alarm(1797052000, "H2S", "A1");
+  a.boot_id = "boot-1";
+  a.peak_value = a.value;
+  auto id = store->InsertAlarm(a);
+  ASSERT_TRUE(id.has_value());
+  a.id = *id;
+  AlarmRecord twa = a;
+  twa.condition = "twa";
+  EXPECT_TRUE(store->InsertAlarm(twa).has_value());  // Same reading.
+  EXPECT_EQ(store->InsertAlarm(twa).error().code, "duplicate");
+
+  auto found = store->FindActiveAlarm("ugv1", "gas-H2S", "H2S", "level");
+  ASSERT_TRUE(found.has_value() && found->has_value());
+  EXPECT_EQ((*found)->id, a.id);
+  auto of_reading = store->FindAlarmOfReading("ugv1", "boot-1", a.seq, "twa");
+  ASSERT_TRUE(of_reading.has_value() && of_reading->has_value());
+  EXPECT_EQ((*of_reading)->condition, "twa");
+
+  a.level = "A2";
+  a.peak_value = 31;
+  a.peak_x_m = 22;
+  a.peak_time = FromUnixSeconds(1797052003);
+  ASSERT_TRUE(store->UpdateAlarmLifecycle(a).has_value());
+  for (const char* type : {"raised", "escalated"}) {
+    AlarmEventRecord e;
+    e.alarm_id = a.id;
+    e.type = type;
+    e.time = FromUnixSeconds(1797052001);
+    e.level = type[0] == 'r' ? "A1" : "A2";
+    e.value = type[0] == 'r' ? 12.5 : 31;
+    ASSERT_TRUE(store->InsertAlarmEvent(e).has_value());
+  }
+  a.state = "cleared";
+  a.cleared = FromUnixSeconds(1797052060);
+  a.acked_by = "op";
+  a.acked = FromUnixSeconds(1797052050);
+  ASSERT_TRUE(store->UpdateAlarmLifecycle(a).has_value());
+  auto back = store->FindAlarm(a.id);
+  ASSERT_TRUE(back.has_value() && back->has_value());
+  const AlarmRecord& b = **back;
+  EXPECT_EQ(b.level, "A2");
+  EXPECT_EQ(b.state, "cleared");
+  EXPECT_DOUBLE_EQ(b.peak_value, 31);
+  EXPECT_DOUBLE_EQ(b.peak_x_m, 22);
+  EXPECT_DOUBLE_EQ(b.value, 12.5);  // The raising reading's.
+  EXPECT_NEAR(ToUnixSeconds(b.cleared), 1797052060, 1e-6);
+  EXPECT_EQ(b.acked_by, "op");
+  auto events = store->ListAlarmEvents(a.id);
+  ASSERT_TRUE(events.has_value());
+  ASSERT_EQ(events->size(), 2u);
+  EXPECT_EQ((*events)[1].type, "escalated");
+  EXPECT_FALSE(
+      store->FindActiveAlarm("ugv1", "gas-H2S", "H2S", "level")->has_value());
+  AlarmQuery q;
+  q.state = "active";
+  EXPECT_EQ(*store->CountAlarms(q), 1);  // The TWA alarm.
+  q.state = "cleared";
+  EXPECT_EQ(*store->CountAlarms(q), 1);
+  a.id = 9999;
+  EXPECT_EQ(store->UpdateAlarmLifecycle(a).error().code, "not_found");
+  AlarmEventRecord bad;
+  bad.alarm_id = 1;
+  bad.type = "exploded";
+  EXPECT_FALSE(store->InsertAlarmEvent(bad).has_value());
+}
+
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   {
     auto store = StationStore::Open(path_);
@@ -227,6 +299,10 @@ TEST_F(StationStoreTest, MigratesAVersionOneFile) {
   ASSERT_EQ(all->size(), 1u);
   EXPECT_EQ((*all)[0].gas, "CO");
   EXPECT_EQ((*all)[0].mgrs, "");  // v5 column; the API computes it.
+  // v6: not acknowledged, so still active; its peak is its value.
+  EXPECT_EQ((*all)[0].state, "active");
+  EXPECT_EQ((*all)[0].condition, "level");
+  EXPECT_DOUBLE_EQ((*all)[0].peak_value, 40);
   // v5 indexes the old alarm's position (1, 2) for the box filter too.
   AlarmQuery q;
   q.box = AlarmQuery::Box{0.5, 1.5, 1.5, 2.5};

@@ -40,20 +40,17 @@ export class AlarmList {
     });
   }
 
-  // The alarm's acknowledgement changed (an alarm_ack frame or our own POST): redraw its cell.
+  // The alarm changed (an alarm_ack or alarm_update frame, or our own POST): redraw its row.
   update(alarm) {
     if (alarm.ackedBy) this._acking.delete(alarm.id);
     const tr = this.tbody.querySelector(`tr[data-alarm-id="${CSS.escape(alarm.id)}"]`);
     if (!tr) return; // not shown (yet): a later flush builds the row from the same object
     const hadFocus = tr.contains(document.activeElement);
-    tr.dataset.acked = alarm.ackedBy ? 'true' : 'false';
-    const cell = tr.querySelector('td.ack');
-    const fresh = this._ackCell(alarm);
-    if (cell) cell.replaceWith(fresh);
-    else tr.append(fresh);
+    const fresh = this._row(alarm, false);
+    tr.replaceWith(fresh);
     if (hadFocus) {
       const b = fresh.querySelector('button');
-      (b || tr).focus({ preventScroll: true });
+      (b || fresh).focus({ preventScroll: true });
     }
   }
 
@@ -122,6 +119,7 @@ export class AlarmList {
     tr.dataset.gas = a.gas;
     tr.dataset.stored = a.stored ? 'true' : 'false';
     tr.dataset.source = a.source;
+    tr.dataset.state = a.state || 'active';
     tr.className = `level-${LEVELS.includes(a.level) ? a.level.toLowerCase() : 'unknown'}${fresh ? ' fresh' : ''}`;
 
     // `time` is the robot's stamp corrected to the station clock; `robot_time` the stamp itself.
@@ -144,6 +142,22 @@ export class AlarmList {
         + 'and how much it measured. Station alarms carry no tag.';
       level.append(src);
     }
+    // Active until its gas has gone (A2, IDLH and TWA also wait for an acknowledgement).
+    const st = document.createElement('span');
+    st.className = a.state === 'cleared' ? 'state cleared' : 'state active';
+    st.textContent = a.state === 'cleared' ? 'cleared' : 'ACTIVE';
+    st.title = a.state === 'cleared'
+      ? `Over${a.clearedAt ? ` since ${a.clearedAt}` : ''}: the gas went back below its threshold`
+        + ' (and it was acknowledged, where that is needed)'
+      : 'The hazard is still present, or it needs an acknowledgement before it clears';
+    level.append(st);
+    if (a.condition && a.condition !== 'level') {
+      const c = document.createElement('span');
+      c.className = 'condition';
+      c.textContent = { o2_low: 'O₂ low', o2_high: 'O₂ high', twa: 'TWA 8 h', stel: 'STEL 15 min' }[a.condition]
+        || a.condition;
+      level.append(c);
+    }
     if (!a.stored) {
       const ns = document.createElement('span');
       ns.className = 'not-stored';
@@ -157,6 +171,14 @@ export class AlarmList {
     const v = document.createElement('div');
     v.textContent = fmtGas(a.value, a.unit);
     value.append(v);
+    if (a.peak !== null && a.peak !== undefined && a.peak !== a.value) {
+      const pk = document.createElement('div');
+      pk.className = 'sub peak';
+      pk.textContent = `peak ${fmtGas(a.peak, a.unit)}`;
+      pk.title = 'The most hazardous reading of this alarm so far'
+        + (a.peakX !== null ? `, at ${fmtMetres(a.peakX)}, ${fmtMetres(a.peakY)} m` : '');
+      value.append(pk);
+    }
     if (a.threshold !== null) {
       const below = this.isBelow(a);
       const lim = document.createElement('div');

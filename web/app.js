@@ -8,6 +8,7 @@ import { LiveConnection, liveUrl } from './connection.js';
 import { Store } from './store.js';
 import { TileLayer } from './tile_layer.js';
 import { MapView } from './map_view.js';
+import { GasLayer } from './gas_layer.js';
 import { RobotList } from './robot_list.js';
 import { AlarmList } from './alarm_list.js';
 import { GasChart } from './gas_chart.js';
@@ -35,9 +36,18 @@ let hadData = false;        // once true, a lost connection shows "last known da
 let status = { state: 'connecting', retryAt: 0, stale: false, silentMs: 0 };
 
 const mapCanvas = $('map');
-const map = new MapView(mapCanvas, {
+// Created before the map, which draws it; redraws go through `map`, set just below.
+let map = null;
+const gasLayer = new GasLayer({
+  select: $('gas-layer'),
+  fieldSelect: $('gas-field'),
+  legend: $('gas-legend'),
+  onChange: () => map && map.markDirty(),
+});
+map = new MapView(mapCanvas, {
   tiles,
   store,
+  gasLayer,
   cursorEl: $('cursor-pos'),
   onSelectRobot: (id) => selectRobot(id),
   onViewModeChange: (autoFit) => $('map-fit').setAttribute('aria-pressed', String(autoFit)),
@@ -148,6 +158,17 @@ function onFrame(m) {
       alarmList.push(a);
       dirty.alarms = true;
       dirty.stats = true; // "alarms total" must not wait for the next stats frame
+      map.markDirty();
+      break;
+    }
+    case 'alarm_update': {
+      const a = store.applyAlarmUpdate(m);
+      if (!a) {
+        counters.ignored++;
+        return;
+      }
+      alarmList.update(a);
+      dirty.alarms = true;
       map.markDirty();
       break;
     }

@@ -3,7 +3,8 @@
 // marked it dirty.
 
 import { LEVELS, MAP_BG, ROBOT_LOST, levelColour } from './theme.js';
-import { DASH, fmtDistance, isNum } from './format.js';
+import { DASH, fmtDistance, fmtMgrs, isNum } from './format.js';
+import { toMgrs } from './mgrs.js';
 import { siteToWgs84 } from './geo.js';
 import { isActive } from './commands.js';
 
@@ -20,8 +21,9 @@ const TARGET_R_PX = 9;
 export class MapView {
   // tiles: TileLayer; store: Store; onSelectRobot(id); onViewModeChange(autoFit);
   // onClick(x, y): a click (not a pan) at site x, y; returning true consumes it (no selection).
-  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, onClick, cursorEl }) {
+  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, onClick, cursorEl, gasLayer }) {
     this.canvas = canvas;
+    this.gasLayer = gasLayer || null;
     this.ctx = canvas.getContext('2d', { alpha: false });
     this.tiles = tiles;
     this.store = store;
@@ -167,14 +169,16 @@ export class MapView {
   _showCursor(sx, sy) {
     if (!this.cursorEl) return;
     if (sx === null) {
-      this.cursorEl.textContent = `x ${DASH} m   y ${DASH} m   lat ${DASH}   lon ${DASH}`;
+      this.cursorEl.textContent = `x ${DASH} m   y ${DASH} m   lat ${DASH}   lon ${DASH}   MGRS ${DASH}`;
       return;
     }
     const [x, y] = this.screenToWorld(sx, sy);
     const toGeo = this._geo();
     const g = toGeo ? toGeo(x, y) : null;
     const ll = g ? `lat ${g.lat.toFixed(6)}   lon ${g.lon.toFixed(6)}` : `lat ${DASH}   lon ${DASH}`;
-    this.cursorEl.textContent = `x ${x.toFixed(2)} m   y ${y.toFixed(2)} m   ${ll}`;
+    const grid = g ? toMgrs(g.lat, g.lon) : '';
+    this.cursorEl.textContent = `x ${x.toFixed(2)} m   y ${y.toFixed(2)} m   ${ll}`
+      + `   MGRS ${grid ? fmtMgrs(grid) : DASH}`;
   }
 
   // The converter for the current hello's site, rebuilt when a new hello replaces it.
@@ -275,8 +279,9 @@ export class MapView {
     ctx.fillRect(0, 0, this.canvas.width, this.canvas.height);
     this.tiles.draw(ctx, this.view, dpr);
 
-    // Vector layers in CSS pixels.
+    // Vector layers in CSS pixels; the gas map under them.
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    if (this.gasLayer) this.gasLayer.draw(ctx, (x, y) => this.worldToScreen(x, y));
     this._drawOrigin(ctx);
     const robots = this.store.sortedRobots();
     for (const r of robots) this._drawTrail(ctx, r);

@@ -103,6 +103,20 @@ function cleanAlarm(a) {
     // Only an explicit false (alarm frames) or id 0 (snapshot) means the write failed.
     stored: !unstored,
     ...cleanAck(a),
+    ...cleanLifecycle(a),
+  };
+}
+
+// An alarm's life: active until its gas has gone (and, for A2, IDLH and TWA, until an operator
+// acknowledged it); its peak so far.
+function cleanLifecycle(a) {
+  return {
+    state: a.state === 'cleared' ? 'cleared' : 'active',
+    condition: str(a.condition, 'level'),
+    peak: num(a.peak_value),
+    peakX: num(a.peak_x_m),
+    peakY: num(a.peak_y_m),
+    clearedAt: str(a.cleared_at),
   };
 }
 
@@ -366,6 +380,23 @@ export class Store {
     const ack = cleanAck(src);
     if (!ack.ackedBy) return null; // acknowledgements are never withdrawn
     Object.assign(a, ack);
+    return a;
+  }
+
+  // {"type":"alarm_update","alarm":ALARM}: a new peak, an escalation (which takes the
+  // acknowledgement back: a higher level is a new hazard), an acknowledgement or the clearing.
+  // Returns the store's alarm, or null when it is not held here.
+  applyAlarmUpdate(m) {
+    const src = m && m.alarm;
+    if (!src || typeof src !== 'object' || src.id === undefined || src.id === null) return null;
+    const a = this.alarms.find((x) => x.id === String(src.id));
+    if (!a) return null;
+    Object.assign(a, {
+      level: str(src.level, a.level).toUpperCase(),
+      threshold: num(src.threshold) ?? a.threshold,
+      ...cleanAck(src),
+      ...cleanLifecycle(src),
+    });
     return a;
   }
 

@@ -120,6 +120,7 @@ void GasAlarmStream::Step(AlarmCondition condition, bool present,
     event(AlarmEvent::Type::kRaised);
     return;
   }
+  if (!present && a->condition_present) a->gone_since_s = time_s;
   a->condition_present = present;
   if (present) {
     const bool worse =
@@ -140,7 +141,8 @@ void GasAlarmStream::Step(AlarmCondition condition, bool present,
     }
     return;
   }
-  if (!a->latched || a->acknowledged) {
+  if ((!a->latched || a->acknowledged) &&
+      time_s - a->gone_since_s >= exposure_.clear_after_s) {
     event(AlarmEvent::Type::kCleared);
     a.reset();
   }
@@ -226,7 +228,8 @@ Result<std::vector<AlarmEvent>> GasAlarmStream::Acknowledge(
   e.time_s = time_s;
   e.user = std::string(user);
   events.push_back(e);
-  if (!a->condition_present) {
+  if (!a->condition_present &&
+      time_s - a->gone_since_s >= exposure_.clear_after_s) {
     e.type = AlarmEvent::Type::kCleared;
     e.user.clear();
     events.push_back(e);

@@ -86,6 +86,7 @@ struct OpenAlarm {
   std::string acknowledged_by;
   double acknowledged_s = 0;
   bool condition_present = true;  // False once the value is back.
+  double gone_since_s = 0;        // When it went, if it has.
 };
 
 struct ExposureOptions {
@@ -93,6 +94,10 @@ struct ExposureOptions {
   double max_hold_s = 30;
   // TWA and STEL alarms clear below limit x (1 - this).
   double hysteresis_fraction = 0.05;
+  // An alarm clears only once its condition has been gone this long
+  // (readings at least this far apart in time all below): a value noisier
+  // than the hysteresis, flapping across a threshold, stays one alarm.
+  double clear_after_s = 5;
 };
 
 class GasAlarmStream {
@@ -110,8 +115,9 @@ class GasAlarmStream {
                                          double time_s);
 
   // An operator acknowledges the open alarm of 'condition'. Returns the
-  // events: kAcknowledged, and kCleared when a latched alarm's condition is
-  // already gone. Errors "not_found" (no open alarm of that condition) and
+  // events: kAcknowledged, and kCleared when a latched alarm's condition
+  // has been gone clear_after_s already (else the next reading clears it).
+  // Errors "not_found" (no open alarm of that condition) and
   // "already_acknowledged".
   Result<std::vector<AlarmEvent>> Acknowledge(AlarmCondition condition,
                                               std::string_view user,
@@ -124,6 +130,8 @@ class GasAlarmStream {
   double twa() const;
   double stel() const;
   AlarmLevel level() const { return tracker_.level(); }
+  bool has_reading() const { return has_reading_; }
+  double last_time_s() const { return last_time_s_; }
   const GasThresholds& thresholds() const { return tracker_.thresholds(); }
 
  private:

@@ -36,6 +36,10 @@ std::vector<std::string> Names(const std::vector<AlarmEvent>& events) {
 
 using Strings = std::vector<std::string>;
 
+// Clearing at once, so each test's sequence shows the lifecycle plainly;
+// the delay has its own test.
+constexpr ExposureOptions kAtOnce{.clear_after_s = 0};
+
 // Feeds 'values' one second apart at x = index; all the events.
 std::vector<AlarmEvent> Feed(GasAlarmStream* stream,
                              const std::vector<double>& values, double* t_s) {
@@ -51,7 +55,7 @@ std::vector<AlarmEvent> Feed(GasAlarmStream* stream,
 
 TEST(GasAlarmStreamTest,
      AnA1AlarmKeepsItsPeakAndClearsItselfPastTheHysteresis) {
-  GasAlarmStream ch4(Defaults("CH4"));  // A1 1.0, A2 1.5 %vol, 5 %.
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);  // A1 1.0, A2 1.5 %vol, 5 %.
   double t = 0;
   // 0.97 and 0.96 are within the hysteresis (clear below 0.95).
   const auto events = Feed(&ch4, {0.5, 1.0, 0.97, 1.2, 0.96, 0.94}, &t);
@@ -62,8 +66,30 @@ TEST(GasAlarmStreamTest,
   EXPECT_FALSE(ch4.open(AlarmCondition::kLevel).has_value());
 }
 
+// With the default delay an alarm clears only after its gas has been gone
+// 5 s: a sensor noisier than the hysteresis does not raise and clear in
+// turn, and a latched alarm acknowledged right after the gas went clears
+// with the next reading past the delay.
+TEST(GasAlarmStreamTest, AnAlarmClearsOnlyOnceTheGasHasBeenGoneAWhile) {
+  GasAlarmStream h2s(Defaults("H2S"));  // clear_after_s 5.
+  double t = 0;
+  std::vector<double> flapping;
+  for (int i = 0; i < 20; ++i) flapping.push_back(i % 2 ? 8.0 : 12.0);
+  EXPECT_EQ(Names(Feed(&h2s, flapping, &t)), (Strings{"raised A1"}));
+  // The last 8 ppm came at 19 s; at 20-23 s the gas has been gone < 5 s.
+  EXPECT_EQ(Names(Feed(&h2s, {1, 1, 1, 1}, &t)), Strings{});
+  EXPECT_EQ(Names(Feed(&h2s, {1}, &t)), (Strings{"cleared A1"}));  // 24 s.
+
+  EXPECT_EQ(Names(Feed(&h2s, {25, 1}, &t)), (Strings{"raised A2"}));
+  auto acked = h2s.Acknowledge(AlarmCondition::kLevel, "op", t);
+  ASSERT_TRUE(acked.has_value());
+  EXPECT_EQ(Names(*acked), (Strings{"acknowledged A2"}));
+  EXPECT_EQ(Names(Feed(&h2s, {1, 1, 1}, &t)), Strings{});
+  EXPECT_EQ(Names(Feed(&h2s, {1, 1}, &t)), (Strings{"cleared A2"}));
+}
+
 TEST(GasAlarmStreamTest, AValueHoveringAtTheThresholdRaisesOneAlarm) {
-  GasAlarmStream ch4(Defaults("CH4"));
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
   std::vector<double> values;
   for (int i = 0; i < 100; ++i) values.push_back(i % 2 ? 1.01 : 0.99);
   double t = 0;
@@ -74,7 +100,7 @@ TEST(GasAlarmStreamTest, AValueHoveringAtTheThresholdRaisesOneAlarm) {
 }
 
 TEST(GasAlarmStreamTest, AnA2AlarmIsLatchedUntilAcknowledgedAndBack) {
-  GasAlarmStream ch4(Defaults("CH4"));
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
   double t = 0;
   EXPECT_EQ(Names(Feed(&ch4, {1.6, 0.5, 0.2}, &t)), (Strings{"raised A2"}));
   const auto& open = ch4.open(AlarmCondition::kLevel);
@@ -95,7 +121,7 @@ TEST(GasAlarmStreamTest, AnA2AlarmIsLatchedUntilAcknowledgedAndBack) {
 }
 
 TEST(GasAlarmStreamTest, AnEscalationNeedsANewAcknowledgement) {
-  GasAlarmStream ch4(Defaults("CH4"));
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
   double t = 0;
   EXPECT_EQ(Names(Feed(&ch4, {1.1}, &t)), (Strings{"raised A1"}));
   ASSERT_TRUE(ch4.Acknowledge(AlarmCondition::kLevel, "op", t).has_value());
@@ -110,7 +136,7 @@ TEST(GasAlarmStreamTest, AnEscalationNeedsANewAcknowledgement) {
 }
 
 TEST(GasAlarmStreamTest, IdlhIsTheTopLevel) {
-  GasAlarmStream h2s(Defaults("H2S"));  // 10 / 20 / IDLH 100 ppm.
+  GasAlarmStream h2s(Defaults("H2S"), kAtOnce);  // 10 / 20 / IDLH 100 ppm.
   double t = 0;
   const auto events = Feed(&h2s, {5, 15, 120, 30}, &t);
   EXPECT_EQ(Names(events), (Strings{"raised A1", "escalated IDLH"}));
@@ -119,7 +145,8 @@ TEST(GasAlarmStreamTest, IdlhIsTheTopLevel) {
 }
 
 TEST(GasAlarmStreamTest, OxygenDeficiencyAndEnrichmentAreTwoAlarms) {
-  GasAlarmStream o2(Defaults("O2"));  // A1 below 19.5, A2 above 23.5, 1 %.
+  GasAlarmStream o2(Defaults("O2"),
+                    kAtOnce);  // A1 below 19.5, A2 above 23.5, 1 %.
   double t = 0;
   auto events = Feed(&o2, {20.9, 19.0, 18.5, 19.6, 19.8}, &t);
   EXPECT_EQ(Names(events),
@@ -136,7 +163,7 @@ TEST(GasAlarmStreamTest, OxygenDeficiencyAndEnrichmentAreTwoAlarms) {
 // TWA: the OSHA sum of concentration x time over 8 h, divided by 8 h.
 TEST(GasAlarmStreamTest, TwaIsTheEightHourSumOverEightHours) {
   GasThresholds t = Defaults("H2S");  // TWA 10 ppm.
-  GasAlarmStream h2s(t);
+  GasAlarmStream h2s(t, kAtOnce);
   // 12 ppm every 10 s: the TWA grows by 12 ppm x t / 8 h and reaches 10 ppm
   // after 6 h 40 min.
   std::optional<double> raised_s;
@@ -170,7 +197,7 @@ TEST(GasAlarmStreamTest, TwaIsTheEightHourSumOverEightHours) {
 }
 
 TEST(GasAlarmStreamTest, StelIsTheLastFifteenMinutesAndClearsItself) {
-  GasAlarmStream h2s(Defaults("H2S"));  // STEL 15 ppm.
+  GasAlarmStream h2s(Defaults("H2S"), kAtOnce);  // STEL 15 ppm.
   std::optional<double> raised_s, cleared_s;
   double time_s = 0;
   auto feed = [&](double value, double until_s) {
@@ -200,7 +227,7 @@ TEST(GasAlarmStreamTest, StelIsTheLastFifteenMinutesAndClearsItself) {
 }
 
 TEST(GasAlarmStreamTest, AGapInTheReadingsCountsAsNoExposure) {
-  GasAlarmStream h2s(Defaults("H2S"));
+  GasAlarmStream h2s(Defaults("H2S"), kAtOnce);
   ASSERT_TRUE(h2s.Update(100, {0, 0, 0}, 0).has_value());
   ASSERT_TRUE(h2s.Update(0, {0, 0, 0}, 3600).has_value());
   // The 100 ppm held for the 30 s max_hold_s, no longer.
@@ -208,7 +235,7 @@ TEST(GasAlarmStreamTest, AGapInTheReadingsCountsAsNoExposure) {
 }
 
 TEST(GasAlarmStreamTest, BadReadingsAreRefusedAndChangeNothing) {
-  GasAlarmStream ch4(Defaults("CH4"));
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
   ASSERT_TRUE(ch4.Update(1.2, {0, 0, 0}, 10).has_value());
   EXPECT_EQ(ch4.Update(std::nan(""), {0, 0, 0}, 11).error().code, "bad_value");
   EXPECT_EQ(ch4.Update(-0.1, {0, 0, 0}, 11).error().code, "bad_value");
@@ -221,7 +248,7 @@ TEST(GasAlarmStreamTest, BadReadingsAreRefusedAndChangeNothing) {
 }
 
 TEST(GasAlarmStreamTest, AcknowledgingNothingOrTwiceIsAnError) {
-  GasAlarmStream ch4(Defaults("CH4"));
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
   EXPECT_EQ(ch4.Acknowledge(AlarmCondition::kLevel, "op", 0).error().code,
             "not_found");
   ASSERT_TRUE(ch4.Update(2.0, {0, 0, 0}, 0).has_value());

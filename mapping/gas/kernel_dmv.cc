@@ -502,7 +502,7 @@ std::vector<GasHotSpot> FindHotSpots(const GasMapRaster& raster,
     for (int col = 0; col < w; ++col) {
       const std::size_t k = static_cast<std::size_t>(row) * w + col;
       if (!usable(k) || raster.confidence[k] < min_confidence ||
-          !(v[k] > background)) {
+          !(v[k] > background) || v[k] < options.min_value) {
         continue;
       }
       bool peak = true;

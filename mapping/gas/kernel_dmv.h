@@ -28,6 +28,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <unordered_map>
 #include <vector>
@@ -220,6 +221,9 @@ struct HotSpotOptions {
   double min_relative_excess = 0.2;
   // With support readings: how far from one of them a peak may lie.
   double max_support_distance_m = 1.0;
+  // A peak must reach this (the field's unit): the station asks half the
+  // gas's A1 level, so noise on a clean background is nobody's source.
+  double min_value = -std::numeric_limits<double>::infinity();
 };
 
 // Suspected sources: local maxima of the mean or the variance field (a cell

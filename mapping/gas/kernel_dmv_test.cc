@@ -422,6 +422,9 @@ TEST(KernelDmvTest, ALowBumpIsNotASecondSource) {
   const auto weak = FindHotSpots(map_with(15), {.max_count = 5});
   ASSERT_EQ(weak.size(), 1u);
   EXPECT_NEAR(weak[0].x_m, 4, 0.3);
+  // An absolute floor: a strong source's peak, about 80 ppm, is under 100.
+  EXPECT_TRUE(
+      FindHotSpots(map_with(50), {.max_count = 5, .min_value = 100}).empty());
   // With the rule off, the weak bump is reported as well.
   const auto all =
       FindHotSpots(map_with(15), {.max_count = 5, .min_relative_excess = 0});

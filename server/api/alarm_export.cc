@@ -36,6 +36,10 @@ std::string AckedTime(const storage::AlarmRecord& a) {
   return a.acked_by.empty() ? "" : FormatIso8601(a.acked);
 }
 
+std::string ClearedTime(const storage::AlarmRecord& a) {
+  return a.state == "cleared" ? FormatIso8601(a.cleared) : "";
+}
+
 std::string XmlEscape(std::string_view s) {
   std::string out;
   out.reserve(s.size());
@@ -93,7 +97,8 @@ class CsvWriter : public AlarmExportWriter {
   void Begin() override {
     out_ << "alarm_id,time_utc,received_utc,robot,source,sensor_id,gas,value,"
             "unit,level,threshold,local_x_m,local_y_m,local_z_m,lat_deg,"
-            "lon_deg,alt_m,mgrs,acknowledged_by,acknowledged_utc\r\n";
+            "lon_deg,alt_m,mgrs,acknowledged_by,acknowledged_utc,condition,"
+            "state,peak_value,peak_local_x_m,peak_local_y_m,cleared_utc\r\n";
   }
   void Write(const storage::AlarmRecord& a) override {
     out_ << a.id << ',' << FormatIso8601(a.time) << ','
@@ -104,7 +109,10 @@ class CsvWriter : public AlarmExportWriter {
          << Number(a.x_m) << ',' << Number(a.y_m) << ',' << Number(a.z_m) << ','
          << Degrees(a.lat_deg) << ',' << Degrees(a.lon_deg) << ','
          << Number(a.alt_m) << ',' << CsvField(Mgrs(a)) << ','
-         << CsvField(a.acked_by) << ',' << AckedTime(a) << "\r\n";
+         << CsvField(a.acked_by) << ',' << AckedTime(a) << ','
+         << CsvField(a.condition) << ',' << CsvField(a.state) << ','
+         << Number(a.peak_value) << ',' << Number(a.peak_x_m) << ','
+         << Number(a.peak_y_m) << ',' << ClearedTime(a) << "\r\n";
   }
   void End() override {}
 
@@ -113,25 +121,31 @@ class CsvWriter : public AlarmExportWriter {
 };
 
 Json Properties(const storage::AlarmRecord& a) {
-  return {{"alarm_id", a.id},
-          {"time", FormatIso8601(a.time)},
-          {"received", FormatIso8601(a.received)},
-          {"robot", a.robot},
-          {"source", a.source},
-          {"sensor_id", a.sensor_id},
-          {"gas", a.gas},
-          {"value", a.value},
-          {"unit", a.unit},
-          {"level", a.level},
-          {"threshold", a.threshold},
-          {"local_x_m", a.x_m},
-          {"local_y_m", a.y_m},
-          {"local_z_m", a.z_m},
-          {"mgrs", Mgrs(a)},
-          {"acknowledged_by",
-           a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
-          {"acknowledged",
-           a.acked_by.empty() ? Json(nullptr) : Json(AckedTime(a))}};
+  return {
+      {"alarm_id", a.id},
+      {"time", FormatIso8601(a.time)},
+      {"received", FormatIso8601(a.received)},
+      {"robot", a.robot},
+      {"source", a.source},
+      {"sensor_id", a.sensor_id},
+      {"gas", a.gas},
+      {"value", a.value},
+      {"unit", a.unit},
+      {"level", a.level},
+      {"threshold", a.threshold},
+      {"local_x_m", a.x_m},
+      {"local_y_m", a.y_m},
+      {"local_z_m", a.z_m},
+      {"mgrs", Mgrs(a)},
+      {"acknowledged_by",
+       a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
+      {"acknowledged", a.acked_by.empty() ? Json(nullptr) : Json(AckedTime(a))},
+      {"condition", a.condition},
+      {"state", a.state},
+      {"peak_value", a.peak_value},
+      {"peak_local_x_m", a.peak_x_m},
+      {"peak_local_y_m", a.peak_y_m},
+      {"cleared", a.state == "cleared" ? Json(ClearedTime(a)) : Json(nullptr)}};
 }
 
 class GeoJsonWriter : public AlarmExportWriter {
@@ -253,14 +267,16 @@ class CapWriter : public AlarmExportWriter {
     const char* severity = a.level == "IDLH"
                                ? "Extreme"
                                : (a.level == "A2" ? "Severe" : "Moderate");
+    const bool over = a.state == "cleared";
     out_ << "  <info>\n    <language>en-US</language>\n"
             "    <category>Safety</category>\n";
     if (Toxic(a.gas)) out_ << "    <category>CBRNE</category>\n";
     out_ << "    <event>" << XmlEscape(a.gas + " " + a.level + " gas alarm")
          << "</event>\n"
-         << "    <responseType>" << (high ? "Evacuate" : "Monitor")
+         << "    <responseType>"
+         << (over ? "AllClear" : (high ? "Evacuate" : "Monitor"))
          << "</responseType>\n"
-         << "    <urgency>Immediate</urgency>\n"
+         << "    <urgency>" << (over ? "Past" : "Immediate") << "</urgency>\n"
          << "    <severity>" << severity << "</severity>\n"
          << "    <certainty>Observed</certainty>\n"
          << "    <onset>" << CapTime(a.time) << "</onset>\n"
@@ -272,7 +288,7 @@ class CapWriter : public AlarmExportWriter {
          << "</headline>\n"
          << "    <description>" << XmlEscape(KmlWriter::Description(a))
          << "</description>\n";
-    if (high) {
+    if (high && !over) {
       out_ << "    <instruction>Do not enter without breathing apparatus; "
               "leave the area upwind</instruction>\n";
     }
@@ -290,6 +306,9 @@ class CapWriter : public AlarmExportWriter {
         {"siteX_m", Number(a.x_m)},
         {"siteY_m", Number(a.y_m)},
         {"acknowledgedBy", a.acked_by},
+        {"alarmState", a.state},
+        {"peakValue", Number(a.peak_value)},
+        {"clearedAt", ClearedTime(a)},
     };
     for (const auto& [name, value] : params) {
       if (value.empty()) continue;

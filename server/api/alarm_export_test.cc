@@ -51,6 +51,9 @@ std::vector<storage::AlarmRecord> Sample() {
   alarms[1].robot = "ugv, \"north\" <b>&";
   alarms[2].acked_by = "=HYPERLINK(\"x\")";
   alarms[2].acked = FromUnixSeconds(1797052100);
+  alarms[2].state = "cleared";
+  alarms[2].cleared = FromUnixSeconds(1797052160);
+  alarms[2].peak_value = 1450;
   return alarms;
 }
 
@@ -108,7 +111,7 @@ TEST(AlarmExportTest, CsvReadsBackRowByRow) {
   const auto rows = ReadCsv(Export(ExportFormat::kCsv, Sample()));
   ASSERT_EQ(rows.size(), 4u);
   const auto& header = rows[0];
-  ASSERT_EQ(header.size(), 20u);
+  ASSERT_EQ(header.size(), 26u);
   EXPECT_EQ(header[0], "alarm_id");
   EXPECT_EQ(header[1], "time_utc");
   for (const auto& row : rows) EXPECT_EQ(row.size(), header.size());
@@ -129,6 +132,11 @@ TEST(AlarmExportTest, CsvReadsBackRowByRow) {
   // A formula is defused with a leading quote mark.
   EXPECT_EQ(rows[3][column("acknowledged_by")], "'=HYPERLINK(\"x\")");
   EXPECT_EQ(rows[3][column("acknowledged_utc")], "2026-12-12T05:08:20.000Z");
+  EXPECT_EQ(rows[3][column("state")], "cleared");
+  EXPECT_EQ(rows[3][column("peak_value")], "1450");
+  EXPECT_EQ(rows[3][column("cleared_utc")], "2026-12-12T05:09:20.000Z");
+  EXPECT_EQ(rows[1][column("state")], "active");
+  EXPECT_EQ(rows[1][column("cleared_utc")], "");
 }
 
 TEST(AlarmExportTest, GeoJsonIsAFeatureCollectionOfLonLatPoints) {
@@ -218,6 +226,10 @@ TEST_F(XmlExportTest, CapIsValidAgainstTheCap12Schema) {
   EXPECT_NE(text.find("<sent>2026-12-12T05:10:00-00:00</sent>"),
             std::string::npos);
   EXPECT_NE(text.find("<severity>Extreme</severity>"), std::string::npos);
+  // The cleared IDLH alarm: over, all clear.
+  EXPECT_NE(text.find("<responseType>AllClear</responseType>"),
+            std::string::npos);
+  EXPECT_NE(text.find("<urgency>Past</urgency>"), std::string::npos);
   EXPECT_NE(text.find("<circle>50.9296223,13.3400456 0.01</circle>"),
             std::string::npos);
   // The schema check can fail: without <scope> the same alert is refused.

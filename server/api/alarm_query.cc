@@ -130,10 +130,14 @@ Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query,
       }
       q.source = v;
     } else if (key == "state") {
-      if (v != "acknowledged" && v != "unacknowledged") {
-        return Bad(key, "must be acknowledged or unacknowledged");
+      if (v == "active" || v == "cleared") {
+        q.state = v;
+      } else if (v == "acknowledged" || v == "unacknowledged") {
+        q.acknowledged = v == "acknowledged";
+      } else {
+        return Bad(key,
+                   "must be active, cleared, acknowledged or unacknowledged");
       }
-      q.acknowledged = v == "acknowledged";
     } else if (key == "bbox") {
       double c[4];
       const char* p = v.c_str();

@@ -5,7 +5,7 @@
 //   limit=1..1000 (50)   offset=N (0)
 //   from=, to=           ISO 8601 UTC, "2026-12-20T08:00:00Z" (to exclusive)
 //   gas=H2S  level=A1|A2|IDLH  robot=ugv1  source=station|robot
-//   state=acknowledged|unacknowledged
+//   state=active|cleared|acknowledged|unacknowledged
 //   bbox=min_x,min_y,max_x,max_y   site frame, metres
 // Values are percent-decoded ("%3A" for ':').
 #ifndef CANARY_SERVER_API_ALARM_QUERY_H_

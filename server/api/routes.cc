@@ -24,6 +24,8 @@ constexpr ApiRoute kApiRoutes[] = {
      "alarm history"},
     {RouteId::kAlarmsExport, verb::get, "/api/alarms/export", Access::kViewer,
      "the alarm history as CSV, GeoJSON, KML or CAP 1.2 (same filters)"},
+    {RouteId::kAlarm, verb::get, "/api/alarms/{}", Access::kViewer,
+     "one alarm with the steps of its life"},
     {RouteId::kAlarmCap, verb::get, "/api/alarms/{}/cap", Access::kViewer,
      "one alarm as a CAP 1.2 alert"},
     {RouteId::kAcknowledgeAlarm, verb::post, "/api/alarms/{}/ack",
@@ -45,6 +47,11 @@ constexpr ApiRoute kApiRoutes[] = {
      Access::kViewer, "the map_server YAML for occupancy.pgm"},
     {RouteId::kTrajectoryTum, verb::get, "/api/robots/{}/trajectory.tum",
      Access::kViewer, "a robot's SLAM trajectory in the TUM text format"},
+    {RouteId::kGasMaps, verb::get, "/api/gasmaps", Access::kViewer,
+     "the gases mapped so far"},
+    {RouteId::kGasMap, verb::get, "/api/gasmaps/{}", Access::kViewer,
+     "one gas's distribution map (mean, variance, confidence) and its "
+     "suspected sources"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

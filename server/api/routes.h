@@ -28,6 +28,7 @@ enum class RouteId {
   kProvisionRobot,
   kAlarms,
   kAlarmsExport,
+  kAlarm,
   kAlarmCap,
   kAcknowledgeAlarm,
   kCommands,
@@ -39,6 +40,8 @@ enum class RouteId {
   kOccupancyPgm,
   kOccupancyYaml,
   kTrajectoryTum,
+  kGasMaps,
+  kGasMap,
 };
 
 struct ApiRoute {

@@ -21,6 +21,14 @@ TEST(RoutesTest, MatchesPathsWithParameters) {
   m = MatchRoute(verb::post, "/api/robots");
   ASSERT_TRUE(m.route);
   EXPECT_EQ(m.route->id, RouteId::kProvisionRobot);
+  // The fixed path wins over the pattern it also fits.
+  m = MatchRoute(verb::get, "/api/alarms/export");
+  ASSERT_TRUE(m.route);
+  EXPECT_EQ(m.route->id, RouteId::kAlarmsExport);
+  m = MatchRoute(verb::get, "/api/alarms/12");
+  ASSERT_TRUE(m.route);
+  EXPECT_EQ(m.route->id, RouteId::kAlarm);
+  EXPECT_EQ(m.params[0], "12");
 }
 
 TEST(RoutesTest, UnknownPathsAndWrongMethodsAreTold) {

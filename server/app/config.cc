@@ -59,7 +59,7 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   }
   if (auto s = CheckKeys(root,
                          {"listen", "db", "web", "site", "grid", "slam",
-                          "thresholds", "compass_gain"},
+                          "thresholds", "compass_gain", "gas_map"},
                          "");
       !s) {
     return s;
@@ -174,6 +174,42 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       if (key == "angular_update_rad")
         config->slam.slam.angular_update_rad = *v;
     }
+  }
+  if (root.contains("gas_map")) {
+    const Json& gm = root["gas_map"];
+    if (!gm.is_object())
+      return MakeError("bad_config", "gas_map must be an object");
+    if (auto s = CheckKeys(
+            gm, {"kernel_width_m", "cell_size_m", "recency_decay_per_s"},
+            "gas_map.");
+        !s) {
+      return s;
+    }
+    mapping::KernelDmvOptions k = config->gas_maps.kernel;
+    struct Range {
+      const char* key;
+      double min, max;
+      double* field;
+    };
+    for (const Range& r :
+         {Range{"kernel_width_m", 0.05, 50, &k.kernel_width_m},
+          Range{"cell_size_m", 0.01, 10, &k.cell_size_m},
+          Range{"recency_decay_per_s", 0, 1, &k.recency_decay_per_s}}) {
+      if (!gm.contains(r.key)) continue;
+      auto v = NumberField(gm, r.key, "gas_map");
+      if (!v) return Unexpected{v.error()};
+      if (*v < r.min || *v > r.max) {
+        std::ostringstream m;
+        m << "gas_map." << r.key << " must be " << r.min << ".." << r.max;
+        return MakeError("bad_config", m.str());
+      }
+      *r.field = *v;
+    }
+    // The same checks the map makes, now rather than at the first reading.
+    if (auto map = mapping::KernelDmvMap::Create(k); !map) {
+      return MakeError("bad_config", "gas_map: " + map.error().message);
+    }
+    config->gas_maps.kernel = k;
   }
   if (root.contains("thresholds")) {
     const Json& th = root["thresholds"];

@@ -13,6 +13,7 @@
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
+#include "server/app/gas_maps.h"
 #include "server/app/slam_worker.h"
 
 namespace canary::server {
@@ -35,6 +36,8 @@ struct StationConfig {
   // go into the map at their odometry poses.
   bool slam_enabled = true;
   SlamWorkerOptions slam;
+  // The site's gas distribution maps (Kernel DM+V).
+  GasMapsOptions gas_maps;
   mapping::OdometryCompassFusionOptions pose_fusion;
   int network_threads = 1;
   bool verbose = false;

@@ -116,6 +116,25 @@ TEST(ConfigTest, JsonErrorsAreSpecific) {
   EXPECT_FALSE(ApplyConfigJson("not json", &c).has_value());
 }
 
+TEST(ConfigTest, GasMapOptionsAreCheckedAndApplied) {
+  StationConfig c;
+  EXPECT_DOUBLE_EQ(c.gas_maps.kernel.kernel_width_m, 1.0);
+  ASSERT_TRUE(ApplyConfigJson(
+                  R"({"gas_map":{"kernel_width_m":2,"cell_size_m":0.5}})", &c)
+                  .has_value());
+  EXPECT_DOUBLE_EQ(c.gas_maps.kernel.kernel_width_m, 2.0);
+  EXPECT_DOUBLE_EQ(c.gas_maps.kernel.cell_size_m, 0.5);
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"gas_map":{"kernel_width_m":0}})", &c).has_value());
+  EXPECT_FALSE(ApplyConfigJson(R"({"gas_map":{"sigma":1}})", &c).has_value());
+  // A kernel that would touch millions of cells per reading.
+  auto huge = ApplyConfigJson(
+      R"({"gas_map":{"kernel_width_m":40,"cell_size_m":0.01}})", &c);
+  ASSERT_FALSE(huge.has_value());
+  EXPECT_NE(huge.error().message.find("gas_map"), std::string::npos);
+  EXPECT_DOUBLE_EQ(c.gas_maps.kernel.kernel_width_m, 2.0);  // Unchanged.
+}
+
 TEST(ConfigTest, SlamIsOnByDefaultAndConfigurable) {
   StationConfig c;
   EXPECT_TRUE(c.slam_enabled);

@@ -42,7 +42,6 @@ constexpr double kTrailRedrawM = 0.05;
 constexpr auto kOdometryHistory = std::chrono::seconds(10);
 constexpr std::size_t kTilesPerFrame = 32;
 constexpr auto kHelloTimeout = std::chrono::seconds(10);
-constexpr auto kRealarmHoldoff = std::chrono::seconds(30);
 constexpr std::size_t kMaxGasesPerRobot = 16;
 constexpr std::size_t kMaxGasSensorsPerRobot = 32;
 constexpr std::size_t kMaxOdometryHistory = 1000;
@@ -198,7 +197,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       stats_timer_(pipeline_),
       store_(std::move(store)),
       grid_(config_.grid),
-      odometry_map_(config_.grid) {
+      odometry_map_(config_.grid),
+      gas_maps_(config_.gas_maps) {
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -705,8 +705,8 @@ std::optional<Error> Station::Implausible(
         robot.view.gas.size() >= kMaxGasesPerRobot) {
       return Error{"too_many_gases", "a robot may report at most 16 gases"};
     }
-    if (!robot.trackers.contains(gas->sensor_id + "/" + gas->gas) &&
-        robot.trackers.size() >= kMaxGasSensorsPerRobot) {
+    if (!robot.alarm_streams.contains(gas->sensor_id + "/" + gas->gas) &&
+        robot.alarm_streams.size() >= kMaxGasSensorsPerRobot) {
       return Error{"too_many_sensors",
                    "a robot may report at most 32 gas sensor channels"};
     }
@@ -1096,9 +1096,28 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"y_m", std::round(where.y_m * 1000) / 1000}};
   Broadcast(Dump(frame), false);
 
-  const mapping::GasThresholds* thresholds = nullptr;
-  for (const auto& t : config_.thresholds) {
-    if (t.gas == reading.gas) thresholds = &t;
+  const mapping::GasThresholds* thresholds = ThresholdsFor(reading.gas);
+  // Into the site's map of this gas, in the thresholds' unit where the
+  // station has thresholds (robots may report one gas in different units).
+  {
+    std::string unit = reading.unit;
+    double value = reading.value;
+    if (thresholds != nullptr) {
+      if (auto v = mapping::ConvertGasConcentration(
+              reading.gas, reading.value, reading.unit, thresholds->unit)) {
+        unit = thresholds->unit;
+        value = *v;
+      }
+    }
+    auto added = gas_maps_.Add(reading.gas, unit, where.x_m, where.y_m, value,
+                               ToUnixSeconds(StationTime(robot, env.stamp)));
+    if (added) {
+      counters_.gas_map_readings++;
+    } else {
+      counters_.gas_map_rejected++;
+      CANARY_LOG(Debug) << "gas map refused a reading of robot "
+                        << robot.view.id << ": " << added.error().message;
+    }
   }
   if (thresholds == nullptr) return;  // No alarm rule for this gas.
   auto value = mapping::ConvertGasConcentration(reading.gas, reading.value,
@@ -1114,77 +1133,217 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     return;
   }
   const std::string key = reading.sensor_id + "/" + reading.gas;
-  auto tracker = robot.trackers.find(key);
-  if (tracker == robot.trackers.end()) {
-    tracker = robot.trackers.emplace(key, mapping::GasAlarmTracker(*thresholds))
-                  .first;
+  auto stream = robot.alarm_streams.find(key);
+  if (stream == robot.alarm_streams.end()) {
+    stream =
+        robot.alarm_streams.emplace(key, mapping::GasAlarmStream(*thresholds))
+            .first;
   }
-  const auto transition = tracker->second.Update(*value);
-  if (transition && transition->raised) {
-    // A value flapping across a threshold is one hazard, not a storm of
-    // alarms: the same level on the same sensor re-raises only after a pause.
-    auto& last =
-        robot.last_raise[key + "/" +
-                         std::string(mapping::AlarmLevelName(transition->to))];
-    if (last != Time{} && env.stamp >= last &&
-        env.stamp - last < kRealarmHoldoff) {
-      counters_.alarms_suppressed++;
-      return;
-    }
-    last = env.stamp;
-    RaiseAlarm(robot, env, reading, tracker->second.thresholds(), *transition,
-               where, received);
-  } else if (transition) {
-    CANARY_LOG(Info) << "robot " << robot.view.id << ": " << reading.gas
-                     << " back to " << mapping::AlarmLevelName(transition->to)
-                     << " (" << reading.value << " " << reading.unit << ")";
+  // The engine's clock is the station's: the robot's stamp corrected by its
+  // offset, kept in order (the offset estimate moves) so no reading is
+  // refused for it.
+  double t_s = ToUnixSeconds(StationTime(robot, env.stamp));
+  if (stream->second.has_reading()) {
+    t_s = std::max(t_s, stream->second.last_time_s());
+  }
+  auto events =
+      stream->second.Update(*value, {where.x_m, where.y_m, where.z_m}, t_s);
+  if (!events) {
+    CANARY_LOG(Warning) << "robot " << robot.view.id << ": " << reading.gas
+                        << " not judged: " << events.error().message;
+    return;
+  }
+  for (const auto& e : *events) {
+    ApplyAlarmEvent(robot, env, reading, stream->second.thresholds(), e,
+                    received);
   }
 }
 
-void Station::RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
-                         const robot_link::GasReading& reading,
-                         const mapping::GasThresholds& thresholds,
-                         const mapping::AlarmTransition& tr, const Pose3& where,
-                         Time received) {
+void Station::ApplyAlarmEvent(RobotState& robot,
+                              const robot_link::Envelope& env,
+                              const robot_link::GasReading& reading,
+                              const mapping::GasThresholds& thresholds,
+                              const mapping::AlarmEvent& e, Time received) {
+  using Type = mapping::AlarmEvent::Type;
+  const std::string condition(mapping::AlarmConditionName(e.condition));
+  const std::string key =
+      reading.sensor_id + "/" + reading.gas + "/" + condition;
+  // Values and thresholds go out in the reading's own unit.
+  auto in_reading_unit = [&](double v) {
+    auto c = mapping::ConvertGasConcentration(reading.gas, v, thresholds.unit,
+                                              reading.unit);
+    return c ? *c : v;
+  };
+  const Time at = FromUnixSeconds(e.time_s);
+  const std::string level(mapping::AlarmLevelName(e.level));
+
+  if (e.type == Type::kRaised) {
+    storage::AlarmRecord a;
+    // A station restarted while this alarm was open: it goes on.
+    auto open = store_.FindActiveAlarm(robot.view.id, reading.sensor_id,
+                                       reading.gas, condition);
+    if (open && open->has_value() && (*open)->source == "station") {
+      a = **open;
+      robot.open_alarms[key] = a.id;
+      const auto rank = [](const std::string& l) {
+        const auto p = mapping::ParseAlarmLevel(l);
+        return p ? static_cast<int>(*p) : 0;
+      };
+      if (rank(level) > rank(a.level)) {
+        a.level = level;
+        a.threshold = in_reading_unit(e.threshold);
+        a.acked_by.clear();
+        RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value),
+                        e.where.x_m, e.where.y_m, "");
+      }
+      CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
+                       << ") goes on after the restart";
+      return;
+    }
+    a = NewAlarm(robot, env, received, reading.sensor_id, reading.gas);
+    a.value = in_reading_unit(e.value);
+    a.unit = reading.unit;
+    a.level = level;
+    a.threshold = in_reading_unit(e.threshold);
+    a.condition = condition;
+    a.x_m = e.where.x_m;
+    a.y_m = e.where.y_m;
+    a.z_m = e.where.z_m;
+    const auto geo = frame_.ToGeodetic(a.x_m, a.y_m, a.z_m);
+    a.lat_deg = geo.lat_deg;
+    a.lon_deg = geo.lon_deg;
+    a.alt_m = geo.alt_m;
+    a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
+    a.peak_value = a.value;
+    a.peak_x_m = a.x_m;
+    a.peak_y_m = a.y_m;
+    a.peak_z_m = a.z_m;
+    a.peak_time = a.time;
+    auto id = CommitAlarm(a);
+    if (!id) {
+      // Raised by a reading resent after a restart: the stored alarm.
+      auto stored = store_.FindAlarmOfReading(robot.view.id, robot.boot_id,
+                                              env.seq, condition);
+      id = stored && stored->has_value() ? (*stored)->id : 0;
+    } else if (*id > 0) {
+      a.id = *id;
+      StoreRaisedStep(a);
+    }
+    robot.open_alarms[key] = *id;
+    return;
+  }
+
+  const auto open = robot.open_alarms.find(key);
+  if (open == robot.open_alarms.end() || open->second == 0) {
+    // Not in the database (it refused the raise); the dashboard has it
+    // from the raise, the retry stores it as raised.
+    if (e.type == Type::kCleared && open != robot.open_alarms.end()) {
+      robot.open_alarms.erase(open);
+    }
+    return;
+  }
+  auto stored = store_.FindAlarm(open->second);
+  if (!stored || !stored->has_value()) {
+    if (!stored) StorageFailed(stored.error().message);
+    return;
+  }
+  storage::AlarmRecord a = **stored;
+  // The engine's view of it (gone once it cleared; the row has its peak).
+  const auto& now =
+      robot.alarm_streams.at(reading.sensor_id + "/" + reading.gas)
+          .open(e.condition);
+  if (now) {
+    a.peak_value = in_reading_unit(now->peak_value);
+    a.peak_x_m = now->peak_where.x_m;
+    a.peak_y_m = now->peak_where.y_m;
+    a.peak_z_m = now->peak_where.z_m;
+    a.peak_time = FromUnixSeconds(now->peak_s);
+  }
+  switch (e.type) {
+    case Type::kEscalated:
+      a.level = level;
+      a.threshold = in_reading_unit(e.threshold);
+      a.acked_by.clear();  // A higher level is a new hazard to acknowledge.
+      CANARY_LOG(Warning) << "ALARM " << a.id << " ESCALATED to " << a.level
+                          << " " << a.gas << " " << in_reading_unit(e.value)
+                          << " " << a.unit << " robot " << a.robot;
+      RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where.x_m,
+                      e.where.y_m, "");
+      break;
+    case Type::kPeak:
+      // The peak lives in the alarm's row, not as a step of its history.
+      RecordAlarmStep(a, "", at, 0, 0, 0, "");
+      break;
+    case Type::kCleared:
+      a.state = "cleared";
+      a.cleared = at;
+      counters_.alarms_cleared++;
+      CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
+                       << ") cleared";
+      RecordAlarmStep(a, "cleared", at, in_reading_unit(e.value), e.where.x_m,
+                      e.where.y_m, "");
+      robot.open_alarms.erase(open);
+      break;
+    case Type::kAcknowledged:  // Through AcknowledgeAlarm, not readings.
+    case Type::kRaised:
+      break;
+  }
+}
+
+storage::AlarmRecord Station::NewAlarm(const RobotState& robot,
+                                       const robot_link::Envelope& env,
+                                       Time received,
+                                       const std::string& sensor_id,
+                                       const std::string& gas) const {
   storage::AlarmRecord a;
   a.time = StationTime(robot, env.stamp);
   a.robot_time = env.stamp;
   a.received = received;
   a.robot = robot.view.id;
-  a.sensor_id = reading.sensor_id;
+  a.sensor_id = sensor_id;
   a.seq = env.seq;
   a.boot_id = robot.boot_id;
-  a.gas = reading.gas;
-  a.value = reading.value;
-  a.unit = reading.unit;
-  a.level = std::string(mapping::AlarmLevelName(tr.to));
-  // The threshold in the reading's own unit, so value and threshold compare.
-  const auto converted = mapping::ConvertGasConcentration(
-      reading.gas, tr.threshold, thresholds.unit, reading.unit);
-  a.threshold = converted ? *converted : tr.threshold;
-  a.x_m = where.x_m;
-  a.y_m = where.y_m;
-  a.z_m = where.z_m;
-  const auto geo = frame_.ToGeodetic(where.x_m, where.y_m, where.z_m);
-  a.lat_deg = geo.lat_deg;
-  a.lon_deg = geo.lon_deg;
-  a.alt_m = geo.alt_m;
-  a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
-  CommitAlarm(std::move(a));
+  a.gas = gas;
+  return a;
+}
+
+void Station::StoreRaisedStep(const storage::AlarmRecord& a) {
+  storage::AlarmEventRecord step{0,       a.id,  "raised", a.time, a.level,
+                                 a.value, a.x_m, a.y_m,    ""};
+  if (auto s = store_.InsertAlarmEvent(step); !s) {
+    StorageFailed(s.error().message);
+  }
+}
+
+void Station::RecordAlarmStep(const storage::AlarmRecord& a,
+                              std::string_view type, Time at, double value,
+                              double x_m, double y_m, std::string_view user) {
+  if (auto s = store_.UpdateAlarmLifecycle(a); !s) {
+    StorageFailed(s.error().message);
+  } else {
+    StorageWorked();
+  }
+  if (!type.empty()) {
+    storage::AlarmEventRecord step{0,   a.id,    std::string(type),
+                                   at,  a.level, value,
+                                   x_m, y_m,     std::string(user)};
+    if (auto s = store_.InsertAlarmEvent(step); !s) {
+      StorageFailed(s.error().message);
+    }
+  }
+  for (auto& r : recent_alarms_) {
+    if (r.id == a.id) r = a;
+  }
+  Json j = AlarmJson(a);
+  j["stored"] = true;
+  Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}),
+            /*must_deliver=*/type != "");
 }
 
 void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                             const robot_link::Warning& w, Time received) {
-  storage::AlarmRecord a;
+  storage::AlarmRecord a = NewAlarm(robot, env, received, w.sensor_id, w.gas);
   a.source = "robot";
-  a.time = StationTime(robot, env.stamp);
-  a.robot_time = env.stamp;
-  a.received = received;
-  a.robot = robot.view.id;
-  a.sensor_id = w.sensor_id;
-  a.seq = env.seq;
-  a.boot_id = robot.boot_id;
-  a.gas = w.gas;
   a.value = w.value;
   a.unit = w.unit;
   a.level = w.level;
@@ -1199,10 +1358,23 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.alt_m = geo.alt_m;
   a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   // Counted once: a warning resent after a station restart is a duplicate.
-  if (CommitAlarm(std::move(a))) robot.view.warnings++;
+  // The station cannot watch a robot's own condition: the warning stays
+  // active until an operator acknowledges it.
+  a.peak_value = a.value;
+  a.peak_x_m = a.x_m;
+  a.peak_y_m = a.y_m;
+  a.peak_z_m = a.z_m;
+  a.peak_time = a.time;
+  if (auto id = CommitAlarm(a)) {
+    robot.view.warnings++;
+    if (*id > 0) {
+      a.id = *id;
+      StoreRaisedStep(a);
+    }
+  }
 }
 
-bool Station::CommitAlarm(storage::AlarmRecord a) {
+std::optional<int64_t> Station::CommitAlarm(storage::AlarmRecord a) {
   auto id = store_.InsertAlarm(a);
   if (!id && id.error().code == "duplicate") {
     // A reading resent after a station restart: its alarm is already in the
@@ -1210,7 +1382,7 @@ bool Station::CommitAlarm(storage::AlarmRecord a) {
     counters_.duplicates_dropped++;
     CANARY_LOG(Info) << "alarm for " << a.robot << " seq " << a.seq
                      << " already stored (resent after a restart)";
-    return false;
+    return std::nullopt;
   }
   Json j;
   if (id) {
@@ -1245,7 +1417,7 @@ bool Station::CommitAlarm(storage::AlarmRecord a) {
                       << ", " << a.y_m << ") lat " << a.lat_deg << " lon "
                       << a.lon_deg;
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
-  return true;
+  return a.id;
 }
 
 void Station::StorageFailed(const std::string& message) {
@@ -1283,6 +1455,15 @@ void Station::RetryUnstoredAlarms() {
     if (a.source == "robot") counters_.warnings_stored++;
     CANARY_LOG(Info) << "alarm of robot " << a.robot << " seq " << a.seq
                      << " stored after a retry (id " << a.id << ")";
+    StoreRaisedStep(a);
+    // Its lifecycle goes on from here (still open: the row says active).
+    if (auto robot = robots_.find(a.robot); robot != robots_.end()) {
+      auto open = robot->second.open_alarms.find(a.sensor_id + "/" + a.gas +
+                                                 "/" + a.condition);
+      if (open != robot->second.open_alarms.end() && open->second == 0) {
+        open->second = a.id;
+      }
+    }
     for (auto& r : recent_alarms_) {
       if (r.robot == a.robot && r.boot_id == a.boot_id && r.seq == a.seq &&
           r.id == 0) {
@@ -1691,9 +1872,11 @@ Json Station::HealthJson() const {
       {"messages_rejected", counters_.messages_rejected.load()},
       {"rejected_by_code", std::move(rejected)},
       {"alarms_total", counters_.alarms_raised.load()},
-      {"alarms_suppressed", counters_.alarms_suppressed.load()},
+      {"alarms_cleared", counters_.alarms_cleared.load()},
       {"api_bad_parameters", counters_.api_bad_parameters.load()},
       {"alarm_exports", counters_.alarm_exports.load()},
+      {"gas_map_readings", counters_.gas_map_readings.load()},
+      {"gas_map_rejected", counters_.gas_map_rejected.load()},
       {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
       {"duplicates_dropped", counters_.duplicates_dropped.load()},
       {"storage_errors", counters_.storage_errors.load()},
@@ -2200,6 +2383,153 @@ void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
                                  job->filename, job->version, job->keep_alive));
 }
 
+const mapping::GasThresholds* Station::ThresholdsFor(
+    const std::string& gas) const {
+  for (const auto& t : config_.thresholds) {
+    if (t.gas == gas) return &t;
+  }
+  return nullptr;
+}
+
+HttpResponse Station::GasMapsList(const HttpRequest& request) {
+  Json gases = Json::array();
+  for (const auto& m : gas_maps_.List()) {
+    gases.push_back({{"gas", m.gas},
+                     {"unit", m.unit},
+                     {"readings", m.readings},
+                     {"version", m.version},
+                     {"bounds_m",
+                      {{"min_x", m.min_x_m},
+                       {"min_y", m.min_y_m},
+                       {"max_x", m.max_x_m},
+                       {"max_y", m.max_y_m}}}});
+  }
+  const auto& k = config_.gas_maps.kernel;
+  return JsonResponse(http::status::ok,
+                      Dump({{"gases", std::move(gases)},
+                            {"method", "Kernel DM+V (Lilienthal et al. 2009)"},
+                            {"kernel_width_m", k.kernel_width_m},
+                            {"cell_size_m", k.cell_size_m},
+                            {"recency_decay_per_s", k.recency_decay_per_s}}),
+                      request.version(), request.keep_alive());
+}
+
+HttpResponse Station::GasMapJson(const HttpRequest& request,
+                                 const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string& gas = call.params.at(0);
+  if (gas.empty() || gas.size() > 16 ||
+      gas.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvw"
+                            "xyz0123456789") != std::string::npos) {
+    counters_.api_bad_parameters++;
+    return ErrorResponse(http::status::bad_request, "bad_parameter",
+                         "a gas name is letters and digits, like H2S", v, ka);
+  }
+  const mapping::GasThresholds* t = ThresholdsFor(gas);
+  // Sources are where the mean reaches half the A1 level (in the map's
+  // unit); oxygen's hazard is a low value, so it has none.
+  double floor = 0;
+  if (t != nullptr && t->oxygen) {
+    floor = std::nan("");
+  } else if (t != nullptr) {
+    floor = 0.5 * t->a1;
+  }
+  auto map = gas_maps_.Render(gas, floor);
+  if (!map) {
+    return ErrorResponse(map.error().code == "unknown_gas"
+                             ? http::status::not_found
+                             : http::status::unprocessable_entity,
+                         map.error().code, map.error().message, v, ka);
+  }
+  const auto& m = **map;
+  const auto& r = m.raster;
+  auto floats = [](const std::vector<double>& in) {
+    std::vector<float> out(in.begin(), in.end());
+    return out;
+  };
+  auto sources = [&](const std::vector<mapping::GasHotSpot>& spots) {
+    Json out = Json::array();
+    for (const auto& s : spots) {
+      const auto g = frame_.ToGeodetic(s.x_m, s.y_m, 0);
+      out.push_back({{"x_m", std::round(s.x_m * 100) / 100},
+                     {"y_m", std::round(s.y_m * 100) / 100},
+                     {"value", s.value},
+                     {"confidence", s.confidence},
+                     {"lat_deg", g.lat_deg},
+                     {"lon_deg", g.lon_deg},
+                     {"mgrs", geo::ToMgrs(g.lat_deg, g.lon_deg).value_or("")}});
+    }
+    return out;
+  };
+  Json thresholds = nullptr;
+  if (t != nullptr && t->unit == m.unit) {
+    thresholds = {{"a1", t->a1},
+                  {"a2", t->a2},
+                  {"idlh", t->idlh ? Json(*t->idlh) : Json(nullptr)},
+                  {"direction", t->oxygen ? "o2" : "rising"}};
+  }
+  Json body = {{"gas", m.gas},
+               {"unit", m.unit},
+               {"version", m.version},
+               {"readings", m.readings},
+               {"kernel_width_m", config_.gas_maps.kernel.kernel_width_m},
+               {"origin_x_m", r.origin_x_m},
+               {"origin_y_m", r.origin_y_m},
+               {"cell_size_m", r.cell_size_m},
+               {"width", r.width},
+               {"height", r.height},
+               {"row_order", "row 0 at the lowest y, x fastest"},
+               {"background_mean", r.background_mean},
+               {"background_variance", r.background_variance},
+               {"mean", floats(r.mean)},
+               {"variance", floats(r.variance)},
+               {"confidence", floats(r.confidence)},
+               {"thresholds", thresholds},
+               {"suspected_sources",
+                {{"mean", sources(m.mean_sources)},
+                 {"variance", sources(m.variance_sources)}}}};
+  return JsonResponse(http::status::ok, Dump(body), v, ka);
+}
+
+HttpResponse Station::AlarmWithHistory(const HttpRequest& request,
+                                       const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const auto id = ParseAlarmId(call.params.at(0));
+  if (!id) {
+    counters_.api_bad_parameters++;
+    return ErrorResponse(http::status::bad_request, "bad_parameter",
+                         "the alarm id is a number", v, ka);
+  }
+  auto alarm = store_.FindAlarm(*id);
+  auto steps = store_.ListAlarmEvents(*id);
+  if (!alarm || !steps) {
+    const std::string m = alarm ? steps.error().message : alarm.error().message;
+    StorageFailed(m);
+    return ErrorResponse(http::status::service_unavailable, "storage_error", m,
+                         v, ka);
+  }
+  if (!alarm->has_value()) {
+    return ErrorResponse(http::status::not_found, "not_found",
+                         "no alarm " + call.params.at(0), v, ka);
+  }
+  Json history = Json::array();
+  for (const auto& e : *steps) {
+    history.push_back(
+        {{"type", e.type},
+         {"time", FormatIso8601(e.time)},
+         {"level", e.level},
+         {"value", e.value},
+         {"x_m", e.x_m},
+         {"y_m", e.y_m},
+         {"user", e.user.empty() ? Json(nullptr) : Json(e.user)}});
+  }
+  Json j = AlarmJson(**alarm);
+  j["history"] = std::move(history);
+  return JsonResponse(http::status::ok, Dump({{"alarm", std::move(j)}}), v, ka);
+}
+
 HttpResponse Station::AlarmCap(const HttpRequest& request,
                                const ApiCall& call) {
   const unsigned v = request.version();
@@ -2264,9 +2594,50 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
     return ErrorResponse(http::status::service_unavailable, "storage_error",
                          "acknowledged, but cannot read the alarm back", v, ka);
   }
-  const storage::AlarmRecord& a = **alarm;
-  for (auto& recent : recent_alarms_) {
-    if (recent.id == id) recent = a;
+  storage::AlarmRecord a = **alarm;
+  // The acknowledgement in the alarm's history, and its lifecycle: a
+  // latched alarm whose gas is gone clears now; one the station does not
+  // watch (a robot's own warning, or open across a restart) clears too.
+  bool watched = false;
+  if (a.state == "active") {
+    auto robot = robots_.find(a.robot);
+    const std::string stream_key = a.sensor_id + "/" + a.gas;
+    if (robot != robots_.end() && a.source == "station") {
+      auto open =
+          robot->second.open_alarms.find(stream_key + "/" + a.condition);
+      auto stream = robot->second.alarm_streams.find(stream_key);
+      if (open != robot->second.open_alarms.end() && open->second == id &&
+          stream != robot->second.alarm_streams.end()) {
+        for (int c = 0; c < mapping::kAlarmConditions; ++c) {
+          const auto cond = static_cast<mapping::AlarmCondition>(c);
+          if (mapping::AlarmConditionName(cond) != a.condition) continue;
+          watched = true;
+          const double t_s =
+              std::max(stream->second.last_time_s(), ToUnixSeconds(now));
+          auto events = stream->second.Acknowledge(cond, a.acked_by, t_s);
+          if (events) {
+            for (const auto& e : *events) {
+              if (e.type != mapping::AlarmEvent::Type::kCleared) continue;
+              a.state = "cleared";
+              a.cleared = now;
+              counters_.alarms_cleared++;
+              robot->second.open_alarms.erase(open);
+            }
+          }
+        }
+      }
+    }
+    if (!watched) {
+      a.state = "cleared";
+      a.cleared = now;
+      counters_.alarms_cleared++;
+    }
+  }
+  RecordAlarmStep(a, "acknowledged", now, a.peak_value, a.peak_x_m, a.peak_y_m,
+                  a.acked_by);
+  if (a.state == "cleared" && a.cleared == now) {
+    RecordAlarmStep(a, "cleared", now, a.peak_value, a.peak_x_m, a.peak_y_m,
+                    "");
   }
   CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level
                    << ", robot " << a.robot << ") acknowledged by "
@@ -2358,6 +2729,9 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kAcknowledgeAlarm)
     return AcknowledgeAlarm(request, call);
   if (route == RouteId::kAlarmCap) return AlarmCap(request, call);
+  if (route == RouteId::kAlarm) return AlarmWithHistory(request, call);
+  if (route == RouteId::kGasMaps) return GasMapsList(request);
+  if (route == RouteId::kGasMap) return GasMapJson(request, call);
   if (route == RouteId::kProvisionRobot)
     return ProvisionRobotApi(request, call);
   if (route == RouteId::kCommands) {

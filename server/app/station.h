@@ -20,6 +20,7 @@
 #include <unordered_set>
 
 #include "common/geo/local_frame.h"
+#include "mapping/gas/alarm_engine.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
@@ -28,6 +29,7 @@
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
 #include "server/app/config.h"
+#include "server/app/gas_maps.h"
 #include "server/app/slam_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
@@ -41,7 +43,7 @@ struct StationCounters {
   std::atomic<uint64_t> messages_accepted{0};
   std::atomic<uint64_t> messages_rejected{0};
   std::atomic<uint64_t> alarms_raised{0};
-  std::atomic<uint64_t> alarms_suppressed{0};
+  std::atomic<uint64_t> alarms_cleared{0};
   std::atomic<uint64_t> duplicates_dropped{0};
   std::atomic<uint64_t> storage_errors{0};
   std::atomic<uint64_t> scans_inserted{0};
@@ -55,6 +57,8 @@ struct StationCounters {
   // API requests refused for a malformed or unknown query parameter.
   std::atomic<uint64_t> api_bad_parameters{0};
   std::atomic<uint64_t> alarm_exports{0};         // Served.
+  std::atomic<uint64_t> gas_map_readings{0};      // Into the gas maps.
+  std::atomic<uint64_t> gas_map_rejected{0};      // Refused by them.
   std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
 };
 
@@ -126,7 +130,6 @@ class Station : public WebSocketHandler,
     std::deque<PoseSample> odometry;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
-    std::map<std::string, Time> last_raise;  // Key "sensor/gas/level".
     bool warned_no_pose = false;
     // What the dashboards draw: SLAM poses once its filter runs, else the
     // (corrected) odometry. trail_reset: the next robot frame replaces the
@@ -139,8 +142,11 @@ class Station : public WebSocketHandler,
     mapping::Pose2D map_from_odometry;
     std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
     std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
-    std::map<std::string, mapping::GasAlarmTracker>
-        trackers;  // Key "sensor/gas".
+    // The alarm lifecycle per gas sensor (key "sensor/gas"), and the
+    // database id of each open alarm (key "sensor/gas/condition"; 0 while
+    // it waits to be stored).
+    std::map<std::string, mapping::GasAlarmStream> alarm_streams;
+    std::map<std::string, int64_t> open_alarms;
     bool dirty = false;
   };
 
@@ -176,7 +182,26 @@ class Station : public WebSocketHandler,
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
   // Stores 'alarm' (exactly once per robot, boot and seq) and shows it;
   // false if it was stored before (a resend).
-  bool CommitAlarm(storage::AlarmRecord alarm);
+  // Its id: 0 when the database refused it (held and retried), nullopt
+  // when it was stored before (a resend after a restart).
+  std::optional<int64_t> CommitAlarm(storage::AlarmRecord alarm);
+  // One step of a station alarm's life (mapping/gas/alarm_engine.h): stored,
+  // recorded in the alarm's history and shown.
+  void ApplyAlarmEvent(RobotState& robot, const robot_link::Envelope& env,
+                       const robot_link::GasReading& reading,
+                       const mapping::GasThresholds& thresholds,
+                       const mapping::AlarmEvent& event, Time received);
+  // An alarm of this robot's message 'env' (times, robot, boot, seq).
+  storage::AlarmRecord NewAlarm(const RobotState& robot,
+                                const robot_link::Envelope& env, Time received,
+                                const std::string& sensor_id,
+                                const std::string& gas) const;
+  // The "raised" step of stored alarm 'a' in its history.
+  void StoreRaisedStep(const storage::AlarmRecord& a);
+  // Writes 'a's lifecycle and one history step, and shows the alarm.
+  void RecordAlarmStep(const storage::AlarmRecord& a, std::string_view type,
+                       Time at, double value, double x_m, double y_m,
+                       std::string_view user);
   void RetryUnstoredAlarms();
   // A database call failed (counted, logged when writes start failing, shown
   // on /api/health and the dashboard) or a write worked again.
@@ -185,11 +210,6 @@ class Station : public WebSocketHandler,
   // The highest seq of 'robot' that may be acknowledged: everything decided,
   // short of its oldest alarm the database has not taken yet.
   uint64_t AckLimit(const RobotState& robot) const;
-  void RaiseAlarm(RobotState& robot, const robot_link::Envelope& env,
-                  const robot_link::GasReading& reading,
-                  const mapping::GasThresholds& thresholds,
-                  const mapping::AlarmTransition& tr, const Pose3& where,
-                  Time received);
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
   // A frame that failed to decode; decided if its envelope was readable.
@@ -224,6 +244,12 @@ class Station : public WebSocketHandler,
                         std::function<void(HttpResponse)> respond);
   void ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job);
   HttpResponse AlarmCap(const HttpRequest& request, const ApiCall& call);
+  HttpResponse AlarmWithHistory(const HttpRequest& request,
+                                const ApiCall& call);
+  HttpResponse GasMapsList(const HttpRequest& request);
+  HttpResponse GasMapJson(const HttpRequest& request, const ApiCall& call);
+  // The thresholds the station applies to 'gas', if any.
+  const mapping::GasThresholds* ThresholdsFor(const std::string& gas) const;
   // Auth worker thread: logins and accounts (slow password hashes).
   HttpResponse AccountApi(const HttpRequest& request, const ApiCall& call);
   HttpResponse AcknowledgeAlarm(const HttpRequest& request,
@@ -299,6 +325,8 @@ class Station : public WebSocketHandler,
   // Null when config_.slam_enabled is false. Declared after the state its
   // updates touch, so it stops (in Stop) before that goes.
   std::unique_ptr<SlamWorker> slam_;
+  // Per gas, all robots; pipeline thread.
+  GasMaps gas_maps_;
   std::map<std::string, RobotState> robots_;
   std::unordered_map<uint64_t, std::string> robot_of_session_;
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> live_;

@@ -347,6 +347,35 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   assert.equal(JSON.parse(exported.geojson.text).type, 'FeatureCollection');
   assert.match(exported.kml.text, /<kml xmlns="http:\/\/www.opengis.net\/kml\/2.2">/);
   assert.match(exported.cap.text, /<alert xmlns="urn:oasis:names:tc:emergency:cap:1.2">/);
+  // The browser's MGRS (the cursor readout's) agrees with the station's GeographicLib.
+  const grids = await page.evaluate(async () => {
+    const { toMgrs } = await import('/mgrs.js');
+    const r = await fetch('/api/alarms?limit=20');
+    const body = await r.json();
+    return body.alarms.map((a) => [a.mgrs, toMgrs(a.lat_deg, a.lon_deg)]);
+  });
+  assert.ok(grids.length >= 1);
+  for (const [station, browser] of grids) assert.equal(browser, station);
+  const mapBox = await page.locator('#map').boundingBox();
+  await page.mouse.move(mapBox.x + mapBox.width / 3, mapBox.y + mapBox.height / 3);
+  await waitFor(async () => /MGRS \d{2}[C-X] [A-Z]{2} \d{5} \d{5}/.test(
+    await page.locator('#cursor-pos').innerText()), 5000, 'the MGRS reference under the cursor');
+
+  // The gas map layer: choose the gas of the alarm, see its legend and its suspected source.
+  const alarmGas = await alarmRow.getAttribute('data-gas');
+  await waitFor(async () => (await page.locator(`#gas-layer option[value="${alarmGas}"]`).count()) > 0,
+    20000, `the ${alarmGas} map in the gas layer list`);
+  await page.selectOption('#gas-layer', alarmGas);
+  await waitFor(async () => !(await page.locator('#gas-legend').isHidden()), 10000, 'the gas legend');
+  const legend = await page.locator('#gas-legend').innerText();
+  assert.match(legend, new RegExp(`${alarmGas} mean · Kernel DM\\+V`));
+  assert.match(legend, /Suspected source: .* MGRS \d{2}[C-X] [A-Z]{2} \d{5} \d{5}/, legend);
+  await page.screenshot({ path: join(process.env.CANARY_SCREENSHOT_DIR || dir, 'gasmap.png') });
+  await page.selectOption('#gas-field', 'confidence');
+  await waitFor(async () => /confidence/.test(await page.locator('#gas-legend').innerText()),
+    5000, 'the confidence legend');
+  await page.selectOption('#gas-layer', '');
+  await waitFor(async () => page.locator('#gas-legend').isHidden(), 5000, 'the legend gone');
   // Robot-side warnings (source "robot": the simulator raises its own at the feeder) carry a
   // "robot" tag; the station's own alarms do not.
   const alarmRows = () => page.locator('#alarm-list tr[data-alarm-id]').evaluateAll((trs) =>

@@ -42,7 +42,10 @@ const std::map<std::string, Access>& ExpectedAccess() {
       {"GET /api/alarms", Access::kViewer},
       // Rescue teams (viewers) take the history with them.
       {"GET /api/alarms/export", Access::kViewer},
+      {"GET /api/alarms/{}", Access::kViewer},
       {"GET /api/alarms/{}/cap", Access::kViewer},
+      {"GET /api/gasmaps", Access::kViewer},
+      {"GET /api/gasmaps/{}", Access::kViewer},
       {"POST /api/alarms/{}/ack", Access::kOperator},
       {"GET /api/commands", Access::kViewer},
       {"POST /api/robots/{}/commands", Access::kOperator},

@@ -199,12 +199,74 @@ TEST(StationLinkTest, AReadingResentToARestartedStationRaisesItsAlarmOnce) {
   ws.SendText(hello.dump());
   const Json welcome = Json::parse(*ws.Read(5));
   ASSERT_EQ(welcome["last_seq"], 0) << welcome.dump();  // Boot-42 forgotten.
+  // Had the alarm still been open, the restarted station would carry it on
+  // (it looks for an active alarm of that sensor first). An operator closes
+  // it here, so the resend raises anew and meets the index.
+  const auto acked =
+      testing::HttpPost(second.port(), "/api/alarms/1/ack", "{}");
+  ASSERT_EQ(acked.status, 200) << acked.body;
+  EXPECT_EQ(Json::parse(acked.body)["alarm"]["state"], "cleared");
   ws.SendText(gas.dump());
   ASSERT_TRUE(until_ack(ws, 5));
   const Json alarms = Json::parse(HttpGet(second.port(), "/api/alarms").body);
   EXPECT_EQ(alarms["total"], 1) << alarms.dump();
   EXPECT_EQ(Health(second)["duplicates_dropped"], 1);
   EXPECT_EQ(Health(second)["storage_errors"], 0);
+}
+
+// An alarm open when the station stopped goes on after the restart: the
+// same hazard on the same sensor escalates it rather than raising another.
+TEST(StationLinkTest, ARestartedStationCarriesOnAnOpenAlarm) {
+  StationProcess first;
+  auto msg = [](const std::string& type, uint64_t seq, double stamp,
+                Json data) {
+    return Json{{"v", 1},     {"type", type},   {"robot", "ugv6"},
+                {"seq", seq}, {"stamp", stamp}, {"data", std::move(data)}};
+  };
+  const std::string token = first.Provision("ugv6");  // Kept in the file.
+  auto hello = [&](const std::string& boot) {
+    return msg("hello", 0, 1797052180.0,
+               {{"kind", "ugv"}, {"boot_id", boot}, {"token", token}});
+  };
+  auto h2s = [&](uint64_t seq, double stamp, double ppm) {
+    return msg("gas", seq, stamp,
+               {{"sensor_id", "h2s"},
+                {"gas", "H2S"},
+                {"value", ppm},
+                {"unit", "ppm"}});
+  };
+  auto drain = [](testing::WsClient& ws, uint64_t seq) {
+    for (int i = 0; i < 30; ++i) {
+      auto frame = ws.Read(1);
+      if (!frame) continue;
+      const Json j = Json::parse(*frame);
+      if (j["type"] == "ack" && j["seq"].get<uint64_t>() >= seq) return true;
+    }
+    return false;
+  };
+  {
+    testing::WsClient ws(first.port(), "/robot");
+    ws.SendText(hello("boot-1").dump());
+    ws.SendText(h2s(1, 1797052181.0, 12).dump());  // A1.
+    ASSERT_TRUE(drain(ws, 1));
+  }
+  first.process().Signal(SIGTERM);
+  ASSERT_EQ(first.process().Wait(10), 0);
+  StationProcess second({"--db", first.db_path()});
+  testing::WsClient ws(second.port(), "/robot");
+  ws.SendText(hello("boot-2").dump());
+  ws.SendText(h2s(1, 1797052190.0, 14).dump());  // Still A1: carried on.
+  ws.SendText(h2s(2, 1797052191.0, 26).dump());  // A2: escalated.
+  ASSERT_TRUE(drain(ws, 2));
+  const Json alarms = Json::parse(HttpGet(second.port(), "/api/alarms").body);
+  ASSERT_EQ(alarms["total"], 1) << alarms.dump();
+  EXPECT_EQ(alarms["alarms"][0]["level"], "A2");
+  EXPECT_EQ(alarms["alarms"][0]["state"], "active");
+  const Json one =
+      Json::parse(HttpGet(second.port(), "/api/alarms/1").body)["alarm"];
+  ASSERT_EQ(one["history"].size(), 2u) << one.dump();
+  EXPECT_EQ(one["history"][0]["type"], "raised");
+  EXPECT_EQ(one["history"][1]["type"], "escalated");
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "tests/support/station_process.h"
 
@@ -235,8 +237,10 @@ TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
   EXPECT_EQ(h2s["gas"], "H2S");
   EXPECT_EQ(h2s["level"], "A1");
   EXPECT_DOUBLE_EQ(h2s["x_m"].get<double>(), 3.0);
-  const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
-  EXPECT_EQ(health["alarms_suppressed"], 9) << health.dump();
+  // One alarm, still open: the value flapped faster than the 5 s an alarm
+  // waits before it clears.
+  EXPECT_EQ(h2s["state"], "active") << h2s.dump();
+  EXPECT_DOUBLE_EQ(h2s["peak_value"].get<double>(), 12.0);
 
   // Every alarm has its MGRS grid reference (1 m: two letters of square and
   // five digits each way after the zone), and the history filters.
@@ -265,6 +269,73 @@ TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
   EXPECT_NE(bad_box.body.find("bbox"), std::string::npos) << bad_box.body;
   const Json after = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(after["api_bad_parameters"], 2) << after.dump();
+}
+
+// An alarm's life through the real station: H2S raised at A1, escalated to
+// A2 with its peak, latched after the gas went, cleared by the
+// acknowledgement; CH4 at A1 clears by itself. Every step is in the
+// alarm's history.
+TEST(StationRobustnessTest, AnAlarmLivesFromRaiseToClear) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello(station).dump());
+  ASSERT_TRUE(ws.Read(5).has_value());
+  ws.SendText(
+      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+  const double t0 = 1797052180.0;
+  uint64_t seq = 2;
+  auto gas = [&](const char* g, double value, const char* unit, double t) {
+    Json m = Msg("gas", seq++,
+                 {{"sensor_id", std::string("s-") + g},
+                  {"gas", g},
+                  {"value", value},
+                  {"unit", unit}});
+    m["stamp"] = t;
+    ws.SendText(m.dump());
+  };
+  gas("H2S", 12, "ppm", t0);      // A1.
+  gas("H2S", 25, "ppm", t0 + 1);  // A2.
+  gas("H2S", 30, "ppm", t0 + 2);  // A new peak.
+  gas("CH4", 1.1, "%vol", t0 + 2);
+  for (int i = 3; i <= 12; ++i) {
+    gas("H2S", 1, "ppm", t0 + i);
+    gas("CH4", 0.2, "%vol", t0 + i);
+  }
+  ws.SendText(Msg("teleport", seq++, Json::object()).dump());  // The end.
+  ExpectError(ws, "unknown_type");
+
+  const Json list = Json::parse(HttpGet(station.port(), "/api/alarms").body);
+  ASSERT_EQ(list["total"], 2) << list.dump();
+  const Json ch4 = list["alarms"][0];
+  const Json h2s = list["alarms"][1];
+  EXPECT_EQ(ch4["gas"], "CH4");
+  EXPECT_EQ(ch4["state"], "cleared");  // A1: by itself, 5 s after.
+  EXPECT_EQ(h2s["level"], "A2");
+  EXPECT_EQ(h2s["state"], "active");  // Latched: waits for an operator.
+  EXPECT_DOUBLE_EQ(h2s["value"].get<double>(), 12);  // The raising reading.
+  EXPECT_DOUBLE_EQ(h2s["peak_value"].get<double>(), 30);
+  EXPECT_DOUBLE_EQ(h2s["threshold"].get<double>(), 20);
+  EXPECT_EQ(
+      Json::parse(
+          HttpGet(station.port(), "/api/alarms?state=active").body)["total"],
+      1);
+
+  const std::string id = std::to_string(h2s["id"].get<int64_t>());
+  const auto acked =
+      testing::HttpPost(station.port(), "/api/alarms/" + id + "/ack", "{}");
+  ASSERT_EQ(acked.status, 200) << acked.body;
+  EXPECT_EQ(Json::parse(acked.body)["alarm"]["state"], "cleared");
+  const Json one =
+      Json::parse(HttpGet(station.port(), "/api/alarms/" + id).body)["alarm"];
+  std::vector<std::string> steps;
+  for (const Json& e : one["history"]) steps.push_back(e["type"]);
+  EXPECT_EQ(steps, (std::vector<std::string>{"raised", "escalated",
+                                             "acknowledged", "cleared"}))
+      << one.dump();
+  EXPECT_EQ(one["history"][2]["user"], StationProcess::kAdminName);
+  EXPECT_EQ(HttpGet(station.port(), "/api/alarms/424242").status, 404);
+  const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
+  EXPECT_EQ(health["alarms_cleared"], 2) << health.dump();
 }
 
 TEST(StationRobustnessTest, BrowsersCannotPoseAsRobotsOrReadFromElsewhere) {

@@ -165,6 +165,43 @@ TEST_F(MissionTest, AlarmsAreRaisedNearTheSourcesOfTheirGas) {
               alarms[i]["id"].get<int64_t>());
 }
 
+// The station's gas maps (Kernel DM+V over the readings at their SLAM
+// positions) put each gas's suspected source near its true source.
+TEST_F(MissionTest, GasMapsPutTheSuspectedSourcesAtTheSources) {
+  const Json list = Json::parse(HttpGet(station_->port(), "/api/gasmaps").body);
+  std::map<std::string, int> readings;
+  for (const Json& g : list["gases"]) readings[g["gas"]] = g["readings"];
+  EXPECT_GT(readings["CH4"], 100) << list.dump();
+  EXPECT_GT(readings["H2S"], 100);
+  EXPECT_GT(readings["O2"], 100);
+  const sim::Scenario scenario = sim::MineScenario();
+  for (const auto& source : scenario.gas_sources) {
+    SCOPED_TRACE(source.gas);
+    const auto res = HttpGet(station_->port(), "/api/gasmaps/" + source.gas);
+    ASSERT_EQ(res.status, 200) << res.body.substr(0, 200);
+    const Json map = Json::parse(res.body);
+    EXPECT_EQ(map["mean"].size(), map["width"].get<std::size_t>() *
+                                      map["height"].get<std::size_t>());
+    const Json& spots = map["suspected_sources"]["mean"];
+    ASSERT_GE(spots.size(), 1u) << source.label;
+    const double d = std::hypot(spots[0]["x_m"].get<double>() - source.x_m,
+                                spots[0]["y_m"].get<double>() - source.y_m);
+    // The sensors lag and SLAM positions carry their own error; the
+    // distance is printed for docs/BENCHMARKS.md.
+    std::printf("gas map: %s suspected source %.2f m from the %s\n",
+                source.gas.c_str(), d, source.label.c_str());
+    EXPECT_LT(d, 5.0) << spots.dump();
+    EXPECT_GE(spots[0]["mgrs"].get<std::string>().size(), 15u);
+  }
+  // Oxygen's hazard is a low value: no "source" of it.
+  const Json o2 =
+      Json::parse(HttpGet(station_->port(), "/api/gasmaps/O2").body);
+  EXPECT_TRUE(o2["suspected_sources"]["mean"].empty())
+      << o2["suspected_sources"];
+  EXPECT_EQ(HttpGet(station_->port(), "/api/gasmaps/NH3").status, 404);
+  EXPECT_EQ(HttpGet(station_->port(), "/api/gasmaps/H2S;x").status, 400);
+}
+
 TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open_v2(station_->db_path().c_str(), &db,

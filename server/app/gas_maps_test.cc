@@ -1,0 +1,83 @@
+#include "server/app/gas_maps.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace canary::server {
+namespace {
+
+// A plume of H2S along a corridor: 40 ppm excess at x = 10 m over 0.5 ppm.
+void FillCorridor(GasMaps* maps) {
+  double t = 0;
+  for (int lane = 0; lane < 3; ++lane) {
+    for (int i = 0; i <= 80; ++i) {
+      const double x = i * 0.25;
+      const double y = lane * 0.5;
+      const double d = x - 10;
+      const double ppm = 0.5 + 40 * std::exp(-d * d / 4);
+      ASSERT_TRUE(maps->Add("H2S", "ppm", x, y, ppm, t).has_value());
+      t += 0.5;
+    }
+  }
+}
+
+TEST(GasMapsTest, FindsTheSourceAboveTheFloorAndCachesTheDrawing) {
+  GasMaps maps;
+  FillCorridor(&maps);
+  const auto list = maps.List();
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0].gas, "H2S");
+  EXPECT_EQ(list[0].readings, 243u);
+  EXPECT_DOUBLE_EQ(list[0].max_x_m, 20);
+
+  auto drawn = maps.Render("H2S", 5.0);  // Half of H2S's A1 (10 ppm).
+  ASSERT_TRUE(drawn.has_value()) << drawn.error().message;
+  const auto& m = **drawn;
+  ASSERT_FALSE(m.mean_sources.empty());
+  EXPECT_NEAR(m.mean_sources[0].x_m, 10, 0.5);
+  EXPECT_GT(m.mean_sources[0].value, 20);
+  EXPECT_EQ(m.raster.mean.size(),
+            static_cast<std::size_t>(m.raster.width) * m.raster.height);
+  // The drawing covers the readings and two kernel widths around them.
+  EXPECT_LE(m.raster.origin_x_m, -2.0);
+  // Cached until the next reading.
+  EXPECT_EQ(maps.Render("H2S", 5.0)->get(), drawn->get());
+  ASSERT_TRUE(maps.Add("H2S", "ppm", 5, 0, 1, 200).has_value());
+  EXPECT_NE(maps.Render("H2S", 5.0)->get(), drawn->get());
+  // A floor above the plume: no suspected source. NaN (oxygen): none.
+  EXPECT_TRUE((*maps.Render("H2S", 100.0))->mean_sources.empty());
+  EXPECT_TRUE((*maps.Render("H2S", std::nan("")))->mean_sources.empty());
+  EXPECT_TRUE((*maps.Render("H2S", std::nan("")))->variance_sources.empty());
+}
+
+TEST(GasMapsTest, RefusesWhatWouldCorruptAMap) {
+  GasMapsOptions options;
+  options.max_gases = 2;
+  options.max_readings = 3;
+  GasMaps maps(options);
+  ASSERT_TRUE(maps.Add("CH4", "%vol", 0, 0, 0.1, 0).has_value());
+  EXPECT_EQ(maps.Add("CH4", "ppm", 0, 0, 1000, 1).error().code,
+            "unit_mismatch");
+  EXPECT_EQ(maps.Add("CH4", "%vol", 0, 0, -1, 1).error().code,
+            "bad_gas_reading");
+  EXPECT_EQ(maps.Add("CH4", "%vol", 0, 0, std::nan(""), 1).error().code,
+            "bad_gas_reading");
+  EXPECT_EQ(maps.Add("CH4", "%vol", 1e9, 0, 0.1, 1).error().code,
+            "position_outside_map");
+  ASSERT_TRUE(maps.Add("O2", "%vol", 0, 0, 20.9, 0).has_value());
+  EXPECT_EQ(maps.Add("CO", "ppm", 0, 0, 1, 0).error().code, "too_many_gases");
+  ASSERT_TRUE(maps.Add("CH4", "%vol", 1, 0, 0.1, 2).has_value());
+  ASSERT_TRUE(maps.Add("CH4", "%vol", 2, 0, 0.1, 3).has_value());
+  EXPECT_EQ(maps.Add("CH4", "%vol", 3, 0, 0.1, 4).error().code, "gas_map_full");
+  // Nothing refused reached the map.
+  for (const auto& m : maps.List()) {
+    if (m.gas == "CH4") {
+      EXPECT_EQ(m.readings, 3u);
+    }
+  }
+  EXPECT_EQ(maps.Render("NO2", 1).error().code, "unknown_gas");
+}
+
+}  // namespace
+}  // namespace canary::server
