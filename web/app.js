@@ -11,6 +11,7 @@ import { MapView } from './map_view.js';
 import { GasLayer } from './gas_layer.js';
 import { RobotList } from './robot_list.js';
 import { AlarmList } from './alarm_list.js';
+import { AlarmHistory } from './alarm_history.js';
 import { GasChart } from './gas_chart.js';
 import { CommandPanel } from './command_panel.js';
 import { CommandList } from './command_list.js';
@@ -72,6 +73,40 @@ const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
   canAck: () => hasRole('operator'),
   lookup: alarmIndex,
   onAck: (a) => acknowledgeAlarm(a),
+});
+// The filtered history: rows from GET /api/alarms, not the live feed.
+const historyRows = new Map();
+const historyList = new AlarmList($('history-list'), $('history-empty'), {
+  max: 200,
+  onSelect: (id) => toggleAlarm(id),
+  isBelow: (a) => {
+    const th = store.thresholds.get(a.gas);
+    if (th) return th.oxygen && a.level === 'A1';
+    return a.value !== null && a.threshold !== null && a.value < a.threshold;
+  },
+  canAck: () => hasRole('operator'),
+  lookup: (id) => historyRows.get(id) || alarmIndex(id),
+  onAck: async (a) => {
+    const r = await acknowledgeAlarm(a);
+    history.refresh();
+    return r;
+  },
+});
+const history = new AlarmHistory({
+  details: $('history'),
+  form: $('history-filter'),
+  list: {
+    reset: (rows) => {
+      historyRows.clear();
+      for (const a of rows) historyRows.set(a.id, a);
+      historyList.reset(rows);
+    },
+    flush: () => historyList.flush(),
+  },
+  countEl: $('history-count'),
+  exportLinks: ['export-csv', 'export-geojson', 'export-kml', 'export-cap'].map($),
+  exportWhat: $('export-what'),
+  gases: () => [...new Set([...store.thresholds.keys(), ...store.alarms.map((a) => a.gas)])].sort(),
 });
 const chart = new GasChart($('gas-chart'), $('gas-empty'));
 const commandPanel = new CommandPanel($('command-panel'), {

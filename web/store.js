@@ -73,7 +73,7 @@ function cleanCommand(c) {
 
 let localAlarmSeq = 0;
 
-function cleanAlarm(a) {
+export function cleanAlarm(a) {
   if (!a || typeof a !== 'object') return null;
   // Alarm ids come from the station (database ids, from 1); a missing one still gets a unique key
   // so the row shows. Snapshot alarms carry no `stored` flag: one the database refused has id 0.
@@ -378,8 +378,9 @@ export class Store {
     const a = this.alarms.find((x) => x.id === String(src.id));
     if (!a) return null;
     const ack = cleanAck(src);
-    if (!ack.ackedBy) return null; // acknowledgements are never withdrawn
-    Object.assign(a, ack);
+    if (!ack.ackedBy) return null; // an acknowledgement frame always names who
+    // The acknowledgement may also have cleared it (a latched alarm whose gas had gone).
+    Object.assign(a, ack, cleanLifecycle(src));
     return a;
   }
 

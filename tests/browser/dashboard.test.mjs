@@ -347,6 +347,25 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   assert.equal(JSON.parse(exported.geojson.text).type, 'FeatureCollection');
   assert.match(exported.kml.text, /<kml xmlns="http:\/\/www.opengis.net\/kml\/2.2">/);
   assert.match(exported.cap.text, /<alert xmlns="urn:oasis:names:tc:emergency:cap:1.2">/);
+  // The history with filters: one gas, and the export buttons take the same filter.
+  await page.click('#history summary');
+  await page.selectOption('#history-filter select[name="gas"]', await alarmRow.getAttribute('data-gas'));
+  await waitFor(async () => /match/.test(await page.locator('#history-count').innerText()), 10000,
+    'the filtered history');
+  const historyGases = await page.locator('#history-list tr[data-alarm-id]').evaluateAll((trs) =>
+    trs.map((t) => t.dataset.gas));
+  assert.ok(historyGases.length >= 1, 'history rows');
+  for (const g of historyGases) assert.equal(g, await alarmRow.getAttribute('data-gas'));
+  assert.match(await page.locator('#export-csv').getAttribute('href'),
+    new RegExp(`gas=${await alarmRow.getAttribute('data-gas')}`));
+  assert.equal(await page.locator('#export-what').innerText(), 'Export these:');
+  const filteredCsv = await page.evaluate(async () => (await fetch(
+    document.querySelector('#export-csv').getAttribute('href'))).text());
+  // At least the matches counted a moment ago (the robot may have raised more since).
+  const csvRows = filteredCsv.trim().split('\r\n').slice(1);
+  assert.ok(csvRows.length >= Number(await page.locator('#history-count').getAttribute('data-total')));
+  const gasColumn = filteredCsv.split('\r\n')[0].split(',').indexOf('gas');
+  for (const row of csvRows) assert.equal(row.split(',')[gasColumn], await alarmRow.getAttribute('data-gas'));
   // The browser's MGRS (the cursor readout's) agrees with the station's GeographicLib.
   const grids = await page.evaluate(async () => {
     const { toMgrs } = await import('/mgrs.js');
