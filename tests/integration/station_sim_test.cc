@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "common/geo/local_frame.h"
+#include "common/geo/mgrs.h"
 #include "sim/geometry.h"
 #include "sim/scenario.h"
 #include "tests/support/station_process.h"
@@ -210,7 +211,9 @@ TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
   sqlite3_stmt* stmt = nullptr;
   ASSERT_EQ(
       sqlite3_prepare_v2(
-          db, "SELECT x_m, y_m, z_m, lat_deg, lon_deg, alt_m, gas FROM alarms",
+          db,
+          "SELECT x_m, y_m, z_m, lat_deg, lon_deg, alt_m, gas, mgrs, state "
+          "FROM alarms",
           -1, &stmt, nullptr),
       SQLITE_OK);
   auto frame = geo::LocalFrame::Create(
@@ -231,6 +234,13 @@ TEST_F(MissionTest, AlarmsAreInTheDatabaseWithTheirGeodeticPosition) {
     EXPECT_NEAR(lat, expected.lat_deg, 1e-7);
     EXPECT_NEAR(lon, expected.lon_deg, 1e-7);
     EXPECT_NEAR(sqlite3_column_double(stmt, 5), expected.alt_m, 1e-3);
+    // And its MGRS grid reference at 1 m, stored with it.
+    const std::string mgrs =
+        reinterpret_cast<const char*>(sqlite3_column_text(stmt, 7));
+    EXPECT_EQ(mgrs, geo::ToMgrs(lat, lon).value_or("?"));
+    const std::string state =
+        reinterpret_cast<const char*>(sqlite3_column_text(stmt, 8));
+    EXPECT_TRUE(state == "active" || state == "cleared") << state;
   }
   sqlite3_finalize(stmt);
   sqlite3_close(db);
