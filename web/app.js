@@ -60,16 +60,17 @@ map = new MapView(mapCanvas, {
   },
 });
 const alarmIndex = (id) => store.alarms.find((x) => x.id === id) || null;
+// O2 deficiency is the one alarm raised below its limit.
+function isBelowLimit(a) {
+  const th = store.thresholds.get(a.gas);
+  if (th) return th.oxygen && a.level === 'A1';
+  return a.value !== null && a.threshold !== null && a.value < a.threshold;
+}
 const robotList = new RobotList($('robot-list'), $('robot-empty'), { onSelect: (id) => selectRobot(id) });
 const alarmList = new AlarmList($('alarm-list'), $('alarm-empty'), {
   max: ALARM_ROWS,
   onSelect: (id) => toggleAlarm(id),
-  // O2 deficiency is the one alarm raised below its limit.
-  isBelow: (a) => {
-    const th = store.thresholds.get(a.gas);
-    if (th) return th.oxygen && a.level === 'A1';
-    return a.value !== null && a.threshold !== null && a.value < a.threshold;
-  },
+  isBelow: isBelowLimit,
   canAck: () => hasRole('operator'),
   lookup: alarmIndex,
   onAck: (a) => acknowledgeAlarm(a),
@@ -79,11 +80,7 @@ const historyRows = new Map();
 const historyList = new AlarmList($('history-list'), $('history-empty'), {
   max: 200,
   onSelect: (id) => toggleAlarm(id),
-  isBelow: (a) => {
-    const th = store.thresholds.get(a.gas);
-    if (th) return th.oxygen && a.level === 'A1';
-    return a.value !== null && a.threshold !== null && a.value < a.threshold;
-  },
+  isBelow: isBelowLimit,
   canAck: () => hasRole('operator'),
   lookup: (id) => historyRows.get(id) || alarmIndex(id),
   onAck: async (a) => {

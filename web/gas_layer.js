@@ -3,7 +3,7 @@
 // kernels reached few readings), with the suspected sources marked and a legend in the gas's
 // unit with its alarm levels. Fetched every few seconds while a gas is chosen.
 import { api } from './api.js';
-import { fmtMgrs } from './format.js';
+import { fmtGas, fmtMgrs } from './format.js';
 
 // Colour stops from low to high (a perceptually even ramp, dark blue to yellow), then the
 // alarm colours above A1 so a hazard never looks like the background.
@@ -16,12 +16,6 @@ function rampColour(t) {
   const i = Math.min(RAMP.length - 2, Math.floor(x));
   const f = x - i;
   return RAMP[i].map((c, k) => Math.round(c + (RAMP[i + 1][k] - c) * f));
-}
-
-export function fmtGasValue(v, unit) {
-  if (!Number.isFinite(v)) return '—';
-  const digits = Math.abs(v) >= 100 ? 0 : Math.abs(v) >= 10 ? 1 : 2;
-  return `${v.toFixed(digits)} ${unit}`;
 }
 
 export class GasLayer {
@@ -197,8 +191,8 @@ export class GasLayer {
       t.textContent = label;
       ticks.append(t);
     };
-    tick(lo, fmtGasValue(lo, unit));
-    tick(hi, fmtGasValue(hi, unit));
+    tick(lo, fmtGas(lo, unit));
+    tick(hi, fmtGas(hi, unit));
     if (this.field === 'mean' && d.thresholds && d.thresholds.direction === 'rising') {
       tick(d.thresholds.a1, 'A1', 'lvl-a1');
       tick(d.thresholds.a2, 'A2', 'lvl-a2');
@@ -209,7 +203,7 @@ export class GasLayer {
     src.className = 'gl-sources';
     src.dataset.sources = String(sources.length);
     src.textContent = sources.length
-      ? `Suspected source: ${fmtGasValue(sources[0].value, d.unit)} at ${sources[0].x_m.toFixed(1)}, `
+      ? `Suspected source: ${fmtGas(sources[0].value, d.unit)} at ${sources[0].x_m.toFixed(1)}, `
         + `${sources[0].y_m.toFixed(1)} m, MGRS ${fmtMgrs(sources[0].mgrs)}`
         + (sources.length > 1 ? ` (+${sources.length - 1} more)` : '')
       : 'No suspected source (no peak at half the A1 level)';

@@ -32,6 +32,14 @@ std::string_view AlarmConditionName(AlarmCondition condition) {
   return "level";
 }
 
+std::optional<AlarmCondition> ParseAlarmCondition(std::string_view name) {
+  for (int c = 0; c < kAlarmConditions; ++c) {
+    const auto condition = static_cast<AlarmCondition>(c);
+    if (AlarmConditionName(condition) == name) return condition;
+  }
+  return std::nullopt;
+}
+
 std::string_view AlarmEventTypeName(AlarmEvent::Type type) {
   switch (type) {
     case AlarmEvent::Type::kRaised:

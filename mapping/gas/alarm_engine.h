@@ -47,6 +47,7 @@ enum class AlarmCondition { kLevel, kOxygenLow, kOxygenHigh, kTwa, kStel };
 inline constexpr int kAlarmConditions = 5;
 // "level", "o2_low", "o2_high", "twa", "stel".
 std::string_view AlarmConditionName(AlarmCondition condition);
+std::optional<AlarmCondition> ParseAlarmCondition(std::string_view name);
 
 struct AlarmPosition {
   double x_m = 0;  // Site frame.

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <nlohmann/json.hpp>
 
 #include "common/geo/mgrs.h"
@@ -384,17 +383,8 @@ std::unique_ptr<AlarmExportWriter> MakeAlarmExportWriter(
 }
 
 std::string CapTime(Time t) {
-  using namespace std::chrono;
-  const auto secs = floor<seconds>(t);
-  const std::time_t tt =
-      static_cast<std::time_t>(secs.time_since_epoch().count());
-  std::tm tm{};
-  gmtime_r(&tt, &tm);
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d-00:00",
-                tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday, tm.tm_hour,
-                tm.tm_min, tm.tm_sec);
-  return buf;
+  // "2026-12-20T08:40:12.345Z" less its fraction and zone.
+  return FormatIso8601(t).substr(0, 19) + "-00:00";
 }
 
 }  // namespace canary::server

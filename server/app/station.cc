@@ -2608,13 +2608,11 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
       auto stream = robot->second.alarm_streams.find(stream_key);
       if (open != robot->second.open_alarms.end() && open->second == id &&
           stream != robot->second.alarm_streams.end()) {
-        for (int c = 0; c < mapping::kAlarmConditions; ++c) {
-          const auto cond = static_cast<mapping::AlarmCondition>(c);
-          if (mapping::AlarmConditionName(cond) != a.condition) continue;
+        if (const auto cond = mapping::ParseAlarmCondition(a.condition)) {
           watched = true;
           const double t_s =
               std::max(stream->second.last_time_s(), ToUnixSeconds(now));
-          auto events = stream->second.Acknowledge(cond, a.acked_by, t_s);
+          auto events = stream->second.Acknowledge(*cond, a.acked_by, t_s);
           if (events) {
             for (const auto& e : *events) {
               if (e.type != mapping::AlarmEvent::Type::kCleared) continue;
