@@ -7,6 +7,7 @@ add_library(canary_mapping
   grid/map_export.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
+  pose/site_frame_fit.cc
   scan_matching/correlative_matcher_2d.cc
   scan_matching/icp_2d.cc
   scan_matching/kd_tree_2d.cc
@@ -32,7 +33,7 @@ canary_add_test(NAME mapping_test
           gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
-          pose/odometry_compass_fusion_test.cc
+          pose/odometry_compass_fusion_test.cc pose/site_frame_fit_test.cc
           scan_matching/correlative_matcher_2d_test.cc
           scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc

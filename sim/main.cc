@@ -74,12 +74,15 @@ Usage: canary-sim [options]
   --ca-file PEM     wss: trust the station certificates in PEM (its CA, or for a self-signed
                     station its certificate file, which pins it); default: the system's CAs.
                     The station's certificate is always verified against the URL's host
-  --scenario NAME   scenario (default mine)
+  --scenario NAME   scenario: mine, drift or plant (default mine)
   --robots LIST     comma-separated robot ids, ground robots (default ugv1)
   --duration S      simulated seconds to run (default 0: until Ctrl-C)
   --speed X         simulated seconds per wall-clock second (default 1)
   --seed N          random seed; the same seed gives the same telemetry (default 1)
-  --site LAT,LON,ALT  WGS84 of the site origin, for GPS fixes (default 50.9296,13.34,400)
+  --site LAT,LON,ALT[,HEADING_DEG]
+                    WGS84 of the site origin and the site x axis from east
+                    (counter-clockwise), for GPS fixes (default
+                    50.9296,13.34,400,0)
   --flush-timeout S at the end of the run, wait up to S seconds for the station to acknowledge
                     everything (default 10; exit status 1 if it did not)
   --link-drop P     fault injection: lose each message with probability P (0..1)
@@ -176,9 +179,12 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->record = v;
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
-        if (parts.size() != 3) throw std::invalid_argument("LAT,LON,ALT");
+        if (parts.size() != 3 && parts.size() != 4)
+          throw std::invalid_argument("LAT,LON,ALT[,HEADING_DEG]");
         a->site.origin = {std::stod(parts[0]), std::stod(parts[1]),
                           std::stod(parts[2])};
+        if (parts.size() == 4)
+          a->site.x_axis_from_east_rad = std::stod(parts[3]) * M_PI / 180;
       } else {
         std::cerr << "canary-sim: unknown option " << k << " (see --help)\n";
         return false;

@@ -1,5 +1,6 @@
 #include "sim/scenario.h"
 
+#include <cmath>
 #include <numbers>
 #include <utility>
 
@@ -179,11 +180,73 @@ Scenario DriftScenario() {
   return s;
 }
 
-std::vector<std::string> ScenarioNames() { return {"mine", "drift"}; }
+Scenario PlantScenario() {
+  Scenario s;
+  s.name = "plant";
+  s.description =
+      "Outdoor tank farm of a chemical plant, 60 m x 40 m inside a fence "
+      "with a gate in the west; six round tanks in two rows; H2S from a "
+      "leaking flange, CH4 from a gas-line valve; GPS everywhere";
+  // The fence, open at the gate y 18..22.
+  s.walls = {{{0, 22}, {0, 40}, {60, 40}, {60, 0}, {0, 0}, {0, 18}}};
+  // Tanks: 8 m across, drawn as 16-gons.
+  for (double cx : {12.0, 28.0, 44.0}) {
+    for (double cy : {10.0, 30.0}) {
+      Polygon tank;
+      for (int k = 0; k < 16; ++k) {
+        const double a = 2 * std::numbers::pi * k / 16;
+        tank.push_back({cx + 4 * std::cos(a), cy + 4 * std::sin(a)});
+      }
+      s.obstacles.push_back(std::move(tank));
+    }
+  }
+  s.bounds = Rect{-10, -2, 62, 42};
+  s.sky_regions = {s.bounds};
+  s.background = {
+      {"O2", "%vol", 20.9},
+      {"CH4", "%vol", 0.0002},  // The atmosphere's 2 ppm.
+      {"H2S", "ppm", 0.0},
+  };
+  GasSource h2s;
+  h2s.label = "sour-water line flange";
+  h2s.gas = "H2S";
+  h2s.unit = "ppm";
+  h2s.x_m = 28.0;
+  h2s.y_m = 18.0;
+  h2s.peak_concentration = 40.0;
+  h2s.plume.meander_phase_rad = 1.0;
+  s.gas_sources.push_back(h2s);
+  GasSource ch4;
+  ch4.label = "fuel-gas valve";
+  ch4.gas = "CH4";
+  ch4.unit = "%vol";
+  ch4.x_m = 44.0;
+  ch4.y_m = 35.0;
+  ch4.peak_concentration = 3.0;
+  ch4.plume.meander_phase_rad = 2.5;
+  s.gas_sources.push_back(ch4);
+  s.ventilation = Ventilation{.direction_rad = 0.0, .speed_mps = 2.0};
+
+  s.start_pose = mapping::Pose2D{.x_m = -6, .y_m = 20, .yaw_rad = 0};
+  s.route = {
+      {4, 20},   // Through the gate.
+      {4, 37},   // North along the west fence.
+      {56, 37},  // East along the north lane, past the valve.
+      {56, 3},   // South along the east fence.
+      {4, 3},    // West along the south lane.
+      {4, 20},   // North to the gate.
+      {52, 20},  // East along the middle lane, past the flange.
+      {-3, 20},  // Back out of the gate.
+  };
+  return s;
+}
+
+std::vector<std::string> ScenarioNames() { return {"mine", "drift", "plant"}; }
 
 std::optional<Scenario> ScenarioByName(std::string_view name) {
   if (name == "mine") return MineScenario();
   if (name == "drift") return DriftScenario();
+  if (name == "plant") return PlantScenario();
   return std::nullopt;
 }
 

@@ -130,6 +130,15 @@ Scenario MineScenario();
 // 400 m, about 14 min at 0.5 m/s.
 Scenario DriftScenario();
 
+// "plant": an outdoor tank farm, 60 m x 40 m inside a fence (gate in the
+// west fence, y 18..22), six tanks 8 m across at x 12, 28, 44 and y 10, 30.
+// GPS everywhere, so the station can tie the site frame to WGS84 from the
+// fixes. H2S 40 ppm from a flange (28, 18) in the middle lane, CH4 3 %vol
+// from a valve (44, 35) by the north lane; wind east at 2 m/s. Start
+// (-6, 20) outside the gate facing east; the route loops the outer lanes,
+// then the middle lane, and leaves by the gate: 285 m, about 10 min.
+Scenario PlantScenario();
+
 // Names of the built-in scenarios, for --help and validation.
 std::vector<std::string> ScenarioNames();
 // The built-in scenario called `name`, or nullopt.

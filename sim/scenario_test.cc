@@ -172,28 +172,53 @@ TEST(ScenarioTest, PillarsFormAThreeByTwoGrid) {
   EXPECT_NEAR(CastRay(walls, {9.0, 13.0 + 1e-6}, kPi / 2).range_m, 5.0, 1e-5);
 }
 
-TEST(ScenarioTest, RouteKeepsOneMetreClearance) {
-  const Scenario mine = MineScenario();
-  const std::vector<Segment> walls = WallSegments(mine);
-  Polyline path = {{mine.start_pose.x_m, mine.start_pose.y_m}};
-  path.insert(path.end(), mine.route.begin(), mine.route.end());
-  ASSERT_GE(path.size(), 3u);
-  double min_clearance = kNoHit;
-  for (std::size_t i = 0; i + 1 < path.size(); ++i) {
-    const double length = Distance(path[i], path[i + 1]);
-    const int n = static_cast<int>(std::ceil(length / 0.05));
-    for (int k = 0; k <= n; ++k) {
-      const double f = static_cast<double>(k) / n;
-      const Point2 p{path[i].x_m + f * (path[i + 1].x_m - path[i].x_m),
-                     path[i].y_m + f * (path[i + 1].y_m - path[i].y_m)};
-      ASSERT_FALSE(InsideObstacle(mine, p)) << p.x_m << "," << p.y_m;
-      min_clearance = std::min(min_clearance, DistanceToNearestWall(walls, p));
+TEST(ScenarioTest, RoutesKeepOneMetreClearance) {
+  for (const std::string& name : ScenarioNames()) {
+    SCOPED_TRACE(name);
+    const Scenario mine = *ScenarioByName(name);
+    const std::vector<Segment> walls = WallSegments(mine);
+    Polyline path = {{mine.start_pose.x_m, mine.start_pose.y_m}};
+    path.insert(path.end(), mine.route.begin(), mine.route.end());
+    ASSERT_GE(path.size(), 3u);
+    double min_clearance = kNoHit;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+      const double length = Distance(path[i], path[i + 1]);
+      const int n = static_cast<int>(std::ceil(length / 0.05));
+      for (int k = 0; k <= n; ++k) {
+        const double f = static_cast<double>(k) / n;
+        const Point2 p{path[i].x_m + f * (path[i + 1].x_m - path[i].x_m),
+                       path[i].y_m + f * (path[i + 1].y_m - path[i].y_m)};
+        ASSERT_FALSE(InsideObstacle(mine, p)) << p.x_m << "," << p.y_m;
+        min_clearance =
+            std::min(min_clearance, DistanceToNearestWall(walls, p));
+      }
+    }
+    EXPECT_GE(min_clearance, 1.0);
+    for (const Point2& w : mine.route) {
+      EXPECT_GE(DistanceToNearestWall(walls, w), 1.0) << w.x_m << "," << w.y_m;
     }
   }
-  EXPECT_GE(min_clearance, 1.0);
-  for (const Point2& w : mine.route) {
-    EXPECT_GE(DistanceToNearestWall(walls, w), 1.0) << w.x_m << "," << w.y_m;
+}
+
+TEST(ScenarioTest, ThePlantHasSkyEverywhereAndItsSourcesBesideTheRoute) {
+  const Scenario plant = PlantScenario();
+  EXPECT_NEAR(RouteLength(plant), 285.0, 1e-9);
+  Polyline line = {{plant.start_pose.x_m, plant.start_pose.y_m}};
+  line.insert(line.end(), plant.route.begin(), plant.route.end());
+  for (const Point2& p : line) EXPECT_TRUE(UnderSky(plant, p));
+  std::vector<Segment> path;
+  AppendPolylineSegments(line, &path);
+  ASSERT_EQ(plant.gas_sources.size(), 2u);
+  for (const GasSource& source : plant.gas_sources) {
+    const Point2 at{source.x_m, source.y_m};
+    EXPECT_LE(DistanceToNearestWall(path, at), 2.0) << source.label;
+    EXPECT_FALSE(InsideObstacle(plant, at)) << source.label;
   }
+  // A ray along the middle lane meets the east fence; one across it meets
+  // the south-middle tank's wall (radius 4 at (28, 10), a 16-gon).
+  const auto walls = WallSegments(plant);
+  EXPECT_NEAR(CastRay(walls, {4, 20}, 0.0).range_m, 56.0, 1e-9);
+  EXPECT_NEAR(CastRay(walls, {28, 20}, -kPi / 2).range_m, 6.0, 1e-9);
 }
 
 TEST(ScenarioTest, RouteStartsAndEndsInTheYardAndPassesEverySource) {

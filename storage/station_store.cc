@@ -6,6 +6,8 @@
 #include <variant>
 #include <vector>
 
+#include "common/geo/mgrs.h"
+
 namespace canary::storage {
 namespace {
 
@@ -169,6 +171,22 @@ CREATE TABLE alarm_events (
 );
 CREATE INDEX alarm_events_by_alarm ON alarm_events (alarm_id, id);
 )sql",
+    // v7 (site frame fitted from GPS): where each alarm's WGS84 position
+    // came from, and the fitted tie of the site frame to WGS84.
+    R"sql(
+ALTER TABLE alarms ADD COLUMN georef TEXT NOT NULL DEFAULT 'site_frame'
+  CHECK (georef IN ('site_frame', 'robot_gps'));
+CREATE TABLE site_frame (
+  id INTEGER PRIMARY KEY CHECK (id = 1),
+  lat_deg REAL NOT NULL, lon_deg REAL NOT NULL, alt_m REAL NOT NULL,
+  x_axis_from_east_rad REAL NOT NULL,
+  configured_lat_deg REAL NOT NULL, configured_lon_deg REAL NOT NULL,
+  configured_alt_m REAL NOT NULL, configured_x_axis_from_east_rad REAL NOT NULL,
+  rms_residual_m REAL NOT NULL, yaw_sigma_rad REAL NOT NULL,
+  origin_sigma_m REAL NOT NULL, correspondences INTEGER NOT NULL,
+  fitted_ns INTEGER NOT NULL
+);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -179,7 +197,7 @@ constexpr const char* kAlarmColumns =
     "threshold, "
     "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns, "
     "acked_by, acked_ns, mgrs, condition, state, peak_value, peak_x_m, "
-    "peak_y_m, peak_z_m, peak_time_ns, cleared_ns";
+    "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -214,6 +232,7 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.peak_z_m = s.ColumnDouble(28);
   a.peak_time = FromNs(s.ColumnInt(29));
   a.cleared = FromNs(s.ColumnInt(30));
+  a.georef = s.ColumnText(31);
   return a;
 }
 
@@ -317,9 +336,9 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       "value, unit, level, "
       "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, "
       "robot_time_ns, mgrs, condition, state, peak_value, peak_x_m, "
-      "peak_y_m, peak_z_m, peak_time_ns, cleared_ns) "
+      "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-      "?, ?, ?, ?, ?, ?, ?)");
+      "?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -348,7 +367,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(25, a.peak_y_m)
       .Bind(26, a.peak_z_m)
       .Bind(27, ToNs(a.peak_time))
-      .Bind(28, ToNs(a.cleared));
+      .Bind(28, ToNs(a.cleared))
+      .Bind(29, a.georef);
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation()) {
       return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +
@@ -434,6 +454,96 @@ Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
     return MakeError("not_found", "no alarm " + std::to_string(a.id));
   }
   return OkStatus();
+}
+
+Result<StationStore::RegeoreferencePage> StationStore::RegeoreferenceAlarms(
+    const geo::LocalFrame& frame, int64_t after_id, int64_t limit) {
+  auto select = db_.Prepare(
+      "SELECT id, x_m, y_m, z_m FROM alarms WHERE id > ? AND "
+      "georef = 'site_frame' ORDER BY id LIMIT ?");
+  if (!select) return Unexpected{select.error()};
+  select->Bind(1, after_id).Bind(2, std::max<int64_t>(limit, 1));
+  struct Row {
+    int64_t id;
+    double x, y, z;
+  };
+  std::vector<Row> rows;
+  while (true) {
+    auto row = select->Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    rows.push_back({select->ColumnInt(0), select->ColumnDouble(1),
+                    select->ColumnDouble(2), select->ColumnDouble(3)});
+  }
+  if (rows.empty()) return RegeoreferencePage{};
+  Transaction tx(db_);
+  if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
+  auto update = db_.Prepare(
+      "UPDATE alarms SET lat_deg = ?, lon_deg = ?, alt_m = ?, mgrs = ? "
+      "WHERE id = ?");
+  if (!update) return Unexpected{update.error()};
+  for (const auto& r : rows) {
+    const auto g = frame.ToGeodetic(r.x, r.y, r.z);
+    update->Reset();
+    update->Bind(1, g.lat_deg)
+        .Bind(2, g.lon_deg)
+        .Bind(3, g.alt_m)
+        .Bind(4, geo::ToMgrs(g.lat_deg, g.lon_deg).value_or(""))
+        .Bind(5, r.id);
+    if (auto s = update->Run(); !s) return Unexpected{s.error()};
+  }
+  if (auto s = tx.Commit(); !s) return Unexpected{s.error()};
+  return RegeoreferencePage{rows.back().id, static_cast<int64_t>(rows.size())};
+}
+
+Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
+  auto stmt = db_.Prepare(
+      "INSERT OR REPLACE INTO site_frame (id, lat_deg, lon_deg, alt_m, "
+      "x_axis_from_east_rad, configured_lat_deg, configured_lon_deg, "
+      "configured_alt_m, configured_x_axis_from_east_rad, rms_residual_m, "
+      "yaw_sigma_rad, origin_sigma_m, correspondences, fitted_ns) VALUES "
+      "(1, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, r.fitted.origin.lat_deg)
+      .Bind(2, r.fitted.origin.lon_deg)
+      .Bind(3, r.fitted.origin.alt_m)
+      .Bind(4, r.fitted.x_axis_from_east_rad)
+      .Bind(5, r.configured.origin.lat_deg)
+      .Bind(6, r.configured.origin.lon_deg)
+      .Bind(7, r.configured.origin.alt_m)
+      .Bind(8, r.configured.x_axis_from_east_rad)
+      .Bind(9, r.rms_residual_m)
+      .Bind(10, r.yaw_sigma_rad)
+      .Bind(11, r.origin_sigma_m)
+      .Bind(12, r.correspondences)
+      .Bind(13, ToNs(r.fitted_at));
+  return stmt->Run();
+}
+
+Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
+  auto stmt = db_.Prepare(
+      "SELECT lat_deg, lon_deg, alt_m, x_axis_from_east_rad, "
+      "configured_lat_deg, configured_lon_deg, configured_alt_m, "
+      "configured_x_axis_from_east_rad, rms_residual_m, yaw_sigma_rad, "
+      "origin_sigma_m, correspondences, fitted_ns FROM site_frame WHERE id = "
+      "1");
+  if (!stmt) return Unexpected{stmt.error()};
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  if (!*row) return std::optional<SiteFrameRecord>();
+  SiteFrameRecord r;
+  r.fitted = {
+      {stmt->ColumnDouble(0), stmt->ColumnDouble(1), stmt->ColumnDouble(2)},
+      stmt->ColumnDouble(3)};
+  r.configured = {
+      {stmt->ColumnDouble(4), stmt->ColumnDouble(5), stmt->ColumnDouble(6)},
+      stmt->ColumnDouble(7)};
+  r.rms_residual_m = stmt->ColumnDouble(8);
+  r.yaw_sigma_rad = stmt->ColumnDouble(9);
+  r.origin_sigma_m = stmt->ColumnDouble(10);
+  r.correspondences = stmt->ColumnInt(11);
+  r.fitted_at = FromNs(stmt->ColumnInt(12));
+  return std::optional<SiteFrameRecord>(r);
 }
 
 Result<std::optional<AlarmRecord>> StationStore::FindActiveAlarm(

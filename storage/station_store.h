@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "common/geo/local_frame.h"
 #include "common/result.h"
 #include "common/time.h"
 #include "storage/sqlite/database.h"
@@ -16,7 +17,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 6;
+inline constexpr int64_t kSchemaVersion = 7;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -37,6 +38,10 @@ struct AlarmRecord {
   double x_m = 0, y_m = 0, z_m = 0;            // Site frame.
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  // WGS84.
   std::string mgrs;  // Grid reference at 1 m; "" for alarms stored before v5.
+  // Where lat/lon/alt/mgrs came from (schema v7): "site_frame" (x, y, z
+  // through the site frame's tie to WGS84, redone when that tie is
+  // refitted) or "robot_gps" (the robot's own fix, kept as it came).
+  std::string georef = "site_frame";
   std::string acked_by;  // The operator who acknowledged it; "" if nobody.
   Time acked{};
   // Lifecycle (schema v6; mapping/gas/alarm_engine.h). 'level' is the
@@ -104,6 +109,18 @@ struct CommandRecord {
   std::string issued_by;  // The operator's account name.
 };
 
+// The site frame's tie to WGS84 as last fitted from GPS fixes (schema v7),
+// and the configured origin it was fitted against.
+struct SiteFrameRecord {
+  geo::SiteOrigin fitted;
+  geo::SiteOrigin configured;
+  double rms_residual_m = 0;
+  double yaw_sigma_rad = 0;
+  double origin_sigma_m = 0;
+  int64_t correspondences = 0;
+  Time fitted_at{};
+};
+
 class StationStore {
  public:
   // Opens 'path' and migrates the schema to kSchemaVersion. Refuses a file
@@ -144,6 +161,20 @@ class StationStore {
   Result<std::optional<AlarmRecord>> FindAlarmOfReading(
       std::string_view robot, std::string_view boot_id, uint64_t seq,
       std::string_view condition);
+  // Recomputes lat, lon, alt and MGRS of up to 'limit' alarms with id >
+  // 'after_id' whose georef is "site_frame", from their x, y, z through
+  // 'frame', in one transaction. Cost: one GeographicLib conversion and one
+  // row update per alarm.
+  struct RegeoreferencePage {
+    int64_t last_id = 0;  // Where to go on from; 0 when none was left.
+    int64_t updated = 0;
+  };
+  Result<RegeoreferencePage> RegeoreferenceAlarms(const geo::LocalFrame& frame,
+                                                  int64_t after_id,
+                                                  int64_t limit);
+  Status SaveSiteFrame(const SiteFrameRecord& record);
+  Result<std::optional<SiteFrameRecord>> LoadSiteFrame();
+
   Result<int64_t> InsertAlarmEvent(const AlarmEventRecord& event);
   // Oldest first.
   Result<std::vector<AlarmEventRecord>> ListAlarmEvents(int64_t alarm_id);

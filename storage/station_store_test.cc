@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <random>
 
+#include "common/geo/mgrs.h"
+
 namespace canary::storage {
 namespace {
 
@@ -227,6 +229,86 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   bad.alarm_id = 1;
   bad.type = "exploded";
   EXPECT_FALSE(store->InsertAlarmEvent(bad).has_value());
+}
+
+TEST_F(StationStoreTest, RegeoreferencesSiteFrameAlarmsInPages) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  for (int i = 0; i < 5; ++i) {
+    AlarmRecord a = Alarm(100 + i, "CO", "A1");
+    a.x_m = 10.0 * i;
+    a.y_m = -5;
+    a.z_m = 1;
+    if (i == 2) {
+      a.georef = "robot_gps";  // The robot's own fix stays as it came.
+      a.lat_deg = 1;
+      a.lon_deg = 2;
+      a.mgrs = "kept";
+    }
+    ASSERT_TRUE(store->InsertAlarm(a));
+  }
+  auto frame = geo::LocalFrame::Create({{50.9296, 13.34, 400}, 0.25});
+  ASSERT_TRUE(frame);
+  auto page = store->RegeoreferenceAlarms(*frame, 0, 2);
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->last_id, 2);
+  EXPECT_EQ(page->updated, 2);
+  page = store->RegeoreferenceAlarms(*frame, page->last_id, 2);
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->last_id, 5);  // Ids 4 and 5: alarm 3 is not the site's.
+  EXPECT_EQ(page->updated, 2);
+  page = store->RegeoreferenceAlarms(*frame, page->last_id, 2);
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->last_id, 0);
+  EXPECT_EQ(page->updated, 0);
+  auto all = store->ListAlarms(10, 0);
+  ASSERT_TRUE(all);
+  ASSERT_EQ(all->size(), 5u);
+  for (const auto& a : *all) {
+    if (a.georef == "robot_gps") {
+      EXPECT_EQ(a.lat_deg, 1);
+      EXPECT_EQ(a.mgrs, "kept");
+      continue;
+    }
+    const auto g = frame->ToGeodetic(a.x_m, a.y_m, a.z_m);
+    EXPECT_DOUBLE_EQ(a.lat_deg, g.lat_deg);
+    EXPECT_DOUBLE_EQ(a.lon_deg, g.lon_deg);
+    EXPECT_DOUBLE_EQ(a.alt_m, g.alt_m);
+    EXPECT_EQ(a.mgrs, geo::ToMgrs(g.lat_deg, g.lon_deg).value());
+  }
+}
+
+TEST_F(StationStoreTest, KeepsTheFittedSiteFrame) {
+  {
+    auto store = StationStore::Open(path_);
+    ASSERT_TRUE(store);
+    auto none = store->LoadSiteFrame();
+    ASSERT_TRUE(none);
+    EXPECT_FALSE(none->has_value());
+    SiteFrameRecord r;
+    r.fitted = {{50.93, 13.341, 402.5}, 0.05};
+    r.configured = {{50.9296, 13.34, 400}, 0};
+    r.rms_residual_m = 1.8;
+    r.yaw_sigma_rad = 0.01;
+    r.origin_sigma_m = 0.7;
+    r.correspondences = 120;
+    r.fitted_at = FromUnixSeconds(1000);
+    ASSERT_TRUE(store->SaveSiteFrame(r));
+    r.correspondences = 150;  // A refit replaces it.
+    ASSERT_TRUE(store->SaveSiteFrame(r));
+  }
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  auto r = store->LoadSiteFrame();
+  ASSERT_TRUE(r);
+  ASSERT_TRUE(r->has_value());
+  EXPECT_EQ((*r)->fitted.origin.lat_deg, 50.93);
+  EXPECT_EQ((*r)->fitted.origin.alt_m, 402.5);
+  EXPECT_EQ((*r)->fitted.x_axis_from_east_rad, 0.05);
+  EXPECT_EQ((*r)->configured.origin.lon_deg, 13.34);
+  EXPECT_EQ((*r)->correspondences, 150);
+  EXPECT_EQ((*r)->rms_residual_m, 1.8);
+  EXPECT_EQ((*r)->fitted_at, FromUnixSeconds(1000));
 }
 
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {

@@ -178,7 +178,8 @@ export class MapView {
     const ll = g ? `lat ${g.lat.toFixed(6)}   lon ${g.lon.toFixed(6)}` : `lat ${DASH}   lon ${DASH}`;
     const grid = g ? toMgrs(g.lat, g.lon) : '';
     this.cursorEl.textContent = `x ${x.toFixed(2)} m   y ${y.toFixed(2)} m   ${ll}`
-      + `   MGRS ${grid ? fmtMgrs(grid) : DASH}`;
+      + `   MGRS ${grid ? fmtMgrs(grid) : DASH}   ${tieLabel(this.store.site)}`;
+    this.cursorEl.title = tieTitle(this.store.site);
   }
 
   // The converter for the current hello's site, rebuilt when a new hello replaces it.
@@ -564,4 +565,25 @@ function clamp(v, lo, hi) {
 function hexAlpha(hex, a) {
   const n = parseInt(hex.slice(1), 16);
   return `rgba(${(n >> 16) & 255}, ${(n >> 8) & 255}, ${n & 255}, ${a})`;
+}
+
+// How far to trust the latitude/longitude: the site frame's tie to WGS84.
+export function tieLabel(site) {
+  if (!site) return '';
+  const f = site.fit;
+  if (site.source === 'gps_fit' && f && Number.isFinite(f.originSigmaM)) {
+    return `(GPS fit ±${f.originSigmaM.toFixed(1)} m)`;
+  }
+  return site.source === 'gps_fit' ? '(GPS fit)' : '(configured origin)';
+}
+
+function tieTitle(site) {
+  const base = 'Pointer position: site x, y in metres and WGS84 latitude, longitude. ';
+  if (!site) return base;
+  const f = site.fit;
+  if (site.source === 'gps_fit' && f) {
+    return base + `WGS84 from the robots' GPS fixes fitted to their SLAM tracks: ${f.fixes} fixes, `
+      + `origin ±${f.originSigmaM} m, heading ±${f.headingSigmaDeg}° (1σ).`;
+  }
+  return base + 'WGS84 from the configured site origin and heading.';
 }

@@ -249,6 +249,13 @@ export class Store {
       lon: num(s.lon_deg),
       alt: num(s.alt_m),
       xAxisFromEast: num(s.x_axis_from_east_rad),
+      // How the site frame is tied to WGS84: "configured" or "gps_fit" (with its fit).
+      source: s.source === 'gps_fit' ? 'gps_fit' : 'configured',
+      fit: s.fit && typeof s.fit === 'object' ? {
+        fixes: num(s.fit.correspondences),
+        headingSigmaDeg: num(s.fit.x_axis_sigma_deg),
+        originSigmaM: num(s.fit.origin_sigma_m),
+      } : null,
     };
   }
 

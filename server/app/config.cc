@@ -81,9 +81,10 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
     const Json& site = root["site"];
     if (!site.is_object())
       return MakeError("bad_config", "site must be an object");
-    if (auto s = CheckKeys(
-            site, {"lat_deg", "lon_deg", "alt_m", "x_axis_from_east_deg"},
-            "site.");
+    if (auto s = CheckKeys(site,
+                           {"lat_deg", "lon_deg", "alt_m",
+                            "x_axis_from_east_deg", "fit_from_gps"},
+                           "site.");
         !s) {
       return s;
     }
@@ -102,6 +103,13 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       auto h = NumberField(site, "x_axis_from_east_deg", "site");
       if (!h) return Unexpected{h.error()};
       config->site.x_axis_from_east_rad = *h * M_PI / 180.0;
+    }
+    if (site.contains("fit_from_gps")) {
+      if (!site["fit_from_gps"].is_boolean()) {
+        return MakeError("bad_config",
+                         "site.fit_from_gps must be true or false");
+      }
+      config->site_fit.enabled = site["fit_from_gps"].get<bool>();
     }
     if (auto frame = geo::LocalFrame::Create(config->site); !frame) {
       return MakeError("bad_config", frame.error().message);

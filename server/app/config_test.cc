@@ -61,7 +61,7 @@ TEST(ConfigTest, HelpAndVersion) {
 TEST(ConfigTest, JsonSetsSiteAndThresholds) {
   StationConfig c;
   auto s = ApplyConfigJson(
-      R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90},
+      R"({"site":{"lat_deg":-23.5,"lon_deg":-46.6,"alt_m":760,"x_axis_from_east_deg":90,"fit_from_gps":false},
       "thresholds":{"H2S":{"a1":5,"a2":10,"stel":12},"NH3":{"unit":"ppm","a1":25,"a2":35,"idlh":300,"twa":25},
                     "CO":{"twa":null}},
       "grid":{"resolution_m":0.1}})",
@@ -69,6 +69,10 @@ TEST(ConfigTest, JsonSetsSiteAndThresholds) {
   ASSERT_TRUE(s.has_value()) << s.error().message;
   EXPECT_DOUBLE_EQ(c.site.origin.lat_deg, -23.5);
   EXPECT_NEAR(c.site.x_axis_from_east_rad, M_PI / 2, 1e-12);
+  EXPECT_FALSE(c.site_fit.enabled);
+  EXPECT_TRUE(StationConfig{}.site_fit.enabled);
+  EXPECT_FALSE(ApplyConfigJson(
+      R"({"site":{"lat_deg":1,"lon_deg":2,"fit_from_gps":"yes"}})", &c));
   EXPECT_DOUBLE_EQ(c.grid.resolution_m, 0.1);
   bool saw_h2s = false, saw_nh3 = false;
   for (const auto& t : c.thresholds) {

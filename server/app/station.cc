@@ -183,12 +183,36 @@ std::string TumTrajectory(const std::vector<mapping::StampedPose>& poses) {
   return std::move(out).str();
 }
 
+// East-north-up at 'origin' (start-up: the configured origin was checked).
+geo::LocalFrame EnuAt(const geo::GeodeticPosition& origin) {
+  auto frame = geo::LocalFrame::Create({origin, 0.0});
+  if (!frame) throw std::runtime_error(frame.error().message);
+  return std::move(frame.value());
+}
+
+// An alarm's WGS84 position and MGRS reference from its site position.
+void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
+  const auto g = frame.ToGeodetic(a.x_m, a.y_m, a.z_m);
+  a.lat_deg = g.lat_deg;
+  a.lon_deg = g.lon_deg;
+  a.alt_m = g.alt_m;
+  a.mgrs = geo::ToMgrs(g.lat_deg, g.lon_deg).value_or("");
+}
+
+bool SameSite(const geo::SiteOrigin& a, const geo::SiteOrigin& b) {
+  return a.origin.lat_deg == b.origin.lat_deg &&
+         a.origin.lon_deg == b.origin.lon_deg &&
+         a.origin.alt_m == b.origin.alt_m &&
+         a.x_axis_from_east_rad == b.x_axis_from_east_rad;
+}
+
 }  // namespace
 
 Station::Station(StationConfig config, storage::StationStore store,
                  geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
     : config_(std::move(config)),
       frame_(std::move(frame)),
+      enu_reference_(EnuAt(config_.site.origin)),
       auth_(std::move(auth)),
       pipeline_guard_(pipeline_.get_executor()),
       auth_worker_guard_(auth_worker_.get_executor()),
@@ -211,6 +235,35 @@ Station::Station(StationConfig config, storage::StationStore store,
 Station::~Station() { Stop(); }
 
 void Station::Start() {
+  // A tie fitted from GPS in an earlier run holds while the configuration
+  // it was fitted against does (a new configured origin means the crew
+  // surveyed the site again).
+  if (config_.site_fit.enabled) {
+    auto saved = store_.LoadSiteFrame();
+    if (!saved) {
+      CANARY_LOG(Warning) << "could not read the fitted site frame: "
+                          << saved.error().message;
+    } else if (saved->has_value() &&
+               SameSite((*saved)->configured, config_.site)) {
+      if (auto frame = geo::LocalFrame::Create((*saved)->fitted)) {
+        frame_ = std::move(frame.value());
+        site_frame_.source = "gps_fit";
+        mapping::SiteFrameFit fit;
+        fit.rms_residual_m = (*saved)->rms_residual_m;
+        fit.yaw_sigma_rad = (*saved)->yaw_sigma_rad;
+        fit.origin_sigma_m = (*saved)->origin_sigma_m;
+        fit.correspondences = static_cast<int>((*saved)->correspondences);
+        fit.yaw_rad = (*saved)->fitted.x_axis_from_east_rad;
+        enu_reference_.ToLocal((*saved)->fitted.origin, &fit.east_m,
+                               &fit.north_m, &fit.up_m);
+        site_frame_.fit = fit;
+        site_frame_.applied_at = (*saved)->fitted_at;
+        CANARY_LOG(Info) << "site frame: the GPS fit of "
+                         << FormatIso8601((*saved)->fitted_at) << " ("
+                         << fit.correspondences << " fixes)";
+      }
+    }
+  }
   if (auto n = store_.ExpireUnansweredCommands(
           Now(), "the station stopped before the robot answered");
       n && *n > 0) {
@@ -657,8 +710,7 @@ void Station::HandleRobotMessage(
         } else if constexpr (std::is_same_v<T, robot_link::GasReading>) {
           HandleGas(robot, env, p, received);
         } else if constexpr (std::is_same_v<T, robot_link::GpsFix>) {
-          robot.view.gps = p;
-          robot.dirty = true;
+          HandleGpsFix(robot, env, p);
         } else if constexpr (std::is_same_v<T, robot_link::Heading>) {
           robot.view.heading_rad = p.yaw_rad;
           if (robot.fusion) robot.fusion->AddCompass(p.yaw_rad);
@@ -1064,6 +1116,177 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   ComposeSiteTiles(touched);
 }
 
+void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
+                           const robot_link::GpsFix& fix) {
+  robot.view.gps = fix;
+  robot.dirty = true;
+  if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
+    return;
+  auto pose = PoseAt(robot, env.stamp);
+  if (!pose) return;
+  mapping::GpsCorrespondence c;
+  c.x_m = pose->x_m;
+  c.y_m = pose->y_m;
+  c.z_m = pose->z_m;
+  enu_reference_.ToLocal({fix.lat_deg, fix.lon_deg, fix.alt_m}, &c.east_m,
+                         &c.north_m, &c.up_m);
+  c.horizontal_sigma_m = config_.site_fit.default_fix_sigma_m;
+  const auto& cov = fix.position_covariance_m2;
+  if (fix.covariance_type > 0 && std::isfinite(cov[0]) &&
+      std::isfinite(cov[4]) && cov[0] > 0 && cov[4] > 0) {
+    c.horizontal_sigma_m = std::max(0.05, std::sqrt(std::max(cov[0], cov[4])));
+  }
+  auto [it, inserted] =
+      gps_pairs_.try_emplace(robot.view.id, config_.site_fit.collect);
+  if (!it->second.Add(c)) return;
+  counters_.gps_fixes_paired++;
+  if (++site_frame_.new_correspondences < config_.site_fit.refit_every) return;
+  site_frame_.new_correspondences = 0;
+  RefitSiteFrame();
+}
+
+void Station::RefitSiteFrame() {
+  std::vector<mapping::GpsCorrespondence> all;
+  for (const auto& [id, pairs] : gps_pairs_) {
+    all.insert(all.end(), pairs.kept().begin(), pairs.kept().end());
+  }
+  auto fit = mapping::FitSiteFrame(all, config_.site_fit.fit);
+  if (!fit) {
+    site_frame_.last_refusal = fit.error().message;
+    return;
+  }
+  const auto& o = config_.site_fit;
+  if (fit->yaw_sigma_rad > o.max_yaw_sigma_deg * M_PI / 180 ||
+      fit->origin_sigma_m > o.max_origin_sigma_m) {
+    std::ostringstream why;
+    why << std::fixed << std::setprecision(2) << "not sure enough: heading ±"
+        << fit->yaw_sigma_rad * 180 / M_PI << "°, origin ±"
+        << fit->origin_sigma_m << " m";
+    site_frame_.last_refusal = why.str();
+    return;
+  }
+  // How far the new tie moves the robots' track from where the tie in use
+  // puts it.
+  double ce, cn, cu;
+  enu_reference_.ToLocal(frame_.site().origin, &ce, &cn, &cu);
+  const double yaw = frame_.site().x_axis_from_east_rad;
+  double moved_m = 0;
+  for (const auto& p : all) {
+    double e, n;
+    fit->SiteToEnu(p.x_m, p.y_m, &e, &n);
+    const double e0 = ce + std::cos(yaw) * p.x_m - std::sin(yaw) * p.y_m;
+    const double n0 = cn + std::sin(yaw) * p.x_m + std::cos(yaw) * p.y_m;
+    moved_m = std::max(moved_m, std::hypot(e - e0, n - n0));
+  }
+  site_frame_.last_refusal.clear();
+  if (moved_m < o.min_change_m) {
+    if (site_frame_.source == "gps_fit") site_frame_.fit = *fit;
+    return;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  if (site_frame_.last_applied &&
+      now - *site_frame_.last_applied <
+          std::chrono::duration<double>(o.min_interval_s)) {
+    site_frame_.last_refusal = "waits: the tie changed less than " +
+                               std::to_string(o.min_interval_s) + " s ago";
+    return;
+  }
+  ApplySiteFrame(*fit, moved_m);
+}
+
+void Station::ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m) {
+  geo::SiteOrigin site;
+  site.origin = enu_reference_.ToGeodetic(fit.east_m, fit.north_m, fit.up_m);
+  site.x_axis_from_east_rad = fit.yaw_rad;
+  auto frame = geo::LocalFrame::Create(site);
+  if (!frame) {
+    site_frame_.last_refusal = frame.error().message;
+    return;
+  }
+  frame_ = std::move(frame.value());
+  site_frame_.source = "gps_fit";
+  site_frame_.fit = fit;
+  site_frame_.last_applied = std::chrono::steady_clock::now();
+  site_frame_.applied_at = Now();
+  counters_.site_frame_changes++;
+  CANARY_LOG(Info) << std::fixed << std::setprecision(6)
+                   << "site frame tied to GPS: origin " << site.origin.lat_deg
+                   << ", " << site.origin.lon_deg << std::setprecision(2)
+                   << ", heading " << fit.yaw_rad * 180 / M_PI << "° (±"
+                   << fit.yaw_sigma_rad * 180 / M_PI << "°), from "
+                   << fit.correspondences << " fixes, rms "
+                   << fit.rms_residual_m << " m; the track moves up to "
+                   << moved_m << " m";
+  storage::SiteFrameRecord record;
+  record.fitted = site;
+  record.configured = config_.site;
+  record.rms_residual_m = fit.rms_residual_m;
+  record.yaw_sigma_rad = fit.yaw_sigma_rad;
+  record.origin_sigma_m = fit.origin_sigma_m;
+  record.correspondences = fit.correspondences;
+  record.fitted_at = site_frame_.applied_at;
+  if (auto s = store_.SaveSiteFrame(record); !s) {
+    CANARY_LOG(Warning) << "could not store the fitted site frame: "
+                        << s.error().message;
+  }
+  for (auto* alarms : {&recent_alarms_, &unstored_alarms_}) {
+    for (auto& a : *alarms) {
+      if (a.georef == "site_frame") PlaceInWgs84(frame_, a);
+    }
+  }
+  if (site_frame_.regeoreferencing) {
+    site_frame_.regeoreference_again = true;  // From the start, new tie.
+    return;
+  }
+  site_frame_.regeoreferencing = true;
+  site_frame_.regeoreference_after_id = 0;
+  net::post(pipeline_, [this] { ContinueRegeoreference(); });
+}
+
+void Station::ContinueRegeoreference() {
+  constexpr int64_t kPage = 500;
+  auto last = store_.RegeoreferenceAlarms(
+      frame_, site_frame_.regeoreference_after_id, kPage);
+  if (!last) {
+    CANARY_LOG(Warning) << "alarms keep their old WGS84 positions: "
+                        << last.error().message;
+    site_frame_.regeoreferencing = false;
+    return;
+  }
+  counters_.alarms_regeoreferenced += static_cast<uint64_t>(last->updated);
+  if (last->last_id != 0 && !site_frame_.regeoreference_again) {
+    site_frame_.regeoreference_after_id = last->last_id;
+    net::post(pipeline_, [this] { ContinueRegeoreference(); });
+    return;
+  }
+  if (site_frame_.regeoreference_again) {
+    site_frame_.regeoreference_again = false;
+    site_frame_.regeoreference_after_id = 0;
+    net::post(pipeline_, [this] { ContinueRegeoreference(); });
+    return;
+  }
+  site_frame_.regeoreferencing = false;
+  // Every dashboard: the new tie and the alarms' new positions at once.
+  for (const auto& [id, weak] : live_) {
+    if (auto s = weak.lock()) SendLiveSnapshot(s);
+  }
+}
+
+Json Station::SiteFrameJson() const {
+  Json j = SiteJson(frame_.site());
+  j["source"] = site_frame_.source;
+  if (site_frame_.fit) {
+    const auto& f = *site_frame_.fit;
+    j["fit"] = {{"correspondences", f.correspondences},
+                {"rms_residual_m", std::round(f.rms_residual_m * 100) / 100},
+                {"x_axis_sigma_deg",
+                 std::round(f.yaw_sigma_rad * 180 / M_PI * 1000) / 1000},
+                {"origin_sigma_m", std::round(f.origin_sigma_m * 100) / 100},
+                {"fitted", FormatIso8601(site_frame_.applied_at)}};
+  }
+  return j;
+}
+
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                         const robot_link::GasReading& reading, Time received) {
   robot.view.gas[reading.gas] =
@@ -1209,11 +1432,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.x_m = e.where.x_m;
     a.y_m = e.where.y_m;
     a.z_m = e.where.z_m;
-    const auto geo = frame_.ToGeodetic(a.x_m, a.y_m, a.z_m);
-    a.lat_deg = geo.lat_deg;
-    a.lon_deg = geo.lon_deg;
-    a.alt_m = geo.alt_m;
-    a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
+    PlaceInWgs84(frame_, a);
     a.peak_value = a.value;
     a.peak_x_m = a.x_m;
     a.peak_y_m = a.y_m;
@@ -1356,6 +1575,7 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
   a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
   a.alt_m = geo.alt_m;
+  if (w.lat_deg && w.lon_deg) a.georef = "robot_gps";
   a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   // Counted once: a warning resent after a station restart is a duplicate.
   // The station cannot watch a robot's own condition: the warning stays
@@ -1713,7 +1933,7 @@ void Station::SendLiveSnapshot(
              {"grid",
               {{"resolution_m", config_.grid.resolution_m},
                {"tile_cells", config_.grid.tile_cells}}},
-             {"site", SiteJson(config_.site)},
+             {"site", SiteFrameJson()},
              {"thresholds", thresholds},
              {"server_time", FormatIso8601(Now())}}));
   Json robots = Json::array();
@@ -1878,6 +2098,18 @@ Json Station::HealthJson() const {
       {"gas_map_readings", counters_.gas_map_readings.load()},
       {"gas_map_rejected", counters_.gas_map_rejected.load()},
       {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
+      {"gps_fixes_paired", counters_.gps_fixes_paired.load()},
+      {"site_frame_changes", counters_.site_frame_changes.load()},
+      {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
+      {"site_frame",
+       [&] {
+         Json j = SiteFrameJson();
+         j["pending"] = site_frame_.last_refusal.empty()
+                            ? Json(nullptr)
+                            : Json(site_frame_.last_refusal);
+         j["regeoreferencing"] = site_frame_.regeoreferencing;
+         return j;
+       }()},
       {"duplicates_dropped", counters_.duplicates_dropped.load()},
       {"storage_errors", counters_.storage_errors.load()},
       {"scans_inserted", counters_.scans_inserted.load()},

@@ -24,6 +24,7 @@
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
+#include "mapping/pose/site_frame_fit.h"
 #include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/json_views.h"
@@ -60,6 +61,11 @@ struct StationCounters {
   std::atomic<uint64_t> gas_map_readings{0};      // Into the gas maps.
   std::atomic<uint64_t> gas_map_rejected{0};      // Refused by them.
   std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
+  // GPS fixes paired with a pose for the site frame fit; times the fit
+  // changed the tie to WGS84; alarms whose WGS84 position it recomputed.
+  std::atomic<uint64_t> gps_fixes_paired{0};
+  std::atomic<uint64_t> site_frame_changes{0};
+  std::atomic<uint64_t> alarms_regeoreferenced{0};
 };
 
 class Station : public WebSocketHandler,
@@ -171,6 +177,16 @@ class Station : public WebSocketHandler,
   void ApplySlamUpdate(SlamUpdate update);
   // Site-map tiles become the sum of the maps that make it up.
   void ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles);
+  // A GPS fix: shown, and paired with the pose at its stamp to fit the
+  // site frame's tie to WGS84.
+  void HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
+                    const robot_link::GpsFix& fix);
+  void RefitSiteFrame();
+  void ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m);
+  // Stored alarms get their WGS84 position from the new tie, a page per
+  // pipeline turn; then every dashboard gets the whole state again.
+  void ContinueRegeoreference();
+  nlohmann::json SiteFrameJson() const;
   void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
@@ -286,7 +302,12 @@ class Station : public WebSocketHandler,
   nlohmann::json HealthJson() const;
 
   const StationConfig config_;
-  const geo::LocalFrame frame_;
+  // The site frame's tie to WGS84 (pipeline thread): the configured origin
+  // and heading until GPS fixes along the robots' tracks fit a better one.
+  geo::LocalFrame frame_;
+  // East-north-up at the configured origin: the frame GPS fixes are fitted
+  // in.
+  const geo::LocalFrame enu_reference_;
   const std::shared_ptr<AuthService> auth_;
   std::shared_ptr<const ConnectionLimit> connection_limit_;
   std::shared_ptr<const HttpCounters> http_counters_;
@@ -354,6 +375,18 @@ class Station : public WebSocketHandler,
   std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
   bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
   std::map<std::string, uint64_t> rejected_by_code_;
+  // The site frame fit (pipeline thread).
+  struct SiteFrameState {
+    std::string source = "configured";         // Or "gps_fit".
+    std::optional<mapping::SiteFrameFit> fit;  // The one in use.
+    std::string last_refusal;  // Why the latest fit was not taken.
+    int new_correspondences = 0;
+    std::optional<std::chrono::steady_clock::time_point> last_applied;
+    Time applied_at{};
+    bool regeoreferencing = false, regeoreference_again = false;
+    int64_t regeoreference_after_id = 0;
+  } site_frame_;
+  std::map<std::string, mapping::SiteFrameCollector> gps_pairs_;  // By robot.
   StationCounters counters_;
 };
 

@@ -379,6 +379,9 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   await page.mouse.move(mapBox.x + mapBox.width / 3, mapBox.y + mapBox.height / 3);
   await waitFor(async () => /MGRS \d{2}[C-X] [A-Z]{2} \d{5} \d{5}/.test(
     await page.locator('#cursor-pos').innerText()), 5000, 'the MGRS reference under the cursor');
+  // And how it is tied to WGS84: the mine's yard is too small for a GPS fit, so the configured origin.
+  assert.match(await page.locator('#cursor-pos').innerText(), /\(configured origin\)/);
+  assert.match(await page.locator('#cursor-pos').getAttribute('title'), /configured site origin/);
 
   // The gas map layer: choose the gas of the alarm, see its legend and its suspected source.
   const alarmGas = await alarmRow.getAttribute('data-gas');
