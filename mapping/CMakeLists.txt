@@ -4,6 +4,7 @@ add_library(canary_mapping
   gas/gas_alarm_rules.cc
   gas/gas_reading_file.cc
   gas/kernel_dmv.cc
+  gas/kernel_dmv_3d.cc
   grid/map_export.cc
   grid/occupancy_grid.cc
   pose/odometry_compass_fusion.cc
@@ -32,6 +33,7 @@ canary_add_test(NAME mapping_test
   SOURCES evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
           gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
+          gas/kernel_dmv_3d_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
           pose/odometry_compass_fusion_test.cc pose/site_frame_fit_test.cc
           scan_matching/correlative_matcher_2d_test.cc
