@@ -6,15 +6,15 @@
 #include <string>
 #include <utility>
 
+#include "mapping/gas/kernel_dmv_detail.h"
+
 namespace canary::mapping {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-// Readings' stored scale exp(beta (t - origin)) is kept below exp(this);
-// beyond it the sums are rebased to the newest time.
-constexpr double kMaxStoredExponent = 200;
-// Values beyond this could overflow the sums of a long mission.
-constexpr double kMaxAbsValue = 1e15;
+using kernel_dmv_detail::Confidence;
+using kernel_dmv_detail::kMaxAbsValue;
+using kernel_dmv_detail::kPi;
+using kernel_dmv_detail::MeanFromSums;
 
 bool Finite(double v) { return std::isfinite(v); }
 
@@ -41,7 +41,7 @@ int64_t GasMapRaster::CellIndex(double x_m, double y_m) const {
 }
 
 KernelDmvMap::KernelDmvMap(const KernelDmvOptions& options)
-    : options_(options) {
+    : options_(options), recency_(options.recency_decay_per_s) {
   const double peak = 1.0 / (std::sqrt(2 * kPi) * options.kernel_width_m);
   confidence_scale_ =
       options.confidence_scale > 0 ? options.confidence_scale : peak;
@@ -95,21 +95,13 @@ void KernelDmvMap::AxisFactors(double centre_m, int64_t first, int64_t count,
   }
 }
 
-double KernelDmvMap::StoredScale(double time_s) const {
-  if (options_.recency_decay_per_s <= 0) return 1;
-  return std::exp(options_.recency_decay_per_s * (time_s - time_origin_s_));
-}
-
-void KernelDmvMap::Rebase(double new_origin_s) {
-  const double f =
-      std::exp(-options_.recency_decay_per_s * (new_origin_s - time_origin_s_));
+void KernelDmvMap::Rescale(double f) {
   for (auto& [key, tile] : tiles_) {
     for (double& w : tile.weight) w *= f;
     for (double& w : tile.weighted) w *= f;
   }
   total_scale_ *= f;
   total_scaled_value_ *= f;
-  time_origin_s_ = new_origin_s;
 }
 
 Status KernelDmvMap::Add(const GasReading& reading) {
@@ -130,18 +122,11 @@ Status KernelDmvMap::Add(const GasReading& reading) {
     return MakeError("bad_gas_reading", "value out of range");
   }
 
-  const double beta = options_.recency_decay_per_s;
-  if (beta > 0) {
-    if (readings_.empty()) {
-      time_origin_s_ = reading.time_s;
-      newest_time_s_ = reading.time_s;
-    }
-    newest_time_s_ = std::max(newest_time_s_, reading.time_s);
-    if (beta * (newest_time_s_ - time_origin_s_) > kMaxStoredExponent) {
-      Rebase(newest_time_s_);
-    }
+  if (const double f = recency_.Observe(reading.time_s, readings_.empty());
+      f != 1) {
+    Rescale(f);
   }
-  const double scale = StoredScale(reading.time_s);
+  const double scale = recency_.StoredScale(reading.time_s);
 
   const double c = options_.cell_size_m;
   const int64_t ix0 = FloorToCell(reading.x_m - cutoff_m_, c);
@@ -187,19 +172,9 @@ void KernelDmvMap::CellSums(int64_t ix, int64_t iy, double* weight,
   }
   const int cell = static_cast<int>((iy & (kTileCells - 1)) * kTileCells +
                                     (ix & (kTileCells - 1)));
-  const double s = options_.recency_decay_per_s > 0
-                       ? 1.0 / StoredScale(newest_time_s_)
-                       : 1.0;
+  const double s = recency_.ToNewest();
   *weight = it->second.weight[cell] * s;
   *weighted = it->second.weighted[cell] * s;
-}
-
-double KernelDmvMap::MeanFromSums(double weight, double weighted,
-                                  double r0) const {
-  if (weight <= 0) return r0;
-  const double a = weight / confidence_scale_;
-  const double alpha = 1 - std::exp(-a * a);
-  return alpha * weighted / weight + (1 - alpha) * r0;
 }
 
 double KernelDmvMap::BackgroundMean() const {
@@ -246,15 +221,14 @@ Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
     for (int64_t col = 0; col < width; ++col) {
       const std::size_t k = static_cast<std::size_t>(row * width + col);
       CellSums(ix0 + col, iy0 + row, &out.weight[k], &weighted[k]);
-      const double a = out.weight[k] / confidence_scale_;
-      out.confidence[k] = 1 - std::exp(-a * a);
-      out.mean[k] = MeanFromSums(out.weight[k], weighted[k], r0);
+      out.confidence[k] = Confidence(out.weight[k], confidence_scale_);
+      out.mean[k] =
+          MeanFromSums(out.weight[k], weighted[k], r0, confidence_scale_);
     }
   }
 
   // Second pass: every reading's residual against the mean of its own cell
   // (which may lie outside the rectangle), for v0 and the variance sums.
-  const double beta = options_.recency_decay_per_s;
   const double lo_x = out.origin_x_m - cutoff_m_;
   const double hi_x = out.origin_x_m + width * c + cutoff_m_;
   const double lo_y = out.origin_y_m - cutoff_m_;
@@ -266,12 +240,11 @@ Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
   double phi_sum = 0;
   double phi_residual2_sum = 0;
   for (const GasReading& r : readings_) {
-    const double phi =
-        beta > 0 ? std::exp(-beta * (newest_time_s_ - r.time_s)) : 1.0;
+    const double phi = recency_.Phi(r.time_s);
     double w = 0;
     double wr = 0;
     CellSums(FloorToCell(r.x_m, c), FloorToCell(r.y_m, c), &w, &wr);
-    const double e = r.value - MeanFromSums(w, wr, r0);
+    const double e = r.value - MeanFromSums(w, wr, r0, confidence_scale_);
     const double e2 = e * e;
     phi_sum += phi;
     phi_residual2_sum += phi * e2;
@@ -302,12 +275,8 @@ Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
   }
   const double v0 = phi_sum > 0 ? phi_residual2_sum / phi_sum : 0;
   out.background_variance = v0;
-  for (std::size_t k = 0; k < cells; ++k) {
-    const double alpha = out.confidence[k];
-    out.variance[k] = out.weight[k] > 0
-                          ? alpha * spread[k] / out.weight[k] + (1 - alpha) * v0
-                          : v0;
-  }
+  kernel_dmv_detail::FinishVariance(out.confidence, out.weight, spread, v0,
+                                    &out.variance);
   return out;
 }
 
@@ -357,13 +326,11 @@ Result<double> PredictiveNlpd(const KernelDmvMap& map,
   for (const GasReading& r : test) {
     const int64_t k = raster->CellIndex(r.x_m, r.y_m);
     if (k < 0) continue;  // Cannot happen: the raster covers every point.
-    const double v =
-        std::max(variance_floor, raster->variance[static_cast<std::size_t>(k)]);
-    const double e = r.value - raster->mean[static_cast<std::size_t>(k)];
-    sum += std::log(v) + e * e / v;
+    const auto i = static_cast<std::size_t>(k);
+    sum += kernel_dmv_detail::NlpdTerm(r.value, raster->mean[i],
+                                       raster->variance[i], variance_floor);
   }
-  return sum / (2.0 * static_cast<double>(test.size())) +
-         0.5 * std::log(2 * kPi);
+  return kernel_dmv_detail::Nlpd(sum, test.size());
 }
 
 Result<std::vector<CrossValidationScore>> CrossValidate(
@@ -526,31 +493,12 @@ std::vector<GasHotSpot> FindHotSpots(const GasMapRaster& raster,
       }
     }
   }
-  std::stable_sort(peaks.begin(), peaks.end(),
-                   [](const GasHotSpot& a, const GasHotSpot& b) {
-                     return a.value > b.value;
-                   });
-  std::vector<GasHotSpot> kept;
-  const double sep2 = options.min_separation_m * options.min_separation_m;
-  for (const GasHotSpot& p : peaks) {
-    if (static_cast<int>(kept.size()) >= options.max_count) break;
-    if (!kept.empty() &&
-        p.value - background <
-            options.min_relative_excess * (kept[0].value - background)) {
-      break;  // Sorted: every later peak is lower still.
-    }
-    bool near = false;
-    for (const GasHotSpot& q : kept) {
-      const double dx = p.x_m - q.x_m;
-      const double dy = p.y_m - q.y_m;
-      if (dx * dx + dy * dy < sep2) {
-        near = true;
-        break;
-      }
-    }
-    if (!near) kept.push_back(p);
-  }
-  return kept;
+  return kernel_dmv_detail::SelectSources(
+      std::move(peaks), options, background,
+      [](const GasHotSpot& a, const GasHotSpot& b) {
+        return (a.x_m - b.x_m) * (a.x_m - b.x_m) +
+               (a.y_m - b.y_m) * (a.y_m - b.y_m);
+      });
 }
 
 }  // namespace canary::mapping

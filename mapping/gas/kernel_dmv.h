@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "common/result.h"
+#include "mapping/gas/recency_weights.h"
 
 namespace canary::mapping {
 
@@ -129,7 +130,7 @@ class KernelDmvMap {
   static constexpr int kTileBits = 5;  // 32 x 32 cells per tile.
   static constexpr int kTileCells = 1 << kTileBits;
   struct Tile {
-    // Omega and R per cell, scaled by exp(beta (t_i - time_origin_s_)).
+    // Omega and R per cell, at each reading's stored scale (RecencyWeights).
     std::vector<double> weight = std::vector<double>(kTileCells * kTileCells);
     std::vector<double> weighted = std::vector<double>(kTileCells * kTileCells);
   };
@@ -140,13 +141,10 @@ class KernelDmvMap {
   // kernel is their product over the two axes (it separates).
   void AxisFactors(double centre_m, int64_t first, int64_t count,
                    std::vector<double>* d2, std::vector<double>* factor) const;
-  // exp(beta (t - time_origin_s_)): the stored scale of a reading at t.
-  double StoredScale(double time_s) const;
-  // Multiplies every stored sum so time_origin_s_ moves to new_origin_s.
-  void Rebase(double new_origin_s);
+  // Multiplies every stored sum by f (RecencyWeights rebased).
+  void Rescale(double f);
   // Omega and R of cell (ix, iy) at the newest reading's time.
   void CellSums(int64_t ix, int64_t iy, double* weight, double* weighted) const;
-  double MeanFromSums(double weight, double weighted, double r0) const;
 
   KernelDmvOptions options_;
   double confidence_scale_ = 0;
@@ -154,8 +152,7 @@ class KernelDmvMap {
   std::unordered_map<int64_t, Tile> tiles_;
   std::vector<GasReading> readings_;
   std::vector<double> dx2_, dy2_, fx_, fy_;  // Add's scratch.
-  double time_origin_s_ = 0;
-  double newest_time_s_ = 0;
+  RecencyWeights recency_;
   // Sums over all readings of phi and phi r (stored scale), for r0.
   double total_scale_ = 0;
   double total_scaled_value_ = 0;

@@ -3,13 +3,17 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
+
+#include "mapping/gas/kernel_dmv_detail.h"
 
 namespace canary::mapping {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kMaxStoredExponent = 200;  // As in 2-D: rebase beyond it.
-constexpr double kMaxAbsValue = 1e15;
+using kernel_dmv_detail::Confidence;
+using kernel_dmv_detail::kMaxAbsValue;
+using kernel_dmv_detail::kPi;
+using kernel_dmv_detail::MeanFromSums;
 
 bool Finite(double v) { return std::isfinite(v); }
 
@@ -59,7 +63,7 @@ GasMapRaster GasVoxelRaster::Layer(int iz) const {
 }
 
 KernelDmv3dMap::KernelDmv3dMap(const KernelDmv3dOptions& options)
-    : options_(options) {
+    : options_(options), recency_(options.recency_decay_per_s) {
   sigma_z_m_ = options.vertical_kernel_width_m > 0
                    ? options.vertical_kernel_width_m
                    : options.kernel_width_m;
@@ -123,21 +127,13 @@ void KernelDmv3dMap::KernelRange(double v_m, double reach_m, int64_t* first,
   *last = FloorToCell(v_m + reach_m, options_.cell_size_m);
 }
 
-double KernelDmv3dMap::StoredScale(double time_s) const {
-  if (options_.recency_decay_per_s <= 0) return 1;
-  return std::exp(options_.recency_decay_per_s * (time_s - time_origin_s_));
-}
-
-void KernelDmv3dMap::Rebase(double new_origin_s) {
-  const double f =
-      std::exp(-options_.recency_decay_per_s * (new_origin_s - time_origin_s_));
+void KernelDmv3dMap::Rescale(double f) {
   for (auto& [key, block] : blocks_) {
     for (double& w : block.weight) w *= f;
     for (double& w : block.weighted) w *= f;
   }
   total_scale_ *= f;
   total_scaled_value_ *= f;
-  time_origin_s_ = new_origin_s;
 }
 
 Status KernelDmv3dMap::Add(const GasReading3d& r) {
@@ -157,15 +153,10 @@ Status KernelDmv3dMap::Add(const GasReading3d& r) {
   if (std::abs(r.value) > kMaxAbsValue) {
     return MakeError("bad_gas_reading", "value out of range");
   }
-  const double beta = options_.recency_decay_per_s;
-  if (beta > 0) {
-    if (readings_.empty()) time_origin_s_ = newest_time_s_ = r.time_s;
-    newest_time_s_ = std::max(newest_time_s_, r.time_s);
-    if (beta * (newest_time_s_ - time_origin_s_) > kMaxStoredExponent) {
-      Rebase(newest_time_s_);
-    }
+  if (const double f = recency_.Observe(r.time_s, readings_.empty()); f != 1) {
+    Rescale(f);
   }
-  const double scale = StoredScale(r.time_s);
+  const double scale = recency_.StoredScale(r.time_s);
   const double s = options_.kernel_width_m;
   const double cut = options_.cutoff_widths;
   int64_t ix0, ix1, iy0, iy1, iz0, iz1;
@@ -220,19 +211,9 @@ void KernelDmv3dMap::CellSums(int64_t ix, int64_t iy, int64_t iz,
   constexpr int64_t kMask = kBlockCells - 1;
   const auto cell = static_cast<std::size_t>(
       ((iz & kMask) * kBlockCells + (iy & kMask)) * kBlockCells + (ix & kMask));
-  const double s = options_.recency_decay_per_s > 0
-                       ? 1.0 / StoredScale(newest_time_s_)
-                       : 1.0;
+  const double s = recency_.ToNewest();
   *weight = it->second.weight[cell] * s;
   *weighted = it->second.weighted[cell] * s;
-}
-
-double KernelDmv3dMap::MeanFromSums(double weight, double weighted,
-                                    double r0) const {
-  if (weight <= 0) return r0;
-  const double a = weight / confidence_scale_;
-  const double alpha = 1 - std::exp(-a * a);
-  return alpha * weighted / weight + (1 - alpha) * r0;
 }
 
 double KernelDmv3dMap::BackgroundMean() const {
@@ -244,7 +225,7 @@ double KernelDmv3dMap::MeanAt(double x_m, double y_m, double z_m) const {
   double w, wr;
   CellSums(FloorToCell(x_m, c), FloorToCell(y_m, c), FloorToCell(z_m, c), &w,
            &wr);
-  return MeanFromSums(w, wr, BackgroundMean());
+  return MeanFromSums(w, wr, BackgroundMean(), confidence_scale_);
 }
 
 Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
@@ -294,15 +275,14 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
         const auto k = static_cast<std::size_t>((iz * ny + iy) * nx + ix);
         double weighted;
         CellSums(ix0 + ix, iy0 + iy, iz0 + iz, &out.weight[k], &weighted);
-        const double a = out.weight[k] / confidence_scale_;
-        out.confidence[k] = 1 - std::exp(-a * a);
-        out.mean[k] = MeanFromSums(out.weight[k], weighted, r0);
+        out.confidence[k] = Confidence(out.weight[k], confidence_scale_);
+        out.mean[k] =
+            MeanFromSums(out.weight[k], weighted, r0, confidence_scale_);
       }
     }
   }
 
   // Second pass: each reading's residual against its own voxel's mean.
-  const double beta = options_.recency_decay_per_s;
   const double s = options_.kernel_width_m;
   const double cut = options_.cutoff_widths;
   const double cut2 = cut * cut;
@@ -311,12 +291,11 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
   std::vector<double> ux2, uy2, uz2, fx, fy, fz;
   double phi_sum = 0, phi_residual2_sum = 0;
   for (const GasReading3d& r : readings_) {
-    const double phi =
-        beta > 0 ? std::exp(-beta * (newest_time_s_ - r.time_s)) : 1.0;
+    const double phi = recency_.Phi(r.time_s);
     double w, wr;
     CellSums(FloorToCell(r.x_m, c), FloorToCell(r.y_m, c),
              FloorToCell(r.z_m, c), &w, &wr);
-    const double e = r.value - MeanFromSums(w, wr, r0);
+    const double e = r.value - MeanFromSums(w, wr, r0, confidence_scale_);
     const double e2 = e * e;
     phi_sum += phi;
     phi_residual2_sum += phi * e2;
@@ -354,12 +333,8 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
   }
   const double v0 = phi_sum > 0 ? phi_residual2_sum / phi_sum : 0;
   out.background_variance = v0;
-  for (std::size_t k = 0; k < cells; ++k) {
-    const double alpha = out.confidence[k];
-    out.variance[k] = out.weight[k] > 0
-                          ? alpha * spread[k] / out.weight[k] + (1 - alpha) * v0
-                          : v0;
-  }
+  kernel_dmv_detail::FinishVariance(out.confidence, out.weight, spread, v0,
+                                    &out.variance);
   return out;
 }
 
@@ -414,12 +389,10 @@ Result<double> PredictiveNlpd3d(const KernelDmv3dMap& map,
     const int64_t k = raster->CellIndex(r.x_m, r.y_m, r.z_m);
     if (k < 0) continue;  // Cannot happen: the raster covers every point.
     const auto i = static_cast<std::size_t>(k);
-    const double v = std::max(variance_floor, raster->variance[i]);
-    const double e = r.value - raster->mean[i];
-    sum += std::log(v) + e * e / v;
+    sum += kernel_dmv_detail::NlpdTerm(r.value, raster->mean[i],
+                                       raster->variance[i], variance_floor);
   }
-  return sum / (2.0 * static_cast<double>(test.size())) +
-         0.5 * std::log(2 * kPi);
+  return kernel_dmv_detail::Nlpd(sum, test.size());
 }
 
 std::vector<GasHotSpot3d> FindHotSpots3d(
@@ -503,30 +476,13 @@ std::vector<GasHotSpot3d> FindHotSpots3d(
       }
     }
   }
-  std::stable_sort(peaks.begin(), peaks.end(),
-                   [](const GasHotSpot3d& a, const GasHotSpot3d& b) {
-                     return a.value > b.value;
-                   });
-  std::vector<GasHotSpot3d> kept;
-  const double sep2 = options.min_separation_m * options.min_separation_m;
-  for (const GasHotSpot3d& p : peaks) {
-    if (static_cast<int>(kept.size()) >= options.max_count) break;
-    if (!kept.empty() &&
-        p.value - background <
-            options.min_relative_excess * (kept[0].value - background)) {
-      break;
-    }
-    bool near = false;
-    for (const GasHotSpot3d& q : kept) {
-      const double dx = p.x_m - q.x_m, dy = p.y_m - q.y_m, dz = p.z_m - q.z_m;
-      if (dx * dx + dy * dy + dz * dz < sep2) {
-        near = true;
-        break;
-      }
-    }
-    if (!near) kept.push_back(p);
-  }
-  return kept;
+  return kernel_dmv_detail::SelectSources(
+      std::move(peaks), options, background,
+      [](const GasHotSpot3d& a, const GasHotSpot3d& b) {
+        return (a.x_m - b.x_m) * (a.x_m - b.x_m) +
+               (a.y_m - b.y_m) * (a.y_m - b.y_m) +
+               (a.z_m - b.z_m) * (a.z_m - b.z_m);
+      });
 }
 
 }  // namespace canary::mapping

@@ -31,6 +31,7 @@
 
 #include "common/result.h"
 #include "mapping/gas/kernel_dmv.h"
+#include "mapping/gas/recency_weights.h"
 
 namespace canary::mapping {
 
@@ -116,11 +117,10 @@ class KernelDmv3dMap {
   void AxisFactors(double centre_m, double sigma_m, int64_t first,
                    int64_t count, std::vector<double>* u2,
                    std::vector<double>* factor) const;
-  double StoredScale(double time_s) const;
-  void Rebase(double new_origin_s);
+  // Multiplies every stored sum by f (RecencyWeights rebased).
+  void Rescale(double f);
   void CellSums(int64_t ix, int64_t iy, int64_t iz, double* weight,
                 double* weighted) const;
-  double MeanFromSums(double weight, double weighted, double r0) const;
   // Index range of voxels a kernel at v_m reaches along an axis.
   void KernelRange(double v_m, double reach_m, int64_t* first,
                    int64_t* last) const;
@@ -131,7 +131,7 @@ class KernelDmv3dMap {
   std::unordered_map<uint64_t, Block> blocks_;
   std::vector<GasReading3d> readings_;
   std::vector<double> ux2_, uy2_, uz2_, fx_, fy_, fz_;  // Add's scratch.
-  double time_origin_s_ = 0, newest_time_s_ = 0;
+  RecencyWeights recency_;
   double total_scale_ = 0, total_scaled_value_ = 0;
 };
 

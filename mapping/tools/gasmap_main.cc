@@ -29,6 +29,7 @@
 
 #include "mapping/gas/gas_reading_file.h"
 #include "mapping/gas/kernel_dmv.h"
+#include "mapping/gas/kernel_dmv_3d.h"
 
 namespace {
 
@@ -43,7 +44,7 @@ constexpr const char* kUsage =
     "                     [--source-sigma M]\n"
     "                     [--truth X,Y]... [--truth-json FILE [--truth-type "
     "T]]\n"
-    "                     [--unit U] [--quiet]\n"
+    "                     [--unit U] [--3d [--sigma-z M]] [--quiet]\n"
     "  READINGS        one reading per line: x y [z] value [t] (metres, the\n"
     "                  unit's value, seconds); '#' starts a comment line\n"
     "  --sigma auto    choose the kernel width by cross-validated NLPD over\n"
@@ -63,7 +64,13 @@ constexpr const char* kUsage =
     "  --truth X,Y     a true source (repeatable); --truth-json reads them\n"
     "                  from a DARPA SubT artifact file ({\"artifacts\": [{\n"
     "                  \"type\", \"x\", \"y\"}]}) where type is --truth-type\n"
-    "                  (default gas)\n";
+    "                  (default gas)\n"
+    "  --3d            a voxel map (Kernel DM+V in 3-D) from readings with z;\n"
+    "                  --cell defaults to 0.25 m, --truth takes X,Y,Z; writes\n"
+    "                  top (max over z) and side (max over y) views, the\n"
+    "                  voxels and the 3-D suspected sources\n"
+    "  --sigma-z M     vertical kernel width in 3-D (default: the horizontal\n"
+    "                  one's); gas layers, so it may be smaller\n";
 
 struct Args {
   std::string readings, out, truth_json, truth_type = "gas", unit = "ppm";
@@ -78,7 +85,11 @@ struct Args {
   int block = 20;
   unsigned seed = 1;
   std::vector<std::pair<double, double>> truth;
+  std::vector<double> truth_z;  // Per truth; NaN when not given.
   bool quiet = false;
+  bool three_d = false;
+  bool cell_given = false;
+  double sigma_z_m = 0;  // 0: the horizontal width.
 };
 
 bool ParseNumber(const std::string& s, double* v) {
@@ -106,6 +117,10 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
     const std::string k = argv[i];
     if (k == "--quiet") {
       a->quiet = true;
+      continue;
+    }
+    if (k == "--3d") {
+      a->three_d = true;
       continue;
     }
     if (i + 1 >= argc) {
@@ -144,8 +159,13 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
         *why = "--source-sigma must be positive";
       }
     } else if (k == "--cell") {
+      a->cell_given = true;
       if (!ParseNumber(v, &a->cell_m) || a->cell_m <= 0) {
         *why = "--cell must be positive";
+      }
+    } else if (k == "--sigma-z") {
+      if (!ParseNumber(v, &a->sigma_z_m) || a->sigma_z_m <= 0) {
+        *why = "--sigma-z must be positive";
       }
     } else if (k == "--decay") {
       if (!ParseNumber(v, &a->decay_per_s) || a->decay_per_s < 0) {
@@ -163,10 +183,11 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
         a->seed = static_cast<unsigned>(num);
       }
     } else if (k == "--truth") {
-      if (!ParseList(v, &list) || list.size() != 2) {
-        *why = "--truth must be X,Y";
+      if (!ParseList(v, &list) || list.size() < 2 || list.size() > 3) {
+        *why = "--truth must be X,Y or X,Y,Z";
       } else {
         a->truth.push_back({list[0], list[1]});
+        a->truth_z.push_back(list.size() == 3 ? list[2] : std::nan(""));
       }
     } else {
       *why = "unknown option " + k;
@@ -180,7 +201,7 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
 
 bool ReadTruthJson(const std::string& path, const std::string& type,
                    std::vector<std::pair<double, double>>* truth,
-                   std::string* why) {
+                   std::vector<double>* truth_z, std::string* why) {
   std::ifstream in(path);
   if (!in) {
     *why = "cannot read " + path;
@@ -201,6 +222,9 @@ bool ReadTruthJson(const std::string& path, const std::string& type,
     }
     if (a["type"].get<std::string>() == type) {
       truth->push_back({a["x"].get<double>(), a["y"].get<double>()});
+      truth_z->push_back(a.contains("z") && a["z"].is_number()
+                             ? a["z"].get<double>()
+                             : std::nan(""));
     }
   }
   return true;
@@ -328,6 +352,286 @@ cv::Mat Heatmap(const GasMapRaster& r, const std::vector<double>& field,
   return out;
 }
 
+// Distance from a 3-D suspected source to the nearest true one: 3-D where
+// the truth has a height, horizontal where it does not.
+double DistanceToTruth3d(const GasHotSpot3d& s, const Args& args) {
+  double best = INFINITY;
+  for (std::size_t i = 0; i < args.truth.size(); ++i) {
+    const auto& [tx, ty] = args.truth[i];
+    const double tz = args.truth_z[i];
+    const double dz = std::isfinite(tz) ? s.z_m - tz : 0;
+    best = std::min(best, std::sqrt((s.x_m - tx) * (s.x_m - tx) +
+                                    (s.y_m - ty) * (s.y_m - ty) + dz * dz));
+  }
+  return best;
+}
+
+// The largest value over z (top view) or over y (side view, rows along z)
+// of a voxel field, as a 2-D raster for Heatmap; confidence likewise.
+GasMapRaster Projection(const GasVoxelRaster& v, const std::vector<double>& f,
+                        bool top) {
+  GasMapRaster r;
+  r.origin_x_m = v.origin_x_m;
+  r.origin_y_m = top ? v.origin_y_m : v.origin_z_m;
+  r.cell_size_m = v.cell_size_m;
+  r.width = v.nx;
+  r.height = top ? v.ny : v.nz;
+  const std::size_t cells = static_cast<std::size_t>(r.width) * r.height;
+  r.mean.assign(cells, -INFINITY);
+  r.confidence.assign(cells, 0);
+  for (int iz = 0; iz < v.nz; ++iz) {
+    for (int iy = 0; iy < v.ny; ++iy) {
+      for (int ix = 0; ix < v.nx; ++ix) {
+        const std::size_t k =
+            (static_cast<std::size_t>(iz) * v.ny + iy) * v.nx + ix;
+        const std::size_t p =
+            static_cast<std::size_t>(top ? iy : iz) * r.width + ix;
+        if (f[k] > r.mean[p]) {
+          r.mean[p] = f[k];
+          r.confidence[p] = v.confidence[k];
+        }
+      }
+    }
+  }
+  return r;
+}
+
+int Run3d(const Args& args, const GasReadingFile& file,
+          std::chrono::steady_clock::time_point started) {
+  std::vector<GasReading3d> readings;
+  readings.reserve(file.readings.size());
+  for (std::size_t i = 0; i < file.readings.size(); ++i) {
+    const GasReading& r = file.readings[i];
+    readings.push_back({r.x_m, r.y_m, file.z_m[i], r.value, r.time_s});
+  }
+  const ValueRange range = RangeOf(file.readings);
+  const double span = range.max > range.min ? range.max - range.min : 1;
+  std::vector<GasReading3d> normalised = readings;
+  for (GasReading3d& r : normalised) {
+    r.value = range.max > range.min ? (r.value - range.min) / span : 0;
+  }
+  KernelDmv3dOptions options;
+  options.cell_size_m = args.cell_given ? args.cell_m : 0.25;
+  options.recency_decay_per_s = args.decay_per_s;
+  options.vertical_kernel_width_m = args.sigma_z_m;
+
+  // Kernel width by cross-validated NLPD over interleaved blocks, as in 2-D.
+  const std::vector<int> fold_of =
+      BlockFolds(normalised.size(), args.block, args.folds);
+  const std::vector<double> sigmas =
+      args.auto_sigma ? args.sigmas : std::vector<double>{args.sigma_m};
+  Json cv_json = Json::array();
+  double best_sigma = sigmas[0], best_nlpd = INFINITY;
+  const int total = static_cast<int>(sigmas.size()) * args.folds;
+  int done = 0;
+  for (double sigma : sigmas) {
+    KernelDmv3dOptions o = options;
+    o.kernel_width_m = sigma;
+    // Candidates on voxels of max(cell, sigma / 4): a wide kernel on fine
+    // voxels costs (sigma / c)^3 per reading and changes little.
+    o.cell_size_m = std::max(options.cell_size_m, sigma / 4);
+    if (args.sigma_z_m > 0) o.vertical_kernel_width_m = args.sigma_z_m;
+    double sum = 0, worst = -INFINITY;
+    for (int f = 0; f < args.folds; ++f) {
+      auto map = KernelDmv3dMap::Create(o);
+      if (!map) {
+        std::cerr << "canary-gasmap: " << map.error().message << "\n";
+        return 1;
+      }
+      std::vector<GasReading3d> test;
+      for (std::size_t i = 0; i < normalised.size(); ++i) {
+        if (fold_of[i] == f) {
+          test.push_back(normalised[i]);
+        } else {
+          (void)map->Add(normalised[i]);
+        }
+      }
+      auto nlpd = PredictiveNlpd3d(*map, test);
+      if (!nlpd) {
+        std::cerr << "canary-gasmap: " << nlpd.error().message << "\n";
+        return 1;
+      }
+      sum += *nlpd;
+      worst = std::max(worst, *nlpd);
+      if (!args.quiet) {
+        ++done;
+        std::fprintf(
+            stderr, "\rcross-validation (3-D) [%-40s] %d/%d maps",
+            std::string(static_cast<std::size_t>(40 * done / total), '#')
+                .c_str(),
+            done, total);
+        if (done == total) std::fputc('\n', stderr);
+      }
+    }
+    const double mean = sum / args.folds;
+    cv_json.push_back({{"kernel_width_m", sigma},
+                       {"cell_size_m", o.cell_size_m},
+                       {"mean_nlpd", mean},
+                       {"worst_nlpd", worst}});
+    if (mean < best_nlpd) {
+      best_nlpd = mean;
+      best_sigma = sigma;
+    }
+  }
+  options.kernel_width_m = best_sigma;
+
+  auto build = [&](double sigma) -> canary::Result<KernelDmv3dMap> {
+    KernelDmv3dOptions o = options;
+    o.kernel_width_m = sigma;
+    auto map = KernelDmv3dMap::Create(o);
+    if (!map) return canary::Unexpected{map.error()};
+    for (std::size_t i = 0; i < readings.size(); ++i) {
+      if (auto s = map->Add(readings[i]); !s) {
+        return canary::MakeError(
+            s.error().code,
+            "reading " + std::to_string(i + 1) + ": " + s.error().message);
+      }
+    }
+    return map;
+  };
+  auto map = build(best_sigma);
+  auto source_map = map ? build(args.source_sigma_m) : map;
+  if (!map || !source_map) {
+    std::cerr << "canary-gasmap: "
+              << (!map ? map.error() : source_map.error()).message << "\n";
+    return 1;
+  }
+  auto raster = map->RenderAll(2 * best_sigma);
+  auto source_raster = source_map->RenderAll(2 * args.source_sigma_m);
+  if (!raster || !source_raster) {
+    std::cerr << "canary-gasmap: "
+              << (!raster ? raster.error() : source_raster.error()).message
+              << " (a coarser --cell helps)\n";
+    return 1;
+  }
+  HotSpotOptions spot_options;
+  spot_options.min_separation_m = std::max(3.0, 3 * args.source_sigma_m);
+  spot_options.max_support_distance_m = args.source_sigma_m;
+  const auto spots = FindHotSpots3d(*source_raster, spot_options, &readings);
+
+  // Views: the largest mean over z (top) and over y (side), with the
+  // readings, the suspected sources and the truth drawn in the same plane.
+  const std::string unit = args.unit;
+  char width_s[96];
+  std::snprintf(width_s, sizeof width_s, "sigma %.3g m, z %.3g m", best_sigma,
+                args.sigma_z_m > 0 ? args.sigma_z_m : best_sigma);
+  for (bool top : {true, false}) {
+    const GasMapRaster view = Projection(*raster, raster->mean, top);
+    std::vector<GasReading> points;
+    for (const GasReading3d& r : readings) {
+      points.push_back({r.x_m, top ? r.y_m : r.z_m, r.value, r.time_s});
+    }
+    std::vector<GasHotSpot> marks;
+    for (const GasHotSpot3d& s : spots) {
+      marks.push_back({s.x_m, top ? s.y_m : s.z_m, s.value, s.confidence});
+    }
+    std::vector<std::pair<double, double>> truth;
+    for (std::size_t i = 0; i < args.truth.size(); ++i) {
+      if (top) {
+        truth.push_back(args.truth[i]);
+      } else if (std::isfinite(args.truth_z[i])) {
+        truth.push_back({args.truth[i].first, args.truth_z[i]});
+      }
+    }
+    const cv::Mat img =
+        Heatmap(view, view.mean, range.min, range.max, true,
+                std::string(top ? "top view (max over z)"
+                                : "side view x-z (max over y)") +
+                    ", mean, " + unit + ", " + width_s,
+                points, marks, truth);
+    const std::string name = top ? "mean_top.png" : "mean_side.png";
+    if (!cv::imwrite((fs::path(args.out) / name).string(), img)) {
+      std::cerr << "canary-gasmap: cannot write " << name << "\n";
+      return 1;
+    }
+  }
+
+  Json spots_json = Json::array();
+  for (const GasHotSpot3d& s : spots) {
+    Json j = {{"x_m", s.x_m},
+              {"y_m", s.y_m},
+              {"z_m", s.z_m},
+              {"value", s.value},
+              {"confidence", s.confidence}};
+    if (!args.truth.empty()) {
+      j["distance_to_nearest_true_source_m"] = DistanceToTruth3d(s, args);
+    }
+    spots_json.push_back(j);
+  }
+  Json voxels = {{"origin_m",
+                  {raster->origin_x_m, raster->origin_y_m, raster->origin_z_m}},
+                 {"cell_size_m", raster->cell_size_m},
+                 {"size", {raster->nx, raster->ny, raster->nz}},
+                 {"order", "index (iz * ny + iy) * nx + ix"},
+                 {"unit", unit},
+                 {"background_mean", raster->background_mean},
+                 {"background_variance", raster->background_variance},
+                 {"mean", raster->mean},
+                 {"variance", raster->variance},
+                 {"confidence", raster->confidence},
+                 {"suspected_sources", spots_json}};
+  std::ofstream(fs::path(args.out) / "voxels.json") << voxels.dump() << "\n";
+  Json truth = Json::array();
+  for (std::size_t i = 0; i < args.truth.size(); ++i) {
+    Json t = {{"x_m", args.truth[i].first}, {"y_m", args.truth[i].second}};
+    if (std::isfinite(args.truth_z[i])) t["z_m"] = args.truth_z[i];
+    truth.push_back(t);
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started)
+          .count();
+  Json summary = {
+      {"dimensions", 3},
+      {"readings", readings.size()},
+      {"unit", unit},
+      {"value_min", range.min},
+      {"value_max", range.max},
+      {"kernel_width_m", best_sigma},
+      {"vertical_kernel_width_m",
+       args.sigma_z_m > 0 ? args.sigma_z_m : best_sigma},
+      {"kernel_width_chosen_by", args.auto_sigma ? "cross-validation" : "user"},
+      {"cell_size_m", options.cell_size_m},
+      {"source_kernel_width_m", args.source_sigma_m},
+      {"recency_decay_per_s", options.recency_decay_per_s},
+      {"cross_validation", cv_json},
+      {"nlpd",
+       {{"blocks",
+         {{"description", std::to_string(args.folds) +
+                              "-fold cross-validation over interleaved "
+                              "blocks of " +
+                              std::to_string(args.block) + " readings"},
+          {"nlpd_normalised", best_nlpd},
+          {"nlpd_in_unit", best_nlpd + std::log(span)}}}}},
+      {"true_sources", truth},
+      {"suspected_sources", spots_json},
+      {"voxels", {raster->nx, raster->ny, raster->nz}},
+      {"wall_time_s", wall_s}};
+  std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
+  if (!args.quiet) {
+    std::printf(
+        "%zu readings in 3-D, %s %.4g..%.4g; sigma %.3g m%s, voxels "
+        "%.3g m (%d x %d x %d)\n",
+        readings.size(), unit.c_str(), range.min, range.max, best_sigma,
+        args.auto_sigma ? " (cross-validated)" : "", options.cell_size_m,
+        raster->nx, raster->ny, raster->nz);
+    std::printf("NLPD blocks %7.3f  (normalised)\n", best_nlpd);
+    for (std::size_t i = 0; i < spots.size(); ++i) {
+      std::printf("suspected source %zu: (%.2f, %.2f, %.2f) m, %.4g", i + 1,
+                  spots[i].x_m, spots[i].y_m, spots[i].z_m, spots[i].value);
+      if (!args.truth.empty()) {
+        std::printf(", %.2f m from the nearest true source",
+                    DistanceToTruth3d(spots[i], args));
+      }
+      std::printf("\n");
+    }
+    std::printf(
+        "wrote %s/{mean_top,mean_side}.png, voxels.json, summary.json "
+        "in %.2f s\n",
+        args.out.c_str(), wall_s);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -339,7 +643,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!args.truth_json.empty() &&
-      !ReadTruthJson(args.truth_json, args.truth_type, &args.truth, &why)) {
+      !ReadTruthJson(args.truth_json, args.truth_type, &args.truth,
+                     &args.truth_z, &why)) {
     std::cerr << "canary-gasmap: " << why << "\n";
     return 1;
   }
@@ -370,6 +675,14 @@ int main(int argc, char** argv) {
     std::cerr << "canary-gasmap: cannot create " << args.out << ": "
               << ec.message() << "\n";
     return 1;
+  }
+  if (args.three_d) {
+    if (file->z_m.empty()) {
+      std::cerr << "canary-gasmap: --3d needs readings with z (columns xyzv "
+                   "or xyzvt)\n";
+      return 1;
+    }
+    return Run3d(args, *file, started);
   }
   if (!file->z_m.empty() && !args.quiet) {
     std::cerr << "canary-gasmap: z is read but the map is 2-D; it is "

@@ -3,9 +3,12 @@
 // on broken files, which must give a clear error with the line number.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -125,6 +128,73 @@ TEST_F(GasmapToolTest, BadArgumentsAndMissingFilesAreRefused) {
                     &output),
             1);
   EXPECT_NE(output.find("not an artifact file"), std::string::npos) << output;
+}
+
+// Readings at height (a UAV's): methane pooling under a 4 m roof above a
+// floor feeder at (8, 4), densest at 3.5 m. The voxel map puts the
+// suspected source in the feeder's column, near the roof.
+TEST_F(GasmapToolTest, MapsReadingsAtHeightInThreeDimensions) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> xy(0, 12), z(0.3, 3.9);
+  std::normal_distribution<double> noise(0, 0.02);
+  std::ostringstream text;
+  text << "# x y z value (%vol)\n";
+  for (int i = 0; i < 3000; ++i) {
+    const double x = xy(rng), y = xy(rng), h = z(rng);
+    const double d2 = (x - 8) * (x - 8) + (y - 4) * (y - 4);
+    const double v = std::max(
+        0.0, 0.05 + 2 * std::exp(-d2 / 4) * std::exp(-(3.5 - h) * (3.5 - h)) +
+                 noise(rng));
+    text << x << ' ' << y << ' ' << h << ' ' << v << '\n';
+  }
+  const std::string readings = Write("pool.txt", text.str());
+  const fs::path out = dir_ / "pool";
+  std::string output;
+  ASSERT_EQ(RunTool("canary-gasmap",
+                    {readings, "--columns", "xyzv", "--3d", "--out",
+                     out.string(), "--truth", "8,4,3.5", "--sigmas", "0.5,1,2",
+                     "--sigma-z", "0.5", "--unit", "%vol"},
+                    &output),
+            0)
+      << output;
+  EXPECT_NE(output.find("suspected source 1"), std::string::npos) << output;
+  std::ifstream summary_file(out / "summary.json");
+  const Json summary = Json::parse(summary_file);
+  EXPECT_EQ(summary["dimensions"], 3);
+  EXPECT_EQ(summary["readings"], 3000);
+  EXPECT_EQ(summary["cross_validation"].size(), 3u);
+  EXPECT_LT(summary["nlpd"]["blocks"]["nlpd_normalised"].get<double>(), -1.0)
+      << summary;
+  const Json& spots = summary["suspected_sources"];
+  ASSERT_GE(spots.size(), 1u) << summary;
+  EXPECT_LT(std::hypot(spots[0]["x_m"].get<double>() - 8,
+                       spots[0]["y_m"].get<double>() - 4),
+            0.6)
+      << spots;
+  // Up under the roof, where the gas pools, not on the floor. Kernel
+  // DM+V's mean leans to the edge of the measured volume where the field
+  // peaks at it (as at the end of a rising 2-D track): measured 4.6 m, the
+  // highest voxel within the 1 m support of a reading at 3.9 m.
+  EXPECT_GT(spots[0]["z_m"].get<double>(), 3.0) << spots;
+  EXPECT_LT(spots[0]["distance_to_nearest_true_source_m"].get<double>(), 1.5);
+  for (const char* f : {"mean_top.png", "mean_side.png", "voxels.json"}) {
+    EXPECT_GT(fs::file_size(out / f), 1000u) << f;
+  }
+  std::ifstream voxels_file(out / "voxels.json");
+  const Json voxels = Json::parse(voxels_file);
+  const auto& size = voxels["size"];
+  EXPECT_EQ(voxels["mean"].size(), size[0].get<std::size_t>() *
+                                       size[1].get<std::size_t>() *
+                                       size[2].get<std::size_t>());
+
+  // Readings without z cannot make a 3-D map: a clear error.
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {Write("flat.txt", "0 0 1\n1 0 2\n"), "--3d", "--out",
+                     (dir_ / "flat").string()},
+                    &output),
+            1);
+  EXPECT_NE(output.find("--3d needs readings with z"), std::string::npos)
+      << output;
 }
 
 }  // namespace
