@@ -496,6 +496,39 @@ Result<StationStore::RegeoreferencePage> StationStore::RegeoreferenceAlarms(
   return RegeoreferencePage{rows.back().id, static_cast<int64_t>(rows.size())};
 }
 
+Status StationStore::UpdateAlarmPosition(const AlarmRecord& a) {
+  Transaction tx(db_);
+  if (!tx.begin_status()) return tx.begin_status();
+  auto stmt = db_.Prepare(
+      "UPDATE alarms SET x_m = ?, y_m = ?, z_m = ?, lat_deg = ?, lon_deg = ?, "
+      "alt_m = ?, mgrs = ?, peak_x_m = ?, peak_y_m = ?, peak_z_m = ? "
+      "WHERE id = ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, a.x_m)
+      .Bind(2, a.y_m)
+      .Bind(3, a.z_m)
+      .Bind(4, a.lat_deg)
+      .Bind(5, a.lon_deg)
+      .Bind(6, a.alt_m)
+      .Bind(7, a.mgrs)
+      .Bind(8, a.peak_x_m)
+      .Bind(9, a.peak_y_m)
+      .Bind(10, a.peak_z_m)
+      .Bind(11, a.id);
+  if (auto s = stmt->Run(); !s) return s;
+  if (db_.Changes() != 1) {
+    return MakeError("not_found", "no alarm " + std::to_string(a.id));
+  }
+  auto where = db_.Prepare(
+      "UPDATE alarms_where SET min_x = ?, max_x = ?, min_y = ?, max_y = ? "
+      "WHERE id = ?");
+  if (!where) return Unexpected{where.error()};
+  where->Bind(1, a.x_m).Bind(2, a.x_m).Bind(3, a.y_m).Bind(4, a.y_m).Bind(5,
+                                                                          a.id);
+  if (auto s = where->Run(); !s) return s;
+  return tx.Commit();
+}
+
 Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
   auto stmt = db_.Prepare(
       "INSERT OR REPLACE INTO site_frame (id, lat_deg, lon_deg, alt_m, "

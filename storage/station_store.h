@@ -172,6 +172,10 @@ class StationStore {
   Result<RegeoreferencePage> RegeoreferenceAlarms(const geo::LocalFrame& frame,
                                                   int64_t after_id,
                                                   int64_t limit);
+  // Writes alarm 'a.id's site position, WGS84 position, MGRS and peak
+  // position (SLAM corrected where the robot was), and its place in the
+  // bounding-box index. Error "not_found".
+  Status UpdateAlarmPosition(const AlarmRecord& a);
   Status SaveSiteFrame(const SiteFrameRecord& record);
   Result<std::optional<SiteFrameRecord>> LoadSiteFrame();
 

@@ -278,6 +278,39 @@ TEST_F(StationStoreTest, RegeoreferencesSiteFrameAlarmsInPages) {
   }
 }
 
+TEST_F(StationStoreTest, AMovedAlarmIsFoundWhereItIsNow) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  auto id = store->InsertAlarm(Alarm(100, "CH4", "A1"));  // At (20.5, 15.25).
+  ASSERT_TRUE(id);
+  auto a = store->FindAlarm(*id);
+  ASSERT_TRUE(a && a->has_value());
+  AlarmRecord moved = **a;
+  moved.x_m = 31.0;
+  moved.y_m = 2.5;
+  moved.peak_x_m = 31.5;
+  moved.lat_deg = 50.9301;
+  moved.mgrs = "33UUS0000000000";
+  ASSERT_TRUE(store->UpdateAlarmPosition(moved));
+  auto count_in = [&](double x0, double y0, double x1, double y1) {
+    AlarmQuery q;
+    q.box = AlarmQuery::Box{x0, y0, x1, y1};
+    return store->CountAlarms(q).value_or(-1);
+  };
+  EXPECT_EQ(count_in(30, 2, 32, 3), 1);
+  EXPECT_EQ(count_in(20, 15, 21, 16), 0);  // Not where it was.
+  auto back = store->FindAlarm(*id);
+  EXPECT_EQ((*back)->x_m, 31.0);
+  EXPECT_EQ((*back)->peak_x_m, 31.5);
+  EXPECT_EQ((*back)->lat_deg, 50.9301);
+  EXPECT_EQ((*back)->mgrs, "33UUS0000000000");
+  EXPECT_EQ((*back)->gas, "CH4");  // The rest stays.
+  moved.id = 999;
+  auto missing = store->UpdateAlarmPosition(moved);
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, "not_found");
+}
+
 TEST_F(StationStoreTest, KeepsTheFittedSiteFrame) {
   {
     auto store = StationStore::Open(path_);

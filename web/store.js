@@ -405,6 +405,18 @@ export class Store {
       ...cleanAck(src),
       ...cleanLifecycle(src),
     });
+    // SLAM corrected where the robot was: the alarm moves with it.
+    if (isNum(src.x_m) && isNum(src.y_m)) {
+      Object.assign(a, {
+        x: src.x_m,
+        y: src.y_m,
+        z: num(src.z_m) ?? a.z,
+        lat: num(src.lat_deg) ?? a.lat,
+        lon: num(src.lon_deg) ?? a.lon,
+        alt: num(src.alt_m) ?? a.alt,
+        mgrs: str(src.mgrs, a.mgrs),
+      });
+    }
     return a;
   }
 

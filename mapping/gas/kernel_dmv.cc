@@ -104,20 +104,26 @@ void KernelDmvMap::Rescale(double f) {
   total_scaled_value_ *= f;
 }
 
-Status KernelDmvMap::Add(const GasReading& reading) {
-  if (!Finite(reading.x_m) || !Finite(reading.y_m) || !Finite(reading.value) ||
-      !Finite(reading.time_s)) {
-    return MakeError("bad_gas_reading", "non-finite position, value or time");
+Status KernelDmvMap::CheckPosition(double x_m, double y_m) const {
+  if (!Finite(x_m) || !Finite(y_m)) {
+    return MakeError("bad_gas_reading", "non-finite position");
   }
-  if (std::abs(reading.x_m) > options_.max_abs_coordinate_m ||
-      std::abs(reading.y_m) > options_.max_abs_coordinate_m) {
+  if (std::abs(x_m) > options_.max_abs_coordinate_m ||
+      std::abs(y_m) > options_.max_abs_coordinate_m) {
     return MakeError("position_outside_map",
-                     "reading at (" + std::to_string(reading.x_m) + ", " +
-                         std::to_string(reading.y_m) +
-                         ") m is beyond the map's " +
+                     "reading at (" + std::to_string(x_m) + ", " +
+                         std::to_string(y_m) + ") m is beyond the map's " +
                          std::to_string(options_.max_abs_coordinate_m) +
                          " m from the site origin");
   }
+  return OkStatus();
+}
+
+Status KernelDmvMap::Add(const GasReading& reading) {
+  if (!Finite(reading.value) || !Finite(reading.time_s)) {
+    return MakeError("bad_gas_reading", "non-finite position, value or time");
+  }
+  if (auto s = CheckPosition(reading.x_m, reading.y_m); !s) return s;
   if (std::abs(reading.value) > kMaxAbsValue) {
     return MakeError("bad_gas_reading", "value out of range");
   }
@@ -126,8 +132,31 @@ Status KernelDmvMap::Add(const GasReading& reading) {
       f != 1) {
     Rescale(f);
   }
+  Splat(reading, 1.0);
   const double scale = recency_.StoredScale(reading.time_s);
+  total_scale_ += scale;
+  total_scaled_value_ += scale * reading.value;
+  readings_.push_back(reading);
+  return OkStatus();
+}
 
+Status KernelDmvMap::Move(std::size_t index, double x_m, double y_m) {
+  if (index >= readings_.size()) {
+    return MakeError("bad_argument", "no reading " + std::to_string(index));
+  }
+  if (auto s = CheckPosition(x_m, y_m); !s) return s;
+  GasReading& r = readings_[index];
+  // The sums are linear in the readings: take its kernel out where it was
+  // and put it in where it is now.
+  Splat(r, -1.0);
+  r.x_m = x_m;
+  r.y_m = y_m;
+  Splat(r, 1.0);
+  return OkStatus();
+}
+
+void KernelDmvMap::Splat(const GasReading& reading, double sign) {
+  const double scale = sign * recency_.StoredScale(reading.time_s);
   const double c = options_.cell_size_m;
   const int64_t ix0 = FloorToCell(reading.x_m - cutoff_m_, c);
   const int64_t ix1 = FloorToCell(reading.x_m + cutoff_m_, c);
@@ -156,10 +185,6 @@ Status KernelDmvMap::Add(const GasReading& reading) {
       tile->weighted[cell] += w * reading.value;
     }
   }
-  total_scale_ += scale;
-  total_scaled_value_ += scale * reading.value;
-  readings_.push_back(reading);
-  return OkStatus();
 }
 
 void KernelDmvMap::CellSums(int64_t ix, int64_t iy, double* weight,

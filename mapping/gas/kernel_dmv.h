@@ -103,6 +103,10 @@ class KernelDmvMap {
   // changes nothing) a non-finite position, value or time, or a position
   // beyond max_abs_coordinate_m. Cost: O((cutoff_widths sigma / c)^2).
   Status Add(const GasReading& reading);
+  // Moves reading 'index' (in the order added) to (x_m, y_m): SLAM found
+  // out later where it really was. Refuses (changing nothing) a bad index
+  // or a position Add would refuse. Cost: two kernels.
+  Status Move(std::size_t index, double x_m, double y_m);
 
   // Draws the cells covering [min_x_m, max_x_m] x [min_y_m, max_y_m] (site
   // frame, snapped outwards to whole cells). Fails on an empty or inverted
@@ -141,6 +145,9 @@ class KernelDmvMap {
   // kernel is their product over the two axes (it separates).
   void AxisFactors(double centre_m, int64_t first, int64_t count,
                    std::vector<double>* d2, std::vector<double>* factor) const;
+  Status CheckPosition(double x_m, double y_m) const;
+  // Adds sign times the reading's kernel to the cells' sums.
+  void Splat(const GasReading& reading, double sign);
   // Multiplies every stored sum by f (RecencyWeights rebased).
   void Rescale(double f);
   // Omega and R of cell (ix, iy) at the newest reading's time.

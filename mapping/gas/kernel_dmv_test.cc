@@ -135,6 +135,46 @@ TEST(KernelDmvTest, TheOrderOfReadingsDoesNotMatter) {
   }
 }
 
+// SLAM corrects where readings were: a map whose readings were moved is
+// the map of the readings at their new places, with or without time decay
+// (and across a rebase of the decay's stored scale).
+TEST(KernelDmvTest, AMovedReadingIsAsIfAddedThere) {
+  for (double beta : {0.0, 0.02, 5.0}) {
+    SCOPED_TRACE(beta);
+    std::vector<GasReading> readings = Sweep(1);
+    KernelDmvOptions o;
+    o.kernel_width_m = 0.8;
+    o.cell_size_m = 0.2;
+    o.recency_decay_per_s = beta;
+    auto moved = KernelDmvMap::Create(o);
+    auto placed = KernelDmvMap::Create(o);
+    ASSERT_TRUE(moved && placed);
+    for (const GasReading& r : readings) ASSERT_TRUE(moved->Add(r));
+    // A loop closure shifts the first half of the track by (0.7, -0.4) m.
+    for (std::size_t i = 0; i < readings.size() / 2; ++i) {
+      ASSERT_TRUE(moved->Move(i, readings[i].x_m + 0.7, readings[i].y_m - 0.4));
+      readings[i].x_m += 0.7;
+      readings[i].y_m -= 0.4;
+    }
+    for (const GasReading& r : readings) ASSERT_TRUE(placed->Add(r));
+    EXPECT_EQ(moved->readings()[0].x_m, readings[0].x_m);
+    const GasMapRaster a = MustRender(*moved, -1, -1, 25, 15);
+    const GasMapRaster b = MustRender(*placed, -1, -1, 25, 15);
+    ASSERT_EQ(a.mean.size(), b.mean.size());
+    for (std::size_t k = 0; k < a.mean.size(); ++k) {
+      ASSERT_NEAR(a.mean[k], b.mean[k], 1e-9) << k;
+      ASSERT_NEAR(a.confidence[k], b.confidence[k], 1e-9) << k;
+      ASSERT_NEAR(a.variance[k], b.variance[k], 1e-6) << k;
+    }
+  }
+  auto map = KernelDmvMap::Create({});
+  ASSERT_TRUE(map->Add({1, 1, 5, 0}));
+  EXPECT_FALSE(map->Move(1, 0, 0));             // No such reading.
+  EXPECT_FALSE(map->Move(0, std::nan(""), 0));  // Nowhere.
+  EXPECT_FALSE(map->Move(0, 1e9, 0));           // Off the map.
+  EXPECT_EQ(map->readings()[0].x_m, 1);         // Unchanged.
+}
+
 TEST(KernelDmvTest, AReadingChangesTheWeightsOfItsKernelOnly) {
   KernelDmvOptions o = UnitOptions();
   o.cutoff_widths = 2.0;

@@ -9,8 +9,21 @@ namespace canary::server {
 
 GasMaps::GasMaps(GasMapsOptions options) : options_(std::move(options)) {}
 
-Status GasMaps::Add(const std::string& gas, const std::string& unit, double x_m,
-                    double y_m, double value, double time_s) {
+void GasMaps::Entry::Extend(double x_m, double y_m) {
+  if (map.size() == 1) {
+    min_x_m = max_x_m = x_m;
+    min_y_m = max_y_m = y_m;
+    return;
+  }
+  min_x_m = std::min(min_x_m, x_m);
+  max_x_m = std::max(max_x_m, x_m);
+  min_y_m = std::min(min_y_m, y_m);
+  max_y_m = std::max(max_y_m, y_m);
+}
+
+Result<GasReadingRef> GasMaps::Add(const std::string& gas,
+                                   const std::string& unit, double x_m,
+                                   double y_m, double value, double time_s) {
   if (!std::isfinite(value) || value < 0) {
     return MakeError("bad_gas_reading",
                      gas + ": a concentration must be finite and >= 0");
@@ -26,7 +39,9 @@ Status GasMaps::Add(const std::string& gas, const std::string& unit, double x_m,
     if (!map) return Unexpected{map.error()};
     Entry entry(std::move(*map));
     entry.unit = unit;
+    entry.number = static_cast<uint32_t>(by_number_.size());
     it = maps_.emplace(gas, std::move(entry)).first;
+    by_number_.push_back(&it->second);
   }
   Entry& e = it->second;
   if (unit != e.unit) {
@@ -38,19 +53,32 @@ Status GasMaps::Add(const std::string& gas, const std::string& unit, double x_m,
                                          std::to_string(options_.max_readings) +
                                          " readings already");
   }
-  if (auto s = e.map.Add({x_m, y_m, value, time_s}); !s) return s;
-  if (e.map.size() == 1) {
-    e.min_x_m = e.max_x_m = x_m;
-    e.min_y_m = e.max_y_m = y_m;
-  } else {
-    e.min_x_m = std::min(e.min_x_m, x_m);
-    e.max_x_m = std::max(e.max_x_m, x_m);
-    e.min_y_m = std::min(e.min_y_m, y_m);
-    e.max_y_m = std::max(e.max_y_m, y_m);
+  if (auto s = e.map.Add({x_m, y_m, value, time_s}); !s) {
+    return Unexpected{s.error()};
   }
+  e.Extend(x_m, y_m);
   e.version++;
   e.rendered.reset();
-  return OkStatus();
+  return GasReadingRef{e.number, static_cast<uint32_t>(e.map.size() - 1)};
+}
+
+Result<bool> GasMaps::Move(GasReadingRef ref, double x_m, double y_m,
+                           double min_move_m) {
+  if (ref.gas >= by_number_.size() ||
+      ref.index >= by_number_[ref.gas]->map.size()) {
+    return MakeError("bad_argument", "no such gas reading");
+  }
+  Entry& e = *by_number_[ref.gas];
+  const auto& r = e.map.readings()[ref.index];
+  if (std::hypot(r.x_m - x_m, r.y_m - y_m) < min_move_m) return false;
+  if (auto s = e.map.Move(ref.index, x_m, y_m); !s) {
+    return Unexpected{s.error()};
+  }
+  // The box only grows: a drawing a little larger than needed is harmless.
+  e.Extend(x_m, y_m);
+  e.version++;
+  e.rendered.reset();
+  return true;
 }
 
 std::vector<GasMapSummary> GasMaps::List() const {

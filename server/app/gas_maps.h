@@ -49,6 +49,12 @@ struct RenderedGasMap {
   std::size_t readings = 0;
 };
 
+// Which reading of which gas map: for moving it when SLAM corrects the past.
+struct GasReadingRef {
+  uint32_t gas = 0;    // The map's number, in the order gases first came.
+  uint32_t index = 0;  // The reading's, in that map.
+};
+
 class GasMaps {
  public:
   explicit GasMaps(GasMapsOptions options = {});
@@ -57,9 +63,16 @@ class GasMaps {
   // a gas fixes its map's unit: a later one in another unit fails
   // ("unit_mismatch"; convert before). Also fails on a non-finite or
   // negative value, a position outside the map, too many gases or
-  // readings. Cost: one kernel, O((4 sigma / cell)^2).
-  Status Add(const std::string& gas, const std::string& unit, double x_m,
-             double y_m, double value, double time_s);
+  // readings. Cost: one kernel, O((4 sigma / cell)^2). Returns where the
+  // reading went, for Move.
+  Result<GasReadingRef> Add(const std::string& gas, const std::string& unit,
+                            double x_m, double y_m, double value,
+                            double time_s);
+  // Moves a reading to where SLAM now puts it; false (and nothing done)
+  // when it is within min_move_m of that already. Fails on an unknown
+  // reference or a position the map refuses. Cost: two kernels.
+  Result<bool> Move(GasReadingRef ref, double x_m, double y_m,
+                    double min_move_m);
 
   std::vector<GasMapSummary> List() const;
 
@@ -83,9 +96,12 @@ class GasMaps {
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;
     std::shared_ptr<const RenderedGasMap> rendered;
     double rendered_min_value = 0;
+    uint32_t number = 0;
+    void Extend(double x_m, double y_m);
   };
   GasMapsOptions options_;
   std::map<std::string, Entry> maps_;
+  std::vector<Entry*> by_number_;  // Entries never move in a std::map.
 };
 
 }  // namespace canary::server

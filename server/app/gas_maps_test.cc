@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 namespace canary::server {
 namespace {
@@ -77,6 +78,38 @@ TEST(GasMapsTest, RefusesWhatWouldCorruptAMap) {
     }
   }
   EXPECT_EQ(maps.Render("NO2", 1).error().code, "unknown_gas");
+}
+
+// A loop closure puts the corridor's plume 3 m further along: moving the
+// readings moves the suspected source with them.
+TEST(GasMapsTest, MovedReadingsMoveTheSource) {
+  GasMaps maps;
+  std::vector<GasReadingRef> refs;
+  for (int i = 0; i <= 80; ++i) {
+    const double x = i * 0.25, d = x - 10;
+    auto ref = maps.Add("H2S", "ppm", x, 0, 0.5 + 40 * std::exp(-d * d / 4), i);
+    ASSERT_TRUE(ref);
+    EXPECT_EQ(ref->index, static_cast<uint32_t>(i));
+    refs.push_back(*ref);
+  }
+  auto before = maps.Render("H2S", 5.0);
+  ASSERT_TRUE(before && !(*before)->mean_sources.empty());
+  EXPECT_NEAR((*before)->mean_sources[0].x_m, 10, 0.5);
+  for (const auto& ref : refs) {
+    const double x = ref.index * 0.25;
+    auto moved = maps.Move(ref, x + 3, 0, 0.05);
+    ASSERT_TRUE(moved);
+    EXPECT_TRUE(*moved);
+  }
+  // Within min_move of where it is: left alone.
+  EXPECT_FALSE(*maps.Move(refs[0], 3.01, 0, 0.05));
+  auto after = maps.Render("H2S", 5.0);
+  ASSERT_TRUE(after && !(*after)->mean_sources.empty());
+  EXPECT_NE(after->get(), before->get());  // Drawn again.
+  EXPECT_NEAR((*after)->mean_sources[0].x_m, 13, 0.5);
+  EXPECT_FALSE(maps.Move({7, 0}, 0, 0, 0));     // No such gas.
+  EXPECT_FALSE(maps.Move({0, 999}, 0, 0, 0));   // No such reading.
+  EXPECT_FALSE(maps.Move(refs[1], 1e9, 0, 0));  // Off the map.
 }
 
 }  // namespace

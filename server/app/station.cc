@@ -199,6 +199,35 @@ void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
   a.mgrs = geo::ToMgrs(g.lat_deg, g.lon_deg).value_or("");
 }
 
+// The pose at t_s on a SLAM trajectory (robot clock, s), between its
+// nodes; nullopt outside it. O(log n).
+std::optional<mapping::Pose2D> PoseOnTrajectory(
+    const std::vector<mapping::StampedPose>& trajectory, double t_s) {
+  if (trajectory.empty() || !(t_s >= trajectory.front().t_s) ||
+      t_s > trajectory.back().t_s) {
+    return std::nullopt;
+  }
+  auto it = std::lower_bound(
+      trajectory.begin(), trajectory.end(), t_s,
+      [](const mapping::StampedPose& p, double t) { return p.t_s < t; });
+  if (it == trajectory.begin()) return it->pose;
+  const auto& a = *(it - 1);
+  const auto& b = *it;
+  const double span = b.t_s - a.t_s;
+  const double f = span > 0 ? (t_s - a.t_s) / span : 0;
+  return mapping::Pose2D{
+      a.pose.x_m + f * (b.pose.x_m - a.pose.x_m),
+      a.pose.y_m + f * (b.pose.y_m - a.pose.y_m),
+      mapping::NormalizeAngle(
+          a.pose.yaw_rad +
+          f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad))};
+}
+
+// Gas readings follow SLAM corrections beyond this; alarms beyond
+// kAlarmMoveM (each move is a database write and a dashboard frame).
+constexpr double kGasReadingMoveM = 0.05;
+constexpr double kAlarmMoveM = 0.25;
+
 bool SameSite(const geo::SiteOrigin& a, const geo::SiteOrigin& b) {
   return a.origin.lat_deg == b.origin.lat_deg &&
          a.origin.lon_deg == b.origin.lon_deg &&
@@ -854,6 +883,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // new frame, whose tiles replace the old ones where they meet.
     if (slam_) slam_->Reset(env.robot);
     robot.map_from_odometry = {};
+    // The new filter's trajectory says nothing of the old boot's readings
+    // (and a new clock could put them on it by mistake).
+    robot.placed_gas.clear();
   }
   robot.boot_id = hello.boot_id;
   // A robot whose software restarted with saved state keeps its boot (and
@@ -1105,6 +1137,7 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   if (robot.trajectory.size() > kMaxTrajectoryPoints)
     robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
   robot.slam_trajectory = std::move(update.trajectory);
+  if (redraw) ReplaceAlongTrajectory(robot);
 
   if (!update.map_patch) return;
   if (!robot.slam_map) robot.slam_map.emplace(config_.grid);
@@ -1114,6 +1147,46 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   robot.slam_map->ApplyPatch(std::move(*update.map_patch), update.map_removed);
   robot.slam_map->TakeDirtyTiles();  // Only the site map's are sent.
   ComposeSiteTiles(touched);
+}
+
+void Station::ReplaceAlongTrajectory(RobotState& robot) {
+  const auto& trajectory = robot.slam_trajectory;
+  if (trajectory.size() < 2) return;
+  for (const auto& placed : robot.placed_gas) {
+    const auto pose = PoseOnTrajectory(trajectory, placed.t_s);
+    if (!pose) continue;
+    auto moved =
+        gas_maps_.Move(placed.ref, pose->x_m, pose->y_m, kGasReadingMoveM);
+    if (moved && *moved) counters_.gas_readings_moved++;
+  }
+  for (auto& a : recent_alarms_) {
+    if (a.robot != robot.view.id || a.source != "station" || a.id <= 0 ||
+        a.boot_id != robot.boot_id) {
+      continue;
+    }
+    const double t_s = ToUnixSeconds(a.robot_time);
+    const auto pose = PoseOnTrajectory(trajectory, t_s);
+    if (!pose || std::hypot(pose->x_m - a.x_m, pose->y_m - a.y_m) < kAlarmMoveM)
+      continue;
+    a.x_m = pose->x_m;
+    a.y_m = pose->y_m;
+    // The peak's moment on the robot's clock.
+    const double peak_t_s =
+        t_s + std::chrono::duration<double>(a.peak_time - a.time).count();
+    if (const auto peak = PoseOnTrajectory(trajectory, peak_t_s)) {
+      a.peak_x_m = peak->x_m;
+      a.peak_y_m = peak->y_m;
+    }
+    PlaceInWgs84(frame_, a);
+    if (auto s = store_.UpdateAlarmPosition(a); !s) {
+      StorageFailed(s.error().message);
+      continue;
+    }
+    counters_.alarms_moved++;
+    Json j = AlarmJson(a);
+    j["stored"] = true;
+    Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}), false);
+  }
 }
 
 void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
@@ -1295,8 +1368,10 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   // Where was it taken: odometry pose, else the GPS fix, else (logged) the
   // site origin, so an alarm is never lost for want of a position.
   Pose3 where;
+  bool tracked = false;  // By the robot's pose, so SLAM may move it later.
   if (auto pose = PoseAt(robot, env.stamp)) {
     where = *pose;
+    tracked = true;
   } else if (robot.view.gps &&
              robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
     frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
@@ -1336,6 +1411,9 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                                ToUnixSeconds(StationTime(robot, env.stamp)));
     if (added) {
       counters_.gas_map_readings++;
+      if (tracked && slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
+        robot.placed_gas.push_back({*added, ToUnixSeconds(env.stamp)});
+      }
     } else {
       counters_.gas_map_rejected++;
       CANARY_LOG(Debug) << "gas map refused a reading of robot "
@@ -2101,6 +2179,8 @@ Json Station::HealthJson() const {
       {"gps_fixes_paired", counters_.gps_fixes_paired.load()},
       {"site_frame_changes", counters_.site_frame_changes.load()},
       {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
+      {"gas_readings_moved", counters_.gas_readings_moved.load()},
+      {"alarms_moved", counters_.alarms_moved.load()},
       {"site_frame",
        [&] {
          Json j = SiteFrameJson();

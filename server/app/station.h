@@ -66,6 +66,9 @@ struct StationCounters {
   std::atomic<uint64_t> gps_fixes_paired{0};
   std::atomic<uint64_t> site_frame_changes{0};
   std::atomic<uint64_t> alarms_regeoreferenced{0};
+  // Gas-map readings and alarms moved by SLAM corrections of the past.
+  std::atomic<uint64_t> gas_readings_moved{0};
+  std::atomic<uint64_t> alarms_moved{0};
 };
 
 class Station : public WebSocketHandler,
@@ -153,6 +156,13 @@ class Station : public WebSocketHandler,
     // it waits to be stored).
     std::map<std::string, mapping::GasAlarmStream> alarm_streams;
     std::map<std::string, int64_t> open_alarms;
+    // Gas readings this robot's pose placed (robot clock, s): moved with
+    // the trajectory when SLAM corrects the past.
+    struct PlacedGasReading {
+      GasReadingRef ref;
+      double t_s = 0;
+    };
+    std::vector<PlacedGasReading> placed_gas;
     bool dirty = false;
   };
 
@@ -175,6 +185,10 @@ class Station : public WebSocketHandler,
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
   Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
   void ApplySlamUpdate(SlamUpdate update);
+  // The trajectory changed its past (a loop closed, another particle
+  // became the best): the robot's gas readings and recent alarms move to
+  // where it now says they were.
+  void ReplaceAlongTrajectory(RobotState& robot);
   // Site-map tiles become the sum of the maps that make it up.
   void ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles);
   // A GPS fix: shown, and paired with the pose at its stamp to fit the

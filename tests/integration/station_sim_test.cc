@@ -4,15 +4,18 @@
 #include <signal.h>
 #include <sqlite3.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "common/geo/local_frame.h"
 #include "common/geo/mgrs.h"
+#include "common/time.h"
 #include "sim/geometry.h"
 #include "sim/scenario.h"
 #include "tests/support/station_process.h"
@@ -375,6 +378,50 @@ TEST_F(MissionTest, TrajectoryDownloadsInTheTumFormat) {
   EXPECT_EQ(
       HttpGet(station_->port(), "/api/robots/nobody/trajectory.tum").status,
       404);
+}
+
+// SLAM revises the robot's past as the mission goes on (another particle
+// becomes the best, a loop closes); the alarms move with it, so each lies
+// where the final trajectory says the robot was when its reading was taken.
+TEST_F(MissionTest, AlarmsLieOnTheFinalSlamTrajectory) {
+  const auto tum = HttpGet(station_->port(), "/api/robots/ugv1/trajectory.tum");
+  ASSERT_EQ(tum.status, 200);
+  std::vector<std::array<double, 3>> nodes;  // t, x, y.
+  std::istringstream in(tum.body);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    double t, x, y;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf %lf %lf", &t, &x, &y), 3);
+    nodes.push_back({t, x, y});
+  }
+  ASSERT_GT(nodes.size(), 100u);
+  const Json alarms = Json::parse(
+      HttpGet(station_->port(), "/api/alarms?limit=200&source=station").body);
+  int checked = 0;
+  for (const auto& a : alarms["alarms"]) {
+    const auto stamp = ParseIso8601(a["robot_time"].get<std::string>());
+    ASSERT_TRUE(stamp.has_value()) << a;
+    const double t = ToUnixSeconds(*stamp);
+    if (t < nodes.front()[0] || t > nodes.back()[0]) continue;
+    std::size_t i = 1;
+    while (i + 1 < nodes.size() && nodes[i][0] < t) ++i;
+    const auto& p = nodes[i - 1];
+    const auto& q = nodes[i];
+    const double f = q[0] > p[0] ? (t - p[0]) / (q[0] - p[0]) : 0;
+    const double x = p[1] + f * (q[1] - p[1]), y = p[2] + f * (q[2] - p[2]);
+    // Alarms move when SLAM moves them over 0.25 m; the TUM file rounds.
+    EXPECT_LT(
+        std::hypot(a["x_m"].get<double>() - x, a["y_m"].get<double>() - y), 0.3)
+        << a;
+    ++checked;
+  }
+  EXPECT_GE(checked, 2);
+  const Json health =
+      Json::parse(HttpGet(station_->port(), "/api/health").body);
+  std::cout << "SLAM corrections moved " << health["gas_readings_moved"]
+            << " gas-map readings and " << health["alarms_moved"]
+            << " alarms\n";
 }
 
 TEST_F(MissionTest, DashboardSnapshotHasTheRobotAndItsTrajectory) {
