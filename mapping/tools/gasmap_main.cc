@@ -40,7 +40,8 @@ using Json = nlohmann::json;
 constexpr const char* kUsage =
     "usage: canary-gasmap READINGS --out DIR [--columns xyv|xyvt|xyzv|xyzvt]\n"
     "                     [--sigma M|auto] [--sigmas M,M,...] [--cell M]\n"
-    "                     [--decay BETA] [--folds K] [--block N] [--seed S]\n"
+    "                     [--decay BETA|auto] [--decays B,B,...] [--folds K]\n"
+    "                     [--block N] [--seed S]\n"
     "                     [--source-sigma M]\n"
     "                     [--truth X,Y]... [--truth-json FILE [--truth-type "
     "T]]\n"
@@ -56,6 +57,9 @@ constexpr const char* kUsage =
     "                  unvisited places and may smooth a source away; peaks\n"
     "                  further than M from every reading are not sources\n"
     "  --decay BETA    TD Kernel DM+V: weights fall as exp(-BETA (t* - t))\n"
+    "  --decay auto    choose BETA over --decays (default\n"
+    "                  0,1e-4,3e-4,1e-3,3e-3,1e-2,3e-2) by how well the first\n"
+    "                  80 % of the readings predict the last 20 % (NLPD)\n"
     "                  (1/s; default 0, time-independent)\n"
     "  --folds K       cross-validation folds (default 5) of interleaved\n"
     "  --block N       blocks of N consecutive readings (default 20), so a\n"
@@ -81,6 +85,8 @@ struct Args {
   double source_sigma_m = 1.0;
   double cell_m = 0.2;
   double decay_per_s = 0;
+  bool auto_decay = false;
+  std::vector<double> decays = {0, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2};
   int folds = 5;
   int block = 20;
   unsigned seed = 1;
@@ -167,9 +173,16 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       if (!ParseNumber(v, &a->sigma_z_m) || a->sigma_z_m <= 0) {
         *why = "--sigma-z must be positive";
       }
+    } else if (k == "--decays") {
+      if (!ParseList(v, &a->decays) ||
+          *std::min_element(a->decays.begin(), a->decays.end()) < 0) {
+        *why = "--decays must be numbers >= 0 separated by commas";
+      }
     } else if (k == "--decay") {
-      if (!ParseNumber(v, &a->decay_per_s) || a->decay_per_s < 0) {
-        *why = "--decay must be >= 0";
+      if (v == "auto") {
+        a->auto_decay = true;
+      } else if (!ParseNumber(v, &a->decay_per_s) || a->decay_per_s < 0) {
+        *why = "--decay must be >= 0 or auto";
       }
     } else if (k == "--folds" || k == "--block" || k == "--seed") {
       if (!ParseNumber(v, &num) || num < 1 || num != std::floor(num) ||
@@ -734,6 +747,49 @@ int main(int argc, char** argv) {
       });
   options.kernel_width_m = best->kernel_width_m;
 
+  // TD Kernel DM+V's beta from the data: the past predicting the future is
+  // what the decay is for, so each candidate is scored by the first 80 %
+  // of the readings (in time order) predicting the last 20 %.
+  Json decay_json = Json::array();
+  if (args.auto_decay) {
+    std::vector<std::size_t> order(normalised.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) {
+      return normalised[a].time_s < normalised[b].time_s;
+    });
+    const std::size_t cut = order.size() * 8 / 10;
+    double best_nlpd = INFINITY;
+    for (double beta : args.decays) {
+      KernelDmvOptions o = options;
+      o.recency_decay_per_s = beta;
+      auto past = KernelDmvMap::Create(o);
+      if (!past) {
+        std::cerr << "canary-gasmap: " << past.error().message << "\n";
+        return 1;
+      }
+      std::vector<GasReading> future;
+      for (std::size_t i = 0; i < order.size(); ++i) {
+        if (i < cut) {
+          (void)past->Add(normalised[order[i]]);
+        } else {
+          future.push_back(normalised[order[i]]);
+        }
+      }
+      auto nlpd = PredictiveNlpd(*past, future);
+      if (!nlpd) continue;
+      decay_json.push_back(
+          {{"recency_decay_per_s", beta}, {"nlpd_first_80_last_20", *nlpd}});
+      if (*nlpd < best_nlpd) {
+        best_nlpd = *nlpd;
+        options.recency_decay_per_s = beta;
+      }
+    }
+    if (!args.quiet) {
+      std::fprintf(stderr, "decay chosen: beta %.3g /s (NLPD %.3f)\n",
+                   options.recency_decay_per_s, best_nlpd);
+    }
+  }
+
   // Held-out NLPD at the chosen width, three ways.
   std::vector<Protocol> protocols;
   {
@@ -939,6 +995,9 @@ int main(int argc, char** argv) {
       {"source_kernel_width_m", args.source_sigma_m},
       {"confidence_scale", map->confidence_scale()},
       {"recency_decay_per_s", options.recency_decay_per_s},
+      {"recency_decay_chosen_by",
+       args.auto_decay ? "first 80 % predicting the last 20 %" : "user"},
+      {"decay_search", decay_json},
       {"cross_validation", cv_json},
       {"nlpd", nlpd},
       {"nlpd_note",

@@ -130,6 +130,56 @@ TEST_F(GasmapToolTest, BadArgumentsAndMissingFilesAreRefused) {
   EXPECT_NE(output.find("not an artifact file"), std::string::npos) << output;
 }
 
+// A leak that moves (one valve closed, another opened): the map of the
+// past predicts the future better when old readings fade, and --decay
+// auto finds that out from the data.
+TEST_F(GasmapToolTest, ChoosesATimeDecayWhenTheGasMoves) {
+  std::ostringstream text;
+  double t = 0;
+  for (int pass = 0; pass < 10; ++pass) {
+    const double sx = pass < 5 ? 2 : 8, sy = pass < 5 ? 2 : 8;
+    for (int row = 0; row <= 10; ++row) {
+      for (int col = 0; col <= 10; ++col) {
+        const double x = col, y = pass % 2 == 0 ? row : 10 - row;
+        const double d2 = (x - sx) * (x - sx) + (y - sy) * (y - sy);
+        text << x << ' ' << y << ' ' << 1 + 30 * std::exp(-d2 / 4) << ' ' << t
+             << '\n';
+        t += 1;
+      }
+    }
+  }
+  const std::string readings = Write("moving.txt", text.str());
+  std::string output;
+  const fs::path out = dir_ / "moving";
+  ASSERT_EQ(RunTool("canary-gasmap",
+                    {readings, "--columns", "xyvt", "--out", out.string(),
+                     "--sigma", "1", "--decay", "auto", "--decays",
+                     "0,0.001,0.01,0.1", "--quiet"},
+                    &output),
+            0)
+      << output;
+  std::ifstream summary_file(out / "summary.json");
+  const Json summary = Json::parse(summary_file);
+  const Json& search = summary["decay_search"];
+  ASSERT_EQ(search.size(), 4u) << summary;
+  double best = 1e9, chosen_nlpd = 1e9, at_zero = 0;
+  for (const auto& c : search) {
+    const double nlpd = c["nlpd_first_80_last_20"].get<double>();
+    best = std::min(best, nlpd);
+    if (c["recency_decay_per_s"] == summary["recency_decay_per_s"]) {
+      chosen_nlpd = nlpd;
+    }
+    if (c["recency_decay_per_s"].get<double>() == 0) at_zero = nlpd;
+  }
+  EXPECT_EQ(chosen_nlpd, best);
+  EXPECT_GT(summary["recency_decay_per_s"].get<double>(), 0) << search;
+  EXPECT_LT(best, at_zero - 0.5) << search;
+  EXPECT_EQ(
+      RunTool("canary-gasmap",
+              {readings, "--out", out.string(), "--decays", "0,-1"}, &output),
+      2);
+}
+
 // Readings at height (a UAV's): methane pooling under a 4 m roof above a
 // floor feeder at (8, 4), densest at 3.5 m. The voxel map puts the
 // suspected source in the feeder's column, near the roof.
