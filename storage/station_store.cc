@@ -176,6 +176,8 @@ CREATE INDEX alarm_events_by_alarm ON alarm_events (alarm_id, id);
     R"sql(
 ALTER TABLE alarms ADD COLUMN georef TEXT NOT NULL DEFAULT 'site_frame'
   CHECK (georef IN ('site_frame', 'robot_gps'));
+-- A robot's own warning may have carried its own fix: never recomputed.
+UPDATE alarms SET georef = 'robot_gps' WHERE source = 'robot';
 CREATE TABLE site_frame (
   id INTEGER PRIMARY KEY CHECK (id = 1),
   lat_deg REAL NOT NULL, lon_deg REAL NOT NULL, alt_m REAL NOT NULL,
@@ -184,7 +186,10 @@ CREATE TABLE site_frame (
   configured_alt_m REAL NOT NULL, configured_x_axis_from_east_rad REAL NOT NULL,
   rms_residual_m REAL NOT NULL, yaw_sigma_rad REAL NOT NULL,
   origin_sigma_m REAL NOT NULL, correspondences INTEGER NOT NULL,
-  fitted_ns INTEGER NOT NULL
+  fitted_ns INTEGER NOT NULL,
+  -- Alarms (after, until] still to get their WGS84 position from this tie.
+  pending_after_id INTEGER NOT NULL DEFAULT 0,
+  pending_until_id INTEGER NOT NULL DEFAULT 0
 );
 )sql",
 };
@@ -457,12 +462,15 @@ Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
 }
 
 Result<StationStore::RegeoreferencePage> StationStore::RegeoreferenceAlarms(
-    const geo::LocalFrame& frame, int64_t after_id, int64_t limit) {
+    const geo::LocalFrame& frame, int64_t after_id, int64_t until_id,
+    int64_t limit) {
   auto select = db_.Prepare(
-      "SELECT id, x_m, y_m, z_m FROM alarms WHERE id > ? AND "
+      "SELECT id, x_m, y_m, z_m FROM alarms WHERE id > ? AND id <= ? AND "
       "georef = 'site_frame' ORDER BY id LIMIT ?");
   if (!select) return Unexpected{select.error()};
-  select->Bind(1, after_id).Bind(2, std::max<int64_t>(limit, 1));
+  select->Bind(1, after_id)
+      .Bind(2, until_id)
+      .Bind(3, std::max<int64_t>(limit, 1));
   struct Row {
     int64_t id;
     double x, y, z;
@@ -492,6 +500,13 @@ Result<StationStore::RegeoreferencePage> StationStore::RegeoreferenceAlarms(
         .Bind(5, r.id);
     if (auto s = update->Run(); !s) return Unexpected{s.error()};
   }
+  // Where to go on from, in the same transaction as the positions.
+  auto progress = db_.Prepare(
+      "UPDATE site_frame SET pending_after_id = ? WHERE id = 1 AND "
+      "pending_until_id = ?");
+  if (!progress) return Unexpected{progress.error()};
+  progress->Bind(1, rows.back().id).Bind(2, until_id);
+  if (auto s = progress->Run(); !s) return Unexpected{s.error()};
   if (auto s = tx.Commit(); !s) return Unexpected{s.error()};
   return RegeoreferencePage{rows.back().id, static_cast<int64_t>(rows.size())};
 }
@@ -534,8 +549,9 @@ Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
       "INSERT OR REPLACE INTO site_frame (id, lat_deg, lon_deg, alt_m, "
       "x_axis_from_east_rad, configured_lat_deg, configured_lon_deg, "
       "configured_alt_m, configured_x_axis_from_east_rad, rms_residual_m, "
-      "yaw_sigma_rad, origin_sigma_m, correspondences, fitted_ns) VALUES "
-      "(1, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "yaw_sigma_rad, origin_sigma_m, correspondences, fitted_ns, "
+      "pending_after_id, pending_until_id) VALUES "
+      "(1, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, r.fitted.origin.lat_deg)
       .Bind(2, r.fitted.origin.lon_deg)
@@ -549,8 +565,23 @@ Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
       .Bind(10, r.yaw_sigma_rad)
       .Bind(11, r.origin_sigma_m)
       .Bind(12, r.correspondences)
-      .Bind(13, ToNs(r.fitted_at));
+      .Bind(13, ToNs(r.fitted_at))
+      .Bind(14, r.pending_after_id)
+      .Bind(15, r.pending_until_id);
   return stmt->Run();
+}
+
+Status StationStore::FinishRegeoreference() {
+  return db_.Exec(
+      "UPDATE site_frame SET pending_after_id = 0, pending_until_id = 0");
+}
+
+Result<int64_t> StationStore::LastAlarmId() {
+  auto stmt = db_.Prepare("SELECT COALESCE(MAX(id), 0) FROM alarms");
+  if (!stmt) return Unexpected{stmt.error()};
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  return stmt->ColumnInt(0);
 }
 
 Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
@@ -558,7 +589,8 @@ Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
       "SELECT lat_deg, lon_deg, alt_m, x_axis_from_east_rad, "
       "configured_lat_deg, configured_lon_deg, configured_alt_m, "
       "configured_x_axis_from_east_rad, rms_residual_m, yaw_sigma_rad, "
-      "origin_sigma_m, correspondences, fitted_ns FROM site_frame WHERE id = "
+      "origin_sigma_m, correspondences, fitted_ns, pending_after_id, "
+      "pending_until_id FROM site_frame WHERE id = "
       "1");
   if (!stmt) return Unexpected{stmt.error()};
   auto row = stmt->Step();
@@ -576,6 +608,8 @@ Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
   r.origin_sigma_m = stmt->ColumnDouble(10);
   r.correspondences = stmt->ColumnInt(11);
   r.fitted_at = FromNs(stmt->ColumnInt(12));
+  r.pending_after_id = stmt->ColumnInt(13);
+  r.pending_until_id = stmt->ColumnInt(14);
   return std::optional<SiteFrameRecord>(r);
 }
 

@@ -119,6 +119,10 @@ struct SiteFrameRecord {
   double origin_sigma_m = 0;
   int64_t correspondences = 0;
   Time fitted_at{};
+  // Alarms with ids in (after, until] still to be re-referenced to this
+  // tie (a station stopped part-way resumes); until 0: none.
+  int64_t pending_after_id = 0;
+  int64_t pending_until_id = 0;
 };
 
 class StationStore {
@@ -161,17 +165,23 @@ class StationStore {
   Result<std::optional<AlarmRecord>> FindAlarmOfReading(
       std::string_view robot, std::string_view boot_id, uint64_t seq,
       std::string_view condition);
-  // Recomputes lat, lon, alt and MGRS of up to 'limit' alarms with id >
-  // 'after_id' whose georef is "site_frame", from their x, y, z through
-  // 'frame', in one transaction. Cost: one GeographicLib conversion and one
-  // row update per alarm.
+  // Recomputes lat, lon, alt and MGRS of up to 'limit' alarms with ids in
+  // (after_id, until_id] whose georef is "site_frame", from their x, y, z
+  // through 'frame', in one transaction that also records the progress in
+  // the site_frame row (when its pending range is this one). Cost: one
+  // GeographicLib conversion and one row update per alarm.
   struct RegeoreferencePage {
     int64_t last_id = 0;  // Where to go on from; 0 when none was left.
     int64_t updated = 0;
   };
   Result<RegeoreferencePage> RegeoreferenceAlarms(const geo::LocalFrame& frame,
                                                   int64_t after_id,
+                                                  int64_t until_id,
                                                   int64_t limit);
+  // No alarms left to re-reference.
+  Status FinishRegeoreference();
+  // The newest alarm's id; 0 when there is none.
+  Result<int64_t> LastAlarmId();
   // Writes alarm 'a.id's site position, WGS84 position, MGRS and peak
   // position (SLAM corrected where the robot was), and its place in the
   // bounding-box index. Error "not_found".

@@ -249,18 +249,27 @@ TEST_F(StationStoreTest, RegeoreferencesSiteFrameAlarmsInPages) {
   }
   auto frame = geo::LocalFrame::Create({{50.9296, 13.34, 400}, 0.25});
   ASSERT_TRUE(frame);
-  auto page = store->RegeoreferenceAlarms(*frame, 0, 2);
+  // Alarm 1 is from an earlier run: only (1, 5] is this tie's.
+  SiteFrameRecord pending;
+  pending.pending_after_id = 1;
+  pending.pending_until_id = 5;
+  ASSERT_TRUE(store->SaveSiteFrame(pending));
+  auto page = store->RegeoreferenceAlarms(*frame, 1, 5, 2);
   ASSERT_TRUE(page);
-  EXPECT_EQ(page->last_id, 2);
+  EXPECT_EQ(page->last_id, 4);  // Ids 2 and 4: alarm 3 is the robot's fix.
   EXPECT_EQ(page->updated, 2);
-  page = store->RegeoreferenceAlarms(*frame, page->last_id, 2);
+  EXPECT_EQ((*store->LoadSiteFrame())->pending_after_id, 4);  // Progress.
+  page = store->RegeoreferenceAlarms(*frame, page->last_id, 5, 2);
   ASSERT_TRUE(page);
-  EXPECT_EQ(page->last_id, 5);  // Ids 4 and 5: alarm 3 is not the site's.
-  EXPECT_EQ(page->updated, 2);
-  page = store->RegeoreferenceAlarms(*frame, page->last_id, 2);
+  EXPECT_EQ(page->last_id, 5);
+  EXPECT_EQ(page->updated, 1);
+  page = store->RegeoreferenceAlarms(*frame, page->last_id, 5, 2);
   ASSERT_TRUE(page);
   EXPECT_EQ(page->last_id, 0);
   EXPECT_EQ(page->updated, 0);
+  ASSERT_TRUE(store->FinishRegeoreference());
+  EXPECT_EQ((*store->LoadSiteFrame())->pending_until_id, 0);
+  EXPECT_EQ(*store->LastAlarmId(), 5);
   auto all = store->ListAlarms(10, 0);
   ASSERT_TRUE(all);
   ASSERT_EQ(all->size(), 5u);
@@ -268,6 +277,10 @@ TEST_F(StationStoreTest, RegeoreferencesSiteFrameAlarmsInPages) {
     if (a.georef == "robot_gps") {
       EXPECT_EQ(a.lat_deg, 1);
       EXPECT_EQ(a.mgrs, "kept");
+      continue;
+    }
+    if (a.id == 1) {  // Not in the range: as stored.
+      EXPECT_EQ(a.lat_deg, 50.93);
       continue;
     }
     const auto g = frame->ToGeodetic(a.x_m, a.y_m, a.z_m);

@@ -582,8 +582,9 @@ function tieTitle(site) {
   if (!site) return base;
   const f = site.fit;
   if (site.source === 'gps_fit' && f) {
-    return base + `WGS84 from the robots' GPS fixes fitted to their SLAM tracks: ${f.fixes} fixes, `
-      + `origin ±${f.originSigmaM} m, heading ±${f.headingSigmaDeg}° (1σ).`;
+    const n = (v, unit) => (Number.isFinite(v) ? `${v}${unit}` : '?');
+    return base + `WGS84 from the robots' GPS fixes fitted to their SLAM tracks: ${n(f.fixes, '')} fixes, `
+      + `origin ±${n(f.originSigmaM, ' m')}, heading ±${n(f.headingSigmaDeg, '°')} (1σ).`;
   }
   return base + 'WGS84 from the configured site origin and heading.';
 }

@@ -101,7 +101,8 @@ Result<SiteFrameFit> FitSiteFrame(std::span<const GpsCorrespondence> pairs,
     next.north_m = qy - (s * px + c * py);
     next.up_m = dz / sum_w;
     const bool converged = iteration > 0 &&
-                           std::abs(next.yaw_rad - fit.yaw_rad) < 1e-10 &&
+                           std::abs(std::remainder(next.yaw_rad - fit.yaw_rad,
+                                                   2 * M_PI)) < 1e-10 &&
                            std::abs(next.east_m - fit.east_m) < 1e-7 &&
                            std::abs(next.north_m - fit.north_m) < 1e-7;
     fit = next;
@@ -131,7 +132,7 @@ Result<SiteFrameFit> FitSiteFrame(std::span<const GpsCorrespondence> pairs,
     if (robust[i] < 1.0) ++downweighted;
     const double w = robust[i] / (p.horizontal_sigma_m * p.horizontal_sigma_m);
     info_yaw += w * ((p.x_m - px) * (p.x_m - px) + (p.y_m - py) * (p.y_m - py));
-    if (i > 0) {
+    if (i > 0 && pairs[i - 1].track == p.track) {
       track_m += std::hypot(p.x_m - pairs[i - 1].x_m, p.y_m - pairs[i - 1].y_m);
     }
   }
@@ -166,12 +167,11 @@ bool SiteFrameCollector::Add(const GpsCorrespondence& pair) {
   }
   kept_.push_back(pair);
   if (static_cast<int>(kept_.size()) > std::max(2, options_.max_kept)) {
-    // Thin the older half so the whole track stays represented.
+    // Every other one, the newest kept: the track stays evenly covered.
     std::vector<GpsCorrespondence> thinned;
-    thinned.reserve(kept_.size());
-    const size_t half = kept_.size() / 2;
+    thinned.reserve(kept_.size() / 2 + 1);
     for (size_t i = 0; i < kept_.size(); ++i) {
-      if (i >= half || i % 2 == 0) thinned.push_back(kept_[i]);
+      if (i % 2 == 0 || i + 1 == kept_.size()) thinned.push_back(kept_[i]);
     }
     kept_ = std::move(thinned);
   }

@@ -16,6 +16,7 @@
 #ifndef CANARY_MAPPING_POSE_SITE_FRAME_FIT_H_
 #define CANARY_MAPPING_POSE_SITE_FRAME_FIT_H_
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -28,6 +29,11 @@ struct GpsCorrespondence {
   double x_m = 0, y_m = 0, z_m = 0;          // Site frame (SLAM pose).
   double east_m = 0, north_m = 0, up_m = 0;  // The fix, in ENU.
   double horizontal_sigma_m = 3.0;           // The fix's own 1-σ, per axis.
+  // Whose track (a robot), and when (its clock, s): GPS errors correlate
+  // along one track only, and the caller may look the pose up again when
+  // SLAM revises the past.
+  uint32_t track = 0;
+  double t_s = 0;
 };
 
 struct SiteFrameFitOptions {
@@ -71,8 +77,9 @@ Result<SiteFrameFit> FitSiteFrame(std::span<const GpsCorrespondence> pairs,
 
 // Collects correspondences along a mission: one per min_spacing_m of robot
 // travel (fixes come at 1-10 Hz, and a robot standing still adds nothing
-// but weight on one spot), at most max_kept (then every other old one is
-// dropped, so the whole track stays represented). Not thread-safe.
+// but weight on one spot), at most max_kept (then every other one is
+// dropped, the newest kept, so the whole track stays evenly represented).
+// Not thread-safe.
 struct SiteFrameCollectorOptions {
   double min_spacing_m = 1.0;
   int max_kept = 4000;
@@ -85,6 +92,7 @@ class SiteFrameCollector {
   // True if kept. Non-finite input is refused (false). O(1) amortised.
   bool Add(const GpsCorrespondence& pair);
   std::span<const GpsCorrespondence> kept() const { return kept_; }
+  std::span<GpsCorrespondence> kept() { return kept_; }
   // Drops all (e.g. when the site frame itself moved).
   void Clear() { kept_.clear(); }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace canary::mapping {
@@ -106,6 +107,28 @@ TEST(SiteFrameFitTest, ReportedUncertaintyCoversTheTruth) {
   EXPECT_LT(yaw_errors_deg[kRuns * 9 / 10], 7.0);
 }
 
+// Two robots' tracks: the jump from one's last fix to the other's first is
+// not track along which errors decorrelate.
+TEST(SiteFrameFitTest, TracksOfTwoRobotsDoNotCountTheJumpBetweenThem) {
+  auto pairs = Track(0.5, 0, 2);
+  auto split = pairs;
+  for (size_t i = split.size() / 2; i < split.size(); ++i) split[i].track = 1;
+  // The second half far away, in both frames alike.
+  for (auto* v : {&pairs, &split}) {
+    for (size_t i = v->size() / 2; i < v->size(); ++i) {
+      (*v)[i].x_m += 500;
+      (*v)[i].east_m += 500 * std::cos(kTrueYaw);
+      (*v)[i].north_m += 500 * std::sin(kTrueYaw);
+    }
+  }
+  auto joined = FitSiteFrame(pairs);
+  auto apart = FitSiteFrame(split);
+  ASSERT_TRUE(joined && apart);
+  EXPECT_NEAR(apart->yaw_rad, joined->yaw_rad, 1e-12);  // The same fit...
+  // ...from fewer independent errors: an honestly larger sigma.
+  EXPECT_GT(apart->yaw_sigma_rad, 1.5 * joined->yaw_sigma_rad);
+}
+
 TEST(SiteFrameFitTest, MultipathJumpsDoNotDragTheFit) {
   auto pairs = Track(0.5, 0, 7);
   for (size_t i = 0; i < pairs.size(); i += 8) {
@@ -149,7 +172,7 @@ TEST(SiteFrameFitTest, RefusesWhatCannotFixTheHeading) {
   EXPECT_FALSE(FitSiteFrame(pairs));
 }
 
-TEST(SiteFrameCollectorTest, KeepsOnePerSpacingAndThinsTheOldHalf) {
+TEST(SiteFrameCollectorTest, KeepsOnePerSpacingAndThinsEvenly) {
   SiteFrameCollectorOptions options;
   options.min_spacing_m = 1.0;
   options.max_kept = 10;
@@ -164,9 +187,14 @@ TEST(SiteFrameCollectorTest, KeepsOnePerSpacingAndThinsTheOldHalf) {
     p.x_m = i;
     EXPECT_TRUE(collector.Add(p));
   }
-  const auto kept = collector.kept();
+  const auto kept = std::as_const(collector).kept();
   EXPECT_LE(kept.size(), 10u);
-  EXPECT_GE(kept.size(), 6u);
+  EXPECT_GE(kept.size(), 5u);
+  // Evenly: no gap over twice the mean one.
+  const double mean_gap = 20.0 / static_cast<double>(kept.size() - 1);
+  for (size_t i = 1; i < kept.size(); ++i) {
+    EXPECT_LE(kept[i].x_m - kept[i - 1].x_m, 2 * mean_gap + 1e-9) << i;
+  }
   EXPECT_EQ(kept.front().x_m, 0);  // The start of the track is still there.
   EXPECT_EQ(kept.back().x_m, 20);  // And the newest.
   for (size_t i = 1; i < kept.size(); ++i)

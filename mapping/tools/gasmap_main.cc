@@ -695,6 +695,11 @@ int main(int argc, char** argv) {
                    "or xyzvt)\n";
       return 1;
     }
+    if (args.auto_decay) {
+      std::cerr << "canary-gasmap: --decay auto is for 2-D maps; give --3d "
+                   "a --decay BETA\n";
+      return 2;
+    }
     return Run3d(args, *file, started);
   }
   if (!file->z_m.empty() && !args.quiet) {

@@ -58,6 +58,11 @@ struct GasReadingRef {
 class GasMaps {
  public:
   explicit GasMaps(GasMapsOptions options = {});
+  // by_number_ points into maps_: no copies.
+  GasMaps(const GasMaps&) = delete;
+  GasMaps& operator=(const GasMaps&) = delete;
+  GasMaps(GasMaps&&) = default;
+  GasMaps& operator=(GasMaps&&) = default;
 
   // A reading of 'gas' in 'unit' at site (x_m, y_m). The first reading of
   // a gas fixes its map's unit: a later one in another unit fails

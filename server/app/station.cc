@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "common/geo/mgrs.h"
@@ -267,13 +268,23 @@ void Station::Start() {
   // A tie fitted from GPS in an earlier run holds while the configuration
   // it was fitted against does (a new configured origin means the crew
   // surveyed the site again).
-  if (config_.site_fit.enabled) {
-    auto saved = store_.LoadSiteFrame();
-    if (!saved) {
-      CANARY_LOG(Warning) << "could not read the fitted site frame: "
-                          << saved.error().message;
-    } else if (saved->has_value() &&
-               SameSite((*saved)->configured, config_.site)) {
+  if (auto last = store_.LastAlarmId()) first_alarm_id_of_run_ = *last + 1;
+  auto saved = store_.LoadSiteFrame();
+  if (!saved) {
+    CANARY_LOG(Warning) << "could not read the fitted site frame: "
+                        << saved.error().message;
+  } else if (saved->has_value() && (*saved)->pending_until_id > 0) {
+    // The last run stopped while re-referencing alarms: finish the job.
+    if (auto to = geo::LocalFrame::Create((*saved)->fitted)) {
+      site_frame_.regeoreference_to = std::move(to.value());
+      site_frame_.regeoreference_after_id = (*saved)->pending_after_id;
+      site_frame_.regeoreference_until_id = (*saved)->pending_until_id;
+      site_frame_.regeoreferencing = true;
+      net::post(pipeline_, [this] { ContinueRegeoreference(); });
+    }
+  }
+  if (config_.site_fit.enabled && saved) {
+    if (saved->has_value() && SameSite((*saved)->configured, config_.site)) {
       if (auto frame = geo::LocalFrame::Create((*saved)->fitted)) {
         frame_ = std::move(frame.value());
         site_frame_.source = "gps_fit";
@@ -886,6 +897,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // The new filter's trajectory says nothing of the old boot's readings
     // (and a new clock could put them on it by mistake).
     robot.placed_gas.clear();
+    gps_pairs_.erase(env.robot);  // Poses of a frame that is gone.
   }
   robot.boot_id = hello.boot_id;
   // A robot whose software restarted with saved state keeps its boot (and
@@ -1118,9 +1130,13 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   const auto& before = robot.slam_trajectory;
   const auto& after = update.trajectory;
   bool redraw = robot.slam_trajectory.empty() || after.size() < before.size();
+  // The robot time from which the past changed (the node before the first
+  // that moved): readings before it stay where they are.
+  double redraw_from_t_s = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; !redraw && i < before.size(); ++i) {
     redraw = std::hypot(after[i].pose.x_m - before[i].pose.x_m,
                         after[i].pose.y_m - before[i].pose.y_m) > kTrailRedrawM;
+    if (redraw && i > 0) redraw_from_t_s = after[i - 1].t_s;
   }
   if (redraw) {
     robot.trajectory.clear();
@@ -1137,7 +1153,7 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   if (robot.trajectory.size() > kMaxTrajectoryPoints)
     robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
   robot.slam_trajectory = std::move(update.trajectory);
-  if (redraw) ReplaceAlongTrajectory(robot);
+  if (redraw) ReplaceAlongTrajectory(robot, redraw_from_t_s);
 
   if (!update.map_patch) return;
   if (!robot.slam_map) robot.slam_map.emplace(config_.grid);
@@ -1149,10 +1165,20 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   ComposeSiteTiles(touched);
 }
 
-void Station::ReplaceAlongTrajectory(RobotState& robot) {
+void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
   const auto& trajectory = robot.slam_trajectory;
   if (trajectory.size() < 2) return;
-  for (const auto& placed : robot.placed_gas) {
+  // Readings arrive in nearly the order they were taken (resends after an
+  // outage come late): start a minute before the change.
+  constexpr double kArrivalDisorderS = 60;
+  auto first =
+      std::lower_bound(robot.placed_gas.begin(), robot.placed_gas.end(),
+                       from_t_s - kArrivalDisorderS,
+                       [](const RobotState::PlacedGasReading& p, double t) {
+                         return p.t_s < t;
+                       });
+  for (auto it = first; it != robot.placed_gas.end(); ++it) {
+    const auto& placed = *it;
     const auto pose = PoseOnTrajectory(trajectory, placed.t_s);
     if (!pose) continue;
     auto moved =
@@ -1209,6 +1235,7 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
       std::isfinite(cov[4]) && cov[0] > 0 && cov[4] > 0) {
     c.horizontal_sigma_m = std::max(0.05, std::sqrt(std::max(cov[0], cov[4])));
   }
+  c.t_s = ToUnixSeconds(env.stamp);
   auto [it, inserted] =
       gps_pairs_.try_emplace(robot.view.id, config_.site_fit.collect);
   if (!it->second.Add(c)) return;
@@ -1220,8 +1247,22 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
 
 void Station::RefitSiteFrame() {
   std::vector<mapping::GpsCorrespondence> all;
-  for (const auto& [id, pairs] : gps_pairs_) {
-    all.insert(all.end(), pairs.kept().begin(), pairs.kept().end());
+  uint32_t track = 0;
+  for (auto& [id, pairs] : gps_pairs_) {
+    const auto robot = robots_.find(id);
+    for (auto& p : pairs.kept()) {
+      // Where SLAM now says the robot was at the fix.
+      if (robot != robots_.end()) {
+        if (const auto pose =
+                PoseOnTrajectory(robot->second.slam_trajectory, p.t_s)) {
+          p.x_m = pose->x_m;
+          p.y_m = pose->y_m;
+        }
+      }
+      all.push_back(p);
+      all.back().track = track;
+    }
+    ++track;
   }
   auto fit = mapping::FitSiteFrame(all, config_.site_fit.fit);
   if (!fit) {
@@ -1229,8 +1270,8 @@ void Station::RefitSiteFrame() {
     return;
   }
   const auto& o = config_.site_fit;
-  if (fit->yaw_sigma_rad > o.max_yaw_sigma_deg * M_PI / 180 ||
-      fit->origin_sigma_m > o.max_origin_sigma_m) {
+  if (!(fit->yaw_sigma_rad <= o.max_yaw_sigma_deg * M_PI / 180) ||
+      !(fit->origin_sigma_m <= o.max_origin_sigma_m)) {
     std::ostringstream why;
     why << std::fixed << std::setprecision(2) << "not sure enough: heading ±"
         << fit->yaw_sigma_rad * 180 / M_PI << "°, origin ±"
@@ -1252,8 +1293,12 @@ void Station::RefitSiteFrame() {
     moved_m = std::max(moved_m, std::hypot(e - e0, n - n0));
   }
   site_frame_.last_refusal.clear();
-  if (moved_m < o.min_change_m) {
-    if (site_frame_.source == "gps_fit") site_frame_.fit = *fit;
+  // A change must be more than the fit's own noise, and a fit in use is
+  // replaced only by one at least as sure of itself.
+  if (!(moved_m >= std::max(o.min_change_m, 2 * fit->origin_sigma_m))) return;
+  if (site_frame_.source == "gps_fit" && site_frame_.fit &&
+      fit->origin_sigma_m > site_frame_.fit->origin_sigma_m) {
+    site_frame_.last_refusal = "less sure than the tie in use";
     return;
   }
   const auto now = std::chrono::steady_clock::now();
@@ -1298,6 +1343,12 @@ void Station::ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m) {
   record.origin_sigma_m = fit.origin_sigma_m;
   record.correspondences = fit.correspondences;
   record.fitted_at = site_frame_.applied_at;
+  // This run's stored alarms, up to now (later ones get the new tie).
+  const int64_t until = store_.LastAlarmId().value_or(0);
+  if (until >= first_alarm_id_of_run_) {
+    record.pending_after_id = first_alarm_id_of_run_ - 1;
+    record.pending_until_id = until;
+  }
   if (auto s = store_.SaveSiteFrame(record); !s) {
     CANARY_LOG(Warning) << "could not store the fitted site frame: "
                         << s.error().message;
@@ -1312,33 +1363,49 @@ void Station::ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m) {
     return;
   }
   site_frame_.regeoreferencing = true;
-  site_frame_.regeoreference_after_id = 0;
+  site_frame_.regeoreference_to = frame_;
+  site_frame_.regeoreference_after_id = first_alarm_id_of_run_ - 1;
+  site_frame_.regeoreference_until_id = until;
   net::post(pipeline_, [this] { ContinueRegeoreference(); });
 }
 
 void Station::ContinueRegeoreference() {
   constexpr int64_t kPage = 500;
-  auto last = store_.RegeoreferenceAlarms(
-      frame_, site_frame_.regeoreference_after_id, kPage);
+  auto& st = site_frame_;
+  if (st.regeoreference_again) {
+    // A newer tie came meanwhile: from the start, to it.
+    st.regeoreference_again = false;
+    st.regeoreference_to = frame_;
+    st.regeoreference_after_id = first_alarm_id_of_run_ - 1;
+    st.regeoreference_until_id = store_.LastAlarmId().value_or(0);
+  }
+  if (!st.regeoreference_to) {
+    st.regeoreferencing = false;
+    return;
+  }
+  auto last = store_.RegeoreferenceAlarms(*st.regeoreference_to,
+                                          st.regeoreference_after_id,
+                                          st.regeoreference_until_id, kPage);
   if (!last) {
-    CANARY_LOG(Warning) << "alarms keep their old WGS84 positions: "
+    // The pending range stays in the database: the next tie or the next
+    // start takes it up again.
+    StorageFailed(last.error().message);
+    CANARY_LOG(Warning) << "alarms keep their old WGS84 positions for now: "
                         << last.error().message;
-    site_frame_.regeoreferencing = false;
+    st.regeoreferencing = false;
     return;
   }
   counters_.alarms_regeoreferenced += static_cast<uint64_t>(last->updated);
-  if (last->last_id != 0 && !site_frame_.regeoreference_again) {
-    site_frame_.regeoreference_after_id = last->last_id;
+  if (last->last_id != 0 || st.regeoreference_again) {
+    if (last->last_id != 0) st.regeoreference_after_id = last->last_id;
     net::post(pipeline_, [this] { ContinueRegeoreference(); });
     return;
   }
-  if (site_frame_.regeoreference_again) {
-    site_frame_.regeoreference_again = false;
-    site_frame_.regeoreference_after_id = 0;
-    net::post(pipeline_, [this] { ContinueRegeoreference(); });
-    return;
+  if (auto s = store_.FinishRegeoreference(); !s) {
+    StorageFailed(s.error().message);
   }
-  site_frame_.regeoreferencing = false;
+  st.regeoreferencing = false;
+  st.regeoreference_to.reset();
   // Every dashboard: the new tie and the alarms' new positions at once.
   for (const auto& [id, weak] : live_) {
     if (auto s = weak.lock()) SendLiveSnapshot(s);
@@ -1369,11 +1436,13 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   // site origin, so an alarm is never lost for want of a position.
   Pose3 where;
   bool tracked = false;  // By the robot's pose, so SLAM may move it later.
+  robot.gas_placed_by_gps = false;
   if (auto pose = PoseAt(robot, env.stamp)) {
     where = *pose;
     tracked = true;
   } else if (robot.view.gps &&
              robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
+    robot.gas_placed_by_gps = true;
     frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
                     robot.view.gps->alt_m},
                    &where.x_m, &where.y_m, &where.z_m);
@@ -1511,6 +1580,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.y_m = e.where.y_m;
     a.z_m = e.where.z_m;
     PlaceInWgs84(frame_, a);
+    if (robot.gas_placed_by_gps) a.georef = "robot_gps";
     a.peak_value = a.value;
     a.peak_x_m = a.x_m;
     a.peak_y_m = a.y_m;
@@ -1549,7 +1619,9 @@ void Station::ApplyAlarmEvent(RobotState& robot,
   const auto& now =
       robot.alarm_streams.at(reading.sensor_id + "/" + reading.gas)
           .open(e.condition);
-  if (now) {
+  // Only a new peak replaces the stored one (which SLAM may have moved
+  // since the engine saw it).
+  if (now && in_reading_unit(now->peak_value) != a.peak_value) {
     a.peak_value = in_reading_unit(now->peak_value);
     a.peak_x_m = now->peak_where.x_m;
     a.peak_y_m = now->peak_where.y_m;

@@ -163,6 +163,9 @@ class Station : public WebSocketHandler,
       double t_s = 0;
     };
     std::vector<PlacedGasReading> placed_gas;
+    // The latest gas reading had no pose and was placed at the GPS fix: an
+    // alarm it raises keeps the fix's WGS84 position (georef robot_gps).
+    bool gas_placed_by_gps = false;
     bool dirty = false;
   };
 
@@ -188,7 +191,9 @@ class Station : public WebSocketHandler,
   // The trajectory changed its past (a loop closed, another particle
   // became the best): the robot's gas readings and recent alarms move to
   // where it now says they were.
-  void ReplaceAlongTrajectory(RobotState& robot);
+  // Readings from robot time from_t_s on (their order of arrival is
+  // nearly time order; a margin covers the rest).
+  void ReplaceAlongTrajectory(RobotState& robot, double from_t_s);
   // Site-map tiles become the sum of the maps that make it up.
   void ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles);
   // A GPS fix: shown, and paired with the pose at its stamp to fit the
@@ -398,9 +403,14 @@ class Station : public WebSocketHandler,
     std::optional<std::chrono::steady_clock::time_point> last_applied;
     Time applied_at{};
     bool regeoreferencing = false, regeoreference_again = false;
-    int64_t regeoreference_after_id = 0;
+    // Alarms (after, until] still to get their WGS84 position from 'to'.
+    int64_t regeoreference_after_id = 0, regeoreference_until_id = 0;
+    std::optional<geo::LocalFrame> regeoreference_to;
   } site_frame_;
   std::map<std::string, mapping::SiteFrameCollector> gps_pairs_;  // By robot.
+  // This run's first alarm id: a new tie re-references this run's alarms
+  // only (earlier runs' were placed by the tie of their day).
+  int64_t first_alarm_id_of_run_ = 1;
   StationCounters counters_;
 };
 

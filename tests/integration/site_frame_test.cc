@@ -3,14 +3,17 @@
 // robot's GPS fixes along its SLAM track, re-references the stored alarms,
 // and keeps the fit across a restart.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sqlite3.h>
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "common/geo/local_frame.h"
@@ -193,6 +196,84 @@ TEST_F(PlantMissionTest, ARestartKeepsTheFitUnlessTheSiteIsConfiguredAnew) {
   const Json site = Health(resurveyed)["site_frame"];
   EXPECT_EQ(site["source"], "configured") << site.dump();
   EXPECT_DOUBLE_EQ(site["lat_deg"].get<double>(), kGuessLat + 0.0001);
+}
+
+// A station stopped while it re-referenced alarms to a new tie finishes
+// the job at the next start: the pending range is in the database.
+TEST(SiteFrameTest, AnInterruptedRereferencingFinishesAtTheNextStart) {
+  std::string db_path;
+  std::filesystem::path keep;
+  {
+    StationProcess first;
+    db_path = first.db_path();
+    keep = std::filesystem::path(::testing::TempDir()) / "resume.db";
+    first.process().Signal(SIGTERM);
+    ASSERT_EQ(first.process().Wait(10), 0);
+    for (const char* suffix : {"", "-wal", "-shm"}) {  // An earlier run's.
+      std::filesystem::remove(keep.string() + suffix);
+    }
+    std::filesystem::copy_file(db_path, keep);
+  }
+  // Three alarms at known site positions with stale WGS84 positions; the
+  // new tie's record says alarms (1, 3] are still to be done.
+  const geo::SiteOrigin tie{{50.9300, 13.3410, 401.0}, 0.1};
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(keep.c_str(), &db), SQLITE_OK);
+  for (int i = 1; i <= 3; ++i) {
+    const std::string sql =
+        "INSERT INTO alarms (time_ns, received_ns, robot, sensor_id, seq, "
+        "gas, value, unit, level, threshold, x_m, y_m, z_m, lat_deg, "
+        "lon_deg, alt_m, boot_id, source, robot_time_ns, mgrs) VALUES (1, 1, "
+        "'ugv1', 's', " +
+        std::to_string(i) + ", 'CO', 50, 'ppm', 'A1', 35, " +
+        std::to_string(10.0 * i) + ", 5, 0, 1, 2, 3, 'b', 'station', 1, 'x')";
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+  }
+  std::ostringstream record;
+  record.precision(17);
+  record << "INSERT INTO site_frame VALUES (1, " << tie.origin.lat_deg << ", "
+         << tie.origin.lon_deg << ", " << tie.origin.alt_m << ", "
+         << tie.x_axis_from_east_rad
+         << ", 50.9296, 13.34, 400, 0, 2, 0.01, 0.5, 100, 1, 1, 3)";
+  ASSERT_EQ(sqlite3_exec(db, record.str().c_str(), nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(db);
+  sqlite3_close(db);
+
+  StationProcess second({"--db", keep.string()});
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        return !Health(second)["site_frame"]["regeoreferencing"].get<bool>();
+      },
+      10));
+  const Json alarms =
+      Json::parse(HttpGet(second.port(), "/api/alarms?limit=10").body);
+  ASSERT_EQ(alarms["alarms"].size(), 3u) << alarms;
+  auto frame = geo::LocalFrame::Create(tie);
+  ASSERT_TRUE(frame);
+  for (const auto& a : alarms["alarms"]) {
+    if (a["id"] == 1) {  // Before the range: as it was.
+      EXPECT_EQ(a["lat_deg"], 1) << a;
+      continue;
+    }
+    const auto g = frame->ToGeodetic(a["x_m"], a["y_m"], a["z_m"]);
+    EXPECT_NEAR(a["lat_deg"].get<double>(), g.lat_deg, 1e-7) << a;  // 8 places.
+    EXPECT_NEAR(a["lon_deg"].get<double>(), g.lon_deg, 1e-7) << a;
+    EXPECT_EQ(a["mgrs"], geo::ToMgrs(g.lat_deg, g.lon_deg).value_or("?"));
+  }
+  // Done, and said so: the record has nothing pending any more.
+  ASSERT_EQ(sqlite3_open_v2(keep.c_str(), &db, SQLITE_OPEN_READONLY, nullptr),
+            SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT pending_until_id FROM site_frame",
+                               -1, &stmt, nullptr),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int64(stmt, 0), 0);
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
 }
 
 }  // namespace
