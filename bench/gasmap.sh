@@ -4,6 +4,7 @@
 # row per run, as in docs/BENCHMARKS.md. Each run's maps and summary stay in
 # OUT/<name>/ (source_mean.png shows the suspected sources).
 # Usage: bench/gasmap.sh [OUT=/tmp/canary-gasmap-bench] [SEEDS=5] [extra canary-gasmap args...]
+# WALLS=1 gives the simulated runs the scenario's true walls (--walls).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/canary-gasmap-bench}
@@ -32,8 +33,11 @@ for scenario in mine drift; do
       [ -f "$rec/$scenario.$gas.gas.txt" ] || continue
       grep -q "\"type\": \"$gas\"" "$rec/$scenario.gas_sources.json" || continue
       unit=$([ "$gas" = CH4 ] && echo %vol || echo ppm)
+      walls=()
+      [ "${WALLS:-0}" = 1 ] && walls=(--walls "$rec/$scenario.walls.yaml")
       run "$scenario-$gas-$seed" "$rec/$scenario.$gas.gas.txt" --columns xyvt \
-        --unit "$unit" --truth-json "$rec/$scenario.gas_sources.json" --truth-type "$gas"
+        --unit "$unit" --truth-json "$rec/$scenario.gas_sources.json" --truth-type "$gas" \
+        "${walls[@]}"
     done
   done
 done

@@ -101,7 +101,8 @@ Usage: canary-sim [options]
                     LOG.local.relations and LOG.loops.relations (Kuemmerle et al. 2009
                     relations between true poses: along the path, and at loop closures),
                     and per gas LOG.GAS.gas.txt (x y value t at the true positions, for
-                    canary-gasmap) with the true sources in LOG.gas_sources.json.
+                    canary-gasmap) with the true sources in LOG.gas_sources.json, and
+                    the true walls as a map_server map, LOG.walls.yaml and .pgm.
                     --duration caps the simulated time (default: until the route is done)
 )";
 
@@ -434,6 +435,19 @@ static int RecordToFiles(const SimArgs& args, const sim::Scenario& scenario) {
     out << nlohmann::json{{"artifacts", sources}}.dump(2) << "\n";
     if (!out) {
       std::cerr << "canary-sim: cannot write " << stem << ".gas_sources.json\n";
+      return 1;
+    }
+  }
+  {
+    // The true walls as a map_server map, for canary-gasmap --walls and
+    // to compare SLAM maps with.
+    const mapping::MapServerImage walls = sim::TrueWallsImage(scenario, 0.1);
+    std::ofstream pgm(stem + ".walls.pgm", std::ios::binary | std::ios::trunc);
+    mapping::WritePgm(walls, pgm);
+    std::ofstream yaml(stem + ".walls.yaml", std::ios::trunc);
+    mapping::WriteMapServerYaml(walls, fs_basename(stem) + ".walls.pgm", yaml);
+    if (!pgm || !yaml) {
+      std::cerr << "canary-sim: cannot write " << stem << ".walls.*\n";
       return 1;
     }
   }

@@ -241,6 +241,34 @@ Scenario PlantScenario() {
   return s;
 }
 
+mapping::MapServerImage TrueWallsImage(const Scenario& scenario,
+                                       double resolution_m) {
+  mapping::MapServerImage image;
+  const Rect& b = scenario.bounds;
+  image.resolution_m = resolution_m;
+  image.origin_x_m = b.min_x_m;
+  image.origin_y_m = b.min_y_m;
+  image.width =
+      static_cast<int>(std::ceil((b.max_x_m - b.min_x_m) / resolution_m));
+  image.height =
+      static_cast<int>(std::ceil((b.max_y_m - b.min_y_m) / resolution_m));
+  image.pixels.assign(static_cast<std::size_t>(image.width) * image.height,
+                      254);
+  const std::vector<Segment> walls = WallSegments(scenario);
+  for (int row = 0; row < image.height; ++row) {
+    for (int col = 0; col < image.width; ++col) {
+      const Point2 p{b.min_x_m + (col + 0.5) * resolution_m,
+                     b.min_y_m + (image.height - 1 - row + 0.5) * resolution_m};
+      // A wall on a pixel border marks both pixels: no gap to leak through.
+      if (InsideObstacle(scenario, p) ||
+          DistanceToNearestWall(walls, p) <= 0.5 * resolution_m + 1e-9) {
+        image.pixels[static_cast<std::size_t>(row) * image.width + col] = 0;
+      }
+    }
+  }
+  return image;
+}
+
 std::vector<std::string> ScenarioNames() { return {"mine", "drift", "plant"}; }
 
 std::optional<Scenario> ScenarioByName(std::string_view name) {

@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mapping/grid/map_export.h"
 #include "mapping/sensor/pose_2d.h"
 #include "sim/geometry.h"
 
@@ -138,6 +139,12 @@ Scenario DriftScenario();
 // (-6, 20) outside the gate facing east; the route loops the outer lanes,
 // then the middle lane, and leaves by the gate: 285 m, about 10 min.
 Scenario PlantScenario();
+
+// The scenario's true walls and obstacles as an occupancy image (ROS
+// map_server pixels: 0 occupied, 254 free) over its bounds at resolution_m:
+// what a perfect map of the site would show. Cost: pixels x segments.
+mapping::MapServerImage TrueWallsImage(const Scenario& scenario,
+                                       double resolution_m);
 
 // Names of the built-in scenarios, for --help and validation.
 std::vector<std::string> ScenarioNames();

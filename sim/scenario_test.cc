@@ -200,6 +200,23 @@ TEST(ScenarioTest, RoutesKeepOneMetreClearance) {
   }
 }
 
+TEST(ScenarioTest, TheTrueWallsImageHasRockWhereTheMineHasIt) {
+  const Scenario mine = MineScenario();
+  const mapping::MapServerImage image = TrueWallsImage(mine, 0.1);
+  EXPECT_EQ(image.width, 600);   // x -15..45.
+  EXPECT_EQ(image.height, 450);  // y -7..38.
+  auto pixel = [&](double x, double y) {
+    const int col = static_cast<int>((x - image.origin_x_m) / 0.1);
+    const int row =
+        image.height - 1 - static_cast<int>((y - image.origin_y_m) / 0.1);
+    return image.pixels[static_cast<std::size_t>(row) * image.width + col];
+  };
+  EXPECT_EQ(pixel(9, 9), 0);          // Inside a pillar.
+  EXPECT_EQ(pixel(15.5, 15.5), 254);  // A roadway.
+  EXPECT_EQ(pixel(0.02, 5), 0);       // The west rib.
+  EXPECT_EQ(pixel(0.02, 15.5), 254);  // The portal is open.
+}
+
 TEST(ScenarioTest, ThePlantHasSkyEverywhereAndItsSourcesBesideTheRoute) {
   const Scenario plant = PlantScenario();
   EXPECT_NEAR(RouteLength(plant), 285.0, 1e-9);

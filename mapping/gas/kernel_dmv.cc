@@ -78,6 +78,15 @@ Result<KernelDmvMap> KernelDmvMap::Create(const KernelDmvOptions& options) {
                          " m cells would touch more than a million cells "
                          "per reading");
   }
+  if (options.barriers) {
+    const GasBarriers& b = *options.barriers;
+    if (b.cell_size_m != options.cell_size_m || b.width < 0 || b.height < 0 ||
+        b.blocked.size() != static_cast<std::size_t>(b.width * b.height)) {
+      return MakeError("bad_gas_map_options",
+                       "barriers must be on the map's cells (" +
+                           std::to_string(options.cell_size_m) + " m)");
+    }
+  }
   return KernelDmvMap(options);
 }
 
@@ -93,6 +102,74 @@ void KernelDmvMap::AxisFactors(double centre_m, int64_t first, int64_t count,
     (*d2)[static_cast<std::size_t>(i)] = d * d;
     (*factor)[static_cast<std::size_t>(i)] = std::exp(-d * d / (2 * s * s));
   }
+}
+
+GasBarriers GasBarriers::FromPoints(
+    double cell_size_m, const std::vector<std::pair<double, double>>& points) {
+  GasBarriers b;
+  b.cell_size_m = cell_size_m;
+  if (points.empty() || !(cell_size_m > 0)) return b;
+  int64_t x0 = INT64_MAX, y0 = INT64_MAX, x1 = INT64_MIN, y1 = INT64_MIN;
+  for (const auto& [x, y] : points) {
+    if (!Finite(x) || !Finite(y)) continue;
+    x0 = std::min(x0, FloorToCell(x, cell_size_m));
+    x1 = std::max(x1, FloorToCell(x, cell_size_m));
+    y0 = std::min(y0, FloorToCell(y, cell_size_m));
+    y1 = std::max(y1, FloorToCell(y, cell_size_m));
+  }
+  if (x0 > x1) return b;
+  b.ix0 = x0;
+  b.iy0 = y0;
+  b.width = x1 - x0 + 1;
+  b.height = y1 - y0 + 1;
+  b.blocked.assign(static_cast<std::size_t>(b.width * b.height), 0);
+  for (const auto& [x, y] : points) {
+    if (!Finite(x) || !Finite(y)) continue;
+    b.blocked[static_cast<std::size_t>((FloorToCell(y, cell_size_m) - y0) *
+                                           b.width +
+                                       (FloorToCell(x, cell_size_m) - x0))] = 1;
+  }
+  return b;
+}
+
+bool KernelDmvMap::Reach(const GasReading& r, int64_t ix0, int64_t iy0,
+                         int64_t w, int64_t h, std::vector<char>* mask,
+                         std::vector<int64_t>* queue) const {
+  if (!options_.barriers) return false;
+  const GasBarriers& b = *options_.barriers;
+  const double c = options_.cell_size_m;
+  mask->assign(static_cast<std::size_t>(w * h), 0);
+  queue->clear();
+  const int64_t sx = FloorToCell(r.x_m, c) - ix0;
+  const int64_t sy = FloorToCell(r.y_m, c) - iy0;
+  if (sx < 0 || sy < 0 || sx >= w || sy >= h) return true;
+  const double cutoff2 = cutoff_m_ * cutoff_m_;
+  auto inside = [&](int64_t col, int64_t row) {
+    const double dx = (ix0 + col + 0.5) * c - r.x_m;
+    const double dy = (iy0 + row + 0.5) * c - r.y_m;
+    return dx * dx + dy * dy <= cutoff2;
+  };
+  // The reading's own cell counts even when a coarse barrier cell covers
+  // it (a robot beside a wall).
+  (*mask)[static_cast<std::size_t>(sy * w + sx)] = 1;
+  queue->push_back(sy * w + sx);
+  for (std::size_t head = 0; head < queue->size(); ++head) {
+    const int64_t k = (*queue)[head];
+    const int64_t col = k % w, row = k / w;
+    const int64_t next[4][2] = {
+        {col + 1, row}, {col - 1, row}, {col, row + 1}, {col, row - 1}};
+    for (const auto& n : next) {
+      if (n[0] < 0 || n[1] < 0 || n[0] >= w || n[1] >= h) continue;
+      const auto nk = static_cast<std::size_t>(n[1] * w + n[0]);
+      if ((*mask)[nk] || !inside(n[0], n[1]) ||
+          b.Blocked(ix0 + n[0], iy0 + n[1])) {
+        continue;
+      }
+      (*mask)[nk] = 1;
+      queue->push_back(static_cast<int64_t>(nk));
+    }
+  }
+  return true;
 }
 
 void KernelDmvMap::Rescale(double f) {
@@ -165,6 +242,9 @@ void KernelDmvMap::Splat(const GasReading& reading, double sign) {
   const double cutoff2 = cutoff_m_ * cutoff_m_;
   AxisFactors(reading.x_m, ix0, ix1 - ix0 + 1, &dx2_, &fx_);
   AxisFactors(reading.y_m, iy0, iy1 - iy0 + 1, &dy2_, &fy_);
+  const int64_t kw = ix1 - ix0 + 1;
+  const bool walls =
+      Reach(reading, ix0, iy0, kw, iy1 - iy0 + 1, &reach_, &queue_);
   const double peak = scale / (std::sqrt(2 * kPi) * options_.kernel_width_m);
   for (int64_t iy = iy0; iy <= iy1; ++iy) {
     const std::size_t j = static_cast<std::size_t>(iy - iy0);
@@ -174,6 +254,7 @@ void KernelDmvMap::Splat(const GasReading& reading, double sign) {
     for (int64_t ix = ix0; ix <= ix1; ++ix) {
       const std::size_t i = static_cast<std::size_t>(ix - ix0);
       if (dx2_[i] + dy2_[j] > cutoff2) continue;
+      if (walls && !reach_[j * static_cast<std::size_t>(kw) + i]) continue;
       if (tile == nullptr || (ix >> kTileBits) != tile_x) {
         tile = &tiles_[TileKey(ix, iy, kTileBits)];
         tile_x = ix >> kTileBits;
@@ -261,6 +342,8 @@ Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
   const double cutoff2 = cutoff_m_ * cutoff_m_;
   std::vector<double> spread(cells, 0);
   std::vector<double> dx2, dy2, fx, fy;
+  std::vector<char> reach;
+  std::vector<int64_t> queue;
   const double peak = 1.0 / (std::sqrt(2 * kPi) * options_.kernel_width_m);
   double phi_sum = 0;
   double phi_residual2_sum = 0;
@@ -286,14 +369,25 @@ Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
         std::min<int64_t>(height - 1, FloorToCell(r.y_m + cutoff_m_, c) - iy0);
     AxisFactors(r.x_m, ix0 + c0, c1 - c0 + 1, &dx2, &fx);
     AxisFactors(r.y_m, iy0 + w0, w1 - w0 + 1, &dy2, &fy);
+    // With walls, the cells the kernel reaches over its whole window (a
+    // path may leave the rectangle and come back).
+    const int64_t kx0 = FloorToCell(r.x_m - cutoff_m_, c);
+    const int64_t ky0 = FloorToCell(r.y_m - cutoff_m_, c);
+    const int64_t kw = FloorToCell(r.x_m + cutoff_m_, c) - kx0 + 1;
+    const bool walls =
+        Reach(r, kx0, ky0, kw, FloorToCell(r.y_m + cutoff_m_, c) - ky0 + 1,
+              &reach, &queue);
     const double amount = peak * phi * e2;
     for (int64_t row = w0; row <= w1; ++row) {
       const std::size_t j = static_cast<std::size_t>(row - w0);
       const double wy = amount * fy[j];
       double* out_row = &spread[static_cast<std::size_t>(row * width)];
+      const int64_t reach_row = (iy0 + row - ky0) * kw + (ix0 - kx0);
       for (int64_t col = c0; col <= c1; ++col) {
         const std::size_t i = static_cast<std::size_t>(col - c0);
         if (dx2[i] + dy2[j] > cutoff2) continue;
+        if (walls && !reach[static_cast<std::size_t>(reach_row + col)])
+          continue;
         out_row[col] += wy * fx[i];
       }
     }

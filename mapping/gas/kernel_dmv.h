@@ -31,6 +31,7 @@
 #include <limits>
 #include <memory>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "common/result.h"
@@ -43,6 +44,29 @@ struct GasReading {
   double y_m = 0;
   double value = 0;   // Concentration in the map's unit.
   double time_s = 0;  // Read only with recency_decay_per_s > 0.
+};
+
+// Cells gas cannot pass (walls, from an occupancy map), on the gas map's
+// own grid: cell (ix, iy) covers [ix c, (ix + 1) c) x [iy c, (iy + 1) c).
+// With barriers a reading's kernel reaches only the cells connected to its
+// own through free cells (4-neighbours) within the cutoff, so it does not
+// spread through a wall into the next roadway; it still goes round a
+// corner, as gas does.
+struct GasBarriers {
+  double cell_size_m = 0;  // Must equal the map's.
+  int64_t ix0 = 0, iy0 = 0;
+  int64_t width = 0, height = 0;
+  std::vector<uint8_t> blocked;  // Row-major, row 0 at iy0; 1 blocked.
+
+  bool Blocked(int64_t ix, int64_t iy) const {
+    const int64_t col = ix - ix0, row = iy - iy0;
+    if (col < 0 || row < 0 || col >= width || row >= height) return false;
+    return blocked[static_cast<std::size_t>(row * width + col)] != 0;
+  }
+  // The barrier cells holding 'points' (site frame, metres; e.g. the
+  // centres of an occupancy map's occupied cells) on cells of cell_size_m.
+  static GasBarriers FromPoints(
+      double cell_size_m, const std::vector<std::pair<double, double>>& points);
 };
 
 struct KernelDmvOptions {
@@ -65,6 +89,9 @@ struct KernelDmvOptions {
   // Readings further than this from the site origin are refused as a
   // position outside the map (a unit or frame mistake, not a place).
   double max_abs_coordinate_m = 100000;
+  // Walls; null: none. Shared, never changed once the map holds readings
+  // (Move takes a kernel out as it was put in).
+  std::shared_ptr<const GasBarriers> barriers;
 };
 
 // Mean, variance and confidence over a rectangle of whole cells.
@@ -148,6 +175,11 @@ class KernelDmvMap {
   Status CheckPosition(double x_m, double y_m) const;
   // Adds sign times the reading's kernel to the cells' sums.
   void Splat(const GasReading& reading, double sign);
+  // With barriers: which cells of the window [ix0, ix0 + w) x [iy0, iy0 + h)
+  // the reading's kernel reaches (1), into 'mask'. Without: false.
+  bool Reach(const GasReading& r, int64_t ix0, int64_t iy0, int64_t w,
+             int64_t h, std::vector<char>* mask,
+             std::vector<int64_t>* queue) const;
   // Multiplies every stored sum by f (RecencyWeights rebased).
   void Rescale(double f);
   // Omega and R of cell (ix, iy) at the newest reading's time.
@@ -159,6 +191,8 @@ class KernelDmvMap {
   std::unordered_map<int64_t, Tile> tiles_;
   std::vector<GasReading> readings_;
   std::vector<double> dx2_, dy2_, fx_, fy_;  // Add's scratch.
+  std::vector<char> reach_;
+  std::vector<int64_t> queue_;
   RecencyWeights recency_;
   // Sums over all readings of phi and phi r (stored scale), for r0.
   double total_scale_ = 0;

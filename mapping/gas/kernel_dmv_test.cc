@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -173,6 +174,62 @@ TEST(KernelDmvTest, AMovedReadingIsAsIfAddedThere) {
   EXPECT_FALSE(map->Move(0, std::nan(""), 0));  // Nowhere.
   EXPECT_FALSE(map->Move(0, 1e9, 0));           // Off the map.
   EXPECT_EQ(map->readings()[0].x_m, 1);         // Unchanged.
+}
+
+// Two roadways side by side, a 0.5 m rib between them (y 2.0-2.5): a
+// reading in one does not reach the other through the rock, but its
+// weight goes round the end of the rib (x > 6), as gas would.
+TEST(KernelDmvTest, WallsStopTheKernelButNotRoundACorner) {
+  std::vector<std::pair<double, double>> rib;
+  for (double x = -5; x < 6; x += 0.05) {
+    for (double y = 2.0; y < 2.5; y += 0.05) rib.push_back({x, y});
+  }
+  KernelDmvOptions o;
+  o.kernel_width_m = 1.0;
+  o.cell_size_m = 0.25;
+  auto open = KernelDmvMap::Create(o);
+  o.barriers =
+      std::make_shared<const GasBarriers>(GasBarriers::FromPoints(0.25, rib));
+  auto walled = KernelDmvMap::Create(o);
+  ASSERT_TRUE(open && walled);
+  for (auto* m : {&*open, &*walled}) {
+    ASSERT_TRUE(m->Add({0.1, 1.1, 50, 0}));  // South roadway, by the rib.
+    ASSERT_TRUE(m->Add({5.6, 1.1, 50, 1}));  // Near the rib's end.
+    ASSERT_TRUE(m->Add({-3, -3, 0, 2}));     // Far away, clean air.
+  }
+  const GasMapRaster a = MustRender(*open, -4, -4, 10, 6);
+  const GasMapRaster b = MustRender(*walled, -4, -4, 10, 6);
+  auto weight = [](const GasMapRaster& r, double x, double y) {
+    return r.weight[static_cast<std::size_t>(r.CellIndex(x, y))];
+  };
+  // Across the rib from the first reading: reached without walls only.
+  EXPECT_GT(weight(a, 0.1, 3.1), 0.05);
+  EXPECT_EQ(weight(b, 0.1, 3.1), 0);
+  // Its own side: the same weight either way.
+  EXPECT_DOUBLE_EQ(weight(a, 0.1, 0.6), weight(b, 0.1, 0.6));
+  // Round the rib's end (x 6.1, the north side): the second reading gets
+  // there by the free cells past x = 6.
+  EXPECT_GT(weight(b, 6.4, 2.9), 0);
+  // The rib itself takes nothing.
+  EXPECT_EQ(weight(b, 3.1, 2.1), 0);
+  // The variance follows the same reach: no spread across the rib.
+  EXPECT_DOUBLE_EQ(b.variance[static_cast<std::size_t>(b.CellIndex(0.1, 3.1))],
+                   b.background_variance);
+  // A move takes the walled kernel out as it went in.
+  ASSERT_TRUE(walled->Move(0, 0.1, 4.0));  // Now in the north roadway.
+  auto moved = KernelDmvMap::Create(o);
+  ASSERT_TRUE(moved->Add({0.1, 4.0, 50, 0}));
+  ASSERT_TRUE(moved->Add({5.6, 1.1, 50, 1}));
+  ASSERT_TRUE(moved->Add({-3, -3, 0, 2}));
+  const GasMapRaster c = MustRender(*walled, -4, -4, 10, 6);
+  const GasMapRaster d = MustRender(*moved, -4, -4, 10, 6);
+  for (std::size_t k = 0; k < c.weight.size(); ++k) {
+    ASSERT_NEAR(c.weight[k], d.weight[k], 1e-12) << k;
+  }
+  // Barriers on other cells than the map's are refused.
+  o.barriers =
+      std::make_shared<const GasBarriers>(GasBarriers::FromPoints(0.1, rib));
+  EXPECT_FALSE(KernelDmvMap::Create(o));
 }
 
 TEST(KernelDmvTest, AReadingChangesTheWeightsOfItsKernelOnly) {

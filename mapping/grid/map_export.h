@@ -6,8 +6,11 @@
 #define CANARY_MAPPING_GRID_MAP_EXPORT_H_
 
 #include <cstdint>
+#include <istream>
 #include <ostream>
+#include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "common/result.h"
@@ -46,6 +49,25 @@ void WritePgm(const MapServerImage& image, std::ostream& out);
 // resolution, origin [x, y, yaw], negate, occupied_thresh, free_thresh.
 void WriteMapServerYaml(const MapServerImage& image,
                         std::string_view image_file, std::ostream& out);
+
+// What a map_server YAML says (the keys above; others are ignored).
+struct MapServerYaml {
+  std::string image;  // As written: relative to the YAML file's folder.
+  double resolution_m = 0;
+  double origin_x_m = 0, origin_y_m = 0;
+  bool negate = false;
+  double occupied_thresh = kMapServerOccupiedThresh;
+};
+// Errors "bad_map_yaml" (with the line) for a missing image or
+// resolution, a number that is not one, or a non-zero origin yaw.
+Result<MapServerYaml> ReadMapServerYaml(std::istream& in);
+// A binary PGM (P5, maxval 255, '#' comments). Error "bad_pgm".
+// Resolution and origin are left for the caller (from the YAML).
+Result<MapServerImage> ReadPgm(std::istream& in);
+// Site-frame centres of the image's occupied pixels (map_server's rule:
+// (255 - p) / 255 above occupied_thresh, inverted with negate).
+std::vector<std::pair<double, double>> OccupiedPoints(
+    const MapServerImage& image, const MapServerYaml& yaml);
 
 }  // namespace canary::mapping
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -95,6 +96,45 @@ TEST(MapExportTest, PgmAndYamlAreWhatMapServerReads) {
   const double unknown = (255 - 205) / 255.0;
   EXPECT_TRUE(unknown >= kMapServerFreeThresh &&
               unknown <= kMapServerOccupiedThresh);
+}
+
+// What the station writes reads back: the walls are where the room has
+// them (for gas-map barriers, canary-gasmap --walls).
+TEST(MapExportTest, AWrittenMapReadsBackWithItsWalls) {
+  const OccupancyGrid grid = Room();
+  auto image = RenderMapServerImage(grid);
+  ASSERT_TRUE(image);
+  std::stringstream pgm, yaml;
+  WritePgm(*image, pgm);
+  WriteMapServerYaml(*image, "room.pgm", yaml);
+  auto y = ReadMapServerYaml(yaml);
+  ASSERT_TRUE(y) << y.error().message;
+  EXPECT_EQ(y->image, "room.pgm");
+  EXPECT_DOUBLE_EQ(y->resolution_m, image->resolution_m);
+  EXPECT_DOUBLE_EQ(y->origin_x_m, image->origin_x_m);
+  auto back = ReadPgm(pgm);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->width, image->width);
+  EXPECT_EQ(back->pixels, image->pixels);
+  const auto points = OccupiedPoints(*back, *y);
+  ASSERT_GT(points.size(), 100u);
+  for (const auto& [x, yy] : points) {
+    // On one of the four walls, to a cell.
+    const double d = std::min({std::abs(x - 0.025), std::abs(x - 4.025),
+                               std::abs(yy - 0.025), std::abs(yy - 3.025)});
+    EXPECT_LT(d, 0.06) << x << ", " << yy;
+  }
+  std::stringstream no_image("resolution: 0.05\n"),
+      bad_origin("image: a.pgm\nresolution: 0.05\norigin: [1, 2]\n"),
+      rotated("image: a.pgm\nresolution: 0.05\norigin: [0, 0, 0.3]\n");
+  EXPECT_FALSE(ReadMapServerYaml(no_image));
+  auto e = ReadMapServerYaml(bad_origin);
+  ASSERT_FALSE(e);
+  EXPECT_NE(e.error().message.find("line 3"), std::string::npos);
+  EXPECT_FALSE(ReadMapServerYaml(rotated));
+  std::stringstream p2("P2\n1 1\n255\n0\n"), short_pgm("P5\n4 4\n255\nab");
+  EXPECT_FALSE(ReadPgm(p2));
+  EXPECT_FALSE(ReadPgm(short_pgm));
 }
 
 TEST(MapExportTest, EmptyAndScatteredMapsAreRefused) {

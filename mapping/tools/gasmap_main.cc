@@ -17,6 +17,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <opencv2/imgcodecs.hpp>
@@ -30,6 +32,7 @@
 #include "mapping/gas/gas_reading_file.h"
 #include "mapping/gas/kernel_dmv.h"
 #include "mapping/gas/kernel_dmv_3d.h"
+#include "mapping/grid/map_export.h"
 
 namespace {
 
@@ -45,7 +48,8 @@ constexpr const char* kUsage =
     "                     [--source-sigma M]\n"
     "                     [--truth X,Y]... [--truth-json FILE [--truth-type "
     "T]]\n"
-    "                     [--unit U] [--3d [--sigma-z M]] [--quiet]\n"
+    "                     [--unit U] [--walls MAP.yaml]\n"
+    "                     [--3d [--sigma-z M]] [--quiet]\n"
     "  READINGS        one reading per line: x y [z] value [t] (metres, the\n"
     "                  unit's value, seconds); '#' starts a comment line\n"
     "  --sigma auto    choose the kernel width by cross-validated NLPD over\n"
@@ -69,6 +73,9 @@ constexpr const char* kUsage =
     "                  from a DARPA SubT artifact file ({\"artifacts\": [{\n"
     "                  \"type\", \"x\", \"y\"}]}) where type is --truth-type\n"
     "                  (default gas)\n"
+    "  --walls MAP.yaml  walls from an occupancy map in the ROS map_server\n"
+    "                  format (what the station serves at\n"
+    "                  /api/maps/occupancy.yaml): kernels do not cross them\n"
     "  --3d            a voxel map (Kernel DM+V in 3-D) from readings with z;\n"
     "                  --cell defaults to 0.25 m, --truth takes X,Y,Z; writes\n"
     "                  top (max over z) and side (max over y) views, the\n"
@@ -78,6 +85,7 @@ constexpr const char* kUsage =
 
 struct Args {
   std::string readings, out, truth_json, truth_type = "gas", unit = "ppm";
+  std::string walls;
   std::string columns;
   bool auto_sigma = true;
   double sigma_m = 1.0;
@@ -146,6 +154,8 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* why) {
       a->truth_json = v;
     } else if (k == "--truth-type") {
       a->truth_type = v;
+    } else if (k == "--walls") {
+      a->walls = v;
     } else if (k == "--sigma") {
       if (v == "auto") {
         a->auto_sigma = true;
@@ -695,9 +705,9 @@ int main(int argc, char** argv) {
                    "or xyzvt)\n";
       return 1;
     }
-    if (args.auto_decay) {
-      std::cerr << "canary-gasmap: --decay auto is for 2-D maps; give --3d "
-                   "a --decay BETA\n";
+    if (args.auto_decay || !args.walls.empty()) {
+      std::cerr << "canary-gasmap: --decay auto and --walls are for 2-D "
+                   "maps\n";
       return 2;
     }
     return Run3d(args, *file, started);
@@ -714,10 +724,52 @@ int main(int argc, char** argv) {
   const double log_span =
       range.max > range.min ? std::log(range.max - range.min) : 0;
 
+  // Walls: the occupied cells of a map_server map, as barriers on each
+  // cell size a map here uses.
+  std::vector<std::pair<double, double>> wall_points;
+  if (!args.walls.empty()) {
+    std::ifstream yaml_in(args.walls);
+    if (!yaml_in) {
+      std::cerr << "canary-gasmap: cannot read " << args.walls << "\n";
+      return 1;
+    }
+    auto yaml = ReadMapServerYaml(yaml_in);
+    if (!yaml) {
+      std::cerr << "canary-gasmap: " << args.walls << ": "
+                << yaml.error().message << "\n";
+      return 1;
+    }
+    const fs::path image_path =
+        fs::path(yaml->image).is_absolute()
+            ? fs::path(yaml->image)
+            : fs::path(args.walls).parent_path() / yaml->image;
+    std::ifstream pgm_in(image_path, std::ios::binary);
+    auto image = pgm_in ? ReadPgm(pgm_in)
+                        : canary::Result<MapServerImage>(canary::MakeError(
+                              "bad_pgm", "cannot read the image"));
+    if (!image) {
+      std::cerr << "canary-gasmap: " << image_path.string() << ": "
+                << image.error().message << "\n";
+      return 1;
+    }
+    wall_points = OccupiedPoints(*image, *yaml);
+  }
+  std::map<double, std::shared_ptr<const GasBarriers>> barriers_by_cell;
+  auto barriers_at = [&](double cell_m) -> std::shared_ptr<const GasBarriers> {
+    if (wall_points.empty()) return nullptr;
+    auto& b = barriers_by_cell[cell_m];
+    if (!b) {
+      b = std::make_shared<const GasBarriers>(
+          GasBarriers::FromPoints(cell_m, wall_points));
+    }
+    return b;
+  };
+
   KernelDmvOptions options;
   options.kernel_width_m = args.sigma_m;
   options.cell_size_m = args.cell_m;
   options.recency_decay_per_s = args.decay_per_s;
+  options.barriers = barriers_at(args.cell_m);
 
   const std::vector<int> fold_of =
       BlockFolds(normalised.size(), args.block, args.folds);
@@ -739,8 +791,25 @@ int main(int argc, char** argv) {
         done, total);
     if (done == total) std::fputc('\n', stderr);
   };
-  auto cv_scores = CrossValidate(normalised, fold_of, args.folds, false,
-                                 options, candidates, {}, progress);
+  // Barriers are per cell size: with walls, one candidate at a time.
+  canary::Result<std::vector<CrossValidationScore>> cv_scores =
+      std::vector<CrossValidationScore>{};
+  for (const auto& candidate : candidates) {
+    if (!cv_scores) break;
+    KernelDmvOptions base = options;
+    base.barriers = barriers_at(candidate.second);
+    auto one = CrossValidate(
+        normalised, fold_of, args.folds, false, base, {candidate}, {},
+        [&](int done, int total) {
+          progress(static_cast<int>(cv_scores->size()) * total + done,
+                   static_cast<int>(candidates.size()) * total);
+        });
+    if (!one) {
+      cv_scores = canary::Unexpected{one.error()};
+    } else {
+      cv_scores->push_back(one->front());
+    }
+  }
   if (!cv_scores) {
     std::cerr << "canary-gasmap: " << cv_scores.error().message << "\n";
     return 1;
@@ -999,6 +1068,8 @@ int main(int argc, char** argv) {
       {"cell_size_m", options.cell_size_m},
       {"source_kernel_width_m", args.source_sigma_m},
       {"confidence_scale", map->confidence_scale()},
+      {"walls", args.walls.empty() ? Json(nullptr) : Json(args.walls)},
+      {"wall_cells", wall_points.size()},
       {"recency_decay_per_s", options.recency_decay_per_s},
       {"recency_decay_chosen_by",
        args.auto_decay ? "first 80 % predicting the last 20 %" : "user"},

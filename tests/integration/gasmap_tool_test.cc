@@ -20,19 +20,24 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-using GasmapToolTest = testing::ToolTest;
+class GasmapToolTest : public testing::ToolTest {
+ protected:
+  // The mine mission of seed 2 recorded into the scratch directory:
+  // mine.GAS.gas.txt, mine.gas_sources.json, mine.walls.yaml.
+  bool RecordMine(std::string* output) {
+    return RunTool("canary-sim",
+                   {"--record", (dir_ / "mine.clf").string(), "--scenario",
+                    "mine", "--seed", "2"},
+                   output) == 0;
+  }
+};
 
 // The mine mission's CH4 and H2S readings (the sensors' lag and noise
 // included) mapped with the kernel width chosen by cross-validation: the
 // suspected sources land within a few metres of the feeder and the sump.
 TEST_F(GasmapToolTest, FindsTheSimulatedMinesSources) {
   std::string output;
-  const std::string log = (dir_ / "mine.clf").string();
-  ASSERT_EQ(
-      RunTool("canary-sim",
-              {"--record", log, "--scenario", "mine", "--seed", "2"}, &output),
-      0)
-      << output;
+  ASSERT_TRUE(RecordMine(&output)) << output;
   const std::string truth = (dir_ / "mine.gas_sources.json").string();
   struct Case {
     const char* gas;
@@ -128,6 +133,69 @@ TEST_F(GasmapToolTest, BadArgumentsAndMissingFilesAreRefused) {
                     &output),
             1);
   EXPECT_NE(output.find("not an artifact file"), std::string::npos) << output;
+}
+
+// With the walls, a reading's kernel stays in its roadway: the inside of a
+// pillar, which no kernel can reach round its ribs, has no confidence,
+// while the map without walls extrapolates into the rock.
+TEST_F(GasmapToolTest, WallsKeepTheKernelsInTheirRoadways) {
+  std::string output;
+  ASSERT_TRUE(RecordMine(&output)) << output;
+  // canary-sim --record writes the true walls beside the log.
+  const std::string walls = (dir_ / "mine.walls.yaml").string();
+  auto run = [&](const std::string& name, bool with_walls) {
+    std::vector<std::string> args = {(dir_ / "mine.CH4.gas.txt").string(),
+                                     "--columns",
+                                     "xyvt",
+                                     "--unit",
+                                     "%vol",
+                                     "--out",
+                                     (dir_ / name).string(),
+                                     "--sigma",
+                                     "2",
+                                     "--truth-json",
+                                     (dir_ / "mine.gas_sources.json").string(),
+                                     "--truth-type",
+                                     "CH4",
+                                     "--quiet"};
+    if (with_walls) {
+      args.push_back("--walls");
+      args.push_back(walls);
+    }
+    EXPECT_EQ(RunTool("canary-gasmap", args, &output), 0) << output;
+    std::ifstream grid_file(dir_ / name / "grid.json");
+    return Json::parse(grid_file);
+  };
+  const Json open = run("open", false);
+  const Json walled = run("walled", true);
+  auto confidence = [](const Json& g, double x, double y) {
+    const double c = g["cell_size_m"].get<double>();
+    const int col =
+        static_cast<int>(std::floor((x - g["origin_x_m"].get<double>()) / c));
+    const int row =
+        static_cast<int>(std::floor((y - g["origin_y_m"].get<double>()) / c));
+    return g["confidence"][row * g["width"].get<int>() + col].get<double>();
+  };
+  // The centre of the pillar x 18..26, y 5..13, 4 m from any roadway.
+  EXPECT_GT(confidence(open, 22, 9), 0.01);
+  EXPECT_EQ(confidence(walled, 22, 9), 0.0);
+  // In the roadways the maps agree on where the gas was measured.
+  EXPECT_GT(confidence(walled, 15.5, 15.5), 0.5);
+  std::ifstream summary_file(dir_ / "walled" / "summary.json");
+  const Json summary = Json::parse(summary_file);
+  EXPECT_GT(summary["wall_cells"].get<int>(), 1000);
+  const Json& spots = summary["suspected_sources_mean"];
+  ASSERT_GE(spots.size(), 1u) << summary;
+  EXPECT_LT(spots[0]["distance_to_nearest_true_source_m"].get<double>(), 3.0)
+      << spots;
+  // A walls file that is not one: a clear error.
+  EXPECT_EQ(RunTool("canary-gasmap",
+                    {(dir_ / "mine.CH4.gas.txt").string(), "--columns", "xyvt",
+                     "--out", (dir_ / "bad").string(), "--walls",
+                     Write("bad.yaml", "resolution: 0.1\n")},
+                    &output),
+            1);
+  EXPECT_NE(output.find("no image"), std::string::npos) << output;
 }
 
 // A leak that moves (one valve closed, another opened): the map of the
