@@ -246,4 +246,50 @@ Result<std::vector<AlarmEvent>> GasAlarmStream::Acknowledge(
   return events;
 }
 
+WarningWatch::WarningWatch(double threshold, double raised_value,
+                           bool lower_is_worse, bool latched,
+                           double hysteresis_fraction, double clear_after_s)
+    : threshold_(threshold),
+      peak_(raised_value),
+      lower_is_worse_(lower_is_worse),
+      latched_(latched),
+      hysteresis_fraction_(hysteresis_fraction),
+      clear_after_s_(clear_after_s) {}
+
+bool WarningWatch::Gone(double value) const {
+  return lower_is_worse_ ? value > threshold_ * (1 + hysteresis_fraction_)
+                         : value < threshold_ * (1 - hysteresis_fraction_);
+}
+
+WarningWatch::Change WarningWatch::Observe(double value, double time_s) {
+  if (cleared_ || !std::isfinite(value) || !std::isfinite(time_s)) {
+    return Change::kNone;
+  }
+  observed_ = true;
+  if (!Gone(value)) {
+    gone_since_s_.reset();
+    gone_long_enough_ = false;
+    const bool worse = lower_is_worse_ ? value < peak_ : value > peak_;
+    if (worse) {
+      peak_ = value;
+      return Change::kNewPeak;
+    }
+    return Change::kNone;
+  }
+  if (!gone_since_s_) gone_since_s_ = time_s;
+  gone_long_enough_ = time_s - *gone_since_s_ >= clear_after_s_;
+  if (gone_long_enough_ && (!latched_ || acknowledged_)) {
+    cleared_ = true;
+    return Change::kCleared;
+  }
+  return Change::kNone;
+}
+
+bool WarningWatch::Acknowledge() {
+  acknowledged_ = true;
+  if (cleared_ || !gone_long_enough_) return false;
+  cleared_ = true;
+  return true;
+}
+
 }  // namespace canary::mapping

@@ -154,6 +154,43 @@ class GasAlarmStream {
   double last_value_ = 0;
 };
 
+// A robot's own warning (robot link "warning") watched through the
+// readings of the sensor that raised it, so it lives as the station's own
+// alarms do: its peak follows the readings; it clears once the value has
+// been back past the warning's threshold by the hysteresis for
+// clear_after_s, and, when latched (A2, IDLH, O2 enrichment), only once an
+// operator has acknowledged it too. Values in the warning's unit; times in
+// the robot's clock, seconds.
+class WarningWatch {
+ public:
+  enum class Change { kNone, kNewPeak, kCleared };
+  // lower_is_worse: an O2 deficiency warning (hazard below the threshold).
+  WarningWatch(double threshold, double raised_value, bool lower_is_worse,
+               bool latched, double hysteresis_fraction = 0.05,
+               double clear_after_s = 5);
+  // A reading of the watched sensor. Non-finite values are ignored. O(1).
+  Change Observe(double value, double time_s);
+  // The operator acknowledged: true when that clears it (gas gone long
+  // enough already).
+  bool Acknowledge();
+  double peak_value() const { return peak_; }
+  bool cleared() const { return cleared_; }
+  // Whether any reading came: without one the station cannot tell.
+  bool observed() const { return observed_; }
+
+ private:
+  bool Gone(double value) const;
+  double threshold_;
+  double peak_;
+  bool lower_is_worse_, latched_;
+  double hysteresis_fraction_, clear_after_s_;
+  bool acknowledged_ = false;
+  bool gone_long_enough_ = false;
+  bool cleared_ = false;
+  bool observed_ = false;
+  std::optional<double> gone_since_s_;
+};
+
 }  // namespace canary::mapping
 
 #endif  // CANARY_MAPPING_GAS_ALARM_ENGINE_H_

@@ -262,5 +262,53 @@ TEST(GasAlarmStreamTest, AcknowledgingNothingOrTwiceIsAnError) {
             "not_found");
 }
 
+// A robot's own A1 warning (H2S 10 ppm): its peak follows the sensor,
+// and it clears by itself 5 s after the gas has fallen 5 % below 10 ppm.
+TEST(WarningWatchTest, AnA1WarningFollowsItsSensorAndClearsItself) {
+  WarningWatch w(10, 12, /*lower_is_worse=*/false, /*latched=*/false);
+  using C = WarningWatch::Change;
+  EXPECT_FALSE(w.observed());
+  EXPECT_EQ(w.Observe(15, 1), C::kNewPeak);
+  EXPECT_EQ(w.peak_value(), 15);
+  EXPECT_TRUE(w.observed());
+  EXPECT_EQ(w.Observe(14, 2), C::kNone);
+  EXPECT_EQ(w.Observe(9.8, 3), C::kNone);  // Within the hysteresis: still on.
+  EXPECT_EQ(w.Observe(9, 4), C::kNone);    // Gone since 4 s...
+  EXPECT_EQ(w.Observe(11, 6), C::kNone);   // ...back: the wait starts again.
+  EXPECT_EQ(w.Observe(9, 7), C::kNone);
+  EXPECT_EQ(w.Observe(9, 11.9), C::kNone);
+  EXPECT_EQ(w.Observe(std::nan(""), 12.5), C::kNone);  // Ignored.
+  EXPECT_EQ(w.Observe(9, 12), C::kCleared);            // 5 s gone.
+  EXPECT_TRUE(w.cleared());
+  EXPECT_EQ(w.Observe(30, 13), C::kNone);  // Over: a new warning is new.
+  EXPECT_FALSE(w.Acknowledge());
+}
+
+TEST(WarningWatchTest, ALatchedWarningWaitsForTheOperatorAndTheGas) {
+  using C = WarningWatch::Change;
+  // Acknowledged while the gas is there: clears once it has gone.
+  WarningWatch early(20, 25, false, true);
+  EXPECT_FALSE(early.Acknowledge());
+  EXPECT_EQ(early.Observe(5, 1), C::kNone);
+  EXPECT_EQ(early.Observe(5, 6), C::kCleared);
+  // Gas gone first: waits for the acknowledgement, which clears it.
+  WarningWatch late(20, 25, false, true);
+  EXPECT_EQ(late.Observe(5, 1), C::kNone);
+  EXPECT_EQ(late.Observe(5, 10), C::kNone);
+  EXPECT_FALSE(late.cleared());
+  EXPECT_TRUE(late.Acknowledge());
+  EXPECT_TRUE(late.cleared());
+}
+
+TEST(WarningWatchTest, OxygenDeficiencyIsWorseLower) {
+  using C = WarningWatch::Change;
+  WarningWatch o2(19.5, 19.0, /*lower_is_worse=*/true, false);
+  EXPECT_EQ(o2.Observe(18.2, 1), C::kNewPeak);  // Lower is the peak.
+  EXPECT_EQ(o2.peak_value(), 18.2);
+  EXPECT_EQ(o2.Observe(20.2, 2), C::kNone);  // Under 19.5 x 1.05: still on.
+  EXPECT_EQ(o2.Observe(20.6, 3), C::kNone);  // Gone since 3 s.
+  EXPECT_EQ(o2.Observe(20.9, 8), C::kCleared);
+}
+
 }  // namespace
 }  // namespace canary::mapping

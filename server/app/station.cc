@@ -34,6 +34,8 @@ namespace {
 
 constexpr std::size_t kMaxRobots = 64;
 constexpr std::size_t kRecentAlarms = 200;
+// Per robot: its own warnings watched through their sensors at once.
+constexpr std::size_t kMaxWatchedWarnings = 64;
 constexpr int64_t kSnapshotCommands = 100;
 constexpr std::size_t kMaxTrajectoryPoints = 50'000;
 constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
@@ -1489,6 +1491,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                         << robot.view.id << ": " << added.error().message;
     }
   }
+  WatchRobotWarnings(robot, env, reading, where, received);
   if (thresholds == nullptr) return;  // No alarm rule for this gas.
   auto value = mapping::ConvertGasConcentration(reading.gas, reading.value,
                                                 reading.unit, thresholds->unit);
@@ -1728,8 +1731,8 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   if (w.lat_deg && w.lon_deg) a.georef = "robot_gps";
   a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   // Counted once: a warning resent after a station restart is a duplicate.
-  // The station cannot watch a robot's own condition: the warning stays
-  // active until an operator acknowledges it.
+  // It lives by its sensor's readings (WatchRobotWarnings); a robot that
+  // sends none leaves it to the operator's acknowledgement.
   a.peak_value = a.value;
   a.peak_x_m = a.x_m;
   a.peak_y_m = a.y_m;
@@ -1740,7 +1743,69 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
     if (*id > 0) {
       a.id = *id;
       StoreRaisedStep(a);
+      const mapping::GasThresholds* t = ThresholdsFor(w.gas);
+      const bool lower_is_worse = t != nullptr && t->oxygen && w.level == "A1";
+      const bool latched = w.level == "A2" || w.level == "IDLH";
+      auto& watched = robot.watched_warnings;
+      if (watched.size() >= kMaxWatchedWarnings) watched.erase(watched.begin());
+      watched.push_back({a.id, w.sensor_id, w.gas, w.unit,
+                         mapping::WarningWatch(
+                             w.threshold, w.value, lower_is_worse, latched,
+                             t != nullptr ? t->hysteresis_fraction : 0.05)});
     }
+  }
+}
+
+void Station::WatchRobotWarnings(RobotState& robot,
+                                 const robot_link::Envelope& env,
+                                 const robot_link::GasReading& reading,
+                                 const Pose3& where, Time received) {
+  auto& watched = robot.watched_warnings;
+  for (auto it = watched.begin(); it != watched.end();) {
+    if (it->sensor_id != reading.sensor_id || it->gas != reading.gas) {
+      ++it;
+      continue;
+    }
+    double value = reading.value;
+    if (reading.unit != it->unit) {
+      auto v = mapping::ConvertGasConcentration(reading.gas, value,
+                                                reading.unit, it->unit);
+      if (!v) {
+        ++it;
+        continue;
+      }
+      value = *v;
+    }
+    const auto change = it->watch.Observe(value, ToUnixSeconds(env.stamp));
+    if (change == mapping::WarningWatch::Change::kNone) {
+      ++it;
+      continue;
+    }
+    auto stored = store_.FindAlarm(it->id);
+    if (!stored || !stored->has_value()) {
+      if (!stored) StorageFailed(stored.error().message);
+      ++it;
+      continue;
+    }
+    storage::AlarmRecord a = **stored;
+    if (change == mapping::WarningWatch::Change::kNewPeak) {
+      a.peak_value = value;
+      a.peak_x_m = where.x_m;
+      a.peak_y_m = where.y_m;
+      a.peak_z_m = where.z_m;
+      a.peak_time = StationTime(robot, env.stamp);
+      RecordAlarmStep(a, "", received, 0, 0, 0, "");
+      ++it;
+      continue;
+    }
+    a.state = "cleared";
+    a.cleared = received;
+    counters_.alarms_cleared++;
+    CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
+                     << a.level << ", robot " << a.robot << ") cleared";
+    RecordAlarmStep(a, "cleared", received, a.peak_value, a.peak_x_m,
+                    a.peak_y_m, "");
+    it = watched.erase(it);
   }
 }
 
@@ -2981,7 +3046,8 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   storage::AlarmRecord a = **alarm;
   // The acknowledgement in the alarm's history, and its lifecycle: a
   // latched alarm whose gas is gone clears now; one the station does not
-  // watch (a robot's own warning, or open across a restart) clears too.
+  // watch (a robot's own warning whose sensor sends no readings, or one
+  // open across a restart) clears too.
   bool watched = false;
   if (a.state == "active") {
     auto robot = robots_.find(a.robot);
@@ -3007,6 +3073,22 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
             }
           }
         }
+      }
+    }
+    if (robot != robots_.end() && a.source == "robot") {
+      auto& warnings = robot->second.watched_warnings;
+      auto w = std::find_if(warnings.begin(), warnings.end(),
+                            [&](const auto& x) { return x.id == id; });
+      if (w != warnings.end() && !w->watch.observed()) {
+        warnings.erase(w);  // Its sensor never spoke: the operator's call.
+      } else if (w != warnings.end()) {
+        watched = true;
+        if (w->watch.Acknowledge()) {
+          a.state = "cleared";
+          a.cleared = now;
+          counters_.alarms_cleared++;
+        }
+        if (w->watch.cleared()) warnings.erase(w);
       }
     }
     if (!watched) {

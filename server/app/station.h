@@ -163,6 +163,14 @@ class Station : public WebSocketHandler,
       double t_s = 0;
     };
     std::vector<PlacedGasReading> placed_gas;
+    // The robot's own open warnings, watched through their sensor's
+    // readings (oldest first, at most kMaxWatchedWarnings).
+    struct WatchedWarning {
+      int64_t id = 0;
+      std::string sensor_id, gas, unit;
+      mapping::WarningWatch watch;
+    };
+    std::vector<WatchedWarning> watched_warnings;
     // The latest gas reading had no pose and was placed at the GPS fix: an
     // alarm it raises keeps the fix's WGS84 position (georef robot_gps).
     bool gas_placed_by_gps = false;
@@ -210,6 +218,10 @@ class Station : public WebSocketHandler,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                      const robot_link::Warning& warning, Time received);
+  // A reading of a sensor whose own warning is open: its peak, its end.
+  void WatchRobotWarnings(RobotState& robot, const robot_link::Envelope& env,
+                          const robot_link::GasReading& reading,
+                          const Pose3& where, Time received);
   void HandleCommandState(const std::shared_ptr<WebSocketSession>& session,
                           RobotState& robot, const robot_link::Envelope& env,
                           const robot_link::CommandStateReport& report);

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -336,6 +337,85 @@ TEST(StationRobustnessTest, AnAlarmLivesFromRaiseToClear) {
   EXPECT_EQ(HttpGet(station.port(), "/api/alarms/424242").status, 404);
   const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(health["alarms_cleared"], 2) << health.dump();
+}
+
+// A robot's own warning lives by its sensor's readings as the station's
+// alarms do: its peak follows them, an A1 clears by itself once the gas has
+// gone, an A2 waits for the operator too; one whose sensor sends nothing
+// is the operator's to clear.
+TEST(StationRobustnessTest, ARobotsOwnWarningLivesByItsSensor) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello(station).dump());
+  ASSERT_TRUE(ws.Read(5).has_value());
+  ws.SendText(
+      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+  const double t0 = 1797052180.0;
+  uint64_t seq = 2;
+  auto send = [&](const char* type, Json data, double t) {
+    Json m = Msg(type, seq++, std::move(data));
+    m["stamp"] = t;
+    ws.SendText(m.dump());
+  };
+  auto warning = [&](const char* sensor, const char* gas, double value,
+                     const char* level, double threshold, double t) {
+    send("warning",
+         {{"sensor_id", sensor},
+          {"gas", gas},
+          {"value", value},
+          {"unit", "ppm"},
+          {"level", level},
+          {"threshold", threshold},
+          {"x_m", 3},
+          {"y_m", 4}},
+         t);
+  };
+  auto gas = [&](const char* sensor, const char* g, double value, double t) {
+    send("gas",
+         {{"sensor_id", sensor}, {"gas", g}, {"value", value}, {"unit", "ppm"}},
+         t);
+  };
+  warning("s-CO", "CO", 40, "A1", 35, t0);
+  warning("s-H2S", "H2S", 25, "A2", 20, t0);
+  warning("s-NO2", "NO2", 4, "A1", 3, t0);  // This sensor sends nothing.
+  gas("s-CO", "CO", 52, t0 + 1);            // The warning's new peak.
+  gas("s-H2S", "H2S", 26, t0 + 1);
+  for (int i = 2; i <= 9; ++i) {
+    gas("s-CO", "CO", 10, t0 + i);
+    gas("s-H2S", "H2S", 2, t0 + i);
+  }
+  ws.SendText(Msg("teleport", seq++, Json::object()).dump());  // The end.
+  ExpectError(ws, "unknown_type");
+
+  const Json list =
+      Json::parse(HttpGet(station.port(), "/api/alarms?source=robot").body);
+  ASSERT_EQ(list["total"], 3) << list.dump();
+  std::map<std::string, Json> by_gas;
+  for (const auto& a : list["alarms"]) by_gas[a["gas"]] = a;
+  EXPECT_EQ(by_gas["CO"]["state"], "cleared");  // A1, gas gone 5 s.
+  EXPECT_DOUBLE_EQ(by_gas["CO"]["peak_value"].get<double>(), 52);
+  EXPECT_DOUBLE_EQ(by_gas["CO"]["value"].get<double>(), 40);
+  EXPECT_EQ(by_gas["H2S"]["state"], "active");  // Latched.
+  EXPECT_EQ(by_gas["NO2"]["state"], "active");
+
+  auto ack = [&](const Json& a) {
+    const auto r = testing::HttpPost(
+        station.port(),
+        "/api/alarms/" + std::to_string(a["id"].get<int64_t>()) + "/ack", "{}");
+    EXPECT_EQ(r.status, 200) << r.body;
+    return Json::parse(r.body)["alarm"];
+  };
+  EXPECT_EQ(ack(by_gas["H2S"])["state"], "cleared");  // Gone and acked.
+  EXPECT_EQ(ack(by_gas["NO2"])["state"], "cleared");  // Unwatched: acked.
+  const Json co =
+      Json::parse(HttpGet(station.port(),
+                          "/api/alarms/" +
+                              std::to_string(by_gas["CO"]["id"].get<int64_t>()))
+                      .body)["alarm"];
+  std::vector<std::string> steps;
+  for (const Json& e : co["history"]) steps.push_back(e["type"]);
+  EXPECT_EQ(steps, (std::vector<std::string>{"raised", "cleared"}))
+      << co.dump();
 }
 
 TEST(StationRobustnessTest, BrowsersCannotPoseAsRobotsOrReadFromElsewhere) {
