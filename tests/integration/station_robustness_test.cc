@@ -34,6 +34,14 @@ Json Hello(StationProcess& station) {
               {"token", station.Provision("ugv9")}});
 }
 
+// Robot ugv9 says hello and stands at (3, 4): seq 0 and 1.
+void SayHelloAt34(StationProcess& station, WsClient& ws) {
+  ws.SendText(Hello(station).dump());
+  ASSERT_TRUE(ws.Read(5).has_value());
+  ws.SendText(
+      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+}
+
 Json ExpectError(WsClient& ws, const std::string& code) {
   // Acknowledgements may come in between; the next other frame must be it.
   while (true) {
@@ -279,10 +287,7 @@ TEST(StationRobustnessTest, AFlappingSensorRaisesOneAlarmNotAStorm) {
 TEST(StationRobustnessTest, AnAlarmLivesFromRaiseToClear) {
   StationProcess station;
   WsClient ws(station.port(), "/robot");
-  ws.SendText(Hello(station).dump());
-  ASSERT_TRUE(ws.Read(5).has_value());
-  ws.SendText(
-      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+  ASSERT_NO_FATAL_FAILURE(SayHelloAt34(station, ws));
   const double t0 = 1797052180.0;
   uint64_t seq = 2;
   auto gas = [&](const char* g, double value, const char* unit, double t) {
@@ -346,10 +351,7 @@ TEST(StationRobustnessTest, AnAlarmLivesFromRaiseToClear) {
 TEST(StationRobustnessTest, ARobotsOwnWarningLivesByItsSensor) {
   StationProcess station;
   WsClient ws(station.port(), "/robot");
-  ws.SendText(Hello(station).dump());
-  ASSERT_TRUE(ws.Read(5).has_value());
-  ws.SendText(
-      Msg("odometry", 1, {{"x_m", 3}, {"y_m", 4}, {"yaw_rad", 0}}).dump());
+  ASSERT_NO_FATAL_FAILURE(SayHelloAt34(station, ws));
   const double t0 = 1797052180.0;
   uint64_t seq = 2;
   auto send = [&](const char* type, Json data, double t) {
