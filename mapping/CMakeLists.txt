@@ -1,4 +1,5 @@
 add_library(canary_mapping
+  clustering/ellipse_fit.cc
   evaluation/relation_metric.cc
   gas/alarm_engine.cc
   gas/gas_alarm_rules.cc
@@ -29,8 +30,12 @@ target_compile_options(canary_mapping PRIVATE $<$<CONFIG:Release>:-O3>)
 add_library(canary_mapping_testing STATIC testing/synthetic_world.cc)
 target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canary_warnings)
 
+# OpenCV for the tools, and for the tests that compare with it (the
+# library itself does without).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
+
 canary_add_test(NAME mapping_test
-  SOURCES evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
+  SOURCES clustering/ellipse_fit_test.cc evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
           gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           gas/kernel_dmv_3d_test.cc
@@ -41,11 +46,10 @@ canary_add_test(NAME mapping_test
           sensor/carmen_log_test.cc slam/motion_model_test.cc
           slam/likelihood_field_test.cc slam/loop_closer_test.cc
           slam/pose_graph_2d_test.cc slam/rbpf_slam_test.cc
-  LIBS canary_mapping canary_mapping_testing)
+  LIBS canary_mapping canary_mapping_testing opencv_core opencv_imgproc)
 
 # canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,
 # images), so it is not part of the library.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 add_executable(canary-slam tools/slam_main.cc)
 target_link_libraries(canary-slam PRIVATE
   canary_mapping opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json
@@ -53,7 +57,6 @@ target_link_libraries(canary-slam PRIVATE
 
 # canary-gasmap: a Kernel DM+V gas map from a file of readings, with its
 # held-out NLPD and suspected sources.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
 add_executable(canary-gasmap tools/gasmap_main.cc)
 target_link_libraries(canary-gasmap PRIVATE
   canary_mapping opencv_core opencv_imgcodecs opencv_imgproc
