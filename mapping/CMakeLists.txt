@@ -1,5 +1,6 @@
 add_library(canary_mapping
   clustering/ellipse_fit.cc
+  clustering/object_map.cc
   clustering/point_clustering.cc
   evaluation/relation_metric.cc
   gas/alarm_engine.cc
@@ -36,7 +37,8 @@ target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canar
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
 
 canary_add_test(NAME mapping_test
-  SOURCES clustering/ellipse_fit_test.cc clustering/point_clustering_test.cc
+  SOURCES clustering/ellipse_fit_test.cc clustering/object_map_test.cc
+          clustering/point_clustering_test.cc
           evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
           gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc

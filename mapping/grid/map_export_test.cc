@@ -13,23 +13,7 @@ namespace {
 
 // A 4 m x 3 m room scanned from inside, so the image has all three kinds of
 // pixel. Its walls run through the middle of cells, not on their edges.
-OccupancyGrid Room() {
-  OccupancyGrid grid({});
-  const std::vector<testing::Segment> room = {{0.025, 0.025, 4.025, 0.025},
-                                              {4.025, 0.025, 4.025, 3.025},
-                                              {4.025, 3.025, 0.025, 3.025},
-                                              {0.025, 3.025, 0.025, 0.025}};
-  testing::ScanSpec spec;
-  spec.beams = 361;
-  spec.fov_rad = 2 * M_PI - 0.01;
-  spec.max_range_m = 10;
-  spec.noise_m = 0;
-  for (int i = 0; i < 5; ++i) {
-    const Pose2D at{2.0, 1.5, 0};
-    grid.InsertScan(at, testing::CastScan(room, at, spec, i + 1));
-  }
-  return grid;
-}
+OccupancyGrid Room() { return testing::ScannedSmallRoom(); }
 
 uint8_t PixelAt(const MapServerImage& image, double x_m, double y_m) {
   const int col = static_cast<int>(

@@ -54,4 +54,25 @@ double DistanceToWalls(const std::vector<Segment>& world, double x, double y) {
   return best;
 }
 
+std::vector<Segment> SmallRoom() {
+  return {{0.025, 0.025, 4.025, 0.025},
+          {4.025, 0.025, 4.025, 3.025},
+          {4.025, 3.025, 0.025, 3.025},
+          {0.025, 3.025, 0.025, 0.025}};
+}
+
+OccupancyGrid ScannedSmallRoom() {
+  OccupancyGrid grid({});
+  ScanSpec spec;
+  spec.beams = 361;
+  spec.fov_rad = 2 * M_PI - 0.01;
+  spec.max_range_m = 10;
+  spec.noise_m = 0;
+  for (int i = 0; i < 5; ++i) {
+    const Pose2D at{2.0, 1.5, 0};
+    grid.InsertScan(at, CastScan(SmallRoom(), at, spec, i + 1));
+  }
+  return grid;
+}
+
 }  // namespace canary::mapping::testing

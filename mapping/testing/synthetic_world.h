@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "mapping/grid/occupancy_grid.h"
 #include "mapping/scan_matching/point_2d.h"
 #include "mapping/sensor/laser_scan.h"
 #include "mapping/sensor/pose_2d.h"
@@ -28,6 +29,11 @@ struct ScanSpec {
 // max_range_m + 1 (no return). Deterministic for 'seed'.
 LaserScan CastScan(const std::vector<Segment>& world, const Pose2D& sensor_pose,
                    const ScanSpec& spec, uint32_t seed = 1);
+
+// A 4 m x 3 m room (walls through the middle of 5 cm cells), and a grid of
+// it scanned five times from its middle.
+std::vector<Segment> SmallRoom();
+OccupancyGrid ScannedSmallRoom();
 
 // The distance from (x, y) to the nearest wall.
 double DistanceToWalls(const std::vector<Segment>& world, double x, double y);
