@@ -1,0 +1,69 @@
+// A* on the occupancy grid: the yardstick the ellipse planner is measured
+// against (optimal on the grid), and the check that a path stays clear.
+// The grid is turned into a clearance raster (exact Euclidean distance to
+// the nearest occupied cell, Felzenszwalb & Huttenlocher 2012); a cell is
+// passable when its clearance is at least the robot's radius plus a margin
+// and it is known free (or unknown, if allowed). 8-connected moves, the
+// octile distance as heuristic, so the path is the shortest on the grid.
+// Frames: the site frame, metres.
+#ifndef CANARY_MAPPING_PLANNING_GRID_PLANNER_H_
+#define CANARY_MAPPING_PLANNING_GRID_PLANNER_H_
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "common/result.h"
+#include "mapping/grid/occupancy_grid.h"
+#include "mapping/scan_matching/point_2d.h"
+
+namespace canary::mapping {
+
+struct GridPlannerOptions {
+  double robot_radius_m = 0.3;  // A P3-AT is about 0.5 m wide.
+  double margin_m = 0.05;
+  double occupied_probability = 0.65;
+  double free_probability = 0.35;  // At most this is known free.
+  bool unknown_is_passable = false;
+  int64_t max_expansions = 4'000'000;
+};
+
+// Clearance per cell over a rectangle of the grid.
+struct ClearanceRaster {
+  int64_t ix0 = 0, iy0 = 0;  // Grid cell of (0, 0).
+  int64_t width = 0, height = 0;
+  double resolution_m = 0;
+  std::vector<float> clearance_m;  // Row-major, row 0 the lowest y.
+  std::vector<uint8_t> known_free;
+
+  int64_t Index(int64_t ix, int64_t iy) const {
+    const int64_t c = ix - ix0, r = iy - iy0;
+    if (c < 0 || r < 0 || c >= width || r >= height) return -1;
+    return r * width + c;
+  }
+};
+
+// The raster over the grid's allocated tiles. Cost O(cells).
+ClearanceRaster BuildClearance(const OccupancyGrid& grid,
+                               const GridPlannerOptions& options = {});
+
+struct PlannedPath {
+  std::vector<Point2D> points;  // Start, cell centres, goal.
+  double length_m = 0;
+  double min_clearance_m = 0;  // Of the cells it passes.
+  int64_t expansions = 0;
+};
+
+// The shortest passable path from start to goal. Errors "start_blocked",
+// "goal_blocked" (outside the map, too close to a wall, or not known free),
+// "no_path", "cancelled" (asked at the first expansion and every 4096
+// after), "too_long" (over max_expansions). Cost O(cells log cells) at
+// worst.
+Result<PlannedPath> PlanOnGrid(const ClearanceRaster& raster, Point2D start,
+                               Point2D goal,
+                               const GridPlannerOptions& options = {},
+                               const std::function<bool()>& cancel = {});
+
+}  // namespace canary::mapping
+
+#endif  // CANARY_MAPPING_PLANNING_GRID_PLANNER_H_
