@@ -10,6 +10,7 @@ add_library(canary_mapping
   gas/kernel_dmv_3d.cc
   grid/map_export.cc
   grid/occupancy_grid.cc
+  planning/ellipse_planner.cc
   planning/grid_planner.cc
   pose/odometry_compass_fusion.cc
   pose/site_frame_fit.cc
@@ -45,7 +46,7 @@ canary_add_test(NAME mapping_test
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           gas/kernel_dmv_3d_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
-          planning/grid_planner_test.cc
+          planning/ellipse_planner_test.cc planning/grid_planner_test.cc
           pose/odometry_compass_fusion_test.cc pose/site_frame_fit_test.cc
           scan_matching/correlative_matcher_2d_test.cc
           scan_matching/icp_2d_test.cc

@@ -10,29 +10,7 @@
 namespace canary::mapping {
 namespace {
 
-// A 10 m x 6 m hall with a cross wall at x = 5 and a door of 'door_m' in
-// it, scanned from both sides.
-OccupancyGrid Hall(double door_m) {
-  const double y0 = 3 - door_m / 2, y1 = 3 + door_m / 2;
-  const std::vector<testing::Segment> world = {
-      {0.025, 0.025, 10.025, 0.025}, {10.025, 0.025, 10.025, 6.025},
-      {10.025, 6.025, 0.025, 6.025}, {0.025, 6.025, 0.025, 0.025},
-      {5.025, 0.025, 5.025, y0},     {5.025, y1, 5.025, 6.025}};
-  OccupancyGrid grid({});
-  testing::ScanSpec spec;
-  spec.beams = 721;
-  spec.fov_rad = 2 * M_PI - 0.01;
-  spec.max_range_m = 15;
-  for (const Pose2D at :
-       {Pose2D{2.5, 3, 0}, Pose2D{7.5, 3, 0}, Pose2D{2.5, 1.5, 0},
-        Pose2D{7.5, 4.5, 0}, Pose2D{5.0, 3, 0}, Pose2D{1.2, 5, 0},
-        Pose2D{8.8, 1, 0}}) {
-    for (int i = 0; i < 3; ++i) {
-      grid.InsertScan(at, testing::CastScan(world, at, spec, i + 1));
-    }
-  }
-  return grid;
-}
+using testing::HallWithDoor;
 
 TEST(GridPlannerTest, ClearanceIsTheDistanceToTheNearestWall) {
   const auto r = BuildClearance(testing::ScannedSmallRoom());
@@ -49,7 +27,7 @@ TEST(GridPlannerTest, ClearanceIsTheDistanceToTheNearestWall) {
 }
 
 TEST(GridPlannerTest, ThroughTheDoorShortestAndClear) {
-  const auto r = BuildClearance(Hall(1.2));
+  const auto r = BuildClearance(HallWithDoor(1.2));
   auto path = PlanOnGrid(r, {2, 1}, {8, 5});
   ASSERT_TRUE(path) << path.error().message;
   // Through the door (x = 5, y 2.4..3.6), never nearer a wall than the
@@ -69,7 +47,7 @@ TEST(GridPlannerTest, ThroughTheDoorShortestAndClear) {
 }
 
 TEST(GridPlannerTest, BlockedEndsAndNoWayAreErrors) {
-  const auto open = BuildClearance(Hall(1.2));
+  const auto open = BuildClearance(HallWithDoor(1.2));
   auto start = PlanOnGrid(open, {5.02, 1}, {8, 5});  // In the wall.
   ASSERT_FALSE(start);
   EXPECT_EQ(start.error().code, "start_blocked");
@@ -77,7 +55,7 @@ TEST(GridPlannerTest, BlockedEndsAndNoWayAreErrors) {
   ASSERT_FALSE(goal);
   EXPECT_EQ(goal.error().code, "goal_blocked");
   // A door too narrow for the robot: no way through.
-  const auto narrow = BuildClearance(Hall(0.5));
+  const auto narrow = BuildClearance(HallWithDoor(0.5));
   auto none = PlanOnGrid(narrow, {2, 1}, {8, 5});
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().code, "no_path");

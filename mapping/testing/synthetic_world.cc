@@ -75,4 +75,26 @@ OccupancyGrid ScannedSmallRoom() {
   return grid;
 }
 
+OccupancyGrid HallWithDoor(double door_m) {
+  const double y0 = 3 - door_m / 2, y1 = 3 + door_m / 2;
+  const std::vector<Segment> world = {
+      {0.025, 0.025, 10.025, 0.025}, {10.025, 0.025, 10.025, 6.025},
+      {10.025, 6.025, 0.025, 6.025}, {0.025, 6.025, 0.025, 0.025},
+      {5.025, 0.025, 5.025, y0},     {5.025, y1, 5.025, 6.025}};
+  OccupancyGrid grid({});
+  ScanSpec spec;
+  spec.beams = 721;
+  spec.fov_rad = 2 * M_PI - 0.01;
+  spec.max_range_m = 15;
+  for (const Pose2D at :
+       {Pose2D{2.5, 3, 0}, Pose2D{7.5, 3, 0}, Pose2D{2.5, 1.5, 0},
+        Pose2D{7.5, 4.5, 0}, Pose2D{5.0, 3, 0}, Pose2D{1.2, 5, 0},
+        Pose2D{8.8, 1, 0}}) {
+    for (int i = 0; i < 3; ++i) {
+      grid.InsertScan(at, CastScan(world, at, spec, i + 1));
+    }
+  }
+  return grid;
+}
+
 }  // namespace canary::mapping::testing

@@ -35,6 +35,10 @@ LaserScan CastScan(const std::vector<Segment>& world, const Pose2D& sensor_pose,
 std::vector<Segment> SmallRoom();
 OccupancyGrid ScannedSmallRoom();
 
+// A 10 m x 6 m hall with a cross wall at x = 5 and a door of door_m in its
+// middle (y 3), scanned from both sides.
+OccupancyGrid HallWithDoor(double door_m);
+
 // The distance from (x, y) to the nearest wall.
 double DistanceToWalls(const std::vector<Segment>& world, double x, double y);
 

@@ -1,0 +1,203 @@
+#include "mapping/planning/ellipse_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+namespace canary::mapping {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Points on a shape's outline grown by 'grow' metres.
+std::vector<Point2D> Outline(const ObjectShape& s, double grow, int n) {
+  std::vector<Point2D> out;
+  const double ca = std::cos(s.angle_rad), sa = std::sin(s.angle_rad);
+  const double a = s.half_length_m + grow, b = s.half_width_m + grow;
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * kPi * i / n;
+    double u, v;
+    if (s.kind == ObjectShape::Kind::kEllipse) {
+      u = a * std::cos(t);
+      v = b * std::sin(t);
+    } else {
+      // A box (a segment or a point is a box of width 0, grown): the ray
+      // at t to the grown rectangle.
+      const double c = std::cos(t), d = std::sin(t);
+      const double k = std::min(std::abs(c) > 1e-12 ? a / std::abs(c) : 1e18,
+                                std::abs(d) > 1e-12 ? b / std::abs(d) : 1e18);
+      u = k * c;
+      v = k * d;
+    }
+    out.push_back(
+        {s.centre_x_m + ca * u - sa * v, s.centre_y_m + sa * u + ca * v});
+  }
+  return out;
+}
+
+}  // namespace
+
+bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
+                    const GridPlannerOptions& options) {
+  const double need = options.robot_radius_m + options.margin_m;
+  const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+  const int steps =
+      std::max(1, static_cast<int>(std::ceil(len / (0.5 * r.resolution_m))));
+  for (int i = 0; i <= steps; ++i) {
+    const double f = static_cast<double>(i) / steps;
+    const int64_t k =
+        r.Index(static_cast<int64_t>(
+                    std::floor((a.x_m + f * (b.x_m - a.x_m)) / r.resolution_m)),
+                static_cast<int64_t>(std::floor((a.y_m + f * (b.y_m - a.y_m)) /
+                                                r.resolution_m)));
+    if (k < 0 || r.clearance_m[static_cast<std::size_t>(k)] < need ||
+        (!options.unknown_is_passable &&
+         !r.known_free[static_cast<std::size_t>(k)])) {
+      return false;
+    }
+  }
+  return true;
+}
+
+Result<EllipsePlan> PlanThroughEllipses(std::span<const ObjectShape> shapes,
+                                        const ClearanceRaster& raster,
+                                        Point2D start, Point2D goal,
+                                        const EllipsePlannerOptions& o,
+                                        const std::function<bool()>& cancel) {
+  // The ends must be where the robot may be, as for the grid planner.
+  if (auto check = PlanOnGrid(raster, start, start, o.grid); !check) {
+    if (check.error().code == "start_blocked" ||
+        check.error().code == "bad_argument") {
+      return Unexpected{check.error()};
+    }
+  }
+  if (auto check = PlanOnGrid(raster, goal, goal, o.grid); !check) {
+    return MakeError(check.error().code == "start_blocked" ? "goal_blocked"
+                                                           : check.error().code,
+                     check.error().message);
+  }
+  const double inflate = o.grid.robot_radius_m + o.grid.margin_m;
+  EllipsePlan plan;
+  auto& nodes = plan.graph.nodes;
+  nodes.push_back(start);
+  nodes.push_back(goal);
+  // Rings round each shape, and the passages between neighbours.
+  std::vector<std::vector<Point2D>> outlines;
+  for (const auto& s : shapes) {
+    outlines.push_back(Outline(s, inflate, 24));
+    for (const auto& p :
+         Outline(s, inflate + o.ring_offset_m, std::max(3, o.ring_points))) {
+      nodes.push_back(p);
+    }
+  }
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    if (cancel && cancel()) return MakeError("cancelled", "cancelled");
+    for (std::size_t j = i + 1; j < shapes.size(); ++j) {
+      double best = std::numeric_limits<double>::infinity();
+      Point2D a{}, b{};
+      for (const auto& p : outlines[i]) {
+        for (const auto& q : outlines[j]) {
+          const double d = std::hypot(p.x_m - q.x_m, p.y_m - q.y_m);
+          if (d < best) {
+            best = d;
+            a = p;
+            b = q;
+          }
+        }
+      }
+      if (best <= o.max_neighbour_gap_m) {
+        nodes.push_back({0.5 * (a.x_m + b.x_m), 0.5 * (a.y_m + b.y_m)});
+      }
+    }
+  }
+  // Only waypoints the robot may stand on.
+  std::vector<Point2D> kept = {start, goal};
+  for (std::size_t i = 2; i < nodes.size(); ++i) {
+    if (SegmentIsClear(raster, nodes[i], nodes[i], o.grid)) {
+      kept.push_back(nodes[i]);
+    }
+  }
+  nodes = std::move(kept);
+  const int n = static_cast<int>(nodes.size());
+  std::vector<std::vector<std::pair<int, double>>> adj(n);
+  for (int i = 0; i < n; ++i) {
+    if (cancel && cancel()) return MakeError("cancelled", "cancelled");
+    for (int j = i + 1; j < n; ++j) {
+      const double d =
+          std::hypot(nodes[i].x_m - nodes[j].x_m, nodes[i].y_m - nodes[j].y_m);
+      if (d > o.max_edge_m && !(i == 0 && j == 1)) continue;
+      if (!SegmentIsClear(raster, nodes[i], nodes[j], o.grid)) continue;
+      adj[i].push_back({j, d});
+      adj[j].push_back({i, d});
+      plan.graph.edges.push_back({i, j});
+    }
+  }
+  // Dijkstra from the start (node 0) to the goal (node 1).
+  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
+  std::vector<int> from(n, -1);
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
+  dist[0] = 0;
+  open.push({0, 0});
+  while (!open.empty()) {
+    const auto [d, u] = open.top();
+    open.pop();
+    if (d > dist[u]) continue;
+    if (u == 1) break;
+    for (const auto& [v, w] : adj[u]) {
+      if (dist[u] + w < dist[v]) {
+        dist[v] = dist[u] + w;
+        from[v] = u;
+        open.push({dist[v], v});
+      }
+    }
+  }
+  if (!std::isfinite(dist[1])) {
+    return MakeError("no_path", "no route through the waypoints");
+  }
+  for (int v = 1; v != -1; v = from[v]) plan.route.push_back(v);
+  std::reverse(plan.route.begin(), plan.route.end());
+  // Shortcuts: from each kept point, the farthest later one in sight.
+  std::vector<Point2D> smooth = {nodes[plan.route.front()]};
+  for (std::size_t i = 0; i + 1 < plan.route.size();) {
+    std::size_t j = plan.route.size() - 1;
+    while (j > i + 1 && !SegmentIsClear(raster, nodes[plan.route[i]],
+                                        nodes[plan.route[j]], o.grid)) {
+      --j;
+    }
+    smooth.push_back(nodes[plan.route[j]]);
+    i = j;
+  }
+  plan.path.points = smooth;
+  plan.path.min_clearance_m = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < smooth.size(); ++i) {
+    if (i > 0) {
+      plan.path.length_m += std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
+                                       smooth[i].y_m - smooth[i - 1].y_m);
+      // The clearance along the leg.
+      const double len = std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
+                                    smooth[i].y_m - smooth[i - 1].y_m);
+      const int steps = std::max(
+          1, static_cast<int>(std::ceil(len / (0.5 * raster.resolution_m))));
+      for (int k = 0; k <= steps; ++k) {
+        const double f = static_cast<double>(k) / steps;
+        const int64_t c = raster.Index(
+            static_cast<int64_t>(std::floor(
+                (smooth[i - 1].x_m + f * (smooth[i].x_m - smooth[i - 1].x_m)) /
+                raster.resolution_m)),
+            static_cast<int64_t>(std::floor(
+                (smooth[i - 1].y_m + f * (smooth[i].y_m - smooth[i - 1].y_m)) /
+                raster.resolution_m)));
+        if (c >= 0) {
+          plan.path.min_clearance_m =
+              std::min<double>(plan.path.min_clearance_m,
+                               raster.clearance_m[static_cast<std::size_t>(c)]);
+        }
+      }
+    }
+  }
+  return plan;
+}
+
+}  // namespace canary::mapping

@@ -1,0 +1,64 @@
+// The papers' planner: waypoints from the connections between neighbouring
+// obstacle shapes (ellipses, or segments and boxes where an object is no
+// ellipse), a graph over them, the shortest route through it.
+//
+// Waypoints (our construction; the papers only say "waypoints obtained
+// after the connection of the neighbour ellipses"): for each pair of
+// shapes whose inflated outlines (robot radius plus margin) come within
+// max_neighbour_gap_m, the midpoint of their closest approach: the middle
+// of the passage between them; and a ring of points just outside each
+// inflated outline, so a lone obstacle can be rounded. Edges join
+// waypoints up to max_edge_m apart whose straight segment keeps the
+// robot's clearance on the grid's clearance raster (grid_planner.h), so a
+// shape that fits its object badly can cost length, never safety. Dijkstra
+// then finds the shortest route; shortcuts smooth it. The waypoint graph is
+// also the site's topological map (places and the passages between them).
+// Frames: the site frame, metres.
+#ifndef CANARY_MAPPING_PLANNING_ELLIPSE_PLANNER_H_
+#define CANARY_MAPPING_PLANNING_ELLIPSE_PLANNER_H_
+
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "common/result.h"
+#include "mapping/clustering/ellipse_fit.h"
+#include "mapping/planning/grid_planner.h"
+
+namespace canary::mapping {
+
+struct EllipsePlannerOptions {
+  GridPlannerOptions grid;  // Robot radius, margin, what is passable.
+  double max_neighbour_gap_m = 6.0;
+  double max_edge_m = 8.0;
+  int ring_points = 8;
+  double ring_offset_m = 0.15;  // Beyond the inflated outline.
+};
+
+struct WaypointGraph {
+  std::vector<Point2D> nodes;
+  std::vector<std::pair<int, int>> edges;
+};
+
+struct EllipsePlan {
+  PlannedPath path;
+  WaypointGraph graph;
+  std::vector<int> route;  // Graph nodes the route passes, start to goal.
+};
+
+// Errors as PlanOnGrid ("start_blocked", "goal_blocked", "no_path",
+// "cancelled"). Cost: shapes^2 for the passages, nodes^2 distance checks
+// and a clearance walk per candidate edge.
+Result<EllipsePlan> PlanThroughEllipses(
+    std::span<const ObjectShape> shapes, const ClearanceRaster& raster,
+    Point2D start, Point2D goal, const EllipsePlannerOptions& options = {},
+    const std::function<bool()>& cancel = {});
+
+// Whether the robot may drive straight from a to b (every half cell along
+// it passable).
+bool SegmentIsClear(const ClearanceRaster& raster, Point2D a, Point2D b,
+                    const GridPlannerOptions& options);
+
+}  // namespace canary::mapping
+
+#endif  // CANARY_MAPPING_PLANNING_ELLIPSE_PLANNER_H_
