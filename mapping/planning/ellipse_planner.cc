@@ -60,40 +60,32 @@ bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
   return true;
 }
 
-Result<EllipsePlan> PlanThroughEllipses(std::span<const ObjectShape> shapes,
-                                        const ClearanceRaster& raster,
-                                        Point2D start, Point2D goal,
-                                        const EllipsePlannerOptions& o,
-                                        const std::function<bool()>& cancel) {
-  // The ends must be where the robot may be, as for the grid planner.
-  if (auto check = PlanOnGrid(raster, start, start, o.grid); !check) {
-    if (check.error().code == "start_blocked" ||
-        check.error().code == "bad_argument") {
-      return Unexpected{check.error()};
-    }
-  }
-  if (auto check = PlanOnGrid(raster, goal, goal, o.grid); !check) {
-    return MakeError(check.error().code == "start_blocked" ? "goal_blocked"
-                                                           : check.error().code,
-                     check.error().message);
-  }
+Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
+                                         const ClearanceRaster& raster,
+                                         const EllipsePlannerOptions& o,
+                                         const std::function<bool()>& cancel) {
   const double inflate = o.grid.robot_radius_m + o.grid.margin_m;
-  EllipsePlan plan;
-  auto& nodes = plan.graph.nodes;
-  nodes.push_back(start);
-  nodes.push_back(goal);
+  WaypointGraph graph;
+  std::vector<Point2D> candidates;
   // Rings round each shape, and the passages between neighbours.
   std::vector<std::vector<Point2D>> outlines;
   for (const auto& s : shapes) {
     outlines.push_back(Outline(s, inflate, 24));
     for (const auto& p :
          Outline(s, inflate + o.ring_offset_m, std::max(3, o.ring_points))) {
-      nodes.push_back(p);
+      candidates.push_back(p);
     }
   }
   for (std::size_t i = 0; i < shapes.size(); ++i) {
     if (cancel && cancel()) return MakeError("cancelled", "cancelled");
     for (std::size_t j = i + 1; j < shapes.size(); ++j) {
+      // Far apart centres cannot be neighbours: skip the outline pairs.
+      const double reach = shapes[i].half_length_m + shapes[j].half_length_m +
+                           2 * inflate + o.max_neighbour_gap_m;
+      if (std::hypot(shapes[i].centre_x_m - shapes[j].centre_x_m,
+                     shapes[i].centre_y_m - shapes[j].centre_y_m) > reach) {
+        continue;
+      }
       double best = std::numeric_limits<double>::infinity();
       Point2D a{}, b{};
       for (const auto& p : outlines[i]) {
@@ -107,96 +99,153 @@ Result<EllipsePlan> PlanThroughEllipses(std::span<const ObjectShape> shapes,
         }
       }
       if (best <= o.max_neighbour_gap_m) {
-        nodes.push_back({0.5 * (a.x_m + b.x_m), 0.5 * (a.y_m + b.y_m)});
+        candidates.push_back({0.5 * (a.x_m + b.x_m), 0.5 * (a.y_m + b.y_m)});
       }
     }
   }
   // Only waypoints the robot may stand on.
-  std::vector<Point2D> kept = {start, goal};
-  for (std::size_t i = 2; i < nodes.size(); ++i) {
-    if (SegmentIsClear(raster, nodes[i], nodes[i], o.grid)) {
-      kept.push_back(nodes[i]);
-    }
+  for (const auto& p : candidates) {
+    if (SegmentIsClear(raster, p, p, o.grid)) graph.nodes.push_back(p);
   }
-  nodes = std::move(kept);
-  const int n = static_cast<int>(nodes.size());
-  std::vector<std::vector<std::pair<int, double>>> adj(n);
+  const int n = static_cast<int>(graph.nodes.size());
+  graph.adjacency.assign(static_cast<std::size_t>(n), {});
   for (int i = 0; i < n; ++i) {
     if (cancel && cancel()) return MakeError("cancelled", "cancelled");
     for (int j = i + 1; j < n; ++j) {
-      const double d =
-          std::hypot(nodes[i].x_m - nodes[j].x_m, nodes[i].y_m - nodes[j].y_m);
-      if (d > o.max_edge_m && !(i == 0 && j == 1)) continue;
-      if (!SegmentIsClear(raster, nodes[i], nodes[j], o.grid)) continue;
-      adj[i].push_back({j, d});
-      adj[j].push_back({i, d});
-      plan.graph.edges.push_back({i, j});
+      const auto& p = graph.nodes[i];
+      const auto& q = graph.nodes[j];
+      const double d = std::hypot(p.x_m - q.x_m, p.y_m - q.y_m);
+      if (d > o.max_edge_m || !SegmentIsClear(raster, p, q, o.grid)) continue;
+      graph.adjacency[i].push_back({j, d});
+      graph.adjacency[j].push_back({i, d});
+      graph.edges.push_back({i, j});
     }
   }
-  // Dijkstra from the start (node 0) to the goal (node 1).
-  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
-  std::vector<int> from(n, -1);
+  return graph;
+}
+
+Result<EllipsePlan> PlanOnWaypointGraph(const WaypointGraph& graph,
+                                        const ClearanceRaster& raster,
+                                        Point2D start, Point2D goal,
+                                        const EllipsePlannerOptions& o) {
+  // The ends must be where the robot may be, as for the grid planner.
+  if (auto check = PlanOnGrid(raster, start, start, o.grid); !check) {
+    if (check.error().code == "start_blocked" ||
+        check.error().code == "bad_argument") {
+      return Unexpected{check.error()};
+    }
+  }
+  if (auto check = PlanOnGrid(raster, goal, goal, o.grid); !check) {
+    return MakeError(check.error().code == "start_blocked" ? "goal_blocked"
+                                                           : check.error().code,
+                     check.error().message);
+  }
+  const int n = static_cast<int>(graph.nodes.size());
+  const int s = n, g = n + 1;  // The ends, after the waypoints.
+  auto node = [&](int i) {
+    return i == s ? start : i == g ? goal : graph.nodes[i];
+  };
+  std::vector<std::pair<int, double>> from_start, to_goal;
+  for (int i = 0; i < n; ++i) {
+    for (auto [end, list] : {std::pair{start, &from_start}, {goal, &to_goal}}) {
+      const double d = std::hypot(graph.nodes[i].x_m - end.x_m,
+                                  graph.nodes[i].y_m - end.y_m);
+      if (d <= o.max_edge_m &&
+          SegmentIsClear(raster, end, graph.nodes[i], o.grid)) {
+        list->push_back({i, d});
+      }
+    }
+  }
+  const bool direct = SegmentIsClear(raster, start, goal, o.grid);
+  // Dijkstra from the start to the goal.
+  std::vector<double> dist(static_cast<std::size_t>(n + 2),
+                           std::numeric_limits<double>::infinity());
+  std::vector<int> from(static_cast<std::size_t>(n + 2), -1);
+  std::vector<double> to_goal_of(static_cast<std::size_t>(n), -1);
+  for (const auto& [i, d] : to_goal) to_goal_of[i] = d;
   using Entry = std::pair<double, int>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
-  dist[0] = 0;
-  open.push({0, 0});
+  dist[s] = 0;
+  open.push({0, s});
+  auto relax = [&](int u, int v, double w) {
+    if (dist[u] + w < dist[v]) {
+      dist[v] = dist[u] + w;
+      from[v] = u;
+      open.push({dist[v], v});
+    }
+  };
   while (!open.empty()) {
     const auto [d, u] = open.top();
     open.pop();
     if (d > dist[u]) continue;
-    if (u == 1) break;
-    for (const auto& [v, w] : adj[u]) {
-      if (dist[u] + w < dist[v]) {
-        dist[v] = dist[u] + w;
-        from[v] = u;
-        open.push({dist[v], v});
+    if (u == g) break;
+    if (u == s) {
+      for (const auto& [v, w] : from_start) relax(u, v, w);
+      if (direct) {
+        relax(u, g, std::hypot(goal.x_m - start.x_m, goal.y_m - start.y_m));
       }
+      continue;
     }
+    for (const auto& [v, w] : graph.adjacency[u]) relax(u, v, w);
+    if (to_goal_of[u] >= 0) relax(u, g, to_goal_of[u]);
   }
-  if (!std::isfinite(dist[1])) {
+  if (!std::isfinite(dist[g])) {
     return MakeError("no_path", "no route through the waypoints");
   }
-  for (int v = 1; v != -1; v = from[v]) plan.route.push_back(v);
-  std::reverse(plan.route.begin(), plan.route.end());
+  EllipsePlan plan;
+  std::vector<int> route;
+  for (int v = g; v != -1; v = from[v]) route.push_back(v);
+  std::reverse(route.begin(), route.end());
+  for (int v : route) {
+    if (v < n) plan.route.push_back(v);
+  }
   // Shortcuts: from each kept point, the farthest later one in sight.
-  std::vector<Point2D> smooth = {nodes[plan.route.front()]};
-  for (std::size_t i = 0; i + 1 < plan.route.size();) {
-    std::size_t j = plan.route.size() - 1;
-    while (j > i + 1 && !SegmentIsClear(raster, nodes[plan.route[i]],
-                                        nodes[plan.route[j]], o.grid)) {
+  std::vector<Point2D> smooth = {node(route.front())};
+  for (std::size_t i = 0; i + 1 < route.size();) {
+    std::size_t j = route.size() - 1;
+    while (j > i + 1 &&
+           !SegmentIsClear(raster, node(route[i]), node(route[j]), o.grid)) {
       --j;
     }
-    smooth.push_back(nodes[plan.route[j]]);
+    smooth.push_back(node(route[j]));
     i = j;
   }
   plan.path.points = smooth;
   plan.path.min_clearance_m = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < smooth.size(); ++i) {
-    if (i > 0) {
-      plan.path.length_m += std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
-                                       smooth[i].y_m - smooth[i - 1].y_m);
-      // The clearance along the leg.
-      const double len = std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
-                                    smooth[i].y_m - smooth[i - 1].y_m);
-      const int steps = std::max(
-          1, static_cast<int>(std::ceil(len / (0.5 * raster.resolution_m))));
-      for (int k = 0; k <= steps; ++k) {
-        const double f = static_cast<double>(k) / steps;
-        const int64_t c = raster.Index(
-            static_cast<int64_t>(std::floor(
-                (smooth[i - 1].x_m + f * (smooth[i].x_m - smooth[i - 1].x_m)) /
-                raster.resolution_m)),
-            static_cast<int64_t>(std::floor(
-                (smooth[i - 1].y_m + f * (smooth[i].y_m - smooth[i - 1].y_m)) /
-                raster.resolution_m)));
-        if (c >= 0) {
-          plan.path.min_clearance_m =
-              std::min<double>(plan.path.min_clearance_m,
-                               raster.clearance_m[static_cast<std::size_t>(c)]);
-        }
+  for (std::size_t i = 1; i < smooth.size(); ++i) {
+    const double len = std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
+                                  smooth[i].y_m - smooth[i - 1].y_m);
+    plan.path.length_m += len;
+    const int steps = std::max(
+        1, static_cast<int>(std::ceil(len / (0.5 * raster.resolution_m))));
+    for (int k = 0; k <= steps; ++k) {
+      const double f = static_cast<double>(k) / steps;
+      const int64_t c = raster.Index(
+          static_cast<int64_t>(std::floor(
+              (smooth[i - 1].x_m + f * (smooth[i].x_m - smooth[i - 1].x_m)) /
+              raster.resolution_m)),
+          static_cast<int64_t>(std::floor(
+              (smooth[i - 1].y_m + f * (smooth[i].y_m - smooth[i - 1].y_m)) /
+              raster.resolution_m)));
+      if (c >= 0) {
+        plan.path.min_clearance_m =
+            std::min<double>(plan.path.min_clearance_m,
+                             raster.clearance_m[static_cast<std::size_t>(c)]);
       }
     }
   }
+  return plan;
+}
+
+Result<EllipsePlan> PlanThroughEllipses(std::span<const ObjectShape> shapes,
+                                        const ClearanceRaster& raster,
+                                        Point2D start, Point2D goal,
+                                        const EllipsePlannerOptions& o,
+                                        const std::function<bool()>& cancel) {
+  auto graph = BuildWaypointGraph(shapes, raster, o, cancel);
+  if (!graph) return Unexpected{graph.error()};
+  auto plan = PlanOnWaypointGraph(*graph, raster, start, goal, o);
+  if (plan) plan->graph = std::move(*graph);
   return plan;
 }
 

@@ -38,17 +38,32 @@ struct EllipsePlannerOptions {
 struct WaypointGraph {
   std::vector<Point2D> nodes;
   std::vector<std::pair<int, int>> edges;
+  std::vector<std::vector<std::pair<int, double>>> adjacency;  // Per node.
 };
 
 struct EllipsePlan {
   PlannedPath path;
-  WaypointGraph graph;
+  WaypointGraph graph;     // Filled by PlanThroughEllipses only.
   std::vector<int> route;  // Graph nodes the route passes, start to goal.
 };
 
-// Errors as PlanOnGrid ("start_blocked", "goal_blocked", "no_path",
-// "cancelled"). Cost: shapes^2 for the passages, nodes^2 distance checks
-// and a clearance walk per candidate edge.
+// The waypoints and their edges, once per map. Error "cancelled". Cost:
+// shapes^2 x outline points for the passages, nodes^2 distance checks and
+// a clearance walk per candidate edge.
+Result<WaypointGraph> BuildWaypointGraph(
+    std::span<const ObjectShape> shapes, const ClearanceRaster& raster,
+    const EllipsePlannerOptions& options = {},
+    const std::function<bool()>& cancel = {});
+
+// A route on a built graph: start and goal joined to the waypoints they
+// see within max_edge_m (or to each other), Dijkstra, shortcuts. Errors as
+// PlanOnGrid ("start_blocked", "goal_blocked", "no_path"). Cost: the
+// nodes, the clearance walks to those in reach, and Dijkstra.
+Result<EllipsePlan> PlanOnWaypointGraph(
+    const WaypointGraph& graph, const ClearanceRaster& raster, Point2D start,
+    Point2D goal, const EllipsePlannerOptions& options = {});
+
+// Both in one (graph built for this one query).
 Result<EllipsePlan> PlanThroughEllipses(
     std::span<const ObjectShape> shapes, const ClearanceRaster& raster,
     Point2D start, Point2D goal, const EllipsePlannerOptions& options = {},

@@ -55,7 +55,58 @@ void Edt1d(std::vector<double>& f, std::vector<double>& d,
   f.swap(d);
 }
 
+// Clearance from f (0 at occupied cells, kBig elsewhere): rows, then
+// columns.
+void FinishClearance(std::vector<double>& f, ClearanceRaster* r) {
+  std::vector<double> line, d, z;
+  std::vector<int64_t> v;
+  for (int64_t y = 0; y < r->height; ++y) {
+    line.assign(f.begin() + y * r->width, f.begin() + (y + 1) * r->width);
+    Edt1d(line, d, v, z);
+    std::copy(line.begin(), line.end(), f.begin() + y * r->width);
+  }
+  line.resize(static_cast<std::size_t>(r->height));
+  for (int64_t x = 0; x < r->width; ++x) {
+    for (int64_t y = 0; y < r->height; ++y) line[y] = f[y * r->width + x];
+    Edt1d(line, d, v, z);
+    for (int64_t y = 0; y < r->height; ++y) f[y * r->width + x] = line[y];
+  }
+  r->clearance_m.resize(f.size());
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    r->clearance_m[k] = static_cast<float>(
+        f[k] >= kBig / 2 ? 1e9 : std::sqrt(f[k]) * r->resolution_m);
+  }
+}
+
 }  // namespace
+
+ClearanceRaster BuildClearance(const MapServerImage& image,
+                               const MapServerYaml& yaml) {
+  ClearanceRaster r;
+  r.resolution_m = yaml.resolution_m;
+  r.ix0 =
+      static_cast<int64_t>(std::llround(yaml.origin_x_m / yaml.resolution_m));
+  r.iy0 =
+      static_cast<int64_t>(std::llround(yaml.origin_y_m / yaml.resolution_m));
+  r.width = image.width;
+  r.height = image.height;
+  const auto cells = static_cast<std::size_t>(r.width * r.height);
+  std::vector<double> f(cells, kBig);
+  r.known_free.assign(cells, 0);
+  for (int64_t row = 0; row < r.height; ++row) {
+    for (int64_t col = 0; col < r.width; ++col) {
+      const double p =
+          image.pixels[static_cast<std::size_t>(row * r.width + col)];
+      const double occ = yaml.negate ? p / 255.0 : (255.0 - p) / 255.0;
+      const auto k =
+          static_cast<std::size_t>((r.height - 1 - row) * r.width + col);
+      if (occ > yaml.occupied_thresh) f[k] = 0;
+      if (occ < kMapServerFreeThresh) r.known_free[k] = 1;
+    }
+  }
+  FinishClearance(f, &r);
+  return r;
+}
 
 ClearanceRaster BuildClearance(const OccupancyGrid& grid,
                                const GridPlannerOptions& options) {
@@ -93,25 +144,7 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
       }
     }
   }
-  // Rows, then columns.
-  std::vector<double> line, d, z;
-  std::vector<int64_t> v;
-  for (int64_t y = 0; y < r.height; ++y) {
-    line.assign(f.begin() + y * r.width, f.begin() + (y + 1) * r.width);
-    Edt1d(line, d, v, z);
-    std::copy(line.begin(), line.end(), f.begin() + y * r.width);
-  }
-  line.resize(static_cast<std::size_t>(r.height));
-  for (int64_t x = 0; x < r.width; ++x) {
-    for (int64_t y = 0; y < r.height; ++y) line[y] = f[y * r.width + x];
-    Edt1d(line, d, v, z);
-    for (int64_t y = 0; y < r.height; ++y) f[y * r.width + x] = line[y];
-  }
-  r.clearance_m.resize(cells);
-  for (std::size_t k = 0; k < cells; ++k) {
-    r.clearance_m[k] = static_cast<float>(
-        f[k] >= kBig / 2 ? 1e9 : std::sqrt(f[k]) * r.resolution_m);
-  }
+  FinishClearance(f, &r);
   return r;
 }
 

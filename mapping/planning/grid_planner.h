@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/result.h"
+#include "mapping/grid/map_export.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/scan_matching/point_2d.h"
 
@@ -46,6 +47,10 @@ struct ClearanceRaster {
 // The raster over the grid's allocated tiles. Cost O(cells).
 ClearanceRaster BuildClearance(const OccupancyGrid& grid,
                                const GridPlannerOptions& options = {});
+// The same from a map_server map (map_server's thresholds on the pixels;
+// options' probabilities are not used). Cost O(pixels).
+ClearanceRaster BuildClearance(const MapServerImage& image,
+                               const MapServerYaml& yaml);
 
 struct PlannedPath {
   std::vector<Point2D> points;  // Start, cell centres, goal.

@@ -26,6 +26,26 @@ TEST(GridPlannerTest, ClearanceIsTheDistanceToTheNearestWall) {
   EXPECT_NEAR(at(3.9, 2.9), std::hypot(0.1, 0.1), 0.06);
 }
 
+// A map as the station and canary-slam write it gives the same raster.
+TEST(GridPlannerTest, AMapServerMapGivesTheGridsClearance) {
+  const OccupancyGrid grid = testing::ScannedSmallRoom();
+  const auto from_grid = BuildClearance(grid);
+  auto image = RenderMapServerImage(grid);
+  ASSERT_TRUE(image);
+  MapServerYaml yaml;
+  yaml.resolution_m = image->resolution_m;
+  yaml.origin_x_m = image->origin_x_m;
+  yaml.origin_y_m = image->origin_y_m;
+  const auto from_image = BuildClearance(*image, yaml);
+  ASSERT_EQ(from_image.width, from_grid.width);
+  ASSERT_EQ(from_image.ix0, from_grid.ix0);
+  ASSERT_EQ(from_image.iy0, from_grid.iy0);
+  for (std::size_t k = 0; k < from_grid.clearance_m.size(); ++k) {
+    ASSERT_FLOAT_EQ(from_image.clearance_m[k], from_grid.clearance_m[k]) << k;
+    ASSERT_EQ(from_image.known_free[k], from_grid.known_free[k]) << k;
+  }
+}
+
 TEST(GridPlannerTest, ThroughTheDoorShortestAndClear) {
   const auto r = BuildClearance(HallWithDoor(1.2));
   auto path = PlanOnGrid(r, {2, 1}, {8, 5});
