@@ -8,6 +8,10 @@ else()
   message(STATUS "Google Benchmark not found: benchmarks are not built")
 endif()
 
+# The ellipse-waypoint planner against grid A* on a map (bench/plan.sh).
+add_executable(canary-plan-bench plan_bench.cc)
+target_link_libraries(canary-plan-bench PRIVATE canary_mapping canary_warnings)
+
 # N robots and M dashboards against one station (bench/load.sh).
 add_executable(canary-load load.cc)
 target_link_libraries(canary-load PRIVATE

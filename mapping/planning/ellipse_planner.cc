@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <queue>
 
 namespace canary::mapping {
@@ -101,6 +102,42 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
       if (best <= o.max_neighbour_gap_m) {
         candidates.push_back({0.5 * (a.x_m + b.x_m), 0.5 * (a.y_m + b.y_m)});
       }
+    }
+  }
+  // Ridge places: per square of ridge_spacing_m, the ridge cell farthest
+  // from the walls.
+  if (o.ridge_spacing_m > 0 && raster.width > 2 && raster.height > 2) {
+    const double need = o.grid.robot_radius_m + o.grid.margin_m;
+    std::map<std::pair<int64_t, int64_t>, std::pair<float, int64_t>> best;
+    const int64_t w = raster.width;
+    for (int64_t y = 1; y + 1 < raster.height; ++y) {
+      for (int64_t x = 1; x + 1 < w; ++x) {
+        const int64_t k = y * w + x;
+        const float c = raster.clearance_m[static_cast<std::size_t>(k)];
+        if (c < need || c > 1e8 ||
+            !raster.known_free[static_cast<std::size_t>(k)])
+          continue;
+        auto at = [&](int64_t kk) {
+          return raster.clearance_m[static_cast<std::size_t>(kk)];
+        };
+        const bool ridge = (c >= at(k - 1) && c >= at(k + 1)) ||
+                           (c >= at(k - w) && c >= at(k + w)) ||
+                           (c >= at(k - w - 1) && c >= at(k + w + 1)) ||
+                           (c >= at(k - w + 1) && c >= at(k + w - 1));
+        if (!ridge) continue;
+        const double px = (raster.ix0 + x + 0.5) * raster.resolution_m;
+        const double py = (raster.iy0 + y + 0.5) * raster.resolution_m;
+        const std::pair<int64_t, int64_t> bin{
+            static_cast<int64_t>(std::floor(px / o.ridge_spacing_m)),
+            static_cast<int64_t>(std::floor(py / o.ridge_spacing_m))};
+        auto [it, added] = best.try_emplace(bin, c, k);
+        if (!added && c > it->second.first) it->second = {c, k};
+      }
+    }
+    for (const auto& [bin, place] : best) {
+      const int64_t k = place.second;
+      candidates.push_back({(raster.ix0 + k % w + 0.5) * raster.resolution_m,
+                            (raster.iy0 + k / w + 0.5) * raster.resolution_m});
     }
   }
   // Only waypoints the robot may stand on.

@@ -7,7 +7,10 @@
 // shapes whose inflated outlines (robot radius plus margin) come within
 // max_neighbour_gap_m, the midpoint of their closest approach: the middle
 // of the passage between them; and a ring of points just outside each
-// inflated outline, so a lone obstacle can be rounded. Edges join
+// inflated outline, so a lone obstacle can be rounded; and, so that rooms
+// and open halls have places too, the clearance ridge (cells at least as
+// far from the walls as their neighbours on a line through them: a
+// Voronoi-like skeleton), one place per ridge_spacing_m square. Edges join
 // waypoints up to max_edge_m apart whose straight segment keeps the
 // robot's clearance on the grid's clearance raster (grid_planner.h), so a
 // shape that fits its object badly can cost length, never safety. Dijkstra
@@ -32,7 +35,8 @@ struct EllipsePlannerOptions {
   double max_neighbour_gap_m = 6.0;
   double max_edge_m = 8.0;
   int ring_points = 8;
-  double ring_offset_m = 0.15;  // Beyond the inflated outline.
+  double ring_offset_m = 0.15;   // Beyond the inflated outline.
+  double ridge_spacing_m = 0.5;  // 0: no ridge places.
 };
 
 struct WaypointGraph {
