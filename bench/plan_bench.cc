@@ -1,7 +1,7 @@
 // The ellipse-waypoint planner against grid A* (the optimum on the grid)
 // on a map_server map (canary-slam's map.yaml, or the station's
 // /api/maps/occupancy.yaml): random start and goal pairs where the robot
-// may stand, each planned both ways; planning time, length against the
+// may stand, each planned by both planners; planning time, length against the
 // grid optimum, clearance, success where a grid path exists. Prints a
 // table row (docs/BENCHMARKS.md) and writes plan_bench.json beside the map.
 // Run: build/bin/canary-plan-bench MAP.yaml [PAIRS=300] [SEED=1]
@@ -97,6 +97,10 @@ int main(int argc, char** argv) {
     if (raster.known_free[k] && raster.clearance_m[k] >= need) {
       standable.push_back(k);
     }
+  }
+  if (standable.empty()) {
+    std::fprintf(stderr, "no cell where the robot may stand\n");
+    return 1;
   }
   std::mt19937 rng(seed);
   std::uniform_int_distribution<std::size_t> pick(0, standable.size() - 1);

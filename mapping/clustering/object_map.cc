@@ -128,46 +128,41 @@ Result<std::vector<MapObject>> FindObjects(std::span<const Point2D> occupied,
     }
     next += k;
   }
-  // Join clusters that touch, in one rectangle or across a border.
-  std::vector<int> root(static_cast<std::size_t>(next));
-  for (int i = 0; i < next; ++i) root[i] = i;
-  auto find = [&](int x) {
+  // Objects: the points joined through neighbours within merge_distance_m
+  // (one rectangle or across a border); a cluster spanning two objects
+  // gives a part to each.
+  const std::size_t n = occupied.size();
+  std::vector<std::size_t> root(n);
+  for (std::size_t i = 0; i < n; ++i) root[i] = i;
+  auto find = [&](std::size_t x) {
     while (root[x] != x) x = root[x] = root[root[x]];
     return x;
   };
   PointHash all(options.merge_distance_m);
-  for (std::size_t i = 0; i < occupied.size(); ++i) {
-    all.Add(occupied[i], cluster_of[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    all.Add(occupied[i], static_cast<int>(i));
   }
-  for (std::size_t i = 0; i < occupied.size(); ++i) {
-    const int a = cluster_of[i];
-    all.Near(occupied[i], [&](const Point2D& q, int b) {
-      if (a == b) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    all.Near(occupied[i], [&](const Point2D& q, int j) {
       if (std::hypot(q.x_m - occupied[i].x_m, q.y_m - occupied[i].y_m) <=
           options.merge_distance_m) {
-        root[find(a)] = find(b);
+        root[find(i)] = find(static_cast<std::size_t>(j));
       }
     });
   }
-  std::map<int, std::size_t> object_of_root;
+  std::map<std::size_t, std::size_t> object_of_root;
   std::vector<MapObject> objects;
-  std::vector<std::vector<Point2D>> cluster_points(
-      static_cast<std::size_t>(next));
-  std::vector<std::size_t> object_of_cluster(static_cast<std::size_t>(next));
-  for (std::size_t i = 0; i < occupied.size(); ++i) {
-    const int r = find(cluster_of[i]);
-    auto [it, added] = object_of_root.try_emplace(r, objects.size());
+  std::map<std::pair<std::size_t, int>, std::vector<Point2D>> part_points;
+  for (std::size_t i = 0; i < n; ++i) {
+    auto [it, added] = object_of_root.try_emplace(find(i), objects.size());
     if (added) objects.emplace_back();
     objects[it->second].points.push_back(occupied[i]);
-    cluster_points[static_cast<std::size_t>(cluster_of[i])].push_back(
-        occupied[i]);
-    object_of_cluster[static_cast<std::size_t>(cluster_of[i])] = it->second;
+    part_points[{it->second, cluster_of[i]}].push_back(occupied[i]);
   }
-  for (std::size_t g = 0; g < cluster_points.size(); ++g) {
-    if (cluster_points[g].empty()) continue;
-    auto part = FitObjectShape(cluster_points[g], options.shape);
+  for (const auto& [key, pts] : part_points) {
+    auto part = FitObjectShape(pts, options.shape);
     if (!part) return Unexpected{part.error()};
-    objects[object_of_cluster[g]].parts.push_back(*part);
+    objects[key.first].parts.push_back(*part);
   }
   for (auto& o : objects) {
     auto shape = FitObjectShape(o.points, options.shape);

@@ -1,9 +1,10 @@
 // The objects of a laser map, as the papers' planner wants them: the
 // occupied cells split into equal rectangles, each rectangle's points
 // clustered (K-means and EM, the clearer separation kept:
-// point_clustering.h), clusters that touch (within merge_distance_m, in
-// one rectangle or across a border) joined into one object, a shape fitted
-// to the object and to each of its clusters, its parts (ellipse_fit.h);
+// point_clustering.h); an object is a set of points joined through
+// neighbours within merge_distance_m (in one rectangle or across a
+// border), with a shape fitted to it and to each cluster's share of it,
+// its parts (ellipse_fit.h);
 // and, between two versions of the map, the objects that moved or
 // appeared (dynamic obstacles). An object is what hangs together through
 // occupied cells; its parts are what the clustering saw in it (a pillar's

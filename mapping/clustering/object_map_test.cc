@@ -53,17 +53,39 @@ TEST(ObjectMapTest, ObjectsAcrossRectangleBordersAreJoined) {
                   std::abs(s.centre_x_m - 20) < 0.2)
           << s.centre_x_m;
       EXPECT_GT(s.half_width_m, 1.5);  // A 4 m pillar, not a sliver.
-      // Its parts, as the clustering saw them, lie on its ribs.
+      // Its parts, as the clustering saw them: at least one, and the
+      // pillar straddling the border has one from each rectangle.
       ASSERT_FALSE(o.parts.empty());
-      for (const auto& part : o.parts) {
-        EXPECT_LT(std::hypot(part.centre_x_m - s.centre_x_m,
-                             part.centre_y_m - s.centre_y_m),
-                  2.9);
+      if (std::abs(s.centre_x_m - 20) < 0.2) {
+        EXPECT_GE(o.parts.size(), 2u);
+        bool left = false, right = false;
+        for (const auto& part : o.parts) {
+          left = left || part.centre_x_m < 20;
+          right = right || part.centre_x_m > 20;
+        }
+        EXPECT_TRUE(left && right);
       }
     }
   }
   EXPECT_EQ(walls, 1);
   EXPECT_EQ(pillars, 2);
+}
+
+// More objects in one rectangle than the clustering's max_k: still one
+// object each, since objects are what hangs together.
+TEST(ObjectMapTest, ManyObjectsInOneRectangleStaySeparate) {
+  std::vector<Point2D> points;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 2; ++j) {
+      AddBox(&points, 1 + 2.0 * i, 1 + 4.0 * j, 1.5 + 2.0 * i, 1.5 + 4.0 * j);
+    }
+  }
+  auto objects = FindObjects(points);
+  ASSERT_TRUE(objects);
+  EXPECT_EQ(objects->size(), 8u);
+  for (const auto& o : *objects) {
+    EXPECT_LT(o.shape.half_length_m, 0.5) << o.shape.centre_x_m;
+  }
 }
 
 TEST(ObjectMapTest, AMovedAndANewObjectAreDynamic) {

@@ -17,7 +17,11 @@ double Dist2(const Point2D& a, double x, double y) {
   return (a.x_m - x) * (a.x_m - x) + (a.y_m - y) * (a.y_m - y);
 }
 
-Status Check(std::span<const Point2D> points, int k) {
+Status Check(std::span<const Point2D> points, int k,
+             const ClusteringOptions& options) {
+  if (!(options.min_variance_m2 > 0)) {
+    return MakeError("bad_argument", "min_variance_m2 must be positive");
+  }
   if (k < 1 || static_cast<std::size_t>(k) > points.size()) {
     return MakeError("bad_argument",
                      "k must be 1.." + std::to_string(points.size()));
@@ -179,7 +183,7 @@ double SeparationGap(std::span<const Point2D> points,
 Result<Clustering> KMeans(std::span<const Point2D> points, int k,
                           const ClusteringOptions& options,
                           const CancelFn& cancel) {
-  if (auto s = Check(points, k); !s) return Unexpected{s.error()};
+  if (auto s = Check(points, k, options); !s) return Unexpected{s.error()};
   const std::size_t n = points.size();
   std::vector<int> best_labels;
   double best_cost = kInf;
@@ -300,6 +304,18 @@ Result<Clustering> GaussianMixtureEm(std::span<const Point2D> points, int k,
     std::vector<PointCluster> c =
         run == 0 ? start->clusters
                  : Summarise(points, SingleLinkage(points, k), k);
+    if (run == 1) {
+      // A linkage cut that splits off a stray point or two would seed a
+      // component on them alone, whose floor-sized variance the likelihood
+      // rewards without bound: no start at all then.
+      const int min_size =
+          std::max(5, static_cast<int>(n / (10 * static_cast<std::size_t>(k))));
+      if (std::any_of(c.begin(), c.end(), [&](const PointCluster& q) {
+            return q.size < min_size;
+          })) {
+        break;
+      }
+    }
     for (auto& q : c) {
       if (q.size == 0) q.weight = 1.0 / static_cast<double>(n);
       Regularise(&q, options.min_variance_m2);
@@ -399,8 +415,13 @@ Result<Clustering> ClusterObjects(std::span<const Point2D> points,
     if (!em) return em;
     if (!best_em || em->bic < best_em->bic) best_em = *em;
   }
-  // The clearer separation; K-means on a tie.
-  return best_em->gap_m > best_kmeans->gap_m ? *best_em : *best_kmeans;
+  // Two answers with as many clusters: the clearer separation (K-means on
+  // a tie). With different numbers the gaps do not compare (one cluster
+  // has none): the lower BIC, both being likelihoods of the same points.
+  if (best_em->clusters.size() == best_kmeans->clusters.size()) {
+    return best_em->gap_m > best_kmeans->gap_m ? *best_em : *best_kmeans;
+  }
+  return best_em->bic < best_kmeans->bic ? *best_em : *best_kmeans;
 }
 
 }  // namespace canary::mapping

@@ -8,18 +8,19 @@
 // EM: a Gaussian mixture with full covariances (Dempster, Laird & Rubin
 // 1977), started from the K-means partition and from the single-linkage
 // one (the minimum spanning tree cut at its k - 1 longest edges: objects
-// apart across free space, however long and thin), the likelier result
-// kept; covariances stay above min_variance_m2 so a cluster on a straight
-// wall does not collapse.
-// The number of clusters: the k in 1..max_k with the lowest BIC (Schwarz
-// 1978), -2 log L + p ln n, with K-means scored as a mixture of isotropic
-// Gaussians of one shared variance (p = 3k) and EM as a full mixture
-// (p = 6k - 1).
-// "Clearer separation" (the papers do not define it): the gap, the
-// smallest distance between two points of different clusters. Objects
-// stand apart across free space while a split through one object leaves
-// neighbouring points on both sides, so the larger gap wins (K-means on a
-// tie). Frames: the points' own (site frame), metres.
+// apart across free space, however long and thin; not when it cuts off
+// fewer than max(5, n / 10k) points, which would seed a degenerate
+// component), the likelier result kept; covariances stay above min_variance_m2
+// so a cluster on a straight wall does not collapse. The number of clusters:
+// the k in 1..max_k with the lowest BIC (Schwarz 1978), -2 log L + p ln n, with
+// K-means scored as a mixture of isotropic Gaussians of one shared variance (p
+// = 3k) and EM as a full mixture (p = 6k - 1). "Clearer separation" (the papers
+// do not define it): the gap, the smallest distance between two points of
+// different clusters. Objects stand apart across free space while a split
+// through one object leaves neighbouring points on both sides, so when both
+// methods chose the same k the larger gap wins (K-means on a tie); with
+// different k the gaps do not compare and the lower BIC does. Frames: the
+// points' own (site frame), metres.
 #ifndef CANARY_MAPPING_CLUSTERING_POINT_CLUSTERING_H_
 #define CANARY_MAPPING_CLUSTERING_POINT_CLUSTERING_H_
 
@@ -71,13 +72,15 @@ Result<Clustering> KMeans(std::span<const Point2D> points, int k,
 Result<Clustering> GaussianMixtureEm(std::span<const Point2D> points, int k,
                                      const ClusteringOptions& options = {},
                                      const CancelFn& cancel = {});
-// Each method at its BIC-best k, then the clearer separation of the two.
+// Each method at its BIC-best k, then the clearer separation of the two
+// (or the lower BIC when their k differ).
 // Cost: both methods for every k up to max_k, plus O(n log n) per gap.
 Result<Clustering> ClusterObjects(std::span<const Point2D> points,
                                   const ClusteringOptions& options = {},
                                   const CancelFn& cancel = {});
 
-// The smallest distance between points with different labels.
+// The smallest distance between points with different labels. Cost
+// O(n log n) to sort, up to O(n^2) when clusters overlap in x.
 double SeparationGap(std::span<const Point2D> points,
                      const std::vector<int>& labels);
 

@@ -110,15 +110,21 @@ TEST(PointClusteringTest, DeterministicBoundedCancellableAndCheckedInput) {
   AddBlob(&l, 2, 1, 1.0, 150, 1, &rng);
   ClusteringOptions o;
   o.seed = 9;
+  o.tolerance = 1e-13;  // Run to the end.
   auto a = GaussianMixtureEm(l.points, 2, o);
   auto b = GaussianMixtureEm(l.points, 2, o);
   ASSERT_TRUE(a && b);
   EXPECT_EQ(a->labels, b->labels);
   EXPECT_EQ(a->log_likelihood, b->log_likelihood);
-  o.max_iterations = 2;
+  o.max_iterations = 1;
   auto short_run = GaussianMixtureEm(l.points, 2, o);
   ASSERT_TRUE(short_run);
-  EXPECT_LE(short_run->iterations, 2);
+  EXPECT_EQ(short_run->iterations, 1);
+  // Stopped early: EM's likelihood only rises, so it is below the end's.
+  EXPECT_GT(a->iterations, 2);
+  EXPECT_LT(short_run->log_likelihood, a->log_likelihood);
+  o.min_variance_m2 = 0;
+  EXPECT_FALSE(GaussianMixtureEm(l.points, 2, o));
   int asked = 0;
   auto cancelled = ClusterObjects(l.points, {}, [&] { return ++asked > 3; });
   ASSERT_FALSE(cancelled);
@@ -134,7 +140,10 @@ TEST(PointClusteringTest, DeterministicBoundedCancellableAndCheckedInput) {
   std::vector<Point2D> two = {{0, 0}, {3, 0}};
   auto tiny = ClusterObjects(two);
   ASSERT_TRUE(tiny);
-  EXPECT_LE(tiny->clusters.size(), 2u);
+  ASSERT_EQ(tiny->labels.size(), 2u);
+  for (int label : tiny->labels) {
+    EXPECT_LT(static_cast<std::size_t>(label), tiny->clusters.size());
+  }
 }
 
 TEST(PointClusteringTest, SeparationGapIsTheClosestCrossPair) {

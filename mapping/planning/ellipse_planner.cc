@@ -41,6 +41,7 @@ std::vector<Point2D> Outline(const ObjectShape& s, double grow, int n) {
 
 bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
                     const GridPlannerOptions& options) {
+  if (!(r.resolution_m > 0) || r.width == 0) return false;
   const double need = options.robot_radius_m + options.margin_m;
   const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
   const int steps =
@@ -120,10 +121,15 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
         auto at = [&](int64_t kk) {
           return raster.clearance_m[static_cast<std::size_t>(kk)];
         };
-        const bool ridge = (c >= at(k - 1) && c >= at(k + 1)) ||
-                           (c >= at(k - w) && c >= at(k + w)) ||
-                           (c >= at(k - w - 1) && c >= at(k + w + 1)) ||
-                           (c >= at(k - w + 1) && c >= at(k + w - 1));
+        // A local maximum along one of the four lines through the cell,
+        // strictly above one side: beside a straight wall the cells along
+        // it are equal, and equal is no ridge.
+        auto peak = [&](int64_t a, int64_t b) {
+          return c >= at(a) && c >= at(b) && (c > at(a) || c > at(b));
+        };
+        const bool ridge = peak(k - 1, k + 1) || peak(k - w, k + w) ||
+                           peak(k - w - 1, k + w + 1) ||
+                           peak(k - w + 1, k + w - 1);
         if (!ridge) continue;
         const double px = (raster.ix0 + x + 0.5) * raster.resolution_m;
         const double py = (raster.iy0 + y + 0.5) * raster.resolution_m;
@@ -146,16 +152,34 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
   }
   const int n = static_cast<int>(graph.nodes.size());
   graph.adjacency.assign(static_cast<std::size_t>(n), {});
+  // Candidate edges from buckets of max_edge_m: each node against the
+  // nodes of its own and the eight neighbouring buckets.
+  std::map<std::pair<int64_t, int64_t>, std::vector<int>> buckets;
+  auto bucket = [&](const Point2D& p) {
+    return std::pair<int64_t, int64_t>{
+        static_cast<int64_t>(std::floor(p.x_m / o.max_edge_m)),
+        static_cast<int64_t>(std::floor(p.y_m / o.max_edge_m))};
+  };
+  for (int i = 0; i < n; ++i) buckets[bucket(graph.nodes[i])].push_back(i);
   for (int i = 0; i < n; ++i) {
     if (cancel && cancel()) return MakeError("cancelled", "cancelled");
-    for (int j = i + 1; j < n; ++j) {
-      const auto& p = graph.nodes[i];
-      const auto& q = graph.nodes[j];
-      const double d = std::hypot(p.x_m - q.x_m, p.y_m - q.y_m);
-      if (d > o.max_edge_m || !SegmentIsClear(raster, p, q, o.grid)) continue;
-      graph.adjacency[i].push_back({j, d});
-      graph.adjacency[j].push_back({i, d});
-      graph.edges.push_back({i, j});
+    const auto& p = graph.nodes[i];
+    const auto [bx, by] = bucket(p);
+    for (int64_t dy = -1; dy <= 1; ++dy) {
+      for (int64_t dx = -1; dx <= 1; ++dx) {
+        auto it = buckets.find({bx + dx, by + dy});
+        if (it == buckets.end()) continue;
+        for (int j : it->second) {
+          if (j <= i) continue;
+          const auto& q = graph.nodes[j];
+          const double d = std::hypot(p.x_m - q.x_m, p.y_m - q.y_m);
+          if (d > o.max_edge_m || !SegmentIsClear(raster, p, q, o.grid))
+            continue;
+          graph.adjacency[i].push_back({j, d});
+          graph.adjacency[j].push_back({i, d});
+          graph.edges.push_back({i, j});
+        }
+      }
     }
   }
   return graph;
@@ -166,16 +190,21 @@ Result<EllipsePlan> PlanOnWaypointGraph(const WaypointGraph& graph,
                                         Point2D start, Point2D goal,
                                         const EllipsePlannerOptions& o) {
   // The ends must be where the robot may be, as for the grid planner.
-  if (auto check = PlanOnGrid(raster, start, start, o.grid); !check) {
-    if (check.error().code == "start_blocked" ||
-        check.error().code == "bad_argument") {
-      return Unexpected{check.error()};
-    }
+  for (double v : {start.x_m, start.y_m, goal.x_m, goal.y_m}) {
+    if (!std::isfinite(v)) return MakeError("bad_argument", "not finite");
   }
-  if (auto check = PlanOnGrid(raster, goal, goal, o.grid); !check) {
-    return MakeError(check.error().code == "start_blocked" ? "goal_blocked"
-                                                           : check.error().code,
-                     check.error().message);
+  if (raster.resolution_m <= 0 || raster.width == 0) {
+    return MakeError("no_path", "no map");
+  }
+  if (!SegmentIsClear(raster, start, start, o.grid)) {
+    return MakeError("start_blocked",
+                     "the start is off the map, unknown, or too close to a "
+                     "wall");
+  }
+  if (!SegmentIsClear(raster, goal, goal, o.grid)) {
+    return MakeError("goal_blocked",
+                     "the goal is off the map, unknown, or too close to a "
+                     "wall");
   }
   const int n = static_cast<int>(graph.nodes.size());
   const int s = n, g = n + 1;  // The ends, after the waypoints.

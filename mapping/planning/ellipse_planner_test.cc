@@ -39,6 +39,15 @@ TEST(EllipsePlannerTest, FindsTheDoorAsShortAsTheGridAndAsClear) {
   }
   EXPECT_GT(plan->graph.nodes.size(), 10u);  // The topological map.
   EXPECT_FALSE(plan->graph.edges.empty());
+  // The ellipses' own waypoints (no ridge places) find the door too.
+  EllipsePlannerOptions shapes_only;
+  shapes_only.ridge_spacing_m = 0;
+  auto by_shapes =
+      PlanThroughEllipses(shapes, raster, {2, 1}, {8, 5}, shapes_only);
+  ASSERT_TRUE(by_shapes) << by_shapes.error().message;
+  EXPECT_LT(by_shapes->path.length_m, optimum->length_m * 1.15);
+  EXPECT_GE(by_shapes->path.min_clearance_m, 0.35 - 1e-6);
+  EXPECT_LT(by_shapes->graph.nodes.size(), plan->graph.nodes.size());
   // No door, no route; a goal in a wall is refused.
   const auto closed = BuildClearance(HallWithDoor(0.5));
   auto none = PlanThroughEllipses(shapes, closed, {2, 1}, {8, 5});

@@ -15,6 +15,7 @@ constexpr double kBig = 1e20;
 void Edt1d(std::vector<double>& f, std::vector<double>& d,
            std::vector<int64_t>& v, std::vector<double>& z) {
   const int64_t n = static_cast<int64_t>(f.size());
+  if (n == 0) return;
   d.resize(n);
   v.resize(n);
   z.resize(n + 1);
@@ -121,6 +122,9 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
     tx1 = std::max(tx1, t.x);
     ty0 = std::min(ty0, t.y);
     ty1 = std::max(ty1, t.y);
+  }
+  if ((tx1 - tx0 + 1) * (ty1 - ty0 + 1) * n * n > options.max_raster_cells) {
+    return r;  // Empty: planning on it is "no_path".
   }
   r.ix0 = tx0 * n;
   r.iy0 = ty0 * n;

@@ -21,6 +21,9 @@
 namespace canary::mapping {
 
 struct GridPlannerOptions {
+  // A raster larger than this is refused (empty): tiles scattered far
+  // apart by a bad pose.
+  int64_t max_raster_cells = int64_t{1} << 26;
   double robot_radius_m = 0.3;  // A P3-AT is about 0.5 m wide.
   double margin_m = 0.05;
   double occupied_probability = 0.65;
