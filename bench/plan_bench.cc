@@ -5,6 +5,7 @@
 // grid optimum, clearance, success where a grid path exists. Prints a
 // table row (docs/BENCHMARKS.md) and writes plan_bench.json beside the map.
 // Run: build/bin/canary-plan-bench MAP.yaml [PAIRS=300] [SEED=1]
+// [RIDGE_SPACING_M=0.5, 0 for the ellipse waypoints alone]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -38,7 +39,9 @@ double Percentile(std::vector<double> v, double p) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: canary-plan-bench MAP.yaml [PAIRS] [SEED]\n");
+    std::fprintf(
+        stderr,
+        "usage: canary-plan-bench MAP.yaml [PAIRS] [SEED] [RIDGE_SPACING_M]\n");
     return 2;
   }
   const std::string yaml_path = argv[1];
@@ -78,7 +81,8 @@ int main(int argc, char** argv) {
     shapes.insert(shapes.end(), o.parts.begin(), o.parts.end());
   }
   const auto t2 = Clock::now();
-  const EllipsePlannerOptions options;
+  EllipsePlannerOptions options;
+  if (argc > 4) options.ridge_spacing_m = std::atof(argv[4]);  // 0: none.
   auto graph = BuildWaypointGraph(shapes, raster, options);
   if (!graph) return 1;
   const auto t3 = Clock::now();

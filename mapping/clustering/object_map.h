@@ -26,9 +26,9 @@ namespace canary::mapping {
 
 struct ObjectMapOptions {
   double rectangle_m = 10.0;  // Edge of the equal rectangles.
-  // Clusters of neighbouring rectangles with points this close are one
-  // object (a wall crossing a border); about two map cells.
-  double merge_distance_m = 0.12;
+  // Points this close belong to one object: a gap narrower than the robot
+  // is no passage, and a SLAM map's walls have holes of a few cells.
+  double merge_distance_m = 0.5;
   // A rectangle with more points is thinned evenly to this many before
   // clustering (every point still belongs to its nearest cluster).
   int max_points_per_rectangle = 3000;
