@@ -39,27 +39,38 @@ std::vector<Point2D> Outline(const ObjectShape& s, double grow, int n) {
 
 }  // namespace
 
-bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
-                    const GridPlannerOptions& options) {
-  if (!(r.resolution_m > 0) || r.width == 0) return false;
-  const double need = options.robot_radius_m + options.margin_m;
+namespace {
+
+// f(k) for the raster index of every half cell along a to b (-1 off the
+// raster), until f returns false. False if it did.
+template <class F>
+bool WalkSegment(const ClearanceRaster& r, Point2D a, Point2D b, F&& f) {
   const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
   const int steps =
       std::max(1, static_cast<int>(std::ceil(len / (0.5 * r.resolution_m))));
   for (int i = 0; i <= steps; ++i) {
-    const double f = static_cast<double>(i) / steps;
+    const double t = static_cast<double>(i) / steps;
     const int64_t k =
         r.Index(static_cast<int64_t>(
-                    std::floor((a.x_m + f * (b.x_m - a.x_m)) / r.resolution_m)),
-                static_cast<int64_t>(std::floor((a.y_m + f * (b.y_m - a.y_m)) /
+                    std::floor((a.x_m + t * (b.x_m - a.x_m)) / r.resolution_m)),
+                static_cast<int64_t>(std::floor((a.y_m + t * (b.y_m - a.y_m)) /
                                                 r.resolution_m)));
-    if (k < 0 || r.clearance_m[static_cast<std::size_t>(k)] < need ||
-        (!options.unknown_is_passable &&
-         !r.known_free[static_cast<std::size_t>(k)])) {
-      return false;
-    }
+    if (!f(k)) return false;
   }
   return true;
+}
+
+}  // namespace
+
+bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
+                    const GridPlannerOptions& options) {
+  if (!(r.resolution_m > 0) || r.width == 0) return false;
+  const double need = options.robot_radius_m + options.margin_m;
+  return WalkSegment(r, a, b, [&](int64_t k) {
+    return k >= 0 && r.clearance_m[static_cast<std::size_t>(k)] >= need &&
+           (options.unknown_is_passable ||
+            r.known_free[static_cast<std::size_t>(k)]);
+  });
 }
 
 Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
@@ -279,26 +290,16 @@ Result<EllipsePlan> PlanOnWaypointGraph(const WaypointGraph& graph,
   plan.path.points = smooth;
   plan.path.min_clearance_m = std::numeric_limits<double>::infinity();
   for (std::size_t i = 1; i < smooth.size(); ++i) {
-    const double len = std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
-                                  smooth[i].y_m - smooth[i - 1].y_m);
-    plan.path.length_m += len;
-    const int steps = std::max(
-        1, static_cast<int>(std::ceil(len / (0.5 * raster.resolution_m))));
-    for (int k = 0; k <= steps; ++k) {
-      const double f = static_cast<double>(k) / steps;
-      const int64_t c = raster.Index(
-          static_cast<int64_t>(std::floor(
-              (smooth[i - 1].x_m + f * (smooth[i].x_m - smooth[i - 1].x_m)) /
-              raster.resolution_m)),
-          static_cast<int64_t>(std::floor(
-              (smooth[i - 1].y_m + f * (smooth[i].y_m - smooth[i - 1].y_m)) /
-              raster.resolution_m)));
+    plan.path.length_m += std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
+                                     smooth[i].y_m - smooth[i - 1].y_m);
+    WalkSegment(raster, smooth[i - 1], smooth[i], [&](int64_t c) {
       if (c >= 0) {
         plan.path.min_clearance_m =
             std::min<double>(plan.path.min_clearance_m,
                              raster.clearance_m[static_cast<std::size_t>(c)]);
       }
-    }
+      return true;
+    });
   }
   return plan;
 }

@@ -1283,15 +1283,15 @@ void Station::RefitSiteFrame() {
   }
   // How far the new tie moves the robots' track from where the tie in use
   // puts it.
-  double ce, cn, cu;
-  enu_reference_.ToLocal(frame_.site().origin, &ce, &cn, &cu);
-  const double yaw = frame_.site().x_axis_from_east_rad;
+  mapping::SiteFrameFit in_use;
+  enu_reference_.ToLocal(frame_.site().origin, &in_use.east_m, &in_use.north_m,
+                         &in_use.up_m);
+  in_use.yaw_rad = frame_.site().x_axis_from_east_rad;
   double moved_m = 0;
   for (const auto& p : all) {
-    double e, n;
+    double e, n, e0, n0;
     fit->SiteToEnu(p.x_m, p.y_m, &e, &n);
-    const double e0 = ce + std::cos(yaw) * p.x_m - std::sin(yaw) * p.y_m;
-    const double n0 = cn + std::sin(yaw) * p.x_m + std::cos(yaw) * p.y_m;
+    in_use.SiteToEnu(p.x_m, p.y_m, &e0, &n0);
     moved_m = std::max(moved_m, std::hypot(e - e0, n - n0));
   }
   site_frame_.last_refusal.clear();
