@@ -11,7 +11,9 @@ add_library(canary_mapping
   grid/map_export.cc
   grid/occupancy_grid.cc
   planning/ellipse_planner.cc
+  planning/frontiers.cc
   planning/grid_planner.cc
+  planning/path_planner.cc
   pose/odometry_compass_fusion.cc
   pose/site_frame_fit.cc
   scan_matching/correlative_matcher_2d.cc
@@ -46,7 +48,8 @@ canary_add_test(NAME mapping_test
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           gas/kernel_dmv_3d_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
-          planning/ellipse_planner_test.cc planning/grid_planner_test.cc
+          planning/ellipse_planner_test.cc planning/frontiers_test.cc
+          planning/grid_planner_test.cc planning/path_planner_test.cc
           pose/odometry_compass_fusion_test.cc pose/site_frame_fit_test.cc
           scan_matching/correlative_matcher_2d_test.cc
           scan_matching/icp_2d_test.cc

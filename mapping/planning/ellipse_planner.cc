@@ -80,6 +80,7 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
   const double inflate = o.grid.robot_radius_m + o.grid.margin_m;
   WaypointGraph graph;
   std::vector<Point2D> candidates;
+  std::vector<std::array<int, 2>> candidate_shapes;
   // Rings round each shape, and the passages between neighbours.
   std::vector<std::vector<Point2D>> outlines;
   for (const auto& s : shapes) {
@@ -87,6 +88,7 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
     for (const auto& p :
          Outline(s, inflate + o.ring_offset_m, std::max(3, o.ring_points))) {
       candidates.push_back(p);
+      candidate_shapes.push_back({static_cast<int>(outlines.size()) - 1, -1});
     }
   }
   for (std::size_t i = 0; i < shapes.size(); ++i) {
@@ -113,6 +115,7 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
       }
       if (best <= o.max_neighbour_gap_m) {
         candidates.push_back({0.5 * (a.x_m + b.x_m), 0.5 * (a.y_m + b.y_m)});
+        candidate_shapes.push_back({static_cast<int>(i), static_cast<int>(j)});
       }
     }
   }
@@ -155,11 +158,15 @@ Result<WaypointGraph> BuildWaypointGraph(std::span<const ObjectShape> shapes,
       const int64_t k = place.second;
       candidates.push_back({(raster.ix0 + k % w + 0.5) * raster.resolution_m,
                             (raster.iy0 + k / w + 0.5) * raster.resolution_m});
+      candidate_shapes.push_back({-1, -1});
     }
   }
   // Only waypoints the robot may stand on.
-  for (const auto& p : candidates) {
-    if (SegmentIsClear(raster, p, p, o.grid)) graph.nodes.push_back(p);
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    if (SegmentIsClear(raster, candidates[i], candidates[i], o.grid)) {
+      graph.nodes.push_back(candidates[i]);
+      graph.node_shapes.push_back(candidate_shapes[i]);
+    }
   }
   const int n = static_cast<int>(graph.nodes.size());
   graph.adjacency.assign(static_cast<std::size_t>(n), {});

@@ -20,6 +20,7 @@
 #ifndef CANARY_MAPPING_PLANNING_ELLIPSE_PLANNER_H_
 #define CANARY_MAPPING_PLANNING_ELLIPSE_PLANNER_H_
 
+#include <array>
 #include <functional>
 #include <span>
 #include <vector>
@@ -41,6 +42,9 @@ struct EllipsePlannerOptions {
 
 struct WaypointGraph {
   std::vector<Point2D> nodes;
+  // Per node, the shapes it comes from: {i, -1} a ring point round shape
+  // i, {i, j} the passage between shapes i and j, {-1, -1} a ridge place.
+  std::vector<std::array<int, 2>> node_shapes;
   std::vector<std::pair<int, int>> edges;
   std::vector<std::vector<std::pair<int, double>>> adjacency;  // Per node.
 };

@@ -94,6 +94,7 @@ ClearanceRaster BuildClearance(const MapServerImage& image,
   const auto cells = static_cast<std::size_t>(r.width * r.height);
   std::vector<double> f(cells, kBig);
   r.known_free.assign(cells, 0);
+  r.observed.assign(cells, 0);
   for (int64_t row = 0; row < r.height; ++row) {
     for (int64_t col = 0; col < r.width; ++col) {
       const double p =
@@ -103,6 +104,7 @@ ClearanceRaster BuildClearance(const MapServerImage& image,
           static_cast<std::size_t>((r.height - 1 - row) * r.width + col);
       if (occ > yaml.occupied_thresh) f[k] = 0;
       if (occ < kMapServerFreeThresh) r.known_free[k] = 1;
+      r.observed[k] = occ > yaml.occupied_thresh || occ < kMapServerFreeThresh;
     }
   }
   FinishClearance(f, &r);
@@ -133,6 +135,7 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
   const auto cells = static_cast<std::size_t>(r.width * r.height);
   std::vector<double> f(cells, kBig);
   r.known_free.assign(cells, 0);
+  r.observed.assign(cells, 0);
   const double occ = options.occupied_probability * 100;
   const double fre = options.free_probability * 100;
   for (const auto& t : tiles) {
@@ -143,6 +146,7 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
         if (b == OccupancyGrid::kUnknownByte) continue;
         const auto k = static_cast<std::size_t>(
             ((t.y - ty0) * n + ly) * r.width + (t.x - tx0) * n + lx);
+        r.observed[k] = 1;
         if (b > occ) f[k] = 0;
         if (b <= fre) r.known_free[k] = 1;
       }

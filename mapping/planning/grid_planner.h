@@ -39,6 +39,9 @@ struct ClearanceRaster {
   double resolution_m = 0;
   std::vector<float> clearance_m;  // Row-major, row 0 the lowest y.
   std::vector<uint8_t> known_free;
+  // Seen by a sensor at all (free, occupied or in between); the rest is
+  // unexplored.
+  std::vector<uint8_t> observed;
 
   int64_t Index(int64_t ix, int64_t iy) const {
     const int64_t c = ix - ix0, r = iy - iy0;
