@@ -60,6 +60,28 @@ bool WalkSegment(const ClearanceRaster& r, Point2D a, Point2D b, F&& f) {
   return true;
 }
 
+// 'points' with their length and the least clearance along their legs.
+PlannedPath MeasuredPath(const ClearanceRaster& raster,
+                         std::vector<Point2D> points) {
+  PlannedPath path;
+  path.points = std::move(points);
+  path.min_clearance_m = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < path.points.size(); ++i) {
+    const Point2D& a = path.points[i - 1];
+    const Point2D& b = path.points[i];
+    path.length_m += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    WalkSegment(raster, a, b, [&](int64_t c) {
+      if (c >= 0) {
+        path.min_clearance_m = std::min<double>(
+            path.min_clearance_m,
+            raster.clearance_m[static_cast<std::size_t>(c)]);
+      }
+      return true;
+    });
+  }
+  return path;
+}
+
 }  // namespace
 
 bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
@@ -294,21 +316,25 @@ Result<EllipsePlan> PlanOnWaypointGraph(const WaypointGraph& graph,
     smooth.push_back(node(route[j]));
     i = j;
   }
-  plan.path.points = smooth;
-  plan.path.min_clearance_m = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 1; i < smooth.size(); ++i) {
-    plan.path.length_m += std::hypot(smooth[i].x_m - smooth[i - 1].x_m,
-                                     smooth[i].y_m - smooth[i - 1].y_m);
-    WalkSegment(raster, smooth[i - 1], smooth[i], [&](int64_t c) {
-      if (c >= 0) {
-        plan.path.min_clearance_m =
-            std::min<double>(plan.path.min_clearance_m,
-                             raster.clearance_m[static_cast<std::size_t>(c)]);
-      }
-      return true;
-    });
-  }
+  plan.path = MeasuredPath(raster, std::move(smooth));
   return plan;
+}
+
+PlannedPath ShortcutPath(const ClearanceRaster& raster,
+                         std::span<const Point2D> points,
+                         const GridPlannerOptions& options) {
+  std::vector<Point2D> kept;
+  if (!points.empty()) kept.push_back(points.front());
+  for (std::size_t i = 0; i + 1 < points.size();) {
+    std::size_t j = i + 1;
+    while (j + 1 < points.size() &&
+           SegmentIsClear(raster, points[i], points[j + 1], options)) {
+      ++j;
+    }
+    kept.push_back(points[j]);
+    i = j;
+  }
+  return MeasuredPath(raster, std::move(kept));
 }
 
 Result<EllipsePlan> PlanThroughEllipses(std::span<const ObjectShape> shapes,

@@ -77,6 +77,14 @@ Result<EllipsePlan> PlanThroughEllipses(
     Point2D start, Point2D goal, const EllipsePlannerOptions& options = {},
     const std::function<bool()>& cancel = {});
 
+// 'points' (a path that keeps clear, e.g. PlanOnGrid's cell centres) with
+// the points between two that see each other dropped: from each kept
+// point, straight on to the last of the next points still in sight. Its
+// length and min clearance recomputed. Cost: a clearance walk per point.
+PlannedPath ShortcutPath(const ClearanceRaster& raster,
+                         std::span<const Point2D> points,
+                         const GridPlannerOptions& options);
+
 // Whether the robot may drive straight from a to b (every half cell along
 // it passable).
 bool SegmentIsClear(const ClearanceRaster& raster, Point2D a, Point2D b,

@@ -156,6 +156,42 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
   return r;
 }
 
+std::optional<Point2D> NearestPassable(const ClearanceRaster& r, Point2D p,
+                                       double max_distance_m,
+                                       const GridPlannerOptions& options) {
+  const double res = r.resolution_m;
+  if (!(res > 0) || r.width == 0 || !std::isfinite(p.x_m) ||
+      !std::isfinite(p.y_m) || !(max_distance_m >= 0)) {
+    return std::nullopt;
+  }
+  const double need = options.robot_radius_m + options.margin_m;
+  const auto cx = static_cast<int64_t>(std::floor(p.x_m / res));
+  const auto cy = static_cast<int64_t>(std::floor(p.y_m / res));
+  const auto reach = static_cast<int64_t>(std::ceil(max_distance_m / res));
+  std::optional<Point2D> best;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int64_t y = cy - reach; y <= cy + reach; ++y) {
+    for (int64_t x = cx - reach; x <= cx + reach; ++x) {
+      const int64_t k = r.Index(x, y);
+      if (k < 0) continue;
+      const auto i = static_cast<std::size_t>(k);
+      if (r.clearance_m[i] < need ||
+          !(options.unknown_is_passable || r.known_free[i])) {
+        continue;
+      }
+      const Point2D c{(x + 0.5) * res, (y + 0.5) * res};
+      const double d = x == cx && y == cy
+                           ? -1
+                           : std::hypot(c.x_m - p.x_m, c.y_m - p.y_m);
+      if (d <= max_distance_m && d < best_d) {
+        best_d = d;
+        best = d < 0 ? p : c;
+      }
+    }
+  }
+  return best;
+}
+
 Result<PlannedPath> PlanOnGrid(const ClearanceRaster& r, Point2D start,
                                Point2D goal, const GridPlannerOptions& options,
                                const std::function<bool()>& cancel) {

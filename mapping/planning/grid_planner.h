@@ -11,6 +11,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "common/result.h"
@@ -57,6 +58,12 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
 // options' probabilities are not used). Cost O(pixels).
 ClearanceRaster BuildClearance(const MapServerImage& image,
                                const MapServerYaml& yaml);
+
+// The centre of the passable cell nearest 'p' within max_distance_m (p's
+// own cell first), or nullopt. Cost O((max_distance / resolution)^2).
+std::optional<Point2D> NearestPassable(const ClearanceRaster& raster,
+                                       Point2D p, double max_distance_m,
+                                       const GridPlannerOptions& options = {});
 
 struct PlannedPath {
   std::vector<Point2D> points;  // Start, cell centres, goal.

@@ -90,5 +90,25 @@ TEST(GridPlannerTest, BlockedEndsAndNoWayAreErrors) {
             "bad_argument");
 }
 
+// A robot parked closer to a wall than the planner's clearance can still
+// be planned for: from the nearest cell it may stand on.
+TEST(GridPlannerTest, NearestPassableCellToAPointByAWall) {
+  const auto raster = BuildClearance(HallWithDoor(1.2));
+  // 0.2 m from the west wall (x = 0.025..0.075): the clearance needed is
+  // 0.35 m, so the nearest good cell is about 0.15 m further east.
+  const auto near = NearestPassable(raster, {0.3, 3}, 1.0);
+  ASSERT_TRUE(near);
+  EXPECT_NEAR(near->y_m, 3.0, 0.05);
+  EXPECT_GT(near->x_m, 0.39);
+  EXPECT_LT(near->x_m, 0.5);
+  // A point already good is its own answer.
+  const auto same = NearestPassable(raster, {2.5, 3}, 1.0);
+  ASSERT_TRUE(same);
+  EXPECT_DOUBLE_EQ(same->x_m, 2.5);
+  // Nothing within reach, or off the map.
+  EXPECT_FALSE(NearestPassable(raster, {0.3, 3}, 0.05));
+  EXPECT_FALSE(NearestPassable(raster, {-20, 3}, 1.0));
+}
+
 }  // namespace
 }  // namespace canary::mapping

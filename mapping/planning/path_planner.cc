@@ -131,16 +131,18 @@ class GridPathPlanner final : public PathPlanner {
                            const std::function<bool()>& cancel) const override {
     PlanOutcome out;
     const GridPlannerOptions& o = map.options.planner.grid;
-    Result<PlannedPath> path = MakeError("no_path", "");
+    ClearanceRaster gassy;
     if (query.avoid) {
-      const ClearanceRaster raster =
-          ForbidGas(map.raster, *query.avoid, &out.gas_cells_forbidden);
-      path = PlanOnGrid(raster, query.start, query.goal, o, cancel);
-    } else {
-      path = PlanOnGrid(map.raster, query.start, query.goal, o, cancel);
+      gassy = ForbidGas(map.raster, *query.avoid, &out.gas_cells_forbidden);
     }
+    const ClearanceRaster& raster = query.avoid ? gassy : map.raster;
+    auto path = PlanOnGrid(raster, query.start, query.goal, o, cancel);
     if (!path) return Unexpected{path.error()};
-    out.path = std::move(path.value());
+    // A robot drives straight legs, not 5 cm steps.
+    const int64_t expansions = path->expansions;
+    out.path = ShortcutPath(raster,
+                            path->points, o);
+    out.path.expansions = expansions;
     return out;
   }
 };

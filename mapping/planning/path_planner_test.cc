@@ -38,6 +38,8 @@ TEST(PathPlannerTest, BothPlannersByNameCrossTheHallThroughTheDoor) {
                                  plan->path.points[k], {}))
           << name;
     }
+    // Straight legs a robot can drive, not one point per cell.
+    EXPECT_LT(plan->path.points.size(), 12u) << name;
     length[i++] = plan->path.length_m;
   }
   EXPECT_LT(std::abs(length[0] - length[1]), 0.1 * length[1]);
