@@ -5,8 +5,10 @@ add_library(canary_server
   api/routes.cc
   app/config.cc
   app/gas_maps.cc
+  app/planning_worker.cc
   app/slam_worker.cc
   app/station.cc
+  app/station_missions.cc
   app/traffic_capture.cc
   auth/auth_service.cc
   auth/password.cc

@@ -58,6 +58,9 @@ struct SimArgs {
   // --record: no station; the first robot's mission goes to this CARMEN log
   // (and its truth and relations beside it).
   std::string record;
+  // --start: "route" drives the scenario's route at once (as if told to
+  // explore); "idle" waits for the station's commands.
+  bool drive_route_at_start = true;
 };
 
 // The storm channel (--warning-storm): a CH4 sensor whose reading swings
@@ -83,6 +86,8 @@ Usage: canary-sim [options]
                     WGS84 of the site origin and the site x axis from east
                     (counter-clockwise), for GPS fixes (default
                     50.9296,13.34,400,0)
+  --start MODE      route: each robot drives the scenario's route at once (default); idle: it
+                    waits for the station's commands (goals, explore)
   --flush-timeout S at the end of the run, wait up to S seconds for the station to acknowledge
                     everything (default 10; exit status 1 if it did not)
   --link-drop P     fault injection: lose each message with probability P (0..1)
@@ -178,6 +183,9 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
           throw std::invalid_argument(v);
       } else if (k == "--record") {
         a->record = v;
+      } else if (k == "--start") {
+        if (v != "route" && v != "idle") throw std::invalid_argument(v);
+        a->drive_route_at_start = v == "route";
       } else if (k == "--site") {
         const auto parts = Split(v, ',');
         if (parts.size() != 3 && parts.size() != 4)
@@ -251,7 +259,7 @@ void Execute(SimRobot& r, const robot_link::Command& c) {
         } else if constexpr (std::is_same_v<T, robot_link::FollowPath>) {
           std::vector<sim::Point2> path;
           for (const auto& p : a.path_m) path.push_back({p[0], p[1]});
-          r.model->FollowPath(c.command_id, std::move(path));
+          r.model->FollowPath(c.command_id, std::move(path), a.odometry_frame);
         } else if constexpr (std::is_same_v<T, robot_link::Stop>) {
           r.model->Stop(c.command_id);
         } else if constexpr (std::is_same_v<T, robot_link::ReturnHome>) {
@@ -553,6 +561,7 @@ int main(int argc, char** argv) {
     sim::RobotOptions options;
     options.seed = args.seed * 1000 + i;
     options.start_time = start_time;
+    options.drive_route_at_start = args.drive_route_at_start;
     SimRobot r;
     r.id = args.robots[i];
     r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
@@ -635,7 +644,7 @@ int main(int argc, char** argv) {
                 e.command_id,
                 robot_link::ParseCommandState(sim::CommandStateName(e.state))
                     .value_or(robot_link::CommandState::kFailed),
-                e.message, std::nullopt},
+                e.message, e.progress_pct},
             now);
       }
       if (sim_t >= r.next_status_s) {

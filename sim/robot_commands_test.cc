@@ -2,6 +2,7 @@
 // return home, the battery and the link quality.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -75,6 +76,16 @@ class Driver {
     std::vector<CommandState> out;
     for (const CommandEvent& e : events_) {
       if (e.command_id == id) out.push_back(e.state);
+    }
+    return out;
+  }
+
+  // The progress_pct of `id`'s running events, in order.
+  std::vector<double> ProgressOf(const std::string& id) {
+    Collect();
+    std::vector<double> out;
+    for (const CommandEvent& e : events_) {
+      if (e.command_id == id && e.progress_pct) out.push_back(*e.progress_pct);
     }
     return out;
   }
@@ -294,6 +305,51 @@ TEST(RobotCommandsTest, FollowPathDrivesThroughThePointsInOrder) {
   // 7 + 5.5 + 13 + 13 = 38.5 m: 77 s at full speed, plus two corners.
   EXPECT_LT(robot.elapsed_s(), 90);
   EXPECT_EQ(robot.collision_steps(), 0);
+}
+
+// Pure pursuit keeps to the path (a planner's clearance is on the path,
+// not beside it) and reports how far along it is.
+TEST(RobotCommandsTest, FollowPathTracksTheLegsAndReportsProgress) {
+  SimulatedRobot robot = IdleRobot();
+  Driver driver(&robot);
+  const Point2 origin = Where(robot);
+  // Into the mine and round the first pillar's corner (x 5, y 13).
+  const std::vector<Point2> path = {
+      {-1, 15.5}, {3.5, 15.5}, {3.5, 3.0}, {15.5, 3.0}};
+  ASSERT_TRUE(robot.FollowPath("pp", path).accepted);
+  double worst = 0;
+  while (!driver.StatesOf("pp").empty() &&
+         driver.StatesOf("pp").back() == kRunning && robot.elapsed_s() < 120) {
+    driver.Step();
+    // Distance from the polyline origin, path[0], ..., path[3].
+    double d = kNoHit;
+    Point2 a = origin;
+    for (const Point2& b : path) {
+      const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
+      const Point2 p = Where(robot);
+      const double t = std::clamp(
+          ((p.x_m - a.x_m) * dx + (p.y_m - a.y_m) * dy) / (dx * dx + dy * dy),
+          0.0, 1.0);
+      d = std::min(d,
+                   std::hypot(p.x_m - a.x_m - t * dx, p.y_m - a.y_m - t * dy));
+      a = b;
+    }
+    worst = std::max(worst, d);
+  }
+  EXPECT_EQ(driver.StatesOf("pp").back(), kDone);
+  EXPECT_LT(Distance(Where(robot), path.back()), 0.3);
+  // Corners cut by centimetres, not by the 0.75 m lookahead at full
+  // speed: well inside the 0.2 m between the legs' 0.5 m clearance and the
+  // bumper's 0.3 m (and the station planner's 0.25 m margin).
+  EXPECT_LT(worst, 0.2);
+  EXPECT_EQ(robot.collision_steps(), 0);
+  const std::vector<double> progress = driver.ProgressOf("pp");
+  ASSERT_GE(progress.size(), 8u);
+  for (std::size_t i = 1; i < progress.size(); ++i) {
+    EXPECT_GT(progress[i], progress[i - 1]);
+  }
+  EXPECT_GE(progress.front(), 10);
+  EXPECT_LE(progress.back(), 100);
 }
 
 TEST(RobotCommandsTest, FollowPathRejectsBadPaths) {

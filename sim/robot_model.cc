@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 #include <utility>
 
 namespace canary::sim {
@@ -283,8 +285,13 @@ void SimulatedRobot::ComputeCommand(double* v_cmd_mps, double* w_cmd_radps) {
         Finish(CommandState::kDone);
       }
       return;
-    case MotionState::kGoingToPose:
     case MotionState::kFollowingPath:
+      if (PursuePath(v_cmd_mps, w_cmd_radps)) return;
+      motion_state_ = MotionState::kIdle;
+      path_.clear();
+      Finish(CommandState::kDone);
+      return;
+    case MotionState::kGoingToPose:
     case MotionState::kReturningHome:
       if (DriveAlong(path_, &path_index_, v_cmd_mps, w_cmd_radps)) return;
       if (goal_yaw_rad_) {
@@ -341,6 +348,117 @@ bool SimulatedRobot::DriveAlong(const std::vector<Point2>& path,
                 2 * brake * std::max(0.0, dist - 0.5 * d.waypoint_tolerance_m));
   *v_cmd_mps = std::min(d.max_speed_mps, approach) *
                SpeedTaper(error, d.turn_in_place_rad);
+  return true;
+}
+
+bool SimulatedRobot::PursuePath(double* v_cmd_mps, double* w_cmd_radps) {
+  *v_cmd_mps = 0;
+  *w_cmd_radps = 0;
+  const DriveOptions& d = options_.drive;
+  if (path_.empty()) return false;
+  // The pose the path is tracked with: the true one (a robot localised in
+  // the site frame), or the odometry's.
+  const mapping::Pose2D& pose = path_in_odometry_ ? odometry_pose_ : true_pose_;
+  const Point2 here{pose.x_m, pose.y_m};
+  auto leg_start = [&](std::size_t i) {
+    return i == 0 ? path_origin_ : path_[i - 1];
+  };
+  // Project onto the current leg; move on while the next leg is nearer.
+  auto project = [&](std::size_t i, double* t) {
+    const Point2 a = leg_start(i), b = path_[i];
+    const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
+    const double l2 = dx * dx + dy * dy;
+    *t = l2 > 0 ? std::clamp(
+                      ((here.x_m - a.x_m) * dx + (here.y_m - a.y_m) * dy) / l2,
+                      0.0, 1.0)
+                : 1.0;
+    return std::hypot(here.x_m - (a.x_m + *t * dx),
+                      here.y_m - (a.y_m + *t * dy));
+  };
+  double t = 0;
+  double dist = project(path_index_, &t);
+  while (path_index_ + 1 < path_.size()) {
+    double t2 = 0;
+    const double d2 = project(path_index_ + 1, &t2);
+    if (t < 1.0 && d2 >= dist) break;
+    ++path_index_;
+    t = t2;
+    dist = d2;
+  }
+  // Distance along the path still to go, from the projection.
+  const Point2 a = leg_start(path_index_), b = path_[path_index_];
+  const Point2 foot{a.x_m + t * (b.x_m - a.x_m), a.y_m + t * (b.y_m - a.y_m)};
+  double to_go = Distance(foot, b);
+  for (std::size_t i = path_index_ + 1; i < path_.size(); ++i) {
+    to_go += Distance(path_[i - 1], path_[i]);
+  }
+  const Point2 end = path_.back();
+  // At the end (not merely passing near it earlier on the path).
+  if (Distance(here, end) < d.waypoint_tolerance_m &&
+      to_go < d.waypoint_tolerance_m + 0.5) {
+    return false;
+  }
+  if (path_length_m_ > 0 && d.progress_step_pct > 0) {
+    const double pct =
+        std::clamp(100 * (1 - to_go / path_length_m_), 0.0, 100.0);
+    if (pct >= reported_progress_pct_ + d.progress_step_pct &&
+        !current_command_.empty()) {
+      reported_progress_pct_ =
+          std::floor(pct / d.progress_step_pct) * d.progress_step_pct;
+      Emit(current_command_, CommandState::kRunning, "");
+      events_.back().progress_pct = reported_progress_pct_;
+    }
+  }
+  // The lookahead point: 'look' metres on from the foot along the path.
+  const double look = d.lookahead_min_m + d.lookahead_s * std::abs(v_mps_);
+  Point2 target = end;
+  double left = look;  // Along the path from the foot.
+  Point2 from = foot;
+  for (std::size_t i = path_index_; i < path_.size(); ++i) {
+    const double seg = Distance(from, path_[i]);
+    if (seg >= left) {
+      const double f = seg > 0 ? left / seg : 0;
+      target = {from.x_m + f * (path_[i].x_m - from.x_m),
+                from.y_m + f * (path_[i].y_m - from.y_m)};
+      break;
+    }
+    left -= seg;
+    from = path_[i];
+  }
+  const double bearing =
+      std::atan2(target.y_m - here.y_m, target.x_m - here.x_m);
+  const double alpha = NormalizeAngle(bearing - pose.yaw_rad);
+  const double ld = std::max(Distance(here, target), 1e-3);
+  if (std::abs(alpha) >= d.turn_in_place_rad) {
+    *w_cmd_radps = std::clamp(d.heading_gain_per_s * alpha,
+                              -d.max_turn_rate_radps, d.max_turn_rate_radps);
+    return true;
+  }
+  // Slow for the next corner (a sharp one to a stop) and for the end.
+  double corner_speed = d.max_speed_mps;
+  double to_corner = Distance(here, b);
+  if (path_index_ + 1 < path_.size()) {
+    const Point2 c = path_[path_index_ + 1];
+    const double turn =
+        NormalizeAngle(std::atan2(c.y_m - b.y_m, c.x_m - b.x_m) -
+                       std::atan2(b.y_m - a.y_m, b.x_m - a.x_m));
+    corner_speed =
+        std::max(0.1, d.max_speed_mps * SpeedTaper(turn, d.turn_in_place_rad));
+  } else {
+    corner_speed = 0;
+    to_corner = to_go;
+  }
+  const double brake = 0.8 * d.max_accel_mps2;
+  double v = std::min(d.max_speed_mps,
+                      std::sqrt(corner_speed * corner_speed +
+                                2 * brake * std::max(0.0, to_corner - 0.1)));
+  v = std::max(v, 0.08) * SpeedTaper(alpha, d.turn_in_place_rad);
+  const double curvature = 2 * std::sin(alpha) / ld;
+  if (std::abs(curvature) * v > d.max_turn_rate_radps) {
+    v = d.max_turn_rate_radps / std::abs(curvature);
+  }
+  *v_cmd_mps = v;
+  *w_cmd_radps = v * curvature;
   return true;
 }
 
@@ -524,7 +642,7 @@ std::string SimulatedRobot::CheckTarget(Point2 p,
 
 void SimulatedRobot::Emit(const std::string& id, CommandState state,
                           std::string message) {
-  CommandEvent event{id, state, std::move(message)};
+  CommandEvent event{id, state, std::move(message), std::nullopt};
   auto it = std::find_if(seen_.begin(), seen_.end(),
                          [&](const auto& s) { return s.first == id; });
   if (it != seen_.end()) {
@@ -601,7 +719,8 @@ CommandResult SimulatedRobot::GoToPose(std::string command_id, Point2 target,
 }
 
 CommandResult SimulatedRobot::FollowPath(std::string command_id,
-                                         std::vector<Point2> path) {
+                                         std::vector<Point2> path,
+                                         bool odometry_frame) {
   CommandResult result;
   if (IsResend(command_id, &result)) return result;
   if (command_id.empty()) return Reject(command_id, "empty command_id");
@@ -612,24 +731,50 @@ CommandResult SimulatedRobot::FollowPath(std::string command_id,
                                   " points (at most " +
                                   std::to_string(kMaxPathPoints) + ")");
   }
-  for (std::size_t i = 0; i < path.size(); ++i) {
+  // The checks are on where the points lie in the world now.
+  std::vector<Point2> in_world = path;
+  if (odometry_frame) {
+    const mapping::Pose2D world_from_odometry =
+        mapping::Compose(true_pose_, mapping::Inverse(odometry_pose_));
+    for (auto& p : in_world) {
+      const mapping::Pose2D w =
+          mapping::Compose(world_from_odometry, {p.x_m, p.y_m, 0});
+      p = {w.x_m, w.y_m};
+    }
+  }
+  for (std::size_t i = 0; i < in_world.size(); ++i) {
     const std::string name = "path[" + std::to_string(i) + "]";
-    if (std::string why = CheckTarget(path[i], name); !why.empty()) {
+    if (std::string why = CheckTarget(in_world[i], name); !why.empty()) {
       return Reject(command_id, std::move(why));
     }
     const bool first = i == 0;
     if (!LegFree(
-            first ? Here() : path[i - 1], path[i],
+            first ? Here() : in_world[i - 1], in_world[i],
             first ? FirstLegClearance() : options_.drive.path_clearance_m)) {
-      return Reject(command_id,
-                    "no line-of-sight path from " +
-                        (first ? std::string("the robot's position")
-                               : "path[" + std::to_string(i - 1) + "]") +
-                        " to " + name + "; planning comes with the planner");
+      const Point2 from = first ? Here() : in_world[i - 1];
+      std::ostringstream why;
+      why << "the leg from "
+          << (first ? std::string("the robot's position")
+                    : "path[" + std::to_string(i - 1) + "]")
+          << " to " << name << " (" << FormatPoint(from) << " to "
+          << FormatPoint(in_world[i]) << " in the site frame) passes "
+          << std::fixed << std::setprecision(2)
+          << SegmentClearance(segments_, Segment{from, in_world[i]})
+          << " m from a wall (at least " << options_.drive.path_clearance_m
+          << " m needed), or through an obstacle";
+      return Reject(command_id, why.str());
     }
   }
   path_ = std::move(path);
   path_index_ = 0;
+  path_in_odometry_ = odometry_frame;
+  path_origin_ =
+      odometry_frame ? Point2{odometry_pose_.x_m, odometry_pose_.y_m} : Here();
+  path_length_m_ = Distance(path_origin_, path_.front());
+  for (std::size_t i = 1; i < path_.size(); ++i) {
+    path_length_m_ += Distance(path_[i - 1], path_[i]);
+  }
+  reported_progress_pct_ = 0;
   goal_yaw_rad_.reset();
   return Start(command_id, MotionState::kFollowingPath);
 }

@@ -146,6 +146,14 @@ struct DriveOptions {
   // blocked_progress_m of one spot for longer than this, simulated time.
   double blocked_timeout_s = 5.0;
   double blocked_progress_m = 0.2;
+  // follow_path is tracked by pure pursuit (Coulter 1992): steer on the
+  // arc to the point this far ahead along the path, lookahead_min_m plus
+  // lookahead_s x speed, so the robot slows and looks short at corners
+  // and cuts them by centimetres, not by the lookahead.
+  double lookahead_min_m = 0.3;
+  double lookahead_s = 0.9;
+  // A running command_state with progress_pct every this many percent.
+  double progress_step_pct = 10;
 };
 
 // A P3-AT with three 12 V 7.2 Ah sealed lead-acid batteries in parallel
@@ -223,6 +231,8 @@ struct CommandEvent {
   std::string command_id;
   CommandState state = CommandState::kAccepted;
   std::string message;  // Why it was rejected, failed or cancelled.
+  // follow_path's share of its length driven, 0..100, on running events.
+  std::optional<double> progress_pct;
 };
 
 // Odometry error, after Thrun, Burgard & Fox, Probabilistic Robotics,
@@ -320,10 +330,17 @@ class SimulatedRobot {
   // inside an obstacle, too close to a wall, or not in line of sight.
   CommandResult GoToPose(std::string command_id, Point2 target,
                          std::optional<double> yaw_rad = std::nullopt);
-  // Drives through 1 to 1000 points in order; done at the last one.
+  // Drives through 1 to 1000 points in order by pure pursuit (see
+  // DriveOptions); done within waypoint_tolerance_m of the last one.
+  // Reports progress (running, with progress_pct) every progress_step_pct.
   // Rejected if any point or leg (the first from the robot's position) is
   // not free, as for GoToPose.
-  CommandResult FollowPath(std::string command_id, std::vector<Point2> path);
+  // With odometry_frame the points are in the robot's odometry frame and
+  // the robot tracks them with its odometry pose (as a robot without a map
+  // of its own does; its odometry drift then shows), after the checks
+  // above on where they lie now.
+  CommandResult FollowPath(std::string command_id, std::vector<Point2> path,
+                           bool odometry_frame = false);
   // Halts now (as fast as the deceleration limits allow) and holds
   // position until the next motion command; done once at rest. Accepted
   // whenever the command id is not empty.
@@ -416,6 +433,9 @@ class SimulatedRobot {
   // point is reached.
   bool DriveAlong(const std::vector<Point2>& path, std::size_t* index,
                   double* v_cmd_mps, double* w_cmd_radps);
+  // Pure pursuit along path_origin_, path_ (path_index_ is the leg being
+  // driven); false once at the end.
+  bool PursuePath(double* v_cmd_mps, double* w_cmd_radps);
   bool Blocked(Point2 p) const;
   void SampleOdometry();
   void RecordBreadcrumb();
@@ -472,6 +492,12 @@ class SimulatedRobot {
   std::string current_command_;
   std::vector<Point2> path_;
   std::size_t path_index_ = 0;
+  // follow_path: where the robot stood when it began (the first leg's
+  // start), the whole length, and the last progress reported.
+  Point2 path_origin_{};
+  bool path_in_odometry_ = false;
+  double path_length_m_ = 0;
+  double reported_progress_pct_ = 0;
   std::optional<double> goal_yaw_rad_;
   std::vector<Point2> breadcrumbs_;
   std::optional<Point2> blocked_at_;

@@ -156,6 +156,47 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
   return r;
 }
 
+void FillBeamGaps(ClearanceRaster* raster, int max_gap_cells) {
+  ClearanceRaster& r = *raster;
+  if (max_gap_cells < 1 || r.width < 3 || r.height < 3 ||
+      r.observed.size() != r.known_free.size()) {
+    return;
+  }
+  const int64_t w = r.width, h = r.height;
+  auto free_at = [&](int64_t x, int64_t y) {
+    return x >= 0 && y >= 0 && x < w && y < h &&
+           r.known_free[static_cast<std::size_t>(y * w + x)] == 1;
+  };
+  constexpr int kDirs[4][2] = {{1, 0}, {0, 1}, {1, 1}, {1, -1}};
+  std::vector<int64_t> fill;
+  for (int64_t y = 0; y < h; ++y) {
+    for (int64_t x = 0; x < w; ++x) {
+      const auto k = static_cast<std::size_t>(y * w + x);
+      if (r.known_free[k] || r.clearance_m[k] <= 0) continue;
+      bool between = false;
+      for (const auto& d : kDirs) {
+        int before = 0, after = 0;
+        for (int s = 1; s <= max_gap_cells && !before; ++s) {
+          if (free_at(x - s * d[0], y - s * d[1])) before = s;
+        }
+        for (int s = 1; s <= max_gap_cells && !after; ++s) {
+          if (free_at(x + s * d[0], y + s * d[1])) after = s;
+        }
+        if (before && after && before + after - 1 <= max_gap_cells) {
+          between = true;
+          break;
+        }
+      }
+      if (between) fill.push_back(static_cast<int64_t>(k));
+    }
+  }
+  // After the scan, so filled cells do not fill further ones.
+  for (int64_t k : fill) {
+    r.known_free[static_cast<std::size_t>(k)] = 1;
+    r.observed[static_cast<std::size_t>(k)] = 1;
+  }
+}
+
 std::optional<Point2D> NearestPassable(const ClearanceRaster& r, Point2D p,
                                        double max_distance_m,
                                        const GridPlannerOptions& options) {
@@ -180,9 +221,8 @@ std::optional<Point2D> NearestPassable(const ClearanceRaster& r, Point2D p,
         continue;
       }
       const Point2D c{(x + 0.5) * res, (y + 0.5) * res};
-      const double d = x == cx && y == cy
-                           ? -1
-                           : std::hypot(c.x_m - p.x_m, c.y_m - p.y_m);
+      const double d =
+          x == cx && y == cy ? -1 : std::hypot(c.x_m - p.x_m, c.y_m - p.y_m);
       if (d <= max_distance_m && d < best_d) {
         best_d = d;
         best = d < 0 ? p : c;

@@ -59,10 +59,19 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
 ClearanceRaster BuildClearance(const MapServerImage& image,
                                const MapServerYaml& yaml);
 
+// Marks free (and observed) the cells between laser beams: an unobserved
+// or undecided cell that is not occupied and has known-free cells on both
+// sides along a row, a column or a diagonal, within max_gap_cells in all.
+// Beams 1 degree apart leave 17 cm between them at 10 m, and an obstacle
+// wider than that would have been hit; a robot that has scanned once from
+// where it stands can then plan into what it saw. Occupied cells and the
+// clearance stay as they are. Cost O(cells x max_gap_cells).
+void FillBeamGaps(ClearanceRaster* raster, int max_gap_cells);
+
 // The centre of the passable cell nearest 'p' within max_distance_m (p's
 // own cell first), or nullopt. Cost O((max_distance / resolution)^2).
-std::optional<Point2D> NearestPassable(const ClearanceRaster& raster,
-                                       Point2D p, double max_distance_m,
+std::optional<Point2D> NearestPassable(const ClearanceRaster& raster, Point2D p,
+                                       double max_distance_m,
                                        const GridPlannerOptions& options = {});
 
 struct PlannedPath {

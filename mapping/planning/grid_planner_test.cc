@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -108,6 +109,48 @@ TEST(GridPlannerTest, NearestPassableCellToAPointByAWall) {
   // Nothing within reach, or off the map.
   EXPECT_FALSE(NearestPassable(raster, {0.3, 3}, 0.05));
   EXPECT_FALSE(NearestPassable(raster, {-20, 3}, 1.0));
+}
+
+// One sparse scan (a beam every 2 degrees) from the middle of the hall's
+// west room: the beams alone leave gaps no path fits through at a few
+// metres; filled, the room is free up to its walls, and the walls stay.
+TEST(GridPlannerTest, FilledBeamGapsLetARobotPlanFromOneScan) {
+  const std::vector<testing::Segment> world = {{0.025, 0.025, 10.025, 0.025},
+                                               {10.025, 0.025, 10.025, 6.025},
+                                               {10.025, 6.025, 0.025, 6.025},
+                                               {0.025, 6.025, 0.025, 0.025}};
+  OccupancyGrid grid({});
+  testing::ScanSpec spec;
+  spec.beams = 180;
+  spec.fov_rad = 2 * M_PI - 2 * M_PI / 180;
+  spec.max_range_m = 15;
+  grid.InsertScan({5, 3, 0}, testing::CastScan(world, {5, 3, 0}, spec, 1));
+  GridPlannerOptions o;
+  o.free_probability = 0.45;  // One miss.
+  ClearanceRaster raster = BuildClearance(grid, o);
+  const std::vector<float> clearance = raster.clearance_m;
+  const auto free_before =
+      std::count(raster.known_free.begin(), raster.known_free.end(), 1);
+  EXPECT_FALSE(PlanOnGrid(raster, {5, 3}, {8.5, 5}, o));
+  FillBeamGaps(&raster, 4);
+  const auto free_after =
+      std::count(raster.known_free.begin(), raster.known_free.end(), 1);
+  EXPECT_GT(free_after, free_before * 3 / 2);
+  EXPECT_EQ(raster.clearance_m, clearance);
+  auto plan = PlanOnGrid(raster, {5, 3}, {8.5, 5}, o);
+  ASSERT_TRUE(plan) << plan.error().message;
+  // Nothing outside the walls became free.
+  for (int64_t y = 0; y < raster.height; ++y) {
+    for (int64_t x = 0; x < raster.width; ++x) {
+      const double cx = (raster.ix0 + x + 0.5) * raster.resolution_m;
+      const double cy = (raster.iy0 + y + 0.5) * raster.resolution_m;
+      if (cx < 0 || cy < 0 || cx > 10.05 || cy > 6.05) {
+        EXPECT_FALSE(
+            raster.known_free[static_cast<std::size_t>(y * raster.width + x)])
+            << cx << " " << cy;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ Result<PlanningMap> BuildPlanningMap(const OccupancyGrid& grid,
   GridPlannerOptions grid_options = options.planner.grid;
   grid_options.occupied_probability = options.occupied_probability;
   map.raster = BuildClearance(grid, grid_options);
+  FillBeamGaps(&map.raster, options.fill_beam_gaps_cells);
   if (cancel && cancel()) return MakeError("cancelled", "cancelled");
   const auto occupied = OccupiedCellCentres(grid, options.occupied_probability);
   if (!occupied.empty()) {
@@ -96,11 +97,15 @@ class EllipsePathPlanner final : public PathPlanner {
   Result<PlanOutcome> Plan(const PlanningMap& map, const PlanQuery& query,
                            const std::function<bool()>& cancel) const override {
     PlanOutcome out;
-    const EllipsePlannerOptions& o = map.options.planner;
+    EllipsePlannerOptions o = map.options.planner;
+    o.grid.margin_m += std::max(0.0, query.extra_margin_m);
     Result<EllipsePlan> plan = MakeError("no_path", "");
-    if (query.avoid) {
-      const ClearanceRaster raster =
-          ForbidGas(map.raster, *query.avoid, &out.gas_cells_forbidden);
+    if (query.avoid || query.extra_margin_m > 0) {
+      ClearanceRaster gassy;
+      if (query.avoid) {
+        gassy = ForbidGas(map.raster, *query.avoid, &out.gas_cells_forbidden);
+      }
+      const ClearanceRaster& raster = query.avoid ? gassy : map.raster;
       if (cancel && cancel()) return MakeError("cancelled", "cancelled");
       const WaypointGraph graph = RestrictGraph(map.graph, raster, o.grid);
       plan = PlanOnWaypointGraph(graph, raster, query.start, query.goal, o);
@@ -130,7 +135,8 @@ class GridPathPlanner final : public PathPlanner {
   Result<PlanOutcome> Plan(const PlanningMap& map, const PlanQuery& query,
                            const std::function<bool()>& cancel) const override {
     PlanOutcome out;
-    const GridPlannerOptions& o = map.options.planner.grid;
+    GridPlannerOptions o = map.options.planner.grid;
+    o.margin_m += std::max(0.0, query.extra_margin_m);
     ClearanceRaster gassy;
     if (query.avoid) {
       gassy = ForbidGas(map.raster, *query.avoid, &out.gas_cells_forbidden);
@@ -140,8 +146,7 @@ class GridPathPlanner final : public PathPlanner {
     if (!path) return Unexpected{path.error()};
     // A robot drives straight legs, not 5 cm steps.
     const int64_t expansions = path->expansions;
-    out.path = ShortcutPath(raster,
-                            path->points, o);
+    out.path = ShortcutPath(raster, path->points, o);
     out.path.expansions = expansions;
     return out;
   }

@@ -28,6 +28,8 @@ struct PlanningMapOptions {
   EllipsePlannerOptions planner;  // Robot radius, margin, waypoints.
   ObjectMapOptions objects;
   double occupied_probability = 0.65;  // A cell above this is an obstacle.
+  // FillBeamGaps up to this many cells (0: off).
+  int fill_beam_gaps_cells = 4;
 };
 
 // Immutable once built: shared between the planner thread and readers.
@@ -75,6 +77,9 @@ WaypointGraph RestrictGraph(const WaypointGraph& graph,
 struct PlanQuery {
   Point2D start, goal;
   const GasAvoidance* avoid = nullptr;  // Null: gas does not matter.
+  // More room than the map's margin (e.g. after a robot refused a route
+  // as too close to a wall the map has slightly wrong).
+  double extra_margin_m = 0;
 };
 
 struct PlanOutcome {

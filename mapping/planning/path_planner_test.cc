@@ -43,6 +43,19 @@ TEST(PathPlannerTest, BothPlannersByNameCrossTheHallThroughTheDoor) {
     length[i++] = plan->path.length_m;
   }
   EXPECT_LT(std::abs(length[0] - length[1]), 0.1 * length[1]);
+  // More room: the door (1.2 m) still fits 0.3 m + 0.05 m + 0.2 m on each
+  // side, not + 0.3 m.
+  for (const char* name : {"ellipse", "grid"}) {
+    auto planner = MakePathPlanner(name);
+    PlanQuery roomy = query;
+    roomy.extra_margin_m = 0.2;
+    auto wide = (*planner)->Plan(map, roomy, {});
+    ASSERT_TRUE(wide) << name << ": " << wide.error().message;
+    EXPECT_GE(wide->path.min_clearance_m, 0.55 - 1e-6) << name;
+    roomy.extra_margin_m = 0.3;
+    auto none = (*planner)->Plan(map, roomy, {});
+    ASSERT_FALSE(none) << name;
+  }
   auto unknown = MakePathPlanner("rrt");
   ASSERT_FALSE(unknown);
   EXPECT_EQ(unknown.error().code, "unknown_planner");

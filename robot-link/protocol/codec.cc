@@ -740,6 +740,11 @@ Result<CommandArgs> DecodeArgs(const std::string& command, const Json& args) {
         }
       }
     }
+    const std::string frame = r.String("frame", 16, false);
+    if (r.ok() && !frame.empty() && frame != "site" && frame != "odometry") {
+      r.Fail("frame", "must be \"site\" or \"odometry\"");
+    }
+    f.odometry_frame = frame == "odometry";
     if (!r.ok()) return Unexpected{r.error()};
     return CommandArgs{std::move(f)};
   }
@@ -809,6 +814,7 @@ Json ArgsJson(const CommandArgs& args) {
           if (a.yaw_rad) j["yaw_rad"] = *a.yaw_rad;
         } else if constexpr (std::is_same_v<T, FollowPath>) {
           j["path"] = a.path_m;
+          if (a.odometry_frame) j["frame"] = "odometry";
         } else if constexpr (std::is_same_v<T, Explore>) {
           if (a.bounds) {
             j["bounds"] = {{"min_x_m", a.bounds->min_x_m},

@@ -310,6 +310,22 @@ TEST(CodecTest, RejectsBadCommandArgs) {
   EXPECT_EQ(DecodeCommandArgs("follow_path", R"({"path":[[1]]})").error().code,
             "bad_field");
   EXPECT_EQ(
+      DecodeCommandArgs("follow_path", R"({"path":[[1,2]],"frame":"map"})")
+          .error()
+          .code,
+      "bad_field");
+  // The frame round-trips; site is the default and is not written.
+  auto odom = DecodeCommandArgs("follow_path",
+                                R"({"path":[[1,2]],"frame":"odometry"})");
+  ASSERT_TRUE(odom);
+  EXPECT_TRUE(std::get<FollowPath>(*odom).odometry_frame);
+  EXPECT_EQ(EncodeCommandArgs(*odom),
+            R"({"frame":"odometry","path":[[1.0,2.0]]})");
+  auto site = DecodeCommandArgs("follow_path", R"({"path":[[1,2]]})");
+  ASSERT_TRUE(site);
+  EXPECT_FALSE(std::get<FollowPath>(*site).odometry_frame);
+  EXPECT_EQ(EncodeCommandArgs(*site), R"({"path":[[1.0,2.0]]})");
+  EXPECT_EQ(
       DecodeCommandArgs("explore", R"({"bounds":{"min_x_m":5,"min_y_m":0,)"
                                    R"("max_x_m":1,"max_y_m":3}})")
           .error()

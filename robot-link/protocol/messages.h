@@ -197,7 +197,11 @@ struct GoToPose {
   std::optional<double> yaw_rad;
 };
 struct FollowPath {
-  std::vector<std::array<double, 2>> path_m;  // Site frame, driving order.
+  std::vector<std::array<double, 2>> path_m;  // Driving order.
+  // false: the site frame. true: the robot's own odometry frame (the
+  // station's map path moved by its current SLAM correction), so a robot
+  // that knows only its odometry drives where the station planned.
+  bool odometry_frame = false;
 };
 struct Stop {};
 struct ReturnHome {};

@@ -52,6 +52,16 @@ constexpr ApiRoute kApiRoutes[] = {
     {RouteId::kGasMap, verb::get, "/api/gasmaps/{}", Access::kViewer,
      "one gas's distribution map (mean, variance, confidence) and its "
      "suspected sources"},
+    {RouteId::kPlan, verb::post, "/api/plan", Access::kOperator,
+     "plan a path for a robot (a preview: nothing moves)"},
+    {RouteId::kRobotGoal, verb::post, "/api/robots/{}/goal", Access::kOperator,
+     "plan to a goal and, confirmed, drive there"},
+    {RouteId::kRobotExplore, verb::post, "/api/robots/{}/explore",
+     Access::kOperator, "explore: frontier goals until the area is mapped"},
+    {RouteId::kMissions, verb::get, "/api/missions", Access::kViewer,
+     "each robot's mission: goal, path, progress, ETA"},
+    {RouteId::kPlanningMap, verb::get, "/api/planning/map", Access::kViewer,
+     "the planner's objects, ellipses and waypoint graph"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

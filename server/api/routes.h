@@ -42,6 +42,11 @@ enum class RouteId {
   kTrajectoryTum,
   kGasMaps,
   kGasMap,
+  kPlan,
+  kRobotGoal,
+  kRobotExplore,
+  kMissions,
+  kPlanningMap,
 };
 
 struct ApiRoute {

@@ -1,5 +1,6 @@
 #include "server/app/config.h"
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -52,6 +53,89 @@ Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
 
 }  // namespace
 
+Result<mapping::AreaBounds> ParseAreaBounds(const std::string& text) {
+  std::array<double, 4> v{};
+  std::istringstream in(text);
+  char comma = 0;
+  for (int i = 0; i < 4; ++i) {
+    if (i > 0 && !(in >> comma && comma == ',')) break;
+    if (!(in >> v[static_cast<std::size_t>(i)])) {
+      return MakeError("bad_config",
+                       "area bounds want MIN_X,MIN_Y,MAX_X,MAX_Y "
+                       "in metres, got '" +
+                           text + "'");
+    }
+  }
+  in >> std::ws;
+  const mapping::AreaBounds b{v[0], v[1], v[2], v[3]};
+  if (!in.eof() || !(b.max_x_m > b.min_x_m) || !(b.max_y_m > b.min_y_m) ||
+      std::abs(b.min_x_m) > 1e5 || std::abs(b.max_x_m) > 1e5 ||
+      std::abs(b.min_y_m) > 1e5 || std::abs(b.max_y_m) > 1e5) {
+    return MakeError("bad_config",
+                     "area bounds want MIN_X,MIN_Y,MAX_X,MAX_Y "
+                     "(max above min, |v| <= 1e5 m), got '" +
+                         text + "'");
+  }
+  return b;
+}
+
+Status ApplyMissionsJson(const Json& m, MissionOptions* missions) {
+  if (!m.is_object())
+    return MakeError("bad_config", "missions must be an object");
+  if (auto s =
+          CheckKeys(m,
+                    {"planner", "robot_radius_m", "margin_m", "explore_bounds",
+                     "rebuild_period_s", "explore_max_path_m"},
+                    "missions.");
+      !s) {
+    return s;
+  }
+  if (m.contains("planner")) {
+    if (!m["planner"].is_string())
+      return MakeError("bad_config", "missions.planner must be a string");
+    const std::string name = m["planner"].get<std::string>();
+    if (auto p = mapping::MakePathPlanner(name); !p)
+      return MakeError("bad_config", "missions.planner: " + p.error().message);
+    missions->planner = name;
+  }
+  mapping::GridPlannerOptions& grid = missions->map.planner.grid;
+  struct Range {
+    const char* key;
+    double min, max;
+    double* field;
+  };
+  for (const Range& r :
+       {Range{"robot_radius_m", 0.05, 5, &grid.robot_radius_m},
+        Range{"margin_m", 0, 2, &grid.margin_m},
+        Range{"rebuild_period_s", 0.5, 600, &missions->rebuild_period_s},
+        Range{"explore_max_path_m", 1, 1e4, &missions->explore_max_path_m}}) {
+    if (!m.contains(r.key)) continue;
+    auto v = NumberField(m, r.key, "missions");
+    if (!v) return Unexpected{v.error()};
+    if (*v < r.min || *v > r.max) {
+      std::ostringstream msg;
+      msg << "missions." << r.key << " must be " << r.min << ".." << r.max;
+      return MakeError("bad_config", msg.str());
+    }
+    *r.field = *v;
+  }
+  if (m.contains("explore_bounds")) {
+    const Json& b = m["explore_bounds"];
+    if (b.is_null()) {
+      missions->explore_bounds.reset();
+    } else if (!b.is_string()) {
+      return MakeError("bad_config",
+                       "missions.explore_bounds must be \"MIN_X,MIN_Y,MAX_X,"
+                       "MAX_Y\" or null");
+    } else {
+      auto parsed = ParseAreaBounds(b.get<std::string>());
+      if (!parsed) return Unexpected{parsed.error()};
+      missions->explore_bounds = *parsed;
+    }
+  }
+  return OkStatus();
+}
+
 Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   const Json root = Json::parse(text, nullptr, false);
   if (root.is_discarded() || !root.is_object()) {
@@ -59,7 +143,7 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   }
   if (auto s = CheckKeys(root,
                          {"listen", "db", "web", "site", "grid", "slam",
-                          "thresholds", "compass_gain", "gas_map"},
+                          "thresholds", "compass_gain", "gas_map", "missions"},
                          "");
       !s) {
     return s;
@@ -219,6 +303,10 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
     }
     config->gas_maps.kernel = k;
   }
+  if (root.contains("missions")) {
+    if (auto st = ApplyMissionsJson(root["missions"], &config->missions); !st)
+      return st;
+  }
   if (root.contains("thresholds")) {
     const Json& th = root["thresholds"];
     if (!th.is_object())
@@ -332,6 +420,9 @@ Usage: canary-station [options]
   --session-hours H    login sessions last H hours (default 12)
   --http-read-timeout S  a request must arrive within S seconds (default 30)
   --max-connections-per-address N  open HTTP connections per client address (default 128)
+  --planner NAME       mission control's path planner: ellipse (default) or grid
+  --explore-bounds MIN_X,MIN_Y,MAX_X,MAX_Y  explore looks for frontiers only in this area
+                       (site frame, metres; default: anywhere)
   --verbose            debug logging
   --version            print the version
   --help               this text
@@ -374,6 +465,19 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       out.config.verbose = true;
     } else if (a == "--config") {
       ++i;
+    } else if (a == "--planner" || a == "--explore-bounds") {
+      if (i + 1 >= args.size())
+        return MakeError("bad_config", a + " needs a value");
+      const std::string text = args[++i];
+      if (a == "--planner") {
+        if (auto p = mapping::MakePathPlanner(text); !p)
+          return MakeError("bad_config", "--planner: " + p.error().message);
+        out.config.missions.planner = text;
+      } else {
+        auto b = ParseAreaBounds(text);
+        if (!b) return Unexpected{b.error()};
+        out.config.missions.explore_bounds = *b;
+      }
     } else if (a == "--tls-self-signed") {
       out.config.tls_self_signed = true;
     } else if (a == "--allow-plain-remote") {

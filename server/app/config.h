@@ -5,6 +5,7 @@
 #define CANARY_SERVER_APP_CONFIG_H_
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "mapping/pose/odometry_compass_fusion.h"
 #include "mapping/pose/site_frame_fit.h"
 #include "server/app/gas_maps.h"
+#include "server/app/planning_worker.h"
 #include "server/app/slam_worker.h"
 
 namespace canary::server {
@@ -61,6 +63,8 @@ struct StationConfig {
   // The site's gas distribution maps (Kernel DM+V).
   GasMapsOptions gas_maps;
   mapping::OdometryCompassFusionOptions pose_fusion;
+  // Mission control: planning, goals, exploration.
+  MissionOptions missions;
   int network_threads = 1;
   bool verbose = false;
   // Login sessions end this long after the login (one shift).
@@ -95,6 +99,10 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv);
 // Applies a JSON config document to 'config' (unknown keys are errors, so a
 // typo does not silently leave a default in force).
 Status ApplyConfigJson(const std::string& text, StationConfig* config);
+
+// "MIN_X,MIN_Y,MAX_X,MAX_Y" in metres (site frame), max above min.
+Result<mapping::AreaBounds> ParseAreaBounds(const std::string& text);
+Status ApplyMissionsJson(const nlohmann::json& missions, MissionOptions* out);
 
 std::string UsageText();
 

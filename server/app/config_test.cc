@@ -160,5 +160,40 @@ TEST(ConfigTest, SlamIsOnByDefaultAndConfigurable) {
   EXPECT_FALSE(ApplyConfigJson(R"({"slam":{"partcles":5}})", &c).has_value());
 }
 
+TEST(ConfigTest, MissionPlannerAndExploreAreaAreConfigurable) {
+  StationConfig c;
+  EXPECT_EQ(c.missions.planner, "ellipse");
+  EXPECT_FALSE(c.missions.explore_bounds);
+  ASSERT_TRUE(ApplyConfigJson(R"({"missions":{"planner":"grid","margin_m":0.1,)"
+                              R"("explore_bounds":"0,0,45,31"}})",
+                              &c)
+                  .has_value());
+  EXPECT_EQ(c.missions.planner, "grid");
+  EXPECT_DOUBLE_EQ(c.missions.map.planner.grid.margin_m, 0.1);
+  ASSERT_TRUE(c.missions.explore_bounds);
+  EXPECT_DOUBLE_EQ(c.missions.explore_bounds->max_x_m, 45);
+  EXPECT_DOUBLE_EQ(c.missions.explore_bounds->max_y_m, 31);
+  auto unknown = ApplyConfigJson(R"({"missions":{"planner":"rrt"}})", &c);
+  ASSERT_FALSE(unknown.has_value());
+  EXPECT_NE(unknown.error().message.find("ellipse, grid"), std::string::npos);
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"missions":{"margin_m":-1}})", &c).has_value());
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"missions":{"explore_bounds":"5,0,1,3"}})", &c)
+          .has_value());
+  EXPECT_FALSE(
+      ApplyConfigJson(R"({"missions":{"marginm":1}})", &c).has_value());
+
+  auto flags = Parse({"--planner", "grid", "--explore-bounds", "-1,-2,3,4"});
+  ASSERT_TRUE(flags.has_value());
+  EXPECT_EQ(flags->config.missions.planner, "grid");
+  ASSERT_TRUE(flags->config.missions.explore_bounds);
+  EXPECT_DOUBLE_EQ(flags->config.missions.explore_bounds->min_y_m, -2);
+  EXPECT_FALSE(Parse({"--planner", "astar"}).has_value());
+  EXPECT_FALSE(Parse({"--explore-bounds", "1,2,3"}).has_value());
+  EXPECT_FALSE(Parse({"--explore-bounds", "1,2,3,4,5"}).has_value());
+  EXPECT_FALSE(Parse({"--explore-bounds", "0,0,nan,4"}).has_value());
+}
+
 }  // namespace
 }  // namespace canary::server

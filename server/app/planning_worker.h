@@ -32,10 +32,15 @@ struct MissionOptions {
   // Robot radius 0.3 m plus a margin of 0.25 m: the simulated P3-AT keeps
   // half a metre from walls on its legs, and a SLAM map's walls are a few
   // centimetres off.
+  // A cell one beam has crossed (0.40 after one miss) counts as free: a
+  // robot standing still has mapped its surroundings once (SLAM integrates
+  // a scan only after the robot has moved), and it must be able to set
+  // off. Its laser sees what it drives towards; replanning does the rest.
   mapping::PlanningMapOptions map = [] {
     mapping::PlanningMapOptions o;
     o.planner.grid.robot_radius_m = 0.3;
     o.planner.grid.margin_m = 0.25;
+    o.planner.grid.free_probability = 0.45;
     return o;
   }();
   // A changed site map is handed to the planner at most this often.

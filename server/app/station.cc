@@ -262,6 +262,20 @@ Station::Station(StationConfig config, storage::StationStore store,
     CANARY_LOG(Info) << "capturing robot-link traffic to "
                      << config_.capture_path;
   }
+  auto planner = mapping::MakePathPlanner(config_.missions.planner);
+  if (!planner) throw std::runtime_error(planner.error().message);
+  path_planner_ = std::move(planner.value());
+  planning_ = std::make_unique<PlanningWorker>(
+      config_.missions, [this](const PlanningWorker::Map& map) {
+        // JSON for the dashboard's layers, made here, off the pipeline.
+        auto json = std::make_shared<const std::string>(Dump(PlanningMapJsonOf(
+            *map, planning_->counters().last_build_s.load())));
+        {
+          std::lock_guard<std::mutex> lock(planning_json_mutex_);
+          planning_json_ = std::move(json);
+        }
+        net::post(pipeline_, [this, map] { OnPlanningMap(map); });
+      });
 }
 
 Station::~Station() { Stop(); }
@@ -361,6 +375,7 @@ void Station::RobotsTick() {
     if (ec || shutting_down_) return;
     RobotsTick();
     FlushRobots();
+    TrackMissions();
     SendTimeSyncs();
   });
 }
@@ -417,7 +432,8 @@ std::size_t Station::open_websockets() const {
 }
 
 void Station::Stop() {
-  if (slam_) slam_->Stop();  // Its updates post to the pipeline.
+  if (slam_) slam_->Stop();          // Its updates post to the pipeline.
+  if (planning_) planning_->Stop();  // So do its answers.
   if (auth_thread_.joinable()) {
     auth_worker_guard_.reset();
     auth_thread_.join();
@@ -982,7 +998,8 @@ void Station::SendTimeSyncs() {
 
 void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                              const robot_link::Odometry& odom) {
-  robot.last_raw_odometry = RawOdometry{env.stamp, odom.x_m, odom.y_m};
+  robot.last_raw_odometry =
+      RawOdometry{env.stamp, odom.x_m, odom.y_m, odom.yaw_rad};
   if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
   const mapping::Pose2D fused =
       robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
@@ -1955,36 +1972,24 @@ HttpResponse Station::PostCommand(const HttpRequest& request,
         "robot '" + robot_id + "' is not connected; the command was not sent",
         v, ka);
   }
-  storage::CommandRecord c;
-  c.robot = robot_id;
-  c.command = std::string(robot_link::CommandName(*decoded));
-  c.args_json = robot_link::EncodeCommandArgs(*decoded);
-  c.state = std::string(CommandStateName(robot_link::CommandState::kSent));
-  c.created = c.updated = Now();
-  c.issued_by = call.actor().name;
-  auto id = store_.InsertCommand(c);
-  if (!id) {
-    // Never move a robot without a record of who asked.
-    StorageFailed(id.error().message);
-    auth_->Audit(call.actor(), "command", robot_id, "failed",
-                 c.command + ": " + id.error().message, c.created);
-    return ErrorResponse(
-        http::status::service_unavailable, "storage_error",
-        "command not recorded, not sent: " + id.error().message, v, ka);
+  auto c = IssueCommand(robot, *decoded, call.actor());
+  if (!c) {
+    return ErrorResponse(http::status::service_unavailable, c.error().code,
+                         c.error().message, v, ka);
   }
-  c.id = *id;
-  CANARY_LOG(Info) << "command " << c.id << " " << c.command << " "
-                   << c.args_json << " to robot " << robot_id << " by "
-                   << c.issued_by;
-  auth_->Audit(call.actor(), "command", robot_id, "ok",
-               "#" + std::to_string(c.id) + " " + c.command + " " + c.args_json,
-               c.created);
-  auto& active = active_commands_[c.id];
-  active.record = c;
-  SendCommand(robot, active.record);
-  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+  // The operator's own motion command ends the station's mission.
+  if (c->command != "set_thresholds") {
+    auto m = missions_.find(robot_id);
+    if (m != missions_.end() &&
+        (m->second.state == "driving" || m->second.state == "planning" ||
+         m->second.state == "waiting")) {
+      EndMission(m->second, "stopped",
+                 "the operator sent " + c->command + " (#" +
+                     std::to_string(c->id) + ")");
+    }
+  }
   return JsonResponse(http::status::accepted,
-                      Dump({{"command", CommandJson(c)}}), v, ka);
+                      Dump({{"command", CommandJson(*c)}}), v, ka);
 }
 
 void Station::SendCommand(RobotState& robot, storage::CommandRecord& c) {
@@ -2022,6 +2027,7 @@ void Station::SetCommandState(storage::CommandRecord& c,
                    << c.robot << "): " << name
                    << (message.empty() ? "" : ": " + message);
   Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+  OnMissionCommand(c);
 }
 
 void Station::HandleCommandState(
@@ -2171,8 +2177,13 @@ void Station::SendLiveSnapshot(
   } else {
     StorageFailed(list.error().message);
   }
+  Json missions = Json::array();
+  for (const auto& [id, m] : missions_) missions.push_back(MissionJson(m));
   send(Dump({{"type", "snapshot"},
              {"robots", std::move(robots)},
+             {"missions", std::move(missions)},
+             {"planning_version",
+              planning_map_ ? Json(planning_map_->version) : Json(nullptr)},
              {"alarms", std::move(alarms)},
              {"commands", std::move(commands)},
              {"trajectories", std::move(trajectories)}}));
@@ -2221,7 +2232,9 @@ void Station::FlushRobots() {
 
 void Station::FlushTiles() {
   const auto dirty = grid_.TakeDirtyTiles();
+  if (!dirty.empty()) ++site_map_version_;
   for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame)) Broadcast(f, false);
+  SubmitPlanningMap();
 }
 
 void Station::CloseSilentLinks() {
@@ -2318,6 +2331,19 @@ Json Station::HealthJson() const {
       {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
       {"gas_readings_moved", counters_.gas_readings_moved.load()},
       {"alarms_moved", counters_.alarms_moved.load()},
+      {"missions",
+       {{"plans_made", counters_.plans_made.load()},
+        {"plans_failed", counters_.plans_failed.load()},
+        {"paths_sent", counters_.mission_paths_sent.load()},
+        {"replans", counters_.mission_replans.load()},
+        {"done", counters_.missions_done.load()},
+        {"failed", counters_.missions_failed.load()},
+        {"planner", config_.missions.planner},
+        {"maps_built", planning_->counters().maps_built.load()},
+        {"maps_cancelled", planning_->counters().maps_cancelled.load()},
+        {"map_build_failures", planning_->counters().map_build_failures.load()},
+        {"last_build_s", planning_->counters().last_build_s.load()},
+        {"jobs_refused", planning_->counters().jobs_refused.load()}}},
       {"site_frame",
        [&] {
          Json j = SiteFrameJson();
@@ -2499,6 +2525,24 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
       }
       pending_account_calls_--;
       respond(std::move(res));
+    });
+    return;
+  }
+  if (call.route->id == RouteId::kPlanningMap) {
+    return respond(PlanningMapResponse(request));  // Immutable: any thread.
+  }
+  if (call.route->id == RouteId::kPlan ||
+      call.route->id == RouteId::kRobotGoal ||
+      call.route->id == RouteId::kRobotExplore) {
+    net::post(pipeline_, [this, request, call = std::move(call),
+                          respond = std::move(respond)] {
+      try {
+        MissionApi(request, call, respond);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "mission API failed: " << e.what();
+        respond(ErrorResponse(http::status::internal_server_error, "internal",
+                              "internal error", request.version(), false));
+      }
     });
     return;
   }
@@ -3196,6 +3240,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kAlarm) return AlarmWithHistory(request, call);
   if (route == RouteId::kGasMaps) return GasMapsList(request);
   if (route == RouteId::kGasMap) return GasMapJson(request, call);
+  if (route == RouteId::kMissions) return MissionsList(request);
   if (route == RouteId::kProvisionRobot)
     return ProvisionRobotApi(request, call);
   if (route == RouteId::kCommands) {

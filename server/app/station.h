@@ -31,6 +31,7 @@
 #include "server/api/routes.h"
 #include "server/app/config.h"
 #include "server/app/gas_maps.h"
+#include "server/app/planning_worker.h"
 #include "server/app/slam_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
@@ -69,7 +70,20 @@ struct StationCounters {
   // Gas-map readings and alarms moved by SLAM corrections of the past.
   std::atomic<uint64_t> gas_readings_moved{0};
   std::atomic<uint64_t> alarms_moved{0};
+  // Mission control: plans made, refused (no path, bad request), paths
+  // dispatched, replans, missions ended by state.
+  std::atomic<uint64_t> plans_made{0};
+  std::atomic<uint64_t> plans_failed{0};
+  std::atomic<uint64_t> mission_paths_sent{0};
+  std::atomic<uint64_t> mission_replans{0};
+  std::atomic<uint64_t> missions_done{0};
+  std::atomic<uint64_t> missions_failed{0};
 };
+
+// The planning map as the dashboard's layers draw it (GET
+// /api/planning/map; docs/live-protocol.md).
+nlohmann::json PlanningMapJsonOf(const mapping::PlanningMap& map,
+                                 double build_s);
 
 class Station : public WebSocketHandler,
                 public HttpApplication,
@@ -124,6 +138,7 @@ class Station : public WebSocketHandler,
   struct RawOdometry {
     Time stamp;
     double x_m, y_m;
+    double yaw_rad = 0;
   };
   struct RobotState {
     RobotView view;
@@ -423,7 +438,97 @@ class Station : public WebSocketHandler,
   // This run's first alarm id: a new tie re-references this run's alarms
   // only (earlier runs' were placed by the tie of their day).
   int64_t first_alarm_id_of_run_ = 1;
+
+  // --- Mission control (station_missions.cc; pipeline thread) ---
+  // A plan shown to the operator, waiting for a confirmation.
+  struct StoredPlan {
+    int64_t id = 0;
+    std::string robot, planner;
+    mapping::Point2D start, goal;
+    mapping::PlanOutcome outcome;
+    uint64_t map_version = 0;
+    std::chrono::steady_clock::time_point created;
+    nlohmann::json json;  // As the API showed it.
+  };
+  // What the station has a robot doing: drive to a goal, or explore.
+  struct Mission {
+    std::string robot;
+    std::string mode = "none";   // "goal" or "explore".
+    std::string state = "idle";  // planning, driving, done, failed, stopped.
+    std::string message;
+    std::string planner;
+    std::optional<mapping::Point2D> goal;
+    std::vector<mapping::Point2D> path;
+    double length_m = 0, remaining_m = 0, progress_pct = 0;
+    std::optional<double> eta_s;
+    std::size_t path_index = 0;  // The leg the robot is on.
+    int64_t command_id = 0;
+    int replans = 0, goals_reached = 0, attempts = 0;
+    std::optional<int> frontiers;  // Explore: left at the last step.
+    std::vector<std::pair<mapping::Point2D, int>> failed_goals;  // Explore.
+    std::optional<mapping::AreaBounds> bounds;
+    std::optional<nlohmann::json> avoid_gas;  // {gas, above, sigmas}.
+    std::string started_by;
+    Time started{}, updated{};
+    // Bumped by every new mission, stop or replan: a planning job's
+    // answer for an older generation is dropped.
+    uint64_t generation = 0;
+    bool job_in_flight = false;
+    bool step_again = false;    // Explore: asked for a step while one ran.
+    double extra_margin_m = 0;  // Asked for after refused routes.
+    std::chrono::steady_clock::time_point waiting_since{};
+    int idle_steps = 0;  // Explore steps in a row that reached nothing.
+    uint64_t planned_on_version = 0;
+    // For the ETA: distance driven and time since driving began.
+    double driven_m = 0;
+    double driving_s = 0;
+    std::optional<std::array<double, 2>> last_xy;
+    std::chrono::steady_clock::time_point last_progress_at{};
+  };
+  // /api/plan, /api/robots/ID/goal, /api/robots/ID/explore: on the pipeline
+  // thread, answered through 'respond' (planning runs on the worker).
+  void MissionApi(const HttpRequest& request, const ApiCall& call,
+                  std::function<void(HttpResponse)> respond);
+  HttpResponse MissionsList(const HttpRequest& request) const;
+  // The planning map (objects, shapes, waypoint graph) as JSON; any thread.
+  HttpResponse PlanningMapResponse(const HttpRequest& request) const;
+  // Records, sends and shows a command ("storage_error" if it could not be
+  // recorded: then nothing is sent).
+  Result<storage::CommandRecord> IssueCommand(
+      RobotState& robot, const robot_link::CommandArgs& args,
+      const Actor& actor);
+  void SubmitPlanningMap();
+  void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
+  // A command of a mission changed state.
+  void OnMissionCommand(const storage::CommandRecord& command);
+  void TrackMissions();  // Progress, ETA; robots tick.
+  // Explore: the next frontier goal, planned on the worker.
+  void ExploreStep(const std::string& robot_id, const std::string& why);
+  // Goal: a new route to the same goal (the map changed, the robot was
+  // blocked).
+  void ReplanGoal(const std::string& robot_id, const std::string& why);
+  void DispatchMissionPath(Mission& m, const mapping::PlanOutcome& outcome);
+  void EndMission(Mission& m, const std::string& state,
+                  const std::string& message);
+  void ShowMission(Mission& m);
+  nlohmann::json MissionJson(const Mission& m) const;
+  std::optional<mapping::GasAvoidance> GasAvoidanceFor(
+      const nlohmann::json& spec, std::string* error) const;
+  std::map<std::string, Mission> missions_;
+  std::map<int64_t, StoredPlan> plans_;
+  int64_t next_plan_id_ = 1;
+  std::unique_ptr<mapping::PathPlanner> path_planner_;
+  // The site map's version: rises when its tiles change; the planner gets
+  // a copy at most every rebuild_period_s.
+  uint64_t site_map_version_ = 0, submitted_map_version_ = 0;
+  std::chrono::steady_clock::time_point last_map_submit_{};
+  std::shared_ptr<const mapping::PlanningMap> planning_map_;  // Newest.
+  mutable std::mutex planning_json_mutex_;
+  std::shared_ptr<const std::string> planning_json_;
   StationCounters counters_;
+  // Declared last: it stops first (in Stop), before the state its jobs'
+  // answers touch.
+  std::unique_ptr<PlanningWorker> planning_;
 };
 
 }  // namespace canary::server
