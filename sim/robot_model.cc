@@ -742,8 +742,20 @@ CommandResult SimulatedRobot::FollowPath(std::string command_id,
       p = {w.x_m, w.y_m};
     }
   }
+  // Leading points the robot stands on are reached already (a planner's
+  // path starts where the robot is, and it may stand closer to a wall than
+  // a path may pass).
+  std::size_t reached = 0;
+  while (reached + 1 < in_world.size() &&
+         Distance(Here(), in_world[reached]) <
+             options_.drive.waypoint_tolerance_m) {
+    ++reached;
+  }
+  const auto skip = static_cast<std::ptrdiff_t>(reached);
+  path.erase(path.begin(), path.begin() + skip);
+  in_world.erase(in_world.begin(), in_world.begin() + skip);
   for (std::size_t i = 0; i < in_world.size(); ++i) {
-    const std::string name = "path[" + std::to_string(i) + "]";
+    const std::string name = "path[" + std::to_string(i + reached) + "]";
     if (std::string why = CheckTarget(in_world[i], name); !why.empty()) {
       return Reject(command_id, std::move(why));
     }
@@ -755,7 +767,7 @@ CommandResult SimulatedRobot::FollowPath(std::string command_id,
       std::ostringstream why;
       why << "the leg from "
           << (first ? std::string("the robot's position")
-                    : "path[" + std::to_string(i - 1) + "]")
+                    : "path[" + std::to_string(i - 1 + reached) + "]")
           << " to " << name << " (" << FormatPoint(from) << " to "
           << FormatPoint(in_world[i]) << " in the site frame) passes "
           << std::fixed << std::setprecision(2)

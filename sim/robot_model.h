@@ -334,7 +334,8 @@ class SimulatedRobot {
   // DriveOptions); done within waypoint_tolerance_m of the last one.
   // Reports progress (running, with progress_pct) every progress_step_pct.
   // Rejected if any point or leg (the first from the robot's position) is
-  // not free, as for GoToPose.
+  // not free, as for GoToPose; leading points within waypoint_tolerance_m
+  // of the robot count as reached and are skipped.
   // With odometry_frame the points are in the robot's odometry frame and
   // the robot tracks them with its odometry pose (as a robot without a map
   // of its own does; its odometry drift then shows), after the checks

@@ -14,6 +14,7 @@ import { AlarmList } from './alarm_list.js';
 import { AlarmHistory } from './alarm_history.js';
 import { GasChart } from './gas_chart.js';
 import { CommandPanel } from './command_panel.js';
+import { PlanningLayer } from './planning_layer.js';
 import { CommandList } from './command_list.js';
 import { fmtCount, fmtUptime } from './format.js';
 import { api, apiPost, describeFailure, goToLogin, hasRole, isLeaving, loadSession, onLeave, session } from './api.js';
@@ -45,10 +46,15 @@ const gasLayer = new GasLayer({
   legend: $('gas-legend'),
   onChange: () => map && map.markDirty(),
 });
+const planningLayer = new PlanningLayer({
+  select: $('plan-layer'),
+  onChange: () => map && map.markDirty(),
+});
 map = new MapView(mapCanvas, {
   tiles,
   store,
   gasLayer,
+  planningLayer,
   cursorEl: $('cursor-pos'),
   onSelectRobot: (id) => selectRobot(id),
   onViewModeChange: (autoFit) => $('map-fit').setAttribute('aria-pressed', String(autoFit)),
@@ -115,6 +121,8 @@ const commandPanel = new CommandPanel($('command-panel'), {
     dirty.commands = true;
     scheduleDom();
   },
+  // A plan waiting for the operator's yes: drawn on the map.
+  onPreview: (plan) => map.setPreview(plan),
   // Our own 202 answer: the list shows the command even if its frame is still on the way.
   onPosted: (c) => {
     if (store.addPostedCommand(c)) {
@@ -147,8 +155,20 @@ function onFrame(m) {
       tilesChanged();
       markAllDirty();
       break;
+    case 'mission':
+      if (!store.applyMission(m)) {
+        counters.ignored++;
+        return;
+      }
+      dirty.commands = true;
+      map.markDirty(); // its path
+      break;
+    case 'planning':
+      if (store.applyPlanning(m)) planningLayer.setVersion(store.planningVersion);
+      break;
     case 'snapshot':
       store.applySnapshot(m);
+      planningLayer.setVersion(store.planningVersion);
       alarmList.reset(store.alarms);
       ensureSelection();
       markAllDirty();
@@ -309,6 +329,7 @@ function flushDom() {
     if (panelDirty) {
       // The panel follows the selected robot's link state and its last command's state.
       commandPanel.render(selected ? store.robots.get(selected) || null : null, (id) => store.command(id));
+      commandPanel.renderMission(selected ? store.missions.get(selected) || null : null);
     }
     if (dirty.commands) {
       dirty.commands = false;
@@ -637,6 +658,16 @@ const canaryState = Object.freeze({
   },
   get goToArmed() {
     return commandPanel.armed;
+  },
+  get missions() {
+    return [...store.missions.values()].map((m) => ({ ...m, path: [...m.path], goal: m.goal && { ...m.goal } }));
+  },
+  get preview() {
+    return map.preview ? JSON.parse(JSON.stringify(map.preview)) : null;
+  },
+  get planningLayer() {
+    return { mode: planningLayer.mode, version: planningLayer.data ? planningLayer.data.version : null,
+      objects: planningLayer.objectCount, wanted: planningLayer.wanted };
   },
   get alarmsTotal() {
     return store.alarmsTotal();

@@ -1,10 +1,13 @@
 // Commands for the selected robot: Stop (always first), Return home, Explore, and "Go to…", which
-// arms the map so that the next click there sends go_to_pose to the clicked site point. The
-// station's answer to the POST is shown at once (never an alert box), then the command's live
-// state as `command` frames update the store.
+// arms the map so that the next click there asks the station for a plan to the clicked site
+// point. The plan is previewed on the map with its length, clearance and ETA; "Drive" confirms
+// it and the station dispatches it. "Explore" asks for a confirmation too: the station then
+// picks frontier goals and drives the robot on its own until the area is mapped. The station's
+// answer to each POST is shown at once (never an alert box), then the live state as `command`
+// and `mission` frames update the store.
 
-import { commandLabel, postCommand, stateKind } from './commands.js';
-import { fmtClock } from './format.js';
+import { commandLabel, postCommand, postMission, stateKind } from './commands.js';
+import { fmtClock, isNum } from './format.js';
 
 function setText(e, s) {
   if (e.textContent !== s) e.textContent = s;
@@ -12,11 +15,18 @@ function setText(e, s) {
 
 const round3 = (v) => Math.round(v * 1000) / 1000; // millimetres: the station's own precision
 
+function fmtDuration(s) {
+  if (!isNum(s)) return '—';
+  if (s < 90) return `${Math.round(s)} s`;
+  return `${Math.round(s / 60)} min`;
+}
+
 export class CommandPanel {
   // root holds button[data-command] (go_to_pose toggles the armed mode), .cmd-robot, .cmd-note
   // and .cmd-result. onArmChange(armed, robotId): show the armed state on the map.
   // onPosted(command): the 202 body's COMMAND, for the store. post: postCommand (tests swap it).
-  constructor(root, { onArmChange, onPosted, post = postCommand }) {
+  // onPreview(plan|null): the plan to draw on the map. mission: postMission (tests swap it).
+  constructor(root, { onArmChange, onPosted, onPreview, post = postCommand, mission = postMission }) {
     this.root = root;
     this.buttons = [...root.querySelectorAll('button[data-command]')];
     this.gotoBtn = root.querySelector('button[data-command="go_to_pose"]');
@@ -26,6 +36,12 @@ export class CommandPanel {
     this.onArmChange = onArmChange || (() => {});
     this.onPosted = onPosted || (() => {});
     this.post = post;
+    this.postMission = mission;
+    this.onPreview = onPreview || (() => {});
+    this.planEl = root.querySelector('.cmd-plan');
+    this.missionEl = root.querySelector('.cmd-mission');
+    this.pending = null; // { kind: 'goal', plan } or { kind: 'explore' }: waiting for a yes
+    this._missionKey = '';
 
     this.buttonBox = root.querySelector('.cmd-buttons');
     this.permEl = root.querySelector('.cmd-perm');
@@ -41,14 +57,24 @@ export class CommandPanel {
     this._lookup = null;
 
     root.addEventListener('click', (e) => {
+      const c = e.target.closest('button[data-confirm]');
+      if (c && !c.disabled) {
+        if (c.dataset.confirm === 'yes') this.confirm();
+        else this.discard();
+        return;
+      }
       const b = e.target.closest('button[data-command]');
       if (!b || b.disabled) return;
       const name = b.dataset.command;
       if (name === 'go_to_pose') {
         if (this.armed) this.disarm();
         else this.arm();
+      } else if (name === 'explore') {
+        this.disarm();
+        this._ask({ kind: 'explore' });
       } else {
         this.disarm();
+        this.discard();
         this.send(name, {});
       }
     });
@@ -77,6 +103,8 @@ export class CommandPanel {
     this.connected = !!(robot && robot.connected);
     this._hasRobot = !!robot;
     if (this.armed && !this.canSend) this.disarm();
+    // A plan was for the robot selected when it was made, while it could be sent.
+    if (this.pending && (!this.canSend || this.pending.robot !== this.robotId)) this.discard();
     setText(this.robotEl, !robot ? 'no robot selected' : robot.connected ? robot.id : `${robot.id} (link lost)`);
     for (const b of this.buttons) {
       const off = !this.canSend;
@@ -116,10 +144,134 @@ export class CommandPanel {
     this.noteEl.hidden = note === '';
   }
 
-  // A map click while armed: x, y in the site frame (metres).
-  sendGoTo(x, y) {
+  // A map click while armed: x, y in the site frame (metres). Asks the station for a plan (a
+  // preview: nothing moves) and shows it for confirmation.
+  async sendGoTo(x, y) {
     this.disarm();
-    return this.send('go_to_pose', { x_m: round3(x), y_m: round3(y) });
+    this.discard();
+    if (!this.canSend) return null;
+    const robot = this.robotId;
+    const seq = ++this._seq;
+    this._last = { at: Date.now(), robot, command: 'go_to_pose', pending: true, ok: false, text: 'planning…', id: null };
+    this._renderResult();
+    const r = await this.postMission(robot, 'goal', { x_m: round3(x), y_m: round3(y) });
+    if (seq !== this._seq) return r;
+    if (r.ok && r.plan) {
+      this._last = null;
+      this.resultEl.hidden = true;
+      this._resultKey = '';
+      this._ask({ kind: 'goal', plan: r.plan, robot });
+    } else {
+      this._last = { at: this._last.at, robot, command: 'go_to_pose', pending: false, ok: false, text: r.text || 'no plan', id: null };
+      this._renderResult();
+    }
+    return r;
+  }
+
+  // Shows the confirmation bar for a plan or for exploring.
+  _ask(pending) {
+    if (!this.canSend) return;
+    this.pending = { ...pending, robot: pending.robot || this.robotId };
+    this.onPreview(pending.kind === 'goal' ? pending.plan : null);
+    this._renderPending();
+  }
+
+  // No: the preview goes, nothing is sent.
+  discard() {
+    if (!this.pending) return;
+    this.pending = null;
+    this.onPreview(null);
+    this._renderPending();
+  }
+
+  // Yes: the station dispatches the plan, or starts exploring.
+  async confirm() {
+    const p = this.pending;
+    if (!p || !this.canSend || p.robot !== this.robotId) return null;
+    this.pending = null;
+    this._renderPending();
+    const seq = ++this._seq;
+    const command = p.kind === 'goal' ? 'go_to_pose' : 'explore';
+    this._last = { at: Date.now(), robot: p.robot, command, pending: true, ok: false, text: 'sending…', id: null };
+    this._renderResult();
+    const r = p.kind === 'goal'
+      ? await this.postMission(p.robot, 'goal', { plan_id: p.plan.id, confirm: true })
+      : await this.postMission(p.robot, 'explore', { confirm: true });
+    this.onPreview(null);
+    if (seq !== this._seq) return r;
+    const id = r.ok && r.mission && isNum(r.mission.command_id) ? String(r.mission.command_id) : null;
+    this._last = {
+      at: this._last.at, robot: p.robot, command, pending: false, ok: r.ok,
+      text: r.ok ? '' : r.text, id, state: r.ok ? (id ? 'sent' : 'accepted') : null,
+    };
+    this._renderResult();
+    return r;
+  }
+
+  _renderPending() {
+    if (!this.planEl) return;
+    const p = this.pending;
+    this.planEl.hidden = !p;
+    this.root.classList.toggle('confirming', !!p);
+    if (!p) {
+      this.planEl.replaceChildren();
+      delete this.planEl.dataset.planId;
+      return;
+    }
+    const text = document.createElement('span');
+    text.className = 'cmd-plan-text';
+    let yes = 'Drive';
+    if (p.kind === 'goal') {
+      const pl = p.plan;
+      const eta = isNum(pl.eta_s) ? ` · ETA ${fmtDuration(pl.eta_s)}` : '';
+      const clear = isNum(pl.min_clearance_m) ? ` · clearance ${pl.min_clearance_m.toFixed(2)} m` : '';
+      const via = Array.isArray(pl.shapes_used) && pl.shapes_used.length
+        ? ` · past ${pl.shapes_used.length} obstacle shape${pl.shapes_used.length === 1 ? '' : 's'}` : '';
+      text.textContent = `Plan #${pl.id} for ${p.robot}: ${pl.length_m.toFixed(1)} m${eta}${clear}${via}. Drive it?`;
+      this.planEl.dataset.planId = String(pl.id);
+    } else {
+      text.textContent = `Explore: ${p.robot} drives on its own to the edges of the map until the area is mapped. Start?`;
+      yes = 'Start exploring';
+      delete this.planEl.dataset.planId;
+    }
+    this.planEl.dataset.kind = p.kind;
+    const ok = document.createElement('button');
+    ok.type = 'button';
+    ok.dataset.confirm = 'yes';
+    ok.className = 'cmd-confirm';
+    ok.textContent = yes;
+    const no = document.createElement('button');
+    no.type = 'button';
+    no.dataset.confirm = 'no';
+    no.textContent = 'Cancel';
+    this.planEl.replaceChildren(text, ok, no);
+  }
+
+  // The selected robot's mission: mode, state, progress, ETA.
+  renderMission(m) {
+    if (!this.missionEl) return;
+    let line = '';
+    let kind = 'off';
+    if (m && m.mode !== 'none') {
+      const parts = [m.mode === 'explore' ? 'Explore' : 'Goal', m.state];
+      if (m.state === 'driving' && isNum(m.progressPct)) parts.push(`${Math.round(m.progressPct)} %`);
+      if (m.state === 'driving' && isNum(m.etaS)) parts.push(`ETA ${fmtDuration(m.etaS)}`);
+      if (m.mode === 'explore') {
+        if (isNum(m.goalsReached)) parts.push(`${m.goalsReached} goals reached`);
+        if (isNum(m.frontiers)) parts.push(`${m.frontiers} frontiers`);
+      }
+      if (m.replans) parts.push(`${m.replans} replans`);
+      line = parts.join(' · ') + (m.message ? ` — ${m.message}` : '');
+      kind = m.state === 'done' ? 'ok' : m.state === 'failed' ? 'bad' : m.state === 'stopped' ? 'off' : 'pending';
+    }
+    const key = `${line}\u0000${kind}`;
+    if (key === this._missionKey) return;
+    this._missionKey = key;
+    this.missionEl.textContent = line;
+    this.missionEl.hidden = line === '';
+    this.missionEl.dataset.state = m ? m.state : '';
+    this.missionEl.dataset.mode = m ? m.mode : '';
+    this.missionEl.dataset.kind = kind;
   }
 
   async send(command, args) {

@@ -86,6 +86,23 @@ export async function postCommand(robotId, command, args = {}, { timeoutMs = POS
   return failure(r.status, r.error, r.message);
 }
 
+// Mission control (docs/live-protocol.md, "Missions"). POST /api/robots/ID/goal: without
+// confirm a preview, { ok, status: 200, plan }; with { plan_id, confirm: true } the dispatch,
+// { ok, status: 202, mission }. POST /api/robots/ID/explore { confirm: true }: { ok, mission }.
+export async function postMission(robotId, what, body, { timeoutMs = POST_TIMEOUT_MS } = {}) {
+  const r = await apiPost(`/api/robots/${encodeURIComponent(robotId)}/${what}`, body, { timeoutMs });
+  if ((r.status === 200 || r.status === 202) && r.body && typeof r.body === 'object') {
+    return { ok: true, status: r.status, plan: r.body.plan || null, mission: r.body.mission || null };
+  }
+  if (r.status === 422) {
+    return { ok: false, status: r.status, error: r.error, message: r.message, text: `No route: ${r.message || r.error}` };
+  }
+  if (r.status === 503 && r.error === 'no_map') {
+    return { ok: false, status: r.status, error: r.error, message: r.message, text: 'The map is not ready for planning yet' };
+  }
+  return failure(r.status, r.error, r.message);
+}
+
 function failure(status, error, message) {
   return { ok: false, status, error, message, text: failureText(status, error, message) };
 }

@@ -7,6 +7,8 @@ import { DASH, fmtDistance, fmtMgrs, isNum } from './format.js';
 import { toMgrs } from './mgrs.js';
 import { siteToWgs84 } from './geo.js';
 import { isActive } from './commands.js';
+import { missionActive } from './store.js';
+import { drawShape } from './planning_layer.js';
 
 const MIN_SCALE = 0.05;   // px per metre: a 20 km view, far beyond any mine
 const MAX_SCALE = 4000;   // px per metre: one 5 cm cell is 200 px
@@ -17,13 +19,16 @@ const ROBOT_HIT_PX = 20;
 const MARKER_PX = 14;      // robot triangle length, constant on screen
 const ALARM_R_PX = 7;
 const TARGET_R_PX = 9;
+const PREVIEW_COLOUR = '#ffd54f';
 
 export class MapView {
   // tiles: TileLayer; store: Store; onSelectRobot(id); onViewModeChange(autoFit);
   // onClick(x, y): a click (not a pan) at site x, y; returning true consumes it (no selection).
-  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, onClick, cursorEl, gasLayer }) {
+  constructor(canvas, { tiles, store, onSelectRobot, onViewModeChange, onClick, cursorEl, gasLayer, planningLayer }) {
     this.canvas = canvas;
     this.gasLayer = gasLayer || null;
+    this.planningLayer = planningLayer || null;
+    this.preview = null; // a plan waiting for confirmation (POST /api/robots/ID/goal)
     this.ctx = canvas.getContext('2d', { alpha: false });
     this.tiles = tiles;
     this.store = store;
@@ -45,6 +50,13 @@ export class MapView {
 
     this._bindInput();
     new ResizeObserver(() => this.markDirty()).observe(canvas);
+    this.markDirty();
+  }
+
+  // plan: the station's plan JSON, or null.
+  setPreview(plan) {
+    this.preview = plan && Array.isArray(plan.path) ? plan : null;
+    this.canvas.dataset.preview = this.preview ? String(this.preview.id) : '';
     this.markDirty();
   }
 
@@ -282,10 +294,14 @@ export class MapView {
 
     // Vector layers in CSS pixels; the gas map under them.
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    if (this.gasLayer) this.gasLayer.draw(ctx, (x, y) => this.worldToScreen(x, y));
+    const toScreen = (x, y) => this.worldToScreen(x, y);
+    if (this.gasLayer) this.gasLayer.draw(ctx, toScreen);
+    if (this.planningLayer) this.planningLayer.draw(ctx, toScreen, this.view.scale);
     this._drawOrigin(ctx);
     const robots = this.store.sortedRobots();
     for (const r of robots) this._drawTrail(ctx, r);
+    this._drawMissions(ctx);
+    this._drawPreview(ctx);
     this._drawAlarms(ctx);
     this._drawTargets(ctx);
     let drawn = 0;
@@ -443,6 +459,68 @@ export class MapView {
       ctx.lineWidth = 2;
       ctx.stroke();
     }
+  }
+
+  // Each robot's mission under way: its route, dashed in the robot's colour, and the goal.
+  _drawMissions(ctx) {
+    let drawn = 0;
+    for (const m of this.store.missions.values()) {
+      if (!missionActive(m) || m.path.length < 4) continue;
+      const r = this.store.robots.get(m.robot);
+      const colour = r && r.connected ? r.colour : ROBOT_LOST;
+      this._polyline(ctx, m.path, colour, 2.5, [8, 5]);
+      const n = m.path.length;
+      this._goalMarker(ctx, m.path[n - 2], m.path[n - 1], colour);
+      drawn++;
+    }
+    if (this.canvas.dataset.missionPaths !== String(drawn)) this.canvas.dataset.missionPaths = String(drawn);
+  }
+
+  // The plan waiting for the operator's yes: solid and bright, with the shapes it passes.
+  _drawPreview(ctx) {
+    const p = this.preview;
+    if (!p) return;
+    ctx.strokeStyle = PREVIEW_COLOUR;
+    ctx.lineWidth = 1.5;
+    for (const sh of p.shapes_used || []) drawShape(ctx, sh, (x, y) => this.worldToScreen(x, y), this.view.scale);
+    const flat = [];
+    for (const q of p.path) if (Array.isArray(q) && isNum(q[0]) && isNum(q[1])) flat.push(q[0], q[1]);
+    if (flat.length < 4) return;
+    this._polyline(ctx, flat, PREVIEW_COLOUR, 3, []);
+    this._goalMarker(ctx, flat[flat.length - 2], flat[flat.length - 1], PREVIEW_COLOUR);
+  }
+
+  _polyline(ctx, flat, colour, width, dash) {
+    ctx.beginPath();
+    for (let i = 0; i < flat.length; i += 2) {
+      const [x, y] = this.worldToScreen(flat[i], flat[i + 1]);
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    }
+    ctx.setLineDash(dash);
+    ctx.strokeStyle = 'rgba(0, 0, 0, 0.55)';
+    ctx.lineWidth = width + 2.5;
+    ctx.stroke();
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = width;
+    ctx.stroke();
+    ctx.setLineDash([]);
+  }
+
+  _goalMarker(ctx, gx, gy, colour) {
+    const [x, y] = this.worldToScreen(gx, gy);
+    ctx.beginPath();
+    ctx.arc(x, y, TARGET_R_PX, 0, Math.PI * 2);
+    ctx.moveTo(x - TARGET_R_PX - 4, y);
+    ctx.lineTo(x + TARGET_R_PX + 4, y);
+    ctx.moveTo(x, y - TARGET_R_PX - 4);
+    ctx.lineTo(x, y + TARGET_R_PX + 4);
+    ctx.strokeStyle = 'rgba(0, 0, 0, 0.6)';
+    ctx.lineWidth = 4.5;
+    ctx.stroke();
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = 2;
+    ctx.stroke();
   }
 
   // Returns true if the robot has a pose and was drawn.

@@ -71,6 +71,44 @@ function cleanCommand(c) {
   };
 }
 
+// A path as the station sends it, [[x_m, y_m], ...], as a flat [x0, y0, x1, y1, ...].
+function flatPath(p) {
+  const out = [];
+  if (!Array.isArray(p)) return out;
+  for (const q of p) if (Array.isArray(q) && isNum(q[0]) && isNum(q[1])) out.push(q[0], q[1]);
+  return out;
+}
+
+// {"type":"mission","mission":MISSION} (docs/live-protocol.md): what the station has a robot doing.
+export function cleanMission(m) {
+  if (!m || typeof m !== 'object' || typeof m.robot !== 'string' || !m.robot) return null;
+  const goal = m.goal && isNum(m.goal.x_m) && isNum(m.goal.y_m) ? { x: m.goal.x_m, y: m.goal.y_m } : null;
+  return {
+    robot: m.robot,
+    mode: str(m.mode),
+    state: str(m.state),
+    message: str(m.message),
+    planner: str(m.planner),
+    goal,
+    path: flatPath(m.path),
+    lengthM: num(m.length_m),
+    remainingM: num(m.remaining_m),
+    progressPct: num(m.progress_pct),
+    etaS: num(m.eta_s),
+    commandId: isNum(m.command_id) ? String(m.command_id) : null,
+    goalsReached: num(m.goals_reached),
+    frontiers: num(m.frontiers),
+    replans: num(m.replans),
+    startedBy: str(m.started_by),
+    updated: str(m.updated),
+  };
+}
+
+// A mission still under way (the map draws its path).
+export function missionActive(m) {
+  return !!m && ['planning', 'driving', 'waiting'].includes(m.state);
+}
+
 let localAlarmSeq = 0;
 
 export function cleanAlarm(a) {
@@ -198,6 +236,8 @@ export class Store {
     this.stats = null;
     this.commands = [];  // newest first
     this._commandById = new Map();
+    this.missions = new Map(); // robot id → cleanMission
+    this.planningVersion = null; // of the station's newest planning map (GET /api/planning/map)
     // robot id → { newest: robot-clock s of its newest reading, series: Map(gas → SERIES) }
     // SERIES: { unit, t: [robot-clock s, ascending], v: [], latest, recvMs: browser ms of the last
     // reading, only ever compared with the browser's own clock }
@@ -288,6 +328,14 @@ export class Store {
     this.commands = [];
     this._commandById = new Map();
     if (Array.isArray(m.commands)) for (const c of m.commands) this._putCommand(cleanCommand(c));
+    this.missions = new Map();
+    if (Array.isArray(m.missions)) {
+      for (const src of m.missions) {
+        const c = cleanMission(src);
+        if (c) this.missions.set(c.robot, c);
+      }
+    }
+    this.planningVersion = isNum(m.planning_version) ? m.planning_version : null;
     if (m.trajectories && typeof m.trajectories === 'object') {
       for (const [id, pts] of Object.entries(m.trajectories)) {
         const r = this.robots.get(id) || this._upsertRobot({ id });
@@ -458,6 +506,20 @@ export class Store {
 
   command(id) {
     return this._commandById.get(String(id)) || null;
+  }
+
+  // {"type":"mission",...}: the robot's mission replaced. Returns the entry, or null.
+  applyMission(m) {
+    const c = cleanMission(m.mission);
+    if (c) this.missions.set(c.robot, c);
+    return c;
+  }
+
+  // {"type":"planning","version":N,...}: a new planning map. True if the version is new.
+  applyPlanning(m) {
+    if (!isNum(m.version) || m.version === this.planningVersion) return false;
+    this.planningVersion = m.version;
+    return true;
   }
 
   applyStats(m, browserMs = Date.now()) {

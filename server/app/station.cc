@@ -2010,6 +2010,12 @@ void Station::SetCommandState(storage::CommandRecord& c,
                               const std::string& message,
                               std::optional<double> progress_pct) {
   const std::string name(CommandStateName(state));
+  // A report without progress keeps the last one; done is all the way.
+  if (!progress_pct) {
+    progress_pct = state == robot_link::CommandState::kDone && c.progress_pct
+                       ? std::optional<double>(100.0)
+                       : c.progress_pct;
+  }
   if (c.state == name && c.message == message &&
       c.progress_pct == progress_pct) {
     return;  // A resent report.

@@ -447,7 +447,22 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   await waitFor(async () => (await result.getAttribute('data-outcome')) === 'ok', 5000, 'the panel to show done');
   await waitFor(async () => (await row.getAttribute('data-mode')) === 'stopped', 10000, 'the robot to report stopped');
 
-  // "Go to…": armed, Escape cancels; armed again, a map click sends go_to_pose to that point.
+  // Explore asks first; Cancel sends nothing.
+  await panel.locator('button[data-command="explore"]').click();
+  const confirmBar = panel.locator('.cmd-plan');
+  await waitFor(() => confirmBar.isVisible(), 5000, 'the explore confirmation');
+  assert.equal(await confirmBar.getAttribute('data-kind'), 'explore');
+  assert.match(await confirmBar.innerText(), /Explore: ugv1 drives on its own/);
+  await confirmBar.locator('button[data-confirm="no"]').click();
+  assert.ok(await confirmBar.isHidden(), 'cancelled');
+
+  // The planner's layers: objects with their ellipses, then the waypoint graph.
+  await page.selectOption('#plan-layer', 'graph');
+  await waitFor(async () => (await page.evaluate(() => window.canaryState.planningLayer.objects)) > 0, 15000,
+    'the planning map with objects');
+
+  // "Go to…": armed, Escape cancels; armed again, a map click asks for a plan to that point,
+  // which is previewed on the map and driven once confirmed.
   await page.click('#map-zoom-out'); // leaves auto-fit, so the view holds still; keeps the robot in view
   const goTo = panel.locator('button[data-command="go_to_pose"]');
   await goTo.click();
@@ -464,19 +479,35 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   const box = await page.locator('#map').boundingBox();
   await page.mouse.click(box.x + view.width / 2 + (target[0] - view.cx) * view.scale,
     box.y + view.height / 2 - (target[1] - view.cy) * view.scale);
+  await waitFor(() => confirmBar.isVisible(), 10000, 'the plan to confirm');
+  assert.equal(await goTo.getAttribute('aria-pressed'), 'false', 'one click, one plan');
+  assert.equal(await confirmBar.getAttribute('data-kind'), 'goal');
+  assert.match(await confirmBar.innerText(), /Plan #\d+ for ugv1: \d+\.\d m · ETA \d+ s · clearance \d\.\d\d m/);
+  const preview = await page.evaluate(() => window.canaryState.preview);
+  assert.ok(preview && preview.path.length >= 2, 'the preview drawn on the map');
+  assert.equal(await page.locator('#map').getAttribute('data-preview'), String(preview.id));
+  const tol = 2 / view.scale + 0.002; // two pixels, and the millimetre rounding
+  assert.ok(Math.abs(preview.goal.x_m - target[0]) < tol && Math.abs(preview.goal.y_m - target[1]) < tol,
+    `planned to the clicked site point: ${JSON.stringify(preview.goal)}, clicked ${target}`);
+  assert.equal((await page.evaluate(() => window.canaryState.commands)).filter((c) => c.id !== stopId).length, 0,
+    'a preview sends nothing');
+  await confirmBar.locator('button[data-confirm="yes"]').click();
   const goId = await waitFor(async () => {
     const id = await result.getAttribute('data-command-id');
     return id && id !== stopId ? id : null;
-  }, 5000, 'the station to take the go-to');
-  assert.equal(await goTo.getAttribute('aria-pressed'), 'false', 'one click, one command');
+  }, 5000, 'the station to dispatch the plan');
+  assert.ok(await confirmBar.isHidden());
+  assert.equal(await page.locator('#map').getAttribute('data-preview'), '', 'the preview gave way to the mission');
   const goRow = page.locator(`#command-list tr[data-command-id="${goId}"]`);
-  await waitFor(async () => (await goRow.count()) === 1, 5000, 'the go-to row');
-  assert.equal(await goRow.getAttribute('data-command'), 'go_to_pose');
-  const sent = (await page.evaluate(() => window.canaryState.commands)).find((c) => c.id === goId);
-  const tol = 2 / view.scale + 0.002; // two pixels, and the millimetre rounding
-  assert.ok(Math.abs(sent.args.x_m - target[0]) < tol && Math.abs(sent.args.y_m - target[1]) < tol,
-    `go_to_pose at the clicked site point: sent ${JSON.stringify(sent.args)}, clicked ${target}`);
-  assert.match(await goRow.innerText(), /Go to/);
+  await waitFor(async () => (await goRow.count()) === 1, 5000, 'the route row');
+  assert.equal(await goRow.getAttribute('data-command'), 'follow_path');
+  assert.match(await result.innerText(), /Go to → ugv1/);
+  const mission = panel.locator('.cmd-mission');
+  await waitFor(async () => (await mission.getAttribute('data-state')) === 'done', 30000, 'the goal reached');
+  assert.match(await mission.innerText(), /^Goal · done — reached the goal/);
+  const missions = await page.evaluate(() => window.canaryState.missions);
+  assert.equal(missions[0].robot, 'ugv1');
+  assert.equal(missions[0].commandId, null);
   // The list is newest first.
   assert.equal(await page.locator('#command-list tr').first().getAttribute('data-command-id'), goId);
 
@@ -506,16 +537,20 @@ test('the command panel shows the station refusing a command, without a dialog',
   const result = panel.locator('.cmd-result');
 
   answer = { status: 409, body: { error: 'robot_not_connected', message: "robot 'ugv1' is not connected" } };
-  await explore.click();
+  await panel.locator('button[data-command="stop"]').click();
   await waitFor(async () => (await result.getAttribute('data-outcome')) === 'error', 5000, 'the 409 shown');
-  assert.match(await result.innerText(), /Explore → ugv1: Robot not connected/);
+  assert.match(await result.innerText(), /Stop → ugv1: Robot not connected/);
 
   answer = { status: 400, body: { error: 'bad_field', message: "field 'args.x_m' must be a number" } };
   await panel.locator('button[data-command="return_home"]').click();
   await waitFor(async () => /args\.x_m/.test(await result.innerText()), 5000, 'the 400 message shown');
   assert.match(await result.innerText(), /Return home → ugv1: Refused: field 'args.x_m' must be a number/);
   answer = { status: 403, body: { error: 'forbidden', message: 'this needs the operator role; you are viewer' } };
+  await page.route('**/api/robots/*/explore', (route) => route.fulfill({
+    status: answer.status, contentType: 'application/json', body: JSON.stringify(answer.body),
+  }));
   await explore.click();
+  await panel.locator('.cmd-plan button[data-confirm="yes"]').click();
   await waitFor(async () => /operator role/.test(await result.innerText()), 5000, 'the 403 message shown');
   assert.match(await result.innerText(), /Explore → ugv1: Not allowed: this needs the operator role; you are viewer/);
   assert.equal(await page.locator('#command-list tr[data-command="explore"]').count(), 0, 'nothing was sent');
