@@ -18,11 +18,12 @@ canary_add_test(NAME integration_test
           integration/access_control_test.cc integration/tls_test.cc
           integration/storage_failure_test.cc integration/slam_tool_test.cc
           integration/gasmap_tool_test.cc integration/alarm_history_test.cc
+          integration/mission_api_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
        SQLite::SQLite3 nlohmann_json::nlohmann_json
   # One station for the suite, and no other export running while it looks
   # for left-over spool files.
-  WHOLE_SUITES AlarmHistoryTest)
+  WHOLE_SUITES AlarmHistoryTest MissionApiTest)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay
   canary-slam canary-gasmap)

@@ -12,16 +12,14 @@
 
 #include "sim/geometry.h"
 #include "sim/scenario.h"
-#include "tests/support/station_process.h"
+#include "tests/support/idle_robot_suite.h"
 
 namespace canary::testing {
 namespace {
 
 using Json = nlohmann::json;
 
-Json JsonOf(const HttpResult& r) {
-  return Json::parse(r.body, nullptr, false);
-}
+Json JsonOf(const HttpResult& r) { return Json::parse(r.body, nullptr, false); }
 
 // Polls GET /api/missions until the robot's mission leaves 'states' or
 // the timeout passes; the last mission seen.
@@ -45,38 +43,17 @@ Json WaitForMission(unsigned short port, const std::string& robot,
   return last;
 }
 
-class MissionControlTest : public ::testing::Test {
+class MissionControlTest : public IdleRobotSuite<MissionControlTest> {
  protected:
-  // One station and one idle robot in the yard of the mine for the suite:
-  // the tests run in order (goal first, then explore).
+  // One station for the suite: the tests run in order (goal first, then
+  // explore). 15 particles keep up at 10 times real time.
   static void SetUpTestSuite() {
     const std::string config = ::testing::TempDir() + "/mission_control.json";
     std::ofstream(config) << R"({"slam": {"particles": 15},
                                  "missions": {"explore_bounds": "0,0,45,31"}})";
-    station_ = new StationProcess({"--config", config});
-    sim_ = station_
-               ->StartSim({"--scenario", "mine", "--robots", "ugv1", "--speed",
-                           "10", "--seed", "3", "--start", "idle"})
-               .release();
-    // The planner's first map, from the scans of the robot standing still.
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (std::chrono::steady_clock::now() < end &&
-           HttpGet(station_->port(), "/api/planning/map").status != 200) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
+    StartSuite({"--config", config}, "10", "3");
   }
-  static void TearDownTestSuite() {
-    delete sim_;
-    sim_ = nullptr;
-    delete station_;
-    station_ = nullptr;
-  }
-  static unsigned short port() { return station_->port(); }
-  static StationProcess* station_;
-  static ChildProcess* sim_;
 };
-StationProcess* MissionControlTest::station_ = nullptr;
-ChildProcess* MissionControlTest::sim_ = nullptr;
 
 TEST_F(MissionControlTest, AConfirmedGoalIsDrivenAndAPreviewMovesNothing) {
   const HttpResult map = HttpGet(port(), "/api/planning/map");
@@ -106,7 +83,8 @@ TEST_F(MissionControlTest, AConfirmedGoalIsDrivenAndAPreviewMovesNothing) {
   const Json& path = plan["path"];
   ASSERT_GE(path.size(), 2u);
   for (std::size_t i = 1; i < path.size(); ++i) {
-    const sim::Point2 a{path[i - 1][0].get<double>(), path[i - 1][1].get<double>()};
+    const sim::Point2 a{path[i - 1][0].get<double>(),
+                        path[i - 1][1].get<double>()};
     const sim::Point2 b{path[i][0].get<double>(), path[i][1].get<double>()};
     EXPECT_GE(sim::SegmentClearance(walls, {a, b}), 0.3) << "leg " << i;
     const int steps = static_cast<int>(sim::Distance(a, b) / 0.025) + 1;
@@ -162,8 +140,8 @@ TEST_F(MissionControlTest, ExploreMapsTheMineWithoutHelp) {
   const Json mission = JsonOf(start)["mission"];
   EXPECT_EQ(mission["mode"], "explore");
   EXPECT_DOUBLE_EQ(mission["bounds"]["max_x_m"].get<double>(), 45);
-  const Json end = WaitForMission(port(), "ugv1",
-                                  {"driving", "planning", "waiting"}, 240);
+  const Json end =
+      WaitForMission(port(), "ugv1", {"driving", "planning", "waiting"}, 240);
   ASSERT_TRUE(end.is_object());
   EXPECT_EQ(end["state"], "done") << end.dump() << station_->log();
   EXPECT_GE(end["goals_reached"].get<int>(), 5);
