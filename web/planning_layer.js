@@ -100,6 +100,14 @@ export class PlanningLayer {
       ctx.strokeStyle = colour;
       ctx.lineWidth = 1.5;
       for (const s of o.parts || []) drawShape(ctx, s, toScreen, scale);
+      // Moved since the last map (a dynamic obstacle): its outline in red, dashed.
+      if (o.change === 'moved' && o.shape) {
+        ctx.strokeStyle = '#ff5252';
+        ctx.lineWidth = 2.5;
+        ctx.setLineDash([6, 4]);
+        drawShape(ctx, o.shape, toScreen, scale);
+        ctx.setLineDash([]);
+      }
     });
   }
 }

@@ -40,6 +40,10 @@ struct PlanningMap {
   std::vector<ObjectShape> shapes;  // Every object's parts, in order.
   WaypointGraph graph;
   PlanningMapOptions options;
+  // Per object, against the map built before this one (CompareObjects):
+  // what moved or is new (a dynamic obstacle, or a wall seen for the first
+  // time). Empty for the first map.
+  std::vector<ObjectChange> changes;
 };
 
 // Objects, raster and graph of 'grid'. Errors: "cancelled" (asked

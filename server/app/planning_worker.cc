@@ -6,8 +6,7 @@
 
 namespace canary::server {
 
-PlanningWorker::PlanningWorker(const MissionOptions& options,
-                               MapHandler on_map)
+PlanningWorker::PlanningWorker(const MissionOptions& options, MapHandler on_map)
     : options_(options), on_map_(std::move(on_map)) {
   thread_ = std::thread([this] { Run(); });
 }
@@ -87,9 +86,9 @@ void PlanningWorker::Run() {
     auto built = mapping::BuildPlanningMap(
         build->first, build->second, options_.map,
         [this] { return stop_.load() || newer_map_.load(); });
-    const double took_s = std::chrono::duration<double>(
-                              std::chrono::steady_clock::now() - t0)
-                              .count();
+    const double took_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
     if (!built) {
       if (built.error().code == "cancelled") {
         counters_.maps_cancelled++;
@@ -99,6 +98,9 @@ void PlanningWorker::Run() {
                             << " failed: " << built.error().message;
       }
       continue;
+    }
+    if (Map before = latest()) {
+      built->changes = mapping::CompareObjects(before->objects, built->objects);
     }
     auto shared =
         std::make_shared<const mapping::PlanningMap>(std::move(built.value()));

@@ -171,7 +171,19 @@ bool RouteStillClear(const mapping::PlanningMap& map,
 
 Json PlanningMapJsonOf(const mapping::PlanningMap& map, double build_s) {
   Json objects = Json::array();
-  for (const auto& o : map.objects) {
+  for (std::size_t i = 0; i < map.objects.size(); ++i) {
+    const auto& o = map.objects[i];
+    std::string change = "static";
+    double shift_m = 0;
+    if (i < map.changes.size()) {
+      const auto& c = map.changes[i];
+      change = c.kind == mapping::ObjectChange::Kind::kNew     ? "new"
+               : c.kind == mapping::ObjectChange::Kind::kMoved ? "moved"
+                                                               : "static";
+      shift_m = c.shift_m;
+    } else if (map.changes.empty()) {
+      change = "first";
+    }
     Json parts = Json::array();
     for (const auto& p : o.parts) parts.push_back(ShapeJson(p));
     Json points = Json::array();
@@ -181,7 +193,9 @@ Json PlanningMapJsonOf(const mapping::PlanningMap& map, double build_s) {
     }
     objects.push_back({{"shape", ShapeJson(o.shape)},
                        {"parts", std::move(parts)},
-                       {"points", std::move(points)}});
+                       {"points", std::move(points)},
+                       {"change", change},
+                       {"shift_m", R3(shift_m)}});
   }
   Json nodes = Json::array(), kinds = Json::array(), edges = Json::array();
   for (std::size_t i = 0; i < map.graph.nodes.size(); ++i) {

@@ -1,0 +1,128 @@
+#include "server/app/planning_worker.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+
+#include "mapping/testing/synthetic_world.h"
+
+namespace canary::server {
+namespace {
+
+using mapping::testing::CastScan;
+using mapping::testing::ScanSpec;
+using mapping::testing::Segment;
+
+// The 10 m x 6 m hall, scanned from both halves, with a crate (a 0.6 m
+// square) at 'crate_x', 'crate_y' if given.
+mapping::OccupancyGrid Hall(std::optional<std::pair<double, double>> crate) {
+  std::vector<Segment> world = {{0.025, 0.025, 10.025, 0.025},
+                                {10.025, 0.025, 10.025, 6.025},
+                                {10.025, 6.025, 0.025, 6.025},
+                                {0.025, 6.025, 0.025, 0.025}};
+  if (crate) {
+    const auto [x, y] = *crate;
+    world.push_back({x, y, x + 0.6, y});
+    world.push_back({x + 0.6, y, x + 0.6, y + 0.6});
+    world.push_back({x + 0.6, y + 0.6, x, y + 0.6});
+    world.push_back({x, y + 0.6, x, y});
+  }
+  mapping::OccupancyGrid grid({});
+  ScanSpec spec;
+  spec.beams = 721;
+  spec.fov_rad = 2 * M_PI - 0.01;
+  spec.max_range_m = 15;
+  for (const mapping::Pose2D at :
+       {mapping::Pose2D{2, 1.5, 0}, {8, 4.5, 0}, {2, 4.5, 0}, {8, 1.5, 0}}) {
+    for (int i = 0; i < 3; ++i)
+      grid.InsertScan(at, CastScan(world, at, spec, i + 1));
+  }
+  return grid;
+}
+
+// Collects the worker's maps as they are built.
+struct Maps {
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<PlanningWorker::Map> built;
+  PlanningWorker::Map WaitFor(std::size_t n) {
+    std::unique_lock<std::mutex> lock(mutex);
+    cv.wait_for(lock, std::chrono::seconds(30),
+                [&] { return built.size() >= n; });
+    return built.size() >= n ? built[n - 1] : nullptr;
+  }
+};
+
+TEST(PlanningWorkerTest, BuildsMapsAndFlagsAnObstacleThatMoved) {
+  Maps maps;
+  PlanningWorker worker({}, [&](const PlanningWorker::Map& m) {
+    std::lock_guard<std::mutex> lock(maps.mutex);
+    maps.built.push_back(m);
+    maps.cv.notify_all();
+  });
+  worker.SubmitMap(Hall(std::pair{4.0, 2.7}), 1);
+  const auto first = maps.WaitFor(1);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->version, 1u);
+  EXPECT_TRUE(first->changes.empty());
+  EXPECT_GE(first->objects.size(), 2u);  // The walls, the crate.
+  // The crate was pushed 1.5 m east: the walls stay, the crate moved.
+  worker.SubmitMap(Hall(std::pair{5.5, 2.7}), 2);
+  const auto second = maps.WaitFor(2);
+  ASSERT_TRUE(second);
+  ASSERT_EQ(second->changes.size(), second->objects.size());
+  int moved_or_new = 0, moved_near_crate = 0;
+  for (std::size_t i = 0; i < second->objects.size(); ++i) {
+    const auto& c = second->changes[i];
+    if (c.kind == mapping::ObjectChange::Kind::kStatic) continue;
+    ++moved_or_new;
+    const auto& s = second->objects[i].shape;
+    if (std::abs(s.centre_x_m - 5.8) < 0.5 &&
+        std::abs(s.centre_y_m - 3.0) < 0.5)
+      ++moved_near_crate;
+  }
+  EXPECT_EQ(moved_or_new, 1);
+  EXPECT_EQ(moved_near_crate, 1);
+  // Jobs run against the newest map.
+  std::mutex m;
+  std::condition_variable cv;
+  uint64_t seen = 0;
+  ASSERT_TRUE(worker.Post([&](const PlanningWorker::Map& map) {
+    std::lock_guard<std::mutex> lock(m);
+    seen = map ? map->version : 999;
+    cv.notify_all();
+  }));
+  std::unique_lock<std::mutex> lock(m);
+  cv.wait_for(lock, std::chrono::seconds(10), [&] { return seen != 0; });
+  EXPECT_EQ(seen, 2u);
+  EXPECT_EQ(worker.counters().maps_built.load(), 2u);
+}
+
+TEST(PlanningWorkerTest, AFullQueueRefusesJobsAndStopDropsThem) {
+  MissionOptions options;
+  options.max_queued_jobs = 2;
+  PlanningWorker worker(options, {});
+  std::mutex gate;
+  std::unique_lock<std::mutex> hold(gate);  // The first job waits on it.
+  int ran = 0;
+  ASSERT_TRUE(worker.Post([&](const PlanningWorker::Map&) {
+    std::lock_guard<std::mutex> wait(gate);
+    ++ran;
+  }));
+  // While the first runs (blocked), two wait; the third is refused.
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_TRUE(worker.Post([&](const PlanningWorker::Map&) { ++ran; }));
+  EXPECT_TRUE(worker.Post([&](const PlanningWorker::Map&) { ++ran; }));
+  EXPECT_FALSE(worker.Post([&](const PlanningWorker::Map&) { ++ran; }));
+  EXPECT_EQ(worker.counters().jobs_refused.load(), 1u);
+  hold.unlock();
+  worker.Stop();
+  EXPECT_GE(ran, 1);
+  EXPECT_LE(ran, 3);
+  EXPECT_FALSE(worker.Post([&](const PlanningWorker::Map&) { ++ran; }));
+}
+
+}  // namespace
+}  // namespace canary::server
