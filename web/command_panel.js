@@ -190,6 +190,7 @@ export class CommandPanel {
     if (!p || !this.canSend || p.robot !== this.robotId) return null;
     this.pending = null;
     this._renderPending();
+    this.onPreview(null);  // now, not after the answer: a newer plan may be on show by then
     const seq = ++this._seq;
     const command = p.kind === 'goal' ? 'go_to_pose' : 'explore';
     this._last = { at: Date.now(), robot: p.robot, command, pending: true, ok: false, text: 'sending…', id: null };
@@ -197,7 +198,6 @@ export class CommandPanel {
     const r = p.kind === 'goal'
       ? await this.postMission(p.robot, 'goal', { plan_id: p.plan.id, confirm: true })
       : await this.postMission(p.robot, 'explore', { confirm: true });
-    this.onPreview(null);
     if (seq !== this._seq) return r;
     const id = r.ok && r.mission && isNum(r.mission.command_id) ? String(r.mission.command_id) : null;
     this._last = {
@@ -321,7 +321,7 @@ export class CommandPanel {
     if (l.ok) {
       const id = document.createElement('span');
       id.className = 'sub';
-      id.textContent = ` #${l.id} `;
+      id.textContent = l.id ? ` #${l.id} ` : ' '; // explore has no command until it picks a goal
       const badge = document.createElement('span');
       badge.className = `cmd-state ${stateKind(state)}`;
       badge.textContent = (state || 'sent').toUpperCase();

@@ -9,6 +9,7 @@ import { api } from './api.js';
 const PALETTE = ['#4fc3f7', '#ffb74d', '#aed581', '#f06292', '#ba68c8', '#4db6ac', '#fff176', '#ff8a65'];
 // Ridge places are many (one per 0.5 m of open floor): drawn faint, so the rings round the
 // shapes and the passages between them stand out.
+const RETRY_MS = 5000;
 const NODE_COLOUR = { ring: '#80deea', passage: '#ffcc80', ridge: 'rgba(206, 147, 216, 0.45)' };
 
 export class PlanningLayer {
@@ -40,11 +41,14 @@ export class PlanningLayer {
 
   async _refresh() {
     if (!this.mode || this._inFlight || this.wanted === null) return;
-    if (this.data && this.data.version === this.wanted) return;
+    // The JSON may be a little newer than the `planning` frame that announces it.
+    if (this.data && this.data.version >= this.wanted) return;
     this._inFlight = true;
+    let ok = false;
     try {
       const r = await this.fetchMap();
-      if (r.ok && r.body && Array.isArray(r.body.objects)) {
+      ok = !!(r.ok && r.body && Array.isArray(r.body.objects));
+      if (ok) {
         this.data = r.body;
         this.status = '';
       } else {
@@ -54,8 +58,13 @@ export class PlanningLayer {
       this._inFlight = false;
     }
     this.onChange();
-    // A newer map came while this one was on its way.
-    if (this.data && this.data.version !== this.wanted && this.mode) this._refresh();
+    if (!ok) {
+      // Offline or refused: try again in a while, not in a loop.
+      clearTimeout(this._retry);
+      this._retry = setTimeout(() => this._refresh(), RETRY_MS);
+    } else if (this.data.version < this.wanted && this.mode) {
+      this._refresh(); // a newer map came while this one was on its way
+    }
   }
 
   get objectCount() {

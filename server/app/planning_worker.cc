@@ -17,7 +17,6 @@ void PlanningWorker::SubmitMap(mapping::OccupancyGrid grid, uint64_t version) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     pending_map_.emplace(std::move(grid), version);
-    newer_map_ = true;
   }
   wake_.notify_one();
 }
@@ -66,7 +65,6 @@ void PlanningWorker::Run() {
       if (pending_map_ && (jobs_.empty() || !latest_)) {
         build = std::move(pending_map_);
         pending_map_.reset();
-        newer_map_ = false;
       } else {
         job = std::move(jobs_.front());
         jobs_.pop_front();
@@ -85,7 +83,7 @@ void PlanningWorker::Run() {
     const auto t0 = std::chrono::steady_clock::now();
     auto built = mapping::BuildPlanningMap(
         build->first, build->second, options_.map,
-        [this] { return stop_.load() || newer_map_.load(); });
+        [this] { return stop_.load(); });
     const double took_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
             .count();

@@ -3,9 +3,10 @@
 // while it changes); the worker turns it into a mapping::PlanningMap
 // (objects, clearance raster, waypoint graph: about a second on a large
 // map) and runs plan jobs (milliseconds) against the newest one built.
-// A newer map cancels the build of an older one. Jobs wait in a bounded
-// queue; results go back through the job's own callback, on the worker
-// thread (post them on).
+// A newer map replaces one still waiting; a build under way always
+// finishes (cancelling it for each newer map would starve the planner
+// while a robot maps). Jobs wait in a bounded queue; results go back
+// through the job's own callback, on the worker thread (post them on).
 #ifndef CANARY_SERVER_APP_PLANNING_WORKER_H_
 #define CANARY_SERVER_APP_PLANNING_WORKER_H_
 
@@ -90,7 +91,7 @@ class PlanningWorker {
   PlanningWorker(const PlanningWorker&) = delete;
   PlanningWorker& operator=(const PlanningWorker&) = delete;
 
-  // Any thread. Replaces a map still waiting; cancels a build under way.
+  // Any thread. Replaces a map still waiting.
   void SubmitMap(mapping::OccupancyGrid grid, uint64_t version);
   // Any thread. False (the job dropped) if max_queued_jobs wait already.
   // Jobs run before a waiting map is built (they take milliseconds, a
@@ -116,7 +117,6 @@ class PlanningWorker {
   std::deque<Job> jobs_;
   Map latest_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> newer_map_{false};
   std::thread thread_;
 };
 

@@ -262,9 +262,10 @@ Station::Station(StationConfig config, storage::StationStore store,
     CANARY_LOG(Info) << "capturing robot-link traffic to "
                      << config_.capture_path;
   }
-  auto planner = mapping::MakePathPlanner(config_.missions.planner);
-  if (!planner) throw std::runtime_error(planner.error().message);
-  path_planner_ = std::move(planner.value());
+  if (auto planner = mapping::MakePathPlanner(config_.missions.planner);
+      !planner) {
+    throw std::runtime_error(planner.error().message);
+  }
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.

@@ -477,6 +477,12 @@ class Station : public WebSocketHandler,
     bool step_again = false;    // Explore: asked for a step while one ran.
     double extra_margin_m = 0;  // Asked for after refused routes.
     std::chrono::steady_clock::time_point waiting_since{};
+    bool waiting_unreachable = false;  // Explore: frontiers out of reach.
+    std::chrono::steady_clock::time_point job_started{};
+    // Watchdogs while driving.
+    double best_remaining_m = 0;
+    std::chrono::steady_clock::time_point progress_at{};
+    std::optional<std::chrono::steady_clock::time_point> disconnected_since;
     int idle_steps = 0;  // Explore steps in a row that reached nothing.
     uint64_t planned_on_version = 0;
     // For the ETA: distance driven and time since driving began.
@@ -501,7 +507,11 @@ class Station : public WebSocketHandler,
   void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
   // A command of a mission changed state.
   void OnMissionCommand(const storage::CommandRecord& command);
-  void TrackMissions();  // Progress, ETA; robots tick.
+  void TrackMissions();  // Progress, ETA, watchdogs; robots tick.
+  // A route refused, failed or given up: again with more room, or wait
+  // for the next map, or (after max_replans) fail.
+  void MissionAttemptFailed(Mission& m, const std::string& why);
+  void WaitForNextMap(Mission& m, const std::string& why, bool unreachable);
   // Explore: the next frontier goal, planned on the worker.
   void ExploreStep(const std::string& robot_id, const std::string& why);
   // Goal: a new route to the same goal (the map changed, the robot was
@@ -517,7 +527,6 @@ class Station : public WebSocketHandler,
   std::map<std::string, Mission> missions_;
   std::map<int64_t, StoredPlan> plans_;
   int64_t next_plan_id_ = 1;
-  std::unique_ptr<mapping::PathPlanner> path_planner_;
   // The site map's version: rises when its tiles change; the planner gets
   // a copy at most every rebuild_period_s.
   uint64_t site_map_version_ = 0, submitted_map_version_ = 0;

@@ -40,6 +40,13 @@ constexpr int kMaxIdleExploreSteps = 5;
 // for a new map before it gives up.
 constexpr double kMaxExtraMarginM = 0.3;
 constexpr auto kMaxWaitForMap = std::chrono::seconds(30);
+// Watchdogs: a planning job that never answers, a robot whose link is
+// down, a robot that makes no progress along its route; and how often a
+// goal mission replans in all (new maps blocking its route included).
+constexpr auto kMaxPlanningJob = std::chrono::seconds(30);
+constexpr auto kMaxDisconnected = std::chrono::seconds(30);
+constexpr auto kMaxNoProgress = std::chrono::seconds(60);
+constexpr int kMaxReplansPerMission = 20;
 
 Time Now() {
   return std::chrono::time_point_cast<std::chrono::nanoseconds>(
@@ -260,7 +267,7 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
       const bool posted =
           planning_->Post([this, robot_id, generation, path,
                            from](const PlanningWorker::Map& pm) {
-            const bool clear = !pm || RouteStillClear(*pm, path, from);
+            const bool clear = !pm || RouteStillClear(*pm, path, from + 1);
             net::post(pipeline_, [this, robot_id, generation, clear] {
               auto it = missions_.find(robot_id);
               if (it == missions_.end() || it->second.generation != generation)
@@ -367,6 +374,19 @@ void Station::ShowMission(Mission& m) {
 
 void Station::EndMission(Mission& m, const std::string& state,
                          const std::string& message) {
+  // A failed mission must not leave the robot on its last route.
+  if (state == "failed" && m.command_id != 0) {
+    auto r = robots_.find(m.robot);
+    if (r != robots_.end() && r->second.session_id != 0) {
+      if (auto c = IssueCommand(r->second, robot_link::Stop{},
+                                {"station (mission failed)", "station"});
+          !c) {
+        CANARY_LOG(Error) << "could not stop robot " << m.robot << ": "
+                          << c.error().message;
+      }
+    }
+  }
+  m.command_id = 0;
   m.state = state;
   m.message = message;
   m.generation++;
@@ -423,6 +443,9 @@ void Station::DispatchMissionPath(Mission& m,
   m.length_m = outcome.path.length_m;
   m.path_index = pts.size() > 1 ? 1 : 0;
   m.step_again = false;
+  m.best_remaining_m = m.length_m;
+  m.progress_at = std::chrono::steady_clock::now();
+  m.disconnected_since.reset();
   m.remaining_m = m.length_m;
   m.progress_pct = 0;
   m.state = "driving";
@@ -469,8 +492,12 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
     return EndMission(*m, "stopped", "the robot cancelled the route");
   }
   // Rejected, failed or no answer: try another way, a few times.
-  const std::string why = "the robot reported " + c.state +
-                          (c.message.empty() ? "" : ": " + c.message);
+  MissionAttemptFailed(*m, "the robot reported " + c.state +
+                               (c.message.empty() ? "" : ": " + c.message));
+}
+
+void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
+  Mission* m = &mission;
   if (m->mode == "explore") {
     if (m->goal) {
       bool known = false;
@@ -501,21 +528,35 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
     return ReplanGoal(m->robot, why);
   }
   m->extra_margin_m = 0;
-  m->state = "waiting";
-  m->waiting_since = std::chrono::steady_clock::now();
-  m->message = why + "; planning again on the next map";
-  ShowMission(*m);
+  WaitForNextMap(*m, why + "; planning again on the next map", false);
+}
+
+void Station::WaitForNextMap(Mission& m, const std::string& why,
+                             bool unreachable) {
+  if (m.state != "waiting") m.waiting_since = std::chrono::steady_clock::now();
+  m.state = "waiting";
+  m.waiting_unreachable = unreachable;
+  m.message = why;
+  ShowMission(m);
 }
 
 void Station::TrackMissions() {
   const auto now = std::chrono::steady_clock::now();
   for (auto& [id, m] : missions_) {
+    if (m.job_in_flight && now - m.job_started > kMaxPlanningJob) {
+      // The planner never answered (it threw, or it was stopped).
+      m.job_in_flight = false;
+      m.step_again = false;
+      if (m.state == "planning") {
+        EndMission(m, "failed", "the planner did not answer");
+        continue;
+      }
+    }
     if (m.state == "waiting" && !m.job_in_flight &&
         now - m.waiting_since > kMaxWaitForMap) {
       // The map has not changed (the robot stands still): nothing new to
       // plan on.
-      if (m.mode == "explore" && m.frontiers &&
-          m.message.find("reachable") != std::string::npos) {
+      if (m.mode == "explore" && m.frontiers && m.waiting_unreachable) {
         EndMission(m, "done",
                    "explored as far as the robot can reach: " +
                        std::to_string(*m.frontiers) +
@@ -527,7 +568,17 @@ void Station::TrackMissions() {
     }
     if (m.state != "driving" || m.path.empty()) continue;
     auto r = robots_.find(id);
-    if (r == robots_.end() || !r->second.view.pose) continue;
+    if (r == robots_.end()) continue;
+    // A robot that went quiet cannot report its route's end.
+    if (r->second.session_id == 0) {
+      if (!m.disconnected_since) m.disconnected_since = now;
+      if (now - *m.disconnected_since > kMaxDisconnected) {
+        EndMission(m, "failed", "the robot's link has been down for 30 s");
+      }
+      continue;
+    }
+    m.disconnected_since.reset();
+    if (!r->second.view.pose) continue;
     const Point2D here{r->second.view.pose->x_m, r->second.view.pose->y_m};
     if (m.last_xy) {
       const double step =
@@ -565,6 +616,15 @@ void Station::TrackMissions() {
                          std::abs(eta - *m.eta_s) >= 2;
     m.remaining_m = remaining;
     m.progress_pct = std::max(m.progress_pct, pct);
+    // Stuck without a word from the robot (pushed against something the
+    // map does not have): give the route up and plan again.
+    if (remaining < m.best_remaining_m - 0.2) {
+      m.best_remaining_m = remaining;
+      m.progress_at = now;
+    } else if (now - m.progress_at > kMaxNoProgress && !m.job_in_flight) {
+      MissionAttemptFailed(m, "no progress along the route for 60 s");
+      continue;
+    }
     if (changed && now - m.last_progress_at > std::chrono::seconds(1)) {
       m.eta_s = eta;
       ShowMission(m);
@@ -589,12 +649,18 @@ void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
   }
   auto planner = mapping::MakePathPlanner(m.planner);
   if (!planner) return EndMission(m, "failed", planner.error().message);
+  if (m.replans >= kMaxReplansPerMission) {
+    return EndMission(
+        m, "failed",
+        "replanned " + std::to_string(m.replans) + " times: " + why);
+  }
   counters_.mission_replans++;
   m.replans++;
   m.generation++;
   m.state = "planning";
   m.message = "replanning: " + why;
   m.job_in_flight = true;
+  m.job_started = std::chrono::steady_clock::now();
   ShowMission(m);
   const Point2D start{r->second.view.pose->x_m, r->second.view.pose->y_m};
   const Point2D goal = *m.goal;
@@ -605,10 +671,14 @@ void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
       planning_->Post([this, robot_id, generation, start, goal, avoid, p,
                        extra_margin_m](const PlanningWorker::Map& map) {
         PlanAttempt a;
-        if (map) {
-          a = PlanFromRobot(*p, *map, start, goal, avoid ? &*avoid : nullptr,
-                            extra_margin_m,
-                            [this] { return planning_->stopping(); });
+        try {  // The answer must go back, whatever happens here.
+          if (map) {
+            a = PlanFromRobot(*p, *map, start, goal, avoid ? &*avoid : nullptr,
+                              extra_margin_m,
+                              [this] { return planning_->stopping(); });
+          }
+        } catch (const std::exception& e) {
+          a.outcome = MakeError("internal", e.what());
         }
         net::post(pipeline_, [this, robot_id, generation, a = std::move(a)] {
           auto mit = missions_.find(robot_id);
@@ -625,7 +695,11 @@ void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
           DispatchMissionPath(mm, *a.outcome);
         });
       });
-  if (!posted) EndMission(m, "failed", "the planner is busy");
+  if (!posted) {
+    m.job_in_flight = false;
+    WaitForNextMap(m, "the planner is busy; planning again on the next map",
+                   false);
+  }
 }
 
 void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
@@ -660,6 +734,7 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
   const MissionOptions& opts = config_.missions;
   const uint64_t generation = m.generation;
   m.job_in_flight = true;
+  m.job_started = std::chrono::steady_clock::now();
   CANARY_LOG(Debug) << "explore step for " << robot_id << ": " << why;
   std::shared_ptr<mapping::PathPlanner> p = std::move(planner.value());
   struct StepResult {
@@ -676,51 +751,59 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
                                        extra_margin_m](
                                           const PlanningWorker::Map& map) {
     StepResult res;
-    if (map) {
-      res.have_map = true;
-      mapping::FrontierOptions fo;
-      fo.grid = map->options.planner.grid;
-      fo.bounds = bounds;
-      auto frontiers = mapping::FindFrontiers(map->raster, fo);
-      std::erase_if(frontiers, [&](const mapping::Frontier& f) {
-        for (const auto& g : given_up) {
-          if (Distance(g, f.goal) < kFailedGoalRadiusM) return true;
+    try {  // The answer must go back, whatever happens here.
+      if (map) {
+        res.have_map = true;
+        mapping::FrontierOptions fo;
+        fo.grid = map->options.planner.grid;
+        fo.bounds = bounds;
+        auto frontiers = mapping::FindFrontiers(map->raster, fo);
+        std::erase_if(frontiers, [&](const mapping::Frontier& f) {
+          for (const auto& g : given_up) {
+            if (Distance(g, f.goal) < kFailedGoalRadiusM) return true;
+          }
+          return Distance(here, f.goal) < kReachedGoalRadiusM;
+        });
+        res.frontiers = static_cast<int>(frontiers.size());
+        if (current_goal) {
+          bool still = false;
+          for (const auto& f : frontiers) {
+            still = still ||
+                    Distance(f.goal, *current_goal) < kGoalStillFrontierM ||
+                    Distance(f.middle, *current_goal) < kGoalStillFrontierM;
+          }
+          res.keep_current =
+              still && RouteStillClear(*map, current_path, from + 1);
         }
-        return Distance(here, f.goal) < kReachedGoalRadiusM;
-      });
-      res.frontiers = static_cast<int>(frontiers.size());
-      if (current_goal) {
-        bool still = false;
-        for (const auto& f : frontiers) {
-          still = still ||
-                  Distance(f.goal, *current_goal) < kGoalStillFrontierM ||
-                  Distance(f.middle, *current_goal) < kGoalStillFrontierM;
-        }
-        res.keep_current = still && RouteStillClear(*map, current_path, from);
-      }
-      if (!res.keep_current) {
-        // Nearest first (Yamauchi): plan to the few nearest, take the
-        // shortest route.
-        std::sort(frontiers.begin(), frontiers.end(),
-                  [&](const mapping::Frontier& a, const mapping::Frontier& b) {
-                    return Distance(here, a.goal) < Distance(here, b.goal);
-                  });
-        const auto cancel = [this] { return planning_->stopping(); };
-        for (std::size_t i = 0;
-             i < frontiers.size() &&
-             i < static_cast<std::size_t>(opts.explore_candidates);
-             ++i) {
-          auto a = PlanFromRobot(*p, *map, here, frontiers[i].goal, nullptr,
-                                 extra_margin_m, cancel);
-          if (!a.outcome || a.outcome->path.length_m > opts.explore_max_path_m)
-            continue;
-          if (!res.outcome ||
-              a.outcome->path.length_m < res.outcome->path.length_m) {
-            res.goal = frontiers[i].goal;
-            res.outcome = std::move(a.outcome.value());
+        if (!res.keep_current) {
+          // Nearest first (Yamauchi): plan to the few nearest, take the
+          // shortest route.
+          std::sort(
+              frontiers.begin(), frontiers.end(),
+              [&](const mapping::Frontier& a, const mapping::Frontier& b) {
+                return Distance(here, a.goal) < Distance(here, b.goal);
+              });
+          const auto cancel = [this] { return planning_->stopping(); };
+          for (std::size_t i = 0;
+               i < frontiers.size() &&
+               i < static_cast<std::size_t>(opts.explore_candidates);
+               ++i) {
+            auto a = PlanFromRobot(*p, *map, here, frontiers[i].goal, nullptr,
+                                   extra_margin_m, cancel);
+            if (!a.outcome ||
+                a.outcome->path.length_m > opts.explore_max_path_m)
+              continue;
+            if (!res.outcome ||
+                a.outcome->path.length_m < res.outcome->path.length_m) {
+              res.goal = frontiers[i].goal;
+              res.outcome = std::move(a.outcome.value());
+            }
           }
         }
       }
+    } catch (const std::exception& e) {
+      CANARY_LOG(Error) << "explore step failed: " << e.what();
+      res = StepResult{};
     }
     net::post(pipeline_, [this, robot_id, generation, res = std::move(res)] {
       auto mit = missions_.find(robot_id);
@@ -744,6 +827,8 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
         counters_.plans_made++;
         return DispatchMissionPath(mm, *res.outcome);
       }
+      // On the way to a goal: that route finishes first.
+      if (mm.state == "driving" && mm.command_id) return;
       if (res.have_map && res.frontiers == 0) {
         return EndMission(mm, "done", "explored: no frontier left in the area");
       }
@@ -755,19 +840,17 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
       }
       // Wait for the next map (the robot may be standing where nothing
       // can be planned, or the map is not built yet).
-      if (mm.state == "driving" && mm.command_id) return;
-      if (mm.state != "waiting")
-        mm.waiting_since = std::chrono::steady_clock::now();
-      mm.state = "waiting";
-      mm.message = res.have_map ? std::to_string(res.frontiers) +
-                                      " frontiers, none reachable yet"
-                                : "waiting for the site map";
-      ShowMission(mm);
+      WaitForNextMap(mm,
+                     res.have_map ? std::to_string(res.frontiers) +
+                                        " frontiers, none reachable yet"
+                                  : "waiting for the site map",
+                     res.have_map);
     });
   });
   if (!posted) {
     m.job_in_flight = false;
-    EndMission(m, "failed", "the planner is busy");
+    WaitForNextMap(m, "the planner is busy; planning again on the next map",
+                   false);
   }
 }
 
@@ -863,6 +946,9 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
   });
   auto start_mission = [&](const std::string& mode) -> Mission& {
     Mission& m = missions_[robot_id];
+    if (m.state == "planning" || m.state == "driving" || m.state == "waiting") {
+      EndMission(m, "stopped", "superseded by a new mission");
+    }
     const uint64_t generation = m.generation + 1;
     m = Mission{};
     m.robot = robot_id;
@@ -950,7 +1036,6 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       return fail(http::status::conflict, "plan_stale",
                   "the robot has moved since the plan was made: plan again");
     }
-    plans_.erase(pit);
     Mission& m = start_mission("goal");
     m.goal = plan.goal;
     m.planner = plan.planner;
@@ -962,6 +1047,7 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       return fail(http::status::service_unavailable, "not_dispatched",
                   m.message);
     }
+    plans_.erase(plan.id);  // Used up, once it went out.
     return respond(JsonResponse(http::status::accepted,
                                 Dump({{"mission", MissionJson(m)}}), v, ka));
   }
@@ -1018,14 +1104,22 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
   const Point2D from = *start, to = *goal;
   const std::string actor = call.actor().name;
   auto done = std::make_shared<std::function<void(HttpResponse)>>(respond);
+  // A mission started while this plan was made wins over it.
+  const auto before = missions_.find(robot_id);
+  const uint64_t asked_at =
+      before == missions_.end() ? 0 : before->second.generation;
   const bool posted = planning_->Post([this, p, from, to, avoid, avoid_spec,
                                        robot_id, dispatch, planner_name, actor,
-                                       done, v, ka,
-                                       call](const PlanningWorker::Map& map) {
+                                       done, v, ka, call, asked_at](
+                                          const PlanningWorker::Map& map) {
     PlanAttempt a;
-    if (map) {
-      a = PlanFromRobot(*p, *map, from, to, avoid ? &*avoid : nullptr, 0,
-                        [this] { return planning_->stopping(); });
+    try {  // The HTTP answer must go back, whatever happens here.
+      if (map) {
+        a = PlanFromRobot(*p, *map, from, to, avoid ? &*avoid : nullptr, 0,
+                          [this] { return planning_->stopping(); });
+      }
+    } catch (const std::exception& e) {
+      a.outcome = MakeError("internal", e.what());
     }
     const uint64_t version = map ? map->version : 0;
     std::vector<Json> shapes;
@@ -1038,14 +1132,16 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     }
     net::post(pipeline_, [this, a = std::move(a), shapes = std::move(shapes),
                           version, from, to, avoid_spec, robot_id, dispatch,
-                          planner_name, actor, done, v, ka, call]() mutable {
+                          planner_name, actor, done, v, ka, call,
+                          asked_at]() mutable {
       auto& respond_ = *done;
       if (!a.outcome) {
         counters_.plans_failed++;
         const std::string& code = a.outcome.error().code;
         const auto status = code == "no_map" ? http::status::service_unavailable
-                            : code == "bad_argument"
-                                ? http::status::bad_request
+                            : code == "bad_argument" ? http::status::bad_request
+                            : code == "internal"
+                                ? http::status::internal_server_error
                                 : http::status::unprocessable_entity;
         return respond_(
             ErrorResponse(status, code, a.outcome.error().message, v, ka));
@@ -1090,7 +1186,18 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
         return respond_(
             JsonResponse(http::status::ok, Dump({{"plan", shown}}), v, ka));
       }
+      const auto now_there = missions_.find(robot_id);
+      if ((now_there == missions_.end() ? 0 : now_there->second.generation) !=
+          asked_at) {
+        return respond_(ErrorResponse(
+            http::status::conflict, "superseded",
+            "another mission of this robot started meanwhile", v, ka));
+      }
       Mission& m = missions_[robot_id];
+      if (m.state == "planning" || m.state == "driving" ||
+          m.state == "waiting") {
+        EndMission(m, "stopped", "superseded by a new mission");
+      }
       const uint64_t generation = m.generation + 1;
       m = Mission{};
       m.robot = robot_id;
