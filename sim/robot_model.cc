@@ -734,8 +734,9 @@ CommandResult SimulatedRobot::FollowPath(std::string command_id,
   // The checks are on where the points lie in the world now.
   std::vector<Point2> in_world = path;
   if (odometry_frame) {
-    const mapping::Pose2D world_from_odometry =
-        mapping::Compose(true_pose_, mapping::Inverse(odometry_pose_));
+    // Both poses of the same moment: the odometry is a 10 Hz sample.
+    const mapping::Pose2D world_from_odometry = mapping::Compose(
+        true_at_last_odometry_, mapping::Inverse(odometry_pose_));
     for (auto& p : in_world) {
       const mapping::Pose2D w =
           mapping::Compose(world_from_odometry, {p.x_m, p.y_m, 0});

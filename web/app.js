@@ -152,6 +152,7 @@ function onFrame(m) {
         console.warn(`live: station speaks protocol ${store.version}, this dashboard knows 0.x`);
       }
       if (!store.grid) console.warn('live: hello without a usable grid; tiles will be ignored');
+      commandPanel.setAvoidOptions([...store.thresholds.values()]);
       tilesChanged();
       markAllDirty();
       break;

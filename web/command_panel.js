@@ -41,6 +41,8 @@ export class CommandPanel {
     this.planEl = root.querySelector('.cmd-plan');
     this.missionEl = root.querySelector('.cmd-mission');
     this.pending = null; // { kind: 'goal', plan } or { kind: 'explore' }: waiting for a yes
+    this.avoidEl = root.querySelector('.cmd-avoid');
+    this._avoid = new Map(); // option value → { gas, above, unit }
     this._missionKey = '';
 
     this.buttonBox = root.querySelector('.cmd-buttons');
@@ -90,6 +92,7 @@ export class CommandPanel {
     if (!this.allowed) this.disarm();
     this.root.dataset.allowed = String(this.allowed);
     if (this.buttonBox) this.buttonBox.hidden = !this.allowed;
+    if (this.avoidEl) this.avoidEl.closest('label').hidden = !this.allowed;
     if (this.permEl) {
       setText(this.permEl, this.allowed ? '' : note);
       this.permEl.hidden = this.allowed;
@@ -154,7 +157,10 @@ export class CommandPanel {
     const seq = ++this._seq;
     this._last = { at: Date.now(), robot, command: 'go_to_pose', pending: true, ok: false, text: 'planning…', id: null };
     this._renderResult();
-    const r = await this.postMission(robot, 'goal', { x_m: round3(x), y_m: round3(y) });
+    const body = { x_m: round3(x), y_m: round3(y) };
+    const avoid = this.avoidEl ? this._avoid.get(this.avoidEl.value) : null;
+    if (avoid) body.avoid_gas = { gas: avoid.gas, above: avoid.above };
+    const r = await this.postMission(robot, 'goal', body);
     if (seq !== this._seq) return r;
     if (r.ok && r.plan) {
       this._last = null;
@@ -166,6 +172,22 @@ export class CommandPanel {
       this._renderResult();
     }
     return r;
+  }
+
+  // The gases a route may keep out of: each rising-hazard gas at its A1 level. thresholds: the
+  // store's { gas, unit, oxygen, a1 } list.
+  setAvoidOptions(thresholds) {
+    if (!this.avoidEl) return;
+    const keep = this.avoidEl.value;
+    this._avoid = new Map();
+    const options = [new Option('shortest', '')];
+    for (const t of thresholds) {
+      if (t.oxygen || !isNum(t.a1)) continue;
+      this._avoid.set(t.gas, { gas: t.gas, above: t.a1, unit: t.unit });
+      options.push(new Option(`out of ${t.gas} ≥ ${t.a1} ${t.unit}`, t.gas));
+    }
+    this.avoidEl.replaceChildren(...options);
+    this.avoidEl.value = this._avoid.has(keep) ? keep : '';
   }
 
   // Shows the confirmation bar for a plan or for exploring.
@@ -227,7 +249,9 @@ export class CommandPanel {
       const clear = isNum(pl.min_clearance_m) ? ` · clearance ${pl.min_clearance_m.toFixed(2)} m` : '';
       const via = Array.isArray(pl.shapes_used) && pl.shapes_used.length
         ? ` · past ${pl.shapes_used.length} obstacle shape${pl.shapes_used.length === 1 ? '' : 's'}` : '';
-      text.textContent = `Plan #${pl.id} for ${p.robot}: ${pl.length_m.toFixed(1)} m${eta}${clear}${via}. Drive it?`;
+      const gas = pl.avoid_gas && pl.avoid_gas.gas
+        ? ` · out of ${pl.avoid_gas.gas} ≥ ${pl.avoid_gas.above}` : '';
+      text.textContent = `Plan #${pl.id} for ${p.robot}: ${pl.length_m.toFixed(1)} m${eta}${clear}${via}${gas}. Drive it?`;
       this.planEl.dataset.planId = String(pl.id);
     } else {
       text.textContent = `Explore: ${p.robot} drives on its own to the edges of the map until the area is mapped. Start?`;

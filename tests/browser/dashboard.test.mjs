@@ -471,6 +471,32 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
   await page.keyboard.press('Escape');
   assert.equal(await goTo.getAttribute('aria-pressed'), 'false');
   assert.ok(await page.locator('#map-armed').isHidden());
+  // A rescue route: kept out of H2S at or above its A1 level. The request says so; the plan
+  // (or the station's reason for none) comes back for confirmation.
+  const goalBodies = [];
+  page.on('request', (req) => {
+    if (req.method() === 'POST' && /\/api\/robots\/ugv1\/goal$/.test(req.url())) goalBodies.push(req.postDataJSON());
+  });
+  await panel.locator('.cmd-avoid').selectOption('H2S');
+  await goTo.click();
+  {
+    const { view: v0, at: a0 } = await page.evaluate(() => ({
+      view: window.canaryState.view, at: window.canaryState.robots[0].pose,
+    }));
+    const b0 = await page.locator('#map').boundingBox();
+    await page.mouse.click(b0.x + v0.width / 2 + (a0.x_m + 1.5 * Math.cos(a0.yaw_rad) - v0.cx) * v0.scale,
+      b0.y + v0.height / 2 - (a0.y_m + 1.5 * Math.sin(a0.yaw_rad) - v0.cy) * v0.scale);
+  }
+  await waitFor(async () => goalBodies.length === 1 &&
+    ((await confirmBar.isVisible()) || (await result.getAttribute('data-outcome')) === 'error'), 10000,
+    'the gas-aware plan or its refusal');
+  assert.deepEqual(goalBodies[0].avoid_gas, { gas: 'H2S', above: 10 });
+  if (await confirmBar.isVisible()) {
+    assert.match(await confirmBar.innerText(), /out of H2S ≥ 10/);
+    assert.equal((await page.evaluate(() => window.canaryState.preview)).avoid_gas.gas, 'H2S');
+    await confirmBar.locator('button[data-confirm="no"]').click();
+  }
+  await panel.locator('.cmd-avoid').selectOption('');
   await goTo.click();
   const { view, at } = await page.evaluate(() => ({
     view: window.canaryState.view, at: window.canaryState.robots[0].pose,
