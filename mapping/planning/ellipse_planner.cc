@@ -60,7 +60,8 @@ bool WalkSegment(const ClearanceRaster& r, Point2D a, Point2D b, F&& f) {
   return true;
 }
 
-// 'points' with their length and the least clearance along their legs.
+}  // namespace
+
 PlannedPath MeasuredPath(const ClearanceRaster& raster,
                          std::vector<Point2D> points) {
   PlannedPath path;
@@ -72,17 +73,15 @@ PlannedPath MeasuredPath(const ClearanceRaster& raster,
     path.length_m += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
     WalkSegment(raster, a, b, [&](int64_t c) {
       if (c >= 0) {
-        path.min_clearance_m = std::min<double>(
-            path.min_clearance_m,
-            raster.clearance_m[static_cast<std::size_t>(c)]);
+        path.min_clearance_m =
+            std::min<double>(path.min_clearance_m,
+                             raster.clearance_m[static_cast<std::size_t>(c)]);
       }
       return true;
     });
   }
   return path;
 }
-
-}  // namespace
 
 bool SegmentIsClear(const ClearanceRaster& r, Point2D a, Point2D b,
                     const GridPlannerOptions& options) {

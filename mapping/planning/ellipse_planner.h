@@ -77,6 +77,11 @@ Result<EllipsePlan> PlanThroughEllipses(
     Point2D start, Point2D goal, const EllipsePlannerOptions& options = {},
     const std::function<bool()>& cancel = {});
 
+// 'points' as they are, with their length and the least clearance of the
+// cells along their legs. Cost: a clearance walk per leg.
+PlannedPath MeasuredPath(const ClearanceRaster& raster,
+                         std::vector<Point2D> points);
+
 // 'points' (a path that keeps clear, e.g. PlanOnGrid's cell centres) with
 // the points between two that see each other dropped: from each kept
 // point, straight on to the last of the next points still in sight. Its

@@ -140,22 +140,27 @@ PlanAttempt PlanFromRobot(const mapping::PathPlanner& planner,
   mapping::GridPlannerOptions grid = map.options.planner.grid;
   grid.margin_m += extra_margin_m;
   mapping::PlanQuery q{start, goal, avoid, extra_margin_m};
-  if (auto s =
-          mapping::NearestPassable(map.raster, start, kMaxStartSnapM, grid)) {
+  // Snapped where the plan may go: out of the gas too, if it must be.
+  mapping::ClearanceRaster gassy;
+  if (avoid) gassy = mapping::ForbidGas(map.raster, *avoid);
+  const mapping::ClearanceRaster& allowed = avoid ? gassy : map.raster;
+  if (auto s = mapping::NearestPassable(allowed, start, kMaxStartSnapM, grid)) {
     q.start = *s;
   }
-  if (auto g =
-          mapping::NearestPassable(map.raster, goal, kMaxGoalSnapM, grid)) {
+  if (auto g = mapping::NearestPassable(allowed, goal, kMaxGoalSnapM, grid)) {
     q.goal = *g;
   }
   out.start_moved_m = Distance(start, q.start);
   out.goal_moved_m = Distance(goal, q.goal);
   out.outcome = planner.Plan(map, q, cancel);
   if (out.outcome && out.start_moved_m > 0) {
-    // Drive from where the robot really is.
-    auto& pts = out.outcome->path.points;
+    // Drive from where the robot really is; the clearance reported is the
+    // whole route's, that first short leg included.
+    std::vector<Point2D> pts = std::move(out.outcome->path.points);
     pts.insert(pts.begin(), start);
-    out.outcome->path.length_m += out.start_moved_m;
+    const int64_t expansions = out.outcome->path.expansions;
+    out.outcome->path = mapping::MeasuredPath(map.raster, std::move(pts));
+    out.outcome->path.expansions = expansions;
   }
   return out;
 }
