@@ -2,7 +2,15 @@ add_library(canary_mapping
   clustering/ellipse_fit.cc
   clustering/object_map.cc
   clustering/point_clustering.cc
+  evaluation/feature_repeatability.cc
   evaluation/relation_metric.cc
+  features/camera_calibration.cc
+  features/feature_map.cc
+  features/feature_matching.cc
+  features/integral_image.cc
+  features/rigid_ransac.cc
+  features/stereo.cc
+  features/surf.cc
   gas/alarm_engine.cc
   gas/gas_alarm_rules.cc
   gas/gas_reading_file.cc
@@ -38,10 +46,21 @@ target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canar
 
 # OpenCV for the tools, and for the tests that compare with it (the
 # library itself does without).
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
+find_package(OpenCV 4 REQUIRED COMPONENTS core features2d imgcodecs imgproc)
+
+# OpenCV's SIFT, ORB and AKAZE behind the same interface as Canary's SURF,
+# for the tools and benchmarks that compare them.
+add_library(canary_features_opencv STATIC features/opencv_extractors.cc)
+target_link_libraries(canary_features_opencv
+  PUBLIC canary_mapping PRIVATE opencv_core opencv_features2d canary_warnings)
 
 canary_add_test(NAME mapping_test
-  SOURCES clustering/ellipse_fit_test.cc clustering/object_map_test.cc
+  SOURCES clustering/ellipse_fit_test.cc
+          evaluation/feature_repeatability_test.cc
+          features/euroc_localization_test.cc
+          features/feature_map_test.cc features/feature_matching_test.cc
+          features/rigid_ransac_test.cc features/stereo_test.cc
+          features/surf_test.cc clustering/object_map_test.cc
           clustering/point_clustering_test.cc
           evaluation/relation_metric_test.cc gas/alarm_engine_test.cc
           gas/gas_alarm_rules_test.cc
@@ -56,7 +75,8 @@ canary_add_test(NAME mapping_test
           sensor/carmen_log_test.cc slam/motion_model_test.cc
           slam/likelihood_field_test.cc slam/loop_closer_test.cc
           slam/pose_graph_2d_test.cc slam/rbpf_slam_test.cc
-  LIBS canary_mapping canary_mapping_testing opencv_core opencv_imgproc)
+  LIBS canary_mapping canary_mapping_testing opencv_core opencv_imgcodecs
+       opencv_imgproc)
 
 # canary-slam: the SLAM run offline on a CARMEN log. A tool (files, JSON,
 # images), so it is not part of the library.
@@ -70,4 +90,11 @@ target_link_libraries(canary-slam PRIVATE
 add_executable(canary-gasmap tools/gasmap_main.cc)
 target_link_libraries(canary-gasmap PRIVATE
   canary_mapping opencv_core opencv_imgcodecs opencv_imgproc
+  nlohmann_json::nlohmann_json canary_warnings)
+
+# canary-features: detect (keypoints and descriptors as JSON), evaluate (the
+# Oxford protocol) and time, for every detector.
+add_executable(canary-features tools/features_main.cc)
+target_link_libraries(canary-features PRIVATE
+  canary_features_opencv opencv_core opencv_imgcodecs opencv_imgproc
   nlohmann_json::nlohmann_json canary_warnings)
