@@ -354,8 +354,10 @@ int Time(const Args& args) {
       }
     }
     std::sort(ms.begin(), ms.end());
+    const std::string file = args.path.substr(args.path.rfind('/') + 1);
     std::cout << std::fixed << std::setprecision(1) << "| " << name << " | "
-              << image->width << "×" << image->height << " | " << count << " | "
+              << file << " " << image->width << "×" << image->height << " | "
+              << count << " | "
               << ms[ms.size() / 2] << " | " << ms.front() << " |\n";
   }
   return 0;
