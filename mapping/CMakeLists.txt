@@ -18,6 +18,7 @@ add_library(canary_mapping
   gas/kernel_dmv_3d.cc
   grid/map_export.cc
   grid/occupancy_grid.cc
+  occupancy3d/octree_map.cc
   planning/ellipse_planner.cc
   planning/frontiers.cc
   planning/grid_planner.cc
@@ -36,7 +37,11 @@ add_library(canary_mapping
   slam/rbpf_slam.cc)
 add_library(canary::mapping ALIAS canary_mapping)
 target_include_directories(canary_mapping PUBLIC ${PROJECT_SOURCE_DIR})
+find_package(octomap 1.9 REQUIRED)
 target_link_libraries(canary_mapping PUBLIC canary_common Eigen3::Eigen PRIVATE canary_warnings)
+# OctoMap only in occupancy3d/octree_map.cc (its headers stay out of ours).
+target_include_directories(canary_mapping SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(canary_mapping PRIVATE ${OCTOMAP_LIBRARIES})
 # The rest of a Release build is -O2 (top CMakeLists.txt).
 target_compile_options(canary_mapping PRIVATE $<$<CONFIG:Release>:-O3>)
 
@@ -67,6 +72,7 @@ canary_add_test(NAME mapping_test
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           gas/kernel_dmv_3d_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
+          occupancy3d/octree_map_test.cc
           planning/ellipse_planner_test.cc planning/frontiers_test.cc
           planning/grid_planner_test.cc planning/path_planner_test.cc
           pose/odometry_compass_fusion_test.cc pose/site_frame_fit_test.cc
