@@ -6,6 +6,8 @@ add_library(canary_server
   app/config.cc
   app/gas_maps.cc
   app/planning_worker.cc
+  app/site_3d.cc
+  app/station_3d.cc
   app/slam_worker.cc
   app/station.cc
   app/station_missions.cc
@@ -35,6 +37,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc app/gas_maps_test.cc app/planning_worker_test.cc
+          app/site_3d_test.cc
           app/slam_worker_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc

@@ -7,7 +7,8 @@ add_library(canary_sim_world
   mission_recorder.cc
   robot_model.cc
   robot_warnings.cc
-  scenario.cc)
+  scenario.cc
+  uav_model.cc)
 target_include_directories(canary_sim_world PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_sim_world
   PUBLIC canary_common canary_mapping
@@ -16,7 +17,7 @@ target_link_libraries(canary_sim_world
 canary_add_test(NAME sim_world_test
   SOURCES scenario_test.cc gas_field_test.cc mission_recorder_test.cc
           robot_model_test.cc
-          robot_commands_test.cc robot_warnings_test.cc
+          robot_commands_test.cc robot_warnings_test.cc uav_model_test.cc
   LIBS canary_sim_world)
 
 # canary-sim executable: see below

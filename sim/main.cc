@@ -28,6 +28,7 @@
 #include "sim/robot_model.h"
 #include "sim/robot_warnings.h"
 #include "sim/scenario.h"
+#include "sim/uav_model.h"
 
 using namespace canary;
 
@@ -224,7 +225,9 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
 
 struct SimRobot {
   std::string id;
+  // One of the two: a ground robot or (ids starting "uav") a UAV.
   std::unique_ptr<sim::SimulatedRobot> model;
+  std::unique_ptr<sim::SimulatedUav> uav;
   std::unique_ptr<robot_link::RobotLinkClient> link;
   sim::RobotWarnings warnings;
   double next_odom_s = 0, next_scan_s = 0, next_gas_s = 0, next_gps_s = 0,
@@ -248,9 +251,39 @@ std::optional<std::string> ReadToken(const std::string& dir,
   return token;
 }
 
+Time RobotNow(const SimRobot& r) {
+  return r.uav ? r.uav->Now() : r.model->Now();
+}
+
+// A UAV's motion commands; the others it rejects with a reason.
+void ExecuteUavMotion(SimRobot& r, const robot_link::Command& c) {
+  std::visit(
+      [&](const auto& a) {
+        using T = std::decay_t<decltype(a)>;
+        if constexpr (std::is_same_v<T, robot_link::GoToPose>) {
+          r.uav->GoToPose(c.command_id, a.x_m, a.y_m);
+        } else if constexpr (std::is_same_v<T, robot_link::Stop>) {
+          r.uav->Stop(c.command_id);
+        } else if constexpr (std::is_same_v<T, robot_link::ReturnHome>) {
+          r.uav->ReturnHome(c.command_id);
+        } else if constexpr (std::is_same_v<T, robot_link::FollowPath>) {
+          r.uav->Reject(c.command_id,
+                        "the UAV flies to single goals (go_to_pose); "
+                        "follow_path is for ground robots");
+        } else if constexpr (std::is_same_v<T, robot_link::Explore>) {
+          r.uav->Reject(c.command_id, "the UAV does not explore on its own");
+        }
+      },
+      c.args);
+}
+
 // Runs one station command on the model. The model queues the resulting
 // states (accepted, running, ...) for TakeCommandEvents().
 void Execute(SimRobot& r, const robot_link::Command& c) {
+  if (r.uav && !std::holds_alternative<robot_link::SetThresholds>(c.args)) {
+    ExecuteUavMotion(r, c);
+    return;
+  }
   std::visit(
       [&](const auto& a) {
         using T = std::decay_t<decltype(a)>;
@@ -279,7 +312,7 @@ void Execute(SimRobot& r, const robot_link::Command& c) {
                 robot_link::CommandStateReport{
                     c.command_id, robot_link::CommandState::kAccepted, "",
                     std::nullopt},
-                r.model->Now());
+                RobotNow(r));
           }
           r.link->Send(
               robot_link::CommandStateReport{
@@ -287,7 +320,7 @@ void Execute(SimRobot& r, const robot_link::Command& c) {
                   st ? robot_link::CommandState::kDone
                      : robot_link::CommandState::kRejected,
                   st ? "" : st.error().message, std::nullopt},
-              r.model->Now());
+              RobotNow(r));
         }
       },
       c.args);
@@ -378,6 +411,112 @@ robot_link::Hello HelloFor(const sim::SimulatedRobot& model, bool storm) {
   if (storm)
     h.sensors.push_back({kStormSensorId, "gas", "CH4", "%vol", "ndir"});
   return h;
+}
+
+robot_link::Hello UavHelloFor(const sim::SimulatedUav& uav) {
+  robot_link::Hello h;
+  h.kind = robot_link::RobotKind::kUav;
+  h.software = "canary-sim " CANARY_SIM_VERSION;
+  h.sensors.push_back({"odom", "odometry", "", "", ""});
+  h.sensors.push_back({"compass0", "compass", "", "", ""});
+  h.sensors.push_back({"imu0", "imu", "", "", ""});
+  h.sensors.push_back({"depth0", "depth", "", "", ""});
+  h.sensors.push_back({"gps0", "gps", "", "", ""});
+  for (const auto& s : uav.gas_sensors()) {
+    h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
+                         s.spec().unit, LowerCase(s.spec().technology)});
+  }
+  return h;
+}
+
+// One simulation step of a UAV and what its sensors send: odometry with
+// height, heading and attitude at 10 Hz, gas at 2 Hz, a depth cloud, GPS
+// (under open sky) and status at 1 Hz.
+void StepUav(SimRobot& r, double step_s, double sim_t,
+             const geo::LocalFrame& frame, std::ofstream* warnings_log) {
+  constexpr double kOdomPeriodS = 0.1, kGasPeriodS = 0.5, kCloudPeriodS = 1.0,
+                   kStatusPeriodS = 1.0;
+  sim::SimulatedUav& uav = *r.uav;
+  uav.Step(step_s);
+  const Time now = uav.Now();
+  for (const auto& e : uav.TakeCommandEvents()) {
+    r.link->Send(
+        robot_link::CommandStateReport{
+            e.command_id,
+            robot_link::ParseCommandState(sim::CommandStateName(e.state))
+                .value_or(robot_link::CommandState::kFailed),
+            e.message, e.progress_pct},
+        now);
+  }
+  if (sim_t >= r.next_status_s) {
+    r.next_status_s += kStatusPeriodS;
+    robot_link::RobotStatus st;
+    st.battery_pct = uav.battery_pct();
+    const std::string_view mode = uav.StatusMode();
+    st.mode = mode == "autonomous"  ? robot_link::RobotMode::kAutonomous
+              : mode == "returning" ? robot_link::RobotMode::kReturning
+              : mode == "stopped"   ? robot_link::RobotMode::kStopped
+                                    : robot_link::RobotMode::kIdle;
+    r.link->Send(st, now);
+  }
+  if (sim_t >= r.next_odom_s) {
+    r.next_odom_s += kOdomPeriodS;
+    const sim::Pose3& p = uav.odometry_pose();
+    r.link->Send(robot_link::Odometry{p.x_m, p.y_m, p.z_m, p.yaw_rad,
+                                      uav.speed_mps(), uav.yaw_rate_radps()},
+                 now);
+    const double yaw = uav.ReadCompassYaw();
+    r.link->Send(robot_link::Heading{yaw}, now);
+    // The 3D compass: level flight, so roll and pitch stay near zero.
+    robot_link::Imu imu;
+    const double true_yaw = uav.true_pose().yaw_rad;
+    imu.orientation_xyzw = std::array<double, 4>{0, 0, std::sin(true_yaw / 2),
+                                                 std::cos(true_yaw / 2)};
+    imu.angular_velocity_radps = {0, 0, uav.yaw_rate_radps()};
+    imu.linear_acceleration_mps2 = {0, 0, 9.81};
+    r.link->Send(imu, now);
+  }
+  if (sim_t >= r.next_scan_s) {
+    r.next_scan_s += kCloudPeriodS;
+    robot_link::PointCloud cloud;
+    cloud.sensor_id = "depth0";
+    for (const auto& p : uav.ReadDepthCloud()) {
+      cloud.values.insert(cloud.values.end(), p.begin(), p.end());
+    }
+    if (!cloud.values.empty()) r.link->Send(std::move(cloud), now);
+  }
+  if (sim_t >= r.next_gas_s) {
+    r.next_gas_s += kGasPeriodS;
+    const auto readings = uav.ReadGasSensors();
+    const sim::Pose3& pose = uav.odometry_pose();
+    for (std::size_t k = 0; k < readings.size(); ++k) {
+      const auto& spec = uav.gas_sensors()[k].spec();
+      const std::string sensor_id = "gas-" + readings[k].gas;
+      r.link->Send(
+          robot_link::GasReading{sensor_id, readings[k].gas, readings[k].value,
+                                 readings[k].unit, LowerCase(spec.technology)},
+          now);
+      if (auto w = r.warnings.Feed({sensor_id, readings[k].gas,
+                                    readings[k].unit, readings[k].value,
+                                    pose.x_m, pose.y_m, pose.z_m})) {
+        SendWarning(r, *w, now, sim_t, warnings_log);
+      }
+    }
+  }
+  if (sim_t >= r.next_gps_s) {
+    r.next_gps_s += 1.0;
+    if (auto fix = uav.ReadGps()) {
+      const auto g = frame.ToGeodetic(fix->x_m, fix->y_m, fix->z_m);
+      const double var = fix->sigma_m * fix->sigma_m;
+      r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix,
+                                      g.lat_deg,
+                                      g.lon_deg,
+                                      g.alt_m,
+                                      {var, 0, 0, 0, var, 0, 0, 0, 4 * var},
+                                      2},
+                   now);
+    }
+  }
 }
 
 }  // namespace
@@ -552,6 +691,7 @@ int main(int argc, char** argv) {
     }
   }
   std::vector<SimRobot> robots;
+  int uavs = 0;
   for (std::size_t i = 0; i < args.robots.size(); ++i) {
     sim::Scenario sc = *scenario;
     // Every second robot drives the loop the other way round, so a team
@@ -564,19 +704,30 @@ int main(int argc, char** argv) {
     options.drive_route_at_start = args.drive_route_at_start;
     SimRobot r;
     r.id = args.robots[i];
-    r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
+    if (r.id.rfind("uav", 0) == 0) {
+      sim::UavOptions uav_options;
+      uav_options.seed = options.seed;
+      uav_options.start_time = start_time;
+      uav_options.fly_route_at_start = args.drive_route_at_start;
+      // Beside the ground robots' start, a metre apart per UAV.
+      uav_options.start_offset_y_m = -2.0 - static_cast<double>(uavs++);
+      r.uav = std::make_unique<sim::SimulatedUav>(std::move(sc), uav_options);
+    } else {
+      r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
+    }
     robot_link::RobotLinkClientOptions link;
     link.station = *url;
     link.ca_file = args.ca_file;
     link.robot_id = r.id;
-    link.hello = HelloFor(*r.model, args.warning_storm_hz > 0);
+    link.hello = r.uav ? UavHelloFor(*r.uav)
+                       : HelloFor(*r.model, args.warning_storm_hz > 0);
     link.drop_probability = args.link_drop;
     link.fault_seed = args.seed * 7919 + i;
     link.clock = sim_clock;
     if (!args.state_dir.empty()) link.state_dir = args.state_dir + "/" + r.id;
     if (args.token_dir.empty()) {
       std::cerr << "canary-sim: --token-dir is required (provision robots with "
-                   "canary-station robots add ID --kind ugv)\n";
+                   "canary-station robots add ID --kind ugv|uav)\n";
       return 2;
     }
     auto token = ReadToken(args.token_dir, r.id);
@@ -630,6 +781,10 @@ int main(int argc, char** argv) {
         commands.swap(*r.inbox);
       }
       for (const auto& c : commands) Execute(r, c);
+      if (r.uav) {
+        StepUav(r, kStepS, sim_t, *frame, warnings_log.get());
+        continue;
+      }
       r.model->Step(kStepS);
       const Time now = r.model->Now();
       // First, so its stamps (within the step just taken) follow the
@@ -743,16 +898,21 @@ int main(int argc, char** argv) {
       next_progress += std::chrono::seconds(10);
       for (const auto& r : robots) {
         const auto s = r.link->stats();
-        const auto& p = r.model->true_pose();
+        const double px =
+            r.uav ? r.uav->true_pose().x_m : r.model->true_pose().x_m;
+        const double py =
+            r.uav ? r.uav->true_pose().y_m : r.model->true_pose().y_m;
+        const bool done =
+            r.uav ? r.uav->StatusMode() == "idle" : r.model->route_done();
         std::fprintf(stderr,
                      "sim t=%6.1f s  %s at (%6.2f, %6.2f)  %s  sent %llu  "
                      "dropped %llu  errors %llu%s\n",
-                     sim_t, r.id.c_str(), p.x_m, p.y_m,
+                     sim_t, r.id.c_str(), px, py,
                      s.connected ? "linked " : "no link",
                      static_cast<unsigned long long>(s.sent),
                      static_cast<unsigned long long>(s.dropped),
                      static_cast<unsigned long long>(s.errors_received),
-                     r.model->route_done() ? "  (route done)" : "");
+                     done ? "  (route done)" : "");
       }
     }
     // Pace simulated time against the wall clock.
@@ -790,8 +950,11 @@ int main(int argc, char** argv) {
     CANARY_LOG(Info) << r.id << ": sent " << s.sent << " messages, dropped "
                      << s.dropped << " (bulk), outbox dropped "
                      << s.outbox_dropped << ", station errors "
-                     << s.errors_received << ", drove "
-                     << r.model->distance_travelled_m() << " m";
+                     << s.errors_received << ", "
+                     << (r.uav ? "flew " : "drove ")
+                     << (r.uav ? r.uav->distance_flown_m()
+                               : r.model->distance_travelled_m())
+                     << " m";
   }
   return all_delivered ? 0 : 1;
 }

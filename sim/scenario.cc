@@ -80,6 +80,8 @@ Scenario MineScenario() {
 
   s.sky_regions = {Rect{-15, -7, 0, 38}};
   s.bounds = Rect{-15, -7, 45, 38};
+  s.roof_height_m = 3.2;  // Room-and-pillar workings in a 3 m seam.
+  s.wall_height_m = 3.2;
 
   s.background = {
       {"O2", "%vol", 20.9},
@@ -155,6 +157,8 @@ Scenario DriftScenario() {
   // The block of coal the loop runs around.
   s.obstacles.push_back(Box(4, 4, 146, 36));
   s.bounds = Rect{-1, -9, 151, 44};
+  s.roof_height_m = 3.0;
+  s.wall_height_m = 3.0;
   s.background = {
       {"O2", "%vol", 20.9},
       {"CH4", "%vol", 0.05},
@@ -201,6 +205,8 @@ Scenario PlantScenario() {
     }
   }
   s.bounds = Rect{-10, -2, 62, 42};
+  s.roof_height_m = 0;     // Open sky.
+  s.wall_height_m = 10.0;  // The tanks; the fence is lower.
   s.sky_regions = {s.bounds};
   s.background = {
       {"O2", "%vol", 20.9},

@@ -84,6 +84,11 @@ struct Scenario {
   mapping::Pose2D start_pose;
   // Waypoints to visit in order, site frame, starting after start_pose.
   std::vector<Point2> route;
+  // Heights for the UAV's depth camera (walls and obstacles are extruded
+  // from the floor at z = 0): a roof over everything but the sky regions
+  // (0: none, open above), and how high walls and obstacles stand.
+  double roof_height_m = 0;
+  double wall_height_m = 3.0;
   // Where the station's radio reaches into the workings (the station stands
   // outside): the robot's link quality falls with the distance from here
   // and with the walls in between (see LinkQualityPct in robot_model.h).

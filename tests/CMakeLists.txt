@@ -39,9 +39,11 @@ if(NOT CANARY_SANITIZE)
     SOURCES integration/station_sim_test.cc integration/station_link_test.cc
             integration/replay_test.cc integration/crash_test.cc
             integration/site_frame_test.cc integration/mission_control_test.cc
+            integration/site_3d_mission_test.cc
     LIBS canary_test_support canary_sim_world canary_common canary_server
          SQLite::SQLite3 nlohmann_json::nlohmann_json
-    WHOLE_SUITES MissionTest PlantMissionTest MissionControlTest)
+    WHOLE_SUITES MissionTest PlantMissionTest MissionControlTest
+                 Site3dMissionTest)
   add_dependencies(mission_test canary-station canary-sim canary-replay)
   target_compile_definitions(mission_test PRIVATE
     CANARY_EXPECTED_VERSION="${CANARY_VERSION}")

@@ -62,6 +62,14 @@ constexpr ApiRoute kApiRoutes[] = {
      "each robot's mission: goal, path, progress, ETA"},
     {RouteId::kPlanningMap, verb::get, "/api/planning/map", Access::kViewer,
      "the planner's objects, ellipses and waypoint graph"},
+    {RouteId::kMap3dVoxels, verb::get, "/api/map3d/voxels", Access::kViewer,
+     "the 3D occupancy map's occupied voxels"},
+    {RouteId::kMap3dOctomap, verb::get, "/api/map3d/octomap.bt",
+     Access::kViewer, "the 3D occupancy map as an OctoMap .bt file"},
+    {RouteId::kScene3d, verb::get, "/api/scene3d", Access::kViewer,
+     "3D tracks, gas readings and landmarks for the 3D view"},
+    {RouteId::kGasMap3d, verb::get, "/api/gasmaps3d/{}", Access::kViewer,
+     "one gas's 3D distribution map and its suspected sources"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

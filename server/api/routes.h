@@ -47,6 +47,10 @@ enum class RouteId {
   kRobotExplore,
   kMissions,
   kPlanningMap,
+  kMap3dVoxels,
+  kMap3dOctomap,
+  kScene3d,
+  kGasMap3d,
 };
 
 struct ApiRoute {

@@ -48,6 +48,8 @@ constexpr auto kHelloTimeout = std::chrono::seconds(10);
 constexpr std::size_t kMaxGasesPerRobot = 16;
 constexpr std::size_t kMaxGasSensorsPerRobot = 32;
 constexpr std::size_t kMaxOdometryHistory = 1000;
+// Gas readings above this height (a UAV's) go to the 3D gas map only.
+constexpr double kGroundGasMaxHeightM = 1.0;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
@@ -266,6 +268,7 @@ Station::Station(StationConfig config, storage::StationStore store,
       !planner) {
     throw std::runtime_error(planner.error().message);
   }
+  site3d_ = std::make_unique<Site3d>();
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
@@ -433,6 +436,7 @@ std::size_t Station::open_websockets() const {
 }
 
 void Station::Stop() {
+  if (site3d_) site3d_->Stop();
   if (slam_) slam_->Stop();          // Its updates post to the pipeline.
   if (planning_) planning_->Stop();  // So do its answers.
   if (auth_thread_.joinable()) {
@@ -790,6 +794,7 @@ void Station::HandleRobotMessage(
         } else if constexpr (std::is_same_v<T, robot_link::PointCloud>) {
           robot.view.point_clouds++;
           robot.view.bulk_bytes += p.values.size() * sizeof(float);
+          HandlePointCloud(robot, env, p);
         }
       },
       message.payload);
@@ -1008,6 +1013,8 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   const Pose3 pose = Corrected(robot, odometry_pose);
   robot.view.pose = pose;
   robot.dirty = true;
+  site3d_->AddPose(robot.view.id, KindName(robot.view.kind), pose.x_m, pose.y_m,
+                   pose.z_m, ToUnixSeconds(env.stamp));
   if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {
     robot.odometry.clear();  // The robot's clock jumped back: start over.
   }
@@ -1034,6 +1041,39 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
       robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
     }
   }
+}
+
+void Station::HandlePointCloud(RobotState& robot,
+                               const robot_link::Envelope& env,
+                               const robot_link::PointCloud& cloud) {
+  // The sensor at the robot's base, level: the base pose at the cloud's
+  // stamp (SLAM-corrected for a ground robot, odometry with height for a
+  // UAV) moves the points into the site frame.
+  const std::optional<Pose3> pose = PoseAt(robot, env.stamp);
+  if (!pose) {
+    counters_.clouds_without_pose++;
+    return;
+  }
+  const double c = std::cos(pose->yaw_rad), s = std::sin(pose->yaw_rad);
+  const size_t stride = cloud.has_intensity ? 4 : 3;
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(cloud.points());
+  for (size_t i = 0; i + 2 < cloud.values.size(); i += stride) {
+    const double x = cloud.values[i], y = cloud.values[i + 1],
+                 z = cloud.values[i + 2];
+    if (!std::isfinite(x)) continue;  // An organized cloud's hole.
+    if (cloud.in_site_frame) {
+      points.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                          static_cast<float>(z));
+    } else {
+      points.emplace_back(static_cast<float>(pose->x_m + c * x - s * y),
+                          static_cast<float>(pose->y_m + s * x + c * y),
+                          static_cast<float>(pose->z_m + z));
+    }
+  }
+  site3d_->SubmitCloud(robot.view.id,
+                       Eigen::Vector3d(pose->x_m, pose->y_m, pose->z_m),
+                       std::move(points));
 }
 
 Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
@@ -1480,7 +1520,8 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"stamp", FormatIso8601(env.stamp)},
                 {"seq", env.seq},
                 {"x_m", std::round(where.x_m * 1000) / 1000},
-                {"y_m", std::round(where.y_m * 1000) / 1000}};
+                {"y_m", std::round(where.y_m * 1000) / 1000},
+                {"z_m", std::round(where.z_m * 1000) / 1000}};
   Broadcast(Dump(frame), false);
 
   const mapping::GasThresholds* thresholds = ThresholdsFor(reading.gas);
@@ -1496,9 +1537,20 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
         value = *v;
       }
     }
-    auto added = gas_maps_.Add(reading.gas, unit, where.x_m, where.y_m, value,
-                               ToUnixSeconds(StationTime(robot, env.stamp)));
-    if (added) {
+    const double t_s = ToUnixSeconds(StationTime(robot, env.stamp));
+    if (auto st = site3d_->AddGas(robot.view.id, reading.gas, unit, where.x_m,
+                                  where.y_m, where.z_m, value, t_s);
+        !st) {
+      CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
+                        << robot.view.id << ": " << st.error().message;
+    }
+    // The 2D map is of the air at ground level; a UAV's readings at height
+    // go to the 3D map only.
+    if (where.z_m > kGroundGasMaxHeightM) {
+      counters_.gas_readings_at_height++;
+    } else if (auto added = gas_maps_.Add(reading.gas, unit, where.x_m,
+                                          where.y_m, value, t_s);
+               added) {
       counters_.gas_map_readings++;
       if (tracked && slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
         robot.placed_gas.push_back({*added, ToUnixSeconds(env.stamp)});
@@ -2338,6 +2390,9 @@ Json Station::HealthJson() const {
       {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
       {"gas_readings_moved", counters_.gas_readings_moved.load()},
       {"alarms_moved", counters_.alarms_moved.load()},
+      {"site3d", site3d_->HealthJson()},
+      {"clouds_without_pose", counters_.clouds_without_pose.load()},
+      {"gas_readings_at_height", counters_.gas_readings_at_height.load()},
       {"missions",
        {{"plans_made", counters_.plans_made.load()},
         {"plans_failed", counters_.plans_failed.load()},
@@ -2537,6 +2592,12 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
   }
   if (call.route->id == RouteId::kPlanningMap) {
     return respond(PlanningMapResponse(request));  // Immutable: any thread.
+  }
+  if (call.route->id == RouteId::kMap3dVoxels ||
+      call.route->id == RouteId::kMap3dOctomap ||
+      call.route->id == RouteId::kScene3d ||
+      call.route->id == RouteId::kGasMap3d) {
+    return respond(Site3dResponse(request, call));  // Thread-safe.
   }
   if (call.route->id == RouteId::kPlan ||
       call.route->id == RouteId::kRobotGoal ||

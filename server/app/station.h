@@ -32,6 +32,7 @@
 #include "server/app/config.h"
 #include "server/app/gas_maps.h"
 #include "server/app/planning_worker.h"
+#include "server/app/site_3d.h"
 #include "server/app/slam_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
@@ -73,6 +74,8 @@ struct StationCounters {
   // Mission control: plans made, refused (no path, bad request), paths
   // dispatched, replans, missions ended by state.
   std::atomic<uint64_t> plans_made{0};
+  std::atomic<uint64_t> clouds_without_pose{0};
+  std::atomic<uint64_t> gas_readings_at_height{0};
   std::atomic<uint64_t> plans_failed{0};
   std::atomic<uint64_t> mission_paths_sent{0};
   std::atomic<uint64_t> mission_replans{0};
@@ -498,6 +501,11 @@ class Station : public WebSocketHandler,
   HttpResponse MissionsList(const HttpRequest& request) const;
   // The planning map (objects, shapes, waypoint graph) as JSON; any thread.
   HttpResponse PlanningMapResponse(const HttpRequest& request) const;
+  // The 3D routes (station_3d.cc); any thread.
+  HttpResponse Site3dResponse(const HttpRequest& request,
+                              const ApiCall& call) const;
+  void HandlePointCloud(RobotState& robot, const robot_link::Envelope& env,
+                        const robot_link::PointCloud& cloud);
   // Records, sends and shows a command ("storage_error" if it could not be
   // recorded: then nothing is sent).
   Result<storage::CommandRecord> IssueCommand(
@@ -535,6 +543,8 @@ class Station : public WebSocketHandler,
   mutable std::mutex planning_json_mutex_;
   std::shared_ptr<const std::string> planning_json_;
   StationCounters counters_;
+  // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
+  std::unique_ptr<Site3d> site3d_;
   // Declared last: it stops first (in Stop), before the state its jobs'
   // answers touch.
   std::unique_ptr<PlanningWorker> planning_;

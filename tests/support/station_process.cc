@@ -272,8 +272,10 @@ std::unique_ptr<ChildProcess> StationProcess::StartSim(
   }
   for (std::size_t start = 0; start <= robots.size();) {
     const auto comma = robots.find(',', start);
-    Provision(robots.substr(
-        start, comma == std::string::npos ? std::string::npos : comma - start));
+    const std::string id = robots.substr(
+        start, comma == std::string::npos ? std::string::npos : comma - start);
+    // canary-sim flies ids that start with "uav" as UAVs.
+    Provision(id, id.rfind("uav", 0) == 0 ? "uav" : "ugv");
     if (comma == std::string::npos) break;
     start = comma + 1;
   }

@@ -1,0 +1,310 @@
+#include "server/app/site_3d.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+namespace canary::server {
+namespace {
+
+using Json = nlohmann::json;
+
+double Cm(double v) { return std::round(v * 100) / 100; }
+
+}  // namespace
+
+Site3d::Site3d(Site3dOptions options)
+    : options_(options), octree_(options.octree) {
+  thread_ = std::thread([this] { Run(); });
+}
+
+Site3d::~Site3d() { Stop(); }
+
+void Site3d::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    stop_ = true;
+    queue_.clear();
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+bool Site3d::SubmitCloud(const std::string& robot,
+                         const Eigen::Vector3d& origin_m,
+                         std::vector<Eigen::Vector3f> points_m) {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    if (stop_ || queue_.size() >= options_.max_queued_clouds) {
+      counters_.clouds_dropped++;
+      return false;
+    }
+    queue_.push_back({robot, origin_m, std::move(points_m)});
+  }
+  wake_.notify_one();
+  return true;
+}
+
+void Site3d::Run() {
+  while (true) {
+    Cloud cloud;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      wake_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      cloud = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    Result<mapping::CloudInsertResult> result =
+        MakeError("bad_cloud", "not inserted");
+    {
+      std::lock_guard<std::mutex> lock(octree_mutex_);
+      result = octree_.InsertCloud(cloud.origin_m, cloud.points_m);
+    }
+    if (!result) {
+      counters_.clouds_refused++;
+      continue;
+    }
+    counters_.clouds_inserted++;
+    counters_.points_inserted += result->points_used;
+    counters_.points_dropped += result->points_dropped;
+    counters_.last_insert_ms = std::chrono::duration<double, std::milli>(
+                                   std::chrono::steady_clock::now() - start)
+                                   .count();
+  }
+}
+
+void Site3d::AddPose(const std::string& robot, const std::string& kind,
+                     double x_m, double y_m, double z_m, double t_s) {
+  if (!std::isfinite(x_m) || !std::isfinite(y_m) || !std::isfinite(z_m)) {
+    return;
+  }
+  std::lock_guard<std::mutex> lock(data_mutex_);
+  Track& track = tracks_[robot];
+  track.kind = kind;
+  if (!track.points.empty()) {
+    const TrackPoint& last = track.points.back();
+    if (std::hypot(x_m - last.x, y_m - last.y, z_m - last.z) <
+        options_.track_step_m) {
+      return;
+    }
+  }
+  track.points.push_back({static_cast<float>(x_m), static_cast<float>(y_m),
+                          static_cast<float>(z_m), t_s});
+  if (track.points.size() > options_.max_track_points) {
+    // Keep every second point of the older half: the shape stays.
+    std::vector<TrackPoint> thinned;
+    const size_t half = track.points.size() / 2;
+    for (size_t i = 0; i < track.points.size(); ++i) {
+      if (i >= half || i % 2 == 0) thinned.push_back(track.points[i]);
+    }
+    track.points.swap(thinned);
+  }
+}
+
+Status Site3d::AddGas(const std::string& robot, const std::string& gas,
+                      const std::string& unit, double x_m, double y_m,
+                      double z_m, double value, double t_s) {
+  std::lock_guard<std::mutex> lock(data_mutex_);
+  auto it = gas_maps_.find(gas);
+  if (it == gas_maps_.end()) {
+    if (gas_maps_.size() >= 16) {
+      counters_.gas_refused++;
+      return MakeError("too_many_gases", "at most 16 gases are mapped in 3D");
+    }
+    auto map = mapping::KernelDmv3dMap::Create(options_.gas);
+    if (!map) return MakeError(map.error().code, map.error().message);
+    it = gas_maps_.emplace(gas, GasMap3d{unit, std::move(*map), {}}).first;
+  }
+  GasMap3d& g = it->second;
+  if (g.unit != unit) {
+    counters_.gas_refused++;
+    return MakeError("unit_mismatch",
+                     gas + " is mapped in " + g.unit + ", not " + unit);
+  }
+  if (g.readings.size() >= options_.max_gas_readings) {
+    counters_.gas_refused++;
+    return MakeError("map_full", "the 3D " + gas + " map is full");
+  }
+  const mapping::GasReading3d reading{x_m, y_m, z_m, value, t_s};
+  if (auto st = g.map.Add(reading); !st) {
+    counters_.gas_refused++;
+    return st;
+  }
+  g.readings.push_back(reading);
+  gas_points_.push_back({robot, gas, unit, static_cast<float>(x_m),
+                         static_cast<float>(y_m), static_cast<float>(z_m),
+                         static_cast<float>(value), t_s});
+  while (gas_points_.size() > options_.max_gas_points) gas_points_.pop_front();
+  counters_.gas_readings++;
+  return OkStatus();
+}
+
+Json Site3d::VoxelsJson(size_t max_voxels) const {
+  bool truncated = false;
+  std::vector<mapping::OccupiedVoxel> voxels;
+  double resolution = 0;
+  uint64_t version = 0;
+  {
+    std::lock_guard<std::mutex> lock(octree_mutex_);
+    voxels = octree_.OccupiedVoxels(std::min(max_voxels, options_.max_voxels),
+                                    &truncated);
+    resolution = octree_.resolution_m();
+    version = octree_.version();
+  }
+  std::vector<double> flat;
+  flat.reserve(voxels.size() * 5);
+  for (const mapping::OccupiedVoxel& v : voxels) {
+    flat.push_back(Cm(v.centre_m.x()));
+    flat.push_back(Cm(v.centre_m.y()));
+    flat.push_back(Cm(v.centre_m.z()));
+    flat.push_back(Cm(v.size_m));
+    flat.push_back(Cm(v.probability));
+  }
+  return {{"frame", "site"},
+          {"resolution_m", resolution},
+          {"version", version},
+          {"count", voxels.size()},
+          {"truncated", truncated},
+          {"fields", {"x_m", "y_m", "z_m", "size_m", "probability"}},
+          {"voxels", std::move(flat)}};
+}
+
+Result<std::string> Site3d::OctomapBinary() const {
+  std::ostringstream out;
+  {
+    std::lock_guard<std::mutex> lock(octree_mutex_);
+    if (octree_.leaf_count() == 0) {
+      return MakeError("empty_map", "no depth cloud has been mapped yet");
+    }
+    if (auto st = octree_.WriteBinary(out); !st) {
+      return MakeError(st.error().code, st.error().message);
+    }
+  }
+  return std::move(out).str();
+}
+
+Json Site3d::SceneJson() const {
+  Json tracks = Json::object();
+  Json gas = Json::array();
+  Json gases = Json::array();
+  {
+    std::lock_guard<std::mutex> lock(data_mutex_);
+    for (const auto& [robot, track] : tracks_) {
+      std::vector<double> flat;
+      flat.reserve(track.points.size() * 3);
+      for (const TrackPoint& p : track.points) {
+        flat.push_back(Cm(p.x));
+        flat.push_back(Cm(p.y));
+        flat.push_back(Cm(p.z));
+      }
+      tracks[robot] = {{"kind", track.kind}, {"points", std::move(flat)}};
+    }
+    // Per gas: the readings' positions and values, flat.
+    std::map<std::string, std::pair<std::string, std::vector<double>>> by_gas;
+    for (const GasPoint& p : gas_points_) {
+      auto& entry = by_gas[p.gas];
+      entry.first = p.unit;
+      entry.second.insert(
+          entry.second.end(),
+          {Cm(p.x), Cm(p.y), Cm(p.z), std::round(p.value * 1000) / 1000});
+    }
+    for (auto& [name, entry] : by_gas) {
+      gas.push_back({{"gas", name},
+                     {"unit", entry.first},
+                     {"fields", {"x_m", "y_m", "z_m", "value"}},
+                     {"readings", std::move(entry.second)}});
+    }
+    for (const auto& [name, g] : gas_maps_) {
+      gases.push_back(
+          {{"gas", name}, {"unit", g.unit}, {"readings", g.readings.size()}});
+    }
+  }
+  mapping::OctreeBounds bounds;
+  uint64_t version = 0;
+  {
+    std::lock_guard<std::mutex> lock(octree_mutex_);
+    bounds = octree_.bounds();
+    version = octree_.version();
+  }
+  return {
+      {"frame", "site"},
+      {"octomap_version", version},
+      {"bounds",
+       {{"min",
+         {Cm(bounds.min_m.x()), Cm(bounds.min_m.y()), Cm(bounds.min_m.z())}},
+        {"max",
+         {Cm(bounds.max_m.x()), Cm(bounds.max_m.y()), Cm(bounds.max_m.z())}}}},
+      {"tracks", std::move(tracks)},
+      {"gas_readings", std::move(gas)},
+      {"gas_maps", std::move(gases)}};
+}
+
+Result<Json> Site3d::GasMapJson(const std::string& gas,
+                                double min_confidence) const {
+  std::lock_guard<std::mutex> lock(data_mutex_);
+  const auto it = gas_maps_.find(gas);
+  if (it == gas_maps_.end()) {
+    return MakeError("unknown_gas", "no 3D map of " + gas);
+  }
+  auto raster = it->second.map.RenderAll(1.0, 4'000'000);
+  if (!raster) return MakeError(raster.error().code, raster.error().message);
+  std::vector<double> flat;
+  const double floor = raster->background_mean;
+  for (int iz = 0; iz < raster->nz; ++iz) {
+    for (int iy = 0; iy < raster->ny; ++iy) {
+      for (int ix = 0; ix < raster->nx; ++ix) {
+        const size_t i =
+            (static_cast<size_t>(iz) * raster->ny + iy) * raster->nx + ix;
+        if (raster->confidence[i] < min_confidence) continue;
+        if (!(raster->mean[i] > floor)) continue;
+        const auto c = raster->CellCentre(ix, iy, iz);
+        flat.insert(flat.end(), {Cm(c[0]), Cm(c[1]), Cm(c[2]),
+                                 std::round(raster->mean[i] * 1000) / 1000,
+                                 Cm(raster->confidence[i])});
+      }
+    }
+  }
+  mapping::HotSpotOptions spots;
+  Json hot = Json::array();
+  for (const auto& h :
+       mapping::FindHotSpots3d(*raster, spots, &it->second.readings)) {
+    hot.push_back({{"x_m", Cm(h.x_m)},
+                   {"y_m", Cm(h.y_m)},
+                   {"z_m", Cm(h.z_m)},
+                   {"value", std::round(h.value * 1000) / 1000},
+                   {"confidence", Cm(h.confidence)}});
+  }
+  return Json{{"gas", gas},
+              {"unit", it->second.unit},
+              {"frame", "site"},
+              {"cell_m", raster->cell_size_m},
+              {"readings", it->second.readings.size()},
+              {"background_mean", std::round(floor * 1000) / 1000},
+              {"fields", {"x_m", "y_m", "z_m", "mean", "confidence"}},
+              {"cells", std::move(flat)},
+              {"hot_spots", std::move(hot)}};
+}
+
+Json Site3d::HealthJson() const {
+  size_t leaves = 0, bytes = 0;
+  {
+    std::lock_guard<std::mutex> lock(octree_mutex_);
+    leaves = octree_.leaf_count();
+    bytes = octree_.memory_bytes();
+  }
+  return {
+      {"clouds_inserted", counters_.clouds_inserted.load()},
+      {"clouds_dropped", counters_.clouds_dropped.load()},
+      {"clouds_refused", counters_.clouds_refused.load()},
+      {"points_inserted", counters_.points_inserted.load()},
+      {"points_dropped", counters_.points_dropped.load()},
+      {"last_insert_ms", std::round(counters_.last_insert_ms.load() * 10) / 10},
+      {"octree_leaves", leaves},
+      {"octree_bytes", bytes},
+      {"gas_readings_3d", counters_.gas_readings.load()},
+      {"gas_refused_3d", counters_.gas_refused.load()}};
+}
+
+}  // namespace canary::server

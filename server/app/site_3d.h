@@ -1,0 +1,150 @@
+// The station's 3D picture of the site, for the dashboard's 3D view and for
+// download: an OctoMap of every robot's depth clouds (the UAV's and the
+// ground robots'), each robot's 3D track, the recent gas readings where they
+// were taken, and a 3D Kernel DM+V map per gas (the UAV measures at
+// height). Clouds are ray-cast on a worker thread from a bounded queue (a
+// cloud takes 10-30 ms); the rest is cheap and done by the caller. All
+// methods are thread-safe.
+// Frames: the site frame (x east, y north, z up), metres.
+#ifndef CANARY_SERVER_APP_SITE_3D_H_
+#define CANARY_SERVER_APP_SITE_3D_H_
+
+#include <Eigen/Core>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/result.h"
+#include "mapping/gas/kernel_dmv_3d.h"
+#include "mapping/occupancy3d/octree_map.h"
+
+namespace canary::server {
+
+struct Site3dOptions {
+  // 0.2 m voxels: a mine's walls at some 40 000 voxels, which a browser
+  // draws smoothly; ray casting up to the depth cameras' 8 m.
+  mapping::OctreeMapOptions octree = [] {
+    mapping::OctreeMapOptions o;
+    o.resolution_m = 0.2;
+    o.max_range_m = 8.0;
+    return o;
+  }();
+  mapping::KernelDmv3dOptions gas = [] {
+    mapping::KernelDmv3dOptions o;
+    o.kernel_width_m = 1.0;
+    o.vertical_kernel_width_m = 0.5;
+    o.cell_size_m = 0.5;
+    return o;
+  }();
+  size_t max_queued_clouds = 8;         // Beyond: dropped and counted.
+  double track_step_m = 0.2;            // A track point per this much motion.
+  size_t max_track_points = 20'000;     // Per robot; older ones thinned.
+  size_t max_gas_points = 20'000;       // Recent readings shown, all robots.
+  size_t max_gas_readings = 2'000'000;  // Per gas in the 3D maps.
+  size_t max_voxels = 400'000;          // Served at most.
+};
+
+struct Site3dCounters {
+  std::atomic<uint64_t> clouds_inserted{0};
+  std::atomic<uint64_t> clouds_dropped{0};  // The queue was full.
+  std::atomic<uint64_t> clouds_refused{0};  // Bad clouds.
+  std::atomic<uint64_t> points_inserted{0};
+  std::atomic<uint64_t> points_dropped{0};
+  std::atomic<double> last_insert_ms{0};
+  std::atomic<uint64_t> gas_readings{0};
+  std::atomic<uint64_t> gas_refused{0};
+};
+
+class Site3d {
+ public:
+  explicit Site3d(Site3dOptions options = {});
+  ~Site3d();
+  Site3d(const Site3d&) = delete;
+  Site3d& operator=(const Site3d&) = delete;
+
+  // A cloud in the site frame seen from origin_m. False when the queue is
+  // full (the cloud is dropped and counted).
+  bool SubmitCloud(const std::string& robot, const Eigen::Vector3d& origin_m,
+                   std::vector<Eigen::Vector3f> points_m);
+  // The robot's pose at time t_s (for its track); kind "ugv" or "uav".
+  void AddPose(const std::string& robot, const std::string& kind, double x_m,
+               double y_m, double z_m, double t_s);
+  // A gas reading where it was taken. Fails on a non-finite or far-off
+  // position or value, or a full map.
+  Status AddGas(const std::string& robot, const std::string& gas,
+                const std::string& unit, double x_m, double y_m, double z_m,
+                double value, double t_s);
+
+  // {resolution_m, version, truncated, count, voxels: [x, y, z, size,
+  // probability, ...]} rounded to the centimetre. Cost O(leaves).
+  nlohmann::json VoxelsJson(size_t max_voxels) const;
+  // The OctoMap as a .bt file; not_found while it is empty.
+  Result<std::string> OctomapBinary() const;
+  // Tracks, recent gas readings, the gases mapped in 3D and the map's
+  // bounds: what the 3D view draws besides voxels.
+  nlohmann::json SceneJson() const;
+  // One gas's 3D map: voxels above the background with confidence at least
+  // min_confidence ([x, y, z, mean, confidence, ...]) and its hot spots.
+  Result<nlohmann::json> GasMapJson(const std::string& gas,
+                                    double min_confidence = 0.3) const;
+  nlohmann::json HealthJson() const;
+  const Site3dCounters& counters() const { return counters_; }
+
+  // Drops waiting clouds and joins the worker.
+  void Stop();
+
+ private:
+  struct Cloud {
+    std::string robot;
+    Eigen::Vector3d origin_m;
+    std::vector<Eigen::Vector3f> points_m;
+  };
+  struct TrackPoint {
+    float x, y, z;
+    double t_s;
+  };
+  struct Track {
+    std::string kind;
+    std::vector<TrackPoint> points;
+  };
+  struct GasPoint {
+    std::string robot, gas, unit;
+    float x, y, z, value;
+    double t_s;
+  };
+  struct GasMap3d {
+    std::string unit;
+    mapping::KernelDmv3dMap map;
+    std::vector<mapping::GasReading3d> readings;
+  };
+  void Run();
+
+  const Site3dOptions options_;
+  Site3dCounters counters_;
+
+  mutable std::mutex octree_mutex_;
+  mapping::OctreeMap octree_;
+
+  mutable std::mutex queue_mutex_;
+  std::condition_variable wake_;
+  std::deque<Cloud> queue_;
+  bool stop_ = false;
+
+  mutable std::mutex data_mutex_;
+  std::map<std::string, Track> tracks_;
+  std::deque<GasPoint> gas_points_;
+  std::map<std::string, GasMap3d> gas_maps_;
+
+  std::thread thread_;
+};
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_APP_SITE_3D_H_

@@ -1,0 +1,103 @@
+#include "server/app/site_3d.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <sstream>
+#include <thread>
+
+namespace canary::server {
+namespace {
+
+std::vector<Eigen::Vector3f> Wall(float x) {
+  std::vector<Eigen::Vector3f> points;
+  for (float y = -2; y <= 2; y += 0.05f) {
+    for (float z = 0; z <= 3; z += 0.05f) points.emplace_back(x, y, z);
+  }
+  return points;
+}
+
+bool WaitFor(const std::function<bool()>& done) {
+  for (int i = 0; i < 500 && !done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return done();
+}
+
+TEST(Site3dTest, CloudsBecomeVoxelsAndAnOctomapFile) {
+  Site3d site;
+  EXPECT_EQ(site.OctomapBinary().error().code, "empty_map");
+  ASSERT_TRUE(site.SubmitCloud("uav1", {0, 0, 1.5}, Wall(4)));
+  ASSERT_TRUE(WaitFor([&] { return site.counters().clouds_inserted == 1; }));
+  const auto voxels = site.VoxelsJson(100000);
+  EXPECT_EQ(voxels["frame"], "site");
+  EXPECT_DOUBLE_EQ(voxels["resolution_m"].get<double>(), 0.2);
+  const auto& flat = voxels["voxels"];
+  ASSERT_GT(voxels["count"].get<size_t>(), 50u);
+  ASSERT_EQ(flat.size(), 5 * voxels["count"].get<size_t>());
+  for (size_t i = 0; i < flat.size(); i += 5) {
+    EXPECT_NEAR(flat[i].get<double>(), 4.0, 0.2);
+  }
+  const auto bt = site.OctomapBinary();
+  ASSERT_TRUE(bt);
+  std::istringstream in(*bt);
+  const auto read = mapping::OctreeMap::ReadBinary(in);
+  ASSERT_TRUE(read) << read.error().message;
+  EXPECT_EQ(read->OccupiedVoxels(1 << 20).size(),
+            voxels["count"].get<size_t>());
+  // A cloud from a non-finite origin is refused and counted.
+  ASSERT_TRUE(site.SubmitCloud("uav1", {std::nan(""), 0, 0}, Wall(4)));
+  ASSERT_TRUE(WaitFor([&] { return site.counters().clouds_refused == 1; }));
+}
+
+TEST(Site3dTest, TracksAndGasReadingsIn3d) {
+  Site3d site;
+  for (int i = 0; i < 50; ++i) {
+    site.AddPose("uav1", "uav", 0.1 * i, 0, 1.8, i);
+    site.AddPose("ugv1", "ugv", 0.1 * i, 1, 0, i);
+    ASSERT_TRUE(
+        site.AddGas("uav1", "CH4", "%vol", 0.1 * i, 0, 1.8, 0.2 + 0.01 * i, i));
+  }
+  EXPECT_FALSE(site.AddGas("uav1", "CH4", "ppm", 0, 0, 1.8, 3, 60));
+  EXPECT_FALSE(site.AddGas("uav1", "CH4", "%vol", std::nan(""), 0, 1, 3, 60));
+  const auto scene = site.SceneJson();
+  // A point per 0.2 m of motion.
+  const auto& uav = scene["tracks"]["uav1"];
+  EXPECT_EQ(uav["kind"], "uav");
+  const size_t track_points = uav["points"].size() / 3;
+  EXPECT_GE(track_points, 16u);  // 4.9 m in steps of 0.2-0.3 m.
+  EXPECT_LE(track_points, 26u);
+  EXPECT_DOUBLE_EQ(uav["points"][2].get<double>(), 1.8);
+  ASSERT_EQ(scene["gas_readings"].size(), 1u);
+  EXPECT_EQ(scene["gas_readings"][0]["readings"].size(), 4u * 50);
+  EXPECT_EQ(scene["gas_maps"][0]["readings"], 50);
+  const auto map = site.GasMapJson("CH4");
+  ASSERT_TRUE(map) << map.error().message;
+  EXPECT_GT((*map)["cells"].size(), 0u);
+  // The confident cells sit around the readings' height.
+  const auto& cells = (*map)["cells"];
+  double weight = 0, weighted_z = 0;
+  for (size_t i = 0; i < cells.size(); i += 5) {
+    weight += cells[i + 4].get<double>();
+    weighted_z += cells[i + 4].get<double>() * cells[i + 2].get<double>();
+  }
+  EXPECT_NEAR(weighted_z / weight, 1.8, 0.3);  // 0.5 m cells.
+  EXPECT_EQ(site.GasMapJson("H2S").error().code, "unknown_gas");
+}
+
+TEST(Site3dTest, AFullQueueDropsCloudsAndCountsThem) {
+  Site3dOptions options;
+  options.max_queued_clouds = 1;
+  Site3d site(options);
+  int accepted = 0;
+  for (int i = 0; i < 20; ++i)
+    accepted += site.SubmitCloud("u", {0, 0, 1}, Wall(3));
+  EXPECT_LT(accepted, 20);
+  EXPECT_EQ(site.counters().clouds_dropped,
+            static_cast<uint64_t>(20 - accepted));
+  site.Stop();
+  EXPECT_FALSE(site.SubmitCloud("u", {0, 0, 1}, Wall(3)));
+}
+
+}  // namespace
+}  // namespace canary::server
