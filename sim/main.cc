@@ -267,9 +267,7 @@ void ExecuteUavMotion(SimRobot& r, const robot_link::Command& c) {
         } else if constexpr (std::is_same_v<T, robot_link::ReturnHome>) {
           r.uav->ReturnHome(c.command_id);
         } else if constexpr (std::is_same_v<T, robot_link::FollowPath>) {
-          r.uav->Reject(c.command_id,
-                        "the UAV flies to single goals (go_to_pose); "
-                        "follow_path is for ground robots");
+          r.uav->FollowPath(c.command_id, a.path_m);
         } else if constexpr (std::is_same_v<T, robot_link::Explore>) {
           r.uav->Reject(c.command_id, "the UAV does not explore on its own");
         }

@@ -96,6 +96,25 @@ void SimulatedUav::GoToPose(const std::string& id, double x_m, double y_m) {
              id);
 }
 
+void SimulatedUav::FollowPath(const std::string& id,
+                              const std::vector<std::array<double, 2>>& path_m) {
+  if (path_m.empty()) {
+    Reject(id, "the path is empty");
+    return;
+  }
+  const double h = std::max(true_pose_.z_m, options_.cruise_altitude_m);
+  std::vector<std::array<double, 3>> targets = {
+      {true_pose_.x_m, true_pose_.y_m, h}};
+  for (const auto& p : path_m) {
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1])) {
+      Reject(id, "a path point is not finite");
+      return;
+    }
+    targets.push_back({p[0], p[1], h});
+  }
+  SetTargets(std::move(targets), Mode::kGoTo, id);
+}
+
 void SimulatedUav::Stop(const std::string& id) {
   if (!command_id_.empty()) {
     FinishCommand(CommandState::kCancelled, "stopped by the operator");

@@ -5,8 +5,9 @@
 // cloud (pitched down, ray-cast against the walls extruded to
 // Scenario::wall_height_m, the floor and the roof), gas readings at its
 // height, a 3D compass (heading, and level attitude) and GPS under open
-// sky. It obeys go_to_pose, stop and return_home; other motion commands
-// are rejected with a reason.
+// sky. It obeys go_to_pose (straight, so in the workings the station's
+// planned follow_path is the safe way), follow_path, stop and return_home;
+// explore is rejected with a reason.
 //
 // Gas at height: the scenario's plumes are a field at the ground robot's
 // sensor height (0.5 m); the UAV reads it scaled by a vertical profile:
@@ -109,6 +110,10 @@ class SimulatedUav {
 
   // Motion commands; states go to TakeCommandEvents().
   void GoToPose(const std::string& id, double x_m, double y_m);
+  // Flies the points in order at cruise altitude (its own frame: the
+  // UAV's odometry frame is the site frame at take-off, so both agree).
+  void FollowPath(const std::string& id,
+                  const std::vector<std::array<double, 2>>& path_m);
   void Stop(const std::string& id);
   void ReturnHome(const std::string& id);
   void Reject(const std::string& id, const std::string& why);

@@ -82,6 +82,15 @@ TEST(UavModelTest, GoesToAGoalAndReportsTheCommand) {
   EXPECT_NEAR(uav.true_pose().z_m, 0, 0.05);
   EXPECT_EQ(uav.StatusMode(), "idle");
   EXPECT_EQ(uav.TakeCommandEvents().back().state, CommandState::kDone);
+  // A path: flown point by point at altitude.
+  uav.FollowPath("c4", {{2.0, -1.0}, {4.0, -1.0}, {4.0, 1.0}});
+  for (int i = 0; i < 600; ++i) uav.Step(0.05);
+  EXPECT_NEAR(uav.true_pose().x_m, 4.0, 0.35);
+  EXPECT_NEAR(uav.true_pose().y_m, 1.0, 0.35);
+  EXPECT_NEAR(uav.true_pose().z_m, 1.8, 0.05);
+  EXPECT_EQ(uav.TakeCommandEvents().back().state, CommandState::kDone);
+  uav.FollowPath("c5", {});
+  EXPECT_EQ(uav.TakeCommandEvents().back().state, CommandState::kRejected);
   uav.GoToPose("c3", std::nan(""), 0);
   EXPECT_EQ(uav.TakeCommandEvents().back().state, CommandState::kRejected);
 }
