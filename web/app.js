@@ -19,6 +19,7 @@ import { CommandList } from './command_list.js';
 import { fmtCount, fmtUptime } from './format.js';
 import { api, apiPost, describeFailure, goToLogin, hasRole, isLeaving, loadSession, onLeave, session } from './api.js';
 import { AdminPanel } from './admin_panel.js';
+import { View3d } from './view_3d.js';
 
 const DOM_INTERVAL_MS = 250;
 const ALARM_ROWS = 200;
@@ -492,7 +493,8 @@ function renderSession() {
   $('password-user').value = session.user || '';
   commandPanel.setAllowed(hasRole('operator'),
     `View only: sending commands needs the operator role (you are ${session.role}).`);
-  $('view-tabs').hidden = !hasRole('admin');
+  $('view-tabs').hidden = false;
+  $('tab-admin').hidden = !hasRole('admin');
   document.body.dataset.role = session.role || '';
 }
 
@@ -561,13 +563,26 @@ pwForm.addEventListener('submit', async (e) => {
 // ---- views: Live and (for admins) Admin --------------------------------------------------
 
 let admin = null;
+let view3d = null;
 function showView() {
   const wantAdmin = hasRole('admin') && window.location.hash === '#admin';
+  const want3d = window.location.hash === '#3d';
   $('admin').hidden = !wantAdmin;
-  $('tab-live').setAttribute('aria-selected', String(!wantAdmin));
+  $('view3d').hidden = !want3d;
+  $('live-view').hidden = want3d;
+  $('tab-live').setAttribute('aria-selected', String(!wantAdmin && !want3d));
+  $('tab-3d').setAttribute('aria-selected', String(want3d));
   $('tab-admin').setAttribute('aria-selected', String(wantAdmin));
-  document.body.dataset.view = wantAdmin ? 'admin' : 'live';
-  if (wantAdmin) {
+  document.body.dataset.view = wantAdmin ? 'admin' : want3d ? '3d' : 'live';
+  if (want3d) {
+    if (!view3d) view3d = new View3d($('view3d'), store);
+    view3d.show();
+  } else if (view3d) {
+    view3d.hide();
+  }
+  if (want3d) {
+    commandPanel.disarm();
+  } else if (wantAdmin) {
     commandPanel.disarm();
     if (!admin) admin = new AdminPanel($('admin'));
     admin.show();
@@ -576,8 +591,12 @@ function showView() {
   }
 }
 $('tab-live').addEventListener('click', () => {
-  if (window.location.hash) history.replaceState(null, '', window.location.pathname + window.location.search);
+  if (window.location.hash) window.history.replaceState(null, '', window.location.pathname + window.location.search);
   showView();
+});
+$('tab-3d').addEventListener('click', () => {
+  if (window.location.hash !== '#3d') window.location.hash = '#3d';
+  else showView();
 });
 $('tab-admin').addEventListener('click', () => {
   if (window.location.hash !== '#admin') window.location.hash = '#admin';
@@ -600,7 +619,7 @@ document.addEventListener('keydown', (e) => {
   }
   const t = e.target;
   if (t && (t.isContentEditable || /^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName))) return;
-  if (document.body.dataset.view === 'admin') return; // the map is not on show
+  if (document.body.dataset.view !== 'live') return; // the map is not on show
   if (e.key === 'Escape' && commandPanel.armed) {
     e.preventDefault();
     commandPanel.disarm();

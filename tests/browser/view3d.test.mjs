@@ -1,0 +1,160 @@
+// The 3D view in real Chromium (Debian's /usr/bin/chromium via playwright-core; WebGL through
+// its software renderer) against the real station, with a ground robot and a UAV from the
+// simulator: the OctoMap's voxels, both robots' tracks and the gas readings are drawn, the
+// mouse orbits and zooms, layers switch off, and the OctoMap downloads as a .bt file.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, spawnSync } from 'node:child_process';
+import { mkdtempSync, mkdirSync, readFileSync, existsSync, rmSync, openSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const binDir = process.env.CANARY_BIN_DIR;
+assert.ok(binDir, 'CANARY_BIN_DIR must point at build/bin (run through ctest)');
+
+const dir = mkdtempSync(join(tmpdir(), 'canary-view3d-'));
+const db = join(dir, 'canary.db');
+const children = [];
+let origin = '';
+let browser;
+const VIEWER = { name: 'vic3d', password: 'viewer-password-3d' };
+
+function start(program, args, logName) {
+  const log = openSync(join(dir, logName), 'a');
+  const child = spawn(join(binDir, program), args, { stdio: ['ignore', log, log] });
+  children.push(child);
+  return child;
+}
+
+async function waitFor(predicate, timeoutMs, what) {
+  const deadline = Date.now() + timeoutMs;
+  while (Date.now() < deadline) {
+    const value = await predicate();
+    if (value) return value;
+    await new Promise((r) => setTimeout(r, 200));
+  }
+  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
+}
+
+function cli(args, input) {
+  const r = spawnSync(join(binDir, 'canary-station'), [...args, '--db', db],
+    { encoding: 'utf8', input, timeout: 30000 });
+  assert.equal(r.status, 0, `canary-station ${args.join(' ')} failed: ${r.stderr}`);
+  return r.stdout.trim();
+}
+
+before(async () => {
+  mkdirSync(join(dir, 'tokens'));
+  for (const [id, kind] of [['ugv1', 'ugv'], ['uav1', 'uav']]) {
+    writeFileSync(join(dir, 'tokens', `${id}.token`), cli(['robots', 'add', id, '--kind', kind]));
+  }
+  cli(['users', 'add', VIEWER.name, '--role', 'viewer'], `${VIEWER.password}\n`);
+  const portFile = join(dir, 'port');
+  start('canary-station', ['--listen', '127.0.0.1:0', '--port-file', portFile, '--db', db],
+    'station.log');
+  const port = await waitFor(() => existsSync(portFile) && Number(readFileSync(portFile, 'utf8')),
+    15000, 'the station to listen');
+  origin = `http://127.0.0.1:${port}`;
+  start('canary-sim', ['--station', `ws://127.0.0.1:${port}`, '--scenario', 'mine',
+    '--robots', 'ugv1,uav1', '--token-dir', join(dir, 'tokens'), '--duration', '3000',
+    '--speed', '10', '--seed', '5'], 'sim.log');
+  browser = await chromium.launch({
+    executablePath: '/usr/bin/chromium',
+    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  for (const c of children) c.kill('SIGTERM');
+  await new Promise((r) => setTimeout(r, 300));
+  if (!process.env.CANARY_KEEP_TEST_DIRS) rmSync(dir, { recursive: true, force: true });
+});
+
+test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orbits and zooms', async () => {
+  const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('console', (m) => { if (m.type() === 'error') problems.push(`console error: ${m.text()}`); });
+  await page.goto(`${origin}/`);
+  await page.waitForURL((u) => u.pathname === '/login.html', { timeout: 10000 });
+  await page.fill('#login-name', VIEWER.name);
+  await page.fill('#login-password', VIEWER.password);
+  await page.click('#login-submit');
+  await page.waitForURL((u) => u.pathname === '/', { timeout: 15000 });
+  // A viewer has the 3D tab, not the Admin one.
+  assert.equal(await page.isVisible('#tab-3d'), true);
+  assert.equal(await page.isVisible('#tab-admin'), false);
+  await page.click('#tab-3d');
+  await page.waitForURL((u) => u.hash === '#3d');
+  assert.equal(await page.isVisible('#live-view'), false);
+  const canvas = page.locator('#view3d-canvas');
+  const data = (k) => canvas.getAttribute(`data-${k}`);
+  // The UAV's depth camera and the ground robot's: thousands of voxels within a minute.
+  await waitFor(async () => Number(await data('voxels')) > 3000, 90000, 'voxels in the 3D view');
+  await waitFor(async () => Number(await data('tracks')) === 2, 30000, 'both robots\' tracks');
+  assert.equal(Number(await data('robots')), 2);
+  assert.match(await page.locator('#view3d-status').innerText(), /voxels \(0\.2 m\) · 2 tracks/);
+  // Gas readings: the first gas is chosen; CH4 can be.
+  await waitFor(async () => (await page.locator('#view3d-gas option[value="CH4"]').count()) === 1,
+    30000, 'CH4 among the gases');
+  await page.selectOption('#view3d-gas', 'CH4');
+  await waitFor(async () => Number(await data('gas-points')) > 50, 10000, 'CH4 readings drawn');
+  assert.match(await page.locator('#view3d-legend').innerText(), /^CH4: [\d,]+ readings, .* %vol \(red\)$/);
+
+  // Orbit: a left drag turns the camera about the target; the wheel zooms in.
+  const box = await canvas.boundingBox();
+  const before = await data('camera');
+  const framesBefore = Number(await data('frames'));
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 200, box.y + box.height / 2 + 40, { steps: 8 });
+  await page.mouse.up();
+  const orbited = await data('camera');
+  assert.notEqual(orbited, before, 'the drag moved the camera');
+  assert.ok(Number(await data('frames')) > framesBefore, 'the drag redrew the scene');
+  const distance = (s, t) => {
+    const a = s.split(',').map(Number);
+    return Math.hypot(a[0] - t[0], a[1] - t[1], a[2] - t[2]);
+  };
+  const far = await data('camera');
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.wheel(0, -600);
+  await waitFor(async () => (await data('camera')) !== far, 5000, 'the wheel to zoom');
+  const near = await data('camera');
+  assert.ok(distance(near, [0, 0, 0]) !== distance(far, [0, 0, 0]), 'zoom changed the distance');
+
+  // Switching the voxels off changes what is drawn.
+  const withVoxels = await canvas.screenshot();
+  await page.uncheck('#view3d-voxels');
+  await waitFor(async () => !(await canvas.screenshot()).equals(withVoxels), 5000,
+    'the picture to change without voxels');
+  await page.check('#view3d-voxels');
+  await page.click('#view3d-reset');
+
+  // The OctoMap downloads as an OctoMap binary file.
+  const bt = await page.evaluate(async () => {
+    const r = await fetch('/api/map3d/octomap.bt');
+    const bytes = new Uint8Array(await r.arrayBuffer());
+    return { status: r.status, head: new TextDecoder().decode(bytes.slice(0, 28)), size: bytes.length,
+      disposition: r.headers.get('content-disposition') };
+  });
+  assert.equal(bt.status, 200);
+  assert.equal(bt.head, '# Octomap OcTree binary file');
+  assert.ok(bt.size > 10000, `a .bt of ${bt.size} bytes`);
+  assert.match(bt.disposition, /canary-site\.bt/);
+
+  // Back to Live: the map is there again, the 3D view stops polling.
+  await page.click('#tab-live');
+  const live = await page.evaluate(() => {
+    const e = document.querySelector('#live-view');
+    const r = e.getBoundingClientRect();
+    return { hidden: e.hidden, w: r.width, h: r.height, hash: location.hash, view: document.body.dataset.view };
+  });
+  assert.equal(await page.isVisible('#live-view'), true, JSON.stringify(live));
+  assert.equal(await page.isVisible('#view3d'), false);
+  assert.deepEqual(problems.filter((p) => !/featuremap\.ply/.test(p)), []);
+  await page.close();
+});
