@@ -8,6 +8,7 @@ add_library(canary_mapping
   features/feature_map.cc
   features/feature_matching.cc
   features/integral_image.cc
+  features/known_rigs.cc
   features/rigid_ransac.cc
   features/stereo.cc
   features/surf.cc

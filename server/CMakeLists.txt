@@ -8,6 +8,7 @@ add_library(canary_server
   app/planning_worker.cc
   app/site_3d.cc
   app/station_3d.cc
+  app/vision_worker.cc
   app/slam_worker.cc
   app/station.cc
   app/station_missions.cc
@@ -29,7 +30,9 @@ target_link_libraries(canary_server
          canary_transport
          Boost::headers Boost::system OpenSSL::SSL Threads::Threads
          nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::sodium canary_warnings)
+  PRIVATE PkgConfig::sodium opencv_core opencv_imgcodecs canary_warnings)
+# OpenCV only decodes stereo frames' PNG and JPEG (app/vision_worker.cc).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 
 add_executable(canary-station app/main.cc)
 target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")

@@ -8,6 +8,7 @@ add_library(canary_sim_world
   robot_model.cc
   robot_warnings.cc
   scenario.cc
+  stereo_renderer.cc
   uav_model.cc)
 target_include_directories(canary_sim_world PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_sim_world
@@ -17,7 +18,8 @@ target_link_libraries(canary_sim_world
 canary_add_test(NAME sim_world_test
   SOURCES scenario_test.cc gas_field_test.cc mission_recorder_test.cc
           robot_model_test.cc
-          robot_commands_test.cc robot_warnings_test.cc uav_model_test.cc
+          robot_commands_test.cc robot_warnings_test.cc stereo_renderer_test.cc
+          uav_model_test.cc
   LIBS canary_sim_world)
 
 # canary-sim executable: see below

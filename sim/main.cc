@@ -22,12 +22,14 @@
 
 #include "common/geo/local_frame.h"
 #include "common/logging.h"
+#include "mapping/features/known_rigs.h"
 #include "robot-link/client/robot_link_client.h"
 #include "robot-link/protocol/codec.h"
 #include "sim/mission_recorder.h"
 #include "sim/robot_model.h"
 #include "sim/robot_warnings.h"
 #include "sim/scenario.h"
+#include "sim/stereo_renderer.h"
 #include "sim/uav_model.h"
 
 using namespace canary;
@@ -62,6 +64,9 @@ struct SimArgs {
   // --start: "route" drives the scenario's route at once (as if told to
   // explore); "idle" waits for the station's commands.
   bool drive_route_at_start = true;
+  // Ground robots send a stereo pair this often (simulated seconds; 0: no
+  // camera).
+  double stereo_period_s = 0;
 };
 
 // The storm channel (--warning-storm): a CH4 sensor whose reading swings
@@ -101,6 +106,9 @@ Usage: canary-sim [options]
                     test CH4 channel (sensor gas-storm) whose reading swings across its A1/A2
                     thresholds and back; they are judged by the robot's warning rules and go
                     through its outbox and link like any other warning (default 0: off)
+  --stereo-period S  ground robots send a rendered stereo pair (640 x 480 mono8, rig
+                    canary-sim-stereo-v1: 12 cm baseline, 0.5 m up) every S simulated
+                    seconds (default 0: no cameras; about 0.1 s of CPU per pair)
   --record LOG.clf  no station: drive the first robot's route once, as fast as the machine
                     goes, and write a CARMEN log (raw odometry in the pose fields, as a real
                     log) with its ground truth beside it: LOG.truth.txt (t x y theta per scan),
@@ -184,6 +192,10 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
           throw std::invalid_argument(v);
       } else if (k == "--record") {
         a->record = v;
+      } else if (k == "--stereo-period") {
+        a->stereo_period_s = std::stod(v);
+        if (!(a->stereo_period_s >= 0 && a->stereo_period_s <= 3600))
+          throw std::invalid_argument(v);
       } else if (k == "--start") {
         if (v != "route" && v != "idle") throw std::invalid_argument(v);
         a->drive_route_at_start = v == "route";
@@ -235,6 +247,8 @@ struct SimRobot {
   uint64_t storm_events = 0;  // --warning-storm events so far.
   std::string boot_id;        // The link's, for the warnings log.
   uint64_t scans_sent = 0;
+  double next_stereo_s = 0;
+  std::unique_ptr<sim::StereoRenderer> stereo;
   // Commands arrive on the link's I/O thread; the model steps on this one.
   std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
   std::shared_ptr<std::vector<robot_link::Command>> inbox =
@@ -710,8 +724,17 @@ int main(int argc, char** argv) {
       // Beside the ground robots' start, a metre apart per UAV.
       uav_options.start_offset_y_m = -2.0 - static_cast<double>(uavs++);
       r.uav = std::make_unique<sim::SimulatedUav>(std::move(sc), uav_options);
+      // Gas after the first poses, so the station can place the readings.
+      r.next_gas_s = 0.25;
     } else {
       r.model = std::make_unique<sim::SimulatedRobot>(std::move(sc), options);
+      if (args.stereo_period_s > 0) {
+        sim::StereoRenderOptions render;
+        render.seed = options.seed;
+        r.stereo = std::make_unique<sim::StereoRenderer>(
+            *scenario, mapping::SimStereoRig(), render);
+        r.next_stereo_s = 0.5 + 0.37 * static_cast<double>(i);  // Staggered.
+      }
     }
     robot_link::RobotLinkClientOptions link;
     link.station = *url;
@@ -719,6 +742,8 @@ int main(int argc, char** argv) {
     link.robot_id = r.id;
     link.hello = r.uav ? UavHelloFor(*r.uav)
                        : HelloFor(*r.model, args.warning_storm_hz > 0);
+    if (r.stereo)
+      link.hello.sensors.push_back({"stereo0", "camera", "", "", ""});
     link.drop_probability = args.link_drop;
     link.fault_seed = args.seed * 7919 + i;
     link.clock = sim_clock;
@@ -855,6 +880,22 @@ int main(int argc, char** argv) {
         }
         r.link->Send(robot_link::LaserScanMessage{"laser0", std::move(scan)},
                      now);
+      }
+      if (r.stereo && sim_t >= r.next_stereo_s) {
+        r.next_stereo_s += args.stereo_period_s;
+        // The cameras see the true world from the true pose.
+        const auto& truth = r.model->true_pose();
+        auto [left, right] =
+            r.stereo->Render(truth.x_m, truth.y_m, 0.0, truth.yaw_rad);
+        robot_link::StereoFrame pair;
+        pair.camera_id = "stereo0";
+        pair.calibration = std::string(mapping::kSimStereoRig);
+        pair.encoding = robot_link::ImageEncoding::kMono8;
+        pair.width = left.width;
+        pair.height = left.height;
+        pair.left = std::move(left.pixels);
+        pair.right = std::move(right.pixels);
+        r.link->Send(std::move(pair), now);
       }
       if (sim_t >= r.next_gas_s) {
         r.next_gas_s += kGasPeriodS;

@@ -192,6 +192,15 @@ CREATE TABLE site_frame (
   pending_until_id INTEGER NOT NULL DEFAULT 0
 );
 )sql",
+    // 7 -> 8: the visual feature map (SURF landmarks), saved whole.
+    R"sql(
+CREATE TABLE feature_map (
+  id INTEGER PRIMARY KEY CHECK (id = 1),
+  landmarks INTEGER NOT NULL,
+  saved_ns INTEGER NOT NULL,
+  data TEXT NOT NULL
+);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -569,6 +578,25 @@ Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
       .Bind(14, r.pending_after_id)
       .Bind(15, r.pending_until_id);
   return stmt->Run();
+}
+
+Status StationStore::SaveFeatureMap(std::string_view text, int64_t landmarks,
+                                    Time saved) {
+  auto stmt = db_.Prepare(
+      "INSERT OR REPLACE INTO feature_map (id, landmarks, saved_ns, data) "
+      "VALUES (1, ?, ?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, landmarks).Bind(2, ToNs(saved)).Bind(3, text);
+  return stmt->Run();
+}
+
+Result<std::optional<std::string>> StationStore::LoadFeatureMap() {
+  auto stmt = db_.Prepare("SELECT data FROM feature_map WHERE id = 1");
+  if (!stmt) return Unexpected{stmt.error()};
+  auto row = stmt->Step();
+  if (!row) return Unexpected{row.error()};
+  if (!*row) return std::optional<std::string>();
+  return std::optional<std::string>(stmt->ColumnText(0));
 }
 
 Status StationStore::FinishRegeoreference() {

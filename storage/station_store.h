@@ -17,7 +17,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 7;
+inline constexpr int64_t kSchemaVersion = 8;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -187,6 +187,10 @@ class StationStore {
   // bounding-box index. Error "not_found".
   Status UpdateAlarmPosition(const AlarmRecord& a);
   Status SaveSiteFrame(const SiteFrameRecord& record);
+  // The visual feature map (mapping::FeatureMap3D's text form), one row
+  // replaced on each save; nullopt before the first.
+  Status SaveFeatureMap(std::string_view text, int64_t landmarks, Time saved);
+  Result<std::optional<std::string>> LoadFeatureMap();
   Result<std::optional<SiteFrameRecord>> LoadSiteFrame();
 
   Result<int64_t> InsertAlarmEvent(const AlarmEventRecord& event);

@@ -357,6 +357,26 @@ TEST_F(StationStoreTest, KeepsTheFittedSiteFrame) {
   EXPECT_EQ((*r)->fitted_at, FromUnixSeconds(1000));
 }
 
+TEST_F(StationStoreTest, TheFeatureMapIsReplacedAndSurvivesReopening) {
+  {
+    auto store = StationStore::Open(path_);
+    ASSERT_TRUE(store);
+    auto none = store->LoadFeatureMap();
+    ASSERT_TRUE(none);
+    EXPECT_FALSE(none->has_value());
+    ASSERT_TRUE(store->SaveFeatureMap("canary-feature-map 1\n0\n", 0,
+                                      FromUnixSeconds(10)));
+    ASSERT_TRUE(store->SaveFeatureMap("canary-feature-map 1\n1\nx\n", 1,
+                                      FromUnixSeconds(20)));
+  }
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  auto text = store->LoadFeatureMap();
+  ASSERT_TRUE(text);
+  ASSERT_TRUE(text->has_value());
+  EXPECT_EQ(**text, "canary-feature-map 1\n1\nx\n");
+}
+
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   {
     auto store = StationStore::Open(path_);

@@ -165,6 +165,22 @@ Result<Localization> FeatureMap3D::Localize(
   if (left.kind != DescriptorKind::kFloatL2 || left.descriptor_length != 64) {
     return MakeError("bad_input", "localisation needs SURF-64 descriptors");
   }
+  // The candidate landmarks.
+  std::vector<uint32_t> candidates;
+  candidates.reserve(landmarks_.size());
+  const double near2 = options.near_radius_m * options.near_radius_m;
+  for (size_t id = 0; id < landmarks_.size(); ++id) {
+    const Landmark& l = landmarks_[id];
+    if (options.exclude_first_frame >= 0 &&
+        l.first_frame == options.exclude_first_frame) {
+      continue;
+    }
+    if (options.near_m &&
+        (l.position_in_map - *options.near_m).squaredNorm() > near2) {
+      continue;
+    }
+    candidates.push_back(static_cast<uint32_t>(id));
+  }
   std::vector<Eigen::Vector3d> src, dst;
   std::vector<double> tolerance;
   for (const StereoFeature& f : stereo) {
@@ -175,26 +191,42 @@ Result<Localization> FeatureMap3D::Localize(
     }
     const float* descriptor = left.FloatRow(f.left_index);
     const int sign = left.keypoints[f.left_index].laplacian_sign;
-    float best = std::numeric_limits<float>::infinity(), second = best;
-    size_t best_id = 0;
-    for (size_t id = 0; id < landmarks_.size(); ++id) {
+    // The nearest few descriptors: the ratio test compares the best with
+    // the best one elsewhere (a landmark seen twice, not merged, is the
+    // same evidence, not a rival).
+    constexpr int kTop = 4;
+    std::array<std::pair<float, uint32_t>, kTop> top;
+    top.fill({std::numeric_limits<float>::infinity(), 0});
+    for (uint32_t id : candidates) {
       const Landmark& l = landmarks_[id];
       if (!SignsAgree(l.laplacian_sign, sign)) continue;
       const float d = Distance64(l.descriptor.data(), descriptor);
-      if (d < best) {
-        second = best;
-        best = d;
-        best_id = id;
-      } else if (d < second) {
-        second = d;
+      if (d >= top[kTop - 1].first) continue;
+      int k = kTop - 1;
+      while (k > 0 && top[k - 1].first > d) {
+        top[k] = top[k - 1];
+        --k;
+      }
+      top[k] = {d, id};
+    }
+    const float best = top[0].first;
+    if (!(best <= options.max_descriptor_distance)) continue;
+    const Landmark& l = landmarks_[top[0].second];
+    float second = std::numeric_limits<float>::infinity();
+    const double same2 =
+        options.same_place_radius_m * options.same_place_radius_m;
+    for (int k = 1; k < kTop; ++k) {
+      if (!std::isfinite(top[k].first)) break;
+      if ((landmarks_[top[k].second].position_in_map - l.position_in_map)
+              .squaredNorm() > same2) {
+        second = top[k].first;
+        break;
       }
     }
-    if (!(best <= options.max_descriptor_distance)) continue;
     if (std::isfinite(second) &&
         !(best < options.max_descriptor_ratio * second)) {
       continue;
     }
-    const Landmark& l = landmarks_[best_id];
     src.push_back(f.point_in_left);
     dst.push_back(l.position_in_map);
     const double sigma =

@@ -11,7 +11,8 @@
 // under merge_descriptor_distance: two similar corners metres apart stay
 // two landmarks. Localisation has no prior, so it compares descriptors with
 // every landmark of the same Laplacian sign: O(features x landmarks x 64),
-// about 0.2 s for 500 features against 20 000 landmarks.
+// about 0.5 s for 900 features against 25 000 landmarks; with a prior
+// position only the landmarks near it.
 // Frames: the map frame (the site frame, z up), metres; the camera frame
 // is OpenCV's (x right, y down, z forward).
 #ifndef CANARY_MAPPING_FEATURES_FEATURE_MAP_H_
@@ -22,6 +23,7 @@
 #include <array>
 #include <cstdint>
 #include <istream>
+#include <optional>
 #include <ostream>
 #include <unordered_map>
 #include <vector>
@@ -59,12 +61,21 @@ struct AddFrameResult {
 
 struct LocalizationOptions {
   double max_descriptor_ratio = 0.8;
+  // Rival matches closer than this to the best are the same place.
+  double same_place_radius_m = 0;  // 0: a plain ratio test.
   float max_descriptor_distance = 0.35f;
   RigidRansacOptions ransac;
   // Per-pair tolerance: max(ransac.inlier_threshold_m, sigma_factor x the
   // point's combined position sigma).
   double sigma_factor = 3;
   int min_inliers = 12;
+  // With a prior (the robot's pose from laser SLAM): only landmarks within
+  // near_radius_m of near_m are candidates, which keeps a large map fast.
+  std::optional<Eigen::Vector3d> near_m;
+  double near_radius_m = 10;
+  // Landmarks first seen in this frame are not candidates (a frame is not
+  // localised against itself); -1: none excluded.
+  int64_t exclude_first_frame = -1;
 };
 
 struct Localization {

@@ -166,6 +166,23 @@ TEST(FeatureMapTest, LocalisesUnderHalfWrongMatches) {
   EXPECT_GT(result->confidence, 0.3);
   EXPECT_LT(result->confidence, 0.7);
 
+  // With a prior near the truth the same answer; far off, no candidates.
+  LocalizationOptions near;
+  near.near_m = truth.translation();
+  const auto with_prior =
+      map.Localize(with_outliers, stereo_with_outliers, near);
+  ASSERT_TRUE(with_prior);
+  EXPECT_LT(
+      (with_prior->map_T_camera.translation() - truth.translation()).norm(),
+      0.02);
+  near.near_m = Eigen::Vector3d(100, 100, 0);
+  EXPECT_FALSE(map.Localize(with_outliers, stereo_with_outliers, near));
+  // The frames that built the map are 1..9: excluding the landmarks first
+  // seen in frame 1 leaves the rest to localise with.
+  LocalizationOptions without_first;
+  without_first.exclude_first_frame = 1;
+  EXPECT_TRUE(map.Localize(with_outliers, stereo_with_outliers, without_first));
+
   // Nothing in common with the map: an error, not a guess.
   Scene other(300, 99);
   FeatureSet unknown;

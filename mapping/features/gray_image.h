@@ -4,6 +4,7 @@
 #ifndef CANARY_MAPPING_FEATURES_GRAY_IMAGE_H_
 #define CANARY_MAPPING_FEATURES_GRAY_IMAGE_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

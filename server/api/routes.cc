@@ -70,6 +70,13 @@ constexpr ApiRoute kApiRoutes[] = {
      "3D tracks, gas readings and landmarks for the 3D view"},
     {RouteId::kGasMap3d, verb::get, "/api/gasmaps3d/{}", Access::kViewer,
      "one gas's 3D distribution map and its suspected sources"},
+    {RouteId::kFeatureMapPly, verb::get, "/api/featuremap.ply", Access::kViewer,
+     "the visual landmarks as a PLY point cloud"},
+    {RouteId::kFeatureMapPcd, verb::get, "/api/featuremap.pcd", Access::kViewer,
+     "the visual landmarks as a PCL point cloud"},
+    {RouteId::kRelocalize, verb::post, "/api/robots/{}/relocalize",
+     Access::kOperator,
+     "localise a robot's newest stereo frame against the visual map"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

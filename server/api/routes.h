@@ -51,6 +51,9 @@ enum class RouteId {
   kMap3dOctomap,
   kScene3d,
   kGasMap3d,
+  kFeatureMapPly,
+  kFeatureMapPcd,
+  kRelocalize,
 };
 
 struct ApiRoute {

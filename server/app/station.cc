@@ -15,6 +15,7 @@
 #include "common/geo/mgrs.h"
 #include "common/logging.h"
 #include "common/security/token.h"
+#include "mapping/features/known_rigs.h"
 #include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
@@ -269,6 +270,7 @@ Station::Station(StationConfig config, storage::StationStore store,
     throw std::runtime_error(planner.error().message);
   }
   site3d_ = std::make_unique<Site3d>();
+  vision_ = std::make_unique<VisionWorker>();
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
@@ -289,6 +291,18 @@ void Station::Start() {
   // it was fitted against does (a new configured origin means the crew
   // surveyed the site again).
   if (auto last = store_.LastAlarmId()) first_alarm_id_of_run_ = *last + 1;
+  if (auto map = store_.LoadFeatureMap(); !map) {
+    CANARY_LOG(Warning) << "could not read the visual feature map: "
+                        << map.error().message;
+  } else if (map->has_value()) {
+    if (auto st = vision_->LoadMap(**map); !st) {
+      CANARY_LOG(Warning) << "the saved visual feature map is unusable: "
+                          << st.error().message;
+    } else {
+      CANARY_LOG(Info) << "visual feature map: " << vision_->landmark_count()
+                       << " landmarks from the database";
+    }
+  }
   auto saved = store_.LoadSiteFrame();
   if (!saved) {
     CANARY_LOG(Warning) << "could not read the fitted site frame: "
@@ -403,6 +417,7 @@ void Station::StatsTick() {
     ExpireCommands();
     ResyncLaggingDashboards();
     BroadcastStats();
+    SaveFeatureMap(false);
   });
 }
 
@@ -437,6 +452,7 @@ std::size_t Station::open_websockets() const {
 
 void Station::Stop() {
   if (site3d_) site3d_->Stop();
+  if (vision_) vision_->Stop();
   if (slam_) slam_->Stop();          // Its updates post to the pipeline.
   if (planning_) planning_->Stop();  // So do its answers.
   if (auth_thread_.joinable()) {
@@ -450,6 +466,7 @@ void Station::Stop() {
     robots_timer_.cancel();
     tiles_timer_.cancel();
     stats_timer_.cancel();
+    SaveFeatureMap(true);
     if (auto s = store_.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
     } else {
@@ -788,9 +805,9 @@ void Station::HandleRobotMessage(
                                             robot_link::CommandStateReport>) {
           HandleCommandState(session, robot, env, p);
         } else if constexpr (std::is_same_v<T, robot_link::StereoFrame>) {
-          // Counted and checked; the visual map (SURF) will consume them.
           robot.view.stereo_frames++;
           robot.view.bulk_bytes += p.left.size() + p.right.size();
+          HandleStereoFrame(robot, env, p);
         } else if constexpr (std::is_same_v<T, robot_link::PointCloud>) {
           robot.view.point_clouds++;
           robot.view.bulk_bytes += p.values.size() * sizeof(float);
@@ -1074,6 +1091,56 @@ void Station::HandlePointCloud(RobotState& robot,
   site3d_->SubmitCloud(robot.view.id,
                        Eigen::Vector3d(pose->x_m, pose->y_m, pose->z_m),
                        std::move(points));
+}
+
+void Station::HandleStereoFrame(RobotState& robot,
+                                const robot_link::Envelope& env,
+                                const robot_link::StereoFrame& frame) {
+  const std::optional<mapping::StereoRig> rig =
+      mapping::KnownStereoRig(frame.calibration);
+  if (!rig) {
+    if (counters_.stereo_unknown_calibration++ == 0) {
+      CANARY_LOG(Warning) << "robot " << robot.view.id
+                          << ": stereo frames of unknown calibration '"
+                          << frame.calibration << "' are not mapped";
+    }
+    return;
+  }
+  const std::optional<Pose3> pose = PoseAt(robot, env.stamp);
+  if (!pose) {
+    counters_.stereo_frames_without_pose++;
+    return;
+  }
+  EncodedStereoFrame e;
+  e.robot = robot.view.id;
+  e.encoding = frame.encoding == robot_link::ImageEncoding::kMono8 ? "mono8"
+               : frame.encoding == robot_link::ImageEncoding::kPng ? "png"
+                                                                   : "jpeg";
+  e.width = frame.width;
+  e.height = frame.height;
+  e.left = frame.left;
+  e.right = frame.right;
+  e.rig = *rig;
+  e.site_T_base.linear() =
+      Eigen::AngleAxisd(pose->yaw_rad, Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
+  e.site_T_base.translation() =
+      Eigen::Vector3d(pose->x_m, pose->y_m, pose->z_m);
+  e.t_s = ToUnixSeconds(env.stamp);
+  vision_->Submit(std::move(e));
+}
+
+void Station::SaveFeatureMap(bool force) {
+  const auto now = std::chrono::steady_clock::now();
+  if (!force && now - last_feature_map_save_ < std::chrono::seconds(60)) return;
+  last_feature_map_save_ = now;
+  const std::optional<std::string> text = vision_->TakeChangedMap();
+  if (!text) return;
+  if (auto st = store_.SaveFeatureMap(
+          *text, static_cast<int64_t>(vision_->landmark_count()), Now());
+      !st) {
+    StorageFailed(st.error().message);
+  }
 }
 
 Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
@@ -2391,6 +2458,11 @@ Json Station::HealthJson() const {
       {"gas_readings_moved", counters_.gas_readings_moved.load()},
       {"alarms_moved", counters_.alarms_moved.load()},
       {"site3d", site3d_->HealthJson()},
+      {"vision", vision_->HealthJson()},
+      {"stereo_frames_without_pose",
+       counters_.stereo_frames_without_pose.load()},
+      {"stereo_unknown_calibration",
+       counters_.stereo_unknown_calibration.load()},
       {"clouds_without_pose", counters_.clouds_without_pose.load()},
       {"gas_readings_at_height", counters_.gas_readings_at_height.load()},
       {"missions",
@@ -2593,10 +2665,19 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
   if (call.route->id == RouteId::kPlanningMap) {
     return respond(PlanningMapResponse(request));  // Immutable: any thread.
   }
+  if (call.route->id == RouteId::kRelocalize) {
+    net::post(pipeline_, [this, request, call = std::move(call),
+                          respond = std::move(respond)] {
+      RelocalizeApi(request, call, respond);
+    });
+    return;
+  }
   if (call.route->id == RouteId::kMap3dVoxels ||
       call.route->id == RouteId::kMap3dOctomap ||
       call.route->id == RouteId::kScene3d ||
-      call.route->id == RouteId::kGasMap3d) {
+      call.route->id == RouteId::kGasMap3d ||
+      call.route->id == RouteId::kFeatureMapPly ||
+      call.route->id == RouteId::kFeatureMapPcd) {
     return respond(Site3dResponse(request, call));  // Thread-safe.
   }
   if (call.route->id == RouteId::kPlan ||

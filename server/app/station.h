@@ -34,6 +34,7 @@
 #include "server/app/planning_worker.h"
 #include "server/app/site_3d.h"
 #include "server/app/slam_worker.h"
+#include "server/app/vision_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
@@ -75,6 +76,9 @@ struct StationCounters {
   // dispatched, replans, missions ended by state.
   std::atomic<uint64_t> plans_made{0};
   std::atomic<uint64_t> clouds_without_pose{0};
+  std::atomic<uint64_t> stereo_frames_without_pose{0};
+  std::atomic<uint64_t> stereo_unknown_calibration{0};
+  std::atomic<uint64_t> visual_relocalizations{0};
   std::atomic<uint64_t> gas_readings_at_height{0};
   std::atomic<uint64_t> plans_failed{0};
   std::atomic<uint64_t> mission_paths_sent{0};
@@ -506,6 +510,13 @@ class Station : public WebSocketHandler,
                               const ApiCall& call) const;
   void HandlePointCloud(RobotState& robot, const robot_link::Envelope& env,
                         const robot_link::PointCloud& cloud);
+  void HandleStereoFrame(RobotState& robot, const robot_link::Envelope& env,
+                         const robot_link::StereoFrame& frame);
+  // The feature map to the database when it changed (pipeline thread).
+  void SaveFeatureMap(bool force);
+  // POST /api/robots/ID/relocalize (pipeline thread; answers later).
+  void RelocalizeApi(const HttpRequest& request, const ApiCall& call,
+                     std::function<void(HttpResponse)> respond);
   // Records, sends and shows a command ("storage_error" if it could not be
   // recorded: then nothing is sent).
   Result<storage::CommandRecord> IssueCommand(
@@ -545,6 +556,9 @@ class Station : public WebSocketHandler,
   StationCounters counters_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
+  // SURF stereo and the visual feature map: its own worker.
+  std::unique_ptr<VisionWorker> vision_;
+  std::chrono::steady_clock::time_point last_feature_map_save_{};
   // Declared last: it stops first (in Stop), before the state its jobs'
   // answers touch.
   std::unique_ptr<PlanningWorker> planning_;

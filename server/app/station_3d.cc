@@ -1,8 +1,11 @@
 // The station's 3D routes: the OctoMap's voxels and .bt file, the 3D scene
 // (tracks, gas readings) and the 3D gas maps. Site3d is thread-safe, so
 // these answer on the network thread.
+#include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <charconv>
+#include <cmath>
+#include <sstream>
 #include <string>
 
 #include "server/app/station.h"
@@ -51,8 +54,28 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
       return DownloadResponse("application/octet-stream", std::move(*bt),
                               "canary-site.bt", v, ka);
     }
-    case RouteId::kScene3d:
-      return JsonResponse(http::status::ok, Dump(site3d_->SceneJson()), v, ka);
+    case RouteId::kScene3d: {
+      nlohmann::json scene = site3d_->SceneJson();
+      scene["landmarks"] = vision_->LandmarksJson(20000);
+      return JsonResponse(http::status::ok, Dump(scene), v, ka);
+    }
+    case RouteId::kFeatureMapPly:
+    case RouteId::kFeatureMapPcd: {
+      if (vision_->landmark_count() == 0) {
+        return ErrorResponse(http::status::not_found, "empty_feature_map",
+                             "the visual map has no landmarks yet", v, ka);
+      }
+      std::ostringstream out;
+      const bool ply = call.route->id == RouteId::kFeatureMapPly;
+      if (ply) {
+        vision_->WritePly(out);
+      } else {
+        vision_->WritePcd(out);
+      }
+      return DownloadResponse(
+          ply ? "application/x-ply" : "application/x-pcd", std::move(out).str(),
+          ply ? "canary-landmarks.ply" : "canary-landmarks.pcd", v, ka);
+    }
     case RouteId::kGasMap3d: {
       auto map = site3d_->GasMapJson(call.params[0]);
       if (!map) {
@@ -66,6 +89,69 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
     default:
       return ErrorResponse(http::status::not_found, "not_found",
                            "no such 3D route", v, ka);
+  }
+}
+
+void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
+                            std::function<void(HttpResponse)> respond) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string robot = call.params[0];
+  if (!robots_.contains(robot)) {
+    return respond(ErrorResponse(http::status::not_found, "unknown_robot",
+                                 "no robot " + robot, v, ka));
+  }
+  const bool queued = vision_->Relocalize(
+      robot, [this, v, ka, respond](Result<Relocalization> r) {
+        // Back on the pipeline thread to answer.
+        boost::asio::post(pipeline_, [this, v, ka, respond, r = std::move(r)] {
+          if (!r) {
+            const bool missing = r.error().code == "no_stereo_frame" ||
+                                 r.error().code == "empty_feature_map";
+            return respond(
+                ErrorResponse(missing ? http::status::conflict
+                                      : http::status::unprocessable_entity,
+                              r.error().code, r.error().message, v, ka));
+          }
+          auto pose_json = [](const Eigen::Isometry3d& t) {
+            const double yaw = std::atan2(t.linear()(1, 0), t.linear()(0, 0));
+            return nlohmann::json{
+                {"x_m", std::round(t.translation().x() * 1000) / 1000},
+                {"y_m", std::round(t.translation().y() * 1000) / 1000},
+                {"z_m", std::round(t.translation().z() * 1000) / 1000},
+                {"yaw_rad", std::round(yaw * 10000) / 10000}};
+          };
+          const Eigen::Isometry3d& seen = r->site_T_base;
+          const Eigen::Isometry3d& believed = r->believed_site_T_base;
+          const double difference_m =
+              (seen.translation() - believed.translation()).norm();
+          const double difference_deg =
+              Eigen::AngleAxisd(seen.linear().transpose() * believed.linear())
+                  .angle() *
+              180 / M_PI;
+          const auto& l = r->localization;
+          counters_.visual_relocalizations++;
+          respond(JsonResponse(
+              http::status::ok,
+              Dump({{"robot", r->robot},
+                    {"frame", "site"},
+                    {"visual_pose", pose_json(seen)},
+                    {"station_pose", pose_json(believed)},
+                    {"difference_m", std::round(difference_m * 1000) / 1000},
+                    {"difference_deg", std::round(difference_deg * 100) / 100},
+                    {"matches", l.matches},
+                    {"inliers", l.inliers},
+                    {"rms_m", std::round(l.rms_m * 1000) / 1000},
+                    {"confidence", std::round(l.confidence * 1000) / 1000},
+                    {"landmarks", r->landmarks},
+                    {"search", r->global_search ? "global" : "near_pose"},
+                    {"frame_stamp", r->frame_t_s}}),
+              v, ka));
+        });
+      });
+  if (!queued) {
+    respond(ErrorResponse(http::status::service_unavailable, "stopping",
+                          "the station is stopping", v, ka));
   }
 }
 

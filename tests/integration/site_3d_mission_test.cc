@@ -21,14 +21,16 @@ using testing::StationProcess;
 
 class Site3dMissionTest : public ::testing::Test {
  protected:
-  // 150 simulated seconds at 10x: the UAV flies into the mine past the
-  // rubble at the east end while the ground robot drives its loop.
+  // 150 simulated seconds at 5x: the UAV flies into the mine past the
+  // rubble at the east end while the ground robot drives its loop, its
+  // stereo camera sending a pair every 1.5 s (0.75 m of travel; at twice
+  // that spacing a third of the views found too few landmarks again).
   static void SetUpTestSuite() {
     station_ = new StationProcess();
-    sim_status_ =
-        station_->RunSim({"--scenario", "mine", "--robots", "ugv1,uav1",
-                          "--duration", "150", "--speed", "10", "--seed", "3"},
-                         90);
+    sim_status_ = station_->RunSim(
+        {"--scenario", "mine", "--robots", "ugv1,uav1", "--duration", "150",
+         "--speed", "5", "--seed", "3", "--stereo-period", "1.5"},
+        90);
   }
   static void TearDownTestSuite() {
     delete station_;
@@ -120,6 +122,56 @@ TEST_F(Site3dMissionTest, The3dGasMapHasMethaneAtHeightNearTheSource) {
             5.0)
       << top.dump();
   EXPECT_EQ(HttpGet(station_->port(), "/api/gasmaps3d/XYZ").status, 404);
+}
+
+// The ground robot's stereo pairs become SURF landmarks on the mine's true
+// surfaces, and its newest view relocalises it where SLAM has it.
+TEST_F(Site3dMissionTest, StereoFramesBuildAVisualMapThatRelocalises) {
+  const unsigned short port = station_->port();
+  const Json health = Json::parse(HttpGet(port, "/api/health").body);
+  const Json& vision = health["vision"];
+  EXPECT_GT(vision["frames_processed"].get<uint64_t>(), 20u) << vision.dump();
+  EXPECT_EQ(vision["frames_refused"].get<uint64_t>(), 0u);
+  EXPECT_GT(vision["landmarks"].get<uint64_t>(), 2000u);
+  EXPECT_EQ(health["stereo_unknown_calibration"].get<uint64_t>(), 0u);
+
+  const Json scene = Json::parse(HttpGet(port, "/api/scene3d").body);
+  const auto& points = scene["landmarks"]["points"];
+  ASSERT_GT(points.size(), 3u * 1000);
+  const sim::Scenario mine = sim::MineScenario();
+  const auto walls = sim::WallSegments(mine);
+  size_t on_surface = 0;
+  for (size_t i = 0; i < points.size(); i += 3) {
+    const double x = points[i].get<double>(), y = points[i + 1].get<double>(),
+                 z = points[i + 2].get<double>();
+    if (sim::DistanceToNearestWall(walls, {x, y}) < 0.4 || std::abs(z) < 0.2 ||
+        std::abs(z - mine.roof_height_m) < 0.2) {
+      ++on_surface;
+    }
+  }
+  EXPECT_GT(on_surface, points.size() / 3 * 8 / 10)
+      << on_surface << " of " << points.size() / 3;
+
+  const auto ply = HttpGet(port, "/api/featuremap.ply");
+  ASSERT_EQ(ply.status, 200);
+  EXPECT_NE(ply.body.find("element vertex " +
+                          std::to_string(vision["landmarks"].get<uint64_t>())),
+            std::string::npos);
+  EXPECT_EQ(HttpGet(port, "/api/featuremap.pcd").status, 200);
+
+  const auto r = testing::HttpPost(port, "/api/robots/ugv1/relocalize", "{}");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const Json located = Json::parse(r.body);
+  EXPECT_LT(located["difference_m"].get<double>(), 0.3) << r.body;
+  EXPECT_LT(located["difference_deg"].get<double>(), 3.0) << r.body;
+  EXPECT_GE(located["inliers"].get<int>(), 20) << r.body;
+  EXPECT_GT(located["confidence"].get<double>(), 0.3) << r.body;
+  // The UAV has no stereo camera: nothing to localise, said so.
+  EXPECT_EQ(testing::HttpPost(port, "/api/robots/uav1/relocalize", "{}").status,
+            409);
+  EXPECT_EQ(
+      testing::HttpPost(port, "/api/robots/nobody/relocalize", "{}").status,
+      404);
 }
 
 }  // namespace

@@ -1,0 +1,342 @@
+#include "server/app/vision_worker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+namespace canary::server {
+namespace {
+
+using Json = nlohmann::json;
+constexpr size_t kCheckWindow = 50;
+
+Result<mapping::GrayImage> Decode(const std::string& encoding, int width,
+                                  int height,
+                                  const std::vector<uint8_t>& bytes) {
+  mapping::GrayImage image;
+  if (encoding == "mono8") {
+    if (width <= 0 || height <= 0 ||
+        bytes.size() != static_cast<size_t>(width) * height) {
+      return MakeError("bad_image", "mono8 image of the wrong size");
+    }
+    image.width = width;
+    image.height = height;
+    image.pixels = bytes;
+    return image;
+  }
+  cv::Mat mat;
+  try {
+    mat = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1,
+                               const_cast<uint8_t*>(bytes.data())),
+                       cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    return MakeError("bad_image", std::string("cannot decode: ") + e.what());
+  }
+  if (mat.empty() || mat.cols != width || mat.rows != height) {
+    return MakeError("bad_image",
+                     "the " + encoding + " image does not decode to its size");
+  }
+  image = mapping::GrayImage(mat.cols, mat.rows);
+  for (int y = 0; y < mat.rows; ++y) {
+    std::copy_n(mat.ptr<uint8_t>(y), mat.cols, &image.pixels[y * mat.cols]);
+  }
+  return image;
+}
+
+double AngleBetween(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+double Median(std::deque<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+mapping::SurfOptions Surf(const VisionOptions& o) {
+  mapping::SurfOptions s = o.surf;
+  s.upright = o.upright;
+  return s;
+}
+
+}  // namespace
+
+VisionWorker::VisionWorker(VisionOptions options)
+    : options_(std::move(options)),
+      extractor_(Surf(options_)),
+      map_(options_.map) {
+  thread_ = std::thread([this] { Run(); });
+}
+
+VisionWorker::~VisionWorker() { Stop(); }
+
+void VisionWorker::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    stop_ = true;
+    frames_.clear();
+    jobs_.clear();
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void VisionWorker::Submit(EncodedStereoFrame frame) {
+  counters_.frames_received++;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    if (stop_) return;
+    while (frames_.size() >= std::max<size_t>(1, options_.max_queued_frames)) {
+      frames_.pop_front();
+      counters_.frames_dropped++;
+    }
+    frames_.push_back(std::move(frame));
+  }
+  wake_.notify_one();
+}
+
+bool VisionWorker::Relocalize(
+    const std::string& robot,
+    std::function<void(Result<Relocalization>)> done) {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    if (stop_) return false;
+    jobs_.push_back(
+        [this, robot, done = std::move(done)] { done(LocaliseLatest(robot)); });
+  }
+  wake_.notify_one();
+  return true;
+}
+
+void VisionWorker::Run() {
+  while (true) {
+    std::function<void()> job;
+    std::optional<EncodedStereoFrame> frame;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      wake_.wait(
+          lock, [this] { return stop_ || !jobs_.empty() || !frames_.empty(); });
+      if (stop_) return;
+      // An operator's request goes before the stream of frames.
+      if (!jobs_.empty()) {
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      } else {
+        frame = std::move(frames_.front());
+        frames_.pop_front();
+      }
+    }
+    if (job) {
+      job();
+    } else {
+      Process(std::move(*frame));
+    }
+  }
+}
+
+void VisionWorker::Process(EncodedStereoFrame frame) {
+  const auto start = std::chrono::steady_clock::now();
+  auto left = Decode(frame.encoding, frame.width, frame.height, frame.left);
+  auto right = Decode(frame.encoding, frame.width, frame.height, frame.right);
+  auto rect = mapping::RectifyStereo(frame.rig);
+  if (!left || !right || !rect) {
+    counters_.frames_refused++;
+    return;
+  }
+  auto processed = mapping::ProcessStereoFrame(
+      extractor_, *left, *right, frame.rig, *rect, options_.stereo);
+  if (!processed) {
+    counters_.frames_refused++;
+    return;
+  }
+  auto shared =
+      std::make_shared<const mapping::StereoFrame>(std::move(*processed));
+  counters_.last_stereo_points = shared->features.size();
+  RobotFrames& r = robots_[frame.robot];
+  r.latest = shared;
+  r.latest_site_T_base = frame.site_T_base;
+  r.latest_t_s = frame.t_s;
+  r.rig = frame.rig;
+  const Eigen::Isometry3d site_T_camera =
+      frame.site_T_base * frame.rig.body_T_left;
+  const bool keyframe =
+      !r.last_keyframe ||
+      (r.last_keyframe->translation() - frame.site_T_base.translation())
+              .norm() >= options_.keyframe_distance_m ||
+      AngleBetween(*r.last_keyframe, frame.site_T_base) >=
+          options_.keyframe_angle_rad;
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  // Every few frames, before the frame adds to the map: does the map,
+  // searched near where the robot's pose says it is, agree with that pose?
+  if (++r.since_check >= options_.check_every_frames &&
+      map_.size() >= options_.min_landmarks_to_check) {
+    r.since_check = 0;
+    counters_.checks++;
+    mapping::LocalizationOptions near = options_.localization;
+    near.near_m = site_T_camera.translation();
+    const auto located = map_.Localize(shared->left, shared->features, near);
+    if (located) {
+      check_errors_m_.push_back(
+          (located->map_T_camera.translation() - site_T_camera.translation())
+              .norm());
+      check_errors_deg_.push_back(
+          AngleBetween(located->map_T_camera, site_T_camera) * 180 / M_PI);
+      while (check_errors_m_.size() > kCheckWindow) {
+        check_errors_m_.pop_front();
+        check_errors_deg_.pop_front();
+      }
+    } else {
+      counters_.checks_failed++;
+    }
+  }
+  r.latest_frame_id = -1;
+  if (keyframe) {
+    r.last_keyframe = frame.site_T_base;
+    r.latest_frame_id = next_frame_id_++;
+    const mapping::AddFrameResult added = map_.AddFrame(
+        shared->left, shared->features, site_T_camera, r.latest_frame_id);
+    map_changed_ = map_changed_ || added.added > 0 || added.merged > 0;
+    counters_.keyframes++;
+    counters_.landmarks_added += added.added;
+    counters_.landmarks_merged += added.merged;
+  }
+  counters_.frames_processed++;
+  counters_.last_frame_ms = std::chrono::duration<double, std::milli>(
+                                std::chrono::steady_clock::now() - start)
+                                .count();
+}
+
+Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
+  const auto it = robots_.find(robot);
+  if (it == robots_.end() || !it->second.latest) {
+    return MakeError("no_stereo_frame",
+                     "no stereo frame from robot " + robot + " yet");
+  }
+  const RobotFrames& r = it->second;
+  counters_.relocalizations++;
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  if (map_.size() == 0) {
+    return MakeError("empty_feature_map",
+                     "the visual map has no landmarks yet");
+  }
+  // Against what other frames saw: not the landmarks this one added. First
+  // near where the station believes the robot is, then (a robot that is
+  // lost) anywhere in the map.
+  mapping::LocalizationOptions search = options_.localization;
+  search.exclude_first_frame = r.latest_frame_id;
+  search.near_m = (r.latest_site_T_base * r.rig.body_T_left).translation();
+  auto located = map_.Localize(r.latest->left, r.latest->features, search);
+  bool global = false;
+  if (!located) {
+    search.near_m.reset();
+    located = map_.Localize(r.latest->left, r.latest->features, search);
+    global = true;
+  }
+  if (!located) return MakeError(located.error().code, located.error().message);
+  Relocalization out;
+  out.robot = robot;
+  out.localization = *located;
+  out.site_T_base = located->map_T_camera * r.rig.body_T_left.inverse();
+  out.believed_site_T_base = r.latest_site_T_base;
+  out.frame_t_s = r.latest_t_s;
+  out.landmarks = map_.size();
+  out.global_search = global;
+  return out;
+}
+
+Json VisionWorker::LandmarksJson(size_t max) const {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  const auto& all = map_.landmarks();
+  std::vector<size_t> order(all.size());
+  std::iota(order.begin(), order.end(), 0);
+  if (order.size() > max) {
+    std::nth_element(order.begin(), order.begin() + max, order.end(),
+                     [&](size_t a, size_t b) {
+                       return all[a].observations > all[b].observations;
+                     });
+    order.resize(max);
+  }
+  std::vector<double> flat;
+  flat.reserve(order.size() * 3);
+  for (size_t i : order) {
+    for (int k = 0; k < 3; ++k) {
+      flat.push_back(std::round(all[i].position_in_map[k] * 100) / 100);
+    }
+  }
+  return {{"count", all.size()},
+          {"shown", order.size()},
+          {"frame", "site"},
+          {"points", std::move(flat)}};
+}
+
+void VisionWorker::WritePly(std::ostream& out) const {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  map_.WritePly(out);
+}
+
+void VisionWorker::WritePcd(std::ostream& out) const {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  map_.WritePcd(out);
+}
+
+size_t VisionWorker::landmark_count() const {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  return map_.size();
+}
+
+std::optional<std::string> VisionWorker::TakeChangedMap() {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  if (!map_changed_) return std::nullopt;
+  map_changed_ = false;
+  std::ostringstream out;
+  map_.Write(out);
+  return std::move(out).str();
+}
+
+Status VisionWorker::LoadMap(const std::string& text) {
+  std::istringstream in(text);
+  auto read = mapping::FeatureMap3D::Read(in, options_.map);
+  if (!read) return Unexpected{read.error()};
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  map_ = std::move(*read);
+  int64_t last = 0;
+  for (const auto& l : map_.landmarks()) last = std::max(last, l.last_frame);
+  next_frame_id_ = last + 1;
+  map_changed_ = false;
+  return OkStatus();
+}
+
+Json VisionWorker::HealthJson() const {
+  double median_m = 0, median_deg = 0;
+  size_t landmarks = 0, checked = 0;
+  {
+    std::lock_guard<std::mutex> lock(map_mutex_);
+    median_m = Median(check_errors_m_);
+    median_deg = Median(check_errors_deg_);
+    landmarks = map_.size();
+    checked = check_errors_m_.size();
+  }
+  return {{"frames_received", counters_.frames_received.load()},
+          {"frames_processed", counters_.frames_processed.load()},
+          {"frames_dropped", counters_.frames_dropped.load()},
+          {"frames_refused", counters_.frames_refused.load()},
+          {"keyframes", counters_.keyframes.load()},
+          {"landmarks", landmarks},
+          {"landmarks_merged", counters_.landmarks_merged.load()},
+          {"last_frame_ms", std::round(counters_.last_frame_ms.load())},
+          {"last_stereo_points", counters_.last_stereo_points.load()},
+          {"checks", counters_.checks.load()},
+          {"checks_failed", counters_.checks_failed.load()},
+          {"relocalizations", counters_.relocalizations.load()},
+          // Visual localisation against the map vs the robot's pose, over
+          // the last checks.
+          {"visual_vs_pose_median_m", std::round(median_m * 1000) / 1000},
+          {"visual_vs_pose_median_deg", std::round(median_deg * 100) / 100},
+          {"visual_vs_pose_checks", checked}};
+}
+
+}  // namespace canary::server
