@@ -58,13 +58,16 @@ if(NODE_EXECUTABLE)
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 300
     # Longest test: start it first so it overlaps the others.
-    COST 1000)
+    COST 1000
+    # One Chromium at a time: two software-rendered pages starve each other.
+    RESOURCE_LOCK chromium)
   add_test(NAME browser.view3d
     COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/browser/view3d.test.mjs)
   set_tests_properties(browser.view3d PROPERTIES
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 240
-    COST 900)
+    COST 900
+    RESOURCE_LOCK chromium)
   # Robot link schemas: hand-written samples, then real captured traffic.
   add_test(NAME schema.samples
     COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/schema/schema_samples.test.mjs)

@@ -634,7 +634,8 @@ test('a viewer sees everything but no command controls and no Acknowledge button
   assert.equal(await page.locator('#alarm-list button[data-ack]').count(), 0, 'no Acknowledge button');
   assert.equal(await page.getByRole('button', { name: /Acknowledge/ }).count(), 0);
   assert.match(await page.locator('#alarm-list tr[data-acked="false"] td.ack').first().innerText(), /not yet/);
-  assert.ok(await page.locator('#view-tabs').isHidden(), 'no Admin tab');
+  assert.ok(await page.locator('#tab-admin').isHidden(), 'no Admin tab');
+  assert.ok(await page.locator('#tab-3d').isVisible(), 'the 3D tab');
   assert.ok(await page.locator('#admin').isHidden());
 
   // The station agrees: a viewer's command is refused.

@@ -74,7 +74,8 @@ after(async () => {
 });
 
 test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orbits and zooms', async () => {
-  const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  // A smaller window than the dashboard test's: WebGL runs on the CPU here.
+  const page = await browser.newPage({ viewport: { width: 1000, height: 700 } });
   const problems = [];
   page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
   page.on('console', (m) => { if (m.type() === 'error') problems.push(`console error: ${m.text()}`); });
@@ -126,10 +127,12 @@ test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orb
   const near = await data('camera');
   assert.ok(distance(near, [0, 0, 0]) !== distance(far, [0, 0, 0]), 'zoom changed the distance');
 
-  // Switching the voxels off changes what is drawn.
-  const withVoxels = await canvas.screenshot();
+  // Switching the voxels off changes what is drawn. (A page screenshot of the canvas's box:
+  // an element screenshot waits for animation frames, which software WebGL starves.)
+  const shot = () => page.screenshot({ clip: box, timeout: 60000 });
+  const withVoxels = await shot();
   await page.uncheck('#view3d-voxels');
-  await waitFor(async () => !(await canvas.screenshot()).equals(withVoxels), 5000,
+  await waitFor(async () => !(await shot()).equals(withVoxels), 30000,
     'the picture to change without voxels');
   await page.check('#view3d-voxels');
   await page.click('#view3d-reset');
