@@ -13,6 +13,7 @@
 
 #include "mapping/features/camera_calibration.h"
 #include "mapping/features/feature_map.h"
+#include "mapping/features/known_rigs.h"
 #include "mapping/features/stereo.h"
 #include "mapping/features/surf.h"
 
@@ -94,6 +95,42 @@ TEST_P(EurocLocalizationTest, RecoversTheTruePoseWithinCentimetres) {
   EXPECT_LT(translation_error_m, 0.08);
   EXPECT_LT(rotation_error_deg, 3.0);
   EXPECT_GE(located->inliers, 20);
+}
+
+// The station's built-in EuRoC rig (for stereo frames named euroc_v1_01)
+// is the dataset's calibration.
+TEST(KnownRigsTest, TheBuiltInEurocRigIsTheDatasetsCalibration) {
+  std::ifstream left_yaml(DataDir() + "sensorLeft.yaml"),
+      right_yaml(DataDir() + "sensorRight.yaml");
+  if (!left_yaml)
+    GTEST_SKIP() << "../shared/datasets is not next to the checkout";
+  const auto rig = ReadEurocStereoRig(left_yaml, right_yaml);
+  ASSERT_TRUE(rig);
+  const auto known = KnownStereoRig("euroc_v1_01");
+  ASSERT_TRUE(known);
+  for (const auto& [a, b] : {std::pair{rig->left, known->left},
+                             std::pair{rig->right, known->right}}) {
+    EXPECT_EQ(a.width_px, b.width_px);
+    EXPECT_DOUBLE_EQ(a.fx, b.fx);
+    EXPECT_DOUBLE_EQ(a.fy, b.fy);
+    EXPECT_DOUBLE_EQ(a.cx, b.cx);
+    EXPECT_DOUBLE_EQ(a.cy, b.cy);
+    EXPECT_DOUBLE_EQ(a.k1, b.k1);
+    EXPECT_DOUBLE_EQ(a.p2, b.p2);
+  }
+  EXPECT_LT((rig->body_T_left.matrix() - known->body_T_left.matrix()).norm(),
+            1e-6);
+  EXPECT_LT((rig->body_T_right.matrix() - known->body_T_right.matrix()).norm(),
+            1e-6);
+  EXPECT_FALSE(KnownStereoRig("no-such-rig"));
+  // The simulator's rig: 12 cm, level, looking along the base's x axis.
+  const auto sim = RectifyStereo(SimStereoRig());
+  ASSERT_TRUE(sim);
+  EXPECT_NEAR(sim->baseline_m, 0.12, 1e-12);
+  EXPECT_NEAR((SimStereoRig().body_T_left.linear() * Eigen::Vector3d::UnitZ() -
+               Eigen::Vector3d::UnitX())
+                  .norm(),
+              0, 1e-12);
 }
 
 INSTANTIATE_TEST_SUITE_P(LoopClosurePairs, EurocLocalizationTest,

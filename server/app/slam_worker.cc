@@ -49,11 +49,17 @@ void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
   wake_.notify_one();
 }
 
-void SlamWorker::Reset(const std::string& robot) {
+void SlamWorker::Reset(const std::string& robot,
+                       std::optional<mapping::Pose2D> pose_hint_in_map) {
   std::lock_guard lock(mutex_);
   queues_.erase(robot);
   last_queued_odometry_.erase(robot);
   resets_[robot]++;
+  if (pose_hint_in_map) {
+    hints_[robot] = *pose_hint_in_map;
+  } else {
+    hints_.erase(robot);
+  }
 }
 
 void SlamWorker::Stop() {
@@ -80,6 +86,7 @@ void SlamWorker::Run() {
     std::string robot;
     Job job;
     uint64_t generation = 0;
+    std::optional<mapping::Pose2D> hint;
     bool have_job = false;
     {
       std::unique_lock lock(mutex_);
@@ -95,6 +102,10 @@ void SlamWorker::Run() {
         it->second.pop_front();
         if (it->second.empty()) queues_.erase(it);
         generation = resets_[robot];
+        if (auto h = hints_.find(robot); h != hints_.end()) {
+          hint = h->second;
+          hints_.erase(h);
+        }
         have_job = true;
       }
     }
@@ -108,7 +119,7 @@ void SlamWorker::Run() {
           relocalize_.insert_or_assign(
               robot,
               Relocalization{old->second.slam->BestMap(), old->second.published,
-                             old->second.last_pose});
+                             hint.value_or(old->second.last_pose)});
         }
         filters_.erase(robot);
         current = generation;

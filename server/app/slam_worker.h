@@ -108,8 +108,11 @@ class SlamWorker {
               const mapping::Pose2D& odometry_pose, double t_s);
   // Drops the robot's filter and its waiting scans (its odometry frame
   // restarted, or it was removed). The next scan starts a new filter (in
-  // the old map, with relocalize_after_reset).
-  void Reset(const std::string& robot);
+  // the old map, with relocalize_after_reset), searched for around the
+  // old filter's last pose, or around pose_hint_in_map (the visual map's
+  // answer for a robot that is lost).
+  void Reset(const std::string& robot,
+             std::optional<mapping::Pose2D> pose_hint_in_map = std::nullopt);
   // Waiting scans are dropped; the scan being processed finishes. Joins.
   void Stop();
 
@@ -158,6 +161,7 @@ class SlamWorker {
   std::condition_variable wake_;
   std::map<std::string, std::deque<Job>> queues_;  // Guarded.
   std::map<std::string, uint64_t> resets_;         // Guarded: generations.
+  std::map<std::string, mapping::Pose2D> hints_;   // Guarded.
   // Guarded: the odometry of each robot's last queued scan.
   std::map<std::string, mapping::Pose2D> last_queued_odometry_;
   bool stopping_ = false;  // Guarded.

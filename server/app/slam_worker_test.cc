@@ -219,5 +219,49 @@ TEST(SlamWorkerTest, AfterAResetTheNewFilterIsFoundInTheOldMap) {
   worker.Stop();
 }
 
+// A robot carried off (or one whose own pose is wrong): reset with where
+// the visual map puts it, the new filter is found there in the old map,
+// farther from where the old filter left it than the search window
+// reaches. Without the hint it is not found.
+TEST(SlamWorkerTest, AResetWithAPoseHintIsFoundAtTheHint) {
+  const Drive drive;
+  for (const bool with_hint : {true, false}) {
+    SCOPED_TRACE(with_hint);
+    Updates updates;
+    SlamWorker worker(SmallFilter(),
+                      [&](SlamUpdate u) { updates.Add(std::move(u)); });
+    std::size_t expected = 0;
+    for (std::size_t i = 0; i < 40; i += 3) {
+      worker.Submit("ugv1", drive.Scan(i), drive.poses[i],
+                    static_cast<double>(i));
+      ASSERT_TRUE(updates.WaitFor(++expected));
+    }
+    // Left at (9.8, 1.5); carried back to (2, 1.5): 7.8 m, past the 5 m
+    // window.
+    worker.Reset("ugv1",
+                 with_hint ? std::optional(drive.poses[0]) : std::nullopt);
+    const Pose2D odometry_origin = drive.poses[0];
+    for (std::size_t i = 0; i <= 12; i += 3) {  // 0.6 m apart: all processed.
+      const Pose2D odometry =
+          mapping::Compose(mapping::Inverse(odometry_origin), drive.poses[i]);
+      worker.Submit("ugv1", drive.Scan(i), odometry, 100.0 + i);
+      ASSERT_TRUE(updates.WaitFor(++expected));
+    }
+    const SlamUpdate& last = updates.got.back();
+    if (with_hint) {
+      EXPECT_EQ(worker.counters().relocalized, 1u);
+      EXPECT_NEAR(last.pose_in_map.x_m, drive.poses[12].x_m, 0.1);
+      EXPECT_NEAR(last.pose_in_map.y_m, drive.poses[12].y_m, 0.1);
+    } else {
+      // Not found, or found at the wrong place: never where it is.
+      EXPECT_FALSE(worker.counters().relocalized == 1u &&
+                   std::hypot(last.pose_in_map.x_m - drive.poses[12].x_m,
+                              last.pose_in_map.y_m - drive.poses[12].y_m) < 0.5)
+          << last.pose_in_map.x_m << ", " << last.pose_in_map.y_m;
+    }
+    worker.Stop();
+  }
+}
+
 }  // namespace
 }  // namespace canary::server

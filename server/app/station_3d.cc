@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include "common/logging.h"
+#include "common/time.h"
 #include "server/app/station.h"
 
 namespace canary::server {
@@ -15,6 +17,9 @@ namespace canary::server {
 namespace http = boost::beast::http;
 
 namespace {
+
+// A relocalisation moves a robot's SLAM only when it is this sure.
+constexpr double kMinConfidenceToApply = 0.5;
 
 // ?max=N in the request target, or fallback.
 size_t MaxParameter(std::string_view target, size_t fallback, size_t limit) {
@@ -101,10 +106,23 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
     return respond(ErrorResponse(http::status::not_found, "unknown_robot",
                                  "no robot " + robot, v, ka));
   }
+  const nlohmann::json body =
+      request.body().empty()
+          ? nlohmann::json::object()
+          : nlohmann::json::parse(request.body(), nullptr, false);
+  if (body.is_discarded() || !body.is_object() ||
+      (body.contains("apply") && !body["apply"].is_boolean())) {
+    return respond(
+        ErrorResponse(http::status::bad_request, "bad_json",
+                      "the body must be {} or {\"apply\": true|false}", v, ka));
+  }
+  const bool apply = body.value("apply", false);
+  const Actor actor = call.actor();
   const bool queued = vision_->Relocalize(
-      robot, [this, v, ka, respond](Result<Relocalization> r) {
+      robot, [this, v, ka, respond, apply, actor](Result<Relocalization> r) {
         // Back on the pipeline thread to answer.
-        boost::asio::post(pipeline_, [this, v, ka, respond, r = std::move(r)] {
+        boost::asio::post(pipeline_, [this, v, ka, respond, apply, actor,
+                                      r = std::move(r)] {
           if (!r) {
             const bool missing = r.error().code == "no_stereo_frame" ||
                                  r.error().code == "empty_feature_map";
@@ -131,6 +149,45 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
               180 / M_PI;
           const auto& l = r->localization;
           counters_.visual_relocalizations++;
+          // Applied: the robot's laser SLAM starts again in its map, searched
+          // for around the visual pose carried forward to now by odometry.
+          std::string applied = "not asked";
+          if (apply) {
+            const auto it = robots_.find(r->robot);
+            const double yaw =
+                std::atan2(seen.linear()(1, 0), seen.linear()(0, 0));
+            if (l.confidence < kMinConfidenceToApply || l.inliers < 20) {
+              applied = "refused: confidence under 0.5 or under 20 inliers";
+            } else if (!slam_ || it == robots_.end() ||
+                       it->second.view.kind != robot_link::RobotKind::kUgv ||
+                       it->second.odometry.empty()) {
+              applied = "refused: the robot has no laser SLAM to correct";
+            } else if (const auto at_frame = OdometryPoseAt(
+                           it->second, FromUnixSeconds(r->frame_t_s));
+                       !at_frame) {
+              applied = "refused: no odometry at the frame's time";
+            } else {
+              const Pose3& now = it->second.odometry.back().pose;
+              const mapping::Pose2D moved = mapping::Compose(
+                  mapping::Inverse(
+                      {at_frame->x_m, at_frame->y_m, at_frame->yaw_rad}),
+                  {now.x_m, now.y_m, now.yaw_rad});
+              const mapping::Pose2D hint = mapping::Compose(
+                  {seen.translation().x(), seen.translation().y(), yaw}, moved);
+              slam_->Reset(r->robot, hint);
+              applied = "applied";
+              auth_->Audit(
+                  actor, "command", r->robot, "ok",
+                  "relocalize from the visual map",
+                  FromUnixSeconds(
+                      std::chrono::duration<double>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count()));
+              CANARY_LOG(Info) << "robot " << r->robot
+                               << ": SLAM restarted at the visual pose ("
+                               << hint.x_m << ", " << hint.y_m << ")";
+            }
+          }
           respond(JsonResponse(
               http::status::ok,
               Dump({{"robot", r->robot},
@@ -145,6 +202,7 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
                     {"confidence", std::round(l.confidence * 1000) / 1000},
                     {"landmarks", r->landmarks},
                     {"search", r->global_search ? "global" : "near_pose"},
+                    {"applied", applied},
                     {"frame_stamp", r->frame_t_s}}),
               v, ka));
         });

@@ -566,6 +566,27 @@ void Station::TrackMissions() {
                    "explored as far as the robot can reach: " +
                        std::to_string(*m.frontiers) +
                        " frontiers left out of reach");
+      } else if (m.mode == "explore" && m.goal) {
+        // The robot refused every route to this goal and stands still, so
+        // the map will not change: give the goal up and take another
+        // frontier (a mission with none left ends; one whose every goal
+        // fails ends after max_replans).
+        bool known = false;
+        for (auto& [g, n] : m.failed_goals) {
+          if (Distance(g, *m.goal) < kFailedGoalRadiusM) {
+            n = std::max(n, config_.missions.max_attempts_per_goal);
+            known = true;
+          }
+        }
+        if (!known && m.failed_goals.size() < 1024) {
+          m.failed_goals.push_back(
+              {*m.goal, config_.missions.max_attempts_per_goal});
+        }
+        m.extra_margin_m = 0;
+        const std::string why =
+            m.message + "; no new map came, so that goal is given up";
+        m.state = "planning";
+        ExploreStep(m.robot, why);
       } else {
         EndMission(m, "failed", m.message + "; no new map came");
       }

@@ -166,6 +166,16 @@ TEST_F(Site3dMissionTest, StereoFramesBuildAVisualMapThatRelocalises) {
   EXPECT_LT(located["difference_deg"].get<double>(), 3.0) << r.body;
   EXPECT_GE(located["inliers"].get<int>(), 20) << r.body;
   EXPECT_GT(located["confidence"].get<double>(), 0.3) << r.body;
+  EXPECT_EQ(located["applied"], "not asked");
+  // Applied: the robot's laser SLAM restarts in its map at the visual pose.
+  const auto applied = testing::HttpPost(port, "/api/robots/ugv1/relocalize",
+                                         R"({"apply": true})");
+  ASSERT_EQ(applied.status, 200) << applied.body;
+  EXPECT_EQ(Json::parse(applied.body)["applied"], "applied") << applied.body;
+  EXPECT_EQ(testing::HttpPost(port, "/api/robots/ugv1/relocalize",
+                              R"({"apply": "yes"})")
+                .status,
+            400);
   // The UAV has no stereo camera: nothing to localise, said so.
   EXPECT_EQ(testing::HttpPost(port, "/api/robots/uav1/relocalize", "{}").status,
             409);
