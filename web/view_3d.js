@@ -65,6 +65,16 @@ export class View3d {
     this.controls.enableDamping = false;
     this.controls.screenSpacePanning = true;
     this.controls.addEventListener('change', () => this.render());
+    // While the camera moves, the voxels are drawn as points (a vertex each
+    // instead of a box's twelve triangles): a machine without a GPU still
+    // follows the mouse. The boxes come back when it stops.
+    this.moving = false;
+    this.controls.addEventListener('start', () => { this.moving = true; this.showVoxelKind(); });
+    this.controls.addEventListener('end', () => {
+      this.moving = false;
+      this.showVoxelKind();
+      this.render();
+    });
     this.scene.add(new THREE.HemisphereLight(0xdde6f0, 0x202830, 2.2));
     const sun = new THREE.DirectionalLight(0xffffff, 1.2);
     sun.position.set(30, -20, 60);
@@ -146,12 +156,14 @@ export class View3d {
   drawVoxels(body) {
     const flat = Array.isArray(body.voxels) ? body.voxels : [];
     const n = Math.floor(flat.length / 5);
-    if (this.voxels) {
-      this.scene.remove(this.voxels);
-      this.voxels.geometry.dispose();
-      this.voxels.material.dispose();
-      this.voxels = null;
+    for (const old of [this.voxels, this.voxelPoints]) {
+      if (!old) continue;
+      this.scene.remove(old);
+      old.geometry.dispose();
+      old.material.dispose();
     }
+    this.voxels = null;
+    this.voxelPoints = null;
     this.counts.voxels = n;
     this.voxelInfo = { resolution: body.resolution_m, truncated: !!body.truncated };
     this.canvas.dataset.voxels = String(n);
@@ -161,6 +173,7 @@ export class View3d {
       new THREE.MeshLambertMaterial({ color: 0xffffff }), n);
     const m = new THREE.Matrix4();
     const c = new THREE.Color();
+    const centres = new Float32Array(3 * n), colours = new Float32Array(3 * n);
     for (let i = 0; i < n; i++) {
       const x = flat[5 * i], y = flat[5 * i + 1], z = flat[5 * i + 2];
       const s = flat[5 * i + 3] * 0.96; // a hairline between voxels shows their size
@@ -168,13 +181,27 @@ export class View3d {
       m.setPosition(x, y, z);
       mesh.setMatrixAt(i, m);
       mesh.setColorAt(i, heightColour(z, c));
+      centres.set([x, y, z], 3 * i);
+      colours.set([c.r, c.g, c.b], 3 * i);
     }
+    const pointsGeometry = new THREE.BufferGeometry();
+    pointsGeometry.setAttribute('position', new THREE.BufferAttribute(centres, 3));
+    pointsGeometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+    this.voxelPoints = new THREE.Points(pointsGeometry, new THREE.PointsMaterial({
+      size: Number(body.resolution_m) || 0.2, vertexColors: true, sizeAttenuation: true }));
+    this.scene.add(this.voxelPoints);
     mesh.instanceMatrix.needsUpdate = true;
     if (mesh.instanceColor) mesh.instanceColor.needsUpdate = true;
     mesh.computeBoundingSphere();
     this.voxels = mesh;
-    this.voxels.visible = this.root.querySelector('#view3d-voxels').checked;
     this.scene.add(mesh);
+    this.showVoxelKind();
+  }
+
+  showVoxelKind() {
+    const on = this.root.querySelector('#view3d-voxels').checked;
+    if (this.voxels) this.voxels.visible = on && !this.moving;
+    if (this.voxelPoints) this.voxelPoints.visible = on && this.moving;
   }
 
   drawTracks() {
@@ -298,7 +325,7 @@ export class View3d {
   }
 
   applyLayers() {
-    if (this.voxels) this.voxels.visible = this.root.querySelector('#view3d-voxels').checked;
+    this.showVoxelKind();
     this.tracks.visible = this.root.querySelector('#view3d-tracks').checked;
     if (this.landmarks) this.landmarks.visible = this.root.querySelector('#view3d-landmarks').checked;
     this.render();
