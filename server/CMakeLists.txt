@@ -40,7 +40,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc app/gas_maps_test.cc app/planning_worker_test.cc
-          app/site_3d_test.cc
+          app/site_3d_test.cc app/vision_worker_test.cc
           app/slam_worker_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc

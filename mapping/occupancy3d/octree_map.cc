@@ -2,6 +2,7 @@
 
 #include <octomap/OcTree.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -28,6 +29,11 @@ OctreeMap::OctreeMap(OctreeMapOptions options)
     : impl_(std::make_unique<Impl>(
           options.resolution_m > 0 ? options.resolution_m : 0.1)),
       options_(options) {
+  // OctoMap's 16-bit keys reach +-32768 cells from the origin; beyond that
+  // a point would wrap to the other side of the map.
+  options_.max_coordinate_m =
+      std::min(options_.max_coordinate_m,
+               32000 * impl_->tree.getResolution() - options_.max_range_m);
   Configure(&impl_->tree, options_);
 }
 

@@ -32,7 +32,8 @@ struct OctreeMapOptions {
   double clamp_max_probability = 0.971;
   double occupied_probability = 0.5;  // At or above: occupied.
   // Larger clouds are refused; points farther than this from the origin
-  // are dropped (a bad pose or a corrupt cloud).
+  // are dropped (a bad pose or a corrupt cloud). Never more than OctoMap's
+  // keys reach: 32 000 cells less the range (6.4 km at 0.2 m).
   size_t max_points_per_cloud = 400'000;
   double max_coordinate_m = 10'000;
 };

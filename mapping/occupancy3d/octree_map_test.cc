@@ -57,6 +57,12 @@ TEST(OctreeMapTest, BadCloudsAreRefusedAndBadPointsDropped) {
   EXPECT_EQ(result->points_dropped, 2u);
   EXPECT_EQ(map.InsertCloud({std::nan(""), 0, 0}, points).error().code,
             "bad_cloud");
+  // Beyond what OctoMap's keys reach at 0.1 m (3.2 km), points are dropped,
+  // not wrapped to the other side of the map.
+  const std::vector<Eigen::Vector3f> far = {{4000.f, 0, 0}, {3.f, 0, 0}};
+  const auto far_result = map.InsertCloud({0, 0, 1}, far);
+  ASSERT_TRUE(far_result);
+  EXPECT_EQ(far_result->points_dropped, 1u);
   OctreeMapOptions small;
   small.max_points_per_cloud = 10;
   OctreeMap limited(small);

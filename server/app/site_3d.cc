@@ -58,9 +58,13 @@ void Site3d::Run() {
     const auto start = std::chrono::steady_clock::now();
     Result<mapping::CloudInsertResult> result =
         MakeError("bad_cloud", "not inserted");
-    {
+    // Nothing a cloud holds may stop the worker (or, escaping, the
+    // station): a failure costs that cloud.
+    try {
       std::lock_guard<std::mutex> lock(octree_mutex_);
       result = octree_.InsertCloud(cloud.origin_m, cloud.points_m);
+    } catch (const std::exception& e) {
+      result = MakeError("insert_failed", e.what());
     }
     if (!result) {
       counters_.clouds_refused++;
@@ -106,6 +110,16 @@ void Site3d::AddPose(const std::string& robot, const std::string& kind,
 Status Site3d::AddGas(const std::string& robot, const std::string& gas,
                       const std::string& unit, double x_m, double y_m,
                       double z_m, double value, double t_s) {
+  // Checked before a new gas takes a slot and fixes its unit.
+  const double limit = options_.gas.max_abs_coordinate_m;
+  if (!std::isfinite(x_m) || !std::isfinite(y_m) || !std::isfinite(z_m) ||
+      !std::isfinite(value) || !std::isfinite(t_s) || std::abs(x_m) > limit ||
+      std::abs(y_m) > limit || std::abs(z_m) > limit) {
+    counters_.gas_refused++;
+    return MakeError("bad_reading",
+                     "a gas reading's position or value is not finite or is "
+                     "off the site");
+  }
   std::lock_guard<std::mutex> lock(data_mutex_);
   auto it = gas_maps_.find(gas);
   if (it == gas_maps_.end()) {

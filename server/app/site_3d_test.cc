@@ -60,6 +60,9 @@ TEST(Site3dTest, TracksAndGasReadingsIn3d) {
   }
   EXPECT_FALSE(site.AddGas("uav1", "CH4", "ppm", 0, 0, 1.8, 3, 60));
   EXPECT_FALSE(site.AddGas("uav1", "CH4", "%vol", std::nan(""), 0, 1, 3, 60));
+  // A bad first reading of a new gas takes no slot and fixes no unit.
+  EXPECT_FALSE(site.AddGas("uav1", "H2S", "ppm", 0, 1e9, 1, 3, 60));
+  EXPECT_TRUE(site.AddGas("uav1", "H2S", "ppb", 0, 1, 1, 3, 60));
   const auto scene = site.SceneJson();
   // A point per 0.2 m of motion.
   const auto& uav = scene["tracks"]["uav1"];
@@ -68,7 +71,7 @@ TEST(Site3dTest, TracksAndGasReadingsIn3d) {
   EXPECT_GE(track_points, 16u);  // 4.9 m in steps of 0.2-0.3 m.
   EXPECT_LE(track_points, 26u);
   EXPECT_DOUBLE_EQ(uav["points"][2].get<double>(), 1.8);
-  ASSERT_EQ(scene["gas_readings"].size(), 1u);
+  ASSERT_EQ(scene["gas_readings"].size(), 2u);  // CH4, then H2S.
   EXPECT_EQ(scene["gas_readings"][0]["readings"].size(), 4u * 50);
   EXPECT_EQ(scene["gas_maps"][0]["readings"], 50);
   const auto map = site.GasMapJson("CH4");
@@ -82,7 +85,7 @@ TEST(Site3dTest, TracksAndGasReadingsIn3d) {
     weighted_z += cells[i + 4].get<double>() * cells[i + 2].get<double>();
   }
   EXPECT_NEAR(weighted_z / weight, 1.8, 0.3);  // 0.5 m cells.
-  EXPECT_EQ(site.GasMapJson("H2S").error().code, "unknown_gas");
+  EXPECT_EQ(site.GasMapJson("SO2").error().code, "unknown_gas");
 }
 
 TEST(Site3dTest, AFullQueueDropsCloudsAndCountsThem) {

@@ -1139,6 +1139,7 @@ void Station::SaveFeatureMap(bool force) {
   if (auto st = store_.SaveFeatureMap(
           *text, static_cast<int64_t>(vision_->landmark_count()), Now());
       !st) {
+    vision_->MarkMapUnsaved();  // Saved again at the next chance.
     StorageFailed(st.error().message);
   }
 }

@@ -118,98 +118,109 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
   }
   const bool apply = body.value("apply", false);
   const Actor actor = call.actor();
-  const bool queued = vision_->Relocalize(
-      robot, [this, v, ka, respond, apply, actor](Result<Relocalization> r) {
-        // Back on the pipeline thread to answer.
-        boost::asio::post(pipeline_, [this, v, ka, respond, apply, actor,
-                                      r = std::move(r)] {
-          if (!r) {
-            const bool missing = r.error().code == "no_stereo_frame" ||
-                                 r.error().code == "empty_feature_map";
-            return respond(
-                ErrorResponse(missing ? http::status::conflict
-                                      : http::status::unprocessable_entity,
-                              r.error().code, r.error().message, v, ka));
+  const bool queued = vision_->Relocalize(robot, [this, v, ka, respond, apply,
+                                                  actor](
+                                                     Result<Relocalization> r) {
+    // Back on the pipeline thread to answer.
+    boost::asio::post(pipeline_, [this, v, ka, respond, apply, actor,
+                                  r = std::move(r)] {
+      try {
+        if (!r) {
+          const bool missing = r.error().code == "no_stereo_frame" ||
+                               r.error().code == "empty_feature_map";
+          const bool stopping = r.error().code == "stopping";
+          return respond(
+              ErrorResponse(missing    ? http::status::conflict
+                            : stopping ? http::status::service_unavailable
+                                       : http::status::unprocessable_entity,
+                            r.error().code, r.error().message, v, ka));
+        }
+        auto pose_json = [](const Eigen::Isometry3d& t) {
+          const double yaw = std::atan2(t.linear()(1, 0), t.linear()(0, 0));
+          return nlohmann::json{
+              {"x_m", std::round(t.translation().x() * 1000) / 1000},
+              {"y_m", std::round(t.translation().y() * 1000) / 1000},
+              {"z_m", std::round(t.translation().z() * 1000) / 1000},
+              {"yaw_rad", std::round(yaw * 10000) / 10000}};
+        };
+        const Eigen::Isometry3d& seen = r->site_T_base;
+        const Eigen::Isometry3d& believed = r->believed_site_T_base;
+        const double difference_m =
+            (seen.translation() - believed.translation()).norm();
+        const double difference_deg =
+            Eigen::AngleAxisd(seen.linear().transpose() * believed.linear())
+                .angle() *
+            180 / M_PI;
+        const auto& l = r->localization;
+        counters_.visual_relocalizations++;
+        // Applied: the robot's laser SLAM starts again in its map, searched
+        // for around the visual pose carried forward to now by odometry.
+        std::string applied = "not asked";
+        if (apply) {
+          const auto it = robots_.find(r->robot);
+          const double yaw =
+              std::atan2(seen.linear()(1, 0), seen.linear()(0, 0));
+          if (l.confidence < kMinConfidenceToApply || l.inliers < 20) {
+            applied = "refused: confidence under 0.5 or under 20 inliers";
+          } else if (!slam_ || it == robots_.end() ||
+                     it->second.view.kind != robot_link::RobotKind::kUgv ||
+                     it->second.odometry.empty()) {
+            applied = "refused: the robot has no laser SLAM to correct";
+          } else if (const auto at_frame = OdometryPoseAt(
+                         it->second, FromUnixSeconds(r->frame_t_s));
+                     !at_frame) {
+            applied = "refused: no odometry at the frame's time";
+          } else {
+            const Pose3& now = it->second.odometry.back().pose;
+            const mapping::Pose2D moved =
+                mapping::Compose(mapping::Inverse({at_frame->x_m, at_frame->y_m,
+                                                   at_frame->yaw_rad}),
+                                 {now.x_m, now.y_m, now.yaw_rad});
+            const mapping::Pose2D hint = mapping::Compose(
+                {seen.translation().x(), seen.translation().y(), yaw}, moved);
+            slam_->Reset(r->robot, hint);
+            applied = "applied";
+            auth_->Audit(
+                actor, "command", r->robot, "ok",
+                "relocalize from the visual map",
+                FromUnixSeconds(
+                    std::chrono::duration<double>(
+                        std::chrono::system_clock::now().time_since_epoch())
+                        .count()));
+            CANARY_LOG(Info) << "robot " << r->robot
+                             << ": SLAM restarted at the visual pose ("
+                             << hint.x_m << ", " << hint.y_m << ")";
           }
-          auto pose_json = [](const Eigen::Isometry3d& t) {
-            const double yaw = std::atan2(t.linear()(1, 0), t.linear()(0, 0));
-            return nlohmann::json{
-                {"x_m", std::round(t.translation().x() * 1000) / 1000},
-                {"y_m", std::round(t.translation().y() * 1000) / 1000},
-                {"z_m", std::round(t.translation().z() * 1000) / 1000},
-                {"yaw_rad", std::round(yaw * 10000) / 10000}};
-          };
-          const Eigen::Isometry3d& seen = r->site_T_base;
-          const Eigen::Isometry3d& believed = r->believed_site_T_base;
-          const double difference_m =
-              (seen.translation() - believed.translation()).norm();
-          const double difference_deg =
-              Eigen::AngleAxisd(seen.linear().transpose() * believed.linear())
-                  .angle() *
-              180 / M_PI;
-          const auto& l = r->localization;
-          counters_.visual_relocalizations++;
-          // Applied: the robot's laser SLAM starts again in its map, searched
-          // for around the visual pose carried forward to now by odometry.
-          std::string applied = "not asked";
-          if (apply) {
-            const auto it = robots_.find(r->robot);
-            const double yaw =
-                std::atan2(seen.linear()(1, 0), seen.linear()(0, 0));
-            if (l.confidence < kMinConfidenceToApply || l.inliers < 20) {
-              applied = "refused: confidence under 0.5 or under 20 inliers";
-            } else if (!slam_ || it == robots_.end() ||
-                       it->second.view.kind != robot_link::RobotKind::kUgv ||
-                       it->second.odometry.empty()) {
-              applied = "refused: the robot has no laser SLAM to correct";
-            } else if (const auto at_frame = OdometryPoseAt(
-                           it->second, FromUnixSeconds(r->frame_t_s));
-                       !at_frame) {
-              applied = "refused: no odometry at the frame's time";
-            } else {
-              const Pose3& now = it->second.odometry.back().pose;
-              const mapping::Pose2D moved = mapping::Compose(
-                  mapping::Inverse(
-                      {at_frame->x_m, at_frame->y_m, at_frame->yaw_rad}),
-                  {now.x_m, now.y_m, now.yaw_rad});
-              const mapping::Pose2D hint = mapping::Compose(
-                  {seen.translation().x(), seen.translation().y(), yaw}, moved);
-              slam_->Reset(r->robot, hint);
-              applied = "applied";
-              auth_->Audit(
-                  actor, "command", r->robot, "ok",
-                  "relocalize from the visual map",
-                  FromUnixSeconds(
-                      std::chrono::duration<double>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count()));
-              CANARY_LOG(Info) << "robot " << r->robot
-                               << ": SLAM restarted at the visual pose ("
-                               << hint.x_m << ", " << hint.y_m << ")";
-            }
-          }
-          respond(JsonResponse(
-              http::status::ok,
-              Dump({{"robot", r->robot},
-                    {"frame", "site"},
-                    {"visual_pose", pose_json(seen)},
-                    {"station_pose", pose_json(believed)},
-                    {"difference_m", std::round(difference_m * 1000) / 1000},
-                    {"difference_deg", std::round(difference_deg * 100) / 100},
-                    {"matches", l.matches},
-                    {"inliers", l.inliers},
-                    {"rms_m", std::round(l.rms_m * 1000) / 1000},
-                    {"confidence", std::round(l.confidence * 1000) / 1000},
-                    {"landmarks", r->landmarks},
-                    {"search", r->global_search ? "global" : "near_pose"},
-                    {"applied", applied},
-                    {"frame_stamp", r->frame_t_s}}),
-              v, ka));
-        });
-      });
+        }
+        respond(JsonResponse(
+            http::status::ok,
+            Dump({{"robot", r->robot},
+                  {"frame", "site"},
+                  {"visual_pose", pose_json(seen)},
+                  {"station_pose", pose_json(believed)},
+                  {"difference_m", std::round(difference_m * 1000) / 1000},
+                  {"difference_deg", std::round(difference_deg * 100) / 100},
+                  {"matches", l.matches},
+                  {"inliers", l.inliers},
+                  {"rms_m", std::round(l.rms_m * 1000) / 1000},
+                  {"confidence", std::round(l.confidence * 1000) / 1000},
+                  {"landmarks", r->landmarks},
+                  {"search", r->global_search ? "global" : "near_pose"},
+                  {"applied", applied},
+                  {"frame_stamp", r->frame_t_s}}),
+            v, ka));
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "relocalize answer failed: " << e.what();
+        respond(ErrorResponse(http::status::internal_server_error, "internal",
+                              "internal error", v, ka));
+      }
+    });
+  });
   if (!queued) {
-    respond(ErrorResponse(http::status::service_unavailable, "stopping",
-                          "the station is stopping", v, ka));
+    respond(ErrorResponse(http::status::service_unavailable, "busy",
+                          "relocalisations are queued already, or the "
+                          "station is stopping; try again",
+                          v, ka));
   }
 }
 

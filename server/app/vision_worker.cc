@@ -3,16 +3,20 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <numeric>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+
+#include "common/logging.h"
 
 namespace canary::server {
 namespace {
 
 using Json = nlohmann::json;
 constexpr size_t kCheckWindow = 50;
+constexpr size_t kMaxQueuedJobs = 4;
 
 Result<mapping::GrayImage> Decode(const std::string& encoding, int width,
                                   int height,
@@ -27,6 +31,25 @@ Result<mapping::GrayImage> Decode(const std::string& encoding, int width,
     image.height = height;
     image.pixels = bytes;
     return image;
+  }
+  // A PNG says its size in its header: check it before decoding, so a small
+  // file cannot unpack into gigabytes (JPEGs are capped by OpenCV's pixel
+  // limit, set in the constructor).
+  if (encoding == "png") {
+    static constexpr uint8_t kSignature[8] = {0x89, 'P',  'N',  'G',
+                                              '\r', '\n', 0x1a, '\n'};
+    if (bytes.size() < 24 ||
+        !std::equal(kSignature, kSignature + 8, bytes.begin())) {
+      return MakeError("bad_image", "not a PNG");
+    }
+    auto be32 = [&](size_t at) {
+      return (uint32_t{bytes[at]} << 24) | (uint32_t{bytes[at + 1]} << 16) |
+             (uint32_t{bytes[at + 2]} << 8) | uint32_t{bytes[at + 3]};
+    };
+    if (be32(16) != static_cast<uint32_t>(width) ||
+        be32(20) != static_cast<uint32_t>(height)) {
+      return MakeError("bad_image", "the PNG's header size is not the frame's");
+    }
   }
   cv::Mat mat;
   try {
@@ -69,20 +92,27 @@ VisionWorker::VisionWorker(VisionOptions options)
     : options_(std::move(options)),
       extractor_(Surf(options_)),
       map_(options_.map) {
+  // OpenCV reads its decoder's pixel limit once, at the first decode: the
+  // robot link's largest image (4096 x 4096), not OpenCV's 2^30.
+  setenv("OPENCV_IO_MAX_IMAGE_PIXELS", "16777216", /*overwrite=*/0);
   thread_ = std::thread([this] { Run(); });
 }
 
 VisionWorker::~VisionWorker() { Stop(); }
 
 void VisionWorker::Stop() {
+  std::deque<Job> unanswered;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     stop_ = true;
     frames_.clear();
-    jobs_.clear();
+    unanswered.swap(jobs_);
   }
   wake_.notify_all();
   if (thread_.joinable()) thread_.join();
+  for (Job& job : unanswered) {
+    if (job.cancel) job.cancel();  // Every request gets an answer.
+  }
 }
 
 void VisionWorker::Submit(EncodedStereoFrame frame) {
@@ -104,9 +134,14 @@ bool VisionWorker::Relocalize(
     std::function<void(Result<Relocalization>)> done) {
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
-    if (stop_) return false;
+    if (stop_ || jobs_.size() >= kMaxQueuedJobs) return false;
+    auto shared = std::make_shared<std::function<void(Result<Relocalization>)>>(
+        std::move(done));
     jobs_.push_back(
-        [this, robot, done = std::move(done)] { done(LocaliseLatest(robot)); });
+        {[this, robot, shared] { (*shared)(LocaliseLatest(robot)); },
+         [shared] {
+           (*shared)(MakeError("stopping", "the visual map stopped first"));
+         }});
   }
   wake_.notify_one();
   return true;
@@ -114,7 +149,7 @@ bool VisionWorker::Relocalize(
 
 void VisionWorker::Run() {
   while (true) {
-    std::function<void()> job;
+    Job job;
     std::optional<EncodedStereoFrame> frame;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
@@ -130,16 +165,30 @@ void VisionWorker::Run() {
         frames_.pop_front();
       }
     }
-    if (job) {
-      job();
-    } else {
-      Process(std::move(*frame));
+    // Nothing a frame holds may stop the worker (or, escaping, the
+    // station): a failure costs that frame.
+    try {
+      if (job) {
+        job.run();
+      } else {
+        Process(std::move(*frame));
+      }
+    } catch (const std::exception& e) {
+      counters_.frames_refused++;
+      CANARY_LOG(Error) << "vision worker: " << e.what();
+      if (job && job.cancel) job.cancel();
     }
   }
 }
 
 void VisionWorker::Process(EncodedStereoFrame frame) {
   const auto start = std::chrono::steady_clock::now();
+  // The calibration is of one image size.
+  if (frame.width != frame.rig.left.width_px ||
+      frame.height != frame.rig.left.height_px) {
+    counters_.frames_refused++;
+    return;
+  }
   auto left = Decode(frame.encoding, frame.width, frame.height, frame.left);
   auto right = Decode(frame.encoding, frame.width, frame.height, frame.right);
   auto rect = mapping::RectifyStereo(frame.rig);
@@ -295,6 +344,11 @@ std::optional<std::string> VisionWorker::TakeChangedMap() {
   std::ostringstream out;
   map_.Write(out);
   return std::move(out).str();
+}
+
+void VisionWorker::MarkMapUnsaved() {
+  std::lock_guard<std::mutex> lock(map_mutex_);
+  map_changed_ = true;
 }
 
 Status VisionWorker::LoadMap(const std::string& text) {

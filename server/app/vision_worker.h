@@ -99,7 +99,8 @@ class VisionWorker {
   // Queues a frame; drops the oldest waiting one when full (counted).
   void Submit(EncodedStereoFrame frame);
   // Localises the robot's newest processed frame against the map, on the
-  // worker; `done` runs there. False (done not called) when stopping.
+  // worker; `done` runs there (with a "stopping" error if the worker stops
+  // first). False (done not called) when stopping or 4 requests wait.
   bool Relocalize(const std::string& robot,
                   std::function<void(Result<Relocalization>)> done);
 
@@ -111,6 +112,8 @@ class VisionWorker {
   size_t landmark_count() const;
   // The map's text form when it changed since the last call, for saving.
   std::optional<std::string> TakeChangedMap();
+  // The last TakeChangedMap could not be saved: offer it again next time.
+  void MarkMapUnsaved();
   // Replaces the map (a saved one at start-up).
   Status LoadMap(const std::string& text);
   nlohmann::json HealthJson() const;
@@ -140,7 +143,12 @@ class VisionWorker {
   mutable std::mutex queue_mutex_;
   std::condition_variable wake_;
   std::deque<EncodedStereoFrame> frames_;
-  std::deque<std::function<void()>> jobs_;
+  struct Job {
+    std::function<void()> run;
+    std::function<void()> cancel;  // Answers the request when it cannot run.
+    explicit operator bool() const { return static_cast<bool>(run); }
+  };
+  std::deque<Job> jobs_;
   bool stop_ = false;
 
   mutable std::mutex map_mutex_;

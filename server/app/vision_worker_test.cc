@@ -1,0 +1,71 @@
+#include "server/app/vision_worker.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+#include <thread>
+
+#include "mapping/features/known_rigs.h"
+
+namespace canary::server {
+namespace {
+
+bool WaitFor(const std::function<bool()>& done) {
+  for (int i = 0; i < 500 && !done(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return done();
+}
+
+EncodedStereoFrame Frame(std::string encoding, int width, int height,
+                         std::vector<uint8_t> bytes) {
+  EncodedStereoFrame f;
+  f.robot = "ugv1";
+  f.encoding = std::move(encoding);
+  f.width = width;
+  f.height = height;
+  f.left = bytes;
+  f.right = std::move(bytes);
+  f.rig = mapping::SimStereoRig();
+  return f;
+}
+
+// A PNG signature and IHDR claiming 30000 x 30000 pixels, nothing else.
+std::vector<uint8_t> PngHeader(uint32_t w, uint32_t h) {
+  std::vector<uint8_t> b = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n',
+                            0,    0,   0,   13,  'I',  'H',  'D',  'R'};
+  for (uint32_t v : {w, h}) {
+    for (int shift = 24; shift >= 0; shift -= 8)
+      b.push_back((v >> shift) & 0xff);
+  }
+  b.resize(64, 0);
+  return b;
+}
+
+TEST(VisionWorkerTest, BadFramesAreRefusedAndCounted) {
+  VisionWorker worker;
+  // The wrong size for the rig, a PNG that says it is huge, junk.
+  worker.Submit(Frame("mono8", 320, 240, std::vector<uint8_t>(320 * 240, 9)));
+  ASSERT_TRUE(WaitFor([&] { return worker.counters().frames_refused == 1; }));
+  worker.Submit(Frame("png", 640, 480, PngHeader(30000, 30000)));
+  ASSERT_TRUE(WaitFor([&] { return worker.counters().frames_refused == 2; }));
+  worker.Submit(Frame("jpeg", 640, 480, std::vector<uint8_t>(100, 7)));
+  ASSERT_TRUE(WaitFor([&] { return worker.counters().frames_refused == 3; }));
+  EXPECT_EQ(worker.counters().frames_processed, 0u);
+  EXPECT_EQ(worker.landmark_count(), 0u);
+}
+
+TEST(VisionWorkerTest, RelocalizeAnswersEvenWithoutFramesAndAtStop) {
+  VisionWorker worker;
+  std::promise<std::string> answer;
+  ASSERT_TRUE(worker.Relocalize("ugv1", [&](Result<Relocalization> r) {
+    answer.set_value(r ? "ok" : r.error().code);
+  }));
+  EXPECT_EQ(answer.get_future().get(), "no_stereo_frame");
+  worker.Stop();
+  EXPECT_FALSE(worker.Relocalize("ugv1", [](Result<Relocalization>) {}));
+}
+
+}  // namespace
+}  // namespace canary::server
