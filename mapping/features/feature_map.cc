@@ -37,10 +37,12 @@ FeatureMap3D::FeatureMap3D(FeatureMapOptions options) : options_(options) {
 
 int64_t FeatureMap3D::VoxelKey(const Eigen::Vector3d& p) const {
   auto cell = [&](double v) {
-    const double c = std::floor(v / options_.merge_radius_m);
-    return std::clamp<int64_t>(static_cast<int64_t>(c), -kVoxelBias + 1,
-                               kVoxelBias - 1) +
-           kVoxelBias;
+    // Clamped as a double: casting an absurd (or NaN) coordinate first is
+    // undefined.
+    double c = std::floor(v / options_.merge_radius_m);
+    if (!(c == c)) c = 0;
+    c = std::clamp<double>(c, -kVoxelBias + 1, kVoxelBias - 1);
+    return static_cast<int64_t>(c) + kVoxelBias;
   };
   return (cell(p.x()) << 42) | (cell(p.y()) << 21) | cell(p.z());
 }

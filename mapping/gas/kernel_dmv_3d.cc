@@ -232,20 +232,29 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
                                               double min_z_m, double max_x_m,
                                               double max_y_m, double max_z_m,
                                               std::size_t max_cells) const {
-  for (double v : {min_x_m, min_y_m, min_z_m, max_x_m, max_y_m, max_z_m}) {
-    if (!Finite(v)) {
+  const double lo[3] = {min_x_m, min_y_m, min_z_m};
+  const double hi[3] = {max_x_m, max_y_m, max_z_m};
+  return RenderBox(lo, hi, max_cells, nullptr, std::nullopt);
+}
+
+Result<GasVoxelRaster> KernelDmv3dMap::RenderBox(
+    const double lo_m[3], const double hi_m[3], std::size_t max_cells,
+    const std::vector<std::size_t>* only,
+    std::optional<double> background_variance) const {
+  for (int a = 0; a < 3; ++a) {
+    if (!Finite(lo_m[a]) || !Finite(hi_m[a])) {
       return MakeError("bad_gas_map_window", "non-finite box");
     }
-  }
-  if (max_x_m < min_x_m || max_y_m < min_y_m || max_z_m < min_z_m) {
-    return MakeError("bad_gas_map_window", "empty box");
+    if (hi_m[a] < lo_m[a]) {
+      return MakeError("bad_gas_map_window", "empty box");
+    }
   }
   const double c = options_.cell_size_m;
-  const int64_t ix0 = FloorToCell(min_x_m, c), iy0 = FloorToCell(min_y_m, c),
-                iz0 = FloorToCell(min_z_m, c);
-  const int64_t nx = FloorToCell(max_x_m, c) - ix0 + 1;
-  const int64_t ny = FloorToCell(max_y_m, c) - iy0 + 1;
-  const int64_t nz = FloorToCell(max_z_m, c) - iz0 + 1;
+  const int64_t ix0 = FloorToCell(lo_m[0], c), iy0 = FloorToCell(lo_m[1], c),
+                iz0 = FloorToCell(lo_m[2], c);
+  const int64_t nx = FloorToCell(hi_m[0], c) - ix0 + 1;
+  const int64_t ny = FloorToCell(hi_m[1], c) - iy0 + 1;
+  const int64_t nz = FloorToCell(hi_m[2], c) - iz0 + 1;
   if (static_cast<double>(nx) * static_cast<double>(ny) *
           static_cast<double>(nz) >
       static_cast<double>(max_cells)) {
@@ -290,7 +299,9 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
   std::vector<double> spread(cells, 0);
   std::vector<double> ux2, uy2, uz2, fx, fy, fz;
   double phi_sum = 0, phi_residual2_sum = 0;
-  for (const GasReading3d& r : readings_) {
+  const std::size_t n = only ? only->size() : readings_.size();
+  for (std::size_t q = 0; q < n; ++q) {
+    const GasReading3d& r = readings_[only ? (*only)[q] : q];
     const double phi = recency_.Phi(r.time_s);
     double w, wr;
     CellSums(FloorToCell(r.x_m, c), FloorToCell(r.y_m, c),
@@ -331,7 +342,9 @@ Result<GasVoxelRaster> KernelDmv3dMap::Render(double min_x_m, double min_y_m,
       }
     }
   }
-  const double v0 = phi_sum > 0 ? phi_residual2_sum / phi_sum : 0;
+  const double v0 = background_variance
+                        ? *background_variance
+                        : (phi_sum > 0 ? phi_residual2_sum / phi_sum : 0);
   out.background_variance = v0;
   kernel_dmv_detail::FinishVariance(out.confidence, out.weight, spread, v0,
                                     &out.variance);
@@ -358,6 +371,112 @@ Result<GasVoxelRaster> KernelDmv3dMap::RenderAll(double margin_m,
   return Render(lo[0] - margin_m, lo[1] - margin_m, lo[2] - margin_m,
                 hi[0] + margin_m, hi[1] + margin_m, hi[2] + margin_m,
                 max_cells);
+}
+
+double KernelDmv3dMap::BackgroundVariance() const {
+  const double c = options_.cell_size_m;
+  const double r0 = BackgroundMean();
+  double phi_sum = 0, phi_residual2_sum = 0;
+  for (const GasReading3d& r : readings_) {
+    const double phi = recency_.Phi(r.time_s);
+    double w, wr;
+    CellSums(FloorToCell(r.x_m, c), FloorToCell(r.y_m, c),
+             FloorToCell(r.z_m, c), &w, &wr);
+    const double e = r.value - MeanFromSums(w, wr, r0, confidence_scale_);
+    phi_sum += phi;
+    phi_residual2_sum += phi * e * e;
+  }
+  return phi_sum > 0 ? phi_residual2_sum / phi_sum : 0;
+}
+
+Result<GasRegionRasters> KernelDmv3dMap::RenderRegions(
+    double margin_m, std::size_t max_cells) const {
+  if (readings_.empty()) {
+    return MakeError("empty_gas_map", "the map has no readings");
+  }
+  if (!Finite(margin_m) || margin_m < 0) {
+    return MakeError("bad_gas_map_window", "margin must be >= 0");
+  }
+  // Readings in neighbouring cells of this size are one group; readings
+  // further apart are more than two kernel reaches (and margins) apart, so
+  // no group's kernels touch another group's box.
+  const double reach =
+      options_.cutoff_widths * std::max(options_.kernel_width_m, sigma_z_m_);
+  const double g = std::max(2 * (reach + margin_m), options_.cell_size_m);
+  std::unordered_map<uint64_t, std::vector<std::size_t>> cells;
+  for (std::size_t i = 0; i < readings_.size(); ++i) {
+    const GasReading3d& r = readings_[i];
+    cells[BlockKey(FloorToCell(r.x_m, g), FloorToCell(r.y_m, g),
+                   FloorToCell(r.z_m, g), 0)]
+        .push_back(i);
+  }
+  // Connected groups of cells (26 neighbours), by flood fill.
+  constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
+  std::unordered_map<uint64_t, bool> seen;
+  std::vector<std::vector<std::size_t>> groups;
+  for (const auto& [key, members] : cells) {
+    if (seen[key]) continue;
+    seen[key] = true;
+    std::vector<uint64_t> stack = {key};
+    std::vector<std::size_t> group;
+    while (!stack.empty()) {
+      const uint64_t k = stack.back();
+      stack.pop_back();
+      const auto& here = cells.at(k);
+      group.insert(group.end(), here.begin(), here.end());
+      const int64_t kx = static_cast<int64_t>((k >> 42) & kMask);
+      const int64_t ky = static_cast<int64_t>((k >> 21) & kMask);
+      const int64_t kz = static_cast<int64_t>(k & kMask);
+      for (int64_t dz = -1; dz <= 1; ++dz) {
+        for (int64_t dy = -1; dy <= 1; ++dy) {
+          for (int64_t dx = -1; dx <= 1; ++dx) {
+            // The packed fields wrap, as BlockKey's do.
+            const uint64_t n =
+                ((static_cast<uint64_t>(kx + dx) & kMask) << 42) |
+                ((static_cast<uint64_t>(ky + dy) & kMask) << 21) |
+                (static_cast<uint64_t>(kz + dz) & kMask);
+            if (n == k || !cells.count(n) || seen[n]) continue;
+            seen[n] = true;
+            stack.push_back(n);
+          }
+        }
+      }
+    }
+    groups.push_back(std::move(group));
+  }
+  std::sort(groups.begin(), groups.end(),
+            [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  GasRegionRasters out;
+  const double v0 = BackgroundVariance();
+  std::size_t budget = max_cells;
+  const double c = options_.cell_size_m;
+  for (auto& group : groups) {
+    double lo[3] = {readings_[group[0]].x_m, readings_[group[0]].y_m,
+                    readings_[group[0]].z_m};
+    double hi[3] = {lo[0], lo[1], lo[2]};
+    for (std::size_t i : group) {
+      const double p[3] = {readings_[i].x_m, readings_[i].y_m,
+                           readings_[i].z_m};
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], p[a] - margin_m);
+        hi[a] = std::max(hi[a], p[a] + margin_m);
+      }
+    }
+    double cells_needed = 1;
+    for (int a = 0; a < 3; ++a) {
+      cells_needed *= std::floor(hi[a] / c) - std::floor(lo[a] / c) + 1;
+    }
+    if (cells_needed > static_cast<double>(budget)) {
+      out.skipped_regions++;
+      out.skipped_readings += group.size();
+      continue;
+    }
+    auto raster = RenderBox(lo, hi, budget, &group, v0);
+    if (!raster) return Unexpected{raster.error()};
+    budget -= raster->mean.size();
+    out.rasters.push_back(std::move(*raster));
+  }
+  return out;
 }
 
 Result<double> PredictiveNlpd3d(const KernelDmv3dMap& map,

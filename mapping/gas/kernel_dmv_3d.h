@@ -26,6 +26,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <unordered_map>
 #include <vector>
 
@@ -72,6 +73,12 @@ struct GasVoxelRaster {
   GasMapRaster Layer(int iz) const;
 };
 
+struct GasRegionRasters {
+  std::vector<GasVoxelRaster> rasters;
+  std::size_t skipped_regions = 0;
+  std::size_t skipped_readings = 0;
+};
+
 class KernelDmv3dMap {
  public:
   // Fails on a non-positive or non-finite width, cell size or cutoff, a
@@ -94,6 +101,15 @@ class KernelDmv3dMap {
   // Over the readings' bounding box grown by margin_m; fails when empty.
   Result<GasVoxelRaster> RenderAll(double margin_m,
                                    std::size_t max_cells = 16'000'000) const;
+  // The readings in groups far enough apart that no kernel reaches from
+  // one group's box to another's, each drawn over its readings' bounding
+  // box grown by margin_m: a far-off reading costs its own small box, not
+  // a box spanning the site and it. Groups with the most readings first,
+  // while the voxels drawn stay within max_cells; the rest are counted in
+  // skipped_*. Fails when the map is empty or the margin is negative.
+  // Cost: the voxels drawn, plus one pass over each group's readings.
+  Result<GasRegionRasters> RenderRegions(
+      double margin_m, std::size_t max_cells = 16'000'000) const;
   // The mean at one point (its voxel), without drawing a raster. O(1).
   double MeanAt(double x_m, double y_m, double z_m) const;
 
@@ -117,6 +133,15 @@ class KernelDmv3dMap {
   void AxisFactors(double centre_m, double sigma_m, int64_t first,
                    int64_t count, std::vector<double>* u2,
                    std::vector<double>* factor) const;
+  // Render over the readings listed (all of them when null): only those
+  // can reach the box. The background variance is that of the readings
+  // listed unless given.
+  Result<GasVoxelRaster> RenderBox(
+      const double lo_m[3], const double hi_m[3], std::size_t max_cells,
+      const std::vector<std::size_t>* only,
+      std::optional<double> background_variance) const;
+  // phi-weighted mean squared residual of every reading against its voxel.
+  double BackgroundVariance() const;
   // Multiplies every stored sum by f (RecencyWeights rebased).
   void Rescale(double f);
   void CellSums(int64_t ix, int64_t iy, int64_t iz, double* weight,

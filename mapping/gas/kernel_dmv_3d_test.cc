@@ -165,6 +165,56 @@ TEST(KernelDmv3dTest, BadInputIsRefusedAndChangesNothing) {
   EXPECT_FALSE(PredictiveNlpd3d(*empty, {{0, 0, 0, 1, 0}}));
 }
 
+// One reading 5 km off (a bad fix, but on the map's scale) must not make
+// the whole map too large to draw: each group of readings gets its own box,
+// drawn exactly as Render draws that box.
+TEST(KernelDmv3dTest, RegionsDrawAFarOffReadingInItsOwnBox) {
+  auto map = KernelDmv3dMap::Create(UnitOptions());
+  ASSERT_TRUE(map);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> xy(0, 10), z(0, 3);
+  for (int i = 0; i < 300; ++i) {
+    ASSERT_TRUE(map->Add({xy(rng), xy(rng), z(rng), 1 + xy(rng) / 10, 0}));
+  }
+  ASSERT_TRUE(map->Add({5000.5, 5000.5, 1.5, 7.0, 0}));
+  auto all = map->RenderAll(1.0, 4'000'000);
+  ASSERT_FALSE(all);
+  EXPECT_EQ(all.error().code, "gas_map_window_too_large");
+
+  auto regions = map->RenderRegions(1.0, 4'000'000);
+  ASSERT_TRUE(regions);
+  ASSERT_EQ(regions->rasters.size(), 2u);
+  EXPECT_EQ(regions->skipped_regions, 0u);
+  const GasVoxelRaster& site = regions->rasters[0];  // Most readings first.
+  const GasVoxelRaster& lone = regions->rasters[1];
+  EXPECT_LT(site.nx * site.ny * site.nz, 2000);
+  EXPECT_LT(lone.nx * lone.ny * lone.nz, 50);
+  EXPECT_GE(lone.CellIndex(5000.5, 5000.5, 1.5), 0);
+  // The same numbers as Render over the same box.
+  auto direct = map->Render(
+      site.origin_x_m + 0.5, site.origin_y_m + 0.5, site.origin_z_m + 0.5,
+      site.origin_x_m + site.nx - 0.5, site.origin_y_m + site.ny - 0.5,
+      site.origin_z_m + site.nz - 0.5);
+  ASSERT_TRUE(direct);
+  ASSERT_EQ(direct->mean.size(), site.mean.size());
+  EXPECT_DOUBLE_EQ(direct->background_variance, site.background_variance);
+  for (size_t i = 0; i < site.mean.size(); ++i) {
+    ASSERT_DOUBLE_EQ(direct->mean[i], site.mean[i]) << i;
+    ASSERT_NEAR(direct->variance[i], site.variance[i], 1e-12) << i;
+    ASSERT_DOUBLE_EQ(direct->confidence[i], site.confidence[i]) << i;
+  }
+  // A budget for the big group only: the lone reading is counted, not drawn.
+  const size_t site_cells = site.mean.size();
+  auto tight = map->RenderRegions(1.0, site_cells + 5);
+  ASSERT_TRUE(tight);
+  ASSERT_EQ(tight->rasters.size(), 1u);
+  EXPECT_EQ(tight->skipped_regions, 1u);
+  EXPECT_EQ(tight->skipped_readings, 1u);
+  EXPECT_FALSE(map->RenderRegions(-1));
+  auto empty = KernelDmv3dMap::Create(UnitOptions());
+  EXPECT_FALSE(empty->RenderRegions(1));
+}
+
 // Methane rising from a floor feeder pools under a 4 m roof: readings on
 // a UAV's lattice of heights find the source's column and its height.
 std::vector<GasReading3d> RoofPool(unsigned seed, int n) {

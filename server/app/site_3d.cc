@@ -1,7 +1,9 @@
 #include "server/app/site_3d.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 namespace canary::server {
@@ -62,7 +64,14 @@ void Site3d::Run() {
     // station): a failure costs that cloud.
     try {
       std::lock_guard<std::mutex> lock(octree_mutex_);
+      if (counters_.octree_bytes.load() >= options_.max_octree_bytes) {
+        counters_.octree_full++;
+        continue;
+      }
       result = octree_.InsertCloud(cloud.origin_m, cloud.points_m);
+      // memoryUsage walks the tree: a few ms at the cap, beside a cloud's
+      // 10-30 ms.
+      counters_.octree_bytes = octree_.memory_bytes();
     } catch (const std::exception& e) {
       result = MakeError("insert_failed", e.what());
     }
@@ -129,7 +138,7 @@ Status Site3d::AddGas(const std::string& robot, const std::string& gas,
     }
     auto map = mapping::KernelDmv3dMap::Create(options_.gas);
     if (!map) return MakeError(map.error().code, map.error().message);
-    it = gas_maps_.emplace(gas, GasMap3d{unit, std::move(*map), {}}).first;
+    it = gas_maps_.emplace(gas, GasMap3d{unit, std::move(*map)}).first;
   }
   GasMap3d& g = it->second;
   if (g.unit != unit) {
@@ -137,7 +146,7 @@ Status Site3d::AddGas(const std::string& robot, const std::string& gas,
     return MakeError("unit_mismatch",
                      gas + " is mapped in " + g.unit + ", not " + unit);
   }
-  if (g.readings.size() >= options_.max_gas_readings) {
+  if (g.map.size() >= options_.max_gas_readings) {
     counters_.gas_refused++;
     return MakeError("map_full", "the 3D " + gas + " map is full");
   }
@@ -146,7 +155,6 @@ Status Site3d::AddGas(const std::string& robot, const std::string& gas,
     counters_.gas_refused++;
     return st;
   }
-  g.readings.push_back(reading);
   gas_points_.push_back({robot, gas, unit, static_cast<float>(x_m),
                          static_cast<float>(y_m), static_cast<float>(z_m),
                          static_cast<float>(value), t_s});
@@ -232,7 +240,7 @@ Json Site3d::SceneJson() const {
     }
     for (const auto& [name, g] : gas_maps_) {
       gases.push_back(
-          {{"gas", name}, {"unit", g.unit}, {"readings", g.readings.size()}});
+          {{"gas", name}, {"unit", g.unit}, {"readings", g.map.size()}});
     }
   }
   mapping::OctreeBounds bounds;
@@ -255,50 +263,94 @@ Json Site3d::SceneJson() const {
       {"gas_maps", std::move(gases)}};
 }
 
-Result<Json> Site3d::GasMapJson(const std::string& gas,
-                                double min_confidence) const {
-  std::lock_guard<std::mutex> lock(data_mutex_);
-  const auto it = gas_maps_.find(gas);
-  if (it == gas_maps_.end()) {
-    return MakeError("unknown_gas", "no 3D map of " + gas);
+Result<Json> Site3d::GasMapJson(const std::string& gas, double min_confidence) {
+  std::lock_guard<std::mutex> render_lock(render_mutex_);
+  const auto now = std::chrono::steady_clock::now();
+  std::optional<mapping::KernelDmv3dMap> copy;
+  std::string unit;
+  {
+    std::lock_guard<std::mutex> lock(data_mutex_);
+    const auto it = gas_maps_.find(gas);
+    if (it == gas_maps_.end()) {
+      return MakeError("unknown_gas", "no 3D map of " + gas);
+    }
+    const auto cached = renders_.find(gas);
+    if (cached != renders_.end() &&
+        cached->second.min_confidence == min_confidence &&
+        (cached->second.readings == it->second.map.size() ||
+         now - cached->second.at <
+             std::chrono::duration<double>(options_.gas_render_interval_s))) {
+      return cached->second.json;
+    }
+    // A copy (a memcpy of its blocks and readings) is drawn, not the map:
+    // AddGas waits for the copy, not for the drawing.
+    copy.emplace(it->second.map);
+    unit = it->second.unit;
   }
-  auto raster = it->second.map.RenderAll(1.0, 4'000'000);
-  if (!raster) return MakeError(raster.error().code, raster.error().message);
+  auto regions = copy->RenderRegions(1.0, options_.max_gas_render_cells);
+  if (!regions) {
+    return MakeError(regions.error().code, regions.error().message);
+  }
   std::vector<double> flat;
-  const double floor = raster->background_mean;
-  for (int iz = 0; iz < raster->nz; ++iz) {
-    for (int iy = 0; iy < raster->ny; ++iy) {
-      for (int ix = 0; ix < raster->nx; ++ix) {
-        const size_t i =
-            (static_cast<size_t>(iz) * raster->ny + iy) * raster->nx + ix;
-        if (raster->confidence[i] < min_confidence) continue;
-        if (!(raster->mean[i] > floor)) continue;
-        const auto c = raster->CellCentre(ix, iy, iz);
-        flat.insert(flat.end(), {Cm(c[0]), Cm(c[1]), Cm(c[2]),
-                                 std::round(raster->mean[i] * 1000) / 1000,
-                                 Cm(raster->confidence[i])});
+  const double floor = copy->BackgroundMean();
+  mapping::HotSpotOptions spots;
+  std::vector<mapping::GasHotSpot3d> hot_spots;
+  double cell_m = 0;
+  for (const mapping::GasVoxelRaster& raster : regions->rasters) {
+    cell_m = raster.cell_size_m;
+    for (int iz = 0; iz < raster.nz; ++iz) {
+      for (int iy = 0; iy < raster.ny; ++iy) {
+        for (int ix = 0; ix < raster.nx; ++ix) {
+          const size_t i =
+              (static_cast<size_t>(iz) * raster.ny + iy) * raster.nx + ix;
+          if (raster.confidence[i] < min_confidence) continue;
+          if (!(raster.mean[i] > floor)) continue;
+          const auto c = raster.CellCentre(ix, iy, iz);
+          flat.insert(flat.end(), {Cm(c[0]), Cm(c[1]), Cm(c[2]),
+                                   std::round(raster.mean[i] * 1000) / 1000,
+                                   Cm(raster.confidence[i])});
+        }
       }
     }
+    const auto found =
+        mapping::FindHotSpots3d(raster, spots, &copy->readings());
+    hot_spots.insert(hot_spots.end(), found.begin(), found.end());
   }
-  mapping::HotSpotOptions spots;
+  // The strongest first, across groups, as many as one raster may give.
+  std::sort(hot_spots.begin(), hot_spots.end(),
+            [](const auto& a, const auto& b) { return a.value > b.value; });
+  if (!hot_spots.empty()) {
+    const double top_excess = hot_spots.front().value - floor;
+    std::erase_if(hot_spots, [&](const mapping::GasHotSpot3d& h) {
+      return h.value - floor < spots.min_relative_excess * top_excess;
+    });
+  }
+  if (hot_spots.size() > static_cast<size_t>(spots.max_count)) {
+    hot_spots.resize(static_cast<size_t>(spots.max_count));
+  }
   Json hot = Json::array();
-  for (const auto& h :
-       mapping::FindHotSpots3d(*raster, spots, &it->second.readings)) {
+  for (const auto& h : hot_spots) {
     hot.push_back({{"x_m", Cm(h.x_m)},
                    {"y_m", Cm(h.y_m)},
                    {"z_m", Cm(h.z_m)},
                    {"value", std::round(h.value * 1000) / 1000},
                    {"confidence", Cm(h.confidence)}});
   }
-  return Json{{"gas", gas},
-              {"unit", it->second.unit},
-              {"frame", "site"},
-              {"cell_m", raster->cell_size_m},
-              {"readings", it->second.readings.size()},
-              {"background_mean", std::round(floor * 1000) / 1000},
-              {"fields", {"x_m", "y_m", "z_m", "mean", "confidence"}},
-              {"cells", std::move(flat)},
-              {"hot_spots", std::move(hot)}};
+  Json out{{"gas", gas},
+           {"unit", unit},
+           {"frame", "site"},
+           {"cell_m", cell_m},
+           {"readings", copy->size()},
+           {"regions", regions->rasters.size()},
+           // Groups of readings too far-flung to draw within the limit.
+           {"skipped_regions", regions->skipped_regions},
+           {"skipped_readings", regions->skipped_readings},
+           {"background_mean", std::round(floor * 1000) / 1000},
+           {"fields", {"x_m", "y_m", "z_m", "mean", "confidence"}},
+           {"cells", std::move(flat)},
+           {"hot_spots", std::move(hot)}};
+  renders_[gas] = GasRender{copy->size(), min_confidence, now, out};
+  return out;
 }
 
 Json Site3d::HealthJson() const {
@@ -312,6 +364,7 @@ Json Site3d::HealthJson() const {
       {"clouds_inserted", counters_.clouds_inserted.load()},
       {"clouds_dropped", counters_.clouds_dropped.load()},
       {"clouds_refused", counters_.clouds_refused.load()},
+      {"octree_full", counters_.octree_full.load()},
       {"points_inserted", counters_.points_inserted.load()},
       {"points_dropped", counters_.points_dropped.load()},
       {"last_insert_ms", std::round(counters_.last_insert_ms.load() * 10) / 10},

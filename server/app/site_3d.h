@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -49,12 +50,22 @@ struct Site3dOptions {
   size_t max_gas_points = 20'000;       // Recent readings shown, all robots.
   size_t max_gas_readings = 2'000'000;  // Per gas in the 3D maps.
   size_t max_voxels = 400'000;          // Served at most.
+  // The OctoMap stops taking clouds beyond this (a site far larger than
+  // planned, or poses gone wild); counted as octree_full.
+  size_t max_octree_bytes = size_t{1} << 30;
+  // A 3D gas map draws at most this many voxels (about 80 bytes each while
+  // drawn), and is drawn again at most this often; requests in between get
+  // the last drawing.
+  size_t max_gas_render_cells = 2'000'000;
+  double gas_render_interval_s = 2.0;
 };
 
 struct Site3dCounters {
   std::atomic<uint64_t> clouds_inserted{0};
   std::atomic<uint64_t> clouds_dropped{0};  // The queue was full.
   std::atomic<uint64_t> clouds_refused{0};  // Bad clouds.
+  std::atomic<uint64_t> octree_full{0};     // Refused: the memory cap.
+  std::atomic<size_t> octree_bytes{0};      // As of the last insert.
   std::atomic<uint64_t> points_inserted{0};
   std::atomic<uint64_t> points_dropped{0};
   std::atomic<double> last_insert_ms{0};
@@ -91,9 +102,13 @@ class Site3d {
   // bounds: what the 3D view draws besides voxels.
   nlohmann::json SceneJson() const;
   // One gas's 3D map: voxels above the background with confidence at least
-  // min_confidence ([x, y, z, mean, confidence, ...]) and its hot spots.
+  // min_confidence ([x, y, z, mean, confidence, ...]) and its hot spots,
+  // drawn group by group around the readings (KernelDmv3dMap::
+  // RenderRegions). Drawn from a copy, so readings keep arriving meanwhile;
+  // one drawing at a time, and the same answer for gas_render_interval_s
+  // unless readings came.
   Result<nlohmann::json> GasMapJson(const std::string& gas,
-                                    double min_confidence = 0.3) const;
+                                    double min_confidence = 0.3);
   nlohmann::json HealthJson() const;
   const Site3dCounters& counters() const { return counters_; }
 
@@ -122,7 +137,12 @@ class Site3d {
   struct GasMap3d {
     std::string unit;
     mapping::KernelDmv3dMap map;
-    std::vector<mapping::GasReading3d> readings;
+  };
+  struct GasRender {
+    size_t readings = 0;
+    double min_confidence = 0;
+    std::chrono::steady_clock::time_point at;
+    nlohmann::json json;
   };
   void Run();
 
@@ -141,6 +161,9 @@ class Site3d {
   std::map<std::string, Track> tracks_;
   std::deque<GasPoint> gas_points_;
   std::map<std::string, GasMap3d> gas_maps_;
+
+  std::mutex render_mutex_;  // One gas drawing at a time; guards renders_.
+  std::map<std::string, GasRender> renders_;
 
   std::thread thread_;
 };

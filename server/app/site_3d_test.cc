@@ -88,6 +88,73 @@ TEST(Site3dTest, TracksAndGasReadingsIn3d) {
   EXPECT_EQ(site.GasMapJson("SO2").error().code, "unknown_gas");
 }
 
+// One accepted reading 40 km off (a bad fix) used to make the whole
+// gas's box too large to draw, for good.
+TEST(Site3dTest, AFarOffReadingLeavesTheGasMapDrawable) {
+  Site3dOptions options;
+  options.gas_render_interval_s = 0;
+  Site3d site(options);
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_TRUE(
+        site.AddGas("uav1", "CH4", "%vol", 0.2 * i, 0, 1.8, 0.2 + 0.02 * i, i));
+  }
+  ASSERT_TRUE(site.AddGas("uav1", "CH4", "%vol", 40000, 40000, 1.8, 3, 41));
+  const auto map = site.GasMapJson("CH4");
+  ASSERT_TRUE(map) << map.error().message;
+  EXPECT_EQ((*map)["regions"], 2);
+  EXPECT_EQ((*map)["skipped_regions"], 0);
+  EXPECT_EQ((*map)["readings"], 41);
+  bool near_site = false, far_off = false;
+  const auto& cells = (*map)["cells"];
+  for (size_t i = 0; i < cells.size(); i += 5) {
+    near_site = near_site || cells[i].get<double>() < 10;
+    far_off = far_off || cells[i].get<double>() > 39990;
+  }
+  EXPECT_TRUE(near_site);
+  EXPECT_TRUE(far_off);
+}
+
+// Requests in quick succession get the same drawing; new readings after
+// the interval get a new one.
+TEST(Site3dTest, GasMapsAreRedrawnOnlyWhenReadingsCame) {
+  Site3dOptions options;
+  options.gas_render_interval_s = 3600;
+  Site3d site(options);
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(site.AddGas("uav1", "CH4", "%vol", 0.2 * i, 0, 1.8, 1, i));
+  }
+  const auto first = site.GasMapJson("CH4");
+  ASSERT_TRUE(first);
+  EXPECT_EQ((*first)["readings"], 20);
+  ASSERT_TRUE(site.AddGas("uav1", "CH4", "%vol", 5, 0, 1.8, 4, 21));
+  EXPECT_EQ((*site.GasMapJson("CH4"))["readings"], 20);  // Within the hour.
+  // Another confidence threshold is another drawing.
+  EXPECT_EQ((*site.GasMapJson("CH4", 0.1))["readings"], 21);
+
+  Site3dOptions eager = options;
+  eager.gas_render_interval_s = 0;
+  Site3d fresh(eager);
+  ASSERT_TRUE(fresh.AddGas("uav1", "CH4", "%vol", 0, 0, 1.8, 1, 0));
+  EXPECT_EQ((*fresh.GasMapJson("CH4"))["readings"], 1);
+  ASSERT_TRUE(fresh.AddGas("uav1", "CH4", "%vol", 1, 0, 1.8, 2, 1));
+  EXPECT_EQ((*fresh.GasMapJson("CH4"))["readings"], 2);
+}
+
+// Beyond its memory cap the OctoMap takes no more clouds, and says so.
+TEST(Site3dTest, TheOctomapStopsAtItsMemoryCap) {
+  Site3dOptions options;
+  options.max_octree_bytes = 1;  // Full after the first cloud.
+  Site3d site(options);
+  ASSERT_TRUE(site.SubmitCloud("uav1", {0, 0, 1.5}, Wall(4)));
+  ASSERT_TRUE(WaitFor([&] { return site.counters().clouds_inserted == 1; }));
+  const size_t voxels = site.VoxelsJson(100000)["count"].get<size_t>();
+  ASSERT_TRUE(site.SubmitCloud("uav1", {0, 0, 1.5}, Wall(-4)));
+  ASSERT_TRUE(WaitFor([&] { return site.counters().octree_full == 1; }));
+  EXPECT_EQ(site.VoxelsJson(100000)["count"].get<size_t>(), voxels);
+  EXPECT_EQ(site.HealthJson()["octree_full"], 1);
+  EXPECT_GT(site.HealthJson()["octree_bytes"].get<size_t>(), 0u);
+}
+
 TEST(Site3dTest, AFullQueueDropsCloudsAndCountsThem) {
   Site3dOptions options;
   options.max_queued_clouds = 1;

@@ -1131,10 +1131,10 @@ void Station::HandleStereoFrame(RobotState& robot,
 }
 
 void Station::SaveFeatureMap(bool force) {
-  const auto now = std::chrono::steady_clock::now();
-  if (!force && now - last_feature_map_save_ < std::chrono::seconds(60)) return;
-  last_feature_map_save_ = now;
-  const std::optional<std::string> text = vision_->TakeChangedMap();
+  // The worker writes the text form every minute or so; only the last save
+  // at shutdown serialises here.
+  const std::optional<std::string> text =
+      force ? vision_->TakeChangedMap() : vision_->TakeSnapshot();
   if (!text) return;
   if (auto st = store_.SaveFeatureMap(
           *text, static_cast<int64_t>(vision_->landmark_count()), Now());

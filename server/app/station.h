@@ -558,7 +558,6 @@ class Station : public WebSocketHandler,
   std::unique_ptr<Site3d> site3d_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
-  std::chrono::steady_clock::time_point last_feature_map_save_{};
   // Declared last: it stops first (in Stop), before the state its jobs'
   // answers touch.
   std::unique_ptr<PlanningWorker> planning_;

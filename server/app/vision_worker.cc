@@ -153,9 +153,15 @@ void VisionWorker::Run() {
     std::optional<EncodedStereoFrame> frame;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
-      wake_.wait(
-          lock, [this] { return stop_ || !jobs_.empty() || !frames_.empty(); });
+      const bool woken = wake_.wait_for(lock, std::chrono::seconds(1), [this] {
+        return stop_ || !jobs_.empty() || !frames_.empty();
+      });
       if (stop_) return;
+      if (!woken) {
+        lock.unlock();
+        MaybeSnapshot();  // A quiet map is written too.
+        continue;
+      }
       // An operator's request goes before the stream of frames.
       if (!jobs_.empty()) {
         job = std::move(jobs_.front());
@@ -178,7 +184,28 @@ void VisionWorker::Run() {
       CANARY_LOG(Error) << "vision worker: " << e.what();
       if (job && job.cancel) job.cancel();
     }
+    MaybeSnapshot();
   }
+}
+
+void VisionWorker::MaybeSnapshot() {
+  const auto now = std::chrono::steady_clock::now();
+  if (!map_changed_ || now - last_snapshot_ < std::chrono::duration<double>(
+                                                  options_.snapshot_period_s)) {
+    return;
+  }
+  last_snapshot_ = now;
+  map_changed_ = false;  // Only this thread adds: no change is lost.
+  std::string text = SerializeMap();
+  std::lock_guard<std::mutex> lock(snapshot_mutex_);
+  snapshot_ = std::move(text);
+}
+
+std::string VisionWorker::SerializeMap() const {
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  std::ostringstream out;
+  map_.Write(out);
+  return std::move(out).str();
 }
 
 void VisionWorker::Process(EncodedStereoFrame frame) {
@@ -218,17 +245,19 @@ void VisionWorker::Process(EncodedStereoFrame frame) {
               .norm() >= options_.keyframe_distance_m ||
       AngleBetween(*r.last_keyframe, frame.site_T_base) >=
           options_.keyframe_angle_rad;
-  std::lock_guard<std::mutex> lock(map_mutex_);
   // Every few frames, before the frame adds to the map: does the map,
   // searched near where the robot's pose says it is, agree with that pose?
   if (++r.since_check >= options_.check_every_frames &&
-      map_.size() >= options_.min_landmarks_to_check) {
+      landmark_count() >= options_.min_landmarks_to_check) {
     r.since_check = 0;
     counters_.checks++;
     mapping::LocalizationOptions near = options_.localization;
     near.near_m = site_T_camera.translation();
+    std::shared_lock<std::shared_mutex> map_lock(map_mutex_);
     const auto located = map_.Localize(shared->left, shared->features, near);
+    map_lock.unlock();
     if (located) {
+      std::lock_guard<std::mutex> stats_lock(stats_mutex_);
       check_errors_m_.push_back(
           (located->map_T_camera.translation() - site_T_camera.translation())
               .norm());
@@ -245,10 +274,12 @@ void VisionWorker::Process(EncodedStereoFrame frame) {
   r.latest_frame_id = -1;
   if (keyframe) {
     r.last_keyframe = frame.site_T_base;
+    std::unique_lock<std::shared_mutex> map_lock(map_mutex_);
     r.latest_frame_id = next_frame_id_++;
     const mapping::AddFrameResult added = map_.AddFrame(
         shared->left, shared->features, site_T_camera, r.latest_frame_id);
-    map_changed_ = map_changed_ || added.added > 0 || added.merged > 0;
+    map_lock.unlock();
+    if (added.added > 0 || added.merged > 0) map_changed_ = true;
     counters_.keyframes++;
     counters_.landmarks_added += added.added;
     counters_.landmarks_merged += added.merged;
@@ -267,7 +298,7 @@ Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
   }
   const RobotFrames& r = it->second;
   counters_.relocalizations++;
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
   if (map_.size() == 0) {
     return MakeError("empty_feature_map",
                      "the visual map has no landmarks yet");
@@ -298,7 +329,7 @@ Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
 }
 
 Json VisionWorker::LandmarksJson(size_t max) const {
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
   const auto& all = map_.landmarks();
   std::vector<size_t> order(all.size());
   std::iota(order.begin(), order.end(), 0);
@@ -323,39 +354,40 @@ Json VisionWorker::LandmarksJson(size_t max) const {
 }
 
 void VisionWorker::WritePly(std::ostream& out) const {
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
   map_.WritePly(out);
 }
 
 void VisionWorker::WritePcd(std::ostream& out) const {
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
   map_.WritePcd(out);
 }
 
 size_t VisionWorker::landmark_count() const {
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::shared_lock<std::shared_mutex> lock(map_mutex_);
   return map_.size();
 }
 
-std::optional<std::string> VisionWorker::TakeChangedMap() {
-  std::lock_guard<std::mutex> lock(map_mutex_);
-  if (!map_changed_) return std::nullopt;
-  map_changed_ = false;
-  std::ostringstream out;
-  map_.Write(out);
-  return std::move(out).str();
+std::optional<std::string> VisionWorker::TakeSnapshot() {
+  std::lock_guard<std::mutex> lock(snapshot_mutex_);
+  std::optional<std::string> out = std::move(snapshot_);
+  snapshot_.reset();
+  return out;
 }
 
-void VisionWorker::MarkMapUnsaved() {
-  std::lock_guard<std::mutex> lock(map_mutex_);
-  map_changed_ = true;
+std::optional<std::string> VisionWorker::TakeChangedMap() {
+  std::optional<std::string> waiting = TakeSnapshot();
+  if (!map_changed_.exchange(false)) return waiting;
+  return SerializeMap();
 }
+
+void VisionWorker::MarkMapUnsaved() { map_changed_ = true; }
 
 Status VisionWorker::LoadMap(const std::string& text) {
   std::istringstream in(text);
   auto read = mapping::FeatureMap3D::Read(in, options_.map);
   if (!read) return Unexpected{read.error()};
-  std::lock_guard<std::mutex> lock(map_mutex_);
+  std::unique_lock<std::shared_mutex> lock(map_mutex_);
   map_ = std::move(*read);
   int64_t last = 0;
   for (const auto& l : map_.landmarks()) last = std::max(last, l.last_frame);
@@ -368,12 +400,12 @@ Json VisionWorker::HealthJson() const {
   double median_m = 0, median_deg = 0;
   size_t landmarks = 0, checked = 0;
   {
-    std::lock_guard<std::mutex> lock(map_mutex_);
+    std::lock_guard<std::mutex> lock(stats_mutex_);
     median_m = Median(check_errors_m_);
     median_deg = Median(check_errors_deg_);
-    landmarks = map_.size();
     checked = check_errors_m_.size();
   }
+  landmarks = landmark_count();
   return {{"frames_received", counters_.frames_received.load()},
           {"frames_processed", counters_.frames_processed.load()},
           {"frames_dropped", counters_.frames_dropped.load()},

@@ -14,6 +14,7 @@
 
 #include <Eigen/Geometry>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -23,6 +24,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <shared_mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -48,6 +50,9 @@ struct VisionOptions {
   // Every n-th frame between keyframes is localised against the map.
   int check_every_frames = 3;
   size_t min_landmarks_to_check = 100;
+  // The worker writes the map's text form (about 0.7 KB a landmark) at
+  // most this often, when it changed, for TakeSnapshot.
+  double snapshot_period_s = 60;
 };
 
 struct VisionCounters {
@@ -110,9 +115,14 @@ class VisionWorker {
   void WritePly(std::ostream& out) const;
   void WritePcd(std::ostream& out) const;
   size_t landmark_count() const;
-  // The map's text form when it changed since the last call, for saving.
+  // The newest text form the worker wrote (snapshot_period_s), once: for
+  // saving, without serialising on the caller's thread. O(1).
+  std::optional<std::string> TakeSnapshot();
+  // The map's text form now when it changed since the last snapshot or
+  // call (else the snapshot waiting, if any), serialised on the caller's
+  // thread: for the last save at shutdown. O(landmarks).
   std::optional<std::string> TakeChangedMap();
-  // The last TakeChangedMap could not be saved: offer it again next time.
+  // What was taken could not be saved: offer it again next time.
   void MarkMapUnsaved();
   // Replaces the map (a saved one at start-up).
   Status LoadMap(const std::string& text);
@@ -135,6 +145,9 @@ class VisionWorker {
   void Run();
   void Process(EncodedStereoFrame frame);
   Result<Relocalization> LocaliseLatest(const std::string& robot);
+  // On the worker: a new snapshot when the map changed and the period is up.
+  void MaybeSnapshot();
+  std::string SerializeMap() const;
 
   const VisionOptions options_;
   VisionCounters counters_;
@@ -151,12 +164,20 @@ class VisionWorker {
   std::deque<Job> jobs_;
   bool stop_ = false;
 
-  mutable std::mutex map_mutex_;
+  // Only the worker changes the map (exclusive, briefly); searches (a
+  // global relocalisation takes some 0.5 s) and readers share it.
+  mutable std::shared_mutex map_mutex_;
   mapping::FeatureMap3D map_;
-  bool map_changed_ = false;
-  int64_t next_frame_id_ = 1;
-  std::map<std::string, RobotFrames> robots_;             // Worker thread only.
-  std::deque<double> check_errors_m_, check_errors_deg_;  // map_mutex_.
+  std::atomic<bool> map_changed_{false};
+  int64_t next_frame_id_ = 1;                  // map_mutex_, exclusive.
+  std::map<std::string, RobotFrames> robots_;  // Worker thread only.
+  std::chrono::steady_clock::time_point last_snapshot_;  // Worker only.
+
+  mutable std::mutex stats_mutex_;
+  std::deque<double> check_errors_m_, check_errors_deg_;
+
+  std::mutex snapshot_mutex_;
+  std::optional<std::string> snapshot_;
 
   std::thread thread_;
 };

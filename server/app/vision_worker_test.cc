@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <future>
+#include <sstream>
 #include <thread>
 
 #include "mapping/features/known_rigs.h"
@@ -65,6 +66,34 @@ TEST(VisionWorkerTest, RelocalizeAnswersEvenWithoutFramesAndAtStop) {
   EXPECT_EQ(answer.get_future().get(), "no_stereo_frame");
   worker.Stop();
   EXPECT_FALSE(worker.Relocalize("ugv1", [](Result<Relocalization>) {}));
+}
+
+// The worker writes the map's text form itself, so the pipeline only
+// takes it; the last save at shutdown serialises on the caller.
+TEST(VisionWorkerTest, TheWorkerWritesSnapshotsForSaving) {
+  VisionOptions options;
+  options.snapshot_period_s = 0;
+  VisionWorker worker(options);
+  std::ostringstream empty;
+  mapping::FeatureMap3D().Write(empty);
+  ASSERT_TRUE(worker.LoadMap(empty.str()));
+  EXPECT_FALSE(worker.TakeSnapshot());  // Loaded, not changed.
+  EXPECT_FALSE(worker.TakeChangedMap());
+  worker.MarkMapUnsaved();  // As after a failed save.
+  std::optional<std::string> text;
+  ASSERT_TRUE(WaitFor([&] {
+    if (!text) text = worker.TakeSnapshot();
+    return text.has_value();
+  }));
+  std::istringstream in(*text);
+  EXPECT_TRUE(mapping::FeatureMap3D::Read(in));
+  EXPECT_FALSE(worker.TakeSnapshot());  // Once.
+  EXPECT_FALSE(worker.TakeChangedMap());
+  worker.Stop();
+  worker.MarkMapUnsaved();
+  const auto last = worker.TakeChangedMap();  // Serialised here.
+  ASSERT_TRUE(last);
+  EXPECT_EQ(*last, *text);
 }
 
 }  // namespace
