@@ -1,13 +1,14 @@
 add_library(canary_storage
   account_store.cc
+  sensor_store.cc
   sqlite/database.cc
   station_store.cc)
 add_library(canary::storage ALIAS canary_storage)
 target_include_directories(canary_storage PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_storage
   PUBLIC canary_common canary_mapping
-  PRIVATE SQLite::SQLite3 canary_warnings)
+  PRIVATE SQLite::SQLite3 nlohmann_json::nlohmann_json canary_warnings)
 
 canary_add_test(NAME storage_test
-  SOURCES account_store_test.cc station_store_test.cc
+  SOURCES account_store_test.cc sensor_store_test.cc station_store_test.cc
   LIBS canary_storage SQLite::SQLite3)

@@ -201,6 +201,89 @@ CREATE TABLE feature_map (
   data TEXT NOT NULL
 );
 )sql",
+    // 8 -> 9: gas sensors' calibrations (versioned), bump tests, and every
+    // reading with its raw signal and the calibration that made its value.
+    R"sql(
+CREATE TABLE calibrations (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  sensor_id TEXT NOT NULL,
+  version INTEGER NOT NULL,
+  gas TEXT NOT NULL,
+  model TEXT NOT NULL
+    CHECK (model IN ('linear', 'nernst', 'mox_power_law', 'polynomial')),
+  parameters TEXT NOT NULL,
+  cross_sensitivity TEXT NOT NULL DEFAULT '{}',
+  created_by TEXT NOT NULL,
+  created_ns INTEGER NOT NULL,
+  reference_gas TEXT NOT NULL,
+  reference_concentration REAL NOT NULL,
+  fit_rms REAL NOT NULL,
+  fit_points INTEGER NOT NULL,
+  t90_s REAL NOT NULL DEFAULT 0,
+  passed INTEGER NOT NULL DEFAULT 1,
+  note TEXT NOT NULL DEFAULT '',
+  UNIQUE (robot, sensor_id, version)
+);
+CREATE TABLE sensor_events (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  sensor_id TEXT NOT NULL,
+  type TEXT NOT NULL CHECK (type IN ('bump', 'calibration')),
+  time_ns INTEGER NOT NULL,
+  passed INTEGER NOT NULL,
+  gas TEXT NOT NULL DEFAULT '',
+  applied_concentration REAL NOT NULL DEFAULT 0,
+  response REAL NOT NULL DEFAULT 0,
+  tolerance_pct REAL NOT NULL DEFAULT 0,
+  time_to_alarm_s REAL NOT NULL DEFAULT 0,
+  calibration_id INTEGER NOT NULL DEFAULT 0,
+  by TEXT NOT NULL DEFAULT '',
+  note TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX sensor_events_by_sensor
+  ON sensor_events (robot, sensor_id, type, time_ns);
+CREATE TABLE gas_readings (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  boot_id TEXT NOT NULL,
+  seq INTEGER NOT NULL,
+  sensor_id TEXT NOT NULL,
+  gas TEXT NOT NULL,
+  time_ns INTEGER NOT NULL,
+  received_ns INTEGER NOT NULL,
+  x_m REAL NOT NULL, y_m REAL NOT NULL, z_m REAL NOT NULL,
+  value REAL NOT NULL,
+  unit TEXT NOT NULL,
+  raw_value REAL,
+  raw_unit TEXT NOT NULL DEFAULT '',
+  temperature_c REAL,
+  humidity_pct REAL,
+  uptime_s REAL,
+  cross_correction REAL NOT NULL DEFAULT 0,
+  calibration_id INTEGER NOT NULL DEFAULT 0,
+  flags TEXT NOT NULL DEFAULT ''
+);
+CREATE UNIQUE INDEX gas_readings_once ON gas_readings (robot, boot_id, seq)
+  WHERE boot_id != '';
+CREATE INDEX gas_readings_by_sensor
+  ON gas_readings (robot, sensor_id, time_ns);
+CREATE INDEX gas_readings_by_time ON gas_readings (time_ns);
+CREATE TABLE gas_reading_revisions (
+  id INTEGER PRIMARY KEY,
+  reading_id INTEGER NOT NULL REFERENCES gas_readings (id),
+  value REAL NOT NULL,
+  calibration_id INTEGER NOT NULL,
+  flags TEXT NOT NULL,
+  replaced_ns INTEGER NOT NULL
+);
+CREATE INDEX gas_reading_revisions_by_reading
+  ON gas_reading_revisions (reading_id, id);
+-- The flags of the sensor whose reading raised the alarm, and the
+-- calibration that made it (0: the robot's own value).
+ALTER TABLE alarms ADD COLUMN sensor_flags TEXT NOT NULL DEFAULT '';
+ALTER TABLE alarms ADD COLUMN calibration_id INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -211,7 +294,8 @@ constexpr const char* kAlarmColumns =
     "threshold, "
     "x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, robot_time_ns, "
     "acked_by, acked_ns, mgrs, condition, state, peak_value, peak_x_m, "
-    "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef";
+    "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef, sensor_flags, "
+    "calibration_id";
 
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
@@ -247,6 +331,8 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.peak_time = FromNs(s.ColumnInt(29));
   a.cleared = FromNs(s.ColumnInt(30));
   a.georef = s.ColumnText(31);
+  a.sensor_flags = s.ColumnText(32);
+  a.calibration_id = s.ColumnInt(33);
   return a;
 }
 
@@ -350,9 +436,10 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       "value, unit, level, "
       "threshold, x_m, y_m, z_m, lat_deg, lon_deg, alt_m, boot_id, source, "
       "robot_time_ns, mgrs, condition, state, peak_value, peak_x_m, "
-      "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef) "
+      "peak_y_m, peak_z_m, peak_time_ns, cleared_ns, georef, sensor_flags, "
+      "calibration_id) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-      "?, ?, ?, ?, ?, ?, ?, ?)");
+      "?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, ToNs(a.time))
       .Bind(2, ToNs(a.received))
@@ -382,7 +469,9 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(26, a.peak_z_m)
       .Bind(27, ToNs(a.peak_time))
       .Bind(28, ToNs(a.cleared))
-      .Bind(29, a.georef);
+      .Bind(29, a.georef)
+      .Bind(30, a.sensor_flags)
+      .Bind(31, a.calibration_id);
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation()) {
       return MakeError("duplicate", "alarm for robot " + a.robot + " seq " +

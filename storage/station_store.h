@@ -17,7 +17,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 8;
+inline constexpr int64_t kSchemaVersion = 9;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -42,6 +42,11 @@ struct AlarmRecord {
   // through the site frame's tie to WGS84, redone when that tie is
   // refitted) or "robot_gps" (the robot's own fix, kept as it came).
   std::string georef = "site_frame";
+  // The raising reading's sensor (schema v9): its flags then
+  // (mapping::FormatSensorFlags; "" when trusted) and the calibration that
+  // made its value (0: the robot's own).
+  std::string sensor_flags;
+  int64_t calibration_id = 0;
   std::string acked_by;  // The operator who acknowledged it; "" if nobody.
   Time acked{};
   // Lifecycle (schema v6; mapping/gas/alarm_engine.h). 'level' is the

@@ -380,8 +380,10 @@ TEST_F(StationStoreTest, TheFeatureMapIsReplacedAndSurvivesReopening) {
 TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   {
     auto store = StationStore::Open(path_);
-    ASSERT_TRUE(
-        store->InsertAlarm(Alarm(1797052000.5, "H2S", "A2")).has_value());
+    AlarmRecord flagged = Alarm(1797052000.5, "H2S", "A2");
+    flagged.sensor_flags = "bump_failed";
+    flagged.calibration_id = 7;
+    ASSERT_TRUE(store->InsertAlarm(flagged).has_value());
   }
   auto store = StationStore::Open(path_);
   ASSERT_TRUE(store.has_value());
@@ -394,6 +396,8 @@ TEST_F(StationStoreTest, AlarmsSurviveReopening) {
   EXPECT_DOUBLE_EQ(a.x_m, 20.5);
   EXPECT_DOUBLE_EQ(a.lat_deg, 50.93);
   EXPECT_NEAR(ToUnixSeconds(a.received), 1797052000.7, 1e-6);
+  EXPECT_EQ(a.sensor_flags, "bump_failed");
+  EXPECT_EQ(a.calibration_id, 7);
 }
 
 TEST_F(StationStoreTest, AnAlarmFromTheSameReadingIsStoredOnce) {

@@ -45,6 +45,13 @@ Statement& Statement::Bind(int index, double value) {
   }
   return *this;
 }
+Statement& Statement::Bind(int index, std::optional<double> value) {
+  if (value) return Bind(index, *value);
+  if (sqlite3_bind_null(stmt_, index) != SQLITE_OK && bind_error_.empty()) {
+    bind_error_ = sqlite3_errmsg(db_);
+  }
+  return *this;
+}
 Statement& Statement::Bind(int index, std::string_view value) {
   if (sqlite3_bind_text(stmt_, index, value.data(),
                         static_cast<int>(value.size()),
@@ -82,6 +89,10 @@ int64_t Statement::ColumnInt(int index) const {
   return sqlite3_column_int64(stmt_, index);
 }
 double Statement::ColumnDouble(int index) const {
+  return sqlite3_column_double(stmt_, index);
+}
+std::optional<double> Statement::ColumnOptionalDouble(int index) const {
+  if (sqlite3_column_type(stmt_, index) == SQLITE_NULL) return std::nullopt;
   return sqlite3_column_double(stmt_, index);
 }
 std::string Statement::ColumnText(int index) const {

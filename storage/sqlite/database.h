@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -26,6 +27,8 @@ class Statement {
   Statement& Bind(int index, int64_t value);
   Statement& Bind(int index, double value);
   Statement& Bind(int index, std::string_view value);
+  // NULL when empty.
+  Statement& Bind(int index, std::optional<double> value);
   // Advances; true when a row is available, false when done.
   Result<bool> Step();
   // Step() until done (for statements without rows).
@@ -35,6 +38,8 @@ class Statement {
   int64_t ColumnInt(int index) const;
   double ColumnDouble(int index) const;
   std::string ColumnText(int index) const;
+  // nullopt for NULL.
+  std::optional<double> ColumnOptionalDouble(int index) const;
 
  private:
   friend class Database;
