@@ -17,6 +17,7 @@ add_library(canary_mapping
   gas/gas_reading_file.cc
   gas/kernel_dmv.cc
   gas/kernel_dmv_3d.cc
+  gas/csv_table.cc
   gas/reference_comparison.cc
   gas/sensor_calibration.cc
   gas/sensor_health.cc
@@ -75,7 +76,7 @@ canary_add_test(NAME mapping_test
           gas/gas_alarm_rules_test.cc
           gas/gas_reading_file_test.cc gas/kernel_dmv_test.cc
           gas/kernel_dmv_3d_test.cc gas/sensor_calibration_test.cc
-          gas/reference_comparison_test.cc gas/sensor_health_test.cc
+          gas/csv_table_test.cc gas/reference_comparison_test.cc gas/sensor_health_test.cc
           grid/map_export_test.cc grid/occupancy_grid_test.cc
           occupancy3d/octree_map_test.cc
           planning/ellipse_planner_test.cc planning/frontiers_test.cc
