@@ -12,3 +12,9 @@ target_link_libraries(canary_storage
 canary_add_test(NAME storage_test
   SOURCES account_store_test.cc sensor_store_test.cc station_store_test.cc
   LIBS canary_storage SQLite::SQLite3)
+
+# canary-calibrate: fit, store and apply gas sensor calibrations, record
+# bump tests, compare with a reference instrument (a tool: files, JSON).
+add_executable(canary-calibrate tools/calibrate_main.cc)
+target_link_libraries(canary-calibrate PRIVATE
+  canary_storage nlohmann_json::nlohmann_json canary_warnings)

@@ -18,7 +18,7 @@ canary_add_test(NAME integration_test
           integration/access_control_test.cc integration/tls_test.cc
           integration/storage_failure_test.cc integration/slam_tool_test.cc
           integration/gasmap_tool_test.cc integration/alarm_history_test.cc
-          integration/mission_api_test.cc
+          integration/mission_api_test.cc integration/calibrate_tool_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
        SQLite::SQLite3 nlohmann_json::nlohmann_json
   # One station for the suite, and no other export running while it looks
@@ -26,7 +26,7 @@ canary_add_test(NAME integration_test
   WHOLE_SUITES AlarmHistoryTest MissionApiTest)
 # The end-to-end tests run the binaries.
 add_dependencies(integration_test canary-station canary-sim canary-replay
-  canary-slam canary-gasmap)
+  canary-slam canary-gasmap canary-calibrate)
 
 # Missions in real time: simulated robot teams, link outages and station
 # restarts, a real log replayed at speed, SIGKILL in a warning storm. They
