@@ -357,8 +357,34 @@ void ReadGasFields(FieldReader& r, std::string* sensor_id, std::string* gas,
 
 Result<Payload> DecodeGas(FieldReader& r) {
   GasReading g;
-  ReadGasFields(r, &g.sensor_id, &g.gas, &g.value, &g.unit);
+  const Json* raw = r.Find("raw", false);
+  // With a raw signal the concentration may be left to the station.
+  g.has_value = raw == nullptr || r.Find("value", false) != nullptr;
+  if (g.has_value) {
+    ReadGasFields(r, &g.sensor_id, &g.gas, &g.value, &g.unit);
+  } else {
+    g.sensor_id = r.String("sensor_id", 32);
+    g.gas = r.String("gas", 16);
+    g.unit = r.Enum("unit", {"ppm", "ppb", "%vol", "%LEL"});
+    if (r.ok() && !IsToken(g.gas, 16))
+      r.Fail("gas", "must be a chemical formula like \"CH4\"");
+  }
   g.sensor_kind = r.Enum("sensor_kind", kSensorKinds, false);
+  if (r.ok() && raw != nullptr) {
+    if (!raw->is_object()) {
+      r.Fail("raw", "must be an object");
+    } else {
+      FieldReader rr(*raw, "data.raw.");
+      RawGasSignal s;
+      s.value = rr.Number("value", -1e9, 1e9);
+      s.unit = rr.Enum("unit", {"uA", "nA", "mV", "V", "ohm", "kohm"});
+      s.temperature_c = rr.OptionalNumber("temperature_c", -60, 150);
+      s.humidity_pct = rr.OptionalNumber("humidity_pct", 0, 100);
+      s.uptime_s = rr.OptionalNumber("uptime_s", 0, 1e10);
+      if (!rr.ok()) return Unexpected{rr.error()};
+      g.raw = std::move(s);
+    }
+  }
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(g)};
 }
@@ -582,7 +608,16 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
                {"covariance_type", p.covariance_type}};
         } else if constexpr (std::is_same_v<T, GasReading>) {
           d = EncodeGasFields(p.sensor_id, p.gas, p.value, p.unit);
+          if (!p.has_value) d.erase("value");
           if (!p.sensor_kind.empty()) d["sensor_kind"] = p.sensor_kind;
+          if (p.raw) {
+            Json raw{{"value", p.raw->value}, {"unit", p.raw->unit}};
+            if (p.raw->temperature_c)
+              raw["temperature_c"] = *p.raw->temperature_c;
+            if (p.raw->humidity_pct) raw["humidity_pct"] = *p.raw->humidity_pct;
+            if (p.raw->uptime_s) raw["uptime_s"] = *p.raw->uptime_s;
+            d["raw"] = std::move(raw);
+          }
         } else if constexpr (std::is_same_v<T, Warning>) {
           d = EncodeGasFields(p.sensor_id, p.gas, p.value, p.unit);
           d["level"] = p.level;

@@ -443,6 +443,45 @@ TEST(CodecTest, ErrorMessagesNameTheField) {
       << r.error().message;
 }
 
+// A cell's raw signal travels with or instead of the concentration.
+TEST(CodecTest, GasReadingsCarryRawSignals) {
+  GasReading g{"co", "CO", 0, "ppm", "electrochemical"};
+  g.has_value = false;
+  g.raw = RawGasSignal{7.42, "uA", 21.5, std::nullopt, 600.0};
+  RobotMessage m{
+      {kProtocolVersion, "gas", "ugv1", 3, FromUnixSeconds(1797052180.25)}, g};
+  const std::string bytes = Encode(m);
+  EXPECT_EQ(bytes.find("\"value\":0"), std::string::npos) << bytes;
+  auto back = Decode(bytes);
+  ASSERT_TRUE(back) << back.error().message;
+  const auto& b = std::get<GasReading>(back->payload);
+  EXPECT_FALSE(b.has_value);
+  ASSERT_TRUE(b.raw);
+  EXPECT_DOUBLE_EQ(b.raw->value, 7.42);
+  EXPECT_EQ(b.raw->unit, "uA");
+  EXPECT_DOUBLE_EQ(*b.raw->temperature_c, 21.5);
+  EXPECT_FALSE(b.raw->humidity_pct);
+  EXPECT_DOUBLE_EQ(*b.raw->uptime_s, 600);
+
+  const Json base = {{"sensor_id", "co"}, {"gas", "CO"}, {"unit", "ppm"}};
+  EXPECT_EQ(ErrorCode(Envelope("gas", base)), "bad_field");  // Neither.
+  Json bad_unit = base;
+  bad_unit["raw"] = {{"value", 3}, {"unit", "mA"}};
+  EXPECT_EQ(ErrorCode(Envelope("gas", bad_unit)), "bad_field");
+  Json hot = base;
+  hot["raw"] = {{"value", 3}, {"unit", "uA"}, {"temperature_c", 400}};
+  auto r = Decode(Envelope("gas", hot).dump());
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("data.raw.temperature_c"), std::string::npos)
+      << r.error().message;
+  Json both = base;
+  both["value"] = 12.5;
+  both["raw"] = {{"value", 1.27}, {"unit", "uA"}};
+  auto with_value = Decode(Envelope("gas", both).dump());
+  ASSERT_TRUE(with_value);
+  EXPECT_TRUE(std::get<GasReading>(with_value->payload).has_value);
+}
+
 TEST(CodecTest, RejectsOversizedMessages) {
   EXPECT_EQ(Decode(std::string(kMaxMessageBytes + 1, ' ')).error().code,
             "too_large");

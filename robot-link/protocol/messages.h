@@ -99,6 +99,16 @@ struct LaserScanMessage {
       scan;  // ranges: +inf where the wire said null (no return).
 };
 
+// A gas cell's raw signal, for the station to convert with its own
+// calibration (mapping/gas/sensor_calibration.h).
+struct RawGasSignal {
+  double value = 0;
+  std::string unit;                     // "uA", "nA", "mV", "V", "ohm", "kohm".
+  std::optional<double> temperature_c;  // Of the cell.
+  std::optional<double> humidity_pct;
+  std::optional<double> uptime_s;  // Since the cell powered on.
+};
+
 struct GasReading {
   std::string sensor_id;
   std::string gas;  // Chemical formula: "CH4", "H2S", "O2", "CO", ...
@@ -106,6 +116,8 @@ struct GasReading {
   std::string unit;  // "ppm", "ppb", "%vol" or "%LEL".
   std::string
       sensor_kind;  // Optional: "electrochemical", "mox", "ndir", "pid", ...
+  std::optional<RawGasSignal> raw = std::nullopt;
+  bool has_value = true;  // False: only the raw signal came.
 };
 
 // sensor_msgs/NavSatFix conventions.

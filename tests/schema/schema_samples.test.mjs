@@ -128,6 +128,10 @@ const validSamples = {
     rx('gas', gas), rx('gas', { sensor_id: 'h2s', gas: 'H2S', value: 1000000, unit: 'ppm' }),
     rx('gas', { sensor_id: 'o2', gas: 'O2', value: 100, unit: '%vol', sensor_kind: 'paramagnetic' }),
     rx('gas', { sensor_id: 'voc', gas: 'C3H8', value: 250, unit: 'ppb', sensor_kind: null }),
+    // A raw signal alone, and beside a value.
+    rx('gas', { sensor_id: 'co', gas: 'CO', unit: 'ppm', sensor_kind: 'electrochemical',
+      raw: { value: 7.42, unit: 'uA', temperature_c: 21.5, humidity_pct: 40, uptime_s: 600 } }),
+    rx('gas', { sensor_id: 'so2', gas: 'SO2', value: 3.1, unit: 'ppm', raw: { value: -12.5, unit: 'mV' } }),
   ],
   'robot/warning': [rx('warning', warning),
     rx('warning', { ...warning, unit: '%vol', value: 2.5, lat_deg: null, lon_deg: null, z_m: null, level: 'IDLH' })],
@@ -273,6 +277,11 @@ const invalidSamples = {
     [rx('gas', { ...gas, sensor_id: '' }), 'sensor_id', 'empty sensor_id'],
     [rx('gas', { ...gas, sensor_id: 's'.repeat(33) }), 'sensor_id', 'sensor_id over 32'],
     [rx('gas', { gas: 'CH4', value: 1, unit: 'ppm' }), 'sensor_id', 'sensor_id missing'],
+    [rx('gas', { sensor_id: 'co', gas: 'CO', unit: 'ppm' }), /value|raw/, 'neither value nor raw'],
+    [rx('gas', { ...gas, raw: { value: 3, unit: 'mA' } }), 'unit', 'unknown signal unit'],
+    [rx('gas', { ...gas, raw: { unit: 'uA' } }), 'raw', 'raw value missing'],
+    [rx('gas', { ...gas, raw: { value: 3, unit: 'uA', temperature_c: 400 } }), 'temperature_c',
+      'cell temperature over 150 C'],
   ],
   'robot/warning': [
     [rx('warning', { ...warning, level: 'A3' }), 'level', 'unknown level'],
