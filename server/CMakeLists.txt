@@ -6,6 +6,7 @@ add_library(canary_server
   app/config.cc
   app/gas_maps.cc
   app/planning_worker.cc
+  app/gas_sensors.cc
   app/site_3d.cc
   app/station_3d.cc
   app/vision_worker.cc
@@ -40,7 +41,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc app/gas_maps_test.cc app/planning_worker_test.cc
-          app/site_3d_test.cc app/vision_worker_test.cc
+          app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
           app/slam_worker_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc

@@ -1,0 +1,290 @@
+#include "server/app/gas_sensors.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "common/time.h"
+
+namespace canary::server {
+namespace {
+
+using Json = nlohmann::json;
+
+double Round(double v, double places) {
+  const double f = std::pow(10.0, places);
+  return std::round(v * f) / f;
+}
+
+Json Iso(double t_s) { return FormatIso8601(FromUnixSeconds(t_s)); }
+
+Json EventJson(const storage::SensorEventRecord& e) {
+  Json j{{"id", e.id},
+         {"at", FormatIso8601(e.time)},
+         {"passed", e.passed},
+         {"by", e.by}};
+  if (e.type == "bump") {
+    j["gas"] = e.gas;
+    j["applied"] = e.applied_concentration;
+    j["response"] = e.response;
+    j["tolerance_pct"] = e.tolerance_pct;
+    j["time_to_alarm_s"] = e.time_to_alarm_s;
+  }
+  if (!e.note.empty()) j["note"] = e.note;
+  return j;
+}
+
+}  // namespace
+
+GasSensors::GasSensors(GasSensorOptions options)
+    : options_(std::move(options)) {}
+
+void GasSensors::SetRecords(
+    const std::vector<storage::CalibrationRecord>& calibrations,
+    const std::vector<storage::SensorEventRecord>& bumps,
+    const std::vector<storage::SensorEventRecord>& calibrated) {
+  for (auto& [id, robot] : robots_) {
+    for (auto& [sid, sensor] : robot.sensors) {
+      sensor.calibration.reset();
+      sensor.bump.reset();
+      sensor.calibrated.reset();
+    }
+  }
+  for (const auto& c : calibrations) {
+    Sensor& s = robots_[c.robot].sensors[c.sensor_id];
+    s.calibration = c;
+    if (s.gas.empty()) s.gas = c.gas;
+  }
+  for (const auto& e : bumps) {
+    robots_[e.robot].sensors[e.sensor_id].bump = e;
+  }
+  for (const auto& e : calibrated) {
+    robots_[e.robot].sensors[e.sensor_id].calibrated = e;
+  }
+}
+
+mapping::CrossSensitivity GasSensors::Matrix(const Robot& robot) const {
+  // The gases of the robot's calibrated sensors, plus the ones their rows
+  // name; a row per calibrated gas (one sensor per gas: the first).
+  std::vector<std::string> gases;
+  std::map<std::string, const storage::CalibrationRecord*> rows;
+  for (const auto& [sid, s] : robot.sensors) {
+    if (!s.calibration || s.calibration->cross_sensitivity.empty()) continue;
+    if (rows.count(s.calibration->gas)) continue;
+    rows[s.calibration->gas] = &*s.calibration;
+  }
+  std::set<std::string> all;
+  for (const auto& [gas, c] : rows) {
+    all.insert(gas);
+    for (const auto& [other, k] : c->cross_sensitivity) all.insert(other);
+  }
+  mapping::CrossSensitivity m;
+  m.gases.assign(all.begin(), all.end());
+  if (m.gases.size() > 16) m.gases.resize(16);
+  const size_t n = m.gases.size();
+  m.k.assign(n, std::vector<double>(n, 0));
+  for (size_t i = 0; i < n; ++i) {
+    const auto row = rows.find(m.gases[i]);
+    if (row == rows.end()) continue;
+    for (const auto& [other, k] : row->second->cross_sensitivity) {
+      const auto j = std::find(m.gases.begin(), m.gases.end(), other);
+      if (j != m.gases.end())
+        m.k[i][static_cast<size_t>(j - m.gases.begin())] = k;
+    }
+  }
+  return m;
+}
+
+Result<ConvertedReading> GasSensors::Accept(
+    const std::string& robot_id, const robot_link::GasReading& reading,
+    double t_s) {
+  Robot& robot = robots_[robot_id];
+  Sensor probe;
+  const auto known = robot.sensors.find(reading.sensor_id);
+  const Sensor& sensor = known == robot.sensors.end() ? probe : known->second;
+  ConvertedReading out;
+  bool over = false, below = false;
+  if (reading.raw && sensor.calibration) {
+    const storage::CalibrationRecord& cal = *sensor.calibration;
+    if (cal.gas != reading.gas) {
+      return MakeError("calibration_gas_mismatch",
+                       "sensor " + reading.sensor_id + " is calibrated for " +
+                           cal.gas + ", not " + reading.gas);
+    }
+    const auto c = mapping::ConvertSignal(
+        cal.model,
+        {reading.raw->value, reading.raw->unit, reading.raw->temperature_c});
+    if (!c) return Unexpected{c.error()};
+    out.apparent = c->value;
+    out.unit = cal.model.unit;
+    out.calibration_id = cal.id;
+    over = c->over_range;
+    below = c->below_zero;
+  } else if (reading.has_value) {
+    out.apparent = reading.value;
+    out.unit = reading.unit;
+  } else {
+    return MakeError("uncalibrated_signal",
+                     "sensor " + reading.sensor_id + " of robot " + robot_id +
+                         " sent a raw signal and the station has no "
+                         "calibration for it (canary-calibrate fit ...)");
+  }
+  out.value = out.apparent;
+  // Cross-sensitivity: this gas's true concentration from its apparent
+  // reading and the robot's recent readings of the gases it answers to.
+  const mapping::CrossSensitivity m = Matrix(robot);
+  if (std::find(m.gases.begin(), m.gases.end(), reading.gas) != m.gases.end()) {
+    std::vector<std::pair<std::string, double>> apparent = {
+        {reading.gas, out.apparent}};
+    for (const auto& [gas, vt] : robot.apparent) {
+      if (gas == reading.gas) continue;
+      if (t_s - vt.second > options_.cross_sensitivity_max_age_s) continue;
+      apparent.emplace_back(gas, vt.first);
+    }
+    if (auto c = mapping::CorrectCrossSensitivity(m, reading.gas, apparent)) {
+      out.value = *c;
+    }
+  }
+  robot.apparent[reading.gas] = {out.apparent, t_s};
+  Sensor& s = robot.sensors[reading.sensor_id];
+  s.gas = reading.gas;
+  if (!reading.sensor_kind.empty()) s.kind = reading.sensor_kind;
+  s.seen = true;
+  s.value = out.value;
+  s.unit = out.unit;
+  s.t_s = t_s;
+  s.raw = reading.raw;
+  s.over_range = over;
+  s.below_zero = below;
+  s.calibration_id = out.calibration_id;
+  out.flags = Health(robot, s, t_s).flags;
+  return out;
+}
+
+mapping::SensorHealth GasSensors::Health(const Robot& robot, const Sensor& s,
+                                         double now_s) const {
+  mapping::SensorRecordSummary in;
+  // A sensor the robot calibrates itself (no raw signal) needs only the
+  // calibration event on record.
+  in.has_calibration =
+      s.calibration.has_value() || (s.calibrated.has_value() && !s.raw);
+  if (s.calibrated) {
+    in.calibrated_s = ToUnixSeconds(s.calibrated->time);
+    in.calibration_passed = s.calibrated->passed;
+  }
+  if (s.bump) {
+    const double bumped = ToUnixSeconds(s.bump->time);
+    in.bumped_s = bumped;
+    in.bump_passed = s.bump->passed;
+    in.missions_since_bump = static_cast<int>(std::count_if(
+        robot.mission_starts_s.begin(), robot.mission_starts_s.end(),
+        [&](double t) { return t > bumped; }));
+  }
+  in.mission_active = robot.mission_active;
+  if (s.raw) in.uptime_s = s.raw->uptime_s;
+  in.over_range = s.over_range;
+  in.below_zero = s.below_zero;
+  return mapping::EvaluateSensorHealth(options_.policy, in, now_s);
+}
+
+void GasSensors::MissionStarted(const std::string& robot, double t_s) {
+  Robot& r = robots_[robot];
+  r.mission_starts_s.push_back(t_s);
+  if (r.mission_starts_s.size() > 64) {
+    r.mission_starts_s.erase(r.mission_starts_s.begin());
+  }
+  r.mission_active = true;
+}
+
+void GasSensors::MissionEnded(const std::string& robot) {
+  robots_[robot].mission_active = false;
+}
+
+uint32_t GasSensors::Flags(const std::string& robot_id,
+                           const std::string& sensor_id, double now_s) const {
+  const auto r = robots_.find(robot_id);
+  if (r == robots_.end()) return mapping::kNoCalibration;
+  const auto s = r->second.sensors.find(sensor_id);
+  if (s == r->second.sensors.end()) return mapping::kNoCalibration;
+  return Health(r->second, s->second, now_s).flags;
+}
+
+Json GasSensors::RobotSensorsJson(const std::string& robot_id,
+                                  double now_s) const {
+  Json out = Json::array();
+  const auto r = robots_.find(robot_id);
+  if (r == robots_.end()) return out;
+  for (const auto& [sid, s] : r->second.sensors) {
+    const mapping::SensorHealth h = Health(r->second, s, now_s);
+    Json flags = Json::array();
+    for (std::string_view f : mapping::SensorFlagNames(h.flags)) {
+      flags.push_back(std::string(f));
+    }
+    Json j{{"sensor_id", sid},
+           {"gas", s.gas},
+           {"kind", s.kind},
+           {"state", h.flags ? "flagged" : "ok"},
+           {"flags", std::move(flags)},
+           {"calibration", nullptr},
+           {"last_bump", s.bump ? EventJson(*s.bump) : Json(nullptr)},
+           {"last_calibration",
+            s.calibrated ? EventJson(*s.calibrated) : Json(nullptr)},
+           {"calibration_due",
+            h.calibration_due_s ? Iso(*h.calibration_due_s) : Json(nullptr)},
+           {"bump_due", h.bump_due_s ? Iso(*h.bump_due_s) : Json(nullptr)},
+           {"bump_due_before_next_mission", h.bump_due_before_next_mission},
+           {"latest", nullptr}};
+    if (s.calibration) {
+      const auto& c = *s.calibration;
+      j["calibration"] = {
+          {"id", c.id},
+          {"version", c.version},
+          {"model", std::string(mapping::CalibrationKindName(c.model.kind))},
+          {"signal_unit", c.model.signal_unit},
+          {"unit", c.model.unit},
+          {"by", c.created_by},
+          {"at", FormatIso8601(c.created)},
+          {"reference_gas", c.reference_gas},
+          {"fit_rms", Round(c.fit_rms, 4)},
+          {"t90_s", Round(c.t90_s, 1)}};
+    }
+    if (s.seen) {
+      Json latest{{"value", Round(s.value, 4)},
+                  {"unit", s.unit},
+                  {"at", Iso(s.t_s)},
+                  {"calibration_id", s.calibration_id}};
+      if (s.raw) {
+        latest["raw"] = Round(s.raw->value, 5);
+        latest["raw_unit"] = s.raw->unit;
+        if (s.raw->temperature_c) {
+          latest["temperature_c"] = Round(*s.raw->temperature_c, 2);
+        }
+        if (s.raw->uptime_s) latest["uptime_s"] = Round(*s.raw->uptime_s, 1);
+      }
+      j["latest"] = std::move(latest);
+    }
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+std::vector<std::string> GasSensors::MissionBlockers(
+    const std::string& robot_id, double now_s) const {
+  std::vector<std::string> out;
+  if (!options_.refuse_mission_when_flagged) return out;
+  const auto r = robots_.find(robot_id);
+  if (r == robots_.end()) return out;
+  for (const auto& [sid, s] : r->second.sensors) {
+    // Before the mission starts: a mission run since the last bump has
+    // used it up.
+    const uint32_t flags =
+        Health(r->second, s, now_s).flags & mapping::kMissionBlockingFlags;
+    if (flags) {
+      out.push_back(sid + " (" + s.gas +
+                    "): " + mapping::FormatSensorFlags(flags));
+    }
+  }
+  return out;
+}
+
+}  // namespace canary::server

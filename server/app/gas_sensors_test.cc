@@ -1,0 +1,166 @@
+#include "server/app/gas_sensors.h"
+
+#include <gtest/gtest.h>
+
+namespace canary::server {
+namespace {
+
+constexpr double kNow = 1.8e9;
+
+storage::CalibrationRecord CoCalibration() {
+  storage::CalibrationRecord c;
+  c.id = 7;
+  c.version = 2;
+  c.robot = "ugv1";
+  c.sensor_id = "co";
+  c.gas = "CO";
+  c.model.kind = mapping::CalibrationKind::kLinear;
+  c.model.signal_unit = "uA";
+  c.model.zero_signal = 0.4;
+  c.model.sensitivity = 0.07;
+  c.model.signal_min = -5;
+  c.model.signal_max = 100;
+  c.model.range_max = 500;
+  c.cross_sensitivity = {{"H2", 0.2}};
+  c.created_by = "maria";
+  c.created = FromUnixSeconds(kNow - 10 * 86400);
+  return c;
+}
+
+storage::SensorEventRecord Event(const std::string& sensor,
+                                 const std::string& type, bool passed,
+                                 double t_s) {
+  storage::SensorEventRecord e;
+  e.robot = "ugv1";
+  e.sensor_id = sensor;
+  e.type = type;
+  e.passed = passed;
+  e.time = FromUnixSeconds(t_s);
+  e.gas = "CO";
+  e.applied_concentration = 100;
+  e.response = passed ? 97 : 55;
+  return e;
+}
+
+robot_link::GasReading Raw(double ua, double uptime_s = 900) {
+  robot_link::GasReading r{"co", "CO", 0, "ppm", "electrochemical"};
+  r.has_value = false;
+  r.raw = robot_link::RawGasSignal{ua, "uA", 22.0, std::nullopt, uptime_s};
+  return r;
+}
+
+class GasSensorsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sensors_.SetRecords({CoCalibration()},
+                        {Event("co", "bump", true, kNow - 3600)},
+                        {Event("co", "calibration", true, kNow - 10 * 86400)});
+  }
+  GasSensors sensors_;
+};
+
+TEST_F(GasSensorsTest, ARawSignalBecomesAConcentrationThroughItsCalibration) {
+  const auto r = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 35), kNow);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_NEAR(r->value, 35, 1e-9);
+  EXPECT_EQ(r->unit, "ppm");
+  EXPECT_EQ(r->calibration_id, 7);
+  EXPECT_EQ(r->flags, 0u);
+  // Over the sensor's 500 ppm range: kept, flagged.
+  const auto over = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 800), kNow + 1);
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->flags, mapping::kOverRange);
+  // Warming up.
+  const auto cold = sensors_.Accept("ugv1", Raw(0.5, 20), kNow + 2);
+  EXPECT_EQ(cold->flags, mapping::kWarmingUp);
+}
+
+TEST_F(GasSensorsTest, BadSignalsAreRefused) {
+  EXPECT_EQ(sensors_.Accept("ugv1", Raw(150), kNow).error().code,
+            "signal_out_of_range");
+  auto volts = Raw(3);
+  volts.raw->unit = "mV";
+  EXPECT_EQ(sensors_.Accept("ugv1", volts, kNow).error().code,
+            "signal_unit_mismatch");
+  auto other = Raw(3);
+  other.sensor_id = "h2s";
+  other.gas = "H2S";
+  EXPECT_EQ(sensors_.Accept("ugv1", other, kNow).error().code,
+            "uncalibrated_signal");
+  auto wrong_gas = Raw(3);
+  wrong_gas.gas = "H2S";
+  EXPECT_EQ(sensors_.Accept("ugv1", wrong_gas, kNow).error().code,
+            "calibration_gas_mismatch");
+  // A refused reading leaves no trace on the panel.
+  EXPECT_TRUE(sensors_.RobotSensorsJson("ugv1", kNow)[0]["latest"].is_null());
+}
+
+// The CO cell's calibration says it reads 0.2 ppm per ppm of H2: with the
+// robot's H2 sensor reading 100 ppm, 20 ppm of the CO reading is H2.
+TEST_F(GasSensorsTest, CrossSensitivityIsTakenOut) {
+  robot_link::GasReading h2{"h2", "H2", 100, "ppm", "electrochemical"};
+  ASSERT_TRUE(sensors_.Accept("ugv1", h2, kNow));
+  const auto co = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 45), kNow + 2);
+  ASSERT_TRUE(co);
+  EXPECT_NEAR(co->apparent, 45, 1e-9);
+  EXPECT_NEAR(co->value, 25, 1e-9);
+  // An H2 reading older than 10 s is not used.
+  const auto later = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 45), kNow + 30);
+  EXPECT_NEAR(later->value, 45, 1e-9);
+}
+
+TEST_F(GasSensorsTest, AFailedBumpAndMissionsSinceABumpFlagTheSensor) {
+  sensors_.SetRecords({CoCalibration()},
+                      {Event("co", "bump", false, kNow - 600)},
+                      {Event("co", "calibration", true, kNow - 10 * 86400)});
+  auto r = sensors_.Accept("ugv1", Raw(1), kNow);
+  EXPECT_EQ(r->flags, mapping::kBumpFailed);
+  sensors_.SetRecords({CoCalibration()},
+                      {Event("co", "bump", true, kNow - 600)},
+                      {Event("co", "calibration", true, kNow - 10 * 86400)});
+  sensors_.MissionStarted("ugv1", kNow - 300);
+  EXPECT_EQ(sensors_.Flags("ugv1", "co", kNow), 0u);  // This mission's bump.
+  sensors_.MissionEnded("ugv1");
+  EXPECT_EQ(sensors_.Flags("ugv1", "co", kNow), mapping::kBumpOverdue);
+  EXPECT_TRUE(sensors_.MissionBlockers("ugv1", kNow).empty());  // Not set.
+
+  GasSensorOptions strict;
+  strict.refuse_mission_when_flagged = true;
+  GasSensors refusing(strict);
+  refusing.SetRecords({CoCalibration()},
+                      {Event("co", "bump", true, kNow - 600)},
+                      {Event("co", "calibration", true, kNow - 10 * 86400)});
+  EXPECT_TRUE(refusing.MissionBlockers("ugv1", kNow).empty());
+  refusing.MissionStarted("ugv1", kNow - 300);
+  refusing.MissionEnded("ugv1");
+  const auto blockers = refusing.MissionBlockers("ugv1", kNow);
+  ASSERT_EQ(blockers.size(), 1u);
+  EXPECT_EQ(blockers[0], "co (CO): bump_overdue");
+}
+
+TEST_F(GasSensorsTest, TheRobotPanelShowsCalibrationBumpAndDueDates) {
+  ASSERT_TRUE(sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 12), kNow));
+  const auto panel = sensors_.RobotSensorsJson("ugv1", kNow);
+  ASSERT_EQ(panel.size(), 1u);
+  const auto& co = panel[0];
+  EXPECT_EQ(co["sensor_id"], "co");
+  EXPECT_EQ(co["state"], "ok");
+  EXPECT_EQ(co["calibration"]["version"], 2);
+  EXPECT_EQ(co["calibration"]["model"], "linear");
+  EXPECT_EQ(co["calibration"]["by"], "maria");
+  EXPECT_TRUE(co["last_bump"]["passed"].get<bool>());
+  EXPECT_EQ(co["calibration_due"],
+            FormatIso8601(FromUnixSeconds(kNow + 170 * 86400)));
+  EXPECT_NEAR(co["latest"]["value"].get<double>(), 12, 1e-3);
+  EXPECT_EQ(co["latest"]["raw_unit"], "uA");
+  // A robot's own value from a sensor the station knows nothing of.
+  robot_link::GasReading ch4{"ch4", "CH4", 0.4, "%vol", "catalytic"};
+  const auto r = sensors_.Accept("ugv1", ch4, kNow);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->flags, mapping::kNoCalibration | mapping::kCalibrationOverdue |
+                          mapping::kBumpOverdue);
+  EXPECT_EQ(sensors_.RobotSensorsJson("ugv1", kNow)[0]["state"], "flagged");
+}
+
+}  // namespace
+}  // namespace canary::server
