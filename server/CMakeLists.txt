@@ -2,6 +2,7 @@ add_library(canary_server
   api/alarm_export.cc
   api/alarm_query.cc
   api/json_views.cc
+  api/query_params.cc
   api/routes.cc
   app/config.cc
   app/gas_maps.cc
@@ -13,6 +14,7 @@ add_library(canary_server
   app/slam_worker.cc
   app/station.cc
   app/station_missions.cc
+  app/station_sensors.cc
   app/traffic_capture.cc
   auth/auth_service.cc
   auth/password.cc

@@ -3,6 +3,7 @@
 # or files).
 add_library(canary_sim_world
   geometry.cc
+  gas_cell.cc
   gas_field.cc
   mission_recorder.cc
   robot_model.cc
@@ -16,7 +17,7 @@ target_link_libraries(canary_sim_world
   PRIVATE canary_warnings)
 
 canary_add_test(NAME sim_world_test
-  SOURCES scenario_test.cc gas_field_test.cc mission_recorder_test.cc
+  SOURCES scenario_test.cc gas_cell_test.cc gas_field_test.cc mission_recorder_test.cc
           robot_model_test.cc
           robot_commands_test.cc robot_warnings_test.cc stereo_renderer_test.cc
           uav_model_test.cc

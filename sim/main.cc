@@ -8,6 +8,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -25,6 +26,7 @@
 #include "mapping/features/known_rigs.h"
 #include "robot-link/client/robot_link_client.h"
 #include "robot-link/protocol/codec.h"
+#include "sim/gas_cell.h"
 #include "sim/mission_recorder.h"
 #include "sim/robot_model.h"
 #include "sim/robot_warnings.h"
@@ -67,6 +69,12 @@ struct SimArgs {
   // Ground robots send a stereo pair this often (simulated seconds; 0: no
   // camera).
   double stereo_period_s = 0;
+  // --gas-signals raw: gas readings carry the cells' raw signals and no
+  // value (the station calibrates them); "values" (default): values only.
+  bool raw_gas_signals = false;
+  // --calibration-rig DIR: write each robot's cells' rig sessions there
+  // and exit.
+  std::string calibration_rig;
 };
 
 // The storm channel (--warning-storm): a CH4 sensor whose reading swings
@@ -109,6 +117,15 @@ Usage: canary-sim [options]
   --stereo-period S  ground robots send a rendered stereo pair (640 x 480 mono8, rig
                     canary-sim-stereo-v1: 12 cm baseline, 0.5 m up) every S simulated
                     seconds (default 0: no cameras; about 0.1 s of CPU per pair)
+  --gas-signals raw|values  raw: each gas reading carries its cell's raw signal instead of a
+                    value (CH4 a solid-electrolyte cell in mV, H2S, O2 and an extra CO cell
+                    amperometric in uA; first-order response, zero drift, CO answering H2S,
+                    noise), for the station to calibrate (default values)
+  --calibration-rig DIR  no station: write, per robot of --robots and cell, a calibration
+                    rig's session DIR/ROBOT.gas-GAS.rig.csv (zero and span gases stepped up
+                    and down: time_s, signal, reference, temperature_c) and the first step
+                    in full, DIR/ROBOT.gas-GAS.step.csv (time_s, signal; the step at 90 s),
+                    for canary-calibrate; then exit
   --record LOG.clf  no station: drive the first robot's route once, as fast as the machine
                     goes, and write a CARMEN log (raw odometry in the pose fields, as a real
                     log) with its ground truth beside it: LOG.truth.txt (t x y theta per scan),
@@ -196,6 +213,11 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->stereo_period_s = std::stod(v);
         if (!(a->stereo_period_s >= 0 && a->stereo_period_s <= 3600))
           throw std::invalid_argument(v);
+      } else if (k == "--gas-signals") {
+        if (v != "raw" && v != "values") throw std::invalid_argument(v);
+        a->raw_gas_signals = v == "raw";
+      } else if (k == "--calibration-rig") {
+        a->calibration_rig = v;
       } else if (k == "--start") {
         if (v != "route" && v != "idle") throw std::invalid_argument(v);
         a->drive_route_at_start = v == "route";
@@ -249,6 +271,8 @@ struct SimRobot {
   uint64_t scans_sent = 0;
   double next_stereo_s = 0;
   std::unique_ptr<sim::StereoRenderer> stereo;
+  // --gas-signals raw: the robot's cells by gas.
+  std::map<std::string, sim::GasCell> cells;
   // Commands arrive on the link's I/O thread; the model steps on this one.
   std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
   std::shared_ptr<std::vector<robot_link::Command>> inbox =
@@ -441,10 +465,105 @@ robot_link::Hello UavHelloFor(const sim::SimulatedUav& uav) {
   return h;
 }
 
+// Each robot's cells differ a little, the same way every run.
+double CellVariation(uint64_t seed, std::size_t robot, const std::string& gas) {
+  uint64_t h = seed * 1000003 + robot * 7919;
+  for (char c : gas) h = h * 131 + static_cast<unsigned char>(c);
+  return std::sin(static_cast<double>(h % 100000));
+}
+
+// The span gases and response time a rig uses per cell.
+std::vector<double> SpanGases(const std::string& gas) {
+  if (gas == "CH4") return {0.5, 1.0, 2.5};   // %vol.
+  if (gas == "O2") return {5.0, 12.0, 20.9};  // %vol.
+  if (gas == "CO") return {50, 100, 200};     // ppm.
+  return {10, 25, 50};                        // H2S, ppm.
+}
+double CellTimeConstant(const std::string& gas) {
+  if (gas == "CH4") return 3.0;
+  if (gas == "O2") return 4.0;
+  if (gas == "CO") return 6.0;
+  return 5.0;
+}
+
+std::map<std::string, sim::GasCell> MakeCells(uint64_t seed,
+                                              std::size_t robot) {
+  std::map<std::string, sim::GasCell> cells;
+  for (const std::string& gas : sim::SimulatedCellGases()) {
+    cells.emplace(gas, sim::GasCell(sim::SimulatedCell(
+                                        gas, CellVariation(seed, robot, gas)),
+                                    seed * 7777 + robot * 31 + gas.size()));
+  }
+  return cells;
+}
+
+int WriteCalibrationRigs(const SimArgs& args) {
+  std::filesystem::create_directories(args.calibration_rig);
+  for (std::size_t i = 0; i < args.robots.size(); ++i) {
+    for (const std::string& gas : sim::SimulatedCellGases()) {
+      const sim::GasCellSpec cell =
+          sim::SimulatedCell(gas, CellVariation(args.seed, i, gas));
+      const std::string base =
+          args.calibration_rig + "/" + args.robots[i] + ".gas-" + gas;
+      std::ofstream rig(base + ".rig.csv");
+      rig << sim::CalibrationRigCsv(cell, SpanGases(gas), 90,
+                                    CellTimeConstant(gas), 20,
+                                    args.seed * 1000 + i);
+      // The first step in full, for the response time.
+      sim::GasCellSpec quiet = cell;
+      quiet.zero_drift_per_h = 0;
+      sim::GasCell bench(quiet, args.seed * 1000 + i + 1);
+      std::ofstream step(base + ".step.csv");
+      step << "time_s,signal\n";
+      double lagged = 0;
+      const double span = SpanGases(gas)[1];
+      for (int t = 0; t < 300; ++t) {
+        const double target = t < 90 ? 0 : span;
+        lagged +=
+            (1 - std::exp(-1 / CellTimeConstant(gas))) * (target - lagged);
+        step << t << ',' << bench.Signal(lagged, {}, 0, 20).value << '\n';
+      }
+      if (!rig || !step) {
+        std::cerr << "canary-sim: cannot write " << base << ".*.csv\n";
+        return 2;
+      }
+    }
+  }
+  std::cout << "canary-sim: calibration rig sessions of " << args.robots.size()
+            << " robot(s) in " << args.calibration_rig << "\n";
+  return 0;
+}
+
+// A gas reading as the robot sends it: its value, or (--gas-signals raw)
+// its cell's raw signal at the sensor's lagged truth.
+robot_link::GasReading MakeGasReading(
+    SimRobot& r, const std::string& sensor_id, const sim::GasReading& reading,
+    const std::string& technology, double lagged,
+    const std::map<std::string, double>& others, double sim_t, bool raw) {
+  robot_link::GasReading g{sensor_id, reading.gas, reading.value, reading.unit,
+                           technology};
+  const auto cell = r.cells.find(reading.gas);
+  if (!raw || cell == r.cells.end()) return g;
+  // The mine's air, a little warmer where the robot's electronics are.
+  const double temperature_c = 14 + 0.5 * std::sin(sim_t / 300);
+  const sim::CellSignal s =
+      cell->second.Signal(lagged, others, sim_t, temperature_c);
+  g.has_value = false;
+  g.value = 0;
+  g.unit = cell->second.spec().truth.unit;
+  g.sensor_kind =
+      cell->second.spec().truth.kind == mapping::CalibrationKind::kNernst
+          ? "other"
+          : "electrochemical";
+  g.raw = robot_link::RawGasSignal{s.value, s.unit, s.temperature_c,
+                                   std::nullopt, sim_t};
+  return g;
+}
+
 // One simulation step of a UAV and what its sensors send: odometry with
 // height, heading and attitude at 10 Hz, gas at 2 Hz, a depth cloud, GPS
 // (under open sky) and status at 1 Hz.
-void StepUav(SimRobot& r, double step_s, double sim_t,
+void StepUav(SimRobot& r, bool raw_gas_signals, double step_s, double sim_t,
              const geo::LocalFrame& frame, std::ofstream* warnings_log) {
   constexpr double kOdomPeriodS = 0.1, kGasPeriodS = 0.5, kCloudPeriodS = 1.0,
                    kStatusPeriodS = 1.0;
@@ -501,13 +620,17 @@ void StepUav(SimRobot& r, double step_s, double sim_t,
     r.next_gas_s += kGasPeriodS;
     const auto readings = uav.ReadGasSensors();
     const sim::Pose3& pose = uav.odometry_pose();
+    std::map<std::string, double> lagged;
+    for (const auto& sensor : uav.gas_sensors()) {
+      lagged[sensor.spec().gas] = sensor.response();
+    }
     for (std::size_t k = 0; k < readings.size(); ++k) {
       const auto& spec = uav.gas_sensors()[k].spec();
       const std::string sensor_id = "gas-" + readings[k].gas;
-      r.link->Send(
-          robot_link::GasReading{sensor_id, readings[k].gas, readings[k].value,
-                                 readings[k].unit, LowerCase(spec.technology)},
-          now);
+      r.link->Send(MakeGasReading(
+                       r, sensor_id, readings[k], LowerCase(spec.technology),
+                       lagged[readings[k].gas], lagged, sim_t, raw_gas_signals),
+                   now);
       if (auto w = r.warnings.Feed({sensor_id, readings[k].gas,
                                     readings[k].unit, readings[k].value,
                                     pose.x_m, pose.y_m, pose.z_m})) {
@@ -661,6 +784,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!args.record.empty()) return RecordToFiles(args, *scenario);
+  if (!args.calibration_rig.empty()) return WriteCalibrationRigs(args);
   auto url = robot_link::ParseWsUrl(args.station);
   if (!url) {
     std::cerr << "canary-sim: " << url.error().message << "\n";
@@ -716,6 +840,7 @@ int main(int argc, char** argv) {
     options.drive_route_at_start = args.drive_route_at_start;
     SimRobot r;
     r.id = args.robots[i];
+    r.cells = MakeCells(args.seed, i);
     if (r.id.rfind("uav", 0) == 0) {
       sim::UavOptions uav_options;
       uav_options.seed = options.seed;
@@ -805,7 +930,8 @@ int main(int argc, char** argv) {
       }
       for (const auto& c : commands) Execute(r, c);
       if (r.uav) {
-        StepUav(r, kStepS, sim_t, *frame, warnings_log.get());
+        StepUav(r, args.raw_gas_signals, kStepS, sim_t, *frame,
+                warnings_log.get());
         continue;
       }
       r.model->Step(kStepS);
@@ -900,14 +1026,26 @@ int main(int argc, char** argv) {
       if (sim_t >= r.next_gas_s) {
         r.next_gas_s += kGasPeriodS;
         const auto readings = r.model->ReadGasSensors();
+        std::map<std::string, double> lagged;
+        for (const auto& sensor : r.model->gas_sensors()) {
+          lagged[sensor.spec().gas] = sensor.response();
+        }
+        if (args.raw_gas_signals) {
+          // The extra CO cell: no CO in the scenario, so what it reads is
+          // its answer to H2S (and its drift and noise).
+          r.link->Send(
+              MakeGasReading(r, "gas-CO", {"CO", "ppm", 0}, "electrochemical",
+                             0, lagged, sim_t, true),
+              now);
+        }
         for (std::size_t k = 0; k < readings.size(); ++k) {
           const auto& spec = r.model->gas_sensors()[k].spec();
           const std::string sensor_id = "gas-" + readings[k].gas;
-          r.link->Send(
-              robot_link::GasReading{sensor_id, readings[k].gas,
-                                     readings[k].value, readings[k].unit,
-                                     LowerCase(spec.technology)},
-              now);
+          r.link->Send(MakeGasReading(r, sensor_id, readings[k],
+                                      LowerCase(spec.technology),
+                                      lagged[readings[k].gas], lagged, sim_t,
+                                      args.raw_gas_signals),
+                       now);
           // The robot's own warning: where it believes it is, and how much.
           const auto& pose = r.model->odometry_pose();
           if (auto w = r.warnings.Feed({sensor_id, readings[k].gas,

@@ -97,7 +97,8 @@ class CsvWriter : public AlarmExportWriter {
     out_ << "alarm_id,time_utc,received_utc,robot,source,sensor_id,gas,value,"
             "unit,level,threshold,local_x_m,local_y_m,local_z_m,lat_deg,"
             "lon_deg,alt_m,mgrs,acknowledged_by,acknowledged_utc,condition,"
-            "state,peak_value,peak_local_x_m,peak_local_y_m,cleared_utc\r\n";
+            "state,peak_value,peak_local_x_m,peak_local_y_m,cleared_utc,"
+            "sensor_flags,calibration_id\r\n";
   }
   void Write(const storage::AlarmRecord& a) override {
     out_ << a.id << ',' << FormatIso8601(a.time) << ','
@@ -111,7 +112,8 @@ class CsvWriter : public AlarmExportWriter {
          << CsvField(a.acked_by) << ',' << AckedTime(a) << ','
          << CsvField(a.condition) << ',' << CsvField(a.state) << ','
          << Number(a.peak_value) << ',' << Number(a.peak_x_m) << ','
-         << Number(a.peak_y_m) << ',' << ClearedTime(a) << "\r\n";
+         << Number(a.peak_y_m) << ',' << ClearedTime(a) << ','
+         << CsvField(a.sensor_flags) << ',' << a.calibration_id << "\r\n";
   }
   void End() override {}
 
@@ -144,7 +146,12 @@ Json Properties(const storage::AlarmRecord& a) {
       {"peak_value", a.peak_value},
       {"peak_local_x_m", a.peak_x_m},
       {"peak_local_y_m", a.peak_y_m},
-      {"cleared", a.state == "cleared" ? Json(ClearedTime(a)) : Json(nullptr)}};
+      {"cleared", a.state == "cleared" ? Json(ClearedTime(a)) : Json(nullptr)},
+      // Flagged, not hidden: the sensor was overdue, failed its bump test,
+      // warming up or out of range when it measured this.
+      {"sensor_flags", a.sensor_flags},
+      {"sensor_trusted", a.sensor_flags.empty()},
+      {"calibration_id", a.calibration_id}};
 }
 
 class GeoJsonWriter : public AlarmExportWriter {
@@ -227,7 +234,10 @@ class KmlWriter : public AlarmExportWriter {
            geo::FormatMgrsForReading(Mgrs(a)) + ", site (" + Number(a.x_m) +
            ", " + Number(a.y_m) + ") m" +
            (a.acked_by.empty() ? "; not acknowledged"
-                               : "; acknowledged by " + a.acked_by);
+                               : "; acknowledged by " + a.acked_by) +
+           (a.sensor_flags.empty() ? ""
+                                   : "; SENSOR FLAGGED (" + a.sensor_flags +
+                                         "): treat the value as uncertain");
   }
 
  private:
@@ -308,6 +318,7 @@ class CapWriter : public AlarmExportWriter {
         {"alarmState", a.state},
         {"peakValue", Number(a.peak_value)},
         {"clearedAt", ClearedTime(a)},
+        {"sensorFlags", a.sensor_flags},
     };
     for (const auto& [name, value] : params) {
       if (value.empty()) continue;

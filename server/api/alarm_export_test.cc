@@ -54,6 +54,9 @@ std::vector<storage::AlarmRecord> Sample() {
   alarms[2].state = "cleared";
   alarms[2].cleared = FromUnixSeconds(1797052160);
   alarms[2].peak_value = 1450;
+  // Raised by a sensor that failed its last bump test.
+  alarms[0].sensor_flags = "bump_failed";
+  alarms[0].calibration_id = 4;
   return alarms;
 }
 
@@ -111,7 +114,7 @@ TEST(AlarmExportTest, CsvReadsBackRowByRow) {
   const auto rows = ReadCsv(Export(ExportFormat::kCsv, Sample()));
   ASSERT_EQ(rows.size(), 4u);
   const auto& header = rows[0];
-  ASSERT_EQ(header.size(), 26u);
+  ASSERT_EQ(header.size(), 28u);
   EXPECT_EQ(header[0], "alarm_id");
   EXPECT_EQ(header[1], "time_utc");
   for (const auto& row : rows) EXPECT_EQ(row.size(), header.size());
@@ -246,6 +249,33 @@ TEST_F(XmlExportTest, CapIsValidAgainstTheCap12Schema) {
       RunShell("xmllint --noout --schema " + CapSchema() + " " + empty, &out),
       0)
       << out;
+}
+
+// A flagged sensor's alarm says so in every format; a trusted one's does
+// not.
+TEST(AlarmExportTest, AFlaggedSensorIsFlaggedInEveryFormat) {
+  const auto rows = ReadCsv(Export(ExportFormat::kCsv, Sample()));
+  const auto& header = rows[0];
+  const auto column = [&](const std::string& name) {
+    return static_cast<size_t>(std::find(header.begin(), header.end(), name) -
+                               header.begin());
+  };
+  ASSERT_LT(column("sensor_flags"), header.size());
+  EXPECT_EQ(rows[1][column("sensor_flags")], "bump_failed");
+  EXPECT_EQ(rows[1][column("calibration_id")], "4");
+  EXPECT_EQ(rows[2][column("sensor_flags")], "");
+  const Json geo = Json::parse(Export(ExportFormat::kGeoJson, Sample()));
+  EXPECT_EQ(geo["features"][0]["properties"]["sensor_flags"], "bump_failed");
+  EXPECT_FALSE(geo["features"][0]["properties"]["sensor_trusted"].get<bool>());
+  EXPECT_TRUE(geo["features"][1]["properties"]["sensor_trusted"].get<bool>());
+  const std::string cap = Export(ExportFormat::kCap, Sample());
+  EXPECT_NE(cap.find("<valueName>sensorFlags</valueName><value>bump_failed"),
+            std::string::npos);
+  EXPECT_NE(cap.find("SENSOR FLAGGED (bump_failed)"), std::string::npos);
+  EXPECT_EQ(cap.find("SENSOR FLAGGED"), cap.rfind("SENSOR FLAGGED"));
+  const std::string kml = Export(ExportFormat::kKml, Sample());
+  EXPECT_NE(kml.find("<Data name=\"sensor_flags\"><value>bump_failed"),
+            std::string::npos);
 }
 
 TEST(AlarmExportTest, FormatsAreNamedAndUnknownOnesRefused) {

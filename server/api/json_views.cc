@@ -36,7 +36,8 @@ Json RobotJson(const RobotView& r) {
   for (const auto& [name, g] : r.gas) {
     gas[name] = {{"value", g.value},
                  {"unit", g.unit},
-                 {"stamp", FormatIso8601(g.stamp)}};
+                 {"stamp", FormatIso8601(g.stamp)},
+                 {"flags", g.flags}};
   }
   j["gas"] = std::move(gas);
   if (r.gps && r.gps->status != robot_link::GpsStatus::kNoFix) {

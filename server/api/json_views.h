@@ -23,6 +23,7 @@ struct GasLatest {
   double value = 0;
   std::string unit;
   Time stamp{};
+  std::string flags;  // Its sensor's (mapping::FormatSensorFlags).
 };
 
 struct Pose3 {

@@ -77,6 +77,19 @@ constexpr ApiRoute kApiRoutes[] = {
     {RouteId::kRelocalize, verb::post, "/api/robots/{}/relocalize",
      Access::kOperator,
      "localise a robot's newest stereo frame against the visual map"},
+    {RouteId::kSensors, verb::get, "/api/sensors", Access::kViewer,
+     "every robot's gas sensors: calibration, bump test, due dates, flags"},
+    {RouteId::kSensorHistory, verb::get, "/api/sensors/{}/{}", Access::kViewer,
+     "a gas sensor's calibration versions and events"},
+    {RouteId::kSensorBump, verb::post, "/api/sensors/{}/{}/bump",
+     Access::kOperator, "record a bump test of a robot's gas sensor"},
+    {RouteId::kSensorCompare, verb::post, "/api/sensors/{}/{}/compare",
+     Access::kOperator,
+     "compare a sensor's stored readings with a reference log (CSV body)"},
+    {RouteId::kReadingsExport, verb::get, "/api/readings/export",
+     Access::kViewer,
+     "stored gas readings with raw signal, calibration and flags (CSV or "
+     "GeoJSON)"},
 };
 
 constexpr WebSocketRoute kWebSocketRoutes[] = {

@@ -54,6 +54,11 @@ enum class RouteId {
   kFeatureMapPly,
   kFeatureMapPcd,
   kRelocalize,
+  kSensors,
+  kSensorHistory,
+  kSensorBump,
+  kSensorCompare,
+  kReadingsExport,
 };
 
 struct ApiRoute {

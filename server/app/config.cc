@@ -141,10 +141,11 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
   if (root.is_discarded() || !root.is_object()) {
     return MakeError("bad_config", "config file is not a JSON object");
   }
-  if (auto s = CheckKeys(root,
-                         {"listen", "db", "web", "site", "grid", "slam",
-                          "thresholds", "compass_gain", "gas_map", "missions"},
-                         "");
+  if (auto s = CheckKeys(
+          root,
+          {"listen", "db", "web", "site", "grid", "slam", "thresholds",
+           "compass_gain", "gas_map", "missions", "gas_sensors"},
+          "");
       !s) {
     return s;
   }
@@ -302,6 +303,55 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
       return MakeError("bad_config", "gas_map: " + map.error().message);
     }
     config->gas_maps.kernel = k;
+  }
+  if (root.contains("gas_sensors")) {
+    const Json& gs = root["gas_sensors"];
+    if (!gs.is_object())
+      return MakeError("bad_config", "gas_sensors must be an object");
+    if (auto s = CheckKeys(
+            gs,
+            {"calibration_interval_days", "bump_interval_hours",
+             "bump_before_mission", "warm_up_s", "refuse_mission_when_flagged"},
+            "gas_sensors.");
+        !s) {
+      return s;
+    }
+    mapping::SensorPolicy& p = config->gas_sensors.policy;
+    struct Range {
+      const char* key;
+      double min, max;
+      double* field;
+    };
+    for (const Range& r :
+         {Range{"calibration_interval_days", 1, 3650,
+                &p.calibration_interval_days},
+          Range{"bump_interval_hours", 0, 24 * 365, &p.bump_interval_hours},
+          Range{"warm_up_s", 0, 86400, &p.warm_up_s}}) {
+      if (!gs.contains(r.key)) continue;
+      auto v = NumberField(gs, r.key, "gas_sensors");
+      if (!v) return Unexpected{v.error()};
+      if (*v < r.min || *v > r.max) {
+        std::ostringstream m;
+        m << "gas_sensors." << r.key << " must be " << r.min << ".." << r.max;
+        return MakeError("bad_config", m.str());
+      }
+      *r.field = *v;
+    }
+    for (const char* key :
+         {"bump_before_mission", "refuse_mission_when_flagged"}) {
+      if (!gs.contains(key)) continue;
+      if (!gs[key].is_boolean()) {
+        return MakeError("bad_config", std::string("gas_sensors.") + key +
+                                           " must be true or false");
+      }
+    }
+    if (gs.contains("bump_before_mission")) {
+      p.bump_before_mission = gs["bump_before_mission"].get<bool>();
+    }
+    if (gs.contains("refuse_mission_when_flagged")) {
+      config->gas_sensors.refuse_mission_when_flagged =
+          gs["refuse_mission_when_flagged"].get<bool>();
+    }
   }
   if (root.contains("missions")) {
     if (auto st = ApplyMissionsJson(root["missions"], &config->missions); !st)

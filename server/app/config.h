@@ -16,6 +16,7 @@
 #include "mapping/pose/odometry_compass_fusion.h"
 #include "mapping/pose/site_frame_fit.h"
 #include "server/app/gas_maps.h"
+#include "server/app/gas_sensors.h"
 #include "server/app/planning_worker.h"
 #include "server/app/slam_worker.h"
 
@@ -62,6 +63,9 @@ struct StationConfig {
   SlamWorkerOptions slam;
   // The site's gas distribution maps (Kernel DM+V).
   GasMapsOptions gas_maps;
+  // Calibration and bump-test intervals, warm-up, and whether a mission
+  // refuses to start with a flagged sensor ("gas_sensors" in the file).
+  GasSensorOptions gas_sensors;
   mapping::OdometryCompassFusionOptions pose_fusion;
   // Mission control: planning, goals, exploration.
   MissionOptions missions;

@@ -187,6 +187,14 @@ mapping::SensorHealth GasSensors::Health(const Robot& robot, const Sensor& s,
   return mapping::EvaluateSensorHealth(options_.policy, in, now_s);
 }
 
+std::vector<std::string> GasSensors::Robots() const {
+  std::vector<std::string> out;
+  for (const auto& [id, r] : robots_) {
+    if (!r.sensors.empty()) out.push_back(id);
+  }
+  return out;
+}
+
 void GasSensors::MissionStarted(const std::string& robot, double t_s) {
   Robot& r = robots_[robot];
   r.mission_starts_s.push_back(t_s);
@@ -202,11 +210,15 @@ void GasSensors::MissionEnded(const std::string& robot) {
 
 uint32_t GasSensors::Flags(const std::string& robot_id,
                            const std::string& sensor_id, double now_s) const {
+  // A sensor the station knows nothing of is judged as one with no record.
+  static const Robot kUnknownRobot;
+  static const Sensor kUnknownSensor;
   const auto r = robots_.find(robot_id);
-  if (r == robots_.end()) return mapping::kNoCalibration;
-  const auto s = r->second.sensors.find(sensor_id);
-  if (s == r->second.sensors.end()) return mapping::kNoCalibration;
-  return Health(r->second, s->second, now_s).flags;
+  const Robot& robot = r == robots_.end() ? kUnknownRobot : r->second;
+  const auto s = robot.sensors.find(sensor_id);
+  return Health(robot, s == robot.sensors.end() ? kUnknownSensor : s->second,
+                now_s)
+      .flags;
 }
 
 Json GasSensors::RobotSensorsJson(const std::string& robot_id,

@@ -76,6 +76,8 @@ class GasSensors {
   // per flagged sensor; always empty unless refuse_mission_when_flagged.
   std::vector<std::string> MissionBlockers(const std::string& robot,
                                            double now_s) const;
+  // Every robot with a sensor on record or seen.
+  std::vector<std::string> Robots() const;
   const GasSensorOptions& options() const { return options_; }
 
  private:

@@ -20,7 +20,9 @@
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
+#include "server/api/query_params.h"
 #include "server/app/traffic_capture.h"
+#include "server/app/wall_clock.h"
 
 namespace canary::server {
 
@@ -72,11 +74,6 @@ constexpr std::size_t kMaxWebSocketsPerAddress = 64;
 // Beast 1.74 has its own string_view.
 std::string_view Sv(beast::string_view s) { return {s.data(), s.size()}; }
 
-Time Now() {
-  return std::chrono::time_point_cast<std::chrono::nanoseconds>(
-      std::chrono::system_clock::now());
-}
-
 std::string KindName(RobotKind k) {
   return k == RobotKind::kUav ? "uav" : "ugv";
 }
@@ -127,25 +124,6 @@ void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
                     });
 }
 
-// The raw value of 'key' in a query string: nullopt when absent, "" for
-// "key" or "key=". Not percent-decoded: only ids and numbers are read.
-std::optional<std::string_view> QueryValue(std::string_view query,
-                                           std::string_view key) {
-  std::size_t pos = 0;
-  while (pos <= query.size()) {
-    const auto amp = query.find('&', pos);
-    const std::string_view part =
-        query.substr(pos, amp == std::string_view::npos ? std::string_view::npos
-                                                        : amp - pos);
-    const auto eq = part.find('=');
-    if (part.substr(0, eq) == key)
-      return eq == std::string_view::npos ? "" : part.substr(eq + 1);
-    if (amp == std::string_view::npos) break;
-    pos = amp + 1;
-  }
-  return std::nullopt;
-}
-
 // An alarm id from a path segment: decimal digits only.
 std::optional<int64_t> ParseAlarmId(const std::string& text) {
   if (text.empty() || text.size() > 18 ||
@@ -153,22 +131,6 @@ std::optional<int64_t> ParseAlarmId(const std::string& text) {
     return std::nullopt;
   }
   return std::stoll(text);
-}
-
-std::string QueryString(std::string_view query, std::string_view key) {
-  return std::string(QueryValue(query, key).value_or(""));
-}
-
-std::optional<int64_t> QueryInt(std::string_view query, std::string_view key,
-                                bool* bad) {
-  const auto v = QueryValue(query, key);
-  if (!v) return std::nullopt;
-  if (v->empty() || v->size() > 12 ||
-      v->find_first_not_of("0123456789") != std::string_view::npos) {
-    *bad = true;
-    return std::nullopt;
-  }
-  return std::stoll(std::string(*v));
 }
 
 // TUM RGB-D benchmark format: "timestamp tx ty tz qx qy qz qw" per line,
@@ -257,7 +219,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       store_(std::move(store)),
       grid_(config_.grid),
       odometry_map_(config_.grid),
-      gas_maps_(config_.gas_maps) {
+      gas_maps_(config_.gas_maps),
+      gas_sensors_(config_.gas_sensors) {
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -287,6 +250,15 @@ Station::Station(StationConfig config, storage::StationStore store,
 Station::~Station() { Stop(); }
 
 void Station::Start() {
+  // The gas sensors' calibrations and readings: a second connection on the
+  // station's file, like the accounts'.
+  if (auto sensors = storage::SensorStore::Open(config_.db_path); !sensors) {
+    throw std::runtime_error("cannot open the sensor records in " +
+                             config_.db_path + ": " + sensors.error().message);
+  } else {
+    sensor_store_.emplace(std::move(*sensors));
+  }
+  ReloadSensorRecords();
   // A tie fitted from GPS in an earlier run holds while the configuration
   // it was fitted against does (a new configured origin means the crew
   // surveyed the site again).
@@ -404,6 +376,7 @@ void Station::TilesTick() {
     if (ec || shutting_down_) return;
     TilesTick();
     FlushTiles();
+    FlushGasReadings();
   });
 }
 
@@ -418,6 +391,7 @@ void Station::StatsTick() {
     ResyncLaggingDashboards();
     BroadcastStats();
     SaveFeatureMap(false);
+    ReloadSensorRecords();
   });
 }
 
@@ -467,6 +441,7 @@ void Station::Stop() {
     tiles_timer_.cancel();
     stats_timer_.cancel();
     SaveFeatureMap(true);
+    FlushGasReadings();
     if (auto s = store_.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
     } else {
@@ -1556,9 +1531,27 @@ Json Station::SiteFrameJson() const {
 }
 
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
-                        const robot_link::GasReading& reading, Time received) {
+                        const robot_link::GasReading& sent, Time received) {
+  // The station's calibration of a raw signal (else the robot's value),
+  // cross-sensitivity corrected, and the sensor's flags: from here on the
+  // reading is what the station made of it.
+  const Time station_time = StationTime(robot, env.stamp);
+  auto converted =
+      gas_sensors_.Accept(robot.view.id, sent, ToUnixSeconds(station_time));
+  if (!converted) {
+    if (auto s = robot.session.lock()) Reject(s, converted.error(), env.seq);
+    return;
+  }
+  robot_link::GasReading reading = sent;
+  reading.value = converted->value;
+  reading.unit = converted->unit;
+  reading.has_value = true;
+  robot.sensor_flags[reading.sensor_id] = {converted->flags,
+                                           converted->calibration_id};
+  if (converted->flags != 0) counters_.flagged_readings++;
+  const std::string flags = mapping::FormatSensorFlags(converted->flags);
   robot.view.gas[reading.gas] =
-      GasLatest{reading.value, reading.unit, env.stamp};
+      GasLatest{reading.value, reading.unit, env.stamp, flags};
   robot.dirty = true;
   // Where was it taken: odometry pose, else the GPS fix, else (logged) the
   // site origin, so an alarm is never lost for want of a position.
@@ -1589,8 +1582,46 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"seq", env.seq},
                 {"x_m", std::round(where.x_m * 1000) / 1000},
                 {"y_m", std::round(where.y_m * 1000) / 1000},
-                {"z_m", std::round(where.z_m * 1000) / 1000}};
+                {"z_m", std::round(where.z_m * 1000) / 1000},
+                {"sensor_id", reading.sensor_id},
+                {"calibration_id", converted->calibration_id},
+                {"flags", flags}};
   Broadcast(Dump(frame), false);
+
+  // Kept with its raw signal and calibration, so history can be
+  // recomputed when the sensor is recalibrated.
+  {
+    storage::GasReadingRecord r;
+    r.robot = robot.view.id;
+    r.boot_id = robot.boot_id;
+    r.seq = env.seq;
+    r.sensor_id = reading.sensor_id;
+    r.gas = reading.gas;
+    r.time = station_time;
+    r.received = received;
+    r.x_m = where.x_m;
+    r.y_m = where.y_m;
+    r.z_m = where.z_m;
+    r.value = reading.value;
+    r.unit = reading.unit;
+    if (sent.raw) {
+      r.raw_value = sent.raw->value;
+      r.raw_unit = sent.raw->unit;
+      r.temperature_c = sent.raw->temperature_c;
+      r.humidity_pct = sent.raw->humidity_pct;
+      r.uptime_s = sent.raw->uptime_s;
+    }
+    r.cross_correction = converted->apparent - converted->value;
+    r.calibration_id = converted->calibration_id;
+    r.flags = flags;
+    pending_readings_.push_back(std::move(r));
+    // A database that cannot keep up must not grow the station without
+    // bound: the oldest waiting go (counted).
+    if (pending_readings_.size() > 100'000) {
+      pending_readings_.erase(pending_readings_.begin());
+      counters_.gas_reading_batches_failed++;
+    }
+  }
 
   const mapping::GasThresholds* thresholds = ThresholdsFor(reading.gas);
   // Into the site's map of this gas, in the thresholds' unit where the
@@ -1722,6 +1753,12 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.z_m = e.where.z_m;
     PlaceInWgs84(frame_, a);
     if (robot.gas_placed_by_gps) a.georef = "robot_gps";
+    // Whether the sensor could be trusted when it raised the alarm.
+    if (const auto f = robot.sensor_flags.find(reading.sensor_id);
+        f != robot.sensor_flags.end()) {
+      a.sensor_flags = mapping::FormatSensorFlags(f->second.first);
+      a.calibration_id = f->second.second;
+    }
     a.peak_value = a.value;
     a.peak_x_m = a.x_m;
     a.peak_y_m = a.y_m;
@@ -1854,6 +1891,8 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                             const robot_link::Warning& w, Time received) {
   storage::AlarmRecord a = NewAlarm(robot, env, received, w.sensor_id, w.gas);
   a.source = "robot";
+  a.sensor_flags = mapping::FormatSensorFlags(
+      gas_sensors_.Flags(robot.view.id, w.sensor_id, ToUnixSeconds(received)));
   a.value = w.value;
   a.unit = w.unit;
   a.level = w.level;
@@ -2287,7 +2326,7 @@ void Station::SendLiveSnapshot(
   Json robots = Json::array();
   Json trajectories = Json::object();
   for (const auto& [id, r] : robots_) {
-    robots.push_back(RobotJson(r.view));
+    robots.push_back(RobotViewJson(r));
     trajectories[id] =
         PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
   }
@@ -2348,7 +2387,7 @@ void Station::FlushRobots() {
     if (!r.dirty) continue;
     r.dirty = false;
     Json frame = {{"type", "robot"},
-                  {"robot", RobotJson(r.view)},
+                  {"robot", RobotViewJson(r)},
                   {"trail", PointsJson(r.trail_pending)}};
     if (r.trail_reset) frame["trail_reset"] = true;
     r.trail_pending.clear();
@@ -3384,6 +3423,11 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
   const RouteId route = call.route->id;
   if (route == RouteId::kPostCommand) return PostCommand(request, call);
+  if (route == RouteId::kSensors || route == RouteId::kSensorHistory ||
+      route == RouteId::kSensorBump || route == RouteId::kSensorCompare ||
+      route == RouteId::kReadingsExport) {
+    return SensorApi(request, call);
+  }
   if (route == RouteId::kAcknowledgeAlarm)
     return AcknowledgeAlarm(request, call);
   if (route == RouteId::kAlarmCap) return AlarmCap(request, call);
@@ -3450,7 +3494,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   }
   if (route == RouteId::kRobots) {
     Json arr = Json::array();
-    for (const auto& [id, r] : robots_) arr.push_back(RobotJson(r.view));
+    for (const auto& [id, r] : robots_) arr.push_back(RobotViewJson(r));
     return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v,
                         ka);
   }

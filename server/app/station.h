@@ -38,6 +38,7 @@
 #include "server/auth/auth_service.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
+#include "storage/sensor_store.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
@@ -85,6 +86,12 @@ struct StationCounters {
   std::atomic<uint64_t> mission_replans{0};
   std::atomic<uint64_t> missions_done{0};
   std::atomic<uint64_t> missions_failed{0};
+  // Gas readings kept in the database (with raw signal and calibration),
+  // and failed batches; calibration records reloaded.
+  std::atomic<uint64_t> gas_readings_stored{0};
+  std::atomic<uint64_t> gas_reading_batches_failed{0};
+  std::atomic<uint64_t> sensor_record_reloads{0};
+  std::atomic<uint64_t> flagged_readings{0};
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -196,6 +203,9 @@ class Station : public WebSocketHandler,
     // The latest gas reading had no pose and was placed at the GPS fix: an
     // alarm it raises keeps the fix's WGS84 position (georef robot_gps).
     bool gas_placed_by_gps = false;
+    // Per gas sensor: its flags and the calibration that made its latest
+    // reading (for the alarms that reading raises).
+    std::map<std::string, std::pair<uint32_t, int64_t>> sensor_flags;
     bool dirty = false;
   };
 
@@ -514,6 +524,18 @@ class Station : public WebSocketHandler,
                          const robot_link::StereoFrame& frame);
   // The feature map to the database when it changed (pipeline thread).
   void SaveFeatureMap(bool force);
+  // Calibrations and sensor events from the database when they changed
+  // (canary-calibrate writes beside the station); pipeline thread.
+  void ReloadSensorRecords();
+  // The readings accepted since the last flush, to the database in one
+  // transaction; pipeline thread.
+  void FlushGasReadings();
+  // GET /api/sensors, /api/sensors/R/S; POST .../bump, .../compare;
+  // GET /api/readings/export (pipeline thread).
+  HttpResponse SensorApi(const HttpRequest& request, const ApiCall& call);
+  HttpResponse ReadingsExport(const HttpRequest& request);
+  // RobotJson with the robot's gas sensors' state.
+  nlohmann::json RobotViewJson(const RobotState& robot) const;
   // POST /api/robots/ID/relocalize (pipeline thread; answers later).
   void RelocalizeApi(const HttpRequest& request, const ApiCall& call,
                      std::function<void(HttpResponse)> respond);
@@ -556,6 +578,11 @@ class Station : public WebSocketHandler,
   StationCounters counters_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
+  // Gas sensors: records on their own connection, state on the pipeline.
+  std::optional<storage::SensorStore> sensor_store_;
+  GasSensors gas_sensors_;
+  int64_t sensor_records_version_ = -1;
+  std::vector<storage::GasReadingRecord> pending_readings_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -11,6 +11,7 @@
 #include "common/logging.h"
 #include "common/time.h"
 #include "server/app/station.h"
+#include "server/app/wall_clock.h"
 
 namespace canary::server {
 
@@ -180,13 +181,8 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
                 {seen.translation().x(), seen.translation().y(), yaw}, moved);
             slam_->Reset(r->robot, hint);
             applied = "applied";
-            auth_->Audit(
-                actor, "command", r->robot, "ok",
-                "relocalize from the visual map",
-                FromUnixSeconds(
-                    std::chrono::duration<double>(
-                        std::chrono::system_clock::now().time_since_epoch())
-                        .count()));
+            auth_->Audit(actor, "command", r->robot, "ok",
+                         "relocalize from the visual map", Now());
             CANARY_LOG(Info) << "robot " << r->robot
                              << ": SLAM restarted at the visual pose ("
                              << hint.x_m << ", " << hint.y_m << ")";

@@ -11,6 +11,7 @@
 #include "common/time.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
+#include "server/app/wall_clock.h"
 
 namespace canary::server {
 
@@ -48,10 +49,6 @@ constexpr auto kMaxDisconnected = std::chrono::seconds(30);
 constexpr auto kMaxNoProgress = std::chrono::seconds(60);
 constexpr int kMaxReplansPerMission = 20;
 
-Time Now() {
-  return std::chrono::time_point_cast<std::chrono::nanoseconds>(
-      std::chrono::system_clock::now());
-}
 double R3(double v) { return std::round(v * 1000) / 1000; }
 Json XyJson(const Point2D& p) {
   return {{"x_m", R3(p.x_m)}, {"y_m", R3(p.y_m)}};
@@ -394,6 +391,7 @@ void Station::EndMission(Mission& m, const std::string& state,
   m.command_id = 0;
   m.state = state;
   m.message = message;
+  gas_sensors_.MissionEnded(m.robot);
   m.generation++;
   m.job_in_flight = false;
   m.step_again = false;
@@ -964,6 +962,20 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
                 "field 'confirm' must be true or false");
   }
   const bool connected = robot.session_id != 0 && !robot.session.expired();
+  // A mission that would drive the robot waits for its gas sensors to be
+  // trustworthy, when the station is set so (gas_sensors in the config).
+  if (route != RouteId::kPlan && confirm) {
+    const auto blockers =
+        gas_sensors_.MissionBlockers(robot_id, ToUnixSeconds(Now()));
+    if (!blockers.empty()) {
+      std::string why;
+      for (const auto& b : blockers) why += (why.empty() ? "" : "; ") + b;
+      return fail(http::status::conflict, "sensor_not_ready",
+                  "robot '" + robot_id +
+                      "' has gas sensors that cannot be trusted: " + why +
+                      " (bump test or calibrate them: canary-calibrate)");
+    }
+  }
   // Expired plans go.
   const auto now = std::chrono::steady_clock::now();
   std::erase_if(plans_, [&](const auto& kv) {
@@ -983,6 +995,7 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     m.planner = config_.missions.planner;
     m.started_by = call.actor().name;
     m.started = Now();
+    gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
     auth_->Audit(call.actor(), "mission", robot_id, "ok", mode, m.started);
     return m;
   };
@@ -1232,6 +1245,7 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       m.planner = planner_name;
       m.started_by = actor;
       m.started = Now();
+      gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
       m.goal = to;
       m.avoid_gas = avoid_spec;
       auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);

@@ -43,7 +43,8 @@ constexpr const char* kUsage = R"(usage: canary-calibrate COMMAND [options]
       (--csv RIG.csv | --db PATH --robot R --sensor S --reference-csv REF.csv)
       [--degree N] [--signal-unit U] [--unit U] [--r0 R]
       [--signal-min S] [--signal-max S] [--range-max C]
-      [--step-time S]  (t90 from the rig CSV's time_s and signal columns)
+      [--step-time S [--step-csv STEP.csv]]  (t90 from the rig CSV's time_s
+                       and signal columns, or from STEP.csv's)
       [--json OUT]
       to store it: --db PATH --robot R --sensor S --gas G --by NAME
       [--reference-gas TEXT] [--cross GAS=K,GAS=K] [--note TEXT]
@@ -95,7 +96,8 @@ const std::set<std::string> kOptions = {"--model",
                                         "--passed",
                                         "--time",
                                         "--calibration",
-                                        "--max-lag-s"};
+                                        "--max-lag-s",
+                                        "--step-csv"};
 
 class Args {
  public:
@@ -345,7 +347,7 @@ int Fit(const Args& args) {
       }
       points.push_back(p);
     }
-    if (args.Has("--step-time")) {
+    if (args.Has("--step-time") && !args.Has("--step-csv")) {
       if (!t.present[3]) Args::Fail("--step-time needs a time_s column");
       step = Must(mapping::MeasureStepResponse(t.values[3], t.values[0],
                                                args.Number("--step-time", 0)),
@@ -381,6 +383,15 @@ int Fit(const Args& args) {
               << "\n";
   } else {
     Args::Fail("fit needs --csv RIG.csv or --reference-csv REF.csv");
+  }
+  if (args.Has("--step-csv")) {
+    // The response time from a separate recording of one step.
+    const std::string path = args.Text("--step-csv");
+    const auto t = ReadTable(
+        path, {{{"time_s", "t_s"}, true}, {{"signal", "value", "raw"}, true}});
+    step = Must(mapping::MeasureStepResponse(t.values[0], t.values[1],
+                                             args.Number("--step-time", 0)),
+                path);
   }
   const auto fit = Must(mapping::FitCalibration(points, options), source);
   PrintModel(fit.calibration);

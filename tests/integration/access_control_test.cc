@@ -58,6 +58,14 @@ const std::map<std::string, Access>& ExpectedAccess() {
       {"GET /api/featuremap.ply", Access::kViewer},
       {"GET /api/featuremap.pcd", Access::kViewer},
       {"POST /api/robots/{}/relocalize", Access::kOperator},
+      // Whether a sensor can be trusted is for everyone to see; recording
+      // a bump test is an operator's act, and so (every POST is) is a
+      // comparison, though it changes nothing.
+      {"GET /api/sensors", Access::kViewer},
+      {"GET /api/sensors/{}/{}", Access::kViewer},
+      {"POST /api/sensors/{}/{}/bump", Access::kOperator},
+      {"POST /api/sensors/{}/{}/compare", Access::kOperator},
+      {"GET /api/readings/export", Access::kViewer},
       {"POST /api/alarms/{}/ack", Access::kOperator},
       {"GET /api/commands", Access::kViewer},
       {"POST /api/robots/{}/commands", Access::kOperator},

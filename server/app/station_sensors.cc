@@ -1,0 +1,450 @@
+// The station's gas sensors: their records reloaded when canary-calibrate
+// (or the API) changes them, the readings kept in the database in
+// batches, and the robot panel's sensor list.
+#include <algorithm>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "common/logging.h"
+#include "common/time.h"
+#include "mapping/gas/csv_table.h"
+#include "mapping/gas/reference_comparison.h"
+#include "robot-link/protocol/codec.h"
+#include "server/api/query_params.h"
+#include "server/app/station.h"
+#include "server/app/wall_clock.h"
+
+namespace canary::server {
+
+namespace http = boost::beast::http;
+using Json = nlohmann::json;
+
+namespace {
+
+constexpr int64_t kMaxExportRows = 100'000;
+constexpr size_t kMaxPlotPoints = 2000;
+
+double Round(double v, double places) {
+  const double f = std::pow(10.0, places);
+  return std::round(v * f) / f;
+}
+
+Json OptionalJson(const std::optional<double>& v) {
+  return v ? Json(*v) : Json(nullptr);
+}
+
+std::string CsvText(const std::string& s) {
+  // Quoted when needed; a leading formula character is defused.
+  std::string v = s;
+  if (!v.empty() && std::string("=+-@").find(v[0]) != std::string::npos) {
+    v = "'" + v;
+  }
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string CsvNumber(const std::optional<double>& v) {
+  if (!v) return "";
+  std::ostringstream out;
+  out.precision(10);
+  out << *v;
+  return out.str();
+}
+
+Json CalibrationJson(const storage::CalibrationRecord& c) {
+  Json cross = Json::object();
+  for (const auto& [gas, k] : c.cross_sensitivity) cross[gas] = k;
+  return {{"id", c.id},
+          {"version", c.version},
+          {"gas", c.gas},
+          {"model", Json::parse(storage::CalibrationModelJson(c.model))},
+          {"cross_sensitivity", std::move(cross)},
+          {"by", c.created_by},
+          {"at", FormatIso8601(c.created)},
+          {"reference_gas", c.reference_gas},
+          {"reference_concentration", c.reference_concentration},
+          {"fit_rms", c.fit_rms},
+          {"fit_points", c.fit_points},
+          {"t90_s", c.t90_s},
+          {"passed", c.passed},
+          {"note", c.note}};
+}
+
+Json SensorEventJson(const storage::SensorEventRecord& e) {
+  return {{"id", e.id},
+          {"type", e.type},
+          {"at", FormatIso8601(e.time)},
+          {"passed", e.passed},
+          {"gas", e.gas},
+          {"applied", e.applied_concentration},
+          {"response", e.response},
+          {"tolerance_pct", e.tolerance_pct},
+          {"time_to_alarm_s", e.time_to_alarm_s},
+          {"calibration_id", e.calibration_id},
+          {"by", e.by},
+          {"note", e.note}};
+}
+
+}  // namespace
+
+void Station::ReloadSensorRecords() {
+  if (!sensor_store_) return;
+  auto version = sensor_store_->ChangeCounter();
+  if (!version) return StorageFailed(version.error().message);
+  if (*version == sensor_records_version_) return;
+  auto calibrations = sensor_store_->ActiveCalibrations();
+  auto bumps = sensor_store_->LatestEvents("bump");
+  auto calibrated = sensor_store_->LatestEvents("calibration");
+  if (!calibrations || !bumps || !calibrated) {
+    const Error& e = !calibrations ? calibrations.error()
+                     : !bumps      ? bumps.error()
+                                   : calibrated.error();
+    CANARY_LOG(Error) << "could not read the gas sensors' records: "
+                      << e.message;
+    return;
+  }
+  gas_sensors_.SetRecords(*calibrations, *bumps, *calibrated);
+  if (sensor_records_version_ >= 0) {
+    CANARY_LOG(Info) << "gas sensor records changed: " << calibrations->size()
+                     << " calibrated sensor(s)";
+  }
+  sensor_records_version_ = *version;
+  counters_.sensor_record_reloads++;
+  for (auto& [id, r] : robots_) r.dirty = true;  // Panels show it.
+}
+
+void Station::FlushGasReadings() {
+  if (!sensor_store_ || pending_readings_.empty()) return;
+  auto stored = sensor_store_->InsertReadings(pending_readings_);
+  if (!stored) {
+    // Kept for the next flush (bounded where they are added).
+    counters_.gas_reading_batches_failed++;
+    return StorageFailed(stored.error().message);
+  }
+  counters_.gas_readings_stored += static_cast<uint64_t>(*stored);
+  pending_readings_.clear();
+}
+
+Json Station::RobotViewJson(const RobotState& robot) const {
+  Json j = RobotJson(robot.view);
+  j["sensors"] =
+      gas_sensors_.RobotSensorsJson(robot.view.id, ToUnixSeconds(Now()));
+  return j;
+}
+
+HttpResponse Station::SensorApi(const HttpRequest& request,
+                                const ApiCall& call) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const RouteId route = call.route->id;
+  auto refuse = [&](http::status status, const std::string& code,
+                    const std::string& message) {
+    if (status == http::status::bad_request) counters_.api_bad_parameters++;
+    return ErrorResponse(status, code, message, v, ka);
+  };
+  if (!sensor_store_) {
+    return refuse(http::status::service_unavailable, "storage_error",
+                  "the sensor records are not open");
+  }
+  const double now_s = ToUnixSeconds(Now());
+  if (route == RouteId::kSensors) {
+    Json robots = Json::object();
+    for (const std::string& id : gas_sensors_.Robots()) {
+      robots[id] = gas_sensors_.RobotSensorsJson(id, now_s);
+    }
+    return JsonResponse(http::status::ok, Dump({{"robots", std::move(robots)}}),
+                        v, ka);
+  }
+  if (route == RouteId::kReadingsExport) return ReadingsExport(request);
+  const std::string robot = call.params.at(0);
+  const std::string sensor = call.params.at(1);
+  if (!robot_link::IsValidRobotId(robot) || sensor.size() > 32) {
+    return refuse(http::status::bad_request, "bad_parameter",
+                  "a robot id and a sensor id of at most 32 characters");
+  }
+  if (route == RouteId::kSensorHistory) {
+    auto calibrations = sensor_store_->ListCalibrations(robot, sensor);
+    auto events = sensor_store_->ListEvents(robot, sensor, 200);
+    if (!calibrations || !events) {
+      const auto& e = !calibrations ? calibrations.error() : events.error();
+      StorageFailed(e.message);
+      return refuse(http::status::service_unavailable, "storage_error",
+                    e.message);
+    }
+    Json cals = Json::array(), evs = Json::array();
+    for (const auto& c : *calibrations) cals.push_back(CalibrationJson(c));
+    for (const auto& e : *events) evs.push_back(SensorEventJson(e));
+    Json state = nullptr;
+    for (const auto& s : gas_sensors_.RobotSensorsJson(robot, now_s)) {
+      if (s["sensor_id"] == sensor) state = s;
+    }
+    return JsonResponse(http::status::ok,
+                        Dump({{"robot", robot},
+                              {"sensor_id", sensor},
+                              {"state", std::move(state)},
+                              {"calibrations", std::move(cals)},
+                              {"events", std::move(evs)}}),
+                        v, ka);
+  }
+  if (route == RouteId::kSensorBump) {
+    const Json body = Json::parse(request.body(), nullptr, false);
+    if (body.is_discarded() || !body.is_object()) {
+      return refuse(http::status::bad_request, "bad_json",
+                    "the body must be a JSON object");
+    }
+    auto number = [&](const char* key,
+                      std::optional<double> fallback) -> std::optional<double> {
+      if (!body.contains(key)) return fallback;
+      if (!body[key].is_number()) return std::nullopt;
+      const double x = body[key].get<double>();
+      if (!std::isfinite(x) || x < 0) return std::nullopt;
+      return x;
+    };
+    storage::SensorEventRecord e;
+    e.robot = robot;
+    e.sensor_id = sensor;
+    e.type = "bump";
+    e.time = Now();
+    e.by = call.actor().name;
+    const auto applied = number("applied", std::nullopt);
+    const auto response = number("response", std::nullopt);
+    const auto tolerance = number("tolerance_pct", 20.0);
+    const auto to_alarm = number("time_to_alarm_s", 0.0);
+    if (!applied || !(*applied > 0) || !response || !tolerance ||
+        *tolerance > 100 || !to_alarm) {
+      return refuse(http::status::bad_request, "bad_field",
+                    "a bump test needs 'applied' (> 0) and 'response' "
+                    "concentrations, and may give 'tolerance_pct' (0-100, "
+                    "default 20) and 'time_to_alarm_s' (>= 0)");
+    }
+    e.applied_concentration = *applied;
+    e.response = *response;
+    e.tolerance_pct = *tolerance;
+    e.time_to_alarm_s = *to_alarm;
+    if (body.contains("gas") && body["gas"].is_string()) {
+      e.gas = body["gas"].get<std::string>().substr(0, 16);
+    }
+    if (body.contains("note") && body["note"].is_string()) {
+      e.note = body["note"].get<std::string>().substr(0, 256);
+    }
+    const bool within = std::abs(e.response - e.applied_concentration) <=
+                        e.tolerance_pct / 100 * e.applied_concentration;
+    e.passed = within;
+    if (body.contains("passed")) {
+      if (!body["passed"].is_boolean()) {
+        return refuse(http::status::bad_request, "bad_field",
+                      "'passed' must be true or false");
+      }
+      e.passed = body["passed"].get<bool>();
+    }
+    auto id = sensor_store_->InsertEvent(e);
+    if (!id) {
+      StorageFailed(id.error().message);
+      return refuse(http::status::service_unavailable, "storage_error",
+                    id.error().message);
+    }
+    e.id = *id;
+    auth_->Audit(call.actor(), "bump_test", robot + "/" + sensor, "ok",
+                 e.passed ? "passed" : "failed", e.time);
+    ReloadSensorRecords();
+    return JsonResponse(
+        http::status::created,
+        Dump({{"event", SensorEventJson(e)}, {"within_tolerance", within}}), v,
+        ka);
+  }
+  // kSensorCompare: the body is the reference instrument's log.
+  std::istringstream in(request.body());
+  auto table = mapping::ReadCsvTable(
+      in, {{{"time", "t_s", "time_s"}, true},
+           {{"value", "concentration", "reference"}, true}});
+  if (!table) {
+    return refuse(http::status::bad_request, table.error().code,
+                  "reference log: " + table.error().message);
+  }
+  std::vector<mapping::TimedValue> reference;
+  for (size_t i = 0; i < table->rows; ++i) {
+    reference.push_back({table->values[0][i], table->values[1][i]});
+  }
+  std::sort(reference.begin(), reference.end(),
+            [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+  const std::string query(request.target());
+  const auto q = query.find('?');
+  bool bad = false;
+  const int64_t max_lag =
+      QueryInt(q == std::string::npos ? "" : query.substr(q + 1), "max_lag_s",
+               &bad)
+          .value_or(120);
+  if (bad || max_lag > 3600) {
+    return refuse(http::status::bad_request, "bad_parameter",
+                  "max_lag_s must be 0..3600");
+  }
+  FlushGasReadings();
+  storage::GasReadingQuery rq;
+  rq.robot = robot;
+  rq.sensor_id = sensor;
+  rq.from =
+      FromUnixSeconds(reference.front().t_s - static_cast<double>(max_lag));
+  rq.to = FromUnixSeconds(reference.back().t_s + static_cast<double>(max_lag));
+  rq.limit = kMaxExportRows;
+  auto readings = sensor_store_->ListReadings(rq);
+  if (!readings) {
+    StorageFailed(readings.error().message);
+    return refuse(http::status::service_unavailable, "storage_error",
+                  readings.error().message);
+  }
+  std::vector<mapping::TimedValue> series;
+  std::string unit;
+  for (const auto& r : *readings) {
+    series.push_back({ToUnixSeconds(r.time), r.value});
+    unit = r.unit;
+  }
+  std::sort(series.begin(), series.end(),
+            [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
+  mapping::ReferenceComparisonOptions options;
+  options.max_lag_s = static_cast<double>(max_lag);
+  auto c = mapping::CompareWithReference(series, reference, options);
+  if (!c) {
+    return refuse(http::status::unprocessable_entity, c.error().code,
+                  c.error().message + " (" + std::to_string(series.size()) +
+                      " stored readings of " + robot + "/" + sensor +
+                      " near the log's times)");
+  }
+  Json plot = Json::array();
+  const size_t step = std::max<size_t>(1, c->compared.size() / kMaxPlotPoints);
+  for (size_t i = 0; i < c->compared.size(); i += step) {
+    const auto& p = c->compared[i];
+    plot.push_back(
+        {Round(p.t_s, 3), Round(p.sensor, 4), Round(p.reference, 4)});
+  }
+  return JsonResponse(http::status::ok,
+                      Dump({{"robot", robot},
+                            {"sensor_id", sensor},
+                            {"unit", unit},
+                            {"pairs", c->pairs},
+                            {"lag_s", c->lag_s},
+                            {"bias", Round(c->bias, 4)},
+                            {"rmse", Round(c->rmse, 4)},
+                            {"rmse_at_zero_lag", Round(c->rmse_at_zero_lag, 4)},
+                            {"correlation", Round(c->correlation, 4)},
+                            {"drift_per_hour", Round(c->drift_per_hour, 4)},
+                            {"drift_over_span", Round(c->drift_over_span, 4)},
+                            {"span_s", Round(c->span_s, 1)},
+                            {"mean_sensor", Round(c->mean_sensor, 4)},
+                            {"mean_reference", Round(c->mean_reference, 4)},
+                            {"fields", {"t_s", "sensor", "reference"}},
+                            {"series", std::move(plot)}}),
+                      v, ka);
+}
+
+HttpResponse Station::ReadingsExport(const HttpRequest& request) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  const std::string target(request.target());
+  const auto q = target.find('?');
+  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  auto refuse = [&](const std::string& message) {
+    counters_.api_bad_parameters++;
+    return ErrorResponse(http::status::bad_request, "bad_parameter", message, v,
+                         ka);
+  };
+  const std::string format = QueryString(query, "format");
+  if (format != "csv" && format != "geojson") {
+    return refuse("format is required: csv or geojson");
+  }
+  storage::GasReadingQuery rq;
+  rq.robot = QueryString(query, "robot");
+  rq.sensor_id = QueryString(query, "sensor");
+  rq.gas = QueryString(query, "gas");
+  if ((!rq.robot.empty() && !robot_link::IsValidRobotId(rq.robot)) ||
+      rq.sensor_id.size() > 32 || rq.gas.size() > 16) {
+    return refuse("robot, sensor or gas is not a valid id");
+  }
+  for (const char* key : {"from", "to"}) {
+    const auto text = QueryDecoded(query, key);
+    if (!text) continue;
+    const auto t = ParseIso8601(*text);
+    if (!t) return refuse(std::string(key) + " must be an ISO 8601 UTC time");
+    (std::string(key) == "from" ? rq.from : rq.to) = *t;
+  }
+  bool bad = false;
+  rq.after_id = QueryInt(query, "after_id", &bad);
+  rq.limit = QueryInt(query, "limit", &bad).value_or(kMaxExportRows);
+  if (bad || rq.limit < 1 || rq.limit > kMaxExportRows) {
+    return refuse("after_id must be an id and limit 1..100000");
+  }
+  FlushGasReadings();
+  auto rows = sensor_store_->ListReadings(rq);
+  if (!rows) {
+    StorageFailed(rows.error().message);
+    return ErrorResponse(http::status::service_unavailable, "storage_error",
+                         rows.error().message, v, ka);
+  }
+  std::ostringstream out;
+  out.precision(10);
+  if (format == "csv") {
+    out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,unit,"
+           "local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,raw_unit,"
+           "temperature_c,humidity_pct,uptime_s,cross_correction,"
+           "calibration_id,sensor_flags,revisions\r\n";
+  } else {
+    out << "{\"type\":\"FeatureCollection\",\"features\":[";
+  }
+  bool first = true;
+  for (const auto& r : *rows) {
+    const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
+    if (format == "csv") {
+      out << r.id << ',' << FormatIso8601(r.time) << ','
+          << FormatIso8601(r.received) << ',' << CsvText(r.robot) << ','
+          << CsvText(r.sensor_id) << ',' << CsvText(r.gas) << ','
+          << CsvNumber(r.value) << ',' << CsvText(r.unit) << ','
+          << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
+          << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
+          << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
+          << CsvText(r.raw_unit) << ',' << CsvNumber(r.temperature_c) << ','
+          << CsvNumber(r.humidity_pct) << ',' << CsvNumber(r.uptime_s) << ','
+          << CsvNumber(r.cross_correction) << ',' << r.calibration_id << ','
+          << CsvText(r.flags) << ',' << r.revisions << "\r\n";
+    } else {
+      const Json feature = {{"type", "Feature"},
+                            {"id", r.id},
+                            {"geometry",
+                             {{"type", "Point"},
+                              {"coordinates",
+                               {Round(geo.lon_deg, 7), Round(geo.lat_deg, 7),
+                                Round(geo.alt_m, 3)}}}},
+                            {"properties",
+                             {{"reading_id", r.id},
+                              {"time", FormatIso8601(r.time)},
+                              {"robot", r.robot},
+                              {"sensor_id", r.sensor_id},
+                              {"gas", r.gas},
+                              {"value", r.value},
+                              {"unit", r.unit},
+                              {"local_x_m", Round(r.x_m, 3)},
+                              {"local_y_m", Round(r.y_m, 3)},
+                              {"local_z_m", Round(r.z_m, 3)},
+                              {"raw_value", OptionalJson(r.raw_value)},
+                              {"raw_unit", r.raw_unit},
+                              {"temperature_c", OptionalJson(r.temperature_c)},
+                              {"calibration_id", r.calibration_id},
+                              {"sensor_flags", r.flags},
+                              {"sensor_trusted", r.flags.empty()},
+                              {"revisions", r.revisions}}}};
+      out << (first ? "\n" : ",\n") << Dump(feature);
+    }
+    first = false;
+  }
+  if (format == "geojson") out << "\n]}\n";
+  const std::string name =
+      "canary-readings." + std::string(format == "csv" ? "csv" : "geojson");
+  return DownloadResponse(format == "csv"
+                              ? "text/csv; charset=utf-8; header=present"
+                              : "application/geo+json",
+                          std::move(out).str(), name, v, ka);
+}
+
+}  // namespace canary::server
