@@ -20,6 +20,7 @@ import { fmtCount, fmtUptime } from './format.js';
 import { api, apiPost, describeFailure, goToLogin, hasRole, isLeaving, loadSession, onLeave, session } from './api.js';
 import { AdminPanel } from './admin_panel.js';
 import { View3d } from './view_3d.js';
+import { SensorsView } from './sensors_view.js';
 
 const DOM_INTERVAL_MS = 250;
 const ALARM_ROWS = 200;
@@ -202,6 +203,7 @@ function onFrame(m) {
       dirty.robots = true;
       if (!userSelected && m.robot !== selected) ensureSelection();
       if (m.robot === selected) dirty.chart = true;
+      map.markDirty(); // the reading's dot
       break;
     case 'alarm': {
       const a = store.applyAlarm(m);
@@ -564,23 +566,33 @@ pwForm.addEventListener('submit', async (e) => {
 
 let admin = null;
 let view3d = null;
+let sensorsView = null;
 function showView() {
   const wantAdmin = hasRole('admin') && window.location.hash === '#admin';
   const want3d = window.location.hash === '#3d';
+  const wantSensors = window.location.hash === '#sensors';
   $('admin').hidden = !wantAdmin;
   $('view3d').hidden = !want3d;
-  $('live-view').hidden = want3d;
-  $('tab-live').setAttribute('aria-selected', String(!wantAdmin && !want3d));
+  $('sensors').hidden = !wantSensors;
+  $('live-view').hidden = want3d || wantSensors;
+  $('tab-live').setAttribute('aria-selected', String(!wantAdmin && !want3d && !wantSensors));
   $('tab-3d').setAttribute('aria-selected', String(want3d));
+  $('tab-sensors').setAttribute('aria-selected', String(wantSensors));
   $('tab-admin').setAttribute('aria-selected', String(wantAdmin));
-  document.body.dataset.view = wantAdmin ? 'admin' : want3d ? '3d' : 'live';
+  document.body.dataset.view = wantAdmin ? 'admin' : want3d ? '3d' : wantSensors ? 'sensors' : 'live';
+  if (wantSensors) {
+    if (!sensorsView) sensorsView = new SensorsView($('sensors'), store, hasRole('operator'));
+    sensorsView.show();
+  } else if (sensorsView) {
+    sensorsView.hide();
+  }
   if (want3d) {
     if (!view3d) view3d = new View3d($('view3d'), store);
     view3d.show();
   } else if (view3d) {
     view3d.hide();
   }
-  if (want3d) {
+  if (want3d || wantSensors) {
     commandPanel.disarm();
   } else if (wantAdmin) {
     commandPanel.disarm();
@@ -596,6 +608,10 @@ $('tab-live').addEventListener('click', () => {
 });
 $('tab-3d').addEventListener('click', () => {
   if (window.location.hash !== '#3d') window.location.hash = '#3d';
+  else showView();
+});
+$('tab-sensors').addEventListener('click', () => {
+  if (window.location.hash !== '#sensors') window.location.hash = '#sensors';
   else showView();
 });
 $('tab-admin').addEventListener('click', () => {

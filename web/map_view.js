@@ -20,6 +20,12 @@ const MARKER_PX = 14;      // robot triangle length, constant on screen
 const ALARM_R_PX = 7;
 const TARGET_R_PX = 9;
 const PREVIEW_COLOUR = '#ffd54f';
+// Gas readings where they were taken: a trusted sensor's small and quiet, a flagged sensor's
+// (failed bump test, overdue, warming up, out of range) amber and larger: kept, not hidden.
+const READING_PX = 2;
+const FLAGGED_READING_PX = 3.5;
+const READING_COLOUR = 'rgba(190, 205, 220, 0.45)';
+const FLAGGED_READING_COLOUR = '#ffb300';
 
 export class MapView {
   // tiles: TileLayer; store: Store; onSelectRobot(id); onViewModeChange(autoFit);
@@ -300,6 +306,7 @@ export class MapView {
     this._drawOrigin(ctx);
     const robots = this.store.sortedRobots();
     for (const r of robots) this._drawTrail(ctx, r);
+    this._drawReadings(ctx);
     this._drawMissions(ctx);
     this._drawPreview(ctx);
     this._drawAlarms(ctx);
@@ -372,6 +379,40 @@ export class MapView {
     ctx.strokeStyle = r.connected ? r.colour : ROBOT_LOST;
     ctx.lineWidth = 2.5;
     ctx.stroke();
+  }
+
+  _drawReadings(ctx) {
+    const points = this.store.readingPoints;
+    const W = this.view.width;
+    const H = this.view.height;
+    let drawn = 0;
+    let flagged = 0;
+    // Trusted first, flagged on top.
+    for (const pass of [false, true]) {
+      ctx.beginPath();
+      for (const p of points) {
+        if (Boolean(p.flags) !== pass) continue;
+        const [x, y] = this.worldToScreen(p.x, p.y);
+        if (x < -5 || y < -5 || x > W + 5 || y > H + 5) continue;
+        const r = pass ? FLAGGED_READING_PX : READING_PX;
+        ctx.moveTo(x + r, y);
+        ctx.arc(x, y, r, 0, Math.PI * 2);
+        drawn++;
+        if (pass) flagged++;
+      }
+      ctx.fillStyle = pass ? FLAGGED_READING_COLOUR : READING_COLOUR;
+      ctx.fill();
+      if (pass) {
+        ctx.lineWidth = 0.75;
+        ctx.strokeStyle = 'rgba(0, 0, 0, 0.6)';
+        ctx.stroke();
+      }
+    }
+    // For tests and tooling: how many readings, and flagged ones, are on screen.
+    if (this.canvas.dataset.readingsDrawn !== String(drawn)) this.canvas.dataset.readingsDrawn = String(drawn);
+    if (this.canvas.dataset.flaggedReadingsDrawn !== String(flagged)) {
+      this.canvas.dataset.flaggedReadingsDrawn = String(flagged);
+    }
   }
 
   _drawAlarms(ctx) {

@@ -4,6 +4,18 @@
 import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum } from './format.js';
 import { levelOf } from './gas_levels.js';
 
+// What the robot panel says of a flagged sensor, worst first.
+const SENSOR_FLAG_LABELS = {
+  bump_failed: 'BUMP FAILED',
+  calibration_failed: 'CAL FAILED',
+  no_calibration: 'NO CAL',
+  calibration_overdue: 'CAL DUE',
+  bump_overdue: 'BUMP DUE',
+  warming_up: 'WARM-UP',
+  over_range: 'OVER RANGE',
+  zero_drift: 'ZERO DRIFT',
+};
+
 const SILENT_S = 10; // a connected robot not heard from for this long gets its age highlighted
 const BATTERY_LOW_PCT = 20;
 const LINK_WEAK_PCT = 30;
@@ -202,10 +214,11 @@ export class RobotList {
         const v = el('span', 'num');
         const tag = el('span', 'tag');
         tag.hidden = true;
-        line.append(el('span', 'gas-name', n), v, tag);
+        const sensor = el('span', 'sensor-tag');
+        line.append(el('span', 'gas-name', n), v, tag, sensor);
         line.dataset.gas = n;
         row.tdGas.append(line);
-        row.gasCells.set(n, { v, tag });
+        row.gasCells.set(n, { v, tag, sensor, line });
       }
     }
     for (const n of names) {
@@ -219,7 +232,48 @@ export class RobotList {
         setText(cell.tag, level);
         setAttr(cell.tag, 'data-level', level);
       }
+      this._updateSensor(cell, (r.sensors || []).find((x) => x.gas === n), g);
     }
+  }
+
+  // Whether the gas's sensor can be trusted: its calibration and last bump test, and what is
+  // wrong when it cannot (a failed bump, an overdue calibration, warming up, out of range).
+  _updateSensor(cell, s, g) {
+    const flags = s ? s.flags : (g.flags ? g.flags.split('|') : []);
+    const flagged = flags.length > 0;
+    cell.line.classList.toggle('flagged', flagged);
+    setAttr(cell.line, 'data-sensor-state', flagged ? 'flagged' : s ? 'ok' : null);
+    setAttr(cell.line, 'data-flags', flagged ? flags.join(' ') : null);
+    let text = '';
+    if (flagged) {
+      // The worst of them: a failed test before a due date.
+      const worst = Object.keys(SENSOR_FLAG_LABELS).find((f) => flags.includes(f)) || flags[0];
+      text = SENSOR_FLAG_LABELS[worst] || worst;
+    }
+    else if (s && s.calibration) text = `cal v${s.calibration.version}`;
+    setText(cell.sensor, text);
+    cell.sensor.className = flagged ? 'sensor-tag flagged' : 'sensor-tag ok';
+    const lines = [];
+    if (s && s.sensorId) lines.push(`sensor ${s.sensorId}`);
+    if (s && s.calibration) {
+      const c = s.calibration;
+      lines.push(`calibration v${c.version} (${c.model}) by ${c.by || '?'} on ${(c.at || '').slice(0, 10)}` +
+        (isNum(c.fitRms) ? `, fit RMS ${c.fitRms} ${c.unit}` : '') + (isNum(c.t90S) && c.t90S > 0 ? `, t90 ${c.t90S} s` : ''));
+    } else if (s) {
+      lines.push('no station calibration');
+    }
+    if (s && s.calibrationDue) lines.push(`calibration due ${s.calibrationDue.slice(0, 10)}`);
+    if (s && s.lastBump) {
+      const b = s.lastBump;
+      lines.push(`last bump test ${b.passed ? 'passed' : 'FAILED'} ${b.at.replace('T', ' ').slice(0, 16)}` +
+        (isNum(b.response) && isNum(b.applied) ? ` (read ${b.response} of ${b.applied})` : ''));
+    } else if (s) {
+      lines.push('never bump tested');
+    }
+    if (s && s.bumpBeforeNextMission) lines.push('bump test due before the next mission');
+    if (flagged) lines.push(`readings flagged: ${flags.join(', ')}`);
+    setAttr(cell.sensor, 'title', lines.length ? lines.join('\n') : null);
+    setAttr(cell.line, 'title', lines.length ? lines.join('\n') : null);
   }
 
   // Radio quality as the robot sees it, and its clock when it disagrees with the station's.

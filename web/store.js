@@ -10,6 +10,7 @@ export const ALARM_CAP = 1000;       // alarms kept for the map markers (the DOM
 export const GAS_WINDOW_S = 300;     // chart history per gas, in robot-clock seconds
 export const COMMAND_CAP = 200;      // commands kept (the snapshot brings at most 100)
 const GAS_SERIES_CAP = 6000;         // 5 min at 20 Hz; a guard against a chatty sensor
+const READING_POINTS_CAP = 4000;    // recent gas readings drawn on the map, all robots
 const CLOCK_SAMPLES = 8;             // server_time samples kept for the clock offset (~16 s)
 
 function str(v, fallback = '') {
@@ -30,8 +31,38 @@ function cleanGasMap(g) {
   if (!g || typeof g !== 'object') return out;
   for (const [name, r] of Object.entries(g)) {
     if (r && typeof r === 'object' && isNum(r.value)) {
-      out[name] = { value: r.value, unit: str(r.unit), stamp: str(r.stamp) };
+      out[name] = { value: r.value, unit: str(r.unit), stamp: str(r.stamp), flags: str(r.flags) };
     }
+  }
+  return out;
+}
+
+// A robot's gas sensors as the station judges them (robot frames' "sensors").
+function cleanSensors(list) {
+  if (!Array.isArray(list)) return [];
+  const out = [];
+  for (const s of list) {
+    if (!s || typeof s !== 'object' || !str(s.sensor_id)) continue;
+    const cal = s.calibration && typeof s.calibration === 'object' ? s.calibration : null;
+    const bump = s.last_bump && typeof s.last_bump === 'object' ? s.last_bump : null;
+    out.push({
+      sensorId: str(s.sensor_id),
+      gas: str(s.gas),
+      state: str(s.state),
+      flags: Array.isArray(s.flags) ? s.flags.map((f) => str(f)).filter(Boolean) : [],
+      calibration: cal ? {
+        id: num(cal.id), version: num(cal.version), model: str(cal.model), by: str(cal.by),
+        at: str(cal.at), fitRms: num(cal.fit_rms), t90S: num(cal.t90_s), unit: str(cal.unit),
+        signalUnit: str(cal.signal_unit), referenceGas: str(cal.reference_gas),
+      } : null,
+      lastBump: bump ? {
+        at: str(bump.at), passed: bump.passed === true, applied: num(bump.applied),
+        response: num(bump.response), by: str(bump.by),
+      } : null,
+      calibrationDue: str(s.calibration_due),
+      bumpDue: str(s.bump_due),
+      bumpBeforeNextMission: s.bump_due_before_next_mission === true,
+    });
   }
   return out;
 }
@@ -242,6 +273,8 @@ export class Store {
     // SERIES: { unit, t: [robot-clock s, ascending], v: [], latest, recvMs: browser ms of the last
     // reading, only ever compared with the browser's own clock }
     this.gas = new Map();
+    // Recent readings where they were taken, for the map: { x, y, robot, gas, flags }.
+    this.readingPoints = [];
     this._clockSamples = [];
     this.clockOffsetMs = 0; // station clock − browser clock
   }
@@ -368,8 +401,15 @@ export class Store {
     const unit = str(m.unit);
     const stamp = str(m.stamp);
     const r = this.robots.get(id);
-    if (r) r.gas[name] = { value: m.value, unit, stamp };
+    const flags = str(m.flags);
+    if (r) r.gas[name] = { value: m.value, unit, stamp, flags };
     this._addReading(id, name, m.value, unit, stamp, Date.now());
+    if (isNum(m.x_m) && isNum(m.y_m)) {
+      this.readingPoints.push({ x: m.x_m, y: m.y_m, robot: id, gas: name, flags });
+      if (this.readingPoints.length > READING_POINTS_CAP) {
+        this.readingPoints.splice(0, this.readingPoints.length - READING_POINTS_CAP);
+      }
+    }
     return true;
   }
 
@@ -573,6 +613,7 @@ export class Store {
         lastSeen: '',
         lastSeenMs: NaN,
         gas: {},
+        sensors: [],
         gps: null,
         status: null,
         clockOffsetS: null, // station clock − robot clock
@@ -604,6 +645,7 @@ export class Store {
     if ('rtt_s' in src) r.rttS = num(src.rtt_s);
     if ('warnings' in src) r.warnings = num(src.warnings);
     if ('slam' in src) r.slam = cleanSlam(src.slam);
+    if ('sensors' in src) r.sensors = cleanSensors(src.sensors);
     return r;
   }
 }

@@ -256,8 +256,19 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
         Dump({{"event", SensorEventJson(e)}, {"within_tolerance", within}}), v,
         ka);
   }
-  // kSensorCompare: the body is the reference instrument's log.
-  std::istringstream in(request.body());
+  // kSensorCompare: the body is the reference instrument's log, as CSV or
+  // (from the dashboard) a JSON object {"csv": "..."}.
+  std::string csv = request.body();
+  if (!csv.empty() && csv.front() == '{') {
+    const Json body = Json::parse(csv, nullptr, false);
+    if (body.is_discarded() || !body.is_object() || !body.contains("csv") ||
+        !body["csv"].is_string()) {
+      return refuse(http::status::bad_request, "bad_json",
+                    "send the reference log as CSV, or as {\"csv\": \"...\"}");
+    }
+    csv = body["csv"].get<std::string>();
+  }
+  std::istringstream in(csv);
   auto table = mapping::ReadCsvTable(
       in, {{{"time", "t_s", "time_s"}, true},
            {{"value", "concentration", "reference"}, true}});
