@@ -40,11 +40,13 @@ if(NOT CANARY_SANITIZE)
             integration/replay_test.cc integration/crash_test.cc
             integration/site_frame_test.cc integration/mission_control_test.cc
             integration/site_3d_mission_test.cc
+            integration/gas_sensor_mission_test.cc
     LIBS canary_test_support canary_sim_world canary_common canary_server
          SQLite::SQLite3 nlohmann_json::nlohmann_json
     WHOLE_SUITES MissionTest PlantMissionTest MissionControlTest
-                 Site3dMissionTest)
-  add_dependencies(mission_test canary-station canary-sim canary-replay)
+                 Site3dMissionTest GasSensorMissionTest)
+  add_dependencies(mission_test canary-station canary-sim canary-replay
+    canary-calibrate)
   target_compile_definitions(mission_test PRIVATE
     CANARY_EXPECTED_VERSION="${CANARY_VERSION}")
 endif()

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "common/time.h"
+#include "storage/sensor_store.h"
 #include "tests/support/station_process.h"
 
 namespace canary {
@@ -638,6 +639,84 @@ TEST(RobotLinkV1Test, ARobotRestartDeliversItsOutboxFromDisk) {
   std::stringstream text;
   text << sim_log.rdbuf();
   EXPECT_NE(text.str().find("unacknowledged messages from the last run"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace canary
+
+namespace canary {
+namespace {
+
+// A robot sends its cell's raw signal: the station converts it through the
+// calibration canary-calibrate stored, keeps the raw signal with the
+// reading, and refuses what it cannot convert, naming why; a refused
+// signal leaves nothing stored.
+TEST(RobotLinkV1Test, RawSignalsAreCalibratedAndBadOnesRefused) {
+  StationProcess station;
+  {
+    auto store = storage::SensorStore::Open(station.db_path());
+    ASSERT_TRUE(store) << store.error().message;
+    storage::CalibrationRecord c;
+    c.robot = "ugv1";
+    c.sensor_id = "co";
+    c.gas = "CO";
+    c.model.kind = mapping::CalibrationKind::kLinear;
+    c.model.signal_unit = "uA";
+    c.model.zero_signal = 0.4;
+    c.model.sensitivity = 0.07;
+    c.model.signal_min = -5;
+    c.model.signal_max = 100;
+    c.created_by = "it";
+    c.created = FromUnixSeconds(1797052000);
+    ASSERT_TRUE(store->InsertCalibration(c));
+  }
+  // The station sees what the tool wrote within its 2 s tick.
+  for (int i = 0; i < 60; ++i) {
+    if (Get(station, "/api/sensors")["robots"].contains("ugv1")) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  auto raw = [](double ua, const std::string& unit = "uA",
+                const std::string& sensor = "co") {
+    return Json{
+        {"sensor_id", sensor},
+        {"gas", "CO"},
+        {"unit", "ppm"},
+        {"raw", {{"value", ua}, {"unit", unit}, {"temperature_c", 18}}}};
+  };
+  ws.SendText(Msg("ugv1", "gas", 1, raw(0.4 + 0.07 * 35)).dump());
+  ASSERT_FALSE(ReadType(ws, "ack").is_null());
+  ws.SendText(Msg("ugv1", "gas", 2, raw(150)).dump());
+  EXPECT_EQ(ReadType(ws, "error")["code"], "signal_out_of_range");
+  ws.SendText(Msg("ugv1", "gas", 3, raw(3, "mV")).dump());
+  EXPECT_EQ(ReadType(ws, "error")["code"], "signal_unit_mismatch");
+  ws.SendText(Msg("ugv1", "gas", 4, raw(3, "uA", "co2")).dump());
+  EXPECT_EQ(ReadType(ws, "error")["code"], "uncalibrated_signal");
+
+  const Json health = Get(station, "/api/health");
+  EXPECT_EQ(health["rejected_by_code"]["signal_out_of_range"], 1);
+  EXPECT_EQ(health["rejected_by_code"]["uncalibrated_signal"], 1);
+  // Only the good reading is stored, with its raw signal and calibration.
+  for (int i = 0; i < 50; ++i) {
+    if (HttpGet(station.port(), "/api/readings/export?format=geojson")
+            .body.find("\"reading_id\"") != std::string::npos) {
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  const Json readings = Json::parse(
+      HttpGet(station.port(), "/api/readings/export?format=geojson").body);
+  ASSERT_EQ(readings["features"].size(), 1u) << readings.dump();
+  const auto& p = readings["features"][0]["properties"];
+  EXPECT_NEAR(p["value"].get<double>(), 35, 1e-9);
+  EXPECT_NEAR(p["raw_value"].get<double>(), 2.85, 1e-9);
+  EXPECT_EQ(p["calibration_id"], 1);
+  EXPECT_DOUBLE_EQ(p["temperature_c"].get<double>(), 18);
+  // Never bump tested: its readings are kept, and flagged.
+  EXPECT_NE(p["sensor_flags"].get<std::string>().find("bump_overdue"),
             std::string::npos);
 }
 
