@@ -70,6 +70,13 @@ if(NODE_EXECUTABLE)
     TIMEOUT 240
     COST 900
     RESOURCE_LOCK chromium)
+  add_test(NAME browser.sensors
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/browser/sensors.test.mjs)
+  set_tests_properties(browser.sensors PROPERTIES
+    ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 240
+    COST 600
+    RESOURCE_LOCK chromium)
   # Robot link schemas: hand-written samples, then real captured traffic.
   add_test(NAME schema.samples
     COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/schema/schema_samples.test.mjs)

@@ -9,6 +9,7 @@ import { request as httpRequest } from 'node:http';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
+import { waitFor } from './support.mjs';
 
 const binDir = process.env.CANARY_BIN_DIR;
 assert.ok(binDir, 'CANARY_BIN_DIR must point at build/bin (run through ctest)');
@@ -38,16 +39,6 @@ function start(program, args, logName) {
   const child = spawn(join(binDir, program), args, { stdio: ['ignore', log, log] });
   children.push(child);
   return child;
-}
-
-async function waitFor(predicate, timeoutMs, what) {
-  const deadline = Date.now() + timeoutMs;
-  while (Date.now() < deadline) {
-    const value = await predicate();
-    if (value) return value;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
 }
 
 // Robots must be provisioned: `robots add` prints the token alone on stdout.

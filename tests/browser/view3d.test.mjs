@@ -4,73 +4,32 @@
 // mouse orbits and zooms, layers switch off, and the OctoMap downloads as a .bt file.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, spawnSync } from 'node:child_process';
-import { mkdtempSync, mkdirSync, readFileSync, existsSync, rmSync, openSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { chromium } from 'playwright-core';
+import { TestRun, launchChromium, waitFor } from './support.mjs';
 
-const binDir = process.env.CANARY_BIN_DIR;
-assert.ok(binDir, 'CANARY_BIN_DIR must point at build/bin (run through ctest)');
-
-const dir = mkdtempSync(join(tmpdir(), 'canary-view3d-'));
-const db = join(dir, 'canary.db');
-const children = [];
+const run = new TestRun('canary-view3d-');
+const dir = run.dir;
 let origin = '';
 let browser;
 const VIEWER = { name: 'vic3d', password: 'viewer-password-3d' };
 
-function start(program, args, logName) {
-  const log = openSync(join(dir, logName), 'a');
-  const child = spawn(join(binDir, program), args, { stdio: ['ignore', log, log] });
-  children.push(child);
-  return child;
-}
-
-async function waitFor(predicate, timeoutMs, what) {
-  const deadline = Date.now() + timeoutMs;
-  while (Date.now() < deadline) {
-    const value = await predicate();
-    if (value) return value;
-    await new Promise((r) => setTimeout(r, 200));
-  }
-  throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}`);
-}
-
-function cli(args, input) {
-  const r = spawnSync(join(binDir, 'canary-station'), [...args, '--db', db],
-    { encoding: 'utf8', input, timeout: 30000 });
-  assert.equal(r.status, 0, `canary-station ${args.join(' ')} failed: ${r.stderr}`);
-  return r.stdout.trim();
-}
-
 before(async () => {
   mkdirSync(join(dir, 'tokens'));
   for (const [id, kind] of [['ugv1', 'ugv'], ['uav1', 'uav']]) {
-    writeFileSync(join(dir, 'tokens', `${id}.token`), cli(['robots', 'add', id, '--kind', kind]));
+    writeFileSync(join(dir, 'tokens', `${id}.token`), run.cli(['robots', 'add', id, '--kind', kind]));
   }
-  cli(['users', 'add', VIEWER.name, '--role', 'viewer'], `${VIEWER.password}\n`);
-  const portFile = join(dir, 'port');
-  start('canary-station', ['--listen', '127.0.0.1:0', '--port-file', portFile, '--db', db],
-    'station.log');
-  const port = await waitFor(() => existsSync(portFile) && Number(readFileSync(portFile, 'utf8')),
-    15000, 'the station to listen');
-  origin = `http://127.0.0.1:${port}`;
-  start('canary-sim', ['--station', `ws://127.0.0.1:${port}`, '--scenario', 'mine',
+  run.cli(['users', 'add', VIEWER.name, '--role', 'viewer'], `${VIEWER.password}\n`);
+  origin = await run.startStation();
+  run.start('canary-sim', ['--station', `ws://127.0.0.1:${run.port}`, '--scenario', 'mine',
     '--robots', 'ugv1,uav1', '--token-dir', join(dir, 'tokens'), '--duration', '3000',
     '--speed', '10', '--seed', '5'], 'sim.log');
-  browser = await chromium.launch({
-    executablePath: '/usr/bin/chromium',
-    args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-  });
+  browser = await launchChromium();
 });
 
 after(async () => {
   if (browser) await browser.close();
-  for (const c of children) c.kill('SIGTERM');
-  await new Promise((r) => setTimeout(r, 300));
-  if (!process.env.CANARY_KEEP_TEST_DIRS) rmSync(dir, { recursive: true, force: true });
+  await run.stop();
 });
 
 test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orbits and zooms', async () => {
