@@ -125,7 +125,8 @@ Usage: canary-sim [options]
                     rig's session DIR/ROBOT.gas-GAS.rig.csv (zero and span gases stepped up
                     and down: time_s, signal, reference, temperature_c) and the first step
                     in full, DIR/ROBOT.gas-GAS.step.csv (time_s, signal; the step at 90 s),
-                    for canary-calibrate; then exit
+                    for canary-calibrate, and the cell's true transfer, DIR/ROBOT.gas-GAS.truth.json;
+                    then exit
   --record LOG.clf  no station: drive the first robot's route once, as fast as the machine
                     goes, and write a CARMEN log (raw odometry in the pose fields, as a real
                     log) with its ground truth beside it: LOG.truth.txt (t x y theta per scan),
@@ -517,14 +518,34 @@ int WriteCalibrationRigs(const SimArgs& args) {
       step << "time_s,signal\n";
       double lagged = 0;
       const double span = SpanGases(gas)[1];
+      // Sampled before each second's response: at 90 + d the cell has
+      // had d seconds of the span gas.
       for (int t = 0; t < 300; ++t) {
+        step << t << ',' << bench.Signal(lagged, {}, 0, 20).value << '\n';
         const double target = t < 90 ? 0 : span;
         lagged +=
             (1 - std::exp(-1 / CellTimeConstant(gas))) * (target - lagged);
-        step << t << ',' << bench.Signal(lagged, {}, 0, 20).value << '\n';
       }
-      if (!rig || !step) {
-        std::cerr << "canary-sim: cannot write " << base << ".*.csv\n";
+      // The cell's true transfer, to judge a fitted calibration by.
+      const mapping::SensorCalibration& t = cell.truth;
+      std::ofstream truth(base + ".truth.json");
+      truth << nlohmann::json{
+          {"kind", std::string(mapping::CalibrationKindName(t.kind))},
+          {"signal_unit", t.signal_unit},
+          {"unit", t.unit},
+          {"reference_temperature_c", t.reference_temperature_c},
+          {"zero_signal", t.zero_signal},
+          {"sensitivity", t.sensitivity},
+          {"e0_mv", t.e0_mv},
+          {"slope_mv_per_decade", t.slope_mv_per_decade},
+          {"time_constant_s", CellTimeConstant(gas)},
+          {"t90_s", CellTimeConstant(gas) * std::log(10.0)},
+          {"step_at_s", 90},
+          {"cross_sensitivity", cell.cross}}
+                   .dump(2)
+            << "\n";
+      if (!rig || !step || !truth) {
+        std::cerr << "canary-sim: cannot write " << base << ".*\n";
         return 2;
       }
     }

@@ -43,8 +43,10 @@ constexpr const char* kUsage = R"(usage: canary-calibrate COMMAND [options]
       (--csv RIG.csv | --db PATH --robot R --sensor S --reference-csv REF.csv)
       [--degree N] [--signal-unit U] [--unit U] [--r0 R]
       [--signal-min S] [--signal-max S] [--range-max C]
-      [--step-time S [--step-csv STEP.csv]]  (t90 from the rig CSV's time_s
-                       and signal columns, or from STEP.csv's)
+      [--reference-temperature C]  (of the model's slope; default 25)
+      [--step-time S [--step-csv STEP.csv]]  (t10, t63 and t90 of the
+                       reading, from the rig CSV's time_s and signal columns
+                       or STEP.csv's, through the fitted calibration)
       [--json OUT]
       to store it: --db PATH --robot R --sensor S --gas G --by NAME
       [--reference-gas TEXT] [--cross GAS=K,GAS=K] [--note TEXT]
@@ -55,7 +57,8 @@ constexpr const char* kUsage = R"(usage: canary-calibrate COMMAND [options]
     and value; each stored raw signal of the sensor within the log's span
     is paired with the log interpolated at its time.
   t90 --csv STEP.csv --step-time S
-    STEP.csv: columns time_s (or t_s) and signal (or value).
+    STEP.csv: columns time_s (or t_s) and signal (or value); times the
+    column as it is (a raw signal, or readings).
   bump --db PATH --robot R --sensor S --gas G --applied C --response C
       --by NAME [--tolerance-pct P (default 20)] [--time-to-alarm-s S]
       [--passed yes|no (default: the response within the tolerance)]
@@ -331,8 +334,12 @@ int Fit(const Args& args) {
   options.signal_max = args.Number("--signal-max", options.signal_max);
   options.range_max = args.Number("--range-max", 0);
 
+  options.reference_temperature_c =
+      args.Number("--reference-temperature", options.reference_temperature_c);
   std::vector<mapping::CalibrationPoint> points;
   std::optional<mapping::StepResponse> step;
+  // A recorded step (time, signal), measured as readings once fitted.
+  std::vector<double> step_t, step_signal;
   std::string source;
   if (args.Has("--csv")) {
     source = args.Text("--csv");
@@ -349,9 +356,8 @@ int Fit(const Args& args) {
     }
     if (args.Has("--step-time") && !args.Has("--step-csv")) {
       if (!t.present[3]) Args::Fail("--step-time needs a time_s column");
-      step = Must(mapping::MeasureStepResponse(t.values[3], t.values[0],
-                                               args.Number("--step-time", 0)),
-                  "t90");
+      step_t = t.values[3];
+      step_signal = t.values[0];
     }
   } else if (args.Has("--reference-csv")) {
     source = args.Text("--reference-csv");
@@ -389,11 +395,26 @@ int Fit(const Args& args) {
     const std::string path = args.Text("--step-csv");
     const auto t = ReadTable(
         path, {{{"time_s", "t_s"}, true}, {{"signal", "value", "raw"}, true}});
-    step = Must(mapping::MeasureStepResponse(t.values[0], t.values[1],
-                                             args.Number("--step-time", 0)),
-                path);
+    step_t = t.values[0];
+    step_signal = t.values[1];
   }
   const auto fit = Must(mapping::FitCalibration(points, options), source);
+  if (!step_t.empty()) {
+    // t90 is of the reading, as detector standards time it: a Nernstian
+    // voltage, logarithmic in the gas, is at 90 % of its change long before
+    // the concentration is.
+    std::vector<double> reading;
+    for (double signal : step_signal) {
+      const auto c = mapping::ConvertSignal(
+          fit.calibration, {signal, fit.calibration.signal_unit, {}});
+      if (!c) Args::Fail("the step's signal " + std::to_string(signal) +
+                         ": " + c.error().message);
+      reading.push_back(c->value);
+    }
+    step = Must(mapping::MeasureStepResponse(step_t, reading,
+                                             args.Number("--step-time", 0)),
+                "t90");
+  }
   PrintModel(fit.calibration);
   std::cout << "fit over " << fit.points << " points: RMS residual "
             << fit.rms_residual << " " << options.unit << ", largest "
