@@ -3,7 +3,8 @@ find_package(benchmark QUIET)
 if(benchmark_FOUND)
   add_executable(canary-pipeline-bench pipeline_bench.cc)
   target_link_libraries(canary-pipeline-bench PRIVATE
-    canary_mapping canary_robot_link_protocol benchmark::benchmark canary_warnings)
+    canary_mapping canary_robot_link_protocol canary_server benchmark::benchmark
+    canary_warnings)
 else()
   message(STATUS "Google Benchmark not found: benchmarks are not built")
 endif()

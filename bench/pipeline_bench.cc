@@ -2,13 +2,17 @@
 // scans into the grid. Run: build/bin/canary-pipeline-bench
 // (figures and the command line are recorded in docs/BENCHMARKS.md).
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "mapping/gas/kernel_dmv.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/codec.h"
+#include "server/app/gas_sensors.h"
+#include "storage/sensor_store.h"
 
 namespace canary {
 namespace {
@@ -70,6 +74,99 @@ void BM_DecodeGas(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_DecodeGas);
+
+// A gas reading that carries its cell's raw signal instead of a value.
+robot_link::GasReading RawCo(double ua) {
+  robot_link::GasReading g{"gas-CO", "CO", 0, "ppm", "electrochemical"};
+  g.has_value = false;
+  g.raw = robot_link::RawGasSignal{ua, "uA", 14.0, std::nullopt, 600.0};
+  return g;
+}
+
+void BM_DecodeRawGas(benchmark::State& state) {
+  robot_link::RobotMessage m{
+      {0, "gas", "ugv1", 7, FromUnixSeconds(1797052180.5)}, RawCo(3.2)};
+  const std::string text = robot_link::Encode(m);
+  for (auto _ : state) {
+    auto r = robot_link::Decode(text);
+    benchmark::DoNotOptimize(r);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_DecodeRawGas);
+
+// The station's conversion of a raw signal: its calibration, the
+// cross-sensitivity correction with the robot's H2S reading, the flags.
+void BM_AcceptRawGas(benchmark::State& state) {
+  storage::CalibrationRecord c;
+  c.id = 1;
+  c.robot = "ugv1";
+  c.sensor_id = "gas-CO";
+  c.gas = "CO";
+  c.model.kind = mapping::CalibrationKind::kLinear;
+  c.model.zero_signal = 0.05;
+  c.model.sensitivity = 0.07;
+  c.cross_sensitivity = {{"H2S", 0.25}};
+  c.created = FromUnixSeconds(1797052000);
+  storage::SensorEventRecord bump;
+  bump.robot = "ugv1";
+  bump.sensor_id = "gas-CO";
+  bump.type = "bump";
+  bump.passed = true;
+  bump.time = FromUnixSeconds(1797052000);
+  server::GasSensors sensors;
+  sensors.SetRecords({c}, {bump}, {});
+  robot_link::GasReading h2s{"gas-H2S", "H2S", 8, "ppm", "electrochemical"};
+  double t = 1797052180;
+  for (auto _ : state) {
+    if (!sensors.Accept("ugv1", h2s, t)) state.SkipWithError("H2S refused");
+    auto r = sensors.Accept("ugv1", RawCo(3.2), t);
+    benchmark::DoNotOptimize(r);
+    t += 0.5;
+  }
+  state.SetItemsProcessed(2 * state.iterations());
+  state.SetLabel("an H2S value and a raw CO signal per iteration");
+}
+BENCHMARK(BM_AcceptRawGas);
+
+// Readings to SQLite as the station flushes them: range(0) per
+// transaction, on a real file (WAL, synchronous=FULL).
+void BM_StoreReadings(benchmark::State& state) {
+  const auto path =
+      std::filesystem::temp_directory_path() /
+      ("canary-bench-readings-" + std::to_string(::getpid()) + ".db");
+  {
+    auto store = storage::SensorStore::Open(path.string());
+    if (!store) {
+      state.SkipWithError(store.error().message.c_str());
+      return;
+    }
+    std::vector<storage::GasReadingRecord> batch(
+        static_cast<size_t>(state.range(0)));
+    uint64_t seq = 0;
+    for (auto _ : state) {
+      for (auto& r : batch) {
+        r.robot = "ugv1";
+        r.boot_id = "b";
+        r.seq = ++seq;
+        r.sensor_id = "gas-CO";
+        r.gas = "CO";
+        r.value = 12.5;
+        r.unit = "ppm";
+        r.raw_value = 0.9;
+        r.raw_unit = "uA";
+        r.calibration_id = 1;
+      }
+      auto n = store->InsertReadings(batch);
+      benchmark::DoNotOptimize(n);
+    }
+    state.SetItemsProcessed(state.iterations() * state.range(0));
+  }
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    std::filesystem::remove(path.string() + suffix);
+  }
+}
+BENCHMARK(BM_StoreReadings)->Arg(1)->Arg(20)->Arg(500)->UseRealTime();
 
 // One gas reading into a Kernel DM+V map: sigma = range(0) cm on 20 cm
 // cells, the readings walking a 40 m line.
