@@ -128,7 +128,8 @@ std::string CalibrationModelJson(const mapping::SensorCalibration& m) {
       j["coefficients"] = m.coefficients;
       break;
   }
-  return j.dump();
+  // Text the user typed (units) may not be UTF-8: replaced, not thrown.
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
 Result<mapping::SensorCalibration> ParseCalibrationModelJson(
@@ -232,6 +233,8 @@ Result<CalibrationRecord> SensorStore::InsertCalibration(CalibrationRecord r) {
     }
     cross[gas] = factor;
   }
+  const std::string cross_text =
+      cross.dump(-1, ' ', false, Json::error_handler_t::replace);
   Transaction tx(db_);
   if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
   auto next = db_.Prepare(
@@ -255,7 +258,7 @@ Result<CalibrationRecord> SensorStore::InsertCalibration(CalibrationRecord r) {
       .Bind(4, r.gas)
       .Bind(5, mapping::CalibrationKindName(r.model.kind))
       .Bind(6, CalibrationModelJson(r.model))
-      .Bind(7, cross.dump())
+      .Bind(7, cross_text)
       .Bind(8, r.created_by)
       .Bind(9, ToNs(r.created))
       .Bind(10, r.reference_gas)
@@ -302,14 +305,15 @@ Result<std::vector<CalibrationRecord>> SensorStore::QueryCalibrations(
     r.robot = stmt->ColumnText(2);
     r.sensor_id = stmt->ColumnText(3);
     r.gas = stmt->ColumnText(4);
+    // A row this build cannot read (edited by hand, or corrupt) is left
+    // out and counted, not allowed to hide every other sensor's records.
     auto model = ParseCalibrationModelJson(stmt->ColumnText(6));
-    if (!model) {
-      return MakeError("bad_record", "calibration " + std::to_string(r.id) +
-                                         ": " + model.error().message);
+    auto cross = ParseCross(stmt->ColumnText(7));
+    if (!model || !cross) {
+      bad_records_++;
+      continue;
     }
     r.model = std::move(*model);
-    auto cross = ParseCross(stmt->ColumnText(7));
-    if (!cross) return Unexpected{cross.error()};
     r.cross_sensitivity = std::move(*cross);
     r.created_by = stmt->ColumnText(8);
     r.created = FromNs(stmt->ColumnInt(9));
@@ -550,55 +554,71 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
                      "no calibration " + std::to_string(calibration_id));
   }
   const CalibrationRecord& cal = **found;
-  Transaction tx(db_);
-  if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
-  auto select = db_.Prepare(
-      "SELECT id, value, calibration_id, flags, raw_value, raw_unit, "
-      "temperature_c, cross_correction FROM gas_readings WHERE robot = ? AND "
-      "sensor_id = ? AND time_ns >= ? AND time_ns < ? AND raw_value IS NOT "
-      "NULL ORDER BY id");
-  auto keep = db_.Prepare(
-      "INSERT INTO gas_reading_revisions (reading_id, value, calibration_id, "
-      "flags, replaced_ns) VALUES (?, ?, ?, ?, ?)");
-  auto update = db_.Prepare(
-      "UPDATE gas_readings SET value = ?, calibration_id = ?, unit = ? WHERE "
-      "id = ?");
-  if (!select) return Unexpected{select.error()};
-  if (!keep) return Unexpected{keep.error()};
-  if (!update) return Unexpected{update.error()};
-  select->Bind(1, cal.robot)
-      .Bind(2, cal.sensor_id)
-      .Bind(3, from ? ToNs(*from) : std::numeric_limits<int64_t>::min())
-      .Bind(4, to ? ToNs(*to) : std::numeric_limits<int64_t>::max());
+  // Pages of readings, each its own short transaction, so a station
+  // writing beside this waits milliseconds, not the whole recompute.
+  constexpr int64_t kPage = 1000;
   RecomputeResult out;
+  int64_t last_id = 0;
   while (true) {
-    auto row = select->Step();
-    if (!row) return Unexpected{row.error()};
-    if (!*row) break;
-    const int64_t id = select->ColumnInt(0);
-    mapping::RawSignal signal;
-    signal.value = select->ColumnDouble(4);
-    signal.unit = select->ColumnText(5);
-    signal.temperature_c = select->ColumnOptionalDouble(6);
-    const auto c = mapping::ConvertSignal(cal.model, signal);
-    if (!c) {
-      out.skipped++;
-      continue;
+    Transaction tx(db_);
+    if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
+    auto select = db_.Prepare(
+        "SELECT id, value, calibration_id, flags, raw_value, raw_unit, "
+        "temperature_c, cross_correction FROM gas_readings WHERE robot = ? "
+        "AND sensor_id = ? AND time_ns >= ? AND time_ns < ? AND raw_value IS "
+        "NOT NULL AND id > ? ORDER BY id LIMIT ?");
+    auto keep = db_.Prepare(
+        "INSERT INTO gas_reading_revisions (reading_id, value, "
+        "calibration_id, flags, replaced_ns) VALUES (?, ?, ?, ?, ?)");
+    auto update = db_.Prepare(
+        "UPDATE gas_readings SET value = ?, calibration_id = ?, unit = ? "
+        "WHERE id = ?");
+    if (!select) return Unexpected{select.error()};
+    if (!keep) return Unexpected{keep.error()};
+    if (!update) return Unexpected{update.error()};
+    select->Bind(1, cal.robot)
+        .Bind(2, cal.sensor_id)
+        .Bind(3, from ? ToNs(*from) : std::numeric_limits<int64_t>::min())
+        .Bind(4, to ? ToNs(*to) : std::numeric_limits<int64_t>::max())
+        .Bind(5, last_id)
+        .Bind(6, kPage);
+    int64_t rows = 0;
+    while (true) {
+      auto row = select->Step();
+      if (!row) return Unexpected{row.error()};
+      if (!*row) break;
+      ++rows;
+      const int64_t id = select->ColumnInt(0);
+      last_id = id;
+      mapping::RawSignal signal;
+      signal.value = select->ColumnDouble(4);
+      signal.unit = select->ColumnText(5);
+      signal.temperature_c = select->ColumnOptionalDouble(6);
+      const auto c = mapping::ConvertSignal(cal.model, signal);
+      if (!c) {
+        out.skipped++;
+        continue;
+      }
+      const double value = std::max(0.0, c->value - select->ColumnDouble(7));
+      keep->Reset();
+      keep->Bind(1, id)
+          .Bind(2, select->ColumnDouble(1))
+          .Bind(3, select->ColumnInt(2))
+          .Bind(4, select->ColumnText(3))
+          .Bind(5, ToNs(now));
+      if (auto st = keep->Run(); !st) return Unexpected{st.error()};
+      update->Reset();
+      update->Bind(1, value)
+          .Bind(2, cal.id)
+          .Bind(3, cal.model.unit)
+          .Bind(4, id);
+      if (auto st = update->Run(); !st) return Unexpected{st.error()};
+      ++out.recomputed;
     }
-    const double value = std::max(0.0, c->value - select->ColumnDouble(7));
-    keep->Reset();
-    keep->Bind(1, id)
-        .Bind(2, select->ColumnDouble(1))
-        .Bind(3, select->ColumnInt(2))
-        .Bind(4, select->ColumnText(3))
-        .Bind(5, ToNs(now));
-    if (auto st = keep->Run(); !st) return Unexpected{st.error()};
-    update->Reset();
-    update->Bind(1, value).Bind(2, cal.id).Bind(3, cal.model.unit).Bind(4, id);
-    if (auto st = update->Run(); !st) return Unexpected{st.error()};
-    if (++out.recomputed % 1000 == 0 && progress) progress(out.recomputed);
+    if (auto st = tx.Commit(); !st) return Unexpected{st.error()};
+    if (progress && rows > 0) progress(out.recomputed);
+    if (rows < kPage) break;
   }
-  if (auto st = tx.Commit(); !st) return Unexpected{st.error()};
   return out;
 }
 

@@ -131,6 +131,9 @@ class SensorStore {
   Result<int64_t> InsertReadings(const std::vector<GasReadingRecord>& readings);
   Result<std::vector<GasReadingRecord>> ListReadings(
       const GasReadingQuery& query);
+  // Calibration rows that could not be read (left out of every list).
+  int64_t bad_records() const { return bad_records_; }
+
   // The earlier values of a reading, oldest first: (value, calibration id,
   // flags, when replaced).
   struct Revision {
@@ -144,8 +147,11 @@ class SensorStore {
   // Recomputes the value of every reading of the calibration's sensor with
   // time in [from, to) and a raw signal, through calibration 'id' (minus
   // each reading's cross-sensitivity correction), keeping each old value
-  // as a revision. All or nothing: one transaction. 'progress' is called
-  // every 1000 readings with the number done. Errors: "not_found".
+  // as a revision. A transaction per 1000 readings, so a running station
+  // is not held up: a failure part-way leaves the pages before it done
+  // (each with its revision); running it again redoes them all.
+  // 'progress' is called after each page with the number done. Errors:
+  // "not_found" (nothing changes).
   Result<RecomputeResult> RecomputeReadings(
       int64_t calibration_id, std::optional<Time> from, std::optional<Time> to,
       Time now, const std::function<void(int64_t)>& progress = {});
@@ -155,6 +161,7 @@ class SensorStore {
   Result<std::vector<CalibrationRecord>> QueryCalibrations(
       const std::string& where, const std::vector<std::string>& args);
   Database db_;
+  int64_t bad_records_ = 0;
 };
 
 // The model's parameters as JSON text and back (the calibrations table's

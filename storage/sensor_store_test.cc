@@ -119,6 +119,29 @@ TEST_F(SensorStoreTest, ABadCalibrationIsRefusedAndNothingIsStored) {
   EXPECT_TRUE(store->ListEvents("", "", 10)->empty());
 }
 
+// A calibration row this build cannot read (edited by hand) is left out
+// and counted; the other sensors' records are still there.
+TEST_F(SensorStoreTest, AnUnreadableRowHidesNoOtherRecord) {
+  auto store = SensorStore::Open(path_);
+  ASSERT_TRUE(store->InsertCalibration(CoCalibration(0.07)));
+  auto h2s = CoCalibration(1.6);
+  h2s.sensor_id = "h2s";
+  h2s.gas = "H2S";
+  h2s.cross_sensitivity.clear();
+  ASSERT_TRUE(store->InsertCalibration(h2s));
+  {
+    auto db = Database::Open(path_);
+    ASSERT_TRUE(
+        db->Exec("UPDATE calibrations SET parameters = '{broken' WHERE "
+                 "sensor_id = 'co'"));
+  }
+  const auto active = store->ActiveCalibrations();
+  ASSERT_TRUE(active) << active.error().message;
+  ASSERT_EQ(active->size(), 1u);
+  EXPECT_EQ((*active)[0].sensor_id, "h2s");
+  EXPECT_EQ(store->bad_records(), 1);
+}
+
 TEST_F(SensorStoreTest, BumpTestsAndTheLatestOfEach) {
   auto store = SensorStore::Open(path_);
   SensorEventRecord bump;

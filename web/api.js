@@ -64,18 +64,20 @@ function applySession(body) {
   session.expiresMs = session.expires ? Date.parse(session.expires) : NaN;
 }
 
-async function rawFetch(path, { method = 'GET', body, timeoutMs = DEFAULT_TIMEOUT_MS }) {
+// body: sent as JSON; text (with contentType): sent as it is (a CSV file).
+async function rawFetch(path, { method = 'GET', body, text, contentType, timeoutMs = DEFAULT_TIMEOUT_MS }) {
   const ctrl = new AbortController();
   const timer = setTimeout(() => ctrl.abort(), timeoutMs);
   const headers = {};
   if (body !== undefined) headers['content-type'] = 'application/json';
+  if (text !== undefined) headers['content-type'] = contentType || 'text/plain';
   if (method !== 'GET' && method !== 'HEAD' && session.csrf) headers[CSRF_HEADER] = session.csrf;
   let res;
   try {
     res = await fetch(path, {
       method,
       headers,
-      body: body === undefined ? undefined : JSON.stringify(body),
+      body: text !== undefined ? text : body === undefined ? undefined : JSON.stringify(body),
       cache: 'no-store',
       credentials: 'same-origin',
       signal: ctrl.signal,

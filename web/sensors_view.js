@@ -5,6 +5,12 @@
 
 import uPlot from './vendor/uPlot.esm.js';
 import { api, apiPost } from './api.js';
+
+// 'robot/sensor': robot ids have no '/', sensor ids may.
+function splitChoice(value) {
+  const at = value.indexOf('/');
+  return at < 0 ? ['', ''] : [value.slice(0, at), value.slice(at + 1)];
+}
 import { DASH, isNum } from './format.js';
 
 const REFRESH_MS = 2000;
@@ -124,7 +130,7 @@ export class SensorsView {
 
   async _recordBump() {
     const status = this.root.querySelector('#bump-status');
-    const [robot, sensor] = this.bumpSensor.value.split('/');
+    const [robot, sensor] = splitChoice(this.bumpSensor.value);
     if (!robot || !sensor) return;
     const body = {
       applied: Number(this.root.querySelector('#bump-applied').value),
@@ -147,7 +153,7 @@ export class SensorsView {
   async _compare() {
     const status = this.root.querySelector('#compare-status');
     const file = this.root.querySelector('#compare-file').files[0];
-    const [robot, sensor] = this.compareSensor.value.split('/');
+    const [robot, sensor] = splitChoice(this.compareSensor.value);
     if (!file || !robot || !sensor) return;
     if (file.size > MAX_UPLOAD_BYTES) {
       status.textContent = `The log is ${Math.round(file.size / 1024)} KiB; the dashboard sends up to 60 KiB `
@@ -158,9 +164,10 @@ export class SensorsView {
     status.textContent = 'Comparing…';
     status.dataset.state = '';
     const lag = Number(this.root.querySelector('#compare-lag').value || 120);
-    const r = await apiPost(
+    // The file as it is (CSV), not wrapped in JSON: escaping would grow it past the limit.
+    const r = await api(
       `/api/sensors/${encodeURIComponent(robot)}/${encodeURIComponent(sensor)}/compare?max_lag_s=${lag}`,
-      { csv: await file.text() }, { timeoutMs: 30000 });
+      { method: 'POST', text: await file.text(), contentType: 'text/csv', timeoutMs: 30000 });
     const result = this.root.querySelector('#compare-result');
     if (!r.ok) {
       status.textContent = r.message || `No comparison (${r.status})`;

@@ -81,6 +81,15 @@ double Rmse(const std::vector<ComparedPair>& p) {
   return std::sqrt(sum / static_cast<double>(p.size()));
 }
 
+// Every k-th sample, at most 'max' of them (all when max is 0).
+std::vector<TimedValue> Thinned(const std::vector<TimedValue>& s, size_t max) {
+  if (max == 0 || s.size() <= max) return s;
+  const size_t k = (s.size() + max - 1) / max;
+  std::vector<TimedValue> out;
+  for (size_t i = 0; i < s.size(); i += k) out.push_back(s[i]);
+  return out;
+}
+
 }  // namespace
 
 Result<ReferenceComparison> CompareWithReference(
@@ -98,22 +107,38 @@ Result<ReferenceComparison> CompareWithReference(
       options.max_lag_s / options.lag_step_s > 100'000) {
     return MakeError("bad_reference_data", "bad comparison options");
   }
-  const auto steps =
-      static_cast<int64_t>(std::floor(options.max_lag_s / options.lag_step_s));
+  // The lag: coarse steps on a thinned series first, then the lag steps
+  // around the best of them, so a long log and a wide search stay cheap
+  // (an hour at 1 Hz and +-120 s: some 10^6 pairings, not 10^8).
+  const double step = options.lag_step_s;
+  const double coarse = std::max(step, options.max_lag_s / 60);
+  const std::vector<TimedValue> thin =
+      Thinned(sensor, options.max_search_samples);
   std::optional<double> best_r;
   double best_lag = 0;
-  for (int64_t i = -steps; i <= steps; ++i) {
-    const double lag = static_cast<double>(i) * options.lag_step_s;
-    const auto pairs = PairsAt(sensor, reference, lag, options.max_gap_s);
-    if (pairs.size() < options.min_pairs) continue;
-    const auto r = Correlation(pairs);
-    // Ties go to the smaller lag.
-    if (r && (!best_r || *r > *best_r + 1e-12 ||
-              (std::abs(*r - *best_r) <= 1e-12 &&
-               std::abs(lag) < std::abs(best_lag)))) {
-      best_r = r;
-      best_lag = lag;
+  auto search = [&](double from, double to, double by) {
+    const auto n = static_cast<int64_t>(std::floor((to - from) / by + 1e-9));
+    for (int64_t i = 0; i <= n; ++i) {
+      const double lag = from + static_cast<double>(i) * by;
+      if (std::abs(lag) > options.max_lag_s + 1e-9) continue;
+      const auto pairs = PairsAt(thin, reference, lag, options.max_gap_s);
+      if (pairs.size() < std::min(options.min_pairs, thin.size())) continue;
+      const auto r = Correlation(pairs);
+      // Ties go to the smaller lag.
+      if (r && (!best_r || *r > *best_r + 1e-12 ||
+                (std::abs(*r - *best_r) <= 1e-12 &&
+                 std::abs(lag) < std::abs(best_lag)))) {
+        best_r = r;
+        best_lag = lag;
+      }
     }
+  };
+  const double coarse_span = std::floor(options.max_lag_s / coarse) * coarse;
+  search(-coarse_span, coarse_span, coarse);
+  if (best_r && coarse > step) {
+    const double centre = best_lag;
+    search(std::round((centre - coarse) / step) * step,
+           std::round((centre + coarse) / step) * step, step);
   }
   if (!best_r) {
     return MakeError("too_little_overlap",

@@ -27,6 +27,9 @@ struct ReferenceComparisonOptions {
   // The reference is interpolated only between samples this close.
   double max_gap_s = 30;
   std::size_t min_pairs = 10;
+  // The lag is searched on at most this many sensor samples (evenly
+  // thinned; 0: all); the statistics use all of them.
+  std::size_t max_search_samples = 5000;
 };
 
 struct ComparedPair {
@@ -57,8 +60,9 @@ struct ReferenceComparison {
 // Both series sorted by time. Fails ("bad_reference_data") on unsorted or
 // non-finite samples or bad options, and ("too_little_overlap") when no
 // lag pairs min_pairs samples or the reference does not vary at any lag
-// (no correlation to find). Cost: (2 max_lag / lag_step) x sensor samples x
-// log(reference samples).
+// (no correlation to find). Cost: about (120 + 2 coarse / lag_step) x
+// min(sensor samples, max_search_samples) x log(reference samples), coarse
+// being max(lag_step, max_lag / 60), plus one pass over all samples.
 Result<ReferenceComparison> CompareWithReference(
     const std::vector<TimedValue>& sensor,
     const std::vector<TimedValue>& reference,

@@ -40,6 +40,24 @@ TEST(ReferenceComparisonTest, FindsLagBiasAndDrift) {
               Plume(c->compared[100].t_s - c->lag_s), 0.05);
 }
 
+// A wide search (an hour either way) over a long log finds the same lag
+// through its coarse-to-fine steps.
+TEST(ReferenceComparisonTest, AWideSearchFindsTheLag) {
+  std::vector<TimedValue> reference, sensor;
+  for (double t = 0; t <= 4 * 3600; t += 2)
+    reference.push_back({t, Plume(t / 4)});
+  for (double t = 0; t <= 4 * 3600; t += 0.5) {
+    sensor.push_back({t, Plume((t - 1234) / 4)});
+  }
+  ReferenceComparisonOptions wide;
+  wide.max_lag_s = 3600;
+  const auto c = CompareWithReference(sensor, reference, wide);
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_NEAR(c->lag_s, 1234, 1);
+  EXPECT_GT(c->pairs, 20000u);  // The statistics use every sample.
+  EXPECT_NEAR(c->bias, 0, 0.05);
+}
+
 TEST(ReferenceComparisonTest, RefusesWhatCannotBeCompared) {
   std::vector<TimedValue> reference, sensor;
   for (double t = 0; t < 100; t += 1) {

@@ -79,6 +79,9 @@ class GasSensors {
   // Every robot with a sensor on record or seen.
   std::vector<std::string> Robots() const;
   const GasSensorOptions& options() const { return options_; }
+  // Readings left uncorrected because the robot's cross-sensitivity
+  // matrix could not be solved.
+  uint64_t cross_failures() const { return cross_failures_; }
 
  private:
   struct Sensor {
@@ -106,6 +109,7 @@ class GasSensors {
 
   GasSensorOptions options_;
   std::map<std::string, Robot> robots_;
+  uint64_t cross_failures_ = 0;
 };
 
 }  // namespace canary::server

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace canary::server {
 namespace {
 
@@ -87,6 +89,14 @@ TEST_F(GasSensorsTest, BadSignalsAreRefused) {
   other.gas = "H2S";
   EXPECT_EQ(sensors_.Accept("ugv1", other, kNow).error().code,
             "uncalibrated_signal");
+  // An open-ended signal range: a huge signal converts to more than any
+  // gas reads, and is refused rather than mapped.
+  storage::CalibrationRecord open = CoCalibration();
+  open.model.signal_max = std::numeric_limits<double>::infinity();
+  GasSensors unbounded;
+  unbounded.SetRecords({open}, {}, {});
+  EXPECT_EQ(unbounded.Accept("ugv1", Raw(1e9), kNow).error().code,
+            "signal_out_of_range");
   auto wrong_gas = Raw(3);
   wrong_gas.gas = "H2S";
   EXPECT_EQ(sensors_.Accept("ugv1", wrong_gas, kNow).error().code,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <sstream>
 
@@ -263,25 +264,41 @@ Json Site3d::SceneJson() const {
       {"gas_maps", std::move(gases)}};
 }
 
-Result<Json> Site3d::GasMapJson(const std::string& gas, double min_confidence) {
+Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
+                                                       double min_confidence) {
+  const auto interval =
+      std::chrono::duration<double>(options_.gas_render_interval_s);
+  // The last drawing when it will do; shared, so no lock is held while
+  // the caller copies or sends it.
+  auto cached = [&](std::chrono::steady_clock::time_point now)
+      -> std::optional<Result<std::shared_ptr<const Json>>> {
+    const auto it = gas_maps_.find(gas);
+    if (it == gas_maps_.end()) {
+      return Result<std::shared_ptr<const Json>>(
+          MakeError("unknown_gas", "no 3D map of " + gas));
+    }
+    const auto r = renders_.find(gas);
+    if (r != renders_.end() && r->second.min_confidence == min_confidence &&
+        (r->second.readings == it->second.map.size() ||
+         now - r->second.at < interval)) {
+      return Result<std::shared_ptr<const Json>>(r->second.json);
+    }
+    return std::nullopt;
+  };
+  {
+    std::lock_guard<std::mutex> lock(data_mutex_);
+    if (auto hit = cached(std::chrono::steady_clock::now())) return *hit;
+  }
+  // One drawing at a time (each may take a second and 100 MB); a request
+  // that waited finds the drawing just made.
   std::lock_guard<std::mutex> render_lock(render_mutex_);
   const auto now = std::chrono::steady_clock::now();
   std::optional<mapping::KernelDmv3dMap> copy;
   std::string unit;
   {
     std::lock_guard<std::mutex> lock(data_mutex_);
+    if (auto hit = cached(now)) return *hit;
     const auto it = gas_maps_.find(gas);
-    if (it == gas_maps_.end()) {
-      return MakeError("unknown_gas", "no 3D map of " + gas);
-    }
-    const auto cached = renders_.find(gas);
-    if (cached != renders_.end() &&
-        cached->second.min_confidence == min_confidence &&
-        (cached->second.readings == it->second.map.size() ||
-         now - cached->second.at <
-             std::chrono::duration<double>(options_.gas_render_interval_s))) {
-      return cached->second.json;
-    }
     // A copy (a memcpy of its blocks and readings) is drawn, not the map:
     // AddGas waits for the copy, not for the drawing.
     copy.emplace(it->second.map);
@@ -349,8 +366,10 @@ Result<Json> Site3d::GasMapJson(const std::string& gas, double min_confidence) {
            {"fields", {"x_m", "y_m", "z_m", "mean", "confidence"}},
            {"cells", std::move(flat)},
            {"hot_spots", std::move(hot)}};
-  renders_[gas] = GasRender{copy->size(), min_confidence, now, out};
-  return out;
+  auto shared = std::make_shared<const Json>(std::move(out));
+  std::lock_guard<std::mutex> lock(data_mutex_);
+  renders_[gas] = GasRender{copy->size(), min_confidence, now, shared};
+  return shared;
 }
 
 Json Site3d::HealthJson() const {

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -107,8 +108,8 @@ class Site3d {
   // RenderRegions). Drawn from a copy, so readings keep arriving meanwhile;
   // one drawing at a time, and the same answer for gas_render_interval_s
   // unless readings came.
-  Result<nlohmann::json> GasMapJson(const std::string& gas,
-                                    double min_confidence = 0.3);
+  Result<std::shared_ptr<const nlohmann::json>> GasMapJson(
+      const std::string& gas, double min_confidence = 0.3);
   nlohmann::json HealthJson() const;
   const Site3dCounters& counters() const { return counters_; }
 
@@ -142,7 +143,7 @@ class Site3d {
     size_t readings = 0;
     double min_confidence = 0;
     std::chrono::steady_clock::time_point at;
-    nlohmann::json json;
+    std::shared_ptr<const nlohmann::json> json;
   };
   void Run();
 
@@ -162,8 +163,8 @@ class Site3d {
   std::deque<GasPoint> gas_points_;
   std::map<std::string, GasMap3d> gas_maps_;
 
-  std::mutex render_mutex_;  // One gas drawing at a time; guards renders_.
-  std::map<std::string, GasRender> renders_;
+  std::mutex render_mutex_;                   // One gas drawing at a time.
+  std::map<std::string, GasRender> renders_;  // data_mutex_.
 
   std::thread thread_;
 };

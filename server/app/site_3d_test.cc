@@ -76,9 +76,9 @@ TEST(Site3dTest, TracksAndGasReadingsIn3d) {
   EXPECT_EQ(scene["gas_maps"][0]["readings"], 50);
   const auto map = site.GasMapJson("CH4");
   ASSERT_TRUE(map) << map.error().message;
-  EXPECT_GT((*map)["cells"].size(), 0u);
+  EXPECT_GT((**map)["cells"].size(), 0u);
   // The confident cells sit around the readings' height.
-  const auto& cells = (*map)["cells"];
+  const auto& cells = (**map)["cells"];
   double weight = 0, weighted_z = 0;
   for (size_t i = 0; i < cells.size(); i += 5) {
     weight += cells[i + 4].get<double>();
@@ -101,11 +101,11 @@ TEST(Site3dTest, AFarOffReadingLeavesTheGasMapDrawable) {
   ASSERT_TRUE(site.AddGas("uav1", "CH4", "%vol", 40000, 40000, 1.8, 3, 41));
   const auto map = site.GasMapJson("CH4");
   ASSERT_TRUE(map) << map.error().message;
-  EXPECT_EQ((*map)["regions"], 2);
-  EXPECT_EQ((*map)["skipped_regions"], 0);
-  EXPECT_EQ((*map)["readings"], 41);
+  EXPECT_EQ((**map)["regions"], 2);
+  EXPECT_EQ((**map)["skipped_regions"], 0);
+  EXPECT_EQ((**map)["readings"], 41);
   bool near_site = false, far_off = false;
-  const auto& cells = (*map)["cells"];
+  const auto& cells = (**map)["cells"];
   for (size_t i = 0; i < cells.size(); i += 5) {
     near_site = near_site || cells[i].get<double>() < 10;
     far_off = far_off || cells[i].get<double>() > 39990;
@@ -125,19 +125,19 @@ TEST(Site3dTest, GasMapsAreRedrawnOnlyWhenReadingsCame) {
   }
   const auto first = site.GasMapJson("CH4");
   ASSERT_TRUE(first);
-  EXPECT_EQ((*first)["readings"], 20);
+  EXPECT_EQ((**first)["readings"], 20);
   ASSERT_TRUE(site.AddGas("uav1", "CH4", "%vol", 5, 0, 1.8, 4, 21));
-  EXPECT_EQ((*site.GasMapJson("CH4"))["readings"], 20);  // Within the hour.
+  EXPECT_EQ((**site.GasMapJson("CH4"))["readings"], 20);  // Within the hour.
   // Another confidence threshold is another drawing.
-  EXPECT_EQ((*site.GasMapJson("CH4", 0.1))["readings"], 21);
+  EXPECT_EQ((**site.GasMapJson("CH4", 0.1))["readings"], 21);
 
   Site3dOptions eager = options;
   eager.gas_render_interval_s = 0;
   Site3d fresh(eager);
   ASSERT_TRUE(fresh.AddGas("uav1", "CH4", "%vol", 0, 0, 1.8, 1, 0));
-  EXPECT_EQ((*fresh.GasMapJson("CH4"))["readings"], 1);
+  EXPECT_EQ((**fresh.GasMapJson("CH4"))["readings"], 1);
   ASSERT_TRUE(fresh.AddGas("uav1", "CH4", "%vol", 1, 0, 1.8, 2, 1));
-  EXPECT_EQ((*fresh.GasMapJson("CH4"))["readings"], 2);
+  EXPECT_EQ((**fresh.GasMapJson("CH4"))["readings"], 2);
 }
 
 // Beyond its memory cap the OctoMap takes no more clouds, and says so.

@@ -813,8 +813,12 @@ std::optional<Error> Station::Implausible(
         robot.view.gas.size() >= kMaxGasesPerRobot) {
       return Error{"too_many_gases", "a robot may report at most 16 gases"};
     }
-    if (!robot.alarm_streams.contains(gas->sensor_id + "/" + gas->gas) &&
-        robot.alarm_streams.size() >= kMaxGasSensorsPerRobot) {
+    // Channels counted whether or not their gas has alarm thresholds: each
+    // one is state the station keeps (its calibration state, its flags).
+    if ((!robot.alarm_streams.contains(gas->sensor_id + "/" + gas->gas) &&
+         robot.alarm_streams.size() >= kMaxGasSensorsPerRobot) ||
+        (!robot.sensor_flags.contains(gas->sensor_id) &&
+         robot.sensor_flags.size() >= kMaxGasSensorsPerRobot)) {
       return Error{"too_many_sensors",
                    "a robot may report at most 32 gas sensor channels"};
     }
@@ -1616,10 +1620,10 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     r.flags = flags;
     pending_readings_.push_back(std::move(r));
     // A database that cannot keep up must not grow the station without
-    // bound: the oldest waiting go (counted).
+    // bound: the oldest waiting go (counted; they are still in the maps).
     if (pending_readings_.size() > 100'000) {
-      pending_readings_.erase(pending_readings_.begin());
-      counters_.gas_reading_batches_failed++;
+      pending_readings_.pop_front();
+      counters_.gas_readings_dropped++;
     }
   }
 
@@ -2510,6 +2514,8 @@ Json Station::HealthJson() const {
        counters_.gas_reading_batches_failed.load()},
       {"gas_readings_flagged", counters_.flagged_readings.load()},
       {"sensor_record_reloads", counters_.sensor_record_reloads.load()},
+      {"gas_readings_dropped", counters_.gas_readings_dropped.load()},
+      {"cross_sensitivity_failures", gas_sensors_.cross_failures()},
       {"missions",
        {{"plans_made", counters_.plans_made.load()},
         {"plans_failed", counters_.plans_failed.load()},
@@ -2734,6 +2740,18 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
         MissionApi(request, call, respond);
       } catch (const std::exception& e) {
         CANARY_LOG(Error) << "mission API failed: " << e.what();
+        respond(ErrorResponse(http::status::internal_server_error, "internal",
+                              "internal error", request.version(), false));
+      }
+    });
+    return;
+  }
+  if (call.route->id == RouteId::kReadingsExport) {
+    net::post(pipeline_, [this, request, respond = std::move(respond)] {
+      try {
+        StartReadingsExport(request, respond);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "readings export failed: " << e.what();
         respond(ErrorResponse(http::status::internal_server_error, "internal",
                               "internal error", request.version(), false));
       }
@@ -3429,8 +3447,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   const RouteId route = call.route->id;
   if (route == RouteId::kPostCommand) return PostCommand(request, call);
   if (route == RouteId::kSensors || route == RouteId::kSensorHistory ||
-      route == RouteId::kSensorBump || route == RouteId::kSensorCompare ||
-      route == RouteId::kReadingsExport) {
+      route == RouteId::kSensorBump || route == RouteId::kSensorCompare) {
     return SensorApi(request, call);
   }
   if (route == RouteId::kAcknowledgeAlarm)

@@ -92,6 +92,7 @@ struct StationCounters {
   std::atomic<uint64_t> gas_reading_batches_failed{0};
   std::atomic<uint64_t> sensor_record_reloads{0};
   std::atomic<uint64_t> flagged_readings{0};
+  std::atomic<uint64_t> gas_readings_dropped{0};  // Unstored: queue full.
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -533,7 +534,12 @@ class Station : public WebSocketHandler,
   // GET /api/sensors, /api/sensors/R/S; POST .../bump, .../compare;
   // GET /api/readings/export (pipeline thread).
   HttpResponse SensorApi(const HttpRequest& request, const ApiCall& call);
-  HttpResponse ReadingsExport(const HttpRequest& request);
+  // GET /api/readings/export: spooled a page per pipeline turn, like the
+  // alarm export.
+  struct ReadingsExportJob;
+  void StartReadingsExport(const HttpRequest& request,
+                           std::function<void(HttpResponse)> respond);
+  void ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job);
   // RobotJson with the robot's gas sensors' state.
   nlohmann::json RobotViewJson(const RobotState& robot) const;
   // POST /api/robots/ID/relocalize (pipeline thread; answers later).
@@ -582,7 +588,7 @@ class Station : public WebSocketHandler,
   std::optional<storage::SensorStore> sensor_store_;
   GasSensors gas_sensors_;
   int64_t sensor_records_version_ = -1;
-  std::vector<storage::GasReadingRecord> pending_readings_;
+  std::deque<storage::GasReadingRecord> pending_readings_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -90,7 +90,7 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
                                  : http::status::unprocessable_entity,
                              map.error().code, map.error().message, v, ka);
       }
-      return JsonResponse(http::status::ok, Dump(*map), v, ka);
+      return JsonResponse(http::status::ok, Dump(**map), v, ka);
     }
     default:
       return ErrorResponse(http::status::not_found, "not_found",

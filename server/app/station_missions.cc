@@ -1245,11 +1245,14 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       m.planner = planner_name;
       m.started_by = actor;
       m.started = Now();
-      gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
       m.goal = to;
       m.avoid_gas = avoid_spec;
       auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);
       DispatchMissionPath(m, plan.outcome);
+      // Only a mission that set off uses up the bump test before it.
+      if (m.state == "driving") {
+        gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
+      }
       if (m.state != "driving") {
         return respond_(ErrorResponse(http::status::service_unavailable,
                                       "not_dispatched", m.message, v, ka));

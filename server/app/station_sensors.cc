@@ -1,10 +1,16 @@
 // The station's gas sensors: their records reloaded when canary-calibrate
 // (or the API) changes them, the readings kept in the database in
 // batches, and the robot panel's sensor list.
+#include <unistd.h>
+
 #include <algorithm>
+#include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "common/logging.h"
@@ -19,6 +25,7 @@
 namespace canary::server {
 
 namespace http = boost::beast::http;
+namespace net = boost::asio;
 using Json = nlohmann::json;
 
 namespace {
@@ -89,6 +96,17 @@ Json SensorEventJson(const storage::SensorEventRecord& e) {
           {"note", e.note}};
 }
 
+std::vector<std::string_view> Split(std::string_view s, char sep) {
+  std::vector<std::string_view> out;
+  while (true) {
+    const size_t at = s.find(sep);
+    out.push_back(s.substr(0, at));
+    if (at == std::string_view::npos) break;
+    s.remove_prefix(at + 1);
+  }
+  return out;
+}
+
 }  // namespace
 
 void Station::ReloadSensorRecords() {
@@ -107,6 +125,11 @@ void Station::ReloadSensorRecords() {
                       << e.message;
     return;
   }
+  if (sensor_store_->bad_records() > 0) {
+    CANARY_LOG(Warning) << sensor_store_->bad_records()
+                        << " calibration record(s) could not be read and are "
+                           "left out; their sensors count as uncalibrated";
+  }
   gas_sensors_.SetRecords(*calibrations, *bumps, *calibrated);
   if (sensor_records_version_ >= 0) {
     CANARY_LOG(Info) << "gas sensor records changed: " << calibrations->size()
@@ -119,14 +142,19 @@ void Station::ReloadSensorRecords() {
 
 void Station::FlushGasReadings() {
   if (!sensor_store_ || pending_readings_.empty()) return;
-  auto stored = sensor_store_->InsertReadings(pending_readings_);
+  std::vector<storage::GasReadingRecord> batch(
+      std::make_move_iterator(pending_readings_.begin()),
+      std::make_move_iterator(pending_readings_.end()));
+  pending_readings_.clear();
+  auto stored = sensor_store_->InsertReadings(batch);
   if (!stored) {
     // Kept for the next flush (bounded where they are added).
     counters_.gas_reading_batches_failed++;
+    pending_readings_.assign(std::make_move_iterator(batch.begin()),
+                             std::make_move_iterator(batch.end()));
     return StorageFailed(stored.error().message);
   }
   counters_.gas_readings_stored += static_cast<uint64_t>(*stored);
-  pending_readings_.clear();
 }
 
 Json Station::RobotViewJson(const RobotState& robot) const {
@@ -159,7 +187,6 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
     return JsonResponse(http::status::ok, Dump({{"robots", std::move(robots)}}),
                         v, ka);
   }
-  if (route == RouteId::kReadingsExport) return ReadingsExport(request);
   const std::string robot = call.params.at(0);
   const std::string sensor = call.params.at(1);
   if (!robot_link::IsValidRobotId(robot) || sensor.size() > 32) {
@@ -351,7 +378,21 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
                       v, ka);
 }
 
-HttpResponse Station::ReadingsExport(const HttpRequest& request) {
+struct Station::ReadingsExportJob {
+  storage::GasReadingQuery query;
+  int64_t remaining = 0;  // Rows still wanted.
+  bool csv = true;
+  std::string path;
+  std::ofstream out;
+  bool first = true;
+  int64_t rows = 0;
+  unsigned version = 11;
+  bool keep_alive = false;
+  std::function<void(HttpResponse)> respond;
+};
+
+void Station::StartReadingsExport(const HttpRequest& request,
+                                  std::function<void(HttpResponse)> respond) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
   const std::string target(request.target());
@@ -359,66 +400,119 @@ HttpResponse Station::ReadingsExport(const HttpRequest& request) {
   const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
   auto refuse = [&](const std::string& message) {
     counters_.api_bad_parameters++;
-    return ErrorResponse(http::status::bad_request, "bad_parameter", message, v,
-                         ka);
+    respond(ErrorResponse(http::status::bad_request, "bad_parameter", message,
+                          v, ka));
   };
+  if (!sensor_store_) {
+    return respond(ErrorResponse(http::status::service_unavailable,
+                                 "storage_error",
+                                 "the sensor records are not open", v, ka));
+  }
+  // Every parameter is one of these, so a typo is an error, not ignored.
+  for (std::string_view part : Split(query, '&')) {
+    const std::string_view key = part.substr(0, part.find('='));
+    if (key.empty()) continue;
+    if (key != "format" && key != "robot" && key != "sensor" && key != "gas" &&
+        key != "from" && key != "to" && key != "after_id" && key != "limit") {
+      return refuse("unknown parameter '" + std::string(key) +
+                    "' (format, robot, sensor, gas, from, to, after_id, "
+                    "limit)");
+    }
+  }
   const std::string format = QueryString(query, "format");
   if (format != "csv" && format != "geojson") {
     return refuse("format is required: csv or geojson");
   }
-  storage::GasReadingQuery rq;
-  rq.robot = QueryString(query, "robot");
-  rq.sensor_id = QueryString(query, "sensor");
-  rq.gas = QueryString(query, "gas");
-  if ((!rq.robot.empty() && !robot_link::IsValidRobotId(rq.robot)) ||
-      rq.sensor_id.size() > 32 || rq.gas.size() > 16) {
+  auto job = std::make_shared<ReadingsExportJob>();
+  job->csv = format == "csv";
+  for (auto [key, field] : {std::pair{"robot", &job->query.robot},
+                            std::pair{"sensor", &job->query.sensor_id},
+                            std::pair{"gas", &job->query.gas}}) {
+    if (!QueryValue(query, key)) continue;
+    const auto text = QueryDecoded(query, key);
+    if (!text) return refuse(std::string(key) + " is badly percent-encoded");
+    *field = *text;
+  }
+  if ((!job->query.robot.empty() &&
+       !robot_link::IsValidRobotId(job->query.robot)) ||
+      job->query.sensor_id.size() > 32 || job->query.gas.size() > 16) {
     return refuse("robot, sensor or gas is not a valid id");
   }
   for (const char* key : {"from", "to"}) {
+    if (!QueryValue(query, key)) continue;
     const auto text = QueryDecoded(query, key);
-    if (!text) continue;
-    const auto t = ParseIso8601(*text);
+    const auto t = text ? ParseIso8601(*text) : std::nullopt;
     if (!t) return refuse(std::string(key) + " must be an ISO 8601 UTC time");
-    (std::string(key) == "from" ? rq.from : rq.to) = *t;
+    (std::string(key) == "from" ? job->query.from : job->query.to) = *t;
   }
   bool bad = false;
-  rq.after_id = QueryInt(query, "after_id", &bad);
-  rq.limit = QueryInt(query, "limit", &bad).value_or(kMaxExportRows);
-  if (bad || rq.limit < 1 || rq.limit > kMaxExportRows) {
-    return refuse("after_id must be an id and limit 1..100000");
+  job->query.after_id = QueryInt(query, "after_id", &bad);
+  job->remaining = QueryInt(query, "limit", &bad).value_or(kMaxExportRows);
+  if (bad || job->remaining < 1 || job->remaining > 10 * kMaxExportRows) {
+    return refuse("after_id must be an id and limit 1..1000000");
   }
-  FlushGasReadings();
-  auto rows = sensor_store_->ListReadings(rq);
-  if (!rows) {
-    StorageFailed(rows.error().message);
-    return ErrorResponse(http::status::service_unavailable, "storage_error",
-                         rows.error().message, v, ka);
+  job->version = v;
+  job->keep_alive = ka;
+  job->respond = std::move(respond);
+  std::string path =
+      (std::filesystem::temp_directory_path() / "canary-readings-XXXXXX")
+          .string();
+  const int fd = ::mkstemp(path.data());
+  if (fd < 0) {
+    return job->respond(
+        ErrorResponse(http::status::service_unavailable, "export_failed",
+                      "cannot create the export file in " +
+                          std::filesystem::temp_directory_path().string(),
+                      v, ka));
   }
-  std::ostringstream out;
-  out.precision(10);
-  if (format == "csv") {
-    out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,unit,"
-           "local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,raw_unit,"
-           "temperature_c,humidity_pct,uptime_s,cross_correction,"
-           "calibration_id,sensor_flags,revisions\r\n";
+  ::close(fd);
+  job->path = path;
+  job->out.open(path, std::ios::binary | std::ios::trunc);
+  job->out.precision(10);
+  if (job->csv) {
+    job->out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,"
+                "unit,local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,"
+                "raw_unit,temperature_c,humidity_pct,uptime_s,"
+                "cross_correction,calibration_id,sensor_flags,revisions\r\n";
   } else {
-    out << "{\"type\":\"FeatureCollection\",\"features\":[";
+    job->out << "{\"type\":\"FeatureCollection\",\"features\":[";
   }
-  bool first = true;
-  for (const auto& r : *rows) {
+  FlushGasReadings();  // What is waiting is part of the history.
+  ContinueReadingsExport(std::move(job));
+}
+
+void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
+  // A page per pipeline turn, between robot messages.
+  constexpr int64_t kPage = 5000;
+  auto fail = [&](http::status status, const std::string& message) {
+    job->out.close();
+    std::error_code ec;
+    std::filesystem::remove(job->path, ec);
+    CANARY_LOG(Error) << "readings export failed: " << message;
+    job->respond(ErrorResponse(status, "export_failed", message, job->version,
+                               job->keep_alive));
+  };
+  job->query.limit = std::min(kPage, job->remaining);
+  auto page = sensor_store_->ListReadings(job->query);
+  if (!page) {
+    StorageFailed(page.error().message);
+    return fail(http::status::service_unavailable, page.error().message);
+  }
+  for (const auto& r : *page) {
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
-    if (format == "csv") {
-      out << r.id << ',' << FormatIso8601(r.time) << ','
-          << FormatIso8601(r.received) << ',' << CsvText(r.robot) << ','
-          << CsvText(r.sensor_id) << ',' << CsvText(r.gas) << ','
-          << CsvNumber(r.value) << ',' << CsvText(r.unit) << ','
-          << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
-          << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
-          << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
-          << CsvText(r.raw_unit) << ',' << CsvNumber(r.temperature_c) << ','
-          << CsvNumber(r.humidity_pct) << ',' << CsvNumber(r.uptime_s) << ','
-          << CsvNumber(r.cross_correction) << ',' << r.calibration_id << ','
-          << CsvText(r.flags) << ',' << r.revisions << "\r\n";
+    if (job->csv) {
+      job->out << r.id << ',' << FormatIso8601(r.time) << ','
+               << FormatIso8601(r.received) << ',' << CsvText(r.robot) << ','
+               << CsvText(r.sensor_id) << ',' << CsvText(r.gas) << ','
+               << CsvNumber(r.value) << ',' << CsvText(r.unit) << ','
+               << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
+               << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
+               << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
+               << CsvText(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
+               << ',' << CsvNumber(r.humidity_pct) << ','
+               << CsvNumber(r.uptime_s) << ',' << CsvNumber(r.cross_correction)
+               << ',' << r.calibration_id << ',' << CsvText(r.flags) << ','
+               << r.revisions << "\r\n";
     } else {
       const Json feature = {{"type", "Feature"},
                             {"id", r.id},
@@ -445,17 +539,44 @@ HttpResponse Station::ReadingsExport(const HttpRequest& request) {
                               {"sensor_flags", r.flags},
                               {"sensor_trusted", r.flags.empty()},
                               {"revisions", r.revisions}}}};
-      out << (first ? "\n" : ",\n") << Dump(feature);
+      job->out << (job->first ? "\n" : ",\n") << Dump(feature);
     }
-    first = false;
+    job->first = false;
   }
-  if (format == "geojson") out << "\n]}\n";
-  const std::string name =
-      "canary-readings." + std::string(format == "csv" ? "csv" : "geojson");
-  return DownloadResponse(format == "csv"
-                              ? "text/csv; charset=utf-8; header=present"
-                              : "application/geo+json",
-                          std::move(out).str(), name, v, ka);
+  job->rows += static_cast<int64_t>(page->size());
+  job->remaining -= static_cast<int64_t>(page->size());
+  if (!job->out) {
+    return fail(http::status::insufficient_storage,
+                "cannot write the export file (is the disk full?)");
+  }
+  if (static_cast<int64_t>(page->size()) == job->query.limit &&
+      job->remaining > 0) {
+    job->query.after_id = page->back().id;
+    net::post(pipeline_, [this, job] {
+      try {
+        ContinueReadingsExport(job);
+      } catch (const std::exception& e) {
+        CANARY_LOG(Error) << "readings export failed: " << e.what();
+        job->respond(ErrorResponse(http::status::internal_server_error,
+                                   "internal", "internal error", job->version,
+                                   false));
+      }
+    });
+    return;
+  }
+  if (!job->csv) job->out << "\n]}\n";
+  job->out.close();
+  if (!job->out) {
+    return fail(http::status::insufficient_storage,
+                "cannot write the export file (is the disk full?)");
+  }
+  CANARY_LOG(Info) << "readings export: " << job->rows << " readings as "
+                   << (job->csv ? "CSV" : "GeoJSON");
+  job->respond(SpoolFileResponse(
+      job->csv ? "text/csv; charset=utf-8; header=present"
+               : "application/geo+json",
+      job->path, job->csv ? "canary-readings.csv" : "canary-readings.geojson",
+      job->version, job->keep_alive));
 }
 
 }  // namespace canary::server

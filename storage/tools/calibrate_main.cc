@@ -100,6 +100,7 @@ const std::set<std::string> kOptions = {"--model",
                                         "--time",
                                         "--calibration",
                                         "--max-lag-s",
+                                        "--reference-temperature",
                                         "--step-csv"};
 
 class Args {
@@ -328,7 +329,11 @@ int Fit(const Args& args) {
                                                    : mox          ? "kohm"
                                                                   : "uA");
   options.unit = args.Text("--unit", "ppm");
-  options.polynomial_degree = static_cast<int>(args.Number("--degree", 2));
+  const double degree = args.Number("--degree", 2);
+  if (degree < 1 || degree > 5 || degree != std::floor(degree)) {
+    Args::Fail("--degree is 1 to 5");
+  }
+  options.polynomial_degree = static_cast<int>(degree);
   options.r0 = args.Number("--r0", 0);
   options.signal_min = args.Number("--signal-min", options.signal_min);
   options.signal_max = args.Number("--signal-max", options.signal_max);
@@ -407,8 +412,9 @@ int Fit(const Args& args) {
     for (double signal : step_signal) {
       const auto c = mapping::ConvertSignal(
           fit.calibration, {signal, fit.calibration.signal_unit, {}});
-      if (!c) Args::Fail("the step's signal " + std::to_string(signal) +
-                         ": " + c.error().message);
+      if (!c)
+        Args::Fail("the step's signal " + std::to_string(signal) + ": " +
+                   c.error().message);
       reading.push_back(c->value);
     }
     step = Must(mapping::MeasureStepResponse(step_t, reading,
@@ -465,6 +471,11 @@ int Fit(const Args& args) {
     if (args.Has("--apply-to-history")) Recompute(store, stored.id, args);
   } else if (args.Has("--apply-to-history")) {
     Args::Fail("--apply-to-history needs --db, --robot, --sensor, --gas");
+  } else if (args.Has("--db") && args.Has("--csv")) {
+    Args::Fail(
+        "--db stores the fit only with --robot, --sensor, --gas and --by");
+  } else if (args.Has("--db")) {
+    std::cout << "not stored: --gas (with --robot, --sensor, --by) stores it\n";
   }
   WriteJson(args, report);
   return 0;

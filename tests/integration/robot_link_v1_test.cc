@@ -718,6 +718,19 @@ TEST(RobotLinkV1Test, RawSignalsAreCalibratedAndBadOnesRefused) {
   // Never bump tested: its readings are kept, and flagged.
   EXPECT_NE(p["sensor_flags"].get<std::string>().find("bump_overdue"),
             std::string::npos);
+  // The export's parameters are checked, not ignored.
+  EXPECT_EQ(HttpGet(station.port(), "/api/readings/export?format=csv&sensr=co")
+                .status,
+            400);
+  EXPECT_EQ(
+      HttpGet(station.port(), "/api/readings/export?format=csv&from=yesterday")
+          .status,
+      400);
+  const auto csv = HttpGet(station.port(),
+                           "/api/readings/export?format=csv&robot=ugv1&from="
+                           "2026-01-01T00%3A00%3A00Z&sensor=co");
+  EXPECT_EQ(csv.status, 200);
+  EXPECT_NE(csv.body.find(",co,CO,35,ppm,"), std::string::npos) << csv.body;
 }
 
 }  // namespace
