@@ -107,13 +107,17 @@ Result<ReferenceComparison> CompareWithReference(
       options.max_lag_s / options.lag_step_s > 100'000) {
     return MakeError("bad_reference_data", "bad comparison options");
   }
-  // The lag: coarse steps on a thinned series first, then the lag steps
-  // around the best of them, so a long log and a wide search stay cheap
-  // (an hour at 1 Hz and +-120 s: some 10^6 pairings, not 10^8).
+  // The lag, searched on a thinned series, so a long log and a wide search
+  // stay cheap (four hours at 2 Hz and +-1 h: some 10^6 pairings, not 10^11).
   const double step = options.lag_step_s;
-  const double coarse = std::max(step, options.max_lag_s / 60);
   const std::vector<TimedValue> thin =
       Thinned(sensor, options.max_search_samples);
+  // Every lag step when that is affordable (a noise-like signal correlates
+  // at its true lag only); coarse to fine when it is not.
+  const double lags = 2 * std::floor(options.max_lag_s / step) + 1;
+  const double coarse = lags * static_cast<double>(thin.size()) <= 4e6
+                            ? step
+                            : std::max(step, options.max_lag_s / 60);
   std::optional<double> best_r;
   double best_lag = 0;
   auto search = [&](double from, double to, double by) {

@@ -60,9 +60,10 @@ struct ReferenceComparison {
 // Both series sorted by time. Fails ("bad_reference_data") on unsorted or
 // non-finite samples or bad options, and ("too_little_overlap") when no
 // lag pairs min_pairs samples or the reference does not vary at any lag
-// (no correlation to find). Cost: about (120 + 2 coarse / lag_step) x
-// min(sensor samples, max_search_samples) x log(reference samples), coarse
-// being max(lag_step, max_lag / 60), plus one pass over all samples.
+// (no correlation to find). Cost: every lag step over min(sensor samples,
+// max_search_samples) when that is at most 4 million pairings, else a
+// coarse search (max_lag / 60 steps) and a fine one about its best; times
+// log(reference samples); plus one pass over all samples.
 Result<ReferenceComparison> CompareWithReference(
     const std::vector<TimedValue>& sensor,
     const std::vector<TimedValue>& reference,
