@@ -429,6 +429,7 @@ Result<CalibrationFit> FitCalibration(
                         ? " above zero concentration"
                         : ""));
   }
+  bool temperature_fitted = false;
   std::vector<double> x, y;
   for (const CalibrationPoint* p : used) {
     const double t_k =
@@ -458,6 +459,41 @@ Result<CalibrationFit> FitCalibration(
       if (!line) return BadData("every point has the same concentration");
       cal.zero_signal = line->intercept;
       cal.sensitivity = line->slope;
+      // Over a span of temperatures: S = z + zt dT + s C + (s st) C dT.
+      double t_lo = std::numeric_limits<double>::infinity(), t_hi = -t_lo;
+      for (const CalibrationPoint* p : used) {
+        if (!p->temperature_c) continue;
+        t_lo = std::min(t_lo, *p->temperature_c);
+        t_hi = std::max(t_hi, *p->temperature_c);
+      }
+      if (options.min_temperature_span_k > 0 &&
+          t_hi - t_lo >= options.min_temperature_span_k) {
+        const auto rows = static_cast<Eigen::Index>(used.size());
+        Eigen::MatrixXd a(rows, 4);
+        Eigen::VectorXd b(rows);
+        for (Eigen::Index r = 0; r < rows; ++r) {
+          const CalibrationPoint& p = *used[static_cast<size_t>(r)];
+          const double dt =
+              p.temperature_c.value_or(options.reference_temperature_c) -
+              options.reference_temperature_c;
+          a(r, 0) = 1;
+          a(r, 1) = dt;
+          a(r, 2) = p.concentration;
+          a(r, 3) = p.concentration * dt;
+          b(r) = p.signal;
+        }
+        const auto qr = a.colPivHouseholderQr();
+        if (qr.rank() == 4) {
+          const Eigen::VectorXd c = qr.solve(b);
+          if (c(2) > 0) {
+            cal.zero_signal = c(0);
+            cal.zero_tempco_per_k = c(1);
+            cal.sensitivity = c(2);
+            cal.span_tempco_per_k = c(3) / c(2);
+            temperature_fitted = true;
+          }
+        }
+      }
       break;
     }
     case CalibrationKind::kNernst: {
@@ -526,6 +562,7 @@ Result<CalibrationFit> FitCalibration(
   }
   CalibrationFit fit;
   fit.points = used.size();
+  fit.temperature_fitted = temperature_fitted;
   double mean = 0;
   for (const CalibrationPoint* p : used) mean += p->concentration;
   mean /= static_cast<double>(used.size());

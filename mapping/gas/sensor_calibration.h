@@ -143,6 +143,10 @@ struct FitOptions {
   // at zero concentration (which are then not fitted), or 1 without any
   // (a then carries R0).
   double r0 = 0;
+  // kLinear: also fit the zero and span temperature coefficients when the
+  // points' temperatures span at least this many kelvin (a rig run in a
+  // climate chamber); 0 never.
+  double min_temperature_span_k = 5;
   // Copied into the fitted calibration.
   double signal_min = -std::numeric_limits<double>::infinity();
   double signal_max = std::numeric_limits<double>::infinity();
@@ -151,6 +155,7 @@ struct FitOptions {
 
 struct CalibrationFit {
   SensorCalibration calibration;
+  bool temperature_fitted = false;  // The tempcos came from the data.
   // Per point used, in concentration units: the fitted calibration's
   // reading minus the reference.
   std::vector<double> residuals;
@@ -160,7 +165,9 @@ struct CalibrationFit {
   std::size_t points = 0;
 };
 
-// Least squares: kLinear fits the signal against C; kNernst the voltage
+// Least squares: kLinear fits the signal against C (and, over a span of
+// temperatures, S = z + zt dT + s C + s st C dT for the zero and span
+// tempcos zt, st); kNernst the voltage
 // against log10(C) (C > 0) scaled by T / T_ref; kMoxPowerLaw ln(Rs / R0)
 // against ln(C) (C > 0); kPolynomial C against powers of S. Fails
 // ("bad_calibration_data") on too few points (two, or the degree plus

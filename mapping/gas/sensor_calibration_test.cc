@@ -256,6 +256,43 @@ TEST(SensorCalibrationTest, FittingRecoversKnownParametersFromNoisyData) {
   }
 }
 
+// A rig run in a climate chamber (5 to 40 C): the fit finds the cell's
+// zero and span temperature coefficients too, and the readings at any of
+// those temperatures come out right.
+TEST(SensorCalibrationTest,
+     FittingFindsTemperatureCoefficientsOverATemperatureSpan) {
+  SensorCalibration truth = Amperometric();
+  truth.reference_temperature_c = 20;
+  truth.zero_tempco_per_k = 0.008;  // uA per K.
+  truth.span_tempco_per_k = 0.006;  // 0.6 % per K.
+  std::mt19937 rng(12);
+  std::normal_distribution<double> noise(0, 0.01);
+  std::vector<CalibrationPoint> points;
+  for (double t : {5.0, 20.0, 40.0}) {
+    for (double ppm : {0.0, 100.0, 200.0, 400.0}) {
+      for (int i = 0; i < 5; ++i) {
+        points.push_back({*ExpectedSignal(truth, ppm, t) + noise(rng), ppm, t});
+      }
+    }
+  }
+  FitOptions o;
+  o.reference_temperature_c = 20;
+  const auto fit = FitCalibration(points, o);
+  ASSERT_TRUE(fit) << fit.error().message;
+  EXPECT_TRUE(fit->temperature_fitted);
+  EXPECT_NEAR(fit->calibration.zero_tempco_per_k, 0.008, 0.001);
+  EXPECT_NEAR(fit->calibration.span_tempco_per_k, 0.006, 0.0003);
+  EXPECT_NEAR(fit->calibration.sensitivity, 0.07, 0.0005);
+  EXPECT_LT(fit->rms_residual, 0.5);  // ppm.
+  // Without the coefficients (one temperature's fit) 40 C reads ~12 % off.
+  FitOptions blind = o;
+  blind.min_temperature_span_k = 0;
+  const auto flat = FitCalibration(points, blind);
+  ASSERT_TRUE(flat);
+  EXPECT_FALSE(flat->temperature_fitted);
+  EXPECT_GT(flat->rms_residual, 5 * fit->rms_residual);
+}
+
 TEST(SensorCalibrationTest, FittingRefusesDataItCannotUse) {
   EXPECT_EQ(FitCalibration({{1, 10, {}}}, {}).error().code,
             "bad_calibration_data");

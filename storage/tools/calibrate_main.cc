@@ -235,6 +235,11 @@ Json ModelJson(const mapping::SensorCalibration& m) {
 void PrintModel(const mapping::SensorCalibration& m) {
   std::cout << "model " << mapping::CalibrationKindName(m.kind) << " ("
             << m.signal_unit << " -> " << m.unit << ")\n";
+  if (m.zero_tempco_per_k != 0 || m.span_tempco_per_k != 0) {
+    std::cout << "  temperature   zero " << m.zero_tempco_per_k << " "
+              << m.signal_unit << "/K, span " << 100 * m.span_tempco_per_k
+              << " %/K about " << m.reference_temperature_c << " C\n";
+  }
   switch (m.kind) {
     case mapping::CalibrationKind::kLinear:
       std::cout << "  zero signal   " << m.zero_signal << " " << m.signal_unit
@@ -435,6 +440,7 @@ int Fit(const Args& args) {
               {"rms_residual", fit.rms_residual},
               {"max_abs_residual", fit.max_abs_residual},
               {"r_squared", fit.r_squared},
+              {"temperature_fitted", fit.temperature_fitted},
               {"residuals", fit.residuals}};
   if (step) {
     report["t10_s"] = step->t10_s;
