@@ -14,6 +14,7 @@
 #include "mapping/features/camera_calibration.h"
 #include "mapping/features/feature_map.h"
 #include "mapping/features/known_rigs.h"
+#include "mapping/features/opencv_gray_image.h"
 #include "mapping/features/stereo.h"
 #include "mapping/features/surf.h"
 
@@ -28,11 +29,7 @@ std::string DataDir() {
 std::optional<GrayImage> Load(const std::string& path) {
   const cv::Mat mat = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (mat.empty()) return std::nullopt;
-  GrayImage image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) {
-    std::copy_n(mat.ptr<uint8_t>(y), mat.cols, &image.pixels[y * mat.cols]);
-  }
-  return image;
+  return GrayImageFromMat(mat);
 }
 
 class EurocLocalizationTest

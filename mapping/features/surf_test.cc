@@ -8,26 +8,13 @@
 
 #include "mapping/features/feature_matching.h"
 #include "mapping/features/integral_image.h"
+#include "mapping/features/opencv_gray_image.h"
 
 namespace canary::mapping {
 namespace {
 
-GrayImage FromMat(const cv::Mat& mat) {
-  GrayImage image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) {
-    for (int x = 0; x < mat.cols; ++x) image.at(x, y) = mat.at<uint8_t>(y, x);
-  }
-  return image;
-}
-
-cv::Mat ToMat(const GrayImage& image) {
-  cv::Mat mat(image.height, image.width, CV_8UC1);
-  for (int y = 0; y < image.height; ++y) {
-    for (int x = 0; x < image.width; ++x)
-      mat.at<uint8_t>(y, x) = image.at(x, y);
-  }
-  return mat;
-}
+GrayImage FromMat(const cv::Mat& mat) { return GrayImageFromMat(mat); }
+cv::Mat ToMat(const GrayImage& image) { return MatFromGrayImage(image); }
 
 // A Gaussian blob of standard deviation sigma_px on a flat background.
 GrayImage Blob(int size, double cx, double cy, double sigma_px, bool bright) {

@@ -32,6 +32,7 @@
 #include "mapping/features/camera_calibration.h"
 #include "mapping/features/feature_map.h"
 #include "mapping/features/opencv_extractors.h"
+#include "mapping/features/opencv_gray_image.h"
 #include "mapping/features/stereo.h"
 
 namespace {
@@ -135,11 +136,7 @@ std::optional<GrayImage> LoadGray(const std::string& path, std::string* error) {
     *error = "cannot read image " + path;
     return std::nullopt;
   }
-  GrayImage image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) {
-    std::copy_n(mat.ptr<uint8_t>(y), mat.cols, &image.pixels[y * mat.cols]);
-  }
-  return image;
+  return GrayImageFromMat(mat);
 }
 
 GrayImage Resized(const GrayImage& image, int width, int height) {
@@ -357,8 +354,8 @@ int Time(const Args& args) {
     const std::string file = args.path.substr(args.path.rfind('/') + 1);
     std::cout << std::fixed << std::setprecision(1) << "| " << name << " | "
               << file << " " << image->width << "×" << image->height << " | "
-              << count << " | "
-              << ms[ms.size() / 2] << " | " << ms.front() << " |\n";
+              << count << " | " << ms[ms.size() / 2] << " | " << ms.front()
+              << " |\n";
   }
   return 0;
 }

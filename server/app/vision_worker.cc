@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "common/logging.h"
+#include "mapping/features/opencv_gray_image.h"
 
 namespace canary::server {
 namespace {
@@ -63,11 +64,7 @@ Result<mapping::GrayImage> Decode(const std::string& encoding, int width,
     return MakeError("bad_image",
                      "the " + encoding + " image does not decode to its size");
   }
-  image = mapping::GrayImage(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) {
-    std::copy_n(mat.ptr<uint8_t>(y), mat.cols, &image.pixels[y * mat.cols]);
-  }
-  return image;
+  return mapping::GrayImageFromMat(mat);
 }
 
 double AngleBetween(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
