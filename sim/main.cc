@@ -431,38 +431,31 @@ void RunWarningStorm(SimRobot& r, double storm_hz, double sim_t, Time now,
   }
 }
 
-robot_link::Hello HelloFor(const sim::SimulatedRobot& model, bool storm) {
+// The hello's sensor list: the navigation sensors, then every gas channel
+// (with --gas-signals raw a ground robot also has its CO cell).
+robot_link::Hello HelloFor(robot_link::RobotKind kind,
+                           const std::vector<sim::GasSensor>& gas_sensors,
+                           bool storm, bool co_cell) {
   robot_link::Hello h;
-  h.kind = robot_link::RobotKind::kUgv;
+  h.kind = kind;
   h.software = "canary-sim " CANARY_SIM_VERSION;
   h.sensors.push_back({"odom", "odometry", "", "", ""});
-  h.sensors.push_back({"laser0", "laser", "", "", ""});
+  if (kind == robot_link::RobotKind::kUgv) {
+    h.sensors.push_back({"laser0", "laser", "", "", ""});
+  }
   h.sensors.push_back({"compass0", "compass", "", "", ""});
   h.sensors.push_back({"imu0", "imu", "", "", ""});
   h.sensors.push_back({"depth0", "depth", "", "", ""});
   h.sensors.push_back({"gps0", "gps", "", "", ""});
-  for (const auto& s : model.gas_sensors()) {
+  for (const auto& s : gas_sensors) {
     h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
                          s.spec().unit, LowerCase(s.spec().technology)});
+  }
+  if (co_cell) {
+    h.sensors.push_back({"gas-CO", "gas", "CO", "ppm", "electrochemical"});
   }
   if (storm)
     h.sensors.push_back({kStormSensorId, "gas", "CH4", "%vol", "ndir"});
-  return h;
-}
-
-robot_link::Hello UavHelloFor(const sim::SimulatedUav& uav) {
-  robot_link::Hello h;
-  h.kind = robot_link::RobotKind::kUav;
-  h.software = "canary-sim " CANARY_SIM_VERSION;
-  h.sensors.push_back({"odom", "odometry", "", "", ""});
-  h.sensors.push_back({"compass0", "compass", "", "", ""});
-  h.sensors.push_back({"imu0", "imu", "", "", ""});
-  h.sensors.push_back({"depth0", "depth", "", "", ""});
-  h.sensors.push_back({"gps0", "gps", "", "", ""});
-  for (const auto& s : uav.gas_sensors()) {
-    h.sensors.push_back({"gas-" + s.spec().gas, "gas", s.spec().gas,
-                         s.spec().unit, LowerCase(s.spec().technology)});
-  }
   return h;
 }
 
@@ -529,19 +522,20 @@ int WriteCalibrationRigs(const SimArgs& args) {
       // The cell's true transfer, to judge a fitted calibration by.
       const mapping::SensorCalibration& t = cell.truth;
       std::ofstream truth(base + ".truth.json");
-      truth << nlohmann::json{
-          {"kind", std::string(mapping::CalibrationKindName(t.kind))},
-          {"signal_unit", t.signal_unit},
-          {"unit", t.unit},
-          {"reference_temperature_c", t.reference_temperature_c},
-          {"zero_signal", t.zero_signal},
-          {"sensitivity", t.sensitivity},
-          {"e0_mv", t.e0_mv},
-          {"slope_mv_per_decade", t.slope_mv_per_decade},
-          {"time_constant_s", CellTimeConstant(gas)},
-          {"t90_s", CellTimeConstant(gas) * std::log(10.0)},
-          {"step_at_s", 90},
-          {"cross_sensitivity", cell.cross}}
+      truth << nlohmann::json{{"kind", std::string(mapping::CalibrationKindName(
+                                           t.kind))},
+                              {"signal_unit", t.signal_unit},
+                              {"unit", t.unit},
+                              {"reference_temperature_c",
+                               t.reference_temperature_c},
+                              {"zero_signal", t.zero_signal},
+                              {"sensitivity", t.sensitivity},
+                              {"e0_mv", t.e0_mv},
+                              {"slope_mv_per_decade", t.slope_mv_per_decade},
+                              {"time_constant_s", CellTimeConstant(gas)},
+                              {"t90_s", CellTimeConstant(gas) * std::log(10.0)},
+                              {"step_at_s", 90},
+                              {"cross_sensitivity", cell.cross}}
                    .dump(2)
             << "\n";
       if (!rig || !step || !truth) {
@@ -886,8 +880,11 @@ int main(int argc, char** argv) {
     link.station = *url;
     link.ca_file = args.ca_file;
     link.robot_id = r.id;
-    link.hello = r.uav ? UavHelloFor(*r.uav)
-                       : HelloFor(*r.model, args.warning_storm_hz > 0);
+    link.hello =
+        r.uav ? HelloFor(robot_link::RobotKind::kUav, r.uav->gas_sensors(),
+                         false, false)
+              : HelloFor(robot_link::RobotKind::kUgv, r.model->gas_sensors(),
+                         args.warning_storm_hz > 0, args.raw_gas_signals);
     if (r.stereo)
       link.hello.sensors.push_back({"stereo0", "camera", "", "", ""});
     link.drop_probability = args.link_drop;
