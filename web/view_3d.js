@@ -33,6 +33,17 @@ function valueColour(v, lo, hi, out) {
   return out;
 }
 
+// What changes when the scene's tracks, landmarks or gas readings do.
+function sceneSignature(scene) {
+  const tail = (a) => (Array.isArray(a) ? `${a.length}:${a.slice(-4).join(',')}` : '0');
+  const parts = [];
+  for (const [id, t] of Object.entries(scene.tracks || {})) parts.push(`${id}=${tail(t && t.points)}`);
+  for (const g of scene.gas_readings || []) parts.push(`${g.gas}=${tail(g.readings)}`);
+  const lm = scene.landmarks;
+  parts.push(`lm=${lm ? `${lm.count}:${tail(lm.points)}` : ''}`);
+  return parts.join('|');
+}
+
 function fmtCount(n) {
   return Number(n).toLocaleString('en-GB');
 }
@@ -129,11 +140,18 @@ export class View3d {
       return;
     }
     this.sceneData = r.body;
-    this.drawTracks();
-    this.drawRobots();
-    this.drawLandmarks();
+    // Tracks, landmarks and readings are rebuilt only when they changed (each
+    // poll would otherwise re-upload some 100 000 points for nothing): their
+    // counts and newest points say so.
     this.updateGasChoices();
-    this.drawGas();
+    const sig = `${sceneSignature(r.body)}|gas=${this.gasSelect.value}`;
+    if (sig !== this.sceneSignature) {
+      this.sceneSignature = sig;
+      this.drawTracks();
+      this.drawLandmarks();
+      this.drawGas();
+    }
+    this.drawRobots();
     const version = Number(r.body.octomap_version) || 0;
     const now = Date.now();
     if (version !== this.voxelVersion && now - this.lastVoxelFetch >= VOXEL_PERIOD_MS - 100) {
