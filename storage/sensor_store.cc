@@ -295,6 +295,7 @@ Result<std::vector<CalibrationRecord>> SensorStore::QueryCalibrations(
     stmt->Bind(static_cast<int>(i + 1), args[i]);
   }
   std::vector<CalibrationRecord> out;
+  bad_records_ = 0;  // Of this query.
   while (true) {
     auto row = stmt->Step();
     if (!row) return Unexpected{row.error()};
@@ -343,6 +344,10 @@ Result<std::optional<CalibrationRecord>> SensorStore::FindCalibration(
     int64_t id) {
   auto rows = QueryCalibrations("WHERE id = ?", {std::to_string(id)});
   if (!rows) return Unexpected{rows.error()};
+  if (rows->empty() && bad_records_ > 0) {
+    return MakeError("bad_record",
+                     "calibration " + std::to_string(id) + " cannot be read");
+  }
   if (rows->empty()) return std::optional<CalibrationRecord>();
   return std::optional<CalibrationRecord>(std::move(rows->front()));
 }
@@ -558,15 +563,21 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
   // writing beside this waits milliseconds, not the whole recompute.
   constexpr int64_t kPage = 1000;
   RecomputeResult out;
-  int64_t last_id = 0;
+  // Keyset paging in the index's order (robot, sensor, time), so each page
+  // is a range scan, not a sort of everything after the last one.
+  int64_t last_time_ns =
+      from ? ToNs(*from) : std::numeric_limits<int64_t>::min();
+  int64_t last_id = -1;
+  const bool percent = cal.model.unit == "%vol" || cal.model.unit == "%LEL";
   while (true) {
     Transaction tx(db_);
     if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
     auto select = db_.Prepare(
         "SELECT id, value, calibration_id, flags, raw_value, raw_unit, "
-        "temperature_c, cross_correction FROM gas_readings WHERE robot = ? "
-        "AND sensor_id = ? AND time_ns >= ? AND time_ns < ? AND raw_value IS "
-        "NOT NULL AND id > ? ORDER BY id LIMIT ?");
+        "temperature_c, cross_correction, time_ns FROM gas_readings WHERE "
+        "robot = ? AND sensor_id = ? AND time_ns < ? AND raw_value IS NOT "
+        "NULL AND (time_ns > ? OR (time_ns = ? AND id > ?)) ORDER BY "
+        "time_ns, id LIMIT ?");
     auto keep = db_.Prepare(
         "INSERT INTO gas_reading_revisions (reading_id, value, "
         "calibration_id, flags, replaced_ns) VALUES (?, ?, ?, ?, ?)");
@@ -578,10 +589,11 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
     if (!update) return Unexpected{update.error()};
     select->Bind(1, cal.robot)
         .Bind(2, cal.sensor_id)
-        .Bind(3, from ? ToNs(*from) : std::numeric_limits<int64_t>::min())
-        .Bind(4, to ? ToNs(*to) : std::numeric_limits<int64_t>::max())
-        .Bind(5, last_id)
-        .Bind(6, kPage);
+        .Bind(3, to ? ToNs(*to) : std::numeric_limits<int64_t>::max())
+        .Bind(4, last_time_ns)
+        .Bind(5, last_time_ns)
+        .Bind(6, last_id)
+        .Bind(7, kPage);
     int64_t rows = 0;
     while (true) {
       auto row = select->Step();
@@ -590,12 +602,14 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
       ++rows;
       const int64_t id = select->ColumnInt(0);
       last_id = id;
+      last_time_ns = select->ColumnInt(8);
       mapping::RawSignal signal;
       signal.value = select->ColumnDouble(4);
       signal.unit = select->ColumnText(5);
       signal.temperature_c = select->ColumnOptionalDouble(6);
       const auto c = mapping::ConvertSignal(cal.model, signal);
-      if (!c) {
+      // As the station refuses a live reading beyond what a value may be.
+      if (!c || !(c->value <= (percent ? 100.0 : 1e6))) {
         out.skipped++;
         continue;
       }

@@ -131,7 +131,7 @@ class SensorStore {
   Result<int64_t> InsertReadings(const std::vector<GasReadingRecord>& readings);
   Result<std::vector<GasReadingRecord>> ListReadings(
       const GasReadingQuery& query);
-  // Calibration rows that could not be read (left out of every list).
+  // Calibration rows the last query could not read (left out of it).
   int64_t bad_records() const { return bad_records_; }
 
   // The earlier values of a reading, oldest first: (value, calibration id,

@@ -241,6 +241,40 @@ TEST_F(SensorStoreTest, RecomputingHistoryKeepsTheOldValues) {
   }
 }
 
+// More readings than a page, some sharing a time: every one recomputed
+// once, a page per transaction.
+TEST_F(SensorStoreTest, RecomputingPagesThroughALongHistory) {
+  auto store = SensorStore::Open(path_);
+  ASSERT_TRUE(store->InsertCalibration(CoCalibration(0.07)));
+  std::vector<GasReadingRecord> readings;
+  for (uint64_t seq = 1; seq <= 2500; ++seq) {
+    GasReadingRecord r = Reading(seq, 0.4 + 0.07 * 10);
+    r.time = FromUnixSeconds(1.8e9 + static_cast<double>(seq / 3));
+    readings.push_back(r);
+  }
+  const auto inserted = store->InsertReadings(readings);
+  ASSERT_TRUE(inserted) << inserted.error().message;
+  ASSERT_EQ(*inserted, 2500);
+  const auto cal = store->InsertCalibration(CoCalibration(0.056));
+  ASSERT_TRUE(cal);
+  std::vector<int64_t> progress;
+  const auto done =
+      store->RecomputeReadings(cal->id, {}, {}, FromUnixSeconds(1.9e9),
+                               [&](int64_t n) { progress.push_back(n); });
+  ASSERT_TRUE(done) << done.error().message;
+  EXPECT_EQ(done->recomputed, 2500);
+  EXPECT_EQ(progress, (std::vector<int64_t>{1000, 2000, 2500}));
+  GasReadingQuery q;
+  q.limit = 100000;
+  const auto all = store->ListReadings(q);  // (A temporary would dangle.)
+  ASSERT_TRUE(all);
+  ASSERT_EQ(all->size(), 2500u);
+  for (const auto& r : *all) {
+    ASSERT_EQ(r.revisions, 1) << r.seq;
+    ASSERT_NEAR(r.value, 12.5, 1e-9);
+  }
+}
+
 TEST_F(SensorStoreTest, ReadingsAreQueriedBySensorTimeAndPage) {
   auto store = SensorStore::Open(path_);
   std::vector<GasReadingRecord> readings;

@@ -145,8 +145,12 @@ export class View3d {
     // counts and newest points say so.
     this.updateGasChoices();
     const sig = `${sceneSignature(r.body)}|gas=${this.gasSelect.value}`;
-    if (sig !== this.sceneSignature) {
+    // The signature sees counts and newest points; a landmark refined in
+    // place is caught by a full rebuild every half minute.
+    const stale = Date.now() - (this.rebuiltAt || 0) > 30000;
+    if (sig !== this.sceneSignature || stale) {
       this.sceneSignature = sig;
+      this.rebuiltAt = Date.now();
       this.drawTracks();
       this.drawLandmarks();
       this.drawGas();

@@ -107,42 +107,32 @@ Result<ReferenceComparison> CompareWithReference(
       options.max_lag_s / options.lag_step_s > 100'000) {
     return MakeError("bad_reference_data", "bad comparison options");
   }
-  // The lag, searched on a thinned series, so a long log and a wide search
-  // stay cheap (four hours at 2 Hz and +-1 h: some 10^6 pairings, not 10^11).
+  // Every lag step is tried (a noise-like signal correlates at its true lag
+  // only, and a plume's peak is narrower than any coarse step), on a series
+  // thinned so that lags x samples stays near 4 million pairings: an hour
+  // either way is 7201 lags on some 550 samples.
   const double step = options.lag_step_s;
-  const std::vector<TimedValue> thin =
-      Thinned(sensor, options.max_search_samples);
-  // Every lag step when that is affordable (a noise-like signal correlates
-  // at its true lag only); coarse to fine when it is not.
-  const double lags = 2 * std::floor(options.max_lag_s / step) + 1;
-  const double coarse = lags * static_cast<double>(thin.size()) <= 4e6
-                            ? step
-                            : std::max(step, options.max_lag_s / 60);
+  const auto steps = static_cast<int64_t>(std::floor(options.max_lag_s / step));
+  const double lags = 2 * static_cast<double>(steps) + 1;
+  size_t samples = static_cast<size_t>(std::max(200.0, 4e6 / lags));
+  if (options.max_search_samples > 0) {
+    samples = std::min(samples, options.max_search_samples);
+  }
+  const std::vector<TimedValue> thin = Thinned(sensor, samples);
   std::optional<double> best_r;
   double best_lag = 0;
-  auto search = [&](double from, double to, double by) {
-    const auto n = static_cast<int64_t>(std::floor((to - from) / by + 1e-9));
-    for (int64_t i = 0; i <= n; ++i) {
-      const double lag = from + static_cast<double>(i) * by;
-      if (std::abs(lag) > options.max_lag_s + 1e-9) continue;
-      const auto pairs = PairsAt(thin, reference, lag, options.max_gap_s);
-      if (pairs.size() < std::min(options.min_pairs, thin.size())) continue;
-      const auto r = Correlation(pairs);
-      // Ties go to the smaller lag.
-      if (r && (!best_r || *r > *best_r + 1e-12 ||
-                (std::abs(*r - *best_r) <= 1e-12 &&
-                 std::abs(lag) < std::abs(best_lag)))) {
-        best_r = r;
-        best_lag = lag;
-      }
+  for (int64_t i = -steps; i <= steps; ++i) {
+    const double lag = static_cast<double>(i) * step;
+    const auto pairs = PairsAt(thin, reference, lag, options.max_gap_s);
+    if (pairs.size() < options.min_pairs) continue;
+    const auto r = Correlation(pairs);
+    // Ties go to the smaller lag.
+    if (r && (!best_r || *r > *best_r + 1e-12 ||
+              (std::abs(*r - *best_r) <= 1e-12 &&
+               std::abs(lag) < std::abs(best_lag)))) {
+      best_r = r;
+      best_lag = lag;
     }
-  };
-  const double coarse_span = std::floor(options.max_lag_s / coarse) * coarse;
-  search(-coarse_span, coarse_span, coarse);
-  if (best_r && coarse > step) {
-    const double centre = best_lag;
-    search(std::round((centre - coarse) / step) * step,
-           std::round((centre + coarse) / step) * step, step);
   }
   if (!best_r) {
     return MakeError("too_little_overlap",
@@ -156,6 +146,8 @@ Result<ReferenceComparison> CompareWithReference(
   out.correlation = *best_r;
   out.compared = PairsAt(sensor, reference, best_lag, options.max_gap_s);
   out.pairs = out.compared.size();
+  // Reported over every sample, not the thinned ones the search used.
+  if (const auto r = Correlation(out.compared)) out.correlation = *r;
   const double n = static_cast<double>(out.pairs);
   double mt = 0, md = 0;
   for (const ComparedPair& q : out.compared) {

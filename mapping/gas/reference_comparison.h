@@ -28,7 +28,8 @@ struct ReferenceComparisonOptions {
   double max_gap_s = 30;
   std::size_t min_pairs = 10;
   // The lag is searched on at most this many sensor samples (evenly
-  // thinned; 0: all); the statistics use all of them.
+  // thinned; fewer for a wide search, see below; 0: no cap of its own);
+  // the statistics use all of them.
   std::size_t max_search_samples = 5000;
 };
 
@@ -60,10 +61,9 @@ struct ReferenceComparison {
 // Both series sorted by time. Fails ("bad_reference_data") on unsorted or
 // non-finite samples or bad options, and ("too_little_overlap") when no
 // lag pairs min_pairs samples or the reference does not vary at any lag
-// (no correlation to find). Cost: every lag step over min(sensor samples,
-// max_search_samples) when that is at most 4 million pairings, else a
-// coarse search (max_lag / 60 steps) and a fine one about its best; times
-// log(reference samples); plus one pass over all samples.
+// (no correlation to find). Cost: every lag step, on the sensor series
+// thinned to max(200, 4e6 / lags) samples (and max_search_samples): some 4
+// million pairings x log(reference samples), plus a pass over all samples.
 Result<ReferenceComparison> CompareWithReference(
     const std::vector<TimedValue>& sensor,
     const std::vector<TimedValue>& reference,

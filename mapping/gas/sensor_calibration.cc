@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <set>
 #include <string>
 
@@ -460,37 +461,59 @@ Result<CalibrationFit> FitCalibration(
       cal.zero_signal = line->intercept;
       cal.sensitivity = line->slope;
       // Over a span of temperatures: S = z + zt dT + s C + (s st) C dT.
-      double t_lo = std::numeric_limits<double>::infinity(), t_hi = -t_lo;
-      for (const CalibrationPoint* p : used) {
-        if (!p->temperature_c) continue;
-        t_lo = std::min(t_lo, *p->temperature_c);
-        t_hi = std::max(t_hi, *p->temperature_c);
-      }
-      if (options.min_temperature_span_k > 0 &&
-          t_hi - t_lo >= options.min_temperature_span_k) {
-        const auto rows = static_cast<Eigen::Index>(used.size());
-        Eigen::MatrixXd a(rows, 4);
-        Eigen::VectorXd b(rows);
-        for (Eigen::Index r = 0; r < rows; ++r) {
-          const CalibrationPoint& p = *used[static_cast<size_t>(r)];
-          const double dt =
-              p.temperature_c.value_or(options.reference_temperature_c) -
-              options.reference_temperature_c;
-          a(r, 0) = 1;
-          a(r, 1) = dt;
-          a(r, 2) = p.concentration;
-          a(r, 3) = p.concentration * dt;
-          b(r) = p.signal;
+      // Only from a rig that held at least two temperatures with two
+      // concentrations each (a field log, where gas and temperature move
+      // together, does not), only with a plausible span coefficient (real
+      // cells: 0.1-1 %/K), and only if it fits clearly better.
+      if (options.min_temperature_span_k > 0) {
+        std::map<long, std::set<double>> by_temperature;  // 1 K bins.
+        for (const CalibrationPoint* p : used) {
+          if (!p->temperature_c) continue;
+          by_temperature[std::lround(*p->temperature_c)].insert(
+              p->concentration);
         }
-        const auto qr = a.colPivHouseholderQr();
-        if (qr.rank() == 4) {
-          const Eigen::VectorXd c = qr.solve(b);
-          if (c(2) > 0) {
-            cal.zero_signal = c(0);
-            cal.zero_tempco_per_k = c(1);
-            cal.sensitivity = c(2);
-            cal.span_tempco_per_k = c(3) / c(2);
-            temperature_fitted = true;
+        std::vector<long> held;
+        for (const auto& [t, levels] : by_temperature) {
+          if (levels.size() >= 2) held.push_back(t);
+        }
+        if (held.size() >= 2 &&
+            held.back() - held.front() >= options.min_temperature_span_k) {
+          const auto rows = static_cast<Eigen::Index>(used.size());
+          Eigen::MatrixXd a(rows, 4);
+          Eigen::VectorXd b(rows);
+          for (Eigen::Index r = 0; r < rows; ++r) {
+            const CalibrationPoint& p = *used[static_cast<size_t>(r)];
+            const double dt =
+                p.temperature_c.value_or(options.reference_temperature_c) -
+                options.reference_temperature_c;
+            a(r, 0) = 1;
+            a(r, 1) = dt;
+            a(r, 2) = p.concentration;
+            a(r, 3) = p.concentration * dt;
+            b(r) = p.signal;
+          }
+          const auto qr = a.colPivHouseholderQr();
+          if (qr.rank() == 4) {
+            const Eigen::VectorXd c = qr.solve(b);
+            SensorCalibration with = cal;
+            with.zero_signal = c(0);
+            with.zero_tempco_per_k = c(1);
+            with.sensitivity = c(2);
+            with.span_tempco_per_k = c(2) > 0 ? c(3) / c(2) : 0;
+            auto rms = [&](const SensorCalibration& k) {
+              double sum = 0;
+              for (const CalibrationPoint* p : used) {
+                const auto v = Invert(k, p->signal, p->temperature_c);
+                if (!v) return std::numeric_limits<double>::infinity();
+                sum += (*v - p->concentration) * (*v - p->concentration);
+              }
+              return std::sqrt(sum / static_cast<double>(used.size()));
+            };
+            if (c(2) > 0 && std::abs(with.span_tempco_per_k) <= 0.01 &&
+                Finite(with.zero_tempco_per_k) && rms(with) < 0.9 * rms(cal)) {
+              cal = with;
+              temperature_fitted = true;
+            }
           }
         }
       }

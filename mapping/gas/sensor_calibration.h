@@ -144,8 +144,10 @@ struct FitOptions {
   // (a then carries R0).
   double r0 = 0;
   // kLinear: also fit the zero and span temperature coefficients when the
-  // points' temperatures span at least this many kelvin (a rig run in a
-  // climate chamber); 0 never.
+  // points hold at least two temperatures this many kelvin apart with two
+  // concentrations at each (a rig in a climate chamber), the span
+  // coefficient comes out within 1 %/K and the fit is clearly better
+  // (residual under 90 %); 0 never.
   double min_temperature_span_k = 5;
   // Copied into the fitted calibration.
   double signal_min = -std::numeric_limits<double>::infinity();

@@ -291,6 +291,16 @@ TEST(SensorCalibrationTest,
   ASSERT_TRUE(flat);
   EXPECT_FALSE(flat->temperature_fitted);
   EXPECT_GT(flat->rms_residual, 5 * fit->rms_residual);
+  // A field log, where each temperature came with one concentration (the
+  // gas and the warmth moved together): no coefficients are read from it.
+  std::vector<CalibrationPoint> field;
+  for (int i = 0; i < 30; ++i) {
+    const double t = 5 + i, ppm = 10.0 * i;
+    field.push_back({*ExpectedSignal(truth, ppm, t) + noise(rng), ppm, t});
+  }
+  const auto from_field = FitCalibration(field, o);
+  ASSERT_TRUE(from_field);
+  EXPECT_FALSE(from_field->temperature_fitted);
 }
 
 TEST(SensorCalibrationTest, FittingRefusesDataItCannotUse) {

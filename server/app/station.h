@@ -473,6 +473,7 @@ class Station : public WebSocketHandler,
     std::string robot;
     std::string mode = "none";   // "goal" or "explore".
     std::string state = "idle";  // planning, driving, done, failed, stopped.
+    bool bump_counted = false;   // Told GasSensors it set off.
     std::string message;
     std::string planner;
     std::optional<mapping::Point2D> goal;

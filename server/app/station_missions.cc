@@ -452,6 +452,12 @@ void Station::DispatchMissionPath(Mission& m,
   m.remaining_m = m.length_m;
   m.progress_pct = 0;
   m.state = "driving";
+  // A mission uses up the bump test before it once it sets off (its first
+  // path), whichever way it was started.
+  if (!m.bump_counted) {
+    m.bump_counted = true;
+    gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
+  }
   m.planned_on_version = planning_map_ ? planning_map_->version : 0;
   const double speed = m.driving_s > 5 && m.driven_m / m.driving_s > 0.05
                            ? m.driven_m / m.driving_s
@@ -995,7 +1001,6 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     m.planner = config_.missions.planner;
     m.started_by = call.actor().name;
     m.started = Now();
-    gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
     auth_->Audit(call.actor(), "mission", robot_id, "ok", mode, m.started);
     return m;
   };
@@ -1249,10 +1254,6 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       m.avoid_gas = avoid_spec;
       auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);
       DispatchMissionPath(m, plan.outcome);
-      // Only a mission that set off uses up the bump test before it.
-      if (m.state == "driving") {
-        gas_sensors_.MissionStarted(robot_id, ToUnixSeconds(m.started));
-      }
       if (m.state != "driving") {
         return respond_(ErrorResponse(http::status::service_unavailable,
                                       "not_dispatched", m.message, v, ka));

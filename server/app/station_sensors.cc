@@ -389,6 +389,14 @@ struct Station::ReadingsExportJob {
   unsigned version = 11;
   bool keep_alive = false;
   std::function<void(HttpResponse)> respond;
+  // The spool file goes with a job that never handed it to its response
+  // (a failure, an exception, a station stopping).
+  bool handed_over = false;
+  ~ReadingsExportJob() {
+    if (handed_over || path.empty()) return;
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  }
 };
 
 void Station::StartReadingsExport(const HttpRequest& request,
@@ -572,6 +580,7 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
   }
   CANARY_LOG(Info) << "readings export: " << job->rows << " readings as "
                    << (job->csv ? "CSV" : "GeoJSON");
+  job->handed_over = true;
   job->respond(SpoolFileResponse(
       job->csv ? "text/csv; charset=utf-8; header=present"
                : "application/geo+json",

@@ -44,6 +44,8 @@ constexpr const char* kUsage = R"(usage: canary-calibrate COMMAND [options]
       [--degree N] [--signal-unit U] [--unit U] [--r0 R]
       [--signal-min S] [--signal-max S] [--range-max C]
       [--reference-temperature C]  (of the model's slope; default 25)
+      [--no-temperature-fit]  (a linear rig run at two or more temperatures
+                       otherwise also gives the temperature coefficients)
       [--step-time S [--step-csv STEP.csv]]  (t10, t63 and t90 of the
                        reading, from the rig CSV's time_s and signal columns
                        or STEP.csv's, through the fitted calibration)
@@ -101,6 +103,7 @@ const std::set<std::string> kOptions = {"--model",
                                         "--calibration",
                                         "--max-lag-s",
                                         "--reference-temperature",
+                                        "--no-temperature-fit",
                                         "--step-csv"};
 
 class Args {
@@ -114,7 +117,7 @@ class Args {
                   << "' (see --help)\n";
         return std::nullopt;
       }
-      if (key == "--apply-to-history") {
+      if (key == "--apply-to-history" || key == "--no-temperature-fit") {
         a.values_[key] = "yes";
         continue;
       }
@@ -346,6 +349,7 @@ int Fit(const Args& args) {
 
   options.reference_temperature_c =
       args.Number("--reference-temperature", options.reference_temperature_c);
+  if (args.Has("--no-temperature-fit")) options.min_temperature_span_k = 0;
   std::vector<mapping::CalibrationPoint> points;
   std::optional<mapping::StepResponse> step;
   // A recorded step (time, signal), measured as readings once fitted.
