@@ -145,10 +145,6 @@ bool IsSignalUnit(std::string_view unit) {
   return false;
 }
 
-double MaxConcentration(std::string_view unit) {
-  return unit == "%vol" || unit == "%LEL" ? 100.0 : 1e6;
-}
-
 double NernstSlopeMvPerDecade(double temperature_k, int electrons) {
   return 1000 * std::log(10.0) * kGasConstant * temperature_k /
          (electrons * kFaraday);
@@ -244,10 +240,10 @@ Result<Concentration> ConvertSignal(const SensorCalibration& cal,
                          ": the cell or its wiring is faulty");
   }
   const auto c = Invert(cal, signal.value, signal.temperature_c);
-  if (!c || !(*c <= MaxConcentration(cal.unit))) {
+  if (!c) {
     return MakeError("signal_out_of_range",
-                     "the calibration gives no believable concentration "
-                     "for a signal of " +
+                     "the calibration gives no concentration for a signal "
+                     "of " +
                          Num(signal.value) + " " + signal.unit);
   }
   Concentration out;

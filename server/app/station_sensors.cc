@@ -18,7 +18,6 @@
 #include "mapping/gas/csv_table.h"
 #include "mapping/gas/reference_comparison.h"
 #include "robot-link/protocol/codec.h"
-#include "server/api/alarm_export.h"
 #include "server/api/query_params.h"
 #include "server/app/station.h"
 #include "server/app/wall_clock.h"
@@ -43,9 +42,24 @@ Json OptionalJson(const std::optional<double>& v) {
   return v ? Json(*v) : Json(nullptr);
 }
 
-// Optional numbers as empty cells.
+std::string CsvText(const std::string& s) {
+  // Quoted when needed; a leading formula character is defused.
+  std::string v = s;
+  if (!v.empty() && std::string("=+-@").find(v[0]) != std::string::npos) {
+    v = "'" + v;
+  }
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
 std::string CsvNumber(const std::optional<double>& v) {
-  return v ? ExportNumber(*v) : "";
+  if (!v) return "";
+  std::ostringstream out;
+  out.precision(10);
+  out << *v;
+  return out.str();
 }
 
 Json CalibrationJson(const storage::CalibrationRecord& c) {
@@ -496,16 +510,16 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
     if (job->csv) {
       job->out << r.id << ',' << FormatIso8601(r.time) << ','
-               << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
-               << CsvField(r.sensor_id) << ',' << CsvField(r.gas) << ','
-               << CsvNumber(r.value) << ',' << CsvField(r.unit) << ','
+               << FormatIso8601(r.received) << ',' << CsvText(r.robot) << ','
+               << CsvText(r.sensor_id) << ',' << CsvText(r.gas) << ','
+               << CsvNumber(r.value) << ',' << CsvText(r.unit) << ','
                << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
                << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
                << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
-               << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
+               << CsvText(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
                << ',' << CsvNumber(r.humidity_pct) << ','
                << CsvNumber(r.uptime_s) << ',' << CsvNumber(r.cross_correction)
-               << ',' << r.calibration_id << ',' << CsvField(r.flags) << ','
+               << ',' << r.calibration_id << ',' << CsvText(r.flags) << ','
                << r.revisions << "\r\n";
     } else {
       const Json feature = {{"type", "Feature"},
