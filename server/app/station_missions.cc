@@ -48,6 +48,11 @@ constexpr auto kMaxPlanningJob = std::chrono::seconds(30);
 constexpr auto kMaxDisconnected = std::chrono::seconds(30);
 constexpr auto kMaxNoProgress = std::chrono::seconds(60);
 constexpr int kMaxReplansPerMission = 20;
+// A route's start this far behind the robot is replaced by where it is.
+constexpr double kMovedSincePlannedM = 0.1;
+// Driven this far along an accepted route, a mission's run of refused or
+// failed routes is over.
+constexpr double kProgressEndsFailureRunM = 1.0;
 
 double R3(double v) { return std::round(v * 1000) / 1000; }
 Json XyJson(const Point2D& p) {
@@ -409,7 +414,22 @@ void Station::DispatchMissionPath(Mission& m,
   if (it == robots_.end() || it->second.session_id == 0) {
     return EndMission(m, "failed", "robot '" + m.robot + "' is not connected");
   }
-  const auto& pts = outcome.path.points;
+  std::vector<Point2D> pts = outcome.path.points;
+  // The robot drove on while the route was planned (a replan while it
+  // drives): from where it is now, if the leg from there to the route's
+  // second point is as clear on the map as the plan's own legs; otherwise
+  // back to where it was planned from (below). Gas-aware routes keep
+  // their start: the leg is not checked against the gas.
+  if (pts.size() >= 2 && it->second.view.pose && planning_map_ &&
+      !m.avoid_gas) {
+    const Point2D now{it->second.view.pose->x_m, it->second.view.pose->y_m};
+    mapping::GridPlannerOptions grid = planning_map_->options.planner.grid;
+    grid.margin_m += m.extra_margin_m;
+    if (Distance(now, pts[0]) > kMovedSincePlannedM &&
+        mapping::SegmentIsClear(planning_map_->raster, now, pts[1], grid)) {
+      pts[0] = now;
+    }
+  }
   robot_link::FollowPath fp;
   // In the robot's own odometry frame: the robot knows nothing of the
   // station's map, and its odometry drifts from it by the SLAM correction
@@ -425,9 +445,9 @@ void Station::DispatchMissionPath(Mission& m,
         mapping::Compose({raw.x_m, raw.y_m, raw.yaw_rad},
                          mapping::Inverse({site.x_m, site.y_m, site.yaw_rad}));
   }
-  // From where the robot stood when planned: it has driven on a little
-  // since, and a first leg from there straight to the next waypoint could
-  // cut a corner the plan went round.
+  // Otherwise from where the robot stood when planned: a first leg from
+  // where it is now straight to the next waypoint could cut a corner the
+  // plan went round.
   for (const auto& p : pts) {
     mapping::Pose2D q{p.x_m, p.y_m, 0};
     if (odometry_from_site) q = mapping::Compose(*odometry_from_site, q);
@@ -442,9 +462,9 @@ void Station::DispatchMissionPath(Mission& m,
   if (!c) return EndMission(m, "failed", c.error().message);
   counters_.mission_paths_sent++;
   m.command_id = c->id;
-  m.path = pts;
-  m.length_m = outcome.path.length_m;
+  m.length_m = PathLength(pts, 0);
   m.path_index = pts.size() > 1 ? 1 : 0;
+  m.path = std::move(pts);
   m.step_again = false;
   m.best_remaining_m = m.length_m;
   m.progress_at = std::chrono::steady_clock::now();
@@ -651,6 +671,11 @@ void Station::TrackMissions() {
     if (remaining < m.best_remaining_m - 0.2) {
       m.best_remaining_m = remaining;
       m.progress_at = now;
+      // Refused routes count "in a row without progress": a route the
+      // robot took and drove along is progress, even if a newer map
+      // replaces it before its end (the extra room asked for stays, as the
+      // map near here is what was off).
+      if (m.length_m - remaining >= kProgressEndsFailureRunM) m.attempts = 0;
     } else if (now - m.progress_at > kMaxNoProgress && !m.job_in_flight) {
       MissionAttemptFailed(m, "no progress along the route for 60 s");
       continue;

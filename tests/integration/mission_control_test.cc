@@ -134,6 +134,8 @@ TEST_F(MissionControlTest, AConfirmedGoalIsDrivenAndAPreviewMovesNothing) {
 // and sent by the station until no frontier is left in the mine; the map
 // then covers the mine's floor.
 TEST_F(MissionControlTest, ExploreMapsTheMineWithoutHelp) {
+  // The station may have run other tests' missions before this one.
+  const Json before = JsonOf(HttpGet(port(), "/api/health"))["missions"];
   const HttpResult start =
       HttpPost(port(), "/api/robots/ugv1/explore", R"({"confirm":true})");
   ASSERT_EQ(start.status, 202) << start.body;
@@ -164,16 +166,33 @@ TEST_F(MissionControlTest, ExploreMapsTheMineWithoutHelp) {
     }
   }
   const double covered = static_cast<double>(seen) / floor;
+  // Routes the robot refused (its own check against the true walls): the
+  // station's map and pose are a little off, so a few are expected.
+  const Json commands =
+      JsonOf(HttpGet(port(), "/api/commands?limit=1000"))["commands"];
+  ASSERT_TRUE(commands.is_array());
+  int sent = 0, refused = 0;
+  for (const Json& c : commands) {
+    if (c["command"] != "follow_path") continue;
+    ++sent;
+    if (c["state"] == "rejected") {
+      ++refused;
+      std::cout << "refused: " << c["message"].dump() << "\n";
+    }
+  }
   std::cout << "explore: " << end["goals_reached"] << " goals, "
-            << end["replans"] << " replans, " << seen << " of " << floor
+            << end["replans"] << " replans, " << refused << " of " << sent
+            << " routes refused, " << seen << " of " << floor
             << " floor samples known free (" << 100 * covered << " %)\n";
   // Cells crossed by only a few beams stay between free and unknown on the
   // map_server image (p over 0.196) though the planner takes them as seen:
   // 88.7-97.8 % in five runs.
   EXPECT_GT(covered, 0.85);
   const Json health = JsonOf(HttpGet(port(), "/api/health"));
-  EXPECT_GE(health["missions"]["done"].get<int>(), 2);
-  EXPECT_EQ(health["missions"]["failed"].get<int>(), 0);
+  EXPECT_EQ(health["missions"]["done"].get<int>(),
+            before["done"].get<int>() + 1);
+  EXPECT_EQ(health["missions"]["failed"].get<int>(),
+            before["failed"].get<int>());
 }
 
 }  // namespace
