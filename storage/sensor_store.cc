@@ -52,7 +52,7 @@ Result<std::vector<std::pair<std::string, double>>> ParseCross(
   return out;
 }
 
-Result<SensorEventRecord> ReadEvent(const Statement& s) {
+SensorEventRecord ReadEvent(const Statement& s) {
   SensorEventRecord e;
   e.id = s.ColumnInt(0);
   e.robot = s.ColumnText(1);
@@ -69,6 +69,18 @@ Result<SensorEventRecord> ReadEvent(const Statement& s) {
   e.by = s.ColumnText(12);
   e.note = s.ColumnText(13);
   return e;
+}
+
+// Every row of a statement selecting kEventColumns.
+Result<std::vector<SensorEventRecord>> ReadEvents(Statement& s) {
+  std::vector<SensorEventRecord> out;
+  while (true) {
+    auto row = s.Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    out.push_back(ReadEvent(s));
+  }
+  return out;
 }
 
 GasReadingRecord ReadReading(const Statement& s) {
@@ -417,16 +429,7 @@ Result<std::vector<SensorEventRecord>> SensorStore::ListEvents(
       .Bind(3, sensor_id)
       .Bind(4, sensor_id)
       .Bind(5, std::clamp<int64_t>(limit, 1, 1000));
-  std::vector<SensorEventRecord> out;
-  while (true) {
-    auto row = stmt->Step();
-    if (!row) return Unexpected{row.error()};
-    if (!*row) break;
-    auto e = ReadEvent(*stmt);
-    if (!e) return Unexpected{e.error()};
-    out.push_back(std::move(*e));
-  }
-  return out;
+  return ReadEvents(*stmt);
 }
 
 Result<std::vector<SensorEventRecord>> SensorStore::LatestEvents(
@@ -439,16 +442,7 @@ Result<std::vector<SensorEventRecord>> SensorStore::LatestEvents(
       "ORDER BY robot, sensor_id");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, type);
-  std::vector<SensorEventRecord> out;
-  while (true) {
-    auto row = stmt->Step();
-    if (!row) return Unexpected{row.error()};
-    if (!*row) break;
-    auto e = ReadEvent(*stmt);
-    if (!e) return Unexpected{e.error()};
-    out.push_back(std::move(*e));
-  }
-  return out;
+  return ReadEvents(*stmt);
 }
 
 Result<int64_t> SensorStore::ChangeCounter() {
@@ -568,7 +562,6 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
   int64_t last_time_ns =
       from ? ToNs(*from) : std::numeric_limits<int64_t>::min();
   int64_t last_id = -1;
-  const bool percent = cal.model.unit == "%vol" || cal.model.unit == "%LEL";
   while (true) {
     Transaction tx(db_);
     if (!tx.begin_status()) return Unexpected{tx.begin_status().error()};
@@ -608,8 +601,7 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
       signal.unit = select->ColumnText(5);
       signal.temperature_c = select->ColumnOptionalDouble(6);
       const auto c = mapping::ConvertSignal(cal.model, signal);
-      // As the station refuses a live reading beyond what a value may be.
-      if (!c || !(c->value <= (percent ? 100.0 : 1e6))) {
+      if (!c) {
         out.skipped++;
         continue;
       }

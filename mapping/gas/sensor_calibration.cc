@@ -240,10 +240,10 @@ Result<Concentration> ConvertSignal(const SensorCalibration& cal,
                          ": the cell or its wiring is faulty");
   }
   const auto c = Invert(cal, signal.value, signal.temperature_c);
-  if (!c) {
+  if (!c || !(*c <= MaxConcentration(cal.unit))) {
     return MakeError("signal_out_of_range",
-                     "the calibration gives no concentration for a signal "
-                     "of " +
+                     "the calibration gives no believable concentration "
+                     "for a signal of " +
                          Num(signal.value) + " " + signal.unit);
   }
   Concentration out;

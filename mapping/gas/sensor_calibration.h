@@ -40,6 +40,13 @@ std::optional<CalibrationKind> ParseCalibrationKind(std::string_view name);
 // The signal units a calibration may use.
 bool IsSignalUnit(std::string_view unit);
 
+// The most any reading may say in 'unit': 100 in %vol and %LEL, else 10^6
+// (the robot link's limit for a value, and for a converted signal).
+// Inline: the robot link's codec checks it without linking mapping.
+inline double MaxConcentration(std::string_view unit) {
+  return unit == "%vol" || unit == "%LEL" ? 100.0 : 1e6;
+}
+
 // ln(10) R T / (n F) in millivolts: 59.16 / n at 298.15 K.
 double NernstSlopeMvPerDecade(double temperature_k, int electrons);
 
@@ -95,7 +102,8 @@ struct Concentration {
 
 // Signal to concentration. Fails with "bad_signal" (not finite, or a
 // temperature outside -60..150 C), "signal_unit_mismatch" or
-// "signal_out_of_range" (outside signal_min..signal_max), and
+// "signal_out_of_range" (outside signal_min..signal_max, or converting to
+// more than MaxConcentration: an open range, a power law far out), and
 // "bad_calibration" as ValidateCalibration. O(1).
 Result<Concentration> ConvertSignal(const SensorCalibration& calibration,
                                     const RawSignal& signal);

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <span>
 
+#include "mapping/gas/sensor_calibration.h"
+
 namespace canary::robot_link {
 namespace {
 
@@ -351,7 +353,7 @@ void ReadGasFields(FieldReader& r, std::string* sensor_id, std::string* gas,
   *unit = r.Enum("unit", {"ppm", "ppb", "%vol", "%LEL"});
   if (r.ok() && !IsToken(*gas, 16))
     r.Fail("gas", "must be a chemical formula like \"CH4\"");
-  if (r.ok() && (*unit == "%vol" || *unit == "%LEL") && *value > 100)
+  if (r.ok() && *value > mapping::MaxConcentration(*unit))
     r.Fail("value", "exceeds 100 " + *unit);
 }
 

@@ -72,24 +72,6 @@ std::string XmlEscape(std::string_view s) {
   return out;
 }
 
-// RFC 4180: a field with a comma, quote or line break is quoted, quotes
-// doubled. A leading '=', '+', '-' or '@' would be read as a formula by
-// spreadsheets (CSV injection): such text fields get a leading quote mark.
-std::string CsvField(std::string_view s, bool text = true) {
-  std::string v(s);
-  if (text && !v.empty() &&
-      (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@')) {
-    v.insert(v.begin(), '\'');
-  }
-  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
-  std::string out = "\"";
-  for (char c : v) {
-    out += c;
-    if (c == '"') out += '"';
-  }
-  return out + "\"";
-}
-
 class CsvWriter : public AlarmExportWriter {
  public:
   explicit CsvWriter(std::ostream* out) : out_(*out) {}
@@ -397,5 +379,25 @@ std::string CapTime(Time t) {
   // "2026-12-20T08:40:12.345Z" less its fraction and zone.
   return FormatIso8601(t).substr(0, 19) + "-00:00";
 }
+
+// RFC 4180: a field with a comma, quote or line break is quoted, quotes
+// doubled. A leading '=', '+', '-' or '@' would be read as a formula by
+// spreadsheets (CSV injection): such text fields get a leading quote mark.
+std::string CsvField(std::string_view s, bool text) {
+  std::string v(s);
+  if (text && !v.empty() &&
+      (v[0] == '=' || v[0] == '+' || v[0] == '-' || v[0] == '@')) {
+    v.insert(v.begin(), '\'');
+  }
+  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
+  std::string out = "\"";
+  for (char c : v) {
+    out += c;
+    if (c == '"') out += '"';
+  }
+  return out + "\"";
+}
+
+std::string ExportNumber(double v) { return Number(v); }
 
 }  // namespace canary::server

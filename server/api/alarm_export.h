@@ -48,6 +48,13 @@ class AlarmExportWriter {
 std::unique_ptr<AlarmExportWriter> MakeAlarmExportWriter(
     ExportFormat format, const ExportContext& context, std::ostream* out);
 
+// RFC 4180: a field with a comma, quote or line break is quoted, quotes
+// doubled. A leading '=', '+', '-' or '@' would be read as a formula by
+// spreadsheets (CSV injection): such text fields get a leading quote mark.
+std::string CsvField(std::string_view s, bool text = true);
+// A number as the exports write it: %.10g, "0" when not finite.
+std::string ExportNumber(double v);
+
 // CAP 1.2's time format: "2026-12-20T08:40:12-00:00" (UTC; CAP forbids
 // "Z" and fractions).
 std::string CapTime(Time t);

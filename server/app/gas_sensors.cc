@@ -115,18 +115,6 @@ Result<ConvertedReading> GasSensors::Accept(
         cal.model,
         {reading.raw->value, reading.raw->unit, reading.raw->temperature_c});
     if (!c) return Unexpected{c.error()};
-    // What the robot link allows a robot's own value (0..10^6, at most 100
-    // in a percentage): beyond, the signal or its calibration is absurd
-    // (an open-ended signal range, a power law far out).
-    const bool percent = cal.model.unit == "%vol" || cal.model.unit == "%LEL";
-    if (!(c->value <= (percent ? 100.0 : 1e6))) {
-      return MakeError("signal_out_of_range",
-                       "sensor " + reading.sensor_id + "'s signal of " +
-                           std::to_string(reading.raw->value) + " " +
-                           reading.raw->unit + " converts to " +
-                           std::to_string(c->value) + " " + cal.model.unit +
-                           ", more than any gas reads");
-    }
     out.apparent = c->value;
     out.unit = cal.model.unit;
     out.calibration_id = cal.id;

@@ -18,6 +18,7 @@
 #include "mapping/gas/csv_table.h"
 #include "mapping/gas/reference_comparison.h"
 #include "robot-link/protocol/codec.h"
+#include "server/api/alarm_export.h"
 #include "server/api/query_params.h"
 #include "server/app/station.h"
 #include "server/app/wall_clock.h"
@@ -42,24 +43,9 @@ Json OptionalJson(const std::optional<double>& v) {
   return v ? Json(*v) : Json(nullptr);
 }
 
-std::string CsvText(const std::string& s) {
-  // Quoted when needed; a leading formula character is defused.
-  std::string v = s;
-  if (!v.empty() && std::string("=+-@").find(v[0]) != std::string::npos) {
-    v = "'" + v;
-  }
-  if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
-  std::string out = "\"";
-  for (char c : v) out += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return out + "\"";
-}
-
+// Optional numbers as empty cells.
 std::string CsvNumber(const std::optional<double>& v) {
-  if (!v) return "";
-  std::ostringstream out;
-  out.precision(10);
-  out << *v;
-  return out.str();
+  return v ? ExportNumber(*v) : "";
 }
 
 Json CalibrationJson(const storage::CalibrationRecord& c) {
@@ -510,16 +496,16 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
     if (job->csv) {
       job->out << r.id << ',' << FormatIso8601(r.time) << ','
-               << FormatIso8601(r.received) << ',' << CsvText(r.robot) << ','
-               << CsvText(r.sensor_id) << ',' << CsvText(r.gas) << ','
-               << CsvNumber(r.value) << ',' << CsvText(r.unit) << ','
+               << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
+               << CsvField(r.sensor_id) << ',' << CsvField(r.gas) << ','
+               << CsvNumber(r.value) << ',' << CsvField(r.unit) << ','
                << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
                << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
                << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
-               << CsvText(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
+               << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
                << ',' << CsvNumber(r.humidity_pct) << ','
                << CsvNumber(r.uptime_s) << ',' << CsvNumber(r.cross_correction)
-               << ',' << r.calibration_id << ',' << CsvText(r.flags) << ','
+               << ',' << r.calibration_id << ',' << CsvField(r.flags) << ','
                << r.revisions << "\r\n";
     } else {
       const Json feature = {{"type", "Feature"},
