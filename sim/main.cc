@@ -575,6 +575,43 @@ robot_link::GasReading MakeGasReading(
   return g;
 }
 
+// What the ground robot and the UAV send alike: their commands' state
+// changes, their status mode, a GPS fix.
+void SendCommandEvents(SimRobot& r,
+                       const std::vector<sim::CommandEvent>& events, Time now) {
+  for (const auto& e : events) {
+    r.link->Send(
+        robot_link::CommandStateReport{
+            e.command_id,
+            robot_link::ParseCommandState(sim::CommandStateName(e.state))
+                .value_or(robot_link::CommandState::kFailed),
+            e.message, e.progress_pct},
+        now);
+  }
+}
+
+robot_link::RobotMode RobotModeOf(std::string_view mode) {
+  return mode == "autonomous"  ? robot_link::RobotMode::kAutonomous
+         : mode == "returning" ? robot_link::RobotMode::kReturning
+         : mode == "stopped"   ? robot_link::RobotMode::kStopped
+                               : robot_link::RobotMode::kIdle;
+}
+
+// A fix at site (x_m, y_m, z_m): its east and north variance sigma^2, up
+// 4 sigma^2, as a diagonal known covariance.
+void SendGpsFix(SimRobot& r, const geo::LocalFrame& frame, double x_m,
+                double y_m, double z_m, double sigma_m, Time now) {
+  const auto g = frame.ToGeodetic(x_m, y_m, z_m);
+  const double var = sigma_m * sigma_m;
+  r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix,
+                                  g.lat_deg,
+                                  g.lon_deg,
+                                  g.alt_m,
+                                  {var, 0, 0, 0, var, 0, 0, 0, 4 * var},
+                                  2},
+               now);
+}
+
 // One simulation step of a UAV and what its sensors send: odometry with
 // height, heading and attitude at 10 Hz, gas at 2 Hz, a depth cloud, GPS
 // (under open sky) and status at 1 Hz.
@@ -585,24 +622,12 @@ void StepUav(SimRobot& r, bool raw_gas_signals, double step_s, double sim_t,
   sim::SimulatedUav& uav = *r.uav;
   uav.Step(step_s);
   const Time now = uav.Now();
-  for (const auto& e : uav.TakeCommandEvents()) {
-    r.link->Send(
-        robot_link::CommandStateReport{
-            e.command_id,
-            robot_link::ParseCommandState(sim::CommandStateName(e.state))
-                .value_or(robot_link::CommandState::kFailed),
-            e.message, e.progress_pct},
-        now);
-  }
+  SendCommandEvents(r, uav.TakeCommandEvents(), now);
   if (sim_t >= r.next_status_s) {
     r.next_status_s += kStatusPeriodS;
     robot_link::RobotStatus st;
     st.battery_pct = uav.battery_pct();
-    const std::string_view mode = uav.StatusMode();
-    st.mode = mode == "autonomous"  ? robot_link::RobotMode::kAutonomous
-              : mode == "returning" ? robot_link::RobotMode::kReturning
-              : mode == "stopped"   ? robot_link::RobotMode::kStopped
-                                    : robot_link::RobotMode::kIdle;
+    st.mode = RobotModeOf(uav.StatusMode());
     r.link->Send(st, now);
   }
   if (sim_t >= r.next_odom_s) {
@@ -656,15 +681,7 @@ void StepUav(SimRobot& r, bool raw_gas_signals, double step_s, double sim_t,
   if (sim_t >= r.next_gps_s) {
     r.next_gps_s += 1.0;
     if (auto fix = uav.ReadGps()) {
-      const auto g = frame.ToGeodetic(fix->x_m, fix->y_m, fix->z_m);
-      const double var = fix->sigma_m * fix->sigma_m;
-      r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix,
-                                      g.lat_deg,
-                                      g.lon_deg,
-                                      g.alt_m,
-                                      {var, 0, 0, 0, var, 0, 0, 0, 4 * var},
-                                      2},
-                   now);
+      SendGpsFix(r, frame, fix->x_m, fix->y_m, fix->z_m, fix->sigma_m, now);
     }
   }
 }
@@ -960,26 +977,14 @@ int main(int argc, char** argv) {
         RunWarningStorm(r, args.warning_storm_hz, sim_t, now,
                         warnings_log.get());
       }
-      for (const auto& e : r.model->TakeCommandEvents()) {
-        r.link->Send(
-            robot_link::CommandStateReport{
-                e.command_id,
-                robot_link::ParseCommandState(sim::CommandStateName(e.state))
-                    .value_or(robot_link::CommandState::kFailed),
-                e.message, e.progress_pct},
-            now);
-      }
+      SendCommandEvents(r, r.model->TakeCommandEvents(), now);
       if (sim_t >= r.next_status_s) {
         r.next_status_s += kStatusPeriodS;
         robot_link::RobotStatus st;
         st.battery_pct = r.model->battery_pct();
         st.battery_v = r.model->battery_voltage_v();
         st.link_quality_pct = r.model->link_quality_pct();
-        const std::string_view mode = r.model->StatusMode();
-        st.mode = mode == "autonomous"  ? robot_link::RobotMode::kAutonomous
-                  : mode == "returning" ? robot_link::RobotMode::kReturning
-                  : mode == "stopped"   ? robot_link::RobotMode::kStopped
-                                        : robot_link::RobotMode::kIdle;
+        st.mode = RobotModeOf(r.model->StatusMode());
         r.link->Send(st, now);
       }
       if (sim_t >= r.next_odom_s) {
@@ -1076,15 +1081,7 @@ int main(int argc, char** argv) {
       if (sim_t >= r.next_gps_s) {
         r.next_gps_s += kGpsPeriodS;
         if (auto fix = r.model->ReadGps()) {
-          const auto g = frame->ToGeodetic(fix->x_m, fix->y_m, 0.0);
-          const double var = fix->sigma_m * fix->sigma_m;
-          r.link->Send(robot_link::GpsFix{robot_link::GpsStatus::kFix,
-                                          g.lat_deg,
-                                          g.lon_deg,
-                                          g.alt_m,
-                                          {var, 0, 0, 0, var, 0, 0, 0, 4 * var},
-                                          2},
-                       now);
+          SendGpsFix(r, *frame, fix->x_m, fix->y_m, 0.0, fix->sigma_m, now);
         }
       }
     }
