@@ -9,6 +9,7 @@ add_library(canary_server
   app/planning_worker.cc
   app/gas_sensors.cc
   app/site_3d.cc
+  app/spool_file.cc
   app/station_3d.cc
   app/vision_worker.cc
   app/slam_worker.cc
@@ -44,7 +45,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc app/gas_maps_test.cc app/planning_worker_test.cc
           app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
-          app/slam_worker_test.cc
+          app/slam_worker_test.cc app/spool_file_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc
           api/json_views_test.cc

@@ -455,6 +455,40 @@ Result<int64_t> SensorStore::ChangeCounter() {
   return stmt->ColumnInt(0);
 }
 
+Result<int64_t> SensorStore::InsertMissionStart(std::string_view robot,
+                                                Time time) {
+  if (robot.empty()) {
+    return MakeError("bad_mission_start", "a mission start needs its robot");
+  }
+  auto stmt =
+      db_.Prepare("INSERT INTO mission_starts (robot, time_ns) VALUES (?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot).Bind(2, ToNs(time));
+  if (auto st = stmt->Run(); !st) return Unexpected{st.error()};
+  return db_.LastInsertRowId();
+}
+
+Result<std::vector<std::pair<std::string, Time>>>
+SensorStore::RecentMissionStarts(int64_t per_robot) {
+  if (per_robot < 1 || per_robot > 1000) {
+    return MakeError("bad_limit", "per_robot must be 1..1000");
+  }
+  auto stmt = db_.Prepare(
+      "SELECT robot, time_ns FROM (SELECT robot, time_ns, id, ROW_NUMBER() "
+      "OVER (PARTITION BY robot ORDER BY time_ns DESC, id DESC) AS n FROM "
+      "mission_starts) WHERE n <= ? ORDER BY robot, time_ns, id");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, per_robot);
+  std::vector<std::pair<std::string, Time>> out;
+  while (true) {
+    auto row = stmt->Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    out.emplace_back(stmt->ColumnText(0), FromNs(stmt->ColumnInt(1)));
+  }
+  return out;
+}
+
 Result<int64_t> SensorStore::InsertReadings(
     const std::vector<GasReadingRecord>& readings) {
   if (readings.empty()) return int64_t{0};

@@ -126,6 +126,15 @@ class SensorStore {
   // see what canary-calibrate wrote. O(1).
   Result<int64_t> ChangeCounter();
 
+  // A mission of 'robot' set off at 'time' (a bump test covers one
+  // mission). The station writes these and reads them back at start-up;
+  // ChangeCounter leaves them out. Errors: "bad_mission_start" (no robot).
+  Result<int64_t> InsertMissionStart(std::string_view robot, Time time);
+  // The newest 'per_robot' (1..1000) mission starts of every robot, by
+  // robot, oldest first. O(mission starts on record).
+  Result<std::vector<std::pair<std::string, Time>>> RecentMissionStarts(
+      int64_t per_robot);
+
   // In one transaction; a reading already stored (robot, boot, seq) is
   // skipped. Returns how many were new.
   Result<int64_t> InsertReadings(const std::vector<GasReadingRecord>& readings);

@@ -176,6 +176,37 @@ TEST_F(SensorStoreTest, BumpTestsAndTheLatestOfEach) {
   EXPECT_FALSE(store->InsertEvent(bump));
 }
 
+TEST_F(SensorStoreTest, MissionStartsAreKeptNewestPerRobot) {
+  {
+    auto store = SensorStore::Open(path_);
+    ASSERT_TRUE(store);
+    const int64_t before = *store->ChangeCounter();
+    for (int i = 0; i < 5; ++i) {
+      ASSERT_TRUE(store->InsertMissionStart(
+          "ugv1", FromUnixSeconds(1.8e9 + 100 * (5 - i))));  // Out of order.
+    }
+    ASSERT_TRUE(store->InsertMissionStart("uav1", FromUnixSeconds(1.8e9)));
+    // The station's own writes: no reload of the sensor records for them.
+    EXPECT_EQ(*store->ChangeCounter(), before);
+    EXPECT_EQ(
+        store->InsertMissionStart("", FromUnixSeconds(1.8e9)).error().code,
+        "bad_mission_start");
+    EXPECT_EQ(store->RecentMissionStarts(0).error().code, "bad_limit");
+  }
+  // Read back by another connection, as a restarted station would.
+  auto store = SensorStore::Open(path_);
+  ASSERT_TRUE(store);
+  const auto starts = store->RecentMissionStarts(3);
+  ASSERT_TRUE(starts);
+  ASSERT_EQ(starts->size(), 4u);
+  EXPECT_EQ((*starts)[0].first, "uav1");
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ((*starts)[1 + i].first, "ugv1");
+    EXPECT_DOUBLE_EQ(ToUnixSeconds((*starts)[1 + i].second),
+                     1.8e9 + 100 * (3 + i));  // The newest three, in order.
+  }
+}
+
 // Applying a new calibration to history recomputes each reading from its
 // raw signal and keeps the value it replaced.
 TEST_F(SensorStoreTest, RecomputingHistoryKeepsTheOldValues) {

@@ -284,6 +284,16 @@ CREATE INDEX gas_reading_revisions_by_reading
 ALTER TABLE alarms ADD COLUMN sensor_flags TEXT NOT NULL DEFAULT '';
 ALTER TABLE alarms ADD COLUMN calibration_id INTEGER NOT NULL DEFAULT 0;
 )sql",
+    // 9 -> 10: when each robot's missions set off, so that "a bump covers
+    // one mission" holds across a station restart.
+    R"sql(
+CREATE TABLE mission_starts (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  time_ns INTEGER NOT NULL
+);
+CREATE INDEX mission_starts_by_robot ON mission_starts (robot, time_ns);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);

@@ -17,7 +17,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 9;
+inline constexpr int64_t kSchemaVersion = 10;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.

@@ -198,6 +198,18 @@ export class GasLayer {
       tick(d.thresholds.a2, 'A2', 'lvl-a2');
     }
     el.append(title, bar, ticks);
+    // Flagged sensors' readings are in the map like any other (hiding them could hide gas);
+    // the operator is told how much of it rests on them.
+    const flagged = d.flagged_readings || 0;
+    if (flagged > 0) {
+      const warn = document.createElement('div');
+      warn.className = 'gl-flagged';
+      warn.dataset.flaggedReadings = String(flagged);
+      const pct = d.readings > 0 ? (100 * flagged) / d.readings : 0;
+      warn.textContent = `⚠ ${flagged} of ${d.readings} readings (${pct < 1 ? pct.toFixed(1) : Math.round(pct)} %) `
+        + 'from flagged sensors: see the Sensors tab';
+      el.append(warn);
+    }
     const sources = (d.suspected_sources && d.suspected_sources.mean) || [];
     const src = document.createElement('div');
     src.className = 'gl-sources';

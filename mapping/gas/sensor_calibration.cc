@@ -240,11 +240,18 @@ Result<Concentration> ConvertSignal(const SensorCalibration& cal,
                          ": the cell or its wiring is faulty");
   }
   const auto c = Invert(cal, signal.value, signal.temperature_c);
-  if (!c || !(*c <= MaxConcentration(cal.unit))) {
+  if (!c) {
     return MakeError("signal_out_of_range",
-                     "the calibration gives no believable concentration "
-                     "for a signal of " +
+                     "the calibration gives no concentration for a signal of " +
                          Num(signal.value) + " " + signal.unit);
+  }
+  if (!(*c <= MaxConcentration(cal.unit))) {
+    // An open-ended signal range, a power law far out: the signal or its
+    // calibration is absurd.
+    return MakeError("signal_out_of_range",
+                     "a signal of " + Num(signal.value) + " " + signal.unit +
+                         " converts to " + Num(*c) + " " + cal.unit +
+                         ", more than any gas reads");
   }
   Concentration out;
   out.value = std::max(0.0, *c);

@@ -23,7 +23,8 @@ void GasMaps::Entry::Extend(double x_m, double y_m) {
 
 Result<GasReadingRef> GasMaps::Add(const std::string& gas,
                                    const std::string& unit, double x_m,
-                                   double y_m, double value, double time_s) {
+                                   double y_m, double value, double time_s,
+                                   bool flagged) {
   if (!std::isfinite(value) || value < 0) {
     return MakeError("bad_gas_reading",
                      gas + ": a concentration must be finite and >= 0");
@@ -58,6 +59,7 @@ Result<GasReadingRef> GasMaps::Add(const std::string& gas,
   }
   e.Extend(x_m, y_m);
   e.version++;
+  if (flagged) e.flagged_readings++;
   e.rendered.reset();
   return GasReadingRef{e.number, static_cast<uint32_t>(e.map.size() - 1)};
 }
@@ -85,8 +87,8 @@ std::vector<GasMapSummary> GasMaps::List() const {
   std::vector<GasMapSummary> out;
   for (const auto& [gas, e] : maps_) {
     if (e.map.empty()) continue;
-    out.push_back({gas, e.unit, e.map.size(), e.min_x_m, e.min_y_m, e.max_x_m,
-                   e.max_y_m, e.version});
+    out.push_back({gas, e.unit, e.map.size(), e.flagged_readings, e.min_x_m,
+                   e.min_y_m, e.max_x_m, e.max_y_m, e.version});
   }
   return out;
 }
@@ -114,6 +116,7 @@ Result<std::shared_ptr<const RenderedGasMap>> GasMaps::Render(
   out->unit = e.unit;
   out->version = e.version;
   out->readings = e.map.size();
+  out->flagged_readings = e.flagged_readings;
   mapping::HotSpotOptions spots = options_.hot_spots;
   spots.max_support_distance_m = options_.kernel.kernel_width_m;
   spots.min_separation_m =

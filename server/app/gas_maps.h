@@ -37,6 +37,9 @@ struct GasMapsOptions {
 struct GasMapSummary {
   std::string gas, unit;
   std::size_t readings = 0;
+  // Of them, from a sensor flagged at the time (overdue, failed bump...):
+  // mapped as any other, and said so beside the map.
+  std::size_t flagged_readings = 0;
   double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Readings.
   uint64_t version = 0;  // Rises with every reading.
 };
@@ -46,7 +49,7 @@ struct RenderedGasMap {
   uint64_t version = 0;
   mapping::GasMapRaster raster;
   std::vector<mapping::GasHotSpot> mean_sources, variance_sources;
-  std::size_t readings = 0;
+  std::size_t readings = 0, flagged_readings = 0;
 };
 
 // Which reading of which gas map: for moving it when SLAM corrects the past.
@@ -69,10 +72,10 @@ class GasMaps {
   // ("unit_mismatch"; convert before). Also fails on a non-finite or
   // negative value, a position outside the map, too many gases or
   // readings. Cost: one kernel, O((4 sigma / cell)^2). Returns where the
-  // reading went, for Move.
+  // reading went, for Move. 'flagged': its sensor was flagged (counted).
   Result<GasReadingRef> Add(const std::string& gas, const std::string& unit,
-                            double x_m, double y_m, double value,
-                            double time_s);
+                            double x_m, double y_m, double value, double time_s,
+                            bool flagged = false);
   // Moves a reading to where SLAM now puts it; false (and nothing done)
   // when it is within min_move_m of that already. Fails on an unknown
   // reference or a position the map refuses. Cost: two kernels.
@@ -98,6 +101,7 @@ class GasMaps {
     mapping::KernelDmvMap map;
     std::string unit;
     uint64_t version = 0;
+    std::size_t flagged_readings = 0;
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;
     std::shared_ptr<const RenderedGasMap> rendered;
     double rendered_min_value = 0;

@@ -52,6 +52,28 @@ TEST(GasMapsTest, FindsTheSourceAboveTheFloorAndCachesTheDrawing) {
   EXPECT_TRUE((*maps.Render("H2S", std::nan("")))->variance_sources.empty());
 }
 
+// A flagged sensor's readings are mapped like any other (hiding them could
+// hide gas), and counted, so the map can say how much rests on them.
+TEST(GasMapsTest, FlaggedReadingsAreMappedAndCounted) {
+  GasMaps trusted, mixed;
+  FillCorridor(&trusted);
+  FillCorridor(&mixed);
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(trusted.Add("H2S", "ppm", 10, 0.5, 30, 500 + i));
+    ASSERT_TRUE(mixed.Add("H2S", "ppm", 10, 0.5, 30, 500 + i, true));
+  }
+  // A refused reading is not counted.
+  EXPECT_FALSE(mixed.Add("H2S", "ppm", 10, 0.5, -1, 600, true));
+  EXPECT_EQ(trusted.List()[0].flagged_readings, 0u);
+  EXPECT_EQ(mixed.List()[0].flagged_readings, 5u);
+  EXPECT_EQ(mixed.List()[0].readings, 248u);
+  const auto a = trusted.Render("H2S", 5.0);
+  const auto b = mixed.Render("H2S", 5.0);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ((*b)->flagged_readings, 5u);
+  EXPECT_EQ((*a)->raster.mean, (*b)->raster.mean);  // The same map.
+}
+
 TEST(GasMapsTest, RefusesWhatWouldCorruptAMap) {
   GasMapsOptions options;
   options.max_gases = 2;

@@ -11,6 +11,10 @@ namespace {
 
 using Json = nlohmann::json;
 
+// Enough for any bump policy: only starts after a sensor's latest bump
+// count.
+constexpr std::ptrdiff_t kMissionStartsKept = 64;
+
 double Round(double v, double places) {
   const double f = std::pow(10.0, places);
   return std::round(v * f) / f;
@@ -44,6 +48,7 @@ void GasSensors::SetRecords(
     const std::vector<storage::SensorEventRecord>& bumps,
     const std::vector<storage::SensorEventRecord>& calibrated) {
   for (auto& [id, robot] : robots_) {
+    robot.cross.reset();
     for (auto& [sid, sensor] : robot.sensors) {
       sensor.calibration.reset();
       sensor.bump.reset();
@@ -132,7 +137,8 @@ Result<ConvertedReading> GasSensors::Accept(
   out.value = out.apparent;
   // Cross-sensitivity: this gas's true concentration from its apparent
   // reading and the robot's recent readings of the gases it answers to.
-  const mapping::CrossSensitivity m = Matrix(robot);
+  if (!robot.cross) robot.cross = Matrix(robot);
+  const mapping::CrossSensitivity& m = *robot.cross;
   if (std::find(m.gases.begin(), m.gases.end(), reading.gas) != m.gases.end()) {
     std::vector<std::pair<std::string, double>> apparent = {
         {reading.gas, out.apparent}};
@@ -198,12 +204,27 @@ std::vector<std::string> GasSensors::Robots() const {
 }
 
 void GasSensors::MissionStarted(const std::string& robot, double t_s) {
-  Robot& r = robots_[robot];
-  r.mission_starts_s.push_back(t_s);
-  if (r.mission_starts_s.size() > 64) {
-    r.mission_starts_s.erase(r.mission_starts_s.begin());
+  AddMissionStarts({{robot, t_s}});
+  robots_[robot].mission_active = true;
+}
+
+void GasSensors::AddMissionStarts(
+    const std::vector<std::pair<std::string, double>>& starts_s) {
+  for (const auto& [robot, t_s] : starts_s) {
+    if (std::isfinite(t_s)) robots_[robot].mission_starts_s.push_back(t_s);
   }
-  r.mission_active = true;
+  for (auto& [id, r] : robots_) {
+    auto& v = r.mission_starts_s;
+    std::sort(v.begin(), v.end());
+    // A start read back from the database differs from the one remembered
+    // by the nanosecond rounding only.
+    v.erase(std::unique(v.begin(), v.end(),
+                        [](double a, double b) { return b - a < 1e-3; }),
+            v.end());
+    if (std::ssize(v) > kMissionStartsKept) {
+      v.erase(v.begin(), v.end() - kMissionStartsKept);
+    }
+  }
 }
 
 void GasSensors::MissionEnded(const std::string& robot) {

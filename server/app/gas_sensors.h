@@ -63,7 +63,14 @@ class GasSensors {
                                   const robot_link::GasReading& reading,
                                   double t_s);
 
+  // A mission of 'robot' set off at t_s (Unix seconds): the bump before it
+  // is used up.
   void MissionStarted(const std::string& robot, double t_s);
+  // Mission starts on record (robot, Unix seconds), as after a restart:
+  // merged with those known (the same start once), the newest 64 per
+  // robot kept.
+  void AddMissionStarts(
+      const std::vector<std::pair<std::string, double>>& starts_s);
   void MissionEnded(const std::string& robot);
 
   // The sensor's flags now (its latest reading's range flags included).
@@ -102,6 +109,9 @@ class GasSensors {
     std::map<std::string, std::pair<double, double>> apparent;  // (v, t_s)
     std::vector<double> mission_starts_s;
     bool mission_active = false;
+    // Matrix(*this), built at the first reading after the calibrations
+    // changed (SetRecords), not at every reading.
+    std::optional<mapping::CrossSensitivity> cross;
   };
   mapping::SensorHealth Health(const Robot& robot, const Sensor& sensor,
                                double now_s) const;

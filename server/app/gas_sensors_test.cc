@@ -117,6 +117,23 @@ TEST_F(GasSensorsTest, CrossSensitivityIsTakenOut) {
   // An H2 reading older than 10 s is not used.
   const auto later = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 45), kNow + 30);
   EXPECT_NEAR(later->value, 45, 1e-9);
+
+  // A new calibration with another factor: the next reading is corrected
+  // with it (the robot's matrix is rebuilt after the records change).
+  storage::CalibrationRecord again = CoCalibration();
+  again.id = 8;
+  again.cross_sensitivity = {{"H2", 0.1}};
+  sensors_.SetRecords({again}, {}, {});
+  ASSERT_TRUE(sensors_.Accept("ugv1", h2, kNow + 40));
+  const auto recal = sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 45), kNow + 41);
+  ASSERT_TRUE(recal);
+  EXPECT_EQ(recal->calibration_id, 8);
+  EXPECT_NEAR(recal->value, 35, 1e-9);
+  // No factor left: nothing is taken out.
+  again.cross_sensitivity.clear();
+  sensors_.SetRecords({again}, {}, {});
+  EXPECT_NEAR(sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 45), kNow + 42)->value,
+              45, 1e-9);
 }
 
 TEST_F(GasSensorsTest, AFailedBumpAndMissionsSinceABumpFlagTheSensor) {
@@ -146,6 +163,31 @@ TEST_F(GasSensorsTest, AFailedBumpAndMissionsSinceABumpFlagTheSensor) {
   const auto blockers = refusing.MissionBlockers("ugv1", kNow);
   ASSERT_EQ(blockers.size(), 1u);
   EXPECT_EQ(blockers[0], "co (CO): bump_overdue");
+}
+
+// A restarted station reads the mission starts back from the database:
+// the bump before a mission that has run is still used up.
+TEST_F(GasSensorsTest, MissionStartsOnRecordUseUpTheBump) {
+  sensors_.SetRecords({CoCalibration()},
+                      {Event("co", "bump", true, kNow - 600)},
+                      {Event("co", "calibration", true, kNow - 10 * 86400)});
+  EXPECT_EQ(sensors_.Flags("ugv1", "co", kNow), 0u);
+  // Before the bump: it does not count. Another robot's: neither.
+  sensors_.AddMissionStarts({{"ugv1", kNow - 900}, {"ugv2", kNow - 300}});
+  EXPECT_EQ(sensors_.Flags("ugv1", "co", kNow), 0u);
+  sensors_.AddMissionStarts({{"ugv1", kNow - 300}});
+  EXPECT_EQ(sensors_.Flags("ugv1", "co", kNow), mapping::kBumpOverdue);
+
+  // The start this station remembers and the same one read back (rounded
+  // to nanoseconds) are one mission: while it runs, the bump covers it.
+  GasSensors fresh;
+  fresh.SetRecords({CoCalibration()}, {Event("co", "bump", true, kNow - 600)},
+                   {Event("co", "calibration", true, kNow - 10 * 86400)});
+  fresh.MissionStarted("ugv1", kNow - 300.123456789);
+  fresh.AddMissionStarts({{"ugv1", kNow - 300.1234568}});
+  EXPECT_EQ(fresh.Flags("ugv1", "co", kNow), 0u);
+  fresh.AddMissionStarts({{"ugv1", kNow - 100}});  // A second mission.
+  EXPECT_EQ(fresh.Flags("ugv1", "co", kNow), mapping::kBumpOverdue);
 }
 
 TEST_F(GasSensorsTest, TheRobotPanelShowsCalibrationBumpAndDueDates) {

@@ -21,6 +21,7 @@
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
 #include "server/api/query_params.h"
+#include "server/app/spool_file.h"
 #include "server/app/traffic_capture.h"
 #include "server/app/wall_clock.h"
 
@@ -1651,8 +1652,9 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     // go to the 3D map only.
     if (where.z_m > kGroundGasMaxHeightM) {
       counters_.gas_readings_at_height++;
-    } else if (auto added = gas_maps_.Add(reading.gas, unit, where.x_m,
-                                          where.y_m, value, t_s);
+    } else if (auto added =
+                   gas_maps_.Add(reading.gas, unit, where.x_m, where.y_m, value,
+                                 t_s, !flags.empty());
                added) {
       counters_.gas_map_readings++;
       if (tracked && slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
@@ -2496,6 +2498,8 @@ Json Station::HealthJson() const {
       {"gas_map_readings", counters_.gas_map_readings.load()},
       {"gas_map_rejected", counters_.gas_map_rejected.load()},
       {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
+      {"readings_exports", counters_.readings_exports.load()},
+      {"readings_exports_failed", counters_.readings_exports_failed.load()},
       {"gps_fixes_paired", counters_.gps_fixes_paired.load()},
       {"site_frame_changes", counters_.site_frame_changes.load()},
       {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
@@ -2968,8 +2972,7 @@ HttpResponse Station::AccountApi(const HttpRequest& request,
 struct Station::AlarmExportJob {
   storage::AlarmQuery query;
   ExportFormat format = ExportFormat::kCsv;
-  std::string path;
-  std::ofstream out;
+  SpoolFile file;
   std::unique_ptr<AlarmExportWriter> writer;
   unsigned version = 11;
   bool keep_alive = false;
@@ -3016,24 +3019,14 @@ void Station::StartAlarmExport(const HttpRequest& request,
   }
   job->filename = "canary-alarms-" + name_time + "." +
                   std::string(ExportFileExtension(*format));
-  std::string path =
-      (std::filesystem::temp_directory_path() / "canary-export-XXXXXX")
-          .string();
-  const int fd = ::mkstemp(path.data());
-  if (fd < 0) {
+  if (auto e = job->file.Create("canary-export")) {
     counters_.alarm_exports_failed++;
-    return job->respond(
-        ErrorResponse(http::status::service_unavailable, "export_failed",
-                      "cannot create the export file in " +
-                          std::filesystem::temp_directory_path().string(),
-                      v, ka));
+    return job->respond(ErrorResponse(http::status::service_unavailable,
+                                      e->code, e->message, v, ka));
   }
-  ::close(fd);
-  job->path = path;
-  job->out.open(path, std::ios::binary | std::ios::trunc);
   ExportContext context;
   context.now = now;
-  job->writer = MakeAlarmExportWriter(*format, context, &job->out);
+  job->writer = MakeAlarmExportWriter(*format, context, &job->file.out());
   job->writer->Begin();
   ContinueAlarmExport(std::move(job));
 }
@@ -3042,9 +3035,7 @@ void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
   constexpr int64_t kPage = 1000;
   auto fail = [&](http::status status, const std::string& message) {
     counters_.alarm_exports_failed++;
-    job->out.close();
-    std::error_code ec;
-    std::filesystem::remove(job->path, ec);
+    job->file.Discard();
     CANARY_LOG(Error) << "alarm export failed: " << message;
     job->respond(ErrorResponse(status, "export_failed", message, job->version,
                                job->keep_alive));
@@ -3057,7 +3048,7 @@ void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
   }
   for (const auto& a : *page) job->writer->Write(a);
   job->rows += static_cast<int64_t>(page->size());
-  if (!job->out) {
+  if (!job->file.out()) {
     return fail(http::status::insufficient_storage,
                 "cannot write the export file (is the disk full?)");
   }
@@ -3076,16 +3067,16 @@ void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
     return;
   }
   job->writer->End();
-  job->out.close();
-  if (!job->out) {
+  if (!job->file.Close()) {
     return fail(http::status::insufficient_storage,
                 "cannot write the export file (is the disk full?)");
   }
   counters_.alarm_exports++;
   CANARY_LOG(Info) << "alarm export: " << job->rows << " alarms as "
                    << ExportFileExtension(job->format);
-  job->respond(SpoolFileResponse(ExportContentType(job->format), job->path,
-                                 job->filename, job->version, job->keep_alive));
+  job->respond(SpoolFileResponse(ExportContentType(job->format),
+                                 job->file.HandOver(), job->filename,
+                                 job->version, job->keep_alive));
 }
 
 const mapping::GasThresholds* Station::ThresholdsFor(
@@ -3102,6 +3093,7 @@ HttpResponse Station::GasMapsList(const HttpRequest& request) {
     gases.push_back({{"gas", m.gas},
                      {"unit", m.unit},
                      {"readings", m.readings},
+                     {"flagged_readings", m.flagged_readings},
                      {"version", m.version},
                      {"bounds_m",
                       {{"min_x", m.min_x_m},
@@ -3178,6 +3170,7 @@ HttpResponse Station::GasMapJson(const HttpRequest& request,
                {"unit", m.unit},
                {"version", m.version},
                {"readings", m.readings},
+               {"flagged_readings", m.flagged_readings},
                {"kernel_width_m", config_.gas_maps.kernel.kernel_width_m},
                {"origin_x_m", r.origin_x_m},
                {"origin_y_m", r.origin_y_m},

@@ -65,6 +65,8 @@ struct StationCounters {
   std::atomic<uint64_t> gas_map_readings{0};      // Into the gas maps.
   std::atomic<uint64_t> gas_map_rejected{0};      // Refused by them.
   std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
+  std::atomic<uint64_t> readings_exports{0};      // Served.
+  std::atomic<uint64_t> readings_exports_failed{0};
   // GPS fixes paired with a pose for the site frame fit; times the fit
   // changed the tie to WGS84; alarms whose WGS84 position it recomputed.
   std::atomic<uint64_t> gps_fixes_paired{0};

@@ -416,8 +416,9 @@ void Station::DispatchMissionPath(Mission& m,
   }
   std::vector<Point2D> pts = outcome.path.points;
   // The robot drove on while the route was planned (a replan while it
-  // drives): from where it is now, if the leg from there to the route's
-  // second point is as clear on the map as the plan's own legs; otherwise
+  // drives): from where it is now, straight to the route's third point or
+  // else its second (it may have passed that too), if that leg is as clear
+  // on the newest map as the plan's own legs were on theirs; otherwise
   // back to where it was planned from (below). Gas-aware routes keep
   // their start: the leg is not checked against the gas.
   if (pts.size() >= 2 && it->second.view.pose && planning_map_ &&
@@ -425,9 +426,16 @@ void Station::DispatchMissionPath(Mission& m,
     const Point2D now{it->second.view.pose->x_m, it->second.view.pose->y_m};
     mapping::GridPlannerOptions grid = planning_map_->options.planner.grid;
     grid.margin_m += m.extra_margin_m;
-    if (Distance(now, pts[0]) > kMovedSincePlannedM &&
-        mapping::SegmentIsClear(planning_map_->raster, now, pts[1], grid)) {
-      pts[0] = now;
+    if (Distance(now, pts[0]) > kMovedSincePlannedM) {
+      for (std::size_t k = std::min<std::size_t>(2, pts.size() - 1); k >= 1;
+           --k) {
+        if (mapping::SegmentIsClear(planning_map_->raster, now, pts[k], grid)) {
+          pts.erase(pts.begin() + 1,
+                    pts.begin() + static_cast<std::ptrdiff_t>(k));
+          pts[0] = now;
+          break;
+        }
+      }
     }
   }
   robot_link::FollowPath fp;
@@ -477,6 +485,13 @@ void Station::DispatchMissionPath(Mission& m,
   if (!m.bump_counted) {
     m.bump_counted = true;
     gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
+    // On record, so that a restarted station still knows the bump is used.
+    if (sensor_store_) {
+      if (auto st = sensor_store_->InsertMissionStart(m.robot, m.started);
+          !st) {
+        StorageFailed(st.error().message);
+      }
+    }
   }
   m.planned_on_version = planning_map_ ? planning_map_->version : 0;
   const double speed = m.driving_s > 5 && m.driven_m / m.driving_s > 0.05

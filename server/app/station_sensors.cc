@@ -1,14 +1,11 @@
 // The station's gas sensors: their records reloaded when canary-calibrate
 // (or the API) changes them, the readings kept in the database in
 // batches, and the robot panel's sensor list.
-#include <unistd.h>
-
 #include <algorithm>
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -20,6 +17,7 @@
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
 #include "server/api/query_params.h"
+#include "server/app/spool_file.h"
 #include "server/app/station.h"
 #include "server/app/wall_clock.h"
 
@@ -82,6 +80,9 @@ Json SensorEventJson(const storage::SensorEventRecord& e) {
           {"note", e.note}};
 }
 
+// As many as GasSensors keeps.
+constexpr int64_t kMissionStartsLoaded = 64;
+
 std::vector<std::string_view> Split(std::string_view s, char sep) {
   std::vector<std::string_view> out;
   while (true) {
@@ -117,6 +118,21 @@ void Station::ReloadSensorRecords() {
                            "left out; their sensors count as uncalibrated";
   }
   gas_sensors_.SetRecords(*calibrations, *bumps, *calibrated);
+  // Missions started before a restart (this station's own since are known
+  // already). Without them the records still count.
+  if (auto missions =
+          sensor_store_->RecentMissionStarts(kMissionStartsLoaded)) {
+    std::vector<std::pair<std::string, double>> starts_s;
+    starts_s.reserve(missions->size());
+    for (const auto& [robot, t] : *missions) {
+      starts_s.emplace_back(robot, ToUnixSeconds(t));
+    }
+    gas_sensors_.AddMissionStarts(starts_s);
+  } else {
+    CANARY_LOG(Error) << "could not read the missions' starts (a bump test "
+                         "covers one): "
+                      << missions.error().message;
+  }
   if (sensor_records_version_ >= 0) {
     CANARY_LOG(Info) << "gas sensor records changed: " << calibrations->size()
                      << " calibrated sensor(s)";
@@ -368,21 +384,12 @@ struct Station::ReadingsExportJob {
   storage::GasReadingQuery query;
   int64_t remaining = 0;  // Rows still wanted.
   bool csv = true;
-  std::string path;
-  std::ofstream out;
+  SpoolFile file;
   bool first = true;
   int64_t rows = 0;
   unsigned version = 11;
   bool keep_alive = false;
   std::function<void(HttpResponse)> respond;
-  // The spool file goes with a job that never handed it to its response
-  // (a failure, an exception, a station stopping).
-  bool handed_over = false;
-  ~ReadingsExportJob() {
-    if (handed_over || path.empty()) return;
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
-  }
 };
 
 void Station::StartReadingsExport(const HttpRequest& request,
@@ -448,28 +455,20 @@ void Station::StartReadingsExport(const HttpRequest& request,
   job->version = v;
   job->keep_alive = ka;
   job->respond = std::move(respond);
-  std::string path =
-      (std::filesystem::temp_directory_path() / "canary-readings-XXXXXX")
-          .string();
-  const int fd = ::mkstemp(path.data());
-  if (fd < 0) {
-    return job->respond(
-        ErrorResponse(http::status::service_unavailable, "export_failed",
-                      "cannot create the export file in " +
-                          std::filesystem::temp_directory_path().string(),
-                      v, ka));
+  if (auto e = job->file.Create("canary-readings")) {
+    counters_.readings_exports_failed++;
+    return job->respond(ErrorResponse(http::status::service_unavailable,
+                                      e->code, e->message, v, ka));
   }
-  ::close(fd);
-  job->path = path;
-  job->out.open(path, std::ios::binary | std::ios::trunc);
-  job->out.precision(10);
+  std::ofstream& out = job->file.out();
+  out.precision(10);
   if (job->csv) {
-    job->out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,"
-                "unit,local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,"
-                "raw_unit,temperature_c,humidity_pct,uptime_s,"
-                "cross_correction,calibration_id,sensor_flags,revisions\r\n";
+    out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,"
+           "unit,local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,"
+           "raw_unit,temperature_c,humidity_pct,uptime_s,"
+           "cross_correction,calibration_id,sensor_flags,revisions\r\n";
   } else {
-    job->out << "{\"type\":\"FeatureCollection\",\"features\":[";
+    out << "{\"type\":\"FeatureCollection\",\"features\":[";
   }
   FlushGasReadings();  // What is waiting is part of the history.
   ContinueReadingsExport(std::move(job));
@@ -479,9 +478,8 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
   // A page per pipeline turn, between robot messages.
   constexpr int64_t kPage = 5000;
   auto fail = [&](http::status status, const std::string& message) {
-    job->out.close();
-    std::error_code ec;
-    std::filesystem::remove(job->path, ec);
+    counters_.readings_exports_failed++;
+    job->file.Discard();
     CANARY_LOG(Error) << "readings export failed: " << message;
     job->respond(ErrorResponse(status, "export_failed", message, job->version,
                                job->keep_alive));
@@ -492,21 +490,21 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     StorageFailed(page.error().message);
     return fail(http::status::service_unavailable, page.error().message);
   }
+  std::ofstream& out = job->file.out();
   for (const auto& r : *page) {
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
     if (job->csv) {
-      job->out << r.id << ',' << FormatIso8601(r.time) << ','
-               << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
-               << CsvField(r.sensor_id) << ',' << CsvField(r.gas) << ','
-               << CsvNumber(r.value) << ',' << CsvField(r.unit) << ','
-               << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
-               << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
-               << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
-               << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c)
-               << ',' << CsvNumber(r.humidity_pct) << ','
-               << CsvNumber(r.uptime_s) << ',' << CsvNumber(r.cross_correction)
-               << ',' << r.calibration_id << ',' << CsvField(r.flags) << ','
-               << r.revisions << "\r\n";
+      out << r.id << ',' << FormatIso8601(r.time) << ','
+          << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
+          << CsvField(r.sensor_id) << ',' << CsvField(r.gas) << ','
+          << CsvNumber(r.value) << ',' << CsvField(r.unit) << ','
+          << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
+          << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
+          << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
+          << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c) << ','
+          << CsvNumber(r.humidity_pct) << ',' << CsvNumber(r.uptime_s) << ','
+          << CsvNumber(r.cross_correction) << ',' << r.calibration_id << ','
+          << CsvField(r.flags) << ',' << r.revisions << "\r\n";
     } else {
       const Json feature = {{"type", "Feature"},
                             {"id", r.id},
@@ -533,13 +531,13 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
                               {"sensor_flags", r.flags},
                               {"sensor_trusted", r.flags.empty()},
                               {"revisions", r.revisions}}}};
-      job->out << (job->first ? "\n" : ",\n") << Dump(feature);
+      out << (job->first ? "\n" : ",\n") << Dump(feature);
     }
     job->first = false;
   }
   job->rows += static_cast<int64_t>(page->size());
   job->remaining -= static_cast<int64_t>(page->size());
-  if (!job->out) {
+  if (!out) {
     return fail(http::status::insufficient_storage,
                 "cannot write the export file (is the disk full?)");
   }
@@ -558,19 +556,19 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     });
     return;
   }
-  if (!job->csv) job->out << "\n]}\n";
-  job->out.close();
-  if (!job->out) {
+  if (!job->csv) out << "\n]}\n";
+  if (!job->file.Close()) {
     return fail(http::status::insufficient_storage,
                 "cannot write the export file (is the disk full?)");
   }
+  counters_.readings_exports++;
   CANARY_LOG(Info) << "readings export: " << job->rows << " readings as "
                    << (job->csv ? "CSV" : "GeoJSON");
-  job->handed_over = true;
   job->respond(SpoolFileResponse(
       job->csv ? "text/csv; charset=utf-8; header=present"
                : "application/geo+json",
-      job->path, job->csv ? "canary-readings.csv" : "canary-readings.geojson",
+      job->file.HandOver(),
+      job->csv ? "canary-readings.csv" : "canary-readings.geojson",
       job->version, job->keep_alive));
 }
 

@@ -74,6 +74,19 @@ test('a failed bump test shows on the robot panel and turns its readings amber o
     return n;
   });
   assert.ok(amber > 50, `${amber} amber pixels`);
+
+  // The H2S gas map is drawn from every reading, the flagged ones too, and its legend says how
+  // many came from flagged sensors (ugv2's H2S cell: about half of them).
+  await waitFor(async () => (await page.locator('#gas-layer option[value="H2S"]').count()) > 0,
+    20000, 'the H2S map in the gas layer list');
+  await page.selectOption('#gas-layer', 'H2S');
+  const note = page.locator('#gas-legend .gl-flagged');
+  // Redrawn as readings come: more than a handful from the flagged cell.
+  await waitFor(async () => (await note.count()) > 0
+    && Number(await note.getAttribute('data-flagged-readings')) > 20, 15000,
+  'the flagged-readings note');
+  assert.match(await note.innerText(), /^⚠ \d+ of \d+ readings \(\d+(\.\d)? %\) from flagged sensors/);
+  await page.selectOption('#gas-layer', '');
   assert.deepEqual(problems, []);
   await page.close();
 });

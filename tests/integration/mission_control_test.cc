@@ -12,6 +12,7 @@
 
 #include "sim/geometry.h"
 #include "sim/scenario.h"
+#include "storage/sensor_store.h"
 #include "tests/support/idle_robot_suite.h"
 
 namespace canary::testing {
@@ -136,6 +137,23 @@ TEST_F(MissionControlTest, AConfirmedGoalIsDrivenAndAPreviewMovesNothing) {
 TEST_F(MissionControlTest, ExploreMapsTheMineWithoutHelp) {
   // The station may have run other tests' missions before this one.
   const Json before = JsonOf(HttpGet(port(), "/api/health"))["missions"];
+  ASSERT_TRUE(before.is_object() && before["done"].is_number() &&
+              before["failed"].is_number())
+      << before.dump();
+  const auto StartsOnRecord = [&]() -> std::size_t {
+    auto store = storage::SensorStore::Open(station_->db_path());
+    if (!store) {
+      ADD_FAILURE() << "database: " << store.error().message;
+      return 0;
+    }
+    auto starts = store->RecentMissionStarts(1000);
+    if (!starts) {
+      ADD_FAILURE() << "mission starts: " << starts.error().message;
+      return 0;
+    }
+    return starts->size();
+  };
+  const std::size_t starts_before = StartsOnRecord();
   const HttpResult start =
       HttpPost(port(), "/api/robots/ugv1/explore", R"({"confirm":true})");
   ASSERT_EQ(start.status, 202) << start.body;
@@ -193,6 +211,9 @@ TEST_F(MissionControlTest, ExploreMapsTheMineWithoutHelp) {
             before["done"].get<int>() + 1);
   EXPECT_EQ(health["missions"]["failed"].get<int>(),
             before["failed"].get<int>());
+  // Its start is on record (a bump test covers one mission, across a
+  // station restart too).
+  EXPECT_EQ(StartsOnRecord(), starts_before + 1);
 }
 
 }  // namespace
