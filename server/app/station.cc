@@ -47,6 +47,9 @@ constexpr double kTrajectoryStepM = 0.05;
 // A SLAM update that moves a past trail point this far redraws the trail.
 constexpr double kTrailRedrawM = 0.05;
 constexpr auto kOdometryHistory = std::chrono::seconds(10);
+// A message stamped this long before the oldest odometry kept has no pose
+// to go with (the oldest would place it where the robot was later).
+constexpr auto kMaxStampBeforeHistory = std::chrono::seconds(1);
 constexpr std::size_t kTilesPerFrame = 32;
 constexpr auto kHelloTimeout = std::chrono::seconds(10);
 constexpr std::size_t kMaxGasesPerRobot = 16;
@@ -1131,8 +1134,17 @@ Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
   return {p.x_m, p.y_m, odometry.z_m, p.yaw_rad};
 }
 
+bool Station::StampBeforeHistory(const RobotState& robot, Time stamp) const {
+  return !robot.odometry.empty() &&
+         stamp < robot.odometry.front().stamp - kMaxStampBeforeHistory;
+}
+
 std::optional<Pose3> Station::PoseAt(const RobotState& robot,
                                      Time stamp) const {
+  if (StampBeforeHistory(robot, stamp)) {
+    counters_.stamps_before_history++;
+    return std::nullopt;
+  }
   const auto odometry = OdometryPoseAt(robot, stamp);
   if (!odometry || robot.odometry.empty()) return odometry;
   return Corrected(robot, *odometry);
@@ -1176,6 +1188,11 @@ void Station::HandleScan(RobotState& robot,
   if (slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
     if (robot.odometry.empty()) {
       counters_.scans_without_pose++;  // The filter needs odometry.
+      return;
+    }
+    if (StampBeforeHistory(robot, msg.scan.stamp)) {
+      counters_.stamps_before_history++;
+      counters_.scans_without_pose++;
       return;
     }
     // The filter wants raw motion: odometry, uncorrected.
@@ -2512,6 +2529,7 @@ Json Station::HealthJson() const {
       {"stereo_unknown_calibration",
        counters_.stereo_unknown_calibration.load()},
       {"clouds_without_pose", counters_.clouds_without_pose.load()},
+      {"stamps_before_history", counters_.stamps_before_history.load()},
       {"gas_readings_at_height", counters_.gas_readings_at_height.load()},
       {"gas_readings_stored", counters_.gas_readings_stored.load()},
       {"gas_reading_batches_failed",

@@ -79,6 +79,9 @@ struct StationCounters {
   // dispatched, replans, missions ended by state.
   std::atomic<uint64_t> plans_made{0};
   std::atomic<uint64_t> clouds_without_pose{0};
+  // Scans, clouds, stereo frames and GPS fixes stamped before the odometry
+  // kept: not placed (they would be, where the robot was later).
+  mutable std::atomic<uint64_t> stamps_before_history{0};
   std::atomic<uint64_t> stereo_frames_without_pose{0};
   std::atomic<uint64_t> stereo_unknown_calibration{0};
   std::atomic<uint64_t> visual_relocalizations{0};
@@ -228,7 +231,10 @@ class Station : public WebSocketHandler,
   std::optional<Pose3> OdometryPoseAt(const RobotState& robot,
                                       Time stamp) const;
   // The site-frame pose at 'stamp': odometry with the SLAM correction.
+  // None for a stamp more than 1 s before the odometry kept (10 s):
+  // counted in stamps_before_history.
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
+  bool StampBeforeHistory(const RobotState& robot, Time stamp) const;
   Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
   void ApplySlamUpdate(SlamUpdate update);
   // The trajectory changed its past (a loop closed, another particle

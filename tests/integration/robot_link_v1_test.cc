@@ -55,6 +55,17 @@ Json Hello(const std::string& robot, const std::string& token,
              {{"kind", kind}, {"boot_id", "b1"}, {"token", token}});
 }
 
+// A laser scan of a round room, its wall 3.025 m away (inside a cell).
+Json RoundRoomScan() {
+  return {{"sensor_id", "laser0"},
+          {"angle_min_rad", -3.14},
+          {"angle_max_rad", 3.14},
+          {"angle_increment_rad", 6.28 / 359},
+          {"range_min_m", 0.1},
+          {"range_max_m", 30.0},
+          {"ranges_m", Json(std::vector<double>(360, 3.025))}};
+}
+
 // The next frame of 'type', skipping others; null on timeout.
 Json ReadType(WsClient& ws, const std::string& type, double timeout_s = 5) {
   const auto deadline =
@@ -149,14 +160,8 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
 // odometry pose, without a filter.
 TEST(RobotLinkV1Test, GroundRobotScansGoThroughSlamAndUavScansStraightIn) {
   StationProcess station;
-  // A round room around each robot, its wall 3.025 m away (inside a cell).
-  const Json scan = {{"sensor_id", "laser0"},
-                     {"angle_min_rad", -3.14},
-                     {"angle_max_rad", 3.14},
-                     {"angle_increment_rad", 6.28 / 359},
-                     {"range_min_m", 0.1},
-                     {"range_max_m", 30.0},
-                     {"ranges_m", Json(std::vector<double>(360, 3.025))}};
+  // A round room around each robot.
+  const Json scan = RoundRoomScan();
   auto drive = [&](const std::string& id, const std::string& kind, double x) {
     auto ws = std::make_unique<WsClient>(station.port(), "/robot");
     ws->SendText(Hello(id, station.Provision(id, kind), kind).dump());
@@ -300,6 +305,47 @@ TEST(RobotLinkV1Test, BinaryFramesAreCheckedAndCounted) {
   EXPECT_EQ(robot["point_clouds"], 1);
   EXPECT_EQ(robot["bulk_bytes"], 2 * 752 * 480 + 12000);
   EXPECT_EQ(robot["rejected_by_code"]["bad_binary"], 1);
+}
+
+// A scan or cloud stamped well before the odometry the station keeps has
+// no pose: placed at the oldest one kept, it would go where the robot was
+// later. Refused and counted; one inside the history goes in.
+TEST(RobotLinkV1Test, DataStampedBeforeTheOdometryKeptIsNotPlaced) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  const double t0 = 1797052180.0;
+  const Json scan = RoundRoomScan();
+  uint64_t seq = 1;
+  for (double dt : {0.0, 2.0, 4.0}) {
+    ws.SendText(Msg("ugv1", "odometry", seq++,
+                    {{"x_m", dt}, {"y_m", 0}, {"yaw_rad", 0}}, t0 + dt)
+                    .dump());
+  }
+  ws.SendText(Msg("ugv1", "laser_scan", seq++, scan, t0 - 3).dump());  // Old.
+  ws.SendText(Msg("ugv1", "laser_scan", seq++, scan, t0 - 0.5).dump());
+  Json cloud = Msg("ugv1", "point_cloud", seq++,
+                   {{"sensor_id", "kinect"},
+                    {"frame", "base"},
+                    {"fields", "xyz"},
+                    {"points", 10}},
+                   t0 - 30);
+  std::vector<float> xyz(30, 1.5f);
+  ws.SendBinary(
+      BinaryFrame(cloud, std::string(reinterpret_cast<const char*>(xyz.data()),
+                                     xyz.size() * sizeof(float))));
+  const uint64_t last = seq - 1;
+  Json ack;
+  do {
+    ack = ReadType(ws, "ack");
+  } while (!ack.is_null() && ack["seq"].get<uint64_t>() < last);
+  ASSERT_FALSE(ack.is_null());
+  const Json health = Get(station, "/api/health");
+  EXPECT_EQ(health["stamps_before_history"], 2) << health.dump();
+  EXPECT_EQ(health["scans_without_pose"], 1);
+  EXPECT_EQ(health["clouds_without_pose"], 1);
+  EXPECT_EQ(health["scans_inserted"], 1);  // The one 0.5 s before: clamped.
 }
 
 TEST(RobotLinkV1Test, OperatorCommandsReachTheRobotAndTheirStatesAreShown) {
