@@ -1134,17 +1134,8 @@ Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
   return {p.x_m, p.y_m, odometry.z_m, p.yaw_rad};
 }
 
-bool Station::StampBeforeHistory(const RobotState& robot, Time stamp) const {
-  return !robot.odometry.empty() &&
-         stamp < robot.odometry.front().stamp - kMaxStampBeforeHistory;
-}
-
 std::optional<Pose3> Station::PoseAt(const RobotState& robot,
                                      Time stamp) const {
-  if (StampBeforeHistory(robot, stamp)) {
-    counters_.stamps_before_history++;
-    return std::nullopt;
-  }
   const auto odometry = OdometryPoseAt(robot, stamp);
   if (!odometry || robot.odometry.empty()) return odometry;
   return Corrected(robot, *odometry);
@@ -1154,6 +1145,10 @@ std::optional<Pose3> Station::OdometryPoseAt(const RobotState& robot,
                                              Time stamp) const {
   const auto& h = robot.odometry;
   if (h.empty()) return robot.view.pose;
+  if (stamp < h.front().stamp - kMaxStampBeforeHistory) {
+    counters_.stamps_before_history++;
+    return std::nullopt;
+  }
   if (stamp <= h.front().stamp) return h.front().pose;
   if (stamp >= h.back().stamp) return h.back().pose;
   for (std::size_t i = 1; i < h.size(); ++i) {
@@ -1190,13 +1185,12 @@ void Station::HandleScan(RobotState& robot,
       counters_.scans_without_pose++;  // The filter needs odometry.
       return;
     }
-    if (StampBeforeHistory(robot, msg.scan.stamp)) {
-      counters_.stamps_before_history++;
-      counters_.scans_without_pose++;
-      return;
-    }
     // The filter wants raw motion: odometry, uncorrected.
     const auto odometry = OdometryPoseAt(robot, msg.scan.stamp);
+    if (!odometry) {
+      counters_.scans_without_pose++;  // Stamped before the history.
+      return;
+    }
     slam_->Submit(robot.view.id, msg.scan,
                   {odometry->x_m, odometry->y_m, odometry->yaw_rad},
                   ToUnixSeconds(msg.scan.stamp));

@@ -227,14 +227,13 @@ class Station : public WebSocketHandler,
   void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
   void HandleGas(RobotState& robot, const robot_link::Envelope& env,
                  const robot_link::GasReading& reading, Time received);
-  // The fused odometry pose at 'stamp' (robot clock), interpolated.
+  // The fused odometry pose at 'stamp' (robot clock), interpolated. None
+  // for a stamp more than 1 s before the odometry kept (10 s): counted in
+  // stamps_before_history.
   std::optional<Pose3> OdometryPoseAt(const RobotState& robot,
                                       Time stamp) const;
   // The site-frame pose at 'stamp': odometry with the SLAM correction.
-  // None for a stamp more than 1 s before the odometry kept (10 s):
-  // counted in stamps_before_history.
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
-  bool StampBeforeHistory(const RobotState& robot, Time stamp) const;
   Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
   void ApplySlamUpdate(SlamUpdate update);
   // The trajectory changed its past (a loop closed, another particle
