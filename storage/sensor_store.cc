@@ -17,6 +17,11 @@ using Json = nlohmann::json;
 int64_t ToNs(Time t) { return t.time_since_epoch().count(); }
 Time FromNs(int64_t ns) { return Time(std::chrono::nanoseconds(ns)); }
 
+// What a position column holds: NULL when the position is unknown.
+std::optional<double> OrNull(bool known, double v) {
+  return known ? std::optional<double>(v) : std::nullopt;
+}
+
 // JSON has no infinity: an open end of the signal range is null.
 Json Bound(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
@@ -32,7 +37,7 @@ constexpr const char* kEventColumns =
 constexpr const char* kReadingColumns =
     "id, robot, boot_id, seq, sensor_id, gas, time_ns, received_ns, x_m, y_m, "
     "z_m, value, unit, raw_value, raw_unit, temperature_c, humidity_pct, "
-    "uptime_s, cross_correction, calibration_id, flags, "
+    "uptime_s, cross_correction, calibration_id, flags, placement, "
     "(SELECT COUNT(*) FROM gas_reading_revisions r WHERE r.reading_id = "
     "gas_readings.id)";
 
@@ -93,9 +98,14 @@ GasReadingRecord ReadReading(const Statement& s) {
   r.gas = s.ColumnText(5);
   r.time = FromNs(s.ColumnInt(6));
   r.received = FromNs(s.ColumnInt(7));
-  r.x_m = s.ColumnDouble(8);
-  r.y_m = s.ColumnDouble(9);
-  r.z_m = s.ColumnDouble(10);
+  // Any of x, y, z NULL makes the whole position unknown.
+  r.position_known = s.ColumnOptionalDouble(8) && s.ColumnOptionalDouble(9) &&
+                     s.ColumnOptionalDouble(10);
+  if (r.position_known) {
+    r.x_m = s.ColumnDouble(8);
+    r.y_m = s.ColumnDouble(9);
+    r.z_m = s.ColumnDouble(10);
+  }
   r.value = s.ColumnDouble(11);
   r.unit = s.ColumnText(12);
   r.raw_value = s.ColumnOptionalDouble(13);
@@ -106,7 +116,8 @@ GasReadingRecord ReadReading(const Statement& s) {
   r.cross_correction = s.ColumnDouble(18);
   r.calibration_id = s.ColumnInt(19);
   r.flags = s.ColumnText(20);
-  r.revisions = s.ColumnInt(21);
+  r.placement = s.ColumnText(21);
+  r.revisions = s.ColumnInt(22);
   return r;
 }
 
@@ -498,8 +509,8 @@ Result<int64_t> SensorStore::InsertReadings(
       "INSERT OR IGNORE INTO gas_readings (robot, boot_id, seq, sensor_id, "
       "gas, time_ns, received_ns, x_m, y_m, z_m, value, unit, raw_value, "
       "raw_unit, temperature_c, humidity_pct, uptime_s, cross_correction, "
-      "calibration_id, flags) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-      "?, ?, ?, ?, ?, ?, ?)");
+      "calibration_id, flags, placement) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   int64_t added = 0;
   for (const GasReadingRecord& r : readings) {
@@ -511,9 +522,9 @@ Result<int64_t> SensorStore::InsertReadings(
         .Bind(5, r.gas)
         .Bind(6, ToNs(r.time))
         .Bind(7, ToNs(r.received))
-        .Bind(8, r.x_m)
-        .Bind(9, r.y_m)
-        .Bind(10, r.z_m)
+        .Bind(8, OrNull(r.position_known, r.x_m))
+        .Bind(9, OrNull(r.position_known, r.y_m))
+        .Bind(10, OrNull(r.position_known, r.z_m))
         .Bind(11, r.value)
         .Bind(12, r.unit)
         .Bind(13, r.raw_value)
@@ -523,7 +534,8 @@ Result<int64_t> SensorStore::InsertReadings(
         .Bind(17, r.uptime_s)
         .Bind(18, r.cross_correction)
         .Bind(19, r.calibration_id)
-        .Bind(20, r.flags);
+        .Bind(20, r.flags)
+        .Bind(21, r.placement);
     if (auto st = stmt->Run(); !st) return Unexpected{st.error()};
     added += db_.Changes();
   }

@@ -68,6 +68,14 @@ struct GasReadingRecord {
   Time time{};      // Station clock.
   Time received{};  // When accepted.
   double x_m = 0, y_m = 0, z_m = 0;
+  // False (schema v11): the station could not place the reading honestly;
+  // x, y, z (site frame) are unknown (NULL in the database, 0 here).
+  bool position_known = true;
+  // How the station placed it (schema v11): "robot_pose" (the robot's own
+  // odometry pose through the station's correction), "odometry" (the
+  // station's odometry history at the stamp), "gps" or "unknown"; "" for
+  // readings stored before v11.
+  std::string placement;
   double value = 0;
   std::string unit;
   // The raw signal, when the robot sent one.

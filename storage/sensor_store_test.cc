@@ -355,5 +355,65 @@ TEST_F(SensorStoreTest, ModelsRoundTripThroughJson) {
   EXPECT_FALSE(ParseCalibrationModelJson("not json"));
 }
 
+// A reading the station could not place is stored with its position NULL,
+// never (0, 0), says how it was placed, and stays unplaced when its value
+// is recomputed.
+TEST_F(SensorStoreTest, AReadingOfUnknownPositionIsNullNotZero) {
+  auto store = SensorStore::Open(path_);
+  ASSERT_TRUE(store);
+  const auto cal = store->InsertCalibration(CoCalibration(0.05));
+  ASSERT_TRUE(cal);
+  GasReadingRecord unplaced = Reading(1, 1.1);
+  unplaced.position_known = false;
+  unplaced.x_m = 4;  // Whatever it says: not stored.
+  unplaced.y_m = 5;
+  unplaced.placement = "unknown";
+  GasReadingRecord origin = Reading(2, 1.1);  // Known, at (0, 0, 0).
+  origin.x_m = 0;
+  origin.placement = "robot_pose";
+  GasReadingRecord fix = Reading(3, 1.1);
+  fix.placement = "gps";
+  ASSERT_EQ(*store->InsertReadings({unplaced, origin, fix}), 3);
+  {
+    auto db = Database::Open(path_);
+    ASSERT_TRUE(db);
+    auto raw = db->Prepare(
+        "SELECT x_m IS NULL, y_m IS NULL, z_m IS NULL, placement FROM "
+        "gas_readings ORDER BY id");
+    ASSERT_TRUE(raw);
+    std::vector<std::string> rows;
+    while (*raw->Step()) {
+      rows.push_back(std::to_string(raw->ColumnInt(0)) +
+                     std::to_string(raw->ColumnInt(1)) +
+                     std::to_string(raw->ColumnInt(2)) + " " +
+                     raw->ColumnText(3));
+    }
+    EXPECT_EQ(rows, (std::vector<std::string>{"111 unknown", "000 robot_pose",
+                                              "000 gps"}));
+  }
+  auto check = [&](const char* when) {
+    const auto back = store->ListReadings({});
+    ASSERT_TRUE(back) << when;
+    ASSERT_EQ(back->size(), 3u) << when;
+    EXPECT_FALSE((*back)[0].position_known) << when;
+    EXPECT_EQ((*back)[0].x_m, 0) << when;
+    EXPECT_EQ((*back)[0].y_m, 0) << when;
+    EXPECT_EQ((*back)[0].placement, "unknown") << when;
+    EXPECT_TRUE((*back)[1].position_known) << when;
+    EXPECT_EQ((*back)[1].x_m, 0) << when;
+    EXPECT_EQ((*back)[1].placement, "robot_pose") << when;
+    EXPECT_TRUE((*back)[2].position_known) << when;
+    EXPECT_EQ((*back)[2].x_m, 3) << when;
+    EXPECT_EQ((*back)[2].placement, "gps") << when;
+  };
+  check("as stored");
+  const auto result = store->RecomputeReadings(
+      cal->id, std::nullopt, std::nullopt, FromUnixSeconds(1.9e9));
+  ASSERT_TRUE(result) << result.error().message;
+  EXPECT_EQ(result->recomputed, 3);
+  check("recomputed");
+  EXPECT_NEAR((*store->ListReadings({}))[0].value, (1.1 - 0.4) / 0.05, 1e-9);
+}
+
 }  // namespace
 }  // namespace canary::storage

@@ -1,6 +1,8 @@
 #include "storage/station_store.h"
 
 #include <algorithm>
+#include <cmath>
+#include <optional>
 #include <string>
 #include <utility>
 #include <variant>
@@ -13,6 +15,11 @@ namespace {
 
 int64_t ToNs(Time t) { return t.time_since_epoch().count(); }
 Time FromNs(int64_t ns) { return Time(std::chrono::nanoseconds(ns)); }
+
+// What a position column holds: NULL when the position is unknown.
+std::optional<double> OrNull(bool known, double v) {
+  return known ? std::optional<double>(v) : std::nullopt;
+}
 
 // Each entry takes the schema from version i to i + 1. Never edit a shipped
 // entry: add a new one.
@@ -294,6 +301,149 @@ CREATE TABLE mission_starts (
 );
 CREATE INDEX mission_starts_by_robot ON mission_starts (robot, time_ns);
 )sql",
+    // 10 -> 11: a position the station cannot place honestly is NULL, never
+    // (0, 0): alarms, their steps and gas readings get nullable positions
+    // (SQLite cannot drop NOT NULL in place, so the tables are rebuilt),
+    // readings say how they were placed, and the station keeps its
+    // odometry-to-site corrections per robot boot.
+    R"sql(
+-- Foreign keys are enforced here and cannot be switched off inside the
+-- migration's transaction. Renaming a parent rewrites its children's
+-- REFERENCES to follow it, so the old tables keep pointing at each other
+-- while the new ones are filled (each copied child row is checked against
+-- its new parent), and the old ones are dropped child first: no drop
+-- deletes a row that something still refers to.
+ALTER TABLE alarms RENAME TO alarms_v10;
+ALTER TABLE alarm_events RENAME TO alarm_events_v10;
+ALTER TABLE gas_readings RENAME TO gas_readings_v10;
+ALTER TABLE gas_reading_revisions RENAME TO gas_reading_revisions_v10;
+CREATE TABLE alarms (
+  id INTEGER PRIMARY KEY,
+  time_ns INTEGER NOT NULL,
+  received_ns INTEGER NOT NULL,
+  robot TEXT NOT NULL,
+  sensor_id TEXT NOT NULL,
+  seq INTEGER NOT NULL,
+  gas TEXT NOT NULL,
+  value REAL NOT NULL,
+  unit TEXT NOT NULL,
+  level TEXT NOT NULL CHECK (level IN ('A1', 'A2', 'IDLH')),
+  threshold REAL NOT NULL,
+  x_m REAL,
+  y_m REAL,
+  z_m REAL,
+  lat_deg REAL CHECK (lat_deg BETWEEN -90 AND 90),
+  lon_deg REAL CHECK (lon_deg BETWEEN -180 AND 180),
+  alt_m REAL,
+  boot_id TEXT NOT NULL DEFAULT '',
+  source TEXT NOT NULL DEFAULT 'station' CHECK (source IN ('station', 'robot')),
+  robot_time_ns INTEGER NOT NULL DEFAULT 0,
+  acked_by TEXT NOT NULL DEFAULT '',
+  acked_ns INTEGER NOT NULL DEFAULT 0,
+  mgrs TEXT NOT NULL DEFAULT '',
+  condition TEXT NOT NULL DEFAULT 'level',
+  state TEXT NOT NULL DEFAULT 'active' CHECK (state IN ('active', 'cleared')),
+  peak_value REAL NOT NULL DEFAULT 0,
+  -- No DEFAULT 0 any more: a peak position left out is unknown.
+  peak_x_m REAL,
+  peak_y_m REAL,
+  peak_z_m REAL,
+  peak_time_ns INTEGER NOT NULL DEFAULT 0,
+  cleared_ns INTEGER NOT NULL DEFAULT 0,
+  georef TEXT NOT NULL DEFAULT 'site_frame'
+    CHECK (georef IN ('site_frame', 'robot_gps')),
+  sensor_flags TEXT NOT NULL DEFAULT '',
+  calibration_id INTEGER NOT NULL DEFAULT 0
+);
+-- The same columns in the same order as v10 (the order ALTER TABLE added
+-- them in), ids kept: alarms_where stays right as it is. Its triggers come
+-- after the copy, which must not insert into it again.
+INSERT INTO alarms SELECT * FROM alarms_v10;
+CREATE TABLE alarm_events (
+  id INTEGER PRIMARY KEY,
+  alarm_id INTEGER NOT NULL REFERENCES alarms (id),
+  type TEXT NOT NULL
+    CHECK (type IN ('raised', 'escalated', 'acknowledged', 'cleared')),
+  time_ns INTEGER NOT NULL,
+  level TEXT NOT NULL,
+  value REAL NOT NULL,
+  x_m REAL,
+  y_m REAL,
+  user TEXT NOT NULL DEFAULT ''
+);
+INSERT INTO alarm_events SELECT * FROM alarm_events_v10;
+CREATE TABLE gas_readings (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  boot_id TEXT NOT NULL,
+  seq INTEGER NOT NULL,
+  sensor_id TEXT NOT NULL,
+  gas TEXT NOT NULL,
+  time_ns INTEGER NOT NULL,
+  received_ns INTEGER NOT NULL,
+  x_m REAL, y_m REAL, z_m REAL,
+  value REAL NOT NULL,
+  unit TEXT NOT NULL,
+  raw_value REAL,
+  raw_unit TEXT NOT NULL DEFAULT '',
+  temperature_c REAL,
+  humidity_pct REAL,
+  uptime_s REAL,
+  cross_correction REAL NOT NULL DEFAULT 0,
+  calibration_id INTEGER NOT NULL DEFAULT 0,
+  flags TEXT NOT NULL DEFAULT '',
+  placement TEXT NOT NULL DEFAULT ''
+);
+INSERT INTO gas_readings SELECT *, '' FROM gas_readings_v10;
+CREATE TABLE gas_reading_revisions (
+  id INTEGER PRIMARY KEY,
+  reading_id INTEGER NOT NULL REFERENCES gas_readings (id),
+  value REAL NOT NULL,
+  calibration_id INTEGER NOT NULL,
+  flags TEXT NOT NULL,
+  replaced_ns INTEGER NOT NULL
+);
+INSERT INTO gas_reading_revisions SELECT * FROM gas_reading_revisions_v10;
+DROP TABLE alarm_events_v10;
+DROP TABLE alarms_v10;
+DROP TABLE gas_reading_revisions_v10;
+DROP TABLE gas_readings_v10;
+CREATE INDEX alarms_by_time ON alarms (time_ns);
+CREATE UNIQUE INDEX alarms_once ON alarms (robot, boot_id, seq, condition)
+  WHERE boot_id != '';
+CREATE INDEX alarms_by_gas ON alarms (gas, id);
+CREATE INDEX alarms_by_robot ON alarms (robot, gas, id);
+CREATE INDEX alarms_by_level ON alarms (level, id);
+CREATE INDEX alarms_unacknowledged ON alarms (id) WHERE acked_ns = 0;
+CREATE INDEX alarms_active ON alarms (robot, sensor_id, gas, condition)
+  WHERE state = 'active';
+CREATE TRIGGER alarms_where_insert AFTER INSERT ON alarms
+  WHEN new.x_m IS NOT NULL AND new.y_m IS NOT NULL BEGIN
+  INSERT INTO alarms_where VALUES (new.id, new.x_m, new.x_m, new.y_m, new.y_m);
+END;
+CREATE TRIGGER alarms_where_delete AFTER DELETE ON alarms BEGIN
+  DELETE FROM alarms_where WHERE id = old.id;
+END;
+CREATE INDEX alarm_events_by_alarm ON alarm_events (alarm_id, id);
+CREATE UNIQUE INDEX gas_readings_once ON gas_readings (robot, boot_id, seq)
+  WHERE boot_id != '';
+CREATE INDEX gas_readings_by_sensor
+  ON gas_readings (robot, sensor_id, time_ns);
+CREATE INDEX gas_readings_by_time ON gas_readings (time_ns);
+CREATE INDEX gas_reading_revisions_by_reading
+  ON gas_reading_revisions (reading_id, id);
+CREATE TABLE odometry_corrections (
+  id INTEGER PRIMARY KEY,
+  robot TEXT NOT NULL,
+  boot_id TEXT NOT NULL,
+  robot_time_ns INTEGER NOT NULL,
+  x_m REAL NOT NULL,
+  y_m REAL NOT NULL,
+  yaw_rad REAL NOT NULL
+);
+CREATE INDEX odometry_corrections_by_boot
+  ON odometry_corrections (robot, boot_id, robot_time_ns);
+)sql",
 };
 constexpr int64_t kMigrationCount =
     sizeof(kMigrations) / sizeof(kMigrations[0]);
@@ -320,24 +470,34 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.unit = s.ColumnText(8);
   a.level = s.ColumnText(9);
   a.threshold = s.ColumnDouble(10);
-  a.x_m = s.ColumnDouble(11);
-  a.y_m = s.ColumnDouble(12);
-  a.z_m = s.ColumnDouble(13);
-  a.lat_deg = s.ColumnDouble(14);
-  a.lon_deg = s.ColumnDouble(15);
-  a.alt_m = s.ColumnDouble(16);
+  // NULL reads as 0; any of x, y, z NULL makes the whole position unknown.
+  a.position_known = s.ColumnOptionalDouble(11) && s.ColumnOptionalDouble(12) &&
+                     s.ColumnOptionalDouble(13);
+  if (a.position_known) {
+    a.x_m = s.ColumnDouble(11);
+    a.y_m = s.ColumnDouble(12);
+    a.z_m = s.ColumnDouble(13);
+    a.lat_deg = s.ColumnDouble(14);
+    a.lon_deg = s.ColumnDouble(15);
+    a.alt_m = s.ColumnDouble(16);
+  }
   a.boot_id = s.ColumnText(17);
   a.source = s.ColumnText(18);
   a.robot_time = FromNs(s.ColumnInt(19));
   a.acked_by = s.ColumnText(20);
   a.acked = FromNs(s.ColumnInt(21));
-  a.mgrs = s.ColumnText(22);
+  if (a.position_known) a.mgrs = s.ColumnText(22);
   a.condition = s.ColumnText(23);
   a.state = s.ColumnText(24);
   a.peak_value = s.ColumnDouble(25);
-  a.peak_x_m = s.ColumnDouble(26);
-  a.peak_y_m = s.ColumnDouble(27);
-  a.peak_z_m = s.ColumnDouble(28);
+  a.peak_position_known = s.ColumnOptionalDouble(26) &&
+                          s.ColumnOptionalDouble(27) &&
+                          s.ColumnOptionalDouble(28);
+  if (a.peak_position_known) {
+    a.peak_x_m = s.ColumnDouble(26);
+    a.peak_y_m = s.ColumnDouble(27);
+    a.peak_z_m = s.ColumnDouble(28);
+  }
   a.peak_time = FromNs(s.ColumnInt(29));
   a.cleared = FromNs(s.ColumnInt(30));
   a.georef = s.ColumnText(31);
@@ -380,6 +540,8 @@ AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
     f.params.push_back(q.state);
   }
   if (q.box) {
+    // An alarm of unknown position is not in alarms_where, and NULL BETWEEN
+    // is not true: it matches no box.
     terms.push_back(
         "id IN (SELECT id FROM alarms_where WHERE max_x >= ? AND min_x <= ? "
         "AND max_y >= ? AND min_y <= ?) AND x_m BETWEEN ? AND ? AND y_m "
@@ -421,15 +583,24 @@ Result<StationStore> StationStore::Open(const std::string& path) {
 }
 
 Status MigrateStationSchema(Database& db) {
+  return MigrateStationSchemaTo(db, kSchemaVersion);
+}
+
+Status MigrateStationSchemaTo(Database& db, int64_t target) {
+  if (target < 0 || target > kSchemaVersion) {
+    return MakeError(
+        "bad_version",
+        "no schema version " + std::to_string(target) + " in this station");
+  }
   auto version = db.UserVersion();
   if (!version) return Unexpected{version.error()};
-  if (*version > kSchemaVersion) {
-    return MakeError("schema_too_new",
-                     "database schema version " + std::to_string(*version) +
-                         " is newer than this station (" +
-                         std::to_string(kSchemaVersion) + ")");
+  if (*version > target) {
+    return MakeError("schema_too_new", "database schema version " +
+                                           std::to_string(*version) +
+                                           " is newer than this station (" +
+                                           std::to_string(target) + ")");
   }
-  for (int64_t v = *version; v < kSchemaVersion; ++v) {
+  for (int64_t v = *version; v < target; ++v) {
     Transaction tx(db);
     if (!tx.begin_status()) return tx.begin_status();
     if (auto s = db.Exec(kMigrations[v]); !s) return s;
@@ -461,22 +632,22 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(8, a.unit)
       .Bind(9, a.level)
       .Bind(10, a.threshold)
-      .Bind(11, a.x_m)
-      .Bind(12, a.y_m)
-      .Bind(13, a.z_m)
-      .Bind(14, a.lat_deg)
-      .Bind(15, a.lon_deg)
-      .Bind(16, a.alt_m)
+      .Bind(11, OrNull(a.position_known, a.x_m))
+      .Bind(12, OrNull(a.position_known, a.y_m))
+      .Bind(13, OrNull(a.position_known, a.z_m))
+      .Bind(14, OrNull(a.position_known, a.lat_deg))
+      .Bind(15, OrNull(a.position_known, a.lon_deg))
+      .Bind(16, OrNull(a.position_known, a.alt_m))
       .Bind(17, a.boot_id)
       .Bind(18, a.source)
       .Bind(19, ToNs(a.robot_time))
-      .Bind(20, a.mgrs)
+      .Bind(20, a.position_known ? std::string_view(a.mgrs) : "")
       .Bind(21, a.condition)
       .Bind(22, a.state)
       .Bind(23, a.peak_value)
-      .Bind(24, a.peak_x_m)
-      .Bind(25, a.peak_y_m)
-      .Bind(26, a.peak_z_m)
+      .Bind(24, OrNull(a.peak_position_known, a.peak_x_m))
+      .Bind(25, OrNull(a.peak_position_known, a.peak_y_m))
+      .Bind(26, OrNull(a.peak_position_known, a.peak_z_m))
       .Bind(27, ToNs(a.peak_time))
       .Bind(28, ToNs(a.cleared))
       .Bind(29, a.georef)
@@ -554,9 +725,9 @@ Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
       .Bind(2, a.threshold)
       .Bind(3, a.state)
       .Bind(4, a.peak_value)
-      .Bind(5, a.peak_x_m)
-      .Bind(6, a.peak_y_m)
-      .Bind(7, a.peak_z_m)
+      .Bind(5, OrNull(a.peak_position_known, a.peak_x_m))
+      .Bind(6, OrNull(a.peak_position_known, a.peak_y_m))
+      .Bind(7, OrNull(a.peak_position_known, a.peak_z_m))
       .Bind(8, ToNs(a.peak_time))
       .Bind(9, ToNs(a.cleared))
       .Bind(10, a.acked_by)
@@ -574,7 +745,8 @@ Result<StationStore::RegeoreferencePage> StationStore::RegeoreferenceAlarms(
     int64_t limit) {
   auto select = db_.Prepare(
       "SELECT id, x_m, y_m, z_m FROM alarms WHERE id > ? AND id <= ? AND "
-      "georef = 'site_frame' ORDER BY id LIMIT ?");
+      "georef = 'site_frame' AND x_m IS NOT NULL AND y_m IS NOT NULL AND "
+      "z_m IS NOT NULL ORDER BY id LIMIT ?");
   if (!select) return Unexpected{select.error()};
   select->Bind(1, after_id)
       .Bind(2, until_id)
@@ -627,28 +799,36 @@ Status StationStore::UpdateAlarmPosition(const AlarmRecord& a) {
       "alt_m = ?, mgrs = ?, peak_x_m = ?, peak_y_m = ?, peak_z_m = ? "
       "WHERE id = ?");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, a.x_m)
-      .Bind(2, a.y_m)
-      .Bind(3, a.z_m)
-      .Bind(4, a.lat_deg)
-      .Bind(5, a.lon_deg)
-      .Bind(6, a.alt_m)
-      .Bind(7, a.mgrs)
-      .Bind(8, a.peak_x_m)
-      .Bind(9, a.peak_y_m)
-      .Bind(10, a.peak_z_m)
+  stmt->Bind(1, OrNull(a.position_known, a.x_m))
+      .Bind(2, OrNull(a.position_known, a.y_m))
+      .Bind(3, OrNull(a.position_known, a.z_m))
+      .Bind(4, OrNull(a.position_known, a.lat_deg))
+      .Bind(5, OrNull(a.position_known, a.lon_deg))
+      .Bind(6, OrNull(a.position_known, a.alt_m))
+      .Bind(7, a.position_known ? std::string_view(a.mgrs) : "")
+      .Bind(8, OrNull(a.peak_position_known, a.peak_x_m))
+      .Bind(9, OrNull(a.peak_position_known, a.peak_y_m))
+      .Bind(10, OrNull(a.peak_position_known, a.peak_z_m))
       .Bind(11, a.id);
   if (auto s = stmt->Run(); !s) return s;
   if (db_.Changes() != 1) {
     return MakeError("not_found", "no alarm " + std::to_string(a.id));
   }
-  auto where = db_.Prepare(
-      "UPDATE alarms_where SET min_x = ?, max_x = ?, min_y = ?, max_y = ? "
-      "WHERE id = ?");
-  if (!where) return Unexpected{where.error()};
-  where->Bind(1, a.x_m).Bind(2, a.x_m).Bind(3, a.y_m).Bind(4, a.y_m).Bind(5,
-                                                                          a.id);
-  if (auto s = where->Run(); !s) return s;
+  // Out of the box index, and back in where it is now when known (it may
+  // not have been in it: its position was unknown until now).
+  auto remove = db_.Prepare("DELETE FROM alarms_where WHERE id = ?");
+  if (!remove) return Unexpected{remove.error()};
+  remove->Bind(1, a.id);
+  if (auto s = remove->Run(); !s) return s;
+  if (a.position_known) {
+    auto insert = db_.Prepare(
+        "INSERT INTO alarms_where (id, min_x, max_x, min_y, max_y) VALUES "
+        "(?, ?, ?, ?, ?)");
+    if (!insert) return Unexpected{insert.error()};
+    insert->Bind(1, a.id).Bind(2, a.x_m).Bind(3, a.x_m).Bind(4, a.y_m).Bind(
+        5, a.y_m);
+    if (auto s = insert->Run(); !s) return s;
+  }
   return tx.Commit();
 }
 
@@ -740,6 +920,71 @@ Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
   return std::optional<SiteFrameRecord>(r);
 }
 
+Status StationStore::SaveOdometryCorrections(
+    const std::vector<OdometryCorrectionRecord>& records) {
+  for (const auto& r : records) {
+    if (r.robot.empty()) {
+      return MakeError("bad_odometry_correction",
+                       "an odometry correction needs its robot");
+    }
+    if (!std::isfinite(r.x_m) || !std::isfinite(r.y_m) ||
+        !std::isfinite(r.yaw_rad)) {
+      return MakeError(
+          "bad_odometry_correction",
+          "an odometry correction of robot " + r.robot + " is not finite");
+    }
+  }
+  if (records.empty()) return OkStatus();
+  Transaction tx(db_);
+  if (!tx.begin_status()) return tx.begin_status();
+  auto stmt = db_.Prepare(
+      "INSERT INTO odometry_corrections (robot, boot_id, robot_time_ns, x_m, "
+      "y_m, yaw_rad) VALUES (?, ?, ?, ?, ?, ?)");
+  if (!stmt) return Unexpected{stmt.error()};
+  for (const auto& r : records) {
+    stmt->Reset();
+    stmt->Bind(1, r.robot)
+        .Bind(2, r.boot_id)
+        .Bind(3, ToNs(r.robot_time))
+        .Bind(4, r.x_m)
+        .Bind(5, r.y_m)
+        .Bind(6, r.yaw_rad);
+    if (auto s = stmt->Run(); !s) return s;
+  }
+  return tx.Commit();
+}
+
+Result<std::vector<OdometryCorrectionRecord>>
+StationStore::LoadOdometryCorrections(std::string_view robot,
+                                      std::string_view boot_id, int64_t limit) {
+  if (limit < 1 || limit > 1'000'000) {
+    return MakeError("bad_limit", "limit must be 1..1000000");
+  }
+  // The newest through the index (backwards), then oldest first.
+  auto stmt = db_.Prepare(
+      "SELECT robot, boot_id, robot_time_ns, x_m, y_m, yaw_rad FROM (SELECT "
+      "id, robot, boot_id, robot_time_ns, x_m, y_m, yaw_rad FROM "
+      "odometry_corrections WHERE robot = ? AND boot_id = ? ORDER BY "
+      "robot_time_ns DESC, id DESC LIMIT ?) ORDER BY robot_time_ns, id");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot).Bind(2, boot_id).Bind(3, limit);
+  std::vector<OdometryCorrectionRecord> out;
+  while (true) {
+    auto row = stmt->Step();
+    if (!row) return Unexpected{row.error()};
+    if (!*row) break;
+    OdometryCorrectionRecord r;
+    r.robot = stmt->ColumnText(0);
+    r.boot_id = stmt->ColumnText(1);
+    r.robot_time = FromNs(stmt->ColumnInt(2));
+    r.x_m = stmt->ColumnDouble(3);
+    r.y_m = stmt->ColumnDouble(4);
+    r.yaw_rad = stmt->ColumnDouble(5);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 Result<std::optional<AlarmRecord>> StationStore::FindActiveAlarm(
     std::string_view robot, std::string_view sensor_id, std::string_view gas,
     std::string_view condition) {
@@ -782,8 +1027,8 @@ Result<int64_t> StationStore::InsertAlarmEvent(const AlarmEventRecord& e) {
       .Bind(3, ToNs(e.time))
       .Bind(4, e.level)
       .Bind(5, e.value)
-      .Bind(6, e.x_m)
-      .Bind(7, e.y_m)
+      .Bind(6, OrNull(e.position_known, e.x_m))
+      .Bind(7, OrNull(e.position_known, e.y_m))
       .Bind(8, e.user);
   if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   return db_.LastInsertRowId();
@@ -808,8 +1053,12 @@ Result<std::vector<AlarmEventRecord>> StationStore::ListAlarmEvents(
     e.time = FromNs(stmt->ColumnInt(3));
     e.level = stmt->ColumnText(4);
     e.value = stmt->ColumnDouble(5);
-    e.x_m = stmt->ColumnDouble(6);
-    e.y_m = stmt->ColumnDouble(7);
+    e.position_known =
+        stmt->ColumnOptionalDouble(6) && stmt->ColumnOptionalDouble(7);
+    if (e.position_known) {
+      e.x_m = stmt->ColumnDouble(6);
+      e.y_m = stmt->ColumnDouble(7);
+    }
     e.user = stmt->ColumnText(8);
     out.push_back(std::move(e));
   }

@@ -17,7 +17,7 @@
 namespace canary::storage {
 
 // Current schema version (PRAGMA user_version after migrating).
-inline constexpr int64_t kSchemaVersion = 10;
+inline constexpr int64_t kSchemaVersion = 11;
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -38,6 +38,10 @@ struct AlarmRecord {
   double x_m = 0, y_m = 0, z_m = 0;            // Site frame.
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  // WGS84.
   std::string mgrs;  // Grid reference at 1 m; "" for alarms stored before v5.
+  // False (schema v11): the station could not place the raising reading, so
+  // x, y, z, lat, lon, alt and mgrs are unknown (NULL in the database, 0 and
+  // "" here) and the alarm is in no bounding box.
+  bool position_known = true;
   // Where lat/lon/alt/mgrs came from (schema v7): "site_frame" (x, y, z
   // through the site frame's tie to WGS84, redone when that tie is
   // refitted) or "robot_gps" (the robot's own fix, kept as it came).
@@ -55,6 +59,9 @@ struct AlarmRecord {
   std::string state = "active";     // "active" or "cleared".
   double peak_value = 0;            // The most hazardous reading so far.
   double peak_x_m = 0, peak_y_m = 0, peak_z_m = 0;
+  // False (schema v11): the peak reading could not be placed; peak x, y, z
+  // are unknown (NULL in the database, 0 here).
+  bool peak_position_known = true;
   Time peak_time{};
   Time cleared{};  // Epoch while active.
 };
@@ -67,8 +74,21 @@ struct AlarmEventRecord {
   Time time{};
   std::string level;
   double value = 0;
-  double x_m = 0, y_m = 0;
-  std::string user;  // For "acknowledged".
+  double x_m = 0, y_m = 0;  // Site frame.
+  std::string user;         // For "acknowledged".
+  // False (schema v11): x, y are unknown (NULL in the database, 0 here).
+  // Last, so that positional initialisers written before v11 still fit.
+  bool position_known = true;
+};
+
+// The station's correction from a robot boot's odometry frame to the
+// site frame at a robot-clock time: site pose = correction ∘ odometry pose.
+struct OdometryCorrectionRecord {
+  std::string robot, boot_id;
+  Time robot_time{};  // The robot's own clock.
+  // The correction as a 2D rigid transform: the odometry frame's origin in
+  // the site frame (m) and its rotation (rad, counterclockwise).
+  double x_m = 0, y_m = 0, yaw_rad = 0;
 };
 
 // Which alarms ListAlarms and CountAlarms return; every field left empty
@@ -84,7 +104,8 @@ struct AlarmQuery {
   struct Box {
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Site frame.
   };
-  std::optional<Box> box;  // x, y inside, edges included.
+  // x, y inside, edges included; an alarm of unknown position is in none.
+  std::optional<Box> box;
   // Keyset paging for long walks (exports): only ids below this one.
   std::optional<int64_t> before_id;
 };
@@ -157,8 +178,9 @@ class StationStore {
   // Marks alarm 'id' acknowledged by 'user'. Errors "not_found" and
   // "already_acknowledged" (the first acknowledgement stands).
   Status AcknowledgeAlarm(int64_t id, std::string_view user, Time now);
-  // Writes alarm 'a.id's level, threshold, state, peak, cleared time and
-  // acknowledgement (an escalation takes the acknowledgement back).
+  // Writes alarm 'a.id's level, threshold, state, peak (its position NULL
+  // unless a.peak_position_known), cleared time and acknowledgement (an
+  // escalation takes the acknowledgement back).
   // Error "not_found".
   Status UpdateAlarmLifecycle(const AlarmRecord& a);
   // The newest active alarm of this robot's sensor, gas and condition (a
@@ -171,7 +193,8 @@ class StationStore {
       std::string_view robot, std::string_view boot_id, uint64_t seq,
       std::string_view condition);
   // Recomputes lat, lon, alt and MGRS of up to 'limit' alarms with ids in
-  // (after_id, until_id] whose georef is "site_frame", from their x, y, z
+  // (after_id, until_id] whose georef is "site_frame" and whose position is
+  // known (an unknown one has nothing to re-reference), from their x, y, z
   // through 'frame', in one transaction that also records the progress in
   // the site_frame row (when its pending range is this one). Cost: one
   // GeographicLib conversion and one row update per alarm.
@@ -189,7 +212,9 @@ class StationStore {
   Result<int64_t> LastAlarmId();
   // Writes alarm 'a.id's site position, WGS84 position, MGRS and peak
   // position (SLAM corrected where the robot was), and its place in the
-  // bounding-box index. Error "not_found".
+  // bounding-box index: NULL and out of the index when !a.position_known
+  // (the peak: !a.peak_position_known), back in when known again. Error
+  // "not_found".
   Status UpdateAlarmPosition(const AlarmRecord& a);
   Status SaveSiteFrame(const SiteFrameRecord& record);
   // The visual feature map (mapping::FeatureMap3D's text form), one row
@@ -197,6 +222,17 @@ class StationStore {
   Status SaveFeatureMap(std::string_view text, int64_t landmarks, Time saved);
   Result<std::optional<std::string>> LoadFeatureMap();
   Result<std::optional<SiteFrameRecord>> LoadSiteFrame();
+
+  // Appends 'records' in one transaction. Error "bad_odometry_correction"
+  // (no robot, or a value not finite): nothing is stored then. Cost: one
+  // row and one index entry per record.
+  Status SaveOdometryCorrections(
+      const std::vector<OdometryCorrectionRecord>& records);
+  // The newest 'limit' (1..1,000,000) corrections of (robot, boot_id) by
+  // robot time, oldest first. Error "bad_limit". Cost: O(limit) through
+  // the (robot, boot_id, robot time) index, then a sort of those rows.
+  Result<std::vector<OdometryCorrectionRecord>> LoadOdometryCorrections(
+      std::string_view robot, std::string_view boot_id, int64_t limit);
 
   Result<int64_t> InsertAlarmEvent(const AlarmEventRecord& event);
   // Oldest first.
@@ -233,6 +269,10 @@ class StationStore {
 // Migrates 'db' to kSchemaVersion (every store opening the station's file
 // calls it; it is a no-op when the schema is current).
 Status MigrateStationSchema(Database& db);
+// Migrates 'db' to 'version' (0..kSchemaVersion) only: for tests that need
+// a file as an older station left it. Errors "bad_version" (no such
+// version) and "schema_too_new" ('db' is already past it).
+Status MigrateStationSchemaTo(Database& db, int64_t version);
 
 }  // namespace canary::storage
 
