@@ -161,8 +161,9 @@ Result<std::vector<AlarmEvent>> GasAlarmStream::Update(
   if (!std::isfinite(value) || value < 0) {
     return MakeError("bad_value", "gas value must be finite and >= 0");
   }
-  if (!std::isfinite(time_s) || !std::isfinite(where.x_m) ||
-      !std::isfinite(where.y_m) || !std::isfinite(where.z_m)) {
+  if (!std::isfinite(time_s) ||
+      (where.known && (!std::isfinite(where.x_m) || !std::isfinite(where.y_m) ||
+                       !std::isfinite(where.z_m)))) {
     return MakeError("bad_reading", "non-finite time or position");
   }
   if (has_reading_ && time_s < last_time_s_) {

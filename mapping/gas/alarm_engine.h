@@ -53,6 +53,9 @@ struct AlarmPosition {
   double x_m = 0;  // Site frame.
   double y_m = 0;
   double z_m = 0;
+  // False: where the reading was taken is not known (the station could not
+  // place it); x, y, z mean nothing then. Its value still counts.
+  bool known = true;
 };
 
 struct AlarmEvent {
@@ -110,7 +113,9 @@ class GasAlarmStream {
   // Feeds one reading (in the thresholds' unit) taken at 'where' at
   // 'time_s'. Returns the events it caused, raises before clears. Refuses
   // (and changes nothing) a non-finite or negative value, a non-finite
-  // time or position, or a time before the previous reading's.
+  // time or (known) position, or a time before the previous reading's. A
+  // reading of unknown position alarms like any other; the events it
+  // causes carry its unknown position.
   Result<std::vector<AlarmEvent>> Update(double value,
                                          const AlarmPosition& where,
                                          double time_s);

@@ -310,5 +310,31 @@ TEST(WarningWatchTest, OxygenDeficiencyIsWorseLower) {
   EXPECT_EQ(o2.Observe(20.9, 8), C::kCleared);
 }
 
+// A reading the station could not place still counts: it raises the
+// alarm, and where is unknown for that event and for the peak it makes.
+TEST(GasAlarmStreamTest,
+     AReadingOfUnknownPositionAlarmsWithItsPositionUnknown) {
+  GasAlarmStream ch4(Defaults("CH4"), kAtOnce);
+  AlarmPosition nowhere;
+  nowhere.known = false;
+  nowhere.x_m = NAN;  // Meaningless when unknown: not checked.
+  auto raised = ch4.Update(1.1, nowhere, 1);
+  ASSERT_TRUE(raised.has_value()) << raised.error().message;
+  ASSERT_EQ(Names(*raised), (Strings{"raised A1"}));
+  EXPECT_FALSE((*raised)[0].where.known);
+  // A higher reading, placed: the peak moves to where it was.
+  auto peak = ch4.Update(1.3, {4, 5, 0}, 2);
+  ASSERT_TRUE(peak.has_value());
+  ASSERT_EQ(Names(*peak), (Strings{"peak"}));
+  EXPECT_TRUE(ch4.open(AlarmCondition::kLevel)->peak_where.known);
+  EXPECT_EQ(ch4.open(AlarmCondition::kLevel)->peak_where.x_m, 4);
+  // A higher one again, unplaced: the peak's place becomes unknown, not
+  // the last known one.
+  ASSERT_TRUE(ch4.Update(1.4, nowhere, 3).has_value());
+  EXPECT_FALSE(ch4.open(AlarmCondition::kLevel)->peak_where.known);
+  // A known position must still be finite.
+  EXPECT_FALSE(ch4.Update(1.0, {NAN, 0, 0}, 4).has_value());
+}
+
 }  // namespace
 }  // namespace canary::mapping

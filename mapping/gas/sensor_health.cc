@@ -6,7 +6,7 @@
 namespace canary::mapping {
 namespace {
 
-constexpr std::array<std::pair<SensorFlag, std::string_view>, 8> kNames = {{
+constexpr std::array<std::pair<SensorFlag, std::string_view>, 9> kNames = {{
     {kNoCalibration, "no_calibration"},
     {kCalibrationOverdue, "calibration_overdue"},
     {kCalibrationFailed, "calibration_failed"},
@@ -15,6 +15,7 @@ constexpr std::array<std::pair<SensorFlag, std::string_view>, 8> kNames = {{
     {kWarmingUp, "warming_up"},
     {kOverRange, "over_range"},
     {kZeroDrift, "zero_drift"},
+    {kCalibratedOnRobot, "calibrated_on_robot"},
 }};
 
 }  // namespace
@@ -22,13 +23,17 @@ constexpr std::array<std::pair<SensorFlag, std::string_view>, 8> kNames = {{
 SensorHealth EvaluateSensorHealth(const SensorPolicy& policy,
                                   const SensorRecordSummary& s, double now_s) {
   SensorHealth out;
-  if (!s.has_calibration) out.flags |= kNoCalibration;
+  if (s.calibrated_on_robot) {
+    out.flags |= kCalibratedOnRobot;
+  } else if (!s.has_calibration) {
+    out.flags |= kNoCalibration;
+  }
   if (s.calibrated_s) {
     out.calibration_due_s =
         *s.calibrated_s + policy.calibration_interval_days * 86400;
     if (now_s > *out.calibration_due_s) out.flags |= kCalibrationOverdue;
     if (!s.calibration_passed) out.flags |= kCalibrationFailed;
-  } else {
+  } else if (!s.calibrated_on_robot) {
     out.flags |= kCalibrationOverdue;
   }
   if (s.bumped_s) {
@@ -83,6 +88,10 @@ uint32_t ParseSensorFlags(std::string_view text) {
     text.remove_prefix(bar + 1);
   }
   return flags;
+}
+
+bool FlagsTrusted(std::string_view text) {
+  return IsTrusted(ParseSensorFlags(text));
 }
 
 }  // namespace canary::mapping

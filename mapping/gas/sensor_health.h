@@ -38,6 +38,10 @@ struct SensorRecordSummary {
   // one runs now: a bump covers the one mission after it.
   int missions_since_bump = 0;
   bool mission_active = false;
+  // The robot calibrates the sensor itself (a commercial multi-gas unit
+  // whose hello says so) and the station holds no calibration of its own:
+  // none is expected, and a calibration of unknown date is not overdue.
+  bool calibrated_on_robot = false;
 };
 
 enum SensorFlag : uint32_t {
@@ -49,7 +53,16 @@ enum SensorFlag : uint32_t {
   kWarmingUp = 1u << 5,
   kOverRange = 1u << 6,
   kZeroDrift = 1u << 7,  // Reads well below zero.
+  // Advisory, not a fault: the value is the robot's own calibration's,
+  // which the station has not seen (docs/robot-link.md § 5.1).
+  kCalibratedOnRobot = 1u << 8,
 };
+// Flags that say what a value is, not that something is wrong with it: a
+// sensor with only these is trusted (no "SENSOR FLAGGED").
+inline constexpr uint32_t kAdvisoryFlags = kCalibratedOnRobot;
+inline constexpr bool IsTrusted(uint32_t flags) {
+  return (flags & ~kAdvisoryFlags) == 0;
+}
 // Flags that stop a mission from starting when the station is set to
 // refuse: all but the latest reading's range flags.
 inline constexpr uint32_t kMissionBlockingFlags =
@@ -69,11 +82,14 @@ SensorHealth EvaluateSensorHealth(const SensorPolicy& policy,
                                   double now_s);
 
 // "no_calibration", "calibration_overdue", "calibration_failed",
-// "bump_overdue", "bump_failed", "warming_up", "over_range", "zero_drift".
+// "bump_overdue", "bump_failed", "warming_up", "over_range", "zero_drift",
+// "calibrated_on_robot".
 std::vector<std::string_view> SensorFlagNames(uint32_t flags);
 // The names joined by '|' ("" for none), and back (unknown names ignored).
 std::string FormatSensorFlags(uint32_t flags);
 uint32_t ParseSensorFlags(std::string_view text);
+// Whether a formatted flag list has no flag but advisory ones.
+bool FlagsTrusted(std::string_view text);
 
 }  // namespace canary::mapping
 

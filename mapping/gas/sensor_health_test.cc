@@ -81,5 +81,35 @@ TEST(SensorHealthTest, FlagsRoundTripThroughTheirNames) {
   EXPECT_EQ(kMissionBlockingFlags & (kOverRange | kZeroDrift), 0u);
 }
 
+// A commercial unit calibrated on the robot: no station calibration is
+// expected, which the advisory flag says; its declared dates still count.
+TEST(SensorHealthTest, ASensorCalibratedOnTheRobotIsTrustedButSaysSo) {
+  const double now = 1.8e9;
+  SensorRecordSummary s;
+  s.calibrated_on_robot = true;
+  s.bumped_s = now - 3600;
+  SensorHealth h = EvaluateSensorHealth({}, s, now);
+  EXPECT_EQ(h.flags, kCalibratedOnRobot);  // No date: not called overdue.
+  EXPECT_TRUE(IsTrusted(h.flags));
+  EXPECT_EQ(FormatSensorFlags(h.flags), "calibrated_on_robot");
+  EXPECT_TRUE(FlagsTrusted(FormatSensorFlags(h.flags)));
+  EXPECT_EQ(h.flags & kMissionBlockingFlags, 0u);
+  s.calibrated_s = now - 200 * kDay;  // Declared, and past its interval.
+  h = EvaluateSensorHealth({}, s, now);
+  EXPECT_EQ(h.flags, kCalibratedOnRobot | kCalibrationOverdue);
+  EXPECT_FALSE(IsTrusted(h.flags));
+  EXPECT_FALSE(FlagsTrusted("calibrated_on_robot|calibration_overdue"));
+  s.calibrated_s = now - 10 * kDay;
+  s.bumped_s.reset();  // No bump known: still due, on the robot or not.
+  EXPECT_EQ(EvaluateSensorHealth({}, s, now).flags,
+            kCalibratedOnRobot | kBumpOverdue);
+  // Without the declaration the same record is uncalibrated.
+  s.calibrated_on_robot = false;
+  s.calibrated_s.reset();
+  s.bumped_s = now - 3600;
+  EXPECT_EQ(EvaluateSensorHealth({}, s, now).flags,
+            kNoCalibration | kCalibrationOverdue);
+}
+
 }  // namespace
 }  // namespace canary::mapping
