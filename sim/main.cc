@@ -72,6 +72,11 @@ struct SimArgs {
   // --gas-signals raw: gas readings carry the cells' raw signals and no
   // value (the station calibrates them); "values" (default): values only.
   bool raw_gas_signals = false;
+  // --reading-poses on|off: each gas reading and warning carries the
+  // robot's odometry pose (docs/robot-link.md § 3.10), so the station
+  // places it where it was taken however late it arrives; off behaves as
+  // a robot written before the field existed.
+  bool reading_poses = true;
   // --calibration-rig DIR: write each robot's cells' rig sessions there
   // and exit.
   std::string calibration_rig;
@@ -121,6 +126,9 @@ Usage: canary-sim [options]
                     value (CH4 a solid-electrolyte cell in mV, H2S, O2 and an extra CO cell
                     amperometric in uA; first-order response, zero drift, CO answering H2S,
                     noise), for the station to calibrate (default values)
+  --reading-poses on|off  on (default): every gas reading and warning carries the robot's
+                    odometry pose (odometry_pose), so the station places it where it was
+                    taken even when it arrives late; off: as a robot without the field
   --calibration-rig DIR  no station: write, per robot of --robots and cell, a calibration
                     rig's session DIR/ROBOT.gas-GAS.rig.csv (zero and span gases stepped up
                     and down: time_s, signal, reference, temperature_c) and the first step
@@ -214,6 +222,9 @@ bool ParseArgs(int argc, char** argv, SimArgs* a, int* exit_code) {
         a->stereo_period_s = std::stod(v);
         if (!(a->stereo_period_s >= 0 && a->stereo_period_s <= 3600))
           throw std::invalid_argument(v);
+      } else if (k == "--reading-poses") {
+        if (v != "on" && v != "off") throw std::invalid_argument(v);
+        a->reading_poses = v == "on";
       } else if (k == "--gas-signals") {
         if (v != "raw" && v != "values") throw std::invalid_argument(v);
         a->raw_gas_signals = v == "raw";
@@ -274,6 +285,7 @@ struct SimRobot {
   std::unique_ptr<sim::StereoRenderer> stereo;
   // --gas-signals raw: the robot's cells by gas.
   std::map<std::string, sim::GasCell> cells;
+  bool reading_poses = true;  // --reading-poses.
   // Commands arrive on the link's I/O thread; the model steps on this one.
   std::shared_ptr<std::mutex> inbox_mutex = std::make_shared<std::mutex>();
   std::shared_ptr<std::vector<robot_link::Command>> inbox =
@@ -373,11 +385,16 @@ std::string LowerCase(std::string s) {
 // warnings log (if any).
 void SendWarning(SimRobot& r, const sim::RobotWarning& w, Time stamp,
                  double sim_s, std::ofstream* log) {
-  r.link->Send(
-      robot_link::Warning{w.sensor_id, w.gas, w.value, w.unit, w.level,
-                          w.threshold, w.x_m, w.y_m, w.z_m.value_or(0.0),
-                          std::nullopt, std::nullopt},
-      stamp);
+  robot_link::Warning warning{w.sensor_id,  w.gas,       w.value,
+                              w.unit,       w.level,     w.threshold,
+                              w.x_m,        w.y_m,       w.z_m.value_or(0.0),
+                              std::nullopt, std::nullopt};
+  // The position it warns at is its odometry's: the station corrects it.
+  if (r.reading_poses) {
+    warning.odometry_pose = robot_link::ReportedPose{
+        w.x_m, w.y_m, w.z_m.value_or(0.0), std::nullopt, std::nullopt};
+  }
+  r.link->Send(std::move(warning), stamp);
   if (log == nullptr) return;
   // The stamp as the envelope carries it (a double of Unix seconds), with
   // round-trip precision: the station's robot_time is exactly this value.
@@ -557,6 +574,18 @@ robot_link::GasReading MakeGasReading(
     const std::map<std::string, double>& others, double sim_t, bool raw) {
   robot_link::GasReading g{sensor_id, reading.gas, reading.value, reading.unit,
                            technology};
+  // Where it was taken, as the robot's own odometry has it.
+  if (r.reading_poses) {
+    if (r.uav) {
+      const sim::Pose3& p = r.uav->odometry_pose();
+      g.odometry_pose = robot_link::ReportedPose{p.x_m, p.y_m, p.z_m, p.yaw_rad,
+                                                 std::nullopt};
+    } else if (r.model) {
+      const mapping::Pose2D& p = r.model->odometry_pose();
+      g.odometry_pose =
+          robot_link::ReportedPose{p.x_m, p.y_m, 0, p.yaw_rad, std::nullopt};
+    }
+  }
   const auto cell = r.cells.find(reading.gas);
   if (!raw || cell == r.cells.end()) return g;
   // The mine's air, a little warmer where the robot's electronics are.
@@ -873,6 +902,7 @@ int main(int argc, char** argv) {
     SimRobot r;
     r.id = args.robots[i];
     r.cells = MakeCells(args.seed, i);
+    r.reading_poses = args.reading_poses;
     if (r.id.rfind("uav", 0) == 0) {
       sim::UavOptions uav_options;
       uav_options.seed = options.seed;

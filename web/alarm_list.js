@@ -190,7 +190,14 @@ export class AlarmList {
 
     const pos = td('num pos');
     const xy = document.createElement('div');
-    xy.textContent = a.x !== null && a.y !== null ? `${fmtMetres(a.x)}, ${fmtMetres(a.y)} m` : DASH;
+    if (a.positionKnown) {
+      xy.textContent = `${fmtMetres(a.x)}, ${fmtMetres(a.y)} m`;
+    } else {
+      xy.textContent = 'position unknown';
+      xy.className = 'pos-unknown';
+      xy.title = 'The station could not place the reading that raised this alarm (it came late '
+        + 'without the robot\'s own pose): the gas is real, where it was is not known.';
+    }
     const ll = document.createElement('div');
     ll.className = 'sub';
     ll.textContent = fmtLatLon(a.lat, a.lon);

@@ -371,6 +371,10 @@ function renderStats() {
   $('stat-rejected').title = s && s.authFailures !== null
     ? `robot messages refused; ${fmtCount(s.authFailures)} failed robot logins` : '';
   setText($('stat-alarms'), fmtCount(store.alarmsTotal()));
+  // Readings of unknown position: shown only once there are some.
+  const unplaced = s ? s.readingsUnplaced : null;
+  $('stat-unplaced-box').hidden = !(unplaced > 0);
+  setText($('stat-unplaced'), unplaced > 0 ? fmtCount(unplaced) : '—');
   // A storage error means alarms may be missing from the history: the crew must know.
   const health = $('station-health');
   const degraded = !!(s && s.status && s.status !== 'ok');

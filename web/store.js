@@ -165,6 +165,9 @@ export function cleanAlarm(a) {
     lon: num(a.lon_deg),
     alt: num(a.alt_m),
     mgrs: str(a.mgrs),
+    // False when the station could not place the reading that raised it (robot link § 3.10):
+    // shown as "position unknown", never as a place.
+    positionKnown: a.position_known !== false && isNum(a.x_m) && isNum(a.y_m),
     received: str(a.received),
     // "station": raised by the station from a reading; "robot": the robot's own warning.
     source: str(a.source, 'station'),
@@ -580,6 +583,7 @@ export class Store {
       authFailures: num(m.auth_failures),
       commandsSent: num(m.commands_sent),
       warningsStored: num(m.warnings_stored),
+      readingsUnplaced: num(m.gas_readings_unplaced),
     };
   }
 

@@ -17,13 +17,34 @@ using Json = nlohmann::json;
 
 // Reads fields of one JSON object; the first failure is kept and later reads
 // become no-ops, so decoders read top to bottom and check once.
+// Marks a number that is not JSON (NaN, Infinity, 1e999) in a frame that
+// was parsed only after MarkNonFinite rewrote it: such a field is refused by
+// name, not the whole frame as unreadable.
+constexpr char kNonFiniteMark = '\x01';
+
+bool IsNonFiniteMark(const Json& j) {
+  return j.is_string() && !j.get_ref<const std::string&>().empty() &&
+         j.get_ref<const std::string&>()[0] == kNonFiniteMark;
+}
+
 class FieldReader {
  public:
-  FieldReader(const Json& object, std::string prefix)
-      : object_(object), prefix_(std::move(prefix)) {}
+  // 'marks': the frame went through MarkNonFinite, so a marked string is a
+  // number that was not finite.
+  FieldReader(const Json& object, std::string prefix, bool marks = false)
+      : object_(object), prefix_(std::move(prefix)), marks_(marks) {}
+
+  // A reader of the object 'object' nested under 'prefix'.
+  FieldReader Nested(const Json& object, std::string prefix) const {
+    return FieldReader(object, std::move(prefix), marks_);
+  }
 
   bool ok() const { return !error_; }
   const Error& error() const { return *error_; }
+  // A nested reader's failure becomes this one's (the first one kept).
+  void Take(const FieldReader& nested) {
+    if (!error_ && !nested.ok()) error_ = nested.error();
+  }
   void Fail(const std::string& field, const std::string& what) {
     if (!error_)
       error_ = Error{"bad_field", "field '" + prefix_ + field + "' " + what};
@@ -44,8 +65,13 @@ class FieldReader {
     const Json* j = Find(name, !fallback.has_value());
     if (j == nullptr) return fallback.value_or(0);
     if (!j->is_number()) {
-      Fail(name, "must be a number");
-      return 0;
+      if (marks_ && IsNonFiniteMark(*j)) {
+        Fail(name, "must be a finite number, not " +
+                       j->get_ref<const std::string&>().substr(1));
+      } else {
+        Fail(name, "must be a number");
+      }
+      return min;
     }
     const double v = j->get<double>();
     // A refused value is never handed back: callers may cast it.
@@ -142,6 +168,7 @@ class FieldReader {
   }
   const Json& object_;
   std::string prefix_;
+  bool marks_ = false;
   std::optional<Error> error_;
 };
 
@@ -155,7 +182,12 @@ bool IsToken(std::string_view s, std::size_t max_len) {
   return true;
 }
 
-constexpr double kMaxExtentM = 1e5;  // 100 km: beyond any site.
+constexpr double kMaxExtentM = 1e5;               // 100 km: beyond any site.
+constexpr double kMaxUnixSeconds = 4102444800.0;  // 2100: fits int64 ns.
+constexpr double kMaxSeq = 9007199254740991.0;    // 2^53 - 1.
+
+constexpr std::string_view kKnownSensorTypes[] = {
+    "laser", "gas", "gps", "compass", "odometry", "imu", "camera", "depth"};
 
 constexpr std::string_view kSensorKinds[] = {
     "electrochemical", "catalytic", "mox", "ndir", "pid",
@@ -181,14 +213,45 @@ Result<Payload> DecodeHello(FieldReader& r) {
           r.Fail("sensors[" + std::to_string(i) + "]", "must be an object");
           break;
         }
-        FieldReader sr(s, "data.sensors[" + std::to_string(i) + "].");
+        FieldReader sr =
+            r.Nested(s, "data.sensors[" + std::to_string(i) + "].");
         SensorInfo info;
         info.id = sr.String("id", 32);
-        info.type = sr.Enum("type", {"laser", "gas", "gps", "compass",
-                                     "odometry", "imu", "camera", "depth"});
+        // A type this station does not know is a newer robot's sensor: it
+        // is listed, and its data refused by name (§ 5.1).
+        info.type = sr.String("type", 32);
+        if (sr.ok() && !IsToken(info.type, 32))
+          sr.Fail("type", "must be 1..32 of [A-Za-z0-9_.-]");
         info.gas = sr.String("gas", 16, false);
         info.unit = sr.String("unit", 8, false);
         info.sensor_kind = sr.Enum("sensor_kind", kSensorKinds, false);
+        if (const Json* cal = sr.Find("onboard_calibration", false)) {
+          if (info.type != "gas") {
+            sr.Fail("onboard_calibration", "is for gas sensors only");
+          } else if (!cal->is_object()) {
+            sr.Fail("onboard_calibration", "must be an object");
+          } else {
+            FieldReader cr =
+                sr.Nested(*cal, "data.sensors[" + std::to_string(i) +
+                                    "].onboard_calibration.");
+            OnboardCalibration oc;
+            oc.calibrated_at_s =
+                cr.OptionalNumber("calibrated_at", 1, kMaxUnixSeconds);
+            oc.bump_tested_at_s =
+                cr.OptionalNumber("bump_tested_at", 1, kMaxUnixSeconds);
+            if (const Json* passed = cr.Find("bump_passed", false)) {
+              if (!passed->is_boolean()) {
+                cr.Fail("bump_passed", "must be true or false");
+              } else if (!oc.bump_tested_at_s) {
+                cr.Fail("bump_passed", "needs bump_tested_at");
+              } else {
+                oc.bump_passed = passed->get<bool>();
+              }
+            }
+            if (!cr.ok()) return Unexpected{cr.error()};
+            info.onboard_calibration = oc;
+          }
+        }
         if (!sr.ok()) return Unexpected{sr.error()};
         hello.sensors.push_back(std::move(info));
       }
@@ -357,6 +420,31 @@ void ReadGasFields(FieldReader& r, std::string* sensor_id, std::string* gas,
     r.Fail("value", "exceeds 100 " + *unit);
 }
 
+// The optional "odometry_pose" of a gas reading or a warning.
+std::optional<ReportedPose> ReadReportedPose(FieldReader& r) {
+  const Json* p = r.Find("odometry_pose", false);
+  if (p == nullptr) return std::nullopt;
+  if (!p->is_object()) {
+    r.Fail("odometry_pose", "must be an object");
+    return std::nullopt;
+  }
+  FieldReader pr = r.Nested(*p, "data.odometry_pose.");
+  ReportedPose pose;
+  pose.x_m = pr.Number("x_m", -kMaxExtentM, kMaxExtentM);
+  pose.y_m = pr.Number("y_m", -kMaxExtentM, kMaxExtentM);
+  pose.z_m = pr.Number("z_m", -1e4, 1e4, 0.0);
+  pose.yaw_rad = pr.OptionalNumber("yaw_rad", -4 * M_PI, 4 * M_PI);
+  pose.covariance = pr.Numbers<9>("covariance", 1e10, false);
+  if (pr.ok() && pose.covariance &&
+      ((*pose.covariance)[0] < 0 || (*pose.covariance)[4] < 0 ||
+       (*pose.covariance)[8] < 0)) {
+    pr.Fail("covariance", "must have a non-negative diagonal");
+  }
+  r.Take(pr);
+  if (!r.ok()) return std::nullopt;
+  return pose;
+}
+
 Result<Payload> DecodeGas(FieldReader& r) {
   GasReading g;
   const Json* raw = r.Find("raw", false);
@@ -372,11 +460,12 @@ Result<Payload> DecodeGas(FieldReader& r) {
       r.Fail("gas", "must be a chemical formula like \"CH4\"");
   }
   g.sensor_kind = r.Enum("sensor_kind", kSensorKinds, false);
+  g.odometry_pose = ReadReportedPose(r);
   if (r.ok() && raw != nullptr) {
     if (!raw->is_object()) {
       r.Fail("raw", "must be an object");
     } else {
-      FieldReader rr(*raw, "data.raw.");
+      FieldReader rr = r.Nested(*raw, "data.raw.");
       RawGasSignal s;
       s.value = rr.Number("value", -1e9, 1e9);
       s.unit = rr.Enum("unit", {"uA", "nA", "mV", "V", "ohm", "kohm"});
@@ -403,6 +492,7 @@ Result<Payload> DecodeWarning(FieldReader& r) {
   w.lon_deg = r.OptionalNumber("lon_deg", -180, 180);
   if (r.ok() && w.lat_deg.has_value() != w.lon_deg.has_value())
     r.Fail("lon_deg", "and lat_deg must come together");
+  w.odometry_pose = ReadReportedPose(r);
   if (!r.ok()) return Unexpected{r.error()};
   return Payload{std::move(w)};
 }
@@ -529,6 +619,13 @@ Result<Payload> DecodePointCloud(FieldReader& r, std::string_view blob) {
   return Payload{std::move(c)};
 }
 
+Json EncodeReportedPose(const ReportedPose& p) {
+  Json j = {{"x_m", p.x_m}, {"y_m", p.y_m}, {"z_m", p.z_m}};
+  if (p.yaw_rad) j["yaw_rad"] = *p.yaw_rad;
+  if (p.covariance) j["covariance"] = *p.covariance;
+  return j;
+}
+
 Json EncodeGasFields(const std::string& sensor_id, const std::string& gas,
                      double value, const std::string& unit) {
   return {
@@ -553,6 +650,16 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
             if (!s.gas.empty()) js["gas"] = s.gas;
             if (!s.unit.empty()) js["unit"] = s.unit;
             if (!s.sensor_kind.empty()) js["sensor_kind"] = s.sensor_kind;
+            if (const auto& oc = s.onboard_calibration) {
+              Json c = Json::object();
+              if (oc->calibrated_at_s)
+                c["calibrated_at"] = *oc->calibrated_at_s;
+              if (oc->bump_tested_at_s) {
+                c["bump_tested_at"] = *oc->bump_tested_at_s;
+                c["bump_passed"] = oc->bump_passed;
+              }
+              js["onboard_calibration"] = std::move(c);
+            }
             d["sensors"].push_back(js);
           }
         } else if constexpr (std::is_same_v<T, Heartbeat>) {
@@ -620,6 +727,8 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
             if (p.raw->uptime_s) raw["uptime_s"] = *p.raw->uptime_s;
             d["raw"] = std::move(raw);
           }
+          if (p.odometry_pose)
+            d["odometry_pose"] = EncodeReportedPose(*p.odometry_pose);
         } else if constexpr (std::is_same_v<T, Warning>) {
           d = EncodeGasFields(p.sensor_id, p.gas, p.value, p.unit);
           d["level"] = p.level;
@@ -631,6 +740,8 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
             d["lat_deg"] = *p.lat_deg;
             d["lon_deg"] = *p.lon_deg;
           }
+          if (p.odometry_pose)
+            d["odometry_pose"] = EncodeReportedPose(*p.odometry_pose);
         } else if constexpr (std::is_same_v<T, CommandStateReport>) {
           d = {{"command_id", p.command_id},
                {"state", std::string(CommandStateName(p.state))}};
@@ -664,30 +775,71 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
   return d;
 }
 
+// The seq a frame carries, whatever else is wrong with it: an integer
+// 0 .. 2^53-1 (an integral float counts, as the envelope reads it).
+std::optional<uint64_t> ReadableSeq(const Json& root) {
+  if (!root.is_object()) return std::nullopt;
+  const auto it = root.find("seq");
+  if (it == root.end() || !it->is_number()) return std::nullopt;
+  const double v = it->get<double>();
+  if (!std::isfinite(v) || v < 0 || v > kMaxSeq || v != std::floor(v))
+    return std::nullopt;
+  return it->is_number_unsigned() ? it->get<uint64_t>()
+                                  : static_cast<uint64_t>(v);
+}
+
+// What 'root' says of itself, before anything is checked.
+void ReadFacts(const Json& root, FrameFacts* facts) {
+  if (facts == nullptr) return;
+  *facts = FrameFacts{};
+  if (!root.is_object()) return;
+  facts->seq = ReadableSeq(root);
+  if (auto t = root.find("type");
+      t != root.end() && t->is_string() &&
+      !t->get_ref<const std::string&>().empty() &&
+      t->get_ref<const std::string&>().size() <= 32) {
+    facts->type = t->get<std::string>();
+  }
+  if (auto r = root.find("robot"); r != root.end() && r->is_string() &&
+                                   IsValidRobotId(r->get<std::string>()))
+    facts->robot = r->get<std::string>();
+  if (auto d = root.find("data"); d != root.end() && d->is_object()) {
+    for (const char* key : {"sensor_id", "camera_id"}) {
+      auto id = d->find(key);
+      if (id != d->end() && id->is_string() &&
+          !id->get_ref<const std::string&>().empty() &&
+          id->get_ref<const std::string&>().size() <= 32) {
+        facts->sensor_id = id->get<std::string>();
+        break;
+      }
+    }
+  }
+}
+
 // Reads and checks the envelope of 'root' into 'm.envelope' and returns the
-// data object.
+// data object. 'marks': the frame went through MarkNonFinite.
 Result<const Json*> DecodeEnvelope(const Json& root, RobotMessage& m,
-                                   Envelope* envelope_out) {
+                                   bool marks) {
   if (!root.is_object())
     return MakeError("bad_json", "message must be a JSON object");
-  FieldReader env_reader(root, "");
+  FieldReader env_reader(root, "", marks);
   auto& e = m.envelope;
+  // The version first: a newer robot's envelope may differ in anything
+  // else, and what it needs to hear is that this station speaks 1.
   const double version = env_reader.Number("v", 0, 1000);
-  e.type = env_reader.String("type", 32);
-  e.robot = env_reader.String("robot", 32);
-  const double seq =
-      env_reader.Number("seq", 0, 9007199254740991.0);  // 2^53 - 1.
-  const double stamp = env_reader.Number(
-      "stamp", 0, 4102444800.0);  // Before 2100 (fits int64 ns).
-  if (!env_reader.ok())
-    return MakeError("bad_envelope", env_reader.error().message);
-  if (version != kProtocolVersion) {
+  if (env_reader.ok() && version != kProtocolVersion) {
     return MakeError("unsupported_version",
                      "protocol version " +
                          std::to_string(static_cast<long>(version)) +
                          " is not supported; this station speaks " +
                          std::to_string(kProtocolVersion));
   }
+  e.type = env_reader.String("type", 32);
+  e.robot = env_reader.String("robot", 32);
+  const double seq = env_reader.Number("seq", 0, kMaxSeq);
+  const double stamp = env_reader.Number("stamp", 0, kMaxUnixSeconds);
+  if (!env_reader.ok())
+    return MakeError("bad_envelope", env_reader.error().message);
   if (!IsValidRobotId(e.robot)) {
     return MakeError("bad_envelope",
                      "field 'robot' must be 1..32 of [A-Za-z0-9_-]");
@@ -699,12 +851,132 @@ Result<const Json*> DecodeEnvelope(const Json& root, RobotMessage& m,
   e.stamp = FromUnixSeconds(stamp);
   if (e.stamp.time_since_epoch().count() <= 0)
     return MakeError("bad_envelope", "field 'stamp' must be > 0");
-  if (envelope_out != nullptr) *envelope_out = e;
   auto data_it = root.find("data");
   if (data_it == root.end() || !data_it->is_object()) {
     return MakeError("bad_envelope", "field 'data' must be an object");
   }
+  // One rule for seq (§ 2): 0 for the unsequenced types, 1 .. 2^53-1 for
+  // the others. Checked here, before the payload, so that only a whole
+  // envelope can decide a seq.
+  if (const auto sequenced = IsSequencedType(e.type)) {
+    if (!*sequenced && e.seq != 0) {
+      return MakeError("bad_envelope", "field 'seq' must be 0 for " + e.type +
+                                           " (it is not sequenced)");
+    }
+    if (*sequenced && e.seq == 0) {
+      return MakeError("bad_envelope", "field 'seq' must be at least 1 for " +
+                                           e.type + " (it is sequenced)");
+    }
+  }
   return &*data_it;
+}
+
+// NaN, Infinity (any case and sign) and number literals beyond a double's
+// range are not JSON, but robots' JSON writers emit them (Python's json by
+// default). Outside strings, each becomes a marked string, so that the
+// decoder can refuse the field that carried it by name. nullopt when the
+// text has none of them.
+std::optional<std::string> MarkNonFinite(std::string_view text) {
+  auto is_word = [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '+' ||
+           c == '-' || c == '.';
+  };
+  auto non_finite = [](std::string_view t) {
+    std::string lower;
+    for (char c : t)
+      lower.push_back(
+          static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+    std::string_view w = lower;
+    if (!w.empty() && (w[0] == '-' || w[0] == '+')) w.remove_prefix(1);
+    if (w == "nan" || w == "inf" || w == "infinity") return true;
+    // A JSON number (-?int frac? exp?) whose value overflows a double.
+    std::size_t i = t[0] == '-' ? 1 : 0, digits = 0;
+    while (i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])))
+      i++, digits++;
+    if (digits == 0) return false;
+    if (i < t.size() && t[i] == '.') {
+      i++;
+      std::size_t frac = 0;
+      while (i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])))
+        i++, frac++;
+      if (frac == 0) return false;
+    }
+    if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
+      i++;
+      if (i < t.size() && (t[i] == '+' || t[i] == '-')) i++;
+      std::size_t exp = 0;
+      while (i < t.size() && std::isdigit(static_cast<unsigned char>(t[i])))
+        i++, exp++;
+      if (exp == 0) return false;
+    }
+    if (i != t.size()) return false;
+    return std::isinf(std::strtod(std::string(t).c_str(), nullptr));
+  };
+  std::string out;
+  bool changed = false;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const char c = text[i];
+    if (c == '"') {
+      std::size_t j = i + 1;
+      while (j < text.size() && text[j] != '"') j += text[j] == '\\' ? 2 : 1;
+      j = std::min(j + 1, text.size());
+      out.append(text.substr(i, j - i));
+      i = j;
+    } else if (is_word(c)) {
+      std::size_t j = i;
+      while (j < text.size() && is_word(text[j])) j++;
+      const std::string_view word = text.substr(i, j - i);
+      if (non_finite(word)) {
+        out += "\"\\u0001";
+        out.append(word);
+        out += '"';
+        changed = true;
+      } else {
+        out.append(word);
+      }
+      i = j;
+    } else {
+      out.push_back(c);
+      i++;
+    }
+  }
+  if (!changed) return std::nullopt;
+  return out;
+}
+
+// The first marked number in 'j' (see MarkNonFinite): its field's path
+// ("data.values[2]") and what it was ("NaN").
+std::optional<std::pair<std::string, std::string>> FindMark(
+    const Json& j, const std::string& path) {
+  if (IsNonFiniteMark(j))
+    return std::make_pair(path, j.get_ref<const std::string&>().substr(1));
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (auto m =
+              FindMark(*it, path.empty() ? it.key() : path + "." + it.key()))
+        return m;
+    }
+  } else if (j.is_array()) {
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      if (auto m = FindMark(j[i], path + "[" + std::to_string(i) + "]"))
+        return m;
+    }
+  }
+  return std::nullopt;
+}
+
+// Parses 'text'; a text that is JSON but for non-finite numbers parses with
+// them marked ('*marks' set).
+Json ParseFrameJson(std::string_view text, bool* marks) {
+  *marks = false;
+  Json root = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!root.is_discarded()) return root;
+  if (auto marked = MarkNonFinite(text)) {
+    root = Json::parse(*marked, nullptr, false);
+    *marks = !root.is_discarded();
+  }
+  return root;
 }
 
 Result<Payload> DecodeTextPayload(const std::string& type, FieldReader& r) {
@@ -727,16 +999,21 @@ Result<Payload> DecodeTextPayload(const std::string& type, FieldReader& r) {
   return MakeError("unknown_type", "unknown message type '" + type + "'");
 }
 
-Result<RobotMessage> Finish(RobotMessage m, Result<Payload> payload) {
+Result<RobotMessage> Finish(RobotMessage m, Result<Payload> payload,
+                            const Json& root, bool marks, FrameFacts* facts) {
   if (!payload) return Unexpected{payload.error()};
   m.payload = std::move(payload.value());
-  if (!IsSequenced(m.payload) && m.envelope.seq != 0) {
-    return MakeError("bad_envelope", "field 'seq' must be 0 for " +
-                                         m.envelope.type +
-                                         " (it is not sequenced)");
+  if (marks) {
+    // A non-finite number the payload's fields did not reach (an unknown
+    // field): still not JSON, still refused by name.
+    if (auto mark = FindMark(root, "")) {
+      const bool in_data = mark->first.rfind("data", 0) == 0;
+      if (!in_data && facts != nullptr) facts->decides_seq = false;
+      return MakeError(in_data ? "bad_field" : "bad_envelope",
+                       "field '" + mark->first +
+                           "' must be a finite number, not " + mark->second);
+    }
   }
-  if (IsSequenced(m.payload) && m.envelope.seq == 0)
-    return MakeError("bad_envelope", "field 'seq' must be at least 1");
   if (auto* scan = std::get_if<LaserScanMessage>(&m.payload))
     scan->scan.stamp = m.envelope.stamp;
   return m;
@@ -971,25 +1248,32 @@ std::string BulkKey(const Payload& payload) {
   return key;
 }
 
-Result<RobotMessage> Decode(std::string_view text, Envelope* envelope_out) {
+Result<RobotMessage> Decode(std::string_view text, FrameFacts* facts) {
+  if (facts != nullptr) *facts = FrameFacts{};
   if (text.size() > kMaxMessageBytes) {
     return MakeError("too_large", "message of " + std::to_string(text.size()) +
                                       " bytes exceeds " +
                                       std::to_string(kMaxMessageBytes));
   }
-  const Json root = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+  bool marks = false;
+  const Json root = ParseFrameJson(text, &marks);
   if (root.is_discarded())
     return MakeError("bad_json", "message is not valid JSON");
+  ReadFacts(root, facts);
   RobotMessage m;
-  auto data = DecodeEnvelope(root, m, envelope_out);
+  auto data = DecodeEnvelope(root, m, marks);
   if (!data) return Unexpected{data.error()};
-  FieldReader r(**data, "data.");
+  const bool binary_type =
+      m.envelope.type == "stereo_frame" || m.envelope.type == "point_cloud";
+  if (facts != nullptr && !binary_type)
+    facts->decides_seq = IsSequencedType(m.envelope.type).value_or(false);
+  FieldReader r(**data, "data.", marks);
   Result<Payload> payload = DecodeTextPayload(m.envelope.type, r);
-  return Finish(std::move(m), std::move(payload));
+  return Finish(std::move(m), std::move(payload), root, marks, facts);
 }
 
-Result<RobotMessage> DecodeBinary(std::string_view bytes,
-                                  Envelope* envelope_out) {
+Result<RobotMessage> DecodeBinary(std::string_view bytes, FrameFacts* facts) {
+  if (facts != nullptr) *facts = FrameFacts{};
   if (bytes.size() > kMaxBinaryFrameBytes) {
     return MakeError("too_large", "binary frame of " +
                                       std::to_string(bytes.size()) +
@@ -1008,22 +1292,47 @@ Result<RobotMessage> DecodeBinary(std::string_view bytes,
                      "header length " + std::to_string(header_len) +
                          " is outside 2..65536 or beyond the frame");
   }
-  const Json root = Json::parse(bytes.substr(8, header_len), nullptr, false);
+  bool marks = false;
+  const Json root = ParseFrameJson(bytes.substr(8, header_len), &marks);
   if (root.is_discarded())
     return MakeError("bad_binary", "binary frame header is not valid JSON");
+  ReadFacts(root, facts);
   RobotMessage m;
-  auto data = DecodeEnvelope(root, m, envelope_out);
+  auto data = DecodeEnvelope(root, m, marks);
   if (!data) return Unexpected{data.error()};
-  FieldReader r(**data, "data.");
-  const std::string_view blob = bytes.substr(8 + header_len);
   const std::string& type = m.envelope.type;
+  const bool binary_type = type == "stereo_frame" || type == "point_cloud";
+  if (facts != nullptr) facts->decides_seq = binary_type;
+  FieldReader r(**data, "data.", marks);
+  const std::string_view blob = bytes.substr(8 + header_len);
   Result<Payload> payload =
       type == "stereo_frame" ? DecodeStereoFrame(r, blob)
       : type == "point_cloud"
           ? DecodePointCloud(r, blob)
           : Result<Payload>(MakeError(
                 "unknown_type", "'" + type + "' is not a binary message type"));
-  return Finish(std::move(m), std::move(payload));
+  return Finish(std::move(m), std::move(payload), root, marks, facts);
+}
+
+bool IsKnownSensorType(std::string_view type) {
+  return std::find(std::begin(kKnownSensorTypes), std::end(kKnownSensorTypes),
+                   type) != std::end(kKnownSensorTypes);
+}
+
+std::optional<bool> IsSequencedType(std::string_view type) {
+  static constexpr std::string_view kUnsequenced[] = {"hello", "heartbeat",
+                                                      "time_reply"};
+  static constexpr std::string_view kSequenced[] = {
+      "status",        "odometry",     "laser_scan", "imu",
+      "heading",       "gps",          "gas",        "warning",
+      "command_state", "stereo_frame", "point_cloud"};
+  if (std::find(std::begin(kUnsequenced), std::end(kUnsequenced), type) !=
+      std::end(kUnsequenced))
+    return false;
+  if (std::find(std::begin(kSequenced), std::end(kSequenced), type) !=
+      std::end(kSequenced))
+    return true;
+  return std::nullopt;
 }
 
 std::string Encode(const RobotMessage& message) {

@@ -25,17 +25,44 @@ inline constexpr std::size_t kMaxCloudPoints =
     kMaxBinaryFrameBytes / (3 * sizeof(float));
 inline constexpr char kBinaryMagic[4] = {'C', 'N', 'R', 'Y'};
 
+// What a frame said about itself, read before (and whatever else is wrong
+// with it): for the error frame's seq and for whether refusing it decides
+// its seq (docs/robot-link.md § 3.7, § 8).
+struct FrameFacts {
+  // Its "seq" when that is an integer 0 .. 2^53-1; nullopt otherwise.
+  std::optional<uint64_t> seq;
+  std::string robot;  // Its "robot" when a valid robot id; else "".
+  std::string type;   // Its "type" when a string of 1..32; else "".
+  // Its data's "sensor_id" (or "camera_id") when a string of 1..32, to
+  // name the sensor whose message is refused.
+  std::string sensor_id;
+  // The envelope is whole and valid (version 1, robot, seq >= 1, stamp,
+  // data), and the type is a known sequenced one: a refusal of its payload
+  // decides seq, so the ack covers it. False for every other failure (an
+  // unreadable or unsequenced frame, an unknown type, another version), so
+  // a broken frame can never make the station skip messages.
+  bool decides_seq = false;
+};
+
 // Error codes Decode returns (Error::code): "too_large", "bad_json",
 // "bad_envelope", "unsupported_version", "unknown_type", "bad_field".
-// When the envelope is valid but the payload is not, '*envelope_out' (if
-// given) receives the envelope, so the error can name the message's seq.
+// NaN, Infinity and numbers beyond a double's range are not JSON; they are
+// refused as "bad_field" (or "bad_envelope" in the envelope) naming the
+// field that carried them, not as "bad_json". '*facts' (if given) is
+// filled on success and failure alike.
 // Binary-only types (stereo_frame, point_cloud) are unknown in a text frame.
-Result<RobotMessage> Decode(std::string_view text,
-                            Envelope* envelope_out = nullptr);
+Result<RobotMessage> Decode(std::string_view text, FrameFacts* facts = nullptr);
 // Decodes a binary frame (magic, header length, header envelope, blob).
 // Adds the code "bad_binary" for a malformed frame.
 Result<RobotMessage> DecodeBinary(std::string_view bytes,
-                                  Envelope* envelope_out = nullptr);
+                                  FrameFacts* facts = nullptr);
+
+// The sensor types of a hello this station knows (docs/robot-link.md
+// § 5.1); a hello may list others.
+bool IsKnownSensorType(std::string_view type);
+// Whether a message of 'type' is sequenced, for a type this station knows;
+// nullopt for an unknown type.
+std::optional<bool> IsSequencedType(std::string_view type);
 
 // Encodes 'message': JSON text for text types, the binary layout for
 // stereo_frame and point_cloud (IsBinary). Non-finite laser ranges become

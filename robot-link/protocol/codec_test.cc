@@ -52,7 +52,10 @@ std::vector<Payload> OneOfEach() {
   hello.token = kToken;
   hello.boot_id = "boot-1";
   hello.sensors = {{"gas0", "gas", "CH4", "%vol", "ndir"},
-                   {"laser0", "laser", "", "", ""}};
+                   {"laser0", "laser", "", "", ""},
+                   {"radar0", "radar", "", "", ""},
+                   {"gas1", "gas", "H2S", "ppm", "electrochemical",
+                    OnboardCalibration{1790000000.0, 1797000000.0, false}}};
   RobotStatus status;
   status.battery_pct = 87.5;
   status.link_quality_pct = 40;
@@ -62,8 +65,17 @@ std::vector<Payload> OneOfEach() {
   imu.orientation_xyzw = std::array<double, 4>{0, 0, 0.6, 0.8};
   imu.angular_velocity_radps = {0.01, -0.02, 0.3};
   imu.linear_acceleration_mps2 = {0.1, 0, 9.81};
-  Warning warning{"gas0", "CH4", 1.2, "%vol",       "A1",        1.0,
-                  12.5,   -3.0,  0.0, std::nullopt, std::nullopt};
+  Warning warning{
+      "gas0",       "CH4",
+      1.2,          "%vol",
+      "A1",         1.0,
+      12.5,         -3.0,
+      0.0,          std::nullopt,
+      std::nullopt, ReportedPose{12.4, -3.1, 0.2, 0.5, std::nullopt}};
+  GasReading gas{"gas0", "H2S", 12.5, "ppm", "electrochemical"};
+  gas.odometry_pose =
+      ReportedPose{1.5, -2.0, 0, 0.3,
+                   std::array<double, 9>{0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.001}};
   StereoFrame stereo;
   stereo.camera_id = "stereo0";
   stereo.calibration = "euroc_v1_01";
@@ -85,7 +97,7 @@ std::vector<Payload> OneOfEach() {
       Heading{1.25},
       GpsFix{
           GpsStatus::kFix, 50.93, 13.34, 401.5, {4, 0, 0, 0, 4, 0, 0, 0, 9}, 2},
-      GasReading{"gas0", "H2S", 12.5, "ppm", "electrochemical"},
+      gas,
       warning,
       CommandStateReport{"17", CommandState::kRunning, "", 40.0},
       stereo,
@@ -161,7 +173,7 @@ TEST(CodecTest, HelloNeedsTokenAndBootId) {
   h["boot_id"] = "has space";
   EXPECT_NE(decode(h).find("data.boot_id"), std::string::npos);
   h = hello;
-  h["sensors"] = Json::array({{{"id", "g"}, {"type", "nose"}}});
+  h["sensors"] = Json::array({{{"id", "g"}, {"type", "electronic nose"}}});
   EXPECT_NE(decode(h).find("sensors[0].type"), std::string::npos);
 }
 
@@ -345,8 +357,9 @@ TEST(CodecTest, RejectsMalformedJson) {
   EXPECT_EQ(Decode("{\"v\":1,").error().code, "bad_json");
   EXPECT_EQ(Decode("[1,2,3]").error().code, "bad_json");
   EXPECT_EQ(Decode("").error().code, "bad_json");
-  EXPECT_EQ(Decode("{\"v\":NaN}").error().code,
-            "bad_json");  // JSON has no NaN.
+  // JSON has no NaN, but the field that carried it is named (below).
+  EXPECT_EQ(Decode("{\"v\":NaN}").error().code, "bad_envelope");
+  EXPECT_EQ(Decode("{\"v\":NaN,").error().code, "bad_json");
 }
 
 TEST(CodecTest, RejectsBadEnvelopes) {
@@ -405,7 +418,9 @@ TEST(CodecTest, RejectsWrongTypesAndRanges) {
           "gps",
           {{"status", 0}, {"lat_deg", 95}, {"lon_deg", 0}, {"alt_m", 0}})),
       "bad_field");
-  EXPECT_EQ(ErrorCode(Envelope("hello", {{"kind", "tank"}})), "bad_field");
+  Json tank = Envelope("hello", {{"kind", "tank"}});
+  tank["seq"] = 0;
+  EXPECT_EQ(ErrorCode(tank), "bad_field");
 }
 
 TEST(CodecTest, RejectsBadScans) {
@@ -542,6 +557,279 @@ TEST(CodecTest, RefusedNumbersNeverReachCasts) {
       DecodeStationFrame(
           R"({"v":1,"type":"welcome","version":"x","robot":"r","last_seq":0,"server_time":1e300})")
           .has_value());
+}
+
+// What the station reads of a frame it refuses: the seq for the error
+// frame, and whether the refusal decides that seq (docs/robot-link.md
+// § 3.7): only a payload refused under a whole envelope of a known,
+// sequenced type may, so a broken frame never makes the station skip a
+// warning.
+TEST(CodecTest, OnlyAWholeEnvelopeDecidesItsSeq) {
+  struct Case {
+    std::string what, text, code;
+    std::optional<uint64_t> seq;
+    bool decides;
+  };
+  const std::string gas_data =
+      R"("data":{"sensor_id":"g","gas":"CH4","value":1,"unit":"%LEL"})";
+  const std::vector<Case> cases = {
+      {"a heartbeat numbered like a sequenced message",
+       R"({"v":1,"type":"heartbeat","robot":"ugv1","seq":42,"stamp":1.8e9,"data":{}})",
+       "bad_envelope", 42, false},
+      {"a gas reading numbered 0",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":0,"stamp":1.8e9,)" +
+           gas_data + "}",
+       "bad_envelope", 0, false},
+      {"another protocol version",
+       R"({"v":2,"type":"gas","robot":"ugv1","seq":50,"stamp":1.8e9,)" +
+           gas_data + "}",
+       "unsupported_version", 50, false},
+      {"a stamp beyond 2100",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":51,"stamp":5e9,)" +
+           gas_data + "}",
+       "bad_envelope", 51, false},
+      {"no data",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":52,"stamp":1.8e9})",
+       "bad_envelope", 52, false},
+      {"a bad robot id",
+       R"({"v":1,"type":"gas","robot":"u g v","seq":53,"stamp":1.8e9,)" +
+           gas_data + "}",
+       "bad_envelope", 53, false},
+      {"an unknown type",
+       R"({"v":1,"type":"radar_scan","robot":"ugv1","seq":54,"stamp":1.8e9,"data":{}})",
+       "unknown_type", 54, false},
+      {"a binary type in a text frame",
+       R"({"v":1,"type":"point_cloud","robot":"ugv1","seq":55,"stamp":1.8e9,"data":{}})",
+       "unknown_type", 55, false},
+      {"a fractional seq",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":56.5,"stamp":1.8e9,)" +
+           gas_data + "}",
+       "bad_envelope", std::nullopt, false},
+      {"a NaN in an unknown envelope field",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":57,"stamp":1.8e9,"x":NaN,)" +
+           gas_data + "}",
+       "bad_envelope", 57, false},
+      {"a bad payload under a whole envelope",
+       R"({"v":1,"type":"gas","robot":"ugv1","seq":58,"stamp":1.8e9,"data":{"gas":"CH4"}})",
+       "bad_field", 58, true},
+      {"not JSON at all", R"({"v":1,"type":"gas","seq":59,)", "bad_json",
+       std::nullopt, false},
+  };
+  for (const auto& c : cases) {
+    FrameFacts facts;
+    auto r = Decode(c.text, &facts);
+    ASSERT_FALSE(r.has_value()) << c.what;
+    EXPECT_EQ(r.error().code, c.code) << c.what << ": " << r.error().message;
+    EXPECT_EQ(facts.seq, c.seq) << c.what;
+    EXPECT_EQ(facts.decides_seq, c.decides) << c.what;
+  }
+  // A good frame's facts are its envelope's.
+  FrameFacts facts;
+  ASSERT_TRUE(
+      Decode(R"({"v":1,"type":"gas","robot":"ugv1","seq":60,"stamp":1.8e9,)" +
+                 gas_data + "}",
+             &facts));
+  EXPECT_EQ(facts.seq, 60u);
+  EXPECT_EQ(facts.robot, "ugv1");
+  EXPECT_EQ(facts.type, "gas");
+  // A binary frame's header alike: a bad blob under a whole envelope
+  // decides, a text type in a binary frame does not.
+  Json cloud = Envelope("point_cloud", {{"sensor_id", "k"},
+                                        {"frame", "base"},
+                                        {"fields", "xyz"},
+                                        {"points", 1}});
+  std::string header = cloud.dump();
+  std::string frame = "CNRY";
+  for (int i = 0; i < 4; ++i)
+    frame.push_back(static_cast<char>((header.size() >> (8 * i)) & 0xff));
+  frame += header + "short";
+  ASSERT_FALSE(DecodeBinary(frame, &facts));
+  EXPECT_TRUE(facts.decides_seq);
+  EXPECT_EQ(facts.seq, 7u);
+  Json text_type = Envelope("heading", {{"yaw_rad", 0}});
+  header = text_type.dump();
+  frame = "CNRY";
+  for (int i = 0; i < 4; ++i)
+    frame.push_back(static_cast<char>((header.size() >> (8 * i)) & 0xff));
+  frame += header;
+  auto r = DecodeBinary(frame, &facts);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "unknown_type");
+  EXPECT_FALSE(facts.decides_seq);
+}
+
+// NaN, Infinity and 1e999 are not JSON, but robots' JSON writers emit them:
+// the station names the field (§ 2), and the seq, so the message is decided
+// like any other bad payload.
+TEST(CodecTest, NonFiniteNumbersAreRefusedByName) {
+  const std::string head =
+      R"({"v":1,"type":"gas","robot":"ugv1","seq":17,"stamp":1.8e9,"data":{"sensor_id":"g","gas":"CH4","unit":"ppm","value":)";
+  for (const std::string bad : {"NaN", "Infinity", "-Infinity", "1e999",
+                                "-1E+400", "nan", "inf", "-inf", "+Infinity"}) {
+    FrameFacts facts;
+    auto r = Decode(head + bad + "}}", &facts);
+    ASSERT_FALSE(r.has_value()) << bad;
+    EXPECT_EQ(r.error().code, "bad_field") << bad;
+    EXPECT_NE(r.error().message.find("'data.value'"), std::string::npos)
+        << r.error().message;
+    EXPECT_NE(r.error().message.find(bad), std::string::npos)
+        << r.error().message;
+    EXPECT_EQ(facts.seq, 17u) << bad;
+    EXPECT_TRUE(facts.decides_seq) << bad;
+  }
+  // In the envelope: bad_envelope, and a NaN seq is no seq.
+  FrameFacts facts;
+  auto r = Decode(
+      R"({"v":1,"type":"heading","robot":"ugv1","seq":NaN,"stamp":1.8e9,"data":{"yaw_rad":0}})",
+      &facts);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_envelope");
+  EXPECT_NE(r.error().message.find("'seq'"), std::string::npos);
+  EXPECT_FALSE(facts.seq.has_value());
+  r = Decode(
+      R"({"v":1,"type":"heading","robot":"ugv1","seq":3,"stamp":Infinity,"data":{"yaw_rad":0}})",
+      &facts);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_envelope");
+  EXPECT_EQ(facts.seq, 3u);
+  // In an array, and in a field the station does not read.
+  r = Decode(
+      R"({"v":1,"type":"imu","robot":"ugv1","seq":4,"stamp":1.8e9,"data":{"angular_velocity_radps":[0,NaN,0],"linear_acceleration_mps2":[0,0,9.8]}})");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+  EXPECT_NE(r.error().message.find("angular_velocity_radps"),
+            std::string::npos);
+  r = Decode(
+      R"({"v":1,"type":"heading","robot":"ugv1","seq":5,"stamp":1.8e9,"data":{"yaw_rad":0,"extra":{"list":[1,-Infinity]}}})");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+  EXPECT_NE(r.error().message.find("'data.extra.list[1]'"), std::string::npos)
+      << r.error().message;
+  // Inside strings they are text, and strict JSON is never rewritten: a
+  // string that looks like a mark is only a string.
+  EXPECT_TRUE(Decode(
+      R"({"v":1,"type":"status","robot":"ugv1","seq":6,"stamp":1.8e9,"data":{"battery_pct":50,"mode":"idle","faults":["NaN","1e999","Infinity \"x\" NaN"]}})"));
+  EXPECT_EQ(ErrorCode(Envelope("heading", {{"yaw_rad", "\u0001NaN"}})),
+            "bad_field");
+  EXPECT_TRUE(Decode(
+      R"({"v":1,"type":"heading","robot":"ugv1","seq":6,"stamp":1.8e9,"data":{"yaw_rad":0,"note":"\u0001NaN"}})"));
+  // A binary frame's header alike.
+  const std::string header =
+      R"({"v":1,"type":"point_cloud","robot":"ugv1","seq":8,"stamp":1.8e9,"data":{"sensor_id":"k","frame":"base","fields":"xyz","points":NaN}})";
+  std::string frame = "CNRY";
+  for (int i = 0; i < 4; ++i)
+    frame.push_back(static_cast<char>((header.size() >> (8 * i)) & 0xff));
+  frame += header;
+  r = DecodeBinary(frame, &facts);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+  EXPECT_NE(r.error().message.find("'data.points'"), std::string::npos);
+  EXPECT_EQ(facts.seq, 8u);
+}
+
+TEST(CodecTest, HelloSensorsAreOptionalAndMayBeOfNewTypes) {
+  auto hello = [](const std::string& data) {
+    return Decode(
+        R"({"v":1,"type":"hello","robot":"ugv1","seq":0,"stamp":1.8e9,"data":)" +
+        data + "}");
+  };
+  const std::string base =
+      R"("kind":"ugv","token":"0123456789abcdef","boot_id":"b1")";
+  auto r = hello("{" + base + "}");
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(std::get<Hello>(r->payload).sensors.empty());
+  r = hello(
+      "{" + base +
+      R"(,"sensors":[{"id":"radar0","type":"radar","range_m":80},{"id":"l","type":"laser"}]})");
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& sensors = std::get<Hello>(r->payload).sensors;
+  ASSERT_EQ(sensors.size(), 2u);
+  EXPECT_EQ(sensors[0].type, "radar");
+  EXPECT_FALSE(IsKnownSensorType(sensors[0].type));
+  EXPECT_TRUE(IsKnownSensorType(sensors[1].type));
+  // A type is still a name, not anything at all.
+  r = hello("{" + base + R"(,"sensors":[{"id":"x","type":"a b"}]})");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("data.sensors[0].type"), std::string::npos);
+  r = hello("{" + base + R"(,"sensors":[{"id":"x","type":7}]})");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+}
+
+TEST(CodecTest, GasSensorsMayBeCalibratedOnTheRobot) {
+  auto hello = [](const std::string& sensor) {
+    return Decode(
+        R"({"v":1,"type":"hello","robot":"ugv1","seq":0,"stamp":1.8e9,"data":{"kind":"ugv","token":"0123456789abcdef","boot_id":"b1","sensors":[)" +
+        sensor + "]}}");
+  };
+  auto r = hello(
+      R"({"id":"g","type":"gas","gas":"CO","unit":"ppm","onboard_calibration":{"calibrated_at":1790000000,"bump_tested_at":1797000000,"bump_passed":false}})");
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& oc =
+      std::get<Hello>(r->payload).sensors.at(0).onboard_calibration;
+  ASSERT_TRUE(oc.has_value());
+  EXPECT_EQ(oc->calibrated_at_s, 1790000000.0);
+  EXPECT_EQ(oc->bump_tested_at_s, 1797000000.0);
+  EXPECT_FALSE(oc->bump_passed);
+  r = hello(R"({"id":"g","type":"gas","onboard_calibration":{}})");
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(std::get<Hello>(r->payload).sensors.at(0).onboard_calibration);
+  for (
+      const std::string bad :
+      {R"({"id":"l","type":"laser","onboard_calibration":{}})",
+       R"({"id":"g","type":"gas","onboard_calibration":true})",
+       R"({"id":"g","type":"gas","onboard_calibration":{"calibrated_at":-5}})",
+       R"({"id":"g","type":"gas","onboard_calibration":{"bump_passed":true}})",
+       R"({"id":"g","type":"gas","onboard_calibration":{"bump_tested_at":1.7e9,"bump_passed":"yes"}})"}) {
+    r = hello(bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(r.error().code, "bad_field") << bad;
+    EXPECT_NE(r.error().message.find("onboard_calibration"), std::string::npos)
+        << r.error().message;
+  }
+}
+
+TEST(CodecTest, ReadingsMayCarryTheRobotsOdometryPose) {
+  Json data = {
+      {"sensor_id", "g"},
+      {"gas", "CH4"},
+      {"value", 1},
+      {"unit", "%LEL"},
+      {"odometry_pose", {{"x_m", 3.5}, {"y_m", -1}, {"yaw_rad", 0.2}}}};
+  auto r = Decode(Envelope("gas", data).dump());
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& pose = std::get<GasReading>(r->payload).odometry_pose;
+  ASSERT_TRUE(pose.has_value());
+  EXPECT_EQ(pose->x_m, 3.5);
+  EXPECT_EQ(pose->y_m, -1);
+  EXPECT_EQ(pose->z_m, 0);
+  EXPECT_EQ(pose->yaw_rad, 0.2);
+  EXPECT_FALSE(pose->covariance);
+  data["odometry_pose"] = nullptr;  // Optional fields may be null.
+  r = Decode(Envelope("gas", data).dump());
+  ASSERT_TRUE(r);
+  EXPECT_FALSE(std::get<GasReading>(r->payload).odometry_pose);
+  for (const Json& bad :
+       {Json(5), Json{{"y_m", 1}}, Json{{"x_m", 1}, {"y_m", 2e5}},
+        Json{{"x_m", 1}, {"y_m", 1}, {"covariance", {1, 0, 0}}},
+        Json{{"x_m", 1},
+             {"y_m", 1},
+             {"covariance", {-1, 0, 0, 0, 1, 0, 0, 0, 1}}}}) {
+    data["odometry_pose"] = bad;
+    EXPECT_EQ(ErrorCode(Envelope("gas", data)), "bad_field") << bad.dump();
+  }
+  Json w = {{"sensor_id", "g"},
+            {"gas", "CH4"},
+            {"value", 30},
+            {"unit", "%LEL"},
+            {"level", "A1"},
+            {"threshold", 20},
+            {"x_m", 1},
+            {"y_m", 2},
+            {"odometry_pose", {{"x_m", 1.1}, {"y_m", 2.1}}}};
+  r = Decode(Envelope("warning", w).dump());
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(std::get<Warning>(r->payload).odometry_pose->y_m, 2.1);
 }
 
 }  // namespace

@@ -29,13 +29,26 @@ struct Envelope {
   Time stamp{};       // Robot's clock, UTC.
 };
 
+// A gas sensor the robot calibrates itself (commercial multi-gas units):
+// the dates of its last calibration and bump test as the robot knows them,
+// robot clock, Unix seconds.
+struct OnboardCalibration {
+  std::optional<double> calibrated_at_s;
+  std::optional<double> bump_tested_at_s;
+  bool bump_passed = true;  // Of that bump test.
+};
+
 struct SensorInfo {
   std::string id;
-  std::string
-      type;  // "laser", "gas", "gps", "compass", "odometry", "imu", "camera".
+  // "laser", "gas", "gps", "compass", "odometry", "imu", "camera", "depth"
+  // (IsKnownSensorType), or a newer robot's type this station does not
+  // know: listed, and its data refused by name.
+  std::string type;
   std::string gas;          // For gas sensors.
   std::string unit;         // For gas sensors.
   std::string sensor_kind;  // For gas sensors: "ndir", "electrochemical"...
+  std::optional<OnboardCalibration> onboard_calibration =
+      std::nullopt;  // Gas sensors.
 };
 
 // Opens a session. Unsequenced (seq 0), like Heartbeat and TimeReply.
@@ -109,6 +122,15 @@ struct RawGasSignal {
   std::optional<double> uptime_s;  // Since the cell powered on.
 };
 
+// The robot's own odometry pose (its odometry frame, docs/robot-link.md
+// § 4) when a reading was taken, so the station can place the reading
+// whenever it arrives. covariance: x, y, yaw, row-major (m², m·rad, rad²).
+struct ReportedPose {
+  double x_m = 0, y_m = 0, z_m = 0;
+  std::optional<double> yaw_rad;
+  std::optional<std::array<double, 9>> covariance;
+};
+
 struct GasReading {
   std::string sensor_id;
   std::string gas;  // Chemical formula: "CH4", "H2S", "O2", "CO", ...
@@ -118,6 +140,7 @@ struct GasReading {
       sensor_kind;  // Optional: "electrochemical", "mox", "ndir", "pid", ...
   std::optional<RawGasSignal> raw = std::nullopt;
   bool has_value = true;  // False: only the raw signal came.
+  std::optional<ReportedPose> odometry_pose = std::nullopt;
 };
 
 // sensor_msgs/NavSatFix conventions.
@@ -141,6 +164,7 @@ struct Warning {
   double threshold = 0;
   double x_m = 0, y_m = 0, z_m = 0;
   std::optional<double> lat_deg, lon_deg;
+  std::optional<ReportedPose> odometry_pose = std::nullopt;
 };
 
 enum class CommandState {

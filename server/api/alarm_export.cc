@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "common/geo/mgrs.h"
+#include "mapping/gas/sensor_health.h"
+#include "server/api/json_views.h"
 
 namespace canary::server {
 namespace {
@@ -29,14 +31,6 @@ std::string Degrees(double v) {
 std::string Mgrs(const storage::AlarmRecord& a) {
   return a.mgrs.empty() ? geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("")
                         : a.mgrs;
-}
-
-std::string AckedTime(const storage::AlarmRecord& a) {
-  return a.acked_by.empty() ? "" : FormatIso8601(a.acked);
-}
-
-std::string ClearedTime(const storage::AlarmRecord& a) {
-  return a.state == "cleared" ? FormatIso8601(a.cleared) : "";
 }
 
 std::string XmlEscape(std::string_view s) {
@@ -72,30 +66,76 @@ std::string XmlEscape(std::string_view s) {
   return out;
 }
 
+// The columns of the CSV export, in order: AlarmJson's names (one name
+// per quantity across the API, docs/api.md "Export columns").
+constexpr const char* kAlarmColumns[] = {"id",
+                                         "time",
+                                         "received",
+                                         "robot",
+                                         "boot_id",
+                                         "seq",
+                                         "source",
+                                         "sensor_id",
+                                         "gas",
+                                         "value",
+                                         "unit",
+                                         "level",
+                                         "threshold",
+                                         "condition",
+                                         "state",
+                                         "position_known",
+                                         "x_m",
+                                         "y_m",
+                                         "z_m",
+                                         "lat_deg",
+                                         "lon_deg",
+                                         "alt_m",
+                                         "mgrs",
+                                         "georef",
+                                         "peak_value",
+                                         "peak_x_m",
+                                         "peak_y_m",
+                                         "peak_z_m",
+                                         "peak_time",
+                                         "cleared_at",
+                                         "acked_by",
+                                         "acked_at",
+                                         "robot_time",
+                                         "sensor_flags",
+                                         "sensor_trusted",
+                                         "calibration_id"};
+
+// A JSON value as a CSV cell: null empty, numbers as the exports write
+// them, text quoted (and defused) as text.
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
+  if (v.is_number()) return Number(v.get<double>());
+  if (v.is_string()) return CsvField(v.get<std::string>());
+  return CsvField(v.dump());
+}
+
 class CsvWriter : public AlarmExportWriter {
  public:
   explicit CsvWriter(std::ostream* out) : out_(*out) {}
   void Begin() override {
-    out_ << "alarm_id,time_utc,received_utc,robot,source,sensor_id,gas,value,"
-            "unit,level,threshold,local_x_m,local_y_m,local_z_m,lat_deg,"
-            "lon_deg,alt_m,mgrs,acknowledged_by,acknowledged_utc,condition,"
-            "state,peak_value,peak_local_x_m,peak_local_y_m,cleared_utc,"
-            "sensor_flags,calibration_id\r\n";
+    bool first = true;
+    for (const char* c : kAlarmColumns) {
+      out_ << (first ? "" : ",") << c;
+      first = false;
+    }
+    out_ << "\r\n";
   }
   void Write(const storage::AlarmRecord& a) override {
-    out_ << a.id << ',' << FormatIso8601(a.time) << ','
-         << FormatIso8601(a.received) << ',' << CsvField(a.robot) << ','
-         << CsvField(a.source) << ',' << CsvField(a.sensor_id) << ','
-         << CsvField(a.gas) << ',' << Number(a.value) << ',' << CsvField(a.unit)
-         << ',' << CsvField(a.level) << ',' << Number(a.threshold) << ','
-         << Number(a.x_m) << ',' << Number(a.y_m) << ',' << Number(a.z_m) << ','
-         << Degrees(a.lat_deg) << ',' << Degrees(a.lon_deg) << ','
-         << Number(a.alt_m) << ',' << CsvField(Mgrs(a)) << ','
-         << CsvField(a.acked_by) << ',' << AckedTime(a) << ','
-         << CsvField(a.condition) << ',' << CsvField(a.state) << ','
-         << Number(a.peak_value) << ',' << Number(a.peak_x_m) << ','
-         << Number(a.peak_y_m) << ',' << ClearedTime(a) << ','
-         << CsvField(a.sensor_flags) << ',' << a.calibration_id << "\r\n";
+    const Json j = AlarmJson(a);
+    bool first = true;
+    for (const char* c : kAlarmColumns) {
+      const auto it = j.find(c);
+      out_ << (first ? "" : ",") << (it == j.end() ? "" : CsvCell(*it));
+      first = false;
+    }
+    out_ << "\r\n";
   }
   void End() override {}
 
@@ -103,37 +143,18 @@ class CsvWriter : public AlarmExportWriter {
   std::ostream& out_;
 };
 
-Json Properties(const storage::AlarmRecord& a) {
-  return {
-      {"alarm_id", a.id},
-      {"time", FormatIso8601(a.time)},
-      {"received", FormatIso8601(a.received)},
-      {"robot", a.robot},
-      {"source", a.source},
-      {"sensor_id", a.sensor_id},
-      {"gas", a.gas},
-      {"value", a.value},
-      {"unit", a.unit},
-      {"level", a.level},
-      {"threshold", a.threshold},
-      {"local_x_m", a.x_m},
-      {"local_y_m", a.y_m},
-      {"local_z_m", a.z_m},
-      {"mgrs", Mgrs(a)},
-      {"acknowledged_by",
-       a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
-      {"acknowledged", a.acked_by.empty() ? Json(nullptr) : Json(AckedTime(a))},
-      {"condition", a.condition},
-      {"state", a.state},
-      {"peak_value", a.peak_value},
-      {"peak_local_x_m", a.peak_x_m},
-      {"peak_local_y_m", a.peak_y_m},
-      {"cleared", a.state == "cleared" ? Json(ClearedTime(a)) : Json(nullptr)},
-      // Flagged, not hidden: the sensor was overdue, failed its bump test,
-      // warming up or out of range when it measured this.
-      {"sensor_flags", a.sensor_flags},
-      {"sensor_trusted", a.sensor_flags.empty()},
-      {"calibration_id", a.calibration_id}};
+// The alarm as the API shows it (AlarmJson), for GeoJSON properties and
+// KML ExtendedData alike.
+Json Properties(const storage::AlarmRecord& a) { return AlarmJson(a); }
+
+// "MGRS 33U VS 12345 67890, site (12.5, -3) m", or that the position is
+// unknown.
+std::string Where(const storage::AlarmRecord& a) {
+  if (!a.position_known) {
+    return "position unknown (the station could not place the reading)";
+  }
+  return "MGRS " + geo::FormatMgrsForReading(Mgrs(a)) + ", site (" +
+         Number(a.x_m) + ", " + Number(a.y_m) + ") m";
 }
 
 class GeoJsonWriter : public AlarmExportWriter {
@@ -145,13 +166,17 @@ class GeoJsonWriter : public AlarmExportWriter {
   void Write(const storage::AlarmRecord& a) override {
     // RFC 7946: [longitude, latitude, altitude], at most 7 decimals.
     const auto round7 = [](double v) { return std::round(v * 1e7) / 1e7; };
+    // An alarm of unknown position is an unlocated Feature (RFC 7946
+    // § 3.2: geometry null), never a point at the site origin.
+    const Json geometry = a.position_known
+                              ? Json{{"type", "Point"},
+                                     {"coordinates",
+                                      {round7(a.lon_deg), round7(a.lat_deg),
+                                       std::round(a.alt_m * 1000) / 1000}}}
+                              : Json(nullptr);
     const Json feature = {{"type", "Feature"},
                           {"id", a.id},
-                          {"geometry",
-                           {{"type", "Point"},
-                            {"coordinates",
-                             {round7(a.lon_deg), round7(a.lat_deg),
-                              std::round(a.alt_m * 1000) / 1000}}}},
+                          {"geometry", geometry},
                           {"properties", Properties(a)}};
     out_ << (first_ ? "\n" : ",\n") << feature.dump();
     first_ = false;
@@ -203,23 +228,30 @@ class KmlWriter : public AlarmExportWriter {
                                           : value.dump())
            << "</value></Data>";
     }
-    out_ << "</ExtendedData>\n<Point><coordinates>" << Degrees(a.lon_deg) << ','
-         << Degrees(a.lat_deg) << ',' << Number(a.alt_m)
-         << "</coordinates></Point></Placemark>\n";
+    out_ << "</ExtendedData>\n";
+    // Without a position, a Placemark without geometry (KML allows it):
+    // listed, never drawn at a made-up place.
+    if (a.position_known) {
+      out_ << "<Point><coordinates>" << Degrees(a.lon_deg) << ','
+           << Degrees(a.lat_deg) << ',' << Number(a.alt_m)
+           << "</coordinates></Point>";
+    }
+    out_ << "</Placemark>\n";
   }
   void End() override { out_ << "</Document>\n</kml>\n"; }
 
   static std::string Description(const storage::AlarmRecord& a) {
     return a.gas + " " + Number(a.value) + " " + a.unit + " (" + a.level +
            ", threshold " + Number(a.threshold) + ") measured by robot " +
-           a.robot + " at " + FormatIso8601(a.time) + "; MGRS " +
-           geo::FormatMgrsForReading(Mgrs(a)) + ", site (" + Number(a.x_m) +
-           ", " + Number(a.y_m) + ") m" +
+           a.robot + " at " + FormatIso8601(a.time) + "; " + Where(a) +
            (a.acked_by.empty() ? "; not acknowledged"
                                : "; acknowledged by " + a.acked_by) +
-           (a.sensor_flags.empty() ? ""
-                                   : "; SENSOR FLAGGED (" + a.sensor_flags +
-                                         "): treat the value as uncertain");
+           (mapping::FlagsTrusted(a.sensor_flags)
+                ? (a.sensor_flags.empty()
+                       ? ""
+                       : "; sensor " + a.sensor_flags)  // Advisory only.
+                : "; SENSOR FLAGGED (" + a.sensor_flags +
+                      "): treat the value as uncertain");
   }
 
  private:
@@ -274,8 +306,10 @@ class CapWriter : public AlarmExportWriter {
          << "    <senderName>Canary operator station</senderName>\n"
          << "    <headline>"
          << XmlEscape(a.gas + " " + Number(a.value) + " " + a.unit + " (" +
-                      a.level + ") at MGRS " +
-                      geo::FormatMgrsForReading(Mgrs(a)))
+                      a.level + ") " +
+                      (a.position_known
+                           ? "at MGRS " + geo::FormatMgrsForReading(Mgrs(a))
+                           : "position unknown"))
          << "</headline>\n"
          << "    <description>" << XmlEscape(KmlWriter::Description(a))
          << "</description>\n";
@@ -283,37 +317,32 @@ class CapWriter : public AlarmExportWriter {
       out_ << "    <instruction>Do not enter without breathing apparatus; "
               "leave the area upwind</instruction>\n";
     }
-    const std::pair<std::string, std::string> params[] = {
-        {"alarmId", std::to_string(a.id)},
-        {"gas", a.gas},
-        {"value", Number(a.value)},
-        {"unit", a.unit},
-        {"alarmLevel", a.level},
-        {"threshold", Number(a.threshold)},
-        {"robotId", a.robot},
-        {"sensorId", a.sensor_id},
-        {"source", a.source},
-        {"mgrs", Mgrs(a)},
-        {"siteX_m", Number(a.x_m)},
-        {"siteY_m", Number(a.y_m)},
-        {"acknowledgedBy", a.acked_by},
-        {"alarmState", a.state},
-        {"peakValue", Number(a.peak_value)},
-        {"clearedAt", ClearedTime(a)},
-        {"sensorFlags", a.sensor_flags},
-    };
-    for (const auto& [name, value] : params) {
+    // The alarm's fields under the names the rest of the API uses.
+    const Json j = AlarmJson(a);
+    for (const char* name :
+         {"id", "gas", "value", "unit", "level", "threshold", "robot",
+          "sensor_id", "source", "mgrs", "x_m", "y_m", "state", "acked_by",
+          "peak_value", "cleared_at", "sensor_flags"}) {
+      const auto it = j.find(name);
+      if (it == j.end() || it->is_null()) continue;
+      const std::string value =
+          it->is_string() ? it->get<std::string>() : CsvCell(*it);
       if (value.empty()) continue;
       out_ << "    <parameter><valueName>" << XmlEscape(name)
            << "</valueName><value>" << XmlEscape(value)
            << "</value></parameter>\n";
     }
-    // A 10 m circle: the reading's place with the localisation's slack.
-    out_ << "    <area>\n      <areaDesc>"
-         << XmlEscape("Where robot " + a.robot + " measured it, MGRS " +
-                      geo::FormatMgrsForReading(Mgrs(a)))
-         << "</areaDesc>\n      <circle>" << Degrees(a.lat_deg) << ','
-         << Degrees(a.lon_deg) << " 0.01</circle>\n    </area>\n  </info>\n";
+    // A 10 m circle: the reading's place with the localisation's slack. An
+    // alarm of unknown position has no area (CAP 1.2: area is optional),
+    // never one at the site origin.
+    if (a.position_known) {
+      out_ << "    <area>\n      <areaDesc>"
+           << XmlEscape("Where robot " + a.robot + " measured it, MGRS " +
+                        geo::FormatMgrsForReading(Mgrs(a)))
+           << "</areaDesc>\n      <circle>" << Degrees(a.lat_deg) << ','
+           << Degrees(a.lon_deg) << " 0.01</circle>\n    </area>\n";
+    }
+    out_ << "  </info>\n";
   }
   void End() override { out_ << "</alert>\n"; }
 

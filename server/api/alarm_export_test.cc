@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "server/api/json_views.h"
 #include "tests/support/shell.h"
 
 namespace canary::server {
@@ -114,9 +115,47 @@ TEST(AlarmExportTest, CsvReadsBackRowByRow) {
   const auto rows = ReadCsv(Export(ExportFormat::kCsv, Sample()));
   ASSERT_EQ(rows.size(), 4u);
   const auto& header = rows[0];
-  ASSERT_EQ(header.size(), 28u);
-  EXPECT_EQ(header[0], "alarm_id");
-  EXPECT_EQ(header[1], "time_utc");
+  // The API's own names for every quantity (docs/api.md, Export columns).
+  const std::vector<std::string> expected = {"id",
+                                             "time",
+                                             "received",
+                                             "robot",
+                                             "boot_id",
+                                             "seq",
+                                             "source",
+                                             "sensor_id",
+                                             "gas",
+                                             "value",
+                                             "unit",
+                                             "level",
+                                             "threshold",
+                                             "condition",
+                                             "state",
+                                             "position_known",
+                                             "x_m",
+                                             "y_m",
+                                             "z_m",
+                                             "lat_deg",
+                                             "lon_deg",
+                                             "alt_m",
+                                             "mgrs",
+                                             "georef",
+                                             "peak_value",
+                                             "peak_x_m",
+                                             "peak_y_m",
+                                             "peak_z_m",
+                                             "peak_time",
+                                             "cleared_at",
+                                             "acked_by",
+                                             "acked_at",
+                                             "robot_time",
+                                             "sensor_flags",
+                                             "sensor_trusted",
+                                             "calibration_id"};
+  EXPECT_EQ(header, expected);
+  // Each is a key of the alarm's JSON in /api/alarms.
+  const Json j = AlarmJson(Sample()[0]);
+  for (const auto& name : header) EXPECT_TRUE(j.contains(name)) << name;
   for (const auto& row : rows) EXPECT_EQ(row.size(), header.size());
   auto column = [&](const std::string& name) {
     for (std::size_t i = 0; i < header.size(); ++i) {
@@ -125,21 +164,23 @@ TEST(AlarmExportTest, CsvReadsBackRowByRow) {
     ADD_FAILURE() << name;
     return std::size_t{0};
   };
-  EXPECT_EQ(rows[1][column("time_utc")], "2026-12-12T05:06:41.250Z");
+  EXPECT_EQ(rows[1][column("time")], "2026-12-12T05:06:41.250Z");
   EXPECT_EQ(rows[1][column("gas")], "H2S");
   EXPECT_EQ(rows[1][column("value")], "25.5");
   EXPECT_EQ(rows[1][column("lat_deg")], "50.9296223");
+  EXPECT_EQ(rows[1][column("x_m")], "13.5");
+  EXPECT_EQ(rows[1][column("position_known")], "true");
   EXPECT_EQ(rows[1][column("mgrs")], "33UUS6860237012");
   EXPECT_EQ(rows[2][column("robot")], "ugv, \"north\" <b>&");
-  EXPECT_EQ(rows[2][column("acknowledged_by")], "");
+  EXPECT_EQ(rows[2][column("acked_by")], "");
   // A formula is defused with a leading quote mark.
-  EXPECT_EQ(rows[3][column("acknowledged_by")], "'=HYPERLINK(\"x\")");
-  EXPECT_EQ(rows[3][column("acknowledged_utc")], "2026-12-12T05:08:20.000Z");
+  EXPECT_EQ(rows[3][column("acked_by")], "'=HYPERLINK(\"x\")");
+  EXPECT_EQ(rows[3][column("acked_at")], "2026-12-12T05:08:20.000Z");
   EXPECT_EQ(rows[3][column("state")], "cleared");
   EXPECT_EQ(rows[3][column("peak_value")], "1450");
-  EXPECT_EQ(rows[3][column("cleared_utc")], "2026-12-12T05:09:20.000Z");
+  EXPECT_EQ(rows[3][column("cleared_at")], "2026-12-12T05:09:20.000Z");
   EXPECT_EQ(rows[1][column("state")], "active");
-  EXPECT_EQ(rows[1][column("cleared_utc")], "");
+  EXPECT_EQ(rows[1][column("cleared_at")], "");
 }
 
 TEST(AlarmExportTest, GeoJsonIsAFeatureCollectionOfLonLatPoints) {
@@ -269,13 +310,89 @@ TEST(AlarmExportTest, AFlaggedSensorIsFlaggedInEveryFormat) {
   EXPECT_FALSE(geo["features"][0]["properties"]["sensor_trusted"].get<bool>());
   EXPECT_TRUE(geo["features"][1]["properties"]["sensor_trusted"].get<bool>());
   const std::string cap = Export(ExportFormat::kCap, Sample());
-  EXPECT_NE(cap.find("<valueName>sensorFlags</valueName><value>bump_failed"),
+  EXPECT_NE(cap.find("<valueName>sensor_flags</valueName><value>bump_failed"),
             std::string::npos);
   EXPECT_NE(cap.find("SENSOR FLAGGED (bump_failed)"), std::string::npos);
   EXPECT_EQ(cap.find("SENSOR FLAGGED"), cap.rfind("SENSOR FLAGGED"));
   const std::string kml = Export(ExportFormat::kKml, Sample());
   EXPECT_NE(kml.find("<Data name=\"sensor_flags\"><value>bump_failed"),
             std::string::npos);
+}
+
+// An alarm whose reading the station could not place (docs/robot-link.md
+// § 3.10): unknown in every format, never at the site origin.
+TEST_F(XmlExportTest, AnAlarmOfUnknownPositionIsUnknownInEveryFormat) {
+  auto alarms = Sample();
+  storage::AlarmRecord& a = alarms[1];
+  a.position_known = a.peak_position_known = false;
+  a.x_m = a.y_m = a.z_m = a.lat_deg = a.lon_deg = a.alt_m = 0;
+  a.peak_x_m = a.peak_y_m = 0;
+  a.mgrs.clear();
+  const auto rows = ReadCsv(Export(ExportFormat::kCsv, alarms));
+  const auto& header = rows[0];
+  const auto column = [&](const std::string& name) {
+    return static_cast<size_t>(std::find(header.begin(), header.end(), name) -
+                               header.begin());
+  };
+  for (const char* c : {"x_m", "y_m", "z_m", "lat_deg", "lon_deg", "alt_m",
+                        "mgrs", "peak_x_m", "peak_y_m"}) {
+    EXPECT_EQ(rows[2][column(c)], "") << c;
+    EXPECT_NE(rows[1][column(c)], "") << c;  // The placed one has them.
+  }
+  EXPECT_EQ(rows[2][column("position_known")], "false");
+  const Json geo = Json::parse(Export(ExportFormat::kGeoJson, alarms));
+  EXPECT_TRUE(geo["features"][1]["geometry"].is_null());
+  EXPECT_TRUE(geo["features"][1]["properties"]["x_m"].is_null());
+  EXPECT_FALSE(geo["features"][1]["properties"]["position_known"].get<bool>());
+  EXPECT_EQ(geo["features"][0]["geometry"]["type"], "Point");
+  // KML: the Placemark is there, without a Point; still well-formed.
+  const std::string kml_path =
+      Save("u.kml", Export(ExportFormat::kKml, alarms));
+  std::string out;
+  ASSERT_EQ(RunShell("xmllint --noout " + kml_path, &out), 0) << out;
+  EXPECT_EQ(RunShell("xmllint --xpath \"count(//*[local-name()='Placemark'][2]"
+                     "/*[local-name()='Point'])\" " +
+                         kml_path,
+                     &out),
+            0);
+  EXPECT_EQ(out.substr(0, 1), "0");
+  const std::string kml = Export(ExportFormat::kKml, alarms);
+  EXPECT_NE(kml.find("position unknown"), std::string::npos);
+  // CAP: no area for it (optional in CAP 1.2), and still valid.
+  const std::string cap = Export(ExportFormat::kCap, alarms);
+  std::size_t areas = 0;
+  for (std::size_t at = cap.find("<area>"); at != std::string::npos;
+       at = cap.find("<area>", at + 1))
+    ++areas;
+  EXPECT_EQ(areas, 2u);
+  EXPECT_NE(cap.find("(A1) position unknown"), std::string::npos);
+  EXPECT_EQ(cap.find("<circle>0.0000000,0.0000000"), std::string::npos);
+  if (std::filesystem::exists(CapSchema())) {
+    const std::string path = Save("u.cap.xml", cap);
+    EXPECT_EQ(
+        RunShell("xmllint --noout --schema " + CapSchema() + " " + path, &out),
+        0)
+        << out;
+  }
+}
+
+// A sensor calibrated on the robot is trusted: its advisory flag is shown,
+// never as "SENSOR FLAGGED".
+TEST(AlarmExportTest, ASensorCalibratedOnTheRobotIsNotFlagged) {
+  auto alarms = Sample();
+  alarms[1].sensor_flags = "calibrated_on_robot";
+  const Json geo = Json::parse(Export(ExportFormat::kGeoJson, alarms));
+  EXPECT_TRUE(geo["features"][1]["properties"]["sensor_trusted"].get<bool>());
+  const std::string cap = Export(ExportFormat::kCap, alarms);
+  EXPECT_EQ(cap.find("SENSOR FLAGGED"), cap.rfind("SENSOR FLAGGED"));
+  EXPECT_NE(cap.find("sensor calibrated_on_robot"), std::string::npos);
+  const auto rows = ReadCsv(Export(ExportFormat::kCsv, alarms));
+  const auto& header = rows[0];
+  const auto trusted = static_cast<size_t>(
+      std::find(header.begin(), header.end(), "sensor_trusted") -
+      header.begin());
+  EXPECT_EQ(rows[1][trusted], "false");  // bump_failed
+  EXPECT_EQ(rows[2][trusted], "true");
 }
 
 TEST(AlarmExportTest, FormatsAreNamedAndUnknownOnesRefused) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/geo/mgrs.h"
+#include "mapping/gas/sensor_health.h"
 #include "robot-link/protocol/codec.h"
 
 namespace canary::server {
@@ -87,6 +88,30 @@ Json RobotJson(const RobotView& r) {
   j["point_clouds"] = r.point_clouds;
   j["bulk_bytes"] = r.bulk_bytes;
   j["warnings"] = r.warnings;
+  Json declared = Json::array();
+  for (const auto& s : r.declared_sensors) {
+    Json d = {{"id", s.id},
+              {"type", s.type},
+              {"supported", robot_link::IsKnownSensorType(s.type)}};
+    if (!s.gas.empty()) d["gas"] = s.gas;
+    if (!s.unit.empty()) d["unit"] = s.unit;
+    if (!s.sensor_kind.empty()) d["sensor_kind"] = s.sensor_kind;
+    if (s.onboard_calibration) {
+      const auto& oc = *s.onboard_calibration;
+      Json c = {{"calibrated_at", nullptr}, {"bump_tested_at", nullptr}};
+      if (oc.calibrated_at_s)
+        c["calibrated_at"] =
+            FormatIso8601(FromUnixSeconds(*oc.calibrated_at_s));
+      if (oc.bump_tested_at_s) {
+        c["bump_tested_at"] =
+            FormatIso8601(FromUnixSeconds(*oc.bump_tested_at_s));
+        c["bump_passed"] = oc.bump_passed;
+      }
+      d["onboard_calibration"] = std::move(c);
+    }
+    declared.push_back(std::move(d));
+  }
+  j["declared_sensors"] = std::move(declared);
   j["messages_accepted"] = r.messages_accepted;
   j["duplicates"] = r.duplicates;
   uint64_t rejected = 0;
@@ -101,39 +126,58 @@ Json RobotJson(const RobotView& r) {
 }
 
 Json AlarmJson(const storage::AlarmRecord& a) {
-  Json j = {
-      {"id", a.id},
-      {"time", FormatIso8601(a.time)},
-      {"received", FormatIso8601(a.received)},
-      {"robot", a.robot},
-      {"sensor_id", a.sensor_id},
-      {"gas", a.gas},
-      {"value", a.value},
-      {"unit", a.unit},
-      {"level", a.level},
-      {"threshold", a.threshold},
-      {"x_m", Round(a.x_m, 1000)},
-      {"y_m", Round(a.y_m, 1000)},
-      {"z_m", Round(a.z_m, 1000)},
-      {"lat_deg", Round(a.lat_deg, 1e8)},
-      {"lon_deg", Round(a.lon_deg, 1e8)},
-      {"alt_m", Round(a.alt_m, 1000)},
-      // Stored since schema v5; older alarms get theirs computed.
-      {"mgrs", a.mgrs.empty() ? geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("")
-                              : a.mgrs},
-      {"source", a.source},
-      {"robot_time", FormatIso8601(a.robot_time)},
-      {"condition", a.condition},
-      {"state", a.state},
-      {"peak_value", a.peak_value},
-      {"peak_x_m", Round(a.peak_x_m, 1000)},
-      {"peak_y_m", Round(a.peak_y_m, 1000)},
-      {"peak_time", FormatIso8601(a.peak_time)},
-      {"cleared_at",
-       a.state == "cleared" ? Json(FormatIso8601(a.cleared)) : Json(nullptr)},
-      {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
-      {"acked_at",
-       a.acked_by.empty() ? Json(nullptr) : Json(FormatIso8601(a.acked))}};
+  // Unknown positions are null, never 0: an alarm whose reading the
+  // station could not place (docs/robot-link.md § 3.10).
+  auto known = [](bool k, double v, double scale) {
+    return k ? Json(Round(v, scale)) : Json(nullptr);
+  };
+  const bool p = a.position_known, peak = a.peak_position_known;
+  std::string mgrs;
+  if (p) {
+    // Stored since schema v5; older alarms get theirs computed.
+    mgrs = a.mgrs.empty() ? geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("")
+                          : a.mgrs;
+  }
+  Json j = {{"id", a.id},
+            {"time", FormatIso8601(a.time)},
+            {"received", FormatIso8601(a.received)},
+            {"robot", a.robot},
+            {"boot_id", a.boot_id},
+            {"seq", a.seq},
+            {"sensor_id", a.sensor_id},
+            {"gas", a.gas},
+            {"value", a.value},
+            {"unit", a.unit},
+            {"level", a.level},
+            {"threshold", a.threshold},
+            {"position_known", p},
+            {"x_m", known(p, a.x_m, 1000)},
+            {"y_m", known(p, a.y_m, 1000)},
+            {"z_m", known(p, a.z_m, 1000)},
+            {"lat_deg", known(p, a.lat_deg, 1e8)},
+            {"lon_deg", known(p, a.lon_deg, 1e8)},
+            {"alt_m", known(p, a.alt_m, 1000)},
+            {"mgrs", p ? Json(mgrs) : Json(nullptr)},
+            {"georef", a.georef},
+            {"source", a.source},
+            {"robot_time", FormatIso8601(a.robot_time)},
+            {"condition", a.condition},
+            {"state", a.state},
+            {"peak_value", a.peak_value},
+            {"peak_x_m", known(peak, a.peak_x_m, 1000)},
+            {"peak_y_m", known(peak, a.peak_y_m, 1000)},
+            {"peak_z_m", known(peak, a.peak_z_m, 1000)},
+            {"peak_time", FormatIso8601(a.peak_time)},
+            {"cleared_at", a.state == "cleared" ? Json(FormatIso8601(a.cleared))
+                                                : Json(nullptr)},
+            {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
+            {"acked_at",
+             a.acked_by.empty() ? Json(nullptr) : Json(FormatIso8601(a.acked))},
+            // Flagged, not hidden: the sensor was overdue, failed its bump
+            // test, warming up or out of range when it measured this.
+            {"sensor_flags", a.sensor_flags},
+            {"sensor_trusted", mapping::FlagsTrusted(a.sensor_flags)},
+            {"calibration_id", a.calibration_id}};
   return j;
 }
 

@@ -52,6 +52,9 @@ struct RobotView {
   uint64_t messages_accepted = 0;
   uint64_t duplicates = 0;  // Resent messages the station already had.
   std::map<std::string, uint64_t> rejected_by_code;  // Error code -> count.
+  // The sensors its hello listed, known types or not (a newer robot's
+  // sensor is listed, its data refused by name).
+  std::vector<robot_link::SensorInfo> declared_sensors;
   // Its laser SLAM, once the filter has processed a scan.
   struct Slam {
     int particles = 0;

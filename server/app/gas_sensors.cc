@@ -173,20 +173,37 @@ mapping::SensorHealth GasSensors::Health(const Robot& robot, const Sensor& s,
                                          double now_s) const {
   mapping::SensorRecordSummary in;
   // A sensor the robot calibrates itself (no raw signal) needs only the
-  // calibration event on record.
+  // calibration event on record, or the hello's word for it.
   in.has_calibration =
       s.calibration.has_value() || (s.calibrated.has_value() && !s.raw);
+  // Declared calibrated on the robot, and no calibration of the station's
+  // own converts it: the value is the robot's, and says so.
+  in.calibrated_on_robot = s.onboard.has_value() && !s.calibration;
   if (s.calibrated) {
     in.calibrated_s = ToUnixSeconds(s.calibrated->time);
     in.calibration_passed = s.calibrated->passed;
   }
+  if (in.calibrated_on_robot && s.onboard->calibrated_at_s &&
+      (!in.calibrated_s || *s.onboard->calibrated_at_s > *in.calibrated_s)) {
+    in.calibrated_s = *s.onboard->calibrated_at_s;
+    in.calibration_passed = true;
+  }
+  // The newer bump test counts, the station's record or the robot's.
+  std::optional<double> bumped;
   if (s.bump) {
-    const double bumped = ToUnixSeconds(s.bump->time);
-    in.bumped_s = bumped;
+    bumped = ToUnixSeconds(s.bump->time);
     in.bump_passed = s.bump->passed;
+  }
+  if (s.onboard && s.onboard->bump_tested_at_s &&
+      (!bumped || *s.onboard->bump_tested_at_s > *bumped)) {
+    bumped = *s.onboard->bump_tested_at_s;
+    in.bump_passed = s.onboard->bump_passed;
+  }
+  if (bumped) {
+    in.bumped_s = bumped;
     in.missions_since_bump = static_cast<int>(std::count_if(
         robot.mission_starts_s.begin(), robot.mission_starts_s.end(),
-        [&](double t) { return t > bumped; }));
+        [&](double t) { return t > *bumped; }));
   }
   in.mission_active = robot.mission_active;
   if (s.raw) in.uptime_s = s.raw->uptime_s;
@@ -201,6 +218,20 @@ std::vector<std::string> GasSensors::Robots() const {
     if (!r.sensors.empty()) out.push_back(id);
   }
   return out;
+}
+
+void GasSensors::DeclareSensors(
+    const std::string& robot_id,
+    const std::vector<robot_link::SensorInfo>& sensors) {
+  Robot& robot = robots_[robot_id];
+  for (auto& [sid, s] : robot.sensors) s.onboard.reset();
+  for (const auto& info : sensors) {
+    if (info.type != "gas") continue;
+    Sensor& s = robot.sensors[info.id];
+    if (s.gas.empty()) s.gas = info.gas;
+    if (s.kind.empty()) s.kind = info.sensor_kind;
+    s.onboard = info.onboard_calibration;
+  }
 }
 
 void GasSensors::MissionStarted(const std::string& robot, double t_s) {
@@ -258,17 +289,30 @@ Json GasSensors::RobotSensorsJson(const std::string& robot_id,
     Json j{{"sensor_id", sid},
            {"gas", s.gas},
            {"kind", s.kind},
-           {"state", h.flags ? "flagged" : "ok"},
+           {"state", mapping::IsTrusted(h.flags) ? "ok" : "flagged"},
            {"flags", std::move(flags)},
            {"calibration", nullptr},
            {"last_bump", s.bump ? EventJson(*s.bump) : Json(nullptr)},
            {"last_calibration",
             s.calibrated ? EventJson(*s.calibrated) : Json(nullptr)},
+           {"calibrated_on_robot", nullptr},
            {"calibration_due",
             h.calibration_due_s ? Iso(*h.calibration_due_s) : Json(nullptr)},
            {"bump_due", h.bump_due_s ? Iso(*h.bump_due_s) : Json(nullptr)},
            {"bump_due_before_next_mission", h.bump_due_before_next_mission},
            {"latest", nullptr}};
+    if (s.onboard) {
+      j["calibrated_on_robot"] = {
+          {"calibrated_at", s.onboard->calibrated_at_s
+                                ? Iso(*s.onboard->calibrated_at_s)
+                                : Json(nullptr)},
+          {"bump_tested_at", s.onboard->bump_tested_at_s
+                                 ? Iso(*s.onboard->bump_tested_at_s)
+                                 : Json(nullptr)},
+          {"bump_passed", s.onboard->bump_tested_at_s
+                              ? Json(s.onboard->bump_passed)
+                              : Json(nullptr)}};
+    }
     if (s.calibration) {
       const auto& c = *s.calibration;
       j["calibration"] = {

@@ -63,6 +63,14 @@ class GasSensors {
                                   const robot_link::GasReading& reading,
                                   double t_s);
 
+  // What the robot's hello says of its gas sensors (docs/robot-link.md
+  // § 5.1): those that declare onboard_calibration are calibrated on the
+  // robot, with the dates it knows (robot clock, Unix seconds, taken as
+  // the station's: days, not seconds, matter here). Replaces the robot's
+  // earlier declaration; sensors not of type "gas" are ignored.
+  void DeclareSensors(const std::string& robot,
+                      const std::vector<robot_link::SensorInfo>& sensors);
+
   // A mission of 'robot' set off at t_s (Unix seconds): the bump before it
   // is used up.
   void MissionStarted(const std::string& robot, double t_s);
@@ -102,6 +110,8 @@ class GasSensors {
     std::optional<robot_link::RawGasSignal> raw;
     bool over_range = false, below_zero = false;
     int64_t calibration_id = 0;
+    // Declared in the robot's hello: calibrated on the robot.
+    std::optional<robot_link::OnboardCalibration> onboard;
   };
   struct Robot {
     std::map<std::string, Sensor> sensors;  // By sensor id.

@@ -214,5 +214,63 @@ TEST_F(GasSensorsTest, TheRobotPanelShowsCalibrationBumpAndDueDates) {
   EXPECT_EQ(sensors_.RobotSensorsJson("ugv1", kNow)[0]["state"], "flagged");
 }
 
+// A commercial unit that calibrates itself and says so in its hello: its
+// readings are the robot's own values, marked calibrated_on_robot, and
+// trusted; its declared dates count; without the declaration the same
+// readings are flagged no_calibration.
+TEST(GasSensorsOnboardTest, ADeclaredOnboardCalibrationIsTrustedButSaysSo) {
+  GasSensors sensors;
+  robot_link::SensorInfo h2s{"h2s", "gas", "H2S", "ppm", "electrochemical"};
+  h2s.onboard_calibration =
+      robot_link::OnboardCalibration{kNow - 10 * 86400, kNow - 3600, true};
+  robot_link::SensorInfo ch4{"ch4", "gas", "CH4", "%LEL", "catalytic"};
+  robot_link::SensorInfo laser{"laser0", "laser", "", "", ""};
+  laser.onboard_calibration = robot_link::OnboardCalibration{};  // Ignored.
+  sensors.DeclareSensors("vendor1", {h2s, ch4, laser});
+  const auto declared =
+      sensors.Accept("vendor1", {"h2s", "H2S", 3.5, "ppm", ""}, kNow);
+  ASSERT_TRUE(declared) << declared.error().message;
+  EXPECT_EQ(declared->flags, mapping::kCalibratedOnRobot);
+  EXPECT_TRUE(mapping::IsTrusted(declared->flags));
+  EXPECT_EQ(declared->calibration_id, 0);  // The robot's value.
+  EXPECT_NEAR(declared->value, 3.5, 1e-12);
+  const auto plain =
+      sensors.Accept("vendor1", {"ch4", "CH4", 2, "%LEL", ""}, kNow);
+  ASSERT_TRUE(plain);
+  EXPECT_TRUE(plain->flags & mapping::kNoCalibration);
+  EXPECT_TRUE(plain->flags & mapping::kBumpOverdue);
+  EXPECT_FALSE(mapping::IsTrusted(plain->flags));
+  // The declared dates show, and a station-recorded bump that is newer
+  // wins over the robot's: here one that failed.
+  auto panel = sensors.RobotSensorsJson("vendor1", kNow);
+  bool seen = false;
+  for (const auto& j : panel) {
+    if (j["sensor_id"] != "h2s") continue;
+    seen = true;
+    EXPECT_EQ(j["state"], "ok");
+    EXPECT_TRUE(j["calibrated_on_robot"].is_object());
+    EXPECT_EQ(j["flags"], nlohmann::json::array({"calibrated_on_robot"}));
+  }
+  EXPECT_TRUE(seen);
+  storage::SensorEventRecord bump;
+  bump.robot = "vendor1";
+  bump.sensor_id = "h2s";
+  bump.type = "bump";
+  bump.passed = false;
+  bump.time = FromUnixSeconds(kNow - 60);
+  sensors.SetRecords({}, {bump}, {});
+  EXPECT_EQ(sensors.Flags("vendor1", "h2s", kNow),
+            mapping::kCalibratedOnRobot | mapping::kBumpFailed);
+  // Declared overdue: as overdue as any other calibration.
+  h2s.onboard_calibration->calibrated_at_s = kNow - 400 * 86400;
+  sensors.SetRecords({}, {}, {});
+  sensors.DeclareSensors("vendor1", {h2s});
+  EXPECT_EQ(sensors.Flags("vendor1", "h2s", kNow),
+            mapping::kCalibratedOnRobot | mapping::kCalibrationOverdue);
+  // A later hello without the declaration takes it back.
+  sensors.DeclareSensors("vendor1", {ch4});
+  EXPECT_TRUE(sensors.Flags("vendor1", "h2s", kNow) & mapping::kNoCalibration);
+}
+
 }  // namespace
 }  // namespace canary::server

@@ -60,6 +60,22 @@ constexpr double kGroundGasMaxHeightM = 1.0;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
+// Placing a reading by the station's odometry history (docs/robot-link.md
+// § 3.10): interpolated between messages at most this far apart, or
+// between two this close (the robot stood still)...
+constexpr auto kMaxInterpolationGap = std::chrono::seconds(1);
+constexpr double kStoodStillM = 0.05;
+constexpr double kStoodStillRad = 0.06;
+// ...or held from the nearest one, on the same link, this close in time.
+constexpr auto kMaxHold = std::chrono::milliseconds(500);
+// A GPS fix places a reading stamped this close to it.
+constexpr auto kMaxGpsAge = std::chrono::seconds(1);
+// Corrections of a boot loaded after a station restart.
+constexpr int64_t kCorrectionsLoaded = 100'000;
+// At most one ack per link in this time (docs/robot-link.md § 3.7): the
+// robots tick is 100 ms, but a tick's work varies, so it alone does not
+// space them.
+constexpr auto kMinAckInterval = std::chrono::milliseconds(100);
 // A command with no answer from a connected robot after this is "timeout";
 // one still unanswered at a reconnect is resent if younger than the second.
 constexpr auto kCommandAnswerTimeout = std::chrono::seconds(10);
@@ -162,8 +178,14 @@ geo::LocalFrame EnuAt(const geo::GeodeticPosition& origin) {
   return std::move(frame.value());
 }
 
-// An alarm's WGS84 position and MGRS reference from its site position.
+// An alarm's WGS84 position and MGRS reference from its site position;
+// none for an alarm of unknown position.
 void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
+  if (!a.position_known) {
+    a.lat_deg = a.lon_deg = a.alt_m = 0;
+    a.mgrs.clear();
+    return;
+  }
   const auto g = frame.ToGeodetic(a.x_m, a.y_m, a.z_m);
   a.lat_deg = g.lat_deg;
   a.lon_deg = g.lon_deg;
@@ -172,9 +194,11 @@ void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
 }
 
 // The pose at t_s on a SLAM trajectory (robot clock, s), between its
-// nodes; nullopt outside it. O(log n).
+// nodes; nullopt outside it, or where its nodes around t_s are more than
+// max_gap_s apart. O(log n).
 std::optional<mapping::Pose2D> PoseOnTrajectory(
-    const std::vector<mapping::StampedPose>& trajectory, double t_s) {
+    const std::vector<mapping::StampedPose>& trajectory, double t_s,
+    double max_gap_s = std::numeric_limits<double>::infinity()) {
   if (trajectory.empty() || !(t_s >= trajectory.front().t_s) ||
       t_s > trajectory.back().t_s) {
     return std::nullopt;
@@ -186,6 +210,7 @@ std::optional<mapping::Pose2D> PoseOnTrajectory(
   const auto& a = *(it - 1);
   const auto& b = *it;
   const double span = b.t_s - a.t_s;
+  if (span > max_gap_s) return std::nullopt;
   const double f = span > 0 ? (t_s - a.t_s) / span : 0;
   return mapping::Pose2D{
       a.pose.x_m + f * (b.pose.x_m - a.pose.x_m),
@@ -193,6 +218,22 @@ std::optional<mapping::Pose2D> PoseOnTrajectory(
       mapping::NormalizeAngle(
           a.pose.yaw_rad +
           f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad))};
+}
+
+// The pose between a and b at 'stamp' (a.stamp <= stamp <= b.stamp).
+Pose3 Interpolate(const Pose3& a, Time a_stamp, const Pose3& b, Time b_stamp,
+                  Time stamp) {
+  const double span = std::chrono::duration<double>(b_stamp - a_stamp).count();
+  const double f =
+      span > 0 ? std::chrono::duration<double>(stamp - a_stamp).count() / span
+               : 0;
+  Pose3 p;
+  p.x_m = a.x_m + f * (b.x_m - a.x_m);
+  p.y_m = a.y_m + f * (b.y_m - a.y_m);
+  p.z_m = a.z_m + f * (b.z_m - a.z_m);
+  p.yaw_rad = mapping::NormalizeAngle(
+      a.yaw_rad + f * mapping::NormalizeAngle(b.yaw_rad - a.yaw_rad));
+  return p;
 }
 
 // Gas readings follow SLAM corrections beyond this; alarms beyond
@@ -620,21 +661,21 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
   if (capture_) capture_->RecordText(true, session->id(), text);  // Redacts.
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
-  robot_link::Envelope envelope;
-  auto decoded = robot_link::Decode(text, &envelope);
+  robot_link::FrameFacts facts;
+  auto decoded = robot_link::Decode(text, &facts);
   const bool is_scan =
       decoded &&
       std::holds_alternative<robot_link::LaserScanMessage>(decoded->payload);
   if (is_scan) queued_scans_++;
-  net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
-                        received, is_scan]() mutable {
+  net::post(pipeline_, [this, session, decoded = std::move(decoded),
+                        facts = std::move(facts), received, is_scan]() mutable {
     // Scans are the pipeline's costly work. With many queued behind this one
     // it is stale before it is mapped: shed it, so the newer scans and
     // every gas reading behind them do not wait (newest replaces oldest).
     shed_this_scan_ = is_scan && --queued_scans_ >= kMaxQueuedScans;
     MessageDoneGuard done{session};
     if (!decoded) {
-      RejectUndecodable(session, decoded.error(), envelope);
+      RejectUndecodable(session, decoded.error(), facts);
     } else {
       HandleRobotMessage(session, std::move(decoded.value()), received);
     }
@@ -649,14 +690,14 @@ void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
     return;
   }
   if (capture_) capture_->RecordBinary(session->id(), bytes);
-  robot_link::Envelope envelope;
-  auto decoded = robot_link::DecodeBinary(bytes, &envelope);
-  net::post(pipeline_, [this, session, decoded = std::move(decoded), envelope,
-                        received]() mutable {
+  robot_link::FrameFacts facts;
+  auto decoded = robot_link::DecodeBinary(bytes, &facts);
+  net::post(pipeline_, [this, session, decoded = std::move(decoded),
+                        facts = std::move(facts), received]() mutable {
     shed_this_scan_ = false;
     MessageDoneGuard done{session};
     if (!decoded) {
-      RejectUndecodable(session, decoded.error(), envelope);
+      RejectUndecodable(session, decoded.error(), facts);
     } else {
       HandleRobotMessage(session, std::move(decoded.value()), received);
     }
@@ -665,19 +706,47 @@ void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
 
 void Station::RejectUndecodable(
     const std::shared_ptr<WebSocketSession>& session, const Error& error,
-    const robot_link::Envelope& envelope) {
-  std::optional<uint64_t> seq;
-  if (!envelope.robot.empty()) {
-    seq = envelope.seq;
-    // A well-addressed message with a bad payload is decided too: the ack
-    // covers it, so the robot does not resend it forever.
+    const robot_link::FrameFacts& facts) {
+  // A sequenced message refused for its payload, under a whole envelope of
+  // this link's robot, is decided: the ack covers it, so the robot does not
+  // resend it forever. Nothing else moves the decided seq: an unsequenced,
+  // unreadable or other-version frame carrying a high seq would make every
+  // later message look like a resend (a warning dropped as a duplicate).
+  if (facts.decides_seq && facts.seq) {
     auto bound = robot_of_session_.find(session->id());
-    if (bound != robot_of_session_.end() && bound->second == envelope.robot) {
+    if (bound != robot_of_session_.end() && bound->second == facts.robot) {
       auto& robot = robots_.at(bound->second);
-      robot.last_seq = std::max(robot.last_seq, envelope.seq);
+      if (*facts.seq > robot.last_seq) {
+        robot.last_seq = *facts.seq;
+      } else {
+        // A resend of a message decided before: refused again, counted
+        // as the duplicate it is.
+        robot.view.duplicates++;
+        counters_.duplicates_dropped++;
+        robot.acked_seq = 0;
+        return;
+      }
     }
   }
-  Reject(session, error, seq);
+  // A newer robot's message type: named after the sensor it came from,
+  // when the hello listed that sensor with a type this station lacks.
+  if (error.code == "unknown_type" && !facts.sensor_id.empty()) {
+    auto bound = robot_of_session_.find(session->id());
+    if (bound != robot_of_session_.end()) {
+      for (const auto& s : robots_.at(bound->second).view.declared_sensors) {
+        if (s.id == facts.sensor_id && !robot_link::IsKnownSensorType(s.type)) {
+          return Reject(
+              session,
+              {"unknown_type", "sensor '" + s.id + "' is of type '" + s.type +
+                                   "', which this station does not support: "
+                                   "its '" +
+                                   facts.type + "' messages are refused"},
+              facts.seq);
+        }
+      }
+    }
+  }
+  Reject(session, error, facts.seq);
 }
 
 void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
@@ -916,8 +985,38 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // Its odometry starts afresh, so does its filter: found in the map it
     // made (around its last pose), it continues that map; else it starts a
     // new frame, whose tiles replace the old ones where they meet.
-    if (slam_) slam_->Reset(env.robot);
     robot.map_from_odometry = {};
+    robot.corrections = mapping::OdometryCorrections();
+    robot.gps_stamp.reset();
+    // A boot this station corrected before it restarted: its corrections
+    // place the readings it buffered meanwhile, and the robot goes on
+    // from the last one (its odometry went on; the map starts again).
+    if (stored.boot_id == hello.boot_id) {
+      auto loaded = store_.LoadOdometryCorrections(env.robot, hello.boot_id,
+                                                   kCorrectionsLoaded);
+      if (!loaded) {
+        StorageFailed(loaded.error().message);
+      } else if (!loaded->empty()) {
+        std::vector<mapping::StampedCorrection> samples;
+        samples.reserve(loaded->size());
+        for (const auto& c : *loaded) {
+          samples.push_back(
+              {ToUnixSeconds(c.robot_time), {c.x_m, c.y_m, c.yaw_rad}});
+        }
+        robot.corrections.Assign(std::move(samples));
+        robot.map_from_odometry = robot.corrections.samples().back().correction;
+        CANARY_LOG(Info) << "robot " << env.robot << ": boot " << hello.boot_id
+                         << " goes on with its last odometry correction ("
+                         << loaded->size() << " on record)";
+      }
+    }
+    if (slam_) {
+      if (robot.corrections.empty()) {
+        slam_->Reset(env.robot);
+      } else {
+        slam_->Continue(env.robot, robot.map_from_odometry);
+      }
+    }
     // The new filter's trajectory says nothing of the old boot's readings
     // (and a new clock could put them on it by mistake).
     robot.placed_gas.clear();
@@ -929,6 +1028,16 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.last_raw_odometry.reset();
   robot.acked_seq = AckLimit(robot);  // The welcome tells it.
   robot.view.kind = hello.kind;
+  robot.view.declared_sensors = hello.sensors;
+  gas_sensors_.DeclareSensors(env.robot, hello.sensors);
+  for (const auto& sensor : hello.sensors) {
+    if (!robot_link::IsKnownSensorType(sensor.type)) {
+      CANARY_LOG(Warning) << "robot " << env.robot << ": sensor '" << sensor.id
+                          << "' is of type '" << sensor.type
+                          << "', which this station does not support; its "
+                             "data will be refused";
+    }
+  }
   robot.view.connected = true;
   robot.view.last_seen = received;
   robot.dirty = true;
@@ -1020,8 +1129,24 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   }
   if (!robot.odometry.empty() && robot.odometry.back().stamp == env.stamp) {
     robot.odometry.back().pose = odometry_pose;
+    robot.odometry.back().session = robot.session_id;
   } else {
-    robot.odometry.push_back({env.stamp, odometry_pose});
+    robot.odometry.push_back({env.stamp, odometry_pose, robot.session_id});
+  }
+  // The correction from the raw odometry to the site frame now (fusion and
+  // SLAM), kept as it changes: it places the robot's own poses later.
+  const mapping::Pose2D raw{odom.x_m, odom.y_m, odom.yaw_rad};
+  const mapping::Pose2D correction = mapping::Compose(
+      mapping::Pose2D{pose.x_m, pose.y_m, pose.yaw_rad}, mapping::Inverse(raw));
+  if (robot.corrections.Record(ToUnixSeconds(env.stamp), correction)) {
+    for (const auto& c : robot.corrections.TakeNew()) {
+      pending_corrections_.push_back({robot.view.id, robot.boot_id,
+                                      FromUnixSeconds(c.t_s), c.correction.x_m,
+                                      c.correction.y_m, c.correction.yaw_rad});
+    }
+    if (pending_corrections_.size() > 100'000) {
+      pending_corrections_.erase(pending_corrections_.begin());
+    }
   }
   if (robot.odometry.size() > kMaxOdometryHistory) robot.odometry.pop_front();
   while (robot.odometry.size() > 2 &&
@@ -1153,23 +1278,91 @@ std::optional<Pose3> Station::OdometryPoseAt(const RobotState& robot,
   if (stamp >= h.back().stamp) return h.back().pose;
   for (std::size_t i = 1; i < h.size(); ++i) {
     if (h[i].stamp < stamp) continue;
-    const auto& a = h[i - 1];
-    const auto& b = h[i];
-    const double span =
-        std::chrono::duration<double>(b.stamp - a.stamp).count();
-    const double f =
-        span > 0 ? std::chrono::duration<double>(stamp - a.stamp).count() / span
-                 : 0;
-    Pose3 p;
-    p.x_m = a.pose.x_m + f * (b.pose.x_m - a.pose.x_m);
-    p.y_m = a.pose.y_m + f * (b.pose.y_m - a.pose.y_m);
-    p.z_m = a.pose.z_m + f * (b.pose.z_m - a.pose.z_m);
-    p.yaw_rad = mapping::NormalizeAngle(
-        a.pose.yaw_rad +
-        f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad));
-    return p;
+    return Interpolate(h[i - 1].pose, h[i - 1].stamp, h[i].pose, h[i].stamp,
+                       stamp);
   }
   return h.back().pose;
+}
+
+std::optional<Pose3> Station::HonestOdometryPoseAt(const RobotState& robot,
+                                                   Time stamp) const {
+  const auto& h = robot.odometry;
+  if (h.empty()) return std::nullopt;
+  // One-sided: held from the nearest message only if it is close in time
+  // and came on this link (after a cut the robot moved unseen).
+  auto hold = [&](const PoseSample& s) -> std::optional<Pose3> {
+    const auto apart = stamp > s.stamp ? stamp - s.stamp : s.stamp - stamp;
+    if (apart > kMaxHold || s.session == 0 || s.session != robot.session_id)
+      return std::nullopt;
+    return s.pose;
+  };
+  if (stamp <= h.front().stamp) return hold(h.front());
+  if (stamp >= h.back().stamp) return hold(h.back());
+  const auto b =
+      std::lower_bound(h.begin(), h.end(), stamp,
+                       [](const PoseSample& p, Time t) { return p.stamp < t; });
+  const auto a = b - 1;
+  const bool close_in_time = b->stamp - a->stamp <= kMaxInterpolationGap;
+  const bool stood_still =
+      std::hypot(b->pose.x_m - a->pose.x_m, b->pose.y_m - a->pose.y_m) <=
+          kStoodStillM &&
+      std::abs(mapping::NormalizeAngle(b->pose.yaw_rad - a->pose.yaw_rad)) <=
+          kStoodStillRad;
+  if (!close_in_time && !stood_still) return std::nullopt;
+  return Interpolate(a->pose, a->stamp, b->pose, b->stamp, stamp);
+}
+
+Pose3 Station::CorrectReportedPose(
+    const RobotState& robot, double t_s,
+    const robot_link::ReportedPose& reported) const {
+  // Before the boot's first correction the odometry frame is the site
+  // frame (docs/robot-link.md § 4), or what the station continues with.
+  const mapping::Pose2D correction =
+      robot.corrections.At(t_s).value_or(robot.map_from_odometry);
+  const mapping::Pose2D p = mapping::Compose(
+      correction, mapping::Pose2D{reported.x_m, reported.y_m,
+                                  reported.yaw_rad.value_or(0)});
+  return {p.x_m, p.y_m, reported.z_m, p.yaw_rad};
+}
+
+Station::Placement Station::PlaceReading(
+    const RobotState& robot, Time stamp,
+    const std::optional<robot_link::ReportedPose>& reported) const {
+  Placement out;
+  const bool slam_tracks =
+      slam_ && robot.view.kind == robot_link::RobotKind::kUgv;
+  const std::optional<Pose3> history = HonestOdometryPoseAt(robot, stamp);
+  if (reported) {
+    out.where = CorrectReportedPose(robot, ToUnixSeconds(stamp), *reported);
+    out.how = "robot_pose";
+    out.tracked = slam_tracks;
+    // Where the station's own odometry has a gap (a cut), SLAM's trajectory
+    // has one too: the robot's pose is better than a line across it.
+    out.strict = !history.has_value();
+    return out;
+  }
+  if (const auto& pose = history) {
+    out.where = Corrected(robot, *pose);
+    out.how = "odometry";
+    out.tracked = slam_tracks;
+    return out;
+  }
+  if (robot.view.gps &&
+      robot.view.gps->status != robot_link::GpsStatus::kNoFix &&
+      robot.gps_stamp && robot.gps_session == robot.session_id &&
+      robot.session_id != 0 &&
+      (stamp > *robot.gps_stamp ? stamp - *robot.gps_stamp
+                                : *robot.gps_stamp - stamp) <= kMaxGpsAge) {
+    Pose3 where;
+    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
+                    robot.view.gps->alt_m},
+                   &where.x_m, &where.y_m, &where.z_m);
+    out.where = where;
+    out.how = "gps";
+    return out;
+  }
+  out.how = "unknown";
+  return out;
 }
 
 void Station::HandleScan(RobotState& robot,
@@ -1296,17 +1489,26 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
                        [](const RobotState::PlacedGasReading& p, double t) {
                          return p.t_s < t;
                        });
+  // A reading placed by the robot's own pose moves only where the
+  // trajectory has nodes close around it: across a gap in the scans (a
+  // link cut) its own pose is better than a line between two nodes.
+  constexpr double kStrictMaxGapS = 1.0;
   for (auto it = first; it != robot.placed_gas.end(); ++it) {
     const auto& placed = *it;
-    const auto pose = PoseOnTrajectory(trajectory, placed.t_s);
+    const auto pose = PoseOnTrajectory(
+        trajectory, placed.t_s,
+        placed.strict ? kStrictMaxGapS
+                      : std::numeric_limits<double>::infinity());
     if (!pose) continue;
     auto moved =
         gas_maps_.Move(placed.ref, pose->x_m, pose->y_m, kGasReadingMoveM);
     if (moved && *moved) counters_.gas_readings_moved++;
   }
   for (auto& a : recent_alarms_) {
+    // An alarm of unknown position stays unknown: its reading could not
+    // be placed, and the trajectory across that moment is a guess.
     if (a.robot != robot.view.id || a.source != "station" || a.id <= 0 ||
-        a.boot_id != robot.boot_id) {
+        a.boot_id != robot.boot_id || !a.position_known) {
       continue;
     }
     const double t_s = ToUnixSeconds(a.robot_time);
@@ -1318,7 +1520,8 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
     // The peak's moment on the robot's clock.
     const double peak_t_s =
         t_s + std::chrono::duration<double>(a.peak_time - a.time).count();
-    if (const auto peak = PoseOnTrajectory(trajectory, peak_t_s)) {
+    if (const auto peak = PoseOnTrajectory(trajectory, peak_t_s);
+        peak && a.peak_position_known) {
       a.peak_x_m = peak->x_m;
       a.peak_y_m = peak->y_m;
     }
@@ -1337,6 +1540,8 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
 void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
                            const robot_link::GpsFix& fix) {
   robot.view.gps = fix;
+  robot.gps_stamp = env.stamp;
+  robot.gps_session = robot.session_id;
   robot.dirty = true;
   if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
     return;
@@ -1564,31 +1769,36 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   reading.has_value = true;
   robot.sensor_flags[reading.sensor_id] = {converted->flags,
                                            converted->calibration_id};
-  if (converted->flags != 0) counters_.flagged_readings++;
+  if (!mapping::IsTrusted(converted->flags)) counters_.flagged_readings++;
   const std::string flags = mapping::FormatSensorFlags(converted->flags);
   robot.view.gas[reading.gas] =
       GasLatest{reading.value, reading.unit, env.stamp, flags};
   robot.dirty = true;
-  // Where was it taken: odometry pose, else the GPS fix, else (logged) the
-  // site origin, so an alarm is never lost for want of a position.
-  Pose3 where;
-  bool tracked = false;  // By the robot's pose, so SLAM may move it later.
-  robot.gas_placed_by_gps = false;
-  if (auto pose = PoseAt(robot, env.stamp)) {
-    where = *pose;
-    tracked = true;
-  } else if (robot.view.gps &&
-             robot.view.gps->status != robot_link::GpsStatus::kNoFix) {
-    robot.gas_placed_by_gps = true;
-    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
-                    robot.view.gps->alt_m},
-                   &where.x_m, &where.y_m, &where.z_m);
-  } else if (!robot.warned_no_pose) {
-    robot.warned_no_pose = true;
-    CANARY_LOG(Warning) << "robot " << robot.view.id
-                        << ": gas readings before any pose are placed at the "
-                           "site origin";
+  // Where was it taken (docs/robot-link.md § 3.10): by the robot's own
+  // odometry pose, else the station's odometry history where that is
+  // honest, else a GPS fix of the moment, else nowhere. An unplaced reading
+  // keeps its value (it alarms), never a made-up position.
+  const Placement placed = PlaceReading(robot, env.stamp, sent.odometry_pose);
+  const std::optional<Pose3>& where = placed.where;
+  robot.gas_placed_by_gps = placed.how == "gps";
+  if (placed.how == "robot_pose") {
+    counters_.gas_placed_by_robot_pose++;
+  } else if (placed.how == "odometry") {
+    counters_.gas_placed_by_odometry++;
+  } else if (placed.how == "gps") {
+    counters_.gas_placed_by_gps++;
+  } else {
+    counters_.gas_readings_unplaced++;
+    if (!robot.warned_no_pose) {
+      robot.warned_no_pose = true;
+      CANARY_LOG(Warning)
+          << "robot " << robot.view.id
+          << ": a gas reading could not be placed (no odometry_pose, no "
+             "odometry or GPS fix at its stamp): stored with its position "
+             "unknown (counted in gas_readings_unplaced)";
+    }
   }
+  auto rounded = [](double v) { return std::round(v * 1000) / 1000; };
   Json frame = {{"type", "gas"},
                 {"robot", robot.view.id},
                 {"gas", reading.gas},
@@ -1596,9 +1806,10 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"unit", reading.unit},
                 {"stamp", FormatIso8601(env.stamp)},
                 {"seq", env.seq},
-                {"x_m", std::round(where.x_m * 1000) / 1000},
-                {"y_m", std::round(where.y_m * 1000) / 1000},
-                {"z_m", std::round(where.z_m * 1000) / 1000},
+                {"x_m", where ? Json(rounded(where->x_m)) : Json(nullptr)},
+                {"y_m", where ? Json(rounded(where->y_m)) : Json(nullptr)},
+                {"z_m", where ? Json(rounded(where->z_m)) : Json(nullptr)},
+                {"placement", placed.how},
                 {"sensor_id", reading.sensor_id},
                 {"calibration_id", converted->calibration_id},
                 {"flags", flags}};
@@ -1615,9 +1826,13 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     r.gas = reading.gas;
     r.time = station_time;
     r.received = received;
-    r.x_m = where.x_m;
-    r.y_m = where.y_m;
-    r.z_m = where.z_m;
+    r.position_known = where.has_value();
+    if (where) {
+      r.x_m = where->x_m;
+      r.y_m = where->y_m;
+      r.z_m = where->z_m;
+    }
+    r.placement = placed.how;
     r.value = reading.value;
     r.unit = reading.unit;
     if (sent.raw) {
@@ -1653,23 +1868,38 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
       }
     }
     const double t_s = ToUnixSeconds(StationTime(robot, env.stamp));
-    if (auto st = site3d_->AddGas(robot.view.id, reading.gas, unit, where.x_m,
-                                  where.y_m, where.z_m, value, t_s);
-        !st) {
+    // A reading of unknown position stays out of the maps: put anywhere,
+    // it would draw a plume that is not there.
+    if (!where) {
+      // Counted in gas_readings_unplaced.
+    } else if (auto st =
+                   site3d_->AddGas(robot.view.id, reading.gas, unit, where->x_m,
+                                   where->y_m, where->z_m, value, t_s);
+               !st) {
       CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
                         << robot.view.id << ": " << st.error().message;
     }
     // The 2D map is of the air at ground level; a UAV's readings at height
     // go to the 3D map only.
-    if (where.z_m > kGroundGasMaxHeightM) {
+    if (!where) {
+    } else if (where->z_m > kGroundGasMaxHeightM) {
       counters_.gas_readings_at_height++;
     } else if (auto added =
-                   gas_maps_.Add(reading.gas, unit, where.x_m, where.y_m, value,
-                                 t_s, !flags.empty());
+                   gas_maps_.Add(reading.gas, unit, where->x_m, where->y_m,
+                                 value, t_s, !mapping::FlagsTrusted(flags));
                added) {
       counters_.gas_map_readings++;
-      if (tracked && slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
-        robot.placed_gas.push_back({*added, ToUnixSeconds(env.stamp)});
+      if (placed.tracked) {
+        // In time order (a late reading goes where it belongs), so a SLAM
+        // correction of the past finds it.
+        RobotState::PlacedGasReading p{*added, ToUnixSeconds(env.stamp),
+                                       placed.strict};
+        auto at = std::upper_bound(
+            robot.placed_gas.begin(), robot.placed_gas.end(), p.t_s,
+            [](double t, const RobotState::PlacedGasReading& q) {
+              return t < q.t_s;
+            });
+        robot.placed_gas.insert(at, p);
       }
     } else {
       counters_.gas_map_rejected++;
@@ -1705,8 +1935,13 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   if (stream->second.has_reading()) {
     t_s = std::max(t_s, stream->second.last_time_s());
   }
-  auto events =
-      stream->second.Update(*value, {where.x_m, where.y_m, where.z_m}, t_s);
+  mapping::AlarmPosition at;
+  if (where) {
+    at = {where->x_m, where->y_m, where->z_m, true};
+  } else {
+    at.known = false;
+  }
+  auto events = stream->second.Update(*value, at, t_s);
   if (!events) {
     CANARY_LOG(Warning) << "robot " << robot.view.id << ": " << reading.gas
                         << " not judged: " << events.error().message;
@@ -1752,8 +1987,8 @@ void Station::ApplyAlarmEvent(RobotState& robot,
         a.level = level;
         a.threshold = in_reading_unit(e.threshold);
         a.acked_by.clear();
-        RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value),
-                        e.where.x_m, e.where.y_m, "");
+        RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where,
+                        "");
       }
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") goes on after the restart";
@@ -1765,9 +2000,12 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.level = level;
     a.threshold = in_reading_unit(e.threshold);
     a.condition = condition;
-    a.x_m = e.where.x_m;
-    a.y_m = e.where.y_m;
-    a.z_m = e.where.z_m;
+    a.position_known = e.where.known;
+    if (e.where.known) {
+      a.x_m = e.where.x_m;
+      a.y_m = e.where.y_m;
+      a.z_m = e.where.z_m;
+    }
     PlaceInWgs84(frame_, a);
     if (robot.gas_placed_by_gps) a.georef = "robot_gps";
     // Whether the sensor could be trusted when it raised the alarm.
@@ -1780,6 +2018,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.peak_x_m = a.x_m;
     a.peak_y_m = a.y_m;
     a.peak_z_m = a.z_m;
+    a.peak_position_known = a.position_known;
     a.peak_time = a.time;
     auto id = CommitAlarm(a);
     if (!id) {
@@ -1818,9 +2057,10 @@ void Station::ApplyAlarmEvent(RobotState& robot,
   // since the engine saw it).
   if (now && in_reading_unit(now->peak_value) != a.peak_value) {
     a.peak_value = in_reading_unit(now->peak_value);
-    a.peak_x_m = now->peak_where.x_m;
-    a.peak_y_m = now->peak_where.y_m;
-    a.peak_z_m = now->peak_where.z_m;
+    a.peak_position_known = now->peak_where.known;
+    a.peak_x_m = now->peak_where.known ? now->peak_where.x_m : 0;
+    a.peak_y_m = now->peak_where.known ? now->peak_where.y_m : 0;
+    a.peak_z_m = now->peak_where.known ? now->peak_where.z_m : 0;
     a.peak_time = FromUnixSeconds(now->peak_s);
   }
   switch (e.type) {
@@ -1831,12 +2071,12 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       CANARY_LOG(Warning) << "ALARM " << a.id << " ESCALATED to " << a.level
                           << " " << a.gas << " " << in_reading_unit(e.value)
                           << " " << a.unit << " robot " << a.robot;
-      RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where.x_m,
-                      e.where.y_m, "");
+      RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where,
+                      "");
       break;
     case Type::kPeak:
       // The peak lives in the alarm's row, not as a step of its history.
-      RecordAlarmStep(a, "", at, 0, 0, 0, "");
+      RecordAlarmStep(a, "", at, 0, {}, "");
       break;
     case Type::kCleared:
       a.state = "cleared";
@@ -1844,8 +2084,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       counters_.alarms_cleared++;
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") cleared";
-      RecordAlarmStep(a, "cleared", at, in_reading_unit(e.value), e.where.x_m,
-                      e.where.y_m, "");
+      RecordAlarmStep(a, "cleared", at, in_reading_unit(e.value), e.where, "");
       robot.open_alarms.erase(open);
       break;
     case Type::kAcknowledged:  // Through AcknowledgeAlarm, not readings.
@@ -1874,6 +2113,7 @@ storage::AlarmRecord Station::NewAlarm(const RobotState& robot,
 void Station::StoreRaisedStep(const storage::AlarmRecord& a) {
   storage::AlarmEventRecord step{0,       a.id,  "raised", a.time, a.level,
                                  a.value, a.x_m, a.y_m,    ""};
+  step.position_known = a.position_known;
   if (auto s = store_.InsertAlarmEvent(step); !s) {
     StorageFailed(s.error().message);
   }
@@ -1881,16 +2121,24 @@ void Station::StoreRaisedStep(const storage::AlarmRecord& a) {
 
 void Station::RecordAlarmStep(const storage::AlarmRecord& a,
                               std::string_view type, Time at, double value,
-                              double x_m, double y_m, std::string_view user) {
+                              const mapping::AlarmPosition& where,
+                              std::string_view user) {
   if (auto s = store_.UpdateAlarmLifecycle(a); !s) {
     StorageFailed(s.error().message);
   } else {
     StorageWorked();
   }
   if (!type.empty()) {
-    storage::AlarmEventRecord step{0,   a.id,    std::string(type),
-                                   at,  a.level, value,
-                                   x_m, y_m,     std::string(user)};
+    storage::AlarmEventRecord step{0,
+                                   a.id,
+                                   std::string(type),
+                                   at,
+                                   a.level,
+                                   value,
+                                   where.known ? where.x_m : 0,
+                                   where.known ? where.y_m : 0,
+                                   std::string(user)};
+    step.position_known = where.known;
     if (auto s = store_.InsertAlarmEvent(step); !s) {
       StorageFailed(s.error().message);
     }
@@ -1914,11 +2162,22 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.unit = w.unit;
   a.level = w.level;
   a.threshold = w.threshold;
-  // Where the robot says it was: the papers' warning carries its position.
-  a.x_m = w.x_m;
-  a.y_m = w.y_m;
-  a.z_m = w.z_m;
-  const auto geo = frame_.ToGeodetic(w.x_m, w.y_m, w.z_m);
+  // Where the robot was: its own odometry pose through the station's
+  // correction at the stamp (docs/robot-link.md § 3.10), else the position
+  // the papers' warning carries, as the robot sent it.
+  if (w.odometry_pose) {
+    const Pose3 p =
+        CorrectReportedPose(robot, ToUnixSeconds(env.stamp), *w.odometry_pose);
+    a.x_m = p.x_m;
+    a.y_m = p.y_m;
+    a.z_m = p.z_m;
+    counters_.warnings_placed_by_robot_pose++;
+  } else {
+    a.x_m = w.x_m;
+    a.y_m = w.y_m;
+    a.z_m = w.z_m;
+  }
+  const auto geo = frame_.ToGeodetic(a.x_m, a.y_m, a.z_m);
   a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
   a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
   a.alt_m = geo.alt_m;
@@ -1953,7 +2212,8 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
 void Station::WatchRobotWarnings(RobotState& robot,
                                  const robot_link::Envelope& env,
                                  const robot_link::GasReading& reading,
-                                 const Pose3& where, Time received) {
+                                 const std::optional<Pose3>& where,
+                                 Time received) {
   auto& watched = robot.watched_warnings;
   for (auto it = watched.begin(); it != watched.end();) {
     if (it->sensor_id != reading.sensor_id || it->gas != reading.gas) {
@@ -1984,11 +2244,12 @@ void Station::WatchRobotWarnings(RobotState& robot,
     storage::AlarmRecord a = **stored;
     if (change == mapping::WarningWatch::Change::kNewPeak) {
       a.peak_value = value;
-      a.peak_x_m = where.x_m;
-      a.peak_y_m = where.y_m;
-      a.peak_z_m = where.z_m;
+      a.peak_position_known = where.has_value();
+      a.peak_x_m = where ? where->x_m : 0;
+      a.peak_y_m = where ? where->y_m : 0;
+      a.peak_z_m = where ? where->z_m : 0;
       a.peak_time = StationTime(robot, env.stamp);
-      RecordAlarmStep(a, "", received, 0, 0, 0, "");
+      RecordAlarmStep(a, "", received, 0, {}, "");
       ++it;
       continue;
     }
@@ -1997,8 +2258,9 @@ void Station::WatchRobotWarnings(RobotState& robot,
     counters_.alarms_cleared++;
     CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
                      << a.level << ", robot " << a.robot << ") cleared";
-    RecordAlarmStep(a, "cleared", received, a.peak_value, a.peak_x_m,
-                    a.peak_y_m, "");
+    RecordAlarmStep(a, "cleared", received, a.peak_value,
+                    {a.peak_x_m, a.peak_y_m, a.peak_z_m, a.peak_position_known},
+                    "");
     it = watched.erase(it);
   }
 }
@@ -2379,7 +2641,9 @@ void Station::FlushRobots() {
   for (auto& [id, r] : robots_) {
     // Cumulative acknowledgement of everything processed (alarms committed).
     const uint64_t ackable = AckLimit(r);
-    if (r.session_id != 0 && ackable > r.acked_seq) {
+    const auto now = std::chrono::steady_clock::now();
+    if (r.session_id != 0 && ackable > r.acked_seq &&
+        now - r.last_ack_sent >= kMinAckInterval) {
       if (auto s = r.session.lock()) {
         // Persisted first: what is acknowledged is never taken again after a
         // station restart. If that fails, no ack this time (retried).
@@ -2398,6 +2662,7 @@ void Station::FlushRobots() {
         if (saved) {
           SendToRobot(s, robot_link::EncodeAck(ackable));
           r.acked_seq = ackable;
+          r.last_ack_sent = now;
         }
       }
     }
@@ -2529,6 +2794,17 @@ Json Station::HealthJson() const {
       {"gas_reading_batches_failed",
        counters_.gas_reading_batches_failed.load()},
       {"gas_readings_flagged", counters_.flagged_readings.load()},
+      {"gas_readings_unplaced", counters_.gas_readings_unplaced.load()},
+      {"gas_readings_placed",
+       {{"robot_pose", counters_.gas_placed_by_robot_pose.load()},
+        {"odometry", counters_.gas_placed_by_odometry.load()},
+        {"gps", counters_.gas_placed_by_gps.load()},
+        {"unknown", counters_.gas_readings_unplaced.load()}}},
+      {"warnings_placed_by_robot_pose",
+       counters_.warnings_placed_by_robot_pose.load()},
+      {"odometry_corrections_stored", counters_.corrections_stored.load()},
+      {"odometry_correction_batches_failed",
+       counters_.correction_batches_failed.load()},
       {"sensor_record_reloads", counters_.sensor_record_reloads.load()},
       {"gas_readings_dropped", counters_.gas_readings_dropped.load()},
       {"cross_sensitivity_failures", gas_sensors_.cross_failures()},
@@ -3231,8 +3507,8 @@ HttpResponse Station::AlarmWithHistory(const HttpRequest& request,
          {"time", FormatIso8601(e.time)},
          {"level", e.level},
          {"value", e.value},
-         {"x_m", e.x_m},
-         {"y_m", e.y_m},
+         {"x_m", e.position_known ? Json(e.x_m) : Json(nullptr)},
+         {"y_m", e.position_known ? Json(e.y_m) : Json(nullptr)},
          {"user", e.user.empty() ? Json(nullptr) : Json(e.user)}});
   }
   Json j = AlarmJson(**alarm);
@@ -3358,11 +3634,11 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
       counters_.alarms_cleared++;
     }
   }
-  RecordAlarmStep(a, "acknowledged", now, a.peak_value, a.peak_x_m, a.peak_y_m,
-                  a.acked_by);
+  const mapping::AlarmPosition peak{a.peak_x_m, a.peak_y_m, a.peak_z_m,
+                                    a.peak_position_known};
+  RecordAlarmStep(a, "acknowledged", now, a.peak_value, peak, a.acked_by);
   if (a.state == "cleared" && a.cleared == now) {
-    RecordAlarmStep(a, "cleared", now, a.peak_value, a.peak_x_m, a.peak_y_m,
-                    "");
+    RecordAlarmStep(a, "cleared", now, a.peak_value, peak, "");
   }
   CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level
                    << ", robot " << a.robot << ") acknowledged by "

@@ -24,8 +24,10 @@
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
+#include "mapping/pose/odometry_corrections.h"
 #include "mapping/pose/site_frame_fit.h"
 #include "robot-link/protocol/clock_offset.h"
+#include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
@@ -98,6 +100,17 @@ struct StationCounters {
   std::atomic<uint64_t> sensor_record_reloads{0};
   std::atomic<uint64_t> flagged_readings{0};
   std::atomic<uint64_t> gas_readings_dropped{0};  // Unstored: queue full.
+  // How each gas reading was placed (docs/robot-link.md § 3.10): by the
+  // robot's own odometry pose, the station's odometry history, a GPS fix,
+  // or not at all (stored with its position unknown).
+  std::atomic<uint64_t> gas_placed_by_robot_pose{0};
+  std::atomic<uint64_t> gas_placed_by_odometry{0};
+  std::atomic<uint64_t> gas_placed_by_gps{0};
+  std::atomic<uint64_t> gas_readings_unplaced{0};
+  std::atomic<uint64_t> warnings_placed_by_robot_pose{0};
+  // Odometry corrections written to the database, and failed batches.
+  std::atomic<uint64_t> corrections_stored{0};
+  std::atomic<uint64_t> correction_batches_failed{0};
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -154,6 +167,16 @@ class Station : public WebSocketHandler,
   struct PoseSample {
     Time stamp;
     Pose3 pose;
+    uint64_t session = 0;  // The link it came on.
+  };
+  // Where a gas reading or warning was taken (docs/robot-link.md § 3.10).
+  struct Placement {
+    std::optional<Pose3> where;  // Site frame; none: unknown.
+    std::string how;             // "robot_pose", "odometry", "gps", "unknown".
+    // By the robot's pose, so SLAM may move it when it corrects the past;
+    // 'strict': only where its trajectory has nodes within 1 s around it
+    // (a reading placed by its own pose across a gap in the scans stays).
+    bool tracked = false, strict = false;
   };
   struct RawOdometry {
     Time stamp;
@@ -167,11 +190,19 @@ class Station : public WebSocketHandler,
     uint64_t last_seq = 0;   // Highest seq decided (accepted or refused).
     uint64_t acked_seq = 0;  // Highest seq acknowledged on the current link.
     uint64_t saved_seq = 0;  // Highest seq persisted in the database.
+    std::chrono::steady_clock::time_point last_ack_sent{};
     std::string boot_id;
     robot_link::ClockOffsetEstimator clock;
     std::chrono::steady_clock::time_point last_time_sync{};
     // Recent fused poses, for stamping scans and readings.
     std::deque<PoseSample> odometry;
+    // This boot's corrections from its raw odometry to the site frame
+    // (SLAM and compass), recorded as they change and kept in the
+    // database: they place readings that carry the robot's own pose.
+    mapping::OdometryCorrections corrections;
+    // The latest GPS fix's stamp (robot clock) and the link it came on.
+    std::optional<Time> gps_stamp;
+    uint64_t gps_session = 0;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
     bool warned_no_pose = false;
@@ -196,6 +227,7 @@ class Station : public WebSocketHandler,
     struct PlacedGasReading {
       GasReadingRef ref;
       double t_s = 0;
+      bool strict = false;  // Placement::strict.
     };
     std::vector<PlacedGasReading> placed_gas;
     // The robot's own open warnings, watched through their sensor's
@@ -234,6 +266,21 @@ class Station : public WebSocketHandler,
                                       Time stamp) const;
   // The site-frame pose at 'stamp': odometry with the SLAM correction.
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
+  // The fused odometry pose at 'stamp' only where the history places it
+  // honestly (docs/robot-link.md § 3.10, rule 2): between two odometry
+  // messages at most 1 s apart or showing the robot standing still, or
+  // within 0.5 s of the nearest one when it came on the current link.
+  std::optional<Pose3> HonestOdometryPoseAt(const RobotState& robot,
+                                            Time stamp) const;
+  // Where a gas reading or warning stamped 'stamp' was taken, by the rules
+  // of docs/robot-link.md § 3.10; 'reported' is its odometry_pose.
+  Placement PlaceReading(
+      const RobotState& robot, Time stamp,
+      const std::optional<robot_link::ReportedPose>& reported) const;
+  // The robot's raw odometry pose 'reported' in the site frame, through
+  // its boot's correction at robot time t_s.
+  Pose3 CorrectReportedPose(const RobotState& robot, double t_s,
+                            const robot_link::ReportedPose& reported) const;
   Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
   void ApplySlamUpdate(SlamUpdate update);
   // The trajectory changed its past (a loop closed, another particle
@@ -261,7 +308,7 @@ class Station : public WebSocketHandler,
   // A reading of a sensor whose own warning is open: its peak, its end.
   void WatchRobotWarnings(RobotState& robot, const robot_link::Envelope& env,
                           const robot_link::GasReading& reading,
-                          const Pose3& where, Time received);
+                          const std::optional<Pose3>& where, Time received);
   void HandleCommandState(const std::shared_ptr<WebSocketSession>& session,
                           RobotState& robot, const robot_link::Envelope& env,
                           const robot_link::CommandStateReport& report);
@@ -286,8 +333,10 @@ class Station : public WebSocketHandler,
   // The "raised" step of stored alarm 'a' in its history.
   void StoreRaisedStep(const storage::AlarmRecord& a);
   // Writes 'a's lifecycle and one history step, and shows the alarm.
+  // 'where' unknown (not .known): the step's position is stored unknown.
   void RecordAlarmStep(const storage::AlarmRecord& a, std::string_view type,
-                       Time at, double value, double x_m, double y_m,
+                       Time at, double value,
+                       const mapping::AlarmPosition& where,
                        std::string_view user);
   void RetryUnstoredAlarms();
   // A database call failed (counted, logged when writes start failing, shown
@@ -299,10 +348,11 @@ class Station : public WebSocketHandler,
   uint64_t AckLimit(const RobotState& robot) const;
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
-  // A frame that failed to decode; decided if its envelope was readable.
+  // A frame that failed to decode: refused, naming its seq when it could
+  // be read; decided only when facts.decides_seq (robot_link::FrameFacts).
   void RejectUndecodable(const std::shared_ptr<WebSocketSession>& session,
                          const Error& error,
-                         const robot_link::Envelope& envelope);
+                         const robot_link::FrameFacts& facts);
   // Answers each robot frame's MessageDone() even if its handler throws, so
   // the link's read backpressure cannot stall for good.
   struct MessageDoneGuard {
@@ -597,6 +647,8 @@ class Station : public WebSocketHandler,
   GasSensors gas_sensors_;
   int64_t sensor_records_version_ = -1;
   std::deque<storage::GasReadingRecord> pending_readings_;
+  // Odometry corrections recorded since the last flush (with the readings).
+  std::vector<storage::OdometryCorrectionRecord> pending_corrections_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -143,6 +143,17 @@ void Station::ReloadSensorRecords() {
 }
 
 void Station::FlushGasReadings() {
+  // The odometry corrections go with the readings they place: on the same
+  // turn, so a restart loses at most one flush of either.
+  if (!pending_corrections_.empty()) {
+    if (auto st = store_.SaveOdometryCorrections(pending_corrections_); !st) {
+      counters_.correction_batches_failed++;
+      StorageFailed(st.error().message);  // Kept for the next flush.
+    } else {
+      counters_.corrections_stored += pending_corrections_.size();
+      pending_corrections_.clear();
+    }
+  }
   if (!sensor_store_ || pending_readings_.empty()) return;
   std::vector<storage::GasReadingRecord> batch(
       std::make_move_iterator(pending_readings_.begin()),
@@ -463,10 +474,11 @@ void Station::StartReadingsExport(const HttpRequest& request,
   std::ofstream& out = job->file.out();
   out.precision(10);
   if (job->csv) {
-    out << "reading_id,time_utc,received_utc,robot,sensor_id,gas,value,"
-           "unit,local_x_m,local_y_m,local_z_m,lat_deg,lon_deg,raw_value,"
-           "raw_unit,temperature_c,humidity_pct,uptime_s,"
-           "cross_correction,calibration_id,sensor_flags,revisions\r\n";
+    // The names the rest of the API uses (docs/api.md, "Export columns").
+    out << "id,time,received,robot,boot_id,seq,sensor_id,gas,value,unit,"
+           "x_m,y_m,z_m,lat_deg,lon_deg,placement,raw_value,raw_unit,"
+           "temperature_c,humidity_pct,uptime_s,cross_correction,"
+           "calibration_id,sensor_flags,sensor_trusted,revisions\r\n";
   } else {
     out << "{\"type\":\"FeatureCollection\",\"features\":[";
   }
@@ -492,44 +504,68 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
   }
   std::ofstream& out = job->file.out();
   for (const auto& r : *page) {
+    // An unplaced reading (docs/robot-link.md § 3.10) has no position:
+    // empty cells, null in GeoJSON, never the site origin.
+    const bool known = r.position_known;
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
+    const std::string placement = r.placement.empty() ? "" : r.placement;
+    const bool trusted = mapping::FlagsTrusted(r.flags);
+    auto if_known = [&](double v) {
+      return known ? CsvNumber(v) : std::string();
+    };
     if (job->csv) {
       out << r.id << ',' << FormatIso8601(r.time) << ','
           << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
-          << CsvField(r.sensor_id) << ',' << CsvField(r.gas) << ','
-          << CsvNumber(r.value) << ',' << CsvField(r.unit) << ','
-          << CsvNumber(r.x_m) << ',' << CsvNumber(r.y_m) << ','
-          << CsvNumber(r.z_m) << ',' << CsvNumber(geo.lat_deg) << ','
-          << CsvNumber(geo.lon_deg) << ',' << CsvNumber(r.raw_value) << ','
+          << CsvField(r.boot_id) << ',' << r.seq << ',' << CsvField(r.sensor_id)
+          << ',' << CsvField(r.gas) << ',' << CsvNumber(r.value) << ','
+          << CsvField(r.unit) << ',' << if_known(r.x_m) << ','
+          << if_known(r.y_m) << ',' << if_known(r.z_m) << ','
+          << if_known(geo.lat_deg) << ',' << if_known(geo.lon_deg) << ','
+          << CsvField(placement) << ',' << CsvNumber(r.raw_value) << ','
           << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c) << ','
           << CsvNumber(r.humidity_pct) << ',' << CsvNumber(r.uptime_s) << ','
           << CsvNumber(r.cross_correction) << ',' << r.calibration_id << ','
-          << CsvField(r.flags) << ',' << r.revisions << "\r\n";
+          << CsvField(r.flags) << ',' << (trusted ? "true" : "false") << ','
+          << r.revisions << "\r\n";
     } else {
+      auto json_if_known = [&](double v, double scale) {
+        return known ? Json(Round(v, scale)) : Json(nullptr);
+      };
+      const Json geometry =
+          known ? Json{{"type", "Point"},
+                       {"coordinates",
+                        {Round(geo.lon_deg, 7), Round(geo.lat_deg, 7),
+                         Round(geo.alt_m, 3)}}}
+                : Json(nullptr);
       const Json feature = {{"type", "Feature"},
                             {"id", r.id},
-                            {"geometry",
-                             {{"type", "Point"},
-                              {"coordinates",
-                               {Round(geo.lon_deg, 7), Round(geo.lat_deg, 7),
-                                Round(geo.alt_m, 3)}}}},
+                            {"geometry", geometry},
                             {"properties",
-                             {{"reading_id", r.id},
+                             {{"id", r.id},
                               {"time", FormatIso8601(r.time)},
+                              {"received", FormatIso8601(r.received)},
                               {"robot", r.robot},
+                              {"boot_id", r.boot_id},
+                              {"seq", r.seq},
                               {"sensor_id", r.sensor_id},
                               {"gas", r.gas},
                               {"value", r.value},
                               {"unit", r.unit},
-                              {"local_x_m", Round(r.x_m, 3)},
-                              {"local_y_m", Round(r.y_m, 3)},
-                              {"local_z_m", Round(r.z_m, 3)},
+                              {"x_m", json_if_known(r.x_m, 3)},
+                              {"y_m", json_if_known(r.y_m, 3)},
+                              {"z_m", json_if_known(r.z_m, 3)},
+                              {"lat_deg", json_if_known(geo.lat_deg, 8)},
+                              {"lon_deg", json_if_known(geo.lon_deg, 8)},
+                              {"placement", placement},
                               {"raw_value", OptionalJson(r.raw_value)},
                               {"raw_unit", r.raw_unit},
                               {"temperature_c", OptionalJson(r.temperature_c)},
+                              {"humidity_pct", OptionalJson(r.humidity_pct)},
+                              {"uptime_s", OptionalJson(r.uptime_s)},
+                              {"cross_correction", r.cross_correction},
                               {"calibration_id", r.calibration_id},
                               {"sensor_flags", r.flags},
-                              {"sensor_trusted", r.flags.empty()},
+                              {"sensor_trusted", trusted},
                               {"revisions", r.revisions}}}};
       out << (job->first ? "\n" : ",\n") << Dump(feature);
     }

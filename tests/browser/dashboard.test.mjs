@@ -333,7 +333,7 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
       kml: await get('export-kml'), cap: await get('export-cap') };
   });
   assert.equal(exported.csv.status, 200);
-  assert.ok(exported.csv.text.startsWith('alarm_id,time_utc,'));
+  assert.ok(exported.csv.text.startsWith('id,time,received,'));
   assert.ok(exported.csv.text.trim().split('\r\n').length >= 2, 'a CSV row per alarm');
   assert.equal(JSON.parse(exported.geojson.text).type, 'FeatureCollection');
   assert.match(exported.kml.text, /<kml xmlns="http:\/\/www.opengis.net\/kml\/2.2">/);

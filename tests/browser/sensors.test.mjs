@@ -122,7 +122,7 @@ test('the Sensors tab lists the sensors, records a bump test and compares with a
   const res = await page.request.get(`${run.origin}/api/readings/export?format=csv&robot=ugv1&sensor=gas-O2`);
   const lines = (await res.text()).trim().split('\r\n');
   const header = lines[0].split(',');
-  const t = header.indexOf('time_utc');
+  const t = header.indexOf('time');
   const v = header.indexOf('value');
   const ref = ['time,value'];
   for (const line of lines.slice(1)) {

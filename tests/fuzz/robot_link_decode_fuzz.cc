@@ -19,14 +19,21 @@ using namespace canary::robot_link;
 using canary::fuzz::Fail;
 
 void Check(std::string_view bytes, bool binary) {
-  Envelope envelope;
-  envelope.seq = 0;
-  auto decoded =
-      binary ? DecodeBinary(bytes, &envelope) : Decode(bytes, &envelope);
+  FrameFacts facts;
+  auto decoded = binary ? DecodeBinary(bytes, &facts) : Decode(bytes, &facts);
   if (!decoded) {
     if (decoded.error().code.empty()) Fail("error without a code", bytes);
+    // Only a payload refusal under a whole envelope may decide a seq.
+    if (facts.decides_seq &&
+        (!facts.seq || *facts.seq == 0 || facts.robot.empty() ||
+         decoded.error().code == "bad_json" ||
+         decoded.error().code == "unsupported_version" ||
+         decoded.error().code == "unknown_type" ||
+         decoded.error().code == "too_large")) {
+      Fail("a refusal that must not decide its seq does", bytes);
+    }
     // The error frame for it must be encodable whatever the message says.
-    (void)EncodeError(decoded.error(), envelope.seq);
+    (void)EncodeError(decoded.error(), facts.seq);
     return;
   }
   const RobotMessage& m = *decoded;
@@ -34,8 +41,9 @@ void Check(std::string_view bytes, bool binary) {
     Fail(binary ? "DecodeBinary returned a text type"
                 : "Decode returned a binary type",
          bytes);
-  if (envelope.seq != m.envelope.seq || envelope.type != m.envelope.type)
-    Fail("envelope_out differs from the decoded envelope", bytes);
+  if (facts.seq != m.envelope.seq || facts.type != m.envelope.type ||
+      facts.robot != m.envelope.robot)
+    Fail("the frame's facts differ from the decoded envelope", bytes);
   const std::string once = Encode(m);
   auto again = binary ? DecodeBinary(once) : Decode(once);
   if (!again) {

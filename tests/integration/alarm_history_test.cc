@@ -107,7 +107,7 @@ TEST_F(AlarmHistoryTest, CsvHasEveryAlarmOnceNewestFirst) {
   std::istringstream lines(res.body);
   std::string line;
   std::getline(lines, line);
-  EXPECT_EQ(line.substr(0, 17), "alarm_id,time_utc");
+  EXPECT_EQ(line.substr(0, 17), "id,time,received,");
   std::set<int64_t> ids;
   int64_t last = INT64_MAX;
   while (std::getline(lines, line)) {

@@ -112,8 +112,8 @@ TEST_F(GasSensorMissionTest, RawSignalsAreConvertedThroughTheCalibrations) {
   ASSERT_GT(rows.size(), 500u);
   size_t o2 = 0;
   for (const auto& r : rows) {
-    ASSERT_FALSE(r.at("raw_value").empty()) << r.at("reading_id");
-    ASSERT_NE(r.at("calibration_id"), "0") << r.at("reading_id");
+    ASSERT_FALSE(r.at("raw_value").empty()) << r.at("id");
+    ASSERT_NE(r.at("calibration_id"), "0") << r.at("id");
     if (r.at("gas") == "O2") {
       ++o2;
       EXPECT_NEAR(std::stod(r.at("value")), 20.9, 0.4) << r.at("raw_value");
@@ -183,7 +183,7 @@ TEST_F(GasSensorMissionTest, AFailedBumpFlagsItsReadingsInEveryExport) {
   const auto cap = HttpGet(station_->port(),
                            "/api/alarms/export?format=cap&robot=ugv2&gas=H2S");
   EXPECT_NE(
-      cap.body.find("<valueName>sensorFlags</valueName><value>bump_failed"),
+      cap.body.find("<valueName>sensor_flags</valueName><value>bump_failed"),
       std::string::npos);
   const auto csv = HttpGet(station_->port(), "/api/alarms/export?format=csv");
   EXPECT_NE(csv.body.find("bump_failed"), std::string::npos);

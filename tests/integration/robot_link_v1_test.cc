@@ -748,7 +748,7 @@ TEST(RobotLinkV1Test, RawSignalsAreCalibratedAndBadOnesRefused) {
   // Only the good reading is stored, with its raw signal and calibration.
   for (int i = 0; i < 50; ++i) {
     if (HttpGet(station.port(), "/api/readings/export?format=geojson")
-            .body.find("\"reading_id\"") != std::string::npos) {
+            .body.find("\"placement\"") != std::string::npos) {
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -777,6 +777,360 @@ TEST(RobotLinkV1Test, RawSignalsAreCalibratedAndBadOnesRefused) {
                            "2026-01-01T00%3A00%3A00Z&sensor=co");
   EXPECT_EQ(csv.status, 200);
   EXPECT_NE(csv.body.find(",co,CO,35,ppm,"), std::string::npos) << csv.body;
+}
+
+// The readings export as rows of named cells (no field of ours is quoted).
+std::vector<std::map<std::string, std::string>> ReadingRows(
+    const StationProcess& station, const std::string& query) {
+  const std::string body =
+      HttpGet(station.port(), "/api/readings/export?format=csv" + query).body;
+  std::vector<std::map<std::string, std::string>> rows;
+  std::istringstream lines(body);
+  std::string line;
+  std::vector<std::string> header;
+  auto split = [](std::string l) {
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream in(l);
+    while (std::getline(in, cell, ',')) cells.push_back(cell);
+    if (!l.empty() && l.back() == ',') cells.push_back("");
+    return cells;
+  };
+  if (std::getline(lines, line)) header = split(line);
+  while (std::getline(lines, line)) {
+    const auto cells = split(line);
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i)
+      row[header[i]] = cells[i];
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+// Waits for the ack of 'seq' (or a later one); false on timeout.
+bool AckedUpTo(WsClient& ws, uint64_t seq, double timeout_s = 10) {
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000));
+  while (std::chrono::steady_clock::now() < deadline) {
+    const Json ack = ReadType(ws, "ack", 1);
+    if (!ack.is_null() && ack["seq"].get<uint64_t>() >= seq) return true;
+  }
+  return false;
+}
+
+// Hazard found by a vendor's client written from the document alone: a
+// heartbeat numbered like a sequenced message was refused, but moved the
+// decided seq, so the robot's next warning (lower-numbered) was dropped as
+// a resend: an alarm that never reached anyone. No frame of an unsequenced
+// type, and none whose envelope is not whole, may move it (§ 3.7).
+TEST(RobotLinkV1Test, ARefusedFrameNeverMakesAWarningADuplicate) {
+  StationProcess station;
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", station.Provision("ugv1")).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  const Json gas = {
+      {"sensor_id", "ch4"}, {"gas", "CH4"}, {"value", 0.2}, {"unit", "%vol"}};
+  // Each refused, each naming the seq it carried, none deciding it.
+  struct Refused {
+    std::string text, code;
+    uint64_t seq;
+  };
+  Json no_data = Msg("ugv1", "gas", 60, gas);
+  no_data.erase("data");
+  const std::vector<Refused> refused = {
+      {Msg("ugv1", "heartbeat", 42, Json::object()).dump(), "bad_envelope", 42},
+      {[&] {
+         Json j = Msg("ugv1", "gas", 50, gas);
+         j["v"] = 2;
+         return j.dump();
+       }(),
+       "unsupported_version", 50},
+      {Msg("ugv1", "gas", 55, gas, 5e9).dump(), "bad_envelope", 55},
+      {no_data.dump(), "bad_envelope", 60},
+      {Msg("ugv1", "radar_scan", 70, {{"sensor_id", "radar0"}}).dump(),
+       "unknown_type", 70},
+      {Msg("ugv1", "gas", 0, gas).dump(), "bad_envelope", 0},
+  };
+  for (const auto& r : refused) {
+    ws.SendText(r.text);
+    const Json err = ReadType(ws, "error");
+    ASSERT_FALSE(err.is_null()) << r.text;
+    EXPECT_EQ(err["code"], r.code) << r.text << " -> " << err.dump();
+    EXPECT_EQ(err["seq"], r.seq) << r.text << " -> " << err.dump();
+  }
+  // The robot's warning 34 is stored and acknowledged.
+  const Json warning = {{"sensor_id", "ch4"}, {"gas", "CH4"},
+                        {"value", 1.8},       {"unit", "%vol"},
+                        {"level", "A2"},      {"threshold", 1.5},
+                        {"x_m", 3},           {"y_m", 4}};
+  ws.SendText(Msg("ugv1", "warning", 34, warning).dump());
+  ASSERT_TRUE(AckedUpTo(ws, 34));
+  const Json alarms = Get(station, "/api/alarms?source=robot");
+  ASSERT_EQ(alarms["alarms"].size(), 1u) << alarms.dump();
+  EXPECT_EQ(alarms["alarms"][0]["seq"], 34);
+  EXPECT_EQ(Get(station, "/api/health")["duplicates_dropped"], 0);
+  // A NaN from a Python robot's json.dumps: refused by field, with its
+  // seq, and decided (a whole envelope), like any bad payload.
+  ws.SendText(
+      R"({"v":1,"type":"gas","robot":"ugv1","seq":36,"stamp":1797052180,"data":{"sensor_id":"ch4","gas":"CH4","value":NaN,"unit":"%vol"}})");
+  const Json nan = ReadType(ws, "error");
+  EXPECT_EQ(nan["code"], "bad_field") << nan.dump();
+  EXPECT_EQ(nan["seq"], 36);
+  EXPECT_NE(nan["message"].get<std::string>().find("data.value"),
+            std::string::npos);
+  ASSERT_TRUE(AckedUpTo(ws, 36));
+  // After a decided refusal a lower seq is a resend: quietly dropped.
+  ws.SendText(Msg("ugv1", "warning", 35, warning).dump());
+  ASSERT_TRUE(WaitUntil(
+                  [&] {
+                    return Get(station, "/api/health")["duplicates_dropped"] ==
+                           1;
+                  },
+                  5) >= 0);
+  EXPECT_EQ(Get(station, "/api/alarms?source=robot")["alarms"].size(), 1u);
+  // The link stayed open through all of it.
+  ws.SendText(Msg("ugv1", "heading", 37, {{"yaw_rad", 0.1}}).dump());
+  EXPECT_TRUE(AckedUpTo(ws, 37));
+}
+
+// A robot driving an arc at 0.5 m/s, well away from the site origin: its
+// true pose (which is its odometry: no drift here) at robot time t.
+struct Arc {
+  double t0 = 1797052180.0;
+  Json Pose(double t) const {
+    const double a = 0.05 * t;  // 0.5 m/s on a 10 m radius.
+    return {{"x_m", 20 + 10 * std::sin(a)},
+            {"y_m", 15 + 10 * (1 - std::cos(a))},
+            {"yaw_rad", a}};
+  }
+  Json Gas(double t, bool with_pose, const std::string& sensor) const {
+    Json g = {{"sensor_id", sensor},
+              {"gas", "CO2"},
+              {"value", 400 + t},
+              {"unit", "ppm"}};
+    if (with_pose) g["odometry_pose"] = Pose(t);
+    return g;
+  }
+};
+
+// Hazard: readings resent after a 4 s cut landed up to 2 m from where they
+// were taken (at the robot's pose before the cut). With the robot's own
+// odometry pose each one is placed where it was taken; without it, one the
+// station cannot place honestly is stored with its position unknown.
+TEST(RobotLinkV1Test, ReadingsResentAfterACutArePlacedWhereTheyWereTaken) {
+  StationProcess station;
+  const std::string token = station.Provision("ugv1");
+  const Arc arc;
+  uint64_t seq = 1;
+  std::vector<std::pair<uint64_t, double>> taken;  // seq, t
+  std::vector<Json> held;                          // Sent after the cut.
+  auto gas_pair = [&](double t) {
+    std::vector<Json> out;
+    for (bool with_pose : {true, false}) {
+      taken.emplace_back(seq, t);
+      out.push_back(Msg("ugv1", "gas", seq++,
+                        arc.Gas(t, with_pose, with_pose ? "posed" : "bare"),
+                        arc.t0 + t));
+    }
+    return out;
+  };
+  {
+    WsClient ws(station.port(), "/robot");
+    ws.SendText(Hello("ugv1", token).dump());
+    ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+    for (int i = 0; i <= 50; ++i) {  // 0 .. 5 s live.
+      const double t = 0.1 * i;
+      ws.SendText(
+          Msg("ugv1", "odometry", seq++, arc.Pose(t), arc.t0 + t).dump());
+      if (i % 5 == 0)
+        for (const Json& g : gas_pair(t)) ws.SendText(g.dump());
+    }
+    ASSERT_TRUE(AckedUpTo(ws, seq - 1));
+  }                               // The link drops.
+  for (int i = 1; i <= 8; ++i) {  // 5 .. 9 s: readings held in the outbox.
+    for (Json& g : gas_pair(5 + 0.5 * i)) held.push_back(std::move(g));
+  }
+  WsClient ws(station.port(), "/robot");
+  ws.SendText(Hello("ugv1", token).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  // Reliable messages first, as a robot resends its outbox; then odometry
+  // goes on (the odometry of the cut is gone: bulk is never resent).
+  for (const Json& g : held) ws.SendText(g.dump());
+  for (int i = 95; i <= 120; ++i) {
+    const double t = 0.1 * i;
+    ws.SendText(Msg("ugv1", "odometry", seq++, arc.Pose(t), arc.t0 + t).dump());
+    if (i % 5 == 0)
+      for (const Json& g : gas_pair(t)) ws.SendText(g.dump());
+  }
+  ASSERT_TRUE(AckedUpTo(ws, seq - 1));
+  std::map<uint64_t, double> when(taken.begin(), taken.end());
+  std::vector<std::map<std::string, std::string>> rows;
+  ASSERT_GE(WaitUntil(
+                [&] {
+                  rows = ReadingRows(station, "&robot=ugv1");
+                  return rows.size() >= taken.size();
+                },
+                10),
+            0);
+  ASSERT_EQ(rows.size(), taken.size());
+  int posed = 0, bare_unknown = 0, bare_placed = 0;
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("boot_id"), "b1");
+    const uint64_t s = std::stoull(r.at("seq"));
+    ASSERT_TRUE(when.count(s)) << s;
+    const double t = when.at(s);
+    const Json truth = arc.Pose(t);
+    const bool cut = t > 5.01 && t < 9.49;
+    if (r.at("sensor_id") == "posed") {
+      ++posed;
+      EXPECT_EQ(r.at("placement"), "robot_pose") << "t " << t;
+      ASSERT_FALSE(r.at("x_m").empty()) << "t " << t;
+      const double off =
+          std::hypot(std::stod(r.at("x_m")) - truth["x_m"].get<double>(),
+                     std::stod(r.at("y_m")) - truth["y_m"].get<double>());
+      EXPECT_LT(off, 0.1) << "a reading with its pose at t " << t;
+    } else if (cut) {
+      // No pose, no odometry around its stamp: unknown, not wrong.
+      ++bare_unknown;
+      EXPECT_EQ(r.at("placement"), "unknown") << "t " << t;
+      EXPECT_EQ(r.at("x_m"), "") << "t " << t;
+      EXPECT_EQ(r.at("lat_deg"), "") << "t " << t;
+    } else {
+      ++bare_placed;
+      EXPECT_EQ(r.at("placement"), "odometry") << "t " << t;
+      ASSERT_FALSE(r.at("x_m").empty()) << "t " << t;
+      const double off =
+          std::hypot(std::stod(r.at("x_m")) - truth["x_m"].get<double>(),
+                     std::stod(r.at("y_m")) - truth["y_m"].get<double>());
+      EXPECT_LT(off, 0.1) << "a live reading at t " << t;
+    }
+    if (!r.at("x_m").empty()) {
+      EXPECT_GT(std::hypot(std::stod(r.at("x_m")), std::stod(r.at("y_m"))), 1)
+          << "at the site origin, t " << t;
+    }
+  }
+  // 11 live, 8 held, 6 after the cut.
+  EXPECT_EQ(posed, 25);
+  EXPECT_EQ(bare_unknown, 8);
+  EXPECT_EQ(bare_placed, 17);
+  const Json health = Get(station, "/api/health");
+  EXPECT_EQ(health["gas_readings_unplaced"], 8) << health.dump();
+  EXPECT_EQ(health["gas_readings_placed"]["robot_pose"], 25);
+  // Kept out of the gas map: only placed readings are in it.
+  EXPECT_EQ(Get(station, "/api/gasmaps/CO2")["readings"], 42);
+}
+
+// Hazard: readings buffered across a station restart were stored at the
+// site origin. The station keeps each boot's odometry correction in its
+// database: after the restart a reading that carries the robot's pose is
+// placed through the correction of its moment, and the robot's new odometry
+// goes on in the same frame.
+TEST(RobotLinkV1Test, ReadingsBufferedAcrossAStationRestartArePlacedRight) {
+  auto first = std::make_unique<StationProcess>();
+  const std::string token = first->Provision("ugv1");
+  const unsigned short port = first->port();
+  const std::string db = first->db_path();
+  const double t0 = 1797052180.0;
+  // Odometry that believes it heads along +x while the compass says 0.3
+  // rad: the station's fusion turns its path, a correction 10 m from the
+  // odometry origin worth metres.
+  auto raw = [&](double t) -> Json {
+    return {{"x_m", 10 + 0.5 * t}, {"y_m", 8}, {"yaw_rad", 0}};
+  };
+  uint64_t seq = 1;
+  double site_x = 0, site_y = 0;
+  {
+    WsClient ws(port, "/robot");
+    ws.SendText(Hello("ugv1", token).dump());
+    ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+    for (int i = 0; i <= 150; ++i) {
+      const double t = 0.1 * std::min(i, 120);  // Stands still at the end.
+      ws.SendText(Msg("ugv1", "odometry", seq++, raw(t), t0 + 0.1 * i).dump());
+      ws.SendText(
+          Msg("ugv1", "heading", seq++, {{"yaw_rad", 0.3}}, t0 + 0.1 * i)
+              .dump());
+    }
+    ASSERT_TRUE(AckedUpTo(ws, seq - 1));
+    const Json pose = RobotJson(*first, "ugv1")["pose"];
+    site_x = pose["x_m"].get<double>();
+    site_y = pose["y_m"].get<double>();
+    // It stands at raw (16, 8); the station has it elsewhere.
+    ASSERT_GT(std::hypot(site_x - 16, site_y - 8), 0.5) << pose.dump();
+  }
+  // The correction as it stood: site = C ∘ raw, C a rotation about the
+  // site origin and a shift, found from the last pose (yaw and position).
+  const Json last = RobotJson(*first, "ugv1")["pose"];
+  const double c_yaw = last["yaw_rad"].get<double>();
+  const double c_x = site_x - (std::cos(c_yaw) * 16 - std::sin(c_yaw) * 8);
+  const double c_y = site_y - (std::sin(c_yaw) * 16 + std::cos(c_yaw) * 8);
+  auto expected = [&](double x, double y) {
+    return std::pair{c_x + std::cos(c_yaw) * x - std::sin(c_yaw) * y,
+                     c_y + std::sin(c_yaw) * x + std::cos(c_yaw) * y};
+  };
+  first->process().Signal(SIGTERM);
+  ASSERT_EQ(first->process().Wait(15), 0) << first->log();
+  // Meanwhile the robot drove on 2 m and took readings, with its pose and
+  // without.
+  std::vector<Json> held;
+  std::map<uint64_t, std::pair<double, double>> raw_at;
+  for (int i = 0; i < 8; ++i) {
+    const double x = 16 + 0.25 * i, y = 8;
+    Json g = {{"sensor_id", "posed"},
+              {"gas", "CO2"},
+              {"value", 500 + i},
+              {"unit", "ppm"},
+              {"odometry_pose", {{"x_m", x}, {"y_m", y}, {"yaw_rad", 0}}}};
+    raw_at[seq] = {x, y};
+    held.push_back(Msg("ugv1", "gas", seq++, g, t0 + 20 + i));
+    Json bare = g;
+    bare.erase("odometry_pose");
+    bare["sensor_id"] = "bare";
+    held.push_back(Msg("ugv1", "gas", seq++, bare, t0 + 20 + i));
+  }
+  StationProcess second(
+      {"--listen", "127.0.0.1:" + std::to_string(port), "--db", db});
+  WsClient ws(second.port(), "/robot");
+  ws.SendText(Hello("ugv1", token).dump());
+  ASSERT_FALSE(ReadType(ws, "welcome").is_null());
+  for (const Json& g : held) ws.SendText(g.dump());
+  ASSERT_TRUE(AckedUpTo(ws, seq - 1));
+  std::vector<std::map<std::string, std::string>> rows;
+  ASSERT_GE(WaitUntil(
+                [&] {
+                  rows = ReadingRows(second, "&robot=ugv1");
+                  return rows.size() >= held.size();
+                },
+                10),
+            0);
+  ASSERT_EQ(rows.size(), held.size());
+  for (const auto& r : rows) {
+    if (r.at("sensor_id") == "bare") {
+      EXPECT_EQ(r.at("placement"), "unknown");
+      EXPECT_EQ(r.at("x_m"), "");
+      continue;
+    }
+    EXPECT_EQ(r.at("placement"), "robot_pose");
+    ASSERT_FALSE(r.at("x_m").empty());
+    const auto [x, y] = raw_at.at(std::stoull(r.at("seq")));
+    const auto [ex, ey] = expected(x, y);
+    EXPECT_LT(
+        std::hypot(std::stod(r.at("x_m")) - ex, std::stod(r.at("y_m")) - ey),
+        0.1)
+        << "reading " << r.at("seq") << " at (" << r.at("x_m") << ", "
+        << r.at("y_m") << "), expected (" << ex << ", " << ey << ")";
+    EXPECT_GT(std::hypot(std::stod(r.at("x_m")), std::stod(r.at("y_m"))), 1);
+  }
+  // The robot's odometry after the restart goes on in the same frame.
+  ws.SendText(Msg("ugv1", "odometry", seq++, raw(16), t0 + 30).dump());
+  ASSERT_TRUE(AckedUpTo(ws, seq - 1));
+  const Json pose = RobotJson(second, "ugv1")["pose"];
+  const auto [px, py] = expected(18, 8);
+  EXPECT_LT(std::hypot(pose["x_m"].get<double>() - px,
+                       pose["y_m"].get<double>() - py),
+            0.1)
+      << pose.dump();
 }
 
 }  // namespace

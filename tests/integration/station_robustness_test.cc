@@ -85,7 +85,10 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   ExpectError(ws, "bad_json");
   ws.SendText(
       R"({"v":1,"type":"odometry","robot":"ugv9","seq":2,"stamp":1797052180,"data":{"x_m":NaN,"y_m":0,"yaw_rad":0}})");
-  ExpectError(ws, "bad_json");  // NaN is not JSON.
+  // NaN is not JSON, but the field that carried it is named (§ 2).
+  EXPECT_NE(ExpectError(ws, "bad_field")["message"].get<std::string>().find(
+                "data.x_m"),
+            std::string::npos);
   ws.SendText(
       Msg("odometry", 3, {{"x_m", "ten"}, {"y_m", 0}, {"yaw_rad", 0}}).dump());
   ExpectError(ws, "bad_field");
@@ -121,21 +124,26 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
       Msg("odometry", 10, {{"x_m", 1}, {"y_m", 2}, {"yaw_rad", 0}}).dump());
   ws.SendText(Msg("teleport", 11, Json::object()).dump());
   EXPECT_EQ(ExpectError(ws, "unknown_type")["seq"], 11);
-  // Everything decided is acknowledged, refused messages included.
-  std::optional<uint64_t> acked;
-  for (int i = 0; i < 20 && acked.value_or(0) < 11; ++i) {
+  // A refused message with a whole envelope is decided and acknowledged;
+  // one of an unknown type is not (§ 3.7): the ack covers 12, never 11 alone.
+  ws.SendText(Msg("heading", 12, {{"yaw_rad", "north"}}).dump());
+  EXPECT_EQ(ExpectError(ws, "bad_field")["seq"], 12);
+  std::vector<uint64_t> acks;
+  for (int i = 0; i < 20 && (acks.empty() || acks.back() < 12); ++i) {
     if (auto frame = ws.Read(2)) {
       const Json j = Json::parse(*frame);
-      if (j["type"] == "ack") acked = j["seq"].get<uint64_t>();
+      if (j["type"] == "ack") acks.push_back(j["seq"].get<uint64_t>());
     }
   }
-  EXPECT_EQ(acked, 11u);
+  ASSERT_FALSE(acks.empty());
+  EXPECT_EQ(acks.back(), 12u);
+  for (uint64_t a : acks) EXPECT_NE(a, 11u);
 
   const Json health = Json::parse(HttpGet(station.port(), "/api/health").body);
   EXPECT_EQ(health["status"], "ok");
-  EXPECT_EQ(health["messages_rejected"], 13) << health.dump();
-  EXPECT_EQ(health["rejected_by_code"]["bad_field"], 5);
-  EXPECT_EQ(health["rejected_by_code"]["bad_json"], 2);
+  EXPECT_EQ(health["messages_rejected"], 14) << health.dump();
+  EXPECT_EQ(health["rejected_by_code"]["bad_field"], 7);
+  EXPECT_EQ(health["rejected_by_code"]["bad_json"], 1);
   EXPECT_EQ(health["robots_connected"], 1);
   const Json robots = Json::parse(HttpGet(station.port(), "/api/robots").body);
   ASSERT_EQ(robots["robots"].size(), 1u);
@@ -143,8 +151,8 @@ TEST(StationRobustnessTest, MalformedMessagesGetErrorFramesAndTheLinkLivesOn) {
   EXPECT_DOUBLE_EQ(robot["pose"]["x_m"].get<double>(), 1.0);
   // The robot's own counters: everything after its hello (the message sent
   // before it could not be attributed).
-  EXPECT_EQ(robot["messages_rejected"], 12) << robot.dump();
-  EXPECT_EQ(robot["rejected_by_code"]["bad_json"], 2);
+  EXPECT_EQ(robot["messages_rejected"], 13) << robot.dump();
+  EXPECT_EQ(robot["rejected_by_code"]["bad_json"], 1);
   EXPECT_EQ(robot["rejected_by_code"]["unknown_type"], 2);
   EXPECT_EQ(robot["duplicates"], 1);
   EXPECT_EQ(robot["messages_accepted"], 1);

@@ -91,7 +91,12 @@ const command = (name, args) => tx({
 
 const validSamples = {
   'robot/hello': [rx('hello', hello), rx('hello', { ...hello, software: null, sensors: [] }),
-    rx('hello', { ...hello, kind: 'uav', token: 'x'.repeat(16), boot_id: 'a' })],
+    rx('hello', { ...hello, kind: 'uav', token: 'x'.repeat(16), boot_id: 'a' }),
+    // sensors may be left out; a newer robot's sensor type is listed, not refused.
+    rx('hello', { kind: 'ugv', token: hello.token, boot_id: 'b' }),
+    rx('hello', { ...hello, sensors: [{ id: 'radar0', type: 'radar' }] }),
+    rx('hello', { ...hello, sensors: [{ id: 'g', type: 'gas', gas: 'CO', unit: 'ppm', onboard_calibration: {} },
+      { id: 'h', type: 'gas', onboard_calibration: { calibrated_at: 1790000000, bump_tested_at: 1797000000, bump_passed: false } }] })],
   'robot/heartbeat': [rx('heartbeat', { uptime_s: 12.5 }), rx('heartbeat', {}), rx('heartbeat', { uptime_s: null })],
   'robot/time_reply': [rx('time_reply', { t1: 1797052180.1, t2: 1797052180.2, t3: 1797052180.2 })],
   'robot/status': [
@@ -132,9 +137,15 @@ const validSamples = {
     rx('gas', { sensor_id: 'co', gas: 'CO', unit: 'ppm', sensor_kind: 'electrochemical',
       raw: { value: 7.42, unit: 'uA', temperature_c: 21.5, humidity_pct: 40, uptime_s: 600 } }),
     rx('gas', { sensor_id: 'so2', gas: 'SO2', value: 3.1, unit: 'ppm', raw: { value: -12.5, unit: 'mV' } }),
+    // With the robot's own odometry pose (§ 3.10), bare and with a covariance.
+    rx('gas', { ...gas, odometry_pose: { x_m: 12.5, y_m: -3.25 } }),
+    rx('gas', { ...gas, odometry_pose: { x_m: 1, y_m: 2, z_m: 1.8, yaw_rad: -0.5,
+      covariance: [0.04, 0.001, 0, 0.001, 0.04, 0, 0, 0, 0.01] } }),
+    rx('gas', { ...gas, odometry_pose: null }),
   ],
   'robot/warning': [rx('warning', warning),
-    rx('warning', { ...warning, unit: '%vol', value: 2.5, lat_deg: null, lon_deg: null, z_m: null, level: 'IDLH' })],
+    rx('warning', { ...warning, unit: '%vol', value: 2.5, lat_deg: null, lon_deg: null, z_m: null, level: 'IDLH' }),
+    rx('warning', { ...warning, odometry_pose: { x_m: 3, y_m: 4, yaw_rad: 1 } })],
   'robot/command_state': [
     rx('command_state', { command_id: '17', state: 'accepted' }),
     rx('command_state', { command_id: '17', state: 'running', progress_pct: 42, message: null }),
@@ -179,7 +190,11 @@ const invalidSamples = {
     [rx('hello', { ...hello, boot_id: 'boot id!' }), 'boot_id', 'boot_id pattern'],
     [rx('hello', { ...hello, boot_id: 'b'.repeat(65) }), 'boot_id', 'boot_id over 64'],
     [rx('hello', { kind: 'ugv', token: hello.token, sensors: [] }), 'boot_id', 'boot_id missing'],
-    [rx('hello', { ...hello, sensors: [{ id: 'x', type: 'sonar' }] }), 'sensors/0/type', 'unknown sensor type'],
+    [rx('hello', { ...hello, sensors: [{ id: 'x', type: 'sonar array' }] }), 'sensors/0/type', 'sensor type not a name'],
+    [rx('hello', { ...hello, sensors: [{ id: 'x', type: 'laser', onboard_calibration: {} }] }), 'sensors/0/type', 'onboard calibration of a laser'],
+    [rx('hello', { ...hello, sensors: [{ id: 'x', type: 'gas', onboard_calibration: { bump_passed: true } }] }), 'sensors/0/onboard_calibration', 'bump_passed without bump_tested_at'],
+    [rx('gas', { sensor_id: 'g', gas: 'CH4', value: 1, unit: 'ppm', odometry_pose: { x_m: 1 } }), 'odometry_pose', 'odometry pose without y_m'],
+    [rx('gas', { sensor_id: 'g', gas: 'CH4', value: 1, unit: 'ppm', odometry_pose: { x_m: 1, y_m: 2, covariance: [-1, 0, 0, 0, 1, 0, 0, 0, 1] } }), 'odometry_pose', 'negative variance'],
     [rx('hello', { ...hello, sensors: new Array(65).fill({ id: 'x', type: 'gas' }) }), 'sensors', 'over 64 sensors'],
     [rx('hello', { ...hello, sensors: [{ id: 'x', type: 'gas', unit: 'mg/m3' }] }), 'sensors/0/unit', 'sensor unit enum'],
     [rx('hello', { ...hello, software: 's'.repeat(65) }), 'software', 'software over 64'],
@@ -373,6 +388,8 @@ const envelopeInvalid = [
   [env('odometry', odo, { robot: '' }), 'robot', 'empty robot id'],
   [env('odometry', odo, { seq: -1 }), 'seq', 'negative seq'],
   [env('odometry', odo, { seq: 1.5 }), 'seq', 'fractional seq'],
+  [env('odometry', odo, { seq: 0 }), 'seq', 'seq 0 on a sequenced type'],
+  [env('heartbeat', {}, { seq: 42 }), 'seq', 'a seq on an unsequenced type'],
   [env('odometry', odo, { seq: 2 ** 53 }), 'seq', 'seq 2^53'],
   [env('odometry', odo, { stamp: 0 }), 'stamp', 'stamp 0'],
   [env('odometry', odo, { stamp: 4102444800 }), 'stamp', 'stamp 4102444800'],
