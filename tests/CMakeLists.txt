@@ -86,6 +86,14 @@ if(NODE_EXECUTABLE)
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   set_tests_properties(schema.samples PROPERTIES TIMEOUT 60)
   set_tests_properties(schema.robot_link PROPERTIES TIMEOUT 180 COST 500)
+  # A robot written from docs/robot-link.md alone, against real stations: the document is the
+  # contract (tests/conformance/).
+  add_test(NAME conformance.robot_link
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/conformance/robot_link.test.mjs)
+  set_tests_properties(conformance.robot_link PROPERTIES
+    ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 300
+    COST 600)
 endif()
 
 if(CANARY_FUZZ)

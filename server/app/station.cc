@@ -987,7 +987,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // new frame, whose tiles replace the old ones where they meet.
     robot.map_from_odometry = {};
     robot.corrections = mapping::OdometryCorrections();
-    robot.gps_stamp.reset();
+    robot.last_fix.reset();
     // A boot this station corrected before it restarted: its corrections
     // place the readings it buffered meanwhile, and the robot goes on
     // from the last one (its odometry went on; the map starts again).
@@ -1308,8 +1308,10 @@ std::optional<Pose3> Station::HonestOdometryPoseAt(const RobotState& robot,
           kStoodStillM &&
       std::abs(mapping::NormalizeAngle(b->pose.yaw_rad - a->pose.yaw_rad)) <=
           kStoodStillRad;
-  if (!close_in_time && !stood_still) return std::nullopt;
-  return Interpolate(a->pose, a->stamp, b->pose, b->stamp, stamp);
+  if (close_in_time || stood_still)
+    return Interpolate(a->pose, a->stamp, b->pose, b->stamp, stamp);
+  // A gap in the odometry: only a message close to the stamp places it.
+  return hold(stamp - a->stamp <= b->stamp - stamp ? *a : *b);
 }
 
 Pose3 Station::CorrectReportedPose(
@@ -1347,15 +1349,14 @@ Station::Placement Station::PlaceReading(
     out.tracked = slam_tracks;
     return out;
   }
-  if (robot.view.gps &&
-      robot.view.gps->status != robot_link::GpsStatus::kNoFix &&
-      robot.gps_stamp && robot.gps_session == robot.session_id &&
+  if (robot.last_fix && robot.last_fix_session == robot.session_id &&
       robot.session_id != 0 &&
-      (stamp > *robot.gps_stamp ? stamp - *robot.gps_stamp
-                                : *robot.gps_stamp - stamp) <= kMaxGpsAge) {
+      (stamp > robot.last_fix_stamp
+           ? stamp - robot.last_fix_stamp
+           : robot.last_fix_stamp - stamp) <= kMaxGpsAge) {
     Pose3 where;
-    frame_.ToLocal({robot.view.gps->lat_deg, robot.view.gps->lon_deg,
-                    robot.view.gps->alt_m},
+    frame_.ToLocal({robot.last_fix->lat_deg, robot.last_fix->lon_deg,
+                    robot.last_fix->alt_m},
                    &where.x_m, &where.y_m, &where.z_m);
     out.where = where;
     out.how = "gps";
@@ -1540,8 +1541,13 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
 void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
                            const robot_link::GpsFix& fix) {
   robot.view.gps = fix;
-  robot.gps_stamp = env.stamp;
-  robot.gps_session = robot.session_id;
+  // The latest fix itself, kept past later no-fix messages: a reading of
+  // its moment is placed by it.
+  if (fix.status != robot_link::GpsStatus::kNoFix) {
+    robot.last_fix = fix;
+    robot.last_fix_stamp = env.stamp;
+    robot.last_fix_session = robot.session_id;
+  }
   robot.dirty = true;
   if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
     return;
@@ -2304,9 +2310,13 @@ std::optional<int64_t> Station::CommitAlarm(storage::AlarmRecord a) {
   if (recent_alarms_.size() > kRecentAlarms) recent_alarms_.pop_back();
   CANARY_LOG(Warning) << (a.source == "robot" ? "ROBOT WARNING " : "ALARM ")
                       << a.level << " " << a.gas << " " << a.value << " "
-                      << a.unit << " robot " << a.robot << " at (" << a.x_m
-                      << ", " << a.y_m << ") lat " << a.lat_deg << " lon "
-                      << a.lon_deg;
+                      << a.unit << " robot " << a.robot
+                      << (a.position_known
+                              ? " at (" + std::to_string(a.x_m) + ", " +
+                                    std::to_string(a.y_m) + ") lat " +
+                                    std::to_string(a.lat_deg) + " lon " +
+                                    std::to_string(a.lon_deg)
+                              : std::string(" position unknown"));
   Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
   return a.id;
 }

@@ -200,9 +200,11 @@ class Station : public WebSocketHandler,
     // (SLAM and compass), recorded as they change and kept in the
     // database: they place readings that carry the robot's own pose.
     mapping::OdometryCorrections corrections;
-    // The latest GPS fix's stamp (robot clock) and the link it came on.
-    std::optional<Time> gps_stamp;
-    uint64_t gps_session = 0;
+    // The latest GPS fix (not a no-fix message), its stamp (robot clock)
+    // and the link it came on.
+    std::optional<robot_link::GpsFix> last_fix;
+    Time last_fix_stamp{};
+    uint64_t last_fix_session = 0;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
     bool warned_no_pose = false;

@@ -115,8 +115,9 @@ export function extraChecks(dir, type, frame, binary = null) {
           out.push(err('/data/ranges_m', `has ${d.ranges_m.length} entries but the angles imply ${expected} (±1)`));
         }
       }
+      // § 5.6: empty means none; otherwise one per range.
       if (Array.isArray(d.intensities) && Array.isArray(d.ranges_m) &&
-          d.intensities.length !== d.ranges_m.length) {
+          d.intensities.length > 0 && d.intensities.length !== d.ranges_m.length) {
         out.push(err('/data/intensities', `has ${d.intensities.length} entries, ranges_m ${d.ranges_m.length}`));
       }
     } else if (type === 'imu') {

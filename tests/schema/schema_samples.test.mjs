@@ -111,6 +111,7 @@ const validSamples = {
   'robot/laser_scan': [
     rx('laser_scan', laser),
     rx('laser_scan', { ...laser, ranges_m: laser.ranges_m.slice(0, 6), intensities: null }), // -1 is allowed
+    rx('laser_scan', { ...laser, intensities: [] }), // § 5.6: empty means none
     rx('laser_scan', { sensor_id: 'l', angle_min_rad: 1, angle_max_rad: -1, angle_increment_rad: -1,
       range_min_m: 0, range_max_m: 1000, ranges_m: [1, 2, 3] }),
     rx('laser_scan', { ...laser, ranges_m: new Array(8192).fill(1), intensities: undefined,
