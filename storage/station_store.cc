@@ -954,6 +954,16 @@ Status StationStore::SaveOdometryCorrections(
   return tx.Commit();
 }
 
+Result<int64_t> StationStore::PruneOdometryCorrections(
+    std::string_view robot, std::string_view keep_boot_id) {
+  auto stmt = db_.Prepare(
+      "DELETE FROM odometry_corrections WHERE robot = ? AND boot_id != ?");
+  if (!stmt) return Unexpected{stmt.error()};
+  stmt->Bind(1, robot).Bind(2, keep_boot_id);
+  if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+  return db_.Changes();
+}
+
 Result<std::vector<OdometryCorrectionRecord>>
 StationStore::LoadOdometryCorrections(std::string_view robot,
                                       std::string_view boot_id, int64_t limit) {

@@ -233,6 +233,11 @@ class StationStore {
   // the (robot, boot_id, robot time) index, then a sort of those rows.
   Result<std::vector<OdometryCorrectionRecord>> LoadOdometryCorrections(
       std::string_view robot, std::string_view boot_id, int64_t limit);
+  // Deletes the corrections of every boot of 'robot' but 'keep_boot_id'
+  // (a robot that starts a new boot can send nothing of its old ones);
+  // returns how many went. Cost: O(rows deleted) through the index.
+  Result<int64_t> PruneOdometryCorrections(std::string_view robot,
+                                           std::string_view keep_boot_id);
 
   Result<int64_t> InsertAlarmEvent(const AlarmEventRecord& event);
   // Oldest first.

@@ -1122,6 +1122,13 @@ TEST_F(StationStoreTest, OdometryCorrectionsAreKeptPerBootNewestLast) {
   EXPECT_EQ(
       store->LoadOdometryCorrections("ugv1", "boot-a", 1'000'001).error().code,
       "bad_limit");
+  // A new boot of ugv1 prunes its other boots, not another robot's.
+  auto pruned = store->PruneOdometryCorrections("ugv1", "boot-b");
+  ASSERT_TRUE(pruned) << pruned.error().message;
+  EXPECT_EQ(*pruned, 5);
+  EXPECT_TRUE(store->LoadOdometryCorrections("ugv1", "boot-a", 10)->empty());
+  EXPECT_EQ(store->LoadOdometryCorrections("ugv1", "boot-b", 10)->size(), 1u);
+  EXPECT_EQ(store->LoadOdometryCorrections("ugv2", "boot-a", 10)->size(), 1u);
 }
 
 }  // namespace

@@ -2,6 +2,16 @@
 
 export const DASH = '—';
 
+// Sensor flags that say what a value is, not that it is wrong (robot link § 5.10): a sensor with
+// only these is trusted.
+export const ADVISORY_FLAGS = new Set(['calibrated_on_robot']);
+
+// The flags that make a sensor untrusted, from a list or a '|'-joined string.
+export function untrustedFlags(flags) {
+  const list = Array.isArray(flags) ? flags : String(flags || '').split('|');
+  return list.filter((f) => f && !ADVISORY_FLAGS.has(f));
+}
+
 export function isNum(v) {
   return typeof v === 'number' && Number.isFinite(v);
 }

@@ -3,7 +3,7 @@
 // marked it dirty.
 
 import { LEVELS, MAP_BG, ROBOT_LOST, levelColour } from './theme.js';
-import { DASH, fmtDistance, fmtMgrs, isNum } from './format.js';
+import { DASH, fmtDistance, fmtMgrs, isNum, untrustedFlags } from './format.js';
 import { toMgrs } from './mgrs.js';
 import { siteToWgs84 } from './geo.js';
 import { isActive } from './commands.js';
@@ -391,7 +391,7 @@ export class MapView {
     for (const pass of [false, true]) {
       ctx.beginPath();
       for (const p of points) {
-        if (Boolean(p.flags) !== pass) continue;
+        if ((untrustedFlags(p.flags).length > 0) !== pass) continue;
         const [x, y] = this.worldToScreen(p.x, p.y);
         if (x < -5 || y < -5 || x > W + 5 || y > H + 5) continue;
         const r = pass ? FLAGGED_READING_PX : READING_PX;

@@ -1,7 +1,7 @@
 // Robot table. Rows are created once per robot and then only their changed texts are written,
 // so a 4 Hz refresh does not rebuild the DOM or lose hover/focus.
 
-import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum } from './format.js';
+import { DASH, fmtAge, fmtGas, fmtMetres, fmtYawDeg, isNum, untrustedFlags } from './format.js';
 import { levelOf } from './gas_levels.js';
 
 // What the robot panel says of a flagged sensor, worst first.
@@ -239,8 +239,11 @@ export class RobotList {
   // Whether the gas's sensor can be trusted: its calibration and last bump test, and what is
   // wrong when it cannot (a failed bump, an overdue calibration, warming up, out of range).
   _updateSensor(cell, s, g) {
-    const flags = s ? s.flags : (g.flags ? g.flags.split('|') : []);
+    const all = s ? s.flags : (g.flags ? g.flags.split('|') : []);
+    // calibrated_on_robot is advisory: it says whose calibration made the value.
+    const flags = untrustedFlags(all);
     const flagged = flags.length > 0;
+    const onRobot = all.includes('calibrated_on_robot');
     cell.line.classList.toggle('flagged', flagged);
     setAttr(cell.line, 'data-sensor-state', flagged ? 'flagged' : s ? 'ok' : null);
     setAttr(cell.line, 'data-flags', flagged ? flags.join(' ') : null);
@@ -251,6 +254,7 @@ export class RobotList {
       text = SENSOR_FLAG_LABELS[worst] || worst;
     }
     else if (s && s.calibration) text = `cal v${s.calibration.version}`;
+    else if (onRobot) text = 'cal on robot';
     setText(cell.sensor, text);
     cell.sensor.className = flagged ? 'sensor-tag flagged' : 'sensor-tag ok';
     const lines = [];
@@ -259,6 +263,9 @@ export class RobotList {
       const c = s.calibration;
       lines.push(`calibration v${c.version} (${c.model}) by ${c.by || '?'} on ${(c.at || '').slice(0, 10)}` +
         (isNum(c.fitRms) ? `, fit RMS ${c.fitRms} ${c.unit}` : '') + (isNum(c.t90S) && c.t90S > 0 ? `, t90 ${c.t90S} s` : ''));
+    } else if (s && s.calibratedOnRobot) {
+      const o = s.calibratedOnRobot;
+      lines.push(`calibrated on the robot (its hello says so)${o.calibratedAt ? `, last ${o.calibratedAt.slice(0, 10)}` : ', date not given'}`);
     } else if (s) {
       lines.push('no station calibration');
     }
@@ -267,6 +274,9 @@ export class RobotList {
       const b = s.lastBump;
       lines.push(`last bump test ${b.passed ? 'passed' : 'FAILED'} ${b.at.replace('T', ' ').slice(0, 16)}` +
         (isNum(b.response) && isNum(b.applied) ? ` (read ${b.response} of ${b.applied})` : ''));
+    } else if (s && s.calibratedOnRobot && s.calibratedOnRobot.bumpTestedAt) {
+      const o = s.calibratedOnRobot;
+      lines.push(`last bump test on the robot ${o.bumpPassed === false ? 'FAILED' : 'passed'} ${o.bumpTestedAt.replace('T', ' ').slice(0, 16)}`);
     } else if (s) {
       lines.push('never bump tested');
     }

@@ -31,7 +31,7 @@ function cleanGasMap(g) {
   if (!g || typeof g !== 'object') return out;
   for (const [name, r] of Object.entries(g)) {
     if (r && typeof r === 'object' && isNum(r.value)) {
-      out[name] = { value: r.value, unit: str(r.unit), stamp: str(r.stamp), flags: str(r.flags) };
+      out[name] = { value: r.value, unit: str(r.unit), stamp: str(r.stamp), flags: str(r.sensor_flags) };
     }
   }
   return out;
@@ -45,6 +45,8 @@ function cleanSensors(list) {
     if (!s || typeof s !== 'object' || !str(s.sensor_id)) continue;
     const cal = s.calibration && typeof s.calibration === 'object' ? s.calibration : null;
     const bump = s.last_bump && typeof s.last_bump === 'object' ? s.last_bump : null;
+    const onboard = s.calibrated_on_robot && typeof s.calibrated_on_robot === 'object'
+      ? s.calibrated_on_robot : null;
     out.push({
       sensorId: str(s.sensor_id),
       gas: str(s.gas),
@@ -62,6 +64,11 @@ function cleanSensors(list) {
       calibrationDue: str(s.calibration_due),
       bumpDue: str(s.bump_due),
       bumpBeforeNextMission: s.bump_due_before_next_mission === true,
+      // Declared in the robot's hello: the robot calibrates it itself (robot link § 5.1).
+      calibratedOnRobot: onboard ? {
+        calibratedAt: str(onboard.calibrated_at), bumpTestedAt: str(onboard.bump_tested_at),
+        bumpPassed: onboard.bump_passed === true ? true : onboard.bump_passed === false ? false : null,
+      } : null,
     });
   }
   return out;
@@ -404,7 +411,7 @@ export class Store {
     const unit = str(m.unit);
     const stamp = str(m.stamp);
     const r = this.robots.get(id);
-    const flags = str(m.flags);
+    const flags = str(m.sensor_flags);
     if (r) r.gas[name] = { value: m.value, unit, stamp, flags };
     this._addReading(id, name, m.value, unit, stamp, Date.now());
     if (isNum(m.x_m) && isNum(m.y_m)) {

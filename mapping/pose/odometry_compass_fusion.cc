@@ -14,11 +14,17 @@ OdometryCompassFusion::OdometryCompassFusion(
 void OdometryCompassFusion::Reset() {
   last_odometry_.reset();
   fused_.reset();
+  start_correction_.reset();
+}
+
+void OdometryCompassFusion::StartWith(const Pose2D& correction) {
+  Reset();
+  start_correction_ = correction;
 }
 
 Pose2D OdometryCompassFusion::AddOdometry(const Pose2D& odom) {
   if (!fused_) {
-    fused_ = odom;
+    fused_ = start_correction_ ? Compose(*start_correction_, odom) : odom;
     last_odometry_ = odom;
     return *fused_;
   }

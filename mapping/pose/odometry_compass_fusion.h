@@ -36,11 +36,17 @@ class OdometryCompassFusion {
 
   std::optional<Pose2D> pose() const { return fused_; }
   void Reset();
+  // Starts over with the first odometry pose fused as correction ∘ it (a
+  // station restarted while the robot drove on: its boot's last correction
+  // from odometry to the site frame, so the fusion goes on where it was
+  // rather than from the raw odometry). O(1).
+  void StartWith(const Pose2D& correction);
 
  private:
   OdometryCompassFusionOptions options_;
   std::optional<Pose2D> last_odometry_;
   std::optional<Pose2D> fused_;
+  std::optional<Pose2D> start_correction_;
 };
 
 }  // namespace canary::mapping

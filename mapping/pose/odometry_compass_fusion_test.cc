@@ -61,5 +61,33 @@ TEST(OdometryCompassFusionTest, CompassBeforeOdometryIsIgnoredAndNanRejected) {
   EXPECT_DOUBLE_EQ(f.pose()->yaw_rad, 0.0);
 }
 
+// After a station restart the fusion goes on from the boot's correction:
+// the compass that made it agrees with it, so it is not applied twice.
+TEST(OdometryCompassFusionTest, StartWithGoesOnFromACorrection) {
+  OdometryCompassFusion f({});
+  // Odometry heads along +x; the compass (and so the correction) says 0.3.
+  const Pose2D correction{1.0, -2.0, 0.3};
+  f.StartWith(correction);
+  const Pose2D first = f.AddOdometry({10, 5, 0});
+  const Pose2D expected = Compose(correction, {10, 5, 0});
+  EXPECT_NEAR(first.x_m, expected.x_m, 1e-12);
+  EXPECT_NEAR(first.y_m, expected.y_m, 1e-12);
+  EXPECT_NEAR(first.yaw_rad, 0.3, 1e-12);
+  // Driving on 2 m with the compass at 0.3: along the corrected heading,
+  // and the compass changes nothing.
+  Pose2D p;
+  for (int i = 1; i <= 20; ++i) {
+    p = f.AddOdometry({10 + 0.1 * i, 5, 0});
+    f.AddCompass(0.3);
+  }
+  const Pose2D end = Compose(correction, {12, 5, 0});
+  EXPECT_NEAR(p.x_m, end.x_m, 1e-9);
+  EXPECT_NEAR(p.y_m, end.y_m, 1e-9);
+  EXPECT_NEAR(f.pose()->yaw_rad, 0.3, 1e-9);
+  // Reset forgets it.
+  f.Reset();
+  EXPECT_NEAR(f.AddOdometry({10, 5, 0}).x_m, 10, 1e-12);
+}
+
 }  // namespace
 }  // namespace canary::mapping

@@ -20,6 +20,9 @@ OdometryCorrections::OdometryCorrections(OdometryCorrectionOptions options)
 
 bool OdometryCorrections::Record(double t_s, const Pose2D& correction) {
   if (!std::isfinite(t_s) || !Finite(correction)) return false;
+  const StampedCorrection s{
+      t_s,
+      {correction.x_m, correction.y_m, NormalizeAngle(correction.yaw_rad)}};
   if (!samples_.empty()) {
     const StampedCorrection& last = samples_.back();
     if (t_s < last.t_s) return false;
@@ -29,12 +32,18 @@ bool OdometryCorrections::Record(double t_s, const Pose2D& correction) {
         std::abs(NormalizeAngle(correction.yaw_rad - last.correction.yaw_rad));
     if (moved_m < options_.min_change_m &&
         turned_rad < options_.min_change_rad) {
+      // Not kept, but remembered: if the next change is kept, this one
+      // goes in before it, so interpolation never spans a long steady
+      // stretch before a jump (the correction in force then was this).
+      unkept_ = s;
       return false;
     }
+    if (unkept_ && unkept_->t_s > last.t_s && unkept_->t_s < t_s) {
+      samples_.push_back(*unkept_);
+      new_.push_back(*unkept_);
+    }
   }
-  const StampedCorrection s{
-      t_s,
-      {correction.x_m, correction.y_m, NormalizeAngle(correction.yaw_rad)}};
+  unkept_.reset();
   samples_.push_back(s);
   new_.push_back(s);
   if (samples_.size() > options_.max_samples) Thin();
@@ -58,6 +67,7 @@ void OdometryCorrections::Assign(std::vector<StampedCorrection> samples) {
   }
   samples_ = std::move(samples);
   new_.clear();
+  unkept_.reset();
 }
 
 std::optional<Pose2D> OdometryCorrections::At(double t_s) const {

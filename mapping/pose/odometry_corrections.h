@@ -37,9 +37,12 @@ class OdometryCorrections {
   explicit OdometryCorrections(OdometryCorrectionOptions options);
 
   // The correction in force from t_s on. Kept (true) when it is the first,
-  // or it changed beyond the options' thresholds since the last kept one;
-  // refused (false, nothing changed) when t_s or the pose is not finite,
-  // or t_s is before the last kept sample. Amortised O(1).
+  // or it changed beyond the options' thresholds since the last kept one
+  // (then the last one not kept goes in before it, at its own time, so
+  // that At() interpolates across one odometry interval, never across a
+  // long steady stretch before a jump); refused (false, nothing changed)
+  // when t_s or the pose is not finite, or t_s is before the last kept
+  // sample. Amortised O(1).
   bool Record(double t_s, const Pose2D& correction);
 
   // Replaces what is held with 'samples' (as loaded from the database):
@@ -66,6 +69,7 @@ class OdometryCorrections {
   OdometryCorrectionOptions options_;
   std::vector<StampedCorrection> samples_;  // By time.
   std::vector<StampedCorrection> new_;
+  std::optional<StampedCorrection> unkept_;  // The latest not kept.
 };
 
 }  // namespace canary::mapping

@@ -13,24 +13,41 @@ TEST(OdometryCorrectionsTest, KeepsOnlyChangesAndInterpolatesBetweenThem) {
   EXPECT_TRUE(c.Record(10, {0, 0, 0}));
   // Within 1 cm and 2 mrad of the last one kept: nothing new.
   EXPECT_FALSE(c.Record(11, {0.005, 0, 0.001}));
+  EXPECT_EQ(c.size(), 1u);
   EXPECT_TRUE(c.Record(12, {0.5, -0.25, 0.1}));
   EXPECT_TRUE(c.Record(12, {0.5, -0.25, 0.2}));  // Same time, turned.
   EXPECT_FALSE(c.Record(11.5, {3, 3, 0}));       // Back in time.
   EXPECT_FALSE(c.Record(NAN, {3, 3, 0}));
   EXPECT_FALSE(c.Record(13, {INFINITY, 3, 0}));
-  ASSERT_EQ(c.size(), 3u);
-  // Halfway between the first two samples.
-  const auto mid = c.At(11);
+  // The one not kept at 11 went in before the jump at 12.
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(c.samples()[1].t_s, 11);
+  // Between 10 and 11 the correction barely moved; the jump lies between
+  // 11 and 12 only.
+  EXPECT_NEAR(c.At(10.5)->x_m, 0.0025, 1e-12);
+  const auto mid = c.At(11.5);
   ASSERT_TRUE(mid);
-  EXPECT_NEAR(mid->x_m, 0.25, 1e-12);
+  EXPECT_NEAR(mid->x_m, 0.2525, 1e-12);
   EXPECT_NEAR(mid->y_m, -0.125, 1e-12);
-  EXPECT_NEAR(mid->yaw_rad, 0.05, 1e-12);
+  EXPECT_NEAR(mid->yaw_rad, 0.0505, 1e-12);
   // Before the first and after the last: the nearest one.
   EXPECT_EQ(c.At(0)->x_m, 0);
   EXPECT_NEAR(c.At(100)->yaw_rad, 0.2, 1e-12);
   // What is new goes to the database once.
-  EXPECT_EQ(c.TakeNew().size(), 3u);
+  EXPECT_EQ(c.TakeNew().size(), 4u);
   EXPECT_TRUE(c.TakeNew().empty());
+}
+
+// A correction steady for a minute, then a jump (a loop closed): a moment
+// in the steady stretch gets the steady value, not a blend with the jump.
+TEST(OdometryCorrectionsTest, ASteadyStretchBeforeAJumpKeepsItsValue) {
+  OdometryCorrections c;
+  c.Record(40, {1, 2, 0});
+  for (double t = 40.1; t < 100; t += 0.1) c.Record(t, {1.001, 2, 0});
+  c.Record(100, {1.5, 2, 0});
+  EXPECT_NEAR(c.At(70)->x_m, 1.0, 0.002);
+  EXPECT_NEAR(c.At(99.9)->x_m, 1.001, 0.01);
+  EXPECT_LE(c.size(), 3u);  // Steady: next to nothing kept.
 }
 
 TEST(OdometryCorrectionsTest, InterpolatesHeadingAcrossPlusMinusPi) {

@@ -235,10 +235,14 @@ Result<Payload> DecodeHello(FieldReader& r) {
                 sr.Nested(*cal, "data.sensors[" + std::to_string(i) +
                                     "].onboard_calibration.");
             OnboardCalibration oc;
-            oc.calibrated_at_s =
-                cr.OptionalNumber("calibrated_at", 1, kMaxUnixSeconds);
-            oc.bump_tested_at_s =
-                cr.OptionalNumber("bump_tested_at", 1, kMaxUnixSeconds);
+            // Times as every clock value of the protocol: 0 < t < 2100.
+            for (auto [name, out] :
+                 {std::pair{"calibrated_at", &oc.calibrated_at_s},
+                  std::pair{"bump_tested_at", &oc.bump_tested_at_s}}) {
+              *out = cr.OptionalNumber(name, 0, kMaxUnixSeconds);
+              if (cr.ok() && *out && (**out <= 0 || **out >= kMaxUnixSeconds))
+                cr.Fail(name, "must be a time after 1970 and before 2100");
+            }
             if (const Json* passed = cr.Find("bump_passed", false)) {
               if (!passed->is_boolean()) {
                 cr.Fail("bump_passed", "must be true or false");
@@ -945,22 +949,42 @@ std::optional<std::string> MarkNonFinite(std::string_view text) {
   return out;
 }
 
-// The first marked number in 'j' (see MarkNonFinite): its field's path
-// ("data.values[2]") and what it was ("NaN").
-std::optional<std::pair<std::string, std::string>> FindMark(
-    const Json& j, const std::string& path) {
-  if (IsNonFiniteMark(j))
-    return std::make_pair(path, j.get_ref<const std::string&>().substr(1));
-  if (j.is_object()) {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      if (auto m =
-              FindMark(*it, path.empty() ? it.key() : path + "." + it.key()))
-        return m;
+// The first marked number in 'root' (see MarkNonFinite), the shallowest
+// first: its field's path ("data.values[2]"), what it was ("NaN"), and
+// whether it stood where a key does (not JSON in any reading). Iterative:
+// a frame may nest as deep as its size allows. O(values).
+struct Mark {
+  std::string path, text;
+  bool in_key = false;
+};
+std::optional<Mark> FindMark(const Json& root, bool keys_only = false) {
+  struct Node {
+    const Json* json;
+    std::size_t parent;  // Index in 'nodes'; the root's is itself.
+    std::string step;    // "key", ".key" or "[3]".
+  };
+  std::vector<Node> nodes{{&root, 0, ""}};
+  auto path_of = [&](std::size_t i) {
+    std::vector<const std::string*> steps;
+    for (; i != 0; i = nodes[i].parent) steps.push_back(&nodes[i].step);
+    std::string path;
+    for (auto it = steps.rbegin(); it != steps.rend(); ++it) path += **it;
+    return path;
+  };
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const Json& j = *nodes[i].json;
+    if (!keys_only && IsNonFiniteMark(j)) {
+      return Mark{path_of(i), j.get_ref<const std::string&>().substr(1)};
     }
-  } else if (j.is_array()) {
-    for (std::size_t i = 0; i < j.size(); ++i) {
-      if (auto m = FindMark(j[i], path + "[" + std::to_string(i) + "]"))
-        return m;
+    if (j.is_object()) {
+      for (auto it = j.begin(); it != j.end(); ++it) {
+        if (!it.key().empty() && it.key()[0] == kNonFiniteMark)
+          return Mark{path_of(i), it.key().substr(1), true};
+        nodes.push_back({&*it, i, (i == 0 ? "" : ".") + it.key()});
+      }
+    } else if (j.is_array()) {
+      for (std::size_t k = 0; k < j.size(); ++k)
+        nodes.push_back({&j[k], i, "[" + std::to_string(k) + "]"});
     }
   }
   return std::nullopt;
@@ -1005,13 +1029,20 @@ Result<RobotMessage> Finish(RobotMessage m, Result<Payload> payload,
   m.payload = std::move(payload.value());
   if (marks) {
     // A non-finite number the payload's fields did not reach (an unknown
-    // field): still not JSON, still refused by name.
-    if (auto mark = FindMark(root, "")) {
-      const bool in_data = mark->first.rfind("data", 0) == 0;
+    // field): still not JSON, still refused by name. One where a key
+    // stands is no JSON at all.
+    if (auto mark = FindMark(root)) {
+      if (mark->in_key) {
+        if (facts != nullptr) facts->decides_seq = false;
+        return MakeError("bad_json", "message is not valid JSON (" +
+                                         mark->text + " as a key)");
+      }
+      const bool in_data = mark->path.rfind("data.", 0) == 0 ||
+                           mark->path.rfind("data[", 0) == 0;
       if (!in_data && facts != nullptr) facts->decides_seq = false;
       return MakeError(in_data ? "bad_field" : "bad_envelope",
-                       "field '" + mark->first +
-                           "' must be a finite number, not " + mark->second);
+                       "field '" + mark->path +
+                           "' must be a finite number, not " + mark->text);
     }
   }
   if (auto* scan = std::get_if<LaserScanMessage>(&m.payload))
@@ -1257,7 +1288,7 @@ Result<RobotMessage> Decode(std::string_view text, FrameFacts* facts) {
   }
   bool marks = false;
   const Json root = ParseFrameJson(text, &marks);
-  if (root.is_discarded())
+  if (root.is_discarded() || (marks && FindMark(root, /*keys_only=*/true)))
     return MakeError("bad_json", "message is not valid JSON");
   ReadFacts(root, facts);
   RobotMessage m;
@@ -1294,7 +1325,7 @@ Result<RobotMessage> DecodeBinary(std::string_view bytes, FrameFacts* facts) {
   }
   bool marks = false;
   const Json root = ParseFrameJson(bytes.substr(8, header_len), &marks);
-  if (root.is_discarded())
+  if (root.is_discarded() || (marks && FindMark(root, /*keys_only=*/true)))
     return MakeError("bad_binary", "binary frame header is not valid JSON");
   ReadFacts(root, facts);
   RobotMessage m;

@@ -709,8 +709,16 @@ TEST(CodecTest, NonFiniteNumbersAreRefusedByName) {
   // string that looks like a mark is only a string.
   EXPECT_TRUE(Decode(
       R"({"v":1,"type":"status","robot":"ugv1","seq":6,"stamp":1.8e9,"data":{"battery_pct":50,"mode":"idle","faults":["NaN","1e999","Infinity \"x\" NaN"]}})"));
-  EXPECT_EQ(ErrorCode(Envelope("heading", {{"yaw_rad", "\u0001NaN"}})),
-            "bad_field");
+  {
+    auto strict = Decode(Envelope("heading", {{"yaw_rad", "\u0001NaN"}}).dump());
+    ASSERT_FALSE(strict);
+    EXPECT_EQ(strict.error().code, "bad_field");
+    // A string, as strict JSON says: not taken for a marked NaN.
+    EXPECT_NE(strict.error().message.find("must be a number"),
+              std::string::npos)
+        << strict.error().message;
+    EXPECT_EQ(strict.error().message.find("NaN"), std::string::npos);
+  }
   EXPECT_TRUE(Decode(
       R"({"v":1,"type":"heading","robot":"ugv1","seq":6,"stamp":1.8e9,"data":{"yaw_rad":0,"note":"\u0001NaN"}})"));
   // A binary frame's header alike.
@@ -725,6 +733,33 @@ TEST(CodecTest, NonFiniteNumbersAreRefusedByName) {
   EXPECT_EQ(r.error().code, "bad_field");
   EXPECT_NE(r.error().message.find("'data.points'"), std::string::npos);
   EXPECT_EQ(facts.seq, 8u);
+}
+
+// A NaN where a key stands is no JSON at all; a NaN nested as deep as the
+// frame allows is found without recursion (a frame of a few hundred KiB
+// must not take the stack or gigabytes with it).
+TEST(CodecTest, NonFiniteNumbersInKeysAndDeepNestingAreHandled) {
+  FrameFacts facts;
+  auto r = Decode(
+      R"({"v":1,"type":"heading","robot":"ugv1","seq":5,"stamp":1.8e9,"data":{"yaw_rad":0,NaN:1}})",
+      &facts);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_json");
+  EXPECT_FALSE(facts.decides_seq);
+  const std::size_t depth = 120'000;  // Under 256 KiB of brackets.
+  const std::string deep = std::string(depth, '[') + "NaN" +
+                           std::string(depth, ']');
+  const std::string text =
+      R"({"v":1,"type":"heartbeat","robot":"ugv1","seq":0,"stamp":1.8e9,"data":{},"x":)" +
+      deep + "}";
+  ASSERT_LT(text.size(), kMaxMessageBytes);
+  r = Decode(text, &facts);
+  ASSERT_FALSE(r);
+  // Either way refused and undecided; JSON this deep may be beyond the
+  // parser (bad_json), else the mark is found (bad_envelope: not in data).
+  EXPECT_TRUE(r.error().code == "bad_json" || r.error().code == "bad_envelope")
+      << r.error().code;
+  EXPECT_FALSE(facts.decides_seq);
 }
 
 TEST(CodecTest, HelloSensorsAreOptionalAndMayBeOfNewTypes) {

@@ -38,7 +38,7 @@ Json RobotJson(const RobotView& r) {
     gas[name] = {{"value", g.value},
                  {"unit", g.unit},
                  {"stamp", FormatIso8601(g.stamp)},
-                 {"flags", g.flags}};
+                 {"sensor_flags", g.flags}};
   }
   j["gas"] = std::move(gas);
   if (r.gps && r.gps->status != robot_link::GpsStatus::kNoFix) {

@@ -225,6 +225,12 @@ void GasSensors::DeclareSensors(
     const std::vector<robot_link::SensorInfo>& sensors) {
   Robot& robot = robots_[robot_id];
   for (auto& [sid, s] : robot.sensors) s.onboard.reset();
+  // Sensors known only from an earlier declaration (never seen, nothing on
+  // record) go: a robot renaming its sensors must not grow this for ever.
+  std::erase_if(robot.sensors, [](const auto& entry) {
+    const Sensor& s = entry.second;
+    return !s.seen && !s.calibration && !s.bump && !s.calibrated;
+  });
   for (const auto& info : sensors) {
     if (info.type != "gas") continue;
     Sensor& s = robot.sensors[info.id];

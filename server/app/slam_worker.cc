@@ -55,7 +55,6 @@ void SlamWorker::Reset(const std::string& robot,
   queues_.erase(robot);
   last_queued_odometry_.erase(robot);
   resets_[robot]++;
-  continue_from_.erase(robot);
   if (pose_hint_in_map) {
     hints_[robot] = *pose_hint_in_map;
   } else {
@@ -80,16 +79,6 @@ std::size_t SlamWorker::queued() const {
   return n;
 }
 
-void SlamWorker::Continue(const std::string& robot,
-                          const mapping::Pose2D& map_from_odometry) {
-  std::lock_guard lock(mutex_);
-  queues_.erase(robot);
-  last_queued_odometry_.erase(robot);
-  resets_[robot]++;
-  hints_.erase(robot);
-  continue_from_[robot] = map_from_odometry;
-}
-
 void SlamWorker::Run() {
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(std::max(0.01, options_.map_period_s)));
@@ -97,7 +86,7 @@ void SlamWorker::Run() {
     std::string robot;
     Job job;
     uint64_t generation = 0;
-    std::optional<mapping::Pose2D> hint, continue_from;
+    std::optional<mapping::Pose2D> hint;
     bool have_job = false;
     {
       std::unique_lock lock(mutex_);
@@ -117,10 +106,6 @@ void SlamWorker::Run() {
           hint = h->second;
           hints_.erase(h);
         }
-        if (auto c = continue_from_.find(robot); c != continue_from_.end()) {
-          continue_from = c->second;
-          continue_from_.erase(c);
-        }
         have_job = true;
       }
     }
@@ -137,11 +122,6 @@ void SlamWorker::Run() {
                              hint.value_or(old->second.last_pose)});
         }
         filters_.erase(robot);
-        if (continue_from) {
-          start_from_[robot] = *continue_from;
-        } else {
-          start_from_.erase(robot);
-        }
         current = generation;
       }
       RunOrRestart(robot, [&] { Process(robot, std::move(job)); });
@@ -169,19 +149,11 @@ void SlamWorker::Process(const std::string& robot, Job job) {
     filter.slam = std::make_unique<mapping::RbpfSlam>(options_.slam);
     filter.published = mapping::OccupancyGrid(options_.slam.grid);
     auto from = relocalize_.find(robot);
-    auto start = start_from_.find(robot);
     if (from != relocalize_.end()) {
       Relocalization r = std::move(from->second);
       relocalize_.erase(from);
       Relocalize(robot, filter, std::move(r), job.scan);
-    } else if (start != start_from_.end()) {
-      // No old map to be found in (the station restarted): the new map
-      // starts where the last correction put the robot, so it goes on in
-      // the frame of the robot's earlier readings and alarms.
-      filter.slam->StartIn(mapping::OccupancyGrid(options_.slam.grid),
-                           mapping::Compose(start->second, job.odometry_pose));
     }
-    if (start != start_from_.end()) start_from_.erase(start);
   }
   const std::size_t processed_before = filter.slam->stats().processed;
   const auto pose = filter.slam->AddScan(job.scan, job.odometry_pose, job.t_s);

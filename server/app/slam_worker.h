@@ -113,13 +113,6 @@ class SlamWorker {
   // answer for a robot that is lost).
   void Reset(const std::string& robot,
              std::optional<mapping::Pose2D> pose_hint_in_map = std::nullopt);
-  // Like Reset, for a robot whose odometry went on while the station did
-  // not (a station restart): with none of its old map at hand, its next
-  // filter starts its map frame at map_from_odometry ∘ the odometry of its
-  // first scan (the robot boot's last correction, from the database), so
-  // its map goes on in the frame its earlier readings were placed in.
-  void Continue(const std::string& robot,
-                const mapping::Pose2D& map_from_odometry);
   // Waiting scans are dropped; the scan being processed finishes. Joins.
   void Stop();
 
@@ -169,7 +162,6 @@ class SlamWorker {
   std::map<std::string, std::deque<Job>> queues_;  // Guarded.
   std::map<std::string, uint64_t> resets_;         // Guarded: generations.
   std::map<std::string, mapping::Pose2D> hints_;   // Guarded.
-  std::map<std::string, mapping::Pose2D> continue_from_;  // Guarded.
   // Guarded: the odometry of each robot's last queued scan.
   std::map<std::string, mapping::Pose2D> last_queued_odometry_;
   bool stopping_ = false;  // Guarded.
@@ -177,7 +169,6 @@ class SlamWorker {
   std::map<std::string, Filter> filters_;
   std::map<std::string, uint64_t> filter_generation_;
   std::map<std::string, Relocalization> relocalize_;
-  std::map<std::string, mapping::Pose2D> start_from_;  // From Continue.
   std::string last_served_;  // Round robin over robots.
   SlamWorkerCounters counters_;
   std::thread thread_;

@@ -263,45 +263,5 @@ TEST(SlamWorkerTest, AResetWithAPoseHintIsFoundAtTheHint) {
   }
 }
 
-// A station restarted while the robot drove on: its filter continues from
-// the boot's last correction, so the new map is drawn in the frame the
-// earlier readings were placed in, not at the (drifted) odometry.
-TEST(SlamWorkerTest, ContinueStartsTheNewMapAtTheLastCorrection) {
-  const Drive drive;
-  const Pose2D correction{1.0, -2.0, 0.3};  // Site from odometry.
-  std::vector<Pose2D> odometry;
-  for (const Pose2D& p : drive.poses)
-    odometry.push_back(mapping::Compose(mapping::Inverse(correction), p));
-  Updates updates;
-  SlamWorker worker(SmallFilter(),
-                    [&](SlamUpdate u) { updates.Add(std::move(u)); });
-  worker.Continue("ugv1", correction);
-  for (std::size_t i = 0; i < 10; ++i)
-    worker.Submit("ugv1", drive.Scan(i), odometry[i], i * 0.2);
-  ASSERT_TRUE(updates.WaitFor(1));
-  const SlamUpdate first = [&] {
-    std::lock_guard lock(updates.mutex);
-    return updates.got.front();
-  }();
-  // The first pose is where the correction puts the first odometry pose:
-  // the true pose.
-  EXPECT_NEAR(first.pose_in_map.x_m, drive.poses[0].x_m, 1e-6);
-  EXPECT_NEAR(first.pose_in_map.y_m, drive.poses[0].y_m, 1e-6);
-  EXPECT_NEAR(first.map_from_odometry.x_m, correction.x_m, 1e-6);
-  EXPECT_NEAR(first.map_from_odometry.yaw_rad, correction.yaw_rad, 1e-6);
-  // A Reset after it takes it back: a new boot starts at its odometry.
-  worker.Reset("ugv2");
-  worker.Continue("ugv2", correction);
-  worker.Reset("ugv2");
-  worker.Submit("ugv2", drive.Scan(0), odometry[0], 0);
-  ASSERT_TRUE(updates.WaitFor(2));
-  std::lock_guard lock(updates.mutex);
-  for (const SlamUpdate& u : updates.got) {
-    if (u.robot != "ugv2") continue;
-    EXPECT_NEAR(u.pose_in_map.x_m, odometry[0].x_m, 1e-6);
-    EXPECT_NEAR(u.pose_in_map.y_m, odometry[0].y_m, 1e-6);
-  }
-}
-
 }  // namespace
 }  // namespace canary::server

@@ -70,6 +70,9 @@ constexpr double kStoodStillRad = 0.06;
 constexpr auto kMaxHold = std::chrono::milliseconds(500);
 // A GPS fix places a reading stamped this close to it.
 constexpr auto kMaxGpsAge = std::chrono::seconds(1);
+constexpr std::size_t kFixesKept = 32;  // Some 30 s at 1 Hz.
+// Gas readings per robot kept for SLAM corrections of the past.
+constexpr std::size_t kMaxPlacedGas = 200'000;
 // Corrections of a boot loaded after a station restart.
 constexpr int64_t kCorrectionsLoaded = 100'000;
 // At most one ack per link in this time (docs/robot-link.md § 3.7): the
@@ -987,15 +990,25 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // new frame, whose tiles replace the old ones where they meet.
     robot.map_from_odometry = {};
     robot.corrections = mapping::OdometryCorrections();
-    robot.last_fix.reset();
-    // A boot this station corrected before it restarted: its corrections
-    // place the readings it buffered meanwhile, and the robot goes on
-    // from the last one (its odometry went on; the map starts again).
+    robot.corrections_lost = false;
+    robot.fusion_start.reset();
+    robot.last_fixes.clear();
     if (stored.boot_id == hello.boot_id) {
+      // A boot this station corrected before it restarted: its corrections
+      // place the readings it buffered meanwhile, and its fusion goes on
+      // from the last one (its odometry went on; the map starts again, in
+      // the site frame that correction leads to).
       auto loaded = store_.LoadOdometryCorrections(env.robot, hello.boot_id,
                                                    kCorrectionsLoaded);
       if (!loaded) {
         StorageFailed(loaded.error().message);
+        // Its past corrections are unknown: its own poses of that past
+        // place nothing (§ 3.10 falls to the next rule).
+        robot.corrections_lost = true;
+        CANARY_LOG(Warning) << "robot " << env.robot
+                            << ": its odometry corrections could not be read ("
+                            << loaded.error().message
+                            << "); readings it buffered are placed without";
       } else if (!loaded->empty()) {
         std::vector<mapping::StampedCorrection> samples;
         samples.reserve(loaded->size());
@@ -1004,19 +1017,18 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
               {ToUnixSeconds(c.robot_time), {c.x_m, c.y_m, c.yaw_rad}});
         }
         robot.corrections.Assign(std::move(samples));
-        robot.map_from_odometry = robot.corrections.samples().back().correction;
+        robot.fusion_start = robot.corrections.samples().back().correction;
         CANARY_LOG(Info) << "robot " << env.robot << ": boot " << hello.boot_id
-                         << " goes on with its last odometry correction ("
+                         << " goes on from its last odometry correction ("
                          << loaded->size() << " on record)";
       }
+    } else if (auto pruned = store_.PruneOdometryCorrections(env.robot,
+                                                             hello.boot_id);
+               !pruned) {
+      // A new boot: the old ones' corrections place nothing any more.
+      StorageFailed(pruned.error().message);
     }
-    if (slam_) {
-      if (robot.corrections.empty()) {
-        slam_->Reset(env.robot);
-      } else {
-        slam_->Continue(env.robot, robot.map_from_odometry);
-      }
-    }
+    if (slam_) slam_->Reset(env.robot);
     // The new filter's trajectory says nothing of the old boot's readings
     // (and a new clock could put them on it by mistake).
     robot.placed_gas.clear();
@@ -1115,7 +1127,11 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                              const robot_link::Odometry& odom) {
   robot.last_raw_odometry =
       RawOdometry{env.stamp, odom.x_m, odom.y_m, odom.yaw_rad};
-  if (!robot.fusion) robot.fusion.emplace(config_.pose_fusion);
+  if (!robot.fusion) {
+    robot.fusion.emplace(config_.pose_fusion);
+    if (robot.fusion_start) robot.fusion->StartWith(*robot.fusion_start);
+    robot.fusion_start.reset();
+  }
   const mapping::Pose2D fused =
       robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
   const Pose3 odometry_pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
@@ -1144,8 +1160,11 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                                       FromUnixSeconds(c.t_s), c.correction.x_m,
                                       c.correction.y_m, c.correction.yaw_rad});
     }
-    if (pending_corrections_.size() > 100'000) {
-      pending_corrections_.erase(pending_corrections_.begin());
+    // A database that cannot keep up must not grow the station without
+    // bound: the oldest waiting go (counted; memory still has them).
+    while (pending_corrections_.size() > 100'000) {
+      pending_corrections_.pop_front();
+      counters_.corrections_dropped++;
     }
   }
   if (robot.odometry.size() > kMaxOdometryHistory) robot.odometry.pop_front();
@@ -1327,6 +1346,14 @@ Pose3 Station::CorrectReportedPose(
   return {p.x_m, p.y_m, reported.z_m, p.yaw_rad};
 }
 
+bool Station::CorrectionKnown(const RobotState& robot, double t_s) const {
+  // After a failed read of a continuing boot's corrections, only those
+  // recorded since place its poses.
+  return !robot.corrections_lost ||
+         (!robot.corrections.empty() &&
+          t_s >= robot.corrections.samples().front().t_s);
+}
+
 Station::Placement Station::PlaceReading(
     const RobotState& robot, Time stamp,
     const std::optional<robot_link::ReportedPose>& reported) const {
@@ -1334,7 +1361,7 @@ Station::Placement Station::PlaceReading(
   const bool slam_tracks =
       slam_ && robot.view.kind == robot_link::RobotKind::kUgv;
   const std::optional<Pose3> history = HonestOdometryPoseAt(robot, stamp);
-  if (reported) {
+  if (reported && CorrectionKnown(robot, ToUnixSeconds(stamp))) {
     out.where = CorrectReportedPose(robot, ToUnixSeconds(stamp), *reported);
     out.how = "robot_pose";
     out.tracked = slam_tracks;
@@ -1349,14 +1376,22 @@ Station::Placement Station::PlaceReading(
     out.tracked = slam_tracks;
     return out;
   }
-  if (robot.last_fix && robot.last_fix_session == robot.session_id &&
-      robot.session_id != 0 &&
-      (stamp > robot.last_fix_stamp
-           ? stamp - robot.last_fix_stamp
-           : robot.last_fix_stamp - stamp) <= kMaxGpsAge) {
+  // The recent fix nearest the stamp, on this link, within 1 s.
+  const StampedFix* nearest = nullptr;
+  auto apart = [&](const StampedFix& f) {
+    return stamp > f.stamp ? stamp - f.stamp : f.stamp - stamp;
+  };
+  for (const auto& f : robot.last_fixes) {
+    if (f.session != robot.session_id || robot.session_id == 0 ||
+        apart(f) > kMaxGpsAge) {
+      continue;
+    }
+    if (nearest == nullptr || apart(f) < apart(*nearest)) nearest = &f;
+  }
+  if (nearest != nullptr) {
     Pose3 where;
-    frame_.ToLocal({robot.last_fix->lat_deg, robot.last_fix->lon_deg,
-                    robot.last_fix->alt_m},
+    frame_.ToLocal({nearest->fix.lat_deg, nearest->fix.lon_deg,
+                    nearest->fix.alt_m},
                    &where.x_m, &where.y_m, &where.z_m);
     out.where = where;
     out.how = "gps";
@@ -1544,9 +1579,8 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
   // The latest fix itself, kept past later no-fix messages: a reading of
   // its moment is placed by it.
   if (fix.status != robot_link::GpsStatus::kNoFix) {
-    robot.last_fix = fix;
-    robot.last_fix_stamp = env.stamp;
-    robot.last_fix_session = robot.session_id;
+    robot.last_fixes.push_back({env.stamp, fix, robot.session_id});
+    if (robot.last_fixes.size() > kFixesKept) robot.last_fixes.pop_front();
   }
   robot.dirty = true;
   if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
@@ -1818,7 +1852,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                 {"placement", placed.how},
                 {"sensor_id", reading.sensor_id},
                 {"calibration_id", converted->calibration_id},
-                {"flags", flags}};
+                {"sensor_flags", flags}};
   Broadcast(Dump(frame), false);
 
   // Kept with its raw signal and calibration, so history can be
@@ -1906,6 +1940,8 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
               return t < q.t_s;
             });
         robot.placed_gas.insert(at, p);
+        if (robot.placed_gas.size() > kMaxPlacedGas)
+          robot.placed_gas.erase(robot.placed_gas.begin());
       }
     } else {
       counters_.gas_map_rejected++;
@@ -2171,7 +2207,7 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   // Where the robot was: its own odometry pose through the station's
   // correction at the stamp (docs/robot-link.md § 3.10), else the position
   // the papers' warning carries, as the robot sent it.
-  if (w.odometry_pose) {
+  if (w.odometry_pose && CorrectionKnown(robot, ToUnixSeconds(env.stamp))) {
     const Pose3 p =
         CorrectReportedPose(robot, ToUnixSeconds(env.stamp), *w.odometry_pose);
     a.x_m = p.x_m;
@@ -2648,10 +2684,12 @@ void Station::SendLiveSnapshot(
 
 void Station::FlushRobots() {
   RetryUnstoredAlarms();
+  // One time for the tick: the database writes for one robot must not make
+  // the next one's ack look early.
+  const auto now = std::chrono::steady_clock::now();
   for (auto& [id, r] : robots_) {
     // Cumulative acknowledgement of everything processed (alarms committed).
     const uint64_t ackable = AckLimit(r);
-    const auto now = std::chrono::steady_clock::now();
     if (r.session_id != 0 && ackable > r.acked_seq &&
         now - r.last_ack_sent >= kMinAckInterval) {
       if (auto s = r.session.lock()) {
@@ -2813,6 +2851,7 @@ Json Station::HealthJson() const {
       {"warnings_placed_by_robot_pose",
        counters_.warnings_placed_by_robot_pose.load()},
       {"odometry_corrections_stored", counters_.corrections_stored.load()},
+      {"odometry_corrections_dropped", counters_.corrections_dropped.load()},
       {"odometry_correction_batches_failed",
        counters_.correction_batches_failed.load()},
       {"sensor_record_reloads", counters_.sensor_record_reloads.load()},

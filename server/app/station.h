@@ -111,6 +111,7 @@ struct StationCounters {
   // Odometry corrections written to the database, and failed batches.
   std::atomic<uint64_t> corrections_stored{0};
   std::atomic<uint64_t> correction_batches_failed{0};
+  std::atomic<uint64_t> corrections_dropped{0};  // Unstored: queue full.
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -169,6 +170,11 @@ class Station : public WebSocketHandler,
     Pose3 pose;
     uint64_t session = 0;  // The link it came on.
   };
+  struct StampedFix {
+    Time stamp;  // Robot clock.
+    robot_link::GpsFix fix;
+    uint64_t session = 0;  // The link it came on.
+  };
   // Where a gas reading or warning was taken (docs/robot-link.md § 3.10).
   struct Placement {
     std::optional<Pose3> where;  // Site frame; none: unknown.
@@ -200,11 +206,13 @@ class Station : public WebSocketHandler,
     // (SLAM and compass), recorded as they change and kept in the
     // database: they place readings that carry the robot's own pose.
     mapping::OdometryCorrections corrections;
-    // The latest GPS fix (not a no-fix message), its stamp (robot clock)
-    // and the link it came on.
-    std::optional<robot_link::GpsFix> last_fix;
-    Time last_fix_stamp{};
-    uint64_t last_fix_session = 0;
+    // A continuing boot's corrections could not be read after a restart:
+    // only those recorded since place its own poses (CorrectionKnown).
+    bool corrections_lost = false;
+    // The fusion's start after a restart: the boot's last correction.
+    std::optional<mapping::Pose2D> fusion_start;
+    // The recent GPS fixes (not no-fix messages), newest last.
+    std::deque<StampedFix> last_fixes;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
     bool warned_no_pose = false;
@@ -279,6 +287,10 @@ class Station : public WebSocketHandler,
   Placement PlaceReading(
       const RobotState& robot, Time stamp,
       const std::optional<robot_link::ReportedPose>& reported) const;
+  // Whether the boot's correction at robot time t_s is known (it is but
+  // after a failed read of its corrections, for the time before the first
+  // recorded since).
+  bool CorrectionKnown(const RobotState& robot, double t_s) const;
   // The robot's raw odometry pose 'reported' in the site frame, through
   // its boot's correction at robot time t_s.
   Pose3 CorrectReportedPose(const RobotState& robot, double t_s,
@@ -650,7 +662,7 @@ class Station : public WebSocketHandler,
   int64_t sensor_records_version_ = -1;
   std::deque<storage::GasReadingRecord> pending_readings_;
   // Odometry corrections recorded since the last flush (with the readings).
-  std::vector<storage::OdometryCorrectionRecord> pending_corrections_;
+  std::deque<storage::OdometryCorrectionRecord> pending_corrections_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -146,7 +146,9 @@ void Station::FlushGasReadings() {
   // The odometry corrections go with the readings they place: on the same
   // turn, so a restart loses at most one flush of either.
   if (!pending_corrections_.empty()) {
-    if (auto st = store_.SaveOdometryCorrections(pending_corrections_); !st) {
+    const std::vector<storage::OdometryCorrectionRecord> batch(
+        pending_corrections_.begin(), pending_corrections_.end());
+    if (auto st = store_.SaveOdometryCorrections(batch); !st) {
       counters_.correction_batches_failed++;
       StorageFailed(st.error().message);  // Kept for the next flush.
     } else {

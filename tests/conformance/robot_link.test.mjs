@@ -438,9 +438,8 @@ test('3. every error code of § 8, with its seq and whether it decides', { timeo
   const refuse = async (opts) => { const e = await expectRefusal(shared, E, opts); codesSeen.add(e.code); return e; };
 
   await t.test('too_large: a text frame over 256 KiB', async () => {
-    // § 8 does not say whether the station reads the seq of a frame it refuses for its size, so
-    // either the seq or null is accepted; it must not decide anything.
-    await refuse({ code: 'too_large', decided: false, errorSeq: (S) => [S, null],
+    // § 8: a frame refused before it is parsed (too_large) has no seq in its error.
+    await refuse({ code: 'too_large', decided: false, errorSeq: null,
       send: (S) => { const text = gasText(E, S, '1.5', `,"pad":"${'x'.repeat(300 * 1024)}"`); E.sendRaw(text, { expect: 'invalid' }); return text; } });
   });
 
@@ -1239,15 +1238,21 @@ test('7. a TCP reset mid-burst: resent exactly once, acks monotonic and spaced (
   let worstWindow = 0;
   for (const times of perSession.values()) {
     for (let i = 1; i < times.length; i++) spacing.push(times[i] - times[i - 1]);
-    worstWindow = Math.max(worstWindow, maxInWindow(times, 1000));
+    // Sent at most one per 100 ms, so ten fit in 900 ms and an eleventh needs 1000: in 950 ms
+    // more than ten means two left less than 100 ms apart (arrival jitter allowed for).
+    worstWindow = Math.max(worstWindow, maxInWindow(times, 950));
   }
   const med = median(spacing);
   const sustained = r.acks.slice(sustainedFrom).map((a) => a.t);
   const sustainedSpacing = sustained.slice(1).map((t, i) => t - sustained[i]);
   console.log(`# burst: ack ${ackAtReset} at the reset, welcome.last_seq ${welcome.last_seq}, ${resent} resent; ${r.acks.length} acks; spacing ms: median ${med.toFixed(1)}, min ${Math.min(...spacing).toFixed(1)}, max ${Math.max(...spacing).toFixed(1)}; sustained phase: ${sustained.length} acks, median ${median(sustainedSpacing).toFixed(1)} ms; most acks in 1 s: ${worstWindow}`);
   console.log(`# burst: ack spacing (ms) ${spacing.map((x) => x.toFixed(0)).join(' ')}`);
+  // The reported fault was two acks 58 ms apart: each gap must be near 100 ms, not just the median
+  // (70 ms leaves room for loopback jitter on a loaded machine).
+  const minSpacing = Math.min(...spacing);
   if (!(med >= 90)) problems.push(`median ack spacing ${med.toFixed(1)} ms < 90 ms (§ 3.7: at most one ack per 100 ms per link)`);
-  if (worstWindow > 11) problems.push(`${worstWindow} acks within one second (§ 3.7: at most ten as sent)`);
+  if (!(minSpacing >= 70)) problems.push(`two acks ${minSpacing.toFixed(1)} ms apart (§ 3.7: at most one ack per 100 ms per link)`);
+  if (worstWindow > 10) problems.push(`${worstWindow} acks within 950 ms (§ 3.7: at most one per 100 ms as sent)`);
   assert.deepEqual(problems, [], problems.join('\n'));
   await r.close();
   note(`reset mid-burst: 300 readings with a TCP reset after 100, then 400 at 200/s; exactly once, monotonic acks, median spacing ${med.toFixed(0)} ms, at most ${worstWindow} per second`);

@@ -1122,15 +1122,23 @@ TEST(RobotLinkV1Test, ReadingsBufferedAcrossAStationRestartArePlacedRight) {
         << r.at("y_m") << "), expected (" << ex << ", " << ey << ")";
     EXPECT_GT(std::hypot(std::stod(r.at("x_m")), std::stod(r.at("y_m"))), 1);
   }
-  // The robot's odometry after the restart goes on in the same frame.
-  ws.SendText(Msg("ugv1", "odometry", seq++, raw(16), t0 + 30).dump());
+  // The robot's odometry after the restart goes on in the same frame, and
+  // its compass (which made the correction) does not turn it twice.
+  for (int i = 0; i <= 40; ++i) {
+    const double t = 16 + 0.05 * i;  // 1 m further.
+    ws.SendText(Msg("ugv1", "odometry", seq++, raw(t), t0 + 30 + 0.1 * i).dump());
+    ws.SendText(Msg("ugv1", "heading", seq++, {{"yaw_rad", 0.3}},
+                    t0 + 30 + 0.1 * i)
+                    .dump());
+  }
   ASSERT_TRUE(AckedUpTo(ws, seq - 1));
   const Json pose = RobotJson(second, "ugv1")["pose"];
-  const auto [px, py] = expected(18, 8);
+  const auto [px, py] = expected(19, 8);
   EXPECT_LT(std::hypot(pose["x_m"].get<double>() - px,
                        pose["y_m"].get<double>() - py),
             0.1)
-      << pose.dump();
+      << pose.dump() << " expected (" << px << ", " << py << ")";
+  EXPECT_NEAR(pose["yaw_rad"].get<double>(), c_yaw, 0.01);
 }
 
 }  // namespace
