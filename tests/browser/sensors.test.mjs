@@ -153,3 +153,48 @@ test('the Sensors tab lists the sensors, records a bump test and compares with a
   assert.ok(problems.every((p) => /status of 400/.test(p)), problems.join('\n'));
   await page.close();
 });
+
+// A vendor's robot written from docs/robot-link.md: a multi-gas unit that calibrates itself
+// (onboard_calibration in its hello) and sends no odometry and no odometry_pose, so the station
+// cannot place its readings (§ 3.10). The panel says "cal on robot" (trusted, not flagged), its
+// CO alarm row says "position unknown", and the header counts the unplaced readings.
+test('a robot calibrated on board, whose readings cannot be placed: cal on robot, position unknown', async () => {
+  const { default: WebSocket } = await import('ws');
+  const token = run.cli(['robots', 'add', 'vendor7', '--kind', 'ugv']);
+  const ws = new WebSocket(`ws://127.0.0.1:${run.port}/robot`);
+  const now = () => Date.now() / 1000;
+  await new Promise((resolve, reject) => { ws.on('open', resolve); ws.on('error', reject); });
+  const welcomed = new Promise((resolve) => ws.on('message', (d) => {
+    if (JSON.parse(d).type === 'welcome') resolve();
+  }));
+  ws.send(JSON.stringify({ v: 1, type: 'hello', robot: 'vendor7', seq: 0, stamp: now(), data: {
+    kind: 'ugv', token, boot_id: 'v7-1', sensors: [{ id: 'co', type: 'gas', gas: 'CO', unit: 'ppm',
+      onboard_calibration: { calibrated_at: now() - 10 * 86400, bump_tested_at: now() - 3600, bump_passed: true } }] } }));
+  await welcomed;
+  let seq = 1;
+  const timer = setInterval(() => {
+    ws.send(JSON.stringify({ v: 1, type: 'gas', robot: 'vendor7', seq: seq++, stamp: now(),
+      data: { sensor_id: 'co', gas: 'CO', value: 80, unit: 'ppm' } }));
+  }, 500);
+  const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const problems = [];
+  try {
+    await login(page, run.origin, OPERATOR, problems);
+    const co = page.locator('tr', { hasText: 'vendor7' }).locator('.gas-line[data-gas="CO"]');
+    await waitFor(async () => (await co.count()) > 0 &&
+      (await co.locator('.sensor-tag').innerText()) === 'cal on robot', 20000, "vendor7's CO: cal on robot");
+    assert.notEqual(await co.getAttribute('data-sensor-state'), 'flagged');
+    assert.match(await co.getAttribute('title'), /calibrated on the robot/);
+    const row = page.locator('#alarm-list tr', { hasText: 'vendor7' }).first();
+    await waitFor(async () => (await row.count()) > 0, 20000, "vendor7's CO alarm");
+    assert.equal(await row.locator('.pos-unknown').innerText(), 'position unknown');
+    await waitFor(async () => !(await page.locator('#stat-unplaced-box').isHidden()), 10000,
+      'the unplaced readings in the header');
+    assert.ok(Number((await page.locator('#stat-unplaced').innerText()).replace(/\D/g, '')) >= 1);
+    assert.deepEqual(problems, []);
+  } finally {
+    clearInterval(timer);
+    ws.close();
+    await page.close();
+  }
+});
