@@ -4,22 +4,13 @@
 #include <cmath>
 
 namespace canary::mapping {
-namespace {
-
-bool Finite(const Pose2D& p) {
-  return std::isfinite(p.x_m) && std::isfinite(p.y_m) &&
-         std::isfinite(p.yaw_rad);
-}
-
-}  // namespace
-
 OdometryCorrections::OdometryCorrections(OdometryCorrectionOptions options)
     : options_(options) {
   options_.max_samples = std::max<std::size_t>(options_.max_samples, 4);
 }
 
 bool OdometryCorrections::Record(double t_s, const Pose2D& correction) {
-  if (!std::isfinite(t_s) || !Finite(correction)) return false;
+  if (!std::isfinite(t_s) || !IsFinite(correction)) return false;
   const StampedCorrection s{
       t_s,
       {correction.x_m, correction.y_m, NormalizeAngle(correction.yaw_rad)}};
@@ -54,7 +45,7 @@ void OdometryCorrections::Assign(std::vector<StampedCorrection> samples) {
   samples.erase(std::remove_if(samples.begin(), samples.end(),
                                [](const StampedCorrection& s) {
                                  return !std::isfinite(s.t_s) ||
-                                        !Finite(s.correction);
+                                        !IsFinite(s.correction);
                                }),
                 samples.end());
   std::stable_sort(samples.begin(), samples.end(),
@@ -81,11 +72,7 @@ std::optional<Pose2D> OdometryCorrections::At(double t_s) const {
   const StampedCorrection& b = *it;
   const double span = b.t_s - a.t_s;
   const double f = span > 0 ? (t_s - a.t_s) / span : 0;
-  return Pose2D{a.correction.x_m + f * (b.correction.x_m - a.correction.x_m),
-                a.correction.y_m + f * (b.correction.y_m - a.correction.y_m),
-                NormalizeAngle(a.correction.yaw_rad +
-                               f * NormalizeAngle(b.correction.yaw_rad -
-                                                  a.correction.yaw_rad))};
+  return Interpolate(a.correction, b.correction, f);
 }
 
 std::vector<StampedCorrection> OdometryCorrections::TakeNew() {

@@ -35,6 +35,14 @@ inline Pose2D Compose(const Pose2D& a, const Pose2D& b) {
   return out;
 }
 
+// The pose a fraction f of the way from a to b (f in [0, 1]), the heading
+// the short way round.
+inline Pose2D Interpolate(const Pose2D& a, const Pose2D& b, double f) {
+  return {
+      a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m),
+      NormalizeAngle(a.yaw_rad + f * NormalizeAngle(b.yaw_rad - a.yaw_rad))};
+}
+
 // The inverse: Compose(p, Inverse(p)) is the identity.
 inline Pose2D Inverse(const Pose2D& p) {
   const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);

@@ -186,6 +186,18 @@ constexpr double kMaxExtentM = 1e5;               // 100 km: beyond any site.
 constexpr double kMaxUnixSeconds = 4102444800.0;  // 2100: fits int64 ns.
 constexpr double kMaxSeq = 9007199254740991.0;    // 2^53 - 1.
 
+// Every message type a robot sends, in Payload's order: the unsequenced
+// ones first, the binary ones last.
+constexpr std::string_view kTypeNames[] = {
+    "hello",      "heartbeat",     "time_reply",   "status",     "odometry",
+    "laser_scan", "imu",           "heading",      "gps",        "gas",
+    "warning",    "command_state", "stereo_frame", "point_cloud"};
+constexpr std::size_t kUnsequencedTypes = 3;  // hello, heartbeat, time_reply.
+
+bool IsBinaryType(std::string_view type) {
+  return type == "stereo_frame" || type == "point_cloud";
+}
+
 constexpr std::string_view kKnownSensorTypes[] = {
     "laser", "gas", "gps", "compass", "odometry", "imu", "camera", "depth"};
 
@@ -1016,7 +1028,7 @@ Result<Payload> DecodeTextPayload(const std::string& type, FieldReader& r) {
   if (type == "gas") return DecodeGas(r);
   if (type == "warning") return DecodeWarning(r);
   if (type == "command_state") return DecodeCommandState(r);
-  if (type == "stereo_frame" || type == "point_cloud") {
+  if (IsBinaryType(type)) {
     return MakeError("unknown_type",
                      "'" + type + "' travels in a binary frame");
   }
@@ -1199,12 +1211,8 @@ bool IsValidRobotId(std::string_view id) {
 }
 
 std::string_view TypeName(const Payload& payload) {
-  static constexpr std::string_view kNames[] = {
-      "hello",      "heartbeat",     "time_reply",   "status",     "odometry",
-      "laser_scan", "imu",           "heading",      "gps",        "gas",
-      "warning",    "command_state", "stereo_frame", "point_cloud"};
-  static_assert(std::size(kNames) == std::variant_size_v<Payload>);
-  return kNames[payload.index()];
+  static_assert(std::size(kTypeNames) == std::variant_size_v<Payload>);
+  return kTypeNames[payload.index()];
 }
 
 std::string_view RobotModeName(RobotMode mode) {
@@ -1262,9 +1270,12 @@ bool IsReliable(const Payload& payload) {
 }
 
 bool IsSequenced(const Payload& payload) {
-  return !std::holds_alternative<Hello>(payload) &&
-         !std::holds_alternative<Heartbeat>(payload) &&
-         !std::holds_alternative<TimeReply>(payload);
+  static_assert(
+      std::is_same_v<std::variant_alternative_t<kUnsequencedTypes - 1, Payload>,
+                     TimeReply> &&
+      std::is_same_v<std::variant_alternative_t<kUnsequencedTypes, Payload>,
+                     RobotStatus>);
+  return payload.index() >= kUnsequencedTypes;
 }
 
 std::string BulkKey(const Payload& payload) {
@@ -1294,9 +1305,7 @@ Result<RobotMessage> Decode(std::string_view text, FrameFacts* facts) {
   RobotMessage m;
   auto data = DecodeEnvelope(root, m, marks);
   if (!data) return Unexpected{data.error()};
-  const bool binary_type =
-      m.envelope.type == "stereo_frame" || m.envelope.type == "point_cloud";
-  if (facts != nullptr && !binary_type)
+  if (facts != nullptr && !IsBinaryType(m.envelope.type))
     facts->decides_seq = IsSequencedType(m.envelope.type).value_or(false);
   FieldReader r(**data, "data.", marks);
   Result<Payload> payload = DecodeTextPayload(m.envelope.type, r);
@@ -1332,8 +1341,7 @@ Result<RobotMessage> DecodeBinary(std::string_view bytes, FrameFacts* facts) {
   auto data = DecodeEnvelope(root, m, marks);
   if (!data) return Unexpected{data.error()};
   const std::string& type = m.envelope.type;
-  const bool binary_type = type == "stereo_frame" || type == "point_cloud";
-  if (facts != nullptr) facts->decides_seq = binary_type;
+  if (facts != nullptr) facts->decides_seq = IsBinaryType(type);
   FieldReader r(**data, "data.", marks);
   const std::string_view blob = bytes.substr(8 + header_len);
   Result<Payload> payload =
@@ -1351,19 +1359,10 @@ bool IsKnownSensorType(std::string_view type) {
 }
 
 std::optional<bool> IsSequencedType(std::string_view type) {
-  static constexpr std::string_view kUnsequenced[] = {"hello", "heartbeat",
-                                                      "time_reply"};
-  static constexpr std::string_view kSequenced[] = {
-      "status",        "odometry",     "laser_scan", "imu",
-      "heading",       "gps",          "gas",        "warning",
-      "command_state", "stereo_frame", "point_cloud"};
-  if (std::find(std::begin(kUnsequenced), std::end(kUnsequenced), type) !=
-      std::end(kUnsequenced))
-    return false;
-  if (std::find(std::begin(kSequenced), std::end(kSequenced), type) !=
-      std::end(kSequenced))
-    return true;
-  return std::nullopt;
+  const auto it = std::find(std::begin(kTypeNames), std::end(kTypeNames), type);
+  if (it == std::end(kTypeNames)) return std::nullopt;
+  return it - std::begin(kTypeNames) >=
+         static_cast<std::ptrdiff_t>(kUnsequencedTypes);
 }
 
 std::string Encode(const RobotMessage& message) {

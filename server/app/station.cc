@@ -214,13 +214,8 @@ std::optional<mapping::Pose2D> PoseOnTrajectory(
   const auto& b = *it;
   const double span = b.t_s - a.t_s;
   if (span > max_gap_s) return std::nullopt;
-  const double f = span > 0 ? (t_s - a.t_s) / span : 0;
-  return mapping::Pose2D{
-      a.pose.x_m + f * (b.pose.x_m - a.pose.x_m),
-      a.pose.y_m + f * (b.pose.y_m - a.pose.y_m),
-      mapping::NormalizeAngle(
-          a.pose.yaw_rad +
-          f * mapping::NormalizeAngle(b.pose.yaw_rad - a.pose.yaw_rad))};
+  return mapping::Interpolate(a.pose, b.pose,
+                              span > 0 ? (t_s - a.t_s) / span : 0);
 }
 
 // The pose between a and b at 'stamp' (a.stamp <= stamp <= b.stamp).
@@ -230,13 +225,9 @@ Pose3 Interpolate(const Pose3& a, Time a_stamp, const Pose3& b, Time b_stamp,
   const double f =
       span > 0 ? std::chrono::duration<double>(stamp - a_stamp).count() / span
                : 0;
-  Pose3 p;
-  p.x_m = a.x_m + f * (b.x_m - a.x_m);
-  p.y_m = a.y_m + f * (b.y_m - a.y_m);
-  p.z_m = a.z_m + f * (b.z_m - a.z_m);
-  p.yaw_rad = mapping::NormalizeAngle(
-      a.yaw_rad + f * mapping::NormalizeAngle(b.yaw_rad - a.yaw_rad));
-  return p;
+  const mapping::Pose2D p = mapping::Interpolate({a.x_m, a.y_m, a.yaw_rad},
+                                                 {b.x_m, b.y_m, b.yaw_rad}, f);
+  return {p.x_m, p.y_m, a.z_m + f * (b.z_m - a.z_m), p.yaw_rad};
 }
 
 // Gas readings follow SLAM corrections beyond this; alarms beyond
@@ -1022,8 +1013,8 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                          << " goes on from its last odometry correction ("
                          << loaded->size() << " on record)";
       }
-    } else if (auto pruned = store_.PruneOdometryCorrections(env.robot,
-                                                             hello.boot_id);
+    } else if (auto pruned =
+                   store_.PruneOdometryCorrections(env.robot, hello.boot_id);
                !pruned) {
       // A new boot: the old ones' corrections place nothing any more.
       StorageFailed(pruned.error().message);
@@ -1390,9 +1381,9 @@ Station::Placement Station::PlaceReading(
   }
   if (nearest != nullptr) {
     Pose3 where;
-    frame_.ToLocal({nearest->fix.lat_deg, nearest->fix.lon_deg,
-                    nearest->fix.alt_m},
-                   &where.x_m, &where.y_m, &where.z_m);
+    frame_.ToLocal(
+        {nearest->fix.lat_deg, nearest->fix.lon_deg, nearest->fix.alt_m},
+        &where.x_m, &where.y_m, &where.z_m);
     out.where = where;
     out.how = "gps";
     return out;
@@ -1791,6 +1782,45 @@ Json Station::SiteFrameJson() const {
   return j;
 }
 
+void Station::AddToGasMaps(RobotState& robot, const std::string& gas,
+                           const std::string& unit, double value, double t_s,
+                           const Pose3& where, const std::string& flags,
+                           const Placement& placed, double robot_t_s) {
+  if (auto st = site3d_->AddGas(robot.view.id, gas, unit, where.x_m, where.y_m,
+                                where.z_m, value, t_s);
+      !st) {
+    CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
+                      << robot.view.id << ": " << st.error().message;
+  }
+  // The 2D map is of the air at ground level; a UAV's readings at height
+  // go to the 3D map only.
+  if (where.z_m > kGroundGasMaxHeightM) {
+    counters_.gas_readings_at_height++;
+    return;
+  }
+  auto added = gas_maps_.Add(gas, unit, where.x_m, where.y_m, value, t_s,
+                             !mapping::FlagsTrusted(flags));
+  if (!added) {
+    counters_.gas_map_rejected++;
+    CANARY_LOG(Debug) << "gas map refused a reading of robot " << robot.view.id
+                      << ": " << added.error().message;
+    return;
+  }
+  counters_.gas_map_readings++;
+  if (!placed.tracked) return;
+  // In time order (a late reading goes where it belongs), so a SLAM
+  // correction of the past finds it.
+  RobotState::PlacedGasReading p{*added, robot_t_s, placed.strict};
+  auto at =
+      std::upper_bound(robot.placed_gas.begin(), robot.placed_gas.end(), p.t_s,
+                       [](double t, const RobotState::PlacedGasReading& q) {
+                         return t < q.t_s;
+                       });
+  robot.placed_gas.insert(at, p);
+  if (robot.placed_gas.size() > kMaxPlacedGas)
+    robot.placed_gas.erase(robot.placed_gas.begin());
+}
+
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                         const robot_link::GasReading& sent, Time received) {
   // The station's calibration of a raw signal (else the robot's value),
@@ -1907,47 +1937,13 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
         value = *v;
       }
     }
-    const double t_s = ToUnixSeconds(StationTime(robot, env.stamp));
-    // A reading of unknown position stays out of the maps: put anywhere,
-    // it would draw a plume that is not there.
-    if (!where) {
-      // Counted in gas_readings_unplaced.
-    } else if (auto st =
-                   site3d_->AddGas(robot.view.id, reading.gas, unit, where->x_m,
-                                   where->y_m, where->z_m, value, t_s);
-               !st) {
-      CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
-                        << robot.view.id << ": " << st.error().message;
-    }
-    // The 2D map is of the air at ground level; a UAV's readings at height
-    // go to the 3D map only.
-    if (!where) {
-    } else if (where->z_m > kGroundGasMaxHeightM) {
-      counters_.gas_readings_at_height++;
-    } else if (auto added =
-                   gas_maps_.Add(reading.gas, unit, where->x_m, where->y_m,
-                                 value, t_s, !mapping::FlagsTrusted(flags));
-               added) {
-      counters_.gas_map_readings++;
-      if (placed.tracked) {
-        // In time order (a late reading goes where it belongs), so a SLAM
-        // correction of the past finds it.
-        RobotState::PlacedGasReading p{*added, ToUnixSeconds(env.stamp),
-                                       placed.strict};
-        auto at = std::upper_bound(
-            robot.placed_gas.begin(), robot.placed_gas.end(), p.t_s,
-            [](double t, const RobotState::PlacedGasReading& q) {
-              return t < q.t_s;
-            });
-        robot.placed_gas.insert(at, p);
-        if (robot.placed_gas.size() > kMaxPlacedGas)
-          robot.placed_gas.erase(robot.placed_gas.begin());
-      }
-    } else {
-      counters_.gas_map_rejected++;
-      CANARY_LOG(Debug) << "gas map refused a reading of robot "
-                        << robot.view.id << ": " << added.error().message;
-    }
+    const double t_s = ToUnixSeconds(station_time);
+    // A reading of unknown position (counted in gas_readings_unplaced)
+    // stays out of the maps: put anywhere, it would draw a plume that is
+    // not there.
+    if (where)
+      AddToGasMaps(robot, reading.gas, unit, value, t_s, *where, flags, placed,
+                   ToUnixSeconds(env.stamp));
   }
   WatchRobotWarnings(robot, env, reading, where, received);
   if (thresholds == nullptr) return;  // No alarm rule for this gas.

@@ -269,6 +269,12 @@ class Station : public WebSocketHandler,
   void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
   void HandleGas(RobotState& robot, const robot_link::Envelope& env,
                  const robot_link::GasReading& reading, Time received);
+  // A placed reading into the 3D gas map and, near the ground, the 2D one
+  // (remembered for SLAM corrections of the past when placed.tracked).
+  void AddToGasMaps(RobotState& robot, const std::string& gas,
+                    const std::string& unit, double value, double t_s,
+                    const Pose3& where, const std::string& flags,
+                    const Placement& placed, double robot_t_s);
   // The fused odometry pose at 'stamp' (robot clock), interpolated. None
   // for a stamp more than 1 s before the odometry kept (10 s): counted in
   // stamps_before_history.

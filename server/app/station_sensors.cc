@@ -510,7 +510,6 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     // empty cells, null in GeoJSON, never the site origin.
     const bool known = r.position_known;
     const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
-    const std::string placement = r.placement.empty() ? "" : r.placement;
     const bool trusted = mapping::FlagsTrusted(r.flags);
     auto if_known = [&](double v) {
       return known ? CsvNumber(v) : std::string();
@@ -523,7 +522,7 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
           << CsvField(r.unit) << ',' << if_known(r.x_m) << ','
           << if_known(r.y_m) << ',' << if_known(r.z_m) << ','
           << if_known(geo.lat_deg) << ',' << if_known(geo.lon_deg) << ','
-          << CsvField(placement) << ',' << CsvNumber(r.raw_value) << ','
+          << CsvField(r.placement) << ',' << CsvNumber(r.raw_value) << ','
           << CsvField(r.raw_unit) << ',' << CsvNumber(r.temperature_c) << ','
           << CsvNumber(r.humidity_pct) << ',' << CsvNumber(r.uptime_s) << ','
           << CsvNumber(r.cross_correction) << ',' << r.calibration_id << ','
@@ -558,7 +557,7 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
                               {"z_m", json_if_known(r.z_m, 3)},
                               {"lat_deg", json_if_known(geo.lat_deg, 8)},
                               {"lon_deg", json_if_known(geo.lon_deg, 8)},
-                              {"placement", placement},
+                              {"placement", r.placement},
                               {"raw_value", OptionalJson(r.raw_value)},
                               {"raw_unit", r.raw_unit},
                               {"temperature_c", OptionalJson(r.temperature_c)},
