@@ -4,7 +4,9 @@
 // (right drag or shift), zoom (wheel); site frame, z up.
 //
 // Drawn on demand (a control moves, data arrives), not every frame, so an idle view costs
-// nothing. The scene is polled every 3 s while the view is on show; the voxels only when the
+// nothing; requests within one frame make one drawing, so a GPU that is slow (or a CPU doing
+// its work) is never handed more frames than it can draw. Without a GPU the picture is drawn
+// without antialiasing, at one pixel per CSS pixel. The scene is polled every 3 s while the view is on show; the voxels only when the
 // OctoMap's version has changed, at most every 6 s (a mine's walls are some 50 000 voxels).
 
 import * as THREE from './vendor/three.module.js';
@@ -44,6 +46,22 @@ function sceneSignature(scene) {
   return parts.join('|');
 }
 
+// Whether WebGL runs on the CPU (SwiftShader, llvmpipe): a probe context's renderer name.
+function softwareWebGl() {
+  try {
+    const gl = document.createElement('canvas').getContext('webgl2') ||
+      document.createElement('canvas').getContext('webgl');
+    if (!gl) return false;
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    const lose = gl.getExtension('WEBGL_lose_context');
+    if (lose) lose.loseContext();
+    return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+  } catch {
+    return false;
+  }
+}
+
 function fmtCount(n) {
   return Number(n).toLocaleString('en-GB');
 }
@@ -66,7 +84,10 @@ export class View3d {
     this.fitted = false;
     this.counts = { voxels: 0, tracks: 0, gas: 0, landmarks: 0 };
 
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true });
+    this.software = softwareWebGl();
+    this.canvas.dataset.software = String(this.software);
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: !this.software });
+    this.frameRequested = false;
     this.renderer.setClearColor(BACKGROUND);
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(55, 1, 0.05, 2000);
@@ -125,7 +146,7 @@ export class View3d {
   resize() {
     const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
     if (!w || !h) return;
-    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+    this.renderer.setPixelRatio(this.software ? 1 : Math.min(2, window.devicePixelRatio || 1));
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
@@ -390,16 +411,24 @@ export class View3d {
     parts.push(`${this.counts.tracks} track${this.counts.tracks === 1 ? '' : 's'}`);
     if (this.counts.landmarks) parts.push(`${fmtCount(this.counts.landmarks)} landmarks`);
     parts.push(`updated ${fmtClock(Date.now())}`);
+    if (this.software) parts.push('drawn without a GPU');
     this.status.textContent = parts.join(' · ');
   }
 
+  // Asks for a drawing at the next frame; several asks before it make one.
   render() {
     if (!this.visible) return;
-    this.renderer.render(this.scene, this.camera);
-    const d = this.canvas.dataset;
-    d.frames = String((Number(d.frames) || 0) + 1);
-    // Where the camera is, for tests and for a bug report's screenshot.
+    // Where the camera is, at once, for tests and for a bug report's screenshot.
     const p = this.camera.position;
-    d.camera = `${p.x.toFixed(1)},${p.y.toFixed(1)},${p.z.toFixed(1)}`;
+    this.canvas.dataset.camera = `${p.x.toFixed(1)},${p.y.toFixed(1)},${p.z.toFixed(1)}`;
+    if (this.frameRequested) return;
+    this.frameRequested = true;
+    requestAnimationFrame(() => {
+      this.frameRequested = false;
+      if (!this.visible) return;
+      this.renderer.render(this.scene, this.camera);
+      const d = this.canvas.dataset;
+      d.frames = String((Number(d.frames) || 0) + 1);
+    });
   }
 }

@@ -57,6 +57,9 @@ test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orb
   await waitFor(async () => Number(await data('tracks')) === 2, 30000, 'both robots\' tracks');
   assert.equal(Number(await data('robots')), 2);
   assert.match(await page.locator('#view3d-status').innerText(), /voxels \(0\.2 m\) · 2 tracks/);
+  // Chromium runs here without a GPU (--disable-gpu): the view knows and says so.
+  assert.equal(await data('software'), 'true');
+  assert.match(await page.locator('#view3d-status').innerText(), /drawn without a GPU$/);
   // Gas readings: the first gas is chosen; CH4 can be.
   await waitFor(async () => (await page.locator('#view3d-gas option[value="CH4"]').count()) === 1,
     30000, 'CH4 among the gases');
@@ -74,7 +77,9 @@ test('the 3D view draws the OctoMap, both tracks and gas readings; the mouse orb
   await page.mouse.up();
   const orbited = await data('camera');
   assert.notEqual(orbited, before, 'the drag moved the camera');
-  assert.ok(Number(await data('frames')) > framesBefore, 'the drag redrew the scene');
+  // Drawn at the next animation frame, which a software renderer may be slow to give.
+  await waitFor(async () => Number(await data('frames')) > framesBefore, 10000,
+    'the drag to redraw the scene');
   const distance = (s, t) => {
     const a = s.split(',').map(Number);
     return Math.hypot(a[0] - t[0], a[1] - t[1], a[2] - t[2]);
