@@ -6,6 +6,7 @@
 # Usage: bench/alarm_export.sh [OUT=/tmp/canary-export-bench] [N=1000000]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-export-bench}
 n=${2:-1000000}
 mkdir -p "$out"

@@ -9,6 +9,7 @@
 # Usage: bench/calibration.sh [ROBOTS=4] [SEEDS=3]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 robots_n=${1:-4}
 seeds=${2:-3}
 dir=$(mktemp -d)

@@ -8,6 +8,7 @@
 # Usage: bench/explore.sh [OUT=/tmp/canary-explore] [SEEDS="1 2 3"] [SPEED=10]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-explore}
 seeds=${2:-1 2 3}
 speed=${3:-10}

@@ -9,6 +9,7 @@
 # Usage: bench/features.sh [eval|time|all] [RUNS=30]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 what=${1:-all}
 runs=${2:-30}
 data=../shared/datasets/vision

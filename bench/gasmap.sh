@@ -7,6 +7,7 @@
 # WALLS=1 gives the simulated runs the scenario's true walls (--walls).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-gasmap-bench}
 seeds=${2:-5}
 shift $(($# < 2 ? $# : 2))

@@ -7,6 +7,7 @@
 # Usage: bench/gasmap3d.sh [OUT=/tmp/canary-gasmap3d-bench]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-gasmap3d-bench}
 mkdir -p "$out"
 for n in 1000 4000 16000; do

@@ -8,6 +8,7 @@
 # Usage: bench/load.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 robots=${1:-4} duration=${2:-20} laser_hz=${3:-20} beams=${4:-361} odom_hz=${5:-50} gas_hz=${6:-5}
 dashboards=${7:-1}
 dir=$(mktemp -d)

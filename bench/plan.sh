@@ -8,6 +8,7 @@
 # Usage: bench/plan.sh [OUT=/tmp/canary-plan-bench] [PAIRS=300]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-plan-bench}
 pairs=${2:-300}
 data=../shared/datasets/slam

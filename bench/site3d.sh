@@ -7,6 +7,7 @@
 # Usage: bench/site3d.sh [DURATION=150] [SPEED=5] [STEREO_PERIOD=1.5] [SEED=3]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 duration=${1:-150}
 speed=${2:-5}
 period=${3:-1.5}

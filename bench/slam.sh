@@ -6,6 +6,7 @@
 # (KILLIAN_PARTICLES=80 for MIT Killian.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-slam-bench}
 particles=${2:-30}
 shift $(($# < 2 ? $# : 2))

@@ -9,6 +9,7 @@
 #                            [SEEDS=7] [extra canary-slam args...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 out=${1:-/tmp/canary-slam-seeds}
 scenario=${2:-drift}
 seeds=${3:-7}

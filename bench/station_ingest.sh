@@ -5,6 +5,7 @@
 # Usage: bench/station_ingest.sh [ROBOTS=8] [SPEED=20] [DURATION=60]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+CANARY_BUILD_BENCH=ON scripts/build >&2
 robots=${1:-8} speed=${2:-20} duration=${3:-60}
 dir=$(mktemp -d)
 trap 'kill $station 2>/dev/null || true; rm -rf "$dir"' EXIT
