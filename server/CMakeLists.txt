@@ -1,9 +1,47 @@
-add_library(canary_server
+# The server in layers, one target per folder; each links only the layers
+# below it, so the linker keeps the direction: net and auth at the bottom,
+# api above auth, the station (app) on top.
+
+# net/: HTTP and WebSocket sessions, TLS, the listener, per-address limits
+# (Beast, OpenSSL). Knows nothing of robots, alarms or the API.
+add_library(canary_server_net
+  net/http_message.cc
+  net/http_session.cc
+  net/connection_limit.cc
+  net/listener.cc
+  net/tls.cc
+  net/websocket_session.cc)
+target_include_directories(canary_server_net PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_net
+  PUBLIC canary_common canary_transport Boost::headers Boost::system OpenSSL::SSL
+         Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json canary_warnings)
+
+# auth/: accounts, passwords, sessions and roles (libsodium, the account store).
+add_library(canary_server_auth
+  auth/auth_service.cc
+  auth/password.cc
+  auth/roles.cc)
+target_include_directories(canary_server_auth PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_auth
+  PUBLIC canary_common canary_storage
+  PRIVATE PkgConfig::sodium canary_warnings)
+
+# api/: the route table, query parsing, JSON views and the alarm exports.
+add_library(canary_server_api
   api/alarm_export.cc
   api/alarm_query.cc
   api/json_views.cc
   api/query_params.cc
-  api/routes.cc
+  api/routes.cc)
+target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_api
+  PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
+         canary_server_auth Boost::headers nlohmann_json::nlohmann_json
+  PRIVATE canary_warnings)
+
+# app/: the station itself, its workers and its configuration.
+add_library(canary_server
   app/config.cc
   app/gas_maps.cc
   app/planning_worker.cc
@@ -16,25 +54,16 @@ add_library(canary_server
   app/station.cc
   app/station_missions.cc
   app/station_sensors.cc
-  app/traffic_capture.cc
-  auth/auth_service.cc
-  auth/password.cc
-  auth/roles.cc
-  net/http_message.cc
-  net/http_session.cc
-  net/connection_limit.cc
-  net/listener.cc
-  net/tls.cc
-  net/websocket_session.cc)
+  app/traffic_capture.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")
 target_link_libraries(canary_server
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_transport
-         Boost::headers Boost::system OpenSSL::SSL Threads::Threads
+         canary_transport canary_server_net canary_server_auth canary_server_api
+         Boost::headers Boost::system Threads::Threads
          nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::sodium opencv_core opencv_imgcodecs canary_warnings)
+  PRIVATE opencv_core opencv_imgcodecs canary_warnings)
 # OpenCV only decodes stereo frames' PNG and JPEG (app/vision_worker.cc).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 

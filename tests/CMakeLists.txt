@@ -96,6 +96,16 @@ if(NODE_EXECUTABLE)
     COST 600)
 endif()
 
+# The layers' include rules (tests/layers/check_layers.cmake), and the check
+# itself failing on a tree that breaks them.
+add_test(NAME layers.includes
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/tests/layers/check_layers.cmake)
+add_test(NAME layers.a_crossing_fails
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}/tests/layers/violation
+          -P ${PROJECT_SOURCE_DIR}/tests/layers/check_layers.cmake)
+set_tests_properties(layers.a_crossing_fails PROPERTIES
+  PASS_REGULAR_EXPRESSION "mapping/gas/kernel.cc: '#include <thread>' crosses a layer.*server/core/alarm_service.h: '#include <nlohmann/json.hpp>' crosses a layer")
+
 if(CANARY_FUZZ)
   add_subdirectory(fuzz)
 endif()
