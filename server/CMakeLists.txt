@@ -33,24 +33,50 @@ add_library(canary_server_api
   api/alarm_query.cc
   api/json_views.cc
   api/query_params.cc
-  api/routes.cc)
+  api/routes.cc
+  api/spool_file.cc)
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
          canary_server_auth Boost::headers nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
+# core/: the station's services in plain C++ types, no Beast, no JSON (the
+# layer check keeps it so). Being filled (issue 25): the gas maps so far.
+add_library(canary_server_core
+  core/gas_maps.cc)
+target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_core
+  PUBLIC canary_common canary_mapping
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_core_test
+  SOURCES core/gas_maps_test.cc
+  LIBS canary_server_core)
+
+# workers/: the background threads of SLAM and planning, on one WorkerThread
+# (the thread, its lock, its stop). No Beast, no JSON: plain types in and out.
+add_library(canary_server_workers
+  workers/worker_thread.cc
+  workers/planning_worker.cc
+  workers/slam_worker.cc)
+target_include_directories(canary_server_workers PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_workers
+  PUBLIC canary_common canary_mapping Threads::Threads
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_workers_test
+  SOURCES workers/worker_thread_test.cc workers/planning_worker_test.cc
+          workers/slam_worker_test.cc
+  LIBS canary_server_workers canary_mapping_testing)
+
 # app/: the station itself, its workers and its configuration.
 add_library(canary_server
   app/config.cc
-  app/gas_maps.cc
-  app/planning_worker.cc
   app/gas_sensors.cc
   app/site_3d.cc
-  app/spool_file.cc
   app/station_3d.cc
   app/vision_worker.cc
-  app/slam_worker.cc
   app/station.cc
   app/station_missions.cc
   app/station_sensors.cc
@@ -61,6 +87,7 @@ target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION
 target_link_libraries(canary_server
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
          canary_transport canary_server_net canary_server_auth canary_server_api
+         canary_server_core canary_server_workers
          Boost::headers Boost::system Threads::Threads
          nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgcodecs canary_warnings)
@@ -72,9 +99,9 @@ target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJ
 target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
-  SOURCES app/config_test.cc app/gas_maps_test.cc app/planning_worker_test.cc
+  SOURCES app/config_test.cc
           app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
-          app/slam_worker_test.cc app/spool_file_test.cc
+          api/spool_file_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc
           api/json_views_test.cc

@@ -15,10 +15,10 @@
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
 #include "mapping/pose/site_frame_fit.h"
-#include "server/app/gas_maps.h"
+#include "server/core/gas_maps.h"
 #include "server/app/gas_sensors.h"
-#include "server/app/planning_worker.h"
-#include "server/app/slam_worker.h"
+#include "server/workers/planning_worker.h"
+#include "server/workers/slam_worker.h"
 
 namespace canary::server {
 

@@ -11,7 +11,7 @@
 #include "common/time.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
-#include "server/app/wall_clock.h"
+#include "server/core/wall_clock.h"
 
 namespace canary::server {
 

@@ -17,9 +17,9 @@
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
 #include "server/api/query_params.h"
-#include "server/app/spool_file.h"
+#include "server/api/spool_file.h"
 #include "server/app/station.h"
-#include "server/app/wall_clock.h"
+#include "server/core/wall_clock.h"
 
 namespace canary::server {
 

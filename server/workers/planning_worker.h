@@ -7,23 +7,21 @@
 // finishes (cancelling it for each newer map would starve the planner
 // while a robot maps). Jobs wait in a bounded queue; results go back
 // through the job's own callback, on the worker thread (post them on).
-#ifndef CANARY_SERVER_APP_PLANNING_WORKER_H_
-#define CANARY_SERVER_APP_PLANNING_WORKER_H_
+#ifndef CANARY_SERVER_WORKERS_PLANNING_WORKER_H_
+#define CANARY_SERVER_WORKERS_PLANNING_WORKER_H_
 
 #include <atomic>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/planning/frontiers.h"
 #include "mapping/planning/path_planner.h"
+#include "server/workers/worker_thread.h"
 
 namespace canary::server {
 
@@ -103,23 +101,24 @@ class PlanningWorker {
   // way is cancelled. Joins.
   void Stop();
   const PlanningWorkerCounters& counters() const { return counters_; }
-  bool stopping() const { return stop_; }
+  bool stopping() const { return worker_.stopping(); }
 
  private:
-  void Run();
+  // Under the worker's lock: what runs next.
+  std::function<void()> TakeNext();
+  // On the worker: builds the planning map of 'grid'.
+  void Build(mapping::OccupancyGrid grid, uint64_t version);
 
   const MissionOptions options_;
   const MapHandler on_map_;
   PlanningWorkerCounters counters_;
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;
+  // Guarded by worker_.Lock().
   std::optional<std::pair<mapping::OccupancyGrid, uint64_t>> pending_map_;
   std::deque<Job> jobs_;
   Map latest_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
+  WorkerThread worker_;  // Last: its thread reads the members above.
 };
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_PLANNING_WORKER_H_
+#endif  // CANARY_SERVER_WORKERS_PLANNING_WORKER_H_

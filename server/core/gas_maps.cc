@@ -1,4 +1,4 @@
-#include "server/app/gas_maps.h"
+#include "server/core/gas_maps.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "server/app/planning_worker.h"
+#include "server/workers/planning_worker.h"
 
 #include <gtest/gtest.h>
 

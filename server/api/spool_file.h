@@ -2,8 +2,8 @@
 // HTTP session streams it (net::SpoolFileResponse): too large to hold in
 // memory, and written between robot messages. Removed when this goes,
 // unless handed over to the response (which removes it once sent).
-#ifndef CANARY_SERVER_APP_SPOOL_FILE_H_
-#define CANARY_SERVER_APP_SPOOL_FILE_H_
+#ifndef CANARY_SERVER_API_SPOOL_FILE_H_
+#define CANARY_SERVER_API_SPOOL_FILE_H_
 
 #include <fstream>
 #include <optional>
@@ -43,4 +43,4 @@ class SpoolFile {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_SPOOL_FILE_H_
+#endif  // CANARY_SERVER_API_SPOOL_FILE_H_

@@ -1,4 +1,4 @@
-#include "server/app/slam_worker.h"
+#include "server/workers/slam_worker.h"
 
 #include <gtest/gtest.h>
 

@@ -2,8 +2,8 @@
 // the whole site, fed by every robot's readings at their SLAM positions,
 // drawn on request (and cached until the next reading) with the suspected
 // sources. Lives on the pipeline thread; not thread-safe.
-#ifndef CANARY_SERVER_APP_GAS_MAPS_H_
-#define CANARY_SERVER_APP_GAS_MAPS_H_
+#ifndef CANARY_SERVER_CORE_GAS_MAPS_H_
+#define CANARY_SERVER_CORE_GAS_MAPS_H_
 
 #include <cstdint>
 #include <map>
@@ -115,4 +115,4 @@ class GasMaps {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_GAS_MAPS_H_
+#endif  // CANARY_SERVER_CORE_GAS_MAPS_H_

@@ -1,4 +1,4 @@
-#include "server/app/spool_file.h"
+#include "server/api/spool_file.h"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>

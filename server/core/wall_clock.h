@@ -1,7 +1,7 @@
 // The station's wall clock (UTC), for what the station itself stamps:
 // receptions, audits, records. Robot data keep their own stamps.
-#ifndef CANARY_SERVER_APP_WALL_CLOCK_H_
-#define CANARY_SERVER_APP_WALL_CLOCK_H_
+#ifndef CANARY_SERVER_CORE_WALL_CLOCK_H_
+#define CANARY_SERVER_CORE_WALL_CLOCK_H_
 
 #include <chrono>
 
@@ -16,4 +16,4 @@ inline Time Now() {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_WALL_CLOCK_H_
+#endif  // CANARY_SERVER_CORE_WALL_CLOCK_H_

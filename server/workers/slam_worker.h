@@ -5,22 +5,19 @@
 // processes, the worker hands back the correction from odometry to the map,
 // the best particle's trajectory and, at most once per map_period_s, the
 // map tiles that changed (deep copies: nothing is shared across threads).
-#ifndef CANARY_SERVER_APP_SLAM_WORKER_H_
-#define CANARY_SERVER_APP_SLAM_WORKER_H_
+#ifndef CANARY_SERVER_WORKERS_SLAM_WORKER_H_
+#define CANARY_SERVER_WORKERS_SLAM_WORKER_H_
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "mapping/evaluation/relation_metric.h"
@@ -29,6 +26,7 @@
 #include "mapping/sensor/laser_scan.h"
 #include "mapping/sensor/pose_2d.h"
 #include "mapping/slam/rbpf_slam.h"
+#include "server/workers/worker_thread.h"
 
 namespace canary::server {
 
@@ -142,7 +140,8 @@ class SlamWorker {
     mapping::OccupancyGrid published;
     mapping::Pose2D last_pose;
   };
-  void Run();
+  // Under the worker's lock: the next scan, round robin over robots.
+  std::function<void()> TakeNext();
   void Process(const std::string& robot, Job job);
   // Starts 'filter' in 'from''s map where 'scan' fits it, if it does.
   void Relocalize(const std::string& robot, Filter& filter, Relocalization from,
@@ -157,23 +156,21 @@ class SlamWorker {
 
   const SlamWorkerOptions options_;
   const UpdateHandler on_update_;
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;
-  std::map<std::string, std::deque<Job>> queues_;  // Guarded.
-  std::map<std::string, uint64_t> resets_;         // Guarded: generations.
-  std::map<std::string, mapping::Pose2D> hints_;   // Guarded.
+  // Guarded by worker_.Lock().
+  std::map<std::string, std::deque<Job>> queues_;
+  std::map<std::string, uint64_t> resets_;        // Guarded: generations.
+  std::map<std::string, mapping::Pose2D> hints_;  // Guarded.
   // Guarded: the odometry of each robot's last queued scan.
   std::map<std::string, mapping::Pose2D> last_queued_odometry_;
-  bool stopping_ = false;  // Guarded.
   // Worker thread only.
   std::map<std::string, Filter> filters_;
   std::map<std::string, uint64_t> filter_generation_;
   std::map<std::string, Relocalization> relocalize_;
   std::string last_served_;  // Round robin over robots.
   SlamWorkerCounters counters_;
-  std::thread thread_;
+  WorkerThread worker_;  // Last: its thread reads the members above.
 };
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_SLAM_WORKER_H_
+#endif  // CANARY_SERVER_WORKERS_SLAM_WORKER_H_

@@ -1,4 +1,4 @@
-#include "server/app/slam_worker.h"
+#include "server/workers/slam_worker.h"
 
 #include <algorithm>
 #include <cmath>
@@ -14,8 +14,17 @@ using Clock = std::chrono::steady_clock;
 
 SlamWorker::SlamWorker(const SlamWorkerOptions& options,
                        UpdateHandler on_update)
-    : options_(options), on_update_(std::move(on_update)) {
-  thread_ = std::thread([this] { Run(); });
+    : options_(options),
+      on_update_(std::move(on_update)),
+      worker_(WorkerThreadOptions{
+          .name = "SLAM",
+          // Patches whose period has passed go out while robots stand still.
+          .period = std::chrono::duration_cast<std::chrono::milliseconds>(
+              std::chrono::duration<double>(
+                  std::max(0.01, options.map_period_s)))}) {
+  worker_.Start([this] { return !queues_.empty(); },
+                [this] { return TakeNext(); },
+                [this] { PublishOverdueMaps(); });
 }
 
 SlamWorker::~SlamWorker() { Stop(); }
@@ -24,8 +33,8 @@ void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
                         const mapping::Pose2D& odometry_pose, double t_s) {
   counters_.scans_submitted++;
   {
-    std::lock_guard lock(mutex_);
-    if (stopping_) return;
+    auto lock = worker_.Lock();
+    if (worker_.stopping()) return;
     // The filter would skip it (it moves on by odometry alone there).
     auto last = last_queued_odometry_.find(robot);
     if (last != last_queued_odometry_.end()) {
@@ -46,12 +55,12 @@ void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
     }
     queue.push_back({std::move(scan), odometry_pose, t_s});
   }
-  wake_.notify_one();
+  worker_.Notify();
 }
 
 void SlamWorker::Reset(const std::string& robot,
                        std::optional<mapping::Pose2D> pose_hint_in_map) {
-  std::lock_guard lock(mutex_);
+  auto lock = worker_.Lock();
   queues_.erase(robot);
   last_queued_odometry_.erase(robot);
   resets_[robot]++;
@@ -63,71 +72,47 @@ void SlamWorker::Reset(const std::string& robot,
 }
 
 void SlamWorker::Stop() {
-  {
-    std::lock_guard lock(mutex_);
-    stopping_ = true;
-    queues_.clear();
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  worker_.Stop([this] { queues_.clear(); });
 }
 
 std::size_t SlamWorker::queued() const {
-  std::lock_guard lock(mutex_);
+  auto lock = worker_.Lock();
   std::size_t n = 0;
   for (const auto& [robot, queue] : queues_) n += queue.size();
   return n;
 }
 
-void SlamWorker::Run() {
-  const auto period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(std::max(0.01, options_.map_period_s)));
-  while (true) {
-    std::string robot;
-    Job job;
-    uint64_t generation = 0;
-    std::optional<mapping::Pose2D> hint;
-    bool have_job = false;
-    {
-      std::unique_lock lock(mutex_);
-      wake_.wait_for(lock, period,
-                     [this] { return stopping_ || !queues_.empty(); });
-      if (stopping_) return;
-      if (!queues_.empty()) {
-        // Round robin, so one fast robot cannot starve the others.
-        auto it = queues_.upper_bound(last_served_);
-        if (it == queues_.end()) it = queues_.begin();
-        robot = it->first;
-        job = std::move(it->second.front());
-        it->second.pop_front();
-        if (it->second.empty()) queues_.erase(it);
-        generation = resets_[robot];
-        if (auto h = hints_.find(robot); h != hints_.end()) {
-          hint = h->second;
-          hints_.erase(h);
-        }
-        have_job = true;
-      }
-    }
-    if (have_job) {
-      last_served_ = robot;
-      uint64_t& current = filter_generation_[robot];
-      if (current != generation) {
-        auto old = filters_.find(robot);
-        if (options_.relocalize_after_reset && old != filters_.end() &&
-            old->second.slam && old->second.slam->stats().processed > 0) {
-          relocalize_.insert_or_assign(
-              robot,
-              Relocalization{old->second.slam->BestMap(), old->second.published,
-                             hint.value_or(old->second.last_pose)});
-        }
-        filters_.erase(robot);
-        current = generation;
-      }
-      RunOrRestart(robot, [&] { Process(robot, std::move(job)); });
-    }
-    PublishOverdueMaps();
+std::function<void()> SlamWorker::TakeNext() {
+  // Round robin, so one fast robot cannot starve the others.
+  auto it = queues_.upper_bound(last_served_);
+  if (it == queues_.end()) it = queues_.begin();
+  std::string robot = it->first;
+  auto job = std::make_shared<Job>(std::move(it->second.front()));
+  it->second.pop_front();
+  if (it->second.empty()) queues_.erase(it);
+  const uint64_t generation = resets_[robot];
+  std::optional<mapping::Pose2D> hint;
+  if (auto h = hints_.find(robot); h != hints_.end()) {
+    hint = h->second;
+    hints_.erase(h);
   }
+  last_served_ = robot;
+  return [this, robot = std::move(robot), job, generation, hint] {
+    uint64_t& current = filter_generation_[robot];
+    if (current != generation) {
+      auto old = filters_.find(robot);
+      if (options_.relocalize_after_reset && old != filters_.end() &&
+          old->second.slam && old->second.slam->stats().processed > 0) {
+        relocalize_.insert_or_assign(
+            robot,
+            Relocalization{old->second.slam->BestMap(), old->second.published,
+                           hint.value_or(old->second.last_pose)});
+      }
+      filters_.erase(robot);
+      current = generation;
+    }
+    RunOrRestart(robot, [&] { Process(robot, std::move(*job)); });
+  };
 }
 
 void SlamWorker::RunOrRestart(const std::string& robot,
