@@ -38,20 +38,23 @@ add_library(canary_server_api
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_server_auth Boost::headers nlohmann_json::nlohmann_json
+         canary_server_auth canary_server_core Boost::headers
+         nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
 # core/: the station's services in plain C++ types, no Beast, no JSON (the
-# layer check keeps it so). Being filled (issue 25): the gas maps so far.
+# layer check keeps it so). Being filled (issue 25): the gas maps and each
+# robot's pose track (where its readings were taken) so far.
 add_library(canary_server_core
-  core/gas_maps.cc)
+  core/gas_maps.cc
+  core/pose_track.cc)
 target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_core
-  PUBLIC canary_common canary_mapping
+  PUBLIC canary_common canary_mapping canary_robot_link_protocol
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_core_test
-  SOURCES core/gas_maps_test.cc
+  SOURCES core/gas_maps_test.cc core/pose_track_test.cc
   LIBS canary_server_core)
 
 # workers/: the background threads of SLAM and planning, on one WorkerThread

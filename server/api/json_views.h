@@ -14,6 +14,7 @@
 #include "common/time.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/messages.h"
+#include "server/core/pose3.h"
 #include "storage/account_store.h"
 #include "storage/station_store.h"
 
@@ -24,10 +25,6 @@ struct GasLatest {
   std::string unit;
   Time stamp{};
   std::string flags;  // Its sensor's (mapping::FormatSensorFlags).
-};
-
-struct Pose3 {
-  double x_m = 0, y_m = 0, z_m = 0, yaw_rad = 0;
 };
 
 // What the station knows about one robot, as shown to operators.

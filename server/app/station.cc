@@ -46,31 +46,15 @@ constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
 constexpr double kTrajectoryStepM = 0.05;
 // A SLAM update that moves a past trail point this far redraws the trail.
 constexpr double kTrailRedrawM = 0.05;
-constexpr auto kOdometryHistory = std::chrono::seconds(10);
-// A message stamped this long before the oldest odometry kept has no pose
-// to go with (the oldest would place it where the robot was later).
-constexpr auto kMaxStampBeforeHistory = std::chrono::seconds(1);
 constexpr std::size_t kTilesPerFrame = 32;
 constexpr auto kHelloTimeout = std::chrono::seconds(10);
 constexpr std::size_t kMaxGasesPerRobot = 16;
 constexpr std::size_t kMaxGasSensorsPerRobot = 32;
-constexpr std::size_t kMaxOdometryHistory = 1000;
 // Gas readings above this height (a UAV's) go to the 3D gas map only.
 constexpr double kGroundGasMaxHeightM = 1.0;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
-// Placing a reading by the station's odometry history (docs/robot-link.md
-// § 3.10): interpolated between messages at most this far apart, or
-// between two this close (the robot stood still)...
-constexpr auto kMaxInterpolationGap = std::chrono::seconds(1);
-constexpr double kStoodStillM = 0.05;
-constexpr double kStoodStillRad = 0.06;
-// ...or held from the nearest one, on the same link, this close in time.
-constexpr auto kMaxHold = std::chrono::milliseconds(500);
-// A GPS fix places a reading stamped this close to it.
-constexpr auto kMaxGpsAge = std::chrono::seconds(1);
-constexpr std::size_t kFixesKept = 32;  // Some 30 s at 1 Hz.
 // Gas readings per robot kept for SLAM corrections of the past.
 constexpr std::size_t kMaxPlacedGas = 200'000;
 // Corrections of a boot loaded after a station restart.
@@ -216,18 +200,6 @@ std::optional<mapping::Pose2D> PoseOnTrajectory(
   if (span > max_gap_s) return std::nullopt;
   return mapping::Interpolate(a.pose, b.pose,
                               span > 0 ? (t_s - a.t_s) / span : 0);
-}
-
-// The pose between a and b at 'stamp' (a.stamp <= stamp <= b.stamp).
-Pose3 Interpolate(const Pose3& a, Time a_stamp, const Pose3& b, Time b_stamp,
-                  Time stamp) {
-  const double span = std::chrono::duration<double>(b_stamp - a_stamp).count();
-  const double f =
-      span > 0 ? std::chrono::duration<double>(stamp - a_stamp).count() / span
-               : 0;
-  const mapping::Pose2D p = mapping::Interpolate({a.x_m, a.y_m, a.yaw_rad},
-                                                 {b.x_m, b.y_m, b.yaw_rad}, f);
-  return {p.x_m, p.y_m, a.z_m + f * (b.z_m - a.z_m), p.yaw_rad};
 }
 
 // Gas readings follow SLAM corrections beyond this; alarms beyond
@@ -972,18 +944,14 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     const auto& stored = **record;
     robot.last_seq = stored.boot_id == hello.boot_id ? stored.last_seq : 0;
     robot.saved_seq = robot.last_seq;
-    robot.odometry.clear();
+    robot.track.Reset();
     robot.fusion.reset();
     robot.last_raw_odometry.reset();
     robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
     // Its odometry starts afresh, so does its filter: found in the map it
     // made (around its last pose), it continues that map; else it starts a
     // new frame, whose tiles replace the old ones where they meet.
-    robot.map_from_odometry = {};
-    robot.corrections = mapping::OdometryCorrections();
-    robot.corrections_lost = false;
     robot.fusion_start.reset();
-    robot.last_fixes.clear();
     if (stored.boot_id == hello.boot_id) {
       // A boot this station corrected before it restarted: its corrections
       // place the readings it buffered meanwhile, and its fusion goes on
@@ -995,7 +963,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
         StorageFailed(loaded.error().message);
         // Its past corrections are unknown: its own poses of that past
         // place nothing (§ 3.10 falls to the next rule).
-        robot.corrections_lost = true;
+        robot.track.MarkCorrectionsLost();
         CANARY_LOG(Warning) << "robot " << env.robot
                             << ": its odometry corrections could not be read ("
                             << loaded.error().message
@@ -1007,8 +975,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
           samples.push_back(
               {ToUnixSeconds(c.robot_time), {c.x_m, c.y_m, c.yaw_rad}});
         }
-        robot.corrections.Assign(std::move(samples));
-        robot.fusion_start = robot.corrections.samples().back().correction;
+        robot.track.corrections().Assign(std::move(samples));
+        robot.fusion_start =
+            robot.track.corrections().samples().back().correction;
         CANARY_LOG(Info) << "robot " << env.robot << ": boot " << hello.boot_id
                          << " goes on from its last odometry correction ("
                          << loaded->size() << " on record)";
@@ -1126,27 +1095,19 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   const mapping::Pose2D fused =
       robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
   const Pose3 odometry_pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
-  const Pose3 pose = Corrected(robot, odometry_pose);
+  const Pose3 pose = robot.track.Corrected(odometry_pose);
   robot.view.pose = pose;
   robot.dirty = true;
   site3d_->AddPose(robot.view.id, KindName(robot.view.kind), pose.x_m, pose.y_m,
                    pose.z_m, ToUnixSeconds(env.stamp));
-  if (!robot.odometry.empty() && env.stamp < robot.odometry.back().stamp) {
-    robot.odometry.clear();  // The robot's clock jumped back: start over.
-  }
-  if (!robot.odometry.empty() && robot.odometry.back().stamp == env.stamp) {
-    robot.odometry.back().pose = odometry_pose;
-    robot.odometry.back().session = robot.session_id;
-  } else {
-    robot.odometry.push_back({env.stamp, odometry_pose, robot.session_id});
-  }
+  robot.track.AddOdometry(env.stamp, odometry_pose, robot.session_id);
   // The correction from the raw odometry to the site frame now (fusion and
   // SLAM), kept as it changes: it places the robot's own poses later.
   const mapping::Pose2D raw{odom.x_m, odom.y_m, odom.yaw_rad};
   const mapping::Pose2D correction = mapping::Compose(
       mapping::Pose2D{pose.x_m, pose.y_m, pose.yaw_rad}, mapping::Inverse(raw));
-  if (robot.corrections.Record(ToUnixSeconds(env.stamp), correction)) {
-    for (const auto& c : robot.corrections.TakeNew()) {
+  if (robot.track.corrections().Record(ToUnixSeconds(env.stamp), correction)) {
+    for (const auto& c : robot.track.corrections().TakeNew()) {
       pending_corrections_.push_back({robot.view.id, robot.boot_id,
                                       FromUnixSeconds(c.t_s), c.correction.x_m,
                                       c.correction.y_m, c.correction.yaw_rad});
@@ -1157,12 +1118,6 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
       pending_corrections_.pop_front();
       counters_.corrections_dropped++;
     }
-  }
-  if (robot.odometry.size() > kMaxOdometryHistory) robot.odometry.pop_front();
-  while (robot.odometry.size() > 2 &&
-         robot.odometry.back().stamp - robot.odometry.front().stamp >
-             kOdometryHistory) {
-    robot.odometry.pop_front();
   }
   if (robot.view.slam) return;  // The trajectory comes from the filter.
   const bool moved =
@@ -1262,134 +1217,29 @@ void Station::SaveFeatureMap(bool force) {
   }
 }
 
-Pose3 Station::Corrected(const RobotState& robot, const Pose3& odometry) const {
-  const mapping::Pose2D p = mapping::Compose(
-      robot.map_from_odometry,
-      mapping::Pose2D{odometry.x_m, odometry.y_m, odometry.yaw_rad});
-  return {p.x_m, p.y_m, odometry.z_m, p.yaw_rad};
-}
-
 std::optional<Pose3> Station::PoseAt(const RobotState& robot,
                                      Time stamp) const {
   const auto odometry = OdometryPoseAt(robot, stamp);
-  if (!odometry || robot.odometry.empty()) return odometry;
-  return Corrected(robot, *odometry);
+  if (!odometry || !robot.track.has_odometry()) return odometry;
+  return robot.track.Corrected(*odometry);
 }
 
 std::optional<Pose3> Station::OdometryPoseAt(const RobotState& robot,
                                              Time stamp) const {
-  const auto& h = robot.odometry;
-  if (h.empty()) return robot.view.pose;
-  if (stamp < h.front().stamp - kMaxStampBeforeHistory) {
-    counters_.stamps_before_history++;
-    return std::nullopt;
-  }
-  if (stamp <= h.front().stamp) return h.front().pose;
-  if (stamp >= h.back().stamp) return h.back().pose;
-  for (std::size_t i = 1; i < h.size(); ++i) {
-    if (h[i].stamp < stamp) continue;
-    return Interpolate(h[i - 1].pose, h[i - 1].stamp, h[i].pose, h[i].stamp,
-                       stamp);
-  }
-  return h.back().pose;
+  if (!robot.track.has_odometry()) return robot.view.pose;
+  bool before_history = false;
+  auto pose = robot.track.OdometryPoseAt(stamp, &before_history);
+  if (before_history) counters_.stamps_before_history++;
+  return pose;
 }
 
-std::optional<Pose3> Station::HonestOdometryPoseAt(const RobotState& robot,
-                                                   Time stamp) const {
-  const auto& h = robot.odometry;
-  if (h.empty()) return std::nullopt;
-  // One-sided: held from the nearest message only if it is close in time
-  // and came on this link (after a cut the robot moved unseen).
-  auto hold = [&](const PoseSample& s) -> std::optional<Pose3> {
-    const auto apart = stamp > s.stamp ? stamp - s.stamp : s.stamp - stamp;
-    if (apart > kMaxHold || s.session == 0 || s.session != robot.session_id)
-      return std::nullopt;
-    return s.pose;
-  };
-  if (stamp <= h.front().stamp) return hold(h.front());
-  if (stamp >= h.back().stamp) return hold(h.back());
-  const auto b =
-      std::lower_bound(h.begin(), h.end(), stamp,
-                       [](const PoseSample& p, Time t) { return p.stamp < t; });
-  const auto a = b - 1;
-  const bool close_in_time = b->stamp - a->stamp <= kMaxInterpolationGap;
-  const bool stood_still =
-      std::hypot(b->pose.x_m - a->pose.x_m, b->pose.y_m - a->pose.y_m) <=
-          kStoodStillM &&
-      std::abs(mapping::NormalizeAngle(b->pose.yaw_rad - a->pose.yaw_rad)) <=
-          kStoodStillRad;
-  if (close_in_time || stood_still)
-    return Interpolate(a->pose, a->stamp, b->pose, b->stamp, stamp);
-  // A gap in the odometry: only a message close to the stamp places it.
-  return hold(stamp - a->stamp <= b->stamp - stamp ? *a : *b);
-}
-
-Pose3 Station::CorrectReportedPose(
-    const RobotState& robot, double t_s,
-    const robot_link::ReportedPose& reported) const {
-  // Before the boot's first correction the odometry frame is the site
-  // frame (docs/robot-link.md § 4), or what the station continues with.
-  const mapping::Pose2D correction =
-      robot.corrections.At(t_s).value_or(robot.map_from_odometry);
-  const mapping::Pose2D p = mapping::Compose(
-      correction, mapping::Pose2D{reported.x_m, reported.y_m,
-                                  reported.yaw_rad.value_or(0)});
-  return {p.x_m, p.y_m, reported.z_m, p.yaw_rad};
-}
-
-bool Station::CorrectionKnown(const RobotState& robot, double t_s) const {
-  // After a failed read of a continuing boot's corrections, only those
-  // recorded since place its poses.
-  return !robot.corrections_lost ||
-         (!robot.corrections.empty() &&
-          t_s >= robot.corrections.samples().front().t_s);
-}
-
-Station::Placement Station::PlaceReading(
+Placement Station::PlaceReading(
     const RobotState& robot, Time stamp,
     const std::optional<robot_link::ReportedPose>& reported) const {
-  Placement out;
   const bool slam_tracks =
       slam_ && robot.view.kind == robot_link::RobotKind::kUgv;
-  const std::optional<Pose3> history = HonestOdometryPoseAt(robot, stamp);
-  if (reported && CorrectionKnown(robot, ToUnixSeconds(stamp))) {
-    out.where = CorrectReportedPose(robot, ToUnixSeconds(stamp), *reported);
-    out.how = "robot_pose";
-    out.tracked = slam_tracks;
-    // Where the station's own odometry has a gap (a cut), SLAM's trajectory
-    // has one too: the robot's pose is better than a line across it.
-    out.strict = !history.has_value();
-    return out;
-  }
-  if (const auto& pose = history) {
-    out.where = Corrected(robot, *pose);
-    out.how = "odometry";
-    out.tracked = slam_tracks;
-    return out;
-  }
-  // The recent fix nearest the stamp, on this link, within 1 s.
-  const StampedFix* nearest = nullptr;
-  auto apart = [&](const StampedFix& f) {
-    return stamp > f.stamp ? stamp - f.stamp : f.stamp - stamp;
-  };
-  for (const auto& f : robot.last_fixes) {
-    if (f.session != robot.session_id || robot.session_id == 0 ||
-        apart(f) > kMaxGpsAge) {
-      continue;
-    }
-    if (nearest == nullptr || apart(f) < apart(*nearest)) nearest = &f;
-  }
-  if (nearest != nullptr) {
-    Pose3 where;
-    frame_.ToLocal(
-        {nearest->fix.lat_deg, nearest->fix.lon_deg, nearest->fix.alt_m},
-        &where.x_m, &where.y_m, &where.z_m);
-    out.where = where;
-    out.how = "gps";
-    return out;
-  }
-  out.how = "unknown";
-  return out;
+  return robot.track.Place(stamp, reported, robot.session_id, slam_tracks,
+                           frame_);
 }
 
 void Station::HandleScan(RobotState& robot,
@@ -1401,7 +1251,7 @@ void Station::HandleScan(RobotState& robot,
   // Ground robots map through SLAM; a flying robot's 2D scans go in at its
   // odometry pose (no 2D SLAM for 3D motion).
   if (slam_ && robot.view.kind == robot_link::RobotKind::kUgv) {
-    if (robot.odometry.empty()) {
+    if (!robot.track.has_odometry()) {
       counters_.scans_without_pose++;  // The filter needs odometry.
       return;
     }
@@ -1449,9 +1299,9 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
   auto it = robots_.find(update.robot);
   if (it == robots_.end()) return;
   RobotState& robot = it->second;
-  robot.map_from_odometry = update.map_from_odometry;
-  if (!robot.odometry.empty())
-    robot.view.pose = Corrected(robot, robot.odometry.back().pose);
+  robot.track.set_map_from_odometry(update.map_from_odometry);
+  if (robot.track.has_odometry())
+    robot.view.pose = robot.track.Corrected(robot.track.latest_odometry());
   const mapping::Pose2D odometry = mapping::Compose(
       mapping::Inverse(update.map_from_odometry), update.pose_in_map);
   robot.view.slam = RobotView::Slam{
@@ -1570,8 +1420,7 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
   // The latest fix itself, kept past later no-fix messages: a reading of
   // its moment is placed by it.
   if (fix.status != robot_link::GpsStatus::kNoFix) {
-    robot.last_fixes.push_back({env.stamp, fix, robot.session_id});
-    if (robot.last_fixes.size() > kFixesKept) robot.last_fixes.pop_front();
+    robot.track.AddFix(env.stamp, fix, robot.session_id);
   }
   robot.dirty = true;
   if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
@@ -2203,9 +2052,10 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   // Where the robot was: its own odometry pose through the station's
   // correction at the stamp (docs/robot-link.md § 3.10), else the position
   // the papers' warning carries, as the robot sent it.
-  if (w.odometry_pose && CorrectionKnown(robot, ToUnixSeconds(env.stamp))) {
-    const Pose3 p =
-        CorrectReportedPose(robot, ToUnixSeconds(env.stamp), *w.odometry_pose);
+  if (w.odometry_pose &&
+      robot.track.CorrectionKnown(ToUnixSeconds(env.stamp))) {
+    const Pose3 p = robot.track.CorrectReportedPose(ToUnixSeconds(env.stamp),
+                                                    *w.odometry_pose);
     a.x_m = p.x_m;
     a.y_m = p.y_m;
     a.z_m = p.z_m;

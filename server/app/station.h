@@ -32,14 +32,15 @@
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
 #include "server/app/config.h"
-#include "server/core/gas_maps.h"
-#include "server/workers/planning_worker.h"
 #include "server/app/site_3d.h"
-#include "server/workers/slam_worker.h"
 #include "server/app/vision_worker.h"
 #include "server/auth/auth_service.h"
+#include "server/core/gas_maps.h"
+#include "server/core/pose_track.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
+#include "server/workers/planning_worker.h"
+#include "server/workers/slam_worker.h"
 #include "storage/sensor_store.h"
 #include "storage/station_store.h"
 
@@ -165,25 +166,6 @@ class Station : public WebSocketHandler,
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  struct PoseSample {
-    Time stamp;
-    Pose3 pose;
-    uint64_t session = 0;  // The link it came on.
-  };
-  struct StampedFix {
-    Time stamp;  // Robot clock.
-    robot_link::GpsFix fix;
-    uint64_t session = 0;  // The link it came on.
-  };
-  // Where a gas reading or warning was taken (docs/robot-link.md § 3.10).
-  struct Placement {
-    std::optional<Pose3> where;  // Site frame; none: unknown.
-    std::string how;             // "robot_pose", "odometry", "gps", "unknown".
-    // By the robot's pose, so SLAM may move it when it corrects the past;
-    // 'strict': only where its trajectory has nodes within 1 s around it
-    // (a reading placed by its own pose across a gap in the scans stays).
-    bool tracked = false, strict = false;
-  };
   struct RawOdometry {
     Time stamp;
     double x_m, y_m;
@@ -200,19 +182,13 @@ class Station : public WebSocketHandler,
     std::string boot_id;
     robot_link::ClockOffsetEstimator clock;
     std::chrono::steady_clock::time_point last_time_sync{};
-    // Recent fused poses, for stamping scans and readings.
-    std::deque<PoseSample> odometry;
-    // This boot's corrections from its raw odometry to the site frame
-    // (SLAM and compass), recorded as they change and kept in the
-    // database: they place readings that carry the robot's own pose.
-    mapping::OdometryCorrections corrections;
-    // A continuing boot's corrections could not be read after a restart:
-    // only those recorded since place its own poses (CorrectionKnown).
-    bool corrections_lost = false;
+    // Its recent fused odometry, the correction to the site frame (SLAM)
+    // and this boot's corrections as they changed (kept in the database:
+    // they place readings that carry the robot's own pose), its recent GPS
+    // fixes: stamps scans and readings (server/core/pose_track.h).
+    PoseTrack track;
     // The fusion's start after a restart: the boot's last correction.
     std::optional<mapping::Pose2D> fusion_start;
-    // The recent GPS fixes (not no-fix messages), newest last.
-    std::deque<StampedFix> last_fixes;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
     bool warned_no_pose = false;
@@ -222,9 +198,8 @@ class Station : public WebSocketHandler,
     std::vector<std::array<double, 2>> trajectory;
     std::vector<std::array<double, 2>> trail_pending;
     bool trail_reset = false;
-    // Laser SLAM: the map pose is map_from_odometry ∘ the fused odometry
-    // pose (the identity until the first update).
-    mapping::Pose2D map_from_odometry;
+    // Laser SLAM: the map pose is track.map_from_odometry() ∘ the fused
+    // odometry pose (the identity until the first update).
     std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
     std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
     // The alarm lifecycle per gas sensor (key "sensor/gas"), and the
@@ -275,33 +250,18 @@ class Station : public WebSocketHandler,
                     const std::string& unit, double value, double t_s,
                     const Pose3& where, const std::string& flags,
                     const Placement& placed, double robot_t_s);
-  // The fused odometry pose at 'stamp' (robot clock), interpolated. None
-  // for a stamp more than 1 s before the odometry kept (10 s): counted in
-  // stamps_before_history.
+  // The fused odometry pose at 'stamp' (robot clock), interpolated (the
+  // live pose without odometry). None for a stamp more than 1 s before the
+  // odometry kept (10 s): counted in stamps_before_history.
   std::optional<Pose3> OdometryPoseAt(const RobotState& robot,
                                       Time stamp) const;
   // The site-frame pose at 'stamp': odometry with the SLAM correction.
   std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
-  // The fused odometry pose at 'stamp' only where the history places it
-  // honestly (docs/robot-link.md § 3.10, rule 2): between two odometry
-  // messages at most 1 s apart or showing the robot standing still, or
-  // within 0.5 s of the nearest one when it came on the current link.
-  std::optional<Pose3> HonestOdometryPoseAt(const RobotState& robot,
-                                            Time stamp) const;
   // Where a gas reading or warning stamped 'stamp' was taken, by the rules
   // of docs/robot-link.md § 3.10; 'reported' is its odometry_pose.
   Placement PlaceReading(
       const RobotState& robot, Time stamp,
       const std::optional<robot_link::ReportedPose>& reported) const;
-  // Whether the boot's correction at robot time t_s is known (it is but
-  // after a failed read of its corrections, for the time before the first
-  // recorded since).
-  bool CorrectionKnown(const RobotState& robot, double t_s) const;
-  // The robot's raw odometry pose 'reported' in the site frame, through
-  // its boot's correction at robot time t_s.
-  Pose3 CorrectReportedPose(const RobotState& robot, double t_s,
-                            const robot_link::ReportedPose& reported) const;
-  Pose3 Corrected(const RobotState& robot, const Pose3& odometry) const;
   void ApplySlamUpdate(SlamUpdate update);
   // The trajectory changed its past (a loop closed, another particle
   // became the best): the robot's gas readings and recent alarms move to

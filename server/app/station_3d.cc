@@ -165,14 +165,14 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
             applied = "refused: confidence under 0.5 or under 20 inliers";
           } else if (!slam_ || it == robots_.end() ||
                      it->second.view.kind != robot_link::RobotKind::kUgv ||
-                     it->second.odometry.empty()) {
+                     !it->second.track.has_odometry()) {
             applied = "refused: the robot has no laser SLAM to correct";
           } else if (const auto at_frame = OdometryPoseAt(
                          it->second, FromUnixSeconds(r->frame_t_s));
                      !at_frame) {
             applied = "refused: no odometry at the frame's time";
           } else {
-            const Pose3& now = it->second.odometry.back().pose;
+            const Pose3& now = it->second.track.latest_odometry();
             const mapping::Pose2D moved =
                 mapping::Compose(mapping::Inverse({at_frame->x_m, at_frame->y_m,
                                                    at_frame->yaw_rad}),
