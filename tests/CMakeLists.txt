@@ -86,6 +86,18 @@ if(NODE_EXECUTABLE)
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   set_tests_properties(schema.samples PROPERTIES TIMEOUT 60)
   set_tests_properties(schema.robot_link PROPERTIES TIMEOUT 180 COST 500)
+  # The dashboard's modules that never touch the page, under node alone (tests/web/).
+  add_test(NAME web.store
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/web/store.test.mjs)
+  add_test(NAME web.format
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/web/format.test.mjs)
+  add_test(NAME web.geo
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/web/geo.test.mjs)
+  add_test(NAME web.mgrs
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/web/mgrs.test.mjs)
+  add_test(NAME web.gas_levels
+    COMMAND ${NODE_EXECUTABLE} --test ${PROJECT_SOURCE_DIR}/tests/web/gas_levels.test.mjs)
+  set_tests_properties(web.store web.format web.geo web.mgrs web.gas_levels PROPERTIES TIMEOUT 60)
   # A robot written from docs/robot-link.md alone, against real stations: the document is the
   # contract (tests/conformance/).
   add_test(NAME conformance.robot_link

@@ -6,10 +6,21 @@ import { isNum } from './format.js';
 
 // Concentration units the station converts between (ConvertConcentration).
 const PPM_PER = { ppm: 1, ppb: 1e-3, '%vol': 1e4 };
+// Lower explosive limits in %vol, for readings in %LEL: the station's table
+// (LowerExplosiveLimitPercentVol in mapping/gas/gas_alarm_rules.cc).
+const LEL_PERCENT_VOL = { CH4: 5.0, H2: 4.0, C3H8: 2.1, CO: 12.5 };
 
-// value in `from` → `to`, or null when either unit is unknown.
-export function convertConcentration(value, from, to) {
+// value in `from` → `to`, or null when either unit is unknown. %LEL only with `gas` (its lower
+// explosive limit), as the station's ConvertGasConcentration.
+export function convertConcentration(value, from, to, gas) {
   if (from === to) return value;
+  if (from === '%LEL' || to === '%LEL') {
+    const lel = LEL_PERCENT_VOL[gas];
+    if (!lel) return null;
+    if (from === '%LEL') return convertConcentration((value / 100) * lel, '%vol', to);
+    const vol = convertConcentration(value, from, '%vol');
+    return vol === null ? null : (vol / lel) * 100;
+  }
   const f = PPM_PER[from];
   const t = PPM_PER[to];
   return f && t ? (value * f) / t : null;
@@ -39,7 +50,7 @@ export function cleanThresholds(list) {
 export function thresholdLines(th, unit) {
   if (!th) return null;
   const u = unit || th.unit;
-  const conv = (v) => convertConcentration(v, th.unit, u);
+  const conv = (v) => convertConcentration(v, th.unit, u, th.gas);
   if (conv(th.a1) === null) return null;
   const lines = [
     { level: 'A1', value: conv(th.a1), below: th.oxygen },
@@ -52,7 +63,7 @@ export function thresholdLines(th, unit) {
 // The level `value` (in `unit`) is at: 'IDLH', 'A2', 'A1' or null.
 export function levelOf(th, value, unit) {
   if (!th || !isNum(value)) return null;
-  const v = convertConcentration(value, unit || th.unit, th.unit);
+  const v = convertConcentration(value, unit || th.unit, th.unit, th.gas);
   if (v === null) return null;
   if (th.oxygen) {
     if (v >= th.a2) return 'A2'; // enrichment

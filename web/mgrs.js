@@ -35,6 +35,8 @@ function zoneOf(lat, lon) {
 // { zone, north, easting, northing } in metres, or null outside UTM's latitudes.
 export function toUtm(lat, lon) {
   if (!Number.isFinite(lat) || !Number.isFinite(lon) || lat < -80 || lat >= 84) return null;
+  // Longitude into [-180, 180), as GeographicLib: 180° E is zone 1, 181° E is 179° W.
+  lon = ((((lon + 180) % 360) + 360) % 360) - 180;
   const zone = zoneOf(lat, lon);
   const lon0 = (zone - 1) * 6 - 180 + 3;
   const phi = (lat * Math.PI) / 180;

@@ -351,9 +351,13 @@ export class Store {
     if (Array.isArray(m.robots)) {
       for (const src of m.robots) {
         const r = this._upsertRobot(src);
-        // Seed each chart with the latest reading, so values show before the next gas frame.
+        // Seed each chart with the latest reading, so values show before the next gas frame; oldest
+        // first, so a sensor that went quiet long ago is not taken for the robot's clock jumping
+        // back (the chart window ends at the newest).
         if (!r) continue;
-        for (const [name, g] of Object.entries(r.gas)) this._addReading(r.id, name, g.value, g.unit, g.stamp, 0);
+        const seeds = Object.entries(r.gas).sort(
+          ([, a], [, b]) => (parseTime(a.stamp) || 0) - (parseTime(b.stamp) || 0));
+        for (const [name, g] of seeds) this._addReading(r.id, name, g.value, g.unit, g.stamp, 0);
       }
     }
     if (Array.isArray(m.alarms)) {
