@@ -27,10 +27,12 @@ target_link_libraries(canary_server_auth
   PUBLIC canary_common canary_storage
   PRIVATE PkgConfig::sodium canary_warnings)
 
-# api/: the route table, query parsing, JSON views and the alarm exports.
+# api/: the route table, query parsing, JSON views, the alarm exports and
+# the one place an exception becomes a 500 (answer.h); over net and auth.
 add_library(canary_server_api
   api/alarm_export.cc
   api/alarm_query.cc
+  api/answer.cc
   api/json_views.cc
   api/query_params.cc
   api/routes.cc
@@ -38,7 +40,7 @@ add_library(canary_server_api
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_server_auth canary_server_core Boost::headers
+         canary_server_auth canary_server_core canary_server_net Boost::headers
          nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
@@ -106,7 +108,7 @@ canary_add_test(NAME server_test
           app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
           api/spool_file_test.cc
           api/alarm_export_test.cc
-          api/alarm_query_test.cc
+          api/alarm_query_test.cc api/answer_test.cc
           api/json_views_test.cc
           api/routes_test.cc auth/auth_service_test.cc
   LIBS canary_server canary_mapping_testing)

@@ -20,6 +20,7 @@
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
+#include "server/api/answer.h"
 #include "server/api/query_params.h"
 #include "server/api/spool_file.h"
 #include "server/app/traffic_capture.h"
@@ -2887,16 +2888,19 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
     }
     net::post(auth_worker_, [this, request, call = std::move(call),
                              respond = std::move(respond)] {
-      HttpResponse res;
-      try {
-        res = AccountApi(request, call);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "account handler failed: " << e.what();
-        res = ErrorResponse(http::status::internal_server_error, "internal",
-                            "internal error", request.version(), false);
-      }
-      pending_account_calls_--;
-      respond(std::move(res));
+      // Not pending once answered or failed.
+      struct Done {
+        std::atomic<int>& pending;
+        ~Done() { pending--; }
+      };
+      AnswerOrFail("account handler", request.version(), respond, [&] {
+        HttpResponse res;
+        {
+          Done done{pending_account_calls_};
+          res = AccountApi(request, call);
+        }
+        respond(std::move(res));
+      });
     });
     return;
   }
@@ -2906,7 +2910,8 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
   if (call.route->id == RouteId::kRelocalize) {
     net::post(pipeline_, [this, request, call = std::move(call),
                           respond = std::move(respond)] {
-      RelocalizeApi(request, call, respond);
+      AnswerOrFail("relocalize API", request.version(), respond,
+                   [&] { RelocalizeApi(request, call, respond); });
     });
     return;
   }
@@ -2923,52 +2928,30 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
       call.route->id == RouteId::kRobotExplore) {
     net::post(pipeline_, [this, request, call = std::move(call),
                           respond = std::move(respond)] {
-      try {
-        MissionApi(request, call, respond);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "mission API failed: " << e.what();
-        respond(ErrorResponse(http::status::internal_server_error, "internal",
-                              "internal error", request.version(), false));
-      }
+      AnswerOrFail("mission API", request.version(), respond,
+                   [&] { MissionApi(request, call, respond); });
     });
     return;
   }
   if (call.route->id == RouteId::kReadingsExport) {
     net::post(pipeline_, [this, request, respond = std::move(respond)] {
-      try {
-        StartReadingsExport(request, respond);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "readings export failed: " << e.what();
-        respond(ErrorResponse(http::status::internal_server_error, "internal",
-                              "internal error", request.version(), false));
-      }
+      AnswerOrFail("readings export", request.version(), respond,
+                   [&] { StartReadingsExport(request, respond); });
     });
     return;
   }
   if (call.route->id == RouteId::kAlarmsExport) {
     net::post(pipeline_, [this, request, respond = std::move(respond)] {
-      try {
-        StartAlarmExport(request, respond);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "alarm export failed: " << e.what();
-        respond(ErrorResponse(http::status::internal_server_error, "internal",
-                              "internal error", request.version(), false));
-      }
+      AnswerOrFail("alarm export", request.version(), respond,
+                   [&] { StartAlarmExport(request, respond); });
     });
     return;
   }
   // The database and state live on the pipeline thread; answer from there.
   net::post(pipeline_, [this, request, call = std::move(call),
                         respond = std::move(respond)] {
-    HttpResponse res;
-    try {
-      res = PipelineApi(request, call);
-    } catch (const std::exception& e) {
-      CANARY_LOG(Error) << "API handler failed: " << e.what();
-      res = ErrorResponse(http::status::internal_server_error, "internal",
-                          "internal error", request.version(), false);
-    }
-    respond(std::move(res));
+    AnswerOrFail("API handler", request.version(), respond,
+                 [&] { respond(PipelineApi(request, call)); });
   });
 }
 
@@ -3238,14 +3221,8 @@ void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
   if (static_cast<int64_t>(page->size()) == kPage) {
     job->query.before_id = page->back().id;
     net::post(pipeline_, [this, job] {
-      try {
-        ContinueAlarmExport(job);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "alarm export failed: " << e.what();
-        job->respond(ErrorResponse(http::status::internal_server_error,
-                                   "internal", "internal error", job->version,
-                                   false));
-      }
+      AnswerOrFail("alarm export", job->version, job->respond,
+                   [&] { ContinueAlarmExport(job); });
     });
     return;
   }

@@ -10,6 +10,7 @@
 
 #include "common/logging.h"
 #include "common/time.h"
+#include "server/api/answer.h"
 #include "server/app/station.h"
 #include "server/core/wall_clock.h"
 
@@ -125,7 +126,7 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
     // Back on the pipeline thread to answer.
     boost::asio::post(pipeline_, [this, v, ka, respond, apply, actor,
                                   r = std::move(r)] {
-      try {
+      AnswerOrFail("relocalize answer", v, respond, [&] {
         if (!r) {
           const bool missing = r.error().code == "no_stereo_frame" ||
                                r.error().code == "empty_feature_map";
@@ -205,11 +206,7 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
                   {"applied", applied},
                   {"frame_stamp", r->frame_t_s}}),
             v, ka));
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "relocalize answer failed: " << e.what();
-        respond(ErrorResponse(http::status::internal_server_error, "internal",
-                              "internal error", v, ka));
-      }
+      });
     });
   });
   if (!queued) {

@@ -16,6 +16,7 @@
 #include "mapping/gas/reference_comparison.h"
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
+#include "server/api/answer.h"
 #include "server/api/query_params.h"
 #include "server/api/spool_file.h"
 #include "server/app/station.h"
@@ -582,14 +583,8 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
       job->remaining > 0) {
     job->query.after_id = page->back().id;
     net::post(pipeline_, [this, job] {
-      try {
-        ContinueReadingsExport(job);
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "readings export failed: " << e.what();
-        job->respond(ErrorResponse(http::status::internal_server_error,
-                                   "internal", "internal error", job->version,
-                                   false));
-      }
+      AnswerOrFail("readings export", job->version, job->respond,
+                   [&] { ContinueReadingsExport(job); });
     });
     return;
   }

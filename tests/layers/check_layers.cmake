@@ -3,8 +3,8 @@
 # Run: cmake -DROOT=<dir> -P check_layers.cmake
 #
 # Dependencies point one way: common <- mapping <- robot-link / storage <-
-# server, and inside server/: net and auth at the bottom, api above auth,
-# the station (app) on top. mapping/ is pure algorithm (no sockets, files,
+# server, and inside server/: net, auth, core and workers at the bottom, api
+# above net, auth and core, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
 # SQL, JSON, clocks or threads; its tools/ and tests may); server/core/ speaks
 # neither HTTP nor JSON.
 if(NOT ROOT)
@@ -21,7 +21,7 @@ set(rules
   "server/net|#include \"(mapping|storage|server/(auth|api|app|core|link|live|workers))/"
   "server/auth|#include \"server/(net|api|app|core|link|live|workers)/"
   "server/auth|#include <(boost/beast|boost/asio|nlohmann)"
-  "server/api|#include \"server/(net|app|link|live|workers)/"
+  "server/api|#include \"server/(app|link|live|workers)/"
   "server/workers|#include \"server/(net|auth|api|app|core|link|live)/"
   "server/workers|#include <(boost/beast|boost/asio|nlohmann)"
   "server/core|#include \"server/(net|auth|api|app|link|live)/"
