@@ -10,15 +10,18 @@ PlanningWorker::PlanningWorker(const MissionOptions& options, MapHandler on_map)
     : options_(options),
       on_map_(std::move(on_map)),
       worker_(WorkerThreadOptions{.name = "planning"}) {
-  worker_.Start([this] { return pending_map_.has_value() || !jobs_.empty(); },
-                [this] { return TakeNext(); });
+  worker_.Start(
+      [this]() CANARY_REQUIRES(worker_.mutex()) {
+        return pending_map_.has_value() || !jobs_.empty();
+      },
+      [this]() CANARY_REQUIRES(worker_.mutex()) { return TakeNext(); });
 }
 
 PlanningWorker::~PlanningWorker() { Stop(); }
 
 void PlanningWorker::SubmitMap(mapping::OccupancyGrid grid, uint64_t version) {
   {
-    auto lock = worker_.Lock();
+    MutexLock lock(worker_.mutex());
     pending_map_.emplace(std::move(grid), version);
   }
   worker_.Notify();
@@ -26,7 +29,7 @@ void PlanningWorker::SubmitMap(mapping::OccupancyGrid grid, uint64_t version) {
 
 bool PlanningWorker::Post(Job job) {
   {
-    auto lock = worker_.Lock();
+    MutexLock lock(worker_.mutex());
     if (worker_.stopping() ||
         jobs_.size() >= static_cast<std::size_t>(options_.max_queued_jobs)) {
       counters_.jobs_refused++;
@@ -39,12 +42,12 @@ bool PlanningWorker::Post(Job job) {
 }
 
 PlanningWorker::Map PlanningWorker::latest() const {
-  auto lock = worker_.Lock();
+  MutexLock lock(worker_.mutex());
   return latest_;
 }
 
 void PlanningWorker::Stop() {
-  worker_.Stop([this] {
+  worker_.Stop([this]() CANARY_REQUIRES(worker_.mutex()) {
     jobs_.clear();
     pending_map_.reset();
   });
@@ -95,7 +98,7 @@ void PlanningWorker::Build(mapping::OccupancyGrid grid, uint64_t version) {
   auto shared =
       std::make_shared<const mapping::PlanningMap>(std::move(built.value()));
   {
-    auto lock = worker_.Lock();
+    MutexLock lock(worker_.mutex());
     latest_ = shared;
   }
   counters_.maps_built++;

@@ -105,17 +105,17 @@ class PlanningWorker {
 
  private:
   // Under the worker's lock: what runs next.
-  std::function<void()> TakeNext();
+  std::function<void()> TakeNext() CANARY_REQUIRES(worker_.mutex());
   // On the worker: builds the planning map of 'grid'.
   void Build(mapping::OccupancyGrid grid, uint64_t version);
 
   const MissionOptions options_;
   const MapHandler on_map_;
   PlanningWorkerCounters counters_;
-  // Guarded by worker_.Lock().
-  std::optional<std::pair<mapping::OccupancyGrid, uint64_t>> pending_map_;
-  std::deque<Job> jobs_;
-  Map latest_;
+  std::optional<std::pair<mapping::OccupancyGrid, uint64_t>> pending_map_
+      CANARY_GUARDED_BY(worker_.mutex());
+  std::deque<Job> jobs_ CANARY_GUARDED_BY(worker_.mutex());
+  Map latest_ CANARY_GUARDED_BY(worker_.mutex());
   WorkerThread worker_;  // Last: its thread reads the members above.
 };
 

@@ -22,9 +22,10 @@ SlamWorker::SlamWorker(const SlamWorkerOptions& options,
           .period = std::chrono::duration_cast<std::chrono::milliseconds>(
               std::chrono::duration<double>(
                   std::max(0.01, options.map_period_s)))}) {
-  worker_.Start([this] { return !queues_.empty(); },
-                [this] { return TakeNext(); },
-                [this] { PublishOverdueMaps(); });
+  worker_.Start(
+      [this]() CANARY_REQUIRES(worker_.mutex()) { return !queues_.empty(); },
+      [this]() CANARY_REQUIRES(worker_.mutex()) { return TakeNext(); },
+      [this] { PublishOverdueMaps(); });
 }
 
 SlamWorker::~SlamWorker() { Stop(); }
@@ -33,7 +34,7 @@ void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
                         const mapping::Pose2D& odometry_pose, double t_s) {
   counters_.scans_submitted++;
   {
-    auto lock = worker_.Lock();
+    MutexLock lock(worker_.mutex());
     if (worker_.stopping()) return;
     // The filter would skip it (it moves on by odometry alone there).
     auto last = last_queued_odometry_.find(robot);
@@ -60,7 +61,7 @@ void SlamWorker::Submit(const std::string& robot, mapping::LaserScan scan,
 
 void SlamWorker::Reset(const std::string& robot,
                        std::optional<mapping::Pose2D> pose_hint_in_map) {
-  auto lock = worker_.Lock();
+  MutexLock lock(worker_.mutex());
   queues_.erase(robot);
   last_queued_odometry_.erase(robot);
   resets_[robot]++;
@@ -72,11 +73,11 @@ void SlamWorker::Reset(const std::string& robot,
 }
 
 void SlamWorker::Stop() {
-  worker_.Stop([this] { queues_.clear(); });
+  worker_.Stop([this]() CANARY_REQUIRES(worker_.mutex()) { queues_.clear(); });
 }
 
 std::size_t SlamWorker::queued() const {
-  auto lock = worker_.Lock();
+  MutexLock lock(worker_.mutex());
   std::size_t n = 0;
   for (const auto& [robot, queue] : queues_) n += queue.size();
   return n;

@@ -141,7 +141,7 @@ class SlamWorker {
     mapping::Pose2D last_pose;
   };
   // Under the worker's lock: the next scan, round robin over robots.
-  std::function<void()> TakeNext();
+  std::function<void()> TakeNext() CANARY_REQUIRES(worker_.mutex());
   void Process(const std::string& robot, Job job);
   // Starts 'filter' in 'from''s map where 'scan' fits it, if it does.
   void Relocalize(const std::string& robot, Filter& filter, Relocalization from,
@@ -156,12 +156,15 @@ class SlamWorker {
 
   const SlamWorkerOptions options_;
   const UpdateHandler on_update_;
-  // Guarded by worker_.Lock().
-  std::map<std::string, std::deque<Job>> queues_;
-  std::map<std::string, uint64_t> resets_;        // Guarded: generations.
-  std::map<std::string, mapping::Pose2D> hints_;  // Guarded.
-  // Guarded: the odometry of each robot's last queued scan.
-  std::map<std::string, mapping::Pose2D> last_queued_odometry_;
+  std::map<std::string, std::deque<Job>> queues_
+      CANARY_GUARDED_BY(worker_.mutex());
+  std::map<std::string, uint64_t> resets_
+      CANARY_GUARDED_BY(worker_.mutex());  // Generations.
+  std::map<std::string, mapping::Pose2D> hints_
+      CANARY_GUARDED_BY(worker_.mutex());
+  // The odometry of each robot's last queued scan.
+  std::map<std::string, mapping::Pose2D> last_queued_odometry_
+      CANARY_GUARDED_BY(worker_.mutex());
   // Worker thread only.
   std::map<std::string, Filter> filters_;
   std::map<std::string, uint64_t> filter_generation_;

@@ -22,7 +22,7 @@ void WorkerThread::Start(Ready ready, Take take, After after) {
 
 void WorkerThread::Stop(const std::function<void()>& drop) {
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(mutex_);
     stopping_ = true;
     if (drop) drop();
   }
@@ -33,15 +33,18 @@ void WorkerThread::Stop(const std::function<void()>& drop) {
 }
 
 void WorkerThread::Run() {
-  const auto wakes = [this] { return stopping_.load() || ready_(); };
+  // Called with mutex_ held (the condition variable's predicate).
+  const auto wakes = [this]() CANARY_REQUIRES(mutex_) {
+    return stopping_.load() || ready_();
+  };
   while (true) {
     std::function<void()> work;
     {
-      std::unique_lock lock(mutex_);
+      MutexLock lock(mutex_);
       if (options_.period.count() > 0) {
-        wake_.wait_for(lock, options_.period, wakes);
+        lock.WaitFor(wake_, options_.period, wakes);
       } else {
-        wake_.wait(lock, wakes);
+        lock.Wait(wake_, wakes);
       }
       if (stopping_) return;
       if (ready_()) work = take_();

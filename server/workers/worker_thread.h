@@ -6,16 +6,18 @@
 // the catching of what its work throws are written here once. What work
 // waits and which runs next (round robin over robots, the newest map
 // replacing a waiting one, a bounded queue) stays the owner's: it keeps its
-// queues under Lock() and answers Ready() and Take() from them.
+// queues GUARDED_BY(worker_.mutex()) and answers Ready() and Take() from
+// them.
 
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
-#include <mutex>
 #include <string>
 #include <thread>
+
+#include "common/mutex.h"
 
 namespace canary::server {
 
@@ -34,9 +36,9 @@ struct WorkerThreadCounters {
 
 class WorkerThread {
  public:
-  // Called on the worker with Lock() held: whether work waits. Cheap.
+  // Called on the worker with mutex() held: whether work waits. Cheap.
   using Ready = std::function<bool()>;
-  // Called on the worker with Lock() held when Ready(): the next work, which
+  // Called on the worker with mutex() held when Ready(): the next work, which
   // runs without the lock (an empty function: nothing after all).
   using Take = std::function<std::function<void()>()>;
   // Called on the worker without the lock after every wake, work or not.
@@ -53,10 +55,9 @@ class WorkerThread {
   // the functions read is built.
   void Start(Ready ready, Take take, After after = nullptr);
 
-  // The lock that guards the owner's queues (and this one's stop flag).
-  std::unique_lock<std::mutex> Lock() const {
-    return std::unique_lock<std::mutex>(mutex_);
-  }
+  // The lock that guards the owner's queues (MutexLock it; Ready, Take and
+  // Stop's 'drop' run with it held).
+  Mutex& mutex() const CANARY_RETURN_CAPABILITY(mutex_) { return mutex_; }
   // Wakes the worker: call after queueing work (with or without the lock).
   void Notify() { wake_.notify_one(); }
 
@@ -76,12 +77,13 @@ class WorkerThread {
   void RunCaught(const std::function<void()>& work);
 
   const WorkerThreadOptions options_;
-  mutable std::mutex mutex_;
+  mutable Mutex mutex_;
   std::condition_variable wake_;
   Ready ready_;
   Take take_;
   After after_;
-  std::atomic<bool> stopping_{false};  // Written under mutex_.
+  // Written under mutex_ (so a waiting worker cannot miss it), read anywhere.
+  std::atomic<bool> stopping_{false};
   WorkerThreadCounters counters_;
   std::thread thread_;
 };

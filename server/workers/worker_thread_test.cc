@@ -22,29 +22,30 @@ class Queue {
   void Start(std::function<void(int)> run,
              WorkerThread::After after = nullptr) {
     run_ = std::move(run);
-    worker_.Start([this] { return !items_.empty(); },
-                  [this]() -> std::function<void()> {
-                    const int item = items_.front();
-                    items_.pop_front();
-                    return [this, item] { run_(item); };
-                  },
-                  std::move(after));
+    worker_.Start(
+        [this]() CANARY_REQUIRES(worker_.mutex()) { return !items_.empty(); },
+        [this]() CANARY_REQUIRES(worker_.mutex()) -> std::function<void()> {
+          const int item = items_.front();
+          items_.pop_front();
+          return [this, item] { run_(item); };
+        },
+        std::move(after));
   }
   void Push(int item) {
     {
-      auto lock = worker_.Lock();
+      MutexLock lock(worker_.mutex());
       items_.push_back(item);
     }
     worker_.Notify();
   }
   std::size_t waiting() const {
-    auto lock = worker_.Lock();
+    MutexLock lock(worker_.mutex());
     return items_.size();
   }
   WorkerThread& worker() { return worker_; }
 
  private:
-  std::deque<int> items_;
+  std::deque<int> items_ CANARY_GUARDED_BY(worker_.mutex());
   std::function<void(int)> run_;
   WorkerThread worker_;
 };
