@@ -33,6 +33,7 @@ add_library(canary_server_api
   api/alarm_export.cc
   api/alarm_query.cc
   api/answer.cc
+  api/export_job.cc
   api/json_views.cc
   api/query_params.cc
   api/routes.cc
@@ -109,6 +110,7 @@ canary_add_test(NAME server_test
           api/spool_file_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc api/answer_test.cc
+          api/export_job_test.cc
           api/json_views_test.cc
           api/routes_test.cc auth/auth_service_test.cc
   LIBS canary_server canary_mapping_testing)

@@ -21,6 +21,7 @@
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
 #include "server/api/answer.h"
+#include "server/api/export_job.h"
 #include "server/api/query_params.h"
 #include "server/api/spool_file.h"
 #include "server/app/traffic_capture.h"
@@ -1774,32 +1775,29 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     }
   }
 
+  // In the thresholds' unit, once, where the station has thresholds for
+  // this gas (robots may report one gas in different units): the maps and
+  // the alarm engine both take it so.
   const mapping::GasThresholds* thresholds = ThresholdsFor(reading.gas);
-  // Into the site's map of this gas, in the thresholds' unit where the
-  // station has thresholds (robots may report one gas in different units).
-  {
-    std::string unit = reading.unit;
-    double value = reading.value;
-    if (thresholds != nullptr) {
-      if (auto v = mapping::ConvertGasConcentration(
-              reading.gas, reading.value, reading.unit, thresholds->unit)) {
-        unit = thresholds->unit;
-        value = *v;
-      }
+  std::optional<double> in_thresholds_unit;
+  if (thresholds != nullptr) {
+    if (auto v = mapping::ConvertGasConcentration(
+            reading.gas, reading.value, reading.unit, thresholds->unit)) {
+      in_thresholds_unit = *v;
     }
-    const double t_s = ToUnixSeconds(station_time);
-    // A reading of unknown position (counted in gas_readings_unplaced)
-    // stays out of the maps: put anywhere, it would draw a plume that is
-    // not there.
-    if (where)
-      AddToGasMaps(robot, reading.gas, unit, value, t_s, *where, flags, placed,
-                   ToUnixSeconds(env.stamp));
+  }
+  const double station_t_s = ToUnixSeconds(station_time);
+  // A reading of unknown position (counted in gas_readings_unplaced) stays
+  // out of the maps: put anywhere, it would draw a plume that is not there.
+  if (where) {
+    AddToGasMaps(robot, reading.gas,
+                 in_thresholds_unit ? thresholds->unit : reading.unit,
+                 in_thresholds_unit.value_or(reading.value), station_t_s,
+                 *where, flags, placed, ToUnixSeconds(env.stamp));
   }
   WatchRobotWarnings(robot, env, reading, where, received);
   if (thresholds == nullptr) return;  // No alarm rule for this gas.
-  auto value = mapping::ConvertGasConcentration(reading.gas, reading.value,
-                                                reading.unit, thresholds->unit);
-  if (!value) {
+  if (!in_thresholds_unit) {
     if (auto s = robot.session.lock()) {
       Reject(s,
              {"unit_mismatch", reading.gas + " in " + reading.unit +
@@ -1819,7 +1817,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   // The engine's clock is the station's: the robot's stamp corrected by its
   // offset, kept in order (the offset estimate moves) so no reading is
   // refused for it.
-  double t_s = ToUnixSeconds(StationTime(robot, env.stamp));
+  double t_s = station_t_s;
   if (stream->second.has_reading()) {
     t_s = std::max(t_s, stream->second.last_time_s());
   }
@@ -1829,7 +1827,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   } else {
     at.known = false;
   }
-  auto events = stream->second.Update(*value, at, t_s);
+  auto events = stream->second.Update(*in_thresholds_unit, at, t_s);
   if (!events) {
     CANARY_LOG(Warning) << "robot " << robot.view.id << ": " << reading.gas
                         << " not judged: " << events.error().message;
@@ -3135,18 +3133,6 @@ HttpResponse Station::AccountApi(const HttpRequest& request,
                        "no account handler for this route", v, ka);
 }
 
-struct Station::AlarmExportJob {
-  storage::AlarmQuery query;
-  ExportFormat format = ExportFormat::kCsv;
-  SpoolFile file;
-  std::unique_ptr<AlarmExportWriter> writer;
-  unsigned version = 11;
-  bool keep_alive = false;
-  std::function<void(HttpResponse)> respond;
-  std::string filename;
-  int64_t rows = 0;
-};
-
 void Station::StartAlarmExport(const HttpRequest& request,
                                std::function<void(HttpResponse)> respond) {
   const unsigned v = request.version();
@@ -3172,71 +3158,53 @@ void Station::StartAlarmExport(const HttpRequest& request,
   auto filter = ParseAlarmQuery(query, options);
   if (!filter) return refuse(filter.error());
 
-  auto job = std::make_shared<AlarmExportJob>();
-  job->query = *filter;
-  job->format = *format;
-  job->version = v;
-  job->keep_alive = ka;
-  job->respond = std::move(respond);
   const Time now = Now();
   std::string name_time = FormatIso8601(now).substr(0, 19);
   for (char& c : name_time) {
     if (c == ':') c = '-';
   }
-  job->filename = "canary-alarms-" + name_time + "." +
-                  std::string(ExportFileExtension(*format));
-  if (auto e = job->file.Create("canary-export")) {
-    counters_.alarm_exports_failed++;
-    return job->respond(ErrorResponse(http::status::service_unavailable,
-                                      e->code, e->message, v, ka));
-  }
-  ExportContext context;
-  context.now = now;
-  job->writer = MakeAlarmExportWriter(*format, context, &job->file.out());
-  job->writer->Begin();
-  ContinueAlarmExport(std::move(job));
-}
-
-void Station::ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job) {
-  constexpr int64_t kPage = 1000;
-  auto fail = [&](http::status status, const std::string& message) {
-    counters_.alarm_exports_failed++;
-    job->file.Discard();
-    CANARY_LOG(Error) << "alarm export failed: " << message;
-    job->respond(ErrorResponse(status, "export_failed", message, job->version,
-                               job->keep_alive));
+  // The writer is made on the spool file's stream at 'begin'.
+  struct State {
+    storage::AlarmQuery query;
+    std::unique_ptr<AlarmExportWriter> writer;
   };
-  job->query.limit = kPage;
-  auto page = store_.ListAlarms(job->query);
-  if (!page) {
-    StorageFailed(page.error().message);
-    return fail(http::status::service_unavailable, page.error().message);
-  }
-  for (const auto& a : *page) job->writer->Write(a);
-  job->rows += static_cast<int64_t>(page->size());
-  if (!job->file.out()) {
-    return fail(http::status::insufficient_storage,
-                "cannot write the export file (is the disk full?)");
-  }
-  if (static_cast<int64_t>(page->size()) == kPage) {
-    job->query.before_id = page->back().id;
-    net::post(pipeline_, [this, job] {
-      AnswerOrFail("alarm export", job->version, job->respond,
-                   [&] { ContinueAlarmExport(job); });
-    });
-    return;
-  }
-  job->writer->End();
-  if (!job->file.Close()) {
-    return fail(http::status::insufficient_storage,
-                "cannot write the export file (is the disk full?)");
-  }
-  counters_.alarm_exports++;
-  CANARY_LOG(Info) << "alarm export: " << job->rows << " alarms as "
-                   << ExportFileExtension(job->format);
-  job->respond(SpoolFileResponse(ExportContentType(job->format),
-                                 job->file.HandOver(), job->filename,
-                                 job->version, job->keep_alive));
+  auto state = std::make_shared<State>();
+  state->query = *filter;
+  ExportSource source;
+  source.what = "alarm export";
+  source.content_type = std::string(ExportContentType(*format));
+  source.filename = "canary-alarms-" + name_time + "." +
+                    std::string(ExportFileExtension(*format));
+  source.begin = [state, format = *format, now](std::ostream& out) {
+    ExportContext context;
+    context.now = now;
+    state->writer = MakeAlarmExportWriter(format, context, &out);
+    state->writer->Begin();
+  };
+  source.next_page = [this, state](std::ostream&) -> Result<ExportPage> {
+    constexpr int64_t kPage = 1000;
+    state->query.limit = kPage;
+    auto page = store_.ListAlarms(state->query);
+    if (!page) {
+      StorageFailed(page.error().message);
+      return Unexpected{page.error()};
+    }
+    for (const auto& a : *page) state->writer->Write(a);
+    const bool more = static_cast<int64_t>(page->size()) == kPage;
+    if (more) state->query.before_id = page->back().id;
+    return ExportPage{static_cast<int64_t>(page->size()), more};
+  };
+  source.end = [state](std::ostream&) { state->writer->End(); };
+  source.done = [this, format = *format](bool ok, int64_t rows) {
+    if (!ok) {
+      counters_.alarm_exports_failed++;
+      return;
+    }
+    counters_.alarm_exports++;
+    CANARY_LOG(Info) << "alarm export: " << rows << " alarms as "
+                     << ExportFileExtension(format);
+  };
+  StartExport(pipeline_, std::move(source), v, ka, std::move(respond));
 }
 
 const mapping::GasThresholds* Station::ThresholdsFor(

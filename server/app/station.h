@@ -29,6 +29,7 @@
 #include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
+#include "server/api/export_job.h"
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
 #include "server/app/config.h"
@@ -355,11 +356,9 @@ class Station : public WebSocketHandler,
   HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
   // GET /api/alarms/export: the history spooled to a file a page at a
   // time, each page its own turn on the pipeline so robots are not held
-  // up, then streamed from the file.
-  struct AlarmExportJob;
+  // up, then streamed from the file (server/api/export_job.h).
   void StartAlarmExport(const HttpRequest& request,
                         std::function<void(HttpResponse)> respond);
-  void ContinueAlarmExport(std::shared_ptr<AlarmExportJob> job);
   HttpResponse AlarmCap(const HttpRequest& request, const ApiCall& call);
   HttpResponse AlarmWithHistory(const HttpRequest& request,
                                 const ApiCall& call);
@@ -577,7 +576,9 @@ class Station : public WebSocketHandler,
   struct ReadingsExportJob;
   void StartReadingsExport(const HttpRequest& request,
                            std::function<void(HttpResponse)> respond);
-  void ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job);
+  // Writes the next page of 'job' to 'out'.
+  Result<ExportPage> ReadingsExportPage(ReadingsExportJob& job,
+                                        std::ostream& out);
   // RobotJson with the robot's gas sensors' state.
   nlohmann::json RobotViewJson(const RobotState& robot) const;
   // POST /api/robots/ID/relocalize (pipeline thread; answers later).

@@ -17,6 +17,7 @@
 #include "robot-link/protocol/codec.h"
 #include "server/api/alarm_export.h"
 #include "server/api/answer.h"
+#include "server/api/export_job.h"
 #include "server/api/query_params.h"
 #include "server/api/spool_file.h"
 #include "server/app/station.h"
@@ -394,16 +395,12 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
                       v, ka);
 }
 
+// What a readings export still wants, from page to page.
 struct Station::ReadingsExportJob {
   storage::GasReadingQuery query;
   int64_t remaining = 0;  // Rows still wanted.
   bool csv = true;
-  SpoolFile file;
   bool first = true;
-  int64_t rows = 0;
-  unsigned version = 11;
-  bool keep_alive = false;
-  std::function<void(HttpResponse)> respond;
 };
 
 void Station::StartReadingsExport(const HttpRequest& request,
@@ -466,46 +463,54 @@ void Station::StartReadingsExport(const HttpRequest& request,
   if (bad || job->remaining < 1 || job->remaining > 10 * kMaxExportRows) {
     return refuse("after_id must be an id and limit 1..1000000");
   }
-  job->version = v;
-  job->keep_alive = ka;
-  job->respond = std::move(respond);
-  if (auto e = job->file.Create("canary-readings")) {
-    counters_.readings_exports_failed++;
-    return job->respond(ErrorResponse(http::status::service_unavailable,
-                                      e->code, e->message, v, ka));
-  }
-  std::ofstream& out = job->file.out();
-  out.precision(10);
-  if (job->csv) {
-    // The names the rest of the API uses (docs/api.md, "Export columns").
-    out << "id,time,received,robot,boot_id,seq,sensor_id,gas,value,unit,"
-           "x_m,y_m,z_m,lat_deg,lon_deg,placement,raw_value,raw_unit,"
-           "temperature_c,humidity_pct,uptime_s,cross_correction,"
-           "calibration_id,sensor_flags,sensor_trusted,revisions\r\n";
-  } else {
-    out << "{\"type\":\"FeatureCollection\",\"features\":[";
-  }
+  ExportSource source;
+  source.what = "readings export";
+  source.spool_prefix = "canary-readings";
+  source.content_type = job->csv ? "text/csv; charset=utf-8; header=present"
+                                 : "application/geo+json";
+  source.filename =
+      job->csv ? "canary-readings.csv" : "canary-readings.geojson";
+  source.begin = [csv = job->csv](std::ostream& out) {
+    out.precision(10);
+    if (csv) {
+      // The names the rest of the API uses (docs/api.md, "Export columns").
+      out << "id,time,received,robot,boot_id,seq,sensor_id,gas,value,unit,"
+             "x_m,y_m,z_m,lat_deg,lon_deg,placement,raw_value,raw_unit,"
+             "temperature_c,humidity_pct,uptime_s,cross_correction,"
+             "calibration_id,sensor_flags,sensor_trusted,revisions\r\n";
+    } else {
+      out << "{\"type\":\"FeatureCollection\",\"features\":[";
+    }
+  };
+  source.next_page = [this, job](std::ostream& out) {
+    return ReadingsExportPage(*job, out);
+  };
+  source.end = [csv = job->csv](std::ostream& out) {
+    if (!csv) out << "\n]}\n";
+  };
+  source.done = [this, csv = job->csv](bool ok, int64_t rows) {
+    if (!ok) {
+      counters_.readings_exports_failed++;
+      return;
+    }
+    counters_.readings_exports++;
+    CANARY_LOG(Info) << "readings export: " << rows << " readings as "
+                     << (csv ? "CSV" : "GeoJSON");
+  };
   FlushGasReadings();  // What is waiting is part of the history.
-  ContinueReadingsExport(std::move(job));
+  StartExport(pipeline_, std::move(source), v, ka, std::move(respond));
 }
 
-void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
+Result<ExportPage> Station::ReadingsExportPage(ReadingsExportJob& job,
+                                               std::ostream& out) {
   // A page per pipeline turn, between robot messages.
   constexpr int64_t kPage = 5000;
-  auto fail = [&](http::status status, const std::string& message) {
-    counters_.readings_exports_failed++;
-    job->file.Discard();
-    CANARY_LOG(Error) << "readings export failed: " << message;
-    job->respond(ErrorResponse(status, "export_failed", message, job->version,
-                               job->keep_alive));
-  };
-  job->query.limit = std::min(kPage, job->remaining);
-  auto page = sensor_store_->ListReadings(job->query);
+  job.query.limit = std::min(kPage, job.remaining);
+  auto page = sensor_store_->ListReadings(job.query);
   if (!page) {
     StorageFailed(page.error().message);
-    return fail(http::status::service_unavailable, page.error().message);
+    return Unexpected{page.error()};
   }
-  std::ofstream& out = job->file.out();
   for (const auto& r : *page) {
     // An unplaced reading (docs/robot-link.md § 3.10) has no position:
     // empty cells, null in GeoJSON, never the site origin.
@@ -515,7 +520,7 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
     auto if_known = [&](double v) {
       return known ? CsvNumber(v) : std::string();
     };
-    if (job->csv) {
+    if (job.csv) {
       out << r.id << ',' << FormatIso8601(r.time) << ','
           << FormatIso8601(r.received) << ',' << CsvField(r.robot) << ','
           << CsvField(r.boot_id) << ',' << r.seq << ',' << CsvField(r.sensor_id)
@@ -569,39 +574,15 @@ void Station::ContinueReadingsExport(std::shared_ptr<ReadingsExportJob> job) {
                               {"sensor_flags", r.flags},
                               {"sensor_trusted", trusted},
                               {"revisions", r.revisions}}}};
-      out << (job->first ? "\n" : ",\n") << Dump(feature);
+      out << (job.first ? "\n" : ",\n") << Dump(feature);
     }
-    job->first = false;
+    job.first = false;
   }
-  job->rows += static_cast<int64_t>(page->size());
-  job->remaining -= static_cast<int64_t>(page->size());
-  if (!out) {
-    return fail(http::status::insufficient_storage,
-                "cannot write the export file (is the disk full?)");
-  }
-  if (static_cast<int64_t>(page->size()) == job->query.limit &&
-      job->remaining > 0) {
-    job->query.after_id = page->back().id;
-    net::post(pipeline_, [this, job] {
-      AnswerOrFail("readings export", job->version, job->respond,
-                   [&] { ContinueReadingsExport(job); });
-    });
-    return;
-  }
-  if (!job->csv) out << "\n]}\n";
-  if (!job->file.Close()) {
-    return fail(http::status::insufficient_storage,
-                "cannot write the export file (is the disk full?)");
-  }
-  counters_.readings_exports++;
-  CANARY_LOG(Info) << "readings export: " << job->rows << " readings as "
-                   << (job->csv ? "CSV" : "GeoJSON");
-  job->respond(SpoolFileResponse(
-      job->csv ? "text/csv; charset=utf-8; header=present"
-               : "application/geo+json",
-      job->file.HandOver(),
-      job->csv ? "canary-readings.csv" : "canary-readings.geojson",
-      job->version, job->keep_alive));
+  job.remaining -= static_cast<int64_t>(page->size());
+  const bool more = static_cast<int64_t>(page->size()) == job.query.limit &&
+                    job.remaining > 0;
+  if (more) job.query.after_id = page->back().id;
+  return ExportPage{static_cast<int64_t>(page->size()), more};
 }
 
 }  // namespace canary::server
