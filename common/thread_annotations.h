@@ -24,6 +24,8 @@
   CANARY_THREAD_ANNOTATION(acquire_capability(__VA_ARGS__))
 #define CANARY_RELEASE(...) \
   CANARY_THREAD_ANNOTATION(release_capability(__VA_ARGS__))
+#define CANARY_ACQUIRED_BEFORE(...) \
+  CANARY_THREAD_ANNOTATION(acquired_before(__VA_ARGS__))
 #define CANARY_RETURN_CAPABILITY(x) CANARY_THREAD_ANNOTATION(lock_returned(x))
 #define CANARY_NO_THREAD_SAFETY_ANALYSIS \
   CANARY_THREAD_ANNOTATION(no_thread_safety_analysis)

@@ -17,76 +17,68 @@ double Cm(double v) { return std::round(v * 100) / 100; }
 }  // namespace
 
 Site3d::Site3d(Site3dOptions options)
-    : options_(options), octree_(options.octree) {
-  thread_ = std::thread([this] { Run(); });
+    : options_(options),
+      octree_(options.octree),
+      worker_(WorkerThreadOptions{.name = "3D"}) {
+  worker_.Start(
+      [this]() CANARY_REQUIRES(worker_.mutex()) { return !queue_.empty(); },
+      [this]() CANARY_REQUIRES(worker_.mutex()) {
+        auto cloud = std::make_shared<Cloud>(std::move(queue_.front()));
+        queue_.pop_front();
+        return [this, cloud] { Insert(std::move(*cloud)); };
+      });
 }
 
 Site3d::~Site3d() { Stop(); }
 
 void Site3d::Stop() {
-  {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    stop_ = true;
-    queue_.clear();
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  worker_.Stop([this]() CANARY_REQUIRES(worker_.mutex()) { queue_.clear(); });
 }
 
 bool Site3d::SubmitCloud(const std::string& robot,
                          const Eigen::Vector3d& origin_m,
                          std::vector<Eigen::Vector3f> points_m) {
   {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    if (stop_ || queue_.size() >= options_.max_queued_clouds) {
+    MutexLock lock(worker_.mutex());
+    if (worker_.stopping() || queue_.size() >= options_.max_queued_clouds) {
       counters_.clouds_dropped++;
       return false;
     }
     queue_.push_back({robot, origin_m, std::move(points_m)});
   }
-  wake_.notify_one();
+  worker_.Notify();
   return true;
 }
 
-void Site3d::Run() {
-  while (true) {
-    Cloud cloud;
-    {
-      std::unique_lock<std::mutex> lock(queue_mutex_);
-      wake_.wait(lock, [this] { return stop_ || !queue_.empty(); });
-      if (stop_) return;
-      cloud = std::move(queue_.front());
-      queue_.pop_front();
+void Site3d::Insert(Cloud cloud) {
+  const auto start = std::chrono::steady_clock::now();
+  Result<mapping::CloudInsertResult> result =
+      MakeError("bad_cloud", "not inserted");
+  // Nothing a cloud holds may stop the worker (or, escaping, the
+  // station): a failure costs that cloud.
+  try {
+    MutexLock lock(octree_mutex_);
+    if (counters_.octree_bytes.load() >= options_.max_octree_bytes) {
+      counters_.octree_full++;
+      return;
     }
-    const auto start = std::chrono::steady_clock::now();
-    Result<mapping::CloudInsertResult> result =
-        MakeError("bad_cloud", "not inserted");
-    // Nothing a cloud holds may stop the worker (or, escaping, the
-    // station): a failure costs that cloud.
-    try {
-      std::lock_guard<std::mutex> lock(octree_mutex_);
-      if (counters_.octree_bytes.load() >= options_.max_octree_bytes) {
-        counters_.octree_full++;
-        continue;
-      }
-      result = octree_.InsertCloud(cloud.origin_m, cloud.points_m);
-      // memoryUsage walks the tree: a few ms at the cap, beside a cloud's
-      // 10-30 ms.
-      counters_.octree_bytes = octree_.memory_bytes();
-    } catch (const std::exception& e) {
-      result = MakeError("insert_failed", e.what());
-    }
-    if (!result) {
-      counters_.clouds_refused++;
-      continue;
-    }
-    counters_.clouds_inserted++;
-    counters_.points_inserted += result->points_used;
-    counters_.points_dropped += result->points_dropped;
-    counters_.last_insert_ms = std::chrono::duration<double, std::milli>(
-                                   std::chrono::steady_clock::now() - start)
-                                   .count();
+    result = octree_.InsertCloud(cloud.origin_m, cloud.points_m);
+    // memoryUsage walks the tree: a few ms at the cap, beside a cloud's
+    // 10-30 ms.
+    counters_.octree_bytes = octree_.memory_bytes();
+  } catch (const std::exception& e) {
+    result = MakeError("insert_failed", e.what());
   }
+  if (!result) {
+    counters_.clouds_refused++;
+    return;
+  }
+  counters_.clouds_inserted++;
+  counters_.points_inserted += result->points_used;
+  counters_.points_dropped += result->points_dropped;
+  counters_.last_insert_ms = std::chrono::duration<double, std::milli>(
+                                 std::chrono::steady_clock::now() - start)
+                                 .count();
 }
 
 void Site3d::AddPose(const std::string& robot, const std::string& kind,
@@ -94,7 +86,7 @@ void Site3d::AddPose(const std::string& robot, const std::string& kind,
   if (!std::isfinite(x_m) || !std::isfinite(y_m) || !std::isfinite(z_m)) {
     return;
   }
-  std::lock_guard<std::mutex> lock(data_mutex_);
+  MutexLock lock(data_mutex_);
   Track& track = tracks_[robot];
   track.kind = kind;
   if (!track.points.empty()) {
@@ -130,7 +122,7 @@ Status Site3d::AddGas(const std::string& robot, const std::string& gas,
                      "a gas reading's position or value is not finite or is "
                      "off the site");
   }
-  std::lock_guard<std::mutex> lock(data_mutex_);
+  MutexLock lock(data_mutex_);
   auto it = gas_maps_.find(gas);
   if (it == gas_maps_.end()) {
     if (gas_maps_.size() >= 16) {
@@ -170,7 +162,7 @@ Json Site3d::VoxelsJson(size_t max_voxels) const {
   double resolution = 0;
   uint64_t version = 0;
   {
-    std::lock_guard<std::mutex> lock(octree_mutex_);
+    MutexLock lock(octree_mutex_);
     voxels = octree_.OccupiedVoxels(std::min(max_voxels, options_.max_voxels),
                                     &truncated);
     resolution = octree_.resolution_m();
@@ -197,7 +189,7 @@ Json Site3d::VoxelsJson(size_t max_voxels) const {
 Result<std::string> Site3d::OctomapBinary() const {
   std::ostringstream out;
   {
-    std::lock_guard<std::mutex> lock(octree_mutex_);
+    MutexLock lock(octree_mutex_);
     if (octree_.leaf_count() == 0) {
       return MakeError("empty_map", "no depth cloud has been mapped yet");
     }
@@ -213,7 +205,7 @@ Json Site3d::SceneJson() const {
   Json gas = Json::array();
   Json gases = Json::array();
   {
-    std::lock_guard<std::mutex> lock(data_mutex_);
+    MutexLock lock(data_mutex_);
     for (const auto& [robot, track] : tracks_) {
       std::vector<double> flat;
       flat.reserve(track.points.size() * 3);
@@ -247,7 +239,7 @@ Json Site3d::SceneJson() const {
   mapping::OctreeBounds bounds;
   uint64_t version = 0;
   {
-    std::lock_guard<std::mutex> lock(octree_mutex_);
+    MutexLock lock(octree_mutex_);
     bounds = octree_.bounds();
     version = octree_.version();
   }
@@ -270,8 +262,9 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
       std::chrono::duration<double>(options_.gas_render_interval_s);
   // The last drawing when it will do; shared, so no lock is held while
   // the caller copies or sends it.
-  auto cached = [&](std::chrono::steady_clock::time_point now)
-      -> std::optional<Result<std::shared_ptr<const Json>>> {
+  auto cached =
+      [&](std::chrono::steady_clock::time_point now) CANARY_REQUIRES(
+          data_mutex_) -> std::optional<Result<std::shared_ptr<const Json>>> {
     const auto it = gas_maps_.find(gas);
     if (it == gas_maps_.end()) {
       return Result<std::shared_ptr<const Json>>(
@@ -286,17 +279,17 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
     return std::nullopt;
   };
   {
-    std::lock_guard<std::mutex> lock(data_mutex_);
+    MutexLock lock(data_mutex_);
     if (auto hit = cached(std::chrono::steady_clock::now())) return *hit;
   }
   // One drawing at a time (each may take a second and 100 MB); a request
   // that waited finds the drawing just made.
-  std::lock_guard<std::mutex> render_lock(render_mutex_);
+  MutexLock render_lock(render_mutex_);
   const auto now = std::chrono::steady_clock::now();
   std::optional<mapping::KernelDmv3dMap> copy;
   std::string unit;
   {
-    std::lock_guard<std::mutex> lock(data_mutex_);
+    MutexLock lock(data_mutex_);
     if (auto hit = cached(now)) return *hit;
     const auto it = gas_maps_.find(gas);
     // A copy (a memcpy of its blocks and readings) is drawn, not the map:
@@ -367,7 +360,7 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
            {"cells", std::move(flat)},
            {"hot_spots", std::move(hot)}};
   auto shared = std::make_shared<const Json>(std::move(out));
-  std::lock_guard<std::mutex> lock(data_mutex_);
+  MutexLock lock(data_mutex_);
   renders_[gas] = GasRender{copy->size(), min_confidence, now, shared};
   return shared;
 }
@@ -375,7 +368,7 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
 Json Site3d::HealthJson() const {
   size_t leaves = 0, bytes = 0;
   {
-    std::lock_guard<std::mutex> lock(octree_mutex_);
+    MutexLock lock(octree_mutex_);
     leaves = octree_.leaf_count();
     bytes = octree_.memory_bytes();
   }

@@ -12,20 +12,19 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "common/mutex.h"
 #include "common/result.h"
 #include "mapping/gas/kernel_dmv_3d.h"
 #include "mapping/occupancy3d/octree_map.h"
+#include "server/workers/worker_thread.h"
 
 namespace canary::server {
 
@@ -145,28 +144,27 @@ class Site3d {
     std::chrono::steady_clock::time_point at;
     std::shared_ptr<const nlohmann::json> json;
   };
-  void Run();
+  // On the worker: ray-casts 'cloud' into the OctoMap.
+  void Insert(Cloud cloud);
 
   const Site3dOptions options_;
   Site3dCounters counters_;
 
-  mutable std::mutex octree_mutex_;
-  mapping::OctreeMap octree_;
+  mutable Mutex octree_mutex_;
+  mapping::OctreeMap octree_ CANARY_GUARDED_BY(octree_mutex_);
 
-  mutable std::mutex queue_mutex_;
-  std::condition_variable wake_;
-  std::deque<Cloud> queue_;
-  bool stop_ = false;
+  std::deque<Cloud> queue_ CANARY_GUARDED_BY(worker_.mutex());
 
-  mutable std::mutex data_mutex_;
-  std::map<std::string, Track> tracks_;
-  std::deque<GasPoint> gas_points_;
-  std::map<std::string, GasMap3d> gas_maps_;
+  mutable Mutex data_mutex_;
+  std::map<std::string, Track> tracks_ CANARY_GUARDED_BY(data_mutex_);
+  std::deque<GasPoint> gas_points_ CANARY_GUARDED_BY(data_mutex_);
+  std::map<std::string, GasMap3d> gas_maps_ CANARY_GUARDED_BY(data_mutex_);
 
-  std::mutex render_mutex_;                   // One gas drawing at a time.
-  std::map<std::string, GasRender> renders_;  // data_mutex_.
+  // One gas drawing at a time; taken before data_mutex_.
+  Mutex render_mutex_ CANARY_ACQUIRED_BEFORE(data_mutex_);
+  std::map<std::string, GasRender> renders_ CANARY_GUARDED_BY(data_mutex_);
 
-  std::thread thread_;
+  WorkerThread worker_;  // Last: its thread reads the members above.
 };
 
 }  // namespace canary::server

@@ -88,25 +88,29 @@ mapping::SurfOptions Surf(const VisionOptions& o) {
 VisionWorker::VisionWorker(VisionOptions options)
     : options_(std::move(options)),
       extractor_(Surf(options_)),
-      map_(options_.map) {
+      map_(options_.map),
+      // Wakes every second with nothing to do: a quiet map is written too.
+      worker_(WorkerThreadOptions{.name = "vision worker",
+                                  .period = std::chrono::seconds(1)}) {
   // OpenCV reads its decoder's pixel limit once, at the first decode: the
   // robot link's largest image (4096 x 4096), not OpenCV's 2^30.
   setenv("OPENCV_IO_MAX_IMAGE_PIXELS", "16777216", /*overwrite=*/0);
-  thread_ = std::thread([this] { Run(); });
+  worker_.Start(
+      [this]() CANARY_REQUIRES(worker_.mutex()) {
+        return !jobs_.empty() || !frames_.empty();
+      },
+      [this]() CANARY_REQUIRES(worker_.mutex()) { return TakeNext(); },
+      [this] { MaybeSnapshot(); });
 }
 
 VisionWorker::~VisionWorker() { Stop(); }
 
 void VisionWorker::Stop() {
   std::deque<Job> unanswered;
-  {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    stop_ = true;
+  worker_.Stop([&]() CANARY_REQUIRES(worker_.mutex()) {
     frames_.clear();
     unanswered.swap(jobs_);
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  });
   for (Job& job : unanswered) {
     if (job.cancel) job.cancel();  // Every request gets an answer.
   }
@@ -115,23 +119,23 @@ void VisionWorker::Stop() {
 void VisionWorker::Submit(EncodedStereoFrame frame) {
   counters_.frames_received++;
   {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    if (stop_) return;
+    MutexLock lock(worker_.mutex());
+    if (worker_.stopping()) return;
     while (frames_.size() >= std::max<size_t>(1, options_.max_queued_frames)) {
       frames_.pop_front();
       counters_.frames_dropped++;
     }
     frames_.push_back(std::move(frame));
   }
-  wake_.notify_one();
+  worker_.Notify();
 }
 
 bool VisionWorker::Relocalize(
     const std::string& robot,
     std::function<void(Result<Relocalization>)> done) {
   {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    if (stop_ || jobs_.size() >= kMaxQueuedJobs) return false;
+    MutexLock lock(worker_.mutex());
+    if (worker_.stopping() || jobs_.size() >= kMaxQueuedJobs) return false;
     auto shared = std::make_shared<std::function<void(Result<Relocalization>)>>(
         std::move(done));
     jobs_.push_back(
@@ -140,49 +144,36 @@ bool VisionWorker::Relocalize(
            (*shared)(MakeError("stopping", "the visual map stopped first"));
          }});
   }
-  wake_.notify_one();
+  worker_.Notify();
   return true;
 }
 
-void VisionWorker::Run() {
-  while (true) {
-    Job job;
-    std::optional<EncodedStereoFrame> frame;
-    {
-      std::unique_lock<std::mutex> lock(queue_mutex_);
-      const bool woken = wake_.wait_for(lock, std::chrono::seconds(1), [this] {
-        return stop_ || !jobs_.empty() || !frames_.empty();
-      });
-      if (stop_) return;
-      if (!woken) {
-        lock.unlock();
-        MaybeSnapshot();  // A quiet map is written too.
-        continue;
-      }
-      // An operator's request goes before the stream of frames.
-      if (!jobs_.empty()) {
-        job = std::move(jobs_.front());
-        jobs_.pop_front();
-      } else {
-        frame = std::move(frames_.front());
-        frames_.pop_front();
-      }
-    }
+std::function<void()> VisionWorker::TakeNext() {
+  // An operator's request goes before the stream of frames.
+  auto job = std::make_shared<Job>();
+  std::shared_ptr<EncodedStereoFrame> frame;
+  if (!jobs_.empty()) {
+    *job = std::move(jobs_.front());
+    jobs_.pop_front();
+  } else {
+    frame = std::make_shared<EncodedStereoFrame>(std::move(frames_.front()));
+    frames_.pop_front();
+  }
+  return [this, job, frame] {
     // Nothing a frame holds may stop the worker (or, escaping, the
     // station): a failure costs that frame.
     try {
-      if (job) {
-        job.run();
+      if (*job) {
+        job->run();
       } else {
         Process(std::move(*frame));
       }
     } catch (const std::exception& e) {
       counters_.frames_refused++;
       CANARY_LOG(Error) << "vision worker: " << e.what();
-      if (job && job.cancel) job.cancel();
+      if (*job && job->cancel) job->cancel();
     }
-    MaybeSnapshot();
-  }
+  };
 }
 
 void VisionWorker::MaybeSnapshot() {
@@ -194,7 +185,7 @@ void VisionWorker::MaybeSnapshot() {
   last_snapshot_ = now;
   map_changed_ = false;  // Only this thread adds: no change is lost.
   std::string text = SerializeMap();
-  std::lock_guard<std::mutex> lock(snapshot_mutex_);
+  MutexLock lock(snapshot_mutex_);
   snapshot_ = std::move(text);
 }
 
@@ -254,7 +245,7 @@ void VisionWorker::Process(EncodedStereoFrame frame) {
     const auto located = map_.Localize(shared->left, shared->features, near);
     map_lock.unlock();
     if (located) {
-      std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+      MutexLock stats_lock(stats_mutex_);
       check_errors_m_.push_back(
           (located->map_T_camera.translation() - site_T_camera.translation())
               .norm());
@@ -366,7 +357,7 @@ size_t VisionWorker::landmark_count() const {
 }
 
 std::optional<std::string> VisionWorker::TakeSnapshot() {
-  std::lock_guard<std::mutex> lock(snapshot_mutex_);
+  MutexLock lock(snapshot_mutex_);
   std::optional<std::string> out = std::move(snapshot_);
   snapshot_.reset();
   return out;
@@ -397,7 +388,7 @@ Json VisionWorker::HealthJson() const {
   double median_m = 0, median_deg = 0;
   size_t landmarks = 0, checked = 0;
   {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
+    MutexLock lock(stats_mutex_);
     median_m = Median(check_errors_m_);
     median_deg = Median(check_errors_deg_);
     checked = check_errors_m_.size();

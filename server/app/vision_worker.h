@@ -15,7 +15,6 @@
 #include <Eigen/Geometry>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -26,13 +25,14 @@
 #include <optional>
 #include <shared_mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
+#include "common/mutex.h"
 #include "common/result.h"
 #include "mapping/features/feature_map.h"
 #include "mapping/features/stereo.h"
 #include "mapping/features/surf.h"
+#include "server/workers/worker_thread.h"
 
 namespace canary::server {
 
@@ -142,7 +142,8 @@ class VisionWorker {
     double latest_t_s = 0;
     int64_t latest_frame_id = -1;  // Its keyframe id, if it was one.
   };
-  void Run();
+  // Under the worker's lock: an operator's request before the frames.
+  std::function<void()> TakeNext() CANARY_REQUIRES(worker_.mutex());
   void Process(EncodedStereoFrame frame);
   Result<Relocalization> LocaliseLatest(const std::string& robot);
   // On the worker: a new snapshot when the map changed and the period is up.
@@ -153,16 +154,13 @@ class VisionWorker {
   VisionCounters counters_;
   mapping::SurfExtractor extractor_;
 
-  mutable std::mutex queue_mutex_;
-  std::condition_variable wake_;
-  std::deque<EncodedStereoFrame> frames_;
+  std::deque<EncodedStereoFrame> frames_ CANARY_GUARDED_BY(worker_.mutex());
   struct Job {
     std::function<void()> run;
     std::function<void()> cancel;  // Answers the request when it cannot run.
     explicit operator bool() const { return static_cast<bool>(run); }
   };
-  std::deque<Job> jobs_;
-  bool stop_ = false;
+  std::deque<Job> jobs_ CANARY_GUARDED_BY(worker_.mutex());
 
   // Only the worker changes the map (exclusive, briefly); searches (a
   // global relocalisation takes some 0.5 s) and readers share it.
@@ -173,13 +171,14 @@ class VisionWorker {
   std::map<std::string, RobotFrames> robots_;  // Worker thread only.
   std::chrono::steady_clock::time_point last_snapshot_;  // Worker only.
 
-  mutable std::mutex stats_mutex_;
-  std::deque<double> check_errors_m_, check_errors_deg_;
+  mutable Mutex stats_mutex_;
+  std::deque<double> check_errors_m_ CANARY_GUARDED_BY(stats_mutex_);
+  std::deque<double> check_errors_deg_ CANARY_GUARDED_BY(stats_mutex_);
 
-  std::mutex snapshot_mutex_;
-  std::optional<std::string> snapshot_;
+  Mutex snapshot_mutex_;
+  std::optional<std::string> snapshot_ CANARY_GUARDED_BY(snapshot_mutex_);
 
-  std::thread thread_;
+  WorkerThread worker_;  // Last: its thread reads the members above.
 };
 
 }  // namespace canary::server
