@@ -11,18 +11,13 @@ namespace canary::mapping {
 
 Result<MapServerImage> RenderMapServerImage(const OccupancyGrid& map,
                                             int64_t max_pixels) {
+  const auto box = map.TileBounds();
+  if (!box) return MakeError("empty_map", "the map has no cells yet");
   const auto tiles = map.AllTiles();
-  if (tiles.empty()) return MakeError("empty_map", "the map has no cells yet");
   const int64_t n = map.options().tile_cells;
-  int64_t tx0 = tiles[0].x, tx1 = tx0, ty0 = tiles[0].y, ty1 = ty0;
-  for (const auto& t : tiles) {
-    tx0 = std::min(tx0, t.x);
-    tx1 = std::max(tx1, t.x);
-    ty0 = std::min(ty0, t.y);
-    ty1 = std::max(ty1, t.y);
-  }
-  const int64_t width = (tx1 - tx0 + 1) * n;
-  const int64_t height = (ty1 - ty0 + 1) * n;
+  const int64_t tx0 = box->min.x, ty0 = box->min.y;
+  const int64_t width = box->width_tiles() * n;
+  const int64_t height = box->height_tiles() * n;
   if (width * height > max_pixels) {
     return MakeError("map_too_large",
                      "the map spans " + std::to_string(width) + " x " +

@@ -244,6 +244,18 @@ std::vector<TileIndex> OccupancyGrid::TakeDirtyTiles() {
   return out;
 }
 
+std::optional<OccupancyGrid::TileBox> OccupancyGrid::TileBounds() const {
+  if (tiles_.empty()) return std::nullopt;
+  TileBox box{tiles_.begin()->first, tiles_.begin()->first};
+  for (const auto& [t, tile] : tiles_) {
+    box.min.x = std::min(box.min.x, t.x);
+    box.min.y = std::min(box.min.y, t.y);
+    box.max.x = std::max(box.max.x, t.x);
+    box.max.y = std::max(box.max.y, t.y);
+  }
+  return box;
+}
+
 std::vector<TileIndex> OccupancyGrid::TilesChangedSince(
     const OccupancyGrid& earlier) const {
   std::vector<TileIndex> out;

@@ -101,6 +101,14 @@ class OccupancyGrid {
   // Tiles changed since the last call, then forgets them.
   std::vector<TileIndex> TakeDirtyTiles();
   std::vector<TileIndex> AllTiles() const;
+  // The smallest box of tiles holding every allocated one (inclusive
+  // corners); none while no tile is. O(tiles).
+  struct TileBox {
+    TileIndex min, max;
+    int64_t width_tiles() const { return max.x - min.x + 1; }
+    int64_t height_tiles() const { return max.y - min.y + 1; }
+  };
+  std::optional<TileBox> TileBounds() const;
 
   // Handing a map to another thread in pieces (the station's SLAM worker to
   // its pipeline). Tiles of this grid or of 'earlier' that may differ

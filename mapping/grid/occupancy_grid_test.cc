@@ -77,6 +77,35 @@ TEST(OccupancyGridTest, NegativeCoordinatesUseFloorTiles) {
   EXPECT_EQ(grid.TileOf({-65, 63}).y, 0);
 }
 
+TEST(OccupancyGridTest, TileBoundsHoldEveryTileAndNoMore) {
+  OccupancyGrid grid({});
+  EXPECT_FALSE(grid.TileBounds().has_value());
+  // Two scans far apart, one on each side of the origin.
+  grid.InsertScan({-10, 5, 0}, WallAhead(1.0, 3));
+  grid.InsertScan({20, -7, M_PI}, WallAhead(1.0, 3));
+  const auto box = grid.TileBounds();
+  ASSERT_TRUE(box.has_value());
+  const TileIndex a = grid.TileOf(grid.CellOf(-10, 5));
+  const TileIndex b = grid.TileOf(grid.CellOf(20, -7));
+  EXPECT_LE(box->min.x, a.x);
+  EXPECT_GE(box->max.y, a.y);
+  EXPECT_GE(box->max.x, b.x);
+  EXPECT_LE(box->min.y, b.y);
+  bool min_x = false, max_x = false, min_y = false, max_y = false;
+  for (const TileIndex& t : grid.AllTiles()) {
+    EXPECT_TRUE(t.x >= box->min.x && t.x <= box->max.x && t.y >= box->min.y &&
+                t.y <= box->max.y);
+    min_x |= t.x == box->min.x;
+    max_x |= t.x == box->max.x;
+    min_y |= t.y == box->min.y;
+    max_y |= t.y == box->max.y;
+  }
+  // Tight: each side touches a tile.
+  EXPECT_TRUE(min_x && max_x && min_y && max_y);
+  EXPECT_EQ(box->width_tiles(), box->max.x - box->min.x + 1);
+  EXPECT_GE(box->width_tiles(), 9);  // 30 m at 3.2 m a tile.
+}
+
 TEST(OccupancyGridTest, DirtyTilesAreReportedOnce) {
   OccupancyGrid grid({});
   grid.InsertScan({0, 0, 0}, WallAhead(4.0));

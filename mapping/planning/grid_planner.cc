@@ -115,23 +115,19 @@ ClearanceRaster BuildClearance(const OccupancyGrid& grid,
                                const GridPlannerOptions& options) {
   ClearanceRaster r;
   r.resolution_m = grid.options().resolution_m;
+  const auto box = grid.TileBounds();
+  if (!box) return r;
   const auto tiles = grid.AllTiles();
-  if (tiles.empty()) return r;
   const int64_t n = grid.options().tile_cells;
-  int64_t tx0 = tiles[0].x, tx1 = tx0, ty0 = tiles[0].y, ty1 = ty0;
-  for (const auto& t : tiles) {
-    tx0 = std::min(tx0, t.x);
-    tx1 = std::max(tx1, t.x);
-    ty0 = std::min(ty0, t.y);
-    ty1 = std::max(ty1, t.y);
-  }
-  if ((tx1 - tx0 + 1) * (ty1 - ty0 + 1) * n * n > options.max_raster_cells) {
+  const int64_t tx0 = box->min.x, ty0 = box->min.y;
+  if (box->width_tiles() * box->height_tiles() * n * n >
+      options.max_raster_cells) {
     return r;  // Empty: planning on it is "no_path".
   }
   r.ix0 = tx0 * n;
   r.iy0 = ty0 * n;
-  r.width = (tx1 - tx0 + 1) * n;
-  r.height = (ty1 - ty0 + 1) * n;
+  r.width = box->width_tiles() * n;
+  r.height = box->height_tiles() * n;
   const auto cells = static_cast<std::size_t>(r.width * r.height);
   std::vector<double> f(cells, kBig);
   r.known_free.assign(cells, 0);
