@@ -46,19 +46,24 @@ target_link_libraries(canary_server_api
   PRIVATE canary_warnings)
 
 # core/: the station's services in plain C++ types, no Beast, no JSON (the
-# layer check keeps it so). Being filled (issue 25): the gas maps and each
-# robot's pose track (where its readings were taken) so far.
+# layer check keeps it so). Being filled (issue 25): the gas maps, each
+# robot's pose track (where its readings were taken), the commands and the
+# site frame's tie to WGS84 so far; each on a Clock its tests move.
 add_library(canary_server_core
+  core/command_tracker.cc
   core/gas_maps.cc
-  core/pose_track.cc)
+  core/pose_track.cc
+  core/site_frame_service.cc)
 target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_core
   PUBLIC canary_common canary_mapping canary_robot_link_protocol
+         canary_storage
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_core_test
-  SOURCES core/gas_maps_test.cc core/pose_track_test.cc
-  LIBS canary_server_core)
+  SOURCES core/command_tracker_test.cc core/gas_maps_test.cc
+          core/pose_track_test.cc core/site_frame_service_test.cc
+  LIBS canary_server_core SQLite::SQLite3)
 
 # workers/: the background threads of SLAM and planning, on one WorkerThread
 # (the thread, its lock, its stop). No Beast, no JSON: plain types in and out.

@@ -15,8 +15,9 @@
 #include "mapping/grid/occupancy_grid.h"
 #include "mapping/pose/odometry_compass_fusion.h"
 #include "mapping/pose/site_frame_fit.h"
-#include "server/core/gas_maps.h"
 #include "server/app/gas_sensors.h"
+#include "server/core/gas_maps.h"
+#include "server/core/site_frame_service.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/slam_worker.h"
 
@@ -36,24 +37,8 @@ struct StationConfig {
   // Ties the site frame to WGS84 from the robots' GPS fixes along their
   // SLAM tracks (mapping/pose/site_frame_fit.h) once they pin it down
   // better than the configured origin and heading, which hold until then.
-  struct SiteFit {
-    bool enabled = true;
-    mapping::SiteFrameFitOptions fit;
-    mapping::SiteFrameCollectorOptions collect;
-    // A fit replaces the tie in use only if it moves some point of the
-    // robots' track this far (metres)...
-    double min_change_m = 0.5;
-    // ...is this sure of itself (1-σ)...
-    double max_yaw_sigma_deg = 2.0;
-    double max_origin_sigma_m = 3.0;
-    // ...and the last change is this old (each change re-references every
-    // stored alarm and resends the dashboards their state).
-    double min_interval_s = 30;
-    // A fix without a covariance is taken as this good (1-σ, metres).
-    double default_fix_sigma_m = 3.0;
-    // A refit after this many new correspondences.
-    int refit_every = 10;
-  } site_fit;
+  // (server/core/site_frame_service.h)
+  SiteFrameOptions site_fit;
   std::vector<mapping::GasThresholds> thresholds =
       mapping::DefaultGasThresholds();
   mapping::OccupancyGridOptions grid;

@@ -65,10 +65,6 @@ constexpr int64_t kCorrectionsLoaded = 100'000;
 // robots tick is 100 ms, but a tick's work varies, so it alone does not
 // space them.
 constexpr auto kMinAckInterval = std::chrono::milliseconds(100);
-// A command with no answer from a connected robot after this is "timeout";
-// one still unanswered at a reconnect is resent if younger than the second.
-constexpr auto kCommandAnswerTimeout = std::chrono::seconds(10);
-constexpr auto kCommandResendWindow = std::chrono::seconds(60);
 // Scans queued for the pipeline beyond which older ones are shed (~20 ms of
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;
@@ -161,12 +157,6 @@ std::string TumTrajectory(const std::vector<mapping::StampedPose>& poses) {
 }
 
 // East-north-up at 'origin' (start-up: the configured origin was checked).
-geo::LocalFrame EnuAt(const geo::GeodeticPosition& origin) {
-  auto frame = geo::LocalFrame::Create({origin, 0.0});
-  if (!frame) throw std::runtime_error(frame.error().message);
-  return std::move(frame.value());
-}
-
 // An alarm's WGS84 position and MGRS reference from its site position;
 // none for an alarm of unknown position.
 void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
@@ -209,20 +199,11 @@ std::optional<mapping::Pose2D> PoseOnTrajectory(
 constexpr double kGasReadingMoveM = 0.05;
 constexpr double kAlarmMoveM = 0.25;
 
-bool SameSite(const geo::SiteOrigin& a, const geo::SiteOrigin& b) {
-  return a.origin.lat_deg == b.origin.lat_deg &&
-         a.origin.lon_deg == b.origin.lon_deg &&
-         a.origin.alt_m == b.origin.alt_m &&
-         a.x_axis_from_east_rad == b.x_axis_from_east_rad;
-}
-
 }  // namespace
 
 Station::Station(StationConfig config, storage::StationStore store,
                  geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
     : config_(std::move(config)),
-      frame_(std::move(frame)),
-      enu_reference_(EnuAt(config_.site.origin)),
       auth_(std::move(auth)),
       pipeline_guard_(pipeline_.get_executor()),
       auth_worker_guard_(auth_worker_.get_executor()),
@@ -234,6 +215,56 @@ Station::Station(StationConfig config, storage::StationStore store,
       odometry_map_(config_.grid),
       gas_maps_(config_.gas_maps),
       gas_sensors_(config_.gas_sensors) {
+  site_frame_.emplace(
+      config_.site_fit, frame, &store_, &clock_,
+      SiteFrameService::Hooks{
+          [this](const std::string& id, double t_s) {
+            const auto robot = robots_.find(id);
+            return robot == robots_.end()
+                       ? std::nullopt
+                       : PoseOnTrajectory(robot->second.slam_trajectory, t_s);
+          },
+          [this](const geo::LocalFrame& tie) {
+            for (auto* alarms : {&recent_alarms_, &unstored_alarms_}) {
+              for (auto& a : *alarms) {
+                if (a.georef == "site_frame") PlaceInWgs84(tie, a);
+              }
+            }
+          },
+          [this] {
+            net::post(pipeline_,
+                      [this] { site_frame_->ContinueRegeoreference(); });
+          },
+          [this] {
+            // Every dashboard: the new tie and the alarms' new positions.
+            for (const auto& [id, weak] : live_) {
+              if (auto s = weak.lock()) SendLiveSnapshot(s);
+            }
+          },
+          [this](const std::string& message) { StorageFailed(message); }});
+  commands_.emplace(
+      CommandTrackerOptions{}, &store_, &clock_,
+      CommandTracker::Hooks{
+          [this](const storage::CommandRecord& c) {
+            const auto robot = robots_.find(c.robot);
+            if (robot == robots_.end()) return false;
+            auto session = robot->second.session.lock();
+            auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
+            // Stored by us from decoded args: a decode failure cannot happen.
+            if (!session || !args) return false;
+            SendToRobot(session,
+                        robot_link::EncodeCommand(
+                            {std::to_string(c.id), *args, c.created}),
+                        /*must_deliver=*/true);
+            counters_.commands_sent++;
+            return true;
+          },
+          [this](const storage::CommandRecord& c) {
+            Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}),
+                      true);
+            OnMissionCommand(c);
+          },
+          [this](const std::string& message) { StorageFailed(message); }});
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -272,10 +303,6 @@ void Station::Start() {
     sensor_store_.emplace(std::move(*sensors));
   }
   ReloadSensorRecords();
-  // A tie fitted from GPS in an earlier run holds while the configuration
-  // it was fitted against does (a new configured origin means the crew
-  // surveyed the site again).
-  if (auto last = store_.LastAlarmId()) first_alarm_id_of_run_ = *last + 1;
   if (auto map = store_.LoadFeatureMap(); !map) {
     CANARY_LOG(Warning) << "could not read the visual feature map: "
                         << map.error().message;
@@ -288,41 +315,7 @@ void Station::Start() {
                        << " landmarks from the database";
     }
   }
-  auto saved = store_.LoadSiteFrame();
-  if (!saved) {
-    CANARY_LOG(Warning) << "could not read the fitted site frame: "
-                        << saved.error().message;
-  } else if (saved->has_value() && (*saved)->pending_until_id > 0) {
-    // The last run stopped while re-referencing alarms: finish the job.
-    if (auto to = geo::LocalFrame::Create((*saved)->fitted)) {
-      site_frame_.regeoreference_to = std::move(to.value());
-      site_frame_.regeoreference_after_id = (*saved)->pending_after_id;
-      site_frame_.regeoreference_until_id = (*saved)->pending_until_id;
-      site_frame_.regeoreferencing = true;
-      net::post(pipeline_, [this] { ContinueRegeoreference(); });
-    }
-  }
-  if (config_.site_fit.enabled && saved) {
-    if (saved->has_value() && SameSite((*saved)->configured, config_.site)) {
-      if (auto frame = geo::LocalFrame::Create((*saved)->fitted)) {
-        frame_ = std::move(frame.value());
-        site_frame_.source = "gps_fit";
-        mapping::SiteFrameFit fit;
-        fit.rms_residual_m = (*saved)->rms_residual_m;
-        fit.yaw_sigma_rad = (*saved)->yaw_sigma_rad;
-        fit.origin_sigma_m = (*saved)->origin_sigma_m;
-        fit.correspondences = static_cast<int>((*saved)->correspondences);
-        fit.yaw_rad = (*saved)->fitted.x_axis_from_east_rad;
-        enu_reference_.ToLocal((*saved)->fitted.origin, &fit.east_m,
-                               &fit.north_m, &fit.up_m);
-        site_frame_.fit = fit;
-        site_frame_.applied_at = (*saved)->fitted_at;
-        CANARY_LOG(Info) << "site frame: the GPS fit of "
-                         << FormatIso8601((*saved)->fitted_at) << " ("
-                         << fit.correspondences << " fixes)";
-      }
-    }
-  }
+  site_frame_->Load();
   if (auto n = store_.ExpireUnansweredCommands(
           Now(), "the station stopped before the robot answered");
       n && *n > 0) {
@@ -400,7 +393,10 @@ void Station::StatsTick() {
     StatsTick();
     CloseSilentLinks();
     CloseEndedDashboardSessions();
-    ExpireCommands();
+    commands_->Expire([this](const std::string& id) {
+      const auto robot = robots_.find(id);
+      return robot != robots_.end() && robot->second.session_id != 0;
+    });
     ResyncLaggingDashboards();
     BroadcastStats();
     SaveFeatureMap(false);
@@ -819,7 +815,9 @@ void Station::HandleRobotMessage(
           HandleWarning(robot, env, p, received);
         } else if constexpr (std::is_same_v<T,
                                             robot_link::CommandStateReport>) {
-          HandleCommandState(session, robot, env, p);
+          if (auto refused = commands_->Report(robot.view.id, p)) {
+            Reject(session, *refused, env.seq);
+          }
         } else if constexpr (std::is_same_v<T, robot_link::StereoFrame>) {
           robot.view.stereo_frames++;
           robot.view.bulk_bytes += p.left.size() + p.right.size();
@@ -994,7 +992,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     // The new filter's trajectory says nothing of the old boot's readings
     // (and a new clock could put them on it by mistake).
     robot.placed_gas.clear();
-    gps_pairs_.erase(env.robot);  // Poses of a frame that is gone.
+    site_frame_->ForgetRobot(env.robot);  // Poses of a frame now gone.
   }
   robot.boot_id = hello.boot_id;
   // A robot whose software restarted with saved state keeps its boot (and
@@ -1043,7 +1041,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                                                   robot.acked_seq, Now()}));
   robot.last_time_sync = std::chrono::steady_clock::now();
   SendToRobot(session, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
-  ResendOrExpireCommands(robot);
+  commands_->Reconnected(robot.view.id);
 }
 
 void Station::HandleTimeReply(RobotState& robot,
@@ -1241,7 +1239,7 @@ Placement Station::PlaceReading(
   const bool slam_tracks =
       slam_ && robot.view.kind == robot_link::RobotKind::kUgv;
   return robot.track.Place(stamp, reported, robot.session_id, slam_tracks,
-                           frame_);
+                           site_frame_->frame());
 }
 
 void Station::HandleScan(RobotState& robot,
@@ -1404,7 +1402,7 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
       a.peak_x_m = peak->x_m;
       a.peak_y_m = peak->y_m;
     }
-    PlaceInWgs84(frame_, a);
+    PlaceInWgs84(site_frame_->frame(), a);
     if (auto s = store_.UpdateAlarmPosition(a); !s) {
       StorageFailed(s.error().message);
       continue;
@@ -1427,208 +1425,23 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
   robot.dirty = true;
   if (!config_.site_fit.enabled || fix.status == robot_link::GpsStatus::kNoFix)
     return;
-  auto pose = PoseAt(robot, env.stamp);
-  if (!pose) return;
-  mapping::GpsCorrespondence c;
-  c.x_m = pose->x_m;
-  c.y_m = pose->y_m;
-  c.z_m = pose->z_m;
-  enu_reference_.ToLocal({fix.lat_deg, fix.lon_deg, fix.alt_m}, &c.east_m,
-                         &c.north_m, &c.up_m);
-  c.horizontal_sigma_m = config_.site_fit.default_fix_sigma_m;
-  const auto& cov = fix.position_covariance_m2;
-  if (fix.covariance_type > 0 && std::isfinite(cov[0]) &&
-      std::isfinite(cov[4]) && cov[0] > 0 && cov[4] > 0) {
-    c.horizontal_sigma_m = std::max(0.05, std::sqrt(std::max(cov[0], cov[4])));
-  }
-  c.t_s = ToUnixSeconds(env.stamp);
-  auto [it, inserted] =
-      gps_pairs_.try_emplace(robot.view.id, config_.site_fit.collect);
-  if (!it->second.Add(c)) return;
-  counters_.gps_fixes_paired++;
-  if (++site_frame_.new_correspondences < config_.site_fit.refit_every) return;
-  site_frame_.new_correspondences = 0;
-  RefitSiteFrame();
-}
-
-void Station::RefitSiteFrame() {
-  std::vector<mapping::GpsCorrespondence> all;
-  uint32_t track = 0;
-  for (auto& [id, pairs] : gps_pairs_) {
-    const auto robot = robots_.find(id);
-    for (auto& p : pairs.kept()) {
-      // Where SLAM now says the robot was at the fix.
-      if (robot != robots_.end()) {
-        if (const auto pose =
-                PoseOnTrajectory(robot->second.slam_trajectory, p.t_s)) {
-          p.x_m = pose->x_m;
-          p.y_m = pose->y_m;
-        }
-      }
-      all.push_back(p);
-      all.back().track = track;
-    }
-    ++track;
-  }
-  auto fit = mapping::FitSiteFrame(all, config_.site_fit.fit);
-  if (!fit) {
-    site_frame_.last_refusal = fit.error().message;
-    return;
-  }
-  const auto& o = config_.site_fit;
-  if (!(fit->yaw_sigma_rad <= o.max_yaw_sigma_deg * M_PI / 180) ||
-      !(fit->origin_sigma_m <= o.max_origin_sigma_m)) {
-    std::ostringstream why;
-    why << std::fixed << std::setprecision(2) << "not sure enough: heading ±"
-        << fit->yaw_sigma_rad * 180 / M_PI << "°, origin ±"
-        << fit->origin_sigma_m << " m";
-    site_frame_.last_refusal = why.str();
-    return;
-  }
-  // How far the new tie moves the robots' track from where the tie in use
-  // puts it.
-  mapping::SiteFrameFit in_use;
-  enu_reference_.ToLocal(frame_.site().origin, &in_use.east_m, &in_use.north_m,
-                         &in_use.up_m);
-  in_use.yaw_rad = frame_.site().x_axis_from_east_rad;
-  double moved_m = 0;
-  for (const auto& p : all) {
-    double e, n, e0, n0;
-    fit->SiteToEnu(p.x_m, p.y_m, &e, &n);
-    in_use.SiteToEnu(p.x_m, p.y_m, &e0, &n0);
-    moved_m = std::max(moved_m, std::hypot(e - e0, n - n0));
-  }
-  site_frame_.last_refusal.clear();
-  // A change must be more than the fit's own noise, and a fit in use is
-  // replaced only by one at least as sure of itself.
-  if (!(moved_m >= std::max(o.min_change_m, 2 * fit->origin_sigma_m))) return;
-  if (site_frame_.source == "gps_fit" && site_frame_.fit &&
-      fit->origin_sigma_m > site_frame_.fit->origin_sigma_m) {
-    site_frame_.last_refusal = "less sure than the tie in use";
-    return;
-  }
-  const auto now = std::chrono::steady_clock::now();
-  if (site_frame_.last_applied &&
-      now - *site_frame_.last_applied <
-          std::chrono::duration<double>(o.min_interval_s)) {
-    site_frame_.last_refusal = "waits: the tie changed less than " +
-                               std::to_string(o.min_interval_s) + " s ago";
-    return;
-  }
-  ApplySiteFrame(*fit, moved_m);
-}
-
-void Station::ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m) {
-  geo::SiteOrigin site;
-  site.origin = enu_reference_.ToGeodetic(fit.east_m, fit.north_m, fit.up_m);
-  site.x_axis_from_east_rad = fit.yaw_rad;
-  auto frame = geo::LocalFrame::Create(site);
-  if (!frame) {
-    site_frame_.last_refusal = frame.error().message;
-    return;
-  }
-  frame_ = std::move(frame.value());
-  site_frame_.source = "gps_fit";
-  site_frame_.fit = fit;
-  site_frame_.last_applied = std::chrono::steady_clock::now();
-  site_frame_.applied_at = Now();
-  counters_.site_frame_changes++;
-  CANARY_LOG(Info) << std::fixed << std::setprecision(6)
-                   << "site frame tied to GPS: origin " << site.origin.lat_deg
-                   << ", " << site.origin.lon_deg << std::setprecision(2)
-                   << ", heading " << fit.yaw_rad * 180 / M_PI << "° (±"
-                   << fit.yaw_sigma_rad * 180 / M_PI << "°), from "
-                   << fit.correspondences << " fixes, rms "
-                   << fit.rms_residual_m << " m; the track moves up to "
-                   << moved_m << " m";
-  storage::SiteFrameRecord record;
-  record.fitted = site;
-  record.configured = config_.site;
-  record.rms_residual_m = fit.rms_residual_m;
-  record.yaw_sigma_rad = fit.yaw_sigma_rad;
-  record.origin_sigma_m = fit.origin_sigma_m;
-  record.correspondences = fit.correspondences;
-  record.fitted_at = site_frame_.applied_at;
-  // This run's stored alarms, up to now (later ones get the new tie).
-  const int64_t until = store_.LastAlarmId().value_or(0);
-  if (until >= first_alarm_id_of_run_) {
-    record.pending_after_id = first_alarm_id_of_run_ - 1;
-    record.pending_until_id = until;
-  }
-  if (auto s = store_.SaveSiteFrame(record); !s) {
-    CANARY_LOG(Warning) << "could not store the fitted site frame: "
-                        << s.error().message;
-  }
-  for (auto* alarms : {&recent_alarms_, &unstored_alarms_}) {
-    for (auto& a : *alarms) {
-      if (a.georef == "site_frame") PlaceInWgs84(frame_, a);
-    }
-  }
-  if (site_frame_.regeoreferencing) {
-    site_frame_.regeoreference_again = true;  // From the start, new tie.
-    return;
-  }
-  site_frame_.regeoreferencing = true;
-  site_frame_.regeoreference_to = frame_;
-  site_frame_.regeoreference_after_id = first_alarm_id_of_run_ - 1;
-  site_frame_.regeoreference_until_id = until;
-  net::post(pipeline_, [this] { ContinueRegeoreference(); });
-}
-
-void Station::ContinueRegeoreference() {
-  constexpr int64_t kPage = 500;
-  auto& st = site_frame_;
-  if (st.regeoreference_again) {
-    // A newer tie came meanwhile: from the start, to it.
-    st.regeoreference_again = false;
-    st.regeoreference_to = frame_;
-    st.regeoreference_after_id = first_alarm_id_of_run_ - 1;
-    st.regeoreference_until_id = store_.LastAlarmId().value_or(0);
-  }
-  if (!st.regeoreference_to) {
-    st.regeoreferencing = false;
-    return;
-  }
-  auto last = store_.RegeoreferenceAlarms(*st.regeoreference_to,
-                                          st.regeoreference_after_id,
-                                          st.regeoreference_until_id, kPage);
-  if (!last) {
-    // The pending range stays in the database: the next tie or the next
-    // start takes it up again.
-    StorageFailed(last.error().message);
-    CANARY_LOG(Warning) << "alarms keep their old WGS84 positions for now: "
-                        << last.error().message;
-    st.regeoreferencing = false;
-    return;
-  }
-  counters_.alarms_regeoreferenced += static_cast<uint64_t>(last->updated);
-  if (last->last_id != 0 || st.regeoreference_again) {
-    if (last->last_id != 0) st.regeoreference_after_id = last->last_id;
-    net::post(pipeline_, [this] { ContinueRegeoreference(); });
-    return;
-  }
-  if (auto s = store_.FinishRegeoreference(); !s) {
-    StorageFailed(s.error().message);
-  }
-  st.regeoreferencing = false;
-  st.regeoreference_to.reset();
-  // Every dashboard: the new tie and the alarms' new positions at once.
-  for (const auto& [id, weak] : live_) {
-    if (auto s = weak.lock()) SendLiveSnapshot(s);
+  if (auto pose = PoseAt(robot, env.stamp)) {
+    site_frame_->AddFix(robot.view.id, *pose, fix, ToUnixSeconds(env.stamp));
   }
 }
 
 Json Station::SiteFrameJson() const {
-  Json j = SiteJson(frame_.site());
-  j["source"] = site_frame_.source;
-  if (site_frame_.fit) {
-    const auto& f = *site_frame_.fit;
+  const auto view = site_frame_->view();
+  Json j = SiteJson(view.site);
+  j["source"] = view.source;
+  if (view.fit) {
+    const auto& f = *view.fit;
     j["fit"] = {{"correspondences", f.correspondences},
                 {"rms_residual_m", std::round(f.rms_residual_m * 100) / 100},
                 {"x_axis_sigma_deg",
                  std::round(f.yaw_sigma_rad * 180 / M_PI * 1000) / 1000},
                 {"origin_sigma_m", std::round(f.origin_sigma_m * 100) / 100},
-                {"fitted", FormatIso8601(site_frame_.applied_at)}};
+                {"fitted", FormatIso8601(view.applied_at)}};
   }
   return j;
 }
@@ -1892,7 +1705,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       a.y_m = e.where.y_m;
       a.z_m = e.where.z_m;
     }
-    PlaceInWgs84(frame_, a);
+    PlaceInWgs84(site_frame_->frame(), a);
     if (robot.gas_placed_by_gps) a.georef = "robot_gps";
     // Whether the sensor could be trusted when it raised the alarm.
     if (const auto f = robot.sensor_flags.find(reading.sensor_id);
@@ -2064,7 +1877,7 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
     a.y_m = w.y_m;
     a.z_m = w.z_m;
   }
-  const auto geo = frame_.ToGeodetic(a.x_m, a.y_m, a.z_m);
+  const auto geo = site_frame_->frame().ToGeodetic(a.x_m, a.y_m, a.z_m);
   a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
   a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
   a.alt_m = geo.alt_m;
@@ -2322,140 +2135,6 @@ HttpResponse Station::PostCommand(const HttpRequest& request,
                       Dump({{"command", CommandJson(*c)}}), v, ka);
 }
 
-void Station::SendCommand(RobotState& robot, storage::CommandRecord& c) {
-  auto session = robot.session.lock();
-  if (!session) return;
-  auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
-  if (!args) return;  // Stored by us from decoded args: cannot happen.
-  SendToRobot(
-      session,
-      robot_link::EncodeCommand({std::to_string(c.id), *args, c.created}),
-      /*must_deliver=*/true);
-  active_commands_[c.id].sent = std::chrono::steady_clock::now();
-  counters_.commands_sent++;
-}
-
-void Station::SetCommandState(storage::CommandRecord& c,
-                              robot_link::CommandState state,
-                              const std::string& message,
-                              std::optional<double> progress_pct) {
-  const std::string name(CommandStateName(state));
-  // A report without progress keeps the last one; done is all the way.
-  if (!progress_pct) {
-    progress_pct = state == robot_link::CommandState::kDone && c.progress_pct
-                       ? std::optional<double>(100.0)
-                       : c.progress_pct;
-  }
-  if (c.state == name && c.message == message &&
-      c.progress_pct == progress_pct) {
-    return;  // A resent report.
-  }
-  c.state = name;
-  c.message = message;
-  c.progress_pct = progress_pct;
-  c.updated = Now();
-  if (auto st = store_.UpdateCommand(c); !st) {
-    StorageFailed(st.error().message);
-    CANARY_LOG(Error) << "storing command " << c.id
-                      << " state failed: " << st.error().message;
-  }
-  CANARY_LOG(Info) << "command " << c.id << " (" << c.command << ", robot "
-                   << c.robot << "): " << name
-                   << (message.empty() ? "" : ": " + message);
-  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
-  OnMissionCommand(c);
-}
-
-void Station::HandleCommandState(
-    const std::shared_ptr<WebSocketSession>& session, RobotState& robot,
-    const robot_link::Envelope& env,
-    const robot_link::CommandStateReport& report) {
-  int64_t id = 0;
-  const bool numeric =
-      !report.command_id.empty() && report.command_id.size() <= 18 &&
-      report.command_id.find_first_not_of("0123456789") == std::string::npos;
-  if (numeric) id = std::stoll(report.command_id);
-  auto it = active_commands_.find(id);
-  if (it == active_commands_.end()) {
-    // A final state we already have (a resend), or a command from before a
-    // station restart: the database has it.
-    auto list = numeric ? store_.ListCommands(robot.view.id, 1000)
-                        : Result<std::vector<storage::CommandRecord>>(
-                              std::vector<storage::CommandRecord>{});
-    std::optional<storage::CommandRecord> stored;
-    if (list) {
-      for (auto& c : *list) {
-        if (c.id == id) stored = std::move(c);
-      }
-    }
-    if (!stored) {
-      return Reject(session,
-                    {"unknown_command", "no command '" + report.command_id +
-                                            "' was sent to this robot"},
-                    env.seq);
-    }
-    it = active_commands_.emplace(id, ActiveCommand{*stored, {}}).first;
-  }
-  auto& c = it->second.record;
-  if (c.robot != robot.view.id) {
-    return Reject(session,
-                  {"unknown_command", "command '" + report.command_id +
-                                          "' belongs to another robot"},
-                  env.seq);
-  }
-  const auto current = robot_link::ParseCommandState(c.state);
-  // A final state stays final; only the robot's own final word may replace
-  // the station's "timeout" (it did answer, late).
-  if (current && robot_link::IsFinal(*current) &&
-      (!robot_link::IsFinal(report.state) ||
-       *current != robot_link::CommandState::kTimeout)) {
-    active_commands_.erase(it);
-    return;
-  }
-  SetCommandState(c, report.state, report.message, report.progress_pct);
-  if (robot_link::IsFinal(report.state)) active_commands_.erase(it);
-}
-
-void Station::ResendOrExpireCommands(RobotState& robot) {
-  const auto now = Now();
-  for (auto it = active_commands_.begin(); it != active_commands_.end();) {
-    auto& c = it->second.record;
-    if (c.robot != robot.view.id || c.state != "sent") {
-      ++it;
-      continue;
-    }
-    if (now - c.created < kCommandResendWindow) {
-      SendCommand(robot, c);
-      ++it;
-    } else {
-      SetCommandState(c, robot_link::CommandState::kTimeout,
-                      "no answer before the link dropped", std::nullopt);
-      it = active_commands_.erase(it);
-    }
-  }
-}
-
-void Station::ExpireCommands() {
-  const auto steady_now = std::chrono::steady_clock::now();
-  const auto now = Now();
-  for (auto it = active_commands_.begin(); it != active_commands_.end();) {
-    auto& c = it->second.record;
-    const auto robot = robots_.find(c.robot);
-    const bool connected =
-        robot != robots_.end() && robot->second.session_id != 0;
-    const bool unanswered = c.state == "sent";
-    if (unanswered &&
-        ((connected && steady_now - it->second.sent > kCommandAnswerTimeout) ||
-         now - c.created > kCommandResendWindow)) {
-      SetCommandState(c, robot_link::CommandState::kTimeout,
-                      "the robot did not answer", std::nullopt);
-      it = active_commands_.erase(it);
-    } else {
-      ++it;
-    }
-  }
-}
-
 // ---------------------------------------------------------------- live feed
 
 void Station::Broadcast(const std::string& frame, bool must_deliver) {
@@ -2669,9 +2348,10 @@ Json Station::HealthJson() const {
       {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
       {"readings_exports", counters_.readings_exports.load()},
       {"readings_exports_failed", counters_.readings_exports_failed.load()},
-      {"gps_fixes_paired", counters_.gps_fixes_paired.load()},
-      {"site_frame_changes", counters_.site_frame_changes.load()},
-      {"alarms_regeoreferenced", counters_.alarms_regeoreferenced.load()},
+      {"gps_fixes_paired", site_frame_->counters().fixes_paired},
+      {"site_frame_changes", site_frame_->counters().changes},
+      {"alarms_regeoreferenced",
+       site_frame_->counters().alarms_regeoreferenced},
       {"gas_readings_moved", counters_.gas_readings_moved.load()},
       {"alarms_moved", counters_.alarms_moved.load()},
       {"site3d", site3d_->HealthJson()},
@@ -2717,11 +2397,11 @@ Json Station::HealthJson() const {
         {"jobs_refused", planning_->counters().jobs_refused.load()}}},
       {"site_frame",
        [&] {
+         const auto view = site_frame_->view();
          Json j = SiteFrameJson();
-         j["pending"] = site_frame_.last_refusal.empty()
-                            ? Json(nullptr)
-                            : Json(site_frame_.last_refusal);
-         j["regeoreferencing"] = site_frame_.regeoreferencing;
+         j["pending"] = view.last_refusal.empty() ? Json(nullptr)
+                                                  : Json(view.last_refusal);
+         j["regeoreferencing"] = view.regeoreferencing;
          return j;
        }()},
       {"duplicates_dropped", counters_.duplicates_dropped.load()},
@@ -3276,7 +2956,7 @@ HttpResponse Station::GasMapJson(const HttpRequest& request,
   auto sources = [&](const std::vector<mapping::GasHotSpot>& spots) {
     Json out = Json::array();
     for (const auto& s : spots) {
-      const auto g = frame_.ToGeodetic(s.x_m, s.y_m, 0);
+      const auto g = site_frame_->frame().ToGeodetic(s.x_m, s.y_m, 0);
       out.push_back({{"x_m", std::round(s.x_m * 100) / 100},
                      {"y_m", std::round(s.y_m * 100) / 100},
                      {"value", s.value},

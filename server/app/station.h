@@ -36,8 +36,11 @@
 #include "server/app/site_3d.h"
 #include "server/app/vision_worker.h"
 #include "server/auth/auth_service.h"
+#include "server/core/clock.h"
+#include "server/core/command_tracker.h"
 #include "server/core/gas_maps.h"
 #include "server/core/pose_track.h"
+#include "server/core/site_frame_service.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "server/workers/planning_worker.h"
@@ -71,11 +74,6 @@ struct StationCounters {
   std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
   std::atomic<uint64_t> readings_exports{0};      // Served.
   std::atomic<uint64_t> readings_exports_failed{0};
-  // GPS fixes paired with a pose for the site frame fit; times the fit
-  // changed the tie to WGS84; alarms whose WGS84 position it recomputed.
-  std::atomic<uint64_t> gps_fixes_paired{0};
-  std::atomic<uint64_t> site_frame_changes{0};
-  std::atomic<uint64_t> alarms_regeoreferenced{0};
   // Gas-map readings and alarms moved by SLAM corrections of the past.
   std::atomic<uint64_t> gas_readings_moved{0};
   std::atomic<uint64_t> alarms_moved{0};
@@ -276,11 +274,6 @@ class Station : public WebSocketHandler,
   // site frame's tie to WGS84.
   void HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
                     const robot_link::GpsFix& fix);
-  void RefitSiteFrame();
-  void ApplySiteFrame(const mapping::SiteFrameFit& fit, double moved_m);
-  // Stored alarms get their WGS84 position from the new tie, a page per
-  // pipeline turn; then every dashboard gets the whole state again.
-  void ContinueRegeoreference();
   nlohmann::json SiteFrameJson() const;
   void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
                        Time received);
@@ -290,9 +283,6 @@ class Station : public WebSocketHandler,
   void WatchRobotWarnings(RobotState& robot, const robot_link::Envelope& env,
                           const robot_link::GasReading& reading,
                           const std::optional<Pose3>& where, Time received);
-  void HandleCommandState(const std::shared_ptr<WebSocketSession>& session,
-                          RobotState& robot, const robot_link::Envelope& env,
-                          const robot_link::CommandStateReport& report);
   // Robot stamp to station clock, by the robot's estimated offset.
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
   // Stores 'alarm' (exactly once per robot, boot and seq) and shows it;
@@ -377,13 +367,6 @@ class Station : public WebSocketHandler,
   void CloseEndedDashboardSessions();
   // Commands: the API creates them, robots report on them.
   HttpResponse PostCommand(const HttpRequest& request, const ApiCall& call);
-  void SendCommand(RobotState& robot, storage::CommandRecord& command);
-  void SetCommandState(storage::CommandRecord& command,
-                       robot_link::CommandState state,
-                       const std::string& message,
-                       std::optional<double> progress_pct);
-  void ResendOrExpireCommands(RobotState& robot);
-  void ExpireCommands();
   void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
   void Broadcast(const std::string& frame, bool must_deliver);
   void FlushRobots();
@@ -402,16 +385,11 @@ class Station : public WebSocketHandler,
   nlohmann::json HealthJson() const;
 
   const StationConfig config_;
-  // The site frame's tie to WGS84 (pipeline thread): the configured origin
-  // and heading until GPS fixes along the robots' tracks fit a better one.
-  geo::LocalFrame frame_;
-  // East-north-up at the configured origin: the frame GPS fixes are fitted
-  // in.
-  const geo::LocalFrame enu_reference_;
   const std::shared_ptr<AuthService> auth_;
   std::shared_ptr<const ConnectionLimit> connection_limit_;
   std::shared_ptr<const HttpCounters> http_counters_;
   const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
+  const SystemClock clock_;
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
 
@@ -466,33 +444,15 @@ class Station : public WebSocketHandler,
     Time last_error_at{};
     uint64_t errors_since_ok = 0;
   } storage_;
-  struct ActiveCommand {
-    storage::CommandRecord record;
-    std::chrono::steady_clock::time_point sent;
-  };
-  std::map<int64_t, ActiveCommand> active_commands_;  // Not final yet.
+  // The site frame's tie to WGS84: the configured origin and heading until
+  // GPS fixes along the robots' tracks fit a better one.
+  std::optional<SiteFrameService> site_frame_;
+  // Commands from issue to final state (server/core/command_tracker.h).
+  std::optional<CommandTracker> commands_;
   std::unique_ptr<class TrafficCapture> capture_;
   std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
   bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
   std::map<std::string, uint64_t> rejected_by_code_;
-  // The site frame fit (pipeline thread).
-  struct SiteFrameState {
-    std::string source = "configured";         // Or "gps_fit".
-    std::optional<mapping::SiteFrameFit> fit;  // The one in use.
-    std::string last_refusal;  // Why the latest fit was not taken.
-    int new_correspondences = 0;
-    std::optional<std::chrono::steady_clock::time_point> last_applied;
-    Time applied_at{};
-    bool regeoreferencing = false, regeoreference_again = false;
-    // Alarms (after, until] still to get their WGS84 position from 'to'.
-    int64_t regeoreference_after_id = 0, regeoreference_until_id = 0;
-    std::optional<geo::LocalFrame> regeoreference_to;
-  } site_frame_;
-  std::map<std::string, mapping::SiteFrameCollector> gps_pairs_;  // By robot.
-  // This run's first alarm id: a new tie re-references this run's alarms
-  // only (earlier runs' were placed by the tie of their day).
-  int64_t first_alarm_id_of_run_ = 1;
-
   // --- Mission control (station_missions.cc; pipeline thread) ---
   // A plan shown to the operator, waiting for a confirmation.
   struct StoredPlan {

@@ -309,35 +309,19 @@ HttpResponse Station::PlanningMapResponse(const HttpRequest& request) const {
 Result<storage::CommandRecord> Station::IssueCommand(
     RobotState& robot, const robot_link::CommandArgs& args,
     const Actor& actor) {
-  storage::CommandRecord c;
-  c.robot = robot.view.id;
-  c.command = std::string(robot_link::CommandName(args));
-  c.args_json = robot_link::EncodeCommandArgs(args);
-  c.state = std::string(CommandStateName(robot_link::CommandState::kSent));
-  c.created = c.updated = Now();
-  c.issued_by = actor.name;
-  auto id = store_.InsertCommand(c);
-  if (!id) {
-    // Never move a robot without a record of who asked.
-    StorageFailed(id.error().message);
-    auth_->Audit(actor, "command", c.robot, "failed",
-                 c.command + ": " + id.error().message, c.created);
-    return MakeError("storage_error",
-                     "command not recorded, not sent: " + id.error().message);
+  auto c = commands_->Issue(robot.view.id, args, actor.name);
+  if (!c) {
+    auth_->Audit(
+        actor, "command", robot.view.id, "failed",
+        std::string(robot_link::CommandName(args)) + ": " + c.error().message,
+        Now());
+    return c;
   }
-  c.id = *id;
-  CANARY_LOG(Info) << "command " << c.id << " " << c.command << " "
-                   << (c.args_json.size() > 200
-                           ? c.args_json.substr(0, 200) + "..."
-                           : c.args_json)
-                   << " to robot " << c.robot << " by " << c.issued_by;
-  auth_->Audit(actor, "command", c.robot, "ok",
-               "#" + std::to_string(c.id) + " " + c.command + " " + c.args_json,
-               c.created);
-  auto& active = active_commands_[c.id];
-  active.record = c;
-  SendCommand(robot, active.record);
-  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+  auth_->Audit(
+      actor, "command", c->robot, "ok",
+      "#" + std::to_string(c->id) + " " + c->command + " " + c->args_json,
+      c->created);
+  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(*c)}}), true);
   return c;
 }
 

@@ -515,7 +515,7 @@ Result<ExportPage> Station::ReadingsExportPage(ReadingsExportJob& job,
     // An unplaced reading (docs/robot-link.md § 3.10) has no position:
     // empty cells, null in GeoJSON, never the site origin.
     const bool known = r.position_known;
-    const auto geo = frame_.ToGeodetic(r.x_m, r.y_m, r.z_m);
+    const auto geo = site_frame_->frame().ToGeodetic(r.x_m, r.y_m, r.z_m);
     const bool trusted = mapping::FlagsTrusted(r.flags);
     auto if_known = [&](double v) {
       return known ? CsvNumber(v) : std::string();
