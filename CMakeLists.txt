@@ -17,6 +17,22 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(CANARY_WERROR "Treat warnings as errors (CI)" OFF)
 option(CANARY_BUILD_BENCH "Build the benchmarks in bench/" ON)
+# Unity builds: a target's sources compiled eight to a file, so Eigen, Beast,
+# nlohmann and GoogleTest are parsed once per eight files instead of once per
+# file (the build on two cores is most of CI's time: docs/BENCHMARKS.md).
+# Files whose file-local helpers share a name with a neighbour's are left
+# out (canary_no_unity in their folder's CMakeLists.txt). OFF for a quicker
+# rebuild of one file while working on it.
+option(CANARY_UNITY "Unity builds (eight sources per compilation)" ON)
+if(CANARY_UNITY)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
+# Sources compiled on their own in a unity build: each defines, in its
+# anonymous namespace, a helper named as one of its neighbours' does.
+function(canary_no_unity)
+  set_source_files_properties(${ARGN} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+endfunction()
 
 include(CTest)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake /usr/share/cmake/geographiclib)

@@ -18,6 +18,14 @@ using Time = std::chrono::sys_time<std::chrono::nanoseconds>;
 Time FromUnixSeconds(double unix_s);
 double ToUnixSeconds(Time t);
 
+// Nanoseconds since the epoch (how the database keeps times) and back.
+inline int64_t ToUnixNanoseconds(Time t) {
+  return t.time_since_epoch().count();
+}
+inline Time FromUnixNanoseconds(int64_t ns) {
+  return Time(std::chrono::nanoseconds(ns));
+}
+
 // "2026-12-12T05:09:40.123Z": ISO 8601 in UTC with milliseconds.
 std::string FormatIso8601(Time t);
 // Parses the form FormatIso8601 writes (fraction optional, 'Z' required).

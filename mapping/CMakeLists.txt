@@ -112,3 +112,14 @@ add_executable(canary-features tools/features_main.cc)
 target_link_libraries(canary-features PRIVATE
   canary_features_opencv opencv_core opencv_imgcodecs opencv_imgproc
   nlohmann_json::nlohmann_json canary_warnings)
+
+# Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).
+canary_no_unity(
+  scan_matching/correlative_matcher_2d.cc
+  gas/kernel_dmv_3d_test.cc
+  scan_matching/correlative_matcher_2d_test.cc
+  slam/pose_graph_2d_test.cc
+  slam/rbpf_slam_test.cc
+  grid/map_export.cc
+  evaluation/relation_metric.cc
+  slam/likelihood_field_test.cc)

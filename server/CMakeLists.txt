@@ -47,13 +47,16 @@ target_link_libraries(canary_server_api
 
 # core/: the station's services in plain C++ types, no Beast, no JSON (the
 # layer check keeps it so). Being filled (issue 25): the gas maps, each
-# robot's pose track (where its readings were taken), the commands and the
-# site frame's tie to WGS84 so far; each on a Clock its tests move.
+# robot's pose track (where its readings were taken), the commands, the
+# site frame's tie to WGS84, the stored alarms and the database's health so
+# far; each on a Clock its tests move, on a real SQLite file.
 add_library(canary_server_core
+  core/alarm_book.cc
   core/command_tracker.cc
   core/gas_maps.cc
   core/pose_track.cc
-  core/site_frame_service.cc)
+  core/site_frame_service.cc
+  core/storage_health.cc)
 target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_core
   PUBLIC canary_common canary_mapping canary_robot_link_protocol
@@ -61,8 +64,9 @@ target_link_libraries(canary_server_core
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_core_test
-  SOURCES core/command_tracker_test.cc core/gas_maps_test.cc
-          core/pose_track_test.cc core/site_frame_service_test.cc
+  SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
+          core/gas_maps_test.cc core/pose_track_test.cc
+          core/site_frame_service_test.cc core/testing/temp_store.cc
   LIBS canary_server_core SQLite::SQLite3)
 
 # workers/: the background threads of SLAM and planning, on one WorkerThread
@@ -119,3 +123,7 @@ canary_add_test(NAME server_test
           api/json_views_test.cc
           api/routes_test.cc auth/auth_service_test.cc
   LIBS canary_server canary_mapping_testing)
+
+# Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).
+canary_no_unity(
+  app/vision_worker_test.cc)

@@ -31,3 +31,8 @@ target_compile_definitions(canary-sim PRIVATE CANARY_SIM_VERSION="${CANARY_VERSI
 
 add_executable(canary-replay replay_main.cc)
 target_link_libraries(canary-replay PRIVATE canary_mapping canary_robot_link_client canary_warnings)
+
+# Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).
+canary_no_unity(
+  robot_commands_test.cc
+  uav_model_test.cc)

@@ -16,7 +16,6 @@
 namespace canary::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kDtS = 0.05;
 
 Point2 Where(const SimulatedRobot& robot) {
@@ -515,7 +514,8 @@ TEST(RobotCommandsTest, ACommandBlockedByTheBumperFails) {
   room.walls = {{{0, 0}, {10, 0}, {10, 6}, {0, 6}, {0, 0}}};
   room.background = {{"O2", "%vol", 20.9}};
   room.bounds = Rect{0, 0, 10, 6};
-  room.start_pose = mapping::Pose2D{.x_m = 3, .y_m = 2, .yaw_rad = kPi / 2};
+  room.start_pose =
+      mapping::Pose2D{.x_m = 3, .y_m = 2, .yaw_rad = std::numbers::pi / 2};
   RobotOptions options;
   options.drive.collision_radius_m = 1.0;
   SimulatedRobot robot(room, options);

@@ -15,7 +15,6 @@
 namespace canary::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kDtS = 0.05;
 // The route is 175 m; at 0.5 m/s plus turns it takes about 6 min.
 constexpr double kRouteTimeLimitS = 600;
@@ -31,7 +30,8 @@ Scenario Room() {
   s.walls = {{{0, 0}, {10, 0}, {10, 6}, {0, 6}, {0, 0}}};
   s.background = {{"O2", "%vol", 20.9}, {"CH4", "%vol", 0.0}};
   s.bounds = Rect{0, 0, 10, 6};
-  s.start_pose = mapping::Pose2D{.x_m = 3, .y_m = 2, .yaw_rad = kPi / 2};
+  s.start_pose =
+      mapping::Pose2D{.x_m = 3, .y_m = 2, .yaw_rad = std::numbers::pi / 2};
   return s;
 }
 
@@ -190,10 +190,10 @@ TEST(RobotModelTest, ScanIsInTheRobotFrame) {
   SimulatedRobot robot(Room(), options);
   const mapping::LaserScan scan = robot.ScanLaser();
   ASSERT_EQ(scan.ranges_m.size(), 181u);
-  EXPECT_NEAR(scan.angle_min_rad, -kPi / 2, 1e-12);
-  EXPECT_NEAR(scan.angle_max_rad, kPi / 2, 1e-12);
-  EXPECT_NEAR(scan.angle_increment_rad, kPi / 180, 1e-12);
-  EXPECT_NEAR(scan.AngleOf(180), kPi / 2, 1e-12);
+  EXPECT_NEAR(scan.angle_min_rad, -std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(scan.angle_max_rad, std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(scan.angle_increment_rad, std::numbers::pi / 180, 1e-12);
+  EXPECT_NEAR(scan.AngleOf(180), std::numbers::pi / 2, 1e-12);
   EXPECT_EQ(scan.range_min_m, 0.1);
   EXPECT_EQ(scan.range_max_m, 30.0);
   EXPECT_NEAR(scan.ranges_m[90], 4.0, 1e-5);
@@ -351,7 +351,8 @@ TEST(RobotModelTest, CompassIsTrueYawPlusNoise) {
   double sum = 0, sum2 = 0;
   const int n = 4000;
   for (int i = 0; i < n; ++i) {
-    const double e = mapping::NormalizeAngle(robot.ReadCompassYaw() - kPi / 2);
+    const double e =
+        mapping::NormalizeAngle(robot.ReadCompassYaw() - std::numbers::pi / 2);
     sum += e;
     sum2 += e * e;
   }

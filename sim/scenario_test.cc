@@ -12,8 +12,6 @@
 namespace canary::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-
 TEST(GeometryTest, CastRayFindsNearestSegment) {
   const std::vector<Segment> walls = {
       {{2, -3}, {2, 3}},  // Near.
@@ -25,7 +23,7 @@ TEST(GeometryTest, CastRayFindsNearestSegment) {
   EXPECT_EQ(hit.segment, 0u);
   EXPECT_NEAR(hit.cos_incidence, 1.0, 1e-12);
   // Oblique: 45 degrees to the wall's normal.
-  const RayHit oblique = CastRay(walls, {0, 0}, kPi / 4);
+  const RayHit oblique = CastRay(walls, {0, 0}, std::numbers::pi / 4);
   ASSERT_TRUE(oblique.hit());
   EXPECT_NEAR(oblique.range_m, 2.0 * std::sqrt(2.0), 1e-12);
   EXPECT_NEAR(oblique.cos_incidence, std::sqrt(0.5), 1e-12);
@@ -33,8 +31,8 @@ TEST(GeometryTest, CastRayFindsNearestSegment) {
 
 TEST(GeometryTest, CastRayMissesBehindBesideAndBeyondMaxRange) {
   const std::vector<Segment> walls = {{{2, -1}, {2, 1}}};
-  EXPECT_FALSE(CastRay(walls, {0, 0}, kPi).hit());       // Behind.
-  EXPECT_FALSE(CastRay(walls, {0, 0}, kPi / 2).hit());   // Beside.
+  EXPECT_FALSE(CastRay(walls, {0, 0}, std::numbers::pi).hit());      // Behind.
+  EXPECT_FALSE(CastRay(walls, {0, 0}, std::numbers::pi / 2).hit());  // Beside.
   EXPECT_FALSE(CastRay(walls, {0, 5}, 0.0).hit());       // Passes the end.
   EXPECT_FALSE(CastRay(walls, {0, 0}, 0.0, 1.5).hit());  // Too far.
   EXPECT_TRUE(CastRay(walls, {0, 0}, 0.0, 2.5).hit());
@@ -119,15 +117,19 @@ TEST(ScenarioTest, RayHitsKnownWallsAtKnownDistances) {
     double range_m;
   };
   const Case cases[] = {
-      {{2.5, 2.5}, -kPi / 2, 2.5},    // South rib.
-      {{2.5, 9.0}, 0.0, 2.5},         // West face of the south-west pillar.
-      {{2.5, 9.0}, kPi, 2.5},         // West rib south of the portal.
-      {{2.5, 15.5}, 0.0, 42.5},       // Along the middle entry to the east rib.
-      {{15.5, 2.5}, kPi / 2, 28.5},   // Along crosscut 2 to the north rib.
-      {{42.0, 28.5}, 0.0, 3.0},       // East rib at the north-east corner.
-      {{42.0, 10.0}, kPi / 2, 21.0},  // Past the rubble to the north rib.
+      {{2.5, 2.5}, -std::numbers::pi / 2, 2.5},  // South rib.
+      {{2.5, 9.0}, 0.0, 2.5},  // West face of the south-west pillar.
+      {{2.5, 9.0}, std::numbers::pi, 2.5},  // West rib south of the portal.
+      {{2.5, 15.5}, 0.0, 42.5},  // Along the middle entry to the east rib.
+      {{15.5, 2.5},
+       std::numbers::pi / 2,
+       28.5},                    // Along crosscut 2 to the north rib.
+      {{42.0, 28.5}, 0.0, 3.0},  // East rib at the north-east corner.
+      {{42.0, 10.0},
+       std::numbers::pi / 2,
+       21.0},  // Past the rubble to the north rib.
       // Rubble face (45, 19)-(43.6, 20), hit at x 44.5.
-      {{44.5, 10.0}, kPi / 2, 9.0 + 0.5 / 1.4},
+      {{44.5, 10.0}, std::numbers::pi / 2, 9.0 + 0.5 / 1.4},
   };
   for (const Case& c : cases) {
     const RayHit hit = CastRay(walls, c.from, c.angle_rad);
@@ -143,12 +145,12 @@ TEST(ScenarioTest, PortalIsOpenToTheYard) {
   // Westwards out of the portal from inside the mine: nothing within 30 m
   // (the yard is open).
   for (double y : {13.5, 15.5, 17.5}) {
-    const RayHit hit = CastRay(walls, {2.5, y}, kPi);
+    const RayHit hit = CastRay(walls, {2.5, y}, std::numbers::pi);
     EXPECT_TRUE(!hit.hit() || hit.range_m > 30.0) << y;
   }
   // Just north and south of the portal the wall is there.
-  EXPECT_NEAR(CastRay(walls, {2.5, 12.5}, kPi).range_m, 2.5, 1e-9);
-  EXPECT_NEAR(CastRay(walls, {2.5, 18.5}, kPi).range_m, 2.5, 1e-9);
+  EXPECT_NEAR(CastRay(walls, {2.5, 12.5}, std::numbers::pi).range_m, 2.5, 1e-9);
+  EXPECT_NEAR(CastRay(walls, {2.5, 18.5}, std::numbers::pi).range_m, 2.5, 1e-9);
   // From the yard the laser sees into the mine, to the east rib.
   EXPECT_NEAR(CastRay(walls, {-10, 15.5}, 0.0).range_m, 55.0, 1e-9);
 }
@@ -169,7 +171,8 @@ TEST(ScenarioTest, PillarsFormAThreeByTwoGrid) {
   // Roadway width: 5 m between neighbouring pillars.
   const std::vector<Segment> walls = WallSegments(mine);
   EXPECT_NEAR(CastRay(walls, {13.0 + 1e-6, 9.0}, 0.0).range_m, 5.0, 1e-5);
-  EXPECT_NEAR(CastRay(walls, {9.0, 13.0 + 1e-6}, kPi / 2).range_m, 5.0, 1e-5);
+  EXPECT_NEAR(CastRay(walls, {9.0, 13.0 + 1e-6}, std::numbers::pi / 2).range_m,
+              5.0, 1e-5);
 }
 
 TEST(ScenarioTest, RoutesKeepOneMetreClearance) {
@@ -235,7 +238,8 @@ TEST(ScenarioTest, ThePlantHasSkyEverywhereAndItsSourcesBesideTheRoute) {
   // the south-middle tank's wall (radius 4 at (28, 10), a 16-gon).
   const auto walls = WallSegments(plant);
   EXPECT_NEAR(CastRay(walls, {4, 20}, 0.0).range_m, 56.0, 1e-9);
-  EXPECT_NEAR(CastRay(walls, {28, 20}, -kPi / 2).range_m, 6.0, 1e-9);
+  EXPECT_NEAR(CastRay(walls, {28, 20}, -std::numbers::pi / 2).range_m, 6.0,
+              1e-9);
 }
 
 TEST(ScenarioTest, RouteStartsAndEndsInTheYardAndPassesEverySource) {

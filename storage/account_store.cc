@@ -7,9 +7,6 @@
 namespace canary::storage {
 namespace {
 
-int64_t ToNs(Time t) { return t.time_since_epoch().count(); }
-Time FromNs(int64_t ns) { return Time(std::chrono::nanoseconds(ns)); }
-
 constexpr const char* kUserColumns =
     "name, role, password_hash, created_ns, updated_ns, disabled, "
     "failed_logins, locked_until_ns, last_login_ns";
@@ -19,12 +16,12 @@ UserRecord ReadUser(const Statement& s) {
   u.name = s.ColumnText(0);
   u.role = s.ColumnText(1);
   u.password_hash = s.ColumnText(2);
-  u.created = FromNs(s.ColumnInt(3));
-  u.updated = FromNs(s.ColumnInt(4));
+  u.created = FromUnixNanoseconds(s.ColumnInt(3));
+  u.updated = FromUnixNanoseconds(s.ColumnInt(4));
   u.disabled = s.ColumnInt(5) != 0;
   u.failed_logins = s.ColumnInt(6);
-  u.locked_until = FromNs(s.ColumnInt(7));
-  u.last_login = FromNs(s.ColumnInt(8));
+  u.locked_until = FromUnixNanoseconds(s.ColumnInt(7));
+  u.last_login = FromUnixNanoseconds(s.ColumnInt(8));
   return u;
 }
 
@@ -44,12 +41,12 @@ Status AccountStore::InsertUser(const UserRecord& u) {
   stmt->Bind(1, u.name)
       .Bind(2, u.role)
       .Bind(3, u.password_hash)
-      .Bind(4, ToNs(u.created))
-      .Bind(5, ToNs(u.updated))
+      .Bind(4, ToUnixNanoseconds(u.created))
+      .Bind(5, ToUnixNanoseconds(u.updated))
       .Bind(6, int64_t{u.disabled})
       .Bind(7, u.failed_logins)
-      .Bind(8, ToNs(u.locked_until))
-      .Bind(9, ToNs(u.last_login));
+      .Bind(8, ToUnixNanoseconds(u.locked_until))
+      .Bind(9, ToUnixNanoseconds(u.last_login));
   if (auto s = stmt->Run(); !s) {
     if (db_.LastErrorWasUniqueViolation())
       return MakeError("exists", "user '" + u.name + "' already exists");
@@ -66,11 +63,11 @@ Status AccountStore::UpdateUser(const UserRecord& u) {
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, u.role)
       .Bind(2, u.password_hash)
-      .Bind(3, ToNs(u.updated))
+      .Bind(3, ToUnixNanoseconds(u.updated))
       .Bind(4, int64_t{u.disabled})
       .Bind(5, u.failed_logins)
-      .Bind(6, ToNs(u.locked_until))
-      .Bind(7, ToNs(u.last_login))
+      .Bind(6, ToUnixNanoseconds(u.locked_until))
+      .Bind(7, ToUnixNanoseconds(u.last_login))
       .Bind(8, u.name);
   if (auto s = stmt->Run(); !s) return s;
   if (db_.Changes() == 0)
@@ -112,8 +109,8 @@ Status AccountStore::InsertSession(const SessionRecord& s) {
   stmt->Bind(1, s.token_sha256)
       .Bind(2, s.user)
       .Bind(3, s.csrf_token)
-      .Bind(4, ToNs(s.created))
-      .Bind(5, ToNs(s.expires))
+      .Bind(4, ToUnixNanoseconds(s.created))
+      .Bind(5, ToUnixNanoseconds(s.expires))
       .Bind(6, s.remote);
   return stmt->Run();
 }
@@ -136,7 +133,7 @@ Result<std::vector<SessionRecord>> AccountStore::LoadSessions(Time now) {
   {
     auto del = db_.Prepare("DELETE FROM sessions WHERE expires_ns <= ?");
     if (!del) return Unexpected{del.error()};
-    del->Bind(1, ToNs(now));
+    del->Bind(1, ToUnixNanoseconds(now));
     if (auto s = del->Run(); !s) return Unexpected{s.error()};
   }
   auto stmt = db_.Prepare(
@@ -152,8 +149,8 @@ Result<std::vector<SessionRecord>> AccountStore::LoadSessions(Time now) {
     s.token_sha256 = stmt->ColumnText(0);
     s.user = stmt->ColumnText(1);
     s.csrf_token = stmt->ColumnText(2);
-    s.created = FromNs(stmt->ColumnInt(3));
-    s.expires = FromNs(stmt->ColumnInt(4));
+    s.created = FromUnixNanoseconds(stmt->ColumnInt(3));
+    s.expires = FromUnixNanoseconds(stmt->ColumnInt(4));
     s.remote = stmt->ColumnText(5);
     out.push_back(std::move(s));
   }
@@ -165,7 +162,7 @@ Result<int64_t> AccountStore::InsertAudit(const AuditRecord& a) {
       "INSERT INTO audit (time_ns, actor, action, target, outcome, detail, "
       "remote) VALUES (?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, ToNs(a.time))
+  stmt->Bind(1, ToUnixNanoseconds(a.time))
       .Bind(2, a.actor)
       .Bind(3, a.action)
       .Bind(4, a.target)
@@ -193,7 +190,7 @@ Result<std::vector<AuditRecord>> AccountStore::ListAudit(
     if (!*row) break;
     AuditRecord a;
     a.id = stmt->ColumnInt(0);
-    a.time = FromNs(stmt->ColumnInt(1));
+    a.time = FromUnixNanoseconds(stmt->ColumnInt(1));
     a.actor = stmt->ColumnText(2);
     a.action = stmt->ColumnText(3);
     a.target = stmt->ColumnText(4);

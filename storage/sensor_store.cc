@@ -14,14 +14,6 @@ namespace {
 
 using Json = nlohmann::json;
 
-int64_t ToNs(Time t) { return t.time_since_epoch().count(); }
-Time FromNs(int64_t ns) { return Time(std::chrono::nanoseconds(ns)); }
-
-// What a position column holds: NULL when the position is unknown.
-std::optional<double> OrNull(bool known, double v) {
-  return known ? std::optional<double>(v) : std::nullopt;
-}
-
 // JSON has no infinity: an open end of the signal range is null.
 Json Bound(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
@@ -63,7 +55,7 @@ SensorEventRecord ReadEvent(const Statement& s) {
   e.robot = s.ColumnText(1);
   e.sensor_id = s.ColumnText(2);
   e.type = s.ColumnText(3);
-  e.time = FromNs(s.ColumnInt(4));
+  e.time = FromUnixNanoseconds(s.ColumnInt(4));
   e.passed = s.ColumnInt(5) != 0;
   e.gas = s.ColumnText(6);
   e.applied_concentration = s.ColumnDouble(7);
@@ -96,8 +88,8 @@ GasReadingRecord ReadReading(const Statement& s) {
   r.seq = static_cast<uint64_t>(s.ColumnInt(3));
   r.sensor_id = s.ColumnText(4);
   r.gas = s.ColumnText(5);
-  r.time = FromNs(s.ColumnInt(6));
-  r.received = FromNs(s.ColumnInt(7));
+  r.time = FromUnixNanoseconds(s.ColumnInt(6));
+  r.received = FromUnixNanoseconds(s.ColumnInt(7));
   // Any of x, y, z NULL makes the whole position unknown.
   r.position_known = s.ColumnOptionalDouble(8) && s.ColumnOptionalDouble(9) &&
                      s.ColumnOptionalDouble(10);
@@ -283,7 +275,7 @@ Result<CalibrationRecord> SensorStore::InsertCalibration(CalibrationRecord r) {
       .Bind(6, CalibrationModelJson(r.model))
       .Bind(7, cross_text)
       .Bind(8, r.created_by)
-      .Bind(9, ToNs(r.created))
+      .Bind(9, ToUnixNanoseconds(r.created))
       .Bind(10, r.reference_gas)
       .Bind(11, r.reference_concentration)
       .Bind(12, r.fit_rms)
@@ -340,7 +332,7 @@ Result<std::vector<CalibrationRecord>> SensorStore::QueryCalibrations(
     r.model = std::move(*model);
     r.cross_sensitivity = std::move(*cross);
     r.created_by = stmt->ColumnText(8);
-    r.created = FromNs(stmt->ColumnInt(9));
+    r.created = FromUnixNanoseconds(stmt->ColumnInt(9));
     r.reference_gas = stmt->ColumnText(10);
     r.reference_concentration = stmt->ColumnDouble(11);
     r.fit_rms = stmt->ColumnDouble(12);
@@ -414,7 +406,7 @@ Result<int64_t> SensorStore::InsertEvent(const SensorEventRecord& e) {
   stmt->Bind(1, e.robot)
       .Bind(2, e.sensor_id)
       .Bind(3, e.type)
-      .Bind(4, ToNs(e.time))
+      .Bind(4, ToUnixNanoseconds(e.time))
       .Bind(5, int64_t{e.passed})
       .Bind(6, e.gas)
       .Bind(7, e.applied_concentration)
@@ -474,7 +466,7 @@ Result<int64_t> SensorStore::InsertMissionStart(std::string_view robot,
   auto stmt =
       db_.Prepare("INSERT INTO mission_starts (robot, time_ns) VALUES (?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, robot).Bind(2, ToNs(time));
+  stmt->Bind(1, robot).Bind(2, ToUnixNanoseconds(time));
   if (auto st = stmt->Run(); !st) return Unexpected{st.error()};
   return db_.LastInsertRowId();
 }
@@ -495,7 +487,8 @@ SensorStore::RecentMissionStarts(int64_t per_robot) {
     auto row = stmt->Step();
     if (!row) return Unexpected{row.error()};
     if (!*row) break;
-    out.emplace_back(stmt->ColumnText(0), FromNs(stmt->ColumnInt(1)));
+    out.emplace_back(stmt->ColumnText(0),
+                     FromUnixNanoseconds(stmt->ColumnInt(1)));
   }
   return out;
 }
@@ -520,8 +513,8 @@ Result<int64_t> SensorStore::InsertReadings(
         .Bind(3, static_cast<int64_t>(r.seq))
         .Bind(4, r.sensor_id)
         .Bind(5, r.gas)
-        .Bind(6, ToNs(r.time))
-        .Bind(7, ToNs(r.received))
+        .Bind(6, ToUnixNanoseconds(r.time))
+        .Bind(7, ToUnixNanoseconds(r.received))
         .Bind(8, OrNull(r.position_known, r.x_m))
         .Bind(9, OrNull(r.position_known, r.y_m))
         .Bind(10, OrNull(r.position_known, r.z_m))
@@ -557,8 +550,10 @@ Result<std::vector<GasReadingRecord>> SensorStore::ListReadings(
       .Bind(4, q.sensor_id)
       .Bind(5, q.gas)
       .Bind(6, q.gas)
-      .Bind(7, q.from ? ToNs(*q.from) : std::numeric_limits<int64_t>::min())
-      .Bind(8, q.to ? ToNs(*q.to) : std::numeric_limits<int64_t>::max())
+      .Bind(7, q.from ? ToUnixNanoseconds(*q.from)
+                      : std::numeric_limits<int64_t>::min())
+      .Bind(8, q.to ? ToUnixNanoseconds(*q.to)
+                    : std::numeric_limits<int64_t>::max())
       .Bind(9, q.after_id.value_or(0))
       .Bind(10, std::clamp<int64_t>(q.limit, 1, 100'000));
   std::vector<GasReadingRecord> out;
@@ -584,7 +579,8 @@ Result<std::vector<SensorStore::Revision>> SensorStore::ListRevisions(
     if (!row) return Unexpected{row.error()};
     if (!*row) break;
     out.push_back({stmt->ColumnDouble(0), stmt->ColumnInt(1),
-                   stmt->ColumnText(2), FromNs(stmt->ColumnInt(3))});
+                   stmt->ColumnText(2),
+                   FromUnixNanoseconds(stmt->ColumnInt(3))});
   }
   return out;
 }
@@ -606,7 +602,7 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
   // Keyset paging in the index's order (robot, sensor, time), so each page
   // is a range scan, not a sort of everything after the last one.
   int64_t last_time_ns =
-      from ? ToNs(*from) : std::numeric_limits<int64_t>::min();
+      from ? ToUnixNanoseconds(*from) : std::numeric_limits<int64_t>::min();
   int64_t last_id = -1;
   while (true) {
     Transaction tx(db_);
@@ -628,7 +624,8 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
     if (!update) return Unexpected{update.error()};
     select->Bind(1, cal.robot)
         .Bind(2, cal.sensor_id)
-        .Bind(3, to ? ToNs(*to) : std::numeric_limits<int64_t>::max())
+        .Bind(3,
+              to ? ToUnixNanoseconds(*to) : std::numeric_limits<int64_t>::max())
         .Bind(4, last_time_ns)
         .Bind(5, last_time_ns)
         .Bind(6, last_id)
@@ -657,7 +654,7 @@ Result<RecomputeResult> SensorStore::RecomputeReadings(
           .Bind(2, select->ColumnDouble(1))
           .Bind(3, select->ColumnInt(2))
           .Bind(4, select->ColumnText(3))
-          .Bind(5, ToNs(now));
+          .Bind(5, ToUnixNanoseconds(now));
       if (auto st = keep->Run(); !st) return Unexpected{st.error()};
       update->Reset();
       update->Bind(1, value)

@@ -13,14 +13,6 @@
 namespace canary::storage {
 namespace {
 
-int64_t ToNs(Time t) { return t.time_since_epoch().count(); }
-Time FromNs(int64_t ns) { return Time(std::chrono::nanoseconds(ns)); }
-
-// What a position column holds: NULL when the position is unknown.
-std::optional<double> OrNull(bool known, double v) {
-  return known ? std::optional<double>(v) : std::nullopt;
-}
-
 // Each entry takes the schema from version i to i + 1. Never edit a shipped
 // entry: add a new one.
 constexpr const char* kMigrations[] = {
@@ -460,8 +452,8 @@ constexpr const char* kAlarmColumns =
 AlarmRecord ReadAlarm(const Statement& s) {
   AlarmRecord a;
   a.id = s.ColumnInt(0);
-  a.time = FromNs(s.ColumnInt(1));
-  a.received = FromNs(s.ColumnInt(2));
+  a.time = FromUnixNanoseconds(s.ColumnInt(1));
+  a.received = FromUnixNanoseconds(s.ColumnInt(2));
   a.robot = s.ColumnText(3);
   a.sensor_id = s.ColumnText(4);
   a.seq = static_cast<uint64_t>(s.ColumnInt(5));
@@ -483,9 +475,9 @@ AlarmRecord ReadAlarm(const Statement& s) {
   }
   a.boot_id = s.ColumnText(17);
   a.source = s.ColumnText(18);
-  a.robot_time = FromNs(s.ColumnInt(19));
+  a.robot_time = FromUnixNanoseconds(s.ColumnInt(19));
   a.acked_by = s.ColumnText(20);
-  a.acked = FromNs(s.ColumnInt(21));
+  a.acked = FromUnixNanoseconds(s.ColumnInt(21));
   if (a.position_known) a.mgrs = s.ColumnText(22);
   a.condition = s.ColumnText(23);
   a.state = s.ColumnText(24);
@@ -498,8 +490,8 @@ AlarmRecord ReadAlarm(const Statement& s) {
     a.peak_y_m = s.ColumnDouble(27);
     a.peak_z_m = s.ColumnDouble(28);
   }
-  a.peak_time = FromNs(s.ColumnInt(29));
-  a.cleared = FromNs(s.ColumnInt(30));
+  a.peak_time = FromUnixNanoseconds(s.ColumnInt(29));
+  a.cleared = FromUnixNanoseconds(s.ColumnInt(30));
   a.georef = s.ColumnText(31);
   a.sensor_flags = s.ColumnText(32);
   a.calibration_id = s.ColumnInt(33);
@@ -517,11 +509,11 @@ AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
   std::vector<std::string> terms;
   if (q.from) {
     terms.push_back("time_ns >= ?");
-    f.params.push_back(ToNs(*q.from));
+    f.params.push_back(ToUnixNanoseconds(*q.from));
   }
   if (q.to) {
     terms.push_back("time_ns < ?");
-    f.params.push_back(ToNs(*q.to));
+    f.params.push_back(ToUnixNanoseconds(*q.to));
   }
   for (const auto& [column, value] :
        {std::pair<const char*, const std::string*>{"gas", &q.gas},
@@ -622,8 +614,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
       "?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, ToNs(a.time))
-      .Bind(2, ToNs(a.received))
+  stmt->Bind(1, ToUnixNanoseconds(a.time))
+      .Bind(2, ToUnixNanoseconds(a.received))
       .Bind(3, a.robot)
       .Bind(4, a.sensor_id)
       .Bind(5, static_cast<int64_t>(a.seq))
@@ -640,7 +632,7 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(16, OrNull(a.position_known, a.alt_m))
       .Bind(17, a.boot_id)
       .Bind(18, a.source)
-      .Bind(19, ToNs(a.robot_time))
+      .Bind(19, ToUnixNanoseconds(a.robot_time))
       .Bind(20, a.position_known ? std::string_view(a.mgrs) : "")
       .Bind(21, a.condition)
       .Bind(22, a.state)
@@ -648,8 +640,8 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(24, OrNull(a.peak_position_known, a.peak_x_m))
       .Bind(25, OrNull(a.peak_position_known, a.peak_y_m))
       .Bind(26, OrNull(a.peak_position_known, a.peak_z_m))
-      .Bind(27, ToNs(a.peak_time))
-      .Bind(28, ToNs(a.cleared))
+      .Bind(27, ToUnixNanoseconds(a.peak_time))
+      .Bind(28, ToUnixNanoseconds(a.cleared))
       .Bind(29, a.georef)
       .Bind(30, a.sensor_flags)
       .Bind(31, a.calibration_id);
@@ -703,7 +695,7 @@ Status StationStore::AcknowledgeAlarm(int64_t id, std::string_view user,
       "UPDATE alarms SET acked_by = ?, acked_ns = ? WHERE id = ? AND "
       "acked_by = ''");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, user).Bind(2, ToNs(now)).Bind(3, id);
+  stmt->Bind(1, user).Bind(2, ToUnixNanoseconds(now)).Bind(3, id);
   if (auto s = stmt->Run(); !s) return s;
   if (db_.Changes() == 1) return OkStatus();
   auto existing = FindAlarm(id);
@@ -728,10 +720,10 @@ Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
       .Bind(5, OrNull(a.peak_position_known, a.peak_x_m))
       .Bind(6, OrNull(a.peak_position_known, a.peak_y_m))
       .Bind(7, OrNull(a.peak_position_known, a.peak_z_m))
-      .Bind(8, ToNs(a.peak_time))
-      .Bind(9, ToNs(a.cleared))
+      .Bind(8, ToUnixNanoseconds(a.peak_time))
+      .Bind(9, ToUnixNanoseconds(a.cleared))
       .Bind(10, a.acked_by)
-      .Bind(11, a.acked_by.empty() ? int64_t{0} : ToNs(a.acked))
+      .Bind(11, a.acked_by.empty() ? int64_t{0} : ToUnixNanoseconds(a.acked))
       .Bind(12, a.id);
   if (auto s = stmt->Run(); !s) return s;
   if (db_.Changes() != 1) {
@@ -853,7 +845,7 @@ Status StationStore::SaveSiteFrame(const SiteFrameRecord& r) {
       .Bind(10, r.yaw_sigma_rad)
       .Bind(11, r.origin_sigma_m)
       .Bind(12, r.correspondences)
-      .Bind(13, ToNs(r.fitted_at))
+      .Bind(13, ToUnixNanoseconds(r.fitted_at))
       .Bind(14, r.pending_after_id)
       .Bind(15, r.pending_until_id);
   return stmt->Run();
@@ -865,7 +857,7 @@ Status StationStore::SaveFeatureMap(std::string_view text, int64_t landmarks,
       "INSERT OR REPLACE INTO feature_map (id, landmarks, saved_ns, data) "
       "VALUES (1, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, landmarks).Bind(2, ToNs(saved)).Bind(3, text);
+  stmt->Bind(1, landmarks).Bind(2, ToUnixNanoseconds(saved)).Bind(3, text);
   return stmt->Run();
 }
 
@@ -914,7 +906,7 @@ Result<std::optional<SiteFrameRecord>> StationStore::LoadSiteFrame() {
   r.yaw_sigma_rad = stmt->ColumnDouble(9);
   r.origin_sigma_m = stmt->ColumnDouble(10);
   r.correspondences = stmt->ColumnInt(11);
-  r.fitted_at = FromNs(stmt->ColumnInt(12));
+  r.fitted_at = FromUnixNanoseconds(stmt->ColumnInt(12));
   r.pending_after_id = stmt->ColumnInt(13);
   r.pending_until_id = stmt->ColumnInt(14);
   return std::optional<SiteFrameRecord>(r);
@@ -945,7 +937,7 @@ Status StationStore::SaveOdometryCorrections(
     stmt->Reset();
     stmt->Bind(1, r.robot)
         .Bind(2, r.boot_id)
-        .Bind(3, ToNs(r.robot_time))
+        .Bind(3, ToUnixNanoseconds(r.robot_time))
         .Bind(4, r.x_m)
         .Bind(5, r.y_m)
         .Bind(6, r.yaw_rad);
@@ -986,7 +978,7 @@ StationStore::LoadOdometryCorrections(std::string_view robot,
     OdometryCorrectionRecord r;
     r.robot = stmt->ColumnText(0);
     r.boot_id = stmt->ColumnText(1);
-    r.robot_time = FromNs(stmt->ColumnInt(2));
+    r.robot_time = FromUnixNanoseconds(stmt->ColumnInt(2));
     r.x_m = stmt->ColumnDouble(3);
     r.y_m = stmt->ColumnDouble(4);
     r.yaw_rad = stmt->ColumnDouble(5);
@@ -1034,7 +1026,7 @@ Result<int64_t> StationStore::InsertAlarmEvent(const AlarmEventRecord& e) {
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, e.alarm_id)
       .Bind(2, e.type)
-      .Bind(3, ToNs(e.time))
+      .Bind(3, ToUnixNanoseconds(e.time))
       .Bind(4, e.level)
       .Bind(5, e.value)
       .Bind(6, OrNull(e.position_known, e.x_m))
@@ -1060,7 +1052,7 @@ Result<std::vector<AlarmEventRecord>> StationStore::ListAlarmEvents(
     e.id = stmt->ColumnInt(0);
     e.alarm_id = stmt->ColumnInt(1);
     e.type = stmt->ColumnText(2);
-    e.time = FromNs(stmt->ColumnInt(3));
+    e.time = FromUnixNanoseconds(stmt->ColumnInt(3));
     e.level = stmt->ColumnText(4);
     e.value = stmt->ColumnDouble(5);
     e.position_known =
@@ -1096,8 +1088,8 @@ Status StationStore::UpsertRobot(const RobotRecord& r) {
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, r.id)
       .Bind(2, r.kind)
-      .Bind(3, ToNs(r.first_seen))
-      .Bind(4, ToNs(r.last_seen));
+      .Bind(3, ToUnixNanoseconds(r.first_seen))
+      .Bind(4, ToUnixNanoseconds(r.last_seen));
   return stmt->Run();
 }
 
@@ -1114,10 +1106,10 @@ Result<std::vector<RobotRecord>> StationStore::ListRobots() {
     RobotRecord r;
     r.id = stmt->ColumnText(0);
     r.kind = stmt->ColumnText(1);
-    r.first_seen = FromNs(stmt->ColumnInt(2));
-    r.last_seen = FromNs(stmt->ColumnInt(3));
+    r.first_seen = FromUnixNanoseconds(stmt->ColumnInt(2));
+    r.last_seen = FromUnixNanoseconds(stmt->ColumnInt(3));
     r.token_sha256 = stmt->ColumnText(4);
-    r.provisioned = FromNs(stmt->ColumnInt(5));
+    r.provisioned = FromUnixNanoseconds(stmt->ColumnInt(5));
     r.boot_id = stmt->ColumnText(6);
     r.last_seq = static_cast<uint64_t>(stmt->ColumnInt(7));
     out.push_back(std::move(r));
@@ -1152,7 +1144,10 @@ Status StationStore::ProvisionRobot(std::string_view id, std::string_view kind,
       "ON CONFLICT (id) DO UPDATE SET kind = excluded.kind, token_sha256 = "
       "excluded.token_sha256, provisioned_ns = excluded.provisioned_ns");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, id).Bind(2, kind).Bind(3, token_sha256).Bind(4, ToNs(now));
+  stmt->Bind(1, id)
+      .Bind(2, kind)
+      .Bind(3, token_sha256)
+      .Bind(4, ToUnixNanoseconds(now));
   return stmt->Run();
 }
 
@@ -1175,8 +1170,8 @@ Result<int64_t> StationStore::InsertCommand(const CommandRecord& c) {
       .Bind(3, c.args_json)
       .Bind(4, c.state)
       .Bind(5, c.message)
-      .Bind(6, ToNs(c.created))
-      .Bind(7, ToNs(c.updated))
+      .Bind(6, ToUnixNanoseconds(c.created))
+      .Bind(7, ToUnixNanoseconds(c.updated))
       .Bind(8, c.issued_by);
   if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   return db_.LastInsertRowId();
@@ -1190,7 +1185,7 @@ Status StationStore::UpdateCommand(const CommandRecord& c) {
   stmt->Bind(1, c.state)
       .Bind(2, c.message)
       .Bind(3, c.progress_pct.value_or(-1))
-      .Bind(4, ToNs(c.updated))
+      .Bind(4, ToUnixNanoseconds(c.updated))
       .Bind(5, c.id);
   return stmt->Run();
 }
@@ -1201,7 +1196,7 @@ Result<int64_t> StationStore::ExpireUnansweredCommands(
       "UPDATE commands SET state = 'timeout', message = ?, updated_ns = ? "
       "WHERE state = 'sent'");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, message).Bind(2, ToNs(now));
+  stmt->Bind(1, message).Bind(2, ToUnixNanoseconds(now));
   if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   return db_.Changes();
 }
@@ -1231,8 +1226,8 @@ Result<std::vector<CommandRecord>> StationStore::ListCommands(
     const double progress = stmt->ColumnDouble(6);  // NULL reads as 0.
     if (progress >= 0 && !stmt->ColumnText(6).empty())
       c.progress_pct = progress;
-    c.created = FromNs(stmt->ColumnInt(7));
-    c.updated = FromNs(stmt->ColumnInt(8));
+    c.created = FromUnixNanoseconds(stmt->ColumnInt(7));
+    c.updated = FromUnixNanoseconds(stmt->ColumnInt(8));
     c.issued_by = stmt->ColumnText(9);
     out.push_back(std::move(c));
   }

@@ -4,20 +4,19 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace canary::mapping {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 bool Finite(const Point2D& p) {
   return std::isfinite(p.x_m) && std::isfinite(p.y_m);
 }
 
 double NormalizeHalfTurn(double angle) {
-  double a = std::fmod(angle, kPi);
-  if (a < 0) a += kPi;
-  if (a >= kPi) a -= kPi;
+  double a = std::fmod(angle, std::numbers::pi);
+  if (a < 0) a += std::numbers::pi;
+  if (a >= std::numbers::pi) a -= std::numbers::pi;
   return a;
 }
 
@@ -163,8 +162,9 @@ Result<Ellipse> EllipseFromConic(const Conic& q) {
   // eigenvector of [[a, b], [b, c]] with the smaller eigenvalue once the
   // form is made positive (a + c > 0).
   const double sign = q.I() > 0 ? 1 : -1;
-  e.angle_rad = NormalizeHalfTurn(
-      0.5 * std::atan2(2 * sign * q.b, sign * (q.a - q.c)) + kPi / 2);
+  e.angle_rad =
+      NormalizeHalfTurn(0.5 * std::atan2(2 * sign * q.b, sign * (q.a - q.c)) +
+                        std::numbers::pi / 2);
   return e;
 }
 

@@ -3,14 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
 namespace canary::mapping {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Points on an ellipse over [t0, t1], with Gaussian noise.
 std::vector<Point2D> OnEllipse(const Ellipse& e, int n, double t0, double t1,
@@ -46,12 +45,12 @@ Conic ConicOf(const Ellipse& e) {
 }
 
 double AngleDiff(double a, double b) {
-  const double d = std::fmod(std::abs(a - b), kPi);
-  return std::min(d, kPi - d);
+  const double d = std::fmod(std::abs(a - b), std::numbers::pi);
+  return std::min(d, std::numbers::pi - d);
 }
 
 TEST(EllipseFitTest, ThePapersFormulasRecoverAKnownConic) {
-  for (double angle : {0.0, 0.3, 1.2, kPi / 2, 2.9}) {
+  for (double angle : {0.0, 0.3, 1.2, std::numbers::pi / 2, 2.9}) {
     const Ellipse truth{120.5, -40.25, 3.0, 1.2, angle};
     for (double factor : {1.0, -3.0, 1e-4}) {  // Any non-zero multiple.
       Conic q = ConicOf(truth);
@@ -65,7 +64,7 @@ TEST(EllipseFitTest, ThePapersFormulasRecoverAKnownConic) {
       EXPECT_NEAR(e->semi_minor_m, 1.2, 1e-7);
       EXPECT_LT(AngleDiff(e->angle_rad, angle), 1e-7) << angle;
       EXPECT_GE(e->angle_rad, 0);
-      EXPECT_LT(e->angle_rad, kPi);
+      EXPECT_LT(e->angle_rad, std::numbers::pi);
     }
   }
 }
@@ -83,19 +82,20 @@ TEST(EllipseFitTest, OtherConicsAreNotEllipses) {
 TEST(EllipseFitTest, FitsNoisyPointsOnAWholeAndAPartialEllipse) {
   for (double angle : {0.0, 0.7, 2.2}) {
     const Ellipse truth{35.0, 12.0, 2.5, 1.0, angle};
-    for (double arc : {2 * kPi, kPi}) {  // A laser sees one side.
+    for (double arc :
+         {2 * std::numbers::pi, std::numbers::pi}) {  // A laser sees one side.
       SCOPED_TRACE(::testing::Message() << "angle " << angle << " arc " << arc);
       const auto points = OnEllipse(truth, 80, 0.2, 0.2 + arc, 0.01, 3);
       auto conic = FitEllipseDirect(points);
       ASSERT_TRUE(conic) << conic.error().message;
       auto e = EllipseFromConic(*conic);
       ASSERT_TRUE(e) << e.error().message;
-      const double tol = arc < kPi + 0.1 ? 0.1 : 0.03;
+      const double tol = arc < std::numbers::pi + 0.1 ? 0.1 : 0.03;
       EXPECT_NEAR(e->centre_x_m, 35.0, tol);
       EXPECT_NEAR(e->centre_y_m, 12.0, tol);
       EXPECT_NEAR(e->semi_major_m, 2.5, 2.5 * tol);
       EXPECT_NEAR(e->semi_minor_m, 1.0, 2.5 * tol);
-      EXPECT_LT(AngleDiff(e->angle_rad, angle), 2 * kPi / 180);
+      EXPECT_LT(AngleDiff(e->angle_rad, angle), 2 * std::numbers::pi / 180);
     }
   }
 }
@@ -103,7 +103,7 @@ TEST(EllipseFitTest, FitsNoisyPointsOnAWholeAndAPartialEllipse) {
 // OpenCV's fitEllipseDirect solves the same problem: the same ellipse.
 TEST(EllipseFitTest, AgreesWithOpenCvsDirectFit) {
   const Ellipse truth{-7.0, 3.5, 1.8, 0.9, 0.4};
-  const auto points = OnEllipse(truth, 60, 0, 2 * kPi, 0.02, 5);
+  const auto points = OnEllipse(truth, 60, 0, 2 * std::numbers::pi, 0.02, 5);
   std::vector<cv::Point2f> cv_points;
   for (const auto& p : points) {
     cv_points.emplace_back(static_cast<float>(p.x_m),
@@ -117,12 +117,14 @@ TEST(EllipseFitTest, AgreesWithOpenCvsDirectFit) {
     const double major = std::max(r.size.width, r.size.height) / 2;
     const double minor = std::min(r.size.width, r.size.height) / 2;
     const double major_angle =
-        (r.size.width >= r.size.height ? r.angle : r.angle + 90) * kPi / 180;
+        (r.size.width >= r.size.height ? r.angle : r.angle + 90) *
+        std::numbers::pi / 180;
     EXPECT_NEAR(e->centre_x_m, r.center.x, 0.01);
     EXPECT_NEAR(e->centre_y_m, r.center.y, 0.01);
     EXPECT_NEAR(e->semi_major_m, major, 0.01);
     EXPECT_NEAR(e->semi_minor_m, minor, 0.01);
-    EXPECT_LT(AngleDiff(e->angle_rad, major_angle), 1.0 * kPi / 180);
+    EXPECT_LT(AngleDiff(e->angle_rad, major_angle),
+              1.0 * std::numbers::pi / 180);
   }
 }
 
@@ -169,7 +171,8 @@ TEST(EllipseFitTest, DegenerateObjectsGetAFiniteShapeNeverNan) {
   EXPECT_FALSE(FitObjectShape({}));
   EXPECT_FALSE(FitObjectShape(std::vector<Point2D>{{1, std::nan("")}}));
   // A round pillar seen from one side is an ellipse.
-  const auto arc = OnEllipse({5, 5, 1.0, 0.98, 0}, 40, 0, kPi, 0.005, 9);
+  const auto arc =
+      OnEllipse({5, 5, 1.0, 0.98, 0}, 40, 0, std::numbers::pi, 0.005, 9);
   auto pillar = FitObjectShape(arc);
   ASSERT_TRUE(pillar);
   EXPECT_EQ(pillar->kind, ObjectShape::Kind::kEllipse);

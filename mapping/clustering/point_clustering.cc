@@ -4,13 +4,13 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <random>
 
 namespace canary::mapping {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 double Dist2(const Point2D& a, double x, double y) {
@@ -73,7 +73,7 @@ double LogGaussian(const Point2D& p, const PointCluster& q) {
   const double dx = p.x_m - q.mean_x_m, dy = p.y_m - q.mean_y_m;
   const double m =
       (q.cov_yy * dx * dx - 2 * q.cov_xy * dx * dy + q.cov_xx * dy * dy) / det;
-  return -0.5 * m - std::log(2 * kPi) - 0.5 * std::log(det);
+  return -0.5 * m - std::log(2 * std::numbers::pi) - 0.5 * std::log(det);
 }
 
 // Keeps a covariance a proper ellipse: each axis at least floor_m2.
@@ -283,7 +283,7 @@ Result<Clustering> KMeans(std::span<const Point2D> points, int k,
     const auto& q = out.clusters[static_cast<std::size_t>(out.labels[i])];
     ll += std::log(q.weight) -
           Dist2(points[i], q.mean_x_m, q.mean_y_m) / (2 * var) -
-          std::log(2 * kPi * var);
+          std::log(2 * std::numbers::pi * var);
   }
   out.log_likelihood = ll;
   out.bic = -2 * ll + 3.0 * k * std::log(static_cast<double>(n));

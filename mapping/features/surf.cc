@@ -5,12 +5,12 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <numeric>
 
 namespace canary::mapping {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kLayersPerOctave = 4;
 
 // One scale of the Fast-Hessian pyramid, sampled every step_px pixels.
@@ -240,9 +240,9 @@ double SurfOrientationDeg(const IntegralImage& image, const Keypoint& keypoint,
       if (dx == 0 && dy == 0) continue;
       const double w = std::exp(-(i * i + j * j) * inv_two_sigma2);
       double angle = std::atan2(dy, dx);
-      if (angle < 0) angle += 2 * kPi;
-      const int bin =
-          std::min(kBins - 1, static_cast<int>(angle / (2 * kPi) * kBins));
+      if (angle < 0) angle += 2 * std::numbers::pi;
+      const int bin = std::min(
+          kBins - 1, static_cast<int>(angle / (2 * std::numbers::pi) * kBins));
       bin_x[bin] += w * dx;
       bin_y[bin] += w * dy;
     }
@@ -266,7 +266,7 @@ double SurfOrientationDeg(const IntegralImage& image, const Keypoint& keypoint,
     }
   }
   if (best <= 0) return 0;
-  double deg = std::atan2(best_y, best_x) * 180 / kPi;
+  double deg = std::atan2(best_y, best_x) * 180 / std::numbers::pi;
   if (deg < 0) deg += 360;
   return deg >= 360 ? 0 : deg;
 }
@@ -287,7 +287,8 @@ void SurfDescriptor(const IntegralImage& image, const Keypoint& keypoint,
   }();
   const double s = ScaleOf(keypoint);
   const int haar = EvenHaarSide(2 * s);
-  const double angle = upright ? 0.0 : keypoint.angle_deg * kPi / 180;
+  const double angle =
+      upright ? 0.0 : keypoint.angle_deg * std::numbers::pi / 180;
   const double co = std::cos(angle), si = std::sin(angle);
   std::fill(out, out + 64, 0.f);
   // i runs along the keypoint's x axis (its orientation), j across it.

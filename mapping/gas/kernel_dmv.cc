@@ -12,15 +12,10 @@ namespace canary::mapping {
 namespace {
 
 using kernel_dmv_detail::Confidence;
+using kernel_dmv_detail::FloorToCell;
 using kernel_dmv_detail::kMaxAbsValue;
 using kernel_dmv_detail::kPi;
 using kernel_dmv_detail::MeanFromSums;
-
-bool Finite(double v) { return std::isfinite(v); }
-
-int64_t FloorToCell(double v_m, double cell_m) {
-  return static_cast<int64_t>(std::floor(v_m / cell_m));
-}
 
 // Tile (ix >> bits, iy >> bits) packed in 64 bits; the shifts floor, so
 // negative cells land in negative tiles.
@@ -33,7 +28,7 @@ int64_t TileKey(int64_t ix, int64_t iy, int bits) {
 }  // namespace
 
 int64_t GasMapRaster::CellIndex(double x_m, double y_m) const {
-  if (!Finite(x_m) || !Finite(y_m) || cell_size_m <= 0) return -1;
+  if (!std::isfinite(x_m) || !std::isfinite(y_m) || cell_size_m <= 0) return -1;
   const double col = std::floor((x_m - origin_x_m) / cell_size_m);
   const double row = std::floor((y_m - origin_y_m) / cell_size_m);
   if (col < 0 || row < 0 || col >= width || row >= height) return -1;
@@ -49,14 +44,16 @@ KernelDmvMap::KernelDmvMap(const KernelDmvOptions& options)
 }
 
 Result<KernelDmvMap> KernelDmvMap::Create(const KernelDmvOptions& options) {
-  auto positive = [](double v) { return Finite(v) && v > 0; };
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!positive(options.kernel_width_m) || !positive(options.cell_size_m) ||
       !positive(options.cutoff_widths)) {
     return MakeError("bad_gas_map_options",
                      "kernel width, cell size and cutoff must be positive");
   }
-  if (!Finite(options.confidence_scale) || options.confidence_scale < 0 ||
-      !Finite(options.recency_decay_per_s) || options.recency_decay_per_s < 0) {
+  if (!std::isfinite(options.confidence_scale) ||
+      options.confidence_scale < 0 ||
+      !std::isfinite(options.recency_decay_per_s) ||
+      options.recency_decay_per_s < 0) {
     return MakeError("bad_gas_map_options",
                      "confidence scale and recency decay must be >= 0");
   }
@@ -111,7 +108,7 @@ GasBarriers GasBarriers::FromPoints(
   if (points.empty() || !(cell_size_m > 0)) return b;
   int64_t x0 = INT64_MAX, y0 = INT64_MAX, x1 = INT64_MIN, y1 = INT64_MIN;
   for (const auto& [x, y] : points) {
-    if (!Finite(x) || !Finite(y)) continue;
+    if (!std::isfinite(x) || !std::isfinite(y)) continue;
     x0 = std::min(x0, FloorToCell(x, cell_size_m));
     x1 = std::max(x1, FloorToCell(x, cell_size_m));
     y0 = std::min(y0, FloorToCell(y, cell_size_m));
@@ -124,7 +121,7 @@ GasBarriers GasBarriers::FromPoints(
   b.height = y1 - y0 + 1;
   b.blocked.assign(static_cast<std::size_t>(b.width * b.height), 0);
   for (const auto& [x, y] : points) {
-    if (!Finite(x) || !Finite(y)) continue;
+    if (!std::isfinite(x) || !std::isfinite(y)) continue;
     b.blocked[static_cast<std::size_t>((FloorToCell(y, cell_size_m) - y0) *
                                            b.width +
                                        (FloorToCell(x, cell_size_m) - x0))] = 1;
@@ -182,7 +179,7 @@ void KernelDmvMap::Rescale(double f) {
 }
 
 Status KernelDmvMap::CheckPosition(double x_m, double y_m) const {
-  if (!Finite(x_m) || !Finite(y_m)) {
+  if (!std::isfinite(x_m) || !std::isfinite(y_m)) {
     return MakeError("bad_gas_reading", "non-finite position");
   }
   if (std::abs(x_m) > options_.max_abs_coordinate_m ||
@@ -197,7 +194,7 @@ Status KernelDmvMap::CheckPosition(double x_m, double y_m) const {
 }
 
 Status KernelDmvMap::Add(const GasReading& reading) {
-  if (!Finite(reading.value) || !Finite(reading.time_s)) {
+  if (!std::isfinite(reading.value) || !std::isfinite(reading.time_s)) {
     return MakeError("bad_gas_reading", "non-finite position, value or time");
   }
   if (auto s = CheckPosition(reading.x_m, reading.y_m); !s) return s;
@@ -290,8 +287,9 @@ double KernelDmvMap::BackgroundMean() const {
 Result<GasMapRaster> KernelDmvMap::Render(double min_x_m, double min_y_m,
                                           double max_x_m, double max_y_m,
                                           std::size_t max_cells) const {
-  if (!Finite(min_x_m) || !Finite(min_y_m) || !Finite(max_x_m) ||
-      !Finite(max_y_m) || max_x_m < min_x_m || max_y_m < min_y_m) {
+  if (!std::isfinite(min_x_m) || !std::isfinite(min_y_m) ||
+      !std::isfinite(max_x_m) || !std::isfinite(max_y_m) || max_x_m < min_x_m ||
+      max_y_m < min_y_m) {
     return MakeError("bad_gas_map_window", "empty or non-finite rectangle");
   }
   const double c = options_.cell_size_m;
@@ -404,7 +402,7 @@ Result<GasMapRaster> KernelDmvMap::RenderAll(double margin_m,
   if (readings_.empty()) {
     return MakeError("empty_gas_map", "the map has no readings");
   }
-  if (!Finite(margin_m) || margin_m < 0) {
+  if (!std::isfinite(margin_m) || margin_m < 0) {
     return MakeError("bad_gas_map_window", "margin must be >= 0");
   }
   double min_x = readings_[0].x_m, max_x = min_x;
@@ -425,13 +423,14 @@ Result<double> PredictiveNlpd(const KernelDmvMap& map,
   if (test.empty() || map.empty()) {
     return MakeError("empty_gas_data", "NLPD needs a map and test readings");
   }
-  if (!Finite(variance_floor) || variance_floor <= 0) {
+  if (!std::isfinite(variance_floor) || variance_floor <= 0) {
     return MakeError("bad_argument", "variance floor must be positive");
   }
   double min_x = test[0].x_m, max_x = min_x;
   double min_y = test[0].y_m, max_y = min_y;
   for (const GasReading& r : test) {
-    if (!Finite(r.x_m) || !Finite(r.y_m) || !Finite(r.value)) {
+    if (!std::isfinite(r.x_m) || !std::isfinite(r.y_m) ||
+        !std::isfinite(r.value)) {
       return MakeError("bad_gas_reading", "non-finite test reading");
     }
     min_x = std::min(min_x, r.x_m);

@@ -11,15 +11,10 @@ namespace canary::mapping {
 namespace {
 
 using kernel_dmv_detail::Confidence;
+using kernel_dmv_detail::FloorToCell;
 using kernel_dmv_detail::kMaxAbsValue;
 using kernel_dmv_detail::kPi;
 using kernel_dmv_detail::MeanFromSums;
-
-bool Finite(double v) { return std::isfinite(v); }
-
-int64_t FloorToCell(double v_m, double cell_m) {
-  return static_cast<int64_t>(std::floor(v_m / cell_m));
-}
 
 // Block (ix, iy, iz >> bits) packed in 64 bits, 21 bits per axis; the
 // shifts floor, so negative voxels land in negative blocks.
@@ -33,7 +28,8 @@ uint64_t BlockKey(int64_t ix, int64_t iy, int64_t iz, int bits) {
 }  // namespace
 
 int64_t GasVoxelRaster::CellIndex(double x_m, double y_m, double z_m) const {
-  if (!Finite(x_m) || !Finite(y_m) || !Finite(z_m) || cell_size_m <= 0)
+  if (!std::isfinite(x_m) || !std::isfinite(y_m) || !std::isfinite(z_m) ||
+      cell_size_m <= 0)
     return -1;
   const double ix = std::floor((x_m - origin_x_m) / cell_size_m);
   const double iy = std::floor((y_m - origin_y_m) / cell_size_m);
@@ -74,16 +70,18 @@ KernelDmv3dMap::KernelDmv3dMap(const KernelDmv3dOptions& options)
 
 Result<KernelDmv3dMap> KernelDmv3dMap::Create(
     const KernelDmv3dOptions& options) {
-  auto positive = [](double v) { return Finite(v) && v > 0; };
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!positive(options.kernel_width_m) || !positive(options.cell_size_m) ||
       !positive(options.cutoff_widths) ||
-      !Finite(options.vertical_kernel_width_m) ||
+      !std::isfinite(options.vertical_kernel_width_m) ||
       options.vertical_kernel_width_m < 0) {
     return MakeError("bad_gas_map_options",
                      "kernel widths, cell size and cutoff must be positive");
   }
-  if (!Finite(options.confidence_scale) || options.confidence_scale < 0 ||
-      !Finite(options.recency_decay_per_s) || options.recency_decay_per_s < 0) {
+  if (!std::isfinite(options.confidence_scale) ||
+      options.confidence_scale < 0 ||
+      !std::isfinite(options.recency_decay_per_s) ||
+      options.recency_decay_per_s < 0) {
     return MakeError("bad_gas_map_options",
                      "confidence scale and recency decay must be >= 0");
   }
@@ -137,8 +135,8 @@ void KernelDmv3dMap::Rescale(double f) {
 }
 
 Status KernelDmv3dMap::Add(const GasReading3d& r) {
-  if (!Finite(r.x_m) || !Finite(r.y_m) || !Finite(r.z_m) || !Finite(r.value) ||
-      !Finite(r.time_s)) {
+  if (!std::isfinite(r.x_m) || !std::isfinite(r.y_m) || !std::isfinite(r.z_m) ||
+      !std::isfinite(r.value) || !std::isfinite(r.time_s)) {
     return MakeError("bad_gas_reading", "non-finite position, value or time");
   }
   const double limit = options_.max_abs_coordinate_m;
@@ -242,7 +240,7 @@ Result<GasVoxelRaster> KernelDmv3dMap::RenderBox(
     const std::vector<std::size_t>* only,
     std::optional<double> background_variance) const {
   for (int a = 0; a < 3; ++a) {
-    if (!Finite(lo_m[a]) || !Finite(hi_m[a])) {
+    if (!std::isfinite(lo_m[a]) || !std::isfinite(hi_m[a])) {
       return MakeError("bad_gas_map_window", "non-finite box");
     }
     if (hi_m[a] < lo_m[a]) {
@@ -356,7 +354,7 @@ Result<GasVoxelRaster> KernelDmv3dMap::RenderAll(double margin_m,
   if (readings_.empty()) {
     return MakeError("empty_gas_map", "the map has no readings");
   }
-  if (!Finite(margin_m) || margin_m < 0) {
+  if (!std::isfinite(margin_m) || margin_m < 0) {
     return MakeError("bad_gas_map_window", "margin must be >= 0");
   }
   double lo[3] = {readings_[0].x_m, readings_[0].y_m, readings_[0].z_m};
@@ -394,7 +392,7 @@ Result<GasRegionRasters> KernelDmv3dMap::RenderRegions(
   if (readings_.empty()) {
     return MakeError("empty_gas_map", "the map has no readings");
   }
-  if (!Finite(margin_m) || margin_m < 0) {
+  if (!std::isfinite(margin_m) || margin_m < 0) {
     return MakeError("bad_gas_map_window", "margin must be >= 0");
   }
   // Readings in neighbouring cells of this size are one group; readings
@@ -485,14 +483,14 @@ Result<double> PredictiveNlpd3d(const KernelDmv3dMap& map,
   if (test.empty() || map.size() == 0) {
     return MakeError("empty_gas_data", "NLPD needs a map and test readings");
   }
-  if (!Finite(variance_floor) || variance_floor <= 0) {
+  if (!std::isfinite(variance_floor) || variance_floor <= 0) {
     return MakeError("bad_argument", "variance floor must be positive");
   }
   double lo[3] = {test[0].x_m, test[0].y_m, test[0].z_m};
   double hi[3] = {lo[0], lo[1], lo[2]};
   for (const GasReading3d& r : test) {
-    if (!Finite(r.x_m) || !Finite(r.y_m) || !Finite(r.z_m) ||
-        !Finite(r.value)) {
+    if (!std::isfinite(r.x_m) || !std::isfinite(r.y_m) ||
+        !std::isfinite(r.z_m) || !std::isfinite(r.value)) {
       return MakeError("bad_gas_reading", "non-finite test reading");
     }
     const double p[3] = {r.x_m, r.y_m, r.z_m};

@@ -17,6 +17,11 @@ inline constexpr double kPi = 3.14159265358979323846;
 // Values beyond this could overflow the sums of a long mission.
 inline constexpr double kMaxAbsValue = 1e15;
 
+// The cell (or voxel) index of coordinate v_m along one axis.
+inline int64_t FloorToCell(double v_m, double cell_m) {
+  return static_cast<int64_t>(std::floor(v_m / cell_m));
+}
+
 // alpha = 1 - exp(-(Omega / sigma_Omega)^2).
 inline double Confidence(double weight, double confidence_scale) {
   const double a = weight / confidence_scale;

@@ -17,8 +17,6 @@ constexpr double kGasConstant = 8.314462618;  // J / (mol K).
 constexpr double kFaraday = 96485.33212;      // C / mol.
 constexpr double kMinTemperatureC = -60, kMaxTemperatureC = 150;
 
-bool Finite(double v) { return std::isfinite(v); }
-
 Unexpected Bad(const std::string& what) {
   return MakeError("bad_calibration", what);
 }
@@ -85,7 +83,7 @@ std::optional<double> Invert(const SensorCalibration& cal, double signal,
       break;
   }
   const double span = 1 + cal.span_tempco_per_k * t.delta_k;
-  if (!(span > 0.05) || !Finite(c)) return std::nullopt;
+  if (!(span > 0.05) || !std::isfinite(c)) return std::nullopt;
   return c / span;
 }
 
@@ -154,10 +152,10 @@ Status ValidateCalibration(const SensorCalibration& c) {
   for (double v : {c.zero_signal, c.sensitivity, c.e0_mv, c.slope_mv_per_decade,
                    c.r0, c.a, c.b, c.reference_temperature_c,
                    c.zero_tempco_per_k, c.span_tempco_per_k, c.range_max}) {
-    if (!Finite(v)) return Bad("a parameter is not a finite number");
+    if (!std::isfinite(v)) return Bad("a parameter is not a finite number");
   }
   for (double v : c.coefficients) {
-    if (!Finite(v)) return Bad("a polynomial coefficient is not finite");
+    if (!std::isfinite(v)) return Bad("a polynomial coefficient is not finite");
   }
   if (std::isnan(c.signal_min) || std::isnan(c.signal_max) ||
       !(c.signal_min < c.signal_max)) {
@@ -197,7 +195,8 @@ Status ValidateCalibration(const SensorCalibration& c) {
       }
       // Rising over the signal range (where it is finite): a reading that
       // falls as the signal rises is a wiring or fitting mistake.
-      const bool bounded = Finite(c.signal_min) && Finite(c.signal_max);
+      const bool bounded =
+          std::isfinite(c.signal_min) && std::isfinite(c.signal_max);
       const double lo = bounded ? c.signal_min : 0;
       const double hi = bounded ? c.signal_max : 0;
       const int steps = bounded ? 64 : 0;
@@ -217,10 +216,10 @@ Status ValidateCalibration(const SensorCalibration& c) {
 Result<Concentration> ConvertSignal(const SensorCalibration& cal,
                                     const RawSignal& signal) {
   if (auto st = ValidateCalibration(cal); !st) return Unexpected{st.error()};
-  if (!Finite(signal.value)) {
+  if (!std::isfinite(signal.value)) {
     return MakeError("bad_signal", "the raw signal is not a finite number");
   }
-  if (signal.temperature_c && (!Finite(*signal.temperature_c) ||
+  if (signal.temperature_c && (!std::isfinite(*signal.temperature_c) ||
                                *signal.temperature_c < kMinTemperatureC ||
                                *signal.temperature_c > kMaxTemperatureC)) {
     return MakeError("bad_signal",
@@ -264,7 +263,7 @@ Result<double> ExpectedSignal(const SensorCalibration& cal,
                               double concentration,
                               std::optional<double> temperature_c) {
   if (auto st = ValidateCalibration(cal); !st) return Unexpected{st.error()};
-  if (!Finite(concentration)) {
+  if (!std::isfinite(concentration)) {
     return MakeError("bad_signal", "the concentration is not finite");
   }
   const Temperatures t = TemperaturesOf(cal, temperature_c);
@@ -314,7 +313,7 @@ Status ValidateCrossSensitivity(const CrossSensitivity& cross) {
     }
     for (size_t j = 0; j < n; ++j) {
       const double v = cross.k[i][j];
-      if (!Finite(v)) {
+      if (!std::isfinite(v)) {
         return MakeError("bad_cross_sensitivity", "a factor is not finite");
       }
       if (i == j && v != 0) {
@@ -351,7 +350,7 @@ Result<double> CorrectCrossSensitivity(
   std::vector<double> values;
   std::optional<double> own;
   for (const auto& [g, v] : apparent) {
-    if (!Finite(v)) {
+    if (!std::isfinite(v)) {
       return MakeError("bad_signal", "an apparent reading is not finite");
     }
     if (g == gas) own = v;
@@ -381,7 +380,7 @@ Result<double> CorrectCrossSensitivity(
     }
   }
   const Eigen::VectorXd c = m.fullPivLu().solve(a);
-  if (!Finite(c(at))) {
+  if (!std::isfinite(c(at))) {
     return MakeError("bad_cross_sensitivity", "the correction diverged");
   }
   return std::max(0.0, c(at));
@@ -391,8 +390,8 @@ Result<CalibrationFit> FitCalibration(
     const std::vector<CalibrationPoint>& points, const FitOptions& options) {
   for (size_t i = 0; i < points.size(); ++i) {
     const CalibrationPoint& p = points[i];
-    if (!Finite(p.signal) || !Finite(p.concentration) ||
-        (p.temperature_c && !Finite(*p.temperature_c))) {
+    if (!std::isfinite(p.signal) || !std::isfinite(p.concentration) ||
+        (p.temperature_c && !std::isfinite(*p.temperature_c))) {
       return BadData("point " + std::to_string(i + 1) +
                      " has a value that is not a finite number");
     }
@@ -517,7 +516,8 @@ Result<CalibrationFit> FitCalibration(
               return std::sqrt(sum / static_cast<double>(used.size()));
             };
             if (c(2) > 0 && std::abs(with.span_tempco_per_k) <= 0.01 &&
-                Finite(with.zero_tempco_per_k) && rms(with) < 0.9 * rms(cal)) {
+                std::isfinite(with.zero_tempco_per_k) &&
+                rms(with) < 0.9 * rms(cal)) {
               cal = with;
               temperature_fitted = true;
             }
@@ -618,11 +618,11 @@ Result<StepResponse> MeasureStepResponse(const std::vector<double>& t_s,
   if (t_s.size() != signal.size()) {
     return MakeError("bad_step_data", "times and signals differ in number");
   }
-  if (!Finite(step_time_s)) {
+  if (!std::isfinite(step_time_s)) {
     return MakeError("bad_step_data", "the step time is not finite");
   }
   for (size_t i = 0; i < t_s.size(); ++i) {
-    if (!Finite(t_s[i]) || !Finite(signal[i])) {
+    if (!std::isfinite(t_s[i]) || !std::isfinite(signal[i])) {
       return MakeError("bad_step_data",
                        "sample " + std::to_string(i + 1) + " is not finite");
     }

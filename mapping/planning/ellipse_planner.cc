@@ -4,12 +4,11 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <queue>
 
 namespace canary::mapping {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Points on a shape's outline grown by 'grow' metres.
 std::vector<Point2D> Outline(const ObjectShape& s, double grow, int n) {
@@ -17,7 +16,7 @@ std::vector<Point2D> Outline(const ObjectShape& s, double grow, int n) {
   const double ca = std::cos(s.angle_rad), sa = std::sin(s.angle_rad);
   const double a = s.half_length_m + grow, b = s.half_width_m + grow;
   for (int i = 0; i < n; ++i) {
-    const double t = 2 * kPi * i / n;
+    const double t = 2 * std::numbers::pi * i / n;
     double u, v;
     if (s.kind == ObjectShape::Kind::kEllipse) {
       u = a * std::cos(t);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <set>
 
+#include "common/rounding.h"
 #include "common/time.h"
 
 namespace canary::server {
@@ -14,11 +15,6 @@ using Json = nlohmann::json;
 // Enough for any bump policy: only starts after a sensor's latest bump
 // count.
 constexpr std::ptrdiff_t kMissionStartsKept = 64;
-
-double Round(double v, double places) {
-  const double f = std::pow(10.0, places);
-  return std::round(v * f) / f;
-}
 
 Json Iso(double t_s) { return FormatIso8601(FromUnixSeconds(t_s)); }
 
@@ -330,21 +326,22 @@ Json GasSensors::RobotSensorsJson(const std::string& robot_id,
           {"by", c.created_by},
           {"at", FormatIso8601(c.created)},
           {"reference_gas", c.reference_gas},
-          {"fit_rms", Round(c.fit_rms, 4)},
-          {"t90_s", Round(c.t90_s, 1)}};
+          {"fit_rms", RoundToPlaces(c.fit_rms, 4)},
+          {"t90_s", RoundToPlaces(c.t90_s, 1)}};
     }
     if (s.seen) {
-      Json latest{{"value", Round(s.value, 4)},
+      Json latest{{"value", RoundToPlaces(s.value, 4)},
                   {"unit", s.unit},
                   {"at", Iso(s.t_s)},
                   {"calibration_id", s.calibration_id}};
       if (s.raw) {
-        latest["raw"] = Round(s.raw->value, 5);
+        latest["raw"] = RoundToPlaces(s.raw->value, 5);
         latest["raw_unit"] = s.raw->unit;
         if (s.raw->temperature_c) {
-          latest["temperature_c"] = Round(*s.raw->temperature_c, 2);
+          latest["temperature_c"] = RoundToPlaces(*s.raw->temperature_c, 2);
         }
-        if (s.raw->uptime_s) latest["uptime_s"] = Round(*s.raw->uptime_s, 1);
+        if (s.raw->uptime_s)
+          latest["uptime_s"] = RoundToPlaces(*s.raw->uptime_s, 1);
       }
       j["latest"] = std::move(latest);
     }

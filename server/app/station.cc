@@ -39,7 +39,6 @@ using robot_link::RobotKind;
 namespace {
 
 constexpr std::size_t kMaxRobots = 64;
-constexpr std::size_t kRecentAlarms = 200;
 // Per robot: its own warnings watched through their sensors at once.
 constexpr std::size_t kMaxWatchedWarnings = 64;
 constexpr int64_t kSnapshotCommands = 100;
@@ -68,7 +67,6 @@ constexpr auto kMinAckInterval = std::chrono::milliseconds(100);
 // Scans queued for the pipeline beyond which older ones are shed (~20 ms of
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;
-constexpr std::size_t kMaxUnstoredAlarms = 65536;
 // Robot links before their hello is accepted: a hello fits 64 KiB.
 constexpr std::size_t kPreAuthMaxMessageBytes = 64 * 1024;
 constexpr int kPreAuthMessagesInFlight = 2;
@@ -215,6 +213,31 @@ Station::Station(StationConfig config, storage::StationStore store,
       odometry_map_(config_.grid),
       gas_maps_(config_.gas_maps),
       gas_sensors_(config_.gas_sensors) {
+  alarms_.emplace(
+      AlarmBookOptions{}, &store_, &storage_health_,
+      AlarmBook::Hooks{
+          [this](const storage::AlarmRecord& a, AlarmBook::Shown how,
+                 bool stored, bool must_deliver) {
+            Json j = AlarmJson(a);
+            j["stored"] = stored;  // Refused by the database: shown, flagged.
+            if (!stored) j["id"] = nullptr;
+            Broadcast(Dump({{"type", how == AlarmBook::Shown::kRaised
+                                         ? "alarm"
+                                         : "alarm_update"},
+                            {"alarm", std::move(j)}}),
+                      must_deliver);
+          },
+          [this](const storage::AlarmRecord& a) {
+            // Its lifecycle goes on from here (still open: the row says
+            // active).
+            auto robot = robots_.find(a.robot);
+            if (robot == robots_.end()) return;
+            auto open = robot->second.open_alarms.find(
+                a.sensor_id + "/" + a.gas + "/" + a.condition);
+            if (open != robot->second.open_alarms.end() && open->second == 0) {
+              open->second = a.id;
+            }
+          }});
   site_frame_.emplace(
       config_.site_fit, frame, &store_, &clock_,
       SiteFrameService::Hooks{
@@ -225,11 +248,9 @@ Station::Station(StationConfig config, storage::StationStore store,
                        : PoseOnTrajectory(robot->second.slam_trajectory, t_s);
           },
           [this](const geo::LocalFrame& tie) {
-            for (auto* alarms : {&recent_alarms_, &unstored_alarms_}) {
-              for (auto& a : *alarms) {
-                if (a.georef == "site_frame") PlaceInWgs84(tie, a);
-              }
-            }
+            alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {
+              if (a.georef == "site_frame") PlaceInWgs84(tie, a);
+            });
           },
           [this] {
             net::post(pipeline_,
@@ -241,7 +262,9 @@ Station::Station(StationConfig config, storage::StationStore store,
               if (auto s = weak.lock()) SendLiveSnapshot(s);
             }
           },
-          [this](const std::string& message) { StorageFailed(message); }});
+          [this](const std::string& message) {
+            storage_health_.Failed(message);
+          }});
   commands_.emplace(
       CommandTrackerOptions{}, &store_, &clock_,
       CommandTracker::Hooks{
@@ -264,7 +287,9 @@ Station::Station(StationConfig config, storage::StationStore store,
                       true);
             OnMissionCommand(c);
           },
-          [this](const std::string& message) { StorageFailed(message); }});
+          [this](const std::string& message) {
+            storage_health_.Failed(message);
+          }});
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -881,7 +906,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   auto record = store_.FindRobot(env.robot);
   std::string why;
   if (!record) {
-    StorageFailed(record.error().message);
+    storage_health_.Failed(record.error().message);
     why = "the station cannot read its robot registry (" +
           record.error().message + ")";
   } else if (!record->has_value() || (*record)->token_sha256.empty()) {
@@ -960,7 +985,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
       auto loaded = store_.LoadOdometryCorrections(env.robot, hello.boot_id,
                                                    kCorrectionsLoaded);
       if (!loaded) {
-        StorageFailed(loaded.error().message);
+        storage_health_.Failed(loaded.error().message);
         // Its past corrections are unknown: its own poses of that past
         // place nothing (§ 3.10 falls to the next rule).
         robot.track.MarkCorrectionsLost();
@@ -986,7 +1011,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                    store_.PruneOdometryCorrections(env.robot, hello.boot_id);
                !pruned) {
       // A new boot: the old ones' corrections place nothing any more.
-      StorageFailed(pruned.error().message);
+      storage_health_.Failed(pruned.error().message);
     }
     if (slam_) slam_->Reset(env.robot);
     // The new filter's trajectory says nothing of the old boot's readings
@@ -998,7 +1023,8 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   // A robot whose software restarted with saved state keeps its boot (and
   // sequence) but its odometry may start afresh: no speed check across it.
   robot.last_raw_odometry.reset();
-  robot.acked_seq = AckLimit(robot);  // The welcome tells it.
+  robot.acked_seq = alarms_->AckLimit(robot.view.id, robot.boot_id,
+                                      robot.last_seq);  // The welcome tells it.
   robot.view.kind = hello.kind;
   robot.view.declared_sensors = hello.sensors;
   gas_sensors_.DeclareSensors(env.robot, hello.sensors);
@@ -1021,13 +1047,13 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   seen.kind = KindName(hello.kind);
   seen.first_seen = seen.last_seen = received;
   if (auto s = store_.UpsertRobot(seen); !s) {
-    StorageFailed(s.error().message);
+    storage_health_.Failed(s.error().message);
     CANARY_LOG(Error) << "storing robot " << env.robot
                       << " failed: " << s.error().message;
   }
   if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.acked_seq);
       !s) {
-    StorageFailed(s.error().message);
+    storage_health_.Failed(s.error().message);
   } else {
     robot.saved_seq = robot.acked_seq;
   }
@@ -1213,7 +1239,7 @@ void Station::SaveFeatureMap(bool force) {
           *text, static_cast<int64_t>(vision_->landmark_count()), Now());
       !st) {
     vision_->MarkMapUnsaved();  // Saved again at the next chance.
-    StorageFailed(st.error().message);
+    storage_health_.Failed(st.error().message);
   }
 }
 
@@ -1381,17 +1407,17 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
         gas_maps_.Move(placed.ref, pose->x_m, pose->y_m, kGasReadingMoveM);
     if (moved && *moved) counters_.gas_readings_moved++;
   }
-  for (auto& a : recent_alarms_) {
+  alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {
     // An alarm of unknown position stays unknown: its reading could not
     // be placed, and the trajectory across that moment is a guess.
     if (a.robot != robot.view.id || a.source != "station" || a.id <= 0 ||
         a.boot_id != robot.boot_id || !a.position_known) {
-      continue;
+      return;
     }
     const double t_s = ToUnixSeconds(a.robot_time);
     const auto pose = PoseOnTrajectory(trajectory, t_s);
     if (!pose || std::hypot(pose->x_m - a.x_m, pose->y_m - a.y_m) < kAlarmMoveM)
-      continue;
+      return;
     a.x_m = pose->x_m;
     a.y_m = pose->y_m;
     // The peak's moment on the robot's clock.
@@ -1404,14 +1430,14 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
     }
     PlaceInWgs84(site_frame_->frame(), a);
     if (auto s = store_.UpdateAlarmPosition(a); !s) {
-      StorageFailed(s.error().message);
-      continue;
+      storage_health_.Failed(s.error().message);
+      return;
     }
     counters_.alarms_moved++;
     Json j = AlarmJson(a);
     j["stored"] = true;
     Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}), false);
-  }
+  });
 }
 
 void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
@@ -1686,8 +1712,8 @@ void Station::ApplyAlarmEvent(RobotState& robot,
         a.level = level;
         a.threshold = in_reading_unit(e.threshold);
         a.acked_by.clear();
-        RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where,
-                        "");
+        alarms_->RecordStep(a, "escalated", at, in_reading_unit(e.value),
+                            e.where, "");
       }
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") goes on after the restart";
@@ -1719,7 +1745,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
     a.peak_z_m = a.z_m;
     a.peak_position_known = a.position_known;
     a.peak_time = a.time;
-    auto id = CommitAlarm(a);
+    auto id = alarms_->Commit(a);
     if (!id) {
       // Raised by a reading resent after a restart: the stored alarm.
       auto stored = store_.FindAlarmOfReading(robot.view.id, robot.boot_id,
@@ -1727,7 +1753,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       id = stored && stored->has_value() ? (*stored)->id : 0;
     } else if (*id > 0) {
       a.id = *id;
-      StoreRaisedStep(a);
+      alarms_->StoreRaisedStep(a);
     }
     robot.open_alarms[key] = *id;
     return;
@@ -1744,7 +1770,7 @@ void Station::ApplyAlarmEvent(RobotState& robot,
   }
   auto stored = store_.FindAlarm(open->second);
   if (!stored || !stored->has_value()) {
-    if (!stored) StorageFailed(stored.error().message);
+    if (!stored) storage_health_.Failed(stored.error().message);
     return;
   }
   storage::AlarmRecord a = **stored;
@@ -1770,12 +1796,12 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       CANARY_LOG(Warning) << "ALARM " << a.id << " ESCALATED to " << a.level
                           << " " << a.gas << " " << in_reading_unit(e.value)
                           << " " << a.unit << " robot " << a.robot;
-      RecordAlarmStep(a, "escalated", at, in_reading_unit(e.value), e.where,
-                      "");
+      alarms_->RecordStep(a, "escalated", at, in_reading_unit(e.value), e.where,
+                          "");
       break;
     case Type::kPeak:
       // The peak lives in the alarm's row, not as a step of its history.
-      RecordAlarmStep(a, "", at, 0, {}, "");
+      alarms_->RecordStep(a, "", at, 0, {}, "");
       break;
     case Type::kCleared:
       a.state = "cleared";
@@ -1783,7 +1809,8 @@ void Station::ApplyAlarmEvent(RobotState& robot,
       counters_.alarms_cleared++;
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") cleared";
-      RecordAlarmStep(a, "cleared", at, in_reading_unit(e.value), e.where, "");
+      alarms_->RecordStep(a, "cleared", at, in_reading_unit(e.value), e.where,
+                          "");
       robot.open_alarms.erase(open);
       break;
     case Type::kAcknowledged:  // Through AcknowledgeAlarm, not readings.
@@ -1807,48 +1834,6 @@ storage::AlarmRecord Station::NewAlarm(const RobotState& robot,
   a.boot_id = robot.boot_id;
   a.gas = gas;
   return a;
-}
-
-void Station::StoreRaisedStep(const storage::AlarmRecord& a) {
-  storage::AlarmEventRecord step{0,       a.id,  "raised", a.time, a.level,
-                                 a.value, a.x_m, a.y_m,    ""};
-  step.position_known = a.position_known;
-  if (auto s = store_.InsertAlarmEvent(step); !s) {
-    StorageFailed(s.error().message);
-  }
-}
-
-void Station::RecordAlarmStep(const storage::AlarmRecord& a,
-                              std::string_view type, Time at, double value,
-                              const mapping::AlarmPosition& where,
-                              std::string_view user) {
-  if (auto s = store_.UpdateAlarmLifecycle(a); !s) {
-    StorageFailed(s.error().message);
-  } else {
-    StorageWorked();
-  }
-  if (!type.empty()) {
-    storage::AlarmEventRecord step{0,
-                                   a.id,
-                                   std::string(type),
-                                   at,
-                                   a.level,
-                                   value,
-                                   where.known ? where.x_m : 0,
-                                   where.known ? where.y_m : 0,
-                                   std::string(user)};
-    step.position_known = where.known;
-    if (auto s = store_.InsertAlarmEvent(step); !s) {
-      StorageFailed(s.error().message);
-    }
-  }
-  for (auto& r : recent_alarms_) {
-    if (r.id == a.id) r = a;
-  }
-  Json j = AlarmJson(a);
-  j["stored"] = true;
-  Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}),
-            /*must_deliver=*/type != "");
 }
 
 void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
@@ -1891,11 +1876,11 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   a.peak_y_m = a.y_m;
   a.peak_z_m = a.z_m;
   a.peak_time = a.time;
-  if (auto id = CommitAlarm(a)) {
+  if (auto id = alarms_->Commit(a)) {
     robot.view.warnings++;
     if (*id > 0) {
       a.id = *id;
-      StoreRaisedStep(a);
+      alarms_->StoreRaisedStep(a);
       const mapping::GasThresholds* t = ThresholdsFor(w.gas);
       const bool lower_is_worse = t != nullptr && t->oxygen && w.level == "A1";
       const bool latched = w.level == "A2" || w.level == "IDLH";
@@ -1937,7 +1922,7 @@ void Station::WatchRobotWarnings(RobotState& robot,
     }
     auto stored = store_.FindAlarm(it->id);
     if (!stored || !stored->has_value()) {
-      if (!stored) StorageFailed(stored.error().message);
+      if (!stored) storage_health_.Failed(stored.error().message);
       ++it;
       continue;
     }
@@ -1949,7 +1934,7 @@ void Station::WatchRobotWarnings(RobotState& robot,
       a.peak_y_m = where ? where->y_m : 0;
       a.peak_z_m = where ? where->z_m : 0;
       a.peak_time = StationTime(robot, env.stamp);
-      RecordAlarmStep(a, "", received, 0, {}, "");
+      alarms_->RecordStep(a, "", received, 0, {}, "");
       ++it;
       continue;
     }
@@ -1958,126 +1943,11 @@ void Station::WatchRobotWarnings(RobotState& robot,
     counters_.alarms_cleared++;
     CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
                      << a.level << ", robot " << a.robot << ") cleared";
-    RecordAlarmStep(a, "cleared", received, a.peak_value,
-                    {a.peak_x_m, a.peak_y_m, a.peak_z_m, a.peak_position_known},
-                    "");
+    alarms_->RecordStep(
+        a, "cleared", received, a.peak_value,
+        {a.peak_x_m, a.peak_y_m, a.peak_z_m, a.peak_position_known}, "");
     it = watched.erase(it);
   }
-}
-
-std::optional<int64_t> Station::CommitAlarm(storage::AlarmRecord a) {
-  auto id = store_.InsertAlarm(a);
-  if (!id && id.error().code == "duplicate") {
-    // A reading resent after a station restart: its alarm is already in the
-    // history (and was shown then). Exactly once.
-    counters_.duplicates_dropped++;
-    CANARY_LOG(Info) << "alarm for " << a.robot << " seq " << a.seq
-                     << " already stored (resent after a restart)";
-    return std::nullopt;
-  }
-  Json j;
-  if (id) {
-    StorageWorked();
-    a.id = *id;
-    if (a.source == "robot") counters_.warnings_stored++;
-    j = AlarmJson(a);
-    j["stored"] = true;
-  } else {
-    // Never silent: the operator still sees it, flagged, and the log says why.
-    // It is retried on every tick, and the robot's ack stops short of it
-    // until it is stored, so a station restart cannot lose it either.
-    StorageFailed(id.error().message);
-    CANARY_LOG(Error) << "ALARM NOT STORED (" << id.error().message
-                      << "); retrying, and holding the robot's ack";
-    j = AlarmJson(a);
-    j["id"] = nullptr;
-    j["stored"] = false;
-    if (unstored_alarms_.size() >= kMaxUnstoredAlarms) {
-      CANARY_LOG(Error) << "more than " << kMaxUnstoredAlarms
-                        << " alarms not stored: the oldest is given up";
-      unstored_alarms_.pop_front();
-    }
-    unstored_alarms_.push_back(a);
-  }
-  counters_.alarms_raised++;
-  recent_alarms_.push_front(a);
-  if (recent_alarms_.size() > kRecentAlarms) recent_alarms_.pop_back();
-  CANARY_LOG(Warning) << (a.source == "robot" ? "ROBOT WARNING " : "ALARM ")
-                      << a.level << " " << a.gas << " " << a.value << " "
-                      << a.unit << " robot " << a.robot
-                      << (a.position_known
-                              ? " at (" + std::to_string(a.x_m) + ", " +
-                                    std::to_string(a.y_m) + ") lat " +
-                                    std::to_string(a.lat_deg) + " lon " +
-                                    std::to_string(a.lon_deg)
-                              : std::string(" position unknown"));
-  Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
-  return a.id;
-}
-
-void Station::StorageFailed(const std::string& message) {
-  counters_.storage_errors++;
-  storage_.errors_since_ok++;
-  storage_.last_error = message;
-  storage_.last_error_at = Now();
-  if (!storage_.failing) {
-    storage_.failing = true;
-    CANARY_LOG(Error) << "DATABASE FAILING (" << config_.db_path
-                      << "): " << message
-                      << "; alarms are held and retried, the robots keep "
-                         "theirs until they are stored";
-  }
-}
-
-void Station::StorageWorked() {
-  if (!storage_.failing) return;
-  storage_.failing = false;
-  CANARY_LOG(Warning) << "database writes work again after "
-                      << storage_.errors_since_ok
-                      << " failures (last: " << storage_.last_error << ")";
-  storage_.errors_since_ok = 0;
-}
-
-void Station::RetryUnstoredAlarms() {
-  while (!unstored_alarms_.empty()) {
-    storage::AlarmRecord a = unstored_alarms_.front();
-    auto id = store_.InsertAlarm(a);
-    if (!id && id.error().code != "duplicate") return;  // Still failing.
-    unstored_alarms_.pop_front();
-    StorageWorked();
-    if (!id) continue;
-    a.id = *id;
-    if (a.source == "robot") counters_.warnings_stored++;
-    CANARY_LOG(Info) << "alarm of robot " << a.robot << " seq " << a.seq
-                     << " stored after a retry (id " << a.id << ")";
-    StoreRaisedStep(a);
-    // Its lifecycle goes on from here (still open: the row says active).
-    if (auto robot = robots_.find(a.robot); robot != robots_.end()) {
-      auto open = robot->second.open_alarms.find(a.sensor_id + "/" + a.gas +
-                                                 "/" + a.condition);
-      if (open != robot->second.open_alarms.end() && open->second == 0) {
-        open->second = a.id;
-      }
-    }
-    for (auto& r : recent_alarms_) {
-      if (r.robot == a.robot && r.boot_id == a.boot_id && r.seq == a.seq &&
-          r.id == 0) {
-        r.id = a.id;
-      }
-    }
-    Json j = AlarmJson(a);
-    j["stored"] = true;
-    Broadcast(Dump({{"type", "alarm"}, {"alarm", j}}), /*must_deliver=*/true);
-  }
-}
-
-uint64_t Station::AckLimit(const RobotState& robot) const {
-  uint64_t limit = robot.last_seq;
-  for (const auto& a : unstored_alarms_) {
-    if (a.robot == robot.view.id && a.boot_id == robot.boot_id && a.seq > 0)
-      limit = std::min(limit, a.seq - 1);
-  }
-  return limit;
 }
 
 // ---------------------------------------------------------------- commands
@@ -2180,7 +2050,7 @@ void Station::SendLiveSnapshot(
         PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
   }
   Json alarms = Json::array();
-  for (const auto& a : recent_alarms_) {
+  for (const auto& a : alarms_->recent()) {
     Json j = AlarmJson(a);
     j["stored"] = a.id != 0;  // Refused by the database: shown, flagged.
     if (a.id == 0) j["id"] = nullptr;
@@ -2190,7 +2060,7 @@ void Station::SendLiveSnapshot(
   if (auto list = store_.ListCommands("", kSnapshotCommands)) {
     for (const auto& c : *list) commands.push_back(CommandJson(c));
   } else {
-    StorageFailed(list.error().message);
+    storage_health_.Failed(list.error().message);
   }
   Json missions = Json::array();
   for (const auto& [id, m] : missions_) missions.push_back(MissionJson(m));
@@ -2207,13 +2077,14 @@ void Station::SendLiveSnapshot(
 }
 
 void Station::FlushRobots() {
-  RetryUnstoredAlarms();
+  alarms_->RetryUnstored();
   // One time for the tick: the database writes for one robot must not make
   // the next one's ack look early.
   const auto now = std::chrono::steady_clock::now();
   for (auto& [id, r] : robots_) {
     // Cumulative acknowledgement of everything processed (alarms committed).
-    const uint64_t ackable = AckLimit(r);
+    const uint64_t ackable =
+        alarms_->AckLimit(r.view.id, r.boot_id, r.last_seq);
     if (r.session_id != 0 && ackable > r.acked_seq &&
         now - r.last_ack_sent >= kMinAckInterval) {
       if (auto s = r.session.lock()) {
@@ -2223,10 +2094,10 @@ void Station::FlushRobots() {
         if (!saved) {
           if (auto st = store_.SaveLastSeq(id, r.boot_id, ackable); !st) {
             // Every tick while the disk fails: logged once, when it starts.
-            StorageFailed("saving robot " + id +
-                          "'s sequence: " + st.error().message);
+            storage_health_.Failed("saving robot " + id +
+                                   "'s sequence: " + st.error().message);
           } else {
-            StorageWorked();
+            storage_health_.Worked();
             r.saved_seq = ackable;
             saved = true;
           }
@@ -2321,15 +2192,17 @@ Json Station::HealthJson() const {
   // Degraded stays after a failure: the history may have a gap the crew
   // must know about, even when writes work again.
   Json storage = {
-      {"failing", storage_.failing},
-      {"alarms_unstored", unstored_alarms_.size()},
-      {"last_error",
-       storage_.last_error.empty() ? Json(nullptr) : Json(storage_.last_error)},
-      {"last_error_at", storage_.last_error.empty()
-                            ? Json(nullptr)
-                            : Json(FormatIso8601(storage_.last_error_at))}};
+      {"failing", storage_health_.view().failing},
+      {"alarms_unstored", alarms_->unstored()},
+      {"last_error", storage_health_.view().last_error.empty()
+                         ? Json(nullptr)
+                         : Json(storage_health_.view().last_error)},
+      {"last_error_at",
+       storage_health_.view().last_error.empty()
+           ? Json(nullptr)
+           : Json(FormatIso8601(storage_health_.view().last_error_at))}};
   return {
-      {"status", counters_.storage_errors > 0 ? "degraded" : "ok"},
+      {"status", storage_health_.view().errors > 0 ? "degraded" : "ok"},
       {"storage", std::move(storage)},
       {"version", CANARY_VERSION},
       {"uptime_s", std::round(uptime_s * 10) / 10},
@@ -2339,7 +2212,7 @@ Json Station::HealthJson() const {
       {"messages_accepted", counters_.messages_accepted.load()},
       {"messages_rejected", counters_.messages_rejected.load()},
       {"rejected_by_code", std::move(rejected)},
-      {"alarms_total", counters_.alarms_raised.load()},
+      {"alarms_total", alarms_->counters().raised},
       {"alarms_cleared", counters_.alarms_cleared.load()},
       {"api_bad_parameters", counters_.api_bad_parameters.load()},
       {"alarm_exports", counters_.alarm_exports.load()},
@@ -2404,8 +2277,9 @@ Json Station::HealthJson() const {
          j["regeoreferencing"] = view.regeoreferencing;
          return j;
        }()},
-      {"duplicates_dropped", counters_.duplicates_dropped.load()},
-      {"storage_errors", counters_.storage_errors.load()},
+      {"duplicates_dropped",
+       counters_.duplicates_dropped.load() + alarms_->counters().duplicates},
+      {"storage_errors", storage_health_.view().errors},
       {"scans_inserted", counters_.scans_inserted.load()},
       {"scans_without_pose", counters_.scans_without_pose.load()},
       {"scans_shed", counters_.scans_shed.load()},
@@ -2428,7 +2302,7 @@ Json Station::HealthJson() const {
       {"login_failures", auth_->login_failures()},
       {"logins_refused", auth_->logins_refused()},
       {"commands_sent", counters_.commands_sent.load()},
-      {"warnings_stored", counters_.warnings_stored.load()},
+      {"warnings_stored", alarms_->counters().warnings_stored},
       {"http_connections", connection_limit_ ? connection_limit_->open() : 0},
       {"http_connections_refused",
        connection_limit_ ? connection_limit_->refused() : 0},
@@ -2866,7 +2740,7 @@ void Station::StartAlarmExport(const HttpRequest& request,
     state->query.limit = kPage;
     auto page = store_.ListAlarms(state->query);
     if (!page) {
-      StorageFailed(page.error().message);
+      storage_health_.Failed(page.error().message);
       return Unexpected{page.error()};
     }
     for (const auto& a : *page) state->writer->Write(a);
@@ -3012,7 +2886,7 @@ HttpResponse Station::AlarmWithHistory(const HttpRequest& request,
   auto steps = store_.ListAlarmEvents(*id);
   if (!alarm || !steps) {
     const std::string m = alarm ? steps.error().message : alarm.error().message;
-    StorageFailed(m);
+    storage_health_.Failed(m);
     return ErrorResponse(http::status::service_unavailable, "storage_error", m,
                          v, ka);
   }
@@ -3049,7 +2923,7 @@ HttpResponse Station::AlarmCap(const HttpRequest& request,
   }
   auto alarm = store_.FindAlarm(*id);
   if (!alarm) {
-    StorageFailed(alarm.error().message);
+    storage_health_.Failed(alarm.error().message);
     return ErrorResponse(http::status::service_unavailable, "storage_error",
                          alarm.error().message, v, ka);
   }
@@ -3085,7 +2959,7 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   if (auto s = store_.AcknowledgeAlarm(id, call.actor().name, now); !s) {
     const auto& e = s.error();
     if (e.code != "not_found" && e.code != "already_acknowledged")
-      StorageFailed(e.message);
+      storage_health_.Failed(e.message);
     auth_->Audit(call.actor(), "alarm_ack", id_text, "failed", e.message, now);
     return ErrorResponse(e.code == "not_found" ? http::status::not_found
                          : e.code == "already_acknowledged"
@@ -3095,8 +2969,8 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   }
   auto alarm = store_.FindAlarm(id);
   if (!alarm || !alarm->has_value()) {
-    StorageFailed(alarm ? "the acknowledged alarm is gone"
-                        : alarm.error().message);
+    storage_health_.Failed(alarm ? "the acknowledged alarm is gone"
+                                 : alarm.error().message);
     return ErrorResponse(http::status::service_unavailable, "storage_error",
                          "acknowledged, but cannot read the alarm back", v, ka);
   }
@@ -3156,9 +3030,9 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   }
   const mapping::AlarmPosition peak{a.peak_x_m, a.peak_y_m, a.peak_z_m,
                                     a.peak_position_known};
-  RecordAlarmStep(a, "acknowledged", now, a.peak_value, peak, a.acked_by);
+  alarms_->RecordStep(a, "acknowledged", now, a.peak_value, peak, a.acked_by);
   if (a.state == "cleared" && a.cleared == now) {
-    RecordAlarmStep(a, "cleared", now, a.peak_value, peak, "");
+    alarms_->RecordStep(a, "cleared", now, a.peak_value, peak, "");
   }
   CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level
                    << ", robot " << a.robot << ") acknowledged by "
@@ -3271,7 +3145,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
     }
     auto list = store_.ListCommands(robot, limit);
     if (!list) {
-      StorageFailed(list.error().message);
+      storage_health_.Failed(list.error().message);
       return ErrorResponse(http::status::service_unavailable, "storage_error",
                            list.error().message, v, ka);
     }
@@ -3333,7 +3207,8 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
     auto alarms = store_.ListAlarms(*filter);
     auto total = store_.CountAlarms(*filter);
     if (!alarms || !total) {
-      StorageFailed(alarms ? total.error().message : alarms.error().message);
+      storage_health_.Failed(alarms ? total.error().message
+                                    : alarms.error().message);
       return ErrorResponse(
           http::status::service_unavailable, "storage_error",
           alarms ? total.error().message : alarms.error().message, v, ka);

@@ -36,11 +36,13 @@
 #include "server/app/site_3d.h"
 #include "server/app/vision_worker.h"
 #include "server/auth/auth_service.h"
+#include "server/core/alarm_book.h"
 #include "server/core/clock.h"
 #include "server/core/command_tracker.h"
 #include "server/core/gas_maps.h"
 #include "server/core/pose_track.h"
 #include "server/core/site_frame_service.h"
+#include "server/core/storage_health.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "server/workers/planning_worker.h"
@@ -54,10 +56,8 @@ namespace canary::server {
 struct StationCounters {
   std::atomic<uint64_t> messages_accepted{0};
   std::atomic<uint64_t> messages_rejected{0};
-  std::atomic<uint64_t> alarms_raised{0};
   std::atomic<uint64_t> alarms_cleared{0};
   std::atomic<uint64_t> duplicates_dropped{0};
-  std::atomic<uint64_t> storage_errors{0};
   std::atomic<uint64_t> scans_inserted{0};
   std::atomic<uint64_t> scans_without_pose{0};
   std::atomic<uint64_t> scans_shed{0};  // Skipped under overload.
@@ -65,7 +65,6 @@ struct StationCounters {
   std::atomic<uint64_t> live_frames_dropped{0};
   std::atomic<uint64_t> auth_failures{0};
   std::atomic<uint64_t> commands_sent{0};
-  std::atomic<uint64_t> warnings_stored{0};
   // API requests refused for a malformed or unknown query parameter.
   std::atomic<uint64_t> api_bad_parameters{0};
   std::atomic<uint64_t> alarm_exports{0};         // Served.
@@ -285,11 +284,6 @@ class Station : public WebSocketHandler,
                           const std::optional<Pose3>& where, Time received);
   // Robot stamp to station clock, by the robot's estimated offset.
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
-  // Stores 'alarm' (exactly once per robot, boot and seq) and shows it;
-  // false if it was stored before (a resend).
-  // Its id: 0 when the database refused it (held and retried), nullopt
-  // when it was stored before (a resend after a restart).
-  std::optional<int64_t> CommitAlarm(storage::AlarmRecord alarm);
   // One step of a station alarm's life (mapping/gas/alarm_engine.h): stored,
   // recorded in the alarm's history and shown.
   void ApplyAlarmEvent(RobotState& robot, const robot_link::Envelope& env,
@@ -301,22 +295,6 @@ class Station : public WebSocketHandler,
                                 const robot_link::Envelope& env, Time received,
                                 const std::string& sensor_id,
                                 const std::string& gas) const;
-  // The "raised" step of stored alarm 'a' in its history.
-  void StoreRaisedStep(const storage::AlarmRecord& a);
-  // Writes 'a's lifecycle and one history step, and shows the alarm.
-  // 'where' unknown (not .known): the step's position is stored unknown.
-  void RecordAlarmStep(const storage::AlarmRecord& a, std::string_view type,
-                       Time at, double value,
-                       const mapping::AlarmPosition& where,
-                       std::string_view user);
-  void RetryUnstoredAlarms();
-  // A database call failed (counted, logged when writes start failing, shown
-  // on /api/health and the dashboard) or a write worked again.
-  void StorageFailed(const std::string& message);
-  void StorageWorked();
-  // The highest seq of 'robot' that may be acknowledged: everything decided,
-  // short of its oldest alarm the database has not taken yet.
-  uint64_t AckLimit(const RobotState& robot) const;
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
   // A frame that failed to decode: refused, naming its seq when it could
@@ -390,6 +368,8 @@ class Station : public WebSocketHandler,
   std::shared_ptr<const HttpCounters> http_counters_;
   const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
   const SystemClock clock_;
+  // Whether the database takes writes (every writer reports here).
+  StorageHealth storage_health_{config_.db_path, &clock_};
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
 
@@ -435,15 +415,8 @@ class Station : public WebSocketHandler,
   };
   // Robot links that have not said hello yet; closed after kHelloTimeout.
   std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
-  std::deque<storage::AlarmRecord> recent_alarms_;
-  std::deque<storage::AlarmRecord> unstored_alarms_;  // Retried each tick.
-  // The latest database failure; 'failing' until a write works again.
-  struct StorageState {
-    bool failing = false;
-    std::string last_error;
-    Time last_error_at{};
-    uint64_t errors_since_ok = 0;
-  } storage_;
+  // The alarms as stored, held and retried (server/core/alarm_book.h).
+  std::optional<AlarmBook> alarms_;
   // The site frame's tie to WGS84: the configured origin and heading until
   // GPS fixes along the robots' tracks fit a better one.
   std::optional<SiteFrameService> site_frame_;

@@ -473,7 +473,7 @@ void Station::DispatchMissionPath(Mission& m,
     if (sensor_store_) {
       if (auto st = sensor_store_->InsertMissionStart(m.robot, m.started);
           !st) {
-        StorageFailed(st.error().message);
+        storage_health_.Failed(st.error().message);
       }
     }
   }

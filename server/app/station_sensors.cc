@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "common/logging.h"
+#include "common/rounding.h"
 #include "common/time.h"
 #include "mapping/gas/csv_table.h"
 #include "mapping/gas/reference_comparison.h"
@@ -33,11 +34,6 @@ namespace {
 
 constexpr int64_t kMaxExportRows = 100'000;
 constexpr size_t kMaxPlotPoints = 2000;
-
-double Round(double v, double places) {
-  const double f = std::pow(10.0, places);
-  return std::round(v * f) / f;
-}
 
 Json OptionalJson(const std::optional<double>& v) {
   return v ? Json(*v) : Json(nullptr);
@@ -101,7 +97,7 @@ std::vector<std::string_view> Split(std::string_view s, char sep) {
 void Station::ReloadSensorRecords() {
   if (!sensor_store_) return;
   auto version = sensor_store_->ChangeCounter();
-  if (!version) return StorageFailed(version.error().message);
+  if (!version) return storage_health_.Failed(version.error().message);
   if (*version == sensor_records_version_) return;
   auto calibrations = sensor_store_->ActiveCalibrations();
   auto bumps = sensor_store_->LatestEvents("bump");
@@ -152,7 +148,7 @@ void Station::FlushGasReadings() {
         pending_corrections_.begin(), pending_corrections_.end());
     if (auto st = store_.SaveOdometryCorrections(batch); !st) {
       counters_.correction_batches_failed++;
-      StorageFailed(st.error().message);  // Kept for the next flush.
+      storage_health_.Failed(st.error().message);  // Kept for the next flush.
     } else {
       counters_.corrections_stored += pending_corrections_.size();
       pending_corrections_.clear();
@@ -169,7 +165,7 @@ void Station::FlushGasReadings() {
     counters_.gas_reading_batches_failed++;
     pending_readings_.assign(std::make_move_iterator(batch.begin()),
                              std::make_move_iterator(batch.end()));
-    return StorageFailed(stored.error().message);
+    return storage_health_.Failed(stored.error().message);
   }
   counters_.gas_readings_stored += static_cast<uint64_t>(*stored);
 }
@@ -215,7 +211,7 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
     auto events = sensor_store_->ListEvents(robot, sensor, 200);
     if (!calibrations || !events) {
       const auto& e = !calibrations ? calibrations.error() : events.error();
-      StorageFailed(e.message);
+      storage_health_.Failed(e.message);
       return refuse(http::status::service_unavailable, "storage_error",
                     e.message);
     }
@@ -287,7 +283,7 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
     }
     auto id = sensor_store_->InsertEvent(e);
     if (!id) {
-      StorageFailed(id.error().message);
+      storage_health_.Failed(id.error().message);
       return refuse(http::status::service_unavailable, "storage_error",
                     id.error().message);
     }
@@ -347,7 +343,7 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
   rq.limit = kMaxExportRows;
   auto readings = sensor_store_->ListReadings(rq);
   if (!readings) {
-    StorageFailed(readings.error().message);
+    storage_health_.Failed(readings.error().message);
     return refuse(http::status::service_unavailable, "storage_error",
                   readings.error().message);
   }
@@ -372,27 +368,28 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
   const size_t step = std::max<size_t>(1, c->compared.size() / kMaxPlotPoints);
   for (size_t i = 0; i < c->compared.size(); i += step) {
     const auto& p = c->compared[i];
-    plot.push_back(
-        {Round(p.t_s, 3), Round(p.sensor, 4), Round(p.reference, 4)});
+    plot.push_back({RoundToPlaces(p.t_s, 3), RoundToPlaces(p.sensor, 4),
+                    RoundToPlaces(p.reference, 4)});
   }
-  return JsonResponse(http::status::ok,
-                      Dump({{"robot", robot},
-                            {"sensor_id", sensor},
-                            {"unit", unit},
-                            {"pairs", c->pairs},
-                            {"lag_s", c->lag_s},
-                            {"bias", Round(c->bias, 4)},
-                            {"rmse", Round(c->rmse, 4)},
-                            {"rmse_at_zero_lag", Round(c->rmse_at_zero_lag, 4)},
-                            {"correlation", Round(c->correlation, 4)},
-                            {"drift_per_hour", Round(c->drift_per_hour, 4)},
-                            {"drift_over_span", Round(c->drift_over_span, 4)},
-                            {"span_s", Round(c->span_s, 1)},
-                            {"mean_sensor", Round(c->mean_sensor, 4)},
-                            {"mean_reference", Round(c->mean_reference, 4)},
-                            {"fields", {"t_s", "sensor", "reference"}},
-                            {"series", std::move(plot)}}),
-                      v, ka);
+  return JsonResponse(
+      http::status::ok,
+      Dump({{"robot", robot},
+            {"sensor_id", sensor},
+            {"unit", unit},
+            {"pairs", c->pairs},
+            {"lag_s", c->lag_s},
+            {"bias", RoundToPlaces(c->bias, 4)},
+            {"rmse", RoundToPlaces(c->rmse, 4)},
+            {"rmse_at_zero_lag", RoundToPlaces(c->rmse_at_zero_lag, 4)},
+            {"correlation", RoundToPlaces(c->correlation, 4)},
+            {"drift_per_hour", RoundToPlaces(c->drift_per_hour, 4)},
+            {"drift_over_span", RoundToPlaces(c->drift_over_span, 4)},
+            {"span_s", RoundToPlaces(c->span_s, 1)},
+            {"mean_sensor", RoundToPlaces(c->mean_sensor, 4)},
+            {"mean_reference", RoundToPlaces(c->mean_reference, 4)},
+            {"fields", {"t_s", "sensor", "reference"}},
+            {"series", std::move(plot)}}),
+      v, ka);
 }
 
 // What a readings export still wants, from page to page.
@@ -508,7 +505,7 @@ Result<ExportPage> Station::ReadingsExportPage(ReadingsExportJob& job,
   job.query.limit = std::min(kPage, job.remaining);
   auto page = sensor_store_->ListReadings(job.query);
   if (!page) {
-    StorageFailed(page.error().message);
+    storage_health_.Failed(page.error().message);
     return Unexpected{page.error()};
   }
   for (const auto& r : *page) {
@@ -536,14 +533,14 @@ Result<ExportPage> Station::ReadingsExportPage(ReadingsExportJob& job,
           << r.revisions << "\r\n";
     } else {
       auto json_if_known = [&](double v, double scale) {
-        return known ? Json(Round(v, scale)) : Json(nullptr);
+        return known ? Json(RoundToPlaces(v, scale)) : Json(nullptr);
       };
-      const Json geometry =
-          known ? Json{{"type", "Point"},
-                       {"coordinates",
-                        {Round(geo.lon_deg, 7), Round(geo.lat_deg, 7),
-                         Round(geo.alt_m, 3)}}}
-                : Json(nullptr);
+      const Json geometry = known ? Json{{"type", "Point"},
+                                         {"coordinates",
+                                          {RoundToPlaces(geo.lon_deg, 7),
+                                           RoundToPlaces(geo.lat_deg, 7),
+                                           RoundToPlaces(geo.alt_m, 3)}}}
+                                  : Json(nullptr);
       const Json feature = {{"type", "Feature"},
                             {"id", r.id},
                             {"geometry", geometry},

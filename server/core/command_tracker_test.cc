@@ -1,12 +1,11 @@
 #include "server/core/command_tracker.h"
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
-#include <unistd.h>
 
-#include <filesystem>
 #include <set>
 #include <vector>
+
+#include "server/core/testing/temp_store.h"
 
 namespace canary::server {
 namespace {
@@ -18,17 +17,8 @@ using namespace std::chrono_literals;
 class CommandTrackerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("canary_command_tracker_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-    path_ = (dir_ / "station.db").string();
-    auto store = storage::StationStore::Open(path_);
-    ASSERT_TRUE(store.has_value()) << store.error().message;
-    store_.emplace(std::move(*store));
     tracker_.emplace(
-        CommandTrackerOptions{}, &*store_, &clock_,
+        CommandTrackerOptions{}, &db_.store(), &clock_,
         CommandTracker::Hooks{
             [this](const storage::CommandRecord& c) {
               if (!linked_.count(c.robot)) return false;
@@ -38,14 +28,9 @@ class CommandTrackerTest : public ::testing::Test {
             [this](const storage::CommandRecord& c) { changes_.push_back(c); },
             [this](const std::string& m) { storage_errors_.push_back(m); }});
   }
-  void TearDown() override {
-    tracker_.reset();
-    store_.reset();
-    std::filesystem::remove_all(dir_);
-  }
 
   storage::CommandRecord Stored(int64_t id) {
-    auto list = store_->ListCommands("", 1000);
+    auto list = db_->ListCommands("", 1000);
     EXPECT_TRUE(list.has_value());
     for (const auto& c : *list) {
       if (c.id == id) return c;
@@ -54,32 +39,13 @@ class CommandTrackerTest : public ::testing::Test {
     return {};
   }
 
-  // Makes the database refuse every write to 'table' (a trigger, from a
-  // second connection: the store itself is untouched).
-  void RefuseWritesTo(const std::string& table) {
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-    for (const char* when : {"INSERT", "UPDATE"}) {
-      const std::string sql = "CREATE TRIGGER refuse_" + std::string(when) +
-                              " BEFORE " + when + " ON " + table +
-                              " BEGIN SELECT RAISE(FAIL, 'disk on fire'); END";
-      char* error = nullptr;
-      ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error),
-                SQLITE_OK)
-          << (error ? error : "");
-    }
-    sqlite3_close(db);
-  }
-
   robot_link::CommandStateReport ReportOf(int64_t id, CommandState state,
                                           std::string message = "") {
     return {std::to_string(id), state, std::move(message), std::nullopt};
   }
 
-  std::filesystem::path dir_;
-  std::string path_;
+  testing::TempStore db_;
   ManualClock clock_;
-  std::optional<storage::StationStore> store_;
   std::optional<CommandTracker> tracker_;
   std::set<std::string> linked_{"ugv1"};
   std::vector<int64_t> sends_;
@@ -105,7 +71,7 @@ TEST_F(CommandTrackerTest, ACommandIsRecordedWithWhoAskedThenSent) {
 }
 
 TEST_F(CommandTrackerTest, ACommandTheDatabaseRefusesIsNeverSent) {
-  RefuseWritesTo("commands");
+  db_.Refuse("commands");
   auto c = tracker_->Issue("ugv1", robot_link::Stop{}, "alice");
   ASSERT_FALSE(c.has_value());
   EXPECT_EQ(c.error().code, "storage_error");
@@ -232,7 +198,7 @@ TEST_F(CommandTrackerTest, TheRobotsLateFinalWordReplacesTheStationsTimeout) {
 TEST_F(CommandTrackerTest, AStateTheDatabaseRefusesIsStillShownAndCounted) {
   auto c = tracker_->Issue("ugv1", robot_link::Stop{}, "alice");
   ASSERT_TRUE(c.has_value());
-  RefuseWritesTo("commands");
+  db_.Refuse("commands");
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kDone))
                    .has_value());
   ASSERT_EQ(changes_.size(), 1u);

@@ -1,11 +1,12 @@
 #include "server/core/site_frame_service.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
-#include <filesystem>
+#include <memory>
 #include <vector>
+
+#include "server/core/testing/temp_store.h"
 
 namespace canary::server {
 namespace {
@@ -24,25 +25,9 @@ geo::LocalFrame FrameOf(const geo::SiteOrigin& site) {
 // A real SQLite file, a clock the test moves, and the hooks recorded.
 class SiteFrameServiceTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("canary_site_frame_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-    auto store = storage::StationStore::Open((dir_ / "station.db").string());
-    ASSERT_TRUE(store.has_value()) << store.error().message;
-    store_.emplace(std::move(*store));
-  }
-  void TearDown() override {
-    service_.reset();
-    store_.reset();
-    std::filesystem::remove_all(dir_);
-  }
-
   std::unique_ptr<SiteFrameService> Make(geo::SiteOrigin configured) {
     return std::make_unique<SiteFrameService>(
-        SiteFrameOptions{}, FrameOf(configured), &*store_, &clock_,
+        SiteFrameOptions{}, FrameOf(configured), &db_.store(), &clock_,
         SiteFrameService::Hooks{
             [this](const std::string&,
                    double t_s) -> std::optional<mapping::Pose2D> {
@@ -109,12 +94,12 @@ class SiteFrameServiceTest : public ::testing::Test {
     a.lat_deg = g.lat_deg;
     a.lon_deg = g.lon_deg;
     a.time = a.robot_time = a.received = clock_.Now();
-    auto id = store_->InsertAlarm(a);
+    auto id = db_->InsertAlarm(a);
     EXPECT_TRUE(id.has_value()) << id.error().message;
     return id.value_or(0);
   }
   storage::AlarmRecord Alarm(int64_t id) {
-    auto a = store_->FindAlarm(id);
+    auto a = db_->FindAlarm(id);
     EXPECT_TRUE(a.has_value() && a->has_value());
     return a.has_value() && a->has_value() ? **a : storage::AlarmRecord{};
   }
@@ -126,9 +111,8 @@ class SiteFrameServiceTest : public ::testing::Test {
     }
   }
 
-  std::filesystem::path dir_;
+  testing::TempStore db_;
   ManualClock clock_;
-  std::optional<storage::StationStore> store_;
   std::unique_ptr<SiteFrameService> service_;
   const geo::LocalFrame enu_ = FrameOf({kConfigured.origin, 0.0});
   double slam_shift_x_m = 0;

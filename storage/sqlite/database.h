@@ -17,6 +17,11 @@ struct sqlite3_stmt;
 
 namespace canary::storage {
 
+// What a nullable column gets: NULL when the value is not known.
+inline std::optional<double> OrNull(bool known, double v) {
+  return known ? std::optional<double>(v) : std::nullopt;
+}
+
 class Statement {
  public:
   Statement(Statement&&) noexcept;

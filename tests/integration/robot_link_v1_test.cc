@@ -16,6 +16,7 @@
 
 #include "common/time.h"
 #include "storage/sensor_store.h"
+#include "tests/support/durability.h"
 #include "tests/support/station_process.h"
 
 namespace canary {
@@ -25,19 +26,8 @@ using Json = nlohmann::json;
 using testing::HttpGet;
 using testing::HttpPost;
 using testing::StationProcess;
+using testing::WaitUntil;
 using testing::WsClient;
-
-double WaitUntil(const std::function<bool()>& predicate, double timeout_s) {
-  const auto start = std::chrono::steady_clock::now();
-  while (true) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count();
-    if (predicate()) return elapsed;
-    if (elapsed > timeout_s) return -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-}
 
 Json Get(const StationProcess& s, const std::string& target) {
   return Json::parse(HttpGet(s.port(), target).body);
@@ -1126,10 +1116,11 @@ TEST(RobotLinkV1Test, ReadingsBufferedAcrossAStationRestartArePlacedRight) {
   // its compass (which made the correction) does not turn it twice.
   for (int i = 0; i <= 40; ++i) {
     const double t = 16 + 0.05 * i;  // 1 m further.
-    ws.SendText(Msg("ugv1", "odometry", seq++, raw(t), t0 + 30 + 0.1 * i).dump());
-    ws.SendText(Msg("ugv1", "heading", seq++, {{"yaw_rad", 0.3}},
-                    t0 + 30 + 0.1 * i)
-                    .dump());
+    ws.SendText(
+        Msg("ugv1", "odometry", seq++, raw(t), t0 + 30 + 0.1 * i).dump());
+    ws.SendText(
+        Msg("ugv1", "heading", seq++, {{"yaw_rad", 0.3}}, t0 + 30 + 0.1 * i)
+            .dump());
   }
   ASSERT_TRUE(AckedUpTo(ws, seq - 1));
   const Json pose = RobotJson(second, "ugv1")["pose"];

@@ -18,34 +18,23 @@
 
 #include "common/geo/local_frame.h"
 #include "common/geo/mgrs.h"
+#include "tests/support/durability.h"
 #include "tests/support/station_process.h"
 
 namespace canary {
 namespace {
 
 using Json = nlohmann::json;
+using testing::Health;
 using testing::HttpGet;
 using testing::StationProcess;
+using testing::WaitUntil;
 using testing::WsClient;
 
 // Where the simulator's GPS puts the site (its default), and the station's
 // guess: about 22 m north, 21 m east and 4° off.
 const geo::SiteOrigin kTrueSite{{50.9296, 13.3400, 400.0}, 0.0};
 constexpr double kGuessLat = 50.9298, kGuessLon = 13.3403, kGuessHeadingDeg = 4;
-
-Json Health(const StationProcess& s) {
-  return Json::parse(HttpGet(s.port(), "/api/health").body);
-}
-
-bool WaitUntil(const std::function<bool()>& predicate, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() +
-                   std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end) {
-    if (predicate()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return predicate();
-}
 
 std::string GuessConfig(const std::string& name, double lat) {
   const std::string path = ::testing::TempDir() + "/" + name;
@@ -243,11 +232,13 @@ TEST(SiteFrameTest, AnInterruptedRereferencingFinishesAtTheNextStart) {
   sqlite3_close(db);
 
   StationProcess second({"--db", keep.string()});
-  ASSERT_TRUE(WaitUntil(
-      [&] {
-        return !Health(second)["site_frame"]["regeoreferencing"].get<bool>();
-      },
-      10));
+  ASSERT_GE(WaitUntil(
+                [&] {
+                  return !Health(second)["site_frame"]["regeoreferencing"]
+                              .get<bool>();
+                },
+                10),
+            0);
   const Json alarms =
       Json::parse(HttpGet(second.port(), "/api/alarms?limit=10").body);
   ASSERT_EQ(alarms["alarms"].size(), 3u) << alarms;

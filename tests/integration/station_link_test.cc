@@ -10,32 +10,19 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/support/durability.h"
 #include "tests/support/station_process.h"
 
 namespace canary {
 namespace {
 
 using Json = nlohmann::json;
+using testing::Health;
 using testing::HttpGet;
 using testing::StationProcess;
+using testing::WaitUntil;
 
 // Polls 'predicate' every 100 ms; returns the seconds it took, or -1.
-double WaitUntil(const std::function<bool()>& predicate, double timeout_s) {
-  const auto start = std::chrono::steady_clock::now();
-  while (true) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count();
-    if (predicate()) return elapsed;
-    if (elapsed > timeout_s) return -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-}
-
-Json Health(const StationProcess& s) {
-  return Json::parse(HttpGet(s.port(), "/api/health").body);
-}
-
 bool RobotConnected(const StationProcess& s, const std::string& id) {
   const Json body = Json::parse(HttpGet(s.port(), "/api/robots").body);
   for (const auto& r : body["robots"]) {

@@ -31,16 +31,11 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using testing::Db;
+using testing::Health;
 using testing::ReadRobotSide;
 using testing::StationProcess;
 using testing::Tail;
 using testing::WaitUntil;
-
-Json Health(StationProcess& station) {
-  const auto r = testing::HttpGet(station.port(), "/api/health");
-  if (r.status != 200) return Json::object();
-  return Json::parse(r.body, nullptr, false);
-}
 
 // Sets the station's file-size limit (the soft one; the hard one stays
 // unlimited so it can be raised again).

@@ -441,4 +441,11 @@ std::optional<std::string> WsClient::Read(double timeout_s) {
   return std::move(read_result_);
 }
 
+nlohmann::json Health(const StationProcess& station) {
+  const auto r = HttpGet(station.port(), "/api/health");
+  if (r.status != 200) return nlohmann::json::object();
+  auto j = nlohmann::json::parse(r.body, nullptr, false);
+  return j.is_discarded() ? nlohmann::json::object() : j;
+}
+
 }  // namespace canary::testing

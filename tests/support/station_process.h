@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -124,6 +125,8 @@ struct As {
 };
 HttpResult HttpGet(unsigned short port, const std::string& target,
                    const As& as = As::Default());
+// GET /api/health as JSON; an empty object when it does not answer 200.
+nlohmann::json Health(const StationProcess& station);
 // The site map from GET /api/maps/occupancy.pgm and .yaml, read as ROS
 // map_server reads it.
 struct MapServerMap {
