@@ -53,8 +53,10 @@ target_link_libraries(canary_server_api
 add_library(canary_server_core
   core/alarm_book.cc
   core/command_tracker.cc
+  core/gas_alarms.cc
   core/gas_maps.cc
   core/pose_track.cc
+  core/readings_recorder.cc
   core/site_frame_service.cc
   core/storage_health.cc)
 target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
@@ -65,8 +67,8 @@ target_link_libraries(canary_server_core
 
 canary_add_test(NAME server_core_test
   SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
-          core/gas_maps_test.cc core/pose_track_test.cc
-          core/site_frame_service_test.cc core/testing/temp_store.cc
+          core/gas_alarms_test.cc core/gas_maps_test.cc core/pose_track_test.cc
+          core/readings_recorder_test.cc core/site_frame_service_test.cc core/testing/temp_store.cc
   LIBS canary_server_core SQLite::SQLite3)
 
 # workers/: the background threads of SLAM and planning, on one WorkerThread

@@ -39,8 +39,6 @@ using robot_link::RobotKind;
 namespace {
 
 constexpr std::size_t kMaxRobots = 64;
-// Per robot: its own warnings watched through their sensors at once.
-constexpr std::size_t kMaxWatchedWarnings = 64;
 constexpr int64_t kSnapshotCommands = 100;
 constexpr std::size_t kMaxTrajectoryPoints = 50'000;
 constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
@@ -155,21 +153,6 @@ std::string TumTrajectory(const std::vector<mapping::StampedPose>& poses) {
 }
 
 // East-north-up at 'origin' (start-up: the configured origin was checked).
-// An alarm's WGS84 position and MGRS reference from its site position;
-// none for an alarm of unknown position.
-void PlaceInWgs84(const geo::LocalFrame& frame, storage::AlarmRecord& a) {
-  if (!a.position_known) {
-    a.lat_deg = a.lon_deg = a.alt_m = 0;
-    a.mgrs.clear();
-    return;
-  }
-  const auto g = frame.ToGeodetic(a.x_m, a.y_m, a.z_m);
-  a.lat_deg = g.lat_deg;
-  a.lon_deg = g.lon_deg;
-  a.alt_m = g.alt_m;
-  a.mgrs = geo::ToMgrs(g.lat_deg, g.lon_deg).value_or("");
-}
-
 // The pose at t_s on a SLAM trajectory (robot clock, s), between its
 // nodes; nullopt outside it, or where its nodes around t_s are more than
 // max_gap_s apart. O(log n).
@@ -230,14 +213,10 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](const storage::AlarmRecord& a) {
             // Its lifecycle goes on from here (still open: the row says
             // active).
-            auto robot = robots_.find(a.robot);
-            if (robot == robots_.end()) return;
-            auto open = robot->second.open_alarms.find(
-                a.sensor_id + "/" + a.gas + "/" + a.condition);
-            if (open != robot->second.open_alarms.end() && open->second == 0) {
-              open->second = a.id;
-            }
+            gas_alarms_->StoredLate(a);
           }});
+  readings_.emplace(ReadingsRecorderOptions{}, &store_, &storage_health_);
+  gas_alarms_.emplace(config_.thresholds, &*alarms_, &store_, &storage_health_);
   site_frame_.emplace(
       config_.site_fit, frame, &store_, &clock_,
       SiteFrameService::Hooks{
@@ -326,6 +305,7 @@ void Station::Start() {
                              config_.db_path + ": " + sensors.error().message);
   } else {
     sensor_store_.emplace(std::move(*sensors));
+    readings_->set_readings_store(&*sensor_store_);
   }
   ReloadSensorRecords();
   if (auto map = store_.LoadFeatureMap(); !map) {
@@ -407,7 +387,7 @@ void Station::TilesTick() {
     if (ec || shutting_down_) return;
     TilesTick();
     FlushTiles();
-    FlushGasReadings();
+    readings_->Flush();
   });
 }
 
@@ -475,7 +455,7 @@ void Station::Stop() {
     tiles_timer_.cancel();
     stats_timer_.cancel();
     SaveFeatureMap(true);
-    FlushGasReadings();
+    readings_->Flush();
     if (auto s = store_.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
     } else {
@@ -879,8 +859,8 @@ std::optional<Error> Station::Implausible(
     }
     // Channels counted whether or not their gas has alarm thresholds: each
     // one is state the station keeps (its calibration state, its flags).
-    if ((!robot.alarm_streams.contains(gas->sensor_id + "/" + gas->gas) &&
-         robot.alarm_streams.size() >= kMaxGasSensorsPerRobot) ||
+    if ((!gas_alarms_->HasChannel(robot.view.id, gas->sensor_id, gas->gas) &&
+         gas_alarms_->channels(robot.view.id) >= kMaxGasSensorsPerRobot) ||
         (!robot.sensor_flags.contains(gas->sensor_id) &&
          robot.sensor_flags.size() >= kMaxGasSensorsPerRobot)) {
       return Error{"too_many_sensors",
@@ -1134,15 +1114,9 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
       mapping::Pose2D{pose.x_m, pose.y_m, pose.yaw_rad}, mapping::Inverse(raw));
   if (robot.track.corrections().Record(ToUnixSeconds(env.stamp), correction)) {
     for (const auto& c : robot.track.corrections().TakeNew()) {
-      pending_corrections_.push_back({robot.view.id, robot.boot_id,
-                                      FromUnixSeconds(c.t_s), c.correction.x_m,
-                                      c.correction.y_m, c.correction.yaw_rad});
-    }
-    // A database that cannot keep up must not grow the station without
-    // bound: the oldest waiting go (counted; memory still has them).
-    while (pending_corrections_.size() > 100'000) {
-      pending_corrections_.pop_front();
-      counters_.corrections_dropped++;
+      readings_->AddCorrection({robot.view.id, robot.boot_id,
+                                FromUnixSeconds(c.t_s), c.correction.x_m,
+                                c.correction.y_m, c.correction.yaw_rad});
     }
   }
   if (robot.view.slam) return;  // The trajectory comes from the filter.
@@ -1540,7 +1514,6 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   // keeps its value (it alarms), never a made-up position.
   const Placement placed = PlaceReading(robot, env.stamp, sent.odometry_pose);
   const std::optional<Pose3>& where = placed.where;
-  robot.gas_placed_by_gps = placed.how == "gps";
   if (placed.how == "robot_pose") {
     counters_.gas_placed_by_robot_pose++;
   } else if (placed.how == "odometry") {
@@ -1605,217 +1578,45 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
     r.cross_correction = converted->apparent - converted->value;
     r.calibration_id = converted->calibration_id;
     r.flags = flags;
-    pending_readings_.push_back(std::move(r));
     // A database that cannot keep up must not grow the station without
     // bound: the oldest waiting go (counted; they are still in the maps).
-    if (pending_readings_.size() > 100'000) {
-      pending_readings_.pop_front();
-      counters_.gas_readings_dropped++;
-    }
+    readings_->AddReading(std::move(r));
   }
 
   // In the thresholds' unit, once, where the station has thresholds for
   // this gas (robots may report one gas in different units): the maps and
-  // the alarm engine both take it so.
-  const mapping::GasThresholds* thresholds = ThresholdsFor(reading.gas);
-  std::optional<double> in_thresholds_unit;
-  if (thresholds != nullptr) {
-    if (auto v = mapping::ConvertGasConcentration(
-            reading.gas, reading.value, reading.unit, thresholds->unit)) {
-      in_thresholds_unit = *v;
-    }
-  }
-  const double station_t_s = ToUnixSeconds(station_time);
+  // the alarm rules both take it so.
+  const mapping::GasThresholds* thresholds =
+      gas_alarms_->ThresholdsFor(reading.gas);
+  const std::optional<double> in_thresholds_unit =
+      gas_alarms_->InThresholdsUnit(reading.gas, reading.value, reading.unit);
   // A reading of unknown position (counted in gas_readings_unplaced) stays
   // out of the maps: put anywhere, it would draw a plume that is not there.
   if (where) {
     AddToGasMaps(robot, reading.gas,
                  in_thresholds_unit ? thresholds->unit : reading.unit,
-                 in_thresholds_unit.value_or(reading.value), station_t_s,
-                 *where, flags, placed, ToUnixSeconds(env.stamp));
+                 in_thresholds_unit.value_or(reading.value),
+                 ToUnixSeconds(station_time), *where, flags, placed,
+                 ToUnixSeconds(env.stamp));
   }
-  WatchRobotWarnings(robot, env, reading, where, received);
-  if (thresholds == nullptr) return;  // No alarm rule for this gas.
-  if (!in_thresholds_unit) {
-    if (auto s = robot.session.lock()) {
-      Reject(s,
-             {"unit_mismatch", reading.gas + " in " + reading.unit +
-                                   " cannot be checked against thresholds in " +
-                                   thresholds->unit},
-             env.seq);
-    }
-    return;
-  }
-  const std::string key = reading.sensor_id + "/" + reading.gas;
-  auto stream = robot.alarm_streams.find(key);
-  if (stream == robot.alarm_streams.end()) {
-    stream =
-        robot.alarm_streams.emplace(key, mapping::GasAlarmStream(*thresholds))
-            .first;
-  }
-  // The engine's clock is the station's: the robot's stamp corrected by its
-  // offset, kept in order (the offset estimate moves) so no reading is
-  // refused for it.
-  double t_s = station_t_s;
-  if (stream->second.has_reading()) {
-    t_s = std::max(t_s, stream->second.last_time_s());
-  }
-  mapping::AlarmPosition at;
-  if (where) {
-    at = {where->x_m, where->y_m, where->z_m, true};
-  } else {
-    at.known = false;
-  }
-  auto events = stream->second.Update(*in_thresholds_unit, at, t_s);
-  if (!events) {
-    CANARY_LOG(Warning) << "robot " << robot.view.id << ": " << reading.gas
-                        << " not judged: " << events.error().message;
-    return;
-  }
-  for (const auto& e : *events) {
-    ApplyAlarmEvent(robot, env, reading, stream->second.thresholds(), e,
-                    received);
-  }
-}
-
-void Station::ApplyAlarmEvent(RobotState& robot,
-                              const robot_link::Envelope& env,
-                              const robot_link::GasReading& reading,
-                              const mapping::GasThresholds& thresholds,
-                              const mapping::AlarmEvent& e, Time received) {
-  using Type = mapping::AlarmEvent::Type;
-  const std::string condition(mapping::AlarmConditionName(e.condition));
-  const std::string key =
-      reading.sensor_id + "/" + reading.gas + "/" + condition;
-  // Values and thresholds go out in the reading's own unit.
-  auto in_reading_unit = [&](double v) {
-    auto c = mapping::ConvertGasConcentration(reading.gas, v, thresholds.unit,
-                                              reading.unit);
-    return c ? *c : v;
-  };
-  const Time at = FromUnixSeconds(e.time_s);
-  const std::string level(mapping::AlarmLevelName(e.level));
-
-  if (e.type == Type::kRaised) {
-    storage::AlarmRecord a;
-    // A station restarted while this alarm was open: it goes on.
-    auto open = store_.FindActiveAlarm(robot.view.id, reading.sensor_id,
-                                       reading.gas, condition);
-    if (open && open->has_value() && (*open)->source == "station") {
-      a = **open;
-      robot.open_alarms[key] = a.id;
-      const auto rank = [](const std::string& l) {
-        const auto p = mapping::ParseAlarmLevel(l);
-        return p ? static_cast<int>(*p) : 0;
-      };
-      if (rank(level) > rank(a.level)) {
-        a.level = level;
-        a.threshold = in_reading_unit(e.threshold);
-        a.acked_by.clear();
-        alarms_->RecordStep(a, "escalated", at, in_reading_unit(e.value),
-                            e.where, "");
-      }
-      CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
-                       << ") goes on after the restart";
-      return;
-    }
-    a = NewAlarm(robot, env, received, reading.sensor_id, reading.gas);
-    a.value = in_reading_unit(e.value);
-    a.unit = reading.unit;
-    a.level = level;
-    a.threshold = in_reading_unit(e.threshold);
-    a.condition = condition;
-    a.position_known = e.where.known;
-    if (e.where.known) {
-      a.x_m = e.where.x_m;
-      a.y_m = e.where.y_m;
-      a.z_m = e.where.z_m;
-    }
-    PlaceInWgs84(site_frame_->frame(), a);
-    if (robot.gas_placed_by_gps) a.georef = "robot_gps";
-    // Whether the sensor could be trusted when it raised the alarm.
-    if (const auto f = robot.sensor_flags.find(reading.sensor_id);
-        f != robot.sensor_flags.end()) {
-      a.sensor_flags = mapping::FormatSensorFlags(f->second.first);
-      a.calibration_id = f->second.second;
-    }
-    a.peak_value = a.value;
-    a.peak_x_m = a.x_m;
-    a.peak_y_m = a.y_m;
-    a.peak_z_m = a.z_m;
-    a.peak_position_known = a.position_known;
-    a.peak_time = a.time;
-    auto id = alarms_->Commit(a);
-    if (!id) {
-      // Raised by a reading resent after a restart: the stored alarm.
-      auto stored = store_.FindAlarmOfReading(robot.view.id, robot.boot_id,
-                                              env.seq, condition);
-      id = stored && stored->has_value() ? (*stored)->id : 0;
-    } else if (*id > 0) {
-      a.id = *id;
-      alarms_->StoreRaisedStep(a);
-    }
-    robot.open_alarms[key] = *id;
-    return;
-  }
-
-  const auto open = robot.open_alarms.find(key);
-  if (open == robot.open_alarms.end() || open->second == 0) {
-    // Not in the database (it refused the raise); the dashboard has it
-    // from the raise, the retry stores it as raised.
-    if (e.type == Type::kCleared && open != robot.open_alarms.end()) {
-      robot.open_alarms.erase(open);
-    }
-    return;
-  }
-  auto stored = store_.FindAlarm(open->second);
-  if (!stored || !stored->has_value()) {
-    if (!stored) storage_health_.Failed(stored.error().message);
-    return;
-  }
-  storage::AlarmRecord a = **stored;
-  // The engine's view of it (gone once it cleared; the row has its peak).
-  const auto& now =
-      robot.alarm_streams.at(reading.sensor_id + "/" + reading.gas)
-          .open(e.condition);
-  // Only a new peak replaces the stored one (which SLAM may have moved
-  // since the engine saw it).
-  if (now && in_reading_unit(now->peak_value) != a.peak_value) {
-    a.peak_value = in_reading_unit(now->peak_value);
-    a.peak_position_known = now->peak_where.known;
-    a.peak_x_m = now->peak_where.known ? now->peak_where.x_m : 0;
-    a.peak_y_m = now->peak_where.known ? now->peak_where.y_m : 0;
-    a.peak_z_m = now->peak_where.known ? now->peak_where.z_m : 0;
-    a.peak_time = FromUnixSeconds(now->peak_s);
-  }
-  switch (e.type) {
-    case Type::kEscalated:
-      a.level = level;
-      a.threshold = in_reading_unit(e.threshold);
-      a.acked_by.clear();  // A higher level is a new hazard to acknowledge.
-      CANARY_LOG(Warning) << "ALARM " << a.id << " ESCALATED to " << a.level
-                          << " " << a.gas << " " << in_reading_unit(e.value)
-                          << " " << a.unit << " robot " << a.robot;
-      alarms_->RecordStep(a, "escalated", at, in_reading_unit(e.value), e.where,
-                          "");
-      break;
-    case Type::kPeak:
-      // The peak lives in the alarm's row, not as a step of its history.
-      alarms_->RecordStep(a, "", at, 0, {}, "");
-      break;
-    case Type::kCleared:
-      a.state = "cleared";
-      a.cleared = at;
-      counters_.alarms_cleared++;
-      CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
-                       << ") cleared";
-      alarms_->RecordStep(a, "cleared", at, in_reading_unit(e.value), e.where,
-                          "");
-      robot.open_alarms.erase(open);
-      break;
-    case Type::kAcknowledged:  // Through AcknowledgeAlarm, not readings.
-    case Type::kRaised:
-      break;
+  JudgedReading judged;
+  judged.robot = robot.view.id;
+  judged.boot_id = robot.boot_id;
+  judged.seq = env.seq;
+  judged.time = station_time;
+  judged.robot_time = env.stamp;
+  judged.received = received;
+  judged.sensor_id = reading.sensor_id;
+  judged.gas = reading.gas;
+  judged.value = reading.value;
+  judged.unit = reading.unit;
+  judged.in_thresholds_unit = in_thresholds_unit;
+  judged.where = where;
+  judged.placed_by_gps = placed.how == "gps";
+  judged.sensor_flags = converted->flags;
+  judged.calibration_id = converted->calibration_id;
+  if (auto refused = gas_alarms_->Judge(judged, site_frame_->frame())) {
+    if (auto s = robot.session.lock()) Reject(s, *refused, env.seq);
   }
 }
 
@@ -1869,7 +1670,7 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
   if (w.lat_deg && w.lon_deg) a.georef = "robot_gps";
   a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
   // Counted once: a warning resent after a station restart is a duplicate.
-  // It lives by its sensor's readings (WatchRobotWarnings); a robot that
+  // It lives by its sensor's readings (GasAlarms::WatchWarning); a robot that
   // sends none leaves it to the operator's acknowledgement.
   a.peak_value = a.value;
   a.peak_x_m = a.x_m;
@@ -1881,72 +1682,9 @@ void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
     if (*id > 0) {
       a.id = *id;
       alarms_->StoreRaisedStep(a);
-      const mapping::GasThresholds* t = ThresholdsFor(w.gas);
-      const bool lower_is_worse = t != nullptr && t->oxygen && w.level == "A1";
-      const bool latched = w.level == "A2" || w.level == "IDLH";
-      auto& watched = robot.watched_warnings;
-      if (watched.size() >= kMaxWatchedWarnings) watched.erase(watched.begin());
-      watched.push_back({a.id, w.sensor_id, w.gas, w.unit,
-                         mapping::WarningWatch(
-                             w.threshold, w.value, lower_is_worse, latched,
-                             t != nullptr ? t->hysteresis_fraction : 0.05)});
+      gas_alarms_->WatchWarning(robot.view.id, a.id, w.sensor_id, w.gas, w.unit,
+                                w.level, w.threshold, w.value);
     }
-  }
-}
-
-void Station::WatchRobotWarnings(RobotState& robot,
-                                 const robot_link::Envelope& env,
-                                 const robot_link::GasReading& reading,
-                                 const std::optional<Pose3>& where,
-                                 Time received) {
-  auto& watched = robot.watched_warnings;
-  for (auto it = watched.begin(); it != watched.end();) {
-    if (it->sensor_id != reading.sensor_id || it->gas != reading.gas) {
-      ++it;
-      continue;
-    }
-    double value = reading.value;
-    if (reading.unit != it->unit) {
-      auto v = mapping::ConvertGasConcentration(reading.gas, value,
-                                                reading.unit, it->unit);
-      if (!v) {
-        ++it;
-        continue;
-      }
-      value = *v;
-    }
-    const auto change = it->watch.Observe(value, ToUnixSeconds(env.stamp));
-    if (change == mapping::WarningWatch::Change::kNone) {
-      ++it;
-      continue;
-    }
-    auto stored = store_.FindAlarm(it->id);
-    if (!stored || !stored->has_value()) {
-      if (!stored) storage_health_.Failed(stored.error().message);
-      ++it;
-      continue;
-    }
-    storage::AlarmRecord a = **stored;
-    if (change == mapping::WarningWatch::Change::kNewPeak) {
-      a.peak_value = value;
-      a.peak_position_known = where.has_value();
-      a.peak_x_m = where ? where->x_m : 0;
-      a.peak_y_m = where ? where->y_m : 0;
-      a.peak_z_m = where ? where->z_m : 0;
-      a.peak_time = StationTime(robot, env.stamp);
-      alarms_->RecordStep(a, "", received, 0, {}, "");
-      ++it;
-      continue;
-    }
-    a.state = "cleared";
-    a.cleared = received;
-    counters_.alarms_cleared++;
-    CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
-                     << a.level << ", robot " << a.robot << ") cleared";
-    alarms_->RecordStep(
-        a, "cleared", received, a.peak_value,
-        {a.peak_x_m, a.peak_y_m, a.peak_z_m, a.peak_position_known}, "");
-    it = watched.erase(it);
   }
 }
 
@@ -2213,7 +1951,7 @@ Json Station::HealthJson() const {
       {"messages_rejected", counters_.messages_rejected.load()},
       {"rejected_by_code", std::move(rejected)},
       {"alarms_total", alarms_->counters().raised},
-      {"alarms_cleared", counters_.alarms_cleared.load()},
+      {"alarms_cleared", gas_alarms_->counters().cleared},
       {"api_bad_parameters", counters_.api_bad_parameters.load()},
       {"alarm_exports", counters_.alarm_exports.load()},
       {"gas_map_readings", counters_.gas_map_readings.load()},
@@ -2236,9 +1974,9 @@ Json Station::HealthJson() const {
       {"clouds_without_pose", counters_.clouds_without_pose.load()},
       {"stamps_before_history", counters_.stamps_before_history.load()},
       {"gas_readings_at_height", counters_.gas_readings_at_height.load()},
-      {"gas_readings_stored", counters_.gas_readings_stored.load()},
+      {"gas_readings_stored", readings_->counters().readings_stored},
       {"gas_reading_batches_failed",
-       counters_.gas_reading_batches_failed.load()},
+       readings_->counters().reading_batches_failed},
       {"gas_readings_flagged", counters_.flagged_readings.load()},
       {"gas_readings_unplaced", counters_.gas_readings_unplaced.load()},
       {"gas_readings_placed",
@@ -2248,12 +1986,13 @@ Json Station::HealthJson() const {
         {"unknown", counters_.gas_readings_unplaced.load()}}},
       {"warnings_placed_by_robot_pose",
        counters_.warnings_placed_by_robot_pose.load()},
-      {"odometry_corrections_stored", counters_.corrections_stored.load()},
-      {"odometry_corrections_dropped", counters_.corrections_dropped.load()},
+      {"odometry_corrections_stored", readings_->counters().corrections_stored},
+      {"odometry_corrections_dropped",
+       readings_->counters().corrections_dropped},
       {"odometry_correction_batches_failed",
-       counters_.correction_batches_failed.load()},
+       readings_->counters().correction_batches_failed},
       {"sensor_record_reloads", counters_.sensor_record_reloads.load()},
-      {"gas_readings_dropped", counters_.gas_readings_dropped.load()},
+      {"gas_readings_dropped", readings_->counters().readings_dropped},
       {"cross_sensitivity_failures", gas_sensors_.cross_failures()},
       {"missions",
        {{"plans_made", counters_.plans_made.load()},
@@ -2761,14 +2500,6 @@ void Station::StartAlarmExport(const HttpRequest& request,
   StartExport(pipeline_, std::move(source), v, ka, std::move(respond));
 }
 
-const mapping::GasThresholds* Station::ThresholdsFor(
-    const std::string& gas) const {
-  for (const auto& t : config_.thresholds) {
-    if (t.gas == gas) return &t;
-  }
-  return nullptr;
-}
-
 HttpResponse Station::GasMapsList(const HttpRequest& request) {
   Json gases = Json::array();
   for (const auto& m : gas_maps_.List()) {
@@ -2805,7 +2536,7 @@ HttpResponse Station::GasMapJson(const HttpRequest& request,
     return ErrorResponse(http::status::bad_request, "bad_parameter",
                          "a gas name is letters and digits, like H2S", v, ka);
   }
-  const mapping::GasThresholds* t = ThresholdsFor(gas);
+  const mapping::GasThresholds* t = gas_alarms_->ThresholdsFor(gas);
   // Sources are where the mean reaches half the A1 level (in the map's
   // unit); oxygen's hazard is a low value, so it has none.
   double floor = 0;
@@ -2976,58 +2707,8 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   }
   storage::AlarmRecord a = **alarm;
   // The acknowledgement in the alarm's history, and its lifecycle: a
-  // latched alarm whose gas is gone clears now; one the station does not
-  // watch (a robot's own warning whose sensor sends no readings, or one
-  // open across a restart) clears too.
-  bool watched = false;
-  if (a.state == "active") {
-    auto robot = robots_.find(a.robot);
-    const std::string stream_key = a.sensor_id + "/" + a.gas;
-    if (robot != robots_.end() && a.source == "station") {
-      auto open =
-          robot->second.open_alarms.find(stream_key + "/" + a.condition);
-      auto stream = robot->second.alarm_streams.find(stream_key);
-      if (open != robot->second.open_alarms.end() && open->second == id &&
-          stream != robot->second.alarm_streams.end()) {
-        if (const auto cond = mapping::ParseAlarmCondition(a.condition)) {
-          watched = true;
-          const double t_s =
-              std::max(stream->second.last_time_s(), ToUnixSeconds(now));
-          auto events = stream->second.Acknowledge(*cond, a.acked_by, t_s);
-          if (events) {
-            for (const auto& e : *events) {
-              if (e.type != mapping::AlarmEvent::Type::kCleared) continue;
-              a.state = "cleared";
-              a.cleared = now;
-              counters_.alarms_cleared++;
-              robot->second.open_alarms.erase(open);
-            }
-          }
-        }
-      }
-    }
-    if (robot != robots_.end() && a.source == "robot") {
-      auto& warnings = robot->second.watched_warnings;
-      auto w = std::find_if(warnings.begin(), warnings.end(),
-                            [&](const auto& x) { return x.id == id; });
-      if (w != warnings.end() && !w->watch.observed()) {
-        warnings.erase(w);  // Its sensor never spoke: the operator's call.
-      } else if (w != warnings.end()) {
-        watched = true;
-        if (w->watch.Acknowledge()) {
-          a.state = "cleared";
-          a.cleared = now;
-          counters_.alarms_cleared++;
-        }
-        if (w->watch.cleared()) warnings.erase(w);
-      }
-    }
-    if (!watched) {
-      a.state = "cleared";
-      a.cleared = now;
-      counters_.alarms_cleared++;
-    }
-  }
+  // latched alarm whose gas is gone clears now, and one nobody watches.
+  gas_alarms_->Acknowledge(a, now);
   const mapping::AlarmPosition peak{a.peak_x_m, a.peak_y_m, a.peak_z_m,
                                     a.peak_position_known};
   alarms_->RecordStep(a, "acknowledged", now, a.peak_value, peak, a.acked_by);

@@ -39,8 +39,10 @@
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
 #include "server/core/command_tracker.h"
+#include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
 #include "server/core/pose_track.h"
+#include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
 #include "server/net/http_session.h"
@@ -56,7 +58,6 @@ namespace canary::server {
 struct StationCounters {
   std::atomic<uint64_t> messages_accepted{0};
   std::atomic<uint64_t> messages_rejected{0};
-  std::atomic<uint64_t> alarms_cleared{0};
   std::atomic<uint64_t> duplicates_dropped{0};
   std::atomic<uint64_t> scans_inserted{0};
   std::atomic<uint64_t> scans_without_pose{0};
@@ -92,13 +93,9 @@ struct StationCounters {
   std::atomic<uint64_t> mission_replans{0};
   std::atomic<uint64_t> missions_done{0};
   std::atomic<uint64_t> missions_failed{0};
-  // Gas readings kept in the database (with raw signal and calibration),
-  // and failed batches; calibration records reloaded.
-  std::atomic<uint64_t> gas_readings_stored{0};
-  std::atomic<uint64_t> gas_reading_batches_failed{0};
+  // Calibration records reloaded.
   std::atomic<uint64_t> sensor_record_reloads{0};
   std::atomic<uint64_t> flagged_readings{0};
-  std::atomic<uint64_t> gas_readings_dropped{0};  // Unstored: queue full.
   // How each gas reading was placed (docs/robot-link.md § 3.10): by the
   // robot's own odometry pose, the station's odometry history, a GPS fix,
   // or not at all (stored with its position unknown).
@@ -107,10 +104,6 @@ struct StationCounters {
   std::atomic<uint64_t> gas_placed_by_gps{0};
   std::atomic<uint64_t> gas_readings_unplaced{0};
   std::atomic<uint64_t> warnings_placed_by_robot_pose{0};
-  // Odometry corrections written to the database, and failed batches.
-  std::atomic<uint64_t> corrections_stored{0};
-  std::atomic<uint64_t> correction_batches_failed{0};
-  std::atomic<uint64_t> corrections_dropped{0};  // Unstored: queue full.
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -200,11 +193,6 @@ class Station : public WebSocketHandler,
     // odometry pose (the identity until the first update).
     std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
     std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
-    // The alarm lifecycle per gas sensor (key "sensor/gas"), and the
-    // database id of each open alarm (key "sensor/gas/condition"; 0 while
-    // it waits to be stored).
-    std::map<std::string, mapping::GasAlarmStream> alarm_streams;
-    std::map<std::string, int64_t> open_alarms;
     // Gas readings this robot's pose placed (robot clock, s): moved with
     // the trajectory when SLAM corrects the past.
     struct PlacedGasReading {
@@ -213,17 +201,6 @@ class Station : public WebSocketHandler,
       bool strict = false;  // Placement::strict.
     };
     std::vector<PlacedGasReading> placed_gas;
-    // The robot's own open warnings, watched through their sensor's
-    // readings (oldest first, at most kMaxWatchedWarnings).
-    struct WatchedWarning {
-      int64_t id = 0;
-      std::string sensor_id, gas, unit;
-      mapping::WarningWatch watch;
-    };
-    std::vector<WatchedWarning> watched_warnings;
-    // The latest gas reading had no pose and was placed at the GPS fix: an
-    // alarm it raises keeps the fix's WGS84 position (georef robot_gps).
-    bool gas_placed_by_gps = false;
     // Per gas sensor: its flags and the calibration that made its latest
     // reading (for the alarms that reading raises).
     std::map<std::string, std::pair<uint32_t, int64_t>> sensor_flags;
@@ -278,18 +255,8 @@ class Station : public WebSocketHandler,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                      const robot_link::Warning& warning, Time received);
-  // A reading of a sensor whose own warning is open: its peak, its end.
-  void WatchRobotWarnings(RobotState& robot, const robot_link::Envelope& env,
-                          const robot_link::GasReading& reading,
-                          const std::optional<Pose3>& where, Time received);
   // Robot stamp to station clock, by the robot's estimated offset.
   Time StationTime(const RobotState& robot, Time robot_stamp) const;
-  // One step of a station alarm's life (mapping/gas/alarm_engine.h): stored,
-  // recorded in the alarm's history and shown.
-  void ApplyAlarmEvent(RobotState& robot, const robot_link::Envelope& env,
-                       const robot_link::GasReading& reading,
-                       const mapping::GasThresholds& thresholds,
-                       const mapping::AlarmEvent& event, Time received);
   // An alarm of this robot's message 'env' (times, robot, boot, seq).
   storage::AlarmRecord NewAlarm(const RobotState& robot,
                                 const robot_link::Envelope& env, Time received,
@@ -332,8 +299,6 @@ class Station : public WebSocketHandler,
                                 const ApiCall& call);
   HttpResponse GasMapsList(const HttpRequest& request);
   HttpResponse GasMapJson(const HttpRequest& request, const ApiCall& call);
-  // The thresholds the station applies to 'gas', if any.
-  const mapping::GasThresholds* ThresholdsFor(const std::string& gas) const;
   // Auth worker thread: logins and accounts (slow password hashes).
   HttpResponse AccountApi(const HttpRequest& request, const ApiCall& call);
   HttpResponse AcknowledgeAlarm(const HttpRequest& request,
@@ -417,9 +382,14 @@ class Station : public WebSocketHandler,
   std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
+  // Readings judged against the thresholds, the robots' own warnings
+  // watched (server/core/gas_alarms.h).
+  std::optional<GasAlarms> gas_alarms_;
   // The site frame's tie to WGS84: the configured origin and heading until
   // GPS fixes along the robots' tracks fit a better one.
   std::optional<SiteFrameService> site_frame_;
+  // Gas readings and odometry corrections on their way to the database.
+  std::optional<ReadingsRecorder> readings_;
   // Commands from issue to final state (server/core/command_tracker.h).
   std::optional<CommandTracker> commands_;
   std::unique_ptr<class TrafficCapture> capture_;
@@ -498,9 +468,6 @@ class Station : public WebSocketHandler,
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
-  // The readings accepted since the last flush, to the database in one
-  // transaction; pipeline thread.
-  void FlushGasReadings();
   // GET /api/sensors, /api/sensors/R/S; POST .../bump, .../compare;
   // GET /api/readings/export (pipeline thread).
   HttpResponse SensorApi(const HttpRequest& request, const ApiCall& call);
@@ -560,9 +527,6 @@ class Station : public WebSocketHandler,
   std::optional<storage::SensorStore> sensor_store_;
   GasSensors gas_sensors_;
   int64_t sensor_records_version_ = -1;
-  std::deque<storage::GasReadingRecord> pending_readings_;
-  // Odometry corrections recorded since the last flush (with the readings).
-  std::deque<storage::OdometryCorrectionRecord> pending_corrections_;
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

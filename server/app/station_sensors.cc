@@ -140,36 +140,6 @@ void Station::ReloadSensorRecords() {
   for (auto& [id, r] : robots_) r.dirty = true;  // Panels show it.
 }
 
-void Station::FlushGasReadings() {
-  // The odometry corrections go with the readings they place: on the same
-  // turn, so a restart loses at most one flush of either.
-  if (!pending_corrections_.empty()) {
-    const std::vector<storage::OdometryCorrectionRecord> batch(
-        pending_corrections_.begin(), pending_corrections_.end());
-    if (auto st = store_.SaveOdometryCorrections(batch); !st) {
-      counters_.correction_batches_failed++;
-      storage_health_.Failed(st.error().message);  // Kept for the next flush.
-    } else {
-      counters_.corrections_stored += pending_corrections_.size();
-      pending_corrections_.clear();
-    }
-  }
-  if (!sensor_store_ || pending_readings_.empty()) return;
-  std::vector<storage::GasReadingRecord> batch(
-      std::make_move_iterator(pending_readings_.begin()),
-      std::make_move_iterator(pending_readings_.end()));
-  pending_readings_.clear();
-  auto stored = sensor_store_->InsertReadings(batch);
-  if (!stored) {
-    // Kept for the next flush (bounded where they are added).
-    counters_.gas_reading_batches_failed++;
-    pending_readings_.assign(std::make_move_iterator(batch.begin()),
-                             std::make_move_iterator(batch.end()));
-    return storage_health_.Failed(stored.error().message);
-  }
-  counters_.gas_readings_stored += static_cast<uint64_t>(*stored);
-}
-
 Json Station::RobotViewJson(const RobotState& robot) const {
   Json j = RobotJson(robot.view);
   j["sensors"] =
@@ -333,7 +303,7 @@ HttpResponse Station::SensorApi(const HttpRequest& request,
     return refuse(http::status::bad_request, "bad_parameter",
                   "max_lag_s must be 0..3600");
   }
-  FlushGasReadings();
+  readings_->Flush();
   storage::GasReadingQuery rq;
   rq.robot = robot;
   rq.sensor_id = sensor;
@@ -494,7 +464,7 @@ void Station::StartReadingsExport(const HttpRequest& request,
     CANARY_LOG(Info) << "readings export: " << rows << " readings as "
                      << (csv ? "CSV" : "GeoJSON");
   };
-  FlushGasReadings();  // What is waiting is part of the history.
+  readings_->Flush();  // What is waiting is part of the history.
   StartExport(pipeline_, std::move(source), v, ka, std::move(respond));
 }
 
