@@ -41,6 +41,7 @@
 #include "server/core/command_tracker.h"
 #include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
+#include "server/core/mission_state.h"
 #include "server/core/pose_track.h"
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
@@ -410,9 +411,9 @@ class Station : public WebSocketHandler,
   // What the station has a robot doing: drive to a goal, or explore.
   struct Mission {
     std::string robot;
-    std::string mode = "none";   // "goal" or "explore".
-    std::string state = "idle";  // planning, driving, done, failed, stopped.
-    bool bump_counted = false;   // Told GasSensors it set off.
+    MissionMode mode = MissionMode::kNone;
+    MissionState state = MissionState::kIdle;
+    bool bump_counted = false;  // Told GasSensors it set off.
     std::string message;
     std::string planner;
     std::optional<mapping::Point2D> goal;
@@ -504,8 +505,7 @@ class Station : public WebSocketHandler,
   // blocked).
   void ReplanGoal(const std::string& robot_id, const std::string& why);
   void DispatchMissionPath(Mission& m, const mapping::PlanOutcome& outcome);
-  void EndMission(Mission& m, const std::string& state,
-                  const std::string& message);
+  void EndMission(Mission& m, MissionState state, const std::string& message);
   void ShowMission(Mission& m);
   nlohmann::json MissionJson(const Mission& m) const;
   std::optional<mapping::GasAvoidance> GasAvoidanceFor(

@@ -258,12 +258,15 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
                   {"edges", map->graph.edges.size()}}),
             false);
   for (auto& [id, m] : missions_) {
-    if (m.state != "driving" && m.state != "waiting") continue;
-    if (m.mode == "explore") {
+    if (m.state != MissionState::kDriving && m.state != MissionState::kWaiting)
+      continue;
+    if (m.mode == MissionMode::kExplore) {
       ExploreStep(id, "the map changed");
-    } else if (m.mode == "goal" && m.state == "waiting") {
+    } else if (m.mode == MissionMode::kGoal &&
+               m.state == MissionState::kWaiting) {
       ReplanGoal(id, "a new map after a failed attempt");
-    } else if (m.mode == "goal" && m.state == "driving" && !m.job_in_flight) {
+    } else if (m.mode == MissionMode::kGoal &&
+               m.state == MissionState::kDriving && !m.job_in_flight) {
       // Replan only if the route is now blocked (a dynamic obstacle, a
       // wall SLAM has just drawn).
       const std::string robot_id = id;
@@ -336,8 +339,8 @@ Json Station::MissionJson(const Mission& m) const {
               {"max_y_m", m.bounds->max_y_m}};
   }
   return {{"robot", m.robot},
-          {"mode", m.mode},
-          {"state", m.state},
+          {"mode", MissionModeName(m.mode)},
+          {"state", MissionStateName(m.state)},
           {"message", m.message},
           {"planner", m.planner},
           {"goal", m.goal ? XyJson(*m.goal) : Json(nullptr)},
@@ -363,10 +366,10 @@ void Station::ShowMission(Mission& m) {
   Broadcast(Dump({{"type", "mission"}, {"mission", MissionJson(m)}}), true);
 }
 
-void Station::EndMission(Mission& m, const std::string& state,
+void Station::EndMission(Mission& m, MissionState state,
                          const std::string& message) {
   // A failed mission must not leave the robot on its last route.
-  if (state == "failed" && m.command_id != 0) {
+  if (state == MissionState::kFailed && m.command_id != 0) {
     auto r = robots_.find(m.robot);
     if (r != robots_.end() && r->second.session_id != 0) {
       if (auto c = IssueCommand(r->second, robot_link::Stop{},
@@ -385,10 +388,12 @@ void Station::EndMission(Mission& m, const std::string& state,
   m.job_in_flight = false;
   m.step_again = false;
   m.eta_s.reset();
-  if (state == "done") counters_.missions_done++;
-  if (state == "failed") counters_.missions_failed++;
-  CANARY_LOG(Info) << "mission of robot " << m.robot << " (" << m.mode
-                   << "): " << state << (message.empty() ? "" : ": " + message);
+  if (state == MissionState::kDone) counters_.missions_done++;
+  if (state == MissionState::kFailed) counters_.missions_failed++;
+  CANARY_LOG(Info) << "mission of robot " << m.robot << " ("
+                   << MissionModeName(m.mode)
+                   << "): " << MissionStateName(state)
+                   << (message.empty() ? "" : ": " + message);
   ShowMission(m);
 }
 
@@ -396,7 +401,8 @@ void Station::DispatchMissionPath(Mission& m,
                                   const mapping::PlanOutcome& outcome) {
   auto it = robots_.find(m.robot);
   if (it == robots_.end() || it->second.session_id == 0) {
-    return EndMission(m, "failed", "robot '" + m.robot + "' is not connected");
+    return EndMission(m, MissionState::kFailed,
+                      "robot '" + m.robot + "' is not connected");
   }
   std::vector<Point2D> pts = outcome.path.points;
   // The robot drove on while the route was planned (a replan while it
@@ -447,11 +453,12 @@ void Station::DispatchMissionPath(Mission& m,
   }
   fp.odometry_frame = odometry_from_site.has_value();
   if (fp.path_m.empty() || fp.path_m.size() > kMaxFollowPathPoints) {
-    return EndMission(m, "failed", "the route has no or too many points");
+    return EndMission(m, MissionState::kFailed,
+                      "the route has no or too many points");
   }
   auto c =
       IssueCommand(it->second, fp, {m.started_by + " (mission)", "station"});
-  if (!c) return EndMission(m, "failed", c.error().message);
+  if (!c) return EndMission(m, MissionState::kFailed, c.error().message);
   counters_.mission_paths_sent++;
   m.command_id = c->id;
   m.length_m = PathLength(pts, 0);
@@ -463,7 +470,7 @@ void Station::DispatchMissionPath(Mission& m,
   m.disconnected_since.reset();
   m.remaining_m = m.length_m;
   m.progress_pct = 0;
-  m.state = "driving";
+  m.state = MissionState::kDriving;
   // A mission uses up the bump test before it once it sets off (its first
   // path), whichever way it was started.
   if (!m.bump_counted) {
@@ -489,7 +496,8 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
   Mission* m = nullptr;
   for (auto& [id, mission] : missions_) {
     if (mission.command_id == c.id &&
-        (mission.state == "driving" || mission.state == "planning")) {
+        (mission.state == MissionState::kDriving ||
+         mission.state == MissionState::kPlanning)) {
       m = &mission;
     }
   }
@@ -498,10 +506,10 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
   if (!state || !robot_link::IsFinal(*state)) return;
   m->command_id = 0;
   if (*state == robot_link::CommandState::kDone) {
-    if (m->mode == "goal") {
+    if (m->mode == MissionMode::kGoal) {
       m->remaining_m = 0;
       m->progress_pct = 100;
-      return EndMission(*m, "done", "reached the goal");
+      return EndMission(*m, MissionState::kDone, "reached the goal");
     }
     m->goals_reached++;
     m->attempts = 0;
@@ -517,7 +525,8 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
   if (*state == robot_link::CommandState::kCancelled) {
     // Superseded by a command of ours would have changed command_id first;
     // this is someone else's doing.
-    return EndMission(*m, "stopped", "the robot cancelled the route");
+    return EndMission(*m, MissionState::kStopped,
+                      "the robot cancelled the route");
   }
   // Rejected, failed or no answer: try another way, a few times.
   MissionAttemptFailed(*m, "the robot reported " + c.state +
@@ -526,7 +535,7 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
 
 void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
   Mission* m = &mission;
-  if (m->mode == "explore") {
+  if (m->mode == MissionMode::kExplore) {
     if (m->goal) {
       bool known = false;
       for (auto& [g, n] : m->failed_goals) {
@@ -540,10 +549,10 @@ void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
       }
     }
     if (++m->attempts > config_.missions.max_replans) {
-      return EndMission(*m, "failed", why);
+      return EndMission(*m, MissionState::kFailed, why);
     }
   } else if (++m->attempts > config_.missions.max_replans) {
-    return EndMission(*m, "failed", why);
+    return EndMission(*m, MissionState::kFailed, why);
   }
   // A robot refuses or gets stuck on a route the map has too close to a
   // wall (wall ends and corners map short): at once again with 10 cm more
@@ -552,7 +561,7 @@ void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
   // OnPlanningMap plans again).
   if (m->extra_margin_m + 1e-9 < kMaxExtraMarginM) {
     m->extra_margin_m = std::min(kMaxExtraMarginM, m->extra_margin_m + 0.1);
-    if (m->mode == "explore") return ExploreStep(m->robot, why);
+    if (m->mode == MissionMode::kExplore) return ExploreStep(m->robot, why);
     return ReplanGoal(m->robot, why);
   }
   m->extra_margin_m = 0;
@@ -561,8 +570,9 @@ void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
 
 void Station::WaitForNextMap(Mission& m, const std::string& why,
                              bool unreachable) {
-  if (m.state != "waiting") m.waiting_since = std::chrono::steady_clock::now();
-  m.state = "waiting";
+  if (m.state != MissionState::kWaiting)
+    m.waiting_since = std::chrono::steady_clock::now();
+  m.state = MissionState::kWaiting;
   m.waiting_unreachable = unreachable;
   m.message = why;
   ShowMission(m);
@@ -575,21 +585,22 @@ void Station::TrackMissions() {
       // The planner never answered (it threw, or it was stopped).
       m.job_in_flight = false;
       m.step_again = false;
-      if (m.state == "planning") {
-        EndMission(m, "failed", "the planner did not answer");
+      if (m.state == MissionState::kPlanning) {
+        EndMission(m, MissionState::kFailed, "the planner did not answer");
         continue;
       }
     }
-    if (m.state == "waiting" && !m.job_in_flight &&
+    if (m.state == MissionState::kWaiting && !m.job_in_flight &&
         now - m.waiting_since > kMaxWaitForMap) {
       // The map has not changed (the robot stands still): nothing new to
       // plan on.
-      if (m.mode == "explore" && m.frontiers && m.waiting_unreachable) {
-        EndMission(m, "done",
+      if (m.mode == MissionMode::kExplore && m.frontiers &&
+          m.waiting_unreachable) {
+        EndMission(m, MissionState::kDone,
                    "explored as far as the robot can reach: " +
                        std::to_string(*m.frontiers) +
                        " frontiers left out of reach");
-      } else if (m.mode == "explore" && m.goal) {
+      } else if (m.mode == MissionMode::kExplore && m.goal) {
         // The robot refused every route to this goal and stands still, so
         // the map will not change: give the goal up and take another
         // frontier (a mission with none left ends; one whose every goal
@@ -608,21 +619,22 @@ void Station::TrackMissions() {
         m.extra_margin_m = 0;
         const std::string why =
             m.message + "; no new map came, so that goal is given up";
-        m.state = "planning";
+        m.state = MissionState::kPlanning;
         ExploreStep(m.robot, why);
       } else {
-        EndMission(m, "failed", m.message + "; no new map came");
+        EndMission(m, MissionState::kFailed, m.message + "; no new map came");
       }
       continue;
     }
-    if (m.state != "driving" || m.path.empty()) continue;
+    if (m.state != MissionState::kDriving || m.path.empty()) continue;
     auto r = robots_.find(id);
     if (r == robots_.end()) continue;
     // A robot that went quiet cannot report its route's end.
     if (r->second.session_id == 0) {
       if (!m.disconnected_since) m.disconnected_since = now;
       if (now - *m.disconnected_since > kMaxDisconnected) {
-        EndMission(m, "failed", "the robot's link has been down for 30 s");
+        EndMission(m, MissionState::kFailed,
+                   "the robot's link has been down for 30 s");
       }
       continue;
     }
@@ -688,30 +700,33 @@ void Station::TrackMissions() {
 
 void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
   auto it = missions_.find(robot_id);
-  if (it == missions_.end() || it->second.mode != "goal" || !it->second.goal)
+  if (it == missions_.end() || it->second.mode != MissionMode::kGoal ||
+      !it->second.goal)
     return;
   Mission& m = it->second;
   auto r = robots_.find(robot_id);
   if (r == robots_.end() || !r->second.view.pose) {
-    return EndMission(m, "failed", "no position for robot '" + robot_id + "'");
+    return EndMission(m, MissionState::kFailed,
+                      "no position for robot '" + robot_id + "'");
   }
   std::string error;
   std::optional<mapping::GasAvoidance> avoid;
   if (m.avoid_gas) {
     avoid = GasAvoidanceFor(*m.avoid_gas, &error);
-    if (!avoid) return EndMission(m, "failed", error);
+    if (!avoid) return EndMission(m, MissionState::kFailed, error);
   }
   auto planner = mapping::MakePathPlanner(m.planner);
-  if (!planner) return EndMission(m, "failed", planner.error().message);
+  if (!planner)
+    return EndMission(m, MissionState::kFailed, planner.error().message);
   if (m.replans >= kMaxReplansPerMission) {
     return EndMission(
-        m, "failed",
+        m, MissionState::kFailed,
         "replanned " + std::to_string(m.replans) + " times: " + why);
   }
   counters_.mission_replans++;
   m.replans++;
   m.generation++;
-  m.state = "planning";
+  m.state = MissionState::kPlanning;
   m.message = "replanning: " + why;
   m.job_in_flight = true;
   m.job_started = std::chrono::steady_clock::now();
@@ -742,7 +757,7 @@ void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
           mm.job_in_flight = false;
           if (!a.outcome) {
             return EndMission(
-                mm, "failed",
+                mm, MissionState::kFailed,
                 "no route to the goal: " + a.outcome.error().message);
           }
           counters_.plans_made++;
@@ -758,7 +773,7 @@ void Station::ReplanGoal(const std::string& robot_id, const std::string& why) {
 
 void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
   auto it = missions_.find(robot_id);
-  if (it == missions_.end() || it->second.mode != "explore") return;
+  if (it == missions_.end() || it->second.mode != MissionMode::kExplore) return;
   Mission& m = it->second;
   if (m.job_in_flight) {
     // Once the step under way answers, another, from where the robot is
@@ -768,14 +783,16 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
   }
   auto r = robots_.find(robot_id);
   if (r == robots_.end() || !r->second.view.pose) {
-    return EndMission(m, "failed", "no position for robot '" + robot_id + "'");
+    return EndMission(m, MissionState::kFailed,
+                      "no position for robot '" + robot_id + "'");
   }
   auto planner = mapping::MakePathPlanner(m.planner);
-  if (!planner) return EndMission(m, "failed", planner.error().message);
+  if (!planner)
+    return EndMission(m, MissionState::kFailed, planner.error().message);
   const Point2D here{r->second.view.pose->x_m, r->second.view.pose->y_m};
   // Keeping the current goal is an option only while the robot drives to
   // it.
-  const bool driving = m.state == "driving" && m.command_id != 0;
+  const bool driving = m.state == MissionState::kDriving && m.command_id != 0;
   std::optional<Point2D> current_goal = driving ? m.goal : std::nullopt;
   const std::vector<Point2D> current_path =
       driving ? m.path : std::vector<Point2D>{};
@@ -882,12 +899,13 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
         return DispatchMissionPath(mm, *res.outcome);
       }
       // On the way to a goal: that route finishes first.
-      if (mm.state == "driving" && mm.command_id) return;
+      if (mm.state == MissionState::kDriving && mm.command_id) return;
       if (res.have_map && res.frontiers == 0) {
-        return EndMission(mm, "done", "explored: no frontier left in the area");
+        return EndMission(mm, MissionState::kDone,
+                          "explored: no frontier left in the area");
       }
       if (res.have_map && ++mm.idle_steps >= kMaxIdleExploreSteps) {
-        return EndMission(mm, "done",
+        return EndMission(mm, MissionState::kDone,
                           "explored as far as the robot can reach: " +
                               std::to_string(res.frontiers) +
                               " frontiers left out of reach");
@@ -1012,10 +1030,10 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     return now - kv.second.created >
            std::chrono::duration<double>(config_.missions.plan_lifetime_s);
   });
-  auto start_mission = [&](const std::string& mode) -> Mission& {
+  auto start_mission = [&](MissionMode mode) -> Mission& {
     Mission& m = missions_[robot_id];
-    if (m.state == "planning" || m.state == "driving" || m.state == "waiting") {
-      EndMission(m, "stopped", "superseded by a new mission");
+    if (IsUnderWay(m.state)) {
+      EndMission(m, MissionState::kStopped, "superseded by a new mission");
     }
     const uint64_t generation = m.generation + 1;
     m = Mission{};
@@ -1025,7 +1043,8 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     m.planner = config_.missions.planner;
     m.started_by = call.actor().name;
     m.started = Now();
-    auth_->Audit(call.actor(), "mission", robot_id, "ok", mode, m.started);
+    auth_->Audit(call.actor(), "mission", robot_id, "ok", MissionModeName(mode),
+                 m.started);
     return m;
   };
 
@@ -1058,9 +1077,9 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       }
       bounds = mapping::AreaBounds{*x0, *y0, *x1, *y1};
     }
-    Mission& m = start_mission("explore");
+    Mission& m = start_mission(MissionMode::kExplore);
     m.bounds = bounds;
-    m.state = "planning";
+    m.state = MissionState::kPlanning;
     m.message = "looking for frontiers";
     ShowMission(m);
     ExploreStep(robot_id, "mission started");
@@ -1104,14 +1123,14 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       return fail(http::status::conflict, "plan_stale",
                   "the robot has moved since the plan was made: plan again");
     }
-    Mission& m = start_mission("goal");
+    Mission& m = start_mission(MissionMode::kGoal);
     m.goal = plan.goal;
     m.planner = plan.planner;
     if (plan.json.contains("avoid_gas") && !plan.json["avoid_gas"].is_null()) {
       m.avoid_gas = plan.json["avoid_gas"];
     }
     DispatchMissionPath(m, plan.outcome);
-    if (m.state != "driving") {
+    if (m.state != MissionState::kDriving) {
       return fail(http::status::service_unavailable, "not_dispatched",
                   m.message);
     }
@@ -1262,14 +1281,13 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
             "another mission of this robot started meanwhile", v, ka));
       }
       Mission& m = missions_[robot_id];
-      if (m.state == "planning" || m.state == "driving" ||
-          m.state == "waiting") {
-        EndMission(m, "stopped", "superseded by a new mission");
+      if (IsUnderWay(m.state)) {
+        EndMission(m, MissionState::kStopped, "superseded by a new mission");
       }
       const uint64_t generation = m.generation + 1;
       m = Mission{};
       m.robot = robot_id;
-      m.mode = "goal";
+      m.mode = MissionMode::kGoal;
       m.generation = generation;
       m.planner = planner_name;
       m.started_by = actor;
@@ -1278,7 +1296,7 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       m.avoid_gas = avoid_spec;
       auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);
       DispatchMissionPath(m, plan.outcome);
-      if (m.state != "driving") {
+      if (m.state != MissionState::kDriving) {
         return respond_(ErrorResponse(http::status::service_unavailable,
                                       "not_dispatched", m.message, v, ka));
       }
