@@ -288,7 +288,7 @@ Station::Station(StationConfig config, storage::StationStore store,
         auto json = std::make_shared<const std::string>(Dump(PlanningMapJsonOf(
             *map, planning_->counters().last_build_s.load())));
         {
-          std::lock_guard<std::mutex> lock(planning_json_mutex_);
+          MutexLock lock(planning_json_mutex_);
           planning_json_ = std::move(json);
         }
         net::post(pipeline_, [this, map] { OnPlanningMap(map); });
@@ -420,7 +420,7 @@ void Station::BeginShutdown() {
   });
   std::vector<std::shared_ptr<WebSocketSession>> open;
   {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    MutexLock lock(sessions_mutex_);
     for (auto& [id, weak] : sessions_) {
       if (auto s = weak.lock()) open.push_back(std::move(s));
     }
@@ -432,7 +432,7 @@ void Station::BeginShutdown() {
 }
 
 std::size_t Station::open_websockets() const {
-  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  MutexLock lock(sessions_mutex_);
   std::size_t n = 0;
   for (const auto& [id, weak] : sessions_) n += weak.expired() ? 0 : 1;
   return n;
@@ -540,7 +540,7 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
 
 std::string Station::ConnectionLimitRefusal(const std::string& ip,
                                             ChannelKind kind) const {
-  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  MutexLock lock(sessions_mutex_);
   if (kind == ChannelKind::kRobot &&
       unauthenticated_.size() >= kMaxUnauthenticatedLinks) {
     return "too many robot links waiting for their hello (" +
@@ -562,7 +562,7 @@ std::string Station::ConnectionLimitRefusal(const std::string& ip,
 
 void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
   {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    MutexLock lock(sessions_mutex_);
     sessions_[session->id()] = session;
     if (session->kind() == ChannelKind::kRobot)
       unauthenticated_.insert(session->id());
@@ -591,7 +591,7 @@ void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
 
 void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
   {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    MutexLock lock(sessions_mutex_);
     sessions_.erase(session_id);
     unauthenticated_.erase(session_id);
   }
@@ -938,7 +938,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.session_id = session->id();
   robot.session = session;
   {
-    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    MutexLock lock(sessions_mutex_);
     unauthenticated_.erase(session->id());
   }
   session->Grant(robot_link::kMaxBinaryFrameBytes,

@@ -20,6 +20,8 @@
 #include <unordered_set>
 
 #include "common/geo/local_frame.h"
+#include "common/mutex.h"
+#include "common/thread_annotations.h"
 #include "mapping/gas/alarm_engine.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "mapping/grid/occupancy_grid.h"
@@ -354,10 +356,13 @@ class Station : public WebSocketHandler,
   boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};
 
-  // Open WebSockets of both kinds (guarded: touched by network threads).
-  mutable std::mutex sessions_mutex_;
-  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
-  std::unordered_set<uint64_t> unauthenticated_;  // Robot links before hello.
+  // Open WebSockets of both kinds (touched by network threads).
+  mutable Mutex sessions_mutex_;
+  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_
+      CANARY_GUARDED_BY(sessions_mutex_);
+  // Robot links before hello.
+  std::unordered_set<uint64_t> unauthenticated_
+      CANARY_GUARDED_BY(sessions_mutex_);
 
   // Pipeline-thread state.
   storage::StationStore store_;
@@ -518,8 +523,10 @@ class Station : public WebSocketHandler,
   uint64_t site_map_version_ = 0, submitted_map_version_ = 0;
   std::chrono::steady_clock::time_point last_map_submit_{};
   std::shared_ptr<const mapping::PlanningMap> planning_map_;  // Newest.
-  mutable std::mutex planning_json_mutex_;
-  std::shared_ptr<const std::string> planning_json_;
+  // Made on the planning worker, read by HTTP threads.
+  mutable Mutex planning_json_mutex_;
+  std::shared_ptr<const std::string> planning_json_
+      CANARY_GUARDED_BY(planning_json_mutex_);
   StationCounters counters_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;

@@ -295,7 +295,7 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
 HttpResponse Station::PlanningMapResponse(const HttpRequest& request) const {
   std::shared_ptr<const std::string> json;
   {
-    std::lock_guard<std::mutex> lock(planning_json_mutex_);
+    MutexLock lock(planning_json_mutex_);
     json = planning_json_;
   }
   if (!json) {
