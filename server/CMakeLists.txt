@@ -30,6 +30,7 @@ target_link_libraries(canary_server_auth
 # api/: the route table, query parsing, JSON views, the alarm exports and
 # the one place an exception becomes a 500 (answer.h); over net and auth.
 add_library(canary_server_api
+  api/accounts_api.cc
   api/alarm_export.cc
   api/alarm_query.cc
   api/answer.cc
@@ -118,7 +119,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc
           app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
-          api/spool_file_test.cc
+          api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc api/answer_test.cc
           api/export_job_test.cc

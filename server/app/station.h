@@ -31,6 +31,7 @@
 #include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
+#include "server/api/api_call.h"
 #include "server/api/export_job.h"
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
@@ -282,14 +283,6 @@ class Station : public WebSocketHandler,
   void SendToRobot(const std::shared_ptr<WebSocketSession>& session,
                    std::string frame, bool must_deliver = false);
   void SendTimeSyncs();
-  // An API request that passed its access check.
-  struct ApiCall {
-    const ApiRoute* route = nullptr;
-    std::vector<std::string> params;   // The route's {} segments.
-    std::optional<Identity> identity;  // Empty only for public routes.
-    std::string remote;
-    Actor actor() const { return {identity ? identity->user : "-", remote}; }
-  };
   // Pipeline thread: routes that read or change station state.
   HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
   // GET /api/alarms/export: the history spooled to a file a page at a
@@ -302,8 +295,6 @@ class Station : public WebSocketHandler,
                                 const ApiCall& call);
   HttpResponse GasMapsList(const HttpRequest& request);
   HttpResponse GasMapJson(const HttpRequest& request, const ApiCall& call);
-  // Auth worker thread: logins and accounts (slow password hashes).
-  HttpResponse AccountApi(const HttpRequest& request, const ApiCall& call);
   HttpResponse AcknowledgeAlarm(const HttpRequest& request,
                                 const ApiCall& call);
   HttpResponse ProvisionRobotApi(const HttpRequest& request,
