@@ -96,8 +96,14 @@ add_library(canary_server
   app/station_3d.cc
   app/vision_worker.cc
   app/station.cc
+  app/station_api.cc
+  app/station_link.cc
+  app/station_live.cc
+  app/station_mission_api.cc
   app/station_missions.cc
   app/station_sensors.cc
+  app/station_slam.cc
+  app/station_vision.cc
   app/traffic_capture.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})

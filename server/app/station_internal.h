@@ -1,0 +1,182 @@
+// What the station's files share: its limits and small helpers. Internal
+// to server/app (the files of class Station); not an interface.
+#ifndef CANARY_SERVER_APP_STATION_INTERNAL_H_
+#define CANARY_SERVER_APP_STATION_INTERNAL_H_
+
+#include <algorithm>
+#include <array>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core/string.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mapping/slam/rbpf_slam.h"
+#include "robot-link/protocol/messages.h"
+#include "server/net/http_message.h"
+#include "server/net/stream.h"
+
+namespace canary::server::station_internal {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace net = boost::asio;
+using Json = nlohmann::json;
+using robot_link::RobotKind;
+
+constexpr std::size_t kMaxRobots = 64;
+constexpr int64_t kSnapshotCommands = 100;
+constexpr std::size_t kMaxTrajectoryPoints = 50'000;
+constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
+constexpr double kTrajectoryStepM = 0.05;
+// A SLAM update that moves a past trail point this far redraws the trail.
+constexpr double kTrailRedrawM = 0.05;
+constexpr std::size_t kTilesPerFrame = 32;
+constexpr auto kHelloTimeout = std::chrono::seconds(10);
+constexpr std::size_t kMaxGasesPerRobot = 16;
+constexpr std::size_t kMaxGasSensorsPerRobot = 32;
+// Gas readings above this height (a UAV's) go to the 3D gas map only.
+constexpr double kGroundGasMaxHeightM = 1.0;
+// Faster than any ground robot or small UAV: odometry implying it is corrupt.
+constexpr double kMaxPlausibleSpeedMps = 50.0;
+constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
+// Gas readings per robot kept for SLAM corrections of the past.
+constexpr std::size_t kMaxPlacedGas = 200'000;
+// Corrections of a boot loaded after a station restart.
+constexpr int64_t kCorrectionsLoaded = 100'000;
+// At most one ack per link in this time (docs/robot-link.md § 3.7): the
+// robots tick is 100 ms, but a tick's work varies, so it alone does not
+// space them.
+constexpr auto kMinAckInterval = std::chrono::milliseconds(100);
+// Scans queued for the pipeline beyond which older ones are shed (~20 ms of
+// mapping work at 300 us a scan).
+constexpr int kMaxQueuedScans = 64;
+// Robot links before their hello is accepted: a hello fits 64 KiB.
+constexpr std::size_t kPreAuthMaxMessageBytes = 64 * 1024;
+constexpr int kPreAuthMessagesInFlight = 2;
+constexpr std::size_t kMaxUnauthenticatedLinks = 32;
+// WebSockets from one address (a NAT gateway may front a whole fleet).
+constexpr std::size_t kMaxWebSocketsPerAddress = 64;
+
+// Beast 1.74 has its own string_view.
+inline std::string_view Sv(beast::string_view s) {
+  return {s.data(), s.size()};
+}
+
+inline std::string KindName(RobotKind k) {
+  return k == RobotKind::kUav ? "uav" : "ugv";
+}
+
+// Every n-th point, so a long trajectory still goes out in one frame.
+inline std::vector<std::array<double, 2>> Decimate(
+    const std::vector<std::array<double, 2>>& in, std::size_t max_points) {
+  if (in.size() <= max_points) return in;
+  std::vector<std::array<double, 2>> out;
+  const double step =
+      static_cast<double>(in.size()) / static_cast<double>(max_points);
+  for (std::size_t i = 0; i < max_points; ++i) {
+    out.push_back(in[static_cast<std::size_t>(i * step)]);
+  }
+  out.push_back(in.back());
+  return out;
+}
+
+inline Json PointsJson(const std::vector<std::array<double, 2>>& points) {
+  Json arr = Json::array();
+  for (const auto& p : points) {
+    arr.push_back(
+        {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
+  }
+  return arr;
+}
+
+// Whether the request's Origin is this station (as the browser reached it),
+// with only the scheme this station serves: on a TLS port an http:// origin
+// is somebody else's.
+inline bool SameOrigin(const HttpRequest& request, bool tls) {
+  const auto origin = request[http::field::origin];
+  const std::string host(request[http::field::host]);
+  return origin == (tls ? "https://" : "http://") + host;
+}
+
+// Answers an upgrade request with 'response' instead, then closes.
+inline void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
+  SetSecurityHeaders(response);
+  auto res = std::make_shared<HttpResponse>(std::move(response));
+  auto stream = std::make_shared<AnyStream>(std::move(any));
+  stream->next_layer().expires_after(std::chrono::seconds(10));
+  http::async_write(*stream, *res,
+                    [stream, res](beast::error_code, std::size_t) {
+                      beast::error_code ec;
+                      stream->next_layer().socket().shutdown(
+                          net::ip::tcp::socket::shutdown_send, ec);
+                    });
+}
+
+// An alarm id from a path segment: decimal digits only.
+inline std::optional<int64_t> ParseAlarmId(const std::string& text) {
+  if (text.empty() || text.size() > 18 ||
+      text.find_first_not_of("0123456789") != std::string::npos) {
+    return std::nullopt;
+  }
+  return std::stoll(text);
+}
+
+// TUM RGB-D benchmark format: "timestamp tx ty tz qx qy qz qw" per line,
+// Unix seconds of the robot's clock (as in its own logs, so it lines up with
+// them and with any ground truth it records), metres, the yaw as a
+// quaternion about z.
+inline std::string TumTrajectory(
+    const std::vector<mapping::StampedPose>& poses) {
+  std::ostringstream out;
+  out << "# canary SLAM trajectory: site frame, metres; timestamps from the "
+         "robot's clock\n# timestamp tx ty tz qx qy qz qw\n";
+  out << std::fixed;
+  for (const auto& p : poses) {
+    out << std::setprecision(6) << p.t_s << " " << std::setprecision(4)
+        << p.pose.x_m << " " << p.pose.y_m << " 0 0 0 " << std::setprecision(6)
+        << std::sin(p.pose.yaw_rad / 2) << " " << std::cos(p.pose.yaw_rad / 2)
+        << "\n";
+  }
+  return std::move(out).str();
+}
+
+// The pose at t_s on a SLAM trajectory (robot clock, s), between its
+// nodes; nullopt outside it, or where its nodes around t_s are more than
+// max_gap_s apart. O(log n).
+inline std::optional<mapping::Pose2D> PoseOnTrajectory(
+    const std::vector<mapping::StampedPose>& trajectory, double t_s,
+    double max_gap_s = std::numeric_limits<double>::infinity()) {
+  if (trajectory.empty() || !(t_s >= trajectory.front().t_s) ||
+      t_s > trajectory.back().t_s) {
+    return std::nullopt;
+  }
+  auto it = std::lower_bound(
+      trajectory.begin(), trajectory.end(), t_s,
+      [](const mapping::StampedPose& p, double t) { return p.t_s < t; });
+  if (it == trajectory.begin()) return it->pose;
+  const auto& a = *(it - 1);
+  const auto& b = *it;
+  const double span = b.t_s - a.t_s;
+  if (span > max_gap_s) return std::nullopt;
+  return mapping::Interpolate(a.pose, b.pose,
+                              span > 0 ? (t_s - a.t_s) / span : 0);
+}
+
+// Gas readings follow SLAM corrections beyond this; alarms beyond
+// kAlarmMoveM (each move is a database write and a dashboard frame).
+constexpr double kGasReadingMoveM = 0.05;
+constexpr double kAlarmMoveM = 0.25;
+
+}  // namespace canary::server::station_internal
+
+#endif  // CANARY_SERVER_APP_STATION_INTERNAL_H_

@@ -1,0 +1,335 @@
+// Station, the live feed (/live) and /api/health: broadcasts, the snapshot,
+// robots and tiles at their rates, lagging dashboards. Becoming server/live
+// (issue 25).
+#include <unistd.h>
+
+#include <boost/asio/post.hpp>
+#include <boost/beast/http.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "common/geo/mgrs.h"
+#include "common/logging.h"
+#include "common/security/token.h"
+#include "mapping/features/known_rigs.h"
+#include "mapping/grid/map_export.h"
+#include "robot-link/protocol/codec.h"
+#include "server/api/accounts_api.h"
+#include "server/api/alarm_export.h"
+#include "server/api/alarm_query.h"
+#include "server/api/answer.h"
+#include "server/api/export_job.h"
+#include "server/api/query_params.h"
+#include "server/api/spool_file.h"
+#include "server/app/station.h"
+#include "server/app/station_internal.h"
+#include "server/app/traffic_capture.h"
+#include "server/core/wall_clock.h"
+
+namespace canary::server {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using Json = nlohmann::json;
+using robot_link::RobotKind;
+using station_internal::Decimate;
+using station_internal::kMinAckInterval;
+using station_internal::kSnapshotCommands;
+using station_internal::kSnapshotTrajectoryPoints;
+using station_internal::kTilesPerFrame;
+using station_internal::PointsJson;
+
+void Station::Broadcast(const std::string& frame, bool must_deliver) {
+  if (live_.empty()) return;
+  auto shared = std::make_shared<const std::string>(frame);
+  for (auto it = live_.begin(); it != live_.end();) {
+    if (auto s = it->second.lock()) {
+      s->Send(shared, must_deliver);
+      ++it;
+    } else {
+      it = live_.erase(it);
+    }
+  }
+}
+
+void Station::SendLiveSnapshot(
+    const std::shared_ptr<WebSocketSession>& session) {
+  auto send = [&](std::string frame) {
+    session->Send(std::make_shared<const std::string>(std::move(frame)), true);
+  };
+  Json thresholds = Json::array();
+  for (const auto& t : config_.thresholds) {
+    thresholds.push_back({{"gas", t.gas},
+                          {"unit", t.unit},
+                          {"direction", t.oxygen ? "o2" : "rising"},
+                          {"a1", t.a1},
+                          {"a2", t.a2},
+                          {"idlh", t.idlh ? Json(*t.idlh) : Json(nullptr)}});
+  }
+  send(Dump({{"type", "hello"},
+             {"version", CANARY_VERSION},
+             {"grid",
+              {{"resolution_m", config_.grid.resolution_m},
+               {"tile_cells", config_.grid.tile_cells}}},
+             {"site", SiteFrameJson()},
+             {"thresholds", thresholds},
+             {"server_time", FormatIso8601(Now())}}));
+  Json robots = Json::array();
+  Json trajectories = Json::object();
+  for (const auto& [id, r] : robots_) {
+    robots.push_back(RobotViewJson(r));
+    trajectories[id] =
+        PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
+  }
+  Json alarms = Json::array();
+  for (const auto& a : alarms_->recent()) {
+    Json j = AlarmJson(a);
+    j["stored"] = a.id != 0;  // Refused by the database: shown, flagged.
+    if (a.id == 0) j["id"] = nullptr;
+    alarms.push_back(std::move(j));
+  }
+  Json commands = Json::array();
+  if (auto list = store_.ListCommands("", kSnapshotCommands)) {
+    for (const auto& c : *list) commands.push_back(CommandJson(c));
+  } else {
+    storage_health_.Failed(list.error().message);
+  }
+  Json missions = Json::array();
+  for (const auto& [id, m] : missions_) missions.push_back(MissionJson(m));
+  send(Dump({{"type", "snapshot"},
+             {"robots", std::move(robots)},
+             {"missions", std::move(missions)},
+             {"planning_version",
+              planning_map_ ? Json(planning_map_->version) : Json(nullptr)},
+             {"alarms", std::move(alarms)},
+             {"commands", std::move(commands)},
+             {"trajectories", std::move(trajectories)}}));
+  for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame))
+    send(std::move(f));
+}
+
+void Station::FlushRobots() {
+  alarms_->RetryUnstored();
+  // One time for the tick: the database writes for one robot must not make
+  // the next one's ack look early.
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [id, r] : robots_) {
+    // Cumulative acknowledgement of everything processed (alarms committed).
+    const uint64_t ackable =
+        alarms_->AckLimit(r.view.id, r.boot_id, r.last_seq);
+    if (r.session_id != 0 && ackable > r.acked_seq &&
+        now - r.last_ack_sent >= kMinAckInterval) {
+      if (auto s = r.session.lock()) {
+        // Persisted first: what is acknowledged is never taken again after a
+        // station restart. If that fails, no ack this time (retried).
+        bool saved = ackable <= r.saved_seq;
+        if (!saved) {
+          if (auto st = store_.SaveLastSeq(id, r.boot_id, ackable); !st) {
+            // Every tick while the disk fails: logged once, when it starts.
+            storage_health_.Failed("saving robot " + id +
+                                   "'s sequence: " + st.error().message);
+          } else {
+            storage_health_.Worked();
+            r.saved_seq = ackable;
+            saved = true;
+          }
+        }
+        if (saved) {
+          SendToRobot(s, robot_link::EncodeAck(ackable));
+          r.acked_seq = ackable;
+          r.last_ack_sent = now;
+        }
+      }
+    }
+    if (!r.dirty) continue;
+    r.dirty = false;
+    Json frame = {{"type", "robot"},
+                  {"robot", RobotViewJson(r)},
+                  {"trail", PointsJson(r.trail_pending)}};
+    if (r.trail_reset) frame["trail_reset"] = true;
+    r.trail_pending.clear();
+    r.trail_reset = false;
+    Broadcast(Dump(frame), false);
+  }
+}
+
+void Station::FlushTiles() {
+  const auto dirty = grid_.TakeDirtyTiles();
+  if (!dirty.empty()) ++site_map_version_;
+  for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame)) Broadcast(f, false);
+  SubmitPlanningMap();
+}
+
+void Station::ResyncLaggingDashboards() {
+  // A dashboard that lost frames (slow link) has holes in its map and
+  // trails; send it the whole state again, which it takes as a reset.
+  for (const auto& [id, weak] : live_) {
+    auto s = weak.lock();
+    if (s && s->TakeResyncNeeded()) {
+      CANARY_LOG(Info) << "dashboard " << s->remote()
+                       << " fell behind: sending the full state again";
+      SendLiveSnapshot(s);
+    }
+  }
+}
+
+void Station::BroadcastStats() {
+  uint64_t dropped = 0;
+  for (const auto& [id, weak] : live_) {
+    if (auto s = weak.lock()) dropped += s->dropped_frames();
+  }
+  counters_.live_frames_dropped = dropped;
+  Json frame = HealthJson();
+  frame["type"] = "stats";
+  frame["server_time"] = FormatIso8601(Now());
+  Broadcast(Dump(frame), false);
+}
+
+Json Station::HealthJson() const {
+  std::size_t connected = 0;
+  Json connected_ids = Json::array();
+  for (const auto& [id, r] : robots_) {
+    if (r.view.connected) {
+      connected++;
+      connected_ids.push_back(id);
+    }
+  }
+  Json rejected = Json::object();
+  for (const auto& [code, n] : rejected_by_code_) rejected[code] = n;
+  const double uptime_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_)
+          .count();
+  // Degraded stays after a failure: the history may have a gap the crew
+  // must know about, even when writes work again.
+  Json storage = {
+      {"failing", storage_health_.view().failing},
+      {"alarms_unstored", alarms_->unstored()},
+      {"last_error", storage_health_.view().last_error.empty()
+                         ? Json(nullptr)
+                         : Json(storage_health_.view().last_error)},
+      {"last_error_at",
+       storage_health_.view().last_error.empty()
+           ? Json(nullptr)
+           : Json(FormatIso8601(storage_health_.view().last_error_at))}};
+  return {
+      {"status", storage_health_.view().errors > 0 ? "degraded" : "ok"},
+      {"storage", std::move(storage)},
+      {"version", CANARY_VERSION},
+      {"uptime_s", std::round(uptime_s * 10) / 10},
+      {"robots_connected", connected},
+      {"connected_robots", std::move(connected_ids)},
+      {"live_clients", live_.size()},
+      {"messages_accepted", counters_.messages_accepted.load()},
+      {"messages_rejected", counters_.messages_rejected.load()},
+      {"rejected_by_code", std::move(rejected)},
+      {"alarms_total", alarms_->counters().raised},
+      {"alarms_cleared", gas_alarms_->counters().cleared},
+      {"api_bad_parameters", counters_.api_bad_parameters.load()},
+      {"alarm_exports", counters_.alarm_exports.load()},
+      {"gas_map_readings", counters_.gas_map_readings.load()},
+      {"gas_map_rejected", counters_.gas_map_rejected.load()},
+      {"alarm_exports_failed", counters_.alarm_exports_failed.load()},
+      {"readings_exports", counters_.readings_exports.load()},
+      {"readings_exports_failed", counters_.readings_exports_failed.load()},
+      {"gps_fixes_paired", site_frame_->counters().fixes_paired},
+      {"site_frame_changes", site_frame_->counters().changes},
+      {"alarms_regeoreferenced",
+       site_frame_->counters().alarms_regeoreferenced},
+      {"gas_readings_moved", counters_.gas_readings_moved.load()},
+      {"alarms_moved", counters_.alarms_moved.load()},
+      {"site3d", site3d_->HealthJson()},
+      {"vision", vision_->HealthJson()},
+      {"stereo_frames_without_pose",
+       counters_.stereo_frames_without_pose.load()},
+      {"stereo_unknown_calibration",
+       counters_.stereo_unknown_calibration.load()},
+      {"clouds_without_pose", counters_.clouds_without_pose.load()},
+      {"stamps_before_history", counters_.stamps_before_history.load()},
+      {"gas_readings_at_height", counters_.gas_readings_at_height.load()},
+      {"gas_readings_stored", readings_->counters().readings_stored},
+      {"gas_reading_batches_failed",
+       readings_->counters().reading_batches_failed},
+      {"gas_readings_flagged", counters_.flagged_readings.load()},
+      {"gas_readings_unplaced", counters_.gas_readings_unplaced.load()},
+      {"gas_readings_placed",
+       {{"robot_pose", counters_.gas_placed_by_robot_pose.load()},
+        {"odometry", counters_.gas_placed_by_odometry.load()},
+        {"gps", counters_.gas_placed_by_gps.load()},
+        {"unknown", counters_.gas_readings_unplaced.load()}}},
+      {"warnings_placed_by_robot_pose",
+       counters_.warnings_placed_by_robot_pose.load()},
+      {"odometry_corrections_stored", readings_->counters().corrections_stored},
+      {"odometry_corrections_dropped",
+       readings_->counters().corrections_dropped},
+      {"odometry_correction_batches_failed",
+       readings_->counters().correction_batches_failed},
+      {"sensor_record_reloads", counters_.sensor_record_reloads.load()},
+      {"gas_readings_dropped", readings_->counters().readings_dropped},
+      {"cross_sensitivity_failures", gas_sensors_.cross_failures()},
+      {"missions",
+       {{"plans_made", counters_.plans_made.load()},
+        {"plans_failed", counters_.plans_failed.load()},
+        {"paths_sent", counters_.mission_paths_sent.load()},
+        {"replans", counters_.mission_replans.load()},
+        {"done", counters_.missions_done.load()},
+        {"failed", counters_.missions_failed.load()},
+        {"planner", config_.missions.planner},
+        {"maps_built", planning_->counters().maps_built.load()},
+        {"maps_cancelled", planning_->counters().maps_cancelled.load()},
+        {"map_build_failures", planning_->counters().map_build_failures.load()},
+        {"last_build_s", planning_->counters().last_build_s.load()},
+        {"jobs_refused", planning_->counters().jobs_refused.load()}}},
+      {"site_frame",
+       [&] {
+         const auto view = site_frame_->view();
+         Json j = SiteFrameJson();
+         j["pending"] = view.last_refusal.empty() ? Json(nullptr)
+                                                  : Json(view.last_refusal);
+         j["regeoreferencing"] = view.regeoreferencing;
+         return j;
+       }()},
+      {"duplicates_dropped",
+       counters_.duplicates_dropped.load() + alarms_->counters().duplicates},
+      {"storage_errors", storage_health_.view().errors},
+      {"scans_inserted", counters_.scans_inserted.load()},
+      {"scans_without_pose", counters_.scans_without_pose.load()},
+      {"scans_shed", counters_.scans_shed.load()},
+      {"grid_tiles", grid_.tile_count()},
+      {"slam",
+       slam_
+           ? Json{{"scans_submitted", slam_->counters().scans_submitted.load()},
+                  {"scans_skipped", slam_->counters().scans_skipped.load()},
+                  {"scans_dropped", slam_->counters().scans_dropped.load()},
+                  {"scans_rejected", slam_->counters().scans_rejected.load()},
+                  {"updates", slam_->counters().updates.load()},
+                  {"relocalized", slam_->counters().relocalized.load()},
+                  {"relocalization_failed",
+                   slam_->counters().relocalization_failed.load()},
+                  {"queued", slam_->queued()}}
+           : Json(nullptr)},
+      {"grid_cells_dropped", counters_.grid_cells_dropped.load()},
+      {"dropped_frames", counters_.live_frames_dropped.load()},
+      {"auth_failures", counters_.auth_failures.load()},
+      {"login_failures", auth_->login_failures()},
+      {"logins_refused", auth_->logins_refused()},
+      {"commands_sent", counters_.commands_sent.load()},
+      {"warnings_stored", alarms_->counters().warnings_stored},
+      {"http_connections", connection_limit_ ? connection_limit_->open() : 0},
+      {"http_connections_refused",
+       connection_limit_ ? connection_limit_->refused() : 0},
+      {"http_requests_refused",
+       http_counters_ ? http_counters_->requests_refused.load() : 0},
+      {"http_read_timeouts",
+       http_counters_ ? http_counters_->read_timeouts.load() : 0},
+      {"tls_handshakes_failed",
+       http_counters_ ? http_counters_->tls_handshakes_failed.load() : 0}};
+}
+
+}  // namespace canary::server

@@ -1,0 +1,482 @@
+// Mission control's API: /api/plan (a preview to confirm), goals and
+// exploration per robot, the missions, the planning map for the dashboard's
+// layers. Pipeline thread; planning itself runs on the PlanningWorker.
+#include <boost/asio/post.hpp>
+#include <boost/beast/http.hpp>
+#include <cmath>
+#include <limits>
+
+#include "common/logging.h"
+#include "common/time.h"
+#include "robot-link/protocol/codec.h"
+#include "server/app/station.h"
+#include "server/app/station_missions_internal.h"
+#include "server/core/wall_clock.h"
+
+namespace canary::server {
+
+namespace net = boost::asio;
+namespace http = boost::beast::http;
+using Json = nlohmann::json;
+using mapping::Point2D;
+using mission_internal::Distance;
+using mission_internal::kMaxPlans;
+using mission_internal::ParseXy;
+using mission_internal::PathJson;
+using mission_internal::PlanAttempt;
+using mission_internal::PlanFromRobot;
+using mission_internal::R3;
+using mission_internal::ShapeJson;
+using mission_internal::XyJson;
+
+Json PlanningMapJsonOf(const mapping::PlanningMap& map, double build_s) {
+  Json objects = Json::array();
+  for (std::size_t i = 0; i < map.objects.size(); ++i) {
+    const auto& o = map.objects[i];
+    std::string change = "static";
+    double shift_m = 0;
+    if (i < map.changes.size()) {
+      const auto& c = map.changes[i];
+      change = c.kind == mapping::ObjectChange::Kind::kNew     ? "new"
+               : c.kind == mapping::ObjectChange::Kind::kMoved ? "moved"
+                                                               : "static";
+      shift_m = c.shift_m;
+    } else if (map.changes.empty()) {
+      change = "first";
+    }
+    Json parts = Json::array();
+    for (const auto& p : o.parts) parts.push_back(ShapeJson(p));
+    Json points = Json::array();
+    for (const auto& p : o.points) {
+      points.push_back(
+          {std::round(p.x_m * 100) / 100, std::round(p.y_m * 100) / 100});
+    }
+    objects.push_back({{"shape", ShapeJson(o.shape)},
+                       {"parts", std::move(parts)},
+                       {"points", std::move(points)},
+                       {"change", change},
+                       {"shift_m", R3(shift_m)}});
+  }
+  Json nodes = Json::array(), kinds = Json::array(), edges = Json::array();
+  for (std::size_t i = 0; i < map.graph.nodes.size(); ++i) {
+    const auto& n = map.graph.nodes[i];
+    nodes.push_back(
+        {std::round(n.x_m * 100) / 100, std::round(n.y_m * 100) / 100});
+    const auto& s = i < map.graph.node_shapes.size()
+                        ? map.graph.node_shapes[i]
+                        : std::array<int, 2>{-1, -1};
+    kinds.push_back(s[0] < 0 ? "ridge" : s[1] < 0 ? "ring" : "passage");
+  }
+  for (const auto& [a, b] : map.graph.edges) edges.push_back({a, b});
+  const auto& g = map.options.planner.grid;
+  return {{"version", map.version},
+          {"build_s", std::round(build_s * 1000) / 1000},
+          {"robot_radius_m", g.robot_radius_m},
+          {"margin_m", g.margin_m},
+          {"objects", std::move(objects)},
+          {"waypoints", std::move(nodes)},
+          {"waypoint_kinds", std::move(kinds)},
+          {"edges", std::move(edges)}};
+}
+
+HttpResponse Station::PlanningMapResponse(const HttpRequest& request) const {
+  std::shared_ptr<const std::string> json;
+  {
+    MutexLock lock(planning_json_mutex_);
+    json = planning_json_;
+  }
+  if (!json) {
+    return ErrorResponse(http::status::not_found, "no_planning_map",
+                         "the site map is not ready for planning yet",
+                         request.version(), request.keep_alive());
+  }
+  return JsonResponse(http::status::ok, *json, request.version(),
+                      request.keep_alive());
+}
+
+std::optional<mapping::GasAvoidance> Station::GasAvoidanceFor(
+    const Json& spec, std::string* error) const {
+  if (!spec.is_object() || !spec.contains("gas") || !spec["gas"].is_string() ||
+      !spec.contains("above") || !spec["above"].is_number()) {
+    *error =
+        "field 'avoid_gas' must be {\"gas\": NAME, \"above\": LEVEL, "
+        "\"sigmas\": N (optional)}";
+    return std::nullopt;
+  }
+  mapping::GasAvoidance a;
+  a.level = spec["above"].get<double>();
+  a.sigmas = config_.missions.gas_sigmas;
+  if (spec.contains("sigmas")) {
+    if (!spec["sigmas"].is_number() || spec["sigmas"].get<double>() < 0 ||
+        spec["sigmas"].get<double>() > 5) {
+      *error = "field 'avoid_gas.sigmas' must be a number 0..5";
+      return std::nullopt;
+    }
+    a.sigmas = spec["sigmas"].get<double>();
+  }
+  if (!std::isfinite(a.level) || a.level < 0) {
+    *error = "field 'avoid_gas.above' must be a finite level >= 0";
+    return std::nullopt;
+  }
+  // Rendering caches per gas version; the cast is for that cache only.
+  auto rendered = const_cast<GasMaps&>(gas_maps_).Render(
+      spec["gas"].get<std::string>(), std::numeric_limits<double>::quiet_NaN());
+  if (!rendered) {
+    *error = "no gas map for '" + spec["gas"].get<std::string>() +
+             "': " + rendered.error().message;
+    return std::nullopt;
+  }
+  a.gas = (*rendered)->raster;
+  return a;
+}
+
+HttpResponse Station::MissionsList(const HttpRequest& request) const {
+  Json list = Json::array();
+  for (const auto& [id, m] : missions_) list.push_back(MissionJson(m));
+  return JsonResponse(http::status::ok, Dump({{"missions", list}}),
+                      request.version(), request.keep_alive());
+}
+
+void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
+                         std::function<void(HttpResponse)> respond) {
+  const unsigned v = request.version();
+  const bool ka = request.keep_alive();
+  auto fail = [&](http::status status, const std::string& code,
+                  const std::string& message) {
+    counters_.plans_failed++;
+    respond(ErrorResponse(status, code, message, v, ka));
+  };
+  const Json body = request.body().empty()
+                        ? Json::object()
+                        : Json::parse(request.body(), nullptr, false);
+  if (body.is_discarded() || !body.is_object()) {
+    return fail(http::status::bad_request, "bad_json",
+                "the body must be a JSON object");
+  }
+  const RouteId route = call.route->id;
+  std::string robot_id;
+  if (route == RouteId::kPlan) {
+    if (!body.contains("robot") || !body["robot"].is_string()) {
+      return fail(http::status::bad_request, "bad_field",
+                  "field 'robot' must be a robot id");
+    }
+    robot_id = body["robot"].get<std::string>();
+  } else {
+    robot_id = call.params.at(0);
+  }
+  auto rit = robots_.find(robot_id);
+  if (!robot_link::IsValidRobotId(robot_id) || rit == robots_.end()) {
+    return fail(http::status::not_found, "unknown_robot",
+                "no robot '" + robot_id + "' has connected");
+  }
+  RobotState& robot = rit->second;
+  const bool confirm = body.contains("confirm") &&
+                       body["confirm"].is_boolean() &&
+                       body["confirm"].get<bool>();
+  if (body.contains("confirm") && !body["confirm"].is_boolean()) {
+    return fail(http::status::bad_request, "bad_field",
+                "field 'confirm' must be true or false");
+  }
+  const bool connected = robot.session_id != 0 && !robot.session.expired();
+  // A mission that would drive the robot waits for its gas sensors to be
+  // trustworthy, when the station is set so (gas_sensors in the config).
+  if (route != RouteId::kPlan && confirm) {
+    const auto blockers =
+        gas_sensors_.MissionBlockers(robot_id, ToUnixSeconds(Now()));
+    if (!blockers.empty()) {
+      std::string why;
+      for (const auto& b : blockers) why += (why.empty() ? "" : "; ") + b;
+      return fail(http::status::conflict, "sensor_not_ready",
+                  "robot '" + robot_id +
+                      "' has gas sensors that cannot be trusted: " + why +
+                      " (bump test or calibrate them: canary-calibrate)");
+    }
+  }
+  // Expired plans go.
+  const auto now = std::chrono::steady_clock::now();
+  std::erase_if(plans_, [&](const auto& kv) {
+    return now - kv.second.created >
+           std::chrono::duration<double>(config_.missions.plan_lifetime_s);
+  });
+  auto start_mission = [&](MissionMode mode) -> Mission& {
+    Mission& m = missions_[robot_id];
+    if (IsUnderWay(m.state)) {
+      EndMission(m, MissionState::kStopped, "superseded by a new mission");
+    }
+    const uint64_t generation = m.generation + 1;
+    m = Mission{};
+    m.robot = robot_id;
+    m.mode = mode;
+    m.generation = generation;
+    m.planner = config_.missions.planner;
+    m.started_by = call.actor().name;
+    m.started = Now();
+    auth_->Audit(call.actor(), "mission", robot_id, "ok", MissionModeName(mode),
+                 m.started);
+    return m;
+  };
+
+  if (route == RouteId::kRobotExplore) {
+    if (!confirm) {
+      return fail(http::status::bad_request, "confirm_required",
+                  "explore drives the robot on its own: send "
+                  "{\"confirm\": true}");
+    }
+    if (!connected) {
+      return fail(http::status::conflict, "robot_not_connected",
+                  "robot '" + robot_id + "' is not connected");
+    }
+    std::optional<mapping::AreaBounds> bounds = config_.missions.explore_bounds;
+    if (body.contains("bounds") && !body["bounds"].is_null()) {
+      const Json& b = body["bounds"];
+      auto num = [&](const char* k) {
+        return b.is_object() && b.contains(k) && b[k].is_number()
+                   ? std::optional<double>(b[k].get<double>())
+                   : std::nullopt;
+      };
+      const auto x0 = num("min_x_m"), y0 = num("min_y_m"), x1 = num("max_x_m"),
+                 y1 = num("max_y_m");
+      if (!x0 || !y0 || !x1 || !y1 || !(*x1 > *x0) || !(*y1 > *y0) ||
+          std::abs(*x0) > 1e5 || std::abs(*x1) > 1e5 || std::abs(*y0) > 1e5 ||
+          std::abs(*y1) > 1e5) {
+        return fail(http::status::bad_request, "bad_field",
+                    "field 'bounds' must be {min_x_m, min_y_m, max_x_m, "
+                    "max_y_m}, max above min");
+      }
+      bounds = mapping::AreaBounds{*x0, *y0, *x1, *y1};
+    }
+    Mission& m = start_mission(MissionMode::kExplore);
+    m.bounds = bounds;
+    m.state = MissionState::kPlanning;
+    m.message = "looking for frontiers";
+    ShowMission(m);
+    ExploreStep(robot_id, "mission started");
+    return respond(JsonResponse(
+        http::status::accepted,
+        Dump({{"mission", MissionJson(missions_[robot_id])}}), v, ka));
+  }
+
+  // A goal by a confirmed plan.
+  if (route == RouteId::kRobotGoal && body.contains("plan_id")) {
+    if (!body["plan_id"].is_number_integer()) {
+      return fail(http::status::bad_request, "bad_field",
+                  "field 'plan_id' must be an integer");
+    }
+    if (!confirm) {
+      return fail(http::status::bad_request, "confirm_required",
+                  "dispatching moves the robot: send {\"plan_id\": N, "
+                  "\"confirm\": true}");
+    }
+    auto pit = plans_.find(body["plan_id"].get<int64_t>());
+    if (pit == plans_.end()) {
+      return fail(http::status::not_found, "unknown_plan",
+                  "no plan with this id (plans last " +
+                      std::to_string(
+                          static_cast<int>(config_.missions.plan_lifetime_s)) +
+                      " s): plan again");
+    }
+    const StoredPlan plan = pit->second;
+    if (plan.robot != robot_id) {
+      return fail(http::status::conflict, "plan_for_other_robot",
+                  "plan " + std::to_string(plan.id) + " is for robot '" +
+                      plan.robot + "'");
+    }
+    if (!connected) {
+      return fail(http::status::conflict, "robot_not_connected",
+                  "robot '" + robot_id + "' is not connected");
+    }
+    if (!robot.view.pose ||
+        Distance({robot.view.pose->x_m, robot.view.pose->y_m}, plan.start) >
+            config_.missions.max_start_drift_m) {
+      return fail(http::status::conflict, "plan_stale",
+                  "the robot has moved since the plan was made: plan again");
+    }
+    Mission& m = start_mission(MissionMode::kGoal);
+    m.goal = plan.goal;
+    m.planner = plan.planner;
+    if (plan.json.contains("avoid_gas") && !plan.json["avoid_gas"].is_null()) {
+      m.avoid_gas = plan.json["avoid_gas"];
+    }
+    DispatchMissionPath(m, plan.outcome);
+    if (m.state != MissionState::kDriving) {
+      return fail(http::status::service_unavailable, "not_dispatched",
+                  m.message);
+    }
+    plans_.erase(plan.id);  // Used up, once it went out.
+    return respond(JsonResponse(http::status::accepted,
+                                Dump({{"mission", MissionJson(m)}}), v, ka));
+  }
+
+  // A plan: POST /api/plan, or a goal by position (a preview without
+  // confirm, dispatched with it).
+  std::string error;
+  std::optional<Point2D> goal;
+  if (route == RouteId::kPlan) {
+    goal = body.contains("goal") ? ParseXy(body["goal"], "goal", &error)
+                                 : std::nullopt;
+    if (!body.contains("goal")) error = "field 'goal' is required";
+  } else {
+    goal = ParseXy(body, "x_m/y_m", &error);
+  }
+  if (!goal) return fail(http::status::bad_request, "bad_field", error);
+  std::optional<Point2D> start;
+  if (route == RouteId::kPlan && body.contains("start") &&
+      !body["start"].is_null()) {
+    start = ParseXy(body["start"], "start", &error);
+    if (!start) return fail(http::status::bad_request, "bad_field", error);
+  } else if (robot.view.pose) {
+    start = Point2D{robot.view.pose->x_m, robot.view.pose->y_m};
+  } else {
+    return fail(http::status::conflict, "no_position",
+                "robot '" + robot_id + "' has not reported a position yet");
+  }
+  std::string planner_name = config_.missions.planner;
+  if (body.contains("planner")) {
+    if (!body["planner"].is_string()) {
+      return fail(http::status::bad_request, "bad_field",
+                  "field 'planner' must be \"ellipse\" or \"grid\"");
+    }
+    planner_name = body["planner"].get<std::string>();
+  }
+  auto planner = mapping::MakePathPlanner(planner_name);
+  if (!planner) {
+    return fail(http::status::bad_request, "bad_field",
+                "field 'planner': " + planner.error().message);
+  }
+  std::optional<mapping::GasAvoidance> avoid;
+  std::optional<Json> avoid_spec;
+  if (body.contains("avoid_gas") && !body["avoid_gas"].is_null()) {
+    avoid = GasAvoidanceFor(body["avoid_gas"], &error);
+    if (!avoid) return fail(http::status::bad_request, "bad_field", error);
+    avoid_spec = body["avoid_gas"];
+  }
+  const bool dispatch = route == RouteId::kRobotGoal && confirm;
+  if (dispatch && !connected) {
+    return fail(http::status::conflict, "robot_not_connected",
+                "robot '" + robot_id + "' is not connected");
+  }
+  std::shared_ptr<mapping::PathPlanner> p = std::move(planner.value());
+  const Point2D from = *start, to = *goal;
+  const std::string actor = call.actor().name;
+  auto done = std::make_shared<std::function<void(HttpResponse)>>(respond);
+  // A mission started while this plan was made wins over it.
+  const auto before = missions_.find(robot_id);
+  const uint64_t asked_at =
+      before == missions_.end() ? 0 : before->second.generation;
+  const bool posted = planning_->Post([this, p, from, to, avoid, avoid_spec,
+                                       robot_id, dispatch, planner_name, actor,
+                                       done, v, ka, call, asked_at](
+                                          const PlanningWorker::Map& map) {
+    PlanAttempt a;
+    try {  // The HTTP answer must go back, whatever happens here.
+      if (map) {
+        a = PlanFromRobot(*p, *map, from, to, avoid ? &*avoid : nullptr, 0,
+                          [this] { return planning_->stopping(); });
+      }
+    } catch (const std::exception& e) {
+      a.outcome = MakeError("internal", e.what());
+    }
+    const uint64_t version = map ? map->version : 0;
+    std::vector<Json> shapes;
+    if (map && a.outcome) {
+      for (int s : a.outcome->shapes_used) {
+        if (s >= 0 && static_cast<std::size_t>(s) < map->shapes.size()) {
+          shapes.push_back(ShapeJson(map->shapes[static_cast<std::size_t>(s)]));
+        }
+      }
+    }
+    net::post(pipeline_, [this, a = std::move(a), shapes = std::move(shapes),
+                          version, from, to, avoid_spec, robot_id, dispatch,
+                          planner_name, actor, done, v, ka, call,
+                          asked_at]() mutable {
+      auto& respond_ = *done;
+      if (!a.outcome) {
+        counters_.plans_failed++;
+        const std::string& code = a.outcome.error().code;
+        const auto status = code == "no_map" ? http::status::service_unavailable
+                            : code == "bad_argument" ? http::status::bad_request
+                            : code == "internal"
+                                ? http::status::internal_server_error
+                                : http::status::unprocessable_entity;
+        return respond_(
+            ErrorResponse(status, code, a.outcome.error().message, v, ka));
+      }
+      counters_.plans_made++;
+      StoredPlan plan;
+      plan.id = next_plan_id_++;
+      plan.robot = robot_id;
+      plan.planner = planner_name;
+      plan.start = from;
+      plan.goal = to;
+      plan.outcome = std::move(a.outcome.value());
+      plan.map_version = version;
+      plan.created = std::chrono::steady_clock::now();
+      const auto& path = plan.outcome.path;
+      Json avoid_json = nullptr;
+      if (avoid_spec) {
+        avoid_json = *avoid_spec;
+        avoid_json["cells_forbidden"] = plan.outcome.gas_cells_forbidden;
+      }
+      plan.json = {{"id", plan.id},
+                   {"robot", robot_id},
+                   {"planner", planner_name},
+                   {"start", XyJson(from)},
+                   {"goal", XyJson(to)},
+                   {"path", PathJson(path.points)},
+                   {"length_m", R3(path.length_m)},
+                   {"min_clearance_m", R3(path.min_clearance_m)},
+                   {"eta_s", std::round(path.length_m /
+                                        config_.missions.default_speed_mps)},
+                   {"waypoints_used", plan.outcome.route.size()},
+                   {"shapes_used", shapes},
+                   {"start_moved_m", R3(a.start_moved_m)},
+                   {"goal_moved_m", R3(a.goal_moved_m)},
+                   {"avoid_gas", avoid_json},
+                   {"map_version", version},
+                   {"expires_in_s", config_.missions.plan_lifetime_s}};
+      if (!dispatch) {
+        if (plans_.size() >= kMaxPlans) plans_.erase(plans_.begin());
+        const Json shown = plan.json;
+        plans_.emplace(plan.id, std::move(plan));
+        return respond_(
+            JsonResponse(http::status::ok, Dump({{"plan", shown}}), v, ka));
+      }
+      const auto now_there = missions_.find(robot_id);
+      if ((now_there == missions_.end() ? 0 : now_there->second.generation) !=
+          asked_at) {
+        return respond_(ErrorResponse(
+            http::status::conflict, "superseded",
+            "another mission of this robot started meanwhile", v, ka));
+      }
+      Mission& m = missions_[robot_id];
+      if (IsUnderWay(m.state)) {
+        EndMission(m, MissionState::kStopped, "superseded by a new mission");
+      }
+      const uint64_t generation = m.generation + 1;
+      m = Mission{};
+      m.robot = robot_id;
+      m.mode = MissionMode::kGoal;
+      m.generation = generation;
+      m.planner = planner_name;
+      m.started_by = actor;
+      m.started = Now();
+      m.goal = to;
+      m.avoid_gas = avoid_spec;
+      auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);
+      DispatchMissionPath(m, plan.outcome);
+      if (m.state != MissionState::kDriving) {
+        return respond_(ErrorResponse(http::status::service_unavailable,
+                                      "not_dispatched", m.message, v, ka));
+      }
+      respond_(JsonResponse(
+          http::status::accepted,
+          Dump({{"plan", plan.json}, {"mission", MissionJson(m)}}), v, ka));
+    });
+  });
+  if (!posted) {
+    return fail(http::status::service_unavailable, "planner_busy",
+                "too many plans waiting; try again");
+  }
+}
+
+}  // namespace canary::server
