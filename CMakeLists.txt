@@ -19,11 +19,12 @@ option(CANARY_WERROR "Treat warnings as errors (CI)" OFF)
 option(CANARY_BUILD_BENCH "Build the benchmarks in bench/" ON)
 # Unity builds: a target's sources compiled eight to a file, so Eigen, Beast,
 # nlohmann and GoogleTest are parsed once per eight files instead of once per
-# file (the build on two cores is most of CI's time: docs/BENCHMARKS.md).
-# Files whose file-local helpers share a name with a neighbour's are left
-# out (canary_no_unity in their folder's CMakeLists.txt). OFF for a quicker
-# rebuild of one file while working on it.
-option(CANARY_UNITY "Unity builds (eight sources per compilation)" ON)
+# file. scripts/test and scripts/build-sanitized turn them on (a clean build
+# on two cores, docs/BENCHMARKS.md: the sanitizer tree 4.4 min instead of 6.2,
+# the Release tree 7.6 instead of about 8); off by default, so a change to one
+# file rebuilds that file only. Files whose file-local helpers share a name
+# with a neighbour's are left out (canary_no_unity in their folder).
+option(CANARY_UNITY "Unity builds (eight sources per compilation)" OFF)
 if(CANARY_UNITY)
   set(CMAKE_UNITY_BUILD ON)
   set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
