@@ -17,6 +17,7 @@
 
 #include "common/geo/mgrs.h"
 #include "common/logging.h"
+#include "common/rounding.h"
 #include "common/security/token.h"
 #include "mapping/features/known_rigs.h"
 #include "mapping/grid/map_export.h"
@@ -486,21 +487,21 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
              "unknown (counted in gas_readings_unplaced)";
     }
   }
-  auto rounded = [](double v) { return std::round(v * 1000) / 1000; };
-  Json frame = {{"type", "gas"},
-                {"robot", robot.view.id},
-                {"gas", reading.gas},
-                {"value", reading.value},
-                {"unit", reading.unit},
-                {"stamp", FormatIso8601(env.stamp)},
-                {"seq", env.seq},
-                {"x_m", where ? Json(rounded(where->x_m)) : Json(nullptr)},
-                {"y_m", where ? Json(rounded(where->y_m)) : Json(nullptr)},
-                {"z_m", where ? Json(rounded(where->z_m)) : Json(nullptr)},
-                {"placement", placed.how},
-                {"sensor_id", reading.sensor_id},
-                {"calibration_id", converted->calibration_id},
-                {"sensor_flags", flags}};
+  Json frame = {
+      {"type", "gas"},
+      {"robot", robot.view.id},
+      {"gas", reading.gas},
+      {"value", reading.value},
+      {"unit", reading.unit},
+      {"stamp", FormatIso8601(env.stamp)},
+      {"seq", env.seq},
+      {"x_m", where ? Json(RoundToPlaces(where->x_m, 3)) : Json(nullptr)},
+      {"y_m", where ? Json(RoundToPlaces(where->y_m, 3)) : Json(nullptr)},
+      {"z_m", where ? Json(RoundToPlaces(where->z_m, 3)) : Json(nullptr)},
+      {"placement", placed.how},
+      {"sensor_id", reading.sensor_id},
+      {"calibration_id", converted->calibration_id},
+      {"sensor_flags", flags}};
   Broadcast(Dump(frame), false);
 
   // Kept with its raw signal and calibration, so history can be

@@ -25,7 +25,6 @@ using mission_internal::ParseXy;
 using mission_internal::PathJson;
 using mission_internal::PlanAttempt;
 using mission_internal::PlanFromRobot;
-using mission_internal::R3;
 using mission_internal::ShapeJson;
 using mission_internal::XyJson;
 
@@ -55,7 +54,7 @@ Json PlanningMapJsonOf(const mapping::PlanningMap& map, double build_s) {
                        {"parts", std::move(parts)},
                        {"points", std::move(points)},
                        {"change", change},
-                       {"shift_m", R3(shift_m)}});
+                       {"shift_m", RoundToPlaces(shift_m, 3)}});
   }
   Json nodes = Json::array(), kinds = Json::array(), edges = Json::array();
   for (std::size_t i = 0; i < map.graph.nodes.size(); ++i) {
@@ -423,14 +422,14 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
                    {"start", XyJson(from)},
                    {"goal", XyJson(to)},
                    {"path", PathJson(path.points)},
-                   {"length_m", R3(path.length_m)},
-                   {"min_clearance_m", R3(path.min_clearance_m)},
+                   {"length_m", RoundToPlaces(path.length_m, 3)},
+                   {"min_clearance_m", RoundToPlaces(path.min_clearance_m, 3)},
                    {"eta_s", std::round(path.length_m /
                                         config_.missions.default_speed_mps)},
                    {"waypoints_used", plan.outcome.route.size()},
                    {"shapes_used", shapes},
-                   {"start_moved_m", R3(a.start_moved_m)},
-                   {"goal_moved_m", R3(a.goal_moved_m)},
+                   {"start_moved_m", RoundToPlaces(a.start_moved_m, 3)},
+                   {"goal_moved_m", RoundToPlaces(a.goal_moved_m, 3)},
                    {"avoid_gas", avoid_json},
                    {"map_version", version},
                    {"expires_in_s", config_.missions.plan_lifetime_s}};

@@ -39,7 +39,6 @@ using mission_internal::PathJson;
 using mission_internal::PathLength;
 using mission_internal::PlanAttempt;
 using mission_internal::PlanFromRobot;
-using mission_internal::R3;
 using mission_internal::RouteStillClear;
 using mission_internal::XyJson;
 
@@ -134,8 +133,8 @@ Json Station::MissionJson(const Mission& m) const {
           {"planner", m.planner},
           {"goal", m.goal ? XyJson(*m.goal) : Json(nullptr)},
           {"path", PathJson(m.path)},
-          {"length_m", R3(m.length_m)},
-          {"remaining_m", R3(m.remaining_m)},
+          {"length_m", RoundToPlaces(m.length_m, 3)},
+          {"remaining_m", RoundToPlaces(m.remaining_m, 3)},
           {"progress_pct", std::round(m.progress_pct * 10) / 10},
           {"eta_s", m.eta_s ? Json(std::round(*m.eta_s)) : Json(nullptr)},
           {"command_id", m.command_id ? Json(m.command_id) : Json(nullptr)},
@@ -238,7 +237,7 @@ void Station::DispatchMissionPath(Mission& m,
   for (const auto& p : pts) {
     mapping::Pose2D q{p.x_m, p.y_m, 0};
     if (odometry_from_site) q = mapping::Compose(*odometry_from_site, q);
-    fp.path_m.push_back({R3(q.x_m), R3(q.y_m)});
+    fp.path_m.push_back({RoundToPlaces(q.x_m, 3), RoundToPlaces(q.y_m, 3)});
   }
   fp.odometry_frame = odometry_from_site.has_value();
   if (fp.path_m.empty() || fp.path_m.size() > kMaxFollowPathPoints) {

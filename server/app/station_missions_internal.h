@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/result.h"
+#include "common/rounding.h"
 #include "mapping/planning/path_planner.h"
 #include "server/workers/planning_worker.h"
 
@@ -52,13 +53,13 @@ constexpr double kMovedSincePlannedM = 0.1;
 // failed routes is over.
 constexpr double kProgressEndsFailureRunM = 1.0;
 
-inline double R3(double v) { return std::round(v * 1000) / 1000; }
 inline Json XyJson(const Point2D& p) {
-  return {{"x_m", R3(p.x_m)}, {"y_m", R3(p.y_m)}};
+  return {{"x_m", RoundToPlaces(p.x_m, 3)}, {"y_m", RoundToPlaces(p.y_m, 3)}};
 }
 inline Json PathJson(const std::vector<Point2D>& points) {
   Json a = Json::array();
-  for (const auto& p : points) a.push_back({R3(p.x_m), R3(p.y_m)});
+  for (const auto& p : points)
+    a.push_back({RoundToPlaces(p.x_m, 3), RoundToPlaces(p.y_m, 3)});
   return a;
 }
 inline std::string_view ShapeKindName(mapping::ObjectShape::Kind k) {
@@ -76,10 +77,10 @@ inline std::string_view ShapeKindName(mapping::ObjectShape::Kind k) {
 }
 inline Json ShapeJson(const mapping::ObjectShape& s) {
   return {{"kind", ShapeKindName(s.kind)},
-          {"centre_x_m", R3(s.centre_x_m)},
-          {"centre_y_m", R3(s.centre_y_m)},
-          {"half_length_m", R3(s.half_length_m)},
-          {"half_width_m", R3(s.half_width_m)},
+          {"centre_x_m", RoundToPlaces(s.centre_x_m, 3)},
+          {"centre_y_m", RoundToPlaces(s.centre_y_m, 3)},
+          {"half_length_m", RoundToPlaces(s.half_length_m, 3)},
+          {"half_width_m", RoundToPlaces(s.half_width_m, 3)},
           {"angle_rad", std::round(s.angle_rad * 1e4) / 1e4}};
 }
 
