@@ -108,7 +108,8 @@ async function rawFetch(path, { method = 'GET', body, text, contentType, timeout
 
 // Resolves (never rejects) to { ok, status, body, error, message, retryAfter }; status 0 means no
 // HTTP answer (error 'timeout' or 'network'). A 401 also sends the browser to the login page
-// (opts.reason: what the login page says; 'expired' unless given).
+// (opts.reason: what the login page says; 'ended' when the station says an account change ended
+// the session, else 'expired', unless given).
 // A 403 "csrf" (the token went stale, e.g. the cookie was replaced by a login in another tab)
 // reloads the session once and retries, unless somebody else is now logged in.
 export async function api(path, opts = {}) {
@@ -117,7 +118,7 @@ export async function api(path, opts = {}) {
     const who = session.user;
     const s = await rawFetch('/api/session', {});
     if (s.status === 401) {
-      goToLogin(opts.reason ?? 'expired');
+      goToLogin(opts.reason ?? reasonOf401(s));
       return s;
     }
     if (s.ok && s.body) {
@@ -130,8 +131,13 @@ export async function api(path, opts = {}) {
       r = await rawFetch(path, { ...opts, _retried: true });
     }
   }
-  if (r.status === 401) goToLogin(opts.reason ?? 'expired');
+  if (r.status === 401) goToLogin(opts.reason ?? reasonOf401(r));
   return r;
+}
+
+// What the login page says after a 401: the station names a session that an account change ended.
+function reasonOf401(r) {
+  return r.error === 'session_ended' ? 'ended' : 'expired';
 }
 
 export const apiPost = (path, body = {}, opts = {}) => api(path, { ...opts, method: 'POST', body });

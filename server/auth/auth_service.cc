@@ -30,6 +30,9 @@ std::string_view Trim(std::string_view s) {
 constexpr std::string_view kInvalidLogin = "invalid name or password";
 constexpr std::size_t kMaxTrackedNames = 10000;
 constexpr std::size_t kMaxTrackedAddresses = 10000;
+// Ended sessions remembered (a session id is 32 bytes of hash; 4096 of
+// them is the dashboards of a large incident many times over).
+constexpr std::size_t kMaxEndedSessions = 4096;
 
 }  // namespace
 
@@ -67,6 +70,9 @@ Result<std::shared_ptr<AuthService>> AuthService::Open(
   if (!store) return Unexpected{store.error()};
   std::shared_ptr<AuthService> service(
       new AuthService(std::move(store.value()), options));
+  // Nobody else has it yet; the locks are for the analysis.
+  MutexLock lock(service->mutex_);
+  MutexLock sessions_lock(service->sessions_mutex_);
   auto sessions = service->store_.LoadSessions(now);
   if (!sessions) return Unexpected{sessions.error()};
   auto users = service->store_.ListUsers();
@@ -89,15 +95,23 @@ std::optional<Identity> AuthService::Authenticate(
   const auto token = CookieValue(cookie_header, kSessionCookie);
   if (!token || token->size() != 64) return std::nullopt;
   const std::string sha = security::Sha256Hex(*token);
-  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  MutexLock lock(sessions_mutex_);
   const auto it = sessions_.find(sha);
   if (it == sessions_.end() || it->second.expires <= now) return std::nullopt;
   return it->second;
 }
 
+bool AuthService::SessionEnded(std::string_view cookie_header) const {
+  const auto token = CookieValue(cookie_header, kSessionCookie);
+  if (!token || token->size() != 64) return false;
+  const std::string sha = security::Sha256Hex(*token);
+  MutexLock lock(sessions_mutex_);
+  return ended_sessions_.contains(sha);
+}
+
 bool AuthService::SessionValid(std::string_view session_sha256,
                                Time now) const {
-  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  MutexLock lock(sessions_mutex_);
   const auto it = sessions_.find(std::string(session_sha256));
   return it != sessions_.end() && it->second.expires > now;
 }
@@ -142,7 +156,7 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   std::string hash;
   bool known = false, disabled = false;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     if (const double wait = AddressRetryAfterLocked(remote, now); wait > 0) {
       logins_refused_++;
       AuditLocked(actor, "login", user_name, "denied",
@@ -189,7 +203,7 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   // hash so they take as long as real ones.
   const bool password_ok =
       VerifyPassword(known ? hash : DummyPasswordHash(), password);
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   if (!password_ok || !known || disabled) {
     login_failures_++;
     RecordAddressFailureLocked(remote, now);
@@ -249,7 +263,7 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
     CANARY_LOG(Error) << "cannot record a login: " << s.error().message;
   Identity identity{u.name, role, session.token_sha256, *csrf, session.expires};
   {
-    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    MutexLock sessions_lock(sessions_mutex_);
     sessions_[session.token_sha256] = identity;
   }
   AuditLocked(actor, "login", u.name, "ok",
@@ -262,9 +276,9 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
 
 void AuthService::Logout(const Identity& identity, const std::string& remote,
                          Time now) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   {
-    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    MutexLock sessions_lock(sessions_mutex_);
     sessions_.erase(identity.session_sha256);
   }
   if (auto s = store_.DeleteSession(identity.session_sha256); !s)
@@ -279,21 +293,21 @@ Status AuthService::ChangeOwnPassword(const Identity& identity,
   if (auto s = CheckPasswordPolicy(replacement); !s) return s;
   std::string hash;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     auto user = store_.FindUser(identity.user);
     if (!user) return Unexpected{user.error()};
     if (!user->has_value()) return MakeError("not_found", "no such account");
     hash = (*user)->password_hash;
   }
   if (!VerifyPassword(hash, current)) {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     AuditLocked({identity.user, remote}, "password", identity.user, "failed",
                 "wrong current password", now);
     return MakeError("invalid", "the current password is wrong");
   }
   auto new_hash = HashPassword(replacement);
   if (!new_hash) return Unexpected{new_hash.error()};
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   auto user = store_.FindUser(identity.user);
   if (!user) return Unexpected{user.error()};
   if (!user->has_value()) return MakeError("not_found", "no such account");
@@ -308,8 +322,9 @@ Status AuthService::ChangeOwnPassword(const Identity& identity,
                                  keep.csrf_token,     now,
                                  keep.expires,        remote};
   if (auto s = store_.InsertSession(session); s) {
-    std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+    MutexLock sessions_lock(sessions_mutex_);
     sessions_[keep.session_sha256] = keep;
+    ended_sessions_.erase(keep.session_sha256);  // It goes on.
   }
   AuditLocked({identity.user, remote}, "password", identity.user, "ok", "",
               now);
@@ -355,7 +370,7 @@ Status AuthService::CreateUser(std::string_view name, Role role,
   u.role = std::string(RoleName(role));
   u.password_hash = *hash;
   u.created = u.updated = now;
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   auto s = store_.InsertUser(u);
   AuditLocked(actor, "user_create", target, s ? "ok" : "failed",
               s ? "role " + u.role : s.error().message, now);
@@ -372,7 +387,7 @@ Status AuthService::ChangeUser(std::string_view name, const UserChange& change,
     if (!hash) return Unexpected{hash.error()};
     new_hash = *hash;
   }
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   auto found = store_.FindUser(name);
   if (!found) return Unexpected{found.error()};
   if (!found->has_value())
@@ -428,23 +443,33 @@ Status AuthService::ChangeUser(std::string_view name, const UserChange& change,
 }
 
 void AuthService::DropSessionsOfLocked(std::string_view user) {
-  std::lock_guard<std::mutex> sessions_lock(sessions_mutex_);
+  MutexLock sessions_lock(sessions_mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
-    it = it->second.user == user ? sessions_.erase(it) : std::next(it);
+    if (it->second.user != user) {
+      ++it;
+      continue;
+    }
+    if (ended_sessions_.insert(it->first).second)
+      ended_order_.push_back(it->first);
+    it = sessions_.erase(it);
+  }
+  while (ended_order_.size() > kMaxEndedSessions) {
+    ended_sessions_.erase(ended_order_.front());
+    ended_order_.pop_front();
   }
   if (auto s = store_.DeleteSessionsOf(user); !s)
     CANARY_LOG(Error) << "cannot end sessions: " << s.error().message;
 }
 
 Result<std::vector<storage::UserRecord>> AuthService::ListUsers() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   return store_.ListUsers();
 }
 
 void AuthService::Audit(const Actor& actor, std::string_view action,
                         std::string_view target, std::string_view outcome,
                         std::string_view detail, Time now) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   AuditLocked(actor, action, target, outcome, detail, now);
 }
 
@@ -468,22 +493,22 @@ void AuthService::AuditLocked(const Actor& actor, std::string_view action,
 
 Result<std::vector<storage::AuditRecord>> AuthService::ListAudit(
     std::string_view action, int64_t limit, int64_t offset) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   return store_.ListAudit(action, limit, offset);
 }
 
 Result<int64_t> AuthService::CountAudit(std::string_view action) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   return store_.CountAudit(action);
 }
 
 uint64_t AuthService::login_failures() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   return login_failures_;
 }
 
 uint64_t AuthService::logins_refused() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   return logins_refused_;
 }
 

@@ -19,14 +19,16 @@
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
+#include "common/mutex.h"
 #include "common/result.h"
+#include "common/thread_annotations.h"
 #include "common/time.h"
 #include "server/auth/roles.h"
 #include "storage/account_store.h"
@@ -93,6 +95,10 @@ class AuthService {
                                        Time now) const;
   // Whether session 'session_sha256' is still valid (for open WebSockets).
   bool SessionValid(std::string_view session_sha256, Time now) const;
+  // Whether the request's session was ended by an account change (disabled,
+  // role changed, password set by an admin or by the user elsewhere) rather
+  // than by expiry or logout: what a refused dashboard is told.
+  bool SessionEnded(std::string_view cookie_header) const;
 
   // Checks the password (slow: Argon2id) and opens a session. Audited.
   LoginResult Login(std::string_view name, std::string_view password,
@@ -132,28 +138,42 @@ class AuthService {
 
  private:
   AuthService(storage::AccountStore store, AuthOptions options);
-  // With mutex_ held.
   void AuditLocked(const Actor& actor, std::string_view action,
                    std::string_view target, std::string_view outcome,
-                   std::string_view detail, Time now);
-  double AddressRetryAfterLocked(const std::string& remote, Time now);
-  void RecordAddressFailureLocked(const std::string& remote, Time now);
-  void DropSessionsOfLocked(std::string_view user);
-  Result<int64_t> EnabledAdminsLocked();
+                   std::string_view detail, Time now) CANARY_REQUIRES(mutex_);
+  double AddressRetryAfterLocked(const std::string& remote, Time now)
+      CANARY_REQUIRES(mutex_);
+  void RecordAddressFailureLocked(const std::string& remote, Time now)
+      CANARY_REQUIRES(mutex_);
+  // Ends every session of 'user' (its account changed or was disabled);
+  // they are remembered as ended, not expired (SessionEnded).
+  void DropSessionsOfLocked(std::string_view user) CANARY_REQUIRES(mutex_)
+      CANARY_EXCLUDES(sessions_mutex_);
+  Result<int64_t> EnabledAdminsLocked() CANARY_REQUIRES(mutex_);
 
   const AuthOptions options_;
   // mutex_ guards the database connection and the failure counts; a slow
   // write (the pipeline holding SQLite's lock) must not stall session
   // lookups, so sessions_ has its own. Order: mutex_, then sessions_mutex_.
-  mutable std::mutex mutex_;
-  storage::AccountStore store_;
-  mutable std::mutex sessions_mutex_;
-  std::unordered_map<std::string, Identity> sessions_;  // By token SHA-256.
-  std::unordered_map<std::string, std::deque<Time>> address_failures_;
+  mutable Mutex mutex_ CANARY_ACQUIRED_BEFORE(sessions_mutex_);
+  storage::AccountStore store_ CANARY_GUARDED_BY(mutex_);
+  mutable Mutex sessions_mutex_;
+  // By token SHA-256.
+  std::unordered_map<std::string, Identity> sessions_
+      CANARY_GUARDED_BY(sessions_mutex_);
+  // Sessions an account change ended, newest last (at most
+  // kMaxEndedSessions): a dashboard still holding one is told so, not that
+  // it expired.
+  std::unordered_set<std::string> ended_sessions_
+      CANARY_GUARDED_BY(sessions_mutex_);
+  std::deque<std::string> ended_order_ CANARY_GUARDED_BY(sessions_mutex_);
+  std::unordered_map<std::string, std::deque<Time>> address_failures_
+      CANARY_GUARDED_BY(mutex_);
   // Wrong names get the same lock-out as real accounts (in memory only).
-  std::map<std::string, std::pair<int, Time>> unknown_name_failures_;
-  uint64_t login_failures_ = 0;
-  uint64_t logins_refused_ = 0;
+  std::map<std::string, std::pair<int, Time>> unknown_name_failures_
+      CANARY_GUARDED_BY(mutex_);
+  uint64_t login_failures_ CANARY_GUARDED_BY(mutex_) = 0;
+  uint64_t logins_refused_ CANARY_GUARDED_BY(mutex_) = 0;
 };
 
 // Whether 'name' is a valid account name: 1..32 of [A-Za-z0-9_.-].

@@ -227,6 +227,41 @@ TEST_F(AuthServiceTest, ChangesEndSessionsAndTheLastAdminStays) {
             "not_found");
 }
 
+TEST_F(AuthServiceTest, AnEndedSessionIsToldApartFromAnExpiredOne) {
+  AuthOptions options;
+  options.session_ttl_s = 60;
+  auto auth = Open(options);
+  ASSERT_TRUE(
+      auth->CreateUser("ida", Role::kOperator, "ida's password", cli_, now_));
+  const auto a = auth->Login("ida", "ida's password", "127.0.0.1", now_);
+  const auto b = auth->Login("ida", "ida's password", "127.0.0.2", now_);
+  ASSERT_EQ(a.code, LoginResult::Code::kOk);
+  ASSERT_EQ(b.code, LoginResult::Code::kOk);
+  EXPECT_FALSE(auth->SessionEnded(Cookie(a)));
+  // Expiry and logout are not an ending by an account change.
+  EXPECT_FALSE(auth->Authenticate(Cookie(a), FromUnixSeconds(1.8e9 + 61)));
+  EXPECT_FALSE(auth->SessionEnded(Cookie(a)));
+  auth->Logout(*auth->Authenticate(Cookie(b), now_), "127.0.0.2", now_);
+  EXPECT_FALSE(auth->SessionEnded(Cookie(b)));
+  EXPECT_FALSE(auth->SessionEnded(""));
+  EXPECT_FALSE(auth->SessionEnded("canary_session=not-a-token"));
+  // The user's password changed elsewhere: the other session ended, this
+  // one goes on.
+  const auto c = auth->Login("ida", "ida's password", "127.0.0.1", now_);
+  const auto d = auth->Login("ida", "ida's password", "127.0.0.2", now_);
+  ASSERT_TRUE(auth->ChangeOwnPassword(*auth->Authenticate(Cookie(c), now_),
+                                      "ida's password", "ida's new password",
+                                      "127.0.0.1", now_));
+  EXPECT_FALSE(auth->SessionEnded(Cookie(c)));
+  EXPECT_TRUE(auth->SessionEnded(Cookie(d)));
+  // Disabled by an admin: ended.
+  UserChange disable;
+  disable.disabled = true;
+  ASSERT_TRUE(auth->ChangeUser("ida", disable, {"cli:test", ""}, now_));
+  EXPECT_FALSE(auth->Authenticate(Cookie(c), now_));
+  EXPECT_TRUE(auth->SessionEnded(Cookie(c)));
+}
+
 TEST_F(AuthServiceTest, ChangingOwnPasswordNeedsTheCurrentOne) {
   auto auth = Open();
   ASSERT_TRUE(
