@@ -17,6 +17,46 @@ target_link_libraries(canary_server_net
          Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json canary_warnings)
 
+# A WebSocketSession with a Beast client on loopback, in the test's own
+# process (net/testing/websocket_pair.h), and the sessions' tests on it.
+add_library(canary_server_net_testing STATIC net/testing/websocket_pair.cc)
+target_link_libraries(canary_server_net_testing
+  PUBLIC canary_server_net
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_net_test
+  SOURCES net/websocket_session_test.cc
+  LIBS canary_server_net_testing)
+
+# live/: the dashboards on /live and the frames to all of them; over net.
+add_library(canary_server_live
+  live/live_feed.cc)
+target_include_directories(canary_server_live PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_live
+  PUBLIC canary_server_net
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_live_test
+  SOURCES live/live_feed_test.cc
+  LIBS canary_server_live canary_server_net_testing)
+
+# link/: the robot link: the open links, the limits before authentication
+# and the hello deadline, the hello's check, each robot's sequence numbers;
+# over net, the wire format and storage's records.
+add_library(canary_server_link
+  link/hello_check.cc
+  link/link_registry.cc)
+target_include_directories(canary_server_link PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_link
+  PUBLIC canary_common canary_robot_link_protocol canary_storage
+         canary_server_net
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_link_test
+  SOURCES link/hello_check_test.cc link/link_registry_test.cc
+          link/link_sequence_test.cc link/robot_clock_test.cc
+  LIBS canary_server_link canary_server_net_testing)
+
 # auth/: accounts, passwords, sessions and roles (libsodium, the account store).
 add_library(canary_server_auth
   auth/auth_service.cc
@@ -56,6 +96,7 @@ add_library(canary_server_core
   core/command_tracker.cc
   core/gas_alarms.cc
   core/gas_maps.cc
+  core/mission.cc
   core/pose_track.cc
   core/readings_recorder.cc
   core/site_frame_service.cc
@@ -68,7 +109,8 @@ target_link_libraries(canary_server_core
 
 canary_add_test(NAME server_core_test
   SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
-          core/gas_alarms_test.cc core/gas_maps_test.cc core/pose_track_test.cc
+          core/gas_alarms_test.cc core/gas_maps_test.cc core/mission_test.cc
+          core/pose_track_test.cc
           core/readings_recorder_test.cc core/site_frame_service_test.cc core/testing/temp_store.cc
   LIBS canary_server_core SQLite::SQLite3)
 
@@ -111,7 +153,8 @@ target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION
 target_link_libraries(canary_server
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
          canary_transport canary_server_net canary_server_auth canary_server_api
-         canary_server_core canary_server_workers
+         canary_server_core canary_server_link canary_server_live
+         canary_server_workers
          Boost::headers Boost::system Threads::Threads
          nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgcodecs canary_warnings)

@@ -656,7 +656,7 @@ Json EncodePayload(const Payload& payload, std::string* blob) {
       [&](const auto& p) {
         using T = std::decay_t<decltype(p)>;
         if constexpr (std::is_same_v<T, Hello>) {
-          d["kind"] = p.kind == RobotKind::kUav ? "uav" : "ugv";
+          d["kind"] = RobotKindName(p.kind);
           d["token"] = p.token;
           d["boot_id"] = p.boot_id;
           if (!p.software.empty()) d["software"] = p.software;

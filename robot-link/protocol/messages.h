@@ -21,6 +21,11 @@ inline constexpr int kProtocolVersion = 1;
 
 enum class RobotKind { kUgv, kUav };
 
+// "ugv" or "uav", as hello's kind says it (the registry and the API too).
+inline const char* RobotKindName(RobotKind kind) {
+  return kind == RobotKind::kUav ? "uav" : "ugv";
+}
+
 struct Envelope {
   int version = kProtocolVersion;
   std::string type;

@@ -22,7 +22,7 @@ std::string Dump(const Json& j) {
 
 Json RobotJson(const RobotView& r) {
   Json j = {{"id", r.id},
-            {"kind", r.kind == robot_link::RobotKind::kUav ? "uav" : "ugv"},
+            {"kind", robot_link::RobotKindName(r.kind)},
             {"connected", r.connected},
             {"last_seen", FormatIso8601(r.last_seen)}};
   if (r.pose) {

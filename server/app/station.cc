@@ -43,7 +43,6 @@ using Json = nlohmann::json;
 using robot_link::RobotKind;
 using station_internal::Decimate;
 using station_internal::kGroundGasMaxHeightM;
-using station_internal::KindName;
 using station_internal::kMaxPlacedGas;
 using station_internal::kMaxTrajectoryPoints;
 using station_internal::kTrajectoryStepM;
@@ -71,11 +70,11 @@ Station::Station(StationConfig config, storage::StationStore store,
             Json j = AlarmJson(a);
             j["stored"] = stored;  // Refused by the database: shown, flagged.
             if (!stored) j["id"] = nullptr;
-            Broadcast(Dump({{"type", how == AlarmBook::Shown::kRaised
-                                         ? "alarm"
-                                         : "alarm_update"},
-                            {"alarm", std::move(j)}}),
-                      must_deliver);
+            live_.Broadcast(Dump({{"type", how == AlarmBook::Shown::kRaised
+                                               ? "alarm"
+                                               : "alarm_update"},
+                                  {"alarm", std::move(j)}}),
+                            must_deliver);
           },
           [this](const storage::AlarmRecord& a) {
             // Its lifecycle goes on from here (still open: the row says
@@ -104,9 +103,7 @@ Station::Station(StationConfig config, storage::StationStore store,
           },
           [this] {
             // Every dashboard: the new tie and the alarms' new positions.
-            for (const auto& [id, weak] : live_) {
-              if (auto s = weak.lock()) SendLiveSnapshot(s);
-            }
+            for (const auto& s : live_.Sessions()) SendLiveSnapshot(s);
           },
           [this](const std::string& message) {
             storage_health_.Failed(message);
@@ -129,8 +126,8 @@ Station::Station(StationConfig config, storage::StationStore store,
             return true;
           },
           [this](const storage::CommandRecord& c) {
-            Broadcast(Dump({{"type", "command"}, {"command", CommandJson(c)}}),
-                      true);
+            live_.Broadcast(
+                Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
             OnMissionCommand(c);
           },
           [this](const std::string& message) {
@@ -285,25 +282,14 @@ void Station::BeginShutdown() {
     FlushRobots();  // Last robot and map state to dashboards.
     FlushTiles();   // Last map state to dashboards before they go.
   });
-  std::vector<std::shared_ptr<WebSocketSession>> open;
-  {
-    MutexLock lock(sessions_mutex_);
-    for (auto& [id, weak] : sessions_) {
-      if (auto s = weak.lock()) open.push_back(std::move(s));
-    }
-  }
+  const auto open = links_.Open();
   for (auto& s : open)
     s->Close(websocket::close_code::going_away, "station shutting down");
   CANARY_LOG(Info) << "shutting down: closing " << open.size()
                    << " websocket(s)";
 }
 
-std::size_t Station::open_websockets() const {
-  MutexLock lock(sessions_mutex_);
-  std::size_t n = 0;
-  for (const auto& [id, weak] : sessions_) n += weak.expired() ? 0 : 1;
-  return n;
-}
+std::size_t Station::open_websockets() const { return links_.open(); }
 
 void Station::Stop() {
   if (site3d_) site3d_->Stop();
@@ -348,8 +334,8 @@ void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
   const Pose3 pose = robot.track.Corrected(odometry_pose);
   robot.view.pose = pose;
   robot.dirty = true;
-  site3d_->AddPose(robot.view.id, KindName(robot.view.kind), pose.x_m, pose.y_m,
-                   pose.z_m, ToUnixSeconds(env.stamp));
+  site3d_->AddPose(robot.view.id, robot_link::RobotKindName(robot.view.kind),
+                   pose.x_m, pose.y_m, pose.z_m, ToUnixSeconds(env.stamp));
   robot.track.AddOdometry(env.stamp, odometry_pose, robot.session_id);
   // The correction from the raw odometry to the site frame now (fusion and
   // SLAM), kept as it changes: it places the robot's own poses later.
@@ -446,7 +432,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
   // The station's calibration of a raw signal (else the robot's value),
   // cross-sensitivity corrected, and the sensor's flags: from here on the
   // reading is what the station made of it.
-  const Time station_time = StationTime(robot, env.stamp);
+  const Time station_time = robot.clock.ToStation(env.stamp);
   auto converted =
       gas_sensors_.Accept(robot.view.id, sent, ToUnixSeconds(station_time));
   if (!converted) {
@@ -502,7 +488,7 @@ void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
       {"sensor_id", reading.sensor_id},
       {"calibration_id", converted->calibration_id},
       {"sensor_flags", flags}};
-  Broadcast(Dump(frame), false);
+  live_.Broadcast(Dump(frame), false);
 
   // Kept with its raw signal and calibration, so history can be
   // recomputed when the sensor is recalibrated.
@@ -582,7 +568,7 @@ storage::AlarmRecord Station::NewAlarm(const RobotState& robot,
                                        const std::string& sensor_id,
                                        const std::string& gas) const {
   storage::AlarmRecord a;
-  a.time = StationTime(robot, env.stamp);
+  a.time = robot.clock.ToStation(env.stamp);
   a.robot_time = env.stamp;
   a.received = received;
   a.robot = robot.view.id;

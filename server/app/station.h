@@ -44,11 +44,16 @@
 #include "server/core/command_tracker.h"
 #include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
+#include "server/core/mission.h"
 #include "server/core/mission_state.h"
 #include "server/core/pose_track.h"
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
+#include "server/link/link_registry.h"
+#include "server/link/link_sequence.h"
+#include "server/link/robot_clock.h"
+#include "server/live/live_feed.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "server/workers/planning_worker.h"
@@ -170,13 +175,10 @@ class Station : public WebSocketHandler,
     RobotView view;
     uint64_t session_id = 0;  // 0 when disconnected.
     std::weak_ptr<WebSocketSession> session;
-    uint64_t last_seq = 0;   // Highest seq decided (accepted or refused).
-    uint64_t acked_seq = 0;  // Highest seq acknowledged on the current link.
-    uint64_t saved_seq = 0;  // Highest seq persisted in the database.
-    std::chrono::steady_clock::time_point last_ack_sent{};
+    // Decided, acknowledged, persisted (server/link/link_sequence.h).
+    LinkSequence seq;
     std::string boot_id;
-    robot_link::ClockOffsetEstimator clock;
-    std::chrono::steady_clock::time_point last_time_sync{};
+    RobotClock clock;  // Its clock against ours (server/link).
     // Its recent fused odometry, the correction to the site frame (SLAM)
     // and this boot's corrections as they changed (kept in the database:
     // they place readings that carry the robot's own pose), its recent GPS
@@ -259,8 +261,6 @@ class Station : public WebSocketHandler,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                      const robot_link::Warning& warning, Time received);
-  // Robot stamp to station clock, by the robot's estimated offset.
-  Time StationTime(const RobotState& robot, Time robot_stamp) const;
   // An alarm of this robot's message 'env' (times, robot, boot, seq).
   storage::AlarmRecord NewAlarm(const RobotState& robot,
                                 const robot_link::Envelope& env, Time received,
@@ -305,7 +305,6 @@ class Station : public WebSocketHandler,
   // Commands: the API creates them, robots report on them.
   HttpResponse PostCommand(const HttpRequest& request, const ApiCall& call);
   void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
-  void Broadcast(const std::string& frame, bool must_deliver);
   void FlushRobots();
   void FlushTiles();
   void BroadcastStats();
@@ -315,10 +314,6 @@ class Station : public WebSocketHandler,
   void StatsTick();
   void CloseSilentLinks();
   void ResyncLaggingDashboards();
-  // Network threads: why an upgrade from address 'ip' must be refused now
-  // (too many links waiting for hello, or from its address), or "".
-  std::string ConnectionLimitRefusal(const std::string& ip,
-                                     ChannelKind kind) const;
   nlohmann::json HealthJson() const;
 
   const StationConfig config_;
@@ -347,13 +342,9 @@ class Station : public WebSocketHandler,
   boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};
 
-  // Open WebSockets of both kinds (touched by network threads).
-  mutable Mutex sessions_mutex_;
-  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_
-      CANARY_GUARDED_BY(sessions_mutex_);
-  // Robot links before hello.
-  std::unordered_set<uint64_t> unauthenticated_
-      CANARY_GUARDED_BY(sessions_mutex_);
+  // Open WebSockets of both kinds, the limits before authentication, the
+  // hello deadline (server/link; thread-safe).
+  LinkRegistry links_;
 
   // Pipeline-thread state.
   storage::StationStore store_;
@@ -370,13 +361,7 @@ class Station : public WebSocketHandler,
   GasMaps gas_maps_;
   std::map<std::string, RobotState> robots_;
   std::unordered_map<uint64_t, std::string> robot_of_session_;
-  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> live_;
-  struct PendingLink {
-    std::weak_ptr<WebSocketSession> session;
-    std::chrono::steady_clock::time_point opened;
-  };
-  // Robot links that have not said hello yet; closed after kHelloTimeout.
-  std::unordered_map<uint64_t, PendingLink> awaiting_hello_;
+  LiveFeed live_;  // The dashboards (server/live).
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
   // Readings judged against the thresholds, the robots' own warnings
@@ -394,58 +379,6 @@ class Station : public WebSocketHandler,
   bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
   std::map<std::string, uint64_t> rejected_by_code_;
   // --- Mission control (station_missions.cc; pipeline thread) ---
-  // A plan shown to the operator, waiting for a confirmation.
-  struct StoredPlan {
-    int64_t id = 0;
-    std::string robot, planner;
-    mapping::Point2D start, goal;
-    mapping::PlanOutcome outcome;
-    uint64_t map_version = 0;
-    std::chrono::steady_clock::time_point created;
-    nlohmann::json json;  // As the API showed it.
-  };
-  // What the station has a robot doing: drive to a goal, or explore.
-  struct Mission {
-    std::string robot;
-    MissionMode mode = MissionMode::kNone;
-    MissionState state = MissionState::kIdle;
-    bool bump_counted = false;  // Told GasSensors it set off.
-    std::string message;
-    std::string planner;
-    std::optional<mapping::Point2D> goal;
-    std::vector<mapping::Point2D> path;
-    double length_m = 0, remaining_m = 0, progress_pct = 0;
-    std::optional<double> eta_s;
-    std::size_t path_index = 0;  // The leg the robot is on.
-    int64_t command_id = 0;
-    int replans = 0, goals_reached = 0, attempts = 0;
-    std::optional<int> frontiers;  // Explore: left at the last step.
-    std::vector<std::pair<mapping::Point2D, int>> failed_goals;  // Explore.
-    std::optional<mapping::AreaBounds> bounds;
-    std::optional<nlohmann::json> avoid_gas;  // {gas, above, sigmas}.
-    std::string started_by;
-    Time started{}, updated{};
-    // Bumped by every new mission, stop or replan: a planning job's
-    // answer for an older generation is dropped.
-    uint64_t generation = 0;
-    bool job_in_flight = false;
-    bool step_again = false;    // Explore: asked for a step while one ran.
-    double extra_margin_m = 0;  // Asked for after refused routes.
-    std::chrono::steady_clock::time_point waiting_since{};
-    bool waiting_unreachable = false;  // Explore: frontiers out of reach.
-    std::chrono::steady_clock::time_point job_started{};
-    // Watchdogs while driving.
-    double best_remaining_m = 0;
-    std::chrono::steady_clock::time_point progress_at{};
-    std::optional<std::chrono::steady_clock::time_point> disconnected_since;
-    int idle_steps = 0;  // Explore steps in a row that reached nothing.
-    uint64_t planned_on_version = 0;
-    // For the ETA: distance driven and time since driving began.
-    double driven_m = 0;
-    double driving_s = 0;
-    std::optional<std::array<double, 2>> last_xy;
-    std::chrono::steady_clock::time_point last_progress_at{};
-  };
   // /api/plan, /api/robots/ID/goal, /api/robots/ID/explore: on the pipeline
   // thread, answered through 'respond' (planning runs on the worker).
   void MissionApi(const HttpRequest& request, const ApiCall& call,
@@ -504,8 +437,11 @@ class Station : public WebSocketHandler,
   void EndMission(Mission& m, MissionState state, const std::string& message);
   void ShowMission(Mission& m);
   nlohmann::json MissionJson(const Mission& m) const;
+  // The gas map to keep out of, rendered now, or an error.
   std::optional<mapping::GasAvoidance> GasAvoidanceFor(
-      const nlohmann::json& spec, std::string* error) const;
+      const GasAvoidanceRequest& request, std::string* error) const;
+  // A plan as the API shows it.
+  nlohmann::json PlanJson(const StoredPlan& plan) const;
   std::map<std::string, Mission> missions_;
   std::map<int64_t, StoredPlan> plans_;
   int64_t next_plan_id_ = 1;

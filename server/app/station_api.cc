@@ -166,6 +166,14 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
   // Without a session every path answers 401, known or not: nobody learns
   // which endpoints exist before logging in.
   if (!call.identity && !is_public) {
+    // A dashboard whose account was changed or disabled learns that its
+    // session ended, whichever comes first: this or the feed's close.
+    if (auth_->SessionEnded(Sv(request[http::field::cookie]))) {
+      return respond(ErrorResponse(
+          http::status::unauthorized, "session_ended",
+          "your session was ended by a change to your account; log in again", v,
+          ka));
+    }
     return respond(ErrorResponse(http::status::unauthorized, "unauthenticated",
                                  "log in first (POST /api/login)", v, ka));
   }
@@ -584,7 +592,7 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   auth_->Audit(call.actor(), "alarm_ack", id_text, "ok",
                a.gas + " " + a.level + " robot " + a.robot, now);
   const Json j = AlarmJson(a);
-  Broadcast(Dump({{"type", "alarm_ack"}, {"alarm", j}}), true);
+  live_.Broadcast(Dump({{"type", "alarm_ack"}, {"alarm", j}}), true);
   return JsonResponse(http::status::ok, Dump({{"alarm", j}}), v, ka);
 }
 
@@ -646,9 +654,8 @@ HttpResponse Station::ProvisionRobotApi(const HttpRequest& request,
 
 void Station::CloseEndedDashboardSessions() {
   const Time now = Now();
-  for (const auto& [id, weak] : live_) {
-    auto s = weak.lock();
-    if (s && !auth_->SessionValid(s->principal(), now)) {
+  for (const auto& s : live_.Sessions()) {
+    if (!auth_->SessionValid(s->principal(), now)) {
       CANARY_LOG(Info) << "dashboard " << s->remote()
                        << ": its login session ended; closing";
       s->Close(websocket::close_code::policy_error, "session ended");

@@ -41,7 +41,6 @@ constexpr double kTrajectoryStepM = 0.05;
 // A SLAM update that moves a past trail point this far redraws the trail.
 constexpr double kTrailRedrawM = 0.05;
 constexpr std::size_t kTilesPerFrame = 32;
-constexpr auto kHelloTimeout = std::chrono::seconds(10);
 constexpr std::size_t kMaxGasesPerRobot = 16;
 constexpr std::size_t kMaxGasSensorsPerRobot = 32;
 // Gas readings above this height (a UAV's) go to the 3D gas map only.
@@ -63,17 +62,10 @@ constexpr int kMaxQueuedScans = 64;
 // Robot links before their hello is accepted: a hello fits 64 KiB.
 constexpr std::size_t kPreAuthMaxMessageBytes = 64 * 1024;
 constexpr int kPreAuthMessagesInFlight = 2;
-constexpr std::size_t kMaxUnauthenticatedLinks = 32;
-// WebSockets from one address (a NAT gateway may front a whole fleet).
-constexpr std::size_t kMaxWebSocketsPerAddress = 64;
 
 // Beast 1.74 has its own string_view.
 inline std::string_view Sv(beast::string_view s) {
   return {s.data(), s.size()};
-}
-
-inline std::string KindName(RobotKind k) {
-  return k == RobotKind::kUav ? "uav" : "ugv";
 }
 
 // Every n-th point, so a long trajectory still goes out in one frame.

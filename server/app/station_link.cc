@@ -30,6 +30,7 @@
 #include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
+#include "server/link/hello_check.h"
 
 namespace canary::server {
 
@@ -40,15 +41,11 @@ namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 using station_internal::kCorrectionsLoaded;
-using station_internal::kHelloTimeout;
-using station_internal::KindName;
 using station_internal::kMaxGasesPerRobot;
 using station_internal::kMaxGasSensorsPerRobot;
 using station_internal::kMaxPlausibleSpeedMps;
 using station_internal::kMaxQueuedScans;
 using station_internal::kMaxRobots;
-using station_internal::kMaxUnauthenticatedLinks;
-using station_internal::kMaxWebSocketsPerAddress;
 using station_internal::kPreAuthMaxMessageBytes;
 using station_internal::kPreAuthMessagesInFlight;
 using station_internal::kTimeSyncPeriod;
@@ -111,7 +108,7 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
                       known ? "forbidden" : "not_found", refusal,
                       request.version(), false));
   }
-  refusal = ConnectionLimitRefusal(socket.RemoteAddress(), kind);
+  refusal = links_.Refusal(socket.RemoteAddress(), kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(
@@ -126,35 +123,8 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
   session->Run(std::move(request));
 }
 
-std::string Station::ConnectionLimitRefusal(const std::string& ip,
-                                            ChannelKind kind) const {
-  MutexLock lock(sessions_mutex_);
-  if (kind == ChannelKind::kRobot &&
-      unauthenticated_.size() >= kMaxUnauthenticatedLinks) {
-    return "too many robot links waiting for their hello (" +
-           std::to_string(kMaxUnauthenticatedLinks) + ")";
-  }
-  std::size_t from_ip = 0;
-  for (const auto& [id, weak] : sessions_) {
-    auto s = weak.lock();
-    if (!s) continue;
-    const std::string& remote = s->remote();
-    if (remote.compare(0, remote.rfind(':'), ip) == 0) from_ip++;
-  }
-  if (!ip.empty() && from_ip >= kMaxWebSocketsPerAddress) {
-    return "too many WebSockets from " + ip + " (" +
-           std::to_string(kMaxWebSocketsPerAddress) + ")";
-  }
-  return {};
-}
-
 void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
-  {
-    MutexLock lock(sessions_mutex_);
-    sessions_[session->id()] = session;
-    if (session->kind() == ChannelKind::kRobot)
-      unauthenticated_.insert(session->id());
-  }
+  links_.Opened(session, std::chrono::steady_clock::now());
   CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link"
                                                               : "dashboard")
                    << " connected from " << session->remote() << " (session "
@@ -166,27 +136,17 @@ void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
   }
   if (session->kind() == ChannelKind::kLive) {
     net::post(pipeline_, [this, session] {
-      live_[session->id()] = session;
+      live_.Add(session);
       SendLiveSnapshot(session);
-    });
-  } else {
-    net::post(pipeline_, [this, session] {
-      awaiting_hello_[session->id()] = {session,
-                                        std::chrono::steady_clock::now()};
     });
   }
 }
 
 void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
-  {
-    MutexLock lock(sessions_mutex_);
-    sessions_.erase(session_id);
-    unauthenticated_.erase(session_id);
-  }
+  links_.Closed(session_id);
   net::post(pipeline_, [this, session_id, kind] {
-    awaiting_hello_.erase(session_id);
     if (kind == ChannelKind::kLive) {
-      live_.erase(session_id);
+      live_.Remove(session_id);
       CANARY_LOG(Info) << "dashboard disconnected (session " << session_id
                        << ")";
       return;
@@ -273,14 +233,11 @@ void Station::RejectUndecodable(
     auto bound = robot_of_session_.find(session->id());
     if (bound != robot_of_session_.end() && bound->second == facts.robot) {
       auto& robot = robots_.at(bound->second);
-      if (*facts.seq > robot.last_seq) {
-        robot.last_seq = *facts.seq;
-      } else {
+      if (!robot.seq.Decide(*facts.seq)) {
         // A resend of a message decided before: refused again, counted
         // as the duplicate it is.
         robot.view.duplicates++;
         counters_.duplicates_dropped++;
-        robot.acked_seq = 0;
         return;
       }
     }
@@ -366,17 +323,15 @@ void Station::HandleRobotMessage(
     }
     return;  // Heartbeats only keep the link alive.
   }
-  if (env.seq <= robot.last_seq) {
+  // Decided, whether accepted or refused: the ack covers it either way, so a
+  // robot does not resend a message the station refuses.
+  if (!robot.seq.Decide(env.seq)) {
     // Already had it: a resend after a reconnect. Dropped quietly and
     // acknowledged again, so the robot can let it go.
     robot.view.duplicates++;
     counters_.duplicates_dropped++;
-    robot.acked_seq = 0;
     return;
   }
-  // Decided, whether accepted or refused: the ack covers it either way, so a
-  // robot does not resend a message the station refuses.
-  robot.last_seq = env.seq;
   if (auto problem = Implausible(robot, message)) {
     return Reject(session, *problem, env.seq);
   }
@@ -470,21 +425,8 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   }
   // Authentication: the token's hash must match the provisioned one.
   auto record = store_.FindRobot(env.robot);
-  std::string why;
-  if (!record) {
-    storage_health_.Failed(record.error().message);
-    why = "the station cannot read its robot registry (" +
-          record.error().message + ")";
-  } else if (!record->has_value() || (*record)->token_sha256.empty()) {
-    why = "robot is not provisioned (canary-station robots add " + env.robot +
-          ")";
-  } else if (!security::ConstantTimeEquals(security::Sha256Hex(hello.token),
-                                           (*record)->token_sha256)) {
-    why = "wrong token";
-  } else if ((*record)->kind != KindName(hello.kind)) {
-    why = "provisioned as " + (*record)->kind + ", hello says " +
-          KindName(hello.kind);
-  }
+  if (!record) storage_health_.Failed(record.error().message);
+  const std::string why = HelloRefusal(env.robot, hello, record);
   if (!why.empty()) {
     counters_.auth_failures++;
     CANARY_LOG(Warning) << "robot link from " << session->remote()
@@ -495,7 +437,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
            std::nullopt);
     session->Close(websocket::close_code::policy_error,
                    "authentication failed");
-    awaiting_hello_.erase(session->id());
+    links_.Refused(session->id());
     return;
   }
   auto it = robots_.find(env.robot);
@@ -523,22 +465,19 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   }
   robot.session_id = session->id();
   robot.session = session;
-  {
-    MutexLock lock(sessions_mutex_);
-    unauthenticated_.erase(session->id());
-  }
+  links_.Welcomed(session->id());
   session->Grant(robot_link::kMaxBinaryFrameBytes,
                  WebSocketLimits{}.max_messages_in_flight);
   if (hello.boot_id != robot.boot_id) {
     // A boot this station has not seen in this run: continue from what the
     // database remembers of it (a station restart), else from the start.
     const auto& stored = **record;
-    robot.last_seq = stored.boot_id == hello.boot_id ? stored.last_seq : 0;
-    robot.saved_seq = robot.last_seq;
+    robot.seq.ContinueBoot(stored.boot_id == hello.boot_id ? stored.last_seq
+                                                           : 0);
     robot.track.Reset();
     robot.fusion.reset();
     robot.last_raw_odometry.reset();
-    robot.clock = robot_link::ClockOffsetEstimator();  // Maybe a new clock.
+    robot.clock.Reset();  // Maybe a new clock.
     // Its odometry starts afresh, so does its filter: found in the map it
     // made (around its last pose), it continues that map; else it starts a
     // new frame, whose tiles replace the old ones where they meet.
@@ -589,8 +528,8 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   // A robot whose software restarted with saved state keeps its boot (and
   // sequence) but its odometry may start afresh: no speed check across it.
   robot.last_raw_odometry.reset();
-  robot.acked_seq = alarms_->AckLimit(robot.view.id, robot.boot_id,
-                                      robot.last_seq);  // The welcome tells it.
+  robot.seq.Welcome(
+      alarms_->AckLimit(robot.view.id, robot.boot_id, robot.seq.decided()));
   robot.view.kind = hello.kind;
   robot.view.declared_sensors = hello.sensors;
   gas_sensors_.DeclareSensors(env.robot, hello.sensors);
@@ -606,32 +545,32 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.view.last_seen = received;
   robot.dirty = true;
   robot_of_session_[session->id()] = env.robot;
-  awaiting_hello_.erase(session->id());
   counters_.messages_accepted++;
   storage::RobotRecord seen;
   seen.id = env.robot;
-  seen.kind = KindName(hello.kind);
+  seen.kind = robot_link::RobotKindName(hello.kind);
   seen.first_seen = seen.last_seen = received;
   if (auto s = store_.UpsertRobot(seen); !s) {
     storage_health_.Failed(s.error().message);
     CANARY_LOG(Error) << "storing robot " << env.robot
                       << " failed: " << s.error().message;
   }
-  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.acked_seq);
+  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.seq.acked());
       !s) {
     storage_health_.Failed(s.error().message);
   } else {
-    robot.saved_seq = robot.acked_seq;
+    robot.seq.Saved(robot.seq.acked());
   }
-  CANARY_LOG(Info) << "robot " << env.robot << " (" << KindName(hello.kind)
-                   << ", " << hello.sensors.size() << " sensors"
+  CANARY_LOG(Info) << "robot " << env.robot << " ("
+                   << robot_link::RobotKindName(hello.kind) << ", "
+                   << hello.sensors.size() << " sensors"
                    << (hello.software.empty() ? "" : ", " + hello.software)
                    << ") authenticated from " << session->remote() << "; boot "
                    << hello.boot_id << " continues after seq "
-                   << robot.last_seq;
+                   << robot.seq.decided();
   SendToRobot(session, robot_link::EncodeWelcome({CANARY_VERSION, env.robot,
-                                                  robot.acked_seq, Now()}));
-  robot.last_time_sync = std::chrono::steady_clock::now();
+                                                  robot.seq.acked(), Now()}));
+  robot.clock.Sent(std::chrono::steady_clock::now());
   SendToRobot(session, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
   commands_->Reconnected(robot.view.id);
 }
@@ -639,12 +578,9 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
 void Station::HandleTimeReply(RobotState& robot,
                               const robot_link::TimeReply& reply,
                               Time received) {
-  const double t4 = ToUnixSeconds(received);
-  // Only answers to our own recent requests count.
-  if (reply.t1_s > t4 || t4 - reply.t1_s > 30) return;
   const bool first = !robot.clock.has_estimate();
-  robot.clock.AddExchange(reply.t1_s, reply.t2_s, reply.t3_s, t4);
-  robot.view.clock_offset_s = robot.clock.OffsetAt(t4);
+  if (!robot.clock.AddReply(reply, received)) return;
+  robot.view.clock_offset_s = robot.clock.OffsetAt(received);
   robot.view.clock_rate = robot.clock.rate();
   robot.view.rtt_s = robot.clock.rtt_s();
   if (first && robot.view.clock_offset_s &&
@@ -655,43 +591,26 @@ void Station::HandleTimeReply(RobotState& robot,
   }
 }
 
-Time Station::StationTime(const RobotState& robot, Time robot_stamp) const {
-  const auto station_s = robot.clock.ToStation(ToUnixSeconds(robot_stamp));
-  if (!station_s || !std::isfinite(*station_s) || *station_s <= 0 ||
-      *station_s > 4102444800.0) {
-    return robot_stamp;
-  }
-  return FromUnixSeconds(*station_s);
-}
-
 void Station::SendTimeSyncs() {
   const auto now = std::chrono::steady_clock::now();
   for (auto& [id, r] : robots_) {
-    if (r.session_id == 0 || now - r.last_time_sync < kTimeSyncPeriod) continue;
+    if (r.session_id == 0 || !r.clock.SyncDue(now, kTimeSyncPeriod)) continue;
     if (auto s = r.session.lock()) {
-      r.last_time_sync = now;
+      r.clock.Sent(now);
       SendToRobot(s, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
     }
   }
 }
 
 void Station::CloseSilentLinks() {
-  const auto now = std::chrono::steady_clock::now();
-  for (auto it = awaiting_hello_.begin(); it != awaiting_hello_.end();) {
-    if (now - it->second.opened < kHelloTimeout) {
-      ++it;
-      continue;
-    }
-    if (auto s = it->second.session.lock()) {
-      CANARY_LOG(Warning) << "closing robot link from " << s->remote()
-                          << ": no hello within "
-                          << std::chrono::duration_cast<std::chrono::seconds>(
-                                 kHelloTimeout)
-                                 .count()
-                          << " s";
-      s->Close(websocket::close_code::policy_error, "hello required");
-    }
-    it = awaiting_hello_.erase(it);
+  for (const auto& s : links_.TakeSilent(std::chrono::steady_clock::now())) {
+    CANARY_LOG(Warning) << "closing robot link from " << s->remote()
+                        << ": no hello within "
+                        << std::chrono::duration_cast<std::chrono::seconds>(
+                               links_.limits().hello_timeout)
+                               .count()
+                        << " s";
+    s->Close(websocket::close_code::policy_error, "hello required");
   }
 }
 

@@ -46,19 +46,6 @@ using station_internal::kSnapshotTrajectoryPoints;
 using station_internal::kTilesPerFrame;
 using station_internal::PointsJson;
 
-void Station::Broadcast(const std::string& frame, bool must_deliver) {
-  if (live_.empty()) return;
-  auto shared = std::make_shared<const std::string>(frame);
-  for (auto it = live_.begin(); it != live_.end();) {
-    if (auto s = it->second.lock()) {
-      s->Send(shared, must_deliver);
-      ++it;
-    } else {
-      it = live_.erase(it);
-    }
-  }
-}
-
 void Station::SendLiveSnapshot(
     const std::shared_ptr<WebSocketSession>& session) {
   auto send = [&](std::string frame) {
@@ -122,29 +109,28 @@ void Station::FlushRobots() {
   const auto now = std::chrono::steady_clock::now();
   for (auto& [id, r] : robots_) {
     // Cumulative acknowledgement of everything processed (alarms committed).
-    const uint64_t ackable =
-        alarms_->AckLimit(r.view.id, r.boot_id, r.last_seq);
-    if (r.session_id != 0 && ackable > r.acked_seq &&
-        now - r.last_ack_sent >= kMinAckInterval) {
+    const auto ack =
+        r.seq.AckDue(alarms_->AckLimit(r.view.id, r.boot_id, r.seq.decided()),
+                     now, kMinAckInterval);
+    if (r.session_id != 0 && ack) {
       if (auto s = r.session.lock()) {
         // Persisted first: what is acknowledged is never taken again after a
         // station restart. If that fails, no ack this time (retried).
-        bool saved = ackable <= r.saved_seq;
+        bool saved = r.seq.Persisted(*ack);
         if (!saved) {
-          if (auto st = store_.SaveLastSeq(id, r.boot_id, ackable); !st) {
+          if (auto st = store_.SaveLastSeq(id, r.boot_id, *ack); !st) {
             // Every tick while the disk fails: logged once, when it starts.
             storage_health_.Failed("saving robot " + id +
                                    "'s sequence: " + st.error().message);
           } else {
             storage_health_.Worked();
-            r.saved_seq = ackable;
+            r.seq.Saved(*ack);
             saved = true;
           }
         }
         if (saved) {
-          SendToRobot(s, robot_link::EncodeAck(ackable));
-          r.acked_seq = ackable;
-          r.last_ack_sent = now;
+          SendToRobot(s, robot_link::EncodeAck(*ack));
+          r.seq.Acked(*ack, now);
         }
       }
     }
@@ -156,40 +142,34 @@ void Station::FlushRobots() {
     if (r.trail_reset) frame["trail_reset"] = true;
     r.trail_pending.clear();
     r.trail_reset = false;
-    Broadcast(Dump(frame), false);
+    live_.Broadcast(Dump(frame), false);
   }
 }
 
 void Station::FlushTiles() {
   const auto dirty = grid_.TakeDirtyTiles();
   if (!dirty.empty()) ++site_map_version_;
-  for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame)) Broadcast(f, false);
+  for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame))
+    live_.Broadcast(std::move(f), false);
   SubmitPlanningMap();
 }
 
 void Station::ResyncLaggingDashboards() {
   // A dashboard that lost frames (slow link) has holes in its map and
   // trails; send it the whole state again, which it takes as a reset.
-  for (const auto& [id, weak] : live_) {
-    auto s = weak.lock();
-    if (s && s->TakeResyncNeeded()) {
-      CANARY_LOG(Info) << "dashboard " << s->remote()
-                       << " fell behind: sending the full state again";
-      SendLiveSnapshot(s);
-    }
+  for (const auto& s : live_.TakeLagging()) {
+    CANARY_LOG(Info) << "dashboard " << s->remote()
+                     << " fell behind: sending the full state again";
+    SendLiveSnapshot(s);
   }
 }
 
 void Station::BroadcastStats() {
-  uint64_t dropped = 0;
-  for (const auto& [id, weak] : live_) {
-    if (auto s = weak.lock()) dropped += s->dropped_frames();
-  }
-  counters_.live_frames_dropped = dropped;
+  counters_.live_frames_dropped = live_.dropped_frames();
   Json frame = HealthJson();
   frame["type"] = "stats";
   frame["server_time"] = FormatIso8601(Now());
-  Broadcast(Dump(frame), false);
+  live_.Broadcast(Dump(frame), false);
 }
 
 Json Station::HealthJson() const {

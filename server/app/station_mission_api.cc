@@ -19,8 +19,9 @@ namespace net = boost::asio;
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 using mapping::Point2D;
-using mission_internal::Distance;
+using mission_internal::GasAvoidanceJson;
 using mission_internal::kMaxPlans;
+using mission_internal::ParseGasAvoidance;
 using mission_internal::ParseXy;
 using mission_internal::PathJson;
 using mission_internal::PlanAttempt;
@@ -94,39 +95,48 @@ HttpResponse Station::PlanningMapResponse(const HttpRequest& request) const {
 }
 
 std::optional<mapping::GasAvoidance> Station::GasAvoidanceFor(
-    const Json& spec, std::string* error) const {
-  if (!spec.is_object() || !spec.contains("gas") || !spec["gas"].is_string() ||
-      !spec.contains("above") || !spec["above"].is_number()) {
-    *error =
-        "field 'avoid_gas' must be {\"gas\": NAME, \"above\": LEVEL, "
-        "\"sigmas\": N (optional)}";
-    return std::nullopt;
-  }
+    const GasAvoidanceRequest& request, std::string* error) const {
   mapping::GasAvoidance a;
-  a.level = spec["above"].get<double>();
-  a.sigmas = config_.missions.gas_sigmas;
-  if (spec.contains("sigmas")) {
-    if (!spec["sigmas"].is_number() || spec["sigmas"].get<double>() < 0 ||
-        spec["sigmas"].get<double>() > 5) {
-      *error = "field 'avoid_gas.sigmas' must be a number 0..5";
-      return std::nullopt;
-    }
-    a.sigmas = spec["sigmas"].get<double>();
-  }
-  if (!std::isfinite(a.level) || a.level < 0) {
-    *error = "field 'avoid_gas.above' must be a finite level >= 0";
-    return std::nullopt;
-  }
+  a.level = request.above;
+  a.sigmas = request.sigmas.value_or(config_.missions.gas_sigmas);
   // Rendering caches per gas version; the cast is for that cache only.
   auto rendered = const_cast<GasMaps&>(gas_maps_).Render(
-      spec["gas"].get<std::string>(), std::numeric_limits<double>::quiet_NaN());
+      request.gas, std::numeric_limits<double>::quiet_NaN());
   if (!rendered) {
-    *error = "no gas map for '" + spec["gas"].get<std::string>() +
-             "': " + rendered.error().message;
+    *error =
+        "no gas map for '" + request.gas + "': " + rendered.error().message;
     return std::nullopt;
   }
   a.gas = (*rendered)->raster;
   return a;
+}
+
+Json Station::PlanJson(const StoredPlan& plan) const {
+  const auto& path = plan.outcome.path;
+  Json avoid = nullptr;
+  if (plan.avoid_gas) {
+    avoid = GasAvoidanceJson(*plan.avoid_gas);
+    avoid["cells_forbidden"] = plan.outcome.gas_cells_forbidden;
+  }
+  Json shapes = Json::array();
+  for (const auto& s : plan.shapes_used) shapes.push_back(ShapeJson(s));
+  return {
+      {"id", plan.id},
+      {"robot", plan.robot},
+      {"planner", plan.planner},
+      {"start", XyJson(plan.start)},
+      {"goal", XyJson(plan.goal)},
+      {"path", PathJson(path.points)},
+      {"length_m", RoundToPlaces(path.length_m, 3)},
+      {"min_clearance_m", RoundToPlaces(path.min_clearance_m, 3)},
+      {"eta_s", std::round(path.length_m / config_.missions.default_speed_mps)},
+      {"waypoints_used", plan.outcome.route.size()},
+      {"shapes_used", shapes},
+      {"start_moved_m", RoundToPlaces(plan.start_moved_m, 3)},
+      {"goal_moved_m", RoundToPlaces(plan.goal_moved_m, 3)},
+      {"avoid_gas", avoid},
+      {"map_version", plan.map_version},
+      {"expires_in_s", config_.missions.plan_lifetime_s}};
 }
 
 HttpResponse Station::MissionsList(const HttpRequest& request) const {
@@ -293,9 +303,9 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     Mission& m = start_mission(MissionMode::kGoal);
     m.goal = plan.goal;
     m.planner = plan.planner;
-    if (plan.json.contains("avoid_gas") && !plan.json["avoid_gas"].is_null()) {
-      m.avoid_gas = plan.json["avoid_gas"];
-    }
+    m.avoid_gas = plan.avoid_gas;
+    if (plan.avoid_gas)
+      m.avoid_gas_cells_forbidden = plan.outcome.gas_cells_forbidden;
     DispatchMissionPath(m, plan.outcome);
     if (m.state != MissionState::kDriving) {
       return fail(http::status::service_unavailable, "not_dispatched",
@@ -343,11 +353,11 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
                 "field 'planner': " + planner.error().message);
   }
   std::optional<mapping::GasAvoidance> avoid;
-  std::optional<Json> avoid_spec;
+  std::optional<GasAvoidanceRequest> avoid_spec;
   if (body.contains("avoid_gas") && !body["avoid_gas"].is_null()) {
-    avoid = GasAvoidanceFor(body["avoid_gas"], &error);
+    avoid_spec = ParseGasAvoidance(body["avoid_gas"], &error);
+    if (avoid_spec) avoid = GasAvoidanceFor(*avoid_spec, &error);
     if (!avoid) return fail(http::status::bad_request, "bad_field", error);
-    avoid_spec = body["avoid_gas"];
   }
   const bool dispatch = route == RouteId::kRobotGoal && confirm;
   if (dispatch && !connected) {
@@ -376,11 +386,11 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       a.outcome = MakeError("internal", e.what());
     }
     const uint64_t version = map ? map->version : 0;
-    std::vector<Json> shapes;
+    std::vector<mapping::ObjectShape> shapes;
     if (map && a.outcome) {
       for (int s : a.outcome->shapes_used) {
         if (s >= 0 && static_cast<std::size_t>(s) < map->shapes.size()) {
-          shapes.push_back(ShapeJson(map->shapes[static_cast<std::size_t>(s)]));
+          shapes.push_back(map->shapes[static_cast<std::size_t>(s)]);
         }
       }
     }
@@ -410,32 +420,13 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       plan.outcome = std::move(a.outcome.value());
       plan.map_version = version;
       plan.created = std::chrono::steady_clock::now();
-      const auto& path = plan.outcome.path;
-      Json avoid_json = nullptr;
-      if (avoid_spec) {
-        avoid_json = *avoid_spec;
-        avoid_json["cells_forbidden"] = plan.outcome.gas_cells_forbidden;
-      }
-      plan.json = {{"id", plan.id},
-                   {"robot", robot_id},
-                   {"planner", planner_name},
-                   {"start", XyJson(from)},
-                   {"goal", XyJson(to)},
-                   {"path", PathJson(path.points)},
-                   {"length_m", RoundToPlaces(path.length_m, 3)},
-                   {"min_clearance_m", RoundToPlaces(path.min_clearance_m, 3)},
-                   {"eta_s", std::round(path.length_m /
-                                        config_.missions.default_speed_mps)},
-                   {"waypoints_used", plan.outcome.route.size()},
-                   {"shapes_used", shapes},
-                   {"start_moved_m", RoundToPlaces(a.start_moved_m, 3)},
-                   {"goal_moved_m", RoundToPlaces(a.goal_moved_m, 3)},
-                   {"avoid_gas", avoid_json},
-                   {"map_version", version},
-                   {"expires_in_s", config_.missions.plan_lifetime_s}};
+      plan.start_moved_m = a.start_moved_m;
+      plan.goal_moved_m = a.goal_moved_m;
+      plan.shapes_used = std::move(shapes);
+      plan.avoid_gas = avoid_spec;
       if (!dispatch) {
         if (plans_.size() >= kMaxPlans) plans_.erase(plans_.begin());
-        const Json shown = plan.json;
+        const Json shown = PlanJson(plan);
         plans_.emplace(plan.id, std::move(plan));
         return respond_(
             JsonResponse(http::status::ok, Dump({{"plan", shown}}), v, ka));
@@ -469,7 +460,8 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       }
       respond_(JsonResponse(
           http::status::accepted,
-          Dump({{"plan", plan.json}, {"mission", MissionJson(m)}}), v, ka));
+          Dump({{"plan", PlanJson(plan)}, {"mission", MissionJson(m)}}), v,
+          ka));
     });
   });
   if (!posted) {

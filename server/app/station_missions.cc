@@ -20,9 +20,7 @@ namespace net = boost::asio;
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 using mapping::Point2D;
-using mission_internal::Distance;
-using mission_internal::DistanceToSegment;
-using mission_internal::kFailedGoalRadiusM;
+using mission_internal::GasAvoidanceJson;
 using mission_internal::kGoalStillFrontierM;
 using mission_internal::kMaxDisconnected;
 using mission_internal::kMaxExtraMarginM;
@@ -32,11 +30,9 @@ using mission_internal::kMaxNoProgress;
 using mission_internal::kMaxPlanningJob;
 using mission_internal::kMaxReplansPerMission;
 using mission_internal::kMaxWaitForMap;
-using mission_internal::kMovedSincePlannedM;
 using mission_internal::kProgressEndsFailureRunM;
 using mission_internal::kReachedGoalRadiusM;
 using mission_internal::PathJson;
-using mission_internal::PathLength;
 using mission_internal::PlanAttempt;
 using mission_internal::PlanFromRobot;
 using mission_internal::RouteStillClear;
@@ -57,13 +53,13 @@ void Station::SubmitPlanningMap() {
 
 void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
   planning_map_ = map;
-  Broadcast(Dump({{"type", "planning"},
-                  {"version", map->version},
-                  {"objects", map->objects.size()},
-                  {"shapes", map->shapes.size()},
-                  {"waypoints", map->graph.nodes.size()},
-                  {"edges", map->graph.edges.size()}}),
-            false);
+  live_.Broadcast(Dump({{"type", "planning"},
+                        {"version", map->version},
+                        {"objects", map->objects.size()},
+                        {"shapes", map->shapes.size()},
+                        {"waypoints", map->graph.nodes.size()},
+                        {"edges", map->graph.edges.size()}}),
+                  false);
   for (auto& [id, m] : missions_) {
     if (m.state != MissionState::kDriving && m.state != MissionState::kWaiting)
       continue;
@@ -114,7 +110,8 @@ Result<storage::CommandRecord> Station::IssueCommand(
       actor, "command", c->robot, "ok",
       "#" + std::to_string(c->id) + " " + c->command + " " + c->args_json,
       c->created);
-  Broadcast(Dump({{"type", "command"}, {"command", CommandJson(*c)}}), true);
+  live_.Broadcast(Dump({{"type", "command"}, {"command", CommandJson(*c)}}),
+                  true);
   return c;
 }
 
@@ -142,7 +139,14 @@ Json Station::MissionJson(const Mission& m) const {
           {"goals_reached", m.goals_reached},
           {"frontiers", m.frontiers ? Json(*m.frontiers) : Json(nullptr)},
           {"bounds", bounds},
-          {"avoid_gas", m.avoid_gas ? *m.avoid_gas : Json(nullptr)},
+          {"avoid_gas",
+           [&] {
+             if (!m.avoid_gas) return Json(nullptr);
+             Json j = GasAvoidanceJson(*m.avoid_gas);
+             if (m.avoid_gas_cells_forbidden)
+               j["cells_forbidden"] = *m.avoid_gas_cells_forbidden;
+             return j;
+           }()},
           {"started_by", m.started_by},
           {"started", FormatIso8601(m.started)},
           {"updated", FormatIso8601(m.updated)}};
@@ -151,7 +155,8 @@ Json Station::MissionJson(const Mission& m) const {
 void Station::ShowMission(Mission& m) {
   m.updated = Now();
   m.last_progress_at = std::chrono::steady_clock::now();
-  Broadcast(Dump({{"type", "mission"}, {"mission", MissionJson(m)}}), true);
+  live_.Broadcast(Dump({{"type", "mission"}, {"mission", MissionJson(m)}}),
+                  true);
 }
 
 void Station::EndMission(Mission& m, MissionState state,
@@ -193,28 +198,16 @@ void Station::DispatchMissionPath(Mission& m,
                       "robot '" + m.robot + "' is not connected");
   }
   std::vector<Point2D> pts = outcome.path.points;
-  // The robot drove on while the route was planned (a replan while it
-  // drives): from where it is now, straight to the route's third point or
-  // else its second (it may have passed that too), if that leg is as clear
-  // on the newest map as the plan's own legs were on theirs; otherwise
-  // back to where it was planned from (below). Gas-aware routes keep
-  // their start: the leg is not checked against the gas.
-  if (pts.size() >= 2 && it->second.view.pose && planning_map_ &&
-      !m.avoid_gas) {
-    const Point2D now{it->second.view.pose->x_m, it->second.view.pose->y_m};
+  // The robot drove on while the route was planned: from where it is now,
+  // if that leg is as clear on the newest map as the plan's own legs were
+  // on theirs (RouteFromHere, core/mission.h). Gas-aware routes keep their
+  // start: the leg is not checked against the gas.
+  if (it->second.view.pose && planning_map_ && !m.avoid_gas) {
     mapping::GridPlannerOptions grid = planning_map_->options.planner.grid;
     grid.margin_m += m.extra_margin_m;
-    if (Distance(now, pts[0]) > kMovedSincePlannedM) {
-      for (std::size_t k = std::min<std::size_t>(2, pts.size() - 1); k >= 1;
-           --k) {
-        if (mapping::SegmentIsClear(planning_map_->raster, now, pts[k], grid)) {
-          pts.erase(pts.begin() + 1,
-                    pts.begin() + static_cast<std::ptrdiff_t>(k));
-          pts[0] = now;
-          break;
-        }
-      }
-    }
+    pts = RouteFromHere(std::move(pts),
+                        {it->second.view.pose->x_m, it->second.view.pose->y_m},
+                        planning_map_->raster, grid);
   }
   robot_link::FollowPath fp;
   // In the robot's own odometry frame: the robot knows nothing of the
@@ -231,14 +224,7 @@ void Station::DispatchMissionPath(Mission& m,
         mapping::Compose({raw.x_m, raw.y_m, raw.yaw_rad},
                          mapping::Inverse({site.x_m, site.y_m, site.yaw_rad}));
   }
-  // Otherwise from where the robot stood when planned: a first leg from
-  // where it is now straight to the next waypoint could cut a corner the
-  // plan went round.
-  for (const auto& p : pts) {
-    mapping::Pose2D q{p.x_m, p.y_m, 0};
-    if (odometry_from_site) q = mapping::Compose(*odometry_from_site, q);
-    fp.path_m.push_back({RoundToPlaces(q.x_m, 3), RoundToPlaces(q.y_m, 3)});
-  }
+  fp.path_m = RouteInOdometryFrame(pts, odometry_from_site);
   fp.odometry_frame = odometry_from_site.has_value();
   if (fp.path_m.empty() || fp.path_m.size() > kMaxFollowPathPoints) {
     return EndMission(m, MissionState::kFailed,
@@ -273,10 +259,7 @@ void Station::DispatchMissionPath(Mission& m,
     }
   }
   m.planned_on_version = planning_map_ ? planning_map_->version : 0;
-  const double speed = m.driving_s > 5 && m.driven_m / m.driving_s > 0.05
-                           ? m.driven_m / m.driving_s
-                           : config_.missions.default_speed_mps;
-  m.eta_s = m.remaining_m / speed;
+  m.eta_s = m.remaining_m / EtaSpeedMps(m, config_.missions.default_speed_mps);
   ShowMission(m);
 }
 
@@ -304,10 +287,8 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
     m->extra_margin_m = 0;
     // Been there: if it is still a frontier, the laser cannot see into it
     // from there, and coming back would not help.
-    if (m->goal && m->failed_goals.size() < 1024) {
-      m->failed_goals.push_back(
-          {*m->goal, config_.missions.max_attempts_per_goal});
-    }
+    if (m->goal)
+      RememberGoal(*m, *m->goal, config_.missions.max_attempts_per_goal);
     return ExploreStep(m->robot, "frontier goal reached");
   }
   if (*state == robot_link::CommandState::kCancelled) {
@@ -324,18 +305,7 @@ void Station::OnMissionCommand(const storage::CommandRecord& c) {
 void Station::MissionAttemptFailed(Mission& mission, const std::string& why) {
   Mission* m = &mission;
   if (m->mode == MissionMode::kExplore) {
-    if (m->goal) {
-      bool known = false;
-      for (auto& [g, n] : m->failed_goals) {
-        if (Distance(g, *m->goal) < kFailedGoalRadiusM) {
-          ++n;
-          known = true;
-        }
-      }
-      if (!known && m->failed_goals.size() < 1024) {
-        m->failed_goals.push_back({*m->goal, 1});
-      }
-    }
+    if (m->goal) CountFailedGoal(*m, *m->goal);
     if (++m->attempts > config_.missions.max_replans) {
       return EndMission(*m, MissionState::kFailed, why);
     }
@@ -393,17 +363,7 @@ void Station::TrackMissions() {
         // the map will not change: give the goal up and take another
         // frontier (a mission with none left ends; one whose every goal
         // fails ends after max_replans).
-        bool known = false;
-        for (auto& [g, n] : m.failed_goals) {
-          if (Distance(g, *m.goal) < kFailedGoalRadiusM) {
-            n = std::max(n, config_.missions.max_attempts_per_goal);
-            known = true;
-          }
-        }
-        if (!known && m.failed_goals.size() < 1024) {
-          m.failed_goals.push_back(
-              {*m.goal, config_.missions.max_attempts_per_goal});
-        }
+        GiveUpGoal(m, *m.goal, config_.missions.max_attempts_per_goal);
         m.extra_margin_m = 0;
         const std::string why =
             m.message + "; no new map came, so that goal is given up";
@@ -436,35 +396,12 @@ void Station::TrackMissions() {
       m.driving_s += 0.1;                // The robots tick.
     }
     m.last_xy = std::array<double, 2>{here.x_m, here.y_m};
-    // The leg the robot is on: the nearest of this one and the next two.
-    std::size_t best = m.path_index;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (std::size_t i = std::max<std::size_t>(m.path_index, 1);
-         i < m.path.size() && i <= m.path_index + 2; ++i) {
-      const double d =
-          DistanceToSegment(here, m.path[i - 1], m.path[i], nullptr);
-      if (d < best_d - 1e-9) {
-        best_d = d;
-        best = i;
-      }
-    }
-    m.path_index = best;
-    const double remaining =
-        best < m.path.size()
-            ? Distance(here, m.path[best]) + PathLength(m.path, best)
-            : 0;
-    const double speed = m.driving_s > 5 && m.driven_m / m.driving_s > 0.05
-                             ? m.driven_m / m.driving_s
-                             : config_.missions.default_speed_mps;
-    const double pct =
-        m.length_m > 0
-            ? std::clamp(100 * (1 - remaining / m.length_m), 0.0, 100.0)
-            : 0;
-    const double eta = remaining / speed;
-    const bool changed = std::abs(pct - m.progress_pct) >= 1 || !m.eta_s ||
-                         std::abs(eta - *m.eta_s) >= 2;
+    const RouteProgress progress =
+        ProgressAlong(m, here, config_.missions.default_speed_mps);
+    m.path_index = progress.leg;
+    const double remaining = progress.remaining_m;
     m.remaining_m = remaining;
-    m.progress_pct = std::max(m.progress_pct, pct);
+    m.progress_pct = std::max(m.progress_pct, progress.progress_pct);
     // Stuck without a word from the robot (pushed against something the
     // map does not have): give the route up and plan again.
     if (remaining < m.best_remaining_m - 0.2) {
@@ -479,8 +416,9 @@ void Station::TrackMissions() {
       MissionAttemptFailed(m, "no progress along the route for 60 s");
       continue;
     }
-    if (changed && now - m.last_progress_at > std::chrono::seconds(1)) {
-      m.eta_s = eta;
+    if (progress.changed &&
+        now - m.last_progress_at > std::chrono::seconds(1)) {
+      m.eta_s = progress.eta_s;
       ShowMission(m);
     }
   }
@@ -585,10 +523,8 @@ void Station::ExploreStep(const std::string& robot_id, const std::string& why) {
   const std::vector<Point2D> current_path =
       driving ? m.path : std::vector<Point2D>{};
   const std::size_t from = m.path_index;
-  std::vector<Point2D> given_up;
-  for (const auto& [g, n] : m.failed_goals) {
-    if (n >= config_.missions.max_attempts_per_goal) given_up.push_back(g);
-  }
+  const std::vector<Point2D> given_up =
+      GivenUpGoals(m, config_.missions.max_attempts_per_goal);
   const std::optional<mapping::AreaBounds> bounds = m.bounds;
   const MissionOptions& opts = config_.missions;
   const uint64_t generation = m.generation;

@@ -14,6 +14,7 @@
 #include "common/result.h"
 #include "common/rounding.h"
 #include "mapping/planning/path_planner.h"
+#include "server/core/mission.h"
 #include "server/workers/planning_worker.h"
 
 namespace canary::server::mission_internal {
@@ -27,9 +28,8 @@ constexpr std::size_t kMaxFollowPathPoints = 1000;  // robot-link 7.1.
 // the nearest cell the robot may stand on, this far at most.
 constexpr double kMaxStartSnapM = 1.0;
 constexpr double kMaxGoalSnapM = 0.6;
-// Explore: a frontier goal within this of one given up on is skipped;
-// one this close to the robot is reached.
-constexpr double kFailedGoalRadiusM = 1.0;
+// Explore: a frontier goal this close to the robot is reached (one near a
+// goal given up on is skipped: kFailedGoalRadiusM, core/mission.h).
 constexpr double kReachedGoalRadiusM = 0.75;
 // The current frontier goal still counts while a frontier lies this close.
 constexpr double kGoalStillFrontierM = 2.0;
@@ -47,8 +47,6 @@ constexpr auto kMaxPlanningJob = std::chrono::seconds(30);
 constexpr auto kMaxDisconnected = std::chrono::seconds(30);
 constexpr auto kMaxNoProgress = std::chrono::seconds(60);
 constexpr int kMaxReplansPerMission = 20;
-// A route's start this far behind the robot is replaced by where it is.
-constexpr double kMovedSincePlannedM = 0.1;
 // Driven this far along an accepted route, a mission's run of refused or
 // failed routes is over.
 constexpr double kProgressEndsFailureRunM = 1.0;
@@ -102,25 +100,40 @@ inline std::optional<Point2D> ParseXy(const Json& j, const std::string& field,
   return p;
 }
 
-inline double Distance(const Point2D& a, const Point2D& b) {
-  return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
+// The "avoid_gas" field of a plan or goal request: {"gas": NAME, "above":
+// LEVEL, "sigmas": N (optional, 0..5)}, or an error naming what is wrong.
+inline std::optional<GasAvoidanceRequest> ParseGasAvoidance(
+    const Json& spec, std::string* error) {
+  if (!spec.is_object() || !spec.contains("gas") || !spec["gas"].is_string() ||
+      !spec.contains("above") || !spec["above"].is_number()) {
+    *error =
+        "field 'avoid_gas' must be {\"gas\": NAME, \"above\": LEVEL, "
+        "\"sigmas\": N (optional)}";
+    return std::nullopt;
+  }
+  GasAvoidanceRequest r;
+  r.gas = spec["gas"].get<std::string>();
+  r.above = spec["above"].get<double>();
+  if (spec.contains("sigmas")) {
+    if (!spec["sigmas"].is_number() || spec["sigmas"].get<double>() < 0 ||
+        spec["sigmas"].get<double>() > 5) {
+      *error = "field 'avoid_gas.sigmas' must be a number 0..5";
+      return std::nullopt;
+    }
+    r.sigmas = spec["sigmas"].get<double>();
+  }
+  if (!std::isfinite(r.above) || r.above < 0) {
+    *error = "field 'avoid_gas.above' must be a finite level >= 0";
+    return std::nullopt;
+  }
+  return r;
 }
 
-inline double PathLength(const std::vector<Point2D>& p, std::size_t from) {
-  double len = 0;
-  for (std::size_t i = from + 1; i < p.size(); ++i)
-    len += Distance(p[i - 1], p[i]);
-  return len;
-}
-
-inline double DistanceToSegment(const Point2D& p, const Point2D& a,
-                                const Point2D& b, double* t_out) {
-  const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
-  const double l2 = dx * dx + dy * dy;
-  double t = l2 > 0 ? ((p.x_m - a.x_m) * dx + (p.y_m - a.y_m) * dy) / l2 : 1;
-  t = std::clamp(t, 0.0, 1.0);
-  if (t_out) *t_out = t;
-  return std::hypot(p.x_m - (a.x_m + t * dx), p.y_m - (a.y_m + t * dy));
+// As the API shows it: what was asked.
+inline Json GasAvoidanceJson(const GasAvoidanceRequest& r) {
+  Json j = {{"gas", r.gas}, {"above", r.above}};
+  if (r.sigmas) j["sigmas"] = *r.sigmas;
+  return j;
 }
 
 // A plan from where the robot is: a start or goal just inside the

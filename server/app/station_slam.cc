@@ -214,7 +214,7 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
     counters_.alarms_moved++;
     Json j = AlarmJson(a);
     j["stored"] = true;
-    Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}), false);
+    live_.Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}), false);
   });
 }
 

@@ -4,7 +4,7 @@
 #
 # Dependencies point one way: common <- mapping <- robot-link / storage <-
 # server, and inside server/: net, auth, core and workers at the bottom, api
-# above net, auth and core, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
+# above net, auth and core, link and live above net and core, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
 # SQL, JSON, clocks or threads; its tools/ and tests may); server/core/ speaks
 # neither HTTP nor JSON.
 if(NOT ROOT)
@@ -24,6 +24,8 @@ set(rules
   "server/api|#include \"server/(app|link|live|workers)/"
   "server/workers|#include \"server/(net|auth|api|app|core|link|live)/"
   "server/workers|#include <(boost/beast|boost/asio|nlohmann)"
+  "server/link|#include \"server/(auth|api|app|live|workers)/"
+  "server/live|#include \"server/(auth|api|app|link|workers)/"
   "server/core|#include \"server/(net|auth|api|app|link|live)/"
   "server/core|#include <(boost/beast|boost/asio|nlohmann)")
 

@@ -1,0 +1,52 @@
+#include "server/live/live_feed.h"
+
+#include <utility>
+
+namespace canary::server {
+
+void LiveFeed::Add(const std::shared_ptr<WebSocketSession>& session) {
+  sessions_[session->id()] = session;
+}
+
+void LiveFeed::Remove(uint64_t session_id) { sessions_.erase(session_id); }
+
+void LiveFeed::Broadcast(std::string frame, bool must_deliver) {
+  if (sessions_.empty()) return;
+  auto shared = std::make_shared<const std::string>(std::move(frame));
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    if (auto s = it->second.lock()) {
+      s->Send(shared, must_deliver);
+      ++it;
+    } else {
+      it = sessions_.erase(it);
+    }
+  }
+}
+
+std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::TakeLagging() {
+  std::vector<std::shared_ptr<WebSocketSession>> lagging;
+  for (const auto& [id, weak] : sessions_) {
+    auto s = weak.lock();
+    if (s && s->TakeResyncNeeded()) lagging.push_back(std::move(s));
+  }
+  return lagging;
+}
+
+std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::Sessions() const {
+  std::vector<std::shared_ptr<WebSocketSession>> open;
+  open.reserve(sessions_.size());
+  for (const auto& [id, weak] : sessions_) {
+    if (auto s = weak.lock()) open.push_back(std::move(s));
+  }
+  return open;
+}
+
+uint64_t LiveFeed::dropped_frames() const {
+  uint64_t dropped = 0;
+  for (const auto& [id, weak] : sessions_) {
+    if (auto s = weak.lock()) dropped += s->dropped_frames();
+  }
+  return dropped;
+}
+
+}  // namespace canary::server

@@ -1,0 +1,55 @@
+// The dashboards watching /live, and every frame that goes to all of them.
+// A dashboard is its WebSocketSession (server/net): bounded queue, one
+// write in flight, droppable frames shed for a slow client and must-deliver
+// ones (alarms) kept. The feed holds the sessions weakly: a closed
+// dashboard leaves by Remove or, if its close was missed, at the next
+// broadcast.
+//
+// Not thread-safe: one thread owns it (the station's pipeline). Sending is
+// cheap (a frame is queued once per session, shared between them).
+#ifndef CANARY_SERVER_LIVE_LIVE_FEED_H_
+#define CANARY_SERVER_LIVE_LIVE_FEED_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "server/net/websocket_session.h"
+
+namespace canary::server {
+
+class LiveFeed {
+ public:
+  // A dashboard joins (after its snapshot is queued, or before: frames keep
+  // their order per session either way).
+  void Add(const std::shared_ptr<WebSocketSession>& session);
+  void Remove(uint64_t session_id);
+
+  // Queues 'frame' to every dashboard. O(dashboards); the frame is copied
+  // once, not per dashboard.
+  void Broadcast(std::string frame, bool must_deliver);
+
+  // The dashboards that lost droppable frames since the last call: their
+  // map and trails have holes, and each is to be sent the full state again
+  // (which the dashboard takes as a reset).
+  std::vector<std::shared_ptr<WebSocketSession>> TakeLagging();
+
+  // Every dashboard still open (to close those whose login ended, to send
+  // everyone a new snapshot).
+  std::vector<std::shared_ptr<WebSocketSession>> Sessions() const;
+
+  // Frames dropped for the dashboards still connected (summed over them).
+  uint64_t dropped_frames() const;
+  std::size_t size() const { return sessions_.size(); }
+  bool empty() const { return sessions_.empty(); }
+
+ private:
+  std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+};
+
+}  // namespace canary::server
+
+#endif  // CANARY_SERVER_LIVE_LIVE_FEED_H_

@@ -1,0 +1,94 @@
+// LiveFeed over real sessions on loopback (server/net/testing): what each
+// dashboard receives, who lags, who has left.
+#include "server/live/live_feed.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "server/net/testing/websocket_pair.h"
+
+namespace canary::server {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Eventually;
+using testing::RecordingHandler;
+using testing::WebSocketPair;
+
+TEST(LiveFeedTest, EveryDashboardGetsEveryFrameInOrder) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketPair a(ChannelKind::kLive, handler, WebSocketLimits{});
+  WebSocketPair b(ChannelKind::kLive, handler, WebSocketLimits{});
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 2; }));
+  LiveFeed feed;
+  EXPECT_TRUE(feed.empty());
+  feed.Add(a.session());
+  feed.Add(b.session());
+  feed.Add(a.session());  // Twice is once.
+  EXPECT_EQ(feed.size(), 2u);
+  for (int i = 0; i < 10; ++i) feed.Broadcast("f" + std::to_string(i), i == 5);
+  for (WebSocketPair* pair : {&a, &b}) {
+    for (int i = 0; i < 10; ++i) {
+      const auto read = pair->Read(5s);
+      ASSERT_FALSE(read.error) << read.error.message();
+      EXPECT_EQ(read.message, "f" + std::to_string(i));
+    }
+  }
+  EXPECT_EQ(feed.dropped_frames(), 0u);
+  EXPECT_TRUE(feed.TakeLagging().empty());
+  feed.Remove(a.session()->id());
+  feed.Broadcast("only b", false);
+  EXPECT_EQ(b.Read(5s).message, "only b");
+  EXPECT_EQ(a.Read(300ms).error, boost::asio::error::timed_out);
+  ASSERT_EQ(feed.Sessions().size(), 1u);
+  EXPECT_EQ(feed.Sessions()[0]->id(), b.session()->id());
+}
+
+TEST(LiveFeedTest, ASlowDashboardIsNamedForAResyncAndTheOthersAreNot) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits small;
+  small.max_queued_frames = 4;
+  WebSocketPair slow(ChannelKind::kLive, handler, small);
+  WebSocketPair quick(ChannelKind::kLive, handler, WebSocketLimits{});
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 2; }));
+  LiveFeed feed;
+  feed.Add(slow.session());
+  feed.Add(quick.session());
+  // The quick dashboard reads as frames come; the slow one reads nothing.
+  const std::string tile(256 << 10, 't');
+  int quick_read = 0;
+  for (int i = 0; i < 128; ++i) {
+    feed.Broadcast(tile, false);
+    ASSERT_FALSE(quick.Read(5s).error);
+    ++quick_read;
+  }
+  EXPECT_EQ(quick_read, 128);
+  ASSERT_TRUE(Eventually([&] { return feed.dropped_frames() > 0; }));
+  EXPECT_EQ(feed.dropped_frames(), slow.session()->dropped_frames());
+  const auto lagging = feed.TakeLagging();
+  ASSERT_EQ(lagging.size(), 1u);
+  EXPECT_EQ(lagging[0]->id(), slow.session()->id());
+  EXPECT_TRUE(feed.TakeLagging().empty());  // Until it lags again.
+}
+
+TEST(LiveFeedTest, ADashboardThatLeftIsForgottenAtTheNextBroadcast) {
+  auto handler = std::make_shared<RecordingHandler>();
+  LiveFeed feed;
+  auto staying = std::make_unique<WebSocketPair>(ChannelKind::kLive, handler,
+                                                 WebSocketLimits{});
+  {
+    WebSocketPair leaving(ChannelKind::kLive, handler, WebSocketLimits{});
+    feed.Add(leaving.session());
+    feed.Add(staying->session());
+    leaving.ReleaseSession();
+  }  // Its connection and its io_context end here; nothing told the feed.
+  EXPECT_EQ(feed.Sessions().size(), 1u);
+  feed.Broadcast("still here", false);
+  EXPECT_EQ(feed.size(), 1u);
+  EXPECT_EQ(staying->Read(5s).message, "still here");
+}
+
+}  // namespace
+}  // namespace canary::server

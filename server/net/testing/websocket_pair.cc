@@ -1,0 +1,135 @@
+#include "server/net/testing/websocket_pair.h"
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core/buffers_to_string.hpp>
+#include <boost/beast/core/flat_buffer.hpp>
+#include <boost/beast/http.hpp>
+#include <optional>
+#include <utility>
+
+namespace canary::server::testing {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = net::ip::tcp;
+
+void RecordingHandler::OnOpen(const std::shared_ptr<WebSocketSession>&) {
+  std::lock_guard lock(mutex_);
+  ++opened_;
+  changed_.notify_all();
+}
+
+void RecordingHandler::Record(const std::shared_ptr<WebSocketSession>& session,
+                              std::string message) {
+  {
+    std::lock_guard lock(mutex_);
+    messages_.push_back(std::move(message));
+    changed_.notify_all();
+  }
+  if (answer_messages_) session->MessageDone();
+}
+
+void RecordingHandler::OnText(const std::shared_ptr<WebSocketSession>& session,
+                              std::string text) {
+  Record(session, std::move(text));
+}
+
+void RecordingHandler::OnBinary(
+    const std::shared_ptr<WebSocketSession>& session, std::string bytes) {
+  Record(session, std::move(bytes));
+}
+
+void RecordingHandler::OnClosed(uint64_t, ChannelKind) {
+  std::lock_guard lock(mutex_);
+  ++closed_;
+  changed_.notify_all();
+}
+
+bool RecordingHandler::WaitForMessages(std::size_t n,
+                                       std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  return changed_.wait_for(lock, timeout,
+                           [&] { return messages_.size() >= n; });
+}
+
+bool RecordingHandler::WaitForClosed(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mutex_);
+  return changed_.wait_for(lock, timeout, [&] { return closed_ > 0; });
+}
+
+std::vector<std::string> RecordingHandler::messages() const {
+  std::lock_guard lock(mutex_);
+  return messages_;
+}
+
+int RecordingHandler::opened() const {
+  std::lock_guard lock(mutex_);
+  return opened_;
+}
+
+int RecordingHandler::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_;
+}
+
+WebSocketPair::WebSocketPair(ChannelKind kind,
+                             std::shared_ptr<WebSocketHandler> handler,
+                             WebSocketLimits limits, const std::string& target)
+    : server_work_(net::make_work_guard(server_io_)),
+      server_thread_([this] { server_io_.run(); }),
+      client_(client_io_) {
+  tcp::acceptor acceptor(server_io_, {net::ip::address_v4::loopback(), 0});
+  // The HTTP session's part: accept, read the upgrade request, hand the
+  // socket to a WebSocketSession on its own strand.
+  std::thread accept([&] {
+    tcp::socket socket(net::make_strand(server_io_));
+    acceptor.accept(socket);
+    beast::flat_buffer buffer;
+    http::request<http::string_body> request;
+    http::read(socket, buffer, request);
+    session_ = std::make_shared<WebSocketSession>(
+        AnyStream(std::move(socket)), kind, std::move(handler), limits);
+    session_->Run(std::move(request));
+  });
+  beast::get_lowest_layer(client_).connect(acceptor.local_endpoint());
+  client_.handshake("127.0.0.1", target);
+  accept.join();
+}
+
+WebSocketPair::~WebSocketPair() {
+  beast::error_code ignored;
+  beast::get_lowest_layer(client_).socket().close(ignored);
+  server_work_.reset();
+  server_io_.stop();
+  server_thread_.join();
+}
+
+void WebSocketPair::Write(const std::string& text) {
+  client_.text(true);
+  client_.write(net::buffer(text));
+}
+
+ClientRead WebSocketPair::Read(std::chrono::milliseconds timeout) {
+  beast::flat_buffer buffer;
+  std::optional<beast::error_code> done;
+  client_.async_read(buffer,
+                     [&](beast::error_code ec, std::size_t) { done = ec; });
+  client_io_.restart();
+  client_io_.run_for(timeout);
+  if (!done) {
+    beast::get_lowest_layer(client_).cancel();
+    client_io_.restart();
+    client_io_.run();
+    return {net::error::timed_out, ""};
+  }
+  return {*done, beast::buffers_to_string(buffer.data())};
+}
+
+void WebSocketPair::DropClient() {
+  beast::error_code ignored;
+  beast::get_lowest_layer(client_).socket().close(ignored);
+}
+
+}  // namespace canary::server::testing

@@ -1,0 +1,158 @@
+// WebSocketSession in-process, over loopback (server/net/testing): the
+// bounded queue, the read backpressure, the size limit and the close, each
+// as a client sees it.
+#include "server/net/websocket_session.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
+
+#include "server/net/testing/websocket_pair.h"
+
+namespace canary::server {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Eventually;
+using testing::RecordingHandler;
+using testing::WebSocketPair;
+namespace websocket = boost::beast::websocket;
+
+std::shared_ptr<const std::string> Frame(std::string text) {
+  return std::make_shared<const std::string>(std::move(text));
+}
+
+TEST(WebSocketSessionTest, FramesGoOutInOrderAndMessagesComeIn) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketPair pair(ChannelKind::kLive, handler, WebSocketLimits{});
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  for (int i = 0; i < 20; ++i) pair.session()->Send(Frame(std::to_string(i)));
+  for (int i = 0; i < 20; ++i) {
+    const auto read = pair.Read(5s);
+    ASSERT_FALSE(read.error) << read.error.message();
+    EXPECT_EQ(read.message, std::to_string(i));
+  }
+  pair.Write("first");
+  pair.Write("second");
+  ASSERT_TRUE(handler->WaitForMessages(2, 5s));
+  EXPECT_EQ(handler->messages(), (std::vector<std::string>{"first", "second"}));
+  EXPECT_EQ(pair.session()->dropped_frames(), 0u);
+  EXPECT_FALSE(pair.session()->TakeResyncNeeded());
+}
+
+TEST(WebSocketSessionTest, ReadingPausesUntilTheHandlerIsDone) {
+  // A handler that does not answer: the session stops reading after two.
+  auto handler = std::make_shared<RecordingHandler>(/*answer_messages=*/false);
+  WebSocketLimits limits;
+  limits.max_messages_in_flight = 2;
+  WebSocketPair pair(ChannelKind::kRobot, handler, limits, "/robot");
+  for (int i = 0; i < 5; ++i) pair.Write("m" + std::to_string(i));
+  ASSERT_TRUE(handler->WaitForMessages(2, 5s));
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(handler->messages().size(), 2u);
+  pair.session()->MessageDone();
+  pair.session()->MessageDone();
+  ASSERT_TRUE(handler->WaitForMessages(4, 5s));
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(handler->messages().size(), 4u);
+  // A grant raises the limit: the rest comes in without another answer.
+  pair.session()->Grant(1 << 20, 8);
+  ASSERT_TRUE(handler->WaitForMessages(5, 5s));
+  EXPECT_EQ(handler->messages().back(), "m4");
+}
+
+TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits limits;
+  limits.max_queued_frames = 4;
+  WebSocketPair pair(ChannelKind::kLive, handler, limits);
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  // 32 MiB the client does not read: more than loopback's socket buffers
+  // hold, so the session's queue fills and sheds.
+  const std::string state(256 << 10, 's');
+  for (int i = 0; i < 128; ++i) pair.session()->Send(Frame(state));
+  pair.session()->Send(Frame("alarm"), /*must_deliver=*/true);
+  ASSERT_TRUE(Eventually([&] { return pair.session()->dropped_frames() > 0; }));
+  EXPECT_TRUE(pair.session()->TakeResyncNeeded());
+  EXPECT_FALSE(pair.session()->TakeResyncNeeded());  // Taken once.
+
+  int state_frames = 0;
+  for (;;) {
+    const auto read = pair.Read(10s);
+    ASSERT_FALSE(read.error) << read.error.message();
+    if (read.message == "alarm") break;
+    EXPECT_EQ(read.message.size(), state.size());
+    ++state_frames;
+  }
+  EXPECT_EQ(state_frames + pair.session()->dropped_frames(), 128u);
+  EXPECT_LT(state_frames, 128);
+}
+
+TEST(WebSocketSessionTest, AlarmsThatAloneOverflowTheQueueCloseTheClient) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits limits;
+  limits.max_queued_frames = 4;
+  WebSocketPair pair(ChannelKind::kLive, handler, limits);
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  const std::string alarm(256 << 10, 'a');
+  for (int i = 0; i < 128; ++i) pair.session()->Send(Frame(alarm), true);
+  // The client is cut off rather than silently missing an alarm.
+  int received = 0;
+  for (;;) {
+    const auto read = pair.Read(10s);
+    ASSERT_NE(read.error, boost::asio::error::timed_out);
+    if (read.error) break;
+    ++received;
+  }
+  EXPECT_LT(received, 128);
+  EXPECT_EQ(pair.session()->dropped_frames(), 0u);
+  EXPECT_TRUE(handler->WaitForClosed(5s));
+}
+
+TEST(WebSocketSessionTest, AMessageOverTheLimitClosesWith1009) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits limits;
+  limits.max_message_bytes = 1024;
+  WebSocketPair pair(ChannelKind::kRobot, handler, limits, "/robot");
+  pair.Write(std::string(1024, 'x'));  // At the limit: taken.
+  ASSERT_TRUE(handler->WaitForMessages(1, 5s));
+  pair.Write(std::string(4096, 'x'));
+  const auto read = pair.Read(5s);
+  EXPECT_EQ(read.error, websocket::error::closed) << read.error.message();
+  EXPECT_EQ(pair.close_reason().code, websocket::close_code::too_big);
+  EXPECT_TRUE(handler->WaitForClosed(5s));
+  EXPECT_EQ(handler->messages().size(), 1u);
+}
+
+TEST(WebSocketSessionTest, CloseDeliversAlarmsFirstThenSaysWhy) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketPair pair(ChannelKind::kLive, handler, WebSocketLimits{});
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  pair.session()->Send(Frame("alarm"), true);
+  pair.session()->Close(websocket::close_code::policy_error, "session ended");
+  pair.session()->Send(Frame("after the close"), true);  // Not sent.
+  auto read = pair.Read(5s);
+  ASSERT_FALSE(read.error) << read.error.message();
+  EXPECT_EQ(read.message, "alarm");
+  read = pair.Read(5s);
+  EXPECT_EQ(read.error, websocket::error::closed) << read.error.message();
+  EXPECT_EQ(pair.close_reason().code, websocket::close_code::policy_error);
+  EXPECT_EQ(pair.close_reason().reason, "session ended");
+  EXPECT_TRUE(handler->WaitForClosed(5s));
+}
+
+TEST(WebSocketSessionTest, ALostClientIsReportedClosedOnce) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketPair pair(ChannelKind::kRobot, handler, WebSocketLimits{}, "/robot");
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  pair.DropClient();
+  EXPECT_TRUE(handler->WaitForClosed(5s));
+  pair.session()->Send(Frame("to nobody"));  // Harmless after the end.
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(handler->closed(), 1);
+}
+
+}  // namespace
+}  // namespace canary::server
