@@ -86,34 +86,6 @@ target_link_libraries(canary_server_api
          nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
-# core/: the station's services in plain C++ types, no Beast, no JSON (the
-# layer check keeps it so). Being filled (issue 25): the gas maps, each
-# robot's pose track (where its readings were taken), the commands, the
-# site frame's tie to WGS84, the stored alarms and the database's health so
-# far; each on a Clock its tests move, on a real SQLite file.
-add_library(canary_server_core
-  core/alarm_book.cc
-  core/command_tracker.cc
-  core/gas_alarms.cc
-  core/gas_maps.cc
-  core/mission.cc
-  core/pose_track.cc
-  core/readings_recorder.cc
-  core/site_frame_service.cc
-  core/storage_health.cc)
-target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(canary_server_core
-  PUBLIC canary_common canary_mapping canary_robot_link_protocol
-         canary_storage
-  PRIVATE canary_warnings)
-
-canary_add_test(NAME server_core_test
-  SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
-          core/gas_alarms_test.cc core/gas_maps_test.cc core/mission_test.cc
-          core/pose_track_test.cc
-          core/readings_recorder_test.cc core/site_frame_service_test.cc core/testing/temp_store.cc
-  LIBS canary_server_core SQLite::SQLite3)
-
 # workers/: the background threads of SLAM and planning, on one WorkerThread
 # (the thread, its lock, its stop). No Beast, no JSON: plain types in and out.
 add_library(canary_server_workers
@@ -130,9 +102,40 @@ canary_add_test(NAME server_workers_test
           workers/slam_worker_test.cc
   LIBS canary_server_workers canary_mapping_testing)
 
+# core/: the station's services in plain C++ types, no Beast, no JSON (the
+# layer check keeps it so). Being filled (issue 25): the gas maps, each
+# robot's pose track (where its readings were taken), the commands, the
+# site frame's tie to WGS84, the stored alarms and the database's health so
+# far; each on a Clock its tests move, on a real SQLite file.
+add_library(canary_server_core
+  core/alarm_book.cc
+  core/command_tracker.cc
+  core/gas_alarms.cc
+  core/gas_maps.cc
+  core/mission.cc
+  core/mission_control.cc
+  core/pose_track.cc
+  core/readings_recorder.cc
+  core/site_frame_service.cc
+  core/storage_health.cc)
+target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_core
+  PUBLIC canary_common canary_mapping canary_robot_link_protocol
+         canary_storage canary_server_workers
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_core_test
+  SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
+          core/gas_alarms_test.cc core/gas_maps_test.cc core/mission_control_test.cc
+          core/mission_test.cc
+          core/pose_track_test.cc
+          core/readings_recorder_test.cc core/site_frame_service_test.cc core/testing/temp_store.cc
+  LIBS canary_server_core canary_mapping_testing SQLite::SQLite3)
+
 # app/: the station itself, its workers and its configuration.
 add_library(canary_server
   app/config.cc
+  app/config_sections.cc
   app/gas_sensors.cc
   app/site_3d.cc
   app/station_3d.cc
@@ -161,7 +164,7 @@ target_link_libraries(canary_server
 # OpenCV only decodes stereo frames' PNG and JPEG (app/vision_worker.cc).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 
-add_executable(canary-station app/main.cc)
+add_executable(canary-station app/main.cc app/admin_commands.cc app/serve.cc)
 target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 

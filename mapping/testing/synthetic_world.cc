@@ -97,4 +97,29 @@ OccupancyGrid HallWithDoor(double door_m) {
   return grid;
 }
 
+OccupancyGrid ScannedHall(std::optional<std::pair<double, double>> crate) {
+  std::vector<Segment> world = {{0.025, 0.025, 10.025, 0.025},
+                                {10.025, 0.025, 10.025, 6.025},
+                                {10.025, 6.025, 0.025, 6.025},
+                                {0.025, 6.025, 0.025, 0.025}};
+  if (crate) {
+    const auto [x, y] = *crate;
+    world.push_back({x, y, x + 0.6, y});
+    world.push_back({x + 0.6, y, x + 0.6, y + 0.6});
+    world.push_back({x + 0.6, y + 0.6, x, y + 0.6});
+    world.push_back({x, y + 0.6, x, y});
+  }
+  OccupancyGrid grid({});
+  ScanSpec spec;
+  spec.beams = 721;
+  spec.fov_rad = 2 * M_PI - 0.01;
+  spec.max_range_m = 15;
+  for (const Pose2D at : {Pose2D{2, 1.5, 0}, Pose2D{8, 4.5, 0},
+                          Pose2D{2, 4.5, 0}, Pose2D{8, 1.5, 0}}) {
+    for (int i = 0; i < 3; ++i)
+      grid.InsertScan(at, CastScan(world, at, spec, i + 1));
+  }
+  return grid;
+}
+
 }  // namespace canary::mapping::testing

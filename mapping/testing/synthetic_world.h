@@ -5,6 +5,8 @@
 #define CANARY_MAPPING_TESTING_SYNTHETIC_WORLD_H_
 
 #include <cstdint>
+#include <optional>
+#include <utility>
 #include <vector>
 
 #include "mapping/grid/occupancy_grid.h"
@@ -38,6 +40,11 @@ OccupancyGrid ScannedSmallRoom();
 // A 10 m x 6 m hall with a cross wall at x = 5 and a door of door_m in its
 // middle (y 3), scanned from both sides.
 OccupancyGrid HallWithDoor(double door_m);
+
+// A closed 10 m x 6 m hall, with a 0.6 m crate whose corner is at 'crate'
+// if given, scanned three times from each quarter's middle.
+OccupancyGrid ScannedHall(
+    std::optional<std::pair<double, double>> crate = std::nullopt);
 
 // The distance from (x, y) to the nearest wall.
 double DistanceToWalls(const std::vector<Segment>& world, double x, double y);

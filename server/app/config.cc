@@ -7,10 +7,20 @@
 #include <optional>
 #include <sstream>
 
+#include "server/app/config_sections.h"
+
 namespace canary::server {
 namespace {
 
 using Json = nlohmann::json;
+using config_internal::ApplyGasMapJson;
+using config_internal::ApplyGasSensorsJson;
+using config_internal::ApplyGridJson;
+using config_internal::ApplySiteJson;
+using config_internal::ApplySlamJson;
+using config_internal::ApplyThresholdsJson;
+using config_internal::CheckKeys;
+using config_internal::NumberField;
 
 Status ParseListen(const std::string& text, StationConfig* config) {
   const auto colon = text.rfind(':');
@@ -26,28 +36,6 @@ Status ParseListen(const std::string& text, StationConfig* config) {
   }
   config->listen_host = text.substr(0, colon);
   config->listen_port = static_cast<uint16_t>(std::stoi(port));
-  return OkStatus();
-}
-
-Result<double> NumberField(const Json& obj, const char* key,
-                           const std::string& where) {
-  auto it = obj.find(key);
-  if (it == obj.end() || !it->is_number() ||
-      !std::isfinite(it->get<double>())) {
-    return MakeError("bad_config",
-                     where + "." + key + " must be a finite number");
-  }
-  return it->get<double>();
-}
-
-Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
-                 const std::string& where) {
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    bool ok = false;
-    for (const char* a : allowed) ok = ok || it.key() == a;
-    if (!ok)
-      return MakeError("bad_config", "unknown key '" + where + it.key() + "'");
-  }
   return OkStatus();
 }
 
@@ -163,42 +151,7 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
     *field = root[key].get<std::string>();
   }
   if (root.contains("site")) {
-    const Json& site = root["site"];
-    if (!site.is_object())
-      return MakeError("bad_config", "site must be an object");
-    if (auto s = CheckKeys(site,
-                           {"lat_deg", "lon_deg", "alt_m",
-                            "x_axis_from_east_deg", "fit_from_gps"},
-                           "site.");
-        !s) {
-      return s;
-    }
-    auto lat = NumberField(site, "lat_deg", "site");
-    auto lon = NumberField(site, "lon_deg", "site");
-    if (!lat) return Unexpected{lat.error()};
-    if (!lon) return Unexpected{lon.error()};
-    config->site.origin.lat_deg = *lat;
-    config->site.origin.lon_deg = *lon;
-    if (site.contains("alt_m")) {
-      auto alt = NumberField(site, "alt_m", "site");
-      if (!alt) return Unexpected{alt.error()};
-      config->site.origin.alt_m = *alt;
-    }
-    if (site.contains("x_axis_from_east_deg")) {
-      auto h = NumberField(site, "x_axis_from_east_deg", "site");
-      if (!h) return Unexpected{h.error()};
-      config->site.x_axis_from_east_rad = *h * M_PI / 180.0;
-    }
-    if (site.contains("fit_from_gps")) {
-      if (!site["fit_from_gps"].is_boolean()) {
-        return MakeError("bad_config",
-                         "site.fit_from_gps must be true or false");
-      }
-      config->site_fit.enabled = site["fit_from_gps"].get<bool>();
-    }
-    if (auto frame = geo::LocalFrame::Create(config->site); !frame) {
-      return MakeError("bad_config", frame.error().message);
-    }
+    if (auto st = ApplySiteJson(root["site"], config); !st) return st;
   }
   if (root.contains("compass_gain")) {
     auto g = NumberField(root, "compass_gain", "");
@@ -208,239 +161,25 @@ Status ApplyConfigJson(const std::string& text, StationConfig* config) {
     config->pose_fusion.compass_gain = *g;
   }
   if (root.contains("grid")) {
-    const Json& grid = root["grid"];
-    if (!grid.is_object())
-      return MakeError("bad_config", "grid must be an object");
-    if (auto s = CheckKeys(grid, {"resolution_m", "max_tiles"}, "grid."); !s)
-      return s;
-    if (grid.contains("resolution_m")) {
-      auto r = NumberField(grid, "resolution_m", "grid");
-      if (!r) return Unexpected{r.error()};
-      if (*r < 0.01 || *r > 1.0)
-        return MakeError("bad_config", "grid.resolution_m must be 0.01..1");
-      config->grid.resolution_m = *r;
-    }
-    if (grid.contains("max_tiles")) {
-      auto t = NumberField(grid, "max_tiles", "grid");
-      if (!t) return Unexpected{t.error()};
-      if (*t < 1 || *t > 1e6)
-        return MakeError("bad_config", "grid.max_tiles must be 1..1e6");
-      config->grid.max_tiles = static_cast<int>(*t);
-    }
+    if (auto st = ApplyGridJson(root["grid"], config); !st) return st;
   }
   if (root.contains("slam")) {
-    const Json& slam = root["slam"];
-    if (!slam.is_object())
-      return MakeError("bad_config", "slam must be an object");
-    if (auto s = CheckKeys(slam,
-                           {"enabled", "particles", "seed", "linear_update_m",
-                            "angular_update_rad"},
-                           "slam.");
-        !s) {
-      return s;
-    }
-    if (slam.contains("enabled")) {
-      if (!slam["enabled"].is_boolean())
-        return MakeError("bad_config", "slam.enabled must be true or false");
-      config->slam_enabled = slam["enabled"].get<bool>();
-    }
-    struct Range {
-      const char* key;
-      double min, max;
-    };
-    for (const Range& r : {Range{"particles", 1, 500}, Range{"seed", 0, 1e15},
-                           Range{"linear_update_m", 0.01, 10},
-                           Range{"angular_update_rad", 0.01, 3.2}}) {
-      if (!slam.contains(r.key)) continue;
-      auto v = NumberField(slam, r.key, "slam");
-      if (!v) return Unexpected{v.error()};
-      if (*v < r.min || *v > r.max) {
-        std::ostringstream m;
-        m << "slam." << r.key << " must be " << r.min << ".." << r.max;
-        return MakeError("bad_config", m.str());
-      }
-      const std::string key = r.key;
-      if (key == "particles")
-        config->slam.slam.particles = static_cast<int>(*v);
-      if (key == "seed") config->slam.slam.seed = static_cast<uint64_t>(*v);
-      if (key == "linear_update_m") config->slam.slam.linear_update_m = *v;
-      if (key == "angular_update_rad")
-        config->slam.slam.angular_update_rad = *v;
-    }
+    if (auto st = ApplySlamJson(root["slam"], config); !st) return st;
   }
   if (root.contains("gas_map")) {
-    const Json& gm = root["gas_map"];
-    if (!gm.is_object())
-      return MakeError("bad_config", "gas_map must be an object");
-    if (auto s = CheckKeys(
-            gm, {"kernel_width_m", "cell_size_m", "recency_decay_per_s"},
-            "gas_map.");
-        !s) {
-      return s;
-    }
-    mapping::KernelDmvOptions k = config->gas_maps.kernel;
-    struct Range {
-      const char* key;
-      double min, max;
-      double* field;
-    };
-    for (const Range& r :
-         {Range{"kernel_width_m", 0.05, 50, &k.kernel_width_m},
-          Range{"cell_size_m", 0.01, 10, &k.cell_size_m},
-          Range{"recency_decay_per_s", 0, 1, &k.recency_decay_per_s}}) {
-      if (!gm.contains(r.key)) continue;
-      auto v = NumberField(gm, r.key, "gas_map");
-      if (!v) return Unexpected{v.error()};
-      if (*v < r.min || *v > r.max) {
-        std::ostringstream m;
-        m << "gas_map." << r.key << " must be " << r.min << ".." << r.max;
-        return MakeError("bad_config", m.str());
-      }
-      *r.field = *v;
-    }
-    // The same checks the map makes, now rather than at the first reading.
-    if (auto map = mapping::KernelDmvMap::Create(k); !map) {
-      return MakeError("bad_config", "gas_map: " + map.error().message);
-    }
-    config->gas_maps.kernel = k;
+    if (auto st = ApplyGasMapJson(root["gas_map"], config); !st) return st;
   }
   if (root.contains("gas_sensors")) {
-    const Json& gs = root["gas_sensors"];
-    if (!gs.is_object())
-      return MakeError("bad_config", "gas_sensors must be an object");
-    if (auto s = CheckKeys(
-            gs,
-            {"calibration_interval_days", "bump_interval_hours",
-             "bump_before_mission", "warm_up_s", "refuse_mission_when_flagged"},
-            "gas_sensors.");
-        !s) {
-      return s;
-    }
-    mapping::SensorPolicy& p = config->gas_sensors.policy;
-    struct Range {
-      const char* key;
-      double min, max;
-      double* field;
-    };
-    for (const Range& r :
-         {Range{"calibration_interval_days", 1, 3650,
-                &p.calibration_interval_days},
-          Range{"bump_interval_hours", 0, 24 * 365, &p.bump_interval_hours},
-          Range{"warm_up_s", 0, 86400, &p.warm_up_s}}) {
-      if (!gs.contains(r.key)) continue;
-      auto v = NumberField(gs, r.key, "gas_sensors");
-      if (!v) return Unexpected{v.error()};
-      if (*v < r.min || *v > r.max) {
-        std::ostringstream m;
-        m << "gas_sensors." << r.key << " must be " << r.min << ".." << r.max;
-        return MakeError("bad_config", m.str());
-      }
-      *r.field = *v;
-    }
-    for (const char* key :
-         {"bump_before_mission", "refuse_mission_when_flagged"}) {
-      if (!gs.contains(key)) continue;
-      if (!gs[key].is_boolean()) {
-        return MakeError("bad_config", std::string("gas_sensors.") + key +
-                                           " must be true or false");
-      }
-    }
-    if (gs.contains("bump_before_mission")) {
-      p.bump_before_mission = gs["bump_before_mission"].get<bool>();
-    }
-    if (gs.contains("refuse_mission_when_flagged")) {
-      config->gas_sensors.refuse_mission_when_flagged =
-          gs["refuse_mission_when_flagged"].get<bool>();
-    }
+    if (auto st = ApplyGasSensorsJson(root["gas_sensors"], config); !st)
+      return st;
   }
   if (root.contains("missions")) {
     if (auto st = ApplyMissionsJson(root["missions"], &config->missions); !st)
       return st;
   }
   if (root.contains("thresholds")) {
-    const Json& th = root["thresholds"];
-    if (!th.is_object())
-      return MakeError("bad_config", "thresholds must be an object");
-    for (auto it = th.begin(); it != th.end(); ++it) {
-      const std::string where = "thresholds." + it.key();
-      if (!it->is_object())
-        return MakeError("bad_config", where + " must be an object");
-      if (auto s = CheckKeys(*it,
-                             {"unit", "a1", "a2", "idlh", "twa", "stel",
-                              "hysteresis_fraction"},
-                             where + ".");
-          !s) {
-        return s;
-      }
-      mapping::GasThresholds t;
-      t.gas = it.key();
-      t.oxygen = it.key() == "O2";
-      for (const auto& d : config->thresholds) {
-        if (d.gas == t.gas) t = d;
-      }
-      if (it->contains("unit")) {
-        if (!(*it)["unit"].is_string())
-          return MakeError("bad_config", where + ".unit must be a string");
-        t.unit = (*it)["unit"].get<std::string>();
-      }
-      if (!mapping::ConvertConcentration(1.0, t.unit, "ppm")) {
-        return MakeError("bad_config",
-                         where + ".unit must be ppm, ppb or %vol");
-      }
-      for (const char* key : {"a1", "a2"}) {
-        if (!it->contains(key)) {
-          if (t.unit.empty() || (t.a1 == 0 && t.a2 == 0)) {
-            return MakeError("bad_config",
-                             where + "." + key + " is required for a new gas");
-          }
-          continue;
-        }
-        auto v = NumberField(*it, key, where);
-        if (!v) return Unexpected{v.error()};
-        (std::string(key) == "a1" ? t.a1 : t.a2) = *v;
-      }
-      if (it->contains("idlh")) {
-        auto v = NumberField(*it, "idlh", where);
-        if (!v) return Unexpected{v.error()};
-        t.idlh = *v;
-      }
-      // Exposure limits (8 h TWA, 15 min STEL); null removes a default.
-      for (const char* key : {"twa", "stel"}) {
-        if (!it->contains(key)) continue;
-        std::optional<double>& limit =
-            std::string(key) == "twa" ? t.twa : t.stel;
-        if ((*it)[key].is_null()) {
-          limit.reset();
-          continue;
-        }
-        auto v = NumberField(*it, key, where);
-        if (!v) return Unexpected{v.error()};
-        if (!(*v > 0))
-          return MakeError("bad_config",
-                           where + "." + key + " must be above 0");
-        limit = *v;
-      }
-      if (it->contains("hysteresis_fraction")) {
-        auto v = NumberField(*it, "hysteresis_fraction", where);
-        if (!v) return Unexpected{v.error()};
-        if (*v < 0 || *v > 0.5)
-          return MakeError("bad_config",
-                           where + ".hysteresis_fraction must be 0..0.5");
-        t.hysteresis_fraction = *v;
-      }
-      if (!t.oxygen && !(t.a1 < t.a2))
-        return MakeError("bad_config", where + ": a1 must be below a2");
-      if (t.idlh && *t.idlh <= t.a2)
-        return MakeError("bad_config", where + ": idlh must be above a2");
-      bool replaced = false;
-      for (auto& d : config->thresholds) {
-        if (d.gas == t.gas) {
-          d = t;
-          replaced = true;
-        }
-      }
-      if (!replaced) config->thresholds.push_back(t);
-    }
+    if (auto st = ApplyThresholdsJson(root["thresholds"], config); !st)
+      return st;
   }
   return OkStatus();
 }

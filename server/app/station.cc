@@ -128,7 +128,7 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](const storage::CommandRecord& c) {
             live_.Broadcast(
                 Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
-            OnMissionCommand(c);
+            missions_->OnCommand(c);
           },
           [this](const std::string& message) {
             storage_health_.Failed(message);
@@ -157,6 +157,49 @@ Station::Station(StationConfig config, storage::StationStore store,
         }
         net::post(pipeline_, [this, map] { OnPlanningMap(map); });
       });
+  missions_.emplace(
+      config_.missions, planning_.get(), &clock_,
+      MissionControl::Hooks{
+          [this](const std::string& robot) { return MissionRobotOf(robot); },
+          [this](const std::string& robot, const robot_link::CommandArgs& args,
+                 const std::string& actor) -> Result<int64_t> {
+            auto r = robots_.find(robot);
+            if (r == robots_.end()) {
+              return MakeError("unknown_robot", "no robot '" + robot + "'");
+            }
+            auto c = IssueCommand(r->second, args, {actor, "station"});
+            if (!c) return Unexpected{c.error()};
+            return c->id;
+          },
+          [this](const Mission& m) {
+            live_.Broadcast(
+                Dump({{"type", "mission"}, {"mission", MissionJson(m)}}), true);
+          },
+          [this](const MissionOperator& by, const Mission& m) {
+            auth_->Audit({by.name, by.remote}, "mission", m.robot, "ok",
+                         MissionModeName(m.mode), m.started);
+          },
+          [this](const Mission& m) {
+            gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
+            // On record, so that a restarted station still knows the bump
+            // is used.
+            if (sensor_store_) {
+              if (auto st =
+                      sensor_store_->InsertMissionStart(m.robot, m.started);
+                  !st) {
+                storage_health_.Failed(st.error().message);
+              }
+            }
+          },
+          [this](const std::string& robot) {
+            gas_sensors_.MissionEnded(robot);
+          },
+          [this](const GasAvoidanceRequest& request) {
+            return GasAvoidanceFor(request);
+          },
+          [this](std::function<void()> fn) {
+            net::post(pipeline_, std::move(fn));
+          }});
 }
 
 Station::~Station() { Stop(); }
@@ -240,7 +283,7 @@ void Station::RobotsTick() {
     if (ec || shutting_down_) return;
     RobotsTick();
     FlushRobots();
-    TrackMissions();
+    missions_->Tick();
     SendTimeSyncs();
   });
 }

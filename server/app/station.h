@@ -45,6 +45,7 @@
 #include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
 #include "server/core/mission.h"
+#include "server/core/mission_control.h"
 #include "server/core/mission_state.h"
 #include "server/core/pose_track.h"
 #include "server/core/readings_recorder.h"
@@ -86,9 +87,6 @@ struct StationCounters {
   // Gas-map readings and alarms moved by SLAM corrections of the past.
   std::atomic<uint64_t> gas_readings_moved{0};
   std::atomic<uint64_t> alarms_moved{0};
-  // Mission control: plans made, refused (no path, bad request), paths
-  // dispatched, replans, missions ended by state.
-  std::atomic<uint64_t> plans_made{0};
   std::atomic<uint64_t> clouds_without_pose{0};
   // Scans, clouds, stereo frames and GPS fixes stamped before the odometry
   // kept: not placed (they would be, where the robot was later).
@@ -97,11 +95,6 @@ struct StationCounters {
   std::atomic<uint64_t> stereo_unknown_calibration{0};
   std::atomic<uint64_t> visual_relocalizations{0};
   std::atomic<uint64_t> gas_readings_at_height{0};
-  std::atomic<uint64_t> plans_failed{0};
-  std::atomic<uint64_t> mission_paths_sent{0};
-  std::atomic<uint64_t> mission_replans{0};
-  std::atomic<uint64_t> missions_done{0};
-  std::atomic<uint64_t> missions_failed{0};
   // Calibration records reloaded.
   std::atomic<uint64_t> sensor_record_reloads{0};
   std::atomic<uint64_t> flagged_readings{0};
@@ -420,36 +413,23 @@ class Station : public WebSocketHandler,
       RobotState& robot, const robot_link::CommandArgs& args,
       const Actor& actor);
   void SubmitPlanningMap();
+  // A new planning map: to the dashboards, then to mission control.
   void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
-  // A command of a mission changed state.
-  void OnMissionCommand(const storage::CommandRecord& command);
-  void TrackMissions();  // Progress, ETA, watchdogs; robots tick.
-  // A route refused, failed or given up: again with more room, or wait
-  // for the next map, or (after max_replans) fail.
-  void MissionAttemptFailed(Mission& m, const std::string& why);
-  void WaitForNextMap(Mission& m, const std::string& why, bool unreachable);
-  // Explore: the next frontier goal, planned on the worker.
-  void ExploreStep(const std::string& robot_id, const std::string& why);
-  // Goal: a new route to the same goal (the map changed, the robot was
-  // blocked).
-  void ReplanGoal(const std::string& robot_id, const std::string& why);
-  void DispatchMissionPath(Mission& m, const mapping::PlanOutcome& outcome);
-  void EndMission(Mission& m, MissionState state, const std::string& message);
-  void ShowMission(Mission& m);
+  // What mission control sees of a robot (server/core/mission_control.h).
+  std::optional<MissionRobot> MissionRobotOf(const std::string& robot_id) const;
   nlohmann::json MissionJson(const Mission& m) const;
-  // The gas map to keep out of, rendered now, or an error.
-  std::optional<mapping::GasAvoidance> GasAvoidanceFor(
-      const GasAvoidanceRequest& request, std::string* error) const;
+  // The gas map to keep out of, rendered now ("bad_field" without one).
+  Result<mapping::GasAvoidance> GasAvoidanceFor(
+      const GasAvoidanceRequest& request) const;
   // A plan as the API shows it.
   nlohmann::json PlanJson(const StoredPlan& plan) const;
-  std::map<std::string, Mission> missions_;
-  std::map<int64_t, StoredPlan> plans_;
-  int64_t next_plan_id_ = 1;
+  // Goals, exploration, plans and their watchdogs (pipeline thread; made in
+  // the constructor, after the planning worker it posts to).
+  std::optional<MissionControl> missions_;
   // The site map's version: rises when its tiles change; the planner gets
   // a copy at most every rebuild_period_s.
   uint64_t site_map_version_ = 0, submitted_map_version_ = 0;
   std::chrono::steady_clock::time_point last_map_submit_{};
-  std::shared_ptr<const mapping::PlanningMap> planning_map_;  // Newest.
   // Made on the planning worker, read by HTTP threads.
   mutable Mutex planning_json_mutex_;
   std::shared_ptr<const std::string> planning_json_

@@ -123,12 +123,8 @@ HttpResponse Station::PostCommand(const HttpRequest& request,
   }
   // The operator's own motion command ends the station's mission.
   if (c->command != "set_thresholds") {
-    auto m = missions_.find(robot_id);
-    if (m != missions_.end() && IsUnderWay(m->second.state)) {
-      EndMission(m->second, MissionState::kStopped,
-                 "the operator sent " + c->command + " (#" +
-                     std::to_string(c->id) + ")");
-    }
+    missions_->OperatorCommanded(
+        robot_id, c->command + " (#" + std::to_string(c->id) + ")");
   }
   return JsonResponse(http::status::accepted,
                       Dump({{"command", CommandJson(*c)}}), v, ka);

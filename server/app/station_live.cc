@@ -89,12 +89,14 @@ void Station::SendLiveSnapshot(
     storage_health_.Failed(list.error().message);
   }
   Json missions = Json::array();
-  for (const auto& [id, m] : missions_) missions.push_back(MissionJson(m));
+  for (const auto& [id, m] : missions_->missions())
+    missions.push_back(MissionJson(m));
   send(Dump({{"type", "snapshot"},
              {"robots", std::move(robots)},
              {"missions", std::move(missions)},
-             {"planning_version",
-              planning_map_ ? Json(planning_map_->version) : Json(nullptr)},
+             {"planning_version", missions_->planning_map()
+                                      ? Json(missions_->planning_map()->version)
+                                      : Json(nullptr)},
              {"alarms", std::move(alarms)},
              {"commands", std::move(commands)},
              {"trajectories", std::move(trajectories)}}));
@@ -254,12 +256,12 @@ Json Station::HealthJson() const {
       {"gas_readings_dropped", readings_->counters().readings_dropped},
       {"cross_sensitivity_failures", gas_sensors_.cross_failures()},
       {"missions",
-       {{"plans_made", counters_.plans_made.load()},
-        {"plans_failed", counters_.plans_failed.load()},
-        {"paths_sent", counters_.mission_paths_sent.load()},
-        {"replans", counters_.mission_replans.load()},
-        {"done", counters_.missions_done.load()},
-        {"failed", counters_.missions_failed.load()},
+       {{"plans_made", missions_->counters().plans_made.load()},
+        {"plans_failed", missions_->counters().plans_failed.load()},
+        {"paths_sent", missions_->counters().paths_sent.load()},
+        {"replans", missions_->counters().replans.load()},
+        {"done", missions_->counters().done.load()},
+        {"failed", missions_->counters().failed.load()},
         {"planner", config_.missions.planner},
         {"maps_built", planning_->counters().maps_built.load()},
         {"maps_cancelled", planning_->counters().maps_cancelled.load()},

@@ -20,12 +20,9 @@ namespace http = boost::beast::http;
 using Json = nlohmann::json;
 using mapping::Point2D;
 using mission_internal::GasAvoidanceJson;
-using mission_internal::kMaxPlans;
 using mission_internal::ParseGasAvoidance;
 using mission_internal::ParseXy;
 using mission_internal::PathJson;
-using mission_internal::PlanAttempt;
-using mission_internal::PlanFromRobot;
 using mission_internal::ShapeJson;
 using mission_internal::XyJson;
 
@@ -94,8 +91,8 @@ HttpResponse Station::PlanningMapResponse(const HttpRequest& request) const {
                       request.keep_alive());
 }
 
-std::optional<mapping::GasAvoidance> Station::GasAvoidanceFor(
-    const GasAvoidanceRequest& request, std::string* error) const {
+Result<mapping::GasAvoidance> Station::GasAvoidanceFor(
+    const GasAvoidanceRequest& request) const {
   mapping::GasAvoidance a;
   a.level = request.above;
   a.sigmas = request.sigmas.value_or(config_.missions.gas_sigmas);
@@ -103,9 +100,8 @@ std::optional<mapping::GasAvoidance> Station::GasAvoidanceFor(
   auto rendered = const_cast<GasMaps&>(gas_maps_).Render(
       request.gas, std::numeric_limits<double>::quiet_NaN());
   if (!rendered) {
-    *error =
-        "no gas map for '" + request.gas + "': " + rendered.error().message;
-    return std::nullopt;
+    return MakeError("bad_field", "no gas map for '" + request.gas +
+                                      "': " + rendered.error().message);
   }
   a.gas = (*rendered)->raster;
   return a;
@@ -141,7 +137,8 @@ Json Station::PlanJson(const StoredPlan& plan) const {
 
 HttpResponse Station::MissionsList(const HttpRequest& request) const {
   Json list = Json::array();
-  for (const auto& [id, m] : missions_) list.push_back(MissionJson(m));
+  for (const auto& [id, m] : missions_->missions())
+    list.push_back(MissionJson(m));
   return JsonResponse(http::status::ok, Dump({{"missions", list}}),
                       request.version(), request.keep_alive());
 }
@@ -152,7 +149,7 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
   const bool ka = request.keep_alive();
   auto fail = [&](http::status status, const std::string& code,
                   const std::string& message) {
-    counters_.plans_failed++;
+    missions_->counters().plans_failed++;
     respond(ErrorResponse(status, code, message, v, ka));
   };
   const Json body = request.body().empty()
@@ -201,29 +198,8 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
                       " (bump test or calibrate them: canary-calibrate)");
     }
   }
-  // Expired plans go.
-  const auto now = std::chrono::steady_clock::now();
-  std::erase_if(plans_, [&](const auto& kv) {
-    return now - kv.second.created >
-           std::chrono::duration<double>(config_.missions.plan_lifetime_s);
-  });
-  auto start_mission = [&](MissionMode mode) -> Mission& {
-    Mission& m = missions_[robot_id];
-    if (IsUnderWay(m.state)) {
-      EndMission(m, MissionState::kStopped, "superseded by a new mission");
-    }
-    const uint64_t generation = m.generation + 1;
-    m = Mission{};
-    m.robot = robot_id;
-    m.mode = mode;
-    m.generation = generation;
-    m.planner = config_.missions.planner;
-    m.started_by = call.actor().name;
-    m.started = Now();
-    auth_->Audit(call.actor(), "mission", robot_id, "ok", MissionModeName(mode),
-                 m.started);
-    return m;
-  };
+  missions_->ExpirePlans();
+  const MissionOperator by{call.actor().name, call.actor().remote};
 
   if (route == RouteId::kRobotExplore) {
     if (!confirm) {
@@ -254,15 +230,9 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
       }
       bounds = mapping::AreaBounds{*x0, *y0, *x1, *y1};
     }
-    Mission& m = start_mission(MissionMode::kExplore);
-    m.bounds = bounds;
-    m.state = MissionState::kPlanning;
-    m.message = "looking for frontiers";
-    ShowMission(m);
-    ExploreStep(robot_id, "mission started");
-    return respond(JsonResponse(
-        http::status::accepted,
-        Dump({{"mission", MissionJson(missions_[robot_id])}}), v, ka));
+    const Mission& m = missions_->StartExplore(robot_id, bounds, by);
+    return respond(JsonResponse(http::status::accepted,
+                                Dump({{"mission", MissionJson(m)}}), v, ka));
   }
 
   // A goal by a confirmed plan.
@@ -276,44 +246,18 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
                   "dispatching moves the robot: send {\"plan_id\": N, "
                   "\"confirm\": true}");
     }
-    auto pit = plans_.find(body["plan_id"].get<int64_t>());
-    if (pit == plans_.end()) {
-      return fail(http::status::not_found, "unknown_plan",
-                  "no plan with this id (plans last " +
-                      std::to_string(
-                          static_cast<int>(config_.missions.plan_lifetime_s)) +
-                      " s): plan again");
+    auto m =
+        missions_->DispatchPlan(body["plan_id"].get<int64_t>(), robot_id, by);
+    if (!m) {
+      const std::string& code = m.error().code;
+      const auto status = code == "unknown_plan" ? http::status::not_found
+                          : code == "not_dispatched"
+                              ? http::status::service_unavailable
+                              : http::status::conflict;
+      return fail(status, code, m.error().message);
     }
-    const StoredPlan plan = pit->second;
-    if (plan.robot != robot_id) {
-      return fail(http::status::conflict, "plan_for_other_robot",
-                  "plan " + std::to_string(plan.id) + " is for robot '" +
-                      plan.robot + "'");
-    }
-    if (!connected) {
-      return fail(http::status::conflict, "robot_not_connected",
-                  "robot '" + robot_id + "' is not connected");
-    }
-    if (!robot.view.pose ||
-        Distance({robot.view.pose->x_m, robot.view.pose->y_m}, plan.start) >
-            config_.missions.max_start_drift_m) {
-      return fail(http::status::conflict, "plan_stale",
-                  "the robot has moved since the plan was made: plan again");
-    }
-    Mission& m = start_mission(MissionMode::kGoal);
-    m.goal = plan.goal;
-    m.planner = plan.planner;
-    m.avoid_gas = plan.avoid_gas;
-    if (plan.avoid_gas)
-      m.avoid_gas_cells_forbidden = plan.outcome.gas_cells_forbidden;
-    DispatchMissionPath(m, plan.outcome);
-    if (m.state != MissionState::kDriving) {
-      return fail(http::status::service_unavailable, "not_dispatched",
-                  m.message);
-    }
-    plans_.erase(plan.id);  // Used up, once it went out.
     return respond(JsonResponse(http::status::accepted,
-                                Dump({{"mission", MissionJson(m)}}), v, ka));
+                                Dump({{"mission", MissionJson(**m)}}), v, ka));
   }
 
   // A plan: POST /api/plan, or a goal by position (a preview without
@@ -339,131 +283,64 @@ void Station::MissionApi(const HttpRequest& request, const ApiCall& call,
     return fail(http::status::conflict, "no_position",
                 "robot '" + robot_id + "' has not reported a position yet");
   }
-  std::string planner_name = config_.missions.planner;
+  MissionControl::PlanRequest plan;
+  plan.robot = robot_id;
+  plan.start = *start;
+  plan.goal = *goal;
+  plan.by = by;
+  plan.planner = config_.missions.planner;
   if (body.contains("planner")) {
     if (!body["planner"].is_string()) {
       return fail(http::status::bad_request, "bad_field",
                   "field 'planner' must be \"ellipse\" or \"grid\"");
     }
-    planner_name = body["planner"].get<std::string>();
+    plan.planner = body["planner"].get<std::string>();
   }
-  auto planner = mapping::MakePathPlanner(planner_name);
-  if (!planner) {
+  if (auto planner = mapping::MakePathPlanner(plan.planner); !planner) {
     return fail(http::status::bad_request, "bad_field",
                 "field 'planner': " + planner.error().message);
   }
-  std::optional<mapping::GasAvoidance> avoid;
-  std::optional<GasAvoidanceRequest> avoid_spec;
   if (body.contains("avoid_gas") && !body["avoid_gas"].is_null()) {
-    avoid_spec = ParseGasAvoidance(body["avoid_gas"], &error);
-    if (avoid_spec) avoid = GasAvoidanceFor(*avoid_spec, &error);
-    if (!avoid) return fail(http::status::bad_request, "bad_field", error);
+    plan.avoid_request = ParseGasAvoidance(body["avoid_gas"], &error);
+    if (!plan.avoid_request)
+      return fail(http::status::bad_request, "bad_field", error);
+    auto avoid = GasAvoidanceFor(*plan.avoid_request);
+    if (!avoid) {
+      return fail(http::status::bad_request, "bad_field",
+                  avoid.error().message);
+    }
+    plan.avoid = std::move(avoid.value());
   }
-  const bool dispatch = route == RouteId::kRobotGoal && confirm;
-  if (dispatch && !connected) {
+  plan.dispatch = route == RouteId::kRobotGoal && confirm;
+  if (plan.dispatch && !connected) {
     return fail(http::status::conflict, "robot_not_connected",
                 "robot '" + robot_id + "' is not connected");
   }
-  std::shared_ptr<mapping::PathPlanner> p = std::move(planner.value());
-  const Point2D from = *start, to = *goal;
-  const std::string actor = call.actor().name;
-  auto done = std::make_shared<std::function<void(HttpResponse)>>(respond);
-  // A mission started while this plan was made wins over it.
-  const auto before = missions_.find(robot_id);
-  const uint64_t asked_at =
-      before == missions_.end() ? 0 : before->second.generation;
-  const bool posted = planning_->Post([this, p, from, to, avoid, avoid_spec,
-                                       robot_id, dispatch, planner_name, actor,
-                                       done, v, ka, call, asked_at](
-                                          const PlanningWorker::Map& map) {
-    PlanAttempt a;
-    try {  // The HTTP answer must go back, whatever happens here.
-      if (map) {
-        a = PlanFromRobot(*p, *map, from, to, avoid ? &*avoid : nullptr, 0,
-                          [this] { return planning_->stopping(); });
-      }
-    } catch (const std::exception& e) {
-      a.outcome = MakeError("internal", e.what());
-    }
-    const uint64_t version = map ? map->version : 0;
-    std::vector<mapping::ObjectShape> shapes;
-    if (map && a.outcome) {
-      for (int s : a.outcome->shapes_used) {
-        if (s >= 0 && static_cast<std::size_t>(s) < map->shapes.size()) {
-          shapes.push_back(map->shapes[static_cast<std::size_t>(s)]);
+  const bool posted = missions_->Plan(
+      std::move(plan),
+      [this, respond, v, ka](Result<MissionControl::PlanAnswer> answer) {
+        if (!answer) {
+          const std::string& code = answer.error().code;
+          const auto status =
+              code == "no_map"           ? http::status::service_unavailable
+              : code == "bad_argument"   ? http::status::bad_request
+              : code == "internal"       ? http::status::internal_server_error
+              : code == "superseded"     ? http::status::conflict
+              : code == "not_dispatched" ? http::status::service_unavailable
+                                         : http::status::unprocessable_entity;
+          return respond(
+              ErrorResponse(status, code, answer.error().message, v, ka));
         }
-      }
-    }
-    net::post(pipeline_, [this, a = std::move(a), shapes = std::move(shapes),
-                          version, from, to, avoid_spec, robot_id, dispatch,
-                          planner_name, actor, done, v, ka, call,
-                          asked_at]() mutable {
-      auto& respond_ = *done;
-      if (!a.outcome) {
-        counters_.plans_failed++;
-        const std::string& code = a.outcome.error().code;
-        const auto status = code == "no_map" ? http::status::service_unavailable
-                            : code == "bad_argument" ? http::status::bad_request
-                            : code == "internal"
-                                ? http::status::internal_server_error
-                                : http::status::unprocessable_entity;
-        return respond_(
-            ErrorResponse(status, code, a.outcome.error().message, v, ka));
-      }
-      counters_.plans_made++;
-      StoredPlan plan;
-      plan.id = next_plan_id_++;
-      plan.robot = robot_id;
-      plan.planner = planner_name;
-      plan.start = from;
-      plan.goal = to;
-      plan.outcome = std::move(a.outcome.value());
-      plan.map_version = version;
-      plan.created = std::chrono::steady_clock::now();
-      plan.start_moved_m = a.start_moved_m;
-      plan.goal_moved_m = a.goal_moved_m;
-      plan.shapes_used = std::move(shapes);
-      plan.avoid_gas = avoid_spec;
-      if (!dispatch) {
-        if (plans_.size() >= kMaxPlans) plans_.erase(plans_.begin());
-        const Json shown = PlanJson(plan);
-        plans_.emplace(plan.id, std::move(plan));
-        return respond_(
-            JsonResponse(http::status::ok, Dump({{"plan", shown}}), v, ka));
-      }
-      const auto now_there = missions_.find(robot_id);
-      if ((now_there == missions_.end() ? 0 : now_there->second.generation) !=
-          asked_at) {
-        return respond_(ErrorResponse(
-            http::status::conflict, "superseded",
-            "another mission of this robot started meanwhile", v, ka));
-      }
-      Mission& m = missions_[robot_id];
-      if (IsUnderWay(m.state)) {
-        EndMission(m, MissionState::kStopped, "superseded by a new mission");
-      }
-      const uint64_t generation = m.generation + 1;
-      m = Mission{};
-      m.robot = robot_id;
-      m.mode = MissionMode::kGoal;
-      m.generation = generation;
-      m.planner = planner_name;
-      m.started_by = actor;
-      m.started = Now();
-      m.goal = to;
-      m.avoid_gas = avoid_spec;
-      auth_->Audit(call.actor(), "mission", robot_id, "ok", "goal", m.started);
-      DispatchMissionPath(m, plan.outcome);
-      if (m.state != MissionState::kDriving) {
-        return respond_(ErrorResponse(http::status::service_unavailable,
-                                      "not_dispatched", m.message, v, ka));
-      }
-      respond_(JsonResponse(
-          http::status::accepted,
-          Dump({{"plan", PlanJson(plan)}, {"mission", MissionJson(m)}}), v,
-          ka));
-    });
-  });
+        if (!answer->mission) {
+          return respond(JsonResponse(http::status::ok,
+                                      Dump({{"plan", PlanJson(answer->plan)}}),
+                                      v, ka));
+        }
+        respond(JsonResponse(http::status::accepted,
+                             Dump({{"plan", PlanJson(answer->plan)},
+                                   {"mission", MissionJson(*answer->mission)}}),
+                             v, ka));
+      });
   if (!posted) {
     return fail(http::status::service_unavailable, "planner_busy",
                 "too many plans waiting; try again");

@@ -11,36 +11,7 @@
 namespace canary::server {
 namespace {
 
-using mapping::testing::CastScan;
-using mapping::testing::ScanSpec;
-using mapping::testing::Segment;
-
-// The 10 m x 6 m hall, scanned from both halves, with a crate (a 0.6 m
-// square) at 'crate_x', 'crate_y' if given.
-mapping::OccupancyGrid Hall(std::optional<std::pair<double, double>> crate) {
-  std::vector<Segment> world = {{0.025, 0.025, 10.025, 0.025},
-                                {10.025, 0.025, 10.025, 6.025},
-                                {10.025, 6.025, 0.025, 6.025},
-                                {0.025, 6.025, 0.025, 0.025}};
-  if (crate) {
-    const auto [x, y] = *crate;
-    world.push_back({x, y, x + 0.6, y});
-    world.push_back({x + 0.6, y, x + 0.6, y + 0.6});
-    world.push_back({x + 0.6, y + 0.6, x, y + 0.6});
-    world.push_back({x, y + 0.6, x, y});
-  }
-  mapping::OccupancyGrid grid({});
-  ScanSpec spec;
-  spec.beams = 721;
-  spec.fov_rad = 2 * M_PI - 0.01;
-  spec.max_range_m = 15;
-  for (const mapping::Pose2D at :
-       {mapping::Pose2D{2, 1.5, 0}, {8, 4.5, 0}, {2, 4.5, 0}, {8, 1.5, 0}}) {
-    for (int i = 0; i < 3; ++i)
-      grid.InsertScan(at, CastScan(world, at, spec, i + 1));
-  }
-  return grid;
-}
+using mapping::testing::ScannedHall;
 
 // Collects the worker's maps as they are built.
 struct Maps {
@@ -62,14 +33,14 @@ TEST(PlanningWorkerTest, BuildsMapsAndFlagsAnObstacleThatMoved) {
     maps.built.push_back(m);
     maps.cv.notify_all();
   });
-  worker.SubmitMap(Hall(std::pair{4.0, 2.7}), 1);
+  worker.SubmitMap(ScannedHall(std::pair{4.0, 2.7}), 1);
   const auto first = maps.WaitFor(1);
   ASSERT_TRUE(first);
   EXPECT_EQ(first->version, 1u);
   EXPECT_TRUE(first->changes.empty());
   EXPECT_GE(first->objects.size(), 2u);  // The walls, the crate.
   // The crate was pushed 1.5 m east: the walls stay, the crate moved.
-  worker.SubmitMap(Hall(std::pair{5.5, 2.7}), 2);
+  worker.SubmitMap(ScannedHall(std::pair{5.5, 2.7}), 2);
   const auto second = maps.WaitFor(2);
   ASSERT_TRUE(second);
   ASSERT_EQ(second->changes.size(), second->objects.size());
