@@ -86,20 +86,26 @@ target_link_libraries(canary_server_api
          nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
-# workers/: the background threads of SLAM and planning, on one WorkerThread
-# (the thread, its lock, its stop). No Beast, no JSON: plain types in and out.
+# workers/: the background threads of SLAM, planning, the 3D picture and
+# the visual map, on one WorkerThread (the thread, its lock, its stop). No
+# Beast, no JSON: plain types in and out. OpenCV only decodes stereo
+# frames' PNG and JPEG (workers/vision_worker.cc).
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 add_library(canary_server_workers
   workers/worker_thread.cc
   workers/planning_worker.cc
-  workers/slam_worker.cc)
+  workers/site_3d.cc
+  workers/slam_worker.cc
+  workers/vision_worker.cc)
 target_include_directories(canary_server_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_workers
   PUBLIC canary_common canary_mapping Threads::Threads
-  PRIVATE canary_warnings)
+  PRIVATE opencv_core opencv_imgcodecs canary_warnings)
 
 canary_add_test(NAME server_workers_test
   SOURCES workers/worker_thread_test.cc workers/planning_worker_test.cc
-          workers/slam_worker_test.cc
+          workers/site_3d_test.cc workers/slam_worker_test.cc
+          workers/vision_worker_test.cc
   LIBS canary_server_workers canary_mapping_testing)
 
 # core/: the station's services in plain C++ types, no Beast, no JSON (the
@@ -137,9 +143,7 @@ add_library(canary_server
   app/config.cc
   app/config_sections.cc
   app/gas_sensors.cc
-  app/site_3d.cc
   app/station_3d.cc
-  app/vision_worker.cc
   app/station.cc
   app/station_api.cc
   app/station_link.cc
@@ -149,7 +153,8 @@ add_library(canary_server
   app/station_sensors.cc
   app/station_slam.cc
   app/station_vision.cc
-  app/traffic_capture.cc)
+  app/traffic_capture.cc
+  app/views_3d.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")
@@ -160,9 +165,7 @@ target_link_libraries(canary_server
          canary_server_workers
          Boost::headers Boost::system Threads::Threads
          nlohmann_json::nlohmann_json
-  PRIVATE opencv_core opencv_imgcodecs canary_warnings)
-# OpenCV only decodes stereo frames' PNG and JPEG (app/vision_worker.cc).
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
+  PRIVATE canary_warnings)
 
 add_executable(canary-station app/main.cc app/admin_commands.cc app/serve.cc)
 target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
@@ -170,7 +173,7 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc
-          app/gas_sensors_test.cc app/site_3d_test.cc app/vision_worker_test.cc
+          app/gas_sensors_test.cc app/views_3d_test.cc
           api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc
           api/alarm_query_test.cc api/answer_test.cc
@@ -181,4 +184,4 @@ canary_add_test(NAME server_test
 
 # Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).
 canary_no_unity(
-  app/vision_worker_test.cc)
+  workers/vision_worker_test.cc)

@@ -36,8 +36,6 @@
 #include "server/api/json_views.h"
 #include "server/api/routes.h"
 #include "server/app/config.h"
-#include "server/app/site_3d.h"
-#include "server/app/vision_worker.h"
 #include "server/auth/auth_service.h"
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
@@ -58,7 +56,9 @@
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "server/workers/planning_worker.h"
+#include "server/workers/site_3d.h"
 #include "server/workers/slam_worker.h"
+#include "server/workers/vision_worker.h"
 #include "storage/sensor_store.h"
 #include "storage/station_store.h"
 
@@ -437,6 +437,13 @@ class Station : public WebSocketHandler,
   StationCounters counters_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
+  // The newest 3D gas map drawing per gas and its JSON text (network
+  // threads).
+  mutable Mutex gas3d_json_mutex_;
+  mutable std::map<std::string,
+                   std::pair<std::shared_ptr<const GasMap3dDrawing>,
+                             std::shared_ptr<const std::string>>>
+      gas3d_json_ CANARY_GUARDED_BY(gas3d_json_mutex_);
   // Gas sensors: records on their own connection, state on the pipeline.
   std::optional<storage::SensorStore> sensor_store_;
   GasSensors gas_sensors_;

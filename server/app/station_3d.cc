@@ -12,6 +12,7 @@
 #include "common/time.h"
 #include "server/api/answer.h"
 #include "server/app/station.h"
+#include "server/app/views_3d.h"
 #include "server/core/wall_clock.h"
 
 namespace canary::server {
@@ -49,8 +50,8 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
       const auto target = request.target();
       const size_t max = MaxParameter(
           std::string_view(target.data(), target.size()), 400000, 400000);
-      return JsonResponse(http::status::ok, Dump(site3d_->VoxelsJson(max)), v,
-                          ka);
+      return JsonResponse(http::status::ok,
+                          Dump(VoxelsJson(site3d_->Voxels(max))), v, ka);
     }
     case RouteId::kMap3dOctomap: {
       auto bt = site3d_->OctomapBinary();
@@ -62,8 +63,8 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
                               "canary-site.bt", v, ka);
     }
     case RouteId::kScene3d: {
-      nlohmann::json scene = site3d_->SceneJson();
-      scene["landmarks"] = vision_->LandmarksJson(20000);
+      nlohmann::json scene = SceneJson(site3d_->Scene());
+      scene["landmarks"] = LandmarksJson(vision_->Landmarks(20000));
       return JsonResponse(http::status::ok, Dump(scene), v, ka);
     }
     case RouteId::kFeatureMapPly:
@@ -84,14 +85,28 @@ HttpResponse Station::Site3dResponse(const HttpRequest& request,
           ply ? "canary-landmarks.ply" : "canary-landmarks.pcd", v, ka);
     }
     case RouteId::kGasMap3d: {
-      auto map = site3d_->GasMapJson(call.params[0]);
+      const std::string& gas = call.params[0];
+      auto map = site3d_->GasMap(gas);
       if (!map) {
         return ErrorResponse(map.error().code == "unknown_gas"
                                  ? http::status::not_found
                                  : http::status::unprocessable_entity,
                              map.error().code, map.error().message, v, ka);
       }
-      return JsonResponse(http::status::ok, Dump(**map), v, ka);
+      // A drawing is written out once, however many dashboards ask.
+      std::shared_ptr<const std::string> text;
+      {
+        MutexLock lock(gas3d_json_mutex_);
+        const auto it = gas3d_json_.find(gas);
+        if (it != gas3d_json_.end() && it->second.first == *map)
+          text = it->second.second;
+      }
+      if (!text) {
+        text = std::make_shared<const std::string>(Dump(GasMap3dJson(**map)));
+        MutexLock lock(gas3d_json_mutex_);
+        gas3d_json_[gas] = {*map, text};
+      }
+      return JsonResponse(http::status::ok, *text, v, ka);
     }
     default:
       return ErrorResponse(http::status::not_found, "not_found",

@@ -29,6 +29,7 @@
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
+#include "server/app/views_3d.h"
 #include "server/core/wall_clock.h"
 
 namespace canary::server {
@@ -226,8 +227,8 @@ Json Station::HealthJson() const {
        site_frame_->counters().alarms_regeoreferenced},
       {"gas_readings_moved", counters_.gas_readings_moved.load()},
       {"alarms_moved", counters_.alarms_moved.load()},
-      {"site3d", site3d_->HealthJson()},
-      {"vision", vision_->HealthJson()},
+      {"site3d", Site3dHealthJson(site3d_->Health())},
+      {"vision", VisionHealthJson(vision_->Health())},
       {"stereo_frames_without_pose",
        counters_.stereo_frames_without_pose.load()},
       {"stereo_unknown_calibration",

@@ -1,4 +1,4 @@
-#include "server/app/vision_worker.h"
+#include "server/workers/vision_worker.h"
 
 #include <gtest/gtest.h>
 

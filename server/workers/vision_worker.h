@@ -9,8 +9,8 @@
 // Relocalize localises a robot's newest frame on request (a robot that was
 // lost or restarted). Frames wait in a bounded queue; when it is full the
 // oldest is dropped (a newer view is worth more). Thread-safe.
-#ifndef CANARY_SERVER_APP_VISION_WORKER_H_
-#define CANARY_SERVER_APP_VISION_WORKER_H_
+#ifndef CANARY_SERVER_WORKERS_VISION_WORKER_H_
+#define CANARY_SERVER_WORKERS_VISION_WORKER_H_
 
 #include <Eigen/Geometry>
 #include <atomic>
@@ -21,7 +21,6 @@
 #include <map>
 #include <memory>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <shared_mutex>
 #include <string>
@@ -94,6 +93,25 @@ struct Relocalization {
   bool global_search = false;
 };
 
+// The map's landmarks, for drawing (VisionWorker::Landmarks).
+struct Landmarks3d {
+  size_t count = 0;                     // In the map.
+  std::vector<Eigen::Vector3d> points;  // Site frame, the most observed.
+};
+
+struct VisionHealth {
+  uint64_t frames_received = 0, frames_processed = 0, frames_dropped = 0;
+  uint64_t frames_refused = 0, keyframes = 0, landmarks_merged = 0;
+  size_t landmarks = 0;
+  double last_frame_ms = 0;
+  uint64_t last_stereo_points = 0, checks = 0, checks_failed = 0;
+  uint64_t relocalizations = 0;
+  // Visual localisation against the map vs the robot's pose, over the
+  // last checks.
+  double visual_vs_pose_median_m = 0, visual_vs_pose_median_deg = 0;
+  size_t visual_vs_pose_checks = 0;
+};
+
 class VisionWorker {
  public:
   explicit VisionWorker(VisionOptions options = {});
@@ -109,9 +127,9 @@ class VisionWorker {
   bool Relocalize(const std::string& robot,
                   std::function<void(Result<Relocalization>)> done);
 
-  // {count, frame, points: [x, y, z, ...]} of at most max landmarks (the
-  // most observed first when there are more).
-  nlohmann::json LandmarksJson(size_t max) const;
+  // At most 'max' landmarks (the most observed when there are more).
+  // O(landmarks).
+  Landmarks3d Landmarks(size_t max) const;
   void WritePly(std::ostream& out) const;
   void WritePcd(std::ostream& out) const;
   size_t landmark_count() const;
@@ -126,7 +144,7 @@ class VisionWorker {
   void MarkMapUnsaved();
   // Replaces the map (a saved one at start-up).
   Status LoadMap(const std::string& text);
-  nlohmann::json HealthJson() const;
+  VisionHealth Health() const;
   const VisionCounters& counters() const { return counters_; }
   // Drops what waits and joins.
   void Stop();
@@ -183,4 +201,4 @@ class VisionWorker {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_VISION_WORKER_H_
+#endif  // CANARY_SERVER_WORKERS_VISION_WORKER_H_

@@ -1,4 +1,4 @@
-#include "server/app/site_3d.h"
+#include "server/workers/site_3d.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,13 +8,6 @@
 #include <sstream>
 
 namespace canary::server {
-namespace {
-
-using Json = nlohmann::json;
-
-double Cm(double v) { return std::round(v * 100) / 100; }
-
-}  // namespace
 
 Site3d::Site3d(Site3dOptions options)
     : options_(options),
@@ -156,34 +149,14 @@ Status Site3d::AddGas(const std::string& robot, const std::string& gas,
   return OkStatus();
 }
 
-Json Site3d::VoxelsJson(size_t max_voxels) const {
-  bool truncated = false;
-  std::vector<mapping::OccupiedVoxel> voxels;
-  double resolution = 0;
-  uint64_t version = 0;
-  {
-    MutexLock lock(octree_mutex_);
-    voxels = octree_.OccupiedVoxels(std::min(max_voxels, options_.max_voxels),
-                                    &truncated);
-    resolution = octree_.resolution_m();
-    version = octree_.version();
-  }
-  std::vector<double> flat;
-  flat.reserve(voxels.size() * 5);
-  for (const mapping::OccupiedVoxel& v : voxels) {
-    flat.push_back(Cm(v.centre_m.x()));
-    flat.push_back(Cm(v.centre_m.y()));
-    flat.push_back(Cm(v.centre_m.z()));
-    flat.push_back(Cm(v.size_m));
-    flat.push_back(Cm(v.probability));
-  }
-  return {{"frame", "site"},
-          {"resolution_m", resolution},
-          {"version", version},
-          {"count", voxels.size()},
-          {"truncated", truncated},
-          {"fields", {"x_m", "y_m", "z_m", "size_m", "probability"}},
-          {"voxels", std::move(flat)}};
+Voxels3d Site3d::Voxels(size_t max_voxels) const {
+  Voxels3d out;
+  MutexLock lock(octree_mutex_);
+  out.voxels = octree_.OccupiedVoxels(std::min(max_voxels, options_.max_voxels),
+                                      &out.truncated);
+  out.resolution_m = octree_.resolution_m();
+  out.version = octree_.version();
+  return out;
 }
 
 Result<std::string> Site3d::OctomapBinary() const {
@@ -200,81 +173,54 @@ Result<std::string> Site3d::OctomapBinary() const {
   return std::move(out).str();
 }
 
-Json Site3d::SceneJson() const {
-  Json tracks = Json::object();
-  Json gas = Json::array();
-  Json gases = Json::array();
+Scene3d Site3d::Scene() const {
+  Scene3d out;
   {
     MutexLock lock(data_mutex_);
     for (const auto& [robot, track] : tracks_) {
-      std::vector<double> flat;
-      flat.reserve(track.points.size() * 3);
-      for (const TrackPoint& p : track.points) {
-        flat.push_back(Cm(p.x));
-        flat.push_back(Cm(p.y));
-        flat.push_back(Cm(p.z));
-      }
-      tracks[robot] = {{"kind", track.kind}, {"points", std::move(flat)}};
+      Scene3d::Track& t = out.tracks[robot];
+      t.kind = track.kind;
+      t.points.reserve(track.points.size());
+      for (const TrackPoint& p : track.points)
+        t.points.push_back({p.x, p.y, p.z});
     }
-    // Per gas: the readings' positions and values, flat.
-    std::map<std::string, std::pair<std::string, std::vector<double>>> by_gas;
+    // Per gas: the readings' positions and values.
+    std::map<std::string, Scene3d::GasReadings> by_gas;
     for (const GasPoint& p : gas_points_) {
       auto& entry = by_gas[p.gas];
-      entry.first = p.unit;
-      entry.second.insert(
-          entry.second.end(),
-          {Cm(p.x), Cm(p.y), Cm(p.z), std::round(p.value * 1000) / 1000});
+      entry.gas = p.gas;
+      entry.unit = p.unit;
+      entry.readings.push_back({p.x, p.y, p.z, p.value});
     }
-    for (auto& [name, entry] : by_gas) {
-      gas.push_back({{"gas", name},
-                     {"unit", entry.first},
-                     {"fields", {"x_m", "y_m", "z_m", "value"}},
-                     {"readings", std::move(entry.second)}});
-    }
-    for (const auto& [name, g] : gas_maps_) {
-      gases.push_back(
-          {{"gas", name}, {"unit", g.unit}, {"readings", g.map.size()}});
-    }
+    for (auto& [name, entry] : by_gas)
+      out.gas_readings.push_back(std::move(entry));
+    for (const auto& [name, g] : gas_maps_)
+      out.gas_maps.push_back({name, g.unit, g.map.size()});
   }
-  mapping::OctreeBounds bounds;
-  uint64_t version = 0;
-  {
-    MutexLock lock(octree_mutex_);
-    bounds = octree_.bounds();
-    version = octree_.version();
-  }
-  return {
-      {"frame", "site"},
-      {"octomap_version", version},
-      {"bounds",
-       {{"min",
-         {Cm(bounds.min_m.x()), Cm(bounds.min_m.y()), Cm(bounds.min_m.z())}},
-        {"max",
-         {Cm(bounds.max_m.x()), Cm(bounds.max_m.y()), Cm(bounds.max_m.z())}}}},
-      {"tracks", std::move(tracks)},
-      {"gas_readings", std::move(gas)},
-      {"gas_maps", std::move(gases)}};
+  MutexLock lock(octree_mutex_);
+  out.bounds = octree_.bounds();
+  out.octomap_version = octree_.version();
+  return out;
 }
 
-Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
-                                                       double min_confidence) {
+Result<std::shared_ptr<const GasMap3dDrawing>> Site3d::GasMap(
+    const std::string& gas, double min_confidence) {
+  using Drawing = std::shared_ptr<const GasMap3dDrawing>;
   const auto interval =
       std::chrono::duration<double>(options_.gas_render_interval_s);
   // The last drawing when it will do; shared, so no lock is held while
   // the caller copies or sends it.
-  auto cached =
-      [&](std::chrono::steady_clock::time_point now) CANARY_REQUIRES(
-          data_mutex_) -> std::optional<Result<std::shared_ptr<const Json>>> {
+  auto cached = [&](std::chrono::steady_clock::time_point now) CANARY_REQUIRES(
+                    data_mutex_) -> std::optional<Result<Drawing>> {
     const auto it = gas_maps_.find(gas);
     if (it == gas_maps_.end()) {
-      return Result<std::shared_ptr<const Json>>(
-          MakeError("unknown_gas", "no 3D map of " + gas));
+      return Result<Drawing>(MakeError("unknown_gas", "no 3D map of " + gas));
     }
     const auto r = renders_.find(gas);
     if (r != renders_.end() && r->second.min_confidence == min_confidence &&
         (r->second.readings == it->second.map.size() ||
          now - r->second.at < interval)) {
-      return Result<std::shared_ptr<const Json>>(r->second.json);
+      return Result<Drawing>(r->second.drawing);
     }
     return std::nullopt;
   };
@@ -301,7 +247,7 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
   if (!regions) {
     return MakeError(regions.error().code, regions.error().message);
   }
-  std::vector<double> flat;
+  GasMap3dDrawing out;
   const double floor = copy->BackgroundMean();
   mapping::HotSpotOptions spots;
   std::vector<mapping::GasHotSpot3d> hot_spots;
@@ -316,9 +262,8 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
           if (raster.confidence[i] < min_confidence) continue;
           if (!(raster.mean[i] > floor)) continue;
           const auto c = raster.CellCentre(ix, iy, iz);
-          flat.insert(flat.end(), {Cm(c[0]), Cm(c[1]), Cm(c[2]),
-                                   std::round(raster.mean[i] * 1000) / 1000,
-                                   Cm(raster.confidence[i])});
+          out.cells.push_back(
+              {c[0], c[1], c[2], raster.mean[i], raster.confidence[i]});
         }
       }
     }
@@ -338,52 +283,38 @@ Result<std::shared_ptr<const Json>> Site3d::GasMapJson(const std::string& gas,
   if (hot_spots.size() > static_cast<size_t>(spots.max_count)) {
     hot_spots.resize(static_cast<size_t>(spots.max_count));
   }
-  Json hot = Json::array();
-  for (const auto& h : hot_spots) {
-    hot.push_back({{"x_m", Cm(h.x_m)},
-                   {"y_m", Cm(h.y_m)},
-                   {"z_m", Cm(h.z_m)},
-                   {"value", std::round(h.value * 1000) / 1000},
-                   {"confidence", Cm(h.confidence)}});
-  }
-  Json out{{"gas", gas},
-           {"unit", unit},
-           {"frame", "site"},
-           {"cell_m", cell_m},
-           {"readings", copy->size()},
-           {"regions", regions->rasters.size()},
-           // Groups of readings too far-flung to draw within the limit.
-           {"skipped_regions", regions->skipped_regions},
-           {"skipped_readings", regions->skipped_readings},
-           {"background_mean", std::round(floor * 1000) / 1000},
-           {"fields", {"x_m", "y_m", "z_m", "mean", "confidence"}},
-           {"cells", std::move(flat)},
-           {"hot_spots", std::move(hot)}};
-  auto shared = std::make_shared<const Json>(std::move(out));
+  out.gas = gas;
+  out.unit = unit;
+  out.cell_m = cell_m;
+  out.readings = copy->size();
+  out.regions = regions->rasters.size();
+  out.skipped_regions = regions->skipped_regions;
+  out.skipped_readings = regions->skipped_readings;
+  out.background_mean = floor;
+  out.hot_spots = std::move(hot_spots);
+  auto shared = std::make_shared<const GasMap3dDrawing>(std::move(out));
   MutexLock lock(data_mutex_);
   renders_[gas] = GasRender{copy->size(), min_confidence, now, shared};
   return shared;
 }
 
-Json Site3d::HealthJson() const {
-  size_t leaves = 0, bytes = 0;
+Site3dHealth Site3d::Health() const {
+  Site3dHealth h;
   {
     MutexLock lock(octree_mutex_);
-    leaves = octree_.leaf_count();
-    bytes = octree_.memory_bytes();
+    h.octree_leaves = octree_.leaf_count();
+    h.octree_bytes = octree_.memory_bytes();
   }
-  return {
-      {"clouds_inserted", counters_.clouds_inserted.load()},
-      {"clouds_dropped", counters_.clouds_dropped.load()},
-      {"clouds_refused", counters_.clouds_refused.load()},
-      {"octree_full", counters_.octree_full.load()},
-      {"points_inserted", counters_.points_inserted.load()},
-      {"points_dropped", counters_.points_dropped.load()},
-      {"last_insert_ms", std::round(counters_.last_insert_ms.load() * 10) / 10},
-      {"octree_leaves", leaves},
-      {"octree_bytes", bytes},
-      {"gas_readings_3d", counters_.gas_readings.load()},
-      {"gas_refused_3d", counters_.gas_refused.load()}};
+  h.clouds_inserted = counters_.clouds_inserted.load();
+  h.clouds_dropped = counters_.clouds_dropped.load();
+  h.clouds_refused = counters_.clouds_refused.load();
+  h.octree_full = counters_.octree_full.load();
+  h.points_inserted = counters_.points_inserted.load();
+  h.points_dropped = counters_.points_dropped.load();
+  h.last_insert_ms = counters_.last_insert_ms.load();
+  h.gas_readings = counters_.gas_readings.load();
+  h.gas_refused = counters_.gas_refused.load();
+  return h;
 }
 
 }  // namespace canary::server

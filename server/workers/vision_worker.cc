@@ -1,4 +1,4 @@
-#include "server/app/vision_worker.h"
+#include "server/workers/vision_worker.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,7 +15,6 @@
 namespace canary::server {
 namespace {
 
-using Json = nlohmann::json;
 constexpr size_t kCheckWindow = 50;
 constexpr size_t kMaxQueuedJobs = 4;
 
@@ -316,7 +315,7 @@ Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
   return out;
 }
 
-Json VisionWorker::LandmarksJson(size_t max) const {
+Landmarks3d VisionWorker::Landmarks(size_t max) const {
   std::shared_lock<std::shared_mutex> lock(map_mutex_);
   const auto& all = map_.landmarks();
   std::vector<size_t> order(all.size());
@@ -328,17 +327,11 @@ Json VisionWorker::LandmarksJson(size_t max) const {
                      });
     order.resize(max);
   }
-  std::vector<double> flat;
-  flat.reserve(order.size() * 3);
-  for (size_t i : order) {
-    for (int k = 0; k < 3; ++k) {
-      flat.push_back(std::round(all[i].position_in_map[k] * 100) / 100);
-    }
-  }
-  return {{"count", all.size()},
-          {"shown", order.size()},
-          {"frame", "site"},
-          {"points", std::move(flat)}};
+  Landmarks3d out;
+  out.count = all.size();
+  out.points.reserve(order.size());
+  for (size_t i : order) out.points.push_back(all[i].position_in_map);
+  return out;
 }
 
 void VisionWorker::WritePly(std::ostream& out) const {
@@ -384,33 +377,27 @@ Status VisionWorker::LoadMap(const std::string& text) {
   return OkStatus();
 }
 
-Json VisionWorker::HealthJson() const {
-  double median_m = 0, median_deg = 0;
-  size_t landmarks = 0, checked = 0;
+VisionHealth VisionWorker::Health() const {
+  VisionHealth h;
   {
     MutexLock lock(stats_mutex_);
-    median_m = Median(check_errors_m_);
-    median_deg = Median(check_errors_deg_);
-    checked = check_errors_m_.size();
+    h.visual_vs_pose_median_m = Median(check_errors_m_);
+    h.visual_vs_pose_median_deg = Median(check_errors_deg_);
+    h.visual_vs_pose_checks = check_errors_m_.size();
   }
-  landmarks = landmark_count();
-  return {{"frames_received", counters_.frames_received.load()},
-          {"frames_processed", counters_.frames_processed.load()},
-          {"frames_dropped", counters_.frames_dropped.load()},
-          {"frames_refused", counters_.frames_refused.load()},
-          {"keyframes", counters_.keyframes.load()},
-          {"landmarks", landmarks},
-          {"landmarks_merged", counters_.landmarks_merged.load()},
-          {"last_frame_ms", std::round(counters_.last_frame_ms.load())},
-          {"last_stereo_points", counters_.last_stereo_points.load()},
-          {"checks", counters_.checks.load()},
-          {"checks_failed", counters_.checks_failed.load()},
-          {"relocalizations", counters_.relocalizations.load()},
-          // Visual localisation against the map vs the robot's pose, over
-          // the last checks.
-          {"visual_vs_pose_median_m", std::round(median_m * 1000) / 1000},
-          {"visual_vs_pose_median_deg", std::round(median_deg * 100) / 100},
-          {"visual_vs_pose_checks", checked}};
+  h.landmarks = landmark_count();
+  h.frames_received = counters_.frames_received.load();
+  h.frames_processed = counters_.frames_processed.load();
+  h.frames_dropped = counters_.frames_dropped.load();
+  h.frames_refused = counters_.frames_refused.load();
+  h.keyframes = counters_.keyframes.load();
+  h.landmarks_merged = counters_.landmarks_merged.load();
+  h.last_frame_ms = counters_.last_frame_ms.load();
+  h.last_stereo_points = counters_.last_stereo_points.load();
+  h.checks = counters_.checks.load();
+  h.checks_failed = counters_.checks_failed.load();
+  h.relocalizations = counters_.relocalizations.load();
+  return h;
 }
 
 }  // namespace canary::server

@@ -6,17 +6,17 @@
 // cloud takes 10-30 ms); the rest is cheap and done by the caller. All
 // methods are thread-safe.
 // Frames: the site frame (x east, y north, z up), metres.
-#ifndef CANARY_SERVER_APP_SITE_3D_H_
-#define CANARY_SERVER_APP_SITE_3D_H_
+#ifndef CANARY_SERVER_WORKERS_SITE_3D_H_
+#define CANARY_SERVER_WORKERS_SITE_3D_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -73,6 +73,56 @@ struct Site3dCounters {
   std::atomic<uint64_t> gas_refused{0};
 };
 
+// The OctoMap's occupied voxels, for drawing (Site3d::Voxels).
+struct Voxels3d {
+  double resolution_m = 0;
+  uint64_t version = 0;    // Rises with every cloud inserted.
+  bool truncated = false;  // More were occupied than asked for.
+  std::vector<mapping::OccupiedVoxel> voxels;
+};
+
+// What the 3D view draws besides voxels (Site3d::Scene).
+struct Scene3d {
+  struct Track {
+    std::string kind;  // "ugv" or "uav".
+    std::vector<std::array<float, 3>> points;
+  };
+  struct GasReadings {
+    std::string gas, unit;
+    std::vector<std::array<float, 4>> readings;  // x, y, z, value.
+  };
+  struct GasMap {
+    std::string gas, unit;
+    size_t readings = 0;
+  };
+  std::map<std::string, Track> tracks;    // By robot.
+  std::vector<GasReadings> gas_readings;  // By gas name.
+  std::vector<GasMap> gas_maps;           // By gas name.
+  mapping::OctreeBounds bounds;
+  uint64_t octomap_version = 0;
+};
+
+// One gas's 3D map as drawn (Site3d::GasMap): the voxels above the
+// background with enough confidence, and the suspected sources.
+struct GasMap3dDrawing {
+  std::string gas, unit;
+  double cell_m = 0;
+  size_t readings = 0, regions = 0;
+  // Groups of readings too far-flung to draw within the limit.
+  size_t skipped_regions = 0, skipped_readings = 0;
+  double background_mean = 0;
+  std::vector<std::array<double, 5>> cells;      // x, y, z, mean, confidence.
+  std::vector<mapping::GasHotSpot3d> hot_spots;  // The strongest first.
+};
+
+struct Site3dHealth {
+  uint64_t clouds_inserted = 0, clouds_dropped = 0, clouds_refused = 0;
+  uint64_t octree_full = 0, points_inserted = 0, points_dropped = 0;
+  double last_insert_ms = 0;
+  size_t octree_leaves = 0, octree_bytes = 0;
+  uint64_t gas_readings = 0, gas_refused = 0;
+};
+
 class Site3d {
  public:
   explicit Site3d(Site3dOptions options = {});
@@ -93,23 +143,24 @@ class Site3d {
                 const std::string& unit, double x_m, double y_m, double z_m,
                 double value, double t_s);
 
-  // {resolution_m, version, truncated, count, voxels: [x, y, z, size,
-  // probability, ...]} rounded to the centimetre. Cost O(leaves).
-  nlohmann::json VoxelsJson(size_t max_voxels) const;
+  // At most max_voxels (and Site3dOptions::max_voxels) occupied voxels.
+  // Cost O(leaves).
+  Voxels3d Voxels(size_t max_voxels) const;
   // The OctoMap as a .bt file; not_found while it is empty.
   Result<std::string> OctomapBinary() const;
   // Tracks, recent gas readings, the gases mapped in 3D and the map's
   // bounds: what the 3D view draws besides voxels.
-  nlohmann::json SceneJson() const;
+  Scene3d Scene() const;
   // One gas's 3D map: voxels above the background with confidence at least
   // min_confidence ([x, y, z, mean, confidence, ...]) and its hot spots,
   // drawn group by group around the readings (KernelDmv3dMap::
   // RenderRegions). Drawn from a copy, so readings keep arriving meanwhile;
   // one drawing at a time, and the same answer for gas_render_interval_s
   // unless readings came.
-  Result<std::shared_ptr<const nlohmann::json>> GasMapJson(
+  // The drawing is shared: the same object until it is drawn again.
+  Result<std::shared_ptr<const GasMap3dDrawing>> GasMap(
       const std::string& gas, double min_confidence = 0.3);
-  nlohmann::json HealthJson() const;
+  Site3dHealth Health() const;
   const Site3dCounters& counters() const { return counters_; }
 
   // Drops waiting clouds and joins the worker.
@@ -142,7 +193,7 @@ class Site3d {
     size_t readings = 0;
     double min_confidence = 0;
     std::chrono::steady_clock::time_point at;
-    std::shared_ptr<const nlohmann::json> json;
+    std::shared_ptr<const GasMap3dDrawing> drawing;
   };
   // On the worker: ray-casts 'cloud' into the OctoMap.
   void Insert(Cloud cloud);
@@ -169,4 +220,4 @@ class Site3d {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_SITE_3D_H_
+#endif  // CANARY_SERVER_WORKERS_SITE_3D_H_
