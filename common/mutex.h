@@ -6,6 +6,7 @@
 
 #include <condition_variable>
 #include <mutex>
+#include <shared_mutex>
 
 #include "common/thread_annotations.h"
 
@@ -42,6 +43,47 @@ class CANARY_SCOPED_CAPABILITY MutexLock {
 
  private:
   std::unique_lock<std::mutex> lock_;
+};
+
+// std::shared_mutex, annotated: writers hold it alone (WriterLock), readers
+// together (ReaderLock).
+class CANARY_CAPABILITY("shared mutex") SharedMutex {
+ public:
+  void Lock() CANARY_ACQUIRE() { mutex_.lock(); }
+  void Unlock() CANARY_RELEASE() { mutex_.unlock(); }
+  void LockShared() CANARY_ACQUIRE_SHARED() { mutex_.lock_shared(); }
+  void UnlockShared() CANARY_RELEASE_SHARED() { mutex_.unlock_shared(); }
+
+ private:
+  std::shared_mutex mutex_;
+};
+
+class CANARY_SCOPED_CAPABILITY WriterLock {
+ public:
+  explicit WriterLock(SharedMutex& mutex) CANARY_ACQUIRE(mutex)
+      : mutex_(mutex) {
+    mutex_.Lock();
+  }
+  ~WriterLock() CANARY_RELEASE() { mutex_.Unlock(); }
+  WriterLock(const WriterLock&) = delete;
+  WriterLock& operator=(const WriterLock&) = delete;
+
+ private:
+  SharedMutex& mutex_;
+};
+
+class CANARY_SCOPED_CAPABILITY ReaderLock {
+ public:
+  explicit ReaderLock(SharedMutex& mutex) CANARY_ACQUIRE_SHARED(mutex)
+      : mutex_(mutex) {
+    mutex_.LockShared();
+  }
+  ~ReaderLock() CANARY_RELEASE() { mutex_.UnlockShared(); }
+  ReaderLock(const ReaderLock&) = delete;
+  ReaderLock& operator=(const ReaderLock&) = delete;
+
+ private:
+  SharedMutex& mutex_;
 };
 
 }  // namespace canary

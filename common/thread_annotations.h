@@ -24,6 +24,12 @@
   CANARY_THREAD_ANNOTATION(acquire_capability(__VA_ARGS__))
 #define CANARY_RELEASE(...) \
   CANARY_THREAD_ANNOTATION(release_capability(__VA_ARGS__))
+#define CANARY_ACQUIRE_SHARED(...) \
+  CANARY_THREAD_ANNOTATION(acquire_shared_capability(__VA_ARGS__))
+#define CANARY_RELEASE_SHARED(...) \
+  CANARY_THREAD_ANNOTATION(release_shared_capability(__VA_ARGS__))
+#define CANARY_REQUIRES_SHARED(...) \
+  CANARY_THREAD_ANNOTATION(requires_shared_capability(__VA_ARGS__))
 #define CANARY_ACQUIRED_BEFORE(...) \
   CANARY_THREAD_ANNOTATION(acquired_before(__VA_ARGS__))
 #define CANARY_RETURN_CAPABILITY(x) CANARY_THREAD_ANNOTATION(lock_returned(x))

@@ -11,6 +11,12 @@
 #include "common/geo/mgrs.h"
 
 namespace canary::storage {
+
+std::optional<AlarmState> ParseAlarmState(std::string_view name) {
+  if (name == "active") return AlarmState::kActive;
+  if (name == "cleared") return AlarmState::kCleared;
+  return std::nullopt;
+}
 namespace {
 
 // Each entry takes the schema from version i to i + 1. Never edit a shipped
@@ -480,7 +486,8 @@ AlarmRecord ReadAlarm(const Statement& s) {
   a.acked = FromUnixNanoseconds(s.ColumnInt(21));
   if (a.position_known) a.mgrs = s.ColumnText(22);
   a.condition = s.ColumnText(23);
-  a.state = s.ColumnText(24);
+  // The table's CHECK allows only the two.
+  a.state = ParseAlarmState(s.ColumnText(24)).value_or(AlarmState::kActive);
   a.peak_value = s.ColumnDouble(25);
   a.peak_position_known = s.ColumnOptionalDouble(26) &&
                           s.ColumnOptionalDouble(27) &&
@@ -527,9 +534,9 @@ AlarmFilterSql AlarmFilter(const AlarmQuery& q) {
   if (q.acknowledged) {
     terms.push_back(*q.acknowledged ? "acked_ns != 0" : "acked_ns = 0");
   }
-  if (!q.state.empty()) {
+  if (q.state) {
     terms.push_back("state = ?");
-    f.params.push_back(q.state);
+    f.params.push_back(std::string(AlarmStateName(*q.state)));
   }
   if (q.box) {
     // An alarm of unknown position is not in alarms_where, and NULL BETWEEN
@@ -635,7 +642,7 @@ Result<int64_t> StationStore::InsertAlarm(const AlarmRecord& a) {
       .Bind(19, ToUnixNanoseconds(a.robot_time))
       .Bind(20, a.position_known ? std::string_view(a.mgrs) : "")
       .Bind(21, a.condition)
-      .Bind(22, a.state)
+      .Bind(22, std::string(AlarmStateName(a.state)))
       .Bind(23, a.peak_value)
       .Bind(24, OrNull(a.peak_position_known, a.peak_x_m))
       .Bind(25, OrNull(a.peak_position_known, a.peak_y_m))
@@ -715,7 +722,7 @@ Status StationStore::UpdateAlarmLifecycle(const AlarmRecord& a) {
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, a.level)
       .Bind(2, a.threshold)
-      .Bind(3, a.state)
+      .Bind(3, std::string(AlarmStateName(a.state)))
       .Bind(4, a.peak_value)
       .Bind(5, OrNull(a.peak_position_known, a.peak_x_m))
       .Bind(6, OrNull(a.peak_position_known, a.peak_y_m))

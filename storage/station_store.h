@@ -19,6 +19,15 @@ namespace canary::storage {
 // Current schema version (PRAGMA user_version after migrating).
 inline constexpr int64_t kSchemaVersion = 11;
 
+// An alarm's state: active until it clears (server/core/gas_alarms.h has
+// the rules); only the database and the API spell it out.
+enum class AlarmState { kActive, kCleared };
+// "active" or "cleared".
+constexpr std::string_view AlarmStateName(AlarmState state) {
+  return state == AlarmState::kCleared ? "cleared" : "active";
+}
+std::optional<AlarmState> ParseAlarmState(std::string_view name);
+
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
   Time time{};        // When measured: the robot's stamp corrected to the
@@ -56,8 +65,8 @@ struct AlarmRecord {
   // Lifecycle (schema v6; mapping/gas/alarm_engine.h). 'level' is the
   // highest reached; 'value' and x/y/z are the raising reading's.
   std::string condition = "level";  // "level", "o2_low", "o2_high", ...
-  std::string state = "active";     // "active" or "cleared".
-  double peak_value = 0;            // The most hazardous reading so far.
+  AlarmState state = AlarmState::kActive;
+  double peak_value = 0;  // The most hazardous reading so far.
   double peak_x_m = 0, peak_y_m = 0, peak_z_m = 0;
   // False (schema v11): the peak reading could not be placed; peak x, y, z
   // are unknown (NULL in the database, 0 here).
@@ -100,7 +109,7 @@ struct AlarmQuery {
   std::optional<Time> to;    // time < to.
   std::string gas, level, robot, source;
   std::optional<bool> acknowledged;
-  std::string state;  // "active" or "cleared"; "" for both.
+  std::optional<AlarmState> state;  // Unset: both.
   struct Box {
     double min_x_m = 0, min_y_m = 0, max_x_m = 0, max_y_m = 0;  // Site frame.
   };

@@ -252,7 +252,7 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
     e.value = type[0] == 'r' ? 12.5 : 31;
     ASSERT_TRUE(store->InsertAlarmEvent(e).has_value());
   }
-  a.state = "cleared";
+  a.state = AlarmState::kCleared;
   a.cleared = FromUnixSeconds(1797052060);
   a.acked_by = "op";
   a.acked = FromUnixSeconds(1797052050);
@@ -261,7 +261,7 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   ASSERT_TRUE(back.has_value() && back->has_value());
   const AlarmRecord& b = **back;
   EXPECT_EQ(b.level, "A2");
-  EXPECT_EQ(b.state, "cleared");
+  EXPECT_EQ(b.state, AlarmState::kCleared);
   EXPECT_DOUBLE_EQ(b.peak_value, 31);
   EXPECT_DOUBLE_EQ(b.peak_x_m, 22);
   EXPECT_DOUBLE_EQ(b.value, 12.5);  // The raising reading's.
@@ -274,9 +274,9 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   EXPECT_FALSE(
       store->FindActiveAlarm("ugv1", "gas-H2S", "H2S", "level")->has_value());
   AlarmQuery q;
-  q.state = "active";
+  q.state = AlarmState::kActive;
   EXPECT_EQ(*store->CountAlarms(q), 1);  // The TWA alarm.
-  q.state = "cleared";
+  q.state = AlarmState::kCleared;
   EXPECT_EQ(*store->CountAlarms(q), 1);
   a.id = 9999;
   EXPECT_EQ(store->UpdateAlarmLifecycle(a).error().code, "not_found");
@@ -507,7 +507,7 @@ TEST_F(StationStoreTest, MigratesAVersionOneFile) {
   EXPECT_EQ((*all)[0].gas, "CO");
   EXPECT_EQ((*all)[0].mgrs, "");  // v5 column; the API computes it.
   // v6: not acknowledged, so still active; its peak is its value.
-  EXPECT_EQ((*all)[0].state, "active");
+  EXPECT_EQ((*all)[0].state, AlarmState::kActive);
   EXPECT_EQ((*all)[0].condition, "level");
   EXPECT_DOUBLE_EQ((*all)[0].peak_value, 40);
   // v5 indexes the old alarm's position (1, 2) for the box filter too.
@@ -748,7 +748,7 @@ INSERT INTO gas_reading_revisions (id, reading_id, value, calibration_id,
   EXPECT_EQ(a.acked_by, "maria");
   EXPECT_EQ(a.acked.time_since_epoch().count(), 1797052050000000000);
   EXPECT_EQ(a.condition, "level");
-  EXPECT_EQ(a.state, "cleared");
+  EXPECT_EQ(a.state, AlarmState::kCleared);
   EXPECT_EQ(a.peak_value, 31.25);
   EXPECT_TRUE(a.peak_position_known);
   EXPECT_EQ(a.peak_x_m, 22.5);

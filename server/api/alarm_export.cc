@@ -290,7 +290,7 @@ class CapWriter : public AlarmExportWriter {
     const char* severity = a.level == "IDLH"
                                ? "Extreme"
                                : (a.level == "A2" ? "Severe" : "Moderate");
-    const bool over = a.state == "cleared";
+    const bool over = a.state == storage::AlarmState::kCleared;
     out_ << "  <info>\n    <language>en-US</language>\n"
             "    <category>Safety</category>\n";
     if (Toxic(a.gas)) out_ << "    <category>CBRNE</category>\n";

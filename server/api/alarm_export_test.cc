@@ -52,7 +52,7 @@ std::vector<storage::AlarmRecord> Sample() {
   alarms[1].robot = "ugv, \"north\" <b>&";
   alarms[2].acked_by = "=HYPERLINK(\"x\")";
   alarms[2].acked = FromUnixSeconds(1797052100);
-  alarms[2].state = "cleared";
+  alarms[2].state = storage::AlarmState::kCleared;
   alarms[2].cleared = FromUnixSeconds(1797052160);
   alarms[2].peak_value = 1450;
   // Raised by a sensor that failed its last bump test.

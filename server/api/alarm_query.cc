@@ -130,8 +130,8 @@ Result<storage::AlarmQuery> ParseAlarmQuery(std::string_view query,
       }
       q.source = v;
     } else if (key == "state") {
-      if (v == "active" || v == "cleared") {
-        q.state = v;
+      if (const auto state = storage::ParseAlarmState(v)) {
+        q.state = *state;
       } else if (v == "acknowledged" || v == "unacknowledged") {
         q.acknowledged = v == "acknowledged";
       } else {

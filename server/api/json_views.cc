@@ -162,14 +162,15 @@ Json AlarmJson(const storage::AlarmRecord& a) {
             {"source", a.source},
             {"robot_time", FormatIso8601(a.robot_time)},
             {"condition", a.condition},
-            {"state", a.state},
+            {"state", storage::AlarmStateName(a.state)},
             {"peak_value", a.peak_value},
             {"peak_x_m", known(peak, a.peak_x_m, 1000)},
             {"peak_y_m", known(peak, a.peak_y_m, 1000)},
             {"peak_z_m", known(peak, a.peak_z_m, 1000)},
             {"peak_time", FormatIso8601(a.peak_time)},
-            {"cleared_at", a.state == "cleared" ? Json(FormatIso8601(a.cleared))
-                                                : Json(nullptr)},
+            {"cleared_at", a.state == storage::AlarmState::kCleared
+                               ? Json(FormatIso8601(a.cleared))
+                               : Json(nullptr)},
             {"acked_by", a.acked_by.empty() ? Json(nullptr) : Json(a.acked_by)},
             {"acked_at",
              a.acked_by.empty() ? Json(nullptr) : Json(FormatIso8601(a.acked))},

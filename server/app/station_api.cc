@@ -579,7 +579,7 @@ HttpResponse Station::AcknowledgeAlarm(const HttpRequest& request,
   const mapping::AlarmPosition peak{a.peak_x_m, a.peak_y_m, a.peak_z_m,
                                     a.peak_position_known};
   alarms_->RecordStep(a, "acknowledged", now, a.peak_value, peak, a.acked_by);
-  if (a.state == "cleared" && a.cleared == now) {
+  if (a.state == storage::AlarmState::kCleared && a.cleared == now) {
     alarms_->RecordStep(a, "cleared", now, a.peak_value, peak, "");
   }
   CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level

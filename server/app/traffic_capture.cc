@@ -14,9 +14,12 @@ using Json = nlohmann::json;
 Result<std::unique_ptr<TrafficCapture>> TrafficCapture::Open(
     const std::string& path) {
   auto capture = std::make_unique<TrafficCapture>();
-  capture->out_.open(path, std::ios::app | std::ios::binary);
-  if (!capture->out_)
-    return MakeError("bad_config", "cannot open capture file " + path);
+  {
+    MutexLock lock(capture->mutex_);  // Nobody else has it yet.
+    capture->out_.open(path, std::ios::app | std::ios::binary);
+    if (!capture->out_)
+      return MakeError("bad_config", "cannot open capture file " + path);
+  }
   return capture;
 }
 
@@ -65,7 +68,7 @@ void TrafficCapture::RecordBinary(uint64_t session, std::string_view frame) {
 }
 
 void TrafficCapture::Write(const std::string& line) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   if (failed_) return;
   out_ << line << '\n';
   out_.flush();

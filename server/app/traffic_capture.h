@@ -11,11 +11,12 @@
 #include <cstdint>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <string_view>
 
+#include "common/mutex.h"
 #include "common/result.h"
+#include "common/thread_annotations.h"
 
 namespace canary::server {
 
@@ -29,9 +30,9 @@ class TrafficCapture {
 
  private:
   void Write(const std::string& line);
-  std::mutex mutex_;
-  std::ofstream out_;
-  bool failed_ = false;
+  Mutex mutex_;
+  std::ofstream out_ CANARY_GUARDED_BY(mutex_);
+  bool failed_ CANARY_GUARDED_BY(mutex_) = false;
 };
 
 }  // namespace canary::server

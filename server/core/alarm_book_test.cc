@@ -149,14 +149,14 @@ TEST_F(AlarmBookTest, StepsGoToTheRowAndTheHistoryAndPeaksMayBeDropped) {
   book_->RecordStep(a, "escalated", clock_.Now(), 2.5, {3, 4, 0, true}, "");
   a.peak_value = 3.1;
   book_->RecordStep(a, "", clock_.Now(), 0, {}, "");  // A new peak.
-  a.state = "cleared";
+  a.state = storage::AlarmState::kCleared;
   a.cleared = clock_.Now();
   book_->RecordStep(a, "cleared", clock_.Now(), 0.2, {0, 0, 0, false}, "");
   ASSERT_EQ(shown_.size(), 4u);
   EXPECT_EQ(shown_[1].how, AlarmBook::Shown::kUpdated);
   EXPECT_TRUE(shown_[1].must_deliver);
   EXPECT_FALSE(shown_[2].must_deliver);  // A peak: the next one replaces it.
-  EXPECT_EQ(book_->recent()[0].state, "cleared");
+  EXPECT_EQ(book_->recent()[0].state, storage::AlarmState::kCleared);
   const auto history = History(*id);
   ASSERT_EQ(history.size(), 3u);
   EXPECT_EQ(history[0].type, "raised");
@@ -167,7 +167,7 @@ TEST_F(AlarmBookTest, StepsGoToTheRowAndTheHistoryAndPeaksMayBeDropped) {
   auto row = db_->FindAlarm(*id);
   ASSERT_TRUE(row.has_value() && row->has_value());
   EXPECT_EQ((*row)->level, "A2");
-  EXPECT_EQ((*row)->state, "cleared");
+  EXPECT_EQ((*row)->state, storage::AlarmState::kCleared);
   EXPECT_EQ((*row)->peak_value, 3.1);
 }
 

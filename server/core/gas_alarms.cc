@@ -228,7 +228,7 @@ void GasAlarms::Apply(PerRobot& robot, const JudgedReading& r,
       book_->RecordStep(a, "", at, 0, {}, "");
       break;
     case Type::kCleared:
-      a.state = "cleared";
+      a.state = storage::AlarmState::kCleared;
       a.cleared = at;
       counters_.cleared++;
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
@@ -298,7 +298,7 @@ void GasAlarms::ObserveWarnings(PerRobot& robot, const JudgedReading& r) {
       ++it;
       continue;
     }
-    a.state = "cleared";
+    a.state = storage::AlarmState::kCleared;
     a.cleared = r.received;
     counters_.cleared++;
     CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
@@ -311,7 +311,7 @@ void GasAlarms::ObserveWarnings(PerRobot& robot, const JudgedReading& r) {
 }
 
 bool GasAlarms::Acknowledge(storage::AlarmRecord& a, Time now) {
-  if (a.state != "active") return false;
+  if (a.state != storage::AlarmState::kActive) return false;
   bool watched = false;
   bool cleared = false;
   auto robot = robots_.find(a.robot);
@@ -350,7 +350,7 @@ bool GasAlarms::Acknowledge(storage::AlarmRecord& a, Time now) {
   }
   if (!watched) cleared = true;
   if (cleared) {
-    a.state = "cleared";
+    a.state = storage::AlarmState::kCleared;
     a.cleared = now;
     counters_.cleared++;
   }

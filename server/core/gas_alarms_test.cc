@@ -105,10 +105,11 @@ TEST_F(GasAlarmsTest, AnA1AlarmClearsItselfOnceTheGasHasGone) {
   Read("CH4", 1.2, "%vol", 0);
   Read("CH4", 1.4, "%vol", 1);  // A new peak.
   Read("CH4", 0.5, "%vol", 2);
-  ASSERT_EQ(Rows().at(0).state, "active");  // Not gone for 5 s yet.
+  ASSERT_EQ(Rows().at(0).state,
+            storage::AlarmState::kActive);  // Not gone for 5 s yet.
   Read("CH4", 0.5, "%vol", 8);
   const auto a = Rows().at(0);
-  EXPECT_EQ(a.state, "cleared");
+  EXPECT_EQ(a.state, storage::AlarmState::kCleared);
   EXPECT_DOUBLE_EQ(a.peak_value, 1.4);
   EXPECT_DOUBLE_EQ(a.peak_x_m, 1);
   EXPECT_EQ(Steps(a.id), (std::vector<std::string>{"raised", "cleared"}));
@@ -123,11 +124,12 @@ TEST_F(GasAlarmsTest, AnEscalatedAlarmIsLatchedUntilAcknowledged) {
   auto a = Rows().at(0);
   EXPECT_EQ(a.level, "A2");
   EXPECT_DOUBLE_EQ(a.threshold, 1.5);
-  EXPECT_EQ(a.state, "active");  // Gone, but nobody acknowledged it.
+  EXPECT_EQ(a.state,
+            storage::AlarmState::kActive);  // Gone, but nobody acknowledged it.
   EXPECT_EQ(Steps(a.id), (std::vector<std::string>{"raised", "escalated"}));
   a.acked_by = "alice";
   EXPECT_TRUE(rules_->Acknowledge(a, FromUnixSeconds(1.8e9 + 10)));
-  EXPECT_EQ(a.state, "cleared");
+  EXPECT_EQ(a.state, storage::AlarmState::kCleared);
   EXPECT_EQ(rules_->counters().cleared, 1u);
   // As the station does: the acknowledgement and the clearing stored.
   book_->RecordStep(a, "acknowledged", a.cleared, a.peak_value, {}, "alice");
@@ -141,7 +143,7 @@ TEST_F(GasAlarmsTest, AnAcknowledgedAlarmStillPresentStaysOpen) {
   auto a = Rows().at(0);
   a.acked_by = "alice";
   EXPECT_FALSE(rules_->Acknowledge(a, FromUnixSeconds(1.8e9 + 1)));
-  EXPECT_EQ(a.state, "active");
+  EXPECT_EQ(a.state, storage::AlarmState::kActive);
   // One the station does not watch (its stream is gone: a restart) clears
   // at the operator's word.
   Restart();
@@ -185,7 +187,7 @@ TEST_F(GasAlarmsTest, AReadingResentAfterARestartRaisesNothingTwice) {
   Read("CH4", 1.2, "%vol", 0);
   Read("CH4", 0.5, "%vol", 1);
   Read("CH4", 0.5, "%vol", 7);
-  ASSERT_EQ(Rows().at(0).state, "cleared");
+  ASSERT_EQ(Rows().at(0).state, storage::AlarmState::kCleared);
   Restart();
   seq_ = 0;  // The robot resends from seq 1.
   Read("CH4", 1.2, "%vol", 0);
@@ -212,12 +214,13 @@ TEST_F(GasAlarmsTest, ARobotsWarningLivesByItsSensorsReadings) {
   Read("H2S", 15000, "ppb", 0, "ec");  // 15 ppm: a new peak.
   auto a = Row(*id);
   EXPECT_DOUBLE_EQ(a.peak_value, 15);
-  EXPECT_EQ(a.state, "active");
-  for (double t = 1; t < 40 && Row(*id).state == "active"; t += 1) {
+  EXPECT_EQ(a.state, storage::AlarmState::kActive);
+  for (double t = 1; t < 40 && Row(*id).state == storage::AlarmState::kActive;
+       t += 1) {
     Read("H2S", 1, "ppm", t, "ec");
   }
   a = Row(*id);
-  EXPECT_EQ(a.state, "cleared");
+  EXPECT_EQ(a.state, storage::AlarmState::kCleared);
   EXPECT_EQ(Steps(a.id).back(), "cleared");
   // It is the station's H2S rule too: that raised (and cleared) its own.
   EXPECT_EQ(Rows().size(), 2u);

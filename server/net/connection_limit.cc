@@ -4,7 +4,7 @@ namespace canary::server {
 
 ConnectionLimit::Slot ConnectionLimit::TryAcquire(const std::string& address) {
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(mutex_);
     int& n = open_by_address_[address];
     if (n >= max_per_address_) {
       refused_++;
@@ -21,7 +21,7 @@ ConnectionLimit::Slot ConnectionLimit::TryAcquire(const std::string& address) {
 }
 
 void ConnectionLimit::Release(const std::string& address) {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(mutex_);
   auto it = open_by_address_.find(address);
   if (it == open_by_address_.end()) return;
   open_--;
@@ -29,7 +29,7 @@ void ConnectionLimit::Release(const std::string& address) {
 }
 
 int ConnectionLimit::open() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(mutex_);
   return open_;
 }
 

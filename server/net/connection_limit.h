@@ -7,9 +7,11 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <unordered_map>
+
+#include "common/mutex.h"
+#include "common/thread_annotations.h"
 
 namespace canary::server {
 
@@ -34,9 +36,10 @@ class ConnectionLimit : public std::enable_shared_from_this<ConnectionLimit> {
   void Release(const std::string& address);
 
   const int max_per_address_;
-  mutable std::mutex mutex_;
-  std::unordered_map<std::string, int> open_by_address_;
-  int open_ = 0;
+  mutable Mutex mutex_;
+  std::unordered_map<std::string, int> open_by_address_
+      CANARY_GUARDED_BY(mutex_);
+  int open_ CANARY_GUARDED_BY(mutex_) = 0;
   std::atomic<uint64_t> refused_{0};
 };
 

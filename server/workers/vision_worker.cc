@@ -189,7 +189,7 @@ void VisionWorker::MaybeSnapshot() {
 }
 
 std::string VisionWorker::SerializeMap() const {
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   std::ostringstream out;
   map_.Write(out);
   return std::move(out).str();
@@ -240,9 +240,10 @@ void VisionWorker::Process(EncodedStereoFrame frame) {
     counters_.checks++;
     mapping::LocalizationOptions near = options_.localization;
     near.near_m = site_T_camera.translation();
-    std::shared_lock<std::shared_mutex> map_lock(map_mutex_);
-    const auto located = map_.Localize(shared->left, shared->features, near);
-    map_lock.unlock();
+    const auto located = [&] {
+      ReaderLock map_lock(map_mutex_);
+      return map_.Localize(shared->left, shared->features, near);
+    }();
     if (located) {
       MutexLock stats_lock(stats_mutex_);
       check_errors_m_.push_back(
@@ -261,11 +262,12 @@ void VisionWorker::Process(EncodedStereoFrame frame) {
   r.latest_frame_id = -1;
   if (keyframe) {
     r.last_keyframe = frame.site_T_base;
-    std::unique_lock<std::shared_mutex> map_lock(map_mutex_);
-    r.latest_frame_id = next_frame_id_++;
-    const mapping::AddFrameResult added = map_.AddFrame(
-        shared->left, shared->features, site_T_camera, r.latest_frame_id);
-    map_lock.unlock();
+    const mapping::AddFrameResult added = [&] {
+      WriterLock map_lock(map_mutex_);
+      r.latest_frame_id = next_frame_id_++;
+      return map_.AddFrame(shared->left, shared->features, site_T_camera,
+                           r.latest_frame_id);
+    }();
     if (added.added > 0 || added.merged > 0) map_changed_ = true;
     counters_.keyframes++;
     counters_.landmarks_added += added.added;
@@ -285,7 +287,7 @@ Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
   }
   const RobotFrames& r = it->second;
   counters_.relocalizations++;
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   if (map_.size() == 0) {
     return MakeError("empty_feature_map",
                      "the visual map has no landmarks yet");
@@ -316,7 +318,7 @@ Result<Relocalization> VisionWorker::LocaliseLatest(const std::string& robot) {
 }
 
 Landmarks3d VisionWorker::Landmarks(size_t max) const {
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   const auto& all = map_.landmarks();
   std::vector<size_t> order(all.size());
   std::iota(order.begin(), order.end(), 0);
@@ -335,17 +337,17 @@ Landmarks3d VisionWorker::Landmarks(size_t max) const {
 }
 
 void VisionWorker::WritePly(std::ostream& out) const {
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   map_.WritePly(out);
 }
 
 void VisionWorker::WritePcd(std::ostream& out) const {
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   map_.WritePcd(out);
 }
 
 size_t VisionWorker::landmark_count() const {
-  std::shared_lock<std::shared_mutex> lock(map_mutex_);
+  ReaderLock lock(map_mutex_);
   return map_.size();
 }
 
@@ -368,7 +370,7 @@ Status VisionWorker::LoadMap(const std::string& text) {
   std::istringstream in(text);
   auto read = mapping::FeatureMap3D::Read(in, options_.map);
   if (!read) return Unexpected{read.error()};
-  std::unique_lock<std::shared_mutex> lock(map_mutex_);
+  WriterLock lock(map_mutex_);
   map_ = std::move(*read);
   int64_t last = 0;
   for (const auto& l : map_.landmarks()) last = std::max(last, l.last_frame);

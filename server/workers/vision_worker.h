@@ -22,7 +22,6 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <shared_mutex>
 #include <string>
 #include <vector>
 
@@ -182,11 +181,11 @@ class VisionWorker {
 
   // Only the worker changes the map (exclusive, briefly); searches (a
   // global relocalisation takes some 0.5 s) and readers share it.
-  mutable std::shared_mutex map_mutex_;
-  mapping::FeatureMap3D map_;
+  mutable SharedMutex map_mutex_;
+  mapping::FeatureMap3D map_ CANARY_GUARDED_BY(map_mutex_);
   std::atomic<bool> map_changed_{false};
-  int64_t next_frame_id_ = 1;                  // map_mutex_, exclusive.
-  std::map<std::string, RobotFrames> robots_;  // Worker thread only.
+  int64_t next_frame_id_ CANARY_GUARDED_BY(map_mutex_) = 1;
+  std::map<std::string, RobotFrames> robots_;            // Worker thread only.
   std::chrono::steady_clock::time_point last_snapshot_;  // Worker only.
 
   mutable Mutex stats_mutex_;

@@ -259,7 +259,7 @@ TEST_F(AccessControlTest, SessionCookiesAreHttpOnlyStrictAndEndOnLogout) {
     if (!live.Read(0.5) && !live.is_open()) closed = true;
   }
   EXPECT_TRUE(closed);
-  EXPECT_EQ(live.close_code(), 1008);
+  EXPECT_EQ(live.close_code(), 1008) << live.last_error();
 }
 
 TEST_F(AccessControlTest, WrongPasswordsLockTheAccountAndAreAudited) {

@@ -436,6 +436,14 @@ std::optional<std::string> WsClient::Read(double timeout_s) {
   ioc_.restart();
   ioc_.run_for(
       std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  // The peer's close frame came in, and the read is still echoing it: Beast
+  // reports the stream closed before the read completes. Let it finish, so
+  // the close code is known when is_open() says false (a slow station made
+  // a test see a closed stream without its code).
+  if (!read_done_ && !ws_.is_open()) {
+    ioc_.restart();
+    ioc_.run_for(std::chrono::seconds(5));
+  }
   if (!read_done_) return std::nullopt;
   read_pending_ = false;
   return std::move(read_result_);
