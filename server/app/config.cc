@@ -20,6 +20,7 @@ using config_internal::ApplySiteJson;
 using config_internal::ApplySlamJson;
 using config_internal::ApplyThresholdsJson;
 using config_internal::CheckKeys;
+using config_internal::CheckSection;
 using config_internal::NumberField;
 
 Status ParseListen(const std::string& text, StationConfig* config) {
@@ -68,13 +69,10 @@ Result<mapping::AreaBounds> ParseAreaBounds(const std::string& text) {
 }
 
 Status ApplyMissionsJson(const Json& m, MissionOptions* missions) {
-  if (!m.is_object())
-    return MakeError("bad_config", "missions must be an object");
-  if (auto s =
-          CheckKeys(m,
-                    {"planner", "robot_radius_m", "margin_m", "explore_bounds",
-                     "rebuild_period_s", "explore_max_path_m"},
-                    "missions.");
+  if (auto s = CheckSection(
+          m, "missions",
+          {"planner", "robot_radius_m", "margin_m", "explore_bounds",
+           "rebuild_period_s", "explore_max_path_m"});
       !s) {
     return s;
   }

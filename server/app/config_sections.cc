@@ -28,6 +28,13 @@ Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
   return OkStatus();
 }
 
+Status CheckSection(const Json& obj, const std::string& where,
+                    std::initializer_list<const char*> allowed) {
+  if (!obj.is_object())
+    return MakeError("bad_config", where + " must be an object");
+  return CheckKeys(obj, allowed, where + ".");
+}
+
 Status ApplyRanged(const Json& obj, const std::string& where,
                    std::initializer_list<RangedField> fields) {
   for (const RangedField& f : fields) {
@@ -45,15 +52,11 @@ Status ApplyRanged(const Json& obj, const std::string& where,
 }
 
 Status ApplySiteJson(const Json& site, StationConfig* config) {
-  if (!site.is_object())
-    return MakeError("bad_config", "site must be an object");
-  if (auto s = CheckKeys(site,
-                         {"lat_deg", "lon_deg", "alt_m", "x_axis_from_east_deg",
-                          "fit_from_gps"},
-                         "site.");
-      !s) {
+  if (auto s = CheckSection(site, "site",
+                            {"lat_deg", "lon_deg", "alt_m",
+                             "x_axis_from_east_deg", "fit_from_gps"});
+      !s)
     return s;
-  }
   auto lat = NumberField(site, "lat_deg", "site");
   auto lon = NumberField(site, "lon_deg", "site");
   if (!lat) return Unexpected{lat.error()};
@@ -83,9 +86,7 @@ Status ApplySiteJson(const Json& site, StationConfig* config) {
 }
 
 Status ApplyGridJson(const Json& grid, StationConfig* config) {
-  if (!grid.is_object())
-    return MakeError("bad_config", "grid must be an object");
-  if (auto s = CheckKeys(grid, {"resolution_m", "max_tiles"}, "grid."); !s)
+  if (auto s = CheckSection(grid, "grid", {"resolution_m", "max_tiles"}); !s)
     return s;
   if (grid.contains("resolution_m")) {
     auto r = NumberField(grid, "resolution_m", "grid");
@@ -105,15 +106,11 @@ Status ApplyGridJson(const Json& grid, StationConfig* config) {
 }
 
 Status ApplySlamJson(const Json& slam, StationConfig* config) {
-  if (!slam.is_object())
-    return MakeError("bad_config", "slam must be an object");
-  if (auto s = CheckKeys(slam,
-                         {"enabled", "particles", "seed", "linear_update_m",
-                          "angular_update_rad"},
-                         "slam.");
-      !s) {
+  if (auto s = CheckSection(slam, "slam",
+                            {"enabled", "particles", "seed", "linear_update_m",
+                             "angular_update_rad"});
+      !s)
     return s;
-  }
   if (slam.contains("enabled")) {
     if (!slam["enabled"].is_boolean())
       return MakeError("bad_config", "slam.enabled must be true or false");
@@ -137,14 +134,11 @@ Status ApplySlamJson(const Json& slam, StationConfig* config) {
 }
 
 Status ApplyGasMapJson(const Json& gm, StationConfig* config) {
-  if (!gm.is_object())
-    return MakeError("bad_config", "gas_map must be an object");
-  if (auto s = CheckKeys(
-          gm, {"kernel_width_m", "cell_size_m", "recency_decay_per_s"},
-          "gas_map.");
-      !s) {
+  if (auto s = CheckSection(
+          gm, "gas_map",
+          {"kernel_width_m", "cell_size_m", "recency_decay_per_s"});
+      !s)
     return s;
-  }
   mapping::KernelDmvOptions k = config->gas_maps.kernel;
   if (auto st = ApplyRanged(
           gm, "gas_map",
@@ -163,16 +157,12 @@ Status ApplyGasMapJson(const Json& gm, StationConfig* config) {
 }
 
 Status ApplyGasSensorsJson(const Json& gs, StationConfig* config) {
-  if (!gs.is_object())
-    return MakeError("bad_config", "gas_sensors must be an object");
-  if (auto s = CheckKeys(
-          gs,
+  if (auto s = CheckSection(
+          gs, "gas_sensors",
           {"calibration_interval_days", "bump_interval_hours",
-           "bump_before_mission", "warm_up_s", "refuse_mission_when_flagged"},
-          "gas_sensors.");
-      !s) {
+           "bump_before_mission", "warm_up_s", "refuse_mission_when_flagged"});
+      !s)
     return s;
-  }
   mapping::SensorPolicy& p = config->gas_sensors.policy;
   if (auto st = ApplyRanged(
           gs, "gas_sensors",
@@ -206,12 +196,9 @@ Status ApplyThresholdsJson(const Json& th, StationConfig* config) {
     return MakeError("bad_config", "thresholds must be an object");
   for (auto it = th.begin(); it != th.end(); ++it) {
     const std::string where = "thresholds." + it.key();
-    if (!it->is_object())
-      return MakeError("bad_config", where + " must be an object");
-    if (auto s = CheckKeys(
-            *it,
-            {"unit", "a1", "a2", "idlh", "twa", "stel", "hysteresis_fraction"},
-            where + ".");
+    if (auto s = CheckSection(
+            *it, where,
+            {"unit", "a1", "a2", "idlh", "twa", "stel", "hysteresis_fraction"});
         !s) {
       return s;
     }

@@ -24,6 +24,11 @@ Result<double> NumberField(const Json& obj, const char* key,
 Status CheckKeys(const Json& obj, std::initializer_list<const char*> allowed,
                  const std::string& where);
 
+// An error unless 'obj' (the section 'where') is an object of 'allowed'
+// keys only: "where must be an object", "unknown key 'where.k'".
+Status CheckSection(const Json& obj, const std::string& where,
+                    std::initializer_list<const char*> allowed);
+
 // A number field with its range and where it goes.
 struct RangedField {
   const char* key;

@@ -1,7 +1,6 @@
 // Mission control's API: /api/plan (a preview to confirm), goals and
 // exploration per robot, the missions, the planning map for the dashboard's
 // layers. Pipeline thread; planning itself runs on the PlanningWorker.
-#include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
 #include <limits>
@@ -15,7 +14,6 @@
 
 namespace canary::server {
 
-namespace net = boost::asio;
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 using mapping::Point2D;

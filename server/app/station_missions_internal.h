@@ -4,18 +4,16 @@
 #ifndef CANARY_SERVER_APP_STATION_MISSIONS_INTERNAL_H_
 #define CANARY_SERVER_APP_STATION_MISSIONS_INTERNAL_H_
 
-#include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
 #include <vector>
 
-#include "common/result.h"
 #include "common/rounding.h"
 #include "mapping/planning/path_planner.h"
 #include "server/core/mission.h"
-#include "server/workers/planning_worker.h"
 
 namespace canary::server::mission_internal {
 

@@ -3,14 +3,17 @@
 #include <cmath>
 #include <vector>
 
+#include "common/rounding.h"
+
 namespace canary::server {
 
 using Json = nlohmann::json;
 
 namespace {
 
-double Cm(double v) { return std::round(v * 100) / 100; }
-double Milli(double v) { return std::round(v * 1000) / 1000; }
+// Positions to the centimetre, values to 1e-3.
+double Cm(double v) { return RoundToPlaces(v, 2); }
+double Milli(double v) { return RoundToPlaces(v, 3); }
 
 }  // namespace
 
@@ -120,7 +123,7 @@ Json Site3dHealthJson(const Site3dHealth& h) {
           {"octree_full", h.octree_full},
           {"points_inserted", h.points_inserted},
           {"points_dropped", h.points_dropped},
-          {"last_insert_ms", std::round(h.last_insert_ms * 10) / 10},
+          {"last_insert_ms", RoundToPlaces(h.last_insert_ms, 1)},
           {"octree_leaves", h.octree_leaves},
           {"octree_bytes", h.octree_bytes},
           {"gas_readings_3d", h.gas_readings},
@@ -142,7 +145,7 @@ Json VisionHealthJson(const VisionHealth& h) {
           {"relocalizations", h.relocalizations},
           {"visual_vs_pose_median_m", Milli(h.visual_vs_pose_median_m)},
           {"visual_vs_pose_median_deg",
-           std::round(h.visual_vs_pose_median_deg * 100) / 100},
+           RoundToPlaces(h.visual_vs_pose_median_deg, 2)},
           {"visual_vs_pose_checks", h.visual_vs_pose_checks}};
 }
 
