@@ -11,7 +11,7 @@
 #include "mapping/gas/kernel_dmv.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/codec.h"
-#include "server/app/gas_sensors.h"
+#include "server/core/gas_sensors.h"
 #include "storage/sensor_store.h"
 
 namespace canary {

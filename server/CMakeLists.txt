@@ -72,12 +72,18 @@ target_link_libraries(canary_server_auth
 add_library(canary_server_api
   api/accounts_api.cc
   api/alarm_export.cc
+  api/alarms_api.cc
   api/alarm_query.cc
   api/answer.cc
+  api/commands_api.cc
+  api/api_gate.cc
   api/export_job.cc
+  api/gas_maps_api.cc
   api/json_views.cc
   api/query_params.cc
+  api/robots_api.cc
   api/routes.cc
+  api/sensors_api.cc
   api/spool_file.cc)
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
@@ -118,6 +124,8 @@ add_library(canary_server_core
   core/command_tracker.cc
   core/gas_alarms.cc
   core/gas_maps.cc
+  core/gas_pipeline.cc
+  core/gas_sensors.cc
   core/mission.cc
   core/mission_control.cc
   core/pose_track.cc
@@ -130,19 +138,26 @@ target_link_libraries(canary_server_core
          canary_storage canary_server_workers
   PRIVATE canary_warnings)
 
+# A real station database in a fresh directory, for the core and api tests.
+add_library(canary_server_core_testing STATIC core/testing/temp_store.cc)
+target_link_libraries(canary_server_core_testing
+  PUBLIC canary_storage GTest::gtest
+  PRIVATE SQLite::SQLite3 canary_warnings)
+
 canary_add_test(NAME server_core_test
   SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
-          core/gas_alarms_test.cc core/gas_maps_test.cc core/mission_control_test.cc
+          core/gas_alarms_test.cc core/gas_maps_test.cc
+          core/gas_pipeline_test.cc
+          core/gas_sensors_test.cc core/mission_control_test.cc
           core/mission_test.cc
           core/pose_track_test.cc
-          core/readings_recorder_test.cc core/site_frame_service_test.cc core/testing/temp_store.cc
-  LIBS canary_server_core canary_mapping_testing SQLite::SQLite3)
+          core/readings_recorder_test.cc core/site_frame_service_test.cc
+  LIBS canary_server_core canary_server_core_testing canary_mapping_testing)
 
 # app/: the station itself, its workers and its configuration.
 add_library(canary_server
   app/config.cc
   app/config_sections.cc
-  app/gas_sensors.cc
   app/station_3d.cc
   app/station.cc
   app/station_api.cc
@@ -173,14 +188,16 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc
-          app/gas_sensors_test.cc app/views_3d_test.cc
+          app/views_3d_test.cc
           api/spool_file_test.cc api/accounts_api_test.cc
-          api/alarm_export_test.cc
-          api/alarm_query_test.cc api/answer_test.cc
+          api/alarm_export_test.cc api/alarms_api_test.cc
+          api/commands_api_test.cc api/gas_maps_api_test.cc
+          api/robots_api_test.cc api/sensors_api_test.cc
+          api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc
           api/json_views_test.cc
           api/routes_test.cc auth/auth_service_test.cc
-  LIBS canary_server canary_mapping_testing)
+  LIBS canary_server canary_server_core_testing canary_mapping_testing)
 
 # Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).
 canary_no_unity(

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/geo/mgrs.h"
+#include "common/rounding.h"
 #include "mapping/gas/sensor_health.h"
 #include "robot-link/protocol/codec.h"
 
@@ -14,6 +15,25 @@ namespace {
 // Positions to millimetres, angles to milliradians: enough for operators,
 // and it keeps frames small.
 double Round(double v, double scale) { return std::round(v * scale) / scale; }
+
+Json Iso(double t_s) { return FormatIso8601(FromUnixSeconds(t_s)); }
+
+// A bump test or calibration event as the sensor panel shows it.
+Json PanelEventJson(const storage::SensorEventRecord& e) {
+  Json j{{"id", e.id},
+         {"at", FormatIso8601(e.time)},
+         {"passed", e.passed},
+         {"by", e.by}};
+  if (e.type == "bump") {
+    j["gas"] = e.gas;
+    j["applied"] = e.applied_concentration;
+    j["response"] = e.response;
+    j["tolerance_pct"] = e.tolerance_pct;
+    j["time_to_alarm_s"] = e.time_to_alarm_s;
+  }
+  if (!e.note.empty()) j["note"] = e.note;
+  return j;
+}
 }  // namespace
 
 std::string Dump(const Json& j) {
@@ -225,6 +245,81 @@ Json SiteJson(const geo::SiteOrigin& site) {
           {"lon_deg", site.origin.lon_deg},
           {"alt_m", site.origin.alt_m},
           {"x_axis_from_east_rad", site.x_axis_from_east_rad}};
+}
+
+Json SensorPanelJson(const SensorPanel& s) {
+  const mapping::SensorHealth& h = s.health;
+  Json flags = Json::array();
+  for (std::string_view f : mapping::SensorFlagNames(h.flags)) {
+    flags.push_back(std::string(f));
+  }
+  Json j{
+      {"sensor_id", s.sensor_id},
+      {"gas", s.gas},
+      {"kind", s.kind},
+      {"state", mapping::IsTrusted(h.flags) ? "ok" : "flagged"},
+      {"flags", std::move(flags)},
+      {"calibration", nullptr},
+      {"last_bump", s.last_bump ? PanelEventJson(*s.last_bump) : Json(nullptr)},
+      {"last_calibration", s.last_calibration
+                               ? PanelEventJson(*s.last_calibration)
+                               : Json(nullptr)},
+      {"calibrated_on_robot", nullptr},
+      {"calibration_due",
+       h.calibration_due_s ? Iso(*h.calibration_due_s) : Json(nullptr)},
+      {"bump_due", h.bump_due_s ? Iso(*h.bump_due_s) : Json(nullptr)},
+      {"bump_due_before_next_mission", h.bump_due_before_next_mission},
+      {"latest", nullptr}};
+  if (s.onboard) {
+    j["calibrated_on_robot"] = {
+        {"calibrated_at", s.onboard->calibrated_at_s
+                              ? Iso(*s.onboard->calibrated_at_s)
+                              : Json(nullptr)},
+        {"bump_tested_at", s.onboard->bump_tested_at_s
+                               ? Iso(*s.onboard->bump_tested_at_s)
+                               : Json(nullptr)},
+        {"bump_passed", s.onboard->bump_tested_at_s
+                            ? Json(s.onboard->bump_passed)
+                            : Json(nullptr)}};
+  }
+  if (s.calibration) {
+    const auto& c = *s.calibration;
+    j["calibration"] = {
+        {"id", c.id},
+        {"version", c.version},
+        {"model", std::string(mapping::CalibrationKindName(c.model.kind))},
+        {"signal_unit", c.model.signal_unit},
+        {"unit", c.model.unit},
+        {"by", c.created_by},
+        {"at", FormatIso8601(c.created)},
+        {"reference_gas", c.reference_gas},
+        {"fit_rms", RoundToPlaces(c.fit_rms, 4)},
+        {"t90_s", RoundToPlaces(c.t90_s, 1)}};
+  }
+  if (s.latest) {
+    const SensorPanel::Latest& l = *s.latest;
+    Json latest{{"value", RoundToPlaces(l.value, 4)},
+                {"unit", l.unit},
+                {"at", Iso(l.t_s)},
+                {"calibration_id", l.calibration_id}};
+    if (l.raw) {
+      latest["raw"] = RoundToPlaces(l.raw->value, 5);
+      latest["raw_unit"] = l.raw->unit;
+      if (l.raw->temperature_c) {
+        latest["temperature_c"] = RoundToPlaces(*l.raw->temperature_c, 2);
+      }
+      if (l.raw->uptime_s)
+        latest["uptime_s"] = RoundToPlaces(*l.raw->uptime_s, 1);
+    }
+    j["latest"] = std::move(latest);
+  }
+  return j;
+}
+
+Json SensorPanelsJson(const std::vector<SensorPanel>& sensors) {
+  Json out = Json::array();
+  for (const SensorPanel& s : sensors) out.push_back(SensorPanelJson(s));
+  return out;
 }
 
 std::string Base64Encode(const std::vector<uint8_t>& in) {

@@ -14,6 +14,7 @@
 #include "common/time.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/messages.h"
+#include "server/core/gas_sensors.h"
 #include "server/core/pose3.h"
 #include "storage/account_store.h"
 #include "storage/station_store.h"
@@ -71,6 +72,10 @@ nlohmann::json CommandJson(const storage::CommandRecord& command);
 nlohmann::json UserJson(const storage::UserRecord& user, Time now);
 nlohmann::json AuditJson(const storage::AuditRecord& entry);
 nlohmann::json SiteJson(const geo::SiteOrigin& site);
+// One sensor of a robot's panel (docs/api.md, GET /api/sensors).
+nlohmann::json SensorPanelJson(const SensorPanel& sensor);
+// A robot's panel: its sensors in order, as a JSON array.
+nlohmann::json SensorPanelsJson(const std::vector<SensorPanel>& sensors);
 
 std::string Base64Encode(const std::vector<uint8_t>& bytes);
 

@@ -5,6 +5,8 @@
 namespace canary::server {
 namespace {
 
+using Json = nlohmann::json;
+
 TEST(JsonViewsTest, Base64MatchesRfc4648Vectors) {
   auto b = [](const std::string& s) {
     return Base64Encode(std::vector<uint8_t>(s.begin(), s.end()));
@@ -43,6 +45,62 @@ TEST(JsonViewsTest, RobotWithoutPoseHasNullPose) {
   EXPECT_TRUE(j["pose"].is_null());
   EXPECT_TRUE(j["gps"].is_null());
   EXPECT_EQ(j["kind"], "ugv");
+}
+
+// The panel as the dashboard reads it (docs/api.md, GET /api/sensors): the
+// state from the flags, dates in ISO 8601, the latest reading rounded, and
+// null for what is not known.
+TEST(JsonViewsTest, SensorPanelShowsStateDatesAndLatest) {
+  constexpr double kNow = 1.8e9;
+  SensorPanel p;
+  p.sensor_id = "co";
+  p.gas = "CO";
+  p.kind = "electrochemical";
+  p.health.calibration_due_s = kNow + 170 * 86400;
+  storage::CalibrationRecord c;
+  c.id = 7;
+  c.version = 2;
+  c.model.kind = mapping::CalibrationKind::kLinear;
+  c.created_by = "maria";
+  p.calibration = c;
+  storage::SensorEventRecord bump;
+  bump.type = "bump";
+  bump.passed = true;
+  p.last_bump = bump;
+  p.latest = SensorPanel::Latest{
+      12.000049, kNow, "ppm", 7,
+      robot_link::RawGasSignal{1.24, "uA", 22.0, std::nullopt, std::nullopt}};
+  Json j = SensorPanelJson(p);
+  EXPECT_EQ(j["sensor_id"], "co");
+  EXPECT_EQ(j["state"], "ok");
+  EXPECT_EQ(j["flags"], Json::array());
+  EXPECT_EQ(j["calibration"]["version"], 2);
+  EXPECT_EQ(j["calibration"]["model"], "linear");
+  EXPECT_EQ(j["calibration"]["by"], "maria");
+  EXPECT_TRUE(j["last_bump"]["passed"].get<bool>());
+  EXPECT_TRUE(j["last_calibration"].is_null());
+  EXPECT_TRUE(j["calibrated_on_robot"].is_null());
+  EXPECT_EQ(j["calibration_due"],
+            FormatIso8601(FromUnixSeconds(kNow + 170 * 86400)));
+  EXPECT_TRUE(j["bump_due"].is_null());
+  EXPECT_DOUBLE_EQ(j["latest"]["value"].get<double>(), 12.0);
+  EXPECT_EQ(j["latest"]["raw_unit"], "uA");
+  EXPECT_EQ(j["latest"]["calibration_id"], 7);
+
+  p.health.flags = mapping::kCalibratedOnRobot;
+  p.onboard = robot_link::OnboardCalibration{kNow - 86400, std::nullopt, true};
+  p.latest.reset();
+  j = SensorPanelJson(p);
+  EXPECT_EQ(j["state"], "ok");  // Calibrated on the robot is trusted.
+  EXPECT_EQ(j["flags"], Json::array({"calibrated_on_robot"}));
+  EXPECT_EQ(j["calibrated_on_robot"]["calibrated_at"],
+            FormatIso8601(FromUnixSeconds(kNow - 86400)));
+  EXPECT_TRUE(j["calibrated_on_robot"]["bump_passed"].is_null());
+  EXPECT_TRUE(j["latest"].is_null());
+
+  p.health.flags = mapping::kBumpOverdue;
+  EXPECT_EQ(SensorPanelJson(p)["state"], "flagged");
+  EXPECT_EQ(SensorPanelsJson({p, p}).size(), 2u);
 }
 
 }  // namespace

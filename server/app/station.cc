@@ -42,8 +42,6 @@ namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 using station_internal::Decimate;
-using station_internal::kGroundGasMaxHeightM;
-using station_internal::kMaxPlacedGas;
 using station_internal::kMaxTrajectoryPoints;
 using station_internal::kTrajectoryStepM;
 using station_internal::PoseOnTrajectory;
@@ -83,6 +81,41 @@ Station::Station(StationConfig config, storage::StationStore store,
           }});
   readings_.emplace(ReadingsRecorderOptions{}, &store_, &storage_health_);
   gas_alarms_.emplace(config_.thresholds, &*alarms_, &store_, &storage_health_);
+  gas_pipeline_.emplace(
+      GasPipelineOptions{}, &gas_sensors_, &gas_maps_, &*gas_alarms_, &*alarms_,
+      &*readings_,
+      GasPipeline::Hooks{
+          [this](const GasShown& g) {
+            const auto& w = g.where;
+            live_.Broadcast(Dump({{"type", "gas"},
+                                  {"robot", g.robot},
+                                  {"gas", g.gas},
+                                  {"value", g.value},
+                                  {"unit", g.unit},
+                                  {"stamp", FormatIso8601(g.stamp)},
+                                  {"seq", g.seq},
+                                  {"x_m", w ? Json(RoundToPlaces(w->x_m, 3))
+                                            : Json(nullptr)},
+                                  {"y_m", w ? Json(RoundToPlaces(w->y_m, 3))
+                                            : Json(nullptr)},
+                                  {"z_m", w ? Json(RoundToPlaces(w->z_m, 3))
+                                            : Json(nullptr)},
+                                  {"placement", g.placement},
+                                  {"sensor_id", g.sensor_id},
+                                  {"calibration_id", g.calibration_id},
+                                  {"sensor_flags", g.flags}}),
+                            false);
+          },
+          [this](const std::string& robot, const std::string& gas,
+                 const std::string& unit, const Pose3& where, double value,
+                 double t_s) {
+            if (auto st = site3d_->AddGas(robot, gas, unit, where.x_m,
+                                          where.y_m, where.z_m, value, t_s);
+                !st) {
+              CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
+                                << robot << ": " << st.error().message;
+            }
+          }});
   site_frame_.emplace(
       config_.site_fit, frame, &store_, &clock_,
       SiteFrameService::Hooks{
@@ -133,6 +166,37 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](const std::string& message) {
             storage_health_.Failed(message);
           }});
+  alarms_api_.emplace(AlarmsApi::Deps{
+      &store_, &storage_health_, &*alarms_, &*gas_alarms_, auth_.get(), &clock_,
+      &api_counters_, &pipeline_, [this](const storage::AlarmRecord& a) {
+        live_.Broadcast(Dump({{"type", "alarm_ack"}, {"alarm", AlarmJson(a)}}),
+                        true);
+      }});
+  gas_maps_api_.emplace(GasMapsApi::Deps{&gas_maps_, &*gas_alarms_,
+                                         &*site_frame_, &api_counters_});
+  sensors_api_.emplace(SensorsApi::Deps{
+      &gas_sensors_, &*readings_, &*site_frame_, auth_.get(), &storage_health_,
+      &clock_, &api_counters_, &pipeline_, [this] { ReloadSensorRecords(); }});
+  commands_api_.emplace(CommandsApi::Deps{
+      &store_, &storage_health_,
+      [this](const std::string& id) { return robots_.contains(id); },
+      [this](const std::string& id, const robot_link::CommandArgs& args,
+             const Actor& actor) -> Result<storage::CommandRecord> {
+        RobotState& robot = robots_.at(id);
+        if (robot.session_id == 0 || robot.session.expired()) {
+          return MakeError(
+              "robot_not_connected",
+              "robot '" + id + "' is not connected; the command was not sent");
+        }
+        auto c = IssueCommand(robot, args, actor);
+        // The operator's own motion command ends the station's mission.
+        if (c && c->command != "set_thresholds") {
+          missions_->OperatorCommanded(
+              id, c->command + " (#" + std::to_string(c->id) + ")");
+        }
+        return c;
+      }});
+  robots_api_.emplace(RobotsApi::Deps{&store_, auth_.get(), &clock_});
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -213,6 +277,7 @@ void Station::Start() {
   } else {
     sensor_store_.emplace(std::move(*sensors));
     readings_->set_readings_store(&*sensor_store_);
+    sensors_api_->set_store(&*sensor_store_);
   }
   ReloadSensorRecords();
   if (auto map = store_.LoadFeatureMap(); !map) {
@@ -431,245 +496,52 @@ Placement Station::PlaceReading(
                            site_frame_->frame());
 }
 
-void Station::AddToGasMaps(RobotState& robot, const std::string& gas,
-                           const std::string& unit, double value, double t_s,
-                           const Pose3& where, const std::string& flags,
-                           const Placement& placed, double robot_t_s) {
-  if (auto st = site3d_->AddGas(robot.view.id, gas, unit, where.x_m, where.y_m,
-                                where.z_m, value, t_s);
-      !st) {
-    CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
-                      << robot.view.id << ": " << st.error().message;
-  }
-  // The 2D map is of the air at ground level; a UAV's readings at height
-  // go to the 3D map only.
-  if (where.z_m > kGroundGasMaxHeightM) {
-    counters_.gas_readings_at_height++;
-    return;
-  }
-  auto added = gas_maps_.Add(gas, unit, where.x_m, where.y_m, value, t_s,
-                             !mapping::FlagsTrusted(flags));
-  if (!added) {
-    counters_.gas_map_rejected++;
-    CANARY_LOG(Debug) << "gas map refused a reading of robot " << robot.view.id
-                      << ": " << added.error().message;
-    return;
-  }
-  counters_.gas_map_readings++;
-  if (!placed.tracked) return;
-  // In time order (a late reading goes where it belongs), so a SLAM
-  // correction of the past finds it.
-  RobotState::PlacedGasReading p{*added, robot_t_s, placed.strict};
-  auto at =
-      std::upper_bound(robot.placed_gas.begin(), robot.placed_gas.end(), p.t_s,
-                       [](double t, const RobotState::PlacedGasReading& q) {
-                         return t < q.t_s;
-                       });
-  robot.placed_gas.insert(at, p);
-  if (robot.placed_gas.size() > kMaxPlacedGas)
-    robot.placed_gas.erase(robot.placed_gas.begin());
+RobotMessageOrigin Station::OriginOf(const RobotState& robot,
+                                     const robot_link::Envelope& env,
+                                     Time received) const {
+  return {robot.view.id,
+          robot.boot_id,
+          env.seq,
+          env.stamp,
+          robot.clock.ToStation(env.stamp),
+          received};
 }
 
 void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
                         const robot_link::GasReading& sent, Time received) {
-  // The station's calibration of a raw signal (else the robot's value),
-  // cross-sensitivity corrected, and the sensor's flags: from here on the
-  // reading is what the station made of it.
-  const Time station_time = robot.clock.ToStation(env.stamp);
-  auto converted =
-      gas_sensors_.Accept(robot.view.id, sent, ToUnixSeconds(station_time));
-  if (!converted) {
-    if (auto s = robot.session.lock()) Reject(s, converted.error(), env.seq);
-    return;
-  }
-  robot_link::GasReading reading = sent;
-  reading.value = converted->value;
-  reading.unit = converted->unit;
-  reading.has_value = true;
-  robot.sensor_flags[reading.sensor_id] = {converted->flags,
-                                           converted->calibration_id};
-  if (!mapping::IsTrusted(converted->flags)) counters_.flagged_readings++;
-  const std::string flags = mapping::FormatSensorFlags(converted->flags);
-  robot.view.gas[reading.gas] =
-      GasLatest{reading.value, reading.unit, env.stamp, flags};
-  robot.dirty = true;
+  GasReadingIn in;
+  in.from = OriginOf(robot, env, received);
+  in.reading = sent;
   // Where was it taken (docs/robot-link.md § 3.10): by the robot's own
   // odometry pose, else the station's odometry history where that is
   // honest, else a GPS fix of the moment, else nowhere. An unplaced reading
   // keeps its value (it alarms), never a made-up position.
-  const Placement placed = PlaceReading(robot, env.stamp, sent.odometry_pose);
-  const std::optional<Pose3>& where = placed.where;
-  if (placed.how == "robot_pose") {
-    counters_.gas_placed_by_robot_pose++;
-  } else if (placed.how == "odometry") {
-    counters_.gas_placed_by_odometry++;
-  } else if (placed.how == "gps") {
-    counters_.gas_placed_by_gps++;
-  } else {
-    counters_.gas_readings_unplaced++;
-    if (!robot.warned_no_pose) {
-      robot.warned_no_pose = true;
-      CANARY_LOG(Warning)
-          << "robot " << robot.view.id
-          << ": a gas reading could not be placed (no odometry_pose, no "
-             "odometry or GPS fix at its stamp): stored with its position "
-             "unknown (counted in gas_readings_unplaced)";
-    }
+  in.placed = PlaceReading(robot, env.stamp, sent.odometry_pose);
+  const GasOutcome outcome =
+      gas_pipeline_->Accept(in, robot.gas, site_frame_->frame());
+  if (outcome.shown) {
+    robot.view.gas[sent.gas] =
+        GasLatest{outcome.shown->value, outcome.shown->unit, env.stamp,
+                  outcome.shown->flags};
+    robot.dirty = true;
   }
-  Json frame = {
-      {"type", "gas"},
-      {"robot", robot.view.id},
-      {"gas", reading.gas},
-      {"value", reading.value},
-      {"unit", reading.unit},
-      {"stamp", FormatIso8601(env.stamp)},
-      {"seq", env.seq},
-      {"x_m", where ? Json(RoundToPlaces(where->x_m, 3)) : Json(nullptr)},
-      {"y_m", where ? Json(RoundToPlaces(where->y_m, 3)) : Json(nullptr)},
-      {"z_m", where ? Json(RoundToPlaces(where->z_m, 3)) : Json(nullptr)},
-      {"placement", placed.how},
-      {"sensor_id", reading.sensor_id},
-      {"calibration_id", converted->calibration_id},
-      {"sensor_flags", flags}};
-  live_.Broadcast(Dump(frame), false);
-
-  // Kept with its raw signal and calibration, so history can be
-  // recomputed when the sensor is recalibrated.
-  {
-    storage::GasReadingRecord r;
-    r.robot = robot.view.id;
-    r.boot_id = robot.boot_id;
-    r.seq = env.seq;
-    r.sensor_id = reading.sensor_id;
-    r.gas = reading.gas;
-    r.time = station_time;
-    r.received = received;
-    r.position_known = where.has_value();
-    if (where) {
-      r.x_m = where->x_m;
-      r.y_m = where->y_m;
-      r.z_m = where->z_m;
-    }
-    r.placement = placed.how;
-    r.value = reading.value;
-    r.unit = reading.unit;
-    if (sent.raw) {
-      r.raw_value = sent.raw->value;
-      r.raw_unit = sent.raw->unit;
-      r.temperature_c = sent.raw->temperature_c;
-      r.humidity_pct = sent.raw->humidity_pct;
-      r.uptime_s = sent.raw->uptime_s;
-    }
-    r.cross_correction = converted->apparent - converted->value;
-    r.calibration_id = converted->calibration_id;
-    r.flags = flags;
-    // A database that cannot keep up must not grow the station without
-    // bound: the oldest waiting go (counted; they are still in the maps).
-    readings_->AddReading(std::move(r));
+  if (outcome.refused) {
+    if (auto s = robot.session.lock()) Reject(s, *outcome.refused, env.seq);
   }
-
-  // In the thresholds' unit, once, where the station has thresholds for
-  // this gas (robots may report one gas in different units): the maps and
-  // the alarm rules both take it so.
-  const mapping::GasThresholds* thresholds =
-      gas_alarms_->ThresholdsFor(reading.gas);
-  const std::optional<double> in_thresholds_unit =
-      gas_alarms_->InThresholdsUnit(reading.gas, reading.value, reading.unit);
-  // A reading of unknown position (counted in gas_readings_unplaced) stays
-  // out of the maps: put anywhere, it would draw a plume that is not there.
-  if (where) {
-    AddToGasMaps(robot, reading.gas,
-                 in_thresholds_unit ? thresholds->unit : reading.unit,
-                 in_thresholds_unit.value_or(reading.value),
-                 ToUnixSeconds(station_time), *where, flags, placed,
-                 ToUnixSeconds(env.stamp));
-  }
-  JudgedReading judged;
-  judged.robot = robot.view.id;
-  judged.boot_id = robot.boot_id;
-  judged.seq = env.seq;
-  judged.time = station_time;
-  judged.robot_time = env.stamp;
-  judged.received = received;
-  judged.sensor_id = reading.sensor_id;
-  judged.gas = reading.gas;
-  judged.value = reading.value;
-  judged.unit = reading.unit;
-  judged.in_thresholds_unit = in_thresholds_unit;
-  judged.where = where;
-  judged.placed_by_gps = placed.how == "gps";
-  judged.sensor_flags = converted->flags;
-  judged.calibration_id = converted->calibration_id;
-  if (auto refused = gas_alarms_->Judge(judged, site_frame_->frame())) {
-    if (auto s = robot.session.lock()) Reject(s, *refused, env.seq);
-  }
-}
-
-storage::AlarmRecord Station::NewAlarm(const RobotState& robot,
-                                       const robot_link::Envelope& env,
-                                       Time received,
-                                       const std::string& sensor_id,
-                                       const std::string& gas) const {
-  storage::AlarmRecord a;
-  a.time = robot.clock.ToStation(env.stamp);
-  a.robot_time = env.stamp;
-  a.received = received;
-  a.robot = robot.view.id;
-  a.sensor_id = sensor_id;
-  a.seq = env.seq;
-  a.boot_id = robot.boot_id;
-  a.gas = gas;
-  return a;
 }
 
 void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                             const robot_link::Warning& w, Time received) {
-  storage::AlarmRecord a = NewAlarm(robot, env, received, w.sensor_id, w.gas);
-  a.source = "robot";
-  a.sensor_flags = mapping::FormatSensorFlags(
-      gas_sensors_.Flags(robot.view.id, w.sensor_id, ToUnixSeconds(received)));
-  a.value = w.value;
-  a.unit = w.unit;
-  a.level = w.level;
-  a.threshold = w.threshold;
-  // Where the robot was: its own odometry pose through the station's
-  // correction at the stamp (docs/robot-link.md § 3.10), else the position
-  // the papers' warning carries, as the robot sent it.
+  WarningIn in;
+  in.from = OriginOf(robot, env, received);
+  in.warning = w;
   if (w.odometry_pose &&
       robot.track.CorrectionKnown(ToUnixSeconds(env.stamp))) {
-    const Pose3 p = robot.track.CorrectReportedPose(ToUnixSeconds(env.stamp),
-                                                    *w.odometry_pose);
-    a.x_m = p.x_m;
-    a.y_m = p.y_m;
-    a.z_m = p.z_m;
-    counters_.warnings_placed_by_robot_pose++;
-  } else {
-    a.x_m = w.x_m;
-    a.y_m = w.y_m;
-    a.z_m = w.z_m;
+    in.corrected_pose = robot.track.CorrectReportedPose(
+        ToUnixSeconds(env.stamp), *w.odometry_pose);
   }
-  const auto geo = site_frame_->frame().ToGeodetic(a.x_m, a.y_m, a.z_m);
-  a.lat_deg = w.lat_deg.value_or(geo.lat_deg);
-  a.lon_deg = w.lon_deg.value_or(geo.lon_deg);
-  a.alt_m = geo.alt_m;
-  if (w.lat_deg && w.lon_deg) a.georef = "robot_gps";
-  a.mgrs = geo::ToMgrs(a.lat_deg, a.lon_deg).value_or("");
-  // Counted once: a warning resent after a station restart is a duplicate.
-  // It lives by its sensor's readings (GasAlarms::WatchWarning); a robot that
-  // sends none leaves it to the operator's acknowledgement.
-  a.peak_value = a.value;
-  a.peak_x_m = a.x_m;
-  a.peak_y_m = a.y_m;
-  a.peak_z_m = a.z_m;
-  a.peak_time = a.time;
-  if (auto id = alarms_->Commit(a)) {
+  if (gas_pipeline_->AcceptWarning(in, site_frame_->frame())) {
     robot.view.warnings++;
-    if (*id > 0) {
-      a.id = *id;
-      alarms_->StoreRaisedStep(a);
-      gas_alarms_->WatchWarning(robot.view.id, a.id, w.sensor_id, w.gas, w.unit,
-                                w.level, w.threshold, w.value);
-    }
   }
 }
 

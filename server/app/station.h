@@ -31,10 +31,15 @@
 #include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
+#include "server/api/alarms_api.h"
 #include "server/api/api_call.h"
+#include "server/api/commands_api.h"
 #include "server/api/export_job.h"
+#include "server/api/gas_maps_api.h"
 #include "server/api/json_views.h"
+#include "server/api/robots_api.h"
 #include "server/api/routes.h"
+#include "server/api/sensors_api.h"
 #include "server/app/config.h"
 #include "server/auth/auth_service.h"
 #include "server/core/alarm_book.h"
@@ -42,6 +47,8 @@
 #include "server/core/command_tracker.h"
 #include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
+#include "server/core/gas_pipeline.h"
+#include "server/core/gas_sensors.h"
 #include "server/core/mission.h"
 #include "server/core/mission_control.h"
 #include "server/core/mission_state.h"
@@ -76,16 +83,7 @@ struct StationCounters {
   std::atomic<uint64_t> live_frames_dropped{0};
   std::atomic<uint64_t> auth_failures{0};
   std::atomic<uint64_t> commands_sent{0};
-  // API requests refused for a malformed or unknown query parameter.
-  std::atomic<uint64_t> api_bad_parameters{0};
-  std::atomic<uint64_t> alarm_exports{0};         // Served.
-  std::atomic<uint64_t> gas_map_readings{0};      // Into the gas maps.
-  std::atomic<uint64_t> gas_map_rejected{0};      // Refused by them.
-  std::atomic<uint64_t> alarm_exports_failed{0};  // Storage or disk errors.
-  std::atomic<uint64_t> readings_exports{0};      // Served.
-  std::atomic<uint64_t> readings_exports_failed{0};
-  // Gas-map readings and alarms moved by SLAM corrections of the past.
-  std::atomic<uint64_t> gas_readings_moved{0};
+  // Alarms moved by SLAM corrections of the past (readings: GasPipeline).
   std::atomic<uint64_t> alarms_moved{0};
   std::atomic<uint64_t> clouds_without_pose{0};
   // Scans, clouds, stereo frames and GPS fixes stamped before the odometry
@@ -94,18 +92,8 @@ struct StationCounters {
   std::atomic<uint64_t> stereo_frames_without_pose{0};
   std::atomic<uint64_t> stereo_unknown_calibration{0};
   std::atomic<uint64_t> visual_relocalizations{0};
-  std::atomic<uint64_t> gas_readings_at_height{0};
   // Calibration records reloaded.
   std::atomic<uint64_t> sensor_record_reloads{0};
-  std::atomic<uint64_t> flagged_readings{0};
-  // How each gas reading was placed (docs/robot-link.md § 3.10): by the
-  // robot's own odometry pose, the station's odometry history, a GPS fix,
-  // or not at all (stored with its position unknown).
-  std::atomic<uint64_t> gas_placed_by_robot_pose{0};
-  std::atomic<uint64_t> gas_placed_by_odometry{0};
-  std::atomic<uint64_t> gas_placed_by_gps{0};
-  std::atomic<uint64_t> gas_readings_unplaced{0};
-  std::atomic<uint64_t> warnings_placed_by_robot_pose{0};
 };
 
 // The planning map as the dashboard's layers draw it (GET
@@ -181,7 +169,9 @@ class Station : public WebSocketHandler,
     std::optional<mapping::Pose2D> fusion_start;
     std::optional<mapping::OdometryCompassFusion> fusion;
     std::optional<RawOdometry> last_raw_odometry;
-    bool warned_no_pose = false;
+    // Its gas readings' state: what SLAM may move, its sensors' flags
+    // (server/core/gas_pipeline.h).
+    RobotGasState gas;
     // What the dashboards draw: SLAM poses once its filter runs, else the
     // (corrected) odometry. trail_reset: the next robot frame replaces the
     // dashboards' trail with trail_pending (a loop closure moved it).
@@ -192,17 +182,6 @@ class Station : public WebSocketHandler,
     // odometry pose (the identity until the first update).
     std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
     std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
-    // Gas readings this robot's pose placed (robot clock, s): moved with
-    // the trajectory when SLAM corrects the past.
-    struct PlacedGasReading {
-      GasReadingRef ref;
-      double t_s = 0;
-      bool strict = false;  // Placement::strict.
-    };
-    std::vector<PlacedGasReading> placed_gas;
-    // Per gas sensor: its flags and the calibration that made its latest
-    // reading (for the alarms that reading raises).
-    std::map<std::string, std::pair<uint32_t, int64_t>> sensor_flags;
     bool dirty = false;
   };
 
@@ -216,14 +195,12 @@ class Station : public WebSocketHandler,
   void HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
                       const robot_link::Odometry& odom);
   void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
+  // Whose message 'env' is, and when, in the station's clock too.
+  RobotMessageOrigin OriginOf(const RobotState& robot,
+                              const robot_link::Envelope& env,
+                              Time received) const;
   void HandleGas(RobotState& robot, const robot_link::Envelope& env,
                  const robot_link::GasReading& reading, Time received);
-  // A placed reading into the 3D gas map and, near the ground, the 2D one
-  // (remembered for SLAM corrections of the past when placed.tracked).
-  void AddToGasMaps(RobotState& robot, const std::string& gas,
-                    const std::string& unit, double value, double t_s,
-                    const Pose3& where, const std::string& flags,
-                    const Placement& placed, double robot_t_s);
   // The fused odometry pose at 'stamp' (robot clock), interpolated (the
   // live pose without odometry). None for a stamp more than 1 s before the
   // odometry kept (10 s): counted in stamps_before_history.
@@ -254,11 +231,6 @@ class Station : public WebSocketHandler,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
                      const robot_link::Warning& warning, Time received);
-  // An alarm of this robot's message 'env' (times, robot, boot, seq).
-  storage::AlarmRecord NewAlarm(const RobotState& robot,
-                                const robot_link::Envelope& env, Time received,
-                                const std::string& sensor_id,
-                                const std::string& gas) const;
   void Reject(const std::shared_ptr<WebSocketSession>& session,
               const Error& error, std::optional<uint64_t> seq);
   // A frame that failed to decode: refused, naming its seq when it could
@@ -278,25 +250,9 @@ class Station : public WebSocketHandler,
   void SendTimeSyncs();
   // Pipeline thread: routes that read or change station state.
   HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
-  // GET /api/alarms/export: the history spooled to a file a page at a
-  // time, each page its own turn on the pipeline so robots are not held
-  // up, then streamed from the file (server/api/export_job.h).
-  void StartAlarmExport(const HttpRequest& request,
-                        std::function<void(HttpResponse)> respond);
-  HttpResponse AlarmCap(const HttpRequest& request, const ApiCall& call);
-  HttpResponse AlarmWithHistory(const HttpRequest& request,
-                                const ApiCall& call);
-  HttpResponse GasMapsList(const HttpRequest& request);
-  HttpResponse GasMapJson(const HttpRequest& request, const ApiCall& call);
-  HttpResponse AcknowledgeAlarm(const HttpRequest& request,
-                                const ApiCall& call);
-  HttpResponse ProvisionRobotApi(const HttpRequest& request,
-                                 const ApiCall& call);
   // Closes dashboards whose login session ended (logout, expiry, account
   // disabled or changed).
   void CloseEndedDashboardSessions();
-  // Commands: the API creates them, robots report on them.
-  HttpResponse PostCommand(const HttpRequest& request, const ApiCall& call);
   void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
   void FlushRobots();
   void FlushTiles();
@@ -352,6 +308,9 @@ class Station : public WebSocketHandler,
   std::unique_ptr<SlamWorker> slam_;
   // Per gas, all robots; pipeline thread.
   GasMaps gas_maps_;
+  // A reading's way from the link to the maps, the records and the alarm
+  // rules (server/core/gas_pipeline.h).
+  std::optional<GasPipeline> gas_pipeline_;
   std::map<std::string, RobotState> robots_;
   std::unordered_map<uint64_t, std::string> robot_of_session_;
   LiveFeed live_;  // The dashboards (server/live).
@@ -391,17 +350,6 @@ class Station : public WebSocketHandler,
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
-  // GET /api/sensors, /api/sensors/R/S; POST .../bump, .../compare;
-  // GET /api/readings/export (pipeline thread).
-  HttpResponse SensorApi(const HttpRequest& request, const ApiCall& call);
-  // GET /api/readings/export: spooled a page per pipeline turn, like the
-  // alarm export.
-  struct ReadingsExportJob;
-  void StartReadingsExport(const HttpRequest& request,
-                           std::function<void(HttpResponse)> respond);
-  // Writes the next page of 'job' to 'out'.
-  Result<ExportPage> ReadingsExportPage(ReadingsExportJob& job,
-                                        std::ostream& out);
   // RobotJson with the robot's gas sensors' state.
   nlohmann::json RobotViewJson(const RobotState& robot) const;
   // POST /api/robots/ID/relocalize (pipeline thread; answers later).
@@ -435,6 +383,18 @@ class Station : public WebSocketHandler,
   std::shared_ptr<const std::string> planning_json_
       CANARY_GUARDED_BY(planning_json_mutex_);
   StationCounters counters_;
+  ApiCounters api_counters_;  // The handlers' (server/api).
+  // /api/alarms (server/api/alarms_api.h; pipeline thread).
+  std::optional<AlarmsApi> alarms_api_;
+  // /api/gas_maps (server/api/gas_maps_api.h; pipeline thread).
+  std::optional<GasMapsApi> gas_maps_api_;
+  // /api/sensors, /api/readings/export (server/api/sensors_api.h; pipeline
+  // thread).
+  std::optional<SensorsApi> sensors_api_;
+  // /api/commands, POST /api/robots/ID/commands, POST /api/robots
+  // (server/api; pipeline thread).
+  std::optional<CommandsApi> commands_api_;
+  std::optional<RobotsApi> robots_api_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
   // The newest 3D gas map drawing per gas and its JSON text (network

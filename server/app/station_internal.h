@@ -43,13 +43,9 @@ constexpr double kTrailRedrawM = 0.05;
 constexpr std::size_t kTilesPerFrame = 32;
 constexpr std::size_t kMaxGasesPerRobot = 16;
 constexpr std::size_t kMaxGasSensorsPerRobot = 32;
-// Gas readings above this height (a UAV's) go to the 3D gas map only.
-constexpr double kGroundGasMaxHeightM = 1.0;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
-// Gas readings per robot kept for SLAM corrections of the past.
-constexpr std::size_t kMaxPlacedGas = 200'000;
 // Corrections of a boot loaded after a station restart.
 constexpr int64_t kCorrectionsLoaded = 100'000;
 // At most one ack per link in this time (docs/robot-link.md § 3.7): the
@@ -59,9 +55,6 @@ constexpr auto kMinAckInterval = std::chrono::milliseconds(100);
 // Scans queued for the pipeline beyond which older ones are shed (~20 ms of
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;
-// Robot links before their hello is accepted: a hello fits 64 KiB.
-constexpr std::size_t kPreAuthMaxMessageBytes = 64 * 1024;
-constexpr int kPreAuthMessagesInFlight = 2;
 
 // Beast 1.74 has its own string_view.
 inline std::string_view Sv(beast::string_view s) {
@@ -94,12 +87,6 @@ inline Json PointsJson(const std::vector<std::array<double, 2>>& points) {
 // Whether the request's Origin is this station (as the browser reached it),
 // with only the scheme this station serves: on a TLS port an http:// origin
 // is somebody else's.
-inline bool SameOrigin(const HttpRequest& request, bool tls) {
-  const auto origin = request[http::field::origin];
-  const std::string host(request[http::field::host]);
-  return origin == (tls ? "https://" : "http://") + host;
-}
-
 // Answers an upgrade request with 'response' instead, then closes.
 inline void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
   SetSecurityHeaders(response);
@@ -112,15 +99,6 @@ inline void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
                       stream->next_layer().socket().shutdown(
                           net::ip::tcp::socket::shutdown_send, ec);
                     });
-}
-
-// An alarm id from a path segment: decimal digits only.
-inline std::optional<int64_t> ParseAlarmId(const std::string& text) {
-  if (text.empty() || text.size() > 18 ||
-      text.find_first_not_of("0123456789") != std::string::npos) {
-    return std::nullopt;
-  }
-  return std::stoll(text);
 }
 
 // TUM RGB-D benchmark format: "timestamp tx ty tz qx qy qz qw" per line,
@@ -164,9 +142,8 @@ inline std::optional<mapping::Pose2D> PoseOnTrajectory(
                               span > 0 ? (t_s - a.t_s) / span : 0);
 }
 
-// Gas readings follow SLAM corrections beyond this; alarms beyond
-// kAlarmMoveM (each move is a database write and a dashboard frame).
-constexpr double kGasReadingMoveM = 0.05;
+// Alarms follow SLAM corrections beyond this (each move is a database write
+// and a dashboard frame; gas readings: GasPipelineOptions::min_move_m).
 constexpr double kAlarmMoveM = 0.25;
 
 }  // namespace canary::server::station_internal

@@ -23,6 +23,7 @@
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
 #include "server/api/answer.h"
+#include "server/api/api_gate.h"
 #include "server/api/export_job.h"
 #include "server/api/query_params.h"
 #include "server/api/spool_file.h"
@@ -46,69 +47,18 @@ using station_internal::kMaxGasSensorsPerRobot;
 using station_internal::kMaxPlausibleSpeedMps;
 using station_internal::kMaxQueuedScans;
 using station_internal::kMaxRobots;
-using station_internal::kPreAuthMaxMessageBytes;
-using station_internal::kPreAuthMessagesInFlight;
 using station_internal::kTimeSyncPeriod;
 using station_internal::RefuseUpgrade;
-using station_internal::SameOrigin;
 using station_internal::Sv;
 
 void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
-  std::string target(request.target());
-  if (const auto q = target.find('?'); q != std::string::npos) target.resize(q);
-  WebSocketLimits limits;
-  ChannelKind kind;
-  if (target == "/robot") {
-    kind = ChannelKind::kRobot;
-    // Until it has authenticated, a link gets small frames and little work
-    // in flight: nobody can make the station hold 32 x 4 MiB for a link that
-    // will be refused. After the welcome, frames up to 4 MiB (binary sensor
-    // data) are read and answered (Grant); the codec refuses text over its
-    // own limit with an error frame. Larger frames close the link (1009).
-    limits.max_message_bytes = kPreAuthMaxMessageBytes;
-    limits.max_messages_in_flight = kPreAuthMessagesInFlight;
-    limits.max_queued_frames = 256;
-    limits.max_queued_bytes = 1 << 20;
-    limits.idle_timeout_s = 10;  // Operators must see a lost robot quickly.
-  } else if (target == "/live") {
-    kind = ChannelKind::kLive;
-    limits.max_message_bytes = 4096;
-    // The snapshot of a large site is must-deliver and must fit.
-    limits.max_queued_bytes = 64 << 20;
+  auto admitted = AdmitUpgrade(request, *auth_, tls_, Now());
+  if (auto* refusal = std::get_if<HttpResponse>(&admitted)) {
+    return RefuseUpgrade(std::move(socket), std::move(*refusal));
   }
-  // Browsers send Origin and let any page open a WebSocket anywhere, so a
-  // page in the operator's browser could pose as a robot or read the feed.
-  // Robots send no Origin; dashboards must come from this station.
-  std::string refusal;
-  if (target != "/robot" && target != "/live") {
-    refusal = "no WebSocket at " + target;
-  } else if (const auto origin = request[http::field::origin];
-             !origin.empty()) {
-    if (target == "/robot" || !SameOrigin(request, tls_)) {
-      refusal = "WebSocket from origin '" + std::string(origin) + "' refused";
-      CANARY_LOG(Warning) << refusal;
-    }
-  }
-  std::optional<Identity> viewer;
-  if (refusal.empty() && kind == ChannelKind::kLive) {
-    viewer = auth_->Authenticate(Sv(request[http::field::cookie]), Now());
-    if (!viewer) {
-      return RefuseUpgrade(
-          std::move(socket),
-          ErrorResponse(http::status::unauthorized, "unauthenticated",
-                        "log in first (POST /api/login)", request.version(),
-                        false));
-    }
-  }
-  if (!refusal.empty()) {
-    const bool known = target == "/robot" || target == "/live";
-    return RefuseUpgrade(
-        std::move(socket),
-        ErrorResponse(known ? http::status::forbidden : http::status::not_found,
-                      known ? "forbidden" : "not_found", refusal,
-                      request.version(), false));
-  }
-  refusal = links_.Refusal(socket.RemoteAddress(), kind);
+  const UpgradeAdmission& upgrade = std::get<UpgradeAdmission>(admitted);
+  const std::string refusal =
+      links_.Refusal(socket.RemoteAddress(), upgrade.kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(
@@ -117,9 +67,9 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
                       refusal, request.version(), false));
   }
   if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
-  auto session = std::make_shared<WebSocketSession>(std::move(socket), kind,
-                                                    shared_from_this(), limits);
-  if (viewer) session->set_principal(viewer->session_sha256);
+  auto session = std::make_shared<WebSocketSession>(
+      std::move(socket), upgrade.kind, shared_from_this(), upgrade.limits);
+  if (upgrade.viewer) session->set_principal(upgrade.viewer->session_sha256);
   session->Run(std::move(request));
 }
 
@@ -402,8 +352,8 @@ std::optional<Error> Station::Implausible(
     // one is state the station keeps (its calibration state, its flags).
     if ((!gas_alarms_->HasChannel(robot.view.id, gas->sensor_id, gas->gas) &&
          gas_alarms_->channels(robot.view.id) >= kMaxGasSensorsPerRobot) ||
-        (!robot.sensor_flags.contains(gas->sensor_id) &&
-         robot.sensor_flags.size() >= kMaxGasSensorsPerRobot)) {
+        (!robot.gas.sensor_flags.contains(gas->sensor_id) &&
+         robot.gas.sensor_flags.size() >= kMaxGasSensorsPerRobot)) {
       return Error{"too_many_sensors",
                    "a robot may report at most 32 gas sensor channels"};
     }
@@ -521,7 +471,7 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     if (slam_) slam_->Reset(env.robot);
     // The new filter's trajectory says nothing of the old boot's readings
     // (and a new clock could put them on it by mistake).
-    robot.placed_gas.clear();
+    robot.gas.Forget();
     site_frame_->ForgetRobot(env.robot);  // Poses of a frame now gone.
   }
   robot.boot_id = hello.boot_id;

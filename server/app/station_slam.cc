@@ -40,7 +40,6 @@ using Json = nlohmann::json;
 using robot_link::RobotKind;
 using station_internal::Decimate;
 using station_internal::kAlarmMoveM;
-using station_internal::kGasReadingMoveM;
 using station_internal::kMaxTrajectoryPoints;
 using station_internal::kSnapshotTrajectoryPoints;
 using station_internal::kTrailRedrawM;
@@ -161,30 +160,10 @@ void Station::ApplySlamUpdate(SlamUpdate update) {
 void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
   const auto& trajectory = robot.slam_trajectory;
   if (trajectory.size() < 2) return;
-  // Readings arrive in nearly the order they were taken (resends after an
-  // outage come late): start a minute before the change.
-  constexpr double kArrivalDisorderS = 60;
-  auto first =
-      std::lower_bound(robot.placed_gas.begin(), robot.placed_gas.end(),
-                       from_t_s - kArrivalDisorderS,
-                       [](const RobotState::PlacedGasReading& p, double t) {
-                         return p.t_s < t;
-                       });
-  // A reading placed by the robot's own pose moves only where the
-  // trajectory has nodes close around it: across a gap in the scans (a
-  // link cut) its own pose is better than a line between two nodes.
-  constexpr double kStrictMaxGapS = 1.0;
-  for (auto it = first; it != robot.placed_gas.end(); ++it) {
-    const auto& placed = *it;
-    const auto pose = PoseOnTrajectory(
-        trajectory, placed.t_s,
-        placed.strict ? kStrictMaxGapS
-                      : std::numeric_limits<double>::infinity());
-    if (!pose) continue;
-    auto moved =
-        gas_maps_.Move(placed.ref, pose->x_m, pose->y_m, kGasReadingMoveM);
-    if (moved && *moved) counters_.gas_readings_moved++;
-  }
+  gas_pipeline_->MoveAlongTrajectory(
+      robot.gas, from_t_s, [&](double t_s, double max_gap_s) {
+        return PoseOnTrajectory(trajectory, t_s, max_gap_s);
+      });
   alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {
     // An alarm of unknown position stays unknown: its reading could not
     // be placed, and the trajectory across that moment is a guess.

@@ -6,12 +6,11 @@
 // records; mapping/gas/sensor_calibration.h and sensor_health.h do the
 // sums). A flagged sensor's readings are kept, mapped and alarmed on, and
 // carry the flags everywhere they go. Pipeline thread only.
-#ifndef CANARY_SERVER_APP_GAS_SENSORS_H_
-#define CANARY_SERVER_APP_GAS_SENSORS_H_
+#ifndef CANARY_SERVER_CORE_GAS_SENSORS_H_
+#define CANARY_SERVER_CORE_GAS_SENSORS_H_
 
 #include <cstdint>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +39,24 @@ struct ConvertedReading {
   double apparent = 0;         // Before the cross-sensitivity correction.
   int64_t calibration_id = 0;  // 0: the robot's own value.
   uint32_t flags = 0;          // mapping::SensorFlag.
+};
+
+// One sensor as the robot's panel shows it (GET /api/sensors; the JSON is
+// server/api/json_views.h SensorPanelJson).
+struct SensorPanel {
+  std::string sensor_id, gas, kind;
+  mapping::SensorHealth health;  // Flags and due dates now.
+  std::optional<storage::CalibrationRecord> calibration;  // Newest.
+  std::optional<storage::SensorEventRecord> last_bump, last_calibration;
+  // Declared in the robot's hello: calibrated on the robot.
+  std::optional<robot_link::OnboardCalibration> onboard;
+  struct Latest {
+    double value = 0, t_s = 0;  // Station time, Unix seconds.
+    std::string unit;
+    int64_t calibration_id = 0;
+    std::optional<robot_link::RawGasSignal> raw;
+  };
+  std::optional<Latest> latest;  // None until a reading is accepted.
 };
 
 class GasSensors {
@@ -85,8 +102,9 @@ class GasSensors {
   uint32_t Flags(const std::string& robot, const std::string& sensor_id,
                  double now_s) const;
   // The robot's sensors for its panel: calibration, due dates, last bump,
-  // flags and latest reading, by sensor id.
-  nlohmann::json RobotSensorsJson(const std::string& robot, double now_s) const;
+  // flags and latest reading, by sensor id. O(sensors).
+  std::vector<SensorPanel> RobotSensors(const std::string& robot,
+                                        double now_s) const;
   // Why a mission of this robot may not start (empty: it may), one line
   // per flagged sensor; always empty unless refuse_mission_when_flagged.
   std::vector<std::string> MissionBlockers(const std::string& robot,
@@ -134,4 +152,4 @@ class GasSensors {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_GAS_SENSORS_H_
+#endif  // CANARY_SERVER_CORE_GAS_SENSORS_H_

@@ -1,8 +1,10 @@
-#include "server/app/gas_sensors.h"
+#include "server/core/gas_sensors.h"
 
 #include <gtest/gtest.h>
 
 #include <limits>
+
+#include "server/core/testing/sensor_records.h"
 
 namespace canary::server {
 namespace {
@@ -10,23 +12,7 @@ namespace {
 constexpr double kNow = 1.8e9;
 
 storage::CalibrationRecord CoCalibration() {
-  storage::CalibrationRecord c;
-  c.id = 7;
-  c.version = 2;
-  c.robot = "ugv1";
-  c.sensor_id = "co";
-  c.gas = "CO";
-  c.model.kind = mapping::CalibrationKind::kLinear;
-  c.model.signal_unit = "uA";
-  c.model.zero_signal = 0.4;
-  c.model.sensitivity = 0.07;
-  c.model.signal_min = -5;
-  c.model.signal_max = 100;
-  c.model.range_max = 500;
-  c.cross_sensitivity = {{"H2", 0.2}};
-  c.created_by = "maria";
-  c.created = FromUnixSeconds(kNow - 10 * 86400);
-  return c;
+  return testing::LinearCoCalibration(FromUnixSeconds(kNow - 10 * 86400));
 }
 
 storage::SensorEventRecord Event(const std::string& sensor,
@@ -102,7 +88,7 @@ TEST_F(GasSensorsTest, BadSignalsAreRefused) {
   EXPECT_EQ(sensors_.Accept("ugv1", wrong_gas, kNow).error().code,
             "calibration_gas_mismatch");
   // A refused reading leaves no trace on the panel.
-  EXPECT_TRUE(sensors_.RobotSensorsJson("ugv1", kNow)[0]["latest"].is_null());
+  EXPECT_FALSE(sensors_.RobotSensors("ugv1", kNow)[0].latest);
 }
 
 // The CO cell's calibration says it reads 0.2 ppm per ppm of H2: with the
@@ -192,26 +178,31 @@ TEST_F(GasSensorsTest, MissionStartsOnRecordUseUpTheBump) {
 
 TEST_F(GasSensorsTest, TheRobotPanelShowsCalibrationBumpAndDueDates) {
   ASSERT_TRUE(sensors_.Accept("ugv1", Raw(0.4 + 0.07 * 12), kNow));
-  const auto panel = sensors_.RobotSensorsJson("ugv1", kNow);
+  const auto panel = sensors_.RobotSensors("ugv1", kNow);
   ASSERT_EQ(panel.size(), 1u);
-  const auto& co = panel[0];
-  EXPECT_EQ(co["sensor_id"], "co");
-  EXPECT_EQ(co["state"], "ok");
-  EXPECT_EQ(co["calibration"]["version"], 2);
-  EXPECT_EQ(co["calibration"]["model"], "linear");
-  EXPECT_EQ(co["calibration"]["by"], "maria");
-  EXPECT_TRUE(co["last_bump"]["passed"].get<bool>());
-  EXPECT_EQ(co["calibration_due"],
-            FormatIso8601(FromUnixSeconds(kNow + 170 * 86400)));
-  EXPECT_NEAR(co["latest"]["value"].get<double>(), 12, 1e-3);
-  EXPECT_EQ(co["latest"]["raw_unit"], "uA");
+  const SensorPanel& co = panel[0];
+  EXPECT_EQ(co.sensor_id, "co");
+  EXPECT_TRUE(mapping::IsTrusted(co.health.flags));  // "ok"
+  ASSERT_TRUE(co.calibration);
+  EXPECT_EQ(co.calibration->version, 2);
+  EXPECT_EQ(co.calibration->model.kind, mapping::CalibrationKind::kLinear);
+  EXPECT_EQ(co.calibration->created_by, "maria");
+  ASSERT_TRUE(co.last_bump);
+  EXPECT_TRUE(co.last_bump->passed);
+  ASSERT_TRUE(co.health.calibration_due_s);
+  EXPECT_NEAR(*co.health.calibration_due_s, kNow + 170 * 86400, 1e-3);
+  ASSERT_TRUE(co.latest);
+  EXPECT_NEAR(co.latest->value, 12, 1e-3);
+  ASSERT_TRUE(co.latest->raw);
+  EXPECT_EQ(co.latest->raw->unit, "uA");
   // A robot's own value from a sensor the station knows nothing of.
   robot_link::GasReading ch4{"ch4", "CH4", 0.4, "%vol", "catalytic"};
   const auto r = sensors_.Accept("ugv1", ch4, kNow);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->flags, mapping::kNoCalibration | mapping::kCalibrationOverdue |
                           mapping::kBumpOverdue);
-  EXPECT_EQ(sensors_.RobotSensorsJson("ugv1", kNow)[0]["state"], "flagged");
+  EXPECT_FALSE(
+      mapping::IsTrusted(sensors_.RobotSensors("ugv1", kNow)[0].health.flags));
 }
 
 // A commercial unit that calibrates itself and says so in its hello: its
@@ -242,14 +233,13 @@ TEST(GasSensorsOnboardTest, ADeclaredOnboardCalibrationIsTrustedButSaysSo) {
   EXPECT_FALSE(mapping::IsTrusted(plain->flags));
   // The declared dates show, and a station-recorded bump that is newer
   // wins over the robot's: here one that failed.
-  auto panel = sensors.RobotSensorsJson("vendor1", kNow);
   bool seen = false;
-  for (const auto& j : panel) {
-    if (j["sensor_id"] != "h2s") continue;
+  for (const SensorPanel& p : sensors.RobotSensors("vendor1", kNow)) {
+    if (p.sensor_id != "h2s") continue;
     seen = true;
-    EXPECT_EQ(j["state"], "ok");
-    EXPECT_TRUE(j["calibrated_on_robot"].is_object());
-    EXPECT_EQ(j["flags"], nlohmann::json::array({"calibrated_on_robot"}));
+    EXPECT_TRUE(mapping::IsTrusted(p.health.flags));
+    EXPECT_TRUE(p.onboard);
+    EXPECT_EQ(p.health.flags, mapping::kCalibratedOnRobot);
   }
   EXPECT_TRUE(seen);
   storage::SensorEventRecord bump;

@@ -1,38 +1,17 @@
-#include "server/app/gas_sensors.h"
+#include "server/core/gas_sensors.h"
 
 #include <algorithm>
 #include <cmath>
 #include <set>
 
-#include "common/rounding.h"
 #include "common/time.h"
 
 namespace canary::server {
 namespace {
 
-using Json = nlohmann::json;
-
 // Enough for any bump policy: only starts after a sensor's latest bump
 // count.
 constexpr std::ptrdiff_t kMissionStartsKept = 64;
-
-Json Iso(double t_s) { return FormatIso8601(FromUnixSeconds(t_s)); }
-
-Json EventJson(const storage::SensorEventRecord& e) {
-  Json j{{"id", e.id},
-         {"at", FormatIso8601(e.time)},
-         {"passed", e.passed},
-         {"by", e.by}};
-  if (e.type == "bump") {
-    j["gas"] = e.gas;
-    j["applied"] = e.applied_concentration;
-    j["response"] = e.response;
-    j["tolerance_pct"] = e.tolerance_pct;
-    j["time_to_alarm_s"] = e.time_to_alarm_s;
-  }
-  if (!e.note.empty()) j["note"] = e.note;
-  return j;
-}
 
 }  // namespace
 
@@ -277,75 +256,26 @@ uint32_t GasSensors::Flags(const std::string& robot_id,
       .flags;
 }
 
-Json GasSensors::RobotSensorsJson(const std::string& robot_id,
-                                  double now_s) const {
-  Json out = Json::array();
+std::vector<SensorPanel> GasSensors::RobotSensors(const std::string& robot_id,
+                                                  double now_s) const {
+  std::vector<SensorPanel> out;
   const auto r = robots_.find(robot_id);
   if (r == robots_.end()) return out;
   for (const auto& [sid, s] : r->second.sensors) {
-    const mapping::SensorHealth h = Health(r->second, s, now_s);
-    Json flags = Json::array();
-    for (std::string_view f : mapping::SensorFlagNames(h.flags)) {
-      flags.push_back(std::string(f));
-    }
-    Json j{{"sensor_id", sid},
-           {"gas", s.gas},
-           {"kind", s.kind},
-           {"state", mapping::IsTrusted(h.flags) ? "ok" : "flagged"},
-           {"flags", std::move(flags)},
-           {"calibration", nullptr},
-           {"last_bump", s.bump ? EventJson(*s.bump) : Json(nullptr)},
-           {"last_calibration",
-            s.calibrated ? EventJson(*s.calibrated) : Json(nullptr)},
-           {"calibrated_on_robot", nullptr},
-           {"calibration_due",
-            h.calibration_due_s ? Iso(*h.calibration_due_s) : Json(nullptr)},
-           {"bump_due", h.bump_due_s ? Iso(*h.bump_due_s) : Json(nullptr)},
-           {"bump_due_before_next_mission", h.bump_due_before_next_mission},
-           {"latest", nullptr}};
-    if (s.onboard) {
-      j["calibrated_on_robot"] = {
-          {"calibrated_at", s.onboard->calibrated_at_s
-                                ? Iso(*s.onboard->calibrated_at_s)
-                                : Json(nullptr)},
-          {"bump_tested_at", s.onboard->bump_tested_at_s
-                                 ? Iso(*s.onboard->bump_tested_at_s)
-                                 : Json(nullptr)},
-          {"bump_passed", s.onboard->bump_tested_at_s
-                              ? Json(s.onboard->bump_passed)
-                              : Json(nullptr)}};
-    }
-    if (s.calibration) {
-      const auto& c = *s.calibration;
-      j["calibration"] = {
-          {"id", c.id},
-          {"version", c.version},
-          {"model", std::string(mapping::CalibrationKindName(c.model.kind))},
-          {"signal_unit", c.model.signal_unit},
-          {"unit", c.model.unit},
-          {"by", c.created_by},
-          {"at", FormatIso8601(c.created)},
-          {"reference_gas", c.reference_gas},
-          {"fit_rms", RoundToPlaces(c.fit_rms, 4)},
-          {"t90_s", RoundToPlaces(c.t90_s, 1)}};
-    }
+    SensorPanel p;
+    p.sensor_id = sid;
+    p.gas = s.gas;
+    p.kind = s.kind;
+    p.health = Health(r->second, s, now_s);
+    p.calibration = s.calibration;
+    p.last_bump = s.bump;
+    p.last_calibration = s.calibrated;
+    p.onboard = s.onboard;
     if (s.seen) {
-      Json latest{{"value", RoundToPlaces(s.value, 4)},
-                  {"unit", s.unit},
-                  {"at", Iso(s.t_s)},
-                  {"calibration_id", s.calibration_id}};
-      if (s.raw) {
-        latest["raw"] = RoundToPlaces(s.raw->value, 5);
-        latest["raw_unit"] = s.raw->unit;
-        if (s.raw->temperature_c) {
-          latest["temperature_c"] = RoundToPlaces(*s.raw->temperature_c, 2);
-        }
-        if (s.raw->uptime_s)
-          latest["uptime_s"] = RoundToPlaces(*s.raw->uptime_s, 1);
-      }
-      j["latest"] = std::move(latest);
+      p.latest =
+          SensorPanel::Latest{s.value, s.t_s, s.unit, s.calibration_id, s.raw};
     }
-    out.push_back(std::move(j));
+    out.push_back(std::move(p));
   }
   return out;
 }
