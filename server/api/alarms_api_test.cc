@@ -19,7 +19,7 @@ namespace {
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 
-constexpr double kT0 = 1.8e9;
+constexpr double kAlarmsT0 = 1.8e9;
 
 // The alarm handlers over a real database, alarm book and account tables,
 // called as the router calls them (no sockets).
@@ -34,11 +34,11 @@ class AlarmsApiTest : public ::testing::Test {
         &counters_, &turns_,
         [this](const storage::AlarmRecord& a) { acknowledged_.push_back(a); }});
   }
-  // A stored alarm of robot ugv1's message 'seq', raised at kT0 + t_s.
+  // A stored alarm of robot ugv1's message 'seq', raised at kAlarmsT0 + t_s.
   int64_t Raise(uint64_t seq, const std::string& gas, double t_s) {
     storage::AlarmRecord a;
     a.time = a.robot_time = a.received = a.peak_time =
-        FromUnixSeconds(kT0 + t_s);
+        FromUnixSeconds(kAlarmsT0 + t_s);
     a.robot = "ugv1";
     a.boot_id = "boot-1";
     a.seq = seq;
@@ -75,7 +75,7 @@ class AlarmsApiTest : public ::testing::Test {
   }
 
   testing::TempStore db_;
-  ManualClock clock_{FromUnixSeconds(kT0 + 600)};
+  ManualClock clock_{FromUnixSeconds(kAlarmsT0 + 600)};
   StorageHealth health_{"station.db", &clock_};
   AlarmBook book_{AlarmBookOptions{}, &db_.store(), &health_,
                   AlarmBook::Hooks{nullptr, nullptr}};

@@ -16,7 +16,7 @@ namespace {
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 
-const geo::LocalFrame kFrame =
+const geo::LocalFrame kGasMapFrame =
     geo::LocalFrame::Create({{50.9296, 13.3400, 400.0}, 0.0}).value();
 
 // The gas-map handlers over real maps, alarm rules and site frame.
@@ -24,7 +24,7 @@ class GasMapsApiTest : public ::testing::Test {
  protected:
   GasMapsApiTest()
       : site_frame_(
-            SiteFrameOptions{}, kFrame, &db_.store(), &clock_,
+            SiteFrameOptions{}, kGasMapFrame, &db_.store(), &clock_,
             SiteFrameService::Hooks{[](const std::string&, double) {
                                       return std::optional<mapping::Pose2D>{};
                                     },
@@ -99,8 +99,8 @@ TEST_F(GasMapsApiTest, AMapHasItsRasterThresholdsAndSource) {
   ASSERT_GE(sources.size(), 1u);
   EXPECT_NEAR(sources[0]["x_m"].get<double>(), 6, 0.5);
   EXPECT_NEAR(sources[0]["y_m"].get<double>(), 4, 0.5);
-  const auto g = kFrame.ToGeodetic(sources[0]["x_m"].get<double>(),
-                                   sources[0]["y_m"].get<double>(), 0);
+  const auto g = kGasMapFrame.ToGeodetic(sources[0]["x_m"].get<double>(),
+                                         sources[0]["y_m"].get<double>(), 0);
   // The position is rounded to centimetres, the WGS84 one is not: 1e-6
   // degrees is some 0.1 m.
   EXPECT_NEAR(sources[0]["lat_deg"].get<double>(), g.lat_deg, 1e-6);

@@ -19,8 +19,8 @@ namespace {
 namespace http = boost::beast::http;
 using Json = nlohmann::json;
 
-constexpr double kT0 = 1.8e9;
-const geo::LocalFrame kFrame =
+constexpr double kSensorsT0 = 1.8e9;
+const geo::LocalFrame kSensorsFrame =
     geo::LocalFrame::Create({{50.9296, 13.3400, 400.0}, 0.0}).value();
 
 // The sensor handlers over the real sensor records and readings queue on
@@ -29,7 +29,7 @@ class SensorsApiTest : public ::testing::Test {
  protected:
   SensorsApiTest()
       : site_frame_(
-            SiteFrameOptions{}, kFrame, &db_.store(), &clock_,
+            SiteFrameOptions{}, kSensorsFrame, &db_.store(), &clock_,
             SiteFrameService::Hooks{[](const std::string&, double) {
                                       return std::optional<mapping::Pose2D>{};
                                     },
@@ -64,7 +64,7 @@ class SensorsApiTest : public ::testing::Test {
     r.prepare_payload();
     return api_->Handle(r, Call(route, {"ugv1", "co"}));
   }
-  // A CO reading of ugv1 at kT0 + t_s, placed at (x, y) or not at all.
+  // A CO reading of ugv1 at kSensorsT0 + t_s, placed at (x, y) or not at all.
   void Read(double t_s, double value, std::optional<double> x = 1.0) {
     storage::GasReadingRecord r;
     r.robot = "ugv1";
@@ -72,7 +72,7 @@ class SensorsApiTest : public ::testing::Test {
     r.seq = ++seq_;
     r.sensor_id = "co";
     r.gas = "CO";
-    r.time = r.received = FromUnixSeconds(kT0 + t_s);
+    r.time = r.received = FromUnixSeconds(kSensorsT0 + t_s);
     r.value = value;
     r.unit = "ppm";
     r.position_known = x.has_value();
@@ -105,7 +105,7 @@ class SensorsApiTest : public ::testing::Test {
   }
 
   testing::TempStore db_;
-  ManualClock clock_{FromUnixSeconds(kT0 + 3600)};
+  ManualClock clock_{FromUnixSeconds(kSensorsT0 + 3600)};
   StorageHealth health_{"station.db", &clock_};
   SiteFrameService site_frame_;
   std::shared_ptr<AuthService> auth_;
@@ -181,7 +181,8 @@ TEST_F(SensorsApiTest, TheComparisonFindsLagAndBiasFromQueuedReadings) {
   std::string csv = "time,value\n";
   for (int t = 0; t <= 300; ++t) {
     Read(t, truth(t - 5) + 2);
-    csv += std::to_string(kT0 + t) + "," + std::to_string(truth(t)) + "\n";
+    csv +=
+        std::to_string(kSensorsT0 + t) + "," + std::to_string(truth(t)) + "\n";
   }
   EXPECT_GT(recorder_.pending_readings(), 0u);
   const auto res =

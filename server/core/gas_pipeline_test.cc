@@ -14,7 +14,7 @@ namespace canary::server {
 namespace {
 
 constexpr double kT0 = 1.8e9;
-const geo::LocalFrame kFrame =
+const geo::LocalFrame kPipelineFrame =
     geo::LocalFrame::Create({{50.9296, 13.3400, 400.0}, 0.3}).value();
 
 // Readings of one robot through the real services: sensors, maps, alarm
@@ -105,7 +105,7 @@ class GasPipelineTest : public ::testing::Test {
 TEST_F(GasPipelineTest, AReadingIsShownStoredMappedAndJudgedOnce) {
   const auto out = pipeline_->Accept(
       Reading("CH4", 16000, "ppm", 0, Pose3{2, 3, 0.4, 0}, "odometry"), robot_,
-      kFrame);
+      kPipelineFrame);
   ASSERT_TRUE(out.shown);
   EXPECT_FALSE(out.refused);
   ASSERT_EQ(shown_.size(), 1u);
@@ -152,7 +152,7 @@ TEST_F(GasPipelineTest, ARefusedConversionLeavesNoTrace) {
   in.reading.sensor_id = "co";
   in.reading.has_value = false;
   in.reading.raw = robot_link::RawGasSignal{1e6, "uA", 22.0, std::nullopt, 900};
-  const auto refused = pipeline_->Accept(in, robot_, kFrame);
+  const auto refused = pipeline_->Accept(in, robot_, kPipelineFrame);
   EXPECT_FALSE(refused.shown);
   ASSERT_TRUE(refused.refused);
   EXPECT_EQ(refused.refused->code, "signal_out_of_range");
@@ -164,7 +164,7 @@ TEST_F(GasPipelineTest, ARefusedConversionLeavesNoTrace) {
 
   in.reading.raw =
       robot_link::RawGasSignal{0.4 + 0.07 * 12, "uA", 22.0, std::nullopt, 900};
-  const auto accepted = pipeline_->Accept(in, robot_, kFrame);
+  const auto accepted = pipeline_->Accept(in, robot_, kPipelineFrame);
   ASSERT_TRUE(accepted.shown);
   EXPECT_NEAR(accepted.shown->value, 12, 1e-9);
   EXPECT_EQ(accepted.shown->calibration_id, 7);
@@ -178,8 +178,9 @@ TEST_F(GasPipelineTest, ARefusedConversionLeavesNoTrace) {
 // A reading of unknown position keeps its value (stored, and it alarms)
 // but stays out of the maps; one taken at height goes to the 3D map only.
 TEST_F(GasPipelineTest, UnplacedReadingsAlarmButAreNotMapped) {
-  const auto out = pipeline_->Accept(
-      Reading("CH4", 2.0, "%vol", 0, std::nullopt, "unknown"), robot_, kFrame);
+  const auto out =
+      pipeline_->Accept(Reading("CH4", 2.0, "%vol", 0, std::nullopt, "unknown"),
+                        robot_, kPipelineFrame);
   ASSERT_TRUE(out.shown);
   EXPECT_FALSE(shown_[0].where);
   EXPECT_FALSE(Map("CH4"));
@@ -195,7 +196,7 @@ TEST_F(GasPipelineTest, UnplacedReadingsAlarmButAreNotMapped) {
   EXPECT_FALSE(alarms[0].position_known);
 
   pipeline_->Accept(Reading("CH4", 0.2, "%vol", 1, Pose3{4, 4, 6.0, 0}, "gps"),
-                    robot_, kFrame);
+                    robot_, kPipelineFrame);
   EXPECT_EQ(pipeline_->counters().placed_by_gps, 1u);
   EXPECT_EQ(pipeline_->counters().at_height, 1u);
   EXPECT_EQ(in_3d_.size(), 1u);
@@ -207,7 +208,7 @@ TEST_F(GasPipelineTest, UnplacedReadingsAlarmButAreNotMapped) {
 TEST_F(GasPipelineTest, AUnitTheThresholdsCannotTakeIsKeptButNotJudged) {
   const auto out = pipeline_->Accept(
       Reading("CH4", 3, "mg/m3", 0, Pose3{1, 1, 0.3, 0}, "odometry"), robot_,
-      kFrame);
+      kPipelineFrame);
   ASSERT_TRUE(out.shown);
   ASSERT_TRUE(out.refused);
   EXPECT_EQ(out.refused->code, "unit_mismatch");
@@ -222,12 +223,12 @@ TEST_F(GasPipelineTest, ReadingsPlacedByThePoseMoveWithTheTrajectory) {
     auto in = Reading("CO2", 800, "ppm", 100.0 * i, Pose3{1.0 * i, 0, 0.3, 0},
                       "robot_pose");
     in.placed.strict = i == 3;
-    pipeline_->Accept(in, robot_, kFrame);
+    pipeline_->Accept(in, robot_, kPipelineFrame);
   }
   // Not placed by its pose: never moved.
   pipeline_->Accept(
       Reading("CO2", 800, "ppm", 250, Pose3{9, 0, 0.3, 0}, "odometry"), robot_,
-      kFrame);
+      kPipelineFrame);
   ASSERT_EQ(robot_.placed.size(), 4u);
   std::vector<std::pair<double, double>> asked;
   pipeline_->MoveAlongTrajectory(
@@ -271,17 +272,17 @@ TEST_F(GasPipelineTest, AWarningIsStoredOnceWhereTheRobotWas) {
   in.warning.x_m = 7;
   in.warning.y_m = 8;
   in.corrected_pose = Pose3{1, 2, 0.5, 0};
-  const auto id = pipeline_->AcceptWarning(in, kFrame);
+  const auto id = pipeline_->AcceptWarning(in, kPipelineFrame);
   ASSERT_TRUE(id);
   EXPECT_GT(*id, 0);
   EXPECT_EQ(pipeline_->counters().warnings_placed_by_robot_pose, 1u);
-  EXPECT_FALSE(pipeline_->AcceptWarning(in, kFrame));  // A resend.
+  EXPECT_FALSE(pipeline_->AcceptWarning(in, kPipelineFrame));  // A resend.
 
   in.from.seq = 41;
   in.corrected_pose.reset();
   in.warning.lat_deg = 50.93;
   in.warning.lon_deg = 13.34;
-  ASSERT_TRUE(pipeline_->AcceptWarning(in, kFrame));
+  ASSERT_TRUE(pipeline_->AcceptWarning(in, kPipelineFrame));
   const auto alarms = Alarms();
   ASSERT_EQ(alarms.size(), 2u);
   for (const auto& a : alarms) {
