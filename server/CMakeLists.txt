@@ -29,15 +29,29 @@ canary_add_test(NAME server_net_test
   LIBS canary_server_net_testing)
 
 # live/: the dashboards on /live and the frames to all of them; over net.
+# views/: the JSON of the station's domain types, for the API and the live
+# feed alike (over core; the one place they meet nlohmann).
+add_library(canary_server_views views/json_views.cc views/mission_views.cc)
+target_include_directories(canary_server_views PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(canary_server_views
+  PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
+         canary_server_core nlohmann_json::nlohmann_json
+  PRIVATE canary_warnings)
+
+canary_add_test(NAME server_views_test
+  SOURCES views/json_views_test.cc views/mission_views_test.cc
+  LIBS canary_server_views)
+
 add_library(canary_server_live
+  live/frames.cc
   live/live_feed.cc)
 target_include_directories(canary_server_live PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_live
-  PUBLIC canary_server_net
+  PUBLIC canary_server_net canary_server_views
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_live_test
-  SOURCES live/live_feed_test.cc
+  SOURCES live/frames_test.cc live/live_feed_test.cc
   LIBS canary_server_live canary_server_net_testing)
 
 # link/: the robot link: the open links, the limits before authentication
@@ -79,7 +93,7 @@ add_library(canary_server_api
   api/api_gate.cc
   api/export_job.cc
   api/gas_maps_api.cc
-  api/json_views.cc
+  api/missions_api.cc
   api/query_params.cc
   api/robots_api.cc
   api/routes.cc
@@ -88,8 +102,8 @@ add_library(canary_server_api
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_server_auth canary_server_core canary_server_net Boost::headers
-         nlohmann_json::nlohmann_json
+         canary_server_auth canary_server_core canary_server_net
+         canary_server_views Boost::headers nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
 # workers/: the background threads of SLAM, planning, the 3D picture and
@@ -141,7 +155,7 @@ target_link_libraries(canary_server_core
 # A real station database in a fresh directory, for the core and api tests.
 add_library(canary_server_core_testing STATIC core/testing/temp_store.cc)
 target_link_libraries(canary_server_core_testing
-  PUBLIC canary_storage GTest::gtest
+  PUBLIC canary_storage canary_server_core canary_mapping_testing GTest::gtest
   PRIVATE SQLite::SQLite3 canary_warnings)
 
 canary_add_test(NAME server_core_test
@@ -192,10 +206,10 @@ canary_add_test(NAME server_test
           api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc api/alarms_api_test.cc
           api/commands_api_test.cc api/gas_maps_api_test.cc
+          api/missions_api_test.cc
           api/robots_api_test.cc api/sensors_api_test.cc
           api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc
-          api/json_views_test.cc
           api/routes_test.cc auth/auth_service_test.cc
   LIBS canary_server canary_server_core_testing canary_mapping_testing)
 

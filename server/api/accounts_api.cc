@@ -5,8 +5,8 @@
 #include <optional>
 #include <string>
 
-#include "server/api/json_views.h"
 #include "server/api/query_params.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

@@ -6,7 +6,7 @@
 
 #include "common/geo/mgrs.h"
 #include "mapping/gas/sensor_health.h"
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 namespace {

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 #include "tests/support/shell.h"
 
 namespace canary::server {

@@ -10,8 +10,8 @@
 #include "server/api/alarm_export.h"
 #include "server/api/alarm_query.h"
 #include "server/api/export_job.h"
-#include "server/api/json_views.h"
 #include "server/api/query_params.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

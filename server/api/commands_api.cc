@@ -4,8 +4,8 @@
 #include <nlohmann/json.hpp>
 
 #include "robot-link/protocol/codec.h"
-#include "server/api/json_views.h"
 #include "server/api/query_params.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

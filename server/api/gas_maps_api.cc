@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "common/geo/mgrs.h"
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

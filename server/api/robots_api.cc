@@ -6,7 +6,7 @@
 #include "common/logging.h"
 #include "common/security/token.h"
 #include "robot-link/protocol/codec.h"
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

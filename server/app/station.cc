@@ -65,13 +65,12 @@ Station::Station(StationConfig config, storage::StationStore store,
       AlarmBook::Hooks{
           [this](const storage::AlarmRecord& a, AlarmBook::Shown how,
                  bool stored, bool must_deliver) {
-            Json j = AlarmJson(a);
-            j["stored"] = stored;  // Refused by the database: shown, flagged.
-            if (!stored) j["id"] = nullptr;
-            live_.Broadcast(Dump({{"type", how == AlarmBook::Shown::kRaised
-                                               ? "alarm"
-                                               : "alarm_update"},
-                                  {"alarm", std::move(j)}}),
+            // Refused by the database: shown, flagged.
+            live_.Broadcast(AlarmFrame(a,
+                                       how == AlarmBook::Shown::kRaised
+                                           ? AlarmShown::kRaised
+                                           : AlarmShown::kUpdated,
+                                       stored),
                             must_deliver);
           },
           [this](const storage::AlarmRecord& a) {
@@ -85,27 +84,7 @@ Station::Station(StationConfig config, storage::StationStore store,
       GasPipelineOptions{}, &gas_sensors_, &gas_maps_, &*gas_alarms_, &*alarms_,
       &*readings_,
       GasPipeline::Hooks{
-          [this](const GasShown& g) {
-            const auto& w = g.where;
-            live_.Broadcast(Dump({{"type", "gas"},
-                                  {"robot", g.robot},
-                                  {"gas", g.gas},
-                                  {"value", g.value},
-                                  {"unit", g.unit},
-                                  {"stamp", FormatIso8601(g.stamp)},
-                                  {"seq", g.seq},
-                                  {"x_m", w ? Json(RoundToPlaces(w->x_m, 3))
-                                            : Json(nullptr)},
-                                  {"y_m", w ? Json(RoundToPlaces(w->y_m, 3))
-                                            : Json(nullptr)},
-                                  {"z_m", w ? Json(RoundToPlaces(w->z_m, 3))
-                                            : Json(nullptr)},
-                                  {"placement", g.placement},
-                                  {"sensor_id", g.sensor_id},
-                                  {"calibration_id", g.calibration_id},
-                                  {"sensor_flags", g.flags}}),
-                            false);
-          },
+          [this](const GasShown& g) { live_.Broadcast(GasFrame(g), false); },
           [this](const std::string& robot, const std::string& gas,
                  const std::string& unit, const Pose3& where, double value,
                  double t_s) {
@@ -159,8 +138,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             return true;
           },
           [this](const storage::CommandRecord& c) {
-            live_.Broadcast(
-                Dump({{"type", "command"}, {"command", CommandJson(c)}}), true);
+            live_.Broadcast(CommandFrame(c), true);
             missions_->OnCommand(c);
           },
           [this](const std::string& message) {
@@ -169,7 +147,7 @@ Station::Station(StationConfig config, storage::StationStore store,
   alarms_api_.emplace(AlarmsApi::Deps{
       &store_, &storage_health_, &*alarms_, &*gas_alarms_, auth_.get(), &clock_,
       &api_counters_, &pipeline_, [this](const storage::AlarmRecord& a) {
-        live_.Broadcast(Dump({{"type", "alarm_ack"}, {"alarm", AlarmJson(a)}}),
+        live_.Broadcast(AlarmFrame(a, AlarmShown::kAcknowledged, std::nullopt),
                         true);
       }});
   gas_maps_api_.emplace(GasMapsApi::Deps{&gas_maps_, &*gas_alarms_,
@@ -235,10 +213,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             if (!c) return Unexpected{c.error()};
             return c->id;
           },
-          [this](const Mission& m) {
-            live_.Broadcast(
-                Dump({{"type", "mission"}, {"mission", MissionJson(m)}}), true);
-          },
+          [this](const Mission& m) { live_.Broadcast(MissionFrame(m), true); },
           [this](const MissionOperator& by, const Mission& m) {
             auth_->Audit({by.name, by.remote}, "mission", m.robot, "ok",
                          MissionModeName(m.mode), m.started);
@@ -264,6 +239,12 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](std::function<void()> fn) {
             net::post(pipeline_, std::move(fn));
           }});
+  missions_api_.emplace(MissionsApi::Deps{
+      &*missions_, &config_.missions, &gas_sensors_, &clock_,
+      [this](const std::string& robot) { return MissionRobotOf(robot); },
+      [this](const GasAvoidanceRequest& request) {
+        return GasAvoidanceFor(request);
+      }});
 }
 
 Station::~Station() { Stop(); }

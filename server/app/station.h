@@ -36,7 +36,7 @@
 #include "server/api/commands_api.h"
 #include "server/api/export_job.h"
 #include "server/api/gas_maps_api.h"
-#include "server/api/json_views.h"
+#include "server/api/missions_api.h"
 #include "server/api/robots_api.h"
 #include "server/api/routes.h"
 #include "server/api/sensors_api.h"
@@ -59,9 +59,12 @@
 #include "server/link/link_registry.h"
 #include "server/link/link_sequence.h"
 #include "server/link/robot_clock.h"
+#include "server/live/frames.h"
 #include "server/live/live_feed.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
+#include "server/views/json_views.h"
+#include "server/views/mission_views.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/site_3d.h"
 #include "server/workers/slam_worker.h"
@@ -95,11 +98,6 @@ struct StationCounters {
   // Calibration records reloaded.
   std::atomic<uint64_t> sensor_record_reloads{0};
 };
-
-// The planning map as the dashboard's layers draw it (GET
-// /api/planning/map; docs/live-protocol.md).
-nlohmann::json PlanningMapJsonOf(const mapping::PlanningMap& map,
-                                 double build_s);
 
 class Station : public WebSocketHandler,
                 public HttpApplication,
@@ -226,7 +224,6 @@ class Station : public WebSocketHandler,
   // site frame's tie to WGS84.
   void HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
                     const robot_link::GpsFix& fix);
-  nlohmann::json SiteFrameJson() const;
   void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
                        Time received);
   void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
@@ -331,11 +328,6 @@ class Station : public WebSocketHandler,
   bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
   std::map<std::string, uint64_t> rejected_by_code_;
   // --- Mission control (station_missions.cc; pipeline thread) ---
-  // /api/plan, /api/robots/ID/goal, /api/robots/ID/explore: on the pipeline
-  // thread, answered through 'respond' (planning runs on the worker).
-  void MissionApi(const HttpRequest& request, const ApiCall& call,
-                  std::function<void(HttpResponse)> respond);
-  HttpResponse MissionsList(const HttpRequest& request) const;
   // The planning map (objects, shapes, waypoint graph) as JSON; any thread.
   HttpResponse PlanningMapResponse(const HttpRequest& request) const;
   // The 3D routes (station_3d.cc); any thread.
@@ -350,8 +342,8 @@ class Station : public WebSocketHandler,
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
-  // RobotJson with the robot's gas sensors' state.
-  nlohmann::json RobotViewJson(const RobotState& robot) const;
+  // The robot's gas sensors' panel now.
+  std::vector<SensorPanel> SensorsOf(const RobotState& robot) const;
   // POST /api/robots/ID/relocalize (pipeline thread; answers later).
   void RelocalizeApi(const HttpRequest& request, const ApiCall& call,
                      std::function<void(HttpResponse)> respond);
@@ -365,12 +357,9 @@ class Station : public WebSocketHandler,
   void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
   // What mission control sees of a robot (server/core/mission_control.h).
   std::optional<MissionRobot> MissionRobotOf(const std::string& robot_id) const;
-  nlohmann::json MissionJson(const Mission& m) const;
   // The gas map to keep out of, rendered now ("bad_field" without one).
   Result<mapping::GasAvoidance> GasAvoidanceFor(
       const GasAvoidanceRequest& request) const;
-  // A plan as the API shows it.
-  nlohmann::json PlanJson(const StoredPlan& plan) const;
   // Goals, exploration, plans and their watchdogs (pipeline thread; made in
   // the constructor, after the planning worker it posts to).
   std::optional<MissionControl> missions_;
@@ -395,6 +384,8 @@ class Station : public WebSocketHandler,
   // (server/api; pipeline thread).
   std::optional<CommandsApi> commands_api_;
   std::optional<RobotsApi> robots_api_;
+  // Mission control's API (server/api/missions_api.h; pipeline thread).
+  std::optional<MissionsApi> missions_api_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
   // The newest 3D gas map drawing per gas and its JSON text (network

@@ -115,7 +115,7 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
     net::post(pipeline_, [this, request, call = std::move(call),
                           respond = std::move(respond)] {
       AnswerOrFail("mission API", request.version(), respond,
-                   [&] { MissionApi(request, call, respond); });
+                   [&] { missions_api_->Handle(request, call, respond); });
     });
     return;
   }
@@ -174,7 +174,7 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kAlarms) return alarms_api_->List(request, call);
   if (route == RouteId::kGasMaps) return gas_maps_api_->List(request);
   if (route == RouteId::kGasMap) return gas_maps_api_->Map(request, call);
-  if (route == RouteId::kMissions) return MissionsList(request);
+  if (route == RouteId::kMissions) return missions_api_->List(request);
   if (route == RouteId::kProvisionRobot) {
     return robots_api_->Provision(request, call);
   }
@@ -216,7 +216,9 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   }
   if (route == RouteId::kRobots) {
     Json arr = Json::array();
-    for (const auto& [id, r] : robots_) arr.push_back(RobotViewJson(r));
+    for (const auto& [id, r] : robots_) {
+      arr.push_back(RobotJson(r.view, SensorsOf(r)));
+    }
     return JsonResponse(http::status::ok, Dump({{"robots", std::move(arr)}}), v,
                         ka);
   }

@@ -75,15 +75,6 @@ inline std::vector<std::array<double, 2>> Decimate(
   return out;
 }
 
-inline Json PointsJson(const std::vector<std::array<double, 2>>& points) {
-  Json arr = Json::array();
-  for (const auto& p : points) {
-    arr.push_back(
-        {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
-  }
-  return arr;
-}
-
 // Whether the request's Origin is this station (as the browser reached it),
 // with only the scheme this station serves: on a TLS port an http:// origin
 // is somebody else's.

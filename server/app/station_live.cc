@@ -45,62 +45,32 @@ using station_internal::kMinAckInterval;
 using station_internal::kSnapshotCommands;
 using station_internal::kSnapshotTrajectoryPoints;
 using station_internal::kTilesPerFrame;
-using station_internal::PointsJson;
 
 void Station::SendLiveSnapshot(
     const std::shared_ptr<WebSocketSession>& session) {
   auto send = [&](std::string frame) {
     session->Send(std::make_shared<const std::string>(std::move(frame)), true);
   };
-  Json thresholds = Json::array();
-  for (const auto& t : config_.thresholds) {
-    thresholds.push_back({{"gas", t.gas},
-                          {"unit", t.unit},
-                          {"direction", t.oxygen ? "o2" : "rising"},
-                          {"a1", t.a1},
-                          {"a2", t.a2},
-                          {"idlh", t.idlh ? Json(*t.idlh) : Json(nullptr)}});
-  }
-  send(Dump({{"type", "hello"},
-             {"version", CANARY_VERSION},
-             {"grid",
-              {{"resolution_m", config_.grid.resolution_m},
-               {"tile_cells", config_.grid.tile_cells}}},
-             {"site", SiteFrameJson()},
-             {"thresholds", thresholds},
-             {"server_time", FormatIso8601(Now())}}));
-  Json robots = Json::array();
-  Json trajectories = Json::object();
+  send(HelloFrame({CANARY_VERSION, config_.grid, site_frame_->view(),
+                   config_.thresholds, Now()}));
+  std::vector<SnapshotRobot> robots;
   for (const auto& [id, r] : robots_) {
-    robots.push_back(RobotViewJson(r));
-    trajectories[id] =
-        PointsJson(Decimate(r.trajectory, kSnapshotTrajectoryPoints));
+    robots.push_back({&r.view, SensorsOf(r),
+                      Decimate(r.trajectory, kSnapshotTrajectoryPoints)});
   }
-  Json alarms = Json::array();
-  for (const auto& a : alarms_->recent()) {
-    Json j = AlarmJson(a);
-    j["stored"] = a.id != 0;  // Refused by the database: shown, flagged.
-    if (a.id == 0) j["id"] = nullptr;
-    alarms.push_back(std::move(j));
-  }
-  Json commands = Json::array();
+  std::vector<storage::CommandRecord> commands;
   if (auto list = store_.ListCommands("", kSnapshotCommands)) {
-    for (const auto& c : *list) commands.push_back(CommandJson(c));
+    commands = std::move(*list);
   } else {
     storage_health_.Failed(list.error().message);
   }
-  Json missions = Json::array();
-  for (const auto& [id, m] : missions_->missions())
-    missions.push_back(MissionJson(m));
-  send(Dump({{"type", "snapshot"},
-             {"robots", std::move(robots)},
-             {"missions", std::move(missions)},
-             {"planning_version", missions_->planning_map()
-                                      ? Json(missions_->planning_map()->version)
-                                      : Json(nullptr)},
-             {"alarms", std::move(alarms)},
-             {"commands", std::move(commands)},
-             {"trajectories", std::move(trajectories)}}));
+  std::vector<const Mission*> missions;
+  for (const auto& [id, m] : missions_->missions()) missions.push_back(&m);
+  const auto& planning = missions_->planning_map();
+  send(SnapshotFrame(
+      robots, missions,
+      planning ? std::optional<uint64_t>(planning->version) : std::nullopt,
+      {alarms_->recent().begin(), alarms_->recent().end()}, commands));
   for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame))
     send(std::move(f));
 }
@@ -139,13 +109,11 @@ void Station::FlushRobots() {
     }
     if (!r.dirty) continue;
     r.dirty = false;
-    Json frame = {{"type", "robot"},
-                  {"robot", RobotViewJson(r)},
-                  {"trail", PointsJson(r.trail_pending)}};
-    if (r.trail_reset) frame["trail_reset"] = true;
+    live_.Broadcast(
+        RobotFrame(r.view, SensorsOf(r), r.trail_pending, r.trail_reset),
+        false);
     r.trail_pending.clear();
     r.trail_reset = false;
-    live_.Broadcast(Dump(frame), false);
   }
 }
 
@@ -169,10 +137,7 @@ void Station::ResyncLaggingDashboards() {
 
 void Station::BroadcastStats() {
   counters_.live_frames_dropped = live_.dropped_frames();
-  Json frame = HealthJson();
-  frame["type"] = "stats";
-  frame["server_time"] = FormatIso8601(Now());
-  live_.Broadcast(Dump(frame), false);
+  live_.Broadcast(StatsFrame(HealthJson(), Now()), false);
 }
 
 Json Station::HealthJson() const {
@@ -273,7 +238,7 @@ Json Station::HealthJson() const {
       {"site_frame",
        [&] {
          const auto view = site_frame_->view();
-         Json j = SiteFrameJson();
+         Json j = SiteFrameJson(site_frame_->view());
          j["pending"] = view.last_refusal.empty() ? Json(nullptr)
                                                   : Json(view.last_refusal);
          j["regeoreferencing"] = view.regeoreferencing;

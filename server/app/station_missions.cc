@@ -8,15 +8,13 @@
 #include "common/time.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
-#include "server/app/station_missions_internal.h"
 #include "server/core/wall_clock.h"
+#include "server/live/frames.h"
+#include "server/views/mission_views.h"
 
 namespace canary::server {
 
 using Json = nlohmann::json;
-using mission_internal::GasAvoidanceJson;
-using mission_internal::PathJson;
-using mission_internal::XyJson;
 
 void Station::SubmitPlanningMap() {
   if (!planning_ || site_map_version_ == submitted_map_version_) return;
@@ -32,13 +30,7 @@ void Station::SubmitPlanningMap() {
 }
 
 void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
-  live_.Broadcast(Dump({{"type", "planning"},
-                        {"version", map->version},
-                        {"objects", map->objects.size()},
-                        {"shapes", map->shapes.size()},
-                        {"waypoints", map->graph.nodes.size()},
-                        {"edges", map->graph.edges.size()}}),
-                  false);
+  live_.Broadcast(PlanningFrame(*map), false);
   missions_->OnPlanningMap(std::move(map));
 }
 
@@ -77,46 +69,8 @@ Result<storage::CommandRecord> Station::IssueCommand(
       actor, "command", c->robot, "ok",
       "#" + std::to_string(c->id) + " " + c->command + " " + c->args_json,
       c->created);
-  live_.Broadcast(Dump({{"type", "command"}, {"command", CommandJson(*c)}}),
-                  true);
+  live_.Broadcast(CommandFrame(*c), true);
   return c;
-}
-
-Json Station::MissionJson(const Mission& m) const {
-  Json bounds = nullptr;
-  if (m.bounds) {
-    bounds = {{"min_x_m", m.bounds->min_x_m},
-              {"min_y_m", m.bounds->min_y_m},
-              {"max_x_m", m.bounds->max_x_m},
-              {"max_y_m", m.bounds->max_y_m}};
-  }
-  return {{"robot", m.robot},
-          {"mode", MissionModeName(m.mode)},
-          {"state", MissionStateName(m.state)},
-          {"message", m.message},
-          {"planner", m.planner},
-          {"goal", m.goal ? XyJson(*m.goal) : Json(nullptr)},
-          {"path", PathJson(m.path)},
-          {"length_m", RoundToPlaces(m.length_m, 3)},
-          {"remaining_m", RoundToPlaces(m.remaining_m, 3)},
-          {"progress_pct", std::round(m.progress_pct * 10) / 10},
-          {"eta_s", m.eta_s ? Json(std::round(*m.eta_s)) : Json(nullptr)},
-          {"command_id", m.command_id ? Json(m.command_id) : Json(nullptr)},
-          {"replans", m.replans},
-          {"goals_reached", m.goals_reached},
-          {"frontiers", m.frontiers ? Json(*m.frontiers) : Json(nullptr)},
-          {"bounds", bounds},
-          {"avoid_gas",
-           [&] {
-             if (!m.avoid_gas) return Json(nullptr);
-             Json j = GasAvoidanceJson(*m.avoid_gas);
-             if (m.avoid_gas_cells_forbidden)
-               j["cells_forbidden"] = *m.avoid_gas_cells_forbidden;
-             return j;
-           }()},
-          {"started_by", m.started_by},
-          {"started", FormatIso8601(m.started)},
-          {"updated", FormatIso8601(m.updated)}};
 }
 
 }  // namespace canary::server

@@ -63,11 +63,8 @@ void Station::ReloadSensorRecords() {
   for (auto& [id, r] : robots_) r.dirty = true;  // Panels show it.
 }
 
-Json Station::RobotViewJson(const RobotState& robot) const {
-  Json j = RobotJson(robot.view);
-  j["sensors"] = SensorPanelsJson(
-      gas_sensors_.RobotSensors(robot.view.id, ToUnixSeconds(Now())));
-  return j;
+std::vector<SensorPanel> Station::SensorsOf(const RobotState& robot) const {
+  return gas_sensors_.RobotSensors(robot.view.id, ToUnixSeconds(Now()));
 }
 
 }  // namespace canary::server

@@ -29,6 +29,7 @@
 #include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
+#include "server/live/frames.h"
 
 namespace canary::server {
 
@@ -191,9 +192,7 @@ void Station::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
       return;
     }
     counters_.alarms_moved++;
-    Json j = AlarmJson(a);
-    j["stored"] = true;
-    live_.Broadcast(Dump({{"type", "alarm_update"}, {"alarm", j}}), false);
+    live_.Broadcast(AlarmFrame(a, AlarmShown::kUpdated, true), false);
   });
 }
 
@@ -211,22 +210,6 @@ void Station::HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
   if (auto pose = PoseAt(robot, env.stamp)) {
     site_frame_->AddFix(robot.view.id, *pose, fix, ToUnixSeconds(env.stamp));
   }
-}
-
-Json Station::SiteFrameJson() const {
-  const auto view = site_frame_->view();
-  Json j = SiteJson(view.site);
-  j["source"] = view.source;
-  if (view.fit) {
-    const auto& f = *view.fit;
-    j["fit"] = {{"correspondences", f.correspondences},
-                {"rms_residual_m", std::round(f.rms_residual_m * 100) / 100},
-                {"x_axis_sigma_deg",
-                 std::round(f.yaw_sigma_rad * 180 / M_PI * 1000) / 1000},
-                {"origin_sigma_m", std::round(f.origin_sigma_m * 100) / 100},
-                {"fitted", FormatIso8601(view.applied_at)}};
-  }
-  return j;
 }
 
 }  // namespace canary::server

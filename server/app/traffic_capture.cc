@@ -5,7 +5,7 @@
 
 #include "common/logging.h"
 #include "common/time.h"
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

@@ -42,7 +42,7 @@ struct ConvertedReading {
 };
 
 // One sensor as the robot's panel shows it (GET /api/sensors; the JSON is
-// server/api/json_views.h SensorPanelJson).
+// server/views/json_views.h SensorPanelJson).
 struct SensorPanel {
   std::string sensor_id, gas, kind;
   mapping::SensorHealth health;  // Flags and due dates now.

@@ -3,8 +3,10 @@
 # Run: cmake -DROOT=<dir> -P check_layers.cmake
 #
 # Dependencies point one way: common <- mapping <- robot-link / storage <-
-# server, and inside server/: net, auth, core and workers at the bottom, api
-# above net, auth and core, link and live above net and core, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
+# server, and inside server/: net, auth, core and workers at the bottom,
+# views (the JSON of core's types) above core, api above net, auth, core
+# and views, link above net and core, live above net, core and views, the
+# station (app) on top. mapping/ is pure algorithm (no sockets, files,
 # SQL, JSON, clocks or threads; its tools/ and tests may); server/core/ speaks
 # neither HTTP nor JSON.
 if(NOT ROOT)
@@ -18,15 +20,16 @@ set(rules
   "mapping|#include <(boost/beast|boost/asio|nlohmann|sqlite3|thread>|mutex>|fstream>|chrono>)"
   "robot-link|#include \"(storage|server|sim)/"
   "storage|#include \"(robot-link|server|sim)/"
-  "server/net|#include \"(mapping|storage|server/(auth|api|app|core|link|live|workers))/"
-  "server/auth|#include \"server/(net|api|app|core|link|live|workers)/"
+  "server/net|#include \"(mapping|storage|server/(auth|api|app|core|link|live|views|workers))/"
+  "server/auth|#include \"server/(net|api|app|core|link|live|views|workers)/"
   "server/auth|#include <(boost/beast|boost/asio|nlohmann)"
   "server/api|#include \"server/(app|link|live|workers)/"
-  "server/workers|#include \"server/(net|auth|api|app|core|link|live)/"
+  "server/workers|#include \"server/(net|auth|api|app|core|link|live|views)/"
   "server/workers|#include <(boost/beast|boost/asio|nlohmann)"
-  "server/link|#include \"server/(auth|api|app|live|workers)/"
+  "server/link|#include \"server/(auth|api|app|live|views|workers)/"
   "server/live|#include \"server/(auth|api|app|link|workers)/"
-  "server/core|#include \"server/(net|auth|api|app|link|live)/"
+  "server/views|#include \"server/(net|auth|api|app|link|live|workers)/"
+  "server/core|#include \"server/(net|auth|api|app|link|live|views)/"
   "server/core|#include <(boost/beast|boost/asio|nlohmann)")
 
 set(violations 0)

@@ -1,4 +1,4 @@
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "server/api/json_views.h"
+#include "server/views/json_views.h"
 
 #include <cmath>
 
@@ -142,6 +142,13 @@ Json RobotJson(const RobotView& r) {
   }
   j["messages_rejected"] = rejected;
   j["rejected_by_code"] = std::move(by_code);
+  return j;
+}
+
+Json RobotJson(const RobotView& robot,
+               const std::vector<SensorPanel>& sensors) {
+  Json j = RobotJson(robot);
+  j["sensors"] = SensorPanelsJson(sensors);
   return j;
 }
 
@@ -320,6 +327,30 @@ Json SensorPanelsJson(const std::vector<SensorPanel>& sensors) {
   Json out = Json::array();
   for (const SensorPanel& s : sensors) out.push_back(SensorPanelJson(s));
   return out;
+}
+
+Json SiteFrameJson(const SiteFrameService::View& view) {
+  Json j = SiteJson(view.site);
+  j["source"] = view.source;
+  if (view.fit) {
+    const auto& f = *view.fit;
+    j["fit"] = {{"correspondences", f.correspondences},
+                {"rms_residual_m", std::round(f.rms_residual_m * 100) / 100},
+                {"x_axis_sigma_deg",
+                 std::round(f.yaw_sigma_rad * 180 / M_PI * 1000) / 1000},
+                {"origin_sigma_m", std::round(f.origin_sigma_m * 100) / 100},
+                {"fitted", FormatIso8601(view.applied_at)}};
+  }
+  return j;
+}
+
+Json PointsJson(const std::vector<std::array<double, 2>>& points) {
+  Json arr = Json::array();
+  for (const auto& p : points) {
+    arr.push_back(
+        {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000});
+  }
+  return arr;
 }
 
 std::string Base64Encode(const std::vector<uint8_t>& in) {

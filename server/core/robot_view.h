@@ -1,23 +1,17 @@
-// JSON renderings of station state for the HTTP API and the /live feed
-// (docs/live-protocol.md). The only place the server's domain types meet JSON.
-#ifndef CANARY_SERVER_API_JSON_VIEWS_H_
-#define CANARY_SERVER_API_JSON_VIEWS_H_
+// What the station knows about one robot, as shown to operators (its JSON
+// is server/views/json_views.h RobotJson). Plain values; pipeline thread.
+#ifndef CANARY_SERVER_CORE_ROBOT_VIEW_H_
+#define CANARY_SERVER_CORE_ROBOT_VIEW_H_
 
 #include <cstdint>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "common/geo/local_frame.h"
 #include "common/time.h"
-#include "mapping/grid/occupancy_grid.h"
 #include "robot-link/protocol/messages.h"
-#include "server/core/gas_sensors.h"
 #include "server/core/pose3.h"
-#include "storage/account_store.h"
-#include "storage/station_store.h"
 
 namespace canary::server {
 
@@ -66,27 +60,6 @@ struct RobotView {
   std::optional<Slam> slam;
 };
 
-nlohmann::json RobotJson(const RobotView& robot);
-nlohmann::json AlarmJson(const storage::AlarmRecord& alarm);
-nlohmann::json CommandJson(const storage::CommandRecord& command);
-nlohmann::json UserJson(const storage::UserRecord& user, Time now);
-nlohmann::json AuditJson(const storage::AuditRecord& entry);
-nlohmann::json SiteJson(const geo::SiteOrigin& site);
-// One sensor of a robot's panel (docs/api.md, GET /api/sensors).
-nlohmann::json SensorPanelJson(const SensorPanel& sensor);
-// A robot's panel: its sensors in order, as a JSON array.
-nlohmann::json SensorPanelsJson(const std::vector<SensorPanel>& sensors);
-
-std::string Base64Encode(const std::vector<uint8_t>& bytes);
-
-// 'tiles' frames for the given tiles, at most 'tiles_per_frame' in each.
-std::vector<std::string> TileFrames(
-    const mapping::OccupancyGrid& grid,
-    const std::vector<mapping::TileIndex>& tiles, std::size_t tiles_per_frame);
-
-// Dumps with invalid UTF-8 replaced, so rendering never throws.
-std::string Dump(const nlohmann::json& j);
-
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_API_JSON_VIEWS_H_
+#endif  // CANARY_SERVER_CORE_ROBOT_VIEW_H_
