@@ -59,16 +59,18 @@ canary_add_test(NAME server_live_test
 # over net, the wire format and storage's records.
 add_library(canary_server_link
   link/hello_check.cc
-  link/link_registry.cc)
+  link/link_registry.cc
+  link/robot_registry.cc)
 target_include_directories(canary_server_link PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_link
-  PUBLIC canary_common canary_robot_link_protocol canary_storage
-         canary_server_net
+  PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
+         canary_server_core canary_server_net
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_link_test
   SOURCES link/hello_check_test.cc link/link_registry_test.cc
           link/link_sequence_test.cc link/robot_clock_test.cc
+          link/robot_registry_test.cc
   LIBS canary_server_link canary_server_net_testing)
 
 # auth/: accounts, passwords, sessions and roles (libsodium, the account store).
@@ -172,6 +174,7 @@ canary_add_test(NAME server_core_test
 add_library(canary_server
   app/config.cc
   app/config_sections.cc
+  app/health.cc
   app/station_3d.cc
   app/station.cc
   app/station_api.cc

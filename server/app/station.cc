@@ -99,10 +99,10 @@ Station::Station(StationConfig config, storage::StationStore store,
       config_.site_fit, frame, &store_, &clock_,
       SiteFrameService::Hooks{
           [this](const std::string& id, double t_s) {
-            const auto robot = robots_.find(id);
-            return robot == robots_.end()
+            const RobotState* robot = robots_.Find(id);
+            return robot == nullptr
                        ? std::nullopt
-                       : PoseOnTrajectory(robot->second.slam_trajectory, t_s);
+                       : PoseOnTrajectory(robot->slam_trajectory, t_s);
           },
           [this](const geo::LocalFrame& tie) {
             alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {
@@ -124,9 +124,9 @@ Station::Station(StationConfig config, storage::StationStore store,
       CommandTrackerOptions{}, &store_, &clock_,
       CommandTracker::Hooks{
           [this](const storage::CommandRecord& c) {
-            const auto robot = robots_.find(c.robot);
-            if (robot == robots_.end()) return false;
-            auto session = robot->second.session.lock();
+            const RobotState* robot = robots_.Find(c.robot);
+            if (robot == nullptr) return false;
+            auto session = robot->session.lock();
             auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
             // Stored by us from decoded args: a decode failure cannot happen.
             if (!session || !args) return false;
@@ -160,8 +160,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       [this](const std::string& id) { return robots_.contains(id); },
       [this](const std::string& id, const robot_link::CommandArgs& args,
              const Actor& actor) -> Result<storage::CommandRecord> {
-        RobotState& robot = robots_.at(id);
-        if (robot.session_id == 0 || robot.session.expired()) {
+        RobotState& robot = *robots_.Find(id);  // Known: checked first.
+        if (!robot.connected()) {
           return MakeError(
               "robot_not_connected",
               "robot '" + id + "' is not connected; the command was not sent");
@@ -205,11 +205,11 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](const std::string& robot) { return MissionRobotOf(robot); },
           [this](const std::string& robot, const robot_link::CommandArgs& args,
                  const std::string& actor) -> Result<int64_t> {
-            auto r = robots_.find(robot);
-            if (r == robots_.end()) {
+            RobotState* r = robots_.Find(robot);
+            if (r == nullptr) {
               return MakeError("unknown_robot", "no robot '" + robot + "'");
             }
-            auto c = IssueCommand(r->second, args, {actor, "station"});
+            auto c = IssueCommand(*r, args, {actor, "station"});
             if (!c) return Unexpected{c.error()};
             return c->id;
           },
@@ -352,8 +352,8 @@ void Station::StatsTick() {
     CloseSilentLinks();
     CloseEndedDashboardSessions();
     commands_->Expire([this](const std::string& id) {
-      const auto robot = robots_.find(id);
-      return robot != robots_.end() && robot->second.session_id != 0;
+      const RobotState* robot = robots_.Find(id);
+      return robot != nullptr && robot->session_id != 0;
     });
     ResyncLaggingDashboards();
     BroadcastStats();

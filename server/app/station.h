@@ -41,6 +41,7 @@
 #include "server/api/routes.h"
 #include "server/api/sensors_api.h"
 #include "server/app/config.h"
+#include "server/app/health.h"
 #include "server/auth/auth_service.h"
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
@@ -59,6 +60,7 @@
 #include "server/link/link_registry.h"
 #include "server/link/link_sequence.h"
 #include "server/link/robot_clock.h"
+#include "server/link/robot_registry.h"
 #include "server/live/frames.h"
 #include "server/live/live_feed.h"
 #include "server/net/http_session.h"
@@ -73,31 +75,6 @@
 #include "storage/station_store.h"
 
 namespace canary::server {
-
-// Counters shown on /api/health and the dashboard; read from any thread.
-struct StationCounters {
-  std::atomic<uint64_t> messages_accepted{0};
-  std::atomic<uint64_t> messages_rejected{0};
-  std::atomic<uint64_t> duplicates_dropped{0};
-  std::atomic<uint64_t> scans_inserted{0};
-  std::atomic<uint64_t> scans_without_pose{0};
-  std::atomic<uint64_t> scans_shed{0};  // Skipped under overload.
-  std::atomic<uint64_t> grid_cells_dropped{0};
-  std::atomic<uint64_t> live_frames_dropped{0};
-  std::atomic<uint64_t> auth_failures{0};
-  std::atomic<uint64_t> commands_sent{0};
-  // Alarms moved by SLAM corrections of the past (readings: GasPipeline).
-  std::atomic<uint64_t> alarms_moved{0};
-  std::atomic<uint64_t> clouds_without_pose{0};
-  // Scans, clouds, stereo frames and GPS fixes stamped before the odometry
-  // kept: not placed (they would be, where the robot was later).
-  mutable std::atomic<uint64_t> stamps_before_history{0};
-  std::atomic<uint64_t> stereo_frames_without_pose{0};
-  std::atomic<uint64_t> stereo_unknown_calibration{0};
-  std::atomic<uint64_t> visual_relocalizations{0};
-  // Calibration records reloaded.
-  std::atomic<uint64_t> sensor_record_reloads{0};
-};
 
 class Station : public WebSocketHandler,
                 public HttpApplication,
@@ -145,44 +122,6 @@ class Station : public WebSocketHandler,
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  struct RawOdometry {
-    Time stamp;
-    double x_m, y_m;
-    double yaw_rad = 0;
-  };
-  struct RobotState {
-    RobotView view;
-    uint64_t session_id = 0;  // 0 when disconnected.
-    std::weak_ptr<WebSocketSession> session;
-    // Decided, acknowledged, persisted (server/link/link_sequence.h).
-    LinkSequence seq;
-    std::string boot_id;
-    RobotClock clock;  // Its clock against ours (server/link).
-    // Its recent fused odometry, the correction to the site frame (SLAM)
-    // and this boot's corrections as they changed (kept in the database:
-    // they place readings that carry the robot's own pose), its recent GPS
-    // fixes: stamps scans and readings (server/core/pose_track.h).
-    PoseTrack track;
-    // The fusion's start after a restart: the boot's last correction.
-    std::optional<mapping::Pose2D> fusion_start;
-    std::optional<mapping::OdometryCompassFusion> fusion;
-    std::optional<RawOdometry> last_raw_odometry;
-    // Its gas readings' state: what SLAM may move, its sensors' flags
-    // (server/core/gas_pipeline.h).
-    RobotGasState gas;
-    // What the dashboards draw: SLAM poses once its filter runs, else the
-    // (corrected) odometry. trail_reset: the next robot frame replaces the
-    // dashboards' trail with trail_pending (a loop closure moved it).
-    std::vector<std::array<double, 2>> trajectory;
-    std::vector<std::array<double, 2>> trail_pending;
-    bool trail_reset = false;
-    // Laser SLAM: the map pose is track.map_from_odometry() ∘ the fused
-    // odometry pose (the identity until the first update).
-    std::vector<mapping::StampedPose> slam_trajectory;  // Robot clock.
-    std::optional<mapping::OccupancyGrid> slam_map;     // Its best map.
-    bool dirty = false;
-  };
-
   // Pipeline thread.
   void HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
                           robot_link::RobotMessage message, Time received);
@@ -308,9 +247,9 @@ class Station : public WebSocketHandler,
   // A reading's way from the link to the maps, the records and the alarm
   // rules (server/core/gas_pipeline.h).
   std::optional<GasPipeline> gas_pipeline_;
-  std::map<std::string, RobotState> robots_;
-  std::unordered_map<uint64_t, std::string> robot_of_session_;
-  LiveFeed live_;  // The dashboards (server/live).
+  // The robots of this run and the links that carry them (server/link).
+  RobotRegistry robots_;  // At most 64.
+  LiveFeed live_;         // The dashboards (server/live).
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
   // Readings judged against the thresholds, the robots' own warnings

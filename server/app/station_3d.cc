@@ -174,21 +174,21 @@ void Station::RelocalizeApi(const HttpRequest& request, const ApiCall& call,
         // for around the visual pose carried forward to now by odometry.
         std::string applied = "not asked";
         if (apply) {
-          const auto it = robots_.find(r->robot);
+          const RobotState* target = robots_.Find(r->robot);
           const double yaw =
               std::atan2(seen.linear()(1, 0), seen.linear()(0, 0));
           if (l.confidence < kMinConfidenceToApply || l.inliers < 20) {
             applied = "refused: confidence under 0.5 or under 20 inliers";
-          } else if (!slam_ || it == robots_.end() ||
-                     it->second.view.kind != robot_link::RobotKind::kUgv ||
-                     !it->second.track.has_odometry()) {
+          } else if (!slam_ || target == nullptr ||
+                     target->view.kind != robot_link::RobotKind::kUgv ||
+                     !target->track.has_odometry()) {
             applied = "refused: the robot has no laser SLAM to correct";
-          } else if (const auto at_frame = OdometryPoseAt(
-                         it->second, FromUnixSeconds(r->frame_t_s));
+          } else if (const auto at_frame =
+                         OdometryPoseAt(*target, FromUnixSeconds(r->frame_t_s));
                      !at_frame) {
             applied = "refused: no odometry at the frame's time";
           } else {
-            const Pose3& now = it->second.track.latest_odometry();
+            const Pose3& now = target->track.latest_odometry();
             const mapping::Pose2D moved =
                 mapping::Compose(mapping::Inverse({at_frame->x_m, at_frame->y_m,
                                                    at_frame->yaw_rad}),

@@ -200,18 +200,18 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
                             "occupancy.yaml", v, ka);
   }
   if (route == RouteId::kTrajectoryTum) {
-    const auto it = robots_.find(call.params[0]);
-    if (it == robots_.end()) {
+    const RobotState* robot = robots_.Find(call.params[0]);
+    if (robot == nullptr) {
       return ErrorResponse(http::status::not_found, "unknown_robot",
                            "no robot " + call.params[0], v, ka);
     }
-    if (it->second.slam_trajectory.empty()) {
+    if (robot->slam_trajectory.empty()) {
       return ErrorResponse(
           http::status::not_found, "no_trajectory",
           "robot " + call.params[0] + " has no SLAM trajectory yet", v, ka);
     }
     return DownloadResponse("text/plain; charset=utf-8",
-                            TumTrajectory(it->second.slam_trajectory),
+                            TumTrajectory(robot->slam_trajectory),
                             call.params[0] + "-trajectory.tum", v, ka);
   }
   if (route == RouteId::kRobots) {

@@ -33,7 +33,6 @@ namespace net = boost::asio;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 
-constexpr std::size_t kMaxRobots = 64;
 constexpr int64_t kSnapshotCommands = 100;
 constexpr std::size_t kMaxTrajectoryPoints = 50'000;
 constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;

@@ -46,7 +46,6 @@ using station_internal::kMaxGasesPerRobot;
 using station_internal::kMaxGasSensorsPerRobot;
 using station_internal::kMaxPlausibleSpeedMps;
 using station_internal::kMaxQueuedScans;
-using station_internal::kMaxRobots;
 using station_internal::kTimeSyncPeriod;
 using station_internal::RefuseUpgrade;
 using station_internal::Sv;
@@ -101,20 +100,13 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
                        << ")";
       return;
     }
-    auto it = robot_of_session_.find(session_id);
-    if (it == robot_of_session_.end()) {
+    RobotState* robot = robots_.Unbind(session_id);
+    if (robot == nullptr) {
       CANARY_LOG(Info) << "robot link closed (session " << session_id
                        << "; it had not said hello or had been replaced)";
       return;
     }
-    auto robot = robots_.find(it->second);
-    if (robot != robots_.end() && robot->second.session_id == session_id) {
-      robot->second.session_id = 0;
-      robot->second.view.connected = false;
-      robot->second.dirty = true;
-      CANARY_LOG(Info) << "robot " << it->second << " disconnected";
-    }
-    robot_of_session_.erase(it);
+    CANARY_LOG(Info) << "robot " << robot->view.id << " disconnected";
   });
 }
 
@@ -180,9 +172,9 @@ void Station::RejectUndecodable(
   // unreadable or other-version frame carrying a high seq would make every
   // later message look like a resend (a warning dropped as a duplicate).
   if (facts.decides_seq && facts.seq) {
-    auto bound = robot_of_session_.find(session->id());
-    if (bound != robot_of_session_.end() && bound->second == facts.robot) {
-      auto& robot = robots_.at(bound->second);
+    RobotState* bound = robots_.OfSession(session->id());
+    if (bound != nullptr && bound->view.id == facts.robot) {
+      RobotState& robot = *bound;
       if (!robot.seq.Decide(*facts.seq)) {
         // A resend of a message decided before: refused again, counted
         // as the duplicate it is.
@@ -195,9 +187,8 @@ void Station::RejectUndecodable(
   // A newer robot's message type: named after the sensor it came from,
   // when the hello listed that sensor with a type this station lacks.
   if (error.code == "unknown_type" && !facts.sensor_id.empty()) {
-    auto bound = robot_of_session_.find(session->id());
-    if (bound != robot_of_session_.end()) {
-      for (const auto& s : robots_.at(bound->second).view.declared_sensors) {
+    if (const RobotState* bound = robots_.OfSession(session->id())) {
+      for (const auto& s : bound->view.declared_sensors) {
         if (s.id == facts.sensor_id && !robot_link::IsKnownSensorType(s.type)) {
           return Reject(
               session,
@@ -219,11 +210,8 @@ void Station::Reject(const std::shared_ptr<WebSocketSession>& session,
   const uint64_t n = ++rejected_by_code_[error.code];
   // Per robot too, once the link has said who it is (robot_mismatch
   // excepted: it is not that robot's message).
-  if (auto bound = robot_of_session_.find(session->id());
-      bound != robot_of_session_.end()) {
-    if (auto robot = robots_.find(bound->second); robot != robots_.end()) {
-      robot->second.view.rejected_by_code[error.code]++;
-    }
+  if (RobotState* bound = robots_.OfSession(session->id())) {
+    bound->view.rejected_by_code[error.code]++;
   }
   // A robot stuck sending garbage must not flood the log: the first ten of
   // each kind, then every thousandth (the counters have them all).
@@ -252,19 +240,19 @@ void Station::HandleRobotMessage(
     HandleHello(session, message, received);
     return;
   }
-  auto bound = robot_of_session_.find(session->id());
-  if (bound == robot_of_session_.end()) {
+  RobotState* bound = robots_.OfSession(session->id());
+  if (bound == nullptr) {
     return Reject(session, {"hello_required", "send hello before " + env.type},
                   env.seq);
   }
-  if (bound->second != env.robot) {
+  if (bound->view.id != env.robot) {
     return Reject(
         session,
-        {"robot_mismatch", "this link belongs to robot '" + bound->second +
+        {"robot_mismatch", "this link belongs to robot '" + bound->view.id +
                                "', not '" + env.robot + "'"},
         env.seq);
   }
-  RobotState& robot = robots_.at(env.robot);
+  RobotState& robot = *bound;
   if (!robot_link::IsSequenced(message.payload)) {
     robot.view.last_seen = received;
     if (const auto* reply =
@@ -366,11 +354,11 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                           Time received) {
   const auto& env = message.envelope;
   const auto& hello = std::get<robot_link::Hello>(message.payload);
-  auto existing = robot_of_session_.find(session->id());
-  if (existing != robot_of_session_.end() && existing->second != env.robot) {
+  if (const RobotState* existing = robots_.OfSession(session->id());
+      existing != nullptr && existing->view.id != env.robot) {
     return Reject(session,
                   {"robot_mismatch", "this link already belongs to robot '" +
-                                         existing->second + "'"},
+                                         existing->view.id + "'"},
                   env.seq);
   }
   // Authentication: the token's hash must match the provisioned one.
@@ -390,31 +378,24 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
     links_.Refused(session->id());
     return;
   }
-  auto it = robots_.find(env.robot);
-  if (it == robots_.end()) {
-    if (robots_.size() >= kMaxRobots) {
-      return Reject(session,
-                    {"too_many_robots", "the station tracks at most 64 robots"},
-                    env.seq);
-    }
-    it = robots_.emplace(env.robot, RobotState{}).first;
-    it->second.view.id = env.robot;
+  RobotState* found = robots_.FindOrAdd(env.robot);
+  if (found == nullptr) {
+    return Reject(session,
+                  {"too_many_robots", "the station tracks at most 64 robots"},
+                  env.seq);
   }
-  RobotState& robot = it->second;
-  if (robot.session_id != 0 && robot.session_id != session->id()) {
-    // One live session per robot: the newer link wins (a robot that lost its
-    // link reconnects before the old TCP connection times out).
-    if (auto old = robot.session.lock()) {
-      old->Close(websocket::close_code::policy_error,
-                 "replaced by a newer connection");
-    }
-    robot_of_session_.erase(robot.session_id);
+  RobotState& robot = *found;
+  // One live session per robot: the newer link wins (a robot that lost its
+  // link reconnects before the old TCP connection times out).
+  const uint64_t previous = robot.session_id;
+  if (auto old = robots_.Bind(robot, session)) {
+    old->Close(websocket::close_code::policy_error,
+               "replaced by a newer connection");
+  }
+  if (previous != 0 && previous != session->id()) {
     CANARY_LOG(Info) << "robot " << env.robot
-                     << ": new connection replaces session "
-                     << robot.session_id;
+                     << ": new connection replaces session " << previous;
   }
-  robot.session_id = session->id();
-  robot.session = session;
   links_.Welcomed(session->id());
   session->Grant(robot_link::kMaxBinaryFrameBytes,
                  WebSocketLimits{}.max_messages_in_flight);
@@ -494,7 +475,6 @@ void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
   robot.view.connected = true;
   robot.view.last_seen = received;
   robot.dirty = true;
-  robot_of_session_[session->id()] = env.robot;
   counters_.messages_accepted++;
   storage::RobotRecord seen;
   seen.id = env.robot;

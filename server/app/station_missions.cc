@@ -36,9 +36,9 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
 
 std::optional<MissionRobot> Station::MissionRobotOf(
     const std::string& robot_id) const {
-  const auto it = robots_.find(robot_id);
-  if (it == robots_.end()) return std::nullopt;
-  const RobotState& robot = it->second;
+  const RobotState* found = robots_.Find(robot_id);
+  if (found == nullptr) return std::nullopt;
+  const RobotState& robot = *found;
   MissionRobot r;
   r.linked = robot.session_id != 0;
   r.connected = r.linked && !robot.session.expired();

@@ -100,9 +100,9 @@ void Station::ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles) {
 }
 
 void Station::ApplySlamUpdate(SlamUpdate update) {
-  auto it = robots_.find(update.robot);
-  if (it == robots_.end()) return;
-  RobotState& robot = it->second;
+  RobotState* found = robots_.Find(update.robot);
+  if (found == nullptr) return;
+  RobotState& robot = *found;
   robot.track.set_map_from_odometry(update.map_from_odometry);
   if (robot.track.has_odometry())
     robot.view.pose = robot.track.Corrected(robot.track.latest_odometry());

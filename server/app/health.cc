@@ -1,0 +1,146 @@
+#include "server/app/health.h"
+
+#include <cmath>
+
+#include "common/time.h"
+#include "server/app/views_3d.h"
+#include "server/views/json_views.h"
+
+namespace canary::server {
+
+using Json = nlohmann::json;
+
+Json HealthJson(const HealthSources& s) {
+  const GasPipeline::Counters& gas = s.gas->counters();
+  const std::size_t connected = s.connected_robots.size();
+  Json connected_ids = s.connected_robots;
+  Json rejected = Json::object();
+  for (const auto& [code, n] : s.rejected_by_code) rejected[code] = n;
+  const double uptime_s = s.uptime_s;
+  // Degraded stays after a failure: the history may have a gap the crew
+  // must know about, even when writes work again.
+  Json storage = {{"failing", s.storage->view().failing},
+                  {"alarms_unstored", s.alarms->unstored()},
+                  {"last_error", s.storage->view().last_error.empty()
+                                     ? Json(nullptr)
+                                     : Json(s.storage->view().last_error)},
+                  {"last_error_at",
+                   s.storage->view().last_error.empty()
+                       ? Json(nullptr)
+                       : Json(FormatIso8601(s.storage->view().last_error_at))}};
+  return {
+      {"status", s.storage->view().errors > 0 ? "degraded" : "ok"},
+      {"storage", std::move(storage)},
+      {"version", CANARY_VERSION},
+      {"uptime_s", std::round(uptime_s * 10) / 10},
+      {"robots_connected", connected},
+      {"connected_robots", std::move(connected_ids)},
+      {"live_clients", s.live_clients},
+      {"messages_accepted", s.station->messages_accepted.load()},
+      {"messages_rejected", s.station->messages_rejected.load()},
+      {"rejected_by_code", std::move(rejected)},
+      {"alarms_total", s.alarms->counters().raised},
+      {"alarms_cleared", s.gas_alarms->counters().cleared},
+      {"api_bad_parameters", s.api->bad_parameters.load()},
+      {"alarm_exports", s.api->alarm_exports.load()},
+      {"gas_map_readings", gas.map_readings.load()},
+      {"gas_map_rejected", gas.map_rejected.load()},
+      {"alarm_exports_failed", s.api->alarm_exports_failed.load()},
+      {"readings_exports", s.api->readings_exports.load()},
+      {"readings_exports_failed", s.api->readings_exports_failed.load()},
+      {"gps_fixes_paired", s.site_frame->counters().fixes_paired},
+      {"site_frame_changes", s.site_frame->counters().changes},
+      {"alarms_regeoreferenced",
+       s.site_frame->counters().alarms_regeoreferenced},
+      {"gas_readings_moved", gas.readings_moved.load()},
+      {"alarms_moved", s.station->alarms_moved.load()},
+      {"site3d", Site3dHealthJson(s.site3d)},
+      {"vision", VisionHealthJson(s.vision)},
+      {"stereo_frames_without_pose",
+       s.station->stereo_frames_without_pose.load()},
+      {"stereo_unknown_calibration",
+       s.station->stereo_unknown_calibration.load()},
+      {"clouds_without_pose", s.station->clouds_without_pose.load()},
+      {"stamps_before_history", s.station->stamps_before_history.load()},
+      {"gas_readings_at_height", gas.at_height.load()},
+      {"gas_readings_stored", s.readings->counters().readings_stored},
+      {"gas_reading_batches_failed",
+       s.readings->counters().reading_batches_failed},
+      {"gas_readings_flagged", gas.flagged_readings.load()},
+      {"gas_readings_unplaced", gas.unplaced.load()},
+      {"gas_readings_placed",
+       {{"robot_pose", gas.placed_by_robot_pose.load()},
+        {"odometry", gas.placed_by_odometry.load()},
+        {"gps", gas.placed_by_gps.load()},
+        {"unknown", gas.unplaced.load()}}},
+      {"warnings_placed_by_robot_pose",
+       gas.warnings_placed_by_robot_pose.load()},
+      {"odometry_corrections_stored",
+       s.readings->counters().corrections_stored},
+      {"odometry_corrections_dropped",
+       s.readings->counters().corrections_dropped},
+      {"odometry_correction_batches_failed",
+       s.readings->counters().correction_batches_failed},
+      {"sensor_record_reloads", s.station->sensor_record_reloads.load()},
+      {"gas_readings_dropped", s.readings->counters().readings_dropped},
+      {"cross_sensitivity_failures", s.sensors->cross_failures()},
+      {"missions",
+       {{"plans_made", s.missions->counters().plans_made.load()},
+        {"plans_failed", s.missions->counters().plans_failed.load()},
+        {"paths_sent", s.missions->counters().paths_sent.load()},
+        {"replans", s.missions->counters().replans.load()},
+        {"done", s.missions->counters().done.load()},
+        {"failed", s.missions->counters().failed.load()},
+        {"planner", s.planner},
+        {"maps_built", s.planning->counters().maps_built.load()},
+        {"maps_cancelled", s.planning->counters().maps_cancelled.load()},
+        {"map_build_failures",
+         s.planning->counters().map_build_failures.load()},
+        {"last_build_s", s.planning->counters().last_build_s.load()},
+        {"jobs_refused", s.planning->counters().jobs_refused.load()}}},
+      {"site_frame",
+       [&] {
+         const auto view = s.site_frame->view();
+         Json j = SiteFrameJson(s.site_frame->view());
+         j["pending"] = view.last_refusal.empty() ? Json(nullptr)
+                                                  : Json(view.last_refusal);
+         j["regeoreferencing"] = view.regeoreferencing;
+         return j;
+       }()},
+      {"duplicates_dropped",
+       s.station->duplicates_dropped.load() + s.alarms->counters().duplicates},
+      {"storage_errors", s.storage->view().errors},
+      {"scans_inserted", s.station->scans_inserted.load()},
+      {"scans_without_pose", s.station->scans_without_pose.load()},
+      {"scans_shed", s.station->scans_shed.load()},
+      {"grid_tiles", s.grid->tile_count()},
+      {"slam",
+       s.slam
+           ? Json{{"scans_submitted",
+                   s.slam->counters().scans_submitted.load()},
+                  {"scans_skipped", s.slam->counters().scans_skipped.load()},
+                  {"scans_dropped", s.slam->counters().scans_dropped.load()},
+                  {"scans_rejected", s.slam->counters().scans_rejected.load()},
+                  {"updates", s.slam->counters().updates.load()},
+                  {"relocalized", s.slam->counters().relocalized.load()},
+                  {"relocalization_failed",
+                   s.slam->counters().relocalization_failed.load()},
+                  {"queued", s.slam->queued()}}
+           : Json(nullptr)},
+      {"grid_cells_dropped", s.station->grid_cells_dropped.load()},
+      {"dropped_frames", s.station->live_frames_dropped.load()},
+      {"auth_failures", s.station->auth_failures.load()},
+      {"login_failures", s.auth->login_failures()},
+      {"logins_refused", s.auth->logins_refused()},
+      {"commands_sent", s.station->commands_sent.load()},
+      {"warnings_stored", s.alarms->counters().warnings_stored},
+      {"http_connections", s.connection_limit ? s.connection_limit->open() : 0},
+      {"http_connections_refused",
+       s.connection_limit ? s.connection_limit->refused() : 0},
+      {"http_requests_refused", s.http ? s.http->requests_refused.load() : 0},
+      {"http_read_timeouts", s.http ? s.http->read_timeouts.load() : 0},
+      {"tls_handshakes_failed",
+       s.http ? s.http->tls_handshakes_failed.load() : 0}};
+}
+
+}  // namespace canary::server

@@ -1,0 +1,55 @@
+#include "server/link/robot_registry.h"
+
+namespace canary::server {
+
+RobotState* RobotRegistry::Find(const std::string& id) {
+  const auto it = robots_.find(id);
+  return it == robots_.end() ? nullptr : &it->second;
+}
+
+const RobotState* RobotRegistry::Find(const std::string& id) const {
+  const auto it = robots_.find(id);
+  return it == robots_.end() ? nullptr : &it->second;
+}
+
+RobotState* RobotRegistry::OfSession(uint64_t session_id) {
+  const auto bound = robot_of_session_.find(session_id);
+  return bound == robot_of_session_.end() ? nullptr : Find(bound->second);
+}
+
+RobotState* RobotRegistry::FindOrAdd(const std::string& id) {
+  if (RobotState* known = Find(id)) return known;
+  if (robots_.size() >= max_robots_) return nullptr;
+  RobotState& robot = robots_[id];
+  robot.view.id = id;
+  return &robot;
+}
+
+std::shared_ptr<WebSocketSession> RobotRegistry::Bind(
+    RobotState& robot, const std::shared_ptr<WebSocketSession>& session) {
+  std::shared_ptr<WebSocketSession> replaced;
+  if (robot.session_id != 0 && robot.session_id != session->id()) {
+    replaced = robot.session.lock();
+    robot_of_session_.erase(robot.session_id);
+  }
+  robot.session_id = session->id();
+  robot.session = session;
+  robot.view.connected = true;
+  robot.dirty = true;
+  robot_of_session_[session->id()] = robot.view.id;
+  return replaced;
+}
+
+RobotState* RobotRegistry::Unbind(uint64_t session_id) {
+  const auto bound = robot_of_session_.find(session_id);
+  if (bound == robot_of_session_.end()) return nullptr;
+  RobotState* robot = Find(bound->second);
+  robot_of_session_.erase(bound);
+  if (robot == nullptr || robot->session_id != session_id) return nullptr;
+  robot->session_id = 0;
+  robot->view.connected = false;
+  robot->dirty = true;
+  return robot;
+}
+
+}  // namespace canary::server
