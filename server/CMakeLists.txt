@@ -59,6 +59,7 @@ canary_add_test(NAME server_live_test
 # over net, the wire format and storage's records.
 add_library(canary_server_link
   link/hello_check.cc
+  link/hello_handler.cc
   link/link_registry.cc
   link/robot_registry.cc)
 target_include_directories(canary_server_link PUBLIC ${PROJECT_SOURCE_DIR})
@@ -70,8 +71,9 @@ target_link_libraries(canary_server_link
 canary_add_test(NAME server_link_test
   SOURCES link/hello_check_test.cc link/link_registry_test.cc
           link/link_sequence_test.cc link/robot_clock_test.cc
-          link/robot_registry_test.cc
-  LIBS canary_server_link canary_server_net_testing)
+          link/hello_handler_test.cc link/robot_registry_test.cc
+  LIBS canary_server_link canary_server_net_testing
+       canary_server_core_testing)
 
 # auth/: accounts, passwords, sessions and roles (libsodium, the account store).
 add_library(canary_server_auth
@@ -95,6 +97,7 @@ add_library(canary_server_api
   api/api_gate.cc
   api/export_job.cc
   api/gas_maps_api.cc
+  api/map_downloads.cc
   api/missions_api.cc
   api/query_params.cc
   api/robots_api.cc
@@ -209,7 +212,7 @@ canary_add_test(NAME server_test
           api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc api/alarms_api_test.cc
           api/commands_api_test.cc api/gas_maps_api_test.cc
-          api/missions_api_test.cc
+          api/map_downloads_test.cc api/missions_api_test.cc
           api/robots_api_test.cc api/sensors_api_test.cc
           api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc

@@ -21,9 +21,7 @@ class CommandsApiTest : public ::testing::Test {
   CommandsApiTest()
       : api_(CommandsApi::Deps{
             &db_.store(), &health_,
-            [this](const std::string& id) {
-              return id == "ugv1" || id == "uav1";
-            },
+            [](const std::string& id) { return id == "ugv1" || id == "uav1"; },
             [this](const std::string& robot,
                    const robot_link::CommandArgs& args,
                    const Actor& actor) -> Result<storage::CommandRecord> {

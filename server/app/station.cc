@@ -3,32 +3,12 @@
 // the robots' warnings).
 #include "server/app/station.h"
 
-#include <unistd.h>
-
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iomanip>
-#include <limits>
-#include <sstream>
 
-#include "common/geo/mgrs.h"
 #include "common/logging.h"
-#include "common/rounding.h"
-#include "common/security/token.h"
-#include "mapping/features/known_rigs.h"
-#include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
-#include "server/api/accounts_api.h"
-#include "server/api/alarm_export.h"
-#include "server/api/alarm_query.h"
-#include "server/api/answer.h"
-#include "server/api/export_job.h"
-#include "server/api/query_params.h"
-#include "server/api/spool_file.h"
 #include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
@@ -244,6 +224,18 @@ Station::Station(StationConfig config, storage::StationStore store,
       [this](const std::string& robot) { return MissionRobotOf(robot); },
       [this](const GasAvoidanceRequest& request) {
         return GasAvoidanceFor(request);
+      }});
+  hello_.emplace(HelloHandler::Deps{
+      &robots_, &links_, &store_, &storage_health_, &*alarms_, &gas_sensors_,
+      &*site_frame_, &*commands_, &clock_, CANARY_VERSION,
+      &counters_.auth_failures, &counters_.messages_accepted,
+      [this](const std::shared_ptr<WebSocketSession>& session,
+             const Error& error,
+             std::optional<uint64_t> seq) { Reject(session, error, seq); },
+      [this](const std::shared_ptr<WebSocketSession>& session,
+             std::string text) { SendToRobot(session, std::move(text)); },
+      [this](const std::string& robot) {
+        if (slam_) slam_->Reset(robot);
       }});
 }
 

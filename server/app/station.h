@@ -57,6 +57,7 @@
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
+#include "server/link/hello_handler.h"
 #include "server/link/link_registry.h"
 #include "server/link/link_sequence.h"
 #include "server/link/robot_clock.h"
@@ -249,7 +250,9 @@ class Station : public WebSocketHandler,
   std::optional<GasPipeline> gas_pipeline_;
   // The robots of this run and the links that carry them (server/link).
   RobotRegistry robots_;  // At most 64.
-  LiveFeed live_;         // The dashboards (server/live).
+  // Hellos, from the link to the welcome (server/link/hello_handler.h).
+  std::optional<HelloHandler> hello_;
+  LiveFeed live_;  // The dashboards (server/live).
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
   // Readings judged against the thresholds, the robots' own warnings

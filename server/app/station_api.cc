@@ -1,36 +1,19 @@
-// Station, the HTTP application: every admitted /api/ request's routing
-// (server/api/api_gate.h checks access first), and the handlers that read or
-// change pipeline state (alarms, commands, gas maps, robots). Becoming handler
-// files in server/api (issue 25).
-#include <unistd.h>
+// Station, the HTTP application: every admitted /api/ request routed to its
+// handler (server/api/api_gate.h checks access first; the handler files are
+// server/api/*_api.h) on the thread that owns what it reads: the accounts
+// worker, the pipeline, or any thread for what is immutable.
 
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
-#include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iomanip>
-#include <limits>
-#include <sstream>
 
-#include "common/geo/mgrs.h"
 #include "common/logging.h"
-#include "common/security/token.h"
-#include "mapping/features/known_rigs.h"
-#include "mapping/grid/map_export.h"
-#include "robot-link/protocol/codec.h"
 #include "server/api/accounts_api.h"
-#include "server/api/alarm_export.h"
-#include "server/api/alarm_query.h"
 #include "server/api/answer.h"
 #include "server/api/api_gate.h"
 #include "server/api/export_job.h"
-#include "server/api/query_params.h"
-#include "server/api/spool_file.h"
+#include "server/api/map_downloads.h"
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
-#include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
 
 namespace canary::server {
@@ -42,7 +25,6 @@ namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 using station_internal::Sv;
-using station_internal::TumTrajectory;
 
 namespace {
 
@@ -157,9 +139,6 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
                                   const ApiCall& call) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
-  const std::string target(request.target());
-  const auto q = target.find('?');
-  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
   const RouteId route = call.route->id;
   if (route == RouteId::kPostCommand) return commands_api_->Post(request, call);
   if (route == RouteId::kSensors || route == RouteId::kSensorHistory ||
@@ -182,37 +161,12 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kHealth)
     return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
   if (route == RouteId::kOccupancyPgm || route == RouteId::kOccupancyYaml) {
-    auto image = mapping::RenderMapServerImage(grid_);
-    if (!image) {
-      return ErrorResponse(image.error().code == "empty_map"
-                               ? http::status::not_found
-                               : http::status::unprocessable_entity,
-                           image.error().code, image.error().message, v, ka);
-    }
-    std::ostringstream out;
-    if (route == RouteId::kOccupancyPgm) {
-      mapping::WritePgm(*image, out);
-      return DownloadResponse("image/x-portable-graymap", std::move(out).str(),
-                              "occupancy.pgm", v, ka);
-    }
-    mapping::WriteMapServerYaml(*image, "occupancy.pgm", out);
-    return DownloadResponse("application/yaml", std::move(out).str(),
-                            "occupancy.yaml", v, ka);
+    return OccupancyDownload(grid_, route == RouteId::kOccupancyPgm, request);
   }
   if (route == RouteId::kTrajectoryTum) {
     const RobotState* robot = robots_.Find(call.params[0]);
-    if (robot == nullptr) {
-      return ErrorResponse(http::status::not_found, "unknown_robot",
-                           "no robot " + call.params[0], v, ka);
-    }
-    if (robot->slam_trajectory.empty()) {
-      return ErrorResponse(
-          http::status::not_found, "no_trajectory",
-          "robot " + call.params[0] + " has no SLAM trajectory yet", v, ka);
-    }
-    return DownloadResponse("text/plain; charset=utf-8",
-                            TumTrajectory(robot->slam_trajectory),
-                            call.params[0] + "-trajectory.tum", v, ka);
+    return TrajectoryDownload(
+        call.params[0], robot ? &robot->slam_trajectory : nullptr, request);
   }
   if (route == RouteId::kRobots) {
     Json arr = Json::array();

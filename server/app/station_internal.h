@@ -45,8 +45,6 @@ constexpr std::size_t kMaxGasSensorsPerRobot = 32;
 // Faster than any ground robot or small UAV: odometry implying it is corrupt.
 constexpr double kMaxPlausibleSpeedMps = 50.0;
 constexpr auto kTimeSyncPeriod = std::chrono::seconds(5);
-// Corrections of a boot loaded after a station restart.
-constexpr int64_t kCorrectionsLoaded = 100'000;
 // At most one ack per link in this time (docs/robot-link.md § 3.7): the
 // robots tick is 100 ms, but a tick's work varies, so it alone does not
 // space them.
@@ -89,25 +87,6 @@ inline void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
                       stream->next_layer().socket().shutdown(
                           net::ip::tcp::socket::shutdown_send, ec);
                     });
-}
-
-// TUM RGB-D benchmark format: "timestamp tx ty tz qx qy qz qw" per line,
-// Unix seconds of the robot's clock (as in its own logs, so it lines up with
-// them and with any ground truth it records), metres, the yaw as a
-// quaternion about z.
-inline std::string TumTrajectory(
-    const std::vector<mapping::StampedPose>& poses) {
-  std::ostringstream out;
-  out << "# canary SLAM trajectory: site frame, metres; timestamps from the "
-         "robot's clock\n# timestamp tx ty tz qx qy qz qw\n";
-  out << std::fixed;
-  for (const auto& p : poses) {
-    out << std::setprecision(6) << p.t_s << " " << std::setprecision(4)
-        << p.pose.x_m << " " << p.pose.y_m << " 0 0 0 " << std::setprecision(6)
-        << std::sin(p.pose.yaw_rad / 2) << " " << std::cos(p.pose.yaw_rad / 2)
-        << "\n";
-  }
-  return std::move(out).str();
 }
 
 // The pose at t_s on a SLAM trajectory (robot clock, s), between its

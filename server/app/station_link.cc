@@ -1,32 +1,15 @@
 // Station, the robot link (/robot): upgrades and their limits, sessions,
 // decoding, hello, seq and ack, time sync, silent links. Becoming server/link
 // (issue 25).
-#include <unistd.h>
 
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
 #include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iomanip>
-#include <limits>
-#include <sstream>
 
-#include "common/geo/mgrs.h"
 #include "common/logging.h"
-#include "common/security/token.h"
-#include "mapping/features/known_rigs.h"
-#include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
-#include "server/api/accounts_api.h"
-#include "server/api/alarm_export.h"
-#include "server/api/alarm_query.h"
-#include "server/api/answer.h"
 #include "server/api/api_gate.h"
-#include "server/api/export_job.h"
-#include "server/api/query_params.h"
-#include "server/api/spool_file.h"
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
@@ -41,7 +24,6 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
-using station_internal::kCorrectionsLoaded;
 using station_internal::kMaxGasesPerRobot;
 using station_internal::kMaxGasSensorsPerRobot;
 using station_internal::kMaxPlausibleSpeedMps;
@@ -352,157 +334,7 @@ std::optional<Error> Station::Implausible(
 void Station::HandleHello(const std::shared_ptr<WebSocketSession>& session,
                           const robot_link::RobotMessage& message,
                           Time received) {
-  const auto& env = message.envelope;
-  const auto& hello = std::get<robot_link::Hello>(message.payload);
-  if (const RobotState* existing = robots_.OfSession(session->id());
-      existing != nullptr && existing->view.id != env.robot) {
-    return Reject(session,
-                  {"robot_mismatch", "this link already belongs to robot '" +
-                                         existing->view.id + "'"},
-                  env.seq);
-  }
-  // Authentication: the token's hash must match the provisioned one.
-  auto record = store_.FindRobot(env.robot);
-  if (!record) storage_health_.Failed(record.error().message);
-  const std::string why = HelloRefusal(env.robot, hello, record);
-  if (!why.empty()) {
-    counters_.auth_failures++;
-    CANARY_LOG(Warning) << "robot link from " << session->remote()
-                        << " refused: robot '" << env.robot << "': " << why;
-    // The robot learns only that it failed, not which part was wrong.
-    Reject(session,
-           {"auth_failed", "unknown robot id, wrong token or wrong kind"},
-           std::nullopt);
-    session->Close(websocket::close_code::policy_error,
-                   "authentication failed");
-    links_.Refused(session->id());
-    return;
-  }
-  RobotState* found = robots_.FindOrAdd(env.robot);
-  if (found == nullptr) {
-    return Reject(session,
-                  {"too_many_robots", "the station tracks at most 64 robots"},
-                  env.seq);
-  }
-  RobotState& robot = *found;
-  // One live session per robot: the newer link wins (a robot that lost its
-  // link reconnects before the old TCP connection times out).
-  const uint64_t previous = robot.session_id;
-  if (auto old = robots_.Bind(robot, session)) {
-    old->Close(websocket::close_code::policy_error,
-               "replaced by a newer connection");
-  }
-  if (previous != 0 && previous != session->id()) {
-    CANARY_LOG(Info) << "robot " << env.robot
-                     << ": new connection replaces session " << previous;
-  }
-  links_.Welcomed(session->id());
-  session->Grant(robot_link::kMaxBinaryFrameBytes,
-                 WebSocketLimits{}.max_messages_in_flight);
-  if (hello.boot_id != robot.boot_id) {
-    // A boot this station has not seen in this run: continue from what the
-    // database remembers of it (a station restart), else from the start.
-    const auto& stored = **record;
-    robot.seq.ContinueBoot(stored.boot_id == hello.boot_id ? stored.last_seq
-                                                           : 0);
-    robot.track.Reset();
-    robot.fusion.reset();
-    robot.last_raw_odometry.reset();
-    robot.clock.Reset();  // Maybe a new clock.
-    // Its odometry starts afresh, so does its filter: found in the map it
-    // made (around its last pose), it continues that map; else it starts a
-    // new frame, whose tiles replace the old ones where they meet.
-    robot.fusion_start.reset();
-    if (stored.boot_id == hello.boot_id) {
-      // A boot this station corrected before it restarted: its corrections
-      // place the readings it buffered meanwhile, and its fusion goes on
-      // from the last one (its odometry went on; the map starts again, in
-      // the site frame that correction leads to).
-      auto loaded = store_.LoadOdometryCorrections(env.robot, hello.boot_id,
-                                                   kCorrectionsLoaded);
-      if (!loaded) {
-        storage_health_.Failed(loaded.error().message);
-        // Its past corrections are unknown: its own poses of that past
-        // place nothing (§ 3.10 falls to the next rule).
-        robot.track.MarkCorrectionsLost();
-        CANARY_LOG(Warning) << "robot " << env.robot
-                            << ": its odometry corrections could not be read ("
-                            << loaded.error().message
-                            << "); readings it buffered are placed without";
-      } else if (!loaded->empty()) {
-        std::vector<mapping::StampedCorrection> samples;
-        samples.reserve(loaded->size());
-        for (const auto& c : *loaded) {
-          samples.push_back(
-              {ToUnixSeconds(c.robot_time), {c.x_m, c.y_m, c.yaw_rad}});
-        }
-        robot.track.corrections().Assign(std::move(samples));
-        robot.fusion_start =
-            robot.track.corrections().samples().back().correction;
-        CANARY_LOG(Info) << "robot " << env.robot << ": boot " << hello.boot_id
-                         << " goes on from its last odometry correction ("
-                         << loaded->size() << " on record)";
-      }
-    } else if (auto pruned =
-                   store_.PruneOdometryCorrections(env.robot, hello.boot_id);
-               !pruned) {
-      // A new boot: the old ones' corrections place nothing any more.
-      storage_health_.Failed(pruned.error().message);
-    }
-    if (slam_) slam_->Reset(env.robot);
-    // The new filter's trajectory says nothing of the old boot's readings
-    // (and a new clock could put them on it by mistake).
-    robot.gas.Forget();
-    site_frame_->ForgetRobot(env.robot);  // Poses of a frame now gone.
-  }
-  robot.boot_id = hello.boot_id;
-  // A robot whose software restarted with saved state keeps its boot (and
-  // sequence) but its odometry may start afresh: no speed check across it.
-  robot.last_raw_odometry.reset();
-  robot.seq.Welcome(
-      alarms_->AckLimit(robot.view.id, robot.boot_id, robot.seq.decided()));
-  robot.view.kind = hello.kind;
-  robot.view.declared_sensors = hello.sensors;
-  gas_sensors_.DeclareSensors(env.robot, hello.sensors);
-  for (const auto& sensor : hello.sensors) {
-    if (!robot_link::IsKnownSensorType(sensor.type)) {
-      CANARY_LOG(Warning) << "robot " << env.robot << ": sensor '" << sensor.id
-                          << "' is of type '" << sensor.type
-                          << "', which this station does not support; its "
-                             "data will be refused";
-    }
-  }
-  robot.view.connected = true;
-  robot.view.last_seen = received;
-  robot.dirty = true;
-  counters_.messages_accepted++;
-  storage::RobotRecord seen;
-  seen.id = env.robot;
-  seen.kind = robot_link::RobotKindName(hello.kind);
-  seen.first_seen = seen.last_seen = received;
-  if (auto s = store_.UpsertRobot(seen); !s) {
-    storage_health_.Failed(s.error().message);
-    CANARY_LOG(Error) << "storing robot " << env.robot
-                      << " failed: " << s.error().message;
-  }
-  if (auto s = store_.SaveLastSeq(env.robot, robot.boot_id, robot.seq.acked());
-      !s) {
-    storage_health_.Failed(s.error().message);
-  } else {
-    robot.seq.Saved(robot.seq.acked());
-  }
-  CANARY_LOG(Info) << "robot " << env.robot << " ("
-                   << robot_link::RobotKindName(hello.kind) << ", "
-                   << hello.sensors.size() << " sensors"
-                   << (hello.software.empty() ? "" : ", " + hello.software)
-                   << ") authenticated from " << session->remote() << "; boot "
-                   << hello.boot_id << " continues after seq "
-                   << robot.seq.decided();
-  SendToRobot(session, robot_link::EncodeWelcome({CANARY_VERSION, env.robot,
-                                                  robot.seq.acked(), Now()}));
-  robot.clock.Sent(std::chrono::steady_clock::now());
-  SendToRobot(session, robot_link::EncodeTimeSync(ToUnixSeconds(Now())));
-  commands_->Reconnected(robot.view.id);
+  hello_->Handle(session, message, received);
 }
 
 void Station::HandleTimeReply(RobotState& robot,

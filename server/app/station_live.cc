@@ -1,34 +1,14 @@
-// Station, the live feed (/live) and /api/health: broadcasts, the snapshot,
-// robots and tiles at their rates, lagging dashboards. Becoming server/live
-// (issue 25).
-#include <unistd.h>
+// Station, what goes to the live feed (/live) and /api/health: the
+// snapshot, robots and tiles at their rates, acks at theirs, lagging
+// dashboards resynced, the stats; the frames are server/live/frames.h, the
+// health body server/app/health.h.
 
-#include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
-#include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iomanip>
-#include <limits>
-#include <sstream>
 
-#include "common/geo/mgrs.h"
 #include "common/logging.h"
-#include "common/security/token.h"
-#include "mapping/features/known_rigs.h"
-#include "mapping/grid/map_export.h"
 #include "robot-link/protocol/codec.h"
-#include "server/api/accounts_api.h"
-#include "server/api/alarm_export.h"
-#include "server/api/alarm_query.h"
-#include "server/api/answer.h"
-#include "server/api/export_job.h"
-#include "server/api/query_params.h"
-#include "server/api/spool_file.h"
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
-#include "server/app/traffic_capture.h"
 #include "server/app/views_3d.h"
 #include "server/core/wall_clock.h"
 

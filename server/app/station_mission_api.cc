@@ -1,15 +1,12 @@
-// Mission control's API: /api/plan (a preview to confirm), goals and
-// exploration per robot, the missions, the planning map for the dashboard's
-// layers. Pipeline thread; planning itself runs on the PlanningWorker.
+// Station, what mission control's API needs of it (server/api/missions_api.h
+// is the API): the planning map for the dashboard's layers (any thread) and
+// the gas map to keep out of, rendered now (pipeline thread).
 #include <boost/beast/http.hpp>
-#include <cmath>
 #include <limits>
 
 #include "common/logging.h"
 #include "common/time.h"
-#include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
-#include "server/core/wall_clock.h"
 #include "server/views/mission_views.h"
 
 namespace canary::server {

@@ -2,7 +2,6 @@
 // new planning maps to the dashboards and to mission control
 // (server/core/mission_control.h), commands issued and shown, and a
 // mission as the API and the live feed show it.
-#include <cmath>
 
 #include "common/logging.h"
 #include "common/time.h"

@@ -1,34 +1,13 @@
 // Station, laser SLAM and the site frame: scans into the maps, the SLAM
 // worker's updates (the past re-placed), GPS fixes for the tie to WGS84.
-#include <unistd.h>
 
-#include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iomanip>
 #include <limits>
-#include <sstream>
 
-#include "common/geo/mgrs.h"
 #include "common/logging.h"
-#include "common/security/token.h"
-#include "mapping/features/known_rigs.h"
-#include "mapping/grid/map_export.h"
-#include "robot-link/protocol/codec.h"
-#include "server/api/accounts_api.h"
-#include "server/api/alarm_export.h"
-#include "server/api/alarm_query.h"
-#include "server/api/answer.h"
-#include "server/api/export_job.h"
-#include "server/api/query_params.h"
-#include "server/api/spool_file.h"
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
-#include "server/app/traffic_capture.h"
-#include "server/core/wall_clock.h"
 #include "server/live/frames.h"
 
 namespace canary::server {
