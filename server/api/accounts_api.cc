@@ -17,9 +17,7 @@ HttpResponse AnswerAccountCall(AuthService& auth, const HttpRequest& request,
                                const ApiCall& call, Time now) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
-  const std::string target(request.target());
-  const auto q = target.find('?');
-  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  const std::string query = QueryOf(request);
   // No body is an empty object (logout needs none).
   const Json body = IsStateChanging(request.method()) && !request.body().empty()
                         ? Json::parse(request.body(), nullptr, false)

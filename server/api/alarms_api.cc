@@ -29,12 +29,6 @@ std::optional<int64_t> ParseAlarmId(const std::string& text) {
   return std::stoll(text);
 }
 
-std::string QueryOf(const HttpRequest& request) {
-  const std::string target(request.target());
-  const auto q = target.find('?');
-  return q == std::string::npos ? "" : target.substr(q + 1);
-}
-
 }  // namespace
 
 HttpResponse AlarmsApi::List(const HttpRequest& request, const ApiCall&) {

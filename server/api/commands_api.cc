@@ -15,9 +15,7 @@ using Json = nlohmann::json;
 HttpResponse CommandsApi::List(const HttpRequest& request) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
-  const std::string target(request.target());
-  const auto q = target.find('?');
-  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  const std::string query = QueryOf(request);
   bool bad = false;
   const int64_t limit = QueryInt(query, "limit", &bad).value_or(100);
   const std::string robot = QueryString(query, "robot");

@@ -2,6 +2,13 @@
 
 namespace canary::server {
 
+std::string QueryOf(const HttpRequest& request) {
+  const std::string_view target(request.target().data(),
+                                request.target().size());
+  const auto q = target.find('?');
+  return q == std::string_view::npos ? "" : std::string(target.substr(q + 1));
+}
+
 std::optional<std::string_view> QueryValue(std::string_view query,
                                            std::string_view key) {
   std::size_t pos = 0;

@@ -7,8 +7,12 @@
 #include <string>
 #include <string_view>
 
+#include "server/net/http_message.h"
+
 namespace canary::server {
 
+// What follows the '?' of the request's target ("" without one).
+std::string QueryOf(const HttpRequest& request);
 // The raw value of 'key': nullopt when absent, "" for "key" or "key=". Not
 // percent-decoded.
 std::optional<std::string_view> QueryValue(std::string_view query,

@@ -231,13 +231,9 @@ HttpResponse SensorsApi::Handle(const HttpRequest& request,
   }
   std::sort(reference.begin(), reference.end(),
             [](const auto& a, const auto& b) { return a.t_s < b.t_s; });
-  const std::string query(request.target());
-  const auto q = query.find('?');
   bool bad = false;
   const int64_t max_lag =
-      QueryInt(q == std::string::npos ? "" : query.substr(q + 1), "max_lag_s",
-               &bad)
-          .value_or(120);
+      QueryInt(QueryOf(request), "max_lag_s", &bad).value_or(120);
   if (bad || max_lag > 3600) {
     return refuse(http::status::bad_request, "bad_parameter",
                   "max_lag_s must be 0..3600");
@@ -313,9 +309,7 @@ void SensorsApi::StartReadingsExport(const HttpRequest& request,
                                      Respond respond) {
   const unsigned v = request.version();
   const bool ka = request.keep_alive();
-  const std::string target(request.target());
-  const auto q = target.find('?');
-  const std::string query = q == std::string::npos ? "" : target.substr(q + 1);
+  const std::string query = QueryOf(request);
   auto refuse = [&](const std::string& message) {
     deps_.counters->bad_parameters++;
     respond(ErrorResponse(http::status::bad_request, "bad_parameter", message,

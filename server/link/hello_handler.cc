@@ -79,9 +79,7 @@ void HelloHandler::Handle(const std::shared_ptr<WebSocketSession>& session,
                              "data will be refused";
     }
   }
-  robot.view.connected = true;
-  robot.view.last_seen = received;
-  robot.dirty = true;
+  robot.view.last_seen = received;  // Bind marked it connected and dirty.
   (*deps_.messages_accepted)++;
   storage::RobotRecord seen;
   seen.id = env.robot;
