@@ -30,16 +30,22 @@ endif()
 # the instrumented Beast code took about three times as long to compile: 351
 # s against 120 s for robot_link_client.cc with clang 14), except the
 # algorithms, which the end-to-end programs spend their time in. The
-# end-to-end tests' own binary is only the harness: it starts the station,
-# simulator and replay, which this tree instruments, and talks to them as a
-# client over loopback; it is built without instrumentation. (The mission
-# tests are not built here: tests/CMakeLists.txt.)
+# robustness tests' own binary is only the harness: it starts the station
+# and simulator, which this tree instruments, and talks to them as a client
+# over loopback; it is built without instrumentation. (The other end-to-end
+# and the mission tests are not built here: tests/CMakeLists.txt.)
 function(canary_tune_sanitizer_tree)
   if(NOT CANARY_SANITIZE)
     return()
   endif()
   target_compile_options(canary_mapping PRIVATE -O1)
-  foreach(t canary_test_support integration_test)
+  foreach(t canary_test_support robustness_test)
     target_compile_options(${t} PRIVATE -fno-sanitize=all)
+  endforeach()
+  # No test here runs the offline tools (their inputs are fuzzed:
+  # tests/fuzz/); scripts/build-sanitized builds them when named.
+  foreach(t canary-replay canary-slam canary-gasmap canary-features
+            canary-calibrate)
+    set_target_properties(${t} PROPERTIES EXCLUDE_FROM_ALL ON)
   endforeach()
 endfunction()

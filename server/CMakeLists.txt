@@ -31,15 +31,17 @@ canary_add_test(NAME server_net_test
 # live/: the dashboards on /live and the frames to all of them; over net.
 # views/: the JSON of the station's domain types, for the API and the live
 # feed alike (over core; the one place they meet nlohmann).
-add_library(canary_server_views views/json_views.cc views/mission_views.cc)
+add_library(canary_server_views views/json_views.cc views/mission_views.cc
+  views/views_3d.cc)
 target_include_directories(canary_server_views PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_views
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_server_core nlohmann_json::nlohmann_json
+         canary_server_core canary_server_workers nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_views_test
   SOURCES views/json_views_test.cc views/mission_views_test.cc
+          views/views_3d_test.cc
   LIBS canary_server_views)
 
 add_library(canary_server_live
@@ -58,20 +60,26 @@ canary_add_test(NAME server_live_test
 # and the hello deadline, the hello's check, each robot's sequence numbers;
 # over net, the wire format and storage's records.
 add_library(canary_server_link
+  link/gas_link.cc
   link/hello_check.cc
   link/hello_handler.cc
   link/link_registry.cc
-  link/robot_registry.cc)
+  link/robot_link_handler.cc
+  link/robot_motion.cc
+  link/robot_registry.cc
+  link/site_mapping.cc)
 target_include_directories(canary_server_link PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_link
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
-         canary_server_core canary_server_net
+         canary_server_core canary_server_net canary_server_workers
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_link_test
   SOURCES link/hello_check_test.cc link/link_registry_test.cc
           link/link_sequence_test.cc link/robot_clock_test.cc
           link/hello_handler_test.cc link/robot_registry_test.cc
+          link/robot_link_handler_test.cc link/robot_motion_test.cc
+          link/site_mapping_test.cc
   LIBS canary_server_link canary_server_net_testing
        canary_server_core_testing)
 
@@ -103,12 +111,14 @@ add_library(canary_server_api
   api/robots_api.cc
   api/routes.cc
   api/sensors_api.cc
+  api/site_3d_api.cc
   api/spool_file.cc)
 target_include_directories(canary_server_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_api
   PUBLIC canary_common canary_mapping canary_robot_link_protocol canary_storage
          canary_server_auth canary_server_core canary_server_net
-         canary_server_views Boost::headers nlohmann_json::nlohmann_json
+         canary_server_views canary_server_workers Boost::headers
+         nlohmann_json::nlohmann_json
   PRIVATE canary_warnings)
 
 # workers/: the background threads of SLAM, planning, the 3D picture and
@@ -178,7 +188,6 @@ add_library(canary_server
   app/config.cc
   app/config_sections.cc
   app/health.cc
-  app/station_3d.cc
   app/station.cc
   app/station_api.cc
   app/station_link.cc
@@ -186,10 +195,7 @@ add_library(canary_server
   app/station_mission_api.cc
   app/station_missions.cc
   app/station_sensors.cc
-  app/station_slam.cc
-  app/station_vision.cc
-  app/traffic_capture.cc
-  app/views_3d.cc)
+  app/traffic_capture.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")
@@ -208,11 +214,11 @@ target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
   SOURCES app/config_test.cc
-          app/views_3d_test.cc
           api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc api/alarms_api_test.cc
           api/commands_api_test.cc api/gas_maps_api_test.cc
           api/map_downloads_test.cc api/missions_api_test.cc
+          api/site_3d_api_test.cc
           api/robots_api_test.cc api/sensors_api_test.cc
           api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc

@@ -10,23 +10,40 @@ target_compile_definitions(canary_test_support PRIVATE
   CANARY_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   CANARY_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# End-to-end tests of the real programs over loopback: security, input
-# handling, protocol, storage failures, the SLAM and gas-map tools. Both trees run them.
-canary_add_test(NAME integration_test
-  SOURCES integration/robot_link_v1_test.cc integration/http_robustness_test.cc
-          integration/station_robustness_test.cc
-          integration/access_control_test.cc integration/tls_test.cc
-          integration/storage_failure_test.cc integration/slam_tool_test.cc
-          integration/gasmap_tool_test.cc integration/alarm_history_test.cc
-          integration/mission_api_test.cc integration/calibrate_tool_test.cc
+# End-to-end tests of the station facing hostile input and a failing disk
+# (malformed HTTP and frames, slowloris, oversized payloads, TLS, a full
+# disk). Both trees run them: under the sanitizers they are where a memory
+# error in the station's input handling would show.
+canary_add_test(NAME robustness_test
+  SOURCES integration/http_robustness_test.cc
+          integration/station_robustness_test.cc integration/tls_test.cc
+          integration/storage_failure_test.cc
   LIBS canary_test_support canary_sim_world canary_common canary_server
-       SQLite::SQLite3 nlohmann_json::nlohmann_json
-  # One station for the suite, and no other export running while it looks
-  # for left-over spool files.
-  WHOLE_SUITES AlarmHistoryTest MissionApiTest)
-# The end-to-end tests run the binaries.
-add_dependencies(integration_test canary-station canary-sim canary-replay
-  canary-slam canary-gasmap canary-calibrate)
+       SQLite::SQLite3 nlohmann_json::nlohmann_json)
+add_dependencies(robustness_test canary-station canary-sim)
+
+# End-to-end tests of the real programs over loopback that test what they
+# do, not how they survive: access control, the robot link protocol, the
+# alarm history, the mission API, the SLAM, gas-map and calibration tools.
+# The Release tree runs them; the sanitizer tree runs the same code through
+# the in-process tests of every layer (server/*/..._test.cc) and the
+# robustness tests above, which is where its time pays (docs/BENCHMARKS.md:
+# these took half the sanitizer tree's test time).
+if(NOT CANARY_SANITIZE)
+  canary_add_test(NAME integration_test
+    SOURCES integration/robot_link_v1_test.cc
+            integration/access_control_test.cc integration/slam_tool_test.cc
+            integration/gasmap_tool_test.cc integration/alarm_history_test.cc
+            integration/mission_api_test.cc integration/calibrate_tool_test.cc
+    LIBS canary_test_support canary_sim_world canary_common canary_server
+         SQLite::SQLite3 nlohmann_json::nlohmann_json
+    # One station for the suite, and no other export running while it looks
+    # for left-over spool files.
+    WHOLE_SUITES AlarmHistoryTest MissionApiTest)
+  # The end-to-end tests run the binaries.
+  add_dependencies(integration_test canary-station canary-sim canary-replay
+    canary-slam canary-gasmap canary-calibrate)
+endif()
 
 # Missions in real time: simulated robot teams, link outages and station
 # restarts, a real log replayed at speed, SIGKILL in a warning storm. They

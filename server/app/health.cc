@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "common/time.h"
-#include "server/app/views_3d.h"
 #include "server/views/json_views.h"
+#include "server/views/views_3d.h"
 
 namespace canary::server {
 
@@ -36,8 +36,8 @@ Json HealthJson(const HealthSources& s) {
       {"robots_connected", connected},
       {"connected_robots", std::move(connected_ids)},
       {"live_clients", s.live_clients},
-      {"messages_accepted", s.station->messages_accepted.load()},
-      {"messages_rejected", s.station->messages_rejected.load()},
+      {"messages_accepted", s.link->messages_accepted.load()},
+      {"messages_rejected", s.link->messages_rejected.load()},
       {"rejected_by_code", std::move(rejected)},
       {"alarms_total", s.alarms->counters().raised},
       {"alarms_cleared", s.gas_alarms->counters().cleared},
@@ -53,15 +53,15 @@ Json HealthJson(const HealthSources& s) {
       {"alarms_regeoreferenced",
        s.site_frame->counters().alarms_regeoreferenced},
       {"gas_readings_moved", gas.readings_moved.load()},
-      {"alarms_moved", s.station->alarms_moved.load()},
+      {"alarms_moved", s.mapping->alarms_moved.load()},
       {"site3d", Site3dHealthJson(s.site3d)},
       {"vision", VisionHealthJson(s.vision)},
       {"stereo_frames_without_pose",
-       s.station->stereo_frames_without_pose.load()},
+       s.mapping->stereo_frames_without_pose.load()},
       {"stereo_unknown_calibration",
-       s.station->stereo_unknown_calibration.load()},
-      {"clouds_without_pose", s.station->clouds_without_pose.load()},
-      {"stamps_before_history", s.station->stamps_before_history.load()},
+       s.mapping->stereo_unknown_calibration.load()},
+      {"clouds_without_pose", s.mapping->clouds_without_pose.load()},
+      {"stamps_before_history", s.motion->stamps_before_history.load()},
       {"gas_readings_at_height", gas.at_height.load()},
       {"gas_readings_stored", s.readings->counters().readings_stored},
       {"gas_reading_batches_failed",
@@ -108,11 +108,11 @@ Json HealthJson(const HealthSources& s) {
          return j;
        }()},
       {"duplicates_dropped",
-       s.station->duplicates_dropped.load() + s.alarms->counters().duplicates},
+       s.link->duplicates_dropped.load() + s.alarms->counters().duplicates},
       {"storage_errors", s.storage->view().errors},
-      {"scans_inserted", s.station->scans_inserted.load()},
-      {"scans_without_pose", s.station->scans_without_pose.load()},
-      {"scans_shed", s.station->scans_shed.load()},
+      {"scans_inserted", s.mapping->scans_inserted.load()},
+      {"scans_without_pose", s.mapping->scans_without_pose.load()},
+      {"scans_shed", s.mapping->scans_shed.load()},
       {"grid_tiles", s.grid->tile_count()},
       {"slam",
        s.slam
@@ -127,9 +127,9 @@ Json HealthJson(const HealthSources& s) {
                    s.slam->counters().relocalization_failed.load()},
                   {"queued", s.slam->queued()}}
            : Json(nullptr)},
-      {"grid_cells_dropped", s.station->grid_cells_dropped.load()},
+      {"grid_cells_dropped", s.mapping->grid_cells_dropped.load()},
       {"dropped_frames", s.station->live_frames_dropped.load()},
-      {"auth_failures", s.station->auth_failures.load()},
+      {"auth_failures", s.link->auth_failures.load()},
       {"login_failures", s.auth->login_failures()},
       {"logins_refused", s.auth->logins_refused()},
       {"commands_sent", s.station->commands_sent.load()},

@@ -23,6 +23,9 @@
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
+#include "server/link/robot_link_handler.h"
+#include "server/link/robot_motion.h"
+#include "server/link/site_mapping.h"
 #include "server/net/connection_limit.h"
 #include "server/net/http_message.h"
 #include "server/workers/planning_worker.h"
@@ -32,27 +35,11 @@
 
 namespace canary::server {
 
-// Counters shown on /api/health and the dashboard; read from any thread.
+// The station's own counters on /api/health and the dashboard (the
+// link's, the maps' and each service's are theirs); read from any thread.
 struct StationCounters {
-  std::atomic<uint64_t> messages_accepted{0};
-  std::atomic<uint64_t> messages_rejected{0};
-  std::atomic<uint64_t> duplicates_dropped{0};
-  std::atomic<uint64_t> scans_inserted{0};
-  std::atomic<uint64_t> scans_without_pose{0};
-  std::atomic<uint64_t> scans_shed{0};  // Skipped under overload.
-  std::atomic<uint64_t> grid_cells_dropped{0};
   std::atomic<uint64_t> live_frames_dropped{0};
-  std::atomic<uint64_t> auth_failures{0};
   std::atomic<uint64_t> commands_sent{0};
-  // Alarms moved by SLAM corrections of the past (readings: GasPipeline).
-  std::atomic<uint64_t> alarms_moved{0};
-  std::atomic<uint64_t> clouds_without_pose{0};
-  // Scans, clouds, stereo frames and GPS fixes stamped before the odometry
-  // kept: not placed (they would be, where the robot was later).
-  mutable std::atomic<uint64_t> stamps_before_history{0};
-  std::atomic<uint64_t> stereo_frames_without_pose{0};
-  std::atomic<uint64_t> stereo_unknown_calibration{0};
-  std::atomic<uint64_t> visual_relocalizations{0};
   // Calibration records reloaded.
   std::atomic<uint64_t> sensor_record_reloads{0};
 };
@@ -62,6 +49,9 @@ struct StationCounters {
 // counters, as in tests).
 struct HealthSources {
   const StationCounters* station = nullptr;
+  const RobotLinkHandler::Counters* link = nullptr;
+  const RobotMotion::Counters* motion = nullptr;
+  const SiteMapping::Counters* mapping = nullptr;
   const StorageHealth* storage = nullptr;
   const AlarmBook* alarms = nullptr;
   const GasAlarms* gas_alarms = nullptr;

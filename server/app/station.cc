@@ -21,10 +21,6 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
-using station_internal::Decimate;
-using station_internal::kMaxTrajectoryPoints;
-using station_internal::kTrajectoryStepM;
-using station_internal::PoseOnTrajectory;
 
 Station::Station(StationConfig config, storage::StationStore store,
                  geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
@@ -36,8 +32,6 @@ Station::Station(StationConfig config, storage::StationStore store,
       tiles_timer_(pipeline_),
       stats_timer_(pipeline_),
       store_(std::move(store)),
-      grid_(config_.grid),
-      odometry_map_(config_.grid),
       gas_maps_(config_.gas_maps),
       gas_sensors_(config_.gas_sensors) {
   alarms_.emplace(
@@ -110,7 +104,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
             // Stored by us from decoded args: a decode failure cannot happen.
             if (!session || !args) return false;
-            SendToRobot(session,
+            link_->Send(session,
                         robot_link::EncodeCommand(
                             {std::to_string(c.id), *args, c.created}),
                         /*must_deliver=*/true);
@@ -225,17 +219,72 @@ Station::Station(StationConfig config, storage::StationStore store,
       [this](const GasAvoidanceRequest& request) {
         return GasAvoidanceFor(request);
       }});
-  hello_.emplace(HelloHandler::Deps{
-      &robots_, &links_, &store_, &storage_health_, &*alarms_, &gas_sensors_,
-      &*site_frame_, &*commands_, &clock_, CANARY_VERSION,
-      &counters_.auth_failures, &counters_.messages_accepted,
-      [this](const std::shared_ptr<WebSocketSession>& session,
-             const Error& error,
-             std::optional<uint64_t> seq) { Reject(session, error, seq); },
-      [this](const std::shared_ptr<WebSocketSession>& session,
-             std::string text) { SendToRobot(session, std::move(text)); },
-      [this](const std::string& robot) {
-        if (slam_) slam_->Reset(robot);
+  motion_.emplace(
+      RobotMotionOptions{config_.pose_fusion, config_.slam_enabled,
+                         config_.site_fit.enabled},
+      RobotMotion::Deps{
+          &*readings_, &*site_frame_,
+          [this](const RobotState& robot, const Pose3& pose, Time stamp) {
+            site3d_->AddPose(
+                robot.view.id, robot_link::RobotKindName(robot.view.kind),
+                pose.x_m, pose.y_m, pose.z_m, ToUnixSeconds(stamp));
+          }});
+  mapping_.emplace(
+      SiteMappingOptions{config_.grid},
+      SiteMapping::Deps{&robots_, &*motion_, site3d_.get(), vision_.get(),
+                        &*gas_pipeline_, &*alarms_, &store_, &storage_health_,
+                        &*site_frame_, [this](const storage::AlarmRecord& a) {
+                          live_.Broadcast(
+                              AlarmFrame(a, AlarmShown::kUpdated, true), false);
+                        }});
+  gas_link_.emplace(GasLink::Deps{
+      &*gas_pipeline_, &*motion_, &*site_frame_,
+      [this](const RobotState& robot, const Error& error, uint64_t seq) {
+        if (auto s = robot.session.lock()) link_->Reject(s, error, seq);
+      }});
+  RobotLinkHandler::Handlers handlers;
+  handlers.odometry = [this](RobotState& r, const robot_link::Envelope& env,
+                             const robot_link::Odometry& o,
+                             Time) { motion_->AddOdometry(r, env, o); };
+  handlers.scan = [this](RobotState& r, const robot_link::Envelope&,
+                         const robot_link::LaserScanMessage& scan,
+                         Time) { mapping_->AddScan(r, scan, shed_this_scan_); };
+  handlers.gas = [this](RobotState& r, const robot_link::Envelope& env,
+                        const robot_link::GasReading& g, Time received) {
+    gas_link_->AddReading(r, env, g, received);
+  };
+  handlers.warning = [this](RobotState& r, const robot_link::Envelope& env,
+                            const robot_link::Warning& w, Time received) {
+    gas_link_->AddWarning(r, env, w, received);
+  };
+  handlers.gps = [this](RobotState& r, const robot_link::Envelope& env,
+                        const robot_link::GpsFix& fix,
+                        Time) { motion_->AddFix(r, env, fix); };
+  handlers.stereo = [this](RobotState& r, const robot_link::Envelope& env,
+                           const robot_link::StereoFrame& f,
+                           Time) { mapping_->AddStereoFrame(r, env, f); };
+  handlers.cloud = [this](RobotState& r, const robot_link::Envelope& env,
+                          const robot_link::PointCloud& c,
+                          Time) { mapping_->AddCloud(r, env, c); };
+  link_.emplace(RobotLinkOptions{},
+                RobotLinkHandler::Deps{
+                    &robots_, &links_, &store_, &storage_health_, &*alarms_,
+                    &gas_sensors_, &*site_frame_, &*commands_, &*gas_alarms_,
+                    &clock_, CANARY_VERSION,
+                    [this](uint64_t session_id, const std::string& text) {
+                      if (capture_)
+                        capture_->RecordText(false, session_id, text);
+                    },
+                    [this](const std::string& robot) {
+                      if (slam_) slam_->Reset(robot);
+                    },
+                    std::move(handlers)});
+  site3d_api_.emplace(Site3dApi::Deps{
+      site3d_.get(), vision_.get(), auth_.get(), &clock_, &pipeline_,
+      [this](const std::string& id) { return robots_.contains(id); },
+      [this](const std::string& robot, const mapping::Pose2D& seen,
+             double frame_t_s) {
+        return mapping_->ApplyVisualPose(robot, seen, frame_t_s);
       }});
 }
 
@@ -279,9 +328,10 @@ void Station::Start() {
     slam_ = std::make_unique<SlamWorker>(options, [this](SlamUpdate update) {
       net::post(pipeline_, [this, u = std::make_shared<SlamUpdate>(
                                       std::move(update))]() mutable {
-        ApplySlamUpdate(std::move(*u));
+        mapping_->ApplySlamUpdate(std::move(*u));
       });
     });
+    mapping_->set_slam(slam_.get());
   }
   ScheduleTimers();
   auth_thread_ = std::thread([this] {
@@ -322,7 +372,7 @@ void Station::RobotsTick() {
     RobotsTick();
     FlushRobots();
     missions_->Tick();
-    SendTimeSyncs();
+    link_->SendTimeSyncs();
   });
 }
 
@@ -341,7 +391,7 @@ void Station::StatsTick() {
   stats_timer_.async_wait([this](beast::error_code ec) {
     if (ec || shutting_down_) return;
     StatsTick();
-    CloseSilentLinks();
+    link_->CloseSilentLinks();
     CloseEndedDashboardSessions();
     commands_->Expire([this](const std::string& id) {
       const RobotState* robot = robots_.Find(id);
@@ -400,121 +450,17 @@ void Station::Stop() {
   pipeline_thread_.join();
 }
 
-void Station::HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
-                             const robot_link::Odometry& odom) {
-  robot.last_raw_odometry =
-      RawOdometry{env.stamp, odom.x_m, odom.y_m, odom.yaw_rad};
-  if (!robot.fusion) {
-    robot.fusion.emplace(config_.pose_fusion);
-    if (robot.fusion_start) robot.fusion->StartWith(*robot.fusion_start);
-    robot.fusion_start.reset();
-  }
-  const mapping::Pose2D fused =
-      robot.fusion->AddOdometry({odom.x_m, odom.y_m, odom.yaw_rad});
-  const Pose3 odometry_pose{fused.x_m, fused.y_m, odom.z_m, fused.yaw_rad};
-  const Pose3 pose = robot.track.Corrected(odometry_pose);
-  robot.view.pose = pose;
-  robot.dirty = true;
-  site3d_->AddPose(robot.view.id, robot_link::RobotKindName(robot.view.kind),
-                   pose.x_m, pose.y_m, pose.z_m, ToUnixSeconds(env.stamp));
-  robot.track.AddOdometry(env.stamp, odometry_pose, robot.session_id);
-  // The correction from the raw odometry to the site frame now (fusion and
-  // SLAM), kept as it changes: it places the robot's own poses later.
-  const mapping::Pose2D raw{odom.x_m, odom.y_m, odom.yaw_rad};
-  const mapping::Pose2D correction = mapping::Compose(
-      mapping::Pose2D{pose.x_m, pose.y_m, pose.yaw_rad}, mapping::Inverse(raw));
-  if (robot.track.corrections().Record(ToUnixSeconds(env.stamp), correction)) {
-    for (const auto& c : robot.track.corrections().TakeNew()) {
-      readings_->AddCorrection({robot.view.id, robot.boot_id,
-                                FromUnixSeconds(c.t_s), c.correction.x_m,
-                                c.correction.y_m, c.correction.yaw_rad});
-    }
-  }
-  if (robot.view.slam) return;  // The trajectory comes from the filter.
-  const bool moved =
-      robot.trajectory.empty() ||
-      std::hypot(pose.x_m - robot.trajectory.back()[0],
-                 pose.y_m - robot.trajectory.back()[1]) >= kTrajectoryStepM;
-  if (moved) {
-    robot.trajectory.push_back({pose.x_m, pose.y_m});
-    robot.trail_pending.push_back({pose.x_m, pose.y_m});
-    if (robot.trajectory.size() > kMaxTrajectoryPoints) {
-      robot.trajectory = Decimate(robot.trajectory, kMaxTrajectoryPoints / 2);
-    }
-  }
-}
-
-std::optional<Pose3> Station::PoseAt(const RobotState& robot,
-                                     Time stamp) const {
-  const auto odometry = OdometryPoseAt(robot, stamp);
-  if (!odometry || !robot.track.has_odometry()) return odometry;
-  return robot.track.Corrected(*odometry);
-}
-
-std::optional<Pose3> Station::OdometryPoseAt(const RobotState& robot,
-                                             Time stamp) const {
-  if (!robot.track.has_odometry()) return robot.view.pose;
-  bool before_history = false;
-  auto pose = robot.track.OdometryPoseAt(stamp, &before_history);
-  if (before_history) counters_.stamps_before_history++;
-  return pose;
-}
-
-Placement Station::PlaceReading(
-    const RobotState& robot, Time stamp,
-    const std::optional<robot_link::ReportedPose>& reported) const {
-  const bool slam_tracks =
-      slam_ && robot.view.kind == robot_link::RobotKind::kUgv;
-  return robot.track.Place(stamp, reported, robot.session_id, slam_tracks,
-                           site_frame_->frame());
-}
-
-RobotMessageOrigin Station::OriginOf(const RobotState& robot,
-                                     const robot_link::Envelope& env,
-                                     Time received) const {
-  return {robot.view.id,
-          robot.boot_id,
-          env.seq,
-          env.stamp,
-          robot.clock.ToStation(env.stamp),
-          received};
-}
-
-void Station::HandleGas(RobotState& robot, const robot_link::Envelope& env,
-                        const robot_link::GasReading& sent, Time received) {
-  GasReadingIn in;
-  in.from = OriginOf(robot, env, received);
-  in.reading = sent;
-  // Where was it taken (docs/robot-link.md § 3.10): by the robot's own
-  // odometry pose, else the station's odometry history where that is
-  // honest, else a GPS fix of the moment, else nowhere. An unplaced reading
-  // keeps its value (it alarms), never a made-up position.
-  in.placed = PlaceReading(robot, env.stamp, sent.odometry_pose);
-  const GasOutcome outcome =
-      gas_pipeline_->Accept(in, robot.gas, site_frame_->frame());
-  if (outcome.shown) {
-    robot.view.gas[sent.gas] =
-        GasLatest{outcome.shown->value, outcome.shown->unit, env.stamp,
-                  outcome.shown->flags};
-    robot.dirty = true;
-  }
-  if (outcome.refused) {
-    if (auto s = robot.session.lock()) Reject(s, *outcome.refused, env.seq);
-  }
-}
-
-void Station::HandleWarning(RobotState& robot, const robot_link::Envelope& env,
-                            const robot_link::Warning& w, Time received) {
-  WarningIn in;
-  in.from = OriginOf(robot, env, received);
-  in.warning = w;
-  if (w.odometry_pose &&
-      robot.track.CorrectionKnown(ToUnixSeconds(env.stamp))) {
-    in.corrected_pose = robot.track.CorrectReportedPose(
-        ToUnixSeconds(env.stamp), *w.odometry_pose);
-  }
-  if (gas_pipeline_->AcceptWarning(in, site_frame_->frame())) {
-    robot.view.warnings++;
+void Station::SaveFeatureMap(bool force) {
+  // The worker writes the text form every minute or so; only the last save
+  // at shutdown serialises here.
+  const std::optional<std::string> text =
+      force ? vision_->TakeChangedMap() : vision_->TakeSnapshot();
+  if (!text) return;
+  if (auto st = store_.SaveFeatureMap(
+          *text, static_cast<int64_t>(vision_->landmark_count()), Now());
+      !st) {
+    vision_->MarkMapUnsaved();  // Saved again at the next chance.
+    storage_health_.Failed(st.error().message);
   }
 }
 

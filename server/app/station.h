@@ -40,6 +40,7 @@
 #include "server/api/robots_api.h"
 #include "server/api/routes.h"
 #include "server/api/sensors_api.h"
+#include "server/api/site_3d_api.h"
 #include "server/app/config.h"
 #include "server/app/health.h"
 #include "server/auth/auth_service.h"
@@ -57,11 +58,14 @@
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
-#include "server/link/hello_handler.h"
+#include "server/link/gas_link.h"
 #include "server/link/link_registry.h"
 #include "server/link/link_sequence.h"
 #include "server/link/robot_clock.h"
+#include "server/link/robot_link_handler.h"
+#include "server/link/robot_motion.h"
 #include "server/link/robot_registry.h"
+#include "server/link/site_mapping.h"
 #include "server/live/frames.h"
 #include "server/live/live_feed.h"
 #include "server/net/http_session.h"
@@ -123,68 +127,18 @@ class Station : public WebSocketHandler,
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  // Pipeline thread.
-  void HandleRobotMessage(const std::shared_ptr<WebSocketSession>& session,
-                          robot_link::RobotMessage message, Time received);
-  std::optional<Error> Implausible(
-      const RobotState& robot, const robot_link::RobotMessage& message) const;
-  void HandleHello(const std::shared_ptr<WebSocketSession>& session,
-                   const robot_link::RobotMessage& message, Time received);
-  void HandleOdometry(RobotState& robot, const robot_link::Envelope& env,
-                      const robot_link::Odometry& odom);
-  void HandleScan(RobotState& robot, const robot_link::LaserScanMessage& scan);
-  // Whose message 'env' is, and when, in the station's clock too.
-  RobotMessageOrigin OriginOf(const RobotState& robot,
-                              const robot_link::Envelope& env,
-                              Time received) const;
-  void HandleGas(RobotState& robot, const robot_link::Envelope& env,
-                 const robot_link::GasReading& reading, Time received);
-  // The fused odometry pose at 'stamp' (robot clock), interpolated (the
-  // live pose without odometry). None for a stamp more than 1 s before the
-  // odometry kept (10 s): counted in stamps_before_history.
-  std::optional<Pose3> OdometryPoseAt(const RobotState& robot,
-                                      Time stamp) const;
-  // The site-frame pose at 'stamp': odometry with the SLAM correction.
-  std::optional<Pose3> PoseAt(const RobotState& robot, Time stamp) const;
-  // Where a gas reading or warning stamped 'stamp' was taken, by the rules
-  // of docs/robot-link.md § 3.10; 'reported' is its odometry_pose.
-  Placement PlaceReading(
-      const RobotState& robot, Time stamp,
-      const std::optional<robot_link::ReportedPose>& reported) const;
-  void ApplySlamUpdate(SlamUpdate update);
-  // The trajectory changed its past (a loop closed, another particle
-  // became the best): the robot's gas readings and recent alarms move to
-  // where it now says they were.
-  // Readings from robot time from_t_s on (their order of arrival is
-  // nearly time order; a margin covers the rest).
-  void ReplaceAlongTrajectory(RobotState& robot, double from_t_s);
-  // Site-map tiles become the sum of the maps that make it up.
-  void ComposeSiteTiles(const std::vector<mapping::TileIndex>& tiles);
-  // A GPS fix: shown, and paired with the pose at its stamp to fit the
-  // site frame's tie to WGS84.
-  void HandleGpsFix(RobotState& robot, const robot_link::Envelope& env,
-                    const robot_link::GpsFix& fix);
-  void HandleTimeReply(RobotState& robot, const robot_link::TimeReply& reply,
-                       Time received);
-  void HandleWarning(RobotState& robot, const robot_link::Envelope& env,
-                     const robot_link::Warning& warning, Time received);
-  void Reject(const std::shared_ptr<WebSocketSession>& session,
-              const Error& error, std::optional<uint64_t> seq);
-  // A frame that failed to decode: refused, naming its seq when it could
-  // be read; decided only when facts.decides_seq (robot_link::FrameFacts).
-  void RejectUndecodable(const std::shared_ptr<WebSocketSession>& session,
-                         const Error& error,
-                         const robot_link::FrameFacts& facts);
+  // The network threads' robot frames onto the pipeline: decoded there,
+  // handled here (server/link/robot_link_handler.h).
+  void PostRobotFrame(const std::shared_ptr<WebSocketSession>& session,
+                      Result<robot_link::RobotMessage> decoded,
+                      robot_link::FrameFacts facts, Time received,
+                      bool is_scan);
   // Answers each robot frame's MessageDone() even if its handler throws, so
   // the link's read backpressure cannot stall for good.
   struct MessageDoneGuard {
     std::shared_ptr<WebSocketSession> session;
     ~MessageDoneGuard() { session->MessageDone(); }
   };
-  // Every frame to a robot goes through here (for the traffic capture).
-  void SendToRobot(const std::shared_ptr<WebSocketSession>& session,
-                   std::string frame, bool must_deliver = false);
-  void SendTimeSyncs();
   // Pipeline thread: routes that read or change station state.
   HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
   // Closes dashboards whose login session ended (logout, expiry, account
@@ -201,6 +155,8 @@ class Station : public WebSocketHandler,
   void CloseSilentLinks();
   void ResyncLaggingDashboards();
   nlohmann::json HealthJson() const;
+  // The feature map to the database when it changed (pipeline thread).
+  void SaveFeatureMap(bool force);
 
   const StationConfig config_;
   const std::shared_ptr<AuthService> auth_;
@@ -234,12 +190,6 @@ class Station : public WebSocketHandler,
 
   // Pipeline-thread state.
   storage::StationStore store_;
-  // The site map: the sum of the robots' SLAM maps and odometry_map_ (or,
-  // with SLAM off, every scan at its odometry pose).
-  mapping::OccupancyGrid grid_;
-  // With SLAM on: the scans of robots without SLAM (UAVs), at their
-  // odometry poses.
-  mapping::OccupancyGrid odometry_map_;
   // Null when config_.slam_enabled is false. Declared after the state its
   // updates touch, so it stops (in Stop) before that goes.
   std::unique_ptr<SlamWorker> slam_;
@@ -250,9 +200,7 @@ class Station : public WebSocketHandler,
   std::optional<GasPipeline> gas_pipeline_;
   // The robots of this run and the links that carry them (server/link).
   RobotRegistry robots_;  // At most 64.
-  // Hellos, from the link to the welcome (server/link/hello_handler.h).
-  std::optional<HelloHandler> hello_;
-  LiveFeed live_;  // The dashboards (server/live).
+  LiveFeed live_;         // The dashboards (server/live).
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
   // Readings judged against the thresholds, the robots' own warnings
@@ -265,30 +213,28 @@ class Station : public WebSocketHandler,
   std::optional<ReadingsRecorder> readings_;
   // Commands from issue to final state (server/core/command_tracker.h).
   std::optional<CommandTracker> commands_;
+  // Where each robot is and was (server/link/robot_motion.h).
+  std::optional<RobotMotion> motion_;
+  // Its gas messages to the gas pipeline (server/link/gas_link.h).
+  std::optional<GasLink> gas_link_;
+  // The site's maps from the robots' scans, clouds and stereo frames, and
+  // SLAM's updates (server/link/site_mapping.h). Made after the workers
+  // it feeds.
+  std::optional<SiteMapping> mapping_;
+  // Every robot frame from its link to its handler, and the link's own
+  // traffic (server/link/robot_link_handler.h).
+  std::optional<RobotLinkHandler> link_;
   std::unique_ptr<class TrafficCapture> capture_;
   std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
-  bool shed_this_scan_ = false;       // Pipeline thread: for HandleScan.
-  std::map<std::string, uint64_t> rejected_by_code_;
+  bool shed_this_scan_ = false;       // Pipeline thread: the scan's fate.
   // --- Mission control (station_missions.cc; pipeline thread) ---
   // The planning map (objects, shapes, waypoint graph) as JSON; any thread.
   HttpResponse PlanningMapResponse(const HttpRequest& request) const;
-  // The 3D routes (station_3d.cc); any thread.
-  HttpResponse Site3dResponse(const HttpRequest& request,
-                              const ApiCall& call) const;
-  void HandlePointCloud(RobotState& robot, const robot_link::Envelope& env,
-                        const robot_link::PointCloud& cloud);
-  void HandleStereoFrame(RobotState& robot, const robot_link::Envelope& env,
-                         const robot_link::StereoFrame& frame);
-  // The feature map to the database when it changed (pipeline thread).
-  void SaveFeatureMap(bool force);
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
   // The robot's gas sensors' panel now.
   std::vector<SensorPanel> SensorsOf(const RobotState& robot) const;
-  // POST /api/robots/ID/relocalize (pipeline thread; answers later).
-  void RelocalizeApi(const HttpRequest& request, const ApiCall& call,
-                     std::function<void(HttpResponse)> respond);
   // Records, sends and shows a command ("storage_error" if it could not be
   // recorded: then nothing is sent).
   Result<storage::CommandRecord> IssueCommand(
@@ -328,15 +274,10 @@ class Station : public WebSocketHandler,
   std::optional<RobotsApi> robots_api_;
   // Mission control's API (server/api/missions_api.h; pipeline thread).
   std::optional<MissionsApi> missions_api_;
+  // The 3D routes and relocalisation (server/api/site_3d_api.h).
+  std::optional<Site3dApi> site3d_api_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
-  // The newest 3D gas map drawing per gas and its JSON text (network
-  // threads).
-  mutable Mutex gas3d_json_mutex_;
-  mutable std::map<std::string,
-                   std::pair<std::shared_ptr<const GasMap3dDrawing>,
-                             std::shared_ptr<const std::string>>>
-      gas3d_json_ CANARY_GUARDED_BY(gas3d_json_mutex_);
   // Gas sensors: records on their own connection, state on the pipeline.
   std::optional<storage::SensorStore> sensor_store_;
   GasSensors gas_sensors_;

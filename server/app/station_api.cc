@@ -79,7 +79,7 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
     net::post(pipeline_, [this, request, call = std::move(call),
                           respond = std::move(respond)] {
       AnswerOrFail("relocalize API", request.version(), respond,
-                   [&] { RelocalizeApi(request, call, respond); });
+                   [&] { site3d_api_->Relocalize(request, call, respond); });
     });
     return;
   }
@@ -89,7 +89,7 @@ void Station::HandleApi(const HttpRequest& request, const std::string& remote,
       call.route->id == RouteId::kGasMap3d ||
       call.route->id == RouteId::kFeatureMapPly ||
       call.route->id == RouteId::kFeatureMapPcd) {
-    return respond(Site3dResponse(request, call));  // Thread-safe.
+    return respond(site3d_api_->Get(request, call));  // Thread-safe.
   }
   if (call.route->id == RouteId::kPlan ||
       call.route->id == RouteId::kRobotGoal ||
@@ -161,7 +161,8 @@ HttpResponse Station::PipelineApi(const HttpRequest& request,
   if (route == RouteId::kHealth)
     return JsonResponse(http::status::ok, Dump(HealthJson()), v, ka);
   if (route == RouteId::kOccupancyPgm || route == RouteId::kOccupancyYaml) {
-    return OccupancyDownload(grid_, route == RouteId::kOccupancyPgm, request);
+    return OccupancyDownload(mapping_->grid(), route == RouteId::kOccupancyPgm,
+                             request);
   }
   if (route == RouteId::kTrajectoryTum) {
     const RobotState* robot = robots_.Find(call.params[0]);

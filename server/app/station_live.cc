@@ -9,8 +9,8 @@
 #include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
 #include "server/app/station_internal.h"
-#include "server/app/views_3d.h"
 #include "server/core/wall_clock.h"
+#include "server/views/views_3d.h"
 
 namespace canary::server {
 
@@ -20,8 +20,6 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
-using station_internal::Decimate;
-using station_internal::kMinAckInterval;
 using station_internal::kSnapshotCommands;
 using station_internal::kSnapshotTrajectoryPoints;
 using station_internal::kTilesPerFrame;
@@ -51,42 +49,15 @@ void Station::SendLiveSnapshot(
       robots, missions,
       planning ? std::optional<uint64_t>(planning->version) : std::nullopt,
       {alarms_->recent().begin(), alarms_->recent().end()}, commands));
-  for (auto& f : TileFrames(grid_, grid_.AllTiles(), kTilesPerFrame))
+  for (auto& f : TileFrames(mapping_->grid(), mapping_->grid().AllTiles(),
+                            kTilesPerFrame))
     send(std::move(f));
 }
 
 void Station::FlushRobots() {
   alarms_->RetryUnstored();
-  // One time for the tick: the database writes for one robot must not make
-  // the next one's ack look early.
-  const auto now = std::chrono::steady_clock::now();
+  link_->SendAcks();
   for (auto& [id, r] : robots_) {
-    // Cumulative acknowledgement of everything processed (alarms committed).
-    const auto ack =
-        r.seq.AckDue(alarms_->AckLimit(r.view.id, r.boot_id, r.seq.decided()),
-                     now, kMinAckInterval);
-    if (r.session_id != 0 && ack) {
-      if (auto s = r.session.lock()) {
-        // Persisted first: what is acknowledged is never taken again after a
-        // station restart. If that fails, no ack this time (retried).
-        bool saved = r.seq.Persisted(*ack);
-        if (!saved) {
-          if (auto st = store_.SaveLastSeq(id, r.boot_id, *ack); !st) {
-            // Every tick while the disk fails: logged once, when it starts.
-            storage_health_.Failed("saving robot " + id +
-                                   "'s sequence: " + st.error().message);
-          } else {
-            storage_health_.Worked();
-            r.seq.Saved(*ack);
-            saved = true;
-          }
-        }
-        if (saved) {
-          SendToRobot(s, robot_link::EncodeAck(*ack));
-          r.seq.Acked(*ack, now);
-        }
-      }
-    }
     if (!r.dirty) continue;
     r.dirty = false;
     live_.Broadcast(
@@ -98,9 +69,9 @@ void Station::FlushRobots() {
 }
 
 void Station::FlushTiles() {
-  const auto dirty = grid_.TakeDirtyTiles();
+  const auto dirty = mapping_->grid().TakeDirtyTiles();
   if (!dirty.empty()) ++site_map_version_;
-  for (auto& f : TileFrames(grid_, dirty, kTilesPerFrame))
+  for (auto& f : TileFrames(mapping_->grid(), dirty, kTilesPerFrame))
     live_.Broadcast(std::move(f), false);
   SubmitPlanningMap();
 }
@@ -123,6 +94,9 @@ void Station::BroadcastStats() {
 Json Station::HealthJson() const {
   HealthSources h;
   h.station = &counters_;
+  h.link = &link_->counters();
+  h.motion = &motion_->counters();
+  h.mapping = &mapping_->counters();
   h.storage = &storage_health_;
   h.alarms = &*alarms_;
   h.gas_alarms = &*gas_alarms_;
@@ -135,7 +109,7 @@ Json Station::HealthJson() const {
   h.planning = planning_.get();
   h.planner = config_.missions.planner;
   h.slam = slam_.get();
-  h.grid = &grid_;
+  h.grid = &mapping_->grid();
   h.auth = auth_.get();
   h.connection_limit = connection_limit_.get();
   h.http = http_counters_.get();
@@ -144,7 +118,7 @@ Json Station::HealthJson() const {
   for (const auto& [id, r] : robots_) {
     if (r.view.connected) h.connected_robots.push_back(id);
   }
-  h.rejected_by_code = rejected_by_code_;
+  h.rejected_by_code = link_->rejected_by_code();
   h.live_clients = live_.size();
   h.uptime_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started_)

@@ -25,7 +25,8 @@ void Station::SubmitPlanningMap() {
   }
   last_map_submit_ = now;
   submitted_map_version_ = site_map_version_;
-  planning_->SubmitMap(grid_.CopyOfTiles(grid_.AllTiles()), site_map_version_);
+  const auto& grid = mapping_->grid();
+  planning_->SubmitMap(grid.CopyOfTiles(grid.AllTiles()), site_map_version_);
 }
 
 void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {

@@ -3,10 +3,10 @@
 # Run: cmake -DROOT=<dir> -P check_layers.cmake
 #
 # Dependencies point one way: common <- mapping <- robot-link / storage <-
-# server, and inside server/: net, auth, core and workers at the bottom,
-# views (the JSON of core's types) above core, api above net, auth, core
-# and views, link above net and core, live above net, core and views, the
-# station (app) on top. mapping/ is pure algorithm (no sockets, files,
+# server, and inside server/: net, auth and workers at the bottom, core
+# above workers, views (the JSON of core's and the workers' types) above
+# core, api above net, auth, core and views, link above net and core, live
+# above net, core and views, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
 # SQL, JSON, clocks or threads; its tools/ and tests may); server/core/ speaks
 # neither HTTP nor JSON.
 if(NOT ROOT)
@@ -23,12 +23,12 @@ set(rules
   "server/net|#include \"(mapping|storage|server/(auth|api|app|core|link|live|views|workers))/"
   "server/auth|#include \"server/(net|api|app|core|link|live|views|workers)/"
   "server/auth|#include <(boost/beast|boost/asio|nlohmann)"
-  "server/api|#include \"server/(app|link|live|workers)/"
+  "server/api|#include \"server/(app|link|live)/"
   "server/workers|#include \"server/(net|auth|api|app|core|link|live|views)/"
   "server/workers|#include <(boost/beast|boost/asio|nlohmann)"
-  "server/link|#include \"server/(auth|api|app|live|views|workers)/"
+  "server/link|#include \"server/(auth|api|app|live|views)/"
   "server/live|#include \"server/(auth|api|app|link|workers)/"
-  "server/views|#include \"server/(net|auth|api|app|link|live|workers)/"
+  "server/views|#include \"server/(net|auth|api|app|link|live)/"
   "server/core|#include \"server/(net|auth|api|app|link|live|views)/"
   "server/core|#include <(boost/beast|boost/asio|nlohmann)")
 

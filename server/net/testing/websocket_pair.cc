@@ -15,6 +15,47 @@ namespace beast = boost::beast;
 namespace http = beast::http;
 using tcp = net::ip::tcp;
 
+namespace {
+
+// Forwards everything to the test's handler and says when the session is
+// open: the client's handshake can complete before the session's own
+// accept handler has run, and a Close() posted before that is lost (a
+// station only closes a link after it has read from it, so after it).
+class OpenSignal final : public WebSocketHandler {
+ public:
+  explicit OpenSignal(std::shared_ptr<WebSocketHandler> inner)
+      : inner_(std::move(inner)) {}
+  void OnOpen(const std::shared_ptr<WebSocketSession>& session) override {
+    inner_->OnOpen(session);
+    std::lock_guard lock(mutex_);
+    open_ = true;
+    changed_.notify_all();
+  }
+  void OnText(const std::shared_ptr<WebSocketSession>& session,
+              std::string text) override {
+    inner_->OnText(session, std::move(text));
+  }
+  void OnBinary(const std::shared_ptr<WebSocketSession>& session,
+                std::string bytes) override {
+    inner_->OnBinary(session, std::move(bytes));
+  }
+  void OnClosed(uint64_t session_id, ChannelKind kind) override {
+    inner_->OnClosed(session_id, kind);
+  }
+  void WaitOpen(std::chrono::milliseconds timeout) {
+    std::unique_lock lock(mutex_);
+    changed_.wait_for(lock, timeout, [&] { return open_; });
+  }
+
+ private:
+  const std::shared_ptr<WebSocketHandler> inner_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  bool open_ = false;
+};
+
+}  // namespace
+
 void RecordingHandler::OnOpen(const std::shared_ptr<WebSocketSession>&) {
   std::lock_guard lock(mutex_);
   ++opened_;
@@ -81,6 +122,7 @@ WebSocketPair::WebSocketPair(ChannelKind kind,
       server_thread_([this] { server_io_.run(); }),
       client_(client_io_) {
   tcp::acceptor acceptor(server_io_, {net::ip::address_v4::loopback(), 0});
+  auto signal = std::make_shared<OpenSignal>(std::move(handler));
   // The HTTP session's part: accept, read the upgrade request, hand the
   // socket to a WebSocketSession on its own strand.
   std::thread accept([&] {
@@ -89,13 +131,14 @@ WebSocketPair::WebSocketPair(ChannelKind kind,
     beast::flat_buffer buffer;
     http::request<http::string_body> request;
     http::read(socket, buffer, request);
-    session_ = std::make_shared<WebSocketSession>(
-        AnyStream(std::move(socket)), kind, std::move(handler), limits);
+    session_ = std::make_shared<WebSocketSession>(AnyStream(std::move(socket)),
+                                                  kind, signal, limits);
     session_->Run(std::move(request));
   });
   beast::get_lowest_layer(client_).connect(acceptor.local_endpoint());
   client_.handshake("127.0.0.1", target);
   accept.join();
+  signal->WaitOpen(std::chrono::seconds(10));
 }
 
 WebSocketPair::~WebSocketPair() {

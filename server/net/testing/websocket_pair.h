@@ -76,7 +76,8 @@ struct ClientRead {
 class WebSocketPair {
  public:
   // Opens a session of 'kind' with 'handler' and 'limits' (the upgrade
-  // request's target is 'target') and connects the client to it.
+  // request's target is 'target') and connects the client to it; returns
+  // once the session is open (the handler's OnOpen has run).
   WebSocketPair(ChannelKind kind, std::shared_ptr<WebSocketHandler> handler,
                 WebSocketLimits limits, const std::string& target = "/live");
   ~WebSocketPair();

@@ -2,8 +2,8 @@
 // hand out as plain values (docs/api.md: /api/map3d/*): rounded to the
 // centimetre (values to 1e-3), flat arrays the browser reads as typed
 // arrays, the frame named.
-#ifndef CANARY_SERVER_APP_VIEWS_3D_H_
-#define CANARY_SERVER_APP_VIEWS_3D_H_
+#ifndef CANARY_SERVER_VIEWS_VIEWS_3D_H_
+#define CANARY_SERVER_VIEWS_VIEWS_3D_H_
 
 #include <nlohmann/json.hpp>
 
@@ -28,4 +28,4 @@ nlohmann::json VisionHealthJson(const VisionHealth& health);
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_APP_VIEWS_3D_H_
+#endif  // CANARY_SERVER_VIEWS_VIEWS_3D_H_

@@ -1,4 +1,4 @@
-#include "server/app/views_3d.h"
+#include "server/views/views_3d.h"
 
 #include <cmath>
 #include <vector>

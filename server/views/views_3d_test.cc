@@ -1,6 +1,6 @@
 // The 3D routes' JSON (docs/api.md): flat arrays of the named fields,
 // rounded, the frame named.
-#include "server/app/views_3d.h"
+#include "server/views/views_3d.h"
 
 #include <gtest/gtest.h>
 
