@@ -46,15 +46,18 @@ canary_add_test(NAME server_views_test
 
 add_library(canary_server_live
   live/frames.cc
-  live/live_feed.cc)
+  live/live_feed.cc
+  live/live_publisher.cc)
 target_include_directories(canary_server_live PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_live
-  PUBLIC canary_server_net canary_server_views
+  PUBLIC canary_server_net canary_server_views canary_server_link
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_live_test
   SOURCES live/frames_test.cc live/live_feed_test.cc
-  LIBS canary_server_live canary_server_net_testing)
+          live/live_publisher_test.cc
+  LIBS canary_server_live canary_server_net_testing
+       canary_server_core_testing)
 
 # link/: the robot link: the open links, the limits before authentication
 # and the hello deadline, the hello's check, each robot's sequence numbers;
@@ -103,10 +106,12 @@ add_library(canary_server_api
   api/answer.cc
   api/commands_api.cc
   api/api_gate.cc
+  api/api_router.cc
   api/export_job.cc
   api/gas_maps_api.cc
   api/map_downloads.cc
   api/missions_api.cc
+  api/planning_map_cache.cc
   api/query_params.cc
   api/robots_api.cc
   api/routes.cc
@@ -159,6 +164,7 @@ add_library(canary_server_core
   core/mission_control.cc
   core/pose_track.cc
   core/readings_recorder.cc
+  core/sensor_records.cc
   core/site_frame_service.cc
   core/storage_health.cc)
 target_include_directories(canary_server_core PUBLIC ${PROJECT_SOURCE_DIR})
@@ -180,7 +186,8 @@ canary_add_test(NAME server_core_test
           core/gas_sensors_test.cc core/mission_control_test.cc
           core/mission_test.cc
           core/pose_track_test.cc
-          core/readings_recorder_test.cc core/site_frame_service_test.cc
+          core/readings_recorder_test.cc core/sensor_records_test.cc
+          core/site_frame_service_test.cc
   LIBS canary_server_core canary_server_core_testing canary_mapping_testing)
 
 # app/: the station itself, its workers and its configuration.
@@ -192,7 +199,6 @@ add_library(canary_server
   app/station_api.cc
   app/station_link.cc
   app/station_live.cc
-  app/station_mission_api.cc
   app/station_missions.cc
   app/station_sensors.cc
   app/traffic_capture.cc)
@@ -218,7 +224,8 @@ canary_add_test(NAME server_test
           api/alarm_export_test.cc api/alarms_api_test.cc
           api/commands_api_test.cc api/gas_maps_api_test.cc
           api/map_downloads_test.cc api/missions_api_test.cc
-          api/site_3d_api_test.cc
+          api/site_3d_api_test.cc api/api_router_test.cc
+          api/planning_map_cache_test.cc
           api/robots_api_test.cc api/sensors_api_test.cc
           api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc

@@ -81,7 +81,7 @@ Json HealthJson(const HealthSources& s) {
        s.readings->counters().corrections_dropped},
       {"odometry_correction_batches_failed",
        s.readings->counters().correction_batches_failed},
-      {"sensor_record_reloads", s.station->sensor_record_reloads.load()},
+      {"sensor_record_reloads", s.sensor_record_reloads},
       {"gas_readings_dropped", s.readings->counters().readings_dropped},
       {"cross_sensitivity_failures", s.sensors->cross_failures()},
       {"missions",

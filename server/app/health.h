@@ -40,8 +40,6 @@ namespace canary::server {
 struct StationCounters {
   std::atomic<uint64_t> live_frames_dropped{0};
   std::atomic<uint64_t> commands_sent{0};
-  // Calibration records reloaded.
-  std::atomic<uint64_t> sensor_record_reloads{0};
 };
 
 // Everything /api/health reports, from where it is kept. Null pointers:
@@ -50,6 +48,7 @@ struct StationCounters {
 struct HealthSources {
   const StationCounters* station = nullptr;
   const RobotLinkHandler::Counters* link = nullptr;
+  uint64_t sensor_record_reloads = 0;  // Calibration records reloaded.
   const RobotMotion::Counters* motion = nullptr;
   const SiteMapping::Counters* mapping = nullptr;
   const StorageHealth* storage = nullptr;

@@ -89,7 +89,7 @@ Station::Station(StationConfig config, storage::StationStore store,
           },
           [this] {
             // Every dashboard: the new tie and the alarms' new positions.
-            for (const auto& s : live_.Sessions()) SendLiveSnapshot(s);
+            for (const auto& s : live_.Sessions()) publisher_->SendSnapshot(s);
           },
           [this](const std::string& message) {
             storage_health_.Failed(message);
@@ -165,12 +165,7 @@ Station::Station(StationConfig config, storage::StationStore store,
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
-        auto json = std::make_shared<const std::string>(Dump(PlanningMapJsonOf(
-            *map, planning_->counters().last_build_s.load())));
-        {
-          MutexLock lock(planning_json_mutex_);
-          planning_json_ = std::move(json);
-        }
+        planning_map_.Set(*map, planning_->counters().last_build_s.load());
         net::post(pipeline_, [this, map] { OnPlanningMap(map); });
       });
   missions_.emplace(
@@ -193,15 +188,12 @@ Station::Station(StationConfig config, storage::StationStore store,
                          MissionModeName(m.mode), m.started);
           },
           [this](const Mission& m) {
-            gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
             // On record, so that a restarted station still knows the bump
             // is used.
-            if (sensor_store_) {
-              if (auto st =
-                      sensor_store_->InsertMissionStart(m.robot, m.started);
-                  !st) {
-                storage_health_.Failed(st.error().message);
-              }
+            if (sensor_records_) {
+              sensor_records_->MissionStarted(m.robot, m.started);
+            } else {
+              gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
             }
           },
           [this](const std::string& robot) {
@@ -286,6 +278,24 @@ Station::Station(StationConfig config, storage::StationStore store,
              double frame_t_s) {
         return mapping_->ApplyVisualPose(robot, seen, frame_t_s);
       }});
+  publisher_.emplace(
+      LivePublisherOptions{},
+      LivePublisher::Deps{
+          &live_, &robots_, &mapping_->grid(), &*alarms_, &store_,
+          &storage_health_, &*missions_, &*site_frame_, &clock_, CANARY_VERSION,
+          config_.grid, config_.thresholds,
+          [this](const RobotState& r) { return SensorsOf(r); }});
+  router_.emplace(ApiRouter::Deps{
+      auth_.get(), &clock_, tls_, &pipeline_, &auth_worker_,
+      ApiRouter::Handlers{
+          &*alarms_api_, &*gas_maps_api_, &*sensors_api_, &*commands_api_,
+          &*robots_api_, &*missions_api_, &*site3d_api_,
+          [this](const HttpRequest& request) {
+            return planning_map_.Get(request);
+          },
+          [this](const HttpRequest& request, const ApiCall& call) {
+            return StationRoutes(request, call);
+          }}});
 }
 
 Station::~Station() { Stop(); }
@@ -300,6 +310,7 @@ void Station::Start() {
     sensor_store_.emplace(std::move(*sensors));
     readings_->set_readings_store(&*sensor_store_);
     sensors_api_->set_store(&*sensor_store_);
+    sensor_records_.emplace(&*sensor_store_, &gas_sensors_, &storage_health_);
   }
   ReloadSensorRecords();
   if (auto map = store_.LoadFeatureMap(); !map) {
@@ -397,7 +408,7 @@ void Station::StatsTick() {
       const RobotState* robot = robots_.Find(id);
       return robot != nullptr && robot->session_id != 0;
     });
-    ResyncLaggingDashboards();
+    publisher_->ResyncLagging();
     BroadcastStats();
     SaveFeatureMap(false);
     ReloadSensorRecords();

@@ -33,10 +33,12 @@
 #include "robot-link/protocol/messages.h"
 #include "server/api/alarms_api.h"
 #include "server/api/api_call.h"
+#include "server/api/api_router.h"
 #include "server/api/commands_api.h"
 #include "server/api/export_job.h"
 #include "server/api/gas_maps_api.h"
 #include "server/api/missions_api.h"
+#include "server/api/planning_map_cache.h"
 #include "server/api/robots_api.h"
 #include "server/api/routes.h"
 #include "server/api/sensors_api.h"
@@ -56,6 +58,7 @@
 #include "server/core/mission_state.h"
 #include "server/core/pose_track.h"
 #include "server/core/readings_recorder.h"
+#include "server/core/sensor_records.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
 #include "server/link/gas_link.h"
@@ -68,6 +71,7 @@
 #include "server/link/site_mapping.h"
 #include "server/live/frames.h"
 #include "server/live/live_feed.h"
+#include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
 #include "server/views/json_views.h"
@@ -139,12 +143,12 @@ class Station : public WebSocketHandler,
     std::shared_ptr<WebSocketSession> session;
     ~MessageDoneGuard() { session->MessageDone(); }
   };
-  // Pipeline thread: routes that read or change station state.
-  HttpResponse PipelineApi(const HttpRequest& request, const ApiCall& call);
+  // Pipeline thread: the routes of the station's own state (health, the
+  // robots, the map and trajectory downloads).
+  HttpResponse StationRoutes(const HttpRequest& request, const ApiCall& call);
   // Closes dashboards whose login session ended (logout, expiry, account
   // disabled or changed).
   void CloseEndedDashboardSessions();
-  void SendLiveSnapshot(const std::shared_ptr<WebSocketSession>& session);
   void FlushRobots();
   void FlushTiles();
   void BroadcastStats();
@@ -153,7 +157,6 @@ class Station : public WebSocketHandler,
   void TilesTick();
   void StatsTick();
   void CloseSilentLinks();
-  void ResyncLaggingDashboards();
   nlohmann::json HealthJson() const;
   // The feature map to the database when it changed (pipeline thread).
   void SaveFeatureMap(bool force);
@@ -180,7 +183,6 @@ class Station : public WebSocketHandler,
   boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
       auth_worker_guard_;
   std::thread auth_thread_;
-  std::atomic<int> pending_account_calls_{0};
   boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};
 
@@ -201,6 +203,8 @@ class Station : public WebSocketHandler,
   // The robots of this run and the links that carry them (server/link).
   RobotRegistry robots_;  // At most 64.
   LiveFeed live_;         // The dashboards (server/live).
+  // What they are sent, and when (server/live/live_publisher.h).
+  std::optional<LivePublisher> publisher_;
   // The alarms as stored, held and retried (server/core/alarm_book.h).
   std::optional<AlarmBook> alarms_;
   // Readings judged against the thresholds, the robots' own warnings
@@ -228,8 +232,6 @@ class Station : public WebSocketHandler,
   std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
   bool shed_this_scan_ = false;       // Pipeline thread: the scan's fate.
   // --- Mission control (station_missions.cc; pipeline thread) ---
-  // The planning map (objects, shapes, waypoint graph) as JSON; any thread.
-  HttpResponse PlanningMapResponse(const HttpRequest& request) const;
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
@@ -256,9 +258,7 @@ class Station : public WebSocketHandler,
   uint64_t site_map_version_ = 0, submitted_map_version_ = 0;
   std::chrono::steady_clock::time_point last_map_submit_{};
   // Made on the planning worker, read by HTTP threads.
-  mutable Mutex planning_json_mutex_;
-  std::shared_ptr<const std::string> planning_json_
-      CANARY_GUARDED_BY(planning_json_mutex_);
+  PlanningMapCache planning_map_;
   StationCounters counters_;
   ApiCounters api_counters_;  // The handlers' (server/api).
   // /api/alarms (server/api/alarms_api.h; pipeline thread).
@@ -276,12 +276,14 @@ class Station : public WebSocketHandler,
   std::optional<MissionsApi> missions_api_;
   // The 3D routes and relocalisation (server/api/site_3d_api.h).
   std::optional<Site3dApi> site3d_api_;
+  // Every /api/ request to its handler (server/api/api_router.h).
+  std::optional<ApiRouter> router_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
   // Gas sensors: records on their own connection, state on the pipeline.
   std::optional<storage::SensorStore> sensor_store_;
   GasSensors gas_sensors_;
-  int64_t sensor_records_version_ = -1;
+  std::optional<SensorRecords> sensor_records_;  // Made in Start.
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -32,9 +32,6 @@ namespace net = boost::asio;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 
-constexpr int64_t kSnapshotCommands = 100;
-constexpr std::size_t kSnapshotTrajectoryPoints = 5'000;
-constexpr std::size_t kTilesPerFrame = 32;
 // Scans queued for the pipeline beyond which older ones are shed (~20 ms of
 // mapping work at 300 us a scan).
 constexpr int kMaxQueuedScans = 64;

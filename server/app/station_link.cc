@@ -61,7 +61,7 @@ void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
   if (session->kind() == ChannelKind::kLive) {
     net::post(pipeline_, [this, session] {
       live_.Add(session);
-      SendLiveSnapshot(session);
+      publisher_->SendSnapshot(session);
     });
   }
 }

@@ -1,7 +1,6 @@
-// Station, what goes to the live feed (/live) and /api/health: the
-// snapshot, robots and tiles at their rates, acks at theirs, lagging
-// dashboards resynced, the stats; the frames are server/live/frames.h, the
-// health body server/app/health.h.
+// Station, its ticks' output: acks and robots at 10 Hz, tiles at 2 Hz
+// (server/live/live_publisher.h sends them), the stats and the /api/health
+// body (server/app/health.h).
 
 #include <boost/beast/http.hpp>
 
@@ -20,81 +19,28 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
-using station_internal::kSnapshotCommands;
-using station_internal::kSnapshotTrajectoryPoints;
-using station_internal::kTilesPerFrame;
-
-void Station::SendLiveSnapshot(
-    const std::shared_ptr<WebSocketSession>& session) {
-  auto send = [&](std::string frame) {
-    session->Send(std::make_shared<const std::string>(std::move(frame)), true);
-  };
-  send(HelloFrame({CANARY_VERSION, config_.grid, site_frame_->view(),
-                   config_.thresholds, Now()}));
-  std::vector<SnapshotRobot> robots;
-  for (const auto& [id, r] : robots_) {
-    robots.push_back({&r.view, SensorsOf(r),
-                      Decimate(r.trajectory, kSnapshotTrajectoryPoints)});
-  }
-  std::vector<storage::CommandRecord> commands;
-  if (auto list = store_.ListCommands("", kSnapshotCommands)) {
-    commands = std::move(*list);
-  } else {
-    storage_health_.Failed(list.error().message);
-  }
-  std::vector<const Mission*> missions;
-  for (const auto& [id, m] : missions_->missions()) missions.push_back(&m);
-  const auto& planning = missions_->planning_map();
-  send(SnapshotFrame(
-      robots, missions,
-      planning ? std::optional<uint64_t>(planning->version) : std::nullopt,
-      {alarms_->recent().begin(), alarms_->recent().end()}, commands));
-  for (auto& f : TileFrames(mapping_->grid(), mapping_->grid().AllTiles(),
-                            kTilesPerFrame))
-    send(std::move(f));
-}
 
 void Station::FlushRobots() {
   alarms_->RetryUnstored();
   link_->SendAcks();
-  for (auto& [id, r] : robots_) {
-    if (!r.dirty) continue;
-    r.dirty = false;
-    live_.Broadcast(
-        RobotFrame(r.view, SensorsOf(r), r.trail_pending, r.trail_reset),
-        false);
-    r.trail_pending.clear();
-    r.trail_reset = false;
-  }
+  publisher_->FlushRobots();
 }
 
 void Station::FlushTiles() {
-  const auto dirty = mapping_->grid().TakeDirtyTiles();
-  if (!dirty.empty()) ++site_map_version_;
-  for (auto& f : TileFrames(mapping_->grid(), dirty, kTilesPerFrame))
-    live_.Broadcast(std::move(f), false);
+  if (publisher_->FlushTiles()) ++site_map_version_;
   SubmitPlanningMap();
-}
-
-void Station::ResyncLaggingDashboards() {
-  // A dashboard that lost frames (slow link) has holes in its map and
-  // trails; send it the whole state again, which it takes as a reset.
-  for (const auto& s : live_.TakeLagging()) {
-    CANARY_LOG(Info) << "dashboard " << s->remote()
-                     << " fell behind: sending the full state again";
-    SendLiveSnapshot(s);
-  }
 }
 
 void Station::BroadcastStats() {
   counters_.live_frames_dropped = live_.dropped_frames();
-  live_.Broadcast(StatsFrame(HealthJson(), Now()), false);
+  publisher_->BroadcastStats(HealthJson());
 }
 
 Json Station::HealthJson() const {
   HealthSources h;
   h.station = &counters_;
   h.link = &link_->counters();
+  h.sensor_record_reloads = sensor_records_ ? sensor_records_->reloads() : 0;
   h.motion = &motion_->counters();
   h.mapping = &mapping_->counters();
   h.storage = &storage_health_;

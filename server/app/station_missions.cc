@@ -1,7 +1,9 @@
-// Station, mission control's edges: the site map handed to the planner,
-// new planning maps to the dashboards and to mission control
-// (server/core/mission_control.h), commands issued and shown, and a
-// mission as the API and the live feed show it.
+// Station, mission control's edges (server/core/mission_control.h): the
+// site map handed to the planner, new planning maps to the dashboards and
+// to mission control, commands issued and shown, what mission control sees
+// of a robot, the gas map to keep out of (rendered now).
+
+#include <limits>
 
 #include "common/logging.h"
 #include "common/time.h"
@@ -36,22 +38,9 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
 
 std::optional<MissionRobot> Station::MissionRobotOf(
     const std::string& robot_id) const {
-  const RobotState* found = robots_.Find(robot_id);
-  if (found == nullptr) return std::nullopt;
-  const RobotState& robot = *found;
-  MissionRobot r;
-  r.linked = robot.session_id != 0;
-  r.connected = r.linked && !robot.session.expired();
-  if (robot.view.pose) {
-    const auto& site = *robot.view.pose;
-    r.pose = mapping::Pose2D{site.x_m, site.y_m, site.yaw_rad};
-    if (robot.last_raw_odometry) {
-      const auto& raw = *robot.last_raw_odometry;
-      r.odometry_from_site = mapping::Compose({raw.x_m, raw.y_m, raw.yaw_rad},
-                                              mapping::Inverse(*r.pose));
-    }
-  }
-  return r;
+  const RobotState* robot = robots_.Find(robot_id);
+  if (robot == nullptr) return std::nullopt;
+  return server::MissionRobotOf(*robot);
 }
 
 Result<storage::CommandRecord> Station::IssueCommand(
@@ -71,6 +60,22 @@ Result<storage::CommandRecord> Station::IssueCommand(
       c->created);
   live_.Broadcast(CommandFrame(*c), true);
   return c;
+}
+
+Result<mapping::GasAvoidance> Station::GasAvoidanceFor(
+    const GasAvoidanceRequest& request) const {
+  mapping::GasAvoidance a;
+  a.level = request.above;
+  a.sigmas = request.sigmas.value_or(config_.missions.gas_sigmas);
+  // Rendering caches per gas version; the cast is for that cache only.
+  auto rendered = const_cast<GasMaps&>(gas_maps_).Render(
+      request.gas, std::numeric_limits<double>::quiet_NaN());
+  if (!rendered) {
+    return MakeError("bad_field", "no gas map for '" + request.gas +
+                                      "': " + rendered.error().message);
+  }
+  a.gas = (*rendered)->raster;
+  return a;
 }
 
 }  // namespace canary::server

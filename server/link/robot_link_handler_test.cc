@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/security/token.h"
+#include "server/core/testing/site_frame.h"
 #include "server/core/testing/temp_store.h"
 #include "server/net/testing/websocket_pair.h"
 
@@ -123,14 +124,8 @@ class RobotLinkHandlerTest : public ::testing::Test {
                         &db_.store(), &health_};
   GasSensors sensors_;
   SiteFrameService site_frame_{
-      SiteFrameOptions{},
-      geo::LocalFrame::Create({{50.9296, 13.34, 400.0}, 0.0}).value(),
-      &db_.store(), &clock_,
-      SiteFrameService::Hooks{[](const std::string&, double) {
-                                return std::optional<mapping::Pose2D>{};
-                              },
-                              [](const geo::LocalFrame&) {}, [] {}, [] {},
-                              [](const std::string&) {}}};
+      SiteFrameOptions{}, ::canary::server::testing::TestSiteFrame(),
+      &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
   CommandTracker commands_{
       CommandTrackerOptions{}, &db_.store(), &clock_,
       CommandTracker::Hooks{[](const storage::CommandRecord&) { return false; },

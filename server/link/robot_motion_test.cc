@@ -8,6 +8,7 @@
 #include <chrono>
 #include <vector>
 
+#include "server/core/testing/site_frame.h"
 #include "server/core/testing/temp_store.h"
 
 namespace canary::server {
@@ -45,14 +46,8 @@ class RobotMotionTest : public ::testing::Test {
   StorageHealth health_{"station.db", &clock_};
   ReadingsRecorder readings_{ReadingsRecorderOptions{}, &db_.store(), &health_};
   SiteFrameService site_frame_{
-      SiteFrameOptions{},
-      geo::LocalFrame::Create({{50.9296, 13.34, 400.0}, 0.0}).value(),
-      &db_.store(), &clock_,
-      SiteFrameService::Hooks{[](const std::string&, double) {
-                                return std::optional<mapping::Pose2D>{};
-                              },
-                              [](const geo::LocalFrame&) {}, [] {}, [] {},
-                              [](const std::string&) {}}};
+      SiteFrameOptions{}, ::canary::server::testing::TestSiteFrame(),
+      &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
   const Time t0_ = FromUnixSeconds(1.8e9);
   std::optional<RobotMotion> motion_;
   RobotState robot_;

@@ -2,6 +2,22 @@
 
 namespace canary::server {
 
+MissionRobot MissionRobotOf(const RobotState& robot) {
+  MissionRobot r;
+  r.linked = robot.session_id != 0;
+  r.connected = r.linked && !robot.session.expired();
+  if (robot.view.pose) {
+    const auto& site = *robot.view.pose;
+    r.pose = mapping::Pose2D{site.x_m, site.y_m, site.yaw_rad};
+    if (robot.last_raw_odometry) {
+      const auto& raw = *robot.last_raw_odometry;
+      r.odometry_from_site = mapping::Compose({raw.x_m, raw.y_m, raw.yaw_rad},
+                                              mapping::Inverse(*r.pose));
+    }
+  }
+  return r;
+}
+
 RobotState* RobotRegistry::Find(const std::string& id) {
   const auto it = robots_.find(id);
   return it == robots_.end() ? nullptr : &it->second;

@@ -22,6 +22,7 @@
 #include "mapping/pose/odometry_compass_fusion.h"
 #include "mapping/sensor/pose_2d.h"
 #include "server/core/gas_pipeline.h"
+#include "server/core/mission_control.h"
 #include "server/core/pose_track.h"
 #include "server/core/robot_view.h"
 #include "server/link/link_sequence.h"
@@ -73,6 +74,10 @@ struct RobotState {
   // Its link is up and the session still open.
   bool connected() const { return session_id != 0 && !session.expired(); }
 };
+
+// What mission control sees of a robot now (server/core/mission_control.h):
+// its link, its site pose and the odometry frame's place in the site frame.
+MissionRobot MissionRobotOf(const RobotState& robot);
 
 class RobotRegistry {
  public:

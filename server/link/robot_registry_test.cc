@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 
 #include "server/net/testing/websocket_pair.h"
@@ -76,6 +77,34 @@ TEST(RobotRegistryTest, AtMostMaxRobotsAreTracked) {
   std::vector<std::string> ids;
   for (const auto& [id, r] : robots) ids.push_back(r.view.id);
   EXPECT_EQ(ids, (std::vector<std::string>{"a", "b"}));
+}
+
+// Routes go out in the robot's odometry frame: mission control gets where
+// that frame sits in the site frame.
+TEST(RobotRegistryTest, MissionControlSeesTheRobotsLinkPoseAndOdometryFrame) {
+  RobotState robot;
+  MissionRobot seen = MissionRobotOf(robot);
+  EXPECT_FALSE(seen.linked || seen.connected);
+  EXPECT_FALSE(seen.pose || seen.odometry_from_site);
+
+  robot.view.pose = Pose3{10, 5, 0, M_PI / 2};
+  seen = MissionRobotOf(robot);
+  ASSERT_TRUE(seen.pose);
+  EXPECT_DOUBLE_EQ(seen.pose->y_m, 5);
+  EXPECT_FALSE(seen.odometry_from_site);  // No odometry yet.
+
+  // Odometry says (1, 0, 0); the site says (10, 5, 90 deg).
+  robot.last_raw_odometry = RawOdometry{{}, 1, 0, 0};
+  robot.session_id = 3;  // Linked, but its session has gone.
+  seen = MissionRobotOf(robot);
+  EXPECT_TRUE(seen.linked);
+  EXPECT_FALSE(seen.connected);
+  ASSERT_TRUE(seen.odometry_from_site);
+  const mapping::Pose2D back =
+      mapping::Compose(*seen.odometry_from_site, *seen.pose);
+  EXPECT_NEAR(back.x_m, 1, 1e-9);
+  EXPECT_NEAR(back.y_m, 0, 1e-9);
+  EXPECT_NEAR(back.yaw_rad, 0, 1e-9);
 }
 
 }  // namespace

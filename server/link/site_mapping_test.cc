@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "server/core/testing/site_frame.h"
 #include "server/core/testing/temp_store.h"
 #include "server/net/testing/websocket_pair.h"
 
@@ -78,14 +79,8 @@ class SiteMappingTest : public ::testing::Test {
       GasPipelineOptions{}, &sensors_,           &maps_, &rules_, &book_,
       &recorder_,           GasPipeline::Hooks{}};
   SiteFrameService site_frame_{
-      SiteFrameOptions{},
-      geo::LocalFrame::Create({{50.9296, 13.34, 400.0}, 0.0}).value(),
-      &db_.store(), &clock_,
-      SiteFrameService::Hooks{[](const std::string&, double) {
-                                return std::optional<mapping::Pose2D>{};
-                              },
-                              [](const geo::LocalFrame&) {}, [] {}, [] {},
-                              [](const std::string&) {}}};
+      SiteFrameOptions{}, ::canary::server::testing::TestSiteFrame(),
+      &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
   RobotRegistry robots_;
   RobotMotion motion_{RobotMotionOptions{},
                       RobotMotion::Deps{&recorder_, &site_frame_, nullptr}};

@@ -6,7 +6,8 @@
 # server, and inside server/: net, auth and workers at the bottom, core
 # above workers, views (the JSON of core's and the workers' types) above
 # core, api above net, auth, core and views, link above net and core, live
-# above net, core and views, the station (app) on top. mapping/ is pure algorithm (no sockets, files,
+# above net, core, views and link (the robots it shows), the station (app)
+# on top. mapping/ is pure algorithm (no sockets, files,
 # SQL, JSON, clocks or threads; its tools/ and tests may); server/core/ speaks
 # neither HTTP nor JSON.
 if(NOT ROOT)
@@ -27,7 +28,7 @@ set(rules
   "server/workers|#include \"server/(net|auth|api|app|core|link|live|views)/"
   "server/workers|#include <(boost/beast|boost/asio|nlohmann)"
   "server/link|#include \"server/(auth|api|app|live|views)/"
-  "server/live|#include \"server/(auth|api|app|link|workers)/"
+  "server/live|#include \"server/(auth|api|app|workers)/"
   "server/views|#include \"server/(net|auth|api|app|link|live)/"
   "server/core|#include \"server/(net|auth|api|app|link|live|views)/"
   "server/core|#include <(boost/beast|boost/asio|nlohmann)")

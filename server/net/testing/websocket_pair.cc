@@ -155,19 +155,21 @@ void WebSocketPair::Write(const std::string& text) {
 }
 
 ClientRead WebSocketPair::Read(std::chrono::milliseconds timeout) {
-  beast::flat_buffer buffer;
-  std::optional<beast::error_code> done;
-  client_.async_read(buffer,
-                     [&](beast::error_code ec, std::size_t) { done = ec; });
+  // A read that timed out stays pending and the next Read waits on it:
+  // cancelling a WebSocket read would leave the stream unusable.
+  if (!read_pending_) {
+    read_buffer_.clear();
+    read_done_.reset();
+    read_pending_ = true;
+    client_.async_read(read_buffer_, [this](beast::error_code ec, std::size_t) {
+      read_done_ = ec;
+    });
+  }
   client_io_.restart();
   client_io_.run_for(timeout);
-  if (!done) {
-    beast::get_lowest_layer(client_).cancel();
-    client_io_.restart();
-    client_io_.run();
-    return {net::error::timed_out, ""};
-  }
-  return {*done, beast::buffers_to_string(buffer.data())};
+  if (!read_done_) return {net::error::timed_out, ""};
+  read_pending_ = false;
+  return {*read_done_, beast::buffers_to_string(read_buffer_.data())};
 }
 
 void WebSocketPair::DropClient() {

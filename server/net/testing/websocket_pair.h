@@ -8,6 +8,7 @@
 #define CANARY_SERVER_NET_TESTING_WEBSOCKET_PAIR_H_
 
 #include <boost/asio/io_context.hpp>
+#include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
@@ -15,6 +16,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -91,7 +93,9 @@ class WebSocketPair {
 
   // The client's side.
   void Write(const std::string& text);
-  // The next message, or the error that ended the wait.
+  // The next message, or the error that ended the wait (timed_out: none
+  // came in time; the stream stays usable, and the next Read takes the
+  // message that comes).
   ClientRead Read(std::chrono::milliseconds timeout);
   // The close frame's reason, once a Read returned websocket::error::closed.
   boost::beast::websocket::close_reason close_reason() const {
@@ -108,6 +112,10 @@ class WebSocketPair {
   boost::asio::io_context client_io_;
   boost::beast::websocket::stream<boost::beast::tcp_stream> client_;
   std::shared_ptr<WebSocketSession> session_;
+  // The client's read in progress (Read).
+  boost::beast::flat_buffer read_buffer_;
+  std::optional<boost::beast::error_code> read_done_;
+  bool read_pending_ = false;
 };
 
 }  // namespace canary::server::testing

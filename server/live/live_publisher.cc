@@ -1,0 +1,79 @@
+#include "server/live/live_publisher.h"
+
+#include <optional>
+
+#include "common/logging.h"
+#include "server/link/robot_motion.h"
+#include "server/live/frames.h"
+#include "server/views/json_views.h"
+
+namespace canary::server {
+
+void LivePublisher::SendSnapshot(
+    const std::shared_ptr<WebSocketSession>& session) {
+  auto send = [&](std::string frame) {
+    session->Send(std::make_shared<const std::string>(std::move(frame)), true);
+  };
+  send(HelloFrame({deps_.version, deps_.grid_options, deps_.site_frame->view(),
+                   deps_.thresholds, deps_.clock->Now()}));
+  std::vector<SnapshotRobot> robots;
+  for (const auto& [id, r] : *deps_.robots) {
+    robots.push_back({&r.view, deps_.sensors_of(r),
+                      Decimate(r.trajectory, options_.snapshot_trail_points)});
+  }
+  std::vector<storage::CommandRecord> commands;
+  if (auto list = deps_.store->ListCommands("", options_.snapshot_commands)) {
+    commands = std::move(*list);
+  } else {
+    deps_.health->Failed(list.error().message);
+  }
+  std::vector<const Mission*> missions;
+  for (const auto& [id, m] : deps_.missions->missions()) missions.push_back(&m);
+  const auto& planning = deps_.missions->planning_map();
+  const auto& recent = deps_.alarms->recent();
+  send(SnapshotFrame(
+      robots, missions,
+      planning ? std::optional<uint64_t>(planning->version) : std::nullopt,
+      {recent.begin(), recent.end()}, commands));
+  for (auto& f : TileFrames(*deps_.grid, deps_.grid->AllTiles(),
+                            options_.tiles_per_frame)) {
+    send(std::move(f));
+  }
+}
+
+void LivePublisher::FlushRobots() {
+  for (auto& [id, r] : *deps_.robots) {
+    if (!r.dirty) continue;
+    r.dirty = false;
+    deps_.feed->Broadcast(
+        RobotFrame(r.view, deps_.sensors_of(r), r.trail_pending, r.trail_reset),
+        false);
+    r.trail_pending.clear();
+    r.trail_reset = false;
+  }
+}
+
+bool LivePublisher::FlushTiles() {
+  const auto dirty = deps_.grid->TakeDirtyTiles();
+  for (auto& f : TileFrames(*deps_.grid, dirty, options_.tiles_per_frame)) {
+    deps_.feed->Broadcast(std::move(f), false);
+  }
+  return !dirty.empty();
+}
+
+void LivePublisher::ResyncLagging() {
+  // A dashboard that lost frames (slow link) has holes in its map and
+  // trails; the whole state again, which it takes as a reset.
+  for (const auto& s : deps_.feed->TakeLagging()) {
+    CANARY_LOG(Info) << "dashboard " << s->remote()
+                     << " fell behind: sending the full state again";
+    SendSnapshot(s);
+  }
+}
+
+void LivePublisher::BroadcastStats(nlohmann::json health) {
+  deps_.feed->Broadcast(StatsFrame(std::move(health), deps_.clock->Now()),
+                        false);
+}
+
+}  // namespace canary::server
