@@ -482,6 +482,11 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
     ((await confirmBar.isVisible()) || (await result.getAttribute('data-outcome')) === 'error'), 10000,
     'the gas-aware plan or its refusal');
   assert.deepEqual(goalBodies[0].avoid_gas, { gas: 'H2S', above: 10 });
+  // No route out of the plume is an answer too (422, its reason shown); Chromium logs it.
+  const gasPlanRefused = !(await confirmBar.isVisible());
+  if (gasPlanRefused) {
+    assert.ok((await result.innerText()).trim().length > 0, 'the refusal says why');
+  }
   if (await confirmBar.isVisible()) {
     assert.match(await confirmBar.innerText(), /out of H2S ≥ 10/);
     assert.equal((await page.evaluate(() => window.canaryState.preview)).avoid_gas.gas, 'H2S');
@@ -533,7 +538,7 @@ test('dashboard shows the robot moving, the map growing, alarm rows and commands
     !u.startsWith(`ws://127.0.0.1:${port}/`));
   assert.deepEqual(foreign, []);
   await page.screenshot({ path: join(process.env.CANARY_SCREENSHOT_DIR || dir, 'dashboard.png') });
-  assert.deepEqual(pageErrors, []);
+  assert.deepEqual(gasPlanRefused ? pageErrors.filter(refused('422')) : pageErrors, []);
   await page.close();
 });
 
