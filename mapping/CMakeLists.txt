@@ -31,6 +31,7 @@ add_library(canary_mapping
   pose/odometry_compass_fusion.cc
   pose/odometry_corrections.cc
   pose/site_frame_fit.cc
+  pose/trajectory_pose.cc
   scan_matching/correlative_matcher_2d.cc
   scan_matching/icp_2d.cc
   scan_matching/kd_tree_2d.cc
@@ -83,7 +84,7 @@ canary_add_test(NAME mapping_test
           planning/ellipse_planner_test.cc planning/frontiers_test.cc
           planning/grid_planner_test.cc planning/path_planner_test.cc
           pose/odometry_compass_fusion_test.cc pose/odometry_corrections_test.cc
-          pose/site_frame_fit_test.cc
+          pose/site_frame_fit_test.cc pose/trajectory_pose_test.cc
           scan_matching/correlative_matcher_2d_test.cc
           scan_matching/icp_2d_test.cc
           sensor/carmen_log_test.cc slam/motion_model_test.cc

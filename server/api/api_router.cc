@@ -18,11 +18,12 @@ std::optional<HttpResponse> ApiRouter::CheckFileAccess(
 }
 
 void ApiRouter::Post(net::io_context& where, const char* what,
-                     const HttpRequest& request, Respond respond,
-                     std::function<void(const Respond&)> work) {
+                     const HttpRequest& request, Respond respond, Work work) {
+  // The request is copied once, into the job.
   net::post(where, [what, request, respond = std::move(respond),
                     work = std::move(work)] {
-    AnswerOrFail(what, request.version(), respond, [&] { work(respond); });
+    AnswerOrFail(what, request.version(), respond,
+                 [&] { work(request, respond); });
   });
 }
 
@@ -48,7 +49,7 @@ void ApiRouter::Handle(const HttpRequest& request, const std::string& remote,
       return respond(std::move(res));
     }
     return Post(*deps_.accounts, "account handler", request, std::move(respond),
-                [this, request, call](const Respond& answer) {
+                [this, call](const HttpRequest& req, const Respond& answer) {
                   // Not pending once answered or failed.
                   struct Done {
                     std::atomic<int>& pending;
@@ -57,7 +58,7 @@ void ApiRouter::Handle(const HttpRequest& request, const std::string& remote,
                   HttpResponse res;
                   {
                     Done done{pending_account_calls_};
-                    res = AnswerAccountCall(*deps_.auth, request, *call,
+                    res = AnswerAccountCall(*deps_.auth, req, *call,
                                             deps_.clock->Now());
                   }
                   answer(std::move(res));
@@ -79,36 +80,38 @@ void ApiRouter::Handle(const HttpRequest& request, const std::string& remote,
       if (!h.site3d) break;
       return Post(*deps_.pipeline, "relocalize API", request,
                   std::move(respond),
-                  [site3d = h.site3d, request, call](const Respond& answer) {
-                    site3d->Relocalize(request, *call, answer);
+                  [site3d = h.site3d, call](const HttpRequest& req,
+                                            const Respond& answer) {
+                    site3d->Relocalize(req, *call, answer);
                   });
     case RouteId::kPlan:
     case RouteId::kRobotGoal:
     case RouteId::kRobotExplore:
       if (!h.missions) break;
-      return Post(
-          *deps_.pipeline, "mission API", request, std::move(respond),
-          [missions = h.missions, request, call](const Respond& answer) {
-            missions->Handle(request, *call, answer);
-          });
+      return Post(*deps_.pipeline, "mission API", request, std::move(respond),
+                  [missions = h.missions, call](const HttpRequest& req,
+                                                const Respond& answer) {
+                    missions->Handle(req, *call, answer);
+                  });
     case RouteId::kReadingsExport:
       if (!h.sensors) break;
-      return Post(*deps_.pipeline, "readings export", request,
-                  std::move(respond),
-                  [sensors = h.sensors, request](const Respond& answer) {
-                    sensors->StartReadingsExport(request, answer);
-                  });
+      return Post(
+          *deps_.pipeline, "readings export", request, std::move(respond),
+          [sensors = h.sensors](const HttpRequest& req, const Respond& answer) {
+            sensors->StartReadingsExport(req, answer);
+          });
     case RouteId::kAlarmsExport:
       if (!h.alarms) break;
-      return Post(*deps_.pipeline, "alarm export", request, std::move(respond),
-                  [alarms = h.alarms, request](const Respond& answer) {
-                    alarms->StartExport(request, answer);
-                  });
+      return Post(
+          *deps_.pipeline, "alarm export", request, std::move(respond),
+          [alarms = h.alarms](const HttpRequest& req, const Respond& answer) {
+            alarms->StartExport(req, answer);
+          });
     default:
       // The database and state live on the pipeline thread; answer there.
       return Post(*deps_.pipeline, "API handler", request, std::move(respond),
-                  [this, request, call](const Respond& answer) {
-                    answer(OnPipeline(request, *call));
+                  [this, call](const HttpRequest& req, const Respond& answer) {
+                    answer(OnPipeline(req, *call));
                   });
   }
   respond(ErrorResponse(http::status::internal_server_error, "internal",

@@ -73,10 +73,11 @@ class ApiRouter {
  private:
   // The pipeline's routes.
   HttpResponse OnPipeline(const HttpRequest& request, const ApiCall& call);
-  // Posts 'work' to 'where', answering 500 if it throws.
+  using Work = std::function<void(const HttpRequest&, const Respond&)>;
+  // Posts 'work' to 'where' with its own copy of 'request', answering 500
+  // if it throws.
   void Post(boost::asio::io_context& where, const char* what,
-            const HttpRequest& request, Respond respond,
-            std::function<void(const Respond&)> work);
+            const HttpRequest& request, Respond respond, Work work);
 
   const Deps deps_;
   std::atomic<int> pending_account_calls_{0};

@@ -76,7 +76,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             const RobotState* robot = robots_.Find(id);
             return robot == nullptr
                        ? std::nullopt
-                       : PoseOnTrajectory(robot->slam_trajectory, t_s);
+                       : mapping::PoseOnTrajectory(robot->slam_trajectory, t_s);
           },
           [this](const geo::LocalFrame& tie) {
             alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {

@@ -1,8 +1,10 @@
-// The station core: robot sessions in, maps and alarms out. Network threads
-// decode robot frames and hand them to one pipeline thread, which owns all
-// mutable state (robots, the occupancy grid, alarm trackers, the database
-// connection) so none of it needs a lock. The pipeline pushes updates to the
-// dashboards through their bounded session queues.
+// The station's wiring: the services of core/, link/, live/ and api/ and
+// the workers, made and joined through their hooks, started and stopped,
+// and their timers. Network threads decode robot frames and hand them to
+// one pipeline thread, which owns all mutable state (robots, the maps,
+// alarms, the database connection) so none of it needs a lock; the
+// dashboards get their frames through bounded session queues
+// (docs/ARCHITECTURE.md: Threads).
 #ifndef CANARY_SERVER_APP_STATION_H_
 #define CANARY_SERVER_APP_STATION_H_
 
@@ -156,7 +158,6 @@ class Station : public WebSocketHandler,
   void RobotsTick();
   void TilesTick();
   void StatsTick();
-  void CloseSilentLinks();
   nlohmann::json HealthJson() const;
   // The feature map to the database when it changed (pipeline thread).
   void SaveFeatureMap(bool force);

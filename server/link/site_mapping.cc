@@ -1,6 +1,5 @@
 #include "server/link/site_mapping.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -9,25 +8,6 @@
 #include "server/core/gas_alarms.h"
 
 namespace canary::server {
-
-std::optional<mapping::Pose2D> PoseOnTrajectory(
-    const std::vector<mapping::StampedPose>& trajectory, double t_s,
-    double max_gap_s) {
-  if (trajectory.empty() || !(t_s >= trajectory.front().t_s) ||
-      t_s > trajectory.back().t_s) {
-    return std::nullopt;
-  }
-  auto it = std::lower_bound(
-      trajectory.begin(), trajectory.end(), t_s,
-      [](const mapping::StampedPose& p, double t) { return p.t_s < t; });
-  if (it == trajectory.begin()) return it->pose;
-  const auto& a = *(it - 1);
-  const auto& b = *it;
-  const double span = b.t_s - a.t_s;
-  if (span > max_gap_s) return std::nullopt;
-  return mapping::Interpolate(a.pose, b.pose,
-                              span > 0 ? (t_s - a.t_s) / span : 0);
-}
 
 SiteMapping::SiteMapping(SiteMappingOptions options, Deps deps)
     : options_(std::move(options)),
@@ -156,7 +136,7 @@ void SiteMapping::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
   if (trajectory.size() < 2) return;
   deps_.gas->MoveAlongTrajectory(
       robot.gas, from_t_s, [&](double t_s, double max_gap_s) {
-        return PoseOnTrajectory(trajectory, t_s, max_gap_s);
+        return mapping::PoseOnTrajectory(trajectory, t_s, max_gap_s);
       });
   deps_.alarms->ForEachInMemory([&](storage::AlarmRecord& a) {
     // An alarm of unknown position stays unknown: its reading could not
@@ -166,7 +146,7 @@ void SiteMapping::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
       return;
     }
     const double t_s = ToUnixSeconds(a.robot_time);
-    const auto pose = PoseOnTrajectory(trajectory, t_s);
+    const auto pose = mapping::PoseOnTrajectory(trajectory, t_s);
     if (!pose || std::hypot(pose->x_m - a.x_m, pose->y_m - a.y_m) <
                      options_.alarm_move_m) {
       return;
@@ -176,7 +156,7 @@ void SiteMapping::ReplaceAlongTrajectory(RobotState& robot, double from_t_s) {
     // The peak's moment on the robot's clock.
     const double peak_t_s =
         t_s + std::chrono::duration<double>(a.peak_time - a.time).count();
-    if (const auto peak = PoseOnTrajectory(trajectory, peak_t_s);
+    if (const auto peak = mapping::PoseOnTrajectory(trajectory, peak_t_s);
         peak && a.peak_position_known) {
       a.peak_x_m = peak->x_m;
       a.peak_y_m = peak->y_m;

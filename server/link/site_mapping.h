@@ -13,12 +13,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
-#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "mapping/grid/occupancy_grid.h"
+#include "mapping/pose/trajectory_pose.h"
 #include "mapping/slam/rbpf_slam.h"
 #include "robot-link/protocol/messages.h"
 #include "server/core/alarm_book.h"
@@ -45,13 +45,6 @@ struct SiteMappingOptions {
   // write and a dashboard frame; gas readings: GasPipelineOptions).
   double alarm_move_m = 0.25;
 };
-
-// The pose at t_s on a SLAM trajectory (robot clock, s), between its
-// nodes; nullopt outside it, or where its nodes around t_s are more than
-// max_gap_s apart. O(log n).
-std::optional<mapping::Pose2D> PoseOnTrajectory(
-    const std::vector<mapping::StampedPose>& trajectory, double t_s,
-    double max_gap_s = std::numeric_limits<double>::infinity());
 
 class SiteMapping {
  public:

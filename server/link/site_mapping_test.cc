@@ -234,16 +234,5 @@ TEST_F(SiteMappingTest, AVisualPoseIsAppliedOnlyToARobotWithLaserSlam) {
   slam.Stop();
 }
 
-TEST(PoseOnTrajectoryTest, InterpolatesBetweenNodesAndNotAcrossGaps) {
-  const std::vector<mapping::StampedPose> t = {
-      {10, {0, 0, 0}}, {11, {1, 0, 0}}, {20, {2, 0, 0}}};
-  EXPECT_NEAR(PoseOnTrajectory(t, 10.5)->x_m, 0.5, 1e-12);
-  EXPECT_FALSE(PoseOnTrajectory(t, 9.9));
-  EXPECT_FALSE(PoseOnTrajectory(t, 20.1));
-  EXPECT_TRUE(PoseOnTrajectory(t, 15));
-  EXPECT_FALSE(PoseOnTrajectory(t, 15, 2.0));  // 9 s between its nodes.
-  EXPECT_FALSE(PoseOnTrajectory({}, 10));
-}
-
 }  // namespace
 }  // namespace canary::server
