@@ -9,7 +9,6 @@
 
 #include "common/logging.h"
 #include "robot-link/protocol/codec.h"
-#include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
 

@@ -3,16 +3,16 @@
 // posted to the pipeline, where server/link/robot_link_handler.h takes
 // them.
 
+#include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/beast/http.hpp>
-#include <cmath>
-#include <cstdlib>
+#include <chrono>
+#include <memory>
 
 #include "common/logging.h"
 #include "robot-link/protocol/codec.h"
 #include "server/api/api_gate.h"
 #include "server/app/station.h"
-#include "server/app/station_internal.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
 
@@ -22,8 +22,28 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 namespace http = beast::http;
 namespace websocket = beast::websocket;
-using station_internal::kMaxQueuedScans;
-using station_internal::RefuseUpgrade;
+
+namespace {
+
+// Scans queued for the pipeline beyond which older ones are shed (~20 ms of
+// mapping work at 300 us a scan).
+constexpr int kMaxQueuedScans = 64;
+
+// Answers an upgrade request with 'response' instead, then closes.
+void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
+  SetSecurityHeaders(response);
+  auto res = std::make_shared<HttpResponse>(std::move(response));
+  auto stream = std::make_shared<AnyStream>(std::move(any));
+  stream->next_layer().expires_after(std::chrono::seconds(10));
+  http::async_write(*stream, *res,
+                    [stream, res](beast::error_code, std::size_t) {
+                      beast::error_code ec;
+                      stream->next_layer().socket().shutdown(
+                          net::ip::tcp::socket::shutdown_send, ec);
+                    });
+}
+
+}  // namespace
 
 void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
   auto admitted = AdmitUpgrade(request, *auth_, tls_, Now());

@@ -7,7 +7,6 @@
 #include "common/logging.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/station.h"
-#include "server/app/station_internal.h"
 #include "server/core/wall_clock.h"
 #include "server/views/views_3d.h"
 

@@ -8,8 +8,9 @@
 #include <vector>
 
 #include "common/security/token.h"
-#include "server/core/testing/site_frame.h"
+#include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
+#include "server/link/testing/sent_frames.h"
 #include "server/net/testing/websocket_pair.h"
 
 namespace canary::server {
@@ -67,15 +68,9 @@ class HelloHandlerTest : public ::testing::Test {
     m.payload = h;
     hello_->Handle(link.session(), m, clock_.Now());
   }
-  // The frames sent to link 'id', by their "type".
+  // The "type" of each frame sent to link 'id'.
   std::vector<std::string> SentTo(uint64_t id) const {
-    std::vector<std::string> types;
-    for (const auto& [to, frame] : sent_) {
-      if (to != id) continue;
-      const auto at = frame.find("\"type\":\"");
-      types.push_back(frame.substr(at + 8, frame.find('"', at + 8) - at - 8));
-    }
-    return types;
+    return ::canary::server::testing::FieldOfEach(sent_, id, "type");
   }
 
   struct Refusal {
@@ -92,11 +87,8 @@ class HelloHandlerTest : public ::testing::Test {
   SiteFrameService site_frame_{
       SiteFrameOptions{}, ::canary::server::testing::TestSiteFrame(),
       &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
-  CommandTracker commands_{
-      CommandTrackerOptions{}, &db_.store(), &clock_,
-      CommandTracker::Hooks{[](const storage::CommandRecord&) { return false; },
-                            [](const storage::CommandRecord&) {},
-                            [](const std::string&) {}}};
+  CommandTracker commands_{CommandTrackerOptions{}, &db_.store(), &clock_,
+                           ::canary::server::testing::NoCommandHooks()};
   LinkRegistry links_;
   std::optional<RobotRegistry> robots_;
   std::optional<HelloHandler> hello_;

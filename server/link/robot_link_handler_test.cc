@@ -9,8 +9,9 @@
 #include <vector>
 
 #include "common/security/token.h"
-#include "server/core/testing/site_frame.h"
+#include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
+#include "server/link/testing/sent_frames.h"
 #include "server/net/testing/websocket_pair.h"
 
 namespace canary::server {
@@ -96,23 +97,11 @@ class RobotLinkHandlerTest : public ::testing::Test {
   }
   // The "type" of each frame sent to link 'id'.
   std::vector<std::string> SentTo(uint64_t id) const {
-    std::vector<std::string> types;
-    for (const auto& [to, frame] : sent_) {
-      if (to != id) continue;
-      const auto at = frame.find("\"type\":\"");
-      types.push_back(frame.substr(at + 8, frame.find('"', at + 8) - at - 8));
-    }
-    return types;
+    return ::canary::server::testing::FieldOfEach(sent_, id, "type");
   }
   // The error codes sent to link 'id'.
   std::vector<std::string> ErrorsTo(uint64_t id) const {
-    std::vector<std::string> codes;
-    for (const auto& [to, frame] : sent_) {
-      const auto at = frame.find("\"code\":\"");
-      if (to != id || at == std::string::npos) continue;
-      codes.push_back(frame.substr(at + 8, frame.find('"', at + 8) - at - 8));
-    }
-    return codes;
+    return ::canary::server::testing::FieldOfEach(sent_, id, "code");
   }
 
   ::canary::server::testing::TempStore db_;
@@ -126,11 +115,8 @@ class RobotLinkHandlerTest : public ::testing::Test {
   SiteFrameService site_frame_{
       SiteFrameOptions{}, ::canary::server::testing::TestSiteFrame(),
       &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
-  CommandTracker commands_{
-      CommandTrackerOptions{}, &db_.store(), &clock_,
-      CommandTracker::Hooks{[](const storage::CommandRecord&) { return false; },
-                            [](const storage::CommandRecord&) {},
-                            [](const std::string&) {}}};
+  CommandTracker commands_{CommandTrackerOptions{}, &db_.store(), &clock_,
+                           ::canary::server::testing::NoCommandHooks()};
   LinkRegistry links_{LinkLimits{32, 64, std::chrono::seconds(10)}};
   RobotRegistry robots_;
   std::optional<RobotLinkHandler> link_;

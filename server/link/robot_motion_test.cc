@@ -8,7 +8,7 @@
 #include <chrono>
 #include <vector>
 
-#include "server/core/testing/site_frame.h"
+#include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
 
 namespace canary::server {

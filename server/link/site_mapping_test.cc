@@ -8,7 +8,7 @@
 #include <memory>
 #include <vector>
 
-#include "server/core/testing/site_frame.h"
+#include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
 #include "server/net/testing/websocket_pair.h"
 

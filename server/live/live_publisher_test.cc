@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "server/core/testing/mission_harness.h"
-#include "server/core/testing/site_frame.h"
+#include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
 #include "server/net/testing/websocket_pair.h"
 

@@ -1,12 +1,14 @@
-// For the tests of services that only read the site frame: its tie at a
-// fixed origin, and a SiteFrameService's hooks that do nothing.
-#ifndef CANARY_SERVER_CORE_TESTING_SITE_FRAME_H_
-#define CANARY_SERVER_CORE_TESTING_SITE_FRAME_H_
+// For the tests of services that only read the site frame or record
+// commands: the frame's tie at a fixed origin, and SiteFrameService's and
+// CommandTracker's hooks that do nothing (a command is never delivered).
+#ifndef CANARY_SERVER_CORE_TESTING_QUIET_SERVICES_H_
+#define CANARY_SERVER_CORE_TESTING_QUIET_SERVICES_H_
 
 #include <optional>
 #include <string>
 
 #include "common/geo/local_frame.h"
+#include "server/core/command_tracker.h"
 #include "server/core/site_frame_service.h"
 
 namespace canary::server::testing {
@@ -24,6 +26,11 @@ inline SiteFrameService::Hooks NoSiteFrameHooks() {
           [](const std::string&) {}};
 }
 
+inline CommandTracker::Hooks NoCommandHooks() {
+  return {[](const storage::CommandRecord&) { return false; },
+          [](const storage::CommandRecord&) {}, [](const std::string&) {}};
+}
+
 }  // namespace canary::server::testing
 
-#endif  // CANARY_SERVER_CORE_TESTING_SITE_FRAME_H_
+#endif  // CANARY_SERVER_CORE_TESTING_QUIET_SERVICES_H_
