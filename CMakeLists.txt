@@ -35,6 +35,18 @@ function(canary_no_unity)
   set_source_files_properties(${ARGN} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 endfunction()
 
+# lld links in a fraction of the time GNU ld takes, most of all the
+# sanitizer tree's instrumented binaries with their debug info
+# (docs/BENCHMARKS.md); scripts/setup installs it. GNU ld if it is missing.
+option(CANARY_LLD "Link with lld when the compiler can" ON)
+if(CANARY_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld CANARY_HAVE_LLD)
+  if(CANARY_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 include(CTest)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake /usr/share/cmake/geographiclib)
 include(CanaryWarnings)

@@ -1,10 +1,22 @@
 include(GoogleTest)
-# canary_add_test(NAME name SOURCES a_test.cc ... LIBS target ...)
+# CANARY_UNIT_TESTS=OFF: the unit and in-process tests (every canary_add_test
+# but the END_TO_END ones under tests/) are neither built nor registered
+# here. scripts/test turns them off in build/ when the sanitizer tree,
+# build-asan/, runs them: one tree for them is enough, and building them
+# twice took about a sixth of the clean-clone run (docs/BENCHMARKS.md).
+option(CANARY_UNIT_TESTS "Build and register the unit and in-process tests" ON)
+
+# canary_add_test(NAME name SOURCES a_test.cc ... LIBS target ...
+#                 [END_TO_END] [WHOLE_SUITES suite ...])
 # One GoogleTest executable, registered test by test with CTest.
+# END_TO_END: it starts the programs and talks to them (tests/).
 function(canary_add_test)
   # WHOLE_SUITES: suites run as one ctest entry, one process, so a costly
   # SetUpTestSuite (a whole simulated mission) runs once, not once per test.
-  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS;WHOLE_SUITES" ${ARGN})
+  cmake_parse_arguments(ARG "END_TO_END" "NAME" "SOURCES;LIBS;WHOLE_SUITES" ${ARGN})
+  if(NOT ARG_END_TO_END AND NOT CANARY_UNIT_TESTS)
+    return()
+  endif()
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   set_target_properties(${ARG_NAME} PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
@@ -25,5 +37,12 @@ function(canary_add_test)
       TEST_FILTER "-${exclude}")
   else()
     gtest_discover_tests(${ARG_NAME} DISCOVERY_TIMEOUT 30)
+  endif()
+endfunction()
+
+# The libraries only unit tests link: left out with them.
+function(canary_testing_library name)
+  if(NOT CANARY_UNIT_TESTS)
+    set_target_properties(${name} PROPERTIES EXCLUDE_FROM_ALL ON)
   endif()
 endfunction()

@@ -55,6 +55,7 @@ target_compile_options(canary_mapping PRIVATE $<$<CONFIG:Release>:-O3>)
 # Synthetic worlds and scans for tests (here and in server/).
 add_library(canary_mapping_testing STATIC testing/synthetic_world.cc)
 target_link_libraries(canary_mapping_testing PUBLIC canary_mapping PRIVATE canary_warnings)
+canary_testing_library(canary_mapping_testing)
 
 # OpenCV for the tools, and for the tests that compare with it (the
 # library itself does without).

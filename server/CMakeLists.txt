@@ -23,6 +23,7 @@ add_library(canary_server_net_testing STATIC net/testing/websocket_pair.cc)
 target_link_libraries(canary_server_net_testing
   PUBLIC canary_server_net
   PRIVATE canary_warnings)
+canary_testing_library(canary_server_net_testing)
 
 canary_add_test(NAME server_net_test
   SOURCES net/websocket_session_test.cc
@@ -178,6 +179,7 @@ add_library(canary_server_core_testing STATIC core/testing/temp_store.cc)
 target_link_libraries(canary_server_core_testing
   PUBLIC canary_storage canary_server_core canary_mapping_testing GTest::gtest
   PRIVATE SQLite::SQLite3 canary_warnings)
+canary_testing_library(canary_server_core_testing)
 
 canary_add_test(NAME server_core_test
   SOURCES core/alarm_book_test.cc core/command_tracker_test.cc

@@ -14,7 +14,7 @@ target_compile_definitions(canary_test_support PRIVATE
 # (malformed HTTP and frames, slowloris, oversized payloads, TLS, a full
 # disk). Both trees run them: under the sanitizers they are where a memory
 # error in the station's input handling would show.
-canary_add_test(NAME robustness_test
+canary_add_test(NAME robustness_test END_TO_END
   SOURCES integration/http_robustness_test.cc
           integration/station_robustness_test.cc integration/tls_test.cc
           integration/storage_failure_test.cc
@@ -30,7 +30,7 @@ add_dependencies(robustness_test canary-station canary-sim)
 # robustness tests above, which is where its time pays (docs/BENCHMARKS.md:
 # these took half the sanitizer tree's test time).
 if(NOT CANARY_SANITIZE)
-  canary_add_test(NAME integration_test
+  canary_add_test(NAME integration_test END_TO_END
     SOURCES integration/robot_link_v1_test.cc
             integration/access_control_test.cc integration/slam_tool_test.cc
             integration/gasmap_tool_test.cc integration/alarm_history_test.cc
@@ -52,7 +52,7 @@ endif()
 # the Release tree only: under the sanitizers the programs run several times
 # slower and these tests failed for that alone.
 if(NOT CANARY_SANITIZE)
-  canary_add_test(NAME mission_test
+  canary_add_test(NAME mission_test END_TO_END
     SOURCES integration/station_sim_test.cc integration/station_link_test.cc
             integration/replay_test.cc integration/crash_test.cc
             integration/site_frame_test.cc integration/mission_control_test.cc
