@@ -1,4 +1,5 @@
 add_library(canary_common
+  command_state.cc
   geo/local_frame.cc
   geo/mgrs.cc
   logging.cc
@@ -10,6 +11,6 @@ target_link_libraries(canary_common
   PRIVATE canary_geographiclib OpenSSL::Crypto canary_warnings)
 
 canary_add_test(NAME common_test
-  SOURCES geo/local_frame_test.cc geo/mgrs_test.cc security/token_test.cc
+  SOURCES command_state_test.cc geo/local_frame_test.cc geo/mgrs_test.cc security/token_test.cc
           time_test.cc
   LIBS canary_common)

@@ -609,13 +609,9 @@ robot_link::GasReading MakeGasReading(
 void SendCommandEvents(SimRobot& r,
                        const std::vector<sim::CommandEvent>& events, Time now) {
   for (const auto& e : events) {
-    r.link->Send(
-        robot_link::CommandStateReport{
-            e.command_id,
-            robot_link::ParseCommandState(sim::CommandStateName(e.state))
-                .value_or(robot_link::CommandState::kFailed),
-            e.message, e.progress_pct},
-        now);
+    r.link->Send(robot_link::CommandStateReport{e.command_id, e.state,
+                                                e.message, e.progress_pct},
+                 now);
   }
 }
 

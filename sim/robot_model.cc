@@ -112,24 +112,6 @@ std::string_view MotionStateName(MotionState state) {
   return "idle";
 }
 
-std::string_view CommandStateName(CommandState state) {
-  switch (state) {
-    case CommandState::kAccepted:
-      return "accepted";
-    case CommandState::kRejected:
-      return "rejected";
-    case CommandState::kRunning:
-      return "running";
-    case CommandState::kDone:
-      return "done";
-    case CommandState::kFailed:
-      return "failed";
-    case CommandState::kCancelled:
-      return "cancelled";
-  }
-  return "rejected";
-}
-
 NoiseSource::NoiseSource(std::uint64_t seed) : engine_(seed) {}
 
 double NoiseSource::Uniform() {

@@ -32,6 +32,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/command_state.h"
 #include "common/time.h"
 #include "mapping/sensor/laser_scan.h"
 #include "mapping/sensor/pose_2d.h"
@@ -207,18 +208,9 @@ enum class MotionState {
 // "returning_home", "stopped".
 std::string_view MotionStateName(MotionState state);
 
-// The states of docs/robot-link.md 5.12.
-enum class CommandState {
-  kAccepted,
-  kRejected,
-  kRunning,
-  kDone,
-  kFailed,
-  kCancelled,
-};
-// The protocol names: "accepted", "rejected", "running", "done", "failed",
-// "cancelled".
-std::string_view CommandStateName(CommandState state);
+// The states of docs/robot-link.md 5.12 (a robot sends the first six of
+// common/command_state.h).
+using canary::CommandState;
 
 // The immediate answer to a command.
 struct CommandResult {

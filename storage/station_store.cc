@@ -17,6 +17,22 @@ std::optional<AlarmState> ParseAlarmState(std::string_view name) {
   if (name == "cleared") return AlarmState::kCleared;
   return std::nullopt;
 }
+
+namespace {
+constexpr std::string_view kAlarmStepNames[] = {"raised", "escalated",
+                                                "acknowledged", "cleared"};
+}  // namespace
+
+std::string_view AlarmStepName(AlarmStep step) {
+  return kAlarmStepNames[static_cast<int>(step)];
+}
+
+std::optional<AlarmStep> ParseAlarmStep(std::string_view name) {
+  for (int i = 0; i < static_cast<int>(std::size(kAlarmStepNames)); ++i) {
+    if (kAlarmStepNames[i] == name) return static_cast<AlarmStep>(i);
+  }
+  return std::nullopt;
+}
 namespace {
 
 // Each entry takes the schema from version i to i + 1. Never edit a shipped
@@ -1032,7 +1048,7 @@ Result<int64_t> StationStore::InsertAlarmEvent(const AlarmEventRecord& e) {
       "y_m, user) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
   if (!stmt) return Unexpected{stmt.error()};
   stmt->Bind(1, e.alarm_id)
-      .Bind(2, e.type)
+      .Bind(2, AlarmStepName(e.type))
       .Bind(3, ToUnixNanoseconds(e.time))
       .Bind(4, e.level)
       .Bind(5, e.value)
@@ -1058,7 +1074,8 @@ Result<std::vector<AlarmEventRecord>> StationStore::ListAlarmEvents(
     AlarmEventRecord e;
     e.id = stmt->ColumnInt(0);
     e.alarm_id = stmt->ColumnInt(1);
-    e.type = stmt->ColumnText(2);
+    // The table's CHECK admits only the four names.
+    e.type = ParseAlarmStep(stmt->ColumnText(2)).value_or(AlarmStep::kRaised);
     e.time = FromUnixNanoseconds(stmt->ColumnInt(3));
     e.level = stmt->ColumnText(4);
     e.value = stmt->ColumnDouble(5);
@@ -1175,7 +1192,7 @@ Result<int64_t> StationStore::InsertCommand(const CommandRecord& c) {
   stmt->Bind(1, c.robot)
       .Bind(2, c.command)
       .Bind(3, c.args_json)
-      .Bind(4, c.state)
+      .Bind(4, CommandStateName(c.state))
       .Bind(5, c.message)
       .Bind(6, ToUnixNanoseconds(c.created))
       .Bind(7, ToUnixNanoseconds(c.updated))
@@ -1189,7 +1206,7 @@ Status StationStore::UpdateCommand(const CommandRecord& c) {
       "UPDATE commands SET state = ?, message = ?, progress_pct = ?, "
       "updated_ns = ? WHERE id = ?");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, c.state)
+  stmt->Bind(1, CommandStateName(c.state))
       .Bind(2, c.message)
       .Bind(3, c.progress_pct.value_or(-1))
       .Bind(4, ToUnixNanoseconds(c.updated))
@@ -1200,10 +1217,13 @@ Status StationStore::UpdateCommand(const CommandRecord& c) {
 Result<int64_t> StationStore::ExpireUnansweredCommands(
     Time now, std::string_view message) {
   auto stmt = db_.Prepare(
-      "UPDATE commands SET state = 'timeout', message = ?, updated_ns = ? "
-      "WHERE state = 'sent'");
+      "UPDATE commands SET state = ?, message = ?, updated_ns = ? "
+      "WHERE state = ?");
   if (!stmt) return Unexpected{stmt.error()};
-  stmt->Bind(1, message).Bind(2, ToUnixNanoseconds(now));
+  stmt->Bind(1, CommandStateName(CommandState::kTimeout))
+      .Bind(2, message)
+      .Bind(3, ToUnixNanoseconds(now))
+      .Bind(4, CommandStateName(CommandState::kSent));
   if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   return db_.Changes();
 }
@@ -1228,8 +1248,17 @@ Result<std::vector<CommandRecord>> StationStore::ListCommands(
     c.robot = stmt->ColumnText(1);
     c.command = stmt->ColumnText(2);
     c.args_json = stmt->ColumnText(3);
-    c.state = stmt->ColumnText(4);
     c.message = stmt->ColumnText(5);
+    const std::string state = stmt->ColumnText(4);
+    if (auto parsed = ParseCommandState(state)) {
+      c.state = *parsed;
+    } else {
+      // Not a state this station knows (a newer one wrote the row): shown
+      // as failed, with what the row said.
+      c.state = CommandState::kFailed;
+      c.message = "unknown state '" + state + "' in the database" +
+                  (c.message.empty() ? "" : ": " + c.message);
+    }
     const double progress = stmt->ColumnDouble(6);  // NULL reads as 0.
     if (progress >= 0 && !stmt->ColumnText(6).empty())
       c.progress_pct = progress;

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "common/command_state.h"
 #include "common/geo/local_frame.h"
 #include "common/result.h"
 #include "common/time.h"
@@ -27,6 +28,13 @@ constexpr std::string_view AlarmStateName(AlarmState state) {
   return state == AlarmState::kCleared ? "cleared" : "active";
 }
 std::optional<AlarmState> ParseAlarmState(std::string_view name);
+
+// A step of an alarm's life, as its history lists it.
+enum class AlarmStep { kRaised, kEscalated, kAcknowledged, kCleared };
+// "raised", "escalated", "acknowledged" or "cleared" (the database's and
+// the API's names).
+std::string_view AlarmStepName(AlarmStep step);
+std::optional<AlarmStep> ParseAlarmStep(std::string_view name);
 
 struct AlarmRecord {
   int64_t id = 0;     // Assigned on insert.
@@ -79,7 +87,7 @@ struct AlarmRecord {
 struct AlarmEventRecord {
   int64_t id = 0;  // Assigned on insert.
   int64_t alarm_id = 0;
-  std::string type;  // "raised", "escalated", "acknowledged", "cleared".
+  AlarmStep type = AlarmStep::kRaised;
   Time time{};
   std::string level;
   double value = 0;
@@ -136,7 +144,7 @@ struct CommandRecord {
   std::string robot;
   std::string command;    // "go_to_pose", ...
   std::string args_json;  // As robot_link::EncodeCommandArgs writes it.
-  std::string state;      // "sent", "accepted", ... (robot_link names).
+  CommandState state = CommandState::kSent;
   std::string message;
   std::optional<double> progress_pct;
   Time created{};

@@ -243,13 +243,13 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   a.peak_x_m = 22;
   a.peak_time = FromUnixSeconds(1797052003);
   ASSERT_TRUE(store->UpdateAlarmLifecycle(a).has_value());
-  for (const char* type : {"raised", "escalated"}) {
+  for (AlarmStep type : {AlarmStep::kRaised, AlarmStep::kEscalated}) {
     AlarmEventRecord e;
     e.alarm_id = a.id;
     e.type = type;
     e.time = FromUnixSeconds(1797052001);
-    e.level = type[0] == 'r' ? "A1" : "A2";
-    e.value = type[0] == 'r' ? 12.5 : 31;
+    e.level = type == AlarmStep::kRaised ? "A1" : "A2";
+    e.value = type == AlarmStep::kRaised ? 12.5 : 31;
     ASSERT_TRUE(store->InsertAlarmEvent(e).has_value());
   }
   a.state = AlarmState::kCleared;
@@ -270,7 +270,7 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   auto events = store->ListAlarmEvents(a.id);
   ASSERT_TRUE(events.has_value());
   ASSERT_EQ(events->size(), 2u);
-  EXPECT_EQ((*events)[1].type, "escalated");
+  EXPECT_EQ((*events)[1].type, AlarmStep::kEscalated);
   EXPECT_FALSE(
       store->FindActiveAlarm("ugv1", "gas-H2S", "H2S", "level")->has_value());
   AlarmQuery q;
@@ -280,10 +280,17 @@ TEST_F(StationStoreTest, KeepsAnAlarmsLifecycleAndItsSteps) {
   EXPECT_EQ(*store->CountAlarms(q), 1);
   a.id = 9999;
   EXPECT_EQ(store->UpdateAlarmLifecycle(a).error().code, "not_found");
-  AlarmEventRecord bad;
-  bad.alarm_id = 1;
-  bad.type = "exploded";
-  EXPECT_FALSE(store->InsertAlarmEvent(bad).has_value());
+  // The table admits only the four steps (a writer other than this one).
+  auto db = Database::Open(path_);
+  ASSERT_TRUE(db);
+  auto bad = db->Prepare(
+      "INSERT INTO alarm_events (alarm_id, type, time_ns, level, value, x_m, "
+      "y_m, user) VALUES (1, 'exploded', 0, 'A1', 0, 0, 0, '')");
+  ASSERT_TRUE(bad);
+  EXPECT_FALSE(bad->Run().has_value());
+  EXPECT_EQ(AlarmStepName(AlarmStep::kAcknowledged), "acknowledged");
+  EXPECT_EQ(ParseAlarmStep("cleared"), AlarmStep::kCleared);
+  EXPECT_EQ(ParseAlarmStep("exploded"), std::nullopt);
 }
 
 TEST_F(StationStoreTest, RegeoreferencesSiteFrameAlarmsInPages) {
@@ -603,7 +610,7 @@ TEST_F(StationStoreTest, CommandsKeepTheirLatestState) {
   c.robot = "ugv1";
   c.command = "go_to_pose";
   c.args_json = R"({"x_m":1,"y_m":2})";
-  c.state = "sent";
+  c.state = CommandState::kSent;
   c.created = c.updated = FromUnixSeconds(50);
   auto id = store->InsertCommand(c);
   ASSERT_TRUE(id.has_value());
@@ -611,19 +618,86 @@ TEST_F(StationStoreTest, CommandsKeepTheirLatestState) {
   c.robot = "ugv2";
   ASSERT_TRUE(store->InsertCommand(c).has_value());
   c.robot = "ugv1";
-  c.state = "running";
+  c.state = CommandState::kRunning;
   c.progress_pct = 40;
   c.updated = FromUnixSeconds(55);
   ASSERT_TRUE(store->UpdateCommand(c));
   auto list = store->ListCommands("ugv1", 10);
   ASSERT_TRUE(list.has_value());
   ASSERT_EQ(list->size(), 1u);
-  EXPECT_EQ((*list)[0].state, "running");
+  EXPECT_EQ((*list)[0].state, CommandState::kRunning);
   EXPECT_EQ((*list)[0].args_json, R"({"x_m":1,"y_m":2})");
   ASSERT_TRUE((*list)[0].progress_pct.has_value());
   EXPECT_DOUBLE_EQ(*(*list)[0].progress_pct, 40);
   EXPECT_EQ(store->ListCommands("", 10)->size(), 2u);
   EXPECT_FALSE((*store->ListCommands("", 10))[0].progress_pct.has_value());
+  // The row holds the state's name, as docs/robot-link.md spells it.
+  {
+    auto db = Database::Open(path_);
+    ASSERT_TRUE(db);
+    auto stmt = db->Prepare("SELECT state FROM commands WHERE id = ?");
+    ASSERT_TRUE(stmt);
+    stmt->Bind(1, c.id);
+    ASSERT_TRUE(stmt->Step().value_or(false));
+    EXPECT_EQ(stmt->ColumnText(0), "running");
+  }
+}
+
+// A command the last run sent and no robot answered ends as timeout at the
+// next start; answered ones stay as they were.
+TEST_F(StationStoreTest, UnansweredCommandsOfTheLastRunExpire) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  CommandRecord sent;
+  sent.robot = "ugv1";
+  sent.command = "return_home";
+  sent.args_json = "{}";
+  CommandRecord done = sent;
+  done.state = CommandState::kDone;
+  done.message = "home";
+  ASSERT_TRUE(store->InsertCommand(sent));
+  ASSERT_TRUE(store->InsertCommand(done));
+  auto n = store->ExpireUnansweredCommands(FromUnixSeconds(90), "no answer");
+  ASSERT_TRUE(n);
+  EXPECT_EQ(*n, 1);
+  auto list = store->ListCommands("ugv1", 10);
+  ASSERT_TRUE(list);
+  ASSERT_EQ(list->size(), 2u);
+  EXPECT_EQ((*list)[0].state, CommandState::kDone);  // Newest first.
+  EXPECT_EQ((*list)[0].message, "home");
+  EXPECT_EQ((*list)[1].state, CommandState::kTimeout);
+  EXPECT_EQ((*list)[1].message, "no answer");
+  EXPECT_EQ((*list)[1].updated, FromUnixSeconds(90));
+  EXPECT_EQ(*store->ExpireUnansweredCommands(FromUnixSeconds(91), "x"), 0);
+}
+
+// A state this station does not know (a newer station wrote the row) is
+// listed as failed, saying so, instead of dropping the command.
+TEST_F(StationStoreTest, ACommandInAnUnknownStateIsListedAsFailedSayingSo) {
+  auto store = StationStore::Open(path_);
+  ASSERT_TRUE(store);
+  CommandRecord c;
+  c.robot = "ugv1";
+  c.command = "stop";
+  c.args_json = "{}";
+  c.message = "halted";
+  auto id = store->InsertCommand(c);
+  ASSERT_TRUE(id);
+  {
+    auto db = Database::Open(path_);
+    ASSERT_TRUE(db);
+    auto stmt =
+        db->Prepare("UPDATE commands SET state = 'paused' WHERE id = ?");
+    ASSERT_TRUE(stmt);
+    stmt->Bind(1, *id);
+    ASSERT_TRUE(stmt->Run());
+  }
+  auto list = store->ListCommands("ugv1", 10);
+  ASSERT_TRUE(list);
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].state, CommandState::kFailed);
+  EXPECT_EQ((*list)[0].message,
+            "unknown state 'paused' in the database: halted");
 }
 
 // A file as a schema 10 station left it (the first ten migrations, rows
@@ -768,7 +842,7 @@ INSERT INTO gas_reading_revisions (id, reading_id, value, calibration_id,
   ASSERT_EQ(steps->size(), 4u);
   EXPECT_EQ((*steps)[2].id, 3);
   EXPECT_EQ((*steps)[2].alarm_id, 1);
-  EXPECT_EQ((*steps)[2].type, "acknowledged");
+  EXPECT_EQ((*steps)[2].type, AlarmStep::kAcknowledged);
   EXPECT_EQ((*steps)[2].time.time_since_epoch().count(), 1797052050000000000);
   EXPECT_EQ((*steps)[2].level, "A2");
   EXPECT_EQ((*steps)[2].value, 31.25);
@@ -940,7 +1014,7 @@ TEST_F(StationStoreTest, AnUnknownPositionIsNullNotZero) {
 
   AlarmEventRecord step;
   step.alarm_id = *unknown_id;
-  step.type = "raised";
+  step.type = AlarmStep::kRaised;
   step.level = "A1";
   step.x_m = 3;
   step.position_known = false;

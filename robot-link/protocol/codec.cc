@@ -1222,34 +1222,6 @@ std::string_view RobotModeName(RobotMode mode) {
   return kNames[static_cast<int>(mode)];
 }
 
-std::string_view CommandStateName(CommandState state) {
-  static constexpr std::string_view kNames[] = {
-      "accepted", "rejected",  "running", "done",
-      "failed",   "cancelled", "timeout", "sent"};
-  return kNames[static_cast<int>(state)];
-}
-
-std::optional<CommandState> ParseCommandState(std::string_view name) {
-  for (int s = 0; s <= static_cast<int>(CommandState::kSent); ++s) {
-    if (CommandStateName(static_cast<CommandState>(s)) == name)
-      return static_cast<CommandState>(s);
-  }
-  return std::nullopt;
-}
-
-bool IsFinal(CommandState state) {
-  switch (state) {
-    case CommandState::kRejected:
-    case CommandState::kDone:
-    case CommandState::kFailed:
-    case CommandState::kCancelled:
-    case CommandState::kTimeout:
-      return true;
-    default:
-      return false;
-  }
-}
-
 std::string_view CommandName(const CommandArgs& args) {
   static constexpr std::string_view kNames[] = {"go_to_pose", "follow_path",
                                                 "stop",       "return_home",

@@ -83,10 +83,9 @@ std::string BulkKey(const Payload& payload);
 std::string_view TypeName(const Payload& payload);
 bool IsValidRobotId(std::string_view id);
 std::string_view RobotModeName(RobotMode mode);
-std::string_view CommandStateName(CommandState state);
-std::optional<CommandState> ParseCommandState(std::string_view name);
-// Whether a command in this state can still change.
-bool IsFinal(CommandState state);
+using canary::CommandStateName;
+using canary::IsFinal;
+using canary::ParseCommandState;
 std::string_view CommandName(const CommandArgs& args);
 
 // --- Station -> robot ---

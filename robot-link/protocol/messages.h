@@ -12,6 +12,7 @@
 #include <variant>
 #include <vector>
 
+#include "common/command_state.h"
 #include "common/time.h"
 #include "mapping/sensor/laser_scan.h"
 
@@ -172,16 +173,8 @@ struct Warning {
   std::optional<ReportedPose> odometry_pose = std::nullopt;
 };
 
-enum class CommandState {
-  kAccepted,
-  kRejected,
-  kRunning,
-  kDone,
-  kFailed,
-  kCancelled,
-  kTimeout,  // Station-side only: the robot never answered.
-  kSent,     // Station-side only: sent, no answer yet.
-};
+// The link's command states are the station's (common/command_state.h).
+using canary::CommandState;
 
 // A robot's report on a station command.
 struct CommandStateReport {

@@ -86,7 +86,7 @@ HttpResponse AlarmsApi::WithHistory(const HttpRequest& request,
   Json history = Json::array();
   for (const auto& e : *steps) {
     history.push_back(
-        {{"type", e.type},
+        {{"type", storage::AlarmStepName(e.type)},
          {"time", FormatIso8601(e.time)},
          {"level", e.level},
          {"value", e.value},
@@ -169,10 +169,11 @@ HttpResponse AlarmsApi::Acknowledge(const HttpRequest& request,
   deps_.rules->Acknowledge(a, now);
   const mapping::AlarmPosition peak{a.peak_x_m, a.peak_y_m, a.peak_z_m,
                                     a.peak_position_known};
-  deps_.book->RecordStep(a, "acknowledged", now, a.peak_value, peak,
-                         a.acked_by);
+  deps_.book->RecordStep(a, storage::AlarmStep::kAcknowledged, now,
+                         a.peak_value, peak, a.acked_by);
   if (a.state == storage::AlarmState::kCleared && a.cleared == now) {
-    deps_.book->RecordStep(a, "cleared", now, a.peak_value, peak, "");
+    deps_.book->RecordStep(a, storage::AlarmStep::kCleared, now, a.peak_value,
+                           peak, "");
   }
   CANARY_LOG(Info) << "alarm " << id << " (" << a.gas << " " << a.level
                    << ", robot " << a.robot << ") acknowledged by "

@@ -177,7 +177,7 @@ TEST_F(AlarmsApiTest, AnAlarmIsAcknowledgedOnceAuditedAndShown) {
   const auto steps = db_->ListAlarmEvents(id);
   ASSERT_TRUE(steps);
   ASSERT_GE(steps->size(), 2u);
-  EXPECT_EQ((*steps)[1].type, "acknowledged");
+  EXPECT_EQ((*steps)[1].type, storage::AlarmStep::kAcknowledged);
   EXPECT_EQ((*steps)[1].user, "olga");
 }
 

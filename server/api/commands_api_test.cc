@@ -33,7 +33,7 @@ class CommandsApiTest : public ::testing::Test {
               c.robot = robot;
               c.command = std::string(robot_link::CommandName(args));
               c.args_json = robot_link::EncodeCommandArgs(args);
-              c.state = "sent";
+              c.state = CommandState::kSent;
               c.issued_by = actor.name;
               c.created = c.updated = clock_.Now();
               auto id = db_->InsertCommand(c);

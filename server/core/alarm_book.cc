@@ -60,27 +60,28 @@ std::optional<int64_t> AlarmBook::Commit(storage::AlarmRecord a) {
 }
 
 void AlarmBook::StoreRaisedStep(const storage::AlarmRecord& a) {
-  storage::AlarmEventRecord step{0,       a.id,  "raised", a.time, a.level,
-                                 a.value, a.x_m, a.y_m,    ""};
+  storage::AlarmEventRecord step{0,      a.id,    storage::AlarmStep::kRaised,
+                                 a.time, a.level, a.value,
+                                 a.x_m,  a.y_m,   ""};
   step.position_known = a.position_known;
   if (auto s = store_->InsertAlarmEvent(step); !s) {
     health_->Failed(s.error().message);
   }
 }
 
-void AlarmBook::RecordStep(const storage::AlarmRecord& a, std::string_view type,
-                           Time at, double value,
-                           const mapping::AlarmPosition& where,
+void AlarmBook::RecordStep(const storage::AlarmRecord& a,
+                           std::optional<storage::AlarmStep> type, Time at,
+                           double value, const mapping::AlarmPosition& where,
                            std::string_view user) {
   if (auto s = store_->UpdateAlarmLifecycle(a); !s) {
     health_->Failed(s.error().message);
   } else {
     health_->Worked();
   }
-  if (!type.empty()) {
+  if (type) {
     storage::AlarmEventRecord step{0,
                                    a.id,
-                                   std::string(type),
+                                   *type,
                                    at,
                                    a.level,
                                    value,
@@ -93,7 +94,7 @@ void AlarmBook::RecordStep(const storage::AlarmRecord& a, std::string_view type,
     }
   }
   UpdateRecent(a);
-  Show(a, Shown::kUpdated, /*stored=*/true, /*must_deliver=*/!type.empty());
+  Show(a, Shown::kUpdated, /*stored=*/true, /*must_deliver=*/type.has_value());
 }
 
 void AlarmBook::RetryUnstored() {

@@ -61,12 +61,12 @@ class AlarmBook {
   // The "raised" step of a stored alarm's history.
   void StoreRaisedStep(const storage::AlarmRecord& alarm);
   // Writes 'alarm''s lifecycle (state, level, peak, acknowledgement) and,
-  // unless 'type' is empty, a step of its history ("escalated",
-  // "acknowledged", "cleared") at 'at' with 'value' at 'where' by 'user';
-  // then shows it (a step must be delivered, a new peak may be dropped).
-  void RecordStep(const storage::AlarmRecord& alarm, std::string_view type,
-                  Time at, double value, const mapping::AlarmPosition& where,
-                  std::string_view user);
+  // with a 'step', that step of its history (escalated, acknowledged,
+  // cleared) at 'at' with 'value' at 'where' by 'user'; then shows it (a
+  // step must be delivered, a new peak may be dropped).
+  void RecordStep(const storage::AlarmRecord& alarm,
+                  std::optional<storage::AlarmStep> step, Time at, double value,
+                  const mapping::AlarmPosition& where, std::string_view user);
   // Stores the held alarms, oldest first, until the database refuses one.
   // Cost: one insert per held alarm.
   void RetryUnstored();

@@ -121,7 +121,7 @@ TEST_F(AlarmBookTest, ARefusedAlarmIsShownHeldAndHoldsTheRobotsAck) {
   EXPECT_EQ(book_->AckLimit("ugv1", "boot-1", 12), 12u);
   const auto history = History(id);
   ASSERT_EQ(history.size(), 1u);
-  EXPECT_EQ(history[0].type, "raised");
+  EXPECT_EQ(history[0].type, storage::AlarmStep::kRaised);
 }
 
 TEST_F(AlarmBookTest, HeldAlarmsAreRetriedInOrderAndAResendIsDroppedOnce) {
@@ -146,12 +146,14 @@ TEST_F(AlarmBookTest, StepsGoToTheRowAndTheHistoryAndPeaksMayBeDropped) {
   a.id = *id;
   book_->StoreRaisedStep(a);
   a.level = "A2";
-  book_->RecordStep(a, "escalated", clock_.Now(), 2.5, {3, 4, 0, true}, "");
+  book_->RecordStep(a, storage::AlarmStep::kEscalated, clock_.Now(), 2.5,
+                    {3, 4, 0, true}, "");
   a.peak_value = 3.1;
-  book_->RecordStep(a, "", clock_.Now(), 0, {}, "");  // A new peak.
+  book_->RecordStep(a, std::nullopt, clock_.Now(), 0, {}, "");  // A new peak.
   a.state = storage::AlarmState::kCleared;
   a.cleared = clock_.Now();
-  book_->RecordStep(a, "cleared", clock_.Now(), 0.2, {0, 0, 0, false}, "");
+  book_->RecordStep(a, storage::AlarmStep::kCleared, clock_.Now(), 0.2,
+                    {0, 0, 0, false}, "");
   ASSERT_EQ(shown_.size(), 4u);
   EXPECT_EQ(shown_[1].how, AlarmBook::Shown::kUpdated);
   EXPECT_TRUE(shown_[1].must_deliver);
@@ -159,10 +161,10 @@ TEST_F(AlarmBookTest, StepsGoToTheRowAndTheHistoryAndPeaksMayBeDropped) {
   EXPECT_EQ(book_->recent()[0].state, storage::AlarmState::kCleared);
   const auto history = History(*id);
   ASSERT_EQ(history.size(), 3u);
-  EXPECT_EQ(history[0].type, "raised");
-  EXPECT_EQ(history[1].type, "escalated");
+  EXPECT_EQ(history[0].type, storage::AlarmStep::kRaised);
+  EXPECT_EQ(history[1].type, storage::AlarmStep::kEscalated);
   EXPECT_EQ(history[1].x_m, 3);
-  EXPECT_EQ(history[2].type, "cleared");
+  EXPECT_EQ(history[2].type, storage::AlarmStep::kCleared);
   EXPECT_FALSE(history[2].position_known);
   auto row = db_->FindAlarm(*id);
   ASSERT_TRUE(row.has_value() && row->has_value());

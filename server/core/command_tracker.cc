@@ -22,7 +22,7 @@ Result<storage::CommandRecord> CommandTracker::Issue(
   c.robot = robot;
   c.command = std::string(robot_link::CommandName(args));
   c.args_json = robot_link::EncodeCommandArgs(args);
-  c.state = std::string(CommandStateName(robot_link::CommandState::kSent));
+  c.state = CommandState::kSent;
   c.created = c.updated = clock_->Now();
   c.issued_by = issued_by;
   auto id = store_->InsertCommand(c);
@@ -53,18 +53,17 @@ void CommandTracker::SetState(storage::CommandRecord& c,
                               robot_link::CommandState state,
                               const std::string& message,
                               std::optional<double> progress_pct) {
-  const std::string name(CommandStateName(state));
   // A report without progress keeps the last one; done is all the way.
   if (!progress_pct) {
     progress_pct = state == robot_link::CommandState::kDone && c.progress_pct
                        ? std::optional<double>(100.0)
                        : c.progress_pct;
   }
-  if (c.state == name && c.message == message &&
+  if (c.state == state && c.message == message &&
       c.progress_pct == progress_pct) {
     return;  // A resent report.
   }
-  c.state = name;
+  c.state = state;
   c.message = message;
   c.progress_pct = progress_pct;
   c.updated = clock_->Now();
@@ -74,7 +73,7 @@ void CommandTracker::SetState(storage::CommandRecord& c,
                       << " state failed: " << st.error().message;
   }
   CANARY_LOG(Info) << "command " << c.id << " (" << c.command << ", robot "
-                   << c.robot << "): " << name
+                   << c.robot << "): " << CommandStateName(state)
                    << (message.empty() ? "" : ": " + message);
   if (hooks_.changed) hooks_.changed(c);
 }
@@ -109,12 +108,10 @@ std::optional<Error> CommandTracker::Report(
     return Error{"unknown_command", "command '" + report.command_id +
                                         "' belongs to another robot"};
   }
-  const auto current = robot_link::ParseCommandState(c.state);
   // A final state stays final; only the robot's own final word may replace
   // the station's "timeout" (it did answer, late).
-  if (current && robot_link::IsFinal(*current) &&
-      (!robot_link::IsFinal(report.state) ||
-       *current != robot_link::CommandState::kTimeout)) {
+  if (IsFinal(c.state) &&
+      (!IsFinal(report.state) || c.state != CommandState::kTimeout)) {
     active_.erase(it);
     return std::nullopt;
   }
@@ -125,10 +122,9 @@ std::optional<Error> CommandTracker::Report(
 
 void CommandTracker::Reconnected(const std::string& robot) {
   const auto now = clock_->Now();
-  const std::string sent(CommandStateName(robot_link::CommandState::kSent));
   for (auto it = active_.begin(); it != active_.end();) {
     auto& c = it->second.record;
-    if (c.robot != robot || c.state != sent) {
+    if (c.robot != robot || c.state != CommandState::kSent) {
       ++it;
       continue;
     }
@@ -147,15 +143,15 @@ void CommandTracker::Expire(
     const std::function<bool(const std::string& robot)>& connected) {
   const auto steady_now = clock_->SteadyNow();
   const auto now = clock_->Now();
-  const std::string sent(CommandStateName(robot_link::CommandState::kSent));
   for (auto it = active_.begin(); it != active_.end();) {
     auto& c = it->second.record;
     const auto& a = it->second;
     // Never sent (no link at the time) counts as sent long ago.
     const bool answer_overdue =
         !a.sent || steady_now - *a.sent > options_.answer_timeout_s;
-    if (c.state == sent && ((answer_overdue && connected(c.robot)) ||
-                            now - c.created > options_.resend_window_s)) {
+    if (c.state == CommandState::kSent &&
+        ((answer_overdue && connected(c.robot)) ||
+         now - c.created > options_.resend_window_s)) {
       SetState(c, robot_link::CommandState::kTimeout,
                "the robot did not answer", std::nullopt);
       it = active_.erase(it);

@@ -59,14 +59,14 @@ TEST_F(CommandTrackerTest, ACommandIsRecordedWithWhoAskedThenSent) {
   ASSERT_TRUE(c.has_value()) << c.error().message;
   EXPECT_GT(c->id, 0);
   EXPECT_EQ(c->command, "go_to_pose");
-  EXPECT_EQ(c->state, "sent");
+  EXPECT_EQ(c->state, CommandState::kSent);
   EXPECT_EQ(c->created, clock_.Now());
   EXPECT_EQ(sends_, std::vector<int64_t>{c->id});
   EXPECT_EQ(tracker_->sent(), 1u);
   EXPECT_EQ(tracker_->active(), 1u);
   const auto stored = Stored(c->id);
   EXPECT_EQ(stored.issued_by, "alice");
-  EXPECT_EQ(stored.state, "sent");
+  EXPECT_EQ(stored.state, CommandState::kSent);
   EXPECT_EQ(stored.args_json, c->args_json);
 }
 
@@ -92,24 +92,24 @@ TEST_F(CommandTrackerTest,
   EXPECT_FALSE(tracker_->Report("ugv1", report).has_value());
   EXPECT_FALSE(tracker_->Report("ugv1", report).has_value());  // Resent.
   ASSERT_EQ(changes_.size(), 1u);
-  EXPECT_EQ(changes_[0].state, "running");
+  EXPECT_EQ(changes_[0].state, CommandState::kRunning);
   EXPECT_EQ(changes_[0].progress_pct, 40);
   EXPECT_EQ(Stored(c->id).updated, clock_.Now());
   // Done without a progress figure is all the way.
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kDone))
                    .has_value());
   ASSERT_EQ(changes_.size(), 2u);
-  EXPECT_EQ(changes_[1].state, "done");
+  EXPECT_EQ(changes_[1].state, CommandState::kDone);
   EXPECT_EQ(changes_[1].progress_pct, 100);
   EXPECT_EQ(tracker_->active(), 0u);
-  EXPECT_EQ(Stored(c->id).state, "done");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kDone);
   // A resent final state, found in the database: nothing changes.
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kDone))
                    .has_value());
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kRunning))
                    .has_value());
   EXPECT_EQ(changes_.size(), 2u);
-  EXPECT_EQ(Stored(c->id).state, "done");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kDone);
 }
 
 TEST_F(CommandTrackerTest, UnknownAndOtherRobotsCommandsAreRefused) {
@@ -126,7 +126,7 @@ TEST_F(CommandTrackerTest, UnknownAndOtherRobotsCommandsAreRefused) {
   ASSERT_TRUE(other.has_value());
   EXPECT_NE(other->message.find("another robot"), std::string::npos);
   EXPECT_TRUE(changes_.empty());
-  EXPECT_EQ(Stored(c->id).state, "sent");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kSent);
 }
 
 TEST_F(CommandTrackerTest,
@@ -142,9 +142,9 @@ TEST_F(CommandTrackerTest,
   clock_.Advance(5s);
   tracker_->Expire(is_connected);
   ASSERT_EQ(changes_.size(), 1u);
-  EXPECT_EQ(changes_[0].state, "timeout");
+  EXPECT_EQ(changes_[0].state, CommandState::kTimeout);
   EXPECT_EQ(changes_[0].message, "the robot did not answer");
-  EXPECT_EQ(Stored(c->id).state, "timeout");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kTimeout);
   EXPECT_EQ(tracker_->active(), 0u);
 }
 
@@ -157,7 +157,7 @@ TEST_F(CommandTrackerTest, TheAnswerTimeoutRunsOnTheSteadyClock) {
   clock_.StepWallClock(31s);  // Now past it by the wall clock: expired.
   tracker_->Expire([](const std::string&) { return true; });
   ASSERT_EQ(changes_.size(), 1u);
-  EXPECT_EQ(changes_[0].state, "timeout");
+  EXPECT_EQ(changes_[0].state, CommandState::kTimeout);
 }
 
 TEST_F(CommandTrackerTest, AReconnectResendsYoungCommandsAndTimesOutOldOnes) {
@@ -183,15 +183,15 @@ TEST_F(CommandTrackerTest, TheRobotsLateFinalWordReplacesTheStationsTimeout) {
   ASSERT_TRUE(c.has_value());
   clock_.Advance(11s);
   tracker_->Expire([](const std::string&) { return true; });
-  ASSERT_EQ(Stored(c->id).state, "timeout");
+  ASSERT_EQ(Stored(c->id).state, CommandState::kTimeout);
   // A late progress report does not reopen it; a late final one replaces it.
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kRunning))
                    .has_value());
-  EXPECT_EQ(Stored(c->id).state, "timeout");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kTimeout);
   EXPECT_FALSE(
       tracker_->Report("ugv1", ReportOf(c->id, CommandState::kDone, "stopped"))
           .has_value());
-  EXPECT_EQ(Stored(c->id).state, "done");
+  EXPECT_EQ(Stored(c->id).state, CommandState::kDone);
   EXPECT_EQ(changes_.back().message, "stopped");
 }
 
@@ -202,7 +202,7 @@ TEST_F(CommandTrackerTest, AStateTheDatabaseRefusesIsStillShownAndCounted) {
   EXPECT_FALSE(tracker_->Report("ugv1", ReportOf(c->id, CommandState::kDone))
                    .has_value());
   ASSERT_EQ(changes_.size(), 1u);
-  EXPECT_EQ(changes_[0].state, "done");
+  EXPECT_EQ(changes_[0].state, CommandState::kDone);
   EXPECT_EQ(storage_errors_.size(), 1u);
 }
 

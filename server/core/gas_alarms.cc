@@ -133,8 +133,8 @@ void GasAlarms::Apply(PerRobot& robot, const JudgedReading& r,
         a.level = level;
         a.threshold = in_reading_unit(e.threshold);
         a.acked_by.clear();
-        book_->RecordStep(a, "escalated", at, in_reading_unit(e.value), e.where,
-                          "");
+        book_->RecordStep(a, storage::AlarmStep::kEscalated, at,
+                          in_reading_unit(e.value), e.where, "");
       }
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") goes on after the restart";
@@ -220,12 +220,12 @@ void GasAlarms::Apply(PerRobot& robot, const JudgedReading& r,
       CANARY_LOG(Warning) << "ALARM " << a.id << " ESCALATED to " << a.level
                           << " " << a.gas << " " << in_reading_unit(e.value)
                           << " " << a.unit << " robot " << a.robot;
-      book_->RecordStep(a, "escalated", at, in_reading_unit(e.value), e.where,
-                        "");
+      book_->RecordStep(a, storage::AlarmStep::kEscalated, at,
+                        in_reading_unit(e.value), e.where, "");
       break;
     case Type::kPeak:
       // The peak lives in the alarm's row, not as a step of its history.
-      book_->RecordStep(a, "", at, 0, {}, "");
+      book_->RecordStep(a, std::nullopt, at, 0, {}, "");
       break;
     case Type::kCleared:
       a.state = storage::AlarmState::kCleared;
@@ -233,8 +233,8 @@ void GasAlarms::Apply(PerRobot& robot, const JudgedReading& r,
       counters_.cleared++;
       CANARY_LOG(Info) << "alarm " << a.id << " (" << a.gas << " " << a.level
                        << ") cleared";
-      book_->RecordStep(a, "cleared", at, in_reading_unit(e.value), e.where,
-                        "");
+      book_->RecordStep(a, storage::AlarmStep::kCleared, at,
+                        in_reading_unit(e.value), e.where, "");
       robot.open.erase(open);
       break;
     case Type::kAcknowledged:  // Through Acknowledge, not readings.
@@ -294,7 +294,7 @@ void GasAlarms::ObserveWarnings(PerRobot& robot, const JudgedReading& r) {
       a.peak_y_m = r.where ? r.where->y_m : 0;
       a.peak_z_m = r.where ? r.where->z_m : 0;
       a.peak_time = r.time;
-      book_->RecordStep(a, "", r.received, 0, {}, "");
+      book_->RecordStep(a, std::nullopt, r.received, 0, {}, "");
       ++it;
       continue;
     }
@@ -304,7 +304,7 @@ void GasAlarms::ObserveWarnings(PerRobot& robot, const JudgedReading& r) {
     CANARY_LOG(Info) << "robot warning " << a.id << " (" << a.gas << " "
                      << a.level << ", robot " << a.robot << ") cleared";
     book_->RecordStep(
-        a, "cleared", r.received, a.peak_value,
+        a, storage::AlarmStep::kCleared, r.received, a.peak_value,
         {a.peak_x_m, a.peak_y_m, a.peak_z_m, a.peak_position_known}, "");
     it = watched.erase(it);
   }

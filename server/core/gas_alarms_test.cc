@@ -61,7 +61,8 @@ class GasAlarmsTest : public ::testing::Test {
   std::vector<std::string> Steps(int64_t id) {
     std::vector<std::string> out;
     if (auto events = db_->ListAlarmEvents(id)) {
-      for (const auto& e : *events) out.push_back(e.type);
+      for (const auto& e : *events)
+        out.push_back(std::string(storage::AlarmStepName(e.type)));
     }
     return out;
   }
@@ -132,7 +133,8 @@ TEST_F(GasAlarmsTest, AnEscalatedAlarmIsLatchedUntilAcknowledged) {
   EXPECT_EQ(a.state, storage::AlarmState::kCleared);
   EXPECT_EQ(rules_->counters().cleared, 1u);
   // As the station does: the acknowledgement and the clearing stored.
-  book_->RecordStep(a, "acknowledged", a.cleared, a.peak_value, {}, "alice");
+  book_->RecordStep(a, storage::AlarmStep::kAcknowledged, a.cleared,
+                    a.peak_value, {}, "alice");
   // The stream knows it is over: the gas back raises a new alarm.
   Read("CH4", 1.2, "%vol", 11);
   EXPECT_EQ(Rows().size(), 2u);

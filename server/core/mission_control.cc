@@ -234,10 +234,9 @@ void MissionControl::OnCommand(const storage::CommandRecord& c) {
     }
   }
   if (!m) return;
-  const auto state = robot_link::ParseCommandState(c.state);
-  if (!state || !robot_link::IsFinal(*state)) return;
+  if (!IsFinal(c.state)) return;
   m->command_id = 0;
-  if (*state == robot_link::CommandState::kDone) {
+  if (c.state == CommandState::kDone) {
     if (m->mode == MissionMode::kGoal) {
       m->remaining_m = 0;
       m->progress_pct = 100;
@@ -251,13 +250,14 @@ void MissionControl::OnCommand(const storage::CommandRecord& c) {
     if (m->goal) RememberGoal(*m, *m->goal, options_.max_attempts_per_goal);
     return ExploreStep(m->robot, "frontier goal reached");
   }
-  if (*state == robot_link::CommandState::kCancelled) {
+  if (c.state == CommandState::kCancelled) {
     // Superseded by a command of ours would have changed command_id first;
     // this is someone else's doing.
     return End(*m, MissionState::kStopped, "the robot cancelled the route");
   }
   // Rejected, failed or no answer: try another way, a few times.
-  AttemptFailed(*m, "the robot reported " + c.state +
+  AttemptFailed(*m, "the robot reported " +
+                        std::string(CommandStateName(c.state)) +
                         (c.message.empty() ? "" : ": " + c.message));
 }
 

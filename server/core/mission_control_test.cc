@@ -59,7 +59,7 @@ TEST(MissionControlCoreTest, APlanWaitsForItsConfirmationThenDrivesTheRobot) {
       h.missions->DispatchPlan(plan.id, "ugv1", {"olga", ""}).error().code,
       "unknown_plan");
   // Done when the robot says so.
-  h.missions->OnCommand(h.Report("done"));
+  h.missions->OnCommand(h.Report(CommandState::kDone));
   EXPECT_EQ(h.mission().state, MissionState::kDone);
   EXPECT_EQ(h.mission().progress_pct, 100);
   EXPECT_EQ(h.missions->counters().done.load(), 1u);
@@ -99,17 +99,17 @@ TEST(MissionControlCoreTest,
   ASSERT_EQ(h.commands.size(), 1u);
   // The robot refuses each route: 10 cm more room each time, then (at
   // 30 cm) the next map is waited for; after max_replans (6) it fails.
-  h.missions->OnCommand(h.Report("rejected"));
+  h.missions->OnCommand(h.Report(CommandState::kRejected));
   ASSERT_TRUE(h.RunUntil([&] { return h.commands.size() == 2; }));
   EXPECT_NEAR(h.mission().extra_margin_m, 0.1, 1e-9);
   EXPECT_EQ(h.mission().state, MissionState::kDriving);
   EXPECT_EQ(h.missions->counters().replans.load(), 1u);
-  h.missions->OnCommand(h.Report("rejected"));
+  h.missions->OnCommand(h.Report(CommandState::kRejected));
   ASSERT_TRUE(h.RunUntil([&] { return h.commands.size() == 3; }));
-  h.missions->OnCommand(h.Report("failed"));
+  h.missions->OnCommand(h.Report(CommandState::kFailed));
   ASSERT_TRUE(h.RunUntil([&] { return h.commands.size() == 4; }));
   EXPECT_NEAR(h.mission().extra_margin_m, 0.3, 1e-9);
-  h.missions->OnCommand(h.Report("rejected"));
+  h.missions->OnCommand(h.Report(CommandState::kRejected));
   EXPECT_EQ(h.mission().state, MissionState::kWaiting);
   EXPECT_NE(h.mission().message.find("planning again on the next map"),
             std::string::npos);

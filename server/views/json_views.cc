@@ -217,7 +217,7 @@ Json CommandJson(const storage::CommandRecord& c) {
       {"robot", c.robot},
       {"command", c.command},
       {"args", std::move(args)},
-      {"state", c.state},
+      {"state", CommandStateName(c.state)},
       {"message", c.message},
       {"progress_pct", c.progress_pct ? Json(*c.progress_pct) : Json(nullptr)},
       {"created", FormatIso8601(c.created)},

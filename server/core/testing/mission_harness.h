@@ -111,7 +111,7 @@ class MissionHarness {
     if (!answer) return MakeError("test", "no answer");
     return std::move(*answer);
   }
-  storage::CommandRecord Report(const std::string& state) const {
+  storage::CommandRecord Report(CommandState state) const {
     storage::CommandRecord c;
     c.id = commands.back().id;
     c.robot = "ugv1";
