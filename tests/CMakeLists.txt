@@ -122,7 +122,11 @@ if(NODE_EXECUTABLE)
   set_tests_properties(conformance.robot_link PROPERTIES
     ENVIRONMENT "CANARY_BIN_DIR=${PROJECT_BINARY_DIR}/bin;CANARY_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 300
-    COST 600)
+    COST 600
+    # It times the acks on the wire (at most one per 100 ms, 70 ms allowed
+    # for jitter): two slots of scripts/test's three, so that it never
+    # shares the cores with two others (two acks came 67 ms apart so).
+    PROCESSORS 2)
 endif()
 
 # The layers' include rules (tests/layers/check_layers.cmake), and the check

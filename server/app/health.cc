@@ -132,7 +132,7 @@ Json HealthJson(const HealthSources& s) {
       {"auth_failures", s.link->auth_failures.load()},
       {"login_failures", s.auth->login_failures()},
       {"logins_refused", s.auth->logins_refused()},
-      {"commands_sent", s.station->commands_sent.load()},
+      {"commands_sent", s.link->commands_sent.load()},
       {"warnings_stored", s.alarms->counters().warnings_stored},
       {"http_connections", s.connection_limit ? s.connection_limit->open() : 0},
       {"http_connections_refused",

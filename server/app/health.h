@@ -39,7 +39,6 @@ namespace canary::server {
 // link's, the maps' and each service's are theirs); read from any thread.
 struct StationCounters {
   std::atomic<uint64_t> live_frames_dropped{0};
-  std::atomic<uint64_t> commands_sent{0};
 };
 
 // Everything /api/health reports, from where it is kept. Null pointers:

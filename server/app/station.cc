@@ -8,9 +8,11 @@
 #include <cmath>
 
 #include "common/logging.h"
+#include "mapping/pose/trajectory_pose.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
+#include "server/live/frames.h"
 
 namespace canary::server {
 
@@ -95,28 +97,16 @@ Station::Station(StationConfig config, storage::StationStore store,
           }});
   commands_.emplace(
       CommandTrackerOptions{}, &store_, &clock_,
-      CommandTracker::Hooks{
-          [this](const storage::CommandRecord& c) {
-            const RobotState* robot = robots_.Find(c.robot);
-            if (robot == nullptr) return false;
-            auto session = robot->session.lock();
-            auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
-            // Stored by us from decoded args: a decode failure cannot happen.
-            if (!session || !args) return false;
-            link_->Send(session,
-                        robot_link::EncodeCommand(
-                            {std::to_string(c.id), *args, c.created}),
-                        /*must_deliver=*/true);
-            counters_.commands_sent++;
-            return true;
-          },
-          [this](const storage::CommandRecord& c) {
-            live_.Broadcast(CommandFrame(c), true);
-            missions_->OnCommand(c);
-          },
-          [this](const std::string& message) {
-            storage_health_.Failed(message);
-          }});
+      CommandTracker::Hooks{[this](const storage::CommandRecord& c) {
+                              return link_->SendCommand(c);
+                            },
+                            [this](const storage::CommandRecord& c) {
+                              live_.Broadcast(CommandFrame(c), true);
+                              missions_->OnCommand(c);
+                            },
+                            [this](const std::string& message) {
+                              storage_health_.Failed(message);
+                            }});
   alarms_api_.emplace(AlarmsApi::Deps{
       &store_, &storage_health_, &*alarms_, &*gas_alarms_, auth_.get(), &clock_,
       &api_counters_, &pipeline_, [this](const storage::AlarmRecord& a) {

@@ -12,32 +12,17 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
-#include <deque>
-#include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
-#include <unordered_map>
-#include <unordered_set>
 
 #include "common/geo/local_frame.h"
-#include "common/mutex.h"
-#include "common/thread_annotations.h"
-#include "mapping/gas/alarm_engine.h"
-#include "mapping/gas/gas_alarm_rules.h"
-#include "mapping/grid/occupancy_grid.h"
-#include "mapping/pose/odometry_compass_fusion.h"
-#include "mapping/pose/odometry_corrections.h"
-#include "mapping/pose/site_frame_fit.h"
-#include "robot-link/protocol/clock_offset.h"
 #include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/alarms_api.h"
 #include "server/api/api_call.h"
 #include "server/api/api_router.h"
 #include "server/api/commands_api.h"
-#include "server/api/export_job.h"
 #include "server/api/gas_maps_api.h"
 #include "server/api/missions_api.h"
 #include "server/api/planning_map_cache.h"
@@ -57,27 +42,20 @@
 #include "server/core/gas_sensors.h"
 #include "server/core/mission.h"
 #include "server/core/mission_control.h"
-#include "server/core/mission_state.h"
-#include "server/core/pose_track.h"
 #include "server/core/readings_recorder.h"
 #include "server/core/sensor_records.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
 #include "server/link/gas_link.h"
 #include "server/link/link_registry.h"
-#include "server/link/link_sequence.h"
-#include "server/link/robot_clock.h"
 #include "server/link/robot_link_handler.h"
 #include "server/link/robot_motion.h"
 #include "server/link/robot_registry.h"
 #include "server/link/site_mapping.h"
-#include "server/live/frames.h"
 #include "server/live/live_feed.h"
 #include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
-#include "server/views/json_views.h"
-#include "server/views/mission_views.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/site_3d.h"
 #include "server/workers/slam_worker.h"
@@ -243,21 +221,22 @@ class Station : public WebSocketHandler,
   Result<storage::CommandRecord> IssueCommand(
       RobotState& robot, const robot_link::CommandArgs& args,
       const Actor& actor);
-  void SubmitPlanningMap();
   // A new planning map: to the dashboards, then to mission control.
   void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
   // What mission control sees of a robot (server/core/mission_control.h).
   std::optional<MissionRobot> MissionRobotOf(const std::string& robot_id) const;
-  // The gas map to keep out of, rendered now ("bad_field" without one).
+  // The gas map to keep out of (core/gas_maps.h: GasMaps::Avoidance).
   Result<mapping::GasAvoidance> GasAvoidanceFor(
-      const GasAvoidanceRequest& request) const;
+      const GasAvoidanceRequest& request) {
+    return gas_maps_.Avoidance(
+        request.gas, request.above,
+        request.sigmas.value_or(config_.missions.gas_sigmas));
+  }
   // Goals, exploration, plans and their watchdogs (pipeline thread; made in
   // the constructor, after the planning worker it posts to).
   std::optional<MissionControl> missions_;
-  // The site map's version: rises when its tiles change; the planner gets
-  // a copy at most every rebuild_period_s.
-  uint64_t site_map_version_ = 0, submitted_map_version_ = 0;
-  std::chrono::steady_clock::time_point last_map_submit_{};
+  // The site map's version: rises when its tiles change.
+  uint64_t site_map_version_ = 0;
   // Made on the planning worker, read by HTTP threads.
   PlanningMapCache planning_map_;
   StationCounters counters_;

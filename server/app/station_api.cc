@@ -9,6 +9,7 @@
 #include "server/api/map_downloads.h"
 #include "server/app/station.h"
 #include "server/core/wall_clock.h"
+#include "server/views/json_views.h"
 
 namespace canary::server {
 

@@ -27,7 +27,11 @@ void Station::FlushRobots() {
 
 void Station::FlushTiles() {
   if (publisher_->FlushTiles()) ++site_map_version_;
-  SubmitPlanningMap();
+  // The planner gets a copy now and then (workers/planning_worker.h).
+  if (planning_) {
+    planning_->OfferMap(mapping_->grid(), site_map_version_,
+                        clock_.SteadyNow());
+  }
 }
 
 void Station::BroadcastStats() {

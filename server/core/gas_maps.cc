@@ -93,6 +93,26 @@ std::vector<GasMapSummary> GasMaps::List() const {
   return out;
 }
 
+Result<mapping::GasAvoidance> GasMaps::Avoidance(const std::string& gas,
+                                                 double level, double sigmas) {
+  std::shared_ptr<const RenderedGasMap> drawn;
+  if (auto it = maps_.find(gas); it != maps_.end() && it->second.rendered) {
+    drawn = it->second.rendered;  // Current: a reading clears it.
+  } else if (auto rendered =
+                 Render(gas, std::numeric_limits<double>::quiet_NaN());
+             rendered) {
+    drawn = std::move(*rendered);
+  } else {
+    return MakeError("bad_field", "no gas map for '" + gas +
+                                      "': " + rendered.error().message);
+  }
+  mapping::GasAvoidance a;
+  a.gas = drawn->raster;
+  a.level = level;
+  a.sigmas = sigmas;
+  return a;
+}
+
 Result<std::shared_ptr<const RenderedGasMap>> GasMaps::Render(
     const std::string& gas, double source_min_value) {
   auto it = maps_.find(gas);

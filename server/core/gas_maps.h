@@ -13,6 +13,7 @@
 
 #include "common/result.h"
 #include "mapping/gas/kernel_dmv.h"
+#include "mapping/planning/path_planner.h"
 
 namespace canary::server {
 
@@ -92,6 +93,15 @@ class GasMaps {
   // "gas_map_too_large".
   Result<std::shared_ptr<const RenderedGasMap>> Render(const std::string& gas,
                                                        double source_min_value);
+
+  // The map of 'gas' for a planner to keep out of where its mean is above
+  // 'level' (the map's unit), widened by 'sigmas' standard deviations
+  // (mapping/planning/path_planner.h). The newest drawing, whatever floor
+  // its sources were found for; drawn now (no sources) when there is none.
+  // Error "bad_field" (as the mission API reports it) when there is no such
+  // map or it cannot be drawn.
+  Result<mapping::GasAvoidance> Avoidance(const std::string& gas, double level,
+                                          double sigmas);
 
   const GasMapsOptions& options() const { return options_; }
 

@@ -52,6 +52,39 @@ TEST(GasMapsTest, FindsTheSourceAboveTheFloorAndCachesTheDrawing) {
   EXPECT_TRUE((*maps.Render("H2S", std::nan("")))->variance_sources.empty());
 }
 
+// The planner's keep-out is the map as drawn: the dashboard's drawing is
+// reused (its sources' floor does not change the raster) and stays cached.
+TEST(GasMapsTest, AvoidanceIsTheNewestDrawingAndKeepsTheDashboardsCache) {
+  GasMaps maps;
+  auto none = maps.Avoidance("H2S", 10, 1);
+  ASSERT_FALSE(none.has_value());
+  EXPECT_EQ(none.error().code, "bad_field");
+  EXPECT_NE(none.error().message.find("'H2S'"), std::string::npos);
+
+  FillCorridor(&maps);
+  // None drawn yet: drawn now.
+  auto first = maps.Avoidance("H2S", 10, 1.5);
+  ASSERT_TRUE(first.has_value()) << first.error().message;
+  EXPECT_DOUBLE_EQ(first->level, 10);
+  EXPECT_DOUBLE_EQ(first->sigmas, 1.5);
+  const auto& g = first->gas;
+  ASSERT_EQ(g.mean.size(), static_cast<std::size_t>(g.width) * g.height);
+  const int64_t at_source = g.CellIndex(10, 0.5);
+  const int64_t far_off = g.CellIndex(1, 0.5);
+  ASSERT_GE(at_source, 0);
+  ASSERT_GE(far_off, 0);
+  EXPECT_GT(g.mean[static_cast<std::size_t>(at_source)], 10);
+  EXPECT_LT(g.mean[static_cast<std::size_t>(far_off)], 10);
+
+  auto drawn = maps.Render("H2S", 5.0);
+  ASSERT_TRUE(drawn.has_value());
+  auto second = maps.Avoidance("H2S", 20, 1);
+  ASSERT_TRUE(second.has_value());
+  EXPECT_EQ(second->gas.mean, (*drawn)->raster.mean);
+  EXPECT_EQ(maps.Render("H2S", 5.0)->get(), drawn->get());  // Still cached.
+  EXPECT_FALSE(maps.Avoidance("CO", 10, 1).has_value());
+}
+
 // A flagged sensor's readings are mapped like any other (hiding them could
 // hide gas), and counted, so the map can say how much rests on them.
 TEST(GasMapsTest, FlaggedReadingsAreMappedAndCounted) {

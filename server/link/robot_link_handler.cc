@@ -110,6 +110,25 @@ void RobotLinkHandler::Send(const std::shared_ptr<WebSocketSession>& session,
                 must_deliver);
 }
 
+bool RobotLinkHandler::SendCommand(const storage::CommandRecord& c) {
+  const RobotState* robot = deps_.robots->Find(c.robot);
+  // A link that closed (unbound) may not be gone yet: nothing into it.
+  if (robot == nullptr || robot->session_id == 0) return false;
+  auto session = robot->session.lock();
+  if (!session) return false;
+  auto args = robot_link::DecodeCommandArgs(c.command, c.args_json);
+  if (!args) {
+    CANARY_LOG(Error) << "command " << c.id << " not sent: its arguments "
+                      << "do not decode: " << args.error().message;
+    return false;
+  }
+  Send(session,
+       robot_link::EncodeCommand({std::to_string(c.id), *args, c.created}),
+       /*must_deliver=*/true);
+  counters_.commands_sent++;
+  return true;
+}
+
 void RobotLinkHandler::HandleMessage(
     const std::shared_ptr<WebSocketSession>& session,
     const robot_link::RobotMessage& message, Time received) {

@@ -59,6 +59,7 @@ class RobotLinkHandler {
     std::atomic<uint64_t> messages_rejected{0};
     std::atomic<uint64_t> duplicates_dropped{0};
     std::atomic<uint64_t> auth_failures{0};  // Hellos refused.
+    std::atomic<uint64_t> commands_sent{0};
   };
   // What each accepted message does, by type (an empty one: the message is
   // only counted). 'received' is the station's clock at arrival.
@@ -112,6 +113,11 @@ class RobotLinkHandler {
   // Every frame to a robot goes through here.
   void Send(const std::shared_ptr<WebSocketSession>& session, std::string frame,
             bool must_deliver = false);
+  // A recorded command (core/command_tracker.h) onto its robot's link, to
+  // be delivered even to a lagging one. False when the robot has no link
+  // now (it waits for a reconnect or times out) or its stored arguments no
+  // longer decode.
+  bool SendCommand(const storage::CommandRecord& command);
 
   // Each connected robot's cumulative ack of what was decided and stored
   // (short of its oldest alarm the database still holds), its seq

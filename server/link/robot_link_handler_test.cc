@@ -152,6 +152,48 @@ TEST_F(RobotLinkHandlerTest, MessagesNeedAHelloAndComeOnlyFromTheirOwnRobot) {
   EXPECT_FALSE(robot->view.rejected_by_code.contains("hello_required"));
 }
 
+// A recorded command goes to its robot's link as the wire's command frame,
+// and only while the robot has one.
+TEST_F(RobotLinkHandlerTest, ACommandGoesOnlyToItsRobotsOpenLink) {
+  storage::CommandRecord c;
+  c.id = 42;
+  c.robot = "ugv1";
+  c.command = "go_to_pose";
+  c.args_json = robot_link::EncodeCommandArgs(
+      robot_link::CommandArgs{robot_link::GoToPose{3.5, -1, 0.5}});
+  c.created = clock_.Now();
+  EXPECT_FALSE(link_->SendCommand(c));  // Never connected.
+  auto link = Link();
+  const uint64_t id = link->session()->id();
+  EXPECT_FALSE(link_->SendCommand(c));  // Connected, but no hello yet.
+  Hello(*link);
+  ASSERT_TRUE(link_->SendCommand(c));
+  EXPECT_EQ(link_->counters().commands_sent, 1u);
+  const auto types = SentTo(id);
+  ASSERT_FALSE(types.empty());
+  EXPECT_EQ(types.back(), "command");
+  const auto frame = robot_link::DecodeStationFrame(sent_.back().second);
+  ASSERT_TRUE(frame) << frame.error().message;
+  const auto* command = std::get_if<robot_link::Command>(&*frame);
+  ASSERT_NE(command, nullptr);
+  EXPECT_EQ(command->command_id, "42");
+  const auto* go = std::get_if<robot_link::GoToPose>(&command->args);
+  ASSERT_NE(go, nullptr);
+  EXPECT_DOUBLE_EQ(go->x_m, 3.5);
+  // Another robot's, or arguments that no longer decode: not sent.
+  c.robot = "ugv2";
+  EXPECT_FALSE(link_->SendCommand(c));
+  c.robot = "ugv1";
+  c.args_json = "{\"x_m\": \"far\"}";
+  EXPECT_FALSE(link_->SendCommand(c));
+  // The link gone: the command waits (core/command_tracker.h).
+  c.args_json = "{}";
+  c.command = "stop";
+  robots_.Unbind(id);
+  EXPECT_FALSE(link_->SendCommand(c));
+  EXPECT_EQ(link_->counters().commands_sent, 1u);
+}
+
 // A resend after a reconnect is dropped quietly; a sequenced message whose
 // payload is refused is decided too, so the robot does not resend it.
 TEST_F(RobotLinkHandlerTest, EachSeqIsDecidedOnceAcceptedOrRefused) {

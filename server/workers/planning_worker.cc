@@ -27,6 +27,21 @@ void PlanningWorker::SubmitMap(mapping::OccupancyGrid grid, uint64_t version) {
   worker_.Notify();
 }
 
+bool PlanningWorker::OfferMap(const mapping::OccupancyGrid& grid,
+                              uint64_t version,
+                              std::chrono::steady_clock::time_point now) {
+  if (version == offered_version_) return false;
+  if (offered_version_ != 0 &&
+      now - last_offer_ <
+          std::chrono::duration<double>(options_.rebuild_period_s)) {
+    return false;
+  }
+  last_offer_ = now;
+  offered_version_ = version;
+  SubmitMap(grid.CopyOfTiles(grid.AllTiles()), version);
+  return true;
+}
+
 bool PlanningWorker::Post(Job job) {
   {
     MutexLock lock(worker_.mutex());

@@ -11,6 +11,7 @@
 #define CANARY_SERVER_WORKERS_PLANNING_WORKER_H_
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -91,6 +92,13 @@ class PlanningWorker {
 
   // Any thread. Replaces a map still waiting.
   void SubmitMap(mapping::OccupancyGrid grid, uint64_t version);
+  // The site map's owner, on its one thread: hands 'grid' over (a copy of
+  // its tiles, to SubmitMap) when 'version' has not been handed over and
+  // rebuild_period_s has passed since the last hand-over (the first goes at
+  // once; version 0 never: nothing mapped yet). True when it did. Cost: a
+  // copy of the grid when it does, nothing otherwise.
+  bool OfferMap(const mapping::OccupancyGrid& grid, uint64_t version,
+                std::chrono::steady_clock::time_point now);
   // Any thread. False (the job dropped) if max_queued_jobs wait already.
   // Jobs run before a waiting map is built (they take milliseconds, a
   // build up to a second), except while no map has been built yet.
@@ -112,6 +120,9 @@ class PlanningWorker {
   const MissionOptions options_;
   const MapHandler on_map_;
   PlanningWorkerCounters counters_;
+  // OfferMap's: its caller's thread only.
+  uint64_t offered_version_ = 0;
+  std::chrono::steady_clock::time_point last_offer_{};
   std::optional<std::pair<mapping::OccupancyGrid, uint64_t>> pending_map_
       CANARY_GUARDED_BY(worker_.mutex());
   std::deque<Job> jobs_ CANARY_GUARDED_BY(worker_.mutex());

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
+#include <thread>
 
 #include "mapping/testing/synthetic_world.h"
 
@@ -69,6 +70,46 @@ TEST(PlanningWorkerTest, BuildsMapsAndFlagsAnObstacleThatMoved) {
   cv.wait_for(lock, std::chrono::seconds(10), [&] { return seen != 0; });
   EXPECT_EQ(seen, 2u);
   EXPECT_EQ(worker.counters().maps_built.load(), 2u);
+}
+
+// The site map changes with every scan; the planner gets a copy of it at
+// most every rebuild_period_s, and only of a version it has not had.
+TEST(PlanningWorkerTest, AChangingMapIsHandedOverAtMostEveryPeriod) {
+  Maps maps;
+  MissionOptions options;
+  options.rebuild_period_s = 3;
+  PlanningWorker worker(options, [&](const PlanningWorker::Map& m) {
+    std::lock_guard<std::mutex> lock(maps.mutex);
+    maps.built.push_back(m);
+    maps.cv.notify_all();
+  });
+  const auto grid = ScannedHall(std::pair{4.0, 2.7});
+  const auto t0 =
+      std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  using std::chrono::milliseconds;
+  EXPECT_FALSE(worker.OfferMap(grid, 0, t0));  // Nothing mapped yet.
+  EXPECT_TRUE(worker.OfferMap(grid, 1, t0));   // The first at once.
+  EXPECT_FALSE(worker.OfferMap(grid, 1, t0 + milliseconds(5000)));
+  EXPECT_FALSE(worker.OfferMap(grid, 2, t0 + milliseconds(2900)));
+  EXPECT_FALSE(worker.OfferMap(grid, 3, t0 + milliseconds(2999)));
+  EXPECT_TRUE(worker.OfferMap(grid, 3, t0 + milliseconds(3000)));
+  EXPECT_FALSE(worker.OfferMap(grid, 3, t0 + milliseconds(9000)));
+  EXPECT_TRUE(worker.OfferMap(grid, 4, t0 + milliseconds(9000)));
+  // What was handed over is built, the newest last (3 may have been
+  // replaced by 4 while waiting).
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!(worker.latest() && worker.latest()->version == 4) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(worker.latest());
+  EXPECT_EQ(worker.latest()->version, 4u);
+  EXPECT_GE(worker.counters().maps_built.load(), 2u);
+  EXPECT_LE(worker.counters().maps_built.load(), 3u);
+  std::lock_guard<std::mutex> lock(maps.mutex);
+  ASSERT_FALSE(maps.built.empty());
+  EXPECT_EQ(maps.built.front()->version, 1u);
 }
 
 TEST(PlanningWorkerTest, AFullQueueRefusesJobsAndStopDropsThem) {

@@ -62,10 +62,25 @@ class GasSensorMissionTest : public ::testing::Test {
         &out);
     records_log_ = out;
     // The station reads what canary-calibrate wrote within its 2 s tick.
-    for (int i = 0; i < 100; ++i) {
+    // All of it before the robots set off: a reload during the script can
+    // show both robots with only some of their records (then the first
+    // seconds of raw signals would be refused as uncalibrated).
+    const auto all_loaded = [] {
       const Json s = Json::parse(HttpGet(station_->port(), "/api/sensors").body,
                                  nullptr, false);
-      if (s.is_object() && s["robots"].size() == 2) break;
+      if (!s.is_object() || !s.contains("robots") || s["robots"].size() != 2) {
+        return false;
+      }
+      for (const auto& [id, sensors] : s["robots"].items()) {
+        if (sensors.size() != 4) return false;  // CH4, H2S, O2, CO.
+        for (const auto& sensor : sensors) {
+          if (sensor["calibration"].is_null() || sensor["last_bump"].is_null())
+            return false;
+        }
+      }
+      return true;
+    };
+    for (int i = 0; i < 300 && !all_loaded(); ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     sim_status_ = station_->RunSim(
