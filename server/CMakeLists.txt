@@ -199,11 +199,11 @@ add_library(canary_server
   app/health.cc
   app/station.cc
   app/station_api.cc
-  app/station_link.cc
   app/station_live.cc
   app/station_missions.cc
   app/station_sensors.cc
-  app/traffic_capture.cc)
+  app/traffic_capture.cc
+  app/websocket_endpoints.cc)
 add_library(canary::server ALIAS canary_server)
 target_include_directories(canary_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(canary_server PUBLIC CANARY_VERSION="${CANARY_VERSION}")

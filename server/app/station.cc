@@ -228,8 +228,9 @@ Station::Station(StationConfig config, storage::StationStore store,
                              const robot_link::Odometry& o,
                              Time) { motion_->AddOdometry(r, env, o); };
   handlers.scan = [this](RobotState& r, const robot_link::Envelope&,
-                         const robot_link::LaserScanMessage& scan,
-                         Time) { mapping_->AddScan(r, scan, shed_this_scan_); };
+                         const robot_link::LaserScanMessage& scan, Time) {
+    mapping_->AddScan(r, scan, endpoints_->shed_this_scan());
+  };
   handlers.gas = [this](RobotState& r, const robot_link::Envelope& env,
                         const robot_link::GasReading& g, Time received) {
     gas_link_->AddReading(r, env, g, received);
@@ -285,6 +286,17 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](const HttpRequest& request, const ApiCall& call) {
             return StationRoutes(request, call);
           }}});
+  endpoints_.emplace(WebSocketEndpoints::Deps{
+      auth_.get(), tls_, &links_, &pipeline_, &shutting_down_, capture_.get(),
+      &robots_, &live_, &*publisher_, &*link_});
+}
+
+void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
+  // The sessions hold the endpoints as a part of the station: it lives as
+  // long as they do.
+  endpoints_->HandleUpgrade(
+      std::shared_ptr<WebSocketHandler>(shared_from_this(), &*endpoints_),
+      std::move(socket), std::move(request));
 }
 
 Station::~Station() { Stop(); }

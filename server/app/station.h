@@ -32,6 +32,7 @@
 #include "server/api/site_3d_api.h"
 #include "server/app/config.h"
 #include "server/app/health.h"
+#include "server/app/websocket_endpoints.h"
 #include "server/auth/auth_service.h"
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
@@ -65,8 +66,7 @@
 
 namespace canary::server {
 
-class Station : public WebSocketHandler,
-                public HttpApplication,
+class Station : public HttpApplication,
                 public std::enable_shared_from_this<Station> {
  public:
   Station(StationConfig config, storage::StationStore store,
@@ -93,14 +93,6 @@ class Station : public WebSocketHandler,
   // network threads have stopped.
   void Stop();
 
-  // WebSocketHandler (network threads).
-  void OnOpen(const std::shared_ptr<WebSocketSession>& session) override;
-  void OnText(const std::shared_ptr<WebSocketSession>& session,
-              std::string text) override;
-  void OnBinary(const std::shared_ptr<WebSocketSession>& session,
-                std::string bytes) override;
-  void OnClosed(uint64_t session_id, ChannelKind kind) override;
-
   // HttpApplication (network threads). Every /api/ request is matched
   // against ApiRoutes() and its access checked (session, role, CSRF token,
   // origin) here, before any handler runs.
@@ -108,21 +100,10 @@ class Station : public WebSocketHandler,
                  std::function<void(HttpResponse)> respond) override;
   std::optional<HttpResponse> CheckFileAccess(
       const HttpRequest& request) override;
+  // To both WebSocket endpoints (server/app/websocket_endpoints.h).
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  // The network threads' robot frames onto the pipeline: decoded there,
-  // handled here (server/link/robot_link_handler.h).
-  void PostRobotFrame(const std::shared_ptr<WebSocketSession>& session,
-                      Result<robot_link::RobotMessage> decoded,
-                      robot_link::FrameFacts facts, Time received,
-                      bool is_scan);
-  // Answers each robot frame's MessageDone() even if its handler throws, so
-  // the link's read backpressure cannot stall for good.
-  struct MessageDoneGuard {
-    std::shared_ptr<WebSocketSession> session;
-    ~MessageDoneGuard() { session->MessageDone(); }
-  };
   // Pipeline thread: the routes of the station's own state (health, the
   // robots, the map and trajectory downloads).
   HttpResponse StationRoutes(const HttpRequest& request, const ApiCall& call);
@@ -208,8 +189,9 @@ class Station : public WebSocketHandler,
   // traffic (server/link/robot_link_handler.h).
   std::optional<RobotLinkHandler> link_;
   std::unique_ptr<class TrafficCapture> capture_;
-  std::atomic<int> queued_scans_{0};  // Posted to the pipeline, not yet run.
-  bool shed_this_scan_ = false;       // Pipeline thread: the scan's fate.
+  // /robot and /live on the network threads (made last in the
+  // constructor: it reaches the link handler and the live publisher).
+  std::optional<WebSocketEndpoints> endpoints_;
   // --- Mission control (station_missions.cc; pipeline thread) ---
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.

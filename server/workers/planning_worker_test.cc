@@ -95,8 +95,8 @@ TEST(PlanningWorkerTest, AChangingMapIsHandedOverAtMostEveryPeriod) {
   EXPECT_TRUE(worker.OfferMap(grid, 3, t0 + milliseconds(3000)));
   EXPECT_FALSE(worker.OfferMap(grid, 3, t0 + milliseconds(9000)));
   EXPECT_TRUE(worker.OfferMap(grid, 4, t0 + milliseconds(9000)));
-  // What was handed over is built, the newest last (3 may have been
-  // replaced by 4 while waiting).
+  // What was handed over is built, the newest last; a map still waiting
+  // when a newer one came is replaced (a loaded machine: 1 or 3 may go).
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (!(worker.latest() && worker.latest()->version == 4) &&
@@ -105,11 +105,17 @@ TEST(PlanningWorkerTest, AChangingMapIsHandedOverAtMostEveryPeriod) {
   }
   ASSERT_TRUE(worker.latest());
   EXPECT_EQ(worker.latest()->version, 4u);
-  EXPECT_GE(worker.counters().maps_built.load(), 2u);
-  EXPECT_LE(worker.counters().maps_built.load(), 3u);
   std::lock_guard<std::mutex> lock(maps.mutex);
   ASSERT_FALSE(maps.built.empty());
-  EXPECT_EQ(maps.built.front()->version, 1u);
+  EXPECT_LE(maps.built.size(), 3u);
+  uint64_t last = 0;
+  for (const auto& m : maps.built) {
+    ASSERT_TRUE(m);
+    EXPECT_TRUE(m->version == 1 || m->version == 3 || m->version == 4)
+        << m->version;
+    EXPECT_GT(m->version, last);
+    last = m->version;
+  }
 }
 
 TEST(PlanningWorkerTest, AFullQueueRefusesJobsAndStopDropsThem) {

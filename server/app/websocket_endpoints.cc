@@ -1,7 +1,6 @@
-// Station, the network threads' side of both WebSocket endpoints: upgrades
-// and their limits, sessions opened and closed, robot frames decoded and
-// posted to the pipeline, where server/link/robot_link_handler.h takes
-// them.
+// The network threads' side of both WebSocket endpoints
+// (server/app/websocket_endpoints.h).
+#include "server/app/websocket_endpoints.h"
 
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
@@ -12,7 +11,6 @@
 #include "common/logging.h"
 #include "robot-link/protocol/codec.h"
 #include "server/api/api_gate.h"
-#include "server/app/station.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
 
@@ -45,14 +43,16 @@ void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
 
 }  // namespace
 
-void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
-  auto admitted = AdmitUpgrade(request, *auth_, tls_, Now());
+void WebSocketEndpoints::HandleUpgrade(std::shared_ptr<WebSocketHandler> self,
+                                       AnyStream&& socket,
+                                       HttpRequest request) {
+  auto admitted = AdmitUpgrade(request, *deps_.auth, deps_.tls, Now());
   if (auto* refusal = std::get_if<HttpResponse>(&admitted)) {
     return RefuseUpgrade(std::move(socket), std::move(*refusal));
   }
   const UpgradeAdmission& upgrade = std::get<UpgradeAdmission>(admitted);
   const std::string refusal =
-      links_.Refusal(socket.RemoteAddress(), upgrade.kind);
+      deps_.links->Refusal(socket.RemoteAddress(), upgrade.kind);
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(
@@ -60,42 +60,44 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
         ErrorResponse(http::status::service_unavailable, "too_many_connections",
                       refusal, request.version(), false));
   }
-  if (shutting_down_) return;  // Dropping the socket refuses the upgrade.
+  // Dropping the socket refuses the upgrade.
+  if (deps_.shutting_down->load()) return;
   auto session = std::make_shared<WebSocketSession>(
-      std::move(socket), upgrade.kind, shared_from_this(), upgrade.limits);
+      std::move(socket), upgrade.kind, std::move(self), upgrade.limits);
   if (upgrade.viewer) session->set_principal(upgrade.viewer->session_sha256);
   session->Run(std::move(request));
 }
 
-void Station::OnOpen(const std::shared_ptr<WebSocketSession>& session) {
-  links_.Opened(session, std::chrono::steady_clock::now());
+void WebSocketEndpoints::OnOpen(
+    const std::shared_ptr<WebSocketSession>& session) {
+  deps_.links->Opened(session, std::chrono::steady_clock::now());
   CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link"
                                                               : "dashboard")
                    << " connected from " << session->remote() << " (session "
                    << session->id() << ")";
-  if (shutting_down_) {
+  if (deps_.shutting_down->load()) {
     // Finished its handshake after the goodbyes went out.
     session->Close(websocket::close_code::going_away, "station shutting down");
     return;
   }
   if (session->kind() == ChannelKind::kLive) {
-    net::post(pipeline_, [this, session] {
-      live_.Add(session);
-      publisher_->SendSnapshot(session);
+    net::post(*deps_.pipeline, [this, session] {
+      deps_.live->Add(session);
+      deps_.publisher->SendSnapshot(session);
     });
   }
 }
 
-void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
-  links_.Closed(session_id);
-  net::post(pipeline_, [this, session_id, kind] {
+void WebSocketEndpoints::OnClosed(uint64_t session_id, ChannelKind kind) {
+  deps_.links->Closed(session_id);
+  net::post(*deps_.pipeline, [this, session_id, kind] {
     if (kind == ChannelKind::kLive) {
-      live_.Remove(session_id);
+      deps_.live->Remove(session_id);
       CANARY_LOG(Info) << "dashboard disconnected (session " << session_id
                        << ")";
       return;
     }
-    RobotState* robot = robots_.Unbind(session_id);
+    RobotState* robot = deps_.robots->Unbind(session_id);
     if (robot == nullptr) {
       CANARY_LOG(Info) << "robot link closed (session " << session_id
                        << "; it had not said hello or had been replaced)";
@@ -105,14 +107,15 @@ void Station::OnClosed(uint64_t session_id, ChannelKind kind) {
   });
 }
 
-void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
-                     std::string text) {
+void WebSocketEndpoints::OnText(
+    const std::shared_ptr<WebSocketSession>& session, std::string text) {
   const Time received = Now();
   if (session->kind() == ChannelKind::kLive) {
     session->MessageDone();  // v0 dashboards only listen.
     return;
   }
-  if (capture_) capture_->RecordText(true, session->id(), text);  // Redacts.
+  if (deps_.capture)  // Redacts.
+    deps_.capture->RecordText(true, session->id(), text);
   // Decoding is pure and cheap next to the network work; do it here, keep the
   // pipeline for state.
   robot_link::FrameFacts facts;
@@ -125,33 +128,40 @@ void Station::OnText(const std::shared_ptr<WebSocketSession>& session,
                  is_scan);
 }
 
-void Station::OnBinary(const std::shared_ptr<WebSocketSession>& session,
-                       std::string bytes) {
+void WebSocketEndpoints::OnBinary(
+    const std::shared_ptr<WebSocketSession>& session, std::string bytes) {
   const Time received = Now();
   if (session->kind() == ChannelKind::kLive) {
     session->MessageDone();
     return;
   }
-  if (capture_) capture_->RecordBinary(session->id(), bytes);
+  if (deps_.capture) deps_.capture->RecordBinary(session->id(), bytes);
   robot_link::FrameFacts facts;
   auto decoded = robot_link::DecodeBinary(bytes, &facts);
   PostRobotFrame(session, std::move(decoded), std::move(facts), received,
                  false);
 }
 
-void Station::PostRobotFrame(const std::shared_ptr<WebSocketSession>& session,
-                             Result<robot_link::RobotMessage> decoded,
-                             robot_link::FrameFacts facts, Time received,
-                             bool is_scan) {
-  net::post(pipeline_, [this, session, decoded = std::move(decoded),
-                        facts = std::move(facts), received, is_scan]() mutable {
-    // Scans are the pipeline's costly work. With many queued behind this one
-    // it is stale before it is mapped: shed it, so the newer scans and
-    // every gas reading behind them do not wait (newest replaces oldest).
-    shed_this_scan_ = is_scan && --queued_scans_ >= kMaxQueuedScans;
-    MessageDoneGuard done{session};
-    link_->Handle(session, std::move(decoded), facts, received);
-  });
+void WebSocketEndpoints::PostRobotFrame(
+    const std::shared_ptr<WebSocketSession>& session,
+    Result<robot_link::RobotMessage> decoded, robot_link::FrameFacts facts,
+    Time received, bool is_scan) {
+  net::post(*deps_.pipeline,
+            [this, session, decoded = std::move(decoded),
+             facts = std::move(facts), received, is_scan]() mutable {
+              // Scans are the pipeline's costly work. With many queued behind
+              // this one it is stale before it is mapped: shed it, so the newer
+              // scans and every gas reading behind them do not wait (newest
+              // replaces oldest).
+              shed_this_scan_ = is_scan && --queued_scans_ >= kMaxQueuedScans;
+              // MessageDone() answered even if the handler throws, so that the
+              // link's read backpressure cannot stall for good.
+              struct Done {
+                std::shared_ptr<WebSocketSession> session;
+                ~Done() { session->MessageDone(); }
+              } done{session};
+              deps_.link->Handle(session, std::move(decoded), facts, received);
+            });
 }
 
 }  // namespace canary::server
