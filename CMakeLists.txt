@@ -35,8 +35,8 @@ function(canary_no_unity)
   set_source_files_properties(${ARGN} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 endfunction()
 
-# lld links in a fraction of the time GNU ld takes, most of all the
-# sanitizer tree's instrumented binaries with their debug info
+# lld: the Release tree's links took a fifth of GNU ld's time, the
+# sanitizer tree's (instrumented, with debug info) about a third
 # (docs/BENCHMARKS.md); scripts/setup installs it. GNU ld if it is missing.
 option(CANARY_LLD "Link with lld when the compiler can" ON)
 if(CANARY_LLD)

@@ -2,8 +2,9 @@ include(GoogleTest)
 # CANARY_UNIT_TESTS=OFF: the unit and in-process tests (every canary_add_test
 # but the END_TO_END ones under tests/) are neither built nor registered
 # here. scripts/test turns them off in build/ when the sanitizer tree,
-# build-asan/, runs them: one tree for them is enough, and building them
-# twice took about a sixth of the clean-clone run (docs/BENCHMARKS.md).
+# build-asan/, runs them: one tree for them is enough, and building and
+# running them in both took about 3 of the clean-clone run's 21 minutes
+# (docs/BENCHMARKS.md).
 option(CANARY_UNIT_TESTS "Build and register the unit and in-process tests" ON)
 
 # canary_add_test(NAME name SOURCES a_test.cc ... LIBS target ...

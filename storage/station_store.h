@@ -144,6 +144,8 @@ struct CommandRecord {
   std::string robot;
   std::string command;    // "go_to_pose", ...
   std::string args_json;  // As robot_link::EncodeCommandArgs writes it.
+  // A state this station does not know (a newer one wrote the row) reads
+  // as failed, which is final: a robot's later report on it is dropped.
   CommandState state = CommandState::kSent;
   std::string message;
   std::optional<double> progress_pct;

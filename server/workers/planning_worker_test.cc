@@ -5,7 +5,6 @@
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
-#include <thread>
 
 #include "mapping/testing/synthetic_world.h"
 
@@ -97,11 +96,14 @@ TEST(PlanningWorkerTest, AChangingMapIsHandedOverAtMostEveryPeriod) {
   EXPECT_TRUE(worker.OfferMap(grid, 4, t0 + milliseconds(9000)));
   // What was handed over is built, the newest last; a map still waiting
   // when a newer one came is replaced (a loaded machine: 1 or 3 may go).
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!(worker.latest() && worker.latest()->version == 4) &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  {
+    // Until the handler has seen version 4 (latest() is set just before
+    // it is called).
+    std::unique_lock<std::mutex> wait(maps.mutex);
+    maps.cv.wait_for(wait, std::chrono::seconds(30), [&] {
+      return !maps.built.empty() && maps.built.back() &&
+             maps.built.back()->version == 4;
+    });
   }
   ASSERT_TRUE(worker.latest());
   EXPECT_EQ(worker.latest()->version, 4u);
