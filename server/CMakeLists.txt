@@ -108,6 +108,7 @@ add_library(canary_server_api
   api/commands_api.cc
   api/api_gate.cc
   api/api_router.cc
+  api/api_service.cc
   api/export_job.cc
   api/gas_maps_api.cc
   api/map_downloads.cc
@@ -157,6 +158,7 @@ canary_add_test(NAME server_workers_test
 add_library(canary_server_core
   core/alarm_book.cc
   core/command_tracker.cc
+  core/core_services.cc
   core/gas_alarms.cc
   core/gas_maps.cc
   core/gas_pipeline.cc
@@ -183,6 +185,7 @@ canary_testing_library(canary_server_core_testing)
 
 canary_add_test(NAME server_core_test
   SOURCES core/alarm_book_test.cc core/command_tracker_test.cc
+          core/core_services_test.cc
           core/gas_alarms_test.cc core/gas_maps_test.cc
           core/gas_pipeline_test.cc
           core/gas_sensors_test.cc core/mission_control_test.cc
@@ -198,7 +201,6 @@ add_library(canary_server
   app/config_sections.cc
   app/health.cc
   app/station.cc
-  app/station_api.cc
   app/station_live.cc
   app/station_missions.cc
   app/station_sensors.cc

@@ -31,113 +31,63 @@ Station::Station(StationConfig config, storage::StationStore store,
       auth_worker_guard_(auth_worker_.get_executor()),
       robots_timer_(pipeline_),
       tiles_timer_(pipeline_),
-      stats_timer_(pipeline_),
-      store_(std::move(store)),
-      gas_maps_(config_.gas_maps),
-      gas_sensors_(config_.gas_sensors) {
-  alarms_.emplace(
-      AlarmBookOptions{}, &store_, &storage_health_,
-      AlarmBook::Hooks{
-          [this](const storage::AlarmRecord& a, AlarmBook::Shown how,
-                 bool stored, bool must_deliver) {
-            // Refused by the database: shown, flagged.
-            live_.Broadcast(AlarmFrame(a,
-                                       how == AlarmBook::Shown::kRaised
-                                           ? AlarmShown::kRaised
-                                           : AlarmShown::kUpdated,
-                                       stored),
-                            must_deliver);
-          },
-          [this](const storage::AlarmRecord& a) {
-            // Its lifecycle goes on from here (still open: the row says
-            // active).
-            gas_alarms_->StoredLate(a);
-          }});
-  readings_.emplace(ReadingsRecorderOptions{}, &store_, &storage_health_);
-  gas_alarms_.emplace(config_.thresholds, &*alarms_, &store_, &storage_health_);
-  gas_pipeline_.emplace(
-      GasPipelineOptions{}, &gas_sensors_, &gas_maps_, &*gas_alarms_, &*alarms_,
-      &*readings_,
-      GasPipeline::Hooks{
-          [this](const GasShown& g) { live_.Broadcast(GasFrame(g), false); },
-          [this](const std::string& robot, const std::string& gas,
-                 const std::string& unit, const Pose3& where, double value,
-                 double t_s) {
-            if (auto st = site3d_->AddGas(robot, gas, unit, where.x_m,
-                                          where.y_m, where.z_m, value, t_s);
-                !st) {
-              CANARY_LOG(Debug) << "3D gas map refused a reading of robot "
-                                << robot << ": " << st.error().message;
-            }
-          }});
-  site_frame_.emplace(
-      config_.site_fit, frame, &store_, &clock_,
-      SiteFrameService::Hooks{
-          [this](const std::string& id, double t_s) {
-            const RobotState* robot = robots_.Find(id);
-            return robot == nullptr
-                       ? std::nullopt
-                       : mapping::PoseOnTrajectory(robot->slam_trajectory, t_s);
-          },
-          [this](const geo::LocalFrame& tie) {
-            alarms_->ForEachInMemory([&](storage::AlarmRecord& a) {
-              if (a.georef == "site_frame") PlaceInWgs84(tie, a);
-            });
-          },
-          [this] {
-            net::post(pipeline_,
-                      [this] { site_frame_->ContinueRegeoreference(); });
-          },
-          [this] {
-            // Every dashboard: the new tie and the alarms' new positions.
-            for (const auto& s : live_.Sessions()) publisher_->SendSnapshot(s);
-          },
-          [this](const std::string& message) {
-            storage_health_.Failed(message);
-          }});
-  commands_.emplace(
-      CommandTrackerOptions{}, &store_, &clock_,
-      CommandTracker::Hooks{[this](const storage::CommandRecord& c) {
-                              return link_->SendCommand(c);
-                            },
-                            [this](const storage::CommandRecord& c) {
-                              live_.Broadcast(CommandFrame(c), true);
-                              missions_->OnCommand(c);
-                            },
-                            [this](const std::string& message) {
-                              storage_health_.Failed(message);
-                            }});
-  alarms_api_.emplace(AlarmsApi::Deps{
-      &store_, &storage_health_, &*alarms_, &*gas_alarms_, auth_.get(), &clock_,
-      &api_counters_, &pipeline_, [this](const storage::AlarmRecord& a) {
-        live_.Broadcast(AlarmFrame(a, AlarmShown::kAcknowledged, std::nullopt),
-                        true);
-      }});
-  gas_maps_api_.emplace(GasMapsApi::Deps{&gas_maps_, &*gas_alarms_,
-                                         &*site_frame_, &api_counters_});
-  sensors_api_.emplace(SensorsApi::Deps{
-      &gas_sensors_, &*readings_, &*site_frame_, auth_.get(), &storage_health_,
-      &clock_, &api_counters_, &pipeline_, [this] { ReloadSensorRecords(); }});
-  commands_api_.emplace(CommandsApi::Deps{
-      &store_, &storage_health_,
-      [this](const std::string& id) { return robots_.contains(id); },
-      [this](const std::string& id, const robot_link::CommandArgs& args,
-             const Actor& actor) -> Result<storage::CommandRecord> {
-        RobotState& robot = *robots_.Find(id);  // Known: checked first.
-        if (!robot.connected()) {
-          return MakeError(
-              "robot_not_connected",
-              "robot '" + id + "' is not connected; the command was not sent");
-        }
-        auto c = IssueCommand(robot, args, actor);
-        // The operator's own motion command ends the station's mission.
-        if (c && c->command != "set_thresholds") {
-          missions_->OperatorCommanded(
-              id, c->command + " (#" + std::to_string(c->id) + ")");
-        }
-        return c;
-      }});
-  robots_api_.emplace(RobotsApi::Deps{&store_, auth_.get(), &clock_});
+      stats_timer_(pipeline_) {
+  core_.emplace(
+      CoreOptions{config_.db_path, config_.gas_maps, config_.gas_sensors,
+                  config_.thresholds, config_.site_fit},
+      std::move(store), frame, &clock_,
+      CoreServices::Hooks{
+          .alarm_shown =
+              [this](const storage::AlarmRecord& a, AlarmBook::Shown how,
+                     bool stored, bool must_deliver) {
+                // Refused by the database: shown, flagged.
+                live_.Broadcast(AlarmFrame(a,
+                                           how == AlarmBook::Shown::kRaised
+                                               ? AlarmShown::kRaised
+                                               : AlarmShown::kUpdated,
+                                           stored),
+                                must_deliver);
+              },
+          .gas = {[this](const GasShown& g) {
+                    live_.Broadcast(GasFrame(g), false);
+                  },
+                  [this](const std::string& robot, const std::string& gas,
+                         const std::string& unit, const Pose3& where,
+                         double value, double t_s) {
+                    if (auto st =
+                            site3d_->AddGas(robot, gas, unit, where.x_m,
+                                            where.y_m, where.z_m, value, t_s);
+                        !st) {
+                      CANARY_LOG(Debug) << "3D gas map refused a reading of "
+                                        << robot << ": " << st.error().message;
+                    }
+                  }},
+          .slam_pose_at =
+              [this](const std::string& id, double t_s) {
+                const RobotState* robot = robots_.Find(id);
+                return robot == nullptr ? std::nullopt
+                                        : mapping::PoseOnTrajectory(
+                                              robot->slam_trajectory, t_s);
+              },
+          .later =
+              [this](std::function<void()> work) {
+                net::post(pipeline_, std::move(work));
+              },
+          .regeoreferenced =
+              [this] {
+                // Every dashboard: the new tie and the alarms' new positions.
+                for (const auto& s : live_.Sessions())
+                  publisher_->SendSnapshot(s);
+              },
+          .send_command =
+              [this](const storage::CommandRecord& c) {
+                return link_->SendCommand(c);
+              },
+          .command_changed =
+              [this](const storage::CommandRecord& c) {
+                live_.Broadcast(CommandFrame(c), true);
+                missions_->OnCommand(c);
+              }});
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -154,13 +104,15 @@ Station::Station(StationConfig config, storage::StationStore store,
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
-        planning_map_.Set(*map, planning_->counters().last_build_s.load());
+        api_->SetPlanningMap(*map, planning_->counters().last_build_s.load());
         net::post(pipeline_, [this, map] { OnPlanningMap(map); });
       });
   missions_.emplace(
       config_.missions, planning_.get(), &clock_,
       MissionControl::Hooks{
-          [this](const std::string& robot) { return MissionRobotOf(robot); },
+          [this](const std::string& robot) {
+            return robots_.MissionRobotOf(robot);
+          },
           [this](const std::string& robot, const robot_link::CommandArgs& args,
                  const std::string& actor) -> Result<int64_t> {
             RobotState* r = robots_.Find(robot);
@@ -182,11 +134,12 @@ Station::Station(StationConfig config, storage::StationStore store,
             if (sensor_records_) {
               sensor_records_->MissionStarted(m.robot, m.started);
             } else {
-              gas_sensors_.MissionStarted(m.robot, ToUnixSeconds(m.started));
+              core_->gas_sensors.MissionStarted(m.robot,
+                                                ToUnixSeconds(m.started));
             }
           },
           [this](const std::string& robot) {
-            gas_sensors_.MissionEnded(robot);
+            core_->gas_sensors.MissionEnded(robot);
           },
           [this](const GasAvoidanceRequest& request) {
             return GasAvoidanceFor(request);
@@ -194,17 +147,11 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](std::function<void()> fn) {
             net::post(pipeline_, std::move(fn));
           }});
-  missions_api_.emplace(MissionsApi::Deps{
-      &*missions_, &config_.missions, &gas_sensors_, &clock_,
-      [this](const std::string& robot) { return MissionRobotOf(robot); },
-      [this](const GasAvoidanceRequest& request) {
-        return GasAvoidanceFor(request);
-      }});
   motion_.emplace(
       RobotMotionOptions{config_.pose_fusion, config_.slam_enabled,
                          config_.site_fit.enabled},
       RobotMotion::Deps{
-          &*readings_, &*site_frame_,
+          &core_->readings, &core_->site_frame,
           [this](const RobotState& robot, const Pose3& pose, Time stamp) {
             site3d_->AddPose(
                 robot.view.id, robot_link::RobotKindName(robot.view.kind),
@@ -212,14 +159,14 @@ Station::Station(StationConfig config, storage::StationStore store,
           }});
   mapping_.emplace(
       SiteMappingOptions{config_.grid},
-      SiteMapping::Deps{&robots_, &*motion_, site3d_.get(), vision_.get(),
-                        &*gas_pipeline_, &*alarms_, &store_, &storage_health_,
-                        &*site_frame_, [this](const storage::AlarmRecord& a) {
-                          live_.Broadcast(
-                              AlarmFrame(a, AlarmShown::kUpdated, true), false);
-                        }});
+      SiteMapping::Deps{
+          &robots_, &*motion_, site3d_.get(), vision_.get(), &core_->gas,
+          &core_->alarms, &core_->store, &core_->health, &core_->site_frame,
+          [this](const storage::AlarmRecord& a) {
+            live_.Broadcast(AlarmFrame(a, AlarmShown::kUpdated, true), false);
+          }});
   gas_link_.emplace(GasLink::Deps{
-      &*gas_pipeline_, &*motion_, &*site_frame_,
+      &core_->gas, &*motion_, &core_->site_frame,
       [this](const RobotState& robot, const Error& error, uint64_t seq) {
         if (auto s = robot.session.lock()) link_->Reject(s, error, seq);
       }});
@@ -248,44 +195,62 @@ Station::Station(StationConfig config, storage::StationStore store,
   handlers.cloud = [this](RobotState& r, const robot_link::Envelope& env,
                           const robot_link::PointCloud& c,
                           Time) { mapping_->AddCloud(r, env, c); };
-  link_.emplace(RobotLinkOptions{},
-                RobotLinkHandler::Deps{
-                    &robots_, &links_, &store_, &storage_health_, &*alarms_,
-                    &gas_sensors_, &*site_frame_, &*commands_, &*gas_alarms_,
-                    &clock_, CANARY_VERSION,
-                    [this](uint64_t session_id, const std::string& text) {
-                      if (capture_)
-                        capture_->RecordText(false, session_id, text);
-                    },
-                    [this](const std::string& robot) {
-                      if (slam_) slam_->Reset(robot);
-                    },
-                    std::move(handlers)});
-  site3d_api_.emplace(Site3dApi::Deps{
-      site3d_.get(), vision_.get(), auth_.get(), &clock_, &pipeline_,
-      [this](const std::string& id) { return robots_.contains(id); },
-      [this](const std::string& robot, const mapping::Pose2D& seen,
-             double frame_t_s) {
-        return mapping_->ApplyVisualPose(robot, seen, frame_t_s);
-      }});
+  link_.emplace(
+      RobotLinkOptions{},
+      RobotLinkHandler::Deps{
+          &robots_, &links_, &core_->store, &core_->health, &core_->alarms,
+          &core_->gas_sensors, &core_->site_frame, &core_->commands,
+          &core_->gas_alarms, &clock_, CANARY_VERSION,
+          [this](uint64_t session_id, const std::string& text) {
+            if (capture_) capture_->RecordText(false, session_id, text);
+          },
+          [this](const std::string& robot) {
+            if (slam_) slam_->Reset(robot);
+          },
+          std::move(handlers)});
   publisher_.emplace(
       LivePublisherOptions{},
       LivePublisher::Deps{
-          &live_, &robots_, &mapping_->grid(), &*alarms_, &store_,
-          &storage_health_, &*missions_, &*site_frame_, &clock_, CANARY_VERSION,
-          config_.grid, config_.thresholds,
+          &live_, &robots_, &mapping_->grid(), &core_->alarms, &core_->store,
+          &core_->health, &*missions_, &core_->site_frame, &clock_,
+          CANARY_VERSION, config_.grid, config_.thresholds,
           [this](const RobotState& r) { return SensorsOf(r); }});
-  router_.emplace(ApiRouter::Deps{
-      auth_.get(), &clock_, tls_, &pipeline_, &auth_worker_,
-      ApiRouter::Handlers{
-          &*alarms_api_, &*gas_maps_api_, &*sensors_api_, &*commands_api_,
-          &*robots_api_, &*missions_api_, &*site3d_api_,
-          [this](const HttpRequest& request) {
-            return planning_map_.Get(request);
+  api_.emplace(ApiService::Deps{
+      .core = &*core_,
+      .missions = &*missions_,
+      .mission_options = &config_.missions,
+      .site3d = site3d_.get(),
+      .vision = vision_.get(),
+      .grid = &mapping_->grid(),
+      .auth = auth_.get(),
+      .clock = &clock_,
+      .tls = tls_,
+      .pipeline = &pipeline_,
+      .accounts = &auth_worker_,
+      .acknowledged =
+          [this](const storage::AlarmRecord& a) {
+            live_.Broadcast(
+                AlarmFrame(a, AlarmShown::kAcknowledged, std::nullopt), true);
           },
-          [this](const HttpRequest& request, const ApiCall& call) {
-            return StationRoutes(request, call);
-          }}});
+      .sensor_records_changed = [this] { ReloadSensorRecords(); },
+      .robots = [this] { return robots_.Views(); },
+      .robot_known =
+          [this](const std::string& id) { return robots_.contains(id); },
+      .mission_robot =
+          [this](const std::string& id) { return robots_.MissionRobotOf(id); },
+      .trajectory =
+          [this](const std::string& id) { return robots_.SlamTrajectory(id); },
+      .issue_command =
+          [this](const std::string& id, const robot_link::CommandArgs& args,
+                 const Actor& actor) {
+            return OperatorCommand(id, args, actor);
+          },
+      .apply_visual_pose =
+          [this](const std::string& robot, const mapping::Pose2D& seen,
+                 double frame_t_s) {
+            return mapping_->ApplyVisualPose(robot, seen, frame_t_s);
+          },
+      .health_json = [this] { return HealthJson(); }});
   endpoints_.emplace(WebSocketEndpoints::Deps{
       auth_.get(), tls_, &links_, &pipeline_, &shutting_down_, capture_.get(),
       &robots_, &live_, &*publisher_, &*link_});
@@ -309,12 +274,13 @@ void Station::Start() {
                              config_.db_path + ": " + sensors.error().message);
   } else {
     sensor_store_.emplace(std::move(*sensors));
-    readings_->set_readings_store(&*sensor_store_);
-    sensors_api_->set_store(&*sensor_store_);
-    sensor_records_.emplace(&*sensor_store_, &gas_sensors_, &storage_health_);
+    core_->readings.set_readings_store(&*sensor_store_);
+    api_->set_sensor_store(&*sensor_store_);
+    sensor_records_.emplace(&*sensor_store_, &core_->gas_sensors,
+                            &core_->health);
   }
   ReloadSensorRecords();
-  if (auto map = store_.LoadFeatureMap(); !map) {
+  if (auto map = core_->store.LoadFeatureMap(); !map) {
     CANARY_LOG(Warning) << "could not read the visual feature map: "
                         << map.error().message;
   } else if (map->has_value()) {
@@ -326,8 +292,8 @@ void Station::Start() {
                        << " landmarks from the database";
     }
   }
-  site_frame_->Load();
-  if (auto n = store_.ExpireUnansweredCommands(
+  core_->site_frame.Load();
+  if (auto n = core_->store.ExpireUnansweredCommands(
           Now(), "the station stopped before the robot answered");
       n && *n > 0) {
     CANARY_LOG(Warning) << *n
@@ -394,7 +360,7 @@ void Station::TilesTick() {
     if (ec || shutting_down_) return;
     TilesTick();
     FlushTiles();
-    readings_->Flush();
+    core_->readings.Flush();
   });
 }
 
@@ -405,7 +371,7 @@ void Station::StatsTick() {
     StatsTick();
     link_->CloseSilentLinks();
     CloseEndedDashboardSessions();
-    commands_->Expire([this](const std::string& id) {
+    core_->commands.Expire([this](const std::string& id) {
       const RobotState* robot = robots_.Find(id);
       return robot != nullptr && robot->session_id != 0;
     });
@@ -451,8 +417,8 @@ void Station::Stop() {
     tiles_timer_.cancel();
     stats_timer_.cancel();
     SaveFeatureMap(true);
-    readings_->Flush();
-    if (auto s = store_.Checkpoint(); !s) {
+    core_->readings.Flush();
+    if (auto s = core_->store.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
     } else {
       CANARY_LOG(Info) << "database flushed";
@@ -468,11 +434,11 @@ void Station::SaveFeatureMap(bool force) {
   const std::optional<std::string> text =
       force ? vision_->TakeChangedMap() : vision_->TakeSnapshot();
   if (!text) return;
-  if (auto st = store_.SaveFeatureMap(
+  if (auto st = core_->store.SaveFeatureMap(
           *text, static_cast<int64_t>(vision_->landmark_count()), Now());
       !st) {
     vision_->MarkMapUnsaved();  // Saved again at the next chance.
-    storage_health_.Failed(st.error().message);
+    core_->health.Failed(st.error().message);
   }
 }
 

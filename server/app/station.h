@@ -19,34 +19,16 @@
 #include "common/geo/local_frame.h"
 #include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
-#include "server/api/alarms_api.h"
-#include "server/api/api_call.h"
-#include "server/api/api_router.h"
-#include "server/api/commands_api.h"
-#include "server/api/gas_maps_api.h"
-#include "server/api/missions_api.h"
-#include "server/api/planning_map_cache.h"
-#include "server/api/robots_api.h"
-#include "server/api/routes.h"
-#include "server/api/sensors_api.h"
-#include "server/api/site_3d_api.h"
+#include "server/api/api_service.h"
 #include "server/app/config.h"
 #include "server/app/health.h"
 #include "server/app/websocket_endpoints.h"
 #include "server/auth/auth_service.h"
-#include "server/core/alarm_book.h"
 #include "server/core/clock.h"
-#include "server/core/command_tracker.h"
-#include "server/core/gas_alarms.h"
-#include "server/core/gas_maps.h"
-#include "server/core/gas_pipeline.h"
-#include "server/core/gas_sensors.h"
+#include "server/core/core_services.h"
 #include "server/core/mission.h"
 #include "server/core/mission_control.h"
-#include "server/core/readings_recorder.h"
 #include "server/core/sensor_records.h"
-#include "server/core/site_frame_service.h"
-#include "server/core/storage_health.h"
 #include "server/link/gas_link.h"
 #include "server/link/link_registry.h"
 #include "server/link/robot_link_handler.h"
@@ -97,16 +79,17 @@ class Station : public HttpApplication,
   // against ApiRoutes() and its access checked (session, role, CSRF token,
   // origin) here, before any handler runs.
   void HandleApi(const HttpRequest& request, const std::string& remote,
-                 std::function<void(HttpResponse)> respond) override;
+                 std::function<void(HttpResponse)> respond) override {
+    api_->Handle(request, remote, std::move(respond));
+  }
   std::optional<HttpResponse> CheckFileAccess(
-      const HttpRequest& request) override;
+      const HttpRequest& request) override {
+    return api_->CheckFileAccess(request);
+  }
   // To both WebSocket endpoints (server/app/websocket_endpoints.h).
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  // Pipeline thread: the routes of the station's own state (health, the
-  // robots, the map and trajectory downloads).
-  HttpResponse StationRoutes(const HttpRequest& request, const ApiCall& call);
   // Closes dashboards whose login session ended (logout, expiry, account
   // disabled or changed).
   void CloseEndedDashboardSessions();
@@ -127,8 +110,6 @@ class Station : public HttpApplication,
   std::shared_ptr<const HttpCounters> http_counters_;
   const bool tls_ = !config_.tls_cert_path.empty();  // The port serves TLS.
   const SystemClock clock_;
-  // Whether the database takes writes (every writer reports here).
-  StorageHealth storage_health_{config_.db_path, &clock_};
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
 
@@ -151,32 +132,17 @@ class Station : public HttpApplication,
   LinkRegistry links_;
 
   // Pipeline-thread state.
-  storage::StationStore store_;
+  // The database, the gas maps and sensors, the alarms, a reading's
+  // pipeline, the site frame, the commands (server/core/core_services.h).
+  std::optional<CoreServices> core_;
   // Null when config_.slam_enabled is false. Declared after the state its
   // updates touch, so it stops (in Stop) before that goes.
   std::unique_ptr<SlamWorker> slam_;
-  // Per gas, all robots; pipeline thread.
-  GasMaps gas_maps_;
-  // A reading's way from the link to the maps, the records and the alarm
-  // rules (server/core/gas_pipeline.h).
-  std::optional<GasPipeline> gas_pipeline_;
   // The robots of this run and the links that carry them (server/link).
   RobotRegistry robots_;  // At most 64.
   LiveFeed live_;         // The dashboards (server/live).
   // What they are sent, and when (server/live/live_publisher.h).
   std::optional<LivePublisher> publisher_;
-  // The alarms as stored, held and retried (server/core/alarm_book.h).
-  std::optional<AlarmBook> alarms_;
-  // Readings judged against the thresholds, the robots' own warnings
-  // watched (server/core/gas_alarms.h).
-  std::optional<GasAlarms> gas_alarms_;
-  // The site frame's tie to WGS84: the configured origin and heading until
-  // GPS fixes along the robots' tracks fit a better one.
-  std::optional<SiteFrameService> site_frame_;
-  // Gas readings and odometry corrections on their way to the database.
-  std::optional<ReadingsRecorder> readings_;
-  // Commands from issue to final state (server/core/command_tracker.h).
-  std::optional<CommandTracker> commands_;
   // Where each robot is and was (server/link/robot_motion.h).
   std::optional<RobotMotion> motion_;
   // Its gas messages to the gas pipeline (server/link/gas_link.h).
@@ -205,12 +171,15 @@ class Station : public HttpApplication,
       const Actor& actor);
   // A new planning map: to the dashboards, then to mission control.
   void OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map);
-  // What mission control sees of a robot (server/core/mission_control.h).
-  std::optional<MissionRobot> MissionRobotOf(const std::string& robot_id) const;
+  // An operator's command: refused when the robot is not connected; it
+  // ends the station's mission of that robot (but set_thresholds).
+  Result<storage::CommandRecord> OperatorCommand(
+      const std::string& robot, const robot_link::CommandArgs& args,
+      const Actor& actor);
   // The gas map to keep out of (core/gas_maps.h: GasMaps::Avoidance).
   Result<mapping::GasAvoidance> GasAvoidanceFor(
       const GasAvoidanceRequest& request) {
-    return gas_maps_.Avoidance(
+    return core_->gas_maps.Avoidance(
         request.gas, request.above,
         request.sigmas.value_or(config_.missions.gas_sigmas));
   }
@@ -219,32 +188,13 @@ class Station : public HttpApplication,
   std::optional<MissionControl> missions_;
   // The site map's version: rises when its tiles change.
   uint64_t site_map_version_ = 0;
-  // Made on the planning worker, read by HTTP threads.
-  PlanningMapCache planning_map_;
   StationCounters counters_;
-  ApiCounters api_counters_;  // The handlers' (server/api).
-  // /api/alarms (server/api/alarms_api.h; pipeline thread).
-  std::optional<AlarmsApi> alarms_api_;
-  // /api/gas_maps (server/api/gas_maps_api.h; pipeline thread).
-  std::optional<GasMapsApi> gas_maps_api_;
-  // /api/sensors, /api/readings/export (server/api/sensors_api.h; pipeline
-  // thread).
-  std::optional<SensorsApi> sensors_api_;
-  // /api/commands, POST /api/robots/ID/commands, POST /api/robots
-  // (server/api; pipeline thread).
-  std::optional<CommandsApi> commands_api_;
-  std::optional<RobotsApi> robots_api_;
-  // Mission control's API (server/api/missions_api.h; pipeline thread).
-  std::optional<MissionsApi> missions_api_;
-  // The 3D routes and relocalisation (server/api/site_3d_api.h).
-  std::optional<Site3dApi> site3d_api_;
-  // Every /api/ request to its handler (server/api/api_router.h).
-  std::optional<ApiRouter> router_;
+  // Every /api/ handler and the router before them (server/api).
+  std::optional<ApiService> api_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
   // Gas sensors: records on their own connection, state on the pipeline.
   std::optional<storage::SensorStore> sensor_store_;
-  GasSensors gas_sensors_;
   std::optional<SensorRecords> sensor_records_;  // Made in Start.
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;

@@ -19,8 +19,19 @@ namespace websocket = beast::websocket;
 using Json = nlohmann::json;
 using robot_link::RobotKind;
 
+void Station::CloseEndedDashboardSessions() {
+  const Time now = Now();
+  for (const auto& s : live_.Sessions()) {
+    if (!auth_->SessionValid(s->principal(), now)) {
+      CANARY_LOG(Info) << "dashboard " << s->remote()
+                       << ": its login session ended; closing";
+      s->Close(websocket::close_code::policy_error, "session ended");
+    }
+  }
+}
+
 void Station::FlushRobots() {
-  alarms_->RetryUnstored();
+  core_->alarms.RetryUnstored();
   link_->SendAcks();
   publisher_->FlushRobots();
 }
@@ -46,14 +57,14 @@ Json Station::HealthJson() const {
   h.sensor_record_reloads = sensor_records_ ? sensor_records_->reloads() : 0;
   h.motion = &motion_->counters();
   h.mapping = &mapping_->counters();
-  h.storage = &storage_health_;
-  h.alarms = &*alarms_;
-  h.gas_alarms = &*gas_alarms_;
-  h.gas = &*gas_pipeline_;
-  h.sensors = &gas_sensors_;
-  h.readings = &*readings_;
-  h.site_frame = &*site_frame_;
-  h.api = &api_counters_;
+  h.storage = &core_->health;
+  h.alarms = &core_->alarms;
+  h.gas_alarms = &core_->gas_alarms;
+  h.gas = &core_->gas;
+  h.sensors = &core_->gas_sensors;
+  h.readings = &core_->readings;
+  h.site_frame = &core_->site_frame;
+  h.api = &api_->counters();
   h.missions = &*missions_;
   h.planning = planning_.get();
   h.planner = config_.missions.planner;

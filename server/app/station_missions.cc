@@ -19,17 +19,27 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
   missions_->OnPlanningMap(std::move(map));
 }
 
-std::optional<MissionRobot> Station::MissionRobotOf(
-    const std::string& robot_id) const {
-  const RobotState* robot = robots_.Find(robot_id);
-  if (robot == nullptr) return std::nullopt;
-  return server::MissionRobotOf(*robot);
+Result<storage::CommandRecord> Station::OperatorCommand(
+    const std::string& id, const robot_link::CommandArgs& args,
+    const Actor& actor) {
+  RobotState& robot = *robots_.Find(id);  // Known: the API checked first.
+  if (!robot.connected()) {
+    return MakeError(
+        "robot_not_connected",
+        "robot '" + id + "' is not connected; the command was not sent");
+  }
+  auto c = IssueCommand(robot, args, actor);
+  if (c && c->command != "set_thresholds") {
+    missions_->OperatorCommanded(
+        id, c->command + " (#" + std::to_string(c->id) + ")");
+  }
+  return c;
 }
 
 Result<storage::CommandRecord> Station::IssueCommand(
     RobotState& robot, const robot_link::CommandArgs& args,
     const Actor& actor) {
-  auto c = commands_->Issue(robot.view.id, args, actor.name);
+  auto c = core_->commands.Issue(robot.view.id, args, actor.name);
   if (!c) {
     auth_->Audit(
         actor, "command", robot.view.id, "failed",

@@ -13,7 +13,7 @@ void Station::ReloadSensorRecords() {
 }
 
 std::vector<SensorPanel> Station::SensorsOf(const RobotState& robot) const {
-  return gas_sensors_.RobotSensors(robot.view.id, ToUnixSeconds(Now()));
+  return core_->gas_sensors.RobotSensors(robot.view.id, ToUnixSeconds(Now()));
 }
 
 }  // namespace canary::server

@@ -68,4 +68,25 @@ RobotState* RobotRegistry::Unbind(uint64_t session_id) {
   return robot;
 }
 
+std::vector<RobotView> RobotRegistry::Views() const {
+  std::vector<RobotView> views;
+  views.reserve(robots_.size());
+  for (const auto& [id, r] : robots_) views.push_back(r.view);
+  return views;
+}
+
+std::optional<std::vector<mapping::StampedPose>> RobotRegistry::SlamTrajectory(
+    const std::string& id) const {
+  const RobotState* robot = Find(id);
+  if (robot == nullptr) return std::nullopt;
+  return robot->slam_trajectory;
+}
+
+std::optional<MissionRobot> RobotRegistry::MissionRobotOf(
+    const std::string& id) const {
+  const RobotState* robot = Find(id);
+  if (robot == nullptr) return std::nullopt;
+  return server::MissionRobotOf(*robot);
+}
+
 }  // namespace canary::server

@@ -91,6 +91,14 @@ class RobotRegistry {
   RobotState* Find(const std::string& id);
   const RobotState* Find(const std::string& id) const;
   bool contains(const std::string& id) const { return robots_.contains(id); }
+  // Every robot's view, in id order. O(n).
+  std::vector<RobotView> Views() const;
+  // The robot's SLAM trajectory (robot clock), a copy; nullopt for a robot
+  // not seen this run. O(poses).
+  std::optional<std::vector<mapping::StampedPose>> SlamTrajectory(
+      const std::string& id) const;
+  // What mission control sees of the robot; nullopt for one not seen.
+  std::optional<MissionRobot> MissionRobotOf(const std::string& id) const;
   // The robot whose hello link 'session_id' carried, while it carries it.
   // O(1).
   RobotState* OfSession(uint64_t session_id);

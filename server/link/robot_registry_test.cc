@@ -107,5 +107,32 @@ TEST(RobotRegistryTest, MissionControlSeesTheRobotsLinkPoseAndOdometryFrame) {
   EXPECT_NEAR(back.yaw_rad, 0, 1e-9);
 }
 
+TEST(RobotRegistryTest, ReadsRobotsByIdForTheApi) {
+  RobotRegistry robots;
+  EXPECT_TRUE(robots.Views().empty());
+  EXPECT_FALSE(robots.SlamTrajectory("ugv2"));
+  EXPECT_FALSE(robots.MissionRobotOf("ugv2"));
+  RobotState* b = robots.FindOrAdd("uav1");
+  RobotState* a = robots.FindOrAdd("ugv2");
+  a->slam_trajectory.push_back({12.5, {1, 2, 0.5}});
+  b->view.pose = Pose3{3, 4, 1, 0};
+
+  const std::vector<RobotView> views = robots.Views();
+  ASSERT_EQ(views.size(), 2u);
+  EXPECT_EQ(views[0].id, "uav1");  // In id order.
+  EXPECT_EQ(views[1].id, "ugv2");
+  const auto trajectory = robots.SlamTrajectory("ugv2");
+  ASSERT_TRUE(trajectory);
+  ASSERT_EQ(trajectory->size(), 1u);
+  EXPECT_DOUBLE_EQ((*trajectory)[0].t_s, 12.5);
+  EXPECT_DOUBLE_EQ((*trajectory)[0].pose.y_m, 2);
+  ASSERT_TRUE(robots.SlamTrajectory("uav1"));
+  EXPECT_TRUE(robots.SlamTrajectory("uav1")->empty());  // No SLAM yet.
+  const auto seen = robots.MissionRobotOf("uav1");
+  ASSERT_TRUE(seen && seen->pose);
+  EXPECT_DOUBLE_EQ(seen->pose->x_m, 3);
+  EXPECT_FALSE(seen->connected);
+}
+
 }  // namespace
 }  // namespace canary::server

@@ -1,0 +1,151 @@
+// CoreServices as the station joins them, on a real database: a reading
+// over its limit reaches the dashboards, the maps, the record and the alarm
+// rules through one wiring; the database's refusals, of any service, are on
+// one health; a held alarm stored late goes on with its lifecycle.
+#include "server/core/core_services.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <vector>
+
+#include "mapping/gas/gas_alarm_rules.h"
+#include "server/core/testing/quiet_services.h"
+#include "server/core/testing/temp_store.h"
+
+namespace canary::server {
+namespace {
+
+constexpr double kT0 = 1.8e9;
+
+class CoreServicesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto store = storage::StationStore::Open(db_.path());
+    ASSERT_TRUE(store.has_value()) << store.error().message;
+    CoreOptions options;
+    options.db_path = db_.path();
+    options.thresholds = mapping::DefaultGasThresholds();
+    CoreServices::Hooks hooks;
+    hooks.alarm_shown = [this](const storage::AlarmRecord& a,
+                               AlarmBook::Shown how, bool stored, bool) {
+      alarms_shown_.push_back({a, how, stored});
+    };
+    hooks.gas.show = [this](const GasShown& g) { gas_shown_.push_back(g); };
+    hooks.gas.add_3d = [this](const std::string&, const std::string& gas,
+                              const std::string&, const Pose3&, double,
+                              double) { gas_in_3d_.push_back(gas); };
+    hooks.slam_pose_at = [](const std::string&, double) {
+      return std::optional<mapping::Pose2D>{};
+    };
+    hooks.later = [this](std::function<void()> work) {
+      later_.push_back(std::move(work));
+    };
+    hooks.regeoreferenced = [] {};
+    hooks.send_command = [this](const storage::CommandRecord& c) {
+      sent_.push_back(c.id);
+      return true;
+    };
+    hooks.command_changed = [](const storage::CommandRecord&) {};
+    core_ = std::make_unique<CoreServices>(options, std::move(*store),
+                                           testing::TestSiteFrame(), &clock_,
+                                           std::move(hooks));
+  }
+
+  GasReadingIn Methane(double percent_vol, uint64_t seq) {
+    GasReadingIn in;
+    in.from.robot = "ugv1";
+    in.from.boot_id = "boot-1";
+    in.from.seq = seq;
+    in.from.robot_stamp = FromUnixSeconds(kT0 + seq);
+    in.from.station_time = FromUnixSeconds(kT0 + seq);
+    in.from.received = FromUnixSeconds(kT0 + seq);
+    in.reading =
+        robot_link::GasReading{"mox", "CH4", percent_vol, "%vol", "mox"};
+    in.placed.where = Pose3{4, 2, 0.3, 0};
+    in.placed.how = "odometry";
+    return in;
+  }
+  std::vector<storage::AlarmRecord> StoredAlarms() {
+    auto rows = db_->ListAlarms(100, 0);
+    EXPECT_TRUE(rows.has_value());
+    return rows.value_or(std::vector<storage::AlarmRecord>{});
+  }
+
+  struct Shown {
+    storage::AlarmRecord alarm;
+    AlarmBook::Shown how;
+    bool stored;
+  };
+  testing::TempStore db_;
+  ManualClock clock_{FromUnixSeconds(kT0)};
+  std::unique_ptr<CoreServices> core_;
+  RobotGasState robot_;
+  std::vector<Shown> alarms_shown_;
+  std::vector<GasShown> gas_shown_;
+  std::vector<std::string> gas_in_3d_;
+  std::vector<std::function<void()>> later_;
+  std::vector<int64_t> sent_;
+};
+
+TEST_F(CoreServicesTest, AReadingOverItsLimitIsShownMappedRecordedAndRaised) {
+  const auto out =
+      core_->gas.Accept(Methane(1.8, 1), robot_, testing::TestSiteFrame());
+  ASSERT_TRUE(out.shown);
+  ASSERT_EQ(gas_shown_.size(), 1u);
+  EXPECT_EQ(gas_shown_[0].gas, "CH4");
+  EXPECT_EQ(gas_in_3d_, std::vector<std::string>{"CH4"});
+  ASSERT_EQ(core_->gas_maps.List().size(), 1u);
+  EXPECT_EQ(core_->gas_maps.List()[0].readings, 1u);
+  // 1.8 %vol is over the 1.5 %vol A2 limit: raised, stored, shown.
+  ASSERT_EQ(alarms_shown_.size(), 1u);
+  EXPECT_EQ(alarms_shown_[0].how, AlarmBook::Shown::kRaised);
+  EXPECT_TRUE(alarms_shown_[0].stored);
+  const auto stored = StoredAlarms();
+  ASSERT_EQ(stored.size(), 1u);
+  EXPECT_EQ(stored[0].level, "A2");
+  EXPECT_DOUBLE_EQ(stored[0].x_m, 4);
+  EXPECT_FALSE(core_->health.view().failing);
+}
+
+TEST_F(CoreServicesTest, RefusalsOfEveryServiceAreOnOneHealth) {
+  db_.Refuse("commands");
+  auto c = core_->commands.Issue("ugv1", robot_link::Stop{}, "alice");
+  ASSERT_FALSE(c.has_value());
+  EXPECT_TRUE(sent_.empty());  // Not recorded: not sent either.
+  EXPECT_TRUE(core_->health.view().failing);
+  EXPECT_NE(core_->health.view().last_error.find("disk on fire"),
+            std::string::npos);
+  db_.Allow("commands");
+  c = core_->commands.Issue("ugv1", robot_link::Stop{}, "alice");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_EQ(sent_, std::vector<int64_t>{c->id});
+
+  db_.Refuse("alarms");
+  core_->gas.Accept(Methane(2.0, 2), robot_, testing::TestSiteFrame());
+  ASSERT_EQ(alarms_shown_.size(), 1u);
+  EXPECT_FALSE(alarms_shown_[0].stored);  // Held: shown, flagged.
+  EXPECT_TRUE(core_->health.view().failing);
+  EXPECT_EQ(core_->health.view().errors, 2u);
+}
+
+TEST_F(CoreServicesTest, AHeldAlarmStoredLateGoesOnWithItsLifecycle) {
+  db_.Refuse("alarms");
+  core_->gas.Accept(Methane(1.2, 1), robot_, testing::TestSiteFrame());  // A1.
+  ASSERT_EQ(alarms_shown_.size(), 1u);
+  EXPECT_FALSE(alarms_shown_[0].stored);
+  db_.Allow("alarms");
+  core_->alarms.RetryUnstored();
+  auto stored = StoredAlarms();
+  ASSERT_EQ(stored.size(), 1u);
+  EXPECT_EQ(stored[0].state, storage::AlarmState::kActive);
+  // The rules follow it under its new id: the gas gone for 5 s, it clears.
+  core_->gas.Accept(Methane(0.5, 2), robot_, testing::TestSiteFrame());
+  core_->gas.Accept(Methane(0.5, 9), robot_, testing::TestSiteFrame());
+  stored = StoredAlarms();
+  ASSERT_EQ(stored.size(), 1u);
+  EXPECT_EQ(stored[0].state, storage::AlarmState::kCleared);
+}
+
+}  // namespace
+}  // namespace canary::server
