@@ -68,6 +68,7 @@ add_library(canary_server_link
   link/hello_check.cc
   link/hello_handler.cc
   link/link_registry.cc
+  link/link_service.cc
   link/robot_link_handler.cc
   link/robot_motion.cc
   link/robot_registry.cc
@@ -83,7 +84,7 @@ canary_add_test(NAME server_link_test
           link/link_sequence_test.cc link/robot_clock_test.cc
           link/hello_handler_test.cc link/robot_registry_test.cc
           link/robot_link_handler_test.cc link/robot_motion_test.cc
-          link/site_mapping_test.cc
+          link/site_mapping_test.cc link/link_service_test.cc
   LIBS canary_server_link canary_server_net_testing
        canary_server_core_testing)
 

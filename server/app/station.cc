@@ -64,7 +64,7 @@ Station::Station(StationConfig config, storage::StationStore store,
                   }},
           .slam_pose_at =
               [this](const std::string& id, double t_s) {
-                const RobotState* robot = robots_.Find(id);
+                const RobotState* robot = link_->robots.Find(id);
                 return robot == nullptr ? std::nullopt
                                         : mapping::PoseOnTrajectory(
                                               robot->slam_trajectory, t_s);
@@ -81,7 +81,7 @@ Station::Station(StationConfig config, storage::StationStore store,
               },
           .send_command =
               [this](const storage::CommandRecord& c) {
-                return link_->SendCommand(c);
+                return link_->handler.SendCommand(c);
               },
           .command_changed =
               [this](const storage::CommandRecord& c) {
@@ -111,11 +111,11 @@ Station::Station(StationConfig config, storage::StationStore store,
       config_.missions, planning_.get(), &clock_,
       MissionControl::Hooks{
           [this](const std::string& robot) {
-            return robots_.MissionRobotOf(robot);
+            return link_->robots.MissionRobotOf(robot);
           },
           [this](const std::string& robot, const robot_link::CommandArgs& args,
                  const std::string& actor) -> Result<int64_t> {
-            RobotState* r = robots_.Find(robot);
+            RobotState* r = link_->robots.Find(robot);
             if (r == nullptr) {
               return MakeError("unknown_robot", "no robot '" + robot + "'");
             }
@@ -147,73 +147,38 @@ Station::Station(StationConfig config, storage::StationStore store,
           [this](std::function<void()> fn) {
             net::post(pipeline_, std::move(fn));
           }});
-  motion_.emplace(
-      RobotMotionOptions{config_.pose_fusion, config_.slam_enabled,
-                         config_.site_fit.enabled},
-      RobotMotion::Deps{
-          &core_->readings, &core_->site_frame,
-          [this](const RobotState& robot, const Pose3& pose, Time stamp) {
-            site3d_->AddPose(
-                robot.view.id, robot_link::RobotKindName(robot.view.kind),
-                pose.x_m, pose.y_m, pose.z_m, ToUnixSeconds(stamp));
-          }});
-  mapping_.emplace(
-      SiteMappingOptions{config_.grid},
-      SiteMapping::Deps{
-          &robots_, &*motion_, site3d_.get(), vision_.get(), &core_->gas,
-          &core_->alarms, &core_->store, &core_->health, &core_->site_frame,
-          [this](const storage::AlarmRecord& a) {
-            live_.Broadcast(AlarmFrame(a, AlarmShown::kUpdated, true), false);
-          }});
-  gas_link_.emplace(GasLink::Deps{
-      &core_->gas, &*motion_, &core_->site_frame,
-      [this](const RobotState& robot, const Error& error, uint64_t seq) {
-        if (auto s = robot.session.lock()) link_->Reject(s, error, seq);
-      }});
-  RobotLinkHandler::Handlers handlers;
-  handlers.odometry = [this](RobotState& r, const robot_link::Envelope& env,
-                             const robot_link::Odometry& o,
-                             Time) { motion_->AddOdometry(r, env, o); };
-  handlers.scan = [this](RobotState& r, const robot_link::Envelope&,
-                         const robot_link::LaserScanMessage& scan, Time) {
-    mapping_->AddScan(r, scan, endpoints_->shed_this_scan());
-  };
-  handlers.gas = [this](RobotState& r, const robot_link::Envelope& env,
-                        const robot_link::GasReading& g, Time received) {
-    gas_link_->AddReading(r, env, g, received);
-  };
-  handlers.warning = [this](RobotState& r, const robot_link::Envelope& env,
-                            const robot_link::Warning& w, Time received) {
-    gas_link_->AddWarning(r, env, w, received);
-  };
-  handlers.gps = [this](RobotState& r, const robot_link::Envelope& env,
-                        const robot_link::GpsFix& fix,
-                        Time) { motion_->AddFix(r, env, fix); };
-  handlers.stereo = [this](RobotState& r, const robot_link::Envelope& env,
-                           const robot_link::StereoFrame& f,
-                           Time) { mapping_->AddStereoFrame(r, env, f); };
-  handlers.cloud = [this](RobotState& r, const robot_link::Envelope& env,
-                          const robot_link::PointCloud& c,
-                          Time) { mapping_->AddCloud(r, env, c); };
   link_.emplace(
-      RobotLinkOptions{},
-      RobotLinkHandler::Deps{
-          &robots_, &links_, &core_->store, &core_->health, &core_->alarms,
-          &core_->gas_sensors, &core_->site_frame, &core_->commands,
-          &core_->gas_alarms, &clock_, CANARY_VERSION,
-          [this](uint64_t session_id, const std::string& text) {
-            if (capture_) capture_->RecordText(false, session_id, text);
-          },
-          [this](const std::string& robot) {
-            if (slam_) slam_->Reset(robot);
-          },
-          std::move(handlers)});
+      LinkServiceOptions{
+          {config_.pose_fusion, config_.slam_enabled, config_.site_fit.enabled},
+          {config_.grid},
+          {},
+          CANARY_VERSION},
+      LinkService::Deps{
+          .core = &*core_,
+          .links = &links_,
+          .clock = &clock_,
+          .site3d = site3d_.get(),
+          .vision = vision_.get(),
+          .alarm_moved =
+              [this](const storage::AlarmRecord& a) {
+                live_.Broadcast(AlarmFrame(a, AlarmShown::kUpdated, true),
+                                false);
+              },
+          .sending =
+              [this](uint64_t session_id, const std::string& text) {
+                if (capture_) capture_->RecordText(false, session_id, text);
+              },
+          .new_boot =
+              [this](const std::string& robot) {
+                if (slam_) slam_->Reset(robot);
+              },
+          .shed_scan = [this] { return endpoints_->shed_this_scan(); }});
   publisher_.emplace(
       LivePublisherOptions{},
       LivePublisher::Deps{
-          &live_, &robots_, &mapping_->grid(), &core_->alarms, &core_->store,
-          &core_->health, &*missions_, &core_->site_frame, &clock_,
-          CANARY_VERSION, config_.grid, config_.thresholds,
+          &live_, &link_->robots, &link_->mapping.grid(), &core_->alarms,
+          &core_->store, &core_->health, &*missions_, &core_->site_frame,
+          &clock_, CANARY_VERSION, config_.grid, config_.thresholds,
           [this](const RobotState& r) { return SensorsOf(r); }});
   api_.emplace(ApiService::Deps{
       .core = &*core_,
@@ -221,7 +186,7 @@ Station::Station(StationConfig config, storage::StationStore store,
       .mission_options = &config_.missions,
       .site3d = site3d_.get(),
       .vision = vision_.get(),
-      .grid = &mapping_->grid(),
+      .grid = &link_->mapping.grid(),
       .auth = auth_.get(),
       .clock = &clock_,
       .tls = tls_,
@@ -233,13 +198,17 @@ Station::Station(StationConfig config, storage::StationStore store,
                 AlarmFrame(a, AlarmShown::kAcknowledged, std::nullopt), true);
           },
       .sensor_records_changed = [this] { ReloadSensorRecords(); },
-      .robots = [this] { return robots_.Views(); },
+      .robots = [this] { return link_->robots.Views(); },
       .robot_known =
-          [this](const std::string& id) { return robots_.contains(id); },
+          [this](const std::string& id) { return link_->robots.contains(id); },
       .mission_robot =
-          [this](const std::string& id) { return robots_.MissionRobotOf(id); },
+          [this](const std::string& id) {
+            return link_->robots.MissionRobotOf(id);
+          },
       .trajectory =
-          [this](const std::string& id) { return robots_.SlamTrajectory(id); },
+          [this](const std::string& id) {
+            return link_->robots.SlamTrajectory(id);
+          },
       .issue_command =
           [this](const std::string& id, const robot_link::CommandArgs& args,
                  const Actor& actor) {
@@ -248,12 +217,12 @@ Station::Station(StationConfig config, storage::StationStore store,
       .apply_visual_pose =
           [this](const std::string& robot, const mapping::Pose2D& seen,
                  double frame_t_s) {
-            return mapping_->ApplyVisualPose(robot, seen, frame_t_s);
+            return link_->mapping.ApplyVisualPose(robot, seen, frame_t_s);
           },
       .health_json = [this] { return HealthJson(); }});
   endpoints_.emplace(WebSocketEndpoints::Deps{
       auth_.get(), tls_, &links_, &pipeline_, &shutting_down_, capture_.get(),
-      &robots_, &live_, &*publisher_, &*link_});
+      &link_->robots, &live_, &*publisher_, &link_->handler});
 }
 
 void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
@@ -306,10 +275,10 @@ void Station::Start() {
     slam_ = std::make_unique<SlamWorker>(options, [this](SlamUpdate update) {
       net::post(pipeline_, [this, u = std::make_shared<SlamUpdate>(
                                       std::move(update))]() mutable {
-        mapping_->ApplySlamUpdate(std::move(*u));
+        link_->mapping.ApplySlamUpdate(std::move(*u));
       });
     });
-    mapping_->set_slam(slam_.get());
+    link_->mapping.set_slam(slam_.get());
   }
   ScheduleTimers();
   auth_thread_ = std::thread([this] {
@@ -350,7 +319,7 @@ void Station::RobotsTick() {
     RobotsTick();
     FlushRobots();
     missions_->Tick();
-    link_->SendTimeSyncs();
+    link_->handler.SendTimeSyncs();
   });
 }
 
@@ -369,10 +338,10 @@ void Station::StatsTick() {
   stats_timer_.async_wait([this](beast::error_code ec) {
     if (ec || shutting_down_) return;
     StatsTick();
-    link_->CloseSilentLinks();
+    link_->handler.CloseSilentLinks();
     CloseEndedDashboardSessions();
     core_->commands.Expire([this](const std::string& id) {
-      const RobotState* robot = robots_.Find(id);
+      const RobotState* robot = link_->robots.Find(id);
       return robot != nullptr && robot->session_id != 0;
     });
     publisher_->ResyncLagging();

@@ -29,12 +29,8 @@
 #include "server/core/mission.h"
 #include "server/core/mission_control.h"
 #include "server/core/sensor_records.h"
-#include "server/link/gas_link.h"
 #include "server/link/link_registry.h"
-#include "server/link/robot_link_handler.h"
-#include "server/link/robot_motion.h"
-#include "server/link/robot_registry.h"
-#include "server/link/site_mapping.h"
+#include "server/link/link_service.h"
 #include "server/live/live_feed.h"
 #include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
@@ -138,22 +134,13 @@ class Station : public HttpApplication,
   // Null when config_.slam_enabled is false. Declared after the state its
   // updates touch, so it stops (in Stop) before that goes.
   std::unique_ptr<SlamWorker> slam_;
-  // The robots of this run and the links that carry them (server/link).
-  RobotRegistry robots_;  // At most 64.
-  LiveFeed live_;         // The dashboards (server/live).
+  LiveFeed live_;  // The dashboards (server/live).
   // What they are sent, and when (server/live/live_publisher.h).
   std::optional<LivePublisher> publisher_;
-  // Where each robot is and was (server/link/robot_motion.h).
-  std::optional<RobotMotion> motion_;
-  // Its gas messages to the gas pipeline (server/link/gas_link.h).
-  std::optional<GasLink> gas_link_;
-  // The site's maps from the robots' scans, clouds and stereo frames, and
-  // SLAM's updates (server/link/site_mapping.h). Made after the workers
-  // it feeds.
-  std::optional<SiteMapping> mapping_;
-  // Every robot frame from its link to its handler, and the link's own
-  // traffic (server/link/robot_link_handler.h).
-  std::optional<RobotLinkHandler> link_;
+  // The robots of this run, where each is, their scans, clouds, stereo
+  // frames and gas, every frame's handler (server/link/link_service.h).
+  // Made after the workers its mapping feeds.
+  std::optional<LinkService> link_;
   std::unique_ptr<class TrafficCapture> capture_;
   // /robot and /live on the network threads (made last in the
   // constructor: it reaches the link handler and the live publisher).

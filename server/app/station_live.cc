@@ -32,7 +32,7 @@ void Station::CloseEndedDashboardSessions() {
 
 void Station::FlushRobots() {
   core_->alarms.RetryUnstored();
-  link_->SendAcks();
+  link_->handler.SendAcks();
   publisher_->FlushRobots();
 }
 
@@ -40,7 +40,7 @@ void Station::FlushTiles() {
   if (publisher_->FlushTiles()) ++site_map_version_;
   // The planner gets a copy now and then (workers/planning_worker.h).
   if (planning_) {
-    planning_->OfferMap(mapping_->grid(), site_map_version_,
+    planning_->OfferMap(link_->mapping.grid(), site_map_version_,
                         clock_.SteadyNow());
   }
 }
@@ -53,10 +53,10 @@ void Station::BroadcastStats() {
 Json Station::HealthJson() const {
   HealthSources h;
   h.station = &counters_;
-  h.link = &link_->counters();
+  h.link = &link_->handler.counters();
   h.sensor_record_reloads = sensor_records_ ? sensor_records_->reloads() : 0;
-  h.motion = &motion_->counters();
-  h.mapping = &mapping_->counters();
+  h.motion = &link_->motion.counters();
+  h.mapping = &link_->mapping.counters();
   h.storage = &core_->health;
   h.alarms = &core_->alarms;
   h.gas_alarms = &core_->gas_alarms;
@@ -69,16 +69,16 @@ Json Station::HealthJson() const {
   h.planning = planning_.get();
   h.planner = config_.missions.planner;
   h.slam = slam_.get();
-  h.grid = &mapping_->grid();
+  h.grid = &link_->mapping.grid();
   h.auth = auth_.get();
   h.connection_limit = connection_limit_.get();
   h.http = http_counters_.get();
   h.site3d = site3d_->Health();
   h.vision = vision_->Health();
-  for (const auto& [id, r] : robots_) {
+  for (const auto& [id, r] : link_->robots) {
     if (r.view.connected) h.connected_robots.push_back(id);
   }
-  h.rejected_by_code = link_->rejected_by_code();
+  h.rejected_by_code = link_->handler.rejected_by_code();
   h.live_clients = live_.size();
   h.uptime_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started_)

@@ -22,7 +22,7 @@ void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
 Result<storage::CommandRecord> Station::OperatorCommand(
     const std::string& id, const robot_link::CommandArgs& args,
     const Actor& actor) {
-  RobotState& robot = *robots_.Find(id);  // Known: the API checked first.
+  RobotState& robot = *link_->robots.Find(id);  // Known: the API checked first.
   if (!robot.connected()) {
     return MakeError(
         "robot_not_connected",

@@ -9,7 +9,7 @@ namespace canary::server {
 
 void Station::ReloadSensorRecords() {
   if (!sensor_records_ || !sensor_records_->Reload()) return;
-  for (auto& [id, r] : robots_) r.dirty = true;  // Panels show it.
+  for (auto& [id, r] : link_->robots) r.dirty = true;  // Panels show it.
 }
 
 std::vector<SensorPanel> Station::SensorsOf(const RobotState& robot) const {
