@@ -135,6 +135,7 @@ target_link_libraries(canary_server_api
 # frames' PNG and JPEG (workers/vision_worker.cc).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 add_library(canary_server_workers
+  workers/io_thread.cc
   workers/worker_thread.cc
   workers/planning_worker.cc
   workers/site_3d.cc
@@ -142,11 +143,11 @@ add_library(canary_server_workers
   workers/vision_worker.cc)
 target_include_directories(canary_server_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_workers
-  PUBLIC canary_common canary_mapping Threads::Threads
+  PUBLIC canary_common canary_mapping Boost::headers Threads::Threads
   PRIVATE opencv_core opencv_imgcodecs canary_warnings)
 
 canary_add_test(NAME server_workers_test
-  SOURCES workers/worker_thread_test.cc workers/planning_worker_test.cc
+  SOURCES workers/io_thread_test.cc workers/worker_thread_test.cc workers/planning_worker_test.cc
           workers/site_3d_test.cc workers/slam_worker_test.cc
           workers/vision_worker_test.cc
   LIBS canary_server_workers canary_mapping_testing)

@@ -27,11 +27,13 @@ Station::Station(StationConfig config, storage::StationStore store,
                  geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
     : config_(std::move(config)),
       auth_(std::move(auth)),
-      pipeline_guard_(pipeline_.get_executor()),
-      auth_worker_guard_(auth_worker_.get_executor()),
-      robots_timer_(pipeline_),
-      tiles_timer_(pipeline_),
-      stats_timer_(pipeline_) {
+      // Robot frames at most 10 Hz per robot, however fast odometry comes.
+      robots_timer_(pipeline_.context(), std::chrono::milliseconds(100),
+                    [this] { RobotsTick(); }),
+      tiles_timer_(pipeline_.context(), std::chrono::milliseconds(500),
+                   [this] { TilesTick(); }),
+      stats_timer_(pipeline_.context(), std::chrono::seconds(2),
+                   [this] { StatsTick(); }) {
   core_.emplace(
       CoreOptions{config_.db_path, config_.gas_maps, config_.gas_sensors,
                   config_.thresholds, config_.site_fit},
@@ -71,7 +73,7 @@ Station::Station(StationConfig config, storage::StationStore store,
               },
           .later =
               [this](std::function<void()> work) {
-                net::post(pipeline_, std::move(work));
+                net::post(pipeline_.context(), std::move(work));
               },
           .regeoreferenced =
               [this] {
@@ -105,7 +107,7 @@ Station::Station(StationConfig config, storage::StationStore store,
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
         api_->SetPlanningMap(*map, planning_->counters().last_build_s.load());
-        net::post(pipeline_, [this, map] { OnPlanningMap(map); });
+        net::post(pipeline_.context(), [this, map] { OnPlanningMap(map); });
       });
   missions_.emplace(
       config_.missions, planning_.get(), &clock_,
@@ -145,7 +147,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             return GasAvoidanceFor(request);
           },
           [this](std::function<void()> fn) {
-            net::post(pipeline_, std::move(fn));
+            net::post(pipeline_.context(), std::move(fn));
           }});
   link_.emplace(
       LinkServiceOptions{
@@ -190,8 +192,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       .auth = auth_.get(),
       .clock = &clock_,
       .tls = tls_,
-      .pipeline = &pipeline_,
-      .accounts = &auth_worker_,
+      .pipeline = &pipeline_.context(),
+      .accounts = &accounts_.context(),
       .acknowledged =
           [this](const storage::AlarmRecord& a) {
             live_.Broadcast(
@@ -221,8 +223,8 @@ Station::Station(StationConfig config, storage::StationStore store,
           },
       .health_json = [this] { return HealthJson(); }});
   endpoints_.emplace(WebSocketEndpoints::Deps{
-      auth_.get(), tls_, &links_, &pipeline_, &shutting_down_, capture_.get(),
-      &link_->robots, &live_, &*publisher_, &link_->handler});
+      auth_.get(), tls_, &links_, &pipeline_.context(), &shutting_down_,
+      capture_.get(), &link_->robots, &live_, &*publisher_, &link_->handler});
 }
 
 void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
@@ -273,90 +275,54 @@ void Station::Start() {
     SlamWorkerOptions options = config_.slam;
     options.slam.grid = config_.grid;
     slam_ = std::make_unique<SlamWorker>(options, [this](SlamUpdate update) {
-      net::post(pipeline_, [this, u = std::make_shared<SlamUpdate>(
-                                      std::move(update))]() mutable {
+      net::post(pipeline_.context(), [this, u = std::make_shared<SlamUpdate>(
+                                                std::move(update))]() mutable {
         link_->mapping.ApplySlamUpdate(std::move(*u));
       });
     });
     link_->mapping.set_slam(slam_.get());
   }
-  ScheduleTimers();
-  auth_thread_ = std::thread([this] {
-    while (true) {
-      try {
-        auth_worker_.run();
-        break;
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "account handler failed: " << e.what();
-      }
-    }
-  });
-  pipeline_thread_ = std::thread([this] {
-    // A handler that throws must not take the station down: log and go on.
-    while (true) {
-      try {
-        pipeline_.run();
-        break;
-      } catch (const std::exception& e) {
-        CANARY_LOG(Error) << "pipeline handler failed: " << e.what();
-      }
-    }
-  });
-}
-
-void Station::ScheduleTimers() {
-  RobotsTick();
-  TilesTick();
-  StatsTick();
+  robots_timer_.Start();
+  tiles_timer_.Start();
+  stats_timer_.Start();
+  accounts_.Start();
+  pipeline_.Start();
 }
 
 void Station::RobotsTick() {
-  // Robot frames at most 10 Hz per robot, however fast odometry comes. The
-  // timer is re-armed before the work, so a failing flush cannot stop it.
-  robots_timer_.expires_after(std::chrono::milliseconds(100));
-  robots_timer_.async_wait([this](beast::error_code ec) {
-    if (ec || shutting_down_) return;
-    RobotsTick();
-    FlushRobots();
-    missions_->Tick();
-    link_->handler.SendTimeSyncs();
-  });
+  FlushRobots();
+  missions_->Tick();
+  link_->handler.SendTimeSyncs();
 }
 
 void Station::TilesTick() {
-  tiles_timer_.expires_after(std::chrono::milliseconds(500));
-  tiles_timer_.async_wait([this](beast::error_code ec) {
-    if (ec || shutting_down_) return;
-    TilesTick();
-    FlushTiles();
-    core_->readings.Flush();
-  });
+  FlushTiles();
+  core_->readings.Flush();
 }
 
 void Station::StatsTick() {
-  stats_timer_.expires_after(std::chrono::seconds(2));
-  stats_timer_.async_wait([this](beast::error_code ec) {
-    if (ec || shutting_down_) return;
-    StatsTick();
-    link_->handler.CloseSilentLinks();
-    CloseEndedDashboardSessions();
-    core_->commands.Expire([this](const std::string& id) {
-      const RobotState* robot = link_->robots.Find(id);
-      return robot != nullptr && robot->session_id != 0;
-    });
-    publisher_->ResyncLagging();
-    BroadcastStats();
-    SaveFeatureMap(false);
-    ReloadSensorRecords();
+  link_->handler.CloseSilentLinks();
+  CloseEndedDashboardSessions();
+  core_->commands.Expire([this](const std::string& id) {
+    const RobotState* robot = link_->robots.Find(id);
+    return robot != nullptr && robot->session_id != 0;
   });
+  publisher_->ResyncLagging();
+  BroadcastStats();
+  SaveFeatureMap(false);
+  ReloadSensorRecords();
+}
+
+void Station::CancelTimers() {
+  robots_timer_.Cancel();
+  tiles_timer_.Cancel();
+  stats_timer_.Cancel();
 }
 
 void Station::BeginShutdown() {
   if (shutting_down_.exchange(true)) return;
-  net::post(pipeline_, [this] {
-    robots_timer_.cancel();
-    tiles_timer_.cancel();
-    stats_timer_.cancel();
+  CancelTimers();
+  net::post(pipeline_.context(), [this] {
     FlushRobots();  // Last robot and map state to dashboards.
     FlushTiles();   // Last map state to dashboards before they go.
   });
@@ -374,17 +340,11 @@ void Station::Stop() {
   if (vision_) vision_->Stop();
   if (slam_) slam_->Stop();          // Its updates post to the pipeline.
   if (planning_) planning_->Stop();  // So do its answers.
-  if (auth_thread_.joinable()) {
-    auth_worker_guard_.reset();
-    auth_thread_.join();
-  }
-  if (!pipeline_thread_.joinable()) return;
+  accounts_.Stop();
+  if (!pipeline_.running()) return;
   shutting_down_ = true;
-  // Timers are not thread-safe: cancel them on the pipeline thread.
-  net::post(pipeline_, [this] {
-    robots_timer_.cancel();
-    tiles_timer_.cancel();
-    stats_timer_.cancel();
+  CancelTimers();
+  net::post(pipeline_.context(), [this] {
     SaveFeatureMap(true);
     core_->readings.Flush();
     if (auto s = core_->store.Checkpoint(); !s) {
@@ -393,8 +353,7 @@ void Station::Stop() {
       CANARY_LOG(Info) << "database flushed";
     }
   });
-  pipeline_guard_.reset();
-  pipeline_thread_.join();
+  pipeline_.Stop();
 }
 
 void Station::SaveFeatureMap(bool force) {

@@ -9,12 +9,9 @@
 #define CANARY_SERVER_APP_STATION_H_
 
 #include <atomic>
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include "common/geo/local_frame.h"
 #include "robot-link/protocol/codec.h"
@@ -35,6 +32,7 @@
 #include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
 #include "server/net/websocket_session.h"
+#include "server/workers/io_thread.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/site_3d.h"
 #include "server/workers/slam_worker.h"
@@ -92,10 +90,11 @@ class Station : public HttpApplication,
   void FlushRobots();
   void FlushTiles();
   void BroadcastStats();
-  void ScheduleTimers();
+  // The timers' work (pipeline thread).
   void RobotsTick();
   void TilesTick();
   void StatsTick();
+  void CancelTimers();  // Any thread.
   nlohmann::json HealthJson() const;
   // The feature map to the database when it changed (pipeline thread).
   void SaveFeatureMap(bool force);
@@ -109,18 +108,13 @@ class Station : public HttpApplication,
   const std::chrono::steady_clock::time_point started_ =
       std::chrono::steady_clock::now();
 
-  boost::asio::io_context pipeline_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
-      pipeline_guard_;
-  std::thread pipeline_thread_;
-  // One worker for logins and account changes: Argon2id takes ~0.1 s and
-  // 64 MiB, so they run one at a time, off the network and pipeline
-  // threads, with a bounded queue.
-  boost::asio::io_context auth_worker_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type>
-      auth_worker_guard_;
-  std::thread auth_thread_;
-  boost::asio::steady_timer robots_timer_, tiles_timer_, stats_timer_;
+  // Runs every handler of the pipeline-thread state below.
+  IoThread pipeline_{"pipeline handler"};
+  // Logins and account changes: Argon2id takes ~0.1 s and 64 MiB, so they
+  // run one at a time, off the network and pipeline threads, with a
+  // bounded queue (server/api/api_router.h).
+  IoThread accounts_{"account handler"};
+  PeriodicTimer robots_timer_, tiles_timer_, stats_timer_;
   std::atomic<bool> shutting_down_{false};
 
   // Open WebSockets of both kinds, the limits before authentication, the
