@@ -47,6 +47,7 @@ canary_add_test(NAME server_views_test
 
 add_library(canary_server_live
   live/frames.cc
+  live/live_display.cc
   live/live_feed.cc
   live/live_publisher.cc)
 target_include_directories(canary_server_live PUBLIC ${PROJECT_SOURCE_DIR})
@@ -55,7 +56,7 @@ target_link_libraries(canary_server_live
   PRIVATE canary_warnings)
 
 canary_add_test(NAME server_live_test
-  SOURCES live/frames_test.cc live/live_feed_test.cc
+  SOURCES live/frames_test.cc live/live_display_test.cc live/live_feed_test.cc
           live/live_publisher_test.cc
   LIBS canary_server_live canary_server_net_testing
        canary_server_core_testing)

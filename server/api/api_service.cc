@@ -16,27 +16,36 @@ ApiService::ApiService(Deps deps)
       alarms_(AlarmsApi::Deps{&deps_.core->store, &deps_.core->health,
                               &deps_.core->alarms, &deps_.core->gas_alarms,
                               deps_.auth, deps_.clock, &counters_,
-                              deps_.pipeline, deps_.acknowledged}),
+                              deps_.pipeline,
+                              [this](const storage::AlarmRecord& a) {
+                                deps_.display->ShowAlarmAcknowledged(a);
+                              }}),
       gas_maps_(GasMapsApi::Deps{&deps_.core->gas_maps, &deps_.core->gas_alarms,
                                  &deps_.core->site_frame, &counters_}),
       sensors_(SensorsApi::Deps{&deps_.core->gas_sensors, &deps_.core->readings,
                                 &deps_.core->site_frame, deps_.auth,
                                 &deps_.core->health, deps_.clock, &counters_,
                                 deps_.pipeline, deps_.sensor_records_changed}),
-      commands_(CommandsApi::Deps{&deps_.core->store, &deps_.core->health,
-                                  deps_.robot_known, deps_.issue_command}),
+      commands_(CommandsApi::Deps{
+          &deps_.core->store, &deps_.core->health,
+          [this](const std::string& id) { return deps_.robots->contains(id); },
+          deps_.issue_command}),
       robots_(RobotsApi::Deps{&deps_.core->store, deps_.auth, deps_.clock}),
       missions_(MissionsApi::Deps{
           deps_.missions, deps_.mission_options, &deps_.core->gas_sensors,
-          deps_.clock, deps_.mission_robot,
+          deps_.clock,
+          [this](const std::string& id) {
+            return deps_.robots->MissionRobotOf(id);
+          },
           [this](const GasAvoidanceRequest& request) {
             return deps_.core->gas_maps.Avoidance(
                 request.gas, request.above,
                 request.sigmas.value_or(deps_.mission_options->gas_sigmas));
           }}),
-      site3d_(Site3dApi::Deps{deps_.site3d, deps_.vision, deps_.auth,
-                              deps_.clock, deps_.pipeline, deps_.robot_known,
-                              deps_.apply_visual_pose}),
+      site3d_(Site3dApi::Deps{
+          deps_.site3d, deps_.vision, deps_.auth, deps_.clock, deps_.pipeline,
+          [this](const std::string& id) { return deps_.robots->contains(id); },
+          deps_.apply_visual_pose}),
       router_(ApiRouter::Deps{
           deps_.auth, deps_.clock, deps_.tls, deps_.pipeline, deps_.accounts,
           ApiRouter::Handlers{
@@ -61,14 +70,14 @@ HttpResponse ApiService::StateRoutes(const HttpRequest& request,
       return OccupancyDownload(
           *deps_.grid, call.route->id == RouteId::kOccupancyPgm, request);
     case RouteId::kTrajectoryTum: {
-      const auto poses = deps_.trajectory(call.params[0]);
+      const auto poses = deps_.robots->SlamTrajectory(call.params[0]);
       return TrajectoryDownload(call.params[0], poses ? &*poses : nullptr,
                                 request);
     }
     case RouteId::kRobots: {
       const double now_s = ToUnixSeconds(deps_.clock->Now());
       Json arr = Json::array();
-      for (const RobotView& r : deps_.robots()) {
+      for (const RobotView& r : deps_.robots->Views()) {
         arr.push_back(
             RobotJson(r, deps_.core->gas_sensors.RobotSensors(r.id, now_s)));
       }

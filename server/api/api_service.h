@@ -15,7 +15,6 @@
 #include <string>
 #include <vector>
 
-#include "mapping/evaluation/relation_metric.h"
 #include "mapping/grid/occupancy_grid.h"
 #include "server/api/alarms_api.h"
 #include "server/api/api_router.h"
@@ -27,6 +26,8 @@
 #include "server/api/sensors_api.h"
 #include "server/api/site_3d_api.h"
 #include "server/core/core_services.h"
+#include "server/core/display.h"
+#include "server/core/robot_directory.h"
 #include "server/core/robot_view.h"
 
 namespace canary::server {
@@ -48,21 +49,14 @@ class ApiService {
     boost::asio::io_context* pipeline = nullptr;
     boost::asio::io_context* accounts = nullptr;
 
+    // The robots of this run (pipeline thread).
+    const RobotDirectory* robots = nullptr;
+    // An acknowledgement to the dashboards.
+    Display* display = nullptr;
+
     // Station hooks, all called on the pipeline thread.
-    // An alarm acknowledged, as stored (for the dashboards).
-    std::function<void(const storage::AlarmRecord&)> acknowledged;
     // A sensor record was added (a bump test): reload them.
     std::function<void()> sensor_records_changed;
-    // The robots of this run; one by id (nullopt: never seen this run).
-    std::function<std::vector<RobotView>()> robots;
-    std::function<bool(const std::string& robot)> robot_known;
-    std::function<std::optional<MissionRobot>(const std::string& robot)>
-        mission_robot;
-    // The robot's SLAM trajectory (robot clock); nullopt for an unknown
-    // robot.
-    std::function<std::optional<std::vector<mapping::StampedPose>>(
-        const std::string& robot)>
-        trajectory;
     // Records, sends and shows an operator's command (commands_api.h).
     std::function<Result<storage::CommandRecord>(
         const std::string& robot, const robot_link::CommandArgs& args,

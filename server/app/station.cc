@@ -34,62 +34,28 @@ Station::Station(StationConfig config, storage::StationStore store,
                    [this] { TilesTick(); }),
       stats_timer_(pipeline_.context(), std::chrono::seconds(2),
                    [this] { StatsTick(); }) {
+  site3d_ = std::make_unique<Site3d>();
+  vision_ = std::make_unique<VisionWorker>();
   core_.emplace(
       CoreOptions{config_.db_path, config_.gas_maps, config_.gas_sensors,
                   config_.thresholds, config_.site_fit},
-      std::move(store), frame, &clock_,
-      CoreServices::Hooks{
-          .alarm_shown =
-              [this](const storage::AlarmRecord& a, AlarmBook::Shown how,
-                     bool stored, bool must_deliver) {
-                // Refused by the database: shown, flagged.
-                live_.Broadcast(AlarmFrame(a,
-                                           how == AlarmBook::Shown::kRaised
-                                               ? AlarmShown::kRaised
-                                               : AlarmShown::kUpdated,
-                                           stored),
-                                must_deliver);
-              },
-          .gas = {[this](const GasShown& g) {
-                    live_.Broadcast(GasFrame(g), false);
-                  },
-                  [this](const std::string& robot, const std::string& gas,
-                         const std::string& unit, const Pose3& where,
-                         double value, double t_s) {
-                    if (auto st =
-                            site3d_->AddGas(robot, gas, unit, where.x_m,
-                                            where.y_m, where.z_m, value, t_s);
-                        !st) {
-                      CANARY_LOG(Debug) << "3D gas map refused a reading of "
-                                        << robot << ": " << st.error().message;
-                    }
-                  }},
-          .slam_pose_at =
-              [this](const std::string& id, double t_s) {
-                const RobotState* robot = link_->robots.Find(id);
-                return robot == nullptr ? std::nullopt
-                                        : mapping::PoseOnTrajectory(
-                                              robot->slam_trajectory, t_s);
-              },
-          .later =
-              [this](std::function<void()> work) {
-                net::post(pipeline_.context(), std::move(work));
-              },
-          .regeoreferenced =
-              [this] {
-                // Every dashboard: the new tie and the alarms' new positions.
-                for (const auto& s : live_.Sessions())
-                  publisher_->SendSnapshot(s);
-              },
-          .send_command =
-              [this](const storage::CommandRecord& c) {
-                return link_->handler.SendCommand(c);
-              },
-          .command_changed =
-              [this](const storage::CommandRecord& c) {
-                live_.Broadcast(CommandFrame(c), true);
-                missions_->OnCommand(c);
-              }});
+      std::move(store), frame, &clock_, &display_, site3d_.get(),
+      CoreServices::Hooks{.slam_pose_at =
+                              [this](const std::string& id, double t_s) {
+                                return link_->robots.SlamPoseAt(id, t_s);
+                              },
+                          .later =
+                              [this](std::function<void()> work) {
+                                net::post(pipeline_.context(), std::move(work));
+                              },
+                          .send_command =
+                              [this](const storage::CommandRecord& c) {
+                                return link_->handler.SendCommand(c);
+                              },
+                          .command_changed =
+                              [this](const storage::CommandRecord& c) {
+                                missions_->OnCommand(c);
+                              }});
   if (!config_.capture_path.empty()) {
     auto capture = TrafficCapture::Open(config_.capture_path);
     if (!capture) throw std::runtime_error(capture.error().message);
@@ -101,8 +67,6 @@ Station::Station(StationConfig config, storage::StationStore store,
       !planner) {
     throw std::runtime_error(planner.error().message);
   }
-  site3d_ = std::make_unique<Site3d>();
-  vision_ = std::make_unique<VisionWorker>();
   planning_ = std::make_unique<PlanningWorker>(
       config_.missions, [this](const PlanningWorker::Map& map) {
         // JSON for the dashboard's layers, made here, off the pipeline.
@@ -125,7 +89,7 @@ Station::Station(StationConfig config, storage::StationStore store,
             if (!c) return Unexpected{c.error()};
             return c->id;
           },
-          [this](const Mission& m) { live_.Broadcast(MissionFrame(m), true); },
+          [this](const Mission& m) { display_.ShowMission(m); },
           [this](const MissionOperator& by, const Mission& m) {
             auth_->Audit({by.name, by.remote}, "mission", m.robot, "ok",
                          MissionModeName(m.mode), m.started);
@@ -161,11 +125,7 @@ Station::Station(StationConfig config, storage::StationStore store,
           .clock = &clock_,
           .site3d = site3d_.get(),
           .vision = vision_.get(),
-          .alarm_moved =
-              [this](const storage::AlarmRecord& a) {
-                live_.Broadcast(AlarmFrame(a, AlarmShown::kUpdated, true),
-                                false);
-              },
+          .display = &display_,
           .sending =
               [this](uint64_t session_id, const std::string& text) {
                 if (capture_) capture_->RecordText(false, session_id, text);
@@ -182,6 +142,7 @@ Station::Station(StationConfig config, storage::StationStore store,
           &core_->store, &core_->health, &*missions_, &core_->site_frame,
           &clock_, CANARY_VERSION, config_.grid, config_.thresholds,
           [this](const RobotState& r) { return SensorsOf(r); }});
+  display_.set_publisher(&*publisher_);
   api_.emplace(ApiService::Deps{
       .core = &*core_,
       .missions = &*missions_,
@@ -194,23 +155,9 @@ Station::Station(StationConfig config, storage::StationStore store,
       .tls = tls_,
       .pipeline = &pipeline_.context(),
       .accounts = &accounts_.context(),
-      .acknowledged =
-          [this](const storage::AlarmRecord& a) {
-            live_.Broadcast(
-                AlarmFrame(a, AlarmShown::kAcknowledged, std::nullopt), true);
-          },
+      .robots = &link_->robots,
+      .display = &display_,
       .sensor_records_changed = [this] { ReloadSensorRecords(); },
-      .robots = [this] { return link_->robots.Views(); },
-      .robot_known =
-          [this](const std::string& id) { return link_->robots.contains(id); },
-      .mission_robot =
-          [this](const std::string& id) {
-            return link_->robots.MissionRobotOf(id);
-          },
-      .trajectory =
-          [this](const std::string& id) {
-            return link_->robots.SlamTrajectory(id);
-          },
       .issue_command =
           [this](const std::string& id, const robot_link::CommandArgs& args,
                  const Actor& actor) {

@@ -28,6 +28,7 @@
 #include "server/core/sensor_records.h"
 #include "server/link/link_registry.h"
 #include "server/link/link_service.h"
+#include "server/live/live_display.h"
 #include "server/live/live_feed.h"
 #include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
@@ -129,6 +130,8 @@ class Station : public HttpApplication,
   // updates touch, so it stops (in Stop) before that goes.
   std::unique_ptr<SlamWorker> slam_;
   LiveFeed live_;  // The dashboards (server/live).
+  // What they are shown of the services' events (server/live).
+  LiveDisplay display_{&live_};
   // What they are sent, and when (server/live/live_publisher.h).
   std::optional<LivePublisher> publisher_;
   // The robots of this run, where each is, their scans, clouds, stereo

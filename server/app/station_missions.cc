@@ -15,7 +15,7 @@ namespace canary::server {
 using Json = nlohmann::json;
 
 void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
-  live_.Broadcast(PlanningFrame(*map), false);
+  display_.ShowPlanningMap(*map);
   missions_->OnPlanningMap(std::move(map));
 }
 
@@ -51,7 +51,7 @@ Result<storage::CommandRecord> Station::IssueCommand(
       actor, "command", c->robot, "ok",
       "#" + std::to_string(c->id) + " " + c->command + " " + c->args_json,
       c->created);
-  live_.Broadcast(CommandFrame(*c), true);
+  display_.ShowCommand(*c);
   return c;
 }
 

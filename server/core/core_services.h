@@ -3,7 +3,8 @@
 // reading's pipeline, the readings recorder, the site frame's tie to WGS84
 // and the commands. What they tell each other is wired here; what leaves
 // the core (to the dashboards, the robots' links, the 3D map, the pipeline's
-// next turn) goes through Hooks. Pipeline thread, like the services.
+// next turn) goes through the Display and Hooks. Pipeline thread, like the
+// services.
 #ifndef CANARY_SERVER_CORE_CORE_SERVICES_H_
 #define CANARY_SERVER_CORE_CORE_SERVICES_H_
 
@@ -16,6 +17,7 @@
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
 #include "server/core/command_tracker.h"
+#include "server/core/display.h"
 #include "server/core/gas_alarms.h"
 #include "server/core/gas_maps.h"
 #include "server/core/gas_pipeline.h"
@@ -23,6 +25,7 @@
 #include "server/core/readings_recorder.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
+#include "server/workers/site_3d.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
@@ -37,35 +40,29 @@ struct CoreOptions {
 
 struct CoreServices {
   struct Hooks {
-    // An alarm to the dashboards (AlarmBook::Hooks::show).
-    std::function<void(const storage::AlarmRecord& alarm, AlarmBook::Shown how,
-                       bool stored, bool must_deliver)>
-        alarm_shown;
-    // GasPipeline::Hooks: a reading to the dashboards, one to the 3D map.
-    GasPipeline::Hooks gas;
     // SiteFrameService::Hooks::slam_pose_at.
     std::function<std::optional<mapping::Pose2D>(const std::string& robot,
                                                  double t_s)>
         slam_pose_at;
     // Runs 'work' on a later turn of the pipeline.
     std::function<void(std::function<void()> work)> later;
-    // Every stored alarm has its position from a new tie: the dashboards
-    // need a new snapshot.
-    std::function<void()> regeoreferenced;
-    // CommandTracker::Hooks: onto the robot's link; a state changed.
+    // Puts a command on its robot's link (CommandTracker::Hooks::send).
     std::function<bool(const storage::CommandRecord&)> send_command;
+    // A command's state changed, after it was shown; may be empty.
     std::function<void(const storage::CommandRecord&)> command_changed;
   };
 
-  // 'clock' outlives the services. Reads nothing yet (SiteFrameService's
-  // Load, at start, does).
+  // 'clock', 'display' and 'site3d' (the 3D gas map; may be null) outlive
+  // the services. Reads nothing yet (SiteFrameService's Load, at start,
+  // does).
   CoreServices(CoreOptions options, storage::StationStore store,
                const geo::LocalFrame& configured_frame, const Clock* clock,
-               Hooks hooks);
+               Display* display, Site3d* site3d, Hooks hooks);
   CoreServices(const CoreServices&) = delete;
   CoreServices& operator=(const CoreServices&) = delete;
 
   const Hooks hooks;
+  Display* const display;
   storage::StationStore store;
   StorageHealth health;  // Whether the database takes writes.
   GasMaps gas_maps;      // Per gas, all robots.

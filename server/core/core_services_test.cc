@@ -11,6 +11,7 @@
 
 #include "mapping/gas/gas_alarm_rules.h"
 #include "server/core/testing/quiet_services.h"
+#include "server/core/testing/recording_display.h"
 #include "server/core/testing/temp_store.h"
 
 namespace canary::server {
@@ -27,29 +28,22 @@ class CoreServicesTest : public ::testing::Test {
     options.db_path = db_.path();
     options.thresholds = mapping::DefaultGasThresholds();
     CoreServices::Hooks hooks;
-    hooks.alarm_shown = [this](const storage::AlarmRecord& a,
-                               AlarmBook::Shown how, bool stored, bool) {
-      alarms_shown_.push_back({a, how, stored});
-    };
-    hooks.gas.show = [this](const GasShown& g) { gas_shown_.push_back(g); };
-    hooks.gas.add_3d = [this](const std::string&, const std::string& gas,
-                              const std::string&, const Pose3&, double,
-                              double) { gas_in_3d_.push_back(gas); };
     hooks.slam_pose_at = [](const std::string&, double) {
       return std::optional<mapping::Pose2D>{};
     };
     hooks.later = [this](std::function<void()> work) {
       later_.push_back(std::move(work));
     };
-    hooks.regeoreferenced = [] {};
     hooks.send_command = [this](const storage::CommandRecord& c) {
       sent_.push_back(c.id);
       return true;
     };
-    hooks.command_changed = [](const storage::CommandRecord&) {};
-    core_ = std::make_unique<CoreServices>(options, std::move(*store),
-                                           testing::TestSiteFrame(), &clock_,
-                                           std::move(hooks));
+    hooks.command_changed = [this](const storage::CommandRecord& c) {
+      changed_.push_back(c.id);
+    };
+    core_ = std::make_unique<CoreServices>(
+        options, std::move(*store), testing::TestSiteFrame(), &clock_,
+        &display_, &site3d_, std::move(hooks));
   }
 
   GasReadingIn Methane(double percent_vol, uint64_t seq) {
@@ -72,35 +66,31 @@ class CoreServicesTest : public ::testing::Test {
     return rows.value_or(std::vector<storage::AlarmRecord>{});
   }
 
-  struct Shown {
-    storage::AlarmRecord alarm;
-    AlarmBook::Shown how;
-    bool stored;
-  };
   testing::TempStore db_;
   ManualClock clock_{FromUnixSeconds(kT0)};
+  testing::RecordingDisplay display_;
+  Site3d site3d_;
   std::unique_ptr<CoreServices> core_;
   RobotGasState robot_;
-  std::vector<Shown> alarms_shown_;
-  std::vector<GasShown> gas_shown_;
-  std::vector<std::string> gas_in_3d_;
   std::vector<std::function<void()>> later_;
   std::vector<int64_t> sent_;
+  std::vector<int64_t> changed_;
 };
 
 TEST_F(CoreServicesTest, AReadingOverItsLimitIsShownMappedRecordedAndRaised) {
   const auto out =
       core_->gas.Accept(Methane(1.8, 1), robot_, testing::TestSiteFrame());
   ASSERT_TRUE(out.shown);
-  ASSERT_EQ(gas_shown_.size(), 1u);
-  EXPECT_EQ(gas_shown_[0].gas, "CH4");
-  EXPECT_EQ(gas_in_3d_, std::vector<std::string>{"CH4"});
+  ASSERT_EQ(display_.gas.size(), 1u);
+  EXPECT_EQ(display_.gas[0].gas, "CH4");
+  ASSERT_EQ(site3d_.Scene().gas_readings.size(), 1u);  // And in 3D.
+  EXPECT_EQ(site3d_.Scene().gas_readings[0].gas, "CH4");
   ASSERT_EQ(core_->gas_maps.List().size(), 1u);
   EXPECT_EQ(core_->gas_maps.List()[0].readings, 1u);
   // 1.8 %vol is over the 1.5 %vol A2 limit: raised, stored, shown.
-  ASSERT_EQ(alarms_shown_.size(), 1u);
-  EXPECT_EQ(alarms_shown_[0].how, AlarmBook::Shown::kRaised);
-  EXPECT_TRUE(alarms_shown_[0].stored);
+  ASSERT_EQ(display_.alarms.size(), 1u);
+  EXPECT_EQ(display_.alarms[0].how, "raised");
+  EXPECT_TRUE(display_.alarms[0].stored);
   const auto stored = StoredAlarms();
   ASSERT_EQ(stored.size(), 1u);
   EXPECT_EQ(stored[0].level, "A2");
@@ -120,11 +110,17 @@ TEST_F(CoreServicesTest, RefusalsOfEveryServiceAreOnOneHealth) {
   c = core_->commands.Issue("ugv1", robot_link::Stop{}, "alice");
   ASSERT_TRUE(c.has_value()) << c.error().message;
   EXPECT_EQ(sent_, std::vector<int64_t>{c->id});
+  // Unanswered: it times out, shown first, then the hook.
+  clock_.Advance(std::chrono::minutes(10));
+  core_->commands.Expire([](const std::string&) { return true; });
+  ASSERT_EQ(display_.commands.size(), 1u);
+  EXPECT_EQ(display_.commands[0].state, CommandState::kTimeout);
+  EXPECT_EQ(changed_, std::vector<int64_t>{c->id});
 
   db_.Refuse("alarms");
   core_->gas.Accept(Methane(2.0, 2), robot_, testing::TestSiteFrame());
-  ASSERT_EQ(alarms_shown_.size(), 1u);
-  EXPECT_FALSE(alarms_shown_[0].stored);  // Held: shown, flagged.
+  ASSERT_EQ(display_.alarms.size(), 1u);
+  EXPECT_FALSE(display_.alarms[0].stored);  // Held: shown, flagged.
   EXPECT_TRUE(core_->health.view().failing);
   EXPECT_EQ(core_->health.view().errors, 2u);
 }
@@ -132,8 +128,8 @@ TEST_F(CoreServicesTest, RefusalsOfEveryServiceAreOnOneHealth) {
 TEST_F(CoreServicesTest, AHeldAlarmStoredLateGoesOnWithItsLifecycle) {
   db_.Refuse("alarms");
   core_->gas.Accept(Methane(1.2, 1), robot_, testing::TestSiteFrame());  // A1.
-  ASSERT_EQ(alarms_shown_.size(), 1u);
-  EXPECT_FALSE(alarms_shown_[0].stored);
+  ASSERT_EQ(display_.alarms.size(), 1u);
+  EXPECT_FALSE(display_.alarms[0].stored);
   db_.Allow("alarms");
   core_->alarms.RetryUnstored();
   auto stored = StoredAlarms();

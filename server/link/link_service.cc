@@ -56,7 +56,11 @@ LinkService::LinkService(LinkServiceOptions options, Deps deps_in)
               SiteMapping::Deps{&robots, &motion, deps.site3d, deps.vision,
                                 &deps.core->gas, &deps.core->alarms,
                                 &deps.core->store, &deps.core->health,
-                                &deps.core->site_frame, deps.alarm_moved}),
+                                &deps.core->site_frame,
+                                [this](const storage::AlarmRecord& a) {
+                                  if (deps.display)
+                                    deps.display->ShowAlarmMoved(a);
+                                }}),
       handler(options.link,
               RobotLinkHandler::Deps{
                   &robots, deps.links, &deps.core->store, &deps.core->health,

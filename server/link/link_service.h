@@ -13,6 +13,7 @@
 
 #include "server/core/clock.h"
 #include "server/core/core_services.h"
+#include "server/core/display.h"
 #include "server/link/gas_link.h"
 #include "server/link/link_registry.h"
 #include "server/link/robot_link_handler.h"
@@ -38,8 +39,8 @@ struct LinkService {
     const Clock* clock = nullptr;
     Site3d* site3d = nullptr;  // Poses, clouds and gas in 3D.
     VisionWorker* vision = nullptr;
-    // An alarm SLAM moved (stored): to the dashboards.
-    std::function<void(const storage::AlarmRecord&)> alarm_moved;
+    // Alarms SLAM moved (may be null: not shown).
+    Display* display = nullptr;
     // Every frame sent to a robot, before it goes; may be empty.
     std::function<void(uint64_t session_id, const std::string& frame)> sending;
     // A boot this run has not seen: its SLAM starts again; may be empty.

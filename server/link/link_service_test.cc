@@ -11,6 +11,7 @@
 #include "common/security/token.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "server/core/testing/quiet_services.h"
+#include "server/core/testing/recording_display.h"
 #include "server/core/testing/temp_store.h"
 #include "server/link/testing/sent_frames.h"
 #include "server/net/testing/websocket_pair.h"
@@ -38,9 +39,9 @@ class LinkServiceTest : public ::testing::Test {
     };
     hooks.later = [](std::function<void()>) {};
     hooks.send_command = [](const storage::CommandRecord&) { return false; };
-    core_ = std::make_unique<CoreServices>(options, std::move(*store),
-                                           testing::TestSiteFrame(), &clock_,
-                                           std::move(hooks));
+    core_ = std::make_unique<CoreServices>(
+        options, std::move(*store), testing::TestSiteFrame(), &clock_,
+        &display_, &site3d_, std::move(hooks));
     link_ = std::make_unique<LinkService>(
         LinkServiceOptions{{}, {}, {}, "9.9.9"},
         LinkService::Deps{core_.get(), &links_, &clock_, &site3d_, &vision_,
@@ -107,6 +108,7 @@ class LinkServiceTest : public ::testing::Test {
   testing::TempStore db_;
   ManualClock clock_;
   LinkRegistry links_{LinkLimits{32, 64, std::chrono::seconds(10)}};
+  testing::RecordingDisplay display_;
   Site3d site3d_;
   VisionWorker vision_;
   std::unique_ptr<CoreServices> core_;
@@ -142,6 +144,11 @@ TEST_F(LinkServiceTest, EachMessageReachesItsService) {
   EXPECT_EQ((*alarms)[0].level, "A2");
   EXPECT_NEAR((*alarms)[0].x_m, 0.5, 1e-6);
   EXPECT_EQ(core_->gas_maps.List().size(), 1u);
+  ASSERT_EQ(display_.gas.size(), 1u);  // Shown.
+  ASSERT_EQ(display_.alarms.size(), 1u);
+  EXPECT_EQ(display_.alarms[0].how, "raised");
+  // In 3D too: the robot's reading where it was.
+  ASSERT_EQ(site3d_.Scene().gas_readings.size(), 1u);
   EXPECT_TRUE(ErrorsSent().empty());
   // Shed under overload: counted, not mapped.
   shed_ = true;

@@ -1,5 +1,7 @@
 #include "server/link/robot_registry.h"
 
+#include "mapping/pose/trajectory_pose.h"
+
 namespace canary::server {
 
 MissionRobot MissionRobotOf(const RobotState& robot) {
@@ -87,6 +89,13 @@ std::optional<MissionRobot> RobotRegistry::MissionRobotOf(
   const RobotState* robot = Find(id);
   if (robot == nullptr) return std::nullopt;
   return server::MissionRobotOf(*robot);
+}
+
+std::optional<mapping::Pose2D> RobotRegistry::SlamPoseAt(const std::string& id,
+                                                         double t_s) const {
+  const RobotState* robot = Find(id);
+  if (robot == nullptr) return std::nullopt;
+  return mapping::PoseOnTrajectory(robot->slam_trajectory, t_s);
 }
 
 }  // namespace canary::server

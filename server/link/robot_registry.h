@@ -24,6 +24,7 @@
 #include "server/core/gas_pipeline.h"
 #include "server/core/mission_control.h"
 #include "server/core/pose_track.h"
+#include "server/core/robot_directory.h"
 #include "server/core/robot_view.h"
 #include "server/link/link_sequence.h"
 #include "server/link/robot_clock.h"
@@ -79,7 +80,7 @@ struct RobotState {
 // its link, its site pose and the odometry frame's place in the site frame.
 MissionRobot MissionRobotOf(const RobotState& robot);
 
-class RobotRegistry {
+class RobotRegistry final : public RobotDirectory {
  public:
   using Map = std::map<std::string, RobotState>;
 
@@ -90,15 +91,21 @@ class RobotRegistry {
   // The robot, if it has said hello this run. O(log n).
   RobotState* Find(const std::string& id);
   const RobotState* Find(const std::string& id) const;
-  bool contains(const std::string& id) const { return robots_.contains(id); }
+  bool contains(const std::string& id) const override {
+    return robots_.contains(id);
+  }
   // Every robot's view, in id order. O(n).
-  std::vector<RobotView> Views() const;
+  std::vector<RobotView> Views() const override;
   // The robot's SLAM trajectory (robot clock), a copy; nullopt for a robot
   // not seen this run. O(poses).
   std::optional<std::vector<mapping::StampedPose>> SlamTrajectory(
-      const std::string& id) const;
+      const std::string& id) const override;
   // What mission control sees of the robot; nullopt for one not seen.
-  std::optional<MissionRobot> MissionRobotOf(const std::string& id) const;
+  std::optional<MissionRobot> MissionRobotOf(
+      const std::string& id) const override;
+  // Its SLAM trajectory interpolated at t_s (robot clock).
+  std::optional<mapping::Pose2D> SlamPoseAt(const std::string& id,
+                                            double t_s) const override;
   // The robot whose hello link 'session_id' carried, while it carries it.
   // O(1).
   RobotState* OfSession(uint64_t session_id);

@@ -128,6 +128,12 @@ TEST(RobotRegistryTest, ReadsRobotsByIdForTheApi) {
   EXPECT_DOUBLE_EQ((*trajectory)[0].pose.y_m, 2);
   ASSERT_TRUE(robots.SlamTrajectory("uav1"));
   EXPECT_TRUE(robots.SlamTrajectory("uav1")->empty());  // No SLAM yet.
+  a->slam_trajectory.push_back({13.5, {3, 2, 0.5}});
+  const auto between = robots.SlamPoseAt("ugv2", 13.0);
+  ASSERT_TRUE(between);
+  EXPECT_NEAR(between->x_m, 2, 1e-9);             // Interpolated.
+  EXPECT_FALSE(robots.SlamPoseAt("uav1", 13.0));  // No SLAM yet.
+  EXPECT_FALSE(robots.SlamPoseAt("ugv3", 13.0));
   const auto seen = robots.MissionRobotOf("uav1");
   ASSERT_TRUE(seen && seen->pose);
   EXPECT_DOUBLE_EQ(seen->pose->x_m, 3);

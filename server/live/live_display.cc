@@ -1,0 +1,49 @@
+#include "server/live/live_display.h"
+
+#include "server/live/frames.h"
+
+namespace canary::server {
+
+void LiveDisplay::ShowAlarm(const storage::AlarmRecord& alarm,
+                            AlarmBook::Shown how, bool stored,
+                            bool must_deliver) {
+  feed_->Broadcast(
+      AlarmFrame(alarm,
+                 how == AlarmBook::Shown::kRaised ? AlarmShown::kRaised
+                                                  : AlarmShown::kUpdated,
+                 stored),
+      must_deliver);
+}
+
+void LiveDisplay::ShowAlarmMoved(const storage::AlarmRecord& alarm) {
+  // The next move or the snapshot carries it too: droppable.
+  feed_->Broadcast(AlarmFrame(alarm, AlarmShown::kUpdated, true), false);
+}
+
+void LiveDisplay::ShowAlarmAcknowledged(const storage::AlarmRecord& alarm) {
+  feed_->Broadcast(AlarmFrame(alarm, AlarmShown::kAcknowledged, std::nullopt),
+                   true);
+}
+
+void LiveDisplay::ShowGas(const GasShown& reading) {
+  feed_->Broadcast(GasFrame(reading), false);
+}
+
+void LiveDisplay::ShowCommand(const storage::CommandRecord& command) {
+  feed_->Broadcast(CommandFrame(command), true);
+}
+
+void LiveDisplay::ShowMission(const Mission& mission) {
+  feed_->Broadcast(MissionFrame(mission), true);
+}
+
+void LiveDisplay::ShowPlanningMap(const mapping::PlanningMap& map) {
+  feed_->Broadcast(PlanningFrame(map), false);
+}
+
+void LiveDisplay::ShowAllAgain() {
+  if (publisher_ == nullptr) return;
+  for (const auto& s : feed_->Sessions()) publisher_->SendSnapshot(s);
+}
+
+}  // namespace canary::server
