@@ -39,7 +39,7 @@ Station::Station(StationConfig config, storage::StationStore store,
   core_.emplace(
       CoreOptions{config_.db_path, config_.gas_maps, config_.gas_sensors,
                   config_.thresholds, config_.site_fit},
-      std::move(store), frame, &clock_, &display_, site3d_.get(),
+      std::move(store), frame, &clock_, &display_, site3d_.get(), vision_.get(),
       CoreServices::Hooks{.slam_pose_at =
                               [this](const std::string& id, double t_s) {
                                 return link_->robots.SlamPoseAt(id, t_s);
@@ -95,18 +95,9 @@ Station::Station(StationConfig config, storage::StationStore store,
                          MissionModeName(m.mode), m.started);
           },
           [this](const Mission& m) {
-            // On record, so that a restarted station still knows the bump
-            // is used.
-            if (sensor_records_) {
-              sensor_records_->MissionStarted(m.robot, m.started);
-            } else {
-              core_->gas_sensors.MissionStarted(m.robot,
-                                                ToUnixSeconds(m.started));
-            }
+            core_->MissionStarted(m.robot, m.started);
           },
-          [this](const std::string& robot) {
-            core_->gas_sensors.MissionEnded(robot);
-          },
+          [this](const std::string& robot) { core_->MissionEnded(robot); },
           [this](const GasAvoidanceRequest& request) {
             return GasAvoidanceFor(request);
           },
@@ -185,39 +176,11 @@ void Station::HandleUpgrade(AnyStream&& socket, HttpRequest request) {
 Station::~Station() { Stop(); }
 
 void Station::Start() {
-  // The gas sensors' calibrations and readings: a second connection on the
-  // station's file, like the accounts'.
-  if (auto sensors = storage::SensorStore::Open(config_.db_path); !sensors) {
-    throw std::runtime_error("cannot open the sensor records in " +
-                             config_.db_path + ": " + sensors.error().message);
-  } else {
-    sensor_store_.emplace(std::move(*sensors));
-    core_->readings.set_readings_store(&*sensor_store_);
-    api_->set_sensor_store(&*sensor_store_);
-    sensor_records_.emplace(&*sensor_store_, &core_->gas_sensors,
-                            &core_->health);
-  }
-  ReloadSensorRecords();
-  if (auto map = core_->store.LoadFeatureMap(); !map) {
-    CANARY_LOG(Warning) << "could not read the visual feature map: "
-                        << map.error().message;
-  } else if (map->has_value()) {
-    if (auto st = vision_->LoadMap(**map); !st) {
-      CANARY_LOG(Warning) << "the saved visual feature map is unusable: "
-                          << st.error().message;
-    } else {
-      CANARY_LOG(Info) << "visual feature map: " << vision_->landmark_count()
-                       << " landmarks from the database";
-    }
-  }
-  core_->site_frame.Load();
-  if (auto n = core_->store.ExpireUnansweredCommands(
-          Now(), "the station stopped before the robot answered");
-      n && *n > 0) {
-    CANARY_LOG(Warning) << *n
-                        << " command(s) sent by the last run were never "
-                           "answered: marked timeout";
-  }
+  // The sensor records (a second connection on the file), the site frame,
+  // the feature map, the last run's unanswered commands.
+  if (auto st = core_->Load(); !st)
+    throw std::runtime_error(st.error().message);
+  api_->set_sensor_store(&*core_->sensor_store);
   if (config_.slam_enabled) {
     SlamWorkerOptions options = config_.slam;
     options.slam.grid = config_.grid;
@@ -256,7 +219,7 @@ void Station::StatsTick() {
   });
   publisher_->ResyncLagging();
   BroadcastStats();
-  SaveFeatureMap(false);
+  core_->SaveFeatureMap(false);
   ReloadSensorRecords();
 }
 
@@ -292,7 +255,7 @@ void Station::Stop() {
   shutting_down_ = true;
   CancelTimers();
   net::post(pipeline_.context(), [this] {
-    SaveFeatureMap(true);
+    core_->SaveFeatureMap(true);
     core_->readings.Flush();
     if (auto s = core_->store.Checkpoint(); !s) {
       CANARY_LOG(Error) << "database checkpoint failed: " << s.error().message;
@@ -301,20 +264,6 @@ void Station::Stop() {
     }
   });
   pipeline_.Stop();
-}
-
-void Station::SaveFeatureMap(bool force) {
-  // The worker writes the text form every minute or so; only the last save
-  // at shutdown serialises here.
-  const std::optional<std::string> text =
-      force ? vision_->TakeChangedMap() : vision_->TakeSnapshot();
-  if (!text) return;
-  if (auto st = core_->store.SaveFeatureMap(
-          *text, static_cast<int64_t>(vision_->landmark_count()), Now());
-      !st) {
-    vision_->MarkMapUnsaved();  // Saved again at the next chance.
-    core_->health.Failed(st.error().message);
-  }
 }
 
 }  // namespace canary::server

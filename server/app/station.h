@@ -97,8 +97,6 @@ class Station : public HttpApplication,
   void StatsTick();
   void CancelTimers();  // Any thread.
   nlohmann::json HealthJson() const;
-  // The feature map to the database when it changed (pipeline thread).
-  void SaveFeatureMap(bool force);
 
   const StationConfig config_;
   const std::shared_ptr<AuthService> auth_;
@@ -177,9 +175,6 @@ class Station : public HttpApplication,
   std::optional<ApiService> api_;
   // Depth clouds, 3D tracks and gas: thread-safe, its own worker.
   std::unique_ptr<Site3d> site3d_;
-  // Gas sensors: records on their own connection, state on the pipeline.
-  std::optional<storage::SensorStore> sensor_store_;
-  std::optional<SensorRecords> sensor_records_;  // Made in Start.
   // SURF stereo and the visual feature map: its own worker.
   std::unique_ptr<VisionWorker> vision_;
   // Declared last: it stops first (in Stop), before the state its jobs'

@@ -54,7 +54,7 @@ Json Station::HealthJson() const {
   HealthSources h;
   h.station = &counters_;
   h.link = &link_->handler.counters();
-  h.sensor_record_reloads = sensor_records_ ? sensor_records_->reloads() : 0;
+  h.sensor_record_reloads = core_->sensor_record_reloads();
   h.motion = &link_->motion.counters();
   h.mapping = &link_->mapping.counters();
   h.storage = &core_->health;

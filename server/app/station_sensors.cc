@@ -8,7 +8,7 @@
 namespace canary::server {
 
 void Station::ReloadSensorRecords() {
-  if (!sensor_records_ || !sensor_records_->Reload()) return;
+  if (!core_->ReloadSensorRecords()) return;
   for (auto& [id, r] : link_->robots) r.dirty = true;  // Panels show it.
 }
 

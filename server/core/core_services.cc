@@ -7,7 +7,7 @@ namespace canary::server {
 CoreServices::CoreServices(CoreOptions options, storage::StationStore store_in,
                            const geo::LocalFrame& configured_frame,
                            const Clock* clock, Display* display_in,
-                           Site3d* site3d, Hooks hooks_in)
+                           Site3d* site3d, VisionWorker* vision, Hooks hooks_in)
     : hooks(std::move(hooks_in)),
       display(display_in),
       store(std::move(store_in)),
@@ -65,6 +65,78 @@ CoreServices::CoreServices(CoreOptions options, storage::StationStore store_in,
                                      },
                                      [this](const std::string& message) {
                                        health.Failed(message);
-                                     }}) {}
+                                     }}),
+      db_path_(options.db_path),
+      clock_(clock),
+      vision_(vision) {}
+
+Status CoreServices::Load() {
+  auto opened = storage::SensorStore::Open(db_path_);
+  if (!opened) {
+    return MakeError("storage_error", "cannot open the sensor records in " +
+                                          db_path_ + ": " +
+                                          opened.error().message);
+  }
+  sensor_store.emplace(std::move(*opened));
+  readings.set_readings_store(&*sensor_store);
+  sensor_records.emplace(&*sensor_store, &gas_sensors, &health);
+  sensor_records->Reload();
+  if (vision_ != nullptr) {
+    if (auto map = store.LoadFeatureMap(); !map) {
+      CANARY_LOG(Warning) << "could not read the visual feature map: "
+                          << map.error().message;
+    } else if (map->has_value()) {
+      if (auto st = vision_->LoadMap(**map); !st) {
+        CANARY_LOG(Warning) << "the saved visual feature map is unusable: "
+                            << st.error().message;
+      } else {
+        CANARY_LOG(Info) << "visual feature map: " << vision_->landmark_count()
+                         << " landmarks from the database";
+      }
+    }
+  }
+  site_frame.Load();
+  if (auto n = store.ExpireUnansweredCommands(
+          clock_->Now(), "the station stopped before the robot answered");
+      n && *n > 0) {
+    CANARY_LOG(Warning) << *n
+                        << " command(s) sent by the last run were never "
+                           "answered: marked timeout";
+  }
+  return OkStatus();
+}
+
+bool CoreServices::ReloadSensorRecords() {
+  return sensor_records && sensor_records->Reload();
+}
+
+void CoreServices::MissionStarted(const std::string& robot, Time started) {
+  // On record, so that a restarted station still knows the bump is used.
+  if (sensor_records) {
+    sensor_records->MissionStarted(robot, started);
+  } else {
+    gas_sensors.MissionStarted(robot, ToUnixSeconds(started));
+  }
+}
+
+void CoreServices::MissionEnded(const std::string& robot) {
+  gas_sensors.MissionEnded(robot);
+}
+
+void CoreServices::SaveFeatureMap(bool force) {
+  if (vision_ == nullptr) return;
+  // The worker writes the text form every minute or so; only the last save
+  // at shutdown serialises here.
+  const std::optional<std::string> text =
+      force ? vision_->TakeChangedMap() : vision_->TakeSnapshot();
+  if (!text) return;
+  if (auto st = store.SaveFeatureMap(
+          *text, static_cast<int64_t>(vision_->landmark_count()),
+          clock_->Now());
+      !st) {
+    vision_->MarkMapUnsaved();  // Saved again at the next chance.
+    health.Failed(st.error().message);
+  }
+}
 
 }  // namespace canary::server

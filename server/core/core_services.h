@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/geo/local_frame.h"
+#include "common/result.h"
 #include "server/core/alarm_book.h"
 #include "server/core/clock.h"
 #include "server/core/command_tracker.h"
@@ -23,9 +24,12 @@
 #include "server/core/gas_pipeline.h"
 #include "server/core/gas_sensors.h"
 #include "server/core/readings_recorder.h"
+#include "server/core/sensor_records.h"
 #include "server/core/site_frame_service.h"
 #include "server/core/storage_health.h"
 #include "server/workers/site_3d.h"
+#include "server/workers/vision_worker.h"
+#include "storage/sensor_store.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
@@ -52,14 +56,36 @@ struct CoreServices {
     std::function<void(const storage::CommandRecord&)> command_changed;
   };
 
-  // 'clock', 'display' and 'site3d' (the 3D gas map; may be null) outlive
-  // the services. Reads nothing yet (SiteFrameService's Load, at start,
-  // does).
+  // 'clock', 'display', 'site3d' (the 3D gas map) and 'vision' (the visual
+  // feature map) outlive the services; the workers may be null. Reads
+  // nothing yet: Load does.
   CoreServices(CoreOptions options, storage::StationStore store,
                const geo::LocalFrame& configured_frame, const Clock* clock,
-               Display* display, Site3d* site3d, Hooks hooks);
+               Display* display, Site3d* site3d, VisionWorker* vision,
+               Hooks hooks);
   CoreServices(const CoreServices&) = delete;
   CoreServices& operator=(const CoreServices&) = delete;
+
+  // What the database holds for a new run, once, before the pipeline
+  // starts: the sensor records on their own connection to the file (an
+  // error: the station cannot start), the site frame's tie, the visual
+  // feature map (one that cannot be read is logged and left), and the
+  // commands the last run sent that were never answered, timed out.
+  Status Load();
+  // The sensor records again if they changed (canary-calibrate and the
+  // API's bump tests write them): whether they did. Cost: one counter read.
+  bool ReloadSensorRecords();
+  // A mission started on 'robot' (its sensors' bump test is used, and on
+  // record once Load has run) or ended.
+  void MissionStarted(const std::string& robot, Time started);
+  void MissionEnded(const std::string& robot);
+  // The visual feature map into the database when it changed: the
+  // worker's snapshot, or with 'force' (at shutdown) the map now. A
+  // refused save is offered again next time.
+  void SaveFeatureMap(bool force);
+  uint64_t sensor_record_reloads() const {
+    return sensor_records ? sensor_records->reloads() : 0;
+  }
 
   const Hooks hooks;
   Display* const display;
@@ -73,6 +99,14 @@ struct CoreServices {
   GasPipeline gas;            // A reading's way to the maps and the rules.
   SiteFrameService site_frame;
   CommandTracker commands;  // From issue to final state.
+  // The sensor records' own connection, and their reader; made by Load.
+  std::optional<storage::SensorStore> sensor_store;
+  std::optional<SensorRecords> sensor_records;
+
+ private:
+  const std::string db_path_;
+  const Clock* const clock_;
+  VisionWorker* const vision_;
 };
 
 }  // namespace canary::server

@@ -7,8 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <sstream>
 #include <vector>
 
+#include "mapping/features/feature_map.h"
 #include "mapping/gas/gas_alarm_rules.h"
 #include "server/core/testing/quiet_services.h"
 #include "server/core/testing/recording_display.h"
@@ -43,7 +45,8 @@ class CoreServicesTest : public ::testing::Test {
     };
     core_ = std::make_unique<CoreServices>(
         options, std::move(*store), testing::TestSiteFrame(), &clock_,
-        &display_, &site3d_, std::move(hooks));
+        &display_, &site3d_, &vision_, hooks);
+    hooks_ = std::move(hooks);
   }
 
   GasReadingIn Methane(double percent_vol, uint64_t seq) {
@@ -68,8 +71,22 @@ class CoreServicesTest : public ::testing::Test {
 
   testing::TempStore db_;
   ManualClock clock_{FromUnixSeconds(kT0)};
+  // Another run's services on the same file, as a restarted station
+  // makes them.
+  std::unique_ptr<CoreServices> Restarted() {
+    auto store = storage::StationStore::Open(db_.path());
+    EXPECT_TRUE(store.has_value());
+    CoreOptions options;
+    options.db_path = db_.path();
+    return std::make_unique<CoreServices>(
+        options, std::move(*store), testing::TestSiteFrame(), &clock_,
+        &display_, &site3d_, &vision_, hooks_);
+  }
+
   testing::RecordingDisplay display_;
   Site3d site3d_;
+  VisionWorker vision_;
+  CoreServices::Hooks hooks_;
   std::unique_ptr<CoreServices> core_;
   RobotGasState robot_;
   std::vector<std::function<void()>> later_;
@@ -141,6 +158,50 @@ TEST_F(CoreServicesTest, AHeldAlarmStoredLateGoesOnWithItsLifecycle) {
   stored = StoredAlarms();
   ASSERT_EQ(stored.size(), 1u);
   EXPECT_EQ(stored[0].state, storage::AlarmState::kCleared);
+}
+
+TEST_F(CoreServicesTest, LoadOpensTheSensorRecordsAndEndsTheLastRunsCommands) {
+  auto c = core_->commands.Issue("ugv1", robot_link::Stop{}, "alice");
+  ASSERT_TRUE(c.has_value()) << c.error().message;
+  EXPECT_FALSE(core_->sensor_store);  // Not before Load.
+  EXPECT_FALSE(core_->ReloadSensorRecords());
+  core_.reset();  // The station stops before the robot answers.
+
+  auto next = Restarted();
+  ASSERT_TRUE(next->Load());
+  ASSERT_TRUE(next->sensor_store);
+  EXPECT_EQ(next->sensor_record_reloads(), 1u);  // Read once at load.
+  EXPECT_FALSE(next->ReloadSensorRecords());     // Unchanged since.
+  auto stored = db_->ListCommands("ugv1", 10);
+  ASSERT_TRUE(stored.has_value());
+  ASSERT_EQ(stored->size(), 1u);
+  EXPECT_EQ((*stored)[0].id, c->id);
+  EXPECT_EQ((*stored)[0].state, CommandState::kTimeout);
+  // A mission's start is on record now: the next run still knows it.
+  next->MissionStarted("ugv1", clock_.Now());
+  EXPECT_FALSE(next->health.view().failing);
+}
+
+TEST_F(CoreServicesTest, TheFeatureMapIsSavedAndARefusedSaveIsOfferedAgain) {
+  std::ostringstream empty;
+  mapping::FeatureMap3D().Write(empty);
+  ASSERT_TRUE(vision_.LoadMap(empty.str()));
+  core_->SaveFeatureMap(true);  // Unchanged since loaded: nothing to save.
+  auto saved = db_->LoadFeatureMap();
+  ASSERT_TRUE(saved.has_value());
+  EXPECT_FALSE(saved->has_value());
+
+  vision_.MarkMapUnsaved();  // Changed, as far as saving goes.
+  db_.Refuse("feature_map");
+  core_->SaveFeatureMap(true);
+  EXPECT_TRUE(core_->health.view().failing);
+  db_.Allow("feature_map");
+  core_->SaveFeatureMap(true);  // Offered again.
+  saved = db_->LoadFeatureMap();
+  ASSERT_TRUE(saved.has_value());
+  ASSERT_TRUE(saved->has_value());
+  EXPECT_EQ(**saved, empty.str());
+  vision_.Stop();
 }
 
 }  // namespace

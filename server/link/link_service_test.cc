@@ -41,7 +41,7 @@ class LinkServiceTest : public ::testing::Test {
     hooks.send_command = [](const storage::CommandRecord&) { return false; };
     core_ = std::make_unique<CoreServices>(
         options, std::move(*store), testing::TestSiteFrame(), &clock_,
-        &display_, &site3d_, std::move(hooks));
+        &display_, &site3d_, &vision_, std::move(hooks));
     link_ = std::make_unique<LinkService>(
         LinkServiceOptions{{}, {}, {}, "9.9.9"},
         LinkService::Deps{core_.get(), &links_, &clock_, &site3d_, &vision_,
