@@ -136,7 +136,6 @@ target_link_libraries(canary_server_api
 # frames' PNG and JPEG (workers/vision_worker.cc).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs)
 add_library(canary_server_workers
-  workers/io_thread.cc
   workers/worker_thread.cc
   workers/planning_worker.cc
   workers/site_3d.cc
@@ -144,11 +143,11 @@ add_library(canary_server_workers
   workers/vision_worker.cc)
 target_include_directories(canary_server_workers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(canary_server_workers
-  PUBLIC canary_common canary_mapping Boost::headers Threads::Threads
+  PUBLIC canary_common canary_mapping Threads::Threads
   PRIVATE opencv_core opencv_imgcodecs canary_warnings)
 
 canary_add_test(NAME server_workers_test
-  SOURCES workers/io_thread_test.cc workers/worker_thread_test.cc workers/planning_worker_test.cc
+  SOURCES workers/worker_thread_test.cc workers/planning_worker_test.cc
           workers/site_3d_test.cc workers/slam_worker_test.cc
           workers/vision_worker_test.cc
   LIBS canary_server_workers canary_mapping_testing)
@@ -203,10 +202,8 @@ add_library(canary_server
   app/config.cc
   app/config_sections.cc
   app/health.cc
+  app/io_thread.cc
   app/station.cc
-  app/station_live.cc
-  app/station_missions.cc
-  app/station_sensors.cc
   app/traffic_capture.cc
   app/websocket_endpoints.cc)
 add_library(canary::server ALIAS canary_server)
@@ -226,7 +223,7 @@ target_compile_definitions(canary-station PRIVATE CANARY_DEFAULT_WEB_DIR="${PROJ
 target_link_libraries(canary-station PRIVATE canary_server canary_warnings)
 
 canary_add_test(NAME server_test
-  SOURCES app/config_test.cc
+  SOURCES app/config_test.cc app/io_thread_test.cc
           api/spool_file_test.cc api/accounts_api_test.cc
           api/alarm_export_test.cc api/alarms_api_test.cc
           api/commands_api_test.cc api/gas_maps_api_test.cc

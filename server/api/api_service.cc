@@ -31,17 +31,16 @@ ApiService::ApiService(Deps deps)
           [this](const std::string& id) { return deps_.robots->contains(id); },
           deps_.issue_command}),
       robots_(RobotsApi::Deps{&deps_.core->store, deps_.auth, deps_.clock}),
-      missions_(MissionsApi::Deps{
-          deps_.missions, deps_.mission_options, &deps_.core->gas_sensors,
-          deps_.clock,
-          [this](const std::string& id) {
-            return deps_.robots->MissionRobotOf(id);
-          },
-          [this](const GasAvoidanceRequest& request) {
-            return deps_.core->gas_maps.Avoidance(
-                request.gas, request.above,
-                request.sigmas.value_or(deps_.mission_options->gas_sigmas));
-          }}),
+      missions_(MissionsApi::Deps{deps_.missions, deps_.mission_options,
+                                  &deps_.core->gas_sensors, deps_.clock,
+                                  [this](const std::string& id) {
+                                    return deps_.robots->MissionRobotOf(id);
+                                  },
+                                  [this](const GasAvoidanceRequest& request) {
+                                    return deps_.core->gas_maps.Avoidance(
+                                        request,
+                                        deps_.mission_options->gas_sigmas);
+                                  }}),
       site3d_(Site3dApi::Deps{
           deps_.site3d, deps_.vision, deps_.auth, deps_.clock, deps_.pipeline,
           [this](const std::string& id) { return deps_.robots->contains(id); },

@@ -11,36 +11,44 @@ namespace canary::server {
 using Json = nlohmann::json;
 
 Json HealthJson(const HealthSources& s) {
-  const GasPipeline::Counters& gas = s.gas->counters();
-  const std::size_t connected = s.connected_robots.size();
-  Json connected_ids = s.connected_robots;
+  const CoreServices& core = *s.core;
+  const LinkService& link = *s.link;
+  std::vector<std::string> connected_robots;
+  for (const auto& [id, r] : link.robots) {
+    if (r.view.connected) connected_robots.push_back(id);
+  }
+  const GasPipeline::Counters& gas = core.gas.counters();
+  const std::size_t connected = connected_robots.size();
+  Json connected_ids = connected_robots;
   Json rejected = Json::object();
-  for (const auto& [code, n] : s.rejected_by_code) rejected[code] = n;
+  for (const auto& [code, n] : link.handler.rejected_by_code())
+    rejected[code] = n;
   const double uptime_s = s.uptime_s;
   // Degraded stays after a failure: the history may have a gap the crew
   // must know about, even when writes work again.
-  Json storage = {{"failing", s.storage->view().failing},
-                  {"alarms_unstored", s.alarms->unstored()},
-                  {"last_error", s.storage->view().last_error.empty()
-                                     ? Json(nullptr)
-                                     : Json(s.storage->view().last_error)},
-                  {"last_error_at",
-                   s.storage->view().last_error.empty()
-                       ? Json(nullptr)
-                       : Json(FormatIso8601(s.storage->view().last_error_at))}};
+  Json storage = {
+      {"failing", core.health.view().failing},
+      {"alarms_unstored", core.alarms.unstored()},
+      {"last_error", core.health.view().last_error.empty()
+                         ? Json(nullptr)
+                         : Json(core.health.view().last_error)},
+      {"last_error_at",
+       core.health.view().last_error.empty()
+           ? Json(nullptr)
+           : Json(FormatIso8601(core.health.view().last_error_at))}};
   return {
-      {"status", s.storage->view().errors > 0 ? "degraded" : "ok"},
+      {"status", core.health.view().errors > 0 ? "degraded" : "ok"},
       {"storage", std::move(storage)},
       {"version", CANARY_VERSION},
       {"uptime_s", std::round(uptime_s * 10) / 10},
       {"robots_connected", connected},
       {"connected_robots", std::move(connected_ids)},
       {"live_clients", s.live_clients},
-      {"messages_accepted", s.link->messages_accepted.load()},
-      {"messages_rejected", s.link->messages_rejected.load()},
+      {"messages_accepted", link.handler.counters().messages_accepted.load()},
+      {"messages_rejected", link.handler.counters().messages_rejected.load()},
       {"rejected_by_code", std::move(rejected)},
-      {"alarms_total", s.alarms->counters().raised},
-      {"alarms_cleared", s.gas_alarms->counters().cleared},
+      {"alarms_total", core.alarms.counters().raised},
+      {"alarms_cleared", core.gas_alarms.counters().cleared},
       {"api_bad_parameters", s.api->bad_parameters.load()},
       {"alarm_exports", s.api->alarm_exports.load()},
       {"gas_map_readings", gas.map_readings.load()},
@@ -48,24 +56,26 @@ Json HealthJson(const HealthSources& s) {
       {"alarm_exports_failed", s.api->alarm_exports_failed.load()},
       {"readings_exports", s.api->readings_exports.load()},
       {"readings_exports_failed", s.api->readings_exports_failed.load()},
-      {"gps_fixes_paired", s.site_frame->counters().fixes_paired},
-      {"site_frame_changes", s.site_frame->counters().changes},
+      {"gps_fixes_paired", core.site_frame.counters().fixes_paired},
+      {"site_frame_changes", core.site_frame.counters().changes},
       {"alarms_regeoreferenced",
-       s.site_frame->counters().alarms_regeoreferenced},
+       core.site_frame.counters().alarms_regeoreferenced},
       {"gas_readings_moved", gas.readings_moved.load()},
-      {"alarms_moved", s.mapping->alarms_moved.load()},
+      {"alarms_moved", link.mapping.counters().alarms_moved.load()},
       {"site3d", Site3dHealthJson(s.site3d)},
       {"vision", VisionHealthJson(s.vision)},
       {"stereo_frames_without_pose",
-       s.mapping->stereo_frames_without_pose.load()},
+       link.mapping.counters().stereo_frames_without_pose.load()},
       {"stereo_unknown_calibration",
-       s.mapping->stereo_unknown_calibration.load()},
-      {"clouds_without_pose", s.mapping->clouds_without_pose.load()},
-      {"stamps_before_history", s.motion->stamps_before_history.load()},
+       link.mapping.counters().stereo_unknown_calibration.load()},
+      {"clouds_without_pose",
+       link.mapping.counters().clouds_without_pose.load()},
+      {"stamps_before_history",
+       link.motion.counters().stamps_before_history.load()},
       {"gas_readings_at_height", gas.at_height.load()},
-      {"gas_readings_stored", s.readings->counters().readings_stored},
+      {"gas_readings_stored", core.readings.counters().readings_stored},
       {"gas_reading_batches_failed",
-       s.readings->counters().reading_batches_failed},
+       core.readings.counters().reading_batches_failed},
       {"gas_readings_flagged", gas.flagged_readings.load()},
       {"gas_readings_unplaced", gas.unplaced.load()},
       {"gas_readings_placed",
@@ -76,14 +86,14 @@ Json HealthJson(const HealthSources& s) {
       {"warnings_placed_by_robot_pose",
        gas.warnings_placed_by_robot_pose.load()},
       {"odometry_corrections_stored",
-       s.readings->counters().corrections_stored},
+       core.readings.counters().corrections_stored},
       {"odometry_corrections_dropped",
-       s.readings->counters().corrections_dropped},
+       core.readings.counters().corrections_dropped},
       {"odometry_correction_batches_failed",
-       s.readings->counters().correction_batches_failed},
-      {"sensor_record_reloads", s.sensor_record_reloads},
-      {"gas_readings_dropped", s.readings->counters().readings_dropped},
-      {"cross_sensitivity_failures", s.sensors->cross_failures()},
+       core.readings.counters().correction_batches_failed},
+      {"sensor_record_reloads", core.sensor_record_reloads()},
+      {"gas_readings_dropped", core.readings.counters().readings_dropped},
+      {"cross_sensitivity_failures", core.gas_sensors.cross_failures()},
       {"missions",
        {{"plans_made", s.missions->counters().plans_made.load()},
         {"plans_failed", s.missions->counters().plans_failed.load()},
@@ -100,20 +110,20 @@ Json HealthJson(const HealthSources& s) {
         {"jobs_refused", s.planning->counters().jobs_refused.load()}}},
       {"site_frame",
        [&] {
-         const auto view = s.site_frame->view();
-         Json j = SiteFrameJson(s.site_frame->view());
+         const auto view = core.site_frame.view();
+         Json j = SiteFrameJson(core.site_frame.view());
          j["pending"] = view.last_refusal.empty() ? Json(nullptr)
                                                   : Json(view.last_refusal);
          j["regeoreferencing"] = view.regeoreferencing;
          return j;
        }()},
-      {"duplicates_dropped",
-       s.link->duplicates_dropped.load() + s.alarms->counters().duplicates},
-      {"storage_errors", s.storage->view().errors},
-      {"scans_inserted", s.mapping->scans_inserted.load()},
-      {"scans_without_pose", s.mapping->scans_without_pose.load()},
-      {"scans_shed", s.mapping->scans_shed.load()},
-      {"grid_tiles", s.grid->tile_count()},
+      {"duplicates_dropped", link.handler.counters().duplicates_dropped.load() +
+                                 core.alarms.counters().duplicates},
+      {"storage_errors", core.health.view().errors},
+      {"scans_inserted", link.mapping.counters().scans_inserted.load()},
+      {"scans_without_pose", link.mapping.counters().scans_without_pose.load()},
+      {"scans_shed", link.mapping.counters().scans_shed.load()},
+      {"grid_tiles", link.mapping.grid().tile_count()},
       {"slam",
        s.slam
            ? Json{{"scans_submitted",
@@ -127,13 +137,13 @@ Json HealthJson(const HealthSources& s) {
                    s.slam->counters().relocalization_failed.load()},
                   {"queued", s.slam->queued()}}
            : Json(nullptr)},
-      {"grid_cells_dropped", s.mapping->grid_cells_dropped.load()},
+      {"grid_cells_dropped", link.mapping.counters().grid_cells_dropped.load()},
       {"dropped_frames", s.station->live_frames_dropped.load()},
-      {"auth_failures", s.link->auth_failures.load()},
+      {"auth_failures", link.handler.counters().auth_failures.load()},
       {"login_failures", s.auth->login_failures()},
       {"logins_refused", s.auth->logins_refused()},
-      {"commands_sent", s.link->commands_sent.load()},
-      {"warnings_stored", s.alarms->counters().warnings_stored},
+      {"commands_sent", link.handler.counters().commands_sent.load()},
+      {"warnings_stored", core.alarms.counters().warnings_stored},
       {"http_connections", s.connection_limit ? s.connection_limit->open() : 0},
       {"http_connections_refused",
        s.connection_limit ? s.connection_limit->refused() : 0},

@@ -132,8 +132,7 @@ int ServeCommand(const StationConfig& config) {
   context->limits.read_timeout_s = config.http_read_timeout_s;
   context->connections = std::make_shared<server::ConnectionLimit>(
       config.max_connections_per_address);
-  station->ShowConnectionLimit(context->connections);
-  station->ShowHttpCounters(context->counters);
+  station->ShowNetCounters(context->connections, context->counters);
   if (tls) {
     if (config.tls_self_signed &&
         !std::filesystem::exists(config.tls_cert_path)) {

@@ -1,27 +1,22 @@
-// Station: its wiring (the core services and their hooks), start and stop,
-// its timers, and the pipeline's handling of odometry and gas (readings and
-// the robots' warnings).
+// Station: the layers' services made and joined, started and stopped; the
+// timers' work; commands issued for operators and mission control; the
+// /api/health body's sources.
 #include "server/app/station.h"
 
 #include <boost/asio/post.hpp>
-#include <boost/beast/http.hpp>
-#include <cmath>
+#include <boost/beast/websocket.hpp>
 
 #include "common/logging.h"
-#include "mapping/pose/trajectory_pose.h"
+#include "common/time.h"
 #include "robot-link/protocol/codec.h"
 #include "server/app/traffic_capture.h"
 #include "server/core/wall_clock.h"
-#include "server/live/frames.h"
 
 namespace canary::server {
 
 namespace net = boost::asio;
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
+namespace websocket = boost::beast::websocket;
 using Json = nlohmann::json;
-using robot_link::RobotKind;
 
 Station::Station(StationConfig config, storage::StationStore store,
                  geo::LocalFrame frame, std::shared_ptr<AuthService> auth)
@@ -99,7 +94,8 @@ Station::Station(StationConfig config, storage::StationStore store,
           },
           [this](const std::string& robot) { core_->MissionEnded(robot); },
           [this](const GasAvoidanceRequest& request) {
-            return GasAvoidanceFor(request);
+            return core_->gas_maps.Avoidance(request,
+                                             config_.missions.gas_sigmas);
           },
           [this](std::function<void()> fn) {
             net::post(pipeline_.context(), std::move(fn));
@@ -121,18 +117,17 @@ Station::Station(StationConfig config, storage::StationStore store,
               [this](uint64_t session_id, const std::string& text) {
                 if (capture_) capture_->RecordText(false, session_id, text);
               },
-          .new_boot =
-              [this](const std::string& robot) {
-                if (slam_) slam_->Reset(robot);
-              },
           .shed_scan = [this] { return endpoints_->shed_this_scan(); }});
   publisher_.emplace(
       LivePublisherOptions{},
-      LivePublisher::Deps{
-          &live_, &link_->robots, &link_->mapping.grid(), &core_->alarms,
-          &core_->store, &core_->health, &*missions_, &core_->site_frame,
-          &clock_, CANARY_VERSION, config_.grid, config_.thresholds,
-          [this](const RobotState& r) { return SensorsOf(r); }});
+      LivePublisher::Deps{&live_, &link_->robots, &link_->mapping.grid(),
+                          &core_->alarms, &core_->store, &core_->health,
+                          &*missions_, &core_->site_frame, &clock_,
+                          CANARY_VERSION, config_.grid, config_.thresholds,
+                          [this](const RobotState& r) {
+                            return core_->gas_sensors.RobotSensors(
+                                r.view.id, ToUnixSeconds(clock_.Now()));
+                          }});
   display_.set_publisher(&*publisher_);
   api_.emplace(ApiService::Deps{
       .core = &*core_,
@@ -184,13 +179,9 @@ void Station::Start() {
   if (config_.slam_enabled) {
     SlamWorkerOptions options = config_.slam;
     options.slam.grid = config_.grid;
-    slam_ = std::make_unique<SlamWorker>(options, [this](SlamUpdate update) {
-      net::post(pipeline_.context(), [this, u = std::make_shared<SlamUpdate>(
-                                                std::move(update))]() mutable {
-        link_->mapping.ApplySlamUpdate(std::move(*u));
-      });
+    link_->StartSlam(options, [this](std::function<void()> work) {
+      net::post(pipeline_.context(), std::move(work));
     });
-    link_->mapping.set_slam(slam_.get());
   }
   robots_timer_.Start();
   tiles_timer_.Start();
@@ -212,7 +203,7 @@ void Station::TilesTick() {
 
 void Station::StatsTick() {
   link_->handler.CloseSilentLinks();
-  CloseEndedDashboardSessions();
+  endpoints_->CloseEndedDashboards(clock_.Now());
   core_->commands.Expire([this](const std::string& id) {
     const RobotState* robot = link_->robots.Find(id);
     return robot != nullptr && robot->session_id != 0;
@@ -243,12 +234,10 @@ void Station::BeginShutdown() {
                    << " websocket(s)";
 }
 
-std::size_t Station::open_websockets() const { return links_.open(); }
-
 void Station::Stop() {
   if (site3d_) site3d_->Stop();
   if (vision_) vision_->Stop();
-  if (slam_) slam_->Stop();          // Its updates post to the pipeline.
+  if (link_) link_->StopSlam();      // Its updates post to the pipeline.
   if (planning_) planning_->Stop();  // So do its answers.
   accounts_.Stop();
   if (!pipeline_.running()) return;
@@ -264,6 +253,81 @@ void Station::Stop() {
     }
   });
   pipeline_.Stop();
+}
+
+void Station::FlushRobots() {
+  core_->alarms.RetryUnstored();
+  link_->handler.SendAcks();
+  publisher_->FlushRobots();
+}
+
+void Station::FlushTiles() {
+  if (publisher_->FlushTiles()) ++site_map_version_;
+  // The planner gets a copy now and then (workers/planning_worker.h).
+  if (planning_) {
+    planning_->OfferMap(link_->mapping.grid(), site_map_version_,
+                        clock_.SteadyNow());
+  }
+}
+
+void Station::BroadcastStats() {
+  counters_.live_frames_dropped = live_.dropped_frames();
+  publisher_->BroadcastStats(HealthJson());
+}
+
+Json Station::HealthJson() const {
+  return server::HealthJson(
+      {&counters_, &*core_, &*link_, &api_->counters(), &*missions_,
+       planning_.get(), config_.missions.planner, link_->slam.get(),
+       auth_.get(), connection_limit_.get(), http_counters_.get(),
+       site3d_->Health(), vision_->Health(), live_.size(),
+       std::chrono::duration<double>(clock_.SteadyNow() - started_).count()});
+}
+
+void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {
+  display_.ShowPlanningMap(*map);
+  missions_->OnPlanningMap(std::move(map));
+}
+
+Result<storage::CommandRecord> Station::OperatorCommand(
+    const std::string& id, const robot_link::CommandArgs& args,
+    const Actor& actor) {
+  RobotState& robot = *link_->robots.Find(id);  // Known: the API checked first.
+  if (!robot.connected()) {
+    return MakeError(
+        "robot_not_connected",
+        "robot '" + id + "' is not connected; the command was not sent");
+  }
+  auto c = IssueCommand(robot, args, actor);
+  if (c && c->command != "set_thresholds") {
+    missions_->OperatorCommanded(
+        id, c->command + " (#" + std::to_string(c->id) + ")");
+  }
+  return c;
+}
+
+Result<storage::CommandRecord> Station::IssueCommand(
+    RobotState& robot, const robot_link::CommandArgs& args,
+    const Actor& actor) {
+  auto c = core_->commands.Issue(robot.view.id, args, actor.name);
+  if (!c) {
+    auth_->Audit(
+        actor, "command", robot.view.id, "failed",
+        std::string(robot_link::CommandName(args)) + ": " + c.error().message,
+        Now());
+    return c;
+  }
+  auth_->Audit(
+      actor, "command", c->robot, "ok",
+      "#" + std::to_string(c->id) + " " + c->command + " " + c->args_json,
+      c->created);
+  display_.ShowCommand(*c);
+  return c;
+}
+
+void Station::ReloadSensorRecords() {
+  if (!core_->ReloadSensorRecords()) return;
+  for (auto& [id, r] : link_->robots) r.dirty = true;  // Panels show it.
 }
 
 }  // namespace canary::server

@@ -14,31 +14,24 @@
 #include <string>
 
 #include "common/geo/local_frame.h"
-#include "robot-link/protocol/codec.h"
 #include "robot-link/protocol/messages.h"
 #include "server/api/api_service.h"
 #include "server/app/config.h"
 #include "server/app/health.h"
+#include "server/app/io_thread.h"
 #include "server/app/websocket_endpoints.h"
 #include "server/auth/auth_service.h"
-#include "server/core/clock.h"
 #include "server/core/core_services.h"
-#include "server/core/mission.h"
 #include "server/core/mission_control.h"
-#include "server/core/sensor_records.h"
 #include "server/link/link_registry.h"
 #include "server/link/link_service.h"
 #include "server/live/live_display.h"
-#include "server/live/live_feed.h"
 #include "server/live/live_publisher.h"
 #include "server/net/http_session.h"
-#include "server/net/websocket_session.h"
-#include "server/workers/io_thread.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/site_3d.h"
 #include "server/workers/slam_worker.h"
 #include "server/workers/vision_worker.h"
-#include "storage/sensor_store.h"
 #include "storage/station_store.h"
 
 namespace canary::server {
@@ -50,14 +43,12 @@ class Station : public HttpApplication,
           geo::LocalFrame frame, std::shared_ptr<AuthService> auth);
   ~Station() override;
 
-  // Its open and refused HTTP connections appear on /api/health. Call before
-  // Start.
-  void ShowConnectionLimit(std::shared_ptr<const ConnectionLimit> limit) {
+  // The open and refused HTTP connections, and the HTTP sessions' refusals
+  // (TLS handshakes, malformed requests, read timeouts), on /api/health.
+  // Call before Start.
+  void ShowNetCounters(std::shared_ptr<const ConnectionLimit> limit,
+                       std::shared_ptr<const HttpCounters> counters) {
     connection_limit_ = std::move(limit);
-  }
-  // The HTTP sessions' refusals (TLS handshakes, malformed requests, read
-  // timeouts) appear on /api/health. Call before Start.
-  void ShowHttpCounters(std::shared_ptr<const HttpCounters> counters) {
     http_counters_ = std::move(counters);
   }
   // Starts the pipeline thread and its timers.
@@ -65,7 +56,7 @@ class Station : public HttpApplication,
   // Thread-safe. Closes every WebSocket with "going away" and stops timers.
   void BeginShutdown();
   // WebSockets still open (for the shutdown grace period).
-  std::size_t open_websockets() const;
+  std::size_t open_websockets() const { return links_.open(); }
   // Joins the pipeline thread and checkpoints the database. Call after the
   // network threads have stopped.
   void Stop();
@@ -85,9 +76,6 @@ class Station : public HttpApplication,
   void HandleUpgrade(AnyStream&& stream, HttpRequest request) override;
 
  private:
-  // Closes dashboards whose login session ended (logout, expiry, account
-  // disabled or changed).
-  void CloseEndedDashboardSessions();
   void FlushRobots();
   void FlushTiles();
   void BroadcastStats();
@@ -124,9 +112,6 @@ class Station : public HttpApplication,
   // The database, the gas maps and sensors, the alarms, a reading's
   // pipeline, the site frame, the commands (server/core/core_services.h).
   std::optional<CoreServices> core_;
-  // Null when config_.slam_enabled is false. Declared after the state its
-  // updates touch, so it stops (in Stop) before that goes.
-  std::unique_ptr<SlamWorker> slam_;
   LiveFeed live_;  // The dashboards (server/live).
   // What they are shown of the services' events (server/live).
   LiveDisplay display_{&live_};
@@ -140,12 +125,9 @@ class Station : public HttpApplication,
   // /robot and /live on the network threads (made last in the
   // constructor: it reaches the link handler and the live publisher).
   std::optional<WebSocketEndpoints> endpoints_;
-  // --- Mission control (station_missions.cc; pipeline thread) ---
   // Calibrations and sensor events from the database when they changed
   // (canary-calibrate writes beside the station); pipeline thread.
   void ReloadSensorRecords();
-  // The robot's gas sensors' panel now.
-  std::vector<SensorPanel> SensorsOf(const RobotState& robot) const;
   // Records, sends and shows a command ("storage_error" if it could not be
   // recorded: then nothing is sent).
   Result<storage::CommandRecord> IssueCommand(
@@ -158,13 +140,6 @@ class Station : public HttpApplication,
   Result<storage::CommandRecord> OperatorCommand(
       const std::string& robot, const robot_link::CommandArgs& args,
       const Actor& actor);
-  // The gas map to keep out of (core/gas_maps.h: GasMaps::Avoidance).
-  Result<mapping::GasAvoidance> GasAvoidanceFor(
-      const GasAvoidanceRequest& request) {
-    return core_->gas_maps.Avoidance(
-        request.gas, request.above,
-        request.sigmas.value_or(config_.missions.gas_sigmas));
-  }
   // Goals, exploration, plans and their watchdogs (pipeline thread; made in
   // the constructor, after the planning worker it posts to).
   std::optional<MissionControl> missions_;

@@ -164,4 +164,14 @@ void WebSocketEndpoints::PostRobotFrame(
             });
 }
 
+void WebSocketEndpoints::CloseEndedDashboards(Time now) {
+  for (const auto& s : deps_.live->Sessions()) {
+    if (!deps_.auth->SessionValid(s->principal(), now)) {
+      CANARY_LOG(Info) << "dashboard " << s->remote()
+                       << ": its login session ended; closing";
+      s->Close(websocket::close_code::policy_error, "session ended");
+    }
+  }
+}
+
 }  // namespace canary::server

@@ -60,6 +60,10 @@ class WebSocketEndpoints : public WebSocketHandler {
                 std::string bytes) override;
   void OnClosed(uint64_t session_id, ChannelKind kind) override;
 
+  // Pipeline thread: closes the dashboards whose login session ended at
+  // 'now' (logout, expiry, account disabled or changed).
+  void CloseEndedDashboards(Time now);
+
   // Pipeline thread, while a scan's handler runs: whether that scan is to
   // be shed (too many newer ones wait behind it).
   bool shed_this_scan() const { return shed_this_scan_; }

@@ -14,6 +14,7 @@
 #include "common/result.h"
 #include "mapping/gas/kernel_dmv.h"
 #include "mapping/planning/path_planner.h"
+#include "server/core/mission.h"
 
 namespace canary::server {
 
@@ -102,6 +103,12 @@ class GasMaps {
   // map or it cannot be drawn.
   Result<mapping::GasAvoidance> Avoidance(const std::string& gas, double level,
                                           double sigmas);
+  // As a mission asks for it: its sigmas, or 'default_sigmas' unset.
+  Result<mapping::GasAvoidance> Avoidance(const GasAvoidanceRequest& request,
+                                          double default_sigmas) {
+    return Avoidance(request.gas, request.above,
+                     request.sigmas.value_or(default_sigmas));
+  }
 
   const GasMapsOptions& options() const { return options_; }
 

@@ -61,12 +61,27 @@ LinkService::LinkService(LinkServiceOptions options, Deps deps_in)
                                   if (deps.display)
                                     deps.display->ShowAlarmMoved(a);
                                 }}),
-      handler(options.link,
-              RobotLinkHandler::Deps{
-                  &robots, deps.links, &deps.core->store, &deps.core->health,
-                  &deps.core->alarms, &deps.core->gas_sensors,
-                  &deps.core->site_frame, &deps.core->commands,
-                  &deps.core->gas_alarms, deps.clock, options.version,
-                  deps.sending, deps.new_boot, HandlersOf(*this)}) {}
+      handler(
+          options.link,
+          RobotLinkHandler::Deps{
+              &robots, deps.links, &deps.core->store, &deps.core->health,
+              &deps.core->alarms, &deps.core->gas_sensors,
+              &deps.core->site_frame, &deps.core->commands,
+              &deps.core->gas_alarms, deps.clock, options.version, deps.sending,
+              [this](const std::string& robot) {
+                if (slam) slam->Reset(robot);  // A boot not seen this run.
+              },
+              HandlersOf(*this)}) {}
+
+void LinkService::StartSlam(const SlamWorkerOptions& options,
+                            std::function<void(std::function<void()>)> later) {
+  slam = std::make_unique<SlamWorker>(
+      options, [this, later = std::move(later)](SlamUpdate update) {
+        later([this, u = std::make_shared<SlamUpdate>(std::move(update))] {
+          mapping.ApplySlamUpdate(std::move(*u));
+        });
+      });
+  mapping.set_slam(slam.get());
+}
 
 }  // namespace canary::server

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "server/core/clock.h"
@@ -21,6 +22,7 @@
 #include "server/link/robot_registry.h"
 #include "server/link/site_mapping.h"
 #include "server/workers/site_3d.h"
+#include "server/workers/slam_worker.h"
 #include "server/workers/vision_worker.h"
 
 namespace canary::server {
@@ -43,8 +45,6 @@ struct LinkService {
     Display* display = nullptr;
     // Every frame sent to a robot, before it goes; may be empty.
     std::function<void(uint64_t session_id, const std::string& frame)> sending;
-    // A boot this run has not seen: its SLAM starts again; may be empty.
-    std::function<void(const std::string& robot)> new_boot;
     // Whether the scan being handled should be shed (the pipeline is too
     // far behind); may be empty: never.
     std::function<bool()> shed_scan;
@@ -55,12 +55,23 @@ struct LinkService {
   LinkService(const LinkService&) = delete;
   LinkService& operator=(const LinkService&) = delete;
 
+  // Laser SLAM for the ground robots' scans, off until this is called:
+  // once, before the first scan. Its updates are applied on 'later' turns
+  // of the pipeline.
+  void StartSlam(const SlamWorkerOptions& options,
+                 std::function<void(std::function<void()>)> later);
+  // Any thread but the pipeline's: no SLAM update is posted after this.
+  void StopSlam() {
+    if (slam) slam->Stop();
+  }
+
   const Deps deps;
   RobotRegistry robots;  // At most 64.
   RobotMotion motion;
   GasLink gas;
   SiteMapping mapping;  // The site map; SLAM's updates.
   RobotLinkHandler handler;
+  std::unique_ptr<SlamWorker> slam;  // Null: SLAM off.
 };
 
 }  // namespace canary::server

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "common/security/token.h"
@@ -49,7 +51,7 @@ class LinkServiceTest : public ::testing::Test {
                           [this](uint64_t id, const std::string& frame) {
                             sent_.push_back({id, frame});
                           },
-                          nullptr, [this] { return shed_; }});
+                          [this] { return shed_; }});
     pair_ = std::make_unique<WebSocketPair>(
         ChannelKind::kRobot, std::make_shared<RecordingHandler>(),
         WebSocketLimits{}, "/robot");
@@ -173,6 +175,32 @@ TEST_F(LinkServiceTest, AReadingThePipelineRefusesIsAnErrorOnTheLink) {
   EXPECT_EQ(errors[0], "uncalibrated_signal");
   EXPECT_TRUE(core_->gas_maps.List().empty());
   EXPECT_EQ(link_->handler.counters().messages_rejected, 1u);
+}
+
+// With SLAM on, a ground robot's scans go to its filter, and its updates
+// come back through the pipeline's next turn.
+TEST_F(LinkServiceTest, WithSlamScansGoToTheFilterAndUpdatesComeBackLater) {
+  std::vector<std::function<void()>> later;
+  std::mutex mutex;
+  link_->StartSlam(SlamWorkerOptions{}, [&](std::function<void()> work) {
+    std::lock_guard<std::mutex> lock(mutex);  // From the SLAM thread.
+    later.push_back(std::move(work));
+  });
+  Hello();
+  Send(1, Odometry(0), 0);
+  Send(2, Scan(2.0), 0);
+  Send(3, Odometry(0.5), 0.5);
+  Send(4, Scan(2.0), 0.5);
+  EXPECT_EQ(link_->slam->counters().scans_submitted, 2u);
+  // Not drawn at the odometry pose: the map comes from the filter.
+  EXPECT_EQ(link_->mapping.grid().tile_count(), 0u);
+  ASSERT_TRUE(testing::Eventually([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return !later.empty();
+  }));
+  link_->StopSlam();
+  for (auto& work : later) work();  // The pipeline's turn.
+  EXPECT_FALSE(link_->robots.Find("ugv1")->slam_trajectory.empty());
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 // on one. Written once so that the catching of what a handler throws (log
 // it, go on: one bad handler must not take the station down) and the
 // shutdown order are the same everywhere.
-#ifndef CANARY_SERVER_WORKERS_IO_THREAD_H_
-#define CANARY_SERVER_WORKERS_IO_THREAD_H_
+#ifndef CANARY_SERVER_APP_IO_THREAD_H_
+#define CANARY_SERVER_APP_IO_THREAD_H_
 
 #include <atomic>
 #include <boost/asio/executor_work_guard.hpp>
@@ -73,4 +73,4 @@ class PeriodicTimer {
 
 }  // namespace canary::server
 
-#endif  // CANARY_SERVER_WORKERS_IO_THREAD_H_
+#endif  // CANARY_SERVER_APP_IO_THREAD_H_

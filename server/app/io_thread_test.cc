@@ -1,6 +1,6 @@
 // IoThread and PeriodicTimer on real threads and a real clock (short
 // periods; every wait is bounded).
-#include "server/workers/io_thread.h"
+#include "server/app/io_thread.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "server/workers/io_thread.h"
+#include "server/app/io_thread.h"
 
 #include <boost/asio/post.hpp>
 #include <exception>
