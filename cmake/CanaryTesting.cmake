@@ -1,7 +1,7 @@
 include(GoogleTest)
 # CANARY_UNIT_TESTS=OFF: the unit and in-process tests (every canary_add_test
-# but the END_TO_END ones under tests/) are neither built nor registered
-# here. scripts/test turns them off in build/ when the sanitizer tree,
+# but the END_TO_END ones under tests/), and the end-to-end robustness tests
+# (tests/CMakeLists.txt), are neither built nor registered here. scripts/test turns them off in build/ when the sanitizer tree,
 # build-asan/, runs them: one tree for them is enough, and building and
 # running them in both took about 3 of the clean-clone run's 21 minutes
 # (docs/BENCHMARKS.md).

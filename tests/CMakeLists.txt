@@ -12,15 +12,19 @@ target_compile_definitions(canary_test_support PRIVATE
 
 # End-to-end tests of the station facing hostile input and a failing disk
 # (malformed HTTP and frames, slowloris, oversized payloads, TLS, a full
-# disk). Both trees run them: under the sanitizers they are where a memory
-# error in the station's input handling would show.
-canary_add_test(NAME robustness_test END_TO_END
-  SOURCES integration/http_robustness_test.cc
-          integration/station_robustness_test.cc integration/tls_test.cc
-          integration/storage_failure_test.cc
-  LIBS canary_test_support canary_sim_world canary_common canary_server
-       SQLite::SQLite3 nlohmann_json::nlohmann_json)
-add_dependencies(robustness_test canary-station canary-sim)
+# disk). They run where the unit tests run: in the sanitizer tree, where a
+# memory error in the station's input handling would show, when scripts/test
+# builds it, and in build/ otherwise (CANARY_UNIT_TESTS; running them in both
+# took 80 s of the Release tests' time and 16 s of its build).
+if(CANARY_UNIT_TESTS)
+  canary_add_test(NAME robustness_test END_TO_END
+    SOURCES integration/http_robustness_test.cc
+            integration/station_robustness_test.cc integration/tls_test.cc
+            integration/storage_failure_test.cc
+    LIBS canary_test_support canary_sim_world canary_common canary_server
+         SQLite::SQLite3 nlohmann_json::nlohmann_json)
+  add_dependencies(robustness_test canary-station canary-sim)
+endif()
 
 # End-to-end tests of the real programs over loopback that test what they
 # do, not how they survive: access control, the robot link protocol, the
