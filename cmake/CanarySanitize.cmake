@@ -40,7 +40,9 @@ function(canary_tune_sanitizer_tree)
   endif()
   target_compile_options(canary_mapping PRIVATE -O1)
   foreach(t canary_test_support robustness_test)
-    target_compile_options(${t} PRIVATE -fno-sanitize=all)
+    if(TARGET ${t})  # robustness_test: only with CANARY_UNIT_TESTS.
+      target_compile_options(${t} PRIVATE -fno-sanitize=all)
+    endif()
   endforeach()
   # No test here runs the offline tools (their inputs are fuzzed:
   # tests/fuzz/); scripts/build-sanitized builds them when named.

@@ -57,8 +57,9 @@ class PeriodicTimer {
                 std::function<void()> work);
   // The io_context's thread, or before it runs.
   void Start();
-  // Any thread: no work starts after this returns (work under way on the
-  // io thread finishes); the timer itself is cancelled on its thread.
+  // Any thread. The work runs at most once more, on the io thread (a
+  // wait that had just ended); the timer itself is cancelled on its
+  // thread, so an io thread with nothing else to do can stop at once.
   void Cancel();
 
  private:

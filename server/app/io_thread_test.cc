@@ -73,5 +73,22 @@ TEST(PeriodicTimerTest, RunsUntilCancelledEvenWhenItsWorkThrows) {
   EXPECT_GE(io.failures(), 3u);
 }
 
+// Cancelled from another thread, a timer with a long period does not keep
+// its io thread waiting out the period: Stop returns at once.
+TEST(PeriodicTimerTest, ACancelFromAnotherThreadLetsTheThreadStop) {
+  IoThread io("timer thread");
+  int runs = 0;
+  PeriodicTimer timer(io.context(), std::chrono::minutes(10), [&] { ++runs; });
+  timer.Start();
+  io.Start();
+  std::thread other([&] { timer.Cancel(); });
+  other.join();
+  const auto before = std::chrono::steady_clock::now();
+  io.Stop();
+  // Without the cancel on its own thread Stop would wait ten minutes.
+  EXPECT_LT(std::chrono::steady_clock::now() - before, std::chrono::minutes(1));
+  EXPECT_EQ(runs, 0);
+}
+
 }  // namespace
 }  // namespace canary::server

@@ -19,7 +19,7 @@
 namespace canary::server {
 namespace {
 
-constexpr double kT0 = 1.8e9;
+constexpr double kCoreT0 = 1.8e9;
 
 class CoreServicesTest : public ::testing::Test {
  protected:
@@ -41,6 +41,8 @@ class CoreServicesTest : public ::testing::Test {
       return true;
     };
     hooks.command_changed = [this](const storage::CommandRecord& c) {
+      // Shown before mission control hears of it.
+      EXPECT_EQ(display_.commands.size(), changed_.size() + 1);
       changed_.push_back(c.id);
     };
     core_ = std::make_unique<CoreServices>(
@@ -54,9 +56,9 @@ class CoreServicesTest : public ::testing::Test {
     in.from.robot = "ugv1";
     in.from.boot_id = "boot-1";
     in.from.seq = seq;
-    in.from.robot_stamp = FromUnixSeconds(kT0 + seq);
-    in.from.station_time = FromUnixSeconds(kT0 + seq);
-    in.from.received = FromUnixSeconds(kT0 + seq);
+    in.from.robot_stamp = FromUnixSeconds(kCoreT0 + seq);
+    in.from.station_time = FromUnixSeconds(kCoreT0 + seq);
+    in.from.received = FromUnixSeconds(kCoreT0 + seq);
     in.reading =
         robot_link::GasReading{"mox", "CH4", percent_vol, "%vol", "mox"};
     in.placed.where = Pose3{4, 2, 0.3, 0};
@@ -70,7 +72,7 @@ class CoreServicesTest : public ::testing::Test {
   }
 
   testing::TempStore db_;
-  ManualClock clock_{FromUnixSeconds(kT0)};
+  ManualClock clock_{FromUnixSeconds(kCoreT0)};
   // Another run's services on the same file, as a restarted station
   // makes them.
   std::unique_ptr<CoreServices> Restarted() {
@@ -108,6 +110,7 @@ TEST_F(CoreServicesTest, AReadingOverItsLimitIsShownMappedRecordedAndRaised) {
   ASSERT_EQ(display_.alarms.size(), 1u);
   EXPECT_EQ(display_.alarms[0].how, "raised");
   EXPECT_TRUE(display_.alarms[0].stored);
+  EXPECT_TRUE(display_.alarms[0].must_deliver);  // An alarm is never shed.
   const auto stored = StoredAlarms();
   ASSERT_EQ(stored.size(), 1u);
   EXPECT_EQ(stored[0].level, "A2");
@@ -180,6 +183,10 @@ TEST_F(CoreServicesTest, LoadOpensTheSensorRecordsAndEndsTheLastRunsCommands) {
   // A mission's start is on record now: the next run still knows it.
   next->MissionStarted("ugv1", clock_.Now());
   EXPECT_FALSE(next->health.view().failing);
+  auto starts = next->sensor_store->RecentMissionStarts(10);
+  ASSERT_TRUE(starts.has_value()) << starts.error().message;
+  ASSERT_EQ(starts->size(), 1u);
+  EXPECT_EQ((*starts)[0].first, "ugv1");
 }
 
 TEST_F(CoreServicesTest, TheFeatureMapIsSavedAndARefusedSaveIsOfferedAgain) {

@@ -1,6 +1,8 @@
 // LinkService as the station assembles it, over a real session on loopback
-// and the real core services on a real database: each message type reaches
-// its service, and what one service refuses goes back on the robot's link.
+// and the real core services on a real database: odometry, scans, gas
+// readings, GPS fixes, warnings and depth clouds reach their services, SLAM's
+// updates come back, and what one service refuses goes back on the robot's
+// link.
 #include "server/link/link_service.h"
 
 #include <gtest/gtest.h>
@@ -24,13 +26,13 @@ namespace {
 using testing::RecordingHandler;
 using testing::WebSocketPair;
 
-const std::string kToken = "0123456789abcdef0123456789abcdef";
+const std::string kLinkToken = "0123456789abcdef0123456789abcdef";
 
 class LinkServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(db_->ProvisionRobot("ugv1", "ugv", security::Sha256Hex(kToken),
-                                    clock_.Now(), false));
+    ASSERT_TRUE(db_->ProvisionRobot(
+        "ugv1", "ugv", security::Sha256Hex(kLinkToken), clock_.Now(), false));
     auto store = storage::StationStore::Open(db_.path());
     ASSERT_TRUE(store.has_value()) << store.error().message;
     CoreOptions options;
@@ -72,7 +74,10 @@ class LinkServiceTest : public ::testing::Test {
                            std::chrono::duration<double>(t_s));
     m.payload = std::move(payload);
     robot_link::FrameFacts facts;
-    auto decoded = robot_link::Decode(robot_link::Encode(m), &facts);
+    const std::string wire = robot_link::Encode(m);
+    auto decoded = robot_link::IsBinary(m.payload)
+                       ? robot_link::DecodeBinary(wire, &facts)
+                       : robot_link::Decode(wire, &facts);
     ASSERT_TRUE(decoded) << decoded.error().message;
     link_->handler.Handle(pair_->session(), std::move(decoded), facts,
                           clock_.Now());
@@ -80,7 +85,7 @@ class LinkServiceTest : public ::testing::Test {
   void Hello() {
     robot_link::Hello h;
     h.kind = robot_link::RobotKind::kUgv;
-    h.token = kToken;
+    h.token = kLinkToken;
     h.boot_id = "boot-A";
     h.sensors = {{"mox", "gas", "CH4", "%vol", "mox"},
                  {"ec", "gas", "CO", "ppm", "electrochemical"}};
@@ -152,9 +157,39 @@ TEST_F(LinkServiceTest, EachMessageReachesItsService) {
   // In 3D too: the robot's reading where it was.
   ASSERT_EQ(site3d_.Scene().gas_readings.size(), 1u);
   EXPECT_TRUE(ErrorsSent().empty());
+  // A GPS fix: shown on the robot.
+  robot_link::GpsFix fix;
+  fix.status = robot_link::GpsStatus::kFix;
+  fix.lat_deg = 50.9297;
+  fix.lon_deg = 13.3401;
+  Send(5, fix, 0.5);
+  ASSERT_TRUE(robot->view.gps);
+  EXPECT_DOUBLE_EQ(robot->view.gps->lat_deg, 50.9297);
+  // The robot's own warning: stored once, as a warning.
+  robot_link::Warning warning;
+  warning.sensor_id = "ec";
+  warning.gas = "CO";
+  warning.value = 60;
+  warning.unit = "ppm";
+  warning.level = "A2";
+  warning.threshold = 50;
+  warning.x_m = 0.5;
+  Send(6, warning, 0.5);
+  alarms = db_->ListAlarms(10, 0);
+  ASSERT_TRUE(alarms.has_value());
+  ASSERT_EQ(alarms->size(), 2u);
+  EXPECT_EQ(core_->alarms.counters().warnings_stored, 1u);
+  // A depth cloud in the robot's frame: to the 3D worker, at the pose.
+  robot_link::PointCloud cloud;
+  cloud.sensor_id = "kinect";
+  cloud.values = {1, 0, 0.5, 1.2, 0.1, 0.5};
+  Send(7, cloud, 0.5);
+  EXPECT_TRUE(testing::Eventually(
+      [&] { return site3d_.counters().clouds_inserted == 1; }));
+  EXPECT_EQ(link_->mapping.counters().clouds_without_pose, 0u);
   // Shed under overload: counted, not mapped.
   shed_ = true;
-  Send(5, Scan(3.0), 1);
+  Send(8, Scan(3.0), 1);
   EXPECT_EQ(link_->mapping.counters().scans_shed, 1u);
   EXPECT_EQ(link_->mapping.counters().scans_inserted, 1u);
 }
@@ -194,11 +229,12 @@ TEST_F(LinkServiceTest, WithSlamScansGoToTheFilterAndUpdatesComeBackLater) {
   EXPECT_EQ(link_->slam->counters().scans_submitted, 2u);
   // Not drawn at the odometry pose: the map comes from the filter.
   EXPECT_EQ(link_->mapping.grid().tile_count(), 0u);
-  ASSERT_TRUE(testing::Eventually([&] {
+  const bool answered = testing::Eventually([&] {
     std::lock_guard<std::mutex> lock(mutex);
     return !later.empty();
-  }));
-  link_->StopSlam();
+  });
+  link_->StopSlam();  // Before 'later' and 'mutex' go, whatever happened.
+  ASSERT_TRUE(answered);
   for (auto& work : later) work();  // The pipeline's turn.
   EXPECT_FALSE(link_->robots.Find("ugv1")->slam_trajectory.empty());
 }

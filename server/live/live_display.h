@@ -1,6 +1,9 @@
 // The core's Display over the /live feed: each event as its frame
-// (live/frames.h) to every dashboard, alarms, commands and missions as
-// must-deliver frames. Pipeline thread.
+// (live/frames.h) to every dashboard. Must-deliver (kept for a lagging
+// dashboard): acknowledgements, commands, missions, and a raised or
+// changed alarm when its caller says so; droppable (the next snapshot
+// carries them): gas readings, alarms SLAM moved, planning maps. Pipeline
+// thread.
 #ifndef CANARY_SERVER_LIVE_LIVE_DISPLAY_H_
 #define CANARY_SERVER_LIVE_LIVE_DISPLAY_H_
 

@@ -16,17 +16,19 @@ class RecordingDisplay final : public Display {
     storage::AlarmRecord alarm;
     std::string how;  // "raised", "updated", "moved", "acknowledged".
     bool stored = true;
+    bool must_deliver = false;
   };
   void ShowAlarm(const storage::AlarmRecord& a, AlarmBook::Shown how,
-                 bool stored, bool) override {
-    alarms.push_back(
-        {a, how == AlarmBook::Shown::kRaised ? "raised" : "updated", stored});
+                 bool stored, bool must_deliver) override {
+    alarms.push_back({a,
+                      how == AlarmBook::Shown::kRaised ? "raised" : "updated",
+                      stored, must_deliver});
   }
   void ShowAlarmMoved(const storage::AlarmRecord& a) override {
-    alarms.push_back({a, "moved", true});
+    alarms.push_back({a, "moved", true, false});
   }
   void ShowAlarmAcknowledged(const storage::AlarmRecord& a) override {
-    alarms.push_back({a, "acknowledged", true});
+    alarms.push_back({a, "acknowledged", true, true});
   }
   void ShowGas(const GasShown& g) override { gas.push_back(g); }
   void ShowCommand(const storage::CommandRecord& c) override {
