@@ -75,8 +75,6 @@ TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
   for (int i = 0; i < 128; ++i) pair.session()->Send(Frame(state));
   pair.session()->Send(Frame("alarm"), /*must_deliver=*/true);
   ASSERT_TRUE(Eventually([&] { return pair.session()->dropped_frames() > 0; }));
-  EXPECT_TRUE(pair.session()->TakeResyncNeeded());
-  EXPECT_FALSE(pair.session()->TakeResyncNeeded());  // Taken once.
 
   int state_frames = 0;
   for (;;) {
@@ -88,6 +86,10 @@ TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
   }
   EXPECT_EQ(state_frames + pair.session()->dropped_frames(), 128u);
   EXPECT_LT(state_frames, 128);
+  // Asked once the alarm, queued last, is through: no frame is still being
+  // queued (and maybe shed) behind the question.
+  EXPECT_TRUE(pair.session()->TakeResyncNeeded());
+  EXPECT_FALSE(pair.session()->TakeResyncNeeded());  // Taken once.
 }
 
 TEST(WebSocketSessionTest, AlarmsThatAloneOverflowTheQueueCloseTheClient) {
