@@ -6,6 +6,7 @@ namespace canary::server {
 
 void LiveFeed::Add(const std::shared_ptr<WebSocketSession>& session) {
   sessions_[session->id()] = session;
+  session->CountDropsIn(dropped_);
 }
 
 void LiveFeed::Remove(uint64_t session_id) { sessions_.erase(session_id); }
@@ -39,14 +40,6 @@ std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::Sessions() const {
     if (auto s = weak.lock()) open.push_back(std::move(s));
   }
   return open;
-}
-
-uint64_t LiveFeed::dropped_frames() const {
-  uint64_t dropped = 0;
-  for (const auto& [id, weak] : sessions_) {
-    if (auto s = weak.lock()) dropped += s->dropped_frames();
-  }
-  return dropped;
 }
 
 }  // namespace canary::server

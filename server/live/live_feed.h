@@ -10,6 +10,7 @@
 #ifndef CANARY_SERVER_LIVE_LIVE_FEED_H_
 #define CANARY_SERVER_LIVE_LIVE_FEED_H_
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -41,13 +42,17 @@ class LiveFeed {
   // everyone a new snapshot).
   std::vector<std::shared_ptr<WebSocketSession>> Sessions() const;
 
-  // Frames dropped for the dashboards still connected (summed over them).
-  uint64_t dropped_frames() const;
+  // Frames dropped for every dashboard that joined, since the feed began:
+  // cumulative, also over those that have left. Any thread.
+  uint64_t dropped_frames() const { return dropped_->load(); }
   std::size_t size() const { return sessions_.size(); }
   bool empty() const { return sessions_.empty(); }
 
  private:
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+  // Each session adds its drops here itself, on its strand.
+  const std::shared_ptr<std::atomic<uint64_t>> dropped_ =
+      std::make_shared<std::atomic<uint64_t>>(0);
 };
 
 }  // namespace canary::server

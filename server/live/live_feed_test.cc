@@ -66,7 +66,10 @@ TEST(LiveFeedTest, ASlowDashboardIsNamedForAResyncAndTheOthersAreNot) {
   }
   EXPECT_EQ(quick_read, 128);
   ASSERT_TRUE(Eventually([&] { return feed.dropped_frames() > 0; }));
-  EXPECT_EQ(feed.dropped_frames(), slow.session()->dropped_frames());
+  // The feed's count is the sessions' own, added on their strands.
+  EXPECT_TRUE(Eventually([&] {
+    return feed.dropped_frames() == slow.session()->dropped_frames();
+  }));
   const auto lagging = feed.TakeLagging();
   ASSERT_EQ(lagging.size(), 1u);
   EXPECT_EQ(lagging[0]->id(), slow.session()->id());
@@ -88,6 +91,41 @@ TEST(LiveFeedTest, ADashboardThatLeftIsForgottenAtTheNextBroadcast) {
   feed.Broadcast("still here", false);
   EXPECT_EQ(feed.size(), 1u);
   EXPECT_EQ(staying->Read(5s).message, "still here");
+}
+
+// The count is cumulative: what a lagging dashboard lost still counts after
+// it has left and its session is gone (the load benchmark reads /api/health
+// after its dashboards close).
+TEST(LiveFeedTest, FramesDroppedForADashboardThatLeftStillCount) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits small;
+  small.max_queued_frames = 4;
+  LiveFeed feed;
+  uint64_t lost = 0;
+  {
+    WebSocketPair slow(ChannelKind::kLive, handler, small);
+    ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+    feed.Add(slow.session());
+    const std::string tile(256 << 10, 't');
+    for (int i = 0; i < 128; ++i) feed.Broadcast(tile, false);
+    ASSERT_TRUE(
+        Eventually([&] { return slow.session()->dropped_frames() > 0; }));
+    ASSERT_TRUE(Eventually([&] {
+      return feed.dropped_frames() == slow.session()->dropped_frames();
+    }));
+    lost = feed.dropped_frames();
+    feed.Remove(slow.session()->id());
+    slow.ReleaseSession();
+  }  // Its connection and its io_context end here.
+  EXPECT_TRUE(feed.Sessions().empty());
+  EXPECT_GE(feed.dropped_frames(), lost);
+  EXPECT_GT(feed.dropped_frames(), 0u);
+  // A dashboard that joins later adds to it, from zero of its own.
+  WebSocketPair next(ChannelKind::kLive, handler, WebSocketLimits{});
+  feed.Add(next.session());
+  feed.Broadcast("hello again", false);
+  EXPECT_EQ(next.Read(5s).message, "hello again");
+  EXPECT_GE(feed.dropped_frames(), lost);
 }
 
 }  // namespace

@@ -131,6 +131,17 @@ void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
   });
 }
 
+void WebSocketSession::CountDropsIn(
+    std::shared_ptr<std::atomic<uint64_t>> total) {
+  // On the strand, where frames are dropped: none is counted twice or
+  // missed between the two counts.
+  net::post(executor(), [self = shared_from_this(), total = std::move(total)] {
+    if (self->drop_total_ == total) return;
+    self->drop_total_ = total;
+    *total += self->dropped_frames_;
+  });
+}
+
 void WebSocketSession::Enqueue(Frame frame) {
   if (!open_ || close_requested_) return;
   queued_bytes_ += frame.data->size();
@@ -145,6 +156,7 @@ void WebSocketSession::Enqueue(Frame frame) {
       queued_bytes_ -= it->data->size();
       it = queue_.erase(it);
       dropped_frames_++;
+      if (drop_total_) ++*drop_total_;
       resync_needed_ = true;
     } else {
       ++it;

@@ -91,6 +91,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   ChannelKind kind() const { return kind_; }
   const std::string& remote() const { return remote_; }
   uint64_t dropped_frames() const { return dropped_frames_; }
+  // Thread-safe. From now on every frame this session drops is also added
+  // to 'total', and so are those it dropped before: a count that outlives
+  // the session (the live feed's, over every dashboard that ever joined).
+  void CountDropsIn(std::shared_ptr<std::atomic<uint64_t>> total);
 
  private:
   struct Frame {
@@ -124,6 +128,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   bool closed_notified_ = false;
   boost::beast::websocket::close_reason close_reason_;
   std::atomic<uint64_t> dropped_frames_{0};
+  std::shared_ptr<std::atomic<uint64_t>> drop_total_;  // The strand's.
   std::atomic<bool> resync_needed_{false};
   int messages_in_flight_ = 0;
   bool read_paused_ = false;

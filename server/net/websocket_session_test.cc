@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -90,6 +91,37 @@ TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
   // queued (and maybe shed) behind the question.
   EXPECT_TRUE(pair.session()->TakeResyncNeeded());
   EXPECT_FALSE(pair.session()->TakeResyncNeeded());  // Taken once.
+}
+
+// A shared count takes the drops made before it was given and every one
+// after, and outlives the session.
+TEST(WebSocketSessionTest, DropsAreAddedToASharedCountThatOutlivesTheSession) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits limits;
+  limits.max_queued_frames = 4;
+  auto total = std::make_shared<std::atomic<uint64_t>>(5);  // Others' drops.
+  uint64_t own = 0;
+  {
+    WebSocketPair pair(ChannelKind::kLive, handler, limits);
+    ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+    const std::string state(256 << 10, 's');
+    for (int i = 0; i < 64; ++i) pair.session()->Send(Frame(state));
+    ASSERT_TRUE(
+        Eventually([&] { return pair.session()->dropped_frames() > 0; }));
+    pair.session()->CountDropsIn(total);
+    pair.session()->CountDropsIn(total);  // Once is once.
+    for (int i = 0; i < 64; ++i) pair.session()->Send(Frame(state));
+    pair.session()->Send(Frame("alarm"), /*must_deliver=*/true);
+    for (;;) {  // Read to the alarm: everything above is queued or shed.
+      const auto read = pair.Read(10s);
+      ASSERT_FALSE(read.error) << read.error.message();
+      if (read.message == "alarm") break;
+    }
+    own = pair.session()->dropped_frames();
+    EXPECT_GT(own, 0u);
+    pair.ReleaseSession();
+  }
+  EXPECT_EQ(total->load(), 5 + own);
 }
 
 TEST(WebSocketSessionTest, AlarmsThatAloneOverflowTheQueueCloseTheClient) {
