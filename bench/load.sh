@@ -27,7 +27,10 @@ curl -s -c "$dir/jar" -H 'Content-Type: application/json' \
 cookie="canary_session=$(awk '$6 == "canary_session" {print $7}' "$dir/jar")"
 build/bin/canary-load --station "ws://127.0.0.1:$port" --token-dir "$dir/tokens" --cookie "$cookie" \
   --robots "$robots" --duration "$duration" --laser-hz "$laser_hz" --beams "$beams" \
-  --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" 2>"$dir/bench.log"
+  --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" 2>"$dir/bench.log" ||
+  load_status=$?
+# The station's side is read even when the load failed (that is when its
+# counters say most).
 cpu=$(awk -v hz="$(getconf CLK_TCK)" '{print ($14 + $15) / hz}' "/proc/$station/stat")
 peak_kib=$(awk '/VmHWM/ {print $2}' "/proc/$station/status")
 health=$(curl -s -b "$dir/jar" "http://127.0.0.1:$port/api/health")
@@ -38,3 +41,4 @@ print(f"  station: accepted {h['messages_accepted']} rejected {h['messages_rejec
       f"scans {h['scans_inserted']} shed {h['scans_shed']} dashboard frames dropped {h['dropped_frames']} "
       f"cpu {cpu:.1f} s (~{100*cpu/d:.0f}% of one core over the run) peak RSS {peak/1024:.0f} MiB")
 PY
+exit "${load_status:-0}"
