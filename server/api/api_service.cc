@@ -69,8 +69,8 @@ HttpResponse ApiService::StateRoutes(const HttpRequest& request,
       return OccupancyDownload(
           *deps_.grid, call.route->id == RouteId::kOccupancyPgm, request);
     case RouteId::kTrajectoryTum: {
-      const auto poses = deps_.robots->SlamTrajectory(call.params[0]);
-      return TrajectoryDownload(call.params[0], poses ? &*poses : nullptr,
+      return TrajectoryDownload(call.params[0],
+                                deps_.robots->SlamTrajectory(call.params[0]),
                                 request);
     }
     case RouteId::kRobots: {

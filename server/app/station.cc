@@ -264,10 +264,8 @@ void Station::FlushRobots() {
 void Station::FlushTiles() {
   if (publisher_->FlushTiles()) ++site_map_version_;
   // The planner gets a copy now and then (workers/planning_worker.h).
-  if (planning_) {
-    planning_->OfferMap(link_->mapping.grid(), site_map_version_,
-                        clock_.SteadyNow());
-  }
+  planning_->OfferMap(link_->mapping.grid(), site_map_version_,
+                      clock_.SteadyNow());
 }
 
 void Station::BroadcastStats() {

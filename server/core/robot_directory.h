@@ -25,9 +25,9 @@ class RobotDirectory {
   // What mission control sees of the robot; nullopt for one not seen.
   virtual std::optional<MissionRobot> MissionRobotOf(
       const std::string& robot) const = 0;
-  // Its SLAM trajectory (robot clock), a copy; nullopt for one not seen.
-  // O(poses).
-  virtual std::optional<std::vector<mapping::StampedPose>> SlamTrajectory(
+  // Its SLAM trajectory (robot clock), valid until the pipeline's next
+  // change to the robot; null for one not seen. O(log n).
+  virtual const std::vector<mapping::StampedPose>* SlamTrajectory(
       const std::string& robot) const = 0;
   // Where SLAM says it was at t_s (robot clock, s), if it knows. O(log
   // poses).

@@ -35,7 +35,6 @@ RobotLinkHandler::Handlers HandlersOf(LinkService& s) {
 
 LinkService::LinkService(LinkServiceOptions options, Deps deps_in)
     : deps(std::move(deps_in)),
-      robots(),
       motion(
           options.motion,
           RobotMotion::Deps{

@@ -17,6 +17,7 @@
 #include "server/core/testing/quiet_services.h"
 #include "server/core/testing/recording_display.h"
 #include "server/core/testing/temp_store.h"
+#include "server/link/testing/robot_messages.h"
 #include "server/link/testing/sent_frames.h"
 #include "server/net/testing/websocket_pair.h"
 
@@ -66,18 +67,9 @@ class LinkServiceTest : public ::testing::Test {
   // 'payload' as seq 'seq' stamped t_s after now, through the wire format.
   template <class Payload>
   void Send(uint64_t seq, Payload payload, double t_s = 0) {
-    robot_link::RobotMessage m;
-    m.envelope.robot = "ugv1";
-    m.envelope.seq = seq;
-    m.envelope.stamp =
-        clock_.Now() + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                           std::chrono::duration<double>(t_s));
-    m.payload = std::move(payload);
     robot_link::FrameFacts facts;
-    const std::string wire = robot_link::Encode(m);
-    auto decoded = robot_link::IsBinary(m.payload)
-                       ? robot_link::DecodeBinary(wire, &facts)
-                       : robot_link::Decode(wire, &facts);
+    auto decoded = testing::AsReceived("ugv1", seq, std::move(payload),
+                                       clock_.Now(), t_s, &facts);
     ASSERT_TRUE(decoded) << decoded.error().message;
     link_->handler.Handle(pair_->session(), std::move(decoded), facts,
                           clock_.Now());
@@ -96,17 +88,8 @@ class LinkServiceTest : public ::testing::Test {
     o.x_m = x_m;
     return o;
   }
-  // A wall 'range_m' ahead: 21 beams over ±0.2 rad.
   static robot_link::LaserScanMessage Scan(double range_m) {
-    robot_link::LaserScanMessage m;
-    m.sensor_id = "laser";
-    m.scan.angle_min_rad = -0.2;
-    m.scan.angle_max_rad = 0.2;
-    m.scan.angle_increment_rad = 0.02;
-    m.scan.range_min_m = 0.1;
-    m.scan.range_max_m = 8;
-    m.scan.ranges_m.assign(21, static_cast<float>(range_m));
-    return m;
+    return testing::WallScan(range_m);
   }
   std::vector<std::string> ErrorsSent() const {
     return testing::FieldOfEach(sent_, pair_->session()->id(), "code");

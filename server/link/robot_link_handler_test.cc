@@ -11,6 +11,7 @@
 #include "common/security/token.h"
 #include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
+#include "server/link/testing/robot_messages.h"
 #include "server/link/testing/sent_frames.h"
 #include "server/net/testing/websocket_pair.h"
 
@@ -62,15 +63,9 @@ class RobotLinkHandlerTest : public ::testing::Test {
   template <class Payload>
   void Send(WebSocketPair& link, const std::string& robot, uint64_t seq,
             Payload payload, double stamp_offset_s = 0) {
-    robot_link::RobotMessage m;
-    m.envelope.robot = robot;
-    m.envelope.seq = seq;
-    m.envelope.stamp =
-        clock_.Now() + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                           std::chrono::duration<double>(stamp_offset_s));
-    m.payload = std::move(payload);
     robot_link::FrameFacts facts;
-    auto decoded = robot_link::Decode(robot_link::Encode(m), &facts);
+    auto decoded = ::canary::server::testing::AsReceived(
+        robot, seq, std::move(payload), clock_.Now(), stamp_offset_s, &facts);
     ASSERT_TRUE(decoded) << decoded.error().message;
     link_->Handle(link.session(), std::move(decoded), facts, clock_.Now());
   }

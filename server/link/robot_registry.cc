@@ -77,11 +77,10 @@ std::vector<RobotView> RobotRegistry::Views() const {
   return views;
 }
 
-std::optional<std::vector<mapping::StampedPose>> RobotRegistry::SlamTrajectory(
+const std::vector<mapping::StampedPose>* RobotRegistry::SlamTrajectory(
     const std::string& id) const {
   const RobotState* robot = Find(id);
-  if (robot == nullptr) return std::nullopt;
-  return robot->slam_trajectory;
+  return robot == nullptr ? nullptr : &robot->slam_trajectory;
 }
 
 std::optional<MissionRobot> RobotRegistry::MissionRobotOf(

@@ -96,9 +96,9 @@ class RobotRegistry final : public RobotDirectory {
   }
   // Every robot's view, in id order. O(n).
   std::vector<RobotView> Views() const override;
-  // The robot's SLAM trajectory (robot clock), a copy; nullopt for a robot
-  // not seen this run. O(poses).
-  std::optional<std::vector<mapping::StampedPose>> SlamTrajectory(
+  // The robot's SLAM trajectory (robot clock); null for a robot not seen
+  // this run.
+  const std::vector<mapping::StampedPose>* SlamTrajectory(
       const std::string& id) const override;
   // What mission control sees of the robot; nullopt for one not seen.
   std::optional<MissionRobot> MissionRobotOf(

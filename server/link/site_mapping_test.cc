@@ -10,6 +10,7 @@
 
 #include "server/core/testing/quiet_services.h"
 #include "server/core/testing/temp_store.h"
+#include "server/link/testing/robot_messages.h"
 #include "server/net/testing/websocket_pair.h"
 
 namespace canary::server {
@@ -40,18 +41,8 @@ class SiteMappingTest : public ::testing::Test {
     o.x_m = x_m;
     motion_.AddOdometry(robot, env, o);
   }
-  // A wall 'range_m' ahead: 21 beams over ±0.2 rad.
   static robot_link::LaserScanMessage Scan(double t_s, double range_m) {
-    robot_link::LaserScanMessage m;
-    m.sensor_id = "laser";
-    m.scan.stamp = At(t_s);
-    m.scan.angle_min_rad = -0.2;
-    m.scan.angle_max_rad = 0.2;
-    m.scan.angle_increment_rad = 0.02;
-    m.scan.range_min_m = 0.1;
-    m.scan.range_max_m = 8;
-    m.scan.ranges_m.assign(21, static_cast<float>(range_m));
-    return m;
+    return ::canary::server::testing::WallScan(range_m, At(t_s));
   }
   static mapping::StampedPose Node(double t_s, double x_m, double y_m) {
     return {kT0 + t_s, {x_m, y_m, 0}};
