@@ -29,7 +29,7 @@ constexpr int kMaxQueuedScans = 64;
 
 // Answers an upgrade request with 'response' instead, then closes.
 void RefuseUpgrade(AnyStream&& any, HttpResponse response) {
-  SetSecurityHeaders(response);
+  SetSecurityHeaders(response, any.is_tls());
   auto res = std::make_shared<HttpResponse>(std::move(response));
   auto stream = std::make_shared<AnyStream>(std::move(any));
   stream->next_layer().expires_after(std::chrono::seconds(10));

@@ -81,8 +81,12 @@ HttpResponse DownloadResponse(std::string_view content_type, std::string body,
                               bool keep_alive);
 // Headers every response carries: no sniffing, no framing, no referrer, and
 // a content security policy that allows only this station's own files.
+// Under TLS ('tls'), HSTS too: browsers then refuse plain HTTP to this host
+// for two years (Mozilla's value); not includeSubDomains, since the
+// station's name may share a domain with hosts it does not speak for.
 template <class Response>
-void SetSecurityHeaders(Response& response) {
+void SetSecurityHeaders(Response& response, bool tls) {
+  if (tls) response.set("Strict-Transport-Security", "max-age=63072000");
   response.set("X-Content-Type-Options", "nosniff");
   response.set("X-Frame-Options", "DENY");
   response.set("Referrer-Policy", "no-referrer");

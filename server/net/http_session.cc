@@ -238,7 +238,7 @@ void HttpSession::RespondWithFile(HttpResponse head, const std::string& path) {
 
 template <class Body>
 void HttpSession::Write(std::shared_ptr<http::response<Body>> res) {
-  SetSecurityHeaders(*res);
+  SetSecurityHeaders(*res, stream_.tls() != nullptr);
   response_holder_ = res;
   // A fresh deadline for the write: the read's may be spent (Beast shares it).
   lowest().expires_after(std::chrono::seconds(kWriteTimeoutS));

@@ -23,6 +23,17 @@ std::string OpenSslError() {
   return buf;
 }
 
+// Mozilla's "intermediate" profile (ssl-config.mozilla.org, v5.7) for TLS
+// 1.2: forward-secret ECDHE with AEAD ciphers only, so no RSA key exchange
+// and no CBC. Its DHE suites are left out: the station configures no DH
+// parameters, so OpenSSL could not use them anyway. TLS 1.3's own suites
+// (OpenSSL's defaults) are all in the profile.
+constexpr char kTls12Ciphers[] =
+    "ECDHE-ECDSA-AES128-GCM-SHA256:ECDHE-RSA-AES128-GCM-SHA256:"
+    "ECDHE-ECDSA-AES256-GCM-SHA384:ECDHE-RSA-AES256-GCM-SHA384:"
+    "ECDHE-ECDSA-CHACHA20-POLY1305:ECDHE-RSA-CHACHA20-POLY1305";
+constexpr char kGroups[] = "X25519:prime256v1:secp384r1";
+
 struct FileCloser {
   void operator()(FILE* f) const {
     if (f != nullptr) std::fclose(f);
@@ -39,6 +50,10 @@ Result<std::shared_ptr<boost::asio::ssl::context>> MakeTlsContext(
   ctx->set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 |
                    ssl::context::no_sslv3 | ssl::context::no_tlsv1 |
                    ssl::context::no_tlsv1_1 | ssl::context::single_dh_use);
+  if (SSL_CTX_set_cipher_list(ctx->native_handle(), kTls12Ciphers) != 1 ||
+      SSL_CTX_set1_groups_list(ctx->native_handle(), kGroups) != 1) {
+    return MakeError("tls", "cipher profile: " + OpenSslError());
+  }
   boost::system::error_code ec;
   ctx->use_certificate_chain_file(cert_path, ec);
   if (ec) {

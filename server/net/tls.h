@@ -12,8 +12,10 @@
 
 namespace canary::server {
 
-// TLS 1.2 and 1.3 only, with the certificate chain and key from PEM files.
-// Errors name the file and OpenSSL's reason.
+// TLS 1.2 and 1.3 only, Mozilla's "intermediate" profile (TLS 1.2: ECDHE
+// key exchange with AES-GCM or ChaCha20-Poly1305 only; groups X25519, P-256,
+// P-384), with the certificate chain and key from PEM files. Errors name the
+// file and OpenSSL's reason.
 Result<std::shared_ptr<boost::asio::ssl::context>> MakeTlsContext(
     const std::string& cert_path, const std::string& key_path);
 

@@ -482,6 +482,47 @@ TEST(TlsTest, HttpsServesPagesAndSecureCookies) {
   EXPECT_NE(session.body.find(kAdmin), std::string::npos) << session.body;
 }
 
+// Whether a TLS 1.2 client offering only 'ciphers' completes a handshake
+// with the station on 'port'.
+bool Tls12HandshakeWith(unsigned short port, const std::string& ca_file,
+                        const char* ciphers) {
+  net::io_context ioc;
+  auto ctx = ClientContext(ca_file);
+  SSL_CTX_set_max_proto_version(ctx->native_handle(), TLS1_2_VERSION);
+  if (SSL_CTX_set_cipher_list(ctx->native_handle(), ciphers) != 1)
+    throw std::runtime_error(std::string("this OpenSSL lacks ") + ciphers);
+  beast::ssl_stream<beast::tcp_stream> stream(ioc, *ctx);
+  beast::get_lowest_layer(stream).expires_after(std::chrono::seconds(10));
+  beast::get_lowest_layer(stream).connect(
+      tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
+  beast::error_code ec;
+  stream.handshake(ssl::stream_base::client, ec);
+  return !ec;
+}
+
+// Mozilla's intermediate profile: `openssl s_client -tls1_2 -cipher
+// AES128-SHA` and CBC-SHA1 suites no longer connect; HSTS under TLS.
+TEST(TlsTest, WeakTls12CiphersAreRefusedAndHstsIsSent) {
+  TlsStation station;
+  station.Start();
+  for (const char* weak :
+       {"ECDHE-ECDSA-AES128-SHA", "ECDHE-ECDSA-AES256-SHA",
+        "ECDHE-ECDSA-AES128-SHA256", "AES128-SHA", "AES128-GCM-SHA256"}) {
+    EXPECT_FALSE(Tls12HandshakeWith(station.port(), station.cert(), weak))
+        << weak;
+  }
+  EXPECT_TRUE(Tls12HandshakeWith(station.port(), station.cert(),
+                                 "ECDHE-ECDSA-AES128-GCM-SHA256"));
+  EXPECT_TRUE(Tls12HandshakeWith(station.port(), station.cert(),
+                                 "ECDHE-ECDSA-CHACHA20-POLY1305"));
+  const auto page =
+      HttpsCall(station.port(), station.cert(), http::verb::get, "/login.html");
+  EXPECT_EQ(page.response["Strict-Transport-Security"], "max-age=63072000");
+  const auto missing =
+      HttpsCall(station.port(), station.cert(), http::verb::get, "/nope");
+  EXPECT_EQ(missing.response["Strict-Transport-Security"], "max-age=63072000");
+}
+
 TEST(TlsTest, PlainHttpToTheTlsPortGetsNoHttpResponse) {
   TlsStation station;
   station.Start();
