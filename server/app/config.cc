@@ -207,6 +207,13 @@ Usage: canary-station [options]
   --session-hours H    login sessions last H hours (default 12)
   --http-read-timeout S  a request must arrive within S seconds (default 30)
   --max-connections-per-address N  open HTTP connections per client address (default 128)
+  --max-robot-links-per-address N  open robot links per client address (default 96)
+  --max-dashboards-per-address N   open dashboards (/live) per client address (default 64)
+  --max-waiting-robot-links N      robot links waiting for their hello, station-wide;
+                                   when full the busiest address's oldest one is closed
+                                   (default 64)
+  --max-waiting-robot-links-per-address N
+                                   the same from one address; then 503 (default 16)
   --planner NAME       mission control's path planner: ellipse (default) or grid
   --explore-bounds MIN_X,MIN_Y,MAX_X,MAX_Y  explore looks for frontiers only in this area
                        (site frame, metres; default: anywhere)
@@ -297,6 +304,28 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       }
       (timeout ? out.config.http_read_timeout_s
                : out.config.max_connections_per_address) = std::stoi(*v);
+    } else if (a == "--max-robot-links-per-address" ||
+               a == "--max-dashboards-per-address" ||
+               a == "--max-waiting-robot-links" ||
+               a == "--max-waiting-robot-links-per-address") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      if (v->empty() || v->size() > 5 ||
+          v->find_first_not_of("0123456789") != std::string::npos ||
+          std::stoi(*v) < 1 || std::stoi(*v) > 10000) {
+        return MakeError("bad_config", a + " wants 1..10000");
+      }
+      LinkLimits& l = out.config.links;
+      const std::size_t n = static_cast<std::size_t>(std::stoi(*v));
+      if (a == "--max-robot-links-per-address") {
+        l.max_robot_links_per_address = n;
+      } else if (a == "--max-dashboards-per-address") {
+        l.max_dashboards_per_address = n;
+      } else if (a == "--max-waiting-robot-links") {
+        l.max_waiting_robot_links = n;
+      } else {
+        l.max_waiting_robot_links_per_address = n;
+      }
     } else if (a == "--listen" || a == "--db" || a == "--web" ||
                a == "--port-file" || a == "--threads" || a == "--capture") {
       auto v = value();

@@ -18,6 +18,7 @@
 #include "server/core/gas_maps.h"
 #include "server/core/gas_sensors.h"
 #include "server/core/site_frame_service.h"
+#include "server/link/link_limits.h"
 #include "server/workers/planning_worker.h"
 #include "server/workers/slam_worker.h"
 
@@ -71,6 +72,9 @@ struct StationConfig {
   int http_read_timeout_s = 30;
   // Open HTTP connections one address may hold (browsers use about 6).
   int max_connections_per_address = 128;
+  // WebSockets before authentication: robot links waiting for their hello,
+  // robot links and dashboards per address, refused hellos per address.
+  LinkLimits links;
 };
 
 // What the command line asked for besides running.

@@ -53,6 +53,26 @@ TEST(ConfigTest, ConnectionLimitsAreBounded) {
   EXPECT_FALSE(Parse({"--http-read-timeout", "3601"}).has_value());
 }
 
+TEST(ConfigTest, WebSocketLimitsPerAddressAndKindAreFlags) {
+  auto p =
+      Parse({"--max-robot-links-per-address", "120",
+             "--max-dashboards-per-address", "8", "--max-waiting-robot-links",
+             "200", "--max-waiting-robot-links-per-address", "50"});
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->config.links.max_robot_links_per_address, 120u);
+  EXPECT_EQ(p->config.links.max_dashboards_per_address, 8u);
+  EXPECT_EQ(p->config.links.max_waiting_robot_links, 200u);
+  EXPECT_EQ(p->config.links.max_waiting_robot_links_per_address, 50u);
+  const LinkLimits defaults = Parse({})->config.links;
+  EXPECT_EQ(defaults.max_robot_links_per_address, 96u);
+  EXPECT_EQ(defaults.max_dashboards_per_address, 64u);
+  for (const char* bad : {"0", "-1", "", "3.5", "10001", "x"}) {
+    SCOPED_TRACE(bad);
+    EXPECT_FALSE(Parse({"--max-robot-links-per-address", bad}).has_value());
+    EXPECT_FALSE(Parse({"--max-waiting-robot-links", bad}).has_value());
+  }
+}
+
 TEST(ConfigTest, HelpAndVersion) {
   EXPECT_EQ(Parse({"--help"})->action, CliAction::kHelp);
   EXPECT_EQ(Parse({"--version"})->action, CliAction::kVersion);

@@ -150,7 +150,11 @@ Json HealthJson(const HealthSources& s) {
       {"http_requests_refused", s.http ? s.http->requests_refused.load() : 0},
       {"http_read_timeouts", s.http ? s.http->read_timeouts.load() : 0},
       {"tls_handshakes_failed",
-       s.http ? s.http->tls_handshakes_failed.load() : 0}};
+       s.http ? s.http->tls_handshakes_failed.load() : 0},
+      {"websocket_upgrades_refused",
+       s.links ? s.links->counters().upgrades_refused : 0},
+      {"robot_links_displaced",
+       s.links ? s.links->counters().waiting_displaced : 0}};
 }
 
 }  // namespace canary::server

@@ -16,6 +16,7 @@
 #include "server/auth/auth_service.h"
 #include "server/core/core_services.h"
 #include "server/core/mission_control.h"
+#include "server/link/link_registry.h"
 #include "server/link/link_service.h"
 #include "server/net/connection_limit.h"
 #include "server/net/http_message.h"
@@ -47,6 +48,7 @@ struct HealthSources {
   const AuthService* auth = nullptr;
   const ConnectionLimit* connection_limit = nullptr;
   const HttpCounters* http = nullptr;
+  const LinkRegistry* links = nullptr;
   Site3dHealth site3d;
   VisionHealth vision;
   std::size_t live_clients = 0;

@@ -28,7 +28,8 @@ Station::Station(StationConfig config, storage::StationStore store,
       tiles_timer_(pipeline_.context(), std::chrono::milliseconds(500),
                    [this] { TilesTick(); }),
       stats_timer_(pipeline_.context(), std::chrono::seconds(2),
-                   [this] { StatsTick(); }) {
+                   [this] { StatsTick(); }),
+      links_(config_.links) {
   site3d_ = std::make_unique<Site3d>();
   vision_ = std::make_unique<VisionWorker>();
   core_.emplace(
@@ -277,7 +278,7 @@ Json Station::HealthJson() const {
   return server::HealthJson(
       {&counters_, &*core_, &*link_, &api_->counters(), &*missions_,
        planning_.get(), config_.missions.planner, link_->slam.get(),
-       auth_.get(), connection_limit_.get(), http_counters_.get(),
+       auth_.get(), connection_limit_.get(), http_counters_.get(), &links_,
        site3d_->Health(), vision_->Health(), live_.size(),
        std::chrono::duration<double>(clock_.SteadyNow() - started_).count()});
 }

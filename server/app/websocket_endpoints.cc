@@ -51,8 +51,8 @@ void WebSocketEndpoints::HandleUpgrade(std::shared_ptr<WebSocketHandler> self,
     return RefuseUpgrade(std::move(socket), std::move(*refusal));
   }
   const UpgradeAdmission& upgrade = std::get<UpgradeAdmission>(admitted);
-  const std::string refusal =
-      deps_.links->Refusal(socket.RemoteAddress(), upgrade.kind);
+  const std::string refusal = deps_.links->Refusal(
+      socket.RemoteAddress(), upgrade.kind, std::chrono::steady_clock::now());
   if (!refusal.empty()) {
     CANARY_LOG(Warning) << "WebSocket refused: " << refusal;
     return RefuseUpgrade(
@@ -70,11 +70,22 @@ void WebSocketEndpoints::HandleUpgrade(std::shared_ptr<WebSocketHandler> self,
 
 void WebSocketEndpoints::OnOpen(
     const std::shared_ptr<WebSocketSession>& session) {
-  deps_.links->Opened(session, std::chrono::steady_clock::now());
-  CANARY_LOG(Info) << (session->kind() == ChannelKind::kRobot ? "robot link"
-                                                              : "dashboard")
-                   << " connected from " << session->remote() << " (session "
-                   << session->id() << ")";
+  for (const auto& displaced :
+       deps_.links->Opened(session, std::chrono::steady_clock::now())) {
+    CANARY_LOG(Warning) << "closing robot link from " << displaced->remote()
+                        << " (session " << displaced->id()
+                        << "): no hello yet, and every waiting place is taken";
+    displaced->Close(websocket::close_code::try_again_later,
+                     "too many links waiting for their hello");
+  }
+  // A robot link is named once it says hello: token guessing must not
+  // write a line per try.
+  internal::LogMessage(session->kind() == ChannelKind::kRobot ? LogLevel::kDebug
+                                                              : LogLevel::kInfo)
+          .stream()
+      << (session->kind() == ChannelKind::kRobot ? "robot link" : "dashboard")
+      << " connected from " << session->remote() << " (session "
+      << session->id() << ")";
   if (deps_.shutting_down->load()) {
     // Finished its handshake after the goodbyes went out.
     session->Close(websocket::close_code::going_away, "station shutting down");
@@ -99,8 +110,8 @@ void WebSocketEndpoints::OnClosed(uint64_t session_id, ChannelKind kind) {
     }
     RobotState* robot = deps_.robots->Unbind(session_id);
     if (robot == nullptr) {
-      CANARY_LOG(Info) << "robot link closed (session " << session_id
-                       << "; it had not said hello or had been replaced)";
+      CANARY_LOG(Debug) << "robot link closed (session " << session_id
+                        << "; it had not said hello or had been replaced)";
       return;
     }
     CANARY_LOG(Info) << "robot " << robot->view.id << " disconnected";

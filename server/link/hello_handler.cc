@@ -29,15 +29,25 @@ void HelloHandler::Handle(const std::shared_ptr<WebSocketSession>& session,
   const std::string why = HelloRefusal(env.robot, hello, record);
   if (!why.empty()) {
     (*deps_.auth_failures)++;
-    CANARY_LOG(Warning) << "robot link from " << session->remote()
-                        << " refused: robot '" << env.robot << "': " << why;
+    const auto note =
+        deps_.links->Refused(session->id(), deps_.clock->SteadyNow());
+    // One line per address a minute, however fast a token is guessed.
+    if (note.log) {
+      CANARY_LOG(Warning) << "robot link from " << session->remote()
+                          << " refused: robot '" << env.robot << "': " << why
+                          << (note.unlogged_before == 0
+                                  ? ""
+                                  : " (and " +
+                                        std::to_string(note.unlogged_before) +
+                                        " more refused from that address "
+                                        "since the last such line)");
+    }
     // The robot learns only that it failed, not which part was wrong.
     deps_.reject(session,
                  {"auth_failed", "unknown robot id, wrong token or wrong kind"},
                  std::nullopt);
     session->Close(websocket::close_code::policy_error,
                    "authentication failed");
-    deps_.links->Refused(session->id());
     return;
   }
   RobotState* found = deps_.robots->FindOrAdd(env.robot);

@@ -97,7 +97,7 @@ class LinkServiceTest : public ::testing::Test {
 
   testing::TempStore db_;
   ManualClock clock_;
-  LinkRegistry links_{LinkLimits{32, 64, std::chrono::seconds(10)}};
+  LinkRegistry links_;
   testing::RecordingDisplay display_;
   Site3d site3d_;
   VisionWorker vision_;

@@ -315,12 +315,8 @@ void RobotLinkHandler::SendTimeSyncs() {
 
 void RobotLinkHandler::CloseSilentLinks() {
   for (const auto& s : deps_.links->TakeSilent(deps_.clock->SteadyNow())) {
-    CANARY_LOG(Warning) << "closing robot link from " << s->remote()
-                        << ": no hello within "
-                        << std::chrono::duration_cast<std::chrono::seconds>(
-                               deps_.links->limits().hello_timeout)
-                               .count()
-                        << " s";
+    CANARY_LOG(Info) << "closing robot link from " << s->remote()
+                     << ": no hello in time";
     s->Close(websocket::close_code::policy_error, "hello required");
   }
 }

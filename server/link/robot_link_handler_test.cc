@@ -112,7 +112,7 @@ class RobotLinkHandlerTest : public ::testing::Test {
       &db_.store(), &clock_, ::canary::server::testing::NoSiteFrameHooks()};
   CommandTracker commands_{CommandTrackerOptions{}, &db_.store(), &clock_,
                            ::canary::server::testing::NoCommandHooks()};
-  LinkRegistry links_{LinkLimits{32, 64, std::chrono::seconds(10)}};
+  LinkRegistry links_;
   RobotRegistry robots_;
   std::optional<RobotLinkHandler> link_;
   std::shared_ptr<RecordingHandler> handler_ =

@@ -123,9 +123,9 @@ TEST(RobotLinkV1Test, UnauthenticatedLinksGetSmallLimits) {
         << "close code " << big.close_code().value_or(0) << "; "
         << station.log();
   }
-  // ... and at most 32 links may wait for their hello at once.
+  // ... and at most 16 links from one address may wait for their hello.
   std::vector<std::unique_ptr<WsClient>> idle;
-  for (int i = 0; i < 32; ++i)
+  for (int i = 0; i < 16; ++i)
     idle.push_back(std::make_unique<WsClient>(station.port(), "/robot"));
   EXPECT_ANY_THROW(WsClient(station.port(), "/robot"));  // 503.
   // Authenticated, a link takes 4 MiB frames (a stereo pair).

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -18,6 +19,7 @@ namespace canary {
 namespace {
 
 using Json = nlohmann::json;
+using testing::Health;
 using testing::HttpGet;
 using testing::StationProcess;
 using testing::WsClient;
@@ -446,6 +448,66 @@ TEST(StationRobustnessTest, ALinkThatNeverSaysHelloIsClosed) {
   WsClient idle(station.port(), "/robot");
   EXPECT_FALSE(idle.Read(20).has_value());
   EXPECT_EQ(idle.close_code(), 1008);
+}
+
+// Issue 26, defect 1: links that never say hello, as many as a station
+// would keep waiting, kept every real robot out (503). Now the address
+// holding the most waiting links makes room for a robot from another.
+TEST(StationRobustnessTest, SilentLinksFromOtherAddressesCannotKeepARobotOut) {
+  StationProcess station;
+  std::vector<std::unique_ptr<WsClient>> silent;
+  // Four attacking addresses, each up to its own cap (16 by default): the
+  // station-wide pool of 64 is full.
+  for (int a = 2; a <= 5; ++a) {
+    for (int i = 0; i < 16; ++i) {
+      silent.push_back(std::make_unique<WsClient>(
+          station.port(), "/robot", "", testing::As::Default(),
+          "127.0.0." + std::to_string(a)));
+    }
+  }
+  // One address cannot take more than its share.
+  EXPECT_THROW(WsClient(station.port(), "/robot", "", testing::As::Default(),
+                        "127.0.0.2"),
+               std::exception);
+  // A provisioned robot from its own address gets in and is welcomed, each
+  // time the attackers have filled the pool again.
+  const std::string hello = Hello(station).dump();
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    if (attempt > 0) {
+      silent.push_back(std::make_unique<WsClient>(
+          station.port(), "/robot", "", testing::As::Default(), "127.0.0.2"));
+    }
+    WsClient robot(station.port(), "/robot");
+    robot.SendText(hello);
+    auto welcome = robot.Read(5);
+    ASSERT_TRUE(welcome.has_value()) << "attempt " << attempt;
+    EXPECT_EQ(Json::parse(*welcome)["type"], "welcome") << *welcome;
+  }
+  const Json health = Health(station);
+  EXPECT_EQ(health.value("robot_links_displaced", 0), 3) << health.dump();
+  EXPECT_GE(health.value("websocket_upgrades_refused", 0), 1) << health.dump();
+  // The displaced links were closed with "try again later".
+  int closed = 0;
+  for (auto& s : silent) {
+    if (!s->Read(0.05) && s->close_code() == 1013) ++closed;
+  }
+  EXPECT_EQ(closed, 3);
+}
+
+// Defect 3: 64 dashboards behind one gateway used up the WebSockets one
+// address could have, and the robots behind it were refused.
+TEST(StationRobustnessTest, DashboardsAndRobotsBehindOneAddressAreCappedApart) {
+  StationProcess station;
+  std::vector<std::unique_ptr<WsClient>> dashboards;
+  for (int i = 0; i < 64; ++i)
+    dashboards.push_back(std::make_unique<WsClient>(station.port(), "/live"));
+  EXPECT_THROW(WsClient(station.port(), "/live"), std::exception);
+  const std::string hello = Hello(station).dump();
+  WsClient robot(station.port(), "/robot");
+  robot.SendText(hello);
+  auto welcome = robot.Read(5);
+  ASSERT_TRUE(welcome.has_value());
+  EXPECT_EQ(Json::parse(*welcome)["type"], "welcome") << *welcome;
 }
 
 TEST(StationRobustnessTest, HttpErrorsAreJsonAndSpecific) {

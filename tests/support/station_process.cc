@@ -374,7 +374,8 @@ int MapServerMap::Pixel(double x_m, double y_m) const {
 }
 
 WsClient::WsClient(unsigned short port, const std::string& path,
-                   const std::string& origin, const As& as)
+                   const std::string& origin, const As& as,
+                   const std::string& from)
     : ws_(ioc_) {
   std::optional<Credentials> c;
   if (path.rfind("/robot", 0) != 0) c = Resolve(port, as);
@@ -384,6 +385,9 @@ WsClient::WsClient(unsigned short port, const std::string& path,
         if (c) req.set(http::field::cookie, c->cookie);
       }));
   beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
+  tcp::socket& socket = beast::get_lowest_layer(ws_).socket();
+  socket.open(tcp::v4());
+  socket.bind({net::ip::make_address(from), 0});
   beast::get_lowest_layer(ws_).connect(
       tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   ws_.handshake("127.0.0.1:" + std::to_string(port), path);

@@ -158,8 +158,10 @@ class WsClient {
   // header when not empty (as a browser would).
   // Dashboard paths (not /robot) send the port's default session cookie
   // unless 'as' says otherwise.
+  // 'from' is the client's address (any of 127.0.0.0/8).
   WsClient(unsigned short port, const std::string& path,
-           const std::string& origin = "", const As& as = As::Default());
+           const std::string& origin = "", const As& as = As::Default(),
+           const std::string& from = "127.0.0.1");
   void SendText(const std::string& text);
   // Sends a frame the station is expected to refuse as too big (1009): true
   // when the station's close frame was read, false when the station hung up

@@ -117,7 +117,8 @@ int RecordingHandler::closed() const {
 
 WebSocketPair::WebSocketPair(ChannelKind kind,
                              std::shared_ptr<WebSocketHandler> handler,
-                             WebSocketLimits limits, const std::string& target)
+                             WebSocketLimits limits, const std::string& target,
+                             const std::string& client_address)
     : server_work_(net::make_work_guard(server_io_)),
       server_thread_([this] { server_io_.run(); }),
       client_(client_io_) {
@@ -135,7 +136,10 @@ WebSocketPair::WebSocketPair(ChannelKind kind,
                                                   kind, signal, limits);
     session_->Run(std::move(request));
   });
-  beast::get_lowest_layer(client_).connect(acceptor.local_endpoint());
+  tcp::socket& client_socket = beast::get_lowest_layer(client_).socket();
+  client_socket.open(tcp::v4());
+  client_socket.bind({net::ip::make_address(client_address), 0});
+  client_socket.connect(acceptor.local_endpoint());
   client_.handshake("127.0.0.1", target);
   accept.join();
   signal->WaitOpen(std::chrono::seconds(10));

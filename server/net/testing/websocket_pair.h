@@ -78,10 +78,12 @@ struct ClientRead {
 class WebSocketPair {
  public:
   // Opens a session of 'kind' with 'handler' and 'limits' (the upgrade
-  // request's target is 'target') and connects the client to it; returns
-  // once the session is open (the handler's OnOpen has run).
+  // request's target is 'target') and connects the client to it from
+  // 'client_address' (any of 127.0.0.0/8, to test per-address limits);
+  // returns once the session is open (the handler's OnOpen has run).
   WebSocketPair(ChannelKind kind, std::shared_ptr<WebSocketHandler> handler,
-                WebSocketLimits limits, const std::string& target = "/live");
+                WebSocketLimits limits, const std::string& target = "/live",
+                const std::string& client_address = "127.0.0.1");
   ~WebSocketPair();
   WebSocketPair(const WebSocketPair&) = delete;
   WebSocketPair& operator=(const WebSocketPair&) = delete;
