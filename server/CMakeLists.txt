@@ -92,6 +92,7 @@ canary_add_test(NAME server_link_test
 # auth/: accounts, passwords, sessions and roles (libsodium, the account store).
 add_library(canary_server_auth
   auth/auth_service.cc
+  auth/login_throttle.cc
   auth/password.cc
   auth/roles.cc)
 target_include_directories(canary_server_auth PUBLIC ${PROJECT_SOURCE_DIR})
@@ -234,6 +235,7 @@ canary_add_test(NAME server_test
           api/alarm_query_test.cc api/answer_test.cc api/api_gate_test.cc
           api/export_job_test.cc
           api/routes_test.cc auth/auth_service_test.cc
+          auth/login_throttle_test.cc auth/password_test.cc
   LIBS canary_server canary_server_core_testing canary_mapping_testing)
 
 # Helpers named as a neighbour's (CMakeLists.txt: CANARY_UNITY).

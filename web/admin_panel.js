@@ -191,7 +191,7 @@ export class AdminPanel {
 
     const state = el('td', { class: 'user-state' });
     if (u.disabled) state.append(el('span', { class: 'badge bad', text: 'DISABLED' }));
-    else if (u.locked) state.append(el('span', { class: 'badge warn', text: 'LOCKED' }));
+    else if (u.locked) state.append(el('span', { class: 'badge warn', text: 'LOGINS DELAYED' }));
     else state.append(el('span', { class: 'badge ok', text: 'ACTIVE' }));
     if (u.locked && u.locked_until) state.append(el('div', { class: 'sub', text: `until ${fmtWhen(u.locked_until)}` }));
     if (u.failed_logins > 0) {

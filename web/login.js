@@ -56,12 +56,13 @@ function showError(text, kind = 'error') {
   errorEl.hidden = text === '';
 }
 
-// The station's wait, counted down on screen. The account stays locked for anybody; a rate limit
-// is for this address, so the button waits too.
+// The station's wait, counted down on screen. 'locked' delays this account's logins (from this
+// address, or from everywhere during a guessing attack); 'rate_limited' is for this address, so
+// the button waits too. Both are short at first and grow with each further wrong password.
 function showWait(kind, seconds) {
   const until = Date.now() + seconds * 1000;
   const text = (left) => (kind === 'locked'
-    ? `This account is locked after too many failed logins. Try again in ${fmtWait(left)}, or ask an admin to unlock it.`
+    ? `Too many failed logins for this account. Try again in ${fmtWait(left)}, or ask an admin to unlock it.`
     : `Too many failed logins from this device. Try again in ${fmtWait(left)}.`);
   showError(text(seconds), kind);
   if (kind === 'rate_limited') {

@@ -100,13 +100,21 @@ HttpResponse AnswerAccountCall(AuthService& auth, const HttpRequest& request,
                              "body must be {\"current\": ..., \"new\": ...}", v,
                              ka);
       }
+      double retry_after_s = 0;
       auto s = auth.ChangeOwnPassword(*call.identity, *current, *replacement,
-                                      call.remote, now);
+                                      call.remote, now, &retry_after_s);
+      if (!s && s.error().code == "rate_limited") {
+        auto res = ErrorResponse(http::status::too_many_requests,
+                                 s.error().code, s.error().message, v, ka);
+        res.set(http::field::retry_after,
+                std::to_string(static_cast<int64_t>(retry_after_s)));
+        return res;
+      }
       if (!s) return status_error(s.error());
       return JsonResponse(http::status::ok, "{\"ok\":true}", v, ka);
     }
     case RouteId::kUsers: {
-      auto users = auth.ListUsers();
+      auto users = auth.ListUsers(now);
       if (!users) return status_error(users.error());
       Json arr = Json::array();
       for (const auto& u : *users) arr.push_back(UserJson(u, now));

@@ -16,6 +16,7 @@
 #include "server/app/commands.h"
 #include "server/app/station.h"
 #include "server/auth/auth_service.h"
+#include "server/auth/password.h"
 #include "server/net/listener.h"
 #include "server/net/tls.h"
 
@@ -114,6 +115,15 @@ int ServeCommand(const StationConfig& config) {
     CANARY_LOG(Error) << "cannot open the accounts in " << config.db_path
                       << ": " << auth.error().message;
     return 2;
+  }
+  if (const auto& lists = server::LoadedPasswordLists();
+      !lists.missing.empty()) {
+    std::string files;
+    for (const auto& f : lists.missing) files += " " + f;
+    CANARY_LOG(Warning) << "password lists missing (scripts/setup installs "
+                           "john-data and cracklib-runtime):"
+                        << files << "; new passwords are checked against only "
+                        << lists.entries << " entries";
   }
   if (auto users = (*auth)->ListUsers(); users && users->empty()) {
     CANARY_LOG(Warning) << "no operator accounts yet: nobody can log in. "

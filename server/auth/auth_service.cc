@@ -10,15 +10,6 @@
 namespace canary::server {
 namespace {
 
-Time After(Time t, double seconds) {
-  return t + std::chrono::duration_cast<std::chrono::nanoseconds>(
-                 std::chrono::duration<double>(seconds));
-}
-
-double SecondsBetween(Time from, Time to) {
-  return std::chrono::duration<double>(to - from).count();
-}
-
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
     s.remove_prefix(1);
@@ -28,8 +19,6 @@ std::string_view Trim(std::string_view s) {
 }
 
 constexpr std::string_view kInvalidLogin = "invalid name or password";
-constexpr std::size_t kMaxTrackedNames = 10000;
-constexpr std::size_t kMaxTrackedAddresses = 10000;
 // Ended sessions remembered (a session id is 32 bytes of hash; 4096 of
 // them is the dashboards of a large incident many times over).
 constexpr std::size_t kMaxEndedSessions = 4096;
@@ -116,38 +105,6 @@ bool AuthService::SessionValid(std::string_view session_sha256,
   return it != sessions_.end() && it->second.expires > now;
 }
 
-double AuthService::AddressRetryAfterLocked(const std::string& remote,
-                                            Time now) {
-  auto it = address_failures_.find(remote);
-  if (it == address_failures_.end()) return 0;
-  auto& times = it->second;
-  while (!times.empty() &&
-         SecondsBetween(times.front(), now) > options_.address_window_s) {
-    times.pop_front();
-  }
-  if (times.empty()) {
-    address_failures_.erase(it);
-    return 0;
-  }
-  if (static_cast<int>(times.size()) < options_.max_failures_per_address)
-    return 0;
-  return std::max(
-      1.0, options_.address_window_s - SecondsBetween(times.front(), now));
-}
-
-void AuthService::RecordAddressFailureLocked(const std::string& remote,
-                                             Time now) {
-  if (address_failures_.size() >= kMaxTrackedAddresses &&
-      !address_failures_.contains(remote)) {
-    // A flood from many addresses: forget the tracking rather than grow.
-    address_failures_.clear();
-  }
-  auto& times = address_failures_[remote];
-  times.push_back(now);
-  while (static_cast<int>(times.size()) > options_.max_failures_per_address)
-    times.pop_front();
-}
-
 LoginResult AuthService::Login(std::string_view name, std::string_view password,
                                const std::string& remote, Time now) {
   LoginResult result;
@@ -157,18 +114,6 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   bool known = false, disabled = false;
   {
     MutexLock lock(mutex_);
-    if (const double wait = AddressRetryAfterLocked(remote, now); wait > 0) {
-      logins_refused_++;
-      AuditLocked(actor, "login", user_name, "denied",
-                  "too many failed logins from this address", now);
-      result.code = LoginResult::Code::kRateLimited;
-      result.retry_after_s = std::ceil(wait);
-      result.message =
-          "too many failed logins from this address; try again "
-          "in " +
-          std::to_string(static_cast<int>(result.retry_after_s)) + " s";
-      return result;
-    }
     std::optional<storage::UserRecord> user;
     if (IsValidUserName(name)) {
       auto found = store_.FindUser(name);
@@ -178,24 +123,31 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
       }
       user = std::move(*found);
     }
-    Time locked_until{};
     if (user) {
       known = true;
       disabled = user->disabled;
       hash = user->password_hash;
-      locked_until = user->locked_until;
-    } else if (const auto it = unknown_name_failures_.find(user_name);
-               it != unknown_name_failures_.end()) {
-      locked_until = it->second.second;
     }
-    if (locked_until > now) {
+    const auto wait =
+        WaitLocked(user_name, remote, user ? &*user : nullptr, now);
+    if (wait.seconds > 0) {
       logins_refused_++;
-      AuditLocked(actor, "login", user_name, "denied", "account locked", now);
-      result.code = LoginResult::Code::kLocked;
-      result.retry_after_s = std::ceil(SecondsBetween(now, locked_until));
-      result.message =
-          "too many failed logins for this account; try again in " +
+      result.retry_after_s = std::ceil(wait.seconds);
+      const std::string in =
           std::to_string(static_cast<int>(result.retry_after_s)) + " s";
+      if (wait.tier == LoginThrottle::Tier::kAddress) {
+        AuditLocked(actor, "login", user_name, "denied",
+                    "too many failed logins from this address", now);
+        result.code = LoginResult::Code::kRateLimited;
+        result.message =
+            "too many failed logins from this address; try again in " + in;
+      } else {
+        AuditLocked(actor, "login", user_name, "denied",
+                    "logins for this account delayed", now);
+        result.code = LoginResult::Code::kLocked;
+        result.message =
+            "too many failed logins for this account; try again in " + in;
+      }
       return result;
     }
   }
@@ -206,36 +158,10 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   MutexLock lock(mutex_);
   if (!password_ok || !known || disabled) {
     login_failures_++;
-    RecordAddressFailureLocked(remote, now);
     std::string detail = !known         ? "unknown user"
                          : !password_ok ? "wrong password"
                                         : "account disabled";
-    if (known && !password_ok) {
-      auto user = store_.FindUser(name);
-      if (user && user->has_value()) {
-        storage::UserRecord u = **user;
-        u.failed_logins++;
-        if (u.failed_logins >= options_.max_failures_per_account) {
-          u.locked_until = After(now, options_.lockout_s);
-          u.failed_logins = 0;
-          detail += "; account locked";
-          CANARY_LOG(Warning) << "account '" << u.name << "' locked after "
-                              << options_.max_failures_per_account
-                              << " failed logins (last from " << remote << ")";
-        }
-        if (auto s = store_.UpdateUser(u); !s)
-          CANARY_LOG(Error)
-              << "cannot record a failed login: " << s.error().message;
-      }
-    } else if (!known) {
-      if (unknown_name_failures_.size() >= kMaxTrackedNames)
-        unknown_name_failures_.clear();
-      auto& [count, until] = unknown_name_failures_[user_name];
-      if (++count >= options_.max_failures_per_account) {
-        until = After(now, options_.lockout_s);
-        count = 0;
-      }
-    }
+    detail += RecordFailureLocked(user_name, remote, !known, now);
     AuditLocked(actor, "login", user_name, "failed", detail, now);
     result.code = LoginResult::Code::kInvalid;
     result.message = std::string(kInvalidLogin);
@@ -251,7 +177,9 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   const auto role = ParseRole((*user)->role).value_or(Role::kViewer);
   storage::UserRecord u = **user;
   u.failed_logins = 0;
+  u.locked_until = Time{};
   u.last_login = now;
+  throttle_.Succeeded(u.name, remote);
   storage::SessionRecord session{
       security::Sha256Hex(*token),        u.name, *csrf, now,
       After(now, options_.session_ttl_s), remote};
@@ -289,8 +217,9 @@ void AuthService::Logout(const Identity& identity, const std::string& remote,
 Status AuthService::ChangeOwnPassword(const Identity& identity,
                                       std::string_view current,
                                       std::string_view replacement,
-                                      const std::string& remote, Time now) {
-  if (auto s = CheckPasswordPolicy(replacement); !s) return s;
+                                      const std::string& remote, Time now,
+                                      double* retry_after_s) {
+  if (auto s = CheckPasswordPolicy(replacement, {identity.user}); !s) return s;
   std::string hash;
   {
     MutexLock lock(mutex_);
@@ -298,11 +227,28 @@ Status AuthService::ChangeOwnPassword(const Identity& identity,
     if (!user) return Unexpected{user.error()};
     if (!user->has_value()) return MakeError("not_found", "no such account");
     hash = (*user)->password_hash;
+    // The same delays as a login: a stolen session must not become a way
+    // around them.
+    const auto wait = WaitLocked(identity.user, remote, &**user, now);
+    if (wait.seconds > 0) {
+      logins_refused_++;
+      if (retry_after_s != nullptr) *retry_after_s = std::ceil(wait.seconds);
+      AuditLocked({identity.user, remote}, "password", identity.user, "denied",
+                  "too many wrong passwords", now);
+      return MakeError(
+          "rate_limited",
+          "too many wrong passwords; try again in " +
+              std::to_string(static_cast<int>(std::ceil(wait.seconds))) + " s");
+    }
   }
   if (!VerifyPassword(hash, current)) {
     MutexLock lock(mutex_);
+    login_failures_++;
+    const std::string detail =
+        "wrong current password" +
+        RecordFailureLocked(identity.user, remote, false, now);
     AuditLocked({identity.user, remote}, "password", identity.user, "failed",
-                "wrong current password", now);
+                detail, now);
     return MakeError("invalid", "the current password is wrong");
   }
   auto new_hash = HashPassword(replacement);
@@ -362,7 +308,7 @@ Status AuthService::CreateUser(std::string_view name, Role role,
   if (!IsValidUserName(name)) {
     return MakeError("bad_name", "account names are 1..32 of [A-Za-z0-9_.-]");
   }
-  if (auto s = CheckPasswordPolicy(password); !s) return s;
+  if (auto s = CheckPasswordPolicy(password, {std::string(name)}); !s) return s;
   auto hash = HashPassword(password);
   if (!hash) return Unexpected{hash.error()};
   storage::UserRecord u;
@@ -382,7 +328,7 @@ Status AuthService::ChangeUser(std::string_view name, const UserChange& change,
   const std::string target(name);
   std::optional<std::string> new_hash;
   if (change.password) {
-    if (auto s = CheckPasswordPolicy(*change.password); !s) return s;
+    if (auto s = CheckPasswordPolicy(*change.password, {target}); !s) return s;
     auto hash = HashPassword(*change.password);
     if (!hash) return Unexpected{hash.error()};
     new_hash = *hash;
@@ -414,6 +360,7 @@ Status AuthService::ChangeUser(std::string_view name, const UserChange& change,
   if (change.unlock) {
     u.locked_until = Time{};
     u.failed_logins = 0;
+    throttle_.Forget(u.name);
     what.push_back("unlocked");
   }
   const bool is_admin = u.role == "admin" && !u.disabled;
@@ -461,9 +408,59 @@ void AuthService::DropSessionsOfLocked(std::string_view user) {
     CANARY_LOG(Error) << "cannot end sessions: " << s.error().message;
 }
 
-Result<std::vector<storage::UserRecord>> AuthService::ListUsers() {
+Result<std::vector<storage::UserRecord>> AuthService::ListUsers(
+    std::optional<Time> now) {
   MutexLock lock(mutex_);
-  return store_.ListUsers();
+  auto users = store_.ListUsers();
+  if (!users || !now) return users;
+  for (auto& u : *users)
+    u.locked_until =
+        std::max(u.locked_until, throttle_.DelayedUntil(u.name, *now));
+  return users;
+}
+
+LoginThrottle::Wait AuthService::WaitLocked(const std::string& name,
+                                            const std::string& remote,
+                                            const storage::UserRecord* user,
+                                            Time now) const {
+  LoginThrottle::Wait wait =
+      throttle_.Check(name, remote, user == nullptr, now);
+  if (user != nullptr && user->locked_until > now) {
+    const double s = SecondsBetween(now, user->locked_until);
+    if (s > wait.seconds) wait = {s, LoginThrottle::Tier::kAccount};
+  }
+  return wait;
+}
+
+std::string AuthService::RecordFailureLocked(const std::string& name,
+                                             const std::string& remote,
+                                             bool unknown, Time now) {
+  throttle_.Failed(name, remote, unknown, now);
+  double account_delay_s = 0;
+  if (!unknown) {
+    // The account tier lives in the record, where a console unlock reaches
+    // it.
+    auto user = store_.FindUser(name);
+    if (user && user->has_value()) {
+      storage::UserRecord u = **user;
+      u.failed_logins++;
+      account_delay_s = ThrottleDelayS(throttle_.options().account,
+                                       static_cast<int>(u.failed_logins));
+      u.locked_until =
+          account_delay_s > 0 ? After(now, account_delay_s) : Time{};
+      if (auto s = store_.UpdateUser(u); !s)
+        CANARY_LOG(Error) << "cannot record a failed login: "
+                          << s.error().message;
+    }
+  }
+  const auto wait = throttle_.Check(name, remote, unknown, now);
+  const double delay_s = std::max(wait.seconds, account_delay_s);
+  if (delay_s <= 0) return "";
+  CANARY_LOG(Warning) << "failed logins for '" << name << "' (last from "
+                      << remote << "): next try in " << std::ceil(delay_s)
+                      << " s";
+  return "; next try delayed " +
+         std::to_string(static_cast<int>(std::ceil(delay_s))) + " s";
 }
 
 void AuthService::Audit(const Actor& actor, std::string_view action,

@@ -9,10 +9,10 @@
 // survive a station restart. Each session has a CSRF token the dashboard
 // sends back in X-CSRF-Token on every state-changing request.
 //
-// Brute force: after max_failures_per_account wrong passwords an account is
-// locked for lockout_s; an address with max_failures_per_address failures
-// within address_window_s is refused for the rest of the window. Unknown
-// names cost the same time and get the same answer as wrong passwords.
+// Brute force: growing delays per account and address, per address and per
+// account (server/auth/login_throttle.h), never a lockout; logins and a
+// change of one's own password count alike. Unknown names cost the same
+// time and get the same answers as wrong passwords.
 #ifndef CANARY_SERVER_AUTH_AUTH_SERVICE_H_
 #define CANARY_SERVER_AUTH_AUTH_SERVICE_H_
 
@@ -30,6 +30,7 @@
 #include "common/result.h"
 #include "common/thread_annotations.h"
 #include "common/time.h"
+#include "server/auth/login_throttle.h"
 #include "server/auth/roles.h"
 #include "storage/account_store.h"
 
@@ -37,10 +38,7 @@ namespace canary::server {
 
 struct AuthOptions {
   double session_ttl_s = 12 * 3600;  // One shift.
-  int max_failures_per_account = 5;
-  double lockout_s = 15 * 60;
-  int max_failures_per_address = 20;
-  double address_window_s = 15 * 60;
+  LoginThrottleOptions throttle;
   bool secure_cookies = false;  // Set under TLS.
 };
 
@@ -105,10 +103,12 @@ class AuthService {
                     const std::string& remote, Time now);
   void Logout(const Identity& identity, const std::string& remote, Time now);
   // Verifies 'current' and sets 'replacement' (slow). Ends the user's other
-  // sessions. Errors "invalid" and "weak_password".
+  // sessions. Errors "invalid", "weak_password" and "rate_limited" (a wrong
+  // 'current' counts as a failed login; then '*retry_after_s' is set).
   Status ChangeOwnPassword(const Identity& identity, std::string_view current,
                            std::string_view replacement,
-                           const std::string& remote, Time now);
+                           const std::string& remote, Time now,
+                           double* retry_after_s = nullptr);
 
   // Set-Cookie values for a new session and for logging out.
   std::string SessionCookieHeader(std::string_view token) const;
@@ -121,7 +121,10 @@ class AuthService {
                     const Actor& actor, Time now);
   Status ChangeUser(std::string_view name, const UserChange& change,
                     const Actor& actor, Time now);
-  Result<std::vector<storage::UserRecord>> ListUsers();
+  // With 'now', each account's locked_until is when its logins stop being
+  // delayed from every address (the longest running delay).
+  Result<std::vector<storage::UserRecord>> ListUsers(
+      std::optional<Time> now = std::nullopt);
 
   // Appends to the audit log; a failure is logged, never thrown.
   void Audit(const Actor& actor, std::string_view action,
@@ -141,10 +144,16 @@ class AuthService {
   void AuditLocked(const Actor& actor, std::string_view action,
                    std::string_view target, std::string_view outcome,
                    std::string_view detail, Time now) CANARY_REQUIRES(mutex_);
-  double AddressRetryAfterLocked(const std::string& remote, Time now)
-      CANARY_REQUIRES(mutex_);
-  void RecordAddressFailureLocked(const std::string& remote, Time now)
-      CANARY_REQUIRES(mutex_);
+  // How long a try for 'name' from 'remote' must wait ('user': its record,
+  // null for a name without an account).
+  LoginThrottle::Wait WaitLocked(const std::string& name,
+                                 const std::string& remote,
+                                 const storage::UserRecord* user,
+                                 Time now) const CANARY_REQUIRES(mutex_);
+  // Counts a wrong password; returns what the audit adds (the delay).
+  std::string RecordFailureLocked(const std::string& name,
+                                  const std::string& remote, bool unknown,
+                                  Time now) CANARY_REQUIRES(mutex_);
   // Ends every session of 'user' (its account changed or was disabled);
   // they are remembered as ended, not expired (SessionEnded).
   void DropSessionsOfLocked(std::string_view user) CANARY_REQUIRES(mutex_)
@@ -167,11 +176,7 @@ class AuthService {
   std::unordered_set<std::string> ended_sessions_
       CANARY_GUARDED_BY(sessions_mutex_);
   std::deque<std::string> ended_order_ CANARY_GUARDED_BY(sessions_mutex_);
-  std::unordered_map<std::string, std::deque<Time>> address_failures_
-      CANARY_GUARDED_BY(mutex_);
-  // Wrong names get the same lock-out as real accounts (in memory only).
-  std::map<std::string, std::pair<int, Time>> unknown_name_failures_
-      CANARY_GUARDED_BY(mutex_);
+  LoginThrottle throttle_ CANARY_GUARDED_BY(mutex_);
   uint64_t login_failures_ CANARY_GUARDED_BY(mutex_) = 0;
   uint64_t logins_refused_ CANARY_GUARDED_BY(mutex_) = 0;
 };

@@ -36,25 +36,6 @@ class AuthServiceTest : public ::testing::Test {
   const Actor cli_{"cli:test", ""};
 };
 
-TEST(PasswordTest, HashesVerifyAndDiffer) {
-  auto a = HashPassword("correct horse battery");
-  auto b = HashPassword("correct horse battery");
-  ASSERT_TRUE(a && b);
-  EXPECT_EQ(a->rfind("$argon2id$", 0), 0u) << *a;
-  EXPECT_NE(*a, *b);  // Salted.
-  EXPECT_TRUE(VerifyPassword(*a, "correct horse battery"));
-  EXPECT_FALSE(VerifyPassword(*a, "correct horse battery!"));
-  EXPECT_FALSE(VerifyPassword("not a hash", "x"));
-  EXPECT_FALSE(VerifyPassword(DummyPasswordHash(), ""));
-}
-
-TEST(PasswordTest, PolicyRefusesShortLongAndControlCharacters) {
-  EXPECT_FALSE(CheckPasswordPolicy("short"));
-  EXPECT_FALSE(CheckPasswordPolicy(std::string(200, 'x')));
-  EXPECT_FALSE(CheckPasswordPolicy("long enough\npassword"));
-  EXPECT_TRUE(CheckPasswordPolicy("long enough password"));
-}
-
 TEST(CookieTest, FindsTheNamedCookieAmongOthers) {
   EXPECT_EQ(CookieValue("a=1; canary_session=abc ; b=2", "canary_session"),
             "abc");
@@ -114,66 +95,103 @@ TEST_F(AuthServiceTest, SessionsExpire) {
             std::string::npos);
 }
 
-TEST_F(AuthServiceTest,
-       WrongPasswordsLockTheAccountAndUnknownNamesLookTheSame) {
-  AuthOptions options;
-  options.max_failures_per_account = 3;
-  options.lockout_s = 600;
-  options.max_failures_per_address = 100;
-  auto auth = Open(options);
+// Issue 26, defect 7: five wrong passwords locked an operator out for 15
+// minutes, from everywhere, surviving a restart. Now a guesser's address
+// waits longer and longer; the operator elsewhere logs in.
+TEST_F(AuthServiceTest, AGuesserIsSlowedButTheOperatorElsewhereLogsIn) {
+  auto auth = Open();
   ASSERT_TRUE(
       auth->CreateUser("carol", Role::kAdmin, "carol's password", cli_, now_));
-  for (int i = 0; i < 3; ++i) {
+  Time t = now_;
+  for (int i = 0; i < 5; ++i) {
     const auto r =
-        auth->Login("carol", "guess " + std::to_string(i), "10.0.0.9", now_);
+        auth->Login("carol", "guess " + std::to_string(i), "10.0.0.9", t);
     EXPECT_EQ(r.code, LoginResult::Code::kInvalid);
     EXPECT_EQ(r.message, "invalid name or password");
-    const auto u = auth->Login("nobody", "guess", "10.0.0.9", now_);
+    const auto u = auth->Login("nobody", "guess", "10.0.0.9", t);
     EXPECT_EQ(u.code, LoginResult::Code::kInvalid);
     EXPECT_EQ(u.message, r.message);
   }
-  // Locked now, even with the right password; so is the unknown name.
-  auto locked = auth->Login("carol", "carol's password", "10.0.0.9", now_);
-  EXPECT_EQ(locked.code, LoginResult::Code::kLocked);
-  EXPECT_NEAR(locked.retry_after_s, 600, 1);
-  EXPECT_EQ(auth->Login("nobody", "x", "10.0.0.9", now_).code,
-            LoginResult::Code::kLocked);
-  // After the lock-out the right password works.
-  const Time later = FromUnixSeconds(1.8e9 + 601);
-  EXPECT_EQ(auth->Login("carol", "carol's password", "10.0.0.9", later).code,
+  // From the guesser's address: a wait, even with the right password, and
+  // the same for the unknown name.
+  auto slowed = auth->Login("carol", "carol's password", "10.0.0.9", t);
+  EXPECT_EQ(slowed.code, LoginResult::Code::kLocked);
+  EXPECT_NEAR(slowed.retry_after_s, 30, 1);
+  const auto unknown = auth->Login("nobody", "x", "10.0.0.9", t);
+  EXPECT_EQ(unknown.code, LoginResult::Code::kLocked);
+  EXPECT_NEAR(unknown.retry_after_s, 30, 1);
+  // The operator at the command post is not held up.
+  EXPECT_EQ(auth->Login("carol", "carol's password", "10.0.0.20", t).code,
             LoginResult::Code::kOk);
-  EXPECT_EQ(auth->login_failures(), 6u);
-  EXPECT_EQ(auth->logins_refused(), 2u);
-  auto failed = auth->ListAudit("login", 100, 0);
-  ASSERT_TRUE(failed);
-  int locked_entries = 0;
-  for (const auto& a : *failed)
-    locked_entries += a.detail.find("account locked") != std::string::npos;
-  // The failure that locked carol, then the refusals for carol and nobody.
-  EXPECT_EQ(locked_entries, 3);
+  // Each further wrong guess from there doubles the wait, up to 15 min.
+  std::vector<double> waits;
+  for (int i = 0; i < 8; ++i) {
+    t += std::chrono::seconds(901);
+    EXPECT_EQ(auth->Login("carol", "guess", "10.0.0.9", t).code,
+              LoginResult::Code::kInvalid);
+    waits.push_back(auth->Login("carol", "guess", "10.0.0.9", t).retry_after_s);
+  }
+  EXPECT_EQ(waits,
+            (std::vector<double>{60, 120, 240, 480, 900, 900, 900, 900}));
+  // A restart does not lock carol out: the account-wide delay is short.
+  auth.reset();
+  auth = Open();
+  EXPECT_EQ(auth->Login("carol", "carol's password", "10.0.0.21", t).code,
+            LoginResult::Code::kOk);
+  EXPECT_EQ(auth->logins_refused(), 0u);  // This instance's.
 }
 
-TEST_F(AuthServiceTest, AnAddressWithTooManyFailuresIsRefused) {
-  AuthOptions options;
-  options.max_failures_per_account = 100;
-  options.max_failures_per_address = 4;
-  options.address_window_s = 300;
-  auto auth = Open(options);
+TEST_F(AuthServiceTest, ManyAddressesGuessingOneAccountWaitAMinuteAtMost) {
+  auto auth = Open();
+  ASSERT_TRUE(
+      auth->CreateUser("erin", Role::kOperator, "erin's password", cli_, now_));
+  Time t = now_;
+  // A botnet: each address tries twice (never slowed per address).
+  for (int i = 0; i < 40; ++i) {
+    const std::string from = "10.9." + std::to_string(i / 2) + ".1";
+    const auto r = auth->Login("erin", "guess", from, t);
+    if (r.code == LoginResult::Code::kLocked) {
+      EXPECT_LE(r.retry_after_s, 60) << i;
+      t += std::chrono::seconds(static_cast<int>(r.retry_after_s));
+      continue;
+    }
+    EXPECT_EQ(r.code, LoginResult::Code::kInvalid) << i;
+  }
+  // The account as a whole is slowed now, by at most a minute, and an
+  // admin sees it.
+  const auto wait = auth->Login("erin", "erin's password", "10.0.0.20", t);
+  EXPECT_EQ(wait.code, LoginResult::Code::kLocked);
+  EXPECT_GT(wait.retry_after_s, 0);
+  EXPECT_LE(wait.retry_after_s, 60);
+  auto users = auth->ListUsers(t);
+  ASSERT_TRUE(users);
+  ASSERT_EQ(users->size(), 1u);
+  EXPECT_GT((*users)[0].locked_until, t);
+  // The admin's override: at once.
+  UserChange unlock;
+  unlock.unlock = true;
+  ASSERT_TRUE(auth->ChangeUser("erin", unlock, cli_, t));
+  EXPECT_EQ(auth->Login("erin", "erin's password", "10.0.0.20", t).code,
+            LoginResult::Code::kOk);
+}
+
+TEST_F(AuthServiceTest, AnAddressSprayingManyAccountsIsSlowed) {
+  auto auth = Open();
   ASSERT_TRUE(
       auth->CreateUser("dave", Role::kViewer, "dave's password", cli_, now_));
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < 20; ++i) {
     EXPECT_EQ(
         auth->Login("user" + std::to_string(i), "x", "10.1.1.1", now_).code,
         LoginResult::Code::kInvalid);
   }
   const auto refused = auth->Login("dave", "dave's password", "10.1.1.1", now_);
   EXPECT_EQ(refused.code, LoginResult::Code::kRateLimited);
-  EXPECT_GT(refused.retry_after_s, 0);
-  // Another address is not affected; the first is again after the window.
+  EXPECT_NEAR(refused.retry_after_s, 30, 1);
+  // Another address is not affected; the first is again after the wait.
   EXPECT_EQ(auth->Login("dave", "dave's password", "10.1.1.2", now_).code,
             LoginResult::Code::kOk);
   EXPECT_EQ(auth->Login("dave", "dave's password", "10.1.1.1",
-                        FromUnixSeconds(1.8e9 + 301))
+                        now_ + std::chrono::seconds(31))
                 .code,
             LoginResult::Code::kOk);
 }
@@ -284,6 +302,42 @@ TEST_F(AuthServiceTest, ChangingOwnPasswordNeedsTheCurrentOne) {
             LoginResult::Code::kInvalid);
   EXPECT_EQ(auth->Login("hank", "hank's new password", "127.0.0.1", now_).code,
             LoginResult::Code::kOk);
+}
+
+// Issue 26, defect 5: twelve wrong 'current' passwords through a stolen
+// session went unchecked, a way around the login's delays.
+TEST_F(AuthServiceTest, WrongCurrentPasswordsCountAsFailedLogins) {
+  auto auth = Open();
+  ASSERT_TRUE(
+      auth->CreateUser("ivan", Role::kViewer, "ivan's password", cli_, now_));
+  const auto a = auth->Login("ivan", "ivan's password", "10.2.2.2", now_);
+  ASSERT_EQ(a.code, LoginResult::Code::kOk);
+  const auto me = auth->Authenticate(Cookie(a), now_);
+  ASSERT_TRUE(me);
+  int invalid = 0, limited = 0;
+  double retry = 0;
+  for (int i = 0; i < 12; ++i) {
+    const auto s =
+        auth->ChangeOwnPassword(*me, "guess " + std::to_string(i),
+                                "a brand new secret", "10.2.2.2", now_, &retry);
+    ASSERT_FALSE(s);
+    invalid += s.error().code == "invalid";
+    limited += s.error().code == "rate_limited";
+  }
+  EXPECT_EQ(invalid, 5);
+  EXPECT_EQ(limited, 7);
+  EXPECT_NEAR(retry, 30, 1);
+  // Even the right current password waits, and so does a login from there.
+  EXPECT_EQ(auth->ChangeOwnPassword(*me, "ivan's password",
+                                    "a brand new secret", "10.2.2.2", now_)
+                .error()
+                .code,
+            "rate_limited");
+  EXPECT_EQ(auth->Login("ivan", "ivan's password", "10.2.2.2", now_).code,
+            LoginResult::Code::kLocked);
+  const auto audit = auth->ListAudit("password", 100, 0);
+  ASSERT_TRUE(audit);
+  EXPECT_EQ(audit->size(), 13u);
 }
 
 }  // namespace

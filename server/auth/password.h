@@ -6,6 +6,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/result.h"
 
@@ -14,9 +15,26 @@ namespace canary::server {
 inline constexpr std::size_t kMinPasswordBytes = 10;
 inline constexpr std::size_t kMaxPasswordBytes = 128;
 
-// Length within [kMinPasswordBytes, kMaxPasswordBytes], no control
-// characters. Error "weak_password" says which rule failed.
-Status CheckPasswordPolicy(std::string_view password);
+// NIST SP 800-63B § 5.1.1.2: length within [kMinPasswordBytes,
+// kMaxPasswordBytes], no control characters, and not one a guesser tries
+// first: on the list of common passwords (John the Ripper's, Debian's
+// john-data) or a dictionary word (cracklib's, Debian's cracklib-runtime),
+// either one also with digits or symbols around it or in leetspeak
+// ("P@ssw0rd!23"); one character or a short group repeated ("aaaaaaaaaa",
+// "abcabcabca"); a run ("1234567890", "zyxwvutsrq"); or made of a context
+// word: 'context' (the account's name) and "canary". No composition rules
+// (the standard advises against them). Error "weak_password" says which
+// rule failed. Cost: O(length); the lists are read once per process.
+Status CheckPasswordPolicy(std::string_view password,
+                           const std::vector<std::string>& context = {});
+
+// The lists CheckPasswordPolicy uses, for the start-up log: how many
+// entries, and the files that were missing (the policy is then weaker).
+struct PasswordLists {
+  std::size_t entries = 0;
+  std::vector<std::string> missing;
+};
+const PasswordLists& LoadedPasswordLists();
 
 // The encoded hash ("$argon2id$v=19$m=65536,t=2,p=1$salt$hash"). Slow and
 // memory hungry on purpose: never call it on a network thread.

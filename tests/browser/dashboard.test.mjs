@@ -805,7 +805,8 @@ test('an admin manages accounts: create, role, disable, enable, password, unlock
   await pw.press('Enter');
   await waitFor(async () => /Password of nina set/.test(await msg.innerText()), 15000, 'the new password');
 
-  // Five wrong passwords lock an account; the admin sees it and unlocks it.
+  // Five wrong passwords from one address delay that account's logins from there (30 s, then
+  // doubling); the admin sees it and lifts the delay.
   for (let i = 0; i < 5; i++) {
     const r = await page.evaluate(async () => (await fetch('/api/login', {
       method: 'POST', headers: { 'content-type': 'application/json' },
@@ -815,7 +816,7 @@ test('an admin manages accounts: create, role, disable, enable, password, unlock
   }
   await page.click('#admin button[data-act="refresh-users"]');
   await waitFor(async () => (await userRow('nina').getAttribute('data-locked')) === 'true', 10000, 'locked');
-  assert.match(await userRow('nina').innerText(), /LOCKED/);
+  assert.match(await userRow('nina').innerText(), /LOGINS DELAYED/);
   await userRow('nina').locator('button[data-act="unlock"]').click();
   await waitFor(async () => (await userRow('nina').getAttribute('data-locked')) === 'false', 10000, 'unlocked');
 
