@@ -51,6 +51,25 @@ std::string FormatIso8601(Time t) {
 }
 
 std::optional<Time> ParseIso8601(std::string_view text) {
+  // The exact shape first: sscanf alone would take "…Zjunk", " 2026-…",
+  // "+2026-…" or seconds written as "4e1".
+  const auto digits = [&](std::size_t from, std::size_t n) {
+    for (std::size_t i = from; i < from + n; ++i)
+      if (i >= text.size() || text[i] < '0' || text[i] > '9') return false;
+    return true;
+  };
+  if (text.size() < 20 || !digits(0, 4) || text[4] != '-' || !digits(5, 2) ||
+      text[7] != '-' || !digits(8, 2) || text[10] != 'T' || !digits(11, 2) ||
+      text[13] != ':' || !digits(14, 2) || text[16] != ':' || !digits(17, 2) ||
+      text.back() != 'Z') {
+    return std::nullopt;
+  }
+  if (text.size() > 20) {
+    const std::size_t fraction = text.size() - 21;  // Between '.' and 'Z'.
+    if (text[19] != '.' || fraction < 1 || fraction > 9 ||
+        !digits(20, fraction))
+      return std::nullopt;
+  }
   std::string s(text);
   int y, mo, d, h, mi;
   double sec;

@@ -22,6 +22,17 @@ TEST(TimeTest, ParseRejectsGarbage) {
   EXPECT_FALSE(ParseIso8601("yesterday").has_value());
   EXPECT_FALSE(ParseIso8601("2026-13-01T00:00:00Z").has_value());
   EXPECT_FALSE(ParseIso8601("2026-12-01T00:00:00").has_value());  // No zone.
+  // Issue 26, defect 10: only the prefix was read.
+  for (const char* bad :
+       {"2026-12-01T00:00:00Zjunk", "2026-12-01T00:00:00.Z",
+        " 2026-12-01T00:00:00Z", "+2026-12-01T00:00:00Z",
+        "2026-12-01T00:00:4e1Z", "2026-12-01T00:00:00.1234567890Z",
+        "2026-12-01 00:00:00Z", "2026-1-01T00:00:00Z"}) {
+    EXPECT_FALSE(ParseIso8601(bad).has_value()) << bad;
+  }
+  EXPECT_TRUE(ParseIso8601("2026-12-01T00:00:00Z").has_value());
+  EXPECT_TRUE(ParseIso8601("2026-12-01T00:00:00.5Z").has_value());
+  EXPECT_TRUE(ParseIso8601("2026-12-01T00:00:00.123456789Z").has_value());
 }
 
 }  // namespace

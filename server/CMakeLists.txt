@@ -27,6 +27,7 @@ canary_testing_library(canary_server_net_testing)
 
 canary_add_test(NAME server_net_test
   SOURCES net/websocket_session_test.cc net/tls_test.cc
+          net/connection_limit_test.cc
   LIBS canary_server_net_testing)
 
 # live/: the dashboards on /live and the frames to all of them; over net.

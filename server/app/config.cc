@@ -207,6 +207,8 @@ Usage: canary-station [options]
   --session-hours H    login sessions last H hours (default 12)
   --http-read-timeout S  a request must arrive within S seconds (default 30)
   --max-connections-per-address N  open HTTP connections per client address (default 128)
+  --max-connections N              open HTTP connections in all (default: half the file
+                                   descriptor limit, 16..8192)
   --max-robot-links-per-address N  open robot links per client address (default 96)
   --max-dashboards-per-address N   open dashboards (/live) per client address (default 64)
   --max-waiting-robot-links N      robot links waiting for their hello, station-wide;
@@ -292,7 +294,8 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       }
       out.config.session_hours = h;
     } else if (a == "--http-read-timeout" ||
-               a == "--max-connections-per-address") {
+               a == "--max-connections-per-address" ||
+               a == "--max-connections") {
       auto v = value();
       if (!v) return Unexpected{v.error()};
       const bool timeout = a == "--http-read-timeout";
@@ -303,7 +306,9 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
         return MakeError("bad_config", a + " wants 1.." + std::to_string(max));
       }
       (timeout ? out.config.http_read_timeout_s
-               : out.config.max_connections_per_address) = std::stoi(*v);
+       : a == "--max-connections-per-address"
+           ? out.config.max_connections_per_address
+           : out.config.max_connections) = std::stoi(*v);
     } else if (a == "--max-robot-links-per-address" ||
                a == "--max-dashboards-per-address" ||
                a == "--max-waiting-robot-links" ||

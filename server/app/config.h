@@ -72,6 +72,10 @@ struct StationConfig {
   int http_read_timeout_s = 30;
   // Open HTTP connections one address may hold (browsers use about 6).
   int max_connections_per_address = 128;
+  // Open HTTP connections in all; 0: half the process's file descriptor
+  // limit (RLIMIT_NOFILE), at least 16 and at most 8192, leaving the rest
+  // to WebSockets, the database and files.
+  int max_connections = 0;
   // WebSockets before authentication: robot links waiting for their hello,
   // robot links and dashboards per address, refused hellos per address.
   LinkLimits links;

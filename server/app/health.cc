@@ -145,6 +145,8 @@ Json HealthJson(const HealthSources& s) {
       {"commands_sent", link.handler.counters().commands_sent.load()},
       {"warnings_stored", core.alarms.counters().warnings_stored},
       {"http_connections", s.connection_limit ? s.connection_limit->open() : 0},
+      {"http_connections_max",
+       s.connection_limit ? s.connection_limit->max_total() : 0},
       {"http_connections_refused",
        s.connection_limit ? s.connection_limit->refused() : 0},
       {"http_requests_refused", s.http ? s.http->requests_refused.load() : 0},

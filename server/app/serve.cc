@@ -1,6 +1,9 @@
 // canary-station serving: the database, the accounts, the station, TLS, the
 // listener, the network threads, and the graceful shutdown on SIGINT or
 // SIGTERM.
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -140,8 +143,19 @@ int ServeCommand(const StationConfig& config) {
   context->web_root = web_dir;
   context->app = station;
   context->limits.read_timeout_s = config.http_read_timeout_s;
+  int max_connections = config.max_connections;
+  if (max_connections == 0) {
+    rlimit files{};
+    const rlim_t soft =
+        getrlimit(RLIMIT_NOFILE, &files) == 0 ? files.rlim_cur : 1024;
+    max_connections = static_cast<int>(
+        std::clamp<rlim_t>(soft == RLIM_INFINITY ? 16384 : soft / 2, 16, 8192));
+  }
+  CANARY_LOG(Info) << "HTTP connections: at most " << max_connections
+                   << " in all, " << config.max_connections_per_address
+                   << " per address";
   context->connections = std::make_shared<server::ConnectionLimit>(
-      config.max_connections_per_address);
+      config.max_connections_per_address, max_connections);
   station->ShowNetCounters(context->connections, context->counters);
   if (tls) {
     if (config.tls_self_signed &&

@@ -1,12 +1,17 @@
 #include "server/net/connection_limit.h"
 
+#include <algorithm>
+
 namespace canary::server {
 
 ConnectionLimit::Slot ConnectionLimit::TryAcquire(const std::string& address) {
   {
     MutexLock lock(mutex_);
     int& n = open_by_address_[address];
-    if (n >= max_per_address_) {
+    const bool busy = 4 * open_ >= 3 * max_total_;
+    if (n >= max_per_address_ || open_ >= max_total_ ||
+        (busy && n >= std::max(1, max_total_ / 8))) {
+      if (n == 0) open_by_address_.erase(address);
       refused_++;
       return nullptr;
     }

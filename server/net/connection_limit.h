@@ -1,6 +1,10 @@
-// Open connections per peer address, so one host (a scanner, a runaway
+// Open HTTP connections per peer address, so one host (a scanner, a runaway
 // script, a broken robot reconnecting in a loop) cannot take every socket
-// and thread of the station from the others.
+// and thread of the station from the others, and in all, so that the
+// station never runs out of file descriptors: once three quarters of
+// max_total are open, an address already holding an eighth of it is
+// refused, which keeps the last quarter for everybody else (an operator
+// checking /api/health while a host holds connections half open).
 #ifndef CANARY_SERVER_NET_CONNECTION_LIMIT_H_
 #define CANARY_SERVER_NET_CONNECTION_LIMIT_H_
 
@@ -20,14 +24,17 @@ class ConnectionLimit : public std::enable_shared_from_this<ConnectionLimit> {
   // A slot: the connection counts against its address until it is released.
   using Slot = std::shared_ptr<void>;
 
-  explicit ConnectionLimit(int max_per_address)
-      : max_per_address_(max_per_address) {}
+  ConnectionLimit(int max_per_address, int max_total)
+      : max_per_address_(max_per_address), max_total_(max_total) {}
 
   // A slot for one more connection from 'address', or null when that address
-  // already holds max_per_address (counted as refused). Thread-safe, O(1).
+  // already holds max_per_address, or the station max_total, or its share
+  // of them while the station is busy (counted as refused). Thread-safe,
+  // O(1).
   Slot TryAcquire(const std::string& address);
 
   int max_per_address() const { return max_per_address_; }
+  int max_total() const { return max_total_; }
   uint64_t refused() const { return refused_.load(); }
   // Connections open now, from all addresses.
   int open() const;
@@ -36,6 +43,7 @@ class ConnectionLimit : public std::enable_shared_from_this<ConnectionLimit> {
   void Release(const std::string& address);
 
   const int max_per_address_;
+  const int max_total_;
   mutable Mutex mutex_;
   std::unordered_map<std::string, int> open_by_address_
       CANARY_GUARDED_BY(mutex_);

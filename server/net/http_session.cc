@@ -165,8 +165,11 @@ void HttpSession::ServeFile(const HttpRequest& request) {
   const std::string path = context_->web_root + target;
   beast::error_code ec;
   http::file_body::value_type body;
-  body.open(path.c_str(), beast::file_mode::scan, ec);
-  if (ec) {
+  // A directory opens too (and reads as nothing): only files are served.
+  std::error_code fs_ec;
+  const bool file = std::filesystem::is_regular_file(path, fs_ec);
+  if (file) body.open(path.c_str(), beast::file_mode::scan, ec);
+  if (!file || ec) {
     return Respond(ErrorResponse(http::status::not_found, "not_found",
                                  target + " not found", request_version_,
                                  request_keep_alive_));

@@ -43,7 +43,7 @@ struct HttpContext {
   // Open HTTP connections per peer address (a WebSocket leaves it when it
   // upgrades; the application bounds those itself).
   std::shared_ptr<ConnectionLimit> connections =
-      std::make_shared<ConnectionLimit>(128);
+      std::make_shared<ConnectionLimit>(128, 1024);
   std::shared_ptr<HttpCounters> counters = std::make_shared<HttpCounters>();
 };
 

@@ -94,8 +94,8 @@ void Listener::Refuse(tcp::socket socket, const std::string& address) {
   // no buffer and no timer. Over TLS it cannot read this; it sees a close.
   static constexpr std::string_view kBusy =
       "HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\n"
-      "Retry-After: 10\r\nConnection: close\r\nContent-Length: 40\r\n\r\n"
-      "too many connections from your address\r\n";
+      "Retry-After: 10\r\nConnection: close\r\nContent-Length: 22\r\n\r\n"
+      "too many connections\r\n";
   beast::error_code ec;
   socket.non_blocking(true, ec);
   // Closing with unread bytes resets the connection, and the peer may lose
@@ -109,9 +109,12 @@ void Listener::Refuse(tcp::socket socket, const std::string& address) {
   const auto now = std::chrono::steady_clock::now();
   if (now - last_refusal_log_ >= std::chrono::seconds(10)) {
     last_refusal_log_ = now;
-    CANARY_LOG(Warning) << "refusing connections from " << address << ": "
+    CANARY_LOG(Warning) << "refusing connections from " << address
+                        << ": the limit per address ("
                         << context_->connections->max_per_address()
-                        << " open (the limit per address); "
+                        << ") or in all (" << context_->connections->max_total()
+                        << ", " << context_->connections->open()
+                        << " open) is reached; "
                         << context_->connections->refused()
                         << " refused so far";
   }

@@ -7,6 +7,7 @@
 // session.
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <sys/resource.h>
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -638,6 +639,41 @@ TEST(HttpRobustnessTest, ConnectionsPerAddressAreCappedAndOthersServed) {
   }
   EXPECT_EQ(again->status, 200) << again->raw.substr(0, 300);
   ExpectServing(station, "dropping 200 connections");
+}
+
+// Issue 26, defect 10: with a low descriptor limit, 120 half-open
+// connections left none for anybody else and /api/health timed out. The
+// station now caps its connections at half its limit and keeps a share for
+// addresses that hold few.
+TEST(HttpRobustnessTest, ALowDescriptorLimitStillLeavesRoomForTheOperator) {
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &saved), 0);
+  rlimit low = saved;
+  low.rlim_cur = 200;  // The station inherits it; at most 100 connections.
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &low), 0);
+  std::unique_ptr<StationProcess> station;
+  try {
+    station = std::make_unique<StationProcess>();
+  } catch (...) {
+    setrlimit(RLIMIT_NOFILE, &saved);
+    throw;
+  }
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &saved), 0);
+  std::vector<std::unique_ptr<RawClient>> half_open;
+  for (int i = 0; i < 240; ++i) {
+    half_open.push_back(std::make_unique<RawClient>(
+        station->port(), i % 2 == 0 ? "127.0.0.2" : "127.0.0.3"));
+    half_open.back()->Send("GET /sty");
+  }
+  ExpectServing(*station, "240 half-open connections from two addresses");
+  const auto health = testing::HttpGet(station->port(), "/api/health");
+  ASSERT_EQ(health.status, 200);
+  const auto j = nlohmann::json::parse(health.body);
+  EXPECT_EQ(j.value("http_connections_max", 0), 100) << health.body;
+  EXPECT_LE(j.value("http_connections", 0), 100) << health.body;
+  EXPECT_GE(j.value("http_connections_refused", 0), 140) << health.body;
+  EXPECT_EQ(station->log().find("accept failed"), std::string::npos)
+      << station->log();
 }
 
 TEST(HttpRobustnessTest, PipelinedRequestsAndGarbageAfterThem) {

@@ -532,6 +532,18 @@ TEST(StationRobustnessTest, HttpErrorsAreJsonAndSpecific) {
   r = HttpGet(station.port(), "/vendor/uPlot.esm.js");
   EXPECT_EQ(r.status, 200) << "scripts/setup vendors uPlot into web/vendor";
   EXPECT_NE(r.content_type.find("javascript"), std::string::npos);
+  // Issue 26, defect 10: a directory answered 200 with an empty body, and a
+  // time with junk after it was read as its prefix.
+  for (const char* dir : {"/vendor", "/.", "/vendor/."}) {
+    r = HttpGet(station.port(), dir);
+    EXPECT_EQ(r.status, 404) << dir;
+    EXPECT_EQ(Json::parse(r.body)["error"], "not_found") << dir;
+  }
+  r = HttpGet(station.port(), "/api/alarms?from=2026-12-01T00:00:00Zjunk");
+  EXPECT_EQ(r.status, 400) << r.body;
+  EXPECT_EQ(
+      HttpGet(station.port(), "/api/alarms?from=2026-12-01T00:00:00Z").status,
+      200);
 }
 
 TEST(StationRobustnessTest,
