@@ -11,6 +11,7 @@ target_link_libraries(canary_storage
 
 canary_add_test(NAME storage_test
   SOURCES account_store_test.cc sensor_store_test.cc station_store_test.cc
+          sqlite/database_test.cc
   LIBS canary_storage SQLite::SQLite3)
 
 # canary-calibrate: fit, store and apply gas sensor calibrations, record

@@ -134,7 +134,10 @@ Result<std::vector<SessionRecord>> AccountStore::LoadSessions(Time now) {
     auto del = db_.Prepare("DELETE FROM sessions WHERE expires_ns <= ?");
     if (!del) return Unexpected{del.error()};
     del->Bind(1, ToUnixNanoseconds(now));
-    if (auto s = del->Run(); !s) return Unexpected{s.error()};
+    // Tidying only: on a read-only database the expired ones are skipped
+    // below instead.
+    if (auto s = del->Run(); !s && read_only().empty())
+      return Unexpected{s.error()};
   }
   auto stmt = db_.Prepare(
       "SELECT token_sha256, user, csrf_token, created_ns, expires_ns, remote "
@@ -152,6 +155,7 @@ Result<std::vector<SessionRecord>> AccountStore::LoadSessions(Time now) {
     s.created = FromUnixNanoseconds(stmt->ColumnInt(3));
     s.expires = FromUnixNanoseconds(stmt->ColumnInt(4));
     s.remote = stmt->ColumnText(5);
+    if (s.expires <= now) continue;
     out.push_back(std::move(s));
   }
   return out;

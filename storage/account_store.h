@@ -73,6 +73,10 @@ class AccountStore {
                                              int64_t limit, int64_t offset);
   Result<int64_t> CountAudit(std::string_view action);
 
+  // Why the database was opened read-only ("" when it takes writes; see
+  // Database::Open).
+  const std::string& read_only() const { return db_.read_only(); }
+
  private:
   explicit AccountStore(Database db) : db_(std::move(db)) {}
   Database db_;

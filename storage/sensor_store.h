@@ -173,6 +173,10 @@ class SensorStore {
       int64_t calibration_id, std::optional<Time> from, std::optional<Time> to,
       Time now, const std::function<void(int64_t)>& progress = {});
 
+  // Why the database was opened read-only ("" when it takes writes; see
+  // Database::Open).
+  const std::string& read_only() const { return db_.read_only(); }
+
  private:
   explicit SensorStore(Database db) : db_(std::move(db)) {}
   Result<std::vector<CalibrationRecord>> QueryCalibrations(

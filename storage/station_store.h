@@ -285,6 +285,10 @@ class StationStore {
 
   Status Checkpoint() { return db_.Checkpoint(); }
 
+  // Why the database was opened read-only ("" when it takes writes; see
+  // Database::Open).
+  const std::string& read_only() const { return db_.read_only(); }
+
  private:
   explicit StationStore(Database db) : db_(std::move(db)) {}
   Database db_;

@@ -81,6 +81,14 @@ int ServeCommand(const StationConfig& config) {
   }
   CANARY_LOG(Info) << "database " << config.db_path << " (schema v"
                    << storage::kSchemaVersion << ")";
+  if (!store->read_only().empty()) {
+    CANARY_LOG(Error) << "DATABASE READ-ONLY: " << config.db_path
+                      << " cannot be written (" << store->read_only()
+                      << "). The station runs: alarms are shown but not "
+                         "stored, robots keep them until they are (their "
+                         "acknowledgements are held). Make the disk writable "
+                         "and restart the station";
+  }
   const std::string web_dir =
       config.web_dir.empty() ? CANARY_DEFAULT_WEB_DIR : config.web_dir;
   if (!std::filesystem::exists(std::filesystem::path(web_dir) / "index.html")) {
@@ -206,12 +214,16 @@ int ServeCommand(const StationConfig& config) {
   if (!config.port_file.empty()) {
     // Written to a temporary name and renamed, so a reader never sees half.
     const std::string tmp = config.port_file + ".tmp";
-    std::ofstream(tmp) << port << "\n";
+    std::ofstream out(tmp);
+    out << port << "\n";
+    out.close();
     std::error_code fs_ec;
-    std::filesystem::rename(tmp, config.port_file, fs_ec);
-    if (fs_ec)
-      CANARY_LOG(Error) << "cannot write " << config.port_file << ": "
-                        << fs_ec.message();
+    if (out) std::filesystem::rename(tmp, config.port_file, fs_ec);
+    if (!out || fs_ec) {
+      std::filesystem::remove(tmp, fs_ec);
+      CANARY_LOG(Error) << "cannot write the port to " << config.port_file
+                        << " (the disk refuses writes?)";
+    }
   }
 
   net::signal_set signals(ioc, SIGINT, SIGTERM);

@@ -184,8 +184,12 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
       security::Sha256Hex(*token),        u.name, *csrf, now,
       After(now, options_.session_ttl_s), remote};
   if (auto s = store_.InsertSession(session); !s) {
-    result.message = "cannot store the session: " + s.error().message;
-    return result;
+    // A full or read-only disk must not keep an operator off the dashboard
+    // in an emergency: the session lives in memory until a restart.
+    CANARY_LOG(Warning) << "session of '" << u.name
+                        << "' kept in memory only (it ends if the station "
+                           "restarts): "
+                        << s.error().message;
   }
   if (auto s = store_.UpdateUser(u); !s)
     CANARY_LOG(Error) << "cannot record a login: " << s.error().message;

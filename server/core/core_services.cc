@@ -71,6 +71,9 @@ CoreServices::CoreServices(CoreOptions options, storage::StationStore store_in,
       vision_(vision) {}
 
 Status CoreServices::Load() {
+  // Said at once, before any write has had the chance to fail.
+  if (!store.read_only().empty())
+    health.Failed("the database is read-only: " + store.read_only());
   auto opened = storage::SensorStore::Open(db_path_);
   if (!opened) {
     return MakeError("storage_error", "cannot open the sensor records in " +

@@ -2,7 +2,11 @@
 
 #include <sqlite3.h>
 
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
 #include <utility>
+#include <vector>
 
 namespace canary::storage {
 namespace {
@@ -103,33 +107,68 @@ std::string Statement::ColumnText(int index) const {
            : std::string();
 }
 
-Result<Database> Database::Open(const std::string& path) {
+Result<Database> Database::OpenWith(const std::string& path, int flags,
+                                    bool writable) {
   sqlite3* raw = nullptr;
-  const int rc = sqlite3_open_v2(
-      path.c_str(), &raw,
-      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-      nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &raw, flags | SQLITE_OPEN_NOMUTEX, nullptr);
   Database db(raw, path);
   if (rc != SQLITE_OK) return SqlError(raw, "open " + path);
   sqlite3_busy_timeout(raw, 5000);
-  for (const char* pragma :
-       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
-        "PRAGMA foreign_keys=ON"}) {
+  std::vector<const char*> pragmas = {"PRAGMA foreign_keys=ON"};
+  if (writable) {
+    pragmas.insert(pragmas.begin(),
+                   {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL"});
+  }
+  for (const char* pragma : pragmas) {
     // journal_mode returns a row, so step rather than exec-and-ignore.
     auto stmt = db.Prepare(pragma);
     if (!stmt) return Unexpected{stmt.error()};
     if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
   }
+  if (!writable) {
+    // Reading at all is what makes it usable.
+    auto stmt = db.Prepare("SELECT count(*) FROM sqlite_schema");
+    if (!stmt) return Unexpected{stmt.error()};
+    if (auto s = stmt->Step(); !s) return Unexpected{s.error()};
+  }
   return db;
 }
 
+Result<Database> Database::Open(const std::string& path) {
+  auto db = OpenWith(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, true);
+  std::error_code ec;
+  if (db || path == ":memory:" || !std::filesystem::is_regular_file(path, ec))
+    return db;
+  // The URI form, so that the path's own characters are not options.
+  std::string uri = "file:";
+  for (const unsigned char c : path) {
+    if (std::isalnum(c) || c == '/' || c == '.' || c == '-' || c == '_') {
+      uri.push_back(static_cast<char>(c));
+    } else {
+      char hex[4];
+      std::snprintf(hex, sizeof(hex), "%%%02X", c);
+      uri += hex;
+    }
+  }
+  const int ro = SQLITE_OPEN_READONLY | SQLITE_OPEN_URI;
+  auto read_only = OpenWith(uri + "?mode=ro", ro, false);
+  if (!read_only) read_only = OpenWith(uri + "?mode=ro&immutable=1", ro, false);
+  if (!read_only) return db;  // The first reason is the one to tell.
+  read_only->read_only_ = db.error().message;
+  return read_only;
+}
+
 Database::Database(Database&& o) noexcept
-    : db_(std::exchange(o.db_, nullptr)), path_(std::move(o.path_)) {}
+    : db_(std::exchange(o.db_, nullptr)),
+      path_(std::move(o.path_)),
+      read_only_(std::move(o.read_only_)) {}
 Database& Database::operator=(Database&& o) noexcept {
   if (this != &o) {
     if (db_) sqlite3_close(db_);
     db_ = std::exchange(o.db_, nullptr);
     path_ = std::move(o.path_);
+    read_only_ = std::move(o.read_only_);
   }
   return *this;
 }

@@ -59,6 +59,16 @@ class Database {
   // Opens (creating if needed) the database file at 'path' (":memory:" for a
   // private in-memory one), in WAL mode with synchronous=FULL: an alarm the
   // station has accepted survives a power cut.
+  //
+  // An existing file that cannot be opened for writing (a disk remounted
+  // read-only after errors, a file the station may not write, a full disk
+  // that leaves no room for the WAL index) is opened read-only instead:
+  // read_only() then says why, and every write fails as it would on a
+  // failing disk, so the caller's degraded path (alarms shown, not stored,
+  // robots' acknowledgements held) takes over. A read-only database whose
+  // WAL index cannot be read either is opened as immutable: what the WAL
+  // holds beyond the last checkpoint is not seen until a restart with a
+  // writable disk.
   static Result<Database> Open(const std::string& path);
 
   Database(Database&&) noexcept;
@@ -69,6 +79,8 @@ class Database {
       std::string_view sql);  // For schema statements without parameters.
   Result<Statement> Prepare(std::string_view sql);
   Result<int64_t> UserVersion();
+  // Why the database was opened read-only; empty when it takes writes.
+  const std::string& read_only() const { return read_only_; }
   int64_t LastInsertRowId() const;
   // Rows changed by the last INSERT, UPDATE or DELETE.
   int64_t Changes() const;
@@ -80,8 +92,13 @@ class Database {
 
  private:
   Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  // Opens with 'flags' ('uri': 'path' is a file: URI) and applies the
+  // station's pragmas ('writable': WAL and synchronous too).
+  static Result<Database> OpenWith(const std::string& path, int flags,
+                                   bool writable);
   sqlite3* db_ = nullptr;
   std::string path_;
+  std::string read_only_;
 };
 
 // Begins in the constructor, rolls back in the destructor unless committed.

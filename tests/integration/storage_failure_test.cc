@@ -162,5 +162,65 @@ TEST(StorageFailureTest, AFullDiskHoldsAlarmsVisiblyAndLosesNone) {
   EXPECT_GE(logged.size(), 100u) << "the storm was short";
 }
 
+// Issue 26, defect 8: a database that cannot be written at start-up (a disk
+// remounted read-only after errors, a full disk, a file the station may not
+// write) made the station exit with 2. It now starts, says so, shows what
+// the robots send and stores it once it can: nothing the robots raised is
+// lost. (The station is started through prlimit with RLIMIT_FSIZE 0: its
+// writes fail from the first, as they would on a read-only disk.)
+TEST(StorageFailureTest, ADatabaseThatCannotBeWrittenAtStartUpRunsDegraded) {
+  StationProcess station({}, /*relay_log=*/true);
+  const fs::path state = station.dir() / "robot-state";
+  const fs::path warnings = station.dir() / "warnings.jsonl";
+  const fs::path sim_log = station.dir() / "sim.log";
+  const fs::path station_log = station.dir() / "station.log";
+  station.Provision("ugv1");
+  station.Restart({"/usr/bin/prlimit", "--fsize=0:unlimited"});
+  Json health = Health(station);
+  ASSERT_TRUE(health["storage"].value("failing", false)) << health.dump();
+  EXPECT_NE(health["storage"].value("last_error", "").find("read-only"),
+            std::string::npos)
+      << health.dump();
+  EXPECT_EQ(health.value("status", ""), "degraded");
+  EXPECT_NE(testing::ReadText(station_log).find("DATABASE READ-ONLY"),
+            std::string::npos)
+      << Tail(station_log);
+
+  // A robot's warnings are shown, held, never acknowledged.
+  auto sim =
+      station.StartSim({"--robots", "ugv1", "--speed", "4", "--duration", "20",
+                        "--seed", "7", "--warning-storm", "2", "--state-dir",
+                        state.string(), "--warnings-log", warnings.string()});
+  ASSERT_GE(WaitUntil(
+                [&] {
+                  health = Health(station);
+                  return health["storage"].value("alarms_unstored", 0) >= 3;
+                },
+                20),
+            0)
+      << health.dump() << Tail(station_log) << Tail(sim_log);
+  const auto alarms = testing::HttpGet(station.port(), "/api/alarms?limit=5");
+  EXPECT_EQ(alarms.status, 200) << alarms.body;
+  EXPECT_EQ(ReadRobotSide(state / "ugv1").acked, 0u);
+
+  // The disk is writable again: a restart stores every warning once.
+  station.Restart();
+  const auto sim_status = sim->Wait(90);
+  ASSERT_TRUE(sim_status.has_value()) << Tail(sim_log);
+  EXPECT_EQ(*sim_status, 0) << "not every warning was acknowledged\n"
+                            << Tail(sim_log) << Tail(station_log);
+  const auto logged = testing::LoggedWarnings(warnings);
+  Db db(station.db_path());
+  ASSERT_EQ(db.error(), "");
+  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
+  std::map<testing::WarningKey, int> stored;
+  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
+  std::size_t missing = 0;
+  for (const auto& key : logged) missing += stored[key] != 1;
+  EXPECT_EQ(missing, 0u);
+  EXPECT_EQ(stored.size(), logged.size());
+  EXPECT_GE(logged.size(), 20u) << "the storm was short";
+}
+
 }  // namespace
 }  // namespace canary

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <mutex>
 #include <random>
@@ -145,22 +146,44 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args,
   dir_ = std::filesystem::temp_directory_path() /
          ("canary-it-" + std::to_string(getpid()) + "-" + std::to_string(rd()));
   std::filesystem::create_directories(dir_);
+  args_ = {"--listen", "127.0.0.1:0", "--port-file", (dir_ / "port").string(),
+           "--db",     db_path()};
+  args_.insert(args_.end(), extra_args.begin(), extra_args.end());
+  Start({}, relay_log, /*create_admin=*/true);
+}
+
+void StationProcess::Start(const std::vector<std::string>& wrapper,
+                           bool relay_log, bool create_admin) {
   const auto port_file = dir_ / "port";
-  std::vector<std::string> args = {"--listen",    "127.0.0.1:0",
-                                   "--port-file", port_file.string(),
-                                   "--db",        db_path()};
-  args.insert(args.end(), extra_args.begin(), extra_args.end());
-  process_ = std::make_unique<ChildProcess>(BinDir() + "/canary-station", args,
-                                            (dir_ / "station.log").string(),
-                                            relay_log);
+  std::filesystem::remove(port_file);
+  const std::size_t log_before = log().size();  // A restart appends.
+  const std::string station = BinDir() + "/canary-station";
+  if (wrapper.empty()) {
+    process_ = std::make_unique<ChildProcess>(
+        station, args_, (dir_ / "station.log").string(), relay_log);
+  } else {
+    std::vector<std::string> args(wrapper.begin() + 1, wrapper.end());
+    args.push_back(station);
+    args.insert(args.end(), args_.begin(), args_.end());
+    process_ = std::make_unique<ChildProcess>(
+        wrapper.front(), args, (dir_ / "station.log").string(), true);
+  }
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (std::chrono::steady_clock::now() < deadline) {
     std::ifstream in(port_file);
     int port = 0;
-    if (in >> port && port > 0) {
+    if (!(in >> port)) {
+      // A station that cannot write files (a file-size limit of 0) cannot
+      // write the port file either: its log says the port.
+      const std::string text = log();
+      const std::string mark = "listening on http://127.0.0.1:";
+      if (const auto at = text.find(mark, log_before); at != std::string::npos)
+        port = std::atoi(text.c_str() + at + mark.size());
+    }
+    if (port > 0) {
       port_ = static_cast<unsigned short>(port);
-      AddUser(kAdminName, "admin", kAdminPassword);
+      if (create_admin) AddUser(kAdminName, "admin", kAdminPassword);
       auto admin = Login(kAdminName, kAdminPassword);
       if (!admin)
         throw std::runtime_error("cannot log in the test admin; log:\n" +
@@ -171,6 +194,17 @@ StationProcess::StationProcess(const std::vector<std::string>& extra_args,
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   throw std::runtime_error("canary-station did not start; log:\n" + log());
+}
+
+void StationProcess::Restart(const std::vector<std::string>& wrapper) {
+  // The same port, so that the robots find it again.
+  args_[1] = "127.0.0.1:" + std::to_string(port_);
+  if (port_ != 0) SetDefaultCredentials(port_, std::nullopt);
+  process_->Signal(SIGTERM);
+  process_->Wait(15);
+  process_.reset();
+  port_ = 0;
+  Start(wrapper, false, /*create_admin=*/false);
 }
 
 StationProcess::~StationProcess() {

@@ -85,6 +85,12 @@ class StationProcess {
   // Logs in through POST /api/login; nullopt if refused.
   std::optional<Credentials> Login(const std::string& name,
                                    const std::string& password);
+  // Stops the station (SIGTERM) and starts it again on the same database
+  // and port,
+  // through 'wrapper' when given (a program and its arguments that run the
+  // station's command line, e.g. {"/usr/bin/prlimit", "--fsize=0:unlimited"};
+  // the log is then relayed through a pipe); logs the admin in again.
+  void Restart(const std::vector<std::string>& wrapper = {});
   // Runs canary-sim against this station to completion; its exit status.
   // The robots named by --robots (default ugv1) are provisioned first and
   // --token-dir is added.
@@ -93,7 +99,11 @@ class StationProcess {
   std::unique_ptr<ChildProcess> StartSim(const std::vector<std::string>& args);
 
  private:
+  // Starts the station and waits until it listens and the admin is in.
+  void Start(const std::vector<std::string>& wrapper, bool relay_log,
+             bool create_admin);
   std::map<std::string, std::string> tokens_;
+  std::vector<std::string> args_;  // The station's command line.
   std::filesystem::path dir_;
   std::unique_ptr<ChildProcess> process_;
   unsigned short port_ = 0;

@@ -1,0 +1,60 @@
+#include "storage/sqlite/database.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+namespace canary::storage {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Runs 'check' in a child whose writes to files fail (RLIMIT_FSIZE 0, as on
+// a full or read-only disk, for a test running as root too); its exit code.
+template <class F>
+int InAChildThatCannotWrite(F check) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    signal(SIGXFSZ, SIG_IGN);
+    const rlimit none{0, RLIM_INFINITY};
+    setrlimit(RLIMIT_FSIZE, &none);
+    _exit(check());
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 100;
+}
+
+// Issue 26, defect 8: such a database stopped the station at start-up.
+TEST(DatabaseTest, AnExistingDatabaseThatCannotBeWrittenOpensReadOnly) {
+  char pattern[] = "/tmp/canary-db-XXXXXX";
+  ASSERT_NE(mkdtemp(pattern), nullptr);
+  const fs::path dir = pattern;
+  const std::string path = (dir / "station.db").string();
+  {
+    auto db = Database::Open(path);
+    ASSERT_TRUE(db) << db.error().message;
+    EXPECT_EQ(db->read_only(), "");
+    ASSERT_TRUE(
+        db->Exec("CREATE TABLE t (x INTEGER); INSERT INTO t VALUES (7)"));
+  }
+  const int code = InAChildThatCannotWrite([&] {
+    auto db = Database::Open(path);
+    if (!db) return 1;
+    if (db->read_only().empty()) return 2;
+    auto read = db->Prepare("SELECT x FROM t");
+    if (!read || !read->Step() || read->ColumnInt(0) != 7) return 3;
+    if (db->Exec("INSERT INTO t VALUES (8)")) return 4;  // Writes fail.
+    return 0;
+  });
+  EXPECT_EQ(code, 0);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace canary::storage
