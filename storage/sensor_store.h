@@ -176,6 +176,12 @@ class SensorStore {
   // Why the database was opened read-only ("" when it takes writes; see
   // Database::Open).
   const std::string& read_only() const { return db_.read_only(); }
+  // See Database::SetLockWaits (a thread that must stay live sets short
+  // ones).
+  void SetLockWaits(std::chrono::milliseconds busy_timeout,
+                    std::chrono::milliseconds write_backoff) {
+    db_.SetLockWaits(busy_timeout, write_backoff);
+  }
 
  private:
   explicit SensorStore(Database db) : db_(std::move(db)) {}

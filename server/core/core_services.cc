@@ -81,6 +81,12 @@ Status CoreServices::Load() {
                                           opened.error().message);
   }
   sensor_store.emplace(std::move(*opened));
+  // Both connections are written on the pipeline thread, which must keep
+  // the live picture going while another process holds the database's
+  // write lock: one short wait a second, then writes fail at once (alarms
+  // shown, held and retried, acknowledgements held) until the lock is gone.
+  store.SetLockWaits(kPipelineBusyTimeout, kPipelineWriteBackoff);
+  sensor_store->SetLockWaits(kPipelineBusyTimeout, kPipelineWriteBackoff);
   readings.set_readings_store(&*sensor_store);
   sensor_records.emplace(&*sensor_store, &gas_sensors, &health);
   sensor_records->Reload();

@@ -8,6 +8,7 @@
 #ifndef CANARY_SERVER_CORE_CORE_SERVICES_H_
 #define CANARY_SERVER_CORE_CORE_SERVICES_H_
 
+#include <chrono>
 #include <functional>
 #include <optional>
 #include <string>
@@ -33,6 +34,11 @@
 #include "storage/station_store.h"
 
 namespace canary::server {
+
+// The pipeline's database connections: how long a write waits for a lock
+// another connection holds, and how long writes then fail at once.
+inline constexpr std::chrono::milliseconds kPipelineBusyTimeout{100};
+inline constexpr std::chrono::milliseconds kPipelineWriteBackoff{1000};
 
 struct CoreOptions {
   std::string db_path;  // Named in the database's health.

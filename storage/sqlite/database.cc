@@ -16,17 +16,29 @@ Unexpected SqlError(sqlite3* db, std::string_view what) {
                    std::string(what) + ": " + (db ? sqlite3_errmsg(db) : "?"));
 }
 
+bool IsLockError(int rc) {
+  return (rc & 0xff) == SQLITE_BUSY || (rc & 0xff) == SQLITE_LOCKED;
+}
+
+Unexpected GateClosed() {
+  return MakeError("busy",
+                   "database locked by another connection (writes paused, "
+                   "retried shortly)");
+}
+
 }  // namespace
 
 Statement::Statement(Statement&& o) noexcept
     : db_(std::exchange(o.db_, nullptr)),
       stmt_(std::exchange(o.stmt_, nullptr)),
+      gate_(std::exchange(o.gate_, nullptr)),
       bind_error_(std::move(o.bind_error_)) {}
 Statement& Statement::operator=(Statement&& o) noexcept {
   if (this != &o) {
     if (stmt_) sqlite3_finalize(stmt_);
     db_ = std::exchange(o.db_, nullptr);
     stmt_ = std::exchange(o.stmt_, nullptr);
+    gate_ = std::exchange(o.gate_, nullptr);
     bind_error_ = std::move(o.bind_error_);
   }
   return *this;
@@ -69,9 +81,12 @@ Statement& Statement::Bind(int index, std::string_view value) {
 Result<bool> Statement::Step() {
   if (!bind_error_.empty())
     return MakeError("sqlite_error", "bind: " + bind_error_);
+  const bool writes = gate_ != nullptr && sqlite3_stmt_readonly(stmt_) == 0;
+  if (writes && gate_->Closed()) return GateClosed();
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
+  if (writes && IsLockError(rc)) gate_->Close();
   return SqlError(db_, "step");
 }
 
@@ -162,13 +177,15 @@ Result<Database> Database::Open(const std::string& path) {
 Database::Database(Database&& o) noexcept
     : db_(std::exchange(o.db_, nullptr)),
       path_(std::move(o.path_)),
-      read_only_(std::move(o.read_only_)) {}
+      read_only_(std::move(o.read_only_)),
+      gate_(std::move(o.gate_)) {}
 Database& Database::operator=(Database&& o) noexcept {
   if (this != &o) {
     if (db_) sqlite3_close(db_);
     db_ = std::exchange(o.db_, nullptr);
     path_ = std::move(o.path_);
     read_only_ = std::move(o.read_only_);
+    gate_ = std::move(o.gate_);
   }
   return *this;
 }
@@ -183,7 +200,13 @@ Database::~Database() {
 Status Database::Exec(std::string_view sql) {
   char* err = nullptr;
   const std::string text(sql);
-  if (sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+  // Schema statements and transactions: writes, all of them (a ROLLBACK
+  // must still go through).
+  const bool rollback = text.rfind("ROLLBACK", 0) == 0;
+  if (!rollback && gate_ && gate_->Closed()) return GateClosed();
+  if (const int rc = sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &err);
+      rc != SQLITE_OK) {
+    if (IsLockError(rc) && gate_) gate_->Close();
     std::string message = err ? err : "unknown error";
     sqlite3_free(err);
     return MakeError("sqlite_error", message);
@@ -197,7 +220,7 @@ Result<Statement> Database::Prepare(std::string_view sql) {
                          nullptr) != SQLITE_OK) {
     return SqlError(db_, "prepare");
   }
-  return Statement(db_, stmt);
+  return Statement(db_, stmt, gate_.get());
 }
 
 Result<int64_t> Database::UserVersion() {
@@ -218,6 +241,12 @@ int64_t Database::LastInsertRowId() const {
 }
 
 int64_t Database::Changes() const { return sqlite3_changes64(db_); }
+
+void Database::SetLockWaits(std::chrono::milliseconds busy_timeout,
+                            std::chrono::milliseconds write_backoff) {
+  sqlite3_busy_timeout(db_, static_cast<int>(busy_timeout.count()));
+  gate_->backoff = write_backoff;
+}
 
 Status Database::Checkpoint() {
   if (sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_TRUNCATE,

@@ -4,6 +4,7 @@
 #ifndef CANARY_STORAGE_SQLITE_DATABASE_H_
 #define CANARY_STORAGE_SQLITE_DATABASE_H_
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -16,6 +17,23 @@ struct sqlite3;
 struct sqlite3_stmt;
 
 namespace canary::storage {
+
+// A connection's writes while another connection (another process holding
+// BEGIN EXCLUSIVE, a backup tool) has the write lock: after a write found
+// the lock taken, writes fail at once ("busy") for 'backoff' instead of
+// each waiting out SQLite's busy timeout, so a thread that must stay live
+// (the station's pipeline) loses one short wait per backoff, not seconds
+// per write. Reads are never held back (WAL lets them run).
+struct WriteGate {
+  std::chrono::steady_clock::duration backoff{};
+  std::chrono::steady_clock::time_point closed_until{};
+  // Whether writes fail now without trying; the error they get.
+  bool Closed() const {
+    return backoff.count() > 0 &&
+           std::chrono::steady_clock::now() < closed_until;
+  }
+  void Close() { closed_until = std::chrono::steady_clock::now() + backoff; }
+};
 
 // What a nullable column gets: NULL when the value is not known.
 inline std::optional<double> OrNull(bool known, double v) {
@@ -48,9 +66,11 @@ class Statement {
 
  private:
   friend class Database;
-  Statement(sqlite3* db, sqlite3_stmt* stmt) : db_(db), stmt_(stmt) {}
+  Statement(sqlite3* db, sqlite3_stmt* stmt, WriteGate* gate)
+      : db_(db), stmt_(stmt), gate_(gate) {}
   sqlite3* db_ = nullptr;
   sqlite3_stmt* stmt_ = nullptr;
+  WriteGate* gate_ = nullptr;  // The connection's; outlives the statement.
   std::string bind_error_;
 };
 
@@ -81,6 +101,11 @@ class Database {
   Result<int64_t> UserVersion();
   // Why the database was opened read-only; empty when it takes writes.
   const std::string& read_only() const { return read_only_; }
+  // How long a statement waits for a lock another connection holds
+  // (default 5 s), and how long writes then fail at once (WriteGate; 0,
+  // the default: never).
+  void SetLockWaits(std::chrono::milliseconds busy_timeout,
+                    std::chrono::milliseconds write_backoff);
   int64_t LastInsertRowId() const;
   // Rows changed by the last INSERT, UPDATE or DELETE.
   int64_t Changes() const;
@@ -99,6 +124,9 @@ class Database {
   sqlite3* db_ = nullptr;
   std::string path_;
   std::string read_only_;
+  // Heap-held so that statements keep pointing at it when the Database
+  // moves.
+  std::unique_ptr<WriteGate> gate_ = std::make_unique<WriteGate>();
 };
 
 // Begins in the constructor, rolls back in the destructor unless committed.

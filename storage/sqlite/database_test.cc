@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <string>
 
@@ -53,6 +54,43 @@ TEST(DatabaseTest, AnExistingDatabaseThatCannotBeWrittenOpensReadOnly) {
     return 0;
   });
   EXPECT_EQ(code, 0);
+  fs::remove_all(dir);
+}
+
+TEST(DatabaseTest, WritesPauseWhileAnotherConnectionHoldsTheLock) {
+  char pattern[] = "/tmp/canary-db-XXXXXX";
+  ASSERT_NE(mkdtemp(pattern), nullptr);
+  const fs::path dir = pattern;
+  const std::string path = (dir / "station.db").string();
+  auto a = Database::Open(path);
+  auto b = Database::Open(path);
+  ASSERT_TRUE(a && b);
+  ASSERT_TRUE(a->Exec("CREATE TABLE t (x INTEGER); INSERT INTO t VALUES (1)"));
+  a->SetLockWaits(std::chrono::milliseconds(10), std::chrono::hours(1));
+  ASSERT_TRUE(b->Exec("BEGIN EXCLUSIVE"));
+  auto insert = [&] {
+    auto stmt = a->Prepare("INSERT INTO t VALUES (2)");
+    return stmt ? stmt->Run() : Status(Unexpected{stmt.error()});
+  };
+  // The first write finds the lock taken (SQLite's own error)...
+  auto first = insert();
+  ASSERT_FALSE(first);
+  EXPECT_EQ(first.error().code, "sqlite_error");
+  // ...later ones fail at once, without waiting, until the backoff ends.
+  auto second = insert();
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().code, "busy");
+  EXPECT_FALSE(a->Exec("BEGIN IMMEDIATE"));
+  // Reads go on.
+  auto read = a->Prepare("SELECT count(*) FROM t");
+  ASSERT_TRUE(read);
+  auto row = read->Step();
+  ASSERT_TRUE(row && *row);
+  EXPECT_EQ(read->ColumnInt(0), 1);
+  ASSERT_TRUE(b->Exec("COMMIT"));
+  // Without a backoff, the next write tries again, and works.
+  a->SetLockWaits(std::chrono::milliseconds(10), std::chrono::milliseconds(0));
+  EXPECT_TRUE(insert());
   fs::remove_all(dir);
 }
 

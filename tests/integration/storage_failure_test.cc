@@ -11,9 +11,12 @@
 // station's log goes through a pipe (StationProcess relay_log), so the limit
 // does not silence the log as well.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -220,6 +223,86 @@ TEST(StorageFailureTest, ADatabaseThatCannotBeWrittenAtStartUpRunsDegraded) {
   EXPECT_EQ(missing, 0u);
   EXPECT_EQ(stored.size(), logged.size());
   EXPECT_GE(logged.size(), 20u) << "the storm was short";
+}
+
+// Issue 26, defect 2: another process holding BEGIN EXCLUSIVE for 10 s while
+// warnings arrived made /api/health take 9.8 s and stalled the live feed:
+// every write on the pipeline waited out the 5 s busy timeout in turn. Now
+// the pipeline waits once a second at most, the live picture goes on, the
+// alarms are shown unstored and held, and stored once each afterwards.
+TEST(StorageFailureTest, AnotherProcessHoldingTheWriteLockFreezesNothing) {
+  StationProcess station({}, /*relay_log=*/true);
+  const fs::path state = station.dir() / "robot-state";
+  const fs::path warnings = station.dir() / "warnings.jsonl";
+  const fs::path sim_log = station.dir() / "sim.log";
+  const fs::path station_log = station.dir() / "station.log";
+  auto sim =
+      station.StartSim({"--robots", "ugv1", "--speed", "4", "--duration", "40",
+                        "--seed", "9", "--warning-storm", "2", "--state-dir",
+                        state.string(), "--warnings-log", warnings.string()});
+  ASSERT_GE(
+      WaitUntil(
+          [&] { return Health(station).value("warnings_stored", 0) >= 4; }, 20),
+      0)
+      << Tail(station_log) << Tail(sim_log);
+  testing::WsClient live(station.port(), "/live");
+
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(station.db_path().c_str(), &other), SQLITE_OK);
+  sqlite3_busy_timeout(other, 5000);
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN EXCLUSIVE", nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(other);
+  double slowest_s = 0;
+  int frames = 0, health_answers = 0;
+  Json during;
+  const auto locked_at = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - locked_at <
+         std::chrono::seconds(8)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto h = testing::HttpGet(station.port(), "/api/health");
+    slowest_s = std::max(slowest_s, std::chrono::duration<double>(
+                                        std::chrono::steady_clock::now() - t0)
+                                        .count());
+    if (h.status == 200) {
+      ++health_answers;
+      during = Json::parse(h.body);
+    }
+    const auto read_until =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(250);
+    while (std::chrono::steady_clock::now() < read_until)
+      frames += live.Read(0.05).has_value() ? 1 : 0;
+  }
+  const uint64_t acked_while_locked = ReadRobotSide(state / "ugv1").acked;
+  ASSERT_EQ(sqlite3_exec(other, "COMMIT", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(other);
+
+  EXPECT_LT(slowest_s, 1.0) << "the pipeline stalled";
+  EXPECT_GE(health_answers, 20);
+  EXPECT_GE(frames, 40) << "the live feed stalled";
+  EXPECT_TRUE(during["storage"].value("failing", false)) << during.dump();
+  EXPECT_GE(during["storage"].value("alarms_unstored", 0), 1) << during.dump();
+  EXPECT_NE(during["storage"].value("last_error", "").find("locked"),
+            std::string::npos)
+      << during.dump();
+
+  // Afterwards every warning is stored once and the robot's ack moves on.
+  const auto sim_status = sim->Wait(90);
+  ASSERT_TRUE(sim_status.has_value()) << Tail(sim_log);
+  EXPECT_EQ(*sim_status, 0) << "not every warning was acknowledged\n"
+                            << Tail(sim_log) << Tail(station_log);
+  EXPECT_GT(ReadRobotSide(state / "ugv1").acked, acked_while_locked);
+  const auto logged = testing::LoggedWarnings(warnings);
+  Db db(station.db_path());
+  ASSERT_EQ(db.error(), "");
+  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
+  std::map<testing::WarningKey, int> stored;
+  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
+  std::size_t missing = 0;
+  for (const auto& key : logged) missing += stored[key] != 1;
+  EXPECT_EQ(missing, 0u);
+  EXPECT_EQ(stored.size(), logged.size());
 }
 
 }  // namespace
