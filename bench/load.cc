@@ -49,6 +49,10 @@ Usage: canary-load --station ws://HOST:PORT --token-dir DIR --cookie C [options]
   --dashboards M  dashboard clients on /live, each timing every probe (default 1)
   --warning-hz F  robot-side gas warnings per second per robot (default 1);
                   every dashboard must receive every one
+  --addresses A   spread robots and dashboards over A loopback addresses,
+                  127.0.0.2 onwards (a fleet behind several gateways; the
+                  station limits what one address may open); default 0, the
+                  system's choice
 )";
 
 struct Args {
@@ -60,7 +64,13 @@ struct Args {
   int dashboards = 1;
   double warning_hz = 1;
   std::string cookie;
+  int addresses = 0;  // 0: connect from the system's choice.
 };
+
+// Client k's address among 'n' loopback ones, 127.0.0.2 onwards.
+std::string LocalAddress(int k, int n) {
+  return "127.0.0." + std::to_string(2 + k % n);
+}
 
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return NAN;
@@ -103,6 +113,8 @@ int main(int argc, char** argv) {
       a.warning_hz = std::stod(v);
     else if (k == "--cookie")
       a.cookie = v;
+    else if (k == "--addresses")
+      a.addresses = std::stoi(v);
     else {
       std::cerr << kUsage;
       return 2;
@@ -129,7 +141,15 @@ int main(int argc, char** argv) {
   std::vector<std::unique_ptr<websocket::stream<beast::tcp_stream>>> lives;
   for (int d = 0; d < a.dashboards; ++d) {
     auto live = std::make_unique<websocket::stream<beast::tcp_stream>>(ioc);
-    live->next_layer().connect(endpoint);
+    if (a.addresses > 0) {
+      auto& socket = live->next_layer().socket();
+      socket.open(endpoint.endpoint().protocol());
+      socket.bind({boost::asio::ip::make_address(LocalAddress(d, a.addresses)),
+                   0});
+      socket.connect(endpoint.endpoint());
+    } else {
+      live->next_layer().connect(endpoint);
+    }
     live->set_option(websocket::stream_base::decorator(
         [cookie = a.cookie](websocket::request_type& req) {
           req.set(beast::http::field::cookie, cookie);
@@ -189,6 +209,7 @@ int main(int argc, char** argv) {
                        {"probe", "gas", "Ar", "ppm", "other"},
                        {"load-warning", "gas", "CO", "ppm", "other"}};
     o.hello.software = "canary-load";
+    if (a.addresses > 0) o.local_address = LocalAddress(r, a.addresses);
     clients.push_back(std::make_unique<robot_link::RobotLinkClient>(o));
     if (auto st = clients.back()->Start(); !st) {
       std::cerr << st.error().message << "\n";
@@ -280,8 +301,17 @@ int main(int argc, char** argv) {
       std::chrono::duration<double>(Clock::now() - start).count();
   bool delivered = true;
   uint64_t bulk_dropped = 0, wire_sent = 0;
+  // Every robot flushes at once: one after the other, fifty robots could
+  // take ten seconds each.
+  {
+    std::vector<char> flushed(clients.size(), 0);
+    std::vector<std::thread> flushers;
+    for (std::size_t i = 0; i < clients.size(); ++i)
+      flushers.emplace_back([&, i] { flushed[i] = clients[i]->Flush(10); });
+    for (auto& t : flushers) t.join();
+    for (const char f : flushed) delivered = delivered && f != 0;
+  }
   for (auto& c : clients) {
-    delivered = c->Flush(10) && delivered;
     const auto s = c->stats();
     bulk_dropped += s.dropped;
     wire_sent += s.sent;

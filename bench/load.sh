@@ -4,13 +4,15 @@
 # runs canary-load (laser, odometry and gas at realistic rates plus one
 # robot-side warning a second per robot; latency of each gas reading from
 # Send() on the robot to its frame on every dashboard; every warning must
-# reach every dashboard). Reports the station's CPU and peak memory.
-# Usage: bench/load.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1]
+# reach every dashboard). Robots and dashboards connect from ADDRESSES
+# loopback addresses (127.0.0.2 onwards). Reports the station's CPU, peak
+# memory and its RSS every 5 s.
+# Usage: bench/load.sh [ROBOTS=4] [DURATION=20] [LASER_HZ=20] [BEAMS=361] [ODOM_HZ=50] [GAS_HZ=5] [DASHBOARDS=1] [ADDRESSES=10]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CANARY_BUILD_BENCH=ON scripts/build >&2
 robots=${1:-4} duration=${2:-20} laser_hz=${3:-20} beams=${4:-361} odom_hz=${5:-50} gas_hz=${6:-5}
-dashboards=${7:-1}
+dashboards=${7:-1} addresses=${8:-10}
 dir=$(mktemp -d)
 trap 'kill $station 2>/dev/null || true; rm -rf "$dir"' EXIT
 build/bin/canary-station --listen 127.0.0.1:0 --port-file "$dir/port" --db "$dir/c.db" 2>"$dir/station.log" &
@@ -25,9 +27,15 @@ printf 'load viewer password\n' | build/bin/canary-station users add load --role
 curl -s -c "$dir/jar" -H 'Content-Type: application/json' \
   -d '{"name":"load","password":"load viewer password"}' "http://127.0.0.1:$port/api/login" >/dev/null
 cookie="canary_session=$(awk '$6 == "canary_session" {print $7}' "$dir/jar")"
+# The station's resident memory every 5 s, to see whether it levels off.
+( while kill -0 "$station" 2>/dev/null; do
+    awk '/VmRSS/ {printf "%d ", $2 / 1024}' "/proc/$station/status" 2>/dev/null >>"$dir/rss"
+    sleep 5
+  done ) &
+sampler=$!
 build/bin/canary-load --station "ws://127.0.0.1:$port" --token-dir "$dir/tokens" --cookie "$cookie" \
   --robots "$robots" --duration "$duration" --laser-hz "$laser_hz" --beams "$beams" \
-  --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" 2>"$dir/bench.log" ||
+  --odom-hz "$odom_hz" --gas-hz "$gas_hz" --dashboards "$dashboards" --addresses "$addresses" 2>"$dir/bench.log" ||
   load_status=$?
 # The station's side is read even when the load failed (that is when its
 # counters say most).
@@ -41,4 +49,6 @@ print(f"  station: accepted {h['messages_accepted']} rejected {h['messages_rejec
       f"scans {h['scans_inserted']} shed {h['scans_shed']} dashboard frames dropped {h['dropped_frames']} "
       f"cpu {cpu:.1f} s (~{100*cpu/d:.0f}% of one core over the run) peak RSS {peak/1024:.0f} MiB")
 PY
+kill "$sampler" 2>/dev/null || true
+echo "  station RSS every 5 s (MiB): $(cat "$dir/rss" 2>/dev/null)"
 exit "${load_status:-0}"

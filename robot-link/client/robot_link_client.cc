@@ -582,6 +582,20 @@ class RobotLinkClient::Impl : public std::enable_shared_from_this<Impl> {
     auto conn = std::make_shared<Connection>(ioc_, tls_.get());
     conn_ = conn;
     conn->tcp().expires_after(ConnectTimeout());
+    if (!options_.local_address.empty()) {
+      const tcp::endpoint station = *results.begin();
+      beast::error_code bind_ec;
+      auto& socket = conn->tcp().socket();
+      const auto local = net::ip::make_address(options_.local_address, bind_ec);
+      if (!bind_ec) socket.open(station.protocol(), bind_ec);
+      if (!bind_ec) socket.bind({local, 0}, bind_ec);
+      if (bind_ec) return Fail(conn, "bind", bind_ec);
+      conn->tcp().async_connect(
+          station, [self = shared_from_this(), conn](beast::error_code e) {
+            self->OnConnect(conn, e);
+          });
+      return;
+    }
     conn->tcp().async_connect(
         results,
         [self = shared_from_this(), conn](

@@ -75,6 +75,10 @@ struct RobotLinkClientOptions {
   double reconnect_delay_s = 1.0;  // First retry; doubles per failure, +-20 %.
   double max_reconnect_delay_s = 8.0;
   double connect_timeout_s = 5.0;
+  // The local address to connect from (a robot with several interfaces, or
+  // a load test spreading its robots over 127.0.0.0/8); empty: the
+  // system's choice. The station's first resolved address is used then.
+  std::string local_address;
   // Fault injection for tests and the simulator: the probability that a
   // queued message is thrown away instead of sent (a lossy radio), seeded.
   double drop_probability = 0;
