@@ -144,8 +144,8 @@ int main(int argc, char** argv) {
     if (a.addresses > 0) {
       auto& socket = live->next_layer().socket();
       socket.open(endpoint.endpoint().protocol());
-      socket.bind({boost::asio::ip::make_address(LocalAddress(d, a.addresses)),
-                   0});
+      socket.bind(
+          {boost::asio::ip::make_address(LocalAddress(d, a.addresses)), 0});
       socket.connect(endpoint.endpoint());
     } else {
       live->next_layer().connect(endpoint);
@@ -252,7 +252,9 @@ int main(int argc, char** argv) {
     return std::chrono::nanoseconds(static_cast<int64_t>(1e9 / hz));
   };
   uint64_t messages = 0, warnings = 0;
-  double t_s = 0;
+  // Each robot's own distance along a 50 m drift, there and back (a jump
+  // back to the start would be refused as implausible motion).
+  std::vector<double> along_m(a.robots, 0.0);
   while (true) {
     const auto now = Clock::now();
     if (now >= end) break;
@@ -261,9 +263,9 @@ int main(int argc, char** argv) {
       auto& n = next[r];
       auto& c = *clients[r];
       if (now >= n.odom) {
-        t_s += 0.001;
-        c.Send(robot_link::Odometry{std::fmod(t_s, 50.0), 1.0, 0, 0.1, 0.5, 0},
-               WallNow());
+        along_m[r] += 0.5 / a.odom_hz;  // 0.5 m/s.
+        const double x_m = 25.0 - std::abs(std::fmod(along_m[r], 100.0) - 50.0);
+        c.Send(robot_link::Odometry{x_m, 1.0, 0, 0.1, 0.5, 0}, WallNow());
         n.odom += period(a.odom_hz);
         messages++;
       }

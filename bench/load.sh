@@ -48,6 +48,10 @@ h = json.loads(sys.argv[1]); cpu = float(sys.argv[2]); d = float(sys.argv[3]); p
 print(f"  station: accepted {h['messages_accepted']} rejected {h['messages_rejected']} "
       f"scans {h['scans_inserted']} shed {h['scans_shed']} dashboard frames dropped {h['dropped_frames']} "
       f"cpu {cpu:.1f} s (~{100*cpu/d:.0f}% of one core over the run) peak RSS {peak/1024:.0f} MiB")
+slam = h.get('slam') or {}
+print(f"  refused by code {h.get('rejected_by_code', {})}; SLAM: submitted {slam.get('scans_submitted')} "
+      f"skipped {slam.get('scans_skipped')} dropped {slam.get('scans_dropped')} updates {slam.get('updates')}; "
+      f"upgrades refused {h.get('websocket_upgrades_refused')}")
 PY
 kill "$sampler" 2>/dev/null || true
 echo "  station RSS every 5 s (MiB): $(cat "$dir/rss" 2>/dev/null)"
