@@ -216,6 +216,9 @@ Usage: canary-station [options]
                                    (default 64)
   --max-waiting-robot-links-per-address N
                                    the same from one address; then 503 (default 16)
+  --hello-timeout S                a robot link's time to say hello (default 10)
+  --hello-timeout-under-pressure S the same while half the waiting places are taken
+                                   (default 2)
   --planner NAME       mission control's path planner: ellipse (default) or grid
   --explore-bounds MIN_X,MIN_Y,MAX_X,MAX_Y  explore looks for frontiers only in this area
                        (site frame, metres; default: anywhere)
@@ -309,6 +312,18 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
        : a == "--max-connections-per-address"
            ? out.config.max_connections_per_address
            : out.config.max_connections) = std::stoi(*v);
+    } else if (a == "--hello-timeout" ||
+               a == "--hello-timeout-under-pressure") {
+      auto v = value();
+      if (!v) return Unexpected{v.error()};
+      if (v->empty() || v->size() > 3 ||
+          v->find_first_not_of("0123456789") != std::string::npos ||
+          std::stoi(*v) < 1 || std::stoi(*v) > 600) {
+        return MakeError("bad_config", a + " wants 1..600 (seconds)");
+      }
+      (a == "--hello-timeout" ? out.config.links.hello_timeout
+                              : out.config.links.hello_timeout_under_pressure) =
+          std::chrono::seconds(std::stoi(*v));
     } else if (a == "--max-robot-links-per-address" ||
                a == "--max-dashboards-per-address" ||
                a == "--max-waiting-robot-links" ||

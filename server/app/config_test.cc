@@ -63,6 +63,14 @@ TEST(ConfigTest, WebSocketLimitsPerAddressAndKindAreFlags) {
   EXPECT_EQ(p->config.links.max_dashboards_per_address, 8u);
   EXPECT_EQ(p->config.links.max_waiting_robot_links, 200u);
   EXPECT_EQ(p->config.links.max_waiting_robot_links_per_address, 50u);
+  auto hello =
+      Parse({"--hello-timeout", "30", "--hello-timeout-under-pressure", "5"});
+  ASSERT_TRUE(hello.has_value()) << hello.error().message;
+  EXPECT_EQ(hello->config.links.hello_timeout, std::chrono::seconds(30));
+  EXPECT_EQ(hello->config.links.hello_timeout_under_pressure,
+            std::chrono::seconds(5));
+  EXPECT_FALSE(Parse({"--hello-timeout", "0"}).has_value());
+  EXPECT_FALSE(Parse({"--hello-timeout-under-pressure", "601"}).has_value());
   const LinkLimits defaults = Parse({})->config.links;
   EXPECT_EQ(defaults.max_robot_links_per_address, 96u);
   EXPECT_EQ(defaults.max_dashboards_per_address, 64u);

@@ -110,6 +110,9 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
   LoginResult result;
   const std::string user_name(name);
   const Actor actor{IsValidUserName(name) ? user_name : "-", remote};
+  // A name no account can have is throttled (and logged) as "-": it must
+  // not cost memory or log lines its own size.
+  const std::string& throttle_key = actor.name;
   std::string hash;
   bool known = false, disabled = false;
   {
@@ -129,7 +132,7 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
       hash = user->password_hash;
     }
     const auto wait =
-        WaitLocked(user_name, remote, user ? &*user : nullptr, now);
+        WaitLocked(throttle_key, remote, user ? &*user : nullptr, now);
     if (wait.seconds > 0) {
       logins_refused_++;
       result.retry_after_s = std::ceil(wait.seconds);
@@ -161,7 +164,7 @@ LoginResult AuthService::Login(std::string_view name, std::string_view password,
     std::string detail = !known         ? "unknown user"
                          : !password_ok ? "wrong password"
                                         : "account disabled";
-    detail += RecordFailureLocked(user_name, remote, !known, now);
+    detail += RecordFailureLocked(throttle_key, remote, !known, now);
     AuditLocked(actor, "login", user_name, "failed", detail, now);
     result.code = LoginResult::Code::kInvalid;
     result.message = std::string(kInvalidLogin);
@@ -447,11 +450,16 @@ std::string AuthService::RecordFailureLocked(const std::string& name,
     auto user = store_.FindUser(name);
     if (user && user->has_value()) {
       storage::UserRecord u = **user;
+      // locked_until is the last failure plus its delay: a count that old
+      // is forgotten, as the throttle forgets names without an account.
+      if (u.failed_logins > 0 && SecondsBetween(u.locked_until, now) >
+                                     throttle_.options().forget_after_s) {
+        u.failed_logins = 0;
+      }
       u.failed_logins++;
       account_delay_s = ThrottleDelayS(throttle_.options().account,
                                        static_cast<int>(u.failed_logins));
-      u.locked_until =
-          account_delay_s > 0 ? After(now, account_delay_s) : Time{};
+      u.locked_until = After(now, account_delay_s);
       if (auto s = store_.UpdateUser(u); !s)
         CANARY_LOG(Error) << "cannot record a failed login: "
                           << s.error().message;

@@ -163,7 +163,11 @@ Status CheckPasswordPolicy(std::string_view password,
   const std::string core = Core(password);
   for (const std::string& candidate :
        {lower, core, Unleet(lower), Core(Unleet(lower)), Unleet(core)}) {
-    if (!candidate.empty() && lists.words.contains(candidate)) {
+    // A core of a few letters among many digits and symbols is not a word
+    // a guesser starts from (cracklib's list has single letters).
+    const bool meaningful =
+        candidate.size() >= 4 || candidate.size() == lower.size();
+    if (meaningful && lists.words.contains(candidate)) {
       return MakeError("weak_password",
                        "that password is a common one or a dictionary word "
                        "(with digits or symbols around it, or letters swapped "

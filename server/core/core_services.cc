@@ -81,6 +81,10 @@ Status CoreServices::Load() {
                                           opened.error().message);
   }
   sensor_store.emplace(std::move(*opened));
+  if (!sensor_store->read_only().empty() && store.read_only().empty()) {
+    health.Failed("the sensor records are read-only: " +
+                  sensor_store->read_only());
+  }
   // Both connections are written on the pipeline thread, which must keep
   // the live picture going while another process holds the database's
   // write lock: one short wait a second, then writes fail at once (alarms

@@ -140,11 +140,19 @@ LinkRegistry::RefusalNote LinkRegistry::Refused(uint64_t session_id,
   const std::string& address = it->second.address;
   if (address.empty()) return {true, 0};
   if (failures_.size() >= kMaxFailureAddresses && !failures_.count(address)) {
+    // Full (many addresses guessing): those whose budget is whole again go,
+    // then, if need be, the one logged longest ago (its unlogged count with
+    // it: a summary is a courtesy, memory is not).
     for (auto f = failures_.begin(); f != failures_.end();) {
       Refill(f->second, now);
-      const bool idle = f->second.budget >= limits_.hello_failure_budget &&
-                        f->second.unlogged == 0;
+      const bool idle = f->second.budget >= limits_.hello_failure_budget;
       f = idle ? failures_.erase(f) : std::next(f);
+    }
+    while (failures_.size() >= kMaxFailureAddresses) {
+      failures_.erase(std::min_element(
+          failures_.begin(), failures_.end(), [](const auto& a, const auto& b) {
+            return a.second.logged < b.second.logged;
+          }));
     }
   }
   auto [f, fresh] = failures_.try_emplace(address);

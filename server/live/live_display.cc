@@ -12,25 +12,29 @@ void LiveDisplay::ShowAlarm(const storage::AlarmRecord& alarm,
                  how == AlarmBook::Shown::kRaised ? AlarmShown::kRaised
                                                   : AlarmShown::kUpdated,
                  stored),
-      must_deliver);
+      must_deliver, /*urgent=*/true);
 }
 
 void LiveDisplay::ShowAlarmMoved(const storage::AlarmRecord& alarm) {
   // The next move or the snapshot carries it too: droppable.
-  feed_->Broadcast(AlarmFrame(alarm, AlarmShown::kUpdated, true), false);
+  // Urgent like every alarm frame: a later acknowledgement must not be
+  // overtaken by an older state of the alarm.
+  feed_->Broadcast(AlarmFrame(alarm, AlarmShown::kUpdated, true), false,
+                   /*urgent=*/true);
 }
 
 void LiveDisplay::ShowAlarmAcknowledged(const storage::AlarmRecord& alarm) {
   feed_->Broadcast(AlarmFrame(alarm, AlarmShown::kAcknowledged, std::nullopt),
-                   true);
+                   true, /*urgent=*/true);
 }
 
 void LiveDisplay::ShowGas(const GasShown& reading) {
-  feed_->Broadcast(GasFrame(reading), false);
+  // A reading must not wait behind the robots' states and the map.
+  feed_->Broadcast(GasFrame(reading), false, /*urgent=*/true);
 }
 
 void LiveDisplay::ShowCommand(const storage::CommandRecord& command) {
-  feed_->Broadcast(CommandFrame(command), true);
+  feed_->Broadcast(CommandFrame(command), true, /*urgent=*/true);
 }
 
 void LiveDisplay::ShowMission(const Mission& mission) {

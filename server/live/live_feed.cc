@@ -9,26 +9,39 @@ void LiveFeed::Add(const std::shared_ptr<WebSocketSession>& session) {
   session->CountDropsIn(dropped_);
 }
 
-void LiveFeed::Remove(uint64_t session_id) { sessions_.erase(session_id); }
+void LiveFeed::Remove(uint64_t session_id) {
+  sessions_.erase(session_id);
+  resynced_.erase(session_id);
+}
 
-void LiveFeed::Broadcast(std::string frame, bool must_deliver) {
+void LiveFeed::Broadcast(std::string frame, bool must_deliver, bool urgent) {
   if (sessions_.empty()) return;
   auto shared = std::make_shared<const std::string>(std::move(frame));
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     if (auto s = it->second.lock()) {
-      s->Send(shared, must_deliver);
+      s->Send(shared, must_deliver, urgent);
       ++it;
     } else {
+      resynced_.erase(it->first);
       it = sessions_.erase(it);
     }
   }
 }
 
-std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::TakeLagging() {
+std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::TakeLagging(
+    std::chrono::steady_clock::time_point now,
+    std::chrono::steady_clock::duration min_interval) {
   std::vector<std::shared_ptr<WebSocketSession>> lagging;
   for (const auto& [id, weak] : sessions_) {
     auto s = weak.lock();
-    if (s && s->TakeResyncNeeded()) lagging.push_back(std::move(s));
+    if (!s) continue;
+    if (const auto last = resynced_.find(id);
+        last != resynced_.end() && now - last->second < min_interval) {
+      continue;  // Its flag stays set for its turn.
+    }
+    if (!s->TakeResyncNeeded()) continue;
+    resynced_[id] = now;
+    lagging.push_back(std::move(s));
   }
   return lagging;
 }

@@ -11,6 +11,7 @@
 #define CANARY_SERVER_LIVE_LIVE_FEED_H_
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -29,14 +30,20 @@ class LiveFeed {
   void Add(const std::shared_ptr<WebSocketSession>& session);
   void Remove(uint64_t session_id);
 
-  // Queues 'frame' to every dashboard. O(dashboards); the frame is copied
-  // once, not per dashboard.
-  void Broadcast(std::string frame, bool must_deliver);
+  // Queues 'frame' to every dashboard ('urgent': ahead of queued state,
+  // WebSocketSession::Send). O(dashboards); the frame is copied once, not
+  // per dashboard.
+  void Broadcast(std::string frame, bool must_deliver, bool urgent = false);
 
-  // The dashboards that lost droppable frames since the last call: their
-  // map and trails have holes, and each is to be sent the full state again
-  // (which the dashboard takes as a reset).
-  std::vector<std::shared_ptr<WebSocketSession>> TakeLagging();
+  // The dashboards that lost droppable frames since they were last taken:
+  // their map and trails have holes, and each is to be sent the full state
+  // again (which the dashboard takes as a reset). A dashboard taken less
+  // than 'min_interval' before 'now' (steady clock) waits for its turn:
+  // resending everything to a dashboard that cannot keep up only makes it
+  // (and the station, which builds the state) fall further behind.
+  std::vector<std::shared_ptr<WebSocketSession>> TakeLagging(
+      std::chrono::steady_clock::time_point now,
+      std::chrono::steady_clock::duration min_interval);
 
   // Every dashboard still open (to close those whose login ended, to send
   // everyone a new snapshot).
@@ -50,6 +57,8 @@ class LiveFeed {
 
  private:
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+  // When each dashboard was last taken as lagging.
+  std::unordered_map<uint64_t, std::chrono::steady_clock::time_point> resynced_;
   // Each session adds its drops here itself, on its strand.
   const std::shared_ptr<std::atomic<uint64_t>> dropped_ =
       std::make_shared<std::atomic<uint64_t>>(0);

@@ -37,7 +37,7 @@ TEST(LiveFeedTest, EveryDashboardGetsEveryFrameInOrder) {
     }
   }
   EXPECT_EQ(feed.dropped_frames(), 0u);
-  EXPECT_TRUE(feed.TakeLagging().empty());
+  EXPECT_TRUE(feed.TakeLagging(std::chrono::steady_clock::now(), 10s).empty());
   feed.Remove(a.session()->id());
   feed.Broadcast("only b", false);
   EXPECT_EQ(b.Read(5s).message, "only b");
@@ -70,10 +70,21 @@ TEST(LiveFeedTest, ASlowDashboardIsNamedForAResyncAndTheOthersAreNot) {
   EXPECT_TRUE(Eventually([&] {
     return feed.dropped_frames() == slow.session()->dropped_frames();
   }));
-  const auto lagging = feed.TakeLagging();
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto lagging = feed.TakeLagging(t0, 10s);
   ASSERT_EQ(lagging.size(), 1u);
   EXPECT_EQ(lagging[0]->id(), slow.session()->id());
-  EXPECT_TRUE(feed.TakeLagging().empty());  // Until it lags again.
+  EXPECT_TRUE(feed.TakeLagging(t0, 10s).empty());  // Until it lags again.
+  // It lags again at once: its next full state waits for its turn, so a
+  // dashboard that cannot keep up is not sent everything every tick.
+  const uint64_t dropped = feed.dropped_frames();
+  for (int i = 0; i < 16; ++i) feed.Broadcast(tile, false);
+  ASSERT_TRUE(Eventually([&] { return feed.dropped_frames() > dropped; }));
+  EXPECT_TRUE(feed.TakeLagging(t0 + 2s, 10s).empty());
+  EXPECT_TRUE(feed.TakeLagging(t0 + 9s, 10s).empty());
+  const auto later = feed.TakeLagging(t0 + 10s, 10s);
+  ASSERT_EQ(later.size(), 1u);
+  EXPECT_EQ(later[0]->id(), slow.session()->id());
 }
 
 TEST(LiveFeedTest, ADashboardThatLeftIsForgottenAtTheNextBroadcast) {

@@ -9,13 +9,14 @@
 
 namespace canary::server {
 
-void LivePublisher::SendSnapshot(
-    const std::shared_ptr<WebSocketSession>& session) {
-  auto send = [&](std::string frame) {
-    session->Send(std::make_shared<const std::string>(std::move(frame)), true);
+std::vector<std::shared_ptr<const std::string>>
+LivePublisher::SnapshotFrames() {
+  std::vector<std::shared_ptr<const std::string>> frames;
+  auto add = [&](std::string frame) {
+    frames.push_back(std::make_shared<const std::string>(std::move(frame)));
   };
-  send(HelloFrame({deps_.version, deps_.grid_options, deps_.site_frame->view(),
-                   deps_.thresholds, deps_.clock->Now()}));
+  add(HelloFrame({deps_.version, deps_.grid_options, deps_.site_frame->view(),
+                  deps_.thresholds, deps_.clock->Now()}));
   std::vector<SnapshotRobot> robots;
   for (const auto& [id, r] : *deps_.robots) {
     robots.push_back({&r.view, deps_.sensors_of(r),
@@ -31,14 +32,20 @@ void LivePublisher::SendSnapshot(
   for (const auto& [id, m] : deps_.missions->missions()) missions.push_back(&m);
   const auto& planning = deps_.missions->planning_map();
   const auto& recent = deps_.alarms->recent();
-  send(SnapshotFrame(
+  add(SnapshotFrame(
       robots, missions,
       planning ? std::optional<uint64_t>(planning->version) : std::nullopt,
       {recent.begin(), recent.end()}, commands));
   for (auto& f : TileFrames(*deps_.grid, deps_.grid->AllTiles(),
                             options_.tiles_per_frame)) {
-    send(std::move(f));
+    add(std::move(f));
   }
+  return frames;
+}
+
+void LivePublisher::SendSnapshot(
+    const std::shared_ptr<WebSocketSession>& session) {
+  for (auto& f : SnapshotFrames()) session->Send(std::move(f), true);
 }
 
 void LivePublisher::FlushRobots() {
@@ -64,10 +71,14 @@ bool LivePublisher::FlushTiles() {
 void LivePublisher::ResyncLagging() {
   // A dashboard that lost frames (slow link) has holes in its map and
   // trails; the whole state again, which it takes as a reset.
-  for (const auto& s : deps_.feed->TakeLagging()) {
+  const auto lagging = deps_.feed->TakeLagging(deps_.clock->SteadyNow(),
+                                               options_.min_resync_interval);
+  if (lagging.empty()) return;
+  const auto frames = SnapshotFrames();
+  for (const auto& s : lagging) {
     CANARY_LOG(Info) << "dashboard " << s->remote()
                      << " fell behind: sending the full state again";
-    SendSnapshot(s);
+    for (const auto& f : frames) s->Send(f, true);
   }
 }
 

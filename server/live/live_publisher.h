@@ -7,6 +7,7 @@
 #ifndef CANARY_SERVER_LIVE_LIVE_PUBLISHER_H_
 #define CANARY_SERVER_LIVE_LIVE_PUBLISHER_H_
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -35,6 +36,10 @@ struct LivePublisherOptions {
   // A snapshot's trail per robot is thinned to this many points.
   std::size_t snapshot_trail_points = 5'000;
   int64_t snapshot_commands = 100;  // The newest, in the snapshot.
+  // A dashboard that keeps losing frames is sent the whole state again at
+  // most this often.
+  std::chrono::steady_clock::duration min_resync_interval =
+      std::chrono::seconds(10);
 };
 
 class LivePublisher {
@@ -72,12 +77,17 @@ class LivePublisher {
   void FlushRobots();
   // The tiles that changed since the last call: whether there were any.
   bool FlushTiles();
-  // The whole state again to each dashboard that lost frames.
+  // The whole state again to each dashboard that lost frames (at most once
+  // per min_resync_interval each). The state is built once for all of them.
   void ResyncLagging();
   // The stats frame (the /api/health body).
   void BroadcastStats(nlohmann::json health);
 
  private:
+  // The frames of SendSnapshot, built once, to send to any number of
+  // dashboards.
+  std::vector<std::shared_ptr<const std::string>> SnapshotFrames();
+
   const LivePublisherOptions options_;
   const Deps deps_;
 };

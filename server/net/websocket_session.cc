@@ -124,11 +124,12 @@ void WebSocketSession::Grant(std::size_t max_message_bytes,
 }
 
 void WebSocketSession::Send(std::shared_ptr<const std::string> frame,
-                            bool must_deliver) {
-  net::post(executor(), [self = shared_from_this(),
-                         f = Frame{std::move(frame), must_deliver}]() mutable {
-    self->Enqueue(std::move(f));
-  });
+                            bool must_deliver, bool urgent) {
+  net::post(executor(),
+            [self = shared_from_this(),
+             f = Frame{std::move(frame), must_deliver, urgent}]() mutable {
+              self->Enqueue(std::move(f));
+            });
 }
 
 void WebSocketSession::CountDropsIn(
@@ -145,21 +146,36 @@ void WebSocketSession::CountDropsIn(
 void WebSocketSession::Enqueue(Frame frame) {
   if (!open_ || close_requested_) return;
   queued_bytes_ += frame.data->size();
-  queue_.push_back(std::move(frame));
-  // Make room by dropping the oldest droppable frames, never the one on the
-  // wire (the front while writing).
-  auto it = queue_.begin() + (writing_ ? 1 : 0);
-  while ((queue_.size() > limits_.max_queued_frames ||
-          queued_bytes_ > limits_.max_queued_bytes) &&
-         it != queue_.end()) {
-    if (!it->must_deliver) {
-      queued_bytes_ -= it->data->size();
-      it = queue_.erase(it);
-      dropped_frames_++;
-      if (drop_total_) ++*drop_total_;
-      resync_needed_ = true;
-    } else {
-      ++it;
+  const auto first = queue_.begin() + (writing_ ? 1 : 0);  // Not on the wire.
+  if (frame.urgent) {
+    // Behind the last urgent or must-deliver frame (their order holds, and
+    // nothing overtakes a snapshot queued before it), ahead of the rest.
+    auto at = queue_.end();
+    while (at != first && !(at - 1)->urgent && !(at - 1)->must_deliver) --at;
+    queue_.insert(at, std::move(frame));
+  } else {
+    queue_.push_back(std::move(frame));
+  }
+  // Make room by dropping the oldest droppable frames, state before urgent
+  // ones, never the one on the wire (the front while writing).
+  const auto over = [&] {
+    return queue_.size() > limits_.max_queued_frames ||
+           queued_bytes_ > limits_.max_queued_bytes;
+  };
+  for (const bool urgent_too : {false, true}) {
+    auto it = queue_.begin() + (writing_ ? 1 : 0);
+    while (over() && it != queue_.end()) {
+      if (!it->must_deliver && (urgent_too || !it->urgent)) {
+        queued_bytes_ -= it->data->size();
+        it = queue_.erase(it);
+        // The flag before the counts: whoever sees a drop counted finds
+        // the resync asked for.
+        resync_needed_ = true;
+        dropped_frames_++;
+        if (drop_total_) ++*drop_total_;
+      } else {
+        ++it;
+      }
     }
   }
   if (queue_.size() > limits_.max_queued_frames ||

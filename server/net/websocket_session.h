@@ -66,8 +66,13 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   // Thread-safe. Queues a text frame. 'must_deliver' frames are never dropped
   // for a slow client; if they alone overflow the queue the client is closed.
-  void Send(std::shared_ptr<const std::string> frame,
-            bool must_deliver = false);
+  // 'urgent' frames (gas readings, alarms, commands) go ahead of the queued
+  // frames that are neither urgent nor must-deliver (robot states, tiles,
+  // stats), behind the others, so that a backlog of state does not delay a
+  // reading; they are dropped only once no such state frame is left to
+  // drop.
+  void Send(std::shared_ptr<const std::string> frame, bool must_deliver = false,
+            bool urgent = false);
   // Thread-safe. Drops queued droppable frames and sends a close frame after
   // the must-deliver ones.
   void Close(boost::beast::websocket::close_code code, std::string reason);
@@ -100,6 +105,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   struct Frame {
     std::shared_ptr<const std::string> data;
     bool must_deliver;
+    bool urgent = false;
   };
   void OnAccept(boost::beast::error_code ec);
   void DoRead();

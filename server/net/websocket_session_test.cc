@@ -93,6 +93,47 @@ TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
   EXPECT_FALSE(pair.session()->TakeResyncNeeded());  // Taken once.
 }
 
+// Issue 26: a gas reading waited behind every robot state and tile queued
+// for a slow dashboard. Urgent frames go ahead of queued state, behind the
+// must-deliver frames queued before them, and are dropped last.
+TEST(WebSocketSessionTest, UrgentFramesOvertakeQueuedStateButNotAlarms) {
+  auto handler = std::make_shared<RecordingHandler>();
+  WebSocketLimits limits;
+  limits.max_queued_frames = 8;
+  WebSocketPair pair(ChannelKind::kLive, handler, limits);
+  ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
+  // More state than loopback's socket buffers hold: the rest queues.
+  const std::string state(256 << 10, 's');
+  for (int i = 0; i < 64; ++i) pair.session()->Send(Frame(state));
+  pair.session()->Send(Frame("alarm 1"), /*must_deliver=*/true,
+                       /*urgent=*/true);
+  for (int i = 0; i < 4; ++i) pair.session()->Send(Frame(state));
+  pair.session()->Send(Frame("gas 1"), false, /*urgent=*/true);
+  pair.session()->Send(Frame("gas 2"), false, /*urgent=*/true);
+  for (int i = 0; i < 4; ++i) pair.session()->Send(Frame(state));
+  pair.session()->Send(Frame("last state"), /*must_deliver=*/true);
+  ASSERT_TRUE(Eventually([&] { return pair.session()->dropped_frames() > 0; }));
+
+  std::vector<std::string> small;  // In the order they came.
+  int state_after_alarm = 0;
+  for (;;) {
+    const auto read = pair.Read(10s);
+    ASSERT_FALSE(read.error) << read.error.message();
+    if (read.message.size() < 100) {
+      small.push_back(read.message);
+      if (read.message == "last state") break;
+      continue;
+    }
+    if (!small.empty()) ++state_after_alarm;
+  }
+  // The alarm ahead of the state queued before it, then both readings in
+  // order, ahead of the state queued between them; state was shed to make
+  // room, never the readings.
+  EXPECT_EQ(small, (std::vector<std::string>{"alarm 1", "gas 1", "gas 2",
+                                             "last state"}));
+  EXPECT_LE(state_after_alarm, 8);
+}
+
 // A shared count takes the drops made before it was given and every one
 // after, and outlives the session.
 TEST(WebSocketSessionTest, DropsAreAddedToASharedCountThatOutlivesTheSession) {

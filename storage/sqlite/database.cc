@@ -123,12 +123,17 @@ std::string Statement::ColumnText(int index) const {
 }
 
 Result<Database> Database::OpenWith(const std::string& path, int flags,
-                                    bool writable) {
+                                    bool writable, int* failed_code) {
   sqlite3* raw = nullptr;
   const int rc =
       sqlite3_open_v2(path.c_str(), &raw, flags | SQLITE_OPEN_NOMUTEX, nullptr);
   Database db(raw, path);
-  if (rc != SQLITE_OK) return SqlError(raw, "open " + path);
+  const auto failed = [&](Unexpected e) {
+    if (failed_code != nullptr)
+      *failed_code = raw ? (sqlite3_extended_errcode(raw) & 0xff) : rc;
+    return e;
+  };
+  if (rc != SQLITE_OK) return failed(SqlError(raw, "open " + path));
   sqlite3_busy_timeout(raw, 5000);
   std::vector<const char*> pragmas = {"PRAGMA foreign_keys=ON"};
   if (writable) {
@@ -138,23 +143,31 @@ Result<Database> Database::OpenWith(const std::string& path, int flags,
   for (const char* pragma : pragmas) {
     // journal_mode returns a row, so step rather than exec-and-ignore.
     auto stmt = db.Prepare(pragma);
-    if (!stmt) return Unexpected{stmt.error()};
-    if (auto s = stmt->Run(); !s) return Unexpected{s.error()};
+    if (!stmt) return failed(Unexpected{stmt.error()});
+    if (auto s = stmt->Run(); !s) return failed(Unexpected{s.error()});
   }
   if (!writable) {
     // Reading at all is what makes it usable.
     auto stmt = db.Prepare("SELECT count(*) FROM sqlite_schema");
-    if (!stmt) return Unexpected{stmt.error()};
-    if (auto s = stmt->Step(); !s) return Unexpected{s.error()};
+    if (!stmt) return failed(Unexpected{stmt.error()});
+    if (auto s = stmt->Step(); !s) return failed(Unexpected{s.error()});
   }
   return db;
 }
 
 Result<Database> Database::Open(const std::string& path) {
-  auto db = OpenWith(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, true);
+  int code = SQLITE_OK;
+  auto db =
+      OpenWith(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, true, &code);
   std::error_code ec;
   if (db || path == ":memory:" || !std::filesystem::is_regular_file(path, ec))
     return db;
+  // Only what a disk that refuses writes says; a lock held at this moment
+  // (SQLITE_BUSY) or a lack of memory is not a reason to run read-only.
+  if (code != SQLITE_READONLY && code != SQLITE_CANTOPEN &&
+      code != SQLITE_IOERR && code != SQLITE_FULL && code != SQLITE_PERM) {
+    return db;
+  }
   // The URI form, so that the path's own characters are not options.
   std::string uri = "file:";
   for (const unsigned char c : path) {
@@ -167,8 +180,9 @@ Result<Database> Database::Open(const std::string& path) {
     }
   }
   const int ro = SQLITE_OPEN_READONLY | SQLITE_OPEN_URI;
-  auto read_only = OpenWith(uri + "?mode=ro", ro, false);
-  if (!read_only) read_only = OpenWith(uri + "?mode=ro&immutable=1", ro, false);
+  auto read_only = OpenWith(uri + "?mode=ro", ro, false, nullptr);
+  if (!read_only)
+    read_only = OpenWith(uri + "?mode=ro&immutable=1", ro, false, nullptr);
   if (!read_only) return db;  // The first reason is the one to tell.
   read_only->read_only_ = db.error().message;
   return read_only;

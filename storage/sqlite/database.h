@@ -117,10 +117,11 @@ class Database {
 
  private:
   Database(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
-  // Opens with 'flags' ('uri': 'path' is a file: URI) and applies the
-  // station's pragmas ('writable': WAL and synchronous too).
+  // Opens with 'flags' ('path' may be a file: URI with SQLITE_OPEN_URI) and
+  // applies the station's pragmas ('writable': WAL and synchronous too). On
+  // failure '*failed_code' (if given) is SQLite's primary result code.
   static Result<Database> OpenWith(const std::string& path, int flags,
-                                   bool writable);
+                                   bool writable, int* failed_code);
   sqlite3* db_ = nullptr;
   std::string path_;
   std::string read_only_;

@@ -97,8 +97,19 @@ TEST(RobotLinkV1Test, RobotsWithoutAValidTokenAreRefusedAndCounted) {
   refused(Hello("ugv1", std::string(64, '0')));  // Wrong token.
   refused(Hello("ugv1", token, "uav"));          // Wrong kind.
   EXPECT_EQ(Get(station, "/api/health")["auth_failures"], 3);
-  EXPECT_NE(station.log().find("wrong token"), std::string::npos);
-  EXPECT_NE(station.log().find("not provisioned"), std::string::npos);
+  // The first refusal from an address is logged with its reason; the next
+  // ones within a minute are only counted (token guessing must not write a
+  // line a try).
+  const std::string log = station.log();
+  EXPECT_NE(log.find("not provisioned"), std::string::npos) << log;
+  std::size_t reasons = 0;
+  for (auto at = log.find(" refused: robot '"); at != std::string::npos;
+       at = log.find(" refused: robot '", at + 1)) {
+    ++reasons;
+  }
+  EXPECT_EQ(reasons, 1u) << log;
+  EXPECT_EQ(log.find("': wrong token"), std::string::npos) << log;
+  EXPECT_EQ(log.find("provisioned as ugv"), std::string::npos) << log;
   // The right token gets in; no robot appears for the refused attempts.
   WsClient ws(station.port(), "/robot");
   ws.SendText(Hello("ugv1", token).dump());

@@ -454,7 +454,10 @@ TEST(StationRobustnessTest, ALinkThatNeverSaysHelloIsClosed) {
 // would keep waiting, kept every real robot out (503). Now the address
 // holding the most waiting links makes room for a robot from another.
 TEST(StationRobustnessTest, SilentLinksFromOtherAddressesCannotKeepARobotOut) {
-  StationProcess station;
+  // The pool stays full for the whole test (a 2 s deadline under pressure
+  // could empty it first on a slow machine, and the counts below with it).
+  StationProcess station(
+      {"--hello-timeout-under-pressure", "30", "--hello-timeout", "30"});
   std::vector<std::unique_ptr<WsClient>> silent;
   // Four attacking addresses, each up to its own cap (16 by default): the
   // station-wide pool of 64 is full.

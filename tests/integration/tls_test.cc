@@ -500,14 +500,14 @@ bool Tls12HandshakeWith(unsigned short port, const std::string& ca_file,
   return !ec;
 }
 
-// Mozilla's intermediate profile: `openssl s_client -tls1_2 -cipher
-// AES128-SHA` and CBC-SHA1 suites no longer connect; HSTS under TLS.
+// Mozilla's intermediate profile: CBC suites no longer connect; HSTS under
+// TLS. (RSA key exchange, `openssl s_client -tls1_2 -cipher AES128-SHA`,
+// needs an RSA certificate: the cipher list test in server/net covers it.)
 TEST(TlsTest, WeakTls12CiphersAreRefusedAndHstsIsSent) {
   TlsStation station;
   station.Start();
-  for (const char* weak :
-       {"ECDHE-ECDSA-AES128-SHA", "ECDHE-ECDSA-AES256-SHA",
-        "ECDHE-ECDSA-AES128-SHA256", "AES128-SHA", "AES128-GCM-SHA256"}) {
+  for (const char* weak : {"ECDHE-ECDSA-AES128-SHA", "ECDHE-ECDSA-AES256-SHA",
+                           "ECDHE-ECDSA-AES128-SHA256"}) {
     EXPECT_FALSE(Tls12HandshakeWith(station.port(), station.cert(), weak))
         << weak;
   }
