@@ -51,7 +51,7 @@ print(f"  station: accepted {h['messages_accepted']} rejected {h['messages_rejec
 slam = h.get('slam') or {}
 print(f"  refused by code {h.get('rejected_by_code', {})}; SLAM: submitted {slam.get('scans_submitted')} "
       f"skipped {slam.get('scans_skipped')} dropped {slam.get('scans_dropped')} updates {slam.get('updates')}; "
-      f"upgrades refused {h.get('websocket_upgrades_refused')}")
+      f"upgrades refused {h.get('websocket_upgrades_refused')}; robot frames now {h.get('live_robot_hz')} Hz")
 PY
 kill "$sampler" 2>/dev/null || true
 echo "  station RSS every 5 s (MiB): $(cat "$dir/rss" 2>/dev/null)"

@@ -651,9 +651,17 @@ export class Store {
       r.lastSeen = str(src.last_seen);
       r.lastSeenMs = parseTime(r.lastSeen);
     }
-    // A robot frame carries the station's latest value per gas, which is at least as new as
-    // any earlier gas frame on this ordered socket, so it replaces the map.
-    if ('gas' in src) r.gas = cleanGasMap(src.gas);
+    // A robot frame carries the station's latest value per gas and replaces the map, but a gas
+    // frame may overtake a queued robot frame (the station sends readings ahead of state to a
+    // dashboard that lags), so a value already held with a newer stamp stays.
+    if ('gas' in src) {
+      const incoming = cleanGasMap(src.gas);
+      for (const [name, held] of Object.entries(r.gas || {})) {
+        const now = incoming[name];
+        if (now && parseTime(held.stamp) > parseTime(now.stamp)) incoming[name] = held;
+      }
+      r.gas = incoming;
+    }
     if ('gps' in src) r.gps = cleanGps(src.gps);
     if ('status' in src) r.status = cleanStatus(src.status);
     if ('clock_offset_s' in src) r.clockOffsetS = num(src.clock_offset_s);

@@ -139,6 +139,7 @@ Json HealthJson(const HealthSources& s) {
            : Json(nullptr)},
       {"grid_cells_dropped", link.mapping.counters().grid_cells_dropped.load()},
       {"dropped_frames", s.station->live_frames_dropped.load()},
+      {"live_robot_hz", s.live_robot_hz},
       {"auth_failures", link.handler.counters().auth_failures.load()},
       {"login_failures", s.auth->login_failures()},
       {"logins_refused", s.auth->logins_refused()},

@@ -53,6 +53,9 @@ struct HealthSources {
   VisionHealth vision;
   std::size_t live_clients = 0;
   double uptime_s = 0;
+  // How often each robot's frame goes to the dashboards now (lower while
+  // they cannot keep up).
+  double live_robot_hz = 10;
 };
 
 nlohmann::json HealthJson(const HealthSources& s);

@@ -192,7 +192,9 @@ void Station::Start() {
 }
 
 void Station::RobotsTick() {
-  FlushRobots();
+  core_->alarms.RetryUnstored();
+  link_->handler.SendAcks();
+  publisher_->RobotTick();  // Slower while the dashboards cannot keep up.
   missions_->Tick();
   link_->handler.SendTimeSyncs();
 }
@@ -210,6 +212,7 @@ void Station::StatsTick() {
     return robot != nullptr && robot->session_id != 0;
   });
   publisher_->ResyncLagging();
+  publisher_->AdaptRobotRate();
   BroadcastStats();
   core_->SaveFeatureMap(false);
   ReloadSensorRecords();
@@ -280,7 +283,8 @@ Json Station::HealthJson() const {
        planning_.get(), config_.missions.planner, link_->slam.get(),
        auth_.get(), connection_limit_.get(), http_counters_.get(), &links_,
        site3d_->Health(), vision_->Health(), live_.size(),
-       std::chrono::duration<double>(clock_.SteadyNow() - started_).count()});
+       std::chrono::duration<double>(clock_.SteadyNow() - started_).count(),
+       10.0 / publisher_->robot_tick_divisor()});
 }
 
 void Station::OnPlanningMap(std::shared_ptr<const mapping::PlanningMap> map) {

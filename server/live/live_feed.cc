@@ -46,6 +46,23 @@ std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::TakeLagging(
   return lagging;
 }
 
+LiveFeed::Losing LiveFeed::TakeLosing() {
+  Losing out;
+  std::unordered_map<uint64_t, uint64_t> seen;
+  for (const auto& [id, weak] : sessions_) {
+    auto s = weak.lock();
+    if (!s) continue;
+    const uint64_t dropped = s->dropped_frames();
+    const auto before = dropped_seen_.find(id);
+    ++out.of;
+    if (dropped > (before == dropped_seen_.end() ? 0 : before->second))
+      ++out.losing;
+    seen[id] = dropped;
+  }
+  dropped_seen_ = std::move(seen);
+  return out;
+}
+
 std::vector<std::shared_ptr<WebSocketSession>> LiveFeed::Sessions() const {
   std::vector<std::shared_ptr<WebSocketSession>> open;
   open.reserve(sessions_.size());

@@ -45,6 +45,15 @@ class LiveFeed {
       std::chrono::steady_clock::time_point now,
       std::chrono::steady_clock::duration min_interval);
 
+  // How many of the dashboards lost frames since the last call, and how
+  // many there are: many of them at once means the station (or the machine)
+  // cannot keep up, one means that one's link is slow. O(dashboards).
+  struct Losing {
+    std::size_t losing = 0;
+    std::size_t of = 0;
+  };
+  Losing TakeLosing();
+
   // Every dashboard still open (to close those whose login ended, to send
   // everyone a new snapshot).
   std::vector<std::shared_ptr<WebSocketSession>> Sessions() const;
@@ -57,6 +66,8 @@ class LiveFeed {
 
  private:
   std::unordered_map<uint64_t, std::weak_ptr<WebSocketSession>> sessions_;
+  // Each dashboard's dropped frames at the last TakeLosing.
+  std::unordered_map<uint64_t, uint64_t> dropped_seen_;
   // When each dashboard was last taken as lagging.
   std::unordered_map<uint64_t, std::chrono::steady_clock::time_point> resynced_;
   // Each session adds its drops here itself, on its strand.

@@ -1,5 +1,6 @@
 #include "server/live/live_publisher.h"
 
+#include <algorithm>
 #include <optional>
 
 #include "common/logging.h"
@@ -57,6 +58,34 @@ void LivePublisher::FlushRobots() {
         false);
     r.trail_pending.clear();
     r.trail_reset = false;
+  }
+}
+
+void LivePublisher::RobotTick() {
+  if (++robot_ticks_ % robot_tick_divisor_ == 0) FlushRobots();
+}
+
+void LivePublisher::AdaptRobotRate() {
+  const auto losing = deps_.feed->TakeLosing();
+  if (losing.of > 0 && 2 * losing.losing >= losing.of) {
+    quiet_stats_ = 0;
+    const int slower = std::min(options_.max_robot_tick_divisor,
+                                2 * robot_tick_divisor_.load());
+    if (slower != robot_tick_divisor_.load()) {
+      robot_tick_divisor_ = slower;
+      CANARY_LOG(Warning) << losing.losing << " of " << losing.of
+                          << " dashboards are losing frames: robot updates "
+                             "slowed to one every "
+                          << robot_tick_divisor_ << " ticks";
+    }
+    return;
+  }
+  if (losing.losing == 0 && robot_tick_divisor_ > 1 &&
+      ++quiet_stats_ >= options_.quiet_stats_to_speed_up) {
+    quiet_stats_ = 0;
+    robot_tick_divisor_ = std::max(1, robot_tick_divisor_.load() / 2);
+    CANARY_LOG(Info) << "dashboards keep up again: robot updates every "
+                     << robot_tick_divisor_ << " ticks";
   }
 }
 

@@ -7,6 +7,7 @@
 #ifndef CANARY_SERVER_LIVE_LIVE_PUBLISHER_H_
 #define CANARY_SERVER_LIVE_LIVE_PUBLISHER_H_
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -36,6 +37,13 @@ struct LivePublisherOptions {
   // A snapshot's trail per robot is thinned to this many points.
   std::size_t snapshot_trail_points = 5'000;
   int64_t snapshot_commands = 100;  // The newest, in the snapshot.
+  // Robot frames go out every robot tick (100 ms in the station). While
+  // half the dashboards or more lose frames (the station or the machine
+  // cannot keep up, not one slow link), every 2nd, 4th... tick, at most
+  // every max_robot_tick_divisor-th; one step back after
+  // quiet_stats_to_speed_up stats ticks in which none lost any.
+  int max_robot_tick_divisor = 5;
+  int quiet_stats_to_speed_up = 5;
   // A dashboard that keeps losing frames is sent the whole state again at
   // most this often.
   std::chrono::steady_clock::duration min_resync_interval =
@@ -75,6 +83,13 @@ class LivePublisher {
   // Every robot whose picture changed since the last call, to every
   // dashboard (droppable: a lagging one is resynced).
   void FlushRobots();
+  // One robot tick: FlushRobots when robot frames are due (AdaptRobotRate).
+  void RobotTick();
+  // One stats tick: slows robot frames down while most dashboards lose
+  // frames, speeds them up again once they keep up (logged either way).
+  void AdaptRobotRate();
+  // Robot frames go out every this many robot ticks (1 at full rate).
+  int robot_tick_divisor() const { return robot_tick_divisor_.load(); }
   // The tiles that changed since the last call: whether there were any.
   bool FlushTiles();
   // The whole state again to each dashboard that lost frames (at most once
@@ -90,6 +105,10 @@ class LivePublisher {
 
   const LivePublisherOptions options_;
   const Deps deps_;
+  // Written on the pipeline, read for /api/health from anywhere.
+  std::atomic<int> robot_tick_divisor_{1};
+  int robot_ticks_ = 0;
+  int quiet_stats_ = 0;
 };
 
 }  // namespace canary::server

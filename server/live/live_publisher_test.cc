@@ -125,5 +125,67 @@ TEST_F(LivePublisherTest, OnlyWhatChangedGoesOutAgain) {
   EXPECT_EQ(Read(), std::vector<std::string>{"stats"});
 }
 
+// Issue 26: when the machine cannot keep up with every dashboard, robot
+// updates slow down in the open (health says how often they go), and
+// speed up again once the dashboards keep up; one slow dashboard among
+// quick ones slows nobody.
+TEST_F(LivePublisherTest, RobotUpdatesSlowWhileMostDashboardsLoseFrames) {
+  RobotState& robot = *robots_.Find("ugv1");
+  auto lose_frames = [&] {
+    // The dashboard does not read: more than its queue and socket take.
+    const std::string big =
+        R"({"type":"tiles","pad":")" + std::string(256 << 10, 't') + R"("})";
+    const uint64_t before = feed_.dropped_frames();
+    for (int i = 0; i < 128; ++i) feed_.Broadcast(big, false);
+    ASSERT_TRUE(::canary::server::testing::Eventually(
+        [&] { return feed_.dropped_frames() > before; }));
+  };
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 1);
+  publisher_->AdaptRobotRate();  // Nothing lost yet.
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 1);
+  std::vector<int> divisors;
+  for (int i = 0; i < 4; ++i) {
+    lose_frames();
+    publisher_->AdaptRobotRate();
+    divisors.push_back(publisher_->robot_tick_divisor());
+  }
+  EXPECT_EQ(divisors, (std::vector<int>{2, 4, 5, 5}));
+  // Robot frames now every 5th tick.
+  Read(1000ms);                  // Drain: what was still being shed is now.
+  publisher_->AdaptRobotRate();  // (Counted as losing: no change at the cap.)
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 5);
+  int sent = 0;
+  for (int tick = 0; tick < 10; ++tick) {
+    robot.dirty = true;
+    publisher_->RobotTick();
+    for (const auto& type : Read(50ms)) sent += type == "robot";
+  }
+  EXPECT_EQ(sent, 2);
+  // Quiet again: one step back per five quiet stats ticks.
+  for (int i = 0; i < 5; ++i) publisher_->AdaptRobotRate();
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 2);
+  for (int i = 0; i < 5; ++i) publisher_->AdaptRobotRate();
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 1);
+}
+
+TEST_F(LivePublisherTest, OneSlowDashboardAmongQuickOnesSlowsNobody) {
+  ::canary::server::testing::WebSocketPair quick1{ChannelKind::kLive, handler_,
+                                                  WebSocketLimits{}};
+  ::canary::server::testing::WebSocketPair quick2{ChannelKind::kLive, handler_,
+                                                  WebSocketLimits{}};
+  feed_.Add(quick1.session());
+  feed_.Add(quick2.session());
+  const std::string big(256 << 10, 't');
+  for (int i = 0; i < 128; ++i) {
+    feed_.Broadcast(big, false);
+    ASSERT_FALSE(quick1.Read(5s).error);
+    ASSERT_FALSE(quick2.Read(5s).error);
+  }
+  ASSERT_TRUE(::canary::server::testing::Eventually(
+      [&] { return dashboard_.session()->dropped_frames() > 0; }));
+  publisher_->AdaptRobotRate();
+  EXPECT_EQ(publisher_->robot_tick_divisor(), 1);
+}
+
 }  // namespace
 }  // namespace canary::server

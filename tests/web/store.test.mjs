@@ -266,6 +266,25 @@ test('a robot frame replaces the gas map and takes null fields as unknown', () =
   assert.deepEqual(Object.keys(r.gas), ['CH4']);
 });
 
+test('a gas frame that overtook a queued robot frame is not undone by it', () => {
+  const s = connected();
+  s.applyRobot({ type: 'robot', robot: robot('ugv1'), trail: [] });
+  // The station sent this reading after the robot frame below was queued; it arrived first.
+  s.applyGas({ type: 'gas', robot: 'ugv1', gas: 'CH4', value: 1.2, unit: '%vol', stamp: iso(T0 + 2000) });
+  const r = s.applyRobot({
+    type: 'robot',
+    robot: robot('ugv1', {
+      gas: {
+        CH4: { value: 0.9, unit: '%vol', stamp: iso(T0 + 1000), sensor_flags: '' },
+        H2S: { value: 3.0, unit: 'ppm', stamp: iso(T0 + 1000), sensor_flags: '' },
+      },
+    }),
+    trail: [],
+  });
+  assert.equal(r.gas.CH4.value, 1.2);  // The newer reading stays.
+  assert.equal(r.gas.H2S.value, 3.0);  // The rest is the frame's.
+});
+
 test('bad values inside a robot frame are dropped, not shown', () => {
   const s = connected();
   const r = s.applyRobot({
