@@ -656,9 +656,15 @@ export class Store {
     // dashboard that lags), so a value already held with a newer stamp stays.
     if ('gas' in src) {
       const incoming = cleanGasMap(src.gas);
+      const stamps = Object.values(incoming).map((g) => parseTime(g.stamp)).filter(isNum);
+      const frameNewest = stamps.length ? Math.max(...stamps) : NaN;
       for (const [name, held] of Object.entries(r.gas || {})) {
+        const heldMs = parseTime(held.stamp);
         const now = incoming[name];
-        if (now && parseTime(held.stamp) > parseTime(now.stamp)) incoming[name] = held;
+        // Newer than the frame's value, or (a gas the frame does not have yet) than all of it; a
+        // frame without any reading says there is none.
+        const newer = now ? heldMs > parseTime(now.stamp) : isNum(frameNewest) && heldMs > frameNewest;
+        if (newer) incoming[name] = held;
       }
       r.gas = incoming;
     }

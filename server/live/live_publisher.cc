@@ -67,7 +67,9 @@ void LivePublisher::RobotTick() {
 
 void LivePublisher::AdaptRobotRate() {
   const auto losing = deps_.feed->TakeLosing();
-  if (losing.of > 0 && 2 * losing.losing >= losing.of) {
+  // More than half: the station or its machine cannot keep up. Fewer are
+  // slow links, which their own queues take care of.
+  if (2 * losing.losing > losing.of) {
     quiet_stats_ = 0;
     const int slower = std::min(options_.max_robot_tick_divisor,
                                 2 * robot_tick_divisor_.load());
@@ -80,7 +82,7 @@ void LivePublisher::AdaptRobotRate() {
     }
     return;
   }
-  if (losing.losing == 0 && robot_tick_divisor_ > 1 &&
+  if (robot_tick_divisor_ > 1 &&
       ++quiet_stats_ >= options_.quiet_stats_to_speed_up) {
     quiet_stats_ = 0;
     robot_tick_divisor_ = std::max(1, robot_tick_divisor_.load() / 2);

@@ -38,10 +38,11 @@ struct LivePublisherOptions {
   std::size_t snapshot_trail_points = 5'000;
   int64_t snapshot_commands = 100;  // The newest, in the snapshot.
   // Robot frames go out every robot tick (100 ms in the station). While
-  // half the dashboards or more lose frames (the station or the machine
+  // more than half the dashboards lose frames (the station or the machine
   // cannot keep up, not one slow link), every 2nd, 4th... tick, at most
-  // every max_robot_tick_divisor-th; one step back after
-  // quiet_stats_to_speed_up stats ticks in which none lost any.
+  // every max_robot_tick_divisor-th; the divisor halves again after
+  // quiet_stats_to_speed_up stats ticks in which no more than half lost
+  // any.
   int max_robot_tick_divisor = 5;
   int quiet_stats_to_speed_up = 5;
   // A dashboard that keeps losing frames is sent the whole state again at

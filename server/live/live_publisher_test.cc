@@ -152,7 +152,7 @@ TEST_F(LivePublisherTest, RobotUpdatesSlowWhileMostDashboardsLoseFrames) {
   EXPECT_EQ(divisors, (std::vector<int>{2, 4, 5, 5}));
   // Robot frames now every 5th tick.
   Read(1000ms);                  // Drain: what was still being shed is now.
-  publisher_->AdaptRobotRate();  // (Counted as losing: no change at the cap.)
+  publisher_->AdaptRobotRate();  // Late drops or none: 5 either way.
   EXPECT_EQ(publisher_->robot_tick_divisor(), 5);
   int sent = 0;
   for (int tick = 0; tick < 10; ++tick) {
@@ -160,6 +160,7 @@ TEST_F(LivePublisherTest, RobotUpdatesSlowWhileMostDashboardsLoseFrames) {
     publisher_->RobotTick();
     for (const auto& type : Read(50ms)) sent += type == "robot";
   }
+  for (const auto& type : Read(300ms)) sent += type == "robot";
   EXPECT_EQ(sent, 2);
   // Quiet again: one step back per five quiet stats ticks.
   for (int i = 0; i < 5; ++i) publisher_->AdaptRobotRate();

@@ -99,12 +99,12 @@ TEST(WebSocketSessionTest, ASlowClientLosesStateFramesButNotAlarms) {
 TEST(WebSocketSessionTest, UrgentFramesOvertakeQueuedStateButNotAlarms) {
   auto handler = std::make_shared<RecordingHandler>();
   WebSocketLimits limits;
-  limits.max_queued_frames = 8;
+  limits.max_queued_frames = 64;
   WebSocketPair pair(ChannelKind::kLive, handler, limits);
   ASSERT_TRUE(Eventually([&] { return handler->opened() == 1; }));
   // More state than loopback's socket buffers hold: the rest queues.
   const std::string state(256 << 10, 's');
-  for (int i = 0; i < 64; ++i) pair.session()->Send(Frame(state));
+  for (int i = 0; i < 100; ++i) pair.session()->Send(Frame(state));
   pair.session()->Send(Frame("alarm 1"), /*must_deliver=*/true,
                        /*urgent=*/true);
   for (int i = 0; i < 4; ++i) pair.session()->Send(Frame(state));
@@ -115,7 +115,7 @@ TEST(WebSocketSessionTest, UrgentFramesOvertakeQueuedStateButNotAlarms) {
   ASSERT_TRUE(Eventually([&] { return pair.session()->dropped_frames() > 0; }));
 
   std::vector<std::string> small;  // In the order they came.
-  int state_after_alarm = 0;
+  int state_between = 0, state_after = 0;
   for (;;) {
     const auto read = pair.Read(10s);
     ASSERT_FALSE(read.error) << read.error.message();
@@ -124,14 +124,16 @@ TEST(WebSocketSessionTest, UrgentFramesOvertakeQueuedStateButNotAlarms) {
       if (read.message == "last state") break;
       continue;
     }
-    if (!small.empty()) ++state_after_alarm;
+    if (small.size() == 1 || small.size() == 2) ++state_between;
+    if (small.size() == 3) ++state_after;
   }
-  // The alarm ahead of the state queued before it, then both readings in
-  // order, ahead of the state queued between them; state was shed to make
-  // room, never the readings.
+  // The alarm ahead of the state queued before it, then both readings,
+  // with nothing between them although state was queued in between; the
+  // state queued before them comes after.
   EXPECT_EQ(small, (std::vector<std::string>{"alarm 1", "gas 1", "gas 2",
                                              "last state"}));
-  EXPECT_LE(state_after_alarm, 8);
+  EXPECT_EQ(state_between, 0);
+  EXPECT_GT(state_after, 8);
 }
 
 // A shared count takes the drops made before it was given and every one

@@ -283,6 +283,15 @@ test('a gas frame that overtook a queued robot frame is not undone by it', () =>
   });
   assert.equal(r.gas.CH4.value, 1.2);  // The newer reading stays.
   assert.equal(r.gas.H2S.value, 3.0);  // The rest is the frame's.
+  // A first reading of a gas the queued frame did not have yet stays too.
+  s.applyGas({ type: 'gas', robot: 'ugv1', gas: 'CO', value: 12, unit: 'ppm', stamp: iso(T0 + 3000) });
+  const later = s.applyRobot({
+    type: 'robot',
+    robot: robot('ugv1', { gas: { CH4: { value: 1.0, unit: '%vol', stamp: iso(T0 + 2500), sensor_flags: '' } } }),
+    trail: [],
+  });
+  assert.equal(later.gas.CO.value, 12);
+  assert.equal(later.gas.CH4.value, 1.0);
 });
 
 test('bad values inside a robot frame are dropped, not shown', () => {
