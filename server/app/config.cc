@@ -40,6 +40,19 @@ Status ParseListen(const std::string& text, StationConfig* config) {
   return OkStatus();
 }
 
+// A whole number 1..max given to 'flag' ("FLAG wants 1..MAX" otherwise;
+// 'unit' is added to that message).
+Result<int> CountFlag(const std::string& flag, const std::string& text, int max,
+                      const std::string& unit = "") {
+  if (text.empty() || text.size() > 6 ||
+      text.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoi(text) < 1 || std::stoi(text) > max) {
+    return MakeError("bad_config",
+                     flag + " wants 1.." + std::to_string(max) + unit);
+  }
+  return std::stoi(text);
+}
+
 }  // namespace
 
 Result<mapping::AreaBounds> ParseAreaBounds(const std::string& text) {
@@ -302,41 +315,31 @@ Result<ParsedCommandLine> ParseCommandLine(int argc, const char* const* argv) {
       auto v = value();
       if (!v) return Unexpected{v.error()};
       const bool timeout = a == "--http-read-timeout";
-      const int max = timeout ? 3600 : 100000;
-      if (v->empty() || v->size() > 6 ||
-          v->find_first_not_of("0123456789") != std::string::npos ||
-          std::stoi(*v) < 1 || std::stoi(*v) > max) {
-        return MakeError("bad_config", a + " wants 1.." + std::to_string(max));
-      }
+      auto n = CountFlag(a, *v, timeout ? 3600 : 100000);
+      if (!n) return Unexpected{n.error()};
       (timeout ? out.config.http_read_timeout_s
        : a == "--max-connections-per-address"
            ? out.config.max_connections_per_address
-           : out.config.max_connections) = std::stoi(*v);
+           : out.config.max_connections) = *n;
     } else if (a == "--hello-timeout" ||
                a == "--hello-timeout-under-pressure") {
       auto v = value();
       if (!v) return Unexpected{v.error()};
-      if (v->empty() || v->size() > 3 ||
-          v->find_first_not_of("0123456789") != std::string::npos ||
-          std::stoi(*v) < 1 || std::stoi(*v) > 600) {
-        return MakeError("bad_config", a + " wants 1..600 (seconds)");
-      }
+      auto n = CountFlag(a, *v, 600, " (seconds)");
+      if (!n) return Unexpected{n.error()};
       (a == "--hello-timeout" ? out.config.links.hello_timeout
                               : out.config.links.hello_timeout_under_pressure) =
-          std::chrono::seconds(std::stoi(*v));
+          std::chrono::seconds(*n);
     } else if (a == "--max-robot-links-per-address" ||
                a == "--max-dashboards-per-address" ||
                a == "--max-waiting-robot-links" ||
                a == "--max-waiting-robot-links-per-address") {
       auto v = value();
       if (!v) return Unexpected{v.error()};
-      if (v->empty() || v->size() > 5 ||
-          v->find_first_not_of("0123456789") != std::string::npos ||
-          std::stoi(*v) < 1 || std::stoi(*v) > 10000) {
-        return MakeError("bad_config", a + " wants 1..10000");
-      }
+      auto count = CountFlag(a, *v, 10000);
+      if (!count) return Unexpected{count.error()};
       LinkLimits& l = out.config.links;
-      const std::size_t n = static_cast<std::size_t>(std::stoi(*v));
+      const std::size_t n = static_cast<std::size_t>(*count);
       if (a == "--max-robot-links-per-address") {
         l.max_robot_links_per_address = n;
       } else if (a == "--max-dashboards-per-address") {

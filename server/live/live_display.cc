@@ -47,7 +47,7 @@ void LiveDisplay::ShowPlanningMap(const mapping::PlanningMap& map) {
 
 void LiveDisplay::ShowAllAgain() {
   if (publisher_ == nullptr) return;
-  for (const auto& s : feed_->Sessions()) publisher_->SendSnapshot(s);
+  publisher_->SendSnapshot(feed_->Sessions());
 }
 
 }  // namespace canary::server

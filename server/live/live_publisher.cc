@@ -46,7 +46,15 @@ LivePublisher::SnapshotFrames() {
 
 void LivePublisher::SendSnapshot(
     const std::shared_ptr<WebSocketSession>& session) {
-  for (auto& f : SnapshotFrames()) session->Send(std::move(f), true);
+  SendSnapshot(std::vector<std::shared_ptr<WebSocketSession>>{session});
+}
+
+void LivePublisher::SendSnapshot(
+    const std::vector<std::shared_ptr<WebSocketSession>>& sessions) {
+  if (sessions.empty()) return;
+  const auto frames = SnapshotFrames();
+  for (const auto& s : sessions)
+    for (const auto& f : frames) s->Send(f, true);
 }
 
 void LivePublisher::FlushRobots() {
@@ -104,13 +112,11 @@ void LivePublisher::ResyncLagging() {
   // trails; the whole state again, which it takes as a reset.
   const auto lagging = deps_.feed->TakeLagging(deps_.clock->SteadyNow(),
                                                options_.min_resync_interval);
-  if (lagging.empty()) return;
-  const auto frames = SnapshotFrames();
   for (const auto& s : lagging) {
     CANARY_LOG(Info) << "dashboard " << s->remote()
                      << " fell behind: sending the full state again";
-    for (const auto& f : frames) s->Send(f, true);
   }
+  SendSnapshot(lagging);
 }
 
 void LivePublisher::BroadcastStats(nlohmann::json health) {

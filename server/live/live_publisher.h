@@ -81,6 +81,9 @@ class LivePublisher {
   // commands), every tile. Must-deliver. Cost: the grid's tiles and one
   // database read.
   void SendSnapshot(const std::shared_ptr<WebSocketSession>& session);
+  // The same to each of 'sessions', built once for all of them.
+  void SendSnapshot(
+      const std::vector<std::shared_ptr<WebSocketSession>>& sessions);
   // Every robot whose picture changed since the last call, to every
   // dashboard (droppable: a lagging one is resynced).
   void FlushRobots();

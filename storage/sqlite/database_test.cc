@@ -31,21 +31,31 @@ int InAChildThatCannotWrite(F check) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : 100;
 }
 
+// A fresh directory with the database's path in it.
+class DatabaseTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char pattern[] = "/tmp/canary-db-XXXXXX";
+    ASSERT_NE(mkdtemp(pattern), nullptr);
+    dir_ = pattern;
+    path_ = (dir_ / "station.db").string();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+  std::string path_;
+};
+
 // Issue 26, defect 8: such a database stopped the station at start-up.
-TEST(DatabaseTest, AnExistingDatabaseThatCannotBeWrittenOpensReadOnly) {
-  char pattern[] = "/tmp/canary-db-XXXXXX";
-  ASSERT_NE(mkdtemp(pattern), nullptr);
-  const fs::path dir = pattern;
-  const std::string path = (dir / "station.db").string();
+TEST_F(DatabaseTest, AnExistingDatabaseThatCannotBeWrittenOpensReadOnly) {
   {
-    auto db = Database::Open(path);
+    auto db = Database::Open(path_);
     ASSERT_TRUE(db) << db.error().message;
     EXPECT_EQ(db->read_only(), "");
     ASSERT_TRUE(
         db->Exec("CREATE TABLE t (x INTEGER); INSERT INTO t VALUES (7)"));
   }
   const int code = InAChildThatCannotWrite([&] {
-    auto db = Database::Open(path);
+    auto db = Database::Open(path_);
     if (!db) return 1;
     if (db->read_only().empty()) return 2;
     auto read = db->Prepare("SELECT x FROM t");
@@ -54,16 +64,11 @@ TEST(DatabaseTest, AnExistingDatabaseThatCannotBeWrittenOpensReadOnly) {
     return 0;
   });
   EXPECT_EQ(code, 0);
-  fs::remove_all(dir);
 }
 
-TEST(DatabaseTest, WritesPauseWhileAnotherConnectionHoldsTheLock) {
-  char pattern[] = "/tmp/canary-db-XXXXXX";
-  ASSERT_NE(mkdtemp(pattern), nullptr);
-  const fs::path dir = pattern;
-  const std::string path = (dir / "station.db").string();
-  auto a = Database::Open(path);
-  auto b = Database::Open(path);
+TEST_F(DatabaseTest, WritesPauseWhileAnotherConnectionHoldsTheLock) {
+  auto a = Database::Open(path_);
+  auto b = Database::Open(path_);
   ASSERT_TRUE(a && b);
   ASSERT_TRUE(a->Exec("CREATE TABLE t (x INTEGER); INSERT INTO t VALUES (1)"));
   a->SetLockWaits(std::chrono::milliseconds(10), std::chrono::hours(1));
@@ -91,7 +96,6 @@ TEST(DatabaseTest, WritesPauseWhileAnotherConnectionHoldsTheLock) {
   // Without a backoff, the next write tries again, and works.
   a->SetLockWaits(std::chrono::milliseconds(10), std::chrono::milliseconds(0));
   EXPECT_TRUE(insert());
-  fs::remove_all(dir);
 }
 
 }  // namespace

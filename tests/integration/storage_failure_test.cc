@@ -48,6 +48,28 @@ void SetFileSizeLimit(pid_t pid, rlim_t bytes) {
       << std::strerror(errno);
 }
 
+// Checks that every warning the robot logged is in the database at
+// 'db_path' exactly once and nothing else is; returns how many it logged.
+std::size_t ExpectEachWarningStoredOnce(const fs::path& db_path,
+                                        const fs::path& warnings) {
+  const auto logged = testing::LoggedWarnings(warnings);
+  Db db(db_path);
+  EXPECT_EQ(db.error(), "");
+  if (!db.error().empty()) return logged.size();
+  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
+  std::map<testing::WarningKey, int> stored;
+  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
+  std::size_t missing = 0;
+  for (const auto& key : logged) {
+    if (stored[key] != 1 && ++missing <= 10)
+      ADD_FAILURE() << "stored " << stored[key]
+                    << " times: " << testing::ToString(key);
+  }
+  EXPECT_EQ(missing, 0u);
+  EXPECT_EQ(stored.size(), logged.size());
+  return logged.size();
+}
+
 TEST(StorageFailureTest, AFullDiskHoldsAlarmsVisiblyAndLosesNone) {
   StationProcess station({}, /*relay_log=*/true);
   const fs::path state = station.dir() / "robot-state";
@@ -147,22 +169,13 @@ TEST(StorageFailureTest, AFullDiskHoldsAlarmsVisiblyAndLosesNone) {
             std::string::npos);
 
   // Every warning the robot raised is in the database exactly once.
-  const auto logged = testing::LoggedWarnings(warnings);
-  Db db(station.db_path());
-  ASSERT_EQ(db.error(), "");
-  EXPECT_EQ(testing::IntegrityCheck(db), "ok\n");
-  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
-  std::map<testing::WarningKey, int> stored;
-  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
-  std::size_t missing = 0;
-  for (const auto& key : logged) {
-    if (stored[key] != 1 && ++missing <= 10)
-      ADD_FAILURE() << "stored " << stored[key]
-                    << " times: " << testing::ToString(key);
+  {
+    Db db(station.db_path());
+    ASSERT_EQ(db.error(), "");
+    EXPECT_EQ(testing::IntegrityCheck(db), "ok\n");
   }
-  EXPECT_EQ(missing, 0u);
-  EXPECT_EQ(stored.size(), logged.size());
-  EXPECT_GE(logged.size(), 100u) << "the storm was short";
+  EXPECT_GE(ExpectEachWarningStoredOnce(station.db_path(), warnings), 100u)
+      << "the storm was short";
 }
 
 // Issue 26, defect 8: a database that cannot be written at start-up (a disk
@@ -212,17 +225,8 @@ TEST(StorageFailureTest, ADatabaseThatCannotBeWrittenAtStartUpRunsDegraded) {
   ASSERT_TRUE(sim_status.has_value()) << Tail(sim_log);
   EXPECT_EQ(*sim_status, 0) << "not every warning was acknowledged\n"
                             << Tail(sim_log) << Tail(station_log);
-  const auto logged = testing::LoggedWarnings(warnings);
-  Db db(station.db_path());
-  ASSERT_EQ(db.error(), "");
-  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
-  std::map<testing::WarningKey, int> stored;
-  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
-  std::size_t missing = 0;
-  for (const auto& key : logged) missing += stored[key] != 1;
-  EXPECT_EQ(missing, 0u);
-  EXPECT_EQ(stored.size(), logged.size());
-  EXPECT_GE(logged.size(), 20u) << "the storm was short";
+  EXPECT_GE(ExpectEachWarningStoredOnce(station.db_path(), warnings), 20u)
+      << "the storm was short";
 }
 
 // Issue 26, defect 2: another process holding BEGIN EXCLUSIVE for 10 s while
@@ -294,16 +298,7 @@ TEST(StorageFailureTest, AnotherProcessHoldingTheWriteLockFreezesNothing) {
   EXPECT_EQ(*sim_status, 0) << "not every warning was acknowledged\n"
                             << Tail(sim_log) << Tail(station_log);
   EXPECT_GT(ReadRobotSide(state / "ugv1").acked, acked_while_locked);
-  const auto logged = testing::LoggedWarnings(warnings);
-  Db db(station.db_path());
-  ASSERT_EQ(db.error(), "");
-  EXPECT_EQ(testing::DuplicateAlarms(db), std::vector<std::string>{});
-  std::map<testing::WarningKey, int> stored;
-  for (const auto& w : testing::StoredWarnings(db)) stored[w.key]++;
-  std::size_t missing = 0;
-  for (const auto& key : logged) missing += stored[key] != 1;
-  EXPECT_EQ(missing, 0u);
-  EXPECT_EQ(stored.size(), logged.size());
+  ExpectEachWarningStoredOnce(station.db_path(), warnings);
 }
 
 }  // namespace
